@@ -1,0 +1,36 @@
+"""Numba kernels over structure-of-arrays buffers: arrays in, arrays out (outputs first).
+
+- ``kernels.jit``: the jit policy every kernel uses;
+- ``kernels.rotations``: Euler / quaternion / matrix conversions;
+- ``kernels.fk``: batch forward kinematics from BVH channel rows;
+- ``kernels.bvh_text``: the parallel, exact parser of BVH motion rows.
+
+Kernels trust their inputs; ``mocap`` validates. ``warmup()`` compiles everything (the compiled
+code is cached on disk, so this is slow once per install).
+"""
+
+
+def warmup():
+    """Compile every kernel on tiny inputs."""
+    import numpy as np
+
+    from kernels import bvh_text, fk, rotations
+
+    q = np.zeros((1, 1, 4))
+    a = np.zeros((1, 1, 3))
+    axes = np.array([[2, 1, 0]], np.int32)
+    rotations.euler_to_quat(q, a, axes)
+    rotations.quat_to_euler(a, q + 1.0, axes)
+    m = np.zeros((1, 3, 3))
+    rotations.quat_to_matrix(m, q[:, 0] + 1.0)
+    rotations.matrix_to_quat(q[:, 0], m)
+    one = np.zeros(1, np.int32)
+    fk.forward_kinematics(np.empty((1, 1, 3)), np.empty((1, 1, 4)), np.zeros((1, 3)), np.zeros(1, np.int64), one,
+                          one - 1, np.zeros((1, 3)), axes, axes, axes)
+    buf = np.frombuffer(b"1 2 3\n", np.uint8)
+    bounds = np.empty(2, np.int64)
+    bvh_text.line_bounds(bounds, buf, 0, len(buf))
+    counts = np.empty(1, np.int64)
+    bvh_text.count_rows(counts, buf, bounds)
+    status = [np.empty(1, np.int64) for _ in range(4)]
+    bvh_text.parse_rows(np.empty((1, 3)), np.zeros((1, 3), np.uint8), *status, buf, bounds, np.zeros(1, np.int64), 0)

@@ -1,0 +1,75 @@
+"""Batch forward kinematics straight from BVH channel rows.
+
+One loop over a parents array per frame, ``prange`` over frames. The skeleton is given as the
+structure-of-arrays layout that ``mocap.Skeleton`` holds:
+
+- offsets: (J, 3) joint OFFSETs in the parent's frame;
+- pos_cols: (J, 3) column of the X/Y/Z position channel in a frame row, -1 where absent (a
+  position channel *replaces* that component of the OFFSET, for the root as for any joint);
+- rot_cols, rot_axes: (J, 3) columns and axis codes (0 = X, 1 = Y, 2 = Z) of the rotation channels
+  in the order listed, composed intrinsically; -1 pads joints with fewer than three.
+
+Rotation channels are in degrees (as BVH stores them); everything returned is in the file's units.
+"""
+
+import math
+
+import numpy as np
+
+from kernels.jit import kernel, prange
+from kernels.rotations import quat_mul, quat_mul_axis, quat_rotate, sincos
+
+HALF_DEG = math.pi / 360.0  # degrees to half-angle radians
+
+
+@kernel
+def _channel(row, col, default):
+    return row[col] if col >= 0 else default
+
+
+@kernel(parallel=True)
+def forward_kinematics(
+    world_pos, world_rot, channels, frames, joints, sub_parents, offsets, pos_cols, rot_cols, rot_axes
+):
+    """World positions and rotations of a subset of joints over a subset of frames.
+
+    world_pos: (N, K, 3) out. world_rot: (N, K, 4) out, quaternions ``(w, x, y, z)``.
+    channels: (F, C) frame rows in file order. frames: (N,) int rows of ``channels`` to evaluate.
+    joints: (K,) int joint indices, ascending and closed under parents.
+    sub_parents: (K,) int position of each joint's parent *within ``joints``*, -1 for roots.
+    offsets, pos_cols, rot_cols, rot_axes: the skeleton layout (see the module docstring).
+    """
+    n_cols = channels.shape[1]
+    for n in prange(frames.shape[0]):
+        row = channels[frames[n]]
+        # Half-angle sines and cosines of the whole row first: this loop vectorizes.
+        sin_half = np.empty(n_cols)
+        cos_half = np.empty(n_cols)
+        for c in range(n_cols):
+            sin_half[c], cos_half[c] = sincos(row[c] * HALF_DEG)
+        for k in range(joints.shape[0]):
+            j = joints[k]
+            tx = _channel(row, pos_cols[j, 0], offsets[j, 0])
+            ty = _channel(row, pos_cols[j, 1], offsets[j, 1])
+            tz = _channel(row, pos_cols[j, 2], offsets[j, 2])
+            w, x, y, z = 1.0, 0.0, 0.0, 0.0
+            for r in range(3):
+                c = rot_cols[j, r]
+                if c < 0:
+                    break
+                w, x, y, z = quat_mul_axis(w, x, y, z, rot_axes[j, r], cos_half[c], sin_half[c])
+            p = sub_parents[k]
+            if p >= 0:
+                pw, px, py, pz = world_rot[n, p, 0], world_rot[n, p, 1], world_rot[n, p, 2], world_rot[n, p, 3]
+                rx, ry, rz = quat_rotate(pw, px, py, pz, tx, ty, tz)
+                tx = world_pos[n, p, 0] + rx
+                ty = world_pos[n, p, 1] + ry
+                tz = world_pos[n, p, 2] + rz
+                w, x, y, z = quat_mul(pw, px, py, pz, w, x, y, z)
+            world_pos[n, k, 0] = tx
+            world_pos[n, k, 1] = ty
+            world_pos[n, k, 2] = tz
+            world_rot[n, k, 0] = w
+            world_rot[n, k, 1] = x
+            world_rot[n, k, 2] = y
+            world_rot[n, k, 3] = z

@@ -1,0 +1,30 @@
+"""The one jit policy for every kernel in this package.
+
+- ``kernel``: cached, ``nogil``, with the fast-math flags that only reassociate and contract
+  (``nnan``/``ninf`` stay off, so NaN checks and infinities keep working).
+- ``exact_kernel``: the same without fast-math, for code whose result must be correctly rounded
+  (the decimal parser relies on one IEEE multiply or divide being exact).
+- ``parallel=True`` is given only to kernels whose outer batch loop is a ``prange``.
+
+Every jitted function keeps its plain Python body as ``.py_func``; the tests run both and compare.
+Set ``NUMBA_DISABLE_JIT=1`` to run the whole package un-jitted.
+"""
+
+import numba
+
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+
+def kernel(fn=None, *, parallel=False):
+    """Decorate a kernel (or helper) with the package policy."""
+    deco = numba.njit(cache=True, nogil=True, fastmath=FASTMATH, parallel=parallel)
+    return deco if fn is None else deco(fn)
+
+
+def exact_kernel(fn=None, *, parallel=False):
+    """Like :func:`kernel` but IEEE-exact (no fast-math)."""
+    deco = numba.njit(cache=True, nogil=True, fastmath=False, parallel=parallel)
+    return deco if fn is None else deco(fn)
+
+
+prange = numba.prange

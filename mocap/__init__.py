@@ -1,0 +1,14 @@
+"""fabrik-mocap: edit motion capture with FABRIK inverse kinematics.
+
+``load`` a BVH file into a ``Motion`` (a ``Skeleton`` and its frame rows), run ``Motion.fk`` for
+world positions and rotations, ``save`` it back. Conventions everywhere: quaternions
+``(w, x, y, z)``; radians inside (BVH rotation channels are degrees); Euler orders intrinsic, as
+BVH channels are listed; frame ranges half-open ``[start, stop)``.
+"""
+
+from mocap.bvh_reader import BVHParseError, BVHWarning, load, parse
+from mocap.motion import Motion, WorldPose
+from mocap.skeleton import Skeleton
+from mocap.bvh_writer import save
+
+__all__ = ["BVHParseError", "BVHWarning", "Motion", "Skeleton", "WorldPose", "load", "parse", "save"]

@@ -1,0 +1,331 @@
+"""Read BVH files into a ``Motion``.
+
+Reading conventions (the same as ``mocap.Skeleton``):
+
+- position channels replace the matching OFFSET component, on ROOTs and on other joints alike,
+  so a root's position channels are its world position (its OFFSET is not added, as in Blender);
+- rotation channels compose intrinsically in the order listed, in degrees;
+- End Sites become joints named ``"<parent>{end}"``, which can never collide with a real joint
+  (PyMO files have real joints called ``LeftHand_End``).
+
+Tolerated as real files have them: LF, CRLF, CR-only and mixed line breaks, a UTF-8 byte-order
+mark, tabs and runs of blanks anywhere, names with any characters but blanks at their ends and
+braces, ``CHANNELS 0`` joints, leaf joints without End Site, per-joint rotation orders,
+``Frame time:`` / ``Frame Time:0.01`` spellings, and a ``Frames:`` count that disagrees with the
+rows present (a warning; an error with ``strict=True``). Everything else raises
+``BVHParseError`` with ``path:line:col:``, what was expected and what was found.
+"""
+
+import os
+import re
+import tempfile
+import warnings
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from kernels import bvh_text
+from mocap.motion import Motion
+from mocap.skeleton import AXES, Skeleton
+
+CHANNEL_KINDS = {f"{a}{kind}".lower(): (kind, i) for kind in ("position", "rotation") for i, a in enumerate(AXES)}
+_TOKEN = re.compile(rb"[{}]|[^\s{}]+")
+_NUMBER = re.compile(rb"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:inf|infinity|nan)", re.IGNORECASE)
+_FRAMES = re.compile(rb"frames\s*:\s*", re.IGNORECASE)
+_FRAME_TIME = re.compile(rb"frame\s+time\s*:\s*", re.IGNORECASE)
+_LINE_REST = re.compile(rb"[^\r\n]*")
+_CHUNK_BYTES = 1 << 18
+
+
+class BVHParseError(ValueError):
+    """A malformed BVH file; the message starts with ``path:line:col:``."""
+
+
+class BVHWarning(UserWarning):
+    """A defect the reader recovered from (e.g. a frame count that disagrees with the rows)."""
+
+
+def _describe(token):
+    if not token:
+        return "the end of the file"
+    text = token.decode("utf-8", "replace")
+    return repr(text if len(text) <= 40 else text[:40] + "...")
+
+
+class _Source:
+    """The file's bytes, with byte offset -> ``path:line:col`` for messages."""
+
+    def __init__(self, data, path):
+        self.data = data
+        self.path = path
+
+    def where(self, pos):
+        d = self.data
+        line = 1 + d.count(b"\n", 0, pos) + d.count(b"\r", 0, pos) - d.count(b"\r\n", 0, pos)
+        start = max(d.rfind(b"\n", 0, pos), d.rfind(b"\r", 0, pos)) + 1
+        col = 1 + len(d[start:pos].decode("utf-8", "replace"))
+        return f"{self.path}:{line}:{col}"
+
+    def error(self, pos, message):
+        return BVHParseError(f"{self.where(pos)}: {message}")
+
+
+class _Tokens:
+    """Hierarchy tokens: braces, and runs of anything else between blanks."""
+
+    def __init__(self, src, pos):
+        self.src = src
+        self.pos = pos  # where the next search starts
+        self.at = pos  # where the last token started
+
+    def next(self):
+        m = _TOKEN.search(self.src.data, self.pos)
+        if m is None:
+            self.at = self.pos = len(self.src.data)
+            return b""
+        self.at, self.pos = m.start(), m.end()
+        return m.group()
+
+    def expect(self, what, ok):
+        tok = self.next()
+        if not ok(tok):
+            raise self.src.error(self.at, f"expected {what}, found {_describe(tok)}")
+        return tok
+
+    def name(self, keyword):
+        """The rest of the line after ``keyword`` up to a ``{``: a joint name, spaces allowed."""
+        data = self.src.data
+        m = _LINE_REST.match(data, self.pos)
+        raw = m.group().split(b"{", 1)[0]
+        name = raw.strip()
+        if not name or b"}" in name:
+            raise self.src.error(self.pos, f"expected a joint name after {keyword}, found {_describe(name or self._peek())}")
+        self.at = self.pos + (len(raw) - len(raw.lstrip()))
+        self.pos += len(raw)
+        try:
+            return name.decode("utf-8")
+        except UnicodeDecodeError:
+            return name.decode("latin-1")
+
+    def _peek(self):
+        m = _TOKEN.search(self.src.data, self.pos)
+        return m.group() if m else b""
+
+    def number(self, what, allow_nan):
+        tok = self.next()
+        if not _NUMBER.fullmatch(tok):
+            raise self.src.error(self.at, f"expected {what} (a number), found {_describe(tok)}")
+        value = float(tok)
+        if not allow_nan and not np.isfinite(value):
+            raise self.src.error(self.at, f"{what} is {tok.decode()} (pass allow_nan=True to keep non-finite values)")
+        return value
+
+
+def _keyword(tok, word):
+    return tok.lower() == word
+
+
+def _parse_hierarchy(tokens, allow_nan):
+    """Parse from after ``HIERARCHY`` through ``MOTION``; iterative, so any depth is fine.
+
+    Returns ``(names, parents, offsets, end_site, channels)`` lists, joints in file order.
+    """
+    names, parents, offsets, end_site, channels = [], [], [], [], []
+    name_pos = {}
+    n_end = {}
+    stack = []  # indices of the open joints, innermost last
+    src = tokens.src
+    tok = tokens.expect("ROOT", lambda t: _keyword(t, b"root"))
+    while True:
+        # tok opens a node: ROOT, JOINT or End Site.
+        is_end = _keyword(tok, b"end")
+        if is_end:
+            tokens.expect("'Site' after 'End'", lambda t: _keyword(t, b"site"))
+            k = n_end[stack[-1]] = n_end.get(stack[-1], 0) + 1
+            name = f"{names[stack[-1]]}{{end{'' if k == 1 else k}}}"
+        else:
+            keyword = tok.decode().upper()
+            name = tokens.name(keyword)
+            if name in name_pos:
+                raise src.error(tokens.at, f"duplicate joint name {name!r} (first at {src.where(name_pos[name])})")
+            name_pos[name] = tokens.at
+        tokens.expect(f"'{{' after {name!r}", lambda t: t == b"{")
+        names.append(name)
+        parents.append(stack[-1] if stack else -1)
+        end_site.append(is_end)
+        stack.append(len(names) - 1)
+        offset, chans, seen_channels = None, [], False
+        while True:  # OFFSET and CHANNELS, in either order
+            tok = tokens.next()
+            if _keyword(tok, b"offset"):
+                if offset is not None:
+                    raise src.error(tokens.at, f"second OFFSET in {name!r}")
+                offset = [tokens.number(f"OFFSET {a} of {name!r}", allow_nan) for a in AXES]
+            elif _keyword(tok, b"channels"):
+                if is_end:
+                    raise src.error(tokens.at, f"an End Site cannot have CHANNELS ({name!r})")
+                if seen_channels:
+                    raise src.error(tokens.at, f"second CHANNELS in {name!r}")
+                seen_channels = True
+                count = tokens.expect("a channel count from 0 to 6", lambda t: t.isdigit() and int(t) <= 6)
+                for _ in range(int(count)):
+                    ch = tokens.expect("a channel name (Xposition ... Zrotation)",
+                                       lambda t: t.lower().decode("latin-1") in CHANNEL_KINDS)
+                    kind = CHANNEL_KINDS[ch.lower().decode()]
+                    if kind in chans:
+                        raise src.error(tokens.at, f"duplicate channel {ch.decode()} in {name!r}")
+                    chans.append(kind)
+            else:
+                break
+        if offset is None:
+            raise src.error(tokens.at, f"expected OFFSET in {name!r}, found {_describe(tok)}")
+        offsets.append(offset)
+        channels.append(chans)
+        if is_end and tok != b"}":
+            raise src.error(tokens.at, f"expected '}}' to close {name!r}, found {_describe(tok)}")
+        while tok == b"}":
+            stack.pop()
+            tok = tokens.next()
+            if not stack:
+                break
+        if stack:
+            if not (_keyword(tok, b"joint") or _keyword(tok, b"end")):
+                raise src.error(tokens.at, f"expected JOINT, End Site or '}}' in {names[stack[-1]]!r}, found {_describe(tok)}")
+        elif _keyword(tok, b"motion"):
+            return names, parents, offsets, end_site, channels
+        elif not _keyword(tok, b"root"):
+            raise src.error(tokens.at, f"expected ROOT or MOTION after the hierarchy, found {_describe(tok)}")
+
+
+def _layout(channels):
+    n = len(channels)
+    start = np.zeros(n, np.int32)
+    count = np.array([len(c) for c in channels], np.int32)
+    start[1:] = np.cumsum(count)[:-1]
+    pos_cols = np.full((n, 3), -1, np.int32)
+    rot_cols = np.full((n, 3), -1, np.int32)
+    rot_axes = np.full((n, 3), -1, np.int32)
+    for j, chans in enumerate(channels):
+        r = 0
+        for c, (kind, axis) in enumerate(chans):
+            if kind == "position":
+                pos_cols[j, axis] = start[j] + c
+            else:
+                rot_cols[j, r], rot_axes[j, r] = start[j] + c, axis
+                r += 1
+    return start, count, pos_cols, rot_cols, rot_axes
+
+
+def _header_value(src, pos, pattern, what):
+    """Match ``pattern`` at the next non-blank of ``src`` after ``pos``; return (value token, its pos, end)."""
+    data = src.data
+    m = re.compile(rb"\s*").match(data, pos)
+    pos = m.end()
+    m = pattern.match(data, pos)
+    if m is None:
+        found = _TOKEN.match(data, pos)
+        raise src.error(pos, f"expected '{what}', found {_describe(found.group() if found else b'')}")
+    m2 = re.compile(rb"[^\s]*").match(data, m.end())
+    return m2.group(), m.end(), m2.end()
+
+
+def parse(data, path="<bytes>", strict=False, allow_nan=False):
+    """Parse BVH ``data`` (bytes). ``path`` names the source in messages. Returns a ``Motion``."""
+    src = _Source(data, path)
+    pos = 3 if data.startswith(b"\xef\xbb\xbf") else 0
+    tokens = _Tokens(src, pos)
+    tokens.expect("HIERARCHY", lambda t: _keyword(t, b"hierarchy"))
+    names, parents, offsets, end_site, channels = _parse_hierarchy(tokens, allow_nan)
+    start, count, pos_cols, rot_cols, rot_axes = _layout(channels)
+    skeleton = Skeleton(
+        names=tuple(names), parents=np.array(parents, np.int32), offsets=np.array(offsets, np.float64),
+        end_site=np.array(end_site, bool), channel_start=start, channel_count=count,
+        pos_cols=pos_cols, rot_cols=rot_cols, rot_axes=rot_axes,
+    )
+    text, at, end = _header_value(src, tokens.pos, _FRAMES, "Frames:")
+    if not re.fullmatch(rb"\+?\d+", text):
+        raise src.error(at, f"expected a whole number of frames after 'Frames:', found {_describe(text)}")
+    n_header, frames_at = int(text), at
+    text, at, end = _header_value(src, end, _FRAME_TIME, "Frame Time:")
+    if not _NUMBER.fullmatch(text) or not 0 < float(text) < np.inf:
+        raise src.error(at, f"expected a positive frame time in seconds after 'Frame Time:', found {_describe(text)}")
+    frame_time, frame_time_text = float(text), text.decode()
+    values, notes = _parse_rows(src, end, skeleton.n_channels, (n_header, frames_at), strict, allow_nan)
+    for note in notes:
+        warnings.warn(note, BVHWarning, stacklevel=3)
+    return Motion(skeleton, values, frame_time, frame_time_text, source=str(path), warnings=tuple(notes))
+
+
+def _parse_rows(src, lo, n_cols, header, strict, allow_nan):
+    """Frame rows from byte ``lo`` to the end. Returns ``(values (F, n_cols), warning texts)``.
+
+    header: ``(frame count, its byte offset)`` from the ``Frames:`` line.
+    """
+    n_header, frames_at = header
+    data = src.data
+    buf = np.frombuffer(data, np.uint8)
+    hi = len(data)
+    n_chunks = max(1, min(8 * numba.get_num_threads(), (hi - lo) // _CHUNK_BYTES))
+    bounds = np.empty(n_chunks + 1, np.int64)
+    bvh_text.line_bounds(bounds, buf, lo, hi)
+    counts = np.empty(n_chunks, np.int64)
+    bvh_text.count_rows(counts, buf, bounds)
+    first_row = np.concatenate(([0], np.cumsum(counts)[:-1]))
+    n_rows = int(counts.sum())
+    if n_cols == 0 and n_rows:
+        raise src.error(lo, "a skeleton without channels cannot have frame rows")
+    values = np.empty((n_rows, n_cols))
+    flags = np.zeros((n_rows, n_cols), np.uint8)
+    status, err_pos, nonfinite_pos, slow = (np.empty(n_chunks, np.int64) for _ in range(4))
+    bvh_text.parse_rows(values, flags, status, err_pos, nonfinite_pos, slow, buf, bounds, first_row, n_rows - 1)
+    notes = []
+    bad = np.flatnonzero((status != bvh_text.OK) & (status != bvh_text.PARTIAL_LAST))
+    if bad.size:
+        t = bad[0]
+        p = int(err_pos[t])
+        if status[t] == bvh_text.BAD_TOKEN:
+            tok = _TOKEN.match(data, p).group()
+            raise src.error(p, f"expected a number, found {_describe(tok)}")
+        if status[t] == bvh_text.TOO_MANY:
+            raise src.error(p, f"expected {n_cols} values on a frame row, found more")
+        line_start = max(data.rfind(b"\n", 0, p), data.rfind(b"\r", 0, p)) + 1
+        found = len(data[line_start:p].split())
+        raise src.error(p, f"expected {n_cols} values on a frame row, found {found}")
+    if slow.any():
+        rows, cols = np.nonzero(flags == bvh_text.FLAG_SLOW)
+        for r, c in zip(rows.tolist(), cols.tolist()):
+            p = int(values[r, c])
+            tok = _TOKEN.match(data, p).group()
+            values[r, c] = v = float(tok)
+            if not np.isfinite(v) and not allow_nan:
+                raise src.error(p, f"value {tok.decode()} overflows float64 (pass allow_nan=True to keep it)")
+    if not allow_nan and (nonfinite_pos >= 0).any():
+        p = int(nonfinite_pos[nonfinite_pos >= 0][0])
+        tok = _TOKEN.match(data, p).group()
+        raise src.error(p, f"expected a finite number, found {_describe(tok)} (pass allow_nan=True to keep it)")
+    partial = np.flatnonzero(status == bvh_text.PARTIAL_LAST)
+    if partial.size:
+        p = int(err_pos[partial[0]])
+        message = f"{src.where(p)}: the last frame row is incomplete"
+        if strict:
+            raise BVHParseError(message)
+        notes.append(message + "; it was dropped")
+        n_rows -= 1
+        values = values[:n_rows]
+    if n_rows != n_header:
+        message = f"{src.where(frames_at)}: the header says Frames: {n_header} but {n_rows} complete rows follow"
+        if n_rows == 0 or strict:
+            raise BVHParseError(message)
+        notes.append(message + f"; read {n_rows}")
+    return values, notes
+
+
+def load(path, strict=False, allow_nan=False):
+    """Read the BVH file at ``path`` into a ``Motion`` (see the module docstring for conventions).
+
+    strict: make frame-count disagreements and an incomplete last row errors, not warnings.
+    allow_nan: keep NaN and infinite values instead of raising.
+    """
+    path = Path(path)
+    return parse(path.read_bytes(), str(path), strict=strict, allow_nan=allow_nan)

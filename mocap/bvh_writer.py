@@ -1,0 +1,72 @@
+"""Write a ``Motion`` as BVH text.
+
+The hierarchy, names, channel lists and orders, End Sites and their offsets, and the
+``Frame Time`` spelling are kept; layout is normalised (tab indentation, LF line breaks). Numbers
+are written as the shortest text that reads back to the same float64 (``repr``, with a trailing
+``.0`` dropped), so read -> write -> read gives bit-identical arrays.
+"""
+
+import io
+
+from mocap.files import atomic_write, check_not_input
+
+
+def _number(x):
+    text = repr(float(x))
+    return text[:-2] if text.endswith(".0") else text
+
+
+def _rows_text(channels):
+    """Frame rows as text, one line per frame (``repr`` per value; ``.0`` endings dropped)."""
+    out = io.StringIO()
+    for row in channels.tolist():
+        line = " ".join(map(repr, row)) + " "
+        out.write(line.replace(".0 ", " ").rstrip(" "))
+        out.write("\n")
+    return out.getvalue()
+
+
+def hierarchy_text(skeleton):
+    """The HIERARCHY section of ``skeleton``, ending with a line break."""
+    lines = ["HIERARCHY"]
+    open_joints = []
+    for j in range(skeleton.n_joints):
+        parent = skeleton.parents[j]
+        while open_joints and open_joints[-1] != parent:
+            open_joints.pop()
+            lines.append("\t" * len(open_joints) + "}")
+        pad = "\t" * len(open_joints)
+        if skeleton.end_site[j]:
+            lines.append(pad + "End Site")
+        else:
+            lines.append(pad + ("ROOT " if parent < 0 else "JOINT ") + skeleton.names[j])
+        lines.append(pad + "{")
+        lines.append(pad + "\tOFFSET " + " ".join(_number(v) for v in skeleton.offsets[j]))
+        if not skeleton.end_site[j]:
+            chans = skeleton.channel_names(j)
+            lines.append(pad + f"\tCHANNELS {len(chans)}" + "".join(" " + c for c in chans))
+        open_joints.append(j)
+    while open_joints:
+        open_joints.pop()
+        lines.append("\t" * len(open_joints) + "}")
+    return "\n".join(lines) + "\n"
+
+
+def to_text(motion):
+    """The whole BVH file of ``motion`` as a string."""
+    text = motion.frame_time_text
+    if text is None or float(text) != motion.frame_time:
+        text = repr(motion.frame_time)
+    return (
+        hierarchy_text(motion.skeleton)
+        + f"MOTION\nFrames: {motion.n_frames}\nFrame Time: {text}\n"
+        + _rows_text(motion.channels)
+    )
+
+
+def save(motion, path, overwrite_input=False):
+    """Write ``motion`` to ``path`` atomically. Refuses to replace the file it was loaded from
+    (``motion.source``) unless ``overwrite_input=True``."""
+    check_not_input(path, [motion.source], overwrite_input)
+    data = to_text(motion).encode("utf-8")
+    atomic_write(path, lambda f: f.write(data))

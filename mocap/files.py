@@ -1,0 +1,37 @@
+"""Output files: written atomically, and never over an input unless asked."""
+
+import os
+import tempfile
+from pathlib import Path
+
+
+def check_not_input(path, inputs, overwrite=False):
+    """Raise ``FileExistsError`` if ``path`` is one of ``inputs`` (paths) and not ``overwrite``."""
+    path = Path(path)
+    if overwrite or not path.exists():
+        return
+    for src in inputs:
+        if src and Path(src).exists() and path.samefile(src):
+            raise FileExistsError(f"{path}: refusing to overwrite the input file (ask for it explicitly to do so)")
+
+
+def atomic_write(path, write):
+    """Call ``write(binary_file)`` on a temporary file beside ``path``, then rename it into place.
+
+    Readers see the old file or the complete new one, never a partial one; on error the
+    temporary file is removed and ``path`` is untouched.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -1,0 +1,127 @@
+"""``Motion``: a skeleton with its frame rows, and forward kinematics over them."""
+
+from dataclasses import dataclass, field, replace
+from typing import NamedTuple
+
+import numpy as np
+
+from kernels.fk import forward_kinematics
+from kernels.rotations import euler_to_quat
+from mocap.skeleton import Skeleton
+
+
+class WorldPose(NamedTuple):
+    """FK result. positions: (N, K, 3). rotations: (N, K, 4) ``(w, x, y, z)``, joint to world.
+    joints: (K,) skeleton indices of the K joints. frames: (N,) frame indices."""
+
+    positions: np.ndarray
+    rotations: np.ndarray
+    joints: np.ndarray
+    frames: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Motion:
+    """A clip: ``channels (F, C) float64`` in file order, as read (angles in degrees).
+
+    ``frame_time`` is in seconds; ``frame_time_text`` keeps the header's spelling for the writer.
+    ``motion[a:b]`` is the half-open frame range ``[a, b)``: a view sharing the skeleton.
+    """
+
+    skeleton: Skeleton
+    channels: np.ndarray
+    frame_time: float
+    frame_time_text: str = None
+    source: str = None
+    warnings: tuple = field(default=())
+
+    def __post_init__(self):
+        c = self.channels
+        if c.ndim != 2 or c.shape[1] != self.skeleton.n_channels or c.dtype != np.float64:
+            raise ValueError(
+                f"channels must be float64 of shape (frames, {self.skeleton.n_channels}), found {c.dtype} {c.shape}"
+            )
+
+    @property
+    def n_frames(self):
+        return self.channels.shape[0]
+
+    @property
+    def duration(self):
+        """Seconds covered by the frames: ``n_frames * frame_time``."""
+        return self.n_frames * self.frame_time
+
+    def __len__(self):
+        return self.n_frames
+
+    def __getitem__(self, frames):
+        if not isinstance(frames, slice):
+            raise TypeError("index a Motion with a slice of frames, e.g. motion[100:200]")
+        return replace(self, channels=self.channels[frames])
+
+    def with_channels(self, channels):
+        """The same clip with new frame rows (F', C), e.g. after an edit."""
+        return replace(self, channels=np.asarray(channels, np.float64))
+
+    @property
+    def local_translations(self):
+        """(F, J, 3) translation of each joint in its parent's frame: OFFSETs with position
+        channels substituted where the joint has them."""
+        sk = self.skeleton
+        out = np.broadcast_to(sk.offsets, (self.n_frames,) + sk.offsets.shape).copy()
+        j, axis = np.nonzero(sk.pos_cols >= 0)
+        out[:, j, axis] = self.channels[:, sk.pos_cols[j, axis]]
+        return out
+
+    @property
+    def root_translations(self):
+        """(F, 3) position of the first ROOT (its position channels, else its OFFSET)."""
+        return self.local_translations[:, 0]
+
+    @property
+    def euler_angles(self):
+        """(F, J, 3) rotation channel values in radians, in each joint's listed order (0-padded)."""
+        sk = self.skeleton
+        angles = np.where(sk.rot_cols >= 0, self.channels[:, np.maximum(sk.rot_cols, 0)], 0.0)
+        return np.deg2rad(angles)
+
+    @property
+    def local_rotations(self):
+        """(F, J, 4) quaternions ``(w, x, y, z)`` of each joint relative to its parent."""
+        out = np.empty((self.n_frames, self.skeleton.n_joints, 4))
+        euler_to_quat(out, self.euler_angles, self.skeleton.rot_axes)
+        return out
+
+    def fk(self, frames=None, joints=None):
+        """World positions and rotations (batch forward kinematics).
+
+        frames: a slice or an int array of frame indices (default: all). joints: indices or names
+        of the joints wanted (default: all); the result covers them *and their ancestors*, which
+        is all partial FK needs to compute, listed in ``WorldPose.joints``.
+        """
+        sk = self.skeleton
+        if frames is None:
+            frames = np.arange(self.n_frames)
+        elif isinstance(frames, slice):
+            frames = np.arange(self.n_frames)[frames]
+        else:
+            frames = np.asarray(frames, np.int64)
+            if frames.ndim != 1 or (frames.size and (frames.min() < -self.n_frames or frames.max() >= self.n_frames)):
+                raise IndexError(f"frame indices must lie in [0, {self.n_frames})")
+            frames = frames % max(self.n_frames, 1)
+        if joints is None:
+            subset = np.arange(sk.n_joints)
+            sub_parents = sk.parents
+        else:
+            wanted = [sk.index(j) if isinstance(j, str) else int(j) for j in np.atleast_1d(joints)]
+            subset = sk.with_ancestors(wanted)
+            where = np.full(sk.n_joints, -1, np.int32)
+            where[subset] = np.arange(len(subset))
+            sub_parents = np.where(sk.parents[subset] >= 0, where[sk.parents[subset]], -1)
+        positions = np.empty((len(frames), len(subset), 3))
+        rotations = np.empty((len(frames), len(subset), 4))
+        forward_kinematics(
+            positions, rotations, self.channels, frames.astype(np.int64), subset.astype(np.int32),
+            sub_parents.astype(np.int32), sk.offsets, sk.pos_cols, sk.rot_cols, sk.rot_axes,
+        )
+        return WorldPose(positions, rotations, subset, frames)

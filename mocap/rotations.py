@@ -1,0 +1,51 @@
+"""Rotation conversions over arrays of any leading shape (wrappers of ``kernels.rotations``).
+
+Quaternions ``(w, x, y, z)``; radians; Euler orders are strings of distinct axes such as
+``"ZYX"``, composed intrinsically (``R = R_Z(a) @ R_Y(b) @ R_X(c)``, scipy's ``"ZYX"``).
+"""
+
+import numpy as np
+
+from kernels import rotations as k
+
+
+def order_axes(order):
+    """Axis codes of an intrinsic Tait-Bryan order: ``"ZYX" -> (2, 1, 0)``."""
+    up = order.upper()
+    if len(up) != 3 or sorted(up) != ["X", "Y", "Z"]:
+        raise ValueError(f"expected an order of the three distinct axes X, Y, Z (e.g. 'ZYX'), found {order!r}")
+    return np.array(["XYZ".index(a) for a in up], np.int32)
+
+
+def euler_to_quat(angles, order):
+    """angles: (..., 3) radians about the axes of ``order``. Returns (..., 4) quaternions."""
+    angles = np.asarray(angles, np.float64)
+    flat = np.ascontiguousarray(angles.reshape(-1, 1, 3))
+    out = np.empty((flat.shape[0], 1, 4))
+    k.euler_to_quat(out, flat, order_axes(order)[None])
+    return out.reshape(angles.shape[:-1] + (4,))
+
+
+def quat_to_euler(quats, order):
+    """quats: (..., 4). Returns (..., 3) radians, middle angle in [-pi/2, pi/2]."""
+    quats = np.asarray(quats, np.float64)
+    flat = np.ascontiguousarray(quats.reshape(-1, 1, 4))
+    out = np.empty((flat.shape[0], 1, 3))
+    k.quat_to_euler(out, flat, order_axes(order)[None])
+    return out.reshape(quats.shape[:-1] + (3,))
+
+
+def quat_to_matrix(quats):
+    """quats: (..., 4). Returns (..., 3, 3) rotation matrices."""
+    quats = np.asarray(quats, np.float64)
+    out = np.empty((quats.size // 4, 3, 3))
+    k.quat_to_matrix(out, np.ascontiguousarray(quats.reshape(-1, 4)))
+    return out.reshape(quats.shape[:-1] + (3, 3))
+
+
+def matrix_to_quat(mats):
+    """mats: (..., 3, 3) rotation matrices. Returns (..., 4) unit quaternions with ``w >= 0``."""
+    mats = np.asarray(mats, np.float64)
+    out = np.empty((mats.size // 9, 4))
+    k.matrix_to_quat(out, np.ascontiguousarray(mats.reshape(-1, 3, 3)))
+    return out.reshape(mats.shape[:-2] + (4,))
