@@ -12,15 +12,10 @@ structure-of-arrays layout that ``mocap.Skeleton`` holds:
 Rotation channels are in degrees (as BVH stores them); everything returned is in the file's units.
 """
 
-import math
-
 import numpy as np
 
 from kernels.jit import kernel, prange
-from kernels.rotations import quat_mul, quat_mul_axis, quat_rotate, sincos
-
-HALF_DEG = math.pi / 360.0  # degrees to half-angle radians
-
+from kernels.rotations import quat_mul, quat_mul_axis, quat_rotate, sincos_half_deg
 
 @kernel
 def _channel(row, col, default):
@@ -46,7 +41,7 @@ def forward_kinematics(
         sin_half = np.empty(n_cols)
         cos_half = np.empty(n_cols)
         for c in range(n_cols):
-            sin_half[c], cos_half[c] = sincos(row[c] * HALF_DEG)
+            sin_half[c], cos_half[c] = sincos_half_deg(row[c])
         for k in range(joints.shape[0]):
             j = joints[k]
             tx = _channel(row, pos_cols[j, 0], offsets[j, 0])

@@ -1,7 +1,9 @@
 """The one jit policy for every kernel in this package.
 
-- ``kernel``: cached, ``nogil``, with the fast-math flags that only reassociate and contract
-  (``nnan``/``ninf`` stay off, so NaN checks and infinities keep working).
+- ``kernel``: cached, ``nogil``, fast-math without ``nnan``/``ninf`` (NaN checks and infinities
+  keep working). Reassociation is on (the loop vectorizer needs it), so no kernel may rely on
+  compensated arithmetic. Functions inline into each other only when their flags agree, so
+  kernels and their helpers all use this one set.
 - ``exact_kernel``: the same without fast-math, for code whose result must be correctly rounded
   (the decimal parser relies on one IEEE multiply or divide being exact).
 - ``parallel=True`` is given only to kernels whose outer batch loop is a ``prange``.

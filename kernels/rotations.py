@@ -20,20 +20,21 @@ import numpy as np
 from kernels.jit import kernel, prange
 
 
-_PIO2_HI = 1.5707963267341256  # pi/2 split in two (Cody-Waite): the high part has 33 bits,
-_PIO2_LO = 6.077100506506192e-11  # so k * _PIO2_HI is exact for |k| < 2**20
-_TWO_OVER_PI = 2.0 / math.pi
+_HALF_DEG = math.pi / 360.0
 
 
 @kernel
-def sincos(x):
-    """``(sin x, cos x)`` to within 1 ulp for ``|x| < 1e4`` radians, branch-free so it vectorizes.
+def sincos_half_deg(angle_deg):
+    """``(sin(a / 2), cos(a / 2))`` of an angle ``a`` in degrees, to an ulp or two.
 
-    Reduce to ``|r| <= pi/4`` by quarter turns, then Taylor series to degree 19/18 (truncation
-    error below 1e-19 on that interval); libm's sin and cos are several times slower in a batch.
+    The reduction is by whole half-turns *in degrees* (``a - 360 k`` is exact for any
+    ``|a| < 2**52``, so fast-math cannot spoil it), then a Taylor series to degree 19/18 on
+    ``|r| <= pi/4`` (truncation below 1e-19). Branch-free, so a loop over it vectorizes: several
+    times faster in a batch than libm's sin and cos.
     """
-    k = np.floor(x * _TWO_OVER_PI + 0.5)
-    r = (x - k * _PIO2_HI) - k * _PIO2_LO
+    k = np.floor(angle_deg * (1.0 / 180.0) + 0.5)  # quarter turns of the half angle
+    r = (angle_deg - k * 180.0) * _HALF_DEG
+    # Horner in z = r^2: sin r / r = sum (-z)^n / (2n+1)!, cos r = sum (-z)^n / (2n)!, n <= 9
     z = r * r
     s = -8.22063524662433e-18
     c = -1.5619206968586225e-16
@@ -65,6 +66,12 @@ def sincos(x):
     if q == 1 or q == 2:
         cq = -cq
     return sq, cq
+
+
+@kernel
+def sincos(x):
+    """``(sin x, cos x)`` of ``x`` in radians: error below ``2.3e-16 * max(1, |x|)``."""
+    return sincos_half_deg(x * (360.0 / math.pi))
 
 
 @kernel
@@ -169,23 +176,31 @@ def matrix_to_quat_one(m):
 
 @kernel
 def matrix_to_euler_one(m, a0, a1, a2):
-    """Intrinsic Tait-Bryan angles about distinct axes ``a0, a1, a2`` of matrix ``m (3, 3)``.
+    """Intrinsic Euler angles about axes ``a0, a1, a2`` of matrix ``m (3, 3)``.
 
-    Returns ``(t0, t1, t2)`` with ``t0, t2`` in ``[-pi, pi]`` and ``t1`` in ``[-pi/2, pi/2]``.
-    At gimbal lock (``|cos t1| < 1e-9``) the third angle is set to 0.
+    Tait-Bryan orders (three distinct axes, e.g. ZYX) give ``t1`` in ``[-pi/2, pi/2]``; proper
+    Euler orders (``a2 == a0``, e.g. ZXZ) give ``t1`` in ``[0, pi]``; ``t0, t2`` are in
+    ``[-pi, pi]``. At gimbal lock (``|sin|`` or ``|cos t1| < 1e-9``) the third angle is set to 0.
     """
-    i, j, k = a0, a1, a2
-    # +1 for the cyclic orders XYZ, YZX, ZXY; -1 for XZY, ZYX, YXZ.
+    i, j = a0, a1
+    k = 3 - i - j  # the axis not among the first two
+    # +1 for the cyclic orders (X then Y, Y then Z, Z then X), -1 otherwise.
     sign = 1.0 if (j - i) % 3 == 1 else -1.0
-    cos1 = math.hypot(m[i, i], m[i, j])
-    t1 = math.atan2(sign * m[i, k], cos1)
-    if cos1 > 1e-9:
-        t0 = math.atan2(-sign * m[j, k], m[k, k])
-        t2 = math.atan2(-sign * m[i, j], m[i, i])
+    if a2 == a0:
+        off = math.hypot(m[i, j], m[i, k])
+        t1 = math.atan2(off, m[i, i])
+        if off > 1e-9:
+            t0 = math.atan2(m[j, i], -sign * m[k, i])
+            t2 = math.atan2(m[i, j], sign * m[i, k])
+            return t0, t1, t2
     else:
-        t0 = math.atan2(sign * m[k, j], m[j, j])
-        t2 = 0.0
-    return t0, t1, t2
+        off = math.hypot(m[i, i], m[i, j])
+        t1 = math.atan2(sign * m[i, k], off)
+        if off > 1e-9:
+            t0 = math.atan2(-sign * m[j, k], m[k, k])
+            t2 = math.atan2(-sign * m[i, j], m[i, i])
+            return t0, t1, t2
+    return math.atan2(sign * m[k, j], m[j, j]), t1, 0.0
 
 
 @kernel(parallel=True)
@@ -207,9 +222,9 @@ def euler_to_quat(quats, angles, axes):
 
 @kernel(parallel=True)
 def quat_to_euler(angles, quats, axes):
-    """Intrinsic Tait-Bryan angles from quaternions, one order per joint.
+    """Intrinsic Euler angles from quaternions, one order per joint (see matrix_to_euler_one).
 
-    angles: (N, J, 3) out, radians. quats: (N, J, 4). axes: (J, 3) distinct axis codes.
+    angles: (N, J, 3) out, radians. quats: (N, J, 4). axes: (J, 3) axis codes.
     """
     for n in prange(quats.shape[0]):
         m = np.empty((3, 3))

@@ -1,7 +1,8 @@
 """Rotation conversions over arrays of any leading shape (wrappers of ``kernels.rotations``).
 
-Quaternions ``(w, x, y, z)``; radians; Euler orders are strings of distinct axes such as
-``"ZYX"``, composed intrinsically (``R = R_Z(a) @ R_Y(b) @ R_X(c)``, scipy's ``"ZYX"``).
+Quaternions ``(w, x, y, z)``; radians; Euler orders are strings of three axes such as ``"ZYX"``
+(Tait-Bryan, the six BVH uses) or ``"ZXZ"`` (proper Euler), composed intrinsically:
+``R = R_Z(a) @ R_Y(b) @ R_X(c)`` for ``"ZYX"``, as scipy's upper-case orders.
 """
 
 import numpy as np
@@ -10,10 +11,10 @@ from kernels import rotations as k
 
 
 def order_axes(order):
-    """Axis codes of an intrinsic Tait-Bryan order: ``"ZYX" -> (2, 1, 0)``."""
+    """Axis codes of an intrinsic Euler order: ``"ZYX" -> (2, 1, 0)``, ``"ZXZ" -> (2, 0, 2)``."""
     up = order.upper()
-    if len(up) != 3 or sorted(up) != ["X", "Y", "Z"]:
-        raise ValueError(f"expected an order of the three distinct axes X, Y, Z (e.g. 'ZYX'), found {order!r}")
+    if len(up) != 3 or set(up) - set("XYZ") or up[0] == up[1] or up[1] == up[2]:
+        raise ValueError(f"expected an Euler order such as 'ZYX' or 'ZXZ', found {order!r}")
     return np.array(["XYZ".index(a) for a in up], np.int32)
 
 
@@ -27,7 +28,8 @@ def euler_to_quat(angles, order):
 
 
 def quat_to_euler(quats, order):
-    """quats: (..., 4). Returns (..., 3) radians, middle angle in [-pi/2, pi/2]."""
+    """quats: (..., 4). Returns (..., 3) radians; the middle angle is in [-pi/2, pi/2] for
+    Tait-Bryan orders and in [0, pi] for proper Euler orders."""
     quats = np.asarray(quats, np.float64)
     flat = np.ascontiguousarray(quats.reshape(-1, 1, 4))
     out = np.empty((flat.shape[0], 1, 3))

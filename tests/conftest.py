@@ -1,0 +1,32 @@
+"""Shared fixtures: the real clips every corpus-wide test runs over."""
+
+import warnings
+from pathlib import Path
+
+import pytest
+
+import mocap
+from mocap.cli import sample_path
+
+HERE = Path(__file__).parent
+DATA = HERE / "data"
+SHARED = HERE.parent.parent / "shared" / "data" / "bvh"
+
+CLIPS = sorted({p.name: p for p in [sample_path(), *DATA.glob("*.bvh"), *SHARED.glob("*.bvh")]}.values())
+
+
+def load_quiet(path, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mocap.BVHWarning)
+        return mocap.load(path, **kw)
+
+
+@pytest.fixture(params=CLIPS, ids=lambda p: p.stem, scope="session")
+def clip(request):
+    """Every real clip: the bundled one, ``tests/data/`` and, when present, ``../shared/data/bvh``."""
+    return load_quiet(request.param)
+
+
+@pytest.fixture(scope="session")
+def walk():
+    return mocap.load(sample_path())
