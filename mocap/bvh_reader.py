@@ -32,8 +32,8 @@ from mocap.skeleton import AXES, Skeleton
 CHANNEL_KINDS = {f"{a}{kind}".lower(): (kind, i) for kind in ("position", "rotation") for i, a in enumerate(AXES)}
 _TOKEN = re.compile(rb"[{}]|[^\s{}]+")
 _NUMBER = re.compile(rb"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:inf|infinity|nan)", re.IGNORECASE)
-_FRAMES = re.compile(rb"frames\s*:\s*", re.IGNORECASE)
-_FRAME_TIME = re.compile(rb"frame\s+time\s*:\s*", re.IGNORECASE)
+_FRAMES = re.compile(rb"frames[ \t]*:[ \t]*", re.IGNORECASE)
+_FRAME_TIME = re.compile(rb"frame[ \t]+time[ \t]*:[ \t]*", re.IGNORECASE)
 _LINE_REST = re.compile(rb"[^\r\n]*")
 _CHUNK_BYTES = 1 << 18
 
@@ -245,11 +245,11 @@ def parse(data, path="<bytes>", strict=False, allow_nan=False):
     )
     text, at, end = _header_value(src, tokens.pos, _FRAMES, "Frames:")
     if not re.fullmatch(rb"\+?\d+", text):
-        raise src.error(at, f"expected a whole number of frames after 'Frames:', found {_describe(text)}")
+        raise src.error(at, f"expected a whole number of frames after 'Frames:', found {_describe(text) if text else 'nothing'}")
     n_header, frames_at = int(text), at
     text, at, end = _header_value(src, end, _FRAME_TIME, "Frame Time:")
     if not _NUMBER.fullmatch(text) or not 0 < float(text) < np.inf:
-        raise src.error(at, f"expected a positive frame time in seconds after 'Frame Time:', found {_describe(text)}")
+        raise src.error(at, f"expected a positive frame time in seconds after 'Frame Time:', found {_describe(text) if text else 'nothing'}")
     frame_time, frame_time_text = float(text), text.decode()
     values, notes = _parse_rows(src, end, skeleton.n_channels, (n_header, frames_at), strict, allow_nan)
     for note in notes:
