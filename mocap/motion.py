@@ -113,7 +113,10 @@ class Motion:
             subset = np.arange(sk.n_joints)
             sub_parents = sk.parents
         else:
-            wanted = [sk.index(j) if isinstance(j, str) else int(j) for j in np.atleast_1d(joints)]
+            joints = [joints] if isinstance(joints, (str, int, np.integer)) else list(joints)
+            wanted = [sk.index(j) if isinstance(j, str) else int(j) for j in joints]
+            if any(not 0 <= j < sk.n_joints for j in wanted):
+                raise IndexError(f"joint indices must lie in [0, {sk.n_joints})")
             subset = sk.with_ancestors(wanted)
             where = np.full(sk.n_joints, -1, np.int32)
             where[subset] = np.arange(len(subset))
@@ -121,7 +124,7 @@ class Motion:
         positions = np.empty((len(frames), len(subset), 3))
         rotations = np.empty((len(frames), len(subset), 4))
         forward_kinematics(
-            positions, rotations, self.channels, frames.astype(np.int64), subset.astype(np.int32),
+            positions, rotations, np.ascontiguousarray(self.channels), frames.astype(np.int64), subset.astype(np.int32),
             sub_parents.astype(np.int32), sk.offsets, sk.pos_cols, sk.rot_cols, sk.rot_axes,
         )
         return WorldPose(positions, rotations, subset, frames)

@@ -1,0 +1,97 @@
+"""The ``mocap`` command line, run in-process through ``main`` and once as a real console script."""
+
+import json
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import mocap
+from bvh_samples import BASE
+from conftest import DATA
+from mocap.cli import main, sample_path
+
+BOXING = DATA / "assimp_boxing-toes.bvh"
+
+
+def run(capsys, *argv):
+    status = main(list(map(str, argv)))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_info_text_and_json(capsys):
+    status, out, err = run(capsys, "info", sample_path())
+    assert status == 0 and err == ""
+    assert "joints: 31 (+7 End Sites)" in out and "ZYX x31" in out and "frames: 524" in out and "bounding box" in out
+    status, out, _ = run(capsys, "info", BOXING, "--json")
+    info = json.loads(out)
+    assert status == 0 and info["frames"] == 3070 and info["joints"] == 21 and info["rotation_orders"] == {"ZXY": 21}
+    assert "3069" in info["warnings"][0]
+    lo, hi = info["bounding_box"]["min"], info["bounding_box"]["max"]
+    assert all(a < b for a, b in zip(lo, hi))
+
+
+def test_warnings_go_to_stderr_with_success(capsys):
+    status, out, err = run(capsys, "info", BOXING)
+    assert status == 0 and "warning:" in err and "Frames: 3069 but 3070" in err and "warning" not in out
+
+
+def test_fk_writes_npz_with_names_that_cannot_collide(capsys, tmp_path):
+    out_path = tmp_path / "pymo.npz"
+    status, out, _ = run(capsys, "fk", DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", "-o", out_path, "--frames", "10:20")
+    assert status == 0
+    with np.load(out_path) as npz:
+        names = list(npz["names"])
+        assert npz["positions"].shape == (10, len(names), 3) and npz["rotations"].shape == (10, len(names), 4)
+        assert list(npz["frames"]) == list(range(10, 20))
+        assert "LeftHand_End" in names and "LeftHand_End{end}" in names and len(set(names)) == len(names)
+        m = mocap.load(DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh")
+        np.testing.assert_array_equal(npz["positions"], m.fk(slice(10, 20)).positions)
+        np.testing.assert_array_equal(npz["parents"], m.skeleton.parents)
+
+
+def test_convert_round_trips_and_protects_its_input(capsys, tmp_path):
+    src = tmp_path / "in.bvh"
+    shutil.copy(DATA / "pybvh_test2_yxz.bvh", src)
+    before = src.read_bytes()
+    status, _, err = run(capsys, "convert", src, src)
+    assert status == 1 and "refusing to overwrite the input" in err and src.read_bytes() == before
+    status, _, _ = run(capsys, "convert", src, tmp_path / "out.bvh")
+    assert status == 0
+    assert np.array_equal(mocap.load(tmp_path / "out.bvh").channels, mocap.load(src).channels)
+    assert run(capsys, "convert", src, src, "--force")[0] == 0
+
+
+def test_bad_input_is_one_line_on_stderr_with_status_1(capsys, tmp_path):
+    bad = tmp_path / "bad.bvh"
+    bad.write_text(BASE.replace("OFFSET 0 5 0", "OFFSET 0 five 0"))
+    status, out, err = run(capsys, "info", bad)
+    assert status == 1 and out == ""
+    assert err.strip().count("\n") == 0 and f"{bad}:8:12: expected OFFSET Y" in err and "Traceback" not in err
+    status, _, err = run(capsys, "info", tmp_path / "missing.bvh")
+    assert status == 1 and "No such file" in err
+    with pytest.raises(mocap.BVHParseError):
+        main(["--debug", "info", str(bad)])
+
+
+def test_bad_usage_is_status_2(capsys):
+    for argv in (["bogus"], ["fk", str(BOXING)], ["fk", str(BOXING), "-o", "x.npz", "--frames", "a:b"], []):
+        with pytest.raises(SystemExit) as exit_info:
+            main(argv)
+        assert exit_info.value.code == 2
+    capsys.readouterr()
+
+
+def test_demo_main_job(capsys, tmp_path):
+    status, out, _ = run(capsys, "demo", "--out", tmp_path)
+    assert status == 0 and "round trip bit-identical" in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cmu_12_01_walk.npz", "cmu_12_01_walk.roundtrip.bvh"]
+
+
+def test_console_script_help():
+    for argv in ([], ["info"], ["fk"], ["convert"], ["demo"]):
+        done = subprocess.run([sys.executable, "-m", "mocap.cli", *argv, "--help"], capture_output=True, text=True)
+        assert done.returncode == 0 and "usage: mocap" in done.stdout

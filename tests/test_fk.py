@@ -1,0 +1,130 @@
+"""Batch FK against a straightforward scipy reference, and its partial forms."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import mocap
+from bvh_samples import BASE, BASE_ROWS, with_rows
+from kernels.fk import forward_kinematics
+
+
+def reference_fk(motion):
+    """World positions and quaternions, one joint at a time with scipy's Rotation."""
+    sk = motion.skeleton
+    n = motion.n_frames
+    local = motion.local_translations
+    pos = np.zeros((n, sk.n_joints, 3))
+    rots = []
+    for j in range(sk.n_joints):
+        order = sk.rotation_order(j)
+        r = Rotation.from_euler(order, motion.channels[:, sk.rot_cols[j, :len(order)]], degrees=True) if order \
+            else Rotation.identity(n)
+        p = sk.parents[j]
+        if p < 0:
+            rots.append(r)
+            pos[:, j] = local[:, j]
+        else:
+            rots.append(rots[p] * r)
+            pos[:, j] = pos[:, p] + rots[p].apply(local[:, j])
+    return pos, np.stack([r.as_quat(scalar_first=True) for r in rots], axis=1)
+
+
+def assert_same_rotations(q1, q2, atol):
+    d = np.minimum(np.abs(q1 - q2).max(-1), np.abs(q1 + q2).max(-1))
+    assert d.max() <= atol
+
+
+def test_fk_matches_scipy_reference(clip):
+    pose = clip.fk()
+    pos, quat = reference_fk(clip)
+    scale = np.abs(pos).max()
+    np.testing.assert_allclose(pose.positions, pos, rtol=0, atol=1e-9 * scale)
+    assert_same_rotations(pose.rotations, quat, 1e-9)
+    np.testing.assert_allclose(np.linalg.norm(pose.rotations, axis=-1), 1.0, atol=1e-12)
+
+
+def test_local_rotations_match_scipy(walk):
+    sk = walk.skeleton
+    q = walk.local_rotations
+    for j in np.flatnonzero(~sk.end_site):
+        ref = Rotation.from_euler(sk.rotation_order(j), walk.channels[:, sk.rot_cols[j]], degrees=True)
+        assert_same_rotations(q[:, j], ref.as_quat(scalar_first=True), 1e-12)
+    assert np.all(q[:, sk.end_site] == [1, 0, 0, 0])
+
+
+def test_partial_fk_equals_the_matching_part_of_full_fk(walk):
+    full = walk.fk()
+    frames = np.array([0, 5, 17, 523])
+    part = walk.fk(frames=frames, joints=["LeftHand", "RightToeBase{end}"])
+    sk = walk.skeleton
+    assert list(part.joints) == list(sk.with_ancestors([sk.index("LeftHand"), sk.index("RightToeBase{end}")]))
+    assert sk.index("Hips") in part.joints and sk.index("Head") not in part.joints
+    np.testing.assert_array_equal(part.positions, full.positions[frames][:, part.joints])
+    np.testing.assert_array_equal(part.rotations, full.rotations[frames][:, part.joints])
+    sliced = walk.fk(frames=slice(100, 110))
+    np.testing.assert_array_equal(sliced.positions, full.positions[100:110])
+    np.testing.assert_array_equal(walk[100:110].fk().positions, full.positions[100:110])
+
+
+def test_motion_slicing_shares_the_skeleton_and_the_buffer(walk):
+    part = walk[10:20]
+    assert part.skeleton is walk.skeleton and part.n_frames == 10
+    assert np.shares_memory(part.channels, walk.channels)
+    assert walk[520:600].n_frames == 4
+    with pytest.raises(TypeError, match="slice"):
+        walk[3]
+
+
+def test_kernel_jitted_and_plain_python_agree(walk):
+    sk = walk.skeleton
+    frames = np.arange(3, dtype=np.int64)
+    joints = np.arange(sk.n_joints, dtype=np.int32)
+    out = [(np.empty((3, sk.n_joints, 3)), np.empty((3, sk.n_joints, 4))) for _ in range(2)]
+    args = (walk.channels, frames, joints, sk.parents, sk.offsets, sk.pos_cols, sk.rot_cols, sk.rot_axes)
+    forward_kinematics(*out[0], *args)
+    forward_kinematics.py_func(*out[1], *args)
+    np.testing.assert_allclose(out[0][0], out[1][0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out[0][1], out[1][1], rtol=0, atol=1e-15)
+
+
+def test_known_pose_by_hand():
+    """Root at (1, 2, 3) turned 90 degrees about Z: Spine (0, 5, 0) lands at (1 - 5, 2, 3)."""
+    rows = [r[:] for r in BASE_ROWS[:1]]
+    rows[0][3:6] = [90, 0, 0]
+    rows[0][6:] = [0] * 6
+    m = mocap.parse(with_rows(BASE, rows).encode())
+    p = m.fk().positions[0]
+    np.testing.assert_allclose(p[0], [1, 2, 3])
+    np.testing.assert_allclose(p[1], [-4, 2, 3], atol=1e-12)
+    np.testing.assert_allclose(p[2], [-7, 2, 3], atol=1e-12)
+
+
+def test_six_channels_everywhere_equal_offsets_change_nothing(walk):
+    """Rewrite the CMU walk with position channels on every joint equal to its OFFSET."""
+    sk = walk.skeleton
+    lines = ["HIERARCHY"]
+    open_joints = []
+    for j in range(sk.n_joints):
+        while open_joints and open_joints[-1] != sk.parents[j]:
+            open_joints.pop()
+            lines.append("}")
+        if sk.end_site[j]:
+            lines += ["End Site", "{", "OFFSET " + " ".join(map(repr, sk.offsets[j].tolist()))]
+        else:
+            lines += [("ROOT " if sk.parents[j] < 0 else "JOINT ") + sk.names[j], "{",
+                      "OFFSET " + " ".join(map(repr, sk.offsets[j].tolist())),
+                      "CHANNELS 6 Xposition Yposition Zposition " + " ".join(a + "rotation" for a in sk.rotation_order(j))]
+        open_joints.append(j)
+    lines += ["}"] * len(open_joints)
+    cols = []
+    values = walk.local_translations
+    for j in np.flatnonzero(~sk.end_site):
+        cols.append(values[:, j])
+        cols.append(walk.channels[:, sk.rot_cols[j]])
+    rows = np.concatenate(cols, axis=1)
+    text = "\n".join(lines) + f"\nMOTION\nFrames: {len(rows)}\nFrame Time: 0.0083333\n"
+    text += "\n".join(" ".join(map(repr, r)) for r in rows.tolist()) + "\n"
+    six = mocap.parse(text.encode())
+    assert (six.skeleton.channel_count[~six.skeleton.end_site] == 6).all()
+    np.testing.assert_allclose(six.fk().positions, walk.fk().positions, rtol=0, atol=1e-12)
