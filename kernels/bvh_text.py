@@ -1,16 +1,18 @@
 """Parse the MOTION block of a BVH file: whitespace-separated decimal numbers, one frame per line.
 
-The bytes are scanned in parallel chunks that start at line boundaries: a first pass counts the
-rows of each chunk (so nothing is allocated from the header's frame count), a second parses them
-into a preallocated ``(rows, n_cols)`` float64 array.
+The bytes are cut into chunks that start at line starts and parsed in parallel. A first,
+vectorised pass counts the lines of each chunk: an upper bound on its rows (blank lines are the
+difference), so nothing is ever allocated from the header's frame count. The second pass parses
+each chunk's rows into its slots of a ``(lines, n_cols)`` float64 array; ``compact_rows`` closes
+the gaps that blank lines leave.
 
-Numbers are parsed exactly: a decimal with at most 19 significant digits and a power of ten
-within 1e+-22 is converted by one correctly rounded IEEE multiply or divide (Clinger's fast
-path), which gives the same float64 as Python's ``float()``. Any other number is flagged *slow*
-in ``flags`` and its byte offset stored in place of its value, for the caller to convert with
-``float()``. ``nan``/``inf`` spellings are parsed and flagged *nonfinite*.
+Numbers are parsed exactly: a decimal of at most 19 digits and a power of ten within 1e+-22 is
+converted by one correctly rounded IEEE multiply or divide (Clinger's fast path), which gives
+the same float64 as Python's ``float()``. Any other number is flagged *slow* in ``flags`` and
+its byte offset is stored in place of its value, for the caller to convert with ``float()``.
+``nan``/``inf`` spellings are parsed and flagged *nonfinite*.
 
-Line breaks are LF, CR or CRLF; blanks are space, tab, VT and FF. Blank lines are skipped.
+Line breaks are LF, CR or CRLF; blanks are space, tab, VT and FF.
 """
 
 import numpy as np
@@ -21,8 +23,7 @@ from kernels.jit import exact_kernel, prange
 OK = 0
 BAD_TOKEN = 1  # at err_pos: not a number
 TOO_MANY = 2  # at err_pos: the first value past n_cols
-TOO_FEW = 3  # at err_pos: the end of a row short of n_cols
-PARTIAL_LAST = 4  # the last row is short; err_pos is where it ends, it is not stored
+TOO_FEW = 3  # at err_pos: the end of a row short of n_cols (the caller decides if it is the last)
 
 # Values of ``flags``.
 FLAG_SLOW = 1
@@ -31,16 +32,15 @@ FLAG_NONFINITE = 2
 _POW10 = np.array([10.0**e for e in range(23)])  # all exact in float64
 _MAX_EXACT = np.uint64(2**53)
 _MAX_DIGITS = 19  # a uint64 holds any 19-digit mantissa
+_NAN = np.frombuffer(b"nan", np.uint8).copy()
+_INF = np.frombuffer(b"inf", np.uint8).copy()
+_INFINITY = np.frombuffer(b"infinity", np.uint8).copy()
 
 
 @exact_kernel
-def _is_blank(b):
-    return b == 32 or b == 9 or b == 11 or b == 12
-
-
-@exact_kernel
-def _is_break(b):
-    return b == 10 or b == 13
+def _is_space(b):
+    """Blank or line break (space, tab, LF, VT, FF, CR)."""
+    return b == 32 or 9 <= b <= 13
 
 
 @exact_kernel
@@ -60,145 +60,132 @@ def _match_word(buf, i, hi, word):
     return n
 
 
-_NAN = np.frombuffer(b"nan", np.uint8).copy()
-_INF = np.frombuffer(b"inf", np.uint8).copy()
-_INFINITY = np.frombuffer(b"infinity", np.uint8).copy()
+@exact_kernel
+def _digits(buf, i, hi, mantissa):
+    """Accumulate the decimal digits from ``buf[i]``: returns ``(mantissa, end)``.
+
+    Wraps around past 19 digits; the caller counts digits and goes slow then.
+    """
+    while i < hi:
+        d = np.uint64(buf[i]) - np.uint64(48)
+        if d > np.uint64(9):
+            break
+        mantissa = mantissa * np.uint64(10) + d
+        i += 1
+    return mantissa, i
 
 
 @exact_kernel
 def parse_number(buf, i, hi):
-    """Parse the token starting at ``buf[i]`` (not a blank or a break).
+    """Parse the token starting at ``buf[i]`` (not a blank or a break), any spelling.
 
     Returns ``(value, end, kind)``: kind 0 = exact value, 1 = slow (valid but outside the fast
-    path), 2 = nan/inf, 3 = not a number. ``end`` is the index after the token (always past
-    at least one byte, and at the next blank or break when kind is 3).
+    path), 2 = nan/inf, 3 = not a number. ``end`` is the index after the token (for kind 3, the
+    next blank or break). ``parse_rows`` inlines the common case and calls this for the rest.
     """
     start = i
-    negative = False
-    if buf[i] == 45 or buf[i] == 43:  # - +
-        negative = buf[i] == 45
+    negative = buf[i] == 45
+    if negative or buf[i] == 43:  # - +
         i += 1
-    mantissa = np.uint64(0)
-    n_sig = 0  # significant digits kept in mantissa
-    n_digits = 0
+    mantissa, j = _digits(buf, i, hi, np.uint64(0))
+    n_digits = j - i
     exp10 = 0
-    slow = False
-    while i < hi and 48 <= buf[i] <= 57:
-        d = buf[i] - 48
-        if n_sig < _MAX_DIGITS:
-            if n_sig > 0 or d != 0:
-                mantissa = mantissa * np.uint64(10) + np.uint64(d)
-                n_sig += 1
-        else:
-            slow = True
-        n_digits += 1
-        i += 1
-    if i < hi and buf[i] == 46:  # .
-        i += 1
-        while i < hi and 48 <= buf[i] <= 57:
-            d = buf[i] - 48
-            if n_sig < _MAX_DIGITS:
-                if n_sig > 0 or d != 0:
-                    mantissa = mantissa * np.uint64(10) + np.uint64(d)
-                    n_sig += 1
-                exp10 -= 1
-            else:
-                slow = True
-            n_digits += 1
-            i += 1
+    if j < hi and buf[j] == 46:  # .
+        mantissa, k = _digits(buf, j + 1, hi, mantissa)
+        exp10 = j + 1 - k
+        n_digits += k - j - 1
+        j = k
     kind = 0
     value = 0.0
     if n_digits == 0:
-        n = _match_word(buf, i, hi, _INFINITY)
+        n = _match_word(buf, j, hi, _INFINITY)
         if n == 0:
-            n = _match_word(buf, i, hi, _INF)
+            n = _match_word(buf, j, hi, _INF)
         if n > 0:
             value = np.inf
         else:
-            n = _match_word(buf, i, hi, _NAN)
+            n = _match_word(buf, j, hi, _NAN)
             value = np.nan
-        i += n
+        j += n
         kind = 2 if n > 0 else 3
-    elif i < hi and (buf[i] == 101 or buf[i] == 69):  # e E
-        i += 1
-        exp_negative = False
-        if i < hi and (buf[i] == 45 or buf[i] == 43):
-            exp_negative = buf[i] == 45
-            i += 1
-        exp_start = i
+    elif j < hi and (buf[j] == 101 or buf[j] == 69):  # e E
+        j += 1
+        exp_negative = j < hi and buf[j] == 45
+        if j < hi and (buf[j] == 45 or buf[j] == 43):
+            j += 1
         e = 0
-        while i < hi and 48 <= buf[i] <= 57:
+        k = j
+        while k < hi and 48 <= buf[k] <= 57:
             if e < 100000:
-                e = e * 10 + (buf[i] - 48)
-            i += 1
-        if i == exp_start:
+                e = e * 10 + (buf[k] - 48)
+            k += 1
+        if k == j:
             kind = 3
+        j = k
         exp10 += -e if exp_negative else e
-    if i < hi and not (_is_blank(buf[i]) or _is_break(buf[i])):
-        kind = 3
-    if kind == 3:
-        i = max(i, start + 1)
-        while i < hi and not (_is_blank(buf[i]) or _is_break(buf[i])):
-            i += 1
-        return 0.0, i, 3
+    if kind == 3 or (j < hi and not _is_space(buf[j])):
+        j = max(j, start + 1)
+        while j < hi and not _is_space(buf[j]):
+            j += 1
+        return 0.0, j, 3
     if kind == 0:
-        if mantissa == 0 and not slow:
+        if n_digits > _MAX_DIGITS:
+            kind = 1
+        elif mantissa == 0:
             value = 0.0
-        elif slow or mantissa > _MAX_EXACT or exp10 < -22 or exp10 > 22:
+        elif mantissa > _MAX_EXACT or exp10 < -22 or exp10 > 22:
             kind = 1
         elif exp10 >= 0:
             value = float(mantissa) * _POW10[exp10]
         else:
             value = float(mantissa) / _POW10[-exp10]
-    return (-value if negative else value), i, kind
+    return (-value if negative else value), j, kind
 
 
 @exact_kernel
 def line_bounds(bounds, buf, lo, hi):
-    """Split ``buf[lo:hi]`` into ``len(bounds) - 1`` chunks that start at line starts.
-
-    bounds: (T + 1,) int64 out; ``bounds[0] == lo``, ``bounds[T] == hi``, non-decreasing.
-    """
+    """Split ``buf[lo:hi]`` into ``len(bounds) - 1`` chunks that start at line starts (never
+    inside a CRLF). bounds: (T + 1,) int64 out, ``bounds[0] == lo``, ``bounds[T] == hi``."""
     n = bounds.shape[0] - 1
     bounds[0] = lo
     for t in range(1, n):
         p = max(lo + (hi - lo) * t // n, bounds[t - 1])
-        while p < hi and not (p > lo and _is_break(buf[p - 1])):
+        while p < hi and not (p > lo and (buf[p - 1] == 10 or buf[p - 1] == 13)):
+            p += 1
+        if p < hi and buf[p - 1] == 13 and buf[p] == 10:
             p += 1
         bounds[t] = p
     bounds[n] = hi
 
 
 @exact_kernel(parallel=True)
-def count_rows(counts, buf, bounds):
-    """Non-blank lines in each chunk. counts: (T,) int64 out. bounds: (T + 1,) from line_bounds."""
+def count_lines(counts, buf, bounds):
+    """Lines in each chunk (LF, CR not before LF, an unterminated last line): at least its rows.
+
+    counts: (T,) int64 out. bounds: (T + 1,) from line_bounds.
+    """
     for t in prange(counts.shape[0]):
-        rows = 0
-        has_token = False
-        for i in range(bounds[t], bounds[t + 1]):
-            b = buf[i]
-            if _is_break(b):
-                if has_token:
-                    rows += 1
-                has_token = False
-            elif not _is_blank(b):
-                has_token = True
-        if has_token:
-            rows += 1
-        counts[t] = rows
+        a, b = bounds[t], bounds[t + 1]
+        n = 0
+        prev = np.uint8(0)
+        for c in buf[a:b]:  # iterating the slice (not indexing) lets LLVM vectorize
+            n += (c == 10) + ((prev == 13) & (c != 10))
+            prev = c
+        if b > a and buf[b - 1] != 10:  # a final lone CR, or no break at all
+            n += 1
+        counts[t] = n
 
 
 @exact_kernel(parallel=True)
-def parse_rows(values, flags, status, err_pos, nonfinite_pos, slow_count, buf, bounds, first_row, last_row):
-    """Parse every chunk's rows into ``values``.
+def parse_rows(values, flags, status, err_pos, nonfinite_pos, slow_count, rows, buf, bounds, first_row):
+    """Parse every chunk's rows into ``values``, from row ``first_row[t]`` on.
 
-    values: (R, C) float64 out; flags: (R, C) uint8 out, zero-initialised (FLAG_SLOW, whose value
+    values: (L, C) float64 out; flags: (L, C) uint8 out, zero-initialised (FLAG_SLOW, whose value
     slot holds the token's byte offset, or FLAG_NONFINITE). status, err_pos: (T,) out, the first
-    problem of each chunk (a status code and a byte offset, -1 if none). nonfinite_pos: (T,) out,
-    offset of the first nan/inf of the chunk or -1. slow_count: (T,) out.
-    buf: (B,) uint8 file bytes. bounds: (T + 1,) chunk bounds. first_row: (T,) int64 row index of
-    each chunk's first row. last_row: index of the last row of the whole block (a short last row
-    is PARTIAL_LAST rather than TOO_FEW).
+    problem of each chunk (a status code and a byte offset, -1 if none; parsing of the chunk
+    stops there). nonfinite_pos: (T,) out, offset of the chunk's first nan/inf or -1.
+    slow_count, rows: (T,) out, slow values and rows parsed in each chunk.
+    buf: (B,) uint8 file bytes. bounds: (T + 1,) chunk bounds. first_row: (T,) int64 first slot.
     """
     n_cols = values.shape[1]
     for t in prange(status.shape[0]):
@@ -212,23 +199,49 @@ def parse_rows(values, flags, status, err_pos, nonfinite_pos, slow_count, buf, b
         col = 0
         while i <= hi:
             b = buf[i] if i < hi else 10
-            if _is_blank(b):
-                i += 1
-            elif _is_break(b):
+            if b == 10 or b == 13:
                 if col > 0:
                     if col < n_cols:
-                        status[t] = PARTIAL_LAST if row == last_row else TOO_FEW
+                        status[t] = TOO_FEW
                         err_pos[t] = i
                         break
                     row += 1
                     col = 0
+                i += 1
+            elif b == 32 or b == 9 or b == 11 or b == 12:
                 i += 1
             elif col == n_cols:
                 status[t] = TOO_MANY
                 err_pos[t] = i
                 break
             else:
-                value, end, kind = parse_number(buf, i, hi)
+                # Inline fast path: [-] digits [. digits] then a blank, up to 19 digits, at most
+                # 22 decimals: one exact division. Anything else goes to parse_number.
+                j = i + 1 if b == 45 else i
+                mantissa = np.uint64(0)
+                k = j
+                while k < hi and 48 <= buf[k] <= 57:
+                    mantissa = mantissa * np.uint64(10) + np.uint64(buf[k] - 48)
+                    k += 1
+                n_int = k - j
+                decimals = 0
+                if k < hi and buf[k] == 46:
+                    k += 1
+                    f = k
+                    while k < hi and 48 <= buf[k] <= 57:
+                        mantissa = mantissa * np.uint64(10) + np.uint64(buf[k] - 48)
+                        k += 1
+                    decimals = k - f
+                n_digits = n_int + decimals
+                if (0 < n_digits <= _MAX_DIGITS and decimals <= 22 and mantissa <= _MAX_EXACT
+                        and (k == hi or _is_space(buf[k]))):
+                    value = float(mantissa) / _POW10[decimals]
+                    if b == 45:
+                        value = -value
+                    end = k
+                    kind = 0
+                else:
+                    value, end, kind = parse_number(buf, i, hi)
                 if kind == 3:
                     status[t] = BAD_TOKEN
                     err_pos[t] = i
@@ -244,3 +257,19 @@ def parse_rows(values, flags, status, err_pos, nonfinite_pos, slow_count, buf, b
                 values[row, col] = value
                 col += 1
                 i = end
+        rows[t] = row - first_row[t]
+
+
+@exact_kernel
+def compact_rows(values, flags, first_row, rows):
+    """Move each chunk's ``rows[t]`` rows from slot ``first_row[t]`` down to follow the previous
+    chunk's, closing the gaps of blank lines. Returns the number of rows."""
+    dst = 0
+    for t in range(rows.shape[0]):
+        src = first_row[t]
+        for r in range(rows[t]):
+            if dst != src + r:
+                values[dst] = values[src + r]
+                flags[dst] = flags[src + r]
+            dst += 1
+    return dst

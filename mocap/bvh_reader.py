@@ -36,6 +36,8 @@ _FRAMES = re.compile(rb"frames[ \t]*:[ \t]*", re.IGNORECASE)
 _FRAME_TIME = re.compile(rb"frame[ \t]+time[ \t]*:[ \t]*", re.IGNORECASE)
 _LINE_REST = re.compile(rb"[^\r\n]*")
 _CHUNK_BYTES = 1 << 18
+_TRAILING_SPACE = re.compile(rb"\s*\Z")
+_REST_OF_LINE = re.compile(rb"[ \t\f\v]*(?:\r\n|\r|\n)?")
 
 
 class BVHParseError(ValueError):
@@ -251,6 +253,7 @@ def parse(data, path="<bytes>", strict=False, allow_nan=False):
     if not _NUMBER.fullmatch(text) or not 0 < float(text) < np.inf:
         raise src.error(at, f"expected a positive frame time in seconds after 'Frame Time:', found {_describe(text) if text else 'nothing'}")
     frame_time, frame_time_text = float(text), text.decode()
+    end = _REST_OF_LINE.match(data, end).end()  # rows start on the next line
     values, notes = _parse_rows(src, end, skeleton.n_channels, (n_header, frames_at), strict, allow_nan)
     for note in notes:
         warnings.warn(note, BVHWarning, stacklevel=3)
@@ -269,18 +272,26 @@ def _parse_rows(src, lo, n_cols, header, strict, allow_nan):
     n_chunks = max(1, min(8 * numba.get_num_threads(), (hi - lo) // _CHUNK_BYTES))
     bounds = np.empty(n_chunks + 1, np.int64)
     bvh_text.line_bounds(bounds, buf, lo, hi)
-    counts = np.empty(n_chunks, np.int64)
-    bvh_text.count_rows(counts, buf, bounds)
-    first_row = np.concatenate(([0], np.cumsum(counts)[:-1]))
-    n_rows = int(counts.sum())
-    if n_cols == 0 and n_rows:
+    lines = np.empty(n_chunks, np.int64)
+    bvh_text.count_lines(lines, buf, bounds)
+    first_row = np.concatenate(([0], np.cumsum(lines)[:-1]))
+    values = np.empty((int(lines.sum()), n_cols))
+    flags = np.zeros(values.shape, np.uint8)
+    status, err_pos, nonfinite_pos, slow, rows = (np.empty(n_chunks, np.int64) for _ in range(5))
+    bvh_text.parse_rows(values, flags, status, err_pos, nonfinite_pos, slow, rows, buf, bounds, first_row)
+    partial = None
+    for t in np.flatnonzero(status == bvh_text.TOO_FEW):
+        if _TRAILING_SPACE.match(data, int(err_pos[t])):  # nothing after it: a cut-off last row
+            partial = int(err_pos[t])
+            status[t] = bvh_text.OK
+    if n_cols == 0 and rows.any():
         raise src.error(lo, "a skeleton without channels cannot have frame rows")
-    values = np.empty((n_rows, n_cols))
-    flags = np.zeros((n_rows, n_cols), np.uint8)
-    status, err_pos, nonfinite_pos, slow = (np.empty(n_chunks, np.int64) for _ in range(4))
-    bvh_text.parse_rows(values, flags, status, err_pos, nonfinite_pos, slow, buf, bounds, first_row, n_rows - 1)
+    n_rows = int(rows.sum())
+    if n_rows != len(values):
+        bvh_text.compact_rows(values, flags, first_row, rows)
+        values, flags = values[:n_rows], flags[:n_rows]
     notes = []
-    bad = np.flatnonzero((status != bvh_text.OK) & (status != bvh_text.PARTIAL_LAST))
+    bad = np.flatnonzero(status != bvh_text.OK)
     if bad.size:
         t = bad[0]
         p = int(err_pos[t])
@@ -293,8 +304,7 @@ def _parse_rows(src, lo, n_cols, header, strict, allow_nan):
         found = len(data[line_start:p].split())
         raise src.error(p, f"expected {n_cols} values on a frame row, found {found}")
     if slow.any():
-        rows, cols = np.nonzero(flags == bvh_text.FLAG_SLOW)
-        for r, c in zip(rows.tolist(), cols.tolist()):
+        for r, c in zip(*(i.tolist() for i in np.nonzero(flags == bvh_text.FLAG_SLOW))):
             p = int(values[r, c])
             tok = _TOKEN.match(data, p).group()
             values[r, c] = v = float(tok)
@@ -304,15 +314,11 @@ def _parse_rows(src, lo, n_cols, header, strict, allow_nan):
         p = int(nonfinite_pos[nonfinite_pos >= 0][0])
         tok = _TOKEN.match(data, p).group()
         raise src.error(p, f"expected a finite number, found {_describe(tok)} (pass allow_nan=True to keep it)")
-    partial = np.flatnonzero(status == bvh_text.PARTIAL_LAST)
-    if partial.size:
-        p = int(err_pos[partial[0]])
-        message = f"{src.where(p)}: the last frame row is incomplete"
+    if partial is not None:
+        message = f"{src.where(partial)}: the last frame row is incomplete"
         if strict:
             raise BVHParseError(message)
         notes.append(message + "; it was dropped")
-        n_rows -= 1
-        values = values[:n_rows]
     if n_rows != n_header:
         message = f"{src.where(frames_at)}: the header says Frames: {n_header} but {n_rows} complete rows follow"
         if n_rows == 0 or strict:

@@ -1,0 +1,67 @@
+"""The motion-row kernels directly: exactness, chunking, and jitted against plain Python."""
+
+import random
+
+import numpy as np
+import pytest
+
+from kernels import bvh_text
+
+
+def parse_block(text, n_cols, n_chunks, plain=False):
+    buf = np.frombuffer(text, np.uint8)
+    run = (lambda f: f.py_func) if plain else (lambda f: f)
+    bounds = np.empty(n_chunks + 1, np.int64)
+    run(bvh_text.line_bounds)(bounds, buf, 0, len(buf))
+    lines = np.empty(n_chunks, np.int64)
+    run(bvh_text.count_lines)(lines, buf, bounds)
+    first = np.concatenate(([0], np.cumsum(lines)[:-1]))
+    values = np.empty((int(lines.sum()), n_cols))
+    flags = np.zeros(values.shape, np.uint8)
+    status, err, nonfinite, slow, rows = (np.empty(n_chunks, np.int64) for _ in range(5))
+    run(bvh_text.parse_rows)(values, flags, status, err, nonfinite, slow, rows, buf, bounds, first)
+    n = run(bvh_text.compact_rows)(values, flags, first, rows)
+    return values[:n], flags[:n], status
+
+
+def sample(seed, n_rows=60, n_cols=7):
+    rnd = random.Random(seed)
+    rows = []
+    for _ in range(n_rows):
+        rows.append([rnd.choice([repr(rnd.uniform(-1e3, 1e3)), f"{rnd.uniform(-180, 180):.6f}", str(rnd.randint(-9, 9)),
+                                 f"{rnd.uniform(-1, 1):.3e}", "-0", ".5", "+2."]) for _ in range(n_cols)])
+    breaks = ["\n", "\r\n", "\r", "\n\n", " \t\n"]
+    text = "".join(" ".join(r) + rnd.choice(breaks) for r in rows)
+    return text.encode(), rows
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("n_chunks", [1, 3, 17])
+def test_rows_parse_exactly_in_any_chunking(seed, n_chunks):
+    text, rows = sample(seed)
+    values, flags, status = parse_block(text, 7, n_chunks)
+    assert (status == bvh_text.OK).all()
+    ref = np.array([[float(v) for v in r] for r in rows])
+    fast = flags == 0
+    assert np.array_equal(values[fast].view(np.uint64), ref[fast].view(np.uint64))
+    assert (flags[~fast] == bvh_text.FLAG_SLOW).all()  # 17-digit reprs go to float()
+
+
+def test_jitted_and_plain_python_agree():
+    text, _ = sample(9, n_rows=12)
+    a = parse_block(text, 7, 3)
+    b = parse_block(text, 7, 3, plain=True)
+    for x, y in zip(a, b):
+        assert np.array_equal(x, y)
+
+
+def test_parse_number_kinds():
+    cases = {b"12.5": 0, b"-0": 0, b"1e5": 0, b"1.5E+01": 0, b"123456789012345678901": 1, b"1e400": 1,
+             b"nan": 2, b"-Inf": 2, b"infinity": 2, b"1.2.3": 3, b"e5": 3, b"1e": 3, b"--1": 3, b"12a": 3}
+    for token, kind in cases.items():
+        buf = np.frombuffer(token + b" ", np.uint8)
+        value, end, got = bvh_text.parse_number(buf, 0, len(buf))
+        assert got == kind, token
+        assert end == len(token)
+        if kind == 0:
+            assert np.float64(value).tobytes() == np.float64(float(token)).tobytes()
