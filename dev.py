@@ -4,7 +4,7 @@
 Creates ``.venv`` beside this file on first use (and reinstalls when pyproject.toml changes).
 - ``demo``: install fabrik-mocap and run the main job on the bundled CMU walk (``mocap demo``);
 - ``test``: install it with the dev extras and run the whole test suite (``pytest``);
-- ``bench``: install the bench extras (peers included) and run ``bench/`` with pytest-benchmark.
+- ``bench``: install the bench extras (peers included) and run ``python -m bench``.
 Extra arguments go to the command run.
 """
 
@@ -44,7 +44,7 @@ def main(argv):
     elif task == "test":
         cmd = [BIN / "python", "-m", "pytest", "-q", *rest]
     else:
-        cmd = [BIN / "python", "-m", "pytest", "bench", "--benchmark-only", *rest]
+        cmd = [BIN / "python", "-m", "bench", *rest]
     sys.exit(subprocess.run(cmd, cwd=ROOT).returncode)
 
 

@@ -30,7 +30,10 @@ def warmup():
     buf = np.frombuffer(b"1 2 3\n", np.uint8)
     bounds = np.empty(2, np.int64)
     bvh_text.line_bounds(bounds, buf, 0, len(buf))
-    counts = np.empty(1, np.int64)
-    bvh_text.count_rows(counts, buf, bounds)
-    status = [np.empty(1, np.int64) for _ in range(4)]
-    bvh_text.parse_rows(np.empty((1, 3)), np.zeros((1, 3), np.uint8), *status, buf, bounds, np.zeros(1, np.int64), 0)
+    lines = np.empty(1, np.int64)
+    bvh_text.count_lines(lines, buf, bounds)
+    values, flags = np.empty((1, 3)), np.zeros((1, 3), np.uint8)
+    status = [np.empty(1, np.int64) for _ in range(5)]
+    first = np.zeros(1, np.int64)
+    bvh_text.parse_rows(values, flags, *status, buf, bounds, first)
+    bvh_text.compact_rows(values, flags, first, status[-1])

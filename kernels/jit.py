@@ -8,13 +8,32 @@
   (the decimal parser relies on one IEEE multiply or divide being exact).
 - ``parallel=True`` is given only to kernels whose outer batch loop is a ``prange``.
 
+Compiled code is cached in a folder named after a hash of this package's sources
+(``$NUMBA_CACHE_DIR`` or ``~/.cache``, then ``fabrik-mocap/kernels-<hash>``): numba keys its cache
+on each function's own file only, so a kernel that inlines a helper from another file would
+otherwise keep stale code after that file changes.
+
 Every jitted function keeps its plain Python body as ``.py_func``; the tests run both and compare.
 Set ``NUMBA_DISABLE_JIT=1`` to run the whole package un-jitted.
 """
 
+import hashlib
+import os
+from pathlib import Path
+
 import numba
 
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+
+def _cache_dir():
+    sources = sorted(Path(__file__).parent.glob("*.py"))
+    digest = hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()[:16]
+    root = os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return str(Path(root) / "fabrik-mocap" / f"kernels-{digest}")
+
+
+numba.config.CACHE_DIR = _cache_dir()
 
 
 def kernel(fn=None, *, parallel=False):

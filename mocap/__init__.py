@@ -10,5 +10,7 @@ from mocap.bvh_reader import BVHParseError, BVHWarning, load, parse
 from mocap.motion import Motion, WorldPose
 from mocap.skeleton import Skeleton
 from mocap.bvh_writer import save
+from mocap.chains import ChainSolution, solve_chains
 
-__all__ = ["BVHParseError", "BVHWarning", "Motion", "Skeleton", "WorldPose", "load", "parse", "save"]
+__all__ = ["BVHParseError", "BVHWarning", "ChainSolution", "Motion", "Skeleton", "WorldPose", "load", "parse", "save",
+           "solve_chains"]

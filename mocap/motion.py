@@ -92,12 +92,14 @@ class Motion:
         euler_to_quat(out, self.euler_angles, self.skeleton.rot_axes)
         return out
 
-    def fk(self, frames=None, joints=None):
+    def fk(self, frames=None, joints=None, out=None):
         """World positions and rotations (batch forward kinematics).
 
         frames: a slice or an int array of frame indices (default: all). joints: indices or names
         of the joints wanted (default: all); the result covers them *and their ancestors*, which
         is all partial FK needs to compute, listed in ``WorldPose.joints``.
+        out: ``(positions (N, K, 3), rotations (N, K, 4))`` C-contiguous float64 buffers to fill
+        instead of allocating (for repeated calls: fresh memory costs the OS zeroing it).
         """
         sk = self.skeleton
         if frames is None:
@@ -121,10 +123,17 @@ class Motion:
             where = np.full(sk.n_joints, -1, np.int32)
             where[subset] = np.arange(len(subset))
             sub_parents = np.where(sk.parents[subset] >= 0, where[sk.parents[subset]], -1)
-        positions = np.empty((len(frames), len(subset), 3))
-        rotations = np.empty((len(frames), len(subset), 4))
+        shapes = ((len(frames), len(subset), 3), (len(frames), len(subset), 4))
+        if out is None:
+            positions, rotations = (np.empty(shape) for shape in shapes)
+        else:
+            positions, rotations = out
+            for a, shape in zip(out, shapes):
+                if a.shape != shape or a.dtype != np.float64 or not a.flags.c_contiguous or not a.flags.writeable:
+                    raise ValueError(f"out arrays must be writeable C-contiguous float64 of shapes {shapes}")
         forward_kinematics(
-            positions, rotations, np.ascontiguousarray(self.channels), frames.astype(np.int64), subset.astype(np.int32),
-            sub_parents.astype(np.int32), sk.offsets, sk.pos_cols, sk.rot_cols, sk.rot_axes,
+            positions, rotations, np.ascontiguousarray(self.channels), frames.astype(np.int64, copy=False),
+            subset.astype(np.int32, copy=False), sub_parents.astype(np.int32, copy=False),
+            sk.offsets, sk.pos_cols, sk.rot_cols, sk.rot_axes,
         )
         return WorldPose(positions, rotations, subset, frames)

@@ -65,3 +65,9 @@ def test_parse_number_kinds():
         assert end == len(token)
         if kind == 0:
             assert np.float64(value).tobytes() == np.float64(float(token)).tobytes()
+
+
+def test_warmup_compiles_every_kernel():
+    import kernels
+
+    kernels.warmup()

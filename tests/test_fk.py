@@ -67,6 +67,18 @@ def test_partial_fk_equals_the_matching_part_of_full_fk(walk):
     np.testing.assert_array_equal(walk[100:110].fk().positions, full.positions[100:110])
 
 
+def test_fk_into_given_buffers(walk):
+    n = walk.skeleton.n_joints
+    out = (np.empty((10, n, 3)), np.empty((10, n, 4)))
+    pose = walk.fk(slice(0, 10), out=out)
+    assert pose.positions is out[0] and pose.rotations is out[1]
+    np.testing.assert_array_equal(pose.positions, walk.fk().positions[:10])
+    with pytest.raises(ValueError, match="out arrays"):
+        walk.fk(slice(0, 9), out=out)
+    with pytest.raises(IndexError):
+        walk.fk(joints=[999])
+
+
 def test_motion_slicing_shares_the_skeleton_and_the_buffer(walk):
     part = walk[10:20]
     assert part.skeleton is walk.skeleton and part.n_frames == 10

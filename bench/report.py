@@ -1,0 +1,76 @@
+"""Tables of a pytest-benchmark JSON record: throughput per case, and ratios against the peers."""
+
+import json
+import os
+from collections import defaultdict
+
+
+def _rows(bench):
+    for b in bench["benchmarks"]:
+        yield b["name"].split("[")[0], b["params"] or {}, b["stats"], b.get("extra_info", {})
+
+
+def parse_table(bench):
+    rates = defaultdict(dict)
+    for name, params, stats, extra in _rows(bench):
+        if name == "test_parse":
+            rates[params["size"]][params["reader"]] = (extra["mb_per_s"], stats["min"])
+    lines = ["| file | reader | best time | MB/s | x pybvh |", "|---|---|---|---|---|"]
+    for size, by_reader in rates.items():
+        base = by_reader.get("pybvh", (None,))[0]
+        for reader, (mbs, t) in sorted(by_reader.items(), key=lambda kv: -kv[1][0]):
+            ratio = f"{mbs / base:.1f}" if base else "-"
+            lines.append(f"| {size} | {reader} | {t * 1e3:.1f} ms | {mbs:.0f} | {ratio} |")
+    return lines
+
+
+def memory_table(bench):
+    lines = ["| reader | peak RSS above start (100 MB file) | budget (file + arrays + 100 MB) |", "|---|---|---|"]
+    for name, params, _, extra in _rows(bench):
+        if name == "test_parse_memory_peak":
+            lines.append(f"| {params['reader']} | {extra['peak_above_start_mb']:.0f} MB | {extra['budget_mb']:.0f} MB |")
+    return lines
+
+
+def fk_table(bench):
+    cases = {}
+    for name, params, stats, extra in _rows(bench):
+        if name.startswith("test_fk_"):
+            label = name[len("test_fk_"):]
+            if "n_threads" in params:
+                label += f" ({params['buffers']} output, {params['n_threads']} thread{'s' * (params['n_threads'] > 1)})"
+            cases.setdefault(label, {})[params["n_frames"]] = extra["joint_frames_per_s"]
+    frames = sorted({f for c in cases.values() for f in c})
+    head = "| method | " + " | ".join(f"{f:,} frames" for f in frames) + " |"
+    lines = [head, "|---|" + "---|" * len(frames)]
+    for label, by_frames in sorted(cases.items(), key=lambda kv: -max(kv[1].values())):
+        cells = [f"{by_frames[f] / 1e6:.1f}" if f in by_frames else "-" for f in frames]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def write_report(json_path, out_path, command):
+    bench = json.loads(open(json_path).read())
+    machine = bench["machine_info"]
+    text = [
+        "# Benchmark results",
+        "",
+        f"Command: `{command}` (writes this file and `benchmarks.json`).",
+        f"Machine: {machine.get('cpu', {}).get('brand_raw', '?')}, {os.cpu_count()} cores, "
+        f"Python {machine['python_version']}; run {bench['datetime']}.",
+        "Compile time is excluded (warm-up call first); every result is checked after timing.",
+        "",
+        "## Reading BVH (best of the rounds; the boxing clip with its header fixed to 3070, so peers read it)",
+        "",
+        *parse_table(bench),
+        "",
+        *memory_table(bench),
+        "",
+        "## Forward kinematics, million joint-frames per second (31 joints of the CMU walk, tiled; its 7 End Sites",
+        "are computed too but not counted)",
+        "",
+        *fk_table(bench),
+        "",
+    ]
+    with open(out_path, "w") as f:
+        f.write("\n".join(text))

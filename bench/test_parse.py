@@ -1,0 +1,62 @@
+"""BVH reading throughput against pybvh, bvhio and bvh, on the same files in one run."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import mocap
+from bench import peers
+
+READERS = {"fabrik-mocap": mocap.load, "pybvh": peers.read_pybvh, "bvhio": peers.read_bvhio, "bvh": peers.read_bvh}
+PEAK = r"""
+import sys, {module}
+{warm}
+def status(key):
+    return int(open("/proc/self/status").read().split(key + ":")[1].split()[0]) * 1024
+base = status("VmRSS")
+result = {call}
+print(base, status("VmHWM"))
+"""
+
+
+@pytest.mark.parametrize("reader", READERS)
+@pytest.mark.parametrize("size", ["boxing", "100MB"])
+def test_parse(benchmark, parse_inputs, size, reader):
+    path = parse_inputs[size]
+    rounds = 1 if size == "100MB" and reader in ("bvhio", "bvh") else 5
+    result = benchmark.pedantic(READERS[reader], args=(path,), rounds=rounds, iterations=1, warmup_rounds=1 if rounds > 1 else 0)
+    ours = mocap.load(path)
+    if reader == "fabrik-mocap":
+        text = path.read_bytes()
+        if size == "boxing":  # every value exactly Python's float()
+            rows = text[text.index(b"\n", text.index(b"Frame Time")) + 1:].split(b"\n")
+            ref = np.array([[float(v) for v in r.split()] for r in rows if r.strip()])
+            assert np.array_equal(ours.channels.view(np.uint64), ref.view(np.uint64))
+    elif reader == "pybvh":
+        assert np.array_equal(result.root_pos, ours.channels[:, :3])
+    else:
+        assert peers.frames_of(reader, result) == ours.n_frames
+    size_bytes = os.path.getsize(path)
+    benchmark.extra_info.update(bytes=size_bytes, frames=ours.n_frames, mb_per_s=size_bytes / benchmark.stats["min"] / 1e6)
+
+
+@pytest.mark.parametrize("reader", ["fabrik-mocap", "pybvh"])
+def test_parse_memory_peak(benchmark, parse_inputs, reader):
+    """Peak RSS of a fresh process reading the 100 MB file, above its RSS before the read."""
+    path = parse_inputs["100MB"]
+    module, call, warm = {
+        "fabrik-mocap": ("mocap, kernels", f"mocap.load({str(path)!r})", "kernels.warmup()"),
+        "pybvh": ("pybvh", f"pybvh.read_bvh_file({str(path)!r})", ""),
+    }[reader]
+    code = PEAK.format(module=module, call=call, warm=warm)
+    base, peak = map(int, benchmark.pedantic(
+        lambda: subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split(),
+        rounds=1, iterations=1))
+    ours = mocap.load(path)
+    budget = os.path.getsize(path) + ours.channels.nbytes + 100e6
+    benchmark.extra_info.update(peak_above_start_mb=(peak - base) / 1e6, budget_mb=budget / 1e6)
+    if reader == "fabrik-mocap":
+        assert peak - base <= budget
