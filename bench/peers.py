@@ -59,3 +59,52 @@ def numpy_fk(motion):
             rot[:, j] = rot[:, p] @ r
             pos[:, j] = pos[:, p] + np.einsum("fij,fj->fi", rot[:, p], local[:, j])
     return pos
+
+
+def numpy_fabrik(start, targets, tolerance, max_iterations):
+    """FABRIK vectorised over problems with numpy (a Python loop over joints and iterations).
+
+    start: (B, n, 3); targets: (B, 3). Returns (positions, iterations, residual).
+    """
+    p = start.copy()
+    lengths = np.linalg.norm(np.diff(p, axis=1), axis=2)
+    base = p[:, 0].copy()
+    n = p.shape[1]
+    reach = lengths.sum(1)
+    dist = np.linalg.norm(targets - base, axis=1)
+    far = dist >= reach
+    if far.any():  # unreachable: straight toward the target
+        direction = (targets[far] - base[far]) / dist[far, None]
+        p[far] = base[far, None] + np.concatenate([np.zeros((far.sum(), 1)), np.cumsum(lengths[far], 1)], 1)[..., None] * direction[:, None]
+    iterations = np.zeros(len(p), np.int64)
+    active = ~far & (np.linalg.norm(p[:, -1] - targets, axis=1) > tolerance)
+    for _ in range(max_iterations):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        q = p[idx]
+        q[:, -1] = targets[idx]
+        for i in range(n - 2, -1, -1):
+            d = q[:, i] - q[:, i + 1]
+            q[:, i] = q[:, i + 1] + d * (lengths[idx, i] / np.linalg.norm(d, axis=1))[:, None]
+        q[:, 0] = base[idx]
+        for i in range(n - 1):
+            d = q[:, i + 1] - q[:, i]
+            q[:, i + 1] = q[:, i] + d * (lengths[idx, i] / np.linalg.norm(d, axis=1))[:, None]
+        p[idx] = q
+        iterations[idx] += 1
+        active[idx] = np.linalg.norm(q[:, -1] - targets[idx], axis=1) > tolerance
+    return p, iterations, np.linalg.norm(p[:, -1] - targets, axis=1)
+
+
+def pyfabrik_solve(start, targets, tolerance):
+    """pyfabrik (pure Python, no iteration cap), one problem at a time. Returns residuals."""
+    import pyfabrik
+    from vectormath import Vector3
+
+    out = np.empty(len(targets))
+    for b, t in enumerate(targets):
+        solver = pyfabrik.Fabrik3D([Vector3(*q) for q in start[b]], tolerance)
+        solver.move_to(Vector3(*t))
+        out[b] = np.linalg.norm(np.array(solver.joints[-1]) - t)
+    return out

@@ -49,6 +49,15 @@ def _place(points, i, j, length):
 
 
 @kernel
+def _copy(dst, src):
+    """``dst[:] = src`` for (n, 3) arrays, as a plain loop (cheaper than a slice assignment)."""
+    for i in range(src.shape[0]):
+        dst[i, 0] = src[i, 0]
+        dst[i, 1] = src[i, 1]
+        dst[i, 2] = src[i, 2]
+
+
+@kernel
 def _distance(points, i, x, y, z):
     dx = points[i, 0] - x
     dy = points[i, 1] - y
@@ -69,13 +78,19 @@ def _perpendicular(ux, uy, uz):
 
 @kernel
 def _bent_end(lengths, phi):
-    """End of a planar chain starting along +x whose every bone turns by ``phi``: ``(x, y)``."""
-    x = 0.0
-    y = 0.0
+    """End ``(x, y)`` of a planar chain starting along +x whose every bone turns by ``phi``, and
+    its derivative ``(dx, dy)`` in ``phi``; bone k points at angle ``k phi`` (rotation recurrence,
+    one sine and cosine per call)."""
+    c1, s1 = math.cos(phi), math.sin(phi)
+    ck, sk = 1.0, 0.0
+    x = y = dx = dy = 0.0
     for k in range(lengths.shape[0]):
-        x += lengths[k] * math.cos(k * phi)
-        y += lengths[k] * math.sin(k * phi)
-    return x, y
+        x += lengths[k] * ck
+        y += lengths[k] * sk
+        dx -= k * lengths[k] * sk
+        dy += k * lengths[k] * ck
+        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+    return x, y, dx, dy
 
 
 @kernel
@@ -84,6 +99,8 @@ def _restart_bent(points, lengths, tx, ty, tz, d):
 
     The bend is in the plane of the base-target line and the current pose's farthest point off
     that line (or any plane if the pose is on it). ``d`` is the base-target distance (> 0).
+    The bend angle solves ``|end(phi)| = d`` by safeguarded Newton on ``[0, 2 pi / links]``, where
+    the end-to-end distance falls from the reach towards 0.
     """
     n = points.shape[0]
     bx, by, bz = points[0, 0], points[0, 1], points[0, 2]
@@ -101,25 +118,38 @@ def _restart_bent(points, lengths, tx, ty, tz, d):
     else:
         m = math.sqrt(best)
         vx, vy, vz = vx / m, vy / m, vz / m
-    # Bisection on phi in [0, 2 pi / n]: the end-to-end distance falls from the reach to ~0.
-    lo, hi = 0.0, 2.0 * math.pi / (n - 1)
+    links = n - 1
+    reach = 0.0
+    for k in range(links):
+        reach += lengths[k]
+    lo, hi = 0.0, 2.0 * math.pi / links
+    # Start from the equal-links estimate |end| ~ reach (1 - (links^2 - 1) phi^2 / 24).
+    phi = min(math.sqrt(24.0 * (1.0 - d / reach) / max(links * links - 1, 1)), 0.5 * hi)
     for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        ex, ey = _bent_end(lengths, mid)
-        if math.sqrt(ex * ex + ey * ey) > d:
-            lo = mid
+        x, y, dx, dy = _bent_end(lengths, phi)
+        r = math.sqrt(x * x + y * y)
+        g = r - d
+        if abs(g) <= 1e-14 * reach:
+            break
+        if g > 0.0:
+            lo = phi
         else:
-            hi = mid
-    phi = 0.5 * (lo + hi)
-    ex, ey = _bent_end(lengths, phi)
-    rot = -math.atan2(ey, ex)  # turn the bent chain so its end lies on +x (the target line)
-    x, y = 0.0, 0.0
-    for k in range(n - 1):
-        x += lengths[k] * math.cos(k * phi + rot)
-        y += lengths[k] * math.sin(k * phi + rot)
-        points[k + 1, 0] = bx + x * ux + y * vx
-        points[k + 1, 1] = by + x * uy + y * vy
-        points[k + 1, 2] = bz + x * uz + y * vz
+            hi = phi
+        slope = (x * dx + y * dy) / r if r > 0.0 else 0.0
+        step = phi - g / slope if slope < 0.0 else -1.0
+        phi = step if lo < step < hi else 0.5 * (lo + hi)
+    x, y, dx, dy = _bent_end(lengths, phi)
+    rot = -math.atan2(y, x)  # turn the bent chain so that its end lies on the target line
+    ck, sk = math.cos(rot), math.sin(rot)
+    c1, s1 = math.cos(phi), math.sin(phi)
+    px = py = 0.0
+    for k in range(links):
+        px += lengths[k] * ck
+        py += lengths[k] * sk
+        points[k + 1, 0] = bx + px * ux + py * vx
+        points[k + 1, 1] = by + px * uy + py * vy
+        points[k + 1, 2] = bz + px * uz + py * vz
+        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
 
 
 @kernel
@@ -181,7 +211,7 @@ def solve_chain(points, best, lengths, tx, ty, tz, tolerance, max_iterations, mi
         return 0, residual
     if d > _TINY:
         _unbend_singular(points, lengths, tx, ty, tz, d)
-    best[:] = points
+    _copy(best, points)
     best_residual = residual
     iterations = 0
     restarted = False
@@ -194,14 +224,15 @@ def solve_chain(points, best, lengths, tx, ty, tz, tolerance, max_iterations, mi
         for i in range(n - 1):
             _place(points, i + 1, i, lengths[i])
         new = _distance(points, n - 1, tx, ty, tz)
-        if new < best_residual:
-            best[:] = points
-            best_residual = new
         if new <= tolerance:
-            break
+            return iterations, new
+        if new < best_residual:
+            _copy(best, points)
+            best_residual = new
         rate = new / residual
+        # Predicted iterations to the tolerance at this rate (only worth computing when slow).
         slow = residual - new < min_change or rate >= 1.0 or (
-            iterations >= 2 and math.log(tolerance / new) / math.log(rate) > max_iterations - iterations)
+            iterations >= 2 and rate > 0.7 and math.log(tolerance / new) / math.log(rate) > max_iterations - iterations)
         residual = new
         if slow:
             if restarted or d <= _TINY:
@@ -211,10 +242,30 @@ def solve_chain(points, best, lengths, tx, ty, tz, tolerance, max_iterations, mi
             restarted = True
             residual = _distance(points, n - 1, tx, ty, tz)
             if residual < best_residual:
-                best[:] = points
+                _copy(best, points)
                 best_residual = residual
-    points[:] = best
+    _copy(points, best)
     return iterations, best_residual
+
+
+@kernel(parallel=True)
+def bone_lengths(lengths, positions):
+    """lengths: (B, n - 1) out, distances between successive points. positions: (B, n, 3).
+
+    Non-finite coordinates give non-finite lengths (every point belongs to a bone).
+    """
+    for b in prange(positions.shape[0]):
+        for k in range(positions.shape[1] - 1):
+            dx = positions[b, k + 1, 0] - positions[b, k, 0]
+            dy = positions[b, k + 1, 1] - positions[b, k, 1]
+            dz = positions[b, k + 1, 2] - positions[b, k, 2]
+            lengths[b, k] = math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@kernel
+def _blocks(n_items):
+    """Number of prange blocks for n_items problems: a few per thread, each with its own scratch."""
+    return min(n_items, 64)
 
 
 @kernel(parallel=True)
@@ -224,13 +275,16 @@ def solve_chains(points, iterations, residuals, start, lengths, targets, toleran
     points: (B, n, 3) out. iterations: (B,) int out. residuals: (B,) out. start: (B, n, 3) start
     poses. lengths: (B, n - 1). targets: (B, 3). Scalars in the chains' units.
     """
-    for b in prange(start.shape[0]):
-        best = np.empty_like(start[b])
-        points[b] = start[b]
-        it, res = solve_chain(points[b], best, lengths[b], targets[b, 0], targets[b, 1], targets[b, 2],
-                              tolerance, max_iterations, min_change)
-        iterations[b] = it
-        residuals[b] = res
+    n_chains = start.shape[0]
+    n_blocks = _blocks(n_chains)
+    for block in prange(n_blocks):
+        best = np.empty(start.shape[1:])
+        for b in range(block * n_chains // n_blocks, (block + 1) * n_chains // n_blocks):
+            _copy(points[b], start[b])
+            it, res = solve_chain(points[b], best, lengths[b], targets[b, 0], targets[b, 1], targets[b, 2],
+                                  tolerance, max_iterations, min_change)
+            iterations[b] = it
+            residuals[b] = res
 
 
 @kernel(parallel=True)
@@ -241,11 +295,11 @@ def follow_paths(points, iterations, residuals, start, lengths, targets, toleran
     (B, n - 1). targets: (F, B, 3).
     """
     for b in prange(start.shape[0]):
-        best = np.empty_like(start[b])
+        best = np.empty(start.shape[1:])
         current = start[b].copy()
         for f in range(targets.shape[0]):
             it, res = solve_chain(current, best, lengths[b], targets[f, b, 0], targets[f, b, 1], targets[f, b, 2],
                                   tolerance, max_iterations, min_change)
-            points[f, b] = current
+            _copy(points[f, b], current)
             iterations[f, b] = it
             residuals[f, b] = res

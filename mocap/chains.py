@@ -16,12 +16,10 @@ class ChainSolution(NamedTuple):
     residual: np.ndarray
 
 
-def _finite(name, a):
-    a = np.ascontiguousarray(a, dtype=np.float64)
-    if not np.isfinite(a).all():
+def _check_finite(name, a, ok):
+    if not ok:
         bad = np.argwhere(~np.isfinite(a))[0]
         raise ValueError(f"{name} must be finite; found {a[tuple(bad)]} at index {tuple(int(i) for i in bad)}")
-    return a
 
 
 def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change=0.0):
@@ -35,8 +33,8 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
     by less than this ends the solve (after one restart; see ``kernels.fabrik``).
     Returns a ``ChainSolution``.
     """
-    positions = _finite("positions", positions)
-    targets = _finite("targets", targets)
+    positions = np.ascontiguousarray(positions, dtype=np.float64)
+    targets = np.ascontiguousarray(targets, dtype=np.float64)
     if positions.ndim != 3 or positions.shape[2] != 3 or positions.shape[1] < 2:
         raise ValueError(f"positions must have shape (B, n, 3) with n >= 2, found {positions.shape}")
     n_chains = positions.shape[0]
@@ -46,7 +44,10 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
         raise ValueError(f"tolerance must be > 0, found {tolerance}")
     if int(max_iterations) != max_iterations or max_iterations < 1:
         raise ValueError(f"max_iterations must be a whole number >= 1, found {max_iterations}")
-    lengths = np.linalg.norm(np.diff(positions, axis=1), axis=2)
+    _check_finite("targets", targets, np.isfinite(targets).all())
+    lengths = np.empty(positions.shape[:2] - np.array([0, 1]))
+    fabrik.bone_lengths(lengths, positions)
+    _check_finite("positions", positions, np.isfinite(lengths).all())
     if not (lengths > 0).all():
         b, k = np.argwhere(~(lengths > 0))[0]
         raise ValueError(f"bone {k} of chain {b} has zero length (joints {k} and {k + 1} coincide)")

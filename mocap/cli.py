@@ -122,8 +122,10 @@ def cmd_demo(args):
     """The main job on the bundled clip: load, summarise, FK, write .npz and a round-tripped .bvh."""
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    path = args.file or sample_path()
+    load(path).fk()  # the first run compiles the kernels (cached on disk); time the warm ones
     t0 = time.perf_counter()
-    motion = load(args.file or sample_path())
+    motion = load(path)
     t_load = time.perf_counter() - t0
     _print_summary(summary(motion), sys.stdout)
     stem = Path(motion.source).stem
