@@ -3,7 +3,9 @@
 - ``kernels.jit``: the jit policy every kernel uses;
 - ``kernels.rotations``: Euler / quaternion / matrix conversions;
 - ``kernels.fk``: batch forward kinematics from BVH channel rows;
-- ``kernels.bvh_text``: the parallel, exact parser of BVH motion rows.
+- ``kernels.bvh_text``: the parallel, exact parser of BVH motion rows;
+- ``kernels.fabrik``: FABRIK on chains, batched over problems and along target paths;
+- ``kernels.pose``: solved positions back to rotations (twist kept) and continuous Euler angles.
 
 Kernels trust their inputs; ``mocap`` validates. ``warmup()`` compiles everything (the compiled
 code is cached on disk, so this is slow once per install).
@@ -14,7 +16,7 @@ def warmup():
     """Compile every kernel on tiny inputs."""
     import numpy as np
 
-    from kernels import bvh_text, fk, rotations
+    from kernels import bvh_text, fabrik, fk, pose, rotations
 
     q = np.zeros((1, 1, 4))
     a = np.zeros((1, 1, 3))
@@ -37,3 +39,17 @@ def warmup():
     first = np.zeros(1, np.int64)
     bvh_text.parse_rows(values, flags, *status, buf, bounds, first)
     bvh_text.compact_rows(values, flags, first, status[-1])
+    chain = np.zeros((1, 3, 3))
+    chain[0, :, 0] = [0.0, 1.0, 2.0]
+    lengths = np.ones((1, 2))
+    fabrik.bone_lengths(lengths, chain)
+    its, res = np.empty(1, np.int64), np.empty(1)
+    fabrik.solve_chains(np.empty_like(chain), its, res, chain, lengths, np.ones((1, 3)), 1e-3, 10, 0.0)
+    fabrik.follow_paths(np.empty((1,) + chain.shape), its[None], res[None], chain, lengths, np.ones((1, 1, 3)), 1e-3,
+                        10, 0.0)
+    quats = np.zeros((1, 3, 4))
+    quats[..., 0] = 1.0
+    aim = np.array([1, 2, -1], np.int32)
+    parents = np.array([-1, 0, 1], np.int32)
+    pose.positions_to_rotations(np.empty_like(quats), np.empty_like(quats), quats, quats, chain, chain, parents, aim)
+    pose.quats_to_euler_continuous(np.empty((1, 3, 3)), quats, np.tile(axes, (3, 1)), np.zeros((3, 3)))

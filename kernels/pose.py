@@ -1,0 +1,113 @@
+"""From solved joint positions back to joint rotations and BVH Euler channels.
+
+A solver moves points; a BVH file stores rotations. For each joint that aims at a child (the next
+joint of a solved chain), the new world rotation is the *swing* that turns the captured world
+direction of that bone onto the solved one, applied to the captured world rotation: the bone's
+twist about its own axis stays what the capture had. A joint that aims at nothing keeps its
+captured local rotation (it is carried by its parent). Quaternions are then kept on one
+hemisphere frame to frame, and Euler angles are chosen, among the equivalent triples and their
+360-degree turns, as the one closest to the previous frame's, so curves neither flip nor jump.
+
+Shapes: N frames, J joints; quaternions ``(w, x, y, z)``; angles in radians.
+"""
+
+import math
+
+import numpy as np
+
+from kernels.jit import kernel, prange
+from kernels.rotations import matrix_to_euler_one, quat_mul, quat_to_matrix_one
+
+_TINY = 1e-12
+
+
+@kernel
+def swing(ax, ay, az, bx, by, bz):
+    """Shortest-arc unit quaternion turning direction ``a`` onto direction ``b`` (any lengths).
+
+    Opposite directions turn by pi about an axis perpendicular to ``a``; a zero vector gives
+    the identity.
+    """
+    na = math.sqrt(ax * ax + ay * ay + az * az)
+    nb = math.sqrt(bx * bx + by * by + bz * bz)
+    if na < _TINY or nb < _TINY:
+        return 1.0, 0.0, 0.0, 0.0
+    ax, ay, az = ax / na, ay / na, az / na
+    bx, by, bz = bx / nb, by / nb, bz / nb
+    w = 1.0 + ax * bx + ay * by + az * bz
+    x, y, z = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    if w < 1e-15:  # opposite: any axis perpendicular to a
+        if abs(ax) < 0.9:
+            w, x, y, z = 0.0, 0.0, az, -ay
+        else:
+            w, x, y, z = 0.0, -az, 0.0, ax
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    return w / n, x / n, y / n, z / n
+
+
+@kernel(parallel=True)
+def positions_to_rotations(world_rot, local_rot, src_world_rot, src_local_rot, src_pos, new_pos, parents, aim):
+    """New world and local rotations reproducing ``new_pos`` along the aimed bones.
+
+    world_rot, local_rot: (N, J, 4) out. src_world_rot, src_local_rot: (N, J, 4) captured
+    rotations. src_pos, new_pos: (N, J, 3) captured and solved world positions (only joints on
+    aimed bones are read from new_pos). parents: (J,). aim: (J,) index of the child each joint
+    aims at, or -1 to keep its captured local rotation.
+    """
+    for n in prange(src_pos.shape[0]):
+        for j in range(parents.shape[0]):
+            p = parents[j]
+            c = aim[j]
+            if c >= 0:
+                sw = swing(src_pos[n, c, 0] - src_pos[n, j, 0], src_pos[n, c, 1] - src_pos[n, j, 1],
+                           src_pos[n, c, 2] - src_pos[n, j, 2], new_pos[n, c, 0] - new_pos[n, j, 0],
+                           new_pos[n, c, 1] - new_pos[n, j, 1], new_pos[n, c, 2] - new_pos[n, j, 2])
+                w, x, y, z = quat_mul(sw[0], sw[1], sw[2], sw[3], src_world_rot[n, j, 0], src_world_rot[n, j, 1],
+                                      src_world_rot[n, j, 2], src_world_rot[n, j, 3])
+                if p >= 0:  # local = parent^-1 * world
+                    lw, lx, ly, lz = quat_mul(world_rot[n, p, 0], -world_rot[n, p, 1], -world_rot[n, p, 2],
+                                              -world_rot[n, p, 3], w, x, y, z)
+                else:
+                    lw, lx, ly, lz = w, x, y, z
+            else:
+                lw, lx, ly, lz = (src_local_rot[n, j, 0], src_local_rot[n, j, 1], src_local_rot[n, j, 2],
+                                  src_local_rot[n, j, 3])
+                if p >= 0:
+                    w, x, y, z = quat_mul(world_rot[n, p, 0], world_rot[n, p, 1], world_rot[n, p, 2],
+                                          world_rot[n, p, 3], lw, lx, ly, lz)
+                else:
+                    w, x, y, z = lw, lx, ly, lz
+            world_rot[n, j, 0], world_rot[n, j, 1], world_rot[n, j, 2], world_rot[n, j, 3] = w, x, y, z
+            local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3] = lw, lx, ly, lz
+
+
+@kernel
+def _nearest_turn(angle, reference):
+    """``angle + 2 pi k`` closest to ``reference``."""
+    return angle - 2.0 * math.pi * math.floor((angle - reference) / (2.0 * math.pi) + 0.5)
+
+
+@kernel(parallel=True)
+def quats_to_euler_continuous(angles, quats, axes, reference):
+    """Euler angles of each joint's quaternions over frames, continuous in time.
+
+    angles: (N, J, 3) out, radians. quats: (N, J, 4). axes: (J, 3) each joint's order (three
+    axes, Tait-Bryan or proper Euler). reference: (J, 3) angles the first frame should be near
+    (e.g. the captured ones). Each frame takes, of the two equivalent triples and their turns by
+    2 pi, the one nearest (sum of squares) to the previous frame's angles.
+    """
+    for j in prange(quats.shape[1]):
+        mat = np.empty((3, 3))
+        r0, r1, r2 = reference[j, 0], reference[j, 1], reference[j, 2]
+        proper = axes[j, 0] == axes[j, 2]
+        for n in range(quats.shape[0]):
+            quat_to_matrix_one(mat, quats[n, j, 0], quats[n, j, 1], quats[n, j, 2], quats[n, j, 3])
+            a, b, c = matrix_to_euler_one(mat, axes[j, 0], axes[j, 1], axes[j, 2])
+            # The other triple of the same rotation.
+            a2, b2, c2 = a + math.pi, (-b if proper else math.pi - b), c + math.pi
+            a, b, c = _nearest_turn(a, r0), _nearest_turn(b, r1), _nearest_turn(c, r2)
+            a2, b2, c2 = _nearest_turn(a2, r0), _nearest_turn(b2, r1), _nearest_turn(c2, r2)
+            if (a2 - r0) ** 2 + (b2 - r1) ** 2 + (c2 - r2) ** 2 < (a - r0) ** 2 + (b - r1) ** 2 + (c - r2) ** 2:
+                a, b, c = a2, b2, c2
+            angles[n, j, 0], angles[n, j, 1], angles[n, j, 2] = a, b, c
+            r0, r1, r2 = a, b, c

@@ -1,0 +1,114 @@
+"""Solved positions back to rotations and Euler channels; the Motion-level chain edit."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from kernels import pose as kpose
+from mocap.ik import chain_joints, solve_chain
+
+
+@pytest.fixture(scope="module")
+def reach_edit(walk):
+    sk = walk.skeleton
+    p = walk.fk().positions
+    targets = p[100:200, sk.index("LeftHand")] + [0.0, 2.0, 1.5]
+    edited, report = solve_chain(walk, "LeftHand", "LeftShoulder", targets, frames=slice(100, 200), tolerance=1e-6)
+    return edited, report, targets
+
+
+def test_effector_lands_on_the_targets_through_fk(walk, reach_edit):
+    edited, report, targets = reach_edit
+    assert report.reached.all() and (report.residual <= 1e-6).all()
+    q = edited.fk().positions
+    np.testing.assert_allclose(np.linalg.norm(q[100:200, walk.skeleton.index("LeftHand")] - targets, axis=1),
+                               report.residual, atol=1e-9)
+
+
+def test_everything_outside_the_edit_is_bit_identical(walk, reach_edit):
+    edited, _, _ = reach_edit
+    sk = walk.skeleton
+    assert np.array_equal(edited.channels[:100], walk.channels[:100])
+    assert np.array_equal(edited.channels[200:], walk.channels[200:])
+    moved = {sk.index(n) for n in ("LeftShoulder", "LeftArm", "LeftForeArm")}
+    untouched = np.concatenate([sk.rot_cols[j] for j in range(sk.n_joints) if j not in moved and not sk.end_site[j]]
+                               + [sk.pos_cols[0]])
+    assert np.array_equal(edited.channels[:, untouched], walk.channels[:, untouched])
+
+
+def test_bone_lengths_kept_and_curves_continuous(walk, reach_edit):
+    edited, _, _ = reach_edit
+    sk = walk.skeleton
+    p, q = walk.fk().positions, edited.fk().positions
+    j = np.arange(1, sk.n_joints)
+    np.testing.assert_allclose(np.linalg.norm(q[:, j] - q[:, sk.parents[j]], axis=-1),
+                               np.linalg.norm(p[:, j] - p[:, sk.parents[j]], axis=-1), atol=1e-9)
+    steps = np.abs(np.diff(edited.channels[100:200], axis=0)).max()
+    assert steps <= 2 * np.abs(np.diff(walk.channels[100:200], axis=0)).max()
+
+
+def test_bones_keep_their_captured_twist(walk, reach_edit):
+    """The change of each moved joint's world rotation is a pure swing: its axis is
+    perpendicular to the captured bone direction."""
+    edited, _, _ = reach_edit
+    sk = walk.skeleton
+    a, b = walk[100:200].fk(), edited[100:200].fk()
+    for name, child in (("LeftArm", "LeftForeArm"), ("LeftForeArm", "LeftHand")):
+        j, c = sk.index(name), sk.index(child)
+        delta = Rotation.from_quat(b.rotations[:, j], scalar_first=True) * Rotation.from_quat(
+            a.rotations[:, j], scalar_first=True).inv()
+        bone = a.positions[:, c] - a.positions[:, j]
+        bone /= np.linalg.norm(bone, axis=1, keepdims=True)
+        rotvec = delta.as_rotvec()
+        assert np.abs(np.einsum("ij,ij->i", rotvec, bone)).max() < 1e-9
+
+
+def test_zero_length_bones_move_rigidly():
+    """CMU legs start at Hips -> LHipJoint, a zero-length bone."""
+    import mocap
+    from mocap.cli import sample_path
+
+    walk = mocap.load(sample_path())
+    sk = walk.skeleton
+    foot = sk.index("LeftFoot")
+    p = walk.fk().positions
+    targets = p[10:20, foot] + [0.0, 1.0, 0.0]
+    edited, report = solve_chain(walk, "LeftFoot", "Hips", targets, frames=slice(10, 20), tolerance=1e-6)
+    assert report.reached.all()
+    q = edited.fk().positions
+    np.testing.assert_allclose(q[10:20, foot], targets, atol=1e-6)
+    np.testing.assert_allclose(q[:, sk.index("LHipJoint")], p[:, sk.index("LHipJoint")], atol=1e-9)
+
+
+def test_swing_and_its_degenerate_cases():
+    for a, b in [((1, 0, 0), (0, 1, 0)), ((1, 2, 3), (-3, 1, 0.5)), ((1, 0, 0), (-1, 0, 0)), ((0, 1, 0), (0, -2, 0))]:
+        q = np.array(kpose.swing(*a, *b))
+        r = Rotation.from_quat(q, scalar_first=True)
+        out = r.apply(np.array(a, float) / np.linalg.norm(a))
+        np.testing.assert_allclose(out, np.array(b, float) / np.linalg.norm(b), atol=1e-12)
+    assert kpose.swing(0, 0, 0, 1, 0, 0) == (1.0, 0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("order", ["ZYX", "XYZ", "ZXY", "YXZ", "ZXZ"])
+def test_euler_curves_are_continuous_through_wraps_and_sign_flips(order):
+    t = np.linspace(0, 4 * np.pi, 400)
+    mid = 0.4 * np.sin(t) + (1.2 if order[0] == order[2] else 0.0)
+    angles = np.stack([1.5 * t, mid, -t], axis=1)  # outer angles wind through several turns
+    quats = Rotation.from_euler(order, angles).as_quat(scalar_first=True)
+    quats[::3] *= -1
+    axes = np.array([["XYZ".index(a) for a in order]], np.int32)
+    out = np.empty((400, 1, 3))
+    kpose.quats_to_euler_continuous(out, quats[:, None], axes, angles[:1])
+    np.testing.assert_allclose(out[:, 0], angles, atol=1e-9)
+    plain = np.empty((400, 1, 3))
+    kpose.quats_to_euler_continuous.py_func(plain, quats[:, None], axes, angles[:1])
+    np.testing.assert_allclose(plain, out, atol=1e-12)
+
+
+def test_chain_errors(walk):
+    with pytest.raises(ValueError, match="not an ancestor"):
+        chain_joints(walk.skeleton, "RightArm", "LeftHand")
+    with pytest.raises(ValueError, match="targets must have shape"):
+        solve_chain(walk, "LeftHand", "LeftShoulder", np.zeros((5, 3)), frames=slice(0, 10))
+    with pytest.raises(KeyError, match="no joint named"):
+        solve_chain(walk, "LeftHnd", "LeftShoulder", np.zeros(3))
