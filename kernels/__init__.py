@@ -5,6 +5,7 @@
 - ``kernels.fk``: batch forward kinematics from BVH channel rows;
 - ``kernels.bvh_text``: the parallel, exact parser of BVH motion rows;
 - ``kernels.fabrik``: FABRIK on chains, batched over problems and along target paths;
+- ``kernels.fabrik_tree``: FABRIK on trees with several effectors and centroid sub-bases;
 - ``kernels.pose``: solved positions back to rotations (twist kept) and continuous Euler angles.
 
 Kernels trust their inputs; ``mocap`` validates. ``warmup()`` compiles everything (the compiled
@@ -16,7 +17,7 @@ def warmup():
     """Compile every kernel on tiny inputs."""
     import numpy as np
 
-    from kernels import bvh_text, fabrik, fk, pose, rotations
+    from kernels import bvh_text, fabrik, fabrik_tree, fk, pose, rotations
 
     q = np.zeros((1, 1, 4))
     a = np.zeros((1, 1, 3))
@@ -51,5 +52,9 @@ def warmup():
     quats[..., 0] = 1.0
     aim = np.array([1, 2, -1], np.int32)
     parents = np.array([-1, 0, 1], np.int32)
-    pose.positions_to_rotations(np.empty_like(quats), np.empty_like(quats), quats, quats, chain, chain, parents, aim)
+    pose.positions_to_rotations(np.empty_like(chain), np.empty_like(quats), np.empty_like(quats), quats, quats, chain,
+                                chain, parents, aim)
     pose.quats_to_euler_continuous(np.empty((1, 3, 3)), quats, np.tile(axes, (3, 1)), np.zeros((3, 3)))
+    effector_of = np.array([-1, -1, 0], np.int32)
+    fabrik_tree.solve_trees(np.empty_like(chain), its, res, chain, np.ones((1, 3)), parents, effector_of, np.ones(3),
+                            np.ones((1, 1, 3)), 1e-3, 10, 0.0)

@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from kernels.jit import kernel, prange
-from kernels.rotations import matrix_to_euler_one, quat_mul, quat_to_matrix_one
+from kernels.rotations import matrix_to_euler_one, quat_mul, quat_rotate, quat_to_matrix_one
 
 _TINY = 1e-12
 
@@ -46,22 +46,38 @@ def swing(ax, ay, az, bx, by, bz):
 
 
 @kernel(parallel=True)
-def positions_to_rotations(world_rot, local_rot, src_world_rot, src_local_rot, src_pos, new_pos, parents, aim):
-    """New world and local rotations reproducing ``new_pos`` along the aimed bones.
+def positions_to_rotations(world_pos, world_rot, local_rot, src_world_rot, src_local_rot, src_pos, new_pos, parents, aim):
+    """New rotations that carry each aiming joint's bone onto the solved position of its target.
 
-    world_rot, local_rot: (N, J, 4) out. src_world_rot, src_local_rot: (N, J, 4) captured
-    rotations. src_pos, new_pos: (N, J, 3) captured and solved world positions (only joints on
-    aimed bones are read from new_pos). parents: (J,). aim: (J,) index of the child each joint
-    aims at, or -1 to keep its captured local rotation.
+    world_pos, world_rot, local_rot: (N, J, 3), (N, J, 4), (N, J, 4) out: the new pose as FK
+    gives it. src_world_rot, src_local_rot: (N, J, 4) captured rotations. src_pos: (N, J, 3)
+    captured world positions. new_pos: (N, J, 3) solved positions (read only at aimed joints).
+    parents: (J,). aim: (J,) the joint each joint aims at (a descendant whose intermediate
+    joints do not aim, usually its child), or -1 to keep the captured local rotation.
+
+    The bone is aimed from the joint's *new* position (as FK places it) to the solved position of
+    its target, so the result stays consistent with FK even where solved positions are not
+    (a sub-base's children placed independently).
     """
     for n in prange(src_pos.shape[0]):
         for j in range(parents.shape[0]):
             p = parents[j]
+            if p >= 0:  # place j by FK: its captured offset in the parent's frame, re-rotated
+                pw, px, py, pz = src_world_rot[n, p, 0], src_world_rot[n, p, 1], src_world_rot[n, p, 2], src_world_rot[n, p, 3]
+                ox, oy, oz = quat_rotate(pw, -px, -py, -pz, src_pos[n, j, 0] - src_pos[n, p, 0],
+                                         src_pos[n, j, 1] - src_pos[n, p, 1], src_pos[n, j, 2] - src_pos[n, p, 2])
+                rx, ry, rz = quat_rotate(world_rot[n, p, 0], world_rot[n, p, 1], world_rot[n, p, 2], world_rot[n, p, 3],
+                                         ox, oy, oz)
+                world_pos[n, j, 0] = world_pos[n, p, 0] + rx
+                world_pos[n, j, 1] = world_pos[n, p, 1] + ry
+                world_pos[n, j, 2] = world_pos[n, p, 2] + rz
+            else:
+                world_pos[n, j, 0], world_pos[n, j, 1], world_pos[n, j, 2] = src_pos[n, j, 0], src_pos[n, j, 1], src_pos[n, j, 2]
             c = aim[j]
             if c >= 0:
                 sw = swing(src_pos[n, c, 0] - src_pos[n, j, 0], src_pos[n, c, 1] - src_pos[n, j, 1],
-                           src_pos[n, c, 2] - src_pos[n, j, 2], new_pos[n, c, 0] - new_pos[n, j, 0],
-                           new_pos[n, c, 1] - new_pos[n, j, 1], new_pos[n, c, 2] - new_pos[n, j, 2])
+                           src_pos[n, c, 2] - src_pos[n, j, 2], new_pos[n, c, 0] - world_pos[n, j, 0],
+                           new_pos[n, c, 1] - world_pos[n, j, 1], new_pos[n, c, 2] - world_pos[n, j, 2])
                 w, x, y, z = quat_mul(sw[0], sw[1], sw[2], sw[3], src_world_rot[n, j, 0], src_world_rot[n, j, 1],
                                       src_world_rot[n, j, 2], src_world_rot[n, j, 3])
                 if p >= 0:  # local = parent^-1 * world

@@ -11,7 +11,7 @@ from mocap.motion import Motion, WorldPose
 from mocap.skeleton import Skeleton
 from mocap.bvh_writer import save
 from mocap.chains import ChainSolution, solve_chains
-from mocap.ik import IKReport, solve_chain
+from mocap.ik import IKReport, solve_chain, solve_tree
 
 __all__ = ["BVHParseError", "BVHWarning", "ChainSolution", "IKReport", "Motion", "Skeleton", "WorldPose", "load", "parse",
-           "save", "solve_chain", "solve_chains"]
+           "save", "solve_chain", "solve_chains", "solve_tree"]

@@ -1,20 +1,31 @@
-"""Re-pose a clip with FABRIK: move an end effector along targets, write the rotations back.
+"""Re-pose a clip with FABRIK: move end effectors onto targets, write the rotations back.
 
-``solve_chain`` is the per-``Motion`` entry point over the kernels: a chain chosen by joint names,
-a target per frame, a frame range solved in one call, a new ``Motion`` back (joints off the
-chain and frames outside the range bit-identical) and a per-frame record.
+``solve_chain`` (one effector, a chain from a fixed base) and ``solve_tree`` (several effectors
+meeting at sub-bases) are the per-``Motion`` entry points over the kernels: joints chosen by
+name, a target per frame, a frame range solved in one call (each frame from its captured pose,
+so the edit keeps the capture's style), a new ``Motion`` back with the joints off the solved
+part and the frames outside the range bit-identical, and a per-frame record.
+
+Rotations come back through ``kernels.pose``: each re-posed joint aims its bone at the solved
+position of the next joint with a swing applied to its captured rotation (the bone's twist is
+kept), joints that aim at nothing keep their local rotation, and Euler channels are written in
+each joint's own order, continuous over frames. Joints at zero distance from their parent
+(CMU's LHipJoint) cannot aim: they move rigidly and their parent aims past them.
 """
 
 from typing import NamedTuple
 
 import numpy as np
 
+from kernels.fabrik_tree import solve_trees
 from kernels.pose import positions_to_rotations, quats_to_euler_continuous
 from mocap.chains import solve_chains
 
+_COINCIDENT = 1e-9  # skeleton units: a bone shorter than this over the whole range has no direction
+
 
 class IKReport(NamedTuple):
-    """Per solved frame: frames (N,) indices, iterations (N,), residual (N,) end effector
+    """Per solved frame: frames (N,) indices, iterations (N,), residual (N,) largest effector
     distance to its target in the skeleton's units, reached (N,) bool (residual <= tolerance)."""
 
     frames: np.ndarray
@@ -23,10 +34,13 @@ class IKReport(NamedTuple):
     reached: np.ndarray
 
 
+def _joint(skeleton, j):
+    return skeleton.index(j) if isinstance(j, str) else int(j)
+
+
 def chain_joints(skeleton, base, effector):
     """Joint indices from ``base`` down to ``effector`` (names or indices), base first."""
-    b = skeleton.index(base) if isinstance(base, str) else int(base)
-    e = skeleton.index(effector) if isinstance(effector, str) else int(effector)
+    b, e = _joint(skeleton, base), _joint(skeleton, effector)
     path = [e]
     while path[-1] != b:
         if path[-1] < 0:
@@ -37,53 +51,142 @@ def chain_joints(skeleton, base, effector):
     return np.array(path[::-1])
 
 
+class _Frames:
+    """The captured pose of the frames being solved."""
+
+    def __init__(self, motion, frames):
+        self.motion = motion
+        self.index = np.arange(motion.n_frames)[frames if frames is not None else slice(None)]
+        if self.index.size == 0:
+            raise ValueError("no frames to solve")
+        self.clip = motion.with_channels(motion.channels[self.index])
+        self.pose = self.clip.fk()
+
+    def targets(self, targets, name):
+        targets = np.asarray(targets, np.float64)
+        if targets.shape == (3,):
+            targets = np.broadcast_to(targets, (self.index.size, 3))
+        if targets.shape != (self.index.size, 3):
+            raise ValueError(f"targets of {name!r} must have shape (3,) or ({self.index.size}, 3), found {targets.shape}")
+        if not np.isfinite(targets).all():
+            raise ValueError(f"targets of {name!r} must be finite")
+        return targets
+
+    def bone_lengths(self, joints):
+        """(N, len(joints)) captured distance of each joint to its parent (0 for a root)."""
+        sk = self.motion.skeleton
+        pos = self.pose.positions
+        parents = np.maximum(sk.parents[joints], 0)
+        return np.where(sk.parents[joints] >= 0, np.linalg.norm(pos[:, joints] - pos[:, parents], axis=2), 0.0)
+
+    def write_back(self, new_pos, aim, effectors, targets, tolerance, iterations):
+        """The Motion whose aiming joints turn towards ``new_pos`` (N, J, 3), and its IKReport.
+
+        The residual is measured on the written pose (FK of the new rotations), not taken from
+        the solver. effectors: (E,) joints; targets: (N, E, 3).
+        """
+        motion, sk = self.motion, self.motion.skeleton
+        changed = np.flatnonzero(aim >= 0)
+        short = [sk.names[j] for j in changed if (sk.rot_cols[j] < 0).any()]
+        if short:
+            raise ValueError(f"joints {short} have fewer than three rotation channels and cannot be re-posed")
+        src_pos, src_rot = self.pose.positions, self.pose.rotations
+        local = np.empty_like(src_rot)
+        placed = np.empty_like(src_pos)
+        positions_to_rotations(placed, np.empty_like(src_rot), local, src_rot, self.clip.local_rotations,
+                               src_pos, new_pos, sk.parents, aim)
+        angles = np.empty((self.index.size, changed.size, 3))
+        quats_to_euler_continuous(angles, np.ascontiguousarray(local[:, changed]),
+                                  np.ascontiguousarray(sk.rot_axes[changed]),
+                                  np.ascontiguousarray(self.clip.euler_angles[0, changed]))
+        channels = motion.channels.copy()
+        channels[self.index[:, None, None], sk.rot_cols[changed][None]] = np.rad2deg(angles)
+        residual = np.linalg.norm(placed[:, effectors] - targets, axis=2).max(1)
+        return motion.with_channels(channels), IKReport(self.index, iterations, residual, residual <= tolerance)
+
+
 def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None, max_iterations=50):
     """Move ``effector`` onto ``targets`` by re-posing the joints from ``base`` (fixed) down to it.
 
     targets: (3,) one world point, or (N, 3) one per frame of ``frames`` (a slice, default all).
-    Each frame starts from its captured pose, so the edit keeps the capture's style; bones keep
-    their twist (see ``kernels.pose``). tolerance: in the skeleton's units (default 1e-4 of the
-    chain's reach). Joints of the chain with zero-length bones (CMU's LHipJoint) move rigidly
-    with their parent. The chain's joints must each have three rotation channels.
+    tolerance: in the skeleton's units (default 1e-4 of the chain's reach).
     Returns ``(Motion, IKReport)``.
     """
     sk = motion.skeleton
     chain = chain_joints(sk, base, effector)
-    index = np.arange(motion.n_frames)[frames if frames is not None else slice(None)]
-    if index.size == 0:
-        raise ValueError("no frames to solve")
-    targets = np.asarray(targets, np.float64)
-    targets = np.broadcast_to(targets, (index.size, 3)) if targets.shape == (3,) else targets
-    if targets.shape != (index.size, 3):
-        raise ValueError(f"targets must have shape (3,) or ({index.size}, 3), found {targets.shape}")
-    movable = chain[:-1]
-    short = [sk.names[j] for j in movable if (sk.rot_cols[j] < 0).any()]
-    if short:
-        raise ValueError(f"joints {short} have fewer than three rotation channels and cannot be re-posed")
-    clip = motion.with_channels(motion.channels[index])
-    pose = clip.fk()
-    src_pos = pose.positions
-    # Points of the chain: drop joints that coincide with the previous point (zero-length bones).
-    offsets = np.linalg.norm(src_pos[:, chain[1:]] - src_pos[:, chain[:-1]], axis=2).max(0)
-    points = chain[np.concatenate([[True], offsets > 1e-9])]
+    f = _Frames(motion, frames)
+    targets = f.targets(targets, sk.names[chain[-1]])
+    lengths = f.bone_lengths(chain[1:]).max(0)
+    points = chain[np.concatenate([[True], lengths > _COINCIDENT])]  # rigidly carried joints dropped
     if points.size < 2:
         raise ValueError(f"the chain {sk.names[chain[0]]!r} to {sk.names[chain[-1]]!r} has no length")
-    reach = np.linalg.norm(np.diff(src_pos[:, points], axis=1), axis=2).sum(1).max()
-    tolerance = 1e-4 * reach if tolerance is None else tolerance
+    src_pos = f.pose.positions
+    if tolerance is None:
+        tolerance = 1e-4 * np.linalg.norm(np.diff(src_pos[:, points], axis=1), axis=2).sum(1).max()
     sol = solve_chains(src_pos[:, points], targets, tolerance=tolerance, max_iterations=max_iterations)
     new_pos = src_pos.copy()
     new_pos[:, points] = sol.positions
     aim = np.full(sk.n_joints, -1, np.int32)
     aim[points[:-1]] = points[1:]
-    world = np.empty_like(pose.rotations)
-    local = np.empty_like(pose.rotations)
-    positions_to_rotations(world, local, pose.rotations, clip.local_rotations, src_pos, new_pos, sk.parents, aim)
-    changed = points[:-1]
-    angles = np.empty((index.size, changed.size, 3))
-    reference = clip.euler_angles[0, changed]
-    quats_to_euler_continuous(angles, np.ascontiguousarray(local[:, changed]), np.ascontiguousarray(sk.rot_axes[changed]),
-                              np.ascontiguousarray(reference))
-    channels = motion.channels.copy()
-    channels[index[:, None, None], sk.rot_cols[changed][None]] = np.rad2deg(angles)
-    report = IKReport(index, sol.iterations, sol.residual, sol.residual <= tolerance)
-    return motion.with_channels(channels), report
+    return f.write_back(new_pos, aim, chain[-1:], targets[:, None], tolerance, sol.iterations)
+
+
+def solve_tree(motion, targets, base, *, frames=None, weights=None, tolerance=None, max_iterations=50,
+               min_change=0.0):
+    """Move several effectors at once through their shared sub-bases, ``base`` held fixed.
+
+    targets: ``{effector: (3,) or (N, 3)}`` by joint name. weights: ``{effector: w > 0}`` for the
+    sub-base centroids (default 1 each): where targets pull a sub-base apart, heavier effectors
+    get closer. tolerance: largest effector distance counted as reached, in the skeleton's
+    units (default 1e-4 of the largest base-to-effector chain). Returns ``(Motion, IKReport)``.
+    """
+    sk = motion.skeleton
+    if not targets:
+        raise ValueError("solve_tree needs at least one effector target")
+    b = _joint(sk, base)
+    names = list(targets)
+    effectors = [_joint(sk, e) for e in names]
+    chains = [chain_joints(sk, b, e) for e in effectors]
+    joints = np.unique(np.concatenate(chains))  # ascending, so parents come first; joints[0] == b
+    local = np.full(sk.n_joints, -1, np.int32)
+    local[joints] = np.arange(joints.size)
+    parents = np.where(joints == b, -1, local[sk.parents[joints]]).astype(np.int32)
+    weights = weights or {}
+    if any(not w > 0 for w in weights.values()) or set(weights) - set(names):
+        raise ValueError(f"weights must be positive and name effectors among {names}")
+    effector_of = np.full(joints.size, -1, np.int32)
+    subtree = np.zeros(joints.size)
+    for row, (name, e) in enumerate(zip(names, effectors)):
+        effector_of[local[e]] = row
+        k = local[e]
+        while k >= 0:
+            subtree[k] += weights.get(name, 1.0)
+            k = parents[k]
+    f = _Frames(motion, frames)
+    goal = np.stack([f.targets(targets[n], n) for n in names], axis=1)  # (N, E, 3)
+    start = np.ascontiguousarray(f.pose.positions[:, joints])
+    lengths = f.bone_lengths(joints)
+    if tolerance is None:
+        tolerance = 1e-4 * max(lengths[:, np.isin(joints, c)].sum(1).max() for c in chains)
+    out = np.empty_like(start)
+    iterations = np.empty(f.index.size, np.int64)
+    solve_trees(out, iterations, np.empty(f.index.size), start, lengths, parents, effector_of, subtree, np.ascontiguousarray(goal),
+                float(tolerance), int(max_iterations), float(min_change))
+    new_pos = f.pose.positions.copy()
+    new_pos[:, joints] = out
+    # Each joint aims at its heaviest child, past children at zero distance (they keep their rotation).
+    aim = np.full(sk.n_joints, -1, np.int32)
+    longest = lengths.max(0)
+    for k in range(joints.size):
+        kids = np.flatnonzero(parents == k)
+        if kids.size == 0:
+            continue
+        c = kids[np.argmax(subtree[kids])]
+        while longest[c] <= _COINCIDENT:
+            below = np.flatnonzero(parents == c)
+            if below.size == 0:
+                break
+            c = below[np.argmax(subtree[below])]
+        if longest[c] > _COINCIDENT:
+            aim[joints[k]] = joints[c]
+    return f.write_back(new_pos, aim, np.array(effectors), goal, tolerance, iterations)

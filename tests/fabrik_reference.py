@@ -26,3 +26,29 @@ def fabrik(points, target, tolerance, max_iterations):
             lam = lengths[i] / np.linalg.norm(p[i + 1] - p[i])
             p[i + 1] = (1 - lam) * p[i] + lam * p[i + 1]
     return np.array(p), iterations, np.linalg.norm(p[-1] - target)
+
+
+def fabrik_tree(points, parents, effectors, targets, weights, iterations):
+    """Tree FABRIK with centroid sub-bases, ``iterations`` full iterations, no early stop.
+
+    points: (K, 3), parents: (K,) with parents[k] < k, joint 0 fixed. effectors: joint per target;
+    weights: per joint, the total weight of the effectors at and below it.
+    """
+    p = [np.array(q, float) for q in points]
+    lengths = [0.0] + [np.linalg.norm(p[k] - p[parents[k]]) for k in range(1, len(p))]
+    base = p[0].copy()
+    goal = dict(zip(effectors, np.asarray(targets, float)))
+    for _ in range(iterations):
+        proposals = {k: [] for k in range(len(p))}
+        for k in range(len(p) - 1, 0, -1):
+            if k in goal:
+                p[k] = goal[k].copy()
+            elif proposals[k]:
+                p[k] = sum(w * q for w, q in proposals[k]) / sum(w for w, _ in proposals[k])
+            d = p[parents[k]] - p[k]
+            proposals[parents[k]].append((weights[k], p[k] + d * lengths[k] / np.linalg.norm(d)))
+        p[0] = base.copy()
+        for k in range(1, len(p)):
+            d = p[k] - p[parents[k]]
+            p[k] = p[parents[k]] + d * lengths[k] / np.linalg.norm(d)
+    return np.array(p)

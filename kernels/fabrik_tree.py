@@ -1,0 +1,120 @@
+"""FABRIK on trees with several end effectors and sub-bases (paper section 4.1, thesis Alg. 4.8).
+
+The tree is the part of a skeleton the effectors need: K joints in an order where
+``parents[k] < k``, joint 0 the fixed base. Per iteration:
+
+- forward stage, leaves to base (descending index): an effector goes onto its target; any other
+  joint goes to the weighted centroid of the positions its children propose for it (each child
+  proposes the point at bone length on the line towards the joint's current position: a sub-base
+  with one child is plain FABRIK); the base is not moved;
+- backward stage, base to leaves (ascending index): each joint back onto the line from its
+  parent's new position, at bone length.
+
+Children weigh in by the total weight of the effectors below them. The best pose seen (smallest
+largest effector distance) is kept; iterations used and that residual are returned.
+"""
+
+import math
+
+import numpy as np
+
+from kernels.fabrik import _copy
+from kernels.jit import kernel, prange
+
+
+@kernel
+def solve_tree(points, best, sums, lengths, parents, effector_of, subtree_weight, targets, tolerance,
+               max_iterations, min_change):
+    """Solve one tree in place.
+
+    points: (K, 3) start pose in, solution out. best: (K, 3) and sums: (K, 4) scratch (sums
+    gathers the weighted proposals and, in its last column, their weights). lengths: (K,) distance of each joint to its parent (lengths[0] unused). parents: (K,). effector_of: (K,) row of ``targets`` for
+    effectors, -1 otherwise. subtree_weight: (K,) weight of the effectors at and below each joint.
+    targets: (E, 3). Returns ``(iterations, residual)``, the largest effector distance.
+    """
+    n = points.shape[0]
+    bx, by, bz = points[0, 0], points[0, 1], points[0, 2]
+    residual = _largest_distance(points, effector_of, targets)
+    _copy(best, points)
+    best_residual = residual
+    iterations = 0
+    while iterations < max_iterations and best_residual > tolerance:
+        iterations += 1
+        for k in range(n):
+            sums[k, 0] = sums[k, 1] = sums[k, 2] = sums[k, 3] = 0.0
+        for k in range(n - 1, 0, -1):
+            e = effector_of[k]
+            if e >= 0:
+                points[k, 0], points[k, 1], points[k, 2] = targets[e, 0], targets[e, 1], targets[e, 2]
+            elif sums[k, 3] > 0.0:
+                points[k, 0] = sums[k, 0] / sums[k, 3]
+                points[k, 1] = sums[k, 1] / sums[k, 3]
+                points[k, 2] = sums[k, 2] / sums[k, 3]
+            p = parents[k]
+            dx = points[p, 0] - points[k, 0]
+            dy = points[p, 1] - points[k, 1]
+            dz = points[p, 2] - points[k, 2]
+            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if r < 1e-12:
+                dx, dy, dz, r = 1.0, 0.0, 0.0, 1.0
+            s = lengths[k] / r
+            w = subtree_weight[k]
+            sums[p, 0] += w * (points[k, 0] + dx * s)
+            sums[p, 1] += w * (points[k, 1] + dy * s)
+            sums[p, 2] += w * (points[k, 2] + dz * s)
+            sums[p, 3] += w
+        points[0, 0], points[0, 1], points[0, 2] = bx, by, bz
+        for k in range(1, n):
+            p = parents[k]
+            dx = points[k, 0] - points[p, 0]
+            dy = points[k, 1] - points[p, 1]
+            dz = points[k, 2] - points[p, 2]
+            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if r < 1e-12:
+                dx, dy, dz, r = 1.0, 0.0, 0.0, 1.0
+            s = lengths[k] / r
+            points[k, 0] = points[p, 0] + dx * s
+            points[k, 1] = points[p, 1] + dy * s
+            points[k, 2] = points[p, 2] + dz * s
+        new = _largest_distance(points, effector_of, targets)
+        if new < best_residual:
+            _copy(best, points)
+            best_residual = new
+        if residual - new < min_change:
+            break
+        residual = new
+    _copy(points, best)
+    return iterations, best_residual
+
+
+@kernel
+def _largest_distance(points, effector_of, targets):
+    worst = 0.0
+    for k in range(points.shape[0]):
+        e = effector_of[k]
+        if e >= 0:
+            d = math.sqrt((points[k, 0] - targets[e, 0]) ** 2 + (points[k, 1] - targets[e, 1]) ** 2
+                          + (points[k, 2] - targets[e, 2]) ** 2)
+            worst = max(worst, d)
+    return worst
+
+
+@kernel(parallel=True)
+def solve_trees(points, iterations, residuals, start, lengths, parents, effector_of, subtree_weight, targets,
+                tolerance, max_iterations, min_change):
+    """Solve B trees of one topology.
+
+    points: (B, K, 3) out. iterations: (B,) int out. residuals: (B,) out. start: (B, K, 3).
+    lengths: (B, K). parents, effector_of, subtree_weight: (K,). targets: (B, E, 3).
+    """
+    n_trees = start.shape[0]
+    n_blocks = min(n_trees, 64)
+    for block in prange(n_blocks):
+        best = np.empty(start.shape[1:])
+        sums = np.empty((start.shape[1], 4))
+        for b in range(block * n_trees // n_blocks, (block + 1) * n_trees // n_blocks):
+            _copy(points[b], start[b])
+            it, res = solve_tree(points[b], best, sums, lengths[b], parents, effector_of, subtree_weight, targets[b],
+                                 tolerance, max_iterations, min_change)
+            iterations[b] = it
+            residuals[b] = res
