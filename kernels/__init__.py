@@ -48,6 +48,7 @@ def warmup():
     fabrik.solve_chains(np.empty_like(chain), its, res, chain, lengths, np.ones((1, 3)), 1e-3, 10, 0.0)
     fabrik.follow_paths(np.empty((1,) + chain.shape), its[None], res[None], chain, lengths, np.ones((1, 1, 3)), 1e-3,
                         10, 0.0)
+    fabrik.apply_poles(chain.copy(), np.ones((1, 3)))
     quats = np.zeros((1, 3, 4))
     quats[..., 0] = 1.0
     aim = np.array([1, 2, -1], np.int32)

@@ -303,3 +303,42 @@ def follow_paths(points, iterations, residuals, start, lengths, targets, toleran
             _copy(points[f, b], current)
             iterations[f, b] = it
             residuals[f, b] = res
+
+
+@kernel(parallel=True)
+def apply_poles(points, poles):
+    """Turn each chain's interior joints about its base-to-end axis so that its middle joint
+    (``n // 2``: the elbow or knee of a three-joint limb) lies in the half-plane of the axis and
+    its pole. Base, end, bone lengths and the shape of the chain are unchanged.
+
+    points: (B, n, 3) in place. poles: (B, 3). A pole on the axis, or a middle joint on it,
+    leaves the chain as it is.
+    """
+    n = points.shape[1]
+    m = n // 2
+    for b in prange(points.shape[0]):
+        bx, by, bz = points[b, 0, 0], points[b, 0, 1], points[b, 0, 2]
+        ux, uy, uz = points[b, n - 1, 0] - bx, points[b, n - 1, 1] - by, points[b, n - 1, 2] - bz
+        length = math.sqrt(ux * ux + uy * uy + uz * uz)
+        if length < _TINY:
+            continue
+        ux, uy, uz = ux / length, uy / length, uz / length
+        vx, vy, vz = points[b, m, 0] - bx, points[b, m, 1] - by, points[b, m, 2] - bz
+        a = vx * ux + vy * uy + vz * uz
+        vx, vy, vz = vx - a * ux, vy - a * uy, vz - a * uz
+        wx, wy, wz = poles[b, 0] - bx, poles[b, 1] - by, poles[b, 2] - bz
+        a = wx * ux + wy * uy + wz * uz
+        wx, wy, wz = wx - a * ux, wy - a * uy, wz - a * uz
+        nv = math.sqrt(vx * vx + vy * vy + vz * vz)
+        nw = math.sqrt(wx * wx + wy * wy + wz * wz)
+        if nv < _TINY or nw < _TINY:
+            continue
+        cos_t = (vx * wx + vy * wy + vz * wz) / (nv * nw)
+        sin_t = (ux * (vy * wz - vz * wy) + uy * (vz * wx - vx * wz) + uz * (vx * wy - vy * wx)) / (nv * nw)
+        for i in range(1, n - 1):  # Rodrigues rotation about the axis through the base
+            px, py, pz = points[b, i, 0] - bx, points[b, i, 1] - by, points[b, i, 2] - bz
+            d = px * ux + py * uy + pz * uz
+            cx, cy, cz = uy * pz - uz * py, uz * px - ux * pz, ux * py - uy * px
+            points[b, i, 0] = bx + px * cos_t + cx * sin_t + ux * d * (1.0 - cos_t)
+            points[b, i, 1] = by + py * cos_t + cy * sin_t + uy * d * (1.0 - cos_t)
+            points[b, i, 2] = bz + pz * cos_t + cz * sin_t + uz * d * (1.0 - cos_t)

@@ -22,7 +22,7 @@ def _check_finite(name, a, ok):
         raise ValueError(f"{name} must be finite; found {a[tuple(bad)]} at index {tuple(int(i) for i in bad)}")
 
 
-def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change=0.0):
+def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change=0.0, poles=None):
     """Solve chains with FABRIK.
 
     positions: (B, n, 3) start poses; joint 0 of each chain is its fixed base and the bone lengths
@@ -31,6 +31,8 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
     tolerance: end effector distance to the target that counts as reached, in the positions'
     units (> 0). max_iterations: cap per solve. min_change: an iteration improving the residual
     by less than this ends the solve (after one restart; see ``kernels.fabrik``).
+    poles: optional points, shaped like ``targets``, that each solved chain's middle joint (the
+    knee or elbow of a three-joint limb) turns towards, about its base-to-end axis.
     Returns a ``ChainSolution``.
     """
     positions = np.ascontiguousarray(positions, dtype=np.float64)
@@ -62,4 +64,9 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
         iterations = np.empty(targets.shape[:2], np.int64)
         residual = np.empty(targets.shape[:2])
         fabrik.follow_paths(out, iterations, residual, *args)
+    if poles is not None:
+        poles = np.ascontiguousarray(poles, dtype=np.float64)
+        if poles.shape != targets.shape or not np.isfinite(poles).all():
+            raise ValueError(f"poles must be finite and shaped like targets {targets.shape}, found {poles.shape}")
+        fabrik.apply_poles(out.reshape(-1, *out.shape[-2:]), poles.reshape(-1, 3))
     return ChainSolution(out, iterations, residual)

@@ -105,11 +105,12 @@ class _Frames:
         return motion.with_channels(channels), IKReport(self.index, iterations, residual, residual <= tolerance)
 
 
-def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None, max_iterations=50):
+def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None, max_iterations=50, pole=None):
     """Move ``effector`` onto ``targets`` by re-posing the joints from ``base`` (fixed) down to it.
 
     targets: (3,) one world point, or (N, 3) one per frame of ``frames`` (a slice, default all).
-    tolerance: in the skeleton's units (default 1e-4 of the chain's reach).
+    tolerance: in the skeleton's units (default 1e-4 of the chain's reach). pole: (3,) or (N, 3)
+    world point the chain's middle joint turns towards (which way an elbow or knee points).
     Returns ``(Motion, IKReport)``.
     """
     sk = motion.skeleton
@@ -123,7 +124,8 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     src_pos = f.pose.positions
     if tolerance is None:
         tolerance = 1e-4 * np.linalg.norm(np.diff(src_pos[:, points], axis=1), axis=2).sum(1).max()
-    sol = solve_chains(src_pos[:, points], targets, tolerance=tolerance, max_iterations=max_iterations)
+    poles = None if pole is None else f.targets(pole, "pole")
+    sol = solve_chains(src_pos[:, points], targets, tolerance=tolerance, max_iterations=max_iterations, poles=poles)
     new_pos = src_pos.copy()
     new_pos[:, points] = sol.positions
     aim = np.full(sk.n_joints, -1, np.int32)

@@ -131,3 +131,23 @@ def test_bad_inputs_are_clear_errors(bad, match):
     args.update(bad)
     with pytest.raises(ValueError, match=match):
         mocap.solve_chains(args.pop("positions"), args.pop("targets"), **args)
+
+
+def test_pole_turns_the_middle_joint_and_keeps_the_rest():
+    arm = np.array([[[0.0, 0, 0], [1.0, 0.3, 0], [2.0, 0, 0]]] * 200)
+    targets = in_ball(200, 1.5)
+    poles = rng.normal(size=(200, 3)) * 3
+    free = mocap.solve_chains(arm, targets, tolerance=1e-9)
+    posed = mocap.solve_chains(arm, targets, tolerance=1e-9, poles=poles)
+    np.testing.assert_allclose(posed.positions[:, [0, 2]], free.positions[:, [0, 2]], atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(np.diff(posed.positions, axis=1), axis=2), np.hypot(1.0, 0.3), rtol=1e-12)
+    base, elbow, end = posed.positions[:, 0], posed.positions[:, 1], posed.positions[:, 2]
+    u = (end - base) / np.linalg.norm(end - base, axis=1, keepdims=True)
+
+    def off_axis(q):
+        v = q - base
+        return v - np.einsum("ij,ij->i", v, u)[:, None] * u
+
+    e, p = off_axis(elbow), off_axis(poles)
+    cos = np.einsum("ij,ij->i", e, p) / (np.linalg.norm(e, axis=1) * np.linalg.norm(p, axis=1))
+    np.testing.assert_allclose(cos, 1.0, atol=1e-9)  # same half-plane as the pole

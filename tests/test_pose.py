@@ -112,3 +112,22 @@ def test_chain_errors(walk):
         solve_chain(walk, "LeftHand", "LeftShoulder", np.zeros((5, 3)), frames=slice(0, 10))
     with pytest.raises(KeyError, match="no joint named"):
         solve_chain(walk, "LeftHnd", "LeftShoulder", np.zeros(3))
+
+
+def test_pole_points_the_knee(walk):
+    sk = walk.skeleton
+    p = walk.fk().positions
+    hip, knee, foot = (sk.index(n) for n in ("LeftUpLeg", "LeftLeg", "LeftFoot"))
+    frames = slice(30, 40)
+    targets = p[frames, foot] + [0.0, 3.0, 0.0]
+    pole = p[frames, knee] + [20.0, 0.0, 0.0]  # far to the side
+    edited, report = solve_chain(walk, "LeftFoot", "LeftUpLeg", targets, frames=frames, pole=pole, tolerance=1e-6)
+    assert report.reached.all()
+    q = edited.fk().positions[frames]
+    u = q[:, foot] - q[:, hip]
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    e, w = q[:, knee] - q[:, hip], pole - q[:, hip]
+    e -= np.einsum("ij,ij->i", e, u)[:, None] * u
+    w -= np.einsum("ij,ij->i", w, u)[:, None] * u
+    cos = np.einsum("ij,ij->i", e, w) / np.linalg.norm(e, axis=1) / np.linalg.norm(w, axis=1)
+    np.testing.assert_allclose(cos, 1.0, atol=1e-6)
