@@ -95,3 +95,31 @@ def test_chains_pyfabrik(benchmark, target_set):
     targets = SETS[target_set](300, np.random.default_rng(1))
     res = benchmark.pedantic(peers.pyfabrik_solve, args=(straight(300), targets, TOL), rounds=1, iterations=1)
     _record(benchmark, 300, [np.nan], res)
+
+
+ARM_LENGTHS = (3.0, 2.5, 1.0)
+
+
+def _arm_problems(n=3000):
+    start = np.zeros((n, 4, 3))
+    start[:, 1:, 2] = np.cumsum(ARM_LENGTHS)
+    rng = np.random.default_rng(2)
+    v = rng.normal(size=(n, 3))
+    targets = v / np.linalg.norm(v, axis=1, keepdims=True) * 5.0 * rng.uniform(0, 1, (n, 1)) ** (1 / 3)
+    return start, targets
+
+
+@pytest.mark.parametrize("limited", [False, True], ids=["free", "limited"])
+def test_arm_fabrik_mocap(benchmark, threads, limited):
+    """A humanoid arm (shoulder cone, elbow hinge, wrist two-axis cone) against the same arm free,
+    1 thread, 50 iterations each: the cost per solve of the limits."""
+    start, targets = _arm_problems()
+    threads(1)
+    limits = ([mocap.Limit.cone_deg(80, 60, 30, 90), mocap.Limit.hinge_deg(0, 140), mocap.Limit.cone_deg(60, 20, 60, 20)]
+              if limited else None)
+    sol = benchmark.pedantic(mocap.solve_chains, args=(start, targets),
+                             kwargs={"tolerance": 5e-3, "max_iterations": 50, "limits": limits},
+                             rounds=10, iterations=1, warmup_rounds=1)
+    assert np.allclose(np.linalg.norm(np.diff(sol.positions, axis=1), axis=2), ARM_LENGTHS)
+    _record(benchmark, len(targets), sol.iterations, sol.residual)
+    benchmark.extra_info["us_per_iteration"] = benchmark.stats["min"] / max(sol.iterations.sum(), 1) * 1e6

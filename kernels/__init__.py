@@ -6,6 +6,7 @@
 - ``kernels.bvh_text``: the parallel, exact parser of BVH motion rows;
 - ``kernels.fabrik``: FABRIK on chains, batched over problems and along target paths;
 - ``kernels.fabrik_tree``: FABRIK on trees with several effectors and centroid sub-bases;
+- ``kernels.fabrik_limits``: FABRIK on chains with cone and hinge joint limits;
 - ``kernels.pose``: solved positions back to rotations (twist kept) and continuous Euler angles.
 
 Kernels trust their inputs; ``mocap`` validates. ``warmup()`` compiles everything (the compiled
@@ -17,7 +18,7 @@ def warmup():
     """Compile every kernel on tiny inputs."""
     import numpy as np
 
-    from kernels import bvh_text, fabrik, fabrik_tree, fk, pose, rotations
+    from kernels import bvh_text, fabrik, fabrik_limits, fabrik_tree, fk, pose, rotations
 
     q = np.zeros((1, 1, 4))
     a = np.zeros((1, 1, 3))
@@ -59,3 +60,6 @@ def warmup():
     effector_of = np.array([-1, -1, 0], np.int32)
     fabrik_tree.solve_trees(np.empty_like(chain), its, res, chain, np.ones((1, 3)), parents, effector_of, np.ones(3),
                             np.ones((1, 1, 3)), 1e-3, 10, 0.0)
+    frames = np.tile(np.eye(3), (1, 2, 1, 1))
+    fabrik_limits.solve_chains_limited(np.empty_like(chain), its, res, chain, lengths, frames, np.array([1, 2]),
+                                       np.ones((2, 4)), np.ones((1, 3)), 1e-3, 10, 0.0)

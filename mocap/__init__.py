@@ -10,8 +10,8 @@ from mocap.bvh_reader import BVHParseError, BVHWarning, load, parse
 from mocap.motion import Motion, WorldPose
 from mocap.skeleton import Skeleton
 from mocap.bvh_writer import save
-from mocap.chains import ChainSolution, solve_chains
+from mocap.chains import ChainSolution, Limit, solve_chains
 from mocap.ik import IKReport, solve_chain, solve_tree
 
-__all__ = ["BVHParseError", "BVHWarning", "ChainSolution", "IKReport", "Motion", "Skeleton", "WorldPose", "load", "parse",
+__all__ = ["BVHParseError", "BVHWarning", "ChainSolution", "IKReport", "Limit", "Motion", "Skeleton", "WorldPose", "load", "parse",
            "save", "solve_chain", "solve_chains", "solve_tree"]

@@ -4,7 +4,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kernels import fabrik
+from kernels import fabrik, fabrik_limits
 
 
 class ChainSolution(NamedTuple):
@@ -16,13 +16,51 @@ class ChainSolution(NamedTuple):
     residual: np.ndarray
 
 
+class Limit(NamedTuple):
+    """A joint limit for ``solve_chains`` (see ``kernels.fabrik_limits``): kind and four radians."""
+
+    kind: int
+    bounds: tuple
+
+    @staticmethod
+    def free():
+        return Limit(fabrik_limits.FREE, (0.0, 0.0, 0.0, 0.0))
+
+    @staticmethod
+    def cone_deg(pos_x, pos_y, neg_x, neg_y):
+        """Irregular cone: the largest tilts from the neutral direction towards +x, +y, -x, -y."""
+        bounds = np.radians([pos_x, pos_y, neg_x, neg_y])
+        if not ((bounds >= 0) & (bounds <= np.pi)).all():
+            raise ValueError(f"cone angles must lie in [0, 180] degrees, found {[pos_x, pos_y, neg_x, neg_y]}")
+        return Limit(fabrik_limits.CONE, tuple(bounds))
+
+    @staticmethod
+    def hinge_deg(min_deg, max_deg):
+        """Hinge about the frame's x axis, angle from the neutral direction in [min, max]."""
+        if not -180 <= min_deg <= max_deg <= 180:
+            raise ValueError(f"hinge range must satisfy -180 <= min <= max <= 180, found [{min_deg}, {max_deg}]")
+        return Limit(fabrik_limits.HINGE, (np.radians(min_deg), np.radians(max_deg), 0.0, 0.0))
+
+
+def neutral_frames(positions):
+    """(B, n - 1, 3, 3) limit frames whose z is each bone's direction in ``positions`` (B, n, 3)
+    and whose x is a fixed perpendicular of it: the start pose is every limit's centre."""
+    z = np.diff(positions, axis=1)
+    z /= np.linalg.norm(z, axis=2, keepdims=True)
+    helper = np.where(np.abs(z[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    x = np.cross(np.cross(z, helper), z)
+    x /= np.linalg.norm(x, axis=2, keepdims=True)
+    return np.stack([x, np.cross(z, x), z], axis=-1)
+
+
 def _check_finite(name, a, ok):
     if not ok:
         bad = np.argwhere(~np.isfinite(a))[0]
         raise ValueError(f"{name} must be finite; found {a[tuple(bad)]} at index {tuple(int(i) for i in bad)}")
 
 
-def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change=0.0, poles=None):
+def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change=0.0, poles=None, limits=None,
+                 frames=None):
     """Solve chains with FABRIK.
 
     positions: (B, n, 3) start poses; joint 0 of each chain is its fixed base and the bone lengths
@@ -33,6 +71,9 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
     by less than this ends the solve (after one restart; see ``kernels.fabrik``).
     poles: optional points, shaped like ``targets``, that each solved chain's middle joint (the
     knee or elbow of a three-joint limb) turns towards, about its base-to-end axis.
+    limits: n - 1 ``Limit`` (one per joint that starts a bone), with ``frames`` (B, n - 1, 3, 3)
+    their frames in the start pose (default ``neutral_frames(positions)``); independent targets
+    (B, 3) only. Every returned pose satisfies the limits.
     Returns a ``ChainSolution``.
     """
     positions = np.ascontiguousarray(positions, dtype=np.float64)
@@ -54,6 +95,8 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
         b, k = np.argwhere(~(lengths > 0))[0]
         raise ValueError(f"bone {k} of chain {b} has zero length (joints {k} and {k + 1} coincide)")
     args = (positions, lengths, targets, float(tolerance), int(max_iterations), float(min_change))
+    if limits is not None:
+        return _solve_limited(positions, lengths, targets, limits, frames, tolerance, max_iterations, min_change)
     if targets.ndim == 2:
         out = np.empty_like(positions)
         iterations = np.empty(n_chains, np.int64)
@@ -69,4 +112,23 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
         if poles.shape != targets.shape or not np.isfinite(poles).all():
             raise ValueError(f"poles must be finite and shaped like targets {targets.shape}, found {poles.shape}")
         fabrik.apply_poles(out.reshape(-1, *out.shape[-2:]), poles.reshape(-1, 3))
+    return ChainSolution(out, iterations, residual)
+
+
+def _solve_limited(positions, lengths, targets, limits, frames, tolerance, max_iterations, min_change):
+    n_bones = positions.shape[1] - 1
+    if len(limits) != n_bones:
+        raise ValueError(f"limits must give one Limit per bone ({n_bones}), found {len(limits)}")
+    if targets.ndim != 2:
+        raise ValueError("limited chains take independent targets (B, 3)")
+    frames = neutral_frames(positions) if frames is None else np.ascontiguousarray(frames, dtype=np.float64)
+    if frames.shape != positions.shape[:1] + (n_bones, 3, 3):
+        raise ValueError(f"frames must have shape {positions.shape[:1] + (n_bones, 3, 3)}, found {frames.shape}")
+    kinds = np.array([lim.kind for lim in limits], np.int64)
+    bounds = np.array([lim.bounds for lim in limits], np.float64)
+    out = np.empty_like(positions)
+    iterations = np.empty(len(positions), np.int64)
+    residual = np.empty(len(positions))
+    fabrik_limits.solve_chains_limited(out, iterations, residual, positions, lengths, frames, kinds, bounds, targets,
+                                       float(tolerance), int(max_iterations), float(min_change))
     return ChainSolution(out, iterations, residual)
