@@ -75,7 +75,8 @@ def numpy_fabrik(start, targets, tolerance, max_iterations):
     far = dist >= reach
     if far.any():  # unreachable: straight toward the target
         direction = (targets[far] - base[far]) / dist[far, None]
-        p[far] = base[far, None] + np.concatenate([np.zeros((far.sum(), 1)), np.cumsum(lengths[far], 1)], 1)[..., None] * direction[:, None]
+        along = np.concatenate([np.zeros((far.sum(), 1)), np.cumsum(lengths[far], 1)], 1)
+        p[far] = base[far, None] + along[..., None] * direction[:, None]
     iterations = np.zeros(len(p), np.int64)
     active = ~far & (np.linalg.norm(p[:, -1] - targets, axis=1) > tolerance)
     for _ in range(max_iterations):

@@ -49,6 +49,27 @@ def fk_table(bench):
     return lines
 
 
+def chains_table(bench):
+    lines = ["| case | solver | threads | solves/s | mean iterations | reached |", "|---|---|---|---|---|---|"]
+    rows = []
+    for name, params, stats, extra in _rows(bench):
+        if name.startswith(("test_chains_", "test_paths_", "test_arm_")):
+            solver = name.split("_", 2)[2]
+            if name.startswith("test_paths_"):
+                case = f"c path, {params['n_chains']} chain(s), {'planar' if params['planar'] else '3d'}"
+            elif name.startswith("test_arm_"):
+                case, solver = f"arm, {'limited' if params['limited'] else 'free'}", "fabrik_mocap"
+            else:
+                case = params["target_set"]
+            threads = params.get("n_threads", 1)
+            iters = extra["mean_iterations"]
+            rows.append((case, solver, threads, extra["solves_per_s"],
+                         "-" if iters != iters else f"{iters:.2f}", f"{extra['reached']:.1%}"))
+    for case, solver, threads, rate, iters, reached in sorted(rows, key=lambda r: (r[0], -r[3])):
+        lines.append(f"| {case} | {solver} | {threads} | {rate:,.0f} | {iters} | {reached} |")
+    return lines
+
+
 def write_report(json_path, out_path, command):
     bench = json.loads(open(json_path).read())
     machine = bench["machine_info"]
@@ -70,6 +91,13 @@ def write_report(json_path, out_path, command):
         "are computed too but not counted)",
         "",
         *fk_table(bench),
+        "",
+        "## FABRIK on one chain (10 unit links, tolerance 1e-3 L, at most 50 iterations; see bench/test_chains.py)",
+        "",
+        "a: targets from FK of random angles; b_ball: uniform in the ball of 0.98 L; c: 300-step Lissajous paths,",
+        "warm-started; arm: shoulder cone, elbow hinge, wrist cone against the same arm free.",
+        "",
+        *chains_table(bench),
         "",
     ]
     with open(out_path, "w") as f:

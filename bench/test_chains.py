@@ -92,6 +92,11 @@ def test_chains_numpy(benchmark, target_set):
 
 @pytest.mark.parametrize("target_set", SETS)
 def test_chains_pyfabrik(benchmark, target_set):
+    pytest.importorskip("pyfabrik")
+    try:
+        peers.pyfabrik_solve(straight(1), np.ones((1, 3)), TOL)
+    except AttributeError as e:  # vectormath predates numpy 2
+        pytest.skip(f"pyfabrik does not run with numpy {np.__version__} ({e}); it needs its own environment")
     targets = SETS[target_set](300, np.random.default_rng(1))
     res = benchmark.pedantic(peers.pyfabrik_solve, args=(straight(300), targets, TOL), rounds=1, iterations=1)
     _record(benchmark, 300, [np.nan], res)

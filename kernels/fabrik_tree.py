@@ -28,8 +28,9 @@ def solve_tree(points, best, sums, lengths, parents, effector_of, subtree_weight
     """Solve one tree in place.
 
     points: (K, 3) start pose in, solution out. best: (K, 3) and sums: (K, 4) scratch (sums
-    gathers the weighted proposals and, in its last column, their weights). lengths: (K,) distance of each joint to its parent (lengths[0] unused). parents: (K,). effector_of: (K,) row of ``targets`` for
-    effectors, -1 otherwise. subtree_weight: (K,) weight of the effectors at and below each joint.
+    gathers the weighted proposals and, in its last column, their weights). lengths: (K,)
+    distance of each joint to its parent (lengths[0] unused). parents: (K,). effector_of: (K,)
+    row of ``targets`` for effectors, -1 otherwise. subtree_weight: (K,) weight of the effectors at and below each joint.
     targets: (E, 3). Returns ``(iterations, residual)``, the largest effector distance.
     """
     n = points.shape[0]

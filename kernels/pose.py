@@ -63,7 +63,8 @@ def positions_to_rotations(world_pos, world_rot, local_rot, src_world_rot, src_l
         for j in range(parents.shape[0]):
             p = parents[j]
             if p >= 0:  # place j by FK: its captured offset in the parent's frame, re-rotated
-                pw, px, py, pz = src_world_rot[n, p, 0], src_world_rot[n, p, 1], src_world_rot[n, p, 2], src_world_rot[n, p, 3]
+                pw, px, py, pz = (src_world_rot[n, p, 0], src_world_rot[n, p, 1], src_world_rot[n, p, 2],
+                                  src_world_rot[n, p, 3])
                 ox, oy, oz = quat_rotate(pw, -px, -py, -pz, src_pos[n, j, 0] - src_pos[n, p, 0],
                                          src_pos[n, j, 1] - src_pos[n, p, 1], src_pos[n, j, 2] - src_pos[n, p, 2])
                 rx, ry, rz = quat_rotate(world_rot[n, p, 0], world_rot[n, p, 1], world_rot[n, p, 2], world_rot[n, p, 3],
@@ -72,7 +73,8 @@ def positions_to_rotations(world_pos, world_rot, local_rot, src_world_rot, src_l
                 world_pos[n, j, 1] = world_pos[n, p, 1] + ry
                 world_pos[n, j, 2] = world_pos[n, p, 2] + rz
             else:
-                world_pos[n, j, 0], world_pos[n, j, 1], world_pos[n, j, 2] = src_pos[n, j, 0], src_pos[n, j, 1], src_pos[n, j, 2]
+                for a in range(3):
+                    world_pos[n, j, a] = src_pos[n, j, a]
             c = aim[j]
             if c >= 0:
                 sw = swing(src_pos[n, c, 0] - src_pos[n, j, 0], src_pos[n, c, 1] - src_pos[n, j, 1],

@@ -16,9 +16,7 @@ rows present (a warning; an error with ``strict=True``). Everything else raises
 ``BVHParseError`` with ``path:line:col:``, what was expected and what was found.
 """
 
-import os
 import re
-import tempfile
 import warnings
 from pathlib import Path
 
@@ -38,6 +36,9 @@ _LINE_REST = re.compile(rb"[^\r\n]*")
 _CHUNK_BYTES = 1 << 18
 _TRAILING_SPACE = re.compile(rb"\s*\Z")
 _REST_OF_LINE = re.compile(rb"[ \t\f\v]*(?:\r\n|\r|\n)?")
+_SPACES = re.compile(rb"\s*")
+_WORD = re.compile(rb"\S*")
+_COUNT = re.compile(rb"\+?\d+")
 
 
 class BVHParseError(ValueError):
@@ -222,14 +223,13 @@ def _layout(channels):
 def _header_value(src, pos, pattern, what):
     """Match ``pattern`` at the next non-blank of ``src`` after ``pos``; return (value token, its pos, end)."""
     data = src.data
-    m = re.compile(rb"\s*").match(data, pos)
-    pos = m.end()
+    pos = _SPACES.match(data, pos).end()
     m = pattern.match(data, pos)
     if m is None:
         found = _TOKEN.match(data, pos)
         raise src.error(pos, f"expected '{what}', found {_describe(found.group() if found else b'')}")
-    m2 = re.compile(rb"[^\s]*").match(data, m.end())
-    return m2.group(), m.end(), m2.end()
+    value = _WORD.match(data, m.end())
+    return value.group(), m.end(), value.end()
 
 
 def parse(data, path="<bytes>", strict=False, allow_nan=False):
@@ -246,12 +246,14 @@ def parse(data, path="<bytes>", strict=False, allow_nan=False):
         pos_cols=pos_cols, rot_cols=rot_cols, rot_axes=rot_axes,
     )
     text, at, end = _header_value(src, tokens.pos, _FRAMES, "Frames:")
-    if not re.fullmatch(rb"\+?\d+", text):
-        raise src.error(at, f"expected a whole number of frames after 'Frames:', found {_describe(text) if text else 'nothing'}")
+    found = _describe(text) if text else "nothing"
+    if not _COUNT.fullmatch(text):
+        raise src.error(at, f"expected a whole number of frames after 'Frames:', found {found}")
     n_header, frames_at = int(text), at
     text, at, end = _header_value(src, end, _FRAME_TIME, "Frame Time:")
+    found = _describe(text) if text else "nothing"
     if not _NUMBER.fullmatch(text) or not 0 < float(text) < np.inf:
-        raise src.error(at, f"expected a positive frame time in seconds after 'Frame Time:', found {_describe(text) if text else 'nothing'}")
+        raise src.error(at, f"expected a positive frame time in seconds after 'Frame Time:', found {found}")
     frame_time, frame_time_text = float(text), text.decode()
     end = _REST_OF_LINE.match(data, end).end()  # rows start on the next line
     values, notes = _parse_rows(src, end, skeleton.n_channels, (n_header, frames_at), strict, allow_nan)
