@@ -19,7 +19,7 @@ import numpy as np
 
 from kernels.fabrik_tree import solve_trees
 from kernels.pose import positions_to_rotations, quats_to_euler_continuous
-from mocap.chains import solve_chains
+from mocap.chains import Limit, solve_chains
 
 _COINCIDENT = 1e-9  # skeleton units: a bone shorter than this over the whole range has no direction
 
@@ -105,12 +105,16 @@ class _Frames:
         return motion.with_channels(channels), IKReport(self.index, iterations, residual, residual <= tolerance)
 
 
-def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None, max_iterations=50, pole=None):
+def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None, max_iterations=50, pole=None,
+                limits=None):
     """Move ``effector`` onto ``targets`` by re-posing the joints from ``base`` (fixed) down to it.
 
     targets: (3,) one world point, or (N, 3) one per frame of ``frames`` (a slice, default all).
     tolerance: in the skeleton's units (default 1e-4 of the chain's reach). pole: (3,) or (N, 3)
     world point the chain's middle joint turns towards (which way an elbow or knee points).
+    limits: ``{joint name: mocap.Limit}`` for joints of the chain, each about the joint's
+    captured bone direction in that frame (how far the edit may bend it away from the capture);
+    joints not named are free. Not combined with ``pole``.
     Returns ``(Motion, IKReport)``.
     """
     sk = motion.skeleton
@@ -125,7 +129,17 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     if tolerance is None:
         tolerance = 1e-4 * np.linalg.norm(np.diff(src_pos[:, points], axis=1), axis=2).sum(1).max()
     poles = None if pole is None else f.targets(pole, "pole")
-    sol = solve_chains(src_pos[:, points], targets, tolerance=tolerance, max_iterations=max_iterations, poles=poles)
+    per_bone = None
+    if limits:
+        if pole is not None:
+            raise ValueError("give either limits or a pole, not both (turning to the pole could break a limit)")
+        names = {sk.names[j] for j in points[:-1]}
+        unknown = set(limits) - names
+        if unknown:
+            raise ValueError(f"limits name joints {sorted(unknown)} that start no bone of the chain {sorted(names)}")
+        per_bone = [limits.get(sk.names[j], Limit.free()) for j in points[:-1]]
+    sol = solve_chains(src_pos[:, points], targets, tolerance=tolerance, max_iterations=max_iterations, poles=poles,
+                       limits=per_bone)
     new_pos = src_pos.copy()
     new_pos[:, points] = sol.positions
     aim = np.full(sk.n_joints, -1, np.int32)

@@ -131,3 +131,26 @@ def test_pole_points_the_knee(walk):
     w -= np.einsum("ij,ij->i", w, u)[:, None] * u
     cos = np.einsum("ij,ij->i", e, w) / np.linalg.norm(e, axis=1) / np.linalg.norm(w, axis=1)
     np.testing.assert_allclose(cos, 1.0, atol=1e-6)
+
+
+def test_limits_on_a_clip_bound_the_change_from_the_capture(walk):
+    import mocap
+
+    sk = walk.skeleton
+    p = walk.fk().positions
+    frames = slice(0, 40)
+    targets = p[frames, sk.index("LeftHand")] + [0.0, 6.0, 0.0]
+    limits = {"LeftArm": mocap.Limit.cone_deg(20, 20, 20, 20), "LeftForeArm": mocap.Limit.hinge_deg(-10, 10)}
+    edited, report = solve_chain(walk, "LeftHand", "LeftShoulder", targets, frames=frames, limits=limits)
+    assert report.reached.mean() < 1  # the limits hold the hand back
+    a, b = walk[frames].fk().positions, edited[frames].fk().positions
+    shoulder, arm, fore, hand = (sk.index(n) for n in ("LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand"))
+    for parent, j, c, bound in ((shoulder, arm, fore, 20.0), (arm, fore, hand, 10.0)):
+        for n in range(len(a)):  # the bone's change, measured after its parent bone's swing
+            q = kpose.swing(*(a[n, j] - a[n, parent]), *(b[n, j] - b[n, parent]))
+            u = Rotation.from_quat(q, scalar_first=True).apply(a[n, c] - a[n, j])
+            v = b[n, c] - b[n, j]
+            angle = np.degrees(np.arccos(np.clip(u @ v / np.linalg.norm(u) / np.linalg.norm(v), -1, 1)))
+            assert angle <= bound + 1e-6
+    with pytest.raises(ValueError, match="start no bone"):
+        solve_chain(walk, "LeftHand", "LeftShoulder", targets, frames=frames, limits={"Head": limits["LeftArm"]})
