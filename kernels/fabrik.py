@@ -31,10 +31,10 @@ _TINY = 1e-12
 
 
 @kernel
-def _place(points, i, j, length):
-    """Move ``points[i]`` onto the segment towards ``points[j]`` at distance ``length`` from it.
+def toward(points, i, j, length):
+    """The point at distance ``length`` from ``points[j]`` on the ray towards ``points[i]``.
 
-    Coincident points (no direction) keep their offset direction from the previous bone, or +x.
+    Coincident points (no direction) give the point along +x.
     """
     dx = points[i, 0] - points[j, 0]
     dy = points[i, 1] - points[j, 1]
@@ -43,9 +43,13 @@ def _place(points, i, j, length):
     if r < _TINY:
         dx, dy, dz, r = 1.0, 0.0, 0.0, 1.0
     s = length / r
-    points[i, 0] = points[j, 0] + dx * s
-    points[i, 1] = points[j, 1] + dy * s
-    points[i, 2] = points[j, 2] + dz * s
+    return points[j, 0] + dx * s, points[j, 1] + dy * s, points[j, 2] + dz * s
+
+
+@kernel
+def _place(points, i, j, length):
+    """Move ``points[i]`` onto the ray from ``points[j]`` through it, at distance ``length``."""
+    points[i, 0], points[i, 1], points[i, 2] = toward(points, i, j, length)
 
 
 @kernel

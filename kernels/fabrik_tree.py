@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from kernels.fabrik import _copy
+from kernels.fabrik import _copy, _place, toward
 from kernels.jit import kernel, prange
 
 
@@ -52,31 +52,15 @@ def solve_tree(points, best, sums, lengths, parents, effector_of, subtree_weight
                 points[k, 1] = sums[k, 1] / sums[k, 3]
                 points[k, 2] = sums[k, 2] / sums[k, 3]
             p = parents[k]
-            dx = points[p, 0] - points[k, 0]
-            dy = points[p, 1] - points[k, 1]
-            dz = points[p, 2] - points[k, 2]
-            r = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if r < 1e-12:
-                dx, dy, dz, r = 1.0, 0.0, 0.0, 1.0
-            s = lengths[k] / r
+            x, y, z = toward(points, p, k, lengths[k])  # where this child would put its parent
             w = subtree_weight[k]
-            sums[p, 0] += w * (points[k, 0] + dx * s)
-            sums[p, 1] += w * (points[k, 1] + dy * s)
-            sums[p, 2] += w * (points[k, 2] + dz * s)
+            sums[p, 0] += w * x
+            sums[p, 1] += w * y
+            sums[p, 2] += w * z
             sums[p, 3] += w
         points[0, 0], points[0, 1], points[0, 2] = bx, by, bz
         for k in range(1, n):
-            p = parents[k]
-            dx = points[k, 0] - points[p, 0]
-            dy = points[k, 1] - points[p, 1]
-            dz = points[k, 2] - points[p, 2]
-            r = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if r < 1e-12:
-                dx, dy, dz, r = 1.0, 0.0, 0.0, 1.0
-            s = lengths[k] / r
-            points[k, 0] = points[p, 0] + dx * s
-            points[k, 1] = points[p, 1] + dy * s
-            points[k, 2] = points[p, 2] + dz * s
+            _place(points, k, parents[k], lengths[k])
         new = _largest_distance(points, effector_of, targets)
         if new < best_residual:
             _copy(best, points)

@@ -29,8 +29,8 @@ def sincos_half_deg(angle_deg):
 
     The reduction is by whole half-turns *in degrees* (``a - 360 k`` is exact for any
     ``|a| < 2**52``, so fast-math cannot spoil it), then a Taylor series to degree 19/18 on
-    ``|r| <= pi/4`` (truncation below 1e-19). Branch-free, so a loop over it vectorizes: several
-    times faster in a batch than libm's sin and cos.
+    ``|r| <= pi/4`` (truncation below 1e-19). Branch-free, so a loop over it vectorizes, which
+    a loop over libm's sin and cos does not (the FK kernel's throughput rests on it).
     """
     k = np.floor(angle_deg * (1.0 / 180.0) + 0.5)  # quarter turns of the half angle
     r = (angle_deg - k * 180.0) * _HALF_DEG
