@@ -46,14 +46,17 @@ def swing(ax, ay, az, bx, by, bz):
 
 
 @kernel(parallel=True)
-def positions_to_rotations(world_pos, world_rot, local_rot, src_world_rot, src_local_rot, src_pos, new_pos, parents, aim):
+def positions_to_rotations(world_pos, world_rot, local_rot, src_world_rot, src_local_rot, src_pos, new_pos, twist,
+                           parents, aim):
     """New rotations that carry each aiming joint's bone onto the solved position of its target.
 
     world_pos, world_rot, local_rot: (N, J, 3), (N, J, 4), (N, J, 4) out: the new pose as FK
     gives it. src_world_rot, src_local_rot: (N, J, 4) captured rotations. src_pos: (N, J, 3)
     captured world positions. new_pos: (N, J, 3) solved positions (read only at aimed joints).
-    parents: (J,). aim: (J,) the joint each joint aims at (a descendant whose intermediate
-    joints do not aim, usually its child), or -1 to keep the captured local rotation.
+    twist: (N, J) radians an aiming joint turns about its new bone direction after the swing
+    (0 for the plain swing). parents: (J,). aim: (J,) the joint each joint aims at (a descendant
+    whose intermediate joints do not aim, usually its child), or -1 to keep the captured local
+    rotation.
 
     The bone is aimed from the joint's *new* position (as FK places it) to the solved position of
     its target, so the result stays consistent with FK even where solved positions are not
@@ -77,11 +80,17 @@ def positions_to_rotations(world_pos, world_rot, local_rot, src_world_rot, src_l
                     world_pos[n, j, a] = src_pos[n, j, a]
             c = aim[j]
             if c >= 0:
+                dx, dy, dz = (new_pos[n, c, 0] - world_pos[n, j, 0], new_pos[n, c, 1] - world_pos[n, j, 1],
+                              new_pos[n, c, 2] - world_pos[n, j, 2])
                 sw = swing(src_pos[n, c, 0] - src_pos[n, j, 0], src_pos[n, c, 1] - src_pos[n, j, 1],
-                           src_pos[n, c, 2] - src_pos[n, j, 2], new_pos[n, c, 0] - world_pos[n, j, 0],
-                           new_pos[n, c, 1] - world_pos[n, j, 1], new_pos[n, c, 2] - world_pos[n, j, 2])
+                           src_pos[n, c, 2] - src_pos[n, j, 2], dx, dy, dz)
                 w, x, y, z = quat_mul(sw[0], sw[1], sw[2], sw[3], src_world_rot[n, j, 0], src_world_rot[n, j, 1],
                                       src_world_rot[n, j, 2], src_world_rot[n, j, 3])
+                if twist[n, j] != 0.0:  # then about the new bone itself
+                    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+                    h = 0.5 * twist[n, j]
+                    s = math.sin(h) / d if d > _TINY else 0.0
+                    w, x, y, z = quat_mul(math.cos(h), dx * s, dy * s, dz * s, w, x, y, z)
                 if p >= 0:  # local = parent^-1 * world
                     lw, lx, ly, lz = quat_mul(world_rot[n, p, 0], -world_rot[n, p, 1], -world_rot[n, p, 2],
                                               -world_rot[n, p, 3], w, x, y, z)

@@ -9,37 +9,49 @@ from kernels import fabrik, fabrik_limits
 
 class ChainSolution(NamedTuple):
     """positions: (B, n, 3) or (F, B, n, 3). iterations, residual: (B,) or (F, B): iterations
-    used and the end effector's true distance to its target (unreachable: distance minus reach)."""
+    used and the end effector's true distance to its target (unreachable: distance minus reach).
+    twists: (B, n - 1) radians with limits, each bone's turn about itself beyond the shortest
+    swing from its start direction (a shoulder twisting to aim an elbow hinge), else None."""
 
     positions: np.ndarray
     iterations: np.ndarray
     residual: np.ndarray
+    twists: np.ndarray = None
+
+
+def _twist_range(twist_min_deg, twist_max_deg):
+    if not -180 <= twist_min_deg <= twist_max_deg <= 180:
+        raise ValueError(f"twist range must satisfy -180 <= min <= max <= 180, found [{twist_min_deg}, {twist_max_deg}]")
+    return tuple(np.radians([twist_min_deg, twist_max_deg]))
 
 
 class Limit(NamedTuple):
-    """A joint limit for ``solve_chains`` (see ``kernels.fabrik_limits``): kind and four radians."""
+    """A joint limit for ``solve_chains`` (see ``kernels.fabrik_limits``): a kind and six radians
+    (four for the swing, then the twist range about the bone)."""
 
     kind: int
     bounds: tuple
 
     @staticmethod
-    def free():
-        return Limit(fabrik_limits.FREE, (0.0, 0.0, 0.0, 0.0))
+    def free(twist_min_deg=-180, twist_max_deg=180):
+        """A ball joint: any direction, twist in the range."""
+        return Limit(fabrik_limits.FREE, (0.0, 0.0, 0.0, 0.0) + _twist_range(twist_min_deg, twist_max_deg))
 
     @staticmethod
-    def cone_deg(pos_x, pos_y, neg_x, neg_y):
-        """Irregular cone: the largest tilts from the neutral direction towards +x, +y, -x, -y."""
+    def cone_deg(pos_x, pos_y, neg_x, neg_y, twist_min_deg=-180, twist_max_deg=180):
+        """Irregular cone: the largest tilts from the neutral direction towards +x, +y, -x, -y,
+        and the twist range about the bone (a two-axis joint such as a wrist: twist 0, 0)."""
         bounds = np.radians([pos_x, pos_y, neg_x, neg_y])
         if not ((bounds >= 0) & (bounds <= np.pi)).all():
             raise ValueError(f"cone angles must lie in [0, 180] degrees, found {[pos_x, pos_y, neg_x, neg_y]}")
-        return Limit(fabrik_limits.CONE, tuple(bounds))
+        return Limit(fabrik_limits.CONE, tuple(bounds) + _twist_range(twist_min_deg, twist_max_deg))
 
     @staticmethod
     def hinge_deg(min_deg, max_deg):
-        """Hinge about the frame's x axis, angle from the neutral direction in [min, max]."""
+        """Hinge about the frame's x axis, angle from the neutral direction in [min, max]; no twist."""
         if not -180 <= min_deg <= max_deg <= 180:
             raise ValueError(f"hinge range must satisfy -180 <= min <= max <= 180, found [{min_deg}, {max_deg}]")
-        return Limit(fabrik_limits.HINGE, (np.radians(min_deg), np.radians(max_deg), 0.0, 0.0))
+        return Limit(fabrik_limits.HINGE, (np.radians(min_deg), np.radians(max_deg), 0.0, 0.0, 0.0, 0.0))
 
 
 def neutral_frames(positions):
@@ -127,8 +139,9 @@ def _solve_limited(positions, lengths, targets, limits, frames, tolerance, max_i
     kinds = np.array([lim.kind for lim in limits], np.int64)
     bounds = np.array([lim.bounds for lim in limits], np.float64)
     out = np.empty_like(positions)
+    twists = np.empty(lengths.shape)
     iterations = np.empty(len(positions), np.int64)
     residual = np.empty(len(positions))
-    fabrik_limits.solve_chains_limited(out, iterations, residual, positions, lengths, frames, kinds, bounds, targets,
-                                       float(tolerance), int(max_iterations), float(min_change))
-    return ChainSolution(out, iterations, residual)
+    fabrik_limits.solve_chains_limited(out, twists, iterations, residual, positions, lengths, frames, kinds, bounds,
+                                       targets, float(tolerance), int(max_iterations), float(min_change))
+    return ChainSolution(out, iterations, residual, twists)

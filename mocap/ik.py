@@ -79,8 +79,9 @@ class _Frames:
         parents = np.maximum(sk.parents[joints], 0)
         return np.where(sk.parents[joints] >= 0, np.linalg.norm(pos[:, joints] - pos[:, parents], axis=2), 0.0)
 
-    def write_back(self, new_pos, aim, effectors, targets, tolerance, iterations):
-        """The Motion whose aiming joints turn towards ``new_pos`` (N, J, 3), and its IKReport.
+    def write_back(self, new_pos, aim, effectors, targets, tolerance, iterations, twist=None):
+        """The Motion whose aiming joints turn towards ``new_pos`` (N, J, 3) (then by ``twist``
+        (N, J) radians about their new bones), and its IKReport.
 
         The residual is measured on the written pose (FK of the new rotations), not taken from
         the solver. effectors: (E,) joints; targets: (N, E, 3).
@@ -93,8 +94,9 @@ class _Frames:
         src_pos, src_rot = self.pose.positions, self.pose.rotations
         local = np.empty_like(src_rot)
         placed = np.empty_like(src_pos)
+        twist = np.zeros(src_pos.shape[:2]) if twist is None else twist
         positions_to_rotations(placed, np.empty_like(src_rot), local, src_rot, self.clip.local_rotations,
-                               src_pos, new_pos, sk.parents, aim)
+                               src_pos, new_pos, twist, sk.parents, aim)
         angles = np.empty((self.index.size, changed.size, 3))
         quats_to_euler_continuous(angles, np.ascontiguousarray(local[:, changed]),
                                   np.ascontiguousarray(sk.rot_axes[changed]),
@@ -144,7 +146,11 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     new_pos[:, points] = sol.positions
     aim = np.full(sk.n_joints, -1, np.int32)
     aim[points[:-1]] = points[1:]
-    return f.write_back(new_pos, aim, chain[-1:], targets[:, None], tolerance, sol.iterations)
+    twist = None
+    if sol.twists is not None:
+        twist = np.zeros(src_pos.shape[:2])
+        twist[:, points[:-1]] = sol.twists
+    return f.write_back(new_pos, aim, chain[-1:], targets[:, None], tolerance, sol.iterations, twist)
 
 
 def solve_tree(motion, targets, base, *, frames=None, weights=None, tolerance=None, max_iterations=50,

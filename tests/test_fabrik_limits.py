@@ -23,13 +23,16 @@ def swing_matrix(a, b):
     return Rotation.from_rotvec(rotvec).as_matrix()
 
 
-def local_directions(start, final, frames):
-    """(B, n - 1, 3) each final bone direction in its transported limit frame."""
+def local_directions(start, final, frames, twists):
+    """(B, n - 1, 3) each final bone direction in its limit frame: the start frame carried by the
+    parent bone's swing from its start direction, then by the parent's twist about itself."""
     out = np.empty(final.shape[:1] + (final.shape[1] - 1, 3))
     for k in range(final.shape[1] - 1):
         frame = frames[:, k]
         if k > 0:
-            frame = swing_matrix(start[:, k] - start[:, k - 1], final[:, k] - final[:, k - 1]) @ frame
+            parent = final[:, k] - final[:, k - 1]
+            twist = Rotation.from_rotvec(parent / np.linalg.norm(parent, axis=1, keepdims=True) * twists[:, k - 1, None])
+            frame = twist.as_matrix() @ swing_matrix(start[:, k] - start[:, k - 1], parent) @ frame
         v = final[:, k + 1] - final[:, k]
         v /= np.linalg.norm(v, axis=1, keepdims=True)
         out[:, k] = np.einsum("bji,bj->bi", frame, v)
@@ -38,7 +41,7 @@ def local_directions(start, final, frames):
 
 def violation(limit, local):
     """How far (>= 0 is inside) directions (B, 3) are from violating ``limit``."""
-    a0, a1, a2, a3 = limit.bounds
+    a0, a1, a2, a3 = limit.bounds[:4]
     if limit.kind == fabrik_limits.CONE:
         phi = np.arctan2(np.hypot(local[:, 0], local[:, 1]), local[:, 2])
         az = np.arctan2(local[:, 1], local[:, 0])
@@ -78,7 +81,7 @@ def test_no_returned_pose_violates_its_limits(seed):
     targets = rng.normal(size=(500, 3)) * 3
     sol = mocap.solve_chains(start, targets, tolerance=1e-6, limits=limits)
     frames = neutral_frames(start)
-    local = local_directions(start, sol.positions, frames)
+    local = local_directions(start, sol.positions, frames, sol.twists)
     for k, limit in enumerate(limits):
         assert violation(limit, local[:, k]).max() <= 1e-9, (k, limit)
     np.testing.assert_allclose(np.linalg.norm(np.diff(sol.positions, axis=1), axis=2),
@@ -123,12 +126,24 @@ def test_limited_solves_never_end_worse_than_their_admissible_start():
     assert (many.residual <= one.residual + 1e-12).all()
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: limited FABRIK converges slowly on tight cones and hinges "
-                                       "(16% of admissible arm targets within 50 iterations); see kernels.fabrik_limits")
-def test_reachable_targets_within_arm_limits_are_reached():
+@pytest.mark.parametrize("limits,share", [
+    ([Limit.cone_deg(45, 45, 45, 45)] * 3, 0.99),
+    ([Limit.free(), Limit.hinge_deg(0, 140), Limit.free()], 0.97),  # the shoulder twists to aim the hinge
+    (ARM, 0.5),
+])
+def test_admissible_targets_are_reached(limits, share):
+    """Tolerance 1e-3 of the reach, 50 iterations."""
+    start, targets = _arm_problems(limits)
+    sol = mocap.solve_chains(start, targets, tolerance=6.5e-3, limits=limits, max_iterations=50)
+    assert np.mean(sol.residual <= 6.5e-3) >= share
+
+
+@pytest.mark.xfail(strict=True, reason="known gap: a full arm (cone, hinge, two-axis wrist) reaches about 60% of "
+                                       "its admissible targets in 50 iterations; see kernels.fabrik_limits")
+def test_admissible_arm_targets_are_all_reached():
     start, targets = _arm_problems(ARM)
-    sol = mocap.solve_chains(start, targets, tolerance=1e-3, limits=ARM, max_iterations=50)
-    assert np.mean(sol.residual <= 1e-3) > 0.9
+    sol = mocap.solve_chains(start, targets, tolerance=6.5e-3, limits=ARM, max_iterations=50)
+    assert np.mean(sol.residual <= 6.5e-3) > 0.95
 
 
 def test_limit_constructors_validate():

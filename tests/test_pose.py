@@ -143,14 +143,13 @@ def test_limits_on_a_clip_bound_the_change_from_the_capture(walk):
     limits = {"LeftArm": mocap.Limit.cone_deg(20, 20, 20, 20), "LeftForeArm": mocap.Limit.hinge_deg(-10, 10)}
     edited, report = solve_chain(walk, "LeftHand", "LeftShoulder", targets, frames=frames, limits=limits)
     assert report.reached.mean() < 1  # the limits hold the hand back
-    a, b = walk[frames].fk().positions, edited[frames].fk().positions
+    a, b = walk[frames].fk(), edited[frames].fk()
     shoulder, arm, fore, hand = (sk.index(n) for n in ("LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand"))
     for parent, j, c, bound in ((shoulder, arm, fore, 20.0), (arm, fore, hand, 10.0)):
-        for n in range(len(a)):  # the bone's change, measured after its parent bone's swing
-            q = kpose.swing(*(a[n, j] - a[n, parent]), *(b[n, j] - b[n, parent]))
-            u = Rotation.from_quat(q, scalar_first=True).apply(a[n, c] - a[n, j])
-            v = b[n, c] - b[n, j]
-            angle = np.degrees(np.arccos(np.clip(u @ v / np.linalg.norm(u) / np.linalg.norm(v), -1, 1)))
-            assert angle <= bound + 1e-6
+        # The bone seen from its parent joint's rotation (which may twist to aim a hinge).
+        u = Rotation.from_quat(a.rotations[:, parent], scalar_first=True).inv().apply(a.positions[:, c] - a.positions[:, j])
+        v = Rotation.from_quat(b.rotations[:, parent], scalar_first=True).inv().apply(b.positions[:, c] - b.positions[:, j])
+        cos = np.einsum("ij,ij->i", u, v) / np.linalg.norm(u, axis=1) / np.linalg.norm(v, axis=1)
+        assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() <= bound + 1e-4  # degrees, after Euler and FK
     with pytest.raises(ValueError, match="start no bone"):
         solve_chain(walk, "LeftHand", "LeftShoulder", targets, frames=frames, limits={"Head": limits["LeftArm"]})
