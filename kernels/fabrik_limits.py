@@ -183,18 +183,18 @@ def _hinge_twist(untwisted, offset, vx, vy, vz, current, lo, hi, alpha_lo, alpha
 
 
 @kernel
-def _backward_limited(points, twists, bone, untwisted, lengths, frames, offsets, kinds, bounds, bx, by, bz):
+def _backward_limited(points, twists, bone, untwisted, scratch, lengths, frames, offsets, kinds, bounds, bx, by, bz):
     """Backward pass from the base: swing and twist limits per joint, bone frames carried.
 
     bone: (n - 1, 3, 3) each bone's frame, in: from the previous iteration, out: this one's.
     untwisted: (n - 1, 3, 3) scratch out: each bone's limit frame swung onto it. twists: (n - 1,)
-    out: each bone's twist against its untwisted frame. offsets: (n - 1, 3, 3) fixed
-    ``frames[k-1].T @ frames[k]``. The scratch ``limit`` is untwisted[k]'s first use.
+    out: each bone's twist against its untwisted frame. scratch: (3, 3, 3). offsets:
+    (n - 1, 3, 3) fixed ``frames[k-1].T @ frames[k]``.
     """
     n = points.shape[0]
     points[0, 0], points[0, 1], points[0, 2] = bx, by, bz
-    limit = np.empty((3, 3))
-    moved = np.empty((3, 3))
+    limit = scratch[0]
+    moved = scratch[1]
     for k in range(n - 1):
         vx, vy, vz = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1], points[k + 1, 2] - points[k, 2]
         r = math.sqrt(vx * vx + vy * vy + vz * vz)
@@ -229,15 +229,16 @@ def _backward_limited(points, twists, bone, untwisted, lengths, frames, offsets,
 
 
 @kernel
-def _forward_limited(points, bone, offsets, lengths, kinds, bounds, tx, ty, tz):
+def _forward_limited(points, bone, scratch, offsets, lengths, kinds, bounds, tx, ty, tz):
     """Forward pass from the target, each cone anticipated: joint i+1's cone bounds bone i+1 around
     bone i, so bone i is kept within the mirrored cone around bone i+1 (in bone i's last frame
-    swung onto bone i+1). An approximation: the backward pass is the one that enforces."""
+    swung onto bone i+1). An approximation: the backward pass is the one that enforces.
+    scratch: (3, 3, 3)."""
     n = points.shape[0]
     points[n - 1, 0], points[n - 1, 1], points[n - 1, 2] = tx, ty, tz
-    limit = np.empty((3, 3))
-    frame = np.empty((3, 3))
-    mirrored = np.empty(6)
+    limit = scratch[0]
+    frame = scratch[1]
+    mirrored = scratch[2].reshape(9)  # the first four: the cone's angles, mirrored
     for i in range(n - 2, -1, -1):
         _place(points, i, i + 1, lengths[i])
         j = i + 1
@@ -266,13 +267,13 @@ def _forward_limited(points, bone, offsets, lengths, kinds, bounds, tx, ty, tz):
 
 
 @kernel
-def solve_chain_limited(points, twists, best, best_bone, bone, untwisted, offsets, state, lengths, frames, kinds, bounds,
-                        tx, ty, tz, tolerance, max_iterations, min_change):
+def solve_chain_limited(points, twists, best, best_bone, bone, untwisted, offsets, state, scratch, lengths, frames, kinds,
+                        bounds, tx, ty, tz, tolerance, max_iterations, min_change):
     """Solve one limited chain in place.
 
     points: (n, 3) start pose in, solution out. twists: (n - 1,) out, each bone's turn about
     itself beyond the shortest swing from its start direction. Scratch: best (n, 3); best_bone,
-    bone, untwisted, offsets (n - 1, 3, 3); state (n - 1,). lengths: (n - 1,). frames: (n - 1,
+    bone, untwisted, offsets (n - 1, 3, 3); state (n - 1,); scratch (3, 3, 3). lengths: (n - 1,). frames: (n - 1,
     3, 3) each joint's limit frame in the start pose (axes as columns, z along its bone: it is
     also the bone's start frame). kinds: (n - 1,). bounds: (n - 1, 6) radians.
     Returns ``(iterations, residual)``. The first backward pass makes the start pose admissible.
@@ -284,7 +285,7 @@ def solve_chain_limited(points, twists, best, best_bone, bone, untwisted, offset
         state[k] = 0.0
         if k > 0:
             _matmul_at_b(offsets[k], frames[k - 1], frames[k])
-    _backward_limited(points, state, bone, untwisted, lengths, frames, offsets, kinds, bounds, bx, by, bz)
+    _backward_limited(points, state, bone, untwisted, scratch, lengths, frames, offsets, kinds, bounds, bx, by, bz)
     residual = _distance(points, n - 1, tx, ty, tz)
     _copy(best, points)
     best_bone[:] = bone
@@ -293,12 +294,12 @@ def solve_chain_limited(points, twists, best, best_bone, bone, untwisted, offset
     while iterations < max_iterations and best_residual > tolerance:
         iterations += 1
         if iterations % 2 == 1:
-            _forward_limited(points, bone, offsets, lengths, kinds, bounds, tx, ty, tz)
+            _forward_limited(points, bone, scratch, offsets, lengths, kinds, bounds, tx, ty, tz)
         else:
             points[n - 1, 0], points[n - 1, 1], points[n - 1, 2] = tx, ty, tz
             for i in range(n - 2, -1, -1):
                 _place(points, i, i + 1, lengths[i])
-        _backward_limited(points, state, bone, untwisted, lengths, frames, offsets, kinds, bounds, bx, by, bz)
+        _backward_limited(points, state, bone, untwisted, scratch, lengths, frames, offsets, kinds, bounds, bx, by, bz)
         new = _distance(points, n - 1, tx, ty, tz)
         if new < best_residual:
             _copy(best, points)
@@ -326,9 +327,10 @@ def solve_chains_limited(points, twists, iterations, residuals, start, lengths, 
         best = np.empty((n, 3))
         mats = np.empty((4, n - 1, 3, 3))
         state = np.empty(n - 1)
+        scratch = np.empty((3, 3, 3))
         for b in range(block * n_chains // n_blocks, (block + 1) * n_chains // n_blocks):
             _copy(points[b], start[b])
-            it, res = solve_chain_limited(points[b], twists[b], best, mats[0], mats[1], mats[2], mats[3], state,
+            it, res = solve_chain_limited(points[b], twists[b], best, mats[0], mats[1], mats[2], mats[3], state, scratch,
                                           lengths[b], frames[b], kinds, bounds, targets[b, 0], targets[b, 1],
                                           targets[b, 2], tolerance, max_iterations, min_change)
             iterations[b] = it
