@@ -109,3 +109,22 @@ def pyfabrik_solve(start, targets, tolerance):
         solver.move_to(Vector3(*t))
         out[b] = np.linalg.norm(np.array(solver.joints[-1]) - t)
     return out
+
+
+def ikpy_solve(targets):
+    """ikpy (scipy optimisation over joint angles) on the 10-link chain of bench/test_chains.py:
+    joint i turns about z for even i, y for odd i; straight along +x at rest. Returns residuals."""
+    from ikpy.chain import Chain
+    from ikpy.link import OriginLink, URDFLink
+
+    links = [OriginLink()]
+    for i in range(10):
+        links.append(URDFLink(name=f"j{i}", origin_translation=[1.0 if i else 0.0, 0.0, 0.0], origin_orientation=[0, 0, 0],
+                              rotation=[0, 0, 1] if i % 2 == 0 else [0, 1, 0]))
+    links.append(URDFLink(name="tip", origin_translation=[1.0, 0.0, 0.0], origin_orientation=[0, 0, 0], joint_type="fixed"))
+    chain = Chain(links, active_links_mask=[False] + [True] * 10 + [False])
+    out = np.empty(len(targets))
+    for b, t in enumerate(targets):
+        angles = chain.inverse_kinematics(t)
+        out[b] = np.linalg.norm(chain.forward_kinematics(angles)[:3, 3] - t)
+    return out

@@ -128,3 +128,11 @@ def test_arm_fabrik_mocap(benchmark, threads, limited):
     assert np.allclose(np.linalg.norm(np.diff(sol.positions, axis=1), axis=2), ARM_LENGTHS)
     _record(benchmark, len(targets), sol.iterations, sol.residual)
     benchmark.extra_info["us_per_iteration"] = benchmark.stats["min"] / max(sol.iterations.sum(), 1) * 1e6
+
+
+@pytest.mark.parametrize("target_set", SETS)
+def test_chains_ikpy(benchmark, target_set):
+    pytest.importorskip("ikpy")
+    targets = SETS[target_set](100, np.random.default_rng(1))
+    res = benchmark.pedantic(peers.ikpy_solve, args=(targets,), rounds=1, iterations=1)
+    _record(benchmark, 100, [np.nan], res)
