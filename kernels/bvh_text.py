@@ -216,7 +216,8 @@ def parse_rows(values, flags, status, err_pos, nonfinite_pos, slow_count, rows, 
                 break
             else:
                 # Inline fast path: [-] digits [. digits] then a blank, up to 19 digits, at most
-                # 22 decimals: one exact division. Anything else goes to parse_number.
+                # 22 decimals: one exact division. Anything else goes to parse_number. Inlined
+                # because the call measured 3x slower here (about 170 vs 500 MB/s on one thread).
                 j = i + 1 if b == 45 else i
                 mantissa = np.uint64(0)
                 k = j

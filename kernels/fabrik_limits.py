@@ -107,6 +107,18 @@ def limit_direction(lx, ly, lz, kind, bounds):
 
 
 @kernel
+def _clamp_in_frame(frame, vx, vy, vz, kind, bounds):
+    """World direction ``v`` limited in ``frame`` (3, 3), axes as columns: ``frame @ limit(frame.T @ v)``."""
+    lx = vx * frame[0, 0] + vy * frame[1, 0] + vz * frame[2, 0]
+    ly = vx * frame[0, 1] + vy * frame[1, 1] + vz * frame[2, 1]
+    lz = vx * frame[0, 2] + vy * frame[1, 2] + vz * frame[2, 2]
+    lx, ly, lz = limit_direction(lx, ly, lz, kind, bounds)
+    return (lx * frame[0, 0] + ly * frame[0, 1] + lz * frame[0, 2],
+            lx * frame[1, 0] + ly * frame[1, 1] + lz * frame[1, 2],
+            lx * frame[2, 0] + ly * frame[2, 1] + lz * frame[2, 2])
+
+
+@kernel
 def _matmul(out, a, b):
     """out = a @ b for 3x3 arrays (out must not alias a or b)."""
     for i in range(3):
@@ -210,13 +222,7 @@ def _backward_limited(points, twists, bone, untwisted, scratch, lengths, frames,
                 twists[k - 1] = tau
                 _twisted(bone[k - 1], untwisted[k - 1], tau)
             _matmul(limit, bone[k - 1], offsets[k])
-        lx = vx * limit[0, 0] + vy * limit[1, 0] + vz * limit[2, 0]
-        ly = vx * limit[0, 1] + vy * limit[1, 1] + vz * limit[2, 1]
-        lz = vx * limit[0, 2] + vy * limit[1, 2] + vz * limit[2, 2]
-        lx, ly, lz = limit_direction(lx, ly, lz, kinds[k], bounds[k])
-        vx = lx * limit[0, 0] + ly * limit[0, 1] + lz * limit[0, 2]
-        vy = lx * limit[1, 0] + ly * limit[1, 1] + lz * limit[1, 2]
-        vz = lx * limit[2, 0] + ly * limit[2, 1] + lz * limit[2, 2]
+        vx, vy, vz = _clamp_in_frame(limit, vx, vy, vz, kinds[k], bounds[k])
         points[k + 1, 0] = points[k, 0] + lengths[k] * vx
         points[k + 1, 1] = points[k, 1] + lengths[k] * vy
         points[k + 1, 2] = points[k, 2] + lengths[k] * vz
@@ -252,15 +258,8 @@ def _forward_limited(points, bone, scratch, offsets, lengths, kinds, bounds, tx,
         _swung(frame, limit, ux / r, uy / r, uz / r)
         dx, dy, dz = points[j, 0] - points[i, 0], points[j, 1] - points[i, 1], points[j, 2] - points[i, 2]
         r = math.sqrt(dx * dx + dy * dy + dz * dz)
-        dx, dy, dz = dx / r, dy / r, dz / r
-        lx = dx * frame[0, 0] + dy * frame[1, 0] + dz * frame[2, 0]
-        ly = dx * frame[0, 1] + dy * frame[1, 1] + dz * frame[2, 1]
-        lz = dx * frame[0, 2] + dy * frame[1, 2] + dz * frame[2, 2]
         mirrored[0], mirrored[1], mirrored[2], mirrored[3] = bounds[j, 2], bounds[j, 3], bounds[j, 0], bounds[j, 1]
-        lx, ly, lz = limit_direction(lx, ly, lz, CONE, mirrored)
-        dx = lx * frame[0, 0] + ly * frame[0, 1] + lz * frame[0, 2]
-        dy = lx * frame[1, 0] + ly * frame[1, 1] + lz * frame[1, 2]
-        dz = lx * frame[2, 0] + ly * frame[2, 1] + lz * frame[2, 2]
+        dx, dy, dz = _clamp_in_frame(frame, dx / r, dy / r, dz / r, CONE, mirrored)
         points[i, 0] = points[j, 0] - lengths[i] * dx
         points[i, 1] = points[j, 1] - lengths[i] * dy
         points[i, 2] = points[j, 2] - lengths[i] * dz

@@ -37,14 +37,14 @@ def frame_range(text):
     return slice(*values)
 
 
-def summary(motion):
-    """A JSON-ready description of a loaded clip."""
+def summary(motion, pose=None):
+    """A JSON-ready description of a loaded clip (``pose``: its full FK, if already computed)."""
     sk = motion.skeleton
     orders = {}
     for j in np.flatnonzero(~sk.end_site):
         order = sk.rotation_order(j) or "none"
         orders[order] = orders.get(order, 0) + 1
-    pose = motion.fk()
+    pose = motion.fk() if pose is None else pose
     if motion.n_frames:
         lo, hi = pose.positions.min((0, 1)).tolist(), pose.positions.max((0, 1)).tolist()
     else:
@@ -78,9 +78,10 @@ def _print_summary(s, out):
         print(f"  bounding box: {fmt(box['min'])} to {fmt(box['max'])}", file=out)
 
 
-def write_npz(path, motion, frames=slice(None)):
-    """World positions and rotations of ``motion[frames]`` (every joint and End Site) to ``path``."""
-    pose = motion.fk(frames)
+def write_npz(path, motion, frames=slice(None), pose=None):
+    """World positions and rotations of ``motion[frames]`` (every joint and End Site) to ``path``
+    (``pose``: that FK, if already computed)."""
+    pose = motion.fk(frames) if pose is None else pose
     sk = motion.skeleton
     arrays = {
         "positions": pose.positions,
@@ -127,11 +128,11 @@ def cmd_demo(args):
     t0 = time.perf_counter()
     motion = load(path)
     t_load = time.perf_counter() - t0
-    _print_summary(summary(motion), sys.stdout)
     stem = Path(motion.source).stem
     t0 = time.perf_counter()
     pose = write_npz(out / f"{stem}.npz", motion)
     t_fk = time.perf_counter() - t0
+    _print_summary(summary(motion, pose), sys.stdout)
     bvh_out = out / f"{stem}.roundtrip.bvh"
     save(motion, bvh_out)
     again = load(bvh_out)

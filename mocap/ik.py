@@ -34,13 +34,9 @@ class IKReport(NamedTuple):
     reached: np.ndarray
 
 
-def _joint(skeleton, j):
-    return skeleton.index(j) if isinstance(j, str) else int(j)
-
-
 def chain_joints(skeleton, base, effector):
     """Joint indices from ``base`` down to ``effector`` (names or indices), base first."""
-    b, e = _joint(skeleton, base), _joint(skeleton, effector)
+    b, e = skeleton.index(base), skeleton.index(effector)
     path = [e]
     while path[-1] != b:
         if path[-1] < 0:
@@ -165,9 +161,9 @@ def solve_tree(motion, targets, base, *, frames=None, weights=None, tolerance=No
     sk = motion.skeleton
     if not targets:
         raise ValueError("solve_tree needs at least one effector target")
-    b = _joint(sk, base)
+    b = sk.index(base)
     names = list(targets)
-    effectors = [_joint(sk, e) for e in names]
+    effectors = [sk.index(e) for e in names]
     chains = [chain_joints(sk, b, e) for e in effectors]
     joints = np.unique(np.concatenate(chains))  # ascending, so parents come first; joints[0] == b
     local = np.full(sk.n_joints, -1, np.int32)

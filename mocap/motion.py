@@ -116,9 +116,7 @@ class Motion:
             sub_parents = sk.parents
         else:
             joints = [joints] if isinstance(joints, (str, int, np.integer)) else list(joints)
-            wanted = [sk.index(j) if isinstance(j, str) else int(j) for j in joints]
-            if any(not 0 <= j < sk.n_joints for j in wanted):
-                raise IndexError(f"joint indices must lie in [0, {sk.n_joints})")
+            wanted = [sk.index(j) for j in joints]
             subset = sk.with_ancestors(wanted)
             where = np.full(sk.n_joints, -1, np.int32)
             where[subset] = np.arange(len(subset))

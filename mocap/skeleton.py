@@ -58,7 +58,12 @@ class Skeleton:
         return int(self.channel_count.sum())
 
     def index(self, name):
-        """Index of the joint called ``name``; ``KeyError`` with close matches if unknown."""
+        """Index of the joint called ``name`` (an index is checked and passed through);
+        ``KeyError`` with close matches for an unknown name, ``IndexError`` out of range."""
+        if isinstance(name, (int, np.integer)):
+            if not 0 <= name < self.n_joints:
+                raise IndexError(f"joint indices must lie in [0, {self.n_joints}), found {name}")
+            return int(name)
         try:
             return self._index[name]
         except KeyError:
