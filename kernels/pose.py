@@ -19,6 +19,8 @@ from kernels.jit import kernel, prange
 from kernels.rotations import matrix_to_euler_one, quat_mul, quat_rotate, quat_to_matrix_one
 
 _TINY = 1e-12
+KEEP_LOCAL = -1  # aim codes below 0: keep the captured local rotation (carried by the parent) ...
+KEEP_WORLD = -2  # ... or the captured world rotation (a planted foot stays as it was on the ground)
 
 
 @kernel
@@ -92,6 +94,13 @@ def positions_to_rotations(world_pos, world_rot, local_rot, src_world_rot, src_l
                     s = math.sin(h) / d if d > _TINY else 0.0
                     w, x, y, z = quat_mul(math.cos(h), dx * s, dy * s, dz * s, w, x, y, z)
                 if p >= 0:  # local = parent^-1 * world
+                    lw, lx, ly, lz = quat_mul(world_rot[n, p, 0], -world_rot[n, p, 1], -world_rot[n, p, 2],
+                                              -world_rot[n, p, 3], w, x, y, z)
+                else:
+                    lw, lx, ly, lz = w, x, y, z
+            elif c == KEEP_WORLD:
+                w, x, y, z = src_world_rot[n, j, 0], src_world_rot[n, j, 1], src_world_rot[n, j, 2], src_world_rot[n, j, 3]
+                if p >= 0:
                     lw, lx, ly, lz = quat_mul(world_rot[n, p, 0], -world_rot[n, p, 1], -world_rot[n, p, 2],
                                               -world_rot[n, p, 3], w, x, y, z)
                 else:

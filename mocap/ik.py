@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from kernels.fabrik_tree import solve_trees
-from kernels.pose import positions_to_rotations, quats_to_euler_continuous
+from kernels.pose import KEEP_LOCAL, KEEP_WORLD, positions_to_rotations, quats_to_euler_continuous
 from mocap.chains import Limit, solve_chains
 
 _COINCIDENT = 1e-9  # skeleton units: a bone shorter than this over the whole range has no direction
@@ -83,7 +83,7 @@ class _Frames:
         the solver. effectors: (E,) joints; targets: (N, E, 3).
         """
         motion, sk = self.motion, self.motion.skeleton
-        changed = np.flatnonzero(aim >= 0)
+        changed = np.flatnonzero(aim != KEEP_LOCAL)
         short = [sk.names[j] for j in changed if (sk.rot_cols[j] < 0).any()]
         if short:
             raise ValueError(f"joints {short} have fewer than three rotation channels and cannot be re-posed")
@@ -104,15 +104,18 @@ class _Frames:
 
 
 def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None, max_iterations=50, pole=None,
-                limits=None):
+                limits=None, hold_orientation=False):
     """Move ``effector`` onto ``targets`` by re-posing the joints from ``base`` (fixed) down to it.
 
-    targets: (3,) one world point, or (N, 3) one per frame of ``frames`` (a slice, default all).
+    targets: (3,) one world point, or (N, 3) one per frame of ``frames`` (a slice or frame
+    indices, default all).
     tolerance: in the skeleton's units (default 1e-4 of the chain's reach). pole: (3,) or (N, 3)
     world point the chain's middle joint turns towards (which way an elbow or knee points).
     limits: ``{joint name: mocap.Limit}`` for joints of the chain, each about the joint's
     captured bone direction in that frame (how far the edit may bend it away from the capture);
-    joints not named are free. Not combined with ``pole``.
+    joints not named are free. Not combined with ``pole``. hold_orientation: the effector keeps
+    its captured world rotation (a planted foot stays as it was on the ground) instead of its
+    local one.
     Returns ``(Motion, IKReport)``.
     """
     sk = motion.skeleton
@@ -140,8 +143,10 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
                        limits=per_bone)
     new_pos = src_pos.copy()
     new_pos[:, points] = sol.positions
-    aim = np.full(sk.n_joints, -1, np.int32)
+    aim = np.full(sk.n_joints, KEEP_LOCAL, np.int32)
     aim[points[:-1]] = points[1:]
+    if hold_orientation:
+        aim[chain[-1]] = KEEP_WORLD
     twist = None
     if sol.twists is not None:
         twist = np.zeros(src_pos.shape[:2])
@@ -193,7 +198,7 @@ def solve_tree(motion, targets, base, *, frames=None, weights=None, tolerance=No
     new_pos = f.pose.positions.copy()
     new_pos[:, joints] = out
     # Each joint aims at its heaviest child, past children at zero distance (they keep their rotation).
-    aim = np.full(sk.n_joints, -1, np.int32)
+    aim = np.full(sk.n_joints, KEEP_LOCAL, np.int32)
     longest = lengths.max(0)
     for k in range(joints.size):
         kids = np.flatnonzero(parents == k)

@@ -1,0 +1,412 @@
+"""Edits of a captured clip: reach a point, keep the feet planted, over frame windows.
+
+Each task works on a half-open frame window ``[start, stop)`` with ease-in, hold and ease-out:
+an effector's target is its captured position blended towards the task's target by a smoothstep
+weight, so the edit starts and ends on the capture (on the way out, the capture's own effector
+positions are the targets, as in the original work's Alg. 4.10). Frames no task touches, and
+joints outside the chains a task solves, stay bit-identical.
+
+The body is split as in the original work (``mocap.humanoid``): a hand reaches with its arm alone
+(shoulder, elbow, wrist) when the target is within the arm's length of the shoulder, else with
+the trunk and arm together from the pelvis (``strategy="trunk"``, or ``"limb"`` to force the
+arm alone). Feet keep the knee where the capture bent it (a pole target per frame) and, where
+planted, the foot's captured world orientation.
+"""
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from mocap.contacts import HEIGHT_FRACTION, SPEED_FRACTION, UP, foot_contacts, foot_skate, horizontal, spans
+from mocap.humanoid import EFFECTORS, humanoid
+from mocap.ik import solve_chain, solve_tree
+
+STRATEGIES = ("auto", "limb", "trunk")
+REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
+BENT = np.sin(np.radians(5.0))  # an elbow or knee bent less than this has no side to reverse
+FEET = ("left_foot", "right_foot")
+HANDS = ("left_hand", "right_hand")
+
+
+@dataclass(frozen=True)
+class Reach:
+    """Move ``effector`` (``left_hand``, ..., ``head`` or a joint name) to ``target``: a world
+    point (3,), or one per frame of the window (stop - start, 3), over frames ``[start, stop)``.
+    priority: weight of this effector where the trunk is shared (higher gets closer)."""
+
+    effector: str
+    target: tuple
+    start: int
+    stop: int
+    ease_in: int = 10
+    ease_out: int = 10
+    priority: float = 1.0
+    strategy: str = "auto"
+
+
+@dataclass(frozen=True)
+class PlantFeet:
+    """Keep feet fixed while the capture has them on the ground, over ``[start, stop)`` (default
+    the whole clip). floor: a height to put the ground at (None: where the capture has it);
+    slope: (dh/dx, dh/dz) of the ground. Each contact holds the foot at its mean captured place,
+    blended over ``blend`` frames before and after it."""
+
+    feet: tuple = FEET
+    floor: float = None
+    slope: tuple = (0.0, 0.0)
+    start: int = 0
+    stop: int = None
+    blend: int = 5
+    height_fraction: float = HEIGHT_FRACTION
+    speed_fraction: float = SPEED_FRACTION
+
+
+def smoothstep(x):
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def window_weights(n_frames, start, stop, ease_in, ease_out):
+    """(F,) blend weights: 0 outside ``[start, stop)``, rising over the first ``ease_in`` frames
+    of the window, 1 while held, falling over its last ``ease_out`` frames (smoothstep)."""
+    t = np.arange(n_frames, dtype=np.float64)
+    w = smoothstep(np.minimum((t - start + 1) / (ease_in + 1), (stop - t) / (ease_out + 1)))
+    w[(t < start) | (t >= stop)] = 0.0
+    return w
+
+
+class _Goals:
+    """What the tasks ask of each effector joint: plans ``(frames, goal, weight)`` blended, in
+    the order given, onto the captured positions (a later plan wins where its weight is higher),
+    and the strategy per frame."""
+
+    def __init__(self, n_frames):
+        self.n_frames = n_frames
+        self.plans = {}
+        self.strategy = {}
+
+    def add(self, joint, frames, goal, w, strategy):
+        self.plans.setdefault(joint, []).append((frames, goal, w))
+        self.strategy.setdefault(joint, np.full(self.n_frames, "", dtype=object))[frames] = strategy
+
+    def build(self, positions):
+        """``({joint: targets (F, 3)}, {joint: weights (F,)}, {joint: goals (F, 3)})`` over
+        ``positions`` (F, J, 3): the blended targets, and the unblended goals of the plans
+        that won (the captured positions where none acts)."""
+        targets, weights, goals = {}, {}, {}
+        for j, plans in self.plans.items():
+            g, w_all = positions[:, j].copy(), np.zeros(self.n_frames)
+            for frames, goal, w in plans:
+                better = w > w_all[frames]
+                g[frames[better]] = np.broadcast_to(goal, (frames.size, 3))[better]
+                w_all[frames[better]] = w[better]
+            targets[j] = positions[:, j] + w_all[:, None] * (g - positions[:, j])
+            weights[j], goals[j] = w_all, g
+        return targets, weights, goals
+
+
+def _check_window(task, n_frames):
+    stop = n_frames if task.stop is None else task.stop
+    if not 0 <= task.start < stop <= n_frames:
+        raise ValueError(f"{type(task).__name__}: frames [{task.start}, {stop}) must lie within [0, {n_frames}) and not be empty")
+    return task.start, stop
+
+
+def _terrain(task, xz):
+    """Ground height under horizontal points (..., 2), the capture's floor left where it is."""
+    return task.slope[0] * xz[..., 0] + task.slope[1] * xz[..., 1]
+
+
+def _raise_root(motion, body, shift):
+    """The motion with the pelvis moved up by ``shift`` (F,) in world units."""
+    sk = motion.skeleton
+    j = body.joint("pelvis")
+    while j >= 0 and (sk.pos_cols[j] < 0).any():
+        j = int(sk.parents[j])
+    if j < 0:
+        raise ValueError("cannot move the floor: neither the pelvis nor an ancestor has three position channels")
+    delta = np.zeros((motion.n_frames, 3))
+    delta[:, UP] = shift
+    p = sk.parents[j]
+    if p >= 0:  # in the parent's frame
+        from scipy.spatial.transform import Rotation
+
+        rot = motion.fk(joints=[int(p)]).rotations[:, -1]
+        delta = Rotation.from_quat(rot[:, [1, 2, 3, 0]]).inv().apply(delta)
+    channels = motion.channels.copy()
+    channels[:, sk.pos_cols[j]] += delta
+    return motion.with_channels(channels)
+
+
+def _plant(goals, task, body, motion, pose, source_pose, start, stop, lift, contacts):
+    """Targets for planted feet: each contact span holds the ankle at its mean place (on the new
+    ground where ``lift`` (the floor's rise) is given), blended in and out around the span."""
+    leg = _leg_length(body, source_pose)
+    for foot in task.feet:
+        if foot not in FEET:
+            raise ValueError(f"PlantFeet: feet must be among {FEET}, found {foot!r}")
+        j = body.effector(foot)
+        contact = foot_contacts(source_pose[:, j], motion.frame_time, leg, task.height_fraction, task.speed_fraction)
+        contact[:start] = contact[stop:] = False
+        contacts[j] = contact
+        where = spans(contact)
+        if not len(where):
+            continue
+        count = (where[:, 1] - where[:, 0])[:, None]
+        csum = np.concatenate([np.zeros((1, 3)), np.cumsum(pose.positions[:, j], axis=0)])
+        locked = (csum[where[:, 1]] - csum[where[:, 0]]) / count
+        if lift is not None:  # the captured height above its floor, on the new ground
+            csum = np.concatenate([np.zeros(1), np.cumsum(source_pose[:, j, UP])])
+            locked[:, UP] = (csum[where[:, 1]] - csum[where[:, 0]]) / count[:, 0] + lift + _terrain(task, horizontal(locked))
+        in_contact = np.flatnonzero(contact)
+        goals.add(j, in_contact, locked[np.repeat(np.arange(len(where)), count[:, 0])], np.ones(in_contact.size), "plant")
+        for k in range(1, task.blend + 1):
+            w = np.full(len(where), smoothstep(1.0 - k / (task.blend + 1)))
+            for edge in (where[:, 0] - k, where[:, 1] - 1 + k):
+                ok = (edge >= start) & (edge < stop)
+                goals.add(j, edge[ok], locked[ok], w[ok], "plant")
+
+
+def _leg_length(body, positions):
+    return float(np.linalg.norm(np.diff(positions[0, body.path("left_hip", "left_ankle")], axis=0), axis=1).sum())
+
+
+def _floor_shift(task, body, motion, source_pose, start, stop):
+    """Raise or tilt the ground: the pelvis follows it. Returns the moved motion, the floor's
+    rise and the captured floor height (the 2nd percentile of the lowest foot joint)."""
+    feet = [body.effector(f) for f in task.feet]
+    feet += [body.joint(f"{f.split('_')[0]}_toe") for f in task.feet if f"{f.split('_')[0]}_toe" in body.joints]
+    floor = float(np.percentile(source_pose[:, feet, UP].min(1), 2))
+    lift = 0.0 if task.floor is None else float(task.floor) - floor
+    shift = lift + _terrain(task, horizontal(source_pose[:, body.joint("pelvis")]))
+    shift[:start] = shift[stop:] = 0.0
+    return _raise_root(motion, body, shift), lift, floor
+
+
+def _pelvis_drop(targets, weights, body, positions, frame_time):
+    """(F,) how far to lower the pelvis so that every held foot (weight 1) lies within
+    ``REACH_MARGIN`` of its leg's length from the hip, smoothed over about 0.1 s (a running
+    maximum, then a Gaussian) so that the pelvis does not jerk. Blend frames are transitions:
+    where their target is out of reach the leg points at it, straight."""
+    from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+
+    drop = np.zeros(len(positions))
+    for foot in FEET:
+        j = body.effector(foot)
+        if j not in targets:
+            continue
+        hip = body.joint(f"{foot.split('_')[0]}_hip")
+        reach = REACH_MARGIN * np.linalg.norm(np.diff(positions[0, body.path(hip, j)], axis=0), axis=1).sum()
+        d = targets[j] - positions[:, hip]
+        up = d[:, UP]  # lowering the hip by x: |d + x up|^2 = |d|^2 + 2 x up + x^2 <= reach^2
+        disc = up * up - (d * d).sum(1) + reach * reach
+        need = -up - np.sqrt(np.maximum(disc, 0.0))
+        fixable = (weights[j] == 1.0) & ((d * d).sum(1) > reach * reach) & (disc >= 0)  # disc < 0: too far across
+        drop = np.maximum(drop, np.where(fixable, np.maximum(need, 0.0), 0.0))
+    if drop.any():
+        sigma = max(1.0, 0.05 / frame_time)
+        drop = np.maximum(gaussian_filter1d(maximum_filter1d(drop, int(4 * sigma) + 1), sigma), drop)
+    return drop
+
+
+def _pole(limb):
+    """(N, 3) points that keep a three-joint limb (N, 3, 3) bending where the capture bent it."""
+    b, m, e = limb[:, 0], limb[:, 1], limb[:, 2]
+    axis = e - b
+    axis = axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300)
+    off = (m - b) - np.einsum("ni,ni->n", m - b, axis)[:, None] * axis
+    return m + off
+
+
+def _quat_mul(a, b):
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def angular_rates(motion, joints):
+    """Angular velocity (F - 1, K, 3) rad/s of each of ``joints``' local rotations between
+    consecutive frames (in the earlier frame's axes) and the acceleration's size (F - 2, K) rad/s^2."""
+    from kernels.rotations import euler_to_quat
+
+    sk = motion.skeleton
+    angles = np.deg2rad(np.where(sk.rot_cols[joints] >= 0, motion.channels[:, np.maximum(sk.rot_cols[joints], 0)], 0.0))
+    q = np.empty(angles.shape[:2] + (4,))
+    euler_to_quat(q, np.ascontiguousarray(angles), np.ascontiguousarray(sk.rot_axes[joints]))
+    conj = q[:-1] * [1.0, -1.0, -1.0, -1.0]
+    rel = _quat_mul(conj, q[1:])
+    rel *= np.where(rel[..., :1] < 0, -1.0, 1.0)  # the short way round
+    v = np.linalg.norm(rel[..., 1:], axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(v, rel[..., :1])
+    omega = np.where(v > 1e-15, rel[..., 1:] / np.maximum(v, 1e-300) * angle, 0.0) / motion.frame_time
+    return omega, np.linalg.norm(np.diff(omega, axis=0), axis=-1) / motion.frame_time
+
+
+def edit(motion, tasks, *, mapping=None, tolerance=None, max_iterations=50):
+    """Apply ``tasks`` (``Reach``, ``PlantFeet``) to ``motion``; returns ``(Motion, report)``.
+
+    mapping: the joint-name mapping (see ``mocap.humanoid``; default: detected). tolerance: in
+    the skeleton's units (default 1e-4 of the leg's length). The report is a JSON-ready dict: per
+    task its frames, residual to its blended target per frame, reached share and iterations; the
+    largest bone-length change; foot skate before and after; hinge reversals (elbows and knees
+    bent against their capture); the largest angular speed and acceleration of edited joints
+    against the source's own; time taken.
+    """
+    t0 = time.perf_counter()
+    source = motion
+    sk = motion.skeleton
+    body = humanoid(sk, mapping)
+    n = motion.n_frames
+    tasks = list(tasks)
+    for task in tasks:
+        if not isinstance(task, (Reach, PlantFeet)):
+            raise TypeError(f"tasks must be Reach or PlantFeet, found {type(task).__name__}")
+        _check_window(task, n)
+    source_pose = motion.fk().positions
+    tolerance = 1e-4 * _leg_length(body, source_pose) if tolerance is None else float(tolerance)
+    report = {"mapping": body.mapping.name, "frames": n, "tolerance": tolerance, "tasks": []}
+
+    plants = [t for t in tasks if isinstance(t, PlantFeet)]
+    lift = {}
+    for task in plants:
+        if task.floor is not None or any(task.slope):
+            motion, lift[id(task)], floor = _floor_shift(task, body, motion, source_pose, *_check_window(task, n))
+            report["floor"] = {"captured": floor, "new": floor + lift[id(task)], "slope": list(task.slope)}
+    pose = motion.fk()
+    goals = _Goals(n)
+    contacts = {}
+    for task in plants:
+        _plant(goals, task, body, motion, pose, source_pose, *_check_window(task, n), lift.get(id(task)), contacts)
+    if plants:  # lower the pelvis where a planted foot is out of the leg's reach
+        drop = _pelvis_drop(*goals.build(pose.positions)[:2], body, pose.positions, motion.frame_time)
+        report["max_pelvis_drop"] = float(drop.max())
+        if drop.any():
+            motion = _raise_root(motion, body, -drop)
+            pose = motion.fk()
+    priority = {}
+    for task in sorted((t for t in tasks if isinstance(t, Reach)), key=lambda t: t.priority):
+        j = body.effector(task.effector)
+        _reach(goals, task, body, j, pose.positions)
+        priority[j] = max(priority.get(j, 0.0), task.priority)
+    targets, weights, _ = goals.build(pose.positions)
+
+    iterations = {j: np.zeros(n, np.int64) for j in targets}
+    # The trunk first (it carries the arms), then each limb on the updated pose.
+    trunk = {j: goals.strategy[j] == "trunk" for j in targets}
+    hands = [j for j in targets if trunk[j].any()]
+    spine = body.path("pelvis", "chest")
+    if hands and spine.size > 2:  # the spine turns from above the pelvis; the legs stay as they are
+        frames = np.flatnonzero(np.any([trunk[j] for j in hands], axis=0))
+        motion, rep = solve_tree(motion, {sk.names[j]: targets[j][frames] for j in hands}, int(spine[1]),
+                                 frames=frames, weights={sk.names[j]: priority.get(j, 1.0) for j in hands},
+                                 tolerance=tolerance, max_iterations=max_iterations)
+        for j in hands:
+            iterations[j][frames] = rep.iterations
+    else:
+        trunk = {j: np.zeros(n, bool) for j in targets}
+    part = {body.effector(e): e for e in EFFECTORS}
+    for j in targets:
+        frames = np.flatnonzero((weights[j] > 0) & ~trunk[j])
+        if not frames.size:
+            continue
+        name = part.get(j, sk.names[j])
+        base, _ = body.limb(name)
+        chain = body.path(base, j)
+        limb = name in FEET + HANDS and chain.size == 3
+        pose = motion.fk(frames, joints=chain)
+        pole = _pole(pose.positions[:, np.searchsorted(pose.joints, chain)]) if limb else None
+        motion, rep = solve_chain(motion, j, base, targets[j][frames], frames=frames, tolerance=tolerance,
+                                  max_iterations=max_iterations, pole=pole, hold_orientation=name in FEET)
+        iterations[j][frames] = rep.iterations
+
+    _report(report, tasks, body, goals.strategy, targets, weights, iterations, contacts, motion, source, source_pose, tolerance)
+    report["time_s"] = time.perf_counter() - t0
+    report["frames_per_s"] = n / report["time_s"]
+    return motion, report
+
+
+def _reach(goals, task, body, j, positions):
+    if task.strategy not in STRATEGIES:
+        raise ValueError(f"Reach: strategy must be one of {STRATEGIES}, found {task.strategy!r}")
+    goal = np.asarray(task.target, np.float64)
+    if goal.shape not in ((3,), (task.stop - task.start, 3)) or not np.isfinite(goal).all():
+        raise ValueError(f"Reach {task.effector}: target must be finite, shaped (3,) or ({task.stop - task.start}, 3); "
+                         f"found shape {goal.shape}")
+    if task.ease_in < 0 or task.ease_out < 0 or not task.priority > 0:
+        raise ValueError(f"Reach {task.effector}: ease_in and ease_out must be >= 0 and priority > 0")
+    frames = np.arange(task.start, task.stop)
+    w = window_weights(len(positions), task.start, task.stop, task.ease_in, task.ease_out)[frames]
+    strategy = np.full(frames.size, task.strategy, dtype=object)
+    if task.effector in HANDS and task.strategy == "auto":  # the arm alone where it is long enough
+        base, _ = body.limb(task.effector)
+        arm = np.linalg.norm(np.diff(positions[frames][:, body.path(base, j)], axis=1), axis=2).sum(1)
+        blended = positions[frames, j] + w[:, None] * (goal - positions[frames, j])
+        strategy[:] = np.where(np.linalg.norm(blended - positions[frames, base], axis=1) > arm, "trunk", "limb")
+    elif task.effector not in HANDS:
+        strategy[:] = "limb"
+    goals.add(j, frames, goal, w, strategy)
+
+
+def _report(report, tasks, body, strategy, targets, weights, iterations, contacts, motion, source, source_pose, tolerance):
+    sk = motion.skeleton
+    pos = motion.fk().positions
+    n = motion.n_frames
+    for task in tasks:
+        stop = n if task.stop is None else task.stop
+        entry = {"type": type(task).__name__, "frames": [task.start, stop]}
+        if isinstance(task, Reach):
+            j = body.effector(task.effector)
+            frames = np.arange(task.start, stop)
+            residual = np.linalg.norm(pos[frames, j] - targets[j][frames], axis=1)
+            entry.update(effector=task.effector, joint=sk.names[j], residual=residual.tolist(),
+                         max_residual=float(residual.max()), reached=float(np.mean(residual <= tolerance)),
+                         mean_iterations=float(iterations[j][frames].mean()),
+                         strategies={s: int((strategy[j][frames] == s).sum()) for s in ("limb", "trunk")})
+        else:
+            entry["feet"] = {}
+            for foot in task.feet:
+                j = body.effector(foot)
+                held = np.flatnonzero(contacts[j])
+                residual = np.linalg.norm(pos[held, j] - targets[j][held], axis=1) if held.size else np.zeros(1)
+                blend = np.flatnonzero((weights[j] > 0) & ~contacts[j])
+                entry["feet"][foot] = {
+                    "contact_frames": int(held.size), "contacts": spans(contacts[j]).tolist(),
+                    "skate_before": foot_skate(source_pose[:, j], contacts[j]), "skate_after": foot_skate(pos[:, j], contacts[j]),
+                    "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tolerance)),
+                    "blend_frames": int(blend.size),
+                    "blend_max_residual": float(np.linalg.norm(pos[blend, j] - targets[j][blend], axis=1).max()) if blend.size else 0.0}
+        report["tasks"].append(entry)
+    has_parent = sk.parents >= 0
+    parents = sk.parents[has_parent]
+    lengths = lambda p: np.linalg.norm(p[:, has_parent] - p[:, parents], axis=2)  # noqa: E731
+    report["max_bone_length_change"] = float(np.abs(lengths(pos) - lengths(source_pose)).max()) if n else 0.0
+    reversals = 0
+    for side in ("left", "right"):
+        for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle")):
+            a, b, c = (body.joint(f"{side}_{r}") for r in roles)
+            s = np.cross(source_pose[:, b] - source_pose[:, a], source_pose[:, c] - source_pose[:, b])
+            e = np.cross(pos[:, b] - pos[:, a], pos[:, c] - pos[:, b])
+            scale = np.linalg.norm(source_pose[:, b] - source_pose[:, a], axis=1) * np.linalg.norm(
+                source_pose[:, c] - source_pose[:, b], axis=1)
+            bent = (np.linalg.norm(s, axis=1) > BENT * scale) & (np.linalg.norm(e, axis=1) > BENT * scale)
+            reversals += int(((np.einsum("ni,ni->n", s, e) < 0) & bent).sum())
+    report["hinge_reversals"] = reversals
+    diff = motion.channels != source.channels
+    edited_frames = np.flatnonzero(diff.any(1))
+    joints = np.flatnonzero([(diff[:, sk.rot_cols[j][sk.rot_cols[j] >= 0]]).any() for j in range(sk.n_joints)])
+    report["edited_frames"] = int(edited_frames.size)
+    report["edited_joints"] = [sk.names[j] for j in joints]
+    if edited_frames.size and joints.size and n > 2:
+        w_new, a_new = angular_rates(motion, joints)
+        w_src, a_src = angular_rates(source, joints)
+        touched = np.zeros(n, bool)
+        touched[edited_frames] = True
+        steps = touched[1:] | touched[:-1]
+        steps2 = steps[1:] | steps[:-1]
+        report["continuity"] = {
+            "max_angular_speed_deg_s": {"edited": float(np.degrees(np.linalg.norm(w_new, axis=2)[steps].max())),
+                                        "source": float(np.degrees(np.linalg.norm(w_src, axis=2).max()))},
+            "max_angular_acceleration_deg_s2": {"edited": float(np.degrees(a_new[steps2].max())) if steps2.any() else 0.0,
+                                                "source": float(np.degrees(a_src.max()))}}

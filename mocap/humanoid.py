@@ -1,0 +1,218 @@
+"""Humanoid body parts on any skeleton, through joint-name mapping files.
+
+A mapping file (TOML, see ``mocap/mappings/``) names the joints that play each *role*:
+
+    name = "mine"
+    signature = ["Ab"]              # optional: joints that tell this convention from similar ones
+    [joints]
+    head = "Head"
+    left_shoulder = "LeftArm"       # the joint at the shoulder (its bone is the upper arm)
+    left_toe = ["LeftToeBase", "LeftToe"]   # alternatives: the first the skeleton has is used
+    ...
+
+Roles per side: ``clavicle`` (optional), ``shoulder``, ``elbow``, ``wrist``, ``hip``, ``knee``,
+``ankle``, ``toe`` (optional); and ``head``. ``pelvis`` (the root sub-base) defaults to the lowest
+common ancestor of the two hips and ``chest`` (the sterno-clavicular sub-base) to that of the
+two arms; a file may name them. As in the original work the body then splits into six chains
+meeting at those two sub-bases: ``trunk`` (pelvis to chest), ``head`` (chest to head), the arms
+(chest to wrist) and the legs (pelvis to ankle). Effectors are named by body part, the same on
+every skeleton: ``left_hand``, ``right_hand`` (the wrists), ``left_foot``, ``right_foot`` (the
+ankles) and ``head``.
+"""
+
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+SIDES = ("left", "right")
+LIMB_ROLES = ("clavicle", "shoulder", "elbow", "wrist", "hip", "knee", "ankle", "toe")
+OPTIONAL = {"pelvis", "chest"} | {f"{s}_{r}" for s in SIDES for r in ("clavicle", "toe")}
+ROLES = ("pelvis", "chest", "head") + tuple(f"{s}_{r}" for s in SIDES for r in LIMB_ROLES)
+EFFECTORS = {"left_hand": "left_wrist", "right_hand": "right_wrist", "left_foot": "left_ankle",
+             "right_foot": "right_ankle", "head": "head"}
+MAPPING_HELP = ("write a mapping file (TOML) that names your joints, e.g.\n"
+                "  [joints]\n  head = \"Head\"\n  left_shoulder = \"LeftArm\"\n  left_elbow = \"LeftForeArm\"\n"
+                "  left_wrist = \"LeftHand\"\n  left_hip = \"LeftUpLeg\"\n  left_knee = \"LeftLeg\"\n"
+                "  left_ankle = \"LeftFoot\"\n  ... (the same for right_)\n"
+                "and pass it with --map FILE (roles: " + ", ".join(ROLES) + ")")
+
+
+@dataclass(frozen=True)
+class Mapping:
+    """A joint-name mapping: ``joints`` maps each role to the joint names that may play it."""
+
+    name: str
+    joints: dict
+    signature: tuple = ()
+    description: str = ""
+    source: str = None
+
+    def resolve(self, skeleton):
+        """``({role: joint index}, {role: names tried})`` for the roles found and the missing ones."""
+        found, missing = {}, {}
+        for role, names in self.joints.items():
+            hit = next((n for n in names if n in skeleton._index), None)
+            if hit is None:
+                missing[role] = names
+            else:
+                found[role] = skeleton._index[hit]
+        return found, missing
+
+
+def load_mapping(path):
+    """Read a mapping file; ``ValueError`` naming the file and the bad entry."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{path}: {e}") from None
+    joints = data.get("joints")
+    if not isinstance(joints, dict) or not joints:
+        raise ValueError(f"{path}: expected a [joints] table mapping roles to joint names")
+    out = {}
+    for role, names in joints.items():
+        if role not in ROLES:
+            raise ValueError(f"{path}: unknown role {role!r}; roles are {', '.join(ROLES)}")
+        names = [names] if isinstance(names, str) else names
+        if not isinstance(names, list) or not names or not all(isinstance(n, str) and n for n in names):
+            raise ValueError(f"{path}: role {role!r} must name a joint or a list of joints, found {joints[role]!r}")
+        out[role] = tuple(names)
+    signature = data.get("signature", [])
+    if not isinstance(signature, list) or not all(isinstance(n, str) for n in signature):
+        raise ValueError(f"{path}: signature must be a list of joint names")
+    return Mapping(str(data.get("name", path.stem)), out, tuple(signature), str(data.get("description", "")), str(path))
+
+
+def shipped_mappings():
+    """The mappings that come with fabrik-mocap, by name."""
+    folder = resources.files("mocap") / "mappings"
+    maps = [load_mapping(Path(str(folder / f.name))) for f in folder.iterdir() if f.name.endswith(".toml")]
+    return {m.name: m for m in sorted(maps, key=lambda m: m.name)}
+
+
+@dataclass(frozen=True, eq=False)
+class Humanoid:
+    """A skeleton's body parts: ``joints`` maps each role found to its joint index."""
+
+    skeleton: object
+    mapping: Mapping
+    joints: dict
+
+    def joint(self, role):
+        return self.joints[role]
+
+    def effector(self, name):
+        """Joint index of a body-part effector (``left_hand`` ...) or of a raw joint name."""
+        if name in EFFECTORS:
+            return self.joints[EFFECTORS[name]]
+        try:
+            return self.skeleton.index(name)
+        except KeyError:
+            raise ValueError(f"unknown effector {name!r}: expected one of {', '.join(EFFECTORS)} or a joint name") from None
+
+    def path(self, top, bottom):
+        """Joint indices from ``top`` down to ``bottom`` (roles or indices), top first."""
+        top = self.joints[top] if isinstance(top, str) else top
+        bottom = self.joints[bottom] if isinstance(bottom, str) else bottom
+        out = [bottom]
+        while out[-1] != top:
+            out.append(int(self.skeleton.parents[out[-1]]))
+        return np.array(out[::-1])
+
+    def chains(self):
+        """The six chains of the original work, ``{name: joint indices from their sub-base}``."""
+        out = {"trunk": self.path("pelvis", "chest"), "head": self.path("chest", "head")}
+        for s in SIDES:
+            out[f"{s}_arm"] = self.path("chest", f"{s}_wrist")
+            out[f"{s}_leg"] = self.path("pelvis", f"{s}_ankle")
+        return out
+
+    def limb(self, effector):
+        """``(base, effector)`` joints of the limb an effector ends (the arm from the shoulder, the
+        leg from the hip, the head from the chest), for a raw joint: its grandparent."""
+        if effector in ("left_hand", "right_hand"):
+            return self.joints[effector.split("_")[0] + "_shoulder"], self.effector(effector)
+        if effector in ("left_foot", "right_foot"):
+            return self.joints[effector.split("_")[0] + "_hip"], self.effector(effector)
+        if effector == "head":
+            return self.joints["chest"], self.joints["head"]
+        j = self.effector(effector)
+        base = j
+        for _ in range(2):
+            if self.skeleton.parents[base] < 0:
+                break
+            base = int(self.skeleton.parents[base])
+        if base == j:
+            raise ValueError(f"joint {effector!r} has no parent to move it from")
+        return base, j
+
+
+def _ancestors(skeleton, j):
+    out = []
+    while j >= 0:
+        out.append(j)
+        j = int(skeleton.parents[j])
+    return out
+
+
+def _common_ancestor(skeleton, a, b):
+    up = set(_ancestors(skeleton, a))
+    return next(j for j in _ancestors(skeleton, b) if j in up)
+
+
+def _fit(skeleton, mapping):
+    """``(Humanoid, None)``, or ``(None, reason)`` where the mapping does not fit."""
+    found, _ = mapping.resolve(skeleton)
+    required = [r for r in ROLES if r not in OPTIONAL and r not in found]
+    if required:
+        names = ", ".join(f"{r} ({' or '.join(map(repr, mapping.joints.get(r, ('unnamed',))))})" for r in required)
+        return None, f"lacks {names}"
+    sk = skeleton
+    found.setdefault("chest", _common_ancestor(sk, found["left_shoulder"], found["right_shoulder"]))
+    found.setdefault("pelvis", _common_ancestor(sk, found["left_hip"], found["right_hip"]))
+    below = [("pelvis", "chest"), ("chest", "head")]  # (upper, lower): upper must be a strict ancestor
+    for s in SIDES:
+        limb = ["chest", f"{s}_clavicle", f"{s}_shoulder", f"{s}_elbow", f"{s}_wrist"]
+        leg = ["pelvis", f"{s}_hip", f"{s}_knee", f"{s}_ankle", f"{s}_toe"]
+        for part in (limb, leg):
+            part = [r for r in part if r in found]
+            below += list(zip(part, part[1:]))
+    for upper, lower in below:
+        u, b = found[upper], found[lower]
+        if u == b or u not in _ancestors(sk, b):
+            return None, f"has {sk.names[b]!r} ({lower}) outside the part below {sk.names[u]!r} ({upper})"
+    return Humanoid(skeleton, mapping, found), None
+
+
+def humanoid(skeleton, mapping=None):
+    """The ``Humanoid`` of ``skeleton``.
+
+    mapping: a ``Mapping``, a mapping file's path, the name of a shipped one, or None to detect:
+    of the shipped mappings that fit (every required role found, the structure consistent),
+    the one with most signature joints present, then most roles found.
+    ``ValueError`` saying what could not be mapped and how to write a mapping file.
+    """
+    if mapping is not None:
+        if isinstance(mapping, (str, Path)):
+            shipped = shipped_mappings()
+            mapping = shipped[mapping] if str(mapping) in shipped else load_mapping(mapping)
+        body, why = _fit(skeleton, mapping)
+        if body is None:
+            raise ValueError(f"mapping {mapping.name!r} does not fit this skeleton: it {why}")
+        return body
+    fits, reasons = [], {}
+    for m in shipped_mappings().values():
+        body, why = _fit(skeleton, m)
+        if body is None:
+            reasons[m.name] = why
+        else:
+            fits.append((sum(n in skeleton._index for n in m.signature), len(m.resolve(skeleton)[0]), m.name, body))
+    if fits:
+        return max(fits, key=lambda f: f[:2])[3]
+    joints = [n for n, e in zip(skeleton.names, skeleton.end_site) if not e]
+    nearest = min(reasons, key=lambda n: reasons[n].count("("))
+    raise ValueError(f"no shipped joint-name mapping fits this skeleton (joints: {', '.join(joints)}); "
+                     f"the nearest, {nearest!r}, {reasons[nearest]}; {MAPPING_HELP}")
