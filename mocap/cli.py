@@ -11,8 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
+from mocap import edit_script
 from mocap.bvh_reader import BVHParseError, load
 from mocap.bvh_writer import save
+from mocap.edits import PlantFeet, Reach, edit
 from mocap.files import atomic_write, check_not_input
 
 SAMPLE = "cmu_12_01_walk.bvh"
@@ -35,6 +37,20 @@ def frame_range(text):
     if len(values) == 3 and values[2] is not None and values[2] <= 0:
         raise argparse.ArgumentTypeError(f"STEP must be positive, found {values[2]}")
     return slice(*values)
+
+
+def reach_spec(text):
+    """``EFFECTOR@START:STOP=X,Y,Z`` -> ``(effector, start, stop, (x, y, z))``."""
+    try:
+        effector, rest = text.split("@", 1)
+        frames, point = rest.split("=", 1)
+        start, stop = (int(v) for v in frames.split(":"))
+        xyz = tuple(float(v) for v in point.split(","))
+        if len(xyz) != 3 or not effector or not np.isfinite(xyz).all():
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected EFFECTOR@START:STOP=X,Y,Z (e.g. left_hand@300:350=10,15,3), found {text!r}") from None
+    return effector, start, stop, xyz
 
 
 def summary(motion, pose=None):
@@ -119,6 +135,57 @@ def cmd_convert(args):
     print(f"{args.output}: {motion.n_frames} frames")
 
 
+def _print_edit(report, out):
+    for task in report["tasks"]:
+        start, stop = task["frames"]
+        if task["type"] == "Reach":
+            print(f"  reach {task['effector']} [{start}, {stop}): {task['reached']:.0%} of frames within tolerance "
+                  f"(max residual {task['max_residual']:.3g}); arm alone {task['strategies']['limb']}, "
+                  f"trunk and arm {task['strategies']['trunk']} frames", file=out)
+        else:
+            for foot, f in task["feet"].items():
+                print(f"  plant {foot} [{start}, {stop}): {f['contact_frames']} contact frames, {f['reached']:.0%} held; "
+                      f"skate {f['skate_before']:.3g} -> {f['skate_after']:.3g} per frame", file=out)
+    print(f"  bone lengths changed by at most {report['max_bone_length_change']:.1e}; elbows or knees reversed: "
+          f"{report['hinge_reversals']}; {report['edited_frames']} frames and {len(report['edited_joints'])} joints edited "
+          f"in {report['time_s']:.3f} s ({report['frames_per_s']:,.0f} frames/s)", file=out)
+
+
+def run_edit(motion, tasks, output, report_path=None, mapping=None, force=False):
+    """Edit, write the BVH (and the JSON report), print a summary; returns the report."""
+    edited, report = edit(motion, tasks, mapping=mapping)
+    save(edited, output, overwrite_input=force)
+    if report_path is not None:
+        check_not_input(report_path, [motion.source, output])
+        text = json.dumps(report, indent=1)
+        atomic_write(report_path, lambda f: f.write(text.encode()))
+    print(f"{output}: {edited.n_frames} frames (mapping {report['mapping']})")
+    _print_edit(report, sys.stdout)
+    return report
+
+
+def cmd_edit(args):
+    if args.example:
+        print(edit_script.EXAMPLE, end="")
+        return
+    if args.input is None or args.output is None:
+        raise UsageError("edit needs IN.bvh and -o OUT.bvh (or --example)")
+    if args.floor is not None and not args.plant_feet:
+        raise UsageError("--floor goes with --plant-feet")
+    motion = load(args.input)
+    tasks = edit_script.load(args.script, motion.n_frames) if args.script else []
+    for effector, start, stop, xyz in args.reach:
+        if not 0 <= start < stop <= motion.n_frames:
+            raise ValueError(f"--reach {effector}@{start}:{stop}: frames must satisfy 0 <= START < STOP <= {motion.n_frames}")
+        ease = min(10, (stop - start) // 3)
+        tasks.append(Reach(effector, xyz, start, stop, ease, ease))
+    if args.plant_feet:
+        tasks.append(PlantFeet(floor=args.floor))
+    if not tasks:
+        raise UsageError("nothing to do: give --script, --reach or --plant-feet")
+    run_edit(motion, tasks, args.output, args.report, args.map, args.force)
+
+
 def cmd_demo(args):
     """The main job on the bundled clip: load, summarise, FK, write .npz and a round-tripped .bvh."""
     out = Path(args.out)
@@ -141,6 +208,15 @@ def cmd_demo(args):
     print(f"wrote {out / f'{stem}.npz'} and {bvh_out} (round trip {'bit-identical' if same else 'DIFFERS'})")
     if not same:
         raise RuntimeError("the round-tripped BVH does not read back bit-identical")
+    if args.file is None:  # the example script is written for the bundled clip
+        script = out / "edits.toml"
+        atomic_write(script, lambda f: f.write(edit_script.EXAMPLE.encode()))
+        print(f"editing with {script} (a hand reaching a point, feet planted):")
+        run_edit(motion, edit_script.load(script, motion.n_frames), out / f"{stem}.edited.bvh", out / f"{stem}.edit-report.json")
+
+
+class UsageError(Exception):
+    """Bad usage: exit status 2."""
 
 
 def parser():
@@ -166,8 +242,27 @@ def parser():
     s.add_argument("--force", action="store_true", help="allow OUTPUT to be INPUT")
     s.set_defaults(run=cmd_convert)
 
+    s = sub.add_parser("edit", help="edit a clip: reach, plant feet (FABRIK)",
+                       description="Apply an edit script and/or shorthand tasks; writes the edited BVH (same skeleton and "
+                                   "channel orders) and optionally a JSON quality report. Frames are half-open START:STOP.")
+    s.add_argument("input", nargs="?", metavar="IN.bvh")
+    s.add_argument("-o", "--output", metavar="OUT.bvh")
+    s.add_argument("--script", help="edit script (.toml or .json); see --example")
+    s.add_argument("--reach", action="append", type=reach_spec, default=[], metavar="EFFECTOR@START:STOP=X,Y,Z",
+                   help="move an effector (left_hand, right_hand, left_foot, right_foot, head, or a joint) to a world point; "
+                        "repeatable")
+    s.add_argument("--plant-feet", action="store_true", help="keep feet fixed during the capture's contacts")
+    s.add_argument("--floor", type=float, metavar="HEIGHT", help="with --plant-feet: put the ground at this height")
+    s.add_argument("--map", help="joint-name mapping: a TOML file or a shipped name (default: detected)")
+    s.add_argument("--report", metavar="REPORT.json", help="write the quality report")
+    s.add_argument("--force", action="store_true", help="allow OUT to be IN")
+    s.add_argument("--example", action="store_true", help="print a complete edit script and exit")
+    s.set_defaults(run=cmd_edit)
+
     s = sub.add_parser("demo", help="the main job on the bundled CMU walk (or FILE)",
-                       description="Load, summarise, FK, write .npz and a round-tripped .bvh into --out.")
+                       description="Load, summarise, FK, write .npz and a round-tripped .bvh into --out; on the bundled "
+                                   "clip, also edit it with the example script (a hand reaching, feet planted) and write "
+                                   "the edited .bvh and its report.")
     s.add_argument("file", nargs="?", help="a BVH file (default: the bundled CMU 12_01 walk)")
     s.add_argument("--out", default="out", help="output folder (default: out)")
     s.set_defaults(run=cmd_demo)
@@ -175,12 +270,17 @@ def parser():
 
 
 def main(argv=None):
-    args = parser().parse_args(argv)
+    p = parser()
+    args = p.parse_args(argv)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             args.run(args)
             status = 0
+        except UsageError as e:
+            p.print_usage(sys.stderr)
+            print(f"mocap: error: {e}", file=sys.stderr)
+            status = 2
         except (BVHParseError, OSError, ValueError, KeyError, RuntimeError) as e:
             if args.debug:
                 raise

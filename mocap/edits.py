@@ -118,14 +118,21 @@ def _terrain(task, xz):
     return task.slope[0] * xz[..., 0] + task.slope[1] * xz[..., 1]
 
 
-def _raise_root(motion, body, shift):
-    """The motion with the pelvis moved up by ``shift`` (F,) in world units."""
-    sk = motion.skeleton
+def _translating_joint(body):
+    """The joint whose position channels carry the pelvis: the pelvis or its nearest such ancestor."""
+    sk = body.skeleton
     j = body.joint("pelvis")
     while j >= 0 and (sk.pos_cols[j] < 0).any():
         j = int(sk.parents[j])
     if j < 0:
-        raise ValueError("cannot move the floor: neither the pelvis nor an ancestor has three position channels")
+        raise ValueError("cannot move the pelvis: neither it nor an ancestor has three position channels")
+    return j
+
+
+def _raise_root(motion, body, shift):
+    """The motion with the pelvis moved up by ``shift`` (F,) in world units."""
+    sk = motion.skeleton
+    j = _translating_joint(body)
     delta = np.zeros((motion.n_frames, 3))
     delta[:, UP] = shift
     p = sk.parents[j]
@@ -206,7 +213,7 @@ def _pelvis_drop(targets, weights, body, positions, frame_time):
         drop = np.maximum(drop, np.where(fixable, np.maximum(need, 0.0), 0.0))
     if drop.any():
         sigma = max(1.0, 0.05 / frame_time)
-        drop = np.maximum(gaussian_filter1d(maximum_filter1d(drop, int(4 * sigma) + 1), sigma), drop)
+        drop = np.maximum(gaussian_filter1d(maximum_filter1d(drop, int(4 * sigma) + 1), sigma, truncate=2.0), drop)
     return drop
 
 
@@ -224,6 +231,13 @@ def _quat_mul(a, b):
     bw, bx, by, bz = np.moveaxis(b, -1, 0)
     return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
                      aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def _rotate_inverse(q, v):
+    """(N, 3) vectors ``v`` (N, 3) in the frames of rotations ``q`` (N, 4): ``q^-1 v q``."""
+    w, u = q[:, :1], -q[:, 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
 
 
 def angular_rates(motion, joints):
@@ -318,7 +332,7 @@ def edit(motion, tasks, *, mapping=None, tolerance=None, max_iterations=50):
         pose = motion.fk(frames, joints=chain)
         pole = _pole(pose.positions[:, np.searchsorted(pose.joints, chain)]) if limb else None
         motion, rep = solve_chain(motion, j, base, targets[j][frames], frames=frames, tolerance=tolerance,
-                                  max_iterations=max_iterations, pole=pole, hold_orientation=name in FEET)
+                                  max_iterations=max_iterations, pole=pole, hold_orientation=name in FEET, keep_bend_axis=limb)
         iterations[j][frames] = rep.iterations
 
     _report(report, tasks, body, goals.strategy, targets, weights, iterations, contacts, motion, source, source_pose, tolerance)
@@ -351,7 +365,8 @@ def _reach(goals, task, body, j, positions):
 
 def _report(report, tasks, body, strategy, targets, weights, iterations, contacts, motion, source, source_pose, tolerance):
     sk = motion.skeleton
-    pos = motion.fk().positions
+    pos, rot_new = motion.fk()[:2]
+    source_rot = source.fk().rotations
     n = motion.n_frames
     for task in tasks:
         stop = n if task.stop is None else task.stop
@@ -378,20 +393,24 @@ def _report(report, tasks, body, strategy, targets, weights, iterations, contact
                     "blend_frames": int(blend.size),
                     "blend_max_residual": float(np.linalg.norm(pos[blend, j] - targets[j][blend], axis=1).max()) if blend.size else 0.0}
         report["tasks"].append(entry)
-    has_parent = sk.parents >= 0
+    has_parent = sk.parents >= 0  # bones; the pelvis's translation is moved on purpose
+    if report.get("max_pelvis_drop") or "floor" in report:
+        has_parent[_translating_joint(body)] = False
     parents = sk.parents[has_parent]
     lengths = lambda p: np.linalg.norm(p[:, has_parent] - p[:, parents], axis=2)  # noqa: E731
     report["max_bone_length_change"] = float(np.abs(lengths(pos) - lengths(source_pose)).max()) if n else 0.0
-    reversals = 0
+    reversals = 0  # an elbow or knee bent, in its upper bone's frame, against the way the capture bent it
     for side in ("left", "right"):
         for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle")):
             a, b, c = (body.joint(f"{side}_{r}") for r in roles)
-            s = np.cross(source_pose[:, b] - source_pose[:, a], source_pose[:, c] - source_pose[:, b])
-            e = np.cross(pos[:, b] - pos[:, a], pos[:, c] - pos[:, b])
-            scale = np.linalg.norm(source_pose[:, b] - source_pose[:, a], axis=1) * np.linalg.norm(
-                source_pose[:, c] - source_pose[:, b], axis=1)
-            bent = (np.linalg.norm(s, axis=1) > BENT * scale) & (np.linalg.norm(e, axis=1) > BENT * scale)
-            reversals += int(((np.einsum("ni,ni->n", s, e) < 0) & bent).sum())
+            bends = []
+            for p, rot in ((source_pose, source_rot), (pos, rot_new)):
+                n_world = np.cross(p[:, b] - p[:, a], p[:, c] - p[:, b])
+                scale = np.linalg.norm(p[:, b] - p[:, a], axis=1) * np.linalg.norm(p[:, c] - p[:, b], axis=1)
+                q = rot[:, a]
+                bends.append((_rotate_inverse(q, n_world), np.linalg.norm(n_world, axis=1) > BENT * scale))
+            (s_local, s_bent), (e_local, e_bent) = bends
+            reversals += int(((np.einsum("ni,ni->n", s_local, e_local) < 0) & s_bent & e_bent).sum())
     report["hinge_reversals"] = reversals
     diff = motion.channels != source.channels
     edited_frames = np.flatnonzero(diff.any(1))

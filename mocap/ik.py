@@ -103,8 +103,26 @@ class _Frames:
         return motion.with_channels(channels), IKReport(self.index, iterations, residual, residual <= tolerance)
 
 
+def _bend_twist(src, new):
+    """(N,) turn of a three-joint limb's upper bone about itself that carries the captured bend
+    plane's normal, swung with the bone, onto the solved one: the elbow or knee then bends, in
+    the upper bone's frame, about the axis the capture bent it. src, new: (N, 3, 3) positions;
+    0 where either pose is straight."""
+    u0, u1 = src[:, 1] - src[:, 0], new[:, 1] - new[:, 0]
+    n0 = np.cross(u0, src[:, 2] - src[:, 1])
+    n1 = np.cross(u1, new[:, 2] - new[:, 1])
+    a, b = u0 / np.linalg.norm(u0, axis=1, keepdims=True), u1 / np.linalg.norm(u1, axis=1, keepdims=True)
+    axis, c = np.cross(a, b), np.einsum("ni,ni->n", a, b)[:, None]
+    # Rodrigues for the shortest arc a -> b applied to n0 (opposite bones: no defined arc, no twist)
+    m = n0 * c + np.cross(axis, n0) + axis * np.einsum("ni,ni->n", axis, n0)[:, None] / np.maximum(1.0 + c, 1e-12)
+    tau = np.arctan2(np.einsum("ni,ni->n", b, np.cross(m, n1)), np.einsum("ni,ni->n", m, n1))
+    ok = (np.linalg.norm(n0, axis=1) > 1e-9 * np.linalg.norm(u0, axis=1) ** 2) & \
+         (np.linalg.norm(n1, axis=1) > 1e-9 * np.linalg.norm(u1, axis=1) ** 2) & (c[:, 0] > -1.0 + 1e-9)
+    return np.where(ok, tau, 0.0)
+
+
 def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None, max_iterations=50, pole=None,
-                limits=None, hold_orientation=False):
+                limits=None, hold_orientation=False, keep_bend_axis=False):
     """Move ``effector`` onto ``targets`` by re-posing the joints from ``base`` (fixed) down to it.
 
     targets: (3,) one world point, or (N, 3) one per frame of ``frames`` (a slice or frame
@@ -115,7 +133,9 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     captured bone direction in that frame (how far the edit may bend it away from the capture);
     joints not named are free. Not combined with ``pole``. hold_orientation: the effector keeps
     its captured world rotation (a planted foot stays as it was on the ground) instead of its
-    local one.
+    local one. keep_bend_axis: for a three-joint limb, twist the upper bone so that the middle
+    joint bends about the axis it bent about in the capture (no elbow bending sideways in its
+    upper arm's frame); not combined with ``limits``.
     Returns ``(Motion, IKReport)``.
     """
     sk = motion.skeleton
@@ -151,6 +171,9 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     if sol.twists is not None:
         twist = np.zeros(src_pos.shape[:2])
         twist[:, points[:-1]] = sol.twists
+    elif keep_bend_axis and points.size == 3:
+        twist = np.zeros(src_pos.shape[:2])
+        twist[:, points[0]] = _bend_twist(src_pos[:, points], sol.positions)
     return f.write_back(new_pos, aim, chain[-1:], targets[:, None], tolerance, sol.iterations, twist)
 
 

@@ -1,0 +1,152 @@
+"""Edit scripts: a list of tasks in TOML or JSON, validated into ``mocap.edits`` tasks.
+
+Every error names the script, the task (1-based) and the key, and says what was expected.
+Frame windows are half-open ``[start, stop)``; points are in the BVH file's units.
+"""
+
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from mocap.edits import FEET, STRATEGIES, PlantFeet, Reach
+
+EXAMPLE = """\
+# fabrik-mocap edit script (TOML; the same keys work in JSON as {"task": [{...}, ...]}).
+# Tasks apply together; frames are half-open [start, stop); points are in the file's units.
+
+[[task]]
+type = "plant_feet"          # keep each foot fixed while the capture has it on the ground
+feet = ["left_foot", "right_foot"]
+# floor = 0.0                # put the ground at this height (default: where the capture has it)
+# slope = [0.0, 0.0]         # ground rise per unit of x and of z
+# frames = [0, 524]          # default: the whole clip
+blend = 5                    # frames to blend in and out around each contact
+
+[[task]]
+type = "reach"
+effector = "left_hand"       # left_hand, right_hand, left_foot, right_foot, head, or a joint name
+target = [5.5, 19.0, 13.0]   # a fixed world point; or a moving one, linear between keys:
+# path = [[220, 5.5, 19.0, 11.0], [300, 5.5, 19.0, 15.0]]   # [frame, x, y, z], held outside the keys
+frames = [220, 300]
+ease_in = 20                 # frames blending from the capture to the target
+ease_out = 20                # and back to the capture
+priority = 1.0               # where two hands pull the trunk apart, the higher gets closer
+strategy = "auto"            # auto: arm alone within reach of the shoulder, else trunk and arm
+"""
+
+_KEYS = {
+    "reach": {"type", "effector", "target", "path", "frames", "ease_in", "ease_out", "priority", "strategy"},
+    "plant_feet": {"type", "feet", "floor", "slope", "frames", "blend", "height_fraction", "speed_fraction"},
+}
+
+
+class _Task:
+    def __init__(self, where, data):
+        self.where, self.data = where, data
+
+    def fail(self, key, expected):
+        found = self.data.get(key, "nothing")
+        raise ValueError(f"{self.where}: {key!r}: expected {expected}, found {found!r}")
+
+    def number(self, key, default=None, positive=False, whole=False):
+        if key not in self.data:
+            if default is None:
+                self.fail(key, "a number")
+            return default
+        v = self.data[key]
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+        if not ok or (positive and v <= 0) or (whole and (int(v) != v or v < 0)):
+            self.fail(key, "a whole number >= 0" if whole else "a number > 0" if positive else "a finite number")
+        return int(v) if whole else float(v)
+
+    def point(self, value, key, size=3):
+        ok = isinstance(value, list) and len(value) == size and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x) for x in value)
+        if not ok:
+            self.fail(key, f"a list of {size} finite numbers")
+        return [float(x) for x in value]
+
+    def frames(self, n_frames, required):
+        if "frames" not in self.data:
+            if required:
+                self.fail("frames", "[start, stop)")
+            return 0, None
+        v = self.data["frames"]
+        if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, int) and not isinstance(x, bool) for x in v)):
+            self.fail("frames", "[start, stop) as two whole numbers")
+        if not 0 <= v[0] < v[1] <= n_frames:
+            self.fail("frames", f"0 <= start < stop <= {n_frames} (the clip's frames)")
+        return v[0], v[1]
+
+
+def parse(data, n_frames, source="<script>"):
+    """Tasks from a parsed script (``{"task": [{...}, ...]}``) for a clip of ``n_frames``."""
+    tasks = data.get("task") if isinstance(data, dict) else None
+    if not isinstance(tasks, list) or not tasks or not all(isinstance(t, dict) for t in tasks):
+        raise ValueError(f"{source}: expected a list of tasks ([[task]] tables in TOML, \"task\": [...] in JSON)")
+    out = []
+    for i, raw in enumerate(tasks, 1):
+        kind = raw.get("type")
+        if kind not in _KEYS:
+            raise ValueError(f"{source}: task {i}: 'type': expected one of {sorted(_KEYS)}, found {kind!r}")
+        t = _Task(f"{source}: task {i} ({kind})", raw)
+        unknown = sorted(set(raw) - _KEYS[kind])
+        if unknown:
+            raise ValueError(f"{t.where}: unknown keys {unknown}; expected some of {sorted(_KEYS[kind])}")
+        if kind == "reach":
+            out.append(_reach(t, n_frames))
+        else:
+            out.append(_plant(t, n_frames))
+    return out
+
+
+def _reach(t, n_frames):
+    effector = t.data.get("effector")
+    if not isinstance(effector, str) or not effector:
+        t.fail("effector", "a body part (left_hand, right_hand, left_foot, right_foot, head) or a joint name")
+    start, stop = t.frames(n_frames, required=True)
+    if ("target" in t.data) == ("path" in t.data):
+        raise ValueError(f"{t.where}: give either 'target' (a point) or 'path' (keys [frame, x, y, z]), not both or neither")
+    if "target" in t.data:
+        target = t.point(t.data["target"], "target")
+    else:
+        keys = t.data["path"]
+        if not isinstance(keys, list) or not keys:
+            t.fail("path", "a list of [frame, x, y, z] keys")
+        keys = np.array([t.point(k, "path", 4) for k in keys])
+        if (np.diff(keys[:, 0]) <= 0).any():
+            t.fail("path", "keys in increasing frame order")
+        frames = np.arange(start, stop)
+        target = np.stack([np.interp(frames, keys[:, 0], keys[:, a]) for a in (1, 2, 3)], axis=1)
+    strategy = t.data.get("strategy", "auto")
+    if strategy not in STRATEGIES:
+        t.fail("strategy", f"one of {STRATEGIES}")
+    ease = min(10, (stop - start) // 3)
+    return Reach(effector, target, start, stop, t.number("ease_in", ease, whole=True), t.number("ease_out", ease, whole=True),
+                 t.number("priority", 1.0, positive=True), strategy)
+
+
+def _plant(t, n_frames):
+    feet = t.data.get("feet", list(FEET))
+    if not isinstance(feet, list) or not feet or not set(feet) <= set(FEET):
+        t.fail("feet", f"a list among {list(FEET)}")
+    start, stop = t.frames(n_frames, required=False)
+    floor = t.number("floor") if "floor" in t.data else None
+    slope = t.point(t.data["slope"], "slope", 2) if "slope" in t.data else (0.0, 0.0)
+    defaults = PlantFeet()
+    return PlantFeet(tuple(feet), floor, tuple(slope), start, stop, t.number("blend", defaults.blend, whole=True),
+                     t.number("height_fraction", defaults.height_fraction, positive=True),
+                     t.number("speed_fraction", defaults.speed_fraction, positive=True))
+
+
+def load(path, n_frames):
+    """Tasks from a ``.toml`` or ``.json`` script file."""
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as e:
+        raise ValueError(f"{path}: {e}") from None
+    return parse(data, n_frames, str(path))

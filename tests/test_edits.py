@@ -1,0 +1,177 @@
+"""Edits on real clips of several skeleton conventions: what the report promises, checked."""
+
+import json
+
+import numpy as np
+import pytest
+
+import mocap
+from conftest import DATA, SHARED, load_quiet
+from mocap import edit_script
+from mocap.cli import main, sample_path
+from mocap.edits import PlantFeet, Reach, edit, window_weights
+from mocap.humanoid import humanoid
+
+CLIPS = [sample_path(), DATA / "cmu-max_131_01_mj-start-walk-stop.bvh", DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh"]
+CLIPS += [p for p in [SHARED / "bandai1_walk_normal_001.bvh"] if p.exists()]
+
+
+@pytest.fixture(params=CLIPS, ids=lambda p: p.stem.split("_")[0], scope="module")
+def clip(request):
+    return load_quiet(request.param)
+
+
+def _joints_changed(before, after):
+    sk = before.skeleton
+    diff = (before.channels != after.channels).any(0)
+    return {sk.names[j] for j in range(sk.n_joints) if sk.channel_count[j] and
+            diff[sk.channel_start[j]:sk.channel_start[j] + sk.channel_count[j]].any()}
+
+
+def _legs_and_pelvis(body):
+    sk = body.skeleton
+    out = set()
+    for side in ("left", "right"):
+        out |= {sk.names[j] for j in body.path(body.joint("pelvis"), body.joint(f"{side}_ankle"))}
+    return out | {sk.names[j] for j in sk.with_ancestors([body.joint("pelvis")])}
+
+
+def test_window_weights_ease_hold_and_return():
+    w = window_weights(20, 5, 15, 3, 3)
+    assert (w[:5] == 0).all() and (w[15:] == 0).all() and (w[8:12] == 1).all()
+    assert (np.diff(w[5:9]) > 0).all() and (np.diff(w[11:15]) < 0).all() and 0 < w[5] < 0.2 and 0 < w[14] < 0.2
+
+
+def test_planted_feet_stop_skating(clip):
+    edited, report = edit(clip, [PlantFeet()])
+    body = humanoid(clip.skeleton)
+    feet = report["tasks"][0]["feet"]
+    for foot, f in feet.items():
+        assert f["contact_frames"] > 0.15 * clip.n_frames, foot
+        assert f["reached"] == 1.0 and f["skate_after"] < 0.05 * f["skate_before"], (foot, f)
+    assert report["max_bone_length_change"] < 1e-9 and report["hinge_reversals"] == 0
+    leg = np.linalg.norm(np.diff(clip.fk(slice(0, 1)).positions[0, body.path("left_hip", "left_ankle")], axis=0), axis=1).sum()
+    assert report["max_pelvis_drop"] < 0.05 * leg
+    assert _joints_changed(clip, edited) <= _legs_and_pelvis(body)  # arms, spine and head untouched, bit for bit
+    # frames no contact reaches (nor its blend, nor the pelvis smoothing) are bit-identical
+    held = np.zeros(clip.n_frames, bool)
+    margin = int(0.25 / clip.frame_time) + 10  # the blend and the pelvis's smoothing (about 0.2 s)
+    for f in feet.values():
+        for a, b in f["contacts"]:
+            held[max(a - margin, 0):b + margin] = True
+    assert np.array_equal(edited.channels[~held], clip.channels[~held])
+
+
+def test_a_raised_floor_lifts_the_planted_feet(clip):
+    body = humanoid(clip.skeleton)
+    before = clip.fk().positions
+    lowest = lambda p: np.percentile(p[:, [body.joint("left_ankle"), body.joint("right_ankle")], 1].min(1), 2)  # noqa: E731
+    edited, report = edit(clip, [PlantFeet(floor=report_floor(clip, body) + 10.0)])
+    after = edited.fk().positions
+    assert abs(report["floor"]["new"] - report["floor"]["captured"] - 10.0) < 1e-9
+    assert abs((lowest(after) - lowest(before)) - 10.0) < 0.05 * 10.0
+    assert all(f["reached"] == 1.0 for f in report["tasks"][0]["feet"].values())
+
+
+def report_floor(clip, body):
+    _, report = edit(clip, [PlantFeet(floor=0.0)])
+    return report["floor"]["captured"]
+
+
+def test_reach_moves_only_the_arm_inside_its_window(clip):
+    body = humanoid(clip.skeleton)
+    pose = clip.fk().positions
+    wrist, shoulder = body.joint("left_wrist"), body.joint("left_shoulder")
+    start, stop, ease = clip.n_frames // 3, clip.n_frames // 3 + 90, 30
+    mid = (start + stop) // 2
+    upper, fore = np.linalg.norm(np.diff(pose[mid, body.path("left_shoulder", "left_wrist")], axis=0), axis=1)
+    # a point moving with the shoulder, raised from where the wrist hangs, in the middle of the arm's reach
+    hang = pose[mid, wrist] - pose[mid, shoulder]
+    aim = hang / np.linalg.norm(hang) + [0.0, 0.8, 0.0]
+    target = pose[start:stop, shoulder] + aim / np.linalg.norm(aim) * (upper + fore + abs(upper - fore)) / 2
+    edited, report = edit(clip, [Reach("left_hand", target, start, stop, ease, ease, strategy="limb")])
+    task = report["tasks"][0]
+    after = edited.fk().positions
+    assert task["reached"] == 1.0 and report["max_bone_length_change"] < 1e-9 and report["hinge_reversals"] == 0
+    hold = slice(start + ease, stop - ease)
+    assert np.linalg.norm(after[hold, wrist] - target[ease:-ease], axis=1).max() <= report["tolerance"]
+    outside = np.r_[0:start, stop:clip.n_frames]
+    assert np.array_equal(edited.channels[outside], clip.channels[outside])
+    arm = {clip.skeleton.names[j] for j in body.path("left_shoulder", "left_wrist")}
+    assert _joints_changed(clip, edited) <= arm
+    # continuity at the window's edges: no wrist step much larger than the capture's own fastest
+    steps = np.linalg.norm(np.diff(after[start - 2:stop + 2, wrist], axis=0), axis=1)
+    assert steps.max() <= 2.0 * np.linalg.norm(np.diff(pose[:, wrist], axis=0), axis=1).max()
+
+
+def test_far_targets_bend_the_trunk(walk):
+    body = humanoid(walk.skeleton)
+    pose = walk.fk().positions
+    start, stop = 200, 260
+    shoulder, wrist = body.joint("left_shoulder"), body.joint("left_wrist")
+    arm = np.linalg.norm(np.diff(pose[230, body.path("left_shoulder", "left_wrist")], axis=0), axis=1).sum()
+    down = pose[start:stop, shoulder] + [0, -1.05 * arm, 0.3 * arm]  # further than the arm alone reaches
+    edited, report = edit(walk, [Reach("left_hand", down, start, stop, 10, 10)])
+    task = report["tasks"][0]
+    assert task["strategies"]["trunk"] > 0 and task["reached"] > 0.9, task["strategies"]
+    assert {"LowerBack", "Spine", "Spine1"} & _joints_changed(walk, edited)
+    assert _joints_changed(walk, edited).isdisjoint(_legs_and_pelvis(body) - {"Hips"}) and "Hips" not in _joints_changed(walk, edited)
+    assert np.linalg.norm(edited.fk().positions[215:245, wrist] - down[15:45], axis=1).max() < 0.01 * arm
+    assert report["max_bone_length_change"] < 1e-9
+
+
+def test_both_hands_and_feet_at_once_write_a_bvh_that_reads_back(walk, tmp_path):
+    pose = walk.fk().positions
+    body = humanoid(walk.skeleton)
+    tasks = [PlantFeet()]
+    for side in ("left", "right"):
+        s, w = body.joint(f"{side}_shoulder"), body.joint(f"{side}_wrist")
+        tasks.append(Reach(f"{side}_hand", pose[300:360, s] + 0.7 * (pose[300:360, w] - pose[300:360, s]) + [0, 1.0, 1.0],
+                           300, 360))
+    edited, report = edit(walk, tasks)
+    assert all(t["reached"] == 1.0 for t in report["tasks"][1:])
+    mocap.save(edited, tmp_path / "e.bvh")
+    again = mocap.load(tmp_path / "e.bvh")
+    np.testing.assert_array_equal(again.channels, edited.channels)
+    np.testing.assert_allclose(again.fk().positions, edited.fk().positions, atol=1e-9)
+    assert json.loads(json.dumps(report))["frames"] == walk.n_frames
+
+
+@pytest.mark.parametrize("script,match", [
+    ("[[task]]\ntype = 'jump'\n", "task 1: 'type': expected one of"),
+    ("[[task]]\ntype = 'reach'\neffector = 'left_hand'\ntarget = [1, 2, 3]\n", "task 1 \\(reach\\): 'frames'"),
+    ("[[task]]\ntype = 'reach'\neffector = 'left_hand'\nframes = [10, 9999]\ntarget = [1, 2, 3]\n", "0 <= start < stop <= 524"),
+    ("[[task]]\ntype = 'reach'\neffector = 'left_hand'\nframes = [10, 20]\ntarget = [1, 2]\n", "'target': expected a list of 3"),
+    ("[[task]]\ntype = 'reach'\neffector = 'left_hand'\nframes = [10, 20]\n", "either 'target'"),
+    ("[[task]]\ntype = 'plant_feet'\nfeet = ['left_hand']\n", "'feet': expected a list among"),
+    ("[[task]]\ntype = 'plant_feet'\nflor = 2\n", "unknown keys \\['flor'\\]"),
+    ("task = 3\n", "expected a list of tasks"),
+])
+def test_bad_scripts_say_where_and_what(tmp_path, script, match):
+    path = tmp_path / "s.toml"
+    path.write_text(script)
+    with pytest.raises(ValueError, match=match):
+        edit_script.load(path, 524)
+
+
+def test_example_script_and_json_scripts_parse(tmp_path):
+    tasks = edit_script.parse(__import__("tomllib").loads(edit_script.EXAMPLE), 524)
+    assert [type(t).__name__ for t in tasks] == ["PlantFeet", "Reach"]
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({"task": [{"type": "reach", "effector": "head", "frames": [0, 10],
+                                          "path": [[0, 0, 1, 2], [9, 9, 1, 2]]}]}))
+    (reach,) = edit_script.load(path, 524)
+    np.testing.assert_allclose(reach.target[:, 0], np.arange(10))
+
+
+def test_cli_edit_writes_bvh_and_report(tmp_path, capsys):
+    out, rep = tmp_path / "o.bvh", tmp_path / "r.json"
+    status = main(["edit", str(sample_path()), "--reach", "left_hand@220:300=5.5,19,13", "--plant-feet", "-o", str(out),
+                   "--report", str(rep)])
+    text = capsys.readouterr().out
+    assert status == 0 and "reach left_hand [220, 300)" in text and "plant left_foot" in text
+    report = json.loads(rep.read_text())
+    assert report["mapping"] == "cmu" and len(report["tasks"]) == 2
+    assert mocap.load(out).n_frames == 524
+    assert main(["edit", str(sample_path()), "-o", str(out)]) == 2  # nothing to do
+    assert main(["edit", "--example"]) == 0 and "[[task]]" in capsys.readouterr().out
