@@ -87,11 +87,14 @@ def test_bad_usage_is_status_2(capsys):
 
 def test_demo_main_job(capsys, tmp_path):
     status, out, _ = run(capsys, "demo", "--out", tmp_path)
-    assert status == 0 and "round trip bit-identical" in out
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["cmu_12_01_walk.npz", "cmu_12_01_walk.roundtrip.bvh"]
+    assert status == 0 and "round trip bit-identical" in out and "reach left_hand [220, 300)" in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cmu_12_01_walk.edit-report.json", "cmu_12_01_walk.edited.bvh",
+                                                          "cmu_12_01_walk.npz", "cmu_12_01_walk.roundtrip.bvh", "edits.toml"]
+    report = json.loads((tmp_path / "cmu_12_01_walk.edit-report.json").read_text())
+    assert report["tasks"][1]["reached"] == 1.0 and report["hinge_reversals"] == 0
 
 
 def test_console_script_help():
-    for argv in ([], ["info"], ["fk"], ["convert"], ["demo"]):
+    for argv in ([], ["info"], ["fk"], ["convert"], ["edit"], ["demo"]):
         done = subprocess.run([sys.executable, "-m", "mocap.cli", *argv, "--help"], capture_output=True, text=True)
         assert done.returncode == 0 and "usage: mocap" in done.stdout
