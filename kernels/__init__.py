@@ -54,7 +54,7 @@ def warmup():
     quats[..., 0] = 1.0
     aim = np.array([1, 2, -1], np.int32)
     parents = np.array([-1, 0, 1], np.int32)
-    pose.positions_to_rotations(np.empty_like(chain), np.empty_like(quats), np.empty_like(quats), quats, quats, chain,
+    pose.positions_to_rotations(np.empty_like(chain), np.empty_like(quats), np.empty_like(quats), quats, chain,
                                 chain, np.zeros((1, 3)), parents, aim)
     pose.quats_to_euler_continuous(np.empty((1, 3, 3)), quats, np.tile(axes, (3, 1)), np.zeros((3, 3)))
     effector_of = np.array([-1, -1, 0], np.int32)

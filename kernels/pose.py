@@ -48,12 +48,11 @@ def swing(ax, ay, az, bx, by, bz):
 
 
 @kernel(parallel=True)
-def positions_to_rotations(world_pos, world_rot, local_rot, src_world_rot, src_local_rot, src_pos, new_pos, twist,
-                           parents, aim):
+def positions_to_rotations(world_pos, world_rot, local_rot, src_world_rot, src_pos, new_pos, twist, parents, aim):
     """New rotations that carry each aiming joint's bone onto the solved position of its target.
 
     world_pos, world_rot, local_rot: (N, J, 3), (N, J, 4), (N, J, 4) out: the new pose as FK
-    gives it. src_world_rot, src_local_rot: (N, J, 4) captured rotations. src_pos: (N, J, 3)
+    gives it. src_world_rot: (N, J, 4) captured world rotations. src_pos: (N, J, 3)
     captured world positions. new_pos: (N, J, 3) solved positions (read only at aimed joints).
     twist: (N, J) radians an aiming joint turns about its new bone direction after the swing
     (0 for the plain swing). parents: (J,). aim: (J,) the joint each joint aims at (a descendant
@@ -81,6 +80,7 @@ def positions_to_rotations(world_pos, world_rot, local_rot, src_world_rot, src_l
                 for a in range(3):
                     world_pos[n, j, a] = src_pos[n, j, a]
             c = aim[j]
+            w, x, y, z = 1.0, 0.0, 0.0, 0.0
             if c >= 0:
                 dx, dy, dz = (new_pos[n, c, 0] - world_pos[n, j, 0], new_pos[n, c, 1] - world_pos[n, j, 1],
                               new_pos[n, c, 2] - world_pos[n, j, 2])
@@ -93,26 +93,21 @@ def positions_to_rotations(world_pos, world_rot, local_rot, src_world_rot, src_l
                     h = 0.5 * twist[n, j]
                     s = math.sin(h) / d if d > _TINY else 0.0
                     w, x, y, z = quat_mul(math.cos(h), dx * s, dy * s, dz * s, w, x, y, z)
-                if p >= 0:  # local = parent^-1 * world
-                    lw, lx, ly, lz = quat_mul(world_rot[n, p, 0], -world_rot[n, p, 1], -world_rot[n, p, 2],
-                                              -world_rot[n, p, 3], w, x, y, z)
-                else:
-                    lw, lx, ly, lz = w, x, y, z
             elif c == KEEP_WORLD:
                 w, x, y, z = src_world_rot[n, j, 0], src_world_rot[n, j, 1], src_world_rot[n, j, 2], src_world_rot[n, j, 3]
+            if c != KEEP_LOCAL:  # local = parent^-1 * world
+                lw, lx, ly, lz = w, x, y, z
                 if p >= 0:
                     lw, lx, ly, lz = quat_mul(world_rot[n, p, 0], -world_rot[n, p, 1], -world_rot[n, p, 2],
                                               -world_rot[n, p, 3], w, x, y, z)
-                else:
-                    lw, lx, ly, lz = w, x, y, z
-            else:
-                lw, lx, ly, lz = (src_local_rot[n, j, 0], src_local_rot[n, j, 1], src_local_rot[n, j, 2],
-                                  src_local_rot[n, j, 3])
+            else:  # the captured local rotation (captured parent^-1 * world) under the new parent
+                lw, lx, ly, lz = src_world_rot[n, j, 0], src_world_rot[n, j, 1], src_world_rot[n, j, 2], src_world_rot[n, j, 3]
+                w, x, y, z = lw, lx, ly, lz
                 if p >= 0:
+                    lw, lx, ly, lz = quat_mul(src_world_rot[n, p, 0], -src_world_rot[n, p, 1], -src_world_rot[n, p, 2],
+                                              -src_world_rot[n, p, 3], lw, lx, ly, lz)
                     w, x, y, z = quat_mul(world_rot[n, p, 0], world_rot[n, p, 1], world_rot[n, p, 2],
                                           world_rot[n, p, 3], lw, lx, ly, lz)
-                else:
-                    w, x, y, z = lw, lx, ly, lz
             world_rot[n, j, 0], world_rot[n, j, 1], world_rot[n, j, 2], world_rot[n, j, 3] = w, x, y, z
             local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3] = lw, lx, ly, lz
 

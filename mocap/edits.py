@@ -217,15 +217,6 @@ def _pelvis_drop(targets, weights, body, positions, frame_time):
     return drop
 
 
-def _pole(limb):
-    """(N, 3) points that keep a three-joint limb (N, 3, 3) bending where the capture bent it."""
-    b, m, e = limb[:, 0], limb[:, 1], limb[:, 2]
-    axis = e - b
-    axis = axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300)
-    off = (m - b) - np.einsum("ni,ni->n", m - b, axis)[:, None] * axis
-    return m + off
-
-
 def _quat_mul(a, b):
     aw, ax, ay, az = np.moveaxis(a, -1, 0)
     bw, bx, by, bz = np.moveaxis(b, -1, 0)
@@ -329,10 +320,9 @@ def edit(motion, tasks, *, mapping=None, tolerance=None, max_iterations=50):
         base, _ = body.limb(name)
         chain = body.path(base, j)
         limb = name in FEET + HANDS and chain.size == 3
-        pose = motion.fk(frames, joints=chain)
-        pole = _pole(pose.positions[:, np.searchsorted(pose.joints, chain)]) if limb else None
         motion, rep = solve_chain(motion, j, base, targets[j][frames], frames=frames, tolerance=tolerance,
-                                  max_iterations=max_iterations, pole=pole, hold_orientation=name in FEET, keep_bend_axis=limb)
+                                  max_iterations=max_iterations, pole="capture" if limb else None,
+                                  hold_orientation=name in FEET, keep_bend_axis=limb)
         iterations[j][frames] = rep.iterations
 
     _report(report, tasks, body, goals.strategy, targets, weights, iterations, contacts, motion, source, source_pose, tolerance)
@@ -368,6 +358,20 @@ def _report(report, tasks, body, strategy, targets, weights, iterations, contact
     pos, rot_new = motion.fk()[:2]
     source_rot = source.fk().rotations
     n = motion.n_frames
+    diff = motion.channels != source.channels
+    edited_frames = np.flatnonzero(diff.any(1))
+    edited = diff.any(0)[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
+    joints = np.flatnonzero(edited)
+    report["edited_frames"] = int(edited_frames.size)
+    report["edited_joints"] = [sk.names[j] for j in joints]
+    moved = edited.copy()  # bones that moved: below an edited joint (the pelvis's translation is moved on purpose)
+    for j in range(sk.n_joints):
+        moved[j] |= sk.parents[j] >= 0 and moved[sk.parents[j]]
+    bones = np.flatnonzero(moved & (sk.parents >= 0))
+    if report.get("max_pelvis_drop") or "floor" in report:
+        bones = bones[bones != _translating_joint(body)]
+    length = lambda p: np.linalg.norm(p[:, bones] - p[:, sk.parents[bones]], axis=2)  # noqa: E731
+    report["max_bone_length_change"] = float(np.abs(length(pos) - length(source_pose)).max()) if n and bones.size else 0.0
     for task in tasks:
         stop = n if task.stop is None else task.stop
         entry = {"type": type(task).__name__, "frames": [task.start, stop]}
@@ -393,12 +397,6 @@ def _report(report, tasks, body, strategy, targets, weights, iterations, contact
                     "blend_frames": int(blend.size),
                     "blend_max_residual": float(np.linalg.norm(pos[blend, j] - targets[j][blend], axis=1).max()) if blend.size else 0.0}
         report["tasks"].append(entry)
-    has_parent = sk.parents >= 0  # bones; the pelvis's translation is moved on purpose
-    if report.get("max_pelvis_drop") or "floor" in report:
-        has_parent[_translating_joint(body)] = False
-    parents = sk.parents[has_parent]
-    lengths = lambda p: np.linalg.norm(p[:, has_parent] - p[:, parents], axis=2)  # noqa: E731
-    report["max_bone_length_change"] = float(np.abs(lengths(pos) - lengths(source_pose)).max()) if n else 0.0
     reversals = 0  # an elbow or knee bent, in its upper bone's frame, against the way the capture bent it
     for side in ("left", "right"):
         for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle")):
@@ -412,11 +410,6 @@ def _report(report, tasks, body, strategy, targets, weights, iterations, contact
             (s_local, s_bent), (e_local, e_bent) = bends
             reversals += int(((np.einsum("ni,ni->n", s_local, e_local) < 0) & s_bent & e_bent).sum())
     report["hinge_reversals"] = reversals
-    diff = motion.channels != source.channels
-    edited_frames = np.flatnonzero(diff.any(1))
-    joints = np.flatnonzero([(diff[:, sk.rot_cols[j][sk.rot_cols[j] >= 0]]).any() for j in range(sk.n_joints)])
-    report["edited_frames"] = int(edited_frames.size)
-    report["edited_joints"] = [sk.names[j] for j in joints]
     if edited_frames.size and joints.size and n > 2:
         w_new, a_new = angular_rates(motion, joints)
         w_src, a_src = angular_rates(source, joints)

@@ -91,16 +91,25 @@ class _Frames:
         local = np.empty_like(src_rot)
         placed = np.empty_like(src_pos)
         twist = np.zeros(src_pos.shape[:2]) if twist is None else twist
-        positions_to_rotations(placed, np.empty_like(src_rot), local, src_rot, self.clip.local_rotations,
+        positions_to_rotations(placed, np.empty_like(src_rot), local, src_rot,
                                src_pos, new_pos, twist, sk.parents, aim)
         angles = np.empty((self.index.size, changed.size, 3))
         quats_to_euler_continuous(angles, np.ascontiguousarray(local[:, changed]),
                                   np.ascontiguousarray(sk.rot_axes[changed]),
-                                  np.ascontiguousarray(self.clip.euler_angles[0, changed]))
+                                  np.ascontiguousarray(self.clip[:1].euler_angles[0, changed]))
         channels = motion.channels.copy()
         channels[self.index[:, None, None], sk.rot_cols[changed][None]] = np.rad2deg(angles)
         residual = np.linalg.norm(placed[:, effectors] - targets, axis=2).max(1)
         return motion.with_channels(channels), IKReport(self.index, iterations, residual, residual <= tolerance)
+
+
+def _capture_pole(limb):
+    """(N, 3) points that keep a three-joint limb (N, 3, 3) bending where the capture bent it."""
+    b, m, e = limb[:, 0], limb[:, 1], limb[:, 2]
+    axis = e - b
+    axis = axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300)
+    off = (m - b) - np.einsum("ni,ni->n", m - b, axis)[:, None] * axis
+    return m + off
 
 
 def _bend_twist(src, new):
@@ -128,7 +137,8 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     targets: (3,) one world point, or (N, 3) one per frame of ``frames`` (a slice or frame
     indices, default all).
     tolerance: in the skeleton's units (default 1e-4 of the chain's reach). pole: (3,) or (N, 3)
-    world point the chain's middle joint turns towards (which way an elbow or knee points).
+    world point the chain's middle joint turns towards (which way an elbow or knee points), or
+    ``"capture"``: the way it pointed in the capture.
     limits: ``{joint name: mocap.Limit}`` for joints of the chain, each about the joint's
     captured bone direction in that frame (how far the edit may bend it away from the capture);
     joints not named are free. Not combined with ``pole``. hold_orientation: the effector keeps
@@ -149,7 +159,12 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     src_pos = f.pose.positions
     if tolerance is None:
         tolerance = 1e-4 * np.linalg.norm(np.diff(src_pos[:, points], axis=1), axis=2).sum(1).max()
-    poles = None if pole is None else f.targets(pole, "pole")
+    if isinstance(pole, str):
+        if pole != "capture" or points.size != 3:
+            raise ValueError(f"pole must be points or 'capture' (for a three-joint limb), found {pole!r} for {points.size} joints")
+        poles = _capture_pole(src_pos[:, points])
+    else:
+        poles = None if pole is None else f.targets(pole, "pole")
     per_bone = None
     if limits:
         if pole is not None:
