@@ -2,9 +2,11 @@
 
 Writes ``bench/results/benchmarks.json`` (pytest-benchmark's full record, also autosaved under
 ``.benchmarks/`` so ``pytest-benchmark compare`` shows regressions across runs) and
-``bench/results/README.md``, the tables of the figures with the machine and the command.
+``bench/results/README.md``, the tables of the figures with the machine and the command. A run
+of a subset (``-k edit``) replaces those cases in ``benchmarks.json`` and keeps the others.
 """
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -18,11 +20,21 @@ RESULTS = HERE / "results"
 def main(argv):
     RESULTS.mkdir(exist_ok=True)
     json_path = RESULTS / "benchmarks.json"
+    run_path = RESULTS / "last-run.json"
     cmd = [sys.executable, "-m", "pytest", str(HERE), "-p", "no:cacheprovider", "--benchmark-only",
-           "--benchmark-autosave", f"--benchmark-json={json_path}", "--benchmark-columns=min,mean,stddev,rounds", *argv]
+           "--benchmark-autosave", f"--benchmark-json={run_path}", "--benchmark-columns=min,mean,stddev,rounds", *argv]
     status = subprocess.run(cmd, cwd=HERE).returncode
-    if json_path.exists():
-        write_report(json_path, RESULTS / "README.md", "python3 dev.py bench " + " ".join(argv))
+    if run_path.exists():
+        run = json.loads(run_path.read_text())
+        command = "python3 dev.py bench " + " ".join(argv)
+        for b in run["benchmarks"]:
+            b.setdefault("extra_info", {}).update(run=run["datetime"], command=command.strip())
+        if json_path.exists():
+            fresh = {b["fullname"] for b in run["benchmarks"]}
+            run["benchmarks"] += [b for b in json.loads(json_path.read_text())["benchmarks"] if b["fullname"] not in fresh]
+        json_path.write_text(json.dumps(run, indent=1))
+        run_path.unlink()
+        write_report(json_path, RESULTS / "README.md", command.strip())
     return status
 
 

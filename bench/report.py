@@ -70,13 +70,27 @@ def chains_table(bench):
     return lines
 
 
+def edits_table(bench):
+    lines = ["| case | threads | frames | frames/s | time |", "|---|---|---|---|---|"]
+    for name, params, stats, extra in _rows(bench):
+        if name == "test_edit_whole_clip":
+            lines.append(f"| whole clip | {params['n_threads']} | {params['n_frames']:,} | {extra['frames_per_s']:,.0f} | "
+                         f"{stats['min']:.3f} s |")
+        elif name == "test_edit_characters":
+            lines.append(f"| {params['n_characters']} character(s), 1,000+ frames each | 2 | {extra['frames']:,} | "
+                         f"{extra['frames_per_s']:,.0f} | {stats['min']:.3f} s |")
+    return lines
+
+
 def write_report(json_path, out_path, command):
     bench = json.loads(open(json_path).read())
     machine = bench["machine_info"]
     text = [
         "# Benchmark results",
         "",
-        f"Command: `{command}` (writes this file and `benchmarks.json`).",
+        f"Command: `python3 dev.py bench` for everything (writes this file and `benchmarks.json`); the latest run was "
+        f"`{command}` on {bench['datetime']}, and a run of a subset replaces only its cases (each case in",
+        "`benchmarks.json` records its run and command).",
         f"Machine: {machine.get('cpu', {}).get('brand_raw', '?')}, {os.cpu_count()} cores, "
         f"Python {machine['python_version']}; run {bench['datetime']}.",
         "Compile time is excluded (warm-up call first); every result is checked after timing.",
@@ -98,6 +112,11 @@ def write_report(json_path, out_path, command):
         "warm-started; arm: shoulder cone, elbow hinge, wrist cone against the same arm free.",
         "",
         *chains_table(bench),
+        "",
+        "## Editing whole clips (bench/test_edits.py): both hands on moving targets and both feet planted,",
+        "every frame, CMU walk (31 joints) tiled; the time includes the quality report",
+        "",
+        *edits_table(bench),
         "",
     ]
     with open(out_path, "w") as f:

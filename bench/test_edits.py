@@ -1,0 +1,61 @@
+"""Full-body editing over whole clips: both hands reaching moving targets and both feet planted
+on the 31-joint CMU walk, every frame edited; cost against clip length, threads and characters."""
+
+import numpy as np
+import pytest
+
+from bench.conftest import tiled_walk
+from mocap.edits import PlantFeet, Reach, edit
+from mocap.humanoid import humanoid
+
+
+def tasks(motion):
+    """Feet planted; each hand follows a circle (radius 1, period 4 s) around a point 0.8 of the
+    way from the shoulder to its captured wrist position, every frame."""
+    body = humanoid(motion.skeleton)
+    pose = motion.fk().positions
+    n = motion.n_frames
+    phase = 2 * np.pi * np.arange(n)[:, None] * motion.frame_time / 4.0
+    circle = np.hstack([np.zeros((n, 1)), np.sin(phase), np.cos(phase)])
+    out = [PlantFeet()]
+    for side in ("left", "right"):
+        s, w = body.joint(f"{side}_shoulder"), body.joint(f"{side}_wrist")
+        out.append(Reach(f"{side}_hand", pose[:, s] + 0.8 * (pose[:, w] - pose[:, s]) + circle, 0, n, 0, 0))
+    return out
+
+
+def _check(report):
+    assert all(t["reached"] == 1.0 for t in report["tasks"][1:])
+    assert all(f["reached"] == 1.0 for f in report["tasks"][0]["feet"].values())
+    assert report["max_bone_length_change"] < 1e-9 and report["hinge_reversals"] == 0
+
+
+@pytest.mark.parametrize("n_threads", [1, 2])
+@pytest.mark.parametrize("n_frames", [1_000, 10_000, 100_000, 1_000_000])
+def test_edit_whole_clip(benchmark, threads, n_frames, n_threads):
+    if n_frames == 1_000_000 and n_threads == 1:
+        pytest.skip("1M frames on 2 threads only (30 s a round)")
+    motion = tiled_walk(n_frames)
+    work = tasks(motion)
+    threads(n_threads)
+    edit(motion[:600], tasks(motion[:600]))
+    _, report = benchmark.pedantic(edit, args=(motion, work), rounds=1 if n_frames >= 100_000 else 5, iterations=1)
+    _check(report)
+    benchmark.extra_info.update(frames=n_frames, threads=n_threads, frames_per_s=n_frames / benchmark.stats["min"])
+
+
+@pytest.mark.parametrize("n_characters", [1, 10, 100])
+def test_edit_characters(benchmark, threads, n_characters):
+    """Characters edited one after another (1,000 frames each, 2 threads): the per-call cost."""
+    clips = [tiled_walk(1_000 + k) for k in range(n_characters)]  # distinct lengths: no shared arrays
+    work = [tasks(c) for c in clips]
+    threads(2)
+
+    def run():
+        return [edit(c, w)[1] for c, w in zip(clips, work)]
+
+    reports = benchmark.pedantic(run, rounds=3 if n_characters < 100 else 1, iterations=1, warmup_rounds=1)
+    for r in reports:
+        _check(r)
+    frames = sum(c.n_frames for c in clips)
+    benchmark.extra_info.update(characters=n_characters, frames=frames, frames_per_s=frames / benchmark.stats["min"])
