@@ -119,19 +119,23 @@ def _nearest_turn(angle, reference):
 
 
 @kernel(parallel=True)
-def quats_to_euler_continuous(angles, quats, axes, reference):
+def quats_to_euler_continuous(angles, quats, axes, reference, restart):
     """Euler angles of each joint's quaternions over frames, continuous in time.
 
     angles: (N, J, 3) out, radians. quats: (N, J, 4). axes: (J, 3) each joint's order (three
-    axes, Tait-Bryan or proper Euler). reference: (J, 3) angles the first frame should be near
-    (e.g. the captured ones). Each frame takes, of the two equivalent triples and their turns by
-    2 pi, the one nearest (sum of squares) to the previous frame's angles.
+    axes, Tait-Bryan or proper Euler). reference: (N, J, 3) angles to stay near at the frames
+    where ``restart`` (N,) bool is set (the first one must be): the captured angles of the frame
+    before, when the solved frames resume after a gap. Each frame takes, of the two equivalent
+    triples and their turns by 2 pi, the one nearest (sum of squares) to the previous frame's
+    angles, or to its reference at a restart.
     """
     for j in prange(quats.shape[1]):
         mat = np.empty((3, 3))
-        r0, r1, r2 = reference[j, 0], reference[j, 1], reference[j, 2]
+        r0, r1, r2 = reference[0, j, 0], reference[0, j, 1], reference[0, j, 2]
         proper = axes[j, 0] == axes[j, 2]
         for n in range(quats.shape[0]):
+            if restart[n]:
+                r0, r1, r2 = reference[n, j, 0], reference[n, j, 1], reference[n, j, 2]
             quat_to_matrix_one(mat, quats[n, j, 0], quats[n, j, 1], quats[n, j, 2], quats[n, j, 3])
             a, b, c = matrix_to_euler_one(mat, axes[j, 0], axes[j, 1], axes[j, 2])
             # The other triple of the same rotation.

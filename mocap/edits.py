@@ -22,7 +22,10 @@ from mocap.contacts import HEIGHT_FRACTION, SPEED_FRACTION, UP, foot_contacts, f
 from mocap.humanoid import EFFECTORS, humanoid
 from mocap.ik import solve_chain, solve_tree
 
-STRATEGIES = ("auto", "limb", "trunk")
+STRATEGIES = ("auto", "limb", "trunk")  # auto: limb, trunk, or the pelvis moved as well, by distance
+ARM_REACH = 0.95  # of the arm's length: where the trunk puts a shoulder for a far target
+LEAN = 0.25  # of the spine's length: how far a comfortable lean (about 15 degrees) carries the shoulder
+MAX_ROOT_SHIFT = 0.4  # of the leg's length: how far a reach may carry the pelvis (the feet stay)
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
 BENT = np.sin(np.radians(5.0))  # an elbow or knee bent less than this has no side to reverse
 FEET = ("left_foot", "right_foot")
@@ -131,10 +134,15 @@ def _translating_joint(body):
 
 def _raise_root(motion, body, shift):
     """The motion with the pelvis moved up by ``shift`` (F,) in world units."""
-    sk = motion.skeleton
-    j = _translating_joint(body)
     delta = np.zeros((motion.n_frames, 3))
     delta[:, UP] = shift
+    return _move_root(motion, body, delta)
+
+
+def _move_root(motion, body, delta):
+    """The motion with the pelvis moved by ``delta`` (F, 3) in world units."""
+    sk = motion.skeleton
+    j = _translating_joint(body)
     p = sk.parents[j]
     if p >= 0:  # in the parent's frame
         from scipy.spatial.transform import Rotation
@@ -295,25 +303,38 @@ def edit(motion, tasks, *, mapping=None, tolerance=None, max_iterations=50):
         j = body.effector(task.effector)
         _reach(goals, task, body, j, pose.positions)
         priority[j] = max(priority.get(j, 0.0), task.priority)
+    motion, pose, report["max_root_shift"] = _carry_pelvis(motion, pose, goals, priority, body)
+    root = {}
+    for j in goals.strategy:
+        root[j] = goals.strategy[j] == "root"
+        goals.strategy[j][root[j]] = "trunk"
     targets, weights, _ = goals.build(pose.positions)
 
     iterations = {j: np.zeros(n, np.int64) for j in targets}
-    # The trunk first (it carries the arms), then each limb on the updated pose.
+    # The trunk first, bringing the shoulders within reach (it carries the arms rigidly), then each
+    # limb on the updated pose, the arm from where its shoulder went.
     trunk = {j: goals.strategy[j] == "trunk" for j in targets}
     hands = [j for j in targets if trunk[j].any()]
+    part = {body.effector(e): e for e in EFFECTORS}
     spine = body.path("pelvis", "chest")
     if hands and spine.size > 2:  # the spine turns from above the pelvis; the legs stay as they are
         frames = np.flatnonzero(np.any([trunk[j] for j in hands], axis=0))
-        motion, rep = solve_tree(motion, {sk.names[j]: targets[j][frames] for j in hands}, int(spine[1]),
-                                 frames=frames, weights={sk.names[j]: priority.get(j, 1.0) for j in hands},
-                                 tolerance=tolerance, max_iterations=max_iterations)
+        goal = {}
+        for j in hands:  # each shoulder to where its arm, nearly straight, reaches the target
+            hand = part[j]
+            shoulder = body.limb(hand)[0]
+            arm, _ = _arm_and_lean(body, hand, pose.positions[frames])
+            away = pose.positions[frames, shoulder] - targets[j][frames]
+            dist = np.linalg.norm(away, axis=1, keepdims=True)
+            goal[sk.names[shoulder]] = np.where(dist > ARM_REACH * arm[:, None], targets[j][frames] + away / dist * (
+                ARM_REACH * arm[:, None]), pose.positions[frames, shoulder])
+        motion, rep = solve_tree(motion, goal, int(spine[1]), frames=frames, tolerance=tolerance,
+                                 weights={sk.names[body.limb(part[j])[0]]: priority.get(j, 1.0) for j in hands},
+                                 max_iterations=max_iterations)
         for j in hands:
             iterations[j][frames] = rep.iterations
-    else:
-        trunk = {j: np.zeros(n, bool) for j in targets}
-    part = {body.effector(e): e for e in EFFECTORS}
     for j in targets:
-        frames = np.flatnonzero((weights[j] > 0) & ~trunk[j])
+        frames = np.flatnonzero(weights[j] > 0)
         if not frames.size:
             continue
         name = part.get(j, sk.names[j])
@@ -323,12 +344,82 @@ def edit(motion, tasks, *, mapping=None, tolerance=None, max_iterations=50):
         motion, rep = solve_chain(motion, j, base, targets[j][frames], frames=frames, tolerance=tolerance,
                                   max_iterations=max_iterations, pole="capture" if limb else None,
                                   hold_orientation=name in FEET, keep_bend_axis=limb)
-        iterations[j][frames] = rep.iterations
+        iterations[j][frames] += rep.iterations
 
-    _report(report, tasks, body, goals.strategy, targets, weights, iterations, contacts, motion, source, source_pose, tolerance)
+    _report(report, tasks, body, goals.strategy, root, targets, weights, iterations, contacts, motion, source, source_pose,
+            tolerance)
     report["time_s"] = time.perf_counter() - t0
     report["frames_per_s"] = n / report["time_s"]
     return motion, report
+
+
+def _arm_and_lean(body, hand, positions):
+    """(N,) the arm's length from the shoulder, and how far leaning the spine carries the shoulder."""
+    shoulder, wrist = body.limb(hand)
+    arm = np.linalg.norm(np.diff(positions[:, body.path(shoulder, wrist)], axis=1), axis=2).sum(1)
+    if body.path("pelvis", "chest").size <= 2:  # no spine joint between pelvis and chest: nothing to lean with
+        return arm, np.zeros_like(arm)
+    spine = body.path("pelvis", shoulder)[1:]
+    return arm, LEAN * np.linalg.norm(np.diff(positions[:, spine], axis=1), axis=2).sum(1)
+
+
+def _root_shift(targets, strategy, priority, body, positions, frame_time):
+    """(F, 3) where to move the pelvis so that hands with the ``root`` strategy come within
+    the arm's length plus a lean of their targets: along the shortfall, across the ground or
+    down (never up, the feet stay on it), priority-weighted over the hands and smoothed over
+    about 0.1 s."""
+    from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+
+    total, weight = np.zeros((len(positions), 3)), np.zeros(len(positions))
+    for hand in HANDS:
+        j = body.effector(hand)
+        if j not in targets or not (strategy[j] == "root").any():
+            continue
+        arm, lean = _arm_and_lean(body, hand, positions)
+        d = targets[j] - positions[:, body.limb(hand)[0]]
+        dist = np.linalg.norm(d, axis=1)
+        need = np.where(strategy[j] == "root", np.maximum(dist - arm - lean, 0.0), 0.0)
+        shift = d / np.maximum(dist, 1e-300)[:, None] * need[:, None]
+        shift[:, UP] = np.minimum(shift[:, UP], 0.0)
+        total += priority[j] * shift
+        weight += priority[j] * (need > 0)
+    shift = total / np.maximum(weight, 1e-300)[:, None]
+    size = np.linalg.norm(shift, axis=1)
+    if not size.any():
+        return shift
+    sigma = max(1.0, 0.1 / frame_time)  # the size smoothed from above (so the shift is never short), the direction plainly
+    size = np.maximum(gaussian_filter1d(maximum_filter1d(size, int(2 * sigma) + 1), sigma, truncate=2.0), size)
+    direction = gaussian_filter1d(shift, sigma, axis=0, truncate=2.0)
+    return direction / np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-300) * size[:, None]
+
+
+def _carry_pelvis(motion, pose, goals, priority, body, rounds=3):
+    """Move the pelvis towards targets out of reach of arm and lean (``_root_shift``), the feet
+    held where they were (lowering the pelvis where they need it), in a few rounds since each
+    lowering takes the shoulders further. Returns the motion, its FK and the largest shift."""
+    start = pose.positions
+    total = np.zeros((motion.n_frames, 3))
+    held = np.zeros(motion.n_frames, bool)
+    cap = MAX_ROOT_SHIFT * _leg_length(body, start)
+    for _ in range(rounds):
+        shift = _root_shift(goals.build(pose.positions)[0], goals.strategy, priority, body, pose.positions, motion.frame_time)
+        size = np.linalg.norm(total + shift, axis=1, keepdims=True)
+        shift = (total + shift) * np.minimum(1.0, cap / np.maximum(size, 1e-300)) - total
+        if np.abs(shift).max(initial=0.0) < 1e-6 * cap:
+            break
+        new = np.flatnonzero((np.abs(shift).max(1) > 0) & ~held)
+        held[new] = True
+        for foot in FEET:  # the feet stay where they were before the pelvis moved
+            f = body.effector(foot)
+            goals.add(f, new, start[new, f], np.ones(new.size), "plant")
+        total += shift
+        motion = _move_root(motion, body, shift)
+        pose = motion.fk()
+        drop = _pelvis_drop(*goals.build(pose.positions)[:2], body, pose.positions, motion.frame_time)
+        if drop.any():
+            motion = _raise_root(motion, body, -drop)
+            pose = motion.fk()
+    return motion, pose, float(np.linalg.norm(total, axis=1).max(initial=0.0))
 
 
 def _reach(goals, task, body, j, positions):
@@ -343,17 +434,18 @@ def _reach(goals, task, body, j, positions):
     frames = np.arange(task.start, task.stop)
     w = window_weights(len(positions), task.start, task.stop, task.ease_in, task.ease_out)[frames]
     strategy = np.full(frames.size, task.strategy, dtype=object)
-    if task.effector in HANDS and task.strategy == "auto":  # the arm alone where it is long enough
-        base, _ = body.limb(task.effector)
-        arm = np.linalg.norm(np.diff(positions[frames][:, body.path(base, j)], axis=1), axis=2).sum(1)
+    if task.effector in HANDS and task.strategy == "auto":  # the arm alone where it is long enough (Alg. 4.9)
+        arm, lean = _arm_and_lean(body, task.effector, positions[frames])
         blended = positions[frames, j] + w[:, None] * (goal - positions[frames, j])
-        strategy[:] = np.where(np.linalg.norm(blended - positions[frames, base], axis=1) > arm, "trunk", "limb")
+        d = np.linalg.norm(blended - positions[frames, body.limb(task.effector)[0]], axis=1)
+        strategy[:] = np.where(d <= arm, "limb", np.where(d <= arm + lean, "trunk", "root"))
     elif task.effector not in HANDS:
         strategy[:] = "limb"
     goals.add(j, frames, goal, w, strategy)
 
 
-def _report(report, tasks, body, strategy, targets, weights, iterations, contacts, motion, source, source_pose, tolerance):
+def _report(report, tasks, body, strategy, root, targets, weights, iterations, contacts, motion, source, source_pose,
+            tolerance):
     sk = motion.skeleton
     pos, rot_new = motion.fk()[:2]
     source_rot = source.fk().rotations
@@ -382,7 +474,8 @@ def _report(report, tasks, body, strategy, targets, weights, iterations, contact
             entry.update(effector=task.effector, joint=sk.names[j], residual=residual.tolist(),
                          max_residual=float(residual.max()), reached=float(np.mean(residual <= tolerance)),
                          mean_iterations=float(iterations[j][frames].mean()),
-                         strategies={s: int((strategy[j][frames] == s).sum()) for s in ("limb", "trunk")})
+                         strategies={s: int((strategy[j][frames] == s).sum()) for s in ("limb", "trunk")},
+                         root_shift_frames=int(root[j][frames].sum()))
         else:
             entry["feet"] = {}
             for foot in task.feet:

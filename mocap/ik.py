@@ -94,9 +94,15 @@ class _Frames:
         positions_to_rotations(placed, np.empty_like(src_rot), local, src_rot,
                                src_pos, new_pos, twist, sk.parents, aim)
         angles = np.empty((self.index.size, changed.size, 3))
-        quats_to_euler_continuous(angles, np.ascontiguousarray(local[:, changed]),
-                                  np.ascontiguousarray(sk.rot_axes[changed]),
-                                  np.ascontiguousarray(self.clip[:1].euler_angles[0, changed]))
+        # Continuous with the captured frame before each run of solved frames (or the run's first).
+        restart = np.ones(self.index.size, bool)
+        restart[1:] = np.diff(self.index) != 1
+        before = np.maximum(self.index - 1, 0)
+        cols = sk.rot_cols[changed]
+        reference = np.zeros((self.index.size, changed.size, 3))
+        reference[restart] = np.deg2rad(motion.channels[before[restart][:, None, None], cols[None]])
+        quats_to_euler_continuous(angles, np.ascontiguousarray(local[:, changed]), np.ascontiguousarray(sk.rot_axes[changed]),
+                                  reference, restart)
         channels = motion.channels.copy()
         channels[self.index[:, None, None], sk.rot_cols[changed][None]] = np.rad2deg(angles)
         residual = np.linalg.norm(placed[:, effectors] - targets, axis=2).max(1)

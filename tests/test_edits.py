@@ -175,3 +175,28 @@ def test_cli_edit_writes_bvh_and_report(tmp_path, capsys):
     assert mocap.load(out).n_frames == 524
     assert main(["edit", str(sample_path()), "-o", str(out)]) == 2  # nothing to do
     assert main(["edit", "--example"]) == 0 and "[[task]]" in capsys.readouterr().out
+
+
+def test_targets_beyond_arm_and_lean_carry_the_pelvis_feet_kept(clip):
+    """Alg. 4.9's third case: a target out to the side, 1.25 times what arm and lean reach,
+    moving with the walker; the pelvis goes towards it and the legs keep the feet planted."""
+    from mocap.edits import _arm_and_lean
+
+    body = humanoid(clip.skeleton)
+    pose = clip.fk().positions
+    start, stop = clip.n_frames // 3, clip.n_frames // 3 + 90
+    mid = (start + stop) // 2
+    shoulder = body.joint("right_shoulder")
+    arm, lean = _arm_and_lean(body, "right_hand", pose[mid:mid + 1])
+    side = pose[mid, shoulder] - pose[mid, body.joint("left_shoulder")]
+    side[1] = 0.0
+    target = pose[start:stop, shoulder] + side / np.linalg.norm(side) * 1.25 * (arm + lean)
+    edited, report = edit(clip, [PlantFeet(), Reach("right_hand", target, start, stop, 20, 20)])
+    reach = report["tasks"][1]
+    assert reach["reached"] == 1.0 and reach["root_shift_frames"] > 0 and report["max_root_shift"] > 0
+    assert all(f["reached"] == 1.0 for f in report["tasks"][0]["feet"].values())
+    assert report["hinge_reversals"] == 0 and report["max_bone_length_change"] < 1e-9
+    margin = int(0.5 / clip.frame_time)  # the pelvis's smoothing reaches a little past the window
+    outside = np.r_[0:start - margin, stop + margin:clip.n_frames]
+    plant_only = edit(clip, [PlantFeet()])[0]  # (the same pose; Euler branches may differ where the capture flips)
+    np.testing.assert_allclose(edited.fk(outside).positions, plant_only.fk(outside).positions, rtol=0, atol=1e-9)

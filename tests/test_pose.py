@@ -98,10 +98,12 @@ def test_euler_curves_are_continuous_through_wraps_and_sign_flips(order):
     quats[::3] *= -1
     axes = np.array([["XYZ".index(a) for a in order]], np.int32)
     out = np.empty((400, 1, 3))
-    kpose.quats_to_euler_continuous(out, quats[:, None], axes, angles[:1])
+    restart = np.zeros(400, bool)
+    restart[0] = True
+    kpose.quats_to_euler_continuous(out, quats[:, None], axes, angles[:, None], restart)
     np.testing.assert_allclose(out[:, 0], angles, atol=1e-9)
     plain = np.empty((400, 1, 3))
-    kpose.quats_to_euler_continuous.py_func(plain, quats[:, None], axes, angles[:1])
+    kpose.quats_to_euler_continuous.py_func(plain, quats[:, None], axes, angles[:, None], restart)
     np.testing.assert_allclose(plain, out, atol=1e-12)
 
 
