@@ -14,7 +14,7 @@ import numpy as np
 from mocap import edit_script
 from mocap.bvh_reader import BVHParseError, load
 from mocap.bvh_writer import save
-from mocap.edits import PlantFeet, Reach, edit
+from mocap.edits import LookAt, PlantFeet, Reach, default_ease, edit
 from mocap.files import atomic_write, check_not_input
 
 SAMPLE = "cmu_12_01_walk.bvh"
@@ -37,6 +37,11 @@ def frame_range(text):
     if len(values) == 3 and values[2] is not None and values[2] <= 0:
         raise argparse.ArgumentTypeError(f"STEP must be positive, found {values[2]}")
     return slice(*values)
+
+
+def look_spec(text):
+    """``START:STOP=X,Y,Z`` -> ``(start, stop, (x, y, z))``."""
+    return reach_spec("head@" + text)[1:]
 
 
 def reach_spec(text):
@@ -138,7 +143,10 @@ def cmd_convert(args):
 def _print_edit(report, out):
     for task in report["tasks"]:
         start, stop = task["frames"]
-        if task["type"] == "Reach":
+        if task["type"] == "LookAt":
+            print(f"  look at [{start}, {stop}): {task['reached']:.0%} of {task['held_frames']} held frames within 0.5 degrees "
+                  f"(max {task['max_held_angle_error_deg']:.3g})", file=out)
+        elif task["type"] == "Reach":
             print(f"  reach {task['effector']} [{start}, {stop}): {task['reached']:.0%} of frames within tolerance "
                   f"(max residual {task['max_residual']:.3g}); arm alone {task['strategies']['limb']}, "
                   f"trunk and arm {task['strategies']['trunk']} frames", file=out)
@@ -174,15 +182,17 @@ def cmd_edit(args):
         raise UsageError("--floor goes with --plant-feet")
     motion = load(args.input)
     tasks = edit_script.load(args.script, motion.n_frames) if args.script else []
-    for effector, start, stop, xyz in args.reach:
+    for effector, start, stop, xyz in args.reach + [("head", *look) for look in args.look_at]:
         if not 0 <= start < stop <= motion.n_frames:
-            raise ValueError(f"--reach {effector}@{start}:{stop}: frames must satisfy 0 <= START < STOP <= {motion.n_frames}")
-        ease = min(10, (stop - start) // 3)
-        tasks.append(Reach(effector, xyz, start, stop, ease, ease))
+            raise ValueError(f"{effector}@{start}:{stop}: frames must satisfy 0 <= START < STOP <= {motion.n_frames}")
+    for effector, start, stop, xyz in args.reach:
+        tasks.append(Reach(effector, xyz, start, stop, default_ease(start, stop), default_ease(start, stop)))
+    for start, stop, xyz in args.look_at:
+        tasks.append(LookAt(xyz, start, stop, default_ease(start, stop), default_ease(start, stop)))
     if args.plant_feet:
         tasks.append(PlantFeet(floor=args.floor))
     if not tasks:
-        raise UsageError("nothing to do: give --script, --reach or --plant-feet")
+        raise UsageError("nothing to do: give --script, --reach, --look-at or --plant-feet")
     run_edit(motion, tasks, args.output, args.report, args.map, args.force)
 
 
@@ -251,6 +261,8 @@ def parser():
     s.add_argument("--reach", action="append", type=reach_spec, default=[], metavar="EFFECTOR@START:STOP=X,Y,Z",
                    help="move an effector (left_hand, right_hand, left_foot, right_foot, head, or a joint) to a world point; "
                         "repeatable")
+    s.add_argument("--look-at", action="append", type=look_spec, default=[], metavar="START:STOP=X,Y,Z",
+                   help="turn the neck and head to face a world point; repeatable")
     s.add_argument("--plant-feet", action="store_true", help="keep feet fixed during the capture's contacts")
     s.add_argument("--floor", type=float, metavar="HEIGHT", help="with --plant-feet: put the ground at this height")
     s.add_argument("--map", help="joint-name mapping: a TOML file or a shipped name (default: detected)")

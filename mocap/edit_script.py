@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mocap.edits import FEET, STRATEGIES, PlantFeet, Reach
+from mocap.edits import FEET, STRATEGIES, LookAt, PlantFeet, Reach, default_ease
 
 EXAMPLE = """\
 # fabrik-mocap edit script (TOML; the same keys work in JSON as {"task": [{...}, ...]}).
@@ -33,12 +33,21 @@ frames = [220, 300]
 ease_in = 20                 # frames blending from the capture to the target
 ease_out = 20                # and back to the capture
 priority = 1.0               # where two hands pull the trunk apart, the higher gets closer
-strategy = "auto"            # auto: arm alone within reach of the shoulder, else trunk and arm
+strategy = "auto"            # auto: the arm alone, the trunk too, or the pelvis carried as well, by distance
+
+[[task]]
+type = "look_at"             # turn the neck and head so the face points at a point
+target = [5.5, 19.0, 13.0]   # or path = [[frame, x, y, z], ...]
+frames = [200, 320]
+ease_in = 30
+ease_out = 30
+max_angle_deg = 80.0         # never further than this from where the capture looks
 """
 
 _KEYS = {
     "reach": {"type", "effector", "target", "path", "frames", "ease_in", "ease_out", "priority", "strategy"},
     "plant_feet": {"type", "feet", "floor", "slope", "frames", "blend", "height_fraction", "speed_fraction"},
+    "look_at": {"type", "target", "path", "frames", "ease_in", "ease_out", "max_angle_deg"},
 }
 
 
@@ -95,18 +104,12 @@ def parse(data, n_frames, source="<script>"):
         unknown = sorted(set(raw) - _KEYS[kind])
         if unknown:
             raise ValueError(f"{t.where}: unknown keys {unknown}; expected some of {sorted(_KEYS[kind])}")
-        if kind == "reach":
-            out.append(_reach(t, n_frames))
-        else:
-            out.append(_plant(t, n_frames))
+        out.append({"reach": _reach, "look_at": _look_at, "plant_feet": _plant}[kind](t, n_frames))
     return out
 
 
-def _reach(t, n_frames):
-    effector = t.data.get("effector")
-    if not isinstance(effector, str) or not effector:
-        t.fail("effector", "a body part (left_hand, right_hand, left_foot, right_foot, head) or a joint name")
-    start, stop = t.frames(n_frames, required=True)
+def _target(t, start, stop):
+    """A fixed point, or keys ``[frame, x, y, z]`` interpolated over the window (stop - start, 3)."""
     if ("target" in t.data) == ("path" in t.data):
         raise ValueError(f"{t.where}: give either 'target' (a point) or 'path' (keys [frame, x, y, z]), not both or neither")
     if "target" in t.data:
@@ -120,10 +123,29 @@ def _reach(t, n_frames):
             t.fail("path", "keys in increasing frame order")
         frames = np.arange(start, stop)
         target = np.stack([np.interp(frames, keys[:, 0], keys[:, a]) for a in (1, 2, 3)], axis=1)
+    return target
+
+
+def _look_at(t, n_frames):
+    start, stop = t.frames(n_frames, required=True)
+    ease = default_ease(start, stop)
+    max_angle = t.number("max_angle_deg", 80.0, positive=True)
+    if max_angle > 180:
+        t.fail("max_angle_deg", "an angle in (0, 180]")
+    return LookAt(_target(t, start, stop), start, stop, t.number("ease_in", ease, whole=True),
+                  t.number("ease_out", ease, whole=True), max_angle)
+
+
+def _reach(t, n_frames):
+    effector = t.data.get("effector")
+    if not isinstance(effector, str) or not effector:
+        t.fail("effector", "a body part (left_hand, right_hand, left_foot, right_foot, head) or a joint name")
+    start, stop = t.frames(n_frames, required=True)
+    target = _target(t, start, stop)
     strategy = t.data.get("strategy", "auto")
     if strategy not in STRATEGIES:
         t.fail("strategy", f"one of {STRATEGIES}")
-    ease = min(10, (stop - start) // 3)
+    ease = default_ease(start, stop)
     return Reach(effector, target, start, stop, t.number("ease_in", ease, whole=True), t.number("ease_out", ease, whole=True),
                  t.number("priority", 1.0, positive=True), strategy)
 

@@ -18,16 +18,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mocap.contacts import HEIGHT_FRACTION, SPEED_FRACTION, UP, foot_contacts, foot_skate, horizontal, spans
+from mocap.contacts import HEIGHT_FRACTION, SPEED_FRACTION, UP, foot_contacts, horizontal, spans
+from mocap.edit_report import quality
 from mocap.humanoid import EFFECTORS, humanoid
-from mocap.ik import solve_chain, solve_tree
+from mocap.ik import solve_chain, solve_tree, write_rotations
+from mocap.rotations import quat_mul, quat_rotate
 
 STRATEGIES = ("auto", "limb", "trunk")  # auto: limb, trunk, or the pelvis moved as well, by distance
 ARM_REACH = 0.95  # of the arm's length: where the trunk puts a shoulder for a far target
 LEAN = 0.25  # of the spine's length: how far a comfortable lean (about 15 degrees) carries the shoulder
 MAX_ROOT_SHIFT = 0.4  # of the leg's length: how far a reach may carry the pelvis (the feet stay)
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
-BENT = np.sin(np.radians(5.0))  # an elbow or knee bent less than this has no side to reverse
 FEET = ("left_foot", "right_foot")
 HANDS = ("left_hand", "right_hand")
 
@@ -63,6 +64,26 @@ class PlantFeet:
     blend: int = 5
     height_fraction: float = HEIGHT_FRACTION
     speed_fraction: float = SPEED_FRACTION
+
+
+@dataclass(frozen=True)
+class LookAt:
+    """Turn the neck and head so that the face points at ``target``: a world point (3,), or one
+    per frame of the window (stop - start, 3), over ``[start, stop)``; never more than
+    ``max_angle_deg`` from where the capture looks. The face's direction is the body's forward
+    (hips' left-to-right axis across the up axis) carried in the head's frame."""
+
+    target: tuple
+    start: int
+    stop: int
+    ease_in: int = 10
+    ease_out: int = 10
+    max_angle_deg: float = 80.0
+
+
+def default_ease(start, stop):
+    """Frames of ease-in and of ease-out a window gets unless told: 10, or a third of a short one."""
+    return min(10, (stop - start) // 3)
 
 
 def smoothstep(x):
@@ -121,17 +142,6 @@ def _terrain(task, xz):
     return task.slope[0] * xz[..., 0] + task.slope[1] * xz[..., 1]
 
 
-def _translating_joint(body):
-    """The joint whose position channels carry the pelvis: the pelvis or its nearest such ancestor."""
-    sk = body.skeleton
-    j = body.joint("pelvis")
-    while j >= 0 and (sk.pos_cols[j] < 0).any():
-        j = int(sk.parents[j])
-    if j < 0:
-        raise ValueError("cannot move the pelvis: neither it nor an ancestor has three position channels")
-    return j
-
-
 def _raise_root(motion, body, shift):
     """The motion with the pelvis moved up by ``shift`` (F,) in world units."""
     delta = np.zeros((motion.n_frames, 3))
@@ -142,13 +152,12 @@ def _raise_root(motion, body, shift):
 def _move_root(motion, body, delta):
     """The motion with the pelvis moved by ``delta`` (F, 3) in world units."""
     sk = motion.skeleton
-    j = _translating_joint(body)
+    j = body.translating_joint()
+    if j < 0:
+        raise ValueError("cannot move the pelvis: neither it nor an ancestor has three position channels")
     p = sk.parents[j]
     if p >= 0:  # in the parent's frame
-        from scipy.spatial.transform import Rotation
-
-        rot = motion.fk(joints=[int(p)]).rotations[:, -1]
-        delta = Rotation.from_quat(rot[:, [1, 2, 3, 0]]).inv().apply(delta)
+        delta = quat_rotate(motion.fk(joints=[int(p)]).rotations[:, -1] * [1.0, -1.0, -1.0, -1.0], delta)
     channels = motion.channels.copy()
     channels[:, sk.pos_cols[j]] += delta
     return motion.with_channels(channels)
@@ -225,40 +234,8 @@ def _pelvis_drop(targets, weights, body, positions, frame_time):
     return drop
 
 
-def _quat_mul(a, b):
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def _rotate_inverse(q, v):
-    """(N, 3) vectors ``v`` (N, 3) in the frames of rotations ``q`` (N, 4): ``q^-1 v q``."""
-    w, u = q[:, :1], -q[:, 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
-def angular_rates(motion, joints):
-    """Angular velocity (F - 1, K, 3) rad/s of each of ``joints``' local rotations between
-    consecutive frames (in the earlier frame's axes) and the acceleration's size (F - 2, K) rad/s^2."""
-    from kernels.rotations import euler_to_quat
-
-    sk = motion.skeleton
-    angles = np.deg2rad(np.where(sk.rot_cols[joints] >= 0, motion.channels[:, np.maximum(sk.rot_cols[joints], 0)], 0.0))
-    q = np.empty(angles.shape[:2] + (4,))
-    euler_to_quat(q, np.ascontiguousarray(angles), np.ascontiguousarray(sk.rot_axes[joints]))
-    conj = q[:-1] * [1.0, -1.0, -1.0, -1.0]
-    rel = _quat_mul(conj, q[1:])
-    rel *= np.where(rel[..., :1] < 0, -1.0, 1.0)  # the short way round
-    v = np.linalg.norm(rel[..., 1:], axis=-1, keepdims=True)
-    angle = 2.0 * np.arctan2(v, rel[..., :1])
-    omega = np.where(v > 1e-15, rel[..., 1:] / np.maximum(v, 1e-300) * angle, 0.0) / motion.frame_time
-    return omega, np.linalg.norm(np.diff(omega, axis=0), axis=-1) / motion.frame_time
-
-
 def edit(motion, tasks, *, mapping=None, tolerance=None, max_iterations=50):
-    """Apply ``tasks`` (``Reach``, ``PlantFeet``) to ``motion``; returns ``(Motion, report)``.
+    """Apply ``tasks`` (``Reach``, ``PlantFeet``, ``LookAt``) to ``motion``; returns ``(Motion, report)``.
 
     mapping: the joint-name mapping (see ``mocap.humanoid``; default: detected). tolerance: in
     the skeleton's units (default 1e-4 of the leg's length). The report is a JSON-ready dict: per
@@ -274,8 +251,8 @@ def edit(motion, tasks, *, mapping=None, tolerance=None, max_iterations=50):
     n = motion.n_frames
     tasks = list(tasks)
     for task in tasks:
-        if not isinstance(task, (Reach, PlantFeet)):
-            raise TypeError(f"tasks must be Reach or PlantFeet, found {type(task).__name__}")
+        if not isinstance(task, (Reach, PlantFeet, LookAt)):
+            raise TypeError(f"tasks must be Reach, PlantFeet or LookAt, found {type(task).__name__}")
         _check_window(task, n)
     source_pose = motion.fk().positions
     tolerance = 1e-4 * _leg_length(body, source_pose) if tolerance is None else float(tolerance)
@@ -346,8 +323,12 @@ def edit(motion, tasks, *, mapping=None, tolerance=None, max_iterations=50):
                                   hold_orientation=name in FEET, keep_bend_axis=limb)
         iterations[j][frames] += rep.iterations
 
-    _report(report, tasks, body, goals.strategy, root, targets, weights, iterations, contacts, motion, source, source_pose,
-            tolerance)
+    looks, face = {}, None
+    for task in (t for t in tasks if isinstance(t, LookAt)):  # last: the head turns on the final trunk
+        face = _face_axis(body, source.fk()) if face is None else face
+        motion, looks[id(task)] = _look_at(motion, task, body, face)
+    quality(report, tasks, body, goals.strategy, root, targets, weights, iterations, contacts, looks, motion, source,
+            source_pose, tolerance)
     report["time_s"] = time.perf_counter() - t0
     report["frames_per_s"] = n / report["time_s"]
     return motion, report
@@ -422,6 +403,73 @@ def _carry_pelvis(motion, pose, goals, priority, body, rounds=3):
     return motion, pose, float(np.linalg.norm(total, axis=1).max(initial=0.0))
 
 
+def _face_axis(body, pose):
+    """(3,) the face's direction in the head's frame: the body's forward over the clip (the
+    hips' left-to-right axis across the up axis), carried into the head's axes."""
+    p = pose.positions
+    left = p[:, body.joint("left_hip")] - p[:, body.joint("right_hip")]
+    up = np.zeros(3)
+    up[UP] = 1.0
+    forward = np.cross(left, up)
+    forward /= np.maximum(np.linalg.norm(forward, axis=1, keepdims=True), 1e-300)
+    axis = quat_rotate(pose.rotations[:, body.joint("head")] * [1.0, -1.0, -1.0, -1.0], forward).sum(0)
+    return axis / np.linalg.norm(axis)
+
+
+def _turn(v, d, fraction, max_angle):
+    """Unit quaternions (N, 4) turning unit directions ``v`` towards ``d`` (N, 3) by ``fraction``
+    (N,) of the angle between them, at most ``max_angle`` radians."""
+    axis = np.cross(v, d)
+    s = np.linalg.norm(axis, axis=1)
+    angle = np.minimum(np.arctan2(s, np.einsum("ni,ni->n", v, d)), max_angle) * fraction
+    axis = axis / np.maximum(s, 1e-300)[:, None]
+    return np.concatenate([np.cos(angle / 2)[:, None], axis * np.sin(angle / 2)[:, None]], axis=1)
+
+
+def _look_at(motion, task, body, face):
+    """The motion with the neck and head turned (a few passes: turning the neck moves the head)."""
+    sk = motion.skeleton
+    chain = body.path("chest", "head")[1:]
+    chain = chain[(sk.rot_cols[chain] >= 0).all(1)]
+    if not chain.size:
+        raise ValueError("LookAt: no joint from the chest to the head has three rotation channels")
+    goal = np.asarray(task.target, np.float64)
+    if goal.shape not in ((3,), (task.stop - task.start, 3)) or not np.isfinite(goal).all():
+        raise ValueError(f"LookAt: target must be finite, shaped (3,) or ({task.stop - task.start}, 3); found {goal.shape}")
+    if not 0 < task.max_angle_deg <= 180:
+        raise ValueError(f"LookAt: max_angle_deg must lie in (0, 180], found {task.max_angle_deg}")
+    w = window_weights(motion.n_frames, task.start, task.stop, task.ease_in, task.ease_out)
+    frames = np.flatnonzero(w > 0)
+    w, goal = w[frames], np.broadcast_to(goal, (task.stop - task.start, 3))[frames - task.start]
+    limit = np.radians(task.max_angle_deg)
+    head = body.joint("head")
+    captured = None
+    for _ in range(4):
+        pose = motion.fk(frames, joints=[head])
+        at = np.searchsorted(pose.joints, np.concatenate([[sk.parents[chain[0]]], chain]))
+        rot, pos = pose.rotations[:, at], pose.positions[:, at[-1]]
+        gaze = quat_rotate(rot[:, -1], face)
+        captured = gaze if captured is None else captured
+        to = goal - pos
+        to /= np.maximum(np.linalg.norm(to, axis=1, keepdims=True), 1e-300)
+        wanted = quat_rotate(_turn(captured, to, w, limit), captured)  # the capture's gaze turned by the weight
+        q = _turn(gaze, wanted, np.ones(frames.size), np.pi)
+        half, axis = np.arccos(np.clip(q[:, :1], -1.0, 1.0)), q[:, 1:] / np.maximum(np.linalg.norm(q[:, 1:], axis=1, keepdims=True), 1e-300)
+        world = [rot[:, 0]]
+        for i in range(chain.size):  # joint i turns by (i + 1) / m of the whole, in world axes
+            t = (i + 1) / chain.size
+            part = np.concatenate([np.cos(t * half), axis * np.sin(t * half)], axis=1)
+            world.append(quat_mul(part, rot[:, i + 1]))
+        local = np.stack([quat_mul(world[i] * [1.0, -1.0, -1.0, -1.0], world[i + 1]) for i in range(chain.size)], axis=1)
+        motion = write_rotations(motion, frames, chain, local)
+    pose = motion.fk(frames, joints=[head])
+    gaze = quat_rotate(pose.rotations[:, np.searchsorted(pose.joints, head)], face)
+    to = goal - pose.positions[:, np.searchsorted(pose.joints, head)]
+    error = np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", gaze, to / np.linalg.norm(to, axis=1, keepdims=True)), -1, 1)))
+    return motion, {"frames": frames, "weights": w, "angle_error_deg": error, "captured_angle_deg": np.degrees(
+        np.arccos(np.clip(np.einsum("ni,ni->n", captured, to / np.linalg.norm(to, axis=1, keepdims=True)), -1, 1)))}
+
+
 def _reach(goals, task, body, j, positions):
     if task.strategy not in STRATEGIES:
         raise ValueError(f"Reach: strategy must be one of {STRATEGIES}, found {task.strategy!r}")
@@ -442,76 +490,3 @@ def _reach(goals, task, body, j, positions):
     elif task.effector not in HANDS:
         strategy[:] = "limb"
     goals.add(j, frames, goal, w, strategy)
-
-
-def _report(report, tasks, body, strategy, root, targets, weights, iterations, contacts, motion, source, source_pose,
-            tolerance):
-    sk = motion.skeleton
-    pos, rot_new = motion.fk()[:2]
-    source_rot = source.fk().rotations
-    n = motion.n_frames
-    diff = motion.channels != source.channels
-    edited_frames = np.flatnonzero(diff.any(1))
-    edited = diff.any(0)[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
-    joints = np.flatnonzero(edited)
-    report["edited_frames"] = int(edited_frames.size)
-    report["edited_joints"] = [sk.names[j] for j in joints]
-    moved = edited.copy()  # bones that moved: below an edited joint (the pelvis's translation is moved on purpose)
-    for j in range(sk.n_joints):
-        moved[j] |= sk.parents[j] >= 0 and moved[sk.parents[j]]
-    bones = np.flatnonzero(moved & (sk.parents >= 0))
-    if report.get("max_pelvis_drop") or "floor" in report:
-        bones = bones[bones != _translating_joint(body)]
-    length = lambda p: np.linalg.norm(p[:, bones] - p[:, sk.parents[bones]], axis=2)  # noqa: E731
-    report["max_bone_length_change"] = float(np.abs(length(pos) - length(source_pose)).max()) if n and bones.size else 0.0
-    for task in tasks:
-        stop = n if task.stop is None else task.stop
-        entry = {"type": type(task).__name__, "frames": [task.start, stop]}
-        if isinstance(task, Reach):
-            j = body.effector(task.effector)
-            frames = np.arange(task.start, stop)
-            residual = np.linalg.norm(pos[frames, j] - targets[j][frames], axis=1)
-            entry.update(effector=task.effector, joint=sk.names[j], residual=residual.tolist(),
-                         max_residual=float(residual.max()), reached=float(np.mean(residual <= tolerance)),
-                         mean_iterations=float(iterations[j][frames].mean()),
-                         strategies={s: int((strategy[j][frames] == s).sum()) for s in ("limb", "trunk")},
-                         root_shift_frames=int(root[j][frames].sum()))
-        else:
-            entry["feet"] = {}
-            for foot in task.feet:
-                j = body.effector(foot)
-                held = np.flatnonzero(contacts[j])
-                residual = np.linalg.norm(pos[held, j] - targets[j][held], axis=1) if held.size else np.zeros(1)
-                blend = np.flatnonzero((weights[j] > 0) & ~contacts[j])
-                entry["feet"][foot] = {
-                    "contact_frames": int(held.size), "contacts": spans(contacts[j]).tolist(),
-                    "skate_before": foot_skate(source_pose[:, j], contacts[j]), "skate_after": foot_skate(pos[:, j], contacts[j]),
-                    "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tolerance)),
-                    "blend_frames": int(blend.size),
-                    "blend_max_residual": float(np.linalg.norm(pos[blend, j] - targets[j][blend], axis=1).max()) if blend.size else 0.0}
-        report["tasks"].append(entry)
-    reversals = 0  # an elbow or knee bent, in its upper bone's frame, against the way the capture bent it
-    for side in ("left", "right"):
-        for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle")):
-            a, b, c = (body.joint(f"{side}_{r}") for r in roles)
-            bends = []
-            for p, rot in ((source_pose, source_rot), (pos, rot_new)):
-                n_world = np.cross(p[:, b] - p[:, a], p[:, c] - p[:, b])
-                scale = np.linalg.norm(p[:, b] - p[:, a], axis=1) * np.linalg.norm(p[:, c] - p[:, b], axis=1)
-                q = rot[:, a]
-                bends.append((_rotate_inverse(q, n_world), np.linalg.norm(n_world, axis=1) > BENT * scale))
-            (s_local, s_bent), (e_local, e_bent) = bends
-            reversals += int(((np.einsum("ni,ni->n", s_local, e_local) < 0) & s_bent & e_bent).sum())
-    report["hinge_reversals"] = reversals
-    if edited_frames.size and joints.size and n > 2:
-        w_new, a_new = angular_rates(motion, joints)
-        w_src, a_src = angular_rates(source, joints)
-        touched = np.zeros(n, bool)
-        touched[edited_frames] = True
-        steps = touched[1:] | touched[:-1]
-        steps2 = steps[1:] | steps[:-1]
-        report["continuity"] = {
-            "max_angular_speed_deg_s": {"edited": float(np.degrees(np.linalg.norm(w_new, axis=2)[steps].max())),
-                                        "source": float(np.degrees(np.linalg.norm(w_src, axis=2).max()))},
-            "max_angular_acceleration_deg_s2": {"edited": float(np.degrees(a_new[steps2].max())) if steps2.any() else 0.0,
-                                                "source": float(np.degrees(a_src.max()))}}

@@ -104,6 +104,15 @@ class Humanoid:
     def joint(self, role):
         return self.joints[role]
 
+    def translating_joint(self):
+        """The joint whose position channels carry the pelvis: the pelvis or its nearest ancestor
+        with all three; -1 if none has them."""
+        sk = self.skeleton
+        j = self.joints["pelvis"]
+        while j >= 0 and (sk.pos_cols[j] < 0).any():
+            j = int(sk.parents[j])
+        return j
+
     def effector(self, name):
         """Joint index of a body-part effector (``left_hand`` ...) or of a raw joint name."""
         if name in EFFECTORS:

@@ -47,6 +47,23 @@ def chain_joints(skeleton, base, effector):
     return np.array(path[::-1])
 
 
+def write_rotations(motion, frames, joints, local):
+    """The motion with new local rotations ``local`` (N, K, 4) for ``joints`` (K,) (each with three
+    rotation channels) at ``frames`` (N,) ascending, written as Euler channels in each joint's
+    order, continuous over each run of consecutive frames and with the captured frame before it."""
+    sk = motion.skeleton
+    restart = np.ones(frames.size, bool)
+    restart[1:] = np.diff(frames) != 1
+    cols = sk.rot_cols[joints]
+    reference = np.zeros((frames.size, joints.size, 3))
+    reference[restart] = np.deg2rad(motion.channels[np.maximum(frames[restart] - 1, 0)[:, None, None], cols[None]])
+    angles = np.empty((frames.size, joints.size, 3))
+    quats_to_euler_continuous(angles, np.ascontiguousarray(local), np.ascontiguousarray(sk.rot_axes[joints]), reference, restart)
+    channels = motion.channels.copy()
+    channels[frames[:, None, None], cols[None]] = np.rad2deg(angles)
+    return motion.with_channels(channels)
+
+
 class _Frames:
     """The captured pose of the frames being solved."""
 
@@ -93,20 +110,9 @@ class _Frames:
         twist = np.zeros(src_pos.shape[:2]) if twist is None else twist
         positions_to_rotations(placed, np.empty_like(src_rot), local, src_rot,
                                src_pos, new_pos, twist, sk.parents, aim)
-        angles = np.empty((self.index.size, changed.size, 3))
-        # Continuous with the captured frame before each run of solved frames (or the run's first).
-        restart = np.ones(self.index.size, bool)
-        restart[1:] = np.diff(self.index) != 1
-        before = np.maximum(self.index - 1, 0)
-        cols = sk.rot_cols[changed]
-        reference = np.zeros((self.index.size, changed.size, 3))
-        reference[restart] = np.deg2rad(motion.channels[before[restart][:, None, None], cols[None]])
-        quats_to_euler_continuous(angles, np.ascontiguousarray(local[:, changed]), np.ascontiguousarray(sk.rot_axes[changed]),
-                                  reference, restart)
-        channels = motion.channels.copy()
-        channels[self.index[:, None, None], sk.rot_cols[changed][None]] = np.rad2deg(angles)
+        edited = write_rotations(motion, self.index, changed, local[:, changed])
         residual = np.linalg.norm(placed[:, effectors] - targets, axis=2).max(1)
-        return motion.with_channels(channels), IKReport(self.index, iterations, residual, residual <= tolerance)
+        return edited, IKReport(self.index, iterations, residual, residual <= tolerance)
 
 
 def _capture_pole(limb):

@@ -51,3 +51,19 @@ def matrix_to_quat(mats):
     out = np.empty((mats.size // 9, 4))
     k.matrix_to_quat(out, np.ascontiguousarray(mats.reshape(-1, 3, 3)))
     return out.reshape(mats.shape[:-2] + (4,))
+
+
+def quat_mul(a, b):
+    """Hamilton products of quaternion arrays (..., 4), broadcast."""
+    aw, ax, ay, az = np.moveaxis(np.asarray(a, np.float64), -1, 0)
+    bw, bx, by, bz = np.moveaxis(np.asarray(b, np.float64), -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def quat_rotate(q, v):
+    """Vectors (..., 3) rotated by unit quaternions (..., 4), broadcast: ``q v q^-1``."""
+    q, v = np.asarray(q, np.float64), np.asarray(v, np.float64)
+    w, u = q[..., :1], q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)

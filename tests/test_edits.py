@@ -156,7 +156,7 @@ def test_bad_scripts_say_where_and_what(tmp_path, script, match):
 
 def test_example_script_and_json_scripts_parse(tmp_path):
     tasks = edit_script.parse(__import__("tomllib").loads(edit_script.EXAMPLE), 524)
-    assert [type(t).__name__ for t in tasks] == ["PlantFeet", "Reach"]
+    assert [type(t).__name__ for t in tasks] == ["PlantFeet", "Reach", "LookAt"]
     path = tmp_path / "s.json"
     path.write_text(json.dumps({"task": [{"type": "reach", "effector": "head", "frames": [0, 10],
                                           "path": [[0, 0, 1, 2], [9, 9, 1, 2]]}]}))
@@ -200,3 +200,25 @@ def test_targets_beyond_arm_and_lean_carry_the_pelvis_feet_kept(clip):
     outside = np.r_[0:start - margin, stop + margin:clip.n_frames]
     plant_only = edit(clip, [PlantFeet()])[0]  # (the same pose; Euler branches may differ where the capture flips)
     np.testing.assert_allclose(edited.fk(outside).positions, plant_only.fk(outside).positions, rtol=0, atol=1e-9)
+
+
+def test_look_at_turns_neck_and_head_only(clip):
+    """A point 45 degrees to the left of the walker's heading, followed while held."""
+    from mocap.edits import LookAt
+
+    body = humanoid(clip.skeleton)
+    pose = clip.fk().positions
+    start, stop = clip.n_frames // 3, clip.n_frames // 3 + 90
+    head, lh, rh = body.joint("head"), body.joint("left_hip"), body.joint("right_hip")
+    left = pose[start:stop, lh] - pose[start:stop, rh]
+    left[:, 1] = 0.0
+    width = np.linalg.norm(left, axis=1, keepdims=True)
+    forward = np.cross(left / width, [0.0, 1.0, 0.0])
+    target = pose[start:stop, head] + (0.71 * forward + 0.71 * left / width) * 30 * width
+    edited, report = edit(clip, [LookAt(target, start, stop, 30, 30)])
+    task = report["tasks"][0]
+    assert task["held_frames"] > 0 and task["reached"] == 1.0 and task["max_held_angle_error_deg"] < 0.5
+    neck = {clip.skeleton.names[j] for j in body.path("chest", "head")[1:]}
+    assert set(report["edited_joints"]) <= neck and report["edited_frames"] <= stop - start
+    outside = np.r_[0:start, stop:clip.n_frames]
+    assert np.array_equal(edited.channels[outside], clip.channels[outside])

@@ -1,0 +1,106 @@
+"""The quality report of an edit: what the solver was asked, what it did, and what it kept."""
+
+import numpy as np
+
+from kernels.rotations import euler_to_quat
+from mocap.contacts import foot_skate, spans
+from mocap.rotations import quat_mul, quat_rotate
+
+BENT = np.sin(np.radians(5.0))  # an elbow or knee bent less than this has no side to reverse
+
+
+def angular_rates(motion, joints):
+    """Angular velocity (F - 1, K, 3) rad/s of each of ``joints``' local rotations between
+    consecutive frames (in the earlier frame's axes) and the acceleration's size (F - 2, K) rad/s^2."""
+    sk = motion.skeleton
+    angles = np.deg2rad(np.where(sk.rot_cols[joints] >= 0, motion.channels[:, np.maximum(sk.rot_cols[joints], 0)], 0.0))
+    q = np.empty(angles.shape[:2] + (4,))
+    euler_to_quat(q, np.ascontiguousarray(angles), np.ascontiguousarray(sk.rot_axes[joints]))
+    conj = q[:-1] * [1.0, -1.0, -1.0, -1.0]
+    rel = quat_mul(conj, q[1:])
+    rel *= np.where(rel[..., :1] < 0, -1.0, 1.0)  # the short way round
+    v = np.linalg.norm(rel[..., 1:], axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(v, rel[..., :1])
+    omega = np.where(v > 1e-15, rel[..., 1:] / np.maximum(v, 1e-300) * angle, 0.0) / motion.frame_time
+    return omega, np.linalg.norm(np.diff(omega, axis=0), axis=-1) / motion.frame_time
+
+
+def quality(report, tasks, body, strategy, root, targets, weights, iterations, contacts, looks, motion, source,
+            source_pose, tolerance):
+    sk = motion.skeleton
+    pos, rot_new = motion.fk()[:2]
+    source_rot = source.fk().rotations
+    n = motion.n_frames
+    diff = motion.channels != source.channels
+    edited_frames = np.flatnonzero(diff.any(1))
+    edited = diff.any(0)[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
+    joints = np.flatnonzero(edited)
+    report["edited_frames"] = int(edited_frames.size)
+    report["edited_joints"] = [sk.names[j] for j in joints]
+    moved = edited.copy()  # bones that moved: below an edited joint (the pelvis's translation is moved on purpose)
+    for j in range(sk.n_joints):
+        moved[j] |= sk.parents[j] >= 0 and moved[sk.parents[j]]
+    bones = np.flatnonzero(moved & (sk.parents >= 0))
+    bones = bones[bones != body.translating_joint()]
+    length = lambda p: np.linalg.norm(p[:, bones] - p[:, sk.parents[bones]], axis=2)  # noqa: E731
+    report["max_bone_length_change"] = float(np.abs(length(pos) - length(source_pose)).max()) if n and bones.size else 0.0
+    for task in tasks:
+        stop = n if task.stop is None else task.stop
+        entry = {"type": type(task).__name__, "frames": [task.start, stop]}
+        kind = type(task).__name__
+        if kind == "LookAt":
+            look = looks[id(task)]
+            # held: full weight, and the target within the turn allowed from where the capture looks
+            held = (look["weights"] == 1.0) & (look["captured_angle_deg"] <= task.max_angle_deg)
+            error = look["angle_error_deg"]
+            entry.update(angle_error_deg=error.tolist(), held_frames=int(held.sum()),
+                         max_held_angle_error_deg=float(error[held].max()) if held.any() else 0.0,
+                         reached=float(np.mean(error[held] < 0.5)) if held.any() else 1.0)
+        elif kind == "Reach":
+            j = body.effector(task.effector)
+            frames = np.arange(task.start, stop)
+            residual = np.linalg.norm(pos[frames, j] - targets[j][frames], axis=1)
+            entry.update(effector=task.effector, joint=sk.names[j], residual=residual.tolist(),
+                         max_residual=float(residual.max()), reached=float(np.mean(residual <= tolerance)),
+                         mean_iterations=float(iterations[j][frames].mean()),
+                         strategies={s: int((strategy[j][frames] == s).sum()) for s in ("limb", "trunk")},
+                         root_shift_frames=int(root[j][frames].sum()))
+        else:
+            entry["feet"] = {}
+            for foot in task.feet:
+                j = body.effector(foot)
+                held = np.flatnonzero(contacts[j])
+                residual = np.linalg.norm(pos[held, j] - targets[j][held], axis=1) if held.size else np.zeros(1)
+                blend = np.flatnonzero((weights[j] > 0) & ~contacts[j])
+                entry["feet"][foot] = {
+                    "contact_frames": int(held.size), "contacts": spans(contacts[j]).tolist(),
+                    "skate_before": foot_skate(source_pose[:, j], contacts[j]), "skate_after": foot_skate(pos[:, j], contacts[j]),
+                    "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tolerance)),
+                    "blend_frames": int(blend.size),
+                    "blend_max_residual": float(np.linalg.norm(pos[blend, j] - targets[j][blend], axis=1).max()) if blend.size else 0.0}
+        report["tasks"].append(entry)
+    reversals = 0  # an elbow or knee bent, in its upper bone's frame, against the way the capture bent it
+    for side in ("left", "right"):
+        for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle")):
+            a, b, c = (body.joint(f"{side}_{r}") for r in roles)
+            bends = []
+            for p, rot in ((source_pose, source_rot), (pos, rot_new)):
+                n_world = np.cross(p[:, b] - p[:, a], p[:, c] - p[:, b])
+                scale = np.linalg.norm(p[:, b] - p[:, a], axis=1) * np.linalg.norm(p[:, c] - p[:, b], axis=1)
+                q = rot[:, a]
+                bends.append((quat_rotate(q * [1.0, -1.0, -1.0, -1.0], n_world), np.linalg.norm(n_world, axis=1) > BENT * scale))
+            (s_local, s_bent), (e_local, e_bent) = bends
+            reversals += int(((np.einsum("ni,ni->n", s_local, e_local) < 0) & s_bent & e_bent).sum())
+    report["hinge_reversals"] = reversals
+    if edited_frames.size and joints.size and n > 2:
+        w_new, a_new = angular_rates(motion, joints)
+        w_src, a_src = angular_rates(source, joints)
+        touched = np.zeros(n, bool)
+        touched[edited_frames] = True
+        steps = touched[1:] | touched[:-1]
+        steps2 = steps[1:] | steps[:-1]
+        report["continuity"] = {
+            "max_angular_speed_deg_s": {"edited": float(np.degrees(np.linalg.norm(w_new, axis=2)[steps].max())),
+                                        "source": float(np.degrees(np.linalg.norm(w_src, axis=2).max()))},
+            "max_angular_acceleration_deg_s2": {"edited": float(np.degrees(a_new[steps2].max())) if steps2.any() else 0.0,
+                                                "source": float(np.degrees(a_src.max()))}}
