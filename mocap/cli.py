@@ -147,21 +147,25 @@ def _print_edit(report, out):
             print(f"  look at [{start}, {stop}): {task['reached']:.0%} of {task['held_frames']} held frames within 0.5 degrees "
                   f"(max {task['max_held_angle_error_deg']:.3g})", file=out)
         elif task["type"] == "Reach":
+            how = f"the limb alone {task['strategies']['limb']} frames"
+            if task["strategies"]["trunk"]:
+                how += f", with the trunk {task['strategies']['trunk']} (the pelvis carried in {task['root_shift_frames']})"
             print(f"  reach {task['effector']} [{start}, {stop}): {task['reached']:.0%} of frames within tolerance "
-                  f"(max residual {task['max_residual']:.3g}); arm alone {task['strategies']['limb']}, "
-                  f"trunk and arm {task['strategies']['trunk']} frames", file=out)
+                  f"(max residual {task['max_residual']:.3g}); {how}", file=out)
         else:
             for foot, f in task["feet"].items():
                 print(f"  plant {foot} [{start}, {stop}): {f['contact_frames']} contact frames, {f['reached']:.0%} held; "
                       f"skate {f['skate_before']:.3g} -> {f['skate_after']:.3g} per frame", file=out)
+    for name, depth in report["penetration"].items():
+        print(f"  deepest into {name}: {depth['edited']:.3g} (the capture: {depth['source']:.3g})", file=out)
     print(f"  bone lengths changed by at most {report['max_bone_length_change']:.1e}; elbows or knees reversed: "
           f"{report['hinge_reversals']}; {report['edited_frames']} frames and {len(report['edited_joints'])} joints edited "
           f"in {report['time_s']:.3f} s ({report['frames_per_s']:,.0f} frames/s)", file=out)
 
 
-def run_edit(motion, tasks, output, report_path=None, mapping=None, force=False):
+def run_edit(motion, tasks, obstacles, output, report_path=None, mapping=None, force=False):
     """Edit, write the BVH (and the JSON report), print a summary; returns the report."""
-    edited, report = edit(motion, tasks, mapping=mapping)
+    edited, report = edit(motion, tasks, obstacles=obstacles, mapping=mapping)
     save(edited, output, overwrite_input=force)
     if report_path is not None:
         check_not_input(report_path, [motion.source, output])
@@ -174,14 +178,17 @@ def run_edit(motion, tasks, output, report_path=None, mapping=None, force=False)
 
 def cmd_edit(args):
     if args.example:
-        print(edit_script.EXAMPLE, end="")
+        found = edit_script.examples()
+        if args.example not in found:
+            raise UsageError(f"no example {args.example!r}; examples: {', '.join(found)}")
+        print(found[args.example].read_text(), end="")
         return
     if args.input is None or args.output is None:
         raise UsageError("edit needs IN.bvh and -o OUT.bvh (or --example)")
     if args.floor is not None and not args.plant_feet:
         raise UsageError("--floor goes with --plant-feet")
     motion = load(args.input)
-    tasks = edit_script.load(args.script, motion.n_frames) if args.script else []
+    tasks, obstacles = edit_script.load(args.script, motion.n_frames) if args.script else ([], [])
     for effector, start, stop, xyz in args.reach + [("head", *look) for look in args.look_at]:
         if not 0 <= start < stop <= motion.n_frames:
             raise ValueError(f"{effector}@{start}:{stop}: frames must satisfy 0 <= START < STOP <= {motion.n_frames}")
@@ -193,7 +200,7 @@ def cmd_edit(args):
         tasks.append(PlantFeet(floor=args.floor))
     if not tasks:
         raise UsageError("nothing to do: give --script, --reach, --look-at or --plant-feet")
-    run_edit(motion, tasks, args.output, args.report, args.map, args.force)
+    run_edit(motion, tasks, obstacles, args.output, args.report, args.map, args.force)
 
 
 def cmd_demo(args):
@@ -220,9 +227,10 @@ def cmd_demo(args):
         raise RuntimeError("the round-tripped BVH does not read back bit-identical")
     if args.file is None:  # the example script is written for the bundled clip
         script = out / "edits.toml"
-        atomic_write(script, lambda f: f.write(edit_script.EXAMPLE.encode()))
+        text = edit_script.examples()["reach_and_plant"].read_bytes()
+        atomic_write(script, lambda f: f.write(text))
         print(f"editing with {script} (a hand reaching a point, feet planted):")
-        run_edit(motion, edit_script.load(script, motion.n_frames), out / f"{stem}.edited.bvh", out / f"{stem}.edit-report.json")
+        run_edit(motion, *edit_script.load(script, motion.n_frames), out / f"{stem}.edited.bvh", out / f"{stem}.edit-report.json")
 
 
 class UsageError(Exception):
@@ -268,7 +276,9 @@ def parser():
     s.add_argument("--map", help="joint-name mapping: a TOML file or a shipped name (default: detected)")
     s.add_argument("--report", metavar="REPORT.json", help="write the quality report")
     s.add_argument("--force", action="store_true", help="allow OUT to be IN")
-    s.add_argument("--example", action="store_true", help="print a complete edit script and exit")
+    s.add_argument("--example", nargs="?", const="reach_and_plant", metavar="NAME",
+                   help="print an example script and exit: reach_and_plant (default), left_hand_touch, both_hands, "
+                        "foot_on_table (all for the bundled walk)")
     s.set_defaults(run=cmd_edit)
 
     s = sub.add_parser("demo", help="the main job on the bundled CMU walk (or FILE)",

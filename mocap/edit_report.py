@@ -25,7 +25,7 @@ def angular_rates(motion, joints):
     return omega, np.linalg.norm(np.diff(omega, axis=0), axis=-1) / motion.frame_time
 
 
-def quality(report, tasks, body, strategy, root, targets, weights, iterations, contacts, looks, motion, source,
+def quality(report, tasks, body, strategy, root, targets, weights, iterations, contacts, looks, obstacles, motion, source,
             source_pose, tolerance):
     sk = motion.skeleton
     pos, rot_new = motion.fk()[:2]
@@ -44,6 +44,11 @@ def quality(report, tasks, body, strategy, root, targets, weights, iterations, c
     bones = bones[bones != body.translating_joint()]
     length = lambda p: np.linalg.norm(p[:, bones] - p[:, sk.parents[bones]], axis=2)  # noqa: E731
     report["max_bone_length_change"] = float(np.abs(length(pos) - length(source_pose)).max()) if n and bones.size else 0.0
+    report["penetration"] = {}  # how deep the bones that moved go into each obstacle, in the edited frames
+    for box in obstacles:
+        depth = lambda p: box.segment_depth(p[edited_frames][:, sk.parents[bones]], p[edited_frames][:, bones])  # noqa: E731
+        report["penetration"][box.name] = {"edited": float(depth(pos).max(initial=0.0)),
+                                           "source": float(depth(source_pose).max(initial=0.0))}
     for task in tasks:
         stop = n if task.stop is None else task.stop
         entry = {"type": type(task).__name__, "frames": [task.start, stop]}

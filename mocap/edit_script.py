@@ -6,46 +6,25 @@ Frame windows are half-open ``[start, stop)``; points are in the BVH file's unit
 
 import json
 import tomllib
+from importlib import resources
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from mocap.edits import FEET, STRATEGIES, LookAt, PlantFeet, Reach, default_ease
+from mocap.scene import Box
 
-EXAMPLE = """\
-# fabrik-mocap edit script (TOML; the same keys work in JSON as {"task": [{...}, ...]}).
-# Tasks apply together; frames are half-open [start, stop); points are in the file's units.
+def examples():
+    """The shipped example scripts, ``{name: path}`` (``mocap/data/edits/``), all written for the
+    bundled CMU walk: ``reach_and_plant`` (the README's), and the original work's scenarios
+    ``left_hand_touch``, ``both_hands`` and ``foot_on_table``."""
+    folder = Path(str(resources.files("mocap") / "data" / "edits"))
+    return {p.stem: p for p in sorted(folder.glob("*.toml"))}
 
-[[task]]
-type = "plant_feet"          # keep each foot fixed while the capture has it on the ground
-feet = ["left_foot", "right_foot"]
-# floor = 0.0                # put the ground at this height (default: where the capture has it)
-# slope = [0.0, 0.0]         # ground rise per unit of x and of z
-# frames = [0, 524]          # default: the whole clip
-blend = 5                    # frames to blend in and out around each contact
-
-[[task]]
-type = "reach"
-effector = "left_hand"       # left_hand, right_hand, left_foot, right_foot, head, or a joint name
-target = [5.5, 19.0, 13.0]   # a fixed world point; or a moving one, linear between keys:
-# path = [[220, 5.5, 19.0, 11.0], [300, 5.5, 19.0, 15.0]]   # [frame, x, y, z], held outside the keys
-frames = [220, 300]
-ease_in = 20                 # frames blending from the capture to the target
-ease_out = 20                # and back to the capture
-priority = 1.0               # where two hands pull the trunk apart, the higher gets closer
-strategy = "auto"            # auto: the arm alone, the trunk too, or the pelvis carried as well, by distance
-
-[[task]]
-type = "look_at"             # turn the neck and head so the face points at a point
-target = [5.5, 19.0, 13.0]   # or path = [[frame, x, y, z], ...]
-frames = [200, 320]
-ease_in = 30
-ease_out = 30
-max_angle_deg = 80.0         # never further than this from where the capture looks
-"""
 
 _KEYS = {
-    "reach": {"type", "effector", "target", "path", "frames", "ease_in", "ease_out", "priority", "strategy"},
+    "reach": {"type", "effector", "target", "path", "via", "frames", "ease_in", "ease_out", "priority", "strategy"},
     "plant_feet": {"type", "feet", "floor", "slope", "frames", "blend", "height_fraction", "speed_fraction"},
     "look_at": {"type", "target", "path", "frames", "ease_in", "ease_out", "max_angle_deg"},
 }
@@ -90,8 +69,16 @@ class _Task:
         return v[0], v[1]
 
 
+class Script(NamedTuple):
+    """An edit script: the tasks and the obstacles (``mocap.scene.Box``) they go around."""
+
+    tasks: list
+    obstacles: list
+
+
 def parse(data, n_frames, source="<script>"):
-    """Tasks from a parsed script (``{"task": [{...}, ...]}``) for a clip of ``n_frames``."""
+    """The ``Script`` of a parsed script (``{"task": [{...}, ...], "obstacle": [...]}``) for a
+    clip of ``n_frames``."""
     tasks = data.get("task") if isinstance(data, dict) else None
     if not isinstance(tasks, list) or not tasks or not all(isinstance(t, dict) for t in tasks):
         raise ValueError(f"{source}: expected a list of tasks ([[task]] tables in TOML, \"task\": [...] in JSON)")
@@ -105,6 +92,29 @@ def parse(data, n_frames, source="<script>"):
         if unknown:
             raise ValueError(f"{t.where}: unknown keys {unknown}; expected some of {sorted(_KEYS[kind])}")
         out.append({"reach": _reach, "look_at": _look_at, "plant_feet": _plant}[kind](t, n_frames))
+    unknown = sorted(set(data) - {"task", "obstacle"})
+    if unknown:
+        raise ValueError(f"{source}: unknown tables {unknown}; expected 'task' and 'obstacle'")
+    return Script(out, _obstacles(data.get("obstacle", []), source))
+
+
+def _obstacles(raw, source):
+    if not isinstance(raw, list) or not all(isinstance(o, dict) for o in raw):
+        raise ValueError(f"{source}: expected [[obstacle]] tables with name, min and max")
+    out = []
+    for i, o in enumerate(raw, 1):
+        t = _Task(f"{source}: obstacle {i}", o)
+        unknown = sorted(set(o) - {"name", "min", "max"})
+        if unknown:
+            raise ValueError(f"{t.where}: unknown keys {unknown}; expected name, min, max")
+        name = o.get("name", f"box{i}")
+        if not isinstance(name, str):
+            t.fail("name", "a string")
+        lo, hi = t.point(o.get("min"), "min"), t.point(o.get("max"), "max")
+        try:
+            out.append(Box(name, tuple(lo), tuple(hi)))
+        except ValueError as e:
+            raise ValueError(f"{t.where}: {e}") from None
     return out
 
 
@@ -142,12 +152,16 @@ def _reach(t, n_frames):
         t.fail("effector", "a body part (left_hand, right_hand, left_foot, right_foot, head) or a joint name")
     start, stop = t.frames(n_frames, required=True)
     target = _target(t, start, stop)
+    via = t.data.get("via", [])
+    if not isinstance(via, list):
+        t.fail("via", "a list of [x, y, z] waypoints")
+    via = tuple(tuple(t.point(p, "via")) for p in via)
     strategy = t.data.get("strategy", "auto")
     if strategy not in STRATEGIES:
         t.fail("strategy", f"one of {STRATEGIES}")
     ease = default_ease(start, stop)
     return Reach(effector, target, start, stop, t.number("ease_in", ease, whole=True), t.number("ease_out", ease, whole=True),
-                 t.number("priority", 1.0, positive=True), strategy)
+                 t.number("priority", 1.0, positive=True), strategy, via)
 
 
 def _plant(t, n_frames):
@@ -164,7 +178,7 @@ def _plant(t, n_frames):
 
 
 def load(path, n_frames):
-    """Tasks from a ``.toml`` or ``.json`` script file."""
+    """The ``Script`` of a ``.toml`` or ``.json`` script file."""
     path = Path(path)
     text = path.read_text(encoding="utf-8")
     try:

@@ -28,6 +28,7 @@ STRATEGIES = ("auto", "limb", "trunk")  # auto: limb, trunk, or the pelvis moved
 ARM_REACH = 0.95  # of the arm's length: where the trunk puts a shoulder for a far target
 LEAN = 0.25  # of the spine's length: how far a comfortable lean (about 15 degrees) carries the shoulder
 MAX_ROOT_SHIFT = 0.4  # of the leg's length: how far a reach may carry the pelvis (the feet stay)
+CLEARANCE = 0.05  # of the leg's length: how far over an obstacle's edge a waypoint goes
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
 FEET = ("left_foot", "right_foot")
 HANDS = ("left_hand", "right_hand")
@@ -37,7 +38,9 @@ HANDS = ("left_hand", "right_hand")
 class Reach:
     """Move ``effector`` (``left_hand``, ..., ``head`` or a joint name) to ``target``: a world
     point (3,), or one per frame of the window (stop - start, 3), over frames ``[start, stop)``.
-    priority: weight of this effector where the trunk is shared (higher gets closer)."""
+    priority: weight of this effector where the trunk is shared (higher gets closer). via:
+    waypoints (K, 3) the effector passes through on its way to the target and back (a foot
+    above a table's edge before it steps on it); obstacles in its way add their own."""
 
     effector: str
     target: tuple
@@ -47,6 +50,7 @@ class Reach:
     ease_out: int = 10
     priority: float = 1.0
     strategy: str = "auto"
+    via: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -100,18 +104,32 @@ def window_weights(n_frames, start, stop, ease_in, ease_out):
     return w
 
 
+def along(start, via, end, w):
+    """(N, 3) points at fraction ``w`` (N,) of the length of the polylines from ``start`` through
+    the waypoints ``via`` (K, 3) to ``end`` (N, 3)."""
+    points = np.concatenate([start[:, None], np.broadcast_to(via, (len(start),) + via.shape), end[:, None]], axis=1)
+    seg = np.linalg.norm(np.diff(points, axis=1), axis=2)
+    cum = np.concatenate([np.zeros((len(start), 1)), np.cumsum(seg, axis=1)], axis=1)
+    s = w * cum[:, -1]
+    k = np.clip((cum[:, 1:] < s[:, None]).sum(1), 0, seg.shape[1] - 1)
+    rows = np.arange(len(start))
+    t = np.where(seg[rows, k] > 0, (s - cum[rows, k]) / np.maximum(seg[rows, k], 1e-300), 0.0)
+    return points[rows, k] + t[:, None] * (points[rows, k + 1] - points[rows, k])
+
+
 class _Goals:
-    """What the tasks ask of each effector joint: plans ``(frames, goal, weight)`` blended, in
-    the order given, onto the captured positions (a later plan wins where its weight is higher),
-    and the strategy per frame."""
+    """What the tasks ask of each effector joint: plans ``(frames, goal, weight, via)`` blended,
+    in the order given, from the captured positions (a later plan wins where its weight is
+    higher): the target moves a fraction ``weight`` of the way to ``goal``, straight or through
+    the waypoints ``via`` (K, 3); and the strategy per frame."""
 
     def __init__(self, n_frames):
         self.n_frames = n_frames
         self.plans = {}
         self.strategy = {}
 
-    def add(self, joint, frames, goal, w, strategy):
-        self.plans.setdefault(joint, []).append((frames, goal, w))
+    def add(self, joint, frames, goal, w, strategy, via=None):
+        self.plans.setdefault(joint, []).append((frames, goal, w, via))
         self.strategy.setdefault(joint, np.full(self.n_frames, "", dtype=object))[frames] = strategy
 
     def build(self, positions):
@@ -120,13 +138,17 @@ class _Goals:
         that won (the captured positions where none acts)."""
         targets, weights, goals = {}, {}, {}
         for j, plans in self.plans.items():
-            g, w_all = positions[:, j].copy(), np.zeros(self.n_frames)
-            for frames, goal, w in plans:
+            t, g, w_all = positions[:, j].copy(), positions[:, j].copy(), np.zeros(self.n_frames)
+            for frames, goal, w, via in plans:
                 better = w > w_all[frames]
-                g[frames[better]] = np.broadcast_to(goal, (frames.size, 3))[better]
-                w_all[frames[better]] = w[better]
-            targets[j] = positions[:, j] + w_all[:, None] * (g - positions[:, j])
-            weights[j], goals[j] = w_all, g
+                f = frames[better]
+                g[f] = np.broadcast_to(goal, (frames.size, 3))[better]
+                w_all[f] = w[better]
+                if via is None or not len(via):
+                    t[f] = positions[f, j] + w_all[f, None] * (g[f] - positions[f, j])
+                else:
+                    t[f] = along(positions[f, j], via, g[f], w_all[f])
+            targets[j], weights[j], goals[j] = t, w_all, g
         return targets, weights, goals
 
 
@@ -234,7 +256,7 @@ def _pelvis_drop(targets, weights, body, positions, frame_time):
     return drop
 
 
-def edit(motion, tasks, *, mapping=None, tolerance=None, max_iterations=50):
+def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_iterations=50):
     """Apply ``tasks`` (``Reach``, ``PlantFeet``, ``LookAt``) to ``motion``; returns ``(Motion, report)``.
 
     mapping: the joint-name mapping (see ``mocap.humanoid``; default: detected). tolerance: in
@@ -278,7 +300,7 @@ def edit(motion, tasks, *, mapping=None, tolerance=None, max_iterations=50):
     priority = {}
     for task in sorted((t for t in tasks if isinstance(t, Reach)), key=lambda t: t.priority):
         j = body.effector(task.effector)
-        _reach(goals, task, body, j, pose.positions)
+        _reach(goals, task, body, j, pose.positions, obstacles)
         priority[j] = max(priority.get(j, 0.0), task.priority)
     motion, pose, report["max_root_shift"] = _carry_pelvis(motion, pose, goals, priority, body)
     root = {}
@@ -327,7 +349,7 @@ def edit(motion, tasks, *, mapping=None, tolerance=None, max_iterations=50):
     for task in (t for t in tasks if isinstance(t, LookAt)):  # last: the head turns on the final trunk
         face = _face_axis(body, source.fk()) if face is None else face
         motion, looks[id(task)] = _look_at(motion, task, body, face)
-    quality(report, tasks, body, goals.strategy, root, targets, weights, iterations, contacts, looks, motion, source,
+    quality(report, tasks, body, goals.strategy, root, targets, weights, iterations, contacts, looks, obstacles, motion, source,
             source_pose, tolerance)
     report["time_s"] = time.perf_counter() - t0
     report["frames_per_s"] = n / report["time_s"]
@@ -433,14 +455,12 @@ def _look_at(motion, task, body, face):
     chain = chain[(sk.rot_cols[chain] >= 0).all(1)]
     if not chain.size:
         raise ValueError("LookAt: no joint from the chest to the head has three rotation channels")
-    goal = np.asarray(task.target, np.float64)
-    if goal.shape not in ((3,), (task.stop - task.start, 3)) or not np.isfinite(goal).all():
-        raise ValueError(f"LookAt: target must be finite, shaped (3,) or ({task.stop - task.start}, 3); found {goal.shape}")
+    goal = _window_target(task, "LookAt")
     if not 0 < task.max_angle_deg <= 180:
         raise ValueError(f"LookAt: max_angle_deg must lie in (0, 180], found {task.max_angle_deg}")
     w = window_weights(motion.n_frames, task.start, task.stop, task.ease_in, task.ease_out)
     frames = np.flatnonzero(w > 0)
-    w, goal = w[frames], np.broadcast_to(goal, (task.stop - task.start, 3))[frames - task.start]
+    w, goal = w[frames], goal[frames - task.start]
     limit = np.radians(task.max_angle_deg)
     head = body.joint("head")
     captured = None
@@ -470,23 +490,62 @@ def _look_at(motion, task, body, face):
         np.arccos(np.clip(np.einsum("ni,ni->n", captured, to / np.linalg.norm(to, axis=1, keepdims=True)), -1, 1)))}
 
 
-def _reach(goals, task, body, j, positions):
-    if task.strategy not in STRATEGIES:
-        raise ValueError(f"Reach: strategy must be one of {STRATEGIES}, found {task.strategy!r}")
+def _window_target(task, what):
+    """The task's target, one point per frame of its window (stop - start, 3)."""
     goal = np.asarray(task.target, np.float64)
     if goal.shape not in ((3,), (task.stop - task.start, 3)) or not np.isfinite(goal).all():
-        raise ValueError(f"Reach {task.effector}: target must be finite, shaped (3,) or ({task.stop - task.start}, 3); "
-                         f"found shape {goal.shape}")
-    if task.ease_in < 0 or task.ease_out < 0 or not task.priority > 0:
-        raise ValueError(f"Reach {task.effector}: ease_in and ease_out must be >= 0 and priority > 0")
+        raise ValueError(f"{what}: target must be finite, shaped (3,) or ({task.stop - task.start}, 3); found shape {goal.shape}")
+    if task.ease_in < 0 or task.ease_out < 0:
+        raise ValueError(f"{what}: ease_in and ease_out must be >= 0")
+    return np.broadcast_to(goal, (task.stop - task.start, 3))
+
+
+def _waypoints(start, via, end, obstacles, clearance):
+    """(K', 3) the waypoints ``via`` with one added wherever a leg of the path from ``start``
+    through them to ``end`` enters a box from its side: above the point of entry, ``clearance``
+    over the top and out from the face, so the effector goes over the box's edge."""
+    points = [start, *via, end]
+    out = []
+    for k, (p, q) in enumerate(zip(points, points[1:])):
+        for box in obstacles:
+            t = box.entry(p, q)
+            if np.isnan(t) or t >= 1.0 - 1e-9:
+                continue
+            hit = p + t * (q - p)
+            if hit[UP] >= box.top - 1e-9:  # comes in from above: nothing to step over
+                continue
+            lift = hit.copy()
+            lift[UP] = box.top + clearance
+            faces = np.isclose(hit, box.lo) * -1.0 + np.isclose(hit, box.hi) * 1.0
+            faces[UP] = 0.0
+            lift += faces * clearance  # out from the face it came in through
+            out.append(lift)
+        if k < len(points) - 2:
+            out.append(q)
+    return np.array(out, np.float64).reshape(-1, 3)
+
+
+def _reach(goals, task, body, j, positions, obstacles):
+    if task.strategy not in STRATEGIES:
+        raise ValueError(f"Reach: strategy must be one of {STRATEGIES}, found {task.strategy!r}")
+    if not task.priority > 0:
+        raise ValueError(f"Reach {task.effector}: priority must be > 0")
+    goal = _window_target(task, f"Reach {task.effector}")
+    via = np.asarray(task.via, np.float64).reshape(-1, 3) if len(task.via) else np.zeros((0, 3))
+    if not np.isfinite(via).all():
+        raise ValueError(f"Reach {task.effector}: via must be finite points")
+    if obstacles:
+        hold = min(task.start + task.ease_in, task.stop - 1) - task.start
+        clearance = CLEARANCE * _leg_length(body, positions)
+        via = _waypoints(positions[task.start, j], via, goal[hold], obstacles, clearance)
     frames = np.arange(task.start, task.stop)
     w = window_weights(len(positions), task.start, task.stop, task.ease_in, task.ease_out)[frames]
     strategy = np.full(frames.size, task.strategy, dtype=object)
     if task.effector in HANDS and task.strategy == "auto":  # the arm alone where it is long enough (Alg. 4.9)
         arm, lean = _arm_and_lean(body, task.effector, positions[frames])
-        blended = positions[frames, j] + w[:, None] * (goal - positions[frames, j])
+        blended = along(positions[frames, j], via, goal, w)
         d = np.linalg.norm(blended - positions[frames, body.limb(task.effector)[0]], axis=1)
         strategy[:] = np.where(d <= arm, "limb", np.where(d <= arm + lean, "trunk", "root"))
     elif task.effector not in HANDS:
         strategy[:] = "limb"
-    goals.add(j, frames, goal, w, strategy)
+    goals.add(j, frames, goal, w, strategy, via)

@@ -155,12 +155,12 @@ def test_bad_scripts_say_where_and_what(tmp_path, script, match):
 
 
 def test_example_script_and_json_scripts_parse(tmp_path):
-    tasks = edit_script.parse(__import__("tomllib").loads(edit_script.EXAMPLE), 524)
-    assert [type(t).__name__ for t in tasks] == ["PlantFeet", "Reach", "LookAt"]
+    tasks, obstacles = edit_script.load(edit_script.examples()["reach_and_plant"], 524)
+    assert [type(t).__name__ for t in tasks] == ["PlantFeet", "Reach", "LookAt"] and obstacles == []
     path = tmp_path / "s.json"
     path.write_text(json.dumps({"task": [{"type": "reach", "effector": "head", "frames": [0, 10],
                                           "path": [[0, 0, 1, 2], [9, 9, 1, 2]]}]}))
-    (reach,) = edit_script.load(path, 524)
+    (reach,), _ = edit_script.load(path, 524)
     np.testing.assert_allclose(reach.target[:, 0], np.arange(10))
 
 
@@ -175,6 +175,32 @@ def test_cli_edit_writes_bvh_and_report(tmp_path, capsys):
     assert mocap.load(out).n_frames == 524
     assert main(["edit", str(sample_path()), "-o", str(out)]) == 2  # nothing to do
     assert main(["edit", "--example"]) == 0 and "[[task]]" in capsys.readouterr().out
+    assert main(["edit", "--example", "foot_on_table"]) == 0 and "[[obstacle]]" in capsys.readouterr().out
+    assert main(["edit", "--example", "nope"]) == 2
+
+
+@pytest.mark.parametrize("name", ["left_hand_touch", "both_hands", "foot_on_table", "reach_and_plant"])
+def test_the_original_scenarios_on_the_bundled_walk(walk, name):
+    tasks, obstacles = edit_script.load(edit_script.examples()[name], walk.n_frames)
+    edited, report = edit(walk, tasks, obstacles=obstacles)
+    for task in report["tasks"]:
+        if task["type"] == "PlantFeet":
+            assert all(f["reached"] == 1.0 for f in task["feet"].values())
+        else:
+            assert task["reached"] == 1.0, task["type"]
+    assert report["hinge_reversals"] == 0 and report["max_bone_length_change"] < 1e-9
+    assert all(p["edited"] == 0.0 for p in report["penetration"].values())
+
+
+def test_obstacles_get_waypoints_over_their_edges(walk):
+    tasks, obstacles = edit_script.load(edit_script.examples()["foot_on_table"], walk.n_frames)
+    (table,) = obstacles
+    sk = walk.skeleton
+    bones = np.flatnonzero(sk.parents >= 0)
+    through = edit(walk, tasks)[0].fk().positions  # the same reach without knowing the table
+    assert table.segment_depth(through[:, sk.parents[bones]], through[:, bones]).max() > 0.1
+    over = edit(walk, tasks, obstacles=obstacles)[0].fk().positions
+    assert table.segment_depth(over[:, sk.parents[bones]], over[:, bones]).max() == 0.0
 
 
 def test_targets_beyond_arm_and_lean_carry_the_pelvis_feet_kept(clip):
