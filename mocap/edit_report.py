@@ -42,8 +42,9 @@ def quality(report, tasks, body, strategy, root, targets, weights, iterations, c
         moved[j] |= sk.parents[j] >= 0 and moved[sk.parents[j]]
     bones = np.flatnonzero(moved & (sk.parents >= 0))
     bones = bones[bones != body.translating_joint()]
-    length = lambda p: np.linalg.norm(p[:, bones] - p[:, sk.parents[bones]], axis=2)  # noqa: E731
-    report["max_bone_length_change"] = float(np.abs(length(pos) - length(source_pose)).max()) if n and bones.size else 0.0
+    turned = bones[edited[sk.parents[bones]]]  # the bones the edit turned, in the frames it edited
+    length = lambda p: np.linalg.norm(p[edited_frames][:, turned] - p[edited_frames][:, sk.parents[turned]], axis=2)  # noqa: E731
+    report["max_bone_length_change"] = float(np.abs(length(pos) - length(source_pose)).max(initial=0.0))
     report["penetration"] = {}  # how deep the bones that moved go into each obstacle, in the edited frames
     for box in obstacles:
         depth = lambda p: box.segment_depth(p[edited_frames][:, sk.parents[bones]], p[edited_frames][:, bones])  # noqa: E731
@@ -76,7 +77,7 @@ def quality(report, tasks, body, strategy, root, targets, weights, iterations, c
                 j = body.effector(foot)
                 held = np.flatnonzero(contacts[j])
                 residual = np.linalg.norm(pos[held, j] - targets[j][held], axis=1) if held.size else np.zeros(1)
-                blend = np.flatnonzero((weights[j] > 0) & ~contacts[j])
+                blend = np.flatnonzero((weights.get(j, np.zeros(n)) > 0) & ~contacts[j])
                 entry["feet"][foot] = {
                     "contact_frames": int(held.size), "contacts": spans(contacts[j]).tolist(),
                     "skate_before": foot_skate(source_pose[:, j], contacts[j]), "skate_after": foot_skate(pos[:, j], contacts[j]),

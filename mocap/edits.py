@@ -28,6 +28,7 @@ STRATEGIES = ("auto", "limb", "trunk")  # auto: limb, trunk, or the pelvis moved
 ARM_REACH = 0.95  # of the arm's length: where the trunk puts a shoulder for a far target
 LEAN = 0.25  # of the spine's length: how far a comfortable lean (about 15 degrees) carries the shoulder
 MAX_ROOT_SHIFT = 0.4  # of the leg's length: how far a reach may carry the pelvis (the feet stay)
+TOLERANCE = 1e-5  # of the leg's length: the default distance an effector may miss its target by
 CLEARANCE = 0.05  # of the leg's length: how far over an obstacle's edge a waypoint goes
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
 FEET = ("left_foot", "right_foot")
@@ -260,7 +261,7 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
     """Apply ``tasks`` (``Reach``, ``PlantFeet``, ``LookAt``) to ``motion``; returns ``(Motion, report)``.
 
     mapping: the joint-name mapping (see ``mocap.humanoid``; default: detected). tolerance: in
-    the skeleton's units (default 1e-4 of the leg's length). The report is a JSON-ready dict: per
+    the skeleton's units (default ``TOLERANCE`` of the leg's length). The report is a JSON-ready dict: per
     task its frames, residual to its blended target per frame, reached share and iterations; the
     largest bone-length change; foot skate before and after; hinge reversals (elbows and knees
     bent against their capture); the largest angular speed and acceleration of edited joints
@@ -277,7 +278,7 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
             raise TypeError(f"tasks must be Reach, PlantFeet or LookAt, found {type(task).__name__}")
         _check_window(task, n)
     source_pose = motion.fk().positions
-    tolerance = 1e-4 * _leg_length(body, source_pose) if tolerance is None else float(tolerance)
+    tolerance = TOLERANCE * _leg_length(body, source_pose) if tolerance is None else float(tolerance)
     report = {"mapping": body.mapping.name, "frames": n, "tolerance": tolerance, "tasks": []}
 
     plants = [t for t in tasks if isinstance(t, PlantFeet)]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import mocap
-from conftest import DATA, SHARED, load_quiet
+from conftest import CLIPS as ALL_CLIPS, DATA, SHARED, load_quiet
 from mocap import edit_script
 from mocap.cli import main, sample_path
 from mocap.edits import PlantFeet, Reach, edit, window_weights
@@ -248,3 +248,23 @@ def test_look_at_turns_neck_and_head_only(clip):
     assert set(report["edited_joints"]) <= neck and report["edited_frames"] <= stop - start
     outside = np.r_[0:start, stop:clip.n_frames]
     assert np.array_equal(edited.channels[outside], clip.channels[outside])
+
+
+@pytest.mark.parametrize("path", ALL_CLIPS, ids=lambda p: p.stem)
+def test_every_corpus_clip_edits_cleanly(path):
+    """Feet planted, a hand reaching and the head turning on every real clip there is."""
+    from mocap.edits import LookAt
+
+    clip = load_quiet(path)
+    body = humanoid(clip.skeleton)
+    pose = clip.fk().positions
+    start, stop = clip.n_frames // 4, min(clip.n_frames // 4 + 60, clip.n_frames)
+    shoulder, wrist = body.joint("left_shoulder"), body.joint("left_wrist")
+    target = pose[start:stop, shoulder] + 0.7 * (pose[start:stop, wrist] - pose[start:stop, shoulder])
+    away = pose[start, body.joint("head")] + 50 * (pose[start, body.joint("left_hip")] - pose[start, body.joint("right_hip")])
+    edited, report = edit(clip, [PlantFeet(), Reach("left_hand", target, start, stop, 10, 10), LookAt(tuple(away), start, stop)])
+    assert all(f["reached"] == 1.0 for f in report["tasks"][0]["feet"].values())
+    assert report["tasks"][1]["reached"] == 1.0 and report["hinge_reversals"] == 0
+    assert report["max_bone_length_change"] < 1e-9
+    for f in report["tasks"][0]["feet"].values():
+        assert f["skate_after"] <= 0.1 * f["skate_before"] + 1e-9
