@@ -50,7 +50,14 @@ def parse_inputs(tmp_path_factory):
 
 
 def tiled_walk(n_frames):
-    """The bundled CMU walk (31 joints, 7 End Sites), its rows tiled to ``n_frames``."""
+    """The bundled CMU walk (31 joints, 7 End Sites), its rows tiled to ``n_frames``, each copy
+    moved on by the walk's own horizontal travel so the walker goes on instead of jumping back
+    (the walk cycle still restarts at each seam)."""
     walk = mocap.load(sample_path())
     reps = -(-n_frames // walk.n_frames)
-    return walk.with_channels(np.tile(walk.channels, (reps, 1))[:n_frames])
+    channels = np.tile(walk.channels, (reps, 1))
+    cols = walk.skeleton.pos_cols[0]
+    travel = walk.channels[-1, cols] - walk.channels[0, cols]
+    travel[1] = 0.0  # horizontal only (Y up)
+    channels[:, cols] += np.repeat(np.arange(reps), walk.n_frames)[:, None] * travel
+    return walk.with_channels(channels[:n_frames])

@@ -156,6 +156,8 @@ def _print_edit(report, out):
             for foot, f in task["feet"].items():
                 print(f"  plant {foot} [{start}, {stop}): {f['contact_frames']} contact frames, {f['reached']:.0%} held; "
                       f"skate {f['skate_before']:.3g} -> {f['skate_after']:.3g} per frame", file=out)
+    broken = {role: v["edited"] for role, v in report["limit_violations"].items() if v["edited"]}
+    print(f"  joint limits broken by the edit (frames): {broken or 'none'}", file=out)
     for name, depth in report["penetration"].items():
         print(f"  deepest into {name}: {depth['edited']:.3g} (the capture: {depth['source']:.3g})", file=out)
     print(f"  bone lengths changed by at most {report['max_bone_length_change']:.1e}; elbows or knees reversed: "

@@ -25,8 +25,9 @@ def angular_rates(motion, joints):
     return omega, np.linalg.norm(np.diff(omega, axis=0), axis=-1) / motion.frame_time
 
 
-def quality(report, tasks, body, strategy, root, targets, weights, iterations, contacts, looks, obstacles, motion, source,
-            source_pose, tolerance):
+def quality(report, tasks, body, strategy, root, targets, weights, iterations, contacts, looks, obstacles, limited,
+            anatomy, source_breaks, motion, source, source_pose, tolerance):
+    """Fill ``report`` (see ``mocap.edits.edit``) from what the edit asked and what it wrote."""
     sk = motion.skeleton
     pos, rot_new = motion.fk()[:2]
     source_rot = source.fk().rotations
@@ -45,6 +46,9 @@ def quality(report, tasks, body, strategy, root, targets, weights, iterations, c
     turned = bones[edited[sk.parents[bones]]]  # the bones the edit turned, in the frames it edited
     length = lambda p: np.linalg.norm(p[edited_frames][:, turned] - p[edited_frames][:, sk.parents[turned]], axis=2)  # noqa: E731
     report["max_bone_length_change"] = float(np.abs(length(pos) - length(source_pose)).max(initial=0.0))
+    breaks = anatomy.broken(pos, rot_new)
+    report["limit_violations"] = {role: {"edited": int((v & ~source_breaks[role]).sum()), "source": int(source_breaks[role].sum())}
+                                  for role, v in breaks.items()}
     report["penetration"] = {}  # how deep the bones that moved go into each obstacle, in the edited frames
     for box in obstacles:
         depth = lambda p: box.segment_depth(p[edited_frames][:, sk.parents[bones]], p[edited_frames][:, bones])  # noqa: E731
@@ -67,6 +71,7 @@ def quality(report, tasks, body, strategy, root, targets, weights, iterations, c
             frames = np.arange(task.start, stop)
             residual = np.linalg.norm(pos[frames, j] - targets[j][frames], axis=1)
             entry.update(effector=task.effector, joint=sk.names[j], residual=residual.tolist(),
+                         limited_frames=int(np.isin(frames, limited.get(j, [])).sum()),
                          max_residual=float(residual.max()), reached=float(np.mean(residual <= tolerance)),
                          mean_iterations=float(iterations[j][frames].mean()),
                          strategies={s: int((strategy[j][frames] == s).sum()) for s in ("limb", "trunk")},
@@ -82,7 +87,7 @@ def quality(report, tasks, body, strategy, root, targets, weights, iterations, c
                     "contact_frames": int(held.size), "contacts": spans(contacts[j]).tolist(),
                     "skate_before": foot_skate(source_pose[:, j], contacts[j]), "skate_after": foot_skate(pos[:, j], contacts[j]),
                     "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tolerance)),
-                    "blend_frames": int(blend.size),
+                    "blend_frames": int(blend.size), "limited_frames": int(np.isin(held, limited.get(j, [])).sum()),
                     "blend_max_residual": float(np.linalg.norm(pos[blend, j] - targets[j][blend], axis=1).max()) if blend.size else 0.0}
         report["tasks"].append(entry)
     reversals = 0  # an elbow or knee bent, in its upper bone's frame, against the way the capture bent it

@@ -18,18 +18,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mocap.anatomy import Anatomy
 from mocap.contacts import HEIGHT_FRACTION, SPEED_FRACTION, UP, foot_contacts, horizontal, spans
 from mocap.edit_report import quality
 from mocap.humanoid import EFFECTORS, humanoid
-from mocap.ik import solve_chain, solve_tree, write_rotations
+from mocap.ik import solve_chain, write_rotations
 from mocap.rotations import quat_mul, quat_rotate
 
 STRATEGIES = ("auto", "limb", "trunk")  # auto: limb, trunk, or the pelvis moved as well, by distance
 ARM_REACH = 0.95  # of the arm's length: where the trunk puts a shoulder for a far target
-LEAN = 0.25  # of the spine's length: how far a comfortable lean (about 15 degrees) carries the shoulder
+MAX_LEAN = np.radians(30.0)  # the most the trunk leans about its lowest spine joint
 MAX_ROOT_SHIFT = 0.4  # of the leg's length: how far a reach may carry the pelvis (the feet stay)
 TOLERANCE = 1e-5  # of the leg's length: the default distance an effector may miss its target by
 CLEARANCE = 0.05  # of the leg's length: how far over an obstacle's edge a waypoint goes
+SWIVELS = sorted(np.radians(np.arange(-180.0, 180.0, 5.0)), key=abs)  # turns of an elbow or knee tried, smallest first
+BACK_OFF_STEPS = 8  # bisection steps pulling a target back within the limbs' limits (1/256 of the way)
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
 FEET = ("left_foot", "right_foot")
 HANDS = ("left_hand", "right_hand")
@@ -311,26 +314,41 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
     targets, weights, _ = goals.build(pose.positions)
 
     iterations = {j: np.zeros(n, np.int64) for j in targets}
-    # The trunk first, bringing the shoulders within reach (it carries the arms rigidly), then each
-    # limb on the updated pose, the arm from where its shoulder went.
+    backed = {}  # per limb effector: frames whose target was brought back within the joints' limits
+    source_fk = source.fk()
+    anatomy = Anatomy(body, source_fk)
+    hints = _bend_hints(anatomy, pose.rotations)
+    source_breaks = anatomy.broken(source_fk.positions, source_fk.rotations)
+    # The trunk first, bringing the shoulders within reach (the spine bends, the chest carries the
+    # clavicles and arms rigidly), then each limb on the updated pose, the arm from where its shoulder went.
     trunk = {j: goals.strategy[j] == "trunk" for j in targets}
     hands = [j for j in targets if trunk[j].any()]
     part = {body.effector(e): e for e in EFFECTORS}
     spine = body.path("pelvis", "chest")
     if hands and spine.size > 2:  # the spine turns from above the pelvis; the legs stay as they are
         frames = np.flatnonzero(np.any([trunk[j] for j in hands], axis=0))
-        goal = {}
-        for j in hands:  # each shoulder to where its arm, nearly straight, reaches the target
+        pivot, chest = pose.positions[frames, spine[1]], body.joint("chest")
+        lean, weight = np.zeros((frames.size, 3)), 0.0
+        for j in hands:  # lean the trunk about its lowest spine joint until the shoulder is in reach ...
             hand = part[j]
-            shoulder = body.limb(hand)[0]
-            arm, _ = _arm_and_lean(body, hand, pose.positions[frames])
-            away = pose.positions[frames, shoulder] - targets[j][frames]
-            dist = np.linalg.norm(away, axis=1, keepdims=True)
-            goal[sk.names[shoulder]] = np.where(dist > ARM_REACH * arm[:, None], targets[j][frames] + away / dist * (
-                ARM_REACH * arm[:, None]), pose.positions[frames, shoulder])
-        motion, rep = solve_tree(motion, goal, int(spine[1]), frames=frames, tolerance=tolerance,
-                                 weights={sk.names[body.limb(part[j])[0]]: priority.get(j, 1.0) for j in hands},
-                                 max_iterations=max_iterations)
+            arm = _arm_length(body, hand, pose.positions[frames])
+            lean += priority.get(j, 1.0) * _lean(pivot, pose.positions[frames, body.limb(hand)[0]], targets[j][frames],
+                                                 ARM_REACH * arm)
+            weight += priority.get(j, 1.0)
+        lean /= weight
+        angle = np.linalg.norm(lean, axis=1)
+        # ... the spine bending to carry the chest (the sterno-clavicular sub-base) where the lean takes it, then the
+        # chest turned by the lean itself: the clavicles, arms and head go with it as they are
+        axis = lean / np.maximum(angle, 1e-300)[:, None]
+        leaned = np.concatenate([np.cos(angle / 2)[:, None], axis * np.sin(angle / 2)[:, None]], axis=1)
+        was = pose.rotations[frames, chest]
+        goal = pivot + _rodrigues(pose.positions[frames, chest] - pivot, axis, angle)
+        motion, rep = solve_chain(motion, chest, int(spine[1]), goal, frames=frames, tolerance=tolerance,
+                                  max_iterations=max_iterations)
+        parent = motion.fk(frames, joints=[int(sk.parents[chest])])
+        parent = parent.rotations[:, np.searchsorted(parent.joints, sk.parents[chest])]
+        local = quat_mul(parent * [1.0, -1.0, -1.0, -1.0], quat_mul(leaned, was))
+        motion = write_rotations(motion, frames, np.array([chest]), local[:, None])
         for j in hands:
             iterations[j][frames] = rep.iterations
     for j in targets:
@@ -341,35 +359,200 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
         base, _ = body.limb(name)
         chain = body.path(base, j)
         limb = name in FEET + HANDS and chain.size == 3
-        motion, rep = solve_chain(motion, j, base, targets[j][frames], frames=frames, tolerance=tolerance,
-                                  max_iterations=max_iterations, pole="capture" if limb else None,
-                                  hold_orientation=name in FEET, keep_bend_axis=limb)
+
+        def solve(m, targets, frames, pole=None, j=j, base=base, name=name, limb=limb):
+            if pole is None and limb:
+                pole = "capture"
+            return solve_chain(m, j, base, targets, frames=frames, tolerance=tolerance, max_iterations=max_iterations,
+                               pole=pole, bend_hint=hints[name][frames] if isinstance(pole, str) else None,
+                               hold_orientation=name in FEET, keep_bend_axis=limb)
+
+        before = motion
+        motion, rep = solve(before, targets=targets[j][frames], frames=frames)
         iterations[j][frames] += rep.iterations
+        if name in FEET + HANDS:
+            motion, backed[j] = _within_limits(motion, before, solve, anatomy, name, frames, targets[j][frames], source_breaks)
 
     looks, face = {}, None
     for task in (t for t in tasks if isinstance(t, LookAt)):  # last: the head turns on the final trunk
         face = _face_axis(body, source.fk()) if face is None else face
         motion, looks[id(task)] = _look_at(motion, task, body, face)
-    quality(report, tasks, body, goals.strategy, root, targets, weights, iterations, contacts, looks, obstacles, motion, source,
-            source_pose, tolerance)
+    quality(report, tasks, body, goals.strategy, root, targets, weights, iterations, contacts, looks, obstacles, backed,
+            anatomy, source_breaks, motion, source, source_pose, tolerance)
     report["time_s"] = time.perf_counter() - t0
     report["frames_per_s"] = n / report["time_s"]
     return motion, report
 
 
-def _arm_and_lean(body, hand, positions):
-    """(N,) the arm's length from the shoulder, and how far leaning the spine carries the shoulder."""
+def _bend_hints(anatomy, rotations):
+    """``{hand or foot: (F, 3)}`` which way its elbow or knee points where the capture holds the
+    limb straight: knees forward, elbows back and out (in the body frames under ``rotations``)."""
+    frames = anatomy.frames(rotations)
+    pelvis, chest = frames["pelvis"], frames["chest"]
+    out = {}
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        out[f"{side}_foot"] = pelvis[:, :, 2]
+        out[f"{side}_hand"] = -chest[:, :, 2] + sign * chest[:, :, 0]
+    return out
+
+
+def _limb_joints(body, name):
+    """The limit roles of a hand's or foot's limb: (shoulder, elbow) or (hip, knee)."""
+    side = name.split("_")[0]
+    return (f"{side}_shoulder", f"{side}_elbow") if name in HANDS else (f"{side}_hip", f"{side}_knee")
+
+
+def _rodrigues(v, axis, angle):
+    """(N, 3) vectors ``v`` turned by ``angle`` (N,) radians about unit ``axis`` (N, 3)."""
+    c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
+    return v * c + np.cross(axis, v) * s + axis * np.einsum("ni,ni->n", axis, v)[:, None] * (1.0 - c)
+
+
+def _smooth_up(x, frame_time, seconds=0.05):
+    """(N,) ``x`` >= 0 smoothed over about ``seconds`` without going below it anywhere (a running
+    maximum, then a Gaussian)."""
+    from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+
+    sigma = max(1.0, seconds / frame_time)
+    return np.maximum(gaussian_filter1d(maximum_filter1d(x, int(4 * sigma) + 1), sigma, truncate=2.0), x)
+
+
+def _within_limits(motion, before, solve, anatomy, name, frames, targets, source_breaks):
+    """Bring a solved limb back within its anatomical limits (``mocap.anatomy``).
+
+    Where the solution breaks a limit of the limb's joints (shoulder and elbow, or hip and knee)
+    that the capture kept: first turn the elbow or knee about the line from the shoulder (hip)
+    to the wrist (ankle), which leaves the hand or foot where it is, by the smallest angle that
+    keeps the limits, smoothed over frames (then exactly, where the smoothed turn is not
+    enough); where no turn does, pull the target back towards the captured effector
+    (``before``'s) to the largest fraction that keeps them (bisection, smoothed). ``solve(m,
+    targets, frames, pole=None)`` re-solves the limb. Returns the motion and the frames changed.
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    body = anatomy.body
+    sk = body.skeleton
+    roles = _limb_joints(body, name)
+    upper, middle, end = body.joint(roles[0]), body.joint(roles[1]), body.effector(name)
+    needed = sk.with_ancestors([upper, middle, end, body.joint("chest"), body.joint("pelvis")])
+    cols = np.concatenate([np.arange(sk.channel_start[k], sk.channel_start[k] + sk.channel_count[k])
+                           for k in body.path(body.limb(name)[0], end)])
+    changed = []
+
+    def positions(m, f):
+        """(N, J, 3) positions and (N, J, 4) rotations, filled at the joints the limits need."""
+        pose = m.fk(f, joints=needed)
+        full, rot = np.zeros((f.size, sk.n_joints, 3)), np.zeros((f.size, sk.n_joints, 4))
+        full[:, pose.joints], rot[:, pose.joints] = pose.positions, pose.rotations
+        return full, rot
+
+    def breaks(pose):
+        v = anatomy.broken(*pose, roles)
+        return v[roles[0]] | v[roles[1]]
+
+    kept = ~(source_breaks[roles[0]][frames] | source_breaks[roles[1]][frames])  # the capture's own are not the edit's
+
+    def redo(motion, at, targets_at, poles=None):
+        fixed, _ = solve(before, targets_at, frames[at], pole=poles)
+        channels = motion.channels.copy()
+        channels[np.ix_(frames[at], cols)] = fixed.channels[np.ix_(frames[at], cols)]
+        changed.append(frames[at])
+        return motion.with_channels(channels)
+
+    def turned(full, at, angle):
+        b, m, e = full[at, upper], full[at, middle], full[at, end]
+        axis = (e - b) / np.maximum(np.linalg.norm(e - b, axis=1, keepdims=True), 1e-300)
+        return b + _rodrigues(m - b, axis, angle)
+
+    def smallest_turns(pose, bad):
+        """(N,) the smallest of ``SWIVELS`` that keeps the limits at ``bad`` frames (NaN: none), 0 elsewhere."""
+        full, rot = pose
+        todo = np.flatnonzero(bad)
+        turn = np.where(bad, np.nan, 0.0)
+        if not todo.size:
+            return turn
+        angles = np.repeat(SWIVELS, todo.size)  # all candidates at once: (len(SWIVELS) * bad,)
+        at = np.tile(todo, len(SWIVELS))
+        trial = full[at]
+        trial[:, middle] = turned(full, at, angles)  # turning about the limb's line moves only the middle joint
+        ok = ~breaks((trial, rot[at])).reshape(len(SWIVELS), todo.size)
+        turn[todo] = np.where(ok.any(0), np.asarray(SWIVELS)[ok.argmax(0)], np.nan)
+        return turn
+
+    pose = positions(motion, frames)
+    bad = breaks(pose) & kept
+    if not bad.any():
+        return motion, np.zeros(0, np.int64)
+    turn = np.nan_to_num(smallest_turns(pose, bad))
+    size = _smooth_up(np.abs(turn), motion.frame_time)
+    sign = np.sign(gaussian_filter1d(turn, max(1.0, 0.05 / motion.frame_time), truncate=2.0))
+    smooth = np.where(turn != 0, np.sign(turn), sign) * size
+    at = np.flatnonzero(smooth != 0)
+    if at.size:
+        motion = redo(motion, at, targets[at], turned(pose[0], at, smooth[at]))
+    for _ in range(2):  # where the smoothed turn falls short: the exact smallest turn from there, then less reach
+        pose = positions(motion, frames)
+        bad = breaks(pose) & kept
+        if not bad.any():
+            break
+        turn = smallest_turns(pose, bad)
+        at = np.flatnonzero(bad & ~np.isnan(turn))
+        if at.size:
+            motion = redo(motion, at, targets[at], turned(pose[0], at, turn[at]))
+    bad = breaks(positions(motion, frames)) & kept
+    if bad.any():  # no turn keeps the limits: the target comes back towards the capture
+        captured = positions(before, frames)[0][:, end]
+        lo, hi = np.zeros(bad.sum()), np.ones(bad.sum())
+        for _ in range(BACK_OFF_STEPS):
+            mid = 0.5 * (lo + hi)
+            trial, _ = solve(before, captured[bad] + mid[:, None] * (targets[bad] - captured[bad]), frames[bad])
+            ok = ~breaks(positions(trial, frames[bad]))
+            lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+        share = np.ones(frames.size)
+        share[bad] = lo
+        share = 1.0 - _smooth_up(1.0 - share, motion.frame_time)
+        at = np.flatnonzero(share < 1.0)
+        motion = redo(motion, at, captured[at] + share[at, None] * (targets[at] - captured[at]))
+    return motion, np.unique(np.concatenate(changed))
+
+
+def _lean(pivot, shoulder, target, reach):
+    """(N, 3) rotation vectors about ``pivot`` (N, 3) that turn ``shoulder`` towards ``target``
+    just enough to bring it within ``reach`` (N,) of it, at most ``MAX_LEAN``."""
+    a, d = shoulder - pivot, target - pivot
+    r, dist = np.linalg.norm(a, axis=1), np.linalg.norm(d, axis=1)
+    axis = np.cross(a, d)
+    phi = np.arctan2(np.linalg.norm(axis, axis=1), np.einsum("ni,ni->n", a, d))
+    # |shoulder(theta) - target|^2 = r^2 + dist^2 - 2 r dist cos(phi - theta) <= reach^2
+    kappa = (r * r + dist * dist - reach * reach) / np.maximum(2.0 * r * dist, 1e-300)
+    theta = np.where(kappa <= np.cos(phi), 0.0, np.where(kappa >= 1.0, phi, phi - np.arccos(np.clip(kappa, -1.0, 1.0))))
+    theta = np.minimum(theta, MAX_LEAN)
+    return axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300) * theta[:, None]
+
+
+def _arm_length(body, hand, positions):
+    """(N,) the arm's length from the shoulder to the wrist in ``positions`` (N, J, 3)."""
     shoulder, wrist = body.limb(hand)
-    arm = np.linalg.norm(np.diff(positions[:, body.path(shoulder, wrist)], axis=1), axis=2).sum(1)
-    if body.path("pelvis", "chest").size <= 2:  # no spine joint between pelvis and chest: nothing to lean with
-        return arm, np.zeros_like(arm)
-    spine = body.path("pelvis", shoulder)[1:]
-    return arm, LEAN * np.linalg.norm(np.diff(positions[:, spine], axis=1), axis=2).sum(1)
+    return np.linalg.norm(np.diff(positions[:, body.path(shoulder, wrist)], axis=1), axis=2).sum(1)
+
+
+def _leaned_shoulder(body, hand, positions, targets):
+    """(N, 3) where the shoulder goes when the trunk leans about its lowest spine joint towards
+    ``targets`` (N, 3) (``_lean``: just enough for the arm, at most ``MAX_LEAN``); where it is
+    without a spine joint between pelvis and chest."""
+    shoulder = positions[:, body.limb(hand)[0]]
+    spine = body.path("pelvis", "chest")
+    if spine.size <= 2:
+        return shoulder
+    pivot = positions[:, spine[1]]
+    lean = _lean(pivot, shoulder, targets, ARM_REACH * _arm_length(body, hand, positions))
+    angle = np.linalg.norm(lean, axis=1)
+    return pivot + _rodrigues(shoulder - pivot, lean / np.maximum(angle, 1e-300)[:, None], angle)
 
 
 def _root_shift(targets, strategy, priority, body, positions, frame_time):
     """(F, 3) where to move the pelvis so that hands with the ``root`` strategy come within
-    the arm's length plus a lean of their targets: along the shortfall, across the ground or
+    reach of their targets after the trunk's lean: along the shortfall, across the ground or
     down (never up, the feet stay on it), priority-weighted over the hands and smoothed over
     about 0.1 s."""
     from scipy.ndimage import gaussian_filter1d, maximum_filter1d
@@ -379,10 +562,9 @@ def _root_shift(targets, strategy, priority, body, positions, frame_time):
         j = body.effector(hand)
         if j not in targets or not (strategy[j] == "root").any():
             continue
-        arm, lean = _arm_and_lean(body, hand, positions)
-        d = targets[j] - positions[:, body.limb(hand)[0]]
+        d = targets[j] - _leaned_shoulder(body, hand, positions, targets[j])
         dist = np.linalg.norm(d, axis=1)
-        need = np.where(strategy[j] == "root", np.maximum(dist - arm - lean, 0.0), 0.0)
+        need = np.where(strategy[j] == "root", np.maximum(dist - ARM_REACH * _arm_length(body, hand, positions), 0.0), 0.0)
         shift = d / np.maximum(dist, 1e-300)[:, None] * need[:, None]
         shift[:, UP] = np.minimum(shift[:, UP], 0.0)
         total += priority[j] * shift
@@ -543,10 +725,11 @@ def _reach(goals, task, body, j, positions, obstacles):
     w = window_weights(len(positions), task.start, task.stop, task.ease_in, task.ease_out)[frames]
     strategy = np.full(frames.size, task.strategy, dtype=object)
     if task.effector in HANDS and task.strategy == "auto":  # the arm alone where it is long enough (Alg. 4.9)
-        arm, lean = _arm_and_lean(body, task.effector, positions[frames])
+        arm = _arm_length(body, task.effector, positions[frames])
         blended = along(positions[frames, j], via, goal, w)
         d = np.linalg.norm(blended - positions[frames, body.limb(task.effector)[0]], axis=1)
-        strategy[:] = np.where(d <= arm, "limb", np.where(d <= arm + lean, "trunk", "root"))
+        leaned = np.linalg.norm(blended - _leaned_shoulder(body, task.effector, positions[frames], blended), axis=1)
+        strategy[:] = np.where(d <= arm, "limb", np.where(leaned <= ARM_REACH * arm * (1 + 1e-6), "trunk", "root"))
     elif task.effector not in HANDS:
         strategy[:] = "limb"
     goals.add(j, frames, goal, w, strategy, via)

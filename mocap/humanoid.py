@@ -9,6 +9,8 @@ A mapping file (TOML, see ``mocap/mappings/``) names the joints that play each *
     left_shoulder = "LeftArm"       # the joint at the shoulder (its bone is the upper arm)
     left_toe = ["LeftToeBase", "LeftToe"]   # alternatives: the first the skeleton has is used
     ...
+    [limits]                        # optional, over mocap.anatomy.DEFAULTS (degrees)
+    knee = [0, 140]
 
 Roles per side: ``clavicle`` (optional), ``shoulder``, ``elbow``, ``wrist``, ``hip``, ``knee``,
 ``ankle``, ``toe`` (optional); and ``head``. ``pelvis`` (the root sub-base) defaults to the lowest
@@ -26,6 +28,8 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+
+from mocap.anatomy import check_limits
 
 SIDES = ("left", "right")
 LIMB_ROLES = ("clavicle", "shoulder", "elbow", "wrist", "hip", "knee", "ankle", "toe")
@@ -49,6 +53,7 @@ class Mapping:
     signature: tuple = ()
     description: str = ""
     source: str = None
+    limits: dict = None  # {joint type: degrees} over ``mocap.anatomy.DEFAULTS``
 
     def resolve(self, skeleton):
         """``({role: joint index}, {role: names tried})`` for the roles found and the missing ones."""
@@ -83,7 +88,12 @@ def load_mapping(path):
     signature = data.get("signature", [])
     if not isinstance(signature, list) or not all(isinstance(n, str) for n in signature):
         raise ValueError(f"{path}: signature must be a list of joint names")
-    return Mapping(str(data.get("name", path.stem)), out, tuple(signature), str(data.get("description", "")), str(path))
+    limits = data.get("limits", {})
+    if not isinstance(limits, dict):
+        raise ValueError(f"{path}: expected a [limits] table of joint types")
+    check_limits(limits, f"{path}: [limits]")
+    return Mapping(str(data.get("name", path.stem)), out, tuple(signature), str(data.get("description", "")), str(path),
+                   limits)
 
 
 def shipped_mappings():
@@ -103,6 +113,12 @@ class Humanoid:
 
     def joint(self, role):
         return self.joints[role]
+
+    @property
+    def limits(self):
+        """``{joint type: degrees}``: the anatomical limits (``mocap.anatomy``), the mapping's
+        ``[limits]`` over the defaults."""
+        return check_limits(self.mapping.limits or {})
 
     def translating_joint(self):
         """The joint whose position channels carry the pelvis: the pelvis or its nearest ancestor

@@ -22,6 +22,7 @@ from kernels.pose import KEEP_LOCAL, KEEP_WORLD, positions_to_rotations, quats_t
 from mocap.chains import Limit, solve_chains
 
 _COINCIDENT = 1e-9  # skeleton units: a bone shorter than this over the whole range has no direction
+BEND_SURE = np.radians(5.0)  # a limb bent this much has a bend direction worth keeping
 
 
 class IKReport(NamedTuple):
@@ -115,20 +116,40 @@ class _Frames:
         return edited, IKReport(self.index, iterations, residual, residual <= tolerance)
 
 
-def _capture_pole(limb):
-    """(N, 3) points that keep a three-joint limb (N, 3, 3) bending where the capture bent it."""
+def _bentness(limb):
+    """(N,) 0 for a straight three-joint limb (N, 3, 3), rising smoothly to 1 at ``BEND_SURE``."""
+    u, v = limb[:, 1] - limb[:, 0], limb[:, 2] - limb[:, 1]
+    sin = np.linalg.norm(np.cross(u, v), axis=1) / np.maximum(np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-300)
+    x = np.clip(sin / np.sin(BEND_SURE), 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def _capture_pole(limb, targets, hint=None):
+    """(N, 3) points that keep a three-joint limb (N, 3, 3) bending where the capture bent it:
+    the captured bend direction (the middle joint's offset across the base-to-end line) carried
+    by the swing of that line onto the line to ``targets`` (N, 3). Where the capture holds the
+    limb nearly straight (its bend then says little) the direction turns to ``hint`` (N, 3)
+    instead, smoothly."""
     b, m, e = limb[:, 0], limb[:, 1], limb[:, 2]
-    axis = e - b
-    axis = axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300)
-    off = (m - b) - np.einsum("ni,ni->n", m - b, axis)[:, None] * axis
-    return m + off
+    unit = lambda v: v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)  # noqa: E731
+    axis = unit(e - b)
+    across = lambda v, a: v - np.einsum("ni,ni->n", v, a)[:, None] * a  # noqa: E731
+    off = unit(across(m - b, axis))
+    if hint is not None:
+        w = _bentness(limb)[:, None]
+        off = unit(w * off + (1.0 - w) * unit(across(hint, axis)))
+    new = unit(targets - b)
+    turn, c = np.cross(axis, new), np.einsum("ni,ni->n", axis, new)[:, None]
+    carried = off * c + np.cross(turn, off) + turn * np.einsum("ni,ni->n", turn, off)[:, None] / np.maximum(1.0 + c, 1e-12)
+    carried = np.where(c > -1.0 + 1e-9, carried, off)  # (end straight behind: no arc, keep the direction)
+    return b + carried * np.linalg.norm(m - b, axis=1, keepdims=True)
 
 
 def _bend_twist(src, new):
     """(N,) turn of a three-joint limb's upper bone about itself that carries the captured bend
     plane's normal, swung with the bone, onto the solved one: the elbow or knee then bends, in
-    the upper bone's frame, about the axis the capture bent it. src, new: (N, 3, 3) positions;
-    0 where either pose is straight."""
+    the upper bone's frame, about the axis the capture bent it. src, new: (N, 3, 3) positions.
+    Scaled down smoothly where either pose is nearly straight (no axis to keep)."""
     u0, u1 = src[:, 1] - src[:, 0], new[:, 1] - new[:, 0]
     n0 = np.cross(u0, src[:, 2] - src[:, 1])
     n1 = np.cross(u1, new[:, 2] - new[:, 1])
@@ -137,20 +158,19 @@ def _bend_twist(src, new):
     # Rodrigues for the shortest arc a -> b applied to n0 (opposite bones: no defined arc, no twist)
     m = n0 * c + np.cross(axis, n0) + axis * np.einsum("ni,ni->n", axis, n0)[:, None] / np.maximum(1.0 + c, 1e-12)
     tau = np.arctan2(np.einsum("ni,ni->n", b, np.cross(m, n1)), np.einsum("ni,ni->n", m, n1))
-    ok = (np.linalg.norm(n0, axis=1) > 1e-9 * np.linalg.norm(u0, axis=1) ** 2) & \
-         (np.linalg.norm(n1, axis=1) > 1e-9 * np.linalg.norm(u1, axis=1) ** 2) & (c[:, 0] > -1.0 + 1e-9)
-    return np.where(ok, tau, 0.0)
+    return np.where(c[:, 0] > -1.0 + 1e-9, tau, 0.0) * np.minimum(_bentness(src), _bentness(new))
 
 
 def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None, max_iterations=50, pole=None,
-                limits=None, hold_orientation=False, keep_bend_axis=False):
+                bend_hint=None, limits=None, hold_orientation=False, keep_bend_axis=False):
     """Move ``effector`` onto ``targets`` by re-posing the joints from ``base`` (fixed) down to it.
 
     targets: (3,) one world point, or (N, 3) one per frame of ``frames`` (a slice or frame
     indices, default all).
     tolerance: in the skeleton's units (default 1e-4 of the chain's reach). pole: (3,) or (N, 3)
     world point the chain's middle joint turns towards (which way an elbow or knee points), or
-    ``"capture"``: the way it pointed in the capture.
+    ``"capture"``: the way it pointed in the capture, and where the capture holds the limb nearly
+    straight, towards ``bend_hint`` ((3,) or (N, 3) a direction; default: the capture's anyway).
     limits: ``{joint name: mocap.Limit}`` for joints of the chain, each about the joint's
     captured bone direction in that frame (how far the edit may bend it away from the capture);
     joints not named are free. Not combined with ``pole``. hold_orientation: the effector keeps
@@ -174,7 +194,7 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     if isinstance(pole, str):
         if pole != "capture" or points.size != 3:
             raise ValueError(f"pole must be points or 'capture' (for a three-joint limb), found {pole!r} for {points.size} joints")
-        poles = _capture_pole(src_pos[:, points])
+        poles = _capture_pole(src_pos[:, points], targets, None if bend_hint is None else f.targets(bend_hint, "bend_hint"))
     else:
         poles = None if pole is None else f.targets(pole, "pole")
     per_bone = None

@@ -116,6 +116,7 @@ def test_far_targets_bend_the_trunk(walk):
     assert task["strategies"]["trunk"] > 0 and task["reached"] > 0.9, task["strategies"]
     assert {"LowerBack", "Spine", "Spine1"} & _joints_changed(walk, edited)
     assert _joints_changed(walk, edited).isdisjoint(_legs_and_pelvis(body) - {"Hips"}) and "Hips" not in _joints_changed(walk, edited)
+    assert all(v["edited"] == 0 for v in report["limit_violations"].values()), report["limit_violations"]
     assert np.linalg.norm(edited.fk().positions[215:245, wrist] - down[15:45], axis=1).max() < 0.01 * arm
     assert report["max_bone_length_change"] < 1e-9
 
@@ -190,6 +191,7 @@ def test_the_original_scenarios_on_the_bundled_walk(walk, name):
             assert task["reached"] == 1.0, task["type"]
     assert report["hinge_reversals"] == 0 and report["max_bone_length_change"] < 1e-9
     assert all(p["edited"] == 0.0 for p in report["penetration"].values())
+    assert all(v["edited"] == 0 for v in report["limit_violations"].values())
 
 
 def test_obstacles_get_waypoints_over_their_edges(walk):
@@ -204,24 +206,25 @@ def test_obstacles_get_waypoints_over_their_edges(walk):
 
 
 def test_targets_beyond_arm_and_lean_carry_the_pelvis_feet_kept(clip):
-    """Alg. 4.9's third case: a target out to the side, 1.25 times what arm and lean reach,
+    """Alg. 4.9's third case: a target out to the side, 1.35 arm's lengths from the shoulder,
     moving with the walker; the pelvis goes towards it and the legs keep the feet planted."""
-    from mocap.edits import _arm_and_lean
+    from mocap.edits import _arm_length
 
     body = humanoid(clip.skeleton)
     pose = clip.fk().positions
     start, stop = clip.n_frames // 3, clip.n_frames // 3 + 90
     mid = (start + stop) // 2
     shoulder = body.joint("right_shoulder")
-    arm, lean = _arm_and_lean(body, "right_hand", pose[mid:mid + 1])
+    arm = _arm_length(body, "right_hand", pose[mid:mid + 1])
     side = pose[mid, shoulder] - pose[mid, body.joint("left_shoulder")]
     side[1] = 0.0
-    target = pose[start:stop, shoulder] + side / np.linalg.norm(side) * 1.25 * (arm + lean)
+    target = pose[start:stop, shoulder] + side / np.linalg.norm(side) * 1.35 * arm
     edited, report = edit(clip, [PlantFeet(), Reach("right_hand", target, start, stop, 20, 20)])
     reach = report["tasks"][1]
     assert reach["reached"] == 1.0 and reach["root_shift_frames"] > 0 and report["max_root_shift"] > 0
     assert all(f["reached"] == 1.0 for f in report["tasks"][0]["feet"].values())
     assert report["hinge_reversals"] == 0 and report["max_bone_length_change"] < 1e-9
+    assert all(v["edited"] == 0 for v in report["limit_violations"].values())
     margin = int(0.5 / clip.frame_time)  # the pelvis's smoothing reaches a little past the window
     outside = np.r_[0:start - margin, stop + margin:clip.n_frames]
     plant_only = edit(clip, [PlantFeet()])[0]  # (the same pose; Euler branches may differ where the capture flips)
@@ -266,5 +269,6 @@ def test_every_corpus_clip_edits_cleanly(path):
     assert all(f["reached"] == 1.0 for f in report["tasks"][0]["feet"].values())
     assert report["tasks"][1]["reached"] == 1.0 and report["hinge_reversals"] == 0
     assert report["max_bone_length_change"] < 1e-9
+    assert all(v["edited"] == 0 for v in report["limit_violations"].values())
     for f in report["tasks"][0]["feet"].values():
         assert f["skate_after"] <= 0.1 * f["skate_before"] + 1e-9

@@ -1,0 +1,159 @@
+"""Anatomical joint limits of a humanoid, measured on world poses, with defaults per joint type.
+
+Angles are measured in body frames carried by the pelvis and chest joints' rotations (so that
+nothing the limbs or the neck do moves them): each joint's frame of (lateral to the left, up,
+forward = lateral x up) axes is found once, in the joint's own axes, from a capture (the hips or
+shoulders for lateral, the spine or neck for up, averaged over its frames). Conventions (degrees in the tables, radians in
+the arrays):
+
+- ``hip``, ``shoulder`` (three-axis, and ``clavicle``, the sterno-clavicular joint): the bone's
+  tilt from hanging straight down (the clavicle: from straight out to the side), as the
+  irregular cone of ``kernels.fabrik_limits``: the largest tilts towards the front (flexion),
+  the outside (abduction; the clavicle: up, elevation), the back (extension) and the inside
+  (adduction; the clavicle: down);
+- ``knee``, ``elbow`` (hinges): the angle between the two bones, ``[min, max]`` (0 is straight).
+
+A mapping file may override any of them in a ``[limits]`` table, e.g. ``knee = [0, 140]`` or
+``shoulder = [170, 170, 60, 40]``.
+"""
+
+import numpy as np
+
+from mocap.rotations import quat_rotate
+
+
+CONES = ("hip", "shoulder", "clavicle")
+HINGES = ("knee", "elbow")
+DEFAULTS = {  # degrees, roomy: captured motion measured this way reaches past textbook ranges
+    "hip": (130.0, 60.0, 40.0, 35.0),  # flexion, abduction, extension, adduction
+    "shoulder": (180.0, 180.0, 70.0, 60.0),
+    "clavicle": (35.0, 45.0, 35.0, 30.0),  # forward, up, back, down
+    "knee": (0.0, 160.0),
+    "elbow": (0.0, 160.0),
+}
+SLACK_DEG = 1e-6  # measurement noise allowed at a limit's edge
+
+
+def check_limits(table, where="limits"):
+    """A ``{joint type: degrees}`` table merged over the defaults; ``ValueError`` naming a bad entry."""
+    out = dict(DEFAULTS)
+    for kind, values in table.items():
+        if kind not in DEFAULTS:
+            raise ValueError(f"{where}: unknown joint type {kind!r}; expected one of {', '.join(DEFAULTS)}")
+        size = 4 if kind in CONES else 2
+        ok = isinstance(values, (list, tuple)) and len(values) == size and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+        if ok and kind in CONES:
+            ok = all(0 <= v <= 180 for v in values)
+        if ok and kind in HINGES:
+            ok = 0 <= values[0] <= values[1] <= 180
+        if not ok:
+            expected = "four cone angles in [0, 180]" if kind in CONES else "[min, max] with 0 <= min <= max <= 180"
+            raise ValueError(f"{where}: {kind!r}: expected {expected}, found {values!r}")
+        out[kind] = tuple(float(v) for v in values)
+    return out
+
+
+def _unit(v):
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
+
+
+class Anatomy:
+    """The limits of one skeleton's humanoid and its body frames (from ``pose``, a
+    ``WorldPose`` of all joints over some captured frames)."""
+
+    def __init__(self, body, pose):
+        self.body = body
+        self.limits = body.limits
+        p, r = pose.positions, pose.rotations
+        neck = body.path("chest", "head")[-1]
+        self.axes = {}
+        for joint, left, right, high in (("pelvis", "left_hip", "right_hip", body.joint("chest")),
+                                         ("chest", "left_shoulder", "right_shoulder", neck)):
+            j = body.joint(joint)
+            to_local = r[:, j] * [1.0, -1.0, -1.0, -1.0]
+            lateral = quat_rotate(to_local, _unit(p[:, body.joint(left)] - p[:, body.joint(right)])).sum(0)
+            up = quat_rotate(to_local, _unit(p[:, high] - p[:, j])).sum(0)
+            lateral = lateral / np.linalg.norm(lateral)
+            up = up - up.dot(lateral) * lateral
+            up = up / np.linalg.norm(up)
+            self.axes[joint] = np.stack([lateral, up, np.cross(lateral, up)], axis=-1)  # (3, 3) columns
+
+    def frames(self, rotations):
+        """``{"pelvis", "chest": (N, 3, 3)}`` world body frames (columns lateral, up, forward)
+        under the joints' rotations (N, J, 4)."""
+        out = {}
+        for joint, axes in self.axes.items():
+            q = rotations[:, self.body.joint(joint)]
+            out[joint] = np.stack([quat_rotate(q, axes[:, k]) for k in range(3)], axis=-1)
+        return out
+
+    def broken(self, positions, rotations, roles=None):
+        """``{joint role: (N,) bool}`` frames where a joint is outside its limits, for the hips,
+        knees, shoulders, elbows and clavicles (or only ``roles``) of a pose: positions (N, J, 3),
+        rotations (N, J, 4)."""
+        body, limits = self.body, self.limits
+        frames = {}
+
+        def frame(which):
+            if not frames:
+                frames.update(self.frames(rotations))
+            return frames[which]
+
+        def tilt_of(side, kind, a, b, which):
+            d = _unit(positions[:, b] - positions[:, a])
+            return ~inside_cone(cone_tilt(d, frame(which), 1.0 if side == "left" else -1.0, kind), limits[kind])
+
+        out = {}
+        for side in ("left", "right"):
+            j = {r: body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle", "shoulder", "elbow", "wrist")}
+            checks = {
+                f"{side}_hip": lambda: tilt_of(side, "hip", j["hip"], j["knee"], "pelvis"),
+                f"{side}_shoulder": lambda: tilt_of(side, "shoulder", j["shoulder"], j["elbow"], "chest"),
+                f"{side}_knee": lambda: _outside(hinge_angle(*(positions[:, j[r]] for r in ("hip", "knee", "ankle"))),
+                                                 limits["knee"]),
+                f"{side}_elbow": lambda: _outside(hinge_angle(*(positions[:, j[r]] for r in ("shoulder", "elbow", "wrist"))),
+                                                  limits["elbow"]),
+            }
+            if f"{side}_clavicle" in body.joints:
+                checks[f"{side}_clavicle"] = lambda: tilt_of(side, "clavicle", body.joint(f"{side}_clavicle"), j["shoulder"],
+                                                             "chest")
+            for role, check in checks.items():
+                if roles is None or role in roles:
+                    out[role] = check()
+        return out
+
+
+def cone_tilt(direction, frame, side, kind):
+    """(N, 2) the tilt (forward, outward) in radians of unit bone directions (N, 3) from the
+    joint type's neutral, in a body frame (N, 3, 3): the swing's exponential map, so that
+    ``kernels.fabrik_limits``' cone applies. side: +1 left, -1 right."""
+    local = np.einsum("nij,ni->nj", frame, direction)  # (lateral, up, forward)
+    out = side * local[:, 0]
+    if kind == "clavicle":  # neutral straight out to the side; tilts forward and up
+        axes = (local[:, 2], local[:, 1], out)
+    else:  # neutral straight down; tilts forward and outward
+        axes = (local[:, 2], out, -local[:, 1])
+    a, b, n = axes
+    phi = np.arctan2(np.hypot(a, b), n)
+    s = np.hypot(a, b)
+    scale = np.where(s > 1e-15, phi / np.maximum(s, 1e-300), 0.0)
+    return np.stack([a * scale, b * scale], axis=1)
+
+
+def inside_cone(tilt, angles_deg):
+    """(N,) whether tilts (N, 2) lie inside the irregular cone of four angles (+x, +y, -x, -y)."""
+    lim = np.radians(np.asarray(angles_deg, np.float64) + SLACK_DEG)
+    a = np.where(tilt[:, 0] >= 0, lim[0], lim[2])
+    b = np.where(tilt[:, 1] >= 0, lim[1], lim[3])
+    return (tilt[:, 0] / a) ** 2 + (tilt[:, 1] / b) ** 2 <= 1.0
+
+
+def hinge_angle(p0, p1, p2):
+    """(N,) degrees between the two bones of a three-joint limb (0 straight)."""
+    u, v = _unit(p1 - p0), _unit(p2 - p1)
+    return np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", u, v), -1.0, 1.0)))
+
+
+def _outside(angle, range_deg):
+    return (angle < range_deg[0] - SLACK_DEG) | (angle > range_deg[1] + SLACK_DEG)
