@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from kernels.jit import kernel, prange
-from kernels.rotations import matrix_to_euler_one, quat_mul, quat_rotate, quat_to_matrix_one
+from kernels.rotations import euler_to_quat_one, matrix_to_euler_one, quat_mul, quat_rotate, quat_to_matrix_one
 
 _TINY = 1e-12
 KEEP_LOCAL = -1  # aim codes below 0: keep the captured local rotation (carried by the parent) ...
@@ -146,3 +146,42 @@ def quats_to_euler_continuous(angles, quats, axes, reference, restart):
                 a, b, c = a2, b2, c2
             angles[n, j, 0], angles[n, j, 1], angles[n, j, 2] = a, b, c
             r0, r1, r2 = a, b, c
+
+
+@kernel
+def _local_turn(row0, row1, cols, axes):
+    """Rotation vector (radians) of a joint's local rotation from frame row ``row0`` to ``row1``
+    (degrees, BVH channel rows), in the first frame's axes; the short way round."""
+    d = math.pi / 180.0
+    aw, ax, ay, az = euler_to_quat_one(row0[cols[0]] * d, row0[cols[1]] * d, row0[cols[2]] * d, axes[0], axes[1], axes[2])
+    bw, bx, by, bz = euler_to_quat_one(row1[cols[0]] * d, row1[cols[1]] * d, row1[cols[2]] * d, axes[0], axes[1], axes[2])
+    w, x, y, z = quat_mul(aw, -ax, -ay, -az, bw, bx, by, bz)
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    v = math.sqrt(x * x + y * y + z * z)
+    if v < 1e-15:
+        return 0.0, 0.0, 0.0
+    k = 2.0 * math.atan2(v, w) / v
+    return x * k, y * k, z * k
+
+
+@kernel(parallel=True)
+def angular_rates(speed, accel, channels, rot_cols, rot_axes, frame_time):
+    """The largest angular speed and acceleration over joints of their local rotations.
+
+    speed: (F - 1,) out, rad/s between frames n and n + 1. accel: (F - 2,) out, rad/s^2, the
+    change of angular velocity from step n to step n + 1. channels: (F, C) BVH rows (degrees).
+    rot_cols, rot_axes: (K, 3) the joints' three rotation columns and axis codes.
+    """
+    n_steps = channels.shape[0] - 1
+    for n in prange(n_steps):
+        top_speed, top_accel = 0.0, 0.0
+        for k in range(rot_cols.shape[0]):
+            x, y, z = _local_turn(channels[n], channels[n + 1], rot_cols[k], rot_axes[k])
+            top_speed = max(top_speed, math.sqrt(x * x + y * y + z * z))
+            if n + 1 < n_steps:
+                x2, y2, z2 = _local_turn(channels[n + 1], channels[n + 2], rot_cols[k], rot_axes[k])
+                top_accel = max(top_accel, math.sqrt((x2 - x) ** 2 + (y2 - y) ** 2 + (z2 - z) ** 2))
+        speed[n] = top_speed / frame_time
+        if n + 1 < n_steps:
+            accel[n] = top_accel / (frame_time * frame_time)

@@ -2,35 +2,29 @@
 
 import numpy as np
 
-from kernels.rotations import euler_to_quat
+from kernels import pose as pose_kernels
 from mocap.contacts import foot_skate, spans
-from mocap.rotations import quat_mul, quat_rotate
+from mocap.rotations import quat_rotate
 
 BENT = np.sin(np.radians(5.0))  # an elbow or knee bent less than this has no side to reverse
 
 
 def angular_rates(motion, joints):
-    """Angular velocity (F - 1, K, 3) rad/s of each of ``joints``' local rotations between
-    consecutive frames (in the earlier frame's axes) and the acceleration's size (F - 2, K) rad/s^2."""
+    """The largest angular speed (F - 1,) rad/s and acceleration (F - 2,) rad/s^2 of ``joints``'
+    local rotations (each with three rotation channels) between consecutive frames."""
     sk = motion.skeleton
-    angles = np.deg2rad(np.where(sk.rot_cols[joints] >= 0, motion.channels[:, np.maximum(sk.rot_cols[joints], 0)], 0.0))
-    q = np.empty(angles.shape[:2] + (4,))
-    euler_to_quat(q, np.ascontiguousarray(angles), np.ascontiguousarray(sk.rot_axes[joints]))
-    conj = q[:-1] * [1.0, -1.0, -1.0, -1.0]
-    rel = quat_mul(conj, q[1:])
-    rel *= np.where(rel[..., :1] < 0, -1.0, 1.0)  # the short way round
-    v = np.linalg.norm(rel[..., 1:], axis=-1, keepdims=True)
-    angle = 2.0 * np.arctan2(v, rel[..., :1])
-    omega = np.where(v > 1e-15, rel[..., 1:] / np.maximum(v, 1e-300) * angle, 0.0) / motion.frame_time
-    return omega, np.linalg.norm(np.diff(omega, axis=0), axis=-1) / motion.frame_time
+    speed, accel = np.zeros(max(motion.n_frames - 1, 0)), np.zeros(max(motion.n_frames - 2, 0))
+    pose_kernels.angular_rates(speed, accel, np.ascontiguousarray(motion.channels), np.ascontiguousarray(sk.rot_cols[joints]),
+                               np.ascontiguousarray(sk.rot_axes[joints]), float(motion.frame_time))
+    return speed, accel
 
 
 def quality(report, tasks, body, strategy, root, targets, weights, iterations, contacts, looks, obstacles, limited,
-            anatomy, source_breaks, motion, source, source_pose, tolerance):
+            anatomy, source_breaks, motion, source, source_fk, tolerance):
     """Fill ``report`` (see ``mocap.edits.edit``) from what the edit asked and what it wrote."""
     sk = motion.skeleton
     pos, rot_new = motion.fk()[:2]
-    source_rot = source.fk().rotations
+    source_pose, source_rot = source_fk.positions, source_fk.rotations
     n = motion.n_frames
     diff = motion.channels != source.channels
     edited_frames = np.flatnonzero(diff.any(1))
@@ -111,7 +105,6 @@ def quality(report, tasks, body, strategy, root, targets, weights, iterations, c
         steps = touched[1:] | touched[:-1]
         steps2 = steps[1:] | steps[:-1]
         report["continuity"] = {
-            "max_angular_speed_deg_s": {"edited": float(np.degrees(np.linalg.norm(w_new, axis=2)[steps].max())),
-                                        "source": float(np.degrees(np.linalg.norm(w_src, axis=2).max()))},
+            "max_angular_speed_deg_s": {"edited": float(np.degrees(w_new[steps].max())), "source": float(np.degrees(w_src.max()))},
             "max_angular_acceleration_deg_s2": {"edited": float(np.degrees(a_new[steps2].max())) if steps2.any() else 0.0,
-                                                "source": float(np.degrees(a_src.max()))}}
+                                                "source": float(np.degrees(a_src.max(initial=0.0)))}}

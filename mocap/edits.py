@@ -280,7 +280,8 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
         if not isinstance(task, (Reach, PlantFeet, LookAt)):
             raise TypeError(f"tasks must be Reach, PlantFeet or LookAt, found {type(task).__name__}")
         _check_window(task, n)
-    source_pose = motion.fk().positions
+    source_fk = motion.fk()
+    source_pose = source_fk.positions
     tolerance = TOLERANCE * _leg_length(body, source_pose) if tolerance is None else float(tolerance)
     report = {"mapping": body.mapping.name, "frames": n, "tolerance": tolerance, "tasks": []}
 
@@ -315,7 +316,6 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
 
     iterations = {j: np.zeros(n, np.int64) for j in targets}
     backed = {}  # per limb effector: frames whose target was brought back within the joints' limits
-    source_fk = source.fk()
     anatomy = Anatomy(body, source_fk)
     hints = _bend_hints(anatomy, pose.rotations)
     source_breaks = anatomy.broken(source_fk.positions, source_fk.rotations)
@@ -378,7 +378,7 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
         face = _face_axis(body, source.fk()) if face is None else face
         motion, looks[id(task)] = _look_at(motion, task, body, face)
     quality(report, tasks, body, goals.strategy, root, targets, weights, iterations, contacts, looks, obstacles, backed,
-            anatomy, source_breaks, motion, source, source_pose, tolerance)
+            anatomy, source_breaks, motion, source, source_fk, tolerance)
     report["time_s"] = time.perf_counter() - t0
     report["frames_per_s"] = n / report["time_s"]
     return motion, report

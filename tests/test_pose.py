@@ -155,3 +155,19 @@ def test_limits_on_a_clip_bound_the_change_from_the_capture(walk):
         assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() <= bound + 1e-4  # degrees, after Euler and FK
     with pytest.raises(ValueError, match="start no bone"):
         solve_chain(walk, "LeftHand", "LeftShoulder", targets, frames=frames, limits={"Head": limits["LeftArm"]})
+
+
+def test_angular_rates_match_scipy(walk):
+    """Largest local angular speed and acceleration over joints, kernel against scipy."""
+    from mocap.edit_report import angular_rates
+
+    clip = walk[:60]
+    sk = clip.skeleton
+    joints = np.flatnonzero((sk.rot_cols >= 0).all(1))
+    speed, accel = angular_rates(clip, joints)
+    omega = np.empty((59, joints.size, 3))
+    for i, j in enumerate(joints):
+        r = Rotation.from_euler(sk.rotation_order(j), clip.channels[:, sk.rot_cols[j]], degrees=True)
+        omega[:, i] = (r[:-1].inv() * r[1:]).as_rotvec() / clip.frame_time
+    np.testing.assert_allclose(speed, np.linalg.norm(omega, axis=2).max(1), rtol=1e-9)
+    np.testing.assert_allclose(accel, np.linalg.norm(np.diff(omega, axis=0), axis=2).max(1) / clip.frame_time, rtol=1e-7)
