@@ -57,7 +57,7 @@ def warmup():
     pose.positions_to_rotations(np.empty_like(chain), np.empty_like(quats), np.empty_like(quats), quats, chain,
                                 chain, np.zeros((1, 3)), parents, aim)
     pose.quats_to_euler_continuous(np.empty((1, 3, 3)), quats, np.tile(axes, (3, 1)), np.zeros((1, 3, 3)), np.ones(1, np.bool_))
-    pose.angular_rates(np.empty(2), np.empty(1), np.zeros((3, 3)), np.array([[0, 1, 2]], np.int32), axes, 0.01)
+    pose.angular_velocities(np.empty((2, 1, 3)), np.zeros((3, 3)), np.array([[0, 1, 2]], np.int32), axes, 0.01)
     effector_of = np.array([-1, -1, 0], np.int32)
     fabrik_tree.solve_trees(np.empty_like(chain), its, res, chain, np.ones((1, 3)), parents, effector_of, np.ones(3),
                             np.ones((1, 1, 3)), 1e-3, 10, 0.0)

@@ -166,22 +166,13 @@ def _local_turn(row0, row1, cols, axes):
 
 
 @kernel(parallel=True)
-def angular_rates(speed, accel, channels, rot_cols, rot_axes, frame_time):
-    """The largest angular speed and acceleration over joints of their local rotations.
+def angular_velocities(omega, channels, rot_cols, rot_axes, frame_time):
+    """Angular velocities of joints' local rotations between consecutive frames.
 
-    speed: (F - 1,) out, rad/s between frames n and n + 1. accel: (F - 2,) out, rad/s^2, the
-    change of angular velocity from step n to step n + 1. channels: (F, C) BVH rows (degrees).
-    rot_cols, rot_axes: (K, 3) the joints' three rotation columns and axis codes.
+    omega: (F - 1, K, 3) out, rad/s, in the earlier frame's axes. channels: (F, C) BVH rows
+    (degrees). rot_cols, rot_axes: (K, 3) the joints' three rotation columns and axis codes.
     """
-    n_steps = channels.shape[0] - 1
-    for n in prange(n_steps):
-        top_speed, top_accel = 0.0, 0.0
+    for n in prange(channels.shape[0] - 1):
         for k in range(rot_cols.shape[0]):
             x, y, z = _local_turn(channels[n], channels[n + 1], rot_cols[k], rot_axes[k])
-            top_speed = max(top_speed, math.sqrt(x * x + y * y + z * z))
-            if n + 1 < n_steps:
-                x2, y2, z2 = _local_turn(channels[n + 1], channels[n + 2], rot_cols[k], rot_axes[k])
-                top_accel = max(top_accel, math.sqrt((x2 - x) ** 2 + (y2 - y) ** 2 + (z2 - z) ** 2))
-        speed[n] = top_speed / frame_time
-        if n + 1 < n_steps:
-            accel[n] = top_accel / (frame_time * frame_time)
+            omega[n, k, 0], omega[n, k, 1], omega[n, k, 2] = x / frame_time, y / frame_time, z / frame_time

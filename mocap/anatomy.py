@@ -19,7 +19,7 @@ A mapping file may override any of them in a ``[limits]`` table, e.g. ``knee = [
 
 import numpy as np
 
-from mocap.rotations import quat_rotate
+from mocap.rotations import quat_rotate, quat_to_matrix
 
 
 CONES = ("hip", "shoulder", "clavicle")
@@ -79,25 +79,27 @@ class Anatomy:
             up = up / np.linalg.norm(up)
             self.axes[joint] = np.stack([lateral, up, np.cross(lateral, up)], axis=-1)  # (3, 3) columns
 
-    def frames(self, rotations):
+    def frames(self, rotations, columns=None):
         """``{"pelvis", "chest": (N, 3, 3)}`` world body frames (columns lateral, up, forward)
-        under the joints' rotations (N, J, 4)."""
+        under the joints' rotations (N, J, 4) (``columns``: where each joint is in them)."""
         out = {}
         for joint, axes in self.axes.items():
-            q = rotations[:, self.body.joint(joint)]
-            out[joint] = np.stack([quat_rotate(q, axes[:, k]) for k in range(3)], axis=-1)
+            j = self.body.joint(joint)
+            q = np.ascontiguousarray(rotations[:, j if columns is None else columns[j]])
+            out[joint] = quat_to_matrix(q) @ axes
         return out
 
-    def broken(self, positions, rotations, roles=None):
+    def broken(self, positions, rotations, roles=None, columns=None):
         """``{joint role: (N,) bool}`` frames where a joint is outside its limits, for the hips,
-        knees, shoulders, elbows and clavicles (or only ``roles``) of a pose: positions (N, J, 3),
-        rotations (N, J, 4)."""
+        knees, shoulders, elbows and clavicles (or only ``roles``) of a pose: positions (N, K, 3),
+        rotations (N, K, 4), joint j in column ``columns[j]`` (default j)."""
         body, limits = self.body, self.limits
+        col = (lambda j: j) if columns is None else (lambda j: columns[j])  # noqa: E731
         frames = {}
 
         def frame(which):
             if not frames:
-                frames.update(self.frames(rotations))
+                frames.update(self.frames(rotations, columns))
             return frames[which]
 
         def tilt_of(side, kind, a, b, which):
@@ -106,7 +108,7 @@ class Anatomy:
 
         out = {}
         for side in ("left", "right"):
-            j = {r: body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle", "shoulder", "elbow", "wrist")}
+            j = {r: col(body.joint(f"{side}_{r}")) for r in ("hip", "knee", "ankle", "shoulder", "elbow", "wrist")}
             checks = {
                 f"{side}_hip": lambda: tilt_of(side, "hip", j["hip"], j["knee"], "pelvis"),
                 f"{side}_shoulder": lambda: tilt_of(side, "shoulder", j["shoulder"], j["elbow"], "chest"),
@@ -116,8 +118,8 @@ class Anatomy:
                                                   limits["elbow"]),
             }
             if f"{side}_clavicle" in body.joints:
-                checks[f"{side}_clavicle"] = lambda: tilt_of(side, "clavicle", body.joint(f"{side}_clavicle"), j["shoulder"],
-                                                             "chest")
+                checks[f"{side}_clavicle"] = lambda: tilt_of(side, "clavicle", col(body.joint(f"{side}_clavicle")),
+                                                             j["shoulder"], "chest")
             for role, check in checks.items():
                 if roles is None or role in roles:
                     out[role] = check()

@@ -13,10 +13,12 @@ def angular_rates(motion, joints):
     """The largest angular speed (F - 1,) rad/s and acceleration (F - 2,) rad/s^2 of ``joints``'
     local rotations (each with three rotation channels) between consecutive frames."""
     sk = motion.skeleton
-    speed, accel = np.zeros(max(motion.n_frames - 1, 0)), np.zeros(max(motion.n_frames - 2, 0))
-    pose_kernels.angular_rates(speed, accel, np.ascontiguousarray(motion.channels), np.ascontiguousarray(sk.rot_cols[joints]),
-                               np.ascontiguousarray(sk.rot_axes[joints]), float(motion.frame_time))
-    return speed, accel
+    omega = np.empty((max(motion.n_frames - 1, 0), len(joints), 3))
+    pose_kernels.angular_velocities(omega, np.ascontiguousarray(motion.channels), np.ascontiguousarray(sk.rot_cols[joints]),
+                                    np.ascontiguousarray(sk.rot_axes[joints]), float(motion.frame_time))
+    speed = np.sqrt((omega * omega).sum(-1)).max(1, initial=0.0)
+    step = np.diff(omega, axis=0)
+    return speed, np.sqrt((step * step).sum(-1)).max(1, initial=0.0) / motion.frame_time
 
 
 def quality(report, tasks, body, strategy, root, targets, weights, iterations, contacts, looks, obstacles, limited,
@@ -38,14 +40,15 @@ def quality(report, tasks, body, strategy, root, targets, weights, iterations, c
     bones = np.flatnonzero(moved & (sk.parents >= 0))
     bones = bones[bones != body.translating_joint()]
     turned = bones[edited[sk.parents[bones]]]  # the bones the edit turned, in the frames it edited
-    length = lambda p: np.linalg.norm(p[edited_frames][:, turned] - p[edited_frames][:, sk.parents[turned]], axis=2)  # noqa: E731
+    rows = edited_frames[:, None]
+    length = lambda p: np.linalg.norm(p[rows, turned] - p[rows, sk.parents[turned]], axis=2)  # noqa: E731
     report["max_bone_length_change"] = float(np.abs(length(pos) - length(source_pose)).max(initial=0.0))
     breaks = anatomy.broken(pos, rot_new)
     report["limit_violations"] = {role: {"edited": int((v & ~source_breaks[role]).sum()), "source": int(source_breaks[role].sum())}
                                   for role, v in breaks.items()}
     report["penetration"] = {}  # how deep the bones that moved go into each obstacle, in the edited frames
     for box in obstacles:
-        depth = lambda p: box.segment_depth(p[edited_frames][:, sk.parents[bones]], p[edited_frames][:, bones])  # noqa: E731
+        depth = lambda p: box.segment_depth(p[rows, sk.parents[bones]], p[rows, bones])  # noqa: E731
         report["penetration"][box.name] = {"edited": float(depth(pos).max(initial=0.0)),
                                            "source": float(depth(source_pose).max(initial=0.0))}
     for task in tasks:

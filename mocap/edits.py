@@ -331,7 +331,7 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
         lean, weight = np.zeros((frames.size, 3)), 0.0
         for j in hands:  # lean the trunk about its lowest spine joint until the shoulder is in reach ...
             hand = part[j]
-            arm = _arm_length(body, hand, pose.positions[frames])
+            arm = _arm_length(body, hand, pose.positions, frames)
             lean += priority.get(j, 1.0) * _lean(pivot, pose.positions[frames, body.limb(hand)[0]], targets[j][frames],
                                                  ARM_REACH * arm)
             weight += priority.get(j, 1.0)
@@ -439,15 +439,16 @@ def _within_limits(motion, before, solve, anatomy, name, frames, targets, source
                            for k in body.path(body.limb(name)[0], end)])
     changed = []
 
+    columns = np.full(sk.n_joints, -1)
+    columns[needed] = np.arange(needed.size)
+
     def positions(m, f):
-        """(N, J, 3) positions and (N, J, 4) rotations, filled at the joints the limits need."""
+        """(N, K, 3) positions and (N, K, 4) rotations of the joints the limits need (``columns``)."""
         pose = m.fk(f, joints=needed)
-        full, rot = np.zeros((f.size, sk.n_joints, 3)), np.zeros((f.size, sk.n_joints, 4))
-        full[:, pose.joints], rot[:, pose.joints] = pose.positions, pose.rotations
-        return full, rot
+        return pose.positions, pose.rotations
 
     def breaks(pose):
-        v = anatomy.broken(*pose, roles)
+        v = anatomy.broken(*pose, roles, columns)
         return v[roles[0]] | v[roles[1]]
 
     kept = ~(source_breaks[roles[0]][frames] | source_breaks[roles[1]][frames])  # the capture's own are not the edit's
@@ -458,6 +459,8 @@ def _within_limits(motion, before, solve, anatomy, name, frames, targets, source
         channels[np.ix_(frames[at], cols)] = fixed.channels[np.ix_(frames[at], cols)]
         changed.append(frames[at])
         return motion.with_channels(channels)
+
+    upper, middle, end = columns[upper], columns[middle], columns[end]  # from here on, columns of the pose
 
     def turned(full, at, angle):
         b, m, e = full[at, upper], full[at, middle], full[at, end]
@@ -530,22 +533,30 @@ def _lean(pivot, shoulder, target, reach):
     return axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300) * theta[:, None]
 
 
-def _arm_length(body, hand, positions):
-    """(N,) the arm's length from the shoulder to the wrist in ``positions`` (N, J, 3)."""
+def _at(positions, frames, joints):
+    """positions[frames][:, joints] (frames: None for all; joints: an index or an array) without
+    copying the other joints."""
+    if frames is None:
+        return positions[:, joints]
+    return positions[frames, joints] if np.ndim(joints) == 0 else positions[frames[:, None], joints]
+
+
+def _arm_length(body, hand, positions, frames=None):
+    """(N,) the arm's length from the shoulder to the wrist in ``positions`` (F, J, 3) at ``frames``."""
     shoulder, wrist = body.limb(hand)
-    return np.linalg.norm(np.diff(positions[:, body.path(shoulder, wrist)], axis=1), axis=2).sum(1)
+    return np.linalg.norm(np.diff(_at(positions, frames, body.path(shoulder, wrist)), axis=1), axis=2).sum(1)
 
 
-def _leaned_shoulder(body, hand, positions, targets):
+def _leaned_shoulder(body, hand, positions, targets, frames=None):
     """(N, 3) where the shoulder goes when the trunk leans about its lowest spine joint towards
     ``targets`` (N, 3) (``_lean``: just enough for the arm, at most ``MAX_LEAN``); where it is
     without a spine joint between pelvis and chest."""
-    shoulder = positions[:, body.limb(hand)[0]]
     spine = body.path("pelvis", "chest")
+    shoulder = _at(positions, frames, body.limb(hand)[0])
     if spine.size <= 2:
         return shoulder
-    pivot = positions[:, spine[1]]
-    lean = _lean(pivot, shoulder, targets, ARM_REACH * _arm_length(body, hand, positions))
+    pivot = _at(positions, frames, spine[1])
+    lean = _lean(pivot, shoulder, targets, ARM_REACH * _arm_length(body, hand, positions, frames))
     angle = np.linalg.norm(lean, axis=1)
     return pivot + _rodrigues(shoulder - pivot, lean / np.maximum(angle, 1e-300)[:, None], angle)
 
@@ -725,10 +736,10 @@ def _reach(goals, task, body, j, positions, obstacles):
     w = window_weights(len(positions), task.start, task.stop, task.ease_in, task.ease_out)[frames]
     strategy = np.full(frames.size, task.strategy, dtype=object)
     if task.effector in HANDS and task.strategy == "auto":  # the arm alone where it is long enough (Alg. 4.9)
-        arm = _arm_length(body, task.effector, positions[frames])
+        arm = _arm_length(body, task.effector, positions, frames)
         blended = along(positions[frames, j], via, goal, w)
         d = np.linalg.norm(blended - positions[frames, body.limb(task.effector)[0]], axis=1)
-        leaned = np.linalg.norm(blended - _leaned_shoulder(body, task.effector, positions[frames], blended), axis=1)
+        leaned = np.linalg.norm(blended - _leaned_shoulder(body, task.effector, positions, blended, frames), axis=1)
         strategy[:] = np.where(d <= arm, "limb", np.where(leaned <= ARM_REACH * arm * (1 + 1e-6), "trunk", "root"))
     elif task.effector not in HANDS:
         strategy[:] = "limb"
