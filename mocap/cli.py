@@ -14,6 +14,7 @@ import numpy as np
 from mocap import edit_script
 from mocap.bvh_reader import BVHParseError, load
 from mocap.bvh_writer import save
+from mocap.edit_report import to_json
 from mocap.edits import LookAt, PlantFeet, Reach, default_ease, edit
 from mocap.files import atomic_write, check_not_input
 
@@ -171,7 +172,7 @@ def run_edit(motion, tasks, obstacles, output, report_path=None, mapping=None, f
     save(edited, output, overwrite_input=force)
     if report_path is not None:
         check_not_input(report_path, [motion.source, output])
-        text = json.dumps(report, indent=1)
+        text = to_json(report)
         atomic_write(report_path, lambda f: f.write(text.encode()))
     print(f"{output}: {edited.n_frames} frames (mapping {report['mapping']})")
     _print_edit(report, sys.stdout)

@@ -1,5 +1,7 @@
 """The quality report of an edit: what the solver was asked, what it did, and what it kept."""
 
+import json
+
 import numpy as np
 
 from kernels import pose as pose_kernels
@@ -19,6 +21,11 @@ def angular_rates(motion, joints):
     speed = np.sqrt((omega * omega).sum(-1)).max(1, initial=0.0)
     step = np.diff(omega, axis=0)
     return speed, np.sqrt((step * step).sum(-1)).max(1, initial=0.0) / motion.frame_time
+
+
+def to_json(report):
+    """The report as JSON text (its per-frame arrays as lists)."""
+    return json.dumps(report, indent=1, default=lambda a: a.tolist())
 
 
 def quality(report, tasks, body, strategy, root, targets, weights, iterations, contacts, looks, obstacles, limited,
@@ -60,14 +67,14 @@ def quality(report, tasks, body, strategy, root, targets, weights, iterations, c
             # held: full weight, and the target within the turn allowed from where the capture looks
             held = (look["weights"] == 1.0) & (look["captured_angle_deg"] <= task.max_angle_deg)
             error = look["angle_error_deg"]
-            entry.update(angle_error_deg=error.tolist(), held_frames=int(held.sum()),
+            entry.update(angle_error_deg=error, held_frames=int(held.sum()),
                          max_held_angle_error_deg=float(error[held].max()) if held.any() else 0.0,
                          reached=float(np.mean(error[held] < 0.5)) if held.any() else 1.0)
         elif kind == "Reach":
             j = body.effector(task.effector)
             frames = np.arange(task.start, stop)
             residual = np.linalg.norm(pos[frames, j] - targets[j][frames], axis=1)
-            entry.update(effector=task.effector, joint=sk.names[j], residual=residual.tolist(),
+            entry.update(effector=task.effector, joint=sk.names[j], residual=residual,
                          limited_frames=int(np.isin(frames, limited.get(j, [])).sum()),
                          max_residual=float(residual.max()), reached=float(np.mean(residual <= tolerance)),
                          mean_iterations=float(iterations[j][frames].mean()),

@@ -264,7 +264,8 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
     """Apply ``tasks`` (``Reach``, ``PlantFeet``, ``LookAt``) to ``motion``; returns ``(Motion, report)``.
 
     mapping: the joint-name mapping (see ``mocap.humanoid``; default: detected). tolerance: in
-    the skeleton's units (default ``TOLERANCE`` of the leg's length). The report is a JSON-ready dict: per
+    the skeleton's units (default ``TOLERANCE`` of the leg's length). The report is a dict
+    (``mocap.edit_report.to_json`` writes it, per-frame numpy arrays as lists): per
     task its frames, residual to its blended target per frame, reached share and iterations; the
     largest bone-length change; foot skate before and after; hinge reversals (elbows and knees
     bent against their capture); the largest angular speed and acceleration of edited joints

@@ -66,15 +66,21 @@ def write_rotations(motion, frames, joints, local):
 
 
 class _Frames:
-    """The captured pose of the frames being solved."""
+    """The captured pose of the frames being solved, of ``joints`` and their ancestors (default
+    all): ``pose`` holds K joints, skeleton joint j in column ``col[j]``."""
 
-    def __init__(self, motion, frames):
+    def __init__(self, motion, frames, joints=None):
+        sk = motion.skeleton
         self.motion = motion
         self.index = np.arange(motion.n_frames)[frames if frames is not None else slice(None)]
         if self.index.size == 0:
             raise ValueError("no frames to solve")
         self.clip = motion.with_channels(motion.channels[self.index])
-        self.pose = self.clip.fk()
+        self.pose = self.clip.fk(joints=joints)
+        self.col = np.full(sk.n_joints, -1)
+        self.col[self.pose.joints] = np.arange(self.pose.joints.size)
+        up = sk.parents[self.pose.joints]
+        self.parents = np.where(up >= 0, self.col[np.maximum(up, 0)], -1).astype(np.int32)
 
     def targets(self, targets, name):
         targets = np.asarray(targets, np.float64)
@@ -88,31 +94,31 @@ class _Frames:
 
     def bone_lengths(self, joints):
         """(N, len(joints)) captured distance of each joint to its parent (0 for a root)."""
-        sk = self.motion.skeleton
-        pos = self.pose.positions
-        parents = np.maximum(sk.parents[joints], 0)
-        return np.where(sk.parents[joints] >= 0, np.linalg.norm(pos[:, joints] - pos[:, parents], axis=2), 0.0)
+        pos, c = self.pose.positions, self.col[joints]
+        parents = self.parents[c]
+        return np.where(parents >= 0, np.linalg.norm(pos[:, c] - pos[:, np.maximum(parents, 0)], axis=2), 0.0)
 
     def write_back(self, new_pos, aim, effectors, targets, tolerance, iterations, twist=None):
-        """The Motion whose aiming joints turn towards ``new_pos`` (N, J, 3) (then by ``twist``
-        (N, J) radians about their new bones), and its IKReport.
+        """The Motion whose aiming joints turn towards ``new_pos`` (N, K, 3) (then by ``twist``
+        (N, K) radians about their new bones), and its IKReport. aim: (K,) codes over the
+        pose's columns (see ``kernels.pose.positions_to_rotations``).
 
         The residual is measured on the written pose (FK of the new rotations), not taken from
-        the solver. effectors: (E,) joints; targets: (N, E, 3).
+        the solver. effectors: (E,) skeleton joints; targets: (N, E, 3).
         """
         motion, sk = self.motion, self.motion.skeleton
         changed = np.flatnonzero(aim != KEEP_LOCAL)
-        short = [sk.names[j] for j in changed if (sk.rot_cols[j] < 0).any()]
+        joints = self.pose.joints[changed]
+        short = [sk.names[j] for j in joints if (sk.rot_cols[j] < 0).any()]
         if short:
             raise ValueError(f"joints {short} have fewer than three rotation channels and cannot be re-posed")
         src_pos, src_rot = self.pose.positions, self.pose.rotations
         local = np.empty_like(src_rot)
         placed = np.empty_like(src_pos)
         twist = np.zeros(src_pos.shape[:2]) if twist is None else twist
-        positions_to_rotations(placed, np.empty_like(src_rot), local, src_rot,
-                               src_pos, new_pos, twist, sk.parents, aim)
-        edited = write_rotations(motion, self.index, changed, local[:, changed])
-        residual = np.linalg.norm(placed[:, effectors] - targets, axis=2).max(1)
+        positions_to_rotations(placed, np.empty_like(src_rot), local, src_rot, src_pos, new_pos, twist, self.parents, aim)
+        edited = write_rotations(motion, self.index, joints, local[:, changed])
+        residual = np.linalg.norm(placed[:, self.col[effectors]] - targets, axis=2).max(1)
         return edited, IKReport(self.index, iterations, residual, residual <= tolerance)
 
 
@@ -182,12 +188,13 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     """
     sk = motion.skeleton
     chain = chain_joints(sk, base, effector)
-    f = _Frames(motion, frames)
+    f = _Frames(motion, frames, chain)
     targets = f.targets(targets, sk.names[chain[-1]])
     lengths = f.bone_lengths(chain[1:]).max(0)
-    points = chain[np.concatenate([[True], lengths > _COINCIDENT])]  # rigidly carried joints dropped
-    if points.size < 2:
+    named = chain[np.concatenate([[True], lengths > _COINCIDENT])]  # rigidly carried joints dropped
+    if named.size < 2:
         raise ValueError(f"the chain {sk.names[chain[0]]!r} to {sk.names[chain[-1]]!r} has no length")
+    points = f.col[named]  # from here on, columns of the pose
     src_pos = f.pose.positions
     if tolerance is None:
         tolerance = 1e-4 * np.linalg.norm(np.diff(src_pos[:, points], axis=1), axis=2).sum(1).max()
@@ -201,19 +208,19 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     if limits:
         if pole is not None:
             raise ValueError("give either limits or a pole, not both (turning to the pole could break a limit)")
-        names = {sk.names[j] for j in points[:-1]}
+        names = {sk.names[j] for j in named[:-1]}
         unknown = set(limits) - names
         if unknown:
             raise ValueError(f"limits name joints {sorted(unknown)} that start no bone of the chain {sorted(names)}")
-        per_bone = [limits.get(sk.names[j], Limit.free()) for j in points[:-1]]
+        per_bone = [limits.get(sk.names[j], Limit.free()) for j in named[:-1]]
     sol = solve_chains(src_pos[:, points], targets, tolerance=tolerance, max_iterations=max_iterations, poles=poles,
                        limits=per_bone)
     new_pos = src_pos.copy()
     new_pos[:, points] = sol.positions
-    aim = np.full(sk.n_joints, KEEP_LOCAL, np.int32)
+    aim = np.full(src_pos.shape[1], KEEP_LOCAL, np.int32)
     aim[points[:-1]] = points[1:]
     if hold_orientation:
-        aim[chain[-1]] = KEEP_WORLD
+        aim[f.col[chain[-1]]] = KEEP_WORLD
     twist = None
     if sol.twists is not None:
         twist = np.zeros(src_pos.shape[:2])

@@ -135,7 +135,10 @@ def test_both_hands_and_feet_at_once_write_a_bvh_that_reads_back(walk, tmp_path)
     again = mocap.load(tmp_path / "e.bvh")
     np.testing.assert_array_equal(again.channels, edited.channels)
     np.testing.assert_allclose(again.fk().positions, edited.fk().positions, atol=1e-9)
-    assert json.loads(json.dumps(report))["frames"] == walk.n_frames
+    from mocap.edit_report import to_json
+
+    again = json.loads(to_json(report))
+    assert again["frames"] == walk.n_frames and len(again["tasks"][1]["residual"]) == 60
 
 
 @pytest.mark.parametrize("script,match", [
