@@ -19,6 +19,7 @@ A mapping file may override any of them in a ``[limits]`` table, e.g. ``knee = [
 
 import numpy as np
 
+from kernels import anatomy as kernels
 from mocap.rotations import quat_rotate, quat_to_matrix
 
 
@@ -94,68 +95,26 @@ class Anatomy:
         knees, shoulders, elbows and clavicles (or only ``roles``) of a pose: positions (N, K, 3),
         rotations (N, K, 4), joint j in column ``columns[j]`` (default j)."""
         body, limits = self.body, self.limits
-        col = (lambda j: j) if columns is None else (lambda j: columns[j])  # noqa: E731
-        frames = {}
-
-        def frame(which):
-            if not frames:
-                frames.update(self.frames(rotations, columns))
-            return frames[which]
-
-        def tilt_of(side, kind, a, b, which):
-            d = _unit(positions[:, b] - positions[:, a])
-            return ~inside_cone(cone_tilt(d, frame(which), 1.0 if side == "left" else -1.0, kind), limits[kind])
-
+        col = (lambda j: int(j)) if columns is None else (lambda j: int(columns[j]))  # noqa: E731
+        positions, rotations = np.ascontiguousarray(positions), np.ascontiguousarray(rotations)
+        slack = np.radians(SLACK_DEG)
         out = {}
-        for side in ("left", "right"):
-            j = {r: col(body.joint(f"{side}_{r}")) for r in ("hip", "knee", "ankle", "shoulder", "elbow", "wrist")}
-            checks = {
-                f"{side}_hip": lambda: tilt_of(side, "hip", j["hip"], j["knee"], "pelvis"),
-                f"{side}_shoulder": lambda: tilt_of(side, "shoulder", j["shoulder"], j["elbow"], "chest"),
-                f"{side}_knee": lambda: _outside(hinge_angle(*(positions[:, j[r]] for r in ("hip", "knee", "ankle"))),
-                                                 limits["knee"]),
-                f"{side}_elbow": lambda: _outside(hinge_angle(*(positions[:, j[r]] for r in ("shoulder", "elbow", "wrist"))),
-                                                  limits["elbow"]),
-            }
+        for side, sign in (("left", 1.0), ("right", -1.0)):
+            j = {r: body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle", "shoulder", "elbow", "wrist")}
+            cones = {f"{side}_hip": ("hip", j["hip"], j["knee"], "pelvis"),
+                     f"{side}_shoulder": ("shoulder", j["shoulder"], j["elbow"], "chest")}
             if f"{side}_clavicle" in body.joints:
-                checks[f"{side}_clavicle"] = lambda: tilt_of(side, "clavicle", col(body.joint(f"{side}_clavicle")),
-                                                             j["shoulder"], "chest")
-            for role, check in checks.items():
+                cones[f"{side}_clavicle"] = ("clavicle", body.joint(f"{side}_clavicle"), j["shoulder"], "chest")
+            hinges = {f"{side}_knee": ("knee", j["hip"], j["knee"], j["ankle"]),
+                      f"{side}_elbow": ("elbow", j["shoulder"], j["elbow"], j["wrist"])}
+            for role, (kind, upper, lower, frame) in cones.items():
                 if roles is None or role in roles:
-                    out[role] = check()
+                    out[role] = np.empty(len(positions), bool)
+                    kernels.cone_outside(out[role], positions, rotations, col(upper), col(lower), col(body.joint(frame)),
+                                         self.axes[frame], sign, kind == "clavicle", np.radians(limits[kind]) + slack)
+            for role, (kind, a, b, c) in hinges.items():
+                if roles is None or role in roles:
+                    out[role] = np.empty(len(positions), bool)
+                    lo, hi = np.radians(limits[kind])
+                    kernels.hinge_outside(out[role], positions, col(a), col(b), col(c), lo - slack, hi + slack)
         return out
-
-
-def cone_tilt(direction, frame, side, kind):
-    """(N, 2) the tilt (forward, outward) in radians of unit bone directions (N, 3) from the
-    joint type's neutral, in a body frame (N, 3, 3): the swing's exponential map, so that
-    ``kernels.fabrik_limits``' cone applies. side: +1 left, -1 right."""
-    local = np.einsum("nij,ni->nj", frame, direction)  # (lateral, up, forward)
-    out = side * local[:, 0]
-    if kind == "clavicle":  # neutral straight out to the side; tilts forward and up
-        axes = (local[:, 2], local[:, 1], out)
-    else:  # neutral straight down; tilts forward and outward
-        axes = (local[:, 2], out, -local[:, 1])
-    a, b, n = axes
-    phi = np.arctan2(np.hypot(a, b), n)
-    s = np.hypot(a, b)
-    scale = np.where(s > 1e-15, phi / np.maximum(s, 1e-300), 0.0)
-    return np.stack([a * scale, b * scale], axis=1)
-
-
-def inside_cone(tilt, angles_deg):
-    """(N,) whether tilts (N, 2) lie inside the irregular cone of four angles (+x, +y, -x, -y)."""
-    lim = np.radians(np.asarray(angles_deg, np.float64) + SLACK_DEG)
-    a = np.where(tilt[:, 0] >= 0, lim[0], lim[2])
-    b = np.where(tilt[:, 1] >= 0, lim[1], lim[3])
-    return (tilt[:, 0] / a) ** 2 + (tilt[:, 1] / b) ** 2 <= 1.0
-
-
-def hinge_angle(p0, p1, p2):
-    """(N,) degrees between the two bones of a three-joint limb (0 straight)."""
-    u, v = _unit(p1 - p0), _unit(p2 - p1)
-    return np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", u, v), -1.0, 1.0)))
-
-
-def _outside(angle, range_deg):
-    return (angle < range_deg[0] - SLACK_DEG) | (angle > range_deg[1] + SLACK_DEG)

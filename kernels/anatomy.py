@@ -1,0 +1,57 @@
+"""Anatomical limit checks over frames (the conventions are ``mocap.anatomy``'s).
+
+Positions and rotations are a pose's columns (N, K, 3) and (N, K, 4); joints are given as
+columns. Angles in radians.
+"""
+
+import math
+
+from kernels.jit import kernel, prange
+from kernels.rotations import quat_rotate
+
+
+@kernel(parallel=True)
+def cone_outside(out, positions, rotations, upper, lower, frame_joint, axes, side, clavicle, bounds):
+    """Frames where a bone tilts outside an irregular cone about its neutral direction.
+
+    out: (N,) bool. The bone runs from column ``upper`` to ``lower``; the body frame is
+    ``rotations[:, frame_joint]`` times ``axes`` (3, 3), columns (lateral to the left, up,
+    forward). side: +1 left, -1 right. clavicle: neutral straight out to the side, tilting
+    forward and up; else straight down, tilting forward and outward. bounds: (4,) the largest
+    tilts towards (+first, +second, -first, -second) of those axes. The tilt is the swing's
+    exponential map: (tilt_1 / bound_1)^2 + (tilt_2 / bound_2)^2 <= 1 inside.
+    """
+    for n in prange(out.shape[0]):
+        dx = positions[n, lower, 0] - positions[n, upper, 0]
+        dy = positions[n, lower, 1] - positions[n, upper, 1]
+        dz = positions[n, lower, 2] - positions[n, upper, 2]
+        q = rotations[n, frame_joint]
+        lx, ly, lz = quat_rotate(q[0], -q[1], -q[2], -q[3], dx, dy, dz)  # into the joint's axes
+        lateral = axes[0, 0] * lx + axes[1, 0] * ly + axes[2, 0] * lz
+        up = axes[0, 1] * lx + axes[1, 1] * ly + axes[2, 1] * lz
+        forward = axes[0, 2] * lx + axes[1, 2] * ly + axes[2, 2] * lz
+        if clavicle:
+            a, b, neutral = forward, up, side * lateral
+        else:
+            a, b, neutral = forward, side * lateral, -up
+        s = math.sqrt(a * a + b * b)
+        if s < 1e-15 * math.sqrt(dx * dx + dy * dy + dz * dz):
+            out[n] = neutral < 0.0 and min(bounds[0], bounds[1], bounds[2], bounds[3]) < math.pi  # on the axis: 0 or pi
+            continue
+        phi = math.atan2(s, neutral)
+        ta, tb = a / s * phi, b / s * phi
+        la = bounds[0] if ta >= 0.0 else bounds[2]
+        lb = bounds[1] if tb >= 0.0 else bounds[3]
+        out[n] = (ta / la) ** 2 + (tb / lb) ** 2 > 1.0
+
+
+@kernel(parallel=True)
+def hinge_outside(out, positions, a, b, c, lo, hi):
+    """out: (N,) bool, frames where the angle between bones a->b and b->c (0: straight) is
+    outside [lo, hi] radians."""
+    for n in prange(out.shape[0]):
+        ux, uy, uz = positions[n, b, 0] - positions[n, a, 0], positions[n, b, 1] - positions[n, a, 1], positions[n, b, 2] - positions[n, a, 2]
+        vx, vy, vz = positions[n, c, 0] - positions[n, b, 0], positions[n, c, 1] - positions[n, b, 1], positions[n, c, 2] - positions[n, b, 2]
+        cross = math.sqrt((uy * vz - uz * vy) ** 2 + (uz * vx - ux * vz) ** 2 + (ux * vy - uy * vx) ** 2)
+        angle = math.atan2(cross, ux * vx + uy * vy + uz * vz)
+        out[n] = angle < lo or angle > hi
