@@ -31,8 +31,8 @@ _KEYS = {
 
 
 class _Task:
-    def __init__(self, where, data):
-        self.where, self.data = where, data
+    def __init__(self, where, data, objects=None):
+        self.where, self.data, self.objects = where, data, objects or {}
 
     def fail(self, key, expected):
         found = self.data.get(key, "nothing")
@@ -82,20 +82,22 @@ def parse(data, n_frames, source="<script>"):
     tasks = data.get("task") if isinstance(data, dict) else None
     if not isinstance(tasks, list) or not tasks or not all(isinstance(t, dict) for t in tasks):
         raise ValueError(f"{source}: expected a list of tasks ([[task]] tables in TOML, \"task\": [...] in JSON)")
+    unknown = sorted(set(data) - {"task", "obstacle"})
+    if unknown:
+        raise ValueError(f"{source}: unknown tables {unknown}; expected 'task' and 'obstacle'")
+    obstacles = _obstacles(data.get("obstacle", []), source)
+    objects = {box.name: box for box in obstacles}
     out = []
     for i, raw in enumerate(tasks, 1):
         kind = raw.get("type")
         if kind not in _KEYS:
             raise ValueError(f"{source}: task {i}: 'type': expected one of {sorted(_KEYS)}, found {kind!r}")
-        t = _Task(f"{source}: task {i} ({kind})", raw)
+        t = _Task(f"{source}: task {i} ({kind})", raw, objects)
         unknown = sorted(set(raw) - _KEYS[kind])
         if unknown:
             raise ValueError(f"{t.where}: unknown keys {unknown}; expected some of {sorted(_KEYS[kind])}")
         out.append({"reach": _reach, "look_at": _look_at, "plant_feet": _plant}[kind](t, n_frames))
-    unknown = sorted(set(data) - {"task", "obstacle"})
-    if unknown:
-        raise ValueError(f"{source}: unknown tables {unknown}; expected 'task' and 'obstacle'")
-    return Script(out, _obstacles(data.get("obstacle", []), source))
+    return Script(out, obstacles)
 
 
 def _obstacles(raw, source):
@@ -119,10 +121,19 @@ def _obstacles(raw, source):
 
 
 def _target(t, start, stop):
-    """A fixed point, or keys ``[frame, x, y, z]`` interpolated over the window (stop - start, 3)."""
+    """A fixed point, a scene object's point, or keys ``[frame, x, y, z]`` interpolated over the
+    window (stop - start, 3)."""
     if ("target" in t.data) == ("path" in t.data):
         raise ValueError(f"{t.where}: give either 'target' (a point) or 'path' (keys [frame, x, y, z]), not both or neither")
-    if "target" in t.data:
+    if isinstance(t.data.get("target"), str):  # a point of a scene object: "table" (its top) or "table:center"
+        name, _, where = t.data["target"].partition(":")
+        if name not in t.objects:
+            t.fail("target", f"a point or the name of an obstacle ({', '.join(t.objects) or 'none defined'})")
+        try:
+            target = t.objects[name].point(where or "top").tolist()
+        except ValueError as e:
+            raise ValueError(f"{t.where}: 'target': {e}") from None
+    elif "target" in t.data:
         target = t.point(t.data["target"], "target")
     else:
         keys = t.data["path"]

@@ -29,6 +29,16 @@ class Box:
     def top(self):
         return float(self.hi[1])
 
+    def point(self, where="top"):
+        """(3,) a named point of the box: ``top`` (the middle of its top face) or ``center``."""
+        lo, hi = np.asarray(self.lo, np.float64), np.asarray(self.hi, np.float64)
+        if where not in ("top", "center"):
+            raise ValueError(f"box {self.name!r}: expected a point 'top' or 'center', found {where!r}")
+        middle = 0.5 * (lo + hi)
+        if where == "top":
+            middle[1] = hi[1]
+        return middle
+
     def depth(self, points):
         """(...,) how deep points (..., 3) are inside the box: the distance to its nearest face, 0 outside."""
         p = np.asarray(points, np.float64)

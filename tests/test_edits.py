@@ -275,3 +275,30 @@ def test_every_corpus_clip_edits_cleanly(path):
     assert all(v["edited"] == 0 for v in report["limit_violations"].values())
     for f in report["tasks"][0]["feet"].values():
         assert f["skate_after"] <= 0.1 * f["skate_before"] + 1e-9
+
+
+def test_targets_may_name_a_scene_object(tmp_path, walk):
+    path = tmp_path / "s.toml"
+    path.write_text("[[obstacle]]\nname = 'shelf'\nmin = [7.0, 16.0, 18.0]\nmax = [9.0, 17.0, 21.0]\n"
+                    "[[task]]\ntype = 'reach'\neffector = 'left_hand'\ntarget = 'shelf'\nframes = [300, 350]\n"
+                    "[[task]]\ntype = 'look_at'\ntarget = 'shelf:center'\nframes = [300, 350]\n")
+    (reach, look), (shelf,) = edit_script.load(path, walk.n_frames)
+    np.testing.assert_allclose(reach.target, [8.0, 17.0, 19.5])
+    np.testing.assert_allclose(look.target, [8.0, 16.5, 19.5])
+    path.write_text("[[task]]\ntype = 'reach'\neffector = 'left_hand'\ntarget = 'table'\nframes = [300, 350]\n")
+    with pytest.raises(ValueError, match="the name of an obstacle \\(none defined\\)"):
+        edit_script.load(path, walk.n_frames)
+
+
+def test_a_sloped_ground_moves_the_contacts_onto_it(walk):
+    body = humanoid(walk.skeleton)
+    slope = (0.0, 0.1)  # rises 0.1 per unit of z: the walker goes uphill
+    edited, report = edit(walk, [PlantFeet(slope=slope)])
+    before, after = walk.fk().positions, edited.fk().positions
+    for foot in ("left_foot", "right_foot"):
+        j = body.effector(foot)
+        for a, b in report["tasks"][0]["feet"][foot]["contacts"]:
+            z = after[a:b, j, 2].mean()
+            rise = after[a:b, j, 1].mean() - before[a:b, j, 1].mean()
+            assert abs(rise - 0.1 * z) < 0.02 * abs(0.1 * z) + 0.05, (foot, a, b, rise, 0.1 * z)
+    assert all(f["reached"] == 1.0 for f in report["tasks"][0]["feet"].values())
