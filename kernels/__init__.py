@@ -58,7 +58,7 @@ def warmup():
                                 chain, np.zeros((1, 3)), parents, aim)
     pose.quats_to_euler_continuous(np.empty((1, 3, 3)), quats, np.tile(axes, (3, 1)), np.zeros((1, 3, 3)), np.ones(1, np.bool_))
     flags = np.empty(1, np.bool_)
-    anatomy.cone_outside(flags, chain, quats, 0, 1, 0, np.eye(3), 1.0, False, np.ones(4))
+    anatomy.cone_outside(flags, chain, quats, 0, 1, 0, np.eye(3), 1.0, 0, np.ones(4))
     anatomy.hinge_outside(flags, chain, 0, 1, 2, 0.0, 1.0)
     pose.angular_velocities(np.empty((2, 1, 3)), np.zeros((3, 3)), np.array([[0, 1, 2]], np.int32), axes, 0.01)
     effector_of = np.array([-1, -1, 0], np.int32)

@@ -11,13 +11,14 @@ from kernels.rotations import quat_rotate
 
 
 @kernel(parallel=True)
-def cone_outside(out, positions, rotations, upper, lower, frame_joint, axes, side, clavicle, bounds):
+def cone_outside(out, positions, rotations, upper, lower, frame_joint, axes, side, neutral, bounds):
     """Frames where a bone tilts outside an irregular cone about its neutral direction.
 
     out: (N,) bool. The bone runs from column ``upper`` to ``lower``; the body frame is
     ``rotations[:, frame_joint]`` times ``axes`` (3, 3), columns (lateral to the left, up,
-    forward). side: +1 left, -1 right. clavicle: neutral straight out to the side, tilting
-    forward and up; else straight down, tilting forward and outward. bounds: (4,) the largest
+    forward). side: +1 left, -1 right. neutral: 0 straight down, tilting forward and outward (hip,
+    shoulder); 1 straight out to the side, tilting forward and up (clavicle); 2 straight forward,
+    tilting up and outward (ankle, wrist). bounds: (4,) the largest
     tilts towards (+first, +second, -first, -second) of those axes. The tilt is the swing's
     exponential map: (tilt_1 / bound_1)^2 + (tilt_2 / bound_2)^2 <= 1 inside.
     """
@@ -30,15 +31,17 @@ def cone_outside(out, positions, rotations, upper, lower, frame_joint, axes, sid
         lateral = axes[0, 0] * lx + axes[1, 0] * ly + axes[2, 0] * lz
         up = axes[0, 1] * lx + axes[1, 1] * ly + axes[2, 1] * lz
         forward = axes[0, 2] * lx + axes[1, 2] * ly + axes[2, 2] * lz
-        if clavicle:
-            a, b, neutral = forward, up, side * lateral
+        if neutral == 0:
+            a, b, along = forward, side * lateral, -up
+        elif neutral == 1:
+            a, b, along = forward, up, side * lateral
         else:
-            a, b, neutral = forward, side * lateral, -up
+            a, b, along = up, side * lateral, forward
         s = math.sqrt(a * a + b * b)
         if s < 1e-15 * math.sqrt(dx * dx + dy * dy + dz * dz):
-            out[n] = neutral < 0.0 and min(bounds[0], bounds[1], bounds[2], bounds[3]) < math.pi  # on the axis: 0 or pi
+            out[n] = along < 0.0 and min(bounds[0], bounds[1], bounds[2], bounds[3]) < math.pi  # on the axis: 0 or pi
             continue
-        phi = math.atan2(s, neutral)
+        phi = math.atan2(s, along)
         ta, tb = a / s * phi, b / s * phi
         la = bounds[0] if ta >= 0.0 else bounds[2]
         lb = bounds[1] if tb >= 0.0 else bounds[3]

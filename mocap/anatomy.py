@@ -11,6 +11,9 @@ the arrays):
   irregular cone of ``kernels.fabrik_limits``: the largest tilts towards the front (flexion),
   the outside (abduction; the clavicle: up, elevation), the back (extension) and the inside
   (adduction; the clavicle: down);
+- ``ankle``, ``wrist`` (two-axis): the foot's (ankle to toe) or hand's (wrist to its first
+  child) tilt, in a frame carried by the knee's or elbow's rotation, from its mean direction in
+  the capture: up (dorsiflexion, wrist extension), outward, down, inward;
 - ``knee``, ``elbow`` (hinges): the angle between the two bones, ``[min, max]`` (0 is straight).
 
 A mapping file may override any of them in a ``[limits]`` table, e.g. ``knee = [0, 140]`` or
@@ -23,15 +26,18 @@ from kernels import anatomy as kernels
 from mocap.rotations import quat_rotate, quat_to_matrix
 
 
-CONES = ("hip", "shoulder", "clavicle")
+CONES = ("hip", "shoulder", "clavicle", "ankle", "wrist")
 HINGES = ("knee", "elbow")
 DEFAULTS = {  # degrees, roomy: captured motion measured this way reaches past textbook ranges
     "hip": (130.0, 60.0, 40.0, 35.0),  # flexion, abduction, extension, adduction
     "shoulder": (180.0, 180.0, 70.0, 60.0),
     "clavicle": (35.0, 45.0, 35.0, 30.0),  # forward, up, back, down
+    "ankle": (55.0, 50.0, 75.0, 50.0),  # about the capture's mean foot: dorsiflexion, eversion, plantarflexion, inversion
+    "wrist": (80.0, 80.0, 90.0, 80.0),  # about the capture's mean hand: extension, radial, flexion, ulnar
     "knee": (0.0, 160.0),
     "elbow": (0.0, 160.0),
 }
+NEUTRAL = {"hip": 0, "shoulder": 0, "clavicle": 1, "ankle": 2, "wrist": 2}  # see kernels.anatomy.cone_outside
 SLACK_DEG = 1e-6  # measurement noise allowed at a limit's edge
 
 
@@ -68,31 +74,60 @@ class Anatomy:
         self.limits = body.limits
         p, r = pose.positions, pose.rotations
         neck = body.path("chest", "head")[-1]
-        self.axes = {}
-        for joint, left, right, high in (("pelvis", "left_hip", "right_hip", body.joint("chest")),
-                                         ("chest", "left_shoulder", "right_shoulder", neck)):
-            j = body.joint(joint)
-            to_local = r[:, j] * [1.0, -1.0, -1.0, -1.0]
-            lateral = quat_rotate(to_local, _unit(p[:, body.joint(left)] - p[:, body.joint(right)])).sum(0)
-            up = quat_rotate(to_local, _unit(p[:, high] - p[:, j])).sum(0)
-            lateral = lateral / np.linalg.norm(lateral)
-            up = up - up.dot(lateral) * lateral
-            up = up / np.linalg.norm(up)
-            self.axes[joint] = np.stack([lateral, up, np.cross(lateral, up)], axis=-1)  # (3, 3) columns
+        self.axes = {}  # joint role -> (3, 3) columns (lateral, up, forward) in that joint's axes
+        self.ends = {}  # ankle or wrist role -> the joint its foot or hand points to
+        hips = _unit(p[:, body.joint("left_hip")] - p[:, body.joint("right_hip")])
+        shoulders = _unit(p[:, body.joint("left_shoulder")] - p[:, body.joint("right_shoulder")])
+        for role, lateral, up in (("pelvis", hips, p[:, body.joint("chest")] - p[:, body.joint("pelvis")]),
+                                  ("chest", shoulders, p[:, neck] - p[:, body.joint("chest")])):
+            self.axes[role] = self._axes(r[:, body.joint(role)], lateral, up=up)
+        sk = body.skeleton
+        for side in ("left", "right"):
+            ends = {f"{side}_ankle": body.joints.get(f"{side}_toe")}
+            wrist = body.joint(f"{side}_wrist")
+            ends[f"{side}_wrist"] = next((int(c) for c in sk.children(wrist) if np.linalg.norm(sk.offsets[c]) > 0), None)
+            for role, end in ends.items():
+                if end is None:
+                    continue
+                carrier = body.joint(f"{side}_knee" if role.endswith("ankle") else f"{side}_elbow")
+                lateral = hips if role.endswith("ankle") else shoulders
+                self.ends[role] = end
+                self.axes[role] = self._axes(r[:, carrier], lateral, forward=p[:, end] - p[:, body.joint(role)])
+
+    @staticmethod
+    def _axes(rotations, lateral, up=None, forward=None):
+        """(3, 3) columns (lateral, up, forward) in a joint's axes: the mean over frames of world
+        directions (N, 3) brought into them by its ``rotations`` (N, 4), made orthonormal
+        (keeping lateral, then up; or keeping forward, the neutral direction, then lateral)."""
+        to_local = rotations * [1.0, -1.0, -1.0, -1.0]
+        mean = lambda v: _unit(quat_rotate(to_local, _unit(v)).sum(0))  # noqa: E731
+        side = mean(lateral)
+        if forward is None:
+            other = _unit(mean(up) - mean(up).dot(side) * side)
+            return np.stack([side, other, np.cross(side, other)], axis=-1)
+        ahead = mean(forward)
+        side = _unit(side - side.dot(ahead) * ahead)
+        return np.stack([side, np.cross(ahead, side), ahead], axis=-1)
+
+    def _carrier(self, role):
+        """The joint whose rotation carries the frame of ``role``."""
+        if role.endswith(("ankle", "wrist")):
+            return self.body.joint(role.replace("ankle", "knee").replace("wrist", "elbow"))
+        return self.body.joint(role)
 
     def frames(self, rotations, columns=None):
         """``{"pelvis", "chest": (N, 3, 3)}`` world body frames (columns lateral, up, forward)
         under the joints' rotations (N, J, 4) (``columns``: where each joint is in them)."""
         out = {}
-        for joint, axes in self.axes.items():
-            j = self.body.joint(joint)
+        for role in ("pelvis", "chest"):
+            j = self.body.joint(role)
             q = np.ascontiguousarray(rotations[:, j if columns is None else columns[j]])
-            out[joint] = quat_to_matrix(q) @ axes
+            out[role] = quat_to_matrix(q) @ self.axes[role]
         return out
 
     def broken(self, positions, rotations, roles=None, columns=None):
         """``{joint role: (N,) bool}`` frames where a joint is outside its limits, for the hips,
-        knees, shoulders, elbows and clavicles (or only ``roles``) of a pose: positions (N, K, 3),
+        knees, ankles, shoulders, elbows, wrists and clavicles (or only ``roles``) of a pose: positions (N, K, 3),
         rotations (N, K, 4), joint j in column ``columns[j]`` (default j)."""
         body, limits = self.body, self.limits
         col = (lambda j: int(j)) if columns is None else (lambda j: int(columns[j]))  # noqa: E731
@@ -105,13 +140,16 @@ class Anatomy:
                      f"{side}_shoulder": ("shoulder", j["shoulder"], j["elbow"], "chest")}
             if f"{side}_clavicle" in body.joints:
                 cones[f"{side}_clavicle"] = ("clavicle", body.joint(f"{side}_clavicle"), j["shoulder"], "chest")
+            for part in ("ankle", "wrist"):
+                if f"{side}_{part}" in self.ends:
+                    cones[f"{side}_{part}"] = (part, j[part], self.ends[f"{side}_{part}"], f"{side}_{part}")
             hinges = {f"{side}_knee": ("knee", j["hip"], j["knee"], j["ankle"]),
                       f"{side}_elbow": ("elbow", j["shoulder"], j["elbow"], j["wrist"])}
             for role, (kind, upper, lower, frame) in cones.items():
                 if roles is None or role in roles:
                     out[role] = np.empty(len(positions), bool)
-                    kernels.cone_outside(out[role], positions, rotations, col(upper), col(lower), col(body.joint(frame)),
-                                         self.axes[frame], sign, kind == "clavicle", np.radians(limits[kind]) + slack)
+                    kernels.cone_outside(out[role], positions, rotations, col(upper), col(lower), col(self._carrier(frame)),
+                                         self.axes[frame], sign, NEUTRAL[kind], np.radians(limits[kind]) + slack)
             for role, (kind, a, b, c) in hinges.items():
                 if roles is None or role in roles:
                     out[role] = np.empty(len(positions), bool)

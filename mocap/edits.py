@@ -409,6 +409,14 @@ def _rodrigues(v, axis, angle):
     return v * c + np.cross(axis, v) * s + axis * np.einsum("ni,ni->n", axis, v)[:, None] * (1.0 - c)
 
 
+def _swing(a, b):
+    """(N, 4) shortest-arc unit quaternions turning directions ``a`` onto ``b`` (N, 3)."""
+    a = a / np.linalg.norm(a, axis=1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=1, keepdims=True)
+    q = np.concatenate([1.0 + np.einsum("ni,ni->n", a, b)[:, None], np.cross(a, b)], axis=1)
+    return q / np.maximum(np.linalg.norm(q, axis=1, keepdims=True), 1e-300)
+
+
 def _smooth_up(x, frame_time, seconds=0.05):
     """(N,) ``x`` >= 0 smoothed over about ``seconds`` without going below it anywhere (a running
     maximum, then a Gaussian)."""
@@ -421,8 +429,8 @@ def _smooth_up(x, frame_time, seconds=0.05):
 def _within_limits(motion, before, solve, anatomy, name, frames, targets, source_breaks):
     """Bring a solved limb back within its anatomical limits (``mocap.anatomy``).
 
-    Where the solution breaks a limit of the limb's joints (shoulder and elbow, or hip and knee)
-    that the capture kept: first turn the elbow or knee about the line from the shoulder (hip)
+    Where the solution breaks a limit of the limb's joints (shoulder and elbow, or hip, knee and,
+    the foot held as it was on the ground, ankle) that the capture kept: first turn the elbow or knee about the line from the shoulder (hip)
     to the wrist (ankle), which leaves the hand or foot where it is, by the smallest angle that
     keeps the limits, smoothed over frames (then exactly, where the smoothed turn is not
     enough); where no turn does, pull the target back towards the captured effector
@@ -435,7 +443,10 @@ def _within_limits(motion, before, solve, anatomy, name, frames, targets, source
     sk = body.skeleton
     roles = _limb_joints(body, name)
     upper, middle, end = body.joint(roles[0]), body.joint(roles[1]), body.effector(name)
-    needed = sk.with_ancestors([upper, middle, end, body.joint("chest"), body.joint("pelvis")])
+    ankle = f"{name.split('_')[0]}_ankle"
+    toe = [anatomy.ends[ankle]] if name in FEET and ankle in anatomy.ends else []
+    roles += (ankle,) if toe else ()
+    needed = sk.with_ancestors([upper, middle, end, body.joint("chest"), body.joint("pelvis")] + toe)
     cols = np.concatenate([np.arange(sk.channel_start[k], sk.channel_start[k] + sk.channel_count[k])
                            for k in body.path(body.limb(name)[0], end)])
     changed = []
@@ -449,10 +460,9 @@ def _within_limits(motion, before, solve, anatomy, name, frames, targets, source
         return pose.positions, pose.rotations
 
     def breaks(pose):
-        v = anatomy.broken(*pose, roles, columns)
-        return v[roles[0]] | v[roles[1]]
+        return np.any(list(anatomy.broken(*pose, roles, columns).values()), axis=0)
 
-    kept = ~(source_breaks[roles[0]][frames] | source_breaks[roles[1]][frames])  # the capture's own are not the edit's
+    kept = ~np.any([source_breaks[r][frames] for r in roles], axis=0)  # the capture's own are not the edit's
 
     def redo(motion, at, targets_at, poles=None):
         fixed, _ = solve(before, targets_at, frames[at], pole=poles)
@@ -477,9 +487,12 @@ def _within_limits(motion, before, solve, anatomy, name, frames, targets, source
             return turn
         angles = np.repeat(SWIVELS, todo.size)  # all candidates at once: (len(SWIVELS) * bad,)
         at = np.tile(todo, len(SWIVELS))
-        trial = full[at]
-        trial[:, middle] = turned(full, at, angles)  # turning about the limb's line moves only the middle joint
-        ok = ~breaks((trial, rot[at])).reshape(len(SWIVELS), todo.size)
+        trial, trial_rot = full[at], rot[at]
+        trial[:, middle] = turned(full, at, angles)  # turning about the limb's line moves only the middle joint ...
+        # ... and swings the lower bone, which carries the ankle's frame
+        trial_rot[:, middle] = quat_mul(_swing(full[at, end] - full[at, middle], trial[:, end] - trial[:, middle]),
+                                        rot[at, middle])
+        ok = ~breaks((trial, trial_rot)).reshape(len(SWIVELS), todo.size)
         turn[todo] = np.where(ok.any(0), np.asarray(SWIVELS)[ok.argmax(0)], np.nan)
         return turn
 

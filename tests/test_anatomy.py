@@ -13,11 +13,11 @@ def _unit(v):
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def reference_tilt(direction, frame, side, clavicle):
+def reference_tilt(direction, frame, side, neutral):
     """(N, 2) the swing's exponential map from the neutral, written out plainly."""
-    local = np.einsum("nij,ni->nj", frame, direction)
-    out = side * local[:, 0]
-    a, b, n = (local[:, 2], local[:, 1], out) if clavicle else (local[:, 2], out, -local[:, 1])
+    lateral, up, forward = np.einsum("nij,ni->nj", frame, direction).T
+    out = side * lateral
+    a, b, n = [(forward, out, -up), (forward, up, out), (up, out, forward)][neutral]
     phi = np.arctan2(np.hypot(a, b), n)
     s = np.hypot(a, b)
     return np.stack([a, b], axis=1) * (phi / s)[:, None]
@@ -29,9 +29,9 @@ def reference_outside(tilt, bounds):
     return (tilt[:, 0] / a) ** 2 + (tilt[:, 1] / b) ** 2 > 1.0
 
 
-@pytest.mark.parametrize("clavicle", [False, True])
+@pytest.mark.parametrize("neutral", [0, 1, 2])
 @pytest.mark.parametrize("jitted", [True, False])
-def test_cone_kernel_matches_the_reference(clavicle, jitted):
+def test_cone_kernel_matches_the_reference(neutral, jitted):
     rng = np.random.default_rng(3)
     n = 4000
     positions = rng.normal(size=(n, 2, 3))
@@ -41,11 +41,11 @@ def test_cone_kernel_matches_the_reference(clavicle, jitted):
     bounds = np.radians([120.0, 45.0, 30.0, 20.0])
     out = np.empty(n, bool)
     run = kanatomy.cone_outside if jitted else kanatomy.cone_outside.py_func
-    run(out, positions, q, 0, 1, 0, axes, -1.0, clavicle, bounds)
+    run(out, positions, q, 0, 1, 0, axes, -1.0, neutral, bounds)
     from scipy.spatial.transform import Rotation
 
     frame = Rotation.from_quat(q[:, 0], scalar_first=True).as_matrix() @ axes
-    tilt = reference_tilt(_unit(positions[:, 1] - positions[:, 0]), frame, -1.0, clavicle)
+    tilt = reference_tilt(_unit(positions[:, 1] - positions[:, 0]), frame, -1.0, neutral)
     expected = reference_outside(tilt, bounds)
     margin = np.abs((tilt[:, 0] / np.where(tilt[:, 0] >= 0, bounds[0], bounds[2])) ** 2
                     + (tilt[:, 1] / np.where(tilt[:, 1] >= 0, bounds[1], bounds[3])) ** 2 - 1.0) > 1e-9
@@ -78,8 +78,8 @@ def test_captures_mostly_keep_the_default_limits(path):
 def test_slack_is_tiny_and_limits_are_validated():
     assert SLACK_DEG < 1e-3
     assert check_limits({"knee": [0, 140]})["knee"] == (0.0, 140.0) and check_limits({})["hip"] == DEFAULTS["hip"]
-    with pytest.raises(ValueError, match="unknown joint type 'wrist'"):
-        check_limits({"wrist": [0, 1]})
+    with pytest.raises(ValueError, match="unknown joint type 'tail'"):
+        check_limits({"tail": [0, 1]})
     with pytest.raises(ValueError, match="'hip': expected four cone angles"):
         check_limits({"hip": [10, 20]})
     with pytest.raises(ValueError, match="'knee': expected \\[min, max\\]"):
