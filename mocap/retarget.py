@@ -1,0 +1,320 @@
+"""Play a capture on another humanoid skeleton: other names, joint counts, rest poses, proportions.
+
+Joints are matched by role through the mapping files (``mocap.humanoid``), then by name. Rest
+poses are not trusted to agree (the Bandai skeletons rest with their bones along +X, CMU's in a
+T-pose): where a joint's rest bone and the rest body axes do not agree, in a *reference pose*
+(the source's first frame) the target joint is given the world rotation that lays its bone along
+the source's bone and its frame's forward (limbs) or lateral (trunk, head) axis along the source
+body's; where they agree, the rest poses' own relation is kept. Every frame then turns each
+mapped target joint in world space exactly as its source joint turns from the reference:
+
+    W_target(t) = W_source(t) W_source(ref)^-1 W_target(ref),
+
+so world bone directions agree with the source's at every frame, and a target that only
+differs in proportions (``scaled``) gets the source's joint angles unchanged. Target joints
+with no source counterpart (extra spine segments, fingers) keep their reference pose relative to
+their parent. The pelvis travels as the source's, scaled by the ratio of leg lengths so the
+stride fits the new legs, on the same floor. Feet can then be planted with the editing kernels
+(``mocap.edits.PlantFeet``) to remove skate the new proportions introduce.
+"""
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from kernels.rotations import matrix_to_quat, quat_to_matrix
+from mocap.contacts import UP
+from mocap.humanoid import ROLES, SIDES, humanoid
+from mocap.ik import write_rotations
+from mocap.motion import Motion
+from mocap.rotations import quat_mul, quat_rotate
+
+REST_AGREES_DEG = 1.0  # rest poses whose bone and body axes agree this well are taken to be the same pose
+SEGMENTS = {  # name -> (upper role, lower role) per side, or the trunk's
+    "arm": ("shoulder", "elbow"), "forearm": ("elbow", "wrist"), "thigh": ("hip", "knee"), "leg": ("knee", "ankle"),
+    "foot": ("ankle", "toe"), "pelvis": ("pelvis", "hip"), "trunk": ("pelvis", "chest"), "neck": ("chest", "head"),
+}
+
+
+def _unit(v):
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
+
+
+def _segment_joints(body, segment):
+    """Joints whose OFFSETs make up a segment (both sides where it has two)."""
+    upper, lower = SEGMENTS[segment]
+    pairs = [(upper, lower)] if segment in ("trunk", "neck") else [
+        (upper if upper == "pelvis" else f"{s}_{upper}", f"{s}_{lower}") for s in SIDES]
+    out = []
+    for top, bottom in pairs:
+        if top in body.joints and bottom in body.joints:
+            out += list(body.path(top, bottom)[1:])
+    return out
+
+
+def scaled(motion, factors, mapping=None):
+    """A copy of ``motion``'s skeleton with segments scaled: ``factors`` ``{segment: ratio}``
+    (segments: arm, forearm, thigh, leg, foot, pelvis, trunk, neck) or one ratio for all. The
+    clip's rows are kept (position channels below the root scaled with their segments)."""
+    body = humanoid(motion.skeleton, mapping)
+    sk = motion.skeleton
+    if not isinstance(factors, dict):
+        factors = {s: float(factors) for s in SEGMENTS}
+    scale = np.ones(sk.n_joints)
+    for segment, ratio in factors.items():
+        if segment not in SEGMENTS:
+            raise ValueError(f"unknown segment {segment!r}; segments are {', '.join(SEGMENTS)}")
+        if not (np.isfinite(ratio) and ratio > 0):
+            raise ValueError(f"segment {segment!r}: the ratio must be > 0, found {ratio}")
+        scale[_segment_joints(body, segment)] = ratio
+    children = sk.parents >= 0  # a joint's End Site goes with the joint's segment
+    for j in np.flatnonzero(sk.end_site):
+        scale[j] = scale[sk.parents[j]] if scale[j] == 1.0 else scale[j]
+    channels = motion.channels.copy()
+    j, axis = np.nonzero((sk.pos_cols >= 0) & children[:, None])
+    channels[:, sk.pos_cols[j, axis]] *= scale[j]
+    skeleton = replace(sk, offsets=sk.offsets * scale[:, None])
+    return Motion(skeleton, channels, motion.frame_time, motion.frame_time_text, None, motion.warnings)
+
+
+LIMB_BONES = {"clavicle": "shoulder", "shoulder": "elbow", "elbow": "wrist", "hip": "knee", "knee": "ankle", "ankle": "toe"}
+
+
+def _bone_child(body, role):
+    """The joint a role's bone points to: the next role down a limb, for the pelvis and chest the
+    first joint with an offset towards the chest and head, else the first child with an offset;
+    None if there is none."""
+    sk = body.skeleton
+    side, _, part = role.rpartition("_")
+    if part in LIMB_BONES and f"{side}_{LIMB_BONES[part]}" in body.joints:
+        return body.joint(f"{side}_{LIMB_BONES[part]}")
+    j = body.joint(role)
+    towards = {"pelvis": "chest", "chest": "head"}.get(role)
+    if towards:
+        return next((int(c) for c in body.path(role, towards)[1:] if np.linalg.norm(sk.offsets[c]) > 0), None)
+    return _descendant(sk, j)
+
+
+def _descendant(skeleton, j):
+    """The first joint below ``j`` (breadth first) with an OFFSET, or None."""
+    todo = list(skeleton.children(j))
+    while todo:
+        c = int(todo.pop(0))
+        if np.linalg.norm(skeleton.offsets[c]) > 0:
+            return c
+        todo += list(skeleton.children(c))
+    return None
+
+
+def _frame(positions, body):
+    """(N, 3, 3) per frame: (lateral, up, forward) body axes, from the hips and the spine."""
+    lateral = _unit(positions[:, body.joint("left_hip")] - positions[:, body.joint("right_hip")])
+    up = positions[:, body.joint("chest")] - positions[:, body.joint("pelvis")]
+    up = _unit(up - np.einsum("ni,ni->n", up, lateral)[:, None] * lateral)
+    return np.stack([lateral, up, np.cross(lateral, up)], axis=-1)
+
+
+def _align(p1, p2, q1, q2):
+    """(3, 3) the rotation taking direction p1 onto q1 exactly and p2 as near q2 as that allows."""
+    def basis(a, b):
+        a = _unit(a)
+        b = _unit(b - b.dot(a) * a)
+        return np.stack([a, b, np.cross(a, b)], axis=-1)
+    return basis(q1, q2) @ basis(p1, p2).T
+
+
+def _rest(motion):
+    """FK of the clip's first row with every rotation channel at zero (the skeleton's rest pose)."""
+    sk = motion.skeleton
+    row = motion.channels[:1].copy()
+    row[:, sk.rot_cols[sk.rot_cols >= 0]] = 0.0
+    return motion.with_channels(row).fk()
+
+
+def _pairs(src_body, dst_body):
+    """``[(source joint, target joint, secondary axis)]``: joints of the same role, then joints
+    of the same name that no role claims on either side (so a scaled copy matches whole). The
+    secondary axis aligning the reference (0 lateral, 2 forward) is lateral for the trunk and
+    head, forward for limbs."""
+    pairs = [(src_body.joint(r), dst_body.joint(r), 0 if r in ("pelvis", "chest", "head") else 2)
+             for r in ROLES if r in src_body.joints and r in dst_body.joints]
+    claimed_src, claimed_dst = set(src_body.joints.values()), set(dst_body.joints.values())
+    ssk, tsk = src_body.skeleton, dst_body.skeleton
+    for d, name in enumerate(tsk.names):
+        s = ssk._index.get(name)
+        if s is not None and s not in claimed_src and d not in claimed_dst and not tsk.end_site[d]:
+            pairs.append((s, d, 2))
+    return pairs
+
+
+def _child(skeleton, j, body=None):
+    """The joint j's bone points to, for aligning (see ``_bone_child``)."""
+    role = next((r for r, k in body.joints.items() if k == j), None) if body is not None else None
+    return _bone_child(body, role) if role is not None else _descendant(skeleton, j)
+
+
+def _power(q, f):
+    """Unit quaternions (N, 4) raised to the powers ``f`` (N,) (the short way round)."""
+    q = np.where(q[:, :1] < 0, -q, q)
+    v = np.linalg.norm(q[:, 1:], axis=1)
+    angle = 2.0 * np.arctan2(v, q[:, 0]) * f
+    axis = q[:, 1:] / np.maximum(v, 1e-300)[:, None]
+    return np.concatenate([np.cos(angle / 2)[:, None], axis * np.sin(angle / 2)[:, None]], axis=1)
+
+
+def retarget(source, target, *, mapping=None, target_mapping=None, reference=0):
+    """The clip ``source`` played on ``target``'s skeleton (``target``: a ``Motion`` whose first
+    row gives any position channels below its root). Returns ``(Motion, report)``: the report
+    gives the mapping names, the roles matched, the legs' length ratio, and the largest angle
+    (degrees) between limb bones' world directions in source and result, time taken and
+    frames per second.
+
+    Target joints between two matched ones (extra spine or neck segments) share the turn
+    between them, each by its share of the distance; other unmatched joints (fingers) keep their
+    rest pose relative to their parent.
+    """
+    t0 = time.perf_counter()
+    src_body = humanoid(source.skeleton, mapping)
+    dst_body = humanoid(target.skeleton, target_mapping)
+    tsk = target.skeleton
+    src = source.fk()
+    ref = source[reference:reference + 1].fk()
+    rest, src_rest = _rest(target), _rest(source)
+    src_axes, dst_axes = _frame(ref.positions, src_body)[0], _frame(rest.positions, dst_body)[0]
+    same_rest = np.degrees(np.arccos(np.clip(np.sum(_frame(src_rest.positions, src_body)[0] * dst_axes, axis=0), -1, 1)))
+    n, nj = source.n_frames, tsk.n_joints
+    world = np.zeros((n, nj, 4))
+    mapped = np.zeros(nj, bool)
+    for s, d, secondary in _pairs(src_body, dst_body):
+        sc, dc = _child(source.skeleton, s, src_body), _child(tsk, d, dst_body)
+        if sc is None or dc is None:
+            continue
+        bone, src_bone = rest.positions[0, dc] - rest.positions[0, d], src_rest.positions[0, sc] - src_rest.positions[0, s]
+        parallel = np.degrees(np.arccos(np.clip(_unit(bone).dot(_unit(src_bone)), -1, 1))) < REST_AGREES_DEG
+        if parallel and (same_rest < REST_AGREES_DEG).all():  # the rest poses agree here: keep their relation
+            offset = quat_mul(src_rest.rotations[0, s] * [1.0, -1.0, -1.0, -1.0], rest.rotations[0, d])
+        else:  # align in the reference pose: the bone along the source's, the body's axis as near as it goes
+            turn = _align(bone, dst_axes[:, secondary], ref.positions[0, sc] - ref.positions[0, s], src_axes[:, secondary])
+            dst_ref = matrix_to_quat_one(turn @ quat_to_matrix_one(rest.rotations[0, d]))
+            offset = quat_mul(ref.rotations[0, s] * [1.0, -1.0, -1.0, -1.0], dst_ref)  # W_src(ref)^-1 W_dst(ref)
+        world[:, d] = quat_mul(src.rotations[:, s], offset)
+        mapped[d] = True
+    conj = [1.0, -1.0, -1.0, -1.0]
+    rest_local = quat_mul(np.where(tsk.parents[:, None] >= 0, rest.rotations[0, np.maximum(tsk.parents, 0)], [1.0, 0, 0, 0])
+                          * conj, rest.rotations[0])
+    below = _mapped_below(tsk, mapped)
+    local = np.zeros((n, nj, 4))
+    for j in range(nj):
+        p = tsk.parents[j]
+        if not mapped[j]:
+            d = below[j]
+            if d >= 0 and p >= 0:  # between two matched joints: its share of the turn from the parent's frame to d's
+                path = [d]
+                while path[-1] != p:
+                    path.append(int(tsk.parents[path[-1]]))
+                span = rest.positions[0, path[:-1]] - rest.positions[0, path[1:]]
+                lengths = np.linalg.norm(span, axis=1)[::-1]  # from p down to d
+                share = lengths[: path[::-1].index(j)].sum() / max(lengths.sum(), 1e-300)
+                rest_chain = quat_mul(rest.rotations[0, p] * conj, rest.rotations[0, d])
+                turn = quat_mul(quat_mul(world[:, p] * conj, world[:, d]), rest_chain * conj)
+                world[:, j] = quat_mul(world[:, p], quat_mul(_power(turn, np.full(n, share)), quat_mul(
+                    rest.rotations[0, p] * conj, rest.rotations[0, j])))
+            else:
+                world[:, j] = rest_local[j] if p < 0 else quat_mul(world[:, p], rest_local[j])
+        local[:, j] = world[:, j] if p < 0 else quat_mul(world[:, p] * conj, world[:, j])
+    channels = np.repeat(target.channels[:1], n, axis=0)
+    turning = np.flatnonzero((tsk.rot_cols >= 0).all(1))
+    out = write_rotations(target.with_channels(channels), np.arange(n), turning, np.ascontiguousarray(local[:, turning]))
+    out, ratio = _place_pelvis(out, source, src, src_body, dst_body, rest)
+    roles = [r for r in ROLES if r in src_body.joints and r in dst_body.joints]
+    report = {"mapping": {"source": src_body.mapping.name, "target": dst_body.mapping.name},
+              "roles": roles, "leg_ratio": ratio, "frames": n, "time_s": time.perf_counter() - t0}
+    report["frames_per_s"] = n / report["time_s"]
+    report["max_bone_direction_error_deg"] = bone_direction_error(source, out, roles, src_body, dst_body)
+    return out, report
+
+
+def _mapped_below(skeleton, mapped):
+    """(J,) for each unmatched joint on a single line down to a matched one, that joint; else -1."""
+    out = np.full(skeleton.n_joints, -1)
+    for j in range(skeleton.n_joints - 1, -1, -1):
+        if mapped[j]:
+            continue
+        kids = skeleton.children(j)
+        hits = [int(c) if mapped[c] else int(out[c]) for c in kids]
+        hits = [h for h in hits if h >= 0]
+        if len(hits) == 1:
+            out[j] = hits[0]
+    return out
+
+
+def matrix_to_quat_one(m):
+    out = np.empty((1, 4))
+    matrix_to_quat(out, np.ascontiguousarray(m[None]))
+    return out[0]
+
+
+def quat_to_matrix_one(q):
+    out = np.empty((1, 3, 3))
+    quat_to_matrix(out, np.ascontiguousarray(np.asarray(q, np.float64)[None]))
+    return out[0]
+
+
+def _leg(body, positions):
+    return sum(np.linalg.norm(np.diff(positions[0, body.path(f"{s}_hip", f"{s}_ankle")], axis=0), axis=1).sum()
+               for s in SIDES) / 2
+
+
+def _lowest_foot(motion, body, pose=None):
+    """The height under the clip's feet: the 2nd percentile over frames of its lowest foot joint
+    (ankles, toes and their End Sites)."""
+    sk = body.skeleton
+    feet = [body.joint(f"{s}_{p}") for s in SIDES for p in ("ankle", "toe") if f"{s}_{p}" in body.joints]
+    feet += [int(c) for f in feet for c in sk.children(f) if sk.end_site[c]]
+    pose = motion.fk(joints=feet) if pose is None else pose
+    return float(np.percentile(pose.positions[:, np.searchsorted(pose.joints, feet), UP].min(1), 2))
+
+
+def _place_pelvis(motion, source, src, src_body, dst_body, rest):
+    """Move the target's pelvis along the source's path scaled by the ratio of leg lengths, then
+    up or down so that its feet stand on the source's ground."""
+    ratio = _leg(dst_body, rest.positions) / _leg(src_body, _rest(source).positions)
+    now = motion.fk(joints=[dst_body.joint("pelvis")])
+    delta = src.positions[:, src_body.joint("pelvis")] * ratio - now.positions[:, np.searchsorted(now.joints, dst_body.joint("pelvis"))]
+    motion = _move(motion, dst_body, delta)
+    lift = np.zeros((motion.n_frames, 3))
+    lift[:, UP] = _lowest_foot(source, src_body, src) - _lowest_foot(motion, dst_body)
+    return _move(motion, dst_body, lift), ratio
+
+
+def _move(motion, body, delta):
+    """The motion with its pelvis moved by ``delta`` (F, 3) world units (through the position
+    channels of the pelvis or its nearest ancestor that has them)."""
+    j = body.translating_joint()
+    if j < 0:
+        raise ValueError("the target's pelvis has no position channels to travel with")
+    sk = motion.skeleton
+    p = sk.parents[j]
+    if p >= 0:
+        delta = quat_rotate(motion.fk(joints=[int(p)]).rotations[:, -1] * [1.0, -1.0, -1.0, -1.0], delta)
+    channels = motion.channels.copy()
+    channels[:, sk.pos_cols[j]] += delta
+    return motion.with_channels(channels)
+
+
+def bone_direction_error(source, result, roles, src_body, dst_body):
+    """The largest angle (degrees) between a mapped bone's world direction in ``source`` and in
+    ``result``, over frames and the limbs' bones (the trunk's joints have no single bone)."""
+    a, b = source.fk().positions, result.fk().positions
+    worst = 0.0
+    for role in roles:
+        if role.rpartition("_")[2] not in LIMB_BONES:
+            continue
+        sc, dc = _bone_child(src_body, role), _bone_child(dst_body, role)
+        if sc is None or dc is None:
+            continue
+        u = _unit(a[:, sc] - a[:, src_body.joint(role)])
+        v = _unit(b[:, dc] - b[:, dst_body.joint(role)])
+        worst = max(worst, float(np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", u, v), -1, 1))).max()))
+    return worst
