@@ -206,6 +206,44 @@ def cmd_edit(args):
     run_edit(motion, tasks, obstacles, args.output, args.report, args.map, args.force)
 
 
+def scale_spec(text):
+    """``0.8`` (every bone) or ``arm=0.56,forearm=0.58,...`` -> a ratio or ``{segment: ratio}``."""
+    try:
+        if "=" not in text:
+            return float(text)
+        out = {}
+        for part in text.split(","):
+            name, value = part.split("=")
+            out[name.strip()] = float(value)
+        return out
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a ratio or SEGMENT=RATIO,... (e.g. arm=0.56,forearm=0.58), found {text!r}") from None
+
+
+def cmd_retarget(args):
+    from mocap.retarget import retarget, scaled
+
+    if (args.to is None) == (args.scale is None):
+        raise UsageError("give either --to TARGET.bvh or --scale ...")
+    source = load(args.input)
+    target = load(args.to) if args.to else scaled(source, args.scale, args.map)
+    check_not_input(args.output, [args.input, args.to])
+    out, report = retarget(source, target, mapping=args.map, target_mapping=args.to_map, plant_feet=not args.no_plant_feet,
+                           hands_from=args.hands_from)
+    save(out, args.output, overwrite_input=args.force)
+    if args.report is not None:
+        check_not_input(args.report, [args.input, args.to, args.output])
+        text = to_json(report)
+        atomic_write(args.report, lambda f: f.write(text.encode()))
+    worst = max(report["bone_direction_error_deg"].values())
+    print(f"{args.output}: {out.n_frames} frames on {'the scaled skeleton' if args.scale else args.to} "
+          f"(mappings {report['mapping']['source']} -> {report['mapping']['target']}, legs x{report['leg_ratio']:.3f})")
+    print(f"  limb bones' world directions within {worst:.2g} degrees of the source's before contacts")
+    if "contacts" in report:
+        _print_edit(report["contacts"], sys.stdout)
+    print(f"  {report['frames_per_s']:,.0f} frames/s")
+
+
 def cmd_demo(args):
     """The main job on the bundled clip: load, summarise, FK, write .npz and a round-tripped .bvh."""
     out = Path(args.out)
@@ -283,6 +321,23 @@ def parser():
                    help="print an example script and exit: reach_and_plant (default), left_hand_touch, both_hands, "
                         "foot_on_table (all for the bundled walk)")
     s.set_defaults(run=cmd_edit)
+
+    s = sub.add_parser("retarget", help="play a clip on another skeleton",
+                       description="Retarget IN.bvh onto a skeleton from TARGET.bvh, or onto a copy of its own with "
+                                   "segments scaled; feet planted by IK. World bone directions follow the source.")
+    s.add_argument("input", metavar="IN.bvh")
+    s.add_argument("--to", metavar="TARGET.bvh", help="the skeleton to play the clip on (its first row gives any "
+                                                         "position channels below the root)")
+    s.add_argument("--scale", type=scale_spec, metavar="SPEC", help="a ratio for every bone, or SEGMENT=RATIO,... over "
+                                                                     "arm, forearm, thigh, leg, foot, pelvis, trunk, neck")
+    s.add_argument("--map", help="the source's joint-name mapping (default: detected)")
+    s.add_argument("--to-map", help="the target's joint-name mapping (default: detected)")
+    s.add_argument("--no-plant-feet", action="store_true", help="leave the feet as the retargeting puts them")
+    s.add_argument("--hands-from", type=int, metavar="FRAME", help="hold the hands where the source's were from FRAME on")
+    s.add_argument("-o", "--output", required=True, metavar="OUT.bvh")
+    s.add_argument("--report", metavar="REPORT.json")
+    s.add_argument("--force", action="store_true", help="allow OUT to be IN")
+    s.set_defaults(run=cmd_retarget)
 
     s = sub.add_parser("demo", help="the main job on the bundled CMU walk (or FILE)",
                        description="Load, summarise, FK, write .npz and a round-tripped .bvh into --out; on the bundled "

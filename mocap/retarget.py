@@ -12,10 +12,12 @@ mapped target joint in world space exactly as its source joint turns from the re
 
 so world bone directions agree with the source's at every frame, and a target that only
 differs in proportions (``scaled``) gets the source's joint angles unchanged. Target joints
-with no source counterpart (extra spine segments, fingers) keep their reference pose relative to
-their parent. The pelvis travels as the source's, scaled by the ratio of leg lengths so the
-stride fits the new legs, on the same floor. Feet can then be planted with the editing kernels
-(``mocap.edits.PlantFeet``) to remove skate the new proportions introduce.
+between two matched ones (extra spine or neck segments) share the turn between them, the spine
+and neck then bent (FABRIK) to put the chest and head along the source's; other unmatched
+joints (fingers) keep their rest pose relative to their parent. The pelvis travels as the
+source's, scaled by the ratio of leg lengths so the stride fits the new legs, its feet as high
+over the ground as the target skeleton's own clip has them. Feet are then planted with the
+editing kernels (``mocap.edits.PlantFeet``) to remove the skate new proportions bring.
 """
 
 import time
@@ -25,8 +27,9 @@ import numpy as np
 
 from kernels.rotations import matrix_to_quat, quat_to_matrix
 from mocap.contacts import UP
+from mocap.edits import PlantFeet, Reach, default_ease, edit
 from mocap.humanoid import ROLES, SIDES, humanoid
-from mocap.ik import write_rotations
+from mocap.ik import solve_chain, write_rotations
 from mocap.motion import Motion
 from mocap.rotations import quat_mul, quat_rotate
 
@@ -55,14 +58,15 @@ def _segment_joints(body, segment):
 
 def scaled(motion, factors, mapping=None):
     """A copy of ``motion``'s skeleton with segments scaled: ``factors`` ``{segment: ratio}``
-    (segments: arm, forearm, thigh, leg, foot, pelvis, trunk, neck) or one ratio for all. The
+    (segments: arm, forearm, thigh, leg, foot, pelvis, trunk, neck) or one ratio for every bone. The
     clip's rows are kept (position channels below the root scaled with their segments)."""
     body = humanoid(motion.skeleton, mapping)
     sk = motion.skeleton
-    if not isinstance(factors, dict):
-        factors = {s: float(factors) for s in SEGMENTS}
-    scale = np.ones(sk.n_joints)
-    for segment, ratio in factors.items():
+    uniform = not isinstance(factors, dict)
+    scale = np.full(sk.n_joints, float(factors)) if uniform else np.ones(sk.n_joints)
+    if uniform and not (np.isfinite(factors) and factors > 0):
+        raise ValueError(f"the scale must be > 0, found {factors}")
+    for segment, ratio in ({} if uniform else factors).items():
         if segment not in SEGMENTS:
             raise ValueError(f"unknown segment {segment!r}; segments are {', '.join(SEGMENTS)}")
         if not (np.isfinite(ratio) and ratio > 0):
@@ -163,12 +167,16 @@ def _power(q, f):
     return np.concatenate([np.cos(angle / 2)[:, None], axis * np.sin(angle / 2)[:, None]], axis=1)
 
 
-def retarget(source, target, *, mapping=None, target_mapping=None, reference=0):
+def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, plant_feet=True, hands_from=None):
     """The clip ``source`` played on ``target``'s skeleton (``target``: a ``Motion`` whose first
-    row gives any position channels below its root). Returns ``(Motion, report)``: the report
-    gives the mapping names, the roles matched, the legs' length ratio, and the largest angle
-    (degrees) between limb bones' world directions in source and result, time taken and
-    frames per second.
+    row gives any position channels below its root). Returns ``(Motion, report)``.
+
+    plant_feet: keep the feet fixed during their contacts (``mocap.edits.PlantFeet``), removing
+    the skate new proportions bring. hands_from: from this frame on, the hands are held where the
+    source's were (scaled like the pelvis's path), as the original work's hand constraints from
+    frame 350. The report gives the mapping names, the roles matched, the legs' length ratio,
+    per limb bone the largest angle (degrees) between its world direction in source and result
+    (before the contact edit, and after it), the contact edit's report, time and frames per second.
 
     Target joints between two matched ones (extra spine or neck segments) share the turn
     between them, each by its share of the distance; other unmatched joints (fingers) keep their
@@ -226,13 +234,47 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0):
     channels = np.repeat(target.channels[:1], n, axis=0)
     turning = np.flatnonzero((tsk.rot_cols >= 0).all(1))
     out = write_rotations(target.with_channels(channels), np.arange(n), turning, np.ascontiguousarray(local[:, turning]))
-    out, ratio = _place_pelvis(out, source, src, src_body, dst_body, rest)
+    for top, bottom in (("pelvis", "chest"), ("chest", "head")):
+        out = _match_span(out, src, src_body, dst_body, rest, src_rest, top, bottom, world[:, dst_body.joint(bottom)])
+    out, ratio = _place_pelvis(out, source, src, src_body, dst_body, rest, target)
+    out = replace(out, frame_time=source.frame_time, frame_time_text=source.frame_time_text)
     roles = [r for r in ROLES if r in src_body.joints and r in dst_body.joints]
     report = {"mapping": {"source": src_body.mapping.name, "target": dst_body.mapping.name},
-              "roles": roles, "leg_ratio": ratio, "frames": n, "time_s": time.perf_counter() - t0}
+              "roles": roles, "leg_ratio": ratio, "frames": n,
+              "bone_direction_error_deg": bone_direction_errors(src, out.fk(), roles, src_body, dst_body)}
+    tasks = [PlantFeet()] if plant_feet else []
+    if hands_from is not None:
+        if not 0 <= hands_from < n:
+            raise ValueError(f"hands_from must be a frame in [0, {n}), found {hands_from}")
+        for hand in ("left_hand", "right_hand"):
+            goal = src.positions[hands_from:, src_body.effector(hand)] * ratio  # the source's world, scaled like the pelvis
+            goal[:, UP] += _lowest_foot(out, dst_body) - _lowest_foot(source, src_body, src) * ratio
+            tasks.append(Reach(hand, goal, hands_from, n, default_ease(hands_from, n), 0))
+    if tasks:
+        out, report["contacts"] = edit(out, tasks, mapping=dst_body.mapping)
+        report["bone_direction_error_deg_after_contacts"] = bone_direction_errors(src, out.fk(), roles, src_body, dst_body)
+    report["time_s"] = time.perf_counter() - t0
     report["frames_per_s"] = n / report["time_s"]
-    report["max_bone_direction_error_deg"] = bone_direction_error(source, out, roles, src_body, dst_body)
     return out, report
+
+
+def _match_span(motion, src, src_body, dst_body, rest, src_rest, top, bottom, turned):
+    """Bend the joints between ``top`` and ``bottom`` (the spine, the neck) with FABRIK so that
+    ``bottom`` lies from ``top`` along the source's direction, at the target's rest distance,
+    then give ``bottom`` back its world rotation ``turned`` (N, 4): the chest (head) sits where
+    the source's does, however the segments between are split."""
+    chain = dst_body.path(top, bottom)
+    if chain.size < 3:
+        return motion
+    span = src.positions[:, src_body.joint(bottom)] - src.positions[:, src_body.joint(top)]
+    rest_length = np.linalg.norm(rest.positions[0, chain[-1]] - rest.positions[0, chain[0]])
+    src_length = np.linalg.norm(src_rest.positions[0, src_body.joint(bottom)] - src_rest.positions[0, src_body.joint(top)])
+    start = motion.fk(joints=[int(chain[0])])
+    goal = start.positions[:, -1] + span * (rest_length / max(src_length, 1e-300))
+    motion, _ = solve_chain(motion, int(chain[-1]), int(chain[1]), goal, tolerance=1e-6 * rest_length)
+    parent = motion.fk(joints=[int(chain[-2])])
+    local = quat_mul(parent.rotations[:, -1] * [1.0, -1.0, -1.0, -1.0], turned)
+    return write_rotations(motion, np.arange(motion.n_frames), chain[-1:], np.ascontiguousarray(local[:, None]))
 
 
 def _mapped_below(skeleton, mapped):
@@ -276,15 +318,16 @@ def _lowest_foot(motion, body, pose=None):
     return float(np.percentile(pose.positions[:, np.searchsorted(pose.joints, feet), UP].min(1), 2))
 
 
-def _place_pelvis(motion, source, src, src_body, dst_body, rest):
+def _place_pelvis(motion, source, src, src_body, dst_body, rest, target):
     """Move the target's pelvis along the source's path scaled by the ratio of leg lengths, then
-    up or down so that its feet stand on the source's ground."""
+    up or down so that its lowest foot joint is as high above the ground (y = 0) as in the
+    target's own clip (where its joints sit over the soles is the skeleton's own)."""
     ratio = _leg(dst_body, rest.positions) / _leg(src_body, _rest(source).positions)
     now = motion.fk(joints=[dst_body.joint("pelvis")])
     delta = src.positions[:, src_body.joint("pelvis")] * ratio - now.positions[:, np.searchsorted(now.joints, dst_body.joint("pelvis"))]
     motion = _move(motion, dst_body, delta)
     lift = np.zeros((motion.n_frames, 3))
-    lift[:, UP] = _lowest_foot(source, src_body, src) - _lowest_foot(motion, dst_body)
+    lift[:, UP] = _lowest_foot(target, dst_body) - _lowest_foot(motion, dst_body)
     return _move(motion, dst_body, lift), ratio
 
 
@@ -303,18 +346,17 @@ def _move(motion, body, delta):
     return motion.with_channels(channels)
 
 
-def bone_direction_error(source, result, roles, src_body, dst_body):
-    """The largest angle (degrees) between a mapped bone's world direction in ``source`` and in
-    ``result``, over frames and the limbs' bones (the trunk's joints have no single bone)."""
-    a, b = source.fk().positions, result.fk().positions
-    worst = 0.0
+def bone_direction_errors(a, b, roles, src_body, dst_body):
+    """``{role: degrees}`` the largest angle over frames between each limb bone's world
+    direction in pose ``a`` (source) and ``b`` (result) (the trunk's joints have no single bone)."""
+    out = {}
     for role in roles:
         if role.rpartition("_")[2] not in LIMB_BONES:
             continue
         sc, dc = _bone_child(src_body, role), _bone_child(dst_body, role)
         if sc is None or dc is None:
             continue
-        u = _unit(a[:, sc] - a[:, src_body.joint(role)])
-        v = _unit(b[:, dc] - b[:, dst_body.joint(role)])
-        worst = max(worst, float(np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", u, v), -1, 1))).max()))
-    return worst
+        u = _unit(a.positions[:, sc] - a.positions[:, src_body.joint(role)])
+        v = _unit(b.positions[:, dc] - b.positions[:, dst_body.joint(role)])
+        out[role] = float(np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", u, v), -1, 1))).max())
+    return out

@@ -1,0 +1,101 @@
+"""Retargeting real clips across skeleton conventions and proportions."""
+
+import json
+
+import numpy as np
+import pytest
+
+import mocap
+from conftest import DATA, SHARED, load_quiet
+from mocap.cli import main, sample_path
+from mocap.humanoid import SIDES, humanoid
+from mocap.retarget import retarget, scaled
+
+TABLE_5_1 = {"arm": 18 / 32, "forearm": 22 / 38, "trunk": 25 / 42, "pelvis": 7 / 7, "thigh": 32 / 48, "leg": 38 / 51,
+             "foot": 10 / 22}  # the original work's smaller character against its source
+TARGETS = [DATA / "assimp_boxing-toes.bvh", DATA / "cmu-max_131_01_mj-start-walk-stop.bvh",
+           DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", DATA / "pybvh_test3_fingers.bvh"]
+TARGETS += [p for p in [SHARED / "bandai1_walk_normal_001.bvh"] if p.exists()]
+
+
+def _leg(motion):
+    body = humanoid(motion.skeleton)
+    p = motion.fk(slice(0, 1)).positions[0]
+    return np.linalg.norm(np.diff(p[body.path("left_hip", "left_ankle")], axis=0), axis=1).sum()
+
+
+def test_table_5_1_the_smaller_character_keeps_every_joint_angle(walk):
+    small = scaled(walk, TABLE_5_1)
+    out, report = retarget(walk, small, plant_feet=False)
+    sk = walk.skeleton
+    cols = sk.rot_cols[(sk.rot_cols >= 0).all(1)].ravel()
+    assert np.abs(out.channels[:, cols] - walk.channels[:, cols]).max() < 0.005  # degrees, as the original work found
+    assert max(report["bone_direction_error_deg"].values()) < 1e-4
+    body = humanoid(sk)
+    travel = lambda m: np.ptp(m.fk(joints=[body.joint("pelvis")]).positions[:, -1, [0, 2]], axis=0)  # noqa: E731
+    np.testing.assert_allclose(travel(out), travel(walk) * report["leg_ratio"], rtol=1e-9)  # the stride fits the legs
+    assert abs(report["leg_ratio"] - (32 + 38) / (48 + 51)) < 0.1
+
+
+@pytest.mark.parametrize("path", TARGETS, ids=lambda p: p.stem.split("_")[0])
+def test_the_walk_on_other_skeletons_points_its_bones_the_same_way_feet_planted(walk, path):
+    target = load_quiet(path)
+    out, report = retarget(walk, target)
+    assert out.skeleton is target.skeleton and out.n_frames == walk.n_frames and out.frame_time == walk.frame_time
+    assert max(report["bone_direction_error_deg"].values()) < 1e-4
+    arms = {r: v for r, v in report["bone_direction_error_deg_after_contacts"].items() if "hip" not in r and "knee" not in r
+            and "ankle" not in r}
+    assert max(arms.values()) < 1e-4  # planting the feet moves the legs only
+    feet = report["contacts"]["tasks"][0]["feet"]
+    assert all(f["reached"] == 1.0 and f["skate_after"] < 0.05 * f["skate_before"] for f in feet.values()), feet
+    assert all(v["edited"] == 0 for v in report["contacts"]["limit_violations"].values())
+
+
+@pytest.mark.parametrize("path", [p for p in TARGETS if "pymo" not in p.name], ids=lambda p: p.stem.split("_")[0])
+def test_round_trip_comes_back_close(walk, path):
+    """Source to target and back: the limbs' joints within 5% of the leg (a skeleton without a
+    spine between pelvis and chest, as PyMO's, cannot give back the source's spine)."""
+    there, _ = retarget(walk, load_quiet(path), plant_feet=False)
+    back, _ = retarget(there, walk, plant_feet=False)
+    body = humanoid(walk.skeleton)
+    limbs = [body.joint(f"{s}_{r}") for s in SIDES for r in ("shoulder", "elbow", "wrist", "hip", "knee", "ankle")]
+    a, b = walk.fk().positions[:, limbs], back.fk().positions[:, limbs]
+    assert np.linalg.norm(a - b, axis=2).max() < 0.05 * _leg(walk)
+
+
+@pytest.mark.skipif(not (SHARED / "bandai1_walk_normal_001.bvh").exists(), reason="needs the Bandai clips of ../shared")
+def test_a_bandai_clip_on_the_cmu_skeleton(walk):
+    bandai = load_quiet(SHARED / "bandai1_walk_normal_001.bvh")
+    out, report = retarget(bandai, walk)
+    assert report["mapping"] == {"source": "bandai", "target": "cmu"} and max(report["bone_direction_error_deg"].values()) < 1e-4
+    assert all(f["reached"] == 1.0 for f in report["contacts"]["tasks"][0]["feet"].values())
+    assert 0.1 < report["leg_ratio"] < 0.3  # centimetres onto CMU's units
+
+
+def test_hands_held_from_a_frame_on(walk):
+    out, report = retarget(walk, scaled(walk, 0.8), hands_from=350)
+    hands = report["contacts"]["tasks"][1:]
+    assert [t["frames"] for t in hands] == [[350, 524]] * 2 and all(t["reached"] == 1.0 for t in hands)
+
+
+def test_scaling_validates():
+    walk = mocap.load(sample_path())
+    with pytest.raises(ValueError, match="unknown segment 'tail'"):
+        scaled(walk, {"tail": 2.0})
+    with pytest.raises(ValueError, match="must be > 0"):
+        scaled(walk, {"arm": -1.0})
+
+
+def test_cli_retarget(tmp_path, capsys):
+    out, rep = tmp_path / "small.bvh", tmp_path / "r.json"
+    spec = ",".join(f"{k}={v}" for k, v in TABLE_5_1.items())
+    assert main(["retarget", str(sample_path()), "--scale", spec, "-o", str(out), "--report", str(rep)]) == 0
+    assert "legs x0.71" in capsys.readouterr().out
+    report = json.loads(rep.read_text())
+    assert report["mapping"] == {"source": "cmu", "target": "cmu"} and "contacts" in report
+    assert mocap.load(out).n_frames == 524
+    assert main(["retarget", str(sample_path()), "--to", str(TARGETS[0]), "-o", str(tmp_path / "b.bvh"), "--no-plant-feet"]) == 0
+    assert main(["retarget", str(sample_path()), "-o", str(out)]) == 2
+    with pytest.raises(SystemExit) as e:
+        main(["retarget", str(sample_path()), "--scale", "arm=x", "-o", str(out)])
+    assert e.value.code == 2
