@@ -82,6 +82,14 @@ def edits_table(bench):
     return lines
 
 
+def retarget_table(bench):
+    lines = ["| onto | frames | frames/s | time |", "|---|---|---|---|"]
+    for name, params, stats, extra in _rows(bench):
+        if name == "test_retarget_feet_planted":
+            lines.append(f"| {params['target_name']} | {params['n_frames']:,} | {extra['frames_per_s']:,.0f} | {stats['min']:.3f} s |")
+    return lines
+
+
 def write_report(json_path, out_path, command):
     bench = json.loads(open(json_path).read())
     machine = bench["machine_info"]
@@ -117,6 +125,12 @@ def write_report(json_path, out_path, command):
         "every frame, CMU walk (31 joints) tiled; the time includes the quality report",
         "",
         *edits_table(bench),
+        "",
+        "## Retargeting the CMU walk (tiled, 2 threads), feet kept planted (bench/test_retarget.py)",
+        "",
+        "table_5_1: the original work's smaller character (the walk's skeleton with its segments scaled).",
+        "",
+        *retarget_table(bench),
         "",
     ]
     with open(out_path, "w") as f:

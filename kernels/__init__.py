@@ -18,7 +18,7 @@ def warmup():
     """Compile every kernel on tiny inputs."""
     import numpy as np
 
-    from kernels import anatomy, bvh_text, fabrik, fabrik_limits, fabrik_tree, fk, pose, rotations
+    from kernels import anatomy, bvh_text, fabrik, fabrik_limits, fabrik_tree, fk, pose, retarget, rotations
 
     q = np.zeros((1, 1, 4))
     a = np.zeros((1, 1, 3))
@@ -57,6 +57,9 @@ def warmup():
     pose.positions_to_rotations(np.empty_like(chain), np.empty_like(quats), np.empty_like(quats), quats, chain,
                                 chain, np.zeros((1, 3)), parents, aim)
     pose.quats_to_euler_continuous(np.empty((1, 3, 3)), quats, np.tile(axes, (3, 1)), np.zeros((1, 3, 3)), np.ones(1, np.bool_))
+    unit = np.tile([1.0, 0.0, 0.0, 0.0], (3, 1))
+    retarget.compose(np.empty((1, 3, 4)), np.empty((1, 3, 4)), quats, np.array([0, -1, -1]), unit, parents.astype(np.int64),
+                     np.array([-1, 2, -1]), np.full(3, 0.5), unit, unit)
     flags = np.empty(1, np.bool_)
     anatomy.cone_outside(flags, chain, quats, 0, 1, 0, np.eye(3), 1.0, 0, np.ones(4))
     anatomy.hinge_outside(flags, chain, 0, 1, 2, 0.0, 1.0)

@@ -72,7 +72,8 @@ class Anatomy:
     def __init__(self, body, pose):
         self.body = body
         self.limits = body.limits
-        p, r = pose.positions, pose.rotations
+        every = slice(None, None, max(1, len(pose.positions) // 2000))  # means over a couple of thousand frames are plenty
+        p, r = pose.positions[every], pose.rotations[every]
         neck = body.path("chest", "head")[-1]
         self.axes = {}  # joint role -> (3, 3) columns (lateral, up, forward) in that joint's axes
         self.ends = {}  # ankle or wrist role -> the joint its foot or hand points to

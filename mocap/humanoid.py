@@ -24,6 +24,7 @@ ankles) and ``head``.
 
 import tomllib
 from dataclasses import dataclass
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -98,6 +99,11 @@ def load_mapping(path):
 
 def shipped_mappings():
     """The mappings that come with fabrik-mocap, by name."""
+    return dict(_shipped())
+
+
+@lru_cache(maxsize=1)
+def _shipped():
     folder = resources.files("mocap") / "mappings"
     maps = [load_mapping(Path(str(folder / f.name))) for f in folder.iterdir() if f.name.endswith(".toml")]
     return {m.name: m for m in sorted(maps, key=lambda m: m.name)}

@@ -25,6 +25,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from kernels.retarget import compose
 from kernels.rotations import matrix_to_quat, quat_to_matrix
 from mocap.contacts import UP
 from mocap.edits import PlantFeet, Reach, default_ease, edit
@@ -158,15 +159,6 @@ def _child(skeleton, j, body=None):
     return _bone_child(body, role) if role is not None else _descendant(skeleton, j)
 
 
-def _power(q, f):
-    """Unit quaternions (N, 4) raised to the powers ``f`` (N,) (the short way round)."""
-    q = np.where(q[:, :1] < 0, -q, q)
-    v = np.linalg.norm(q[:, 1:], axis=1)
-    angle = 2.0 * np.arctan2(v, q[:, 0]) * f
-    axis = q[:, 1:] / np.maximum(v, 1e-300)[:, None]
-    return np.concatenate([np.cos(angle / 2)[:, None], axis * np.sin(angle / 2)[:, None]], axis=1)
-
-
 def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, plant_feet=True, hands_from=None):
     """The clip ``source`` played on ``target``'s skeleton (``target``: a ``Motion`` whose first
     row gives any position channels below its root). Returns ``(Motion, report)``.
@@ -176,7 +168,8 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
     source's were (scaled like the pelvis's path), as the original work's hand constraints from
     frame 350. The report gives the mapping names, the roles matched, the legs' length ratio,
     per limb bone the largest angle (degrees) between its world direction in source and result
-    (before the contact edit, and after it), the contact edit's report, time and frames per second.
+    (before the contact edit, whose own report, ``contacts``, says which joints it then moved),
+    time and frames per second.
 
     Target joints between two matched ones (extra spine or neck segments) share the turn
     between them, each by its share of the distance; other unmatched joints (fingers) keep their
@@ -192,8 +185,8 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
     src_axes, dst_axes = _frame(ref.positions, src_body)[0], _frame(rest.positions, dst_body)[0]
     same_rest = np.degrees(np.arccos(np.clip(np.sum(_frame(src_rest.positions, src_body)[0] * dst_axes, axis=0), -1, 1)))
     n, nj = source.n_frames, tsk.n_joints
-    world = np.zeros((n, nj, 4))
-    mapped = np.zeros(nj, bool)
+    source_of = np.full(nj, -1, np.int64)
+    offsets = np.tile([1.0, 0.0, 0.0, 0.0], (nj, 1))
     for s, d, secondary in _pairs(src_body, dst_body):
         sc, dc = _child(source.skeleton, s, src_body), _child(tsk, d, dst_body)
         if sc is None or dc is None:
@@ -201,47 +194,40 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
         bone, src_bone = rest.positions[0, dc] - rest.positions[0, d], src_rest.positions[0, sc] - src_rest.positions[0, s]
         parallel = np.degrees(np.arccos(np.clip(_unit(bone).dot(_unit(src_bone)), -1, 1))) < REST_AGREES_DEG
         if parallel and (same_rest < REST_AGREES_DEG).all():  # the rest poses agree here: keep their relation
-            offset = quat_mul(src_rest.rotations[0, s] * [1.0, -1.0, -1.0, -1.0], rest.rotations[0, d])
+            offsets[d] = quat_mul(src_rest.rotations[0, s] * [1.0, -1.0, -1.0, -1.0], rest.rotations[0, d])
         else:  # align in the reference pose: the bone along the source's, the body's axis as near as it goes
             turn = _align(bone, dst_axes[:, secondary], ref.positions[0, sc] - ref.positions[0, s], src_axes[:, secondary])
             dst_ref = matrix_to_quat_one(turn @ quat_to_matrix_one(rest.rotations[0, d]))
-            offset = quat_mul(ref.rotations[0, s] * [1.0, -1.0, -1.0, -1.0], dst_ref)  # W_src(ref)^-1 W_dst(ref)
-        world[:, d] = quat_mul(src.rotations[:, s], offset)
-        mapped[d] = True
+            offsets[d] = quat_mul(ref.rotations[0, s] * [1.0, -1.0, -1.0, -1.0], dst_ref)  # W_src(ref)^-1 W_dst(ref)
+        source_of[d] = s
     conj = [1.0, -1.0, -1.0, -1.0]
-    rest_local = quat_mul(np.where(tsk.parents[:, None] >= 0, rest.rotations[0, np.maximum(tsk.parents, 0)], [1.0, 0, 0, 0])
-                          * conj, rest.rotations[0])
-    below = _mapped_below(tsk, mapped)
-    local = np.zeros((n, nj, 4))
-    for j in range(nj):
-        p = tsk.parents[j]
-        if not mapped[j]:
-            d = below[j]
-            if d >= 0 and p >= 0:  # between two matched joints: its share of the turn from the parent's frame to d's
-                path = [d]
-                while path[-1] != p:
-                    path.append(int(tsk.parents[path[-1]]))
-                span = rest.positions[0, path[:-1]] - rest.positions[0, path[1:]]
-                lengths = np.linalg.norm(span, axis=1)[::-1]  # from p down to d
-                share = lengths[: path[::-1].index(j)].sum() / max(lengths.sum(), 1e-300)
-                rest_chain = quat_mul(rest.rotations[0, p] * conj, rest.rotations[0, d])
-                turn = quat_mul(quat_mul(world[:, p] * conj, world[:, d]), rest_chain * conj)
-                world[:, j] = quat_mul(world[:, p], quat_mul(_power(turn, np.full(n, share)), quat_mul(
-                    rest.rotations[0, p] * conj, rest.rotations[0, j])))
-            else:
-                world[:, j] = rest_local[j] if p < 0 else quat_mul(world[:, p], rest_local[j])
-        local[:, j] = world[:, j] if p < 0 else quat_mul(world[:, p] * conj, world[:, j])
+    parents = tsk.parents.astype(np.int64)
+    rest_local = quat_mul(np.where(parents[:, None] >= 0, rest.rotations[0, np.maximum(parents, 0)], [1.0, 0, 0, 0]) * conj,
+                          rest.rotations[0])
+    below = _mapped_below(tsk, source_of >= 0)
+    share, rest_chain = np.zeros(nj), np.tile([1.0, 0.0, 0.0, 0.0], (nj, 1))
+    for j in np.flatnonzero((below >= 0) & (parents >= 0)):  # each in-between joint's share of the distance
+        p, d = parents[j], below[j]
+        path = [d]
+        while path[-1] != p:
+            path.append(int(parents[path[-1]]))
+        lengths = np.linalg.norm(rest.positions[0, path[:-1]] - rest.positions[0, path[1:]], axis=1)[::-1]  # p down to d
+        share[j] = lengths[: path[::-1].index(j)].sum() / max(lengths.sum(), 1e-300)
+        rest_chain[j] = quat_mul(rest.rotations[0, p] * conj, rest.rotations[0, d])
+    world, local = np.empty((n, nj, 4)), np.empty((n, nj, 4))
+    compose(world, local, src.rotations, source_of, offsets, parents, below.astype(np.int64), share, rest_chain,
+            np.ascontiguousarray(rest_local))
     channels = np.repeat(target.channels[:1], n, axis=0)
     turning = np.flatnonzero((tsk.rot_cols >= 0).all(1))
     out = write_rotations(target.with_channels(channels), np.arange(n), turning, np.ascontiguousarray(local[:, turning]))
     for top, bottom in (("pelvis", "chest"), ("chest", "head")):
         out = _match_span(out, src, src_body, dst_body, rest, src_rest, top, bottom, world[:, dst_body.joint(bottom)])
-    out, ratio = _place_pelvis(out, source, src, src_body, dst_body, rest, target)
+    out, ratio = _place_pelvis(out, source, src, src_body, dst_body, rest, src_rest, target)
     out = replace(out, frame_time=source.frame_time, frame_time_text=source.frame_time_text)
     roles = [r for r in ROLES if r in src_body.joints and r in dst_body.joints]
     report = {"mapping": {"source": src_body.mapping.name, "target": dst_body.mapping.name},
               "roles": roles, "leg_ratio": ratio, "frames": n,
-              "bone_direction_error_deg": bone_direction_errors(src, out.fk(), roles, src_body, dst_body)}
+              "bone_direction_error_deg": bone_direction_errors(src, out, roles, src_body, dst_body)}
     tasks = [PlantFeet()] if plant_feet else []
     if hands_from is not None:
         if not 0 <= hands_from < n:
@@ -252,7 +238,6 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
             tasks.append(Reach(hand, goal, hands_from, n, default_ease(hands_from, n), 0))
     if tasks:
         out, report["contacts"] = edit(out, tasks, mapping=dst_body.mapping)
-        report["bone_direction_error_deg_after_contacts"] = bone_direction_errors(src, out.fk(), roles, src_body, dst_body)
     report["time_s"] = time.perf_counter() - t0
     report["frames_per_s"] = n / report["time_s"]
     return out, report
@@ -308,27 +293,33 @@ def _leg(body, positions):
                for s in SIDES) / 2
 
 
-def _lowest_foot(motion, body, pose=None):
-    """The height under the clip's feet: the 2nd percentile over frames of its lowest foot joint
-    (ankles, toes and their End Sites)."""
+def _foot_joints(body):
+    """The ankles, toes and their End Sites."""
     sk = body.skeleton
     feet = [body.joint(f"{s}_{p}") for s in SIDES for p in ("ankle", "toe") if f"{s}_{p}" in body.joints]
-    feet += [int(c) for f in feet for c in sk.children(f) if sk.end_site[c]]
+    return feet + [int(c) for f in feet for c in sk.children(f) if sk.end_site[c]]
+
+
+def _lowest_foot(motion, body, pose=None):
+    """The height under the clip's feet: the 2nd percentile over frames of its lowest foot joint."""
+    feet = _foot_joints(body)
     pose = motion.fk(joints=feet) if pose is None else pose
     return float(np.percentile(pose.positions[:, np.searchsorted(pose.joints, feet), UP].min(1), 2))
 
 
-def _place_pelvis(motion, source, src, src_body, dst_body, rest, target):
-    """Move the target's pelvis along the source's path scaled by the ratio of leg lengths, then
+def _place_pelvis(motion, source, src, src_body, dst_body, rest, src_rest, target):
+    """Move the target's pelvis along the source's path scaled by the ratio of leg lengths, and
     up or down so that its lowest foot joint is as high above the ground (y = 0) as in the
     target's own clip (where its joints sit over the soles is the skeleton's own)."""
-    ratio = _leg(dst_body, rest.positions) / _leg(src_body, _rest(source).positions)
-    now = motion.fk(joints=[dst_body.joint("pelvis")])
-    delta = src.positions[:, src_body.joint("pelvis")] * ratio - now.positions[:, np.searchsorted(now.joints, dst_body.joint("pelvis"))]
-    motion = _move(motion, dst_body, delta)
-    lift = np.zeros((motion.n_frames, 3))
-    lift[:, UP] = _lowest_foot(target, dst_body) - _lowest_foot(motion, dst_body)
-    return _move(motion, dst_body, lift), ratio
+    ratio = _leg(dst_body, rest.positions) / _leg(src_body, src_rest.positions)
+    pelvis = dst_body.joint("pelvis")
+    feet = _foot_joints(dst_body)
+    now = motion.fk(joints=[pelvis] + feet)
+    at = np.searchsorted(now.joints, [pelvis] + feet)
+    delta = src.positions[:, src_body.joint("pelvis")] * ratio - now.positions[:, at[0]]
+    lowest = float(np.percentile((now.positions[:, at[1:], UP] + delta[:, UP, None]).min(1), 2))  # moving the pelvis moves the feet
+    delta[:, UP] += _lowest_foot(target, dst_body) - lowest
+    return _move(motion, dst_body, delta), ratio
 
 
 def _move(motion, body, delta):
@@ -348,15 +339,20 @@ def _move(motion, body, delta):
 
 def bone_direction_errors(a, b, roles, src_body, dst_body):
     """``{role: degrees}`` the largest angle over frames between each limb bone's world
-    direction in pose ``a`` (source) and ``b`` (result) (the trunk's joints have no single bone)."""
-    out = {}
-    for role in roles:
-        if role.rpartition("_")[2] not in LIMB_BONES:
-            continue
-        sc, dc = _bone_child(src_body, role), _bone_child(dst_body, role)
-        if sc is None or dc is None:
-            continue
-        u = _unit(a.positions[:, sc] - a.positions[:, src_body.joint(role)])
-        v = _unit(b.positions[:, dc] - b.positions[:, dst_body.joint(role)])
-        out[role] = float(np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", u, v), -1, 1))).max())
-    return out
+    direction in ``a`` (the source, a ``Motion`` or its full ``WorldPose``) and ``Motion`` ``b``
+    (the result); the trunk's joints have no single bone."""
+    bones = {r: (_bone_child(src_body, r), _bone_child(dst_body, r)) for r in roles if r.rpartition("_")[2] in LIMB_BONES}
+    bones = {r: c for r, c in bones.items() if None not in c}
+    if not bones:
+        return {}
+
+    def directions(motion, body, children, pose=None):
+        joints = [body.joint(r) for r in bones] + children
+        pose = motion.fk(joints=joints) if pose is None else pose
+        at = lambda j: np.searchsorted(pose.joints, j)  # noqa: E731
+        return {r: _unit(pose.positions[:, at(c)] - pose.positions[:, at(body.joint(r))]) for r, c in zip(bones, children)}
+
+    src = directions(None if not isinstance(a, Motion) else a, src_body, [c for c, _ in bones.values()],
+                     None if isinstance(a, Motion) else a)
+    dst = directions(b, dst_body, [c for _, c in bones.values()])
+    return {r: float(np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", src[r], dst[r]), -1, 1))).max()) for r in bones}

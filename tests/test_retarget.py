@@ -43,9 +43,9 @@ def test_the_walk_on_other_skeletons_points_its_bones_the_same_way_feet_planted(
     out, report = retarget(walk, target)
     assert out.skeleton is target.skeleton and out.n_frames == walk.n_frames and out.frame_time == walk.frame_time
     assert max(report["bone_direction_error_deg"].values()) < 1e-4
-    arms = {r: v for r, v in report["bone_direction_error_deg_after_contacts"].items() if "hip" not in r and "knee" not in r
-            and "ankle" not in r}
-    assert max(arms.values()) < 1e-4  # planting the feet moves the legs only
+    body = humanoid(target.skeleton)
+    legs = {target.skeleton.names[j] for s in SIDES for j in body.path("pelvis", f"{s}_ankle")}
+    assert set(report["contacts"]["edited_joints"]) <= legs  # planting the feet moves the legs only
     feet = report["contacts"]["tasks"][0]["feet"]
     assert all(f["reached"] == 1.0 and f["skate_after"] < 0.05 * f["skate_before"] for f in feet.values()), feet
     assert all(v["edited"] == 0 for v in report["contacts"]["limit_violations"].values())
