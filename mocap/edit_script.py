@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mocap.edits import FEET, STRATEGIES, LookAt, PlantFeet, Reach, default_ease
+from mocap.edit_tasks import FEET, STRATEGIES, LookAt, PlantFeet, Reach, default_ease
 from mocap.scene import Box
 
 def examples():

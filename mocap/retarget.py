@@ -28,7 +28,8 @@ import numpy as np
 from kernels.retarget import compose
 from kernels.rotations import matrix_to_quat, quat_to_matrix
 from mocap.contacts import UP
-from mocap.edits import PlantFeet, Reach, default_ease, edit
+from mocap.edit_tasks import PlantFeet, Reach, default_ease
+from mocap.edits import edit
 from mocap.humanoid import ROLES, SIDES, humanoid
 from mocap.ik import solve_chain, write_rotations
 from mocap.motion import Motion

@@ -67,3 +67,17 @@ def quat_rotate(q, v):
     w, u = q[..., :1], q[..., 1:]
     t = 2.0 * np.cross(u, v)
     return v + w * t + np.cross(u, t)
+
+
+def rotate_about(v, axis, angle):
+    """(N, 3) vectors ``v`` turned by ``angle`` (N,) radians about unit ``axis`` (N, 3)."""
+    c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
+    return v * c + np.cross(axis, v) * s + axis * np.einsum("ni,ni->n", axis, v)[:, None] * (1.0 - c)
+
+
+def swing_between(a, b):
+    """(N, 4) shortest-arc unit quaternions turning directions ``a`` onto ``b`` (N, 3)."""
+    a = a / np.linalg.norm(a, axis=1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=1, keepdims=True)
+    q = np.concatenate([1.0 + np.einsum("ni,ni->n", a, b)[:, None], np.cross(a, b)], axis=1)
+    return q / np.maximum(np.linalg.norm(q, axis=1, keepdims=True), 1e-300)

@@ -211,14 +211,14 @@ def test_obstacles_get_waypoints_over_their_edges(walk):
 def test_targets_beyond_arm_and_lean_carry_the_pelvis_feet_kept(clip):
     """Alg. 4.9's third case: a target out to the side, 1.35 arm's lengths from the shoulder,
     moving with the walker; the pelvis goes towards it and the legs keep the feet planted."""
-    from mocap.edits import _arm_length
+    from mocap.reaching import arm_length
 
     body = humanoid(clip.skeleton)
     pose = clip.fk().positions
     start, stop = clip.n_frames // 3, clip.n_frames // 3 + 90
     mid = (start + stop) // 2
     shoulder = body.joint("right_shoulder")
-    arm = _arm_length(body, "right_hand", pose[mid:mid + 1])
+    arm = arm_length(body, "right_hand", pose[mid:mid + 1])
     side = pose[mid, shoulder] - pose[mid, body.joint("left_shoulder")]
     side[1] = 0.0
     target = pose[start:stop, shoulder] + side / np.linalg.norm(side) * 1.35 * arm

@@ -1,0 +1,74 @@
+"""Look-at for the head chain: the neck and head turned so that the face points at a target."""
+
+import numpy as np
+
+from mocap.contacts import UP
+from mocap.edit_tasks import window_weights
+from mocap.ik import write_rotations
+from mocap.reaching import window_target
+from mocap.rotations import quat_mul, quat_rotate
+
+
+def face_axis(body, pose):
+    """(3,) the face's direction in the head's frame: the body's forward over the clip (the
+    hips' left-to-right axis across the up axis), carried into the head's axes."""
+    p = pose.positions
+    left = p[:, body.joint("left_hip")] - p[:, body.joint("right_hip")]
+    up = np.zeros(3)
+    up[UP] = 1.0
+    forward = np.cross(left, up)
+    forward /= np.maximum(np.linalg.norm(forward, axis=1, keepdims=True), 1e-300)
+    axis = quat_rotate(pose.rotations[:, body.joint("head")] * [1.0, -1.0, -1.0, -1.0], forward).sum(0)
+    return axis / np.linalg.norm(axis)
+
+
+def _turn(v, d, fraction, max_angle):
+    """Unit quaternions (N, 4) turning unit directions ``v`` towards ``d`` (N, 3) by ``fraction``
+    (N,) of the angle between them, at most ``max_angle`` radians."""
+    axis = np.cross(v, d)
+    s = np.linalg.norm(axis, axis=1)
+    angle = np.minimum(np.arctan2(s, np.einsum("ni,ni->n", v, d)), max_angle) * fraction
+    axis = axis / np.maximum(s, 1e-300)[:, None]
+    return np.concatenate([np.cos(angle / 2)[:, None], axis * np.sin(angle / 2)[:, None]], axis=1)
+
+
+def look_at(motion, task, body, face):
+    """The motion with the neck and head turned (a few passes: turning the neck moves the head)."""
+    sk = motion.skeleton
+    chain = body.path("chest", "head")[1:]
+    chain = chain[(sk.rot_cols[chain] >= 0).all(1)]
+    if not chain.size:
+        raise ValueError("LookAt: no joint from the chest to the head has three rotation channels")
+    goal = window_target(task, "LookAt")
+    if not 0 < task.max_angle_deg <= 180:
+        raise ValueError(f"LookAt: max_angle_deg must lie in (0, 180], found {task.max_angle_deg}")
+    w = window_weights(motion.n_frames, task.start, task.stop, task.ease_in, task.ease_out)
+    frames = np.flatnonzero(w > 0)
+    w, goal = w[frames], goal[frames - task.start]
+    limit = np.radians(task.max_angle_deg)
+    head = body.joint("head")
+    captured = None
+    for _ in range(4):
+        pose = motion.fk(frames, joints=[head])
+        at = np.searchsorted(pose.joints, np.concatenate([[sk.parents[chain[0]]], chain]))
+        rot, pos = pose.rotations[:, at], pose.positions[:, at[-1]]
+        gaze = quat_rotate(rot[:, -1], face)
+        captured = gaze if captured is None else captured
+        to = goal - pos
+        to /= np.maximum(np.linalg.norm(to, axis=1, keepdims=True), 1e-300)
+        wanted = quat_rotate(_turn(captured, to, w, limit), captured)  # the capture's gaze turned by the weight
+        q = _turn(gaze, wanted, np.ones(frames.size), np.pi)
+        half, axis = np.arccos(np.clip(q[:, :1], -1.0, 1.0)), q[:, 1:] / np.maximum(np.linalg.norm(q[:, 1:], axis=1, keepdims=True), 1e-300)
+        world = [rot[:, 0]]
+        for i in range(chain.size):  # joint i turns by (i + 1) / m of the whole, in world axes
+            t = (i + 1) / chain.size
+            part = np.concatenate([np.cos(t * half), axis * np.sin(t * half)], axis=1)
+            world.append(quat_mul(part, rot[:, i + 1]))
+        local = np.stack([quat_mul(world[i] * [1.0, -1.0, -1.0, -1.0], world[i + 1]) for i in range(chain.size)], axis=1)
+        motion = write_rotations(motion, frames, chain, local)
+    pose = motion.fk(frames, joints=[head])
+    gaze = quat_rotate(pose.rotations[:, np.searchsorted(pose.joints, head)], face)
+    to = goal - pose.positions[:, np.searchsorted(pose.joints, head)]
+    error = np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", gaze, to / np.linalg.norm(to, axis=1, keepdims=True)), -1, 1)))
+    return motion, {"frames": frames, "weights": w, "angle_error_deg": error, "captured_angle_deg": np.degrees(
+        np.arccos(np.clip(np.einsum("ni,ni->n", captured, to / np.linalg.norm(to, axis=1, keepdims=True)), -1, 1)))}
