@@ -239,6 +239,9 @@ def cmd_retarget(args):
     print(f"{args.output}: {out.n_frames} frames on {'the scaled skeleton' if args.scale else args.to} "
           f"(mappings {report['mapping']['source']} -> {report['mapping']['target']}, legs x{report['leg_ratio']:.3f})")
     print(f"  limb bones' world directions within {worst:.2g} degrees of the source's before contacts")
+    angles = report["joint_angle_difference_deg"]
+    if angles:
+        print(f"  {len(angles)} joints resting as their source's: local angles within {max(angles.values()):.2g} degrees", file=sys.stdout)
     if "contacts" in report:
         _print_edit(report["contacts"], sys.stdout)
     print(f"  {report['frames_per_s']:,.0f} frames/s")

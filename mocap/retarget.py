@@ -26,7 +26,7 @@ from dataclasses import replace
 import numpy as np
 
 from kernels.retarget import compose
-from kernels.rotations import matrix_to_quat, quat_to_matrix
+from kernels.rotations import euler_to_quat, matrix_to_quat, quat_to_matrix
 from mocap.contacts import UP
 from mocap.edit_tasks import PlantFeet, Reach, default_ease
 from mocap.edits import edit
@@ -168,8 +168,9 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
     the skate new proportions bring. hands_from: from this frame on, the hands are held where the
     source's were (scaled like the pelvis's path), as the original work's hand constraints from
     frame 350. The report gives the mapping names, the roles matched, the legs' length ratio,
-    per limb bone the largest angle (degrees) between its world direction in source and result
-    (before the contact edit, whose own report, ``contacts``, says which joints it then moved),
+    per limb bone the largest angle (degrees) between its world direction in source and result,
+    per joint whose rest pose agrees with its source joint's the largest turn (degrees) between
+    their local rotations (Table 5.1's comparison; both before the contact edit, whose own report, ``contacts``, says which joints it then moved),
     time and frames per second.
 
     Target joints between two matched ones (extra spine or neck segments) share the turn
@@ -187,6 +188,7 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
     same_rest = np.degrees(np.arccos(np.clip(np.sum(_frame(src_rest.positions, src_body)[0] * dst_axes, axis=0), -1, 1)))
     n, nj = source.n_frames, tsk.n_joints
     source_of = np.full(nj, -1, np.int64)
+    same_pose = []  # (source, target) joints whose rest poses agree: their joint angles are comparable
     offsets = np.tile([1.0, 0.0, 0.0, 0.0], (nj, 1))
     for s, d, secondary in _pairs(src_body, dst_body):
         sc, dc = _child(source.skeleton, s, src_body), _child(tsk, d, dst_body)
@@ -196,6 +198,7 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
         parallel = np.degrees(np.arccos(np.clip(_unit(bone).dot(_unit(src_bone)), -1, 1))) < REST_AGREES_DEG
         if parallel and (same_rest < REST_AGREES_DEG).all():  # the rest poses agree here: keep their relation
             offsets[d] = quat_mul(src_rest.rotations[0, s] * [1.0, -1.0, -1.0, -1.0], rest.rotations[0, d])
+            same_pose.append((s, d))
         else:  # align in the reference pose: the bone along the source's, the body's axis as near as it goes
             turn = _align(bone, dst_axes[:, secondary], ref.positions[0, sc] - ref.positions[0, s], src_axes[:, secondary])
             dst_ref = matrix_to_quat_one(turn @ quat_to_matrix_one(rest.rotations[0, d]))
@@ -228,7 +231,8 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
     roles = [r for r in ROLES if r in src_body.joints and r in dst_body.joints]
     report = {"mapping": {"source": src_body.mapping.name, "target": dst_body.mapping.name},
               "roles": roles, "leg_ratio": ratio, "frames": n,
-              "bone_direction_error_deg": bone_direction_errors(src, out, roles, src_body, dst_body)}
+              "bone_direction_error_deg": bone_direction_errors(src, out, roles, src_body, dst_body),
+              "joint_angle_difference_deg": joint_angle_differences(source, out, same_pose)}
     tasks = [PlantFeet()] if plant_feet else []
     if hands_from is not None:
         if not 0 <= hands_from < n:
@@ -336,6 +340,21 @@ def _move(motion, body, delta):
     channels = motion.channels.copy()
     channels[:, sk.pos_cols[j]] += delta
     return motion.with_channels(channels)
+
+
+def joint_angle_differences(source, result, pairs):
+    """``{target joint name: degrees}`` the largest turn over frames between each pair's local
+    rotations (source joint, target joint)."""
+    if not pairs:
+        return {}
+    s, d = (np.array(c) for c in zip(*pairs))
+    keep = (source.skeleton.rot_cols[s] >= 0).all(1) & (result.skeleton.rot_cols[d] >= 0).all(1)
+    s, d = s[keep], d[keep]
+    qs, qd = np.empty((source.n_frames, s.size, 4)), np.empty((result.n_frames, d.size, 4))
+    euler_to_quat(qs, np.deg2rad(source.channels[:, source.skeleton.rot_cols[s]]), source.skeleton.rot_axes[s])
+    euler_to_quat(qd, np.deg2rad(result.channels[:, result.skeleton.rot_cols[d]]), result.skeleton.rot_axes[d])
+    turn = 2.0 * np.degrees(np.arccos(np.clip(np.abs((qs * qd).sum(-1)), 0.0, 1.0)))
+    return {result.skeleton.names[j]: float(t) for j, t in zip(d, turn.max(0))}
 
 
 def bone_direction_errors(a, b, roles, src_body, dst_body):

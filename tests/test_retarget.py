@@ -30,6 +30,8 @@ def test_table_5_1_the_smaller_character_keeps_every_joint_angle(walk):
     sk = walk.skeleton
     cols = sk.rot_cols[(sk.rot_cols >= 0).all(1)].ravel()
     assert np.abs(out.channels[:, cols] - walk.channels[:, cols]).max() < 0.005  # degrees, as the original work found
+    assert len(report["joint_angle_difference_deg"]) == (sk.rot_cols >= 0).all(1).sum()
+    assert max(report["joint_angle_difference_deg"].values()) < 0.005
     assert max(report["bone_direction_error_deg"].values()) < 1e-4
     body = humanoid(sk)
     travel = lambda m: np.ptp(m.fk(joints=[body.joint("pelvis")]).positions[:, -1, [0, 2]], axis=0)  # noqa: E731
