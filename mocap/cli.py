@@ -247,6 +247,49 @@ def cmd_retarget(args):
     print(f"  {report['frames_per_s']:,.0f} frames/s")
 
 
+def size_spec(text):
+    """``WxH`` -> ``(W, H)``."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+        if w < 16 or h < 16 or w > 8192 or h > 8192:
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WxH in pixels (16 to 8192), e.g. 640x480, found {text!r}") from None
+    return w, h
+
+
+def cmd_render(args):
+    try:
+        from viewer.clip import contact_sheet, render_clip, save_png
+    except ImportError as e:
+        raise RuntimeError(f"rendering needs the viewer extra (pip install 'fabrik-mocap[viewer]'): {e}") from None
+    motion = load(args.input)
+    boxes, markers = [], []
+    if args.script:
+        tasks, boxes = edit_script.load(args.script, motion.n_frames)
+        motion, _ = edit(motion, tasks, obstacles=boxes, mapping=args.map)
+        markers = [np.asarray(t.target, float).reshape(-1, 3)[0] for t in tasks if isinstance(t, Reach)]
+    frames = np.arange(motion.n_frames)[args.frames]
+    if frames.size == 0:
+        raise ValueError(f"--frames selects no frame of the {motion.n_frames}")
+    out = Path(args.output)
+    many = args.output.endswith(("/", "\\")) or out.is_dir()
+    if not many and out.suffix.lower() != ".png":
+        raise UsageError("-o must end in .png (one picture: a frame or a contact sheet) or / (a folder of frames)")
+    for path in ([args.input, args.script] if args.script else [args.input]):
+        check_not_input(out, [path])
+    images, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers, progress=frames.size > 20)
+    if many:
+        out.mkdir(parents=True, exist_ok=True)
+        for f, image in zip(frames, images):
+            save_png(image, out / f"frame_{f:06d}.png")
+        print(f"{out}: {frames.size} frames", end="")
+    else:
+        save_png(images[0] if frames.size == 1 else contact_sheet(images), out)
+        print(f"{out}: {'frame ' + str(frames[0]) if frames.size == 1 else f'contact sheet of {frames.size} frames'}", end="")
+    print(f"; {report['triangles']} triangles at {report['fps']:.1f} fps (GPU, {args.size[0]}x{args.size[1]})")
+
+
 def cmd_demo(args):
     """The main job on the bundled clip: load, summarise, FK, write .npz and a round-tripped .bvh."""
     out = Path(args.out)
@@ -341,6 +384,18 @@ def parser():
     s.add_argument("--report", metavar="REPORT.json")
     s.add_argument("--force", action="store_true", help="allow OUT to be IN")
     s.set_defaults(run=cmd_retarget)
+
+    s = sub.add_parser("render", help="pictures of a clip (headless)",
+                       description="Render frames of IN.bvh headless (EGL) with a floor, and with --script its edit, "
+                                   "obstacles and target markers: one PNG, a contact sheet of several frames, or a folder.")
+    s.add_argument("input", metavar="IN.bvh")
+    s.add_argument("-o", "--output", required=True, metavar="OUT.png|DIR/")
+    s.add_argument("--frames", type=frame_range, default=slice(0, 1), help="START:STOP[:STEP] (half-open), default the first")
+    s.add_argument("--size", type=size_spec, default=(640, 480), metavar="WxH")
+    s.add_argument("--triangles", type=int, default=10_000, help="the body mesh's triangle count (default 10000)")
+    s.add_argument("--script", help="an edit script to apply and show (obstacles, targets)")
+    s.add_argument("--map", help="joint-name mapping for the edit")
+    s.set_defaults(run=cmd_render)
 
     s = sub.add_parser("demo", help="the main job on the bundled CMU walk (or FILE)",
                        description="Load, summarise, FK, write .npz and a round-tripped .bvh into --out; on the bundled "

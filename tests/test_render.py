@@ -1,0 +1,85 @@
+"""Headless renders of real clips, checked by what is where in the picture."""
+
+import numpy as np
+import pytest
+
+from mocap.cli import main, sample_path
+from mocap.humanoid import humanoid
+from mocap.scene import Box
+from viewer.mesh import body_mesh, skeleton_bones
+
+SERIES = [5480, 5546, 5604, 5658, 10100, 12000, 1_000_000]  # the original work's, and a million
+
+
+def _egl():
+    try:
+        import moderngl
+
+        moderngl.create_standalone_context(backend="egl").release()
+        return None
+    except Exception as e:  # no GPU, no Mesa, no EGL: say why
+        return f"no headless OpenGL context: {e}"
+
+
+needs_gl = pytest.mark.skipif(_egl() is not None, reason=str(_egl()))
+
+
+@pytest.mark.parametrize("triangles", SERIES)
+def test_the_body_has_the_triangles_asked_for(walk, triangles):
+    pose = walk.fk(slice(0, 1))
+    mesh = body_mesh(skeleton_bones(walk.skeleton.parents, pose.positions[0], pose.rotations[0]), triangles)
+    assert abs(mesh.triangles - triangles) <= 0.01 * triangles
+    assert mesh.indices.max() < len(mesh.positions) and np.isfinite(mesh.positions).all()
+
+
+@needs_gl
+def test_the_character_table_and_marker_are_where_the_camera_puts_them(walk):
+    from viewer.clip import render_clip
+
+    body = humanoid(walk.skeleton)
+    table = Box("table", (-15.0, 0.0, 20.0), (-4.8, 5.6, 31.0))
+    marker = np.array([8.5, 17.0, 19.5])
+    frames = np.array([300])
+    images, report, camera, renderer = render_clip(walk, frames, (640, 480), 5480, [table], [marker])
+    image = images[0].astype(int)
+    pose = walk.fk(frames)
+    at = lambda p: tuple(np.round(camera.project(np.atleast_2d(p), renderer.size, renderer.depth)[0]).astype(int))  # noqa: E731
+    for role in ("pelvis", "chest", "head"):
+        x, y = at(pose.positions[0, body.joint(role)])
+        r, g, b = image[y, x]
+        assert r > g > b and r - b > 30, (role, (x, y), (r, g, b))  # skin
+    x, y = at(table.point("top") + [0.0, 0.0, 0.0])
+    r, g, b = image[y + 2, x]
+    assert b > g > r, ((x, y), (r, g, b))  # the table's blue-grey
+    x, y = at(marker)
+    r, g, b = image[y, x]
+    assert r > 2 * g and r > 2 * b and r > 100, (r, g, b)  # red
+    assert report["triangles"] == 5480
+
+
+@needs_gl
+def test_the_hud_is_drawn(walk):
+    from viewer.render import hud
+
+    blank = np.full((120, 320, 3), 200, np.uint8)
+    drawn = hud(blank, 23.8, 5480)
+    corner = drawn[4:23, 4:200].astype(int)
+    assert (corner.sum(-1) < 100).mean() > 0.5 and (corner.min(-1) > 200).any()  # a dark box with light text
+    assert (drawn[40:] == 200).all()
+    assert not np.array_equal(hud(blank, 23.8, 5480), hud(blank, 7.0, 12000))  # the numbers are drawn
+
+
+@needs_gl
+def test_cli_render_png_sheet_and_folder(tmp_path, capsys):
+    from PIL import Image
+
+    clip = str(sample_path())
+    assert main(["render", clip, "-o", str(tmp_path / "one.png"), "--frames", "300:301", "--size", "320x240"]) == 0
+    assert Image.open(tmp_path / "one.png").size == (320, 240)
+    assert main(["render", clip, "-o", str(tmp_path / "sheet.png"), "--frames", "300:360:10", "--size", "160x120",
+                 "--script", "mocap/data/edits/foot_on_table.toml"]) == 0
+    assert Image.open(tmp_path / "sheet.png").size == (480, 240)
+    assert main(["render", clip, "-o", str(tmp_path / "frames") + "/", "--frames", "0:3", "--size", "64x48"]) == 0
+    assert sorted(p.name for p in (tmp_path / "frames").iterdir()) == [f"frame_00000{i}.png" for i in range(3)]
+    assert "contact sheet of 6 frames" in capsys.readouterr().out
+    assert main(["render", clip, "-o", str(tmp_path / "x.jpg")]) == 2

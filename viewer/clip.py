@@ -1,0 +1,63 @@
+"""Rendering a clip (``mocap.Motion``) to pictures: one PNG per frame, or a contact sheet of
+chosen frames like the original work's figures, with the scene's boxes and target markers."""
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from viewer.mesh import body_mesh, skeleton_bones
+from viewer.render import Camera, Renderer, hud
+
+MARKER = (0.85, 0.1, 0.1)
+
+
+def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), markers=(), progress=False):
+    """``(images, report)`` of ``frames`` (indices) of ``motion``: images (K, H, W, 3) uint8 with
+    the HUD; report: triangles drawn, frames per second of the GPU work and of the whole loop.
+    markers: world points (3,) drawn as small red cubes."""
+    pose = motion.fk(frames)
+    body = body_mesh(skeleton_bones(motion.skeleton.parents, pose.positions[0], pose.rotations[0]), triangles)
+    extent = float(np.ptp(pose.positions.reshape(-1, 3), axis=0).max())
+    floor = float(np.percentile(pose.positions[..., 1].min(1), 2))
+    size_marker = 0.015 * extent
+    renderer = Renderer(body, size, boxes, [(m, size_marker, MARKER) for m in markers], floor, extent)
+    camera = Camera.framing(pose.positions)
+    renderer.render(camera, pose.positions[0], pose.rotations[0])  # the first draw compiles the shaders
+    images, gpu = [], 0.0
+    t0 = time.perf_counter()
+    for k in range(len(frames)):
+        image, seconds = renderer.render(camera, pose.positions[k], pose.rotations[k])
+        gpu += seconds
+        images.append(image)
+        if progress and (k % 10 == 0 or k == len(frames) - 1):
+            print(f"\rrendering {k + 1}/{len(frames)}", end="", file=sys.stderr, flush=True)
+    if progress:
+        print(file=sys.stderr)
+    fps = len(frames) / max(gpu, 1e-9)
+    report = {"triangles": body.triangles, "fps": fps, "loop_fps": len(frames) / (time.perf_counter() - t0)}
+    return np.stack([hud(i, fps, body.triangles) for i in images]), report, camera, renderer
+
+
+def contact_sheet(images, columns=None):
+    """(H', W', 3) the images (K, H, W, 3) tiled in rows of ``columns`` (default: about square)."""
+    k, h, w, _ = images.shape
+    columns = columns or int(np.ceil(np.sqrt(k)))
+    rows = -(-k // columns)
+    sheet = np.full((rows * h, columns * w, 3), 255, np.uint8)
+    for i, image in enumerate(images):
+        r, c = divmod(i, columns)
+        sheet[r * h:(r + 1) * h, c * w:(c + 1) * w] = image
+    return sheet
+
+
+def save_png(image, path):
+    from PIL import Image
+
+    from mocap.files import atomic_write
+
+    def write(f):
+        Image.fromarray(image).save(f, format="PNG")
+
+    atomic_write(Path(path), write)

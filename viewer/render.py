@@ -1,0 +1,158 @@
+"""Headless rendering with moderngl (EGL): a clip's body mesh, the floor, boxes and markers, lit,
+with a HUD of the frame rate and the triangles drawn.
+
+The renderer takes what ``mocap`` computed: per frame, every joint's world position (N, J, 3)
+and rotation (N, J, 4); it uploads them as joint matrices and the GPU moves the vertices.
+"""
+
+import time
+
+import numpy as np
+
+from viewer.mesh import box_mesh, merge
+
+MAX_JOINTS = 128
+
+VERTEX = """
+#version 330
+uniform mat4 view_projection;
+uniform mat4 joints[%d];
+in vec3 in_position;
+in vec3 in_normal;
+in vec3 in_color;
+in float in_joint;
+out vec3 normal;
+out vec3 color;
+void main() {
+    mat4 m = in_joint < 0.0 ? mat4(1.0) : joints[int(in_joint)];
+    normal = mat3(m) * in_normal;
+    color = in_color;
+    gl_Position = view_projection * m * vec4(in_position, 1.0);
+}
+""" % MAX_JOINTS
+
+FRAGMENT = """
+#version 330
+uniform vec3 light;
+in vec3 normal;
+in vec3 color;
+out vec4 frag;
+void main() {
+    float lit = 0.35 + 0.65 * max(dot(normalize(normal), light), 0.0);
+    frag = vec4(color * lit, 1.0);
+}
+"""
+
+
+def look_at(eye, target, up=(0.0, 1.0, 0.0)):
+    """(4, 4) view matrix (column vectors)."""
+    eye, target, up = (np.asarray(v, np.float64) for v in (eye, target, up))
+    f = target - eye
+    f /= np.linalg.norm(f)
+    s = np.cross(f, up)
+    s /= np.linalg.norm(s)
+    u = np.cross(s, f)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
+    m[:3, 3] = -m[:3, :3] @ eye
+    return m
+
+
+def perspective(fov_deg, aspect, near, far):
+    """(4, 4) OpenGL projection matrix."""
+    t = 1.0 / np.tan(np.radians(fov_deg) / 2)
+    m = np.zeros((4, 4))
+    m[0, 0], m[1, 1] = t / aspect, t
+    m[2, 2], m[2, 3] = (far + near) / (near - far), 2 * far * near / (near - far)
+    m[3, 2] = -1.0
+    return m
+
+
+def joint_matrices(positions, rotations):
+    """(J, 4, 4) world matrices of joints from positions (J, 3) and quaternions (J, 4) (w, x, y, z)."""
+    w, x, y, z = rotations.T
+    m = np.zeros((len(positions), 4, 4))
+    m[:, 0, 0], m[:, 0, 1], m[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    m[:, 1, 0], m[:, 1, 1], m[:, 1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    m[:, 2, 0], m[:, 2, 1], m[:, 2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    m[:, :3, 3], m[:, 3, 3] = positions, 1.0
+    return m
+
+
+class Camera:
+    """A perspective camera: eye and target points, vertical field of view in degrees."""
+
+    def __init__(self, eye, target, fov_deg=45.0):
+        self.eye, self.target, self.fov_deg = np.asarray(eye, float), np.asarray(target, float), float(fov_deg)
+
+    def matrix(self, size, depth):
+        return perspective(self.fov_deg, size[0] / size[1], depth / 1000.0, depth * 4.0) @ look_at(self.eye, self.target)
+
+    def project(self, points, size, depth):
+        """(N, 2) pixel coordinates (x right, y down) of world points (N, 3)."""
+        p = np.c_[points, np.ones(len(points))] @ self.matrix(size, depth).T
+        ndc = p[:, :2] / p[:, 3:]
+        return np.c_[(ndc[:, 0] + 1) / 2 * size[0], (1 - ndc[:, 1]) / 2 * size[1]]
+
+    @staticmethod
+    def framing(positions):
+        """A camera looking at the joints (N, J, 3) (a clip, or one frame) from the front and the
+        side, a little above, all of them in view."""
+        lo, hi = positions.reshape(-1, 3).min(0), positions.reshape(-1, 3).max(0)
+        centre, extent = (lo + hi) / 2, np.linalg.norm(hi - lo)
+        return Camera(centre + extent * np.array([0.75, 0.35, 1.0]) / np.linalg.norm([0.75, 0.35, 1.0]) * 1.6, centre, 45.0)
+
+
+class Renderer:
+    """Renders frames of one body mesh plus static boxes into an offscreen ``size`` (W, H)."""
+
+    def __init__(self, body, size=(640, 480), boxes=(), markers=(), floor=0.0, extent=10.0):
+        import moderngl
+
+        self.ctx = moderngl.create_standalone_context(backend="egl")
+        self.size = tuple(size)
+        self.program = self.ctx.program(vertex_shader=VERTEX, fragment_shader=FRAGMENT)
+        statics = [box_mesh(b.lo, b.hi, getattr(b, "color", (0.42, 0.5, 0.62))) for b in boxes]
+        statics += [box_mesh(np.asarray(p) - r, np.asarray(p) + r, c) for p, r, c in markers]
+        half = extent * 3
+        statics.append(box_mesh((-half, floor - extent * 0.01, -half), (half, floor, half), (0.75, 0.75, 0.78)))
+        mesh = merge([body] + statics)
+        self.triangles = body.triangles
+        self.all_triangles = mesh.triangles
+        data = np.hstack([mesh.positions, mesh.normals, mesh.colors, mesh.joints[:, None].astype(np.float32)]).astype("f4")
+        vbo = self.ctx.buffer(data.tobytes())
+        ibo = self.ctx.buffer(mesh.indices.astype("u4").tobytes())
+        self.vao = self.ctx.vertex_array(self.program, [(vbo, "3f 3f 3f 1f", "in_position", "in_normal", "in_color", "in_joint")],
+                                         index_buffer=ibo)
+        self.fbo = self.ctx.simple_framebuffer(self.size)
+        self.program["light"].value = tuple(np.array([0.4, 0.8, 0.45]) / np.linalg.norm([0.4, 0.8, 0.45]))
+        self.depth = extent
+
+    def render(self, camera, positions, rotations):
+        """(H, W, 3) uint8 image of one frame: positions (J, 3), rotations (J, 4); returns
+        (image, seconds the GPU took)."""
+        t0 = time.perf_counter()
+        self.fbo.use()
+        self.fbo.clear(0.92, 0.94, 0.97, 1.0, depth=1.0)
+        self.ctx.enable(self.ctx.DEPTH_TEST)
+        mats = np.zeros((MAX_JOINTS, 4, 4))
+        mats[: len(positions)] = joint_matrices(positions, rotations)
+        self.program["joints"].write(mats.transpose(0, 2, 1).astype("f4").tobytes())
+        self.program["view_projection"].write(camera.matrix(self.size, self.depth).T.astype("f4").tobytes())
+        self.vao.render()
+        self.ctx.finish()
+        seconds = time.perf_counter() - t0
+        image = np.frombuffer(self.fbo.read(components=3), np.uint8).reshape(self.size[1], self.size[0], 3)[::-1]
+        return image, seconds
+
+
+def hud(image, fps, triangles):
+    """The image with the frame rate and triangle count written in its top-left corner (Pillow)."""
+    from PIL import Image, ImageDraw
+
+    picture = Image.fromarray(image)
+    draw = ImageDraw.Draw(picture)
+    text = f"{fps:.1f} fps   {triangles} triangles"
+    draw.rectangle((4, 4, 12 + 7 * len(text), 22), fill=(20, 20, 30))
+    draw.text((8, 7), text, fill=(255, 255, 255))
+    return np.asarray(picture)
