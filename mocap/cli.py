@@ -263,12 +263,21 @@ def cmd_render(args):
         from viewer.clip import contact_sheet, render_clip, save_png
     except ImportError as e:
         raise RuntimeError(f"rendering needs the viewer extra (pip install 'fabrik-mocap[viewer]'): {e}") from None
-    motion = load(args.input)
-    boxes, markers = [], []
-    if args.script:
-        tasks, boxes = edit_script.load(args.script, motion.n_frames)
+    from mocap.scene import load_scene
+
+    scene = load_scene(args.input) if Path(args.input).suffix.lower() in (".toml", ".json") else None
+    clip = scene.path(scene.clip) if scene else args.input
+    if clip is None:
+        raise ValueError(f"{args.input}: the scene names no clip (mocap scene new SCENE --clip CLIP.bvh)")
+    motion = load(clip)
+    boxes = scene.boxes if scene else []
+    markers = [np.asarray(m.at) for m in scene.markers] if scene else []
+    script = args.script or (scene.path(scene.edits) if scene and scene.edits else None)
+    if script:
+        tasks, obstacles = edit_script.load(script, motion.n_frames)
+        boxes = boxes + [b for b in obstacles if b.name not in {o.name for o in boxes}]
         motion, _ = edit(motion, tasks, obstacles=boxes, mapping=args.map)
-        markers = [np.asarray(t.target, float).reshape(-1, 3)[0] for t in tasks if isinstance(t, Reach)]
+        markers += [np.asarray(t.target, float).reshape(-1, 3)[0] for t in tasks if isinstance(t, Reach)]
     frames = np.arange(motion.n_frames)[args.frames]
     if frames.size == 0:
         raise ValueError(f"--frames selects no frame of the {motion.n_frames}")
@@ -276,9 +285,9 @@ def cmd_render(args):
     many = args.output.endswith(("/", "\\")) or out.is_dir()
     if not many and out.suffix.lower() != ".png":
         raise UsageError("-o must end in .png (one picture: a frame or a contact sheet) or / (a folder of frames)")
-    for path in ([args.input, args.script] if args.script else [args.input]):
-        check_not_input(out, [path])
-    images, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers, progress=frames.size > 20)
+    check_not_input(out, [args.input, clip] + ([script] if script else []))
+    images, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers, progress=frames.size > 20,
+                                       camera=scene.camera if scene else None, floor=scene.floor if scene else None)
     if many:
         out.mkdir(parents=True, exist_ok=True)
         for f, image in zip(frames, images):
@@ -288,6 +297,77 @@ def cmd_render(args):
         save_png(images[0] if frames.size == 1 else contact_sheet(images), out)
         print(f"{out}: {'frame ' + str(frames[0]) if frames.size == 1 else f'contact sheet of {frames.size} frames'}", end="")
     print(f"; {report['triangles']} triangles at {report['fps']:.1f} fps (GPU, {args.size[0]}x{args.size[1]})")
+
+
+def point_spec(text):
+    """``X,Y,Z`` -> a tuple of floats (any count; the scene checks how many it needs)."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+        if not np.isfinite(values).all():
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers such as 1,2.5,-3, found {text!r}") from None
+    return values
+
+
+def cmd_scene(args):
+    from dataclasses import asdict, replace
+
+    from mocap.scene import Scene, load_scene, make, save_scene
+
+    path = Path(args.scene)
+    if args.action == "new":
+        if path.exists() and not args.force:
+            raise ValueError(f"{path} exists; --force to replace it")
+        save_scene(Scene(floor=args.floor, clip=args.clip, edits=args.edits), path)
+        print(f"{path}: a new scene")
+        return
+    scene = load_scene(path)
+    if args.action == "show":
+        data = scene.to_dict()
+        print(json.dumps(data, indent=1) if args.json else "\n".join(
+            [f"{path}: floor {scene.floor:g} (slope {scene.slope[0]:g}, {scene.slope[1]:g}), clip {scene.clip}, edits {scene.edits}"]
+            + [f"  {type(o).__name__.lower()} {o.name}: " + ", ".join(f"{k} {v}" for k, v in asdict(o).items() if k != "name")
+               for o in scene.objects]))
+        return
+    if args.action == "add":
+        values = {k: v for k, v in (("min", args.min), ("max", args.max), ("center", args.center), ("radius", args.radius),
+                                     ("at", args.at), ("color", args.color)) if v is not None}
+        if any(o.name == args.name for o in scene.objects):
+            raise ValueError(f"{path}: an object named {args.name!r} is there already (use set)")
+        scene = scene.with_object(make(args.kind, f"{path}: {args.kind} {args.name}", {"name": args.name, **values}))
+    elif args.action == "set":
+        obj = scene.get(args.name)
+        data = {k: v for k, v in asdict(obj).items()}
+        for item in args.values:
+            key, _, value = item.partition("=")
+            try:
+                data[{"min": "lo", "max": "hi"}.get(key, key)] = float(value) if "," not in value else point_spec(value)
+            except (ValueError, argparse.ArgumentTypeError):
+                raise ValueError(f"{path}: {item!r}: expected KEY=NUMBER or KEY=X,Y,Z") from None
+        scene = scene.with_object(make(type(obj).__name__.lower(), f"{path}: {args.name}", data))
+    elif args.action == "move":
+        obj = scene.get(args.name)
+        anchor = np.asarray(getattr(obj, "at", None) or getattr(obj, "center", None) or
+                            (0.5 * (np.asarray(obj.lo) + np.asarray(obj.hi))), float)
+        if (args.by is None) == (args.to is None) or len(args.by or args.to) != 3:
+            raise UsageError("move needs either --by DX,DY,DZ or --to X,Y,Z")
+        delta = np.asarray(args.by) if args.by is not None else np.asarray(args.to) - anchor
+        fields = {k: tuple(np.asarray(getattr(obj, k)) + delta) for k in ("lo", "hi", "center", "at") if hasattr(obj, k)}
+        scene = scene.with_object(replace(obj, **fields))
+    elif args.action == "rotate":
+        obj = scene.get(args.name)
+        if not hasattr(obj, "lo"):
+            raise ValueError(f"{args.name!r} is a {type(obj).__name__.lower()}: only boxes turn")
+        lo, hi = np.asarray(obj.lo, float), np.asarray(obj.hi, float)
+        centre, half = (lo + hi) / 2, (hi - lo) / 2
+        if args.quarter_turns % 2:
+            half[[0, 2]] = half[[2, 0]]  # a quarter turn about the vertical swaps the footprint's sides
+        scene = scene.with_object(replace(obj, lo=tuple(centre - half), hi=tuple(centre + half)))
+    elif args.action == "remove":
+        scene = scene.without(args.name)
+    save_scene(scene, path)
+    print(f"{path}: {args.action} {getattr(args, 'name', '')}".rstrip())
 
 
 def cmd_demo(args):
@@ -388,7 +468,7 @@ def parser():
     s = sub.add_parser("render", help="pictures of a clip (headless)",
                        description="Render frames of IN.bvh headless (EGL) with a floor, and with --script its edit, "
                                    "obstacles and target markers: one PNG, a contact sheet of several frames, or a folder.")
-    s.add_argument("input", metavar="IN.bvh")
+    s.add_argument("input", metavar="IN.bvh|SCENE", help="a clip, or a scene file (its clip, edits, objects, camera)")
     s.add_argument("-o", "--output", required=True, metavar="OUT.png|DIR/")
     s.add_argument("--frames", type=frame_range, default=slice(0, 1), help="START:STOP[:STEP] (half-open), default the first")
     s.add_argument("--size", type=size_spec, default=(640, 480), metavar="WxH")
@@ -396,6 +476,44 @@ def parser():
     s.add_argument("--script", help="an edit script to apply and show (obstacles, targets)")
     s.add_argument("--map", help="joint-name mapping for the edit")
     s.set_defaults(run=cmd_render)
+
+    s = sub.add_parser("scene", help="create and change scene files",
+                       description="Scenes (TOML or JSON by extension): floor, boxes, spheres, markers, camera, and the clip "
+                                   "and edit script they show. Every change is validated; on error the file is unchanged.")
+    acts = s.add_subparsers(dest="action", required=True, metavar="ACTION")
+    a = acts.add_parser("new", help="a new scene file")
+    a.add_argument("scene")
+    a.add_argument("--clip", help="the BVH clip it shows (a path relative to the scene file)")
+    a.add_argument("--edits", help="an edit script played on the clip")
+    a.add_argument("--floor", type=float, default=0.0, help="the floor's height")
+    a.add_argument("--force", action="store_true", help="replace an existing file")
+    a = acts.add_parser("add", help="add an object")
+    a.add_argument("scene")
+    a.add_argument("kind", choices=["box", "sphere", "marker"])
+    a.add_argument("name")
+    for flag in ("--min", "--max", "--center", "--at", "--color"):
+        a.add_argument(flag, type=point_spec, metavar="X,Y,Z")
+    a.add_argument("--radius", type=float)
+    a = acts.add_parser("set", help="change an object's values: KEY=VALUE (min, max, center, radius, at, color)")
+    a.add_argument("scene")
+    a.add_argument("name")
+    a.add_argument("values", nargs="+", metavar="KEY=VALUE")
+    a = acts.add_parser("move", help="move an object")
+    a.add_argument("scene")
+    a.add_argument("name")
+    a.add_argument("--by", type=point_spec, metavar="DX,DY,DZ")
+    a.add_argument("--to", type=point_spec, metavar="X,Y,Z", help="where its centre (or point) goes")
+    a = acts.add_parser("rotate", help="turn a box about the vertical through its centre")
+    a.add_argument("scene")
+    a.add_argument("name")
+    a.add_argument("--quarter-turns", type=int, default=1, help="how many quarter turns (boxes stay axis-aligned)")
+    a = acts.add_parser("remove", help="remove an object")
+    a.add_argument("scene")
+    a.add_argument("name")
+    a = acts.add_parser("show", help="print the scene")
+    a.add_argument("scene")
+    a.add_argument("--json", action="store_true")
+    s.set_defaults(run=cmd_scene)
 
     s = sub.add_parser("demo", help="the main job on the bundled CMU walk (or FILE)",
                        description="Load, summarise, FK, write .npz and a round-tripped .bvh into --out; on the bundled "

@@ -1,11 +1,19 @@
-"""Scene objects the edits know about: axis-aligned boxes (a table, a wall) as obstacles.
+"""Scenes: a room as data (floor, boxes such as walls and a table, spheres, target markers, a
+camera, a light), the clip it shows and the edit script played on it; read from and written to
+TOML or JSON. Boxes are also the obstacles edits go around.
 
 Units are the clip's; the up axis is +Y (as in BVH). A box is given by its two opposite corners.
+Every object has a name, unique in the scene, so edit scripts can refer to it.
 """
 
-from dataclasses import dataclass
+import json
+import tomllib
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
+
+from mocap.files import atomic_write
 
 SAMPLES = 9  # points per bone when measuring how deep it goes into a box
 
@@ -17,6 +25,7 @@ class Box:
     name: str
     lo: tuple
     hi: tuple
+    color: tuple = (0.42, 0.5, 0.62)
 
     def __post_init__(self):
         lo, hi = np.asarray(self.lo, np.float64), np.asarray(self.hi, np.float64)
@@ -65,3 +74,184 @@ class Box:
         near, far = np.minimum(t1, t2).max(-1), np.maximum(t1, t2).min(-1)
         hit = (near <= far) & (far >= 0.0) & (near <= 1.0)
         return np.where(hit, np.clip(near, 0.0, 1.0), np.nan)
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """A ball: ``center`` (3,), ``radius`` > 0."""
+
+    name: str
+    center: tuple
+    radius: float
+    color: tuple = (0.6, 0.6, 0.65)
+
+
+@dataclass(frozen=True)
+class Marker:
+    """A target point drawn as a small red cube (the original work's red and blue points)."""
+
+    name: str
+    at: tuple
+    color: tuple = (0.85, 0.1, 0.1)
+
+
+KINDS = {"box": Box, "sphere": Sphere, "marker": Marker}
+RENAMED = {"min": "lo", "max": "hi"}  # as files and scripts spell a box's corners
+SHOWN = {v: k for k, v in RENAMED.items()}
+POINT_KEYS = {"lo": 3, "hi": 3, "center": 3, "at": 3, "color": 3, "eye": 3, "target": 3, "direction": 3, "slope": 2}
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A room: floor height and slope (rise per unit of x and of z), objects, camera (eye, target,
+    fov_deg; None: framed on the clip), light direction, and the paths (relative to the scene
+    file) of the clip it shows and of an edit script."""
+
+    floor: float = 0.0
+    slope: tuple = (0.0, 0.0)
+    objects: tuple = ()
+    camera: dict = None
+    light: tuple = (0.4, 0.8, 0.45)
+    clip: str = None
+    edits: str = None
+    units: str = "the clip's"
+    source: str = field(default=None, compare=False)
+
+    def __post_init__(self):
+        names = [o.name for o in self.objects]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise ValueError(f"object names must be unique in a scene, found {twice} more than once")
+
+    def get(self, name):
+        found = next((o for o in self.objects if o.name == name), None)
+        if found is None:
+            raise ValueError(f"no object named {name!r}; the scene has {', '.join(o.name for o in self.objects) or 'none'}")
+        return found
+
+    @property
+    def boxes(self):
+        return [o for o in self.objects if isinstance(o, Box)]
+
+    @property
+    def markers(self):
+        return [o for o in self.objects if isinstance(o, Marker)]
+
+    def path(self, relative):
+        """A path the scene names, relative to the scene file."""
+        return None if relative is None else Path(self.source).parent / relative if self.source else Path(relative)
+
+    def with_object(self, obj):
+        """The scene with ``obj`` added, or replacing the object of its name."""
+        others = tuple(o for o in self.objects if o.name != obj.name)
+        return replace(self, objects=others + (obj,))
+
+    def without(self, name):
+        self.get(name)
+        return replace(self, objects=tuple(o for o in self.objects if o.name != name))
+
+    def to_dict(self):
+        out = {"units": self.units, "floor": {"height": self.floor, "slope": list(self.slope)},
+               "light": {"direction": list(self.light)}}
+        if self.clip:
+            out["clip"] = self.clip
+        if self.edits:
+            out["edits"] = self.edits
+        if self.camera:
+            out["camera"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.camera.items()}
+        for kind, cls in KINDS.items():
+            items = [{SHOWN.get(k, k): list(v) if isinstance(v, tuple) else v for k, v in asdict(o).items()}
+                     for o in self.objects if isinstance(o, cls)]
+            if items:
+                out[kind] = items
+        return out
+
+
+def _number(where, key, value, positive=False):
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not np.isfinite(value) or (positive and value <= 0):
+        raise ValueError(f"{where}: {key!r}: expected a {'positive' if positive else 'finite'} number, found {value!r}")
+    return float(value)
+
+
+def _point(where, key, value):
+    size = POINT_KEYS[key]
+    if not (isinstance(value, (list, tuple)) and len(value) == size):
+        raise ValueError(f"{where}: {key!r}: expected {size} numbers, found {value!r}")
+    return tuple(_number(where, key, v) for v in value)
+
+
+def make(kind, where, data):
+    """An object of ``kind`` (box, sphere, marker) from a dict; ``ValueError`` naming the entry."""
+    cls = KINDS.get(kind)
+    if cls is None:
+        raise ValueError(f"{where}: unknown object kind {kind!r}; kinds are {', '.join(KINDS)}")
+    data = {RENAMED.get(k, k): v for k, v in data.items()}
+    fields = {f for f in cls.__dataclass_fields__}
+    unknown = sorted(set(data) - fields)
+    if unknown:
+        raise ValueError(f"{where}: unknown keys {unknown}; a {kind} has {sorted(SHOWN.get(f, f) for f in fields)}")
+    name = data.get("name")
+    if not isinstance(name, str) or not name or ":" in name:
+        raise ValueError(f"{where}: 'name': expected a name without ':', found {name!r}")
+    values = {"name": name}
+    for key, value in data.items():
+        if key == "name":
+            continue
+        values[key] = _point(where, key, value) if key in POINT_KEYS else _number(where, key, value, positive=True)
+    try:
+        return cls(**values)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{where}: {e}") from None
+
+
+def parse_scene(data, source=None):
+    """A ``Scene`` from its parsed TOML/JSON."""
+    where = source or "<scene>"
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: expected a table")
+    unknown = sorted(set(data) - {"units", "floor", "light", "camera", "clip", "edits", *KINDS})
+    if unknown:
+        raise ValueError(f"{where}: unknown keys {unknown}")
+    floor = data.get("floor", {})
+    camera = data.get("camera")
+    objects = []
+    for kind in KINDS:
+        items = data.get(kind, [])
+        if not isinstance(items, list):
+            raise ValueError(f"{where}: {kind!r}: expected a list of [[{kind}]] tables")
+        objects += [make(kind, f"{where}: {kind} {i + 1}", item) for i, item in enumerate(items)]
+    if camera is not None:
+        if not isinstance(camera, dict) or {"eye", "target"} - set(camera) or set(camera) - {"eye", "target", "fov_deg"}:
+            raise ValueError(f"{where}: [camera]: expected eye, target and optionally fov_deg")
+        camera = {"eye": _point(where, "eye", camera["eye"]), "target": _point(where, "target", camera["target"]),
+                  "fov_deg": _number(where, "fov_deg", camera.get("fov_deg", 45.0), positive=True)}
+    for key in ("clip", "edits", "units"):
+        if key in data and not isinstance(data[key], str):
+            raise ValueError(f"{where}: {key!r}: expected a string")
+    return Scene(_number(where, "floor height", floor.get("height", 0.0)), _point(where, "slope", floor.get("slope", [0.0, 0.0])),
+                 tuple(objects), camera, _point(where, "direction", data.get("light", {}).get("direction", [0.4, 0.8, 0.45])),
+                 data.get("clip"), data.get("edits"), data.get("units", "the clip's"), source)
+
+
+def load_scene(path):
+    """Read a scene file (``.toml`` or ``.json``)."""
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as e:
+        raise ValueError(f"{path}: {e}") from None
+    return parse_scene(data, str(path))
+
+
+def save_scene(scene, path):
+    """Write ``scene`` to ``path`` (TOML, or JSON for ``.json``) atomically."""
+    path = Path(path)
+    data = scene.to_dict()
+    if path.suffix.lower() == ".json":
+        text = json.dumps(data, indent=1)
+    else:
+        import tomli_w
+
+        text = tomli_w.dumps(data)
+    atomic_write(path, lambda f: f.write(text.encode()))

@@ -15,6 +15,21 @@ SHARED = HERE.parent.parent / "shared" / "data" / "bvh"
 CLIPS = sorted({p.name: p for p in [sample_path(), *DATA.glob("*.bvh"), *SHARED.glob("*.bvh")]}.values())
 
 
+def _gl_missing():
+    """Why no headless OpenGL context can be made here, or None."""
+    try:
+        import moderngl
+
+        moderngl.create_standalone_context(backend="egl").release()
+        return None
+    except Exception as e:  # no moderngl, no Mesa, no EGL
+        return f"no headless OpenGL context: {e}"
+
+
+GL_MISSING = _gl_missing()
+needs_gl = pytest.mark.skipif(GL_MISSING is not None, reason=str(GL_MISSING))
+
+
 def load_quiet(path, **kw):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", mocap.BVHWarning)

@@ -3,25 +3,13 @@
 import numpy as np
 import pytest
 
+from conftest import needs_gl
 from mocap.cli import main, sample_path
 from mocap.humanoid import humanoid
 from mocap.scene import Box
 from viewer.mesh import body_mesh, skeleton_bones
 
 SERIES = [5480, 5546, 5604, 5658, 10100, 12000, 1_000_000]  # the original work's, and a million
-
-
-def _egl():
-    try:
-        import moderngl
-
-        moderngl.create_standalone_context(backend="egl").release()
-        return None
-    except Exception as e:  # no GPU, no Mesa, no EGL: say why
-        return f"no headless OpenGL context: {e}"
-
-
-needs_gl = pytest.mark.skipif(_egl() is not None, reason=str(_egl()))
 
 
 @pytest.mark.parametrize("triangles", SERIES)
