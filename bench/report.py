@@ -90,6 +90,31 @@ def retarget_table(bench):
     return lines
 
 
+def render_table(bench):
+    from bench.test_render import ORIGINAL, SERIES
+
+    rows = {}
+    for name, params, stats, extra in _rows(bench):
+        if name == "test_render_fps":
+            rows[(params["triangles"], params["mode"])] = extra
+    if not rows:
+        return ["(not run: no OpenGL context)"]
+    lines = ["| triangles | mocap fps | original | x | mocap + FABRIK fps | original | x | edit's share of the frame |",
+             "|---|---|---|---|---|---|---|---|"]
+    for i, t in enumerate(SERIES):
+        cells = [f"{t:,}"]
+        for mode in ("mocap", "fabrik"):
+            e = rows.get((t, mode))
+            orig = ORIGINAL[mode][i]
+            cells += ["-", "-", "-"] if e is None else [f"{e['fps']:.0f}", f"{orig}" if orig else "-",
+                                                        f"{e['fps'] / orig:.0f}" if orig else "-"]
+        e, base = rows.get((t, "fabrik")), rows.get((t, "mocap"))
+        share = (e["kinematics_ms"] - base["kinematics_ms"]) / (e["kinematics_ms"] + e["render_ms"]) if e and base else None
+        cells.append("-" if share is None else f"{share:.1%}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
 def write_report(json_path, out_path, command):
     bench = json.loads(open(json_path).read())
     machine = bench["machine_info"]
@@ -131,6 +156,13 @@ def write_report(json_path, out_path, command):
         "table_5_1: the original work's smaller character (the walk's skeleton with its segments scaled).",
         "",
         *retarget_table(bench),
+        "",
+        "## Rendering at 640x480 on the CPU (Mesa llvmpipe through EGL; bench/test_render.py)",
+        "",
+        "120 frames of the CMU walk per round, 5 rounds; the live edit solves the left arm for a point in",
+        "each frame before it is drawn. The original work's figures (laptop GPU) beside ours where it gave them.",
+        "",
+        *render_table(bench),
         "",
     ]
     with open(out_path, "w") as f:

@@ -18,7 +18,7 @@ def warmup():
     """Compile every kernel on tiny inputs."""
     import numpy as np
 
-    from kernels import anatomy, bvh_text, fabrik, fabrik_limits, fabrik_tree, fk, pose, retarget, rotations
+    from kernels import anatomy, bvh_text, fabrik, fabrik_limits, fabrik_tree, fk, limb, pose, retarget, rotations
 
     q = np.zeros((1, 1, 4))
     a = np.zeros((1, 1, 3))
@@ -60,6 +60,8 @@ def warmup():
     unit = np.tile([1.0, 0.0, 0.0, 0.0], (3, 1))
     retarget.compose(np.empty((1, 3, 4)), np.empty((1, 3, 4)), quats, np.array([0, -1, -1]), unit, parents.astype(np.int64),
                      np.array([-1, 2, -1]), np.full(3, 0.5), unit, unit)
+    limb.capture_poles(np.empty((1, 3)), chain, np.ones((1, 3)), np.ones((1, 3)), True, 0.1)
+    limb.bend_twists(np.empty(1), chain, chain, 0.1)
     flags = np.empty(1, np.bool_)
     anatomy.cone_outside(flags, chain, quats, 0, 1, 0, np.eye(3), 1.0, 0, np.ones(4))
     anatomy.hinge_outside(flags, chain, 0, 1, 2, 0.0, 1.0)

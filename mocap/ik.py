@@ -19,6 +19,7 @@ import numpy as np
 
 from kernels.fabrik_tree import solve_trees
 from kernels.pose import KEEP_LOCAL, KEEP_WORLD, positions_to_rotations, quats_to_euler_continuous
+from kernels import limb as limb_kernels
 from mocap.chains import Limit, solve_chains
 
 _COINCIDENT = 1e-9  # skeleton units: a bone shorter than this over the whole range has no direction
@@ -122,49 +123,20 @@ class _Frames:
         return edited, IKReport(self.index, iterations, residual, residual <= tolerance)
 
 
-def _bentness(limb):
-    """(N,) 0 for a straight three-joint limb (N, 3, 3), rising smoothly to 1 at ``BEND_SURE``."""
-    u, v = limb[:, 1] - limb[:, 0], limb[:, 2] - limb[:, 1]
-    sin = np.linalg.norm(np.cross(u, v), axis=1) / np.maximum(np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-300)
-    x = np.clip(sin / np.sin(BEND_SURE), 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
+def capture_poles(limb, targets, hint=None):
+    """(N, 3) poles keeping three-joint limbs (N, 3, 3) bending where the capture bent them
+    (``kernels.limb.capture_poles``; ``hint`` (N, 3) where the capture holds them straight)."""
+    poles = np.empty((len(limb), 3))
+    limb_kernels.capture_poles(poles, np.ascontiguousarray(limb), np.ascontiguousarray(targets),
+                               np.ascontiguousarray(limb[:, 1] if hint is None else hint), hint is not None, BEND_SURE)
+    return poles
 
 
-def _capture_pole(limb, targets, hint=None):
-    """(N, 3) points that keep a three-joint limb (N, 3, 3) bending where the capture bent it:
-    the captured bend direction (the middle joint's offset across the base-to-end line) carried
-    by the swing of that line onto the line to ``targets`` (N, 3). Where the capture holds the
-    limb nearly straight (its bend then says little) the direction turns to ``hint`` (N, 3)
-    instead, smoothly."""
-    b, m, e = limb[:, 0], limb[:, 1], limb[:, 2]
-    unit = lambda v: v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)  # noqa: E731
-    axis = unit(e - b)
-    across = lambda v, a: v - np.einsum("ni,ni->n", v, a)[:, None] * a  # noqa: E731
-    off = unit(across(m - b, axis))
-    if hint is not None:
-        w = _bentness(limb)[:, None]
-        off = unit(w * off + (1.0 - w) * unit(across(hint, axis)))
-    new = unit(targets - b)
-    turn, c = np.cross(axis, new), np.einsum("ni,ni->n", axis, new)[:, None]
-    carried = off * c + np.cross(turn, off) + turn * np.einsum("ni,ni->n", turn, off)[:, None] / np.maximum(1.0 + c, 1e-12)
-    carried = np.where(c > -1.0 + 1e-9, carried, off)  # (end straight behind: no arc, keep the direction)
-    return b + carried * np.linalg.norm(m - b, axis=1, keepdims=True)
-
-
-def _bend_twist(src, new):
-    """(N,) turn of a three-joint limb's upper bone about itself that carries the captured bend
-    plane's normal, swung with the bone, onto the solved one: the elbow or knee then bends, in
-    the upper bone's frame, about the axis the capture bent it. src, new: (N, 3, 3) positions.
-    Scaled down smoothly where either pose is nearly straight (no axis to keep)."""
-    u0, u1 = src[:, 1] - src[:, 0], new[:, 1] - new[:, 0]
-    n0 = np.cross(u0, src[:, 2] - src[:, 1])
-    n1 = np.cross(u1, new[:, 2] - new[:, 1])
-    a, b = u0 / np.linalg.norm(u0, axis=1, keepdims=True), u1 / np.linalg.norm(u1, axis=1, keepdims=True)
-    axis, c = np.cross(a, b), np.einsum("ni,ni->n", a, b)[:, None]
-    # Rodrigues for the shortest arc a -> b applied to n0 (opposite bones: no defined arc, no twist)
-    m = n0 * c + np.cross(axis, n0) + axis * np.einsum("ni,ni->n", axis, n0)[:, None] / np.maximum(1.0 + c, 1e-12)
-    tau = np.arctan2(np.einsum("ni,ni->n", b, np.cross(m, n1)), np.einsum("ni,ni->n", m, n1))
-    return np.where(c[:, 0] > -1.0 + 1e-9, tau, 0.0) * np.minimum(_bentness(src), _bentness(new))
+def bend_twists(captured, solved):
+    """(N,) the upper bones' twists keeping the captured bend axes (``kernels.limb.bend_twists``)."""
+    twists = np.empty(len(captured))
+    limb_kernels.bend_twists(twists, np.ascontiguousarray(captured), np.ascontiguousarray(solved), BEND_SURE)
+    return twists
 
 
 def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None, max_iterations=50, pole=None,
@@ -201,7 +173,7 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     if isinstance(pole, str):
         if pole != "capture" or points.size != 3:
             raise ValueError(f"pole must be points or 'capture' (for a three-joint limb), found {pole!r} for {points.size} joints")
-        poles = _capture_pole(src_pos[:, points], targets, None if bend_hint is None else f.targets(bend_hint, "bend_hint"))
+        poles = capture_poles(src_pos[:, points], targets, None if bend_hint is None else f.targets(bend_hint, "bend_hint"))
     else:
         poles = None if pole is None else f.targets(pole, "pole")
     per_bone = None
@@ -227,7 +199,7 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
         twist[:, points[:-1]] = sol.twists
     elif keep_bend_axis and points.size == 3:
         twist = np.zeros(src_pos.shape[:2])
-        twist[:, points[0]] = _bend_twist(src_pos[:, points], sol.positions)
+        twist[:, points[0]] = bend_twists(src_pos[:, points], sol.positions)
     return f.write_back(new_pos, aim, chain[-1:], targets[:, None], tolerance, sol.iterations, twist)
 
 

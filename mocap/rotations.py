@@ -53,6 +53,14 @@ def matrix_to_quat(mats):
     return out.reshape(mats.shape[:-2] + (4,))
 
 
+def cross(a, b):
+    """Cross products of vector arrays (..., 3), broadcast (``np.cross`` without its set-up cost,
+    which dominates for the few vectors of a live frame)."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
 def quat_mul(a, b):
     """Hamilton products of quaternion arrays (..., 4), broadcast."""
     aw, ax, ay, az = np.moveaxis(np.asarray(a, np.float64), -1, 0)
@@ -65,8 +73,8 @@ def quat_rotate(q, v):
     """Vectors (..., 3) rotated by unit quaternions (..., 4), broadcast: ``q v q^-1``."""
     q, v = np.asarray(q, np.float64), np.asarray(v, np.float64)
     w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    t = 2.0 * cross(u, v)
+    return v + w * t + cross(u, t)
 
 
 def rotate_about(v, axis, angle):

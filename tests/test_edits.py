@@ -302,3 +302,20 @@ def test_a_sloped_ground_moves_the_contacts_onto_it(walk):
             rise = after[a:b, j, 1].mean() - before[a:b, j, 1].mean()
             assert abs(rise - 0.1 * z) < 0.02 * abs(0.1 * z) + 0.05, (foot, a, b, rise, 0.1 * z)
     assert all(f["reached"] == 1.0 for f in report["tasks"][0]["feet"].values())
+
+
+def test_live_chain_matches_the_clip_edit(walk):
+    """The viewer's per-frame solve gives the pose the clip edit writes, the effector on target."""
+    from mocap.ik import solve_chain
+    from mocap.live import LiveChain
+
+    body = humanoid(walk.skeleton)
+    wrist, shoulder = body.joint("left_wrist"), body.joint("left_shoulder")
+    pose = walk.fk(np.array([250])).positions[0]
+    target = pose[shoulder] + 0.8 * (pose[wrist] - pose[shoulder]) + [0.0, 1.5, 1.5]
+    positions, rotations = LiveChain(walk, wrist, shoulder).pose(250, target)
+    edited, _ = solve_chain(walk, wrist, shoulder, target, frames=np.array([250]), pole="capture", keep_bend_axis=True,
+                            tolerance=1e-5 * 7.58)
+    again = edited.fk(np.array([250]))
+    assert np.linalg.norm(positions[wrist] - target) < 1e-3
+    np.testing.assert_allclose(positions, again.positions[0], atol=1e-6)

@@ -1,0 +1,73 @@
+"""Frames per second of the renderer at 640x480 over the original work's triangle series, with
+the character animated from mocap alone and from mocap plus a live FABRIK edit (the left hand
+held on a point, solved for each frame as it is drawn), side by side; kinematics and drawing
+timed apart. The original work: 23.8 down to 7 fps (mocap) and 32 down to 10.2 (mocap plus
+FABRIK) from 5480 to 12000 triangles, on a laptop GPU."""
+
+import time
+
+import numpy as np
+import pytest
+
+import mocap
+from mocap.cli import sample_path
+from mocap.humanoid import humanoid
+from mocap.live import LiveChain
+
+SERIES = [5480, 5546, 5604, 5658, 10100, 12000]
+ORIGINAL = {"mocap": [23.8, None, None, None, None, 7.0], "fabrik": [32.0, None, None, None, None, 10.2]}
+FRAMES = range(200, 320)
+
+
+def _moderngl():
+    try:
+        import moderngl
+
+        moderngl.create_standalone_context(backend="egl").release()
+    except Exception as e:
+        pytest.skip(f"no headless OpenGL context: {e}")
+
+
+@pytest.mark.parametrize("mode", ["mocap", "fabrik"])
+@pytest.mark.parametrize("triangles", SERIES)
+def test_render_fps(benchmark, threads, triangles, mode):
+    """One numba thread: a frame's kinematics is too small to share, and the renderer's own
+    threads (llvmpipe) would only make waking numba's slower."""
+    _moderngl()
+    threads(1)
+    from viewer.clip import render_clip
+
+    walk = mocap.load(sample_path())
+    body = humanoid(walk.skeleton)
+    shoulder, wrist = body.joint("left_shoulder"), body.joint("left_wrist")
+    start = walk.fk(slice(250, 251)).positions[0]
+    target = start[shoulder] + 0.8 * (start[wrist] - start[shoulder]) + [0.0, 1.5, 1.5]
+    _, _, camera, renderer = render_clip(walk, np.arange(200, 320), (640, 480), triangles)
+    clock = {"kinematics": 0.0, "render": 0.0}
+    live = LiveChain(walk, wrist, shoulder)
+
+    def play():
+        for f in FRAMES:
+            t0 = time.perf_counter()
+            if mode == "fabrik":  # the live edit: this frame's arm solved for the point as it is drawn
+                positions, rotations = live.pose(f, target)
+            else:
+                pose = walk.fk(np.array([f]))
+                positions, rotations = pose.positions[0], pose.rotations[0]
+            t1 = time.perf_counter()
+            renderer.render(camera, positions, rotations)
+            clock["kinematics"] += t1 - t0
+            clock["render"] += time.perf_counter() - t1
+
+    play()
+    clock.update(kinematics=0.0, render=0.0)
+    benchmark.pedantic(play, rounds=5, iterations=1)
+    n = 5 * len(FRAMES)
+    fps = len(FRAMES) / benchmark.stats["mean"]
+    benchmark.extra_info.update(triangles=triangles, mode=mode, fps=fps, kinematics_ms=clock["kinematics"] / n * 1e3,
+                                render_ms=clock["render"] / n * 1e3,
+                                kinematics_share=clock["kinematics"] / (clock["kinematics"] + clock["render"]))
+    assert renderer.triangles == pytest.approx(triangles, rel=0.01)
+    if mode == "fabrik":
+        positions, _ = live.pose(250, target)  # the frame the point was taken from: within reach
+        assert np.linalg.norm(positions[wrist] - target) < 1e-3  # the arm did reach the point
