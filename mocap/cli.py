@@ -260,7 +260,7 @@ def size_spec(text):
 
 def cmd_render(args):
     try:
-        from viewer.clip import contact_sheet, render_clip, save_png
+        from viewer.clip import contact_sheet, render_clip, save_mp4, save_png
     except ImportError as e:
         raise RuntimeError(f"rendering needs the viewer extra (pip install 'fabrik-mocap[viewer]'): {e}") from None
     from mocap.scene import load_scene
@@ -283,12 +283,17 @@ def cmd_render(args):
         raise ValueError(f"--frames selects no frame of the {motion.n_frames}")
     out = Path(args.output)
     many = args.output.endswith(("/", "\\")) or out.is_dir()
-    if not many and out.suffix.lower() != ".png":
-        raise UsageError("-o must end in .png (one picture: a frame or a contact sheet) or / (a folder of frames)")
+    video = out.suffix.lower() == ".mp4"
+    if not many and not video and out.suffix.lower() != ".png":
+        raise UsageError("-o must end in .png (one picture: a frame or a contact sheet), .mp4 or / (a folder of frames)")
     check_not_input(out, [args.input, clip] + ([script] if script else []))
     images, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers, progress=frames.size > 20,
                                        camera=scene.camera if scene else None, floor=scene.floor if scene else None)
-    if many:
+    if video:
+        step = args.frames.step or 1
+        save_mp4(images, out, 1.0 / (motion.frame_time * step))
+        print(f"{out}: {frames.size} frames at {1.0 / (motion.frame_time * step):g} fps", end="")
+    elif many:
         out.mkdir(parents=True, exist_ok=True)
         for f, image in zip(frames, images):
             save_png(image, out / f"frame_{f:06d}.png")
@@ -469,7 +474,7 @@ def parser():
                        description="Render frames of IN.bvh headless (EGL) with a floor, and with --script its edit, "
                                    "obstacles and target markers: one PNG, a contact sheet of several frames, or a folder.")
     s.add_argument("input", metavar="IN.bvh|SCENE", help="a clip, or a scene file (its clip, edits, objects, camera)")
-    s.add_argument("-o", "--output", required=True, metavar="OUT.png|DIR/")
+    s.add_argument("-o", "--output", required=True, metavar="OUT.png|OUT.mp4|DIR/")
     s.add_argument("--frames", type=frame_range, default=slice(0, 1), help="START:STOP[:STEP] (half-open), default the first")
     s.add_argument("--size", type=size_spec, default=(640, 480), metavar="WxH")
     s.add_argument("--triangles", type=int, default=10_000, help="the body mesh's triangle count (default 10000)")

@@ -2,6 +2,7 @@
 
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -15,19 +16,15 @@ def check_not_input(path, inputs, overwrite=False):
             raise FileExistsError(f"{path}: refusing to overwrite the input file (ask for it explicitly to do so)")
 
 
-def atomic_write(path, write):
-    """Call ``write(binary_file)`` on a temporary file beside ``path``, then rename it into place.
-
-    Readers see the old file or the complete new one, never a partial one; on error the
-    temporary file is removed and ``path`` is untouched.
-    """
+@contextmanager
+def atomic_path(path):
+    """A temporary path beside ``path`` to write to; on success it replaces ``path`` (with the
+    mode the umask gives new files), on error it is removed and ``path`` is untouched."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp" + path.suffix)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
+        yield tmp
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
@@ -35,3 +32,16 @@ def atomic_write(path, write):
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def atomic_write(path, write):
+    """Call ``write(binary_file)`` on a temporary file beside ``path``, then rename it into place.
+
+    Readers see the old file or the complete new one, never a partial one; on error the
+    temporary file is removed and ``path`` is untouched.
+    """
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())

@@ -71,3 +71,12 @@ def test_cli_render_png_sheet_and_folder(tmp_path, capsys):
     assert sorted(p.name for p in (tmp_path / "frames").iterdir()) == [f"frame_00000{i}.png" for i in range(3)]
     assert "contact sheet of 6 frames" in capsys.readouterr().out
     assert main(["render", clip, "-o", str(tmp_path / "x.jpg")]) == 2
+
+
+@needs_gl
+def test_cli_render_mp4(tmp_path):
+    pytest.importorskip("imageio_ffmpeg", reason="MP4 needs the video extra (imageio-ffmpeg)")
+    out = tmp_path / "walk.mp4"
+    assert main(["render", str(sample_path()), "-o", str(out), "--frames", "0:40:2", "--size", "160x120"]) == 0
+    data = out.read_bytes()
+    assert len(data) > 1000 and b"ftyp" in data[:32]

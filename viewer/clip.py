@@ -63,3 +63,20 @@ def save_png(image, path):
         Image.fromarray(image).save(f, format="PNG")
 
     atomic_write(Path(path), write)
+
+
+def save_mp4(images, path, fps):
+    """Write images (K, H, W, 3) as an H.264 MP4 at ``fps`` (through imageio-ffmpeg), atomically."""
+    from mocap.files import atomic_path
+
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise RuntimeError("MP4 needs imageio-ffmpeg (pip install 'fabrik-mocap[video]')") from None
+    k, h, w, _ = images.shape
+    with atomic_path(path) as tmp:
+        writer = imageio_ffmpeg.write_frames(tmp, (w, h), fps=fps, macro_block_size=1, quality=8)
+        writer.send(None)
+        for image in images:
+            writer.send(np.ascontiguousarray(image))
+        writer.close()
