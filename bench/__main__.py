@@ -1,4 +1,8 @@
-"""Run the benchmark suites and write ``bench/results/``: ``python -m bench [pytest args...]``.
+"""Run the benchmark suites and write ``bench/results/``: ``python -m bench [--quick] [pytest args...]``.
+
+``--quick`` leaves out the largest sizes (100k and 1M frames, the 100 MB file) and plays the
+tables' clips sparsely, for a look in a few minutes; the full run also reproduces the original
+work's tables (``bench.tables``).
 
 Writes ``bench/results/benchmarks.json`` (pytest-benchmark's full record, also autosaved under
 ``.benchmarks/`` so ``pytest-benchmark compare`` shows regressions across runs) and
@@ -17,7 +21,14 @@ HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 
 
+QUICK = "not 100000 and not 1000000 and not 100MB and not memory and not 100]"
+
+
 def main(argv):
+    quick = "--quick" in argv
+    argv = [a for a in argv if a != "--quick"]
+    if quick:
+        argv = ["-k", QUICK] + argv
     RESULTS.mkdir(exist_ok=True)
     json_path = RESULTS / "benchmarks.json"
     run_path = RESULTS / "last-run.json"
@@ -26,7 +37,7 @@ def main(argv):
     status = subprocess.run(cmd, cwd=HERE).returncode
     if run_path.exists():
         run = json.loads(run_path.read_text())
-        command = "python3 dev.py bench " + " ".join(argv)
+        command = "python3 dev.py bench " + ("--quick " if quick else "") + " ".join(argv[2 if quick else 0:])
         for b in run["benchmarks"]:
             b.setdefault("extra_info", {}).update(run=run["datetime"], command=command.strip())
         if json_path.exists():
@@ -35,6 +46,10 @@ def main(argv):
         json_path.write_text(json.dumps(run, indent=1))
         run_path.unlink()
         write_report(json_path, RESULTS / "README.md", command.strip())
+    if status == 0 and not any(a.startswith("-k") for a in argv[2 if quick else 0:]):
+        from bench import tables
+
+        tables.main(["--quick"] if quick else [])
     return status
 
 
