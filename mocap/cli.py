@@ -380,7 +380,11 @@ def cmd_demo(args):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = args.file or sample_path()
-    load(path).fk()  # the first run compiles the kernels (cached on disk); time the warm ones
+    import kernels
+
+    t0 = time.perf_counter()
+    kernels.warmup()  # compiled once per version of the kernels (cached on disk), so what is timed below is the work
+    print(f"kernels ready in {time.perf_counter() - t0:.1f} s")
     t0 = time.perf_counter()
     motion = load(path)
     t_load = time.perf_counter() - t0
