@@ -4,8 +4,6 @@ Every error names the script, the task (1-based) and the key, and says what was 
 Frame windows are half-open ``[start, stop)``; points are in the BVH file's units.
 """
 
-import json
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import NamedTuple
@@ -13,6 +11,7 @@ from typing import NamedTuple
 import numpy as np
 
 from mocap.edit_tasks import FEET, STRATEGIES, LookAt, PlantFeet, Reach, default_ease
+from mocap.files import read_table
 from mocap.scene import Box
 
 def examples():
@@ -190,10 +189,4 @@ def _plant(t, n_frames):
 
 def load(path, n_frames):
     """The ``Script`` of a ``.toml`` or ``.json`` script file."""
-    path = Path(path)
-    text = path.read_text(encoding="utf-8")
-    try:
-        data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
-    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as e:
-        raise ValueError(f"{path}: {e}") from None
-    return parse(data, n_frames, str(path))
+    return parse(read_table(path), n_frames, str(path))

@@ -45,3 +45,17 @@ def atomic_write(path, write):
             write(f)
             f.flush()
             os.fsync(f.fileno())
+
+
+def read_table(path):
+    """The parsed contents of a ``.json`` file, or of TOML for any other suffix; ``ValueError``
+    naming the file and where the syntax broke."""
+    import json
+    import tomllib
+
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    try:
+        return json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as e:
+        raise ValueError(f"{path}: {e}") from None

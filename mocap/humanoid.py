@@ -22,7 +22,6 @@ every skeleton: ``left_hand``, ``right_hand`` (the wrists), ``left_foot``, ``rig
 ankles) and ``head``.
 """
 
-import tomllib
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -31,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from mocap.anatomy import check_limits
+from mocap.files import read_table
 
 SIDES = ("left", "right")
 LIMB_ROLES = ("clavicle", "shoulder", "elbow", "wrist", "hip", "knee", "ankle", "toe")
@@ -71,10 +71,7 @@ class Mapping:
 def load_mapping(path):
     """Read a mapping file; ``ValueError`` naming the file and the bad entry."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{path}: {e}") from None
+    data = read_table(path)
     joints = data.get("joints")
     if not isinstance(joints, dict) or not joints:
         raise ValueError(f"{path}: expected a [joints] table mapping roles to joint names")

@@ -7,13 +7,12 @@ Every object has a name, unique in the scene, so edit scripts can refer to it.
 """
 
 import json
-import tomllib
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
-from mocap.files import atomic_write
+from mocap.files import atomic_write, read_table
 
 SAMPLES = 9  # points per bone when measuring how deep it goes into a box
 
@@ -235,13 +234,7 @@ def parse_scene(data, source=None):
 
 def load_scene(path):
     """Read a scene file (``.toml`` or ``.json``)."""
-    path = Path(path)
-    text = path.read_text(encoding="utf-8")
-    try:
-        data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
-    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as e:
-        raise ValueError(f"{path}: {e}") from None
-    return parse_scene(data, str(path))
+    return parse_scene(read_table(path), str(path))
 
 
 def save_scene(scene, path):
