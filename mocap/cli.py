@@ -274,7 +274,7 @@ def cmd_render(args):
     markers = [np.asarray(m.at) for m in scene.markers] if scene else []
     script = args.script or (scene.path(scene.edits) if scene and scene.edits else None)
     if script:
-        tasks, obstacles = edit_script.load(script, motion.n_frames)
+        tasks, obstacles = edit_script.load(script, motion.n_frames, scene)
         boxes = boxes + [b for b in obstacles if b.name not in {o.name for o in boxes}]
         motion, _ = edit(motion, tasks, obstacles=boxes, mapping=args.map)
         markers += [np.asarray(t.target, float).reshape(-1, 3)[0] for t in tasks if isinstance(t, Reach)]

@@ -75,9 +75,9 @@ class Script(NamedTuple):
     obstacles: list
 
 
-def parse(data, n_frames, source="<script>"):
+def parse(data, n_frames, source="<script>", scene=None):
     """The ``Script`` of a parsed script (``{"task": [{...}, ...], "obstacle": [...]}``) for a
-    clip of ``n_frames``."""
+    clip of ``n_frames``; targets may name its obstacles and the objects of ``scene``."""
     tasks = data.get("task") if isinstance(data, dict) else None
     if not isinstance(tasks, list) or not tasks or not all(isinstance(t, dict) for t in tasks):
         raise ValueError(f"{source}: expected a list of tasks ([[task]] tables in TOML, \"task\": [...] in JSON)")
@@ -85,7 +85,8 @@ def parse(data, n_frames, source="<script>"):
     if unknown:
         raise ValueError(f"{source}: unknown tables {unknown}; expected 'task' and 'obstacle'")
     obstacles = _obstacles(data.get("obstacle", []), source)
-    objects = {box.name: box for box in obstacles}
+    objects = {o.name: o for o in (scene.objects if scene is not None else ())}
+    objects.update({box.name: box for box in obstacles})
     out = []
     for i, raw in enumerate(tasks, 1):
         kind = raw.get("type")
@@ -127,7 +128,7 @@ def _target(t, start, stop):
     if isinstance(t.data.get("target"), str):  # a point of a scene object: "table" (its top) or "table:center"
         name, _, where = t.data["target"].partition(":")
         if name not in t.objects:
-            t.fail("target", f"a point or the name of an obstacle ({', '.join(t.objects) or 'none defined'})")
+            t.fail("target", f"a point or the name of an object ({', '.join(t.objects) or 'none defined'})")
         try:
             target = t.objects[name].point(where or "top").tolist()
         except ValueError as e:
@@ -187,6 +188,6 @@ def _plant(t, n_frames):
                      t.number("speed_fraction", defaults.speed_fraction, positive=True))
 
 
-def load(path, n_frames):
-    """The ``Script`` of a ``.toml`` or ``.json`` script file."""
-    return parse(read_table(path), n_frames, str(path))
+def load(path, n_frames, scene=None):
+    """The ``Script`` of a ``.toml`` or ``.json`` script file (``scene``: see ``parse``)."""
+    return parse(read_table(path), n_frames, str(path), scene)

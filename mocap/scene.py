@@ -84,6 +84,13 @@ class Sphere:
     radius: float
     color: tuple = (0.6, 0.6, 0.65)
 
+    def point(self, where="top"):
+        """(3,) its ``top`` or its ``center``."""
+        c = np.asarray(self.center, np.float64)
+        if where not in ("top", "center"):
+            raise ValueError(f"sphere {self.name!r}: expected a point 'top' or 'center', found {where!r}")
+        return c + [0.0, self.radius, 0.0] if where == "top" else c
+
 
 @dataclass(frozen=True)
 class Marker:
@@ -92,6 +99,10 @@ class Marker:
     name: str
     at: tuple
     color: tuple = (0.85, 0.1, 0.1)
+
+    def point(self, where="top"):
+        """(3,) where it is (any point of a marker is the marker)."""
+        return np.asarray(self.at, np.float64)
 
 
 KINDS = {"box": Box, "sphere": Sphere, "marker": Marker}

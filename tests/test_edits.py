@@ -286,7 +286,7 @@ def test_targets_may_name_a_scene_object(tmp_path, walk):
     np.testing.assert_allclose(reach.target, [8.0, 17.0, 19.5])
     np.testing.assert_allclose(look.target, [8.0, 16.5, 19.5])
     path.write_text("[[task]]\ntype = 'reach'\neffector = 'left_hand'\ntarget = 'table'\nframes = [300, 350]\n")
-    with pytest.raises(ValueError, match="the name of an obstacle \\(none defined\\)"):
+    with pytest.raises(ValueError, match="the name of an object \\(none defined\\)"):
         edit_script.load(path, walk.n_frames)
 
 

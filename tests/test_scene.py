@@ -67,6 +67,19 @@ def test_scene_files_are_validated_and_round_trip(tmp_path):
     assert isinstance(scene.get("t"), Box) and isinstance(scene.get("m"), Marker)
 
 
+def test_scripts_may_aim_at_the_scene_objects(tmp_path):
+    from mocap import edit_script
+
+    scene = parse_scene({"marker": [{"name": "cup", "at": [8.5, 17.0, 19.5]}],
+                         "sphere": [{"name": "ball", "center": [0, 1, 2], "radius": 0.5}]})
+    path = tmp_path / "s.toml"
+    path.write_text("[[task]]\ntype = 'reach'\neffector = 'left_hand'\ntarget = 'cup'\nframes = [300, 350]\n"
+                    "[[task]]\ntype = 'look_at'\ntarget = 'ball:center'\nframes = [300, 350]\n")
+    (reach, look), _ = edit_script.load(path, 524, scene)
+    np.testing.assert_allclose(reach.target, [8.5, 17.0, 19.5])
+    np.testing.assert_allclose(look.target, [0, 1, 2])
+
+
 @needs_gl
 def test_a_scene_renders_its_clip_edit_and_objects(tmp_path):
     from PIL import Image
