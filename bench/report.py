@@ -2,6 +2,8 @@
 
 import json
 import os
+
+import numpy as np
 from collections import defaultdict
 
 
@@ -115,6 +117,30 @@ def render_table(bench):
     return lines
 
 
+def scaling_table(bench):
+    """Frames per second over clip length and threads per suite, with the fitted growth: the
+    exponent of time against frames (1 is linear)."""
+    suites = {"test_tree_both_hands": "tree FABRIK, both hands from the chest",
+              "test_limited_arm": "limited FABRIK, the arm (cone, hinge)",
+              "test_positions_to_rotations": "positions to rotations (a limb's write-back)",
+              "test_edit_whole_clip": "full-body edit (hands and feet)", "test_retarget_feet_planted": "retargeting, feet planted"}
+    found = {}
+    for name, params, stats, extra in _rows(bench):
+        if name in suites:
+            key = (suites[name], params.get("n_threads", 2), params.get("target_name", ""))
+            found.setdefault(key, {})[params["n_frames"]] = (extra["frames_per_s"], stats["min"])
+    frames = sorted({f for c in found.values() for f in c})
+    lines = ["| suite | threads | " + " | ".join(f"{f:,} frames" for f in frames) + " | growth of time |",
+             "|---|---|" + "---|" * len(frames) + "---|"]
+    for (suite, threads, target), by in sorted(found.items()):
+        cells = [f"{by[f][0]:,.0f}" if f in by else "-" for f in frames]
+        pts = sorted(by.items())
+        growth = np.polyfit(np.log([f for f, _ in pts]), np.log([t for _, (_, t) in pts]), 1)[0] if len(pts) > 1 else float("nan")
+        label = suite + (f" onto {target}" if target else "")
+        lines.append(f"| {label} | {threads} | " + " | ".join(cells) + f" | frames^{growth:.2f} |")
+    return lines
+
+
 def write_report(json_path, out_path, command):
     bench = json.loads(open(json_path).read())
     machine = bench["machine_info"]
@@ -156,6 +182,10 @@ def write_report(json_path, out_path, command):
         "table_5_1: the original work's smaller character (the walk's skeleton with its segments scaled).",
         "",
         *retarget_table(bench),
+        "",
+        "## Scaling: frames per second over clip length (the CMU walk tiled), and time's fitted growth",
+        "",
+        *scaling_table(bench),
         "",
         "## Rendering at 640x480 on the CPU (Mesa llvmpipe through EGL; bench/test_render.py)",
         "",
