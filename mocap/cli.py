@@ -258,18 +258,17 @@ def size_spec(text):
     return w, h
 
 
-def cmd_render(args):
-    try:
-        from viewer.clip import contact_sheet, render_clip, save_mp4, save_png
-    except ImportError as e:
-        raise RuntimeError(f"rendering needs the viewer extra (pip install 'fabrik-mocap[viewer]'): {e}") from None
+def _staged(args):
+    """What ``render`` and ``view`` show: ``(scene or None, clip path, script path or None, the
+    motion (edited if a script is given or the scene names one), boxes, markers, the unedited
+    motion)``."""
     from mocap.scene import load_scene
 
     scene = load_scene(args.input) if Path(args.input).suffix.lower() in (".toml", ".json") else None
     clip = scene.path(scene.clip) if scene else args.input
     if clip is None:
         raise ValueError(f"{args.input}: the scene names no clip (mocap scene new SCENE --clip CLIP.bvh)")
-    motion = load(clip)
+    motion = original = load(clip)
     boxes = scene.boxes if scene else []
     markers = [np.asarray(m.at) for m in scene.markers] if scene else []
     script = args.script or (scene.path(scene.edits) if scene and scene.edits else None)
@@ -278,6 +277,25 @@ def cmd_render(args):
         boxes = boxes + [b for b in obstacles if b.name not in {o.name for o in boxes}]
         motion, _ = edit(motion, tasks, obstacles=boxes, mapping=args.map)
         markers += [np.asarray(t.target, float).reshape(-1, 3)[0] for t in tasks if isinstance(t, Reach)]
+    return scene, clip, script, motion, boxes, markers, original
+
+
+def cmd_view(args):
+    try:
+        from viewer.window import run
+    except ImportError as e:
+        raise RuntimeError(f"the viewer needs the viewer extra (pip install 'fabrik-mocap[viewer]'): {e}") from None
+    _, _, script, motion, boxes, markers, original = _staged(args)
+    run(motion, original if script else None, boxes, [(m, 0.3, (0.85, 0.1, 0.1)) for m in markers], args.triangles,
+        f"mocap view {args.input}")
+
+
+def cmd_render(args):
+    try:
+        from viewer.clip import contact_sheet, render_clip, save_mp4, save_png
+    except ImportError as e:
+        raise RuntimeError(f"rendering needs the viewer extra (pip install 'fabrik-mocap[viewer]'): {e}") from None
+    scene, clip, script, motion, boxes, markers, _ = _staged(args)
     frames = np.arange(motion.n_frames)[args.frames]
     if frames.size == 0:
         raise ValueError(f"--frames selects no frame of the {motion.n_frames}")
@@ -523,6 +541,16 @@ def parser():
     a.add_argument("scene")
     a.add_argument("--json", action="store_true")
     s.set_defaults(run=cmd_scene)
+
+    s = sub.add_parser("view", help="play a clip in a window (the edited beside the original)",
+                       description="A window: space play/pause, arrows step, page up/down a second, up/down speed, "
+                                   "O overlay, R reset the camera; drag to orbit, shift-drag to pan, wheel to zoom, drag "
+                                   "the bottom strip to scrub.")
+    s.add_argument("input", metavar="IN.bvh|SCENE")
+    s.add_argument("--script", help="an edit script: the edited clip is shown beside the original")
+    s.add_argument("--map", help="joint-name mapping for the edit")
+    s.add_argument("--triangles", type=int, default=10_000)
+    s.set_defaults(run=cmd_view)
 
     s = sub.add_parser("demo", help="the main job on the bundled CMU walk (or FILE)",
                        description="Load, summarise, FK, write .npz and a round-tripped .bvh into --out; on the bundled "

@@ -104,42 +104,49 @@ class Camera:
 
 
 class Renderer:
-    """Renders frames of one body mesh plus static boxes into an offscreen ``size`` (W, H)."""
+    """Draws one body mesh (any number of times per frame: the edited clip and the original side
+    by side) and the static scene, offscreen at ``size`` (W, H), or into a window's context when
+    ``ctx`` is given."""
 
-    def __init__(self, body, size=(640, 480), boxes=(), markers=(), floor=0.0, extent=10.0):
+    def __init__(self, body, size=(640, 480), boxes=(), markers=(), floor=0.0, extent=10.0, ctx=None):
         import moderngl
 
-        self.ctx = moderngl.create_standalone_context(backend="egl")
+        self.ctx = moderngl.create_standalone_context(backend="egl") if ctx is None else ctx
         self.size = tuple(size)
         self.program = self.ctx.program(vertex_shader=VERTEX, fragment_shader=FRAGMENT)
         statics = [box_mesh(b.lo, b.hi, getattr(b, "color", (0.42, 0.5, 0.62))) for b in boxes]
         statics += [box_mesh(np.asarray(p) - r, np.asarray(p) + r, c) for p, r, c in markers]
         half = extent * 3
         statics.append(box_mesh((-half, floor - extent * 0.01, -half), (half, floor, half), (0.75, 0.75, 0.78)))
-        mesh = merge([body] + statics)
+        self.body, self.statics = self._vao(body), self._vao(merge(statics))
         self.triangles = body.triangles
-        self.all_triangles = mesh.triangles
-        data = np.hstack([mesh.positions, mesh.normals, mesh.colors, mesh.joints[:, None].astype(np.float32)]).astype("f4")
-        vbo = self.ctx.buffer(data.tobytes())
-        ibo = self.ctx.buffer(mesh.indices.astype("u4").tobytes())
-        self.vao = self.ctx.vertex_array(self.program, [(vbo, "3f 3f 3f 1f", "in_position", "in_normal", "in_color", "in_joint")],
-                                         index_buffer=ibo)
-        self.fbo = self.ctx.simple_framebuffer(self.size)
+        self.fbo = self.ctx.simple_framebuffer(self.size) if ctx is None else None
         self.program["light"].value = tuple(np.array([0.4, 0.8, 0.45]) / np.linalg.norm([0.4, 0.8, 0.45]))
         self.depth = extent
 
+    def _vao(self, mesh):
+        data = np.hstack([mesh.positions, mesh.normals, mesh.colors, mesh.joints[:, None].astype(np.float32)]).astype("f4")
+        return self.ctx.vertex_array(self.program, [(self.ctx.buffer(data.tobytes()), "3f 3f 3f 1f", "in_position", "in_normal",
+                                                     "in_color", "in_joint")], index_buffer=self.ctx.buffer(mesh.indices.astype("u4").tobytes()))
+
+    def draw(self, camera, bodies, size=None):
+        """Draw into the bound framebuffer: ``bodies`` ``[(positions (J, 3), rotations (J, 4))]``."""
+        self.ctx.clear(0.92, 0.94, 0.97, 1.0, depth=1.0)
+        self.ctx.enable(self.ctx.DEPTH_TEST)
+        self.program["view_projection"].write(camera.matrix(size or self.size, self.depth).T.astype("f4").tobytes())
+        self.statics.render()  # bound to no joint: drawn where they are
+        mats = np.zeros((MAX_JOINTS, 4, 4))
+        for positions, rotations in bodies:
+            mats[: len(positions)] = joint_matrices(positions, rotations)
+            self.program["joints"].write(mats.transpose(0, 2, 1).astype("f4").tobytes())
+            self.body.render()
+
     def render(self, camera, positions, rotations):
-        """(H, W, 3) uint8 image of one frame: positions (J, 3), rotations (J, 4); returns
-        (image, seconds the GPU took)."""
+        """(H, W, 3) uint8 image of one frame offscreen: positions (J, 3), rotations (J, 4);
+        returns (image, seconds the GPU took)."""
         t0 = time.perf_counter()
         self.fbo.use()
-        self.fbo.clear(0.92, 0.94, 0.97, 1.0, depth=1.0)
-        self.ctx.enable(self.ctx.DEPTH_TEST)
-        mats = np.zeros((MAX_JOINTS, 4, 4))
-        mats[: len(positions)] = joint_matrices(positions, rotations)
-        self.program["joints"].write(mats.transpose(0, 2, 1).astype("f4").tobytes())
-        self.program["view_projection"].write(camera.matrix(self.size, self.depth).T.astype("f4").tobytes())
-        self.vao.render()
+        self.draw(camera, [(positions, rotations)])
         self.ctx.finish()
         seconds = time.perf_counter() - t0
         image = np.frombuffer(self.fbo.read(components=3), np.uint8).reshape(self.size[1], self.size[0], 3)[::-1]
