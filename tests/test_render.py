@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import needs_gl
+from conftest import CLIPS, load_quiet, needs_gl
 from mocap.cli import main, sample_path
 from mocap.humanoid import humanoid
 from mocap.scene import Box
@@ -14,8 +14,8 @@ SERIES = [5480, 5546, 5604, 5658, 10100, 12000, 1_000_000]  # the original work'
 
 @pytest.mark.parametrize("triangles", SERIES)
 def test_the_body_has_the_triangles_asked_for(walk, triangles):
-    pose = walk.fk(slice(0, 1))
-    mesh = body_mesh(skeleton_bones(walk.skeleton.parents, pose.positions[0], pose.rotations[0]), triangles)
+    pose = walk.fk(slice(0, 10))
+    mesh = body_mesh(skeleton_bones(walk.skeleton.parents, pose.positions, pose.rotations), triangles)
     assert abs(mesh.triangles - triangles) <= 0.01 * triangles
     assert mesh.indices.max() < len(mesh.positions) and np.isfinite(mesh.positions).all()
 
@@ -80,3 +80,16 @@ def test_cli_render_mp4(tmp_path):
     assert main(["render", str(sample_path()), "-o", str(out), "--frames", "0:40:2", "--size", "160x120"]) == 0
     data = out.read_bytes()
     assert len(data) > 1000 and b"ftyp" in data[:32]
+
+
+@needs_gl
+@pytest.mark.parametrize("path", CLIPS, ids=lambda p: p.stem)
+def test_every_corpus_clip_renders_a_body_in_view(path):
+    """The body's pixels fill some of a picture of every real clip (no root drawn as a bone)."""
+    from viewer.clip import render_clip
+
+    clip = load_quiet(path)
+    images, report, _, _ = render_clip(clip, np.array([min(10, clip.n_frames - 1)]), (160, 120), 5480)
+    image = images[0, 30:].astype(int)  # below the HUD
+    skin = (image[..., 0] > image[..., 1]) & (image[..., 1] > image[..., 2]) & (image[..., 0] - image[..., 2] > 30)
+    assert 0.01 < skin.mean() < 0.6 and abs(report["triangles"] - 5480) <= 55

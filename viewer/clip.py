@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from viewer.mesh import body_mesh, skeleton_bones
+from viewer.mesh import body_mesh, carried_joints, skeleton_bones
 from viewer.render import Camera, Renderer, hud
 
 MARKER = (0.85, 0.1, 0.1)
@@ -20,12 +20,14 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
     the whole loop. markers: world points (3,) drawn as small red cubes. camera: ``{eye, target,
     fov_deg}`` (default: framed on the frames); floor: its height (default: under the feet)."""
     pose = motion.fk(frames)
-    body = body_mesh(skeleton_bones(motion.skeleton.parents, pose.positions[0], pose.rotations[0]), triangles)
-    extent = float(np.ptp(pose.positions.reshape(-1, 3), axis=0).max())
+    body = body_mesh(skeleton_bones(motion.skeleton.parents, pose.positions, pose.rotations), triangles)
+    extent = float(np.ptp(pose.positions[:, carried_joints(motion.skeleton.parents, pose.positions)].reshape(-1, 3), axis=0).max())
     floor = float(np.percentile(pose.positions[..., 1].min(1), 2)) if floor is None else float(floor)
     size_marker = 0.015 * extent
     renderer = Renderer(body, size, boxes, [(m, size_marker, MARKER) for m in markers], floor, extent)
-    camera = Camera.framing(pose.positions) if camera is None else Camera(camera["eye"], camera["target"], camera["fov_deg"])
+    body_joints = np.flatnonzero(carried_joints(motion.skeleton.parents, pose.positions))  # not a root left at the origin
+    framed = pose.positions[:, body_joints] if body_joints.size else pose.positions
+    camera = Camera.framing(framed) if camera is None else Camera(camera["eye"], camera["target"], camera["fov_deg"])
     renderer.render(camera, pose.positions[0], pose.rotations[0])  # the first draw compiles the shaders
     images, gpu = [], 0.0
     t0 = time.perf_counter()

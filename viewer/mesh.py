@@ -132,12 +132,24 @@ def merge(meshes):
                 np.concatenate(tris))
 
 
+def carried_joints(parents, positions):
+    """(J,) bool: joints a bone carries, at a fixed distance from their parent over the frames
+    (positions (N, J, 3)); roots are not."""
+    spans = np.linalg.norm(positions - positions[:, np.maximum(parents, 0)], axis=2)
+    return (np.ptp(spans, axis=0) <= 1e-6 * np.maximum(spans.max(0), 1e-12)) & (np.asarray(parents) >= 0)
+
+
 def skeleton_bones(parents, positions, rotations):
-    """``[(parent joint, offset (3,) in the parent's frame, length)]`` of every bone, from one
-    frame of FK: positions (J, 3), rotations (J, 4) as ``mocap`` computes them."""
+    """``[(parent joint, offset (3,) in the parent's frame, length)]`` of every bone, from FK over
+    frames: positions (N, J, 3), rotations (N, J, 4) as ``mocap`` computes them, offsets taken
+    from the first. A joint whose distance to its parent changes over the frames is moved by
+    position channels, not carried by a bone (Bandai's character travelling from its root at
+    the origin), and gets none."""
+    rigid = carried_joints(parents, positions)
+    positions, rotations = positions[0], rotations[0]
     out = []
     for j, p in enumerate(parents):
-        if p < 0:
+        if p < 0 or not rigid[j]:
             continue
         w, x, y, z = rotations[p]
         d = positions[j] - positions[p]

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from viewer.mesh import body_mesh, skeleton_bones
+from viewer.mesh import body_mesh, carried_joints, skeleton_bones
 from viewer.render import Camera, Renderer
 
 
@@ -100,11 +100,12 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
 
     positions, rotations = _poses(edited)
     before = _poses(original) if original is not None else None
-    extent = float(np.ptp(positions.reshape(-1, 3), axis=0).max())
+    carried = carried_joints(edited.skeleton.parents, positions)  # not a root left at the origin
+    extent = float(np.ptp(positions[:, carried].reshape(-1, 3), axis=0).max())
     side = np.array([0.35 * extent, 0.0, 0.0])
     floor = float(np.percentile(positions[..., 1].min(1), 2))
-    body = body_mesh(skeleton_bones(edited.skeleton.parents, positions[0], rotations[0]), triangles)
-    centre = (positions.reshape(-1, 3).min(0) + positions.reshape(-1, 3).max(0)) / 2
+    body = body_mesh(skeleton_bones(edited.skeleton.parents, positions, rotations), triangles)
+    centre = (positions[:, carried].reshape(-1, 3).min(0) + positions[:, carried].reshape(-1, 3).max(0)) / 2
     state = ViewerState(edited.n_frames, 1.0 / edited.frame_time, centre, 1.6 * extent)
 
     class Window(mglw.WindowConfig):
