@@ -285,9 +285,9 @@ def cmd_view(args):
         from viewer.window import run
     except ImportError as e:
         raise RuntimeError(f"the viewer needs the viewer extra (pip install 'fabrik-mocap[viewer]'): {e}") from None
-    _, _, script, motion, boxes, markers, original = _staged(args)
+    scene, _, script, motion, boxes, markers, original = _staged(args)
     run(motion, original if script else None, boxes, [(m, 0.3, (0.85, 0.1, 0.1)) for m in markers], args.triangles,
-        f"mocap view {args.input}")
+        f"mocap view {args.input}", light=scene.light if scene else (0.4, 0.8, 0.45), floor=scene.floor if scene else None)
 
 
 def cmd_render(args):
@@ -306,7 +306,8 @@ def cmd_render(args):
         raise UsageError("-o must end in .png (one picture: a frame or a contact sheet), .mp4 or / (a folder of frames)")
     check_not_input(out, [args.input, clip] + ([script] if script else []))
     images, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers, progress=frames.size > 20,
-                                       camera=scene.camera if scene else None, floor=scene.floor if scene else None)
+                                       camera=scene.camera if scene else None, floor=scene.floor if scene else None,
+                                       light=scene.light if scene else (0.4, 0.8, 0.45), bones=args.bones)
     if video:
         step = args.frames.step or 1
         save_mp4(images, out, 1.0 / (motion.frame_time * step))
@@ -502,6 +503,7 @@ def parser():
     s.add_argument("--triangles", type=int, default=10_000, help="the body mesh's triangle count (default 10000)")
     s.add_argument("--script", help="an edit script to apply and show (obstacles, targets)")
     s.add_argument("--map", help="joint-name mapping for the edit")
+    s.add_argument("--bones", action="store_true", help="draw the skeleton over the body")
     s.set_defaults(run=cmd_render)
 
     s = sub.add_parser("scene", help="create and change scene files",

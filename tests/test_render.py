@@ -46,6 +46,24 @@ def test_the_character_table_and_marker_are_where_the_camera_puts_them(walk):
 
 
 @needs_gl
+def test_the_skeleton_is_drawn_over_the_body_and_the_floor_has_a_grid(walk):
+    from viewer.clip import render_clip
+
+    frames = np.array([300])
+    (plain,), *_ = render_clip(walk, frames, (320, 240))
+    (boned,), _, camera, renderer = render_clip(walk, frames, (320, 240), bones=True)
+    changed = np.abs(plain.astype(int) - boned.astype(int)).sum(-1) > 30
+    changed[:30] = False  # the HUD's numbers differ from run to run
+    assert 0.001 < changed.mean() < 0.05  # thin lines, not a different picture
+    pose = walk.fk(frames)
+    box = camera.project(pose.positions[0], renderer.size, renderer.depth)
+    ys, xs = np.nonzero(changed)
+    assert box[:, 0].min() - 3 <= xs.min() and xs.max() <= box[:, 0].max() + 3  # on the skeleton
+    floor = plain[-40:].astype(int).sum(-1)  # the bottom rows: floor only
+    assert floor.max() - floor.min() > 60  # grid lines on the floor
+
+
+@needs_gl
 def test_the_hud_is_drawn(walk):
     from viewer.render import hud
 

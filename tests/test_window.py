@@ -31,6 +31,9 @@ def test_playback_keys_and_clock():
     assert s.frame == (99 + 48) % 100
     s.key("O")
     assert s.overlay
+    assert s.mesh and not s.bones
+    s.key("M"), s.key("K")
+    assert not s.mesh and s.bones
 
 
 def test_camera_orbits_pans_zooms_scrubs_and_resets():

@@ -23,25 +23,50 @@ in vec3 in_color;
 in float in_joint;
 out vec3 normal;
 out vec3 color;
+out vec3 world;
 void main() {
     mat4 m = in_joint < 0.0 ? mat4(1.0) : joints[int(in_joint)];
     normal = mat3(m) * in_normal;
     color = in_color;
-    gl_Position = view_projection * m * vec4(in_position, 1.0);
+    vec4 p = m * vec4(in_position, 1.0);
+    world = p.xyz;
+    gl_Position = view_projection * p;
 }
 """ % MAX_JOINTS
 
 FRAGMENT = """
 #version 330
 uniform vec3 light;
+uniform float grid;
 in vec3 normal;
 in vec3 color;
+in vec3 world;
 out vec4 frag;
 void main() {
     float lit = 0.35 + 0.65 * max(dot(normalize(normal), light), 0.0);
-    frag = vec4(color * lit, 1.0);
+    vec3 c = color;
+    if (c.r < 0.0) {  // the floor: grey with grid lines every `grid` units
+        vec2 cell = abs(fract(world.xz / grid + 0.5) - 0.5) * grid;
+        float line = step(min(cell.x, cell.y), 0.02 * grid);
+        c = mix(vec3(0.75, 0.75, 0.78), vec3(0.55, 0.55, 0.6), line);
+    }
+    frag = vec4(c * lit, 1.0);
 }
 """
+
+LINES_VERTEX = """
+#version 330
+uniform mat4 view_projection;
+in vec3 in_position;
+void main() { gl_Position = view_projection * vec4(in_position, 1.0); }
+"""
+
+LINES_FRAGMENT = """
+#version 330
+out vec4 frag;
+void main() { frag = vec4(0.1, 0.15, 0.35, 1.0); }
+"""
+FLOOR = (-1.0, -1.0, -1.0)  # the colour that asks the fragment shader for the floor's grid
 
 
 def look_at(eye, target, up=(0.0, 1.0, 0.0)):
@@ -108,7 +133,8 @@ class Renderer:
     by side) and the static scene, offscreen at ``size`` (W, H), or into a window's context when
     ``ctx`` is given."""
 
-    def __init__(self, body, size=(640, 480), boxes=(), markers=(), floor=0.0, extent=10.0, ctx=None):
+    def __init__(self, body, size=(640, 480), boxes=(), markers=(), floor=0.0, extent=10.0, ctx=None, light=(0.4, 0.8, 0.45),
+                 parents=None):
         import moderngl
 
         self.ctx = moderngl.create_standalone_context(backend="egl") if ctx is None else ctx
@@ -117,36 +143,54 @@ class Renderer:
         statics = [box_mesh(b.lo, b.hi, getattr(b, "color", (0.42, 0.5, 0.62))) for b in boxes]
         statics += [box_mesh(np.asarray(p) - r, np.asarray(p) + r, c) for p, r, c in markers]
         half = extent * 3
-        statics.append(box_mesh((-half, floor - extent * 0.01, -half), (half, floor, half), (0.75, 0.75, 0.78)))
+        statics.append(box_mesh((-half, floor - extent * 0.01, -half), (half, floor, half), FLOOR))
         self.body, self.statics = self._vao(body), self._vao(merge(statics))
         self.triangles = body.triangles
         self.fbo = self.ctx.simple_framebuffer(self.size) if ctx is None else None
-        self.program["light"].value = tuple(np.array([0.4, 0.8, 0.45]) / np.linalg.norm([0.4, 0.8, 0.45]))
+        self.program["light"].value = tuple(np.asarray(light, float) / np.linalg.norm(light))
+        self.program["grid"].value = float(10.0 ** np.floor(np.log10(max(extent, 1e-9) / 2)))
         self.depth = extent
+        # the skeleton as lines, from each joint to its parent
+        self.parents = None if parents is None else np.asarray(parents)
+        if self.parents is not None:
+            self.lines = self.ctx.program(vertex_shader=LINES_VERTEX, fragment_shader=LINES_FRAGMENT)
+            self.line_buffer = self.ctx.buffer(reserve=int((self.parents >= 0).sum()) * 2 * 3 * 4)
+            self.line_vao = self.ctx.vertex_array(self.lines, [(self.line_buffer, "3f", "in_position")])
 
     def _vao(self, mesh):
         data = np.hstack([mesh.positions, mesh.normals, mesh.colors, mesh.joints[:, None].astype(np.float32)]).astype("f4")
         return self.ctx.vertex_array(self.program, [(self.ctx.buffer(data.tobytes()), "3f 3f 3f 1f", "in_position", "in_normal",
                                                      "in_color", "in_joint")], index_buffer=self.ctx.buffer(mesh.indices.astype("u4").tobytes()))
 
-    def draw(self, camera, bodies, size=None):
-        """Draw into the bound framebuffer: ``bodies`` ``[(positions (J, 3), rotations (J, 4))]``."""
+    def draw(self, camera, bodies, size=None, mesh=True, bones=False):
+        """Draw into the bound framebuffer: ``bodies`` ``[(positions (J, 3), rotations (J, 4))]``,
+        as the body mesh and/or as the skeleton's lines (``bones``, needs ``parents``)."""
         self.ctx.clear(0.92, 0.94, 0.97, 1.0, depth=1.0)
         self.ctx.enable(self.ctx.DEPTH_TEST)
-        self.program["view_projection"].write(camera.matrix(size or self.size, self.depth).T.astype("f4").tobytes())
+        view = camera.matrix(size or self.size, self.depth).T.astype("f4").tobytes()
+        self.program["view_projection"].write(view)
         self.statics.render()  # bound to no joint: drawn where they are
         mats = np.zeros((MAX_JOINTS, 4, 4))
         for positions, rotations in bodies:
-            mats[: len(positions)] = joint_matrices(positions, rotations)
-            self.program["joints"].write(mats.transpose(0, 2, 1).astype("f4").tobytes())
-            self.body.render()
+            if mesh:
+                mats[: len(positions)] = joint_matrices(positions, rotations)
+                self.program["joints"].write(mats.transpose(0, 2, 1).astype("f4").tobytes())
+                self.body.render()
+            if bones and self.parents is not None:
+                child = np.flatnonzero(self.parents >= 0)
+                segments = np.stack([positions[self.parents[child]], positions[child]], axis=1).astype("f4")
+                self.line_buffer.write(segments.tobytes())
+                self.lines["view_projection"].write(view)
+                self.ctx.disable(self.ctx.DEPTH_TEST)  # the skeleton shows through the body
+                self.line_vao.render(mode=self.ctx.LINES)
+                self.ctx.enable(self.ctx.DEPTH_TEST)
 
-    def render(self, camera, positions, rotations):
-        """(H, W, 3) uint8 image of one frame offscreen: positions (J, 3), rotations (J, 4);
-        returns (image, seconds the GPU took)."""
+    def render(self, camera, positions, rotations, bones=False):
+        """(H, W, 3) uint8 image of one frame offscreen: positions (J, 3), rotations (J, 4)
+        (``bones``: the skeleton's lines over the body); returns (image, seconds the GPU took)."""
         t0 = time.perf_counter()
         self.fbo.use()
-        self.draw(camera, [(positions, rotations)])
+        self.draw(camera, [(positions, rotations)], bones=bones)
         self.ctx.finish()
         seconds = time.perf_counter() - t0
         image = np.frombuffer(self.fbo.read(components=3), np.uint8).reshape(self.size[1], self.size[0], 3)[::-1]

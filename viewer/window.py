@@ -2,7 +2,8 @@
 and the original side by side or overlaid, with the scene around them.
 
 Keys: space play/pause; left/right one frame; page up/down a second; home/end the ends;
-up/down speed x2 / /2; O side by side or overlaid; R back to the start of the orbit. Mouse:
+up/down speed x2 / /2; O side by side or overlaid; M the body mesh, K the skeleton on/off; R back
+to the start of the orbit. Mouse:
 drag to orbit, shift-drag (or right-drag) to pan, wheel to zoom; drag along the bottom strip to
 scrub. The state is plain data (``ViewerState``) so it is tested without a screen.
 """
@@ -29,6 +30,8 @@ class ViewerState:
     playing: bool = True
     speed: float = 1.0
     overlay: bool = False
+    mesh: bool = True
+    bones: bool = False
     start: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -61,6 +64,10 @@ class ViewerState:
             self.speed = max(self.speed / 2, 1 / 16)
         elif name == "O":
             self.overlay = not self.overlay
+        elif name == "M":
+            self.mesh = not self.mesh
+        elif name == "K":
+            self.bones = not self.bones
         elif name == "R":
             self.target, self.distance = self.start["target"].copy(), self.start["distance"]
             self.yaw, self.pitch = self.start["yaw"], self.start["pitch"]
@@ -93,7 +100,7 @@ def _poses(motion):
 
 
 def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mocap view", size=(1280, 720), backend=None,
-        max_frames=None):
+        max_frames=None, light=(0.4, 0.8, 0.45), floor=None):
     """Open the window and play ``edited`` (beside ``original`` when given) until it is closed;
     ``backend`` ``"headless"`` and ``max_frames`` run it without a screen (for tests)."""
     import moderngl_window as mglw
@@ -103,7 +110,7 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
     carried = carried_joints(edited.skeleton.parents, positions)  # not a root left at the origin
     extent = float(np.ptp(positions[:, carried].reshape(-1, 3), axis=0).max())
     side = np.array([0.35 * extent, 0.0, 0.0])
-    floor = float(np.percentile(positions[..., 1].min(1), 2))
+    floor = float(np.percentile(positions[..., 1].min(1), 2)) if floor is None else float(floor)
     body = body_mesh(skeleton_bones(edited.skeleton.parents, positions, rotations), triangles)
     centre = (positions[:, carried].reshape(-1, 3).min(0) + positions[:, carried].reshape(-1, 3).max(0)) / 2
     state = ViewerState(edited.n_frames, 1.0 / edited.frame_time, centre, 1.6 * extent)
@@ -116,7 +123,8 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
 
         def __init__(self, **kwargs):
             super().__init__(**kwargs)
-            self.renderer = Renderer(body, self.wnd.buffer_size, boxes, markers, floor, extent, ctx=self.ctx)
+            self.renderer = Renderer(body, self.wnd.buffer_size, boxes, markers, floor, extent, ctx=self.ctx, light=light,
+                                     parents=edited.skeleton.parents)
             self.drawn = 0
             self.wnd.title = title
 
@@ -128,7 +136,7 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
                 shift = 0.0 if state.overlay else 1.0
                 bodies = [(positions[f] + shift * side, rotations[f]), (before[0][f] - shift * side, before[1][f])]
             self.wnd.use()
-            self.renderer.draw(state.camera(), bodies, self.wnd.buffer_size)
+            self.renderer.draw(state.camera(), bodies, self.wnd.buffer_size, state.mesh, state.bones)
             self.wnd.title = f"{title}: frame {f}/{state.n_frames}, x{state.speed:g}, {1 / max(frametime, 1e-9):.0f} fps, " \
                              f"{body.triangles * len(bodies)} triangles"
             self.drawn += 1
@@ -137,7 +145,7 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
 
         def on_key_event(self, key, action, modifiers):
             if action == self.wnd.keys.ACTION_PRESS:
-                for name in ("SPACE", "LEFT", "RIGHT", "PAGE_UP", "PAGE_DOWN", "HOME", "END", "UP", "DOWN", "O", "R"):
+                for name in ("SPACE", "LEFT", "RIGHT", "PAGE_UP", "PAGE_DOWN", "HOME", "END", "UP", "DOWN", "O", "M", "K", "R"):
                     if key == getattr(self.wnd.keys, name):
                         state.key(name)
 
