@@ -280,6 +280,19 @@ def _staged(args):
     return scene, clip, script, motion, boxes, markers, original
 
 
+def _user_body(args, motion):
+    """The user's mesh named by --mesh bound to ``motion``'s skeleton, or None (a generated body)."""
+    if not args.mesh:
+        return None
+    try:
+        import trimesh  # noqa: F401
+    except ImportError as e:
+        raise RuntimeError(f"--mesh needs trimesh (pip install 'fabrik-mocap[viewer]'): {e}") from None
+    from viewer.user_mesh import bound_mesh
+
+    return bound_mesh(args.mesh, motion)
+
+
 def cmd_view(args):
     try:
         from viewer.window import run
@@ -287,7 +300,8 @@ def cmd_view(args):
         raise RuntimeError(f"the viewer needs the viewer extra (pip install 'fabrik-mocap[viewer]'): {e}") from None
     scene, _, script, motion, boxes, markers, original = _staged(args)
     run(motion, original if script else None, boxes, [(m, 0.3, (0.85, 0.1, 0.1)) for m in markers], args.triangles,
-        f"mocap view {args.input}", light=scene.light if scene else (0.4, 0.8, 0.45), floor=scene.floor if scene else None)
+        f"mocap view {args.input}", light=scene.light if scene else (0.4, 0.8, 0.45), floor=scene.floor if scene else None,
+        body=_user_body(args, motion))
 
 
 def cmd_render(args):
@@ -307,7 +321,8 @@ def cmd_render(args):
     check_not_input(out, [args.input, clip] + ([script] if script else []))
     images, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers, progress=frames.size > 20,
                                        camera=scene.camera if scene else None, floor=scene.floor if scene else None,
-                                       light=scene.light if scene else (0.4, 0.8, 0.45), bones=args.bones)
+                                       light=scene.light if scene else (0.4, 0.8, 0.45), bones=args.bones,
+                                       body=_user_body(args, motion))
     if video:
         step = args.frames.step or 1
         save_mp4(images, out, 1.0 / (motion.frame_time * step))
@@ -504,6 +519,8 @@ def parser():
     s.add_argument("--script", help="an edit script to apply and show (obstacles, targets)")
     s.add_argument("--map", help="joint-name mapping for the edit")
     s.add_argument("--bones", action="store_true", help="draw the skeleton over the body")
+    s.add_argument("--mesh", help="a character mesh (OBJ, glTF/GLB) in the skeleton's rest pose, bound to the nearest bones "
+                                  "(instead of the generated body)")
     s.set_defaults(run=cmd_render)
 
     s = sub.add_parser("scene", help="create and change scene files",
@@ -546,12 +563,14 @@ def parser():
 
     s = sub.add_parser("view", help="play a clip in a window (the edited beside the original)",
                        description="A window: space play/pause, arrows step, page up/down a second, up/down speed, "
-                                   "O overlay, R reset the camera; drag to orbit, shift-drag to pan, wheel to zoom, drag "
+                                   "O overlay, M body, K skeleton, R reset the camera; drag to orbit, shift-drag to pan, wheel to zoom, drag "
                                    "the bottom strip to scrub.")
     s.add_argument("input", metavar="IN.bvh|SCENE")
     s.add_argument("--script", help="an edit script: the edited clip is shown beside the original")
     s.add_argument("--map", help="joint-name mapping for the edit")
     s.add_argument("--triangles", type=int, default=10_000)
+    s.add_argument("--mesh", help="a character mesh (OBJ, glTF/GLB) in the skeleton's rest pose, bound to the nearest bones "
+                                  "(instead of the generated body)")
     s.set_defaults(run=cmd_view)
 
     s = sub.add_parser("demo", help="the main job on the bundled CMU walk (or FILE)",

@@ -14,14 +14,16 @@ MARKER = (0.85, 0.1, 0.1)
 
 
 def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), markers=(), progress=False, camera=None,
-                floor=None, light=(0.4, 0.8, 0.45), bones=False):
+                floor=None, light=(0.4, 0.8, 0.45), bones=False, body=None):
     """``(images, report, camera, renderer)`` of ``frames`` (indices) of ``motion``: images (K, H,
     W, 3) uint8 with the HUD; report: triangles drawn, frames per second of the GPU work and of
     the whole loop. markers: world points (3,) drawn as small red cubes. camera: ``{eye, target,
     fov_deg}`` (default: framed on the frames); floor: its height (default: under the feet);
-    light: the direction light comes from; bones: the skeleton drawn over the body."""
+    light: the direction light comes from; bones: the skeleton drawn over the body; body: a mesh
+    to draw (``viewer.user_mesh.bound_mesh``) instead of a generated one of ``triangles``."""
     pose = motion.fk(frames)
-    body = body_mesh(skeleton_bones(motion.skeleton.parents, pose.positions, pose.rotations), triangles)
+    if body is None:
+        body = body_mesh(skeleton_bones(motion.skeleton.parents, pose.positions, pose.rotations), triangles)
     extent = float(np.ptp(pose.positions[:, carried_joints(motion.skeleton.parents, pose.positions)].reshape(-1, 3), axis=0).max())
     floor = float(np.percentile(pose.positions[..., 1].min(1), 2)) if floor is None else float(floor)
     size_marker = 0.015 * extent

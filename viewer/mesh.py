@@ -47,18 +47,18 @@ def capsule(a, b, radius, sides, rings):
     pos = centre[:, None, :] + radius * normal
     rows = len(lat)
     idx = np.arange(rows * sides).reshape(rows, sides)
-    tris = []
+    tris = []  # counter-clockwise seen from outside
     for i in range(rows - 1):
         if i == 0 or i == rows - 2:  # the pole rows collapse to a point: one triangle per side
             pole_first = i == 0
             for k in range(sides):
                 k1 = (k + 1) % sides
-                tris.append((idx[i, k], idx[i + 1, k], idx[i + 1, k1]) if pole_first else (idx[i, k], idx[i + 1, k], idx[i, k1]))
+                tris.append((idx[i, k], idx[i + 1, k1], idx[i + 1, k]) if pole_first else (idx[i, k], idx[i, k1], idx[i + 1, k]))
             continue
         for k in range(sides):
             k1 = (k + 1) % sides
-            tris.append((idx[i, k], idx[i + 1, k], idx[i + 1, k1]))
-            tris.append((idx[i, k], idx[i + 1, k1], idx[i, k1]))
+            tris.append((idx[i, k], idx[i + 1, k1], idx[i + 1, k]))
+            tris.append((idx[i, k], idx[i, k1], idx[i + 1, k1]))
     return pos.reshape(-1, 3), normal.reshape(-1, 3), np.array(tris, np.uint32)
 
 
@@ -109,7 +109,8 @@ def box_mesh(lo, hi, color):
             n[axis] = 1.0 if side else -1.0
             u, v = [a for a in range(3) if a != axis]
             corners = []
-            for cu, cv in ((0, 0), (1, 0), (1, 1), (0, 1)):
+            turns = ((0, 0), (1, 0), (1, 1), (0, 1))  # counter-clockwise seen from outside
+            for cu, cv in turns if (side == 1) == ((v - u) % 3 == 1) else turns[::-1]:
                 p = np.where(np.arange(3) == axis, hi if side else lo, 0.0)
                 p[u] = hi[u] if cu else lo[u]
                 p[v] = hi[v] if cv else lo[v]

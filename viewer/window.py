@@ -100,9 +100,10 @@ def _poses(motion):
 
 
 def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mocap view", size=(1280, 720), backend=None,
-        max_frames=None, light=(0.4, 0.8, 0.45), floor=None):
+        max_frames=None, light=(0.4, 0.8, 0.45), floor=None, body=None):
     """Open the window and play ``edited`` (beside ``original`` when given) until it is closed;
-    ``backend`` ``"headless"`` and ``max_frames`` run it without a screen (for tests)."""
+    ``backend`` ``"headless"`` and ``max_frames`` run it without a screen (for tests); ``body``: a
+    mesh to draw instead of a generated one of ``triangles``."""
     import moderngl_window as mglw
 
     positions, rotations = _poses(edited)
@@ -111,7 +112,8 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
     extent = float(np.ptp(positions[:, carried].reshape(-1, 3), axis=0).max())
     side = np.array([0.35 * extent, 0.0, 0.0])
     floor = float(np.percentile(positions[..., 1].min(1), 2)) if floor is None else float(floor)
-    body = body_mesh(skeleton_bones(edited.skeleton.parents, positions, rotations), triangles)
+    if body is None:
+        body = body_mesh(skeleton_bones(edited.skeleton.parents, positions, rotations), triangles)
     centre = (positions[:, carried].reshape(-1, 3).min(0) + positions[:, carried].reshape(-1, 3).max(0)) / 2
     state = ViewerState(edited.n_frames, 1.0 / edited.frame_time, centre, 1.6 * extent)
 
