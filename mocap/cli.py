@@ -301,7 +301,7 @@ def cmd_view(args):
     scene, _, script, motion, boxes, markers, original = _staged(args)
     run(motion, original if script else None, boxes, [(m, 0.3, (0.85, 0.1, 0.1)) for m in markers], args.triangles,
         f"mocap view {args.input}", light=scene.light if scene else (0.4, 0.8, 0.45), floor=scene.floor if scene else None,
-        body=_user_body(args, motion))
+        slope=scene.slope if scene else (0.0, 0.0), body=_user_body(args, motion))
 
 
 def cmd_render(args):
@@ -321,6 +321,7 @@ def cmd_render(args):
     check_not_input(out, [args.input, clip] + ([script] if script else []))
     images, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers, progress=frames.size > 20,
                                        camera=scene.camera if scene else None, floor=scene.floor if scene else None,
+                                       slope=scene.slope if scene else (0.0, 0.0),
                                        light=scene.light if scene else (0.4, 0.8, 0.45), bones=args.bones,
                                        body=_user_body(args, motion))
     if video:
@@ -349,10 +350,13 @@ def point_spec(text):
     return values
 
 
+SCENE_SECTIONS = ("floor", "light", "camera")  # what ``scene set`` changes besides objects
+
+
 def cmd_scene(args):
     from dataclasses import asdict, replace
 
-    from mocap.scene import Scene, load_scene, make, save_scene
+    from mocap.scene import Scene, load_scene, make, parse_scene, save_scene
 
     path = Path(args.scene)
     if args.action == "new":
@@ -376,15 +380,19 @@ def cmd_scene(args):
             raise ValueError(f"{path}: an object named {args.name!r} is there already (use set)")
         scene = scene.with_object(make(args.kind, f"{path}: {args.kind} {args.name}", {"name": args.name, **values}))
     elif args.action == "set":
-        obj = scene.get(args.name)
-        data = {k: v for k, v in asdict(obj).items()}
+        whole = args.name in SCENE_SECTIONS
+        data = scene.to_dict() if whole else {k: v for k, v in asdict(scene.get(args.name)).items()}
+        values = data.setdefault(args.name, {}) if whole else data
         for item in args.values:
             key, _, value = item.partition("=")
             try:
-                data[{"min": "lo", "max": "hi"}.get(key, key)] = float(value) if "," not in value else point_spec(value)
+                values[{"min": "lo", "max": "hi"}.get(key, key)] = float(value) if "," not in value else list(point_spec(value))
             except (ValueError, argparse.ArgumentTypeError):
                 raise ValueError(f"{path}: {item!r}: expected KEY=NUMBER or KEY=X,Y,Z") from None
-        scene = scene.with_object(make(type(obj).__name__.lower(), f"{path}: {args.name}", data))
+        if whole:
+            scene = replace(parse_scene(data, f"{path}: {args.name}"), source=scene.source)
+        else:
+            scene = scene.with_object(make(type(scene.get(args.name)).__name__.lower(), f"{path}: {args.name}", data))
     elif args.action == "move":
         obj = scene.get(args.name)
         anchor = np.asarray(getattr(obj, "at", None) or getattr(obj, "center", None) or
@@ -540,7 +548,9 @@ def parser():
     for flag in ("--min", "--max", "--center", "--at", "--color"):
         a.add_argument(flag, type=point_spec, metavar="X,Y,Z")
     a.add_argument("--radius", type=float)
-    a = acts.add_parser("set", help="change an object's values: KEY=VALUE (min, max, center, radius, at, color)")
+    a = acts.add_parser("set", help="change an object's values: KEY=VALUE (min, max, center, radius, at, color), or the "
+                                    "floor's (height, slope=SX,SZ), the light's (direction) or the camera's (eye, target, "
+                                    "fov_deg)")
     a.add_argument("scene")
     a.add_argument("name")
     a.add_argument("values", nargs="+", metavar="KEY=VALUE")

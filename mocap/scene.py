@@ -222,8 +222,10 @@ def parse_scene(data, source=None):
     unknown = sorted(set(data) - {"units", "floor", "light", "camera", "clip", "edits", *KINDS})
     if unknown:
         raise ValueError(f"{where}: unknown keys {unknown}")
-    floor = data.get("floor", {})
-    camera = data.get("camera")
+    floor, light, camera = data.get("floor", {}), data.get("light", {}), data.get("camera")
+    for section, table, keys in (("floor", floor, {"height", "slope"}), ("light", light, {"direction"})):
+        if not isinstance(table, dict) or set(table) - keys:
+            raise ValueError(f"{where}: [{section}]: expected a table of {', '.join(sorted(keys))}, found {table!r}")
     objects = []
     for kind in KINDS:
         items = data.get(kind, [])
@@ -239,7 +241,7 @@ def parse_scene(data, source=None):
         if key in data and not isinstance(data[key], str):
             raise ValueError(f"{where}: {key!r}: expected a string")
     return Scene(_number(where, "floor height", floor.get("height", 0.0)), _point(where, "slope", floor.get("slope", [0.0, 0.0])),
-                 tuple(objects), camera, _point(where, "direction", data.get("light", {}).get("direction", [0.4, 0.8, 0.45])),
+                 tuple(objects), camera, _point(where, "direction", light.get("direction", [0.4, 0.8, 0.45])),
                  data.get("clip"), data.get("edits"), data.get("units", "the clip's"), source)
 
 

@@ -73,6 +73,23 @@ def test_the_skeleton_is_drawn_over_the_body_and_the_floor_has_a_grid(walk):
 
 
 @needs_gl
+def test_a_sloped_floor_is_drawn_where_the_scene_puts_it(walk):
+    from viewer.clip import render_clip
+
+    frames = np.array([300])
+    (flat,), _, camera, renderer = render_clip(walk, frames, (320, 240), floor=0.0)
+    (sloped,), *_ = render_clip(walk, frames, (320, 240), floor=0.0, slope=(0.3, 0.0), camera=camera.__dict__)
+    sky = lambda image: image.astype(int).sum(-1) > 700  # noqa: E731
+    x, z = np.meshgrid(camera.target[0] + np.array([-40.0, -30.0, -20.0]), camera.target[2] + np.array([-10.0, 0.0, 10.0]))
+    on_slope = np.stack([x.ravel(), 0.3 * x.ravel(), z.ravel()], axis=1)  # y = 0.3 x
+    px = np.round(camera.project(on_slope, renderer.size, renderer.depth)).astype(int)
+    inside = (px[:, 0] >= 0) & (px[:, 0] < 320) & (px[:, 1] >= 30) & (px[:, 1] < 240)
+    assert inside.sum() >= 6 and not sky(sloped)[px[inside, 1], px[inside, 0]].any()
+    # far along -x the floor falls away below the flat one: more sky at the left edge
+    assert sky(sloped)[30:, 5].sum() > sky(flat)[30:, 5].sum() + 20
+
+
+@needs_gl
 def test_the_hud_is_drawn(walk):
     from viewer.render import hud
 

@@ -27,7 +27,12 @@ def test_scene_commands_build_a_room(tmp_path, suffix, capsys):
     assert run("scene", "rotate", room, "table") == 0
     assert run("scene", "set", room, "cup", "color=0.1,0.2,0.9") == 0
     assert run("scene", "remove", room, "ball") == 0
+    assert run("scene", "set", room, "floor", "height=0.5", "slope=0.1,0") == 0
+    assert run("scene", "set", room, "light", "direction=0,1,0") == 0
+    assert run("scene", "set", room, "camera", "eye=0,20,80", "target=0,10,0") == 0
     scene = load_scene(room)
+    assert (scene.floor, scene.slope, scene.light) == (0.5, (0.1, 0.0), (0.0, 1.0, 0.0))
+    assert scene.camera == {"eye": (0.0, 20.0, 80.0), "target": (0.0, 10.0, 0.0), "fov_deg": 45.0}
     table, cup = scene.get("table"), scene.get("cup")
     np.testing.assert_allclose(table.lo, [-14.4, 0.0, 20.4])  # moved, then a quarter turn about its centre
     np.testing.assert_allclose(table.hi, [-3.4, 5.6, 30.6])
@@ -46,6 +51,8 @@ def test_bad_changes_leave_the_file_as_it_was(tmp_path):
     assert run("scene", "add", room, "box", "bad", "--min=1,1,1", "--max=0,2,2") == 1  # min above max
     assert run("scene", "add", room, "box", "table", "--min=0,0,0", "--max=2,2,2") == 1  # the name is taken
     assert run("scene", "set", room, "table", "color=red") == 1
+    assert run("scene", "set", room, "floor", "tilt=3") == 1  # not a floor key
+    assert run("scene", "set", room, "camera", "eye=0,1,2") == 1  # no target
     assert run("scene", "move", room, "nothing", "--by=1,0,0") == 1
     assert run("scene", "new", room) == 1  # exists
     assert room.read_bytes() == before
@@ -54,6 +61,8 @@ def test_bad_changes_leave_the_file_as_it_was(tmp_path):
 def test_scene_files_are_validated_and_round_trip(tmp_path):
     with pytest.raises(ValueError, match="box 1: unknown keys \\['colour'\\]"):
         parse_scene({"box": [{"name": "a", "min": [0, 0, 0], "max": [1, 1, 1], "colour": [1, 0, 0]}]})
+    with pytest.raises(ValueError, match="\\[light\\]: expected a table of direction"):
+        parse_scene({"light": {"colour": [1, 1, 1]}})
     with pytest.raises(ValueError, match="must be unique"):
         parse_scene({"marker": [{"name": "a", "at": [0, 0, 0]}, {"name": "a", "at": [1, 1, 1]}]})
     with pytest.raises(ValueError, match="'radius': expected a positive number"):

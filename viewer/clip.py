@@ -14,11 +14,12 @@ MARKER = (0.85, 0.1, 0.1)
 
 
 def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), markers=(), progress=False, camera=None,
-                floor=None, light=(0.4, 0.8, 0.45), bones=False, body=None):
+                floor=None, slope=(0.0, 0.0), light=(0.4, 0.8, 0.45), bones=False, body=None):
     """``(images, report, camera, renderer)`` of ``frames`` (indices) of ``motion``: images (K, H,
     W, 3) uint8 with the HUD; report: triangles drawn, frames per second of the GPU work and of
     the whole loop. markers: world points (3,) drawn as small red cubes. camera: ``{eye, target,
-    fov_deg}`` (default: framed on the frames); floor: its height (default: under the feet);
+    fov_deg}`` (default: framed on the frames); floor: its height (default: under the feet)
+    and slope (rise per unit of x and of z);
     light: the direction light comes from; bones: the skeleton drawn over the body; body: a mesh
     to draw (``viewer.user_mesh.bound_mesh``) instead of a generated one of ``triangles``."""
     pose = motion.fk(frames)
@@ -28,7 +29,7 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
     floor = float(np.percentile(pose.positions[..., 1].min(1), 2)) if floor is None else float(floor)
     size_marker = 0.015 * extent
     renderer = Renderer(body, size, boxes, [(m, size_marker, MARKER) for m in markers], floor, extent, light=light,
-                        parents=motion.skeleton.parents)
+                        parents=motion.skeleton.parents, slope=slope)
     body_joints = np.flatnonzero(carried_joints(motion.skeleton.parents, pose.positions))  # not a root left at the origin
     framed = pose.positions[:, body_joints] if body_joints.size else pose.positions
     camera = Camera.framing(framed) if camera is None else Camera(camera["eye"], camera["target"], camera["fov_deg"])

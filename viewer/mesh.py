@@ -123,6 +123,16 @@ def box_mesh(lo, hi, color):
                 np.tile(np.asarray(color, np.float32), (len(pos), 1)), tri.astype(np.uint32))
 
 
+def floor_mesh(height, slope, half, color):
+    """The floor plane ``y = height + slope[0] x + slope[1] z`` over ``[-half, half]`` in x and z
+    (2 triangles facing up), bound to no joint."""
+    x, z = np.array([-half, half, half, -half]), np.array([-half, -half, half, half])
+    pos = np.stack([x, height + slope[0] * x + slope[1] * z, z], axis=1)
+    normal = np.array([-slope[0], 1.0, -slope[1]]) / np.sqrt(1.0 + slope[0] ** 2 + slope[1] ** 2)
+    return Mesh(pos.astype(np.float32), np.tile(normal, (4, 1)).astype(np.float32), np.full(4, -1, np.int32),
+                np.tile(np.asarray(color, np.float32), (4, 1)), np.array([[0, 2, 1], [0, 3, 2]], np.uint32))
+
+
 def merge(meshes):
     """One mesh of several."""
     offset, tris = 0, []

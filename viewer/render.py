@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from viewer.mesh import box_mesh, merge
+from viewer.mesh import box_mesh, floor_mesh, merge
 
 MAX_JOINTS = 128
 
@@ -131,10 +131,10 @@ class Camera:
 class Renderer:
     """Draws one body mesh (any number of times per frame: the edited clip and the original side
     by side) and the static scene, offscreen at ``size`` (W, H), or into a window's context when
-    ``ctx`` is given."""
+    ``ctx`` is given. The floor: ``y = floor + slope[0] x + slope[1] z``, gridded."""
 
     def __init__(self, body, size=(640, 480), boxes=(), markers=(), floor=0.0, extent=10.0, ctx=None, light=(0.4, 0.8, 0.45),
-                 parents=None):
+                 parents=None, slope=(0.0, 0.0)):
         import moderngl
 
         self.ctx = moderngl.create_standalone_context(backend="egl") if ctx is None else ctx
@@ -143,7 +143,7 @@ class Renderer:
         statics = [box_mesh(b.lo, b.hi, getattr(b, "color", (0.42, 0.5, 0.62))) for b in boxes]
         statics += [box_mesh(np.asarray(p) - r, np.asarray(p) + r, c) for p, r, c in markers]
         half = extent * 3
-        statics.append(box_mesh((-half, floor - extent * 0.01, -half), (half, floor, half), FLOOR))
+        statics.append(floor_mesh(floor, slope, half, FLOOR))
         self.body, self.statics = self._vao(body), self._vao(merge(statics))
         self.triangles = body.triangles
         self.fbo = self.ctx.simple_framebuffer(self.size) if ctx is None else None

@@ -100,7 +100,7 @@ def _poses(motion):
 
 
 def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mocap view", size=(1280, 720), backend=None,
-        max_frames=None, light=(0.4, 0.8, 0.45), floor=None, body=None):
+        max_frames=None, light=(0.4, 0.8, 0.45), floor=None, slope=(0.0, 0.0), body=None):
     """Open the window and play ``edited`` (beside ``original`` when given) until it is closed;
     ``backend`` ``"headless"`` and ``max_frames`` run it without a screen (for tests); ``body``: a
     mesh to draw instead of a generated one of ``triangles``."""
@@ -126,7 +126,7 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
         def __init__(self, **kwargs):
             super().__init__(**kwargs)
             self.renderer = Renderer(body, self.wnd.buffer_size, boxes, markers, floor, extent, ctx=self.ctx, light=light,
-                                     parents=edited.skeleton.parents)
+                                     parents=edited.skeleton.parents, slope=slope)
             self.drawn = 0
             self.wnd.title = title
 
