@@ -21,7 +21,7 @@ HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 
 
-QUICK = "not 100000 and not 1000000 and not 100MB and not memory and not 100]"
+QUICK = "not 100000 and not 1000000 and not 100MB and not memory and not 100] and not 1000]"
 
 
 def main(argv):

@@ -1,6 +1,7 @@
 """Inputs for the benchmark suites: real clips, tiled or repeated to size, made once per session."""
 
 import re
+from functools import lru_cache
 from pathlib import Path
 
 import numba
@@ -13,6 +14,7 @@ from mocap.cli import sample_path
 
 DATA = Path(__file__).resolve().parent.parent / "tests" / "data"
 BOXING = DATA / "assimp_boxing-toes.bvh"
+CHARACTERS = [1, 10, 100, 1000]  # simultaneous characters, the crowd the original work names
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -49,11 +51,16 @@ def parse_inputs(tmp_path_factory):
     return {"boxing": boxing, "100MB": big}
 
 
+@lru_cache(maxsize=1)
+def _walk():
+    return mocap.load(sample_path())
+
+
 def tiled_walk(n_frames):
     """The bundled CMU walk (31 joints, 7 End Sites), its rows tiled to ``n_frames``, each copy
     moved on by the walk's own horizontal travel so the walker goes on instead of jumping back
     (the walk cycle still restarts at each seam)."""
-    walk = mocap.load(sample_path())
+    walk = _walk()
     reps = -(-n_frames // walk.n_frames)
     channels = np.tile(walk.channels, (reps, 1))
     cols = walk.skeleton.pos_cols[0]

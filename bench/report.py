@@ -37,7 +37,7 @@ def memory_table(bench):
 def fk_table(bench):
     cases = {}
     for name, params, stats, extra in _rows(bench):
-        if name.startswith("test_fk_"):
+        if name.startswith("test_fk_") and name != "test_fk_characters":
             label = name[len("test_fk_"):]
             if "n_threads" in params:
                 label += f" ({params['buffers']} output, {params['n_threads']} thread{'s' * (params['n_threads'] > 1)})"
@@ -141,6 +141,25 @@ def scaling_table(bench):
     return lines
 
 
+def characters_table(bench):
+    """Frames per second over the number of characters (1,000-frame clips, 2 threads) for FK and
+    editing, with the fitted growth of time against characters (1 is linear)."""
+    suites = {"test_fk_characters": "forward kinematics", "test_edit_characters": "full-body edit (hands and feet)"}
+    found = {}
+    for name, params, stats, extra in _rows(bench):
+        if name in suites:
+            found.setdefault(suites[name], {})[params["n_characters"]] = (extra["frames_per_s"], stats["min"])
+    counts = sorted({n for by in found.values() for n in by})
+    lines = ["| suite | " + " | ".join(f"{n:,} character{'s' * (n > 1)}" for n in counts) + " | growth of time |",
+             "|---|" + "---|" * len(counts) + "---|"]
+    for suite, by in sorted(found.items()):
+        pts = sorted(by.items())
+        growth = np.polyfit(np.log([n for n, _ in pts]), np.log([t for _, (_, t) in pts]), 1)[0] if len(pts) > 1 else float("nan")
+        lines.append(f"| {suite} | " + " | ".join(f"{by[n][0]:,.0f}" if n in by else "-" for n in counts)
+                     + f" | characters^{growth:.2f} |")
+    return lines
+
+
 def write_report(json_path, out_path, command):
     bench = json.loads(open(json_path).read())
     machine = bench["machine_info"]
@@ -186,6 +205,11 @@ def write_report(json_path, out_path, command):
         "## Scaling: frames per second over clip length (the CMU walk tiled), and time's fitted growth",
         "",
         *scaling_table(bench),
+        "",
+        "## Scaling: frames per second over simultaneous characters (1,000-frame clips each, called one after",
+        "another, 2 threads), and time's fitted growth",
+        "",
+        *characters_table(bench),
         "",
         "## Rendering at 640x480 on the CPU (Mesa llvmpipe through EGL; bench/test_render.py)",
         "",

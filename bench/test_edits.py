@@ -4,7 +4,7 @@ on the 31-joint CMU walk, every frame edited; cost against clip length, threads 
 import numpy as np
 import pytest
 
-from bench.conftest import tiled_walk
+from bench.conftest import CHARACTERS, tiled_walk
 from mocap.edits import PlantFeet, Reach, edit
 from mocap.humanoid import humanoid
 
@@ -44,17 +44,18 @@ def test_edit_whole_clip(benchmark, threads, n_frames, n_threads):
     benchmark.extra_info.update(frames=n_frames, threads=n_threads, frames_per_s=n_frames / benchmark.stats["min"])
 
 
-@pytest.mark.parametrize("n_characters", [1, 10, 100])
+@pytest.mark.parametrize("n_characters", CHARACTERS)
 def test_edit_characters(benchmark, threads, n_characters):
     """Characters edited one after another (1,000 frames each, 2 threads): the per-call cost."""
-    clips = [tiled_walk(1_000 + k) for k in range(n_characters)]  # distinct lengths: no shared arrays
+    clips = [tiled_walk(1_000 + k % 100) for k in range(n_characters)]  # different lengths, separate arrays
     work = [tasks(c) for c in clips]
     threads(2)
+    edit(clips[0][:600], tasks(clips[0][:600]))
 
     def run():
         return [edit(c, w)[1] for c, w in zip(clips, work)]
 
-    reports = benchmark.pedantic(run, rounds=3 if n_characters < 100 else 1, iterations=1, warmup_rounds=1)
+    reports = benchmark.pedantic(run, rounds=3 if n_characters < 100 else 1, iterations=1)
     for r in reports:
         _check(r)
     frames = sum(c.n_frames for c in clips)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bench import peers
-from bench.conftest import tiled_walk
+from bench.conftest import CHARACTERS, tiled_walk
 
 JOINTS = 31  # real joints of the CMU skeleton (its 7 End Sites are computed too, not counted)
 FRAMES = [1_000, 10_000, 100_000, 1_000_000]
@@ -55,3 +55,17 @@ def test_fk_pybvh(benchmark, n_frames):
                              rounds=3 if n_frames >= 100_000 else 10, iterations=1)
     np.testing.assert_allclose(pos[:500], tiled_walk(500).fk().positions, rtol=0, atol=1e-9 * np.abs(pos).max())
     _record(benchmark, n_frames)
+
+
+@pytest.mark.parametrize("n_characters", CHARACTERS)
+def test_fk_characters(benchmark, threads, n_characters):
+    """Characters' clips (1,000 frames each, 2 threads) through FK one after another: the per-call cost."""
+    clips = [tiled_walk(1_000 + k % 100) for k in range(n_characters)]
+    threads(2)
+    clips[0].fk()
+    poses = benchmark.pedantic(lambda: [c.fk() for c in clips], rounds=3 if n_characters < 1000 else 1, iterations=1)
+    for c, pose in zip(clips[:: max(1, n_characters // 10)], poses[:: max(1, n_characters // 10)]):
+        ref = peers.numpy_fk(c[:100])
+        np.testing.assert_allclose(pose.positions[:100], ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+    frames = sum(c.n_frames for c in clips)
+    benchmark.extra_info.update(characters=n_characters, frames=frames, frames_per_s=frames / benchmark.stats["min"])
