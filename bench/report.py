@@ -117,6 +117,15 @@ def render_table(bench):
     return lines
 
 
+def crowd_table(bench):
+    lines = ["| characters | triangles | fps | kinematics per frame | drawing per frame |", "|---|---|---|---|---|"]
+    for name, params, stats, extra in _rows(bench):
+        if name == "test_render_crowd":
+            lines.append(f"| {extra['characters']} | {extra['triangles']:,} | {extra['fps']:.1f} | {extra['kinematics_ms']:.2f} ms | "
+                         f"{extra['render_ms']:.2f} ms |")
+    return lines if len(lines) > 2 else ["(not run: no OpenGL context)"]
+
+
 def scaling_table(bench):
     """Frames per second over clip length and threads per suite, with the fitted growth: the
     exponent of time against frames (1 is linear)."""
@@ -217,6 +226,11 @@ def write_report(json_path, out_path, command):
         "each frame before it is drawn. The original work's figures (laptop GPU) beside ours where it gave them.",
         "",
         *render_table(bench),
+        "",
+        "A crowd of walkers at 640x480, 5480 triangles each, one draw call per character (not instanced), FK",
+        "of every character each frame (bench/test_render.py::test_render_crowd):",
+        "",
+        *crowd_table(bench),
         "",
     ]
     with open(out_path, "w") as f:

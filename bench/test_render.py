@@ -71,3 +71,49 @@ def test_render_fps(benchmark, threads, triangles, mode):
     if mode == "fabrik":
         positions, _ = live.pose(250, target)  # the frame the point was taken from: within reach
         assert np.linalg.norm(positions[wrist] - target) < 1e-3  # the arm did reach the point
+
+
+@pytest.mark.parametrize("n_characters", [1, 10, 100])
+def test_render_crowd(benchmark, threads, n_characters):
+    """A crowd of walkers (5480 triangles each) on a grid, each at its own frame of the walk, one
+    draw call per character (the joint matrices uploaded per character, not instanced); FK of
+    every character each frame, timed apart from the drawing."""
+    _moderngl()
+    threads(1)
+    from viewer.clip import render_clip
+    from viewer.render import Camera
+
+    walk = mocap.load(sample_path())
+    side = int(np.ceil(np.sqrt(n_characters)))
+    spacing = 30.0  # about a body height apart
+    shifts = np.array([[(k % side) * spacing, 0.0, (k // side) * spacing] for k in range(n_characters)])
+    shifts -= shifts.mean(0)
+    frames = np.arange(200, 320)
+    _, _, camera, renderer = render_clip(walk, frames[:1], (640, 480), 5480)
+    reach = spacing * side
+    camera = Camera(camera.target + np.array([0.0, 0.6, 1.0]) * (reach + 60.0), camera.target, 45.0)
+    renderer.depth = reach + 100.0
+    clock = {"kinematics": 0.0, "render": 0.0}
+
+    def play():
+        for f in frames:
+            t0 = time.perf_counter()
+            pose = walk.fk((f + 7 * np.arange(n_characters)) % walk.n_frames)
+            bodies = [(pose.positions[k] + shifts[k], pose.rotations[k]) for k in range(n_characters)]
+            t1 = time.perf_counter()
+            renderer.fbo.use()
+            renderer.draw(camera, bodies)
+            renderer.ctx.finish()
+            clock["kinematics"] += t1 - t0
+            clock["render"] += time.perf_counter() - t1
+
+    play()
+    clock.update(kinematics=0.0, render=0.0)
+    benchmark.pedantic(play, rounds=3, iterations=1)
+    image = np.frombuffer(renderer.fbo.read(components=3), np.uint8).reshape(480, 640, 3)
+    skin = (image[..., 0].astype(int) - image[..., 2] > 30).sum()
+    assert skin > 200 * min(n_characters, 25)  # the walkers are in the picture
+    n = 3 * len(frames)
+    benchmark.extra_info.update(characters=n_characters, triangles=n_characters * renderer.triangles,
+                                fps=len(frames) / benchmark.stats["mean"], kinematics_ms=clock["kinematics"] / n * 1e3,
+                                render_ms=clock["render"] / n * 1e3)
