@@ -78,9 +78,6 @@ def edits_table(bench):
         if name == "test_edit_whole_clip":
             lines.append(f"| whole clip | {params['n_threads']} | {params['n_frames']:,} | {extra['frames_per_s']:,.0f} | "
                          f"{stats['min']:.3f} s |")
-        elif name == "test_edit_characters":
-            lines.append(f"| {params['n_characters']} character(s), 1,000+ frames each | 2 | {extra['frames']:,} | "
-                         f"{extra['frames_per_s']:,.0f} | {stats['min']:.3f} s |")
     return lines
 
 
@@ -126,6 +123,14 @@ def crowd_table(bench):
     return lines if len(lines) > 2 else ["(not run: no OpenGL context)"]
 
 
+def _growth(by):
+    """The exponent of time against size fitted over ``{size: (rate, time)}`` (1 is linear)."""
+    if len(by) < 2:
+        return float("nan")
+    sizes = sorted(by)
+    return np.polyfit(np.log(sizes), np.log([by[n][1] for n in sizes]), 1)[0]
+
+
 def scaling_table(bench):
     """Frames per second over clip length and threads per suite, with the fitted growth: the
     exponent of time against frames (1 is linear)."""
@@ -143,8 +148,7 @@ def scaling_table(bench):
              "|---|---|" + "---|" * len(frames) + "---|"]
     for (suite, threads, target), by in sorted(found.items()):
         cells = [f"{by[f][0]:,.0f}" if f in by else "-" for f in frames]
-        pts = sorted(by.items())
-        growth = np.polyfit(np.log([f for f, _ in pts]), np.log([t for _, (_, t) in pts]), 1)[0] if len(pts) > 1 else float("nan")
+        growth = _growth(by)
         label = suite + (f" onto {target}" if target else "")
         lines.append(f"| {label} | {threads} | " + " | ".join(cells) + f" | frames^{growth:.2f} |")
     return lines
@@ -162,8 +166,7 @@ def characters_table(bench):
     lines = ["| suite | " + " | ".join(f"{n:,} character{'s' * (n > 1)}" for n in counts) + " | growth of time |",
              "|---|" + "---|" * len(counts) + "---|"]
     for suite, by in sorted(found.items()):
-        pts = sorted(by.items())
-        growth = np.polyfit(np.log([n for n, _ in pts]), np.log([t for _, (_, t) in pts]), 1)[0] if len(pts) > 1 else float("nan")
+        growth = _growth(by)
         lines.append(f"| {suite} | " + " | ".join(f"{by[n][0]:,.0f}" if n in by else "-" for n in counts)
                      + f" | characters^{growth:.2f} |")
     return lines
