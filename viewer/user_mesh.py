@@ -62,7 +62,8 @@ def bound_mesh(path, motion, color=SKIN):
     parents = motion.skeleton.parents
     rest = motion.with_channels(np.zeros((1, motion.channels.shape[1]))).fk()
     positions, rotations = rest.positions[0], rest.rotations[0]
-    carried = carried_joints(parents, motion.fk().positions) & (np.linalg.norm(positions - positions[np.maximum(parents, 0)], axis=1) > 0)
+    sample = np.unique(np.linspace(0, motion.n_frames - 1, min(motion.n_frames, 200)).astype(int))  # enough to see a joint move
+    carried = carried_joints(parents, motion.fk(sample).positions) & (np.linalg.norm(positions - positions[np.maximum(parents, 0)], axis=1) > 0)
     children = np.flatnonzero(carried)
     if children.size == 0:
         raise ValueError(f"{path}: the skeleton has no bone to bind the mesh to")
