@@ -1,8 +1,8 @@
 """A user's mesh (OBJ, glTF/GLB, or anything else trimesh reads) bound to a clip's skeleton.
 
-The mesh is expected in the skeleton's rest pose (every rotation channel zero, the root at the
-origin) and in the clip's units, as a character exported with its BVH is. Each vertex is bound
-rigidly to the bone nearest to it (the segment from a joint to its child), that is to the joint
+The mesh is expected in the skeleton's rest pose (every rotation channel zero, the root at its
+OFFSET; see ``rest_channels``) and in the clip's units, as a character exported with its BVH
+is. Each vertex is bound rigidly to the bone nearest to it (the segment from a joint to its child), that is to the joint
 the bone hangs from, and stored in that joint's frame like the generated body (``viewer.mesh``).
 """
 
@@ -54,17 +54,28 @@ def nearest_bones(points, starts, ends):
     return out
 
 
+def rest_channels(motion, carried):
+    """(1, C) the rest pose's frame row: rotations zero; the position channels of joints a bone
+    carries (``carried`` (J,) bool; Bandai's, all 6-channel) keep their first frame's values, the
+    bones' lengths, and the others (roots, joints that travel) take their OFFSETs."""
+    sk = motion.skeleton
+    row = np.zeros((1, motion.channels.shape[1]))
+    has = sk.pos_cols >= 0
+    row[0, sk.pos_cols[has]] = np.where(carried[:, None], motion.channels[0, np.maximum(sk.pos_cols, 0)], sk.offsets)[has]
+    return row
+
+
 def bound_mesh(path, motion, color=SKIN):
     """The mesh at ``path`` bound to ``motion``'s bones (a ``viewer.mesh.Mesh``); joints moved by
     position channels (not carried by a bone) get no vertices. ``color``: used where the file
     has no vertex colours."""
     vertices, normals, faces, colors = read_mesh(path)
     parents = motion.skeleton.parents
-    rest = motion.with_channels(np.zeros((1, motion.channels.shape[1]))).fk()
-    positions, rotations = rest.positions[0], rest.rotations[0]
     sample = np.unique(np.linspace(0, motion.n_frames - 1, min(motion.n_frames, 200)).astype(int))  # enough to see a joint move
-    carried = carried_joints(parents, motion.fk(sample).positions) & (np.linalg.norm(positions - positions[np.maximum(parents, 0)], axis=1) > 0)
-    children = np.flatnonzero(carried)
+    carried = carried_joints(parents, motion.fk(sample).positions)
+    rest = motion.with_channels(rest_channels(motion, carried)).fk()
+    positions, rotations = rest.positions[0], rest.rotations[0]
+    children = np.flatnonzero(carried & (np.linalg.norm(positions - positions[np.maximum(parents, 0)], axis=1) > 0))
     if children.size == 0:
         raise ValueError(f"{path}: the skeleton has no bone to bind the mesh to")
     joints = parents[children][nearest_bones(vertices, positions[parents[children]], positions[children])]
