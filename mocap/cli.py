@@ -280,6 +280,11 @@ def _staged(args):
     return scene, clip, script, motion, boxes, markers, original
 
 
+def _room(scene):
+    """The floor (height, slope) and light a scene sets for the renderer; without one, the defaults."""
+    return {} if scene is None else {"floor": scene.floor, "slope": scene.slope, "light": scene.light}
+
+
 def _user_body(args, motion):
     """The user's mesh named by --mesh bound to ``motion``'s skeleton, or None (a generated body)."""
     if not args.mesh:
@@ -300,8 +305,7 @@ def cmd_view(args):
         raise RuntimeError(f"the viewer needs the viewer extra (pip install 'fabrik-mocap[viewer]'): {e}") from None
     scene, _, script, motion, boxes, markers, original = _staged(args)
     run(motion, original if script else None, boxes, [(m, 0.3, (0.85, 0.1, 0.1)) for m in markers], args.triangles,
-        f"mocap view {args.input}", light=scene.light if scene else (0.4, 0.8, 0.45), floor=scene.floor if scene else None,
-        slope=scene.slope if scene else (0.0, 0.0), body=_user_body(args, motion))
+        f"mocap view {args.input}", body=_user_body(args, motion), **_room(scene))
 
 
 def cmd_render(args):
@@ -320,10 +324,8 @@ def cmd_render(args):
         raise UsageError("-o must end in .png (one picture: a frame or a contact sheet), .mp4 or / (a folder of frames)")
     check_not_input(out, [args.input, clip] + ([script] if script else []))
     images, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers, progress=frames.size > 20,
-                                       camera=scene.camera if scene else None, floor=scene.floor if scene else None,
-                                       slope=scene.slope if scene else (0.0, 0.0),
-                                       light=scene.light if scene else (0.4, 0.8, 0.45), bones=args.bones,
-                                       body=_user_body(args, motion))
+                                       camera=scene.camera if scene else None, bones=args.bones, body=_user_body(args, motion),
+                                       **_room(scene))
     if video:
         step = args.frames.step or 1
         save_mp4(images, out, 1.0 / (motion.frame_time * step))
@@ -350,6 +352,7 @@ def point_spec(text):
     return values
 
 
+MESH_HELP = "a character mesh (OBJ, glTF/GLB) in the skeleton's rest pose, bound to the nearest bones (instead of the generated body)"
 SCENE_SECTIONS = ("floor", "light", "camera")  # what ``scene set`` changes besides objects
 
 
@@ -527,8 +530,7 @@ def parser():
     s.add_argument("--script", help="an edit script to apply and show (obstacles, targets)")
     s.add_argument("--map", help="joint-name mapping for the edit")
     s.add_argument("--bones", action="store_true", help="draw the skeleton over the body")
-    s.add_argument("--mesh", help="a character mesh (OBJ, glTF/GLB) in the skeleton's rest pose, bound to the nearest bones "
-                                  "(instead of the generated body)")
+    s.add_argument("--mesh", help=MESH_HELP)
     s.set_defaults(run=cmd_render)
 
     s = sub.add_parser("scene", help="create and change scene files",
@@ -579,8 +581,7 @@ def parser():
     s.add_argument("--script", help="an edit script: the edited clip is shown beside the original")
     s.add_argument("--map", help="joint-name mapping for the edit")
     s.add_argument("--triangles", type=int, default=10_000)
-    s.add_argument("--mesh", help="a character mesh (OBJ, glTF/GLB) in the skeleton's rest pose, bound to the nearest bones "
-                                  "(instead of the generated body)")
+    s.add_argument("--mesh", help=MESH_HELP)
     s.set_defaults(run=cmd_view)
 
     s = sub.add_parser("demo", help="the main job on the bundled CMU walk (or FILE)",
