@@ -527,7 +527,7 @@ def parser():
     s.add_argument("--frames", type=frame_range, default=slice(0, 1), help="START:STOP[:STEP] (half-open), default the first")
     s.add_argument("--size", type=size_spec, default=(640, 480), metavar="WxH")
     s.add_argument("--triangles", type=int, default=10_000, help="the body mesh's triangle count (default 10000)")
-    s.add_argument("--script", help="an edit script to apply and show (obstacles, targets)")
+    s.add_argument("--script", "--edit", help="an edit script to apply and show (obstacles, targets)")
     s.add_argument("--map", help="joint-name mapping for the edit")
     s.add_argument("--bones", action="store_true", help="draw the skeleton over the body")
     s.add_argument("--mesh", help=MESH_HELP)
@@ -578,7 +578,7 @@ def parser():
                                    "O overlay, M body, K skeleton, R reset the camera; drag to orbit, shift-drag to pan, wheel to zoom, drag "
                                    "the bottom strip to scrub.")
     s.add_argument("input", metavar="IN.bvh|SCENE")
-    s.add_argument("--script", help="an edit script: the edited clip is shown beside the original")
+    s.add_argument("--script", "--edit", help="an edit script: the edited clip is shown beside the original")
     s.add_argument("--map", help="joint-name mapping for the edit")
     s.add_argument("--triangles", type=int, default=10_000)
     s.add_argument("--mesh", help=MESH_HELP)

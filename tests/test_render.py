@@ -109,7 +109,7 @@ def test_cli_render_png_sheet_and_folder(tmp_path, capsys):
     assert main(["render", clip, "-o", str(tmp_path / "one.png"), "--frames", "300:301", "--size", "320x240"]) == 0
     assert Image.open(tmp_path / "one.png").size == (320, 240)
     assert main(["render", clip, "-o", str(tmp_path / "sheet.png"), "--frames", "300:360:10", "--size", "160x120",
-                 "--script", "mocap/data/edits/foot_on_table.toml"]) == 0
+                 "--edit", "mocap/data/edits/foot_on_table.toml"]) == 0
     assert Image.open(tmp_path / "sheet.png").size == (480, 240)
     assert main(["render", clip, "-o", str(tmp_path / "frames") + "/", "--frames", "0:3", "--size", "64x48"]) == 0
     assert sorted(p.name for p in (tmp_path / "frames").iterdir()) == [f"frame_00000{i}.png" for i in range(3)]
