@@ -24,6 +24,11 @@ RESULTS = HERE / "results"
 QUICK = "not 100000 and not 1000000 and not 100MB and not memory and not 100] and not 1000]"
 
 
+def _shape(case):
+    """A benchmark case's test function and the names of its parameters."""
+    return case["name"].split("[")[0], tuple(sorted(case["params"] or {}))
+
+
 def main(argv):
     quick = "--quick" in argv
     argv = [a for a in argv if a != "--quick"]
@@ -42,7 +47,11 @@ def main(argv):
             b.setdefault("extra_info", {}).update(run=run["datetime"], command=command.strip())
         if json_path.exists():
             fresh = {b["fullname"] for b in run["benchmarks"]}
-            run["benchmarks"] += [b for b in json.loads(json_path.read_text())["benchmarks"] if b["fullname"] not in fresh]
+            shapes = {_shape(b) for b in run["benchmarks"]}
+            tests = {name for name, _ in shapes}
+            # an old case is kept unless this run measured it again, or changed its test's parameters
+            run["benchmarks"] += [b for b in json.loads(json_path.read_text())["benchmarks"] if b["fullname"] not in fresh
+                                  and (_shape(b)[0] not in tests or _shape(b) in shapes)]
         json_path.write_text(json.dumps(run, indent=1))
         run_path.unlink()
         write_report(json_path, RESULTS / "README.md", command.strip())

@@ -155,19 +155,20 @@ def scaling_table(bench):
 
 
 def characters_table(bench):
-    """Frames per second over the number of characters (1,000-frame clips, 2 threads) for FK and
+    """Frames per second over the number of characters (1,000-frame clips) and threads for FK and
     editing, with the fitted growth of time against characters (1 is linear)."""
     suites = {"test_fk_characters": "forward kinematics", "test_edit_characters": "full-body edit (hands and feet)"}
     found = {}
     for name, params, stats, extra in _rows(bench):
         if name in suites:
-            found.setdefault(suites[name], {})[params["n_characters"]] = (extra["frames_per_s"], stats["min"])
+            key = (suites[name], params.get("n_threads", 2))
+            found.setdefault(key, {})[params["n_characters"]] = (extra["frames_per_s"], stats["min"])
     counts = sorted({n for by in found.values() for n in by})
-    lines = ["| suite | " + " | ".join(f"{n:,} character{'s' * (n > 1)}" for n in counts) + " | growth of time |",
-             "|---|" + "---|" * len(counts) + "---|"]
-    for suite, by in sorted(found.items()):
+    lines = ["| suite | threads | " + " | ".join(f"{n:,} character{'s' * (n > 1)}" for n in counts) + " | growth of time |",
+             "|---|---|" + "---|" * len(counts) + "---|"]
+    for (suite, n_threads), by in sorted(found.items()):
         growth = _growth(by)
-        lines.append(f"| {suite} | " + " | ".join(f"{by[n][0]:,.0f}" if n in by else "-" for n in counts)
+        lines.append(f"| {suite} | {n_threads} | " + " | ".join(f"{by[n][0]:,.0f}" if n in by else "-" for n in counts)
                      + f" | characters^{growth:.2f} |")
     return lines
 
@@ -219,7 +220,7 @@ def write_report(json_path, out_path, command):
         *scaling_table(bench),
         "",
         "## Scaling: frames per second over simultaneous characters (1,000-frame clips each, called one after",
-        "another, 2 threads), and time's fitted growth",
+        "another) and threads, and time's fitted growth",
         "",
         *characters_table(bench),
         "",

@@ -45,11 +45,12 @@ def test_edit_whole_clip(benchmark, threads, n_frames, n_threads):
 
 
 @pytest.mark.parametrize("n_characters", CHARACTERS)
-def test_edit_characters(benchmark, threads, n_characters):
-    """Characters edited one after another (1,000 frames each, 2 threads): the per-call cost."""
+@pytest.mark.parametrize("n_threads", [1, 2])
+def test_edit_characters(benchmark, threads, n_characters, n_threads):
+    """Characters edited one after another (1,000 frames each): the per-call cost."""
     clips = [tiled_walk(1_000 + k % 100) for k in range(n_characters)]  # different lengths, separate arrays
     work = [tasks(c) for c in clips]
-    threads(2)
+    threads(n_threads)
     edit(clips[0][:600], tasks(clips[0][:600]))
 
     def run():
@@ -59,4 +60,4 @@ def test_edit_characters(benchmark, threads, n_characters):
     for r in reports:
         _check(r)
     frames = sum(c.n_frames for c in clips)
-    benchmark.extra_info.update(characters=n_characters, frames=frames, frames_per_s=frames / benchmark.stats["min"])
+    benchmark.extra_info.update(characters=n_characters, frames=frames, threads=n_threads, frames_per_s=frames / benchmark.stats["min"])

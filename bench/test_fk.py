@@ -58,14 +58,15 @@ def test_fk_pybvh(benchmark, n_frames):
 
 
 @pytest.mark.parametrize("n_characters", CHARACTERS)
-def test_fk_characters(benchmark, threads, n_characters):
-    """Characters' clips (1,000 frames each, 2 threads) through FK one after another: the per-call cost."""
+@pytest.mark.parametrize("n_threads", [1, 2])
+def test_fk_characters(benchmark, threads, n_characters, n_threads):
+    """Characters' clips (1,000 frames each) through FK one after another: the per-call cost."""
     clips = [tiled_walk(1_000 + k % 100) for k in range(n_characters)]
-    threads(2)
+    threads(n_threads)
     clips[0].fk()
     poses = benchmark.pedantic(lambda: [c.fk() for c in clips], rounds=3 if n_characters < 1000 else 1, iterations=1)
     for c, pose in zip(clips[:: max(1, n_characters // 10)], poses[:: max(1, n_characters // 10)]):
         ref = peers.numpy_fk(c[:100])
         np.testing.assert_allclose(pose.positions[:100], ref, rtol=0, atol=1e-9 * np.abs(ref).max())
     frames = sum(c.n_frames for c in clips)
-    benchmark.extra_info.update(characters=n_characters, frames=frames, frames_per_s=frames / benchmark.stats["min"])
+    benchmark.extra_info.update(characters=n_characters, frames=frames, threads=n_threads, frames_per_s=frames / benchmark.stats["min"])
