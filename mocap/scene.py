@@ -108,6 +108,7 @@ class Marker:
 KINDS = {"box": Box, "sphere": Sphere, "marker": Marker}
 RENAMED = {"min": "lo", "max": "hi"}  # as files and scripts spell a box's corners
 SHOWN = {v: k for k, v in RENAMED.items()}
+LIGHT = (0.4, 0.8, 0.45)  # the direction light comes from, by default (above, front, side)
 POINT_KEYS = {"lo": 3, "hi": 3, "center": 3, "at": 3, "color": 3, "eye": 3, "target": 3, "direction": 3, "slope": 2}
 
 
@@ -121,7 +122,7 @@ class Scene:
     slope: tuple = (0.0, 0.0)
     objects: tuple = ()
     camera: dict = None
-    light: tuple = (0.4, 0.8, 0.45)
+    light: tuple = LIGHT
     clip: str = None
     edits: str = None
     units: str = "the clip's"
@@ -241,7 +242,7 @@ def parse_scene(data, source=None):
         if key in data and not isinstance(data[key], str):
             raise ValueError(f"{where}: {key!r}: expected a string")
     return Scene(_number(where, "floor height", floor.get("height", 0.0)), _point(where, "slope", floor.get("slope", [0.0, 0.0])),
-                 tuple(objects), camera, _point(where, "direction", light.get("direction", [0.4, 0.8, 0.45])),
+                 tuple(objects), camera, _point(where, "direction", light.get("direction", list(LIGHT))),
                  data.get("clip"), data.get("edits"), data.get("units", "the clip's"), source)
 
 

@@ -7,14 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from viewer.mesh import body_mesh, carried_joints, skeleton_bones
-from viewer.render import Camera, Renderer, hud
+from viewer.mesh import body_bounds, body_mesh, skeleton_bones
+from viewer.render import LIGHT, Camera, Renderer, hud
 
 MARKER = (0.85, 0.1, 0.1)
 
 
 def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), markers=(), progress=False, camera=None,
-                floor=None, slope=(0.0, 0.0), light=(0.4, 0.8, 0.45), bones=False, body=None):
+                floor=None, slope=(0.0, 0.0), light=LIGHT, bones=False, body=None):
     """``(images, report, camera, renderer)`` of ``frames`` (indices) of ``motion``: images (K, H,
     W, 3) uint8 with the HUD; report: triangles drawn, frames per second of the GPU work and of
     the whole loop. markers: world points (3,) drawn as small red cubes. camera: ``{eye, target,
@@ -25,14 +25,12 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
     pose = motion.fk(frames)
     if body is None:
         body = body_mesh(skeleton_bones(motion.skeleton.parents, pose.positions, pose.rotations), triangles)
-    extent = float(np.ptp(pose.positions[:, carried_joints(motion.skeleton.parents, pose.positions)].reshape(-1, 3), axis=0).max())
-    floor = float(np.percentile(pose.positions[..., 1].min(1), 2)) if floor is None else float(floor)
+    carried, extent, under = body_bounds(motion.skeleton.parents, pose.positions)
+    floor = under if floor is None else float(floor)
     size_marker = 0.015 * extent
     renderer = Renderer(body, size, boxes, [(m, size_marker, MARKER) for m in markers], floor, extent, light=light,
                         parents=motion.skeleton.parents, slope=slope)
-    body_joints = np.flatnonzero(carried_joints(motion.skeleton.parents, pose.positions))  # not a root left at the origin
-    framed = pose.positions[:, body_joints] if body_joints.size else pose.positions
-    camera = Camera.framing(framed) if camera is None else Camera(camera["eye"], camera["target"], camera["fov_deg"])
+    camera = Camera.framing(pose.positions[:, carried]) if camera is None else Camera(camera["eye"], camera["target"], camera["fov_deg"])
     renderer.render(camera, pose.positions[0], pose.rotations[0])  # the first draw compiles the shaders
     images, gpu = [], 0.0
     t0 = time.perf_counter()

@@ -150,6 +150,15 @@ def carried_joints(parents, positions):
     return (np.ptp(spans, axis=0) <= 1e-6 * np.maximum(spans.max(0), 1e-12)) & (np.asarray(parents) >= 0)
 
 
+def body_bounds(parents, positions):
+    """``(carried, extent, floor)`` of a body over frames (positions (N, J, 3)): the joints bones
+    carry (J,) bool (``carried_joints``), the largest side of the box they sweep, and the height
+    under it (2nd percentile over frames of the lowest joint)."""
+    carried = carried_joints(parents, positions)
+    extent = float(np.ptp(positions[:, carried].reshape(-1, 3), axis=0).max())
+    return carried, extent, float(np.percentile(positions[..., 1].min(1), 2))
+
+
 def skeleton_bones(parents, positions, rotations):
     """``[(parent joint, offset (3,) in the parent's frame, length)]`` of every bone, from FK over
     frames: positions (N, J, 3), rotations (N, J, 4) as ``mocap`` computes them, offsets taken

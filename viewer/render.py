@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 
+from mocap.scene import LIGHT
 from viewer.mesh import box_mesh, floor_mesh, merge
 
 MAX_JOINTS = 128
@@ -133,7 +134,7 @@ class Renderer:
     by side) and the static scene, offscreen at ``size`` (W, H), or into a window's context when
     ``ctx`` is given. The floor: ``y = floor + slope[0] x + slope[1] z``, gridded."""
 
-    def __init__(self, body, size=(640, 480), boxes=(), markers=(), floor=0.0, extent=10.0, ctx=None, light=(0.4, 0.8, 0.45),
+    def __init__(self, body, size=(640, 480), boxes=(), markers=(), floor=0.0, extent=10.0, ctx=None, light=LIGHT,
                  parents=None, slope=(0.0, 0.0)):
         import moderngl
 
@@ -153,8 +154,9 @@ class Renderer:
         # the skeleton as lines, from each joint to its parent
         self.parents = None if parents is None else np.asarray(parents)
         if self.parents is not None:
+            self.children = np.flatnonzero(self.parents >= 0)
             self.lines = self.ctx.program(vertex_shader=LINES_VERTEX, fragment_shader=LINES_FRAGMENT)
-            self.line_buffer = self.ctx.buffer(reserve=int((self.parents >= 0).sum()) * 2 * 3 * 4)
+            self.line_buffer = self.ctx.buffer(reserve=len(self.children) * 2 * 3 * 4)
             self.line_vao = self.ctx.vertex_array(self.lines, [(self.line_buffer, "3f", "in_position")])
 
     def _vao(self, mesh):
@@ -177,8 +179,7 @@ class Renderer:
                 self.program["joints"].write(mats.transpose(0, 2, 1).astype("f4").tobytes())
                 self.body.render()
             if bones and self.parents is not None:
-                child = np.flatnonzero(self.parents >= 0)
-                segments = np.stack([positions[self.parents[child]], positions[child]], axis=1).astype("f4")
+                segments = np.stack([positions[self.parents[self.children]], positions[self.children]], axis=1).astype("f4")
                 self.line_buffer.write(segments.tobytes())
                 self.lines["view_projection"].write(view)
                 self.ctx.disable(self.ctx.DEPTH_TEST)  # the skeleton shows through the body

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from viewer.mesh import body_mesh, carried_joints, skeleton_bones
-from viewer.render import Camera, Renderer
+from viewer.mesh import body_bounds, body_mesh, skeleton_bones
+from viewer.render import LIGHT, Camera, Renderer
 
 
 @dataclass
@@ -100,7 +100,7 @@ def _poses(motion):
 
 
 def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mocap view", size=(1280, 720), backend=None,
-        max_frames=None, light=(0.4, 0.8, 0.45), floor=None, slope=(0.0, 0.0), body=None):
+        max_frames=None, light=LIGHT, floor=None, slope=(0.0, 0.0), body=None):
     """Open the window and play ``edited`` (beside ``original`` when given) until it is closed;
     ``backend`` ``"headless"`` and ``max_frames`` run it without a screen (for tests); ``body``: a
     mesh to draw instead of a generated one of ``triangles``."""
@@ -108,10 +108,9 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
 
     positions, rotations = _poses(edited)
     before = _poses(original) if original is not None else None
-    carried = carried_joints(edited.skeleton.parents, positions)  # not a root left at the origin
-    extent = float(np.ptp(positions[:, carried].reshape(-1, 3), axis=0).max())
+    carried, extent, under = body_bounds(edited.skeleton.parents, positions)  # carried: not a root left at the origin
     side = np.array([0.35 * extent, 0.0, 0.0])
-    floor = float(np.percentile(positions[..., 1].min(1), 2)) if floor is None else float(floor)
+    floor = under if floor is None else float(floor)
     if body is None:
         body = body_mesh(skeleton_bones(edited.skeleton.parents, positions, rotations), triangles)
     centre = (positions[:, carried].reshape(-1, 3).min(0) + positions[:, carried].reshape(-1, 3).max(0)) / 2
