@@ -17,31 +17,45 @@ bone), not only points, because a limit is a statement about orientations:
 - the *twist* limit bounds the bone frame's turn about the bone against the limit frame swung onto
   the bone (its "untwisted" frame): ``[twist_min, twist_max]``; a hinge has none.
 
-Backward pass (base outward), at each joint: if the joint is a hinge, first turn the *parent*
-bone about itself, within the parent joint's twist limit, so the hinge plane contains the wanted
-direction (an elbow reaches sideways by a shoulder twist, as real arms do); then clamp the swing,
-place the point, and carry the bone's frame from the previous iteration onto the new direction,
-clamping its twist. Every returned pose satisfies every limit.
+The *limited backward pass* (the projection, in ``solve_chain_limited``, base outward) enforces
+all of it: at each joint, if the joint is a hinge, first turn the *parent* bone about itself,
+within the parent's twist limit, so the hinge plane contains the wanted direction (an elbow
+reaches sideways by a shoulder twist, as real arms do); then clamp the swing, place the point at
+bone length, and carry the bone's frame onto the new direction, clamping its twist. Whatever
+points it is given, its output satisfies every limit and bone length.
 
-Forward pass: odd iterations anticipate the cones (bone i kept within the mirrored cone of joint
-i+1 around bone i+1), even ones are plain FABRIK. Either alone stalls on some problems (the
-anticipating pass can lock chains whose every joint sits on its cone's edge; the plain one lets
-the two passes undo each other); alternating measured best on admissible targets (bench
-test_arm_*, tests/test_fabrik_limits.py): 45-degree cones 100 %, a hinged elbow with a free
-shoulder 99 %, a full arm (cone, hinge, two-axis wrist) about 60 % in 50 iterations, 86 % in 500.
+What proposes the points it projects: the first iteration is FABRIK's forward pass (end effector
+on the target, each cone anticipated: bone i kept within the mirrored cone of joint i+1). Plain
+alternating passes then stall: a joint on its limit slides along the limit's edge by a fraction
+of the residual per iteration, and the two passes can hold each other in a pose off the target
+(on a full arm, shoulder cone, elbow hinge, two-axis wrist, with targets of random admissible
+poses: 79 % reached in 50 iterations, 85 % in 200). So every later iteration proposes a
+Levenberg-Marquardt step instead: small turns ``w_k = r_k x y`` at every joint, ``r_k`` from joint
+k to the end effector, ``y = (J J^T + lambda^2 I)^-1 e`` for the end effector's error ``e`` (the
+Jacobian of the end effector in the joints' turns is ``-[r_k]x``, so ``J J^T`` is a sum of 3x3
+terms), each bone turned by the sum of the turns above it. A step is kept only if its projection
+is closer to the target; lambda shrinks after a kept step and grows after a refused one. The same
+arm then reaches 99.6 % in 50 iterations, 3.2 on average (bench ``test_arm_fabrik_mocap``).
+
+Sound because every pose the solver holds came out of the projection (limits and lengths exact)
+and the residual never grows. The solve ends at the tolerance; at ``max_iterations``; when a kept
+step gains less than ``min_change``; when lambda^2 passes ``_STALL`` reach^2, where even a short
+step down the gradient no longer helps (a local minimum of the distance under the limits: where
+targets the limits cannot reach end); or when two kept steps in a row each keep more than 0.8 of
+the residual and, at that rate, would not reach the tolerance in the iterations left (a target out
+of reach would otherwise creep towards its nearest pose for all its iterations).
 
 Twist about a bone does not move points, so a solution is the points and, per bone, its twist
 relative to the plain swing from its start direction; ``kernels.pose`` turns both into rotations.
 """
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
 from kernels.fabrik import _copy, _distance, _place
 from kernels.jit import kernel, prange
-from kernels.pose import swing
-from kernels.rotations import quat_rotate
 
 FREE = 0
 CONE = 1
@@ -49,6 +63,37 @@ HINGE = 2
 # bounds columns: swing (4: cone angles, or hinge min, max), then twist min, max
 TWIST_MIN = 4
 TWIST_MAX = 5
+# Levenberg-Marquardt damping, in units of reach^2: the first, the factors after a kept and a
+# refused step, the largest tried; and how many too-slow kept steps in a row end a solve.
+_LAMBDA2 = 1e-4
+_SHRINK = 0.5
+_GROW = 10.0
+_STALL = 1.0
+_SLOW = 2
+
+Limits = namedtuple("Limits", "kinds bounds inner")
+Limits.__doc__ = """A chain's limits: kinds (n - 1,) int, bounds (n - 1, 6) radians, inner (n - 1,) the cosine
+of each cone's smallest angle (directions closer to the neutral one are inside; 2 for others)."""
+
+Work = namedtuple("Work", "bone untwisted offsets twist saved saved_bone saved_twist mats")
+Work.__doc__ = """One solver's scratch for chains of n points: bone, untwisted, offsets, saved_bone
+(n - 1, 3, 3); twist, saved_twist (n - 1,); saved (n, 3); mats (2, 3, 3).
+
+The helpers below take a frame as an array of frames and an index (``bone, k``), never as a view:
+a view handed to a call costs reference counting, which in this inner loop cost more than the
+arithmetic."""
+
+
+def limits_of(kinds, bounds):
+    """``Limits`` from kinds (n - 1,) and bounds (n - 1, 6)."""
+    inner = np.where(kinds == CONE, np.cos(bounds[:, :4].min(axis=1)), 2.0)
+    return Limits(np.ascontiguousarray(kinds, np.int64), np.ascontiguousarray(bounds, np.float64), inner)
+
+
+@kernel
+def _work(n):
+    return Work(np.empty((n - 1, 3, 3)), np.empty((n - 1, 3, 3)), np.empty((n - 1, 3, 3)), np.empty(n - 1),
+                np.empty((n, 3)), np.empty((n - 1, 3, 3)), np.empty(n - 1), np.empty((2, 3, 3)))
 
 
 @kernel
@@ -64,8 +109,9 @@ def _ellipse_nearest(u, v, a, b):
         return min(u, a), 0.0
     # The nearest point is (a^2 u / (t + a^2), b^2 v / (t + b^2)) for the root t >= 0 of
     # F(t) = (a u / (t + a^2))^2 + (b v / (t + b^2))^2 - 1, convex and decreasing there with
-    # F(0) > 0 outside the ellipse: Newton from 0 climbs to the root without overshooting.
-    t = 0.0
+    # F(0) > 0 outside the ellipse: Newton from the left climbs to the root without overshooting.
+    # Each term is at most 1 at the root, so t >= a u - a^2 and t >= b v - b^2: start there.
+    t = max(a * u - a * a, b * v - b * b, 0.0)
     for _ in range(40):
         x = a * u / (t + a * a)
         y = b * v / (t + b * b)
@@ -78,14 +124,17 @@ def _ellipse_nearest(u, v, a, b):
 
 
 @kernel
-def limit_direction(lx, ly, lz, kind, bounds):
-    """The allowed unit direction nearest to ``l`` (unit, in the limit frame)."""
+def limit_direction(lx, ly, lz, kind, b0, b1, b2, b3, inner):
+    """The allowed unit direction nearest to ``l`` (unit, in the limit frame). b0..b3: the swing
+    bounds (cone angles, or hinge min, max); inner: see ``Limits``."""
     if kind == CONE:
+        if lz >= inner:
+            return lx, ly, lz
         phi = math.atan2(math.sqrt(lx * lx + ly * ly), lz)
         az = math.atan2(ly, lx)
         tx, ty = phi * math.cos(az), phi * math.sin(az)
-        a = bounds[0] if tx >= 0.0 else bounds[2]
-        b = bounds[1] if ty >= 0.0 else bounds[3]
+        a = b0 if tx >= 0.0 else b2
+        b = b1 if ty >= 0.0 else b3
         inside = (tx * tx / (a * a) if a > 0.0 else (0.0 if tx == 0.0 else 2.0)) + \
                  (ty * ty / (b * b) if b > 0.0 else (0.0 if ty == 0.0 else 2.0))
         if inside <= 1.0:
@@ -100,237 +149,332 @@ def limit_direction(lx, ly, lz, kind, bounds):
     if kind == HINGE:
         alpha = math.atan2(-ly, lz)
         if math.sqrt(ly * ly + lz * lz) < 1e-12:  # along the axis: take the nearer end
-            alpha = bounds[0] if abs(bounds[0]) < abs(bounds[1]) else bounds[1]
-        alpha = min(max(alpha, bounds[0]), bounds[1])
+            alpha = b0 if abs(b0) < abs(b1) else b1
+        alpha = min(max(alpha, b0), b1)
         return 0.0, -math.sin(alpha), math.cos(alpha)
     return lx, ly, lz
 
 
 @kernel
-def _clamp_in_frame(frame, vx, vy, vz, kind, bounds):
-    """World direction ``v`` limited in ``frame`` (3, 3), axes as columns: ``frame @ limit(frame.T @ v)``."""
-    lx = vx * frame[0, 0] + vy * frame[1, 0] + vz * frame[2, 0]
-    ly = vx * frame[0, 1] + vy * frame[1, 1] + vz * frame[2, 1]
-    lz = vx * frame[0, 2] + vy * frame[1, 2] + vz * frame[2, 2]
-    lx, ly, lz = limit_direction(lx, ly, lz, kind, bounds)
-    return (lx * frame[0, 0] + ly * frame[0, 1] + lz * frame[0, 2],
-            lx * frame[1, 0] + ly * frame[1, 1] + lz * frame[1, 2],
-            lx * frame[2, 0] + ly * frame[2, 1] + lz * frame[2, 2])
+def _to_frame(frames, f, vx, vy, vz):
+    """World direction ``v`` in frame ``frames[f]`` (axes as columns): ``F.T @ v``."""
+    return (vx * frames[f, 0, 0] + vy * frames[f, 1, 0] + vz * frames[f, 2, 0],
+            vx * frames[f, 0, 1] + vy * frames[f, 1, 1] + vz * frames[f, 2, 1],
+            vx * frames[f, 0, 2] + vy * frames[f, 1, 2] + vz * frames[f, 2, 2])
 
 
 @kernel
-def _matmul(out, a, b):
-    """out = a @ b for 3x3 arrays (out must not alias a or b)."""
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
+def _from_frame(frames, f, lx, ly, lz):
+    """``F @ l``: a direction in frame ``frames[f]`` back in the world."""
+    return (lx * frames[f, 0, 0] + ly * frames[f, 0, 1] + lz * frames[f, 0, 2],
+            lx * frames[f, 1, 0] + ly * frames[f, 1, 1] + lz * frames[f, 1, 2],
+            lx * frames[f, 2, 0] + ly * frames[f, 2, 1] + lz * frames[f, 2, 2])
 
 
 @kernel
-def _matmul_at_b(out, a, b):
-    """out = a.T @ b for 3x3 arrays."""
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = a[0, i] * b[0, j] + a[1, i] * b[1, j] + a[2, i] * b[2, j]
-
-
-@kernel
-def _swung(out, frame, vx, vy, vz):
-    """out = the frame turned by the shortest arc from its z axis onto direction ``v``."""
-    q = swing(frame[0, 2], frame[1, 2], frame[2, 2], vx, vy, vz)
-    for c in range(3):
-        out[0, c], out[1, c], out[2, c] = quat_rotate(q[0], q[1], q[2], q[3], frame[0, c], frame[1, c], frame[2, c])
-
-
-@kernel
-def _twisted(out, frame, tau):
-    """out = frame @ Rz(tau): the frame turned by ``tau`` about its own z axis."""
-    c, s = math.cos(tau), math.sin(tau)
+def _matmul(out, o, a, i, b, j):
+    """out[o] = a[i] @ b[j] (out[o] must not be a[i] or b[j])."""
     for r in range(3):
-        x, y = frame[r, 0], frame[r, 1]
-        out[r, 0] = x * c + y * s
-        out[r, 1] = -x * s + y * c
-        out[r, 2] = frame[r, 2]
+        for c in range(3):
+            out[o, r, c] = a[i, r, 0] * b[j, 0, c] + a[i, r, 1] * b[j, 1, c] + a[i, r, 2] * b[j, 2, c]
 
 
 @kernel
-def _twist_between(a, b):
-    """Angle about their shared z axis from frame ``a`` to frame ``b``."""
-    return math.atan2(a[0, 1] * b[0, 0] + a[1, 1] * b[1, 0] + a[2, 1] * b[2, 0],
-                      a[0, 0] * b[0, 0] + a[1, 0] * b[1, 0] + a[2, 0] * b[2, 0])
+def _matmul_at_b(out, o, a, i, b, j):
+    """out[o] = a[i].T @ b[j]."""
+    for r in range(3):
+        for c in range(3):
+            out[o, r, c] = a[i, 0, r] * b[j, 0, c] + a[i, 1, r] * b[j, 1, c] + a[i, 2, r] * b[j, 2, c]
 
 
 @kernel
-def _hinge_twist(untwisted, offset, vx, vy, vz, current, lo, hi, alpha_lo, alpha_hi):
-    """Twist of the parent bone (from its untwisted frame) that puts direction ``v`` in the hinge
-    plane. The hinge frame is ``parent frame @ offset`` (normal: its x). Of the two solutions,
-    clamped to the parent's twist range ``[lo, hi]``, the one whose hinge angle falls in
-    ``[alpha_lo, alpha_hi]`` (the elbow bends the way it can), then the one nearest ``current``."""
-    wx = untwisted[0, 0] * vx + untwisted[1, 0] * vy + untwisted[2, 0] * vz
-    wy = untwisted[0, 1] * vx + untwisted[1, 1] * vy + untwisted[2, 1] * vz
-    wz = untwisted[0, 2] * vx + untwisted[1, 2] * vy + untwisted[2, 2] * vz
-    # In the parent frame twisted by tau, w becomes Rz(-tau) w; the hinge normal is offset[:, 0].
-    # normal . Rz(-tau) w = A cos tau + B sin tau + C.
-    a = offset[0, 0] * wx + offset[1, 0] * wy
-    b = offset[0, 0] * wy - offset[1, 0] * wx
-    c = offset[2, 0] * wz
-    r = math.hypot(a, b)
+def _copy_frame(out, o, src, s):
+    for r in range(3):
+        out[o, r, 0], out[o, r, 1], out[o, r, 2] = src[s, r, 0], src[s, r, 1], src[s, r, 2]
+
+
+@kernel
+def _swung(out, o, src, s, vx, vy, vz):
+    """out[o] = frame src[s] turned by the shortest arc from its z axis onto unit direction ``v``
+    (out[o] may be src[s]): ``x + c x x + c x (c x x) / (1 + d)`` with ``c = z x v``, ``d = z . v``;
+    opposite directions turn half about the frame's x."""
+    ax, ay, az = src[s, 0, 2], src[s, 1, 2], src[s, 2, 2]
+    d = ax * vx + ay * vy + az * vz
+    if d < -1.0 + 1e-12:
+        for r in range(3):
+            out[o, r, 0], out[o, r, 1], out[o, r, 2] = src[s, r, 0], -src[s, r, 1], -src[s, r, 2]
+        return
+    cx, cy, cz = ay * vz - az * vy, az * vx - ax * vz, ax * vy - ay * vx
+    k = 1.0 / (1.0 + d)
+    for col in range(3):
+        x, y, z = src[s, 0, col], src[s, 1, col], src[s, 2, col]
+        px, py, pz = cy * z - cz * y, cz * x - cx * z, cx * y - cy * x
+        out[o, 0, col] = x + px + k * (cy * pz - cz * py)
+        out[o, 1, col] = y + py + k * (cz * px - cx * pz)
+        out[o, 2, col] = z + pz + k * (cx * py - cy * px)
+
+
+@kernel
+def _twisted(out, o, src, s, c, sn):
+    """out[o] = src[s] @ Rz: the frame turned about its own z axis by the angle of cosine ``c`` and
+    sine ``sn`` (out[o] may be src[s])."""
+    for r in range(3):
+        x, y = src[s, r, 0], src[s, r, 1]
+        out[o, r, 0] = x * c + y * sn
+        out[o, r, 1] = -x * sn + y * c
+        out[o, r, 2] = src[s, r, 2]
+
+
+@kernel
+def _twist_between(a, i, b, j):
+    """Angle about their shared z axis from frame a[i] to frame b[j]."""
+    return math.atan2(a[i, 0, 1] * b[j, 0, 0] + a[i, 1, 1] * b[j, 1, 0] + a[i, 2, 1] * b[j, 2, 0],
+                      a[i, 0, 0] * b[j, 0, 0] + a[i, 1, 0] * b[j, 1, 0] + a[i, 2, 0] * b[j, 2, 0])
+
+
+@kernel
+def _free_twist(bounds, k):
+    return bounds[k, TWIST_MIN] <= -math.pi and bounds[k, TWIST_MAX] >= math.pi
+
+
+@kernel
+def _turn_terms(bone, p, offsets, k, col, vx, vy, vz):
+    """``(A, B, C)`` with ``v . R h = A cos + B sin + C``: h is column ``col`` of ``bone[p] @
+    offsets[k]`` and R a turn of bone p about itself (its z)."""
+    hx = bone[p, 0, 0] * offsets[k, 0, col] + bone[p, 0, 1] * offsets[k, 1, col] + bone[p, 0, 2] * offsets[k, 2, col]
+    hy = bone[p, 1, 0] * offsets[k, 0, col] + bone[p, 1, 1] * offsets[k, 1, col] + bone[p, 1, 2] * offsets[k, 2, col]
+    hz = bone[p, 2, 0] * offsets[k, 0, col] + bone[p, 2, 1] * offsets[k, 1, col] + bone[p, 2, 2] * offsets[k, 2, col]
+    ux, uy, uz = bone[p, 0, 2], bone[p, 1, 2], bone[p, 2, 2]
+    along = (hx * ux + hy * uy + hz * uz) * (vx * ux + vy * uy + vz * uz)
+    cross_v = (uy * hz - uz * hy) * vx + (uz * hx - ux * hz) * vy + (ux * hy - uy * hx) * vz
+    return hx * vx + hy * vy + hz * vz - along, cross_v, along
+
+
+@kernel
+def _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounded, current, lo, hi, alpha_lo, alpha_hi):
+    """The turn of a hinge's parent bone about itself that puts the wanted direction in the hinge
+    plane, as ``(cos, sin, angle)`` (the angle only when ``bounded``). ``(A, B, C)`` of the hinge
+    normal, hinge y and z (``_turn_terms``); the parent's twist ``current`` and its limits
+    ``[lo, hi]``; the hinge's range. Of the two turns, the one whose hinge angle falls in the
+    range (the elbow bends the way it can), then the shorter."""
+    r = math.sqrt(a * a + b * b)
     if r < 1e-12:
-        return current
-    base = math.atan2(b, a)
-    spread = math.acos(min(1.0, max(-1.0, -c / r)))
-    best, best_cost = current, 1e300
-    for tau in (base + spread, base - spread):
-        tau = tau - 2.0 * math.pi * math.floor((tau - current) / (2.0 * math.pi) + 0.5)
-        tau = min(max(tau, lo), hi)
-        ct, st = math.cos(tau), math.sin(tau)
-        px, py = wx * ct + wy * st, -wx * st + wy * ct  # w in the twisted parent frame
-        ly = offset[0, 1] * px + offset[1, 1] * py + offset[2, 1] * wz
-        lz = offset[0, 2] * px + offset[1, 2] * py + offset[2, 2] * wz
-        alpha = math.atan2(-ly, lz)
-        cost = abs(tau - current) + 100.0 * max(alpha_lo - alpha, alpha - alpha_hi, 0.0)
+        return 1.0, 0.0, 0.0
+    cb, sb = a / r, b / r
+    cg = min(1.0, max(-1.0, -c0 / r))  # A cos + B sin + C = 0: the turn is beta +- gamma
+    sg = math.sqrt(1.0 - cg * cg)
+    best_c, best_s, best_delta, best_cost = 1.0, 0.0, 0.0, 1e300
+    for sign in (1.0, -1.0):
+        c, s = cb * cg - sign * sb * sg, sb * cg + sign * cb * sg
+        delta = 0.0
+        if bounded:
+            delta = min(max(current + math.atan2(s, c), lo), hi) - current
+            c, s = math.cos(delta), math.sin(delta)
+        alpha = math.atan2(-(ya * c + yb * s + yc), za * c + zb * s + zc)
+        cost = 1.0 - c + 100.0 * max(alpha_lo - alpha, alpha - alpha_hi, 0.0)
         if cost < best_cost:
-            best, best_cost = tau, cost
-    return best
+            best_c, best_s, best_delta, best_cost = c, s, delta, cost
+    return best_c, best_s, best_delta
 
 
 @kernel
-def _backward_limited(points, twists, bone, untwisted, scratch, lengths, frames, offsets, kinds, bounds, bx, by, bz):
-    """Backward pass from the base: swing and twist limits per joint, bone frames carried.
-
-    bone: (n - 1, 3, 3) each bone's frame, in: from the previous iteration, out: this one's.
-    untwisted: (n - 1, 3, 3) scratch out: each bone's limit frame swung onto it. twists: (n - 1,)
-    out: each bone's twist against its untwisted frame. scratch: (3, 3, 3). offsets:
-    (n - 1, 3, 3) fixed ``frames[k-1].T @ frames[k]``.
-    """
-    n = points.shape[0]
-    points[0, 0], points[0, 1], points[0, 2] = bx, by, bz
-    limit = scratch[0]
-    moved = scratch[1]
-    for k in range(n - 1):
-        vx, vy, vz = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1], points[k + 1, 2] - points[k, 2]
-        r = math.sqrt(vx * vx + vy * vy + vz * vz)
-        if r < 1e-12:
-            vx, vy, vz, r = bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2], 1.0
-        vx, vy, vz = vx / r, vy / r, vz / r
-        if k == 0:
-            limit[:] = frames[0]
-        else:
-            if kinds[k] == HINGE:  # turn the parent bone so the hinge plane holds v
-                tau = _hinge_twist(untwisted[k - 1], offsets[k], vx, vy, vz, twists[k - 1],
-                                   bounds[k - 1, TWIST_MIN], bounds[k - 1, TWIST_MAX], bounds[k, 0], bounds[k, 1])
-                twists[k - 1] = tau
-                _twisted(bone[k - 1], untwisted[k - 1], tau)
-            _matmul(limit, bone[k - 1], offsets[k])
-        vx, vy, vz = _clamp_in_frame(limit, vx, vy, vz, kinds[k], bounds[k])
-        points[k + 1, 0] = points[k, 0] + lengths[k] * vx
-        points[k + 1, 1] = points[k, 1] + lengths[k] * vy
-        points[k + 1, 2] = points[k, 2] + lengths[k] * vz
-        _swung(untwisted[k], limit, vx, vy, vz)
-        _swung(moved, bone[k], vx, vy, vz)
-        tau = _twist_between(untwisted[k], moved)
-        tau = min(max(tau, bounds[k, TWIST_MIN]), bounds[k, TWIST_MAX])
-        twists[k] = tau
-        _twisted(bone[k], untwisted[k], tau)
-
-
-@kernel
-def _forward_limited(points, bone, scratch, offsets, lengths, kinds, bounds, tx, ty, tz):
-    """Forward pass from the target, each cone anticipated: joint i+1's cone bounds bone i+1 around
-    bone i, so bone i is kept within the mirrored cone around bone i+1 (in bone i's last frame
-    swung onto bone i+1). An approximation: the backward pass is the one that enforces.
-    scratch: (3, 3, 3)."""
+def _forward_anticipating(points, bone, offsets, mats, lengths, kinds, bounds, inner, tx, ty, tz):
+    """FABRIK's forward pass from the target, each cone anticipated: joint i+1's cone bounds bone
+    i+1 around bone i, so bone i is kept within the mirrored cone around bone i+1 (in bone i's
+    last frame swung onto bone i+1). Hinges are left to the projection's parent twist."""
     n = points.shape[0]
     points[n - 1, 0], points[n - 1, 1], points[n - 1, 2] = tx, ty, tz
-    limit = scratch[0]
-    frame = scratch[1]
-    mirrored = scratch[2].reshape(9)  # the first four: the cone's angles, mirrored
     for i in range(n - 2, -1, -1):
         _place(points, i, i + 1, lengths[i])
         j = i + 1
-        if j > n - 2 or kinds[j] != CONE:  # hinges are served by the backward pass's parent twist
+        if j > n - 2 or kinds[j] != CONE:
             continue
         ux, uy, uz = points[j + 1, 0] - points[j, 0], points[j + 1, 1] - points[j, 1], points[j + 1, 2] - points[j, 2]
         r = math.sqrt(ux * ux + uy * uy + uz * uz)
         if r < 1e-12:
             continue
-        _matmul(limit, bone[i], offsets[j])
-        _swung(frame, limit, ux / r, uy / r, uz / r)
+        _matmul(mats, 0, bone, i, offsets, j)
+        _swung(mats, 1, mats, 0, ux / r, uy / r, uz / r)
         dx, dy, dz = points[j, 0] - points[i, 0], points[j, 1] - points[i, 1], points[j, 2] - points[i, 2]
         r = math.sqrt(dx * dx + dy * dy + dz * dz)
-        mirrored[0], mirrored[1], mirrored[2], mirrored[3] = bounds[j, 2], bounds[j, 3], bounds[j, 0], bounds[j, 1]
-        dx, dy, dz = _clamp_in_frame(frame, dx / r, dy / r, dz / r, CONE, mirrored)
+        lx, ly, lz = _to_frame(mats, 1, dx / r, dy / r, dz / r)
+        lx, ly, lz = limit_direction(lx, ly, lz, CONE, bounds[j, 2], bounds[j, 3], bounds[j, 0], bounds[j, 1], inner[j])  # mirrored
+        dx, dy, dz = _from_frame(mats, 1, lx, ly, lz)
         points[i, 0] = points[j, 0] - lengths[i] * dx
         points[i, 1] = points[j, 1] - lengths[i] * dy
         points[i, 2] = points[j, 2] - lengths[i] * dz
 
 
 @kernel
-def solve_chain_limited(points, twists, best, best_bone, bone, untwisted, offsets, state, scratch, lengths, frames, kinds,
-                        bounds, tx, ty, tz, tolerance, max_iterations, min_change):
-    """Solve one limited chain in place.
+def _damped_step(points, start, tx, ty, tz, lam2):
+    """points = ``start`` (n, 3) after the damped least-squares turns that move its end towards the
+    target (see the module docstring); lengths kept, limits not (the projection's job)."""
+    n = start.shape[0]
+    e = n - 1
+    ex, ey, ez = tx - start[e, 0], ty - start[e, 1], tz - start[e, 2]
+    a00, a11, a22, a01, a02, a12 = lam2, lam2, lam2, 0.0, 0.0, 0.0
+    for k in range(n - 1):  # J J^T = sum over joints of |r|^2 I - r r^T
+        rx, ry, rz = start[e, 0] - start[k, 0], start[e, 1] - start[k, 1], start[e, 2] - start[k, 2]
+        r2 = rx * rx + ry * ry + rz * rz
+        a00 += r2 - rx * rx
+        a11 += r2 - ry * ry
+        a22 += r2 - rz * rz
+        a01 -= rx * ry
+        a02 -= rx * rz
+        a12 -= ry * rz
+    c00, c01, c02 = a11 * a22 - a12 * a12, a02 * a12 - a01 * a22, a01 * a12 - a02 * a11
+    c11, c12, c22 = a00 * a22 - a02 * a02, a01 * a02 - a00 * a12, a00 * a11 - a01 * a01
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    yx = (c00 * ex + c01 * ey + c02 * ez) / det
+    yy = (c01 * ex + c11 * ey + c12 * ez) / det
+    yz = (c02 * ex + c12 * ey + c22 * ez) / det
+    wx = wy = wz = 0.0
+    points[0, 0], points[0, 1], points[0, 2] = start[0, 0], start[0, 1], start[0, 2]
+    for k in range(n - 1):
+        rx, ry, rz = start[e, 0] - start[k, 0], start[e, 1] - start[k, 1], start[e, 2] - start[k, 2]
+        wx, wy, wz = wx + ry * yz - rz * yy, wy + rz * yx - rx * yz, wz + rx * yy - ry * yx
+        dx, dy, dz = start[k + 1, 0] - start[k, 0], start[k + 1, 1] - start[k, 1], start[k + 1, 2] - start[k, 2]
+        # d turned by the Cayley rotation of c = w / 2: about w by 2 atan(|w| / 2) (|w| when small),
+        # exact lengths without trigonometry: d + 2 (c x d + c x (c x d)) / (1 + |c|^2).
+        cx, cy, cz = 0.5 * wx, 0.5 * wy, 0.5 * wz
+        px, py, pz = cy * dz - cz * dy, cz * dx - cx * dz, cx * dy - cy * dx
+        qx, qy, qz = cy * pz - cz * py, cz * px - cx * pz, cx * py - cy * px
+        f = 2.0 / (1.0 + cx * cx + cy * cy + cz * cz)
+        points[k + 1, 0] = points[k, 0] + dx + f * (px + qx)
+        points[k + 1, 1] = points[k, 1] + dy + f * (py + qy)
+        points[k + 1, 2] = points[k, 2] + dz + f * (pz + qz)
+
+
+@kernel
+def _keep(saved, saved_bone, saved_twist, points, bone, twist):
+    """saved, saved_bone, saved_twist = points, bone, twist."""
+    _copy(saved, points)
+    for k in range(bone.shape[0]):
+        _copy_frame(saved_bone, k, bone, k)
+        saved_twist[k] = twist[k]
+
+
+@kernel
+def solve_chain_limited(points, twists, w, lengths, frames, lim, tx, ty, tz, tolerance, max_iterations, min_change):
+    """Solve one limited chain in place (see the module docstring for the method).
 
     points: (n, 3) start pose in, solution out. twists: (n - 1,) out, each bone's turn about
-    itself beyond the shortest swing from its start direction. Scratch: best (n, 3); best_bone,
-    bone, untwisted, offsets (n - 1, 3, 3); state (n - 1,); scratch (3, 3, 3). lengths: (n - 1,). frames: (n - 1,
-    3, 3) each joint's limit frame in the start pose (axes as columns, z along its bone: it is
-    also the bone's start frame). kinds: (n - 1,). bounds: (n - 1, 6) radians.
-    Returns ``(iterations, residual)``. The first backward pass makes the start pose admissible.
+    itself beyond the shortest swing from its start direction. w: ``Work`` for n points.
+    lengths: (n - 1,). frames: (n - 1, 3, 3) each joint's limit frame in the start pose (axes as
+    columns, z along its bone: it is also the bone's start frame). lim: ``Limits``.
+    Returns ``(iterations, residual)``. The start pose is projected first (made admissible).
     """
     n = points.shape[0]
+    bone, untwisted, offsets, twist, saved, saved_bone, saved_twist, mats = w
+    kinds, bounds, inner = lim
     bx, by, bz = points[0, 0], points[0, 1], points[0, 2]
+    reach = 0.0
     for k in range(n - 1):
-        bone[k] = frames[k]
-        state[k] = 0.0
+        _copy_frame(bone, k, frames, k)
+        twist[k] = 0.0
+        reach += lengths[k]
         if k > 0:
-            _matmul_at_b(offsets[k], frames[k - 1], frames[k])
-    _backward_limited(points, state, bone, untwisted, scratch, lengths, frames, offsets, kinds, bounds, bx, by, bz)
-    residual = _distance(points, n - 1, tx, ty, tz)
-    _copy(best, points)
-    best_bone[:] = bone
-    best_residual = residual
+            _matmul_at_b(offsets, k, frames, k - 1, frames, k)
+    lam2 = _LAMBDA2 * reach * reach
     iterations = 0
-    while iterations < max_iterations and best_residual > tolerance:
-        iterations += 1
-        if iterations % 2 == 1:
-            _forward_limited(points, bone, scratch, offsets, lengths, kinds, bounds, tx, ty, tz)
-        else:
-            points[n - 1, 0], points[n - 1, 1], points[n - 1, 2] = tx, ty, tz
-            for i in range(n - 2, -1, -1):
-                _place(points, i, i + 1, lengths[i])
-        _backward_limited(points, state, bone, untwisted, scratch, lengths, frames, offsets, kinds, bounds, bx, by, bz)
+    residual = np.inf
+    slow = 0
+    while True:
+        # Project: the limited backward pass, from the base, each bone towards its proposed end
+        # point, limited, at its length, its frame carried (written out here, not called: a call
+        # with this many arrays costs their reference counting, more than the pass itself).
+        points[0, 0], points[0, 1], points[0, 2] = bx, by, bz
+        for k in range(n - 1):
+            vx, vy, vz = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1], points[k + 1, 2] - points[k, 2]
+            r = math.sqrt(vx * vx + vy * vy + vz * vz)
+            if r < 1e-12:
+                vx, vy, vz, r = bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2], 1.0
+            vx, vy, vz = vx / r, vy / r, vz / r
+            kind = kinds[k]
+            if k == 0:
+                _copy_frame(mats, 0, frames, 0)
+            else:
+                if kind == HINGE:  # turn the parent bone so that the hinge plane holds v
+                    p = k - 1
+                    a, b, c0 = _turn_terms(bone, p, offsets, k, 0, vx, vy, vz)
+                    ya, yb, yc = _turn_terms(bone, p, offsets, k, 1, vx, vy, vz)
+                    za, zb, zc = _turn_terms(bone, p, offsets, k, 2, vx, vy, vz)
+                    bounded = not _free_twist(bounds, p)
+                    c, sn, delta = _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounded, twist[p], bounds[p, TWIST_MIN],
+                                               bounds[p, TWIST_MAX], bounds[k, 0], bounds[k, 1])
+                    _twisted(bone, p, bone, p, c, sn)
+                    twist[p] += delta
+                _matmul(mats, 0, bone, k - 1, offsets, k)
+            if kind != FREE:
+                lx, ly, lz = _to_frame(mats, 0, vx, vy, vz)
+                mx, my, mz = limit_direction(lx, ly, lz, kind, bounds[k, 0], bounds[k, 1], bounds[k, 2], bounds[k, 3], inner[k])
+                if mx != lx or my != ly or mz != lz:
+                    vx, vy, vz = _from_frame(mats, 0, mx, my, mz)
+            points[k + 1, 0] = points[k, 0] + lengths[k] * vx
+            points[k + 1, 1] = points[k, 1] + lengths[k] * vy
+            points[k + 1, 2] = points[k, 2] + lengths[k] * vz
+            lo, hi = bounds[k, TWIST_MIN], bounds[k, TWIST_MAX]
+            if lo <= -math.pi and hi >= math.pi:  # a free twist: the frame carried
+                _swung(bone, k, bone, k, vx, vy, vz)
+                continue
+            _swung(untwisted, k, mats, 0, vx, vy, vz)  # else its twist against the limit frame, clamped
+            tau = lo
+            if hi > lo:
+                _swung(mats, 1, bone, k, vx, vy, vz)
+                tau = min(max(_twist_between(untwisted, k, mats, 1), lo), hi)
+            twist[k] = tau
+            if tau == 0.0:  # a hinge
+                _copy_frame(bone, k, untwisted, k)
+            else:
+                _twisted(bone, k, untwisted, k, math.cos(tau), math.sin(tau))
+        # Judge: keep the pose if closer, else go back to the kept one.
         new = _distance(points, n - 1, tx, ty, tz)
-        if new < best_residual:
-            _copy(best, points)
-            best_bone[:] = bone
-            best_residual = new
-        if abs(residual - new) < min_change:
+        if new < residual:
+            rate = new / residual
+            gain = residual - new
+            residual = new
+            if iterations > 1:
+                lam2 *= _SHRINK
+            if gain < min_change:
+                break
+            slow = slow + 1 if iterations > 1 and new > tolerance and rate > 0.8 and \
+                math.log(tolerance / new) / math.log(rate) > max_iterations - iterations else 0
+            if slow == _SLOW:
+                break
+        else:
+            _keep(points, bone, twist, saved, saved_bone, saved_twist)
+            if iterations > 1:
+                lam2 *= _GROW
+                if lam2 > _STALL * reach * reach:
+                    break
+        if residual <= tolerance or iterations == max_iterations:
             break
-        residual = new
-    _copy(points, best)
+        # Propose: FABRIK's forward pass first, damped least-squares steps after.
+        iterations += 1
+        _keep(saved, saved_bone, saved_twist, points, bone, twist)
+        if iterations == 1:
+            _forward_anticipating(points, bone, offsets, mats, lengths, kinds, bounds, inner, tx, ty, tz)
+        else:
+            _damped_step(points, saved, tx, ty, tz, lam2)
     for k in range(n - 1):  # twist against the shortest swing from the start frame
-        _swung(untwisted[k], frames[k], best_bone[k, 0, 2], best_bone[k, 1, 2], best_bone[k, 2, 2])
-        twists[k] = _twist_between(untwisted[k], best_bone[k])
-    return iterations, best_residual
+        _swung(mats, 0, frames, k, bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2])
+        twists[k] = _twist_between(mats, 0, bone, k)
+    return iterations, residual
 
 
 @kernel(parallel=True)
-def solve_chains_limited(points, twists, iterations, residuals, start, lengths, frames, kinds, bounds, targets,
+def solve_chains_limited(points, twists, iterations, residuals, start, lengths, frames, lim, targets,
                          tolerance, max_iterations, min_change):
     """Solve B limited chains. points: (B, n, 3) out. twists: (B, n - 1) out (see
     solve_chain_limited). iterations, residuals: (B,) out. start: (B, n, 3). lengths: (B, n - 1).
-    frames: (B, n - 1, 3, 3). kinds: (n - 1,) int. bounds: (n - 1, 6) radians. targets: (B, 3)."""
+    frames: (B, n - 1, 3, 3). lim: ``Limits`` shared by all. targets: (B, 3)."""
     n_chains, n = start.shape[0], start.shape[1]
     n_blocks = min(n_chains, 64)
     for block in prange(n_blocks):
-        best = np.empty((n, 3))
-        mats = np.empty((4, n - 1, 3, 3))
-        state = np.empty(n - 1)
-        scratch = np.empty((3, 3, 3))
+        w = _work(n)
         for b in range(block * n_chains // n_blocks, (block + 1) * n_chains // n_blocks):
             _copy(points[b], start[b])
-            it, res = solve_chain_limited(points[b], twists[b], best, mats[0], mats[1], mats[2], mats[3], state, scratch,
-                                          lengths[b], frames[b], kinds, bounds, targets[b, 0], targets[b, 1],
+            it, res = solve_chain_limited(points[b], twists[b], w, lengths[b], frames[b], lim, targets[b, 0], targets[b, 1],
                                           targets[b, 2], tolerance, max_iterations, min_change)
             iterations[b] = it
             residuals[b] = res

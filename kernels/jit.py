@@ -1,11 +1,15 @@
 """The one jit policy for every kernel in this package.
 
-- ``kernel``: cached, ``nogil``, fast-math without ``nnan``/``ninf`` (NaN checks and infinities
+- ``kernel``: cached, ``nogil``, NumPy's error model, fast-math without ``nnan``/``ninf`` (NaN checks and infinities
   keep working). Reassociation is on (the loop vectorizer needs it), so no kernel may rely on
   compensated arithmetic. Functions inline into each other only when their flags agree, so
   kernels and their helpers all use this one set.
 - ``exact_kernel``: the same without fast-math, for code whose result must be correctly rounded
   (the decimal parser relies on one IEEE multiply or divide being exact).
+- NumPy's error model: a float division by zero gives inf or NaN rather than raising. Kernels
+  trust their inputs (``mocap`` validates them) and guard their own divisions; the check numba
+  would otherwise add to every division costs a branch and, worse, a raising path that keeps
+  numba from pruning the reference counting of the arrays a helper is handed.
 - ``parallel=True`` is given only to kernels whose outer batch loop is a ``prange``.
 
 Compiled code is cached in a folder named after a hash of this package's sources
@@ -38,13 +42,13 @@ numba.config.CACHE_DIR = _cache_dir()
 
 def kernel(fn=None, *, parallel=False):
     """Decorate a kernel (or helper) with the package policy."""
-    deco = numba.njit(cache=True, nogil=True, fastmath=FASTMATH, parallel=parallel)
+    deco = numba.njit(cache=True, nogil=True, fastmath=FASTMATH, parallel=parallel, error_model="numpy")
     return deco if fn is None else deco(fn)
 
 
 def exact_kernel(fn=None, *, parallel=False):
     """Like :func:`kernel` but IEEE-exact (no fast-math)."""
-    deco = numba.njit(cache=True, nogil=True, fastmath=False, parallel=parallel)
+    deco = numba.njit(cache=True, nogil=True, fastmath=False, parallel=parallel, error_model="numpy")
     return deco if fn is None else deco(fn)
 
 

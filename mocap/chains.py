@@ -136,12 +136,11 @@ def _solve_limited(positions, lengths, targets, limits, frames, tolerance, max_i
     frames = neutral_frames(positions) if frames is None else np.ascontiguousarray(frames, dtype=np.float64)
     if frames.shape != positions.shape[:1] + (n_bones, 3, 3):
         raise ValueError(f"frames must have shape {positions.shape[:1] + (n_bones, 3, 3)}, found {frames.shape}")
-    kinds = np.array([lim.kind for lim in limits], np.int64)
-    bounds = np.array([lim.bounds for lim in limits], np.float64)
+    lim = fabrik_limits.limits_of(np.array([limit.kind for limit in limits]), np.array([limit.bounds for limit in limits]))
     out = np.empty_like(positions)
     twists = np.empty(lengths.shape)
     iterations = np.empty(len(positions), np.int64)
     residual = np.empty(len(positions))
-    fabrik_limits.solve_chains_limited(out, twists, iterations, residual, positions, lengths, frames, kinds, bounds,
+    fabrik_limits.solve_chains_limited(out, twists, iterations, residual, positions, lengths, frames, lim,
                                        targets, float(tolerance), int(max_iterations), float(min_change))
     return ChainSolution(out, iterations, residual, twists)

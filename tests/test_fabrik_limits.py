@@ -23,19 +23,38 @@ def swing_matrix(a, b):
     return Rotation.from_rotvec(rotvec).as_matrix()
 
 
-def local_directions(start, final, frames, twists):
-    """(B, n - 1, 3) each final bone direction in its limit frame: the start frame carried by the
-    parent bone's swing from its start direction, then by the parent's twist about itself."""
-    out = np.empty(final.shape[:1] + (final.shape[1] - 1, 3))
+def bone_frames(start, final, frames, twists):
+    """(B, n - 1, 3, 3) each solved bone's frame: its start frame swung onto the solved bone, then
+    turned about it by the returned twist."""
+    out = np.empty(final.shape[:1] + (final.shape[1] - 1, 3, 3))
     for k in range(final.shape[1] - 1):
-        frame = frames[:, k]
-        if k > 0:
-            parent = final[:, k] - final[:, k - 1]
-            twist = Rotation.from_rotvec(parent / np.linalg.norm(parent, axis=1, keepdims=True) * twists[:, k - 1, None])
-            frame = twist.as_matrix() @ swing_matrix(start[:, k] - start[:, k - 1], parent) @ frame
         v = final[:, k + 1] - final[:, k]
-        v /= np.linalg.norm(v, axis=1, keepdims=True)
-        out[:, k] = np.einsum("bji,bj->bi", frame, v)
+        twist = Rotation.from_rotvec(v / np.linalg.norm(v, axis=1, keepdims=True) * twists[:, k, None])
+        out[:, k] = twist.as_matrix() @ swing_matrix(start[:, k + 1] - start[:, k], v) @ frames[:, k]
+    return out
+
+
+def limit_frames(bones, frames):
+    """(B, n - 1, 3, 3) each joint's limit frame: the parent bone's frame times the start offset."""
+    out = frames.copy()
+    out[:, 1:] = bones[:, :-1] @ np.swapaxes(frames[:, :-1], -1, -2) @ frames[:, 1:]
+    return out
+
+
+def local_directions(final, limit):
+    """(B, n - 1, 3) each solved bone's direction in its limit frame."""
+    v = np.diff(final, axis=1)
+    v /= np.linalg.norm(v, axis=2, keepdims=True)
+    return np.einsum("bkji,bkj->bki", limit, v)
+
+
+def twist_angles(bones, limit):
+    """(B, n - 1) each bone frame's turn about its bone from its limit frame swung onto the bone."""
+    out = np.empty(bones.shape[:2])
+    for k in range(bones.shape[1]):
+        untwisted = swing_matrix(limit[:, k, :, 2], bones[:, k, :, 2]) @ limit[:, k]
+        out[:, k] = np.arctan2(np.einsum("bi,bi->b", untwisted[:, :, 1], bones[:, k, :, 0]),
+                               np.einsum("bi,bi->b", untwisted[:, :, 0], bones[:, k, :, 0]))
     return out
 
 
@@ -62,10 +81,11 @@ def random_limits(n_bones):
     out = []
     for _ in range(n_bones):
         kind = rng.integers(3)
+        twist = sorted(rng.uniform(-180, 180, 2)) if rng.random() < 0.5 else (-180, 180)
         if kind == 0:
-            out.append(Limit.free())
+            out.append(Limit.free(*twist))
         elif kind == 1:
-            out.append(Limit.cone_deg(*rng.choice([0, 10, 45, 89, 91, 120, 175], 4)))
+            out.append(Limit.cone_deg(*rng.choice([0, 10, 45, 89, 91, 120, 175], 4), *twist))
         else:
             lo = rng.uniform(-150, 0)
             out.append(Limit.hinge_deg(lo, rng.uniform(lo, 150)))
@@ -81,9 +101,15 @@ def test_no_returned_pose_violates_its_limits(seed):
     targets = rng.normal(size=(500, 3)) * 3
     sol = mocap.solve_chains(start, targets, tolerance=1e-6, limits=limits)
     frames = neutral_frames(start)
-    local = local_directions(start, sol.positions, frames, sol.twists)
-    for k, limit in enumerate(limits):
-        assert violation(limit, local[:, k]).max() <= 1e-9, (k, limit)
+    bones = bone_frames(start, sol.positions, frames, sol.twists)
+    limit = limit_frames(bones, frames)
+    local = local_directions(sol.positions, limit)
+    twist = twist_angles(bones, limit)
+    for k, lim in enumerate(limits):
+        assert violation(lim, local[:, k]).max() <= 1e-9, (k, lim)
+        lo, hi = lim.bounds[4:]
+        if lim.kind != fabrik_limits.HINGE and hi - lo < 2 * np.pi:
+            assert (twist[:, k] >= lo - 1e-9).all() and (twist[:, k] <= hi + 1e-9).all(), (k, lim)
     np.testing.assert_allclose(np.linalg.norm(np.diff(sol.positions, axis=1), axis=2),
                                np.linalg.norm(steps, axis=2), rtol=1e-9)
     np.testing.assert_allclose(sol.residual, np.linalg.norm(sol.positions[:, -1] - targets, axis=1), atol=1e-12)
@@ -97,20 +123,45 @@ def test_zero_width_limits_lock_the_joints():
     np.testing.assert_allclose(sol.positions, start, atol=1e-12)
 
 
-def _ball(n, radius):
-    v = rng.normal(size=(n, 3))
-    return v / np.linalg.norm(v, axis=1, keepdims=True) * radius * rng.uniform(0, 1, (n, 1)) ** (1 / 3)
-
-
 ARM = [Limit.cone_deg(80, 60, 30, 90), Limit.hinge_deg(0, 140), Limit.cone_deg(60, 20, 60, 20)]
+ARM_LENGTHS = np.array([3.0, 2.5, 1.0])
+
+
+def _admissible_direction(limit, n):
+    """(n, 3) directions uniform in the limit's swing range, in its frame."""
+    if limit.kind == fabrik_limits.HINGE:
+        alpha = rng.uniform(*limit.bounds[:2], n)
+        return np.stack([np.zeros(n), -np.sin(alpha), np.cos(alpha)], axis=1)
+    if limit.kind == fabrik_limits.FREE:
+        v = rng.normal(size=(n, 3))
+        return v / np.linalg.norm(v, axis=1, keepdims=True)
+    a0, a1, a2, a3 = limit.bounds[:4]
+    tilt = rng.uniform([-a2, -a3], [a0, a1], (4 * n, 2))
+    tilt = tilt[violation(limit, _tilt_direction(tilt)) <= 0][:n]
+    assert len(tilt) == n
+    return _tilt_direction(tilt)
+
+
+def _tilt_direction(tilt):
+    phi = np.linalg.norm(tilt, axis=1)
+    s = np.sinc(phi / np.pi)  # sin(phi) / phi
+    return np.stack([tilt[:, 0] * s, tilt[:, 1] * s, np.cos(phi)], axis=1)
 
 
 def _arm_problems(limits, n=1000):
-    """Straight arm along z (3, 2.5, 1) and end points of admissible poses (solver outputs)."""
+    """The straight arm along z, and end points of random admissible poses: each bone a direction
+    uniform in its swing range in its limit frame, its frame then turned by a twist in range."""
     start = np.zeros((n, 4, 3))
-    start[:, 1:, 2] = np.cumsum([3.0, 2.5, 1.0])
-    goal = mocap.solve_chains(start, _ball(n, 5.0), tolerance=1e-9, limits=limits, max_iterations=30)
-    return start, goal.positions[:, -1]
+    start[:, 1:, 2] = np.cumsum(ARM_LENGTHS)
+    frame = neutral_frames(start)[:, 0]
+    end = np.zeros((n, 3))
+    for lim, length in zip(limits, ARM_LENGTHS):
+        d = np.einsum("bij,bj->bi", frame, _admissible_direction(lim, n))
+        lo, hi = lim.bounds[4:]
+        turn = Rotation.from_rotvec(d * rng.uniform(lo, hi, n)[:, None]).as_matrix()
+        frame = turn @ swing_matrix(frame[:, :, 2], d) @ frame  # the next limit frame (offsets are identity)
+        end += length * d
+    return start, end
 
 
 def test_free_limits_converge_like_plain_fabrik():
@@ -128,22 +179,15 @@ def test_limited_solves_never_end_worse_than_their_admissible_start():
 
 @pytest.mark.parametrize("limits,share", [
     ([Limit.cone_deg(45, 45, 45, 45)] * 3, 0.99),
-    ([Limit.free(), Limit.hinge_deg(0, 140), Limit.free()], 0.97),  # the shoulder twists to aim the hinge
-    (ARM, 0.5),
+    ([Limit.free(), Limit.hinge_deg(0, 140), Limit.free()], 0.99),  # the shoulder twists to aim the hinge
+    ([Limit.cone_deg(80, 60, 30, 90, -90, 90), Limit.hinge_deg(0, 140), Limit.cone_deg(60, 20, 60, 20)], 0.97),
+    (ARM, 0.99),
 ])
 def test_admissible_targets_are_reached(limits, share):
-    """Tolerance 1e-3 of the reach, 50 iterations."""
+    """Targets of random poses within the limits, tolerance 1e-3 of the reach, 50 iterations."""
     start, targets = _arm_problems(limits)
     sol = mocap.solve_chains(start, targets, tolerance=6.5e-3, limits=limits, max_iterations=50)
     assert np.mean(sol.residual <= 6.5e-3) >= share
-
-
-@pytest.mark.xfail(strict=True, reason="known gap: a full arm (cone, hinge, two-axis wrist) reaches about 60% of "
-                                       "its admissible targets in 50 iterations; see kernels.fabrik_limits")
-def test_admissible_arm_targets_are_all_reached():
-    start, targets = _arm_problems(ARM)
-    sol = mocap.solve_chains(start, targets, tolerance=6.5e-3, limits=ARM, max_iterations=50)
-    assert np.mean(sol.residual <= 6.5e-3) > 0.95
 
 
 def test_limit_constructors_validate():
