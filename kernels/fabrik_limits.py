@@ -130,9 +130,9 @@ def limit_direction(lx, ly, lz, kind, b0, b1, b2, b3, inner):
     if kind == CONE:
         if lz >= inner:
             return lx, ly, lz
-        phi = math.atan2(math.sqrt(lx * lx + ly * ly), lz)
-        az = math.atan2(ly, lx)
-        tx, ty = phi * math.cos(az), phi * math.sin(az)
+        s = math.sqrt(lx * lx + ly * ly)
+        phi = math.atan2(s, lz)
+        tx, ty = (phi * lx / s, phi * ly / s) if s > 1e-15 else (math.pi, 0.0)  # straight back: towards +x
         a = b0 if tx >= 0.0 else b2
         b = b1 if ty >= 0.0 else b3
         inside = (tx * tx / (a * a) if a > 0.0 else (0.0 if tx == 0.0 else 2.0)) + \
@@ -147,9 +147,12 @@ def limit_direction(lx, ly, lz, kind, b0, b1, b2, b3, inner):
         s = math.sin(phi) / phi
         return nx * s, ny * s, math.cos(phi)
     if kind == HINGE:
+        r = math.sqrt(ly * ly + lz * lz)
         alpha = math.atan2(-ly, lz)
-        if math.sqrt(ly * ly + lz * lz) < 1e-12:  # along the axis: take the nearer end
+        if r < 1e-12:  # along the axis: take the nearer end
             alpha = b0 if abs(b0) < abs(b1) else b1
+        elif b0 <= alpha <= b1:
+            return 0.0, ly / r, lz / r
         alpha = min(max(alpha, b0), b1)
         return 0.0, -math.sin(alpha), math.cos(alpha)
     return lx, ly, lz
@@ -460,6 +463,27 @@ def solve_chain_limited(points, twists, w, lengths, frames, lim, tx, ty, tz, tol
         _swung(mats, 0, frames, k, bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2])
         twists[k] = _twist_between(mats, 0, bone, k)
     return iterations, residual
+
+
+@kernel(parallel=True)
+def neutral_frames(frames, positions):
+    """frames: (B, n - 1, 3, 3) out, for each bone of positions (B, n, 3) (no zero lengths) a
+    frame whose z is the bone's direction and whose x is a fixed perpendicular of it (from +x, or
+    +y for bones near the x axis): the pose is then every limit's centre."""
+    for b in prange(positions.shape[0]):
+        for k in range(positions.shape[1] - 1):
+            zx, zy, zz = positions[b, k + 1, 0] - positions[b, k, 0], positions[b, k + 1, 1] - positions[b, k, 1], \
+                positions[b, k + 1, 2] - positions[b, k, 2]
+            r = math.sqrt(zx * zx + zy * zy + zz * zz)
+            zx, zy, zz = zx / r, zy / r, zz / r
+            hx, hy = (1.0, 0.0) if abs(zx) < 0.9 else (0.0, 1.0)
+            d = hx * zx + hy * zy  # x = the helper minus its part along z
+            xx, xy, xz = hx - d * zx, hy - d * zy, -d * zz
+            r = math.sqrt(xx * xx + xy * xy + xz * xz)
+            xx, xy, xz = xx / r, xy / r, xz / r
+            frames[b, k, 0, 0], frames[b, k, 1, 0], frames[b, k, 2, 0] = xx, xy, xz
+            frames[b, k, 0, 1], frames[b, k, 1, 1], frames[b, k, 2, 1] = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
+            frames[b, k, 0, 2], frames[b, k, 1, 2], frames[b, k, 2, 2] = zx, zy, zz
 
 
 @kernel(parallel=True)

@@ -57,12 +57,10 @@ class Limit(NamedTuple):
 def neutral_frames(positions):
     """(B, n - 1, 3, 3) limit frames whose z is each bone's direction in ``positions`` (B, n, 3)
     and whose x is a fixed perpendicular of it: the start pose is every limit's centre."""
-    z = np.diff(positions, axis=1)
-    z /= np.linalg.norm(z, axis=2, keepdims=True)
-    helper = np.where(np.abs(z[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    x = np.cross(np.cross(z, helper), z)
-    x /= np.linalg.norm(x, axis=2, keepdims=True)
-    return np.stack([x, np.cross(z, x), z], axis=-1)
+    positions = np.ascontiguousarray(positions, dtype=np.float64)
+    frames = np.empty(positions.shape[:1] + (positions.shape[1] - 1, 3, 3))
+    fabrik_limits.neutral_frames(frames, positions)
+    return frames
 
 
 def _check_finite(name, a, ok):
