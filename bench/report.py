@@ -60,7 +60,7 @@ def chains_table(bench):
             if name.startswith("test_paths_"):
                 case = f"c path, {params['n_chains']} chain(s), {'planar' if params['planar'] else '3d'}"
             elif name.startswith("test_arm_"):
-                case, solver = f"arm, {'limited' if params['limited'] else 'free'}", "fabrik_mocap"
+                case, solver = f"arm, {params['target_set']}, {'limited' if params['limited'] else 'free'}", "fabrik_mocap"
             else:
                 case = params["target_set"]
             threads = params.get("n_threads", 1)
@@ -200,7 +200,8 @@ def write_report(json_path, out_path, command):
         "## FABRIK on one chain (10 unit links, tolerance 1e-3 L, at most 50 iterations; see bench/test_chains.py)",
         "",
         "a: targets from FK of random angles; b_ball: uniform in the ball of 0.98 L; c: 300-step Lissajous paths,",
-        "warm-started; arm: shoulder cone, elbow hinge, wrist cone against the same arm free.",
+        "warm-started; arm: shoulder cone, elbow hinge, wrist cone against the same arm free, on targets of",
+        "random poses within the limits (admissible) and in the ball of 5 / 6.5 of its reach (tolerance 1e-3 reach).",
         "",
         *chains_table(bench),
         "",

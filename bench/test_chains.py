@@ -103,31 +103,70 @@ def test_chains_pyfabrik(benchmark, target_set):
 
 
 ARM_LENGTHS = (3.0, 2.5, 1.0)
+ARM_LIMITS = [mocap.Limit.cone_deg(80, 60, 30, 90), mocap.Limit.hinge_deg(0, 140), mocap.Limit.cone_deg(60, 20, 60, 20)]
 
 
-def _arm_problems(n=3000):
+def _tilted(bounds, n, rng):
+    """(n, 3) directions uniform in an irregular cone's tilt ellipses (exp map), in its frame."""
+    a0, a1, a2, a3 = bounds[:4]
+    tilt = rng.uniform([-a2, -a3], [a0, a1], (4 * n, 2))
+    inside = (tilt[:, 0] / np.where(tilt[:, 0] >= 0, a0, a2)) ** 2 + (tilt[:, 1] / np.where(tilt[:, 1] >= 0, a1, a3)) ** 2 <= 1
+    tilt = tilt[inside][:n]
+    phi = np.linalg.norm(tilt, axis=1)
+    s = np.sinc(phi / np.pi)
+    return np.stack([tilt[:, 0] * s, tilt[:, 1] * s, np.cos(phi)], axis=1)
+
+
+def _admissible_ends(n, rng):
+    """End points of random arm poses within ARM_LIMITS (shoulder tilt and twist, elbow angle,
+    wrist tilt, each uniform in range), the arm's rest along z."""
+    shoulder, elbow, wrist = ARM_LIMITS
+    frame = np.broadcast_to(np.eye(3), (n, 3, 3))
+    up = np.einsum("bij,bj->bi", frame, _tilted(shoulder.bounds, n, rng))
+    frame = Rotation.from_rotvec(up * rng.uniform(-np.pi, np.pi, (n, 1))).as_matrix() @ _swing(frame, up)
+    alpha = rng.uniform(*elbow.bounds[:2], n)
+    fore = np.einsum("bij,bj->bi", frame, np.stack([np.zeros(n), -np.sin(alpha), np.cos(alpha)], axis=1))
+    frame = _swing(frame, fore)
+    hand = np.einsum("bij,bj->bi", frame, _tilted(wrist.bounds, n, rng))
+    return ARM_LENGTHS[0] * up + ARM_LENGTHS[1] * fore + ARM_LENGTHS[2] * hand
+
+
+def _swing(frame, v):
+    """frame (n, 3, 3) turned by the shortest arc from its z onto unit directions v (n, 3)."""
+    axis = np.cross(frame[:, :, 2], v)
+    angle = np.arctan2(np.linalg.norm(axis, axis=1), np.einsum("bi,bi->b", frame[:, :, 2], v))
+    unit = axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300)
+    return Rotation.from_rotvec(unit * angle[:, None]).as_matrix() @ frame
+
+
+def _arm_problems(target_set, n=3000):
     start = np.zeros((n, 4, 3))
     start[:, 1:, 2] = np.cumsum(ARM_LENGTHS)
     rng = np.random.default_rng(2)
+    if target_set == "admissible":
+        return start, _admissible_ends(n, rng)
     v = rng.normal(size=(n, 3))
-    targets = v / np.linalg.norm(v, axis=1, keepdims=True) * 5.0 * rng.uniform(0, 1, (n, 1)) ** (1 / 3)
-    return start, targets
+    return start, v / np.linalg.norm(v, axis=1, keepdims=True) * 5.0 * rng.uniform(0, 1, (n, 1)) ** (1 / 3)
 
 
+@pytest.mark.parametrize("target_set", ["admissible", "ball"])
 @pytest.mark.parametrize("limited", [False, True], ids=["free", "limited"])
-def test_arm_fabrik_mocap(benchmark, threads, limited):
+def test_arm_fabrik_mocap(benchmark, threads, limited, target_set):
     """A humanoid arm (shoulder cone, elbow hinge, wrist two-axis cone) against the same arm free,
-    1 thread, 50 iterations each: the cost per solve of the limits."""
-    start, targets = _arm_problems()
+    1 thread, 50 iterations each: the cost per solve of the limits. Targets: ends of random poses
+    within the limits (admissible), or uniform in the ball of 5 / 6.5 of the reach (some out of the
+    limits' range: the limited arm ends nearest)."""
+    start, targets = _arm_problems(target_set)
     threads(1)
-    limits = ([mocap.Limit.cone_deg(80, 60, 30, 90), mocap.Limit.hinge_deg(0, 140), mocap.Limit.cone_deg(60, 20, 60, 20)]
-              if limited else None)
     sol = benchmark.pedantic(mocap.solve_chains, args=(start, targets),
-                             kwargs={"tolerance": 5e-3, "max_iterations": 50, "limits": limits},
+                             kwargs={"tolerance": 6.5e-3, "max_iterations": 50, "limits": ARM_LIMITS if limited else None},
                              rounds=10, iterations=1, warmup_rounds=1)
     assert np.allclose(np.linalg.norm(np.diff(sol.positions, axis=1), axis=2), ARM_LENGTHS)
-    _record(benchmark, len(targets), sol.iterations, sol.residual)
-    benchmark.extra_info["us_per_iteration"] = benchmark.stats["min"] / max(sol.iterations.sum(), 1) * 1e6
+    if limited and target_set == "admissible":
+        assert np.mean(sol.residual <= 6.5e-3) > 0.99
+    benchmark.extra_info.update(solves_per_s=len(targets) / benchmark.stats["min"], mean_iterations=float(np.mean(sol.iterations)),
+                                reached=float(np.mean(sol.residual <= 6.5e-3)),
+                                us_per_iteration=benchmark.stats["min"] / max(sol.iterations.sum(), 1) * 1e6)
 
 
 @pytest.mark.parametrize("target_set", SETS)

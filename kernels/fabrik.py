@@ -81,6 +81,27 @@ def _perpendicular(ux, uy, uz):
 
 
 @kernel
+def _reach_through(points, lengths, first, step, x, y, z):
+    """One FABRIK pass: ``points[first]`` onto ``(x, y, z)``, then each next point (``step`` +1 or
+    -1) onto the line to the one just placed, at bone length. The point just placed stays in
+    registers (the pass is a chain of dependent square roots and divisions; a store and reload
+    per point would lengthen it)."""
+    n = points.shape[0]
+    points[first, 0], points[first, 1], points[first, 2] = x, y, z
+    i = first + step
+    while 0 <= i < n:
+        bone = i if step > 0 else i + 1  # the bone between i and the previous point (i - step)
+        dx, dy, dz = points[i, 0] - x, points[i, 1] - y, points[i, 2] - z
+        r = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if r < _TINY:
+            dx, dy, dz, r = 1.0, 0.0, 0.0, 1.0
+        s = lengths[bone - 1] / r
+        x, y, z = x + dx * s, y + dy * s, z + dz * s
+        points[i, 0], points[i, 1], points[i, 2] = x, y, z
+        i += step
+
+
+@kernel
 def _bent_end(lengths, phi):
     """End ``(x, y)`` of a planar chain starting along +x whose every bone turns by ``phi``, and
     its derivative ``(dx, dy)`` in ``phi``; bone k points at angle ``k phi`` (rotation recurrence,
@@ -221,12 +242,8 @@ def solve_chain(points, best, lengths, tx, ty, tz, tolerance, max_iterations, mi
     restarted = False
     while iterations < max_iterations and best_residual > tolerance:
         iterations += 1
-        points[n - 1, 0], points[n - 1, 1], points[n - 1, 2] = tx, ty, tz
-        for i in range(n - 2, -1, -1):
-            _place(points, i, i + 1, lengths[i])
-        points[0, 0], points[0, 1], points[0, 2] = bx, by, bz
-        for i in range(n - 1):
-            _place(points, i + 1, i, lengths[i])
+        _reach_through(points, lengths, n - 1, -1, tx, ty, tz)  # forward: from the target inwards
+        _reach_through(points, lengths, 0, 1, bx, by, bz)  # backward: from the base outwards
         new = _distance(points, n - 1, tx, ty, tz)
         if new <= tolerance:
             return iterations, new
