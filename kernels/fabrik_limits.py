@@ -4,8 +4,10 @@ Bone k runs from ``p[k]`` to ``p[k+1]``; joint k limits it relative to bone k-1 
 to a fixed frame). The solver carries a *frame* per bone (three orthonormal axes, z along the
 bone), not only points, because a limit is a statement about orientations:
 
-- the *limit frame* of joint k is the frame of bone k-1 times the fixed offset between the two
-  bones' frames in the start pose (joint 0: its start frame, fixed). Its z is the neutral direction;
+- the *limit frame* of joint k is the frame of bone k-1 times a fixed offset (joint 0: a fixed
+  world frame). Its z is the neutral direction. The bones start from their own frames, so the
+  start pose need not be the limits' centre (``mocap.chains`` makes it so by default; anatomical
+  limits on a capture do not);
 - the *swing* limit bounds the bone's direction in that frame: ``CONE``, an irregular cone of four
   angles ``(+x, +y, -x, -y)`` from z: the tilt ``phi (cos a, sin a)`` (angle ``phi`` from z towards
   azimuth ``a``) must lie inside the ellipse of the quadrant's two angles. Tilt space is the
@@ -75,8 +77,8 @@ Limits = namedtuple("Limits", "kinds bounds inner")
 Limits.__doc__ = """A chain's limits: kinds (n - 1,) int, bounds (n - 1, 6) radians, inner (n - 1,) the cosine
 of each cone's smallest angle (directions closer to the neutral one are inside; 2 for others)."""
 
-Work = namedtuple("Work", "bone untwisted offsets twist saved saved_bone saved_twist mats")
-Work.__doc__ = """One solver's scratch for chains of n points: bone, untwisted, offsets, saved_bone
+Work = namedtuple("Work", "bone untwisted twist saved saved_bone saved_twist mats")
+Work.__doc__ = """One solver's scratch for chains of n points: bone, untwisted, saved_bone
 (n - 1, 3, 3); twist, saved_twist (n - 1,); saved (n, 3); mats (2, 3, 3).
 
 The helpers below take a frame as an array of frames and an index (``bone, k``), never as a view:
@@ -92,7 +94,7 @@ def limits_of(kinds, bounds):
 
 @kernel
 def _work(n):
-    return Work(np.empty((n - 1, 3, 3)), np.empty((n - 1, 3, 3)), np.empty((n - 1, 3, 3)), np.empty(n - 1),
+    return Work(np.empty((n - 1, 3, 3)), np.empty((n - 1, 3, 3)), np.empty(n - 1),
                 np.empty((n, 3)), np.empty((n - 1, 3, 3)), np.empty(n - 1), np.empty((2, 3, 3)))
 
 
@@ -183,14 +185,6 @@ def _matmul(out, o, a, i, b, j):
 
 
 @kernel
-def _matmul_at_b(out, o, a, i, b, j):
-    """out[o] = a[i].T @ b[j]."""
-    for r in range(3):
-        for c in range(3):
-            out[o, r, c] = a[i, 0, r] * b[j, 0, c] + a[i, 1, r] * b[j, 1, c] + a[i, 2, r] * b[j, 2, c]
-
-
-@kernel
 def _copy_frame(out, o, src, s):
     for r in range(3):
         out[o, r, 0], out[o, r, 1], out[o, r, 2] = src[s, r, 0], src[s, r, 1], src[s, r, 2]
@@ -241,12 +235,12 @@ def _free_twist(bounds, k):
 
 
 @kernel
-def _turn_terms(bone, p, offsets, k, col, vx, vy, vz):
+def _turn_terms(bone, p, limit_frames, k, col, vx, vy, vz):
     """``(A, B, C)`` with ``v . R h = A cos + B sin + C``: h is column ``col`` of ``bone[p] @
-    offsets[k]`` and R a turn of bone p about itself (its z)."""
-    hx = bone[p, 0, 0] * offsets[k, 0, col] + bone[p, 0, 1] * offsets[k, 1, col] + bone[p, 0, 2] * offsets[k, 2, col]
-    hy = bone[p, 1, 0] * offsets[k, 0, col] + bone[p, 1, 1] * offsets[k, 1, col] + bone[p, 1, 2] * offsets[k, 2, col]
-    hz = bone[p, 2, 0] * offsets[k, 0, col] + bone[p, 2, 1] * offsets[k, 1, col] + bone[p, 2, 2] * offsets[k, 2, col]
+    limit_frames[k]`` and R a turn of bone p about itself (its z)."""
+    hx = bone[p, 0, 0] * limit_frames[k, 0, col] + bone[p, 0, 1] * limit_frames[k, 1, col] + bone[p, 0, 2] * limit_frames[k, 2, col]
+    hy = bone[p, 1, 0] * limit_frames[k, 0, col] + bone[p, 1, 1] * limit_frames[k, 1, col] + bone[p, 1, 2] * limit_frames[k, 2, col]
+    hz = bone[p, 2, 0] * limit_frames[k, 0, col] + bone[p, 2, 1] * limit_frames[k, 1, col] + bone[p, 2, 2] * limit_frames[k, 2, col]
     ux, uy, uz = bone[p, 0, 2], bone[p, 1, 2], bone[p, 2, 2]
     along = (hx * ux + hy * uy + hz * uz) * (vx * ux + vy * uy + vz * uz)
     cross_v = (uy * hz - uz * hy) * vx + (uz * hx - ux * hz) * vy + (ux * hy - uy * hx) * vz
@@ -281,7 +275,7 @@ def _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounded, current, lo, hi, alph
 
 
 @kernel
-def _forward_anticipating(points, bone, offsets, mats, lengths, kinds, bounds, inner, tx, ty, tz):
+def _forward_anticipating(points, bone, limit_frames, mats, lengths, kinds, bounds, inner, tx, ty, tz):
     """FABRIK's forward pass from the target, each cone anticipated: joint i+1's cone bounds bone
     i+1 around bone i, so bone i is kept within the mirrored cone around bone i+1 (in bone i's
     last frame swung onto bone i+1). Hinges are left to the projection's parent twist."""
@@ -296,7 +290,7 @@ def _forward_anticipating(points, bone, offsets, mats, lengths, kinds, bounds, i
         r = math.sqrt(ux * ux + uy * uy + uz * uz)
         if r < 1e-12:
             continue
-        _matmul(mats, 0, bone, i, offsets, j)
+        _matmul(mats, 0, bone, i, limit_frames, j)
         _swung(mats, 1, mats, 0, ux / r, uy / r, uz / r)
         dx, dy, dz = points[j, 0] - points[i, 0], points[j, 1] - points[i, 1], points[j, 2] - points[i, 2]
         r = math.sqrt(dx * dx + dy * dy + dz * dz)
@@ -358,26 +352,26 @@ def _keep(saved, saved_bone, saved_twist, points, bone, twist):
 
 
 @kernel
-def solve_chain_limited(points, twists, w, lengths, frames, lim, tx, ty, tz, tolerance, max_iterations, min_change):
+def solve_chain_limited(points, twists, w, lengths, starts, limit_frames, lim, tx, ty, tz, tolerance, max_iterations, min_change):
     """Solve one limited chain in place (see the module docstring for the method).
 
     points: (n, 3) start pose in, solution out. twists: (n - 1,) out, each bone's turn about
-    itself beyond the shortest swing from its start direction. w: ``Work`` for n points.
-    lengths: (n - 1,). frames: (n - 1, 3, 3) each joint's limit frame in the start pose (axes as
-    columns, z along its bone: it is also the bone's start frame). lim: ``Limits``.
+    itself beyond the shortest swing from its start frame. w: ``Work`` for n points.
+    lengths: (n - 1,). starts: (n - 1, 3, 3) each bone's frame in the start pose (axes as columns,
+    z along the bone). limit_frames: (n - 1, 3, 3) joint 0's limit frame in the world, then each
+    joint's limit frame in its parent bone's frame (both with z the neutral direction). lim:
+    ``Limits``.
     Returns ``(iterations, residual)``. The start pose is projected first (made admissible).
     """
     n = points.shape[0]
-    bone, untwisted, offsets, twist, saved, saved_bone, saved_twist, mats = w
+    bone, untwisted, twist, saved, saved_bone, saved_twist, mats = w
     kinds, bounds, inner = lim
     bx, by, bz = points[0, 0], points[0, 1], points[0, 2]
     reach = 0.0
     for k in range(n - 1):
-        _copy_frame(bone, k, frames, k)
+        _copy_frame(bone, k, starts, k)
         twist[k] = 0.0
         reach += lengths[k]
-        if k > 0:
-            _matmul_at_b(offsets, k, frames, k - 1, frames, k)
     lam2 = _LAMBDA2 * reach * reach
     iterations = 0
     residual = np.inf
@@ -395,19 +389,19 @@ def solve_chain_limited(points, twists, w, lengths, frames, lim, tx, ty, tz, tol
             vx, vy, vz = vx / r, vy / r, vz / r
             kind = kinds[k]
             if k == 0:
-                _copy_frame(mats, 0, frames, 0)
+                _copy_frame(mats, 0, limit_frames, 0)
             else:
                 if kind == HINGE:  # turn the parent bone so that the hinge plane holds v
                     p = k - 1
-                    a, b, c0 = _turn_terms(bone, p, offsets, k, 0, vx, vy, vz)
-                    ya, yb, yc = _turn_terms(bone, p, offsets, k, 1, vx, vy, vz)
-                    za, zb, zc = _turn_terms(bone, p, offsets, k, 2, vx, vy, vz)
+                    a, b, c0 = _turn_terms(bone, p, limit_frames, k, 0, vx, vy, vz)
+                    ya, yb, yc = _turn_terms(bone, p, limit_frames, k, 1, vx, vy, vz)
+                    za, zb, zc = _turn_terms(bone, p, limit_frames, k, 2, vx, vy, vz)
                     bounded = not _free_twist(bounds, p)
                     c, sn, delta = _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounded, twist[p], bounds[p, TWIST_MIN],
                                                bounds[p, TWIST_MAX], bounds[k, 0], bounds[k, 1])
                     _twisted(bone, p, bone, p, c, sn)
                     twist[p] += delta
-                _matmul(mats, 0, bone, k - 1, offsets, k)
+                _matmul(mats, 0, bone, k - 1, limit_frames, k)
             if kind != FREE:
                 lx, ly, lz = _to_frame(mats, 0, vx, vy, vz)
                 mx, my, mz = limit_direction(lx, ly, lz, kind, bounds[k, 0], bounds[k, 1], bounds[k, 2], bounds[k, 3], inner[k])
@@ -456,11 +450,11 @@ def solve_chain_limited(points, twists, w, lengths, frames, lim, tx, ty, tz, tol
         iterations += 1
         _keep(saved, saved_bone, saved_twist, points, bone, twist)
         if iterations == 1:
-            _forward_anticipating(points, bone, offsets, mats, lengths, kinds, bounds, inner, tx, ty, tz)
+            _forward_anticipating(points, bone, limit_frames, mats, lengths, kinds, bounds, inner, tx, ty, tz)
         else:
             _damped_step(points, saved, tx, ty, tz, lam2)
     for k in range(n - 1):  # twist against the shortest swing from the start frame
-        _swung(mats, 0, frames, k, bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2])
+        _swung(mats, 0, starts, k, bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2])
         twists[k] = _twist_between(mats, 0, bone, k)
     return iterations, residual
 
@@ -487,18 +481,19 @@ def neutral_frames(frames, positions):
 
 
 @kernel(parallel=True)
-def solve_chains_limited(points, twists, iterations, residuals, start, lengths, frames, lim, targets,
+def solve_chains_limited(points, twists, iterations, residuals, start, lengths, starts, limit_frames, lim, targets,
                          tolerance, max_iterations, min_change):
     """Solve B limited chains. points: (B, n, 3) out. twists: (B, n - 1) out (see
     solve_chain_limited). iterations, residuals: (B,) out. start: (B, n, 3). lengths: (B, n - 1).
-    frames: (B, n - 1, 3, 3). lim: ``Limits`` shared by all. targets: (B, 3)."""
+    starts, limit_frames: (B, n - 1, 3, 3) (see solve_chain_limited). lim: ``Limits`` shared by
+    all. targets: (B, 3)."""
     n_chains, n = start.shape[0], start.shape[1]
     n_blocks = min(n_chains, 64)
     for block in prange(n_blocks):
         w = _work(n)
         for b in range(block * n_chains // n_blocks, (block + 1) * n_chains // n_blocks):
             _copy(points[b], start[b])
-            it, res = solve_chain_limited(points[b], twists[b], w, lengths[b], frames[b], lim, targets[b, 0], targets[b, 1],
+            it, res = solve_chain_limited(points[b], twists[b], w, lengths[b], starts[b], limit_frames[b], lim, targets[b, 0], targets[b, 1],
                                           targets[b, 2], tolerance, max_iterations, min_change)
             iterations[b] = it
             residuals[b] = res

@@ -135,10 +135,12 @@ def _solve_limited(positions, lengths, targets, limits, frames, tolerance, max_i
     if frames.shape != positions.shape[:1] + (n_bones, 3, 3):
         raise ValueError(f"frames must have shape {positions.shape[:1] + (n_bones, 3, 3)}, found {frames.shape}")
     lim = fabrik_limits.limits_of(np.array([limit.kind for limit in limits]), np.array([limit.bounds for limit in limits]))
+    limit_frames = frames.copy()  # joint k's limit frame in bone k-1's: their offset in the start pose
+    limit_frames[:, 1:] = np.swapaxes(frames[:, :-1], -1, -2) @ frames[:, 1:]
     out = np.empty_like(positions)
     twists = np.empty(lengths.shape)
     iterations = np.empty(len(positions), np.int64)
     residual = np.empty(len(positions))
-    fabrik_limits.solve_chains_limited(out, twists, iterations, residual, positions, lengths, frames, lim,
+    fabrik_limits.solve_chains_limited(out, twists, iterations, residual, positions, lengths, frames, limit_frames, lim,
                                        targets, float(tolerance), int(max_iterations), float(min_change))
     return ChainSolution(out, iterations, residual, twists)
