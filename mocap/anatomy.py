@@ -23,6 +23,7 @@ A mapping file may override any of them in a ``[limits]`` table, e.g. ``knee = [
 import numpy as np
 
 from kernels import anatomy as kernels
+from mocap.chains import Limit, neutral_frames
 from mocap.rotations import quat_rotate, quat_to_matrix
 
 
@@ -157,3 +158,81 @@ class Anatomy:
                     lo, hi = np.radians(limits[kind])
                     kernels.hinge_outside(out[role], positions, col(a), col(b), col(c), lo - slack, hi + slack)
         return out
+
+    def chain_limits(self, joints, positions, rotations, columns):
+        """The anatomical limits of a chain, for ``mocap.chains.solve_chains``.
+
+        joints: (m + 1,) skeleton joints, base first, posed as ``positions`` (N, m + 1, 3) with
+        the pose's rotations (N, K, 4), joint j in column ``columns[j]``. Returns ``(limits,
+        starts, limit_frames)``: a ``Limit`` per bone and (N, m, 3, 3) frames (see
+        ``solve_chains``). Hip, shoulder and clavicle cones are in the pelvis's or chest's
+        frame; an ankle's or wrist's in the knee's or elbow's (for the bone to the foot's or hand's
+        end joint); a knee or elbow is a hinge about the axis it bends about in the capture, the
+        upper bone free to twist so that it bends the way a target needs. Other joints are free.
+        A cone past the chain's first joint is carried by the bone above it (exact for ankles
+        and wrists; for a shoulder below a clavicle, as long as the clavicle moves little).
+        """
+        roles = {int(j): r for r, j in self.body.joints.items()}
+        body = self.frames(rotations, columns)
+        poles = pointing(body)
+        bones = _unit(np.diff(positions, axis=1))
+        starts = neutral_frames(positions)
+        limits, world = [], {}
+        for i, j in enumerate(joints[:-1]):
+            side, _, kind = roles.get(int(j), "").partition("_")
+            if kind in HINGES and i > 0:  # the upper bone starts in the hinge's frame: y against the bend
+                upper, lower = bones[:, i - 1], bones[:, i]
+                bend = lower - np.sum(lower * upper, -1, keepdims=True) * upper
+                pole = poles[f"{side}_{kind}"]  # where the capture holds the limb straight
+                hint = -pole + np.sum(pole * upper, -1, keepdims=True) * upper
+                bent = np.linalg.norm(bend, axis=-1, keepdims=True) > np.sin(np.radians(5.0))
+                y = -_unit(np.where(bent, bend, hint))
+                starts[:, i - 1] = np.stack([np.cross(y, upper), y, upper], axis=-1)
+                starts[:, i] = _swing(starts[:, i - 1], lower)
+                world[i] = starts[:, i - 1]
+                limits.append(Limit.hinge_deg(*self.limits[kind]))
+                continue
+            cone = kind in ("hip", "shoulder", "clavicle") or (kind in ("ankle", "wrist") and self.ends.get(f"{side}_{kind}") == joints[i + 1])
+            if not cone:
+                limits.append(Limit.free())
+                continue
+            if kind in ("ankle", "wrist"):
+                carrier = self._carrier(f"{side}_{kind}")
+                axes = quat_to_matrix(np.ascontiguousarray(rotations[:, columns[carrier]])) @ self.axes[f"{side}_{kind}"]
+            else:
+                axes = body["pelvis" if kind == "hip" else "chest"]
+            lateral, up, forward = axes[:, :, 0], axes[:, :, 1], axes[:, :, 2]
+            sign = 1.0 if side == "left" else -1.0
+            z, x = {"hip": (-up, forward), "shoulder": (-up, forward), "clavicle": (sign * lateral, forward)}.get(kind, (forward, up))
+            world[i] = np.stack([x, np.cross(z, x), z], axis=-1)
+            front, out, back, inward = self.limits[kind]  # the frame's y is the inside on the left, the outside on the right
+            limits.append(Limit.cone_deg(front, inward, back, out) if side == "left" else Limit.cone_deg(front, out, back, inward))
+        limit_frames = np.broadcast_to(np.eye(3), starts.shape).copy()
+        limit_frames[:, 0] = world.get(0, starts[:, 0])
+        for i, frame in world.items():
+            if i > 0:
+                limit_frames[:, i] = np.swapaxes(starts[:, i - 1], -1, -2) @ frame
+        return limits, starts, limit_frames
+
+
+def pointing(frames):
+    """``{"left_knee", ..., "right_elbow": (N, 3)}`` which way each knee or elbow points where the
+    limb is held straight: knees forward, elbows back and out, in the body ``frames`` (``Anatomy.frames``)."""
+    pelvis, chest = frames["pelvis"], frames["chest"]
+    out = {}
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        out[f"{side}_knee"] = pelvis[:, :, 2]
+        out[f"{side}_elbow"] = -chest[:, :, 2] + sign * chest[:, :, 0]
+    return out
+
+
+def _swing(frames, v):
+    """frames (N, 3, 3) turned by the shortest arc from their z onto unit directions v (N, 3)."""
+    z = frames[:, :, 2]
+    c = np.cross(z, v)
+    k = 1.0 / np.maximum(1.0 + np.sum(z * v, -1), 1e-12)[:, None, None]
+    skew = np.zeros(frames.shape)
+    skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -c[:, 2], c[:, 1], -c[:, 0]
+    skew -= np.swapaxes(skew, 1, 2)
+    return (np.eye(3) + skew + k * skew @ skew) @ frames
+

@@ -70,7 +70,7 @@ def _check_finite(name, a, ok):
 
 
 def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change=0.0, poles=None, limits=None,
-                 frames=None):
+                 frames=None, limit_frames=None):
     """Solve chains with FABRIK.
 
     positions: (B, n, 3) start poses; joint 0 of each chain is its fixed base and the bone lengths
@@ -82,8 +82,11 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
     poles: optional points, shaped like ``targets``, that each solved chain's middle joint (the
     knee or elbow of a three-joint limb) turns towards, about its base-to-end axis.
     limits: n - 1 ``Limit`` (one per joint that starts a bone), with ``frames`` (B, n - 1, 3, 3)
-    their frames in the start pose (default ``neutral_frames(positions)``); independent targets
-    (B, 3) only. Every returned pose satisfies the limits.
+    the bones' frames in the start pose (z along each bone; default ``neutral_frames(positions)``)
+    and ``limit_frames`` (B, n - 1, 3, 3) the limits' frames, joint 0's in the world and each
+    other's in its parent bone's frame (default: ``frames``, so that the start pose is every
+    limit's centre); independent targets (B, 3) only. Every returned pose satisfies the limits
+    (a start pose outside them is brought within first).
     Returns a ``ChainSolution``.
     """
     positions = np.ascontiguousarray(positions, dtype=np.float64)
@@ -106,7 +109,7 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
         raise ValueError(f"bone {k} of chain {b} has zero length (joints {k} and {k + 1} coincide)")
     args = (positions, lengths, targets, float(tolerance), int(max_iterations), float(min_change))
     if limits is not None:
-        return _solve_limited(positions, lengths, targets, limits, frames, tolerance, max_iterations, min_change)
+        return _solve_limited(positions, lengths, targets, limits, frames, limit_frames, tolerance, max_iterations, min_change)
     if targets.ndim == 2:
         out = np.empty_like(positions)
         iterations = np.empty(n_chains, np.int64)
@@ -125,18 +128,37 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
     return ChainSolution(out, iterations, residual)
 
 
-def _solve_limited(positions, lengths, targets, limits, frames, tolerance, max_iterations, min_change):
+def _frames_arg(name, frames, shape):
+    frames = np.ascontiguousarray(frames, dtype=np.float64)
+    if frames.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, found {frames.shape}")
+    _check_finite(name, frames, np.isfinite(frames).all())
+    if not np.allclose(frames @ np.swapaxes(frames, -1, -2), np.eye(3), atol=1e-9) or (np.linalg.det(frames) < 0).any():
+        raise ValueError(f"{name} must be rotations (orthonormal, right-handed columns)")
+    return frames
+
+
+def _solve_limited(positions, lengths, targets, limits, frames, limit_frames, tolerance, max_iterations, min_change):
     n_bones = positions.shape[1] - 1
     if len(limits) != n_bones:
         raise ValueError(f"limits must give one Limit per bone ({n_bones}), found {len(limits)}")
     if targets.ndim != 2:
         raise ValueError("limited chains take independent targets (B, 3)")
-    frames = neutral_frames(positions) if frames is None else np.ascontiguousarray(frames, dtype=np.float64)
-    if frames.shape != positions.shape[:1] + (n_bones, 3, 3):
-        raise ValueError(f"frames must have shape {positions.shape[:1] + (n_bones, 3, 3)}, found {frames.shape}")
+    shape = positions.shape[:1] + (n_bones, 3, 3)
+    if frames is None:
+        frames = neutral_frames(positions)
+    else:
+        frames = _frames_arg("frames", frames, shape)
+        along = np.einsum("bki,bki->bk", frames[..., 2], np.diff(positions, axis=1)) / lengths
+        if not (along > 1 - 1e-9).all():
+            b, k = np.argwhere(~(along > 1 - 1e-9))[0]
+            raise ValueError(f"frames: the z axis of bone {k} of chain {b} is not along the bone")
+    if limit_frames is None:  # joint k's limit frame in bone k-1's: their offset in the start pose
+        limit_frames = frames.copy()
+        limit_frames[:, 1:] = np.swapaxes(frames[:, :-1], -1, -2) @ frames[:, 1:]
+    else:
+        limit_frames = _frames_arg("limit_frames", limit_frames, shape)
     lim = fabrik_limits.limits_of(np.array([limit.kind for limit in limits]), np.array([limit.bounds for limit in limits]))
-    limit_frames = frames.copy()  # joint k's limit frame in bone k-1's: their offset in the start pose
-    limit_frames[:, 1:] = np.swapaxes(frames[:, :-1], -1, -2) @ frames[:, 1:]
     out = np.empty_like(positions)
     twists = np.empty(lengths.shape)
     iterations = np.empty(len(positions), np.int64)

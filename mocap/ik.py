@@ -20,7 +20,9 @@ import numpy as np
 from kernels.fabrik_tree import solve_trees
 from kernels.pose import KEEP_LOCAL, KEEP_WORLD, positions_to_rotations, quats_to_euler_continuous
 from kernels import limb as limb_kernels
+from mocap.anatomy import Anatomy
 from mocap.chains import Limit, solve_chains
+from mocap.humanoid import humanoid
 
 _COINCIDENT = 1e-9  # skeleton units: a bone shorter than this over the whole range has no direction
 BEND_SURE = np.radians(5.0)  # a limb bent this much has a bend direction worth keeping
@@ -149,9 +151,12 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     world point the chain's middle joint turns towards (which way an elbow or knee points), or
     ``"capture"``: the way it pointed in the capture, and where the capture holds the limb nearly
     straight, towards ``bend_hint`` ((3,) or (N, 3) a direction; default: the capture's anyway).
-    limits: ``{joint name: mocap.Limit}`` for joints of the chain, each about the joint's
-    captured bone direction in that frame (how far the edit may bend it away from the capture);
-    joints not named are free. Not combined with ``pole``. hold_orientation: the effector keeps
+    limits: ``"anatomy"``, the humanoid's anatomical limits (``mocap.anatomy``, with its mapping
+    file's ``[limits]`` over the defaults: hip, shoulder and clavicle cones in the pelvis's or
+    chest's frame, knee and elbow hinges about the axis they bend about in the capture, ankle and
+    wrist cones; see ``Anatomy.chain_limits``), or ``{joint name: mocap.Limit}`` for joints of the
+    chain, each about the joint's captured bone direction in that frame (how far the edit may bend
+    it away from the capture), joints not named free. Not combined with ``pole``. hold_orientation: the effector keeps
     its captured world rotation (a planted foot stays as it was on the ground) instead of its
     local one. keep_bend_axis: for a three-joint limb, twist the upper bone so that the middle
     joint bends about the axis it bent about in the capture (no elbow bending sideways in its
@@ -176,17 +181,22 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
         poles = capture_poles(src_pos[:, points], targets, None if bend_hint is None else f.targets(bend_hint, "bend_hint"))
     else:
         poles = None if pole is None else f.targets(pole, "pole")
-    per_bone = None
-    if limits:
-        if pole is not None:
-            raise ValueError("give either limits or a pole, not both (turning to the pole could break a limit)")
+    per_bone = starts = limit_frames = None
+    if limits is not None and pole is not None:
+        raise ValueError("give either limits or a pole, not both (turning to the pole could break a limit)")
+    if isinstance(limits, str):
+        if limits != "anatomy":
+            raise ValueError(f"limits must be 'anatomy' or {{joint name: Limit}}, found {limits!r}")
+        anatomy = Anatomy(humanoid(sk), f.clip.fk())
+        per_bone, starts, limit_frames = anatomy.chain_limits(named, src_pos[:, points], f.pose.rotations, f.col)
+    elif limits:
         names = {sk.names[j] for j in named[:-1]}
         unknown = set(limits) - names
         if unknown:
             raise ValueError(f"limits name joints {sorted(unknown)} that start no bone of the chain {sorted(names)}")
         per_bone = [limits.get(sk.names[j], Limit.free()) for j in named[:-1]]
     sol = solve_chains(src_pos[:, points], targets, tolerance=tolerance, max_iterations=max_iterations, poles=poles,
-                       limits=per_bone)
+                       limits=per_bone, frames=starts, limit_frames=limit_frames)
     new_pos = src_pos.copy()
     new_pos[:, points] = sol.positions
     aim = np.full(src_pos.shape[1], KEEP_LOCAL, np.int32)

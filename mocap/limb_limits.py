@@ -4,6 +4,7 @@ capture; and which way an elbow or knee points where the capture holds the limb 
 
 import numpy as np
 
+from mocap.anatomy import pointing
 from mocap.edit_tasks import FEET, HANDS, smooth_up
 from mocap.rotations import quat_mul, rotate_about, swing_between
 
@@ -13,14 +14,9 @@ BACK_OFF_STEPS = 8  # bisection steps pulling a target back within the limbs' li
 
 def bend_hints(anatomy, rotations):
     """``{hand or foot: (F, 3)}`` which way its elbow or knee points where the capture holds the
-    limb straight: knees forward, elbows back and out (in the body frames under ``rotations``)."""
-    frames = anatomy.frames(rotations)
-    pelvis, chest = frames["pelvis"], frames["chest"]
-    out = {}
-    for side, sign in (("left", 1.0), ("right", -1.0)):
-        out[f"{side}_foot"] = pelvis[:, :, 2]
-        out[f"{side}_hand"] = -chest[:, :, 2] + sign * chest[:, :, 0]
-    return out
+    limb straight (``mocap.anatomy.pointing``, in the body frames under ``rotations``)."""
+    points = pointing(anatomy.frames(rotations))
+    return {f"{side}_{end}": points[f"{side}_{joint}"] for side in ("left", "right") for end, joint in (("foot", "knee"), ("hand", "elbow"))}
 
 
 def limb_roles(body, name):

@@ -3,10 +3,12 @@
 import numpy as np
 import pytest
 
+import mocap
 from conftest import CLIPS, load_quiet
 from kernels import anatomy as kanatomy
 from mocap.anatomy import DEFAULTS, SLACK_DEG, Anatomy, check_limits
 from mocap.humanoid import humanoid
+from mocap.rotations import quat_rotate
 
 
 def _unit(v):
@@ -96,3 +98,65 @@ def test_a_mapping_file_overrides_limits(tmp_path, walk):
     pose = walk.fk()
     broken = Anatomy(body, pose).broken(pose.positions, pose.rotations)
     assert body.limits["knee"] == (0.0, 20.0) and broken["left_knee"].mean() > 0.3  # a walk bends the knee past 20
+
+
+@pytest.fixture(scope="module")
+def walk_anatomy(walk):
+    body = humanoid(walk.skeleton)
+    fk = walk.fk()
+    return body, fk, Anatomy(body, fk)
+
+
+def _new_breaks(anatomy, motion, before, roles):
+    pose = motion.fk()
+    broken = anatomy.broken(pose.positions, pose.rotations, roles=roles)
+    return {r: int((broken[r] & ~before[r]).sum()) for r in roles}
+
+
+@pytest.mark.parametrize("limb,roles", [
+    (("left_shoulder", "left_wrist"), ["left_shoulder", "left_elbow"]),
+    (("right_hip", "right_toe"), ["right_hip", "right_knee", "right_ankle"]),  # the ankle cone on the foot's bone
+])
+def test_anatomical_limits_hold_in_ik_where_free_ik_breaks_them(walk, walk_anatomy, limb, roles):
+    body, fk, anatomy = walk_anatomy
+    base, end = (body.joint(r) for r in limb)
+    before = anatomy.broken(fk.positions, fk.rotations, roles=roles)
+    targets = fk.positions[:, end] + np.random.default_rng(3).normal(size=(walk.n_frames, 3)) * 8
+    names = walk.skeleton.names
+    limited, _ = mocap.solve_chain(walk, names[end], names[base], targets, limits="anatomy")
+    assert _new_breaks(anatomy, limited, before, roles) == dict.fromkeys(roles, 0)
+    free, _ = mocap.solve_chain(walk, names[end], names[base], targets)
+    assert sum(_new_breaks(anatomy, free, before, roles).values()) > 20  # the targets do ask for it
+
+
+def test_anatomical_ik_reaches_the_captures_own_arm_poses_bending_the_elbow_about_its_axis(walk, walk_anatomy):
+    """Targets: the wrist of a frame 50 later, relative to the shoulder in the chest's frame."""
+    body, fk, anatomy = walk_anatomy
+    sh, el, wr = (body.joint(f"left_{r}") for r in ("shoulder", "elbow", "wrist"))
+    chest = anatomy.frames(fk.rotations)["chest"]
+    other = np.roll(np.arange(walk.n_frames), 50)
+    arm = np.einsum("nji,nj->ni", chest[other], fk.positions[other, wr] - fk.positions[other, sh])
+    targets = fk.positions[:, sh] + np.einsum("nij,nj->ni", chest, arm)
+    names = walk.skeleton.names
+    out, report = mocap.solve_chain(walk, names[wr], names[sh], targets, limits="anatomy")
+    assert report.reached.mean() > 0.95
+    pose = out.fk()
+
+    def bend_axis(p):  # the elbow's bend axis in the upper arm's frame, and how bent it is
+        upper, fore = p.positions[:, el] - p.positions[:, sh], p.positions[:, wr] - p.positions[:, el]
+        n = np.cross(upper, fore)
+        size = np.linalg.norm(n, axis=1)
+        sine = size / np.linalg.norm(upper, axis=1) / np.linalg.norm(fore, axis=1)
+        return quat_rotate(p.rotations[:, sh] * [1, -1, -1, -1], n / size[:, None]), sine
+
+    (a0, s0), (a1, s1) = bend_axis(fk), bend_axis(pose)
+    bent = (s0 > 0.2) & (s1 > 0.2)
+    assert bent.sum() > 100
+    assert np.degrees(np.arccos(np.clip(np.sum(a0 * a1, 1)[bent], -1, 1))).max() < 1e-3
+
+
+def test_anatomical_ik_validates(walk):
+    with pytest.raises(ValueError, match="'anatomy'"):
+        mocap.solve_chain(walk, "LeftHand", "LeftArm", np.zeros(3), limits="anatomic")
+    with pytest.raises(ValueError, match="either limits or a pole"):
+        mocap.solve_chain(walk, "LeftHand", "LeftArm", np.zeros(3), limits="anatomy", pole=np.ones(3))
