@@ -75,9 +75,9 @@ def test_render_fps(benchmark, threads, triangles, mode):
 
 @pytest.mark.parametrize("n_characters", [1, 10, 100])
 def test_render_crowd(benchmark, threads, n_characters):
-    """A crowd of walkers (5480 triangles each) on a grid, each at its own frame of the walk, one
-    draw call per character (the joint matrices uploaded per character, not instanced); FK of
-    every character each frame, timed apart from the drawing."""
+    """A crowd of walkers (5480 triangles each) on a grid, each at its own frame of the walk, all
+    in one instanced draw call (every character's joint matrices in one texture, a row each); FK
+    of every character each frame, timed apart from the drawing."""
     _moderngl()
     threads(1)
     from viewer.clip import render_clip

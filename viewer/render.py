@@ -12,12 +12,10 @@ import numpy as np
 from mocap.scene import LIGHT
 from viewer.mesh import box_mesh, floor_mesh, merge
 
-MAX_JOINTS = 128
-
 VERTEX = """
 #version 330
 uniform mat4 view_projection;
-uniform mat4 joints[%d];
+uniform sampler2D joints;  // row i: body i's joint matrices, four texels (the columns) per joint
 in vec3 in_position;
 in vec3 in_normal;
 in vec3 in_color;
@@ -26,14 +24,19 @@ out vec3 normal;
 out vec3 color;
 out vec3 world;
 void main() {
-    mat4 m = in_joint < 0.0 ? mat4(1.0) : joints[int(in_joint)];
+    mat4 m = mat4(1.0);
+    if (in_joint >= 0.0) {
+        int x = 4 * int(in_joint);
+        m = mat4(texelFetch(joints, ivec2(x, gl_InstanceID), 0), texelFetch(joints, ivec2(x + 1, gl_InstanceID), 0),
+                 texelFetch(joints, ivec2(x + 2, gl_InstanceID), 0), texelFetch(joints, ivec2(x + 3, gl_InstanceID), 0));
+    }
     normal = mat3(m) * in_normal;
     color = in_color;
     vec4 p = m * vec4(in_position, 1.0);
     world = p.xyz;
     gl_Position = view_projection * p;
 }
-""" % MAX_JOINTS
+"""
 
 FRAGMENT = """
 #version 330
@@ -95,13 +98,14 @@ def perspective(fov_deg, aspect, near, far):
 
 
 def joint_matrices(positions, rotations):
-    """(J, 4, 4) world matrices of joints from positions (J, 3) and quaternions (J, 4) (w, x, y, z)."""
-    w, x, y, z = rotations.T
-    m = np.zeros((len(positions), 4, 4))
-    m[:, 0, 0], m[:, 0, 1], m[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
-    m[:, 1, 0], m[:, 1, 1], m[:, 1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
-    m[:, 2, 0], m[:, 2, 1], m[:, 2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
-    m[:, :3, 3], m[:, 3, 3] = positions, 1.0
+    """(..., J, 4, 4) world matrices of joints from positions (..., J, 3) and quaternions
+    (..., J, 4) (w, x, y, z)."""
+    w, x, y, z = np.moveaxis(rotations, -1, 0)
+    m = np.zeros(positions.shape[:-1] + (4, 4))
+    m[..., 0, 0], m[..., 0, 1], m[..., 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    m[..., 1, 0], m[..., 1, 1], m[..., 1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    m[..., 2, 0], m[..., 2, 1], m[..., 2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    m[..., :3, 3], m[..., 3, 3] = positions, 1.0
     return m
 
 
@@ -130,9 +134,11 @@ class Camera:
 
 
 class Renderer:
-    """Draws one body mesh (any number of times per frame: the edited clip and the original side
-    by side) and the static scene, offscreen at ``size`` (W, H), or into a window's context when
-    ``ctx`` is given. The floor: ``y = floor + slope[0] x + slope[1] z``, gridded."""
+    """Draws one body mesh (any number of times per frame, in one instanced draw call: the edited
+    clip and the original side by side, or a crowd) and the static scene, offscreen at ``size``
+    (W, H), or into a window's context when ``ctx`` is given. The floor: ``y = floor + slope[0] x
+    + slope[1] z``, gridded. The bodies' joint matrices go to the GPU as one float texture, a row
+    per body."""
 
     def __init__(self, body, size=(640, 480), boxes=(), markers=(), floor=0.0, extent=10.0, ctx=None, light=LIGHT,
                  parents=None, slope=(0.0, 0.0)):
@@ -151,6 +157,7 @@ class Renderer:
         self.program["light"].value = tuple(np.asarray(light, float) / np.linalg.norm(light))
         self.program["grid"].value = float(10.0 ** np.floor(np.log10(max(extent, 1e-9) / 2)))
         self.depth = extent
+        self.joint_texture = None
         # the skeleton as lines, from each joint to its parent
         self.parents = None if parents is None else np.asarray(parents)
         if self.parents is not None:
@@ -172,12 +179,20 @@ class Renderer:
         view = camera.matrix(size or self.size, self.depth).T.astype("f4").tobytes()
         self.program["view_projection"].write(view)
         self.statics.render()  # bound to no joint: drawn where they are
-        mats = np.zeros((MAX_JOINTS, 4, 4))
+        if mesh and bodies:
+            mats = joint_matrices(np.stack([p for p, _ in bodies]), np.stack([r for _, r in bodies]))
+            texels = np.ascontiguousarray(np.swapaxes(mats, -1, -2), dtype="f4")  # (C, J, column, row)
+            shape = (4 * texels.shape[1], texels.shape[0])
+            if self.joint_texture is None or self.joint_texture.size != shape:
+                if self.joint_texture is not None:
+                    self.joint_texture.release()
+                self.joint_texture = self.ctx.texture(shape, 4, dtype="f4")
+                self.joint_texture.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+            self.joint_texture.write(texels.tobytes())
+            self.joint_texture.use(0)
+            self.program["joints"].value = 0
+            self.body.render(instances=len(bodies))
         for positions, rotations in bodies:
-            if mesh:
-                mats[: len(positions)] = joint_matrices(positions, rotations)
-                self.program["joints"].write(mats.transpose(0, 2, 1).astype("f4").tobytes())
-                self.body.render()
             if bones and self.parents is not None:
                 segments = np.stack([positions[self.parents[self.children]], positions[self.children]], axis=1).astype("f4")
                 self.line_buffer.write(segments.tobytes())
