@@ -1,6 +1,14 @@
 """The peers measured beside fabrik-mocap, behind one call each, plus a numpy-vectorised FK."""
 
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
 import numpy as np
+
+PEERS = Path(__file__).resolve().parent / ".peers"  # environments of peers whose pins clash with ours
 
 
 def read_pybvh(path):
@@ -98,17 +106,33 @@ def numpy_fabrik(start, targets, tolerance, max_iterations):
     return p, iterations, np.linalg.norm(p[:, -1] - targets, axis=1)
 
 
-def pyfabrik_solve(start, targets, tolerance):
-    """pyfabrik (pure Python, no iteration cap), one problem at a time. Returns residuals."""
-    import pyfabrik
-    from vectormath import Vector3
+def peer_python(name, requirements):
+    """The Python of ``bench/.peers/<name>``, an environment of its own with ``requirements`` (made
+    on first use with venv and pip, so it needs the package index then); ``RuntimeError`` saying
+    why where it cannot be made."""
+    env = PEERS / name
+    python = env / "bin" / "python"
+    if not python.exists():
+        try:
+            subprocess.run([sys.executable, "-m", "venv", str(env)], check=True, capture_output=True)
+            subprocess.run([str(python), "-m", "pip", "install", "-q", *requirements], check=True, capture_output=True, timeout=900)
+        except (OSError, subprocess.SubprocessError) as e:
+            shutil.rmtree(env, ignore_errors=True)
+            detail = getattr(e, "stderr", b"") or b""
+            raise RuntimeError(f"could not make its environment: {e} {detail.decode(errors='replace')[-300:]}") from e
+    return python
 
-    out = np.empty(len(targets))
-    for b, t in enumerate(targets):
-        solver = pyfabrik.Fabrik3D([Vector3(*q) for q in start[b]], tolerance)
-        solver.move_to(Vector3(*t))
-        out[b] = np.linalg.norm(np.array(solver.joints[-1]) - t)
-    return out
+
+def pyfabrik_solve(start, targets, tolerance, rounds=1):
+    """pyfabrik in its own environment (``bench/pyfabrik_peer.py``). Returns (residuals (B,),
+    seconds of the best of ``rounds`` solves of all, timed there: process start excluded)."""
+    python = peer_python("pyfabrik", ["pyfabrik==0.4.0", "numpy<2"])
+    with tempfile.TemporaryDirectory() as tmp:
+        source, result = Path(tmp, "in.npz"), Path(tmp, "out.npz")
+        np.savez(source, start=start, targets=targets, tolerance=tolerance, rounds=rounds)
+        subprocess.run([str(python), str(Path(__file__).with_name("pyfabrik_peer.py")), str(source), str(result)], check=True)
+        out = np.load(result)
+        return out["residuals"], float(out["seconds"])
 
 
 def ikpy_solve(targets):

@@ -200,6 +200,8 @@ def write_report(json_path, out_path, command):
         "## FABRIK on one chain (10 unit links, tolerance 1e-3 L, at most 50 iterations; see bench/test_chains.py)",
         "",
         "a: targets from FK of random angles; b_ball: uniform in the ball of 0.98 L; c: 300-step Lissajous paths,",
+        "pyfabrik runs in its own environment (numpy < 2, bench/.peers/, made on first use), timed there; it has no",
+        "iteration cap, so it keeps going until the tolerance;",
         "warm-started; arm: shoulder cone, elbow hinge, wrist cone against the same arm free, on targets of",
         "random poses within the limits (admissible) and in the ball of 5 / 6.5 of its reach (tolerance 1e-3 reach).",
         "",

@@ -92,14 +92,15 @@ def test_chains_numpy(benchmark, target_set):
 
 @pytest.mark.parametrize("target_set", SETS)
 def test_chains_pyfabrik(benchmark, target_set):
-    pytest.importorskip("pyfabrik")
+    """pyfabrik in its own environment (numpy < 2, made on first use): timed there, best of 3."""
     try:
-        peers.pyfabrik_solve(straight(1), np.ones((1, 3)), TOL)
-    except AttributeError as e:  # vectormath predates numpy 2
-        pytest.skip(f"pyfabrik does not run with numpy {np.__version__} ({e}); it needs its own environment")
+        peers.peer_python("pyfabrik", ["pyfabrik==0.4.0", "numpy<2"])
+    except RuntimeError as e:
+        pytest.skip(f"pyfabrik: {e}")
     targets = SETS[target_set](300, np.random.default_rng(1))
-    res = benchmark.pedantic(peers.pyfabrik_solve, args=(straight(300), targets, TOL), rounds=1, iterations=1)
+    res, seconds = benchmark.pedantic(peers.pyfabrik_solve, args=(straight(300), targets, TOL, 3), rounds=1, iterations=1)
     _record(benchmark, 300, [np.nan], res)
+    benchmark.extra_info["solves_per_s"] = 300 / seconds
 
 
 ARM_LENGTHS = (3.0, 2.5, 1.0)
