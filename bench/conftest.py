@@ -10,6 +10,7 @@ import pytest
 
 import kernels
 import mocap
+from mocap import Motion, Skeleton
 from mocap.cli import sample_path
 
 DATA = Path(__file__).resolve().parent.parent / "tests" / "data"
@@ -68,3 +69,23 @@ def tiled_walk(n_frames):
     travel[1] = 0.0  # horizontal only (Y up)
     channels[:, cols] += np.repeat(np.arange(reps), walk.n_frames)[:, None] * travel
     return walk.with_channels(channels[:n_frames])
+
+
+def replicated_walk(copies, n_frames):
+    """``copies`` CMU walkers in one skeleton (a ROOT each, names suffixed ``#k``; 38 joints per
+    copy, End Sites included), each playing the tiled walk from its own frame: FK's cost against
+    the joint count on a real hierarchy."""
+    walk = tiled_walk(n_frames + 7 * copies)
+    sk = walk.skeleton
+    n, c = sk.n_joints, sk.n_channels
+
+    def shifted(a, by):
+        return np.concatenate([np.where(a >= 0, a + k * by, a) for k in range(copies)])
+
+    skeleton = Skeleton(names=tuple(f"{name}#{k}" for k in range(copies) for name in sk.names),
+                        parents=shifted(sk.parents, n).astype(np.int32), offsets=np.tile(sk.offsets, (copies, 1)),
+                        end_site=np.tile(sk.end_site, copies), channel_start=shifted(sk.channel_start, c).astype(np.int32),
+                        channel_count=np.tile(sk.channel_count, copies), pos_cols=shifted(sk.pos_cols, c).astype(np.int32),
+                        rot_cols=shifted(sk.rot_cols, c).astype(np.int32), rot_axes=np.tile(sk.rot_axes, (copies, 1)))
+    channels = np.concatenate([walk.channels[7 * k:7 * k + n_frames] for k in range(copies)], axis=1)
+    return Motion(skeleton, channels, walk.frame_time)

@@ -2,6 +2,7 @@
 
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 from collections import defaultdict
@@ -131,46 +132,75 @@ def _growth(by):
     return np.polyfit(np.log(sizes), np.log([by[n][1] for n in sizes]), 1)[0]
 
 
-def scaling_table(bench):
-    """Frames per second over clip length and threads per suite, with the fitted growth: the
-    exponent of time against frames (1 is linear)."""
-    suites = {"test_tree_both_hands": "tree FABRIK, both hands from the chest",
-              "test_limited_arm": "limited FABRIK, the arm (cone, hinge)",
-              "test_positions_to_rotations": "positions to rotations (a limb's write-back)",
-              "test_edit_whole_clip": "full-body edit (hands and feet)", "test_retarget_feet_planted": "retargeting, feet planted"}
+SCALING = {  # figure: (size parameter, what it counts, rate reported, threads where not a parameter, {test: suite})
+    "frames": ("n_frames", "frame", "frames_per_s", 2, {
+        "test_tree_both_hands": "tree FABRIK, both hands from the chest",
+        "test_limited_arm": "limited FABRIK, the arm (cone, hinge)",
+        "test_positions_to_rotations": "positions to rotations (a limb's write-back)",
+        "test_edit_whole_clip": "full-body edit (hands and feet)", "test_retarget_feet_planted": "retargeting, feet planted"}),
+    "characters": ("n_characters", "character", "frames_per_s", 2, {
+        "test_fk_characters": "forward kinematics", "test_edit_characters": "full-body edit (hands and feet)"}),
+    "joints": ("copies", "joint", "joint_frames_per_s", 1, {"test_fk_joints": "forward kinematics"}),
+    "crowd": ("n_characters", "character", "fps", 1, {"test_render_crowd": "instanced crowd, drawing and FK"}),
+}
+
+
+def _series(bench, figure):
+    """``{(suite, threads): {size: (rate, seconds)}}`` for one of ``SCALING``'s figures."""
+    size, _, rate, threads, suites = SCALING[figure]
     found = {}
     for name, params, stats, extra in _rows(bench):
         if name in suites:
-            key = (suites[name], params.get("n_threads", 2), params.get("target_name", ""))
-            found.setdefault(key, {})[params["n_frames"]] = (extra["frames_per_s"], stats["min"])
-    frames = sorted({f for c in found.values() for f in c})
-    lines = ["| suite | threads | " + " | ".join(f"{f:,} frames" for f in frames) + " | growth of time |",
-             "|---|---|" + "---|" * len(frames) + "---|"]
-    for (suite, threads, target), by in sorted(found.items()):
-        cells = [f"{by[f][0]:,.0f}" if f in by else "-" for f in frames]
-        growth = _growth(by)
-        label = suite + (f" onto {target}" if target else "")
-        lines.append(f"| {label} | {threads} | " + " | ".join(cells) + f" | frames^{growth:.2f} |")
-    return lines
+            label = suites[name] + (f" onto {params['target_name']}" if "target_name" in params else "")
+            n = extra["joints"] if figure == "joints" else params[size]
+            found.setdefault((label, params.get("n_threads", threads)), {})[n] = (extra[rate], stats["min"])
+    return found
 
 
-def characters_table(bench):
-    """Frames per second over the number of characters (1,000-frame clips) and threads for FK and
-    editing, with the fitted growth of time against characters (1 is linear)."""
-    suites = {"test_fk_characters": "forward kinematics", "test_edit_characters": "full-body edit (hands and feet)"}
-    found = {}
-    for name, params, stats, extra in _rows(bench):
-        if name in suites:
-            key = (suites[name], params.get("n_threads", 2))
-            found.setdefault(key, {})[params["n_characters"]] = (extra["frames_per_s"], stats["min"])
-    counts = sorted({n for by in found.values() for n in by})
-    lines = ["| suite | threads | " + " | ".join(f"{n:,} character{'s' * (n > 1)}" for n in counts) + " | growth of time |",
-             "|---|---|" + "---|" * len(counts) + "---|"]
+def scaling_table(bench, figure):
+    """The rate of each suite over the figure's sizes and threads, and the fitted growth of time
+    (the exponent of time against size: 1 is linear)."""
+    _, unit, rate, _, _ = SCALING[figure]
+    found = _series(bench, figure)
+    if not found:
+        return ["(not run)"]
+    sizes = sorted({n for by in found.values() for n in by})
+    scale, fmt = (1e6, "{:,.2f}") if rate == "joint_frames_per_s" else (1.0, "{:,.1f}" if rate == "fps" else "{:,.0f}")
+    lines = ["| suite | threads | " + " | ".join(f"{n:,} {unit}{'s' * (n > 1)}" for n in sizes) + " | growth of time |",
+             "|---|---|" + "---|" * len(sizes) + "---|"]
     for (suite, n_threads), by in sorted(found.items()):
-        growth = _growth(by)
-        lines.append(f"| {suite} | {n_threads} | " + " | ".join(f"{by[n][0]:,.0f}" if n in by else "-" for n in counts)
-                     + f" | characters^{growth:.2f} |")
+        cells = [fmt.format(by[n][0] / scale) if n in by else "-" for n in sizes]
+        lines.append(f"| {suite} | {n_threads} | " + " | ".join(cells) + f" | {unit}s^{_growth(by):.2f} |")
     return lines
+
+
+def scaling_plots(bench, folder):
+    """``scaling_<figure>.png`` in ``folder``: each suite's rate against size, log-log (matplotlib)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    for figure, (_, unit, rate, _, _) in SCALING.items():
+        found = _series(bench, figure)
+        if not found:
+            continue
+        fig, ax = plt.subplots(figsize=(11, 4.5))
+        colors = {suite: f"C{k}" for k, suite in enumerate(dict.fromkeys(suite for suite, _ in sorted(found)))}
+        for (suite, n_threads), by in sorted(found.items()):
+            sizes = sorted(by)
+            ax.plot(sizes, [by[n][0] for n in sizes], marker="o", color=colors[suite], linestyle="-" if n_threads > 1 else "--",
+                    label=f"{suite}, {n_threads} thread{'s' * (n_threads > 1)} (time ~ {unit}s^{_growth(by):.2f})")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(f"{unit}s")
+        ax.set_ylabel(rate.replace("_per_s", " per second").replace("_", " ") if rate != "fps" else "frames per second")
+        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+        fig.tight_layout()
+        fig.savefig(folder / f"scaling_{figure}.png", dpi=110)
+        plt.close(fig)
 
 
 def write_report(json_path, out_path, command):
@@ -200,7 +230,7 @@ def write_report(json_path, out_path, command):
         "## FABRIK on one chain (10 unit links, tolerance 1e-3 L, at most 50 iterations; see bench/test_chains.py)",
         "",
         "a: targets from FK of random angles; b_ball: uniform in the ball of 0.98 L; c: 300-step Lissajous paths,",
-        "warm-started; arm: shoulder cone, elbow hinge, wrist cone against the same arm free, on targets of",
+        "warm-started; arm: shoulder cone with twist within 90 degrees, elbow hinge, two-axis wrist against the same arm free, on targets of",
         "random poses within the limits (admissible) and in the ball of 5 / 6.5 of its reach (tolerance 1e-3 reach).",
         "pyfabrik runs in its own environment (numpy < 2, bench/.peers/, made on first use), timed there; it has no",
         "iteration cap, so it keeps going until the tolerance.",
@@ -220,12 +250,20 @@ def write_report(json_path, out_path, command):
         "",
         "## Scaling: frames per second over clip length (the CMU walk tiled), and time's fitted growth",
         "",
-        *scaling_table(bench),
+        *scaling_table(bench, "frames"),
         "",
         "## Scaling: frames per second over simultaneous characters (1,000-frame clips each, called one after",
         "another) and threads, and time's fitted growth",
         "",
-        *characters_table(bench),
+        *scaling_table(bench, "characters"),
+        "",
+        "## Scaling: million joint-frames per second of FK over the joint count (1 to 64 CMU walkers in one",
+        "skeleton, 1,000 frames, reused buffers; bench/test_fk.py::test_fk_joints), and time's fitted growth",
+        "",
+        *scaling_table(bench, "joints"),
+        "",
+        "Plots of the three, and of the crowd below: `scaling_frames.png`, `scaling_characters.png`,",
+        "`scaling_joints.png`, `scaling_crowd.png` beside this file.",
         "",
         "## Rendering at 640x480 on the CPU (Mesa llvmpipe through EGL; bench/test_render.py)",
         "",
@@ -240,6 +278,9 @@ def write_report(json_path, out_path, command):
         "",
         *crowd_table(bench),
         "",
+        *scaling_table(bench, "crowd"),
+        "",
     ]
     with open(out_path, "w") as f:
         f.write("\n".join(text))
+    scaling_plots(bench, Path(out_path).parent)

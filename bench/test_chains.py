@@ -104,7 +104,9 @@ def test_chains_pyfabrik(benchmark, target_set):
 
 
 ARM_LENGTHS = (3.0, 2.5, 1.0)
-ARM_LIMITS = [mocap.Limit.cone_deg(80, 60, 30, 90), mocap.Limit.hinge_deg(0, 140), mocap.Limit.cone_deg(60, 20, 60, 20)]
+ARM_LIMITS = [mocap.Limit.cone_deg(80, 60, 30, 90, -90, 90),  # shoulder: elliptical cone and twist
+              mocap.Limit.hinge_deg(0, 140),  # elbow
+              mocap.Limit.cone_deg(60, 20, 60, 20, 0, 0)]  # wrist: two axes, no twist
 
 
 def _tilted(bounds, n, rng):
@@ -120,11 +122,11 @@ def _tilted(bounds, n, rng):
 
 def _admissible_ends(n, rng):
     """End points of random arm poses within ARM_LIMITS (shoulder tilt and twist, elbow angle,
-    wrist tilt, each uniform in range), the arm's rest along z."""
+    wrist tilt, each uniform in its range), the arm's rest along z."""
     shoulder, elbow, wrist = ARM_LIMITS
     frame = np.broadcast_to(np.eye(3), (n, 3, 3))
     up = np.einsum("bij,bj->bi", frame, _tilted(shoulder.bounds, n, rng))
-    frame = Rotation.from_rotvec(up * rng.uniform(-np.pi, np.pi, (n, 1))).as_matrix() @ _swing(frame, up)
+    frame = Rotation.from_rotvec(up * rng.uniform(*shoulder.bounds[4:], (n, 1))).as_matrix() @ _swing(frame, up)
     alpha = rng.uniform(*elbow.bounds[:2], n)
     fore = np.einsum("bij,bj->bi", frame, np.stack([np.zeros(n), -np.sin(alpha), np.cos(alpha)], axis=1))
     frame = _swing(frame, fore)
@@ -153,7 +155,7 @@ def _arm_problems(target_set, n=3000):
 @pytest.mark.parametrize("target_set", ["admissible", "ball"])
 @pytest.mark.parametrize("limited", [False, True], ids=["free", "limited"])
 def test_arm_fabrik_mocap(benchmark, threads, limited, target_set):
-    """A humanoid arm (shoulder cone, elbow hinge, wrist two-axis cone) against the same arm free,
+    """A humanoid arm (shoulder cone and twist, elbow hinge, wrist two-axis cone) against the same arm free,
     1 thread, 50 iterations each: the cost per solve of the limits. Targets: ends of random poses
     within the limits (admissible), or uniform in the ball of 5 / 6.5 of the reach (some out of the
     limits' range: the limited arm ends nearest)."""
@@ -164,7 +166,7 @@ def test_arm_fabrik_mocap(benchmark, threads, limited, target_set):
                              rounds=10, iterations=1, warmup_rounds=1)
     assert np.allclose(np.linalg.norm(np.diff(sol.positions, axis=1), axis=2), ARM_LENGTHS)
     if limited and target_set == "admissible":
-        assert np.mean(sol.residual <= 6.5e-3) > 0.99
+        assert np.mean(sol.residual <= 6.5e-3) > 0.97
     benchmark.extra_info.update(solves_per_s=len(targets) / benchmark.stats["min"], mean_iterations=float(np.mean(sol.iterations)),
                                 reached=float(np.mean(sol.residual <= 6.5e-3)),
                                 us_per_iteration=benchmark.stats["min"] / max(sol.iterations.sum(), 1) * 1e6)

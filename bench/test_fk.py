@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bench import peers
-from bench.conftest import CHARACTERS, tiled_walk
+from bench.conftest import CHARACTERS, replicated_walk, tiled_walk
 
 JOINTS = 31  # real joints of the CMU skeleton (its 7 End Sites are computed too, not counted)
 FRAMES = [1_000, 10_000, 100_000, 1_000_000]
@@ -70,3 +70,19 @@ def test_fk_characters(benchmark, threads, n_characters, n_threads):
         np.testing.assert_allclose(pose.positions[:100], ref, rtol=0, atol=1e-9 * np.abs(ref).max())
     frames = sum(c.n_frames for c in clips)
     benchmark.extra_info.update(characters=n_characters, frames=frames, threads=n_threads, frames_per_s=frames / benchmark.stats["min"])
+
+
+@pytest.mark.parametrize("n_threads", [1, 2])
+@pytest.mark.parametrize("copies", [1, 4, 16, 64])
+def test_fk_joints(benchmark, threads, copies, n_threads):
+    """FK against the joint count: 1 to 64 walkers in one skeleton (38 to 2,432 joints, End Sites
+    included), 1,000 frames, into reused buffers."""
+    motion = replicated_walk(copies, 1_000)
+    threads(n_threads)
+    n = motion.skeleton.n_joints
+    out = (np.empty((1_000, n, 3)), np.empty((1_000, n, 4)))
+    pose = benchmark.pedantic(motion.fk, kwargs={"out": out}, rounds=10, iterations=1, warmup_rounds=1)
+    walk, k = tiled_walk(1_000 + 7 * copies), copies - 1  # the last walker against the walk alone
+    ref = walk.with_channels(walk.channels[7 * k:7 * k + 1_000]).fk().positions
+    np.testing.assert_allclose(pose.positions[:, k * walk.skeleton.n_joints:], ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+    benchmark.extra_info.update(frames=1_000, joints=n, threads=n_threads, joint_frames_per_s=n * 1_000 / benchmark.stats["min"])
