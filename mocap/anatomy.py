@@ -24,7 +24,7 @@ import numpy as np
 
 from kernels import anatomy as kernels
 from mocap.chains import Limit, neutral_frames
-from mocap.rotations import quat_rotate, quat_to_matrix
+from mocap.rotations import quat_rotate, quat_to_matrix, swing_between
 
 
 CONES = ("hip", "shoulder", "clavicle", "ankle", "wrist")
@@ -188,7 +188,7 @@ class Anatomy:
                 bent = np.linalg.norm(bend, axis=-1, keepdims=True) > np.sin(np.radians(5.0))
                 y = -_unit(np.where(bent, bend, hint))
                 starts[:, i - 1] = np.stack([np.cross(y, upper), y, upper], axis=-1)
-                starts[:, i] = _swing(starts[:, i - 1], lower)
+                starts[:, i] = quat_to_matrix(swing_between(upper, lower)) @ starts[:, i - 1]
                 world[i] = starts[:, i - 1]
                 limits.append(Limit.hinge_deg(*self.limits[kind]))
                 continue
@@ -224,15 +224,3 @@ def pointing(frames):
         out[f"{side}_knee"] = pelvis[:, :, 2]
         out[f"{side}_elbow"] = -chest[:, :, 2] + sign * chest[:, :, 0]
     return out
-
-
-def _swing(frames, v):
-    """frames (N, 3, 3) turned by the shortest arc from their z onto unit directions v (N, 3)."""
-    z = frames[:, :, 2]
-    c = np.cross(z, v)
-    k = 1.0 / np.maximum(1.0 + np.sum(z * v, -1), 1e-12)[:, None, None]
-    skew = np.zeros(frames.shape)
-    skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -c[:, 2], c[:, 1], -c[:, 0]
-    skew -= np.swapaxes(skew, 1, 2)
-    return (np.eye(3) + skew + k * skew @ skew) @ frames
-

@@ -156,11 +156,11 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     chest's frame, knee and elbow hinges about the axis they bend about in the capture, ankle and
     wrist cones; see ``Anatomy.chain_limits``), or ``{joint name: mocap.Limit}`` for joints of the
     chain, each about the joint's captured bone direction in that frame (how far the edit may bend
-    it away from the capture), joints not named free. Not combined with ``pole``. hold_orientation: the effector keeps
-    its captured world rotation (a planted foot stays as it was on the ground) instead of its
-    local one. keep_bend_axis: for a three-joint limb, twist the upper bone so that the middle
-    joint bends about the axis it bent about in the capture (no elbow bending sideways in its
-    upper arm's frame); not combined with ``limits``.
+    it away from the capture), joints not named free. Not combined with ``pole``.
+    hold_orientation: the effector keeps its captured world rotation (a planted foot stays as it
+    was on the ground) instead of its local one. keep_bend_axis: for a three-joint limb, twist the
+    upper bone so that the middle joint bends about the axis it bent about in the capture (no
+    elbow bending sideways in its upper arm's frame); not combined with ``limits``.
     Returns ``(Motion, IKReport)``.
     """
     sk = motion.skeleton
@@ -182,7 +182,7 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     else:
         poles = None if pole is None else f.targets(pole, "pole")
     per_bone = starts = limit_frames = None
-    if limits is not None and pole is not None:
+    if limits and pole is not None:
         raise ValueError("give either limits or a pole, not both (turning to the pole could break a limit)")
     if isinstance(limits, str):
         if limits != "anatomy":
