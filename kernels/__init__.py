@@ -69,8 +69,9 @@ def warmup():
     effector_of = np.array([-1, -1, 0], np.int32)
     fabrik_tree.solve_trees(np.empty_like(chain), its, res, chain, np.ones((1, 3)), parents, effector_of, np.ones(3),
                             np.ones((1, 1, 3)), 1e-3, 10, 0.0)
-    frames = np.empty((1, 2, 3, 3))
+    frames, limit_frames = np.empty((1, 2, 3, 3)), np.empty((1, 2, 3, 3))
     fabrik_limits.neutral_frames(frames, chain)
+    fabrik_limits.centred_limits(limit_frames, frames)
     lim = fabrik_limits.limits_of(np.array([1, 2]), np.ones((2, 6)))
-    fabrik_limits.solve_chains_limited(np.empty_like(chain), np.empty((1, 2)), its, res, chain, lengths, frames, frames, lim,
+    fabrik_limits.solve_chains_limited(np.empty_like(chain), np.empty((1, 2)), its, res, chain, lengths, frames, limit_frames, lim,
                                        np.ones((1, 3)), 1e-3, 10, 0.0)

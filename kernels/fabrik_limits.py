@@ -37,7 +37,8 @@ k to the end effector, ``y = (J J^T + lambda^2 I)^-1 e`` for the end effector's 
 Jacobian of the end effector in the joints' turns is ``-[r_k]x``, so ``J J^T`` is a sum of 3x3
 terms), each bone turned by the sum of the turns above it. A step is kept only if its projection
 is closer to the target; lambda shrinks after a kept step and grows after a refused one. The same
-arm then reaches 99.6 % in 50 iterations, 3.2 on average (bench ``test_arm_fabrik_mocap``).
+arm then reaches 99.6 % in 50 iterations, 3.2 on average; with the shoulder's twist held within 90
+degrees, 98 % in 3.9 (``tests/test_fabrik_limits.py``, bench ``test_arm_fabrik_mocap``).
 
 Sound because every pose the solver holds came out of the projection (limits and lengths exact)
 and the residual never grows. The solve ends at the tolerance; at ``max_iterations``; when a kept
@@ -265,8 +266,11 @@ def _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounded, current, lo, hi, alph
         c, s = cb * cg - sign * sb * sg, sb * cg + sign * cb * sg
         delta = 0.0
         if bounded:
-            delta = min(max(current + math.atan2(s, c), lo), hi) - current
-            c, s = math.cos(delta), math.sin(delta)
+            delta = math.atan2(s, c)
+            clamped = min(max(current + delta, lo), hi) - current
+            if clamped != delta:
+                delta = clamped
+                c, s = math.cos(delta), math.sin(delta)
         alpha = math.atan2(-(ya * c + yb * s + yc), za * c + zb * s + zc)
         cost = 1.0 - c + 100.0 * max(alpha_lo - alpha, alpha - alpha_hi, 0.0)
         if cost < best_cost:
@@ -415,10 +419,16 @@ def solve_chain_limited(points, twists, w, lengths, starts, limit_frames, lim, t
                 _swung(bone, k, bone, k, vx, vy, vz)
                 continue
             _swung(untwisted, k, mats, 0, vx, vy, vz)  # else its twist against the limit frame, clamped
-            tau = lo
             if hi > lo:
                 _swung(mats, 1, bone, k, vx, vy, vz)
-                tau = min(max(_twist_between(untwisted, k, mats, 1), lo), hi)
+                tau = _twist_between(untwisted, k, mats, 1)
+                if lo <= tau <= hi:  # within the limit: the frame carried
+                    twist[k] = tau
+                    _copy_frame(bone, k, mats, 1)
+                    continue
+                tau = min(max(tau, lo), hi)
+            else:
+                tau = lo
             twist[k] = tau
             if tau == 0.0:  # a hinge
                 _copy_frame(bone, k, untwisted, k)
@@ -478,6 +488,20 @@ def neutral_frames(frames, positions):
             frames[b, k, 0, 0], frames[b, k, 1, 0], frames[b, k, 2, 0] = xx, xy, xz
             frames[b, k, 0, 1], frames[b, k, 1, 1], frames[b, k, 2, 1] = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
             frames[b, k, 0, 2], frames[b, k, 1, 2], frames[b, k, 2, 2] = zx, zy, zz
+
+
+@kernel(parallel=True)
+def centred_limits(limit_frames, frames):
+    """limit_frames: (B, n - 1, 3, 3) out, the limit frames that centre every limit on the start
+    pose whose bone frames are ``frames`` (B, n - 1, 3, 3): joint 0's is bone 0's start frame,
+    joint k's is bone k's start frame seen from bone k-1's (``frames[k-1].T @ frames[k]``)."""
+    for b in prange(frames.shape[0]):
+        _copy_frame(limit_frames[b], 0, frames[b], 0)
+        for k in range(1, frames.shape[1]):
+            for r in range(3):
+                for c in range(3):
+                    limit_frames[b, k, r, c] = frames[b, k - 1, 0, r] * frames[b, k, 0, c] + \
+                        frames[b, k - 1, 1, r] * frames[b, k, 1, c] + frames[b, k - 1, 2, r] * frames[b, k, 2, c]
 
 
 @kernel(parallel=True)

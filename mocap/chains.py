@@ -153,9 +153,9 @@ def _solve_limited(positions, lengths, targets, limits, frames, limit_frames, to
         if not (along > 1 - 1e-9).all():
             b, k = np.argwhere(~(along > 1 - 1e-9))[0]
             raise ValueError(f"frames: the z axis of bone {k} of chain {b} is not along the bone")
-    if limit_frames is None:  # joint k's limit frame in bone k-1's: their offset in the start pose
-        limit_frames = frames.copy()
-        limit_frames[:, 1:] = np.swapaxes(frames[:, :-1], -1, -2) @ frames[:, 1:]
+    if limit_frames is None:
+        limit_frames = np.empty_like(frames)
+        fabrik_limits.centred_limits(limit_frames, frames)
     else:
         limit_frames = _frames_arg("limit_frames", limit_frames, shape)
     lim = fabrik_limits.limits_of(np.array([limit.kind for limit in limits]), np.array([limit.bounds for limit in limits]))
