@@ -414,10 +414,10 @@ def solve_chain_limited(points, twists, w, lengths, starts, limit_frames, lim, t
             points[k + 1, 0] = points[k, 0] + lengths[k] * vx
             points[k + 1, 1] = points[k, 1] + lengths[k] * vy
             points[k + 1, 2] = points[k, 2] + lengths[k] * vz
-            lo, hi = bounds[k, TWIST_MIN], bounds[k, TWIST_MAX]
-            if lo <= -math.pi and hi >= math.pi:  # a free twist: the frame carried
+            if _free_twist(bounds, k):  # the frame carried
                 _swung(bone, k, bone, k, vx, vy, vz)
                 continue
+            lo, hi = bounds[k, TWIST_MIN], bounds[k, TWIST_MAX]
             _swung(untwisted, k, mats, 0, vx, vy, vz)  # else its twist against the limit frame, clamped
             if hi > lo:
                 _swung(mats, 1, bone, k, vx, vy, vz)
