@@ -35,10 +35,11 @@ poses: 79 % reached in 50 iterations, 85 % in 200). So every later iteration pro
 Levenberg-Marquardt step instead: small turns ``w_k = r_k x y`` at every joint, ``r_k`` from joint
 k to the end effector, ``y = (J J^T + lambda^2 I)^-1 e`` for the end effector's error ``e`` (the
 Jacobian of the end effector in the joints' turns is ``-[r_k]x``, so ``J J^T`` is a sum of 3x3
-terms), each bone turned by the sum of the turns above it. A step is kept only if its projection
+terms; a hinge turns about its axis ``a`` only: ``g = a x r_k``, ``w_k = a (g . y)``), each bone
+turned by the sum of the turns above it. A step is kept only if its projection
 is closer to the target; lambda shrinks after a kept step and grows after a refused one. The same
 arm then reaches 99.6 % in 50 iterations, 3.2 on average; with the shoulder's twist held within 90
-degrees, 98 % in 3.9 (``tests/test_fabrik_limits.py``, bench ``test_arm_fabrik_mocap``).
+degrees, 98 % in 3.6 (``tests/test_fabrik_limits.py``, bench ``test_arm_fabrik_mocap``).
 
 Sound because every pose the solver holds came out of the projection (limits and lengths exact)
 and the residual never grows. The solve ends at the tolerance; at ``max_iterations``; when a kept
@@ -307,15 +308,36 @@ def _forward_anticipating(points, bone, limit_frames, mats, lengths, kinds, boun
 
 
 @kernel
-def _damped_step(points, start, tx, ty, tz, lam2):
+def _hinge_axis(bone, limit_frames, k):
+    """The world axis of joint k's hinge: its limit frame's x."""
+    if k == 0:
+        return limit_frames[0, 0, 0], limit_frames[0, 1, 0], limit_frames[0, 2, 0]
+    return (bone[k - 1, 0, 0] * limit_frames[k, 0, 0] + bone[k - 1, 0, 1] * limit_frames[k, 1, 0] + bone[k - 1, 0, 2] * limit_frames[k, 2, 0],
+            bone[k - 1, 1, 0] * limit_frames[k, 0, 0] + bone[k - 1, 1, 1] * limit_frames[k, 1, 0] + bone[k - 1, 1, 2] * limit_frames[k, 2, 0],
+            bone[k - 1, 2, 0] * limit_frames[k, 0, 0] + bone[k - 1, 2, 1] * limit_frames[k, 1, 0] + bone[k - 1, 2, 2] * limit_frames[k, 2, 0])
+
+
+@kernel
+def _damped_step(points, start, bone, limit_frames, kinds, tx, ty, tz, lam2):
     """points = ``start`` (n, 3) after the damped least-squares turns that move its end towards the
-    target (see the module docstring); lengths kept, limits not (the projection's job)."""
+    target (see the module docstring): about any axis at a joint, about its axis at a hinge
+    (``bone``, ``limit_frames``: the pose's frames); lengths kept, limits not (the projection's job)."""
     n = start.shape[0]
     e = n - 1
     ex, ey, ez = tx - start[e, 0], ty - start[e, 1], tz - start[e, 2]
     a00, a11, a22, a01, a02, a12 = lam2, lam2, lam2, 0.0, 0.0, 0.0
-    for k in range(n - 1):  # J J^T = sum over joints of |r|^2 I - r r^T
+    for k in range(n - 1):  # J J^T: |r|^2 I - r r^T for a joint, g g^T with g = axis x r for a hinge
         rx, ry, rz = start[e, 0] - start[k, 0], start[e, 1] - start[k, 1], start[e, 2] - start[k, 2]
+        if kinds[k] == HINGE:
+            ux, uy, uz = _hinge_axis(bone, limit_frames, k)
+            gx, gy, gz = uy * rz - uz * ry, uz * rx - ux * rz, ux * ry - uy * rx
+            a00 += gx * gx
+            a11 += gy * gy
+            a22 += gz * gz
+            a01 += gx * gy
+            a02 += gx * gz
+            a12 += gy * gz
+            continue
         r2 = rx * rx + ry * ry + rz * rz
         a00 += r2 - rx * rx
         a11 += r2 - ry * ry
@@ -333,7 +355,12 @@ def _damped_step(points, start, tx, ty, tz, lam2):
     points[0, 0], points[0, 1], points[0, 2] = start[0, 0], start[0, 1], start[0, 2]
     for k in range(n - 1):
         rx, ry, rz = start[e, 0] - start[k, 0], start[e, 1] - start[k, 1], start[e, 2] - start[k, 2]
-        wx, wy, wz = wx + ry * yz - rz * yy, wy + rz * yx - rx * yz, wz + rx * yy - ry * yx
+        if kinds[k] == HINGE:
+            ux, uy, uz = _hinge_axis(bone, limit_frames, k)
+            turn = (uy * rz - uz * ry) * yx + (uz * rx - ux * rz) * yy + (ux * ry - uy * rx) * yz
+            wx, wy, wz = wx + ux * turn, wy + uy * turn, wz + uz * turn
+        else:
+            wx, wy, wz = wx + ry * yz - rz * yy, wy + rz * yx - rx * yz, wz + rx * yy - ry * yx
         dx, dy, dz = start[k + 1, 0] - start[k, 0], start[k + 1, 1] - start[k, 1], start[k + 1, 2] - start[k, 2]
         # d turned by the Cayley rotation of c = w / 2: about w by 2 atan(|w| / 2) (|w| when small),
         # exact lengths without trigonometry: d + 2 (c x d + c x (c x d)) / (1 + |c|^2).
@@ -462,7 +489,7 @@ def solve_chain_limited(points, twists, w, lengths, starts, limit_frames, lim, t
         if iterations == 1:
             _forward_anticipating(points, bone, limit_frames, mats, lengths, kinds, bounds, inner, tx, ty, tz)
         else:
-            _damped_step(points, saved, tx, ty, tz, lam2)
+            _damped_step(points, saved, bone, limit_frames, kinds, tx, ty, tz, lam2)
     for k in range(n - 1):  # twist against the shortest swing from the start frame
         _swung(mats, 0, starts, k, bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2])
         twists[k] = _twist_between(mats, 0, bone, k)
