@@ -71,7 +71,7 @@ TWIST_MAX = 5
 # refused step, the largest tried; and how many too-slow kept steps in a row end a solve.
 _LAMBDA2 = 1e-4
 _SHRINK = 0.5
-_GROW = 10.0
+_GROW = 30.0
 _STALL = 1.0
 _SLOW = 2
 
