@@ -75,9 +75,10 @@ _GROW = 30.0
 _STALL = 1.0
 _SLOW = 2
 
-Limits = namedtuple("Limits", "kinds bounds inner")
+Limits = namedtuple("Limits", "kinds bounds inner arcs")
 Limits.__doc__ = """A chain's limits: kinds (n - 1,) int, bounds (n - 1, 6) radians, inner (n - 1,) the cosine
-of each cone's smallest angle (directions closer to the neutral one are inside; 2 for others)."""
+of each cone's smallest angle (directions closer to the neutral one are inside; 2 for others),
+arcs (n - 1, 4) a hinge's range as its ends' directions (cos min, sin min, cos max, sin max)."""
 
 Work = namedtuple("Work", "bone untwisted twist saved saved_bone saved_twist mats")
 Work.__doc__ = """One solver's scratch for chains of n points: bone, untwisted, saved_bone
@@ -91,7 +92,9 @@ arithmetic."""
 def limits_of(kinds, bounds):
     """``Limits`` from kinds (n - 1,) and bounds (n - 1, 6)."""
     inner = np.where(kinds == CONE, np.cos(bounds[:, :4].min(axis=1)), 2.0)
-    return Limits(np.ascontiguousarray(kinds, np.int64), np.ascontiguousarray(bounds, np.float64), inner)
+    arcs = np.stack([np.cos(bounds[:, 0]), np.sin(bounds[:, 0]), np.cos(bounds[:, 1]), np.sin(bounds[:, 1])], axis=1)
+    return Limits(np.ascontiguousarray(kinds, np.int64), np.ascontiguousarray(bounds, np.float64), inner,
+                  np.ascontiguousarray(np.where((kinds == HINGE)[:, None], arcs, 0.0)))
 
 
 @kernel
@@ -128,38 +131,50 @@ def _ellipse_nearest(u, v, a, b):
 
 
 @kernel
-def limit_direction(lx, ly, lz, kind, b0, b1, b2, b3, inner):
-    """The allowed unit direction nearest to ``l`` (unit, in the limit frame). b0..b3: the swing
-    bounds (cone angles, or hinge min, max); inner: see ``Limits``."""
-    if kind == CONE:
-        if lz >= inner:
-            return lx, ly, lz
-        s = math.sqrt(lx * lx + ly * ly)
-        phi = math.atan2(s, lz)
-        tx, ty = (phi * lx / s, phi * ly / s) if s > 1e-15 else (math.pi, 0.0)  # straight back: towards +x
-        a = b0 if tx >= 0.0 else b2
-        b = b1 if ty >= 0.0 else b3
-        inside = (tx * tx / (a * a) if a > 0.0 else (0.0 if tx == 0.0 else 2.0)) + \
-                 (ty * ty / (b * b) if b > 0.0 else (0.0 if ty == 0.0 else 2.0))
-        if inside <= 1.0:
-            return lx, ly, lz
-        nx, ny = _ellipse_nearest(abs(tx), abs(ty), a, b)
-        nx, ny = math.copysign(nx, tx), math.copysign(ny, ty)
-        phi = math.sqrt(nx * nx + ny * ny)
-        if phi < 1e-15:
-            return 0.0, 0.0, 1.0
-        s = math.sin(phi) / phi
-        return nx * s, ny * s, math.cos(phi)
-    if kind == HINGE:
-        r = math.sqrt(ly * ly + lz * lz)
-        alpha = math.atan2(-ly, lz)
-        if r < 1e-12:  # along the axis: take the nearer end
-            alpha = b0 if abs(b0) < abs(b1) else b1
-        elif b0 <= alpha <= b1:
-            return 0.0, ly / r, lz / r
-        alpha = min(max(alpha, b0), b1)
-        return 0.0, -math.sin(alpha), math.cos(alpha)
-    return lx, ly, lz
+def _cone_direction(lx, ly, lz, b0, b1, b2, b3, inner):
+    """The direction within the cone of angles ``b0..b3`` nearest to unit ``l`` (in the limit
+    frame); inner: see ``Limits``."""
+    if lz >= inner:
+        return lx, ly, lz
+    s = math.sqrt(lx * lx + ly * ly)
+    phi = math.atan2(s, lz)
+    tx, ty = (phi * lx / s, phi * ly / s) if s > 1e-15 else (math.pi, 0.0)  # straight back: towards +x
+    a = b0 if tx >= 0.0 else b2
+    b = b1 if ty >= 0.0 else b3
+    inside = (tx * tx / (a * a) if a > 0.0 else (0.0 if tx == 0.0 else 2.0)) + \
+             (ty * ty / (b * b) if b > 0.0 else (0.0 if ty == 0.0 else 2.0))
+    if inside <= 1.0:
+        return lx, ly, lz
+    nx, ny = _ellipse_nearest(abs(tx), abs(ty), a, b)
+    nx, ny = math.copysign(nx, tx), math.copysign(ny, ty)
+    phi = math.sqrt(nx * nx + ny * ny)
+    if phi < 1e-15:
+        return 0.0, 0.0, 1.0
+    s = math.sin(phi) / phi
+    return nx * s, ny * s, math.cos(phi)
+
+
+@kernel
+def _in_arc(c, s, lo, hi, clo, slo, chi, shi):
+    """Whether the angle of the direction ``(c, s)`` (any length) lies in ``[lo, hi]``, from the
+    ends' directions: on the inner side of both ends (of either, for a range wider than pi)."""
+    after_lo = clo * s - slo * c >= 0.0
+    before_hi = c * shi - s * chi >= 0.0
+    return (after_lo or before_hi) if hi - lo > math.pi else (after_lo and before_hi)
+
+
+@kernel
+def _hinge_direction(ly, lz, lo, hi, clo, slo, chi, shi):
+    """The direction in the hinge's plane (the limit frame's y-z), at an angle about x from z
+    within ``[lo, hi]`` (ends' directions ``clo..shi``), nearest to ``l``."""
+    r = math.sqrt(ly * ly + lz * lz)
+    if r < 1e-12:  # along the axis: take the nearer end
+        alpha = lo if abs(lo) < abs(hi) else hi
+    elif _in_arc(lz, -ly, lo, hi, clo, slo, chi, shi):
+        return 0.0, ly / r, lz / r
+    else:
+        alpha = min(max(math.atan2(-ly, lz), lo), hi)
+    return 0.0, -math.sin(alpha), math.cos(alpha)
 
 
 @kernel
@@ -250,12 +265,13 @@ def _turn_terms(bone, p, limit_frames, k, col, vx, vy, vz):
 
 
 @kernel
-def _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounded, current, lo, hi, alpha_lo, alpha_hi):
+def _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounded, current, lo, hi, alpha_lo, alpha_hi, clo, slo, chi, shi):
     """The turn of a hinge's parent bone about itself that puts the wanted direction in the hinge
     plane, as ``(cos, sin, angle)`` (the angle only when ``bounded``). ``(A, B, C)`` of the hinge
     normal, hinge y and z (``_turn_terms``); the parent's twist ``current`` and its limits
-    ``[lo, hi]``; the hinge's range. Of the two turns, the one whose hinge angle falls in the
-    range (the elbow bends the way it can), then the shorter."""
+    ``[lo, hi]``; the hinge's range and its ends' directions. Of the two turns, one whose hinge
+    angle falls in the range (the elbow bends the way it can), the shorter; else the one nearest
+    the range."""
     r = math.sqrt(a * a + b * b)
     if r < 1e-12:
         return 1.0, 0.0, 0.0
@@ -272,8 +288,12 @@ def _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounded, current, lo, hi, alph
             if clamped != delta:
                 delta = clamped
                 c, s = math.cos(delta), math.sin(delta)
-        alpha = math.atan2(-(ya * c + yb * s + yc), za * c + zb * s + zc)
-        cost = 1.0 - c + 100.0 * max(alpha_lo - alpha, alpha - alpha_hi, 0.0)
+        ly, lz = ya * c + yb * s + yc, za * c + zb * s + zc
+        if _in_arc(lz, -ly, alpha_lo, alpha_hi, clo, slo, chi, shi):
+            cost = 1.0 - c
+        else:
+            alpha = math.atan2(-ly, lz)
+            cost = 2.0 + max(alpha_lo - alpha, alpha - alpha_hi)
         if cost < best_cost:
             best_c, best_s, best_delta, best_cost = c, s, delta, cost
     return best_c, best_s, best_delta
@@ -300,7 +320,7 @@ def _forward_anticipating(points, bone, limit_frames, mats, lengths, kinds, boun
         dx, dy, dz = points[j, 0] - points[i, 0], points[j, 1] - points[i, 1], points[j, 2] - points[i, 2]
         r = math.sqrt(dx * dx + dy * dy + dz * dz)
         lx, ly, lz = _to_frame(mats, 1, dx / r, dy / r, dz / r)
-        lx, ly, lz = limit_direction(lx, ly, lz, CONE, bounds[j, 2], bounds[j, 3], bounds[j, 0], bounds[j, 1], inner[j])  # mirrored
+        lx, ly, lz = _cone_direction(lx, ly, lz, bounds[j, 2], bounds[j, 3], bounds[j, 0], bounds[j, 1], inner[j])  # mirrored
         dx, dy, dz = _from_frame(mats, 1, lx, ly, lz)
         points[i, 0] = points[j, 0] - lengths[i] * dx
         points[i, 1] = points[j, 1] - lengths[i] * dy
@@ -396,7 +416,7 @@ def solve_chain_limited(points, twists, w, lengths, starts, limit_frames, lim, t
     """
     n = points.shape[0]
     bone, untwisted, twist, saved, saved_bone, saved_twist, mats = w
-    kinds, bounds, inner = lim
+    kinds, bounds, inner, arcs = lim
     bx, by, bz = points[0, 0], points[0, 1], points[0, 2]
     reach = 0.0
     for k in range(n - 1):
@@ -429,13 +449,17 @@ def solve_chain_limited(points, twists, w, lengths, starts, limit_frames, lim, t
                     za, zb, zc = _turn_terms(bone, p, limit_frames, k, 2, vx, vy, vz)
                     bounded = not _free_twist(bounds, p)
                     c, sn, delta = _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounded, twist[p], bounds[p, TWIST_MIN],
-                                               bounds[p, TWIST_MAX], bounds[k, 0], bounds[k, 1])
+                                               bounds[p, TWIST_MAX], bounds[k, 0], bounds[k, 1], arcs[k, 0], arcs[k, 1],
+                                               arcs[k, 2], arcs[k, 3])
                     _twisted(bone, p, bone, p, c, sn)
                     twist[p] += delta
                 _matmul(mats, 0, bone, k - 1, limit_frames, k)
             if kind != FREE:
                 lx, ly, lz = _to_frame(mats, 0, vx, vy, vz)
-                mx, my, mz = limit_direction(lx, ly, lz, kind, bounds[k, 0], bounds[k, 1], bounds[k, 2], bounds[k, 3], inner[k])
+                if kind == CONE:
+                    mx, my, mz = _cone_direction(lx, ly, lz, bounds[k, 0], bounds[k, 1], bounds[k, 2], bounds[k, 3], inner[k])
+                else:
+                    mx, my, mz = _hinge_direction(ly, lz, bounds[k, 0], bounds[k, 1], arcs[k, 0], arcs[k, 1], arcs[k, 2], arcs[k, 3])
                 if mx != lx or my != ly or mz != lz:
                     vx, vy, vz = _from_frame(mats, 0, mx, my, mz)
             points[k + 1, 0] = points[k, 0] + lengths[k] * vx
