@@ -50,7 +50,7 @@ the residual and, at that rate, would not reach the tolerance in the iterations 
 of reach would otherwise creep towards its nearest pose for all its iterations).
 
 Twist about a bone does not move points, so a solution is the points and, per bone, its twist
-relative to the plain swing from its start direction; ``kernels.pose`` turns both into rotations.
+relative to the plain swing from its start frame; ``kernels.pose`` turns both into rotations.
 """
 
 import math
