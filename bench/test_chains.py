@@ -13,6 +13,7 @@ from scipy.spatial.transform import Rotation
 
 import mocap
 from bench import peers
+from mocap.rotations import quat_to_matrix, swing_between
 
 N_LINKS, L = 10, 10.0
 TOL = 1e-3 * L
@@ -136,10 +137,7 @@ def _admissible_ends(n, rng):
 
 def _swing(frame, v):
     """frame (n, 3, 3) turned by the shortest arc from its z onto unit directions v (n, 3)."""
-    axis = np.cross(frame[:, :, 2], v)
-    angle = np.arctan2(np.linalg.norm(axis, axis=1), np.einsum("bi,bi->b", frame[:, :, 2], v))
-    unit = axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300)
-    return Rotation.from_rotvec(unit * angle[:, None]).as_matrix() @ frame
+    return quat_to_matrix(swing_between(frame[:, :, 2], v)) @ frame
 
 
 def _arm_problems(target_set, n=3000):
