@@ -160,3 +160,25 @@ def test_anatomical_ik_validates(walk):
         mocap.solve_chain(walk, "LeftHand", "LeftArm", np.zeros(3), limits="anatomic")
     with pytest.raises(ValueError, match="either limits or a pole"):
         mocap.solve_chain(walk, "LeftHand", "LeftArm", np.zeros(3), limits="anatomy", pole=np.ones(3))
+
+
+def test_anatomical_ik_keeps_the_limits_on_every_clip(clip):
+    """The left arm and the left leg to its toe, on targets near the capture's, on every real
+    humanoid clip: no joint breaks a limit the capture kept."""
+    try:
+        body = humanoid(clip.skeleton)
+    except ValueError:
+        pytest.skip("not a humanoid")
+    clip = clip[:200]
+    fk = clip.fk()
+    anatomy, names = Anatomy(body, fk), clip.skeleton.names
+    rng = np.random.default_rng(4)
+    for base, end, roles in (("left_shoulder", "left_wrist", ["left_shoulder", "left_elbow"]),
+                             ("left_hip", "left_toe", ["left_hip", "left_knee", "left_ankle"])):
+        if end not in body.joints:
+            continue
+        b, e = body.joint(base), body.joint(end)
+        targets = fk.positions[:, e] + rng.normal(size=(clip.n_frames, 3)) * 0.1 * np.ptp(fk.positions[:, :, 1])
+        before = anatomy.broken(fk.positions, fk.rotations, roles=roles)
+        limited, _ = mocap.solve_chain(clip, names[e], names[b], targets, limits="anatomy")
+        assert _new_breaks(anatomy, limited, before, roles) == dict.fromkeys(roles, 0), (base, end)
