@@ -58,7 +58,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from kernels.fabrik import _copy, _distance, _place
+from kernels.fabrik import _copy, _distance, _place, _unbend_singular
 from kernels.jit import kernel, prange
 
 FREE = 0
@@ -423,6 +423,16 @@ def solve_chain_limited(points, twists, w, lengths, starts, limit_frames, lim, t
         _copy_frame(bone, k, starts, k)
         twist[k] = 0.0
         reach += lengths[k]
+    # The paper's singularity: a straight chain with the target on its line (or at the base: any
+    # line) never leaves it, under either proposal; bend it slightly first (``kernels.fabrik``).
+    d = math.sqrt((tx - bx) ** 2 + (ty - by) ** 2 + (tz - bz) ** 2)
+    if d > 1e-12 * reach:
+        _unbend_singular(points, lengths, tx, ty, tz, d)
+    else:
+        ex, ey, ez = points[n - 1, 0], points[n - 1, 1], points[n - 1, 2]
+        d = math.sqrt((ex - bx) ** 2 + (ey - by) ** 2 + (ez - bz) ** 2)
+        if d > 1e-12 * reach:
+            _unbend_singular(points, lengths, ex, ey, ez, d)
     lam2 = _LAMBDA2 * reach * reach
     iterations = 0
     residual = np.inf

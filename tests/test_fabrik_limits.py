@@ -222,3 +222,13 @@ def test_the_solver_body_runs_unjitted_alike():
             np.testing.assert_allclose(p1, p0, atol=1e-9)
             np.testing.assert_allclose(t1, t0, atol=1e-9)
     assert same >= 36
+
+
+@pytest.mark.parametrize("limits", [[Limit.free()] * 3, [Limit.cone_deg(170, 170, 170, 170)] * 3])
+def test_a_straight_chain_with_its_target_on_its_line_bends(limits):
+    """The paper's singularity, and a target at the base: either pass alone would stay on the line."""
+    start = np.zeros((3, 4, 3))
+    start[:, 1:, 2] = np.cumsum(ARM_LENGTHS)
+    targets = np.array([[0.0, 0.0, 3.0], [0.0, 0.0, 0.0], [0.0, 0.0, -2.0]])
+    sol = mocap.solve_chains(start, targets, tolerance=1e-3, limits=limits)
+    assert (sol.residual <= 1e-3).all()
