@@ -90,12 +90,12 @@ def _reach_through(points, lengths, first, step, x, y, z):
     points[first, 0], points[first, 1], points[first, 2] = x, y, z
     i = first + step
     while 0 <= i < n:
-        bone = i if step > 0 else i + 1  # the bone between i and the previous point (i - step)
+        length = lengths[i - 1] if step > 0 else lengths[i]  # the bone between i and the point just placed
         dx, dy, dz = points[i, 0] - x, points[i, 1] - y, points[i, 2] - z
         r = math.sqrt(dx * dx + dy * dy + dz * dz)
         if r < _TINY:
             dx, dy, dz, r = 1.0, 0.0, 0.0, 1.0
-        s = lengths[bone - 1] / r
+        s = length / r
         x, y, z = x + dx * s, y + dy * s, z + dz * s
         points[i, 0], points[i, 1], points[i, 2] = x, y, z
         i += step

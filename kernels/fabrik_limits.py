@@ -30,8 +30,9 @@ What proposes the points it projects: the first iteration is FABRIK's forward pa
 on the target, each cone anticipated: bone i kept within the mirrored cone of joint i+1). Plain
 alternating passes then stall: a joint on its limit slides along the limit's edge by a fraction
 of the residual per iteration, and the two passes can hold each other in a pose off the target
-(on a full arm, shoulder cone, elbow hinge, two-axis wrist, with targets of random admissible
-poses: 79 % reached in 50 iterations, 85 % in 200). So every later iteration proposes a
+(measured when this module alternated them, on a full arm, shoulder cone, elbow hinge, two-axis
+wrist, with targets of random admissible poses: 79 % reached in 50 iterations, 85 % in 200). So
+every later iteration proposes a
 Levenberg-Marquardt step instead: small turns ``w_k = r_k x y`` at every joint, ``r_k`` from joint
 k to the end effector, ``y = (J J^T + lambda^2 I)^-1 e`` for the end effector's error ``e`` (the
 Jacobian of the end effector in the joints' turns is ``-[r_k]x``, so ``J J^T`` is a sum of 3x3

@@ -8,8 +8,8 @@
   (the decimal parser relies on one IEEE multiply or divide being exact).
 - NumPy's error model: a float division by zero gives inf or NaN rather than raising. Kernels
   trust their inputs (``mocap`` validates them) and guard their own divisions; the check numba
-  would otherwise add to every division costs a branch and, worse, a raising path that keeps
-  numba from pruning the reference counting of the arrays a helper is handed.
+  would otherwise add to every division costs a branch and a raising path in every helper (the
+  limited FABRIK's projection ran about a third faster without them).
 - ``parallel=True`` is given only to kernels whose outer batch loop is a ``prange``.
 
 Compiled code is cached in a folder named after a hash of this package's sources
