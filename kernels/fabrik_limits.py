@@ -79,11 +79,13 @@ _SLOW = 2
 Limits = namedtuple("Limits", "kinds bounds inner arcs")
 Limits.__doc__ = """A chain's limits: kinds (n - 1,) int, bounds (n - 1, 6) radians, inner (n - 1,) the cosine
 of each cone's smallest angle (directions closer to the neutral one are inside; 2 for others),
-arcs (n - 1, 4) a hinge's range as its ends' directions (cos min, sin min, cos max, sin max)."""
+arcs (n - 1, 8) a hinge's range, then the twist's, as their ends' directions (cos min, sin min,
+cos max, sin max; a range's ends are compared with directions this way, without an atan2)."""
 
 Work = namedtuple("Work", "bone untwisted twist saved saved_bone saved_twist mats")
 Work.__doc__ = """One solver's scratch for chains of n points: bone, untwisted, saved_bone
-(n - 1, 3, 3); twist, saved_twist (n - 1,); saved (n, 3); mats (2, 3, 3).
+(n - 1, 3, 3); twist, saved_twist (n - 1, 2) the bones' twists as (cos, sin); saved (n, 3);
+mats (2, 3, 3).
 
 The helpers below take a frame as an array of frames and an index (``bone, k``), never as a view:
 a view handed to a call costs reference counting, which in this inner loop cost more than the
@@ -93,15 +95,16 @@ arithmetic."""
 def limits_of(kinds, bounds):
     """``Limits`` from kinds (n - 1,) and bounds (n - 1, 6)."""
     inner = np.where(kinds == CONE, np.cos(bounds[:, :4].min(axis=1)), 2.0)
-    arcs = np.stack([np.cos(bounds[:, 0]), np.sin(bounds[:, 0]), np.cos(bounds[:, 1]), np.sin(bounds[:, 1])], axis=1)
-    return Limits(np.ascontiguousarray(kinds, np.int64), np.ascontiguousarray(bounds, np.float64), inner,
-                  np.ascontiguousarray(np.where((kinds == HINGE)[:, None], arcs, 0.0)))
+    ends = bounds[:, [0, 1, TWIST_MIN, TWIST_MAX]]
+    arcs = np.stack([np.cos(ends), np.sin(ends)], axis=2).reshape(-1, 8)
+    arcs[kinds != HINGE, :4] = 0.0
+    return Limits(np.ascontiguousarray(kinds, np.int64), np.ascontiguousarray(bounds, np.float64), inner, arcs)
 
 
 @kernel
 def _work(n):
-    return Work(np.empty((n - 1, 3, 3)), np.empty((n - 1, 3, 3)), np.empty(n - 1),
-                np.empty((n, 3)), np.empty((n - 1, 3, 3)), np.empty(n - 1), np.empty((2, 3, 3)))
+    return Work(np.empty((n - 1, 3, 3)), np.empty((n - 1, 3, 3)), np.empty((n - 1, 2)),
+                np.empty((n, 3)), np.empty((n - 1, 3, 3)), np.empty((n - 1, 2)), np.empty((2, 3, 3)))
 
 
 @kernel
@@ -242,9 +245,9 @@ def _twisted(out, o, src, s, c, sn):
 
 @kernel
 def _twist_between(a, i, b, j):
-    """Angle about their shared z axis from frame a[i] to frame b[j]."""
-    return math.atan2(a[i, 0, 1] * b[j, 0, 0] + a[i, 1, 1] * b[j, 1, 0] + a[i, 2, 1] * b[j, 2, 0],
-                      a[i, 0, 0] * b[j, 0, 0] + a[i, 1, 0] * b[j, 1, 0] + a[i, 2, 0] * b[j, 2, 0])
+    """The turn about their shared z axis from frame a[i] to frame b[j], as (cos, sin)."""
+    return (a[i, 0, 0] * b[j, 0, 0] + a[i, 1, 0] * b[j, 1, 0] + a[i, 2, 0] * b[j, 2, 0],
+            a[i, 0, 1] * b[j, 0, 0] + a[i, 1, 1] * b[j, 1, 0] + a[i, 2, 1] * b[j, 2, 0])
 
 
 @kernel
@@ -266,38 +269,36 @@ def _turn_terms(bone, p, limit_frames, k, col, vx, vy, vz):
 
 
 @kernel
-def _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounded, current, lo, hi, alpha_lo, alpha_hi, clo, slo, chi, shi):
+def _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounds, arcs, p, k, tc, ts):
     """The turn of a hinge's parent bone about itself that puts the wanted direction in the hinge
-    plane, as ``(cos, sin, angle)`` (the angle only when ``bounded``). ``(A, B, C)`` of the hinge
-    normal, hinge y and z (``_turn_terms``); the parent's twist ``current`` and its limits
-    ``[lo, hi]``; the hinge's range and its ends' directions. Of the two turns, one whose hinge
-    angle falls in the range (the elbow bends the way it can), the shorter; else the one nearest
-    the range."""
+    plane, as ``(cos, sin)``. ``(A, B, C)`` of the hinge normal, hinge y and z (``_turn_terms``);
+    p, k: the parent joint and the hinge in ``bounds``, ``arcs`` (``Limits``); ``(tc, ts)``: the
+    parent's twist, within its limit. A turn that would take the twist out of its limit stops at
+    the end it meets. Of the two turns, one whose hinge angle falls in the range (the elbow bends
+    the way it can), the shorter; else the one nearest the range."""
     r = math.sqrt(a * a + b * b)
     if r < 1e-12:
-        return 1.0, 0.0, 0.0
+        return 1.0, 0.0
     cb, sb = a / r, b / r
     cg = min(1.0, max(-1.0, -c0 / r))  # A cos + B sin + C = 0: the turn is beta +- gamma
     sg = math.sqrt(1.0 - cg * cg)
-    best_c, best_s, best_delta, best_cost = 1.0, 0.0, 0.0, 1e300
+    bounded = not _free_twist(bounds, p)
+    best_c, best_s, best_cost = 1.0, 0.0, 1e300
     for sign in (1.0, -1.0):
         c, s = cb * cg - sign * sb * sg, sb * cg + sign * cb * sg
-        delta = 0.0
-        if bounded:
-            delta = math.atan2(s, c)
-            clamped = min(max(current + delta, lo), hi) - current
-            if clamped != delta:
-                delta = clamped
-                c, s = math.cos(delta), math.sin(delta)
+        if bounded and not _in_arc(tc * c - ts * s, ts * c + tc * s, bounds[p, TWIST_MIN], bounds[p, TWIST_MAX],
+                                   arcs[p, 4], arcs[p, 5], arcs[p, 6], arcs[p, 7]):
+            e = 6 if s >= 0.0 else 4  # the end met turning that way; the turn up to it
+            c, s = arcs[p, e] * tc + arcs[p, e + 1] * ts, arcs[p, e + 1] * tc - arcs[p, e] * ts
         ly, lz = ya * c + yb * s + yc, za * c + zb * s + zc
-        if _in_arc(lz, -ly, alpha_lo, alpha_hi, clo, slo, chi, shi):
+        if _in_arc(lz, -ly, bounds[k, 0], bounds[k, 1], arcs[k, 0], arcs[k, 1], arcs[k, 2], arcs[k, 3]):
             cost = 1.0 - c
         else:
             alpha = math.atan2(-ly, lz)
-            cost = 2.0 + max(alpha_lo - alpha, alpha - alpha_hi)
+            cost = 2.0 + max(bounds[k, 0] - alpha, alpha - bounds[k, 1])
         if cost < best_cost:
-            best_c, best_s, best_delta, best_cost = c, s, delta, cost
-    return best_c, best_s, best_delta
+            best_c, best_s, best_cost = c, s, cost
+    return best_c, best_s
 
 
 @kernel
@@ -400,7 +401,7 @@ def _keep(saved, saved_bone, saved_twist, points, bone, twist):
     _copy(saved, points)
     for k in range(bone.shape[0]):
         _copy_frame(saved_bone, k, bone, k)
-        saved_twist[k] = twist[k]
+        saved_twist[k, 0], saved_twist[k, 1] = twist[k, 0], twist[k, 1]
 
 
 @kernel
@@ -422,7 +423,6 @@ def solve_chain_limited(points, twists, w, lengths, starts, limit_frames, lim, t
     reach = 0.0
     for k in range(n - 1):
         _copy_frame(bone, k, starts, k)
-        twist[k] = 0.0
         reach += lengths[k]
     # The paper's singularity: a straight chain with the target on its line (or at the base: any
     # line) never leaves it, under either proposal; bend it slightly first (``kernels.fabrik``).
@@ -436,90 +436,99 @@ def solve_chain_limited(points, twists, w, lengths, starts, limit_frames, lim, t
             _unbend_singular(points, lengths, ex, ey, ez, d)
     lam2 = _LAMBDA2 * reach * reach
     iterations = 0
-    residual = np.inf
     slow = 0
+    # The start is projected (made admissible) only if it may be the answer: when it is already
+    # within the tolerance, or when the first proposal's projection comes out no closer than the
+    # start as given. Otherwise that projection is the first pose held (one projection fewer).
+    residual = _distance(points, n - 1, tx, ty, tz)
+    project = residual <= tolerance
+    unprojected = not project
+    if project:
+        residual = np.inf
     while True:
-        # Project: the limited backward pass, from the base, each bone towards its proposed end
-        # point, limited, at its length, its frame carried (written out here, not called: a call
-        # with this many arrays costs their reference counting, more than the pass itself).
-        points[0, 0], points[0, 1], points[0, 2] = bx, by, bz
-        for k in range(n - 1):
-            vx, vy, vz = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1], points[k + 1, 2] - points[k, 2]
-            r = math.sqrt(vx * vx + vy * vy + vz * vz)
-            if r < 1e-12:
-                vx, vy, vz, r = bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2], 1.0
-            vx, vy, vz = vx / r, vy / r, vz / r
-            kind = kinds[k]
-            if k == 0:
-                _copy_frame(mats, 0, limit_frames, 0)
-            else:
-                if kind == HINGE:  # turn the parent bone so that the hinge plane holds v
-                    p = k - 1
-                    a, b, c0 = _turn_terms(bone, p, limit_frames, k, 0, vx, vy, vz)
-                    ya, yb, yc = _turn_terms(bone, p, limit_frames, k, 1, vx, vy, vz)
-                    za, zb, zc = _turn_terms(bone, p, limit_frames, k, 2, vx, vy, vz)
-                    bounded = not _free_twist(bounds, p)
-                    c, sn, delta = _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounded, twist[p], bounds[p, TWIST_MIN],
-                                               bounds[p, TWIST_MAX], bounds[k, 0], bounds[k, 1], arcs[k, 0], arcs[k, 1],
-                                               arcs[k, 2], arcs[k, 3])
-                    _twisted(bone, p, bone, p, c, sn)
-                    twist[p] += delta
-                _matmul(mats, 0, bone, k - 1, limit_frames, k)
-            if kind != FREE:
-                lx, ly, lz = _to_frame(mats, 0, vx, vy, vz)
-                if kind == CONE:
-                    mx, my, mz = _cone_direction(lx, ly, lz, bounds[k, 0], bounds[k, 1], bounds[k, 2], bounds[k, 3], inner[k])
+        if project:
+            # Project: the limited backward pass, from the base, each bone towards its proposed end
+            # point, limited, at its length, its frame carried (written out here, not called: a call
+            # with this many arrays costs their reference counting, more than the pass itself).
+            points[0, 0], points[0, 1], points[0, 2] = bx, by, bz
+            for k in range(n - 1):
+                vx, vy, vz = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1], points[k + 1, 2] - points[k, 2]
+                r = math.sqrt(vx * vx + vy * vy + vz * vz)
+                if r < 1e-12:
+                    vx, vy, vz, r = bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2], 1.0
+                vx, vy, vz = vx / r, vy / r, vz / r
+                kind = kinds[k]
+                if k == 0:
+                    _copy_frame(mats, 0, limit_frames, 0)
                 else:
-                    mx, my, mz = _hinge_direction(ly, lz, bounds[k, 0], bounds[k, 1], arcs[k, 0], arcs[k, 1], arcs[k, 2], arcs[k, 3])
-                if mx != lx or my != ly or mz != lz:
-                    vx, vy, vz = _from_frame(mats, 0, mx, my, mz)
-            points[k + 1, 0] = points[k, 0] + lengths[k] * vx
-            points[k + 1, 1] = points[k, 1] + lengths[k] * vy
-            points[k + 1, 2] = points[k, 2] + lengths[k] * vz
-            if _free_twist(bounds, k):  # the frame carried
-                _swung(bone, k, bone, k, vx, vy, vz)
-                continue
-            lo, hi = bounds[k, TWIST_MIN], bounds[k, TWIST_MAX]
-            _swung(untwisted, k, mats, 0, vx, vy, vz)  # else its twist against the limit frame, clamped
-            if hi > lo:
-                _swung(mats, 1, bone, k, vx, vy, vz)
-                tau = _twist_between(untwisted, k, mats, 1)
-                if lo <= tau <= hi:  # within the limit: the frame carried
-                    twist[k] = tau
-                    _copy_frame(bone, k, mats, 1)
+                    if kind == HINGE:  # turn the parent bone so that the hinge plane holds v
+                        p = k - 1
+                        a, b, c0 = _turn_terms(bone, p, limit_frames, k, 0, vx, vy, vz)
+                        ya, yb, yc = _turn_terms(bone, p, limit_frames, k, 1, vx, vy, vz)
+                        za, zb, zc = _turn_terms(bone, p, limit_frames, k, 2, vx, vy, vz)
+                        tc, ts = twist[p, 0], twist[p, 1]
+                        c, sn = _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounds, arcs, p, k, tc, ts)
+                        _twisted(bone, p, bone, p, c, sn)
+                        twist[p, 0], twist[p, 1] = tc * c - ts * sn, ts * c + tc * sn
+                    _matmul(mats, 0, bone, k - 1, limit_frames, k)
+                if kind != FREE:
+                    lx, ly, lz = _to_frame(mats, 0, vx, vy, vz)
+                    if kind == CONE:
+                        mx, my, mz = _cone_direction(lx, ly, lz, bounds[k, 0], bounds[k, 1], bounds[k, 2], bounds[k, 3], inner[k])
+                    else:
+                        mx, my, mz = _hinge_direction(ly, lz, bounds[k, 0], bounds[k, 1], arcs[k, 0], arcs[k, 1], arcs[k, 2], arcs[k, 3])
+                    if mx != lx or my != ly or mz != lz:
+                        vx, vy, vz = _from_frame(mats, 0, mx, my, mz)
+                points[k + 1, 0] = points[k, 0] + lengths[k] * vx
+                points[k + 1, 1] = points[k, 1] + lengths[k] * vy
+                points[k + 1, 2] = points[k, 2] + lengths[k] * vz
+                if _free_twist(bounds, k):  # the frame carried
+                    _swung(bone, k, bone, k, vx, vy, vz)
                     continue
-                tau = min(max(tau, lo), hi)
-            else:
-                tau = lo
-            twist[k] = tau
-            if tau == 0.0:  # a hinge
-                _copy_frame(bone, k, untwisted, k)
-            else:
-                _twisted(bone, k, untwisted, k, math.cos(tau), math.sin(tau))
-        # Judge: keep the pose if closer, else go back to the kept one.
-        new = _distance(points, n - 1, tx, ty, tz)
-        if new < residual:
-            rate = new / residual
-            gain = residual - new
-            residual = new
-            if iterations > 1:
-                lam2 *= _SHRINK
-            if gain < min_change:
-                break
-            slow = slow + 1 if iterations > 1 and new > tolerance and rate > 0.8 and \
-                math.log(tolerance / new) / math.log(rate) > max_iterations - iterations else 0
-            if slow == _SLOW:
-                break
-        else:
-            _keep(points, bone, twist, saved, saved_bone, saved_twist)
-            if iterations > 1:
-                lam2 *= _GROW
-                if lam2 > _STALL * reach * reach:
+                lo, hi = bounds[k, TWIST_MIN], bounds[k, TWIST_MAX]
+                _swung(untwisted, k, mats, 0, vx, vy, vz)  # else its twist against the limit frame, clamped
+                c, sn = arcs[k, 4], arcs[k, 5]
+                if hi > lo:
+                    _swung(mats, 1, bone, k, vx, vy, vz)
+                    tc, ts = _twist_between(untwisted, k, mats, 1)
+                    if _in_arc(tc, ts, lo, hi, c, sn, arcs[k, 6], arcs[k, 7]):  # within the limit: the frame carried
+                        r = math.sqrt(tc * tc + ts * ts)  # unit, so that frames turned by it stay orthonormal
+                        twist[k, 0], twist[k, 1] = tc / r, ts / r
+                        _copy_frame(bone, k, mats, 1)
+                        continue
+                    if tc * arcs[k, 6] + ts * arcs[k, 7] > tc * c + ts * sn:  # the nearer end
+                        c, sn = arcs[k, 6], arcs[k, 7]
+                twist[k, 0], twist[k, 1] = c, sn
+                _twisted(bone, k, untwisted, k, c, sn)
+            # Judge: keep the pose if closer, else go back to the kept one.
+            new = _distance(points, n - 1, tx, ty, tz)
+            if new < residual:
+                rate = new / residual
+                gain = residual - new
+                residual = new
+                if iterations > 1:
+                    lam2 *= _SHRINK
+                if gain < min_change:
                     break
-        if residual <= tolerance or iterations == max_iterations:
-            break
+                slow = slow + 1 if iterations > 1 and new > tolerance and rate > 0.8 and \
+                    math.log(tolerance / new) / math.log(rate) > max_iterations - iterations else 0
+                if slow == _SLOW:
+                    break
+            else:
+                _keep(points, bone, twist, saved, saved_bone, saved_twist)
+                if iterations == 1 and unprojected:  # back to the start, to be projected, then stepped from
+                    unprojected = False
+                    residual = np.inf
+                    continue
+                if iterations > 1:
+                    lam2 *= _GROW
+                    if lam2 > _STALL * reach * reach:
+                        break
+            if residual <= tolerance or iterations == max_iterations:
+                break
         # Propose: FABRIK's forward pass first, damped least-squares steps after.
         iterations += 1
+        project = True
         _keep(saved, saved_bone, saved_twist, points, bone, twist)
         if iterations == 1:
             _forward_anticipating(points, bone, limit_frames, mats, lengths, kinds, bounds, inner, tx, ty, tz)
@@ -527,7 +536,8 @@ def solve_chain_limited(points, twists, w, lengths, starts, limit_frames, lim, t
             _damped_step(points, saved, bone, limit_frames, kinds, tx, ty, tz, lam2)
     for k in range(n - 1):  # twist against the shortest swing from the start frame
         _swung(mats, 0, starts, k, bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2])
-        twists[k] = _twist_between(mats, 0, bone, k)
+        c, sn = _twist_between(mats, 0, bone, k)
+        twists[k] = math.atan2(sn, c)
     return iterations, residual
 
 
