@@ -82,10 +82,14 @@ of each cone's smallest angle (directions closer to the neutral one are inside; 
 arcs (n - 1, 8) a hinge's range, then the twist's, as their ends' directions (cos min, sin min,
 cos max, sin max; a range's ends are compared with directions this way, without an atan2)."""
 
-Work = namedtuple("Work", "bone untwisted twist saved saved_bone saved_twist mats")
-Work.__doc__ = """One solver's scratch for chains of n points: bone, untwisted, saved_bone
-(n - 1, 3, 3); twist, saved_twist (n - 1, 2) the bones' twists as (cos, sin); saved (n, 3);
-mats (2, 3, 3).
+Work = namedtuple("Work", "points lengths starts limit_frames bone untwisted twist stops saved saved_bone saved_twist "
+                         "saved_stops mats")
+Work.__doc__ = """One thread's scratch for chains of n points: the chain being solved (points (n, 3), lengths
+(n - 1,), starts, limit_frames (n - 1, 3, 3): see ``solve_span_limited``); bone, untwisted,
+saved_bone (n - 1, 3, 3); twist, saved_twist (n - 1, 2) the bones' twists as (cos, sin); stops,
+saved_stops (n - 1, 2, 3) each joint's turn axes that the last projection held at a limit,
+outward (zero: none): its swing's, and its twist's where a hinge child turned it to an end;
+saved (n, 3); mats (2, 3, 3).
 
 The helpers below take a frame as an array of frames and an index (``bone, k``), never as a view:
 a view handed to a call costs reference counting, which in this inner loop cost more than the
@@ -103,8 +107,9 @@ def limits_of(kinds, bounds):
 
 @kernel
 def _work(n):
-    return Work(np.empty((n - 1, 3, 3)), np.empty((n - 1, 3, 3)), np.empty((n - 1, 2)),
-                np.empty((n, 3)), np.empty((n - 1, 3, 3)), np.empty((n - 1, 2)), np.empty((2, 3, 3)))
+    return Work(np.empty((n, 3)), np.empty(n - 1), np.empty((n - 1, 3, 3)), np.empty((n - 1, 3, 3)),
+                np.empty((n - 1, 3, 3)), np.empty((n - 1, 3, 3)), np.empty((n - 1, 2)), np.zeros((n - 1, 2, 3)),
+                np.empty((n, 3)), np.empty((n - 1, 3, 3)), np.empty((n - 1, 2)), np.zeros((n - 1, 2, 3)), np.empty((2, 3, 3)))
 
 
 @kernel
@@ -170,15 +175,18 @@ def _in_arc(c, s, lo, hi, clo, slo, chi, shi):
 @kernel
 def _hinge_direction(ly, lz, lo, hi, clo, slo, chi, shi):
     """The direction in the hinge's plane (the limit frame's y-z), at an angle about x from z
-    within ``[lo, hi]`` (ends' directions ``clo..shi``), nearest to ``l``."""
+    within ``[lo, hi]`` (ends' directions ``clo..shi``), nearest to ``l``; and the end it was held
+    at (1 max, -1 min, 0 none)."""
     r = math.sqrt(ly * ly + lz * lz)
     if r < 1e-12:  # along the axis: take the nearer end
         alpha = lo if abs(lo) < abs(hi) else hi
-    elif _in_arc(lz, -ly, lo, hi, clo, slo, chi, shi):
-        return 0.0, ly / r, lz / r
-    else:
-        alpha = min(max(math.atan2(-ly, lz), lo), hi)
-    return 0.0, -math.sin(alpha), math.cos(alpha)
+        return 0.0, -math.sin(alpha), math.cos(alpha), 0.0
+    if _in_arc(lz, -ly, lo, hi, clo, slo, chi, shi):
+        return 0.0, ly / r, lz / r, 0.0
+    alpha = math.atan2(-ly, lz)
+    if alpha > hi:
+        return 0.0, -shi, chi, 1.0
+    return 0.0, -slo, clo, -1.0
 
 
 @kernel
@@ -251,8 +259,22 @@ def _twist_between(a, i, b, j):
 
 
 @kernel
-def _free_twist(bounds, k):
-    return bounds[k, TWIST_MIN] <= -math.pi and bounds[k, TWIST_MAX] >= math.pi
+def _stop(stops, k, slot, ax, ay, az):
+    """stops[k, slot] = unit ``a`` (zero if ``a`` is)."""
+    r = math.sqrt(ax * ax + ay * ay + az * az)
+    r = 1.0 / r if r > 1e-12 else 0.0
+    stops[k, slot, 0], stops[k, slot, 1], stops[k, slot, 2] = ax * r, ay * r, az * r
+
+
+@kernel
+def _held(stops, k, slot):
+    return stops[k, slot, 0] != 0.0 or stops[k, slot, 1] != 0.0 or stops[k, slot, 2] != 0.0
+
+
+@kernel
+def _free_twist(lo, hi):
+    """Whether the twist range ``[lo, hi]`` (within ``[-pi, pi]``) is the whole turn."""
+    return hi - lo >= 2.0 * math.pi
 
 
 @kernel
@@ -269,64 +291,39 @@ def _turn_terms(bone, p, limit_frames, k, col, vx, vy, vz):
 
 
 @kernel
-def _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounds, arcs, p, k, tc, ts):
+def _hinge_turn(xa, xb, xc, ya, yb, yc, za, zb, zc, tc, ts, tlo, thi, ctlo, stlo, cthi, sthi, lo, hi, clo, slo, chi, shi):
     """The turn of a hinge's parent bone about itself that puts the wanted direction in the hinge
-    plane, as ``(cos, sin)``. ``(A, B, C)`` of the hinge normal, hinge y and z (``_turn_terms``);
-    p, k: the parent joint and the hinge in ``bounds``, ``arcs`` (``Limits``); ``(tc, ts)``: the
-    parent's twist, within its limit. A turn that would take the twist out of its limit stops at
-    the end it meets. Of the two turns, one whose hinge angle falls in the range (the elbow bends
-    the way it can), the shorter; else the one nearest the range."""
-    r = math.sqrt(a * a + b * b)
+    plane, as ``(cos, sin)``; and the parent's twist end it stopped at (1 max, -1 min, 0 none).
+    ``(A, B, C)`` of the hinge normal, hinge y and z (``_turn_terms``); the parent's twist
+    ``(tc, ts)`` (cos, sin), within its limit ``[tlo, thi]`` (ends' directions ``ctlo..sthi``);
+    the hinge's range ``[lo, hi]`` and its ends' directions ``clo..shi``. A turn that would take
+    the twist out of its limit stops at the end it meets. Of the two turns, one whose hinge angle
+    falls in the range (the elbow bends the way it can), the shorter; else the one nearest the
+    range. Scalars only: arrays handed to a call cost their reference counting."""
+    r = math.sqrt(xa * xa + xb * xb)
     if r < 1e-12:
-        return 1.0, 0.0
-    cb, sb = a / r, b / r
-    cg = min(1.0, max(-1.0, -c0 / r))  # A cos + B sin + C = 0: the turn is beta +- gamma
+        return 1.0, 0.0, 0.0
+    cb, sb = xa / r, xb / r
+    cg = min(1.0, max(-1.0, -xc / r))  # A cos + B sin + C = 0: the turn is beta +- gamma
     sg = math.sqrt(1.0 - cg * cg)
-    bounded = not _free_twist(bounds, p)
-    best_c, best_s, best_cost = 1.0, 0.0, 1e300
+    bounded = not _free_twist(tlo, thi)
+    best_c, best_s, best_end, best_cost = 1.0, 0.0, 0.0, 1e300
     for sign in (1.0, -1.0):
         c, s = cb * cg - sign * sb * sg, sb * cg + sign * cb * sg
-        if bounded and not _in_arc(tc * c - ts * s, ts * c + tc * s, bounds[p, TWIST_MIN], bounds[p, TWIST_MAX],
-                                   arcs[p, 4], arcs[p, 5], arcs[p, 6], arcs[p, 7]):
-            e = 6 if s >= 0.0 else 4  # the end met turning that way; the turn up to it
-            c, s = arcs[p, e] * tc + arcs[p, e + 1] * ts, arcs[p, e + 1] * tc - arcs[p, e] * ts
+        end = 0.0
+        if bounded and not _in_arc(tc * c - ts * s, ts * c + tc * s, tlo, thi, ctlo, stlo, cthi, sthi):
+            # the end met turning that way, and the turn up to it
+            end, ce, se = (1.0, cthi, sthi) if s >= 0.0 else (-1.0, ctlo, stlo)
+            c, s = ce * tc + se * ts, se * tc - ce * ts
         ly, lz = ya * c + yb * s + yc, za * c + zb * s + zc
-        if _in_arc(lz, -ly, bounds[k, 0], bounds[k, 1], arcs[k, 0], arcs[k, 1], arcs[k, 2], arcs[k, 3]):
+        if _in_arc(lz, -ly, lo, hi, clo, slo, chi, shi):
             cost = 1.0 - c
         else:
             alpha = math.atan2(-ly, lz)
-            cost = 2.0 + max(bounds[k, 0] - alpha, alpha - bounds[k, 1])
+            cost = 2.0 + max(lo - alpha, alpha - hi)
         if cost < best_cost:
-            best_c, best_s, best_cost = c, s, cost
-    return best_c, best_s
-
-
-@kernel
-def _forward_anticipating(points, bone, limit_frames, mats, lengths, kinds, bounds, inner, tx, ty, tz):
-    """FABRIK's forward pass from the target, each cone anticipated: joint i+1's cone bounds bone
-    i+1 around bone i, so bone i is kept within the mirrored cone around bone i+1 (in bone i's
-    last frame swung onto bone i+1). Hinges are left to the projection's parent twist."""
-    n = points.shape[0]
-    points[n - 1, 0], points[n - 1, 1], points[n - 1, 2] = tx, ty, tz
-    for i in range(n - 2, -1, -1):
-        _place(points, i, i + 1, lengths[i])
-        j = i + 1
-        if j > n - 2 or kinds[j] != CONE:
-            continue
-        ux, uy, uz = points[j + 1, 0] - points[j, 0], points[j + 1, 1] - points[j, 1], points[j + 1, 2] - points[j, 2]
-        r = math.sqrt(ux * ux + uy * uy + uz * uz)
-        if r < 1e-12:
-            continue
-        _matmul(mats, 0, bone, i, limit_frames, j)
-        _swung(mats, 1, mats, 0, ux / r, uy / r, uz / r)
-        dx, dy, dz = points[j, 0] - points[i, 0], points[j, 1] - points[i, 1], points[j, 2] - points[i, 2]
-        r = math.sqrt(dx * dx + dy * dy + dz * dz)
-        lx, ly, lz = _to_frame(mats, 1, dx / r, dy / r, dz / r)
-        lx, ly, lz = _cone_direction(lx, ly, lz, bounds[j, 2], bounds[j, 3], bounds[j, 0], bounds[j, 1], inner[j])  # mirrored
-        dx, dy, dz = _from_frame(mats, 1, lx, ly, lz)
-        points[i, 0] = points[j, 0] - lengths[i] * dx
-        points[i, 1] = points[j, 1] - lengths[i] * dy
-        points[i, 2] = points[j, 2] - lengths[i] * dz
+            best_c, best_s, best_end, best_cost = c, s, end, cost
+    return best_c, best_s, best_end
 
 
 @kernel
@@ -340,49 +337,83 @@ def _hinge_axis(bone, limit_frames, k):
 
 
 @kernel
-def _damped_step(points, start, bone, limit_frames, kinds, tx, ty, tz, lam2):
+def _damped_step(points, start, bone, limit_frames, kinds, stops, tx, ty, tz, lam2):
     """points = ``start`` (n, 3) after the damped least-squares turns that move its end towards the
     target (see the module docstring): about any axis at a joint, about its axis at a hinge
-    (``bone``, ``limit_frames``: the pose's frames); lengths kept, limits not (the projection's job)."""
+    (``bone``, ``limit_frames``: the pose's frames), none out through a limit the pose is held at
+    (``stops``; one is let go, set to zero, where the step would turn back in from it); lengths
+    kept, limits not (the projection's job)."""
     n = start.shape[0]
     e = n - 1
     ex, ey, ez = tx - start[e, 0], ty - start[e, 1], tz - start[e, 2]
-    a00, a11, a22, a01, a02, a12 = lam2, lam2, lam2, 0.0, 0.0, 0.0
-    for k in range(n - 1):  # J J^T: |r|^2 I - r r^T for a joint, g g^T with g = axis x r for a hinge
-        rx, ry, rz = start[e, 0] - start[k, 0], start[e, 1] - start[k, 1], start[e, 2] - start[k, 2]
-        if kinds[k] == HINGE:
-            ux, uy, uz = _hinge_axis(bone, limit_frames, k)
-            gx, gy, gz = uy * rz - uz * ry, uz * rx - ux * rz, ux * ry - uy * rx
-            a00 += gx * gx
-            a11 += gy * gy
-            a22 += gz * gz
-            a01 += gx * gy
-            a02 += gx * gz
-            a12 += gy * gz
-            continue
-        r2 = rx * rx + ry * ry + rz * rz
-        a00 += r2 - rx * rx
-        a11 += r2 - ry * ry
-        a22 += r2 - rz * rz
-        a01 -= rx * ry
-        a02 -= rx * rz
-        a12 -= ry * rz
-    c00, c01, c02 = a11 * a22 - a12 * a12, a02 * a12 - a01 * a22, a01 * a12 - a02 * a11
-    c11, c12, c22 = a00 * a22 - a02 * a02, a01 * a02 - a00 * a12, a00 * a11 - a01 * a01
-    det = a00 * c00 + a01 * c01 + a02 * c02
-    yx = (c00 * ex + c01 * ey + c02 * ez) / det
-    yy = (c01 * ex + c11 * ey + c12 * ez) / det
-    yz = (c02 * ex + c12 * ey + c22 * ez) / det
+    for attempt in range(2):
+        # J J^T: |r|^2 I - r r^T for a joint, g g^T with g = axis x r for a hinge; less g g^T
+        # (g = a x r) for each axis a the joint may not turn about
+        a00, a11, a22, a01, a02, a12 = lam2, lam2, lam2, 0.0, 0.0, 0.0
+        for k in range(n - 1):
+            rx, ry, rz = start[e, 0] - start[k, 0], start[e, 1] - start[k, 1], start[e, 2] - start[k, 2]
+            hinge = kinds[k] == HINGE
+            if hinge:
+                if _held(stops, k, 0):
+                    continue
+                ux, uy, uz = _hinge_axis(bone, limit_frames, k)
+                sign = 1.0
+            else:
+                r2 = rx * rx + ry * ry + rz * rz
+                a00 += r2 - rx * rx
+                a11 += r2 - ry * ry
+                a22 += r2 - rz * rz
+                a01 -= rx * ry
+                a02 -= rx * rz
+                a12 -= ry * rz
+                sign = -1.0
+            for slot in range(1 if hinge else 2):
+                if not hinge:
+                    if not _held(stops, k, slot):
+                        continue
+                    ux, uy, uz = stops[k, slot, 0], stops[k, slot, 1], stops[k, slot, 2]
+                gx, gy, gz = uy * rz - uz * ry, uz * rx - ux * rz, ux * ry - uy * rx
+                a00 += sign * gx * gx
+                a11 += sign * gy * gy
+                a22 += sign * gz * gz
+                a01 += sign * gx * gy
+                a02 += sign * gx * gz
+                a12 += sign * gy * gz
+        c00, c01, c02 = a11 * a22 - a12 * a12, a02 * a12 - a01 * a22, a01 * a12 - a02 * a11
+        c11, c12, c22 = a00 * a22 - a02 * a02, a01 * a02 - a00 * a12, a00 * a11 - a01 * a01
+        det = a00 * c00 + a01 * c01 + a02 * c02
+        yx = (c00 * ex + c01 * ey + c02 * ez) / det
+        yy = (c01 * ex + c11 * ey + c12 * ez) / det
+        yz = (c02 * ex + c12 * ey + c22 * ez) / det
+        if attempt == 1:
+            break
+        let_go = False  # a held axis the step would turn back in about (a . (r x y) < 0) is let go
+        for k in range(n - 1):
+            rx, ry, rz = start[e, 0] - start[k, 0], start[e, 1] - start[k, 1], start[e, 2] - start[k, 2]
+            wx, wy, wz = ry * yz - rz * yy, rz * yx - rx * yz, rx * yy - ry * yx
+            for slot in range(1 if kinds[k] == HINGE else 2):
+                if _held(stops, k, slot) and stops[k, slot, 0] * wx + stops[k, slot, 1] * wy + stops[k, slot, 2] * wz < 0.0:
+                    _stop(stops, k, slot, 0.0, 0.0, 0.0)
+                    let_go = True
+        if not let_go:
+            break
     wx = wy = wz = 0.0
     points[0, 0], points[0, 1], points[0, 2] = start[0, 0], start[0, 1], start[0, 2]
     for k in range(n - 1):
         rx, ry, rz = start[e, 0] - start[k, 0], start[e, 1] - start[k, 1], start[e, 2] - start[k, 2]
         if kinds[k] == HINGE:
-            ux, uy, uz = _hinge_axis(bone, limit_frames, k)
-            turn = (uy * rz - uz * ry) * yx + (uz * rx - ux * rz) * yy + (ux * ry - uy * rx) * yz
-            wx, wy, wz = wx + ux * turn, wy + uy * turn, wz + uz * turn
+            if not _held(stops, k, 0):
+                ux, uy, uz = _hinge_axis(bone, limit_frames, k)
+                turn = (uy * rz - uz * ry) * yx + (uz * rx - ux * rz) * yy + (ux * ry - uy * rx) * yz
+                wx, wy, wz = wx + ux * turn, wy + uy * turn, wz + uz * turn
         else:
-            wx, wy, wz = wx + ry * yz - rz * yy, wy + rz * yx - rx * yz, wz + rx * yy - ry * yx
+            qx, qy, qz = ry * yz - rz * yy, rz * yx - rx * yz, rx * yy - ry * yx
+            for slot in range(2):
+                if _held(stops, k, slot):
+                    ux, uy, uz = stops[k, slot, 0], stops[k, slot, 1], stops[k, slot, 2]
+                    along = ux * qx + uy * qy + uz * qz
+                    qx, qy, qz = qx - along * ux, qy - along * uy, qz - along * uz
+            wx, wy, wz = wx + qx, wy + qy, wz + qz
         dx, dy, dz = start[k + 1, 0] - start[k, 0], start[k + 1, 1] - start[k, 1], start[k + 1, 2] - start[k, 2]
         # d turned by the Cayley rotation of c = w / 2: about w by 2 atan(|w| / 2) (|w| when small),
         # exact lengths without trigonometry: d + 2 (c x d + c x (c x d)) / (1 + |c|^2).
@@ -396,149 +427,200 @@ def _damped_step(points, start, bone, limit_frames, kinds, tx, ty, tz, lam2):
 
 
 @kernel
-def _keep(saved, saved_bone, saved_twist, points, bone, twist):
-    """saved, saved_bone, saved_twist = points, bone, twist."""
+def _keep(saved, saved_bone, saved_twist, saved_stops, points, bone, twist, stops):
+    """saved, saved_bone, saved_twist, saved_stops = points, bone, twist, stops."""
     _copy(saved, points)
     for k in range(bone.shape[0]):
         _copy_frame(saved_bone, k, bone, k)
         saved_twist[k, 0], saved_twist[k, 1] = twist[k, 0], twist[k, 1]
+        for slot in range(2):
+            saved_stops[k, slot, 0], saved_stops[k, slot, 1], saved_stops[k, slot, 2] = stops[k, slot, 0], stops[k, slot, 1], stops[k, slot, 2]
 
 
 @kernel
-def solve_chain_limited(points, twists, w, lengths, starts, limit_frames, lim, tx, ty, tz, tolerance, max_iterations, min_change):
-    """Solve one limited chain in place (see the module docstring for the method).
+def solve_span_limited(out_points, out_twists, out_iterations, out_residuals, in_points, in_lengths, in_starts,
+                       in_limit_frames, lim, targets, tolerance, max_iterations, min_change, lo, hi):
+    """Solve limited chains lo..hi - 1 of a batch (one thread's share; see the module docstring for
+    the method), each in the thread's scratch (so that no array is handed to a call per chain:
+    numba's reference counting of a call's arrays cost more than a short solve).
 
-    points: (n, 3) start pose in, solution out. twists: (n - 1,) out, each bone's turn about
-    itself beyond the shortest swing from its start frame. w: ``Work`` for n points.
-    lengths: (n - 1,). starts: (n - 1, 3, 3) each bone's frame in the start pose (axes as columns,
-    z along the bone). limit_frames: (n - 1, 3, 3) joint 0's limit frame in the world, then each
-    joint's limit frame in its parent bone's frame (both with z the neutral direction). lim:
-    ``Limits``.
-    Returns ``(iterations, residual)``. The start pose is projected first (made admissible).
+    out_points: (B, n, 3) out. out_twists: (B, n - 1) out, each bone's turn about itself beyond the
+    shortest swing from its start frame. out_iterations, out_residuals: (B,) out. in_points:
+    (B, n, 3) start poses. in_lengths: (B, n - 1). in_starts: (B, n - 1, 3, 3) each bone's frame in
+    the start pose (axes as columns, z along the bone). in_limit_frames: (B, n - 1, 3, 3) joint 0's
+    limit frame in the world, then each joint's limit frame in its parent bone's frame (both with z
+    the neutral direction). lim: ``Limits`` shared by all. targets: (B, 3).
     """
-    n = points.shape[0]
-    bone, untwisted, twist, saved, saved_bone, saved_twist, mats = w
+    n = in_points.shape[1]
+    points, lengths, starts, limit_frames, bone, untwisted, twist, stops, saved, saved_bone, saved_twist, saved_stops, mats = \
+        _work(n)
     kinds, bounds, inner, arcs = lim
-    bx, by, bz = points[0, 0], points[0, 1], points[0, 2]
-    reach = 0.0
-    for k in range(n - 1):
-        _copy_frame(bone, k, starts, k)
-        reach += lengths[k]
-    # The paper's singularity: a straight chain with the target on its line (or at the base: any
-    # line) never leaves it, under either proposal; bend it slightly first (``kernels.fabrik``).
-    d = math.sqrt((tx - bx) ** 2 + (ty - by) ** 2 + (tz - bz) ** 2)
-    if d > 1e-12 * reach:
-        _unbend_singular(points, lengths, tx, ty, tz, d)
-    else:
-        ex, ey, ez = points[n - 1, 0], points[n - 1, 1], points[n - 1, 2]
-        d = math.sqrt((ex - bx) ** 2 + (ey - by) ** 2 + (ez - bz) ** 2)
+    for b in range(lo, hi):
+        for k in range(n):
+            points[k, 0], points[k, 1], points[k, 2] = in_points[b, k, 0], in_points[b, k, 1], in_points[b, k, 2]
+        for k in range(n - 1):
+            lengths[k] = in_lengths[b, k]
+            for r in range(3):
+                for c in range(3):
+                    starts[k, r, c] = in_starts[b, k, r, c]
+                    limit_frames[k, r, c] = in_limit_frames[b, k, r, c]
+        tx, ty, tz = targets[b, 0], targets[b, 1], targets[b, 2]
+        bx, by, bz = points[0, 0], points[0, 1], points[0, 2]
+        reach = 0.0
+        for k in range(n - 1):
+            _copy_frame(bone, k, starts, k)
+            reach += lengths[k]
+        # The paper's singularity: a straight chain with the target on its line (or at the base: any
+        # line) never leaves it, under either proposal; bend it slightly first (``kernels.fabrik``).
+        d = math.sqrt((tx - bx) ** 2 + (ty - by) ** 2 + (tz - bz) ** 2)
         if d > 1e-12 * reach:
-            _unbend_singular(points, lengths, ex, ey, ez, d)
-    lam2 = _LAMBDA2 * reach * reach
-    iterations = 0
-    slow = 0
-    # The start is projected (made admissible) only if it may be the answer: when it is already
-    # within the tolerance, or when the first proposal's projection comes out no closer than the
-    # start as given. Otherwise that projection is the first pose held (one projection fewer).
-    residual = _distance(points, n - 1, tx, ty, tz)
-    project = residual <= tolerance
-    unprojected = not project
-    if project:
-        residual = np.inf
-    while True:
-        if project:
-            # Project: the limited backward pass, from the base, each bone towards its proposed end
-            # point, limited, at its length, its frame carried (written out here, not called: a call
-            # with this many arrays costs their reference counting, more than the pass itself).
-            points[0, 0], points[0, 1], points[0, 2] = bx, by, bz
-            for k in range(n - 1):
-                vx, vy, vz = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1], points[k + 1, 2] - points[k, 2]
-                r = math.sqrt(vx * vx + vy * vy + vz * vz)
-                if r < 1e-12:
-                    vx, vy, vz, r = bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2], 1.0
-                vx, vy, vz = vx / r, vy / r, vz / r
-                kind = kinds[k]
-                if k == 0:
-                    _copy_frame(mats, 0, limit_frames, 0)
-                else:
-                    if kind == HINGE:  # turn the parent bone so that the hinge plane holds v
-                        p = k - 1
-                        a, b, c0 = _turn_terms(bone, p, limit_frames, k, 0, vx, vy, vz)
-                        ya, yb, yc = _turn_terms(bone, p, limit_frames, k, 1, vx, vy, vz)
-                        za, zb, zc = _turn_terms(bone, p, limit_frames, k, 2, vx, vy, vz)
-                        tc, ts = twist[p, 0], twist[p, 1]
-                        c, sn = _hinge_turn(a, b, c0, ya, yb, yc, za, zb, zc, bounds, arcs, p, k, tc, ts)
-                        _twisted(bone, p, bone, p, c, sn)
-                        twist[p, 0], twist[p, 1] = tc * c - ts * sn, ts * c + tc * sn
-                    _matmul(mats, 0, bone, k - 1, limit_frames, k)
-                if kind != FREE:
-                    lx, ly, lz = _to_frame(mats, 0, vx, vy, vz)
-                    if kind == CONE:
-                        mx, my, mz = _cone_direction(lx, ly, lz, bounds[k, 0], bounds[k, 1], bounds[k, 2], bounds[k, 3], inner[k])
-                    else:
-                        mx, my, mz = _hinge_direction(ly, lz, bounds[k, 0], bounds[k, 1], arcs[k, 0], arcs[k, 1], arcs[k, 2], arcs[k, 3])
-                    if mx != lx or my != ly or mz != lz:
-                        vx, vy, vz = _from_frame(mats, 0, mx, my, mz)
-                points[k + 1, 0] = points[k, 0] + lengths[k] * vx
-                points[k + 1, 1] = points[k, 1] + lengths[k] * vy
-                points[k + 1, 2] = points[k, 2] + lengths[k] * vz
-                if _free_twist(bounds, k):  # the frame carried
-                    _swung(bone, k, bone, k, vx, vy, vz)
-                    continue
-                lo, hi = bounds[k, TWIST_MIN], bounds[k, TWIST_MAX]
-                _swung(untwisted, k, mats, 0, vx, vy, vz)  # else its twist against the limit frame, clamped
-                c, sn = arcs[k, 4], arcs[k, 5]
-                if hi > lo:
-                    _swung(mats, 1, bone, k, vx, vy, vz)
-                    tc, ts = _twist_between(untwisted, k, mats, 1)
-                    if _in_arc(tc, ts, lo, hi, c, sn, arcs[k, 6], arcs[k, 7]):  # within the limit: the frame carried
-                        r = math.sqrt(tc * tc + ts * ts)  # unit, so that frames turned by it stay orthonormal
-                        twist[k, 0], twist[k, 1] = tc / r, ts / r
-                        _copy_frame(bone, k, mats, 1)
-                        continue
-                    if tc * arcs[k, 6] + ts * arcs[k, 7] > tc * c + ts * sn:  # the nearer end
-                        c, sn = arcs[k, 6], arcs[k, 7]
-                twist[k, 0], twist[k, 1] = c, sn
-                _twisted(bone, k, untwisted, k, c, sn)
-            # Judge: keep the pose if closer, else go back to the kept one.
-            new = _distance(points, n - 1, tx, ty, tz)
-            if new < residual:
-                rate = new / residual
-                gain = residual - new
-                residual = new
-                if iterations > 1:
-                    lam2 *= _SHRINK
-                if gain < min_change:
-                    break
-                slow = slow + 1 if iterations > 1 and new > tolerance and rate > 0.8 and \
-                    math.log(tolerance / new) / math.log(rate) > max_iterations - iterations else 0
-                if slow == _SLOW:
-                    break
-            else:
-                _keep(points, bone, twist, saved, saved_bone, saved_twist)
-                if iterations == 1 and unprojected:  # back to the start, to be projected, then stepped from
-                    unprojected = False
-                    residual = np.inf
-                    continue
-                if iterations > 1:
-                    lam2 *= _GROW
-                    if lam2 > _STALL * reach * reach:
-                        break
-            if residual <= tolerance or iterations == max_iterations:
-                break
-        # Propose: FABRIK's forward pass first, damped least-squares steps after.
-        iterations += 1
-        project = True
-        _keep(saved, saved_bone, saved_twist, points, bone, twist)
-        if iterations == 1:
-            _forward_anticipating(points, bone, limit_frames, mats, lengths, kinds, bounds, inner, tx, ty, tz)
+            _unbend_singular(points, lengths, tx, ty, tz, d)
         else:
-            _damped_step(points, saved, bone, limit_frames, kinds, tx, ty, tz, lam2)
-    for k in range(n - 1):  # twist against the shortest swing from the start frame
-        _swung(mats, 0, starts, k, bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2])
-        c, sn = _twist_between(mats, 0, bone, k)
-        twists[k] = math.atan2(sn, c)
-    return iterations, residual
+            ex, ey, ez = points[n - 1, 0], points[n - 1, 1], points[n - 1, 2]
+            d = math.sqrt((ex - bx) ** 2 + (ey - by) ** 2 + (ez - bz) ** 2)
+            if d > 1e-12 * reach:
+                _unbend_singular(points, lengths, ex, ey, ez, d)
+        lam2 = _LAMBDA2 * reach * reach
+        iterations = 0
+        slow = 0
+        # The start is projected (made admissible) only if it may be the answer: when it is already
+        # within the tolerance, or when the first proposal's projection comes out no closer than the
+        # start as given. Otherwise that projection is the first pose held (one projection fewer).
+        residual = _distance(points, n - 1, tx, ty, tz)
+        project = residual <= tolerance
+        unprojected = not project
+        if project:
+            residual = np.inf
+        while True:
+            if project:
+                # Project: the limited backward pass, from the base, each bone towards its proposed end
+                # point, limited, at its length, its frame carried (written out here, not called: a call
+                # with this many arrays costs their reference counting, more than the pass itself).
+                points[0, 0], points[0, 1], points[0, 2] = bx, by, bz
+                for k in range(n - 1):
+                    vx, vy, vz = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1], points[k + 1, 2] - points[k, 2]
+                    r = math.sqrt(vx * vx + vy * vy + vz * vz)
+                    if r < 1e-12:
+                        vx, vy, vz, r = bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2], 1.0
+                    vx, vy, vz = vx / r, vy / r, vz / r
+                    kind = kinds[k]
+                    _stop(stops, k, 0, 0.0, 0.0, 0.0)
+                    _stop(stops, k, 1, 0.0, 0.0, 0.0)
+                    if k == 0:
+                        _copy_frame(mats, 0, limit_frames, 0)
+                    else:
+                        if kind == HINGE:  # turn the parent bone so that the hinge plane holds v
+                            p = k - 1
+                            xa, xb, xc = _turn_terms(bone, p, limit_frames, k, 0, vx, vy, vz)
+                            ya, yb, yc = _turn_terms(bone, p, limit_frames, k, 1, vx, vy, vz)
+                            za, zb, zc = _turn_terms(bone, p, limit_frames, k, 2, vx, vy, vz)
+                            tc, ts = twist[p, 0], twist[p, 1]
+                            c, sn, end = _hinge_turn(xa, xb, xc, ya, yb, yc, za, zb, zc, tc, ts, bounds[p, TWIST_MIN], bounds[p, TWIST_MAX],
+                                                     arcs[p, 4], arcs[p, 5], arcs[p, 6], arcs[p, 7], bounds[k, 0], bounds[k, 1],
+                                                     arcs[k, 0], arcs[k, 1], arcs[k, 2], arcs[k, 3])
+                            _twisted(bone, p, bone, p, c, sn)
+                            if end != 0.0:
+                                _stop(stops, p, 1, end * bone[p, 0, 2], end * bone[p, 1, 2], end * bone[p, 2, 2])
+                            twist[p, 0], twist[p, 1] = tc * c - ts * sn, ts * c + tc * sn
+                        _matmul(mats, 0, bone, k - 1, limit_frames, k)
+                    if kind != FREE:
+                        lx, ly, lz = _to_frame(mats, 0, vx, vy, vz)
+                        if kind == CONE:
+                            mx, my, mz = _cone_direction(lx, ly, lz, bounds[k, 0], bounds[k, 1], bounds[k, 2], bounds[k, 3], inner[k])
+                            if mx != lx or my != ly or mz != lz:  # held on the cone: stop turns out through it
+                                vx, vy, vz = _from_frame(mats, 0, mx, my, mz)
+                                ux, uy, uz = _from_frame(mats, 0, lx - mx, ly - my, lz - mz)
+                                _stop(stops, k, 0, vy * uz - vz * uy, vz * ux - vx * uz, vx * uy - vy * ux)
+                        else:
+                            mx, my, mz, end = _hinge_direction(ly, lz, bounds[k, 0], bounds[k, 1], arcs[k, 0], arcs[k, 1], arcs[k, 2], arcs[k, 3])
+                            if mx != lx or my != ly or mz != lz:
+                                vx, vy, vz = _from_frame(mats, 0, mx, my, mz)
+                            if end != 0.0:  # held at an end: stop turns on past it
+                                _stop(stops, k, 0, end * mats[0, 0, 0], end * mats[0, 1, 0], end * mats[0, 2, 0])
+                    points[k + 1, 0] = points[k, 0] + lengths[k] * vx
+                    points[k + 1, 1] = points[k, 1] + lengths[k] * vy
+                    points[k + 1, 2] = points[k, 2] + lengths[k] * vz
+                    lo, hi = bounds[k, TWIST_MIN], bounds[k, TWIST_MAX]
+                    if _free_twist(lo, hi):  # the frame carried
+                        _swung(bone, k, bone, k, vx, vy, vz)
+                        continue
+                    _swung(untwisted, k, mats, 0, vx, vy, vz)  # else its twist against the limit frame, clamped
+                    c, sn = arcs[k, 4], arcs[k, 5]
+                    if hi > lo:
+                        _swung(mats, 1, bone, k, vx, vy, vz)
+                        tc, ts = _twist_between(untwisted, k, mats, 1)
+                        if _in_arc(tc, ts, lo, hi, c, sn, arcs[k, 6], arcs[k, 7]):  # within the limit: the frame carried
+                            r = math.sqrt(tc * tc + ts * ts)  # unit, so that frames turned by it stay orthonormal
+                            twist[k, 0], twist[k, 1] = tc / r, ts / r
+                            _copy_frame(bone, k, mats, 1)
+                            continue
+                        if tc * arcs[k, 6] + ts * arcs[k, 7] > tc * c + ts * sn:  # the nearer end
+                            c, sn = arcs[k, 6], arcs[k, 7]
+                    twist[k, 0], twist[k, 1] = c, sn
+                    _twisted(bone, k, untwisted, k, c, sn)
+                # Judge: keep the pose if closer, else go back to the kept one.
+                new = _distance(points, n - 1, tx, ty, tz)
+                if new < residual:
+                    rate = new / residual
+                    gain = residual - new
+                    residual = new
+                    if iterations > 1:
+                        lam2 *= _SHRINK
+                    if gain < min_change:
+                        break
+                    slow = slow + 1 if iterations > 1 and new > tolerance and rate > 0.8 and \
+                        math.log(tolerance / new) / math.log(rate) > max_iterations - iterations else 0
+                    if slow == _SLOW:
+                        break
+                else:
+                    _keep(points, bone, twist, stops, saved, saved_bone, saved_twist, saved_stops)
+                    if iterations == 1 and unprojected:  # back to the start, to be projected, then stepped from
+                        unprojected = False
+                        residual = np.inf
+                        continue
+                    if iterations > 1:
+                        lam2 *= _GROW
+                        if lam2 > _STALL * reach * reach:
+                            break
+                if residual <= tolerance or iterations == max_iterations:
+                    break
+            # Propose: FABRIK's forward pass first, damped least-squares steps after.
+            iterations += 1
+            project = True
+            _keep(saved, saved_bone, saved_twist, saved_stops, points, bone, twist, stops)
+            if iterations == 1:
+                # FABRIK's forward pass from the target, each cone anticipated: joint i+1's cone bounds
+                # bone i+1 around bone i, so bone i is kept within the mirrored cone around bone i+1 (in
+                # bone i's last frame swung onto bone i+1). Hinges are left to the projection's parent
+                # twist. (Written out here too, for the reference counting.)
+                points[n - 1, 0], points[n - 1, 1], points[n - 1, 2] = tx, ty, tz
+                _place(points, n - 2, n - 1, lengths[n - 2])
+                for i in range(n - 3, -1, -1):
+                    _place(points, i, i + 1, lengths[i])
+                    j = i + 1
+                    ux, uy, uz = points[j + 1, 0] - points[j, 0], points[j + 1, 1] - points[j, 1], points[j + 1, 2] - points[j, 2]
+                    r = math.sqrt(ux * ux + uy * uy + uz * uz)
+                    if kinds[j] == CONE and r > 1e-12:
+                        _matmul(mats, 0, bone, i, limit_frames, j)
+                        _swung(mats, 1, mats, 0, ux / r, uy / r, uz / r)
+                        dx, dy, dz = points[j, 0] - points[i, 0], points[j, 1] - points[i, 1], points[j, 2] - points[i, 2]
+                        r = math.sqrt(dx * dx + dy * dy + dz * dz)
+                        lx, ly, lz = _to_frame(mats, 1, dx / r, dy / r, dz / r)
+                        lx, ly, lz = _cone_direction(lx, ly, lz, bounds[j, 2], bounds[j, 3], bounds[j, 0], bounds[j, 1], inner[j])
+                        dx, dy, dz = _from_frame(mats, 1, lx, ly, lz)
+                        points[i, 0] = points[j, 0] - lengths[i] * dx
+                        points[i, 1] = points[j, 1] - lengths[i] * dy
+                        points[i, 2] = points[j, 2] - lengths[i] * dz
+            else:
+                _damped_step(points, saved, bone, limit_frames, kinds, stops, tx, ty, tz, lam2)
+        for k in range(n - 1):  # twist against the shortest swing from the start frame
+            _swung(mats, 0, starts, k, bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2])
+            c, sn = _twist_between(mats, 0, bone, k)
+            out_twists[b, k] = math.atan2(sn, c)
+        for k in range(n):
+            out_points[b, k, 0], out_points[b, k, 1], out_points[b, k, 2] = points[k, 0], points[k, 1], points[k, 2]
+        out_iterations[b] = iterations
+        out_residuals[b] = residual
 
 
 @kernel(parallel=True)
@@ -579,17 +661,10 @@ def centred_limits(limit_frames, frames):
 @kernel(parallel=True)
 def solve_chains_limited(points, twists, iterations, residuals, start, lengths, starts, limit_frames, lim, targets,
                          tolerance, max_iterations, min_change):
-    """Solve B limited chains. points: (B, n, 3) out. twists: (B, n - 1) out (see
-    solve_chain_limited). iterations, residuals: (B,) out. start: (B, n, 3). lengths: (B, n - 1).
-    starts, limit_frames: (B, n - 1, 3, 3) (see solve_chain_limited). lim: ``Limits`` shared by
-    all. targets: (B, 3)."""
-    n_chains, n = start.shape[0], start.shape[1]
+    """Solve B limited chains, in up to 64 spans over the threads (``solve_span_limited``: the
+    arguments are its, in order)."""
+    n_chains = start.shape[0]
     n_blocks = min(n_chains, 64)
     for block in prange(n_blocks):
-        w = _work(n)
-        for b in range(block * n_chains // n_blocks, (block + 1) * n_chains // n_blocks):
-            _copy(points[b], start[b])
-            it, res = solve_chain_limited(points[b], twists[b], w, lengths[b], starts[b], limit_frames[b], lim, targets[b, 0], targets[b, 1],
-                                          targets[b, 2], tolerance, max_iterations, min_change)
-            iterations[b] = it
-            residuals[b] = res
+        solve_span_limited(points, twists, iterations, residuals, start, lengths, starts, limit_frames, lim, targets,
+                           tolerance, max_iterations, min_change, block * n_chains // n_blocks, (block + 1) * n_chains // n_blocks)

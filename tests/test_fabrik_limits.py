@@ -201,27 +201,23 @@ def test_limit_constructors_validate():
 
 
 def test_the_solver_body_runs_unjitted_alike():
-    """``solve_chain_limited``'s plain Python body (its helpers jitted) against the kernel."""
+    """``solve_span_limited``'s plain Python body (its helpers jitted) against the kernel."""
     start, targets = _arm_problems(ARM, n=40)
     frames = neutral_frames(start)
     limit_frames = np.empty_like(frames)
     fabrik_limits.centred_limits(limit_frames, frames)
     lim = fabrik_limits.limits_of(np.array([limit.kind for limit in ARM]), np.array([limit.bounds for limit in ARM]))
     lengths = np.linalg.norm(np.diff(start, axis=1), axis=2)
-    same = 0
-    for b in range(len(start)):
-        out = []
-        for solve in (fabrik_limits.solve_chain_limited, fabrik_limits.solve_chain_limited.py_func):
-            points, twists = start[b].copy(), np.empty(3)
-            it, res = solve(points, twists, fabrik_limits._work(4), lengths[b], frames[b], limit_frames[b], lim,
-                            *targets[b], 6.5e-3, 50, 0.0)
-            out.append((points, twists, it))
-        (p0, t0, i0), (p1, t1, i1) = out
-        if i0 == i1:  # fast-math may round differently, and a step then be kept or refused apart
-            same += 1
-            np.testing.assert_allclose(p1, p0, atol=1e-9)
-            np.testing.assert_allclose(t1, t0, atol=1e-9)
-    assert same >= 36
+    out = []
+    for solve in (fabrik_limits.solve_span_limited, fabrik_limits.solve_span_limited.py_func):
+        points, twists, iterations, residuals = np.empty_like(start), np.empty(lengths.shape), np.empty(40, np.int64), np.empty(40)
+        solve(points, twists, iterations, residuals, start, lengths, frames, limit_frames, lim, targets, 6.5e-3, 50, 0.0, 0, 40)
+        out.append((points, twists, iterations))
+    (p0, t0, i0), (p1, t1, i1) = out
+    same = i0 == i1  # fast-math may round differently, and a step then be kept or refused apart
+    assert same.sum() >= 36
+    np.testing.assert_allclose(p1[same], p0[same], atol=1e-9)
+    np.testing.assert_allclose(t1[same], t0[same], atol=1e-9)
 
 
 @pytest.mark.parametrize("limits", [[Limit.free()] * 3, [Limit.cone_deg(170, 170, 170, 170)] * 3])
