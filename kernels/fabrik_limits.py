@@ -19,7 +19,7 @@ bone), not only points, because a limit is a statement about orientations:
 - the *twist* limit bounds the bone frame's turn about the bone against the limit frame swung onto
   the bone (its "untwisted" frame): ``[twist_min, twist_max]``; a hinge has none.
 
-The *limited backward pass* (the projection, in ``solve_chain_limited``, base outward) enforces
+The *limited backward pass* (the projection, in ``solve_span_limited``, base outward) enforces
 all of it: at each joint, if the joint is a hinge, first turn the *parent* bone about itself,
 within the parent's twist limit, so the hinge plane contains the wanted direction (an elbow
 reaches sideways by a shoulder twist, as real arms do); then clamp the swing, place the point at
@@ -38,9 +38,17 @@ k to the end effector, ``y = (J J^T + lambda^2 I)^-1 e`` for the end effector's 
 Jacobian of the end effector in the joints' turns is ``-[r_k]x``, so ``J J^T`` is a sum of 3x3
 terms; a hinge turns about its axis ``a`` only: ``g = a x r_k``, ``w_k = a (g . y)``), each bone
 turned by the sum of the turns above it. A step is kept only if its projection
-is closer to the target; lambda shrinks after a kept step and grows after a refused one. The same
-arm then reaches 99.6 % in 50 iterations, 3.2 on average; with the shoulder's twist held within 90
-degrees, 98 % in 3.6 (``tests/test_fabrik_limits.py``, bench ``test_arm_fabrik_mocap``).
+is closer to the target; lambda shrinks after a kept step and grows after a refused one.
+
+A joint the last projection held at a limit (on its cone, at a hinge end, or its twist at an end
+when a hinge child turned it) does not turn out through that limit in the next step: the step is
+solved with that turn axis taken out (``J J^T`` less ``g g^T``, ``g = a x r_k``), so the linear
+model sees what the projection will do, and the limit is let go where the step would turn back in
+from it (``a . (r_k x y) < 0``; solved again without it). Projected steps alone slid along a limit
+by half the residual per iteration. The same arm then reaches 99.9 % in 50 iterations, 2.9 on
+average; with the shoulder's twist held within 90 degrees, 98.8 % in 3.1 (``tests/
+test_fabrik_limits.py``, bench ``test_arm_fabrik_mocap``; before the held limits 99.6 % in 3.2 and
+98 % in 3.6).
 
 Sound because every pose the solver holds came out of the projection (limits and lengths exact)
 and the residual never grows. The solve ends at the tolerance; at ``max_iterations``; when a kept
@@ -49,6 +57,12 @@ step down the gradient no longer helps (a local minimum of the distance under th
 targets the limits cannot reach end); or when two kept steps in a row each keep more than 0.8 of
 the residual and, at that rate, would not reach the tolerance in the iterations left (a target out
 of reach would otherwise creep towards its nearest pose for all its iterations).
+
+The start pose is projected only if it may be the answer (within the tolerance, or the first
+proposal's projection no closer than the start as given); otherwise the first pose held is that
+projection. Twists are
+carried as (cos, sin) and ranges compared by their ends' directions, so that no iteration needs an
+atan2 but a cone's.
 
 Twist about a bone does not move points, so a solution is the points and, per bone, its twist
 relative to the plain swing from its start frame; ``kernels.pose`` turns both into rotations.
@@ -183,8 +197,7 @@ def _hinge_direction(ly, lz, lo, hi, clo, slo, chi, shi):
         return 0.0, -math.sin(alpha), math.cos(alpha), 0.0
     if _in_arc(lz, -ly, lo, hi, clo, slo, chi, shi):
         return 0.0, ly / r, lz / r, 0.0
-    alpha = math.atan2(-ly, lz)
-    if alpha > hi:
+    if lz * chi - ly * shi > lz * clo - ly * slo:  # the nearer end
         return 0.0, -shi, chi, 1.0
     return 0.0, -slo, clo, -1.0
 
@@ -318,9 +331,9 @@ def _hinge_turn(xa, xb, xc, ya, yb, yc, za, zb, zc, tc, ts, tlo, thi, ctlo, stlo
         ly, lz = ya * c + yb * s + yc, za * c + zb * s + zc
         if _in_arc(lz, -ly, lo, hi, clo, slo, chi, shi):
             cost = 1.0 - c
-        else:
-            alpha = math.atan2(-ly, lz)
-            cost = 2.0 + max(lo - alpha, alpha - hi)
+        else:  # 2 + (1 - the cosine to the nearer end)
+            r = math.sqrt(ly * ly + lz * lz)
+            cost = 3.0 - max(lz * clo - ly * slo, lz * chi - ly * shi) / r if r > 1e-12 else 3.0
         if cost < best_cost:
             best_c, best_s, best_end, best_cost = c, s, end, cost
     return best_c, best_s, best_end
