@@ -178,16 +178,18 @@ def test_limited_solves_never_end_worse_than_their_admissible_start():
 
 
 @pytest.mark.parametrize("limits,share", [
-    ([Limit.cone_deg(45, 45, 45, 45)] * 3, 0.99),
-    ([Limit.free(), Limit.hinge_deg(0, 140), Limit.free()], 0.99),  # the shoulder twists to aim the hinge
-    ([Limit.cone_deg(80, 60, 30, 90, -90, 90), Limit.hinge_deg(0, 140), Limit.cone_deg(60, 20, 60, 20)], 0.97),
-    (ARM, 0.99),
+    ([Limit.cone_deg(45, 45, 45, 45)] * 3, 0.995),
+    ([Limit.free(), Limit.hinge_deg(0, 140), Limit.free()], 0.995),  # the shoulder twists to aim the hinge
+    ([Limit.cone_deg(80, 60, 30, 90, -90, 90), Limit.hinge_deg(0, 140), Limit.cone_deg(60, 20, 60, 20)], 0.98),
+    (ARM, 0.995),
 ])
 def test_admissible_targets_are_reached(limits, share):
-    """Targets of random poses within the limits, tolerance 1e-3 of the reach, 50 iterations."""
+    """Targets of random poses within the limits, tolerance 1e-3 of the reach, 50 iterations; in
+    few iterations (the held limits make the steps' linear model hold: 2.4 to 3.1 on average)."""
     start, targets = _arm_problems(limits)
     sol = mocap.solve_chains(start, targets, tolerance=6.5e-3, limits=limits, max_iterations=50)
     assert np.mean(sol.residual <= 6.5e-3) >= share
+    assert sol.iterations.mean() < 3.5
 
 
 def test_limit_constructors_validate():
