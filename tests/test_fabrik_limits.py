@@ -192,6 +192,22 @@ def test_admissible_targets_are_reached(limits, share):
     assert sol.iterations.mean() < 3.5
 
 
+@pytest.mark.parametrize("jitted", [True, False])
+def test_the_nearest_point_of_a_cone_ellipse_is_on_it_and_nearest(jitted):
+    """Against the ellipse sampled every 1e-5 of its parameter, axes from 1 to 179 degrees."""
+    nearest = fabrik_limits._ellipse_nearest if jitted else fabrik_limits._ellipse_nearest.py_func
+    theta = np.linspace(0, np.pi / 2, 157_080)
+    for _ in range(40):
+        a, b = np.radians(rng.uniform(1, 179, 2))
+        u, v = rng.uniform(0, 2 * np.pi, 2)
+        if (u / a) ** 2 + (v / b) ** 2 <= 1:
+            continue
+        x, y = nearest(u, v, a, b)
+        assert abs((x / a) ** 2 + (y / b) ** 2 - 1) < 1e-12
+        sampled = np.hypot(a * np.cos(theta) - u, b * np.sin(theta) - v).min()
+        assert np.hypot(x - u, y - v) <= sampled + 1e-9
+
+
 def test_limit_constructors_validate():
     with pytest.raises(ValueError, match="cone angles"):
         Limit.cone_deg(10, 10, 200, 10)
