@@ -73,5 +73,5 @@ def warmup():
     fabrik_limits.neutral_frames(frames, chain)
     fabrik_limits.centred_limits(limit_frames, frames)
     lim = fabrik_limits.limits_of(np.array([1, 2]), np.ones((2, 6)))
-    fabrik_limits.solve_chains_limited(np.empty_like(chain), np.empty((1, 2)), its, res, chain, lengths, frames, limit_frames, lim,
-                                       np.ones((1, 3)), 1e-3, 10, 0.0)
+    fabrik_limits.solve_chains_limited(np.empty((1,) + chain.shape), np.empty((1, 1, 2)), its[None], res[None], chain, lengths, frames,
+                                       limit_frames, lim, np.ones((1, 1, 3)), 1e-3, 10, 0.0)

@@ -10,8 +10,9 @@ from kernels import fabrik, fabrik_limits
 class ChainSolution(NamedTuple):
     """positions: (B, n, 3) or (F, B, n, 3). iterations, residual: (B,) or (F, B): iterations
     used and the end effector's true distance to its target (unreachable: distance minus reach).
-    twists: (B, n - 1) radians with limits, each bone's turn about itself beyond the shortest
-    swing from its start direction (a shoulder twisting to aim an elbow hinge), else None."""
+    twists: (B, n - 1) or (F, B, n - 1) radians with limits, each bone's turn about itself beyond
+    the shortest swing from its start direction (a shoulder twisting to aim an elbow hinge), else
+    None."""
 
     positions: np.ndarray
     iterations: np.ndarray
@@ -85,8 +86,9 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
     the bones' frames in the start pose (z along each bone; default ``neutral_frames(positions)``)
     and ``limit_frames`` (B, n - 1, 3, 3) the limits' frames, joint 0's in the world and each
     other's in its parent bone's frame (default: ``frames``, so that the start pose is every
-    limit's centre); independent targets (B, 3) only. Every returned pose satisfies the limits
-    (a start pose outside them is brought within first).
+    limit's centre); not with ``poles``. Every returned pose satisfies the limits (a start pose
+    outside them is brought within first); along a path, each step's twists are still against the
+    start pose's frames.
     Returns a ``ChainSolution``.
     """
     positions = np.ascontiguousarray(positions, dtype=np.float64)
@@ -109,6 +111,8 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
         raise ValueError(f"bone {k} of chain {b} has zero length (joints {k} and {k + 1} coincide)")
     args = (positions, lengths, targets, float(tolerance), int(max_iterations), float(min_change))
     if limits is not None:
+        if poles is not None:
+            raise ValueError("give either limits or poles, not both (turning to a pole could break a limit)")
         return _solve_limited(positions, lengths, targets, limits, frames, limit_frames, tolerance, max_iterations, min_change)
     if targets.ndim == 2:
         out = np.empty_like(positions)
@@ -142,8 +146,6 @@ def _solve_limited(positions, lengths, targets, limits, frames, limit_frames, to
     n_bones = positions.shape[1] - 1
     if len(limits) != n_bones:
         raise ValueError(f"limits must give one Limit per bone ({n_bones}), found {len(limits)}")
-    if targets.ndim != 2:
-        raise ValueError("limited chains take independent targets (B, 3)")
     shape = positions.shape[:1] + (n_bones, 3, 3)
     if frames is None:
         frames = neutral_frames(positions)
@@ -159,10 +161,13 @@ def _solve_limited(positions, lengths, targets, limits, frames, limit_frames, to
     else:
         limit_frames = _frames_arg("limit_frames", limit_frames, shape)
     lim = fabrik_limits.limits_of(np.array([limit.kind for limit in limits]), np.array([limit.bounds for limit in limits]))
-    out = np.empty_like(positions)
-    twists = np.empty(lengths.shape)
-    iterations = np.empty(len(positions), np.int64)
-    residual = np.empty(len(positions))
+    paths = targets.reshape(-1, *positions.shape[:1], 3)  # (F, B, 3); F = 1 for independent targets
+    out = np.empty(paths.shape[:1] + positions.shape)
+    twists = np.empty(paths.shape[:1] + lengths.shape)
+    iterations = np.empty(paths.shape[:2], np.int64)
+    residual = np.empty(paths.shape[:2])
     fabrik_limits.solve_chains_limited(out, twists, iterations, residual, positions, lengths, frames, limit_frames, lim,
-                                       targets, float(tolerance), int(max_iterations), float(min_change))
+                                       paths, float(tolerance), int(max_iterations), float(min_change))
+    if targets.ndim == 2:
+        out, twists, iterations, residual = out[0], twists[0], iterations[0], residual[0]
     return ChainSolution(out, iterations, residual, twists)

@@ -77,6 +77,21 @@ def violation(limit, local):
     return np.full(len(local), -1.0)
 
 
+def assert_within(limits, start, final, twists):
+    """Every solved pose (B, n, 3), with its twists (B, n - 1), satisfies ``limits`` centred on the
+    start poses (B, n, 3)."""
+    frames = neutral_frames(start)
+    bones = bone_frames(start, final, frames, twists)
+    limit = limit_frames(bones, frames)
+    local = local_directions(final, limit)
+    twist = twist_angles(bones, limit)
+    for k, lim in enumerate(limits):
+        assert violation(lim, local[:, k]).max() <= 1e-9, (k, lim)
+        lo, hi = lim.bounds[4:]
+        if lim.kind != fabrik_limits.HINGE and hi - lo < 2 * np.pi:
+            assert (twist[:, k] >= lo - 1e-9).all() and (twist[:, k] <= hi + 1e-9).all(), (k, lim)
+
+
 def random_limits(n_bones):
     out = []
     for _ in range(n_bones):
@@ -100,16 +115,7 @@ def test_no_returned_pose_violates_its_limits(seed):
     limits = random_limits(n - 1)
     targets = rng.normal(size=(500, 3)) * 3
     sol = mocap.solve_chains(start, targets, tolerance=1e-6, limits=limits)
-    frames = neutral_frames(start)
-    bones = bone_frames(start, sol.positions, frames, sol.twists)
-    limit = limit_frames(bones, frames)
-    local = local_directions(sol.positions, limit)
-    twist = twist_angles(bones, limit)
-    for k, lim in enumerate(limits):
-        assert violation(lim, local[:, k]).max() <= 1e-9, (k, lim)
-        lo, hi = lim.bounds[4:]
-        if lim.kind != fabrik_limits.HINGE and hi - lo < 2 * np.pi:
-            assert (twist[:, k] >= lo - 1e-9).all() and (twist[:, k] <= hi + 1e-9).all(), (k, lim)
+    assert_within(limits, start, sol.positions, sol.twists)
     np.testing.assert_allclose(np.linalg.norm(np.diff(sol.positions, axis=1), axis=2),
                                np.linalg.norm(steps, axis=2), rtol=1e-9)
     np.testing.assert_allclose(sol.residual, np.linalg.norm(sol.positions[:, -1] - targets, axis=1), atol=1e-12)
@@ -208,6 +214,26 @@ def test_the_nearest_point_of_a_cone_ellipse_is_on_it_and_nearest(jitted):
         assert np.hypot(x - u, y - v) <= sampled + 1e-9
 
 
+def test_limited_paths_keep_the_limits_and_warm_start():
+    """Chains following paths (F, B, 3), each step from the last one's pose: every step within the
+    limits (twists still against the start frames), the first step the independent solve, and the
+    later steps fewer iterations than the same targets solved cold."""
+    limits = [Limit.cone_deg(80, 60, 30, 90, -90, 90), Limit.hinge_deg(0, 140), Limit.cone_deg(60, 20, 60, 20)]
+    start, ends = _arm_problems(limits, n=40)
+    start = start[:20]
+    path = np.linspace(ends[:20], ends[20:], 25)  # (25, 20, 3)
+    sol = mocap.solve_chains(start, path, tolerance=6.5e-3, limits=limits)
+    assert sol.positions.shape == (25, 20, 4, 3) and sol.twists.shape == (25, 20, 3) and sol.iterations.shape == (25, 20)
+    np.testing.assert_allclose(sol.positions[0], mocap.solve_chains(start, path[0], tolerance=6.5e-3, limits=limits).positions,
+                               atol=1e-12)
+    for step in range(25):
+        assert_within(limits, start, sol.positions[step], sol.twists[step])
+    cold = mocap.solve_chains(np.tile(start, (25, 1, 1)), path.reshape(-1, 3), tolerance=6.5e-3, limits=limits)
+    assert sol.iterations[1:].mean() < 0.7 * cold.iterations.reshape(25, 20)[1:].mean()
+    with pytest.raises(ValueError, match="limits or poles"):
+        mocap.solve_chains(start, path[0], tolerance=1e-3, limits=limits, poles=path[0])
+
+
 def test_limit_constructors_validate():
     with pytest.raises(ValueError, match="cone angles"):
         Limit.cone_deg(10, 10, 200, 10)
@@ -228,9 +254,9 @@ def test_the_solver_body_runs_unjitted_alike():
     lengths = np.linalg.norm(np.diff(start, axis=1), axis=2)
     out = []
     for solve in (fabrik_limits.solve_span_limited, fabrik_limits.solve_span_limited.py_func):
-        points, twists, iterations, residuals = np.empty_like(start), np.empty(lengths.shape), np.empty(40, np.int64), np.empty(40)
-        solve(points, twists, iterations, residuals, start, lengths, frames, limit_frames, lim, targets, 6.5e-3, 50, 0.0, 0, 40)
-        out.append((points, twists, iterations))
+        points, twists, iterations, residuals = np.empty((1, 40, 4, 3)), np.empty((1, 40, 3)), np.empty((1, 40), np.int64), np.empty((1, 40))
+        solve(points, twists, iterations, residuals, start, lengths, frames, limit_frames, lim, targets[None], 6.5e-3, 50, 0.0, 0, 40)
+        out.append((points[0], twists[0], iterations[0]))
     (p0, t0, i0), (p1, t1, i1) = out
     same = i0 == i1  # fast-math may round differently, and a step then be kept or refused apart
     assert same.sum() >= 36
