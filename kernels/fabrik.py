@@ -178,16 +178,26 @@ def _restart_bent(points, lengths, tx, ty, tz, d):
 
 
 @kernel
+def _on_line(points, i, tx, ty, tz, d):
+    """Whether ``points[i]`` lies on the line from ``points[0]`` to ``(tx, ty, tz)``, ``d`` away.
+
+    Callers test the end effector first (one point, no call into the loop below) before
+    ``_unbend_singular``: the check is made for every solve and almost always fails there."""
+    bx, by, bz = points[0, 0], points[0, 1], points[0, 2]
+    ux, uy, uz = (tx - bx) / d, (ty - by) / d, (tz - bz) / d
+    wx, wy, wz = points[i, 0] - bx, points[i, 1] - by, points[i, 2] - bz
+    a = wx * ux + wy * uy + wz * uz
+    return (wx - a * ux) ** 2 + (wy - a * uy) ** 2 + (wz - a * uz) ** 2 <= 1e-18 * (a * a + 1e-300)
+
+
+@kernel
 def _unbend_singular(points, lengths, tx, ty, tz, d):
     """If the chain is straight and the target on its line, bend it slightly off the line."""
     n = points.shape[0]
     bx, by, bz = points[0, 0], points[0, 1], points[0, 2]
     ux, uy, uz = (tx - bx) / d, (ty - by) / d, (tz - bz) / d
     for i in range(1, n):
-        wx, wy, wz = points[i, 0] - bx, points[i, 1] - by, points[i, 2] - bz
-        a = wx * ux + wy * uy + wz * uz
-        off = (wx - a * ux) ** 2 + (wy - a * uy) ** 2 + (wz - a * uz) ** 2
-        if off > 1e-18 * (a * a + 1e-300):
+        if not _on_line(points, i, tx, ty, tz, d):
             return  # some point is off the line: no singularity
     vx, vy, vz = _perpendicular(ux, uy, uz)
     m = n // 2  # push the middle joint sideways by a hundredth of the reach, then re-place bones
@@ -234,7 +244,7 @@ def solve_chain(points, best, lengths, tx, ty, tz, tolerance, max_iterations, mi
     residual = _distance(points, n - 1, tx, ty, tz)
     if residual <= tolerance:
         return 0, residual
-    if d > _TINY:
+    if d > _TINY and _on_line(points, n - 1, tx, ty, tz, d):
         _unbend_singular(points, lengths, tx, ty, tz, d)
     _copy(best, points)
     best_residual = residual

@@ -75,7 +75,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from kernels.fabrik import _copy, _distance, _place, _unbend_singular
+from kernels.fabrik import _copy, _distance, _on_line, _place, _unbend_singular
 from kernels.jit import kernel, prange
 
 FREE = 0
@@ -498,11 +498,12 @@ def solve_span_limited(out_points, out_twists, out_iterations, out_residuals, in
             # line) never leaves it, under either proposal; bend it slightly first (``kernels.fabrik``).
             d = math.sqrt((tx - bx) ** 2 + (ty - by) ** 2 + (tz - bz) ** 2)
             if d > 1e-12 * reach:
-                _unbend_singular(points, lengths, tx, ty, tz, d)
+                if _on_line(points, n - 1, tx, ty, tz, d):
+                    _unbend_singular(points, lengths, tx, ty, tz, d)
             else:
                 ex, ey, ez = points[n - 1, 0], points[n - 1, 1], points[n - 1, 2]
                 d = math.sqrt((ex - bx) ** 2 + (ey - by) ** 2 + (ez - bz) ** 2)
-                if d > 1e-12 * reach:
+                if d > 1e-12 * reach and _on_line(points, n - 2, ex, ey, ez, d):
                     _unbend_singular(points, lengths, ex, ey, ez, d)
             lam2 = _LAMBDA2 * reach * reach
             iterations = 0
