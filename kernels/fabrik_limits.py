@@ -358,6 +358,13 @@ def _hinge_axis(bone, limit_frames, k):
 
 
 @kernel
+def _plus_outer(m, gx, gy, gz, sign):
+    """The symmetric 3x3 ``m`` (xx, yy, zz, xy, xz, yz) plus ``sign g g^T``."""
+    return (m[0] + sign * gx * gx, m[1] + sign * gy * gy, m[2] + sign * gz * gz,
+            m[3] + sign * gx * gy, m[4] + sign * gx * gz, m[5] + sign * gy * gz)
+
+
+@kernel
 def _damped_step(points, start, bone, limit_frames, kinds, stops, tx, ty, tz, lam2):
     """points = ``start`` (n, 3) after the damped least-squares turns that move its end towards the
     target (see the module docstring): about any axis at a joint, about its axis at a hinge
@@ -368,38 +375,23 @@ def _damped_step(points, start, bone, limit_frames, kinds, stops, tx, ty, tz, la
     e = n - 1
     ex, ey, ez = tx - start[e, 0], ty - start[e, 1], tz - start[e, 2]
     for attempt in range(2):
-        # J J^T: |r|^2 I - r r^T for a joint, g g^T with g = axis x r for a hinge; less g g^T
-        # (g = a x r) for each axis a the joint may not turn about
-        a00, a11, a22, a01, a02, a12 = lam2, lam2, lam2, 0.0, 0.0, 0.0
+        # J J^T + lambda^2 I: a joint adds |r|^2 I - r r^T, less g g^T (g = a x r) for each axis a
+        # it is held at; a hinge g g^T with g = axis x r, unless it is held at an end
+        m = (lam2, lam2, lam2, 0.0, 0.0, 0.0)
         for k in range(n - 1):
             rx, ry, rz = start[e, 0] - start[k, 0], start[e, 1] - start[k, 1], start[e, 2] - start[k, 2]
-            hinge = kinds[k] == HINGE
-            if hinge:
-                if _held(stops, k, 0):
-                    continue
-                ux, uy, uz = _hinge_axis(bone, limit_frames, k)
-                sign = 1.0
-            else:
-                r2 = rx * rx + ry * ry + rz * rz
-                a00 += r2 - rx * rx
-                a11 += r2 - ry * ry
-                a22 += r2 - rz * rz
-                a01 -= rx * ry
-                a02 -= rx * rz
-                a12 -= ry * rz
-                sign = -1.0
-            for slot in range(1 if hinge else 2):
-                if not hinge:
-                    if not _held(stops, k, slot):
-                        continue
+            if kinds[k] == HINGE:
+                if not _held(stops, k, 0):
+                    ux, uy, uz = _hinge_axis(bone, limit_frames, k)
+                    m = _plus_outer(m, uy * rz - uz * ry, uz * rx - ux * rz, ux * ry - uy * rx, 1.0)
+                continue
+            r2 = rx * rx + ry * ry + rz * rz
+            m = (m[0] + r2 - rx * rx, m[1] + r2 - ry * ry, m[2] + r2 - rz * rz, m[3] - rx * ry, m[4] - rx * rz, m[5] - ry * rz)
+            for slot in range(2):
+                if _held(stops, k, slot):
                     ux, uy, uz = stops[k, slot, 0], stops[k, slot, 1], stops[k, slot, 2]
-                gx, gy, gz = uy * rz - uz * ry, uz * rx - ux * rz, ux * ry - uy * rx
-                a00 += sign * gx * gx
-                a11 += sign * gy * gy
-                a22 += sign * gz * gz
-                a01 += sign * gx * gy
-                a02 += sign * gx * gz
-                a12 += sign * gy * gz
+                    m = _plus_outer(m, uy * rz - uz * ry, uz * rx - ux * rz, ux * ry - uy * rx, -1.0)
+        a00, a11, a22, a01, a02, a12 = m
         c00, c01, c02 = a11 * a22 - a12 * a12, a02 * a12 - a01 * a22, a01 * a12 - a02 * a11
         c11, c12, c22 = a00 * a22 - a02 * a02, a01 * a02 - a00 * a12, a00 * a11 - a01 * a01
         det = a00 * c00 + a01 * c01 + a02 * c02
