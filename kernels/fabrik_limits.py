@@ -62,9 +62,8 @@ The start pose is projected only if it may be the answer (within the tolerance, 
 proposal's projection no closer than the start as given); otherwise the first pose held is that
 projection. Along a path of targets each step starts from the last step's pose and proposes a
 damped step first (the forward pass is for cold starts): 1.3 to 1.9 iterations a step on the
-arm's paths against 3.1 cold. Twists are
-carried as (cos, sin) and ranges compared by their ends' directions, so that no iteration needs an
-atan2 but a cone's.
+arm's paths against 3.1 cold. Twists are carried as (cos, sin) and ranges compared by their ends'
+directions, so that no iteration needs an atan2 but a cone's.
 
 Twist about a bone does not move points, so a solution is the points and, per bone, its twist
 relative to the plain swing from its start frame; ``kernels.pose`` turns both into rotations.
