@@ -455,7 +455,8 @@ def solve_span_limited(out_points, out_twists, out_iterations, out_residuals, in
     """Solve limited chains lo..hi - 1 of a batch along their paths of F targets, each step
     warm-started from the last one's pose (one thread's share; see the module docstring for the
     method), each chain in the thread's scratch (so that no array is handed to a call per chain:
-    numba's reference counting of a call's arrays cost more than a short solve).
+    numba increfs and decrefs each array a call takes; a call per chain cost 36 of those, 0.2 us of
+    the arm's 2.4 us solve).
 
     out_points: (F, B, n, 3) out. out_twists: (F, B, n - 1) out, each bone's turn about itself
     beyond the shortest swing from its start frame. out_iterations, out_residuals: (F, B) out.
@@ -512,7 +513,7 @@ def solve_span_limited(out_points, out_twists, out_iterations, out_residuals, in
                 if project:
                     # Project: the limited backward pass, from the base, each bone towards its proposed end
                     # point, limited, at its length, its frame carried (written out here, not called: a call
-                    # with this many arrays costs their reference counting, more than the pass itself).
+                    # with this many arrays costs their reference counting).
                     points[0, 0], points[0, 1], points[0, 2] = bx, by, bz
                     for k in range(n - 1):
                         vx, vy, vz = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1], points[k + 1, 2] - points[k, 2]
