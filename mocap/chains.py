@@ -161,7 +161,7 @@ def _solve_limited(positions, lengths, targets, limits, frames, limit_frames, to
     else:
         limit_frames = _frames_arg("limit_frames", limit_frames, shape)
     lim = fabrik_limits.limits_of(np.array([limit.kind for limit in limits]), np.array([limit.bounds for limit in limits]))
-    paths = targets.reshape(-1, *positions.shape[:1], 3)  # (F, B, 3); F = 1 for independent targets
+    paths = targets.reshape(-1, len(positions), 3)  # (F, B, 3); F = 1 for independent targets
     out = np.empty(paths.shape[:1] + positions.shape)
     twists = np.empty(paths.shape[:1] + lengths.shape)
     iterations = np.empty(paths.shape[:2], np.int64)
