@@ -164,9 +164,12 @@ def _ellipse_nearest(u, v, a, b):
 def _cone_direction(lx, ly, lz, b0, b1, b2, b3, inner):
     """The direction within the cone of angles ``b0..b3`` nearest to unit ``l`` (in the limit
     frame); inner: see ``Limits``."""
-    if lz >= inner:
+    s2 = lx * lx + ly * ly
+    # Inside the smallest angle m: for m <= 90 degrees tested on the sideways part (sin^2 m), which
+    # rounding cannot hide: near z, l's z differs from 1 by less than l's own rounding.
+    if lz >= inner and (inner < 0.0 or s2 <= (1.0 - inner * inner) * (s2 + lz * lz)):
         return lx, ly, lz
-    s = math.sqrt(lx * lx + ly * ly)
+    s = math.sqrt(s2)
     phi = math.atan2(s, lz)
     tx, ty = (phi * lx / s, phi * ly / s) if s > 1e-15 else (math.pi, 0.0)  # straight back: towards +x
     a = b0 if tx >= 0.0 else b2
@@ -231,6 +234,23 @@ def _matmul(out, o, a, i, b, j):
     for r in range(3):
         for c in range(3):
             out[o, r, c] = a[i, r, 0] * b[j, 0, c] + a[i, r, 1] * b[j, 1, c] + a[i, r, 2] * b[j, 2, c]
+
+
+@kernel
+def _settle(frames, k, points):
+    """Frame k made exactly orthonormal about bone k of ``points``: z the bone's direction, x its
+    own x less its part along z, y = z x x (carried frames drift by rounding, most on swings
+    near half a turn, and a path carries them from step to step)."""
+    zx, zy, zz = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1], points[k + 1, 2] - points[k, 2]
+    r = math.sqrt(zx * zx + zy * zy + zz * zz)
+    zx, zy, zz = zx / r, zy / r, zz / r
+    d = frames[k, 0, 0] * zx + frames[k, 1, 0] * zy + frames[k, 2, 0] * zz
+    xx, xy, xz = frames[k, 0, 0] - d * zx, frames[k, 1, 0] - d * zy, frames[k, 2, 0] - d * zz
+    r = math.sqrt(xx * xx + xy * xy + xz * xz)
+    xx, xy, xz = xx / r, xy / r, xz / r
+    frames[k, 0, 0], frames[k, 1, 0], frames[k, 2, 0] = xx, xy, xz
+    frames[k, 0, 1], frames[k, 1, 1], frames[k, 2, 1] = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
+    frames[k, 0, 2], frames[k, 1, 2], frames[k, 2, 2] = zx, zy, zz
 
 
 @kernel
@@ -632,6 +652,7 @@ def solve_span_limited(out_points, out_twists, out_iterations, out_residuals, in
                 else:
                     _damped_step(points, saved, bone, limit_frames, kinds, stops, tx, ty, tz, lam2)
             for k in range(n - 1):  # twist against the shortest swing from the start frame
+                _settle(bone, k, points)
                 _swung(mats, 0, starts, k, bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2])
                 c, sn = _twist_between(mats, 0, bone, k)
                 out_twists[f, b, k] = math.atan2(sn, c)

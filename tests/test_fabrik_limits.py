@@ -119,6 +119,9 @@ def test_no_returned_pose_violates_its_limits(seed):
     np.testing.assert_allclose(np.linalg.norm(np.diff(sol.positions, axis=1), axis=2),
                                np.linalg.norm(steps, axis=2), rtol=1e-9)
     np.testing.assert_allclose(sol.residual, np.linalg.norm(sol.positions[:, -1] - targets, axis=1), atol=1e-12)
+    path = mocap.solve_chains(start[:100], rng.normal(size=(4, 100, 3)) * 3, tolerance=1e-6, limits=limits)  # warm steps
+    for step in range(4):
+        assert_within(limits, start[:100], path.positions[step], path.twists[step])
 
 
 def test_zero_width_limits_lock_the_joints():
