@@ -61,9 +61,10 @@ of reach would otherwise creep towards its nearest pose for all its iterations).
 The start pose is projected only if it may be the answer (within the tolerance, or the first
 proposal's projection no closer than the start as given); otherwise the first pose held is that
 projection. Along a path of targets each step starts from the last step's pose and proposes a
-damped step first (the forward pass is for cold starts): 1.3 to 1.9 iterations a step on the
-arm's paths against 3.1 cold. Twists are carried as (cos, sin) and ranges compared by their ends'
-directions, so that no iteration needs an atan2 but a cone's.
+damped step first (the forward pass is for cold starts): on the arm's paths of the tests (25
+and 100 steps between admissible ends) 1.9 and 1.3 iterations a step against 3.1 cold. Twists
+are carried as (cos, sin) and ranges compared by their ends' directions, so that no iteration
+needs an atan2 but a cone's.
 
 Twist about a bone does not move points, so a solution is the points and, per bone, its twist
 relative to the plain swing from its start frame; ``kernels.pose`` turns both into rotations.
@@ -143,7 +144,8 @@ def _ellipse_nearest(u, v, a, b):
     # F(0) > 0 outside the ellipse. Each term is at most 1 at the root, so t >= a u - a^2 and
     # t >= b v - b^2: start there. Halley's step (F'' > 0, so from the left it is Newton's
     # lengthened, here at most twice; from the right, shortened) halves Newton's iterations
-    # (2.6 against 4.4 on cones of 20 to 170 degrees); the bound keeps an overshoot off the poles.
+    # (measured when it replaced Newton, on random points outside cones of 20 to 170 degrees: 2.6
+    # against 4.4); the bound keeps an overshoot off the poles.
     t = low = max(a * u - a * a, b * v - b * b, 0.0)
     p = q = 0.0
     for _ in range(40):
@@ -237,15 +239,14 @@ def _matmul(out, o, a, i, b, j):
 
 
 @kernel
-def _settle(frames, k, points):
-    """Frame k made exactly orthonormal about bone k of ``points``: z the bone's direction, x its
-    own x less its part along z, y = z x x (carried frames drift by rounding, most on swings
-    near half a turn, and a path carries them from step to step)."""
+def _frame_about(frames, k, points, hx, hy, hz):
+    """frames[k] = the orthonormal frame whose z is bone k of ``points`` (n, 3) and whose x is the
+    helper ``h`` less its part along z (h not along the bone); y = z x x."""
     zx, zy, zz = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1], points[k + 1, 2] - points[k, 2]
     r = math.sqrt(zx * zx + zy * zy + zz * zz)
     zx, zy, zz = zx / r, zy / r, zz / r
-    d = frames[k, 0, 0] * zx + frames[k, 1, 0] * zy + frames[k, 2, 0] * zz
-    xx, xy, xz = frames[k, 0, 0] - d * zx, frames[k, 1, 0] - d * zy, frames[k, 2, 0] - d * zz
+    d = hx * zx + hy * zy + hz * zz
+    xx, xy, xz = hx - d * zx, hy - d * zy, hz - d * zz
     r = math.sqrt(xx * xx + xy * xy + xz * xz)
     xx, xy, xz = xx / r, xy / r, xz / r
     frames[k, 0, 0], frames[k, 1, 0], frames[k, 2, 0] = xx, xy, xz
@@ -475,8 +476,8 @@ def solve_span_limited(out_points, out_twists, out_iterations, out_residuals, in
     """Solve limited chains lo..hi - 1 of a batch along their paths of F targets, each step
     warm-started from the last one's pose (one thread's share; see the module docstring for the
     method), each chain in the thread's scratch (so that no array is handed to a call per chain:
-    numba increfs and decrefs each array a call takes; a call per chain cost 36 of those, 0.2 us of
-    the arm's 2.4 us solve).
+    numba increfs and decrefs each array a call takes; measured when this was written, a call per
+    chain cost 36 of those, 0.2 us of the arm's 2.4 us solve).
 
     out_points: (F, B, n, 3) out. out_twists: (F, B, n - 1) out, each bone's turn about itself
     beyond the shortest swing from its start frame. out_iterations, out_residuals: (F, B) out.
@@ -652,7 +653,9 @@ def solve_span_limited(out_points, out_twists, out_iterations, out_residuals, in
                 else:
                     _damped_step(points, saved, bone, limit_frames, kinds, stops, tx, ty, tz, lam2)
             for k in range(n - 1):  # twist against the shortest swing from the start frame
-                _settle(bone, k, points)
+                # settled exactly orthonormal: carried frames drift by rounding, most on swings near half
+                # a turn, and a path carries them from step to step
+                _frame_about(bone, k, points, bone[k, 0, 0], bone[k, 1, 0], bone[k, 2, 0])
                 _swung(mats, 0, starts, k, bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2])
                 c, sn = _twist_between(mats, 0, bone, k)
                 out_twists[f, b, k] = math.atan2(sn, c)
@@ -669,18 +672,12 @@ def neutral_frames(frames, positions):
     +y for bones near the x axis): the pose is then every limit's centre."""
     for b in prange(positions.shape[0]):
         for k in range(positions.shape[1] - 1):
-            zx, zy, zz = positions[b, k + 1, 0] - positions[b, k, 0], positions[b, k + 1, 1] - positions[b, k, 1], \
-                positions[b, k + 1, 2] - positions[b, k, 2]
-            r = math.sqrt(zx * zx + zy * zy + zz * zz)
-            zx, zy, zz = zx / r, zy / r, zz / r
-            hx, hy = (1.0, 0.0) if abs(zx) < 0.9 else (0.0, 1.0)
-            d = hx * zx + hy * zy  # x = the helper minus its part along z
-            xx, xy, xz = hx - d * zx, hy - d * zy, -d * zz
-            r = math.sqrt(xx * xx + xy * xy + xz * xz)
-            xx, xy, xz = xx / r, xy / r, xz / r
-            frames[b, k, 0, 0], frames[b, k, 1, 0], frames[b, k, 2, 0] = xx, xy, xz
-            frames[b, k, 0, 1], frames[b, k, 1, 1], frames[b, k, 2, 1] = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
-            frames[b, k, 0, 2], frames[b, k, 1, 2], frames[b, k, 2, 2] = zx, zy, zz
+            dx = positions[b, k + 1, 0] - positions[b, k, 0]
+            r = math.sqrt(dx * dx + (positions[b, k + 1, 1] - positions[b, k, 1]) ** 2 + (positions[b, k + 1, 2] - positions[b, k, 2]) ** 2)
+            if abs(dx) < 0.9 * r:
+                _frame_about(frames[b], k, positions[b], 1.0, 0.0, 0.0)
+            else:
+                _frame_about(frames[b], k, positions[b], 0.0, 1.0, 0.0)
 
 
 @kernel(parallel=True)
