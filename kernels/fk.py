@@ -68,3 +68,28 @@ def forward_kinematics(
             world_rot[n, k, 1] = x
             world_rot[n, k, 2] = y
             world_rot[n, k, 3] = z
+
+
+@kernel(parallel=True)
+def forward_kinematics_local(world_pos, world_rot, local_pos, local_rot, frames, joints, parents):
+    """World positions and rotations of ``joints`` at ``frames``, in place, from local ones.
+
+    world_pos, world_rot: (F, J, 3), (F, J, 4) in and out: rows ``frames`` (N,) of ``joints`` (K,)
+    (ascending) are recomputed; every other joint keeps its values, so a joint's parent must be
+    in ``joints`` or already up to date. local_pos, local_rot: (F, J, 3), (F, J, 4) each joint's
+    translation and rotation in its parent's frame. parents: (J,), -1 for roots.
+    """
+    for i in prange(frames.shape[0]):
+        n = frames[i]
+        for k in range(joints.shape[0]):
+            j = joints[k]
+            p = parents[j]
+            tx, ty, tz = local_pos[n, j, 0], local_pos[n, j, 1], local_pos[n, j, 2]
+            w, x, y, z = local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3]
+            if p >= 0:
+                pw, px, py, pz = world_rot[n, p, 0], world_rot[n, p, 1], world_rot[n, p, 2], world_rot[n, p, 3]
+                rx, ry, rz = quat_rotate(pw, px, py, pz, tx, ty, tz)
+                tx, ty, tz = world_pos[n, p, 0] + rx, world_pos[n, p, 1] + ry, world_pos[n, p, 2] + rz
+                w, x, y, z = quat_mul(pw, px, py, pz, w, x, y, z)
+            world_pos[n, j, 0], world_pos[n, j, 1], world_pos[n, j, 2] = tx, ty, tz
+            world_rot[n, j, 0], world_rot[n, j, 1], world_rot[n, j, 2], world_rot[n, j, 3] = w, x, y, z

@@ -11,12 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
-from mocap import edit_script
 from mocap.bvh_reader import BVHParseError, load
 from mocap.bvh_writer import save
-from mocap.edit_report import to_json
-from mocap.edits import LookAt, PlantFeet, Reach, default_ease, edit
+from mocap.edit import LookAt, PlantFeet, Reach, Up, edit, script as edit_script
+from mocap.edit.contacts import detect_up
+from mocap.edit.report import to_json
 from mocap.files import atomic_write, check_not_input
+from mocap.humanoid import humanoid
 
 SAMPLE = "cmu_12_01_walk.bvh"
 
@@ -71,6 +72,11 @@ def summary(motion, pose=None):
         lo, hi = pose.positions.min((0, 1)).tolist(), pose.positions.max((0, 1)).tolist()
     else:
         lo = hi = None
+    try:
+        body = humanoid(sk)
+        up, mapping = (str(detect_up(body, pose.positions)) if motion.n_frames else None), body.mapping.name
+    except ValueError:
+        up = mapping = None
     return {
         "file": motion.source,
         "joints": int((~sk.end_site).sum()),
@@ -83,6 +89,8 @@ def summary(motion, pose=None):
         "fps": 1.0 / motion.frame_time,
         "duration_s": motion.duration,
         "bounding_box": {"min": lo, "max": hi},
+        "mapping": mapping,
+        "up": up,
         "joint_names": [sk.names[j] for j in np.flatnonzero(~sk.end_site)],
         "warnings": list(motion.warnings),
     }
@@ -98,6 +106,8 @@ def _print_summary(s, out):
     if box["min"] is not None:
         fmt = lambda v: "(" + ", ".join(f"{x:.3f}" for x in v) + ")"  # noqa: E731
         print(f"  bounding box: {fmt(box['min'])} to {fmt(box['max'])}", file=out)
+    if s["mapping"] is not None:
+        print(f"  humanoid: mapping {s['mapping']}, up axis {s['up']} (detected: the head above the feet)", file=out)
 
 
 def write_npz(path, motion, frames=slice(None), pose=None):
@@ -142,36 +152,46 @@ def cmd_convert(args):
 
 
 def _print_edit(report, out):
+    print(f"  up axis {report['up']}; leg {report['leg_length']:.4g}", file=out)
     for task in report["tasks"]:
         start, stop = task["frames"]
         if task["type"] == "LookAt":
             print(f"  look at [{start}, {stop}): {task['reached']:.0%} of {task['held_frames']} held frames within 0.5 degrees "
-                  f"(max {task['max_held_angle_error_deg']:.3g})", file=out)
+                  f"(max {task['max_held_angle_error_deg']:.3g}; {task['clamped_frames']} clamped at max_angle_deg)", file=out)
         elif task["type"] == "Reach":
-            how = f"the limb alone {task['strategies']['limb']} frames"
-            if task["strategies"]["trunk"]:
-                how += f", with the trunk {task['strategies']['trunk']} (the pelvis carried in {task['root_shift_frames']})"
             print(f"  reach {task['effector']} [{start}, {stop}): {task['reached']:.0%} of frames within tolerance "
-                  f"(max residual {task['max_residual']:.3g}); {how}", file=out)
+                  f"(max residual {task['max_residual']:.3g}, {task['max_goal_distance']:.3g} from the goal while held); "
+                  f"trunk lean up to {task['max_trunk_lean_deg']:.1f} degrees, pelvis carried up to {task['max_pelvis_carry']:.3g}",
+                  file=out)
         else:
             for foot, f in task["feet"].items():
-                print(f"  plant {foot} [{start}, {stop}): {f['contact_frames']} contact frames, {f['reached']:.0%} held; "
-                      f"skate {f['skate_before']:.3g} -> {f['skate_after']:.3g} per frame", file=out)
+                before, after = f["skate_before"], f["skate_after"]
+                print(f"  plant {foot} [{start}, {stop}): {f['contact_frames']} contact frames (heel {f['heel_frames']}, toe "
+                      f"{f['toe_frames']}), {f['reached']:.0%} held; pivot skate {before['pivot_skate']:.3g} -> "
+                      f"{after['pivot_skate']:.3g} per s, skating frames {before['skating_frames']} -> {after['skating_frames']}",
+                      file=out)
     broken = {role: v["edited"] for role, v in report["limit_violations"].items() if v["edited"]}
     print(f"  joint limits broken by the edit (frames): {broken or 'none'}", file=out)
     for name, depth in report["penetration"].items():
         print(f"  deepest into {name}: {depth['edited']:.3g} (the capture: {depth['source']:.3g})", file=out)
+    worst = max(report.get("continuity", {}).items(), key=lambda kv: kv[1]["acceleration_ratio"], default=None)
+    if worst:
+        print(f"  steepest joint: {worst[0]}, peak angular acceleration {worst[1]['acceleration_ratio']:.2f}x the source's "
+              f"robust peak", file=out)
     print(f"  bone lengths changed by at most {report['max_bone_length_change']:.1e}; elbows or knees reversed: "
           f"{report['hinge_reversals']}; {report['edited_frames']} frames and {len(report['edited_joints'])} joints edited "
           f"in {report['time_s']:.3f} s ({report['frames_per_s']:,.0f} frames/s)", file=out)
+    for line in report["unmet"]:
+        print(f"  not met: {line}", file=out)
 
 
-def run_edit(motion, tasks, obstacles, output, report_path=None, mapping=None, force=False):
+def run_edit(motion, tasks, obstacles, output, report_path=None, mapping=None, force=False, up=None):
     """Edit, write the BVH (and the JSON report), print a summary; returns the report."""
-    edited, report = edit(motion, tasks, obstacles=obstacles, mapping=mapping)
-    save(edited, output, overwrite_input=force)
     if report_path is not None:
         check_not_input(report_path, [motion.source, output])
+    edited, report = edit(motion, tasks, obstacles=obstacles, mapping=mapping, up=up)
+    save(edited, output, overwrite_input=force)
+    if report_path is not None:
         text = to_json(report)
         atomic_write(report_path, lambda f: f.write(text.encode()))
     print(f"{output}: {edited.n_frames} frames (mapping {report['mapping']})")
@@ -196,14 +216,19 @@ def cmd_edit(args):
         if not 0 <= start < stop <= motion.n_frames:
             raise ValueError(f"{effector}@{start}:{stop}: frames must satisfy 0 <= START < STOP <= {motion.n_frames}")
     for effector, start, stop, xyz in args.reach:
-        tasks.append(Reach(effector, xyz, start, stop, default_ease(start, stop), default_ease(start, stop)))
+        tasks.append(Reach(effector, xyz, start, stop))
     for start, stop, xyz in args.look_at:
-        tasks.append(LookAt(xyz, start, stop, default_ease(start, stop), default_ease(start, stop)))
+        tasks.append(LookAt(xyz, start, stop))
     if args.plant_feet:
         tasks.append(PlantFeet(floor=args.floor))
     if not tasks:
         raise UsageError("nothing to do: give --script, --reach, --look-at or --plant-feet")
-    run_edit(motion, tasks, obstacles, args.output, args.report, args.map, args.force)
+    report = run_edit(motion, tasks, obstacles, args.output, args.report, args.map, args.force, args.up)
+    if args.min_reached is not None and not 0 <= args.min_reached <= 1:
+        raise UsageError("--min-reached takes a share in [0, 1]")
+    short = [t for t in report["tasks"] if t["reached"] < (1.0 if args.strict else args.min_reached or 0.0)]
+    if (args.strict and report["unmet"]) or short:
+        sys.exit(1)
 
 
 def scale_spec(text):
@@ -495,7 +520,12 @@ def parser():
     s.add_argument("--plant-feet", action="store_true", help="keep feet fixed during the capture's contacts")
     s.add_argument("--floor", type=float, metavar="HEIGHT", help="with --plant-feet: put the ground at this height")
     s.add_argument("--map", help="joint-name mapping: a TOML file or a shipped name (default: detected)")
+    s.add_argument("--up", type=Up.parse, help="the up axis: x, y or z, optionally signed (default: detected from the body)")
     s.add_argument("--report", metavar="REPORT.json", help="write the quality report")
+    s.add_argument("--strict", action="store_true",
+                   help="exit 1 (the file still written) when a target, contact or joint limit is not met")
+    s.add_argument("--min-reached", type=float, metavar="SHARE",
+                   help="exit 1 (the file still written) when a task reaches its target in fewer than SHARE of its frames")
     s.add_argument("--force", action="store_true", help="allow OUT to be IN")
     s.add_argument("--example", nargs="?", const="reach_and_plant", metavar="NAME",
                    help="print an example script and exit: reach_and_plant (default), left_hand_touch, both_hands, "

@@ -69,17 +69,19 @@ def write_rotations(motion, frames, joints, local):
 
 
 class _Frames:
-    """The captured pose of the frames being solved, of ``joints`` and their ancestors (default
-    all): ``pose`` holds K joints, skeleton joint j in column ``col[j]``."""
+    """The pose of the frames being solved, of ``joints`` and their ancestors (default all):
+    ``pose`` holds K joints, skeleton joint j in column ``col[j]``. From a ``Motion``'s
+    captured frames, or (``pose=``) from a ``WorldPose`` of all joints already computed (an
+    edit's working pose)."""
 
-    def __init__(self, motion, frames, joints=None):
+    def __init__(self, motion, frames, joints=None, pose=None):
         sk = motion.skeleton
         self.motion = motion
         self.index = np.arange(motion.n_frames)[frames if frames is not None else slice(None)]
         if self.index.size == 0:
             raise ValueError("no frames to solve")
         self.clip = motion.with_channels(motion.channels[self.index])
-        self.pose = self.clip.fk(joints=joints)
+        self.pose = self.clip.fk(joints=joints) if pose is None else pose
         self.col = np.full(sk.n_joints, -1)
         self.col[self.pose.joints] = np.arange(self.pose.joints.size)
         up = sk.parents[self.pose.joints]
@@ -101,15 +103,14 @@ class _Frames:
         parents = self.parents[c]
         return np.where(parents >= 0, np.linalg.norm(pos[:, c] - pos[:, np.maximum(parents, 0)], axis=2), 0.0)
 
-    def write_back(self, new_pos, aim, effectors, targets, tolerance, iterations, twist=None):
-        """The Motion whose aiming joints turn towards ``new_pos`` (N, K, 3) (then by ``twist``
-        (N, K) radians about their new bones), and its IKReport. aim: (K,) codes over the
-        pose's columns (see ``kernels.pose.positions_to_rotations``).
-
-        The residual is measured on the written pose (FK of the new rotations), not taken from
-        the solver. effectors: (E,) skeleton joints; targets: (N, E, 3).
-        """
-        motion, sk = self.motion, self.motion.skeleton
+    def rotations(self, new_pos, aim, effectors, targets, tolerance, twist=None):
+        """``(joints (K',), local (N, K', 4), residual (N,))``: the new local rotations of the
+        joints that aim towards ``new_pos`` (N, K, 3) (then turn by ``twist`` (N, K) radians about
+        their new bones) or hold their world rotation. aim: (K,) codes over the pose's columns
+        (see ``kernels.pose.positions_to_rotations``). The residual is measured on the placed
+        pose (FK of the new rotations), not taken from the solver. effectors: (E,) skeleton
+        joints; targets: (N, E, 3)."""
+        sk = self.motion.skeleton
         changed = np.flatnonzero(aim != KEEP_LOCAL)
         joints = self.pose.joints[changed]
         short = [sk.names[j] for j in joints if (sk.rot_cols[j] < 0).any()]
@@ -120,8 +121,13 @@ class _Frames:
         placed = np.empty_like(src_pos)
         twist = np.zeros(src_pos.shape[:2]) if twist is None else twist
         positions_to_rotations(placed, np.empty_like(src_rot), local, src_rot, src_pos, new_pos, twist, self.parents, aim)
-        edited = write_rotations(motion, self.index, joints, local[:, changed])
         residual = np.linalg.norm(placed[:, self.col[effectors]] - targets, axis=2).max(1)
+        return joints, local[:, changed], residual
+
+    def write_back(self, new_pos, aim, effectors, targets, tolerance, iterations, twist=None):
+        """The Motion re-posed by ``rotations`` (same arguments) and its IKReport."""
+        joints, local, residual = self.rotations(new_pos, aim, effectors, targets, tolerance, twist)
+        edited = write_rotations(self.motion, self.index, joints, local)
         return edited, IKReport(self.index, iterations, residual, residual <= tolerance)
 
 
@@ -163,9 +169,30 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     elbow bending sideways in its upper arm's frame); not combined with ``limits``.
     Returns ``(Motion, IKReport)``.
     """
-    sk = motion.skeleton
-    chain = chain_joints(sk, base, effector)
+    chain = chain_joints(motion.skeleton, base, effector)
     f = _Frames(motion, frames, chain)
+    solved = _solve(f, chain, targets, tolerance, max_iterations, pole, bend_hint, limits, hold_orientation, keep_bend_axis)
+    return f.write_back(*solved)
+
+
+def chain_rotations(motion, pose, frames, effector, base, targets, *, tolerance=None, max_iterations=50, pole=None,
+                    bend_hint=None, hold_orientation=False, keep_bend_axis=False):
+    """``solve_chain`` on a pose already computed: ``pose`` a ``WorldPose`` of all joints at
+    ``frames`` (N,) (an edit's working pose, not necessarily ``motion``'s FK), the same options
+    but ``limits``.
+    Returns ``(joints (K,), local rotations (N, K, 4), IKReport)`` for the joints re-posed, the
+    motion itself unchanged."""
+    chain = chain_joints(motion.skeleton, base, effector)
+    f = _Frames(motion, frames, pose=pose)
+    new_pos, aim, effectors, goal, tolerance, iterations, twist = _solve(
+        f, chain, targets, tolerance, max_iterations, pole, bend_hint, None, hold_orientation, keep_bend_axis)
+    joints, local, residual = f.rotations(new_pos, aim, effectors, goal, tolerance, twist)
+    return joints, local, IKReport(f.index, iterations, residual, residual <= tolerance)
+
+
+def _solve(f, chain, targets, tolerance, max_iterations, pole, bend_hint, limits, hold_orientation, keep_bend_axis):
+    """FABRIK on ``chain`` over the frames of ``f``: the arguments of ``_Frames.write_back``."""
+    sk = f.motion.skeleton
     targets = f.targets(targets, sk.names[chain[-1]])
     lengths = f.bone_lengths(chain[1:]).max(0)
     named = chain[np.concatenate([[True], lengths > _COINCIDENT])]  # rigidly carried joints dropped
@@ -210,7 +237,7 @@ def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None,
     elif keep_bend_axis and points.size == 3:
         twist = np.zeros(src_pos.shape[:2])
         twist[:, points[0]] = bend_twists(src_pos[:, points], sol.positions)
-    return f.write_back(new_pos, aim, chain[-1:], targets[:, None], tolerance, sol.iterations, twist)
+    return new_pos, aim, chain[-1:], targets[:, None], tolerance, sol.iterations, twist
 
 
 def solve_tree(motion, targets, base, *, frames=None, weights=None, tolerance=None, max_iterations=50,

@@ -17,7 +17,7 @@ and neck then bent (FABRIK) to put the chest and head along the source's; other 
 joints (fingers) keep their rest pose relative to their parent. The pelvis travels as the
 source's, scaled by the ratio of leg lengths so the stride fits the new legs, its feet as high
 over the ground as the target skeleton's own clip has them. Feet are then planted with the
-editing kernels (``mocap.edits.PlantFeet``) to remove the skate new proportions bring.
+editing kernels (``mocap.edit.PlantFeet``) to remove the skate new proportions bring.
 """
 
 import time
@@ -27,9 +27,7 @@ import numpy as np
 
 from kernels.retarget import compose
 from kernels.rotations import euler_to_quat, matrix_to_quat, quat_to_matrix
-from mocap.contacts import UP
-from mocap.edit_tasks import PlantFeet, Reach, default_ease
-from mocap.edits import edit
+from mocap.edit import PlantFeet, Reach, edit
 from mocap.humanoid import ROLES, SIDES, humanoid
 from mocap.ik import solve_chain, write_rotations
 from mocap.motion import Motion
@@ -41,6 +39,8 @@ SEGMENTS = {  # name -> (upper role, lower role) per side, or the trunk's
     "foot": ("ankle", "toe"), "pelvis": ("pelvis", "hip"), "trunk": ("pelvis", "chest"), "neck": ("chest", "head"),
 }
 
+
+UP = 1  # retargeting still takes the clips as Y-up (BVH's usual axis)
 
 def _unit(v):
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
@@ -164,7 +164,7 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
     """The clip ``source`` played on ``target``'s skeleton (``target``: a ``Motion`` whose first
     row gives any position channels below its root). Returns ``(Motion, report)``.
 
-    plant_feet: keep the feet fixed during their contacts (``mocap.edits.PlantFeet``), removing
+    plant_feet: keep the feet fixed during their contacts (``mocap.edit.PlantFeet``), removing
     the skate new proportions bring. hands_from: from this frame on, the hands are held where the
     source's were (scaled like the pelvis's path), as the original work's hand constraints from
     frame 350. The report gives the mapping names, the roles matched, the legs' length ratio,
@@ -240,7 +240,7 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
         for hand in ("left_hand", "right_hand"):
             goal = src.positions[hands_from:, src_body.effector(hand)] * ratio  # the source's world, scaled like the pelvis
             goal[:, UP] += _lowest_foot(out, dst_body) - _lowest_foot(source, src_body, src) * ratio
-            tasks.append(Reach(hand, goal, hands_from, n, default_ease(hands_from, n), 0))
+            tasks.append(Reach(hand, goal, hands_from, n, ease_out_frames=0))
     if tasks:
         out, report["contacts"] = edit(out, tasks, mapping=dst_body.mapping)
     report["time_s"] = time.perf_counter() - t0

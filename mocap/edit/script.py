@@ -1,7 +1,8 @@
-"""Edit scripts: a list of tasks in TOML or JSON, validated into ``mocap.edits`` tasks.
+"""Edit scripts: a list of tasks in TOML or JSON, validated into ``mocap.edit`` tasks.
 
 Every error names the script, the task (1-based) and the key, and says what was expected.
-Frame windows are half-open ``[start, stop)``; points are in the BVH file's units.
+Frame windows are half-open ``[start, stop)``; points are in the BVH file's units; easing and
+blending are in seconds (``ease_in = 0.3``) or frames (``ease_in_frames = 36``).
 """
 
 from importlib import resources
@@ -10,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mocap.edit_tasks import FEET, STRATEGIES, LookAt, PlantFeet, Reach, default_ease
+from mocap.edit.tasks import FEET, STRATEGIES, LookAt, PlantFeet, Reach
 from mocap.files import read_table
 from mocap.scene import Box
 
@@ -22,10 +23,11 @@ def examples():
     return {p.stem: p for p in sorted(folder.glob("*.toml"))}
 
 
+EASE = ("ease_in", "ease_out", "ease_in_frames", "ease_out_frames")
 _KEYS = {
-    "reach": {"type", "effector", "target", "path", "via", "frames", "ease_in", "ease_out", "priority", "strategy"},
-    "plant_feet": {"type", "feet", "floor", "slope", "frames", "blend", "height_fraction", "speed_fraction"},
-    "look_at": {"type", "target", "path", "frames", "ease_in", "ease_out", "max_angle_deg"},
+    "reach": {"type", "effector", "target", "path", "via", "frames", "priority", "strategy", *EASE},
+    "plant_feet": {"type", "feet", "floor", "slope", "frames", "blend", "blend_frames", "height_fraction", "speed_fraction"},
+    "look_at": {"type", "target", "path", "frames", "max_angle_deg", *EASE},
 }
 
 
@@ -37,15 +39,24 @@ class _Task:
         found = self.data.get(key, "nothing")
         raise ValueError(f"{self.where}: {key!r}: expected {expected}, found {found!r}")
 
-    def number(self, key, default=None, positive=False, whole=False):
+    def optional(self, key, whole=False):
+        """A number >= 0 (whole if ``whole``), or None where the key is absent."""
+        return self.number(key, whole=whole, at_least_zero=True) if key in self.data else None
+
+    def timing(self, *keys):
+        """The task's easing or blend keys, seconds or ``_frames``, as keyword arguments."""
+        return {k: self.optional(k, whole=k.endswith("_frames")) for k in keys}
+
+    def number(self, key, default=None, positive=False, whole=False, at_least_zero=False):
         if key not in self.data:
             if default is None:
                 self.fail(key, "a number")
             return default
         v = self.data[key]
         ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
-        if not ok or (positive and v <= 0) or (whole and (int(v) != v or v < 0)):
-            self.fail(key, "a whole number >= 0" if whole else "a number > 0" if positive else "a finite number")
+        if not ok or (positive and v <= 0) or (whole and (int(v) != v or v < 0)) or (at_least_zero and v < 0):
+            self.fail(key, "a whole number >= 0" if whole else "a number > 0" if positive else "a number >= 0" if at_least_zero
+                      else "a finite number")
         return int(v) if whole else float(v)
 
     def point(self, value, key, size=3):
@@ -149,12 +160,10 @@ def _target(t, start, stop):
 
 def _look_at(t, n_frames):
     start, stop = t.frames(n_frames, required=True)
-    ease = default_ease(start, stop)
     max_angle = t.number("max_angle_deg", 80.0, positive=True)
     if max_angle > 180:
         t.fail("max_angle_deg", "an angle in (0, 180]")
-    return LookAt(_target(t, start, stop), start, stop, t.number("ease_in", ease, whole=True),
-                  t.number("ease_out", ease, whole=True), max_angle)
+    return LookAt(_target(t, start, stop), start, stop, max_angle_deg=max_angle, **t.timing(*EASE))
 
 
 def _reach(t, n_frames):
@@ -170,9 +179,8 @@ def _reach(t, n_frames):
     strategy = t.data.get("strategy", "auto")
     if strategy not in STRATEGIES:
         t.fail("strategy", f"one of {STRATEGIES}")
-    ease = default_ease(start, stop)
-    return Reach(effector, target, start, stop, t.number("ease_in", ease, whole=True), t.number("ease_out", ease, whole=True),
-                 t.number("priority", 1.0, positive=True), strategy, via)
+    return Reach(effector, target, start, stop, priority=t.number("priority", 1.0, positive=True), strategy=strategy, via=via,
+                 **t.timing(*EASE))
 
 
 def _plant(t, n_frames):
@@ -183,9 +191,12 @@ def _plant(t, n_frames):
     floor = t.number("floor") if "floor" in t.data else None
     slope = t.point(t.data["slope"], "slope", 2) if "slope" in t.data else (0.0, 0.0)
     defaults = PlantFeet()
-    return PlantFeet(tuple(feet), floor, tuple(slope), start, stop, t.number("blend", defaults.blend, whole=True),
+    timing = t.timing("blend", "blend_frames")
+    if timing["blend"] is not None and timing["blend_frames"] is not None:
+        t.fail("blend", "seconds (blend) or frames (blend_frames), not both")
+    return PlantFeet(tuple(feet), floor, tuple(slope), start, stop, timing["blend"] if timing["blend"] is not None else defaults.blend,
                      t.number("height_fraction", defaults.height_fraction, positive=True),
-                     t.number("speed_fraction", defaults.speed_fraction, positive=True))
+                     t.number("speed_fraction", defaults.speed_fraction, positive=True), timing["blend_frames"])
 
 
 def load(path, n_frames, scene=None):

@@ -2,21 +2,18 @@
 
 import numpy as np
 
-from mocap.contacts import UP
-from mocap.edit_tasks import window_weights
-from mocap.ik import write_rotations
-from mocap.reaching import window_target
+from mocap.edit.reach import window_target
+from mocap.edit.tasks import ease_frames, window_weights
 from mocap.rotations import quat_mul, quat_rotate
 
 
-def face_axis(body, pose):
+def face_axis(body, pose, up):
     """(3,) the face's direction in the head's frame: the body's forward over the clip (the
-    hips' left-to-right axis across the up axis), carried into the head's axes."""
+    hips' left-to-right axis across the up axis), carried into the head's axes. pose: a
+    ``WorldPose`` of all joints."""
     p = pose.positions
     left = p[:, body.joint("left_hip")] - p[:, body.joint("right_hip")]
-    up = np.zeros(3)
-    up[UP] = 1.0
-    forward = np.cross(left, up)
+    forward = np.cross(left, up.vector)
     forward /= np.maximum(np.linalg.norm(forward, axis=1, keepdims=True), 1e-300)
     axis = quat_rotate(pose.rotations[:, body.joint("head")] * [1.0, -1.0, -1.0, -1.0], forward).sum(0)
     return axis / np.linalg.norm(axis)
@@ -32,9 +29,16 @@ def _turn(v, d, fraction, max_angle):
     return np.concatenate([np.cos(angle / 2)[:, None], axis * np.sin(angle / 2)[:, None]], axis=1)
 
 
-def look_at(motion, task, body, face):
-    """The motion with the neck and head turned (a few passes: turning the neck moves the head)."""
-    sk = motion.skeleton
+def _angle_deg(a, b):
+    b = b / np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-300)
+    return np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", a, b), -1.0, 1.0)))
+
+
+def look_at(pose, task, body, face):
+    """Turn the neck and head of the working ``pose`` (a few passes: turning the neck moves the
+    head); returns the per-frame record: frames, weights, the angle left to the target and the
+    capture's angle to it (degrees), and which frames the ``max_angle_deg`` clamps."""
+    sk = body.skeleton
     chain = body.path("chest", "head")[1:]
     chain = chain[(sk.rot_cols[chain] >= 0).all(1)]
     if not chain.size:
@@ -42,19 +46,17 @@ def look_at(motion, task, body, face):
     goal = window_target(task, "LookAt")
     if not 0 < task.max_angle_deg <= 180:
         raise ValueError(f"LookAt: max_angle_deg must lie in (0, 180], found {task.max_angle_deg}")
-    w = window_weights(motion.n_frames, task.start, task.stop, task.ease_in, task.ease_out)
+    w = window_weights(pose.n_frames, task.start, task.stop, *ease_frames(task, pose.frame_time))
     frames = np.flatnonzero(w > 0)
     w, goal = w[frames], goal[frames - task.start]
     limit = np.radians(task.max_angle_deg)
     head = body.joint("head")
-    captured = None
+    top = sk.parents[chain[0]]
+    captured = quat_rotate(pose.rotations[frames, head], face)
     for _ in range(4):
-        pose = motion.fk(frames, joints=[head])
-        at = np.searchsorted(pose.joints, np.concatenate([[sk.parents[chain[0]]], chain]))
-        rot, pos = pose.rotations[:, at], pose.positions[:, at[-1]]
+        rot = pose.rotations[frames[:, None], np.concatenate([[top], chain])]
         gaze = quat_rotate(rot[:, -1], face)
-        captured = gaze if captured is None else captured
-        to = goal - pos
+        to = goal - pose.positions[frames, head]
         to /= np.maximum(np.linalg.norm(to, axis=1, keepdims=True), 1e-300)
         wanted = quat_rotate(_turn(captured, to, w, limit), captured)  # the capture's gaze turned by the weight
         q = _turn(gaze, wanted, np.ones(frames.size), np.pi)
@@ -65,10 +67,9 @@ def look_at(motion, task, body, face):
             part = np.concatenate([np.cos(t * half), axis * np.sin(t * half)], axis=1)
             world.append(quat_mul(part, rot[:, i + 1]))
         local = np.stack([quat_mul(world[i] * [1.0, -1.0, -1.0, -1.0], world[i + 1]) for i in range(chain.size)], axis=1)
-        motion = write_rotations(motion, frames, chain, local)
-    pose = motion.fk(frames, joints=[head])
-    gaze = quat_rotate(pose.rotations[:, np.searchsorted(pose.joints, head)], face)
-    to = goal - pose.positions[:, np.searchsorted(pose.joints, head)]
-    error = np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", gaze, to / np.linalg.norm(to, axis=1, keepdims=True)), -1, 1)))
-    return motion, {"frames": frames, "weights": w, "angle_error_deg": error, "captured_angle_deg": np.degrees(
-        np.arccos(np.clip(np.einsum("ni,ni->n", captured, to / np.linalg.norm(to, axis=1, keepdims=True)), -1, 1)))}
+        pose.set_rotations(frames, chain, local)
+    gaze = quat_rotate(pose.rotations[frames, head], face)
+    to = goal - pose.positions[frames, head]
+    captured_angle = _angle_deg(captured, to)
+    return {"frames": frames, "weights": w, "angle_error_deg": _angle_deg(gaze, to), "captured_angle_deg": captured_angle,
+            "clamped": captured_angle > task.max_angle_deg}

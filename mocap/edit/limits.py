@@ -3,9 +3,10 @@ knee turned about the limb's line where that suffices, else the target pulled ba
 capture; and which way an elbow or knee points where the capture holds the limb straight."""
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 
 from mocap.anatomy import pointing
-from mocap.edit_tasks import FEET, HANDS, smooth_up
+from mocap.edit.tasks import FEET, HANDS, smooth_up
 from mocap.rotations import quat_mul, rotate_about, swing_between
 
 SWIVELS = sorted(np.radians(np.arange(-180.0, 180.0, 5.0)), key=abs)  # turns of an elbow or knee tried, smallest first
@@ -19,67 +20,52 @@ def bend_hints(anatomy, rotations):
     return {f"{side}_{end}": points[f"{side}_{joint}"] for side in ("left", "right") for end, joint in (("foot", "knee"), ("hand", "elbow"))}
 
 
-def limb_roles(body, name):
+def limb_roles(name):
     """The limit roles of a hand's or foot's limb: (shoulder, elbow) or (hip, knee)."""
     side = name.split("_")[0]
     return (f"{side}_shoulder", f"{side}_elbow") if name in HANDS else (f"{side}_hip", f"{side}_knee")
 
 
-def within_limits(motion, before, solve, anatomy, name, frames, targets, source_breaks):
-    """Bring a solved limb back within its anatomical limits (``mocap.anatomy``).
+def within_limits(pose, before, solve, anatomy, name, frames, targets, source_breaks):
+    """Bring a solved limb of the working ``pose`` back within its anatomical limits.
 
     Where the solution breaks a limit of the limb's joints (shoulder and elbow, or hip, knee and,
     the foot held as it was on the ground, ankle) that the capture kept: first turn the elbow or
     knee about the line from the shoulder (hip) to the wrist (ankle), which leaves the hand or
-    foot where it is, by the smallest angle that keeps the limits, smoothed over frames (then exactly, where the smoothed turn is not
-    enough); where no turn does, pull the target back towards the captured effector
-    (``before``'s) to the largest fraction that keeps them (bisection, smoothed). ``solve(m,
-    targets, frames, pole=None)`` re-solves the limb. Returns the motion and the frames changed.
+    foot where it is, by the smallest angle that keeps the limits, smoothed over frames (then
+    exactly, where the smoothed turn is not enough); where no turn does, pull the target back
+    towards where the effector was ``before`` (the ``WorldPose`` the limb was solved from) to the
+    largest fraction that keeps them (bisection, smoothed). ``solve(targets, at, pole=None)``
+    solves the limb from ``before`` at rows ``at`` of ``frames``: ``(joints, local)``. Returns
+    the frames changed.
     """
-    from scipy.ndimage import gaussian_filter1d
-
     body = anatomy.body
-    sk = body.skeleton
-    roles = limb_roles(body, name)
+    roles = limb_roles(name)
     upper, middle, end = body.joint(roles[0]), body.joint(roles[1]), body.effector(name)
     ankle = f"{name.split('_')[0]}_ankle"
-    toe = [anatomy.ends[ankle]] if name in FEET and ankle in anatomy.ends else []
-    roles += (ankle,) if toe else ()
-    needed = sk.with_ancestors([upper, middle, end, body.joint("chest"), body.joint("pelvis")] + toe)
-    cols = np.concatenate([np.arange(sk.channel_start[k], sk.channel_start[k] + sk.channel_count[k])
-                           for k in body.path(body.limb(name)[0], end)])
+    roles += (ankle,) if name in FEET and ankle in anatomy.ends else ()
     changed = []
 
-    columns = np.full(sk.n_joints, -1)
-    columns[needed] = np.arange(needed.size)
-
-    def positions(m, f):
-        """(N, K, 3) positions and (N, K, 4) rotations of the joints the limits need (``columns``)."""
-        pose = m.fk(f, joints=needed)
-        return pose.positions, pose.rotations
-
-    def breaks(pose):
-        return np.any(list(anatomy.broken(*pose, roles, columns).values()), axis=0)
+    def breaks(p, r):
+        return np.any(list(anatomy.broken(p, r, roles).values()), axis=0)
 
     kept = ~np.any([source_breaks[r][frames] for r in roles], axis=0)  # the capture's own are not the edit's
 
-    def redo(motion, at, targets_at, poles=None):
-        fixed, _ = solve(before, targets_at, frames[at], pole=poles)
-        channels = motion.channels.copy()
-        channels[np.ix_(frames[at], cols)] = fixed.channels[np.ix_(frames[at], cols)]
+    def redo(at, targets_at, poles=None):
+        joints, local = solve(targets_at, at, poles)
+        pose.set_rotations(frames[at], joints, local)
         changed.append(frames[at])
-        return motion.with_channels(channels)
-
-    upper, middle, end = columns[upper], columns[middle], columns[end]  # from here on, columns of the pose
 
     def turned(full, at, angle):
         b, m, e = full[at, upper], full[at, middle], full[at, end]
         axis = (e - b) / np.maximum(np.linalg.norm(e - b, axis=1, keepdims=True), 1e-300)
         return b + rotate_about(m - b, axis, angle)
 
-    def smallest_turns(pose, bad):
+    def current():
+        return pose.positions[frames], pose.rotations[frames]
+
+    def smallest_turns(full, rot, bad):
         """(N,) the smallest of ``SWIVELS`` that keeps the limits at ``bad`` frames (NaN: none), 0 elsewhere."""
-        full, rot = pose
         todo = np.flatnonzero(bad)
         turn = np.where(bad, np.nan, 0.0)
         if not todo.size:
@@ -91,42 +77,43 @@ def within_limits(motion, before, solve, anatomy, name, frames, targets, source_
         # ... and swings the lower bone, which carries the ankle's frame
         trial_rot[:, middle] = quat_mul(swing_between(full[at, end] - full[at, middle], trial[:, end] - trial[:, middle]),
                                         rot[at, middle])
-        ok = ~breaks((trial, trial_rot)).reshape(len(SWIVELS), todo.size)
+        ok = ~breaks(trial, trial_rot).reshape(len(SWIVELS), todo.size)
         turn[todo] = np.where(ok.any(0), np.asarray(SWIVELS)[ok.argmax(0)], np.nan)
         return turn
 
-    pose = positions(motion, frames)
-    bad = breaks(pose) & kept
+    full, rot = current()
+    bad = breaks(full, rot) & kept
     if not bad.any():
-        return motion, np.zeros(0, np.int64)
-    turn = np.nan_to_num(smallest_turns(pose, bad))
-    size = smooth_up(np.abs(turn), motion.frame_time)
-    sign = np.sign(gaussian_filter1d(turn, max(1.0, 0.05 / motion.frame_time), truncate=2.0))
+        return np.zeros(0, np.int64)
+    turn = np.nan_to_num(smallest_turns(full, rot, bad))
+    size = smooth_up(np.abs(turn), pose.frame_time)
+    sign = np.sign(gaussian_filter1d(turn, max(1.0, 0.05 / pose.frame_time), truncate=2.0))
     smooth = np.where(turn != 0, np.sign(turn), sign) * size
     at = np.flatnonzero(smooth != 0)
     if at.size:
-        motion = redo(motion, at, targets[at], turned(pose[0], at, smooth[at]))
+        redo(at, targets[at], turned(full, at, smooth[at]))
     for _ in range(2):  # where the smoothed turn falls short: the exact smallest turn from there, then less reach
-        pose = positions(motion, frames)
-        bad = breaks(pose) & kept
+        full, rot = current()
+        bad = breaks(full, rot) & kept
         if not bad.any():
             break
-        turn = smallest_turns(pose, bad)
+        turn = smallest_turns(full, rot, bad)
         at = np.flatnonzero(bad & ~np.isnan(turn))
         if at.size:
-            motion = redo(motion, at, targets[at], turned(pose[0], at, turn[at]))
-    bad = breaks(positions(motion, frames)) & kept
+            redo(at, targets[at], turned(full, at, turn[at]))
+    bad = breaks(*current()) & kept
     if bad.any():  # no turn keeps the limits: the target comes back towards the capture
-        captured = positions(before, frames)[0][:, end]
-        lo, hi = np.zeros(bad.sum()), np.ones(bad.sum())
+        captured = before.positions[:, end]
+        rows = np.flatnonzero(bad)
+        lo, hi = np.zeros(rows.size), np.ones(rows.size)
         for _ in range(BACK_OFF_STEPS):
             mid = 0.5 * (lo + hi)
-            trial, _ = solve(before, captured[bad] + mid[:, None] * (targets[bad] - captured[bad]), frames[bad])
-            ok = ~breaks(positions(trial, frames[bad]))
+            joints, local = solve(captured[rows] + mid[:, None] * (targets[rows] - captured[rows]), rows)
+            ok = ~breaks(*pose.preview(frames[rows], joints, local))
             lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
         share = np.ones(frames.size)
-        share[bad] = lo
-        share = 1.0 - smooth_up(1.0 - share, motion.frame_time)
+        share[rows] = lo
+        share = 1.0 - smooth_up(1.0 - share, pose.frame_time)
         at = np.flatnonzero(share < 1.0)
-        motion = redo(motion, at, captured[at] + share[at, None] * (targets[at] - captured[at]))
-    return motion, np.unique(np.concatenate(changed))
+        redo(at, captured[at] + share[at, None] * (targets[at] - captured[at]))
+    return np.unique(np.concatenate(changed))

@@ -1,0 +1,15 @@
+"""Editing a captured clip: ``edit(motion, tasks)`` and the tasks it solves.
+
+The pipeline, one module a step: ``tasks`` (what may be asked, and its timing), ``script``
+(TOML/JSON edit scripts into tasks), ``pose`` (the working pose every step reads and changes,
+written back once), ``contacts`` (the up axis, heel and toe contacts), ``feet`` (contacts held,
+floors, the pelvis lowered), ``reach`` (targets, the trunk's and pelvis's share), ``limits``
+(limbs within their joint limits), ``look`` (the head), ``solve`` (the order of it all) and
+``report`` (the quality report, measured on the written motion).
+"""
+
+from mocap.edit.contacts import Up
+from mocap.edit.solve import edit
+from mocap.edit.tasks import FEET, HANDS, STRATEGIES, LookAt, PlantFeet, Reach, ease_frames, window_weights
+
+__all__ = ["FEET", "HANDS", "STRATEGIES", "LookAt", "PlantFeet", "Reach", "Up", "ease_frames", "edit", "window_weights"]

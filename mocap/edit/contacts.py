@@ -1,0 +1,111 @@
+"""The ground under a clip: its up axis, and when a heel or a toe is down on it.
+
+Heights are along the clip's up axis (``Up``: detected from the body, the head above the feet,
+so Y-up and Z-up files both work); thresholds scale with the leg, so the same defaults work for
+clips in centimetres, inches or CMU's scaled units. Frame spans are half-open ``[start, stop)``.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from mocap.edit.tasks import HEIGHT_FRACTION, SPEED_FRACTION
+
+MIN_CONTACT_S = 0.025  # seconds: shorter contacts are noise
+MAX_GAP_S = 0.05  # seconds: shorter lifts inside a contact are noise
+AXES = "XYZ"
+
+
+class Up(NamedTuple):
+    """The up axis: ``axis`` 0, 1 or 2 (X, Y, Z) and ``sign`` +1 or -1."""
+
+    axis: int
+    sign: float
+
+    @property
+    def vector(self):
+        v = np.zeros(3)
+        v[self.axis] = self.sign
+        return v
+
+    def height(self, p):
+        """(...,) heights of points (..., 3)."""
+        return self.sign * p[..., self.axis]
+
+    def horizontal(self, v):
+        """(..., 2) the components of (..., 3) vectors across the up axis."""
+        return np.delete(v, self.axis, axis=-1)
+
+    def __str__(self):
+        return ("+" if self.sign > 0 else "-") + AXES[self.axis]
+
+    @staticmethod
+    def parse(text):
+        """``Up`` from ``"y"``, ``"+Z"``, ``"-y"`` ...; ``ValueError`` otherwise."""
+        t = str(text).strip().upper()
+        sign = -1.0 if t.startswith("-") else 1.0
+        t = t.lstrip("+-")
+        if t not in AXES or not t:
+            raise ValueError(f"up axis must be x, y or z (optionally signed: -y), found {text!r}")
+        return Up(AXES.index(t), sign)
+
+
+def detect_up(body, positions):
+    """The ``Up`` of a humanoid clip: the axis along which its head stands highest above its
+    ankles, by the median over frames (positions (F, J, 3))."""
+    feet = positions[:, [body.joint("left_ankle"), body.joint("right_ankle")]].mean(1)
+    rise = np.median(positions[:, body.joint("head")] - feet, axis=0)
+    axis = int(np.argmax(np.abs(rise)))
+    return Up(axis, 1.0 if rise[axis] >= 0 else -1.0)
+
+
+def spans(mask):
+    """(K, 2) ``[start, stop)`` of the runs of True in a (F,) bool array."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return edges.reshape(-1, 2)
+
+
+def floor_height(point, up):
+    """The height a foot point (F, 3) rests at: the 2nd percentile of its heights (one bad frame
+    does not set it)."""
+    return float(np.percentile(up.height(point), 2))
+
+
+def horizontal_speed(point, up, frame_time):
+    """(F,) speed of a point (F, 3) across the ground, length units per second."""
+    if len(point) < 2:
+        return np.zeros(len(point))
+    return np.linalg.norm(up.horizontal(np.gradient(point, axis=0)), axis=1) / frame_time
+
+
+def point_contacts(point, up, frame_time, leg_length, floor=None, height_fraction=HEIGHT_FRACTION,
+                   speed_fraction=SPEED_FRACTION):
+    """(F,) bool: frames where a foot point (F, 3) (a heel or a toe) is down: within
+    ``height_fraction * leg_length`` of ``floor`` (default its own ``floor_height``) and moving
+    slower than ``speed_fraction * leg_length`` per second across the ground; lifts shorter than
+    ``MAX_GAP_S`` are closed and contacts shorter than ``MIN_CONTACT_S`` dropped."""
+    n = len(point)
+    if n < 2:
+        return np.zeros(n, bool)
+    floor = floor_height(point, up) if floor is None else floor
+    low = up.height(point) <= floor + height_fraction * leg_length
+    down = low & (horizontal_speed(point, up, frame_time) <= speed_fraction * leg_length)
+    gap, shortest = max(1, round(MAX_GAP_S / frame_time)), max(2, round(MIN_CONTACT_S / frame_time))
+    for a, b in spans(~down):  # close short lifts between two contacts
+        if 0 < a and b < n and b - a <= gap:
+            down[a:b] = True
+    for a, b in spans(down):
+        if b - a < shortest:
+            down[a:b] = False
+    return down
+
+
+def pivot_skate(heel, toe, contact, up, frame_time):
+    """Mean speed (length units per second) across the ground of the slower of heel and toe
+    (F, 3) over the ``contact`` (F,) frames; 0 when there are none."""
+    if not contact.any():
+        return 0.0
+    speed = horizontal_speed(heel, up, frame_time)
+    if toe is not None:
+        speed = np.minimum(speed, horizontal_speed(toe, up, frame_time))
+    return float(speed[contact].mean())

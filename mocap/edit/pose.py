@@ -1,0 +1,125 @@
+"""The working pose of an edit: what every task reads and changes, written back once.
+
+Per frame, each joint's local rotation (quaternion) and translation, and the world pose forward
+kinematics gives them, kept up to date as tasks change joints (only the frames and the subtree
+they touch are recomputed). ``to_motion`` writes Euler channels once, at the end, only for the
+(frame, joint) cells whose rotation changed, each as the triple nearest the source's own at that
+frame: unchanged cells stay bit-identical and edited curves stay comparable with the source's.
+"""
+
+import numpy as np
+
+from kernels.fk import forward_kinematics_local
+from kernels.pose import quats_to_euler_continuous
+from mocap.motion import WorldPose
+from mocap.rotations import quat_rotate
+
+SAME = 1e-12  # quaternions this close (1 - |q . q'|) are the source's rotation: the cell is not rewritten
+
+
+class WorkingPose:
+    """The pose of ``motion`` under edit. ``positions`` (F, J, 3) and ``rotations`` (F, J, 4)
+    are the world pose, ``local_rot`` (F, J, 4) and ``local_pos`` (F, J, 3) each joint's in its
+    parent's frame; ``source`` the unedited motion's FK."""
+
+    def __init__(self, motion):
+        sk = motion.skeleton
+        self.motion = motion
+        self.skeleton = sk
+        self.local_rot = motion.local_rotations
+        self.local_pos = motion.local_translations
+        self.source = motion.fk()
+        self.positions, self.rotations = self.source.positions.copy(), self.source.rotations.copy()
+        self.rot_changed = np.zeros(self.local_rot.shape[:2], bool)
+        self.pos_changed = np.zeros(self.local_pos.shape[:2], bool)
+        self.parents = sk.parents.astype(np.int32)
+        below = np.zeros((sk.n_joints, sk.n_joints), bool)  # below[a, j]: j is a or under it
+        for j in range(sk.n_joints):
+            below[:, j] = below[:, sk.parents[j]] if sk.parents[j] >= 0 else False
+            below[j, j] = True
+        self._below = below
+
+    @property
+    def n_frames(self):
+        return self.local_rot.shape[0]
+
+    @property
+    def frame_time(self):
+        return self.motion.frame_time
+
+    def subtree(self, joints):
+        """Ascending indices of ``joints`` and every joint under them."""
+        return np.flatnonzero(self._below[np.atleast_1d(joints)].any(0))
+
+    def at(self, frames):
+        """The world pose at ``frames`` (N,) as a ``WorldPose`` of all joints (copies)."""
+        return WorldPose(self.positions[frames], self.rotations[frames], np.arange(self.skeleton.n_joints), frames)
+
+    def set_rotations(self, frames, joints, local):
+        """Give ``joints`` (K,) the local rotations ``local`` (N, K, 4) at ``frames`` (N,), and
+        bring the world pose of them and their subtrees up to date."""
+        frames, joints = np.asarray(frames, np.int64), np.asarray(joints, np.int64)
+        if not frames.size or not joints.size:
+            return
+        idx = (frames[:, None], joints[None])
+        moved = 1.0 - np.abs(np.einsum("nki,nki->nk", self.local_rot[idx], local)) > SAME
+        self.local_rot[idx] = local
+        self.rot_changed[idx] |= moved
+        self.refresh(frames, joints)
+
+    def translate(self, joint, frames, delta):
+        """Move ``joint`` by ``delta`` (N, 3) world units at ``frames`` (N,) (through its
+        translation in its parent's frame), its subtree with it."""
+        frames = np.asarray(frames, np.int64)
+        p = self.parents[joint]
+        if p >= 0:
+            delta = quat_rotate(self.rotations[frames, p] * [1.0, -1.0, -1.0, -1.0], delta)
+        self.local_pos[frames, joint] += delta
+        self.pos_changed[frames, joint] |= np.any(delta != 0.0, axis=1)
+        self.refresh(frames, [joint])
+
+    def refresh(self, frames, joints):
+        """Recompute the world pose of ``joints`` and their subtrees at ``frames``."""
+        forward_kinematics_local(self.positions, self.rotations, self.local_pos, self.local_rot,
+                                 np.ascontiguousarray(frames, np.int64), self.subtree(joints).astype(np.int64), self.parents)
+
+    def preview(self, frames, joints, local):
+        """``(positions (N, J, 3), rotations (N, J, 4))``: the world pose at ``frames`` were
+        ``joints`` given ``local`` (N, K, 4); nothing is changed."""
+        frames = np.asarray(frames, np.int64)
+        n = frames.size
+        rows = np.arange(n)
+        pos, rot = self.positions[frames], self.rotations[frames]
+        local_rot, local_pos = self.local_rot[frames], self.local_pos[frames]
+        local_rot[:, joints] = local
+        forward_kinematics_local(pos, rot, local_pos, local_rot, rows, self.subtree(joints).astype(np.int64), self.parents)
+        return pos, rot
+
+    def edited_frames(self):
+        """(F,) bool: frames where any joint's rotation or translation changed."""
+        return self.rot_changed.any(1) | self.pos_changed.any(1)
+
+    def to_motion(self):
+        """The edited ``Motion``: the source's channels with the changed cells rewritten."""
+        sk, source = self.skeleton, self.motion
+        channels = source.channels.copy()
+        frames = np.flatnonzero(self.rot_changed.any(1))
+        joints = np.flatnonzero(self.rot_changed.any(0))
+        if frames.size:
+            short = [sk.names[j] for j in joints if (sk.rot_cols[j] < 0).any()]
+            if short:
+                raise ValueError(f"joints {short} have fewer than three rotation channels and cannot be re-posed")
+            cols = sk.rot_cols[joints]
+            reference = np.deg2rad(source.channels[frames[:, None, None], cols[None]])
+            angles = np.empty_like(reference)
+            quats_to_euler_continuous(angles, np.ascontiguousarray(self.local_rot[frames[:, None], joints]),
+                                      np.ascontiguousarray(sk.rot_axes[joints]), reference, np.ones(frames.size, np.bool_))
+            mask = self.rot_changed[frames[:, None], joints]
+            f, k = np.nonzero(mask)
+            channels[frames[f, None], cols[k]] = np.rad2deg(angles[f, k])
+        f, j = np.nonzero(self.pos_changed)
+        for axis in range(3):
+            c = sk.pos_cols[j, axis]
+            ok = c >= 0
+            channels[f[ok], c[ok]] = self.local_pos[f[ok], j[ok], axis]
+        return source.with_channels(channels)

@@ -1,0 +1,216 @@
+"""Reaching a point with a hand, a foot or the head, and how much of the body helps.
+
+The target runs from the captured effector to the task's goal (through waypoints, over
+obstacles' edges) by the window's weight. For a hand, the original work's Alg. 4.9 becomes
+continuous in time: the trunk leans about its lowest spine joint and the pelvis is carried
+towards the goal as far as the goal needs (measured at full weight, smoothed over frames), each
+scaled by the window's weight, so neither ever switches on in one frame, and both end with the
+window. The pelvis is carried at most ``MAX_ROOT_SHIFT`` of the leg and no faster than the
+capture's own pelvis moves; the trunk leans at most ``MAX_LEAN``; what is still out of reach the
+arm points at, straight, and the report calls unreached.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+from mocap.edit.tasks import HANDS, STRATEGIES, ease_frames, window_weights
+from mocap.rotations import quat_mul, rotate_about
+
+ARM_REACH = 0.95  # of the arm's length: where the trunk and pelvis put a shoulder for a far target
+MAX_LEAN = np.radians(30.0)  # the most the trunk leans about its lowest spine joint
+MAX_ROOT_SHIFT = 0.3  # of the leg's length: how far a reach may carry the pelvis (the feet stay)
+CLEARANCE = 0.05  # of the leg's length: how far over an obstacle's edge a waypoint goes
+SMOOTH_S = 0.1  # seconds: how the trunk's and the pelvis's share is smoothed over frames
+
+
+class ReachPlan(NamedTuple):
+    """One reach: its ``task``, effector ``joint``, window ``frames`` (N,), weights ``w`` (N,),
+    ``goal`` (N, 3) and waypoints ``via`` (K, 3)."""
+
+    task: object
+    joint: int
+    frames: np.ndarray
+    w: np.ndarray
+    goal: np.ndarray
+    via: np.ndarray
+
+    def targets(self, start):
+        """(N, 3) the blended targets from the effector's positions ``start`` (N, 3)."""
+        return along(start, self.via, self.goal, self.w)
+
+
+def along(start, via, end, w):
+    """(N, 3) points at fraction ``w`` (N,) of the length of the polylines from ``start`` through
+    the waypoints ``via`` (K, 3) to ``end`` (N, 3)."""
+    if not len(via):
+        return start + w[:, None] * (end - start)
+    points = np.concatenate([start[:, None], np.broadcast_to(via, (len(start),) + via.shape), end[:, None]], axis=1)
+    seg = np.linalg.norm(np.diff(points, axis=1), axis=2)
+    cum = np.concatenate([np.zeros((len(start), 1)), np.cumsum(seg, axis=1)], axis=1)
+    s = w * cum[:, -1]
+    k = np.clip((cum[:, 1:] < s[:, None]).sum(1), 0, seg.shape[1] - 1)
+    rows = np.arange(len(start))
+    t = np.where(seg[rows, k] > 0, (s - cum[rows, k]) / np.maximum(seg[rows, k], 1e-300), 0.0)
+    return points[rows, k] + t[:, None] * (points[rows, k + 1] - points[rows, k])
+
+
+def window_target(task, what):
+    """The task's target, one point per frame of its window (stop - start, 3)."""
+    goal = np.asarray(task.target, np.float64)
+    if goal.shape not in ((3,), (task.stop - task.start, 3)) or not np.isfinite(goal).all():
+        raise ValueError(f"{what}: target must be finite, shaped (3,) or ({task.stop - task.start}, 3); found shape {goal.shape}")
+    return np.broadcast_to(goal, (task.stop - task.start, 3))
+
+
+def waypoints(start, via, end, obstacles, clearance, up):
+    """(K', 3) the waypoints ``via`` with one added wherever a leg of the path from ``start``
+    through them to ``end`` enters a box from its side: above the point of entry, ``clearance``
+    over the top and out from the face, so the effector goes over the box's edge."""
+    points = [start, *via, end]
+    out = []
+    for k, (p, q) in enumerate(zip(points, points[1:])):
+        for box in obstacles:
+            t = box.entry(p, q)
+            if np.isnan(t) or t >= 1.0 - 1e-9:
+                continue
+            hit = p + t * (q - p)
+            if hit[up.axis] >= box.top - 1e-9:  # comes in from above: nothing to step over
+                continue
+            lift = hit.copy()
+            lift[up.axis] = box.top + clearance
+            faces = np.isclose(hit, box.lo) * -1.0 + np.isclose(hit, box.hi) * 1.0
+            faces[up.axis] = 0.0
+            lift += faces * clearance  # out from the face it came in through
+            out.append(lift)
+        if k < len(points) - 2:
+            out.append(q)
+    return np.array(out, np.float64).reshape(-1, 3)
+
+
+def plan_reach(task, body, positions, obstacles, frame_time, leg, up):
+    """The ``ReachPlan`` of a ``Reach`` over the clip's current ``positions`` (F, J, 3)."""
+    if task.strategy not in STRATEGIES:
+        raise ValueError(f"Reach: strategy must be one of {STRATEGIES}, found {task.strategy!r}")
+    if not task.priority > 0:
+        raise ValueError(f"Reach {task.effector}: priority must be > 0")
+    goal = window_target(task, f"Reach {task.effector}")
+    via = np.asarray(task.via, np.float64).reshape(-1, 3) if len(task.via) else np.zeros((0, 3))
+    if not np.isfinite(via).all():
+        raise ValueError(f"Reach {task.effector}: via must be finite points")
+    j = body.effector(task.effector)
+    ease_in, ease_out = ease_frames(task, frame_time)
+    if obstacles:
+        hold = min(task.start + ease_in, task.stop - 1) - task.start
+        via = waypoints(positions[task.start, j], via, goal[hold], obstacles, CLEARANCE * leg, up)
+    frames = np.arange(task.start, task.stop)
+    w = window_weights(len(positions), task.start, task.stop, ease_in, ease_out)[frames]
+    return ReachPlan(task, j, frames, w, goal, via)
+
+
+def arm_length(body, hand, positions):
+    """(N,) the arm's length from the shoulder to the wrist in ``positions`` (N, J, 3)."""
+    shoulder, wrist = body.limb(hand)
+    return np.linalg.norm(np.diff(positions[:, body.path(shoulder, wrist)], axis=1), axis=2).sum(1)
+
+
+def lean_towards(pivot, shoulder, target, reach):
+    """(N, 3) rotation vectors about ``pivot`` (N, 3) that turn ``shoulder`` towards ``target``
+    just enough to bring it within ``reach`` (N,) of it, at most ``MAX_LEAN``."""
+    a, d = shoulder - pivot, target - pivot
+    r, dist = np.linalg.norm(a, axis=1), np.linalg.norm(d, axis=1)
+    axis = np.cross(a, d)
+    phi = np.arctan2(np.linalg.norm(axis, axis=1), np.einsum("ni,ni->n", a, d))
+    # |shoulder(theta) - target|^2 = r^2 + dist^2 - 2 r dist cos(phi - theta) <= reach^2
+    kappa = (r * r + dist * dist - reach * reach) / np.maximum(2.0 * r * dist, 1e-300)
+    theta = np.where(kappa <= np.cos(phi), 0.0, np.where(kappa >= 1.0, phi, phi - np.arccos(np.clip(kappa, -1.0, 1.0))))
+    theta = np.minimum(theta, MAX_LEAN)
+    return axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300) * theta[:, None]
+
+
+def spine_of(body):
+    """The spine joints that lean, lowest first (above the pelvis, up to the chest, each with
+    three rotation channels); empty where the skeleton has none."""
+    spine = body.path("pelvis", "chest")[1:]
+    return spine[(body.skeleton.rot_cols[spine] >= 0).all(1)]
+
+
+def _hand_leans(plan, body, positions):
+    """(N, 3) the lean that would bring the goal within reach of the shoulder over the plan's window."""
+    spine = spine_of(body)
+    if not spine.size:
+        return np.zeros((plan.frames.size, 3))
+    p = positions[plan.frames]
+    hand = next(h for h in HANDS if body.effector(h) == plan.joint)
+    return lean_towards(p[:, spine[0]], p[:, body.limb(hand)[0]], plan.goal, ARM_REACH * arm_length(body, hand, p))
+
+
+def _blend(n, plans, values):
+    """(F, 3) the priority-weighted blend of per-plan values (N_k, 3), each scaled by its
+    window's weights, never more than the strongest."""
+    total, weight = np.zeros((n, 3)), np.zeros(n)
+    for plan, v in zip(plans, values):
+        total[plan.frames] += plan.task.priority * plan.w[:, None] * v
+        weight[plan.frames] += plan.task.priority * plan.w
+    return total / np.maximum(weight, 1.0)[:, None] if plans else total
+
+
+def _smooth(v, frame_time):
+    return gaussian_filter1d(v, max(1.0, SMOOTH_S / frame_time), axis=0, mode="nearest", truncate=2.0)
+
+
+def _hands(plans, body, strategies):
+    return [p for p in plans if p.task.effector in HANDS and p.task.strategy in strategies]
+
+
+def pelvis_carry(plans, body, positions, up, leg, frame_time, max_step):
+    """(F, 3) how far to carry the pelvis for hands whose goals lie beyond the arm and the
+    trunk's lean: along the shortfall at full weight, across the ground or down (never up, the
+    feet stay on it), smoothed, at most ``MAX_ROOT_SHIFT`` of the leg and small enough that its
+    easing moves the pelvis no more per frame than ``max_step`` (the capture's own largest step)."""
+    plans = _hands(plans, body, ("auto",))
+    shifts = []
+    for plan in plans:
+        p = positions[plan.frames]
+        hand = next(h for h in HANDS if body.effector(h) == plan.joint)
+        shoulder = p[:, body.limb(hand)[0]]
+        spine = spine_of(body)
+        if spine.size:
+            lean = _hand_leans(plan, body, positions)
+            angle = np.linalg.norm(lean, axis=1)
+            pivot = p[:, spine[0]]
+            shoulder = pivot + rotate_about(shoulder - pivot, lean / np.maximum(angle, 1e-300)[:, None], angle)
+        d = plan.goal - shoulder
+        dist = np.linalg.norm(d, axis=1)
+        need = np.maximum(dist - ARM_REACH * arm_length(body, hand, p), 0.0)
+        shift = d / np.maximum(dist, 1e-300)[:, None] * need[:, None]
+        rise = shift @ up.vector
+        shift -= np.maximum(rise, 0.0)[:, None] * up.vector
+        shift = _smooth(shift, frame_time)
+        ease = max(1, min(ease_frames(plan.task, frame_time)))
+        cap = min(MAX_ROOT_SHIFT * leg, max_step * ease / 1.5)  # smoothstep's steepest slope is 1.5 per ease
+        size = np.linalg.norm(shift, axis=1, keepdims=True)
+        shifts.append(shift * np.minimum(1.0, cap / np.maximum(size, 1e-300)))
+    return _blend(len(positions), plans, shifts)
+
+
+def trunk_lean(plans, body, positions, frame_time):
+    """(F, 3) rotation vectors the trunk leans by (world axes, about its lowest spine joint) for
+    hands whose goals lie beyond the arm from where the shoulder now is."""
+    plans = _hands(plans, body, ("auto", "trunk"))
+    return _blend(len(positions), plans, [_smooth(_hand_leans(plan, body, positions), frame_time) for plan in plans])
+
+
+def lean_rotations(lean, spine, rotations, parent_rotations):
+    """(N, S, 4) local rotations of the spine joints (S,) that turn the trunk by ``lean`` (N, 3)
+    rotation vectors in world axes, shared evenly: joint i turns by (i + 1) / S of it. rotations:
+    (N, S, 4) their world rotations now; parent_rotations: (N, 4) the lowest one's parent's."""
+    angle = np.linalg.norm(lean, axis=1)
+    axis = lean / np.maximum(angle, 1e-300)[:, None]
+    world = [parent_rotations]
+    for i in range(spine.size):
+        half = 0.5 * angle * (i + 1) / spine.size
+        turn = np.concatenate([np.cos(half)[:, None], axis * np.sin(half)[:, None]], axis=1)
+        world.append(quat_mul(turn, rotations[:, i]))
+    return np.stack([quat_mul(world[i] * [1.0, -1.0, -1.0, -1.0], world[i + 1]) for i in range(spine.size)], axis=1)

@@ -1,0 +1,198 @@
+"""The quality report of an edit: what the solver was asked, what it wrote, and what it kept.
+
+Everything is measured on the written motion (FK of its channels), against the source's own:
+residuals to the blended targets, foot skate at the pivot (the slower of heel and toe), the
+largest bone-length change, joint limits and hinges, and continuity as each edited joint's peak
+angular acceleration against the source's robust peak (its 99.5th percentile, a reference pose
+in frame 0 left out). ``unmet`` lists what was asked and not done: ``mocap edit --strict`` exits 1
+on it.
+"""
+
+import json
+
+import numpy as np
+
+from kernels import pose as pose_kernels
+from mocap.edit.contacts import horizontal_speed, pivot_skate, spans
+from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
+from mocap.rotations import quat_rotate
+
+BENT = np.sin(np.radians(5.0))  # an elbow or knee bent less than this has no side to reverse
+SKATE_SPEED = 0.25  # leg lengths per second: a contact frame sliding faster skates (20 cm/s for an 80 cm leg)
+ROBUST = 99.5  # percentile: a source's robust peak
+LOOKED = 0.5  # degrees: a look-at this close to its target reached it
+
+
+def to_json(report):
+    """The report as JSON text (its per-frame arrays as lists)."""
+    return json.dumps(report, indent=1, default=lambda a: a.tolist())
+
+
+def angular_rates(motion, joints):
+    """Angular speed (F - 1, K) rad/s and acceleration (F - 2, K) rad/s^2 of ``joints``' (K,)
+    local rotations (each with three rotation channels) between consecutive frames."""
+    sk = motion.skeleton
+    omega = np.empty((max(motion.n_frames - 1, 0), len(joints), 3))
+    pose_kernels.angular_velocities(omega, np.ascontiguousarray(motion.channels), np.ascontiguousarray(sk.rot_cols[joints]),
+                                    np.ascontiguousarray(sk.rot_axes[joints]), float(motion.frame_time))
+    step = np.diff(omega, axis=0)
+    return np.sqrt((omega * omega).sum(-1)), np.sqrt((step * step).sum(-1)) / motion.frame_time
+
+
+def reference_pose(motion):
+    """Whether frame 0 is a reference pose rather than motion (integer-valued rotations, as the
+    cgspeed conversions of CMU put a T-pose there)."""
+    sk = motion.skeleton
+    cols = sk.rot_cols[sk.rot_cols >= 0]
+    return motion.n_frames > 2 and cols.size > 0 and bool(np.all(motion.channels[0, cols] == np.round(motion.channels[0, cols])))
+
+
+def _continuity(s, edited, joints, touched):
+    """Per edited joint: its peak angular speed and acceleration in the frames the edit touched,
+    against the source's robust peaks (``ROBUST``th percentile), and its jitter: the mean angular
+    acceleration there against the source's in the same frames."""
+    w_new, a_new = angular_rates(edited, joints)
+    w_src, a_src = angular_rates(s.source, joints)
+    skip = 1 if reference_pose(s.source) else 0
+    steps = touched[1:] | touched[:-1]
+    steps2 = steps[1:] | steps[:-1]
+    out = {}
+    for k, j in enumerate(joints):
+        robust_w = float(np.percentile(w_src[skip:, k], ROBUST)) if w_src.shape[0] > skip else 0.0
+        robust_a = float(np.percentile(a_src[skip:, k], ROBUST)) if a_src.shape[0] > skip else 0.0
+        peak_a = float(a_new[steps2, k].max(initial=0.0))
+        mean_new, mean_src = (float(a[steps2, k].mean()) if steps2.any() else 0.0 for a in (a_new, a_src))
+        out[s.body.skeleton.names[j]] = {
+            "peak_speed_deg_s": float(np.degrees(w_new[steps, k].max(initial=0.0))), "source_robust_speed_deg_s": float(np.degrees(robust_w)),
+            "peak_acceleration_deg_s2": float(np.degrees(peak_a)), "source_robust_acceleration_deg_s2": float(np.degrees(robust_a)),
+            "acceleration_ratio": peak_a / robust_a if robust_a > 0 else (0.0 if peak_a == 0 else float("inf")),
+            "jitter_ratio": mean_new / mean_src if mean_src > 0 else 1.0}
+    return out
+
+
+def _skate(heel, toe, contact, up, frame_time, leg):
+    speed = horizontal_speed(heel, up, frame_time)
+    if toe is not None:
+        speed = np.minimum(speed, horizontal_speed(toe, up, frame_time))
+    sliding = speed[contact] > SKATE_SPEED * leg
+    return {"pivot_skate": pivot_skate(heel, toe, contact, up, frame_time),
+            "skating_ratio": float(sliding.mean()) if contact.any() else 0.0, "skating_frames": int(sliding.sum())}
+
+
+def quality(s, edited):
+    """The report of the edit ``s`` (a ``mocap.edit.solve.EditState``) that wrote ``edited``."""
+    body, sk, up, n = s.body, s.body.skeleton, s.up, edited.n_frames
+    fk = edited.fk()
+    pos, rot = fk.positions, fk.rotations
+    src, src_rot = s.pose.source.positions, s.pose.source.rotations
+    report = {"mapping": body.mapping.name, "frames": n, "up": str(up), "leg_length": s.leg, "tolerance": s.tolerance,
+              "tasks": [], "unmet": []}
+    if s.floor:
+        report["floor"] = {k: s.floor[k] for k in ("captured", "new", "slope")}
+    report["max_pelvis_drop"] = float(s.drop.max(initial=0.0))
+    report["max_root_shift"] = float(np.linalg.norm(s.carry, axis=1).max(initial=0.0))
+    diff = edited.channels != s.source.channels
+    edited_frames = np.flatnonzero(diff.any(1))
+    moved = diff.any(0)[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
+    joints = np.flatnonzero(moved)
+    report["edited_frames"] = int(edited_frames.size)
+    report["edited_joints"] = [sk.names[j] for j in joints]
+    carried = moved.copy()  # bones below an edited joint (the pelvis's translation is moved on purpose)
+    for j in range(sk.n_joints):
+        carried[j] |= sk.parents[j] >= 0 and carried[sk.parents[j]]
+    bones = np.flatnonzero(carried & (sk.parents >= 0))
+    bones = bones[bones != body.translating_joint()]
+    turned = bones[moved[sk.parents[bones]]]
+    rows = edited_frames[:, None]
+    length = lambda p: np.linalg.norm(p[rows, turned] - p[rows, sk.parents[turned]], axis=2)  # noqa: E731
+    report["max_bone_length_change"] = float(np.abs(length(pos) - length(src)).max(initial=0.0))
+    breaks = s.anatomy.broken(pos, rot)
+    report["limit_violations"] = {role: {"edited": int((v & ~s.source_breaks[role]).sum()), "source": int(s.source_breaks[role].sum())}
+                                  for role, v in breaks.items()}
+    broken = {r: v["edited"] for r, v in report["limit_violations"].items() if v["edited"]}
+    if broken:
+        report["unmet"].append(f"joint limits broken (frames): {broken}")
+    report["penetration"] = {}
+    for box in s.obstacles:
+        depth = lambda p: box.segment_depth(p[rows, sk.parents[bones]], p[rows, bones])  # noqa: E731
+        report["penetration"][box.name] = {"edited": float(depth(pos).max(initial=0.0)), "source": float(depth(src).max(initial=0.0))}
+    for i, task in enumerate(s.tasks, 1):
+        start, stop = window(task, n)
+        entry = {"type": type(task).__name__, "frames": [start, stop]}
+        if isinstance(task, LookAt):
+            entry.update(_look_entry(task, s.looks[id(task)]))
+            what = "look_at"
+        elif isinstance(task, Reach):
+            entry.update(_reach_entry(s, task, pos, start, stop))
+            what = f"reach {task.effector}"
+        else:
+            entry["feet"] = {foot: _foot_entry(s, foot, pos) for foot in task.feet}
+            entry["reached"] = min((f["reached"] for f in entry["feet"].values()), default=1.0)
+            what = "plant_feet"
+        if entry["reached"] < 1.0:
+            report["unmet"].append(f"task {i} ({what}) reached in {entry['reached']:.1%} of its frames")
+        report["tasks"].append(entry)
+    report["hinge_reversals"] = _reversals(body, src, src_rot, pos, rot)
+    if edited_frames.size and joints.size and n > 2:
+        touched = np.zeros(n, bool)
+        touched[edited_frames] = True
+        report["continuity"] = _continuity(s, edited, joints, touched)
+    return report
+
+
+def _reach_entry(s, task, pos, start, stop):
+    j = s.body.effector(task.effector)
+    frames = np.arange(start, stop)
+    w = window_weights(s.pose.n_frames, start, stop, *ease_frames(task, s.pose.frame_time))[frames]
+    residual = np.linalg.norm(pos[frames, j] - s.targets[j][frames], axis=1)
+    hold = w >= 1.0
+    goal = np.broadcast_to(np.asarray(task.target, np.float64), (frames.size, 3))
+    lean = np.degrees(np.linalg.norm(s.lean[frames], axis=1)).max(initial=0.0) if s.lean is not None else 0.0
+    return {"effector": task.effector, "joint": s.body.skeleton.names[j], "residual": residual,
+            "max_residual": float(residual.max()), "reached": float(np.mean(residual <= s.tolerance)),
+            "held_frames": int(hold.sum()),
+            "max_goal_distance": float(np.linalg.norm(pos[frames[hold], j] - goal[hold], axis=1).max(initial=0.0)),
+            "limited_frames": int(np.isin(frames, s.limited.get(j, [])).sum()),
+            "mean_iterations": float(s.iterations[j][frames].mean()) if j in s.iterations else 0.0,
+            "max_trunk_lean_deg": float(lean), "max_pelvis_carry": float(np.linalg.norm(s.carry[frames], axis=1).max())}
+
+
+def _foot_entry(s, foot, pos):
+    plan = s.feet[foot]
+    j, t = plan.joint, plan.toe
+    held = np.flatnonzero(plan.weight >= 1.0)
+    residual = np.linalg.norm(pos[held, j] - s.targets[j][held], axis=1) if held.size else np.zeros(1)
+    ft, src = s.pose.frame_time, s.pose.source.positions
+    toe_src, toe_new = (src[:, t], pos[:, t]) if t >= 0 else (None, None)
+    return {"contact_frames": int(plan.contact.sum()), "heel_frames": int(plan.heel.sum()), "toe_frames": int(plan.toes.sum()),
+            "contacts": spans(plan.contact).tolist(), "skate_before": _skate(src[:, j], toe_src, plan.contact, s.up, ft, s.leg),
+            "skate_after": _skate(pos[:, j], toe_new, plan.contact, s.up, ft, s.leg),
+            "max_residual": float(residual.max()), "reached": float(np.mean(residual <= s.tolerance)),
+            "limited_frames": int(np.isin(held, s.limited.get(j, [])).sum())}
+
+
+def _look_entry(task, look):
+    held = look["weights"] >= 1.0
+    error = look["angle_error_deg"]
+    ok = (error < LOOKED) & ~look["clamped"]
+    return {"angle_error_deg": error, "held_frames": int(held.sum()), "clamped_frames": int((held & look["clamped"]).sum()),
+            "max_held_angle_error_deg": float(error[held].max()) if held.any() else 0.0,
+            "reached": float(np.mean(ok[held])) if held.any() else 1.0}
+
+
+def _reversals(body, src, src_rot, pos, rot):
+    """Frames where an elbow or knee bends, in its upper bone's frame, against the way the capture bent it."""
+    count = 0
+    for side in ("left", "right"):
+        for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle")):
+            a, b, c = (body.joint(f"{side}_{r}") for r in roles)
+            bends = []
+            for p, r in ((src, src_rot), (pos, rot)):
+                normal = np.cross(p[:, b] - p[:, a], p[:, c] - p[:, b])
+                scale = np.linalg.norm(p[:, b] - p[:, a], axis=1) * np.linalg.norm(p[:, c] - p[:, b], axis=1)
+                bends.append((quat_rotate(r[:, a] * [1.0, -1.0, -1.0, -1.0], normal), np.linalg.norm(normal, axis=1) > BENT * scale))
+            (s_local, s_bent), (e_local, e_bent) = bends
+            count += int(((np.einsum("ni,ni->n", s_local, e_local) < 0) & s_bent & e_bent).sum())
+    return count
+
+

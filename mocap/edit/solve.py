@@ -1,0 +1,236 @@
+"""``edit(motion, tasks)``: every task solved on one working pose, in one pass.
+
+The order: the ground (a raised or sloped floor lifts the body), the pelvis carried towards far
+reach goals, the feet (contacts held heel and toe, reaching feet, the legs re-solved wherever
+the pelvis moved, the pelvis lowered where a held foot is out of reach), the trunk's lean, the
+arms and other reaching chains (each limb by FABRIK from the pose so far, the elbow or knee
+bending the way the capture bent it, then brought within its joint limits), the head's look-at
+last, and the quality report. Frames no task touches, and joints no task moves, stay
+bit-identical.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mocap.anatomy import Anatomy
+from mocap.edit import feet as feet_
+from mocap.edit.contacts import Up, detect_up
+from mocap.edit.limits import bend_hints, within_limits
+from mocap.edit.look import face_axis, look_at
+from mocap.edit.pose import WorkingPose
+from mocap.edit.reach import lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
+from mocap.edit.report import quality
+from mocap.edit.tasks import FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, window, window_weights
+from mocap.humanoid import humanoid
+from mocap.ik import chain_rotations
+
+TOLERANCE = 1e-5  # of the leg's length: the default distance an effector may miss its target by
+
+
+@dataclass(eq=False)
+class EditState:
+    """Everything an edit knows, for the solver's steps and the report: the ``source`` motion,
+    its ``body`` (``mocap.humanoid``), ``up`` axis, ``leg`` length, the working ``pose``, and
+    what each step asked and did (per effector joint: ``targets`` (F, 3) and ``solved`` (F,)
+    bool frames, ``iterations`` (F,), frames ``limited`` by the joint limits)."""
+
+    source: object
+    tasks: list
+    obstacles: list
+    body: object
+    up: Up
+    leg: float
+    tolerance: float
+    pose: WorkingPose
+    anatomy: Anatomy
+    source_breaks: dict
+    reaches: list = field(default_factory=list)
+    feet: dict = field(default_factory=dict)  # foot name -> FootPlan
+    plant_tasks: dict = field(default_factory=dict)  # foot name -> the PlantFeet task planting it
+    looks: dict = field(default_factory=dict)  # id(task) -> look_at's record
+    targets: dict = field(default_factory=dict)
+    solved: dict = field(default_factory=dict)
+    iterations: dict = field(default_factory=dict)
+    limited: dict = field(default_factory=dict)
+    floor: dict = None
+    lift: np.ndarray = None  # (F,) the body's rise onto a new floor
+    carry: np.ndarray = None  # (F, 3) the pelvis carried towards far goals
+    drop: np.ndarray = None  # (F,) the pelvis lowered for held feet
+    lean: np.ndarray = None  # (F, 3) the trunk's lean, a rotation vector in world axes
+
+    def record(self, joint, frames, targets, iterations):
+        n = self.pose.n_frames
+        self.targets.setdefault(joint, self.pose.positions[:, joint].copy())[frames] = targets
+        self.solved.setdefault(joint, np.zeros(n, bool))[frames] = True
+        self.iterations.setdefault(joint, np.zeros(n, np.int64))[frames] += iterations
+
+
+def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_iterations=50, up=None):
+    """Apply ``tasks`` (``Reach``, ``PlantFeet``, ``LookAt``) to ``motion``; returns ``(Motion, report)``.
+
+    mapping: the joint-name mapping (see ``mocap.humanoid``; default: detected). up: the up axis
+    (``Up`` or ``"y"``, ``"z"``, ``"-y"`` ...; default: detected from the body). tolerance: in
+    the skeleton's units (default ``TOLERANCE`` of the leg's length). The report is a dict
+    (``mocap.edit.report.to_json`` writes it; see ``mocap.edit.report.quality``).
+    """
+    t0 = time.perf_counter()
+    tasks = list(tasks)
+    for task in tasks:
+        if not isinstance(task, (Reach, PlantFeet, LookAt)):
+            raise TypeError(f"tasks must be Reach, PlantFeet or LookAt, found {type(task).__name__}")
+        window(task, motion.n_frames)
+    body = humanoid(motion.skeleton, mapping)
+    pose = WorkingPose(motion)
+    src = pose.source.positions
+    up = detect_up(body, src) if up is None else up if isinstance(up, Up) else Up.parse(up)
+    leg = feet_.leg_length(body, src)
+    tolerance = TOLERANCE * leg if tolerance is None else float(tolerance)
+    anatomy = Anatomy(body, pose.source)
+    s = EditState(motion, tasks, list(obstacles), body, up, leg, tolerance, pose, anatomy,
+                  anatomy.broken(src, pose.source.rotations))
+    _move_pelvis(s)
+    _place_feet(s, max_iterations)
+    _lean_trunk(s)
+    _reach(s, max_iterations)
+    face = None
+    for task in (t for t in tasks if isinstance(t, LookAt)):  # last: the head turns on the final trunk
+        face = face_axis(body, pose.source, up) if face is None else face
+        s.looks[id(task)] = look_at(pose, task, body, face)
+    edited = pose.to_motion()
+    report = quality(s, edited)
+    report["time_s"] = time.perf_counter() - t0
+    report["frames_per_s"] = motion.n_frames / report["time_s"]
+    return edited, report
+
+
+def _root(s):
+    j = s.body.translating_joint()
+    if j < 0:
+        raise ValueError("cannot move the pelvis: neither it nor an ancestor has three position channels")
+    return j
+
+
+def _translate(s, shift):
+    """Move the pelvis by ``shift`` (F, 3) world units where it is not zero."""
+    frames = np.flatnonzero(np.abs(shift).max(1) > 0)
+    if frames.size:
+        s.pose.translate(_root(s), frames, shift[frames])
+
+
+def _move_pelvis(s):
+    """The body lifted onto a raised or sloped floor, and carried towards far reach goals."""
+    pose, body, up = s.pose, s.body, s.up
+    n, ft = pose.n_frames, pose.frame_time
+    lift = np.zeros(n)
+    for task in (t for t in s.tasks if isinstance(t, PlantFeet)):
+        for foot in task.feet:
+            if foot not in FEET:
+                raise ValueError(f"PlantFeet: feet must be among {FEET}, found {foot!r}")
+            s.plant_tasks[foot] = task
+        if task.floor is not None or any(task.slope):
+            shift, rise = feet_.floor_lift(task, body, pose.source.positions, up, *window(task, n), ft)
+            lift += shift
+            floor = feet_.captured_floor(body, task, pose.source.positions, up)
+            s.floor = {"captured": floor, "new": floor + rise, "slope": list(task.slope), "rise": rise}
+    s.lift = lift
+    _translate(s, lift[:, None] * up.vector)
+    s.reaches = [plan_reach(t, body, pose.positions, s.obstacles, ft, s.leg, up) for t in s.tasks if isinstance(t, Reach)]
+    pelvis = pose.source.positions[:, body.joint("pelvis")]
+    steps = np.linalg.norm(np.diff(pelvis[1:], axis=0), axis=1)  # frame 0 may be a reference pose
+    max_step = float(np.percentile(steps, 99.5)) if steps.size else 0.0
+    s.carry = pelvis_carry(s.reaches, body, pose.positions, up, s.leg, ft, max_step)
+    _translate(s, s.carry)
+
+
+def _place_feet(s, max_iterations):
+    """Targets for both ankles (held contacts, the floor's rise, reaching feet, kept where the
+    capture had them wherever the pelvis moved), the pelvis lowered where a held one is out of
+    reach, and the legs re-solved."""
+    pose, body, up, n = s.pose, s.body, s.up, s.pose.n_frames
+    src = pose.source.positions
+    targets, held = {}, {}
+    influence = np.abs(s.carry).max(1) > 0
+    for foot in FEET:
+        j = body.effector(foot)
+        target = src[:, j] + s.lift[:, None] * up.vector
+        held[foot] = np.zeros(n, bool)
+        task = s.plant_tasks.get(foot)
+        if task is not None:
+            start, stop = window(task, n)
+            rise = s.floor["rise"] if s.floor and (task.floor is not None or any(task.slope)) else 0.0
+            plan = feet_.plan_foot(task, body, foot, src, up, s.leg, pose.frame_time, start, stop, rise)
+            s.feet[foot] = plan
+            target += plan.weight[:, None] * (plan.offset - s.lift[:, None] * up.vector)
+            held[foot] = plan.weight >= 1.0
+            b = blend_frames(task, pose.frame_time)
+            influence |= window_weights(n, start, stop, b if start > 0 else 0, b if stop < n else 0) > 0
+        for plan in (p for p in s.reaches if p.joint == j):
+            target[plan.frames] = plan.targets(target[plan.frames])
+        targets[foot] = target
+    held = {foot: held[foot] | (np.abs(s.carry).max(1) > 0) for foot in FEET}
+    drop = feet_.pelvis_drop(targets, held, body, pose.positions, up, pose.frame_time, s.leg)
+    s.drop = np.minimum(drop, feet_.MAX_DROP * s.leg * influence)
+    _translate(s, -s.drop[:, None] * up.vector)
+    hints = bend_hints(s.anatomy, pose.source.rotations)
+    for foot in FEET:
+        j = body.effector(foot)
+        frames = np.flatnonzero(np.abs(targets[foot] - pose.positions[:, j]).max(1) > 1e-9 * s.leg)
+        if frames.size:
+            _solve_limb(s, foot, frames, targets[foot][frames], hints[foot], max_iterations, hold=True)
+
+
+def _solve_limb(s, name, frames, targets, hint, max_iterations, hold=False):
+    """A hand's or foot's limb (or another effector's chain) onto ``targets`` (N, 3) at ``frames``,
+    then, for a limb, within its joint limits."""
+    pose, body = s.pose, s.body
+    j = body.effector(name)
+    base, _ = body.limb(name)
+    limb = name in FEET + HANDS and body.path(base, j).size == 3
+    before = pose.at(frames)
+
+    def solve(goal, rows, pole=None):
+        if pole is None and limb:
+            pole = "capture"
+        sub = type(before)(*(a[rows] for a in before[:2]), before.joints, frames[rows])
+        joints, local, rep = chain_rotations(
+            s.source, sub, frames[rows], j, base, goal, tolerance=s.tolerance, max_iterations=max_iterations, pole=pole,
+            bend_hint=hint[frames[rows]] if isinstance(pole, str) else None, hold_orientation=hold, keep_bend_axis=limb)
+        solve.iterations = rep.iterations
+        return joints, local
+
+    rows = np.arange(frames.size)
+    joints, local = solve(targets, rows)
+    pose.set_rotations(frames, joints, local)
+    s.record(j, frames, targets, solve.iterations)
+    if name in FEET + HANDS:
+        limited = within_limits(pose, before, solve, s.anatomy, name, frames, targets, s.source_breaks)
+        s.limited[j] = np.union1d(s.limited.get(j, np.zeros(0, np.int64)), limited)
+
+
+def _lean_trunk(s):
+    """The trunk leaned (the spine sharing the turn) towards hands' goals beyond the arm."""
+    pose, body = s.pose, s.body
+    spine = spine_of(body)
+    if not spine.size or not s.reaches:
+        return
+    lean = trunk_lean(s.reaches, body, pose.positions, pose.frame_time)
+    frames = np.flatnonzero(np.linalg.norm(lean, axis=1) > 0)
+    if frames.size:
+        parent = body.skeleton.parents[spine[0]]
+        local = lean_rotations(lean[frames], spine, pose.rotations[frames[:, None], spine], pose.rotations[frames, parent])
+        pose.set_rotations(frames, spine, local)
+    s.lean = lean
+
+
+def _reach(s, max_iterations):
+    """Hands, the head and raw joints onto their blended targets (feet were placed with the legs)."""
+    hints = bend_hints(s.anatomy, s.pose.source.rotations)
+    feet = {s.body.effector(f) for f in FEET}
+    for plan in s.reaches:
+        if plan.joint in feet:
+            continue
+        name = plan.task.effector
+        targets = plan.targets(s.pose.positions[plan.frames, plan.joint])
+        _solve_limb(s, name, plan.frames, targets, hints.get(name), max_iterations)

@@ -1,0 +1,141 @@
+"""The tasks an edit is made of and their timing over frame windows.
+
+Each task works on a half-open frame window ``[start, stop)`` with ease-in, hold and ease-out.
+Easing is given in seconds (``ease_in``, ``ease_out``; default ``EASE_S``, or a third of a
+short window), or in frames (``ease_in_frames``, ``ease_out_frames``), so an edit behaves the
+same at 30 and at 120 fps. An effector's target is its captured position blended towards the
+task's target by the window's smoothstep weight, so the edit starts and ends on the capture.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+STRATEGIES = ("auto", "limb", "trunk")  # how much of the body a reach may use: the arm; and the trunk; and the pelvis
+FEET = ("left_foot", "right_foot")
+HANDS = ("left_hand", "right_hand")
+EASE_S = 0.3  # seconds of ease-in and of ease-out a window gets unless told (at most a third of it)
+BLEND_S = 0.1  # seconds over which a contact's hold blends in and out
+HEIGHT_FRACTION = 0.06  # of the leg: a heel or toe this close to its floor height is down ...
+SPEED_FRACTION = 0.3  # ... if it moves slower than this many leg lengths per second across the ground
+
+
+@dataclass(frozen=True)
+class Reach:
+    """Move ``effector`` (``left_hand``, ..., ``head`` or a joint name) to ``target``: a world
+    point (3,), or one per frame of the window (stop - start, 3), over frames ``[start, stop)``.
+    ease_in, ease_out: seconds (default ``EASE_S``, at most a third of the window), or
+    ease_in_frames, ease_out_frames: frames. priority: weight of this effector where the trunk is
+    shared (higher gets closer). strategy: ``limb`` (the arm alone), ``trunk`` (the trunk
+    leaning as needed), ``auto`` (the pelvis carried too, as needed). via: waypoints (K, 3) the
+    effector passes on its way to the target and back; obstacles in its way add their own."""
+
+    effector: str
+    target: tuple
+    start: int
+    stop: int
+    ease_in: float = None
+    ease_out: float = None
+    priority: float = 1.0
+    strategy: str = "auto"
+    via: tuple = ()
+    ease_in_frames: int = None
+    ease_out_frames: int = None
+
+
+@dataclass(frozen=True)
+class PlantFeet:
+    """Keep feet fixed while the capture has them on the ground, over ``[start, stop)`` (default
+    the whole clip). The heel (ankle) and the toe are each down when low and slow
+    (``height_fraction`` of the leg above their floor height, ``speed_fraction`` leg lengths per
+    second); the foot pivots about whichever is down, keeping its captured orientation, and
+    consecutive contacts blend into each other. floor: a height to put the ground at (None: where
+    the capture has it); slope: (dh/dx, dh/dz) of the ground (along the two horizontal axes).
+    blend: seconds (or blend_frames: frames) over which each hold blends in and out."""
+
+    feet: tuple = FEET
+    floor: float = None
+    slope: tuple = (0.0, 0.0)
+    start: int = 0
+    stop: int = None
+    blend: float = BLEND_S
+    height_fraction: float = HEIGHT_FRACTION
+    speed_fraction: float = SPEED_FRACTION
+    blend_frames: int = None
+
+
+@dataclass(frozen=True)
+class LookAt:
+    """Turn the neck and head so that the face points at ``target``: a world point (3,), or one
+    per frame of the window (stop - start, 3), over ``[start, stop)``; never more than
+    ``max_angle_deg`` from where the capture looks. Easing as for ``Reach``."""
+
+    target: tuple
+    start: int
+    stop: int
+    ease_in: float = None
+    ease_out: float = None
+    max_angle_deg: float = 80.0
+    ease_in_frames: int = None
+    ease_out_frames: int = None
+
+
+def window(task, n_frames):
+    """``(start, stop)`` of a task's window in a clip of ``n_frames``; ``ValueError`` if it does not fit."""
+    stop = n_frames if task.stop is None else task.stop
+    if not 0 <= task.start < stop <= n_frames:
+        raise ValueError(f"{type(task).__name__}: frames [{task.start}, {stop}) must lie within [0, {n_frames}) and not be empty")
+    return task.start, stop
+
+
+def _frames_of(seconds, frames, default_s, frame_time, what):
+    if seconds is not None and frames is not None:
+        raise ValueError(f"{what}: give it in seconds or in frames, not both")
+    if frames is not None:
+        if int(frames) != frames or frames < 0:
+            raise ValueError(f"{what}_frames: expected a whole number >= 0, found {frames!r}")
+        return int(frames)
+    seconds = default_s if seconds is None else seconds
+    if not np.isfinite(seconds) or seconds < 0:
+        raise ValueError(f"{what}: expected seconds >= 0, found {seconds!r}")
+    return int(round(seconds / frame_time))
+
+
+def ease_frames(task, frame_time):
+    """``(ease_in, ease_out)`` frames of a ``Reach`` or ``LookAt``: as given, or ``EASE_S``
+    seconds capped at a third of the window."""
+    third = (task.stop - task.start) // 3
+    out = []
+    for side in ("ease_in", "ease_out"):
+        given = getattr(task, side), getattr(task, f"{side}_frames")
+        n = _frames_of(*given, EASE_S, frame_time, f"{type(task).__name__} {side}")
+        out.append(min(n, third) if given == (None, None) else n)
+    return tuple(out)
+
+
+def blend_frames(task, frame_time):
+    """Frames over which a ``PlantFeet`` hold blends in and out."""
+    return _frames_of(task.blend, task.blend_frames, BLEND_S, frame_time, "PlantFeet blend")
+
+
+def smoothstep(x):
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def window_weights(n_frames, start, stop, ease_in, ease_out):
+    """(F,) blend weights: 0 outside ``[start, stop)``, rising over the first ``ease_in`` frames
+    of the window, 1 while held, falling over its last ``ease_out`` frames (smoothstep)."""
+    t = np.arange(n_frames, dtype=np.float64)
+    w = smoothstep(np.minimum((t - start + 1) / (ease_in + 1), (stop - t) / (ease_out + 1)))
+    w[(t < start) | (t >= stop)] = 0.0
+    return w
+
+
+def smooth_up(x, frame_time, seconds=0.05):
+    """(N,) ``x`` >= 0 smoothed over about ``seconds`` without going below it anywhere (a running
+    maximum, then a Gaussian)."""
+    from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+
+    sigma = max(1.0, seconds / frame_time)
+    return np.maximum(gaussian_filter1d(maximum_filter1d(x, int(4 * sigma) + 1), sigma, truncate=2.0), x)
