@@ -11,7 +11,7 @@ import numpy as np
 
 from mocap.edit.tasks import HEIGHT_FRACTION, SPEED_FRACTION
 
-MIN_CONTACT_S = 0.025  # seconds: shorter contacts are noise
+MIN_CONTACT_S = 0.0  # seconds: shorter contacts are dropped as noise
 MAX_GAP_S = 0.05  # seconds: shorter lifts inside a contact are noise
 AXES = "XYZ"
 
@@ -90,7 +90,7 @@ def point_contacts(point, up, frame_time, leg_length, floor=None, height_fractio
     floor = floor_height(point, up) if floor is None else floor
     low = up.height(point) <= floor + height_fraction * leg_length
     down = low & (horizontal_speed(point, up, frame_time) <= speed_fraction * leg_length)
-    gap, shortest = max(1, round(MAX_GAP_S / frame_time)), max(2, round(MIN_CONTACT_S / frame_time))
+    gap, shortest = max(1, round(MAX_GAP_S / frame_time)), round(MIN_CONTACT_S / frame_time)
     for a, b in spans(~down):  # close short lifts between two contacts
         if 0 < a and b < n and b - a <= gap:
             down[a:b] = True

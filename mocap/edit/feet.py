@@ -13,12 +13,13 @@ from typing import NamedTuple
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from mocap.edit.contacts import point_contacts, spans
+from mocap.edit.contacts import horizontal_speed, point_contacts, spans
 from mocap.edit.tasks import blend_frames, smooth_up, smoothstep, window_weights
 
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
 MAX_DROP = 0.15  # of the leg: the most the pelvis is lowered to keep a held foot within reach
 PIVOT_S = 0.04  # seconds over which the pivot passes from heel to toe
+PIVOT_SPEED = 0.05  # leg lengths per second: below this, heel and toe hold alike; above, the slower holds more
 
 
 class FootPlan(NamedTuple):
@@ -77,71 +78,61 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift):
     captured positions; ``lift`` the new floor's rise (0 for the capture's)."""
     n = len(source)
     j, t = body.effector(foot), toe_joint(body, foot)
-    heel_p = source[:, j]
-    toe_p = source[:, t] if t >= 0 else None
+    points = [source[:, j]] + ([source[:, t]] if t >= 0 else [])
     detect = dict(up=up, frame_time=frame_time, leg_length=leg, height_fraction=task.height_fraction,
                   speed_fraction=task.speed_fraction)
-    heel = point_contacts(heel_p, **detect)
-    toes = point_contacts(toe_p, **detect) if toe_p is not None else np.zeros(n, bool)
-    for m in (heel, toes):
+    down = [point_contacts(p, **detect) for p in points]
+    if len(down) == 1:
+        down.append(np.zeros(n, bool))
+    for m in down:
         m[:start] = m[stop:] = False
-    contact = heel | toes
+    contact = down[0] | down[1]
     pivot = round(PIVOT_S / frame_time)
-    wh, wt = _soft(heel, pivot), _soft(toes, pivot)
-    offset = np.zeros((n, 3))
-    vertical = np.zeros(n)
+    # (F, 2) how much the heel and the toe hold: whichever of them is down and slower, smoothed over PIVOT_S
+    slow = [1.0 / (horizontal_speed(p, up, frame_time) + PIVOT_SPEED * leg) ** 2 for p in points] + [np.zeros(n)]
+    weights = np.stack([_soft(m, pivot) * uniform_filter1d(v, max(1, pivot), mode="nearest") for m, v in zip(down, slow)], axis=1)
     where = spans(contact)
-    for a, b in where:
-        span = slice(a, b)
-        flat = heel[span] & toes[span]
-        ref_h = flat if flat.any() else heel[span]
-        ref_t = flat if flat.any() else toes[span]
-        hh, ht = wh[span], wt[span]
-        lock = np.zeros((b - a, 3))
-        if ref_h.any():
-            lock += hh[:, None] * (heel_p[span][ref_h].mean(0) - heel_p[span])
-        if ref_t.any():
-            lock += ht[:, None] * (toe_p[span][ref_t].mean(0) - toe_p[span])
-        total = hh + ht
-        lock /= np.where(total > 0, total, 1.0)[:, None]
-        lock[:, up.axis] = 0.0  # across the ground only: the foot keeps its captured heights
-        offset[span] = lock
-        ground = heel_p[span][ref_h].mean(0) if ref_h.any() else toe_p[span][ref_t].mean(0)
-        vertical[span] = lift + terrain(task, up, ground)
-    weight = contact.astype(np.float64)
-    blend = blend_frames(task, frame_time)
-    _extend(offset, vertical, weight, where, blend, n)
-    edges = window_weights(n, start, stop, blend if start > 0 else 0, blend if stop < n else 0)
-    weight *= edges
-    offset += vertical[:, None] * up.vector
-    return FootPlan(j, t, contact, heel, toes, weight, offset)
-
-
-def _extend(offset, vertical, weight, where, blend, n):
-    """Carry the held offsets (F, 3) and floor rises (F,) past each contact ``where`` (K, 2):
-    across a lift of at most twice ``blend`` frames from one contact's last value to the next's
-    first (held throughout), else fading out over ``blend`` frames (``weight`` (F,) falling)."""
-    def fade(frames, edge, distance):
-        offset[frames], vertical[frames] = offset[edge], vertical[edge]
-        weight[frames] = smoothstep(1.0 - distance / (blend + 1))
-
+    locks = np.zeros((len(where), 2, 3))
+    for k, (a, b) in enumerate(where):  # each point held where it is flat on the ground (else wherever it is down)
+        flat = down[0][a:b] & down[1][a:b]
+        for i, p in enumerate(points):
+            ref = flat if flat.any() else down[i][a:b]
+            if ref.any():
+                locks[k, i] = p[a:b][ref].mean(0)
+            else:
+                weights[a:b, i] = 0.0
+    offset, weight = np.zeros((n, 3)), contact.astype(np.float64)
     for k, (a, b) in enumerate(where):
+        offset[a:b] = _held(points, locks[k], weights[a:b], np.arange(a, b))
+    blend = blend_frames(task, frame_time)
+    for k, (a, b) in enumerate(where):  # past each hold its offset fades, keeping the capture's speeds
         if k == 0:
             frames = np.arange(max(a - blend, 0), a)
-            fade(frames, a, a - frames)
+            weight[frames], offset[frames] = smoothstep((frames - a + blend + 1) / (blend + 1)), offset[a]
         nxt = where[k + 1][0] if k + 1 < len(where) else None
-        if nxt is not None and nxt - b <= 2 * blend:
+        if nxt is not None and nxt - b <= 2 * blend:  # a short lift: carried from this hold to the next
             frames = np.arange(b, nxt)
             s = smoothstep((frames - b + 1) / (nxt - b + 1))[:, None]
-            offset[frames] = (1 - s) * offset[b - 1] + s * offset[nxt]
-            vertical[frames] = (1 - s[:, 0]) * vertical[b - 1] + s[:, 0] * vertical[nxt]
-            weight[frames] = 1.0
+            offset[frames], weight[frames] = (1 - s) * offset[b - 1] + s * offset[nxt], 1.0
             continue
         frames = np.arange(b, min(b + blend, n))
-        fade(frames, b - 1, frames - b + 1)
+        weight[frames], offset[frames] = smoothstep(1.0 - (frames - b + 1) / (blend + 1)), offset[b - 1]
         if nxt is not None:
             frames = np.arange(max(nxt - blend, b + blend), nxt)
-            fade(frames, nxt, nxt - frames)
+            weight[frames], offset[frames] = smoothstep((frames - nxt + blend + 1) / (blend + 1)), offset[nxt]
+    offset[:, up.axis] = 0.0  # across the ground only: the foot keeps its captured heights ...
+    offset += (lift + terrain(task, up, source[:, j] + offset))[:, None] * up.vector  # ... over the new floor
+    edges = window_weights(n, start, stop, blend if start > 0 else 0, blend if stop < n else 0)
+    return FootPlan(j, t, contact, down[0], down[1], weight * edges, offset)
+
+
+def _held(points, locks, weights, frames):
+    """(N, 3) how far to move the foot at ``frames`` (N,) so that its heel and toe (``points``,
+    each (F, 3)) sit at ``locks`` (2, 3), as each holds by ``weights`` (N, 2)."""
+    total = np.zeros((frames.size, 3))
+    for i, p in enumerate(points):
+        total += weights[:, i, None] * (locks[i] - p[frames])
+    return total / np.maximum(weights.sum(1), 1e-300)[:, None]
 
 
 def pelvis_drop(targets, held, body, positions, up, frame_time, leg):

@@ -17,6 +17,14 @@ from mocap.rotations import quat_rotate
 SAME = 1e-12  # quaternions this close (1 - |q . q'|) are the source's rotation: the cell is not rewritten
 
 
+def reference_pose(motion):
+    """Whether frame 0 is a reference pose rather than motion (integer-valued rotations, as the
+    cgspeed conversions of CMU put a T-pose there)."""
+    sk = motion.skeleton
+    cols = sk.rot_cols[sk.rot_cols >= 0]
+    return motion.n_frames > 2 and cols.size > 0 and bool(np.all(motion.channels[0, cols] == np.round(motion.channels[0, cols])))
+
+
 class WorkingPose:
     """The pose of ``motion`` under edit. ``positions`` (F, J, 3) and ``rotations`` (F, J, 4)
     are the world pose, ``local_rot`` (F, J, 4) and ``local_pos`` (F, J, 3) each joint's in its

@@ -14,6 +14,7 @@ import numpy as np
 
 from kernels import pose as pose_kernels
 from mocap.edit.contacts import horizontal_speed, pivot_skate, spans
+from mocap.edit.pose import reference_pose
 from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
 from mocap.rotations import quat_rotate
 
@@ -37,14 +38,6 @@ def angular_rates(motion, joints):
                                     np.ascontiguousarray(sk.rot_axes[joints]), float(motion.frame_time))
     step = np.diff(omega, axis=0)
     return np.sqrt((omega * omega).sum(-1)), np.sqrt((step * step).sum(-1)) / motion.frame_time
-
-
-def reference_pose(motion):
-    """Whether frame 0 is a reference pose rather than motion (integer-valued rotations, as the
-    cgspeed conversions of CMU put a T-pose there)."""
-    sk = motion.skeleton
-    cols = sk.rot_cols[sk.rot_cols >= 0]
-    return motion.n_frames > 2 and cols.size > 0 and bool(np.all(motion.channels[0, cols] == np.round(motion.channels[0, cols])))
 
 
 def _continuity(s, edited, joints, touched):

@@ -19,7 +19,7 @@ from mocap.edit import feet as feet_
 from mocap.edit.contacts import Up, detect_up
 from mocap.edit.limits import bend_hints, within_limits
 from mocap.edit.look import face_axis, look_at
-from mocap.edit.pose import WorkingPose
+from mocap.edit.pose import WorkingPose, reference_pose
 from mocap.edit.reach import lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
 from mocap.edit.report import quality
 from mocap.edit.tasks import FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, window, window_weights
@@ -159,6 +159,7 @@ def _place_feet(s, max_iterations):
         task = s.plant_tasks.get(foot)
         if task is not None:
             start, stop = window(task, n)
+            start = max(start, 1) if reference_pose(s.source) else start  # a reference pose in frame 0 is not motion
             rise = s.floor["rise"] if s.floor and (task.floor is not None or any(task.slope)) else 0.0
             plan = feet_.plan_foot(task, body, foot, src, up, s.leg, pose.frame_time, start, stop, rise)
             s.feet[foot] = plan
