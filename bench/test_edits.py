@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from bench.conftest import CHARACTERS, tiled_walk
-from mocap.edits import PlantFeet, Reach, edit
+from mocap.edit import PlantFeet, Reach, edit
 from mocap.humanoid import humanoid
 
 
@@ -20,7 +20,8 @@ def tasks(motion):
     out = [PlantFeet()]
     for side in ("left", "right"):
         s, w = body.joint(f"{side}_shoulder"), body.joint(f"{side}_wrist")
-        out.append(Reach(f"{side}_hand", pose[:, s] + 0.8 * (pose[:, w] - pose[:, s]) + circle, 0, n, 0, 0))
+        out.append(Reach(f"{side}_hand", pose[:, s] + 0.8 * (pose[:, w] - pose[:, s]) + circle, 0, n, ease_in_frames=0,
+                         ease_out_frames=0))
     return out
 
 
@@ -61,3 +62,33 @@ def test_edit_characters(benchmark, threads, n_characters, n_threads):
         _check(r)
     frames = sum(c.n_frames for c in clips)
     benchmark.extra_info.update(characters=n_characters, frames=frames, threads=n_threads, frames_per_s=frames / benchmark.stats["min"])
+
+
+def _real_clips():
+    from pathlib import Path
+
+    from mocap.cli import sample_path
+
+    shared = Path(__file__).resolve().parents[2] / "shared" / "data" / "bvh"
+    names = ["cmu-max_131_01_mj-start-walk-stop", "pymo_av-8walk-meredith-hvha-rep1", "assimp_boxing-toes", "xia-cmuskel_neutral_01_walk",
+             "bandai1_kick_normal_001"]
+    return [sample_path()] + [p for p in (shared / f"{n}.bvh" for n in names) if p.exists()]
+
+
+@pytest.mark.parametrize("path", _real_clips(), ids=lambda p: p.stem.split("_")[0])
+def test_edit_real_clip(benchmark, threads, path):
+    """A full-body edit of a real clip at its own length (105-3,070 frames): feet planted and
+    both hands on moving targets, every frame."""
+    import warnings
+
+    import mocap
+
+    with warnings.catch_warnings():  # the boxing clip's header miscounts its frames
+        warnings.simplefilter("ignore")
+        motion = mocap.load(path)
+    work = tasks(motion)
+    threads(1)
+    edit(motion, work)
+    _, report = benchmark.pedantic(edit, args=(motion, work), rounds=3, iterations=1)
+    _check(report)
+    benchmark.extra_info.update(frames=motion.n_frames, threads=1, frames_per_s=motion.n_frames / benchmark.stats["min"])

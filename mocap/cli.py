@@ -227,8 +227,7 @@ def cmd_edit(args):
     if args.min_reached is not None and not 0 <= args.min_reached <= 1:
         raise UsageError("--min-reached takes a share in [0, 1]")
     short = [t for t in report["tasks"] if t["reached"] < (1.0 if args.strict else args.min_reached or 0.0)]
-    if (args.strict and report["unmet"]) or short:
-        sys.exit(1)
+    return 1 if (args.strict and report["unmet"]) or short else 0
 
 
 def scale_spec(text):
@@ -630,8 +629,7 @@ def main(argv=None):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            args.run(args)
-            status = 0
+            status = args.run(args) or 0  # a command returns 1 where it wrote its output but did not meet what was asked
         except UsageError as e:
             p.print_usage(sys.stderr)
             print(f"mocap: error: {e}", file=sys.stderr)

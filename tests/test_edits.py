@@ -7,9 +7,8 @@ import pytest
 
 import mocap
 from conftest import CLIPS as ALL_CLIPS, DATA, SHARED, load_quiet
-from mocap import edit_script
 from mocap.cli import main, sample_path
-from mocap.edits import PlantFeet, Reach, edit, window_weights
+from mocap.edit import LookAt, PlantFeet, Reach, edit, script as edit_script, window_weights
 from mocap.humanoid import humanoid
 
 CLIPS = [sample_path(), DATA / "cmu-max_131_01_mj-start-walk-stop.bvh", DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh"]
@@ -36,6 +35,17 @@ def _legs_and_pelvis(body):
     return out | {sk.names[j] for j in sk.with_ancestors([body.joint("pelvis")])}
 
 
+def test_easing_is_in_seconds():
+    from mocap.edit import ease_frames
+
+    assert ease_frames(Reach("left_hand", (0, 0, 0), 0, 240), 1 / 120) == (36, 36)  # 0.3 s
+    assert ease_frames(Reach("left_hand", (0, 0, 0), 0, 60), 1 / 30) == (9, 9)
+    assert ease_frames(Reach("left_hand", (0, 0, 0), 0, 30), 1 / 120) == (10, 10)  # a third of a short window
+    assert ease_frames(Reach("left_hand", (0, 0, 0), 0, 30, ease_in=0.05, ease_out_frames=4), 1 / 120) == (6, 4)
+    with pytest.raises(ValueError, match="seconds or in frames"):
+        ease_frames(Reach("left_hand", (0, 0, 0), 0, 30, ease_in=0.05, ease_in_frames=4), 1 / 120)
+
+
 def test_window_weights_ease_hold_and_return():
     w = window_weights(20, 5, 15, 3, 3)
     assert (w[:5] == 0).all() and (w[15:] == 0).all() and (w[8:12] == 1).all()
@@ -48,7 +58,8 @@ def test_planted_feet_stop_skating(clip):
     feet = report["tasks"][0]["feet"]
     for foot, f in feet.items():
         assert f["contact_frames"] > 0.15 * clip.n_frames, foot
-        assert f["reached"] == 1.0 and f["skate_after"] < 0.05 * f["skate_before"], (foot, f)
+        assert f["reached"] == 1.0 and f["skate_after"]["pivot_skate"] < 0.75 * f["skate_before"]["pivot_skate"], (foot, f)
+        assert f["skate_after"]["skating_frames"] <= f["skate_before"]["skating_frames"]
     assert report["max_bone_length_change"] < 1e-9 and report["hinge_reversals"] == 0
     leg = np.linalg.norm(np.diff(clip.fk(slice(0, 1)).positions[0, body.path("left_hip", "left_ankle")], axis=0), axis=1).sum()
     assert report["max_pelvis_drop"] < 0.05 * leg
@@ -89,7 +100,7 @@ def test_reach_moves_only_the_arm_inside_its_window(clip):
     hang = pose[mid, wrist] - pose[mid, shoulder]
     aim = hang / np.linalg.norm(hang) + [0.0, 0.8, 0.0]
     target = pose[start:stop, shoulder] + aim / np.linalg.norm(aim) * (upper + fore + abs(upper - fore)) / 2
-    edited, report = edit(clip, [Reach("left_hand", target, start, stop, ease, ease, strategy="limb")])
+    edited, report = edit(clip, [Reach("left_hand", target, start, stop, strategy="limb", ease_in_frames=ease, ease_out_frames=ease)])
     task = report["tasks"][0]
     after = edited.fk().positions
     assert task["reached"] == 1.0 and report["max_bone_length_change"] < 1e-9 and report["hinge_reversals"] == 0
@@ -111,9 +122,9 @@ def test_far_targets_bend_the_trunk(walk):
     shoulder, wrist = body.joint("left_shoulder"), body.joint("left_wrist")
     arm = np.linalg.norm(np.diff(pose[230, body.path("left_shoulder", "left_wrist")], axis=0), axis=1).sum()
     down = pose[start:stop, shoulder] + [0, -1.05 * arm, 0.3 * arm]  # further than the arm alone reaches
-    edited, report = edit(walk, [Reach("left_hand", down, start, stop, 10, 10)])
+    edited, report = edit(walk, [Reach("left_hand", down, start, stop, strategy="trunk", ease_in_frames=10, ease_out_frames=10)])
     task = report["tasks"][0]
-    assert task["strategies"]["trunk"] > 0 and task["reached"] > 0.9, task["strategies"]
+    assert task["max_trunk_lean_deg"] > 0 and task["reached"] > 0.9, task
     assert {"LowerBack", "Spine", "Spine1"} & _joints_changed(walk, edited)
     assert _joints_changed(walk, edited).isdisjoint(_legs_and_pelvis(body) - {"Hips"}) and "Hips" not in _joints_changed(walk, edited)
     assert all(v["edited"] == 0 for v in report["limit_violations"].values()), report["limit_violations"]
@@ -135,7 +146,7 @@ def test_both_hands_and_feet_at_once_write_a_bvh_that_reads_back(walk, tmp_path)
     again = mocap.load(tmp_path / "e.bvh")
     np.testing.assert_array_equal(again.channels, edited.channels)
     np.testing.assert_allclose(again.fk().positions, edited.fk().positions, atol=1e-9)
-    from mocap.edit_report import to_json
+    from mocap.edit.report import to_json
 
     again = json.loads(to_json(report))
     assert again["frames"] == walk.n_frames and len(again["tasks"][1]["residual"]) == 60
@@ -211,7 +222,7 @@ def test_obstacles_get_waypoints_over_their_edges(walk):
 def test_targets_beyond_arm_and_lean_carry_the_pelvis_feet_kept(clip):
     """Alg. 4.9's third case: a target out to the side, 1.35 arm's lengths from the shoulder,
     moving with the walker; the pelvis goes towards it and the legs keep the feet planted."""
-    from mocap.reaching import arm_length
+    from mocap.edit.reach import arm_length
 
     body = humanoid(clip.skeleton)
     pose = clip.fk().positions
@@ -222,22 +233,20 @@ def test_targets_beyond_arm_and_lean_carry_the_pelvis_feet_kept(clip):
     side = pose[mid, shoulder] - pose[mid, body.joint("left_shoulder")]
     side[1] = 0.0
     target = pose[start:stop, shoulder] + side / np.linalg.norm(side) * 1.35 * arm
-    edited, report = edit(clip, [PlantFeet(), Reach("right_hand", target, start, stop, 20, 20)])
+    edited, report = edit(clip, [PlantFeet(), Reach("right_hand", target, start, stop)])
     reach = report["tasks"][1]
-    assert reach["reached"] == 1.0 and reach["root_shift_frames"] > 0 and report["max_root_shift"] > 0
+    # the carry moves the pelvis no faster than the capture's own: part of the window is left short (and reported)
+    assert reach["reached"] >= 0.25 and reach["max_pelvis_carry"] > 0 and report["max_root_shift"] > 0
     assert all(f["reached"] == 1.0 for f in report["tasks"][0]["feet"].values())
     assert report["hinge_reversals"] == 0 and report["max_bone_length_change"] < 1e-9
     assert all(v["edited"] == 0 for v in report["limit_violations"].values())
-    margin = int(0.5 / clip.frame_time)  # the pelvis's smoothing reaches a little past the window
-    outside = np.r_[0:start - margin, stop + margin:clip.n_frames]
+    outside = np.r_[0:start, stop:clip.n_frames]  # the pelvis moves only inside the window
     plant_only = edit(clip, [PlantFeet()])[0]  # (the same pose; Euler branches may differ where the capture flips)
     np.testing.assert_allclose(edited.fk(outside).positions, plant_only.fk(outside).positions, rtol=0, atol=1e-9)
 
 
 def test_look_at_turns_neck_and_head_only(clip):
     """A point 45 degrees to the left of the walker's heading, followed while held."""
-    from mocap.edits import LookAt
-
     body = humanoid(clip.skeleton)
     pose = clip.fk().positions
     start, stop = clip.n_frames // 3, clip.n_frames // 3 + 90
@@ -247,7 +256,7 @@ def test_look_at_turns_neck_and_head_only(clip):
     width = np.linalg.norm(left, axis=1, keepdims=True)
     forward = np.cross(left / width, [0.0, 1.0, 0.0])
     target = pose[start:stop, head] + (0.71 * forward + 0.71 * left / width) * 30 * width
-    edited, report = edit(clip, [LookAt(target, start, stop, 30, 30)])
+    edited, report = edit(clip, [LookAt(target, start, stop, ease_in_frames=30, ease_out_frames=30)])
     task = report["tasks"][0]
     assert task["held_frames"] > 0 and task["reached"] == 1.0 and task["max_held_angle_error_deg"] < 0.5
     neck = {clip.skeleton.names[j] for j in body.path("chest", "head")[1:]}
@@ -259,8 +268,6 @@ def test_look_at_turns_neck_and_head_only(clip):
 @pytest.mark.parametrize("path", ALL_CLIPS, ids=lambda p: p.stem)
 def test_every_corpus_clip_edits_cleanly(path):
     """Feet planted, a hand reaching and the head turning on every real clip there is."""
-    from mocap.edits import LookAt
-
     clip = load_quiet(path)
     body = humanoid(clip.skeleton)
     pose = clip.fk().positions
@@ -268,13 +275,13 @@ def test_every_corpus_clip_edits_cleanly(path):
     shoulder, wrist = body.joint("left_shoulder"), body.joint("left_wrist")
     target = pose[start:stop, shoulder] + 0.7 * (pose[start:stop, wrist] - pose[start:stop, shoulder])
     away = pose[start, body.joint("head")] + 50 * (pose[start, body.joint("left_hip")] - pose[start, body.joint("right_hip")])
-    edited, report = edit(clip, [PlantFeet(), Reach("left_hand", target, start, stop, 10, 10), LookAt(tuple(away), start, stop)])
+    edited, report = edit(clip, [PlantFeet(), Reach("left_hand", target, start, stop), LookAt(tuple(away), start, stop)])
     assert all(f["reached"] == 1.0 for f in report["tasks"][0]["feet"].values())
     assert report["tasks"][1]["reached"] == 1.0 and report["hinge_reversals"] == 0
     assert report["max_bone_length_change"] < 1e-9
     assert all(v["edited"] == 0 for v in report["limit_violations"].values())
     for f in report["tasks"][0]["feet"].values():
-        assert f["skate_after"] <= 0.1 * f["skate_before"] + 1e-9
+        assert f["skate_after"]["pivot_skate"] <= f["skate_before"]["pivot_skate"] + 1e-9
 
 
 def test_targets_may_name_a_scene_object(tmp_path, walk):

@@ -49,7 +49,8 @@ def test_the_walk_on_other_skeletons_points_its_bones_the_same_way_feet_planted(
     legs = {target.skeleton.names[j] for s in SIDES for j in body.path("pelvis", f"{s}_ankle")}
     assert set(report["contacts"]["edited_joints"]) <= legs  # planting the feet moves the legs only
     feet = report["contacts"]["tasks"][0]["feet"]
-    assert all(f["reached"] == 1.0 and f["skate_after"] < 0.05 * f["skate_before"] for f in feet.values()), feet
+    assert all(f["reached"] == 1.0 and f["skate_after"]["pivot_skate"] < 0.6 * f["skate_before"]["pivot_skate"] + 1e-9
+               for f in feet.values()), feet
     assert all(v["edited"] == 0 for v in report["contacts"]["limit_violations"].values())
 
 

@@ -77,7 +77,7 @@ def test_scene_files_are_validated_and_round_trip(tmp_path):
 
 
 def test_scripts_may_aim_at_the_scene_objects(tmp_path):
-    from mocap import edit_script
+    from mocap.edit import script as edit_script
 
     scene = parse_scene({"marker": [{"name": "cup", "at": [8.5, 17.0, 19.5]}],
                          "sphere": [{"name": "ball", "center": [0, 1, 2], "radius": 0.5}]})

@@ -26,7 +26,7 @@ def limb_roles(name):
     return (f"{side}_shoulder", f"{side}_elbow") if name in HANDS else (f"{side}_hip", f"{side}_knee")
 
 
-def within_limits(pose, before, solve, anatomy, name, frames, targets, source_breaks):
+def within_limits(pose, before, solve, anatomy, name, frames, targets, source_breaks, retreat):
     """Bring a solved limb of the working ``pose`` back within its anatomical limits.
 
     Where the solution breaks a limit of the limb's joints (shoulder and elbow, or hip, knee and,
@@ -34,10 +34,10 @@ def within_limits(pose, before, solve, anatomy, name, frames, targets, source_br
     knee about the line from the shoulder (hip) to the wrist (ankle), which leaves the hand or
     foot where it is, by the smallest angle that keeps the limits, smoothed over frames (then
     exactly, where the smoothed turn is not enough); where no turn does, pull the target back
-    towards where the effector was ``before`` (the ``WorldPose`` the limb was solved from) to the
-    largest fraction that keeps them (bisection, smoothed). ``solve(targets, at, pole=None)``
-    solves the limb from ``before`` at rows ``at`` of ``frames``: ``(joints, local)``. Returns
-    the frames changed.
+    towards ``retreat`` (N, 3), where the effector may safely be, to the largest fraction that
+    keeps them (bisection, smoothed). ``solve(targets, at, pole=None)`` solves the limb from
+    ``before`` (the ``WorldPose`` it was solved from) at rows ``at`` of ``frames``: ``(joints,
+    local)``. Returns the frames changed.
     """
     body = anatomy.body
     roles = limb_roles(name)
@@ -103,7 +103,7 @@ def within_limits(pose, before, solve, anatomy, name, frames, targets, source_br
             redo(at, targets[at], turned(full, at, turn[at]))
     bad = breaks(*current()) & kept
     if bad.any():  # no turn keeps the limits: the target comes back towards the capture
-        captured = before.positions[:, end]
+        captured = retreat
         rows = np.flatnonzero(bad)
         lo, hi = np.zeros(rows.size), np.ones(rows.size)
         for _ in range(BACK_OFF_STEPS):

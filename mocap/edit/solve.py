@@ -151,7 +151,9 @@ def _place_feet(s, max_iterations):
     pose, body, up, n = s.pose, s.body, s.up, s.pose.n_frames
     src = pose.source.positions
     targets, held = {}, {}
-    influence = np.abs(s.carry).max(1) > 0
+    influence, reach = np.zeros(n), np.zeros(n)  # how far the pelvis may be lowered: by the windows that hold the feet, eased
+    for plan in s.reaches:
+        reach[plan.frames] = np.maximum(reach[plan.frames], plan.w * (np.abs(s.carry[plan.frames]).max(1) > 0))
     for foot in FEET:
         j = body.effector(foot)
         target = src[:, j] + s.lift[:, None] * up.vector
@@ -166,13 +168,15 @@ def _place_feet(s, max_iterations):
             target += plan.weight[:, None] * (plan.offset - s.lift[:, None] * up.vector)
             held[foot] = plan.weight >= 1.0
             b = blend_frames(task, pose.frame_time)
-            influence |= window_weights(n, start, stop, b if start > 0 else 0, b if stop < n else 0) > 0
+            influence = np.maximum(influence, window_weights(n, start, stop, b if start > 0 else 0, b if stop < n else 0))
         for plan in (p for p in s.reaches if p.joint == j):
             target[plan.frames] = plan.targets(target[plan.frames])
         targets[foot] = target
-    held = {foot: held[foot] | (np.abs(s.carry).max(1) > 0) for foot in FEET}
-    drop = feet_.pelvis_drop(targets, held, body, pose.positions, up, pose.frame_time, s.leg)
-    s.drop = np.minimum(drop, feet_.MAX_DROP * s.leg * influence)
+    # the drop the planted feet need anyway (the carry taken back), and more only inside the reaches' windows
+    carried = np.abs(s.carry).max(1) > 0
+    plain = feet_.pelvis_drop(targets, held, body, pose.positions - s.carry[:, None], up, pose.frame_time, s.leg)
+    drop = feet_.pelvis_drop(targets, {f: h | carried for f, h in held.items()}, body, pose.positions, up, pose.frame_time, s.leg)
+    s.drop = np.maximum(np.minimum(plain, feet_.MAX_DROP * s.leg * influence), np.minimum(drop, feet_.MAX_DROP * s.leg * reach))
     _translate(s, -s.drop[:, None] * up.vector)
     hints = bend_hints(s.anatomy, pose.source.rotations)
     for foot in FEET:
@@ -206,7 +210,9 @@ def _solve_limb(s, name, frames, targets, hint, max_iterations, hold=False):
     pose.set_rotations(frames, joints, local)
     s.record(j, frames, targets, solve.iterations)
     if name in FEET + HANDS:
-        limited = within_limits(pose, before, solve, s.anatomy, name, frames, targets, s.source_breaks)
+        # a foot backs off towards the capture's place for it (on the new floor), a hand towards where it is
+        retreat = pose.source.positions[frames, j] + s.lift[frames, None] * s.up.vector if hold else before.positions[:, j]
+        limited = within_limits(pose, before, solve, s.anatomy, name, frames, targets, s.source_breaks, retreat)
         s.limited[j] = np.union1d(s.limited.get(j, np.zeros(0, np.int64)), limited)
 
 
