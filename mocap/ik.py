@@ -103,7 +103,7 @@ class _Frames:
         parents = self.parents[c]
         return np.where(parents >= 0, np.linalg.norm(pos[:, c] - pos[:, np.maximum(parents, 0)], axis=2), 0.0)
 
-    def rotations(self, new_pos, aim, effectors, targets, tolerance, twist=None):
+    def rotations(self, new_pos, aim, effectors, targets, twist=None):
         """``(joints (K',), local (N, K', 4), residual (N,))``: the new local rotations of the
         joints that aim towards ``new_pos`` (N, K, 3) (then turn by ``twist`` (N, K) radians about
         their new bones) or hold their world rotation. aim: (K,) codes over the pose's columns
@@ -126,7 +126,7 @@ class _Frames:
 
     def write_back(self, new_pos, aim, effectors, targets, tolerance, iterations, twist=None):
         """The Motion re-posed by ``rotations`` (same arguments) and its IKReport."""
-        joints, local, residual = self.rotations(new_pos, aim, effectors, targets, tolerance, twist)
+        joints, local, residual = self.rotations(new_pos, aim, effectors, targets, twist)
         edited = write_rotations(self.motion, self.index, joints, local)
         return edited, IKReport(self.index, iterations, residual, residual <= tolerance)
 
@@ -186,7 +186,7 @@ def chain_rotations(motion, pose, frames, effector, base, targets, *, tolerance=
     f = _Frames(motion, frames, pose=pose)
     new_pos, aim, effectors, goal, tolerance, iterations, twist = _solve(
         f, chain, targets, tolerance, max_iterations, pole, bend_hint, None, hold_orientation, keep_bend_axis)
-    joints, local, residual = f.rotations(new_pos, aim, effectors, goal, tolerance, twist)
+    joints, local, residual = f.rotations(new_pos, aim, effectors, goal, twist)
     return joints, local, IKReport(f.index, iterations, residual, residual <= tolerance)
 
 
