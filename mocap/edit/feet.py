@@ -18,8 +18,8 @@ from mocap.edit.tasks import blend_frames, smooth_up, smoothstep, window_weights
 
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
 MAX_DROP = 0.15  # of the leg: the most the pelvis is lowered to keep a held foot within reach
-PIVOT_S = 0.04  # seconds over which the pivot passes from heel to toe
-PIVOT_SPEED = 0.05  # leg lengths per second: below this, heel and toe hold alike; above, the slower holds more
+PIVOT_S = 0.04  # seconds over which heel and toe speeds are smoothed to choose the pivot
+SWITCH = 1.5  # the pivot passes to the other point when that one is this many times slower
 
 
 class FootPlan(NamedTuple):
@@ -69,10 +69,6 @@ def floor_lift(task, body, positions, up, start, stop, frame_time):
     return shift * edges, lift
 
 
-def _soft(mask, size):
-    return uniform_filter1d(mask.astype(np.float64), max(1, size), mode="nearest") * mask
-
-
 def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift):
     """The ``FootPlan`` of one foot of a ``PlantFeet`` task over ``source`` (F, J, 3), the
     captured positions; ``lift`` the new floor's rise (0 for the capture's)."""
@@ -87,23 +83,12 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift):
     for m in down:
         m[:start] = m[stop:] = False
     contact = down[0] | down[1]
-    pivot = round(PIVOT_S / frame_time)
-    # (F, 2) how much the heel and the toe hold: whichever of them is down and slower, smoothed over PIVOT_S
-    slow = [1.0 / (horizontal_speed(p, up, frame_time) + PIVOT_SPEED * leg) ** 2 for p in points] + [np.zeros(n)]
-    weights = np.stack([_soft(m, pivot) * uniform_filter1d(v, max(1, pivot), mode="nearest") for m, v in zip(down, slow)], axis=1)
+    speed = [uniform_filter1d(horizontal_speed(p, up, frame_time), max(1, round(PIVOT_S / frame_time)), mode="nearest")
+             for p in points] + [np.full(n, np.inf)]
     where = spans(contact)
-    locks = np.zeros((len(where), 2, 3))
-    for k, (a, b) in enumerate(where):  # each point held where it is flat on the ground (else wherever it is down)
-        flat = down[0][a:b] & down[1][a:b]
-        for i, p in enumerate(points):
-            ref = flat if flat.any() else down[i][a:b]
-            if ref.any():
-                locks[k, i] = p[a:b][ref].mean(0)
-            else:
-                weights[a:b, i] = 0.0
     offset, weight = np.zeros((n, 3)), contact.astype(np.float64)
-    for k, (a, b) in enumerate(where):
-        offset[a:b] = _held(points, locks[k], weights[a:b], np.arange(a, b))
+    for a, b in where:
+        offset[a:b] = _pivot_offsets(points, down, speed, a, b)
     blend = blend_frames(task, frame_time)
     for k, (a, b) in enumerate(where):  # past each hold its offset fades, keeping the capture's speeds
         if k == 0:
@@ -126,13 +111,27 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift):
     return FootPlan(j, t, contact, down[0], down[1], weight * edges, offset)
 
 
-def _held(points, locks, weights, frames):
-    """(N, 3) how far to move the foot at ``frames`` (N,) so that its heel and toe (``points``,
-    each (F, 3)) sit at ``locks`` (2, 3), as each holds by ``weights`` (N, 2)."""
-    total = np.zeros((frames.size, 3))
-    for i, p in enumerate(points):
-        total += weights[:, i, None] * (locks[i] - p[frames])
-    return total / np.maximum(weights.sum(1), 1e-300)[:, None]
+def _pivot_offsets(points, down, speed, a, b):
+    """(b - a, 3) how far to move the foot over the contact ``[a, b)`` so that its pivot stays
+    put: the heel or the toe (``points``, each (F, 3)), whichever is down and slower (``speed``
+    (F,) each, smoothed), passing to the other only when that one is down and ``SWITCH`` times
+    slower. The first pivot is held at its mean place over its turn; each next one where the
+    foot has put it, so the foot never jumps."""
+    pivot, turns, current = [], [], None
+    for f in range(a, b):
+        best = int(speed[1][f] < speed[0][f]) if down[0][f] and down[1][f] else int(down[1][f])
+        if current is None or (best != current and (not down[current][f] or speed[best][f] * SWITCH < speed[current][f])):
+            current = best
+            turns.append(f - a)
+        pivot.append(current)
+    pivot = np.array(pivot)
+    turns.append(b - a)
+    out = np.zeros((b - a, 3))
+    for k, (u, v) in enumerate(zip(turns, turns[1:])):
+        p = points[pivot[u]][a:b]
+        lock = p[u:v].mean(0) if k == 0 else p[u] + out[u - 1]
+        out[u:v] = lock - p[u:v]
+    return out
 
 
 def pelvis_drop(targets, held, body, positions, up, frame_time, leg):
