@@ -13,7 +13,7 @@ from mocap.edit.tasks import HEIGHT_FRACTION, SPEED_FRACTION
 
 MIN_CONTACT_S = 0.0  # seconds: shorter contacts are dropped as noise
 MAX_GAP_S = 0.05  # seconds: shorter lifts inside a contact are noise
-RELEASE = 1.0  # a contact lasts while its point moves slower than this times the speed that starts one
+RELEASE = 2.0  # a contact lasts while its point moves slower than this times the speed that starts one
 AXES = "XYZ"
 
 
