@@ -13,7 +13,8 @@ from mocap.edit.tasks import HEIGHT_FRACTION, SPEED_FRACTION
 
 MIN_CONTACT_S = 0.0  # seconds: shorter contacts are dropped as noise
 MAX_GAP_S = 0.05  # seconds: shorter lifts inside a contact are noise
-RELEASE = 2.0  # a contact lasts while its point moves slower than this times the speed that starts one
+RELEASE = 2.0  # a contact lasts while its point moves slower than this times the speed that starts one ...
+RELEASE_S = 0.05  # ... for at most this many seconds past the frames where it is slower than that speed
 AXES = "XYZ"
 
 
@@ -84,8 +85,9 @@ def point_contacts(point, up, frame_time, leg_length, floor=None, height_fractio
     """(F,) bool: frames where a foot point (F, 3) (a heel or a toe) is down: within
     ``height_fraction * leg_length`` of ``floor`` (default its own ``floor_height``) and moving
     slower than ``speed_fraction * leg_length`` per second across the ground; each contact then
-    grows while the point stays that low and slower than ``RELEASE`` times that speed (so a foot
-    landing or lifting is held from a little before it slows down to a little after), lifts
+    grows by up to ``RELEASE_S`` while the point stays that low and slower than ``RELEASE`` times
+    that speed (so a foot landing or lifting is held from a little before it slows down to a
+    little after), lifts
     shorter than ``MAX_GAP_S`` are closed and contacts shorter than ``MIN_CONTACT_S`` dropped."""
     n = len(point)
     if n < 2:
@@ -95,9 +97,14 @@ def point_contacts(point, up, frame_time, leg_length, floor=None, height_fractio
     speed = horizontal_speed(point, up, frame_time)
     down = low & (speed <= speed_fraction * leg_length)
     loose = low & (speed <= RELEASE * speed_fraction * leg_length)
-    for a, b in spans(loose):  # hysteresis: a loose run holding a contact is a contact
-        if down[a:b].any():
-            down[a:b] = True
+    grow = max(1, round(RELEASE_S / frame_time))
+    for a, b in spans(down):  # hysteresis: each contact grows into the loose frames around it, a little
+        lo, hi = a, b
+        while lo > max(a - grow, 0) and loose[lo - 1]:
+            lo -= 1
+        while hi < min(b + grow, n) and loose[hi]:
+            hi += 1
+        down[lo:a] = down[b:hi] = True
     gap, shortest = max(1, round(MAX_GAP_S / frame_time)), round(MIN_CONTACT_S / frame_time)
     for a, b in spans(~down):  # close short lifts between two contacts
         if 0 < a and b < n and b - a <= gap:

@@ -14,6 +14,7 @@ import numpy as np
 
 from kernels import pose as pose_kernels
 from mocap.edit.contacts import horizontal_speed, pivot_skate, spans
+from mocap.edit.limb import hinge_axis
 from mocap.edit.pose import reference_pose
 from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
 from mocap.rotations import quat_rotate
@@ -49,6 +50,7 @@ def _continuity(s, edited, joints, touched):
     skip = 1 if reference_pose(s.source) else 0
     steps = touched[1:] | touched[:-1]
     steps2 = steps[1:] | steps[:-1]
+    steps[:skip], steps2[:skip + 1] = False, False  # nor is the jump out of a reference pose
     out = {}
     for k, j in enumerate(joints):
         robust_w = float(np.percentile(w_src[skip:, k], ROBUST)) if w_src.shape[0] > skip else 0.0
@@ -174,18 +176,20 @@ def _look_entry(task, look):
 
 
 def _reversals(body, src, src_rot, pos, rot):
-    """Frames where an elbow or knee bends, in its upper bone's frame, against the way the capture bent it."""
+    """Frames where an elbow or knee bends backwards (against the axis the capture bends it
+    about over the clip, in its upper bone's frame) by more than ``BENT``, and further back than
+    the capture there."""
     count = 0
     for side in ("left", "right"):
         for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle")):
-            a, b, c = (body.joint(f"{side}_{r}") for r in roles)
+            joints = [body.joint(f"{side}_{r}") for r in roles]
+            axis = hinge_axis(src, src_rot, joints)
+            a, b, c = joints
             bends = []
             for p, r in ((src, src_rot), (pos, rot)):
-                normal = np.cross(p[:, b] - p[:, a], p[:, c] - p[:, b])
+                normal = quat_rotate(r[:, a] * [1.0, -1.0, -1.0, -1.0], np.cross(p[:, b] - p[:, a], p[:, c] - p[:, b]))
                 scale = np.linalg.norm(p[:, b] - p[:, a], axis=1) * np.linalg.norm(p[:, c] - p[:, b], axis=1)
-                bends.append((quat_rotate(r[:, a] * [1.0, -1.0, -1.0, -1.0], normal), np.linalg.norm(normal, axis=1) > BENT * scale))
-            (s_local, s_bent), (e_local, e_bent) = bends
-            count += int(((np.einsum("ni,ni->n", s_local, e_local) < 0) & s_bent & e_bent).sum())
+                bends.append(normal @ axis / np.maximum(scale, 1e-300))  # the sine of the bend, signed by the axis
+            captured, edited = bends
+            count += int(((edited < -BENT) & (edited < captured - BENT)).sum())
     return count
-
-

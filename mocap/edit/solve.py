@@ -17,6 +17,7 @@ import numpy as np
 from mocap.anatomy import Anatomy
 from mocap.edit import feet as feet_
 from mocap.edit.contacts import Up, detect_up
+from mocap.edit.limb import hinge_axis, two_bone
 from mocap.edit.limits import bend_hints, within_limits
 from mocap.edit.look import face_axis, look_at
 from mocap.edit.pose import WorkingPose, reference_pose
@@ -59,6 +60,14 @@ class EditState:
     carry: np.ndarray = None  # (F, 3) the pelvis carried towards far goals
     drop: np.ndarray = None  # (F,) the pelvis lowered for held feet
     lean: np.ndarray = None  # (F, 3) the trunk's lean, a rotation vector in world axes
+    _hinges: dict = field(default_factory=dict)
+
+    def hinge(self, joints):
+        """(3,) the hinge axis of a limb's middle joint (``mocap.edit.limb.hinge_axis``) over the source."""
+        key = tuple(int(j) for j in joints)
+        if key not in self._hinges:
+            self._hinges[key] = hinge_axis(self.pose.source.positions, self.pose.source.rotations, joints)
+        return self._hinges[key]
 
     def record(self, joint, frames, targets, iterations):
         n = self.pose.n_frames
@@ -187,29 +196,29 @@ def _place_feet(s, max_iterations):
 
 
 def _solve_limb(s, name, frames, targets, hint, max_iterations, hold=False):
-    """A hand's or foot's limb (or another effector's chain) onto ``targets`` (N, 3) at ``frames``,
-    then, for a limb, within its joint limits."""
+    """A hand's or foot's limb (``mocap.edit.limb``, in closed form) or another effector's chain
+    (FABRIK) onto ``targets`` (N, 3) at ``frames``, then, for a limb, within its joint limits."""
     pose, body = s.pose, s.body
     j = body.effector(name)
     base, _ = body.limb(name)
-    limb = name in FEET + HANDS and body.path(base, j).size == 3
+    chain = body.path(base, j)
+    limb = name in FEET + HANDS and chain.size == 3
     before = pose.at(frames)
 
     def solve(goal, rows, pole=None):
-        if pole is None and limb:
-            pole = "capture"
-        sub = type(before)(*(a[rows] for a in before[:2]), before.joints, frames[rows])
-        joints, local, rep = chain_rotations(
-            s.source, sub, frames[rows], j, base, goal, tolerance=s.tolerance, max_iterations=max_iterations, pole=pole,
-            bend_hint=hint[frames[rows]] if isinstance(pole, str) else None, hold_orientation=hold, keep_bend_axis=limb)
+        if limb:
+            return two_bone(before.positions[rows], before.rotations[rows], pose.parents, chain, s.hinge(chain), goal, pole, hold)
+        sub = type(before)(before.positions[rows], before.rotations[rows], before.joints, frames[rows])
+        joints, local, rep = chain_rotations(s.source, sub, frames[rows], j, base, goal, tolerance=s.tolerance,
+                                             max_iterations=max_iterations, hold_orientation=hold)
         solve.iterations = rep.iterations
         return joints, local
 
-    rows = np.arange(frames.size)
-    joints, local = solve(targets, rows)
+    solve.iterations = 0
+    joints, local = solve(targets, np.arange(frames.size))
     pose.set_rotations(frames, joints, local)
     s.record(j, frames, targets, solve.iterations)
-    if name in FEET + HANDS:
+    if limb:
         # a foot backs off towards the capture's place for it (on the new floor), a hand towards where it is
         retreat = pose.source.positions[frames, j] + s.lift[frames, None] * s.up.vector if hold else before.positions[:, j]
         limited = within_limits(pose, before, solve, s.anatomy, name, frames, targets, s.source_breaks, retreat)

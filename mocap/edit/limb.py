@@ -1,0 +1,95 @@
+"""Three-joint limbs (hip, knee, ankle; shoulder, elbow, wrist) onto their targets in closed
+form, as a change of the pose they start from.
+
+The middle joint turns about its hinge axis (fixed in the upper bone's frame: the axis the
+capture bends it about, over the clip) by the smallest angle that makes the limb as long as the
+distance to the target and keeps it bent the way the capture bends it (forwards where that is
+nearly straight), then the upper joint swings the whole limb onto the target's direction.
+So the knee or elbow stays on its hinge, passes through straight as smoothly as it bends, nothing
+twists, and a target at the end's own place gives back the pose exactly: the edit is a
+continuous change of the capture, never a re-solve that may pick another bend plane where the
+limb is nearly straight. A pole point turns the limb about its own line afterwards (an elbow or
+knee swivelled to keep a joint limit).
+"""
+
+import numpy as np
+
+from mocap.rotations import quat_mul, quat_rotate, swing_between
+
+INVERSE = np.array([1.0, -1.0, -1.0, -1.0])
+BACKWARDS = np.radians([5.0, 8.0])  # a joint bent backwards by more than the second is kept so until less than the first
+
+
+def _unit(v):
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
+
+
+def _dot(a, b):
+    return np.einsum("ni,ni->n", a, b)
+
+
+def _about(axis, angle):
+    """(N, 4) quaternions turning by ``angle`` (N,) radians about unit ``axis`` (N, 3)."""
+    return np.concatenate([np.cos(0.5 * angle)[:, None], axis * np.sin(0.5 * angle)[:, None]], axis=1)
+
+
+def hinge_axis(positions, rotations, joints):
+    """(3,) the axis a limb's middle joint bends about, in the upper joint's frame: the mean over
+    frames of the bend plane's normal (weighted by how bent), from positions (F, J, 3) and world
+    rotations (F, J, 4). joints: (upper, middle, end)."""
+    a, b, c = joints
+    normal = np.cross(positions[:, b] - positions[:, a], positions[:, c] - positions[:, b])
+    return _unit(quat_rotate(rotations[:, a] * INVERSE, normal).sum(0))
+
+
+def two_bone(positions, rotations, parents, joints, axis, targets, pole=None, hold_end=False):
+    """Local rotations that put a limb's end on ``targets`` (N, 3), or as near as it reaches.
+
+    positions, rotations: (N, J, 3), (N, J, 4) the pose solved from (world). parents: (J,).
+    joints: (upper, middle, end) indices; axis: (3,) the middle joint's hinge axis in the upper
+    joint's frame (``hinge_axis``). pole: (N, 3) points the middle joint is turned towards about
+    the limb's line. hold_end: the end keeps its world rotation (a planted foot), else its local
+    one. Returns ``(joints (K,), local (N, K, 4))``: the joints whose local rotations change.
+    """
+    a, b, c = joints
+    hip, knee, end = positions[:, a], positions[:, b], positions[:, c]
+    u, v = knee - hip, end - knee
+    n = quat_rotate(rotations[:, a], np.broadcast_to(axis, u.shape))
+    along = _dot(v, n)[:, None] * n
+    across = v - along
+    # |u + turn(v)|^2 = |u|^2 + |v|^2 + 2 (p + q cos t + r sin t): the bend t that makes it |target - hip|^2
+    p, q, r = _dot(u, along), _dot(u, across), _dot(u, np.cross(n, across))
+    want = 0.5 * (np.einsum("ni,ni->n", targets - hip, targets - hip) - _dot(u, u) - _dot(v, v)) - p
+    size = np.hypot(q, r)
+    phi = np.arctan2(r, q)
+    spread = np.arccos(np.clip(want / np.maximum(size, 1e-300), -1.0, 1.0))
+    t1, t2 = (np.angle(np.exp(1j * (phi + s * spread))) for s in (1.0, -1.0))  # wrapped to (-pi, pi]
+    # of the two, the one on the side the capture bends the joint to (forwards, unless it is clearly bent backwards
+    # over there: with hysteresis over the frames, which come in order), then the smaller change
+    flexed = np.arctan2(_dot(np.cross(u, across), n), _dot(u, across))
+    normal = np.cross(u, v)
+    sine = np.linalg.norm(normal, axis=1) / np.maximum(np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-300)
+    frames = np.arange(flexed.size)
+    forward = np.maximum.accumulate(np.where((_dot(normal, n) >= 0.0) | (sine < np.sin(BACKWARDS[0])), frames, -1))
+    backward = np.maximum.accumulate(np.where((_dot(normal, n) < 0.0) & (sine > np.sin(BACKWARDS[1])), frames, -1))
+    side = np.where(forward >= backward, 1.0, -1.0)
+    on1, on2 = side * (flexed + t1) >= 0.0, side * (flexed + t2) >= 0.0
+    bend = np.where(on1 == on2, np.where(np.abs(t1) <= np.abs(t2), t1, t2), np.where(on1, t1, t2))
+    fold = _about(n, bend)
+    reach = u + quat_rotate(fold, v)
+    swing = swing_between(reach, targets - hip)
+    if pole is not None:  # then about the limb's own line, the middle joint towards the pole
+        line = _unit(targets - hip)
+        now = quat_rotate(swing, u)
+        now, want_side = now - _dot(now, line)[:, None] * line, pole - hip - _dot(pole - hip, line)[:, None] * line
+        angle = np.arctan2(_dot(line, np.cross(now, want_side)), _dot(now, want_side))
+        swing = quat_mul(_about(line, angle), swing)
+    upper = quat_mul(swing, rotations[:, a])
+    middle = quat_mul(swing, quat_mul(fold, rotations[:, b]))
+    up = parents[a]
+    local = [upper if up < 0 else quat_mul(rotations[:, up] * INVERSE, upper), quat_mul(upper * INVERSE, middle)]
+    out = [a, b]
+    if hold_end:
+        local.append(quat_mul(middle * INVERSE, rotations[:, c]))
+        out.append(c)
+    return np.array(out), np.stack(local, axis=1)
