@@ -49,7 +49,8 @@ def two_bone(positions, rotations, parents, joints, axis, targets, pole=None, ho
     joints: (upper, middle, end) indices; axis: (3,) the middle joint's hinge axis in the upper
     joint's frame (``hinge_axis``). pole: (N, 3) points the middle joint is turned towards about
     the limb's line. hold_end: the end keeps its world rotation (a planted foot), else its local
-    one. Returns ``(joints (K,), local (N, K, 4))``: the joints whose local rotations change.
+    one; or (N,) how much it keeps its world rotation (0 its local one, between: blended).
+    Returns ``(joints (K,), local (N, K, 4))``: the joints whose local rotations change.
     """
     a, b, c = joints
     hip, knee, end = positions[:, a], positions[:, b], positions[:, c]
@@ -89,7 +90,13 @@ def two_bone(positions, rotations, parents, joints, axis, targets, pole=None, ho
     up = parents[a]
     local = [upper if up < 0 else quat_mul(rotations[:, up] * INVERSE, upper), quat_mul(upper * INVERSE, middle)]
     out = [a, b]
-    if hold_end:
-        local.append(quat_mul(middle * INVERSE, rotations[:, c]))
+    hold = np.broadcast_to(np.asarray(hold_end, np.float64), (len(targets),))
+    if hold.any():
+        held = quat_mul(middle * INVERSE, rotations[:, c])
+        if not (hold == 1.0).all():  # towards the end's own local rotation, normalised linear blend
+            own = quat_mul(rotations[:, b] * INVERSE, rotations[:, c])
+            own *= np.where(_dot(own, held) < 0, -1.0, 1.0)[:, None]
+            held = _unit(hold[:, None] * held + (1.0 - hold[:, None]) * own)
+        local.append(held)
         out.append(c)
     return np.array(out), np.stack(local, axis=1)

@@ -1,23 +1,15 @@
 """Solved limbs brought back within their anatomical limits (``mocap.anatomy``): the elbow or
 knee turned about the limb's line where that suffices, else the target pulled back towards the
-capture; and which way an elbow or knee points where the capture holds the limb straight."""
+capture."""
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from mocap.anatomy import pointing
 from mocap.edit.tasks import FEET, HANDS, smooth_up
 from mocap.rotations import quat_mul, rotate_about, swing_between
 
 SWIVELS = sorted(np.radians(np.arange(-180.0, 180.0, 5.0)), key=abs)  # turns of an elbow or knee tried, smallest first
 BACK_OFF_STEPS = 8  # bisection steps pulling a target back within the limbs' limits (1/256 of the way)
-
-
-def bend_hints(anatomy, rotations):
-    """``{hand or foot: (F, 3)}`` which way its elbow or knee points where the capture holds the
-    limb straight (``mocap.anatomy.pointing``, in the body frames under ``rotations``)."""
-    points = pointing(anatomy.frames(rotations))
-    return {f"{side}_{end}": points[f"{side}_{joint}"] for side in ("left", "right") for end, joint in (("foot", "knee"), ("hand", "elbow"))}
 
 
 def limb_roles(name):
@@ -26,7 +18,7 @@ def limb_roles(name):
     return (f"{side}_shoulder", f"{side}_elbow") if name in HANDS else (f"{side}_hip", f"{side}_knee")
 
 
-def within_limits(pose, before, solve, anatomy, name, frames, targets, source_breaks, retreat):
+def within_limits(pose, before, solve, anatomy, name, frames, targets, source_breaks, retreat, up):
     """Bring a solved limb of the working ``pose`` back within its anatomical limits.
 
     Where the solution breaks a limit of the limb's joints (shoulder and elbow, or hip, knee and,
@@ -35,9 +27,11 @@ def within_limits(pose, before, solve, anatomy, name, frames, targets, source_br
     foot where it is, by the smallest angle that keeps the limits, smoothed over frames (then
     exactly, where the smoothed turn is not enough); where no turn does, pull the target back
     towards ``retreat`` (N, 3), where the effector may safely be, to the largest fraction that
-    keeps them (bisection, smoothed). ``solve(targets, at, pole=None)`` solves the limb from
-    ``before`` (the ``WorldPose`` it was solved from) at rows ``at`` of ``frames``: ``(joints,
-    local)``. Returns the frames changed.
+    keeps them (bisection, smoothed). Before all that, a held foot that would break its ankle's
+    limit turns with the shin as far as needed (its hold smoothed below 1), where that does not
+    lower its toe (``up``: the clip's ``Up``). ``solve(targets, at,
+    pole=None, hold=None)`` solves the limb from ``before`` (the ``WorldPose`` it was solved from)
+    at rows ``at`` of ``frames``: ``(joints, local)``. Returns the frames changed.
     """
     body = anatomy.body
     roles = limb_roles(name)
@@ -51,8 +45,8 @@ def within_limits(pose, before, solve, anatomy, name, frames, targets, source_br
 
     kept = ~np.any([source_breaks[r][frames] for r in roles], axis=0)  # the capture's own are not the edit's
 
-    def redo(at, targets_at, poles=None):
-        joints, local = solve(targets_at, at, poles)
+    def redo(at, targets_at, poles=None, hold=None):
+        joints, local = solve(targets_at, at, poles, hold)
         pose.set_rotations(frames[at], joints, local)
         changed.append(frames[at])
 
@@ -82,9 +76,21 @@ def within_limits(pose, before, solve, anatomy, name, frames, targets, source_br
         return turn
 
     full, rot = current()
+    if ankle in roles:  # a held foot that would break its ankle turns with the shin instead, where its toe stays up
+        ankle_bad = anatomy.broken(full, rot, (ankle,))[ankle] & ~source_breaks[ankle][frames]
+        if ankle_bad.any():
+            toe, held = anatomy.ends[ankle], up.height(full[:, anatomy.ends[ankle]])
+            release = np.minimum(smooth_up(ankle_bad.astype(np.float64), pose.frame_time), 1.0)
+            at = np.flatnonzero(release > 0)
+            redo(at, targets[at], hold=1.0 - release[at])
+            lower = up.height(pose.positions[frames, toe]) < held - 1e-9 * np.abs(held).max()
+            if lower.any():
+                release = np.minimum(release, 1.0 - np.minimum(smooth_up(lower.astype(np.float64), pose.frame_time), 1.0))
+                redo(at, targets[at], hold=1.0 - release[at])
+            full, rot = current()
     bad = breaks(full, rot) & kept
     if not bad.any():
-        return np.zeros(0, np.int64)
+        return np.unique(np.concatenate(changed)) if changed else np.zeros(0, np.int64)
     turn = np.nan_to_num(smallest_turns(full, rot, bad))
     size = smooth_up(np.abs(turn), pose.frame_time)
     sign = np.sign(gaussian_filter1d(turn, max(1.0, 0.05 / pose.frame_time), truncate=2.0))

@@ -18,16 +18,17 @@ from mocap.anatomy import Anatomy
 from mocap.edit import feet as feet_
 from mocap.edit.contacts import Up, detect_up
 from mocap.edit.limb import hinge_axis, two_bone
-from mocap.edit.limits import bend_hints, within_limits
+from mocap.edit.limits import within_limits
 from mocap.edit.look import face_axis, look_at
 from mocap.edit.pose import WorkingPose, reference_pose
 from mocap.edit.reach import lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
 from mocap.edit.report import quality
-from mocap.edit.tasks import FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, window, window_weights
+from mocap.edit.tasks import FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, smooth_up, window, window_weights
 from mocap.humanoid import humanoid
 from mocap.ik import chain_rotations
 
 TOLERANCE = 1e-5  # of the leg's length: the default distance an effector may miss its target by
+CARRY_TRIES = 4  # passes that carry the pelvis less where the legs strain
 
 
 @dataclass(eq=False)
@@ -97,10 +98,17 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
     leg = feet_.leg_length(body, src)
     tolerance = TOLERANCE * leg if tolerance is None else float(tolerance)
     anatomy = Anatomy(body, pose.source)
-    s = EditState(motion, tasks, list(obstacles), body, up, leg, tolerance, pose, anatomy,
-                  anatomy.broken(src, pose.source.rotations))
-    _move_pelvis(s)
-    _place_feet(s, max_iterations)
+    breaks = anatomy.broken(src, pose.source.rotations)
+    scale = np.ones(motion.n_frames)
+    for attempt in range(CARRY_TRIES):  # the pelvis carried less where the legs cannot follow within their limits
+        pose = pose if attempt == 0 else WorkingPose(motion)
+        s = EditState(motion, tasks, list(obstacles), body, up, leg, tolerance, pose, anatomy, breaks)
+        _move_pelvis(s, scale)
+        _place_feet(s, max_iterations)
+        strained = _strained_legs(s) & (np.abs(s.carry).max(1) > 0)
+        if not strained.any():
+            break
+        scale *= 1.0 - 0.5 * np.minimum(smooth_up(strained.astype(np.float64), pose.frame_time, 0.15), 1.0)
     _lean_trunk(s)
     _reach(s, max_iterations)
     face = None
@@ -128,8 +136,19 @@ def _translate(s, shift):
         s.pose.translate(_root(s), frames, shift[frames])
 
 
-def _move_pelvis(s):
-    """The body lifted onto a raised or sloped floor, and carried towards far reach goals."""
+def _strained_legs(s):
+    """(F,) frames where a leg breaks a joint limit the capture kept, or a held foot was pulled back to keep one."""
+    roles = [f"{side}_{r}" for side in ("left", "right") for r in ("hip", "knee", "ankle")]
+    out = np.any([v & ~s.source_breaks[r] for r, v in s.anatomy.broken(s.pose.positions, s.pose.rotations, roles).items()],
+                 axis=0)
+    for foot in FEET:
+        out[s.limited.get(s.body.effector(foot), np.zeros(0, np.int64))] = True
+    return out
+
+
+def _move_pelvis(s, scale):
+    """The body lifted onto a raised or sloped floor, and carried towards far reach goals (by
+    ``scale`` (F,) of what they need)."""
     pose, body, up = s.pose, s.body, s.up
     n, ft = pose.n_frames, pose.frame_time
     lift = np.zeros(n)
@@ -149,53 +168,56 @@ def _move_pelvis(s):
     pelvis = pose.source.positions[:, body.joint("pelvis")]
     steps = np.linalg.norm(np.diff(pelvis[1:], axis=0), axis=1)  # frame 0 may be a reference pose
     max_step = float(np.percentile(steps, 99.5)) if steps.size else 0.0
-    s.carry = pelvis_carry(s.reaches, body, pose.positions, up, s.leg, ft, max_step)
+    s.carry = pelvis_carry(s.reaches, body, pose.positions, up, s.leg, ft, max_step) * scale[:, None]
     _translate(s, s.carry)
 
 
 def _place_feet(s, max_iterations):
-    """Targets for both ankles (held contacts, the floor's rise, reaching feet, kept where the
-    capture had them wherever the pelvis moved), the pelvis lowered where a held one is out of
-    reach, and the legs re-solved."""
+    """Targets for both ankles (held while down, on the floor's rise, reaching feet; a foot off
+    the ground goes with the body), the pelvis lowered where a held one is out of reach, and the
+    legs re-solved. While a reach carries the pelvis, the feet on the ground stay there whether
+    or not a ``PlantFeet`` task asks it."""
     pose, body, up, n = s.pose, s.body, s.up, s.pose.n_frames
     src = pose.source.positions
+    carried = np.flatnonzero(np.abs(s.carry).max(1) > 0)
+    follow = s.lift[:, None] * up.vector + s.carry
     targets, held = {}, {}
     influence, reach = np.zeros(n), np.zeros(n)  # how far the pelvis may be lowered: by the windows that hold the feet, eased
     for plan in s.reaches:
         reach[plan.frames] = np.maximum(reach[plan.frames], plan.w * (np.abs(s.carry[plan.frames]).max(1) > 0))
     for foot in FEET:
         j = body.effector(foot)
-        target = src[:, j] + s.lift[:, None] * up.vector
+        target = src[:, j] + follow
         held[foot] = np.zeros(n, bool)
         task = s.plant_tasks.get(foot)
+        if task is None and carried.size:
+            task = PlantFeet(feet=(foot,), start=int(carried[0]), stop=int(carried[-1]) + 1)
         if task is not None:
             start, stop = window(task, n)
             start = max(start, 1) if reference_pose(s.source) else start  # a reference pose in frame 0 is not motion
             rise = s.floor["rise"] if s.floor and (task.floor is not None or any(task.slope)) else 0.0
             plan = feet_.plan_foot(task, body, foot, src, up, s.leg, pose.frame_time, start, stop, rise)
             s.feet[foot] = plan
-            target += plan.weight[:, None] * (plan.offset - s.lift[:, None] * up.vector)
+            target += plan.weight[:, None] * (plan.offset - follow)
             held[foot] = plan.weight >= 1.0
             b = blend_frames(task, pose.frame_time)
             influence = np.maximum(influence, window_weights(n, start, stop, b if start > 0 else 0, b if stop < n else 0))
         for plan in (p for p in s.reaches if p.joint == j):
             target[plan.frames] = plan.targets(target[plan.frames])
         targets[foot] = target
-    # the drop the planted feet need anyway (the carry taken back), and more only inside the reaches' windows
-    carried = np.abs(s.carry).max(1) > 0
+    # the drop the held feet need anyway (the carry taken back), and more only inside the reaches' windows
     plain = feet_.pelvis_drop(targets, held, body, pose.positions - s.carry[:, None], up, pose.frame_time, s.leg)
-    drop = feet_.pelvis_drop(targets, {f: h | carried for f, h in held.items()}, body, pose.positions, up, pose.frame_time, s.leg)
+    drop = feet_.pelvis_drop(targets, held, body, pose.positions, up, pose.frame_time, s.leg)
     s.drop = np.maximum(np.minimum(plain, feet_.MAX_DROP * s.leg * influence), np.minimum(drop, feet_.MAX_DROP * s.leg * reach))
     _translate(s, -s.drop[:, None] * up.vector)
-    hints = bend_hints(s.anatomy, pose.source.rotations)
     for foot in FEET:
         j = body.effector(foot)
         frames = np.flatnonzero(np.abs(targets[foot] - pose.positions[:, j]).max(1) > 1e-9 * s.leg)
         if frames.size:
-            _solve_limb(s, foot, frames, targets[foot][frames], hints[foot], max_iterations, hold=True)
+            _solve_limb(s, foot, frames, targets[foot][frames], max_iterations, hold=True)
 
 
-def _solve_limb(s, name, frames, targets, hint, max_iterations, hold=False):
+def _solve_limb(s, name, frames, targets, max_iterations, hold=False):
     """A hand's or foot's limb (``mocap.edit.limb``, in closed form) or another effector's chain
     (FABRIK) onto ``targets`` (N, 3) at ``frames``, then, for a limb, within its joint limits."""
     pose, body = s.pose, s.body
@@ -205,9 +227,10 @@ def _solve_limb(s, name, frames, targets, hint, max_iterations, hold=False):
     limb = name in FEET + HANDS and chain.size == 3
     before = pose.at(frames)
 
-    def solve(goal, rows, pole=None):
+    def solve(goal, rows, pole=None, keep=None):
         if limb:
-            return two_bone(before.positions[rows], before.rotations[rows], pose.parents, chain, s.hinge(chain), goal, pole, hold)
+            return two_bone(before.positions[rows], before.rotations[rows], pose.parents, chain, s.hinge(chain), goal, pole,
+                            hold if keep is None else keep)
         sub = type(before)(before.positions[rows], before.rotations[rows], before.joints, frames[rows])
         joints, local, rep = chain_rotations(s.source, sub, frames[rows], j, base, goal, tolerance=s.tolerance,
                                              max_iterations=max_iterations, hold_orientation=hold)
@@ -221,7 +244,7 @@ def _solve_limb(s, name, frames, targets, hint, max_iterations, hold=False):
     if limb:
         # a foot backs off towards the capture's place for it (on the new floor), a hand towards where it is
         retreat = pose.source.positions[frames, j] + s.lift[frames, None] * s.up.vector if hold else before.positions[:, j]
-        limited = within_limits(pose, before, solve, s.anatomy, name, frames, targets, s.source_breaks, retreat)
+        limited = within_limits(pose, before, solve, s.anatomy, name, frames, targets, s.source_breaks, retreat, s.up)
         s.limited[j] = np.union1d(s.limited.get(j, np.zeros(0, np.int64)), limited)
 
 
@@ -242,11 +265,10 @@ def _lean_trunk(s):
 
 def _reach(s, max_iterations):
     """Hands, the head and raw joints onto their blended targets (feet were placed with the legs)."""
-    hints = bend_hints(s.anatomy, s.pose.source.rotations)
     feet = {s.body.effector(f) for f in FEET}
     for plan in s.reaches:
         if plan.joint in feet:
             continue
         name = plan.task.effector
         targets = plan.targets(s.pose.positions[plan.frames, plan.joint])
-        _solve_limb(s, name, plan.frames, targets, hints.get(name), max_iterations)
+        _solve_limb(s, name, plan.frames, targets, max_iterations)
