@@ -68,20 +68,21 @@ def _within_twice_the_source(r, prefix):
             assert track["edited_window_peak"] <= 2.0 * track["source_robust_peak"], (name, track)
 
 
-SLOW_TRUNK = pytest.mark.xfail(reason="Xia's slow walk: Spine1 turns at 2.1-2.3x its robust peak (50 deg/s against 24)", strict=False)
-
-
-@pytest.mark.parametrize("path", [pytest.param(p, marks=SLOW_TRUNK) if p.stem.startswith("xia") else p for p in WALKS],
-                         ids=lambda p: p.stem.split("_")[0])
+@pytest.mark.parametrize("path", WALKS, ids=lambda p: p.stem.split("_")[0])
 def test_a_reach_stays_in_its_window_and_the_trunk_moves_like_the_capture(path, tmp_path):
     r = _half_second_reach(path, tmp_path)
     assert r["changed"]["outside"] == 0
     _within_twice_the_source(r, "spine")
 
 
-@pytest.mark.xfail(reason="a 0.17 s ease (a third of the half-second window) accelerates the wrist 2-6x the source's "
-                          "robust peak on PyMO, Xia and Bandai walks; the bundled and cmu-max walks stay within 2x", strict=False)
-@pytest.mark.parametrize("path", WALKS, ids=lambda p: p.stem.split("_")[0])
+SLOW_WRISTS = pytest.mark.xfail(reason="0.3 arm in a 0.17 s ease (a third of the half-second window) takes at least 4 D / T^2 "
+                                       "of acceleration (5.8 D / T^2 eased): 3.1x PyMO's robust wrist peak, 6.4x Xia's slow "
+                                       "walk's, 2.4x Bandai's at 30 fps; 1.5x on the CMU walks", strict=True)
+
+
+@pytest.mark.parametrize("path", [pytest.param(p, marks=SLOW_WRISTS) if p.stem.startswith(("pymo", "xia", "bandai")) else p
+                                  for p in WALKS],
+                         ids=lambda p: p.stem.split("_")[0])
 def test_a_half_second_reach_accelerates_the_wrist_no_more_than_twice_the_capture(path, tmp_path):
     _within_twice_the_source(_half_second_reach(path, tmp_path), "left_wrist")
 

@@ -15,7 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from mocap.edit.tasks import HANDS, STRATEGIES, ease_frames, window_weights
+from mocap.edit.tasks import HANDS, STRATEGIES, ease_frames, smoothstep, window_weights
 from mocap.rotations import quat_mul, rotate_about
 
 ARM_REACH = 0.95  # of the arm's length: where the trunk and pelvis put a shoulder for a far target
@@ -26,13 +26,15 @@ SMOOTH_S = 0.1  # seconds: how the trunk's and the pelvis's share is smoothed ov
 
 
 class ReachPlan(NamedTuple):
-    """One reach: its ``task``, effector ``joint``, window ``frames`` (N,), weights ``w`` (N,),
-    ``goal`` (N, 3) and waypoints ``via`` (K, 3)."""
+    """One reach: its ``task``, effector ``joint``, window ``frames`` (N,), the effector's
+    weights ``w`` (N,) and the trunk's and pelvis's ``body_w`` (N,) (eased more gently: they
+    turn and carry more mass), ``goal`` (N, 3) and waypoints ``via`` (K, 3)."""
 
     task: object
     joint: int
     frames: np.ndarray
     w: np.ndarray
+    body_w: np.ndarray
     goal: np.ndarray
     via: np.ndarray
 
@@ -106,7 +108,8 @@ def plan_reach(task, body, positions, obstacles, frame_time, leg, up):
         via = waypoints(positions[task.start, j], via, goal[hold], obstacles, CLEARANCE * leg, up)
     frames = np.arange(task.start, task.stop)
     w = window_weights(len(positions), task.start, task.stop, ease_in, ease_out)[frames]
-    return ReachPlan(task, j, frames, w, goal, via)
+    body_w = window_weights(len(positions), task.start, task.stop, ease_in, ease_out, smoothstep)[frames]
+    return ReachPlan(task, j, frames, w, body_w, goal, via)
 
 
 def arm_length(body, hand, positions):
@@ -148,11 +151,11 @@ def _hand_leans(plan, body, positions):
 
 def _blend(n, plans, values):
     """(F, 3) the priority-weighted blend of per-plan values (N_k, 3), each scaled by its
-    window's weights, never more than the strongest."""
+    window's ``body_w``, never more than the strongest."""
     total, weight = np.zeros((n, 3)), np.zeros(n)
     for plan, v in zip(plans, values):
-        total[plan.frames] += plan.task.priority * plan.w[:, None] * v
-        weight[plan.frames] += plan.task.priority * plan.w
+        total[plan.frames] += plan.task.priority * plan.body_w[:, None] * v
+        weight[plan.frames] += plan.task.priority * plan.body_w
     return total / np.maximum(weight, 1.0)[:, None] if plans else total
 
 

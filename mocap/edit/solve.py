@@ -184,7 +184,7 @@ def _place_feet(s, max_iterations):
     targets, held = {}, {}
     influence, reach = np.zeros(n), np.zeros(n)  # how far the pelvis may be lowered: by the windows that hold the feet, eased
     for plan in s.reaches:
-        reach[plan.frames] = np.maximum(reach[plan.frames], plan.w * (np.abs(s.carry[plan.frames]).max(1) > 0))
+        reach[plan.frames] = np.maximum(reach[plan.frames], plan.body_w * (np.abs(s.carry[plan.frames]).max(1) > 0))
     for foot in FEET:
         j = body.effector(foot)
         target = src[:, j] + follow

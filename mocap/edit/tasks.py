@@ -123,11 +123,19 @@ def smoothstep(x):
     return x * x * (3.0 - 2.0 * x)
 
 
-def window_weights(n_frames, start, stop, ease_in, ease_out):
+def smootherstep(x):
+    """Ken Perlin's quintic ease: starts and stops with no speed and no acceleration."""
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * x * (x * (6.0 * x - 15.0) + 10.0)
+
+
+def window_weights(n_frames, start, stop, ease_in, ease_out, curve=smootherstep):
     """(F,) blend weights: 0 outside ``[start, stop)``, rising over the first ``ease_in`` frames
-    of the window, 1 while held, falling over its last ``ease_out`` frames (smoothstep)."""
+    of the window, 1 while held, falling over its last ``ease_out`` frames along ``curve``
+    (``smootherstep``: what a weight moves starts and stops without a jolt; ``smoothstep``: its
+    steepest slope is lower, 1.5 against 1.875 per ease)."""
     t = np.arange(n_frames, dtype=np.float64)
-    w = smoothstep(np.minimum((t - start + 1) / (ease_in + 1), (stop - t) / (ease_out + 1)))
+    w = curve(np.minimum((t - start + 1) / (ease_in + 1), (stop - t) / (ease_out + 1)))
     w[(t < start) | (t >= stop)] = 0.0
     return w
 
