@@ -7,7 +7,8 @@
 - ``kernels.fabrik``: FABRIK on chains, batched over problems and along target paths;
 - ``kernels.fabrik_tree``: FABRIK on trees with several effectors and centroid sub-bases;
 - ``kernels.fabrik_limits``: FABRIK on chains with cone and hinge joint limits;
-- ``kernels.pose``: solved positions back to rotations (twist kept) and continuous Euler angles.
+- ``kernels.pose``: solved positions back to rotations (twist kept) and continuous Euler angles;
+- ``kernels.feet``: which of a foot's heel and toe holds it on the ground.
 
 Kernels trust their inputs; ``mocap`` validates. ``warmup()`` compiles everything (the compiled
 code is cached on disk, so this is slow once per install).
@@ -18,7 +19,7 @@ def warmup():
     """Compile every kernel on tiny inputs."""
     import numpy as np
 
-    from kernels import anatomy, bvh_text, fabrik, fabrik_limits, fabrik_tree, fk, limb, pose, retarget, rotations
+    from kernels import anatomy, bvh_text, fabrik, fabrik_limits, fabrik_tree, feet, fk, limb, pose, retarget, rotations
 
     q = np.zeros((1, 1, 4))
     a = np.zeros((1, 1, 3))
@@ -31,6 +32,10 @@ def warmup():
     one = np.zeros(1, np.int32)
     fk.forward_kinematics(np.empty((1, 1, 3)), np.empty((1, 1, 4)), np.zeros((1, 3)), np.zeros(1, np.int64), one,
                           one - 1, np.zeros((1, 3)), axes, axes, axes)
+    fk.local_rotations(np.empty((1, 1, 4)), np.zeros((1, 3)), axes, axes)
+    fk.forward_kinematics_local(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0],
+                                np.zeros(1, np.int64), np.zeros(1, np.int64), one - 1)
+    feet.pivots(np.empty(2, np.int64), np.ones((2, 2), np.bool_), np.ones((2, 2)), 1.5)
     buf = np.frombuffer(b"1 2 3\n", np.uint8)
     bounds = np.empty(2, np.int64)
     bvh_text.line_bounds(bounds, buf, 0, len(buf))
@@ -65,6 +70,8 @@ def warmup():
     flags = np.empty(1, np.bool_)
     anatomy.cone_outside(flags, chain, quats, 0, 1, 0, np.eye(3), 1.0, 0, np.ones(4))
     anatomy.hinge_outside(flags, chain, 0, 1, 2, 0.0, 1.0)
+    pose.write_nearest_euler(np.zeros((1, 9)), quats, np.ones((1, 3), np.bool_), np.arange(9, dtype=np.int32).reshape(3, 3),
+                             np.tile(axes, (3, 1)))
     pose.angular_velocities(np.empty((2, 1, 3)), np.zeros((3, 3)), np.array([[0, 1, 2]], np.int32), axes, 0.01)
     effector_of = np.array([-1, -1, 0], np.int32)
     fabrik_tree.solve_trees(np.empty_like(chain), its, res, chain, np.ones((1, 3)), parents, effector_of, np.ones(3),

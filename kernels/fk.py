@@ -93,3 +93,24 @@ def forward_kinematics_local(world_pos, world_rot, local_pos, local_rot, frames,
                 w, x, y, z = quat_mul(pw, px, py, pz, w, x, y, z)
             world_pos[n, j, 0], world_pos[n, j, 1], world_pos[n, j, 2] = tx, ty, tz
             world_rot[n, j, 0], world_rot[n, j, 1], world_rot[n, j, 2], world_rot[n, j, 3] = w, x, y, z
+
+
+@kernel(parallel=True)
+def local_rotations(local_rot, channels, rot_cols, rot_axes):
+    """Each joint's rotation in its parent's frame, straight from BVH channel rows.
+
+    local_rot: (F, J, 4) out, quaternions ``(w, x, y, z)``; the identity for joints without
+    rotation channels. channels: (F, C) rows (degrees). rot_cols, rot_axes: (J, 3) the skeleton
+    layout (see the module docstring).
+    """
+    for n in prange(channels.shape[0]):
+        row = channels[n]
+        for j in range(rot_cols.shape[0]):
+            w, x, y, z = 1.0, 0.0, 0.0, 0.0
+            for r in range(3):
+                c = rot_cols[j, r]
+                if c < 0:
+                    break
+                s, co = sincos_half_deg(row[c])
+                w, x, y, z = quat_mul_axis(w, x, y, z, rot_axes[j, r], co, s)
+            local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3] = w, x, y, z

@@ -148,31 +148,53 @@ def quats_to_euler_continuous(angles, quats, axes, reference, restart):
             r0, r1, r2 = a, b, c
 
 
-@kernel
-def _local_turn(row0, row1, cols, axes):
-    """Rotation vector (radians) of a joint's local rotation from frame row ``row0`` to ``row1``
-    (degrees, BVH channel rows), in the first frame's axes; the short way round."""
+@kernel(parallel=True)
+def write_nearest_euler(channels, quats, changed, rot_cols, rot_axes):
+    """Write the changed rotations into BVH rows, each as the Euler triple nearest the row's own.
+
+    channels: (F, C) rows (degrees), in and out: only the changed cells are written. quats: (F, J,
+    4) local rotations. changed: (F, J) bool. rot_cols, rot_axes: (J, 3) each joint's rotation
+    columns and axis codes (three, for every changed joint). Of the two triples of a rotation and
+    their turns by 2 pi, the one nearest (sum of squares) to the triple already in the row.
+    """
     d = math.pi / 180.0
-    aw, ax, ay, az = euler_to_quat_one(row0[cols[0]] * d, row0[cols[1]] * d, row0[cols[2]] * d, axes[0], axes[1], axes[2])
-    bw, bx, by, bz = euler_to_quat_one(row1[cols[0]] * d, row1[cols[1]] * d, row1[cols[2]] * d, axes[0], axes[1], axes[2])
-    w, x, y, z = quat_mul(aw, -ax, -ay, -az, bw, bx, by, bz)
-    if w < 0.0:
-        w, x, y, z = -w, -x, -y, -z
-    v = math.sqrt(x * x + y * y + z * z)
-    if v < 1e-15:
-        return 0.0, 0.0, 0.0
-    k = 2.0 * math.atan2(v, w) / v
-    return x * k, y * k, z * k
+    for n in prange(channels.shape[0]):
+        mat = np.empty((3, 3))
+        for j in range(quats.shape[1]):
+            if not changed[n, j]:
+                continue
+            c0, c1, c2 = rot_cols[j, 0], rot_cols[j, 1], rot_cols[j, 2]
+            r0, r1, r2 = channels[n, c0] * d, channels[n, c1] * d, channels[n, c2] * d
+            quat_to_matrix_one(mat, quats[n, j, 0], quats[n, j, 1], quats[n, j, 2], quats[n, j, 3])
+            t0, t1, t2 = matrix_to_euler_one(mat, rot_axes[j, 0], rot_axes[j, 1], rot_axes[j, 2])
+            u0, u1, u2 = t0 + math.pi, (-t1 if rot_axes[j, 0] == rot_axes[j, 2] else math.pi - t1), t2 + math.pi
+            t0, t1, t2 = _nearest_turn(t0, r0), _nearest_turn(t1, r1), _nearest_turn(t2, r2)
+            u0, u1, u2 = _nearest_turn(u0, r0), _nearest_turn(u1, r1), _nearest_turn(u2, r2)
+            if (u0 - r0) ** 2 + (u1 - r1) ** 2 + (u2 - r2) ** 2 < (t0 - r0) ** 2 + (t1 - r1) ** 2 + (t2 - r2) ** 2:
+                t0, t1, t2 = u0, u1, u2
+            channels[n, c0], channels[n, c1], channels[n, c2] = t0 / d, t1 / d, t2 / d
 
 
 @kernel(parallel=True)
 def angular_velocities(omega, channels, rot_cols, rot_axes, frame_time):
     """Angular velocities of joints' local rotations between consecutive frames.
 
-    omega: (F - 1, K, 3) out, rad/s, in the earlier frame's axes. channels: (F, C) BVH rows
-    (degrees). rot_cols, rot_axes: (K, 3) the joints' three rotation columns and axis codes.
+    omega: (F - 1, K, 3) out, rad/s, in the earlier frame's axes, the short way round. channels:
+    (F, C) BVH rows (degrees). rot_cols, rot_axes: (K, 3) the joints' three rotation columns and
+    axis codes. Each frame's rotation is converted once.
     """
-    for n in prange(channels.shape[0] - 1):
-        for k in range(rot_cols.shape[0]):
-            x, y, z = _local_turn(channels[n], channels[n + 1], rot_cols[k], rot_axes[k])
-            omega[n, k, 0], omega[n, k, 1], omega[n, k, 2] = x / frame_time, y / frame_time, z / frame_time
+    d = math.pi / 180.0
+    for k in prange(rot_cols.shape[0]):
+        c0, c1, c2 = rot_cols[k, 0], rot_cols[k, 1], rot_cols[k, 2]
+        a0, a1, a2 = rot_axes[k, 0], rot_axes[k, 1], rot_axes[k, 2]
+        aw, ax, ay, az = euler_to_quat_one(channels[0, c0] * d, channels[0, c1] * d, channels[0, c2] * d, a0, a1, a2)
+        for n in range(channels.shape[0] - 1):
+            bw, bx, by, bz = euler_to_quat_one(channels[n + 1, c0] * d, channels[n + 1, c1] * d, channels[n + 1, c2] * d,
+                                               a0, a1, a2)
+            w, x, y, z = quat_mul(aw, -ax, -ay, -az, bw, bx, by, bz)
+            if w < 0.0:
+                w, x, y, z = -w, -x, -y, -z
+            v = math.sqrt(x * x + y * y + z * z)
+            f = 2.0 * math.atan2(v, w) / v / frame_time if v >= 1e-15 else 0.0
+            omega[n, k, 0], omega[n, k, 1], omega[n, k, 2] = x * f, y * f, z * f
+            aw, ax, ay, az = bw, bx, by, bz

@@ -5,8 +5,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kernels.fk import forward_kinematics
-from kernels.rotations import euler_to_quat
+from kernels.fk import forward_kinematics, local_rotations
 from mocap.skeleton import Skeleton
 
 
@@ -89,7 +88,7 @@ class Motion:
     def local_rotations(self):
         """(F, J, 4) quaternions ``(w, x, y, z)`` of each joint relative to its parent."""
         out = np.empty((self.n_frames, self.skeleton.n_joints, 4))
-        euler_to_quat(out, self.euler_angles, self.skeleton.rot_axes)
+        local_rotations(out, np.ascontiguousarray(self.channels), self.skeleton.rot_cols, self.skeleton.rot_axes)
         return out
 
     def fk(self, frames=None, joints=None, out=None):

@@ -13,6 +13,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
+from kernels.feet import pivots
 from mocap.edit.contacts import horizontal_speed, point_contacts, spans
 from mocap.edit.tasks import blend_frames, smooth_up, smoothstep, window_weights
 
@@ -85,10 +86,12 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift):
     contact = down[0] | down[1]
     speed = [uniform_filter1d(horizontal_speed(p, up, frame_time), max(1, round(PIVOT_S / frame_time)), mode="nearest")
              for p in points] + [np.full(n, np.inf)]
+    pivot = np.empty(n, np.int64)
+    pivots(pivot, np.stack(down, axis=1), np.stack(speed[:2], axis=1), SWITCH)
     where = spans(contact)
     offset, weight = np.zeros((n, 3)), contact.astype(np.float64)
     for a, b in where:
-        offset[a:b] = _pivot_offsets(points, down, speed, a, b)
+        offset[a:b] = _pivot_offsets(points, pivot, a, b)
     blend = blend_frames(task, frame_time)
     for k, (a, b) in enumerate(where):  # past each hold its offset fades, keeping the capture's speeds
         if k == 0:
@@ -111,24 +114,15 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift):
     return FootPlan(j, t, contact, down[0], down[1], weight * edges, offset)
 
 
-def _pivot_offsets(points, down, speed, a, b):
-    """(b - a, 3) how far to move the foot over the contact ``[a, b)`` so that its pivot stays
-    put: the heel or the toe (``points``, each (F, 3)), whichever is down and slower (``speed``
-    (F,) each, smoothed), passing to the other only when that one is down and ``SWITCH`` times
-    slower. The first pivot is held at its mean place over its turn; each next one where the
-    foot has put it, so the foot never jumps."""
-    pivot, turns, current = [], [], None
-    for f in range(a, b):
-        best = int(speed[1][f] < speed[0][f]) if down[0][f] and down[1][f] else int(down[1][f])
-        if current is None or (best != current and (not down[current][f] or speed[best][f] * SWITCH < speed[current][f])):
-            current = best
-            turns.append(f - a)
-        pivot.append(current)
-    pivot = np.array(pivot)
-    turns.append(b - a)
+def _pivot_offsets(points, pivot, a, b):
+    """(b - a, 3) how far to move the foot over the contact ``[a, b)`` so that its pivot
+    (``pivot`` (F,): 0 the heel, 1 the toe of ``points``, each (F, 3)) stays put. The first pivot
+    is held at its mean place over its turn; each next one where the foot has put it, so the
+    foot never jumps."""
+    turns = np.concatenate([[0], np.flatnonzero(np.diff(pivot[a:b])) + 1, [b - a]])
     out = np.zeros((b - a, 3))
     for k, (u, v) in enumerate(zip(turns, turns[1:])):
-        p = points[pivot[u]][a:b]
+        p = points[pivot[a + u]][a:b]
         lock = p[u:v].mean(0) if k == 0 else p[u] + out[u - 1]
         out[u:v] = lock - p[u:v]
     return out

@@ -5,6 +5,7 @@ capture."""
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from mocap.edit.pose import consecutive
 from mocap.edit.tasks import FEET, HANDS, smooth_up
 from mocap.rotations import quat_mul, rotate_about, swing_between
 
@@ -18,7 +19,7 @@ def limb_roles(name):
     return (f"{side}_shoulder", f"{side}_elbow") if name in HANDS else (f"{side}_hip", f"{side}_knee")
 
 
-def within_limits(pose, before, solve, anatomy, name, frames, targets, source_breaks, retreat, up):
+def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, retreat, up):
     """Bring a solved limb of the working ``pose`` back within its anatomical limits.
 
     Where the solution breaks a limit of the limb's joints (shoulder and elbow, or hip, knee and,
@@ -30,18 +31,22 @@ def within_limits(pose, before, solve, anatomy, name, frames, targets, source_br
     keeps them (bisection, smoothed). Before all that, a held foot that would break its ankle's
     limit turns with the shin as far as needed (its hold smoothed below 1), where that does not
     lower its toe (``up``: the clip's ``Up``). ``solve(targets, at,
-    pole=None, hold=None)`` solves the limb from ``before`` (the ``WorldPose`` it was solved from)
-    at rows ``at`` of ``frames``: ``(joints, local)``. Returns the frames changed.
+    pole=None, hold=None)`` solves the limb from where it was before at rows ``at`` of ``frames``:
+    ``(joints, local)``. Returns the frames changed.
     """
     body = anatomy.body
     roles = limb_roles(name)
     upper, middle, end = body.joint(roles[0]), body.joint(roles[1]), body.effector(name)
     ankle = f"{name.split('_')[0]}_ankle"
     roles += (ankle,) if name in FEET and ankle in anatomy.ends else ()
+    toe = [anatomy.ends[ankle]] if ankle in roles else []
+    needed = body.skeleton.with_ancestors([upper, middle, end, body.joint("chest"), body.joint("pelvis")] + toe)
+    columns = np.full(body.skeleton.n_joints, -1)
+    columns[needed] = np.arange(needed.size)  # the limits' joints only, as columns of the poses below
     changed = []
 
     def breaks(p, r):
-        return np.any(list(anatomy.broken(p, r, roles).values()), axis=0)
+        return np.any(list(anatomy.broken(p, r, roles, columns).values()), axis=0)
 
     kept = ~np.any([source_breaks[r][frames] for r in roles], axis=0)  # the capture's own are not the edit's
 
@@ -50,13 +55,17 @@ def within_limits(pose, before, solve, anatomy, name, frames, targets, source_br
         pose.set_rotations(frames[at], joints, local)
         changed.append(frames[at])
 
+    upper, middle, end = columns[upper], columns[middle], columns[end]
+
     def turned(full, at, angle):
         b, m, e = full[at, upper], full[at, middle], full[at, end]
         axis = (e - b) / np.maximum(np.linalg.norm(e - b, axis=1, keepdims=True), 1e-300)
         return b + rotate_about(m - b, axis, angle)
 
+    at_frames = consecutive(frames)
+
     def current():
-        return pose.positions[frames], pose.rotations[frames]
+        return pose.positions[at_frames][:, needed], pose.rotations[at_frames][:, needed]
 
     def smallest_turns(full, rot, bad):
         """(N,) the smallest of ``SWIVELS`` that keeps the limits at ``bad`` frames (NaN: none), 0 elsewhere."""
@@ -77,9 +86,9 @@ def within_limits(pose, before, solve, anatomy, name, frames, targets, source_br
 
     full, rot = current()
     if ankle in roles:  # a held foot that would break its ankle turns with the shin instead, where its toe stays up
-        ankle_bad = anatomy.broken(full, rot, (ankle,))[ankle] & ~source_breaks[ankle][frames]
+        ankle_bad = anatomy.broken(full, rot, (ankle,), columns)[ankle] & ~source_breaks[ankle][frames]
         if ankle_bad.any():
-            toe, held = anatomy.ends[ankle], up.height(full[:, anatomy.ends[ankle]])
+            toe, held = toe[0], up.height(full[:, columns[toe[0]]])
             release = np.minimum(smooth_up(ankle_bad.astype(np.float64), pose.frame_time), 1.0)
             at = np.flatnonzero(release > 0)
             redo(at, targets[at], hold=1.0 - release[at])
@@ -115,7 +124,7 @@ def within_limits(pose, before, solve, anatomy, name, frames, targets, source_br
         for _ in range(BACK_OFF_STEPS):
             mid = 0.5 * (lo + hi)
             joints, local = solve(captured[rows] + mid[:, None] * (targets[rows] - captured[rows]), rows)
-            ok = ~breaks(*pose.preview(frames[rows], joints, local))
+            ok = ~breaks(*(a[:, needed] for a in pose.preview(frames[rows], joints, local)))
             lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
         share = np.ones(frames.size)
         share[rows] = lo

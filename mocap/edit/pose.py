@@ -10,7 +10,7 @@ frame: unchanged cells stay bit-identical and edited curves stay comparable with
 import numpy as np
 
 from kernels.fk import forward_kinematics_local
-from kernels.pose import quats_to_euler_continuous
+from kernels.pose import write_nearest_euler
 from mocap.motion import WorldPose
 from mocap.rotations import quat_rotate
 
@@ -25,6 +25,15 @@ def reference_pose(motion):
     return motion.n_frames > 2 and cols.size > 0 and bool(np.all(motion.channels[0, cols] == np.round(motion.channels[0, cols])))
 
 
+def consecutive(frames):
+    """``frames`` (N,) ascending as a slice where they are consecutive (indexing then copies
+    nothing it need not), else as they are."""
+    frames = np.asarray(frames)
+    if frames.size and frames[-1] - frames[0] == frames.size - 1:
+        return slice(int(frames[0]), int(frames[-1]) + 1)
+    return frames
+
+
 class WorkingPose:
     """The pose of ``motion`` under edit. ``positions`` (F, J, 3) and ``rotations`` (F, J, 4)
     are the world pose, ``local_rot`` (F, J, 4) and ``local_pos`` (F, J, 3) each joint's in its
@@ -37,7 +46,7 @@ class WorkingPose:
         self.local_rot = motion.local_rotations
         self.local_pos = motion.local_translations
         self.source = motion.fk()
-        self.positions, self.rotations = self.source.positions.copy(), self.source.rotations.copy()
+        self.positions, self.rotations = motion.fk()[:2]  # (computing again is cheaper than copying)
         self.rot_changed = np.zeros(self.local_rot.shape[:2], bool)
         self.pos_changed = np.zeros(self.local_pos.shape[:2], bool)
         self.parents = sk.parents.astype(np.int32)
@@ -69,7 +78,8 @@ class WorkingPose:
         frames, joints = np.asarray(frames, np.int64), np.asarray(joints, np.int64)
         if not frames.size or not joints.size:
             return
-        idx = (frames[:, None], joints[None])
+        r = consecutive(frames)
+        idx = (r, joints) if isinstance(r, slice) else (frames[:, None], joints[None])
         moved = 1.0 - np.abs(np.einsum("nki,nki->nk", self.local_rot[idx], local)) > SAME
         self.local_rot[idx] = local
         self.rot_changed[idx] |= moved
@@ -111,20 +121,12 @@ class WorkingPose:
         """The edited ``Motion``: the source's channels with the changed cells rewritten."""
         sk, source = self.skeleton, self.motion
         channels = source.channels.copy()
-        frames = np.flatnonzero(self.rot_changed.any(1))
         joints = np.flatnonzero(self.rot_changed.any(0))
-        if frames.size:
-            short = [sk.names[j] for j in joints if (sk.rot_cols[j] < 0).any()]
-            if short:
-                raise ValueError(f"joints {short} have fewer than three rotation channels and cannot be re-posed")
-            cols = sk.rot_cols[joints]
-            reference = np.deg2rad(source.channels[frames[:, None, None], cols[None]])
-            angles = np.empty_like(reference)
-            quats_to_euler_continuous(angles, np.ascontiguousarray(self.local_rot[frames[:, None], joints]),
-                                      np.ascontiguousarray(sk.rot_axes[joints]), reference, np.ones(frames.size, np.bool_))
-            mask = self.rot_changed[frames[:, None], joints]
-            f, k = np.nonzero(mask)
-            channels[frames[f, None], cols[k]] = np.rad2deg(angles[f, k])
+        short = [sk.names[j] for j in joints if (sk.rot_cols[j] < 0).any()]
+        if short:
+            raise ValueError(f"joints {short} have fewer than three rotation channels and cannot be re-posed")
+        if joints.size:
+            write_nearest_euler(channels, self.local_rot, self.rot_changed, sk.rot_cols, sk.rot_axes)
         f, j = np.nonzero(self.pos_changed)
         for axis in range(3):
             c = sk.pos_cols[j, axis]

@@ -14,7 +14,6 @@ import numpy as np
 
 from kernels import pose as pose_kernels
 from mocap.edit.contacts import horizontal_speed, pivot_skate, spans
-from mocap.edit.limb import hinge_axis
 from mocap.edit.pose import reference_pose
 from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
 from mocap.rotations import quat_rotate
@@ -79,7 +78,7 @@ def quality(s, edited):
     body, sk, up, n = s.body, s.body.skeleton, s.up, edited.n_frames
     fk = edited.fk()
     pos, rot = fk.positions, fk.rotations
-    src, src_rot = s.pose.source.positions, s.pose.source.rotations
+    src = s.pose.source.positions
     report = {"mapping": body.mapping.name, "frames": n, "up": str(up), "leg_length": s.leg, "tolerance": s.tolerance,
               "tasks": [], "unmet": []}
     if s.floor:
@@ -127,7 +126,7 @@ def quality(s, edited):
         if entry["reached"] < 1.0:
             report["unmet"].append(f"task {i} ({what}) reached in {entry['reached']:.1%} of its frames")
         report["tasks"].append(entry)
-    report["hinge_reversals"] = _reversals(body, src, src_rot, pos, rot)
+    report["hinge_reversals"] = _reversals(s, pos, rot)
     if edited_frames.size and joints.size and n > 2:
         touched = np.zeros(n, bool)
         touched[edited_frames] = True
@@ -175,15 +174,16 @@ def _look_entry(task, look):
             "reached": float(np.mean(ok[held])) if held.any() else 1.0}
 
 
-def _reversals(body, src, src_rot, pos, rot):
+def _reversals(s, pos, rot):
     """Frames where an elbow or knee bends backwards (against the axis the capture bends it
     about over the clip, in its upper bone's frame) by more than ``BENT``, and further back than
     the capture there."""
+    body, src, src_rot = s.body, s.pose.source.positions, s.pose.source.rotations
     count = 0
     for side in ("left", "right"):
         for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle")):
             joints = [body.joint(f"{side}_{r}") for r in roles]
-            axis = hinge_axis(src, src_rot, joints)
+            axis = s.hinge(joints)
             a, b, c = joints
             bends = []
             for p, r in ((src, src_rot), (pos, rot)):

@@ -20,7 +20,7 @@ from mocap.edit.contacts import Up, detect_up
 from mocap.edit.limb import hinge_axis, two_bone
 from mocap.edit.limits import within_limits
 from mocap.edit.look import face_axis, look_at
-from mocap.edit.pose import WorkingPose, reference_pose
+from mocap.edit.pose import WorkingPose, consecutive, reference_pose
 from mocap.edit.reach import lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
 from mocap.edit.report import quality
 from mocap.edit.tasks import FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, smooth_up, window, window_weights
@@ -105,7 +105,8 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
         s = EditState(motion, tasks, list(obstacles), body, up, leg, tolerance, pose, anatomy, breaks)
         _move_pelvis(s, scale)
         _place_feet(s, max_iterations)
-        strained = _strained_legs(s) & (np.abs(s.carry).max(1) > 0)
+        carried = np.abs(s.carry).max(1) > 0
+        strained = _strained_legs(s) & carried if carried.any() else carried
         if not strained.any():
             break
         scale *= 1.0 - 0.5 * np.minimum(smooth_up(strained.astype(np.float64), pose.frame_time, 0.15), 1.0)
@@ -224,28 +225,28 @@ def _solve_limb(s, name, frames, targets, max_iterations, hold=False):
     j = body.effector(name)
     base, _ = body.limb(name)
     chain = body.path(base, j)
-    limb = name in FEET + HANDS and chain.size == 3
-    before = pose.at(frames)
+    if not (name in FEET + HANDS and chain.size == 3):
+        before = pose.at(frames)
+        joints, local, rep = chain_rotations(s.source, before, frames, j, base, targets, tolerance=s.tolerance,
+                                             max_iterations=max_iterations, hold_orientation=hold)
+        pose.set_rotations(frames, joints, local)
+        s.record(j, frames, targets, rep.iterations)
+        return
+    cols = np.concatenate([[pose.parents[chain[0]]], chain])  # the limb and the joint it hangs from, as they were
+    positions, rotations = pose.positions[consecutive(frames)][:, cols], pose.rotations[consecutive(frames)][:, cols]
+    parents, axis = np.array([-1, 0, 1, 2]), s.hinge(chain)
 
     def solve(goal, rows, pole=None, keep=None):
-        if limb:
-            return two_bone(before.positions[rows], before.rotations[rows], pose.parents, chain, s.hinge(chain), goal, pole,
-                            hold if keep is None else keep)
-        sub = type(before)(before.positions[rows], before.rotations[rows], before.joints, frames[rows])
-        joints, local, rep = chain_rotations(s.source, sub, frames[rows], j, base, goal, tolerance=s.tolerance,
-                                             max_iterations=max_iterations, hold_orientation=hold)
-        solve.iterations = rep.iterations
-        return joints, local
+        joints, local = two_bone(positions[rows], rotations[rows], parents, (1, 2, 3), axis, goal, pole, hold if keep is None else keep)
+        return cols[joints], local
 
-    solve.iterations = 0
     joints, local = solve(targets, np.arange(frames.size))
     pose.set_rotations(frames, joints, local)
-    s.record(j, frames, targets, solve.iterations)
-    if limb:
-        # a foot backs off towards the capture's place for it (on the new floor), a hand towards where it is
-        retreat = pose.source.positions[frames, j] + s.lift[frames, None] * s.up.vector if hold else before.positions[:, j]
-        limited = within_limits(pose, before, solve, s.anatomy, name, frames, targets, s.source_breaks, retreat, s.up)
-        s.limited[j] = np.union1d(s.limited.get(j, np.zeros(0, np.int64)), limited)
+    s.record(j, frames, targets, np.zeros(frames.size, np.int64))
+    # a foot backs off towards the capture's place for it (on the new floor), a hand towards where it was
+    retreat = pose.source.positions[frames, j] + s.lift[frames, None] * s.up.vector if hold else positions[:, 3]
+    limited = within_limits(pose, solve, s.anatomy, name, frames, targets, s.source_breaks, retreat, s.up)
+    s.limited[j] = np.union1d(s.limited.get(j, np.zeros(0, np.int64)), limited)
 
 
 def _lean_trunk(s):
