@@ -89,6 +89,27 @@ def test_scripts_may_aim_at_the_scene_objects(tmp_path):
     np.testing.assert_allclose(look.target, [0, 1, 2])
 
 
+def test_a_scenes_floor_is_the_floor_its_edit_plants_feet_on(tmp_path):
+    """The edit stands the walker on the floor the picture draws: the scene's height and slope."""
+    import mocap
+    from mocap.edit import edit, script as edit_script
+    from mocap.humanoid import humanoid
+
+    path = tmp_path / "s.toml"
+    path.write_text("[[task]]\ntype = 'plant_feet'\n")
+    scene = parse_scene({"floor": {"height": 2.0, "slope": [0.0, 0.05]}})
+    (plant,), _ = edit_script.load(path, 524, scene)
+    assert plant.floor == 2.0 and tuple(plant.slope) == (0.0, 0.05)
+    (own,), _ = edit_script.load(path, 524)
+    assert own.floor is None and tuple(own.slope) == (0.0, 0.0)
+    walk = mocap.load(sample_path())
+    edited, report = edit(walk, [plant])
+    feet = [humanoid(walk.skeleton).effector(f) for f in ("left_foot", "right_foot")]
+    low = edited.fk().positions[:, feet]
+    ground = 2.0 + 0.05 * low[..., 2]
+    assert report["floor"]["new"] == 2.0 and abs(np.percentile((low[..., 1] - ground).min(1), 2) - 0.0) < 0.6
+
+
 @needs_gl
 def test_a_scene_renders_its_clip_edit_and_objects(tmp_path):
     from PIL import Image

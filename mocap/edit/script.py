@@ -88,7 +88,8 @@ class Script(NamedTuple):
 
 def parse(data, n_frames, source="<script>", scene=None):
     """The ``Script`` of a parsed script (``{"task": [{...}, ...], "obstacle": [...]}``) for a
-    clip of ``n_frames``; targets may name its obstacles and the objects of ``scene``."""
+    clip of ``n_frames``; targets may name its obstacles and the objects of ``scene``, and its
+    feet are planted on the scene's floor."""
     tasks = data.get("task") if isinstance(data, dict) else None
     if not isinstance(tasks, list) or not tasks or not all(isinstance(t, dict) for t in tasks):
         raise ValueError(f"{source}: expected a list of tasks ([[task]] tables in TOML, \"task\": [...] in JSON)")
@@ -107,7 +108,7 @@ def parse(data, n_frames, source="<script>", scene=None):
         unknown = sorted(set(raw) - _KEYS[kind])
         if unknown:
             raise ValueError(f"{t.where}: unknown keys {unknown}; expected some of {sorted(_KEYS[kind])}")
-        out.append({"reach": _reach, "look_at": _look_at, "plant_feet": _plant}[kind](t, n_frames))
+        out.append(_plant(t, n_frames, scene) if kind == "plant_feet" else {"reach": _reach, "look_at": _look_at}[kind](t, n_frames))
     return Script(out, obstacles)
 
 
@@ -183,13 +184,14 @@ def _reach(t, n_frames):
                  **t.timing(*EASE))
 
 
-def _plant(t, n_frames):
+def _plant(t, n_frames, scene):
+    """A ``PlantFeet``; on a scene's clip its floor and slope are the scene's unless the task sets them."""
     feet = t.data.get("feet", list(FEET))
     if not isinstance(feet, list) or not feet or not set(feet) <= set(FEET):
         t.fail("feet", f"a list among {list(FEET)}")
     start, stop = t.frames(n_frames, required=False)
-    floor = t.number("floor") if "floor" in t.data else None
-    slope = t.point(t.data["slope"], "slope", 2) if "slope" in t.data else (0.0, 0.0)
+    floor = t.number("floor") if "floor" in t.data else None if scene is None else scene.floor
+    slope = t.point(t.data["slope"], "slope", 2) if "slope" in t.data else (0.0, 0.0) if scene is None else scene.slope
     defaults = PlantFeet()
     timing = t.timing("blend", "blend_frames")
     if timing["blend"] is not None and timing["blend_frames"] is not None:
