@@ -35,7 +35,7 @@ def warmup():
     fk.local_rotations(np.empty((1, 1, 4)), np.zeros((1, 3)), axes, axes)
     fk.forward_kinematics_local(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0],
                                 np.zeros(1, np.int64), np.zeros(1, np.int64), one - 1)
-    feet.pivots(np.empty(2, np.int64), np.ones((2, 2), np.bool_), np.ones((2, 2)), 1.5)
+    feet.pivots(np.empty(2, np.int64), np.ones((2, 2), np.bool_), np.ones((2, 2), np.bool_), np.ones((2, 2)), 1.5)
     buf = np.frombuffer(b"1 2 3\n", np.uint8)
     bounds = np.empty(2, np.int64)
     bvh_text.line_bounds(bounds, buf, 0, len(buf))

@@ -4,16 +4,17 @@ from kernels.jit import kernel
 
 
 @kernel
-def pivots(pivot, down, speed, switch):
+def pivots(pivot, down, firm, speed, switch):
     """pivot: (F,) int out: 0 the heel, 1 the toe, -1 neither down. down: (F, 2) bool, each
-    point down; speed: (F, 2) their speeds. The pivot is whichever is down and slower; it passes
-    to the other only when the current one lifts or the other is ``switch`` times slower."""
+    point down; firm: (F, 2) bool, down and slower than a contact starts at; speed: (F, 2) their
+    speeds. The pivot is whichever is down and slower; it passes to the other only where that one
+    is firm and the current one lifts, or the other is ``switch`` times slower."""
     current = -1
     for f in range(down.shape[0]):
         if not (down[f, 0] or down[f, 1]):
             pivot[f] = current = -1
             continue
         best = (1 if speed[f, 1] < speed[f, 0] else 0) if down[f, 0] and down[f, 1] else (1 if down[f, 1] else 0)
-        if current < 0 or (best != current and (not down[f, current] or speed[f, best] * switch < speed[f, current])):
+        if current < 0 or (best != current and firm[f, best] and (not down[f, current] or speed[f, best] * switch < speed[f, current])):
             current = best
         pivot[f] = current

@@ -18,16 +18,18 @@ def _written(motion, tmp_path, name="e.bvh"):
 
 @pytest.mark.parametrize("path", CLIPS, ids=lambda p: p.stem)
 def test_planted_feet_slide_less_and_never_under_the_floor(path, tmp_path):
+    """The issue's bar: per foot, the pivot skate at most 30 % of the source's, no more contact
+    frames sliding faster than 20 cm/s (legs as 80 cm), no more frames under the floor."""
     clip = load_quiet(path)
     edited = _written(edit(clip, [PlantFeet()])[0], tmp_path)
     r = mm.compare(clip, edited)
     for side in ("left", "right"):
         before, after = r["feet"]["source"][side], r["feet"]["edited"][side]
-        assert after["fast_slides"] <= before["fast_slides"] + 1, (side, before, after)
         assert after["below_floor"] <= before["below_floor"], (side, before, after)
-        # the issue's goal is 30 %; today's holds reach 19-60 % (the issue's notes say where); too few contact frames to judge
-        if before["contact_frames"] * clip.frame_time >= 0.2:  # (a 24-frame Bandai run has 3)
-            assert after["pivot_skate"] <= 0.7 * before["pivot_skate"] + 0.01 * r["leg"], (side, before, after)
+        if before["contact_frames"] * clip.frame_time < 0.2:  # too little contact to judge (a 24-frame Bandai run has 3)
+            continue
+        assert after["fast_slides"] <= before["fast_slides"], (side, before, after)
+        assert after["pivot_skate"] <= 0.3 * before["pivot_skate"] + 1e-3 * r["leg"], (side, before, after)
 
 
 def _reach_goal(clip, frames, share):

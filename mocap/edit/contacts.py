@@ -87,8 +87,8 @@ def point_contacts(point, up, frame_time, leg_length, floor=None, height_fractio
     slower than ``speed_fraction * leg_length`` per second across the ground; each contact then
     grows by up to ``RELEASE_S`` while the point stays that low and slower than ``RELEASE`` times
     that speed (so a foot landing or lifting is held from a little before it slows down to a
-    little after), lifts
-    shorter than ``MAX_GAP_S`` are closed and contacts shorter than ``MIN_CONTACT_S`` dropped."""
+    little after), lifts shorter than ``MAX_GAP_S`` are closed and contacts shorter than
+    ``MIN_CONTACT_S`` dropped."""
     n = len(point)
     if n < 2:
         return np.zeros(n, bool)

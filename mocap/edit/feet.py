@@ -70,9 +70,11 @@ def floor_lift(task, body, positions, up, start, stop, frame_time):
     return shift * edges, lift
 
 
-def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift):
+def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, first=0):
     """The ``FootPlan`` of one foot of a ``PlantFeet`` task over ``source`` (F, J, 3), the
-    captured positions; ``lift`` the new floor's rise (0 for the capture's)."""
+    captured positions, in frames ``[start, stop)``; ``lift`` the new floor's rise (0 for the
+    capture's); ``first`` the clip's first frame of motion (1 after a reference pose), where a
+    window starting there does not ease in."""
     n = len(source)
     j, t = body.effector(foot), toe_joint(body, foot)
     points = [source[:, j]] + ([source[:, t]] if t >= 0 else [])
@@ -84,10 +86,11 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift):
     for m in down:
         m[:start] = m[stop:] = False
     contact = down[0] | down[1]
-    speed = [uniform_filter1d(horizontal_speed(p, up, frame_time), max(1, round(PIVOT_S / frame_time)), mode="nearest")
-             for p in points] + [np.full(n, np.inf)]
+    raw = [horizontal_speed(p, up, frame_time) for p in points] + [np.full(n, np.inf)]
+    speed = [uniform_filter1d(v, max(1, round(PIVOT_S / frame_time)), mode="nearest") for v in raw]
+    firm = [m & (v <= task.speed_fraction * leg) for m, v in zip(down, raw)]
     pivot = np.empty(n, np.int64)
-    pivots(pivot, np.stack(down, axis=1), np.stack(speed[:2], axis=1), SWITCH)
+    pivots(pivot, np.stack(down, axis=1), np.stack(firm, axis=1), np.stack(speed[:2], axis=1), SWITCH)
     where = spans(contact)
     offset, weight = np.zeros((n, 3)), contact.astype(np.float64)
     for a, b in where:
@@ -110,7 +113,7 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift):
             weight[frames], offset[frames] = smoothstep((frames - nxt + blend + 1) / (blend + 1)), offset[nxt]
     offset[:, up.axis] = 0.0  # across the ground only: the foot keeps its captured heights ...
     offset += (lift + terrain(task, up, source[:, j] + offset))[:, None] * up.vector  # ... over the new floor
-    edges = window_weights(n, start, stop, blend if start > 0 else 0, blend if stop < n else 0)
+    edges = window_weights(n, start, stop, blend if start > first else 0, blend if stop < n else 0)
     return FootPlan(j, t, contact, down[0], down[1], weight * edges, offset)
 
 

@@ -194,10 +194,11 @@ def _place_feet(s, max_iterations):
         if task is None and carried.size:
             task = PlantFeet(feet=(foot,), start=int(carried[0]), stop=int(carried[-1]) + 1)
         if task is not None:
+            first = 1 if reference_pose(s.source) else 0  # a reference pose in frame 0 is not motion
             start, stop = window(task, n)
-            start = max(start, 1) if reference_pose(s.source) else start  # a reference pose in frame 0 is not motion
+            start = max(start, first)
             rise = s.floor["rise"] if s.floor and (task.floor is not None or any(task.slope)) else 0.0
-            plan = feet_.plan_foot(task, body, foot, src, up, s.leg, pose.frame_time, start, stop, rise)
+            plan = feet_.plan_foot(task, body, foot, src, up, s.leg, pose.frame_time, start, stop, rise, first)
             s.feet[foot] = plan
             target += plan.weight[:, None] * (plan.offset - follow)
             held[foot] = plan.weight >= 1.0
