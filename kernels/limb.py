@@ -94,3 +94,24 @@ def bend_twists(twists, captured, solved, bend_sure):
         cx, cy, cz = _cross(mx, my, mz, n1x, n1y, n1z)
         tau = math.atan2(_dot(bx, by, bz, cx, cy, cz), _dot(mx, my, mz, n1x, n1y, n1z))
         twists[n] = tau * min(bentness(s, bend_sure), bentness(t, bend_sure))
+
+
+@kernel
+def continuous_bends(bend, turn1, turn2, flexed, restart, near):
+    """bend: (N,) out, of each row's two turns ``turn1``, ``turn2`` (N,) of a middle joint about
+    its hinge (radians), the one that keeps its signed bend (``flexed`` (N,) + the turn) nearest
+    the row before's; where neither is ``near`` radians nearer than the other, and at a ``restart`` (N,)
+    bool (the rows' first frame, or one after a gap), the one on the side the joint is bent to
+    (forwards when it is straighter than ``near``), then the smaller turn."""
+    prev = 0.0
+    for i in range(bend.shape[0]):
+        a, b = flexed[i] + turn1[i], flexed[i] + turn2[i]
+        side = 1.0 if flexed[i] > -near else -1.0
+        on1, on2 = side * a >= 0.0, side * b >= 0.0
+        pick1 = abs(turn1[i]) <= abs(turn2[i]) if on1 == on2 else on1
+        if not restart[i]:
+            d1, d2 = abs(a - prev), abs(b - prev)
+            if abs(d1 - d2) > near:
+                pick1 = d1 < d2
+        bend[i] = turn1[i] if pick1 else turn2[i]
+        prev = flexed[i] + bend[i]

@@ -3,8 +3,8 @@ form, as a change of the pose they start from.
 
 The middle joint turns about its hinge axis (fixed in the upper bone's frame: the axis the
 capture bends it about, over the clip) by the smallest angle that makes the limb as long as the
-distance to the target and keeps it bent the way the capture bends it (forwards where that is
-nearly straight), then the upper joint swings the whole limb onto the target's direction.
+distance to the target, of the two such turns the one continuing the frame before's bend (the
+capture's side where both do), then the upper joint swings the whole limb onto the target's direction.
 So the knee or elbow stays on its hinge, passes through straight as smoothly as it bends, nothing
 twists, and a target at the end's own place gives back the pose exactly: the edit is a
 continuous change of the capture, never a re-solve that may pick another bend plane where the
@@ -14,10 +14,11 @@ knee swivelled to keep a joint limit).
 
 import numpy as np
 
+from kernels.limb import continuous_bends
 from mocap.rotations import quat_mul, quat_rotate, swing_between
 
 INVERSE = np.array([1.0, -1.0, -1.0, -1.0])
-BACKWARDS = np.radians([5.0, 8.0])  # a joint bent backwards by more than the second is kept so until less than the first
+NEAR = np.radians(2.0)  # bends this close to the frame before's are both continuous: the capture's side wins
 
 
 def _unit(v):
@@ -42,15 +43,17 @@ def hinge_axis(positions, rotations, joints):
     return _unit(quat_rotate(rotations[:, a] * INVERSE, normal).sum(0))
 
 
-def two_bone(positions, rotations, parents, joints, axis, targets, pole=None, hold_end=False):
+def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=None, hold_end=False, sides=None):
     """Local rotations that put a limb's end on ``targets`` (N, 3), or as near as it reaches.
 
     positions, rotations: (N, J, 3), (N, J, 4) the pose solved from (world). parents: (J,).
     joints: (upper, middle, end) indices; axis: (3,) the middle joint's hinge axis in the upper
-    joint's frame (``hinge_axis``). pole: (N, 3) points the middle joint is turned towards about
+    joint's frame (``hinge_axis``). frames: (N,) the rows' frames, ascending. pole: (N, 3) points the middle joint is turned towards about
     the limb's line. hold_end: the end keeps its world rotation (a planted foot), else its local
     one; or (N,) how much it keeps its world rotation (0 its local one, between: blended).
-    Returns ``(joints (K,), local (N, K, 4))``: the joints whose local rotations change.
+    sides: (N,) +1 or -1, which way each frame's middle joint bends (about ``axis``; default:
+    continuing from frame to frame). Returns ``(joints (K,),
+    local (N, K, 4), sides (N,))``: the joints whose local rotations change, and the sides.
     """
     a, b, c = joints
     hip, knee, end = positions[:, a], positions[:, b], positions[:, c]
@@ -65,17 +68,13 @@ def two_bone(positions, rotations, parents, joints, axis, targets, pole=None, ho
     phi = np.arctan2(r, q)
     spread = np.arccos(np.clip(want / np.maximum(size, 1e-300), -1.0, 1.0))
     t1, t2 = (np.angle(np.exp(1j * (phi + s * spread))) for s in (1.0, -1.0))  # wrapped to (-pi, pi]
-    # of the two, the one on the side the capture bends the joint to (forwards, unless it is clearly bent backwards
-    # over there: with hysteresis over the frames, which come in order), then the smaller change
     flexed = np.arctan2(_dot(np.cross(u, across), n), _dot(u, across))
-    normal = np.cross(u, v)
-    sine = np.linalg.norm(normal, axis=1) / np.maximum(np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-300)
-    frames = np.arange(flexed.size)
-    forward = np.maximum.accumulate(np.where((_dot(normal, n) >= 0.0) | (sine < np.sin(BACKWARDS[0])), frames, -1))
-    backward = np.maximum.accumulate(np.where((_dot(normal, n) < 0.0) & (sine > np.sin(BACKWARDS[1])), frames, -1))
-    side = np.where(forward >= backward, 1.0, -1.0)
-    on1, on2 = side * (flexed + t1) >= 0.0, side * (flexed + t2) >= 0.0
-    bend = np.where(on1 == on2, np.where(np.abs(t1) <= np.abs(t2), t1, t2), np.where(on1, t1, t2))
+    if sides is None:  # of the two, the one continuing the frame before's bend (``kernels.limb.continuous_bends``)
+        bend = np.empty(flexed.size)
+        continuous_bends(bend, t1, t2, flexed, np.diff(frames, prepend=frames[0] - 2) != 1, NEAR)
+    else:
+        on1 = sides * (flexed + t1) >= 0.0
+        bend = np.where(on1 == (sides * (flexed + t2) >= 0.0), np.where(np.abs(t1) <= np.abs(t2), t1, t2), np.where(on1, t1, t2))
     fold = _about(n, bend)
     reach = u + quat_rotate(fold, v)
     swing = swing_between(reach, targets - hip)
@@ -99,4 +98,4 @@ def two_bone(positions, rotations, parents, joints, axis, targets, pole=None, ho
             held = _unit(hold[:, None] * held + (1.0 - hold[:, None]) * own)
         local.append(held)
         out.append(c)
-    return np.array(out), np.stack(local, axis=1)
+    return np.array(out), np.stack(local, axis=1), np.where(flexed + bend >= -NEAR, 1.0, -1.0)  # straight counts as forwards

@@ -9,7 +9,7 @@ from mocap.edit.pose import consecutive
 from mocap.edit.tasks import FEET, HANDS, smooth_up
 from mocap.rotations import quat_mul, rotate_about, swing_between
 
-SWIVELS = sorted(np.radians(np.arange(-180.0, 180.0, 5.0)), key=abs)  # turns of an elbow or knee tried, smallest first
+SWIVELS = sorted(np.radians(np.arange(-90.0, 91.0, 5.0)), key=abs)  # turns of an elbow or knee tried, smallest first
 BACK_OFF_STEPS = 8  # bisection steps pulling a target back within the limbs' limits (1/256 of the way)
 
 

@@ -237,16 +237,20 @@ def _solve_limb(s, name, frames, targets, max_iterations, hold=False):
     positions, rotations = pose.positions[consecutive(frames)][:, cols], pose.rotations[consecutive(frames)][:, cols]
     parents, axis = np.array([-1, 0, 1, 2]), s.hinge(chain)
 
-    def solve(goal, rows, pole=None, keep=None):
-        joints, local = two_bone(positions[rows], rotations[rows], parents, (1, 2, 3), axis, goal, pole, hold if keep is None else keep)
-        return cols[joints], local
+    sides = None
 
-    joints, local = solve(targets, np.arange(frames.size))
+    def solve(goal, rows, pole=None, keep=None):  # later solves bend the joint the way the first did
+        joints, local, side = two_bone(positions[rows], rotations[rows], parents, (1, 2, 3), axis, goal, frames[rows], pole,
+                                       hold if keep is None else keep, None if sides is None else sides[rows])
+        return cols[joints], local, side
+
+    joints, local, sides = solve(targets, np.arange(frames.size))
     pose.set_rotations(frames, joints, local)
     s.record(j, frames, targets, np.zeros(frames.size, np.int64))
     # a foot backs off towards the capture's place for it (on the new floor), a hand towards where it was
     retreat = pose.source.positions[frames, j] + s.lift[frames, None] * s.up.vector if hold else positions[:, 3]
-    limited = within_limits(pose, solve, s.anatomy, name, frames, targets, s.source_breaks, retreat, s.up)
+    limited = within_limits(pose, lambda *a, **k: solve(*a, **k)[:2], s.anatomy, name, frames, targets, s.source_breaks, retreat,
+                            s.up)
     s.limited[j] = np.union1d(s.limited.get(j, np.zeros(0, np.int64)), limited)
 
 
