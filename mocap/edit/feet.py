@@ -21,6 +21,7 @@ REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (
 MAX_DROP = 0.15  # of the leg: the most the pelvis is lowered to keep a held foot within reach
 PIVOT_S = 0.04  # seconds over which heel and toe speeds are smoothed to choose the pivot
 SWITCH = 1.5  # the pivot passes to the other point when that one is this many times slower
+CATCH_UP = 0.5  # leg lengths per second: the fastest a released foot catches up with the capture
 
 
 class FootPlan(NamedTuple):
@@ -96,21 +97,33 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, 
     for a, b in where:
         offset[a:b] = _pivot_offsets(points, pivot, a, b)
     blend = blend_frames(task, frame_time)
+
+    def fade(size):  # frames a hold's offset fades over: ``blend``, or longer so the foot catches up no faster than CATCH_UP
+        return max(blend, int(np.ceil(1.5 * np.linalg.norm(up.horizontal(size)) / (CATCH_UP * leg * frame_time))))
+
     for k, (a, b) in enumerate(where):  # past each hold its offset fades, keeping the capture's speeds
+        before = fade(offset[a]) if k == 0 else 0
         if k == 0:
-            frames = np.arange(max(a - blend, 0), a)
-            weight[frames], offset[frames] = smoothstep((frames - a + blend + 1) / (blend + 1)), offset[a]
+            frames = np.arange(max(a - before, 0), a)
+            weight[frames], offset[frames] = smoothstep((frames - a + before + 1) / (before + 1)), offset[a]
         nxt = where[k + 1][0] if k + 1 < len(where) else None
-        if nxt is not None and nxt - b <= 2 * blend:  # a short lift: carried from this hold to the next
-            frames = np.arange(b, nxt)
-            s = smoothstep((frames - b + 1) / (nxt - b + 1))[:, None]
-            offset[frames], weight[frames] = (1 - s) * offset[b - 1] + s * offset[nxt], 1.0
+        if nxt is not None and nxt - b <= 2 * blend:  # a short lift: carried from this hold to the next, no faster
+            # than CATCH_UP (the change starting inside the one hold and ending inside the other where the lift is too short)
+            x = max(0, fade(offset[nxt] - offset[b - 1]) - blend - (nxt - b)) // 2
+            x = min(x, (b - a) // 2, (where[k + 1][1] - nxt) // 2)
+            lo, hi = b - 1 - x, nxt + x
+            frames = np.arange(lo + 1, hi)
+            s = smoothstep((frames - lo) / (hi - lo))[:, None]
+            offset[frames], weight[frames] = (1 - s) * offset[lo] + s * offset[hi], 1.0
             continue
-        frames = np.arange(b, min(b + blend, n))
-        weight[frames], offset[frames] = smoothstep(1.0 - (frames - b + 1) / (blend + 1)), offset[b - 1]
+        out, into = fade(offset[b - 1]), fade(offset[nxt]) if nxt is not None else 0
+        if nxt is not None and out + into > nxt - b:  # a lift too short for both: shared in proportion
+            out, into = (nxt - b) * out // (out + into), (nxt - b) - (nxt - b) * out // (out + into)
+        frames = np.arange(b, min(b + out, n))
+        weight[frames], offset[frames] = smoothstep(1.0 - (frames - b + 1) / (out + 1)), offset[b - 1]
         if nxt is not None:
-            frames = np.arange(max(nxt - blend, b + blend), nxt)
-            weight[frames], offset[frames] = smoothstep((frames - nxt + blend + 1) / (blend + 1)), offset[nxt]
+            frames = np.arange(nxt - into, nxt)
+            weight[frames], offset[frames] = smoothstep((frames - nxt + into + 1) / (into + 1)), offset[nxt]
     offset[:, up.axis] = 0.0  # across the ground only: the foot keeps its captured heights ...
     offset += (lift + terrain(task, up, source[:, j] + offset))[:, None] * up.vector  # ... over the new floor
     edges = window_weights(n, start, stop, blend if start > first else 0, blend if stop < n else 0)

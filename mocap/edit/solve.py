@@ -182,14 +182,14 @@ def _place_feet(s, max_iterations):
     src = pose.source.positions
     carried = np.flatnonzero(np.abs(s.carry).max(1) > 0)
     follow = s.lift[:, None] * up.vector + s.carry
-    targets, held = {}, {}
+    targets, held, weights = {}, {}, {}
     influence, reach = np.zeros(n), np.zeros(n)  # how far the pelvis may be lowered: by the windows that hold the feet, eased
     for plan in s.reaches:
         reach[plan.frames] = np.maximum(reach[plan.frames], plan.body_w * (np.abs(s.carry[plan.frames]).max(1) > 0))
     for foot in FEET:
         j = body.effector(foot)
         target = src[:, j] + follow
-        held[foot] = np.zeros(n, bool)
+        held[foot], weights[foot] = np.zeros(n, bool), np.zeros(n)
         task = s.plant_tasks.get(foot)
         if task is None and carried.size:
             task = PlantFeet(feet=(foot,), start=int(carried[0]), stop=int(carried[-1]) + 1)
@@ -201,14 +201,15 @@ def _place_feet(s, max_iterations):
             plan = feet_.plan_foot(task, body, foot, src, up, s.leg, pose.frame_time, start, stop, rise, first)
             s.feet[foot] = plan
             target += plan.weight[:, None] * (plan.offset - follow)
-            held[foot] = plan.weight >= 1.0
+            held[foot], weights[foot] = plan.weight > 0.0, plan.weight
             b = blend_frames(task, pose.frame_time)
             influence = np.maximum(influence, window_weights(n, start, stop, b if start > 0 else 0, b if stop < n else 0))
         for plan in (p for p in s.reaches if p.joint == j):
             target[plan.frames] = plan.targets(target[plan.frames])
         targets[foot] = target
     # the drop the held feet need anyway (the carry taken back), and more only inside the reaches' windows
-    plain = feet_.pelvis_drop(targets, held, body, pose.positions - s.carry[:, None], up, pose.frame_time, s.leg)
+    uncarried = {f: t - (1.0 - weights[f])[:, None] * s.carry for f, t in targets.items()}
+    plain = feet_.pelvis_drop(uncarried, held, body, pose.positions - s.carry[:, None], up, pose.frame_time, s.leg)
     drop = feet_.pelvis_drop(targets, held, body, pose.positions, up, pose.frame_time, s.leg)
     s.drop = np.maximum(np.minimum(plain, feet_.MAX_DROP * s.leg * influence), np.minimum(drop, feet_.MAX_DROP * s.leg * reach))
     _translate(s, -s.drop[:, None] * up.vector)
