@@ -235,8 +235,12 @@ def test_targets_beyond_arm_and_lean_carry_the_pelvis_feet_kept(clip):
     target = pose[start:stop, shoulder] + side / np.linalg.norm(side) * 1.35 * arm
     edited, report = edit(clip, [PlantFeet(), Reach("right_hand", target, start, stop)])
     reach = report["tasks"][1]
-    # the carry moves the pelvis no faster than the capture's own: part of the window is left short (and reported)
-    assert reach["reached"] >= 0.25 and reach["max_pelvis_carry"] > 0 and report["max_root_shift"] > 0
+    # the carry moves the pelvis no faster than the capture's own and the legs allow: the hand is left a little short while
+    # held (and the report says so)
+    held = slice(start + int(round(0.3 / clip.frame_time)), stop - int(round(0.3 / clip.frame_time)))
+    after = edited.fk().positions
+    assert np.linalg.norm(after[held, body.joint("right_wrist")] - target[held.start - start:held.stop - start], axis=1).max() < 0.3 * arm
+    assert reach["max_pelvis_carry"] > 0 and report["max_root_shift"] > 0 and (reach["reached"] == 1.0 or report["unmet"])
     # (cmu-max's dancer stands on an ankle at its limit's edge: a few held frames give way to keep it, and are reported)
     assert all(f["reached"] >= 0.9 for f in report["tasks"][0]["feet"].values())
     assert report["hinge_reversals"] == 0 and report["max_bone_length_change"] < 1e-9

@@ -58,6 +58,24 @@ def along(start, via, end, w):
     return points[rows, k] + t[:, None] * (points[rows, k + 1] - points[rows, k])
 
 
+def arc_targets(start, center, goal, w, reach=None):
+    """(N, 3) points at fraction ``w`` (N,) of the way from ``start`` to ``goal`` (N, 3) around
+    ``center`` (N, 3): the direction from it turned along the great circle (slerp), the distance
+    changed linearly, towards at most ``reach`` (N,) where given."""
+    a, g = start - center, goal - center
+    ra, rg = np.linalg.norm(a, axis=1), np.linalg.norm(g, axis=1)
+    ua, ug = a / np.maximum(ra, 1e-300)[:, None], g / np.maximum(rg, 1e-300)[:, None]
+    angle = np.arccos(np.clip(np.einsum("ni,ni->n", ua, ug), -1.0, 1.0))
+    sin = np.sin(angle)
+    straight = sin < 1e-6  # (nearly) the same or opposite directions: a plain blend
+    k0 = np.where(straight, 1.0 - w, np.sin((1.0 - w) * angle) / np.maximum(sin, 1e-300))
+    k1 = np.where(straight, w, np.sin(w * angle) / np.maximum(sin, 1e-300))
+    direction = k0[:, None] * ua + k1[:, None] * ug
+    direction /= np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-300)
+    end = rg if reach is None else np.minimum(rg, reach)
+    return center + direction * (ra + w * (end - ra))[:, None]
+
+
 def window_target(task, what):
     """The task's target, one point per frame of its window (stop - start, 3)."""
     goal = np.asarray(task.target, np.float64)

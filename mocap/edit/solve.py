@@ -21,7 +21,7 @@ from mocap.edit.limb import hinge_axis, two_bone
 from mocap.edit.limits import within_limits
 from mocap.edit.look import face_axis, look_at
 from mocap.edit.pose import WorkingPose, consecutive, reference_pose
-from mocap.edit.reach import lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
+from mocap.edit.reach import arc_targets, arm_length, lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
 from mocap.edit.report import quality
 from mocap.edit.tasks import FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, smooth_up, window, window_weights
 from mocap.humanoid import humanoid
@@ -271,11 +271,21 @@ def _lean_trunk(s):
 
 
 def _reach(s, max_iterations):
-    """Hands, the head and raw joints onto their blended targets (feet were placed with the legs)."""
+    """Hands, the head and raw joints onto their blended targets (feet were placed with the
+    legs). A hand whose goal stays out of reach while held (and has no waypoints) travels around
+    its shoulder (``arc_targets``): its direction from the shoulder turns towards the goal's
+    while its distance heads for the arm's length, so the arm swings up or out as an arm does,
+    instead of folding in on a straight line and then snapping straight, and straightens only as
+    the hold begins; the report measures the hand against the arc to the goal itself."""
     feet = {s.body.effector(f) for f in FEET}
     for plan in s.reaches:
         if plan.joint in feet:
             continue
-        name = plan.task.effector
-        targets = plan.targets(s.pose.positions[plan.frames, plan.joint])
-        _solve_limb(s, name, plan.frames, targets, max_iterations)
+        name, at = plan.task.effector, s.pose.positions[plan.frames]
+        shoulder = at[:, s.body.limb(name)[0]] if name in HANDS else None
+        arm = arm_length(s.body, name, at) if name in HANDS else None
+        if name not in HANDS or len(plan.via) or not (np.linalg.norm(plan.goal - shoulder, axis=1) > arm)[plan.w >= 1.0].any():
+            _solve_limb(s, name, plan.frames, plan.targets(at[:, plan.joint]), max_iterations)
+            continue
+        _solve_limb(s, name, plan.frames, arc_targets(at[:, plan.joint], shoulder, plan.goal, plan.w, arm), max_iterations)
+        s.targets[plan.joint][plan.frames] = arc_targets(at[:, plan.joint], shoulder, plan.goal, plan.w)
