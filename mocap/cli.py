@@ -230,6 +230,14 @@ def cmd_edit(args):
     return 1 if (args.strict and report["unmet"]) or short else 0
 
 
+def up_spec(text):
+    """``y``, ``z``, ``-y`` ... -> ``Up`` (argparse's error where it is not one)."""
+    try:
+        return Up.parse(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
 def scale_spec(text):
     """``0.8`` (every bone) or ``arm=0.56,forearm=0.58,...`` -> a ratio or ``{segment: ratio}``."""
     try:
@@ -519,7 +527,7 @@ def parser():
     s.add_argument("--plant-feet", action="store_true", help="keep feet fixed during the capture's contacts")
     s.add_argument("--floor", type=float, metavar="HEIGHT", help="with --plant-feet: put the ground at this height")
     s.add_argument("--map", help="joint-name mapping: a TOML file or a shipped name (default: detected)")
-    s.add_argument("--up", type=Up.parse, help="the up axis: x, y or z, optionally signed (default: detected from the body)")
+    s.add_argument("--up", type=up_spec, help="the up axis: x, y or z, optionally signed (default: detected from the body)")
     s.add_argument("--report", metavar="REPORT.json", help="write the quality report")
     s.add_argument("--strict", action="store_true",
                    help="exit 1 (the file still written) when a target, contact or joint limit is not met")

@@ -34,6 +34,29 @@ def test_info_text_and_json(capsys):
     assert all(a < b for a, b in zip(lo, hi))
 
 
+def test_info_says_the_up_axis_and_edit_takes_another(capsys, tmp_path):
+    status, out, _ = run(capsys, "info", sample_path())
+    assert status == 0 and "mapping cmu, up axis +Y" in out
+    # the same walk turned onto Z-up (its root's Y and Z position channels and a quarter turn about X)
+    walk = mocap.load(sample_path())
+    sk = walk.skeleton
+    turned = walk.channels.copy()
+    y, z = sk.pos_cols[0, 1], sk.pos_cols[0, 2]
+    turned[:, y], turned[:, z] = -walk.channels[:, z], walk.channels[:, y]
+    from scipy.spatial.transform import Rotation
+
+    r = Rotation.from_euler("x", 90, degrees=True) * Rotation.from_euler("ZYX", walk.channels[:, sk.rot_cols[0]], degrees=True)
+    turned[:, sk.rot_cols[0]] = r.as_euler("ZYX", degrees=True)
+    mocap.save(walk.with_channels(turned), tmp_path / "z.bvh")
+    status, out, _ = run(capsys, "info", tmp_path / "z.bvh")
+    assert status == 0 and "up axis +Z" in out, out
+    status, out, _ = run(capsys, "edit", tmp_path / "z.bvh", "--plant-feet", "-o", tmp_path / "e.bvh")
+    assert status == 0 and "up axis +Z" in out
+    with pytest.raises(SystemExit) as exit_info:
+        main(["edit", str(tmp_path / "z.bvh"), "--plant-feet", "-o", str(tmp_path / "e.bvh"), "--up", "w"])
+    assert exit_info.value.code == 2 and "up axis must be x, y or z" in capsys.readouterr().err
+
+
 def test_warnings_go_to_stderr_with_success(capsys):
     status, out, err = run(capsys, "info", BOXING)
     assert status == 0 and "warning:" in err and "Frames: 3069 but 3070" in err and "warning" not in out
