@@ -8,7 +8,8 @@
 - ``kernels.fabrik_tree``: FABRIK on trees with several effectors and centroid sub-bases;
 - ``kernels.fabrik_limits``: FABRIK on chains with cone and hinge joint limits;
 - ``kernels.pose``: solved positions back to rotations (twist kept) and continuous Euler angles;
-- ``kernels.feet``: which of a foot's heel and toe holds it on the ground.
+- ``kernels.feet``: which of a foot's heel and toe holds it on the ground;
+- ``kernels.limb``: three-joint limbs' poles, twists and continuous bends.
 
 Kernels trust their inputs; ``mocap`` validates. ``warmup()`` compiles everything (the compiled
 code is cached on disk, so this is slow once per install).

@@ -1,6 +1,7 @@
 """Three-joint limbs (shoulder, elbow, wrist; hip, knee, ankle): which way the middle joint
-points, and the upper bone's twist that keeps the capture's bend axis. Positions (N, 3, 3) per
-problem: base, middle, end."""
+points, the upper bone's twist that keeps the capture's bend axis (positions (N, 3, 3) per
+problem: base, middle, end), and which of a hinge's two bends to a given reach continues the
+frame before's."""
 
 import math
 
