@@ -101,7 +101,7 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, 
     def fade(size):  # frames a hold's offset fades over: ``blend``, or longer so the foot catches up no faster than CATCH_UP
         return max(blend, int(np.ceil(1.5 * np.linalg.norm(up.horizontal(size)) / (CATCH_UP * leg * frame_time))))
 
-    for k, (a, b) in enumerate(where):  # past each hold its offset fades, keeping the capture's speeds
+    for k, (a, b) in enumerate(where):  # into each hold its offset fades in, keeping the capture's speeds; out of it ...
         before = fade(offset[a]) if k == 0 else 0
         if k == 0:
             frames = np.arange(max(a - before, 0), a)
@@ -119,8 +119,10 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, 
         out, into = fade(offset[b - 1]), fade(offset[nxt]) if nxt is not None else 0
         if nxt is not None and out + into > nxt - b:  # a lift too short for both: shared in proportion
             out, into = (nxt - b) * out // (out + into), (nxt - b) - (nxt - b) * out // (out + into)
-        frames = np.arange(b, min(b + out, n))
-        weight[frames], offset[frames] = smoothstep(1.0 - (frames - b + 1) / (out + 1)), offset[b - 1]
+        frames = np.arange(b, min(b + out, n))  # the pivot let go as a foot lifts off: from rest, to the capture's path
+        last = points[pivot[b - 1]]
+        s = smoothstep((frames - b + 1) / (out + 1))[:, None]
+        weight[frames], offset[frames] = 1.0, (1.0 - s) * (last[b - 1] + offset[b - 1] - last[frames])
         if nxt is not None:
             frames = np.arange(nxt - into, nxt)
             weight[frames], offset[frames] = smoothstep((frames - nxt + into + 1) / (into + 1)), offset[nxt]
