@@ -170,6 +170,7 @@ def _move_pelvis(s, scale):
     steps = np.linalg.norm(np.diff(pelvis[1:], axis=0), axis=1)  # frame 0 may be a reference pose
     max_step = float(np.percentile(steps, 99.5)) if steps.size else 0.0
     s.carry = pelvis_carry(s.reaches, body, pose.positions, up, s.leg, ft, max_step) * scale[:, None]
+    s.carry[np.linalg.norm(s.carry, axis=1) < 1e-9 * s.leg] = 0.0  # (rounding is no carry)
     _translate(s, s.carry)
 
 
@@ -190,15 +191,16 @@ def _place_feet(s, max_iterations):
         j = body.effector(foot)
         target = src[:, j] + follow
         held[foot], weights[foot] = np.zeros(n, bool), np.zeros(n)
-        task = s.plant_tasks.get(foot)
-        if task is None and carried.size:
-            task = PlantFeet(feet=(foot,), start=int(carried[0]), stop=int(carried[-1]) + 1)
+        task, implied = s.plant_tasks.get(foot), False
+        if task is None and carried.size:  # held where the capture has them down, not moved
+            task, implied = PlantFeet(feet=(foot,), start=int(carried[0]), stop=int(carried[-1]) + 1), True
         if task is not None:
             first = 1 if reference_pose(s.source) else 0  # a reference pose in frame 0 is not motion
             start, stop = window(task, n)
             start = max(start, first)
             rise = s.floor["rise"] if s.floor and (task.floor is not None or any(task.slope)) else 0.0
             plan = feet_.plan_foot(task, body, foot, src, up, s.leg, pose.frame_time, start, stop, rise, first)
+            plan = plan._replace(offset=np.zeros_like(plan.offset)) if implied else plan
             s.feet[foot] = plan
             target += plan.weight[:, None] * (plan.offset - follow)
             held[foot], weights[foot] = plan.weight > 0.0, plan.weight
