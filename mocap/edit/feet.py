@@ -1,11 +1,12 @@
 """Feet on the ground: heel and toe contacts held, a raised or sloped floor, and the pelvis
 lowered where a held foot is out of the leg's reach.
 
-A foot is down from heel-strike to toe-off. While its heel (the ankle) is down the heel stays
-put; while its toe is down the toe does, so the foot rolls off about the toe as the capture
-rolled it; flat on the ground, both. The foot keeps its captured orientation throughout and is
-only moved across the ground (and onto a new floor), by an offset that is blended in and out
-around each contact and carried from one contact to the next across a short lift.
+A foot is down from heel-strike to toe-off. One of its heel (the ankle) and toe holds it at a
+time, the slower of those down, so it lands on the heel and rolls off about the toe as the
+capture did. The foot keeps its captured orientation and heights throughout and is only moved
+across the ground (and onto a new floor): eased from the capture's path onto the hold, arriving
+at rest, and off it again from rest, no faster than ``CATCH_UP``; carried from one hold to the
+next across a short lift.
 """
 
 from typing import NamedTuple
@@ -101,11 +102,11 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, 
     def fade(size):  # frames a hold's offset fades over: ``blend``, or longer so the foot catches up no faster than CATCH_UP
         return max(blend, int(np.ceil(1.5 * np.linalg.norm(up.horizontal(size)) / (CATCH_UP * leg * frame_time))))
 
-    for k, (a, b) in enumerate(where):  # into each hold its offset fades in, keeping the capture's speeds; out of it ...
+    for k, (a, b) in enumerate(where):  # the foot eased onto each hold and off it, from and to rest
         before = fade(offset[a]) if k == 0 else 0
         if k == 0:
             frames = np.arange(max(a - before, 0), a)
-            weight[frames], offset[frames] = smoothstep((frames - a + before + 1) / (before + 1)), offset[a]
+            weight[frames], offset[frames] = 1.0, _landing(points, pivot, offset, a, frames, before)
         nxt = where[k + 1][0] if k + 1 < len(where) else None
         if nxt is not None and nxt - b <= 2 * blend:  # a short lift: carried from this hold to the next, no faster
             # than CATCH_UP (the change starting inside the one hold and ending inside the other where the lift is too short)
@@ -125,11 +126,19 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, 
         weight[frames], offset[frames] = 1.0, (1.0 - s) * (last[b - 1] + offset[b - 1] - last[frames])
         if nxt is not None:
             frames = np.arange(nxt - into, nxt)
-            weight[frames], offset[frames] = smoothstep((frames - nxt + into + 1) / (into + 1)), offset[nxt]
+            weight[frames], offset[frames] = 1.0, _landing(points, pivot, offset, nxt, frames, into)
     offset[:, up.axis] = 0.0  # across the ground only: the foot keeps its captured heights ...
     offset += (lift + terrain(task, up, source[:, j] + offset))[:, None] * up.vector  # ... over the new floor
     edges = window_weights(n, start, stop, blend if start > first else 0, blend if stop < n else 0)
     return FootPlan(j, t, contact, down[0], down[1], weight * edges, offset)
+
+
+def _landing(points, pivot, offset, a, frames, size):
+    """(N, 3) the offsets at ``frames`` (N,), the ``size`` frames before a hold starting at ``a``,
+    that ease the foot from the capture's path onto its first pivot's place, arriving at rest."""
+    first = points[pivot[a]]
+    s = smoothstep((frames - a + size + 1) / (size + 1))[:, None]
+    return s * (first[a] + offset[a] - first[frames])
 
 
 def _pivot_offsets(points, pivot, a, b):
