@@ -61,7 +61,7 @@ def along(start, via, end, w):
 def arc_targets(start, center, goal, w, reach=None):
     """(N, 3) points at fraction ``w`` (N,) of the way from ``start`` to ``goal`` (N, 3) around
     ``center`` (N, 3): the direction from it turned along the great circle (slerp), the distance
-    changed linearly, towards at most ``reach`` (N,) where given."""
+    changed linearly, towards at most ``reach`` where given."""
     a, g = start - center, goal - center
     ra, rg = np.linalg.norm(a, axis=1), np.linalg.norm(g, axis=1)
     ua, ug = a / np.maximum(ra, 1e-300)[:, None], g / np.maximum(rg, 1e-300)[:, None]
@@ -131,9 +131,10 @@ def plan_reach(task, body, positions, obstacles, frame_time, leg, up):
 
 
 def arm_length(body, hand, positions):
-    """(N,) the arm's length from the shoulder to the wrist in ``positions`` (N, J, 3)."""
+    """The arm's length from the shoulder to the wrist, in the first frame of ``positions``
+    (N, J, 3) (the bones are rigid)."""
     shoulder, wrist = body.limb(hand)
-    return np.linalg.norm(np.diff(positions[:, body.path(shoulder, wrist)], axis=1), axis=2).sum(1)
+    return float(np.linalg.norm(np.diff(positions[0, body.path(shoulder, wrist)], axis=0), axis=1).sum())
 
 
 def lean_towards(pivot, shoulder, target, reach):

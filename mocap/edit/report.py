@@ -126,7 +126,7 @@ def quality(s, edited):
         if entry["reached"] < 1.0:
             report["unmet"].append(f"task {i} ({what}) reached in {entry['reached']:.1%} of its frames")
         report["tasks"].append(entry)
-    report["hinge_reversals"] = _reversals(s, pos, rot)
+    report["hinge_reversals"] = _reversals(s, pos, rot, edited_frames)
     if edited_frames.size and joints.size and n > 2:
         touched = np.zeros(n, bool)
         touched[edited_frames] = True
@@ -174,22 +174,23 @@ def _look_entry(task, look):
             "reached": float(np.mean(ok[held])) if held.any() else 1.0}
 
 
-def _reversals(s, pos, rot):
-    """Frames where an elbow or knee bends backwards (against the axis the capture bends it
-    about over the clip, in its upper bone's frame) by more than ``BENT``, and further back than
-    the capture there."""
-    body, src, src_rot = s.body, s.pose.source.positions, s.pose.source.rotations
+def _reversals(s, pos, rot, frames):
+    """Of ``frames``, those where an elbow or knee bends backwards (against the axis the capture
+    bends it about over the clip, in its upper bone's frame) by more than ``BENT``, and further
+    back than the capture there."""
+    body, src, src_rot = s.body, s.pose.source.positions[frames], s.pose.source.rotations[frames]
+    pos, rot = pos[frames], rot[frames]
     count = 0
     for side in ("left", "right"):
         for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle")):
             joints = [body.joint(f"{side}_{r}") for r in roles]
-            axis = s.hinge(joints)
             a, b, c = joints
+            bones = s.pose.source.positions[0, [a, b, c]]
+            scale = np.linalg.norm(bones[1] - bones[0]) * np.linalg.norm(bones[2] - bones[1])  # the bones are rigid
             bends = []
             for p, r in ((src, src_rot), (pos, rot)):
-                normal = quat_rotate(r[:, a] * [1.0, -1.0, -1.0, -1.0], np.cross(p[:, b] - p[:, a], p[:, c] - p[:, b]))
-                scale = np.linalg.norm(p[:, b] - p[:, a], axis=1) * np.linalg.norm(p[:, c] - p[:, b], axis=1)
-                bends.append(normal @ axis / np.maximum(scale, 1e-300))  # the sine of the bend, signed by the axis
-            captured, edited = bends
+                axis = quat_rotate(r[:, a], s.hinge(joints))  # in world axes, as the upper bone carries it
+                bends.append(np.einsum("ni,ni->n", np.cross(p[:, b] - p[:, a], p[:, c] - p[:, b]), axis) / max(scale, 1e-300))
+            captured, edited = bends  # the sines of the bends, signed by the axis
             count += int(((edited < -BENT) & (edited < captured - BENT)).sum())
     return count
