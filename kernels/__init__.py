@@ -34,8 +34,8 @@ def warmup():
     fk.forward_kinematics(np.empty((1, 1, 3)), np.empty((1, 1, 4)), np.zeros((1, 3)), np.zeros(1, np.int64), one,
                           one - 1, np.zeros((1, 3)), axes, axes, axes)
     fk.local_rotations(np.empty((1, 1, 4)), np.zeros((1, 3)), axes, axes)
-    fk.forward_kinematics_local(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0],
-                                np.zeros(1, np.int64), np.zeros(1, np.int64), one - 1)
+    fk.forward_kinematics_local(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], np.zeros((1, 3)), np.zeros((1, 1, 3)),
+                                np.zeros(1, np.int64), q + [1.0, 0, 0, 0], np.zeros(1, np.int64), np.zeros(1, np.int64), one - 1)
     feet.pivots(np.empty(2, np.int64), np.ones((2, 2), np.bool_), np.ones((2, 2), np.bool_), np.ones((2, 2)), 1.5)
     buf = np.frombuffer(b"1 2 3\n", np.uint8)
     bounds = np.empty(2, np.int64)

@@ -71,20 +71,26 @@ def forward_kinematics(
 
 
 @kernel(parallel=True)
-def forward_kinematics_local(world_pos, world_rot, local_pos, local_rot, frames, joints, parents):
+def forward_kinematics_local(world_pos, world_rot, offsets, translations, moving, local_rot, frames, joints, parents):
     """World positions and rotations of ``joints`` at ``frames``, in place, from local ones.
 
     world_pos, world_rot: (F, J, 3), (F, J, 4) in and out: rows ``frames`` (N,) of ``joints`` (K,)
     (ascending) are recomputed; every other joint keeps its values, so a joint's parent must be
-    in ``joints`` or already up to date. local_pos, local_rot: (F, J, 3), (F, J, 4) each joint's
-    translation and rotation in its parent's frame. parents: (J,), -1 for roots.
+    in ``joints`` or already up to date. offsets: (J, 3) each joint's translation in its parent's
+    frame, unless ``moving`` (J,) gives its column in ``translations`` (F, M, 3) (the joints with
+    position channels; -1 for the others). local_rot: (F, J, 4) each joint's rotation in its
+    parent's frame. parents: (J,), -1 for roots.
     """
     for i in prange(frames.shape[0]):
         n = frames[i]
         for k in range(joints.shape[0]):
             j = joints[k]
             p = parents[j]
-            tx, ty, tz = local_pos[n, j, 0], local_pos[n, j, 1], local_pos[n, j, 2]
+            m = moving[j]
+            if m >= 0:
+                tx, ty, tz = translations[n, m, 0], translations[n, m, 1], translations[n, m, 2]
+            else:
+                tx, ty, tz = offsets[j, 0], offsets[j, 1], offsets[j, 2]
             w, x, y, z = local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3]
             if p >= 0:
                 pw, px, py, pz = world_rot[n, p, 0], world_rot[n, p, 1], world_rot[n, p, 2], world_rot[n, p, 3]

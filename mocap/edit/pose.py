@@ -36,19 +36,25 @@ def consecutive(frames):
 
 class WorkingPose:
     """The pose of ``motion`` under edit. ``positions`` (F, J, 3) and ``rotations`` (F, J, 4)
-    are the world pose, ``local_rot`` (F, J, 4) and ``local_pos`` (F, J, 3) each joint's in its
-    parent's frame; ``source`` the unedited motion's FK."""
+    are the world pose, ``local_rot`` (F, J, 4) each joint's rotation in its parent's frame and
+    ``translations`` (F, M, 3) the translations of the M joints with position channels
+    (``movers``; the others' are their OFFSETs); ``source`` the unedited motion's FK."""
 
     def __init__(self, motion):
         sk = motion.skeleton
         self.motion = motion
         self.skeleton = sk
         self.local_rot = motion.local_rotations
-        self.local_pos = motion.local_translations
+        self.movers = np.flatnonzero((sk.pos_cols >= 0).any(1))
+        self.moving = np.full(sk.n_joints, -1, np.int64)
+        self.moving[self.movers] = np.arange(self.movers.size)
+        self.translations = np.broadcast_to(sk.offsets[self.movers], (motion.n_frames, self.movers.size, 3)).copy()
+        j, axis = np.nonzero(sk.pos_cols[self.movers] >= 0)
+        self.translations[:, j, axis] = motion.channels[:, sk.pos_cols[self.movers][j, axis]]
         self.source = motion.fk()
         self.positions, self.rotations = motion.fk()[:2]  # (computing again is cheaper than copying)
         self.rot_changed = np.zeros(self.local_rot.shape[:2], bool)
-        self.pos_changed = np.zeros(self.local_pos.shape[:2], bool)
+        self.pos_changed = np.zeros(self.translations.shape[:2], bool)
         self.parents = sk.parents.astype(np.int32)
         below = np.zeros((sk.n_joints, sk.n_joints), bool)  # below[a, j]: j is a or under it
         for j in range(sk.n_joints):
@@ -86,20 +92,22 @@ class WorkingPose:
         self.refresh(frames, joints)
 
     def translate(self, joint, frames, delta):
-        """Move ``joint`` by ``delta`` (N, 3) world units at ``frames`` (N,) (through its
-        translation in its parent's frame), its subtree with it."""
+        """Move ``joint`` (one with position channels) by ``delta`` (N, 3) world units at
+        ``frames`` (N,) (through its translation in its parent's frame), its subtree with it."""
         frames = np.asarray(frames, np.int64)
         p = self.parents[joint]
         if p >= 0:
             delta = quat_rotate(self.rotations[frames, p] * [1.0, -1.0, -1.0, -1.0], delta)
-        self.local_pos[frames, joint] += delta
-        self.pos_changed[frames, joint] |= np.any(delta != 0.0, axis=1)
+        m = self.moving[joint]
+        self.translations[frames, m] += delta
+        self.pos_changed[frames, m] |= np.any(delta != 0.0, axis=1)
         self.refresh(frames, [joint])
 
     def refresh(self, frames, joints):
         """Recompute the world pose of ``joints`` and their subtrees at ``frames``."""
-        forward_kinematics_local(self.positions, self.rotations, self.local_pos, self.local_rot,
-                                 np.ascontiguousarray(frames, np.int64), self.subtree(joints).astype(np.int64), self.parents)
+        forward_kinematics_local(self.positions, self.rotations, self.skeleton.offsets, self.translations, self.moving,
+                                 self.local_rot, np.ascontiguousarray(frames, np.int64), self.subtree(joints).astype(np.int64),
+                                 self.parents)
 
     def preview(self, frames, joints, local):
         """``(positions (N, J, 3), rotations (N, J, 4))``: the world pose at ``frames`` were
@@ -108,9 +116,10 @@ class WorkingPose:
         n = frames.size
         rows = np.arange(n)
         pos, rot = self.positions[frames], self.rotations[frames]
-        local_rot, local_pos = self.local_rot[frames], self.local_pos[frames]
+        local_rot, translations = self.local_rot[frames], self.translations[frames]
         local_rot[:, joints] = local
-        forward_kinematics_local(pos, rot, local_pos, local_rot, rows, self.subtree(joints).astype(np.int64), self.parents)
+        forward_kinematics_local(pos, rot, self.skeleton.offsets, translations, self.moving, local_rot, rows,
+                                 self.subtree(joints).astype(np.int64), self.parents)
         return pos, rot
 
     def edited_frames(self):
@@ -127,9 +136,9 @@ class WorkingPose:
             raise ValueError(f"joints {short} have fewer than three rotation channels and cannot be re-posed")
         if joints.size:
             write_nearest_euler(channels, self.local_rot, self.rot_changed, sk.rot_cols, sk.rot_axes)
-        f, j = np.nonzero(self.pos_changed)
+        f, m = np.nonzero(self.pos_changed)
         for axis in range(3):
-            c = sk.pos_cols[j, axis]
+            c = sk.pos_cols[self.movers[m], axis]
             ok = c >= 0
-            channels[f[ok], c[ok]] = self.local_pos[f[ok], j[ok], axis]
+            channels[f[ok], c[ok]] = self.translations[f[ok], m[ok], axis]
         return source.with_channels(channels)
