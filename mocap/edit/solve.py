@@ -3,9 +3,9 @@
 The order: the ground (a raised or sloped floor lifts the body), the pelvis carried towards far
 reach goals, the feet (contacts held heel and toe, reaching feet, the legs re-solved wherever
 the pelvis moved, the pelvis lowered where a held foot is out of reach), the trunk's lean, the
-arms and other reaching chains (each limb by FABRIK from the pose so far, the elbow or knee
-bending the way the capture bent it, then brought within its joint limits), the head's look-at
-last, and the quality report. Frames no task touches, and joints no task moves, stay
+arms and other reaching chains (each limb in closed form from the pose so far, its elbow or knee
+turning about its own hinge, then brought within its joint limits; other chains by FABRIK), the
+head's look-at last, and the quality report. Frames no task touches, and joints no task moves, stay
 bit-identical.
 """
 
@@ -35,8 +35,8 @@ CARRY_TRIES = 4  # passes that carry the pelvis less where the legs strain
 class EditState:
     """Everything an edit knows, for the solver's steps and the report: the ``source`` motion,
     its ``body`` (``mocap.humanoid``), ``up`` axis, ``leg`` length, the working ``pose``, and
-    what each step asked and did (per effector joint: ``targets`` (F, 3) and ``solved`` (F,)
-    bool frames, ``iterations`` (F,), frames ``limited`` by the joint limits)."""
+    what each step asked and did (per effector joint: ``targets`` (F, 3), FABRIK's
+    ``iterations`` (F,), frames ``limited`` by the joint limits)."""
 
     source: object
     tasks: list
@@ -53,7 +53,6 @@ class EditState:
     plant_tasks: dict = field(default_factory=dict)  # foot name -> the PlantFeet task planting it
     looks: dict = field(default_factory=dict)  # id(task) -> look_at's record
     targets: dict = field(default_factory=dict)
-    solved: dict = field(default_factory=dict)
     iterations: dict = field(default_factory=dict)
     limited: dict = field(default_factory=dict)
     floor: dict = None
@@ -73,7 +72,6 @@ class EditState:
     def record(self, joint, frames, targets, iterations):
         n = self.pose.n_frames
         self.targets.setdefault(joint, self.pose.positions[:, joint].copy())[frames] = targets
-        self.solved.setdefault(joint, np.zeros(n, bool))[frames] = True
         self.iterations.setdefault(joint, np.zeros(n, np.int64))[frames] += iterations
 
 
