@@ -72,11 +72,11 @@ def floor_lift(task, body, positions, up, start, stop, frame_time):
     return shift * edges, lift
 
 
-def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, first=0):
+def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, first=0, eased=True):
     """The ``FootPlan`` of one foot of a ``PlantFeet`` task over ``source`` (F, J, 3), the
     captured positions, in frames ``[start, stop)``; ``lift`` the new floor's rise (0 for the
     capture's); ``first`` the clip's first frame of motion (1 after a reference pose), where a
-    window starting there does not ease in."""
+    window starting there does not ease in; ``eased``: the window's edges ease in and out at all."""
     n = len(source)
     j, t = body.effector(foot), toe_joint(body, foot)
     points = [source[:, j]] + ([source[:, t]] if t >= 0 else [])
@@ -106,7 +106,7 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, 
         before = fade(offset[a]) if k == 0 else 0
         if k == 0:
             frames = np.arange(max(a - before, 0), a)
-            weight[frames], offset[frames] = 1.0, _landing(points, pivot, offset, a, frames, before)
+            weight[frames], offset[frames] = _landing(points, pivot, offset, a, frames, before)
         nxt = where[k + 1][0] if k + 1 < len(where) else None
         if nxt is not None and nxt - b <= 2 * blend:  # a short lift: carried from this hold to the next, no faster
             # than CATCH_UP (the change starting inside the one hold and ending inside the other where the lift is too short)
@@ -122,23 +122,22 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, 
             out, into = (nxt - b) * out // (out + into), (nxt - b) - (nxt - b) * out // (out + into)
         frames = np.arange(b, min(b + out, n))  # the pivot let go as a foot lifts off: from rest, to the capture's path
         last = points[pivot[b - 1]]
-        s = smoothstep((frames - b + 1) / (out + 1))[:, None]
-        weight[frames], offset[frames] = 1.0, (1.0 - s) * (last[b - 1] + offset[b - 1] - last[frames])
+        weight[frames], offset[frames] = 1.0 - smoothstep((frames - b + 1) / (out + 1)), last[b - 1] + offset[b - 1] - last[frames]
         if nxt is not None:
             frames = np.arange(nxt - into, nxt)
-            weight[frames], offset[frames] = 1.0, _landing(points, pivot, offset, nxt, frames, into)
+            weight[frames], offset[frames] = _landing(points, pivot, offset, nxt, frames, into)
     offset[:, up.axis] = 0.0  # across the ground only: the foot keeps its captured heights ...
     offset += (lift + terrain(task, up, source[:, j] + offset))[:, None] * up.vector  # ... over the new floor
-    edges = window_weights(n, start, stop, blend if start > first else 0, blend if stop < n else 0)
+    edges = window_weights(n, start, stop, blend if eased and start > first else 0, blend if eased and stop < n else 0)
     return FootPlan(j, t, contact, down[0], down[1], weight * edges, offset)
 
 
 def _landing(points, pivot, offset, a, frames, size):
-    """(N, 3) the offsets at ``frames`` (N,), the ``size`` frames before a hold starting at ``a``,
-    that ease the foot from the capture's path onto its first pivot's place, arriving at rest."""
+    """``(weights (N,), offsets (N, 3))`` at ``frames`` (N,), the ``size`` frames before a hold
+    starting at ``a``: the foot eased (by the weights) from its path onto its first pivot's place
+    (the offsets), arriving at rest."""
     first = points[pivot[a]]
-    s = smoothstep((frames - a + size + 1) / (size + 1))[:, None]
-    return s * (first[a] + offset[a] - first[frames])
+    return smoothstep((frames - a + size + 1) / (size + 1)), first[a] + offset[a] - first[frames]
 
 
 def _pivot_offsets(points, pivot, a, b):

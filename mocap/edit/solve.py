@@ -197,8 +197,8 @@ def _place_feet(s, max_iterations):
             start, stop = window(task, n)
             start = max(start, first)
             rise = s.floor["rise"] if s.floor and (task.floor is not None or any(task.slope)) else 0.0
-            plan = feet_.plan_foot(task, body, foot, src, up, s.leg, pose.frame_time, start, stop, rise, first)
-            plan = plan._replace(offset=np.zeros_like(plan.offset)) if implied else plan
+            plan = feet_.plan_foot(task, body, foot, src, up, s.leg, pose.frame_time, start, stop, rise, first, not implied)
+            plan = plan._replace(offset=np.zeros_like(plan.offset)) if implied else plan  # (the carry eases in itself)
             s.feet[foot] = plan
             target += plan.weight[:, None] * (plan.offset - follow)
             held[foot], weights[foot] = plan.weight > 0.0, plan.weight
