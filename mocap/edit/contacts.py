@@ -11,7 +11,6 @@ import numpy as np
 
 from mocap.edit.tasks import HEIGHT_FRACTION, SPEED_FRACTION
 
-MIN_CONTACT_S = 0.0  # seconds: shorter contacts are dropped as noise
 MAX_GAP_S = 0.05  # seconds: shorter lifts inside a contact are noise
 RELEASE = 2.0  # a contact lasts while its point moves slower than this times the speed that starts one ...
 RELEASE_S = 0.05  # ... for at most this many seconds past the frames where it is slower than that speed
@@ -87,8 +86,8 @@ def point_contacts(point, up, frame_time, leg_length, floor=None, height_fractio
     slower than ``speed_fraction * leg_length`` per second across the ground; each contact then
     grows by up to ``RELEASE_S`` while the point stays that low and slower than ``RELEASE`` times
     that speed (so a foot landing or lifting is held from a little before it slows down to a
-    little after), lifts shorter than ``MAX_GAP_S`` are closed and contacts shorter than
-    ``MIN_CONTACT_S`` dropped."""
+    little after), and lifts shorter than ``MAX_GAP_S`` are closed (however short, a contact is
+    kept: its hold is eased in and out)."""
     n = len(point)
     if n < 2:
         return np.zeros(n, bool)
@@ -105,13 +104,10 @@ def point_contacts(point, up, frame_time, leg_length, floor=None, height_fractio
         while hi < min(b + grow, n) and loose[hi]:
             hi += 1
         down[lo:a] = down[b:hi] = True
-    gap, shortest = max(1, round(MAX_GAP_S / frame_time)), round(MIN_CONTACT_S / frame_time)
+    gap = max(1, round(MAX_GAP_S / frame_time))
     for a, b in spans(~down):  # close short lifts between two contacts
         if 0 < a and b < n and b - a <= gap:
             down[a:b] = True
-    for a, b in spans(down):
-        if b - a < shortest:
-            down[a:b] = False
     return down
 
 
