@@ -110,7 +110,7 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, 
         nxt = where[k + 1][0] if k + 1 < len(where) else None
         if nxt is not None and nxt - b <= 2 * blend:  # a short lift: carried from this hold to the next, no faster
             # than CATCH_UP (the change starting inside the one hold and ending inside the other where the lift is too short)
-            x = max(0, fade(offset[nxt] - offset[b - 1]) - blend - (nxt - b)) // 2
+            x = max(0, fade(offset[nxt] - offset[b - 1]) - (nxt - b)) // 2
             x = min(x, (b - a) // 2, (where[k + 1][1] - nxt) // 2)
             lo, hi = b - 1 - x, nxt + x
             frames = np.arange(lo + 1, hi)
