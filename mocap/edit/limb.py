@@ -48,12 +48,13 @@ def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=
 
     positions, rotations: (N, J, 3), (N, J, 4) the pose solved from (world). parents: (J,).
     joints: (upper, middle, end) indices; axis: (3,) the middle joint's hinge axis in the upper
-    joint's frame (``hinge_axis``). frames: (N,) the rows' frames, ascending. pole: (N, 3) points the middle joint is turned towards about
-    the limb's line. hold_end: the end keeps its world rotation (a planted foot), else its local
-    one; or (N,) how much it keeps its world rotation (0 its local one, between: blended).
-    sides: (N,) +1 or -1, which way each frame's middle joint bends (about ``axis``; default:
-    continuing from frame to frame). Returns ``(joints (K,),
-    local (N, K, 4), sides (N,))``: the joints whose local rotations change, and the sides.
+    joint's frame (``hinge_axis``). frames: (N,) the rows' frames, ascending. pole: (N, 3)
+    points the middle joint is turned towards about the limb's line. hold_end: the end keeps its
+    world rotation (a planted foot), else its local one; or (N,) how much it keeps its world
+    rotation (0 its local one, between: blended). sides: (N,) +1 or -1, which way each frame's
+    middle joint bends (about ``axis``; default: continuing from frame to frame). Returns
+    ``(joints (K,), local (N, K, 4), sides (N,))``: the joints whose local rotations change, and
+    the sides.
     """
     a, b, c = joints
     hip, knee, end = positions[:, a], positions[:, b], positions[:, c]
