@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from mocap.edit.pose import consecutive
 from mocap.edit.tasks import HANDS, STRATEGIES, ease_frames, smoothstep, window_weights
 from mocap.rotations import quat_mul, rotate_about
 
@@ -163,7 +164,7 @@ def _hand_leans(plan, body, positions):
     spine = spine_of(body)
     if not spine.size:
         return np.zeros((plan.frames.size, 3))
-    p = positions[plan.frames]
+    p = positions[consecutive(plan.frames)]  # (a view: the window is consecutive)
     hand = next(h for h in HANDS if body.effector(h) == plan.joint)
     return lean_towards(p[:, spine[0]], p[:, body.limb(hand)[0]], plan.goal, ARM_REACH * arm_length(body, hand, p))
 
@@ -194,7 +195,7 @@ def pelvis_carry(plans, body, positions, up, leg, frame_time, max_step):
     plans = _hands(plans, body, ("auto",))
     shifts = []
     for plan in plans:
-        p = positions[plan.frames]
+        p = positions[consecutive(plan.frames)]
         hand = next(h for h in HANDS if body.effector(h) == plan.joint)
         shoulder = p[:, body.limb(hand)[0]]
         spine = spine_of(body)

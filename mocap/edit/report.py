@@ -14,7 +14,7 @@ import numpy as np
 
 from kernels import pose as pose_kernels
 from mocap.edit.contacts import horizontal_speed, pivot_skate, spans
-from mocap.edit.pose import reference_pose
+from mocap.edit.pose import consecutive, reference_pose
 from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
 from mocap.rotations import quat_rotate
 
@@ -97,9 +97,10 @@ def quality(s, edited):
     bones = np.flatnonzero(carried & (sk.parents >= 0))
     bones = bones[bones != body.translating_joint()]
     turned = bones[moved[sk.parents[bones]]]
-    rows = edited_frames[:, None]
-    length = lambda p: np.linalg.norm(p[rows, turned] - p[rows, sk.parents[turned]], axis=2)  # noqa: E731
-    report["max_bone_length_change"] = float(np.abs(length(pos) - length(src)).max(initial=0.0))
+    at = consecutive(edited_frames)
+    length = lambda p, j: np.linalg.norm(p[at, j] - p[at, sk.parents[j]], axis=1)  # noqa: E731  (a bone at a time: small arrays)
+    report["max_bone_length_change"] = max((float(np.abs(length(pos, j) - length(src, j)).max(initial=0.0)) for j in turned),
+                                           default=0.0)
     breaks = s.anatomy.broken(pos, rot)
     report["limit_violations"] = {role: {"edited": int((v & ~s.source_breaks[role]).sum()), "source": int(s.source_breaks[role].sum())}
                                   for role, v in breaks.items()}
@@ -108,7 +109,7 @@ def quality(s, edited):
         report["unmet"].append(f"joint limits broken (frames): {broken}")
     report["penetration"] = {}
     for box in s.obstacles:
-        depth = lambda p: box.segment_depth(p[rows, sk.parents[bones]], p[rows, bones])  # noqa: E731
+        depth = lambda p: box.segment_depth(p[at][:, sk.parents[bones]], p[at][:, bones])  # noqa: E731
         report["penetration"][box.name] = {"edited": float(depth(pos).max(initial=0.0)), "source": float(depth(src).max(initial=0.0))}
     for i, task in enumerate(s.tasks, 1):
         start, stop = window(task, n)
@@ -178,8 +179,9 @@ def _reversals(s, pos, rot, frames):
     """Of ``frames``, those where an elbow or knee bends backwards (against the axis the capture
     bends it about over the clip, in its upper bone's frame) by more than ``BENT``, and further
     back than the capture there."""
-    body, src, src_rot = s.body, s.pose.source.positions[frames], s.pose.source.rotations[frames]
-    pos, rot = pos[frames], rot[frames]
+    at = consecutive(frames)
+    body, src, src_rot = s.body, s.pose.source.positions[at], s.pose.source.rotations[at]
+    pos, rot = pos[at], rot[at]
     count = 0
     for side in ("left", "right"):
         for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle")):

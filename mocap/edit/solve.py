@@ -281,11 +281,12 @@ def _reach(s, max_iterations):
     for plan in s.reaches:
         if plan.joint in feet:
             continue
-        name, at = plan.task.effector, s.pose.positions[plan.frames]
+        name, at = plan.task.effector, s.pose.positions[consecutive(plan.frames)]
         shoulder = at[:, s.body.limb(name)[0]] if name in HANDS else None
         arm = arm_length(s.body, name, at) if name in HANDS else None
         if name not in HANDS or len(plan.via) or not (np.linalg.norm(plan.goal - shoulder, axis=1) > arm)[plan.w >= 1.0].any():
             _solve_limb(s, name, plan.frames, plan.targets(at[:, plan.joint]), max_iterations)
             continue
+        wanted = arc_targets(at[:, plan.joint], shoulder, plan.goal, plan.w)  # (before the solve moves ``at``, a view)
         _solve_limb(s, name, plan.frames, arc_targets(at[:, plan.joint], shoulder, plan.goal, plan.w, arm), max_iterations)
-        s.targets[plan.joint][plan.frames] = arc_targets(at[:, plan.joint], shoulder, plan.goal, plan.w)
+        s.targets[plan.joint][plan.frames] = wanted
