@@ -64,7 +64,7 @@ class WorkingPose:
 
     @property
     def n_frames(self):
-        return self.local_rot.shape[0]
+        return self.motion.n_frames
 
     @property
     def frame_time(self):

@@ -115,6 +115,7 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
         face = face_axis(body, pose.source, up) if face is None else face
         s.looks[id(task)] = look_at(pose, task, body, face)
     edited = pose.to_motion()
+    pose.positions = pose.rotations = pose.local_rot = None  # done with: the report measures the written motion afresh
     report = quality(s, edited)
     report["time_s"] = time.perf_counter() - t0
     report["frames_per_s"] = motion.n_frames / report["time_s"]
