@@ -78,8 +78,8 @@ def test_a_reach_stays_in_its_window_and_the_trunk_moves_like_the_capture(path, 
 
 
 SLOW_WRISTS = pytest.mark.xfail(reason="0.3 arm in a 0.17 s ease (a third of the half-second window) takes at least 4 D / T^2 "
-                                       "of acceleration (5.8 D / T^2 eased): 3.1x PyMO's robust wrist peak, 6.4x Xia's slow "
-                                       "walk's, 2.4x Bandai's at 30 fps; 1.5x on the CMU walks", strict=True)
+                                       "of acceleration (5.8 D / T^2 eased): 3.1x PyMO's robust wrist peak, 6.9x Xia's slow "
+                                       "walk's, 2.4x Bandai's at 30 fps; 1.5-1.7x on the CMU walks", strict=True)
 
 
 @pytest.mark.parametrize("path", [pytest.param(p, marks=SLOW_WRISTS) if p.stem.startswith(("pymo", "xia", "bandai")) else p
