@@ -79,10 +79,9 @@ def horizontal_speed(point, up, frame_time):
     return np.linalg.norm(up.horizontal(np.gradient(point, axis=0)), axis=1) / frame_time
 
 
-def point_contacts(point, up, frame_time, leg_length, floor=None, height_fraction=HEIGHT_FRACTION,
-                   speed_fraction=SPEED_FRACTION):
+def point_contacts(point, up, frame_time, leg_length, height_fraction=HEIGHT_FRACTION, speed_fraction=SPEED_FRACTION):
     """(F,) bool: frames where a foot point (F, 3) (a heel or a toe) is down: within
-    ``height_fraction * leg_length`` of ``floor`` (default its own ``floor_height``) and moving
+    ``height_fraction * leg_length`` of its own ``floor_height`` and moving
     slower than ``speed_fraction * leg_length`` per second across the ground; each contact then
     grows by up to ``RELEASE_S`` while the point stays that low and slower than ``RELEASE`` times
     that speed (so a foot landing or lifting is held from a little before it slows down to a
@@ -91,8 +90,7 @@ def point_contacts(point, up, frame_time, leg_length, floor=None, height_fractio
     n = len(point)
     if n < 2:
         return np.zeros(n, bool)
-    floor = floor_height(point, up) if floor is None else floor
-    low = up.height(point) <= floor + height_fraction * leg_length
+    low = up.height(point) <= floor_height(point, up) + height_fraction * leg_length
     speed = horizontal_speed(point, up, frame_time)
     down = low & (speed <= speed_fraction * leg_length)
     loose = low & (speed <= RELEASE * speed_fraction * leg_length)
@@ -109,14 +107,3 @@ def point_contacts(point, up, frame_time, leg_length, floor=None, height_fractio
         if 0 < a and b < n and b - a <= gap:
             down[a:b] = True
     return down
-
-
-def pivot_skate(heel, toe, contact, up, frame_time):
-    """Mean speed (length units per second) across the ground of the slower of heel and toe
-    (F, 3) over the ``contact`` (F,) frames; 0 when there are none."""
-    if not contact.any():
-        return 0.0
-    speed = horizontal_speed(heel, up, frame_time)
-    if toe is not None:
-        speed = np.minimum(speed, horizontal_speed(toe, up, frame_time))
-    return float(speed[contact].mean())

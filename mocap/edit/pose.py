@@ -122,10 +122,6 @@ class WorkingPose:
                                  self.subtree(joints).astype(np.int64), self.parents)
         return pos, rot
 
-    def edited_frames(self):
-        """(F,) bool: frames where any joint's rotation or translation changed."""
-        return self.rot_changed.any(1) | self.pos_changed.any(1)
-
     def to_motion(self):
         """The edited ``Motion``: the source's channels with the changed cells rewritten."""
         sk, source = self.skeleton, self.motion

@@ -13,7 +13,7 @@ import json
 import numpy as np
 
 from kernels import pose as pose_kernels
-from mocap.edit.contacts import horizontal_speed, pivot_skate, spans
+from mocap.edit.contacts import horizontal_speed, spans
 from mocap.edit.pose import consecutive, reference_pose
 from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
 from mocap.rotations import quat_rotate
@@ -65,11 +65,14 @@ def _continuity(s, edited, joints, touched):
 
 
 def _skate(heel, toe, contact, up, frame_time, leg):
+    """The pivot skate (mean speed across the ground of the slower of heel and toe (F, 3) over the
+    ``contact`` (F,) frames, length units per second) and the contact frames sliding faster than
+    ``SKATE_SPEED`` leg lengths per second."""
     speed = horizontal_speed(heel, up, frame_time)
     if toe is not None:
         speed = np.minimum(speed, horizontal_speed(toe, up, frame_time))
     sliding = speed[contact] > SKATE_SPEED * leg
-    return {"pivot_skate": pivot_skate(heel, toe, contact, up, frame_time),
+    return {"pivot_skate": float(speed[contact].mean()) if contact.any() else 0.0,
             "skating_ratio": float(sliding.mean()) if contact.any() else 0.0, "skating_frames": int(sliding.sum())}
 
 
