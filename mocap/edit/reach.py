@@ -165,7 +165,7 @@ def _hand_leans(plan, body, positions):
     if not spine.size:
         return np.zeros((plan.frames.size, 3))
     p = positions[consecutive(plan.frames)]  # (a view: the window is consecutive)
-    hand = next(h for h in HANDS if body.effector(h) == plan.joint)
+    hand = plan.task.effector
     return lean_towards(p[:, spine[0]], p[:, body.limb(hand)[0]], plan.goal, ARM_REACH * arm_length(body, hand, p))
 
 
@@ -196,7 +196,7 @@ def pelvis_carry(plans, body, positions, up, leg, frame_time, max_step):
     shifts = []
     for plan in plans:
         p = positions[consecutive(plan.frames)]
-        hand = next(h for h in HANDS if body.effector(h) == plan.joint)
+        hand = plan.task.effector
         shoulder = p[:, body.limb(hand)[0]]
         spine = spine_of(body)
         if spine.size:
