@@ -30,6 +30,9 @@ def warmup():
     m = np.zeros((1, 3, 3))
     rotations.quat_to_matrix(m, q[:, 0] + 1.0)
     rotations.matrix_to_quat(q[:, 0], m)
+    rotations.quat_mul_rows(q[:, 0], q[:, 0] + 1.0, q[:, 0] + 1.0)
+    rotations.quat_rotate_rows(a[:, 0], q[:, 0] + 1.0, a[:, 0])
+    rotations.cross_rows(a[:, 0], a[:, 0] + 1.0, a[:, 0])
     one = np.zeros(1, np.int32)
     fk.forward_kinematics(np.empty((1, 1, 3)), np.empty((1, 1, 4)), np.zeros((1, 3)), np.zeros(1, np.int64), one,
                           one - 1, np.zeros((1, 3)), axes, axes, axes)

@@ -252,3 +252,25 @@ def matrix_to_quat(quats, mats):
         quats[n, 1] = x
         quats[n, 2] = y
         quats[n, 3] = z
+
+
+@kernel
+def quat_mul_rows(out, a, b):
+    """Hamilton products row by row. out, a, b: (N, 4)."""
+    for n in range(out.shape[0]):
+        out[n, 0], out[n, 1], out[n, 2], out[n, 3] = quat_mul(a[n, 0], a[n, 1], a[n, 2], a[n, 3], b[n, 0], b[n, 1], b[n, 2], b[n, 3])
+
+
+@kernel
+def quat_rotate_rows(out, q, v):
+    """Vectors rotated row by row. out, v: (N, 3); q: (N, 4) unit quaternions."""
+    for n in range(out.shape[0]):
+        out[n, 0], out[n, 1], out[n, 2] = quat_rotate(q[n, 0], q[n, 1], q[n, 2], q[n, 3], v[n, 0], v[n, 1], v[n, 2])
+
+
+@kernel
+def cross_rows(out, a, b):
+    """Cross products row by row. out, a, b: (N, 3)."""
+    for n in range(out.shape[0]):
+        ax, ay, az, bx, by, bz = a[n, 0], a[n, 1], a[n, 2], b[n, 0], b[n, 1], b[n, 2]
+        out[n, 0], out[n, 1], out[n, 2] = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx

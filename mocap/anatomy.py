@@ -24,7 +24,7 @@ import numpy as np
 
 from kernels import anatomy as kernels
 from mocap.chains import Limit, neutral_frames
-from mocap.rotations import quat_rotate, quat_to_matrix, swing_between
+from mocap.rotations import cross, quat_rotate, quat_to_matrix, swing_between
 
 
 CONES = ("hip", "shoulder", "clavicle", "ankle", "wrist")
@@ -106,10 +106,10 @@ class Anatomy:
         side = mean(lateral)
         if forward is None:
             other = _unit(mean(up) - mean(up).dot(side) * side)
-            return np.stack([side, other, np.cross(side, other)], axis=-1)
+            return np.stack([side, other, cross(side, other)], axis=-1)
         ahead = mean(forward)
         side = _unit(side - side.dot(ahead) * ahead)
-        return np.stack([side, np.cross(ahead, side), ahead], axis=-1)
+        return np.stack([side, cross(ahead, side), ahead], axis=-1)
 
     def _carrier(self, role):
         """The joint whose rotation carries the frame of ``role``."""
@@ -187,7 +187,7 @@ class Anatomy:
                 hint = -pole + np.sum(pole * upper, -1, keepdims=True) * upper
                 bent = np.linalg.norm(bend, axis=-1, keepdims=True) > np.sin(np.radians(5.0))
                 y = -_unit(np.where(bent, bend, hint))
-                starts[:, i - 1] = np.stack([np.cross(y, upper), y, upper], axis=-1)
+                starts[:, i - 1] = np.stack([cross(y, upper), y, upper], axis=-1)
                 starts[:, i] = quat_to_matrix(swing_between(upper, lower)) @ starts[:, i - 1]
                 world[i] = starts[:, i - 1]
                 limits.append(Limit.hinge_deg(*self.limits[kind]))
@@ -204,7 +204,7 @@ class Anatomy:
             lateral, up, forward = axes[:, :, 0], axes[:, :, 1], axes[:, :, 2]
             sign = 1.0 if side == "left" else -1.0
             z, x = {"hip": (-up, forward), "shoulder": (-up, forward), "clavicle": (sign * lateral, forward)}.get(kind, (forward, up))
-            world[i] = np.stack([x, np.cross(z, x), z], axis=-1)
+            world[i] = np.stack([x, cross(z, x), z], axis=-1)
             front, out, back, inward = self.limits[kind]  # the frame's y is the inside on the left, the outside on the right
             limits.append(Limit.cone_deg(front, inward, back, out) if side == "left" else Limit.cone_deg(front, out, back, inward))
         limit_frames = np.broadcast_to(np.eye(3), starts.shape).copy()

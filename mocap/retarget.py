@@ -31,7 +31,7 @@ from mocap.edit import PlantFeet, Reach, edit
 from mocap.humanoid import ROLES, SIDES, humanoid
 from mocap.ik import solve_chain, write_rotations
 from mocap.motion import Motion
-from mocap.rotations import quat_mul, quat_rotate
+from mocap.rotations import cross, quat_mul, quat_rotate
 
 REST_AGREES_DEG = 1.0  # rest poses whose bone and body axes agree this well are taken to be the same pose
 SEGMENTS = {  # name -> (upper role, lower role) per side, or the trunk's
@@ -118,7 +118,7 @@ def _frame(positions, body):
     lateral = _unit(positions[:, body.joint("left_hip")] - positions[:, body.joint("right_hip")])
     up = positions[:, body.joint("chest")] - positions[:, body.joint("pelvis")]
     up = _unit(up - np.einsum("ni,ni->n", up, lateral)[:, None] * lateral)
-    return np.stack([lateral, up, np.cross(lateral, up)], axis=-1)
+    return np.stack([lateral, up, cross(lateral, up)], axis=-1)
 
 
 def _align(p1, p2, q1, q2):
@@ -126,7 +126,7 @@ def _align(p1, p2, q1, q2):
     def basis(a, b):
         a = _unit(a)
         b = _unit(b - b.dot(a) * a)
-        return np.stack([a, b, np.cross(a, b)], axis=-1)
+        return np.stack([a, b, cross(a, b)], axis=-1)
     return basis(q1, q2) @ basis(p1, p2).T
 
 

@@ -53,39 +53,42 @@ def matrix_to_quat(mats):
     return out.reshape(mats.shape[:-2] + (4,))
 
 
-def cross(a, b):
-    """Cross products of vector arrays (..., 3), broadcast (``np.cross`` without its set-up cost,
-    which dominates for the few vectors of a live frame)."""
+def _rows(kernel, a, b, width):
+    """``kernel(out, a, b)`` over arrays (..., m) and (..., n) broadcast against each other:
+    (..., width) out."""
     a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+    lead = a.shape[:-1] if a.shape[:-1] == b.shape[:-1] else np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
+    a, b = (np.ascontiguousarray(x if x.shape[:-1] == lead else np.broadcast_to(x, lead + x.shape[-1:])).reshape(-1, x.shape[-1])
+            for x in (a, b))
+    out = np.empty((a.shape[0], width))
+    kernel(out, a, b)
+    return out.reshape(lead + (width,))
+
+
+def cross(a, b):
+    """Cross products of vector arrays (..., 3), broadcast."""
+    return _rows(k.cross_rows, a, b, 3)
 
 
 def quat_mul(a, b):
     """Hamilton products of quaternion arrays (..., 4), broadcast."""
-    aw, ax, ay, az = np.moveaxis(np.asarray(a, np.float64), -1, 0)
-    bw, bx, by, bz = np.moveaxis(np.asarray(b, np.float64), -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+    return _rows(k.quat_mul_rows, a, b, 4)
 
 
 def quat_rotate(q, v):
     """Vectors (..., 3) rotated by unit quaternions (..., 4), broadcast: ``q v q^-1``."""
-    q, v = np.asarray(q, np.float64), np.asarray(v, np.float64)
-    w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * cross(u, v)
-    return v + w * t + cross(u, t)
+    return _rows(k.quat_rotate_rows, q, v, 3)
 
 
 def rotate_about(v, axis, angle):
     """(N, 3) vectors ``v`` turned by ``angle`` (N,) radians about unit ``axis`` (N, 3)."""
     c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
-    return v * c + np.cross(axis, v) * s + axis * np.einsum("ni,ni->n", axis, v)[:, None] * (1.0 - c)
+    return v * c + cross(axis, v) * s + axis * np.einsum("ni,ni->n", axis, v)[:, None] * (1.0 - c)
 
 
 def swing_between(a, b):
     """(N, 4) shortest-arc unit quaternions turning directions ``a`` onto ``b`` (N, 3)."""
     a = a / np.linalg.norm(a, axis=1, keepdims=True)
     b = b / np.linalg.norm(b, axis=1, keepdims=True)
-    q = np.concatenate([1.0 + np.einsum("ni,ni->n", a, b)[:, None], np.cross(a, b)], axis=1)
+    q = np.concatenate([1.0 + np.einsum("ni,ni->n", a, b)[:, None], cross(a, b)], axis=1)
     return q / np.maximum(np.linalg.norm(q, axis=1, keepdims=True), 1e-300)

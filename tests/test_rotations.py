@@ -99,3 +99,26 @@ def test_bad_order_is_a_clear_error():
     for bad in ["ZZX", "XY", "ABC", "XYZX"]:
         with pytest.raises(ValueError, match="Euler order"):
             r.order_axes(bad)
+
+
+def test_row_products_match_scipy_and_numpy_broadcast():
+    """Hamilton products, rotated vectors and cross products over broadcast shapes, against scipy
+    and numpy (scipy's quaternions are scalar-last)."""
+    a, b = rng.normal(size=(5, 1, 4)), rng.normal(size=(1, 3, 4))
+    a /= np.linalg.norm(a, axis=-1, keepdims=True)
+    b /= np.linalg.norm(b, axis=-1, keepdims=True)
+    v = rng.normal(size=(5, 3, 3))
+    xyzw = lambda q: np.roll(q.reshape(-1, 4), -1, axis=1)  # noqa: E731
+    ab = np.broadcast_arrays(a, b)
+    want = (Rotation.from_quat(xyzw(ab[0])) * Rotation.from_quat(xyzw(ab[1]))).as_matrix()
+    assert np.allclose(Rotation.from_quat(xyzw(r.quat_mul(a, b))).as_matrix(), want, atol=1e-12)
+    assert np.allclose(r.quat_rotate(a, v).reshape(-1, 3), Rotation.from_quat(xyzw(np.broadcast_to(a, (5, 3, 4)))).apply(v.reshape(-1, 3)),
+                       atol=1e-12)
+    assert np.allclose(r.cross(v, v[0, 0]), np.cross(v, v[0, 0]), atol=1e-12)
+    assert r.cross(v[0, 0], v[0, 1]).shape == (3,)
+    for fn, x, y, w in ((k.quat_mul_rows, a[:, 0], b[0, :1].repeat(5, 0), 4), (k.quat_rotate_rows, a[:, 0], v[:, 0], 3),
+                        (k.cross_rows, v[:, 0], v[:, 1], 3)):
+        jit, plain = np.empty((5, w)), np.empty((5, w))
+        fn(jit, x, y)
+        fn.py_func(plain, x, y)
+        np.testing.assert_allclose(jit, plain, rtol=0, atol=1e-14)

@@ -15,7 +15,7 @@ knee swivelled to keep a joint limit).
 import numpy as np
 
 from kernels.limb import continuous_bends
-from mocap.rotations import quat_mul, quat_rotate, swing_between
+from mocap.rotations import cross, quat_mul, quat_rotate, swing_between
 
 INVERSE = np.array([1.0, -1.0, -1.0, -1.0])
 NEAR = np.radians(2.0)  # bends this close to the frame before's are both continuous: the capture's side wins
@@ -39,7 +39,7 @@ def hinge_axis(positions, rotations, joints):
     frames of the bend plane's normal (weighted by how bent), from positions (F, J, 3) and world
     rotations (F, J, 4). joints: (upper, middle, end)."""
     a, b, c = joints
-    normal = np.cross(positions[:, b] - positions[:, a], positions[:, c] - positions[:, b])
+    normal = cross(positions[:, b] - positions[:, a], positions[:, c] - positions[:, b])
     return _unit(quat_rotate(rotations[:, a] * INVERSE, normal).sum(0))
 
 
@@ -63,13 +63,13 @@ def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=
     along = _dot(v, n)[:, None] * n
     across = v - along
     # |u + turn(v)|^2 = |u|^2 + |v|^2 + 2 (p + q cos t + r sin t): the bend t that makes it |target - hip|^2
-    p, q, r = _dot(u, along), _dot(u, across), _dot(u, np.cross(n, across))
+    p, q, r = _dot(u, along), _dot(u, across), _dot(u, cross(n, across))
     want = 0.5 * (np.einsum("ni,ni->n", targets - hip, targets - hip) - _dot(u, u) - _dot(v, v)) - p
     size = np.hypot(q, r)
     phi = np.arctan2(r, q)
     spread = np.arccos(np.clip(want / np.maximum(size, 1e-300), -1.0, 1.0))
     t1, t2 = (np.angle(np.exp(1j * (phi + s * spread))) for s in (1.0, -1.0))  # wrapped to (-pi, pi]
-    flexed = np.arctan2(_dot(np.cross(u, across), n), _dot(u, across))
+    flexed = np.arctan2(_dot(cross(u, across), n), _dot(u, across))
     if sides is None:  # of the two, the one continuing the frame before's bend (``kernels.limb.continuous_bends``)
         bend = np.empty(flexed.size)
         continuous_bends(bend, t1, t2, flexed, np.diff(frames, prepend=frames[0] - 2) != 1, NEAR)
@@ -83,7 +83,7 @@ def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=
         line = _unit(targets - hip)
         now = quat_rotate(swing, u)
         now, want_side = now - _dot(now, line)[:, None] * line, pole - hip - _dot(pole - hip, line)[:, None] * line
-        angle = np.arctan2(_dot(line, np.cross(now, want_side)), _dot(now, want_side))
+        angle = np.arctan2(_dot(line, cross(now, want_side)), _dot(now, want_side))
         swing = quat_mul(_about(line, angle), swing)
     upper = quat_mul(swing, rotations[:, a])
     middle = quat_mul(swing, quat_mul(fold, rotations[:, b]))

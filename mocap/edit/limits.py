@@ -65,7 +65,7 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
     at_frames = consecutive(frames)
 
     def current():
-        return pose.positions[at_frames][:, needed], pose.rotations[at_frames][:, needed]
+        return np.take(pose.positions[at_frames], needed, axis=1), np.take(pose.rotations[at_frames], needed, axis=1)
 
     def smallest_turns(full, rot, bad):
         """(N,) the smallest of ``SWIVELS`` that keeps the limits at ``bad`` frames (NaN: none), 0 elsewhere."""

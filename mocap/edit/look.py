@@ -4,7 +4,7 @@ import numpy as np
 
 from mocap.edit.reach import window_target
 from mocap.edit.tasks import ease_frames, window_weights
-from mocap.rotations import quat_mul, quat_rotate
+from mocap.rotations import cross, quat_mul, quat_rotate
 
 
 def face_axis(body, pose, up):
@@ -13,7 +13,7 @@ def face_axis(body, pose, up):
     ``WorldPose`` of all joints."""
     p = pose.positions
     left = p[:, body.joint("left_hip")] - p[:, body.joint("right_hip")]
-    forward = np.cross(left, up.vector)
+    forward = cross(left, up.vector)
     forward /= np.maximum(np.linalg.norm(forward, axis=1, keepdims=True), 1e-300)
     axis = quat_rotate(pose.rotations[:, body.joint("head")] * [1.0, -1.0, -1.0, -1.0], forward).sum(0)
     return axis / np.linalg.norm(axis)
@@ -22,7 +22,7 @@ def face_axis(body, pose, up):
 def _turn(v, d, fraction, max_angle):
     """Unit quaternions (N, 4) turning unit directions ``v`` towards ``d`` (N, 3) by ``fraction``
     (N,) of the angle between them, at most ``max_angle`` radians."""
-    axis = np.cross(v, d)
+    axis = cross(v, d)
     s = np.linalg.norm(axis, axis=1)
     angle = np.minimum(np.arctan2(s, np.einsum("ni,ni->n", v, d)), max_angle) * fraction
     axis = axis / np.maximum(s, 1e-300)[:, None]

@@ -51,16 +51,18 @@ class WorkingPose:
         self.translations = np.broadcast_to(sk.offsets[self.movers], (motion.n_frames, self.movers.size, 3)).copy()
         j, axis = np.nonzero(sk.pos_cols[self.movers] >= 0)
         self.translations[:, j, axis] = motion.channels[:, sk.pos_cols[self.movers][j, axis]]
-        self.source = motion.fk()
-        self.positions, self.rotations = motion.fk()[:2]  # (computing again is cheaper than copying)
-        self.rot_changed = np.zeros(self.local_rot.shape[:2], bool)
-        self.pos_changed = np.zeros(self.translations.shape[:2], bool)
-        self.parents = sk.parents.astype(np.int32)
         below = np.zeros((sk.n_joints, sk.n_joints), bool)  # below[a, j]: j is a or under it
         for j in range(sk.n_joints):
             below[:, j] = below[:, sk.parents[j]] if sk.parents[j] >= 0 else False
             below[j, j] = True
         self._below = below
+        self.rot_changed = np.zeros(self.local_rot.shape[:2], bool)
+        self.pos_changed = np.zeros(self.translations.shape[:2], bool)
+        self.parents = sk.parents.astype(np.int32)
+        n, every = motion.n_frames, np.arange(sk.n_joints)
+        self.positions, self.rotations = np.empty((n, sk.n_joints, 3)), np.empty((n, sk.n_joints, 4))
+        self.refresh(np.arange(n), every)
+        self.source = WorldPose(self.positions.copy(), self.rotations.copy(), every, np.arange(n))
 
     @property
     def n_frames(self):

@@ -17,7 +17,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from mocap.edit.pose import consecutive
 from mocap.edit.tasks import HANDS, STRATEGIES, ease_frames, smoothstep, window_weights
-from mocap.rotations import quat_mul, rotate_about
+from mocap.rotations import cross, quat_mul, rotate_about
 
 ARM_REACH = 0.95  # of the arm's length: where the trunk and pelvis put a shoulder for a far target
 MAX_LEAN = np.radians(30.0)  # the most the trunk leans about its lowest spine joint
@@ -143,7 +143,7 @@ def lean_towards(pivot, shoulder, target, reach):
     just enough to bring it within ``reach`` (N,) of it, at most ``MAX_LEAN``."""
     a, d = shoulder - pivot, target - pivot
     r, dist = np.linalg.norm(a, axis=1), np.linalg.norm(d, axis=1)
-    axis = np.cross(a, d)
+    axis = cross(a, d)
     phi = np.arctan2(np.linalg.norm(axis, axis=1), np.einsum("ni,ni->n", a, d))
     # |shoulder(theta) - target|^2 = r^2 + dist^2 - 2 r dist cos(phi - theta) <= reach^2
     kappa = (r * r + dist * dist - reach * reach) / np.maximum(2.0 * r * dist, 1e-300)

@@ -16,7 +16,7 @@ from kernels import pose as pose_kernels
 from mocap.edit.contacts import horizontal_speed, spans
 from mocap.edit.pose import consecutive, reference_pose
 from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
-from mocap.rotations import quat_rotate
+from mocap.rotations import cross, quat_rotate
 
 BENT = np.sin(np.radians(5.0))  # an elbow or knee bent less than this has no side to reverse
 SKATE_SPEED = 0.25  # leg lengths per second: a contact frame sliding faster skates (20 cm/s for an 80 cm leg)
@@ -50,10 +50,10 @@ def _continuity(s, edited, joints, touched):
     steps = touched[1:] | touched[:-1]
     steps2 = steps[1:] | steps[:-1]
     steps[:skip], steps2[:skip + 1] = False, False  # nor is the jump out of a reference pose
+    robust = [np.percentile(r[skip:], ROBUST, axis=0) if r.shape[0] > skip else np.zeros(len(joints)) for r in (w_src, a_src)]
     out = {}
     for k, j in enumerate(joints):
-        robust_w = float(np.percentile(w_src[skip:, k], ROBUST)) if w_src.shape[0] > skip else 0.0
-        robust_a = float(np.percentile(a_src[skip:, k], ROBUST)) if a_src.shape[0] > skip else 0.0
+        robust_w, robust_a = float(robust[0][k]), float(robust[1][k])
         peak_a = float(a_new[steps2, k].max(initial=0.0))
         mean_new, mean_src = (float(a[steps2, k].mean()) if steps2.any() else 0.0 for a in (a_new, a_src))
         out[s.body.skeleton.names[j]] = {
@@ -195,7 +195,7 @@ def _reversals(s, pos, rot, frames):
             bends = []
             for p, r in ((src, src_rot), (pos, rot)):
                 axis = quat_rotate(r[:, a], s.hinge(joints))  # in world axes, as the upper bone carries it
-                bends.append(np.einsum("ni,ni->n", np.cross(p[:, b] - p[:, a], p[:, c] - p[:, b]), axis) / max(scale, 1e-300))
+                bends.append(np.einsum("ni,ni->n", cross(p[:, b] - p[:, a], p[:, c] - p[:, b]), axis) / max(scale, 1e-300))
             captured, edited = bends  # the sines of the bends, signed by the axis
             count += int(((edited < -BENT) & (edited < captured - BENT)).sum())
     return count

@@ -236,7 +236,8 @@ def _solve_limb(s, name, frames, targets, max_iterations, hold=False):
         s.record(j, frames, targets, rep.iterations)
         return
     cols = np.concatenate([[pose.parents[chain[0]]], chain])  # the limb and the joint it hangs from, as they were
-    positions, rotations = pose.positions[consecutive(frames)][:, cols], pose.rotations[consecutive(frames)][:, cols]
+    at = consecutive(frames)
+    positions, rotations = np.take(pose.positions[at], cols, axis=1), np.take(pose.rotations[at], cols, axis=1)
     parents, axis = np.array([-1, 0, 1, 2]), s.hinge(chain)
 
     sides = None
