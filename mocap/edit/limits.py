@@ -40,9 +40,13 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
     ankle = f"{name.split('_')[0]}_ankle"
     roles += (ankle,) if name in FEET and ankle in anatomy.ends else ()
     toe = [anatomy.ends[ankle]] if ankle in roles else []
-    needed = body.skeleton.with_ancestors([upper, middle, end, body.joint("chest"), body.joint("pelvis")] + toe)
+    at_frames = consecutive(frames)
+    if isinstance(at_frames, slice):  # the working pose's own rows, as views
+        needed = np.arange(body.skeleton.n_joints)
+    else:  # the limits' joints only, copied
+        needed = body.skeleton.with_ancestors([upper, middle, end, body.joint("chest"), body.joint("pelvis")] + toe)
     columns = np.full(body.skeleton.n_joints, -1)
-    columns[needed] = np.arange(needed.size)  # the limits' joints only, as columns of the poses below
+    columns[needed] = np.arange(needed.size)  # where each joint is in the poses below
     changed = []
 
     def breaks(p, r):
@@ -62,9 +66,9 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
         axis = (e - b) / np.maximum(np.linalg.norm(e - b, axis=1, keepdims=True), 1e-300)
         return b + rotate_about(m - b, axis, angle)
 
-    at_frames = consecutive(frames)
-
     def current():
+        if isinstance(at_frames, slice):
+            return pose.positions[at_frames], pose.rotations[at_frames]
         return np.take(pose.positions[at_frames], needed, axis=1), np.take(pose.rotations[at_frames], needed, axis=1)
 
     def smallest_turns(full, rot, bad):
@@ -124,7 +128,7 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
         for _ in range(BACK_OFF_STEPS):
             mid = 0.5 * (lo + hi)
             joints, local = solve(captured[rows] + mid[:, None] * (targets[rows] - captured[rows]), rows)
-            ok = ~breaks(*(a[:, needed] for a in pose.preview(frames[rows], joints, local)))
+            ok = ~breaks(*(np.take(a, needed, axis=1) for a in pose.preview(frames[rows], joints, local)))
             lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
         share = np.ones(frames.size)
         share[rows] = lo

@@ -101,9 +101,7 @@ def quality(s, edited):
     bones = bones[bones != body.translating_joint()]
     turned = bones[moved[sk.parents[bones]]]
     at = consecutive(edited_frames)
-    length = lambda p, j: np.linalg.norm(p[at, j] - p[at, sk.parents[j]], axis=1)  # noqa: E731  (a bone at a time: small arrays)
-    report["max_bone_length_change"] = max((float(np.abs(length(pos, j) - length(src, j)).max(initial=0.0)) for j in turned),
-                                           default=0.0)
+    report["max_bone_length_change"] = _bone_length_change(pos, src, edited_frames, turned, sk.parents)
     breaks = s.anatomy.broken(pos, rot)
     report["limit_violations"] = {role: {"edited": int((v & ~s.source_breaks[role]).sum()), "source": int(s.source_breaks[role].sum())}
                                   for role, v in breaks.items()}
@@ -136,6 +134,20 @@ def quality(s, edited):
         touched[edited_frames] = True
         report["continuity"] = _continuity(s, edited, joints, touched)
     return report
+
+
+def _bone_length_change(pos, src, frames, bones, parents, block=65536):
+    """The largest change in length of ``bones`` (K,) between poses ``src`` and ``pos`` (F, J, 3)
+    over ``frames`` (N,), ``block`` frames at a time (memory stays bounded)."""
+    worst = 0.0
+    for a in range(0, frames.size if bones.size else 0, block):
+        at = consecutive(frames[a:a + block])
+        lengths = []
+        for p in (pos, src):
+            d = np.take(p[at], bones, axis=1) - np.take(p[at], parents[bones], axis=1)
+            lengths.append(np.sqrt(np.einsum("nki,nki->nk", d, d)))
+        worst = max(worst, float(np.abs(lengths[0] - lengths[1]).max()))
+    return worst
 
 
 def _reach_entry(s, task, pos, start, stop):
