@@ -1,23 +1,26 @@
 """Play a capture on another humanoid skeleton: other names, joint counts, rest poses, proportions.
 
-Joints are matched by role through the mapping files (``mocap.humanoid``), then by name. Rest
-poses are not trusted to agree (the Bandai skeletons rest with their bones along +X, CMU's in a
-T-pose): where a joint's rest bone and the rest body axes do not agree, in a *reference pose*
-(the source's first frame) the target joint is given the world rotation that lays its bone along
-the source's bone and its frame's forward (limbs) or lateral (trunk, head) axis along the source
-body's; where they agree, the rest poses' own relation is kept. Every frame then turns each
-mapped target joint in world space exactly as its source joint turns from the reference:
+Joints are matched by role through the mapping files (``mocap.humanoid``), then by name. Each
+target joint follows its source joint's whole orientation, twist included:
 
-    W_target(t) = W_source(t) W_source(ref)^-1 W_target(ref),
+    W_target(t) = W_source(t) O,    O = W_source(ref)^-1 A_source A_target^-1 W_target(ref_t),
 
-so world bone directions agree with the source's at every frame, and a target that only
-differs in proportions (``scaled``) gets the source's joint angles unchanged. Target joints
-between two matched ones (extra spine or neck segments) share the turn between them, the spine
-and neck then bent (FABRIK) to put the chest and head along the source's; other unmatched
-joints (fingers) keep their rest pose relative to their parent. The pelvis travels as the
-source's, scaled by the ratio of leg lengths so the stride fits the new legs, its feet as high
-over the ground as the target skeleton's own clip has them. Feet are then planted with the
-editing kernels (``mocap.edit.PlantFeet``) to remove the skate new proportions bring.
+where ``A`` is the joint's anatomical frame in each skeleton's reference pose (the source's frame
+``reference``, the target's first row): its bone (to the next joint down the limb or towards the
+head) and, square to it, the body's forward axis (limbs) or lateral axis (trunk, head), both from
+the hips' line and the spine. A joint without a bone of its own on either side (Bandai's hands,
+toes and head end in zero-length End Sites) takes its nearest matched ancestor's frame. Where
+the two rest poses agree (bones parallel, body axes aligned), ``O`` is the rest poses' own
+relation instead, so a target that differs only in proportions (``scaled``) gets the source's
+joint angles, written as the source's very channel values. Either way a joint turns in world
+space exactly as its source joint does, and a round trip comes home.
+
+Target joints between two matched ones (extra spine or neck segments) share the turn between
+them; other unmatched joints (fingers) keep their rest pose under their parent, and the report
+lists them. The pelvis travels the source's path scaled about the source's floor by the ratio of
+leg lengths, lifted so that the target's lowest foot joint rests on that floor (the up axis is
+detected from the source's body). Feet are then planted with the editing kernels
+(``mocap.edit.PlantFeet``) to remove the skate new proportions bring.
 """
 
 import time
@@ -25,22 +28,24 @@ from dataclasses import replace
 
 import numpy as np
 
+from kernels.pose import write_nearest_euler
 from kernels.retarget import compose
-from kernels.rotations import euler_to_quat, matrix_to_quat, quat_to_matrix
+from kernels.rotations import euler_to_quat
 from mocap.edit import PlantFeet, Reach, edit
+from mocap.edit.contacts import Up, detect_up
 from mocap.humanoid import ROLES, SIDES, humanoid
 from mocap.ik import solve_chain, write_rotations
 from mocap.motion import Motion
-from mocap.rotations import cross, quat_mul, quat_rotate
+from mocap.rotations import cross, matrix_to_quat, quat_mul, quat_rotate
 
 REST_AGREES_DEG = 1.0  # rest poses whose bone and body axes agree this well are taken to be the same pose
+SAME = 1e-12  # local rotations this close (1 - |q . q'|) to the source joint's are its own: its channels are copied
+CONJ = np.array([1.0, -1.0, -1.0, -1.0])
 SEGMENTS = {  # name -> (upper role, lower role) per side, or the trunk's
     "arm": ("shoulder", "elbow"), "forearm": ("elbow", "wrist"), "thigh": ("hip", "knee"), "leg": ("knee", "ankle"),
     "foot": ("ankle", "toe"), "pelvis": ("pelvis", "hip"), "trunk": ("pelvis", "chest"), "neck": ("chest", "head"),
 }
 
-
-UP = 1  # retargeting still takes the clips as Y-up (BVH's usual axis)
 
 def _unit(v):
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
@@ -114,20 +119,19 @@ def _descendant(skeleton, j):
 
 
 def _frame(positions, body):
-    """(N, 3, 3) per frame: (lateral, up, forward) body axes, from the hips and the spine."""
+    """(N, 3, 3) per frame: (lateral, up, forward) body axes from the hips' line and the
+    pelvis's bone (both carried by the pelvis's own rotation where its hips and bone hang from it)."""
     lateral = _unit(positions[:, body.joint("left_hip")] - positions[:, body.joint("right_hip")])
-    up = positions[:, body.joint("chest")] - positions[:, body.joint("pelvis")]
+    up = positions[:, _bone_child(body, "pelvis")] - positions[:, body.joint("pelvis")]
     up = _unit(up - np.einsum("ni,ni->n", up, lateral)[:, None] * lateral)
     return np.stack([lateral, up, cross(lateral, up)], axis=-1)
 
 
-def _align(p1, p2, q1, q2):
-    """(3, 3) the rotation taking direction p1 onto q1 exactly and p2 as near q2 as that allows."""
-    def basis(a, b):
-        a = _unit(a)
-        b = _unit(b - b.dot(a) * a)
-        return np.stack([a, b, cross(a, b)], axis=-1)
-    return basis(q1, q2) @ basis(p1, p2).T
+def _basis(primary, secondary):
+    """(3, 3) columns: ``primary`` made unit, ``secondary`` square to it, and their cross product."""
+    a = _unit(primary)
+    b = _unit(secondary - secondary.dot(a) * a)
+    return np.stack([a, b, cross(a, b)], axis=-1)
 
 
 def _rest(motion):
@@ -160,101 +164,166 @@ def _child(skeleton, j, body=None):
     return _bone_child(body, role) if role is not None else _descendant(skeleton, j)
 
 
-def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, plant_feet=True, hands_from=None):
+def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, plant_feet=True, hands_from=None, up=None):
     """The clip ``source`` played on ``target``'s skeleton (``target``: a ``Motion`` whose first
-    row gives any position channels below its root). Returns ``(Motion, report)``.
+    row is its reference pose and gives any position channels below its root). Returns
+    ``(Motion, report)``.
 
-    plant_feet: keep the feet fixed during their contacts (``mocap.edit.PlantFeet``), removing
-    the skate new proportions bring. hands_from: from this frame on, the hands are held where the
-    source's were (scaled like the pelvis's path), as the original work's hand constraints from
-    frame 350. The report gives the mapping names, the roles matched, the legs' length ratio,
-    per limb bone the largest angle (degrees) between its world direction in source and result,
-    per joint whose rest pose agrees with its source joint's the largest turn (degrees) between
-    their local rotations (Table 5.1's comparison; both before the contact edit, whose own report, ``contacts``, says which joints it then moved),
-    time and frames per second.
+    reference: the source's frame taken as its reference pose. plant_feet: keep the feet fixed
+    during their contacts (``mocap.edit.PlantFeet``), removing the skate new proportions bring.
+    hands_from: from this frame on, the hands are held where the source's were (scaled like the
+    pelvis's path), as the original work's hand constraints from frame 350. up: the up axis
+    (``Up`` or ``"y"``, ``"z"`` ...; default: detected from the source's body).
 
-    Target joints between two matched ones (extra spine or neck segments) share the turn
-    between them, each by its share of the distance; other unmatched joints (fingers) keep their
-    rest pose relative to their parent.
+    The report gives the mapping names, the roles matched, the legs' length ratio, and, before
+    the contact edit (whose own report is ``contacts``): per limb bone the largest angle (degrees)
+    between its world direction in source and result; per matched target joint the largest
+    angle between its world turn from the reference frame and its source joint's
+    (``orientation_error_deg``); per joint whose rest pose agrees with its source joint's the
+    largest turn between their local rotations (Table 5.1's comparison); the target joints left
+    at their rest pose (``at_rest``), the source's floor and the target's lowest foot joint
+    (``floor``, heights along the up axis), time and frames per second.
     """
     t0 = time.perf_counter()
+    if not 0 <= reference < source.n_frames:
+        raise ValueError(f"reference must be a frame in [0, {source.n_frames}), found {reference}")
     src_body = humanoid(source.skeleton, mapping)
     dst_body = humanoid(target.skeleton, target_mapping)
     tsk = target.skeleton
     src = source.fk()
-    ref = source[reference:reference + 1].fk()
-    rest, src_rest = _rest(target), _rest(source)
-    src_axes, dst_axes = _frame(ref.positions, src_body)[0], _frame(rest.positions, dst_body)[0]
-    same_rest = np.degrees(np.arccos(np.clip(np.sum(_frame(src_rest.positions, src_body)[0] * dst_axes, axis=0), -1, 1)))
+    up = detect_up(src_body, src.positions) if up is None else up if isinstance(up, Up) else Up.parse(up)
+    dst_ref, rest, src_rest = target[:1].fk(), _rest(target), _rest(source)
+    rests_agree = (np.sum(_frame(src_rest.positions, src_body)[0] * _frame(rest.positions, dst_body)[0], axis=0)
+                   > np.cos(np.radians(REST_AGREES_DEG))).all()
+    if _proper(src_rest, src_body) and _proper(rest, dst_body):  # compared in their rest poses (T-poses, mostly) ...
+        ref_s, ref_d = src_rest, rest
+    else:  # ... or in the source's reference frame and the target's first row
+        ref_s, ref_d = source[reference:reference + 1].fk(), dst_ref
+    source_of, offsets, same_pose = _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, rest)
     n, nj = source.n_frames, tsk.n_joints
-    source_of = np.full(nj, -1, np.int64)
-    same_pose = []  # (source, target) joints whose rest poses agree: their joint angles are comparable
-    offsets = np.tile([1.0, 0.0, 0.0, 0.0], (nj, 1))
-    for s, d, secondary in _pairs(src_body, dst_body):
-        sc, dc = _child(source.skeleton, s, src_body), _child(tsk, d, dst_body)
-        if sc is None or dc is None:
-            continue
-        bone, src_bone = rest.positions[0, dc] - rest.positions[0, d], src_rest.positions[0, sc] - src_rest.positions[0, s]
-        parallel = np.degrees(np.arccos(np.clip(_unit(bone).dot(_unit(src_bone)), -1, 1))) < REST_AGREES_DEG
-        if parallel and (same_rest < REST_AGREES_DEG).all():  # the rest poses agree here: keep their relation
-            offsets[d] = quat_mul(src_rest.rotations[0, s] * [1.0, -1.0, -1.0, -1.0], rest.rotations[0, d])
-            same_pose.append((s, d))
-        else:  # align in the reference pose: the bone along the source's, the body's axis as near as it goes
-            turn = _align(bone, dst_axes[:, secondary], ref.positions[0, sc] - ref.positions[0, s], src_axes[:, secondary])
-            dst_ref = matrix_to_quat_one(turn @ quat_to_matrix_one(rest.rotations[0, d]))
-            offsets[d] = quat_mul(ref.rotations[0, s] * [1.0, -1.0, -1.0, -1.0], dst_ref)  # W_src(ref)^-1 W_dst(ref)
-        source_of[d] = s
-    conj = [1.0, -1.0, -1.0, -1.0]
     parents = tsk.parents.astype(np.int64)
-    rest_local = quat_mul(np.where(parents[:, None] >= 0, rest.rotations[0, np.maximum(parents, 0)], [1.0, 0, 0, 0]) * conj,
-                          rest.rotations[0])
+    rest_local = quat_mul(np.where(parents[:, None] >= 0, rest.rotations[0, np.maximum(parents, 0)], [1.0, 0, 0, 0]) * CONJ,
+                          rest.rotations[0])  # unmatched joints keep their rest pose under their parent ...
     below = _mapped_below(tsk, source_of >= 0)
     share, rest_chain = np.zeros(nj), np.tile([1.0, 0.0, 0.0, 0.0], (nj, 1))
-    for j in np.flatnonzero((below >= 0) & (parents >= 0)):  # each in-between joint's share of the distance
+    for j in np.flatnonzero((below >= 0) & (parents >= 0)):  # ... but those between two matched joints turn too
         p, d = parents[j], below[j]
         path = [d]
         while path[-1] != p:
             path.append(int(parents[path[-1]]))
         lengths = np.linalg.norm(rest.positions[0, path[:-1]] - rest.positions[0, path[1:]], axis=1)[::-1]  # p down to d
-        share[j] = lengths[: path[::-1].index(j)].sum() / max(lengths.sum(), 1e-300)
-        rest_chain[j] = quat_mul(rest.rotations[0, p] * conj, rest.rotations[0, d])
+        share[j] = lengths[: path[::-1].index(j)].sum() / max(lengths.sum(), 1e-300)  # by its distance along the way
+        rest_chain[j] = quat_mul(rest.rotations[0, p] * CONJ, rest.rotations[0, d])
     world, local = np.empty((n, nj, 4)), np.empty((n, nj, 4))
     compose(world, local, src.rotations, source_of, offsets, parents, below.astype(np.int64), share, rest_chain,
             np.ascontiguousarray(rest_local))
-    channels = np.repeat(target.channels[:1], n, axis=0)
-    turning = np.flatnonzero((tsk.rot_cols >= 0).all(1))
-    out = write_rotations(target.with_channels(channels), np.arange(n), turning, np.ascontiguousarray(local[:, turning]))
+    out = _write(source, target, local, source_of)
     for top, bottom in (("pelvis", "chest"), ("chest", "head")):
-        out = _match_span(out, src, src_body, dst_body, rest, src_rest, top, bottom, world[:, dst_body.joint(bottom)])
-    out, ratio = _place_pelvis(out, source, src, src_body, dst_body, rest, src_rest, target)
+        out = _match_span(out, src, src_body, dst_body, rest, src_rest, top, bottom, world[:, dst_body.joint(bottom)], source_of)
+    out, ratio, place, floor = _place_pelvis(out, source, src, src_body, dst_body, rest, src_rest, up)
     out = replace(out, frame_time=source.frame_time, frame_time_text=source.frame_time_text)
     roles = [r for r in ROLES if r in src_body.joints and r in dst_body.joints]
+    at_rest = [tsk.names[j] for j in np.flatnonzero((source_of < 0) & (below < 0) & (tsk.rot_cols >= 0).all(1))]
     report = {"mapping": {"source": src_body.mapping.name, "target": dst_body.mapping.name},
-              "roles": roles, "leg_ratio": ratio, "frames": n,
+              "roles": roles, "leg_ratio": ratio, "frames": n, "up": str(up),
               "bone_direction_error_deg": bone_direction_errors(src, out, roles, src_body, dst_body),
-              "joint_angle_difference_deg": joint_angle_differences(source, out, same_pose)}
+              "orientation_error_deg": orientation_errors(src, out.fk(), source_of, tsk.names, reference),
+              "joint_angle_difference_deg": joint_angle_differences(source, out, same_pose), "at_rest": at_rest}
     tasks = [PlantFeet()] if plant_feet else []
     if hands_from is not None:
         if not 0 <= hands_from < n:
             raise ValueError(f"hands_from must be a frame in [0, {n}), found {hands_from}")
         for hand in ("left_hand", "right_hand"):
-            goal = src.positions[hands_from:, src_body.effector(hand)] * ratio  # the source's world, scaled like the pelvis
-            goal[:, UP] += _lowest_foot(out, dst_body) - _lowest_foot(source, src_body, src) * ratio
-            tasks.append(Reach(hand, goal, hands_from, n, ease_out_frames=0))
+            tasks.append(Reach(hand, place(src.positions[hands_from:, src_body.effector(hand)]), hands_from, n, ease_out_frames=0))
     if tasks:
-        out, report["contacts"] = edit(out, tasks, mapping=dst_body.mapping)
+        out, report["contacts"] = edit(out, tasks, mapping=dst_body.mapping, up=up)
+    report["floor"] = {"source": floor, "target": _lowest_foot(out, dst_body, up)}
     report["time_s"] = time.perf_counter() - t0
     report["frames_per_s"] = n / report["time_s"]
     return out, report
 
 
-def _match_span(motion, src, src_body, dst_body, rest, src_rest, top, bottom, turned):
-    """Bend the joints between ``top`` and ``bottom`` (the spine, the neck) with FABRIK so that
-    ``bottom`` lies from ``top`` along the source's direction, at the target's rest distance,
-    then give ``bottom`` back its world rotation ``turned`` (N, 4): the chest (head) sits where
-    the source's does, however the segments between are split."""
+def _proper(rest, body):
+    """Whether a rest pose (a one-frame ``WorldPose``) stands as a body does: hips apart, across
+    the pelvis's bone (not, as Bandai's, every bone along one axis)."""
+    p = rest.positions[0]
+    hips = p[body.joint("left_hip")] - p[body.joint("right_hip")]
+    bone = p[_bone_child(body, "pelvis")] - p[body.joint("pelvis")]
+    return np.linalg.norm(cross(_unit(hips), _unit(bone))) > 0.5
+
+
+def _secondary(bones, axes, preferred):
+    """The body axis (0 lateral, 1 up, 2 forward) to square a pair's bones (2, 3) against:
+    ``preferred`` unless a bone runs within 60 degrees of it, else the one furthest from both
+    (``axes``: the two poses' (3, 3) body axes)."""
+    near = np.max([np.abs(a.T @ _unit(b)) for a, b in zip(axes, bones)], axis=0)
+    return preferred if near[preferred] < 0.5 else int(np.argmin(near))
+
+
+def _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, dst_rest):
+    """``(source_of (J,), offsets (J, 4), same_pose)``: per target joint the source joint it
+    follows (-1: none) and the constant turn ``O`` with ``W_target = W_source O`` between the
+    reference poses ``ref_s``, ``ref_d`` (one-frame ``WorldPose``; see the module docstring), and
+    the (source, target) pairs whose rest poses agree (``rests_agree``: the body axes do)."""
+    ssk, tsk = src_body.skeleton, dst_body.skeleton
+    body = (_frame(ref_s.positions, src_body)[0], _frame(ref_d.positions, dst_body)[0])
+    source_of = np.full(tsk.n_joints, -1, np.int64)
+    offsets = np.tile([1.0, 0.0, 0.0, 0.0], (tsk.n_joints, 1))
+    frames, same_pose = {}, []  # target joint -> the (source, target) anatomical frames (3, 3) in the reference poses
+    for s, d, preferred in sorted(_pairs(src_body, dst_body), key=lambda pair: pair[1]):  # ancestors first
+        sc, dc = _child(ssk, s, src_body), _child(tsk, d, dst_body)
+        source_of[d] = s
+        if sc is not None and dc is not None:
+            rest_bones = [_unit(p.positions[0, c] - p.positions[0, j]) for p, j, c in ((src_rest, s, sc), (dst_rest, d, dc))]
+            if rests_agree and rest_bones[0].dot(rest_bones[1]) > np.cos(np.radians(REST_AGREES_DEG)):  # the rest poses' relation
+                offsets[d] = quat_mul(src_rest.rotations[0, s] * CONJ, dst_rest.rotations[0, d])
+                same_pose.append((s, d))
+            bones = [p.positions[0, c] - p.positions[0, j] for p, j, c in ((ref_s, s, sc), (ref_d, d, dc))]
+            k = _secondary(bones, body, preferred)
+            frames[d] = tuple(_basis(b, axes[:, k]) for b, axes in zip(bones, body))
+            if same_pose and same_pose[-1] == (s, d):
+                continue
+        else:  # no bone of its own on one side: its nearest matched ancestor's frame
+            a = int(tsk.parents[d])
+            while a >= 0 and a not in frames:
+                a = int(tsk.parents[a])
+            frames[d] = frames[a] if a >= 0 else body
+        a_s, a_d = frames[d]
+        offsets[d] = quat_mul(quat_mul(ref_s.rotations[0, s] * CONJ, matrix_to_quat(a_s @ a_d.T)), ref_d.rotations[0, d])
+    return source_of, offsets, same_pose
+
+
+def _write(source, target, local, source_of):
+    """The target's clip with the local rotations ``local`` (F, J, 4): a joint whose rotation is
+    its source joint's, in the same Euler order, gets the source's channel values; one in the same
+    order otherwise the triple nearest the source's at each frame; the rest triples continuous
+    over frames. Other channels are the target's first row."""
+    ssk, tsk = source.skeleton, target.skeleton
+    channels = np.repeat(target.channels[:1], source.n_frames, axis=0)
+    turning = np.flatnonzero((tsk.rot_cols >= 0).all(1))
+    s = source_of[turning]
+    ordered = (s >= 0) & (ssk.rot_cols[np.maximum(s, 0)] >= 0).all(1) & (ssk.rot_axes[np.maximum(s, 0)] == tsk.rot_axes[turning]).all(1)
+    same = np.zeros(turning.size, bool)
+    if ordered.any():
+        src_local = source.local_rotations[:, s[ordered]]
+        same[ordered] = (1.0 - np.abs(np.einsum("nki,nki->nk", src_local, local[:, turning[ordered]])) < SAME).all(0)
+        channels[:, tsk.rot_cols[turning[ordered]]] = source.channels[:, ssk.rot_cols[s[ordered]]]
+    changed = np.zeros(local.shape[:2], bool)
+    changed[:, turning[ordered & ~same]] = True
+    write_nearest_euler(channels, np.ascontiguousarray(local), changed, tsk.rot_cols, tsk.rot_axes)
+    out = target.with_channels(channels)
+    rest = turning[~ordered]
+    return write_rotations(out, np.arange(out.n_frames), rest, np.ascontiguousarray(local[:, rest])) if rest.size else out
+
+
+def _match_span(motion, src, src_body, dst_body, rest, src_rest, top, bottom, turned, source_of):
+    """Where the joints between ``top`` and ``bottom`` (the spine, the neck) all lack a
+    counterpart, bend them with FABRIK so that ``bottom`` lies from ``top`` along the source's
+    direction, at the target's rest distance, then give ``bottom`` back its world rotation
+    ``turned`` (N, 4): the chest (head) sits where the source's does, however the segments
+    between are split, and every matched joint keeps its source joint's orientation."""
     chain = dst_body.path(top, bottom)
-    if chain.size < 3:
+    if chain.size < 3 or (source_of[chain[1:-1]] >= 0).any():
         return motion
     span = src.positions[:, src_body.joint(bottom)] - src.positions[:, src_body.joint(top)]
     rest_length = np.linalg.norm(rest.positions[0, chain[-1]] - rest.positions[0, chain[0]])
@@ -263,7 +332,7 @@ def _match_span(motion, src, src_body, dst_body, rest, src_rest, top, bottom, tu
     goal = start.positions[:, -1] + span * (rest_length / max(src_length, 1e-300))
     motion, _ = solve_chain(motion, int(chain[-1]), int(chain[1]), goal, tolerance=1e-6 * rest_length)
     parent = motion.fk(joints=[int(chain[-2])])
-    local = quat_mul(parent.rotations[:, -1] * [1.0, -1.0, -1.0, -1.0], turned)
+    local = quat_mul(parent.rotations[:, -1] * CONJ, turned)
     return write_rotations(motion, np.arange(motion.n_frames), chain[-1:], np.ascontiguousarray(local[:, None]))
 
 
@@ -281,18 +350,6 @@ def _mapped_below(skeleton, mapped):
     return out
 
 
-def matrix_to_quat_one(m):
-    out = np.empty((1, 4))
-    matrix_to_quat(out, np.ascontiguousarray(m[None]))
-    return out[0]
-
-
-def quat_to_matrix_one(q):
-    out = np.empty((1, 3, 3))
-    quat_to_matrix(out, np.ascontiguousarray(np.asarray(q, np.float64)[None]))
-    return out[0]
-
-
 def _leg(body, positions):
     return sum(np.linalg.norm(np.diff(positions[0, body.path(f"{s}_hip", f"{s}_ankle")], axis=0), axis=1).sum()
                for s in SIDES) / 2
@@ -305,26 +362,30 @@ def _foot_joints(body):
     return feet + [int(c) for f in feet for c in sk.children(f) if sk.end_site[c]]
 
 
-def _lowest_foot(motion, body, pose=None):
-    """The height under the clip's feet: the 2nd percentile over frames of its lowest foot joint."""
+def _lowest_foot(motion, body, up, pose=None):
+    """The height (along ``up``) under the clip's feet: the 2nd percentile over frames of its
+    lowest foot joint (``pose``: the clip's full FK, if at hand)."""
     feet = _foot_joints(body)
     pose = motion.fk(joints=feet) if pose is None else pose
-    return float(np.percentile(pose.positions[:, np.searchsorted(pose.joints, feet), UP].min(1), 2))
+    return float(np.percentile(up.height(pose.positions[:, np.searchsorted(pose.joints, feet)]).min(1), 2))
 
 
-def _place_pelvis(motion, source, src, src_body, dst_body, rest, src_rest, target):
-    """Move the target's pelvis along the source's path scaled by the ratio of leg lengths, and
-    up or down so that its lowest foot joint is as high above the ground (y = 0) as in the
-    target's own clip (where its joints sit over the soles is the skeleton's own)."""
+def _place_pelvis(motion, source, src, src_body, dst_body, rest, src_rest, up):
+    """Move the target's pelvis along the source's path scaled about the source's floor by the
+    ratio of leg lengths, then along ``up`` so that its lowest foot joint rests on that floor.
+    Returns ``(motion, ratio, place, floor)``: ``place`` maps source positions (..., 3) as the
+    pelvis's path was mapped; ``floor`` is the source's floor height."""
     ratio = _leg(dst_body, rest.positions) / _leg(src_body, src_rest.positions)
+    floor = _lowest_foot(source, src_body, up, src)
     pelvis = dst_body.joint("pelvis")
     feet = _foot_joints(dst_body)
     now = motion.fk(joints=[pelvis] + feet)
     at = np.searchsorted(now.joints, [pelvis] + feet)
-    delta = src.positions[:, src_body.joint("pelvis")] * ratio - now.positions[:, at[0]]
-    lowest = float(np.percentile((now.positions[:, at[1:], UP] + delta[:, UP, None]).min(1), 2))  # moving the pelvis moves the feet
-    delta[:, UP] += _lowest_foot(target, dst_body) - lowest
-    return _move(motion, dst_body, delta), ratio
+    base = floor * up.vector
+    delta = base + (src.positions[:, src_body.joint("pelvis")] - base) * ratio - now.positions[:, at[0]]
+    lowest = float(np.percentile(up.height(now.positions[:, at[1:]] + delta[:, None]).min(1), 2))  # the feet move with it
+    lift = (floor - lowest) * up.vector
+    return _move(motion, dst_body, delta + lift), ratio, lambda p: base + (p - base) * ratio + lift, floor
 
 
 def _move(motion, body, delta):
@@ -376,3 +437,19 @@ def bone_direction_errors(a, b, roles, src_body, dst_body):
                      None if isinstance(a, Motion) else a)
     dst = directions(b, dst_body, [c for _, c in bones.values()])
     return {r: float(np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", src[r], dst[r]), -1, 1))).max()) for r in bones}
+
+
+def orientation_errors(src, result, source_of, names, reference):
+    """``{target joint name: degrees}`` per matched target joint, the largest angle over frames
+    between its world turn from the ``reference`` frame and its source joint's (``src``,
+    ``result``: full ``WorldPose`` of source and result)."""
+    joints = np.flatnonzero(source_of >= 0)
+    if not joints.size:
+        return {}
+
+    def turns(rotations):
+        return quat_mul(rotations, rotations[reference:reference + 1] * CONJ)
+
+    a, b = turns(src.rotations[:, source_of[joints]]), turns(result.rotations[:, joints])
+    angle = 2.0 * np.degrees(np.arccos(np.clip(np.abs(np.einsum("nki,nki->nk", a, b)), 0.0, 1.0)))
+    return {names[j]: float(e) for j, e in zip(joints, angle.max(0))}
