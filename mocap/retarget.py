@@ -143,15 +143,16 @@ def _rest(motion):
 
 
 def _pairs(src_body, dst_body):
-    """``[(source joint, target joint, secondary axis)]``: joints of the same role, then joints
-    of the same name that no role claims on either side (so a scaled copy matches whole). The
-    secondary axis aligning the reference (0 lateral, 2 forward) is lateral for the trunk and
-    head, forward for limbs."""
+    """``[(source joint, target joint, secondary axis)]``: joints of the same role, then, between
+    skeletons of one convention (one mapping), joints of the same name that no role claims on
+    either side (so a scaled copy matches whole; across conventions a shared name such as
+    ``Spine`` need not be the same segment). The preferred secondary axis of the anatomical
+    frame (0 lateral, 2 forward) is lateral for the trunk and head, forward for limbs."""
     pairs = [(src_body.joint(r), dst_body.joint(r), 0 if r in ("pelvis", "chest", "head") else 2)
              for r in ROLES if r in src_body.joints and r in dst_body.joints]
     claimed_src, claimed_dst = set(src_body.joints.values()), set(dst_body.joints.values())
     ssk, tsk = src_body.skeleton, dst_body.skeleton
-    for d, name in enumerate(tsk.names):
+    for d, name in enumerate(tsk.names if src_body.mapping.name == dst_body.mapping.name else ()):
         s = ssk._index.get(name)
         if s is not None and s not in claimed_src and d not in claimed_dst and not tsk.end_site[d]:
             pairs.append((s, d, 2))
@@ -356,10 +357,8 @@ def _leg(body, positions):
 
 
 def _foot_joints(body):
-    """The ankles, toes and their End Sites."""
-    sk = body.skeleton
-    feet = [body.joint(f"{s}_{p}") for s in SIDES for p in ("ankle", "toe") if f"{s}_{p}" in body.joints]
-    return feet + [int(c) for f in feet for c in sk.children(f) if sk.end_site[c]]
+    """The ankles and toes (the foot points contacts are detected on)."""
+    return [body.joint(f"{s}_{p}") for s in SIDES for p in ("ankle", "toe") if f"{s}_{p}" in body.joints]
 
 
 def _lowest_foot(motion, body, up, pose=None):

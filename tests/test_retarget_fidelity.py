@@ -1,0 +1,172 @@
+"""Retargeting judged by its result: FK of the written files (``tests.motion_measures``, which
+shares no code with the solver), not the retarget report.
+
+- the smaller character of Table 5.1 stands on the source's floor and skates no more than it;
+- without planting, it gets the source's very rotation channels;
+- across conventions (CMU, Bandai, Mixamo names, PyMO/Mova, BioVision-style) every joint the two
+  skeletons share turns in world space as the source's does, head, hands and toes included;
+- a round trip comes home: orientations within 2 degrees, joints within 1 % of the body's height
+  (not through skeletons with fewer spine segments: ``BOUND``).
+"""
+
+import numpy as np
+import pytest
+
+import tests.motion_measures as mm
+from conftest import DATA, SHARED, load_quiet
+from mocap import save
+from mocap.cli import sample_path
+from mocap.retarget import retarget, scaled
+
+TABLE_5_1 = {"arm": 18 / 32, "forearm": 22 / 38, "trunk": 25 / 42, "pelvis": 7 / 7, "thigh": 32 / 48, "leg": 38 / 51,
+             "foot": 10 / 22}
+BANDAI = SHARED / "bandai1_walk_normal_001.bvh"
+WALKS = [sample_path(), DATA / "cmu-max_131_01_mj-start-walk-stop.bvh", DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh"]
+WALKS += [p for p in (SHARED / "xia-cmuskel_neutral_01_walk.bvh", BANDAI) if p.exists()]
+needs_bandai = pytest.mark.skipif(not BANDAI.exists(), reason="needs the Bandai clips of ../shared")
+
+# Joints that mean the same on every skeleton here, found by name (not through mocap's mappings):
+# the measurement module's table, and each elbow's and knee's parent (the upper arm and thigh).
+EXTRA = {"elbow": ["{S}ForeArm", "LowerArm_{s}", "{S}Elbow"]}
+
+
+def _written(motion, tmp_path, name):
+    path = tmp_path / f"{name}.bvh"
+    save(motion, path)
+    return load_quiet(path)
+
+
+def _shared(motion):
+    """``{role: joint}`` of the joints compared."""
+    names, parents = [n.split(":")[-1] for n in motion.skeleton.names], motion.skeleton.parents  # (mixamorig:Hips)
+    t = mm.humanoid_table(names)
+    out = {"hips": t["hips"], "head": t["head"]}
+    for side, fmt in (("left", dict(S="Left", s="L")), ("right", dict(S="Right", s="R"))):
+        for role in ("wrist", "hip", "knee", "ankle", "toe"):
+            out[f"{side}_{role}"] = t[side][role]
+        out[f"{side}_thigh"] = int(parents[t[side]["knee"]])
+        elbow = next((names.index(c.format(**fmt)) for c in EXTRA["elbow"] if c.format(**fmt) in names), None)
+        if elbow is not None:
+            out[f"{side}_elbow"], out[f"{side}_upper_arm"] = elbow, int(parents[elbow])
+    return out
+
+
+def _turns(world, joints):
+    """World turns from frame 0 (F, K, 4) scalar-last, of ``joints``."""
+    q = world[:, joints]
+    return mm._qmul(q, q[:1] * [-1.0, -1.0, -1.0, 1.0])
+
+
+def _angle(a, b):
+    return np.degrees(2.0 * np.arccos(np.clip(np.abs((a * b).sum(-1)), 0.0, 1.0)))
+
+
+def _leg(positions, t, frames):
+    return np.mean([mm.leg_length(positions[frames], t[s]["hip"], t[s]["knee"], t[s]["ankle"]) for s in ("left", "right")])
+
+
+def _floor_and_skate(motion):
+    """(up, floor, leg, {side: pivot skate}) of a clip, detected afresh."""
+    pos, _, _ = mm.fk_full(motion)
+    t = mm.humanoid_table(motion.skeleton.names)
+    tpose = mm.is_tpose_frame0(motion, pos)
+    frames = slice(1, None) if tpose else slice(None)
+    up = mm.up_axis(pos[frames], motion.skeleton.names, t)
+    leg = _leg(pos, t, frames)
+    feet = [t[s][r] for s in ("left", "right") for r in ("ankle", "toe")]
+    floor = mm.floor_height(pos[frames][:, feet], up)
+    skate = {s: mm.foot_measures(pos[frames, t[s]["ankle"]], pos[frames, t[s]["toe"]], motion.frame_time, leg, up, floor)
+             for s in ("left", "right")}
+    return up, floor, leg, skate
+
+
+@pytest.mark.parametrize("path", WALKS, ids=lambda p: p.stem.split("_")[0])
+def test_the_smaller_character_stands_on_the_source_floor_and_skates_no_more(path, tmp_path):
+    source = load_quiet(path)
+    small = _written(retarget(source, scaled(source, TABLE_5_1))[0], tmp_path, "small")
+    up, floor, _, before = _floor_and_skate(source)
+    up_small, floor_small, leg_small, after = _floor_and_skate(small)
+    assert up_small == up
+    assert abs(floor_small - floor) <= 0.02 * leg_small, (floor, floor_small, leg_small)
+    for side in ("left", "right"):
+        assert after[side]["pivot_skate"] <= before[side]["pivot_skate"] * 1.0 + 1e-3 * leg_small, (side, before, after)
+
+
+@pytest.mark.parametrize("path", WALKS, ids=lambda p: p.stem.split("_")[0])
+def test_the_smaller_character_without_planting_gets_the_source_rotation_channels(path, tmp_path):
+    source = load_quiet(path)
+    small = _written(retarget(source, scaled(source, TABLE_5_1), plant_feet=False)[0], tmp_path, "small")
+    sk = source.skeleton
+    cols = sk.rot_cols[sk.rot_cols >= 0]
+    assert np.array_equal(small.channels[:, cols], source.channels[:, cols])
+
+
+def _mixamo_walk():
+    """The bundled walk under Mixamo's names (mixamorig:...), its spine named otherwise."""
+    text = sample_path().read_text()
+    for name in ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot",
+                 "RightToeBase", "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand", "RightShoulder", "RightArm",
+                 "RightForeArm", "RightHand", "Head"]:
+        text = text.replace(f"JOINT {name}\n", f"JOINT mixamorig:{name}\n")
+    text = text.replace("ROOT Hips", "ROOT mixamorig:Hips")
+    for name in ["LowerBack", "Spine1", "Spine", "Neck1", "Neck"]:
+        text = text.replace(f"JOINT {name}\n", f"JOINT rig_{name}\n")
+    import mocap
+
+    return mocap.parse(text.encode())
+
+
+def _target(name):
+    if name == "mixamo":
+        return _mixamo_walk()
+    return load_quiet({"bandai": BANDAI, "pymo": DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh",
+                       "assimp": DATA / "assimp_boxing-toes.bvh", "cmu-max": DATA / "cmu-max_131_01_mj-start-walk-stop.bvh"}[name])
+
+
+TARGETS = [pytest.param("bandai", marks=needs_bandai), "mixamo", "pymo", "assimp", "cmu-max"]
+# Where the middle skeleton has fewer spine segments, the walk's own spine bend cannot travel
+# through it and back: Bandai's first spine bone hangs from the pelvis (the walk's LowerBack turn
+# is lost; measured 2.0 % of the height at worst), PyMO/Mova's chest hangs straight from the hips
+# (5.8 %). Every shared joint's orientation still comes home within 2 degrees.
+BOUND = {"bandai": 0.021, "pymo": 0.06}
+
+
+def _shared_roles(a, b):
+    ja, jb = _shared(a), _shared(b)
+    roles = sorted(set(ja) & set(jb))
+    return [ja[r] for r in roles], [jb[r] for r in roles], roles
+
+
+@pytest.mark.parametrize("name", TARGETS)
+def test_every_shared_joint_turns_as_the_source_does(name, tmp_path):
+    """World turns from frame 0 of every shared joint (hips, thighs, knees, ankles, toes, upper
+    arms, elbows, wrists, head) within 2 degrees of the source's on every frame, both ways."""
+    walk = load_quiet(sample_path())
+    target = _target(name)
+    pairs = [(walk, target)] + ([(target, walk)] if name == "bandai" else [])
+    for source, onto in pairs:
+        out = _written(retarget(source, onto, plant_feet=False)[0], tmp_path, "out")
+        _, _, w_src = mm.fk_full(source)
+        _, _, w_out = mm.fk_full(out)
+        a, b, roles = _shared_roles(source, out)
+        error = _angle(_turns(w_src, a), _turns(w_out, b)).max(0)
+        assert error.max() < 2.0, dict(zip(roles, error.round(2)))
+        for role in ("head", "left_wrist", "right_wrist", "left_toe", "right_toe"):  # animated, as the source's
+            j = b[roles.index(role)]
+            assert _angle(w_out[:, j], w_out[:1, j]).max() > 1.0, role
+
+
+@pytest.mark.parametrize("name", TARGETS)
+def test_a_round_trip_comes_home(name, tmp_path):
+    walk = load_quiet(sample_path())
+    there = _written(retarget(walk, _target(name), plant_feet=False)[0], tmp_path, "there")
+    back = _written(retarget(there, walk, plant_feet=False)[0], tmp_path, "back")
+    p0, _, w0 = mm.fk_full(walk)
+    p1, _, w1 = mm.fk_full(back)
+    a, _, roles = _shared_roles(walk, there)
+    error = _angle(w0[:, a], w1[:, a]).max(0)
+    assert error.max() < 2.0, dict(zip(roles, error.round(2)))
+    up = mm.up_axis(p0[1:], walk.skeleton.names)[0]
+    height = np.median(p0[1:, :, up].max(1) - p0[1:, :, up].min(1))
+    moved = np.linalg.norm(p0[:, a] - p1[:, a], axis=-1).max(0) / height
+    assert moved.max() < BOUND.get(name, 0.01), dict(zip(roles, moved.round(4)))
