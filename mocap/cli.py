@@ -270,7 +270,12 @@ def cmd_retarget(args):
     worst = max(report["bone_direction_error_deg"].values())
     print(f"{args.output}: {out.n_frames} frames on {'the scaled skeleton' if args.scale else args.to} "
           f"(mappings {report['mapping']['source']} -> {report['mapping']['target']}, legs x{report['leg_ratio']:.3f})")
-    print(f"  limb bones' world directions within {worst:.2g} degrees of the source's before contacts")
+    print(f"  limb bones' world directions within {worst:.2g} degrees of the source's before contacts, "
+          f"joints' world turns within {max(report['orientation_error_deg'].values(), default=0.0):.2g}")
+    if report["at_rest"]:
+        print(f"  no counterpart, left at rest: {', '.join(report['at_rest'])}")
+    print(f"  lowest foot joint {report['floor']['target']:.4g} over the source's floor at {report['floor']['source']:.4g} "
+          f"(up {report['up']})")
     angles = report["joint_angle_difference_deg"]
     if angles:
         print(f"  {len(angles)} joints resting as their source's: local angles within {max(angles.values()):.2g} degrees", file=sys.stdout)
@@ -541,7 +546,7 @@ def parser():
 
     s = sub.add_parser("retarget", help="play a clip on another skeleton",
                        description="Retarget IN.bvh onto a skeleton from TARGET.bvh, or onto a copy of its own with "
-                                   "segments scaled; feet planted by IK. World bone directions follow the source.")
+                                   "segments scaled; feet planted by IK. Every matched joint follows its source joint's whole orientation.")
     s.add_argument("input", metavar="IN.bvh")
     s.add_argument("--to", metavar="TARGET.bvh", help="the skeleton to play the clip on (its first row gives any "
                                                          "position channels below the root)")
