@@ -5,10 +5,11 @@ target joint follows its source joint's whole orientation, twist included:
 
     W_target(t) = W_source(t) O,    O = W_source(ref)^-1 A_source A_target^-1 W_target(ref_t),
 
-where ``A`` is the joint's anatomical frame in each skeleton's reference pose (the source's frame
-``reference``, the target's first row): its bone (to the next joint down the limb or towards the
-head) and, square to it, the body's forward axis (limbs) or lateral axis (trunk, head), both from
-the hips' line and the spine. A joint without a bone of its own on either side (Bandai's hands,
+where ``A`` is the joint's anatomical frame in each skeleton's reference pose (the rest poses
+where both stand as a body does, else the source's frame ``reference`` and the target's first
+row): its bone (to the next joint down the limb or towards the head) and, square to it, the
+body's forward axis (limbs) or lateral axis (trunk, head) from the hips' line and the pelvis's
+bone, or whichever body axis the bones run furthest from. A joint without a bone of its own on either side (Bandai's hands,
 toes and head end in zero-length End Sites) takes its nearest matched ancestor's frame. Where
 the two rest poses agree (bones parallel, body axes aligned), ``O`` is the rest poses' own
 relation instead, so a target that differs only in proportions (``scaled``) gets the source's
