@@ -36,6 +36,20 @@ def load_quiet(path, **kw):
         return mocap.load(path, **kw)
 
 
+def mixamo_walk():
+    """The bundled walk under Mixamo's names (mixamorig:...), the joints beyond Mixamo's roles
+    (its spine and neck, named otherwise in Mixamo) renamed ``rig_...``."""
+    text = sample_path().read_text()
+    for name in ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot",
+                 "RightToeBase", "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand", "RightShoulder", "RightArm",
+                 "RightForeArm", "RightHand", "Head"]:
+        text = text.replace(f"JOINT {name}\n", f"JOINT mixamorig:{name}\n")
+    text = text.replace("ROOT Hips", "ROOT mixamorig:Hips")
+    for name in ["LowerBack", "Spine1", "Spine", "Neck1", "Neck"]:
+        text = text.replace(f"JOINT {name}\n", f"JOINT rig_{name}\n")
+    return mocap.parse(text.encode())
+
+
 @pytest.fixture(params=CLIPS, ids=lambda p: p.stem, scope="session")
 def clip(request):
     """Every real clip: the bundled one, ``tests/data/`` and, when present, ``../shared/data/bvh``."""

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import mocap
-from conftest import DATA, SHARED, load_quiet
+from conftest import DATA, SHARED, load_quiet, mixamo_walk
 from mocap.cli import main, sample_path
 from mocap.humanoid import SIDES, humanoid
 from mocap.retarget import retarget, scaled
@@ -107,15 +107,7 @@ def test_cli_retarget(tmp_path, capsys):
 def test_onto_a_mixamo_rig_and_back(walk):
     """The walk's skeleton under Mixamo's names (mixamorig:...), joints beyond Mixamo's roles
     renamed away: found by the mixamo mapping, bones along the source's, and back again."""
-    text = sample_path().read_text()
-    for name in ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot",
-                 "RightToeBase", "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand", "RightShoulder", "RightArm",
-                 "RightForeArm", "RightHand", "Head"]:
-        text = text.replace(f"JOINT {name}\n", f"JOINT mixamorig:{name}\n")
-    text = text.replace("ROOT Hips", "ROOT mixamorig:Hips")
-    for name in ["LowerBack", "Spine1", "Spine", "Neck1", "Neck"]:  # Mixamo's spine is named otherwise
-        text = text.replace(f"JOINT {name}\n", f"JOINT rig_{name}\n")
-    rig = mocap.parse(text.encode())
+    rig = mixamo_walk()
     there, report = retarget(walk, rig, plant_feet=False)
     assert report["mapping"] == {"source": "cmu", "target": "mixamo"} and max(report["bone_direction_error_deg"].values()) < 1e-4
     back, _ = retarget(there, walk, plant_feet=False)

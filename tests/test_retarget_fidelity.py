@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import tests.motion_measures as mm
-from conftest import DATA, SHARED, load_quiet
+from conftest import DATA, SHARED, load_quiet, mixamo_walk
 from mocap import save
 from mocap.cli import sample_path
 from mocap.retarget import retarget, scaled
@@ -101,24 +101,9 @@ def test_the_smaller_character_without_planting_gets_the_source_rotation_channel
     assert np.array_equal(small.channels[:, cols], source.channels[:, cols])
 
 
-def _mixamo_walk():
-    """The bundled walk under Mixamo's names (mixamorig:...), its spine named otherwise."""
-    text = sample_path().read_text()
-    for name in ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot",
-                 "RightToeBase", "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand", "RightShoulder", "RightArm",
-                 "RightForeArm", "RightHand", "Head"]:
-        text = text.replace(f"JOINT {name}\n", f"JOINT mixamorig:{name}\n")
-    text = text.replace("ROOT Hips", "ROOT mixamorig:Hips")
-    for name in ["LowerBack", "Spine1", "Spine", "Neck1", "Neck"]:
-        text = text.replace(f"JOINT {name}\n", f"JOINT rig_{name}\n")
-    import mocap
-
-    return mocap.parse(text.encode())
-
-
 def _target(name):
     if name == "mixamo":
-        return _mixamo_walk()
+        return mixamo_walk()
     return load_quiet({"bandai": BANDAI, "pymo": DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh",
                        "assimp": DATA / "assimp_boxing-toes.bvh", "cmu-max": DATA / "cmu-max_131_01_mj-start-walk-stop.bvh"}[name])
 
