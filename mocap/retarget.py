@@ -277,13 +277,12 @@ def _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, dst_rest
         source_of[d] = s
         if sc is not None and dc is not None:
             rest_bones = [_unit(p.positions[0, c] - p.positions[0, j]) for p, j, c in ((src_rest, s, sc), (dst_rest, d, dc))]
+            bones = [p.positions[0, c] - p.positions[0, j] for p, j, c in ((ref_s, s, sc), (ref_d, d, dc))]
+            k = _secondary(bones, body, preferred)
+            frames[d] = tuple(_basis(b, axes[:, k]) for b, axes in zip(bones, body))  # (for boneless joints below)
             if rests_agree and rest_bones[0].dot(rest_bones[1]) > np.cos(np.radians(REST_AGREES_DEG)):  # the rest poses' relation
                 offsets[d] = quat_mul(src_rest.rotations[0, s] * CONJ, dst_rest.rotations[0, d])
                 same_pose.append((s, d))
-            bones = [p.positions[0, c] - p.positions[0, j] for p, j, c in ((ref_s, s, sc), (ref_d, d, dc))]
-            k = _secondary(bones, body, preferred)
-            frames[d] = tuple(_basis(b, axes[:, k]) for b, axes in zip(bones, body))
-            if same_pose and same_pose[-1] == (s, d):
                 continue
         else:  # no bone of its own on one side: its nearest matched ancestor's frame
             a = int(tsk.parents[d])

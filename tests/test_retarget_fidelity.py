@@ -1,8 +1,8 @@
 """Retargeting judged by its result: FK of the written files (``tests.motion_measures``, which
 shares no code with the solver), not the retarget report.
 
-- the smaller character of Table 5.1 stands on the source's floor and skates no more than it;
-- without planting, it gets the source's very rotation channels;
+- the smaller character of Table 5.1 stands on the source's floor and skates no more than it, and
+  without planting gets the source's very rotation channels (every corpus clip);
 - across conventions (CMU, Bandai, Mixamo names, PyMO/Mova, BioVision-style) every joint the two
   skeletons share turns in world space as the source's does, head, hands and toes included;
 - a round trip comes home: orientations within 2 degrees, joints within 1 % of the body's height
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import tests.motion_measures as mm
-from conftest import DATA, SHARED, load_quiet, mixamo_walk
+from conftest import CLIPS, DATA, SHARED, load_quiet, mixamo_walk
 from mocap import save
 from mocap.cli import sample_path
 from mocap.retarget import retarget, scaled
@@ -21,8 +21,6 @@ from mocap.retarget import retarget, scaled
 TABLE_5_1 = {"arm": 18 / 32, "forearm": 22 / 38, "trunk": 25 / 42, "pelvis": 7 / 7, "thigh": 32 / 48, "leg": 38 / 51,
              "foot": 10 / 22}
 BANDAI = SHARED / "bandai1_walk_normal_001.bvh"
-WALKS = [sample_path(), DATA / "cmu-max_131_01_mj-start-walk-stop.bvh", DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh"]
-WALKS += [p for p in (SHARED / "xia-cmuskel_neutral_01_walk.bvh", BANDAI) if p.exists()]
 needs_bandai = pytest.mark.skipif(not BANDAI.exists(), reason="needs the Bandai clips of ../shared")
 
 # Joints that mean the same on every skeleton here, found by name (not through mocap's mappings):
@@ -80,7 +78,7 @@ def _floor_and_skate(motion):
     return up, floor, leg, skate
 
 
-@pytest.mark.parametrize("path", WALKS, ids=lambda p: p.stem.split("_")[0])
+@pytest.mark.parametrize("path", CLIPS, ids=lambda p: p.stem)
 def test_the_smaller_character_stands_on_the_source_floor_and_skates_no_more(path, tmp_path):
     source = load_quiet(path)
     small = _written(retarget(source, scaled(source, TABLE_5_1))[0], tmp_path, "small")
@@ -92,7 +90,7 @@ def test_the_smaller_character_stands_on_the_source_floor_and_skates_no_more(pat
         assert after[side]["pivot_skate"] <= before[side]["pivot_skate"] * 1.0 + 1e-3 * leg_small, (side, before, after)
 
 
-@pytest.mark.parametrize("path", WALKS, ids=lambda p: p.stem.split("_")[0])
+@pytest.mark.parametrize("path", CLIPS, ids=lambda p: p.stem)
 def test_the_smaller_character_without_planting_gets_the_source_rotation_channels(path, tmp_path):
     source = load_quiet(path)
     small = _written(retarget(source, scaled(source, TABLE_5_1), plant_feet=False)[0], tmp_path, "small")
