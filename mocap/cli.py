@@ -274,8 +274,8 @@ def cmd_retarget(args):
           f"joints' world turns within {max(report['orientation_error_deg'].values(), default=0.0):.2g}")
     if report["at_rest"]:
         print(f"  no counterpart, left at rest: {', '.join(report['at_rest'])}")
-    print(f"  lowest foot joint {report['floor']['target']:.4g} over the source's floor at {report['floor']['source']:.4g} "
-          f"(up {report['up']})")
+    print(f"  lowest ankle or toe (2nd percentile) at {report['floor']['target']:.4g}, the source's floor at "
+          f"{report['floor']['source']:.4g} (up {report['up']})")
     angles = report["joint_angle_difference_deg"]
     if angles:
         print(f"  {len(angles)} joints resting as their source's: local angles within {max(angles.values()):.2g} degrees", file=sys.stdout)
