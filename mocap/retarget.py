@@ -221,7 +221,7 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
             np.ascontiguousarray(rest_local))
     out = _write(source, target, local, source_of)
     for top, bottom in (("pelvis", "chest"), ("chest", "head")):
-        out = _match_span(out, src, src_body, dst_body, rest, src_rest, top, bottom, world[:, dst_body.joint(bottom)], source_of)
+        out = _match_span(out, src, src_body, dst_body, rest, top, bottom, world[:, dst_body.joint(bottom)], source_of)
     out, ratio, place, floor = _place_pelvis(out, source, src, src_body, dst_body, rest, src_rest, up)
     out = replace(out, frame_time=source.frame_time, frame_time_text=source.frame_time_text)
     roles = [r for r in ROLES if r in src_body.joints and r in dst_body.joints]
@@ -317,21 +317,26 @@ def _write(source, target, local, source_of):
     return write_rotations(out, np.arange(out.n_frames), rest, np.ascontiguousarray(local[:, rest])) if rest.size else out
 
 
-def _match_span(motion, src, src_body, dst_body, rest, src_rest, top, bottom, turned, source_of):
+def _match_span(motion, src, src_body, dst_body, rest, top, bottom, turned, source_of):
     """Where the joints between ``top`` and ``bottom`` (the spine, the neck) all lack a
-    counterpart, bend them with FABRIK so that ``bottom`` lies from ``top`` along the source's
-    direction, at the target's rest distance, then give ``bottom`` back its world rotation
-    ``turned`` (N, 4): the chest (head) sits where the source's does, however the segments
-    between are split, and every matched joint keeps its source joint's orientation."""
+    counterpart, bend them with FABRIK so that ``bottom`` lies from ``top`` in the source's
+    direction, at the free chain's rest span from its first joint (whose bone from ``top`` turns
+    with ``top``), then give ``bottom`` back its world rotation ``turned`` (N, 4): the chest
+    (head) points from the pelvis (chest) as the source's does, however the segments between are
+    split, and a round trip through a skeleton with another split comes home. Every matched joint
+    keeps its source joint's orientation."""
     chain = dst_body.path(top, bottom)
     if chain.size < 3 or (source_of[chain[1:-1]] >= 0).any():
         return motion
     span = src.positions[:, src_body.joint(bottom)] - src.positions[:, src_body.joint(top)]
-    rest_length = np.linalg.norm(rest.positions[0, chain[-1]] - rest.positions[0, chain[0]])
-    src_length = np.linalg.norm(src_rest.positions[0, src_body.joint(bottom)] - src_rest.positions[0, src_body.joint(top)])
-    start = motion.fk(joints=[int(chain[0])])
-    goal = start.positions[:, -1] + span * (rest_length / max(src_length, 1e-300))
-    motion, _ = solve_chain(motion, int(chain[-1]), int(chain[1]), goal, tolerance=1e-6 * rest_length)
+    ray = span / np.maximum(np.linalg.norm(span, axis=1, keepdims=True), 1e-300)
+    reach = np.linalg.norm(rest.positions[0, chain[-1]] - rest.positions[0, chain[1]])  # the free chain's rest span
+    start = motion.fk(joints=[int(chain[1])])
+    base, pivot = start.positions[:, -2], start.positions[:, -1]  # top, and the free chain's fixed first joint
+    along = np.sum((pivot - base) * ray, axis=1)
+    gap = reach**2 - np.sum((pivot - base) ** 2, axis=1) + along**2  # > 0 where the ray meets that sphere
+    goal = base + ray * (along + np.sqrt(np.maximum(gap, 0.0)))[:, None]
+    motion, _ = solve_chain(motion, int(chain[-1]), int(chain[1]), goal, tolerance=1e-6 * reach)
     parent = motion.fk(joints=[int(chain[-2])])
     local = quat_mul(parent.rotations[:, -1] * CONJ, turned)
     return write_rotations(motion, np.arange(motion.n_frames), chain[-1:], np.ascontiguousarray(local[:, None]))

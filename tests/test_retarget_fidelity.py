@@ -6,7 +6,7 @@ shares no code with the solver), not the retarget report.
 - across conventions (CMU, Bandai, Mixamo names, PyMO/Mova, BioVision-style) every joint the two
   skeletons share turns in world space as the source's does, head, hands and toes included;
 - a round trip comes home: orientations within 2 degrees, joints within 1 % of the body's height
-  (not through skeletons with fewer spine segments: ``BOUND``).
+  (not through a skeleton whose chest hangs rigidly from its hips: ``BOUND``).
 """
 
 import numpy as np
@@ -107,11 +107,11 @@ def _target(name):
 
 
 TARGETS = [pytest.param("bandai", marks=needs_bandai), "mixamo", "pymo", "assimp", "cmu-max"]
-# Where the middle skeleton has fewer spine segments, the walk's own spine bend cannot travel
-# through it and back: Bandai's first spine bone hangs from the pelvis (the walk's LowerBack turn
-# is lost; measured 2.0 % of the height at worst), PyMO/Mova's chest hangs straight from the hips
-# (5.8 %). Every shared joint's orientation still comes home within 2 degrees.
-BOUND = {"bandai": 0.021, "pymo": 0.06}
+# PyMO/Mova's chest joint hangs from the hips by a fixed offset, with no joint between to bend:
+# with hips and chest both turned as the source's, the chest's place relative to the hips cannot
+# follow the walk's spine bend there and back (measured 5.8 % of the height at worst). Every
+# shared joint's orientation still comes home within 2 degrees.
+BOUND = {"pymo": 0.06}
 
 
 def _shared_roles(a, b):
