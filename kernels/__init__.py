@@ -48,7 +48,7 @@ def warmup():
     values, flags = np.empty((1, 3)), np.zeros((1, 3), np.uint8)
     status = [np.empty(1, np.int64) for _ in range(5)]
     first = np.zeros(1, np.int64)
-    bvh_text.parse_rows(values, flags, *status, buf, bounds, first)
+    bvh_text.parse_rows(values, flags, *status, buf, bounds, first, 1e12)
     bvh_text.compact_rows(values, flags, first, status[-1])
     chain = np.zeros((1, 3, 3))
     chain[0, :, 0] = [0.0, 1.0, 2.0]

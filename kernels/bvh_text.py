@@ -10,7 +10,7 @@ Numbers are parsed exactly: a decimal of at most 19 digits and a power of ten wi
 converted by one correctly rounded IEEE multiply or divide (Clinger's fast path), which gives
 the same float64 as Python's ``float()``. Any other number is flagged *slow* in ``flags`` and
 its byte offset is stored in place of its value, for the caller to convert with ``float()``.
-``nan``/``inf`` spellings are parsed and flagged *nonfinite*.
+``nan``/``inf`` spellings, and numbers beyond ``+-limit``, are flagged *outside*.
 
 Line breaks are LF, CR or CRLF; blanks are space, tab, VT and FF.
 """
@@ -27,7 +27,7 @@ TOO_FEW = 3  # at err_pos: the end of a row short of n_cols (the caller decides 
 
 # Values of ``flags``.
 FLAG_SLOW = 1
-FLAG_NONFINITE = 2
+FLAG_OUTSIDE = 2  # nan, inf or beyond +-limit
 
 _POW10 = np.array([10.0**e for e in range(23)])  # all exact in float64
 _MAX_EXACT = np.uint64(2**53)
@@ -160,7 +160,8 @@ def line_bounds(bounds, buf, lo, hi):
 
 @exact_kernel(parallel=True)
 def count_lines(counts, buf, bounds):
-    """Lines in each chunk (LF, CR not before LF, an unterminated last line): at least its rows.
+    """Lines in each chunk (LF, CR not before LF, an unterminated last line): at least its rows
+    (the caller also bounds rows by the bytes a row needs, so blank lines cost no memory).
 
     counts: (T,) int64 out. bounds: (T + 1,) from line_bounds.
     """
@@ -177,21 +178,23 @@ def count_lines(counts, buf, bounds):
 
 
 @exact_kernel(parallel=True)
-def parse_rows(values, flags, status, err_pos, nonfinite_pos, slow_count, rows, buf, bounds, first_row):
+def parse_rows(values, flags, status, err_pos, outside_pos, slow_count, rows, buf, bounds, first_row, limit):
     """Parse every chunk's rows into ``values``, from row ``first_row[t]`` on.
 
     values: (L, C) float64 out; flags: (L, C) uint8 out, zero-initialised (FLAG_SLOW, whose value
-    slot holds the token's byte offset, or FLAG_NONFINITE). status, err_pos: (T,) out, the first
+    slot holds the token's byte offset, or FLAG_OUTSIDE). status, err_pos: (T,) out, the first
     problem of each chunk (a status code and a byte offset, -1 if none; parsing of the chunk
-    stops there). nonfinite_pos: (T,) out, offset of the chunk's first nan/inf or -1.
+    stops there). outside_pos: (T,) out, offset of the chunk's first nan, inf or number beyond
+    ``+-limit`` (slow numbers are the caller's to check), or -1.
     slow_count, rows: (T,) out, slow values and rows parsed in each chunk.
     buf: (B,) uint8 file bytes. bounds: (T + 1,) chunk bounds. first_row: (T,) int64 first slot.
+    limit: the largest magnitude read as a number (float64).
     """
     n_cols = values.shape[1]
     for t in prange(status.shape[0]):
         status[t] = OK
         err_pos[t] = -1
-        nonfinite_pos[t] = -1
+        outside_pos[t] = -1
         slow_count[t] = 0
         row = first_row[t]
         i = bounds[t]
@@ -247,14 +250,16 @@ def parse_rows(values, flags, status, err_pos, nonfinite_pos, slow_count, rows, 
                     status[t] = BAD_TOKEN
                     err_pos[t] = i
                     break
+                if kind == 0 and not -limit <= value <= limit:
+                    kind = 2
                 if kind == 1:
                     value = float(i)
                     flags[row, col] = FLAG_SLOW
                     slow_count[t] += 1
                 elif kind == 2:
-                    flags[row, col] = FLAG_NONFINITE
-                    if nonfinite_pos[t] < 0:
-                        nonfinite_pos[t] = i
+                    flags[row, col] = FLAG_OUTSIDE
+                    if outside_pos[t] < 0:
+                        outside_pos[t] = i
                 values[row, col] = value
                 col += 1
                 i = end

@@ -13,7 +13,14 @@ mark, tabs and runs of blanks anywhere, names with any characters but blanks at 
 braces, ``CHANNELS 0`` joints, leaf joints without End Site, per-joint rotation orders,
 ``Frame time:`` / ``Frame Time:0.01`` spellings, and a ``Frames:`` count that disagrees with the
 rows present (a warning; an error with ``strict=True``). Everything else raises
-``BVHParseError`` with ``path:line:col:``, what was expected and what was found.
+``BVHParseError`` with ``path:line:col:``, what was expected and what was found (at most 40
+characters of it).
+
+Numbers: values beyond ``+-LIMIT`` (1e12) are refused like NaN and infinity, since FK and IK
+square and sum them; ``allow_nan=True`` keeps all three as read. Frame times lie in
+``FRAME_TIME`` (a microsecond to hours). Reading takes time linear in the file's size (no
+backtracking pattern; each name scanned once) and memory of at most about five times it: the frame
+array is sized by the rows the bytes can hold, never by a header count or line breaks.
 """
 
 import re
@@ -29,16 +36,19 @@ from mocap.skeleton import AXES, Skeleton
 
 CHANNEL_KINDS = {f"{a}{kind}".lower(): (kind, i) for kind in ("position", "rotation") for i, a in enumerate(AXES)}
 _TOKEN = re.compile(rb"[{}]|[^\s{}]+")
-_NUMBER = re.compile(rb"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:inf|infinity|nan)", re.IGNORECASE)
+# Unambiguous (every digit run can end only one way), so a failed match costs linear time.
+_NUMBER = re.compile(rb"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:inf|infinity|nan)", re.IGNORECASE)
 _FRAMES = re.compile(rb"frames[ \t]*:[ \t]*", re.IGNORECASE)
 _FRAME_TIME = re.compile(rb"frame[ \t]+time[ \t]*:[ \t]*", re.IGNORECASE)
-_LINE_REST = re.compile(rb"[^\r\n]*")
+_NAME = re.compile(rb"[^\r\n{]*")  # a joint name runs to its line's end or its brace
 _CHUNK_BYTES = 1 << 18
 _TRAILING_SPACE = re.compile(rb"\s*\Z")
 _REST_OF_LINE = re.compile(rb"[ \t\f\v]*(?:\r\n|\r|\n)?")
 _SPACES = re.compile(rb"\s*")
 _WORD = re.compile(rb"\S*")
-_COUNT = re.compile(rb"\+?\d+")
+_COUNT = re.compile(rb"\+?\d{1,18}")  # a count int64 holds
+LIMIT = 1e12  # largest magnitude read as a number: every sum, square and product of FK and IK stays finite
+FRAME_TIME = (1e-6, 1e4)  # seconds: the frame times read
 
 
 class BVHParseError(ValueError):
@@ -98,9 +108,7 @@ class _Tokens:
 
     def name(self, keyword):
         """The rest of the line after ``keyword`` up to a ``{``: a joint name, spaces allowed."""
-        data = self.src.data
-        m = _LINE_REST.match(data, self.pos)
-        raw = m.group().split(b"{", 1)[0]
+        raw = _NAME.match(self.src.data, self.pos).group()
         name = raw.strip()
         if not name or b"}" in name:
             raise self.src.error(self.pos, f"expected a joint name after {keyword}, found {_describe(name or self._peek())}")
@@ -120,8 +128,9 @@ class _Tokens:
         if not _NUMBER.fullmatch(tok):
             raise self.src.error(self.at, f"expected {what} (a number), found {_describe(tok)}")
         value = float(tok)
-        if not allow_nan and not np.isfinite(value):
-            raise self.src.error(self.at, f"{what} is {tok.decode()} (pass allow_nan=True to keep non-finite values)")
+        if not allow_nan and not abs(value) <= LIMIT:
+            raise self.src.error(self.at, f"{what} is {_describe(tok)}, not a finite number within +-{LIMIT:g} "
+                                          "(pass allow_nan=True to keep it)")
         return value
 
 
@@ -171,7 +180,7 @@ def _parse_hierarchy(tokens, allow_nan):
                 if seen_channels:
                     raise src.error(tokens.at, f"second CHANNELS in {name!r}")
                 seen_channels = True
-                count = tokens.expect("a channel count from 0 to 6", lambda t: t.isdigit() and int(t) <= 6)
+                count = tokens.expect("a channel count from 0 to 6", lambda t: len(t) == 1 and t in b"0123456")
                 for _ in range(int(count)):
                     ch = tokens.expect("a channel name (Xposition ... Zrotation)",
                                        lambda t: t.lower().decode("latin-1") in CHANNEL_KINDS)
@@ -252,8 +261,9 @@ def parse(data, path="<bytes>", strict=False, allow_nan=False):
     n_header, frames_at = int(text), at
     text, at, end = _header_value(src, end, _FRAME_TIME, "Frame Time:")
     found = _describe(text) if text else "nothing"
-    if not _NUMBER.fullmatch(text) or not 0 < float(text) < np.inf:
-        raise src.error(at, f"expected a positive frame time in seconds after 'Frame Time:', found {found}")
+    if not _NUMBER.fullmatch(text) or not FRAME_TIME[0] <= float(text) <= FRAME_TIME[1]:
+        raise src.error(at, f"expected a positive frame time in seconds ({FRAME_TIME[0]:g} to {FRAME_TIME[1]:g}) "
+                            f"after 'Frame Time:', found {found}")
     frame_time, frame_time_text = float(text), text.decode()
     end = _REST_OF_LINE.match(data, end).end()  # rows start on the next line
     values, notes = _parse_rows(src, end, skeleton.n_channels, (n_header, frames_at), strict, allow_nan)
@@ -276,11 +286,13 @@ def _parse_rows(src, lo, n_cols, header, strict, allow_nan):
     bvh_text.line_bounds(bounds, buf, lo, hi)
     lines = np.empty(n_chunks, np.int64)
     bvh_text.count_lines(lines, buf, bounds)
+    if n_cols:  # a row takes two bytes a value (and one slot for a cut-off row): blank lines reserve nothing
+        np.minimum(lines, (np.diff(bounds) + 1) // (2 * n_cols) + 1, out=lines)
     first_row = np.concatenate(([0], np.cumsum(lines)[:-1]))
     values = np.empty((int(lines.sum()), n_cols))
     flags = np.zeros(values.shape, np.uint8)
-    status, err_pos, nonfinite_pos, slow, rows = (np.empty(n_chunks, np.int64) for _ in range(5))
-    bvh_text.parse_rows(values, flags, status, err_pos, nonfinite_pos, slow, rows, buf, bounds, first_row)
+    status, err_pos, outside_pos, slow, rows = (np.empty(n_chunks, np.int64) for _ in range(5))
+    bvh_text.parse_rows(values, flags, status, err_pos, outside_pos, slow, rows, buf, bounds, first_row, LIMIT)
     partial = None
     for t in np.flatnonzero(status == bvh_text.TOO_FEW):
         if _TRAILING_SPACE.match(data, int(err_pos[t])):  # nothing after it: a cut-off last row
@@ -310,12 +322,13 @@ def _parse_rows(src, lo, n_cols, header, strict, allow_nan):
             p = int(values[r, c])
             tok = _TOKEN.match(data, p).group()
             values[r, c] = v = float(tok)
-            if not np.isfinite(v) and not allow_nan:
-                raise src.error(p, f"value {tok.decode()} overflows float64 (pass allow_nan=True to keep it)")
-    if not allow_nan and (nonfinite_pos >= 0).any():
-        p = int(nonfinite_pos[nonfinite_pos >= 0][0])
+            if not allow_nan and not abs(v) <= LIMIT:
+                outside_pos[0] = min(p, outside_pos[0] if outside_pos[0] >= 0 else p)
+    if not allow_nan and (outside_pos >= 0).any():
+        p = int(outside_pos[outside_pos >= 0][0])
         tok = _TOKEN.match(data, p).group()
-        raise src.error(p, f"expected a finite number, found {_describe(tok)} (pass allow_nan=True to keep it)")
+        raise src.error(p, f"expected a finite number within +-{LIMIT:g}, found {_describe(tok)} "
+                           "(pass allow_nan=True to keep it)")
     if partial is not None:
         message = f"{src.where(partial)}: the last frame row is incomplete"
         if strict:
@@ -333,7 +346,7 @@ def load(path, strict=False, allow_nan=False):
     """Read the BVH file at ``path`` into a ``Motion`` (see the module docstring for conventions).
 
     strict: make frame-count disagreements and an incomplete last row errors, not warnings.
-    allow_nan: keep NaN and infinite values instead of raising.
+    allow_nan: keep NaN, infinite and out-of-range (beyond ``+-LIMIT``) values instead of raising.
     """
     path = Path(path)
     return parse(path.read_bytes(), str(path), strict=strict, allow_nan=allow_nan)

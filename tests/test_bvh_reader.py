@@ -181,7 +181,7 @@ def test_exact_values_on_every_spelling():
                "9007199254740993", "123456789012345678901234567890", "0.1000000000000000055511151231257827"]
     values += ["0"] * (-len(values) % 12)
     rows = [values[i:i + 12] for i in range(0, len(values), 12)]
-    m = parse(with_rows(BASE, rows))
+    m = parse(with_rows(BASE, rows), allow_nan=True)  # (beyond LIMIT too: kept as read)
     assert np.array_equal(bits(m.channels), bits(np.array([[float(v) for v in r] for r in rows])))
 
 
@@ -237,7 +237,7 @@ def test_non_finite_values_raise_with_their_position(token):
 
 def test_non_finite_offset_raises():
     text = BASE.replace("OFFSET 0 5 0", "OFFSET 0 nan 0")
-    with pytest.raises(mocap.BVHParseError, match=r"^t.bvh:8:12: OFFSET Y of 'Spine' is nan"):
+    with pytest.raises(mocap.BVHParseError, match=r"^t.bvh:8:12: OFFSET Y of 'Spine' is 'nan', not a finite number"):
         parse(text)
 
 

@@ -18,8 +18,8 @@ def parse_block(text, n_cols, n_chunks, plain=False):
     first = np.concatenate(([0], np.cumsum(lines)[:-1]))
     values = np.empty((int(lines.sum()), n_cols))
     flags = np.zeros(values.shape, np.uint8)
-    status, err, nonfinite, slow, rows = (np.empty(n_chunks, np.int64) for _ in range(5))
-    run(bvh_text.parse_rows)(values, flags, status, err, nonfinite, slow, rows, buf, bounds, first)
+    status, err, outside, slow, rows = (np.empty(n_chunks, np.int64) for _ in range(5))
+    run(bvh_text.parse_rows)(values, flags, status, err, outside, slow, rows, buf, bounds, first, np.inf)
     n = run(bvh_text.compact_rows)(values, flags, first, rows)
     return values[:n], flags[:n], status
 

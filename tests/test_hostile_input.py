@@ -1,0 +1,97 @@
+"""Small hostile files (issue 15's reproducers): each one is refused with a one-line
+``path:line:col`` message quoting at most 40 characters of a token, in linear time and bounded
+memory. The sizes are those that hung the reader or asked for tens of GiB before; a regression
+shows as a test that runs for minutes or a ``MemoryError``, not as a timed assertion."""
+
+import re
+import subprocess
+import sys
+
+import pytest
+
+import mocap
+from bvh_samples import BASE
+
+SIX = "CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation Zrotation"
+
+
+def refused(data, match):
+    """The one-line message ``data`` is refused with (checked against the regex ``match``)."""
+    with pytest.raises(mocap.BVHParseError) as e:
+        mocap.parse(data, "h.bvh")
+    message = str(e.value)
+    assert message.startswith("h.bvh:") and "\n" not in message and len(message) <= 300, message[:400]
+    assert re.search(match, message), message
+    return message
+
+
+def text(s):
+    return s.encode()
+
+
+@pytest.mark.parametrize("where", ["OFFSET 0 5 0", "Frame Time: 0.0083333", "row"])
+def test_a_long_digit_run_with_a_stray_byte_is_refused_at_once(where):
+    """100k digits then ``x``: quadratic backtracking took ~7 minutes on this before."""
+    run = "1" * 100_000 + "x"
+    if where == "row":
+        data = BASE.replace("1 2 3 10", f"1 2 {run} 10", 1)
+    else:
+        data = BASE.replace(where, f"{where.rsplit(' ', 1)[0]} {run}", 1)
+    refused(text(data), r"found '1{40}\.\.\.'")
+
+
+def test_a_hierarchy_on_one_line_is_scanned_once():
+    """20k joints on one 0.8 MB line: names were matched against the rest of the line per joint."""
+    n = 20_000
+    joints = "".join(f"JOINT j{i} {{ OFFSET 0 1 0 CHANNELS 3 Xrotation Yrotation Zrotation " for i in range(n))
+    data = f"HIERARCHY ROOT r {{ OFFSET 0 0 0 {SIX} {joints}End Site {{ OFFSET 0 1 0 }}{' }' * n} }} MOTION "
+    refused(text(data + "Frames: 1 Frame Time: 0.1"), r"Frames: 1 but 0 complete rows")
+    m = mocap.parse(text(data + "Frames: 1\nFrame Time: 0.1\n" + " ".join(["0"] * (6 + 3 * n)) + "\n"))
+    assert m.skeleton.n_joints == n + 2 and m.n_frames == 1
+
+
+def test_a_flood_of_blank_lines_reserves_no_memory():
+    """1,000 joints x 6 channels then a million blank lines (1 MB) asked for 44.7 GiB."""
+    joints = "".join(f"JOINT j{i}\n{{\nOFFSET 0 1 0\n{SIX}\n" for i in range(999))
+    head = f"HIERARCHY\nROOT r\n{{\nOFFSET 0 0 0\n{SIX}\n{joints}End Site\n{{\nOFFSET 0 1 0\n}}\n{'}' * 1000}\n"
+    data = text(head + "MOTION\nFrames: 1\nFrame Time: 0.1\n") + b"\n" * 1_000_000
+    refused(data, r"Frames: 1 but 0 complete rows")
+    row = b" ".join([b"0"] * 6000) + b"\n"
+    assert mocap.parse(text(head + "MOTION\nFrames: 2\nFrame Time: 0.1\n") + row + b"\r\n" * 500_000 + row).n_frames == 2
+
+
+def test_short_rows_in_many_chunks_stay_inside_the_frame_array():
+    """A chunk of rows shorter than the skeleton's (each value one byte): its slots are bounded by
+    its bytes, plus one for the cut-off row the parser writes into before it finds it short."""
+    head = BASE[: BASE.index("Frames:")]
+    cols = 12
+    data = text(head + "Frames: 3\nFrame Time: 0.1\n") + b"1 2\n" * 300_000
+    refused(data, rf"expected {cols} values on a frame row, found 2")
+
+
+@pytest.mark.parametrize("old, new, match", [
+    ("Frames: 2", "Frames: " + "9" * 5000, r"expected a whole number of frames after 'Frames:', found '9{40}\.\.\.'"),
+    ("CHANNELS 3 Zrotation", "CHANNELS " + "9" * 5000 + " Zrotation", r"expected a channel count from 0 to 6, found '9{40}"),
+    ("OFFSET 0 5 0", "OFFSET 0 " + "9" * 1_000_000 + " 0", r"OFFSET Y of 'Spine' is '9{40}\.\.\.', not a finite number"),
+    ("1 2 3 10", "1 2 " + "1" * 1_000_000 + "e999 10", r"expected a finite number within \+-1e\+12, found '1{40}\.\.\.'"),
+    ("1 2 3 10", "1 2 1e308 10", r"expected a finite number within \+-1e\+12, found '1e308'"),
+    ("OFFSET 0 5 0", "OFFSET 0 1e308 0", r"OFFSET Y of 'Spine' is '1e308', not a finite number within \+-1e\+12"),
+    ("Frame Time: 0.0083333", "Frame Time: 1e-300", r"expected a positive frame time in seconds \(1e-06 to 10000\)"),
+])
+def test_counts_and_numbers_out_of_range_are_refused_with_a_short_message(old, new, match):
+    refused(text(BASE.replace(old, new, 1)), match)
+
+
+def test_values_beyond_the_limit_are_kept_with_allow_nan():
+    m = mocap.parse(text(BASE.replace("1 2 3 10", "1 2 1e308 10", 1)), allow_nan=True)
+    assert m.channels[0, 2] == 1e308
+
+
+def test_the_cli_says_one_line_for_an_overflowing_file(tmp_path):
+    """``mocap info`` printed a NaN bounding box and ``mocap fk`` wrote inf positions, exit 0."""
+    path = tmp_path / "big.bvh"
+    path.write_text(BASE.replace("1 2 3 10", "1e308 2 3 10", 1))
+    for command in (["info", str(path)], ["fk", str(path), "-o", str(tmp_path / "p.npz")]):
+        done = subprocess.run([sys.executable, "-m", "mocap.cli", *command], capture_output=True, text=True)
+        assert done.returncode != 0 and done.stderr.count("\n") == 1 and "big.bvh:" in done.stderr, done.stderr
+        assert not (tmp_path / "p.npz").exists()
