@@ -16,8 +16,8 @@ from mocap.bvh_writer import save
 from mocap.edit import LookAt, PlantFeet, Reach, Up, edit, script as edit_script
 from mocap.edit.contacts import detect_up
 from mocap.edit.report import to_json
-from mocap.files import atomic_write, check_not_input
-from mocap.humanoid import humanoid
+from mocap.files import atomic_write, check_outputs
+from mocap.humanoid import humanoid, shipped_mappings
 
 SAMPLE = "cmu_12_01_walk.bvh"
 
@@ -138,14 +138,20 @@ def cmd_info(args):
         _print_summary(s, sys.stdout)
 
 
+def _mapping_file(name):
+    """The file a --map value names, or None for a shipped mapping's name (or no --map)."""
+    return None if name is None or name in shipped_mappings() else name
+
+
 def cmd_fk(args):
+    check_outputs({"-o": args.output}, {"FILE": args.file})
     motion = load(args.file)
-    check_not_input(args.output, [args.file])
     pose = write_npz(args.output, motion, args.frames)
     print(f"{args.output}: positions {pose.positions.shape}, rotations {pose.rotations.shape}")
 
 
 def cmd_convert(args):
+    check_outputs({"OUTPUT": args.output}, {"INPUT": args.input}, args.force)
     motion = load(args.input)
     save(motion, args.output, overwrite_input=args.force)
     print(f"{args.output}: {motion.n_frames} frames")
@@ -186,9 +192,8 @@ def _print_edit(report, out):
 
 
 def run_edit(motion, tasks, obstacles, output, report_path=None, mapping=None, force=False, up=None):
-    """Edit, write the BVH (and the JSON report), print a summary; returns the report."""
-    if report_path is not None:
-        check_not_input(report_path, [motion.source, output])
+    """Edit, write the BVH (and the JSON report), print a summary; returns the report. The
+    caller checks the outputs first (``check_outputs``)."""
     edited, report = edit(motion, tasks, obstacles=obstacles, mapping=mapping, up=up)
     save(edited, output, overwrite_input=force)
     if report_path is not None:
@@ -210,6 +215,8 @@ def cmd_edit(args):
         raise UsageError("edit needs IN.bvh and -o OUT.bvh (or --example)")
     if args.floor is not None and not args.plant_feet:
         raise UsageError("--floor goes with --plant-feet")
+    check_outputs({"-o": args.output, "--report": args.report},
+                  {"IN.bvh": args.input, "--script": args.script, "--map": _mapping_file(args.map)}, args.force)
     motion = load(args.input)
     tasks, obstacles = edit_script.load(args.script, motion.n_frames) if args.script else ([], [])
     for effector, start, stop, xyz in args.reach + [("head", *look) for look in args.look_at]:
@@ -257,14 +264,15 @@ def cmd_retarget(args):
 
     if (args.to is None) == (args.scale is None):
         raise UsageError("give either --to TARGET.bvh or --scale ...")
+    check_outputs({"-o": args.output, "--report": args.report},
+                  {"IN.bvh": args.input, "--to": args.to, "--map": _mapping_file(args.map),
+                   "--to-map": _mapping_file(args.to_map)}, args.force)
     source = load(args.input)
     target = load(args.to) if args.to else scaled(source, args.scale, args.map)
-    check_not_input(args.output, [args.input, args.to])
     out, report = retarget(source, target, mapping=args.map, target_mapping=args.to_map, plant_feet=not args.no_plant_feet,
                            hands_from=args.hands_from)
     save(out, args.output, overwrite_input=args.force)
     if args.report is not None:
-        check_not_input(args.report, [args.input, args.to, args.output])
         text = to_json(report)
         atomic_write(args.report, lambda f: f.write(text.encode()))
     worst = max(report["bone_direction_error_deg"].values())
@@ -359,7 +367,10 @@ def cmd_render(args):
     video = out.suffix.lower() == ".mp4"
     if not many and not video and out.suffix.lower() != ".png":
         raise UsageError("-o must end in .png (one picture: a frame or a contact sheet), .mp4 or / (a folder of frames)")
-    check_not_input(out, [args.input, clip] + ([script] if script else []))
+    frame_files = [out / f"frame_{f:06d}.png" for f in frames] if out.is_dir() else []  # a folder still to be made holds none
+    check_outputs({f"-o {p}": p for p in frame_files} if many else {"-o": out},
+                  {"IN.bvh|SCENE": args.input, "the scene's clip": clip, "--script": script, "--map": _mapping_file(args.map),
+                   "--mesh": args.mesh})
     images, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers, progress=frames.size > 20,
                                        camera=scene.camera if scene else None, bones=args.bones, body=_user_body(args, motion),
                                        **_room(scene))
@@ -399,6 +410,9 @@ def cmd_scene(args):
     from mocap.scene import Scene, load_scene, make, parse_scene, save_scene
 
     path = Path(args.scene)
+    if args.action != "show":
+        check_outputs({"SCENE": path}, {} if args.action != "new" else
+                      {"--clip": args.clip and path.parent / args.clip, "--edits": args.edits and path.parent / args.edits})
     if args.action == "new":
         if path.exists() and not args.force:
             raise ValueError(f"{path} exists; --force to replace it")
@@ -471,6 +485,9 @@ def cmd_demo(args):
     motion = load(path)
     t_load = time.perf_counter() - t0
     stem = Path(motion.source).stem
+    names = [f"{stem}.npz", f"{stem}.roundtrip.bvh"]
+    names += ["edits.toml", f"{stem}.edited.bvh", f"{stem}.edit-report.json"] if args.file is None else []
+    check_outputs({name: out / name for name in names}, {"FILE": path})
     t0 = time.perf_counter()
     pose = write_npz(out / f"{stem}.npz", motion)
     t_fk = time.perf_counter() - t0

@@ -1,36 +1,163 @@
-"""Output files: written atomically, and never over an input unless asked."""
+"""Output files: checked before anything is written, written atomically, never over an input
+unless asked.
 
+What writing an output path OUT does:
+
+- OUT must be a regular file or not exist yet, in an existing, writable directory; a directory,
+  device, FIFO or socket at OUT is refused, never replaced.
+- A symlink at OUT is written through: the file it resolves to is checked like any output and
+  replaced, and the link stays a link. A dangling link, one resolving to anything but a regular
+  file, and one in a sticky world-writable directory (``/tmp``) owned by neither the writer nor
+  the directory's owner (the kernel's ``protected_symlinks`` rule) are refused.
+- The new contents go to ``.NAME.PID.XXXXXXXX.tmp.SUFFIX`` beside the file (PID: the writer's
+  process id), renamed over it once complete; temporaries of the same file whose writer is no
+  longer running (killed) are removed by the next write.
+- Every error names OUT, ``cannot write OUT: why`` (``WriteError``), never the temporary.
+"""
+
+import errno
 import os
+import re
+import stat
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
+KINDS = {stat.S_IFDIR: "a directory", stat.S_IFCHR: "a character device", stat.S_IFBLK: "a block device",
+         stat.S_IFIFO: "a FIFO", stat.S_IFSOCK: "a socket"}
+
+
+class WriteError(OSError):
+    """An output that cannot be written: ``filename`` is the path as given, ``strerror`` why."""
+
+    def __str__(self):
+        return f"cannot write {self.filename}: {self.strerror}"
+
+
+def _fail(path, e):
+    """``WriteError`` naming ``path`` for the ``OSError`` ``e``."""
+    return WriteError(e.errno, e.strerror or str(e), str(path))
+
+
+def same_file(a, b):
+    """Whether paths ``a`` and ``b`` name one file: ``os.path.samefile`` where both exist, else
+    whether they resolve (symlinks followed) to one path."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def output_target(path):
+    """The regular file that writing ``path`` replaces: ``path`` itself, or where the symlink at
+    ``path`` resolves to (see the module's docstring); ``WriteError`` naming ``path`` where it
+    cannot be written."""
+    path = Path(path)
+    target = path
+    if path.is_symlink():
+        folder, link = os.stat(path.parent), os.lstat(path)
+        shared = folder.st_mode & stat.S_ISVTX and folder.st_mode & stat.S_IWOTH
+        if shared and link.st_uid not in (os.geteuid(), folder.st_uid):
+            raise WriteError(errno.EACCES, "a symlink owned by another user in a shared sticky directory", str(path))
+        target = Path(os.path.realpath(path))
+    try:
+        mode = os.stat(target).st_mode
+    except (FileNotFoundError, NotADirectoryError):
+        if target is not path:
+            raise WriteError(errno.ENOENT, f"a dangling symlink (to {os.readlink(path)})", str(path)) from None
+        mode = None
+    except OSError as e:
+        raise _fail(path, e) from None
+    if mode is not None and not stat.S_ISREG(mode):
+        raise WriteError(errno.EEXIST, f"{KINDS.get(stat.S_IFMT(mode), 'a special file')}, not a regular file", str(path))
+    if not target.parent.is_dir():
+        raise WriteError(errno.ENOENT, f"there is no directory {target.parent}", str(path))
+    if not os.access(target.parent, os.W_OK | os.X_OK):
+        raise WriteError(errno.EACCES, f"the directory {target.parent} is not writable", str(path))
+    return target
+
+
+def check_outputs(outputs, inputs, force=False):
+    """Check all of a command's outputs before it writes any: each can be written
+    (``output_target``), none is one of its inputs and no two are one file.
+
+    outputs, inputs: ``{what: path}``, ``what`` naming the path in messages (``"--report"``);
+    None paths are skipped. ``force``: the first output may be the first input (``--force``).
+    ``WriteError`` naming the output otherwise.
+    """
+    allowed = (next(iter(outputs)), next(iter(inputs))) if force else None
+    seen = {}
+    for what, path in outputs.items():
+        if path is None:
+            continue
+        output_target(path)
+        for name, src in inputs.items():
+            if src is not None and (what, name) != allowed and same_file(path, src):
+                raise WriteError(errno.EEXIST, f"refusing to overwrite the input file ({name})", str(path))
+        for other, earlier in seen.items():
+            if same_file(path, earlier):
+                raise WriteError(errno.EEXIST, f"given as both {other} and {what}", str(path))
+        seen[what] = path
+
 
 def check_not_input(path, inputs, overwrite=False):
     """Raise ``FileExistsError`` if ``path`` is one of ``inputs`` (paths) and not ``overwrite``."""
-    path = Path(path)
-    if overwrite or not path.exists():
+    if overwrite or not Path(path).exists():
         return
     for src in inputs:
-        if src and Path(src).exists() and path.samefile(src):
+        if src and Path(src).exists() and same_file(path, src):
             raise FileExistsError(f"{path}: refusing to overwrite the input file (ask for it explicitly to do so)")
+
+
+def _alive(pid):
+    """Whether process ``pid`` is running (or may be: one of another user's)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        pass
+    return True
+
+
+def _remove_stale(target):
+    """Remove the temporaries of ``target`` left by writers no longer running; nothing else."""
+    if os.name != "posix":  # os.kill(pid, 0) is no probe elsewhere
+        return
+    name = re.compile(rf"\.{re.escape(target.name)}\.(\d{{1,9}})\.[a-z0-9_]{{8}}\.tmp{re.escape(target.suffix)}")
+    try:
+        with os.scandir(target.parent) as entries:
+            stale = [e.path for e in entries if (m := name.fullmatch(e.name)) and e.is_file(follow_symlinks=False)
+                     and not _alive(int(m[1]))]
+    except OSError:  # an unreadable directory: nothing found to clean
+        return
+    for tmp in stale:
+        Path(tmp).unlink(missing_ok=True)
 
 
 @contextmanager
 def atomic_path(path):
-    """A temporary path beside ``path`` to write to; on success it replaces ``path`` (with the
-    mode the umask gives new files), on error it is removed and ``path`` is untouched."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp" + path.suffix)
-    os.close(fd)
+    """A temporary path beside the file ``path`` names (``output_target``) to write to; on
+    success it replaces that file (with the mode the umask gives new files), on error it is
+    removed, the file is untouched and an ``OSError`` is raised as ``WriteError`` naming ``path``.
+    Stale temporaries of the same file are removed first."""
+    target = output_target(path)
+    _remove_stale(target)
+    try:
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.{os.getpid()}.", suffix=".tmp" + target.suffix)
+        os.close(fd)
+    except OSError as e:
+        raise _fail(path, e) from e
     try:
         yield tmp
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
+        os.replace(tmp, target)
+    except BaseException as e:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(e, OSError) and not isinstance(e, WriteError):
+            raise _fail(path, e) from e
         raise
 
 
