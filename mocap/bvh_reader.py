@@ -9,8 +9,8 @@ Reading conventions (the same as ``mocap.Skeleton``):
   (PyMO files have real joints called ``LeftHand_End``).
 
 Tolerated as real files have them: LF, CRLF, CR-only and mixed line breaks, a UTF-8 byte-order
-mark, tabs and runs of blanks anywhere, names with any characters but blanks at their ends and
-braces, ``CHANNELS 0`` joints, leaf joints without End Site, per-joint rotation orders,
+mark, tabs and runs of blanks anywhere, names (up to 128 bytes) with any characters but blanks at
+their ends and braces, ``CHANNELS 0`` joints, leaf joints without End Site, per-joint rotation orders,
 ``Frame time:`` / ``Frame Time:0.01`` spellings, and a ``Frames:`` count that disagrees with the
 rows present (a warning; an error with ``strict=True``). Everything else raises
 ``BVHParseError`` with ``path:line:col:``, what was expected and what was found (at most 40
@@ -47,6 +47,7 @@ _REST_OF_LINE = re.compile(rb"[ \t\f\v]*(?:\r\n|\r|\n)?")
 _SPACES = re.compile(rb"\s*")
 _WORD = re.compile(rb"\S*")
 _COUNT = re.compile(rb"\+?\d{1,18}")  # a count int64 holds
+MAX_NAME = 128  # bytes of a joint name
 LIMIT = 1e12  # largest magnitude read as a number: every sum, square and product of FK and IK stays finite
 FRAME_TIME = (1e-6, 1e4)  # seconds: the frame times read
 
@@ -113,6 +114,8 @@ class _Tokens:
         if not name or b"}" in name:
             raise self.src.error(self.pos, f"expected a joint name after {keyword}, found {_describe(name or self._peek())}")
         self.at = self.pos + (len(raw) - len(raw.lstrip()))
+        if len(name) > MAX_NAME:
+            raise self.src.error(self.at, f"a joint name of {len(name):,} bytes (at most {MAX_NAME}): {_describe(name)}")
         self.pos += len(raw)
         try:
             return name.decode("utf-8")

@@ -77,6 +77,7 @@ def test_short_rows_in_many_chunks_stay_inside_the_frame_array():
     ("1 2 3 10", "1 2 1e308 10", r"expected a finite number within \+-1e\+12, found '1e308'"),
     ("OFFSET 0 5 0", "OFFSET 0 1e308 0", r"OFFSET Y of 'Spine' is '1e308', not a finite number within \+-1e\+12"),
     ("Frame Time: 0.0083333", "Frame Time: 1e-300", r"expected a positive frame time in seconds \(1e-06 to 10000\)"),
+    ("JOINT Spine", "JOINT Spine" + "1" * 1_000_000, r"a joint name of 1,000,005 bytes \(at most 128\): 'Spine1{35}\.\.\.'"),
 ])
 def test_counts_and_numbers_out_of_range_are_refused_with_a_short_message(old, new, match):
     refused(text(BASE.replace(old, new, 1)), match)
