@@ -8,6 +8,9 @@ are written as the shortest text that reads back to the same float64 (``repr``, 
 
 import io
 
+import numpy as np
+
+from mocap.bvh_reader import LIMIT
 from mocap.files import atomic_write, check_not_input
 
 
@@ -64,9 +67,16 @@ def to_text(motion):
     )
 
 
-def save(motion, path, overwrite_input=False):
+def save(motion, path, overwrite_input=False, allow_nan=False):
     """Write ``motion`` to ``path`` atomically. Refuses to replace the file it was loaded from
-    (``motion.source``) unless ``overwrite_input=True``."""
+    (``motion.source``) unless ``overwrite_input=True``, and, unless ``allow_nan=True``, to
+    write values the reader would refuse (NaN, infinite, beyond ``+-LIMIT``)."""
     check_not_input(path, [motion.source], overwrite_input)
+    if not allow_nan:
+        for what, values in (("channel", motion.channels), ("OFFSET", motion.skeleton.offsets)):
+            bad = ~(np.abs(values) <= LIMIT)
+            if bad.any():
+                raise ValueError(f"cannot write {path}: {bad.sum():,} {what} values are NaN, infinite or beyond "
+                                 f"+-{LIMIT:g} (allow_nan=True writes them)")
     data = to_text(motion).encode("utf-8")
     atomic_write(path, lambda f: f.write(data))

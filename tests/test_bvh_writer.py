@@ -29,8 +29,18 @@ def test_edited_values_round_trip_bit_identically():
     m = mocap.parse(BASE.encode())
     rng = np.random.default_rng(0)
     edited = m.with_channels(rng.normal(size=(50, 12)) * 10.0 ** rng.integers(-20, 20, (50, 12)))
-    again = mocap.parse(to_text(edited).encode())
+    again = mocap.parse(to_text(edited).encode(), allow_nan=True)  # (values beyond LIMIT too)
     assert np.array_equal(bits(again.channels), bits(edited.channels))
+
+
+def test_values_the_reader_refuses_are_not_written(tmp_path):
+    m = mocap.parse(BASE.encode())
+    for value in (np.nan, np.inf, 1e13):
+        channels = m.channels.copy()
+        channels[1, 4] = value
+        with pytest.raises(ValueError, match=r"1 channel values are NaN, infinite or beyond \+-1e\+12"):
+            mocap.save(m.with_channels(channels), tmp_path / "out.bvh")
+        assert not (tmp_path / "out.bvh").exists()
 
 
 def test_text_is_normalised_bvh():
