@@ -1,10 +1,47 @@
-"""Plain-array FABRIK entry point for single chains (for embedding and benchmarks)."""
+"""Plain-array FABRIK entry point for single chains (for embedding and benchmarks), and the
+checks of the settings every solve takes."""
 
+import math
+import numbers
 from typing import NamedTuple
 
 import numpy as np
 
 from kernels import fabrik, fabrik_limits
+
+MAX_ITERATIONS = 100_000  # the most iterations one solve may be given
+FAR = 1e6  # reaches: a target or pole farther than this from its chain's base is moved in along its line
+
+
+def shown(value, width=80):
+    """``repr(value)`` cut to ``width`` characters, for error messages."""
+    text = repr(value)
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
+def _real(value):
+    """``value`` as a float; NaN where it is no real number, inf where it is too large for a float."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return np.nan
+    try:
+        return float(value)
+    except OverflowError:
+        return np.inf
+
+
+def check_settings(tolerance, max_iterations, min_change=0.0):
+    """``(tolerance, max_iterations, min_change)`` as float, int, float, checked: tolerance a
+    finite number > 0, max_iterations an integer (not a float) in ``[1, MAX_ITERATIONS]``,
+    min_change a finite number >= 0; else ``ValueError`` naming the parameter and its value."""
+    tol, change = _real(tolerance), _real(min_change)
+    if not (np.isfinite(tol) and tol > 0):
+        raise ValueError(f"tolerance must be > 0 and finite, found {shown(tolerance)}")
+    whole = isinstance(max_iterations, (int, np.integer)) and not isinstance(max_iterations, bool)
+    if not (whole and 1 <= max_iterations <= MAX_ITERATIONS):
+        raise ValueError(f"max_iterations must be an integer in [1, {MAX_ITERATIONS}], found {shown(max_iterations)}")
+    if not (np.isfinite(change) and change >= 0):
+        raise ValueError(f"min_change must be >= 0 and finite, found {shown(min_change)}")
+    return tol, int(max_iterations), change
 
 
 class ChainSolution(NamedTuple):
@@ -27,8 +64,10 @@ def _twist_range(twist_min_deg, twist_max_deg):
 
 
 class Limit(NamedTuple):
-    """A joint limit for ``solve_chains`` (see ``kernels.fabrik_limits``): a kind and six radians
-    (four for the swing, then the twist range about the bone)."""
+    """A joint limit for ``solve_chains`` (see ``kernels.fabrik_limits``): a kind (``FREE``,
+    ``CONE``, ``HINGE``) and six finite radians: the swing's four (a cone's angles in [0, pi], a
+    hinge's min <= max in [-pi, pi], then two unused), then the twist range about the bone
+    (-pi <= min <= max <= pi). Checked when solved (``solve_chains``)."""
 
     kind: int
     bounds: tuple
@@ -64,10 +103,45 @@ def neutral_frames(positions):
     return frames
 
 
-def _check_finite(name, a, ok):
-    if not ok:
-        bad = np.argwhere(~np.isfinite(a))[0]
-        raise ValueError(f"{name} must be finite; found {a[tuple(bad)]} at index {tuple(int(i) for i in bad)}")
+def _check_finite(name, a):
+    if not np.isfinite(a).all():
+        bad = np.argwhere(~np.isfinite(a))
+        raise ValueError(f"{name} must be finite; found {a[tuple(bad[0])]} at index {tuple(int(i) for i in bad[0])}")
+
+
+def norms(v):
+    """(...,) lengths of vectors ``v`` (..., 3), without overflowing where their squares would."""
+    return np.hypot(np.hypot(v[..., 0], v[..., 1]), v[..., 2])
+
+
+def relative(positions):
+    """``(offsets, scale)``: ``positions`` (B, n, 3) less each row's first point, divided by
+    ``scale``, the power of two above the largest offset (the division is exact; offsets within
+    (-1, 1)). ``ValueError`` where an offset overflows."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        offsets = positions - positions[:, :1]
+    extent = float(np.abs(offsets).max()) if offsets.size else 0.0
+    if not extent < 2.0 ** 1022:
+        raise ValueError("positions: a chain spans more than 2**1022 (its offsets from its base overflow)")
+    scale = math.ldexp(1.0, math.frexp(extent)[1])
+    return offsets / scale, scale
+
+
+def pulled_in(name, points, base, reach):
+    """``(offsets, far)``: ``points`` (..., 3) less their chains' ``base`` (broadcast), those
+    farther than ``FAR`` times their chain's ``reach`` (broadcast to (...,)) moved in to that
+    distance along their line (``far`` (...,) bool marks them); ``ValueError`` naming ``name``
+    where an offset overflows."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        offsets = points - base
+    d = norms(offsets)
+    if not np.isfinite(d).all():
+        bad = points[np.unravel_index(np.argmax(~np.isfinite(d)), d.shape)]
+        raise ValueError(f"{name}: {shown(bad)} is too far from its chain's base (the distance overflows)")
+    far = d > FAR * reach
+    if far.any():
+        offsets[far] *= (FAR * np.broadcast_to(reach, d.shape)[far] / d[far])[:, None]
+    return offsets, far
 
 
 def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change=0.0, poles=None, limits=None,
@@ -79,7 +153,8 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
     (F, B, 3), a path of F targets per chain, each step warm-started from the previous solution.
     tolerance: end effector distance to the target that counts as reached, in the positions'
     units (> 0). max_iterations: cap per solve. min_change: an iteration improving the residual
-    by less than this ends the solve (after one restart; see ``kernels.fabrik``).
+    by less than this ends the solve (after one restart; see ``kernels.fabrik``). See
+    ``check_settings``.
     poles: optional points, shaped like ``targets``, that each solved chain's middle joint (the
     knee or elbow of a three-joint limb) turns towards, about its base-to-end axis.
     limits: n - 1 ``Limit`` (one per joint that starts a bone), with ``frames`` (B, n - 1, 3, 3)
@@ -89,6 +164,13 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
     limit's centre); not with ``poles``. Every returned pose satisfies the limits (a start pose
     outside them is brought within first); along a path, each step's twists are still against the
     start pose's frames.
+    Scale: the solve runs on offsets from each chain's base in units of a power of two above the
+    batch's largest offset (exact), so no finite input overflows a square and the kernels' guards
+    against tiny distances are relative to the chains' size. A target or pole farther than
+    ``FAR`` reaches from its chain's base is first moved in to that distance along its line: the
+    chain points straight at it as at any target out of reach (with limits: its pose nearest to
+    that point), and its residual is measured to the target as given. B = 0 or F = 0 give empty
+    results. ``ValueError`` for non-finite input, or a target whose distance overflows.
     Returns a ``ChainSolution``.
     """
     positions = np.ascontiguousarray(positions, dtype=np.float64)
@@ -98,54 +180,90 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
     n_chains = positions.shape[0]
     if targets.shape not in ((n_chains, 3),) and not (targets.ndim == 3 and targets.shape[1:] == (n_chains, 3)):
         raise ValueError(f"targets must have shape ({n_chains}, 3) or (F, {n_chains}, 3), found {targets.shape}")
-    if not tolerance > 0:
-        raise ValueError(f"tolerance must be > 0, found {tolerance}")
-    if int(max_iterations) != max_iterations or max_iterations < 1:
-        raise ValueError(f"max_iterations must be a whole number >= 1, found {max_iterations}")
-    _check_finite("targets", targets, np.isfinite(targets).all())
-    lengths = np.empty(positions.shape[:2] - np.array([0, 1]))
-    fabrik.bone_lengths(lengths, positions)
-    _check_finite("positions", positions, np.isfinite(lengths).all())
-    if not (lengths > 0).all():
-        b, k = np.argwhere(~(lengths > 0))[0]
-        raise ValueError(f"bone {k} of chain {b} has zero length (joints {k} and {k + 1} coincide)")
-    args = (positions, lengths, targets, float(tolerance), int(max_iterations), float(min_change))
-    if limits is not None:
-        if poles is not None:
-            raise ValueError("give either limits or poles, not both (turning to a pole could break a limit)")
-        return _solve_limited(positions, lengths, targets, limits, frames, limit_frames, tolerance, max_iterations, min_change)
-    if targets.ndim == 2:
-        out = np.empty_like(positions)
-        iterations = np.empty(n_chains, np.int64)
-        residual = np.empty(n_chains)
-        fabrik.solve_chains(out, iterations, residual, *args)
-    else:
-        out = np.empty((targets.shape[0],) + positions.shape)
-        iterations = np.empty(targets.shape[:2], np.int64)
-        residual = np.empty(targets.shape[:2])
-        fabrik.follow_paths(out, iterations, residual, *args)
+    tolerance, max_iterations, min_change = check_settings(tolerance, max_iterations, min_change)
+    _check_finite("targets", targets)
+    _check_finite("positions", positions)
+    if limits is not None and poles is not None:
+        raise ValueError("give either limits or poles, not both (turning to a pole could break a limit)")
     if poles is not None:
         poles = np.ascontiguousarray(poles, dtype=np.float64)
         if poles.shape != targets.shape or not np.isfinite(poles).all():
             raise ValueError(f"poles must be finite and shaped like targets {targets.shape}, found {poles.shape}")
-        fabrik.apply_poles(out.reshape(-1, *out.shape[-2:]), poles.reshape(-1, 3))
-    return ChainSolution(out, iterations, residual)
+    base = positions[:, 0]
+    local, scale = relative(positions)
+    lengths = np.empty((n_chains, positions.shape[1] - 1))
+    fabrik.bone_lengths(lengths, local)
+    if not (lengths > 0).all():
+        b, k = np.argwhere(~(lengths > 0))[0]
+        raise ValueError(f"bone {k} of chain {b} has zero length (joints {k} and {k + 1} coincide)")
+    reach = lengths.sum(1) * scale
+    goal, far = pulled_in("targets", targets, base, reach)
+    goal /= scale
+    settings = (tolerance / scale, max_iterations, min_change / scale)
+    twists = None
+    if limits is not None:
+        out, twists, iterations, residual = _solve_limited(local, lengths, goal, limits, frames, limit_frames, settings)
+    elif targets.ndim == 2:
+        out = np.empty_like(local)
+        iterations = np.empty(n_chains, np.int64)
+        residual = np.empty(n_chains)
+        fabrik.solve_chains(out, iterations, residual, local, lengths, goal, *settings)
+    else:
+        out = np.empty((targets.shape[0],) + local.shape)
+        iterations = np.empty(targets.shape[:2], np.int64)
+        residual = np.empty(targets.shape[:2])
+        fabrik.follow_paths(out, iterations, residual, local, lengths, goal, *settings)
+    if poles is not None:
+        towards = pulled_in("poles", poles, base, reach)[0] / scale
+        fabrik.apply_poles(out.reshape(-1, *out.shape[-2:]), towards.reshape(-1, 3))
+    out = out * scale + base[:, None]
+    residual *= scale
+    if far.any():
+        residual[far] = norms(out[..., -1, :] - targets)[far]
+    return ChainSolution(out, iterations, residual, twists)
 
 
 def _frames_arg(name, frames, shape):
     frames = np.ascontiguousarray(frames, dtype=np.float64)
     if frames.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, found {frames.shape}")
-    _check_finite(name, frames, np.isfinite(frames).all())
+    _check_finite(name, frames)
     if not np.allclose(frames @ np.swapaxes(frames, -1, -2), np.eye(3), atol=1e-9) or (np.linalg.det(frames) < 0).any():
         raise ValueError(f"{name} must be rotations (orthonormal, right-handed columns)")
     return frames
 
 
-def _solve_limited(positions, lengths, targets, limits, frames, limit_frames, tolerance, max_iterations, min_change):
+def _limit_table(limits):
+    """The ``kernels.fabrik_limits.Limits`` of ``limits``, each checked against ``Limit``'s ranges."""
+    kinds, bounds = [], []
+    for k, limit in enumerate(limits):
+        try:
+            kind, b = limit
+            b = np.asarray(b, np.float64)
+        except (TypeError, ValueError):
+            kind, b = None, np.zeros(0)
+        ok = isinstance(kind, (int, np.integer)) and kind in (fabrik_limits.FREE, fabrik_limits.CONE, fabrik_limits.HINGE) \
+            and b.shape == (6,) and np.isfinite(b).all() and -np.pi <= b[4] <= b[5] <= np.pi
+        if ok and kind == fabrik_limits.CONE:
+            ok = ((b[:4] >= 0) & (b[:4] <= np.pi)).all()
+        if ok and kind == fabrik_limits.HINGE:
+            ok = -np.pi <= b[0] <= b[1] <= np.pi
+        if not ok:
+            raise ValueError(f"limits[{k}] must be a Limit (kind FREE, CONE or HINGE; six finite radians in range), "
+                             f"found {shown(limit)}")
+        kinds.append(kind)
+        bounds.append(b)
+    return fabrik_limits.limits_of(np.array(kinds, np.int64), np.array(bounds).reshape(-1, 6))
+
+
+def _solve_limited(positions, lengths, targets, limits, frames, limit_frames, settings):
+    """``(points, twists, iterations, residuals)`` of ``solve_chains`` with limits, on checked
+    ``positions`` (B, n, 3), their ``lengths`` (B, n - 1) and ``targets`` (B, 3) or (F, B, 3),
+    in the units of ``settings`` (tolerance, max_iterations, min_change)."""
     n_bones = positions.shape[1] - 1
     if len(limits) != n_bones:
         raise ValueError(f"limits must give one Limit per bone ({n_bones}), found {len(limits)}")
+    lim = _limit_table(limits)
     shape = positions.shape[:1] + (n_bones, 3, 3)
     if frames is None:
         frames = neutral_frames(positions)
@@ -160,14 +278,13 @@ def _solve_limited(positions, lengths, targets, limits, frames, limit_frames, to
         fabrik_limits.centred_limits(limit_frames, frames)
     else:
         limit_frames = _frames_arg("limit_frames", limit_frames, shape)
-    lim = fabrik_limits.limits_of(np.array([limit.kind for limit in limits]), np.array([limit.bounds for limit in limits]))
-    paths = targets.reshape(-1, len(positions), 3)  # (F, B, 3); F = 1 for independent targets
+    paths = targets if targets.ndim == 3 else targets[None]  # (F, B, 3); F = 1 for independent targets
     out = np.empty(paths.shape[:1] + positions.shape)
     twists = np.empty(paths.shape[:1] + lengths.shape)
     iterations = np.empty(paths.shape[:2], np.int64)
     residual = np.empty(paths.shape[:2])
     fabrik_limits.solve_chains_limited(out, twists, iterations, residual, positions, lengths, frames, limit_frames, lim,
-                                       paths, float(tolerance), int(max_iterations), float(min_change))
+                                       np.ascontiguousarray(paths), *settings)
     if targets.ndim == 2:
-        out, twists, iterations, residual = out[0], twists[0], iterations[0], residual[0]
-    return ChainSolution(out, iterations, residual, twists)
+        return out[0], twists[0], iterations[0], residual[0]
+    return out, twists, iterations, residual

@@ -21,7 +21,7 @@ from kernels.fabrik_tree import solve_trees
 from kernels.pose import KEEP_LOCAL, KEEP_WORLD, positions_to_rotations, quats_to_euler_continuous
 from kernels import limb as limb_kernels
 from mocap.anatomy import Anatomy
-from mocap.chains import Limit, solve_chains
+from mocap.chains import Limit, check_settings, norms, pulled_in, relative, shown, solve_chains
 from mocap.humanoid import humanoid
 
 _COINCIDENT = 1e-9  # skeleton units: a bone shorter than this over the whole range has no direction
@@ -77,9 +77,12 @@ class _Frames:
     def __init__(self, motion, frames, joints=None, pose=None):
         sk = motion.skeleton
         self.motion = motion
-        self.index = np.arange(motion.n_frames)[frames if frames is not None else slice(None)]
-        if self.index.size == 0:
-            raise ValueError("no frames to solve")
+        try:
+            self.index = np.arange(motion.n_frames)[frames if frames is not None else slice(None)]
+        except IndexError as e:
+            raise ValueError(f"frames {shown(frames)}: {e}") from None
+        if self.index.ndim != 1 or (np.diff(self.index) <= 0).any():
+            raise ValueError(f"frames must be a slice or ascending frame indices without repeats, found {shown(frames)}")
         self.clip = motion.with_channels(motion.channels[self.index])
         self.pose = self.clip.fk(joints=joints) if pose is None else pose
         self.col = np.full(sk.n_joints, -1)
@@ -87,21 +90,23 @@ class _Frames:
         up = sk.parents[self.pose.joints]
         self.parents = np.where(up >= 0, self.col[np.maximum(up, 0)], -1).astype(np.int32)
 
-    def targets(self, targets, name):
+    def targets(self, targets, what):
+        """``targets`` (3,) or (N, 3) as (N, 3), checked; ``what`` names the argument in errors."""
         targets = np.asarray(targets, np.float64)
         if targets.shape == (3,):
             targets = np.broadcast_to(targets, (self.index.size, 3))
         if targets.shape != (self.index.size, 3):
-            raise ValueError(f"targets of {name!r} must have shape (3,) or ({self.index.size}, 3), found {targets.shape}")
-        if not np.isfinite(targets).all():
-            raise ValueError(f"targets of {name!r} must be finite")
+            raise ValueError(f"{what} must have shape (3,) or ({self.index.size}, 3), found {targets.shape}")
+        bad = np.flatnonzero(~np.isfinite(targets).all(1))
+        if bad.size:
+            raise ValueError(f"{what} must be finite; found {shown(targets[bad[0]].tolist())} for frame {self.index[bad[0]]}")
         return targets
 
     def bone_lengths(self, joints):
         """(N, len(joints)) captured distance of each joint to its parent (0 for a root)."""
         pos, c = self.pose.positions, self.col[joints]
         parents = self.parents[c]
-        return np.where(parents >= 0, np.linalg.norm(pos[:, c] - pos[:, np.maximum(parents, 0)], axis=2), 0.0)
+        return np.where(parents >= 0, norms(pos[:, c] - pos[:, np.maximum(parents, 0)]), 0.0)
 
     def rotations(self, new_pos, aim, effectors, targets, twist=None):
         """``(joints (K',), local (N, K', 4), residual (N,))``: the new local rotations of the
@@ -121,7 +126,7 @@ class _Frames:
         placed = np.empty_like(src_pos)
         twist = np.zeros(src_pos.shape[:2]) if twist is None else twist
         positions_to_rotations(placed, np.empty_like(src_rot), local, src_rot, src_pos, new_pos, twist, self.parents, aim)
-        residual = np.linalg.norm(placed[:, self.col[effectors]] - targets, axis=2).max(1)
+        residual = norms(placed[:, self.col[effectors]] - targets).max(1)
         return joints, local[:, changed], residual
 
     def write_back(self, new_pos, aim, effectors, targets, tolerance, iterations, twist=None):
@@ -193,7 +198,11 @@ def chain_rotations(motion, pose, frames, effector, base, targets, *, tolerance=
 def _solve(f, chain, targets, tolerance, max_iterations, pole, bend_hint, limits, hold_orientation, keep_bend_axis):
     """FABRIK on ``chain`` over the frames of ``f``: the arguments of ``_Frames.write_back``."""
     sk = f.motion.skeleton
-    targets = f.targets(targets, sk.names[chain[-1]])
+    check_settings(1.0 if tolerance is None else tolerance, max_iterations)
+    targets = f.targets(targets, "targets")
+    if not f.index.size:  # no frames: nothing moves
+        keep = np.full(f.pose.positions.shape[1], KEEP_LOCAL, np.int32)
+        return f.pose.positions, keep, chain[-1:], targets[:, None], 0.0, np.zeros(0, np.int64), None
     lengths = f.bone_lengths(chain[1:]).max(0)
     named = chain[np.concatenate([[True], lengths > _COINCIDENT])]  # rigidly carried joints dropped
     if named.size < 2:
@@ -201,7 +210,7 @@ def _solve(f, chain, targets, tolerance, max_iterations, pole, bend_hint, limits
     points = f.col[named]  # from here on, columns of the pose
     src_pos = f.pose.positions
     if tolerance is None:
-        tolerance = 1e-4 * np.linalg.norm(np.diff(src_pos[:, points], axis=1), axis=2).sum(1).max()
+        tolerance = 1e-4 * norms(np.diff(src_pos[:, points], axis=1)).sum(1).max()
     if isinstance(pole, str):
         if pole != "capture" or points.size != 3:
             raise ValueError(f"pole must be points or 'capture' (for a three-joint limb), found {pole!r} for {points.size} joints")
@@ -261,8 +270,9 @@ def solve_tree(motion, targets, base, *, frames=None, weights=None, tolerance=No
     local[joints] = np.arange(joints.size)
     parents = np.where(joints == b, -1, local[sk.parents[joints]]).astype(np.int32)
     weights = weights or {}
-    if any(not w > 0 for w in weights.values()) or set(weights) - set(names):
-        raise ValueError(f"weights must be positive and name effectors among {names}")
+    if not all(np.isfinite(w) and w > 0 for w in weights.values()) or set(weights) - set(names):
+        raise ValueError(f"weights must be positive, finite and name effectors among {names}, found {shown(weights)}")
+    check_settings(1.0 if tolerance is None else tolerance, max_iterations, min_change)
     effector_of = np.full(joints.size, -1, np.int32)
     subtree = np.zeros(joints.size)
     for row, (name, e) in enumerate(zip(names, effectors)):
@@ -272,20 +282,24 @@ def solve_tree(motion, targets, base, *, frames=None, weights=None, tolerance=No
             subtree[k] += weights.get(name, 1.0)
             k = parents[k]
     f = _Frames(motion, frames)
-    goal = np.stack([f.targets(targets[n], n) for n in names], axis=1)  # (N, E, 3)
-    start = np.ascontiguousarray(f.pose.positions[:, joints])
+    goal = np.stack([f.targets(targets[n], f"targets[{n!r}]") for n in names], axis=1)  # (N, E, 3)
+    start = f.pose.positions[:, joints]
     lengths = f.bone_lengths(joints)
     if tolerance is None:
-        tolerance = 1e-4 * max(lengths[:, np.isin(joints, c)].sum(1).max() for c in chains)
-    out = np.empty_like(start)
+        tolerance = 1e-4 * max(lengths[:, np.isin(joints, c)].sum(1).max(initial=0.0) for c in chains)
+    # Solved as solve_chains solves (see there): offsets from the base, scaled; far targets pulled in.
+    rel, scale = relative(start)
+    reach = np.stack([lengths[:, np.isin(joints, c[1:])].sum(1) for c in chains], axis=1)  # (N, E)
+    goal_rel = pulled_in("targets", goal, start[:, :1], reach)[0] / scale
+    out = np.empty_like(rel)
     iterations = np.empty(f.index.size, np.int64)
-    solve_trees(out, iterations, np.empty(f.index.size), start, lengths, parents, effector_of, subtree, np.ascontiguousarray(goal),
-                float(tolerance), int(max_iterations), float(min_change))
+    solve_trees(out, iterations, np.empty(f.index.size), rel, lengths / scale, parents, effector_of, subtree, goal_rel,
+                tolerance / scale, int(max_iterations), min_change / scale)
     new_pos = f.pose.positions.copy()
-    new_pos[:, joints] = out
+    new_pos[:, joints] = out * scale + start[:, :1]
     # Each joint aims at its heaviest child, past children at zero distance (they keep their rotation).
     aim = np.full(sk.n_joints, KEEP_LOCAL, np.int32)
-    longest = lengths.max(0)
+    longest = lengths.max(0, initial=0.0)
     for k in range(joints.size):
         kids = np.flatnonzero(parents == k)
         if kids.size == 0:

@@ -9,6 +9,7 @@ import numpy as np
 
 from kernels.fabrik import apply_poles, solve_chains
 from kernels.pose import KEEP_LOCAL, positions_to_rotations
+from mocap.chains import check_settings
 from mocap.ik import bend_twists, capture_poles, chain_joints
 
 
@@ -24,8 +25,8 @@ class LiveChain:
         lengths = np.linalg.norm(np.diff(rest[chain], axis=0), axis=1)
         self.points = chain[np.concatenate([[True], lengths > 1e-9])]
         self.lengths = np.ascontiguousarray(lengths[lengths > 1e-9][None])
-        self.tolerance = 1e-5 * self.lengths.sum() if tolerance is None else float(tolerance)
-        self.max_iterations = int(max_iterations)
+        self.tolerance, self.max_iterations, _ = check_settings(1e-5 * self.lengths.sum() if tolerance is None else tolerance,
+                                                                max_iterations)
         self.aim = np.full(sk.n_joints, KEEP_LOCAL, np.int32)
         self.aim[self.points[:-1]] = self.points[1:]
 

@@ -110,7 +110,7 @@ def test_euler_curves_are_continuous_through_wraps_and_sign_flips(order):
 def test_chain_errors(walk):
     with pytest.raises(ValueError, match="not an ancestor"):
         chain_joints(walk.skeleton, "RightArm", "LeftHand")
-    with pytest.raises(ValueError, match="targets of 'LeftHand' must have shape"):
+    with pytest.raises(ValueError, match=r"targets must have shape \(3,\) or \(10, 3\)"):
         solve_chain(walk, "LeftHand", "LeftShoulder", np.zeros((5, 3)), frames=slice(0, 10))
     with pytest.raises(KeyError, match="no joint named"):
         solve_chain(walk, "LeftHnd", "LeftShoulder", np.zeros(3))

@@ -1,0 +1,143 @@
+"""Finite input, finite output (issue 15): every scalar and limit checked, scale-aware chain
+arithmetic, empty batches, and edit and CLI options refused by name when out of range."""
+
+import numpy as np
+import pytest
+
+import mocap
+from mocap import Limit
+from mocap.chains import FAR, MAX_ITERATIONS
+from mocap.live import LiveChain
+
+STRAIGHT = np.array([[[0.0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]]])
+ARM = [Limit.cone_deg(40, 40, 40, 40), Limit.hinge_deg(0, 120), Limit.cone_deg(30, 30, 30, 30, 0, 0)]
+
+
+def bone_lengths(positions):
+    return mocap.chains.norms(np.diff(positions, axis=-2))
+
+
+@pytest.mark.parametrize("limits", [None, ARM], ids=["free", "limited"])
+@pytest.mark.parametrize("distance", [1e3, 1e160, 1e300])
+def test_far_target_gives_a_straight_chain_pointing_at_it(distance, limits):
+    chain = STRAIGHT[:, :, [1, 2, 0]]  # along +z
+    direction = np.array([0.6, 0.0, 0.8])
+    sol = mocap.solve_chains(chain, direction[None] * distance, tolerance=1e-6, limits=limits)
+    np.testing.assert_allclose(bone_lengths(sol.positions), 1.0, rtol=1e-12)
+    np.testing.assert_array_equal(sol.positions[0, 0], chain[0, 0])
+    assert np.isfinite(sol.residual).all() and sol.residual[0] == pytest.approx(distance - 3, rel=1e-9)
+    if limits is None:
+        end = sol.positions[0, -1] - chain[0, 0]
+        np.testing.assert_allclose(end / np.linalg.norm(end), direction, atol=1e-12)
+
+
+def test_far_targets_match_the_pose_for_the_nearest_far_point():
+    """Beyond FAR reaches a target is moved in along its line: the limited pose is the one for
+    that point, and near it the answer changes continuously."""
+    u = np.array([1.0, 0.3, 0.2]) / np.linalg.norm([1.0, 0.3, 0.2])
+    chain = np.array([[[0.0, 0, 0], [0, 0, 1], [0, 0, 2], [0, 0, 3]]])
+    at = [mocap.solve_chains(chain, u[None] * d, tolerance=1e-6, limits=ARM).positions for d in (0.5 * FAR * 3, 1e50, 1e250)]
+    np.testing.assert_allclose(at[1], at[2], atol=1e-12)
+    np.testing.assert_allclose(at[0], at[1], atol=1e-5)
+
+
+@pytest.mark.parametrize("scale", [1e-200, 1e200])
+def test_tiny_and_huge_chains_solve_like_unit_ones(scale):
+    start = np.array([[[0.0, 0, 0], [1, 0.3, 0], [2, 0, 0.1], [3, 0.2, 0]]])
+    target = np.array([[1.0, 1.5, 0.5]])
+    unit = mocap.solve_chains(start, target, tolerance=1e-9)
+    scaled = mocap.solve_chains(start * scale, target * scale, tolerance=1e-9 * scale)
+    np.testing.assert_allclose(scaled.positions / scale, unit.positions, atol=1e-9)
+    np.testing.assert_allclose(scaled.residual / scale, unit.residual, atol=1e-9)
+
+
+def test_positions_near_1e200_solve_or_say_why():
+    sol = mocap.solve_chains(STRAIGHT * 1e200, [[1e200, 1e200, 0]], tolerance=1e197)
+    assert sol.residual[0] <= 1e197
+    np.testing.assert_allclose(bone_lengths(sol.positions), 1e200, rtol=1e-12)
+    with pytest.raises(ValueError, match="bone 0 of chain 0 has zero length"):  # bones lost in rounding
+        mocap.solve_chains(STRAIGHT + 1e200, [[1e200, 1, 1]], tolerance=1e-3)
+    with pytest.raises(ValueError, match=r"positions must be finite; found inf at index \(0, 2, 1\)"):
+        mocap.solve_chains(np.where(np.arange(4)[:, None] == 2, [0, np.inf, 0], STRAIGHT), [[1, 1, 0]], tolerance=1e-3)
+    with pytest.raises(ValueError, match="spans more than 2\\*\\*1022"):
+        mocap.solve_chains([[[-1e308, 0, 0], [0, 0, 0], [1e308, 0, 0]]], [[1, 1, 0]], tolerance=1e-3)
+    with pytest.raises(ValueError, match="targets: .* is too far from its chain's base"):
+        mocap.solve_chains(STRAIGHT * 1e307 - 1e308, [[1.7e308, 1.7e308, 0]], tolerance=1e-3)
+
+
+@pytest.mark.parametrize("bad,match", [
+    (dict(tolerance=np.nan), "tolerance must be > 0 and finite, found nan"),
+    (dict(tolerance=np.inf), "tolerance must be > 0 and finite, found inf"),
+    (dict(tolerance=-1.0), "tolerance must be > 0"),
+    (dict(tolerance="1e-3"), "tolerance must be > 0 and finite, found '1e-3'"),
+    (dict(max_iterations=np.nan), r"max_iterations must be an integer in \[1, 100000\], found nan"),
+    (dict(max_iterations=2 ** 63), "max_iterations must be an integer .* found 9223372036854775808"),
+    (dict(max_iterations=10.0), "max_iterations must be an integer .* found 10.0"),
+    (dict(max_iterations=MAX_ITERATIONS + 1), "max_iterations must be an integer"),
+    (dict(max_iterations=0), "max_iterations must be an integer"),
+    (dict(min_change=np.nan), "min_change must be >= 0 and finite, found nan"),
+    (dict(min_change=-1e-3), "min_change must be >= 0"),
+])
+@pytest.mark.parametrize("limits", [None, ARM], ids=["free", "limited"])
+def test_bad_settings_are_refused_by_name(bad, match, limits):
+    args = dict(tolerance=1e-3, limits=limits) | bad
+    with pytest.raises(ValueError, match=match):
+        mocap.solve_chains(STRAIGHT, [[1, 1, 0]], **args)
+
+
+@pytest.mark.parametrize("limit", [
+    Limit(99, (0.0,) * 6), Limit(1, (np.nan,) * 6), Limit(0, (0.0,) * 4 + (1.0, -1.0)), Limit(2, (1.0, 0.0) + (0.0,) * 4),
+    Limit(1, (4.0,) * 4 + (0.0, 0.0)), Limit(1.0, (0.0,) * 6), Limit(0, (0.0,) * 5), "free",
+], ids=["kind 99", "nan", "twist reversed", "hinge reversed", "cone past pi", "float kind", "five bounds", "a string"])
+def test_bad_limits_are_refused_at_solve(limit):
+    with pytest.raises(ValueError, match=r"limits\[1\] must be a Limit .* found"):
+        mocap.solve_chains(STRAIGHT, [[1, 1, 0]], tolerance=1e-3, limits=[Limit.free(), limit, Limit.free()])
+
+
+@pytest.mark.parametrize("limits", [None, ARM], ids=["free", "limited"])
+@pytest.mark.parametrize("shape", [(0, 3), (0, 1, 3), (5, 0, 3)], ids=["no chains", "empty path", "paths of no chains"])
+def test_empty_batches_give_empty_results(shape, limits):
+    chains = np.repeat(STRAIGHT, shape[-2], axis=0)
+    sol = mocap.solve_chains(chains, np.zeros(shape), tolerance=1e-3, limits=limits)
+    assert sol.positions.shape == shape[:-1] + (4, 3) and sol.residual.shape == sol.iterations.shape == shape[:-1]
+    if limits is not None:
+        assert sol.twists.shape == shape[:-1] + (3,)
+
+
+def test_solve_chain_and_tree_check_frames_and_settings(walk):
+    with pytest.raises(ValueError, match=r"frames \[9999\]: index 9999 is out of bounds"):
+        mocap.solve_chain(walk, "LeftHand", "LeftArm", [0, 10, 0], frames=[9999])
+    with pytest.raises(ValueError, match="frames must be a slice or ascending frame indices"):
+        mocap.solve_chain(walk, "LeftHand", "LeftArm", [0, 10, 0], frames=[5, 3])
+    with pytest.raises(ValueError, match="tolerance must be > 0 and finite, found nan"):
+        mocap.solve_tree(walk, {"LeftHand": [0, 10, 0]}, "Hips", tolerance=np.nan)
+    with pytest.raises(ValueError, match="max_iterations must be an integer"):
+        mocap.solve_tree(walk, {"LeftHand": [0, 10, 0]}, "Hips", max_iterations=2.5)
+    with pytest.raises(ValueError, match="weights must be positive, finite"):
+        mocap.solve_tree(walk, {"LeftHand": [0, 10, 0]}, "Hips", weights={"LeftHand": np.inf})
+    with pytest.raises(ValueError, match=r"targets\['LeftHand'\] must be finite; found \[0.0, nan, 0.0\] for frame 3"):
+        mocap.solve_tree(walk, {"LeftHand": [[0, 10, 0]] * 3 + [[0, np.nan, 0]]}, "Hips", frames=slice(0, 4))
+    with pytest.raises(ValueError, match="max_iterations"):
+        LiveChain(walk, "LeftHand", "LeftArm", max_iterations=np.nan)
+
+
+def test_empty_frames_solve_to_nothing(walk):
+    for edited, report in [mocap.solve_chain(walk, "LeftHand", "LeftArm", [0, 10, 0], frames=[]),
+                           mocap.solve_chain(walk, "LeftHand", "LeftArm", [0, 10, 0], frames=slice(5, 5), limits="anatomy"),
+                           mocap.solve_tree(walk, {"LeftHand": [0, 10, 0], "RightHand": [0, 10, 0]}, "Hips", frames=[])]:
+        np.testing.assert_array_equal(edited.channels, walk.channels)
+        assert report.frames.size == report.residual.size == report.iterations.size == report.reached.size == 0
+
+
+@pytest.mark.parametrize("solve", ["chain", "tree"])
+def test_far_targets_on_a_clip_point_the_arm_at_them(walk, solve):
+    target = np.array([0.0, 1e300, 0.0])
+    if solve == "chain":
+        edited, report = mocap.solve_chain(walk, "LeftHand", "LeftArm", target, frames=[1])
+    else:
+        edited, report = mocap.solve_tree(walk, {"LeftHand": target}, "LeftArm", frames=[1])
+    pos = edited.fk(np.array([1])).positions[0]
+    sk = walk.skeleton
+    arm = pos[sk.index("LeftHand")] - pos[sk.index("LeftArm")]
+    np.testing.assert_allclose(arm / np.linalg.norm(arm), [0, 1, 0], atol=1e-6)
+    assert report.residual[0] == pytest.approx(1e300)
