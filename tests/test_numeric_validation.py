@@ -1,12 +1,18 @@
 """Finite input, finite output (issue 15): every scalar and limit checked, scale-aware chain
 arithmetic, empty batches, and edit and CLI options refused by name when out of range."""
 
+import re
+
 import numpy as np
 import pytest
 
 import mocap
 from mocap import Limit
 from mocap.chains import FAR, MAX_ITERATIONS
+from mocap.cli import main, sample_path
+from mocap.edit import LookAt, PlantFeet, Reach, edit
+from mocap.edit.script import parse
+from mocap.edit.tasks import blend_frames
 from mocap.live import LiveChain
 
 STRAIGHT = np.array([[[0.0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]]])
@@ -141,3 +147,79 @@ def test_far_targets_on_a_clip_point_the_arm_at_them(walk, solve):
     arm = pos[sk.index("LeftHand")] - pos[sk.index("LeftArm")]
     np.testing.assert_allclose(arm / np.linalg.norm(arm), [0, 1, 0], atol=1e-6)
     assert report.residual[0] == pytest.approx(1e300)
+
+
+def cli(capsys, *argv):
+    try:
+        status = main(list(map(str, argv)))
+    except SystemExit as e:  # argparse's refusals
+        status = e.code
+    return status, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["render", "IN", "-o", "x.png", "--triangles", "-5"], "argument --triangles: expected a whole number from 1 to 1000000, found '-5'"),
+    (["render", "IN", "-o", "x.png", "--triangles", "0"], "argument --triangles: expected a whole number from 1 to 1000000, found '0'"),
+    (["view", "IN", "--triangles", "2000000"], "argument --triangles: expected a whole number"),
+    (["edit", "IN", "-o", "OUT", "--plant-feet", "--floor", "nan"], "argument --floor: expected a finite number, found 'nan'"),
+    (["edit", "IN", "-o", "OUT", "--plant-feet", "--min-reached", "2"], r"argument --min-reached: expected a share in \[0, 1\]"),
+    (["scene", "new", "SCENE", "--floor", "inf"], "argument --floor: expected a finite number, found 'inf'"),
+])
+def test_cli_numeric_options_are_refused_by_name(capsys, tmp_path, argv, match):
+    argv = [{"IN": sample_path(), "OUT": tmp_path / "o.bvh", "SCENE": tmp_path / "s.toml"}.get(a, a) for a in argv]
+    status, err = cli(capsys, *argv)
+    assert status == 2 and len([line for line in err.splitlines() if "error" in line]) == 1
+    assert re.search(match, err), err
+    assert not (tmp_path / "o.bvh").exists() and not (tmp_path / "s.toml").exists()
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["--plant-feet", "--floor", "1e300"], "task 1 (plant_feet): floor must be finite and within 1000 leg lengths"),
+    (["--reach", "Spine1@0:100=1e308,0,0"], "task 1 (reach Spine1): target must be finite and within 1000 leg lengths"),
+    (["--reach", "left_hand@0:100=1e160,0,0"], "task 1 (reach left_hand): target must be finite"),
+    (["--reach", "left_hand@0:100=0,0,0", "--look-at", "0:10=0,-1e20,0"], "task 2 (look_at): target must be finite"),
+])
+def test_edit_targets_and_floors_beyond_the_clip_name_the_task(capsys, tmp_path, argv, match):
+    status, err = cli(capsys, "edit", sample_path(), "-o", tmp_path / "o.bvh", *argv)
+    assert status == 1 and err.startswith(f"mocap: error: {match}") and err.count("\n") == 1
+    assert not (tmp_path / "o.bvh").exists()
+
+
+def test_plant_feet_blend_is_bounded_by_the_clip(walk):
+    for task in [PlantFeet(blend=1e6), PlantFeet(blend=1e300), PlantFeet(blend_frames=walk.n_frames + 1)]:
+        with pytest.raises(ValueError, match=r"task 1 \(plant_feet\): blend of .* frames is longer than the clip \(524 frames\)"):
+            edit(walk, [task])
+    with pytest.raises(ValueError, match="blend_frames: expected a whole number >= 0, found inf"):
+        blend_frames(PlantFeet(blend_frames=np.inf), walk.frame_time)
+    assert blend_frames(PlantFeet(blend_frames=30), walk.frame_time) == 30  # frames alone (were refused as "both")
+    script = parse({"task": [{"type": "plant_feet", "blend_frames": 30}]}, walk.n_frames)
+    assert blend_frames(script.tasks[0], walk.frame_time) == 30
+
+
+def test_the_longest_blend_and_a_far_floor_edit_within_limits(walk):
+    edited, report = edit(walk, [PlantFeet(blend_frames=walk.n_frames, floor=900 * 14.0)])
+    assert np.isfinite(edited.channels).all() and report["max_bone_length_change"] < 1e-9
+    assert not any(v["edited"] for v in report["limit_violations"].values())
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(tolerance=np.nan), "tolerance must be > 0 and finite, found nan"),
+    (dict(max_iterations=2 ** 63), "max_iterations must be an integer"),
+])
+def test_edit_settings_are_checked(walk, kw, match):
+    with pytest.raises(ValueError, match=match):
+        edit(walk, [PlantFeet()], **kw)
+
+
+@pytest.mark.parametrize("task,match", [
+    (Reach("left_hand", (0, 0, 0), 0, 10, priority=np.inf), r"task 1 \(reach left_hand\): priority must be finite and > 0"),
+    (Reach("left_hand", (0, 0, 0), 0, 10, via=((0, 1e30, 0),)), r"task 1 \(reach left_hand\): via must be finite"),
+    (Reach("left_hand", (0, 0, 0), 0, 10, ease_in=1e308), r"task 1 \(reach left_hand\): Reach ease_in: expected seconds >= 0"),
+    (Reach("left_hand", (0, 0, 0), 0, 10, ease_in=1e300), r"ease_in of 1.2e\+302 frames is longer than the clip \(524 frames\)"),
+    (LookAt((0, 0, 0), 0, 10, ease_out_frames=10 ** 6), r"task 1 \(look_at\): ease_out of 1e\+06 frames is longer than"),
+    (PlantFeet(slope=(1e300, 0)), r"task 1 \(plant_feet\): slope must be two finite numbers"),
+    (PlantFeet(height_fraction=np.nan), r"task 1 \(plant_feet\): height_fraction must be finite and > 0, found nan"),
+])
+def test_edit_task_numbers_are_checked(walk, task, match):
+    with pytest.raises(ValueError, match=match):
+        edit(walk, [task])

@@ -11,7 +11,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mocap.edit.tasks import FEET, STRATEGIES, LookAt, PlantFeet, Reach
+from mocap.chains import shown
+from mocap.edit.tasks import FEET, STRATEGIES, LookAt, PlantFeet, Reach, finite
 from mocap.files import read_table
 from mocap.scene import Box
 
@@ -37,7 +38,7 @@ class _Task:
 
     def fail(self, key, expected):
         found = self.data.get(key, "nothing")
-        raise ValueError(f"{self.where}: {key!r}: expected {expected}, found {found!r}")
+        raise ValueError(f"{self.where}: {key!r}: expected {expected}, found {shown(found)}")
 
     def optional(self, key, whole=False):
         """A number >= 0 (whole if ``whole``), or None where the key is absent."""
@@ -53,7 +54,7 @@ class _Task:
                 self.fail(key, "a number")
             return default
         v = self.data[key]
-        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and finite(v)
         if not ok or (positive and v <= 0) or (whole and (int(v) != v or v < 0)) or (at_least_zero and v < 0):
             self.fail(key, "a whole number >= 0" if whole else "a number > 0" if positive else "a number >= 0" if at_least_zero
                       else "a finite number")
@@ -61,7 +62,7 @@ class _Task:
 
     def point(self, value, key, size=3):
         ok = isinstance(value, list) and len(value) == size and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x) for x in value)
+            isinstance(x, (int, float)) and not isinstance(x, bool) and finite(x) for x in value)
         if not ok:
             self.fail(key, f"a list of {size} finite numbers")
         return [float(x) for x in value]
@@ -196,7 +197,7 @@ def _plant(t, n_frames, scene):
     timing = t.timing("blend", "blend_frames")
     if timing["blend"] is not None and timing["blend_frames"] is not None:
         t.fail("blend", "seconds (blend) or frames (blend_frames), not both")
-    return PlantFeet(tuple(feet), floor, tuple(slope), start, stop, timing["blend"] if timing["blend"] is not None else defaults.blend,
+    return PlantFeet(tuple(feet), floor, tuple(slope), start, stop, timing["blend"],
                      t.number("height_fraction", defaults.height_fraction, positive=True),
                      t.number("speed_fraction", defaults.speed_fraction, positive=True), timing["blend_frames"])
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mocap.anatomy import Anatomy
+from mocap.chains import check_settings, shown
 from mocap.edit import feet as feet_
 from mocap.edit.contacts import Up, detect_up
 from mocap.edit.limb import hinge_axis, two_bone
@@ -23,11 +24,13 @@ from mocap.edit.look import face_axis, look_at
 from mocap.edit.pose import WorkingPose, consecutive, reference_pose
 from mocap.edit.reach import arc_targets, arm_length, lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
 from mocap.edit.report import quality
-from mocap.edit.tasks import FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, smooth_up, window, window_weights
+from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, smooth_up, window,
+                              window_weights)
 from mocap.humanoid import humanoid
 from mocap.ik import chain_rotations
 
 TOLERANCE = 1e-5  # of the leg's length: the default distance an effector may miss its target by
+FAR_LEGS = 1000  # leg lengths: how far outside the clip's bounding box a target or floor may lie
 CARRY_TRIES = 4  # passes that carry the pelvis less where the legs strain
 
 
@@ -80,8 +83,9 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
 
     mapping: the joint-name mapping (see ``mocap.humanoid``; default: detected). up: the up axis
     (``Up`` or ``"y"``, ``"z"``, ``"-y"`` ...; default: detected from the body). tolerance: in
-    the skeleton's units (default ``TOLERANCE`` of the leg's length). The report is a dict
-    (``mocap.edit.report.to_json`` writes it; see ``mocap.edit.report.quality``).
+    the skeleton's units (default ``TOLERANCE`` of the leg's length); tolerance and max_iterations
+    as ``mocap.chains.check_settings`` takes them. Tasks are checked first (``check_tasks``). The
+    report is a dict (``mocap.edit.report.to_json`` writes it; see ``mocap.edit.report.quality``).
     """
     t0 = time.perf_counter()
     tasks = list(tasks)
@@ -94,7 +98,8 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
     src = pose.source.positions
     up = detect_up(body, src) if up is None else up if isinstance(up, Up) else Up.parse(up)
     leg = feet_.leg_length(body, src)
-    tolerance = TOLERANCE * leg if tolerance is None else float(tolerance)
+    tolerance, max_iterations, _ = check_settings(TOLERANCE * leg if tolerance is None else tolerance, max_iterations)
+    check_tasks(tasks, src, leg, up, pose.frame_time)
     anatomy = Anatomy(body, pose.source)
     breaks = anatomy.broken(src, pose.source.rotations)
     scale = np.ones(motion.n_frames)
@@ -120,6 +125,53 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
     report["time_s"] = time.perf_counter() - t0
     report["frames_per_s"] = motion.n_frames / report["time_s"]
     return edited, report
+
+
+def check_tasks(tasks, positions, leg, up, frame_time):
+    """``ValueError`` naming the task (``task 2 (reach LeftHand)``, numbered from 1 as in the
+    report) whose numbers cannot be edited with: targets, waypoints and floors not finite or more
+    than ``FAR_LEGS`` leg lengths outside the bounding box of the clip's ``positions`` (F, J, 3)
+    (beyond, rounding swamps the body: a floor at 1e300 broke every joint limit); a slope raising
+    the floor as far over that box; blends and eases longer than the clip; fractions and priorities
+    not finite and > 0."""
+    room = FAR_LEGS * leg
+    lo, hi = positions.min((0, 1)) - room, positions.max((0, 1)) + room
+    heights = up.height(np.stack([lo, hi]))
+    span = np.abs(up.horizontal(np.stack([lo, hi]))).max(0)  # (2,) the farthest the box reaches across the ground
+    for i, task in enumerate(tasks, 1):
+        kind = f"reach {task.effector}" if isinstance(task, Reach) else "look_at" if isinstance(task, LookAt) else "plant_feet"
+        label = f"task {i} ({kind})"
+        points = {"target": task.target, "via": getattr(task, "via", ())} if not isinstance(task, PlantFeet) else {}
+        for key, value in points.items():
+            p = np.asarray(value, np.float64)
+            if p.size and (p.ndim > 2 or p.shape[-1] != 3):
+                raise ValueError(f"{label}: {key} must be points (x, y, z), found shape {p.shape}")
+            p = p.reshape(-1, 3)
+            bad = np.flatnonzero(~((p >= lo) & (p <= hi)).all(1))
+            if bad.size:
+                raise ValueError(f"{label}: {key} must be finite and within {FAR_LEGS} leg lengths ({room:.4g}) of the "
+                                 f"clip's bounding box, found {shown(p[bad[0]].tolist())}")
+        numbers = {"priority": task.priority} if isinstance(task, Reach) else {}
+        if isinstance(task, PlantFeet):
+            numbers = {"height_fraction": task.height_fraction, "speed_fraction": task.speed_fraction}
+            if task.floor is not None and not heights.min() <= task.floor <= heights.max():
+                raise ValueError(f"{label}: floor must be finite and within {FAR_LEGS} leg lengths ({room:.4g}) of the "
+                                 f"clip's heights, found {shown(task.floor)}")
+            slope = np.asarray(task.slope, np.float64)
+            if slope.shape != (2,) or not np.abs(slope) @ span <= room:
+                raise ValueError(f"{label}: slope must be two finite numbers raising the floor by at most {FAR_LEGS} leg "
+                                 f"lengths over the clip, found {shown(task.slope)}")
+        for key, value in numbers.items():
+            if not (finite(value) and value > 0):
+                raise ValueError(f"{label}: {key} must be finite and > 0, found {shown(value)}")
+        try:
+            timing = dict(zip(("ease_in", "ease_out"), ease_frames(task, frame_time))) if not isinstance(task, PlantFeet) \
+                else {"blend": blend_frames(task, frame_time)}
+        except ValueError as e:
+            raise ValueError(f"{label}: {e}") from None
+        for key, frames in timing.items():
+            if frames > len(positions):
+                raise ValueError(f"{label}: {key} of {float(frames):.4g} frames is longer than the clip ({len(positions)} frames)")
 
 
 def _root(s):

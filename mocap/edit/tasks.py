@@ -7,6 +7,7 @@ same at 30 and at 120 fps. An effector's target is its captured position blended
 task's target by the window's smoothstep weight, so the edit starts and ends on the capture.
 """
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,14 +52,15 @@ class PlantFeet:
     second); the foot pivots about whichever is down, keeping its captured orientation, and
     consecutive contacts blend into each other. floor: a height to put the ground at (None: where
     the capture has it); slope: (dh/dx, dh/dz) of the ground (along the two horizontal axes).
-    blend: seconds (or blend_frames: frames) over which each hold blends in and out."""
+    blend: seconds (default ``BLEND_S``), or blend_frames: frames, over which each hold blends in
+    and out; at most the clip's length (``mocap.edit.edit`` refuses more)."""
 
     feet: tuple = FEET
     floor: float = None
     slope: tuple = (0.0, 0.0)
     start: int = 0
     stop: int = None
-    blend: float = BLEND_S
+    blend: float = None
     height_fraction: float = HEIGHT_FRACTION
     speed_fraction: float = SPEED_FRACTION
     blend_frames: int = None
@@ -80,6 +82,11 @@ class LookAt:
     ease_out_frames: int = None
 
 
+def finite(x):
+    """Whether the real number ``x`` is finite as a float (not NaN, inf, or an int beyond a float's range)."""
+    return abs(x) <= sys.float_info.max
+
+
 def window(task, n_frames):
     """``(start, stop)`` of a task's window in a clip of ``n_frames``; ``ValueError`` if it does not fit."""
     stop = n_frames if task.stop is None else task.stop
@@ -92,12 +99,12 @@ def _frames_of(seconds, frames, default_s, frame_time, what):
     if seconds is not None and frames is not None:
         raise ValueError(f"{what}: give it in seconds or in frames, not both")
     if frames is not None:
-        if int(frames) != frames or frames < 0:
+        if not (finite(frames) and frames >= 0 and int(frames) == frames):
             raise ValueError(f"{what}_frames: expected a whole number >= 0, found {frames!r}")
         return int(frames)
     seconds = default_s if seconds is None else seconds
-    if not np.isfinite(seconds) or seconds < 0:
-        raise ValueError(f"{what}: expected seconds >= 0, found {seconds!r}")
+    if not (finite(seconds) and seconds >= 0 and finite(seconds / frame_time)):
+        raise ValueError(f"{what}: expected seconds >= 0 (finite in frames), found {seconds!r}")
     return int(round(seconds / frame_time))
 
 
