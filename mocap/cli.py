@@ -13,6 +13,7 @@ import numpy as np
 
 from mocap.bvh_reader import BVHParseError, load
 from mocap.bvh_writer import save
+from mocap.chains import shown
 from mocap.edit import LookAt, PlantFeet, Reach, Up, edit, script as edit_script
 from mocap.edit.contacts import detect_up
 from mocap.edit.report import to_json
@@ -58,6 +59,39 @@ def reach_spec(text):
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected EFFECTOR@START:STOP=X,Y,Z (e.g. left_hand@300:350=10,15,3), found {text!r}") from None
     return effector, start, stop, xyz
+
+
+MAX_TRIANGLES = 1_000_000  # the largest body mesh asked for (about 1.6 s and 250 MB to build)
+
+
+def finite_number(text):
+    """A finite float (argparse's error for nan, inf or 1e999)."""
+    try:
+        value = float(text)
+        if not np.isfinite(value):
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a finite number, found {shown(text)}") from None
+    return value
+
+
+def share(text):
+    """A number in [0, 1]."""
+    value = finite_number(text)
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"expected a share in [0, 1], found {shown(text)}")
+    return value
+
+
+def triangle_count(text):
+    """A whole number of triangles in [1, MAX_TRIANGLES]."""
+    try:
+        value = int(text)
+        if not 1 <= value <= MAX_TRIANGLES:
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number from 1 to {MAX_TRIANGLES}, found {shown(text)}") from None
+    return value
 
 
 def summary(motion, pose=None):
@@ -231,8 +265,6 @@ def cmd_edit(args):
     if not tasks:
         raise UsageError("nothing to do: give --script, --reach, --look-at or --plant-feet")
     report = run_edit(motion, tasks, obstacles, args.output, args.report, args.map, args.force, args.up)
-    if args.min_reached is not None and not 0 <= args.min_reached <= 1:
-        raise UsageError("--min-reached takes a share in [0, 1]")
     short = [t for t in report["tasks"] if t["reached"] < (1.0 if args.strict else args.min_reached or 0.0)]
     return 1 if (args.strict and report["unmet"]) or short else 0
 
@@ -547,13 +579,13 @@ def parser():
     s.add_argument("--look-at", action="append", type=look_spec, default=[], metavar="START:STOP=X,Y,Z",
                    help="turn the neck and head to face a world point; repeatable")
     s.add_argument("--plant-feet", action="store_true", help="keep feet fixed during the capture's contacts")
-    s.add_argument("--floor", type=float, metavar="HEIGHT", help="with --plant-feet: put the ground at this height")
+    s.add_argument("--floor", type=finite_number, metavar="HEIGHT", help="with --plant-feet: put the ground at this height")
     s.add_argument("--map", help="joint-name mapping: a TOML file or a shipped name (default: detected)")
     s.add_argument("--up", type=up_spec, help="the up axis: x, y or z, optionally signed (default: detected from the body)")
     s.add_argument("--report", metavar="REPORT.json", help="write the quality report")
     s.add_argument("--strict", action="store_true",
                    help="exit 1 (the file still written) when a target, contact or joint limit is not met")
-    s.add_argument("--min-reached", type=float, metavar="SHARE",
+    s.add_argument("--min-reached", type=share, metavar="SHARE",
                    help="exit 1 (the file still written) when a task reaches its target in fewer than SHARE of its frames")
     s.add_argument("--force", action="store_true", help="allow OUT to be IN")
     s.add_argument("--example", nargs="?", const="reach_and_plant", metavar="NAME",
@@ -585,7 +617,8 @@ def parser():
     s.add_argument("-o", "--output", required=True, metavar="OUT.png|OUT.mp4|DIR/")
     s.add_argument("--frames", type=frame_range, default=slice(0, 1), help="START:STOP[:STEP] (half-open), default the first")
     s.add_argument("--size", type=size_spec, default=(640, 480), metavar="WxH")
-    s.add_argument("--triangles", type=int, default=10_000, help="the body mesh's triangle count (default 10000)")
+    s.add_argument("--triangles", type=triangle_count, default=10_000,
+                   help=f"the body mesh's triangle count (default 10000, at most {MAX_TRIANGLES})")
     s.add_argument("--script", "--edit", help="an edit script to apply and show (obstacles, targets)")
     s.add_argument("--map", help="joint-name mapping for the edit")
     s.add_argument("--bones", action="store_true", help="draw the skeleton over the body")
@@ -600,7 +633,7 @@ def parser():
     a.add_argument("scene")
     a.add_argument("--clip", help="the BVH clip it shows (a path relative to the scene file)")
     a.add_argument("--edits", help="an edit script played on the clip")
-    a.add_argument("--floor", type=float, default=0.0, help="the floor's height")
+    a.add_argument("--floor", type=finite_number, default=0.0, help="the floor's height")
     a.add_argument("--force", action="store_true", help="replace an existing file")
     a = acts.add_parser("add", help="add an object")
     a.add_argument("scene")
@@ -608,7 +641,7 @@ def parser():
     a.add_argument("name")
     for flag in ("--min", "--max", "--center", "--at", "--color"):
         a.add_argument(flag, type=point_spec, metavar="X,Y,Z")
-    a.add_argument("--radius", type=float)
+    a.add_argument("--radius", type=finite_number)
     a = acts.add_parser("set", help="change an object's values: KEY=VALUE (min, max, center, radius, at, color), or the "
                                     "floor's (height, slope=SX,SZ), the light's (direction) or the camera's (eye, target, "
                                     "fov_deg)")
@@ -639,7 +672,7 @@ def parser():
     s.add_argument("input", metavar="IN.bvh|SCENE")
     s.add_argument("--script", "--edit", help="an edit script: the edited clip is shown beside the original")
     s.add_argument("--map", help="joint-name mapping for the edit")
-    s.add_argument("--triangles", type=int, default=10_000)
+    s.add_argument("--triangles", type=triangle_count, default=10_000)
     s.add_argument("--mesh", help=MESH_HELP)
     s.set_defaults(run=cmd_view)
 
