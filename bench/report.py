@@ -35,6 +35,15 @@ def memory_table(bench):
     return lines
 
 
+def cli_memory_table(bench):
+    lines = ["| command | peak RSS above start | file | outputs | budget (file + outputs + 100 MB) |", "|---|---|---|---|---|"]
+    for name, params, _, extra in _rows(bench):
+        if name == "test_cli_memory_peak":
+            lines.append(f"| mocap {params['command']} | {extra['peak_above_start_mb']:.0f} MB | {extra['file_mb']:.0f} MB "
+                         f"| {extra['outputs_mb']:.0f} MB | {extra['budget_mb']:.0f} MB |")
+    return lines
+
+
 def fk_table(bench):
     cases = {}
     for name, params, stats, extra in _rows(bench):
@@ -221,6 +230,10 @@ def write_report(json_path, out_path, command):
         *parse_table(bench),
         "",
         *memory_table(bench),
+        "",
+        "## Memory of the command line on a 500 MB clip (bench/test_cli_memory.py: the CMU walk tiled to 780k frames)",
+        "",
+        *cli_memory_table(bench),
         "",
         "## Forward kinematics, million joint-frames per second (31 joints of the CMU walk, tiled; its 7 End Sites",
         "are computed too but not counted)",

@@ -6,7 +6,8 @@ world positions and rotations, ``save`` it back. Conventions everywhere: quatern
 BVH channels are listed; frame ranges half-open ``[start, stop)``.
 """
 
-from mocap.bvh_reader import BVHParseError, BVHWarning, load, parse
+from mocap.bvh_reader import BVHParseError, BVHWarning, parse
+from mocap.bvh_stream import load
 from mocap.motion import Motion, WorldPose
 from mocap.skeleton import Skeleton
 from mocap.bvh_writer import save

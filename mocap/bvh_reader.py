@@ -25,7 +25,7 @@ array is sized by the rows the bytes can hold, never by a header count or line b
 
 import re
 import warnings
-from pathlib import Path
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -68,15 +68,17 @@ def _describe(token):
 
 
 class _Source:
-    """The file's bytes, with byte offset -> ``path:line:col`` for messages."""
+    """The file's bytes (or a block of its lines from line ``first_line``), with byte offset ->
+    ``path:line:col`` for messages."""
 
-    def __init__(self, data, path):
+    def __init__(self, data, path, first_line=1):
         self.data = data
         self.path = path
+        self.first_line = first_line
 
     def where(self, pos):
         d = self.data
-        line = 1 + d.count(b"\n", 0, pos) + d.count(b"\r", 0, pos) - d.count(b"\r\n", 0, pos)
+        line = self.first_line + d.count(b"\n", 0, pos) + d.count(b"\r", 0, pos) - d.count(b"\r\n", 0, pos)
         start = max(d.rfind(b"\n", 0, pos), d.rfind(b"\r", 0, pos)) + 1
         col = 1 + len(d[start:pos].decode("utf-8", "replace"))
         return f"{self.path}:{line}:{col}"
@@ -244,11 +246,22 @@ def _header_value(src, pos, pattern, what):
     return value.group(), m.end(), value.end()
 
 
-def parse(data, path="<bytes>", strict=False, allow_nan=False):
-    """Parse BVH ``data`` (bytes). ``path`` names the source in messages. Returns a ``Motion``."""
-    src = _Source(data, path)
-    pos = 3 if data.startswith(b"\xef\xbb\xbf") else 0
-    tokens = _Tokens(src, pos)
+class _Header(NamedTuple):
+    """What precedes the frame rows: the skeleton, the frame time (and its text), the header's
+    frame count and its byte offset, and the byte offset where the rows start."""
+
+    skeleton: Skeleton
+    frame_time: float
+    frame_time_text: str
+    n_header: int
+    frames_at: int
+    rows_at: int
+
+
+def _header(src, allow_nan):
+    """Parse ``src`` from its start through the ``Frame Time:`` line."""
+    data = src.data
+    tokens = _Tokens(src, 3 if data[:3] == b"\xef\xbb\xbf" else 0)
     tokens.expect("HIERARCHY", lambda t: _keyword(t, b"hierarchy"))
     names, parents, offsets, end_site, channels = _parse_hierarchy(tokens, allow_nan)
     start, count, pos_cols, rot_cols, rot_axes = _layout(channels)
@@ -257,30 +270,53 @@ def parse(data, path="<bytes>", strict=False, allow_nan=False):
         end_site=np.array(end_site, bool), channel_start=start, channel_count=count,
         pos_cols=pos_cols, rot_cols=rot_cols, rot_axes=rot_axes,
     )
-    text, at, end = _header_value(src, tokens.pos, _FRAMES, "Frames:")
+    text, frames_at, end = _header_value(src, tokens.pos, _FRAMES, "Frames:")
     found = _describe(text) if text else "nothing"
     if not _COUNT.fullmatch(text):
-        raise src.error(at, f"expected a whole number of frames after 'Frames:', found {found}")
-    n_header, frames_at = int(text), at
+        raise src.error(frames_at, f"expected a whole number of frames after 'Frames:', found {found}")
+    n_header = int(text)
     text, at, end = _header_value(src, end, _FRAME_TIME, "Frame Time:")
     found = _describe(text) if text else "nothing"
     if not _NUMBER.fullmatch(text) or not FRAME_TIME[0] <= float(text) <= FRAME_TIME[1]:
         raise src.error(at, f"expected a positive frame time in seconds ({FRAME_TIME[0]:g} to {FRAME_TIME[1]:g}) "
                             f"after 'Frame Time:', found {found}")
-    frame_time, frame_time_text = float(text), text.decode()
-    end = _REST_OF_LINE.match(data, end).end()  # rows start on the next line
-    values, notes = _parse_rows(src, end, skeleton.n_channels, (n_header, frames_at), strict, allow_nan)
+    rows_at = _REST_OF_LINE.match(data, end).end()  # rows start on the next line
+    return _Header(skeleton, float(text), text.decode(), n_header, frames_at, rows_at)
+
+
+def parse(data, path="<bytes>", strict=False, allow_nan=False):
+    """Parse BVH ``data`` (bytes). ``path`` names the source in messages. Returns a ``Motion``."""
+    src = _Source(data, path)
+    head = _header(src, allow_nan)
+    values, partial = _parse_rows(src, head.rows_at, head.skeleton.n_channels, allow_nan)
+    notes = _row_notes(src.where(partial) if partial is not None else None, len(values), head, src, strict)
     for note in notes:
         warnings.warn(note, BVHWarning, stacklevel=3)
-    return Motion(skeleton, values, frame_time, frame_time_text, source=str(path), warnings=tuple(notes))
+    return Motion(head.skeleton, values, head.frame_time, head.frame_time_text, source=str(path), warnings=tuple(notes))
 
 
-def _parse_rows(src, lo, n_cols, header, strict, allow_nan):
-    """Frame rows from byte ``lo`` to the end. Returns ``(values (F, n_cols), warning texts)``.
+def _row_notes(partial, n_rows, head, src, strict):
+    """Warning texts (errors with ``strict``) for a cut-off last row (``partial``: its
+    ``path:line:col`` or None) and for a row count other than the header's."""
+    notes = []
+    if partial is not None:
+        message = f"{partial}: the last frame row is incomplete"
+        if strict:
+            raise BVHParseError(message)
+        notes.append(message + "; it was dropped")
+    if n_rows != head.n_header:
+        message = f"{src.where(head.frames_at)}: the header says Frames: {head.n_header} but {n_rows} complete rows follow"
+        if n_rows == 0 or strict:
+            raise BVHParseError(message)
+        notes.append(message + f"; read {n_rows}")
+    return notes
 
-    header: ``(frame count, its byte offset)`` from the ``Frames:`` line.
+
+def _parse_rows(src, lo, n_cols, allow_nan, last=True):
+    """Frame rows from byte ``lo`` to the end. Returns ``(values (F, n_cols), partial)``:
+    ``partial``, the byte offset of a cut-off last row (dropped; only when ``last``, the data
+    being the file's end) or None.
     """
-    n_header, frames_at = header
     data = src.data
     buf = np.frombuffer(data, np.uint8)
     hi = len(data)
@@ -298,7 +334,7 @@ def _parse_rows(src, lo, n_cols, header, strict, allow_nan):
     bvh_text.parse_rows(values, flags, status, err_pos, outside_pos, slow, rows, buf, bounds, first_row, LIMIT)
     partial = None
     for t in np.flatnonzero(status == bvh_text.TOO_FEW):
-        if _TRAILING_SPACE.match(data, int(err_pos[t])):  # nothing after it: a cut-off last row
+        if last and _TRAILING_SPACE.match(data, int(err_pos[t])):  # nothing after it: a cut-off last row
             partial = int(err_pos[t])
             status[t] = bvh_text.OK
     if n_cols == 0 and rows.any():
@@ -307,49 +343,26 @@ def _parse_rows(src, lo, n_cols, header, strict, allow_nan):
     if n_rows != len(values):
         bvh_text.compact_rows(values, flags, first_row, rows)
         values, flags = values[:n_rows], flags[:n_rows]
-    notes = []
+    problems = []  # (byte offset, message): the first malformed row and the first value out of range
     bad = np.flatnonzero(status != bvh_text.OK)
     if bad.size:
-        t = bad[0]
-        p = int(err_pos[t])
-        if status[t] == bvh_text.BAD_TOKEN:
-            tok = _TOKEN.match(data, p).group()
-            raise src.error(p, f"expected a number, found {_describe(tok)}")
-        if status[t] == bvh_text.TOO_MANY:
-            raise src.error(p, f"expected {n_cols} values on a frame row, found more")
-        line_start = max(data.rfind(b"\n", 0, p), data.rfind(b"\r", 0, p)) + 1
-        found = len(data[line_start:p].split())
-        raise src.error(p, f"expected {n_cols} values on a frame row, found {found}")
-    if slow.any():
-        for r, c in zip(*(i.tolist() for i in np.nonzero(flags == bvh_text.FLAG_SLOW))):
-            p = int(values[r, c])
-            tok = _TOKEN.match(data, p).group()
-            values[r, c] = v = float(tok)
-            if not allow_nan and not abs(v) <= LIMIT:
-                outside_pos[0] = min(p, outside_pos[0] if outside_pos[0] >= 0 else p)
-    if not allow_nan and (outside_pos >= 0).any():
-        p = int(outside_pos[outside_pos >= 0][0])
-        tok = _TOKEN.match(data, p).group()
-        raise src.error(p, f"expected a finite number within +-{LIMIT:g}, found {_describe(tok)} "
-                           "(pass allow_nan=True to keep it)")
-    if partial is not None:
-        message = f"{src.where(partial)}: the last frame row is incomplete"
-        if strict:
-            raise BVHParseError(message)
-        notes.append(message + "; it was dropped")
-    if n_rows != n_header:
-        message = f"{src.where(frames_at)}: the header says Frames: {n_header} but {n_rows} complete rows follow"
-        if n_rows == 0 or strict:
-            raise BVHParseError(message)
-        notes.append(message + f"; read {n_rows}")
-    return values, notes
-
-
-def load(path, strict=False, allow_nan=False):
-    """Read the BVH file at ``path`` into a ``Motion`` (see the module docstring for conventions).
-
-    strict: make frame-count disagreements and an incomplete last row errors, not warnings.
-    allow_nan: keep NaN, infinite and out-of-range (beyond ``+-LIMIT``) values instead of raising.
-    """
-    path = Path(path)
-    return parse(path.read_bytes(), str(path), strict=strict, allow_nan=allow_nan)
+        p, kind = int(err_pos[bad[0]]), status[bad[0]]
+        if kind == bvh_text.BAD_TOKEN:
+            problems.append((p, f"expected a number, found {_describe(_TOKEN.match(data, p).group())}"))
+        else:
+            line_start = max(data.rfind(b"\n", 0, p), data.rfind(b"\r", 0, p)) + 1
+            found = "more" if kind == bvh_text.TOO_MANY else len(data[line_start:p].split())
+            problems.append((p, f"expected {n_cols} values on a frame row, found {found}"))
+    outside = outside_pos[outside_pos >= 0].tolist()
+    for r, c in zip(*(i.tolist() for i in np.nonzero(flags == bvh_text.FLAG_SLOW))) if slow.any() else ():
+        p = int(values[r, c])
+        values[r, c] = v = float(_TOKEN.match(data, p).group())
+        if not abs(v) <= LIMIT:
+            outside.append(p)
+    if outside and not allow_nan:
+        p = min(outside)
+        problems.append((p, f"expected a finite number within +-{LIMIT:g}, found {_describe(_TOKEN.match(data, p).group())} "
+                            "(pass allow_nan=True to keep it)"))
+    if problems:
+        raise src.error(*min(problems))
+    return values, partial

@@ -13,6 +13,8 @@ import numpy as np
 from mocap.bvh_reader import LIMIT
 from mocap.files import atomic_write, check_not_input
 
+ROWS = 4096  # frame rows formatted and written at a time
+
 
 def _number(x):
     text = repr(float(x))
@@ -55,16 +57,17 @@ def hierarchy_text(skeleton):
     return "\n".join(lines) + "\n"
 
 
-def to_text(motion):
-    """The whole BVH file of ``motion`` as a string."""
+def _header_text(motion):
+    """The HIERARCHY and MOTION header lines of ``motion``'s file."""
     text = motion.frame_time_text
     if text is None or float(text) != motion.frame_time:
         text = repr(motion.frame_time)
-    return (
-        hierarchy_text(motion.skeleton)
-        + f"MOTION\nFrames: {motion.n_frames}\nFrame Time: {text}\n"
-        + _rows_text(motion.channels)
-    )
+    return hierarchy_text(motion.skeleton) + f"MOTION\nFrames: {motion.n_frames}\nFrame Time: {text}\n"
+
+
+def to_text(motion):
+    """The whole BVH file of ``motion`` as a string."""
+    return _header_text(motion) + _rows_text(motion.channels)
 
 
 def save(motion, path, overwrite_input=False, allow_nan=False):
@@ -74,9 +77,13 @@ def save(motion, path, overwrite_input=False, allow_nan=False):
     check_not_input(path, [motion.source], overwrite_input)
     if not allow_nan:
         for what, values in (("channel", motion.channels), ("OFFSET", motion.skeleton.offsets)):
-            bad = ~(np.abs(values) <= LIMIT)
-            if bad.any():
-                raise ValueError(f"cannot write {path}: {bad.sum():,} {what} values are NaN, infinite or beyond "
+            bad = sum(int(np.count_nonzero(~(np.abs(values[a:a + ROWS]) <= LIMIT))) for a in range(0, len(values), ROWS))
+            if bad:
+                raise ValueError(f"cannot write {path}: {bad:,} {what} values are NaN, infinite or beyond "
                                  f"+-{LIMIT:g} (allow_nan=True writes them)")
-    data = to_text(motion).encode("utf-8")
-    atomic_write(path, lambda f: f.write(data))
+    def write(f):  # a block of rows at a time: the text of the whole clip is never held
+        f.write(_header_text(motion).encode("utf-8"))
+        for a in range(0, motion.n_frames, ROWS):
+            f.write(_rows_text(motion.channels[a:a + ROWS]).encode("ascii"))
+
+    atomic_write(path, write)

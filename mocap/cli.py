@@ -1,7 +1,6 @@
 """The ``mocap`` command line. Exit status: 0 success, 1 bad input, 2 bad usage."""
 
 import argparse
-import io
 import json
 import sys
 import time
@@ -11,14 +10,16 @@ from pathlib import Path
 
 import numpy as np
 
-from mocap.bvh_reader import BVHParseError, load
+from mocap.bvh_reader import BVHParseError, BVHWarning
+from mocap.bvh_stream import blocks, load
 from mocap.bvh_writer import save
 from mocap.chains import shown
 from mocap.edit import LookAt, PlantFeet, Reach, Up, edit, script as edit_script
-from mocap.edit.contacts import detect_up
+from mocap.edit.contacts import head_rise, up_of
 from mocap.edit.report import to_json
 from mocap.files import atomic_write, check_outputs
 from mocap.humanoid import humanoid, shipped_mappings
+from mocap.npz import FK_FRAMES, write_poses
 
 SAMPLE = "cmu_12_01_walk.bvh"
 
@@ -94,40 +95,55 @@ def triangle_count(text):
     return value
 
 
-def summary(motion, pose=None):
-    """A JSON-ready description of a loaded clip (``pose``: its full FK, if already computed)."""
-    sk = motion.skeleton
+def summary(parts):
+    """A JSON-ready description of a clip from ``parts``, its consecutive ``Motion`` blocks
+    (``mocap.bvh_stream.blocks``, or ``[motion]``): FK one block at a time, so a clip larger than
+    memory is summarised in the memory of a block. The reader's warnings are listed and passed on."""
+    lo, hi, rises, n, first = np.full(3, np.inf), np.full(3, -np.inf), [], 0, None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", BVHWarning)
+        for part in parts:
+            if first is None:
+                first, body = part, _body(part.skeleton)
+            for a in range(0, part.n_frames, FK_FRAMES):
+                positions = part.fk(slice(a, a + FK_FRAMES)).positions
+                lo, hi = np.minimum(lo, positions.min((0, 1))), np.maximum(hi, positions.max((0, 1)))
+                if body is not None:
+                    rises.append(head_rise(body, positions))
+            n += part.n_frames
+    notes = list(first.warnings) + [str(w.message) for w in caught if issubclass(w.category, BVHWarning)]
+    for w in caught:
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    sk = first.skeleton
     orders = {}
     for j in np.flatnonzero(~sk.end_site):
         order = sk.rotation_order(j) or "none"
         orders[order] = orders.get(order, 0) + 1
-    pose = motion.fk() if pose is None else pose
-    if motion.n_frames:
-        lo, hi = pose.positions.min((0, 1)).tolist(), pose.positions.max((0, 1)).tolist()
-    else:
-        lo = hi = None
-    try:
-        body = humanoid(sk)
-        up, mapping = (str(detect_up(body, pose.positions)) if motion.n_frames else None), body.mapping.name
-    except ValueError:
-        up = mapping = None
     return {
-        "file": motion.source,
+        "file": first.source,
         "joints": int((~sk.end_site).sum()),
         "end_sites": int(sk.end_site.sum()),
         "roots": [sk.names[j] for j in np.flatnonzero(sk.parents < 0)],
         "channels_per_frame": sk.n_channels,
         "rotation_orders": orders,
-        "frames": motion.n_frames,
-        "frame_time": motion.frame_time,
-        "fps": 1.0 / motion.frame_time,
-        "duration_s": motion.duration,
-        "bounding_box": {"min": lo, "max": hi},
-        "mapping": mapping,
-        "up": up,
+        "frames": n,
+        "frame_time": first.frame_time,
+        "fps": 1.0 / first.frame_time,
+        "duration_s": n * first.frame_time,
+        "bounding_box": {"min": lo.tolist(), "max": hi.tolist()} if n else {"min": None, "max": None},
+        "mapping": None if body is None else body.mapping.name,
+        "up": str(up_of(np.concatenate(rises))) if rises else None,
         "joint_names": [sk.names[j] for j in np.flatnonzero(~sk.end_site)],
-        "warnings": list(motion.warnings),
+        "warnings": notes,
     }
+
+
+def _body(skeleton):
+    """The skeleton's humanoid mapping, or None."""
+    try:
+        return humanoid(skeleton)
+    except ValueError:
+        return None
 
 
 def _print_summary(s, out):
@@ -144,28 +160,8 @@ def _print_summary(s, out):
         print(f"  humanoid: mapping {s['mapping']}, up axis {s['up']} (detected: the head above the feet)", file=out)
 
 
-def write_npz(path, motion, frames=slice(None), pose=None):
-    """World positions and rotations of ``motion[frames]`` (every joint and End Site) to ``path``
-    (``pose``: that FK, if already computed)."""
-    pose = motion.fk(frames) if pose is None else pose
-    sk = motion.skeleton
-    arrays = {
-        "positions": pose.positions,
-        "rotations": pose.rotations,
-        "names": np.array(sk.names),
-        "parents": sk.parents,
-        "end_site": sk.end_site,
-        "frames": pose.frames,
-        "frame_time": np.float64(motion.frame_time),
-    }
-    buffer = io.BytesIO()
-    np.savez(buffer, **arrays)
-    atomic_write(path, lambda f: f.write(buffer.getbuffer()))
-    return pose
-
-
 def cmd_info(args):
-    s = summary(load(args.file))
+    s = summary(blocks(args.file))
     if args.json:
         print(json.dumps(s, indent=2))
     else:
@@ -179,9 +175,18 @@ def _mapping_file(name):
 
 def cmd_fk(args):
     check_outputs({"-o": args.output}, {"FILE": args.file})
-    motion = load(args.file)
-    pose = write_npz(args.output, motion, args.frames)
-    print(f"{args.output}: positions {pose.positions.shape}, rotations {pose.rotations.shape}")
+    f = args.frames
+    if (f.start or 0) >= 0 and (f.stop or 0) >= 0:  # read only the rows wanted, a block at a time
+        parts = list(blocks(args.file, f))
+        n = sum(p.n_frames for p in parts)
+        frames = (f.start or 0) + (f.step or 1) * np.arange(n)
+    else:  # counted from the end: the whole clip first
+        motion = load(args.file)
+        parts, frames = [motion[f]], np.arange(motion.n_frames)[f]
+    if not frames.size:
+        raise ValueError(f"--frames selects no frames of {args.file}")
+    positions, rotations = write_poses(args.output, parts, frames)
+    print(f"{args.output}: positions {positions}, rotations {rotations}")
 
 
 def cmd_convert(args):
@@ -521,14 +526,14 @@ def cmd_demo(args):
     names += ["edits.toml", f"{stem}.edited.bvh", f"{stem}.edit-report.json"] if args.file is None else []
     check_outputs({name: out / name for name in names}, {"FILE": path})
     t0 = time.perf_counter()
-    pose = write_npz(out / f"{stem}.npz", motion)
+    positions, _ = write_poses(out / f"{stem}.npz", [motion], np.arange(motion.n_frames))
     t_fk = time.perf_counter() - t0
-    _print_summary(summary(motion, pose), sys.stdout)
+    _print_summary(summary([motion]), sys.stdout)
     bvh_out = out / f"{stem}.roundtrip.bvh"
     save(motion, bvh_out)
     again = load(bvh_out)
     same = np.array_equal(again.channels.view(np.uint64), motion.channels.view(np.uint64))
-    print(f"  loaded in {t_load * 1e3:.1f} ms; FK + .npz of {pose.positions.shape} in {t_fk * 1e3:.1f} ms")
+    print(f"  loaded in {t_load * 1e3:.1f} ms; FK + .npz of {positions} in {t_fk * 1e3:.1f} ms")
     print(f"wrote {out / f'{stem}.npz'} and {bvh_out} (round trip {'bit-identical' if same else 'DIFFERS'})")
     if not same:
         raise RuntimeError("the round-tripped BVH does not read back bit-identical")

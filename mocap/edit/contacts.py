@@ -54,8 +54,17 @@ class Up(NamedTuple):
 def detect_up(body, positions):
     """The ``Up`` of a humanoid clip: the axis along which its head stands highest above its
     ankles, by the median over frames (positions (F, J, 3))."""
-    feet = positions[:, [body.joint("left_ankle"), body.joint("right_ankle")]].mean(1)
-    rise = np.median(positions[:, body.joint("head")] - feet, axis=0)
+    return up_of(head_rise(body, positions))
+
+
+def head_rise(body, positions):
+    """(F, 3) the head's position from the ankles' midpoint at each frame (positions (F, J, 3))."""
+    return positions[:, body.joint("head")] - positions[:, [body.joint("left_ankle"), body.joint("right_ankle")]].mean(1)
+
+
+def up_of(rise):
+    """The ``Up`` along which the median of ``rise`` (F, 3, from ``head_rise``) is largest."""
+    rise = np.median(rise, axis=0)
     axis = int(np.argmax(np.abs(rise)))
     return Up(axis, 1.0 if rise[axis] >= 0 else -1.0)
 

@@ -1,0 +1,133 @@
+"""Read BVH files a block of lines at a time: ``load`` a clip without ever holding the file's
+bytes, or take it as consecutive ``blocks`` of frames without holding the clip (summaries, FK
+written to npz and frame ranges of files larger than memory: ``mocap info``, ``mocap fk``).
+
+The parser of ``mocap.bvh_reader`` (same checks, messages and warnings; lines counted across
+blocks) is fed about ``BLOCK_BYTES`` of whole lines at a time.
+"""
+
+import warnings
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from mocap.bvh_reader import BVHParseError, BVHWarning, _header, _parse_rows, _row_notes, _Source
+from mocap.motion import Motion
+
+BLOCK_BYTES = 1 << 24
+
+
+def _breaks(data):
+    return data.count(b"\n") + data.count(b"\r") - data.count(b"\r\n")
+
+
+def _head(f, path, allow_nan):
+    """``(header, its _Source)``: the file read from the start in growing prefixes until its
+    header parses with bytes to spare (or the whole file, whose own errors are then raised)."""
+    size = 1 << 20
+    while True:
+        f.seek(0)
+        data = f.read(size)
+        whole = len(data) < size
+        src = _Source(data, path)
+        try:
+            head = _header(src, allow_nan)
+            if whole or head.rows_at < len(data):
+                return head, src
+        except BVHParseError:
+            if whole:
+                raise
+        size *= 4
+
+
+def load(path, strict=False, allow_nan=False):
+    """Read the BVH file at ``path`` into a ``Motion`` (conventions: ``mocap.bvh_reader``).
+
+    strict: make frame-count disagreements and an incomplete last row errors, not warnings.
+    allow_nan: keep NaN, infinite and out-of-range (beyond ``+-LIMIT``) values instead of raising.
+    The file is read a block at a time into a frame array sized from its line breaks: memory is
+    the clip's channels and a block, never the whole file's bytes.
+    """
+    path = Path(path)
+    notes = []
+    with open(path, "rb") as f:
+        head, head_src = _head(f, str(path), allow_nan)
+        n_cols = head.skeleton.n_channels
+        values = np.empty((_row_bound(f, head.rows_at, n_cols), n_cols))
+        n = 0
+        for part in _rows(f, str(path), head, head_src, slice(None), strict, allow_nan, BLOCK_BYTES, notes):
+            values[n:n + len(part)] = part
+            n += len(part)
+    for note in notes:
+        warnings.warn(note, BVHWarning, stacklevel=2)
+    return Motion(head.skeleton, values[:n], head.frame_time, head.frame_time_text, source=str(path), warnings=tuple(notes))
+
+
+def blocks(path, frames=slice(None), strict=False, allow_nan=False, block_bytes=BLOCK_BYTES):
+    """The clip at ``path`` as consecutive ``Motion`` blocks of its frames ``frames`` (a slice
+    with non-negative start and stop, positive step). Warnings as ``load``'s, when the file was
+    read to its end: a ``frames`` stop ends the reading with the block that holds it, and what
+    follows is not read."""
+    if (frames.start or 0) < 0 or (frames.stop or 0) < 0 or (frames.step or 1) < 1:
+        raise ValueError(f"frames must have a non-negative start and stop and a positive step, found {frames}")
+    notes = []
+    with open(path, "rb") as f:
+        head, head_src = _head(f, str(path), allow_nan)
+        clip = Motion(head.skeleton, np.empty((0, head.skeleton.n_channels)), head.frame_time, head.frame_time_text,
+                      source=str(path))
+        for part in _rows(f, str(path), head, head_src, frames, strict, allow_nan, block_bytes, notes):
+            yield replace(clip, channels=part)
+    for note in notes:
+        warnings.warn(note, BVHWarning, stacklevel=2)
+
+
+def _row_bound(f, lo, n_cols):
+    """At least the rows of the file ``f`` from byte ``lo``: its lines, and the rows its bytes can
+    hold (two bytes a value)."""
+    f.seek(lo)
+    lines = size = 0
+    while chunk := f.read(BLOCK_BYTES):
+        lines += _breaks(chunk) + 1
+        size += len(chunk)
+    return min(lines, (size + 1) // (2 * n_cols) + 1) if n_cols else lines
+
+
+def _rows(f, path, head, head_src, frames, strict, allow_nan, block_bytes, notes):
+    """The channel rows (n, C) of ``frames`` from the open file ``f`` whose header ``head`` is
+    parsed, a block at a time; the reader's warning texts appended to ``notes`` at the end."""
+    start, stop, step = frames.start or 0, frames.stop, frames.step or 1
+    data = head_src.data
+    lo = max(data.rfind(b"\n", 0, head.rows_at), data.rfind(b"\r", 0, head.rows_at)) + 1
+    f.seek(lo)  # the first block starts at the line the rows start in, so columns count from it
+    line, row, carry, partial = 1 + _breaks(data[:lo]), 0, b"", None
+    lo = head.rows_at - lo
+    while stop is None or row < stop:  # a frame range ends the reading: the rest is not checked
+        chunk = f.read(block_bytes)
+        data, last = carry + chunk, len(chunk) < block_bytes
+        cut = len(data) if last else _cut(data)
+        if cut is None:  # no line break yet: read on
+            carry = data
+            continue
+        data, carry = data[:cut], data[cut:]
+        src = _Source(data, path, line)
+        values, partial = _parse_rows(src, lo, head.skeleton.n_channels, allow_nan, last=last)
+        partial = None if partial is None else src.where(partial)
+        first, end = max(start - row, 0), len(values) if stop is None else min(stop - row, len(values))
+        first += (start - row - first) % step
+        if first < end:
+            yield values[first:end:step]
+        row, line, lo = row + len(values), line + _breaks(data), 0
+        if last:
+            notes += _row_notes(partial, row, head, head_src, strict)
+            return
+
+
+def _cut(data):
+    """Where ``data`` may end a block: after its last LF, or its last CR not at its end (which
+    may start a CRLF); None if neither."""
+    lf = data.rfind(b"\n")
+    if lf >= 0:
+        return lf + 1
+    cr = data.rfind(b"\r", 0, len(data) - 1)
+    return cr + 1 if cr >= 0 else None

@@ -1,0 +1,90 @@
+"""Reading in blocks (``mocap.load``, ``mocap.bvh_stream.blocks``, ``mocap info``/``fk``) gives
+what parsing the whole file's bytes at once gives: the same values bit for bit, the same
+warnings, the same errors at the same ``line:col``, whatever the block size."""
+
+import json
+import random
+import warnings
+
+import numpy as np
+import pytest
+
+import mocap
+from conftest import CLIPS
+from mocap.bvh_stream import blocks
+from mocap.cli import main, sample_path
+from test_fuzz import KINDS, SEEDS, mutate
+
+
+def outcome(read):
+    """``("ok", channels, warning texts)`` or ``("error", message)`` of ``read()``."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", mocap.BVHWarning)
+        try:
+            channels = read()
+        except mocap.BVHParseError as e:
+            return ("error", str(e))
+    return ("ok", channels.view(np.uint64).tobytes(), [str(w.message) for w in caught if issubclass(w.category, mocap.BVHWarning)])
+
+
+def in_blocks(path, block_bytes, frames=slice(None)):
+    parts = [b.channels for b in blocks(path, frames, block_bytes=block_bytes)]
+    return np.concatenate(parts) if parts else np.empty((0, 0))
+
+
+@pytest.mark.parametrize("path", CLIPS, ids=lambda p: p.stem)
+def test_every_clip_reads_the_same_in_blocks(path):
+    whole = outcome(lambda: mocap.parse(path.read_bytes(), str(path)).channels)
+    assert outcome(lambda: mocap.load(path).channels) == whole
+    for block_bytes in (1 << 12, 1 << 16):
+        assert outcome(lambda: in_blocks(path, block_bytes)) == whole
+
+
+def test_frame_ranges_in_blocks_are_the_clips_rows():
+    path = sample_path()
+    clip = mocap.load(path)
+    for frames in (slice(0, 1), slice(3, 50, 4), slice(100, None, 7), slice(10**9, None)):
+        got = in_blocks(path, 1 << 12, frames)
+        assert np.array_equal(got.reshape(-1, clip.skeleton.n_channels), clip.channels[frames])
+
+
+def test_mutated_files_read_the_same_in_blocks(tmp_path):
+    """Seeded hostile mutations: same values, warnings and error messages (line:col) in blocks."""
+    rnd = random.Random(11)
+    path = tmp_path / "m.bvh"
+    for _ in range(150):
+        ops = [(rnd.choice(KINDS), rnd.random(), rnd.random()) for _ in range(rnd.randint(1, 4))]
+        data = mutate(SEEDS[rnd.randrange(len(SEEDS))], ops)
+        path.write_bytes(data)
+        whole = outcome(lambda: mocap.parse(data, str(path)).channels)
+        assert outcome(lambda: mocap.load(path).channels) == whole, ops
+        assert outcome(lambda: in_blocks(path, rnd.choice([64, 1000, 1 << 16]))) == whole, ops
+
+
+def test_a_frame_range_reads_only_the_blocks_it_needs(tmp_path, capsys):
+    """Reading frames 2:10:3 stops after the block that holds frame 8: a bad row far beyond it is
+    never read (``mocap fk --frames`` of a big file reads one block); the whole file's read finds it."""
+    clip = mocap.load(sample_path())
+    lines = sample_path().read_bytes().split(b"\n")
+    rows_at = next(i for i, line in enumerate(lines) if line.startswith(b"Frame Time")) + 1
+    lines[rows_at + 300] = b"not a row"
+    bad = tmp_path / "tail.bvh"
+    bad.write_bytes(b"\n".join(lines))
+    assert np.array_equal(in_blocks(bad, 1 << 12, slice(2, 10, 3)), clip.channels[2:10:3])
+    assert main(["fk", str(sample_path()), "--frames", "2:10:3", "-o", str(tmp_path / "p.npz")]) == 0
+    with np.load(tmp_path / "p.npz") as z:
+        pose = clip.fk(slice(2, 10, 3))
+        assert np.array_equal(z["positions"], pose.positions) and np.array_equal(z["rotations"], pose.rotations)
+        assert z["frames"].tolist() == [2, 5, 8] and z["names"].tolist() == list(clip.skeleton.names)
+    assert main(["fk", str(bad), "-o", str(tmp_path / "all.npz")]) == 1
+    assert f"tail.bvh:{rows_at + 301}:1: expected a number, found 'not'" in capsys.readouterr().err
+
+
+def test_info_summarises_block_by_block_as_the_whole_clip(capsys):
+    path = sample_path()
+    clip = mocap.load(path)
+    assert main(["info", str(path), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    positions = clip.fk().positions
+    assert info["frames"] == clip.n_frames
+    assert info["bounding_box"] == {"min": positions.min((0, 1)).tolist(), "max": positions.max((0, 1)).tolist()}
