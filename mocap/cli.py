@@ -702,12 +702,15 @@ def main(argv=None):
             p.print_usage(sys.stderr)
             print(f"mocap: error: {e}", file=sys.stderr)
             status = 2
-        except (BVHParseError, OSError, ValueError, KeyError, RuntimeError) as e:
+        except (BVHParseError, OSError, ValueError, KeyError, RuntimeError, MemoryError) as e:
             if args.debug:
                 raise
             message = e.args[0] if isinstance(e, KeyError) and e.args else e
-            print(f"mocap: error: {message}", file=sys.stderr)
+            print(f"mocap: error: {'out of memory: ' if isinstance(e, MemoryError) else ''}{message}", file=sys.stderr)
             status = 1
+        except KeyboardInterrupt:
+            print("mocap: interrupted", file=sys.stderr)
+            status = 130
         finally:
             for w in caught:
                 print(f"mocap: warning: {w.message}", file=sys.stderr)

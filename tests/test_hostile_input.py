@@ -10,7 +10,9 @@ import sys
 import pytest
 
 import mocap
+import mocap.cli
 from bvh_samples import BASE
+from mocap.cli import sample_path
 
 SIX = "CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation Zrotation"
 
@@ -96,3 +98,16 @@ def test_the_cli_says_one_line_for_an_overflowing_file(tmp_path):
         done = subprocess.run([sys.executable, "-m", "mocap.cli", *command], capture_output=True, text=True)
         assert done.returncode != 0 and done.stderr.count("\n") == 1 and "big.bvh:" in done.stderr, done.stderr
         assert not (tmp_path / "p.npz").exists()
+
+
+@pytest.mark.parametrize("error, status, line", [
+    (MemoryError("Unable to allocate 44.7 GiB"), 1, "mocap: error: out of memory: Unable to allocate 44.7 GiB\n"),
+    (KeyboardInterrupt(), 130, "mocap: interrupted\n"),
+])
+def test_running_out_of_memory_or_an_interrupt_is_one_line(monkeypatch, capsys, tmp_path, error, status, line):
+    def fail(*args, **kw):
+        raise error
+
+    monkeypatch.setattr(mocap.cli, "load", fail)
+    assert mocap.cli.main(["convert", str(sample_path()), str(tmp_path / "out.bvh")]) == status
+    assert capsys.readouterr().err == line and not list(tmp_path.iterdir())
