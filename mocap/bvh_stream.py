@@ -82,6 +82,13 @@ def blocks(path, frames=slice(None), strict=False, allow_nan=False, block_bytes=
         warnings.warn(note, BVHWarning, stacklevel=2)
 
 
+def header(path):
+    """The header of the BVH file at ``path`` (``skeleton``, ``frame_time``, ``n_header``: its
+    ``Frames:`` count, ...), reading only as far as it."""
+    with open(path, "rb") as f:
+        return _head(f, str(path), allow_nan=False)[0]
+
+
 def _row_bound(f, lo, n_cols):
     """At least the rows of the file ``f`` from byte ``lo``: its lines, and the rows its bytes can
     hold (two bytes a value)."""

@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import os
 import sys
 import time
 import warnings
@@ -549,6 +550,102 @@ class UsageError(Exception):
     """Bad usage: exit status 2."""
 
 
+def _fk_options(s):
+    s.add_argument("--frames", type=frame_range, default=slice(None), help="START:STOP (half-open), default all")
+
+
+def _edit_options(s):
+    s.add_argument("--script", help="edit script (.toml or .json); see --example")
+    s.add_argument("--reach", action="append", type=reach_spec, default=[], metavar="EFFECTOR@START:STOP=X,Y,Z",
+                   help="move an effector (left_hand, right_hand, left_foot, right_foot, head, or a joint) to a world point; "
+                        "repeatable")
+    s.add_argument("--look-at", action="append", type=look_spec, default=[], metavar="START:STOP=X,Y,Z",
+                   help="turn the neck and head to face a world point; repeatable")
+    s.add_argument("--plant-feet", action="store_true", help="keep feet fixed during the capture's contacts")
+    s.add_argument("--floor", type=finite_number, metavar="HEIGHT", help="with --plant-feet: put the ground at this height")
+    s.add_argument("--map", help="joint-name mapping: a TOML file or a shipped name (default: detected)")
+    s.add_argument("--up", type=up_spec, help="the up axis: x, y or z, optionally signed (default: detected from the body)")
+    s.add_argument("--strict", action="store_true",
+                   help="exit 1 (the file still written) when a target, contact or joint limit is not met")
+    s.add_argument("--min-reached", type=share, metavar="SHARE",
+                   help="exit 1 (the file still written) when a task reaches its target in fewer than SHARE of its frames")
+
+
+def _retarget_options(s):
+    s.add_argument("--to", metavar="TARGET.bvh", help="the skeleton to play the clip on (its first row gives any "
+                                                         "position channels below the root)")
+    s.add_argument("--scale", type=scale_spec, metavar="SPEC", help="a ratio for every bone, or SEGMENT=RATIO,... over "
+                                                                     "arm, forearm, thigh, leg, foot, pelvis, trunk, neck")
+    s.add_argument("--map", help="the source's joint-name mapping (default: detected)")
+    s.add_argument("--to-map", help="the target's joint-name mapping (default: detected)")
+    s.add_argument("--no-plant-feet", action="store_true", help="leave the feet as the retargeting puts them")
+    s.add_argument("--hands-from", type=int, metavar="FRAME", help="hold the hands where the source's were from FRAME on")
+
+
+def _render_options(s):
+    s.add_argument("--frames", type=frame_range, default=slice(0, 1), help="START:STOP[:STEP] (half-open), default the first")
+    s.add_argument("--size", type=size_spec, default=(640, 480), metavar="WxH")
+    s.add_argument("--triangles", type=triangle_count, default=10_000,
+                   help=f"the body mesh's triangle count (default 10000, at most {MAX_TRIANGLES})")
+    s.add_argument("--script", "--edit", help="an edit script to apply and show (obstacles, targets)")
+    s.add_argument("--map", help="joint-name mapping for the edit")
+    s.add_argument("--bones", action="store_true", help="draw the skeleton over the body")
+    s.add_argument("--mesh", help=MESH_HELP)
+
+
+OPERATIONS = {  # batch operations: (help, the options they share with the one-file command)
+    "info": ("describe each clip (OUT_DIR/REL.json)", None),
+    "fk": ("world poses of each clip (OUT_DIR/REL.npz)", _fk_options),
+    "convert": ("normalised rewrite of each clip (OUT_DIR/REL.bvh)", None),
+    "edit": ("edit each clip (OUT_DIR/REL.bvh and REL.report.json)", _edit_options),
+    "retarget": ("play each clip on another skeleton (OUT_DIR/REL.bvh and REL.report.json)", _retarget_options),
+    "render": ("a picture of each clip (OUT_DIR/REL.png)", _render_options),
+}
+
+
+def _batch_parser(sub):
+    s = sub.add_parser("batch", help="run an operation over many clips, on all cores or a Dask cluster",
+                       description="Run info, fk, convert, edit, retarget or render over BVH files, folders (searched "
+                                   "recursively) and globs. Outputs keep the inputs' paths relative to what named them; "
+                                   "OUT_DIR/manifest.jsonl records each input's status, times, headline figures or error.")
+    ops = s.add_subparsers(dest="operation", required=True, metavar="OPERATION")
+    for name, (text, options) in OPERATIONS.items():
+        o = ops.add_parser(name, help=text, description=f"batch {name}: {text}")
+        o.add_argument("inputs", nargs="+", metavar="INPUT", help="BVH files, folders (recursive) or globs")
+        o.add_argument("-o", "--out-dir", required=True, metavar="OUT_DIR")
+        o.add_argument("--jobs", type=int, metavar="N", help="local worker processes (default: one per core)")
+        o.add_argument("--scheduler", metavar="ADDRESS", default=os.environ.get("DASK_SCHEDULER_ADDRESS"),
+                       help="run on this Dask cluster (default: $DASK_SCHEDULER_ADDRESS, else locally)")
+        o.add_argument("--resume", action="store_true", help="skip the inputs the manifest has done")
+        o.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+        o.add_argument("--fail-fast", action="store_true", help="stop at the first input that fails")
+        if options:
+            options(o)
+        o.set_defaults(run=cmd_batch)
+
+
+def cmd_batch(args):
+    from mocap.batch import batch
+
+    options = {k: v for k, v in vars(args).items() if k not in BATCH_ARGS}
+    rows = batch(args.operation, args.inputs, args.out_dir, jobs=args.jobs, scheduler=args.scheduler, resume=args.resume,
+                 overwrite=args.overwrite, fail_fast=args.fail_fast, progress=sys.stderr.isatty(), **options)
+    failed = [r for r in rows if r["status"] == "failed"]
+    counts = {}
+    for r in rows:
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    frames = sum(r.get("frames") or 0 for r in rows if r["status"] != "skipped")
+    busy = sum(r.get("time_s") or 0.0 for r in rows if r["status"] != "skipped")
+    print(f"{args.out_dir}: {len(rows)} inputs ({', '.join(f'{n} {k}' for k, n in counts.items())}); {frames:,} frames, "
+          f"{busy:.1f} s of work; manifest {Path(args.out_dir) / 'manifest.jsonl'}")
+    for r in failed[:10]:
+        print(f"  failed: {r['input']}: {r['error']}", file=sys.stderr)
+    return 1 if failed or any(r["status"] == "unmet" for r in rows) else 0
+
+
+BATCH_ARGS = {"command", "operation", "inputs", "out_dir", "jobs", "scheduler", "resume", "overwrite", "fail_fast", "run", "debug"}
+
+
 def parser():
     p = argparse.ArgumentParser(prog="mocap", description="Edit motion capture (BVH) with FABRIK inverse kinematics.")
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
@@ -563,7 +660,7 @@ def parser():
                        description="Forward kinematics of every joint and End Site (End Sites named '<parent>{end}').")
     s.add_argument("file")
     s.add_argument("-o", "--output", required=True, help="output .npz")
-    s.add_argument("--frames", type=frame_range, default=slice(None), help="START:STOP (half-open), default all")
+    _fk_options(s)
     s.set_defaults(run=cmd_fk)
 
     s = sub.add_parser("convert", help="normalised rewrite of a BVH file", description="Read and write back (round trip).")
@@ -577,21 +674,8 @@ def parser():
                                    "channel orders) and optionally a JSON quality report. Frames are half-open START:STOP.")
     s.add_argument("input", nargs="?", metavar="IN.bvh")
     s.add_argument("-o", "--output", metavar="OUT.bvh")
-    s.add_argument("--script", help="edit script (.toml or .json); see --example")
-    s.add_argument("--reach", action="append", type=reach_spec, default=[], metavar="EFFECTOR@START:STOP=X,Y,Z",
-                   help="move an effector (left_hand, right_hand, left_foot, right_foot, head, or a joint) to a world point; "
-                        "repeatable")
-    s.add_argument("--look-at", action="append", type=look_spec, default=[], metavar="START:STOP=X,Y,Z",
-                   help="turn the neck and head to face a world point; repeatable")
-    s.add_argument("--plant-feet", action="store_true", help="keep feet fixed during the capture's contacts")
-    s.add_argument("--floor", type=finite_number, metavar="HEIGHT", help="with --plant-feet: put the ground at this height")
-    s.add_argument("--map", help="joint-name mapping: a TOML file or a shipped name (default: detected)")
-    s.add_argument("--up", type=up_spec, help="the up axis: x, y or z, optionally signed (default: detected from the body)")
+    _edit_options(s)
     s.add_argument("--report", metavar="REPORT.json", help="write the quality report")
-    s.add_argument("--strict", action="store_true",
-                   help="exit 1 (the file still written) when a target, contact or joint limit is not met")
-    s.add_argument("--min-reached", type=share, metavar="SHARE",
-                   help="exit 1 (the file still written) when a task reaches its target in fewer than SHARE of its frames")
     s.add_argument("--force", action="store_true", help="allow OUT to be IN")
     s.add_argument("--example", nargs="?", const="reach_and_plant", metavar="NAME",
                    help="print an example script and exit: reach_and_plant (default), left_hand_touch, both_hands, "
@@ -602,14 +686,7 @@ def parser():
                        description="Retarget IN.bvh onto a skeleton from TARGET.bvh, or onto a copy of its own with "
                                    "segments scaled; feet planted by IK. Every matched joint follows its source joint's whole orientation.")
     s.add_argument("input", metavar="IN.bvh")
-    s.add_argument("--to", metavar="TARGET.bvh", help="the skeleton to play the clip on (its first row gives any "
-                                                         "position channels below the root)")
-    s.add_argument("--scale", type=scale_spec, metavar="SPEC", help="a ratio for every bone, or SEGMENT=RATIO,... over "
-                                                                     "arm, forearm, thigh, leg, foot, pelvis, trunk, neck")
-    s.add_argument("--map", help="the source's joint-name mapping (default: detected)")
-    s.add_argument("--to-map", help="the target's joint-name mapping (default: detected)")
-    s.add_argument("--no-plant-feet", action="store_true", help="leave the feet as the retargeting puts them")
-    s.add_argument("--hands-from", type=int, metavar="FRAME", help="hold the hands where the source's were from FRAME on")
+    _retarget_options(s)
     s.add_argument("-o", "--output", required=True, metavar="OUT.bvh")
     s.add_argument("--report", metavar="REPORT.json")
     s.add_argument("--force", action="store_true", help="allow OUT to be IN")
@@ -620,14 +697,7 @@ def parser():
                                    "obstacles and target markers: one PNG, a contact sheet of several frames, or a folder.")
     s.add_argument("input", metavar="IN.bvh|SCENE", help="a clip, or a scene file (its clip, edits, objects, camera)")
     s.add_argument("-o", "--output", required=True, metavar="OUT.png|OUT.mp4|DIR/")
-    s.add_argument("--frames", type=frame_range, default=slice(0, 1), help="START:STOP[:STEP] (half-open), default the first")
-    s.add_argument("--size", type=size_spec, default=(640, 480), metavar="WxH")
-    s.add_argument("--triangles", type=triangle_count, default=10_000,
-                   help=f"the body mesh's triangle count (default 10000, at most {MAX_TRIANGLES})")
-    s.add_argument("--script", "--edit", help="an edit script to apply and show (obstacles, targets)")
-    s.add_argument("--map", help="joint-name mapping for the edit")
-    s.add_argument("--bones", action="store_true", help="draw the skeleton over the body")
-    s.add_argument("--mesh", help=MESH_HELP)
+    _render_options(s)
     s.set_defaults(run=cmd_render)
 
     s = sub.add_parser("scene", help="create and change scene files",
@@ -688,6 +758,8 @@ def parser():
     s.add_argument("file", nargs="?", help="a BVH file (default: the bundled CMU 12_01 walk)")
     s.add_argument("--out", default="out", help="output folder (default: out)")
     s.set_defaults(run=cmd_demo)
+
+    _batch_parser(sub)
     return p
 
 

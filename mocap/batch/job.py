@@ -1,0 +1,78 @@
+"""One batch job: an operation on one input, run in this process by the one-file command's own
+code (``mocap.cli``), returning the manifest row. A bad input is a row, never an exception."""
+
+import argparse
+import contextlib
+import io
+import json
+import os
+import socket
+import time
+import warnings
+
+import numba
+import numpy as np
+
+from mocap.files import atomic_write
+
+ERRORS = (OSError, ValueError, KeyError, RuntimeError, MemoryError)
+
+
+def run_job(job):
+    """``job``: ``{"operation", "input", "outputs", "options", "threads"}`` (``threads``: numba's
+    for this job, or None to leave it). Returns the row ``{"input", "outputs", "status"
+    ("ok", "unmet": written but short of what was asked, or "failed"), "error", "frames",
+    "headline", "warnings", "time_s", "worker"}``."""
+    from mocap import cli
+
+    if job["threads"]:
+        numba.set_num_threads(min(job["threads"], numba.config.NUMBA_NUM_THREADS))
+    t0 = time.perf_counter()
+    op, outputs = job["operation"], job["outputs"]
+    row = {"input": job["input"], "outputs": outputs, "status": "ok", "error": None, "frames": None, "headline": {},
+           "warnings": [], "time_s": None, "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    paths = {"info": dict(file=job["input"], json=True), "fk": dict(file=job["input"], output=outputs[0]),
+             "convert": dict(input=job["input"], output=outputs[0], force=False),
+             "edit": dict(input=job["input"], output=outputs[0], report=outputs[1], force=False, example=None),
+             "retarget": dict(input=job["input"], output=outputs[0], report=outputs[1], force=False),
+             "render": dict(input=job["input"], output=outputs[0])}[op]
+    args = argparse.Namespace(**job["options"], **paths)
+    with warnings.catch_warnings(record=True) as caught, contextlib.redirect_stdout(io.StringIO()) as text:
+        warnings.simplefilter("always")
+        try:
+            os.makedirs(os.path.dirname(outputs[0]) or ".", exist_ok=True)
+            status = getattr(cli, f"cmd_{op}")(args)
+            if op == "info":
+                data = text.getvalue().encode()
+                atomic_write(outputs[0], lambda f: f.write(data))
+            row["status"] = "unmet" if status else "ok"
+            row["frames"], row["headline"] = _headline(op, outputs, text.getvalue())
+        except (*ERRORS, cli.UsageError) as e:
+            row["status"], row["error"] = "failed", str(e.args[0] if isinstance(e, KeyError) and e.args else e)
+    row["warnings"] = [str(w.message)[:300] for w in caught][:20]
+    row["time_s"] = time.perf_counter() - t0
+    return row
+
+
+def _headline(op, outputs, printed):
+    """``(frames, {figure: value})`` of a finished job, from what it wrote."""
+    from mocap.bvh_stream import header
+
+    if op == "info":
+        s = json.loads(printed)
+        return s["frames"], {k: s[k] for k in ("joints", "mapping", "up", "duration_s")}
+    if op == "fk":
+        with np.load(outputs[0]) as z:
+            return int(z["frames"].size), {}
+    if op == "render":
+        return None, {}
+    frames = header(outputs[0]).n_header
+    if op == "convert":
+        return frames, {}
+    with open(outputs[1]) as f:
+        report = json.load(f)
+    if op == "edit":
+        return frames, {"unmet": len(report["unmet"]), "reached": min((t["reached"] for t in report["tasks"]), default=1.0),
+                        "edited_frames": report["edited_frames"], "frames_per_s": report["frames_per_s"]}
+    return frames, {"leg_ratio": report["leg_ratio"], "floor": report["floor"],
+                    "orientation_error_deg": max(report["orientation_error_deg"].values(), default=0.0)}

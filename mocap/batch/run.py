@@ -1,0 +1,148 @@
+"""Lay batch jobs out over workers and keep the manifest: ``batch``."""
+
+import json
+import multiprocessing
+import os
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+
+from tqdm import tqdm
+
+from mocap.batch.inputs import expand, outputs
+from mocap.batch.job import run_job
+from mocap.files import output_target
+
+MANIFEST = "manifest.jsonl"
+IN_PROCESS_BYTES = 4 << 20  # inputs this small in all run in this process: starting workers would cost more
+
+
+def batch(operation, inputs, out_dir, *, jobs=None, scheduler=None, resume=False, overwrite=False, fail_fast=False,
+          progress=False, **options):
+    """Run ``operation`` (info, fk, convert, edit, retarget, render) over ``inputs`` (files,
+    folders, globs) into ``out_dir``; ``options``: the operation's command-line options by their
+    Python names (``plant_feet=True``, ``script="s.toml"``, ``scale={...}``), defaults as there.
+    Returns the manifest rows, one per input, in input order (``mocap.batch.job.run_job``; inputs
+    skipped by ``resume`` have status ``"skipped"``).
+
+    jobs: local worker processes (default one per core; small batches run in this process).
+    scheduler: a Dask scheduler's address: run on that cluster instead (workers must see the same
+    files). resume: skip inputs whose last manifest row is done and whose outputs exist.
+    overwrite: replace existing outputs (else an input whose output exists fails, unless resumed).
+    fail_fast: stop at the first failure (inputs not run are left out of the rows).
+    progress: a progress bar on stderr.
+    """
+    options = _options(operation, options)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    output_target(out / MANIFEST)
+    done = _done(out / MANIFEST) if resume else set()
+    pairs = expand(inputs, out)
+    rows, todo = {}, []
+    for path, rel in pairs:
+        outs = [str(p) for p in outputs(operation, out, rel)]
+        job = {"operation": operation, "input": str(path), "outputs": outs, "options": options, "threads": None}
+        if str(path) in done and all(os.path.exists(p) for p in outs):
+            rows[str(path)] = {"input": str(path), "outputs": outs, "status": "skipped", "error": None}
+        elif not (overwrite or resume) and any(os.path.exists(p) for p in outs):
+            rows[str(path)] = {"input": str(path), "outputs": outs, "status": "failed", "frames": None, "time_s": 0.0,
+                               "error": f"{next(p for p in outs if os.path.exists(p))} exists (--overwrite replaces it; "
+                                        "--resume skips what the manifest has done)"}
+        else:
+            todo.append(job)
+    todo.sort(key=lambda j: -os.path.getsize(j["input"]))  # the largest first, so the workers finish together
+    start, frames = time.perf_counter(), 0
+    with open(out / MANIFEST, "a") as manifest, tqdm(total=len(todo), unit="clip", disable=not progress) as bar:
+        for row in (r for r in rows.values() if r["status"] == "failed"):
+            _record(manifest, row)
+        for row in _run(todo, jobs, scheduler, fail_fast):
+            rows[row["input"]] = row
+            _record(manifest, row)
+            frames += row.get("frames") or 0
+            bar.set_postfix_str(f"{frames / max(time.perf_counter() - start, 1e-9):,.0f} frames/s", refresh=False)
+            bar.update(1)
+    return [rows[str(p)] for p, _ in pairs if str(p) in rows]
+
+
+def _options(operation, given):
+    """The operation's options: the command line's defaults, updated with ``given``."""
+    from mocap.cli import BATCH_ARGS, parser
+
+    defaults = vars(parser().parse_args(["batch", operation, "IN", "-o", "OUT"]))
+    options = {k: v for k, v in defaults.items() if k not in BATCH_ARGS}
+    unknown = set(given) - set(options)
+    if unknown:
+        raise TypeError(f"batch {operation} has no option {', '.join(sorted(unknown))} (it has {', '.join(sorted(options))})")
+    return {**options, **given}
+
+
+def _done(path):
+    """Inputs whose last row in the manifest ``path`` is ``ok`` or ``unmet``."""
+    last = {}
+    if path.exists():
+        with open(path) as f:
+            for line in f:
+                try:
+                    row = json.loads(line)
+                except ValueError:  # a line cut off by a kill
+                    continue
+                last[row["input"]] = row["status"]
+    return {name for name, status in last.items() if status in ("ok", "unmet")}
+
+
+def _record(manifest, row):
+    manifest.write(json.dumps({**row, "at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}) + "\n")
+    manifest.flush()
+    os.fsync(manifest.fileno())
+
+
+def _run(todo, jobs, scheduler, fail_fast):
+    """The rows of ``todo``'s jobs as they finish."""
+    if scheduler:
+        yield from _on_cluster(todo, scheduler, fail_fast)
+        return
+    n = min(jobs or os.cpu_count() or 1, len(todo))
+    if n <= 1 or sum(os.path.getsize(j["input"]) for j in todo) < IN_PROCESS_BYTES:
+        for job in todo:
+            row = run_job(job)
+            yield row
+            if fail_fast and row["status"] == "failed":
+                return
+        return
+    with ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn")) as pool:
+        pending = {pool.submit(run_job, {**job, "threads": 1}): job for job in todo}
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                job = pending.pop(future)
+                row = _row_of(future, job)
+                yield row
+                if fail_fast and row["status"] == "failed":
+                    for f in pending:
+                        f.cancel()
+                    return
+
+
+def _on_cluster(todo, address, fail_fast):
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise RuntimeError("--scheduler needs Dask (pip install 'fabrik-mocap[distributed]')") from None
+    with Client(address) as client:
+        futures = {client.submit(run_job, {**job, "threads": 1}, pure=False, key=f"mocap-{i}-{Path(job['input']).stem}"): job
+                   for i, job in enumerate(todo)}
+        for future in as_completed(futures):
+            row = _row_of(future, futures[future])
+            yield row
+            if fail_fast and row["status"] == "failed":
+                client.cancel(list(futures))
+                return
+
+
+def _row_of(future, job):
+    """The row a finished future returned, or a failed row if its worker died."""
+    try:
+        return future.result()
+    except Exception as e:  # the worker process was killed or crashed: its input failed, the others go on
+        return {"input": job["input"], "outputs": job["outputs"], "status": "failed", "frames": None, "time_s": None,
+                "error": f"the worker failed: {type(e).__name__}: {e}"}
