@@ -31,12 +31,7 @@ def run_job(job):
     op, outputs = job["operation"], job["outputs"]
     row = {"input": job["input"], "outputs": outputs, "status": "ok", "error": None, "frames": None, "headline": {},
            "warnings": [], "time_s": None, "worker": f"{socket.gethostname()}:{os.getpid()}"}
-    paths = {"info": dict(file=job["input"], json=True), "fk": dict(file=job["input"], output=outputs[0]),
-             "convert": dict(input=job["input"], output=outputs[0], force=False),
-             "edit": dict(input=job["input"], output=outputs[0], report=outputs[1], force=False, example=None),
-             "retarget": dict(input=job["input"], output=outputs[0], report=outputs[1], force=False),
-             "render": dict(input=job["input"], output=outputs[0])}[op]
-    args = argparse.Namespace(**job["options"], **paths)
+    args = argparse.Namespace(**job["options"], **_paths(op, job["input"], outputs))
     with warnings.catch_warnings(record=True) as caught, contextlib.redirect_stdout(io.StringIO()) as text:
         warnings.simplefilter("always")
         try:
@@ -52,6 +47,16 @@ def run_job(job):
     row["warnings"] = [str(w.message)[:300] for w in caught][:20]
     row["time_s"] = time.perf_counter() - t0
     return row
+
+
+def _paths(op, source, outputs):
+    """The one-file command's input, output and report arguments for a job."""
+    if op in ("info", "fk"):
+        return dict(file=source, json=True) if op == "info" else dict(file=source, output=outputs[0])
+    paths = dict(input=source, output=outputs[0])
+    if op in ("edit", "retarget"):
+        paths.update(report=outputs[1], example=None) if op == "edit" else paths.update(report=outputs[1])
+    return paths if op == "render" else {**paths, "force": False}
 
 
 def _headline(op, outputs, printed):

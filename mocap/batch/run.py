@@ -14,7 +14,7 @@ from mocap.batch.job import run_job
 from mocap.files import output_target
 
 MANIFEST = "manifest.jsonl"
-IN_PROCESS_BYTES = 4 << 20  # inputs this small in all run in this process: starting workers would cost more
+IN_PROCESS_BYTES = 4 << 20  # inputs this small in all run in this process (unless jobs is given): workers cost more
 
 
 def batch(operation, inputs, out_dir, *, jobs=None, scheduler=None, resume=False, overwrite=False, fail_fast=False,
@@ -25,7 +25,7 @@ def batch(operation, inputs, out_dir, *, jobs=None, scheduler=None, resume=False
     Returns the manifest rows, one per input, in input order (``mocap.batch.job.run_job``; inputs
     skipped by ``resume`` have status ``"skipped"``).
 
-    jobs: local worker processes (default one per core; small batches run in this process).
+    jobs: local worker processes (default one per core, and a batch under 4 MB in this process).
     scheduler: a Dask scheduler's address: run on that cluster instead (workers must see the same
     files). resume: skip inputs whose last manifest row is done and whose outputs exist.
     overwrite: replace existing outputs (else an input whose output exists fails, unless resumed).
@@ -102,7 +102,7 @@ def _run(todo, jobs, scheduler, fail_fast):
         yield from _on_cluster(todo, scheduler, fail_fast)
         return
     n = min(jobs or os.cpu_count() or 1, len(todo))
-    if n <= 1 or sum(os.path.getsize(j["input"]) for j in todo) < IN_PROCESS_BYTES:
+    if n <= 1 or (jobs is None and sum(os.path.getsize(j["input"]) for j in todo) < IN_PROCESS_BYTES):
         for job in todo:
             row = run_job(job)
             yield row

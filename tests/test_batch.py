@@ -1,0 +1,136 @@
+"""``mocap batch``: folders and globs, outputs never overwritten, a corrupt file among good ones,
+resume after a kill, local worker processes and a real Dask ``LocalCluster``. Outputs are judged
+by reading them back, not by the manifest alone."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import mocap
+from conftest import DATA
+from mocap.batch import batch
+from mocap.cli import main, sample_path
+
+
+@pytest.fixture
+def clips(tmp_path):
+    """A folder of clips: walks/ (3 copies of the bundled walk), others/ (PyMO, cmu-max) and a
+    corrupt one in others/."""
+    root = tmp_path / "in"
+    (root / "walks").mkdir(parents=True)
+    (root / "others" / "deep").mkdir(parents=True)
+    for i in range(3):
+        shutil.copy(sample_path(), root / "walks" / f"walk{i}.bvh")
+    shutil.copy(DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", root / "others" / "pymo.bvh")
+    shutil.copy(DATA / "cmu-max_131_01_mj-start-walk-stop.bvh", root / "others" / "deep" / "cmumax.bvh")
+    return root
+
+
+def rows_of(out):
+    with open(out / "manifest.jsonl") as f:
+        return [json.loads(line) for line in f]
+
+
+def test_folders_and_globs_keep_relative_paths(clips, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["batch", "convert", str(clips / "others"), str(clips / "walks" / "walk*.bvh"), "-o", str(out)]) == 0
+    written = sorted(p.relative_to(out).as_posix() for p in out.rglob("*.bvh"))
+    assert written == ["deep/cmumax.bvh", "pymo.bvh", "walk0.bvh", "walk1.bvh", "walk2.bvh"]
+    for rel, src in [("pymo.bvh", clips / "others" / "pymo.bvh"), ("walk1.bvh", clips / "walks" / "walk1.bvh")]:
+        assert np.array_equal(mocap.load(out / rel).channels, mocap.load(src).channels)
+    rows = rows_of(out)
+    assert len(rows) == 5 and {r["status"] for r in rows} == {"ok"} and sum(r["frames"] for r in rows) == sum(
+        mocap.load(r["input"]).n_frames for r in rows)
+    assert "5 inputs (5 ok)" in capsys.readouterr().out
+
+
+def test_a_corrupt_file_is_reported_and_the_others_done(clips, tmp_path, capsys):
+    (clips / "others" / "broken.bvh").write_text("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 x\n")
+    out = tmp_path / "out"
+    assert main(["batch", "edit", str(clips), "-o", str(out), "--plant-feet"]) == 1
+    rows = {os.path.basename(r["input"]): r for r in rows_of(out)}
+    assert rows["broken.bvh"]["status"] == "failed" and "broken.bvh:4:14: expected OFFSET Z" in rows["broken.bvh"]["error"]
+    done = [r for name, r in rows.items() if name != "broken.bvh"]
+    assert len(done) == 5 and all(r["status"] == "ok" and r["headline"]["reached"] == 1.0 for r in done)
+    edited = mocap.load(out / "walks" / "walk0.bvh")
+    report = json.loads((out / "walks" / "walk0.report.json").read_text())
+    assert edited.n_frames == mocap.load(sample_path()).n_frames == report["frames"]
+    assert not (out / "others" / "broken.bvh").exists()
+    assert "failed: " in capsys.readouterr().err
+
+
+def test_outputs_are_never_overwritten_unless_asked(clips, tmp_path):
+    out = tmp_path / "out"
+    assert main(["batch", "fk", str(clips / "walks"), "-o", str(out)]) == 0
+    before = {p: p.read_bytes() for p in out.glob("*.npz")}
+    (out / "walk1.npz").write_bytes(b"mine")
+    assert main(["batch", "fk", str(clips / "walks"), "-o", str(out)]) == 1
+    assert (out / "walk1.npz").read_bytes() == b"mine" and (out / "walk0.npz").read_bytes() == before[out / "walk0.npz"]
+    assert all(r["status"] == "failed" and f"{r['outputs'][0]} exists" in r["error"] for r in rows_of(out)[-3:])
+    assert main(["batch", "fk", str(clips / "walks"), "-o", str(out), "--overwrite"]) == 0
+    with np.load(out / "walk1.npz") as z:
+        assert np.array_equal(z["positions"], mocap.load(sample_path()).fk().positions)
+
+
+def test_resume_after_a_kill_leaves_no_partial_output(tmp_path):
+    """A batch killed (SIGKILL) mid-way, then resumed: every input done once more than nothing,
+    no temporary or partial file anywhere, the done ones not redone."""
+    root = tmp_path / "in"
+    root.mkdir()
+    for i in range(40):
+        shutil.copy(sample_path(), root / f"walk{i:02d}.bvh")
+    out = tmp_path / "out"
+    run = [sys.executable, "-m", "mocap.cli", "batch", "edit", str(root), "-o", str(out), "--plant-feet", "--jobs", "1"]
+    proc = subprocess.Popen(run, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / "manifest.jsonl").exists() and len(rows_of(out)) >= 3:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    first = {r["input"] for r in rows_of(out)}
+    assert 3 <= len(first) < 40, "the batch finished before it could be killed"
+    assert subprocess.run(run + ["--resume"], capture_output=True).returncode == 0
+    rows = rows_of(out)
+    redone = [r for r in rows[len(first):] if r["status"] != "skipped"]
+    assert {r["input"] for r in redone} == {str(p) for p in root.glob("*.bvh")} - first
+    assert not [p for p in out.rglob("*") if ".tmp" in p.name]
+    walk = mocap.load(sample_path())
+    for i in range(40):
+        assert mocap.load(out / f"walk{i:02d}.bvh").n_frames == walk.n_frames
+        assert json.loads((out / f"walk{i:02d}.report.json").read_text())["tasks"][0]["reached"] == 1.0
+
+
+def test_local_workers_give_what_one_process_gives(clips, tmp_path):
+    """Two spawned workers (numba at one thread each) against the in-process run: same files."""
+    one = batch("edit", [str(clips / "walks"), str(clips / "others")], tmp_path / "one", jobs=1, plant_feet=True)
+    two = batch("edit", [str(clips / "walks"), str(clips / "others")], tmp_path / "two", jobs=2, plant_feet=True)
+    assert [r["status"] for r in one] == [r["status"] for r in two] == ["ok"] * 5
+    assert len({r["worker"] for r in two}) == 2
+    for r in one:
+        rel = os.path.relpath(r["outputs"][0], tmp_path / "one")
+        assert np.array_equal(mocap.load(tmp_path / "one" / rel).channels, mocap.load(tmp_path / "two" / rel).channels)
+
+
+def test_unknown_options_are_refused_with_the_known_ones(clips, tmp_path):
+    with pytest.raises(TypeError, match="batch edit has no option plant_fet .*plant_feet"):
+        batch("edit", [str(clips)], tmp_path / "out", plant_fet=True)
+
+
+def test_the_dask_path_on_a_local_cluster(clips, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        rows = batch("retarget", [str(clips / "walks")], tmp_path / "out", scheduler=cluster.scheduler_address,
+                     scale=0.8)
+    assert [r["status"] for r in rows] == ["ok"] * 3
+    assert all(r["headline"]["leg_ratio"] == pytest.approx(0.8, rel=0.05) for r in rows)
+    small = mocap.load(tmp_path / "out" / "walk2.bvh")
+    assert small.n_frames == mocap.load(sample_path()).n_frames and np.isfinite(small.channels).all()
