@@ -13,9 +13,13 @@
 - ``parallel=True`` is given only to kernels whose outer batch loop is a ``prange``.
 
 Compiled code is cached in a folder named after a hash of this package's sources
-(``$NUMBA_CACHE_DIR`` or ``~/.cache``, then ``fabrik-mocap/kernels-<hash>``): numba keys its cache
-on each function's own file only, so a kernel that inlines a helper from another file would
-otherwise keep stale code after that file changes.
+(``$NUMBA_CACHE_DIR`` or ``~/.cache``, then ``fabrik-mocap/kernels-<hash>``, ``CACHE_DIR``): numba
+keys its cache on each function's own file only, so a kernel that inlines a helper from another
+file would otherwise keep stale code after that file changes. The kernels' files go straight into
+that folder, stamped with their contents (``_SharedLocator``; numba's own locator files them under
+a hash of the source's folder and stamps them with its modification time), so every checkout of
+the same sources on a machine, and every worker of a cluster sharing the folder, loads what one
+compiled.
 
 Every jitted function keeps its plain Python body as ``.py_func``; the tests run both and compare.
 Set ``NUMBA_DISABLE_JIT=1`` to run the whole package un-jitted.
@@ -26,18 +30,45 @@ import os
 from pathlib import Path
 
 import numba
+from numba.core import caching
 
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
+HERE = Path(__file__).resolve().parent
+
+
 def _cache_dir():
-    sources = sorted(Path(__file__).parent.glob("*.py"))
+    sources = sorted(HERE.glob("*.py"))
     digest = hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()[:16]
     root = os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
     return str(Path(root) / "fabrik-mocap" / f"kernels-{digest}")
 
 
-numba.config.CACHE_DIR = _cache_dir()
+CACHE_DIR = numba.config.CACHE_DIR = _cache_dir()
+
+
+class _SharedLocator(getattr(caching, "UserProvidedCacheLocator", None) or caching._UserProvidedCacheLocator):
+    """numba's cache locator for this package's files: ``CACHE_DIR`` itself, content stamps."""
+
+    def __init__(self, py_func, py_file):
+        super().__init__(py_func, py_file)
+        self._cache_path = CACHE_DIR
+
+    def get_source_stamp(self):
+        return hashlib.sha256(Path(self._py_file).read_bytes()).hexdigest()
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        return super().from_function(py_func, py_file) if Path(py_file).resolve().parent == HERE else None
+
+
+(getattr(caching, "CacheImpl", None) or caching._CacheImpl)._locator_classes.insert(0, _SharedLocator)
+
+
+def compiled():
+    """Whether ``CACHE_DIR`` holds compiled kernels already (else the first calls compile them)."""
+    return any(Path(CACHE_DIR).glob("*.nbi"))
 
 
 def kernel(fn=None, *, parallel=False):

@@ -509,15 +509,36 @@ def cmd_scene(args):
     print(f"{path}: {args.action} {getattr(args, 'name', '')}".rstrip())
 
 
+def warm_up():
+    """Compile, or load from the cache (``kernels.jit.CACHE_DIR``), every kernel the commands use:
+    each on tiny inputs, then the bundled clip's first second read, edited and retargeted, so the
+    signatures real data brings (read-only skeleton arrays, views) are ready too."""
+    import kernels
+    from mocap.retarget import retarget, scaled
+
+    kernels.warmup()
+    walk = load(sample_path())[:120]
+    summary([walk])
+    edit(walk, [PlantFeet(), Reach("left_hand", walk.fk(slice(60, 61), ["LeftHand"]).positions[0, -1], 40, 80)])
+    retarget(walk, scaled(walk, 0.8))
+
+
+def cmd_warmup(args):
+    from kernels.jit import CACHE_DIR, compiled
+
+    t0 = time.perf_counter()
+    before = compiled()
+    warm_up()
+    print(f"kernels {'loaded' if before else 'compiled'} in {time.perf_counter() - t0:.1f} s; cache {CACHE_DIR}")
+
+
 def cmd_demo(args):
     """The main job on the bundled clip: load, summarise, FK, write .npz and a round-tripped .bvh."""
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = args.file or sample_path()
-    import kernels
-
     t0 = time.perf_counter()
-    kernels.warmup()  # compiled once per version of the kernels (cached on disk), so what is timed below is the work
+    warm_up()  # compiled once per machine and version of the kernels (cached on disk), so what is timed below is the work
     print(f"kernels ready in {time.perf_counter() - t0:.1f} s")
     t0 = time.perf_counter()
     motion = load(path)
@@ -759,6 +780,11 @@ def parser():
     s.add_argument("--out", default="out", help="output folder (default: out)")
     s.set_defaults(run=cmd_demo)
 
+    s = sub.add_parser("warmup", help="compile the kernels now (once per machine; cluster workers run it first)",
+                       description="Compile every kernel, or load it from the cache a compile on this machine left; "
+                                   "prints where the cache is. The first command on a machine does this by itself.")
+    s.set_defaults(run=cmd_warmup)
+
     _batch_parser(sub)
     return p
 
@@ -766,6 +792,11 @@ def parser():
 def main(argv=None):
     p = parser()
     args = p.parse_args(argv)
+    from kernels.jit import CACHE_DIR, compiled
+
+    if not compiled():
+        print(f"mocap: compiling the kernels for this machine, once (a minute or three); later runs, and every checkout "
+              f"of this version, load them from {CACHE_DIR}", file=sys.stderr)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
