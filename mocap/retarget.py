@@ -34,6 +34,7 @@ from kernels.retarget import compose
 from kernels.rotations import euler_to_quat
 from mocap.edit import PlantFeet, Reach, edit
 from mocap.edit.contacts import Up, detect_up
+from mocap import threads
 from mocap.humanoid import ROLES, SIDES, humanoid
 from mocap.ik import solve_chain, write_rotations
 from mocap.motion import Motion
@@ -184,8 +185,14 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
     (``orientation_error_deg``); per joint whose rest pose agrees with its source joint's the
     largest turn between their local rotations (Table 5.1's comparison); the target joints left
     at their rest pose (``at_rest``), the source's floor and the target's lowest foot joint
-    (``floor``, heights along the up axis), time and frames per second.
+    (``floor``, heights along the up axis), time and frames per second. A clip under
+    ``mocap.threads.SERIAL_FRAMES`` frames is retargeted on one thread.
     """
+    with threads.for_frames(source.n_frames):
+        return _retarget(source, target, mapping, target_mapping, reference, plant_feet, hands_from, up)
+
+
+def _retarget(source, target, mapping, target_mapping, reference, plant_feet, hands_from, up):
     t0 = time.perf_counter()
     if not 0 <= reference < source.n_frames:
         raise ValueError(f"reference must be a frame in [0, {source.n_frames}), found {reference}")

@@ -27,6 +27,7 @@ from mocap.edit.report import quality
 from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, smooth_up, window,
                               window_weights)
 from mocap.humanoid import humanoid
+from mocap import threads
 from mocap.ik import chain_rotations
 
 TOLERANCE = 1e-5  # of the leg's length: the default distance an effector may miss its target by
@@ -86,7 +87,13 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
     the skeleton's units (default ``TOLERANCE`` of the leg's length); tolerance and max_iterations
     as ``mocap.chains.check_settings`` takes them. Tasks are checked first (``check_tasks``). The
     report is a dict (``mocap.edit.report.to_json`` writes it; see ``mocap.edit.report.quality``).
+    A clip under ``mocap.threads.SERIAL_FRAMES`` frames is edited on one thread.
     """
+    with threads.for_frames(motion.n_frames):
+        return _edit(motion, tasks, obstacles, mapping, tolerance, max_iterations, up)
+
+
+def _edit(motion, tasks, obstacles, mapping, tolerance, max_iterations, up):
     t0 = time.perf_counter()
     tasks = list(tasks)
     for task in tasks:
