@@ -19,7 +19,9 @@ BLOCK_BYTES = 1 << 24
 
 
 def _breaks(data):
-    return data.count(b"\n") + data.count(b"\r") - data.count(b"\r\n")
+    """Line breaks (LF, CRLF, lone CR) in ``data``."""
+    n = data.count(b"\n")
+    return n + data.count(b"\r") - data.count(b"\r\n") if b"\r" in data else n
 
 
 def _head(f, path, allow_nan):
