@@ -44,6 +44,23 @@ def cli_memory_table(bench):
     return lines
 
 
+def batch_table(bench):
+    lines = ["| how | time | frames/s | x the loop |", "|---|---|---|---|"]
+    for name, params, stats, extra in _rows(bench):
+        if name == "test_batch_edit_over_a_corpus":
+            for label, key in (("one-process Python loop", "loop"), ("mocap batch edit, 2 local workers", "local"),
+                               ("mocap batch edit, Dask LocalCluster (2 workers)", "dask")):
+                lines.append(f"| {label} | {extra[key + '_s']:.1f} s | {extra[key + '_fps']:,.0f} | "
+                             f"{extra[key + '_fps'] / extra['loop_fps']:.2f} |")
+            lines.append(f"\n{extra['clips']:,} clips, {extra['frames']:,} frames.")
+    lines += ["", "| the bundled walk (524 frames), feet planted and a reach, in process | median | best |", "|---|---|---|"]
+    for name, params, stats, extra in _rows(bench):
+        if name == "test_in_process_edit_of_the_walk":
+            lines.append(f"| {'another process busy on the other core' if extra['busy'] else 'machine idle'} "
+                         f"| {stats['median'] * 1e3:.1f} ms | {stats['min'] * 1e3:.1f} ms |")
+    return lines
+
+
 def fk_table(bench):
     cases = {}
     for name, params, stats, extra in _rows(bench):
@@ -230,6 +247,10 @@ def write_report(json_path, out_path, command):
         *parse_table(bench),
         "",
         *memory_table(bench),
+        "",
+        "## Batch edits (bench/test_batch.py): feet planted and a reach over distinct real clips (bench.corpus)",
+        "",
+        *batch_table(bench),
         "",
         "## Memory of the command line on a 500 MB clip (bench/test_cli_memory.py: the CMU walk tiled to 780k frames)",
         "",
