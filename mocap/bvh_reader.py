@@ -84,7 +84,9 @@ class _Source:
         return f"{self.path}:{line}:{col}"
 
     def error(self, pos, message):
-        return BVHParseError(f"{self.where(pos)}: {message}")
+        e = BVHParseError(f"{self.where(pos)}: {message}")
+        e.pos = pos
+        return e
 
 
 class _Tokens:

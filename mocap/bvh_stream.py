@@ -6,6 +6,9 @@ The parser of ``mocap.bvh_reader`` (same checks, messages and warnings; lines co
 blocks) is fed about ``BLOCK_BYTES`` of whole lines at a time.
 """
 
+import os
+import re
+import stat
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -16,6 +19,9 @@ from mocap.bvh_reader import BVHParseError, BVHWarning, _header, _parse_rows, _r
 from mocap.motion import Motion
 
 BLOCK_BYTES = 1 << 24
+MAX_LINE_BYTES = 1 << 26  # a line with no break in this many bytes is parsed unfinished (to say what is wrong)
+HEADER_BYTES = 1 << 28  # the most read to find a header's end (a million joints take about 100 MB)
+_COMPLETE = re.compile(rb"[^\s{}]*[\s{}]")  # a token, and what ends it
 
 
 def _breaks(data):
@@ -24,21 +30,32 @@ def _breaks(data):
     return n + data.count(b"\r") - data.count(b"\r\n") if b"\r" in data else n
 
 
+def _open(path):
+    """The BVH file at ``path``, opened for reading; ``OSError`` for anything but a regular file
+    (a device or pipe has no end to find, and the file is read from its start twice)."""
+    f = open(path, "rb")
+    if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+        f.close()
+        raise OSError(f"{path}: not a regular file (a clip is read from a file, not a device or a pipe)")
+    return f
+
+
 def _head(f, path, allow_nan):
     """``(header, its _Source)``: the file read from the start in growing prefixes until its
-    header parses with bytes to spare (or the whole file, whose own errors are then raised)."""
+    header parses with bytes to spare, or fails at a token that ends inside the prefix (or runs on
+    for a megabyte), or ``HEADER_BYTES`` or the whole file are read; errors are then raised."""
     size = 1 << 20
     while True:
         f.seek(0)
         data = f.read(size)
-        whole = len(data) < size
+        last = len(data) < size or size >= HEADER_BYTES
         src = _Source(data, path)
         try:
             head = _header(src, allow_nan)
-            if whole or head.rows_at < len(data):
+            if last or head.rows_at < len(data):
                 return head, src
-        except BVHParseError:
-            if whole:
+        except BVHParseError as e:
+            if last or len(data) - e.pos > 1 << 20 or _COMPLETE.match(data, e.pos):  # stopped at a whole token: real
                 raise
         size *= 4
 
@@ -53,7 +70,7 @@ def load(path, strict=False, allow_nan=False):
     """
     path = Path(path)
     notes = []
-    with open(path, "rb") as f:
+    with _open(path) as f:
         head, head_src = _head(f, str(path), allow_nan)
         n_cols = head.skeleton.n_channels
         values = np.empty((_row_bound(f, head.rows_at, n_cols), n_cols))
@@ -74,12 +91,16 @@ def blocks(path, frames=slice(None), strict=False, allow_nan=False, block_bytes=
     if (frames.start or 0) < 0 or (frames.stop or 0) < 0 or (frames.step or 1) < 1:
         raise ValueError(f"frames must have a non-negative start and stop and a positive step, found {frames}")
     notes = []
-    with open(path, "rb") as f:
+    with _open(path) as f:
         head, head_src = _head(f, str(path), allow_nan)
         clip = Motion(head.skeleton, np.empty((0, head.skeleton.n_channels)), head.frame_time, head.frame_time_text,
                       source=str(path))
+        empty = True
         for part in _rows(f, str(path), head, head_src, frames, strict, allow_nan, block_bytes, notes):
+            empty = False
             yield replace(clip, channels=part)
+        if empty:  # a clip without frames (or none in the range) is one empty block
+            yield clip
     for note in notes:
         warnings.warn(note, BVHWarning, stacklevel=2)
 
@@ -87,7 +108,7 @@ def blocks(path, frames=slice(None), strict=False, allow_nan=False, block_bytes=
 def header(path):
     """The header of the BVH file at ``path`` (``skeleton``, ``frame_time``, ``n_header``: its
     ``Frames:`` count, ...), reading only as far as it."""
-    with open(path, "rb") as f:
+    with _open(path) as f:
         return _head(f, str(path), allow_nan=False)[0]
 
 
@@ -115,9 +136,10 @@ def _rows(f, path, head, head_src, frames, strict, allow_nan, block_bytes, notes
         chunk = f.read(block_bytes)
         data, last = carry + chunk, len(chunk) < block_bytes
         cut = len(data) if last else _cut(data)
-        if cut is None:  # no line break yet: read on
-            carry = data
+        if cut is None and len(data) < block_bytes + MAX_LINE_BYTES:
+            carry = data  # no line break yet: read on
             continue
+        cut = cut or len(data)  # a line longer than any row: parsed as it is, to say what is wrong with it
         data, carry = data[:cut], data[cut:]
         src = _Source(data, path, line)
         values, partial = _parse_rows(src, lo, head.skeleton.n_channels, allow_nan, last=last)

@@ -1,9 +1,9 @@
 """Write a ``Motion`` as BVH text.
 
 The hierarchy, names, channel lists and orders, End Sites and their offsets, and the
-``Frame Time`` spelling are kept; layout is normalised (tab indentation, LF line breaks). Numbers
-are written as the shortest text that reads back to the same float64 (``repr``, with a trailing
-``.0`` dropped), so read -> write -> read gives bit-identical arrays.
+``Frame Time`` spelling are kept; layout is normalised (a tab a level, up to ``MAX_INDENT``; LF
+line breaks). Numbers are written as the shortest text that reads back to the same float64
+(``repr``, with a trailing ``.0`` dropped), so read -> write -> read gives bit-identical arrays.
 """
 
 import io
@@ -14,6 +14,7 @@ from mocap.bvh_reader import LIMIT
 from mocap.files import atomic_write, check_not_input
 
 ROWS = 4096  # frame rows formatted and written at a time
+MAX_INDENT = 32  # tabs at most: deeper levels are not indented further (the text stays linear in the depth)
 
 
 def _number(x):
@@ -39,8 +40,8 @@ def hierarchy_text(skeleton):
         parent = skeleton.parents[j]
         while open_joints and open_joints[-1] != parent:
             open_joints.pop()
-            lines.append("\t" * len(open_joints) + "}")
-        pad = "\t" * len(open_joints)
+            lines.append("\t" * min(len(open_joints), MAX_INDENT) + "}")
+        pad = "\t" * min(len(open_joints), MAX_INDENT)
         if skeleton.end_site[j]:
             lines.append(pad + "End Site")
         else:
@@ -53,7 +54,7 @@ def hierarchy_text(skeleton):
         open_joints.append(j)
     while open_joints:
         open_joints.pop()
-        lines.append("\t" * len(open_joints) + "}")
+        lines.append("\t" * min(len(open_joints), MAX_INDENT) + "}")
     return "\n".join(lines) + "\n"
 
 

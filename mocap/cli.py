@@ -18,11 +18,12 @@ from mocap.chains import shown
 from mocap.edit import LookAt, PlantFeet, Reach, Up, edit, script as edit_script
 from mocap.edit.contacts import head_rise, up_of
 from mocap.edit.report import to_json
-from mocap.files import atomic_write, check_outputs
+from mocap.files import atomic_path, atomic_write, check_outputs
 from mocap.humanoid import humanoid, shipped_mappings
 from mocap.npz import FK_FRAMES, write_poses
 
 SAMPLE = "cmu_12_01_walk.bvh"
+MESSAGE_WIDTH = 2000  # characters at most of an error message (a megabyte token is not echoed whole)
 
 
 def sample_path():
@@ -39,6 +40,8 @@ def frame_range(text):
         values = [int(p) if p.strip() else None for p in parts]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected whole numbers in START:STOP[:STEP], found {text!r}") from None
+    if any(v is not None and abs(v) >= 1 << 62 for v in values):
+        raise argparse.ArgumentTypeError(f"frame numbers must lie within +-2**62, found {text[:40]!r}")
     if len(values) == 3 and values[2] is not None and values[2] <= 0:
         raise argparse.ArgumentTypeError(f"STEP must be positive, found {values[2]}")
     return slice(*values)
@@ -231,14 +234,26 @@ def _print_edit(report, out):
         print(f"  not met: {line}", file=out)
 
 
+def _save_with_report(motion, output, report_path, report, force):
+    """Write the BVH and its JSON report (``report_path`` None: none) as one: the report goes to
+    its temporary file first and is renamed after the BVH is in place, so a failure writing
+    either (a full disk) leaves neither."""
+    if report_path is None:
+        save(motion, output, overwrite_input=force)
+        return
+    with atomic_path(report_path) as tmp:
+        with open(tmp, "wb") as f:
+            f.write(to_json(report).encode())
+            f.flush()
+            os.fsync(f.fileno())
+        save(motion, output, overwrite_input=force)
+
+
 def run_edit(motion, tasks, obstacles, output, report_path=None, mapping=None, force=False, up=None):
     """Edit, write the BVH (and the JSON report), print a summary; returns the report. The
     caller checks the outputs first (``check_outputs``)."""
     edited, report = edit(motion, tasks, obstacles=obstacles, mapping=mapping, up=up)
-    save(edited, output, overwrite_input=force)
-    if report_path is not None:
-        text = to_json(report)
-        atomic_write(report_path, lambda f: f.write(text.encode()))
+    _save_with_report(edited, output, report_path, report, force)
     print(f"{output}: {edited.n_frames} frames (mapping {report['mapping']})")
     _print_edit(report, sys.stdout)
     return report
@@ -309,10 +324,7 @@ def cmd_retarget(args):
     target = load(args.to) if args.to else scaled(source, args.scale, args.map)
     out, report = retarget(source, target, mapping=args.map, target_mapping=args.to_map, plant_feet=not args.no_plant_feet,
                            hands_from=args.hands_from)
-    save(out, args.output, overwrite_input=args.force)
-    if args.report is not None:
-        text = to_json(report)
-        atomic_write(args.report, lambda f: f.write(text.encode()))
+    _save_with_report(out, args.output, args.report, report, args.force)
     worst = max(report["bone_direction_error_deg"].values())
     print(f"{args.output}: {out.n_frames} frames on {'the scaled skeleton' if args.scale else args.to} "
           f"(mappings {report['mapping']['source']} -> {report['mapping']['target']}, legs x{report['leg_ratio']:.3f})")
@@ -809,15 +821,27 @@ def main(argv=None):
             if args.debug:
                 raise
             message = e.args[0] if isinstance(e, KeyError) and e.args else e
-            print(f"mocap: error: {'out of memory: ' if isinstance(e, MemoryError) else ''}{message}", file=sys.stderr)
+            print(f"mocap: error: {'out of memory: ' if isinstance(e, MemoryError) else ''}{_line(message)}", file=sys.stderr)
             status = 1
         except KeyboardInterrupt:
             print("mocap: interrupted", file=sys.stderr)
             status = 130
+        except Exception as e:  # a bug: still one line, and the way to the traceback
+            if args.debug:
+                raise
+            print(f"mocap: internal error: {type(e).__name__}: {_line(e)} (--debug shows where; please report it)",
+                  file=sys.stderr)
+            status = 1
         finally:
             for w in caught:
-                print(f"mocap: warning: {w.message}", file=sys.stderr)
+                print(f"mocap: warning: {_line(w.message)}", file=sys.stderr)
     return status
+
+
+def _line(message, width=MESSAGE_WIDTH):
+    """``message`` on one line, cut to ``width`` characters."""
+    text = " ".join(str(message).split())
+    return text if len(text) <= width else text[:width - 3] + "..."
 
 
 if __name__ == "__main__":

@@ -175,14 +175,17 @@ def atomic_write(path, write):
 
 
 def read_table(path):
-    """The parsed contents of a ``.json`` file, or of TOML for any other suffix; ``ValueError``
-    naming the file and where the syntax broke."""
+    """The parsed contents (a dict) of a ``.json`` file, or of TOML for any other suffix;
+    ``ValueError`` naming the file and where the syntax broke."""
     import json
     import tomllib
 
     path = Path(path)
-    text = path.read_text(encoding="utf-8")
     try:
-        return json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
-    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as e:
+        text = path.read_text(encoding="utf-8")
+        data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
+    except (UnicodeDecodeError, ValueError) as e:  # (JSON's and TOML's syntax errors, and Python's int-size limit)
         raise ValueError(f"{path}: {e}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a table (a JSON object), found {type(data).__name__}")
+    return data

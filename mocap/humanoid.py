@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from mocap.anatomy import check_limits
+from mocap.chains import shown
 from mocap.files import read_table
 
 SIDES = ("left", "right")
@@ -78,10 +79,10 @@ def load_mapping(path):
     out = {}
     for role, names in joints.items():
         if role not in ROLES:
-            raise ValueError(f"{path}: unknown role {role!r}; roles are {', '.join(ROLES)}")
+            raise ValueError(f"{path}: unknown role {shown(role)}; roles are {', '.join(ROLES)}")
         names = [names] if isinstance(names, str) else names
         if not isinstance(names, list) or not names or not all(isinstance(n, str) and n for n in names):
-            raise ValueError(f"{path}: role {role!r} must name a joint or a list of joints, found {joints[role]!r}")
+            raise ValueError(f"{path}: role {shown(role)} must name a joint or a list of joints, found {shown(joints[role])}")
         out[role] = tuple(names)
     signature = data.get("signature", [])
     if not isinstance(signature, list) or not all(isinstance(n, str) for n in signature):
@@ -139,7 +140,7 @@ class Humanoid:
         try:
             return self.skeleton.index(name)
         except KeyError:
-            raise ValueError(f"unknown effector {name!r}: expected one of {', '.join(EFFECTORS)} or a joint name") from None
+            raise ValueError(f"unknown effector {shown(name)}: expected one of {', '.join(EFFECTORS)} or a joint name") from None
 
     def path(self, top, bottom):
         """Joint indices from ``top`` down to ``bottom`` (roles or indices), top first."""
@@ -242,5 +243,6 @@ def humanoid(skeleton, mapping=None):
         return max(fits, key=lambda f: f[:2])[3]
     joints = [n for n, e in zip(skeleton.names, skeleton.end_site) if not e]
     nearest = min(reasons, key=lambda n: reasons[n].count("("))
-    raise ValueError(f"no shipped joint-name mapping fits this skeleton (joints: {', '.join(joints)}); "
+    listed = ", ".join(joints[:100]) + (f", ... ({len(joints)} in all)" if len(joints) > 100 else "")
+    raise ValueError(f"no shipped joint-name mapping fits this skeleton (joints: {listed}); "
                      f"the nearest, {nearest!r}, {reasons[nearest]}; {MAPPING_HELP}")

@@ -194,6 +194,9 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
 
 def _retarget(source, target, mapping, target_mapping, reference, plant_feet, hands_from, up):
     t0 = time.perf_counter()
+    if not source.n_frames or not target.n_frames:
+        raise ValueError(f"the {'source' if not source.n_frames else 'target'} has no frames (a target's first row "
+                         "gives its reference pose)")
     if not 0 <= reference < source.n_frames:
         raise ValueError(f"reference must be a frame in [0, {source.n_frames}), found {reference}")
     src_body = humanoid(source.skeleton, mapping)

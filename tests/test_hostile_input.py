@@ -111,3 +111,119 @@ def test_running_out_of_memory_or_an_interrupt_is_one_line(monkeypatch, capsys, 
     monkeypatch.setattr(mocap.cli, "load", fail)
     assert mocap.cli.main(["convert", str(sample_path()), str(tmp_path / "out.bvh")]) == status
     assert capsys.readouterr().err == line and not list(tmp_path.iterdir())
+
+
+# -- found by an independent hunt after the first fixes -----------------------------------------
+
+def walk_header(frames=0):
+    """The bundled walk's header with ``Frames: frames`` and no rows."""
+    text = sample_path().read_text()
+    head = text[: text.index("\n", text.index("Frame Time")) + 1]
+    return head.replace("Frames: 524", f"Frames: {frames}")
+
+
+def cli(capsys, *argv):
+    try:
+        status = mocap.cli.main([str(a) for a in argv])
+    except SystemExit as e:  # argparse's usage errors
+        status = e.code
+    return status, capsys.readouterr().err
+
+
+def test_a_deep_hierarchy_is_written_in_linear_space(tmp_path):
+    """10,000 nested joints (369 KB) were written with a tab a level: a 250 MB file."""
+    n = 10_000
+    text = ("HIERARCHY\nROOT r{OFFSET 0 0 0 CHANNELS 3 Xposition Yposition Zposition\n"
+            + "".join(f"JOINT a{i}{{OFFSET 0 1 0 CHANNELS 0\n" for i in range(n)) + "}" * n + "}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0\n")
+    (tmp_path / "deep.bvh").write_text(text)
+    assert mocap.cli.main(["convert", str(tmp_path / "deep.bvh"), str(tmp_path / "o.bvh")]) == 0
+    assert (tmp_path / "o.bvh").stat().st_size < 10 * len(text)
+    assert mocap.load(tmp_path / "o.bvh").skeleton.n_joints == n + 1
+
+
+def test_devices_pipes_and_endless_lines_are_refused_in_bounded_memory(tmp_path, capsys):
+    """/dev/zero grew without end; a 20 GB sparse file of zeros, after a header or instead of one,
+    was read whole into memory."""
+    assert cli(capsys, "info", "/dev/zero") == (1, "mocap: error: /dev/zero: not a regular file (a clip is read from a "
+                                                   "file, not a device or a pipe)\n")
+    zeros, headed = tmp_path / "zeros.bvh", tmp_path / "headed.bvh"
+    with open(zeros, "wb") as f:
+        f.truncate(20 << 30)
+    with open(headed, "wb") as f:
+        f.write(walk_header(1).encode())
+        f.truncate(20 << 30)
+    status, err = cli(capsys, "info", zeros)
+    assert status == 1 and "zeros.bvh:1:1: expected HIERARCHY, found '\\x00" in err and len(err) < 400
+    status, err = cli(capsys, "info", headed)
+    assert status == 1 and "headed.bvh:" in err and "expected a number, found '\\x00" in err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["info", "{z}"], None),
+    (["retarget", "{walk}", "--to", "{z}", "-o", "{out}"], "the target has no frames"),
+    (["retarget", "{z}", "--scale", "0.9", "-o", "{out}"], "the source has no frames"),
+    (["fk", "{walk}", "-o", "{out}.npz", "--frames=99999999999999999999999:"], "frame numbers must lie within"),
+    (["edit", "{walk}", "-o", "{out}", "--map", "{list}", "--plant-feet"], "expected a table (a JSON object), found list"),
+    (["edit", "{walk}", "-o", "{out}", "--script", "{type}"], "'type': expected one of ['look_at', 'plant_feet', 'reach'], found [1]"),
+    (["edit", "{walk}", "-o", "{out}", "--script", "{feet}"], "'feet': expected a list among"),
+    (["edit", "{walk}", "-o", "{out}", "--reach", "{long}@100:200=1,2,3"], "unknown effector 'xxxxx"),
+])
+def test_what_ended_in_a_traceback_is_one_line(tmp_path, capsys, argv, message):
+    z = tmp_path / "z.bvh"
+    z.write_text(walk_header(0))
+    (tmp_path / "list.json").write_text("[1]")
+    (tmp_path / "type.toml").write_text("[[task]]\ntype = [1]\n")
+    (tmp_path / "feet.toml").write_text('[[task]]\ntype = "plant_feet"\nfeet = [[1]]\n')
+    names = dict(z=z, walk=sample_path(), out=tmp_path / "out.bvh", list=tmp_path / "list.json", type=tmp_path / "type.toml",
+                 feet=tmp_path / "feet.toml", long="x" * 1_000_000)
+    status, err = cli(capsys, *[a.format(**names) for a in argv])
+    if message is None:  # a clip with no frames is described, not refused
+        assert status == 0 and err == ""
+        return
+    assert status in (1, 2) and message in err and "Traceback" not in err and len(err.splitlines()[-1]) <= 2100, err[:300]
+    assert not (tmp_path / "out.bvh").exists()
+
+
+def test_short_clips_take_the_default_blend(tmp_path):
+    """The 0.1 s default blend (12 frames) was refused on a 3-frame clip that never asked for it."""
+    from mocap.edit import PlantFeet, edit
+
+    walk = mocap.load(sample_path())
+    assert edit(walk[:3], [PlantFeet()])[0].n_frames == 3
+    with pytest.raises(ValueError, match=r"task 1 \(plant_feet\): blend of 100 frames is longer than the clip \(50 frames\)"):
+        edit(walk[:50], [PlantFeet(blend_frames=100)])
+
+
+def test_priorities_obstacles_and_scales_out_of_range_are_refused():
+    """Priority 1e308 overflowed the trunk's weights; an obstacle of +-1e308 put NaN in the
+    report; a body scaled by 1e-100 reversed 64 knees and elbows, all with exit 0."""
+    from mocap.edit import PlantFeet, Reach, edit
+    from mocap.retarget import scaled
+    from mocap.scene import Box
+
+    walk = mocap.load(sample_path())
+    with pytest.raises(ValueError, match=r"priority must be finite and > 0 \(1e-06 to 1e\+06\), found 1e\+308"):
+        edit(walk, [Reach("left_hand", (5.5, 19, 13), 100, 200, priority=1e308)])
+    with pytest.raises(ValueError, match=r"obstacle 'b': corners must be finite and within 1000 leg lengths"):
+        edit(walk, [Reach("left_hand", (5.5, 19, 13), 100, 200)], obstacles=[Box("b", (-1e308,) * 3, (1e308,) * 3)])
+    with pytest.raises(ValueError, match=r"the legs are \S+ units long: edits work on bodies whose legs measure 1e-06 to"):
+        edit(scaled(walk, 1e-100), [PlantFeet()])
+
+
+def test_a_report_that_cannot_be_written_leaves_no_bvh(tmp_path, monkeypatch, capsys):
+    """The BVH was written, then the report failed (a full disk): exit 1 with the BVH left."""
+    import os as os_
+
+    real = os_.fsync
+    calls = []
+
+    def full(fd):
+        calls.append(fd)
+        if len(calls) == 1:  # the report's temporary file, written first
+            raise OSError(28, "No space left on device")
+        return real(fd)
+
+    monkeypatch.setattr(os_, "fsync", full)
+    status, err = cli(capsys, "edit", sample_path(), "-o", tmp_path / "e.bvh", "--plant-feet", "--report", tmp_path / "r.json")
+    assert status == 1 and "cannot write" in err and "No space left on device" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []

@@ -96,19 +96,19 @@ def parse(data, n_frames, source="<script>", scene=None):
         raise ValueError(f"{source}: expected a list of tasks ([[task]] tables in TOML, \"task\": [...] in JSON)")
     unknown = sorted(set(data) - {"task", "obstacle"})
     if unknown:
-        raise ValueError(f"{source}: unknown tables {unknown}; expected 'task' and 'obstacle'")
+        raise ValueError(f"{source}: unknown tables {shown(unknown)}; expected 'task' and 'obstacle'")
     obstacles = _obstacles(data.get("obstacle", []), source)
     objects = {o.name: o for o in (scene.objects if scene is not None else ())}
     objects.update({box.name: box for box in obstacles})
     out = []
     for i, raw in enumerate(tasks, 1):
         kind = raw.get("type")
-        if kind not in _KEYS:
-            raise ValueError(f"{source}: task {i}: 'type': expected one of {sorted(_KEYS)}, found {kind!r}")
+        if not isinstance(kind, str) or kind not in _KEYS:
+            raise ValueError(f"{source}: task {i}: 'type': expected one of {sorted(_KEYS)}, found {shown(kind)}")
         t = _Task(f"{source}: task {i} ({kind})", raw, objects)
         unknown = sorted(set(raw) - _KEYS[kind])
         if unknown:
-            raise ValueError(f"{t.where}: unknown keys {unknown}; expected some of {sorted(_KEYS[kind])}")
+            raise ValueError(f"{t.where}: unknown keys {shown(unknown)}; expected some of {sorted(_KEYS[kind])}")
         out.append(_plant(t, n_frames, scene) if kind == "plant_feet" else {"reach": _reach, "look_at": _look_at}[kind](t, n_frames))
     return Script(out, obstacles)
 
@@ -121,7 +121,7 @@ def _obstacles(raw, source):
         t = _Task(f"{source}: obstacle {i}", o)
         unknown = sorted(set(o) - {"name", "min", "max"})
         if unknown:
-            raise ValueError(f"{t.where}: unknown keys {unknown}; expected name, min, max")
+            raise ValueError(f"{t.where}: unknown keys {shown(unknown)}; expected name, min, max")
         name = o.get("name", f"box{i}")
         if not isinstance(name, str):
             t.fail("name", "a string")
@@ -188,7 +188,7 @@ def _reach(t, n_frames):
 def _plant(t, n_frames, scene):
     """A ``PlantFeet``; on a scene's clip its floor and slope are the scene's unless the task sets them."""
     feet = t.data.get("feet", list(FEET))
-    if not isinstance(feet, list) or not feet or not set(feet) <= set(FEET):
+    if not isinstance(feet, list) or not feet or not all(isinstance(f, str) and f in FEET for f in feet):
         t.fail("feet", f"a list among {list(FEET)}")
     start, stop = t.frames(n_frames, required=False)
     floor = t.number("floor") if "floor" in t.data else None if scene is None else scene.floor

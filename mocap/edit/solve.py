@@ -33,6 +33,7 @@ from mocap.ik import chain_rotations
 TOLERANCE = 1e-5  # of the leg's length: the default distance an effector may miss its target by
 FAR_LEGS = 1000  # leg lengths: how far outside the clip's bounding box a target or floor may lie
 CARRY_TRIES = 4  # passes that carry the pelvis less where the legs strain
+LEG_RANGE = (1e-6, 1e9)  # leg lengths (the clip's units) between which the solver's tolerances and checks hold
 
 
 @dataclass(eq=False)
@@ -105,8 +106,11 @@ def _edit(motion, tasks, obstacles, mapping, tolerance, max_iterations, up):
     src = pose.source.positions
     up = detect_up(body, src) if up is None else up if isinstance(up, Up) else Up.parse(up)
     leg = feet_.leg_length(body, src)
+    if not LEG_RANGE[0] <= leg <= LEG_RANGE[1]:
+        raise ValueError(f"the legs are {leg:.3g} units long: edits work on bodies whose legs measure {LEG_RANGE[0]:g} to "
+                         f"{LEG_RANGE[1]:g} units (rescale the clip)")
     tolerance, max_iterations, _ = check_settings(TOLERANCE * leg if tolerance is None else tolerance, max_iterations)
-    check_tasks(tasks, src, leg, up, pose.frame_time)
+    check_tasks(tasks, src, leg, up, pose.frame_time, obstacles)
     anatomy = Anatomy(body, pose.source)
     breaks = anatomy.broken(src, pose.source.rotations)
     scale = np.ones(motion.n_frames)
@@ -134,17 +138,23 @@ def _edit(motion, tasks, obstacles, mapping, tolerance, max_iterations, up):
     return edited, report
 
 
-def check_tasks(tasks, positions, leg, up, frame_time):
+def check_tasks(tasks, positions, leg, up, frame_time, obstacles=()):
     """``ValueError`` naming the task (``task 2 (reach LeftHand)``, numbered from 1 as in the
     report) whose numbers cannot be edited with: targets, waypoints and floors not finite or more
     than ``FAR_LEGS`` leg lengths outside the bounding box of the clip's ``positions`` (F, J, 3)
     (beyond, rounding swamps the body: a floor at 1e300 broke every joint limit); a slope raising
-    the floor as far over that box; blends and eases longer than the clip; fractions and priorities
-    not finite and > 0."""
+    the floor as far over that box; blends and eases given longer than the clip; fractions not
+    finite and > 0, priorities outside 1e-6 to 1e6; obstacles (``obstacles``: boxes) with a
+    corner as far out."""
     room = FAR_LEGS * leg
     lo, hi = positions.min((0, 1)) - room, positions.max((0, 1)) + room
     heights = up.height(np.stack([lo, hi]))
     span = np.abs(up.horizontal(np.stack([lo, hi]))).max(0)  # (2,) the farthest the box reaches across the ground
+    for box in obstacles:
+        corners = np.array([box.lo, box.hi], np.float64)
+        if not ((corners >= lo) & (corners <= hi)).all():
+            raise ValueError(f"obstacle {shown(box.name)}: corners must be finite and within {FAR_LEGS} leg lengths "
+                             f"({room:.4g}) of the clip's bounding box, found {shown(corners.tolist())}")
     for i, task in enumerate(tasks, 1):
         kind = f"reach {task.effector}" if isinstance(task, Reach) else "look_at" if isinstance(task, LookAt) else "plant_feet"
         label = f"task {i} ({kind})"
@@ -169,15 +179,17 @@ def check_tasks(tasks, positions, leg, up, frame_time):
                 raise ValueError(f"{label}: slope must be two finite numbers raising the floor by at most {FAR_LEGS} leg "
                                  f"lengths over the clip, found {shown(task.slope)}")
         for key, value in numbers.items():
-            if not (finite(value) and value > 0):
-                raise ValueError(f"{label}: {key} must be finite and > 0, found {shown(value)}")
+            if not (finite(value) and value > 0) or (key == "priority" and not 1e-6 <= value <= 1e6):
+                raise ValueError(f"{label}: {key} must be finite and > 0{' (1e-06 to 1e+06)' * (key == 'priority')}, "
+                                 f"found {shown(value)}")
         try:
             timing = dict(zip(("ease_in", "ease_out"), ease_frames(task, frame_time))) if not isinstance(task, PlantFeet) \
                 else {"blend": blend_frames(task, frame_time)}
         except ValueError as e:
             raise ValueError(f"{label}: {e}") from None
-        for key, frames in timing.items():
-            if frames > len(positions):
+        for key, frames in timing.items():  # (defaults are the clip's to fit: a 0.1 s blend on a 3-frame clip)
+            given = (getattr(task, key), getattr(task, f"{key}_frames")) != (None, None)
+            if given and frames > len(positions):
                 raise ValueError(f"{label}: {key} of {float(frames):.4g} frames is longer than the clip ({len(positions)} frames)")
 
 
