@@ -177,8 +177,15 @@ def _mapping_file(name):
     return None if name is None or name in shipped_mappings() else name
 
 
+def _suffix(path, suffixes, option):
+    """``UsageError`` unless ``path`` ends in one of ``suffixes`` (the formats a command writes)."""
+    if path is not None and not str(path).lower().endswith(suffixes):
+        raise UsageError(f"{option} must end in {' or '.join(suffixes)} (what this command writes), found {str(path)[-80:]!r}")
+
+
 def cmd_fk(args):
     check_outputs({"-o": args.output}, {"FILE": args.file})
+    _suffix(args.output, (".npz",), "-o")
     f = args.frames
     if (f.start or 0) >= 0 and (f.stop or 0) >= 0:  # read only the rows wanted, a block at a time
         parts = list(blocks(args.file, f))
@@ -195,6 +202,7 @@ def cmd_fk(args):
 
 def cmd_convert(args):
     check_outputs({"OUTPUT": args.output}, {"INPUT": args.input}, args.force)
+    _suffix(args.output, (".bvh",), "OUTPUT")
     motion = load(args.input)
     save(motion, args.output, overwrite_input=args.force)
     print(f"{args.output}: {motion.n_frames} frames")
@@ -272,6 +280,8 @@ def cmd_edit(args):
         raise UsageError("--floor goes with --plant-feet")
     check_outputs({"-o": args.output, "--report": args.report},
                   {"IN.bvh": args.input, "--script": args.script, "--map": _mapping_file(args.map)}, args.force)
+    _suffix(args.output, (".bvh",), "-o")
+    _suffix(args.report, (".json",), "--report")
     motion = load(args.input)
     tasks, obstacles = edit_script.load(args.script, motion.n_frames) if args.script else ([], [])
     for effector, start, stop, xyz in args.reach + [("head", *look) for look in args.look_at]:
@@ -320,6 +330,8 @@ def cmd_retarget(args):
     check_outputs({"-o": args.output, "--report": args.report},
                   {"IN.bvh": args.input, "--to": args.to, "--map": _mapping_file(args.map),
                    "--to-map": _mapping_file(args.to_map)}, args.force)
+    _suffix(args.output, (".bvh",), "-o")
+    _suffix(args.report, (".json",), "--report")
     source = load(args.input)
     target = load(args.to) if args.to else scaled(source, args.scale, args.map)
     out, report = retarget(source, target, mapping=args.map, target_mapping=args.to_map, plant_feet=not args.no_plant_feet,
@@ -393,14 +405,25 @@ def _user_body(args, motion):
     return bound_mesh(args.mesh, motion)
 
 
+NO_DISPLAY = ("mocap view needs a display ({why}); without one, `mocap render IN.bvh -o frames/ --frames 0:100` "
+              "draws the clip headless")
+
+
 def cmd_view(args):
     try:
         from viewer.window import run
     except ImportError as e:
         raise RuntimeError(f"the viewer needs the viewer extra (pip install 'fabrik-mocap[viewer]'): {e}") from None
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise RuntimeError(NO_DISPLAY.format(why="DISPLAY is not set"))
     scene, _, script, motion, boxes, markers, original = _staged(args)
-    run(motion, original if script else None, boxes, [(m, 0.3, (0.85, 0.1, 0.1)) for m in markers], args.triangles,
-        f"mocap view {args.input}", body=_user_body(args, motion), **_room(scene))
+    try:
+        run(motion, original if script else None, boxes, [(m, 0.3, (0.85, 0.1, 0.1)) for m in markers], args.triangles,
+            f"mocap view {args.input}", body=_user_body(args, motion), **_room(scene))
+    except Exception as e:
+        if type(e).__name__ != "NoSuchDisplayException":  # pyglet's, when DISPLAY names no reachable screen
+            raise
+        raise RuntimeError(NO_DISPLAY.format(why=f"cannot open {os.environ.get('DISPLAY')!r}")) from None
 
 
 def cmd_render(args):

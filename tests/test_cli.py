@@ -121,3 +121,15 @@ def test_console_script_help():
     for argv in ([], ["info"], ["fk"], ["convert"], ["edit"], ["demo"]):
         done = subprocess.run([sys.executable, "-m", "mocap.cli", *argv, "--help"], capture_output=True, text=True)
         assert done.returncode == 0 and "usage: mocap" in done.stdout
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["fk", "{walk}", "-o", "{out}/walk.csv"], "-o must end in .npz (what this command writes), found"),
+    (["convert", "{walk}", "{out}/walk.fbx"], "OUTPUT must end in .bvh (what this command writes), found"),
+    (["edit", "{walk}", "-o", "{out}/walk.txt", "--plant-feet"], "-o must end in .bvh"),
+    (["retarget", "{walk}", "--scale", "0.9", "-o", "{out}/small.bvh", "--report", "{out}/r.toml"], "--report must end in .json"),
+])
+def test_outputs_in_formats_the_command_does_not_write_are_refused(tmp_path, capsys, argv, message):
+    """`-o walk.csv` wrote an npz and `convert walk.fbx` BVH text, silently."""
+    status, _, err = run(capsys, *[a.format(walk=sample_path(), out=tmp_path) for a in argv])
+    assert status == 2 and message in err and not list(tmp_path.iterdir())

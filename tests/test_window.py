@@ -60,3 +60,68 @@ def test_the_window_plays_headless(walk):
 
     played = run(walk, walk, triangles=5480, size=(320, 240), backend="headless", max_frames=4)
     assert played.frame > 0 and played.playing
+
+
+def _xvfb(display):
+    """A virtual X screen on ``display`` (Debian's xvfb), or None where it is missing."""
+    import shutil
+    import subprocess
+
+    if shutil.which("Xvfb") is None:
+        return None
+    return subprocess.Popen(["Xvfb", display, "-screen", "0", "1280x800x24", "-nolisten", "tcp"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def test_mocap_view_opens_a_real_window_from_the_command_line(tmp_path):
+    """`mocap view` under Xvfb: the command itself, its window's screenshot shows the body on the
+    floor (body-coloured pixels), and nothing but our own lines on stderr."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    from mocap.cli import sample_path
+
+    display = f":{90 + os.getpid() % 500}"
+    server = _xvfb(display)
+    if server is None:
+        pytest.skip("no Xvfb here (Debian: apt install xvfb)")
+    try:
+        from PIL import ImageGrab
+
+        time.sleep(1.0)
+        env = {**os.environ, "DISPLAY": display}
+        view = subprocess.Popen([sys.executable, "-m", "mocap.cli", "view", str(sample_path())], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        shot = None
+        for _ in range(60):  # until the window has drawn the body, at most a minute
+            time.sleep(1.0)
+            assert view.poll() is None, view.communicate()
+            shot = np.asarray(ImageGrab.grab(xdisplay=display).convert("RGB")).astype(int)
+            body = (shot[..., 0] > shot[..., 2] + 40) & (shot[..., 0] > 120)  # the body's warm skin against grey and blue
+            if body.sum() > 500:
+                break
+        view.terminate()
+        _, err = view.communicate(timeout=30)
+        assert body.sum() > 500, "no body in the window"
+        rows = np.flatnonzero(body.any(1))
+        assert rows.max() - rows.min() > 60  # a standing figure, not a speck
+        assert "moderngl_window" not in err and "Traceback" not in err, err
+    finally:
+        server.terminate()
+        server.wait()
+
+
+def test_mocap_view_without_a_display_says_so_in_one_line():
+    import os
+    import subprocess
+    import sys
+
+    from mocap.cli import sample_path
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    done = subprocess.run([sys.executable, "-m", "mocap.cli", "view", str(sample_path())], env=env, capture_output=True, text=True)
+    assert done.returncode == 1
+    assert done.stderr == ("mocap: error: mocap view needs a display (DISPLAY is not set); without one, `mocap render "
+                           "IN.bvh -o frames/ --frames 0:100` draws the clip headless\n")

@@ -104,7 +104,12 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
     """Open the window and play ``edited`` (beside ``original`` when given) until it is closed;
     ``backend`` ``"headless"`` and ``max_frames`` run it without a screen (for tests); ``body``: a
     mesh to draw instead of a generated one of ``triangles``."""
-    import moderngl_window as mglw
+    import logging
+    import warnings
+
+    with warnings.catch_warnings():  # its "import glm" deprecation is PyGLM's word to moderngl-window, not to our users
+        warnings.filterwarnings("ignore", message="Importing PyGLM", category=DeprecationWarning)
+        import moderngl_window as mglw
 
     positions, rotations = _poses(edited)
     before = _poses(original) if original is not None else None
@@ -121,6 +126,7 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
         window_size = size
         aspect_ratio = None
         vsync = False
+        log_level = logging.WARNING  # not its INFO lines (window class, GL vendor) on the user's terminal
 
         def __init__(self, **kwargs):
             super().__init__(**kwargs)
@@ -159,6 +165,7 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
         def on_mouse_scroll_event(self, x_offset, y_offset):
             state.zoom(y_offset)
 
-    args = ["--window", backend] + (["--backend", "egl"] if backend == "headless" else []) if backend else []
+    # Always a list of its own: given none (or an empty one), moderngl-window parses sys.argv, the mocap command line.
+    args = ["--window", backend or "pyglet"] + (["--backend", "egl"] if backend == "headless" else [])
     mglw.run_window_config(Window, args=args)
     return state
