@@ -50,6 +50,8 @@ def warmup():
     first = np.zeros(1, np.int64)
     bvh_text.parse_rows(values, flags, *status, buf, bounds, first, 1e12)
     bvh_text.compact_rows(values, flags, first, status[-1])
+    flags[0, 0], values[0, 0] = bvh_text.FLAG_SLOW, 0.0
+    bvh_text.convert_slow(values, flags, buf, 1e12)
     chain = np.zeros((1, 3, 3))
     chain[0, :, 0] = [0.0, 1.0, 2.0]
     lengths = np.ones((1, 2))

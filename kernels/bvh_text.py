@@ -9,13 +9,15 @@ the gaps that blank lines leave.
 Numbers are parsed exactly: a decimal of at most 19 digits and a power of ten within 1e+-22 is
 converted by one correctly rounded IEEE multiply or divide (Clinger's fast path), which gives
 the same float64 as Python's ``float()``. Any other number is flagged *slow* in ``flags`` and
-its byte offset is stored in place of its value, for the caller to convert with ``float()``.
+its byte offset is stored in place of its value, for ``convert_slow`` (C's ``strtod``).
 ``nan``/``inf`` spellings, and numbers beyond ``+-limit``, are flagged *outside*.
 
 Line breaks are LF, CR or CRLF; blanks are space, tab, VT and FF.
 """
 
 import numpy as np
+from numba import types
+from numba.extending import overload
 
 from kernels.jit import exact_kernel, prange
 
@@ -264,6 +266,46 @@ def parse_rows(values, flags, status, err_pos, outside_pos, slow_count, rows, bu
                 col += 1
                 i = end
         rows[t] = row - first_row[t]
+
+
+def decimal_at(buf, i):
+    """The float64 nearest the decimal number that starts at ``buf[i]`` (a token ``parse_number``
+    accepted, ended by a blank, a break or the end): C's ``strtod`` where jitted, Python's
+    ``float()`` where not; both round correctly, so both give the same bits."""
+    j = i
+    while j < buf.shape[0] and not _is_space(buf[j]):
+        j += 1
+    return float(bytes(buf[i:j]))
+
+
+_strtod = types.ExternalFunction("strtod", types.float64(types.voidptr, types.voidptr))
+
+
+@overload(decimal_at, jit_options={"cache": True, "nogil": True})
+def _decimal_at(buf, i):
+    def impl(buf, i):  # the buffer is a Python bytes object's, which has a NUL after its end: strtod stops in it
+        return _strtod(buf.ctypes.data + i, 0)
+    return impl
+
+
+@exact_kernel(parallel=True)
+def convert_slow(values, flags, buf, limit):
+    """Convert the values ``parse_rows`` flagged slow (their slots hold their byte offsets) in
+    place; returns the smallest offset of one beyond ``+-limit`` (or -1)."""
+    outside = np.full(values.shape[0], -1, np.int64)
+    for r in prange(values.shape[0]):
+        for c in range(values.shape[1]):
+            if flags[r, c] == FLAG_SLOW:
+                at = int(values[r, c])
+                v = decimal_at(buf, at)
+                values[r, c] = v
+                if not -limit <= v <= limit and (outside[r] < 0 or at < outside[r]):
+                    outside[r] = at
+    first = -1
+    for r in range(values.shape[0]):
+        if outside[r] >= 0 and (first < 0 or outside[r] < first):
+            first = outside[r]
+    return first
 
 
 @exact_kernel

@@ -288,7 +288,7 @@ def _header(src, allow_nan):
 
 def parse(data, path="<bytes>", strict=False, allow_nan=False):
     """Parse BVH ``data`` (bytes). ``path`` names the source in messages. Returns a ``Motion``."""
-    src = _Source(data, path)
+    src = _Source(data if isinstance(data, bytes) else bytes(data), path)  # (bytes end in a NUL the parser relies on)
     head = _header(src, allow_nan)
     values, partial = _parse_rows(src, head.rows_at, head.skeleton.n_channels, allow_nan)
     notes = _row_notes(src.where(partial) if partial is not None else None, len(values), head, src, strict)
@@ -356,11 +356,9 @@ def _parse_rows(src, lo, n_cols, allow_nan, last=True):
             found = "more" if kind == bvh_text.TOO_MANY else len(data[line_start:p].split())
             problems.append((p, f"expected {n_cols} values on a frame row, found {found}"))
     outside = outside_pos[outside_pos >= 0].tolist()
-    for r, c in zip(*(i.tolist() for i in np.nonzero(flags == bvh_text.FLAG_SLOW))) if slow.any() else ():
-        p = int(values[r, c])
-        values[r, c] = v = float(_TOKEN.match(data, p).group())
-        if not abs(v) <= LIMIT:
-            outside.append(p)
+    if slow.any():
+        outside.append(bvh_text.convert_slow(values, flags, buf, LIMIT))
+        outside = [p for p in outside if p >= 0]
     if outside and not allow_nan:
         p = min(outside)
         problems.append((p, f"expected a finite number within +-{LIMIT:g}, found {_describe(_TOKEN.match(data, p).group())} "

@@ -71,3 +71,21 @@ def test_warmup_compiles_every_kernel():
     import kernels
 
     kernels.warmup()
+
+
+def test_slow_numbers_convert_exactly_jitted_and_plain():
+    """Numbers outside the fast path (17-digit mantissas as repr writes them, long exponents,
+    denormals, overflow): C's strtod in the kernel and Python's float() give the same bits."""
+    rnd = random.Random(5)
+    tokens = [repr(rnd.uniform(-1, 1) * 10.0 ** rnd.randint(-300, 300)) for _ in range(2000)]
+    tokens += ["4.9e-324", "2.4703282292062327e-324", "1e400", "-1e400", "123456789012345678901234567890", "0." + "0" * 40 + "17"]
+    text = (" ".join(tokens) + "\n").encode()
+    buf = np.frombuffer(text, np.uint8)
+    starts = np.array([0] + [i + 1 for i, b in enumerate(text) if b == 32], np.float64)
+    want = np.array([float(t) for t in tokens])
+    for convert in (bvh_text.convert_slow, bvh_text.convert_slow.py_func):
+        values = starts[None].copy()
+        flags = np.full(values.shape, bvh_text.FLAG_SLOW, np.uint8)
+        first = convert(values, flags, buf, 1e12)
+        assert np.array_equal(values[0].view(np.uint64), want.view(np.uint64))
+        assert first == int(starts[np.flatnonzero(~(np.abs(want) <= 1e12))[0]])
