@@ -65,17 +65,24 @@ def load(path, strict=False, allow_nan=False):
 
     strict: make frame-count disagreements and an incomplete last row errors, not warnings.
     allow_nan: keep NaN, infinite and out-of-range (beyond ``+-LIMIT``) values instead of raising.
-    The file is read a block at a time into a frame array sized from its line breaks: memory is
-    the clip's channels and a block, never the whole file's bytes.
+    The file is read a block at a time into a frame array sized from the first block's rows per
+    byte (grown if the file's later rows are shorter): memory is the clip's channels and a block,
+    never the whole file's bytes.
     """
     path = Path(path)
     notes = []
     with _open(path) as f:
         head, head_src = _head(f, str(path), allow_nan)
         n_cols = head.skeleton.n_channels
-        values = np.empty((_row_bound(f, head.rows_at, n_cols), n_cols))
-        n = 0
+        rows_bytes = os.fstat(f.fileno()).st_size - head.rows_at
+        values, n = np.empty((0, n_cols)), 0
         for part in _rows(f, str(path), head, head_src, slice(None), strict, allow_nan, BLOCK_BYTES, notes):
+            if n + len(part) > len(values):
+                estimate = int((n + len(part)) * rows_bytes / max(f.tell() - head.rows_at, 1) * 1.02) + 64
+                bound = (rows_bytes + 1) // (2 * n_cols) + 1 if n_cols else estimate  # two bytes a value at least
+                grown = np.empty((max(min(estimate, bound), n + len(part)), n_cols))
+                grown[:n] = values[:n]
+                values = grown
             values[n:n + len(part)] = part
             n += len(part)
     for note in notes:
@@ -110,17 +117,6 @@ def header(path):
     ``Frames:`` count, ...), reading only as far as it."""
     with _open(path) as f:
         return _head(f, str(path), allow_nan=False)[0]
-
-
-def _row_bound(f, lo, n_cols):
-    """At least the rows of the file ``f`` from byte ``lo``: its lines, and the rows its bytes can
-    hold (two bytes a value)."""
-    f.seek(lo)
-    lines = size = 0
-    while chunk := f.read(BLOCK_BYTES):
-        lines += _breaks(chunk) + 1
-        size += len(chunk)
-    return min(lines, (size + 1) // (2 * n_cols) + 1) if n_cols else lines
 
 
 def _rows(f, path, head, head_src, frames, strict, allow_nan, block_bytes, notes):
