@@ -21,6 +21,7 @@ from mocap.edit.report import to_json
 from mocap.files import atomic_path, atomic_write, check_outputs
 from mocap.humanoid import humanoid, shipped_mappings
 from mocap.npz import FK_FRAMES, write_poses
+from mocap.rotations import bounds
 
 SAMPLE = "cmu_12_01_walk.bvh"
 MESSAGE_WIDTH = 2000  # characters at most of an error message (a megabyte token is not echoed whole)
@@ -111,7 +112,8 @@ def summary(parts):
                 first, body = part, _body(part.skeleton)
             for a in range(0, part.n_frames, FK_FRAMES):
                 positions = part.fk(slice(a, a + FK_FRAMES)).positions
-                lo, hi = np.minimum(lo, positions.min((0, 1))), np.maximum(hi, positions.max((0, 1)))
+                box = bounds(positions)
+                lo, hi = np.minimum(lo, box[0]), np.maximum(hi, box[1])
                 if body is not None:
                     rises.append(head_rise(body, positions))
             n += part.n_frames

@@ -15,6 +15,7 @@ MAX_GAP_S = 0.05  # seconds: shorter lifts inside a contact are noise
 RELEASE = 2.0  # a contact lasts while its point moves slower than this times the speed that starts one ...
 RELEASE_S = 0.05  # ... for at most this many seconds past the frames where it is slower than that speed
 AXES = "XYZ"
+ACROSS = ([1, 2], [0, 2], [0, 1])  # the axes across each up axis
 
 
 class Up(NamedTuple):
@@ -35,7 +36,7 @@ class Up(NamedTuple):
 
     def horizontal(self, v):
         """(..., 2) the components of (..., 3) vectors across the up axis."""
-        return np.delete(v, self.axis, axis=-1)
+        return np.asarray(v)[..., ACROSS[self.axis]]
 
     def __str__(self):
         return ("+" if self.sign > 0 else "-") + AXES[self.axis]

@@ -29,6 +29,7 @@ from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frame
 from mocap.humanoid import humanoid
 from mocap import threads
 from mocap.ik import chain_rotations
+from mocap.rotations import bounds
 
 TOLERANCE = 1e-5  # of the leg's length: the default distance an effector may miss its target by
 FAR_LEGS = 1000  # leg lengths: how far outside the clip's bounding box a target or floor may lie
@@ -147,7 +148,8 @@ def check_tasks(tasks, positions, leg, up, frame_time, obstacles=()):
     finite and > 0, priorities outside 1e-6 to 1e6; obstacles (``obstacles``: boxes) with a
     corner as far out."""
     room = FAR_LEGS * leg
-    lo, hi = positions.min((0, 1)) - room, positions.max((0, 1)) + room
+    lo, hi = bounds(positions)
+    lo, hi = lo - room, hi + room
     heights = up.height(np.stack([lo, hi]))
     span = np.abs(up.horizontal(np.stack([lo, hi]))).max(0)  # (2,) the farthest the box reaches across the ground
     for box in obstacles:
