@@ -461,7 +461,7 @@ def cmd_render(args):
     else:
         save_png(images[0] if frames.size == 1 else contact_sheet(images), out)
         print(f"{out}: {'frame ' + str(frames[0]) if frames.size == 1 else f'contact sheet of {frames.size} frames'}", end="")
-    print(f"; {report['triangles']} triangles at {report['fps']:.1f} fps (GPU, {args.size[0]}x{args.size[1]})")
+    print(f"; {report['triangles']} triangles at {report['fps']:.1f} fps ({report['renderer']}, {args.size[0]}x{args.size[1]})")
 
 
 def point_spec(text):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import CLIPS, load_quiet, needs_gl
+from conftest import CLIPS, DATA, load_quiet, needs_gl
 from mocap.cli import main, sample_path
 from mocap.humanoid import humanoid
 from mocap.scene import Box
@@ -94,11 +94,12 @@ def test_the_hud_is_drawn(walk):
     from viewer.render import hud
 
     blank = np.full((120, 320, 3), 200, np.uint8)
-    drawn = hud(blank, 23.8, 5480)
+    drawn = hud(blank, 23.8, 5480, 12, "llvmpipe")
     corner = drawn[4:23, 4:200].astype(int)
     assert (corner.sum(-1) < 100).mean() > 0.5 and (corner.min(-1) > 200).any()  # a dark box with light text
     assert (drawn[40:] == 200).all()
-    assert not np.array_equal(hud(blank, 23.8, 5480), hud(blank, 7.0, 12000))  # the numbers are drawn
+    assert not np.array_equal(drawn, hud(blank, 7.0, 12000, 12, "llvmpipe"))  # the numbers are drawn
+    assert not np.array_equal(drawn, hud(blank, 23.8, 5480, 13, "llvmpipe"))  # and the frame's
 
 
 @needs_gl
@@ -137,3 +138,19 @@ def test_every_corpus_clip_renders_a_body_in_view(path):
     image = images[0, 30:].astype(int)  # below the HUD
     skin = (image[..., 0] > image[..., 1]) & (image[..., 1] > image[..., 2]) & (image[..., 0] - image[..., 2] > 30)
     assert 0.01 < skin.mean() < 0.6 and abs(report["triangles"] - 5480) <= 55
+
+
+@needs_gl
+def test_a_z_up_clip_renders_standing(tmp_path):
+    """pybvh_test3 is a Z-up world: it lay on the floor; drawn upright, the body's pixels stand
+    taller than wide, above the floor's horizon line."""
+    from mocap.cli import main
+
+    out = tmp_path / "zup.png"
+    assert main(["render", str(DATA / "pybvh_test3_fingers.bvh"), "--frames", "0:1", "-o", str(out)]) == 0
+    from PIL import Image
+
+    shot = np.asarray(Image.open(out).convert("RGB")).astype(int)
+    body = (shot[..., 0] > shot[..., 2] + 40) & (shot[..., 0] > 120)
+    rows, cols = np.flatnonzero(body.any(1)), np.flatnonzero(body.any(0))
+    assert rows.size and np.ptp(rows) > 1.5 * np.ptp(cols), (np.ptp(rows), np.ptp(cols))

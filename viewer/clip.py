@@ -3,9 +3,14 @@ chosen frames like the original work's figures, with the scene's boxes and targe
 
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+
+from mocap.edit.contacts import Up, detect_up
+from mocap.humanoid import humanoid
+from mocap.rotations import bounds, quat_mul, quat_rotate
 
 from viewer.mesh import body_bounds, body_mesh, skeleton_bones
 from viewer.render import LIGHT, Camera, Renderer, hud
@@ -16,13 +21,18 @@ MARKER = (0.85, 0.1, 0.1)
 def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), markers=(), progress=False, camera=None,
                 floor=None, slope=(0.0, 0.0), light=LIGHT, bones=False, body=None):
     """``(images, report, camera, renderer)`` of ``frames`` (indices) of ``motion``: images (K, H,
-    W, 3) uint8 with the HUD; report: triangles drawn, frames per second of the GPU work and of
-    the whole loop. markers: world points (3,) drawn as small red cubes. camera: ``{eye, target,
+    W, 3) uint8 with the HUD (each with its frame number); report: triangles drawn, frames per
+    second of the OpenGL work and of the whole loop, the renderer's name. markers: world points (3,) drawn as small red cubes. camera: ``{eye, target,
     fov_deg}`` (default: framed on the frames); floor: its height (default: under the feet)
     and slope (rise per unit of x and of z);
     light: the direction light comes from; bones: the skeleton drawn over the body; body: a mesh
     to draw (``viewer.user_mesh.bound_mesh``) instead of a generated one of ``triangles``."""
-    pose = motion.fk(frames)
+    pose, turn = upright(motion, motion.fk(frames))
+    boxes = [replace(b, lo=tuple(lo), hi=tuple(hi)) for b in boxes for lo, hi in [bounds(quat_rotate(turn, _corners(b)))]]
+    markers = [quat_rotate(turn, np.asarray(m, np.float64)) for m in markers]
+    if camera is not None:
+        camera = {**camera, "eye": quat_rotate(turn, np.asarray(camera["eye"], np.float64)),
+                  "target": quat_rotate(turn, np.asarray(camera["target"], np.float64))}
     if body is None:
         body = body_mesh(skeleton_bones(motion.skeleton.parents, pose.positions, pose.rotations), triangles)
     carried, extent, under = body_bounds(motion.skeleton.parents, pose.positions)
@@ -43,8 +53,28 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
     if progress:
         print(file=sys.stderr)
     fps = len(frames) / max(gpu, 1e-9)
-    report = {"triangles": body.triangles, "fps": fps, "loop_fps": len(frames) / (time.perf_counter() - t0)}
-    return np.stack([hud(i, fps, body.triangles) for i in images]), report, camera, renderer
+    name = renderer.ctx.info["GL_RENDERER"].split(" (")[0]  # "llvmpipe (LLVM 15.0.6, 256 bits)": the CPU
+    report = {"triangles": body.triangles, "fps": fps, "loop_fps": len(frames) / (time.perf_counter() - t0), "renderer": name}
+    return np.stack([hud(i, fps, body.triangles, f, name) for i, f in zip(images, frames)]), report, camera, renderer
+
+
+def upright(motion, pose):
+    """``(pose, turn)``: the world pose (``mocap.WorldPose``) turned by ``turn`` (4,) so that the
+    clip's up axis (``mocap.edit.contacts.detect_up``; +Y where no joint-name mapping fits)
+    points up the screen: Z-up clips stand instead of lying on the floor."""
+    try:
+        up = detect_up(humanoid(motion.skeleton), pose.positions)
+    except ValueError:
+        up = Up(1, 1.0)
+    turn = up.turn_to_y()
+    if up == Up(1, 1.0):
+        return pose, turn
+    return pose._replace(positions=quat_rotate(turn, pose.positions), rotations=quat_mul(turn, pose.rotations)), turn
+
+
+def _corners(box):
+    lo, hi = np.asarray(box.lo, np.float64), np.asarray(box.hi, np.float64)
+    return np.array([[(lo, hi)[(k >> i) & 1][i] for i in range(3)] for k in range(8)])
 
 
 def contact_sheet(images, columns=None):

@@ -213,13 +213,14 @@ class Renderer:
         return image, seconds
 
 
-def hud(image, fps, triangles):
-    """The image with the frame rate and triangle count written in its top-left corner (Pillow)."""
+def hud(image, fps, triangles, frame, renderer):
+    """The image with its frame number, the frame rate, the triangle count and the OpenGL
+    renderer's name (Mesa's ``llvmpipe`` is the CPU) written in its top-left corner (Pillow)."""
     from PIL import Image, ImageDraw
 
     picture = Image.fromarray(image)
     draw = ImageDraw.Draw(picture)
-    text = f"{fps:.1f} fps   {triangles} triangles"
+    text = f"frame {frame}   {fps:.1f} fps   {triangles} triangles   {renderer}"
     draw.rectangle((4, 4, 12 + 7 * len(text), 22), fill=(20, 20, 30))
     draw.text((8, 7), text, fill=(255, 255, 255))
     return np.asarray(picture)

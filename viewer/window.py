@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from viewer.clip import upright
 from viewer.mesh import body_bounds, body_mesh, skeleton_bones
 from viewer.render import LIGHT, Camera, Renderer
 
@@ -95,7 +96,7 @@ class ViewerState:
 
 
 def _poses(motion):
-    pose = motion.fk()
+    pose, _ = upright(motion, motion.fk())
     return pose.positions, pose.rotations
 
 

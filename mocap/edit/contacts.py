@@ -38,6 +38,14 @@ class Up(NamedTuple):
         """(..., 2) the components of (..., 3) vectors across the up axis."""
         return np.asarray(v)[..., ACROSS[self.axis]]
 
+    def turn_to_y(self):
+        """(4,) the quarter (or half) turn ``(w, x, y, z)`` that points this axis along +Y, as a
+        viewer draws every clip upright."""
+        if self.axis == 1:
+            return np.array([1.0, 0.0, 0.0, 0.0]) if self.sign > 0 else np.array([0.0, 0.0, 0.0, 1.0])
+        axis = np.cross(self.vector, [0.0, 1.0, 0.0])  # the shortest arc: a quarter turn about the third axis
+        return np.concatenate([[np.sqrt(0.5)], np.sqrt(0.5) * axis])
+
     def __str__(self):
         return ("+" if self.sign > 0 else "-") + AXES[self.axis]
 
