@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Set up and run, with nothing but Python 3.10+ and pip: ``python3 dev.py demo|test [args...]``.
+"""Set up and run, with nothing but Python 3.11+ and pip: ``python3 dev.py demo|test [args...]``.
 
 Creates ``.venv`` beside this file on first use (and reinstalls when pyproject.toml changes).
 - ``demo``: install fabrik-mocap and run the main job on the bundled CMU walk (``mocap demo``);

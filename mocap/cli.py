@@ -19,7 +19,7 @@ from mocap.edit import LookAt, PlantFeet, Reach, Up, edit, script as edit_script
 from mocap.edit.contacts import head_rise, up_of
 from mocap.edit.report import to_json
 from mocap.files import atomic_path, atomic_write, check_outputs
-from mocap.humanoid import humanoid, shipped_mappings
+from mocap.humanoid import ROLES, humanoid, shipped_mappings
 from mocap.npz import FK_FRAMES, write_poses
 from mocap.rotations import bounds
 
@@ -138,6 +138,7 @@ def summary(parts):
         "duration_s": n * first.frame_time,
         "bounding_box": {"min": lo.tolist(), "max": hi.tolist()} if n else {"min": None, "max": None},
         "mapping": None if body is None else body.mapping.name,
+        "body_parts": {} if body is None else {role: sk.names[body.joints[role]] for role in ROLES if role in body.joints},
         "up": str(up_of(np.concatenate(rises))) if rises else None,
         "joint_names": [sk.names[j] for j in np.flatnonzero(~sk.end_site)],
         "warnings": notes,
@@ -164,6 +165,8 @@ def _print_summary(s, out):
         print(f"  bounding box: {fmt(box['min'])} to {fmt(box['max'])}", file=out)
     if s["mapping"] is not None:
         print(f"  humanoid: mapping {s['mapping']}, up axis {s['up']} (detected: the head above the feet)", file=out)
+        print(f"  body parts: {', '.join(f'{role} {name}' for role, name in s['body_parts'].items())}", file=out)
+    print(f"  joint names: {', '.join(s['joint_names'])}", file=out)
 
 
 def cmd_info(args):
@@ -319,9 +322,14 @@ def scale_spec(text):
         for part in text.split(","):
             name, value = part.split("=")
             out[name.strip()] = float(value)
-        return out
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a ratio or SEGMENT=RATIO,... (e.g. arm=0.56,forearm=0.58), found {text!r}") from None
+    from mocap.retarget import SEGMENTS
+
+    unknown = sorted(set(out) - set(SEGMENTS))
+    if unknown:
+        raise argparse.ArgumentTypeError(f"unknown segment {unknown[0]!r}; segments are {', '.join(SEGMENTS)}")
+    return out
 
 
 def cmd_retarget(args):
@@ -704,9 +712,19 @@ def cmd_batch(args):
 BATCH_ARGS = {"command", "operation", "inputs", "out_dir", "jobs", "scheduler", "resume", "overwrite", "fail_fast", "run", "debug"}
 
 
+def _version():
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("fabrik-mocap")
+    except PackageNotFoundError:  # run from a checkout that was never installed
+        return "(not installed)"
+
+
 def parser():
     p = argparse.ArgumentParser(prog="mocap", description="Edit motion capture (BVH) with FABRIK inverse kinematics.")
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    p.add_argument("--version", action="version", version=f"mocap (fabrik-mocap) {_version()}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     s = sub.add_parser("info", help="describe a BVH file", description="Joints, channels, frames, bounding box, warnings.")
@@ -823,7 +841,17 @@ def parser():
     s.set_defaults(run=cmd_warmup)
 
     _batch_parser(sub)
+    _everywhere(p, "--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks on errors")
     return p
+
+
+def _everywhere(p, *flags, **kw):
+    """Add an option to every subcommand (and theirs) too, so ``mocap info F --debug`` works as
+    ``mocap --debug info F`` does (``default=SUPPRESS`` leaves the top level's value alone)."""
+    for action in p._subparsers._group_actions if p._subparsers else ():
+        for sub in action.choices.values():
+            sub.add_argument(*flags, **kw)
+            _everywhere(sub, *flags, **kw)
 
 
 def main(argv=None):
@@ -851,6 +879,9 @@ def main(argv=None):
         except KeyboardInterrupt:
             print("mocap: interrupted", file=sys.stderr)
             status = 130
+        except BrokenPipeError:  # `mocap info F | head`: the reader has gone, so has the rest of the output
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            status = 1
         except Exception as e:  # a bug: still one line, and the way to the traceback
             if args.debug:
                 raise

@@ -7,7 +7,7 @@ Every object has a name, unique in the scene, so edit scripts can refer to it.
 """
 
 import json
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import MISSING, asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -209,6 +209,9 @@ def make(kind, where, data):
         if key == "name":
             continue
         values[key] = _point(where, key, value) if key in POINT_KEYS else _number(where, key, value, positive=True)
+    needed = [f for f, spec in cls.__dataclass_fields__.items() if spec.default is MISSING and f not in values]
+    if needed:
+        raise ValueError(f"{where}: a {kind} needs {', '.join(repr(SHOWN.get(f, f)) for f in needed)}")
     try:
         return cls(**values)
     except (TypeError, ValueError) as e:
@@ -241,8 +244,11 @@ def parse_scene(data, source=None):
     for key in ("clip", "edits", "units"):
         if key in data and not isinstance(data[key], str):
             raise ValueError(f"{where}: {key!r}: expected a string")
+    direction = _point(where, "direction", light.get("direction", list(LIGHT)))
+    if not any(direction):
+        raise ValueError(f"{where}: [light] direction: expected a direction, found (0, 0, 0)")
     return Scene(_number(where, "floor height", floor.get("height", 0.0)), _point(where, "slope", floor.get("slope", [0.0, 0.0])),
-                 tuple(objects), camera, _point(where, "direction", light.get("direction", list(LIGHT))),
+                 tuple(objects), camera, direction,
                  data.get("clip"), data.get("edits"), data.get("units", "the clip's"), source)
 
 

@@ -59,3 +59,13 @@ def clip(request):
 @pytest.fixture(scope="session")
 def walk():
     return mocap.load(sample_path())
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Say whether the corpus-wide tests ran on ``../shared``'s clips or only on the bundled ones."""
+    shared = sorted(SHARED.glob("*.bvh"))
+    if shared:
+        terminalreporter.write_line(f"corpus-wide tests ran on {len(CLIPS)} clips ({len(shared)} from {SHARED})")
+    else:
+        terminalreporter.write_line(f"corpus-wide tests ran on the {len(CLIPS)} bundled clips only: {SHARED} is absent, "
+                                    "so the tests of the shared corpus (Bandai, Xia, ...) were skipped")

@@ -133,3 +133,26 @@ def test_outputs_in_formats_the_command_does_not_write_are_refused(tmp_path, cap
     """`-o walk.csv` wrote an npz and `convert walk.fbx` BVH text, silently."""
     status, _, err = run(capsys, *[a.format(walk=sample_path(), out=tmp_path) for a in argv])
     assert status == 2 and message in err and not list(tmp_path.iterdir())
+
+
+def test_papercuts_of_the_command_line(tmp_path, capsys):
+    """--version; --debug after the command as before it; an unknown --scale segment is a usage
+    error like a bad ratio; info names the joints and the body parts; a sphere without a radius
+    and a light with no direction are refused by name."""
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0 and capsys.readouterr().out.startswith("mocap (fabrik-mocap) ")
+    assert run(capsys, "info", sample_path(), "--debug")[0] == 0
+    with pytest.raises(SystemExit) as e:
+        main(["retarget", str(sample_path()), "--scale", "leggg=0.5", "-o", str(tmp_path / "x.bvh")])
+    assert e.value.code == 2 and "unknown segment 'leggg'; segments are arm, forearm" in capsys.readouterr().err
+    status, out, _ = run(capsys, "info", sample_path())
+    assert "body parts: pelvis Hips, chest Spine1, head Head, left_clavicle LeftShoulder," in out
+    assert "joint names: Hips, LHipJoint, LeftUpLeg," in out
+    scene = tmp_path / "s.toml"
+    assert run(capsys, "scene", "new", scene, "--clip", sample_path())[0] == 0
+    status, _, err = run(capsys, "scene", "add", scene, "sphere", "ball", "--center", "0,1,0")
+    assert status == 1 and "sphere ball: a sphere needs 'radius'" in err
+    status, _, err = run(capsys, "scene", "set", scene, "light", "direction=0,0,0")
+    assert status == 1 and "direction: expected a direction, found (0, 0, 0)" in err
+    assert run(capsys, "scene", "show", scene)[0] == 0  # the file is unchanged, still valid
