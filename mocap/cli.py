@@ -397,9 +397,18 @@ def _staged(args):
     return scene, clip, script, motion, boxes, markers, original
 
 
-def _room(scene):
-    """The floor (height, slope) and light a scene sets for the renderer; without one, the defaults."""
-    return {} if scene is None else {"floor": scene.floor, "slope": scene.slope, "light": scene.light}
+def _room(scene, floor=None):
+    """The floor (height, slope) and light for the renderer: ``--floor`` (a height, or ``under``
+    the body: None), else the scene's, else the defaults (the file's ground, height 0)."""
+    room = {} if scene is None else {"floor": scene.floor, "slope": scene.slope, "light": scene.light}
+    if floor is not None:
+        room["floor"] = None if floor == "under" else floor
+    return room
+
+
+def floor_spec(text):
+    """``--floor``: a finite height, or ``under`` (the body's lowest joints)."""
+    return "under" if text == "under" else finite_number(text)
 
 
 def _user_body(args, motion):
@@ -429,7 +438,7 @@ def cmd_view(args):
     scene, _, script, motion, boxes, markers, original = _staged(args)
     try:
         run(motion, original if script else None, boxes, [(m, 0.3, (0.85, 0.1, 0.1)) for m in markers], args.triangles,
-            f"mocap view {args.input}", body=_user_body(args, motion), **_room(scene))
+            f"mocap view {args.input}", body=_user_body(args, motion), **_room(scene, args.floor))
     except Exception as e:
         if type(e).__name__ != "NoSuchDisplayException":  # pyglet's, when DISPLAY names no reachable screen
             raise
@@ -456,7 +465,7 @@ def cmd_render(args):
                    "--mesh": args.mesh})
     images, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers, progress=frames.size > 20,
                                        camera=scene.camera if scene else None, bones=args.bones, body=_user_body(args, motion),
-                                       **_room(scene))
+                                       **_room(scene, args.floor))
     if video:
         step = args.frames.step or 1
         save_mp4(images, out, 1.0 / (motion.frame_time * step))
@@ -657,6 +666,8 @@ def _render_options(s):
     s.add_argument("--map", help="joint-name mapping for the edit")
     s.add_argument("--bones", action="store_true", help="draw the skeleton over the body")
     s.add_argument("--mesh", help=MESH_HELP)
+    s.add_argument("--floor", type=floor_spec, metavar="HEIGHT|under",
+                   help="the floor's height (default: the scene's, else 0, the file's own ground), or under the body")
 
 
 OPERATIONS = {  # batch operations: (help, the options they share with the one-file command)
@@ -825,6 +836,7 @@ def parser():
     s.add_argument("--map", help="joint-name mapping for the edit")
     s.add_argument("--triangles", type=triangle_count, default=10_000)
     s.add_argument("--mesh", help=MESH_HELP)
+    s.add_argument("--floor", type=floor_spec, metavar="HEIGHT|under", help="as render's")
     s.set_defaults(run=cmd_view)
 
     s = sub.add_parser("demo", help="the main job on the bundled CMU walk (or FILE)",

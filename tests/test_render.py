@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import mocap
 from conftest import CLIPS, DATA, load_quiet, needs_gl
 from mocap.cli import main, sample_path
 from mocap.humanoid import humanoid
@@ -144,8 +145,6 @@ def test_every_corpus_clip_renders_a_body_in_view(path):
 def test_a_z_up_clip_renders_standing(tmp_path):
     """pybvh_test3 is a Z-up world: it lay on the floor; drawn upright, the body's pixels stand
     taller than wide, above the floor's horizon line."""
-    from mocap.cli import main
-
     out = tmp_path / "zup.png"
     assert main(["render", str(DATA / "pybvh_test3_fingers.bvh"), "--frames", "0:1", "-o", str(out)]) == 0
     from PIL import Image
@@ -154,3 +153,23 @@ def test_a_z_up_clip_renders_standing(tmp_path):
     body = (shot[..., 0] > shot[..., 2] + 40) & (shot[..., 0] > 120)
     rows, cols = np.flatnonzero(body.any(1)), np.flatnonzero(body.any(0))
     assert rows.size and np.ptp(rows) > 1.5 * np.ptp(cols), (np.ptp(rows), np.ptp(cols))
+
+
+@needs_gl
+def test_a_body_off_its_floor_shows_the_gap(tmp_path, walk):
+    """The floor is the file's own ground (height 0), not re-floored under each clip, and each body
+    casts its shadow straight down on it: the walk lifted by 8 units (0.6 of its leg) has its
+    shadow's lowest row 30 pixels further below its feet's than the walk as captured has."""
+    from PIL import Image
+
+    gaps = {}
+    for name, lift in (("captured", 0.0), ("lifted", 8.0)):
+        channels = walk.channels.copy()
+        channels[:, walk.skeleton.pos_cols[0, 1]] += lift
+        mocap.save(walk.with_channels(channels), tmp_path / f"{name}.bvh")
+        assert main(["render", str(tmp_path / f"{name}.bvh"), "--frames", "100:101", "-o", str(tmp_path / f"{name}.png")]) == 0
+        shot = np.asarray(Image.open(tmp_path / f"{name}.png").convert("RGB")).astype(int)
+        skin = (shot[..., 0] > shot[..., 2] + 40) & (shot[..., 0] > 120)
+        shadow = (np.abs(shot - [102, 102, 117]) <= 1).all(-1)
+        gaps[name] = np.flatnonzero(shadow.any(1)).max() - np.flatnonzero(skin.any(1)).max()  # pixel rows, down
+    assert gaps["lifted"] - gaps["captured"] >= 30, gaps  # re-floored under each clip, the two would be alike

@@ -19,12 +19,13 @@ MARKER = (0.85, 0.1, 0.1)
 
 
 def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), markers=(), progress=False, camera=None,
-                floor=None, slope=(0.0, 0.0), light=LIGHT, bones=False, body=None):
+                floor=0.0, slope=(0.0, 0.0), light=LIGHT, bones=False, body=None):
     """``(images, report, camera, renderer)`` of ``frames`` (indices) of ``motion``: images (K, H,
     W, 3) uint8 with the HUD (each with its frame number); report: triangles drawn, frames per
     second of the OpenGL work and of the whole loop, the renderer's name. markers: world points (3,) drawn as small red cubes. camera: ``{eye, target,
-    fov_deg}`` (default: framed on the frames); floor: its height (default: under the feet)
-    and slope (rise per unit of x and of z);
+    fov_deg}`` (default: framed on the frames); floor: its height along the clip's up axis
+    (default 0, the file's own ground, so a floating or sunken body shows as such; None: under
+    the body's lowest joints) and slope (rise per unit of x and of z);
     light: the direction light comes from; bones: the skeleton drawn over the body; body: a mesh
     to draw (``viewer.user_mesh.bound_mesh``) instead of a generated one of ``triangles``."""
     pose, turn = upright(motion, motion.fk(frames))
@@ -54,7 +55,8 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
         print(file=sys.stderr)
     fps = len(frames) / max(gpu, 1e-9)
     name = renderer.ctx.info["GL_RENDERER"].split(" (")[0]  # "llvmpipe (LLVM 15.0.6, 256 bits)": the CPU
-    report = {"triangles": body.triangles, "fps": fps, "loop_fps": len(frames) / (time.perf_counter() - t0), "renderer": name}
+    report = {"triangles": body.triangles, "fps": fps, "loop_fps": len(frames) / (time.perf_counter() - t0), "renderer": name,
+              "floor": floor}
     return np.stack([hud(i, fps, body.triangles, f, name) for i, f in zip(images, frames)]), report, camera, renderer
 
 

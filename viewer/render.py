@@ -16,6 +16,8 @@ VERTEX = """
 #version 330
 uniform mat4 view_projection;
 uniform sampler2D joints;  // row i: body i's joint matrices, four texels (the columns) per joint
+uniform vec4 ground;       // the floor's height, its slopes in x and z, and a lift against z-fighting
+uniform float shadow;      // 1: the body pressed straight down onto the floor, its shadow
 in vec3 in_position;
 in vec3 in_normal;
 in vec3 in_color;
@@ -33,6 +35,9 @@ void main() {
     normal = mat3(m) * in_normal;
     color = in_color;
     vec4 p = m * vec4(in_position, 1.0);
+    if (shadow > 0.5) {
+        p.y = ground.x + ground.y * p.x + ground.z * p.z + ground.w;
+    }
     world = p.xyz;
     gl_Position = view_projection * p;
 }
@@ -42,11 +47,16 @@ FRAGMENT = """
 #version 330
 uniform vec3 light;
 uniform float grid;
+uniform float shadow;
 in vec3 normal;
 in vec3 color;
 in vec3 world;
 out vec4 frag;
 void main() {
+    if (shadow > 0.5) {  // where the body is over the floor: a floating body's shadow lies apart from its feet
+        frag = vec4(0.40, 0.40, 0.46, 1.0);
+        return;
+    }
     float lit = 0.35 + 0.65 * max(dot(normalize(normal), light), 0.0);
     vec3 c = color;
     if (c.r < 0.0) {  // the floor: grey with grid lines every `grid` units
@@ -137,7 +147,8 @@ class Renderer:
     """Draws one body mesh (any number of times per frame, in one instanced draw call: the edited
     clip and the original side by side, or a crowd) and the static scene, offscreen at ``size``
     (W, H), or into a window's context when ``ctx`` is given. The floor: ``y = floor + slope[0] x
-    + slope[1] z``, gridded. The bodies' joint matrices go to the GPU as one float texture, a row
+    + slope[1] z``, gridded, with each body's shadow pressed straight down onto it (so a body off
+    its floor shows the gap). The bodies' joint matrices go to the GPU as one float texture, a row
     per body."""
 
     def __init__(self, body, size=(640, 480), boxes=(), markers=(), floor=0.0, extent=10.0, ctx=None, light=LIGHT,
@@ -156,6 +167,8 @@ class Renderer:
         self.fbo = self.ctx.simple_framebuffer(self.size) if ctx is None else None
         self.program["light"].value = tuple(np.asarray(light, float) / np.linalg.norm(light))
         self.program["grid"].value = float(10.0 ** np.floor(np.log10(max(extent, 1e-9) / 2)))
+        self.program["ground"].value = (float(floor), float(slope[0]), float(slope[1]), 0.002 * extent)
+        self.program["shadow"].value = 0.0
         self.depth = extent
         self.joint_texture = None
         # the skeleton as lines, from each joint to its parent
@@ -191,6 +204,9 @@ class Renderer:
             self.joint_texture.write(texels.tobytes())
             self.joint_texture.use(0)
             self.program["joints"].value = 0
+            self.program["shadow"].value = 1.0
+            self.body.render(instances=len(bodies))
+            self.program["shadow"].value = 0.0
             self.body.render(instances=len(bodies))
         for positions, rotations in bodies:
             if bones and self.parents is not None:

@@ -101,10 +101,10 @@ def _poses(motion):
 
 
 def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mocap view", size=(1280, 720), backend=None,
-        max_frames=None, light=LIGHT, floor=None, slope=(0.0, 0.0), body=None):
+        max_frames=None, light=LIGHT, floor=0.0, slope=(0.0, 0.0), body=None):
     """Open the window and play ``edited`` (beside ``original`` when given) until it is closed;
     ``backend`` ``"headless"`` and ``max_frames`` run it without a screen (for tests); ``body``: a
-    mesh to draw instead of a generated one of ``triangles``."""
+    mesh to draw instead of a generated one of ``triangles``; ``floor`` as ``viewer.clip.render_clip``'s."""
     import logging
     import warnings
 
