@@ -36,7 +36,7 @@ def play(clip, triangles, mode, stride):
 
     body = humanoid(clip.skeleton)
     frames = np.arange(0, clip.n_frames, stride)
-    _, _, camera, renderer = render_clip(clip, frames[:2], (640, 480), triangles)
+    _, _, (camera, _), renderer = render_clip(clip, frames[:2], (640, 480), triangles)
     wrist, shoulder = body.joint("left_wrist"), body.joint("left_shoulder")
     live = LiveChain(clip, wrist, shoulder)
     rest = clip.fk(frames).positions

@@ -42,7 +42,7 @@ def test_render_fps(benchmark, threads, triangles, mode):
     shoulder, wrist = body.joint("left_shoulder"), body.joint("left_wrist")
     start = walk.fk(slice(250, 251)).positions[0]
     target = start[shoulder] + 0.8 * (start[wrist] - start[shoulder]) + [0.0, 1.5, 1.5]
-    _, _, camera, renderer = render_clip(walk, np.arange(200, 320), (640, 480), triangles)
+    _, _, (camera, *_), renderer = render_clip(walk, np.arange(200, 320), (640, 480), triangles)
     clock = {"kinematics": 0.0, "render": 0.0}
     live = LiveChain(walk, wrist, shoulder)
 
@@ -89,7 +89,7 @@ def test_render_crowd(benchmark, threads, n_characters):
     shifts = np.array([[(k % side) * spacing, 0.0, (k // side) * spacing] for k in range(n_characters)])
     shifts -= shifts.mean(0)
     frames = np.arange(200, 320)
-    _, _, camera, renderer = render_clip(walk, frames[:1], (640, 480), 5480)
+    _, _, (camera,), renderer = render_clip(walk, frames[:1], (640, 480), 5480)
     reach = spacing * side
     camera = Camera(camera.target + np.array([0.0, 0.6, 1.0]) * (reach + 60.0), camera.target, 45.0)
     renderer.depth = reach + 100.0

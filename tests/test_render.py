@@ -38,7 +38,7 @@ def test_the_character_table_and_marker_are_where_the_camera_puts_them(walk):
     table = Box("table", (-15.0, 0.0, 20.0), (-4.8, 5.6, 31.0))
     marker = np.array([8.5, 17.0, 19.5])
     frames = np.array([300])
-    images, report, camera, renderer = render_clip(walk, frames, (640, 480), 5480, [table], [marker])
+    images, report, (camera,), renderer = render_clip(walk, frames, (640, 480), 5480, [table], [marker])
     image = images[0].astype(int)
     pose = walk.fk(frames)
     at = lambda p: tuple(np.round(camera.project(np.atleast_2d(p), renderer.size, renderer.depth)[0]).astype(int))  # noqa: E731
@@ -61,7 +61,7 @@ def test_the_skeleton_is_drawn_over_the_body_and_the_floor_has_a_grid(walk):
 
     frames = np.array([300])
     (plain,), *_ = render_clip(walk, frames, (320, 240))
-    (boned,), _, camera, renderer = render_clip(walk, frames, (320, 240), bones=True)
+    (boned,), _, (camera,), renderer = render_clip(walk, frames, (320, 240), bones=True)
     changed = np.abs(plain.astype(int) - boned.astype(int)).sum(-1) > 30
     changed[:30] = False  # the HUD's numbers differ from run to run
     assert 0.001 < changed.mean() < 0.05  # thin lines, not a different picture
@@ -78,7 +78,7 @@ def test_a_sloped_floor_is_drawn_where_the_scene_puts_it(walk):
     from viewer.clip import render_clip
 
     frames = np.array([300])
-    (flat,), _, camera, renderer = render_clip(walk, frames, (320, 240), floor=0.0)
+    (flat,), _, (camera,), renderer = render_clip(walk, frames, (320, 240), floor=0.0)
     (sloped,), *_ = render_clip(walk, frames, (320, 240), floor=0.0, slope=(0.3, 0.0), camera=camera.__dict__)
     sky = lambda image: image.astype(int).sum(-1) > 700  # noqa: E731
     x, z = np.meshgrid(camera.target[0] + np.array([-40.0, -30.0, -20.0]), camera.target[2] + np.array([-10.0, 0.0, 10.0]))

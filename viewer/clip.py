@@ -20,10 +20,12 @@ MARKER = (0.85, 0.1, 0.1)
 
 def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), markers=(), progress=False, camera=None,
                 floor=0.0, slope=(0.0, 0.0), light=LIGHT, bones=False, body=None):
-    """``(images, report, camera, renderer)`` of ``frames`` (indices) of ``motion``: images (K, H,
+    """``(images, report, cameras, renderer)`` of ``frames`` (indices) of ``motion``: images (K, H,
     W, 3) uint8 with the HUD (each with its frame number); report: triangles drawn, frames per
-    second of the OpenGL work and of the whole loop, the renderer's name. markers: world points (3,) drawn as small red cubes. camera: ``{eye, target,
-    fov_deg}`` (default: framed on the frames); floor: its height along the clip's up axis
+    second of the OpenGL work and of the whole loop, the renderer's name, the floor's height;
+    cameras: the one each frame was drawn from. markers: world points (3,) drawn as small red
+    cubes. camera: ``{eye, target, fov_deg}`` for every frame (default: following the body,
+    ``Camera.following``); floor: its height along the clip's up axis
     (default 0, the file's own ground, so a floating or sunken body shows as such; None: under
     the body's lowest joints) and slope (rise per unit of x and of z);
     light: the direction light comes from; bones: the skeleton drawn over the body; body: a mesh
@@ -41,12 +43,13 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
     size_marker = 0.015 * extent
     renderer = Renderer(body, size, boxes, [(m, size_marker, MARKER) for m in markers], floor, extent, light=light,
                         parents=motion.skeleton.parents, slope=slope)
-    camera = Camera.framing(pose.positions[:, carried]) if camera is None else Camera(camera["eye"], camera["target"], camera["fov_deg"])
-    renderer.render(camera, pose.positions[0], pose.rotations[0])  # the first draw compiles the shaders
+    cameras = Camera.following(pose.positions[:, carried]) if camera is None else \
+        [Camera(camera["eye"], camera["target"], camera["fov_deg"])] * len(frames)
+    renderer.render(cameras[0], pose.positions[0], pose.rotations[0])  # the first draw compiles the shaders
     images, gpu = [], 0.0
     t0 = time.perf_counter()
     for k in range(len(frames)):
-        image, seconds = renderer.render(camera, pose.positions[k], pose.rotations[k], bones)
+        image, seconds = renderer.render(cameras[k], pose.positions[k], pose.rotations[k], bones)
         gpu += seconds
         images.append(image)
         if progress and (k % 10 == 0 or k == len(frames) - 1):
@@ -57,7 +60,7 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
     name = renderer.ctx.info["GL_RENDERER"].split(" (")[0]  # "llvmpipe (LLVM 15.0.6, 256 bits)": the CPU
     report = {"triangles": body.triangles, "fps": fps, "loop_fps": len(frames) / (time.perf_counter() - t0), "renderer": name,
               "floor": floor}
-    return np.stack([hud(i, fps, body.triangles, f, name) for i, f in zip(images, frames)]), report, camera, renderer
+    return np.stack([hud(i, fps, body.triangles, f, name) for i, f in zip(images, frames)]), report, cameras, renderer
 
 
 def upright(motion, pose):

@@ -81,6 +81,7 @@ out vec4 frag;
 void main() { frag = vec4(0.1, 0.15, 0.35, 1.0); }
 """
 FLOOR = (-1.0, -1.0, -1.0)  # the colour that asks the fragment shader for the floor's grid
+SAMPLES = 4  # multisampling of offscreen pictures
 
 
 def look_at(eye, target, up=(0.0, 1.0, 0.0)):
@@ -135,6 +136,16 @@ class Camera:
         return np.c_[(ndc[:, 0] + 1) / 2 * size[0], (1 - ndc[:, 1]) / 2 * size[1]]
 
     @staticmethod
+    def following(positions):
+        """One camera per frame of joints (N, J, 3), on each frame's body from the front and the
+        side, a little above, as far as frames the largest body of any frame: the body keeps its
+        size in the picture as it travels (a walker across a room stays tall)."""
+        lo, hi = positions.min(1), positions.max(1)
+        extent = float(np.linalg.norm(hi - lo, axis=1).max())
+        offset = extent * np.array([0.75, 0.35, 1.0]) / np.linalg.norm([0.75, 0.35, 1.0]) * 1.6
+        return [Camera(c + offset, c, 45.0) for c in (lo + hi) / 2]
+
+    @staticmethod
     def framing(positions):
         """A camera looking at the joints (N, J, 3) (a clip, or one frame) from the front and the
         side, a little above, all of them in view."""
@@ -164,7 +175,12 @@ class Renderer:
         statics.append(floor_mesh(floor, slope, half, FLOOR))
         self.body, self.statics = self._vao(body), self._vao(merge(statics))
         self.triangles = body.triangles
-        self.fbo = self.ctx.simple_framebuffer(self.size) if ctx is None else None
+        self.fbo = self.ctx.simple_framebuffer(self.size) if ctx is None else None  # what is read back
+        self.msaa = None
+        if ctx is None:  # drawn multisampled (the floor's grid does not alias into noise), resolved into fbo
+            samples = min(SAMPLES, self.ctx.max_samples)
+            self.msaa = self.ctx.framebuffer(color_attachments=[self.ctx.renderbuffer(self.size, 4, samples=samples)],
+                                             depth_attachment=self.ctx.depth_renderbuffer(self.size, samples=samples))
         self.program["light"].value = tuple(np.asarray(light, float) / np.linalg.norm(light))
         self.program["grid"].value = float(10.0 ** np.floor(np.log10(max(extent, 1e-9) / 2)))
         self.program["ground"].value = (float(floor), float(slope[0]), float(slope[1]), 0.002 * extent)
@@ -221,8 +237,9 @@ class Renderer:
         """(H, W, 3) uint8 image of one frame offscreen: positions (J, 3), rotations (J, 4)
         (``bones``: the skeleton's lines over the body); returns (image, seconds the GPU took)."""
         t0 = time.perf_counter()
-        self.fbo.use()
+        self.msaa.use()
         self.draw(camera, [(positions, rotations)], bones=bones)
+        self.ctx.copy_framebuffer(self.fbo, self.msaa)
         self.ctx.finish()
         seconds = time.perf_counter() - t0
         image = np.frombuffer(self.fbo.read(components=3), np.uint8).reshape(self.size[1], self.size[0], 3)[::-1]
