@@ -447,7 +447,7 @@ def cmd_view(args):
 
 def cmd_render(args):
     try:
-        from viewer.clip import contact_sheet, render_clip, save_mp4, save_png
+        from viewer.clip import contact_sheet, mp4_writer, render_clip, save_png
     except ImportError as e:
         raise RuntimeError(f"rendering needs the viewer extra (pip install 'fabrik-mocap[viewer]'): {e}") from None
     scene, clip, script, motion, boxes, markers, _ = _staged(args)
@@ -463,19 +463,21 @@ def cmd_render(args):
     check_outputs({f"-o {p}": p for p in frame_files} if many else {"-o": out},
                   {"IN.bvh|SCENE": args.input, "the scene's clip": clip, "--script": script, "--map": _mapping_file(args.map),
                    "--mesh": args.mesh})
-    images, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers, progress=frames.size > 20,
-                                       camera=scene.camera if scene else None, bones=args.bones, body=_user_body(args, motion),
-                                       **_room(scene, args.floor))
-    if video:
-        step = args.frames.step or 1
-        save_mp4(images, out, 1.0 / (motion.frame_time * step))
-        print(f"{out}: {frames.size} frames at {1.0 / (motion.frame_time * step):g} fps", end="")
-    elif many:
+    draw = dict(progress=frames.size > 20, camera=scene.camera if scene else None, bones=args.bones,
+                body=_user_body(args, motion), **_room(scene, args.floor))
+    if video:  # frames go to the encoder as they are drawn (and a missing encoder is said before any is)
+        fps = 1.0 / (motion.frame_time * (args.frames.step or 1))
+        with mp4_writer(out, args.size, fps) as send:
+            _, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers,
+                                          sink=lambda image, f: send(image), **draw)
+        print(f"{out}: {frames.size} frames at {fps:g} fps", end="")
+    elif many:  # each frame's file written as it is drawn
         out.mkdir(parents=True, exist_ok=True)
-        for f, image in zip(frames, images):
-            save_png(image, out / f"frame_{f:06d}.png")
+        _, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers,
+                                      sink=lambda image, f: save_png(image, out / f"frame_{f:06d}.png"), **draw)
         print(f"{out}: {frames.size} frames", end="")
     else:
+        images, report, _, _ = render_clip(motion, frames, args.size, args.triangles, boxes, markers, **draw)
         save_png(images[0] if frames.size == 1 else contact_sheet(images), out)
         print(f"{out}: {'frame ' + str(frames[0]) if frames.size == 1 else f'contact sheet of {frames.size} frames'}", end="")
     print(f"; {report['triangles']} triangles at {report['fps']:.1f} fps ({report['renderer']}, {args.size[0]}x{args.size[1]})")

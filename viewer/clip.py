@@ -3,6 +3,7 @@ chosen frames like the original work's figures, with the scene's boxes and targe
 
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 
@@ -19,7 +20,7 @@ MARKER = (0.85, 0.1, 0.1)
 
 
 def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), markers=(), progress=False, camera=None,
-                floor=0.0, slope=(0.0, 0.0), light=LIGHT, bones=False, body=None):
+                floor=0.0, slope=(0.0, 0.0), light=LIGHT, bones=False, body=None, sink=None):
     """``(images, report, cameras, renderer)`` of ``frames`` (indices) of ``motion``: images (K, H,
     W, 3) uint8 with the HUD (each with its frame number); report: triangles drawn, frames per
     second of the OpenGL work and of the whole loop, the renderer's name, the floor's height;
@@ -29,7 +30,9 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
     (default 0, the file's own ground, so a floating or sunken body shows as such; None: under
     the body's lowest joints) and slope (rise per unit of x and of z);
     light: the direction light comes from; bones: the skeleton drawn over the body; body: a mesh
-    to draw (``viewer.user_mesh.bound_mesh``) instead of a generated one of ``triangles``."""
+    to draw (``viewer.user_mesh.bound_mesh``) instead of a generated one of ``triangles``.
+    sink: called with each picture and its frame as it is drawn, instead of all being returned
+    (images is then None): a folder or a video of any length in the memory of one frame."""
     pose, turn = upright(motion, motion.fk(frames))
     boxes = [replace(b, lo=tuple(lo), hi=tuple(hi)) for b in boxes for lo, hi in [bounds(quat_rotate(turn, _corners(b)))]]
     markers = [quat_rotate(turn, np.asarray(m, np.float64)) for m in markers]
@@ -46,21 +49,21 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
     cameras = Camera.following(pose.positions[:, carried]) if camera is None else \
         [Camera(camera["eye"], camera["target"], camera["fov_deg"])] * len(frames)
     renderer.render(cameras[0], pose.positions[0], pose.rotations[0])  # the first draw compiles the shaders
+    name = renderer.ctx.info["GL_RENDERER"].split(" (")[0]  # "llvmpipe (LLVM 15.0.6, 256 bits)": the CPU
     images, gpu = [], 0.0
     t0 = time.perf_counter()
-    for k in range(len(frames)):
+    for k, f in enumerate(frames):
         image, seconds = renderer.render(cameras[k], pose.positions[k], pose.rotations[k], bones)
         gpu += seconds
-        images.append(image)
+        image = hud(image, (k + 1) / max(gpu, 1e-9), body.triangles, f, name)  # the frame rate so far
+        sink(image, f) if sink else images.append(image)
         if progress and (k % 10 == 0 or k == len(frames) - 1):
             print(f"\rrendering {k + 1}/{len(frames)}", end="", file=sys.stderr, flush=True)
     if progress:
         print(file=sys.stderr)
-    fps = len(frames) / max(gpu, 1e-9)
-    name = renderer.ctx.info["GL_RENDERER"].split(" (")[0]  # "llvmpipe (LLVM 15.0.6, 256 bits)": the CPU
-    report = {"triangles": body.triangles, "fps": fps, "loop_fps": len(frames) / (time.perf_counter() - t0), "renderer": name,
-              "floor": floor}
-    return np.stack([hud(i, fps, body.triangles, f, name) for i, f in zip(images, frames)]), report, cameras, renderer
+    report = {"triangles": body.triangles, "fps": len(frames) / max(gpu, 1e-9), "loop_fps": len(frames) / (time.perf_counter() - t0),
+              "renderer": name, "floor": floor}
+    return (None if sink else np.stack(images)), report, cameras, renderer
 
 
 def upright(motion, pose):
@@ -105,18 +108,20 @@ def save_png(image, path):
     atomic_write(Path(path), write)
 
 
-def save_mp4(images, path, fps):
-    """Write images (K, H, W, 3) as an H.264 MP4 at ``fps`` (through imageio-ffmpeg), atomically."""
+@contextmanager
+def mp4_writer(path, size, fps):
+    """``send(image)`` for the pictures (H, W, 3) of an H.264 MP4 at ``fps`` (imageio-ffmpeg),
+    written atomically when the block ends; ``RuntimeError`` at once, before anything is drawn,
+    where imageio-ffmpeg is missing."""
     from mocap.files import atomic_path
 
     try:
         import imageio_ffmpeg
     except ImportError:
-        raise RuntimeError("MP4 needs imageio-ffmpeg (pip install 'fabrik-mocap[video]')") from None
-    k, h, w, _ = images.shape
+        raise RuntimeError("MP4 needs imageio-ffmpeg: pip install imageio-ffmpeg (or, from a checkout, "
+                           "pip install -e '.[video]')") from None
     with atomic_path(path) as tmp:
-        writer = imageio_ffmpeg.write_frames(tmp, (w, h), fps=fps, macro_block_size=1, quality=8)
+        writer = imageio_ffmpeg.write_frames(tmp, tuple(size), fps=fps, macro_block_size=1, quality=8)
         writer.send(None)
-        for image in images:
-            writer.send(np.ascontiguousarray(image))
+        yield lambda image: writer.send(np.ascontiguousarray(image))
         writer.close()
