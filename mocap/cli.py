@@ -483,6 +483,30 @@ def cmd_render(args):
     print(f"; {report['triangles']} triangles at {report['fps']:.1f} fps ({report['renderer']}, {args.size[0]}x{args.size[1]})")
 
 
+def cmd_export(args):
+    """A clip (edited with --script) to glTF 2.0: skeleton, animation and the body skinned to it."""
+    from mocap.gltf import write_glb
+
+    _suffix(args.output, (".glb",), "-o")
+    try:
+        import pygltflib  # noqa: F401
+    except ImportError:
+        raise RuntimeError("glTF export needs pygltflib: pip install pygltflib (or, from a checkout, "
+                           "pip install -e '.[viewer]')") from None
+    from viewer.mesh import body_mesh, skeleton_bones
+
+    scene, clip, script, motion, _, _, _ = _staged(args)
+    check_outputs({"-o": args.output}, {"IN.bvh|SCENE": args.input, "the scene's clip": clip, "--script": script,
+                                        "--map": _mapping_file(args.map), "--mesh": args.mesh})
+    body = _user_body(args, motion)
+    if body is None:
+        pose = motion.fk()
+        body = body_mesh(skeleton_bones(motion.skeleton.parents, pose.positions, pose.rotations), args.triangles)
+    write_glb(motion, args.output, body)
+    print(f"{args.output}: {motion.n_frames} frames at {1 / motion.frame_time:g} fps, {motion.skeleton.n_joints} joints, "
+          f"a body of {body.triangles} triangles skinned to them")
+
+
 def point_spec(text):
     """``X,Y,Z`` -> a tuple of floats (any count; the scene checks how many it needs)."""
     try:
@@ -840,6 +864,17 @@ def parser():
     s.add_argument("--mesh", help=MESH_HELP)
     s.add_argument("--floor", type=floor_spec, metavar="HEIGHT|under", help="as render's")
     s.set_defaults(run=cmd_view)
+
+    s = sub.add_parser("export", help="a clip (or its edit) to glTF 2.0 for Blender, three.js, Unity, Unreal",
+                       description="Write OUT.glb: the skeleton as a glTF skin, the animation sampled at every frame, the "
+                                   "generated body (or --mesh) skinned to it; with --script, the edited clip.")
+    s.add_argument("input", metavar="IN.bvh|SCENE")
+    s.add_argument("-o", "--output", required=True, metavar="OUT.glb")
+    s.add_argument("--script", "--edit", help="an edit script to apply first")
+    s.add_argument("--map", help="joint-name mapping for the edit")
+    s.add_argument("--triangles", type=triangle_count, default=10_000)
+    s.add_argument("--mesh", help=MESH_HELP)
+    s.set_defaults(run=cmd_export)
 
     s = sub.add_parser("demo", help="the main job on the bundled CMU walk (or FILE)",
                        description="Load, summarise, FK, write .npz and a round-tripped .bvh into --out; on the bundled "

@@ -1,0 +1,114 @@
+"""A clip out to glTF 2.0 (``.glb``), the field's exchange format for Blender, three.js, Unity and
+Unreal: the skeleton as a skin (a node per joint and End Site, at the clip's first frame), the
+animation as each joint's local rotation, and translation where it has position channels,
+sampled at every frame, and a body mesh skinned to it.
+
+Lengths are the clip's units (glTF asks metres: scale on import where they are not). glTF is
+Y-up: a clip whose body stands along another axis is turned upright by a root node
+(``mocap.edit.contacts.Up.turn_to_y``). Quaternions ``(w, x, y, z)`` here are glTF's
+``(x, y, z, w)`` there, each joint's kept on one hemisphere from frame to frame so that
+interpolation between frames takes the short way.
+"""
+
+import numpy as np
+
+from mocap.files import atomic_write
+from mocap.rotations import quat_mul, quat_rotate, quat_to_matrix
+
+FLOAT, UINT16, UINT32 = 5126, 5123, 5125
+
+
+def write_glb(motion, path, mesh=None, up=None):
+    """Write ``motion`` to ``path`` as GLB. mesh: a body (``viewer.mesh.Mesh``: vertices in their
+    joint's frame, one joint each) skinned to the skeleton, or None. up: the clip's ``Up``
+    (default: detected from the body, +Y where no mapping fits). Returns the glTF's node index of
+    each joint (J,)."""
+    from pygltflib import GLTF2, Accessor, Animation, AnimationChannel, AnimationChannelTarget, AnimationSampler, \
+        Asset, Attributes, Buffer, BufferView, Material, Mesh, Node, PbrMetallicRoughness, Primitive, Scene, Skin
+
+    sk = motion.skeleton
+    n, nj = motion.n_frames, sk.n_joints
+    if n == 0:
+        raise ValueError("a clip with no frames has no animation to export")
+    turn = _turn(motion, up)
+    local_t, local_q = motion.local_translations, _hemisphere(motion.local_rotations)
+    blob, views, accessors = bytearray(), [], []
+
+    def add(array, kind, component=FLOAT, bounds=False, target=None):
+        array = np.ascontiguousarray(array, {FLOAT: np.float32, UINT16: np.uint16, UINT32: np.uint32}[component])
+        blob.extend(b"\0" * (-len(blob) % 4))
+        views.append(BufferView(buffer=0, byteOffset=len(blob), byteLength=array.nbytes, target=target))
+        blob.extend(array.tobytes())
+        flat = array.reshape(len(array), -1)
+        accessors.append(Accessor(bufferView=len(views) - 1, componentType=component, count=len(array), type=kind,
+                                  min=flat.min(0).tolist() if bounds else None, max=flat.max(0).tolist() if bounds else None))
+        return len(accessors) - 1
+
+    children = [[] for _ in range(nj)]
+    for j, p in enumerate(sk.parents):
+        if p >= 0:
+            children[p].append(j + 1)
+    nodes = [Node(name="upright", rotation=_xyzw(turn).tolist(), children=[int(j) + 1 for j in np.flatnonzero(sk.parents < 0)])]
+    nodes += [Node(name=sk.names[j], translation=local_t[0, j].tolist(), rotation=_xyzw(local_q[0, j]).tolist(),
+                   children=children[j] or None) for j in range(nj)]
+    world = motion.fk(slice(0, 1))
+    w_pos, w_rot = quat_rotate(turn, world.positions[0]), quat_mul(turn, world.rotations[0])  # (J, 3), (J, 4): the bind pose
+    bind = np.zeros((nj, 4, 4))
+    bind[:, :3, :3], bind[:, :3, 3], bind[:, 3, 3] = quat_to_matrix(w_rot), w_pos, 1.0
+    gltf = GLTF2(asset=Asset(version="2.0", generator="fabrik-mocap"), scene=0, scenes=[Scene(nodes=[0])], nodes=nodes)
+    gltf.skins = [Skin(joints=list(range(1, nj + 1)), skeleton=0,
+                       inverseBindMatrices=add(np.linalg.inv(bind).transpose(0, 2, 1).reshape(nj, 16), "MAT4"))]
+    if mesh is not None:  # vertices to the bind pose: skinned, each is its joint's world matrix times its local place
+        j = mesh.joints.astype(np.int64)
+        positions = np.einsum("vij,vj->vi", bind[j, :3, :3], mesh.positions) + bind[j, :3, 3]
+        normals = np.einsum("vij,vj->vi", bind[j, :3, :3], mesh.normals)
+        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+        joints = np.zeros((len(j), 4), np.uint16)
+        joints[:, 0] = j
+        weights = np.zeros((len(j), 4))
+        weights[:, 0] = 1.0
+        attributes = Attributes(POSITION=add(positions, "VEC3", bounds=True, target=34962), NORMAL=add(normals, "VEC3", target=34962),
+                                JOINTS_0=add(joints, "VEC4", UINT16, target=34962), WEIGHTS_0=add(weights, "VEC4", target=34962))
+        color = np.median(mesh.colors, axis=0).tolist() + [1.0]
+        gltf.materials = [Material(name="body", pbrMetallicRoughness=PbrMetallicRoughness(baseColorFactor=color, metallicFactor=0.0))]
+        gltf.meshes = [Mesh(name="body", primitives=[Primitive(attributes=attributes, material=0,
+                                                               indices=add(mesh.indices.reshape(-1), "SCALAR", UINT32, target=34963))])]
+        gltf.nodes.append(Node(name="body", mesh=0, skin=0))
+        gltf.scenes[0].nodes.append(len(gltf.nodes) - 1)
+    times = add(np.arange(n) * motion.frame_time, "SCALAR", bounds=True)
+    samplers, channels = [], []
+    animated = [(j, "rotation", _xyzw(local_q[:, j]), "VEC4") for j in np.flatnonzero((sk.rot_cols >= 0).any(1))]
+    animated += [(j, "translation", local_t[:, j], "VEC3") for j in np.flatnonzero((sk.pos_cols >= 0).any(1))]
+    for j, path_, values, kind in animated:
+        samplers.append(AnimationSampler(input=times, output=add(values, kind), interpolation="LINEAR"))
+        channels.append(AnimationChannel(sampler=len(samplers) - 1, target=AnimationChannelTarget(node=int(j) + 1, path=path_)))
+    gltf.animations = [Animation(name=str(motion.source or "clip"), samplers=samplers, channels=channels)]
+    gltf.bufferViews, gltf.accessors, gltf.buffers = views, accessors, [Buffer(byteLength=len(blob))]
+    gltf.set_binary_blob(bytes(blob))
+    data = b"".join(gltf.save_to_bytes())
+    atomic_write(path, lambda f: f.write(data))
+    return np.arange(1, nj + 1)
+
+
+def _turn(motion, up):
+    from mocap.edit.contacts import Up, detect_up
+    from mocap.humanoid import humanoid
+
+    if up is None:
+        try:
+            up = detect_up(humanoid(motion.skeleton), motion.fk().positions)
+        except ValueError:
+            up = Up(1, 1.0)
+    return up.turn_to_y()
+
+
+def _hemisphere(q):
+    """(F, J, 4) each joint's quaternions flipped where needed to lie on the previous frame's side."""
+    sides = np.where(np.einsum("fji,fji->fj", q[1:], q[:-1]) < 0, -1.0, 1.0)
+    out = q.copy()
+    out[1:] *= np.cumprod(sides, axis=0)[..., None]
+    return out
+
+
+def _xyzw(q):
+    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)

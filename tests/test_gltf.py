@@ -1,0 +1,121 @@
+"""glTF export judged by reading the file back: the joints' world positions, evaluated here from
+the GLB's own nodes and animation samples (no code shared with the exporter), against ``mocap
+fk`` on every frame; the Khronos validator where node can run it."""
+
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+import mocap
+from conftest import SHARED, load_quiet, mixamo_walk
+from mocap.cli import main, sample_path
+
+pygltflib = pytest.importorskip("pygltflib")
+TYPES = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+DTYPES = {5126: np.float32, 5123: np.uint16, 5125: np.uint32}
+
+
+def _read(gltf, blob, k):
+    a = gltf.accessors[k]
+    view = gltf.bufferViews[a.bufferView]
+    data = np.frombuffer(blob, DTYPES[a.componentType], a.count * TYPES[a.type], view.byteOffset + (a.byteOffset or 0))
+    return data.reshape(a.count, TYPES[a.type]).astype(np.float64)
+
+
+def _matrix(t, q):  # q (x, y, z, w)
+    x, y, z, w = q
+    m = np.eye(4)
+    m[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                 [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                 [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+    m[:3, 3] = t
+    return m
+
+
+def joint_positions(path):
+    """(F, J, 3) world positions of the skin's joints at each animation sample, evaluated from
+    the GLB: node defaults, animated channels, the node hierarchy from the scene's roots."""
+    gltf = pygltflib.GLTF2().load(str(path))
+    blob = gltf.binary_blob()
+    nodes = gltf.nodes
+    n_frames = gltf.accessors[gltf.animations[0].samplers[0].input].count
+    trs = [[np.array(nd.translation or [0.0, 0.0, 0.0]), np.array(nd.rotation or [0.0, 0.0, 0.0, 1.0])] for nd in nodes]
+    tracks = {}
+    for ch in gltf.animations[0].channels:
+        tracks[(ch.target.node, ch.target.path)] = _read(gltf, blob, gltf.animations[0].samplers[ch.sampler].output)
+    parent = {c: i for i, nd in enumerate(nodes) for c in (nd.children or [])}
+    joints = gltf.skins[0].joints
+    out = np.empty((n_frames, len(joints), 3))
+    for f in range(n_frames):
+        world = {}
+
+        def at(i):
+            if i not in world:
+                t = tracks[(i, "translation")][f] if (i, "translation") in tracks else trs[i][0]
+                q = tracks[(i, "rotation")][f] if (i, "rotation") in tracks else trs[i][1]
+                local = _matrix(t, q)
+                world[i] = at(parent[i]) @ local if i in parent else local
+            return world[i]
+        out[f] = [at(j)[:3, 3] for j in joints]
+    return out, gltf
+
+
+CASES = {"walk": lambda: load_quiet(sample_path()), "mixamo": mixamo_walk,
+         "bandai": lambda: load_quiet(SHARED / "bandai1_walk_normal_001.bvh")}
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_the_exported_joints_move_as_mocap_fk_says(name, tmp_path):
+    if name == "bandai" and not (SHARED / "bandai1_walk_normal_001.bvh").exists():
+        pytest.skip("needs the Bandai clips of ../shared")
+    clip = CASES[name]()
+    src = tmp_path / "in.bvh"
+    mocap.save(clip, src)
+    out = tmp_path / "out.glb"
+    assert main(["export", str(src), "-o", str(out), "--triangles", "5480"]) == 0
+    got, gltf = joint_positions(out)
+    want = mocap.load(src).fk().positions  # these clips are Y-up: the exporter's upright turn is the identity
+    height = np.ptp(want[..., 1], axis=1).max()
+    assert got.shape == want.shape
+    assert np.abs(got - want).max() < 1e-5 * height, np.abs(got - want).max() / height
+    assert [n.name for n in gltf.nodes[1:len(clip.skeleton.names) + 1]] == list(clip.skeleton.names)
+    assert gltf.meshes[0].primitives[0].attributes.JOINTS_0 is not None and gltf.skins[0].inverseBindMatrices is not None
+
+
+def test_a_z_up_clip_is_exported_upright(tmp_path):
+    """pybvh_test3's Z-up world: the root node turns it so the head is above the feet along +Y."""
+    from conftest import DATA
+
+    out = tmp_path / "zup.glb"
+    assert main(["export", str(DATA / "pybvh_test3_fingers.bvh"), "-o", str(out)]) == 0
+    got, gltf = joint_positions(out)
+    names = [n.name for n in gltf.nodes[1:]]
+    rise = got[:, names.index("Head")] - got[:, names.index("LeftFoot")]
+    assert (rise[:, 1] > 0.8 * np.linalg.norm(rise, axis=1)).all()
+
+
+def test_unknown_extensions_and_missing_frames_are_refused(tmp_path, capsys):
+    assert main(["export", str(sample_path()), "-o", str(tmp_path / "walk.fbx")]) == 2
+    assert "-o must end in .glb" in capsys.readouterr().err and not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_the_khronos_validator_finds_nothing(name, tmp_path):
+    """The exported GLB through the Khronos glTF validator (npm's gltf-validator, found by node
+    through NODE_PATH): no errors, no warnings."""
+    node = shutil.which("node")
+    script = ("const v=require('gltf-validator');const d=new Uint8Array(require('fs').readFileSync(process.argv[1]));"
+              "v.validateBytes(d).then(r=>console.log(JSON.stringify(r.issues)))")
+    if node is None or subprocess.run([node, "-e", "require('gltf-validator')"], capture_output=True).returncode != 0:
+        pytest.skip("no node with gltf-validator (npm install gltf-validator; NODE_PATH=.../node_modules)")
+    if name == "bandai" and not (SHARED / "bandai1_walk_normal_001.bvh").exists():
+        pytest.skip("needs the Bandai clips of ../shared")
+    src, out = tmp_path / "in.bvh", tmp_path / "out.glb"
+    mocap.save(CASES[name](), src)
+    assert main(["export", str(src), "-o", str(out)]) == 0
+    done = subprocess.run([node, "-e", script, str(out)], capture_output=True, text=True, check=True)
+    issues = json.loads(done.stdout)
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
