@@ -119,3 +119,40 @@ def test_the_khronos_validator_finds_nothing(name, tmp_path):
     done = subprocess.run([node, "-e", script, str(out)], capture_output=True, text=True, check=True)
     issues = json.loads(done.stdout)
     assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
+
+
+def _blender_python():
+    """A Python with Blender as a module (``pip install bpy``): this one, or $BLENDER_PYTHON."""
+    import os
+    import sys
+
+    for python in (sys.executable, os.environ.get("BLENDER_PYTHON")):
+        if python and subprocess.run([python, "-c", "import bpy"], capture_output=True).returncode == 0:
+            return python
+    return None
+
+
+def test_blender_imports_the_same_pose(tmp_path):
+    """Blender's own glTF importer: its bones' heads where `mocap fk` puts the joints, at four
+    frames, within 1e-5 of the body's height (Blender's world is Z-up: glTF's (x, y, z) is its
+    (x, -z, y))."""
+    from pathlib import Path
+
+    python = _blender_python()
+    if python is None:
+        pytest.skip("no Blender (pip install bpy, Python 3.11; or BLENDER_PYTHON=a python that has it)")
+    clip = load_quiet(sample_path())
+    out = tmp_path / "walk.glb"
+    assert main(["export", str(sample_path()), "-o", str(out)]) == 0
+    samples = [{"i": i, "t": i * clip.frame_time} for i in (0, 96, 300, 480)]
+    done = subprocess.run([python, str(Path(__file__).with_name("blender_pose.py")), str(out), json.dumps(samples)],
+                          capture_output=True, text=True, timeout=600)
+    result = json.loads(next(line for line in done.stdout.splitlines() if line.startswith("RESULT"))[6:])
+    pos, names = clip.fk().positions, clip.skeleton.names
+    height = np.ptp(pos[..., 1], axis=1).max()
+    for i, bones in result.items():
+        assert set(bones) >= set(names) - {n for n in names if n.endswith("}")}, sorted(set(names) - set(bones))[:5]
+        for name, head in bones.items():
+            if name in names:
+                p = pos[int(i), names.index(name)]
+                assert np.linalg.norm(np.array(head) - [p[0], -p[2], p[1]]) < 1e-5 * height, (i, name)
