@@ -13,7 +13,8 @@
 - ``parallel=True`` is given only to kernels whose outer batch loop is a ``prange``.
 
 Compiled code is cached in a folder named after a hash of this package's sources
-(``$NUMBA_CACHE_DIR`` or ``~/.cache``, then ``fabrik-mocap/kernels-<hash>``, ``CACHE_DIR``): numba
+(``$NUMBA_CACHE_DIR`` or ``~/.cache``, then ``fabrik-mocap/kernels-<hash>``, ``CACHE_DIR``; numba's
+own setting, and so every other library's cache, is left alone): numba
 keys its cache on each function's own file only, so a kernel that inlines a helper from another
 file would otherwise keep stale code after that file changes. The kernels' files go straight into
 that folder, stamped with their contents (``_SharedLocator``; numba's own locator files them under
@@ -45,14 +46,16 @@ def _cache_dir():
     return str(Path(root) / "fabrik-mocap" / f"kernels-{digest}")
 
 
-CACHE_DIR = numba.config.CACHE_DIR = _cache_dir()
+CACHE_DIR = _cache_dir()
 
 
 class _SharedLocator(getattr(caching, "UserProvidedCacheLocator", None) or caching._UserProvidedCacheLocator):
-    """numba's cache locator for this package's files: ``CACHE_DIR`` itself, content stamps."""
+    """numba's cache locator for this package's files (only: other libraries' caches stay where
+    numba puts them): ``CACHE_DIR`` itself, content stamps."""
 
     def __init__(self, py_func, py_file):
-        super().__init__(py_func, py_file)
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
         self._cache_path = CACHE_DIR
 
     def get_source_stamp(self):
@@ -60,7 +63,14 @@ class _SharedLocator(getattr(caching, "UserProvidedCacheLocator", None) or cachi
 
     @classmethod
     def from_function(cls, py_func, py_file):
-        return super().from_function(py_func, py_file) if Path(py_file).resolve().parent == HERE else None
+        if Path(py_file).resolve().parent != HERE:
+            return None
+        self = cls(py_func, py_file)
+        try:
+            self.ensure_cache_path()
+        except OSError:  # no writable cache: numba's other locators are tried
+            return None
+        return self
 
 
 (getattr(caching, "CacheImpl", None) or caching._CacheImpl)._locator_classes.insert(0, _SharedLocator)
