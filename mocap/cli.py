@@ -392,7 +392,9 @@ def _staged(args):
     if script:
         tasks, obstacles = edit_script.load(script, motion.n_frames, scene)
         boxes = boxes + [b for b in obstacles if b.name not in {o.name for o in boxes}]
-        motion, _ = edit(motion, tasks, obstacles=boxes, mapping=args.map)
+        motion, report = edit(motion, tasks, obstacles=boxes, mapping=args.map)
+        print(f"edited with {script} (mapping {report['mapping']}):")  # what the pictures show, as `mocap edit` says it
+        _print_edit(report, sys.stdout)
         markers += [np.asarray(t.target, float).reshape(-1, 3)[0] for t in tasks if isinstance(t, Reach)]
     return scene, clip, script, motion, boxes, markers, original
 

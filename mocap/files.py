@@ -77,15 +77,16 @@ def output_target(path):
     return target
 
 
-def check_outputs(outputs, inputs, force=False):
+def check_outputs(outputs, inputs, force=None):
     """Check all of a command's outputs before it writes any: each can be written
     (``output_target``), none is one of its inputs and no two are one file.
 
     outputs, inputs: ``{what: path}``, ``what`` naming the path in messages (``"--report"``);
-    None paths are skipped. ``force``: the first output may be the first input (``--force``).
-    ``WriteError`` naming the output otherwise.
+    None paths are skipped. ``force``: the first output may be the first input (``--force``;
+    None where the command has no such option). ``WriteError`` naming the output otherwise.
     """
-    allowed = (next(iter(outputs)), next(iter(inputs))) if force else None
+    first = (next(iter(outputs), None), next(iter(inputs), None))
+    allowed = first if force else None
     seen = {}
     for what, path in outputs.items():
         if path is None:
@@ -93,7 +94,8 @@ def check_outputs(outputs, inputs, force=False):
         output_target(path)
         for name, src in inputs.items():
             if src is not None and (what, name) != allowed and same_file(path, src):
-                raise WriteError(errno.EEXIST, f"refusing to overwrite the input file ({name})", str(path))
+                hint = "; --force allows it" if force is False and (what, name) == first else ""
+                raise WriteError(errno.EEXIST, f"refusing to overwrite the input file ({name}){hint}", str(path))
         for other, earlier in seen.items():
             if same_file(path, earlier):
                 raise WriteError(errno.EEXIST, f"given as both {other} and {what}", str(path))

@@ -15,6 +15,15 @@ SHARED = HERE.parent.parent / "shared" / "data" / "bvh"
 CLIPS = sorted({p.name: p for p in [sample_path(), *DATA.glob("*.bvh"), *SHARED.glob("*.bvh")]}.values())
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels():
+    """The kernels compiled (or loaded) before any test: a command's first-compile notice on
+    stderr then never lands in a test that checks stderr is empty."""
+    import kernels
+
+    kernels.warmup()
+
+
 def _gl_missing():
     """Why no headless OpenGL context can be made here, or None."""
     try:

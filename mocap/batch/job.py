@@ -56,7 +56,7 @@ def _paths(op, source, outputs):
     paths = dict(input=source, output=outputs[0])
     if op in ("edit", "retarget"):
         paths.update(report=outputs[1], example=None) if op == "edit" else paths.update(report=outputs[1])
-    return paths if op == "render" else {**paths, "force": False}
+    return paths if op == "render" else {**paths, "force": None}  # (a batch has no --force)
 
 
 def _headline(op, outputs, printed):
