@@ -30,9 +30,7 @@ What proposes the points it projects: the first iteration is FABRIK's forward pa
 on the target, each cone anticipated: bone i kept within the mirrored cone of joint i+1). Plain
 alternating passes then stall: a joint on its limit slides along the limit's edge by a fraction
 of the residual per iteration, and the two passes can hold each other in a pose off the target
-(measured when this module alternated them, on a full arm, shoulder cone, elbow hinge, two-axis
-wrist, with targets of random admissible poses: 79 % reached in 50 iterations, 85 % in 200). So
-every later iteration proposes a
+(CHANGELOG.md has the measurements). So every later iteration proposes a
 Levenberg-Marquardt step instead: small turns ``w_k = r_k x y`` at every joint, ``r_k`` from joint
 k to the end effector, ``y = (J J^T + lambda^2 I)^-1 e`` for the end effector's error ``e`` (the
 Jacobian of the end effector in the joints' turns is ``-[r_k]x``, so ``J J^T`` is a sum of 3x3
@@ -45,10 +43,8 @@ when a hinge child turned it) does not turn out through that limit in the next s
 solved with that turn axis taken out (``J J^T`` less ``g g^T``, ``g = a x r_k``), so the linear
 model sees what the projection will do, and the limit is let go where the step would turn back in
 from it (``a . (r_k x y) < 0``; solved again without it). Projected steps alone slid along a limit
-by half the residual per iteration. The same arm then reaches 99.9 % in 50 iterations, 2.9 on
-average; with the shoulder's twist held within 90 degrees, 98.8 % in 3.1 (``tests/
-test_fabrik_limits.py``, bench ``test_arm_fabrik_mocap``; before the held limits 99.6 % in 3.2 and
-98 % in 3.6).
+by half the residual per iteration (``tests/test_fabrik_limits.py`` and the bench's
+``test_arm_fabrik_mocap`` measure what it reaches now).
 
 Sound because every pose the solver holds came out of the projection (limits and lengths exact)
 and the residual never grows. The solve ends at the tolerance; at ``max_iterations``; when a kept
@@ -61,8 +57,8 @@ of reach would otherwise creep towards its nearest pose for all its iterations).
 The start pose is projected only if it may be the answer (within the tolerance, or the first
 proposal's projection no closer than the start as given); otherwise the first pose held is that
 projection. Along a path of targets each step starts from the last step's pose and proposes a
-damped step first (the forward pass is for cold starts): on the arm's paths of the tests (25
-and 100 steps between admissible ends) 1.9 and 1.3 iterations a step against 3.1 cold. Twists
+damped step first (the forward pass is for cold starts), which takes fewer iterations a step
+than a cold start. Twists
 are carried as (cos, sin) and ranges compared by their ends' directions, so that no iteration
 needs an atan2 but a cone's.
 
