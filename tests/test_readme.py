@@ -6,7 +6,6 @@ import re
 import shlex
 from pathlib import Path
 
-
 from mocap.cli import main
 
 README = Path(__file__).resolve().parent.parent / "README.md"
