@@ -55,7 +55,8 @@ def _head(f, path, allow_nan):
             if last or head.rows_at < len(data):
                 return head, src
         except BVHParseError as e:
-            if last or len(data) - e.pos > 1 << 20 or _COMPLETE.match(data, e.pos):  # stopped at a whole token: real
+            at = getattr(e, "pos", 0)
+            if last or len(data) - at > 1 << 20 or _COMPLETE.match(data, at):  # stopped at a whole token: real
                 raise
         size *= 4
 

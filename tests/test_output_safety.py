@@ -214,6 +214,8 @@ def test_a_permission_error_is_reported_on_out(capsys, tmp_path, monkeypatch):
     as_root = hasattr(os, "geteuid") and os.geteuid() == 0
     done = in_subprocess("try:\n    files.atomic_write('locked/out.bvh', lambda f: f.write(b'x'))\n"
                          "except OSError as e:\n    print(e)\n", tmp_path, user=65534 if as_root else None)
+    if as_root and done.returncode != 0 and "error while loading shared libraries" in done.stderr:
+        pytest.skip("this interpreter cannot run as an unprivileged user here (its library is under root's home)")
     assert done.stdout == "cannot write locked/out.bvh: the directory locked is not writable\n", done.stderr
     assert list(locked.iterdir()) == []
 
