@@ -24,6 +24,7 @@ from mocap.npz import FK_FRAMES, write_poses
 from mocap.rotations import bounds
 
 SAMPLE = "cmu_12_01_walk.bvh"
+VIEWER_INSTALL = "from a checkout: pip install -e '.[viewer]'; from a wheel: pip install 'fabrik-mocap[viewer]'"
 MESSAGE_WIDTH = 2000  # characters at most of an error message (a megabyte token is not echoed whole)
 
 
@@ -434,7 +435,7 @@ def cmd_view(args):
     try:
         from viewer.window import run
     except ImportError as e:
-        raise RuntimeError(f"the viewer needs the viewer extra (pip install 'fabrik-mocap[viewer]'): {e}") from None
+        raise RuntimeError(f"the viewer needs the viewer extra ({VIEWER_INSTALL}): {e}") from None
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise RuntimeError(NO_DISPLAY.format(why="DISPLAY is not set"))
     scene, _, script, motion, boxes, markers, original = _staged(args)
@@ -451,7 +452,7 @@ def cmd_render(args):
     try:
         from viewer.clip import contact_sheet, mp4_writer, render_clip, save_png
     except ImportError as e:
-        raise RuntimeError(f"rendering needs the viewer extra (pip install 'fabrik-mocap[viewer]'): {e}") from None
+        raise RuntimeError(f"rendering needs the viewer extra ({VIEWER_INSTALL}): {e}") from None
     scene, clip, script, motion, boxes, markers, _ = _staged(args)
     frames = np.arange(motion.n_frames)[args.frames]
     if frames.size == 0:
@@ -493,8 +494,7 @@ def cmd_export(args):
     try:
         import pygltflib  # noqa: F401
     except ImportError:
-        raise RuntimeError("glTF export needs pygltflib: pip install pygltflib (or, from a checkout, "
-                           "pip install -e '.[viewer]')") from None
+        raise RuntimeError(f"glTF export needs pygltflib ({VIEWER_INSTALL})") from None
     from viewer.mesh import body_mesh, skeleton_bones
 
     scene, clip, script, motion, _, _, _ = _staged(args)
