@@ -396,7 +396,9 @@ def _staged(args):
         motion, report = edit(motion, tasks, obstacles=boxes, mapping=args.map)
         print(f"edited with {script} (mapping {report['mapping']}):")  # what the pictures show, as `mocap edit` says it
         _print_edit(report, sys.stdout)
-        markers += [np.asarray(t.target, float).reshape(-1, 3)[0] for t in tasks if isinstance(t, Reach)]
+        for t in (t for t in tasks if isinstance(t, Reach)):  # a moving target's marker follows it: (F, 3)
+            target = np.asarray(t.target, float)
+            markers.append(target if target.ndim == 1 else target[np.clip(np.arange(motion.n_frames) - t.start, 0, len(target) - 1)])
     return scene, clip, script, motion, boxes, markers, original
 
 

@@ -173,3 +173,21 @@ def test_a_body_off_its_floor_shows_the_gap(tmp_path, walk):
         shadow = (np.abs(shot - [102, 102, 117]) <= 1).all(-1)
         gaps[name] = np.flatnonzero(shadow.any(1)).max() - np.flatnonzero(skin.any(1)).max()  # pixel rows, down
     assert gaps["lifted"] - gaps["captured"] >= 30, gaps  # re-floored under each clip, the two would be alike
+
+
+@needs_gl
+def test_a_moving_target_marker_follows_its_path(walk):
+    """A marker of a moving target ((F, 3): one point per frame) is drawn where the target is at
+    each frame, not at its path's first point: seen from a fixed camera, its red moves right."""
+    from viewer.clip import render_clip
+
+    path = np.zeros((walk.n_frames, 3))
+    path[:, 0] = np.linspace(-10.0, 10.0, walk.n_frames)
+    path[:, 1] = 15.0
+    camera = {"eye": [0.0, 15.0, 60.0], "target": [0.0, 12.0, 0.0], "fov_deg": 45.0}
+    images, *_ = render_clip(walk, np.array([0, walk.n_frames - 1]), (320, 240), 5480, markers=[path], camera=camera)
+    xs = []
+    for image in images.astype(int):
+        red = (image[..., 0] > 2 * image[..., 1]) & (image[..., 0] > 2 * image[..., 2]) & (image[..., 0] > 100)
+        xs.append(np.flatnonzero(red.any(0)).mean())
+    assert xs[1] - xs[0] > 60, xs  # 20 units across a 60-unit view: about 100 pixels of 320

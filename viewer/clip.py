@@ -14,9 +14,7 @@ from mocap.humanoid import humanoid
 from mocap.rotations import bounds, quat_mul, quat_rotate
 
 from viewer.mesh import body_bounds, body_mesh, skeleton_bones
-from viewer.render import LIGHT, Camera, Renderer, hud
-
-MARKER = (0.85, 0.1, 0.1)
+from viewer.render import LIGHT, MARKER, Camera, Renderer, hud
 
 
 def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), markers=(), progress=False, camera=None,
@@ -24,8 +22,9 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
     """``(images, report, cameras, renderer)`` of ``frames`` (indices) of ``motion``: images (K, H,
     W, 3) uint8 with the HUD (each with its frame number); report: triangles drawn, frames per
     second of the OpenGL work and of the whole loop, the renderer's name, the floor's height;
-    cameras: the one each frame was drawn from. markers: world points (3,) drawn as small red
-    cubes. camera: ``{eye, target, fov_deg}`` for every frame (default: following the body,
+    cameras: the one each frame was drawn from. markers: world points drawn as small red cubes,
+    each (3,) fixed or (F, 3) one per frame of the clip (a moving target). camera: ``{eye,
+    target, fov_deg}`` for every frame (default: following the body,
     ``Camera.following``); floor: its height along the clip's up axis
     (default 0, the file's own ground, so a floating or sunken body shows as such; None: under
     the body's lowest joints) and slope (rise per unit of x and of z);
@@ -34,8 +33,9 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
     sink: called with each picture and its frame as it is drawn, instead of all being returned
     (images is then None): a folder or a video of any length in the memory of one frame."""
     pose, turn = upright(motion, motion.fk(frames))
-    boxes = [replace(b, lo=tuple(lo), hi=tuple(hi)) for b in boxes for lo, hi in [bounds(quat_rotate(turn, _corners(b)))]]
+    boxes = turned_boxes(boxes, turn)
     markers = [quat_rotate(turn, np.asarray(m, np.float64)) for m in markers]
+    fixed, moving = [m for m in markers if m.ndim == 1], [m[frames] for m in markers if m.ndim == 2]
     if camera is not None:
         camera = {**camera, "eye": quat_rotate(turn, np.asarray(camera["eye"], np.float64)),
                   "target": quat_rotate(turn, np.asarray(camera["target"], np.float64))}
@@ -44,7 +44,7 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
     carried, extent, under = body_bounds(motion.skeleton.parents, pose.positions)
     floor = under if floor is None else float(floor)
     size_marker = 0.015 * extent
-    renderer = Renderer(body, size, boxes, [(m, size_marker, MARKER) for m in markers], floor, extent, light=light,
+    renderer = Renderer(body, size, boxes, [(m, size_marker, MARKER) for m in fixed], floor, extent, light=light,
                         parents=motion.skeleton.parents, slope=slope)
     cameras = Camera.following(pose.positions[:, carried]) if camera is None else \
         [Camera(camera["eye"], camera["target"], camera["fov_deg"])] * len(frames)
@@ -53,7 +53,8 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
     images, gpu = [], 0.0
     t0 = time.perf_counter()
     for k, f in enumerate(frames):
-        image, seconds = renderer.render(cameras[k], pose.positions[k], pose.rotations[k], bones)
+        image, seconds = renderer.render(cameras[k], pose.positions[k], pose.rotations[k], bones,
+                                         [(m[k], size_marker) for m in moving])
         gpu += seconds
         image = hud(image, (k + 1) / max(gpu, 1e-9), body.triangles, f, name)  # the frame rate so far
         sink(image, f) if sink else images.append(image)
@@ -75,14 +76,23 @@ def upright(motion, pose):
     except ValueError:
         up = Up(1, 1.0)
     turn = up.turn_to_y()
-    if up == Up(1, 1.0):
-        return pose, turn
-    return pose._replace(positions=quat_rotate(turn, pose.positions), rotations=quat_mul(turn, pose.rotations)), turn
+    return (pose, turn) if up == Up(1, 1.0) else (turned(pose, turn), turn)
 
 
-def _corners(box):
-    lo, hi = np.asarray(box.lo, np.float64), np.asarray(box.hi, np.float64)
-    return np.array([[(lo, hi)[(k >> i) & 1][i] for i in range(3)] for k in range(8)])
+def turned(pose, turn):
+    """The world pose (``mocap.WorldPose``) turned by the quaternion ``turn`` (4,)."""
+    return pose._replace(positions=quat_rotate(turn, pose.positions), rotations=quat_mul(turn, pose.rotations))
+
+
+def turned_boxes(boxes, turn):
+    """Axis-aligned boxes (``mocap.scene.Box``) turned by ``turn`` (a quarter or half turn: they stay axis-aligned)."""
+    out = []
+    for box in boxes:
+        lo, hi = np.asarray(box.lo, np.float64), np.asarray(box.hi, np.float64)
+        corners = np.array([[(lo, hi)[(k >> i) & 1][i] for i in range(3)] for k in range(8)])
+        lo, hi = bounds(quat_rotate(turn, corners))
+        out.append(replace(box, lo=tuple(lo), hi=tuple(hi)))
+    return out
 
 
 def contact_sheet(images, columns=None):

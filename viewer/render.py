@@ -18,6 +18,7 @@ uniform mat4 view_projection;
 uniform sampler2D joints;  // row i: body i's joint matrices, four texels (the columns) per joint
 uniform vec4 ground;       // the floor's height, its slopes in x and z, and a lift against z-fighting
 uniform float shadow;      // 1: the body pressed straight down onto the floor, its shadow
+uniform vec4 place;        // where (xyz) and how large (w) the mesh is drawn: a moving marker's cube
 in vec3 in_position;
 in vec3 in_normal;
 in vec3 in_color;
@@ -34,7 +35,7 @@ void main() {
     }
     normal = mat3(m) * in_normal;
     color = in_color;
-    vec4 p = m * vec4(in_position, 1.0);
+    vec4 p = m * vec4(in_position * place.w + place.xyz, 1.0);
     if (shadow > 0.5) {
         p.y = ground.x + ground.y * p.x + ground.z * p.z + ground.w;
     }
@@ -82,6 +83,7 @@ void main() { frag = vec4(0.1, 0.15, 0.35, 1.0); }
 """
 FLOOR = (-1.0, -1.0, -1.0)  # the colour that asks the fragment shader for the floor's grid
 SAMPLES = 4  # multisampling of offscreen pictures
+MARKER = (0.85, 0.1, 0.1)  # target markers' red
 
 
 def look_at(eye, target, up=(0.0, 1.0, 0.0)):
@@ -185,6 +187,8 @@ class Renderer:
         self.program["grid"].value = float(10.0 ** np.floor(np.log10(max(extent, 1e-9) / 2)))
         self.program["ground"].value = (float(floor), float(slope[0]), float(slope[1]), 0.002 * extent)
         self.program["shadow"].value = 0.0
+        self.program["place"].value = (0.0, 0.0, 0.0, 1.0)
+        self.cube = self._vao(box_mesh(np.full(3, -0.5), np.full(3, 0.5), MARKER))  # moving markers, placed per frame
         self.depth = extent
         self.joint_texture = None
         # the skeleton as lines, from each joint to its parent
@@ -200,14 +204,19 @@ class Renderer:
         return self.ctx.vertex_array(self.program, [(self.ctx.buffer(data.tobytes()), "3f 3f 3f 1f", "in_position", "in_normal",
                                                      "in_color", "in_joint")], index_buffer=self.ctx.buffer(mesh.indices.astype("u4").tobytes()))
 
-    def draw(self, camera, bodies, size=None, mesh=True, bones=False):
+    def draw(self, camera, bodies, size=None, mesh=True, bones=False, moving=()):
         """Draw into the bound framebuffer: ``bodies`` ``[(positions (J, 3), rotations (J, 4))]``,
-        as the body mesh and/or as the skeleton's lines (``bones``, needs ``parents``)."""
+        as the body mesh and/or as the skeleton's lines (``bones``, needs ``parents``); ``moving``:
+        ``[(point (3,), half size)]`` markers of this frame (red cubes; the fixed ones are static)."""
         self.ctx.clear(0.92, 0.94, 0.97, 1.0, depth=1.0)
         self.ctx.enable(self.ctx.DEPTH_TEST)
         view = camera.matrix(size or self.size, self.depth).T.astype("f4").tobytes()
         self.program["view_projection"].write(view)
         self.statics.render()  # bound to no joint: drawn where they are
+        for point, half in moving:
+            self.program["place"].value = (*map(float, point), 2.0 * float(half))
+            self.cube.render()
+        self.program["place"].value = (0.0, 0.0, 0.0, 1.0)
         if mesh and bodies:
             mats = joint_matrices(np.stack([p for p, _ in bodies]), np.stack([r for _, r in bodies]))
             texels = np.ascontiguousarray(np.swapaxes(mats, -1, -2), dtype="f4")  # (C, J, column, row)
@@ -233,12 +242,13 @@ class Renderer:
                 self.line_vao.render(mode=self.ctx.LINES)
                 self.ctx.enable(self.ctx.DEPTH_TEST)
 
-    def render(self, camera, positions, rotations, bones=False):
+    def render(self, camera, positions, rotations, bones=False, moving=()):
         """(H, W, 3) uint8 image of one frame offscreen: positions (J, 3), rotations (J, 4)
-        (``bones``: the skeleton's lines over the body); returns (image, seconds the GPU took)."""
+        (``bones``: the skeleton's lines over the body; ``moving``: as ``draw``'s); returns
+        (image, seconds the GPU took)."""
         t0 = time.perf_counter()
         self.msaa.use()
-        self.draw(camera, [(positions, rotations)], bones=bones)
+        self.draw(camera, [(positions, rotations)], bones=bones, moving=moving)
         self.ctx.copy_framebuffer(self.fbo, self.msaa)
         self.ctx.finish()
         seconds = time.perf_counter() - t0

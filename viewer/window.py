@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from viewer.clip import upright
+from mocap.rotations import quat_rotate
+from viewer.clip import turned, turned_boxes, upright
 from viewer.mesh import body_bounds, body_mesh, skeleton_bones
 from viewer.render import LIGHT, Camera, Renderer
 
@@ -95,11 +96,6 @@ class ViewerState:
         return Camera(eye, self.target, 45.0)
 
 
-def _poses(motion):
-    pose, _ = upright(motion, motion.fk())
-    return pose.positions, pose.rotations
-
-
 def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mocap view", size=(1280, 720), backend=None,
         max_frames=None, light=LIGHT, floor=0.0, slope=(0.0, 0.0), body=None):
     """Open the window and play ``edited`` (beside ``original`` when given) until it is closed;
@@ -112,8 +108,10 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
         warnings.filterwarnings("ignore", message="Importing PyGLM", category=DeprecationWarning)
         import moderngl_window as mglw
 
-    positions, rotations = _poses(edited)
-    before = _poses(original) if original is not None else None
+    pose, turn = upright(edited, edited.fk())  # drawn upright, as render_clip draws it
+    positions, rotations = pose.positions, pose.rotations
+    before = turned(original.fk(), turn)[:2] if original is not None else None
+    boxes = turned_boxes(boxes, turn)
     carried, extent, under = body_bounds(edited.skeleton.parents, positions)  # carried: not a root left at the origin
     side = np.array([0.35 * extent, 0.0, 0.0])
     floor = under if floor is None else float(floor)
@@ -121,6 +119,8 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
         body = body_mesh(skeleton_bones(edited.skeleton.parents, positions, rotations), triangles)
     centre = (positions[:, carried].reshape(-1, 3).min(0) + positions[:, carried].reshape(-1, 3).max(0)) / 2
     state = ViewerState(edited.n_frames, 1.0 / edited.frame_time, centre, 1.6 * extent)
+    fixed = [(quat_rotate(turn, np.asarray(p, np.float64)), r, c) for p, r, c in markers if np.ndim(p) == 1]
+    moving = [(quat_rotate(turn, np.asarray(p, np.float64)), r) for p, r, _ in markers if np.ndim(p) == 2]  # (F, 3) each
 
     class Window(mglw.WindowConfig):
         gl_version = (3, 3)
@@ -131,7 +131,7 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
 
         def __init__(self, **kwargs):
             super().__init__(**kwargs)
-            self.renderer = Renderer(body, self.wnd.buffer_size, boxes, markers, floor, extent, ctx=self.ctx, light=light,
+            self.renderer = Renderer(body, self.wnd.buffer_size, boxes, fixed, floor, extent, ctx=self.ctx, light=light,
                                      parents=edited.skeleton.parents, slope=slope)
             self.drawn = 0
             self.wnd.title = title
@@ -144,7 +144,8 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
                 shift = 0.0 if state.overlay else 1.0
                 bodies = [(positions[f] + shift * side, rotations[f]), (before[0][f] - shift * side, before[1][f])]
             self.wnd.use()
-            self.renderer.draw(state.camera(), bodies, self.wnd.buffer_size, state.mesh, state.bones)
+            self.renderer.draw(state.camera(), bodies, self.wnd.buffer_size, state.mesh, state.bones,
+                               [(path[f], half) for path, half in moving])
             self.wnd.title = f"{title}: frame {f}/{state.n_frames}, x{state.speed:g}, {1 / max(frametime, 1e-9):.0f} fps, " \
                              f"{body.triangles * len(bodies)} triangles"
             self.drawn += 1
