@@ -927,7 +927,7 @@ def main(argv=None):
             if args.debug:
                 raise
             message = e.args[0] if isinstance(e, KeyError) and e.args else e
-            print(f"mocap: error: {'out of memory: ' if isinstance(e, MemoryError) else ''}{_line(message)}", file=sys.stderr)
+            print(f"mocap: error: {'out of memory: ' if isinstance(e, MemoryError) else ''}{one_line(message)}", file=sys.stderr)
             status = 1
         except KeyboardInterrupt:
             print("mocap: interrupted", file=sys.stderr)
@@ -938,16 +938,16 @@ def main(argv=None):
         except Exception as e:  # a bug: still one line, and the way to the traceback
             if args.debug:
                 raise
-            print(f"mocap: internal error: {type(e).__name__}: {_line(e)} (--debug shows where; please report it)",
+            print(f"mocap: internal error: {type(e).__name__}: {one_line(e)} (--debug shows where; please report it)",
                   file=sys.stderr)
             status = 1
         finally:
             for w in caught:
-                print(f"mocap: warning: {_line(w.message)}", file=sys.stderr)
+                print(f"mocap: warning: {one_line(w.message)}", file=sys.stderr)
     return status
 
 
-def _line(message, width=MESSAGE_WIDTH):
+def one_line(message, width=MESSAGE_WIDTH):
     """``message`` on one line, cut to ``width`` characters."""
     text = " ".join(str(message).split())
     return text if len(text) <= width else text[:width - 3] + "..."

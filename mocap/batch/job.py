@@ -43,7 +43,9 @@ def run_job(job):
             row["status"] = "unmet" if status else "ok"
             row["frames"], row["headline"] = _headline(op, outputs, text.getvalue())
         except (*ERRORS, cli.UsageError) as e:
-            row["status"], row["error"] = "failed", str(e.args[0] if isinstance(e, KeyError) and e.args else e)
+            row["status"], row["error"] = "failed", cli.one_line(e.args[0] if isinstance(e, KeyError) and e.args else e)
+        except Exception as e:  # a bug, met on this input: the input fails, the batch goes on
+            row["status"], row["error"] = "failed", cli.one_line(f"internal error: {type(e).__name__}: {e}")
     row["warnings"] = [str(w.message)[:300] for w in caught][:20]
     row["time_s"] = time.perf_counter() - t0
     return row
@@ -51,12 +53,19 @@ def run_job(job):
 
 def _paths(op, source, outputs):
     """The one-file command's input, output and report arguments for a job."""
-    if op in ("info", "fk"):
-        return dict(file=source, json=True) if op == "info" else dict(file=source, output=outputs[0])
-    paths = dict(input=source, output=outputs[0])
+    if op == "info":
+        return {"file": source, "json": True}
+    if op == "fk":
+        return {"file": source, "output": outputs[0]}
+    paths = {"input": source, "output": outputs[0]}
+    if op == "render":
+        return paths
+    paths["force"] = None  # (a batch has no --force)
     if op in ("edit", "retarget"):
-        paths.update(report=outputs[1], example=None) if op == "edit" else paths.update(report=outputs[1])
-    return paths if op == "render" else {**paths, "force": None}  # (a batch has no --force)
+        paths["report"] = outputs[1]
+    if op == "edit":
+        paths["example"] = None
+    return paths
 
 
 def _headline(op, outputs, printed):
