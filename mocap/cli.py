@@ -923,6 +923,9 @@ def main(argv=None):
             p.print_usage(sys.stderr)
             print(f"mocap: error: {e}", file=sys.stderr)
             status = 2
+        except BrokenPipeError:  # `mocap info F | head`: the reader has gone, so has the rest of the output (before OSError)
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            status = 1
         except (BVHParseError, OSError, ValueError, KeyError, RuntimeError, MemoryError) as e:
             if args.debug:
                 raise
@@ -932,9 +935,6 @@ def main(argv=None):
         except KeyboardInterrupt:
             print("mocap: interrupted", file=sys.stderr)
             status = 130
-        except BrokenPipeError:  # `mocap info F | head`: the reader has gone, so has the rest of the output
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-            status = 1
         except Exception as e:  # a bug: still one line, and the way to the traceback
             if args.debug:
                 raise

@@ -156,3 +156,11 @@ def test_papercuts_of_the_command_line(tmp_path, capsys):
     status, _, err = run(capsys, "scene", "set", scene, "light", "direction=0,0,0")
     assert status == 1 and "direction: expected a direction, found (0, 0, 0)" in err
     assert run(capsys, "scene", "show", scene)[0] == 0  # the file is unchanged, still valid
+
+
+def test_a_reader_that_stops_early_is_no_error():
+    """`mocap info F --json | head -1` said `mocap: error: [Errno 32] Broken pipe` (BrokenPipeError
+    is an OSError: it must be caught before the one-line error message)."""
+    done = subprocess.run(f"'{sys.executable}' -m mocap.cli info '{sample_path()}' --json | head -1", shell=True,
+                          capture_output=True, text=True)
+    assert done.stdout == "{\n" and done.stderr == "", done.stderr
