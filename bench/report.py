@@ -27,21 +27,23 @@ def parse_table(bench):
     return lines
 
 
+def _table(bench, test, header, row):
+    """A markdown table: ``header`` (its column names), then ``row(params, stats, extra)`` for
+    each case of the benchmark ``test``."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + [row(params, stats, extra) for name, params, stats, extra in _rows(bench) if name == test]
+
+
 def memory_table(bench):
-    lines = ["| reader | peak RSS above start (100 MB file) | budget (file + arrays + 100 MB) |", "|---|---|---|"]
-    for name, params, _, extra in _rows(bench):
-        if name == "test_parse_memory_peak":
-            lines.append(f"| {params['reader']} | {extra['peak_above_start_mb']:.0f} MB | {extra['budget_mb']:.0f} MB |")
-    return lines
+    return _table(bench, "test_parse_memory_peak", ["reader", "peak RSS above start (100 MB file)", "budget (file + arrays + 100 MB)"],
+                  lambda p, s, e: f"| {p['reader']} | {e['peak_above_start_mb']:.0f} MB | {e['budget_mb']:.0f} MB |")
 
 
 def cli_memory_table(bench):
-    lines = ["| command | peak RSS above start | file | outputs | budget (file + outputs + 100 MB) |", "|---|---|---|---|---|"]
-    for name, params, _, extra in _rows(bench):
-        if name == "test_cli_memory_peak":
-            lines.append(f"| mocap {params['command']} | {extra['peak_above_start_mb']:.0f} MB | {extra['file_mb']:.0f} MB "
-                         f"| {extra['outputs_mb']:.0f} MB | {extra['budget_mb']:.0f} MB |")
-    return lines
+    return _table(bench, "test_cli_memory_peak",
+                  ["command", "peak RSS above start", "file", "outputs", "budget (file + outputs + 100 MB)"],
+                  lambda p, s, e: f"| mocap {p['command']} | {e['peak_above_start_mb']:.0f} MB | {e['file_mb']:.0f} MB "
+                                  f"| {e['outputs_mb']:.0f} MB | {e['budget_mb']:.0f} MB |")
 
 
 def batch_table(bench):
@@ -100,20 +102,13 @@ def chains_table(bench):
 
 
 def edits_table(bench):
-    lines = ["| case | threads | frames | frames/s | time |", "|---|---|---|---|---|"]
-    for name, params, stats, extra in _rows(bench):
-        if name == "test_edit_whole_clip":
-            lines.append(f"| whole clip | {params['n_threads']} | {params['n_frames']:,} | {extra['frames_per_s']:,.0f} | "
-                         f"{stats['min']:.3f} s |")
-    return lines
+    return _table(bench, "test_edit_whole_clip", ["case", "threads", "frames", "frames/s", "time"],
+                  lambda p, s, e: f"| whole clip | {p['n_threads']} | {p['n_frames']:,} | {e['frames_per_s']:,.0f} | {s['min']:.3f} s |")
 
 
 def retarget_table(bench):
-    lines = ["| onto | frames | frames/s | time |", "|---|---|---|---|"]
-    for name, params, stats, extra in _rows(bench):
-        if name == "test_retarget_feet_planted":
-            lines.append(f"| {params['target_name']} | {params['n_frames']:,} | {extra['frames_per_s']:,.0f} | {stats['min']:.3f} s |")
-    return lines
+    return _table(bench, "test_retarget_feet_planted", ["onto", "frames", "frames/s", "time"],
+                  lambda p, s, e: f"| {p['target_name']} | {p['n_frames']:,} | {e['frames_per_s']:,.0f} | {s['min']:.3f} s |")
 
 
 def render_table(bench):

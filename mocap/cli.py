@@ -18,7 +18,7 @@ from mocap.chains import shown
 from mocap.edit import LookAt, PlantFeet, Reach, Up, edit, script as edit_script
 from mocap.edit.contacts import head_rise, up_of
 from mocap.edit.report import to_json
-from mocap.files import atomic_path, atomic_write, check_outputs
+from mocap.files import atomic_path, atomic_write, check_outputs, write_file
 from mocap.humanoid import ROLES, humanoid, shipped_mappings
 from mocap.npz import FK_FRAMES, write_poses
 from mocap.rotations import bounds
@@ -255,11 +255,9 @@ def _save_with_report(motion, output, report_path, report, force):
     if report_path is None:
         save(motion, output, overwrite_input=force)
         return
+    text = to_json(report).encode()
     with atomic_path(report_path) as tmp:
-        with open(tmp, "wb") as f:
-            f.write(to_json(report).encode())
-            f.flush()
-            os.fsync(f.fileno())
+        write_file(tmp, lambda f: f.write(text))
         save(motion, output, overwrite_input=force)
 
 

@@ -170,10 +170,16 @@ def atomic_write(path, write):
     temporary file is removed and ``path`` is untouched.
     """
     with atomic_path(path) as tmp:
-        with open(tmp, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
+        write_file(tmp, write)
+
+
+def write_file(path, write):
+    """Call ``write(binary_file)`` on the file ``path`` (a temporary one, as ``atomic_path`` gives)
+    and make what it wrote durable (flushed and synced to the disk) before it is renamed."""
+    with open(path, "wb") as f:
+        write(f)
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def read_table(path):

@@ -7,12 +7,11 @@ world, every joint and End Site (End Sites named ``"<parent>{end}"``), ``names (
 ``frame_time`` (seconds); ``numpy.load`` reads it.
 """
 
-import os
 import zipfile
 
 import numpy as np
 
-from mocap.files import atomic_path
+from mocap.files import atomic_write
 
 FK_FRAMES = 4096  # frames per FK call while writing
 
@@ -26,7 +25,8 @@ def write_poses(path, parts, frames):
     shapes = {"positions": (n, sk.n_joints, 3), "rotations": (n, sk.n_joints, 4)}
     small = {"names": np.array(sk.names), "parents": sk.parents, "end_site": sk.end_site,
              "frames": np.asarray(frames, np.int64), "frame_time": np.float64(parts[0].frame_time)}
-    with atomic_path(path) as tmp, open(tmp, "wb") as out:
+
+    def write(out):
         with zipfile.ZipFile(out, "w", zipfile.ZIP_STORED, allowZip64=True) as z:
             for which, shape in shapes.items():  # one FK pass for each: an entry is written whole
                 with z.open(f"{which}.npy", "w", force_zip64=True) as f:
@@ -37,6 +37,6 @@ def write_poses(path, parts, frames):
             for name, value in small.items():
                 with z.open(f"{name}.npy", "w") as f:
                     np.lib.format.write_array(f, np.asanyarray(value), allow_pickle=False)
-        out.flush()
-        os.fsync(out.fileno())
+
+    atomic_write(path, write)
     return tuple(shapes.values())
