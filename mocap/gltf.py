@@ -30,7 +30,8 @@ def write_glb(motion, path, mesh=None, up=None):
     n, nj = motion.n_frames, sk.n_joints
     if n == 0:
         raise ValueError("a clip with no frames has no animation to export")
-    turn = _turn(motion, up)
+    world = motion.fk()
+    turn = _turn(motion, up, world.positions)
     local_t, local_q = motion.local_translations, _hemisphere(motion.local_rotations)
     blob, views, accessors = bytearray(), [], []
 
@@ -51,7 +52,6 @@ def write_glb(motion, path, mesh=None, up=None):
     nodes = [Node(name="upright", rotation=_xyzw(turn).tolist(), children=[int(j) + 1 for j in np.flatnonzero(sk.parents < 0)])]
     nodes += [Node(name=sk.names[j], translation=local_t[0, j].tolist(), rotation=_xyzw(local_q[0, j]).tolist(),
                    children=children[j] or None) for j in range(nj)]
-    world = motion.fk(slice(0, 1))
     w_pos, w_rot = quat_rotate(turn, world.positions[0]), quat_mul(turn, world.rotations[0])  # (J, 3), (J, 4): the bind pose
     bind = np.zeros((nj, 4, 4))
     bind[:, :3, :3], bind[:, :3, 3], bind[:, 3, 3] = quat_to_matrix(w_rot), w_pos, 1.0
@@ -90,13 +90,13 @@ def write_glb(motion, path, mesh=None, up=None):
     return np.arange(1, nj + 1)
 
 
-def _turn(motion, up):
+def _turn(motion, up, positions):
     from mocap.edit.contacts import Up, detect_up
     from mocap.humanoid import humanoid
 
     if up is None:
         try:
-            up = detect_up(humanoid(motion.skeleton), motion.fk().positions)
+            up = detect_up(humanoid(motion.skeleton), positions)
         except ValueError:
             up = Up(1, 1.0)
     return up.turn_to_y()
