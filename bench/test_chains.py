@@ -160,7 +160,7 @@ def test_arm_fabrik_mocap(benchmark, threads, limited, target_set):
     start, targets = _arm_problems(target_set)
     threads(1)
     sol = benchmark.pedantic(mocap.solve_chains, args=(start, targets),
-                             kwargs={"tolerance": 6.5e-3, "max_iterations": 50, "limits": ARM_LIMITS if limited else None},
+                             kwargs={"tolerance": 6.5e-3, "max_iterations": 50, "limits": dict(enumerate(ARM_LIMITS)) if limited else None},
                              rounds=10, iterations=1, warmup_rounds=1)
     assert np.allclose(np.linalg.norm(np.diff(sol.positions, axis=1), axis=2), ARM_LENGTHS)
     if limited and target_set == "admissible":

@@ -43,8 +43,8 @@ def test_limited_arm(benchmark, threads, n_frames, n_threads):
     target = _hands(walk, body)["LeftHand"]
     limits = {"LeftArm": mocap.Limit.cone_deg(60, 60, 60, 60), "LeftForeArm": mocap.Limit.hinge_deg(-30, 120)}
     threads(n_threads)
-    mocap.solve_chain(walk[:100], "LeftHand", "LeftArm", target[:100], limits=limits)
-    _, report = benchmark.pedantic(mocap.solve_chain, args=(walk, "LeftHand", "LeftArm", target), kwargs={"limits": limits},
+    mocap.solve_chain(walk[:100], "LeftHand", target[:100], "LeftArm", limits=limits)
+    _, report = benchmark.pedantic(mocap.solve_chain, args=(walk, "LeftHand", target, "LeftArm"), kwargs={"limits": limits},
                                    rounds=3, iterations=1)
     assert np.isfinite(report.residual).all()
     benchmark.extra_info.update(frames=n_frames, threads=n_threads, frames_per_s=n_frames / benchmark.stats["min"],
@@ -61,8 +61,8 @@ def test_positions_to_rotations(benchmark, threads, n_frames, n_threads):
     wrist = body.joint("left_wrist")
     target = walk.fk(joints=[wrist]).positions[:, -1]
     threads(n_threads)
-    args = (walk, wrist, body.joint("left_shoulder"), target)
-    mocap.solve_chain(walk[:100], *args[1:3], target[:100], max_iterations=1)
+    args = (walk, wrist, target, body.joint("left_shoulder"))
+    mocap.solve_chain(walk[:100], wrist, target[:100], args[3], max_iterations=1)
     edited, _ = benchmark.pedantic(mocap.solve_chain, args=args, kwargs={"max_iterations": 1}, rounds=3, iterations=1)
     np.testing.assert_allclose(edited.fk(joints=[wrist]).positions[:, -1], target, atol=1e-6)
     benchmark.extra_info.update(frames=n_frames, threads=n_threads, frames_per_s=n_frames / benchmark.stats["min"])

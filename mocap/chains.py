@@ -1,8 +1,18 @@
 """Plain-array FABRIK entry point for single chains (for embedding and benchmarks), and the
-checks of the settings every solve takes."""
+checks of the settings every solve takes.
+
+Every solve (``solve_chains``, ``mocap.solve_chain``, ``mocap.solve_tree``, ``mocap.live``)
+takes the same three settings, as Caliko does: ``tolerance``, the largest distance of an
+effector from its target that counts as reached, in the positions' units (default
+``TOLERANCE`` times the chain's length); ``max_iterations``; ``min_change``, an iteration
+improving the distance by less than this (same units) ends the solve. The best pose seen is
+the one returned.
+"""
 
 import math
 import numbers
+import warnings
+from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
@@ -11,6 +21,21 @@ from kernels import fabrik, fabrik_limits
 
 MAX_ITERATIONS = 100_000  # the most iterations one solve may be given
 FAR = 1e6  # reaches: a target or pole farther than this from its chain's base is moved in along its line
+TOLERANCE = 1e-5  # of the chain's length (base to effector along its bones): the default tolerance of every solve
+
+
+class LimitKind(IntEnum):
+    """A joint limit's swing kind (the plain ints ``kernels.fabrik_limits`` takes): ``FREE`` any
+    direction, ``CONE`` an irregular cone, ``HINGE`` one axis."""
+
+    FREE = fabrik_limits.FREE
+    CONE = fabrik_limits.CONE
+    HINGE = fabrik_limits.HINGE
+
+
+def deprecated(message):
+    """A ``DeprecationWarning`` pointing at the caller of the public function that calls this."""
+    warnings.warn(message, DeprecationWarning, stacklevel=3)
 
 
 def shown(value, width=80):
@@ -64,18 +89,18 @@ def _twist_range(twist_min_deg, twist_max_deg):
 
 
 class Limit(NamedTuple):
-    """A joint limit for ``solve_chains`` (see ``kernels.fabrik_limits``): a kind (``FREE``,
-    ``CONE``, ``HINGE``) and six finite radians: the swing's four (a cone's angles in [0, pi], a
-    hinge's min <= max in [-pi, pi], then two unused), then the twist range about the bone
-    (-pi <= min <= max <= pi). Checked when solved (``solve_chains``)."""
+    """A joint limit for ``solve_chains`` (see ``kernels.fabrik_limits``): a ``LimitKind`` and six
+    finite radians: the swing's four (a cone's angles in [0, pi], a hinge's min <= max in
+    [-pi, pi], then two unused), then the twist range about the bone (-pi <= min <= max <= pi).
+    Checked when solved (``solve_chains``)."""
 
-    kind: int
+    kind: LimitKind
     bounds: tuple
 
     @staticmethod
     def free(twist_min_deg=-180, twist_max_deg=180):
         """A ball joint: any direction, twist in the range."""
-        return Limit(fabrik_limits.FREE, (0.0, 0.0, 0.0, 0.0) + _twist_range(twist_min_deg, twist_max_deg))
+        return Limit(LimitKind.FREE, (0.0, 0.0, 0.0, 0.0) + _twist_range(twist_min_deg, twist_max_deg))
 
     @staticmethod
     def cone_deg(pos_x, pos_y, neg_x, neg_y, twist_min_deg=-180, twist_max_deg=180):
@@ -84,14 +109,14 @@ class Limit(NamedTuple):
         bounds = np.radians([pos_x, pos_y, neg_x, neg_y])
         if not ((bounds >= 0) & (bounds <= np.pi)).all():
             raise ValueError(f"cone angles must lie in [0, 180] degrees, found {[pos_x, pos_y, neg_x, neg_y]}")
-        return Limit(fabrik_limits.CONE, tuple(bounds) + _twist_range(twist_min_deg, twist_max_deg))
+        return Limit(LimitKind.CONE, tuple(bounds) + _twist_range(twist_min_deg, twist_max_deg))
 
     @staticmethod
     def hinge_deg(min_deg, max_deg):
         """Hinge about the frame's x axis, angle from the neutral direction in [min, max]; no twist."""
         if not -180 <= min_deg <= max_deg <= 180:
             raise ValueError(f"hinge range must satisfy -180 <= min <= max <= 180, found [{min_deg}, {max_deg}]")
-        return Limit(fabrik_limits.HINGE, (np.radians(min_deg), np.radians(max_deg), 0.0, 0.0, 0.0, 0.0))
+        return Limit(LimitKind.HINGE, (np.radians(min_deg), np.radians(max_deg), 0.0, 0.0, 0.0, 0.0))
 
 
 def neutral_frames(positions):
@@ -144,26 +169,26 @@ def pulled_in(name, points, base, reach):
     return offsets, far
 
 
-def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change=0.0, poles=None, limits=None,
-                 frames=None, limit_frames=None):
+def solve_chains(positions, targets, *, tolerance=None, max_iterations=50, min_change=0.0, poles=None, limits=None,
+                 start_frames=None, limit_frames=None, frames=None):
     """Solve chains with FABRIK.
 
     positions: (B, n, 3) start poses; joint 0 of each chain is its fixed base and the bone lengths
     are taken from these positions (they must be > 0). targets: (B, 3), one per chain, or
     (F, B, 3), a path of F targets per chain, each step warm-started from the previous solution.
-    tolerance: end effector distance to the target that counts as reached, in the positions'
-    units (> 0). max_iterations: cap per solve. min_change: an iteration improving the residual
-    by less than this ends the solve (after one restart; see ``kernels.fabrik``). See
-    ``check_settings``.
+    tolerance, max_iterations, min_change: as every solve takes them (see the module; checked by
+    ``check_settings``), in the positions' units; the default tolerance is ``TOLERANCE`` times the
+    longest chain's length (the batch shares one).
     poles: optional points, shaped like ``targets``, that each solved chain's middle joint (the
     knee or elbow of a three-joint limb) turns towards, about its base-to-end axis.
-    limits: n - 1 ``Limit`` (one per joint that starts a bone), with ``frames`` (B, n - 1, 3, 3)
-    the bones' frames in the start pose (z along each bone; default ``neutral_frames(positions)``)
-    and ``limit_frames`` (B, n - 1, 3, 3) the limits' frames, joint 0's in the world and each
-    other's in its parent bone's frame (default: ``frames``, so that the start pose is every
-    limit's centre); not with ``poles``. Every returned pose satisfies the limits (a start pose
-    outside them is brought within first); along a path, each step's twists are still against the
-    start pose's frames.
+    limits: ``{bone k: Limit}`` for the bones from joint k to k + 1 (others free), with
+    ``start_frames`` (B, n - 1, 3, 3) the bones' frames in the start pose (z along each bone;
+    default ``neutral_frames(positions)``) and ``limit_frames`` (B, n - 1, 3, 3) the limits' frames,
+    joint 0's in the world and each other's in its parent bone's frame (default: ``start_frames``,
+    so that the start pose is every limit's centre); not with ``poles``. Every returned pose
+    satisfies the limits (a start pose outside them is brought within first); along a path, each
+    step's twists are still against the start pose's frames. (Deprecated: ``limits`` as a list of
+    n - 1 Limits, ``frames=`` for ``start_frames``.)
     Scale: the solve runs on offsets from each chain's base in units of a power of two above the
     batch's largest offset (exact), so no finite input overflows a square and the kernels' guards
     against tiny distances are relative to the chains' size. A target or pole farther than
@@ -173,6 +198,11 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
     results. ``ValueError`` for non-finite input, or a target whose distance overflows.
     Returns a ``ChainSolution``.
     """
+    if frames is not None:
+        if start_frames is not None:
+            raise ValueError("give start_frames (the bones' 3x3 frames) only; frames= is its deprecated name")
+        deprecated("solve_chains(frames=...) is deprecated: the bones' 3x3 frames are start_frames=")
+        start_frames = frames
     positions = np.ascontiguousarray(positions, dtype=np.float64)
     targets = np.ascontiguousarray(targets, dtype=np.float64)
     if positions.ndim != 3 or positions.shape[2] != 3 or positions.shape[1] < 2:
@@ -180,7 +210,6 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
     n_chains = positions.shape[0]
     if targets.shape not in ((n_chains, 3),) and not (targets.ndim == 3 and targets.shape[1:] == (n_chains, 3)):
         raise ValueError(f"targets must have shape ({n_chains}, 3) or (F, {n_chains}, 3), found {targets.shape}")
-    tolerance, max_iterations, min_change = check_settings(tolerance, max_iterations, min_change)
     _check_finite("targets", targets)
     _check_finite("positions", positions)
     if limits is not None and poles is not None:
@@ -197,12 +226,15 @@ def solve_chains(positions, targets, *, tolerance, max_iterations=50, min_change
         b, k = np.argwhere(~(lengths > 0))[0]
         raise ValueError(f"bone {k} of chain {b} has zero length (joints {k} and {k + 1} coincide)")
     reach = lengths.sum(1) * scale
+    if tolerance is None:
+        tolerance = TOLERANCE * reach.max(initial=0.0) if n_chains else 1.0
+    tolerance, max_iterations, min_change = check_settings(tolerance, max_iterations, min_change)
     goal, far = pulled_in("targets", targets, base, reach)
     goal /= scale
     settings = (tolerance / scale, max_iterations, min_change / scale)
     twists = None
     if limits is not None:
-        out, twists, iterations, residual = _solve_limited(local, lengths, goal, limits, frames, limit_frames, settings)
+        out, twists, iterations, residual = _solve_limited(local, lengths, goal, limits, start_frames, limit_frames, settings)
     elif targets.ndim == 2:
         out = np.empty_like(local)
         iterations = np.empty(n_chains, np.int64)
@@ -242,18 +274,34 @@ def _limit_table(limits):
             b = np.asarray(b, np.float64)
         except (TypeError, ValueError):
             kind, b = None, np.zeros(0)
-        ok = isinstance(kind, (int, np.integer)) and kind in (fabrik_limits.FREE, fabrik_limits.CONE, fabrik_limits.HINGE) \
+        ok = isinstance(kind, (int, np.integer)) and not isinstance(kind, bool) and kind in tuple(LimitKind) \
             and b.shape == (6,) and np.isfinite(b).all() and -np.pi <= b[4] <= b[5] <= np.pi
-        if ok and kind == fabrik_limits.CONE:
+        if ok and kind == LimitKind.CONE:
             ok = ((b[:4] >= 0) & (b[:4] <= np.pi)).all()
-        if ok and kind == fabrik_limits.HINGE:
+        if ok and kind == LimitKind.HINGE:
             ok = -np.pi <= b[0] <= b[1] <= np.pi
         if not ok:
-            raise ValueError(f"limits[{k}] must be a Limit (kind FREE, CONE or HINGE; six finite radians in range), "
+            raise ValueError(f"limits[{k}] must be a Limit (a LimitKind FREE, CONE or HINGE; six finite radians in range), "
                              f"found {shown(limit)}")
         kinds.append(kind)
         bounds.append(b)
     return fabrik_limits.limits_of(np.array(kinds, np.int64), np.array(bounds).reshape(-1, 6))
+
+
+def per_bone(limits, n_bones):
+    """The list of ``n_bones`` Limits of ``solve_chains``'s ``limits`` (``{bone: Limit}``, bones not
+    named free; a list of them, deprecated)."""
+    if isinstance(limits, (list, tuple)):
+        deprecated("solve_chains(limits=[...]) is deprecated: give {bone index: Limit} (bones not named are free)")
+        if len(limits) != n_bones:
+            raise ValueError(f"limits must give one Limit per bone ({n_bones}), found {len(limits)}")
+        return list(limits)
+    if not isinstance(limits, dict):
+        raise ValueError(f"limits must be {{bone index: Limit}}, found {shown(limits)}")
+    bad = [k for k in limits if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < n_bones]
+    if bad:
+        raise ValueError(f"limits: bones are numbered 0 to {n_bones - 1} (bone k runs from joint k to k + 1), found {shown(bad)}")
+    return [limits.get(k, Limit.free()) for k in range(n_bones)]
 
 
 def _solve_limited(positions, lengths, targets, limits, frames, limit_frames, settings):
@@ -261,18 +309,16 @@ def _solve_limited(positions, lengths, targets, limits, frames, limit_frames, se
     ``positions`` (B, n, 3), their ``lengths`` (B, n - 1) and ``targets`` (B, 3) or (F, B, 3),
     in the units of ``settings`` (tolerance, max_iterations, min_change)."""
     n_bones = positions.shape[1] - 1
-    if len(limits) != n_bones:
-        raise ValueError(f"limits must give one Limit per bone ({n_bones}), found {len(limits)}")
-    lim = _limit_table(limits)
+    lim = _limit_table(per_bone(limits, n_bones))
     shape = positions.shape[:1] + (n_bones, 3, 3)
     if frames is None:
         frames = neutral_frames(positions)
     else:
-        frames = _frames_arg("frames", frames, shape)
+        frames = _frames_arg("start_frames", frames, shape)
         along = np.einsum("bki,bki->bk", frames[..., 2], np.diff(positions, axis=1)) / lengths
         if not (along > 1 - 1e-9).all():
             b, k = np.argwhere(~(along > 1 - 1e-9))[0]
-            raise ValueError(f"frames: the z axis of bone {k} of chain {b} is not along the bone")
+            raise ValueError(f"start_frames: the z axis of bone {k} of chain {b} is not along the bone")
     if limit_frames is None:
         limit_frames = np.empty_like(frames)
         fabrik_limits.centred_limits(limit_frames, frames)

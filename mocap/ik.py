@@ -21,7 +21,7 @@ from kernels.fabrik_tree import solve_trees
 from kernels.pose import KEEP_LOCAL, KEEP_WORLD, positions_to_rotations, quats_to_euler_continuous
 from kernels import limb as limb_kernels
 from mocap.anatomy import Anatomy
-from mocap.chains import Limit, check_settings, norms, pulled_in, relative, shown, solve_chains
+from mocap.chains import TOLERANCE, check_settings, deprecated, norms, pulled_in, relative, shown, solve_chains
 from mocap.humanoid import humanoid
 
 _COINCIDENT = 1e-9  # skeleton units: a bone shorter than this over the whole range has no direction
@@ -152,53 +152,72 @@ def bend_twists(captured, solved):
     return twists
 
 
-def solve_chain(motion, effector, base, targets, *, frames=None, tolerance=None, max_iterations=50, pole=None,
-                bend_hint=None, limits=None, hold_orientation=False, keep_bend_axis=False):
+def _joint_like(value):
+    """Whether ``value`` names a joint (a name or an index) rather than giving points."""
+    return isinstance(value, (str, int, np.integer)) and not isinstance(value, bool)
+
+
+def solve_chain(motion, effector, targets, base, *, frames=None, tolerance=None, max_iterations=50, min_change=0.0,
+                pole=None, bend_hint=None, limits=None, anatomy=False, hold_orientation=False, keep_bend_axis=False):
     """Move ``effector`` onto ``targets`` by re-posing the joints from ``base`` (fixed) down to it.
 
-    targets: (3,) one world point, or (N, 3) one per frame of ``frames`` (a slice or frame
-    indices, default all).
-    tolerance: in the skeleton's units (default 1e-4 of the chain's reach). pole: (3,) or (N, 3)
-    world point the chain's middle joint turns towards (which way an elbow or knee points), or
-    ``"capture"``: the way it pointed in the capture, and where the capture holds the limb nearly
-    straight, towards ``bend_hint`` ((3,) or (N, 3) a direction; default: the capture's anyway).
-    limits: ``"anatomy"``, the humanoid's anatomical limits (``mocap.anatomy``, with its mapping
-    file's ``[limits]`` over the defaults: hip, shoulder and clavicle cones in the pelvis's or
-    chest's frame, knee and elbow hinges about the axis they bend about in the capture, ankle and
-    wrist cones; see ``Anatomy.chain_limits``), or ``{joint name: mocap.Limit}`` for joints of the
-    chain, each about the joint's captured bone direction in that frame (how far the edit may bend
-    it away from the capture), joints not named free. Not combined with ``pole``.
+    effector, base: joint names or indices. targets: (3,) one world point, or (N, 3) one per frame
+    of ``frames`` (a slice or frame indices, default all).
+    tolerance, max_iterations, min_change: as every solve takes them (``mocap.chains``), in the
+    skeleton's units; the default tolerance is ``TOLERANCE`` times the chain's length.
+    pole: (3,) or (N, 3) world point the chain's middle joint turns towards (which way an elbow or
+    knee points), or ``"capture"``: the way it pointed in the capture, and where the capture holds
+    the limb nearly straight, towards ``bend_hint`` ((3,) or (N, 3) a direction; default: the
+    capture's anyway).
+    limits: ``{joint name or index: mocap.Limit}`` for joints of the chain (each limiting the bone
+    it starts), each about the joint's captured bone direction in that frame (how far the edit
+    may bend it away from the capture), joints not named free. anatomy: the humanoid's
+    anatomical limits instead (``mocap.anatomy``, with its mapping file's ``[limits]`` over the
+    defaults: hip, shoulder and clavicle cones in the pelvis's or chest's frame, knee and elbow
+    hinges about the axis they bend about in the capture, ankle and wrist cones; see
+    ``Anatomy.chain_limits``). Neither is combined with ``pole``.
     hold_orientation: the effector keeps its captured world rotation (a planted foot stays as it
     was on the ground) instead of its local one. keep_bend_axis: for a three-joint limb, twist the
     upper bone so that the middle joint bends about the axis it bent about in the capture (no
-    elbow bending sideways in its upper arm's frame); not combined with ``limits``.
+    elbow bending sideways in its upper arm's frame); not combined with limits.
+    Deprecated, still working: the order ``(motion, effector, base, targets)`` and ``limits="anatomy"``.
     Returns ``(Motion, IKReport)``.
     """
+    if _joint_like(targets) and not _joint_like(base):
+        deprecated("solve_chain(motion, effector, base, targets) is deprecated: the order is (motion, effector, targets, base)")
+        targets, base = base, targets
+    if isinstance(limits, str):
+        if limits != "anatomy":
+            raise ValueError(f"limits must be {{joint: Limit}} (or anatomy=True), found {limits!r}")
+        deprecated('solve_chain(limits="anatomy") is deprecated: pass anatomy=True')
+        limits, anatomy = None, True
     chain = chain_joints(motion.skeleton, base, effector)
     f = _Frames(motion, frames, chain)
-    solved = _solve(f, chain, targets, tolerance, max_iterations, pole, bend_hint, limits, hold_orientation, keep_bend_axis)
+    solved = _solve(f, chain, targets, tolerance, max_iterations, min_change, pole, bend_hint, limits, anatomy, hold_orientation,
+                    keep_bend_axis)
     return f.write_back(*solved)
 
 
-def chain_rotations(motion, pose, frames, effector, base, targets, *, tolerance=None, max_iterations=50, pole=None,
-                    bend_hint=None, hold_orientation=False, keep_bend_axis=False):
+def chain_rotations(motion, pose, frames, effector, targets, base, *, tolerance=None, max_iterations=50, min_change=0.0,
+                    pole=None, bend_hint=None, hold_orientation=False, keep_bend_axis=False):
     """``solve_chain`` on a pose already computed: ``pose`` a ``WorldPose`` of all joints at
     ``frames`` (N,) (an edit's working pose, not necessarily ``motion``'s FK), the same options
-    but ``limits``.
+    but limits.
     Returns ``(joints (K,), local rotations (N, K, 4), IKReport)`` for the joints re-posed, the
     motion itself unchanged."""
     chain = chain_joints(motion.skeleton, base, effector)
     f = _Frames(motion, frames, pose=pose)
     new_pos, aim, effectors, goal, tolerance, iterations, twist = _solve(
-        f, chain, targets, tolerance, max_iterations, pole, bend_hint, None, hold_orientation, keep_bend_axis)
+        f, chain, targets, tolerance, max_iterations, min_change, pole, bend_hint, None, False, hold_orientation, keep_bend_axis)
     joints, local, residual = f.rotations(new_pos, aim, effectors, goal, twist)
     return joints, local, IKReport(f.index, iterations, residual, residual <= tolerance)
 
 
-def _solve(f, chain, targets, tolerance, max_iterations, pole, bend_hint, limits, hold_orientation, keep_bend_axis):
+def _solve(f, chain, targets, tolerance, max_iterations, min_change, pole, bend_hint, limits, anatomy, hold_orientation,
+           keep_bend_axis):
     """FABRIK on ``chain`` over the frames of ``f``: the arguments of ``_Frames.write_back``."""
     sk = f.motion.skeleton
-    check_settings(1.0 if tolerance is None else tolerance, max_iterations)
+    check_settings(1.0 if tolerance is None else tolerance, max_iterations, min_change)
     targets = f.targets(targets, "targets")
     if not f.index.size:  # no frames: nothing moves
         keep = np.full(f.pose.positions.shape[1], KEEP_LOCAL, np.int32)
@@ -210,29 +229,36 @@ def _solve(f, chain, targets, tolerance, max_iterations, pole, bend_hint, limits
     points = f.col[named]  # from here on, columns of the pose
     src_pos = f.pose.positions
     if tolerance is None:
-        tolerance = 1e-4 * norms(np.diff(src_pos[:, points], axis=1)).sum(1).max()
+        tolerance = TOLERANCE * norms(np.diff(src_pos[:, points], axis=1)).sum(1).max()
     if isinstance(pole, str):
         if pole != "capture" or points.size != 3:
             raise ValueError(f"pole must be points or 'capture' (for a three-joint limb), found {pole!r} for {points.size} joints")
         poles = capture_poles(src_pos[:, points], targets, None if bend_hint is None else f.targets(bend_hint, "bend_hint"))
     else:
         poles = None if pole is None else f.targets(pole, "pole")
-    per_bone = starts = limit_frames = None
-    if limits and pole is not None:
+    by_bone = starts = limit_frames = None
+    if (limits or anatomy) and pole is not None:
         raise ValueError("give either limits or a pole, not both (turning to the pole could break a limit)")
-    if isinstance(limits, str):
-        if limits != "anatomy":
-            raise ValueError(f"limits must be 'anatomy' or {{joint name: Limit}}, found {limits!r}")
-        anatomy = Anatomy(humanoid(sk), f.clip.fk())
-        per_bone, starts, limit_frames = anatomy.chain_limits(named, src_pos[:, points], f.pose.rotations, f.col)
+    if limits and anatomy:
+        raise ValueError("give either limits or anatomy=True, not both")
+    if anatomy:
+        per_bone, starts, limit_frames = Anatomy(humanoid(sk), f.clip.fk()).chain_limits(named, src_pos[:, points],
+                                                                                         f.pose.rotations, f.col)
+        by_bone = dict(enumerate(per_bone))
     elif limits:
-        names = {sk.names[j] for j in named[:-1]}
-        unknown = set(limits) - names
-        if unknown:
-            raise ValueError(f"limits name joints {sorted(unknown)} that start no bone of the chain {sorted(names)}")
-        per_bone = [limits.get(sk.names[j], Limit.free()) for j in named[:-1]]
-    sol = solve_chains(src_pos[:, points], targets, tolerance=tolerance, max_iterations=max_iterations, poles=poles,
-                       limits=per_bone, frames=starts, limit_frames=limit_frames)
+        if not isinstance(limits, dict):
+            raise ValueError(f"limits must be {{joint name or index: Limit}}, found {shown(limits)}")
+        bone = {int(j): k for k, j in enumerate(named[:-1])}
+        keyed = {}
+        for joint, limit in limits.items():
+            try:
+                keyed[bone[sk.index(joint)]] = limit
+            except (KeyError, IndexError, TypeError):
+                raise ValueError(f"limits name {shown(joint)}, which starts no bone of the chain "
+                                 f"{sorted(sk.names[j] for j in named[:-1])}") from None
+        by_bone = keyed
+    sol = solve_chains(src_pos[:, points], targets, tolerance=tolerance, max_iterations=max_iterations, min_change=min_change,
+                       poles=poles, limits=by_bone, start_frames=starts, limit_frames=limit_frames)
     new_pos = src_pos.copy()
     new_pos[:, points] = sol.positions
     aim = np.full(src_pos.shape[1], KEEP_LOCAL, np.int32)
@@ -256,7 +282,9 @@ def solve_tree(motion, targets, base, *, frames=None, weights=None, tolerance=No
     targets: ``{effector: (3,) or (N, 3)}`` by joint name. weights: ``{effector: w > 0}`` for the
     sub-base centroids (default 1 each): where targets pull a sub-base apart, heavier effectors
     get closer. tolerance: largest effector distance counted as reached, in the skeleton's
-    units (default 1e-4 of the largest base-to-effector chain). Returns ``(Motion, IKReport)``.
+    units (default ``TOLERANCE`` times the longest base-to-effector chain's length); with
+    max_iterations and min_change as every solve takes them (``mocap.chains``). Returns
+    ``(Motion, IKReport)``.
     """
     sk = motion.skeleton
     if not targets:
@@ -286,7 +314,7 @@ def solve_tree(motion, targets, base, *, frames=None, weights=None, tolerance=No
     start = f.pose.positions[:, joints]
     lengths = f.bone_lengths(joints)
     if tolerance is None:
-        tolerance = 1e-4 * max(lengths[:, np.isin(joints, c)].sum(1).max(initial=0.0) for c in chains)
+        tolerance = TOLERANCE * max(lengths[:, np.isin(joints, c)].sum(1).max(initial=0.0) for c in chains)
     # Solved as solve_chains solves (see there): offsets from the base, scaled; far targets pulled in.
     rel, scale = relative(start)
     reach = np.stack([lengths[:, np.isin(joints, c[1:])].sum(1) for c in chains], axis=1)  # (N, E)

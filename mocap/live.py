@@ -9,15 +9,17 @@ import numpy as np
 
 from kernels.fabrik import apply_poles, solve_chains
 from kernels.pose import KEEP_LOCAL, positions_to_rotations
-from mocap.chains import check_settings
+from mocap.chains import TOLERANCE, check_settings
 from mocap.ik import bend_twists, capture_poles, chain_joints
 
 
 class LiveChain:
     """``effector`` moved onto a target by re-posing the joints from ``base`` (names or indices),
-    the middle joint of a three-joint limb bending the way the capture bends it."""
+    the middle joint of a three-joint limb bending the way the capture bends it. tolerance,
+    max_iterations, min_change: as every solve takes them (``mocap.chains``; default tolerance
+    ``TOLERANCE`` times the chain's length in the first frame)."""
 
-    def __init__(self, motion, effector, base, tolerance=None, max_iterations=50):
+    def __init__(self, motion, effector, base, tolerance=None, max_iterations=50, min_change=0.0):
         sk = motion.skeleton
         self.motion = motion
         chain = chain_joints(sk, base, effector)
@@ -25,8 +27,8 @@ class LiveChain:
         lengths = np.linalg.norm(np.diff(rest[chain], axis=0), axis=1)
         self.points = chain[np.concatenate([[True], lengths > 1e-9])]
         self.lengths = np.ascontiguousarray(lengths[lengths > 1e-9][None])
-        self.tolerance, self.max_iterations, _ = check_settings(1e-5 * self.lengths.sum() if tolerance is None else tolerance,
-                                                                max_iterations)
+        self.settings = check_settings(TOLERANCE * self.lengths.sum() if tolerance is None else tolerance, max_iterations,
+                                       min_change)
         self.aim = np.full(sk.n_joints, KEEP_LOCAL, np.int32)
         self.aim[self.points[:-1]] = self.points[1:]
 
@@ -37,8 +39,7 @@ class LiveChain:
         start = np.ascontiguousarray(src_pos[:, self.points])
         solved = np.empty_like(start)
         target = np.asarray(target, np.float64).reshape(1, 3)
-        solve_chains(solved, np.empty(1, np.int64), np.empty(1), start, self.lengths, target, self.tolerance,
-                     self.max_iterations, 0.0)
+        solve_chains(solved, np.empty(1, np.int64), np.empty(1), start, self.lengths, target, *self.settings)
         twist = np.zeros(src_pos.shape[:2])
         if self.points.size == 3:
             apply_poles(solved, capture_poles(start, target))

@@ -346,7 +346,7 @@ def _match_span(motion, src, src_body, dst_body, rest, top, bottom, turned, sour
     along = np.sum((pivot - base) * ray, axis=1)
     gap = reach**2 - np.sum((pivot - base) ** 2, axis=1) + along**2  # > 0 where the ray meets that sphere
     goal = base + ray * (along + np.sqrt(np.maximum(gap, 0.0)))[:, None]
-    motion, _ = solve_chain(motion, int(chain[-1]), int(chain[1]), goal, tolerance=1e-6 * reach)
+    motion, _ = solve_chain(motion, int(chain[-1]), goal, int(chain[1]), tolerance=1e-6 * reach)
     parent = motion.fk(joints=[int(chain[-2])])
     local = quat_mul(parent.rotations[:, -1] * CONJ, turned)
     return write_rotations(motion, np.arange(motion.n_frames), chain[-1:], np.ascontiguousarray(local[:, None]))

@@ -1,8 +1,11 @@
 """Rotation conversions over arrays of any leading shape (wrappers of ``kernels.rotations``).
 
-Quaternions ``(w, x, y, z)``; radians; Euler orders are strings of three axes such as ``"ZYX"``
-(Tait-Bryan, the six BVH uses) or ``"ZXZ"`` (proper Euler), composed intrinsically:
-``R = R_Z(a) @ R_Y(b) @ R_X(c)`` for ``"ZYX"``, as scipy's upper-case orders.
+Quaternions ``(w, x, y, z)``; radians. Euler orders are strings of three axes, as scipy's
+``Rotation.from_euler`` reads them: upper case ``"ZYX"`` (Tait-Bryan, the six BVH uses) or
+``"ZXZ"`` (proper Euler) is intrinsic, ``R = R_Z(a) @ R_Y(b) @ R_X(c)`` for ``"ZYX"`` (each turn
+about the axes the previous ones moved: how BVH channels compose); lower case ``"xyz"`` is
+extrinsic, each turn about the fixed world axes, ``R = R_z(c) @ R_y(b) @ R_x(a)``, the same as
+``"ZYX"`` with the angles reversed.
 """
 
 import numpy as np
@@ -11,30 +14,39 @@ from kernels import rotations as k
 
 
 def order_axes(order):
-    """Axis codes of an intrinsic Euler order: ``"ZYX" -> (2, 1, 0)``, ``"ZXZ" -> (2, 0, 2)``."""
-    up = order.upper()
-    if len(up) != 3 or set(up) - set("XYZ") or up[0] == up[1] or up[1] == up[2]:
-        raise ValueError(f"expected an Euler order such as 'ZYX' or 'ZXZ', found {order!r}")
-    return np.array(["XYZ".index(a) for a in up], np.int32)
+    """Axis codes of an Euler order as composed intrinsically: ``"ZYX" -> (2, 1, 0)``, ``"ZXZ" ->
+    (2, 0, 2)``; an extrinsic (lower-case) order reversed: ``"xyz" -> (2, 1, 0)``."""
+    up = order.upper() if isinstance(order, str) else ""
+    if len(up) != 3 or set(up) - set("XYZ") or up[0] == up[1] or up[1] == up[2] or order not in (up, up.lower()):
+        raise ValueError(f"expected an Euler order such as 'ZYX' or 'ZXZ' (intrinsic) or 'xyz' (extrinsic, as scipy's "
+                         f"lower case), found {order!r}")
+    return np.array(["XYZ".index(a) for a in (up if order == up else up[::-1])], np.int32)
+
+
+def _extrinsic(order):
+    return order.islower()
 
 
 def euler_to_quat(angles, order):
-    """angles: (..., 3) radians about the axes of ``order``. Returns (..., 4) quaternions."""
+    """angles: (..., 3) radians about the axes of ``order``, in its order. Returns (..., 4) quaternions."""
+    axes = order_axes(order)
     angles = np.asarray(angles, np.float64)
-    flat = np.ascontiguousarray(angles.reshape(-1, 1, 3))
+    flat = np.ascontiguousarray(angles.reshape(-1, 1, 3)[..., ::-1] if _extrinsic(order) else angles.reshape(-1, 1, 3))
     out = np.empty((flat.shape[0], 1, 4))
-    k.euler_to_quat(out, flat, order_axes(order)[None])
+    k.euler_to_quat(out, flat, axes[None])
     return out.reshape(angles.shape[:-1] + (4,))
 
 
 def quat_to_euler(quats, order):
-    """quats: (..., 4). Returns (..., 3) radians; the middle angle is in [-pi/2, pi/2] for
-    Tait-Bryan orders and in [0, pi] for proper Euler orders."""
+    """quats: (..., 4). Returns (..., 3) radians about the axes of ``order``, in its order; the
+    middle angle is in [-pi/2, pi/2] for Tait-Bryan orders and in [0, pi] for proper Euler orders."""
+    axes = order_axes(order)
     quats = np.asarray(quats, np.float64)
     flat = np.ascontiguousarray(quats.reshape(-1, 1, 4))
     out = np.empty((flat.shape[0], 1, 3))
-    k.quat_to_euler(out, flat, order_axes(order)[None])
-    return out.reshape(quats.shape[:-1] + (3,))
+    k.quat_to_euler(out, flat, axes[None])
+    out = out[..., ::-1] if _extrinsic(order) else out
+    return np.ascontiguousarray(out).reshape(quats.shape[:-1] + (3,))
 
 
 def quat_to_matrix(quats):

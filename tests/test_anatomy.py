@@ -123,9 +123,9 @@ def test_anatomical_limits_hold_in_ik_where_free_ik_breaks_them(walk, walk_anato
     before = anatomy.broken(fk.positions, fk.rotations, roles=roles)
     targets = fk.positions[:, end] + np.random.default_rng(3).normal(size=(walk.n_frames, 3)) * 8
     names = walk.skeleton.names
-    limited, _ = mocap.solve_chain(walk, names[end], names[base], targets, limits="anatomy")
+    limited, _ = mocap.solve_chain(walk, names[end], targets, names[base], anatomy=True)
     assert _new_breaks(anatomy, limited, before, roles) == dict.fromkeys(roles, 0)
-    free, _ = mocap.solve_chain(walk, names[end], names[base], targets)
+    free, _ = mocap.solve_chain(walk, names[end], targets, names[base])
     assert sum(_new_breaks(anatomy, free, before, roles).values()) > 20  # the targets do ask for it
 
 
@@ -138,7 +138,7 @@ def test_anatomical_ik_reaches_the_captures_own_arm_poses_bending_the_elbow_abou
     arm = np.einsum("nji,nj->ni", chest[other], fk.positions[other, wr] - fk.positions[other, sh])
     targets = fk.positions[:, sh] + np.einsum("nij,nj->ni", chest, arm)
     names = walk.skeleton.names
-    out, report = mocap.solve_chain(walk, names[wr], names[sh], targets, limits="anatomy")
+    out, report = mocap.solve_chain(walk, names[wr], targets, names[sh], anatomy=True)
     assert report.reached.mean() > 0.95
     pose = out.fk()
 
@@ -156,10 +156,10 @@ def test_anatomical_ik_reaches_the_captures_own_arm_poses_bending_the_elbow_abou
 
 
 def test_anatomical_ik_validates(walk):
-    with pytest.raises(ValueError, match="'anatomy'"):
-        mocap.solve_chain(walk, "LeftHand", "LeftArm", np.zeros(3), limits="anatomic")
+    with pytest.raises(ValueError, match="anatomy=True"):
+        mocap.solve_chain(walk, "LeftHand", np.zeros(3), "LeftArm", limits="anatomic")
     with pytest.raises(ValueError, match="either limits or a pole"):
-        mocap.solve_chain(walk, "LeftHand", "LeftArm", np.zeros(3), limits="anatomy", pole=np.ones(3))
+        mocap.solve_chain(walk, "LeftHand", np.zeros(3), "LeftArm", anatomy=True, pole=np.ones(3))
 
 
 def test_anatomical_ik_keeps_the_limits_on_every_clip(clip):
@@ -180,5 +180,5 @@ def test_anatomical_ik_keeps_the_limits_on_every_clip(clip):
         b, e = body.joint(base), body.joint(end)
         targets = fk.positions[:, e] + rng.normal(size=(clip.n_frames, 3)) * 0.1 * np.ptp(fk.positions[:, :, 1])
         before = anatomy.broken(fk.positions, fk.rotations, roles=roles)
-        limited, _ = mocap.solve_chain(clip, names[e], names[b], targets, limits="anatomy")
+        limited, _ = mocap.solve_chain(clip, names[e], targets, names[b], anatomy=True)
         assert _new_breaks(anatomy, limited, before, roles) == dict.fromkeys(roles, 0), (base, end)

@@ -326,7 +326,7 @@ def test_live_chain_matches_the_clip_edit(walk):
     pose = walk.fk(np.array([250])).positions[0]
     target = pose[shoulder] + 0.8 * (pose[wrist] - pose[shoulder]) + [0.0, 1.5, 1.5]
     positions, rotations = LiveChain(walk, wrist, shoulder).pose(250, target)
-    edited, _ = solve_chain(walk, wrist, shoulder, target, frames=np.array([250]), pole="capture", keep_bend_axis=True,
+    edited, _ = solve_chain(walk, wrist, target, shoulder, frames=np.array([250]), pole="capture", keep_bend_axis=True,
                             tolerance=1e-5 * 7.58)
     again = edited.fk(np.array([250]))
     assert np.linalg.norm(positions[wrist] - target) < 1e-3

@@ -6,7 +6,7 @@ from scipy.spatial.transform import Rotation
 
 import mocap
 from kernels import fabrik_limits
-from mocap import Limit
+from mocap import Limit, LimitKind
 from mocap.chains import neutral_frames
 
 rng = np.random.default_rng(21)
@@ -61,7 +61,7 @@ def twist_angles(bones, limit):
 def violation(limit, local):
     """How far (>= 0 is inside) directions (B, 3) are from violating ``limit``."""
     a0, a1, a2, a3 = limit.bounds[:4]
-    if limit.kind == fabrik_limits.CONE:
+    if limit.kind == LimitKind.CONE:
         phi = np.arctan2(np.hypot(local[:, 0], local[:, 1]), local[:, 2])
         az = np.arctan2(local[:, 1], local[:, 0])
         tx, ty = phi * np.cos(az), phi * np.sin(az)
@@ -71,7 +71,7 @@ def violation(limit, local):
             ex = np.where(a > 0, (tx / a) ** 2, np.where(np.abs(tx) < 1e-9, 0.0, np.inf))
             ey = np.where(b > 0, (ty / b) ** 2, np.where(np.abs(ty) < 1e-9, 0.0, np.inf))
         return ex + ey - 1.0
-    if limit.kind == fabrik_limits.HINGE:
+    if limit.kind == LimitKind.HINGE:
         alpha = np.arctan2(-local[:, 1], local[:, 2])
         return np.maximum(np.abs(local[:, 0]) - 1e-12, np.maximum(a0 - alpha, alpha - a1))  # in the plane, in range
     return np.full(len(local), -1.0)
@@ -88,7 +88,7 @@ def assert_within(limits, start, final, twists):
     for k, lim in enumerate(limits):
         assert violation(lim, local[:, k]).max() <= 1e-9, (k, lim)
         lo, hi = lim.bounds[4:]
-        if lim.kind != fabrik_limits.HINGE and hi - lo < 2 * np.pi:
+        if lim.kind != LimitKind.HINGE and hi - lo < 2 * np.pi:
             assert (twist[:, k] >= lo - 1e-9).all() and (twist[:, k] <= hi + 1e-9).all(), (k, lim)
 
 
@@ -114,12 +114,12 @@ def test_no_returned_pose_violates_its_limits(seed):
     start = np.concatenate([np.zeros((500, 1, 3)), np.cumsum(steps, axis=1)], axis=1)
     limits = random_limits(n - 1)
     targets = rng.normal(size=(500, 3)) * 3
-    sol = mocap.solve_chains(start, targets, tolerance=1e-6, limits=limits)
+    sol = mocap.solve_chains(start, targets, tolerance=1e-6, limits=dict(enumerate(limits)))
     assert_within(limits, start, sol.positions, sol.twists)
     np.testing.assert_allclose(np.linalg.norm(np.diff(sol.positions, axis=1), axis=2),
                                np.linalg.norm(steps, axis=2), rtol=1e-9)
     np.testing.assert_allclose(sol.residual, np.linalg.norm(sol.positions[:, -1] - targets, axis=1), atol=1e-12)
-    path = mocap.solve_chains(start[:100], rng.normal(size=(4, 100, 3)) * 3, tolerance=1e-6, limits=limits)  # warm steps
+    path = mocap.solve_chains(start[:100], rng.normal(size=(4, 100, 3)) * 3, tolerance=1e-6, limits=dict(enumerate(limits)))  # warm steps
     for step in range(4):
         assert_within(limits, start[:100], path.positions[step], path.twists[step])
 
@@ -128,7 +128,7 @@ def test_zero_width_limits_lock_the_joints():
     start = np.zeros((50, 4, 3))
     start[:, :, 0] = np.arange(4)
     sol = mocap.solve_chains(start, rng.normal(size=(50, 3)) * 2, tolerance=1e-6,
-                             limits=[Limit.cone_deg(0, 0, 0, 0)] * 3)
+                             limits=dict.fromkeys(range(3), Limit.cone_deg(0, 0, 0, 0)))
     np.testing.assert_allclose(sol.positions, start, atol=1e-12)
 
 
@@ -138,10 +138,10 @@ ARM_LENGTHS = np.array([3.0, 2.5, 1.0])
 
 def _admissible_direction(limit, n):
     """(n, 3) directions uniform in the limit's swing range, in its frame."""
-    if limit.kind == fabrik_limits.HINGE:
+    if limit.kind == LimitKind.HINGE:
         alpha = rng.uniform(*limit.bounds[:2], n)
         return np.stack([np.zeros(n), -np.sin(alpha), np.cos(alpha)], axis=1)
-    if limit.kind == fabrik_limits.FREE:
+    if limit.kind == LimitKind.FREE:
         v = rng.normal(size=(n, 3))
         return v / np.linalg.norm(v, axis=1, keepdims=True)
     a0, a1, a2, a3 = limit.bounds[:4]
@@ -175,14 +175,14 @@ def _arm_problems(limits, n=1000):
 
 def test_free_limits_converge_like_plain_fabrik():
     start, targets = _arm_problems([Limit.free()] * 3)
-    sol = mocap.solve_chains(start, targets, tolerance=1e-3, limits=[Limit.free()] * 3)
+    sol = mocap.solve_chains(start, targets, tolerance=1e-3, limits=dict.fromkeys(range(3), Limit.free()))
     assert np.mean(sol.residual <= 1e-3) > 0.99
 
 
 def test_limited_solves_never_end_worse_than_their_admissible_start():
     start, targets = _arm_problems(ARM)
-    one = mocap.solve_chains(start, targets, tolerance=1e-3, limits=ARM, max_iterations=1)
-    many = mocap.solve_chains(start, targets, tolerance=1e-3, limits=ARM, max_iterations=50)
+    one = mocap.solve_chains(start, targets, tolerance=1e-3, limits=dict(enumerate(ARM)), max_iterations=1)
+    many = mocap.solve_chains(start, targets, tolerance=1e-3, limits=dict(enumerate(ARM)), max_iterations=50)
     assert (many.residual <= one.residual + 1e-12).all()
 
 
@@ -196,7 +196,7 @@ def test_admissible_targets_are_reached(limits, share):
     """Targets of random poses within the limits, tolerance 1e-3 of the reach, 50 iterations; in
     few iterations (the held limits make the steps' linear model hold: 2.4 to 3.1 on average)."""
     start, targets = _arm_problems(limits)
-    sol = mocap.solve_chains(start, targets, tolerance=6.5e-3, limits=limits, max_iterations=50)
+    sol = mocap.solve_chains(start, targets, tolerance=6.5e-3, limits=dict(enumerate(limits)), max_iterations=50)
     assert np.mean(sol.residual <= 6.5e-3) >= share
     assert sol.iterations.mean() < 3.5
 
@@ -225,16 +225,16 @@ def test_limited_paths_keep_the_limits_and_warm_start():
     start, ends = _arm_problems(limits, n=40)
     start = start[:20]
     path = np.linspace(ends[:20], ends[20:], 25)  # (25, 20, 3)
-    sol = mocap.solve_chains(start, path, tolerance=6.5e-3, limits=limits)
+    sol = mocap.solve_chains(start, path, tolerance=6.5e-3, limits=dict(enumerate(limits)))
     assert sol.positions.shape == (25, 20, 4, 3) and sol.twists.shape == (25, 20, 3) and sol.iterations.shape == (25, 20)
-    np.testing.assert_allclose(sol.positions[0], mocap.solve_chains(start, path[0], tolerance=6.5e-3, limits=limits).positions,
+    np.testing.assert_allclose(sol.positions[0], mocap.solve_chains(start, path[0], tolerance=6.5e-3, limits=dict(enumerate(limits))).positions,
                                atol=1e-12)
     for step in range(25):
         assert_within(limits, start, sol.positions[step], sol.twists[step])
-    cold = mocap.solve_chains(np.tile(start, (25, 1, 1)), path.reshape(-1, 3), tolerance=6.5e-3, limits=limits)
+    cold = mocap.solve_chains(np.tile(start, (25, 1, 1)), path.reshape(-1, 3), tolerance=6.5e-3, limits=dict(enumerate(limits)))
     assert sol.iterations[1:].mean() < 0.7 * cold.iterations.reshape(25, 20)[1:].mean()
     with pytest.raises(ValueError, match="limits or poles"):
-        mocap.solve_chains(start, path[0], tolerance=1e-3, limits=limits, poles=path[0])
+        mocap.solve_chains(start, path[0], tolerance=1e-3, limits=dict(enumerate(limits)), poles=path[0])
 
 
 def test_limit_constructors_validate():
@@ -242,9 +242,9 @@ def test_limit_constructors_validate():
         Limit.cone_deg(10, 10, 200, 10)
     with pytest.raises(ValueError, match="hinge range"):
         Limit.hinge_deg(30, 10)
-    with pytest.raises(ValueError, match="one Limit per bone"):
+    with pytest.raises(ValueError, match="bones are numbered 0 to 0"):
         mocap.solve_chains(np.array([[[0, 0, 0], [1.0, 0, 0]]]), np.ones((1, 3)), tolerance=1e-3,
-                           limits=[Limit.free()] * 2)
+                           limits=dict.fromkeys(range(2), Limit.free()))
 
 
 def test_the_solver_body_runs_unjitted_alike():
@@ -273,5 +273,5 @@ def test_a_straight_chain_with_its_target_on_its_line_bends(limits):
     start = np.zeros((3, 4, 3))
     start[:, 1:, 2] = np.cumsum(ARM_LENGTHS)
     targets = np.array([[0.0, 0.0, 3.0], [0.0, 0.0, 0.0], [0.0, 0.0, -2.0]])
-    sol = mocap.solve_chains(start, targets, tolerance=1e-3, limits=limits)
+    sol = mocap.solve_chains(start, targets, tolerance=1e-3, limits=dict(enumerate(limits)))
     assert (sol.residual <= 1e-3).all()

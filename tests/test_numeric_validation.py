@@ -16,7 +16,7 @@ from mocap.edit.tasks import blend_frames
 from mocap.live import LiveChain
 
 STRAIGHT = np.array([[[0.0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]]])
-ARM = [Limit.cone_deg(40, 40, 40, 40), Limit.hinge_deg(0, 120), Limit.cone_deg(30, 30, 30, 30, 0, 0)]
+ARM = {0: Limit.cone_deg(40, 40, 40, 40), 1: Limit.hinge_deg(0, 120), 2: Limit.cone_deg(30, 30, 30, 30, 0, 0)}
 
 
 def bone_lengths(positions):
@@ -97,7 +97,7 @@ def test_bad_settings_are_refused_by_name(bad, match, limits):
 ], ids=["kind 99", "nan", "twist reversed", "hinge reversed", "cone past pi", "float kind", "five bounds", "a string"])
 def test_bad_limits_are_refused_at_solve(limit):
     with pytest.raises(ValueError, match=r"limits\[1\] must be a Limit .* found"):
-        mocap.solve_chains(STRAIGHT, [[1, 1, 0]], tolerance=1e-3, limits=[Limit.free(), limit, Limit.free()])
+        mocap.solve_chains(STRAIGHT, [[1, 1, 0]], tolerance=1e-3, limits={1: limit})
 
 
 @pytest.mark.parametrize("limits", [None, ARM], ids=["free", "limited"])
@@ -112,9 +112,9 @@ def test_empty_batches_give_empty_results(shape, limits):
 
 def test_solve_chain_and_tree_check_frames_and_settings(walk):
     with pytest.raises(ValueError, match=r"frames \[9999\]: index 9999 is out of bounds"):
-        mocap.solve_chain(walk, "LeftHand", "LeftArm", [0, 10, 0], frames=[9999])
+        mocap.solve_chain(walk, "LeftHand", [0, 10, 0], "LeftArm", frames=[9999])
     with pytest.raises(ValueError, match="frames must be a slice or ascending frame indices"):
-        mocap.solve_chain(walk, "LeftHand", "LeftArm", [0, 10, 0], frames=[5, 3])
+        mocap.solve_chain(walk, "LeftHand", [0, 10, 0], "LeftArm", frames=[5, 3])
     with pytest.raises(ValueError, match="tolerance must be > 0 and finite, found nan"):
         mocap.solve_tree(walk, {"LeftHand": [0, 10, 0]}, "Hips", tolerance=np.nan)
     with pytest.raises(ValueError, match="max_iterations must be an integer"):
@@ -128,8 +128,8 @@ def test_solve_chain_and_tree_check_frames_and_settings(walk):
 
 
 def test_empty_frames_solve_to_nothing(walk):
-    for edited, report in [mocap.solve_chain(walk, "LeftHand", "LeftArm", [0, 10, 0], frames=[]),
-                           mocap.solve_chain(walk, "LeftHand", "LeftArm", [0, 10, 0], frames=slice(5, 5), limits="anatomy"),
+    for edited, report in [mocap.solve_chain(walk, "LeftHand", [0, 10, 0], "LeftArm", frames=[]),
+                           mocap.solve_chain(walk, "LeftHand", [0, 10, 0], "LeftArm", frames=slice(5, 5), anatomy=True),
                            mocap.solve_tree(walk, {"LeftHand": [0, 10, 0], "RightHand": [0, 10, 0]}, "Hips", frames=[])]:
         np.testing.assert_array_equal(edited.channels, walk.channels)
         assert report.frames.size == report.residual.size == report.iterations.size == report.reached.size == 0
@@ -139,7 +139,7 @@ def test_empty_frames_solve_to_nothing(walk):
 def test_far_targets_on_a_clip_point_the_arm_at_them(walk, solve):
     target = np.array([0.0, 1e300, 0.0])
     if solve == "chain":
-        edited, report = mocap.solve_chain(walk, "LeftHand", "LeftArm", target, frames=[1])
+        edited, report = mocap.solve_chain(walk, "LeftHand", target, "LeftArm", frames=[1])
     else:
         edited, report = mocap.solve_tree(walk, {"LeftHand": target}, "LeftArm", frames=[1])
     pos = edited.fk(np.array([1])).positions[0]

@@ -13,7 +13,7 @@ def reach_edit(walk):
     sk = walk.skeleton
     p = walk.fk().positions
     targets = p[100:200, sk.index("LeftHand")] + [0.0, 2.0, 1.5]
-    edited, report = solve_chain(walk, "LeftHand", "LeftShoulder", targets, frames=slice(100, 200), tolerance=1e-6)
+    edited, report = solve_chain(walk, "LeftHand", targets, "LeftShoulder", frames=slice(100, 200), tolerance=1e-6)
     return edited, report, targets
 
 
@@ -73,7 +73,7 @@ def test_zero_length_bones_move_rigidly():
     foot = sk.index("LeftFoot")
     p = walk.fk().positions
     targets = p[10:20, foot] + [0.0, 1.0, 0.0]
-    edited, report = solve_chain(walk, "LeftFoot", "Hips", targets, frames=slice(10, 20), tolerance=1e-6)
+    edited, report = solve_chain(walk, "LeftFoot", targets, "Hips", frames=slice(10, 20), tolerance=1e-6)
     assert report.reached.all()
     q = edited.fk().positions
     np.testing.assert_allclose(q[10:20, foot], targets, atol=1e-6)
@@ -111,9 +111,9 @@ def test_chain_errors(walk):
     with pytest.raises(ValueError, match="not an ancestor"):
         chain_joints(walk.skeleton, "RightArm", "LeftHand")
     with pytest.raises(ValueError, match=r"targets must have shape \(3,\) or \(10, 3\)"):
-        solve_chain(walk, "LeftHand", "LeftShoulder", np.zeros((5, 3)), frames=slice(0, 10))
+        solve_chain(walk, "LeftHand", np.zeros((5, 3)), "LeftShoulder", frames=slice(0, 10))
     with pytest.raises(KeyError, match="no joint named"):
-        solve_chain(walk, "LeftHnd", "LeftShoulder", np.zeros(3))
+        solve_chain(walk, "LeftHnd", np.zeros(3), "LeftShoulder")
 
 
 def test_pole_points_the_knee(walk):
@@ -123,7 +123,7 @@ def test_pole_points_the_knee(walk):
     frames = slice(30, 40)
     targets = p[frames, foot] + [0.0, 3.0, 0.0]
     pole = p[frames, knee] + [20.0, 0.0, 0.0]  # far to the side
-    edited, report = solve_chain(walk, "LeftFoot", "LeftUpLeg", targets, frames=frames, pole=pole, tolerance=1e-6)
+    edited, report = solve_chain(walk, "LeftFoot", targets, "LeftUpLeg", frames=frames, pole=pole, tolerance=1e-6)
     assert report.reached.all()
     q = edited.fk().positions[frames]
     u = q[:, foot] - q[:, hip]
@@ -143,7 +143,7 @@ def test_limits_on_a_clip_bound_the_change_from_the_capture(walk):
     frames = slice(0, 40)
     targets = p[frames, sk.index("LeftHand")] + [0.0, 6.0, 0.0]
     limits = {"LeftArm": mocap.Limit.cone_deg(20, 20, 20, 20), "LeftForeArm": mocap.Limit.hinge_deg(-10, 10)}
-    edited, report = solve_chain(walk, "LeftHand", "LeftShoulder", targets, frames=frames, limits=limits)
+    edited, report = solve_chain(walk, "LeftHand", targets, "LeftShoulder", frames=frames, limits=limits)
     assert report.reached.mean() < 1  # the limits hold the hand back
     a, b = walk[frames].fk(), edited[frames].fk()
     shoulder, arm, fore, hand = (sk.index(n) for n in ("LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand"))
@@ -153,8 +153,8 @@ def test_limits_on_a_clip_bound_the_change_from_the_capture(walk):
         v = Rotation.from_quat(b.rotations[:, parent], scalar_first=True).inv().apply(b.positions[:, c] - b.positions[:, j])
         cos = np.einsum("ij,ij->i", u, v) / np.linalg.norm(u, axis=1) / np.linalg.norm(v, axis=1)
         assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() <= bound + 1e-4  # degrees, after Euler and FK
-    with pytest.raises(ValueError, match="start no bone"):
-        solve_chain(walk, "LeftHand", "LeftShoulder", targets, frames=frames, limits={"Head": limits["LeftArm"]})
+    with pytest.raises(ValueError, match="starts no bone"):
+        solve_chain(walk, "LeftHand", targets, "LeftShoulder", frames=frames, limits={"Head": limits["LeftArm"]})
 
 
 def test_angular_rates_match_scipy(walk):

@@ -11,7 +11,7 @@ from mocap import rotations as r
 
 TAIT_BRYAN = ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]
 PROPER = ["XYX", "XZX", "YXY", "YZY", "ZXZ", "ZYZ"]
-ORDERS = TAIT_BRYAN + PROPER
+ORDERS = TAIT_BRYAN + PROPER + [o.lower() for o in TAIT_BRYAN + PROPER]  # lower case: extrinsic, as scipy's
 rng = np.random.default_rng(7)
 
 
@@ -23,7 +23,7 @@ def same_rotation(q1, q2, atol=1e-12):
 
 def special_angles(order):
     """Gimbal-lock middle angles and half and whole turns, with random outer angles."""
-    middles = [math.pi / 2, -math.pi / 2] if order in TAIT_BRYAN else [0.0, math.pi]
+    middles = [math.pi / 2, -math.pi / 2] if order.upper() in TAIT_BRYAN else [0.0, math.pi]
     rows = []
     for mid in middles + [math.pi, -math.pi, 0.0]:
         for _ in range(5):
@@ -43,7 +43,7 @@ def test_euler_to_quat_matches_scipy(order):
 @pytest.mark.parametrize("order", ORDERS)
 def test_quat_to_euler_matches_scipy_and_round_trips(order):
     angles = rng.uniform(-3, 3, (500, 3))
-    angles[:, 1] = rng.uniform(-1.5, 1.5, 500) if order in TAIT_BRYAN else rng.uniform(0.05, 3.09, 500)
+    angles[:, 1] = rng.uniform(-1.5, 1.5, 500) if order.upper() in TAIT_BRYAN else rng.uniform(0.05, 3.09, 500)
     quats = Rotation.from_euler(order, angles).as_quat(scalar_first=True)
     back = r.quat_to_euler(quats, order)
     np.testing.assert_allclose(back, angles, atol=1e-10)
@@ -56,7 +56,7 @@ def test_quat_to_euler_at_gimbal_lock_and_half_turns(order):
     quats = Rotation.from_euler(order, angles).as_quat(scalar_first=True)
     back = r.quat_to_euler(quats, order)
     assert same_rotation(r.euler_to_quat(back, order), quats, atol=1e-9)
-    lo, hi = (-math.pi / 2, math.pi / 2) if order in TAIT_BRYAN else (0.0, math.pi)
+    lo, hi = (-math.pi / 2, math.pi / 2) if order.upper() in TAIT_BRYAN else (0.0, math.pi)
     assert np.all((back[:, 1] >= lo - 1e-12) & (back[:, 1] <= hi + 1e-12))
 
 
@@ -96,9 +96,18 @@ def test_kernels_jitted_and_plain_python_agree(name):
 
 
 def test_bad_order_is_a_clear_error():
-    for bad in ["ZZX", "XY", "ABC", "XYZX"]:
+    for bad in ["ZZX", "XY", "ABC", "XYZX", "xYz", "zzx", 3]:
         with pytest.raises(ValueError, match="Euler order"):
             r.order_axes(bad)
+
+
+def test_lower_case_orders_are_extrinsic_as_scipy():
+    """The trap of issue 18: "xyz" once meant intrinsic XYZ ([0.887, ...] where scipy gives [0.913, ...])."""
+    angles = np.array([0.3, -0.5, 0.9])
+    np.testing.assert_allclose(r.euler_to_quat(angles, "xyz"), Rotation.from_euler("xyz", angles).as_quat(scalar_first=True),
+                               atol=1e-15)
+    assert not same_rotation(r.euler_to_quat(angles, "xyz"), r.euler_to_quat(angles, "XYZ"), atol=1e-3)
+    assert same_rotation(r.euler_to_quat(angles, "xyz"), r.euler_to_quat(angles[::-1], "ZYX"))
 
 
 def test_row_products_match_scipy_and_numpy_broadcast():

@@ -303,7 +303,7 @@ def _solve_limb(s, name, frames, targets, max_iterations, hold=False):
     chain = body.path(base, j)
     if not (name in FEET + HANDS and chain.size == 3):
         before = pose.at(frames)
-        joints, local, rep = chain_rotations(s.source, before, frames, j, base, targets, tolerance=s.tolerance,
+        joints, local, rep = chain_rotations(s.source, before, frames, j, targets, base, tolerance=s.tolerance,
                                              max_iterations=max_iterations, hold_orientation=hold)
         pose.set_rotations(frames, joints, local)
         s.record(j, frames, targets, rep.iterations)
