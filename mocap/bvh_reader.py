@@ -49,6 +49,7 @@ _WORD = re.compile(rb"\S*")
 _COUNT = re.compile(rb"\+?\d{1,18}")  # a count int64 holds
 MAX_NAME = 128  # bytes of a joint name
 LIMIT = 1e12  # largest magnitude read as a number: every sum, square and product of FK and IK stays finite
+KEEP = "(keep it: allow_nan=True; on the command line, mocap info, fk or convert --allow-nan)"
 FRAME_TIME = (1e-6, 1e4)  # seconds: the frame times read
 
 
@@ -136,8 +137,7 @@ class _Tokens:
             raise self.src.error(self.at, f"expected {what} (a number), found {_describe(tok)}")
         value = float(tok)
         if not allow_nan and not abs(value) <= LIMIT:
-            raise self.src.error(self.at, f"{what} is {_describe(tok)}, not a finite number within +-{LIMIT:g} "
-                                          "(pass allow_nan=True to keep it)")
+            raise self.src.error(self.at, f"{what} is {_describe(tok)}, not a finite number within +-{LIMIT:g} {KEEP}")
         return value
 
 
@@ -361,8 +361,7 @@ def _parse_rows(src, lo, n_cols, allow_nan, last=True):
         outside = [p for p in outside if p >= 0]
     if outside and not allow_nan:
         p = min(outside)
-        problems.append((p, f"expected a finite number within +-{LIMIT:g}, found {_describe(_TOKEN.match(data, p).group())} "
-                            "(pass allow_nan=True to keep it)"))
+        problems.append((p, f"expected a finite number within +-{LIMIT:g}, found {_describe(_TOKEN.match(data, p).group())} {KEEP}"))
     if problems:
         raise src.error(*min(problems))
     return values, partial

@@ -81,7 +81,7 @@ def save(motion, path, overwrite_input=False, allow_nan=False):
             bad = sum(int(np.count_nonzero(~(np.abs(values[a:a + ROWS]) <= LIMIT))) for a in range(0, len(values), ROWS))
             if bad:
                 raise ValueError(f"cannot write {path}: {bad:,} {what} values are NaN, infinite or beyond "
-                                 f"+-{LIMIT:g} (allow_nan=True writes them)")
+                                 f"+-{LIMIT:g} (allow_nan=True writes them; on the command line, mocap convert --allow-nan)")
     def write(f):  # a block of rows at a time: the text of the whole clip is never held
         f.write(_header_text(motion).encode("utf-8"))
         for a in range(0, motion.n_frames, ROWS):

@@ -1,6 +1,7 @@
 """The ``mocap`` command line. Exit status: 0 success, 1 bad input, 2 bad usage."""
 
 import argparse
+import importlib.util
 import json
 import os
 import sys
@@ -24,7 +25,9 @@ from mocap.npz import FK_FRAMES, write_poses
 from mocap.rotations import bounds
 
 SAMPLE = "cmu_12_01_walk.bvh"
-VIEWER_INSTALL = "from a checkout: pip install -e '.[viewer]'; from a wheel: pip install 'fabrik-mocap[viewer]'"
+PACKAGES = {"moderngl": "moderngl", "moderngl_window": "moderngl-window", "PIL": "pillow", "pygltflib": "pygltflib",
+            "trimesh": "trimesh"}  # module -> the distribution of fabrik-mocap's base install that brings it
+ALLOW_NAN = "keep NaN, infinite and out-of-range values (beyond +-1e12) as read instead of refusing the file"
 MESSAGE_WIDTH = 2000  # characters at most of an error message (a megabyte token is not echoed whole)
 
 
@@ -171,7 +174,7 @@ def _print_summary(s, out):
 
 
 def cmd_info(args):
-    s = summary(blocks(args.file))
+    s = summary(blocks(args.file, allow_nan=args.allow_nan))
     if args.json:
         print(json.dumps(s, indent=2))
     else:
@@ -194,11 +197,11 @@ def cmd_fk(args):
     _suffix(args.output, (".npz",), "-o")
     f = args.frames
     if (f.start or 0) >= 0 and (f.stop or 0) >= 0:  # read only the rows wanted, a block at a time
-        parts = list(blocks(args.file, f))
+        parts = list(blocks(args.file, f, allow_nan=args.allow_nan))
         n = sum(p.n_frames for p in parts)
         frames = (f.start or 0) + (f.step or 1) * np.arange(n)
     else:  # counted from the end: the whole clip first
-        motion = load(args.file)
+        motion = load(args.file, allow_nan=args.allow_nan)
         parts, frames = [motion[f]], np.arange(motion.n_frames)[f]
     if not frames.size:
         raise ValueError(f"--frames selects no frames of {args.file}")
@@ -209,8 +212,8 @@ def cmd_fk(args):
 def cmd_convert(args):
     check_outputs({"OUTPUT": args.output}, {"INPUT": args.input}, args.force)
     _suffix(args.output, (".bvh",), "OUTPUT")
-    motion = load(args.input)
-    save(motion, args.output, overwrite_input=args.force)
+    motion = load(args.input, allow_nan=args.allow_nan)
+    save(motion, args.output, overwrite_input=args.force, allow_nan=args.allow_nan)
     print(f"{args.output}: {motion.n_frames} frames")
 
 
@@ -414,14 +417,20 @@ def floor_spec(text):
     return "under" if text == "under" else finite_number(text)
 
 
+def needs(what, *modules):
+    """``RuntimeError`` (one line, the exact install command) where ``modules`` (keys of
+    ``PACKAGES``) cannot be imported: called before a command does any work."""
+    missing = [PACKAGES[m] for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        raise RuntimeError(f"{what} needs {', '.join(missing)}, which fabrik-mocap installs but this Python lacks: "
+                           f"pip install {' '.join(missing)} (or reinstall: pip install -e . in a checkout, "
+                           f"pip install fabrik-mocap from a wheel)")
+
+
 def _user_body(args, motion):
     """The user's mesh named by --mesh bound to ``motion``'s skeleton, or None (a generated body)."""
     if not args.mesh:
         return None
-    try:
-        import trimesh  # noqa: F401
-    except ImportError as e:
-        raise RuntimeError(f"--mesh needs trimesh (pip install 'fabrik-mocap[viewer]'): {e}") from None
     from viewer.user_mesh import bound_mesh
 
     return bound_mesh(args.mesh, motion)
@@ -432,10 +441,9 @@ NO_DISPLAY = ("mocap view needs a display ({why}); without one, `mocap render IN
 
 
 def cmd_view(args):
-    try:
-        from viewer.window import run
-    except ImportError as e:
-        raise RuntimeError(f"the viewer needs the viewer extra ({VIEWER_INSTALL}): {e}") from None
+    needs("mocap view", "moderngl", "moderngl_window", "PIL", *(["trimesh"] if args.mesh else []))
+    from viewer.window import run
+
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise RuntimeError(NO_DISPLAY.format(why="DISPLAY is not set"))
     scene, _, script, motion, boxes, markers, original = _staged(args)
@@ -449,10 +457,9 @@ def cmd_view(args):
 
 
 def cmd_render(args):
-    try:
-        from viewer.clip import contact_sheet, mp4_writer, render_clip, save_png
-    except ImportError as e:
-        raise RuntimeError(f"rendering needs the viewer extra ({VIEWER_INSTALL}): {e}") from None
+    needs("mocap render", "moderngl", "PIL", *(["trimesh"] if args.mesh else []))
+    from viewer.clip import contact_sheet, mp4_writer, render_clip, save_png
+
     scene, clip, script, motion, boxes, markers, _ = _staged(args)
     frames = np.arange(motion.n_frames)[args.frames]
     if frames.size == 0:
@@ -488,14 +495,11 @@ def cmd_render(args):
 
 def cmd_export(args):
     """A clip (edited with --script) to glTF 2.0: skeleton, animation and the body skinned to it."""
+    needs("mocap export", "pygltflib", *(["trimesh"] if args.mesh else []))
     from mocap.gltf import write_glb
+    from viewer.mesh import body_mesh, skeleton_bones
 
     _suffix(args.output, (".glb",), "-o")
-    try:
-        import pygltflib  # noqa: F401
-    except ImportError:
-        raise RuntimeError(f"glTF export needs pygltflib ({VIEWER_INSTALL})") from None
-    from viewer.mesh import body_mesh, skeleton_bones
 
     scene, clip, script, motion, _, _, _ = _staged(args)
     check_outputs({"-o": args.output}, {"IN.bvh|SCENE": args.input, "the scene's clip": clip, "--script": script,
@@ -769,6 +773,7 @@ def parser():
     s = sub.add_parser("info", help="describe a BVH file", description="Joints, channels, frames, bounding box, warnings.")
     s.add_argument("file")
     s.add_argument("--json", action="store_true", help="print JSON")
+    s.add_argument("--allow-nan", action="store_true", help=ALLOW_NAN)
     s.set_defaults(run=cmd_info)
 
     s = sub.add_parser("fk", help="world positions and rotations to .npz",
@@ -776,12 +781,14 @@ def parser():
     s.add_argument("file")
     s.add_argument("-o", "--output", required=True, help="output .npz")
     _fk_options(s)
+    s.add_argument("--allow-nan", action="store_true", help=ALLOW_NAN)
     s.set_defaults(run=cmd_fk)
 
     s = sub.add_parser("convert", help="normalised rewrite of a BVH file", description="Read and write back (round trip).")
     s.add_argument("input")
     s.add_argument("output")
     s.add_argument("--force", action="store_true", help="allow OUTPUT to be INPUT")
+    s.add_argument("--allow-nan", action="store_true", help=ALLOW_NAN + " and write them")
     s.set_defaults(run=cmd_convert)
 
     s = sub.add_parser("edit", help="edit a clip: reach, plant feet (FABRIK)",
