@@ -19,9 +19,12 @@ two arms; a file may name them. As in the original work the body then splits int
 meeting at those two sub-bases: ``trunk`` (pelvis to chest), ``head`` (chest to head), the arms
 (chest to wrist) and the legs (pelvis to ankle). Effectors are named by body part, the same on
 every skeleton: ``left_hand``, ``right_hand`` (the wrists), ``left_foot``, ``right_foot`` (the
-ankles) and ``head``.
+ankles) and ``head``; any joint may be named as an effector too. A skeleton whose every joint
+name starts with one prefix ending in a separator (``rig_Hips``, ``rig_LeftArm``, ...) is matched
+with the prefix where no mapping fits its names as they are.
 """
 
+import os
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -34,6 +37,7 @@ from mocap.chains import shown
 from mocap.files import read_table
 
 SIDES = ("left", "right")
+SEPARATORS = "_:|.-"  # what ends a prefix every joint name shares (rig_, mixamorig:, Armature|)
 LIMB_ROLES = ("clavicle", "shoulder", "elbow", "wrist", "hip", "knee", "ankle", "toe")
 OPTIONAL = {"pelvis", "chest"} | {f"{s}_{r}" for s in SIDES for r in ("clavicle", "toe")}
 ROLES = ("pelvis", "chest", "head") + tuple(f"{s}_{r}" for s in SIDES for r in LIMB_ROLES)
@@ -57,11 +61,12 @@ class Mapping:
     source: str = None
     limits: dict = None  # {joint type: degrees} over ``mocap.anatomy.DEFAULTS``
 
-    def resolve(self, skeleton):
-        """``({role: joint index}, {role: names tried})`` for the roles found and the missing ones."""
+    def resolve(self, skeleton, prefix=""):
+        """``({role: joint index}, {role: names tried})`` for the roles found and the missing ones,
+        each name looked up with ``prefix`` before it."""
         found, missing = {}, {}
         for role, names in self.joints.items():
-            hit = next((n for n in names if n in skeleton._index), None)
+            hit = next((prefix + n for n in names if prefix + n in skeleton._index), None)
             if hit is None:
                 missing[role] = names
             else:
@@ -168,15 +173,20 @@ class Humanoid:
             return self.joints[effector.split("_")[0] + "_hip"], self.effector(effector)
         if effector == "head":
             return self.joints["chest"], self.joints["head"]
-        j = self.effector(effector)
-        base = j
-        for _ in range(2):
-            if self.skeleton.parents[base] < 0:
-                break
-            base = int(self.skeleton.parents[base])
-        if base == j:
-            raise ValueError(f"joint {effector!r} has no parent to move it from")
-        return base, j
+        return joint_limb(self.skeleton, self.effector(effector)), self.effector(effector)
+
+
+def joint_limb(skeleton, j):
+    """The base of the chain that moves joint ``j`` as an effector named by its joint name: its
+    grandparent (its parent below a root); ``ValueError`` for a root."""
+    base = j
+    for _ in range(2):
+        if skeleton.parents[base] < 0:
+            break
+        base = int(skeleton.parents[base])
+    if base == j:
+        raise ValueError(f"joint {skeleton.names[j]!r} has no parent to move it from")
+    return base
 
 
 def _ancestors(skeleton, j):
@@ -192,13 +202,21 @@ def _common_ancestor(skeleton, a, b):
     return next(j for j in _ancestors(skeleton, b) if j in up)
 
 
-def _fit(skeleton, mapping):
-    """``(Humanoid, None)``, or ``(None, reason)`` where the mapping does not fit."""
-    found, _ = mapping.resolve(skeleton)
+def name_prefix(skeleton):
+    """The prefix all the skeleton's joint names share, up to its last ``SEPARATORS`` character
+    (``"rig_"`` for ``rig_Hips``, ``rig_LeftArm``, ...), or ``""``."""
+    common = os.path.commonprefix([n for n, e in zip(skeleton.names, skeleton.end_site) if not e])
+    return common[:max(common.rfind(c) for c in SEPARATORS) + 1]
+
+
+def _fit(skeleton, mapping, prefix=""):
+    """``(Humanoid, None)``, or ``(None, reason)`` where the mapping does not fit (its names
+    looked up with ``prefix``)."""
+    found, _ = mapping.resolve(skeleton, prefix)
     required = [r for r in ROLES if r not in OPTIONAL and r not in found]
     if required:
         names = ", ".join(f"{r} ({' or '.join(map(repr, mapping.joints.get(r, ('unnamed',))))})" for r in required)
-        return None, f"lacks {names}"
+        return None, f"lacks {names}" + (f" (each tried with the prefix {prefix!r})" if prefix else "")
     sk = skeleton
     found.setdefault("chest", _common_ancestor(sk, found["left_shoulder"], found["right_shoulder"]))
     found.setdefault("pelvis", _common_ancestor(sk, found["left_hip"], found["right_hip"]))
@@ -221,26 +239,32 @@ def humanoid(skeleton, mapping=None):
 
     mapping: a ``Mapping``, a mapping file's path, the name of a shipped one, or None to detect:
     of the shipped mappings that fit (every required role found, the structure consistent),
-    the one with most signature joints present, then most roles found.
+    the one with most signature joints present, then most roles found; names are tried as they
+    are, then (where nothing fits) with the skeleton's ``name_prefix``.
     ``ValueError`` saying what could not be mapped and how to write a mapping file.
     """
+    prefixes = dict.fromkeys(["", name_prefix(skeleton)])
     if mapping is not None:
         if isinstance(mapping, (str, Path)):
             shipped = shipped_mappings()
             mapping = shipped[mapping] if str(mapping) in shipped else load_mapping(mapping)
-        body, why = _fit(skeleton, mapping)
-        if body is None:
-            raise ValueError(f"mapping {mapping.name!r} does not fit this skeleton: it {why}")
-        return body
-    fits, reasons = [], {}
-    for m in shipped_mappings().values():
-        body, why = _fit(skeleton, m)
-        if body is None:
-            reasons[m.name] = why
-        else:
-            fits.append((sum(n in skeleton._index for n in m.signature), len(m.resolve(skeleton)[0]), m.name, body))
-    if fits:
-        return max(fits, key=lambda f: f[:2])[3]
+        for prefix in prefixes:
+            body, why = _fit(skeleton, mapping, prefix)
+            if body is not None:
+                return body
+        raise ValueError(f"mapping {mapping.name!r} does not fit this skeleton: it {why}")
+    reasons = {}
+    for prefix in prefixes:
+        fits = []
+        for m in shipped_mappings().values():
+            body, why = _fit(skeleton, m, prefix)
+            if body is None:
+                reasons.setdefault(m.name, why)
+            else:
+                fits.append((sum(prefix + n in skeleton._index for n in m.signature), len(m.resolve(skeleton, prefix)[0]), m.name,
+                             body))
+        if fits:
+            return max(fits, key=lambda f: f[:2])[3]
     joints = [n for n, e in zip(skeleton.names, skeleton.end_site) if not e]
     nearest = min(reasons, key=lambda n: reasons[n].count("("))
     listed = ", ".join(joints[:100]) + (f", ... ({len(joints)} in all)" if len(joints) > 100 else "")

@@ -2,6 +2,8 @@
 the command line's flag, raw joint names as effectors without a humanoid mapping."""
 
 import importlib.util
+import json
+import re
 import tomllib
 from pathlib import Path
 
@@ -11,6 +13,9 @@ import pytest
 import mocap
 from mocap import cli
 from mocap.cli import main, sample_path
+from mocap.edit import Reach
+from mocap.humanoid import humanoid, name_prefix
+from mocap.joint_reach import reach_joints
 
 ROOT = Path(__file__).resolve().parent.parent
 NAN_CLIP = b"""HIERARCHY
@@ -75,3 +80,45 @@ def test_a_missing_package_is_one_line_naming_the_install_before_any_work(capsys
     assert status == 1 and printed == ""
     assert f"pip install {package} " in err and "pip install -e ." in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+TAIL = ("HIERARCHY\nROOT Base\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+        + "".join(f"{' ' * k}JOINT {name}\n{' ' * k}{{\n{' ' * k} OFFSET 0 1 0\n{' ' * k} CHANNELS 3 Zrotation Xrotation Yrotation\n"
+                  for k, name in enumerate(["Seg1", "Seg2", "Tip"], 1))
+        + "    End Site\n    {\n     OFFSET 0 1 0\n    }\n" + "".join(f"{' ' * k}}}\n" for k in (3, 2, 1)) + "}\n"
+        + "MOTION\nFrames: 40\nFrame Time: 0.033333\n" + "0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n" * 40)
+
+
+def test_a_prefixed_rig_is_mapped_and_its_joint_names_reach(capsys, tmp_path):
+    """A rig_-prefixed CMU walk: detected as cmu (names tried with the prefix), raw joint effector edited."""
+    text = sample_path().read_text()
+    rig = tmp_path / "rig.bvh"
+    rig.write_text(re.sub(r"^(\s*(?:ROOT|JOINT)\s+)(\S+)", r"\1rig_\2", text, flags=re.M))
+    motion = mocap.load(rig)
+    assert name_prefix(motion.skeleton) == "rig_"
+    body = humanoid(motion.skeleton)
+    assert body.mapping.name == "cmu" and motion.skeleton.names[body.joint("left_wrist")] == "rig_LeftHand"
+    status, out, err = run(capsys, "edit", rig, "--reach", "rig_LeftHand@200:260=5,16,4", "-o", tmp_path / "out.bvh")
+    assert status == 0 and err == "" and "mapping cmu" in out and "reach rig_LeftHand [200, 260)" in out
+    edited = mocap.load(tmp_path / "out.bvh")
+    np.testing.assert_array_equal(edited.channels[:200], motion.channels[:200])
+    assert not np.array_equal(edited.channels[200:260], motion.channels[200:260])
+
+
+def test_raw_joint_names_reach_on_a_skeleton_no_mapping_fits(capsys, tmp_path):
+    tail = tmp_path / "tail.bvh"
+    tail.write_text(TAIL)
+    status, out, err = run(capsys, "edit", tail, "--reach", "Tip@10:30=1,2,0", "-o", tmp_path / "out.bvh",
+                           "--report", tmp_path / "r.json")
+    assert status == 0 and err == "" and "no humanoid mapping" in out and "reach Tip [10, 30) from Seg1: 100%" in out
+    report = json.loads((tmp_path / "r.json").read_text())
+    assert report["mapping"] is None and report["tasks"][0]["reached"] == 1.0 and report["unmet"] == []
+    source, edited = mocap.load(tail), mocap.load(tmp_path / "out.bvh")
+    tip = edited.fk(joints=["Tip"]).positions[:, -1]
+    np.testing.assert_allclose(tip[16:24], np.tile([1.0, 2.0, 0.0], (8, 1)), atol=1e-4)  # held between the eases (6 frames)
+    np.testing.assert_array_equal(edited.channels[:10], source.channels[:10])
+    np.testing.assert_array_equal(edited.channels[30:], source.channels[30:])
+    status, _, err = run(capsys, "edit", tail, "--reach", "left_hand@10:30=1,2,0", "-o", tmp_path / "no.bvh")
+    assert status == 1 and "no shipped joint-name mapping fits" in err
+    with pytest.raises(ValueError, match="waypoints need a humanoid"):
+        reach_joints(source, [Reach("Tip", (1, 2, 0), 10, 30, via=((1, 1, 1),))])
