@@ -8,8 +8,9 @@
 - ``kernels.fabrik_tree``: FABRIK on trees with several effectors and centroid sub-bases;
 - ``kernels.fabrik_limits``: FABRIK on chains with cone and hinge joint limits;
 - ``kernels.pose``: solved positions back to rotations (twist kept) and continuous Euler angles;
-- ``kernels.feet``: which of a foot's heel and toe holds it on the ground;
-- ``kernels.limb``: three-joint limbs' poles, twists and continuous bends.
+- ``kernels.feet``: which of a foot's heel and toe holds it on the ground, and when it is down;
+- ``kernels.limb``: three-joint limbs' poles, twists and their closed-form solve;
+- ``kernels.anatomy``: joints outside their anatomical limits.
 
 Kernels trust their inputs; ``mocap`` validates. ``warmup()`` compiles everything (the compiled
 code is cached on disk, so this is slow once per install).
@@ -40,6 +41,7 @@ def warmup():
     fk.forward_kinematics_local(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], np.zeros((1, 3)), np.zeros((1, 1, 3)),
                                 np.zeros(1, np.int64), q + [1.0, 0, 0, 0], np.zeros(1, np.int64), np.zeros(1, np.int64), one - 1)
     feet.pivots(np.empty(2, np.int64), np.ones((2, 2), np.bool_), np.ones((2, 2), np.bool_), np.ones((2, 2)), 1.5)
+    feet.hold_contacts(np.empty(2, np.bool_), np.ones(2, np.bool_), np.ones(2, np.bool_), 1, 1)
     buf = np.frombuffer(b"1 2 3\n", np.uint8)
     bounds = np.empty(2, np.int64)
     bvh_text.line_bounds(bounds, buf, 0, len(buf))
@@ -73,13 +75,14 @@ def warmup():
                      np.array([-1, 2, -1]), np.full(3, 0.5), unit, unit)
     limb.capture_poles(np.empty((1, 3)), chain, np.ones((1, 3)), np.ones((1, 3)), True, 0.1)
     limb.bend_twists(np.empty(1), chain, chain, 0.1)
-    limb.continuous_bends(np.empty(2), np.zeros(2), np.ones(2), np.zeros(2), np.ones(2, np.bool_), 0.03)
+    limb.two_bone(np.empty((1, 3, 4)), np.empty(1), np.zeros((1, 4, 3)), np.ones((1, 4, 4)), np.ones(3), np.ones((1, 3)),
+                  np.ones(1, np.bool_), np.zeros((0, 3)), np.ones(1), False, np.zeros(0), 0.03)
     flags = np.empty(1, np.bool_)
     anatomy.cone_outside(flags, chain, quats, 0, 1, 0, np.eye(3), 1.0, 0, np.ones(4))
     anatomy.hinge_outside(flags, chain, 0, 1, 2, 0.0, 1.0)
     pose.write_nearest_euler(np.zeros((1, 9)), quats, np.ones((1, 3), np.bool_), np.arange(9, dtype=np.int32).reshape(3, 3),
                              np.tile(axes, (3, 1)))
-    pose.angular_velocities(np.empty((2, 1, 3)), np.zeros((3, 3)), np.array([[0, 1, 2]], np.int32), axes, 0.01)
+    pose.angular_velocities(np.empty((2, 1, 3)), quats, 0.01)
     effector_of = np.array([-1, -1, 0], np.int32)
     fabrik_tree.solve_trees(np.empty_like(chain), its, res, chain, np.ones((1, 3)), parents, effector_of, np.ones(3),
                             np.ones((1, 1, 3)), 1e-3, 10, 0.0)

@@ -18,3 +18,38 @@ def pivots(pivot, down, firm, speed, switch):
         if current < 0 or (best != current and firm[f, best] and (not down[f, current] or speed[f, best] * switch < speed[f, current])):
             current = best
         pivot[f] = current
+
+
+@kernel
+def hold_contacts(out, down, loose, grow, gap):
+    """out: (F,) bool: ``down`` (F,) bool with each run of True grown into the ``loose`` (F,)
+    frames on either side, at most ``grow`` frames each way, then the runs of False between two
+    contacts at most ``gap`` frames long closed."""
+    n = down.shape[0]
+    out[:] = down
+    f = 0
+    while f < n:
+        if not down[f]:
+            f += 1
+            continue
+        a = f
+        while f < n and down[f]:
+            f += 1
+        lo = a
+        while lo > max(a - grow, 0) and loose[lo - 1]:
+            lo -= 1
+            out[lo] = True
+        hi = f
+        while hi < min(f + grow, n) and loose[hi]:
+            out[hi] = True
+            hi += 1
+    f = 0
+    while f < n:
+        if out[f]:
+            f += 1
+            continue
+        a = f
+        while f < n and not out[f]:
+            f += 1
+        if a > 0 and f < n and f - a <= gap:
+            out[a:f] = True

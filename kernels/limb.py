@@ -1,11 +1,12 @@
 """Three-joint limbs (shoulder, elbow, wrist; hip, knee, ankle): which way the middle joint
 points, the upper bone's twist that keeps the capture's bend axis (positions (N, 3, 3) per
-problem: base, middle, end), and which of a hinge's two bends to a given reach continues the
-frame before's."""
+problem: base, middle, end), and the closed-form solve that bends and swings a limb onto a
+target (``two_bone``)."""
 
 import math
 
 from kernels.jit import kernel, prange
+from kernels.rotations import quat_mul, quat_rotate
 
 
 @kernel
@@ -98,21 +99,101 @@ def bend_twists(twists, captured, solved, bend_sure):
 
 
 @kernel
-def continuous_bends(bend, turn1, turn2, flexed, restart, near):
-    """bend: (N,) out, of each row's two turns ``turn1``, ``turn2`` (N,) of a middle joint about
-    its hinge (radians), the one that keeps its signed bend (``flexed`` (N,) + the turn) nearest
-    the row before's; where neither is ``near`` radians nearer than the other, and at a ``restart`` (N,)
-    bool (the rows' first frame, or one after a gap), the one on the side the joint is bent to
-    (forwards when it is straighter than ``near``), then the smaller turn."""
+def _turn(ax, ay, az, angle):
+    """The quaternion turning by ``angle`` radians about unit ``a``."""
+    c, s = math.cos(0.5 * angle), math.sin(0.5 * angle)
+    return c, ax * s, ay * s, az * s
+
+
+@kernel
+def _swing(ax, ay, az, bx, by, bz):
+    """The shortest-arc unit quaternion turning direction a onto direction b."""
+    ax, ay, az = _unit(ax, ay, az)
+    bx, by, bz = _unit(bx, by, bz)
+    cx, cy, cz = _cross(ax, ay, az, bx, by, bz)
+    w = 1.0 + _dot(ax, ay, az, bx, by, bz)
+    size = max(math.sqrt(w * w + cx * cx + cy * cy + cz * cz), 1e-300)
+    return w / size, cx / size, cy / size, cz / size
+
+
+@kernel
+def two_bone(local, sides, positions, rotations, axis, targets, restart, poles, hold, blend, given_sides, near):
+    """Local rotations that put a limb's end on its target, or as near as it reaches, row by row.
+
+    positions, rotations: (N, 4, 3), (N, 4, 4) world poses of the limb's parent joint, upper,
+    middle and end joints (``rotations[:, 0]`` the identity for a limb without a parent).
+    axis: (3,) the middle joint's hinge axis in the upper joint's frame. targets: (N, 3).
+    restart: (N,) bool, a row whose frame does not follow the row before's. poles: (N, 3), or
+    (0, 3) for none: the middle joint turned towards them about the limb's line. hold: (N,) how
+    much the end keeps its world rotation (1) rather than its local one (0); ``blend``: whether
+    any row is below 1 (the end's rotation is then the normalised blend in every row).
+    given_sides: (N,) +1 or -1, which way each row's middle joint bends, or (0,) for continuing
+    from row to row: of the two bends that make the limb as long as the distance to the target,
+    the one keeping the signed bend nearest the row before's; where neither is ``near`` radians
+    nearer, and at a restart, the one on the side the joint is bent to (forwards when straighter
+    than ``near``), then the smaller. local: (N, 3, 4) out, the upper, middle and end joints'
+    new local rotations; sides: (N,) out, which way each middle joint now bends (straight
+    counts as forwards).
+    """
     prev = 0.0
-    for i in range(bend.shape[0]):
-        a, b = flexed[i] + turn1[i], flexed[i] + turn2[i]
-        side = 1.0 if flexed[i] > -near else -1.0
-        on1, on2 = side * a >= 0.0, side * b >= 0.0
-        pick1 = abs(turn1[i]) <= abs(turn2[i]) if on1 == on2 else on1
-        if not restart[i]:
-            d1, d2 = abs(a - prev), abs(b - prev)
-            if abs(d1 - d2) > near:
-                pick1 = d1 < d2
-        bend[i] = turn1[i] if pick1 else turn2[i]
-        prev = flexed[i] + bend[i]
+    for i in range(targets.shape[0]):
+        p, r = positions[i], rotations[i]
+        ux, uy, uz = p[2, 0] - p[1, 0], p[2, 1] - p[1, 1], p[2, 2] - p[1, 2]
+        vx, vy, vz = p[3, 0] - p[2, 0], p[3, 1] - p[2, 1], p[3, 2] - p[2, 2]
+        tx, ty, tz = targets[i, 0] - p[1, 0], targets[i, 1] - p[1, 1], targets[i, 2] - p[1, 2]
+        nx, ny, nz = quat_rotate(r[1, 0], r[1, 1], r[1, 2], r[1, 3], axis[0], axis[1], axis[2])
+        d = _dot(vx, vy, vz, nx, ny, nz)
+        ax, ay, az = vx - d * nx, vy - d * ny, vz - d * nz  # v across the hinge axis
+        # |u + turn(v)|^2 = |u|^2 + |v|^2 + 2 (p + q cos t + r sin t): the bend t that makes it |target - hip|^2
+        pp = d * _dot(ux, uy, uz, nx, ny, nz)
+        qq = _dot(ux, uy, uz, ax, ay, az)
+        cx, cy, cz = _cross(nx, ny, nz, ax, ay, az)
+        rr = _dot(ux, uy, uz, cx, cy, cz)
+        want = 0.5 * (_dot(tx, ty, tz, tx, ty, tz) - _dot(ux, uy, uz, ux, uy, uz) - _dot(vx, vy, vz, vx, vy, vz)) - pp
+        phi = math.atan2(rr, qq)
+        spread = math.acos(min(max(want / max(math.hypot(qq, rr), 1e-300), -1.0), 1.0))
+        t1 = math.atan2(math.sin(phi + spread), math.cos(phi + spread))  # wrapped to (-pi, pi]
+        t2 = math.atan2(math.sin(phi - spread), math.cos(phi - spread))
+        cx, cy, cz = _cross(ux, uy, uz, ax, ay, az)
+        flexed = math.atan2(_dot(cx, cy, cz, nx, ny, nz), _dot(ux, uy, uz, ax, ay, az))
+        b1, b2 = flexed + t1, flexed + t2
+        if given_sides.shape[0] == 0:
+            side = 1.0 if flexed > -near else -1.0
+            on1, on2 = side * b1 >= 0.0, side * b2 >= 0.0
+            pick1 = abs(t1) <= abs(t2) if on1 == on2 else on1
+            if not restart[i] and abs(abs(b1 - prev) - abs(b2 - prev)) > near:
+                pick1 = abs(b1 - prev) < abs(b2 - prev)
+        else:
+            on1, on2 = given_sides[i] * b1 >= 0.0, given_sides[i] * b2 >= 0.0
+            pick1 = abs(t1) <= abs(t2) if on1 == on2 else on1
+        bend = t1 if pick1 else t2
+        prev = flexed + bend
+        sides[i] = 1.0 if flexed + bend >= -near else -1.0
+        fw, fx, fy, fz = _turn(nx, ny, nz, bend)
+        rx, ry, rz = quat_rotate(fw, fx, fy, fz, vx, vy, vz)
+        sw, sx, sy, sz = _swing(ux + rx, uy + ry, uz + rz, tx, ty, tz)
+        if poles.shape[0]:  # then about the limb's own line, the middle joint towards the pole
+            lx, ly, lz = _unit(tx, ty, tz)
+            ox, oy, oz = quat_rotate(sw, sx, sy, sz, ux, uy, uz)
+            d = _dot(ox, oy, oz, lx, ly, lz)
+            ox, oy, oz = ox - d * lx, oy - d * ly, oz - d * lz
+            px, py, pz = poles[i, 0] - p[1, 0], poles[i, 1] - p[1, 1], poles[i, 2] - p[1, 2]
+            d = _dot(px, py, pz, lx, ly, lz)
+            px, py, pz = px - d * lx, py - d * ly, pz - d * lz
+            cx, cy, cz = _cross(ox, oy, oz, px, py, pz)
+            gw, gx, gy, gz = _turn(lx, ly, lz, math.atan2(_dot(lx, ly, lz, cx, cy, cz), _dot(ox, oy, oz, px, py, pz)))
+            sw, sx, sy, sz = quat_mul(gw, gx, gy, gz, sw, sx, sy, sz)
+        uw, ux_, uy_, uz_ = quat_mul(sw, sx, sy, sz, r[1, 0], r[1, 1], r[1, 2], r[1, 3])
+        mw, mx, my, mz = quat_mul(fw, fx, fy, fz, r[2, 0], r[2, 1], r[2, 2], r[2, 3])
+        mw, mx, my, mz = quat_mul(sw, sx, sy, sz, mw, mx, my, mz)
+        local[i, 0, 0], local[i, 0, 1], local[i, 0, 2], local[i, 0, 3] = quat_mul(r[0, 0], -r[0, 1], -r[0, 2], -r[0, 3], uw, ux_, uy_, uz_)
+        local[i, 1, 0], local[i, 1, 1], local[i, 1, 2], local[i, 1, 3] = quat_mul(uw, -ux_, -uy_, -uz_, mw, mx, my, mz)
+        hw, hx, hy, hz = quat_mul(mw, -mx, -my, -mz, r[3, 0], r[3, 1], r[3, 2], r[3, 3])
+        if blend:  # towards the end's own local rotation, normalised linear blend
+            ow, ox, oy, oz = quat_mul(r[2, 0], -r[2, 1], -r[2, 2], -r[2, 3], r[3, 0], r[3, 1], r[3, 2], r[3, 3])
+            k = hold[i]
+            o = (k - 1.0) if ow * hw + ox * hx + oy * hy + oz * hz < 0.0 else (1.0 - k)
+            hw, hx, hy, hz = k * hw + o * ow, k * hx + o * ox, k * hy + o * oy, k * hz + o * oz
+            size = max(math.sqrt(hw * hw + hx * hx + hy * hy + hz * hz), 1e-300)
+            hw, hx, hy, hz = hw / size, hx / size, hy / size, hz / size
+        local[i, 2, 0], local[i, 2, 1], local[i, 2, 2], local[i, 2, 3] = hw, hx, hy, hz

@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from kernels.jit import kernel, prange
-from kernels.rotations import euler_to_quat_one, matrix_to_euler_one, quat_mul, quat_rotate, quat_to_matrix_one
+from kernels.rotations import matrix_to_euler_one, quat_mul, quat_rotate, quat_to_matrix_one
 
 _TINY = 1e-12
 KEEP_LOCAL = -1  # aim codes below 0: keep the captured local rotation (carried by the parent) ...
@@ -176,25 +176,18 @@ def write_nearest_euler(channels, quats, changed, rot_cols, rot_axes):
 
 
 @kernel(parallel=True)
-def angular_velocities(omega, channels, rot_cols, rot_axes, frame_time):
+def angular_velocities(omega, local_rot, frame_time):
     """Angular velocities of joints' local rotations between consecutive frames.
 
-    omega: (F - 1, K, 3) out, rad/s, in the earlier frame's axes, the short way round. channels:
-    (F, C) BVH rows (degrees). rot_cols, rot_axes: (K, 3) the joints' three rotation columns and
-    axis codes. Each frame's rotation is converted once.
+    omega: (F - 1, K, 3) out, rad/s, in the earlier frame's axes, the short way round.
+    local_rot: (F, K, 4) unit quaternions ``(w, x, y, z)`` (``kernels.fk.local_rotations``).
     """
-    d = math.pi / 180.0
-    for k in prange(rot_cols.shape[0]):
-        c0, c1, c2 = rot_cols[k, 0], rot_cols[k, 1], rot_cols[k, 2]
-        a0, a1, a2 = rot_axes[k, 0], rot_axes[k, 1], rot_axes[k, 2]
-        aw, ax, ay, az = euler_to_quat_one(channels[0, c0] * d, channels[0, c1] * d, channels[0, c2] * d, a0, a1, a2)
-        for n in range(channels.shape[0] - 1):
-            bw, bx, by, bz = euler_to_quat_one(channels[n + 1, c0] * d, channels[n + 1, c1] * d, channels[n + 1, c2] * d,
-                                               a0, a1, a2)
-            w, x, y, z = quat_mul(aw, -ax, -ay, -az, bw, bx, by, bz)
+    for k in prange(local_rot.shape[1]):
+        for n in range(local_rot.shape[0] - 1):
+            w, x, y, z = quat_mul(local_rot[n, k, 0], -local_rot[n, k, 1], -local_rot[n, k, 2], -local_rot[n, k, 3],
+                                  local_rot[n + 1, k, 0], local_rot[n + 1, k, 1], local_rot[n + 1, k, 2], local_rot[n + 1, k, 3])
             if w < 0.0:
                 w, x, y, z = -w, -x, -y, -z
             v = math.sqrt(x * x + y * y + z * z)
             f = 2.0 * math.atan2(v, w) / v / frame_time if v >= 1e-15 else 0.0
             omega[n, k, 0], omega[n, k, 1], omega[n, k, 2] = x * f, y * f, z * f
-            aw, ax, ay, az = bw, bx, by, bz

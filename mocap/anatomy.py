@@ -95,6 +95,7 @@ class Anatomy:
                 lateral = hips if role.endswith("ankle") else shoulders
                 self.ends[role] = end
                 self.axes[role] = self._axes(r[:, carrier], lateral, forward=p[:, end] - p[:, body.joint(role)])
+        self._checks = self._limit_checks()
 
     @staticmethod
     def _axes(rotations, lateral, up=None, forward=None):
@@ -131,11 +132,25 @@ class Anatomy:
         """``{joint role: (N,) bool}`` frames where a joint is outside its limits, for the hips,
         knees, ankles, shoulders, elbows, wrists and clavicles (or only ``roles``) of a pose: positions (N, K, 3),
         rotations (N, K, 4), joint j in column ``columns[j]`` (default j)."""
-        body, limits = self.body, self.limits
-        col = (lambda j: int(j)) if columns is None else (lambda j: int(columns[j]))  # noqa: E731
         positions, rotations = np.ascontiguousarray(positions), np.ascontiguousarray(rotations)
-        slack = np.radians(SLACK_DEG)
         out = {}
+        for role, joints, args in self._checks:
+            if roles is None or role in roles:
+                a, b, c = joints if columns is None else (int(columns[j]) for j in joints)
+                out[role] = np.empty(len(positions), bool)
+                if len(args) == 2:
+                    kernels.hinge_outside(out[role], positions, a, b, c, *args)
+                else:
+                    kernels.cone_outside(out[role], positions, rotations, a, b, c, *args)
+        return out
+
+    def _limit_checks(self):
+        """``[(role, joints, arguments)]`` of every limit ``broken`` checks: a cone's (upper, lower, the
+        body frame's joint) and ``kernels.anatomy.cone_outside``'s further arguments, or a hinge's
+        (a, b, c) and ``hinge_outside``'s."""
+        body, limits = self.body, self.limits
+        slack = np.radians(SLACK_DEG)
+        checks = []
         for side, sign in (("left", 1.0), ("right", -1.0)):
             j = {r: body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle", "shoulder", "elbow", "wrist")}
             cones = {f"{side}_hip": ("hip", j["hip"], j["knee"], "pelvis"),
@@ -145,19 +160,14 @@ class Anatomy:
             for part in ("ankle", "wrist"):
                 if f"{side}_{part}" in self.ends:
                     cones[f"{side}_{part}"] = (part, j[part], self.ends[f"{side}_{part}"], f"{side}_{part}")
-            hinges = {f"{side}_knee": ("knee", j["hip"], j["knee"], j["ankle"]),
-                      f"{side}_elbow": ("elbow", j["shoulder"], j["elbow"], j["wrist"])}
             for role, (kind, upper, lower, frame) in cones.items():
-                if roles is None or role in roles:
-                    out[role] = np.empty(len(positions), bool)
-                    kernels.cone_outside(out[role], positions, rotations, col(upper), col(lower), col(self._carrier(frame)),
-                                         self.axes[frame], sign, NEUTRAL[kind], np.radians(limits[kind]) + slack)
-            for role, (kind, a, b, c) in hinges.items():
-                if roles is None or role in roles:
-                    out[role] = np.empty(len(positions), bool)
-                    lo, hi = np.radians(limits[kind])
-                    kernels.hinge_outside(out[role], positions, col(a), col(b), col(c), lo - slack, hi + slack)
-        return out
+                checks.append((role, (int(upper), int(lower), int(self._carrier(frame))),
+                               (self.axes[frame], sign, NEUTRAL[kind], np.radians(limits[kind]) + slack)))
+            for role, (kind, a, b, c) in {f"{side}_knee": ("knee", j["hip"], j["knee"], j["ankle"]),
+                                          f"{side}_elbow": ("elbow", j["shoulder"], j["elbow"], j["wrist"])}.items():
+                lo, hi = np.radians(limits[kind])
+                checks.append((role, (int(a), int(b), int(c)), (float(lo - slack), float(hi + slack))))
+        return checks
 
     def chain_limits(self, joints, positions, rotations, columns):
         """The anatomical limits of a chain, for ``mocap.chains.solve_chains``.

@@ -9,6 +9,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from kernels.feet import hold_contacts
+from mocap.arrays import norms, percentile
 from mocap.edit.tasks import HEIGHT_FRACTION, SPEED_FRACTION
 
 MAX_GAP_S = 0.05  # seconds: shorter lifts inside a contact are noise
@@ -87,41 +89,31 @@ def spans(mask):
 def floor_height(point, up):
     """The height a foot point (F, 3) rests at: the 2nd percentile of its heights (one bad frame
     does not set it)."""
-    return float(np.percentile(up.height(point), 2))
+    return float(percentile(up.height(point), 2))
 
 
 def horizontal_speed(point, up, frame_time):
     """(F,) speed of a point (F, 3) across the ground, length units per second."""
     if len(point) < 2:
         return np.zeros(len(point))
-    return np.linalg.norm(up.horizontal(np.gradient(point, axis=0)), axis=1) / frame_time
+    return norms(np.gradient(up.horizontal(point), axis=0)) / frame_time
 
 
-def point_contacts(point, up, frame_time, leg_length, height_fraction=HEIGHT_FRACTION, speed_fraction=SPEED_FRACTION):
+def point_contacts(point, up, frame_time, leg_length, height_fraction=HEIGHT_FRACTION, speed_fraction=SPEED_FRACTION, speed=None):
     """(F,) bool: frames where a foot point (F, 3) (a heel or a toe) is down: within
     ``height_fraction * leg_length`` of its own ``floor_height`` and moving
     slower than ``speed_fraction * leg_length`` per second across the ground; each contact then
     grows by up to ``RELEASE_S`` while the point stays that low and slower than ``RELEASE`` times
     that speed (so a foot landing or lifting is held from a little before it slows down to a
     little after), and lifts shorter than ``MAX_GAP_S`` are closed (however short, a contact is
-    kept: its hold is eased in and out)."""
+    kept: its hold is eased in and out). speed: the point's ``horizontal_speed``, where the caller
+    has it."""
     n = len(point)
     if n < 2:
         return np.zeros(n, bool)
     low = up.height(point) <= floor_height(point, up) + height_fraction * leg_length
-    speed = horizontal_speed(point, up, frame_time)
-    down = low & (speed <= speed_fraction * leg_length)
-    loose = low & (speed <= RELEASE * speed_fraction * leg_length)
-    grow = max(1, round(RELEASE_S / frame_time))
-    for a, b in spans(down):  # hysteresis: each contact grows into the loose frames around it, a little
-        lo, hi = a, b
-        while lo > max(a - grow, 0) and loose[lo - 1]:
-            lo -= 1
-        while hi < min(b + grow, n) and loose[hi]:
-            hi += 1
-        down[lo:a] = down[b:hi] = True
-    gap = max(1, round(MAX_GAP_S / frame_time))
-    for a, b in spans(~down):  # close short lifts between two contacts
-        if 0 < a and b < n and b - a <= gap:
-            down[a:b] = True
-    return down
+    speed = horizontal_speed(point, up, frame_time) if speed is None else speed
+    out = np.empty(n, bool)
+    hold_contacts(out, low & (speed <= speed_fraction * leg_length), low & (speed <= RELEASE * speed_fraction * leg_length),
+                  max(1, round(RELEASE_S / frame_time)), max(1, round(MAX_GAP_S / frame_time)))
+    return out

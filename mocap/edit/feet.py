@@ -9,12 +9,14 @@ at rest, and off it again from rest, no faster than ``CATCH_UP``; carried from o
 next across a short lift.
 """
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from kernels.feet import pivots
+from mocap.arrays import percentile
 from mocap.edit.contacts import horizontal_speed, point_contacts, spans
 from mocap.edit.tasks import blend_frames, smooth_up, smoothstep, window_weights
 
@@ -58,7 +60,7 @@ def terrain(task, up, points):
 def captured_floor(body, task, positions, up):
     """The capture's floor height: the 2nd percentile of the lowest point of the feet."""
     feet = [body.effector(f) for f in task.feet] + [t for t in (toe_joint(body, f) for f in task.feet) if t >= 0]
-    return float(np.percentile(up.height(positions[:, feet]).min(1), 2))
+    return float(percentile(up.height(positions[:, feet]).min(1), 2))
 
 
 def floor_lift(task, body, positions, up, start, stop, frame_time):
@@ -82,13 +84,13 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, 
     points = [source[:, j]] + ([source[:, t]] if t >= 0 else [])
     detect = dict(up=up, frame_time=frame_time, leg_length=leg, height_fraction=task.height_fraction,
                   speed_fraction=task.speed_fraction)
-    down = [point_contacts(p, **detect) for p in points]
+    raw = [horizontal_speed(p, up, frame_time) for p in points] + [np.full(n, np.inf)]
+    down = [point_contacts(p, **detect, speed=v) for p, v in zip(points, raw)]
     if len(down) == 1:
         down.append(np.zeros(n, bool))
     for m in down:
         m[:start] = m[stop:] = False
     contact = down[0] | down[1]
-    raw = [horizontal_speed(p, up, frame_time) for p in points] + [np.full(n, np.inf)]
     speed = [uniform_filter1d(v, max(1, round(PIVOT_S / frame_time)), mode="nearest") for v in raw]
     firm = [m & (v <= task.speed_fraction * leg) for m, v in zip(down, raw)]
     pivot = np.empty(n, np.int64)
@@ -100,7 +102,7 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, 
     blend = blend_frames(task, frame_time)
 
     def fade(size):  # frames a hold's offset fades over: ``blend``, or longer so the foot catches up no faster than CATCH_UP
-        return max(blend, int(np.ceil(1.5 * np.linalg.norm(up.horizontal(size)) / (CATCH_UP * leg * frame_time))))
+        return max(blend, int(np.ceil(1.5 * math.hypot(*up.horizontal(size)) / (CATCH_UP * leg * frame_time))))
 
     for k, (a, b) in enumerate(where):  # the foot eased onto each hold and off it, from and to rest
         before = fade(offset[a]) if k == 0 else 0
@@ -149,7 +151,7 @@ def _pivot_offsets(points, pivot, a, b):
     out = np.zeros((b - a, 3))
     for k, (u, v) in enumerate(zip(turns, turns[1:])):
         p = points[pivot[a + u]][a:b]
-        lock = p[u:v].mean(0) if k == 0 else p[u] + out[u - 1]
+        lock = np.full(v - u, 1.0 / (v - u)) @ p[u:v] if k == 0 else p[u] + out[u - 1]  # (the mean: numpy's (N, 3) mean(0) is slow)
         out[u:v] = lock - p[u:v]
     return out
 

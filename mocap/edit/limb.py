@@ -14,24 +14,12 @@ knee swivelled to keep a joint limit).
 
 import numpy as np
 
-from kernels.limb import continuous_bends
-from mocap.rotations import cross, quat_mul, quat_rotate, swing_between
+from kernels import limb as kernels
+from mocap.arrays import unit
+from mocap.rotations import cross, quat_rotate
 
 INVERSE = np.array([1.0, -1.0, -1.0, -1.0])
 NEAR = np.radians(2.0)  # bends this close to the frame before's are both continuous: the capture's side wins
-
-
-def _unit(v):
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
-
-
-def _dot(a, b):
-    return np.einsum("ni,ni->n", a, b)
-
-
-def _about(axis, angle):
-    """(N, 4) quaternions turning by ``angle`` (N,) radians about unit ``axis`` (N, 3)."""
-    return np.concatenate([np.cos(0.5 * angle)[:, None], axis * np.sin(0.5 * angle)[:, None]], axis=1)
 
 
 def hinge_axis(positions, rotations, joints):
@@ -40,7 +28,7 @@ def hinge_axis(positions, rotations, joints):
     rotations (F, J, 4). joints: (upper, middle, end)."""
     a, b, c = joints
     normal = cross(positions[:, b] - positions[:, a], positions[:, c] - positions[:, b])
-    return _unit(quat_rotate(rotations[:, a] * INVERSE, normal).sum(0))
+    return unit(quat_rotate(rotations[:, a] * INVERSE, normal).sum(0))
 
 
 def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=None, hold_end=False, sides=None):
@@ -57,46 +45,17 @@ def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=
     the sides.
     """
     a, b, c = joints
-    hip, knee, end = positions[:, a], positions[:, b], positions[:, c]
-    u, v = knee - hip, end - knee
-    n = quat_rotate(rotations[:, a], np.broadcast_to(axis, u.shape))
-    along = _dot(v, n)[:, None] * n
-    across = v - along
-    # |u + turn(v)|^2 = |u|^2 + |v|^2 + 2 (p + q cos t + r sin t): the bend t that makes it |target - hip|^2
-    p, q, r = _dot(u, along), _dot(u, across), _dot(u, cross(n, across))
-    want = 0.5 * (np.einsum("ni,ni->n", targets - hip, targets - hip) - _dot(u, u) - _dot(v, v)) - p
-    size = np.hypot(q, r)
-    phi = np.arctan2(r, q)
-    spread = np.arccos(np.clip(want / np.maximum(size, 1e-300), -1.0, 1.0))
-    t1, t2 = (np.angle(np.exp(1j * (phi + s * spread))) for s in (1.0, -1.0))  # wrapped to (-pi, pi]
-    flexed = np.arctan2(_dot(cross(u, across), n), _dot(u, across))
-    if sides is None:  # of the two, the one continuing the frame before's bend (``kernels.limb.continuous_bends``)
-        bend = np.empty(flexed.size)
-        continuous_bends(bend, t1, t2, flexed, np.diff(frames, prepend=frames[0] - 2) != 1, NEAR)
-    else:
-        on1 = sides * (flexed + t1) >= 0.0
-        bend = np.where(on1 == (sides * (flexed + t2) >= 0.0), np.where(np.abs(t1) <= np.abs(t2), t1, t2), np.where(on1, t1, t2))
-    fold = _about(n, bend)
-    reach = u + quat_rotate(fold, v)
-    swing = swing_between(reach, targets - hip)
-    if pole is not None:  # then about the limb's own line, the middle joint towards the pole
-        line = _unit(targets - hip)
-        now = quat_rotate(swing, u)
-        now, want_side = now - _dot(now, line)[:, None] * line, pole - hip - _dot(pole - hip, line)[:, None] * line
-        angle = np.arctan2(_dot(line, cross(now, want_side)), _dot(now, want_side))
-        swing = quat_mul(_about(line, angle), swing)
-    upper = quat_mul(swing, rotations[:, a])
-    middle = quat_mul(swing, quat_mul(fold, rotations[:, b]))
-    up = parents[a]
-    local = [upper if up < 0 else quat_mul(rotations[:, up] * INVERSE, upper), quat_mul(upper * INVERSE, middle)]
-    out = [a, b]
-    hold = np.broadcast_to(np.asarray(hold_end, np.float64), (len(targets),))
-    if hold.any():
-        held = quat_mul(middle * INVERSE, rotations[:, c])
-        if not (hold == 1.0).all():  # towards the end's own local rotation, normalised linear blend
-            own = quat_mul(rotations[:, b] * INVERSE, rotations[:, c])
-            own *= np.where(_dot(own, held) < 0, -1.0, 1.0)[:, None]
-            held = _unit(hold[:, None] * held + (1.0 - hold[:, None]) * own)
-        local.append(held)
-        out.append(c)
-    return np.array(out), np.stack(local, axis=1), np.where(flexed + bend >= -NEAR, 1.0, -1.0)  # straight counts as forwards
+    n = len(targets)
+    cols = [parents[a], a, b, c]
+    at, rot = np.take(positions, np.maximum(cols, 0), axis=1), np.take(rotations, np.maximum(cols, 0), axis=1)
+    if parents[a] < 0:
+        rot[:, 0] = (1.0, 0.0, 0.0, 0.0)
+    hold = np.ascontiguousarray(np.broadcast_to(np.asarray(hold_end, np.float64), (n,)))
+    local, side = np.empty((n, 3, 4)), np.empty(n)
+    frames = np.asarray(frames)
+    kernels.two_bone(local, side, at, rot, np.asarray(axis, np.float64), np.ascontiguousarray(targets, np.float64),
+                     np.diff(frames, prepend=frames[0] - 2) != 1 if n else np.zeros(0, bool),
+                     np.zeros((0, 3)) if pole is None else np.ascontiguousarray(pole, np.float64), hold, not (hold == 1.0).all(),
+                     np.zeros(0) if sides is None else np.ascontiguousarray(sides, np.float64), NEAR)
+    held = hold.any()
+    return np.array([a, b, c] if held else [a, b]), local if held else local[:, :2], side

@@ -12,7 +12,8 @@ import json
 
 import numpy as np
 
-from kernels import pose as pose_kernels
+from kernels import fk as fk_kernels, pose as pose_kernels
+from mocap.arrays import norms, percentile
 from mocap.edit.contacts import horizontal_speed, spans
 from mocap.edit.pose import consecutive, reference_pose
 from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
@@ -33,9 +34,11 @@ def angular_rates(motion, joints):
     """Angular speed (F - 1, K) rad/s and acceleration (F - 2, K) rad/s^2 of ``joints``' (K,)
     local rotations (each with three rotation channels) between consecutive frames."""
     sk = motion.skeleton
+    local = np.empty((motion.n_frames, len(joints), 4))
+    fk_kernels.local_rotations(local, np.ascontiguousarray(motion.channels), np.ascontiguousarray(sk.rot_cols[joints]),
+                               np.ascontiguousarray(sk.rot_axes[joints]))
     omega = np.empty((max(motion.n_frames - 1, 0), len(joints), 3))
-    pose_kernels.angular_velocities(omega, np.ascontiguousarray(motion.channels), np.ascontiguousarray(sk.rot_cols[joints]),
-                                    np.ascontiguousarray(sk.rot_axes[joints]), float(motion.frame_time))
+    pose_kernels.angular_velocities(omega, local, float(motion.frame_time))
     step = np.diff(omega, axis=0)
     return np.sqrt((omega * omega).sum(-1)), np.sqrt((step * step).sum(-1)) / motion.frame_time
 
@@ -50,18 +53,16 @@ def _continuity(s, edited, joints, touched):
     steps = touched[1:] | touched[:-1]
     steps2 = steps[1:] | steps[:-1]
     steps[:skip], steps2[:skip + 1] = False, False  # nor is the jump out of a reference pose
-    robust = [np.percentile(r[skip:], ROBUST, axis=0) if r.shape[0] > skip else np.zeros(len(joints)) for r in (w_src, a_src)]
-    out = {}
-    for k, j in enumerate(joints):
-        robust_w, robust_a = float(robust[0][k]), float(robust[1][k])
-        peak_a = float(a_new[steps2, k].max(initial=0.0))
-        mean_new, mean_src = (float(a[steps2, k].mean()) if steps2.any() else 0.0 for a in (a_new, a_src))
-        out[s.body.skeleton.names[j]] = {
-            "peak_speed_deg_s": float(np.degrees(w_new[steps, k].max(initial=0.0))), "source_robust_speed_deg_s": float(np.degrees(robust_w)),
-            "peak_acceleration_deg_s2": float(np.degrees(peak_a)), "source_robust_acceleration_deg_s2": float(np.degrees(robust_a)),
-            "acceleration_ratio": peak_a / robust_a if robust_a > 0 else (0.0 if peak_a == 0 else float("inf")),
-            "jitter_ratio": mean_new / mean_src if mean_src > 0 else 1.0}
-    return out
+    robust_w, robust_a = (percentile(r[skip:], ROBUST) if r.shape[0] > skip else np.zeros(len(joints)) for r in (w_src, a_src))
+    peak_w, peak_a = (r[mask].max(0, initial=0.0) for r, mask in ((w_new, steps), (a_new, steps2)))
+    mean_new, mean_src = (a[steps2].mean(0) if steps2.any() else np.zeros(len(joints)) for a in (a_new, a_src))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(robust_a > 0, peak_a / robust_a, np.where(peak_a == 0, 0.0, np.inf))
+        jitter = np.where(mean_src > 0, mean_new / mean_src, 1.0)
+    columns = zip(*(np.degrees(v).tolist() for v in (peak_w, robust_w, peak_a, robust_a)), ratio.tolist(), jitter.tolist())
+    keys = ("peak_speed_deg_s", "source_robust_speed_deg_s", "peak_acceleration_deg_s2", "source_robust_acceleration_deg_s2",
+            "acceleration_ratio", "jitter_ratio")
+    return {s.body.skeleton.names[j]: dict(zip(keys, row)) for j, row in zip(joints, columns)}
 
 
 def _skate(heel, toe, contact, up, frame_time, leg):
@@ -194,20 +195,18 @@ def _reversals(s, pos, rot, frames):
     """Of ``frames``, those where an elbow or knee bends backwards (against the axis the capture
     bends it about over the clip, in its upper bone's frame) by more than ``BENT``, and further
     back than the capture there."""
+    body = s.body
+    limbs = np.array([[body.joint(f"{side}_{r}") for r in roles] for side in ("left", "right")
+                      for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle"))])  # (4, 3)
+    hinges = np.array([s.hinge(limb) for limb in limbs])  # (4, 3)
+    a, b, c = limbs.T
+    rest = s.pose.source.positions[0]
+    scale = np.maximum(norms(rest[b] - rest[a]) * norms(rest[c] - rest[b]), 1e-300)  # the bones are rigid
     at = consecutive(frames)
-    body, src, src_rot = s.body, s.pose.source.positions[at], s.pose.source.rotations[at]
-    pos, rot = pos[at], rot[at]
-    count = 0
-    for side in ("left", "right"):
-        for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle")):
-            joints = [body.joint(f"{side}_{r}") for r in roles]
-            a, b, c = joints
-            bones = s.pose.source.positions[0, [a, b, c]]
-            scale = np.linalg.norm(bones[1] - bones[0]) * np.linalg.norm(bones[2] - bones[1])  # the bones are rigid
-            bends = []
-            for p, r in ((src, src_rot), (pos, rot)):
-                axis = quat_rotate(r[:, a], s.hinge(joints))  # in world axes, as the upper bone carries it
-                bends.append(np.einsum("ni,ni->n", cross(p[:, b] - p[:, a], p[:, c] - p[:, b]), axis) / max(scale, 1e-300))
-            captured, edited = bends  # the sines of the bends, signed by the axis
-            count += int(((edited < -BENT) & (edited < captured - BENT)).sum())
-    return count
+    bends = []  # the sines of the bends (N, 4), signed by the axis as the upper bone carries it in world axes
+    for p, r in ((s.pose.source.positions[at], s.pose.source.rotations[at]), (pos[at], rot[at])):
+        axis = quat_rotate(np.take(r, a, axis=1), hinges)
+        bends.append(np.einsum("nki,nki->nk", cross(np.take(p, b, axis=1) - np.take(p, a, axis=1),
+                                                     np.take(p, c, axis=1) - np.take(p, b, axis=1)), axis) / scale)
+    captured, edited = bends
+    return int(((edited < -BENT) & (edited < captured - BENT)).sum())

@@ -29,6 +29,7 @@ from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frame
 from mocap.humanoid import humanoid
 from mocap import threads
 from mocap.ik import chain_rotations
+from mocap.arrays import percentile
 from mocap.rotations import bounds
 
 TOLERANCE = 1e-5  # of the leg's length: the default distance an effector may miss its target by
@@ -240,7 +241,7 @@ def _move_pelvis(s, scale):
     s.reaches = [plan_reach(t, body, pose.positions, s.obstacles, ft, s.leg, up) for t in s.tasks if isinstance(t, Reach)]
     pelvis = pose.source.positions[:, body.joint("pelvis")]
     steps = np.linalg.norm(np.diff(pelvis[1:], axis=0), axis=1)  # frame 0 may be a reference pose
-    max_step = float(np.percentile(steps, 99.5)) if steps.size else 0.0
+    max_step = float(percentile(steps, 99.5)) if steps.size else 0.0
     s.carry = pelvis_carry(s.reaches, body, pose.positions, up, s.leg, ft, max_step) * scale[:, None]
     s.carry[np.linalg.norm(s.carry, axis=1) < 1e-9 * s.leg] = 0.0  # (rounding is no carry)
     _translate(s, s.carry)

@@ -1,0 +1,29 @@
+"""Small-array statistics without numpy's fixed cost per call.
+
+An edit makes hundreds of reductions over one clip's (F,) and (F, 3) arrays, where numpy's
+general routines spend most of their time before touching the data (``np.percentile`` ~70 us on
+524 values, ``np.linalg.norm(v, axis=1)`` 2x ``einsum``). These give the same numbers.
+"""
+
+import numpy as np
+
+
+def percentile(a, q):
+    """The ``q``th percentile (0 to 100) of ``a`` (F, ...) along its first axis, interpolated
+    linearly between order statistics as ``np.percentile``'s default; (...) or a float."""
+    a = np.asarray(a, np.float64)
+    x = q / 100.0 * (a.shape[0] - 1)
+    lo = int(x)
+    hi = min(lo + 1, a.shape[0] - 1)
+    part = np.partition(a, (lo, hi) if hi > lo else lo, axis=0)
+    return part[lo] + (x - lo) * (part[hi] - part[lo])
+
+
+def norms(v):
+    """(...,) lengths of vectors (..., 3) (or any last axis)."""
+    return np.sqrt(np.einsum("...i,...i->...", v, v))
+
+
+def unit(v):
+    """Vectors (..., 3) scaled to length 1 (zero ones stay zero)."""
+    return v / np.maximum(norms(v), 1e-300)[..., None]
