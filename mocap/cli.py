@@ -27,7 +27,6 @@ from mocap.rotations import bounds
 SAMPLE = "cmu_12_01_walk.bvh"
 PACKAGES = {"moderngl": "moderngl", "moderngl_window": "moderngl-window", "PIL": "pillow", "pygltflib": "pygltflib",
             "trimesh": "trimesh"}  # module -> the distribution of fabrik-mocap's base install that brings it
-ALLOW_NAN = "keep NaN, infinite and out-of-range values (beyond +-1e12) as read instead of refusing the file"
 MESSAGE_WIDTH = 2000  # characters at most of an error message (a megabyte token is not echoed whole)
 
 
@@ -671,8 +670,14 @@ class UsageError(Exception):
     """Bad usage: exit status 2."""
 
 
+def _nan_option(s):
+    s.add_argument("--allow-nan", action="store_true", help="keep NaN, infinite and out-of-range values (beyond +-1e12) as "
+                                                             "read instead of refusing the file (convert writes them)")
+
+
 def _fk_options(s):
     s.add_argument("--frames", type=frame_range, default=slice(None), help="START:STOP (half-open), default all")
+    _nan_option(s)
 
 
 def _edit_options(s):
@@ -717,9 +722,9 @@ def _render_options(s):
 
 
 OPERATIONS = {  # batch operations: (help, the options they share with the one-file command)
-    "info": ("describe each clip (OUT_DIR/REL.json)", None),
+    "info": ("describe each clip (OUT_DIR/REL.json)", _nan_option),
     "fk": ("world poses of each clip (OUT_DIR/REL.npz)", _fk_options),
-    "convert": ("normalised rewrite of each clip (OUT_DIR/REL.bvh)", None),
+    "convert": ("normalised rewrite of each clip (OUT_DIR/REL.bvh)", _nan_option),
     "edit": ("edit each clip (OUT_DIR/REL.bvh and REL.report.json)", _edit_options),
     "retarget": ("play each clip on another skeleton (OUT_DIR/REL.bvh and REL.report.json)", _retarget_options),
     "render": ("a picture of each clip (OUT_DIR/REL.png)", _render_options),
@@ -787,7 +792,7 @@ def parser():
     s = sub.add_parser("info", help="describe a BVH file", description="Joints, channels, frames, bounding box, warnings.")
     s.add_argument("file")
     s.add_argument("--json", action="store_true", help="print JSON")
-    s.add_argument("--allow-nan", action="store_true", help=ALLOW_NAN)
+    _nan_option(s)
     s.set_defaults(run=cmd_info)
 
     s = sub.add_parser("fk", help="world positions and rotations to .npz",
@@ -795,14 +800,13 @@ def parser():
     s.add_argument("file")
     s.add_argument("-o", "--output", required=True, help="output .npz")
     _fk_options(s)
-    s.add_argument("--allow-nan", action="store_true", help=ALLOW_NAN)
     s.set_defaults(run=cmd_fk)
 
     s = sub.add_parser("convert", help="normalised rewrite of a BVH file", description="Read and write back (round trip).")
     s.add_argument("input")
     s.add_argument("output")
     s.add_argument("--force", action="store_true", help="allow OUTPUT to be INPUT")
-    s.add_argument("--allow-nan", action="store_true", help=ALLOW_NAN + " and write them")
+    _nan_option(s)
     s.set_defaults(run=cmd_convert)
 
     s = sub.add_parser("edit", help="edit a clip: reach, plant feet (FABRIK)",
