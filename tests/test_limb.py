@@ -1,4 +1,4 @@
-"""Three-joint limb kernels (poles, bend-axis twists) against plain numpy, jitted and not."""
+"""Three-joint limb kernels (poles, bend-axis twists, the closed-form solve) against plain numpy and scipy, jitted and not."""
 
 import numpy as np
 import pytest
@@ -51,3 +51,63 @@ def test_limb_kernels_match_numpy(jitted):
     (limb.bend_twists if jitted else limb.bend_twists.py_func)(twists, limbs, solved, SURE)
     np.testing.assert_allclose(poles, reference_poles(limbs, targets, hints), atol=1e-9)
     np.testing.assert_allclose(twists, reference_twists(limbs, solved), atol=1e-9)
+
+
+def _limb_pose(rng, n):
+    """(positions (N, 4, 3), rotations (N, 4, 4), offsets of the middle and end joints, hinge axes (N, 3) in the
+    upper joint's frame): a random parent, upper, middle, end chain posed consistently, scipy's quaternions."""
+    from scipy.spatial.transform import Rotation
+
+    r0, r1 = Rotation.random(n, random_state=rng.integers(1 << 30)), Rotation.random(n, random_state=rng.integers(1 << 30))
+    o2, o3 = np.array([0.0, -0.45, 0.0]), np.array([0.0, -0.4, 0.05])
+    bend = Rotation.from_rotvec(np.outer(rng.uniform(0.3, 2.0, n), [1.0, 0.0, 0.0]))  # knees bent (forwards) about x
+    r2 = r1 * bend
+    r3 = r2 * Rotation.random(n, random_state=rng.integers(1 << 30))
+    hip = rng.normal(size=(n, 3))
+    knee = hip + r1.apply(o2)
+    end = knee + r2.apply(o3)
+    positions = np.stack([hip - r0.apply([0.0, 0.1, 0.0]), hip, knee, end], axis=1)
+    rotations = np.stack([r.as_quat(scalar_first=True) for r in (r0, r1, r2, r3)], axis=1)
+    return positions, rotations, o2, o3
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_two_bone_kernel_reaches_its_targets_bending_about_the_hinge(jitted):
+    """The closed-form limb solve, checked by scipy FK of its local rotations: the end on reachable
+    targets, the middle joint turned only about the hinge axis, a held end keeps its world rotation,
+    a target at the end's own place changes nothing, and a pole turns the middle joint its way."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(11)
+    n = 500
+    positions, rotations, o2, o3 = _limb_pose(rng, n)
+    direction = _unit(rng.normal(size=(n, 3)))
+    reach = rng.uniform(0.1, 0.8, n)  # between |o2| - |o3| and |o2| + |o3|
+    targets = positions[:, 1] + direction * reach[:, None]
+    run = limb.two_bone if jitted else limb.two_bone.py_func
+    q = lambda a: Rotation.from_quat(a, scalar_first=True)  # noqa: E731
+    for poles in (np.zeros((0, 3)), rng.normal(size=(n, 3))):
+        local, sides = np.empty((n, 3, 4)), np.empty(n)
+        run(local, sides, positions, rotations, np.array([1.0, 0.0, 0.0]), targets, np.ones(n, bool), poles, np.ones(n), False,
+            np.zeros(0), np.radians(2.0))
+        upper = q(rotations[:, 0]) * q(local[:, 0])
+        middle = upper * q(local[:, 1])
+        end = positions[:, 1] + upper.apply(o2) + middle.apply(o3)
+        np.testing.assert_allclose(end, targets, atol=1e-9)
+        turn = (q(local[:, 1]) * (q(rotations[:, 1]).inv() * q(rotations[:, 2])).inv()).as_rotvec()
+        np.testing.assert_allclose(turn[:, 1:], 0.0, atol=1e-9)  # about x only
+        np.testing.assert_allclose(np.abs(np.einsum("ni,ni->n", (middle * q(local[:, 2])).as_quat(scalar_first=True),
+                                                    rotations[:, 3])), 1.0, atol=1e-9)  # the held end's world rotation
+        assert set(np.unique(sides)) <= {-1.0, 1.0}
+        if poles.size:  # the knee on the pole's side of the hip-target line
+            line = _unit(targets - positions[:, 1])
+            off = lambda p: (p - positions[:, 1]) - np.einsum("ni,ni->n", p - positions[:, 1], line)[:, None] * line  # noqa: E731
+            knee = positions[:, 1] + upper.apply(o2)
+            assert (np.einsum("ni,ni->n", off(knee), off(poles)) >= -1e-9).all()
+    local, sides = np.empty((n, 3, 4)), np.empty(n)
+    run(local, sides, positions, rotations, np.array([1.0, 0.0, 0.0]), positions[:, 3].copy(), np.ones(n, bool), np.zeros((0, 3)),
+        np.zeros(n), True, np.zeros(0), np.radians(2.0))
+    own = [q(rotations[:, 0]).inv() * q(rotations[:, 1]), q(rotations[:, 1]).inv() * q(rotations[:, 2]),
+           q(rotations[:, 2]).inv() * q(rotations[:, 3])]
+    for k in range(3):  # the end's own place: the pose given back (the end its own local rotation, hold 0)
+        np.testing.assert_allclose(np.abs(np.einsum("ni,ni->n", local[:, k], own[k].as_quat(scalar_first=True))), 1.0, atol=1e-9)
