@@ -109,14 +109,18 @@ def local_rotations(local_rot, channels, rot_cols, rot_axes):
     rotation channels. channels: (F, C) rows (degrees). rot_cols, rot_axes: (J, 3) the skeleton
     layout (see the module docstring).
     """
+    n_cols = channels.shape[1]
     for n in prange(channels.shape[0]):
         row = channels[n]
+        sin_half = np.empty(n_cols)  # the whole row first: this loop vectorizes (as in ``forward_kinematics``)
+        cos_half = np.empty(n_cols)
+        for c in range(n_cols):
+            sin_half[c], cos_half[c] = sincos_half_deg(row[c])
         for j in range(rot_cols.shape[0]):
             w, x, y, z = 1.0, 0.0, 0.0, 0.0
             for r in range(3):
                 c = rot_cols[j, r]
                 if c < 0:
                     break
-                s, co = sincos_half_deg(row[c])
-                w, x, y, z = quat_mul_axis(w, x, y, z, rot_axes[j, r], co, s)
+                w, x, y, z = quat_mul_axis(w, x, y, z, rot_axes[j, r], cos_half[c], sin_half[c])
             local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3] = w, x, y, z

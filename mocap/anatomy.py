@@ -24,6 +24,7 @@ import numpy as np
 
 from kernels import anatomy as kernels
 from mocap.chains import Limit, neutral_frames
+from mocap.arrays import unit
 from mocap.rotations import cross, quat_rotate, quat_to_matrix, swing_between
 
 
@@ -62,10 +63,6 @@ def check_limits(table, where="limits"):
     return out
 
 
-def _unit(v):
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
-
-
 class Anatomy:
     """The limits of one skeleton's humanoid and its body frames (from ``pose``, a
     ``WorldPose`` of all joints over some captured frames)."""
@@ -78,8 +75,8 @@ class Anatomy:
         neck = body.path("chest", "head")[-1]
         self.axes = {}  # joint role -> (3, 3) columns (lateral, up, forward) in that joint's axes
         self.ends = {}  # ankle or wrist role -> the joint its foot or hand points to
-        hips = _unit(p[:, body.joint("left_hip")] - p[:, body.joint("right_hip")])
-        shoulders = _unit(p[:, body.joint("left_shoulder")] - p[:, body.joint("right_shoulder")])
+        hips = unit(p[:, body.joint("left_hip")] - p[:, body.joint("right_hip")])
+        shoulders = unit(p[:, body.joint("left_shoulder")] - p[:, body.joint("right_shoulder")])
         for role, lateral, up in (("pelvis", hips, p[:, body.joint("chest")] - p[:, body.joint("pelvis")]),
                                   ("chest", shoulders, p[:, neck] - p[:, body.joint("chest")])):
             self.axes[role] = self._axes(r[:, body.joint(role)], lateral, up=up)
@@ -103,13 +100,14 @@ class Anatomy:
         directions (N, 3) brought into them by its ``rotations`` (N, 4), made orthonormal
         (keeping lateral, then up; or keeping forward, the neutral direction, then lateral)."""
         to_local = rotations * [1.0, -1.0, -1.0, -1.0]
-        mean = lambda v: _unit(quat_rotate(to_local, _unit(v)).sum(0))  # noqa: E731
+        mean = lambda v: unit(np.einsum("ni->i", quat_rotate(to_local, unit(v))))  # noqa: E731
         side = mean(lateral)
         if forward is None:
-            other = _unit(mean(up) - mean(up).dot(side) * side)
+            upward = mean(up)
+            other = unit(upward - upward.dot(side) * side)
             return np.stack([side, other, cross(side, other)], axis=-1)
         ahead = mean(forward)
-        side = _unit(side - side.dot(ahead) * ahead)
+        side = unit(side - side.dot(ahead) * ahead)
         return np.stack([side, cross(ahead, side), ahead], axis=-1)
 
     def _carrier(self, role):
@@ -185,7 +183,7 @@ class Anatomy:
         roles = {int(j): r for r, j in self.body.joints.items()}
         body = self.frames(rotations, columns)
         poles = pointing(body)
-        bones = _unit(np.diff(positions, axis=1))
+        bones = unit(np.diff(positions, axis=1))
         starts = neutral_frames(positions)
         limits, world = [], {}
         for i, j in enumerate(joints[:-1]):
@@ -196,7 +194,7 @@ class Anatomy:
                 pole = poles[f"{side}_{kind}"]  # where the capture holds the limb straight
                 hint = -pole + np.sum(pole * upper, -1, keepdims=True) * upper
                 bent = np.linalg.norm(bend, axis=-1, keepdims=True) > np.sin(np.radians(5.0))
-                y = -_unit(np.where(bent, bend, hint))
+                y = -unit(np.where(bent, bend, hint))
                 starts[:, i - 1] = np.stack([cross(y, upper), y, upper], axis=-1)
                 starts[:, i] = quat_to_matrix(swing_between(upper, lower)) @ starts[:, i - 1]
                 world[i] = starts[:, i - 1]
