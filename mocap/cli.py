@@ -510,7 +510,7 @@ def cmd_export(args):
     """A clip (edited with --script) to glTF 2.0: skeleton, animation and the body skinned to it."""
     needs("mocap export", "pygltflib", *(["trimesh"] if args.mesh else []))
     from mocap.gltf import write_glb
-    from viewer.mesh import body_mesh, skeleton_bones
+    from viewer.body import clip_body
 
     _suffix(args.output, (".glb",), "-o")
 
@@ -519,8 +519,7 @@ def cmd_export(args):
                                         "--map": _mapping_file(args.map), "--mesh": args.mesh})
     body = _user_body(args, motion)
     if body is None:
-        pose = motion.fk()
-        body = body_mesh(skeleton_bones(motion.skeleton.parents, pose.positions, pose.rotations), args.triangles)
+        body = clip_body(motion, args.triangles)
     write_glb(motion, args.output, body)
     print(f"{args.output}: {motion.n_frames} frames at {1 / motion.frame_time:g} fps, {motion.skeleton.n_joints} joints, "
           f"a body of {body.triangles} triangles skinned to them")
@@ -537,7 +536,8 @@ def point_spec(text):
     return values
 
 
-MESH_HELP = "a character mesh (OBJ, glTF/GLB) in the skeleton's rest pose, bound to the nearest bones (instead of the generated body)"
+MESH_HELP = ("a character mesh (OBJ, glTF/GLB) instead of the generated body: a glTF skinned to joints named as the "
+             "skeleton's is used as it is; any other is taken in the skeleton's rest pose and weighted by its distance to the bones")
 SCENE_SECTIONS = ("floor", "light", "camera")  # what ``scene set`` changes besides objects
 
 

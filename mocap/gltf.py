@@ -13,14 +13,14 @@ interpolation between frames takes the short way.
 import numpy as np
 
 from mocap.files import atomic_write
-from mocap.rotations import quat_mul, quat_rotate, quat_to_matrix
+from mocap.rotations import quat_to_matrix
 
 FLOAT, UINT16, UINT32 = 5126, 5123, 5125
 
 
 def write_glb(motion, path, mesh=None, up=None):
-    """Write ``motion`` to ``path`` as GLB. mesh: a body (``viewer.mesh.Mesh``: vertices in their
-    joint's frame, one joint each) skinned to the skeleton, or None. up: the clip's ``Up``
+    """Write ``motion`` to ``path`` as GLB. mesh: a body (``viewer.mesh.Mesh``: vertices in its
+    bind pose, up to four weighted joints each) skinned to the skeleton, or None. up: the clip's ``Up``
     (default: detected from the body, +Y where no mapping fits). Returns the glTF's node index of
     each joint (J,)."""
     from pygltflib import GLTF2, Accessor, Animation, AnimationChannel, AnimationChannelTarget, AnimationSampler, \
@@ -52,21 +52,21 @@ def write_glb(motion, path, mesh=None, up=None):
     nodes = [Node(name="upright", rotation=_xyzw(turn).tolist(), children=[int(j) + 1 for j in np.flatnonzero(sk.parents < 0)])]
     nodes += [Node(name=sk.names[j], translation=local_t[0, j].tolist(), rotation=_xyzw(local_q[0, j]).tolist(),
                    children=children[j] or None) for j in range(nj)]
-    w_pos, w_rot = quat_rotate(turn, world.positions[0]), quat_mul(turn, world.rotations[0])  # (J, 3), (J, 4): the bind pose
-    bind = np.zeros((nj, 4, 4))
-    bind[:, :3, :3], bind[:, :3, 3], bind[:, 3, 3] = quat_to_matrix(w_rot), w_pos, 1.0
+    bind = np.zeros((nj, 4, 4))  # the joints' world matrices in the bind pose: the mesh's, or the first frame
+    bind[:, :3, :3], bind[:, :3, 3], bind[:, 3, 3] = quat_to_matrix(world.rotations[0]), world.positions[0], 1.0
+    upright = np.eye(4)
+    upright[:3, :3] = quat_to_matrix(turn)
+    bind = upright @ (bind if mesh is None else mesh.bind)
     gltf = GLTF2(asset=Asset(version="2.0", generator="fabrik-mocap"), scene=0, scenes=[Scene(nodes=[0])], nodes=nodes)
     gltf.skins = [Skin(joints=list(range(1, nj + 1)), skeleton=0,
                        inverseBindMatrices=add(np.linalg.inv(bind).transpose(0, 2, 1).reshape(nj, 16), "MAT4"))]
-    if mesh is not None:  # vertices to the bind pose: skinned, each is its joint's world matrix times its local place
-        j = mesh.joints.astype(np.int64)
-        positions = np.einsum("vij,vj->vi", bind[j, :3, :3], mesh.positions) + bind[j, :3, 3]
-        normals = np.einsum("vij,vj->vi", bind[j, :3, :3], mesh.normals)
+    if mesh is not None:  # the vertices in their bind pose, turned upright as the joints are
+        positions = mesh.positions.astype(np.float64) @ upright[:3, :3].T
+        normals = mesh.normals.astype(np.float64) @ upright[:3, :3].T
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
-        joints = np.zeros((len(j), 4), np.uint16)
-        joints[:, 0] = j
-        weights = np.zeros((len(j), 4))
-        weights[:, 0] = 1.0
+        weights = mesh.weights.astype(np.float64)
+        weights /= weights.sum(1, keepdims=True)
+        joints = np.where(weights > 0, mesh.joints, 0).astype(np.uint16)
         attributes = Attributes(POSITION=add(positions, "VEC3", bounds=True, target=34962), NORMAL=add(normals, "VEC3", target=34962),
                                 JOINTS_0=add(joints, "VEC4", UINT16, target=34962), WEIGHTS_0=add(weights, "VEC4", target=34962))
         color = np.median(mesh.colors, axis=0).tolist() + [1.0]

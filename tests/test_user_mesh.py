@@ -14,9 +14,13 @@ ALONG = (0.25, 0.75)  # where each bone's prism starts and ends, as fractions of
 
 
 def world(mesh, pose, k):
-    """(V, 3) world positions of a bound mesh's vertices at frame ``k`` of ``pose``."""
-    r = quat_to_matrix(pose.rotations[k][mesh.joints])
-    return np.einsum("vij,vj->vi", r, mesh.positions) + pose.positions[k][mesh.joints]
+    """(V, 3) world positions of a bound mesh's vertices at frame ``k`` of ``pose``: each joint's
+    matrix of the frame times the inverse of its bind matrix, blended by the weights."""
+    m = np.zeros((len(pose.positions[k]), 4, 4))
+    m[:, :3, :3], m[:, :3, 3], m[:, 3, 3] = quat_to_matrix(pose.rotations[k]), pose.positions[k], 1.0
+    skinning = m @ np.linalg.inv(mesh.bind.astype(np.float64))
+    blend = np.einsum("vk,vkij->vij", mesh.weights.astype(np.float64), skinning[mesh.joints])
+    return np.einsum("vij,vj->vi", blend[:, :3, :3], mesh.positions.astype(np.float64)) + blend[:, :3, 3]
 
 
 def bone_prisms(motion, radius):
@@ -64,16 +68,23 @@ def check_follows(motion, path, faces, bones, along, scale):
 
     user = bound_mesh(path, motion)
     assert user.triangles == len(faces) and len(user.positions) == len(bones)
-    # bound to the joint its bone hangs from, but for the odd vertex of a short bone lying nearer a
-    # neighbour (Bandai's right shoulder: 1 of 120)
-    own = user.joints == bones[:, 0]
-    assert own.mean() > 0.98
+    # weighted by distance: mostly by the joint its bone hangs from (but for the odd vertex of a
+    # short bone lying nearer a neighbour: Bandai's right shoulder, 1 of 120), and alone where its
+    # bone is long for its prism's thinness (short ones, fingers and toes, share near their joints;
+    # so do some where bones lie side by side in the rest pose: Bandai's, all along one line)
+    strongest = user.joints[np.arange(len(bones)), np.argmax(user.weights, axis=1)]
+    assert (strongest == bones[:, 0]).mean() > 0.98
+    rest = motion.with_channels(rest_channels(motion, carried_joints(motion.skeleton.parents, motion.fk().positions))).fk()
+    long = np.linalg.norm(rest.positions[0][bones[:, 1]] - rest.positions[0][bones[:, 0]], axis=1) > 0.05 * scale
+    own = (strongest == bones[:, 0]) & long & (user.weights[:, 0] > 1 - 1e-6)
+    assert own.sum() > 0.75 * long.sum()
     frames = np.unique(np.array([0, motion.n_frames // 2, motion.n_frames - 1]))
     pose = motion.fk(frames)
     for k in range(len(frames)):
         a, b = pose.positions[k][bones[:, 0]], pose.positions[k][bones[:, 1]]
         on_bone = a + along[:, None] * (b - a)  # where the bone's point is in this frame
-        assert np.linalg.norm(world(user, pose, k) - on_bone, axis=1)[own].max() < 1.01e-3 * scale
+        off = np.linalg.norm(world(user, pose, k) - on_bone, axis=1)
+        assert off[own].max() < 1.01e-3 * scale and off.max() < 0.02 * scale  # shared: 0.014 at most (Bandai)
 
 
 @pytest.mark.parametrize("ext", ["obj", "glb"])

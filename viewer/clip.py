@@ -13,7 +13,8 @@ from mocap.edit.contacts import Up, detect_up
 from mocap.humanoid import humanoid
 from mocap.rotations import bounds, quat_mul, quat_rotate
 
-from viewer.mesh import body_bounds, body_mesh, skeleton_bones
+from viewer.body import clip_body
+from viewer.mesh import body_bounds
 from viewer.render import LIGHT, MARKER, Camera, Renderer, hud
 
 
@@ -40,7 +41,7 @@ def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), mar
         camera = {**camera, "eye": quat_rotate(turn, np.asarray(camera["eye"], np.float64)),
                   "target": quat_rotate(turn, np.asarray(camera["target"], np.float64))}
     if body is None:
-        body = body_mesh(skeleton_bones(motion.skeleton.parents, pose.positions, pose.rotations), triangles)
+        body = clip_body(motion, triangles)
     carried, extent, under = body_bounds(motion.skeleton.parents, pose.positions)
     floor = under if floor is None else float(floor)
     size_marker = 0.015 * extent

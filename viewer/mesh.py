@@ -1,106 +1,55 @@
-"""A body mesh for any skeleton: one capsule per bone, rigidly bound to the bone's parent joint.
+"""Meshes the renderer draws: a body skinned to a skeleton (``viewer.body`` makes one,
+``viewer.user_mesh`` binds a user's), and the unskinned floor, boxes and markers.
 
-Vertices are in each joint's own frame (the frame ``mocap`` FK rotates and places), so a frame
-is drawn by uploading the joints' world matrices; nothing here computes kinematics. A capsule
-of ``s`` sides and ``r`` rings per cap has ``4 s r`` triangles; ``body_mesh`` spreads the sides
-over the bones so that a requested total is met to within ``4 r`` triangles.
+A body's vertices are stored in a bind pose, with the joints' world matrices in that pose
+(``bind``): a frame is drawn by uploading the joints' world matrices as ``mocap`` FK computed
+them, the GPU blending each vertex's four joints (``viewer.skinning``); nothing here computes
+kinematics.
 """
 
 from typing import NamedTuple
 
 import numpy as np
 
+from viewer.skinning import INFLUENCES
+
 
 class Mesh(NamedTuple):
-    """positions, normals: (V, 3) float32 in the bound joint's frame; joints: (V,) int32 the
-    joint each vertex moves with; colors: (V, 3) float32; indices: (T, 3) uint32."""
+    """positions, normals: (V, 3) float32 in the bind pose; joints (V, 4) int32 and weights (V, 4)
+    float32 (summing to 1; all 0: not skinned, drawn where it is); colors: (V, 3) float32;
+    indices: (T, 3) uint32; bind: (J, 4, 4) the joints' world matrices in the bind pose (None
+    for a mesh bound to no joint)."""
 
     positions: np.ndarray
     normals: np.ndarray
     joints: np.ndarray
+    weights: np.ndarray
     colors: np.ndarray
     indices: np.ndarray
+    bind: np.ndarray = None
 
     @property
     def triangles(self):
         return len(self.indices)
 
 
-def capsule(a, b, radius, sides, rings):
-    """(positions, normals, indices) of a capsule around the segment ``a`` to ``b`` (3,):
-    ``4 * sides * rings`` triangles."""
-    axis = b - a
-    length = np.linalg.norm(axis)
-    z = axis / length if length > 0 else np.array([0.0, 1.0, 0.0])
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    # latitude rows from the pole at a (-pi/2) to the pole at b (+pi/2): rings per cap, the
-    # equator row doubled (one at each end of the cylinder)
-    lat = np.concatenate([np.linspace(-np.pi / 2, 0, rings + 1), np.linspace(0, np.pi / 2, rings + 1)])
-    ends = np.concatenate([np.zeros(rings + 1), np.ones(rings + 1)])
-    lon = np.linspace(0, 2 * np.pi, sides, endpoint=False)
-    c, s = np.cos(lat)[:, None], np.sin(lat)[:, None]
-    normal = (c[..., None] * (np.cos(lon)[None, :, None] * x + np.sin(lon)[None, :, None] * y) + s[..., None] * z)
-    centre = a + ends[:, None] * axis
-    pos = centre[:, None, :] + radius * normal
-    rows = len(lat)
-    idx = np.arange(rows * sides).reshape(rows, sides)
-    tris = []  # counter-clockwise seen from outside
-    for i in range(rows - 1):
-        if i == 0 or i == rows - 2:  # the pole rows collapse to a point: one triangle per side
-            pole_first = i == 0
-            for k in range(sides):
-                k1 = (k + 1) % sides
-                tris.append((idx[i, k], idx[i + 1, k1], idx[i + 1, k]) if pole_first else (idx[i, k], idx[i, k1], idx[i + 1, k]))
-            continue
-        for k in range(sides):
-            k1 = (k + 1) % sides
-            tris.append((idx[i, k], idx[i + 1, k1], idx[i + 1, k]))
-            tris.append((idx[i, k], idx[i, k1], idx[i + 1, k1]))
-    return pos.reshape(-1, 3), normal.reshape(-1, 3), np.array(tris, np.uint32)
+def vertex_normals(positions, indices):
+    """(V, 3) unit normals of a surface (positions (V, 3), indices (T, 3)): its faces' normals,
+    each weighted by its area, summed at their corners."""
+    p = positions[indices.astype(np.int64)]
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    corners = indices.ravel()
+    n = np.stack([np.bincount(corners, np.repeat(face[:, c], 3), len(positions)) for c in range(3)], axis=1)
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
 
 
-def _sides(weights, total_sides):
-    """Integer sides >= 3 per bone, proportional to ``weights``, summing to ``total_sides``."""
-    raw = np.maximum(weights / weights.sum() * total_sides, 3.0)
-    sides = np.maximum(np.floor(raw).astype(int), 3)
-    order = np.argsort(-(raw - sides))
-    k = 0
-    while sides.sum() < total_sides:
-        sides[order[k % len(order)]] += 1
-        k += 1
-    return sides
-
-
-def body_mesh(bones, triangles=10_000, thickness=0.22, color=(0.85, 0.62, 0.45)):
-    """The body of ``bones`` ``[(joint, local offset (3,), length)]`` (each bone from ``joint``'s
-    origin to the offset, in that joint's frame) in about ``triangles`` triangles; capsules of
-    radius ``thickness`` times the median bone's length (less for short bones: fingers)."""
-    bones = [b for b in bones if b[2] > 1e-9]
-    if not bones:
-        raise ValueError("no bone with a length to draw")
-    count = len(bones)
-    rings = max(2, int(round(np.sqrt(triangles / (8.0 * count)))))
-    total_sides = max(3 * count, int(round(triangles / (4.0 * rings))))
-    lengths = np.array([b[2] for b in bones])
-    sides = _sides(np.sqrt(lengths), total_sides)
-    scale = np.median(lengths)
-    parts, offset = [], 0
-    for (joint, tip, length), s in zip(bones, sides):
-        radius = min(thickness * scale, 0.5 * length + 0.05 * scale)
-        pos, nrm, tri = capsule(np.zeros(3), np.asarray(tip, float), radius, int(s), rings)
-        parts.append((pos, nrm, np.full(len(pos), joint), tri + offset))
-        offset += len(pos)
-    positions = np.concatenate([p[0] for p in parts]).astype(np.float32)
-    return Mesh(positions, np.concatenate([p[1] for p in parts]).astype(np.float32),
-                np.concatenate([p[2] for p in parts]).astype(np.int32),
-                np.tile(np.asarray(color, np.float32), (len(positions), 1)), np.concatenate([p[3] for p in parts]))
+def unskinned(count):
+    """(joints, weights) of ``count`` vertices bound to no joint."""
+    return np.zeros((count, INFLUENCES), np.int32), np.zeros((count, INFLUENCES), np.float32)
 
 
 def box_mesh(lo, hi, color):
-    """An axis-aligned box (12 triangles), vertices bound to no joint (-1)."""
+    """An axis-aligned box (12 triangles), bound to no joint."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     faces = []
     for axis in range(3):
@@ -119,7 +68,7 @@ def box_mesh(lo, hi, color):
     pos = np.concatenate([f[0] for f in faces])
     nrm = np.repeat([f[1] for f in faces], 4, axis=0)
     tri = np.concatenate([[[4 * k, 4 * k + 1, 4 * k + 2], [4 * k, 4 * k + 2, 4 * k + 3]] for k in range(6)])
-    return Mesh(pos.astype(np.float32), nrm.astype(np.float32), np.full(len(pos), -1, np.int32),
+    return Mesh(pos.astype(np.float32), nrm.astype(np.float32), *unskinned(len(pos)),
                 np.tile(np.asarray(color, np.float32), (len(pos), 1)), tri.astype(np.uint32))
 
 
@@ -129,18 +78,24 @@ def floor_mesh(height, slope, half, color):
     x, z = np.array([-half, half, half, -half]), np.array([-half, -half, half, half])
     pos = np.stack([x, height + slope[0] * x + slope[1] * z, z], axis=1)
     normal = np.array([-slope[0], 1.0, -slope[1]]) / np.sqrt(1.0 + slope[0] ** 2 + slope[1] ** 2)
-    return Mesh(pos.astype(np.float32), np.tile(normal, (4, 1)).astype(np.float32), np.full(4, -1, np.int32),
+    return Mesh(pos.astype(np.float32), np.tile(normal, (4, 1)).astype(np.float32), *unskinned(4),
                 np.tile(np.asarray(color, np.float32), (4, 1)), np.array([[0, 2, 1], [0, 3, 2]], np.uint32))
 
 
 def merge(meshes):
-    """One mesh of several."""
+    """One mesh of several bound to no joint (the static scene)."""
     offset, tris = 0, []
     for m in meshes:
         tris.append(m.indices + offset)
         offset += len(m.positions)
-    return Mesh(*(np.concatenate([getattr(m, f) for m in meshes]) for f in ("positions", "normals", "joints", "colors")),
+    return Mesh(*(np.concatenate([getattr(m, f) for m in meshes]) for f in ("positions", "normals", "joints", "weights", "colors")),
                 np.concatenate(tris))
+
+
+def sampled_pose(motion, count=200):
+    """``mocap`` FK of up to ``count`` frames spread over ``motion``: enough to see which joints
+    move apart from their parents, and to choose a pose from."""
+    return motion.fk(np.unique(np.linspace(0, motion.n_frames - 1, min(motion.n_frames, count)).astype(int)))
 
 
 def carried_joints(parents, positions):
@@ -157,25 +112,3 @@ def body_bounds(parents, positions):
     carried = carried_joints(parents, positions)
     extent = float(np.ptp(positions[:, carried].reshape(-1, 3), axis=0).max())
     return carried, extent, float(np.percentile(positions[..., 1].min(1), 2))
-
-
-def skeleton_bones(parents, positions, rotations):
-    """``[(parent joint, offset (3,) in the parent's frame, length)]`` of every bone, from FK over
-    frames: positions (N, J, 3), rotations (N, J, 4) as ``mocap`` computes them, offsets taken
-    from the first. A joint whose distance to its parent changes over the frames is moved by
-    position channels, not carried by a bone (Bandai's character travelling from its root at
-    the origin), and gets none."""
-    rigid = carried_joints(parents, positions)
-    positions, rotations = positions[0], rotations[0]
-    out = []
-    for j, p in enumerate(parents):
-        if p < 0 or not rigid[j]:
-            continue
-        w, x, y, z = rotations[p]
-        d = positions[j] - positions[p]
-        # rotate d by the inverse of the parent's rotation
-        u = -np.array([x, y, z])
-        t = 2.0 * np.cross(u, d)
-        local = d + w * t + np.cross(u, t)
-        out.append((int(p), local, float(np.linalg.norm(d))))
-    return out

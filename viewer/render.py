@@ -2,7 +2,8 @@
 with a HUD of the frame rate and the triangles drawn.
 
 The renderer takes what ``mocap`` computed: per frame, every joint's world position (N, J, 3)
-and rotation (N, J, 4); it uploads them as joint matrices and the GPU moves the vertices.
+and rotation (N, J, 4); it uploads them as joint matrices (times the body's inverse bind
+matrices) and the GPU blends each vertex's four (``viewer.skinning``).
 """
 
 import time
@@ -11,27 +12,35 @@ import numpy as np
 
 from mocap.scene import LIGHT
 from viewer.mesh import box_mesh, floor_mesh, merge
+from viewer.skinning import joint_matrices
 
 VERTEX = """
 #version 330
 uniform mat4 view_projection;
-uniform sampler2D joints;  // row i: body i's joint matrices, four texels (the columns) per joint
+uniform sampler2D joints;  // row i: body i's skinning matrices (world times inverse bind), four texels (the columns) a joint
 uniform vec4 ground;       // the floor's height, its slopes in x and z, and a lift against z-fighting
 uniform float shadow;      // 1: the body pressed straight down onto the floor, its shadow
 uniform vec4 place;        // where (xyz) and how large (w) the mesh is drawn: a moving marker's cube
 in vec3 in_position;
 in vec3 in_normal;
 in vec3 in_color;
-in float in_joint;
+in vec4 in_joints;   // up to four joints per vertex
+in vec4 in_weights;  // summing to 1; all 0: not skinned (the floor, boxes, markers)
 out vec3 normal;
 out vec3 color;
 out vec3 world;
+mat4 joint(float j) {
+    int x = 4 * int(j);
+    return mat4(texelFetch(joints, ivec2(x, gl_InstanceID), 0), texelFetch(joints, ivec2(x + 1, gl_InstanceID), 0),
+                texelFetch(joints, ivec2(x + 2, gl_InstanceID), 0), texelFetch(joints, ivec2(x + 3, gl_InstanceID), 0));
+}
 void main() {
     mat4 m = mat4(1.0);
-    if (in_joint >= 0.0) {
-        int x = 4 * int(in_joint);
-        m = mat4(texelFetch(joints, ivec2(x, gl_InstanceID), 0), texelFetch(joints, ivec2(x + 1, gl_InstanceID), 0),
-                 texelFetch(joints, ivec2(x + 2, gl_InstanceID), 0), texelFetch(joints, ivec2(x + 3, gl_InstanceID), 0));
+    if (in_weights.x > 0.0) {  // linear-blend skinning
+        m = in_weights.x * joint(in_joints.x);
+        if (in_weights.y > 0.0) m += in_weights.y * joint(in_joints.y);
+        if (in_weights.z > 0.0) m += in_weights.z * joint(in_joints.z);
+        if (in_weights.w > 0.0) m += in_weights.w * joint(in_joints.w);
     }
     normal = mat3(m) * in_normal;
     color = in_color;
@@ -110,18 +119,6 @@ def perspective(fov_deg, aspect, near, far):
     return m
 
 
-def joint_matrices(positions, rotations):
-    """(..., J, 4, 4) world matrices of joints from positions (..., J, 3) and quaternions
-    (..., J, 4) (w, x, y, z)."""
-    w, x, y, z = np.moveaxis(rotations, -1, 0)
-    m = np.zeros(positions.shape[:-1] + (4, 4))
-    m[..., 0, 0], m[..., 0, 1], m[..., 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
-    m[..., 1, 0], m[..., 1, 1], m[..., 1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
-    m[..., 2, 0], m[..., 2, 1], m[..., 2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
-    m[..., :3, 3], m[..., 3, 3] = positions, 1.0
-    return m
-
-
 class Camera:
     """A perspective camera: eye and target points, vertical field of view in degrees."""
 
@@ -176,6 +173,7 @@ class Renderer:
         half = extent * 3
         statics.append(floor_mesh(floor, slope, half, FLOOR))
         self.body, self.statics = self._vao(body), self._vao(merge(statics))
+        self.unbind = np.linalg.inv(body.bind)  # (J, 4, 4): from the bind pose to each joint's frame
         self.triangles = body.triangles
         self.fbo = self.ctx.simple_framebuffer(self.size) if ctx is None else None  # what is read back
         self.msaa = None
@@ -200,9 +198,10 @@ class Renderer:
             self.line_vao = self.ctx.vertex_array(self.lines, [(self.line_buffer, "3f", "in_position")])
 
     def _vao(self, mesh):
-        data = np.hstack([mesh.positions, mesh.normals, mesh.colors, mesh.joints[:, None].astype(np.float32)]).astype("f4")
-        return self.ctx.vertex_array(self.program, [(self.ctx.buffer(data.tobytes()), "3f 3f 3f 1f", "in_position", "in_normal",
-                                                     "in_color", "in_joint")], index_buffer=self.ctx.buffer(mesh.indices.astype("u4").tobytes()))
+        data = np.hstack([mesh.positions, mesh.normals, mesh.colors, mesh.joints, mesh.weights]).astype("f4")
+        return self.ctx.vertex_array(self.program, [(self.ctx.buffer(data.tobytes()), "3f 3f 3f 4f 4f", "in_position", "in_normal",
+                                                     "in_color", "in_joints", "in_weights")],
+                                     index_buffer=self.ctx.buffer(mesh.indices.astype("u4").tobytes()))
 
     def draw(self, camera, bodies, size=None, mesh=True, bones=False, moving=()):
         """Draw into the bound framebuffer: ``bodies`` ``[(positions (J, 3), rotations (J, 4))]``,
@@ -218,7 +217,7 @@ class Renderer:
             self.cube.render()
         self.program["place"].value = (0.0, 0.0, 0.0, 1.0)
         if mesh and bodies:
-            mats = joint_matrices(np.stack([p for p, _ in bodies]), np.stack([r for _, r in bodies]))
+            mats = joint_matrices(np.stack([p for p, _ in bodies]), np.stack([r for _, r in bodies])) @ self.unbind
             texels = np.ascontiguousarray(np.swapaxes(mats, -1, -2), dtype="f4")  # (C, J, column, row)
             shape = (4 * texels.shape[1], texels.shape[0])
             if self.joint_texture is None or self.joint_texture.size != shape:

@@ -14,7 +14,8 @@ import numpy as np
 
 from mocap.rotations import quat_rotate
 from viewer.clip import turned, turned_boxes, upright
-from viewer.mesh import body_bounds, body_mesh, skeleton_bones
+from viewer.body import clip_body
+from viewer.mesh import body_bounds
 from viewer.render import LIGHT, Camera, Renderer
 
 
@@ -116,7 +117,7 @@ def run(edited, original=None, boxes=(), markers=(), triangles=10_000, title="mo
     side = np.array([0.35 * extent, 0.0, 0.0])
     floor = under if floor is None else float(floor)
     if body is None:
-        body = body_mesh(skeleton_bones(edited.skeleton.parents, positions, rotations), triangles)
+        body = clip_body(edited, triangles)
     centre = (positions[:, carried].reshape(-1, 3).min(0) + positions[:, carried].reshape(-1, 3).max(0)) / 2
     state = ViewerState(edited.n_frames, 1.0 / edited.frame_time, centre, 1.6 * extent)
     fixed = [(quat_rotate(turn, np.asarray(p, np.float64)), r, c) for p, r, c in markers if np.ndim(p) == 1]
