@@ -234,6 +234,10 @@ def _fit(skeleton, mapping, prefix=""):
     return Humanoid(skeleton, mapping, found), None
 
 
+DETECTED_KEPT = 1024  # skeletons whose detected mapping is remembered
+_DETECTED = {}  # (names, parents bytes) -> (shipped mapping's name, prefix)
+
+
 def humanoid(skeleton, mapping=None):
     """The ``Humanoid`` of ``skeleton``.
 
@@ -253,6 +257,9 @@ def humanoid(skeleton, mapping=None):
             if body is not None:
                 return body
         raise ValueError(f"mapping {mapping.name!r} does not fit this skeleton: it {why}")
+    key = (skeleton.names, skeleton.parents.tobytes())
+    if key in _DETECTED:  # (detection reads only the names and the tree)
+        return _fit(skeleton, shipped_mappings()[_DETECTED[key][0]], _DETECTED[key][1])[0]
     reasons = {}
     for prefix in prefixes:
         fits = []
@@ -264,7 +271,11 @@ def humanoid(skeleton, mapping=None):
                 fits.append((sum(prefix + n in skeleton._index for n in m.signature), len(m.resolve(skeleton, prefix)[0]), m.name,
                              body))
         if fits:
-            return max(fits, key=lambda f: f[:2])[3]
+            body = max(fits, key=lambda f: f[:2])[3]
+            if len(_DETECTED) >= DETECTED_KEPT:
+                _DETECTED.clear()
+            _DETECTED[key] = (body.mapping.name, prefix)
+            return body
     joints = [n for n, e in zip(skeleton.names, skeleton.end_site) if not e]
     nearest = min(reasons, key=lambda n: reasons[n].count("("))
     listed = ", ".join(joints[:100]) + (f", ... ({len(joints)} in all)" if len(joints) > 100 else "")
