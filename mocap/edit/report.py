@@ -39,8 +39,7 @@ def angular_rates(motion, joints):
                                np.ascontiguousarray(sk.rot_axes[joints]))
     omega = np.empty((max(motion.n_frames - 1, 0), len(joints), 3))
     pose_kernels.angular_velocities(omega, local, float(motion.frame_time))
-    step = np.diff(omega, axis=0)
-    return np.sqrt((omega * omega).sum(-1)), np.sqrt((step * step).sum(-1)) / motion.frame_time
+    return norms(omega), norms(np.diff(omega, axis=0)) / motion.frame_time
 
 
 def _continuity(s, edited, joints, touched):
