@@ -16,7 +16,7 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from kernels.feet import pivots
-from mocap.arrays import percentile
+from mocap.arrays import norms, percentile
 from mocap.edit.contacts import horizontal_speed, point_contacts, spans
 from mocap.edit.tasks import blend_frames, smooth_up, smoothstep, window_weights
 
@@ -43,7 +43,7 @@ class FootPlan(NamedTuple):
 
 def leg_length(body, positions):
     """The left leg's length, hip to ankle, in frame 0 of ``positions`` (F, J, 3)."""
-    return float(np.linalg.norm(np.diff(positions[0, body.path("left_hip", "left_ankle")], axis=0), axis=1).sum())
+    return float(norms(np.diff(positions[0, body.path("left_hip", "left_ankle")], axis=0)).sum())
 
 
 def toe_joint(body, foot):
@@ -165,12 +165,13 @@ def pelvis_drop(targets, held, body, positions, up, frame_time, leg):
     for foot in targets:
         j = body.effector(foot)
         hip = body.joint(f"{foot.split('_')[0]}_hip")
-        reach = REACH_MARGIN * np.linalg.norm(np.diff(positions[0, body.path(hip, j)], axis=0), axis=1).sum()
+        reach = REACH_MARGIN * norms(np.diff(positions[0, body.path(hip, j)], axis=0)).sum()
         d = targets[foot] - positions[:, hip]
         rise = up.height(d)  # lowering the hip by x: |d + x up|^2 = |d|^2 + 2 x rise + x^2 <= reach^2
-        disc = rise * rise - (d * d).sum(1) + reach * reach
+        far = np.einsum("ni,ni->n", d, d)
+        disc = rise * rise - far + reach * reach
         need = -rise - np.sqrt(np.maximum(disc, 0.0))
-        fixable = held[foot] & ((d * d).sum(1) > reach * reach) & (disc >= 0)  # disc < 0: too far across
+        fixable = held[foot] & (far > reach * reach) & (disc >= 0)  # disc < 0: too far across
         drop = np.maximum(drop, np.where(fixable, np.clip(need, 0.0, MAX_DROP * leg), 0.0))
     return smooth_up(drop, frame_time, 0.1) if drop.any() else drop
 

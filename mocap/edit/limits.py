@@ -5,6 +5,7 @@ capture."""
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from mocap.arrays import unit
 from mocap.edit.pose import consecutive
 from mocap.edit.tasks import FEET, HANDS, smooth_up
 from mocap.rotations import quat_mul, rotate_about, swing_between
@@ -63,7 +64,7 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
 
     def turned(full, at, angle):
         b, m, e = full[at, upper], full[at, middle], full[at, end]
-        axis = (e - b) / np.maximum(np.linalg.norm(e - b, axis=1, keepdims=True), 1e-300)
+        axis = unit(e - b)
         return b + rotate_about(m - b, axis, angle)
 
     def current():

@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from mocap.arrays import norms, unit
 from mocap.edit.reach import window_target
 from mocap.edit.tasks import ease_frames, window_weights
 from mocap.rotations import cross, quat_mul, quat_rotate
@@ -14,7 +15,7 @@ def face_axis(body, pose, up):
     p = pose.positions
     left = p[:, body.joint("left_hip")] - p[:, body.joint("right_hip")]
     forward = cross(left, up.vector)
-    forward /= np.maximum(np.linalg.norm(forward, axis=1, keepdims=True), 1e-300)
+    forward = unit(forward)
     axis = quat_rotate(pose.rotations[:, body.joint("head")] * [1.0, -1.0, -1.0, -1.0], forward).sum(0)
     return axis / np.linalg.norm(axis)
 
@@ -23,14 +24,14 @@ def _turn(v, d, fraction, max_angle):
     """Unit quaternions (N, 4) turning unit directions ``v`` towards ``d`` (N, 3) by ``fraction``
     (N,) of the angle between them, at most ``max_angle`` radians."""
     axis = cross(v, d)
-    s = np.linalg.norm(axis, axis=1)
+    s = norms(axis)
     angle = np.minimum(np.arctan2(s, np.einsum("ni,ni->n", v, d)), max_angle) * fraction
     axis = axis / np.maximum(s, 1e-300)[:, None]
     return np.concatenate([np.cos(angle / 2)[:, None], axis * np.sin(angle / 2)[:, None]], axis=1)
 
 
 def _angle_deg(a, b):
-    b = b / np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-300)
+    b = unit(b)
     return np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", a, b), -1.0, 1.0)))
 
 
@@ -57,10 +58,10 @@ def look_at(pose, task, body, face):
         rot = pose.rotations[frames[:, None], np.concatenate([[top], chain])]
         gaze = quat_rotate(rot[:, -1], face)
         to = goal - pose.positions[frames, head]
-        to /= np.maximum(np.linalg.norm(to, axis=1, keepdims=True), 1e-300)
+        to = unit(to)
         wanted = quat_rotate(_turn(captured, to, w, limit), captured)  # the capture's gaze turned by the weight
         q = _turn(gaze, wanted, np.ones(frames.size), np.pi)
-        half, axis = np.arccos(np.clip(q[:, :1], -1.0, 1.0)), q[:, 1:] / np.maximum(np.linalg.norm(q[:, 1:], axis=1, keepdims=True), 1e-300)
+        half, axis = np.arccos(np.clip(q[:, :1], -1.0, 1.0)), unit(q[:, 1:])
         world = [rot[:, 0]]
         for i in range(chain.size):  # joint i turns by (i + 1) / m of the whole, in world axes
             t = (i + 1) / chain.size

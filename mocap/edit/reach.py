@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from mocap.arrays import norms, unit
 from mocap.edit.pose import consecutive
 from mocap.edit.tasks import HANDS, STRATEGIES, ease_frames, smoothstep, window_weights
 from mocap.rotations import cross, quat_mul, rotate_about
@@ -50,7 +51,7 @@ def along(start, via, end, w):
     if not len(via):
         return start + w[:, None] * (end - start)
     points = np.concatenate([start[:, None], np.broadcast_to(via, (len(start),) + via.shape), end[:, None]], axis=1)
-    seg = np.linalg.norm(np.diff(points, axis=1), axis=2)
+    seg = norms(np.diff(points, axis=1))
     cum = np.concatenate([np.zeros((len(start), 1)), np.cumsum(seg, axis=1)], axis=1)
     s = w * cum[:, -1]
     k = np.clip((cum[:, 1:] < s[:, None]).sum(1), 0, seg.shape[1] - 1)
@@ -64,7 +65,7 @@ def arc_targets(start, center, goal, w, reach=None):
     ``center`` (N, 3): the direction from it turned along the great circle (slerp), the distance
     changed linearly, towards at most ``reach`` where given."""
     a, g = start - center, goal - center
-    ra, rg = np.linalg.norm(a, axis=1), np.linalg.norm(g, axis=1)
+    ra, rg = norms(a), norms(g)
     ua, ug = a / np.maximum(ra, 1e-300)[:, None], g / np.maximum(rg, 1e-300)[:, None]
     angle = np.arccos(np.clip(np.einsum("ni,ni->n", ua, ug), -1.0, 1.0))
     sin = np.sin(angle)
@@ -72,7 +73,7 @@ def arc_targets(start, center, goal, w, reach=None):
     k0 = np.where(straight, 1.0 - w, np.sin((1.0 - w) * angle) / np.maximum(sin, 1e-300))
     k1 = np.where(straight, w, np.sin(w * angle) / np.maximum(sin, 1e-300))
     direction = k0[:, None] * ua + k1[:, None] * ug
-    direction /= np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-300)
+    direction = unit(direction)
     end = rg if reach is None else np.minimum(rg, reach)
     return center + direction * (ra + w * (end - ra))[:, None]
 
@@ -135,21 +136,21 @@ def arm_length(body, hand, positions):
     """The arm's length from the shoulder to the wrist, in the first frame of ``positions``
     (N, J, 3) (the bones are rigid)."""
     shoulder, wrist = body.limb(hand)
-    return float(np.linalg.norm(np.diff(positions[0, body.path(shoulder, wrist)], axis=0), axis=1).sum())
+    return float(norms(np.diff(positions[0, body.path(shoulder, wrist)], axis=0)).sum())
 
 
 def lean_towards(pivot, shoulder, target, reach):
     """(N, 3) rotation vectors about ``pivot`` (N, 3) that turn ``shoulder`` towards ``target``
     just enough to bring it within ``reach`` (N,) of it, at most ``MAX_LEAN``."""
     a, d = shoulder - pivot, target - pivot
-    r, dist = np.linalg.norm(a, axis=1), np.linalg.norm(d, axis=1)
+    r, dist = norms(a), norms(d)
     axis = cross(a, d)
-    phi = np.arctan2(np.linalg.norm(axis, axis=1), np.einsum("ni,ni->n", a, d))
+    phi = np.arctan2(norms(axis), np.einsum("ni,ni->n", a, d))
     # |shoulder(theta) - target|^2 = r^2 + dist^2 - 2 r dist cos(phi - theta) <= reach^2
     kappa = (r * r + dist * dist - reach * reach) / np.maximum(2.0 * r * dist, 1e-300)
     theta = np.where(kappa <= np.cos(phi), 0.0, np.where(kappa >= 1.0, phi, phi - np.arccos(np.clip(kappa, -1.0, 1.0))))
     theta = np.minimum(theta, MAX_LEAN)
-    return axis / np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300) * theta[:, None]
+    return unit(axis) * theta[:, None]
 
 
 def spine_of(body):
@@ -201,11 +202,11 @@ def pelvis_carry(plans, body, positions, up, leg, frame_time, max_step):
         spine = spine_of(body)
         if spine.size:
             lean = _hand_leans(plan, body, positions)
-            angle = np.linalg.norm(lean, axis=1)
+            angle = norms(lean)
             pivot = p[:, spine[0]]
             shoulder = pivot + rotate_about(shoulder - pivot, lean / np.maximum(angle, 1e-300)[:, None], angle)
         d = plan.goal - shoulder
-        dist = np.linalg.norm(d, axis=1)
+        dist = norms(d)
         need = np.maximum(dist - ARM_REACH * arm_length(body, hand, p), 0.0)
         shift = d / np.maximum(dist, 1e-300)[:, None] * need[:, None]
         rise = shift @ up.vector
@@ -213,7 +214,7 @@ def pelvis_carry(plans, body, positions, up, leg, frame_time, max_step):
         shift = _smooth(shift, frame_time)
         ease = max(1, min(ease_frames(plan.task, frame_time)))
         cap = min(MAX_ROOT_SHIFT * leg, max_step * ease / 1.5)  # smoothstep's steepest slope is 1.5 per ease
-        size = np.linalg.norm(shift, axis=1, keepdims=True)
+        size = norms(shift)[:, None]
         shifts.append(shift * np.minimum(1.0, cap / np.maximum(size, 1e-300)))
     return _blend(len(positions), plans, shifts)
 
@@ -229,7 +230,7 @@ def lean_rotations(lean, spine, rotations, parent_rotations):
     """(N, S, 4) local rotations of the spine joints (S,) that turn the trunk by ``lean`` (N, 3)
     rotation vectors in world axes, shared evenly: joint i turns by (i + 1) / S of it. rotations:
     (N, S, 4) their world rotations now; parent_rotations: (N, 4) the lowest one's parent's."""
-    angle = np.linalg.norm(lean, axis=1)
+    angle = norms(lean)
     axis = lean / np.maximum(angle, 1e-300)[:, None]
     world = [parent_rotations]
     for i in range(spine.size):

@@ -87,7 +87,7 @@ def quality(s, edited):
     if s.floor:
         report["floor"] = {k: s.floor[k] for k in ("captured", "new", "slope")}
     report["max_pelvis_drop"] = float(s.drop.max(initial=0.0))
-    report["max_root_shift"] = float(np.linalg.norm(s.carry, axis=1).max(initial=0.0))
+    report["max_root_shift"] = float(norms(s.carry).max(initial=0.0))
     diff = edited.channels != s.source.channels
     edited_frames = np.flatnonzero(diff.any(1))
     moved = diff.any(0)[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
@@ -154,24 +154,24 @@ def _reach_entry(s, task, pos, start, stop):
     j = s.body.effector(task.effector)
     frames = np.arange(start, stop)
     w = window_weights(s.pose.n_frames, start, stop, *ease_frames(task, s.pose.frame_time))[frames]
-    residual = np.linalg.norm(pos[frames, j] - s.targets[j][frames], axis=1)
+    residual = norms(pos[frames, j] - s.targets[j][frames])
     hold = w >= 1.0
     goal = np.broadcast_to(np.asarray(task.target, np.float64), (frames.size, 3))
-    lean = np.degrees(np.linalg.norm(s.lean[frames], axis=1)).max(initial=0.0) if s.lean is not None else 0.0
+    lean = np.degrees(norms(s.lean[frames])).max(initial=0.0) if s.lean is not None else 0.0
     return {"effector": task.effector, "joint": s.body.skeleton.names[j], "residual": residual,
             "max_residual": float(residual.max()), "reached": float(np.mean(residual <= s.tolerance)),
             "held_frames": int(hold.sum()),
-            "max_goal_distance": float(np.linalg.norm(pos[frames[hold], j] - goal[hold], axis=1).max(initial=0.0)),
+            "max_goal_distance": float(norms(pos[frames[hold], j] - goal[hold]).max(initial=0.0)),
             "limited_frames": int(np.isin(frames, s.limited.get(j, [])).sum()),
             "mean_iterations": float(s.iterations[j][frames].mean()) if j in s.iterations else 0.0,
-            "max_trunk_lean_deg": float(lean), "max_pelvis_carry": float(np.linalg.norm(s.carry[frames], axis=1).max())}
+            "max_trunk_lean_deg": float(lean), "max_pelvis_carry": float(norms(s.carry[frames]).max())}
 
 
 def _foot_entry(s, foot, pos):
     plan = s.feet[foot]
     j, t = plan.joint, plan.toe
     held = np.flatnonzero(plan.weight >= 1.0)
-    residual = np.linalg.norm(pos[held, j] - s.targets[j][held], axis=1) if held.size else np.zeros(1)
+    residual = norms(pos[held, j] - s.targets[j][held]) if held.size else np.zeros(1)
     ft, src = s.pose.frame_time, s.pose.source.positions
     toe_src, toe_new = (src[:, t], pos[:, t]) if t >= 0 else (None, None)
     return {"contact_frames": int(plan.contact.sum()), "heel_frames": int(plan.heel.sum()), "toe_frames": int(plan.toes.sum()),

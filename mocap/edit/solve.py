@@ -29,7 +29,7 @@ from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frame
 from mocap.humanoid import humanoid
 from mocap import threads
 from mocap.ik import chain_rotations
-from mocap.arrays import percentile
+from mocap.arrays import norms, percentile
 from mocap.rotations import bounds
 
 TOLERANCE = 1e-5  # of the leg's length: the default distance an effector may miss its target by
@@ -240,10 +240,10 @@ def _move_pelvis(s, scale):
     _translate(s, lift[:, None] * up.vector)
     s.reaches = [plan_reach(t, body, pose.positions, s.obstacles, ft, s.leg, up) for t in s.tasks if isinstance(t, Reach)]
     pelvis = pose.source.positions[:, body.joint("pelvis")]
-    steps = np.linalg.norm(np.diff(pelvis[1:], axis=0), axis=1)  # frame 0 may be a reference pose
+    steps = norms(np.diff(pelvis[1:], axis=0))  # frame 0 may be a reference pose
     max_step = float(percentile(steps, 99.5)) if steps.size else 0.0
     s.carry = pelvis_carry(s.reaches, body, pose.positions, up, s.leg, ft, max_step) * scale[:, None]
-    s.carry[np.linalg.norm(s.carry, axis=1) < 1e-9 * s.leg] = 0.0  # (rounding is no carry)
+    s.carry[norms(s.carry) < 1e-9 * s.leg] = 0.0  # (rounding is no carry)
     _translate(s, s.carry)
 
 
@@ -338,7 +338,7 @@ def _lean_trunk(s):
     if not spine.size or not s.reaches:
         return
     lean = trunk_lean(s.reaches, body, pose.positions, pose.frame_time)
-    frames = np.flatnonzero(np.linalg.norm(lean, axis=1) > 0)
+    frames = np.flatnonzero(norms(lean) > 0)
     if frames.size:
         parent = body.skeleton.parents[spine[0]]
         local = lean_rotations(lean[frames], spine, pose.rotations[frames[:, None], spine], pose.rotations[frames, parent])
@@ -360,7 +360,7 @@ def _reach(s, max_iterations):
         name, at = plan.task.effector, s.pose.positions[consecutive(plan.frames)]
         shoulder = at[:, s.body.limb(name)[0]] if name in HANDS else None
         arm = arm_length(s.body, name, at) if name in HANDS else None
-        if name not in HANDS or len(plan.via) or not (np.linalg.norm(plan.goal - shoulder, axis=1) > arm)[plan.w >= 1.0].any():
+        if name not in HANDS or len(plan.via) or not (norms(plan.goal - shoulder) > arm)[plan.w >= 1.0].any():
             _solve_limb(s, name, plan.frames, plan.targets(at[:, plan.joint]), max_iterations)
             continue
         wanted = arc_targets(at[:, plan.joint], shoulder, plan.goal, plan.w)  # (before the solve moves ``at``, a view)
