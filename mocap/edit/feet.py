@@ -30,7 +30,8 @@ CATCH_UP = 0.5  # leg lengths per second: the fastest a released foot catches up
 class FootPlan(NamedTuple):
     """One planted foot: ``contact`` (F,) bool frames its heel or toe is down, ``heel`` and
     ``toe`` (F,) bool each point's own, ``weight`` (F,) how much of ``offset`` (F, 3) (world
-    units, added to the captured ankle) applies, the rest following the body."""
+    units, added to the captured ankle) applies, the rest following the body; ``speed`` (F,)
+    the captured speed across the ground of the slower of heel and toe, units per second."""
 
     joint: int
     toe: int
@@ -39,6 +40,7 @@ class FootPlan(NamedTuple):
     toes: np.ndarray
     weight: np.ndarray
     offset: np.ndarray
+    speed: np.ndarray
 
 
 def leg_length(body, positions):
@@ -131,7 +133,7 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, 
     offset[:, up.axis] = 0.0  # across the ground only: the foot keeps its captured heights ...
     offset += (lift + terrain(task, up, source[:, j] + offset))[:, None] * up.vector  # ... over the new floor
     edges = window_weights(n, start, stop, blend if eased and start > first else 0, blend if eased and stop < n else 0)
-    return FootPlan(j, t, contact, down[0], down[1], weight * edges, offset)
+    return FootPlan(j, t, contact, down[0], down[1], weight * edges, offset, np.minimum(raw[0], raw[1]))
 
 
 def _landing(points, pivot, offset, a, frames, size):

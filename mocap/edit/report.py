@@ -64,13 +64,10 @@ def _continuity(s, edited, joints, touched):
     return {s.body.skeleton.names[j]: dict(zip(keys, row)) for j, row in zip(joints, columns)}
 
 
-def _skate(heel, toe, contact, up, frame_time, leg):
-    """The pivot skate (mean speed across the ground of the slower of heel and toe (F, 3) over the
-    ``contact`` (F,) frames, length units per second) and the contact frames sliding faster than
-    ``SKATE_SPEED`` leg lengths per second."""
-    speed = horizontal_speed(heel, up, frame_time)
-    if toe is not None:
-        speed = np.minimum(speed, horizontal_speed(toe, up, frame_time))
+def _skate(speed, contact, leg):
+    """The pivot skate (mean ``speed`` (F,) across the ground of the slower of heel and toe over
+    the ``contact`` (F,) frames, length units per second) and the contact frames sliding faster
+    than ``SKATE_SPEED`` leg lengths per second."""
     sliding = speed[contact] > SKATE_SPEED * leg
     return {"pivot_skate": float(speed[contact].mean()) if contact.any() else 0.0,
             "skating_ratio": float(sliding.mean()) if contact.any() else 0.0, "skating_frames": int(sliding.sum())}
@@ -172,11 +169,13 @@ def _foot_entry(s, foot, pos):
     j, t = plan.joint, plan.toe
     held = np.flatnonzero(plan.weight >= 1.0)
     residual = norms(pos[held, j] - s.targets[j][held]) if held.size else np.zeros(1)
-    ft, src = s.pose.frame_time, s.pose.source.positions
-    toe_src, toe_new = (src[:, t], pos[:, t]) if t >= 0 else (None, None)
+    ft = s.pose.frame_time
+    speed = horizontal_speed(pos[:, j], s.up, ft)
+    if t >= 0:
+        speed = np.minimum(speed, horizontal_speed(pos[:, t], s.up, ft))
     return {"contact_frames": int(plan.contact.sum()), "heel_frames": int(plan.heel.sum()), "toe_frames": int(plan.toes.sum()),
-            "contacts": spans(plan.contact).tolist(), "skate_before": _skate(src[:, j], toe_src, plan.contact, s.up, ft, s.leg),
-            "skate_after": _skate(pos[:, j], toe_new, plan.contact, s.up, ft, s.leg),
+            "contacts": spans(plan.contact).tolist(), "skate_before": _skate(plan.speed, plan.contact, s.leg),
+            "skate_after": _skate(speed, plan.contact, s.leg),
             "max_residual": float(residual.max()), "reached": float(np.mean(residual <= s.tolerance)),
             "limited_frames": int(np.isin(held, s.limited.get(j, [])).sum())}
 
