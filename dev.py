@@ -45,7 +45,8 @@ def main(argv):
         cmd = [BIN / "python", "-m", "pytest", "-q", *rest]
     else:
         cmd = [BIN / "python", "-m", "bench", *rest]
-    sys.exit(subprocess.run(cmd, cwd=ROOT).returncode)
+    # the demo's paths are the user's (run where they typed it); tests and benches run in the checkout
+    sys.exit(subprocess.run(cmd, cwd=None if task == "demo" else ROOT).returncode)
 
 
 if __name__ == "__main__":

@@ -634,7 +634,6 @@ def cmd_warmup(args):
 def cmd_demo(args):
     """The main job on the bundled clip: load, summarise, FK, write .npz and a round-tripped .bvh."""
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     path = args.file or sample_path()
     t0 = time.perf_counter()
     warm_up()  # compiled once per machine and version of the kernels (cached on disk), so what is timed below is the work
@@ -645,6 +644,7 @@ def cmd_demo(args):
     stem = Path(motion.source).stem
     names = [f"{stem}.npz", f"{stem}.roundtrip.bvh"]
     names += ["edits.toml", f"{stem}.edited.bvh", f"{stem}.edit-report.json"] if args.file is None else []
+    out.mkdir(parents=True, exist_ok=True)  # (only once the input has been read)
     check_outputs({name: out / name for name in names}, {"FILE": path})
     t0 = time.perf_counter()
     positions, _ = write_poses(out / f"{stem}.npz", [motion], np.arange(motion.n_frames))
@@ -953,6 +953,8 @@ def main(argv=None):
             if args.debug:
                 raise
             message = e.args[0] if isinstance(e, KeyError) and e.args else e
+            if isinstance(e, OSError) and e.filename is not None and e.strerror:  # not "[Errno 2] No such file ...: 'F'"
+                message = f"{e.filename}: {e.strerror[0].lower()}{e.strerror[1:]}"
             print(f"mocap: error: {'out of memory: ' if isinstance(e, MemoryError) else ''}{one_line(message)}", file=sys.stderr)
             status = 1
         except KeyboardInterrupt:

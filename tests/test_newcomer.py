@@ -122,3 +122,31 @@ def test_raw_joint_names_reach_on_a_skeleton_no_mapping_fits(capsys, tmp_path):
     assert status == 1 and "no shipped joint-name mapping fits" in err
     with pytest.raises(ValueError, match="waypoints need a humanoid"):
         reach_joints(source, [Reach("Tip", (1, 2, 0), 10, 30, via=((1, 1, 1),))])
+
+
+def test_dev_demo_resolves_paths_where_it_is_run(tmp_path, monkeypatch):
+    """``python3 some/clone/dev.py demo walk.bvh --out dd`` reads and writes relative to the user's
+    folder, not the checkout's; tests still run in the checkout."""
+    import subprocess
+
+    spec = importlib.util.spec_from_file_location("dev_script", Path(__file__).resolve().parents[1] / "dev.py")
+    dev = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(dev)
+    runs = []
+    monkeypatch.setattr(dev, "ensure_env", lambda extras: None)
+    monkeypatch.setattr(subprocess, "run", lambda cmd, cwd=None, **k: runs.append((cmd, cwd)) or subprocess.CompletedProcess(cmd, 0))
+    monkeypatch.chdir(tmp_path)
+    for task in (["demo", "walk.bvh", "--out", "dd"], ["test", "-x"]):
+        with pytest.raises(SystemExit):
+            dev.main(task)
+    (demo, demo_cwd), (_, test_cwd) = runs
+    assert demo[-3:] == ["walk.bvh", "--out", "dd"] and demo_cwd is None  # the user's folder
+    assert test_cwd == dev.ROOT
+    assert not (dev.ROOT / "dd").exists()
+
+
+def test_demo_of_a_missing_file_says_so_and_creates_nothing(tmp_path, capsys):
+    out = tmp_path / "dd"
+    assert main(["demo", str(tmp_path / "nope.bvh"), "--out", str(out)]) == 1
+    assert capsys.readouterr().err.strip().endswith(f"{tmp_path / 'nope.bvh'}: no such file or directory")
+    assert not out.exists()
