@@ -83,6 +83,8 @@ def test_the_exported_joints_move_as_mocap_fk_says(name, tmp_path):
     assert np.abs(got - want).max() < 1e-5 * height, np.abs(got - want).max() / height
     assert [n.name for n in gltf.nodes[1:len(clip.skeleton.names) + 1]] == list(clip.skeleton.names)
     assert gltf.meshes[0].primitives[0].attributes.JOINTS_0 is not None and gltf.skins[0].inverseBindMatrices is not None
+    weights = _read(gltf, gltf.binary_blob(), gltf.meshes[0].primitives[0].attributes.WEIGHTS_0)
+    assert np.abs(weights.sum(1) - 1).max() < 1e-6 and ((weights > 0).sum(1) >= 2).mean() > 0.1  # blended, normalised
 
 
 def test_a_z_up_clip_is_exported_upright(tmp_path):

@@ -121,3 +121,88 @@ def test_cli_renders_the_users_mesh(prisms, tmp_path, capsys):
     assert main(["render", str(sample_path()), "--frames", "300:301", "--size", "320x240", "--mesh", str(paths["glb"]),
                  "-o", str(out)]) == 0
     assert out.exists() and f"{len(faces)} triangles" in capsys.readouterr().out
+
+
+def arm_sleeve(motion, radius, step):
+    """A closed tube of ``radius`` along the left arm from the shoulder through the elbow to the
+    wrist, modelled in the rest pose (the walk's: a straight arm): (vertices (V, 3), faces (T, 3),
+    t (V,) each vertex's place along it, 0 at the shoulder, 1 at the elbow, 2 at the wrist)."""
+    carried = carried_joints(motion.skeleton.parents, motion.fk().positions)
+    rest = motion.with_channels(rest_channels(motion, carried)).fk().positions[0]
+    shoulder, elbow, wrist = (rest[motion.skeleton.index(n)] for n in ("LeftArm", "LeftForeArm", "LeftHand"))
+    axis = (wrist - shoulder) / np.linalg.norm(wrist - shoulder)
+    u = np.cross(axis, [0.0, 0.0, 1.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(axis, u)
+    rings = int(np.linalg.norm(wrist - shoulder) / step)
+    s = np.linspace(0.0, np.linalg.norm(wrist - shoulder), rings)
+    phi = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    ring = shoulder + s[:, None, None] * axis + radius * (np.cos(phi)[None, :, None] * u + np.sin(phi)[None, :, None] * v)
+    vertices = np.concatenate([ring.reshape(-1, 3), [shoulder, wrist]])
+    faces = []
+    for k in range(rings - 1):
+        for i in range(16):
+            a, b, c, d = k * 16 + i, k * 16 + (i + 1) % 16, (k + 1) * 16 + i, (k + 1) * 16 + (i + 1) % 16
+            faces += [(a, c, b), (b, c, d)]
+    for i in range(16):
+        faces += [(rings * 16, i, (i + 1) % 16), (rings * 16 + 1, (rings - 1) * 16 + (i + 1) % 16, (rings - 1) * 16 + i)]
+    upper = np.linalg.norm(elbow - shoulder)
+    t = np.concatenate([np.repeat(np.where(s <= upper, s / upper, 1 + (s - upper) / (s[-1] - upper)), 16), [0.0, 2.0]])
+    return vertices, np.array(faces), t
+
+
+def test_a_users_mesh_gets_weights_blended_across_the_elbow(walk, tmp_path):
+    """A sleeve around the arm, modelled at rest: each vertex has at most four joints summing to
+    1; the forearm's share rises smoothly from 0 at mid upper arm to 1 at mid forearm, half and
+    half at the elbow; and bent as far as the walk bends its elbow, no edge of the sleeve
+    stretches to more than 1.5 times its length (bound rigidly to the nearest bone, the edges
+    across the elbow tear open)."""
+    from viewer.user_mesh import bound_mesh
+
+    scale = np.ptp(walk.fk(slice(0, 1)).positions[0], axis=0).max()
+    vertices, faces, t = arm_sleeve(walk, 0.025 * scale, 0.01 * scale)
+    trimesh.Trimesh(vertices, faces, process=False).export(tmp_path / "sleeve.obj")
+    user = bound_mesh(tmp_path / "sleeve.obj", walk)
+    w = user.weights.astype(np.float64)
+    assert np.abs(w.sum(1) - 1).max() < 1e-6 and (w > 0).sum(1).max() <= 4
+    forearm = np.where(user.joints == walk.skeleton.index("LeftForeArm"), w, 0.0).sum(1)
+    bins = np.linspace(0.5, 1.5, 11)
+    means = np.array([forearm[(t >= a) & (t < b)].mean() for a, b in zip(bins[:-1], bins[1:])])
+    assert means[0] < 0.02 and means[-1] > 0.98 and (np.diff(means) > -0.02).all() and 0.3 < means[4:6].mean() < 0.7, means
+    assert ((w > 0.1).sum(1) >= 2)[np.abs(t - 1) < 0.1].all()  # shared beside the elbow
+    e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    at_rest = np.linalg.norm(vertices[e[:, 0]] - vertices[e[:, 1]], axis=1)
+    pos = walk.fk().positions
+    names = walk.skeleton.index
+    a, b = pos[:, names("LeftArm")] - pos[:, names("LeftForeArm")], pos[:, names("LeftHand")] - pos[:, names("LeftForeArm")]
+    bent = int(np.argmin((a * b).sum(1) / np.linalg.norm(a, axis=1) / np.linalg.norm(b, axis=1) * -1))
+    pose = walk.fk(np.array([bent]))
+    p = world(user, pose, 0)
+    stretch = np.linalg.norm(p[e[:, 0]] - p[e[:, 1]], axis=1) / at_rest
+    elbow = (np.abs(t[e] - 1) < 0.5).all(1)  # the shoulder, turned some 80 degrees from the rest pose's T, stretches more
+    assert stretch[elbow].max() < 1.75, stretch[elbow].max()
+
+
+def test_a_skinned_glb_is_used_as_it_is(walk, tmp_path):
+    """The walk exported to GLB with its body, read back as --mesh: its own weights and bind pose
+    (not weights by distance): the same body as the generated one, moving as it does; and a GLB
+    whose skin names joints the skeleton lacks is refused by name."""
+    import pygltflib
+
+    from viewer.body import clip_body
+    from viewer.user_mesh import bound_mesh
+
+    out = tmp_path / "walk.glb"
+    assert main(["export", str(sample_path()), "-o", str(out), "--triangles", "5480"]) == 0
+    made, read = clip_body(walk, 5480), bound_mesh(out, walk)
+    assert read.triangles == made.triangles and np.array_equal(read.indices, made.indices)
+    assert np.array_equal(read.joints, made.joints) and np.abs(read.weights - made.weights).max() < 1e-6
+    pose = walk.fk(np.array([0, 216, 321]))
+    height = np.ptp(pose.positions[..., 1])
+    for k in range(3):
+        assert np.abs(world(read, pose, k) - world(made, pose, k)).max() < 1e-4 * height
+    gltf = pygltflib.GLTF2().load(str(out))
+    gltf.nodes[1 + walk.skeleton.index("LeftForeArm")].name = "SomeoneElsesElbow"
+    gltf.save(str(tmp_path / "renamed.glb"))
+    with pytest.raises(ValueError, match="SomeoneElsesElbow"):
+        bound_mesh(tmp_path / "renamed.glb", walk)

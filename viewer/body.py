@@ -258,16 +258,16 @@ def _foot(body, positions, rotations, bind, side, up, H):
         hips = Q[[body.joint(f"{s}_hip") for s in SIDES]]
         heading = np.cross(hips[0] - hips[1], up)
     g = _unit(heading)
-    sole = min(ball @ up, tip @ up) - 0.012 * H
+    sole = min(ball @ up, tip @ up) - 0.01 * H
     ankle_h = float(np.clip(A @ up - sole, 0.03 * H, 0.07 * H))
     t_ball = max(float((ball - A) @ g), 0.04 * H)
     t_tip = max(float((tip - A) @ g), t_ball + 0.04 * H)
     heel = max(0.04 * H, 0.3 * t_tip)
     base = A - up * (A @ up - sole)
     chain = Chain.through([base - g * heel, base + g * t_ball, base + g * t_tip], 0.015 * H)
-    at = heel + np.array([0.025 * H - heel, 0.0, 0.55 * t_ball, t_ball, t_tip - 0.018 * H])
+    at = heel + np.array([0.025 * H - heel, 0.0, 0.55 * t_ball, t_ball, t_tip - 0.006 * H])  # ends past the toes' tip
     widths = np.array([(0.021 * H, 0.37 * ankle_h), (0.024 * H, 0.68 * ankle_h), (0.028 * H, 0.45 * ankle_h),
-                       (0.030 * H, 0.27 * ankle_h), (0.027 * H, 0.2 * ankle_h)])
+                       (0.030 * H, 0.32 * ankle_h), (0.027 * H, 0.3 * ankle_h)])
     rows = np.column_stack([widths, widths[:, 1]])  # the axis as high above the sole as the foot is half thick
     tube = along(chain, at, rows, 0.025 * H, 0.018 * H, np.cross(up, g), 2.5, up)
     drivers = np.array([ankle, ankle if toe is None else toe])

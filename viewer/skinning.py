@@ -48,8 +48,9 @@ def distance_weights(points, starts, ends, owners):
     """``(joints (N, 4), weights (N, 4))`` of points (N, 3) by their distance to the bones, the
     segments ``starts``-``ends`` (B, 3) each moved by the joint ``owners[b]``: a joint's
     distance is its nearest bone's, d_min the nearest joint's, and its weight falls smoothly
-    from 1 at d_min to 0 at 2 d_min + a 100th of the bones' extent (a point on the arm's middle
-    is the arm's alone; one beside the elbow is shared by the arm and the forearm)."""
+    from 1 at d_min to 0 at 1.5 d_min + a 200th of the bones' extent (a point on the arm's
+    middle is the arm's alone; one beside the elbow, within about 1.4 times the arm's thickness
+    of it, is shared by the arm and the forearm)."""
     owners = np.asarray(owners)
     joints = np.unique(owners)
     column = np.searchsorted(joints, owners)
@@ -65,6 +66,6 @@ def distance_weights(points, starts, ends, owners):
         for b in range(len(owners)):
             per_joint[:, column[b]] = np.minimum(per_joint[:, column[b]], d[:, b])
         nearest = per_joint.min(1, keepdims=True)
-        x = np.clip((per_joint - nearest) / (nearest + reach), 0.0, 1.0)
+        x = np.clip((per_joint - nearest) / (0.5 * (nearest + reach)), 0.0, 1.0)
         out_j[a:a + CHUNK], out_w[a:a + CHUNK] = strongest(joints, 1 - x * x * (3 - 2 * x))
     return out_j, out_w

@@ -72,12 +72,13 @@ def tube_mesh(tube, sides, rings):
 def segment_weights(s, knots, half):
     """(N, K - 1) how much each straight segment of a chain owns the points at arc lengths ``s``
     (N,): a partition of unity, segment k alone inside ``[knots[k], knots[k + 1]]`` (K,) but for
-    a smooth hand-over (smoothstep) of half-width ``half[k - 1]`` at each inner knot k; the end
-    segments own what lies beyond the ends. ``half`` (K - 2,) is clipped to half of each
-    neighbouring segment, so at most two segments share a point."""
+    a smooth hand-over (smoothstep) at each inner knot k, reaching ``half[k - 1]`` (K - 2,) to
+    either side but no farther than half of the segment on that side (so at most two segments
+    share a point); the end segments own what lies beyond the ends."""
     lengths = np.diff(knots)
-    half = np.minimum(np.asarray(half, float), 0.5 * np.minimum(lengths[:-1], lengths[1:]))
-    t = np.clip((np.asarray(s)[:, None] - knots[1:-1] + half) / np.maximum(2 * half, 1e-12), 0.0, 1.0)
+    half = np.asarray(half, float)
+    below, above = np.minimum(half, 0.5 * lengths[:-1]), np.minimum(half, 0.5 * lengths[1:])
+    t = np.clip((np.asarray(s)[:, None] - knots[1:-1] + below) / np.maximum(below + above, 1e-12), 0.0, 1.0)
     rise = t * t * (3 - 2 * t)  # (N, K - 2): 1 past inner knot k
     ones, zeros = np.ones((len(rise), 1)), np.zeros((len(rise), 1))
     return np.hstack([ones, rise]) - np.hstack([rise, zeros])
