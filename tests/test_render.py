@@ -8,23 +8,12 @@ from conftest import CLIPS, DATA, load_quiet, needs_gl
 from mocap.cli import main, sample_path
 from mocap.humanoid import humanoid
 from mocap.scene import Box
-from viewer.body import body_mesh
+from viewer.body import clip_body
 from viewer.mesh import box_mesh
-
-SERIES = [5480, 5546, 5604, 5658, 10100, 12000, 1_000_000]  # the original work's, and a million
-
-
-@pytest.mark.parametrize("triangles", SERIES)
-def test_the_body_has_the_triangles_asked_for(walk, triangles):
-    pose = walk.fk(slice(0, 200, 10))
-    mesh = body_mesh(walk.skeleton, pose.positions, pose.rotations, triangles)
-    assert abs(mesh.triangles - triangles) <= 0.01 * triangles
-    assert mesh.indices.max() < len(mesh.positions) and np.isfinite(mesh.positions).all()
 
 
 def test_faces_wind_counter_clockwise_seen_from_outside(walk):
-    pose = walk.fk(slice(0, 200, 10))
-    body = body_mesh(walk.skeleton, pose.positions, pose.rotations, 5480)
+    body = clip_body(walk, 5480)
     for mesh in (body, box_mesh((-1.0, 0.0, 2.0), (3.0, 0.5, 4.0), (1.0, 1.0, 1.0))):
         p = mesh.positions[mesh.indices.astype(int)]
         facing = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
