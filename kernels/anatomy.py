@@ -9,6 +9,8 @@ import math
 from kernels.jit import kernel, prange
 from kernels.rotations import quat_rotate
 
+DOWN, SIDEWAYS, FORWARD = 0, 1, 2  # a cone's neutral direction (``cone_outside``; mocap.anatomy.Neutral names them)
+
 
 @kernel(parallel=True)
 def cone_outside(out, positions, rotations, upper, lower, frame_joint, axes, side, neutral, bounds):
@@ -16,9 +18,9 @@ def cone_outside(out, positions, rotations, upper, lower, frame_joint, axes, sid
 
     out: (N,) bool. The bone runs from column ``upper`` to ``lower``; the body frame is
     ``rotations[:, frame_joint]`` times ``axes`` (3, 3), columns (lateral to the left, up,
-    forward). side: +1 left, -1 right. neutral: 0 straight down, tilting forward and outward (hip,
-    shoulder); 1 straight out to the side, tilting forward and up (clavicle); 2 straight forward,
-    tilting up and outward (ankle, wrist). bounds: (4,) the largest
+    forward). side: +1 left, -1 right. neutral: ``DOWN`` straight down, tilting forward and
+    outward (hip, shoulder); ``SIDEWAYS`` straight out to the side, tilting forward and up
+    (clavicle); ``FORWARD`` straight forward, tilting up and outward (ankle, wrist). bounds: (4,) the largest
     tilts towards (+first, +second, -first, -second) of those axes. The tilt is the swing's
     exponential map: (tilt_1 / bound_1)^2 + (tilt_2 / bound_2)^2 <= 1 inside.
     """
@@ -31,9 +33,9 @@ def cone_outside(out, positions, rotations, upper, lower, frame_joint, axes, sid
         lateral = axes[0, 0] * lx + axes[1, 0] * ly + axes[2, 0] * lz
         up = axes[0, 1] * lx + axes[1, 1] * ly + axes[2, 1] * lz
         forward = axes[0, 2] * lx + axes[1, 2] * ly + axes[2, 2] * lz
-        if neutral == 0:
+        if neutral == DOWN:
             a, b, along = forward, side * lateral, -up
-        elif neutral == 1:
+        elif neutral == SIDEWAYS:
             a, b, along = forward, up, side * lateral
         else:
             a, b, along = up, side * lateral, forward

@@ -20,11 +20,13 @@ A mapping file may override any of them in a ``[limits]`` table, e.g. ``knee = [
 ``shoulder = [170, 170, 60, 40]``.
 """
 
+from enum import IntEnum
+
 import numpy as np
 
 from kernels import anatomy as kernels
-from mocap.chains import Limit, neutral_frames
 from mocap.arrays import unit
+from mocap.chains import Limit, neutral_frames
 from mocap.rotations import cross, quat_rotate, quat_to_matrix, swing_between
 
 
@@ -39,7 +41,17 @@ DEFAULTS = {  # degrees, roomy: captured motion measured this way reaches past t
     "knee": (0.0, 160.0),
     "elbow": (0.0, 160.0),
 }
-NEUTRAL = {"hip": 0, "shoulder": 0, "clavicle": 1, "ankle": 2, "wrist": 2}  # see kernels.anatomy.cone_outside
+class Neutral(IntEnum):
+    """A cone's neutral direction in the body frame (the plain ints ``kernels.anatomy.cone_outside``
+    takes): ``DOWN`` (hips, shoulders), ``SIDEWAYS`` (clavicles), ``FORWARD`` (ankles, wrists)."""
+
+    DOWN = kernels.DOWN
+    SIDEWAYS = kernels.SIDEWAYS
+    FORWARD = kernels.FORWARD
+
+
+NEUTRAL = {"hip": Neutral.DOWN, "shoulder": Neutral.DOWN, "clavicle": Neutral.SIDEWAYS, "ankle": Neutral.FORWARD,
+           "wrist": Neutral.FORWARD}
 SLACK_DEG = 1e-6  # measurement noise allowed at a limit's edge
 
 
@@ -160,7 +172,7 @@ class Anatomy:
                     cones[f"{side}_{part}"] = (part, j[part], self.ends[f"{side}_{part}"], f"{side}_{part}")
             for role, (kind, upper, lower, frame) in cones.items():
                 checks.append((role, (int(upper), int(lower), int(self._carrier(frame))),
-                               (self.axes[frame], sign, NEUTRAL[kind], np.radians(limits[kind]) + slack)))
+                               (self.axes[frame], sign, int(NEUTRAL[kind]), np.radians(limits[kind]) + slack)))
             for role, (kind, a, b, c) in {f"{side}_knee": ("knee", j["hip"], j["knee"], j["ankle"]),
                                           f"{side}_elbow": ("elbow", j["shoulder"], j["elbow"], j["wrist"])}.items():
                 lo, hi = np.radians(limits[kind])

@@ -121,3 +121,28 @@ def test_limit_kinds_are_an_int_enum():
     _same(mocap.solve_chains(start, ends, limits={1: Limit(2, ARM[1].bounds)}), mocap.solve_chains(start, ends, limits={1: ARM[1]}))
     with pytest.raises(ValueError, match="LimitKind"):
         mocap.solve_chains(start, ends, limits={1: Limit(True, ARM[1].bounds)})
+
+
+def test_edit_takes_the_same_settings(walk):
+    """``mocap.edit.edit``: its default tolerance is ``TOLERANCE`` of the leg (the report says it),
+    ``min_change`` is taken and checked like every solve's."""
+    from mocap.edit import PlantFeet, edit
+
+    clip = walk[:60]
+    _, report = edit(clip, [PlantFeet()])
+    assert report["tolerance"] == pytest.approx(TOLERANCE * report["leg_length"], rel=1e-12)
+    edit(clip, [PlantFeet()], min_change=1e-9)
+    with pytest.raises(ValueError, match="min_change"):
+        edit(clip, [PlantFeet()], min_change=-1.0)
+
+
+def test_kinds_and_strategies_are_enums_equal_to_their_plain_values():
+    from kernels import anatomy as kanatomy
+    from mocap.anatomy import NEUTRAL, Neutral
+    from mocap.edit import STRATEGIES, Reach, Strategy
+
+    assert [int(n) for n in Neutral] == [kanatomy.DOWN, kanatomy.SIDEWAYS, kanatomy.FORWARD]
+    assert NEUTRAL["hip"] is Neutral.DOWN and NEUTRAL["clavicle"] is Neutral.SIDEWAYS and NEUTRAL["wrist"] is Neutral.FORWARD
+    assert Strategy.TRUNK == "trunk" and STRATEGIES == ("auto", "limb", "trunk")
+    assert Reach("left_hand", (0.0, 0.0, 0.0), 0, 10).strategy is Strategy.AUTO
+    assert Reach("left_hand", (0.0, 0.0, 0.0), 0, 10, strategy="limb").strategy == Strategy.LIMB

@@ -10,6 +10,6 @@ floors, the pelvis lowered), ``reach`` (targets, the trunk's and pelvis's share)
 
 from mocap.edit.contacts import Up
 from mocap.edit.solve import edit
-from mocap.edit.tasks import FEET, HANDS, STRATEGIES, LookAt, PlantFeet, Reach, ease_frames, window_weights
+from mocap.edit.tasks import FEET, HANDS, STRATEGIES, LookAt, PlantFeet, Reach, Strategy, ease_frames, window_weights
 
-__all__ = ["FEET", "HANDS", "STRATEGIES", "LookAt", "PlantFeet", "Reach", "Up", "ease_frames", "edit", "window_weights"]
+__all__ = ["FEET", "HANDS", "STRATEGIES", "LookAt", "PlantFeet", "Reach", "Strategy", "Up", "ease_frames", "edit", "window_weights"]

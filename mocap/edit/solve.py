@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mocap.anatomy import Anatomy
-from mocap.chains import check_settings, shown
+from mocap.chains import TOLERANCE, check_settings, shown
 from mocap.edit import feet as feet_
 from mocap.edit.contacts import Up, detect_up
 from mocap.edit.limb import hinge_axis, two_bone
@@ -32,7 +32,6 @@ from mocap.ik import chain_rotations
 from mocap.arrays import norms, percentile
 from mocap.rotations import bounds
 
-TOLERANCE = 1e-5  # of the leg's length: the default distance an effector may miss its target by
 FAR_LEGS = 1000  # leg lengths: how far outside the clip's bounding box a target or floor may lie
 CARRY_TRIES = 4  # passes that carry the pelvis less where the legs strain
 LEG_RANGE = (1e-6, 1e9)  # leg lengths (the clip's units) between which the solver's tolerances and checks hold
@@ -43,7 +42,8 @@ class EditState:
     """Everything an edit knows, for the solver's steps and the report: the ``source`` motion,
     its ``body`` (``mocap.humanoid``), ``up`` axis, ``leg`` length, the working ``pose``, and
     what each step asked and did (per effector joint: ``targets`` (F, 3), FABRIK's
-    ``iterations`` (F,), frames ``limited`` by the joint limits)."""
+    ``iterations`` (F,), frames ``limited`` by the joint limits); FABRIK's settings
+    ``(tolerance, max_iterations, min_change)``."""
 
     source: object
     tasks: list
@@ -51,7 +51,7 @@ class EditState:
     body: object
     up: Up
     leg: float
-    tolerance: float
+    settings: tuple
     pose: WorkingPose
     anatomy: Anatomy
     source_breaks: dict
@@ -69,6 +69,10 @@ class EditState:
     lean: np.ndarray = None  # (F, 3) the trunk's lean, a rotation vector in world axes
     _hinges: dict = field(default_factory=dict)
 
+    @property
+    def tolerance(self):
+        return self.settings[0]
+
     def hinge(self, joints):
         """(3,) the hinge axis of a limb's middle joint (``mocap.edit.limb.hinge_axis``) over the source."""
         key = tuple(int(j) for j in joints)
@@ -82,21 +86,22 @@ class EditState:
         self.iterations.setdefault(joint, np.zeros(n, np.int64))[frames] += iterations
 
 
-def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_iterations=50, up=None):
+def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_iterations=50, min_change=0.0, up=None):
     """Apply ``tasks`` (``Reach``, ``PlantFeet``, ``LookAt``) to ``motion``; returns ``(Motion, report)``.
 
     mapping: the joint-name mapping (see ``mocap.humanoid``; default: detected). up: the up axis
     (``Up`` or ``"y"``, ``"z"``, ``"-y"`` ...; default: detected from the body). tolerance: in
-    the skeleton's units (default ``TOLERANCE`` of the leg's length); tolerance and max_iterations
-    as ``mocap.chains.check_settings`` takes them. Tasks are checked first (``check_tasks``). The
+    the skeleton's units (default ``mocap.chains.TOLERANCE`` of the leg's length); tolerance,
+    max_iterations and min_change as ``mocap.chains.check_settings`` takes them (for effectors
+    moved by FABRIK: a hand's or foot's limb is solved in closed form). Tasks are checked first (``check_tasks``). The
     report is a dict (``mocap.edit.report.to_json`` writes it; see ``mocap.edit.report.quality``).
     A clip under ``mocap.threads.SERIAL_FRAMES`` frames is edited on one thread.
     """
     with threads.for_frames(motion.n_frames):
-        return _edit(motion, tasks, obstacles, mapping, tolerance, max_iterations, up)
+        return _edit(motion, tasks, obstacles, mapping, (tolerance, max_iterations, min_change), up)
 
 
-def _edit(motion, tasks, obstacles, mapping, tolerance, max_iterations, up):
+def _edit(motion, tasks, obstacles, mapping, settings, up):
     t0 = time.perf_counter()
     tasks = list(tasks)
     for task in tasks:
@@ -111,23 +116,24 @@ def _edit(motion, tasks, obstacles, mapping, tolerance, max_iterations, up):
     if not LEG_RANGE[0] <= leg <= LEG_RANGE[1]:
         raise ValueError(f"the legs are {leg:.3g} units long: edits work on bodies whose legs measure {LEG_RANGE[0]:g} to "
                          f"{LEG_RANGE[1]:g} units (rescale the clip)")
-    tolerance, max_iterations, _ = check_settings(TOLERANCE * leg if tolerance is None else tolerance, max_iterations)
+    tolerance, *rest = settings
+    settings = check_settings(TOLERANCE * leg if tolerance is None else tolerance, *rest)
     check_tasks(tasks, src, leg, up, pose.frame_time, obstacles)
     anatomy = Anatomy(body, pose.source)
     breaks = anatomy.broken(src, pose.source.rotations)
     scale = np.ones(motion.n_frames)
     for attempt in range(CARRY_TRIES):  # the pelvis carried less where the legs cannot follow within their limits
         pose = pose if attempt == 0 else WorkingPose(motion)
-        s = EditState(motion, tasks, list(obstacles), body, up, leg, tolerance, pose, anatomy, breaks)
+        s = EditState(motion, tasks, list(obstacles), body, up, leg, settings, pose, anatomy, breaks)
         _move_pelvis(s, scale)
-        _place_feet(s, max_iterations)
+        _place_feet(s)
         carried = np.abs(s.carry).max(1) > 0
         strained = _strained_legs(s) & carried if carried.any() else carried
         if not strained.any():
             break
         scale *= 1.0 - 0.5 * np.minimum(smooth_up(strained.astype(np.float64), pose.frame_time, 0.15), 1.0)
     _lean_trunk(s)
-    _reach(s, max_iterations)
+    _reach(s)
     face = None
     for task in (t for t in tasks if isinstance(t, LookAt)):  # last: the head turns on the final trunk
         face = face_axis(body, pose.source, up) if face is None else face
@@ -247,7 +253,7 @@ def _move_pelvis(s, scale):
     _translate(s, s.carry)
 
 
-def _place_feet(s, max_iterations):
+def _place_feet(s):
     """Targets for both ankles (held while down, on the floor's rise, reaching feet; a foot off
     the ground goes with the body), the pelvis lowered where a held one is out of reach, and the
     legs re-solved. While a reach carries the pelvis, the feet on the ground stay there whether
@@ -292,10 +298,10 @@ def _place_feet(s, max_iterations):
         j = body.effector(foot)
         frames = np.flatnonzero(np.abs(targets[foot] - pose.positions[:, j]).max(1) > 1e-9 * s.leg)
         if frames.size:
-            _solve_limb(s, foot, frames, targets[foot][frames], max_iterations, hold=True)
+            _solve_limb(s, foot, frames, targets[foot][frames], hold=True)
 
 
-def _solve_limb(s, name, frames, targets, max_iterations, hold=False):
+def _solve_limb(s, name, frames, targets, hold=False):
     """A hand's or foot's limb (``mocap.edit.limb``, in closed form) or another effector's chain
     (FABRIK) onto ``targets`` (N, 3) at ``frames``, then, for a limb, within its joint limits."""
     pose, body = s.pose, s.body
@@ -304,8 +310,9 @@ def _solve_limb(s, name, frames, targets, max_iterations, hold=False):
     chain = body.path(base, j)
     if not (name in FEET + HANDS and chain.size == 3):
         before = pose.at(frames)
-        joints, local, rep = chain_rotations(s.source, before, frames, j, targets, base, tolerance=s.tolerance,
-                                             max_iterations=max_iterations, hold_orientation=hold)
+        tolerance, max_iterations, min_change = s.settings
+        joints, local, rep = chain_rotations(s.source, before, frames, j, targets, base, tolerance=tolerance,
+                                             max_iterations=max_iterations, min_change=min_change, hold_orientation=hold)
         pose.set_rotations(frames, joints, local)
         s.record(j, frames, targets, rep.iterations)
         return
@@ -346,7 +353,7 @@ def _lean_trunk(s):
     s.lean = lean
 
 
-def _reach(s, max_iterations):
+def _reach(s):
     """Hands, the head and raw joints onto their blended targets (feet were placed with the
     legs). A hand whose goal stays out of reach while held (and has no waypoints) travels around
     its shoulder (``arc_targets``): its direction from the shoulder turns towards the goal's
@@ -361,8 +368,8 @@ def _reach(s, max_iterations):
         shoulder = at[:, s.body.limb(name)[0]] if name in HANDS else None
         arm = arm_length(s.body, name, at) if name in HANDS else None
         if name not in HANDS or len(plan.via) or not (norms(plan.goal - shoulder) > arm)[plan.w >= 1.0].any():
-            _solve_limb(s, name, plan.frames, plan.targets(at[:, plan.joint]), max_iterations)
+            _solve_limb(s, name, plan.frames, plan.targets(at[:, plan.joint]))
             continue
         wanted = arc_targets(at[:, plan.joint], shoulder, plan.goal, plan.w)  # (before the solve moves ``at``, a view)
-        _solve_limb(s, name, plan.frames, arc_targets(at[:, plan.joint], shoulder, plan.goal, plan.w, arm), max_iterations)
+        _solve_limb(s, name, plan.frames, arc_targets(at[:, plan.joint], shoulder, plan.goal, plan.w, arm))
         s.targets[plan.joint][plan.frames] = wanted

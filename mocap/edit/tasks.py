@@ -9,10 +9,10 @@ task's target by the window's smoothstep weight, so the edit starts and ends on 
 
 import sys
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
-STRATEGIES = ("auto", "limb", "trunk")  # how much of the body a reach may use: the arm; and the trunk; and the pelvis
 FEET = ("left_foot", "right_foot")
 HANDS = ("left_hand", "right_hand")
 EASE_S = 0.3  # seconds of ease-in and of ease-out a window gets unless told (at most a third of it)
@@ -21,14 +21,26 @@ HEIGHT_FRACTION = 0.06  # of the leg: a heel or toe this close to its floor heig
 SPEED_FRACTION = 0.3  # ... if it moves slower than this many leg lengths per second across the ground
 
 
+class Strategy(StrEnum):
+    """How much of the body a reach may use: ``LIMB`` the arm alone; ``TRUNK`` the trunk leaning
+    as needed too; ``AUTO`` the pelvis carried too, as needed. (Members equal their strings.)"""
+
+    AUTO = "auto"
+    LIMB = "limb"
+    TRUNK = "trunk"
+
+
+STRATEGIES = tuple(s.value for s in Strategy)
+
+
 @dataclass(frozen=True)
 class Reach:
     """Move ``effector`` (``left_hand``, ..., ``head`` or a joint name) to ``target``: a world
     point (3,), or one per frame of the window (stop - start, 3), over frames ``[start, stop)``.
     ease_in, ease_out: seconds (default ``EASE_S``, at most a third of the window), or
     ease_in_frames, ease_out_frames: frames. priority: weight of this effector where the trunk is
-    shared (higher gets closer). strategy: ``limb`` (the arm alone), ``trunk`` (the trunk
-    leaning as needed), ``auto`` (the pelvis carried too, as needed). via: waypoints (K, 3) the
+    shared (higher gets closer). strategy: a ``Strategy`` (or its string: ``limb``, ``trunk``,
+    ``auto``). via: waypoints (K, 3) the
     effector passes on its way to the target and back; obstacles in its way add their own."""
 
     effector: str
@@ -38,7 +50,7 @@ class Reach:
     ease_in: float = None
     ease_out: float = None
     priority: float = 1.0
-    strategy: str = "auto"
+    strategy: Strategy = Strategy.AUTO
     via: tuple = ()
     ease_in_frames: int = None
     ease_out_frames: int = None
