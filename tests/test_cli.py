@@ -95,7 +95,7 @@ def test_bad_input_is_one_line_on_stderr_with_status_1(capsys, tmp_path):
     assert status == 1 and out == ""
     assert err.strip().count("\n") == 0 and f"{bad}:8:12: expected OFFSET Y" in err and "Traceback" not in err
     status, _, err = run(capsys, "info", tmp_path / "missing.bvh")
-    assert status == 1 and "No such file" in err
+    assert status == 1 and "missing.bvh: no such file or directory" in err
     with pytest.raises(mocap.BVHParseError):
         main(["--debug", "info", str(bad)])
 
