@@ -953,7 +953,7 @@ def main(argv=None):
             if args.debug:
                 raise
             message = e.args[0] if isinstance(e, KeyError) and e.args else e
-            if isinstance(e, OSError) and e.filename is not None and e.strerror:  # not "[Errno 2] No such file ...: 'F'"
+            if isinstance(e, OSError) and e.filename is not None and e.strerror and str(e).startswith("[Errno"):  # python's own
                 message = f"{e.filename}: {e.strerror[0].lower()}{e.strerror[1:]}"
             print(f"mocap: error: {'out of memory: ' if isinstance(e, MemoryError) else ''}{one_line(message)}", file=sys.stderr)
             status = 1
