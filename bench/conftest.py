@@ -8,7 +8,7 @@ import numba
 import numpy as np
 import pytest
 
-import kernels
+from mocap import kernels
 import mocap
 from mocap import Motion, Skeleton
 from mocap.cli import sample_path

@@ -32,7 +32,7 @@ TABLE_5_1 = {"arm": 18 / 32, "forearm": 22 / 38, "trunk": 25 / 42, "pelvis": 1.0
 
 def play(clip, triangles, mode, stride):
     """Seconds to play every ``stride``-th frame of ``clip`` (kinematics and drawing), and each part."""
-    from viewer.clip import render_clip
+    from mocap.viewer.clip import render_clip
 
     body = humanoid(clip.skeleton)
     frames = np.arange(0, clip.n_frames, stride)

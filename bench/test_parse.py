@@ -48,7 +48,7 @@ def test_parse_memory_peak(benchmark, parse_inputs, reader):
     """Peak RSS of a fresh process reading the 100 MB file, above its RSS before the read."""
     path = parse_inputs["100MB"]
     module, call, warm = {
-        "fabrik-mocap": ("mocap, kernels", f"mocap.load({str(path)!r})", "kernels.warmup()"),
+        "fabrik-mocap": ("mocap, mocap.kernels", f"mocap.load({str(path)!r})", "mocap.kernels.warmup()"),
         "pybvh": ("pybvh", f"pybvh.read_bvh_file({str(path)!r})", ""),
     }[reader]
     code = PEAK.format(module=module, call=call, warm=warm)

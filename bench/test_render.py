@@ -35,7 +35,7 @@ def test_render_fps(benchmark, threads, triangles, mode):
     threads (llvmpipe) would only make waking numba's slower."""
     _moderngl()
     threads(1)
-    from viewer.clip import render_clip
+    from mocap.viewer.clip import render_clip
 
     walk = mocap.load(sample_path())
     body = humanoid(walk.skeleton)
@@ -80,8 +80,8 @@ def test_render_crowd(benchmark, threads, n_characters):
     of every character each frame, timed apart from the drawing."""
     _moderngl()
     threads(1)
-    from viewer.clip import render_clip
-    from viewer.render import Camera
+    from mocap.viewer.clip import render_clip
+    from mocap.viewer.render import Camera
 
     walk = mocap.load(sample_path())
     side = int(np.ceil(np.sqrt(n_characters)))

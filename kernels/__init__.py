@@ -21,7 +21,7 @@ def warmup():
     """Compile every kernel on tiny inputs."""
     import numpy as np
 
-    from kernels import anatomy, bvh_text, fabrik, fabrik_limits, fabrik_tree, feet, fk, limb, pose, retarget, rotations
+    from . import anatomy, bvh_text, fabrik, fabrik_limits, fabrik_tree, feet, fk, limb, pose, retarget, rotations
 
     q = np.zeros((1, 1, 4))
     a = np.zeros((1, 1, 3))

@@ -6,8 +6,8 @@ columns. Angles in radians.
 
 import math
 
-from kernels.jit import kernel, prange
-from kernels.rotations import quat_rotate
+from .jit import kernel, prange
+from .rotations import quat_rotate
 
 DOWN, SIDEWAYS, FORWARD = 0, 1, 2  # a cone's neutral direction (``cone_outside``; mocap.anatomy.Neutral names them)
 

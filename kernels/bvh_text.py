@@ -19,7 +19,7 @@ import numpy as np
 from numba import types
 from numba.extending import overload
 
-from kernels.jit import exact_kernel, prange
+from .jit import exact_kernel, prange
 
 # Per-chunk status codes.
 OK = 0

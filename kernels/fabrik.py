@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from kernels.jit import kernel, prange
+from .jit import kernel, prange
 
 _TINY = 1e-12
 

@@ -71,8 +71,8 @@ from collections import namedtuple
 
 import numpy as np
 
-from kernels.fabrik import _copy, _distance, _on_line, _place, _unbend_singular
-from kernels.jit import kernel, prange
+from .fabrik import _copy, _distance, _on_line, _place, _unbend_singular
+from .jit import kernel, prange
 
 FREE = 0
 CONE = 1

@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
-from kernels.fabrik import _copy, _place, toward
-from kernels.jit import kernel, prange
+from .fabrik import _copy, _place, toward
+from .jit import kernel, prange
 
 
 @kernel

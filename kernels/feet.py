@@ -1,6 +1,6 @@
 """Which point of a foot on the ground holds it: the heel or the toe, frame by frame."""
 
-from kernels.jit import kernel
+from .jit import kernel
 
 
 @kernel

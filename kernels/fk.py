@@ -14,8 +14,8 @@ Rotation channels are in degrees (as BVH stores them); everything returned is in
 
 import numpy as np
 
-from kernels.jit import kernel, prange
-from kernels.rotations import quat_mul, quat_mul_axis, quat_rotate, sincos_half_deg
+from .jit import kernel, prange
+from .rotations import quat_mul, quat_mul_axis, quat_rotate, sincos_half_deg
 
 @kernel
 def _channel(row, col, default):

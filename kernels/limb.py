@@ -5,8 +5,8 @@ target (``two_bone``)."""
 
 import math
 
-from kernels.jit import kernel, prange
-from kernels.rotations import quat_mul, quat_rotate
+from .jit import kernel, prange
+from .rotations import quat_mul, quat_rotate
 
 
 @kernel

@@ -15,8 +15,8 @@ import math
 
 import numpy as np
 
-from kernels.jit import kernel, prange
-from kernels.rotations import matrix_to_euler_one, quat_mul, quat_rotate, quat_to_matrix_one
+from .jit import kernel, prange
+from .rotations import matrix_to_euler_one, quat_mul, quat_rotate, quat_to_matrix_one
 
 _TINY = 1e-12
 KEEP_LOCAL = -1  # aim codes below 0: keep the captured local rotation (carried by the parent) ...

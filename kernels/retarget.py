@@ -5,8 +5,8 @@ Quaternions ``(w, x, y, z)``; see ``mocap.retarget`` for what is matched and why
 
 import math
 
-from kernels.jit import kernel, prange
-from kernels.rotations import quat_mul
+from .jit import kernel, prange
+from .rotations import quat_mul
 
 
 @kernel

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from kernels.jit import kernel, prange
+from .jit import kernel, prange
 
 
 _HALF_DEG = math.pi / 360.0

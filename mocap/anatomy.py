@@ -24,7 +24,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from kernels import anatomy as kernels
+from mocap.kernels import anatomy as kernels
 from mocap.arrays import unit
 from mocap.chains import Limit, neutral_frames
 from mocap.rotations import cross, quat_rotate, quat_to_matrix, swing_between

@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from kernels import bvh_text
+from mocap.kernels import bvh_text
 from mocap.motion import Motion
 from mocap.skeleton import AXES, Skeleton
 

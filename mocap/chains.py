@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kernels import fabrik, fabrik_limits
+from mocap.kernels import fabrik, fabrik_limits
 
 MAX_ITERATIONS = 100_000  # the most iterations one solve may be given
 FAR = 1e6  # reaches: a target or pole farther than this from its chain's base is moved in along its line

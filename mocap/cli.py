@@ -444,7 +444,7 @@ def _user_body(args, motion):
     """The user's mesh named by --mesh bound to ``motion``'s skeleton, or None (a generated body)."""
     if not args.mesh:
         return None
-    from viewer.user_mesh import bound_mesh
+    from mocap.viewer.user_mesh import bound_mesh
 
     return bound_mesh(args.mesh, motion)
 
@@ -455,7 +455,7 @@ NO_DISPLAY = ("mocap view needs a display ({why}); without one, `mocap render IN
 
 def cmd_view(args):
     needs("mocap view", "moderngl", "moderngl_window", "PIL", *(["trimesh"] if args.mesh else []))
-    from viewer.window import run
+    from mocap.viewer.window import run
 
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise RuntimeError(NO_DISPLAY.format(why="DISPLAY is not set"))
@@ -471,7 +471,7 @@ def cmd_view(args):
 
 def cmd_render(args):
     needs("mocap render", "moderngl", "PIL", *(["trimesh"] if args.mesh else []))
-    from viewer.clip import contact_sheet, mp4_writer, render_clip, save_png
+    from mocap.viewer.clip import contact_sheet, mp4_writer, render_clip, save_png
 
     scene, clip, script, motion, boxes, markers, _ = _staged(args)
     frames = np.arange(motion.n_frames)[args.frames]
@@ -510,7 +510,7 @@ def cmd_export(args):
     """A clip (edited with --script) to glTF 2.0: skeleton, animation and the body skinned to it."""
     needs("mocap export", "pygltflib", *(["trimesh"] if args.mesh else []))
     from mocap.gltf import write_glb
-    from viewer.body import clip_body
+    from mocap.viewer.body import clip_body
 
     _suffix(args.output, (".glb",), "-o")
 
@@ -612,7 +612,7 @@ def warm_up():
     """Compile, or load from the cache (``kernels.jit.CACHE_DIR``), every kernel the commands use:
     each on tiny inputs, then the bundled clip's first second read, edited and retargeted, so the
     signatures real data brings (read-only skeleton arrays, views) are ready too."""
-    import kernels
+    from mocap import kernels
     from mocap.retarget import retarget, scaled
 
     kernels.warmup()
@@ -623,7 +623,7 @@ def warm_up():
 
 
 def cmd_warmup(args):
-    from kernels.jit import CACHE_DIR, compiled
+    from mocap.kernels.jit import CACHE_DIR, compiled
 
     t0 = time.perf_counter()
     before = compiled()
@@ -933,7 +933,7 @@ def _everywhere(p, *flags, **kw):
 def main(argv=None):
     p = parser()
     args = p.parse_args(argv)
-    from kernels.jit import CACHE_DIR, compiled
+    from mocap.kernels.jit import CACHE_DIR, compiled
 
     if not compiled():
         print(f"mocap: compiling the kernels for this machine, once (a minute or three); later runs, and every checkout "

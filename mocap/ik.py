@@ -17,9 +17,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kernels.fabrik_tree import solve_trees
-from kernels.pose import KEEP_LOCAL, KEEP_WORLD, positions_to_rotations, quats_to_euler_continuous
-from kernels import limb as limb_kernels
+from mocap.kernels.fabrik_tree import solve_trees
+from mocap.kernels.pose import KEEP_LOCAL, KEEP_WORLD, positions_to_rotations, quats_to_euler_continuous
+from mocap.kernels import limb as limb_kernels
 from mocap.anatomy import Anatomy
 from mocap.chains import TOLERANCE, check_settings, deprecated, norms, pulled_in, relative, shown, solve_chains
 from mocap.humanoid import humanoid

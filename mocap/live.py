@@ -7,8 +7,8 @@ FK, one FABRIK solve and the rotations' write-back kernel, a fraction of a milli
 
 import numpy as np
 
-from kernels.fabrik import apply_poles, solve_chains
-from kernels.pose import KEEP_LOCAL, positions_to_rotations
+from mocap.kernels.fabrik import apply_poles, solve_chains
+from mocap.kernels.pose import KEEP_LOCAL, positions_to_rotations
 from mocap.chains import TOLERANCE, check_settings
 from mocap.ik import bend_twists, capture_poles, chain_joints
 

@@ -5,7 +5,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kernels.fk import forward_kinematics, local_rotations
+from mocap.kernels.fk import forward_kinematics, local_rotations
 from mocap.skeleton import Skeleton
 
 

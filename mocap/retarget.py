@@ -29,9 +29,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from kernels.pose import write_nearest_euler
-from kernels.retarget import compose
-from kernels.rotations import euler_to_quat
+from mocap.kernels.pose import write_nearest_euler
+from mocap.kernels.retarget import compose
+from mocap.kernels.rotations import euler_to_quat
 from mocap.edit import PlantFeet, Reach, edit
 from mocap.edit.contacts import Up, detect_up
 from mocap import threads

@@ -10,7 +10,7 @@ extrinsic, each turn about the fixed world axes, ``R = R_z(c) @ R_y(b) @ R_x(a)`
 
 import numpy as np
 
-from kernels import rotations as k
+from mocap.kernels import rotations as k
 
 
 def order_axes(order):

@@ -19,7 +19,7 @@ CLIPS = sorted({p.name: p for p in [sample_path(), *DATA.glob("*.bvh"), *SHARED.
 def compiled_kernels():
     """The kernels compiled (or loaded) before any test: a command's first-compile notice on
     stderr then never lands in a test that checks stderr is empty."""
-    import kernels
+    from mocap import kernels
 
     kernels.warmup()
 

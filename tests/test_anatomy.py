@@ -5,7 +5,7 @@ import pytest
 
 import mocap
 from conftest import CLIPS, load_quiet
-from kernels import anatomy as kanatomy
+from mocap.kernels import anatomy as kanatomy
 from mocap.anatomy import DEFAULTS, SLACK_DEG, Anatomy, check_limits
 from mocap.humanoid import humanoid
 from mocap.rotations import quat_rotate

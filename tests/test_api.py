@@ -137,7 +137,7 @@ def test_edit_takes_the_same_settings(walk):
 
 
 def test_kinds_and_strategies_are_enums_equal_to_their_plain_values():
-    from kernels import anatomy as kanatomy
+    from mocap.kernels import anatomy as kanatomy
     from mocap.anatomy import NEUTRAL, Neutral
     from mocap.edit import STRATEGIES, Reach, Strategy
 

@@ -11,7 +11,7 @@ from conftest import SHARED, load_quiet, needs_gl
 from mocap.cli import sample_path
 from mocap.humanoid import humanoid
 from mocap.rotations import quat_to_matrix
-from viewer.body import clip_body
+from mocap.viewer.body import clip_body
 
 COUNTS = [5480, 5546, 5604, 5658, 10100, 12000, 33333, 250_000, 1_000_000]  # the original work's, and up to a million
 BANDAI = SHARED / "bandai1_walk_normal_001.bvh"
@@ -174,7 +174,7 @@ def test_a_render_shows_the_head_hands_feet_and_a_broad_torso(walk):
     each foot's instep are skin; the torso is broad and the head round, not sticks: the skin
     across the chest spans a seventh of the body's height in the picture, across the head a
     fifteenth."""
-    from viewer.clip import render_clip
+    from mocap.viewer.clip import render_clip
 
     body = humanoid(walk.skeleton)
     frame = np.array([300])

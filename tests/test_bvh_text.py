@@ -5,7 +5,7 @@ import random
 import numpy as np
 import pytest
 
-from kernels import bvh_text
+from mocap.kernels import bvh_text
 
 
 def parse_block(text, n_cols, n_chunks, plain=False):
@@ -68,7 +68,7 @@ def test_parse_number_kinds():
 
 
 def test_warmup_compiles_every_kernel():
-    import kernels
+    from mocap import kernels
 
     kernels.warmup()
 

@@ -5,7 +5,7 @@ import pytest
 
 import mocap
 from fabrik_reference import fabrik
-from kernels import fabrik as kernel
+from mocap.kernels import fabrik as kernel
 
 rng = np.random.default_rng(11)
 

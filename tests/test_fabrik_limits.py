@@ -5,7 +5,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import mocap
-from kernels import fabrik_limits
+from mocap.kernels import fabrik_limits
 from mocap import Limit, LimitKind
 from mocap.chains import neutral_frames
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from fabrik_reference import fabrik_tree
-from kernels.fabrik_tree import solve_trees
+from mocap.kernels.fabrik_tree import solve_trees
 from mocap.ik import solve_tree
 
 rng = np.random.default_rng(5)

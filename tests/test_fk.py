@@ -6,7 +6,7 @@ from scipy.spatial.transform import Rotation
 
 import mocap
 from bvh_samples import BASE, BASE_ROWS, with_rows
-from kernels.fk import forward_kinematics
+from mocap.kernels.fk import forward_kinematics
 
 
 def reference_fk(motion):

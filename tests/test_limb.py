@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from kernels import limb
+from mocap.kernels import limb
 
 SURE = np.radians(5.0)
 

@@ -150,3 +150,19 @@ def test_demo_of_a_missing_file_says_so_and_creates_nothing(tmp_path, capsys):
     assert main(["demo", str(tmp_path / "nope.bvh"), "--out", str(out)]) == 1
     assert capsys.readouterr().err.strip().endswith(f"{tmp_path / 'nope.bvh'}: no such file or directory")
     assert not out.exists()
+
+
+def test_installed_packages_live_under_mocap():
+    """kernels/ and viewer/ install as mocap.kernels and mocap.viewer (a `kernels` distribution is
+    on PyPI): pyproject lists only mocap's packages, and no source imports the folders by bare
+    top-level names. (.ci/wheel-beside-kernels installs the built wheel beside PyPI's kernels.)"""
+    root = Path(__file__).resolve().parents[1]
+    config = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert all(p == "mocap" or p.startswith("mocap.") for p in config["packages"])
+    assert config["package-dir"] == {"mocap.kernels": "kernels", "mocap.viewer": "viewer"}
+    bare = re.compile(r"^\s*(from|import) (kernels|viewer)\b", re.M)
+    sources = [p for d in ("mocap", "kernels", "viewer", "tests", "bench") for p in (root / d).rglob("*.py")]
+    assert [str(p.relative_to(root)) for p in sources if bare.search(p.read_text())] == []
+    from mocap import kernels, viewer
+
+    assert kernels.__name__ == "mocap.kernels" and viewer.__name__ == "mocap.viewer"

@@ -135,7 +135,7 @@ INPUT_AS_OUTPUT = [
 @pytest.mark.parametrize("command, why", INPUT_AS_OUTPUT, ids=[c for c, _ in INPUT_AS_OUTPUT])
 def test_no_output_lands_on_an_input_or_another_output(capsys, folder, monkeypatch, command, why):
     if command.startswith("render"):  # refused before any GL
-        pytest.importorskip("viewer.clip")
+        pytest.importorskip("mocap.viewer.clip")
     if "--script" in command:  # the script is an (empty) placeholder: stage the clip unedited
         monkeypatch.setattr("mocap.cli._staged", lambda args: (None, args.input, args.script, mocap.load(args.input), [], [], None))
     monkeypatch.chdir(folder)

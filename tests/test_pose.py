@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from kernels import pose as kpose
+from mocap.kernels import pose as kpose
 from mocap.ik import chain_joints, solve_chain
 
 

@@ -8,8 +8,8 @@ from conftest import CLIPS, DATA, load_quiet, needs_gl
 from mocap.cli import main, sample_path
 from mocap.humanoid import humanoid
 from mocap.scene import Box
-from viewer.body import clip_body
-from viewer.mesh import box_mesh
+from mocap.viewer.body import clip_body
+from mocap.viewer.mesh import box_mesh
 
 
 def test_faces_wind_counter_clockwise_seen_from_outside(walk):
@@ -22,7 +22,7 @@ def test_faces_wind_counter_clockwise_seen_from_outside(walk):
 
 @needs_gl
 def test_the_character_table_and_marker_are_where_the_camera_puts_them(walk):
-    from viewer.clip import render_clip
+    from mocap.viewer.clip import render_clip
 
     body = humanoid(walk.skeleton)
     table = Box("table", (-15.0, 0.0, 20.0), (-4.8, 5.6, 31.0))
@@ -47,7 +47,7 @@ def test_the_character_table_and_marker_are_where_the_camera_puts_them(walk):
 
 @needs_gl
 def test_the_skeleton_is_drawn_over_the_body_and_the_floor_has_a_grid(walk):
-    from viewer.clip import render_clip
+    from mocap.viewer.clip import render_clip
 
     frames = np.array([300])
     (plain,), *_ = render_clip(walk, frames, (320, 240))
@@ -65,7 +65,7 @@ def test_the_skeleton_is_drawn_over_the_body_and_the_floor_has_a_grid(walk):
 
 @needs_gl
 def test_a_sloped_floor_is_drawn_where_the_scene_puts_it(walk):
-    from viewer.clip import render_clip
+    from mocap.viewer.clip import render_clip
 
     frames = np.array([300])
     (flat,), _, (camera,), renderer = render_clip(walk, frames, (320, 240), floor=0.0)
@@ -82,7 +82,7 @@ def test_a_sloped_floor_is_drawn_where_the_scene_puts_it(walk):
 
 @needs_gl
 def test_the_hud_is_drawn(walk):
-    from viewer.render import hud
+    from mocap.viewer.render import hud
 
     blank = np.full((120, 320, 3), 200, np.uint8)
     drawn = hud(blank, 23.8, 5480, 12, "llvmpipe")
@@ -122,7 +122,7 @@ def test_cli_render_mp4(tmp_path):
 @pytest.mark.parametrize("path", CLIPS, ids=lambda p: p.stem)
 def test_every_corpus_clip_renders_a_body_in_view(path):
     """The body's pixels fill some of a picture of every real clip (no root drawn as a bone)."""
-    from viewer.clip import render_clip
+    from mocap.viewer.clip import render_clip
 
     clip = load_quiet(path)
     images, report, _, _ = render_clip(clip, np.array([min(10, clip.n_frames - 1)]), (160, 120), 5480)
@@ -169,7 +169,7 @@ def test_a_body_off_its_floor_shows_the_gap(tmp_path, walk):
 def test_a_moving_target_marker_follows_its_path(walk):
     """A marker of a moving target ((F, 3): one point per frame) is drawn where the target is at
     each frame, not at its path's first point: seen from a fixed camera, its red moves right."""
-    from viewer.clip import render_clip
+    from mocap.viewer.clip import render_clip
 
     path = np.zeros((walk.n_frames, 3))
     path[:, 0] = np.linspace(-10.0, 10.0, walk.n_frames)

@@ -6,8 +6,8 @@ import pytest
 from conftest import needs_gl
 from mocap.cli import main, sample_path
 from mocap.rotations import quat_to_matrix
-from viewer.mesh import carried_joints
-from viewer.user_mesh import rest_channels
+from mocap.viewer.mesh import carried_joints
+from mocap.viewer.user_mesh import rest_channels
 
 trimesh = pytest.importorskip("trimesh")
 ALONG = (0.25, 0.75)  # where each bone's prism starts and ends, as fractions of the bone
@@ -64,7 +64,7 @@ def prisms(walk, tmp_path):
 
 
 def check_follows(motion, path, faces, bones, along, scale):
-    from viewer.user_mesh import bound_mesh
+    from mocap.viewer.user_mesh import bound_mesh
 
     user = bound_mesh(path, motion)
     assert user.triangles == len(faces) and len(user.positions) == len(bones)
@@ -102,7 +102,7 @@ def test_every_corpus_clip_carries_a_mesh(clip, tmp_path):
 
 
 def test_a_bad_mesh_file_is_a_clear_error(walk, tmp_path, capsys):
-    from viewer.user_mesh import bound_mesh
+    from mocap.viewer.user_mesh import bound_mesh
 
     bad = tmp_path / "bad.obj"
     bad.write_text("this is not a mesh\n")
@@ -157,7 +157,7 @@ def test_a_users_mesh_gets_weights_blended_across_the_elbow(walk, tmp_path):
     half at the elbow; and bent as far as the walk bends its elbow, no edge of the sleeve
     stretches to more than 1.5 times its length (bound rigidly to the nearest bone, the edges
     across the elbow tear open)."""
-    from viewer.user_mesh import bound_mesh
+    from mocap.viewer.user_mesh import bound_mesh
 
     scale = np.ptp(walk.fk(slice(0, 1)).positions[0], axis=0).max()
     vertices, faces, t = arm_sleeve(walk, 0.025 * scale, 0.01 * scale)
@@ -189,8 +189,8 @@ def test_a_skinned_glb_is_used_as_it_is(walk, tmp_path):
     whose skin names joints the skeleton lacks is refused by name."""
     import pygltflib
 
-    from viewer.body import clip_body
-    from viewer.user_mesh import bound_mesh
+    from mocap.viewer.body import clip_body
+    from mocap.viewer.user_mesh import bound_mesh
 
     out = tmp_path / "walk.glb"
     assert main(["export", str(sample_path()), "-o", str(out), "--triangles", "5480"]) == 0

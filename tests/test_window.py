@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import needs_gl
-from viewer.window import ViewerState
+from mocap.viewer.window import ViewerState
 
 
 def state():
@@ -56,7 +56,7 @@ def test_camera_orbits_pans_zooms_scrubs_and_resets():
 @needs_gl
 def test_the_window_plays_headless(walk):
     pytest.importorskip("moderngl_window")
-    from viewer.window import run
+    from mocap.viewer.window import run
 
     played = run(walk, walk, triangles=5480, size=(320, 240), backend="headless", max_frames=4)
     assert played.frame > 0 and played.playing

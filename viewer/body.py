@@ -21,9 +21,9 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from mocap.humanoid import SIDES, humanoid
-from viewer.mesh import Mesh, carried_joints, sampled_pose, vertex_normals
-from viewer.skinning import joint_matrices, skin, strongest
-from viewer.tube import Chain, Tube, along, tube_mesh
+from .mesh import Mesh, carried_joints, sampled_pose, vertex_normals
+from .skinning import joint_matrices, skin, strongest
+from .tube import Chain, Tube, along, tube_mesh
 
 SKIN = (0.85, 0.62, 0.45)
 MIN_SIDES, MIN_RINGS = 6, 2

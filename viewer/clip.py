@@ -13,9 +13,9 @@ from mocap.edit.contacts import Up, detect_up
 from mocap.humanoid import humanoid
 from mocap.rotations import bounds, quat_mul, quat_rotate
 
-from viewer.body import clip_body
-from viewer.mesh import body_bounds
-from viewer.render import LIGHT, MARKER, Camera, Renderer, hud
+from .body import clip_body
+from .mesh import body_bounds
+from .render import LIGHT, MARKER, Camera, Renderer, hud
 
 
 def render_clip(motion, frames, size=(640, 480), triangles=10_000, boxes=(), markers=(), progress=False, camera=None,

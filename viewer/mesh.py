@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from viewer.skinning import INFLUENCES
+from .skinning import INFLUENCES
 
 
 class Mesh(NamedTuple):

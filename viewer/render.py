@@ -11,8 +11,8 @@ import time
 import numpy as np
 
 from mocap.scene import LIGHT
-from viewer.mesh import box_mesh, floor_mesh, merge
-from viewer.skinning import joint_matrices
+from .mesh import box_mesh, floor_mesh, merge
+from .skinning import joint_matrices
 
 VERTEX = """
 #version 330

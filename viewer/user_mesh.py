@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from viewer.mesh import Mesh, carried_joints, sampled_pose, vertex_normals
-from viewer.skinning import distance_weights, joint_matrices
+from .mesh import Mesh, carried_joints, sampled_pose, vertex_normals
+from .skinning import distance_weights, joint_matrices
 
 SKIN = (0.85, 0.62, 0.45)
 COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}

@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mocap.rotations import quat_rotate
-from viewer.clip import turned, turned_boxes, upright
-from viewer.body import clip_body
-from viewer.mesh import body_bounds
-from viewer.render import LIGHT, Camera, Renderer
+from .clip import turned, turned_boxes, upright
+from .body import clip_body
+from .mesh import body_bounds
+from .render import LIGHT, Camera, Renderer
 
 
 @dataclass

@@ -9,7 +9,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kernels.feet import hold_contacts
+from mocap.kernels.feet import hold_contacts
 from mocap.arrays import norms, percentile
 from mocap.edit.tasks import HEIGHT_FRACTION, SPEED_FRACTION
 

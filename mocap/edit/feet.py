@@ -15,7 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from kernels.feet import pivots
+from mocap.kernels.feet import pivots
 from mocap.arrays import norms, percentile
 from mocap.edit.contacts import horizontal_speed, point_contacts, spans
 from mocap.edit.tasks import blend_frames, smooth_up, smoothstep, window_weights

@@ -14,7 +14,7 @@ knee swivelled to keep a joint limit).
 
 import numpy as np
 
-from kernels import limb as kernels
+from mocap.kernels import limb as kernels
 from mocap.arrays import unit
 from mocap.rotations import cross, quat_rotate
 

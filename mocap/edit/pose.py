@@ -9,8 +9,8 @@ frame: unchanged cells stay bit-identical and edited curves stay comparable with
 
 import numpy as np
 
-from kernels.fk import forward_kinematics_local
-from kernels.pose import write_nearest_euler
+from mocap.kernels.fk import forward_kinematics_local
+from mocap.kernels.pose import write_nearest_euler
 from mocap.motion import WorldPose
 from mocap.rotations import quat_rotate
 

@@ -12,7 +12,7 @@ import json
 
 import numpy as np
 
-from kernels import fk as fk_kernels, pose as pose_kernels
+from mocap.kernels import fk as fk_kernels, pose as pose_kernels
 from mocap.arrays import norms, percentile
 from mocap.edit.contacts import horizontal_speed, spans
 from mocap.edit.pose import consecutive, reference_pose
