@@ -9,16 +9,15 @@ at rest, and off it again from rest, no faster than ``CATCH_UP``; carried from o
 next across a short lift.
 """
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from mocap.kernels.feet import pivots
 from mocap.arrays import norms, percentile
-from mocap.edit.contacts import horizontal_speed, point_contacts, spans
-from mocap.edit.tasks import blend_frames, smooth_up, smoothstep, window_weights
+from mocap.edit.contacts import ACROSS, horizontal_speed, point_contacts, spans
+from mocap.edit.tasks import blend_frames, smooth_up, window_weights
+from mocap.kernels.feet import hold_offsets, pivots
 
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
 MAX_DROP = 0.15  # of the leg: the most the pelvis is lowered to keep a held foot within reach
@@ -98,64 +97,14 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, lift, 
     pivot = np.empty(n, np.int64)
     pivots(pivot, np.stack(down, axis=1), np.stack(firm, axis=1), np.stack(speed[:2], axis=1), SWITCH)
     where = spans(contact)
-    offset, weight = np.zeros((n, 3)), contact.astype(np.float64)
-    for a, b in where:
-        offset[a:b] = _pivot_offsets(points, pivot, a, b)
+    offset, weight = np.empty((n, 3)), np.empty(n)
     blend = blend_frames(task, frame_time)
-
-    def fade(size):  # frames a hold's offset fades over: ``blend``, or longer so the foot catches up no faster than CATCH_UP
-        return max(blend, int(np.ceil(1.5 * math.hypot(*up.horizontal(size)) / (CATCH_UP * leg * frame_time))))
-
-    for k, (a, b) in enumerate(where):  # the foot eased onto each hold and off it, from and to rest
-        before = fade(offset[a]) if k == 0 else 0
-        if k == 0:
-            frames = np.arange(max(a - before, 0), a)
-            weight[frames], offset[frames] = _landing(points, pivot, offset, a, frames, before)
-        nxt = where[k + 1][0] if k + 1 < len(where) else None
-        if nxt is not None and nxt - b <= 2 * blend:  # a short lift: carried from this hold to the next, no faster
-            # than CATCH_UP (the change starting inside the one hold and ending inside the other where the lift is too short)
-            x = max(0, fade(offset[nxt] - offset[b - 1]) - (nxt - b)) // 2
-            x = min(x, (b - a) // 2, (where[k + 1][1] - nxt) // 2)
-            lo, hi = b - 1 - x, nxt + x
-            frames = np.arange(lo + 1, hi)
-            s = smoothstep((frames - lo) / (hi - lo))[:, None]
-            offset[frames], weight[frames] = (1 - s) * offset[lo] + s * offset[hi], 1.0
-            continue
-        out, into = fade(offset[b - 1]), fade(offset[nxt]) if nxt is not None else 0
-        if nxt is not None and out + into > nxt - b:  # a lift too short for both: shared in proportion
-            out, into = (nxt - b) * out // (out + into), (nxt - b) - (nxt - b) * out // (out + into)
-        frames = np.arange(b, min(b + out, n))  # the pivot let go as a foot lifts off: from rest, to the capture's path
-        last = points[pivot[b - 1]]
-        weight[frames], offset[frames] = 1.0 - smoothstep((frames - b + 1) / (out + 1)), last[b - 1] + offset[b - 1] - last[frames]
-        if nxt is not None:
-            frames = np.arange(nxt - into, nxt)
-            weight[frames], offset[frames] = _landing(points, pivot, offset, nxt, frames, into)
+    hold_offsets(offset, weight, np.stack([points[0], points[-1]]), pivot, where[:, 0].copy(), where[:, 1].copy(), blend,
+                 CATCH_UP * leg * frame_time, *ACROSS[up.axis])
     offset[:, up.axis] = 0.0  # across the ground only: the foot keeps its captured heights ...
     offset += (lift + terrain(task, up, source[:, j] + offset))[:, None] * up.vector  # ... over the new floor
     edges = window_weights(n, start, stop, blend if eased and start > first else 0, blend if eased and stop < n else 0)
     return FootPlan(j, t, contact, down[0], down[1], weight * edges, offset, np.minimum(raw[0], raw[1]))
-
-
-def _landing(points, pivot, offset, a, frames, size):
-    """``(weights (N,), offsets (N, 3))`` at ``frames`` (N,), the ``size`` frames before a hold
-    starting at ``a``: the foot eased (by the weights) from its path onto its first pivot's place
-    (the offsets), arriving at rest."""
-    first = points[pivot[a]]
-    return smoothstep((frames - a + size + 1) / (size + 1)), first[a] + offset[a] - first[frames]
-
-
-def _pivot_offsets(points, pivot, a, b):
-    """(b - a, 3) how far to move the foot over the contact ``[a, b)`` so that its pivot
-    (``pivot`` (F,): 0 the heel, 1 the toe of ``points``, each (F, 3)) stays put. The first pivot
-    is held at its mean place over its turn; each next one where the foot has put it, so the
-    foot never jumps."""
-    turns = np.concatenate([[0], np.flatnonzero(np.diff(pivot[a:b])) + 1, [b - a]])
-    out = np.zeros((b - a, 3))
-    for k, (u, v) in enumerate(zip(turns, turns[1:])):
-        p = points[pivot[a + u]][a:b]
-        lock = np.full(v - u, 1.0 / (v - u)) @ p[u:v] if k == 0 else p[u] + out[u - 1]  # (the mean: numpy's (N, 3) mean(0) is slow)
-        out[u:v] = lock - p[u:v]
-    return out
 
 
 def pelvis_drop(targets, held, body, positions, up, frame_time, leg):
