@@ -176,13 +176,16 @@ def write_nearest_euler(channels, quats, changed, rot_cols, rot_axes):
 
 
 @kernel(parallel=True)
-def angular_velocities(omega, local_rot, frame_time):
-    """Angular velocities of joints' local rotations between consecutive frames.
+def angular_rates(speed, accel, local_rot, frame_time):
+    """Angular speeds and accelerations of joints' local rotations between consecutive frames.
 
-    omega: (F - 1, K, 3) out, rad/s, in the earlier frame's axes, the short way round.
-    local_rot: (F, K, 4) unit quaternions ``(w, x, y, z)`` (``kernels.fk.local_rotations``).
+    speed: (F - 1, K) out, rad/s: the angular velocity's size, the short way round. accel:
+    (F - 2, K) out, rad/s^2: the size of the change of the angular velocity (in each earlier
+    frame's axes) a frame. local_rot: (F, K, 4) unit quaternions ``(w, x, y, z)``
+    (``mocap.kernels.fk.local_rotations``).
     """
     for k in prange(local_rot.shape[1]):
+        px, py, pz = 0.0, 0.0, 0.0
         for n in range(local_rot.shape[0] - 1):
             w, x, y, z = quat_mul(local_rot[n, k, 0], -local_rot[n, k, 1], -local_rot[n, k, 2], -local_rot[n, k, 3],
                                   local_rot[n + 1, k, 0], local_rot[n + 1, k, 1], local_rot[n + 1, k, 2], local_rot[n + 1, k, 3])
@@ -190,4 +193,8 @@ def angular_velocities(omega, local_rot, frame_time):
                 w, x, y, z = -w, -x, -y, -z
             v = math.sqrt(x * x + y * y + z * z)
             f = 2.0 * math.atan2(v, w) / v / frame_time if v >= 1e-15 else 0.0
-            omega[n, k, 0], omega[n, k, 1], omega[n, k, 2] = x * f, y * f, z * f
+            x, y, z = x * f, y * f, z * f
+            speed[n, k] = math.sqrt(x * x + y * y + z * z)
+            if n > 0:
+                accel[n - 1, k] = math.sqrt((x - px) ** 2 + (y - py) ** 2 + (z - pz) ** 2) / frame_time
+            px, py, pz = x, y, z

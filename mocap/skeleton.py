@@ -81,6 +81,21 @@ class Skeleton:
             object.__setattr__(self, "_index_cache", cache)
         return cache
 
+    @property
+    def subtrees(self):
+        """(J, J) bool, read-only: ``subtrees[a, j]`` is whether joint ``j`` is ``a`` or below it
+        (computed once)."""
+        below = self.__dict__.get("_subtrees")
+        if below is None:
+            below = np.zeros((self.n_joints, self.n_joints), bool)
+            for j, p in enumerate(self.parents):  # parents come first
+                if p >= 0:
+                    below[:, j] = below[:, p]
+                below[j, j] = True
+            below.flags.writeable = False
+            object.__setattr__(self, "_subtrees", below)
+        return below
+
     def children(self, i):
         """Indices of the direct children of joint ``i``, in file order."""
         return np.flatnonzero(self.parents == i)

@@ -51,11 +51,6 @@ class WorkingPose:
         self.translations = np.broadcast_to(sk.offsets[self.movers], (motion.n_frames, self.movers.size, 3)).copy()
         j, axis = np.nonzero(sk.pos_cols[self.movers] >= 0)
         self.translations[:, j, axis] = motion.channels[:, sk.pos_cols[self.movers][j, axis]]
-        below = np.zeros((sk.n_joints, sk.n_joints), bool)  # below[a, j]: j is a or under it
-        for j in range(sk.n_joints):
-            below[:, j] = below[:, sk.parents[j]] if sk.parents[j] >= 0 else False
-            below[j, j] = True
-        self._below = below
         self.rot_changed = np.zeros(self.local_rot.shape[:2], bool)
         self.pos_changed = np.zeros(self.translations.shape[:2], bool)
         self.parents = sk.parents.astype(np.int32)
@@ -74,7 +69,7 @@ class WorkingPose:
 
     def subtree(self, joints):
         """Ascending indices of ``joints`` and every joint under them."""
-        return np.flatnonzero(self._below[np.atleast_1d(joints)].any(0))
+        return np.flatnonzero(self.skeleton.subtrees[np.atleast_1d(joints)].any(0))
 
     def at(self, frames):
         """The world pose at ``frames`` (N,) as a ``WorldPose`` of all joints (copies)."""

@@ -37,9 +37,9 @@ def angular_rates(motion, joints):
     local = np.empty((motion.n_frames, len(joints), 4))
     fk_kernels.local_rotations(local, np.ascontiguousarray(motion.channels), np.ascontiguousarray(sk.rot_cols[joints]),
                                np.ascontiguousarray(sk.rot_axes[joints]))
-    omega = np.empty((max(motion.n_frames - 1, 0), len(joints), 3))
-    pose_kernels.angular_velocities(omega, local, float(motion.frame_time))
-    return norms(omega), norms(np.diff(omega, axis=0)) / motion.frame_time
+    speed, accel = np.empty((max(motion.n_frames - 1, 0), len(joints))), np.empty((max(motion.n_frames - 2, 0), len(joints)))
+    pose_kernels.angular_rates(speed, accel, local, float(motion.frame_time))
+    return speed, accel
 
 
 def _continuity(s, edited, joints, touched):
