@@ -80,11 +80,11 @@ def _headline(op, outputs, printed):
             return int(z["frames"].size), {}
     if op == "render":
         return None, {}
-    frames = header(outputs[0]).n_header
     if op == "convert":
-        return frames, {}
+        return header(outputs[0]).n_header, {}
     with open(outputs[1]) as f:
         report = json.load(f)
+    frames = report["frames"]  # (the report was written with the BVH, from the motion written)
     if op == "edit":
         return frames, {"unmet": len(report["unmet"]), "reached": min((t["reached"] for t in report["tasks"]), default=1.0),
                         "edited_frames": report["edited_frames"], "frames_per_s": report["frames_per_s"]}
