@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Set up and run, with nothing but Python 3.11+ and pip: ``python3 dev.py demo|test [args...]``.
 
-Creates ``.venv`` beside this file on first use (and reinstalls when pyproject.toml changes).
+Creates ``.venv`` beside this file on first use (and reinstalls when pyproject.toml changes);
+``DEV_VENV=.venv-3.13 python3.13 dev.py test`` keeps another interpreter's environment apart.
 - ``demo``: install fabrik-mocap and run the main job on the bundled CMU walk (``mocap demo``);
 - ``test``: install it with the dev extras and run the whole test suite (``pytest``);
 - ``bench``: install the bench extras (peers included) and run ``python -m bench``.
@@ -16,7 +17,7 @@ import venv
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-VENV = ROOT / ".venv"
+VENV = ROOT / os.environ.get("DEV_VENV", ".venv")
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 EXTRAS = {"demo": "", "test": "[dev]", "bench": "[dev,bench]"}
 

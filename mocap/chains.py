@@ -79,7 +79,7 @@ class ChainSolution(NamedTuple):
     positions: np.ndarray
     iterations: np.ndarray
     residual: np.ndarray
-    twists: np.ndarray = None
+    twists: np.ndarray | None = None
 
 
 def _twist_range(twist_min_deg, twist_max_deg):

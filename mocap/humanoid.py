@@ -58,8 +58,8 @@ class Mapping:
     joints: dict
     signature: tuple = ()
     description: str = ""
-    source: str = None
-    limits: dict = None  # {joint type: degrees} over ``mocap.anatomy.DEFAULTS``
+    source: str | None = None
+    limits: dict | None = None  # {joint type: degrees} over ``mocap.anatomy.DEFAULTS``
 
     def resolve(self, skeleton, prefix=""):
         """``({role: joint index}, {role: names tried})`` for the roles found and the missing ones,
@@ -235,7 +235,7 @@ def _fit(skeleton, mapping, prefix=""):
 
 
 DETECTED_KEPT = 1024  # skeletons whose detected mapping is remembered
-_DETECTED = {}  # (names, parents bytes) -> (shipped mapping's name, prefix)
+_DETECTED: dict[tuple, tuple[str, str]] = {}  # (names, parents bytes) -> (shipped mapping's name, prefix)
 
 
 def humanoid(skeleton, mapping=None):

@@ -30,8 +30,8 @@ class Motion:
     skeleton: Skeleton
     channels: np.ndarray
     frame_time: float
-    frame_time_text: str = None
-    source: str = None
+    frame_time_text: str | None = None
+    source: str | None = None
     warnings: tuple = field(default=())
 
     def __post_init__(self):

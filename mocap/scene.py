@@ -121,12 +121,12 @@ class Scene:
     floor: float = 0.0
     slope: tuple = (0.0, 0.0)
     objects: tuple = ()
-    camera: dict = None
+    camera: dict | None = None
     light: tuple = LIGHT
-    clip: str = None
-    edits: str = None
+    clip: str | None = None
+    edits: str | None = None
     units: str = "the clip's"
-    source: str = field(default=None, compare=False)
+    source: str | None = field(default=None, compare=False)
 
     def __post_init__(self):
         names = [o.name for o in self.objects]

@@ -62,11 +62,11 @@ class EditState:
     targets: dict = field(default_factory=dict)
     iterations: dict = field(default_factory=dict)
     limited: dict = field(default_factory=dict)
-    floor: dict = None
-    lift: np.ndarray = None  # (F,) the body's rise onto a new floor
-    carry: np.ndarray = None  # (F, 3) the pelvis carried towards far goals
-    drop: np.ndarray = None  # (F,) the pelvis lowered for held feet
-    lean: np.ndarray = None  # (F, 3) the trunk's lean, a rotation vector in world axes
+    floor: dict | None = None
+    lift: np.ndarray | None = None  # (F,) the body's rise onto a new floor
+    carry: np.ndarray | None = None  # (F, 3) the pelvis carried towards far goals
+    drop: np.ndarray | None = None  # (F,) the pelvis lowered for held feet
+    lean: np.ndarray | None = None  # (F, 3) the trunk's lean, a rotation vector in world axes
     _hinges: dict = field(default_factory=dict)
 
     @property

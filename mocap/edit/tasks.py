@@ -47,13 +47,13 @@ class Reach:
     target: tuple
     start: int
     stop: int
-    ease_in: float = None
-    ease_out: float = None
+    ease_in: float | None = None
+    ease_out: float | None = None
     priority: float = 1.0
     strategy: Strategy = Strategy.AUTO
     via: tuple = ()
-    ease_in_frames: int = None
-    ease_out_frames: int = None
+    ease_in_frames: int | None = None
+    ease_out_frames: int | None = None
 
 
 @dataclass(frozen=True)
@@ -68,14 +68,14 @@ class PlantFeet:
     and out; at most the clip's length (``mocap.edit.edit`` refuses more)."""
 
     feet: tuple = FEET
-    floor: float = None
+    floor: float | None = None
     slope: tuple = (0.0, 0.0)
     start: int = 0
-    stop: int = None
-    blend: float = None
+    stop: int | None = None
+    blend: float | None = None
     height_fraction: float = HEIGHT_FRACTION
     speed_fraction: float = SPEED_FRACTION
-    blend_frames: int = None
+    blend_frames: int | None = None
 
 
 @dataclass(frozen=True)
@@ -87,11 +87,11 @@ class LookAt:
     target: tuple
     start: int
     stop: int
-    ease_in: float = None
-    ease_out: float = None
+    ease_in: float | None = None
+    ease_out: float | None = None
     max_angle_deg: float = 80.0
-    ease_in_frames: int = None
-    ease_out_frames: int = None
+    ease_in_frames: int | None = None
+    ease_out_frames: int | None = None
 
 
 def finite(x):
