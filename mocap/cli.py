@@ -143,9 +143,24 @@ def summary(parts):
         "mapping": None if body is None else body.mapping.name,
         "body_parts": {} if body is None else {role: sk.names[body.joints[role]] for role in ROLES if role in body.joints},
         "up": str(up_of(np.concatenate(rises))) if rises else None,
+        **(_stature(np.concatenate(rises)) if rises else {"height": None, "units": None}),
         "joint_names": [sk.names[j] for j in np.flatnonzero(~sk.end_site)],
         "warnings": notes,
     }
+
+
+HEAD_RISE = 0.78  # of a moving body's height: its head joint's median rise over its ankles (CMU's, Bandai's captures)
+STATURES = (("metres", 1.0), ("centimetres", 100.0), ("millimetres", 1000.0), ("inches", 1.0 / 0.0254))  # units of 1 m
+
+
+def _stature(rises):
+    """``{"height", "units"}`` of a humanoid clip from its head's rises over the ankles (F, 3):
+    the body's height in the file's units (the median rise along the up axis over ``HEAD_RISE``),
+    and
+    the units it suggests for a body 1.2 to 2.2 m tall (None if none of ``STATURES``)."""
+    height = float(np.abs(np.median(rises, axis=0)).max()) / HEAD_RISE
+    units = next((name for name, per_metre in STATURES if 1.2 * per_metre <= height <= 2.2 * per_metre), None)
+    return {"height": height, "units": units}
 
 
 def _body(skeleton):
@@ -168,6 +183,9 @@ def _print_summary(s, out):
         print(f"  bounding box: {fmt(box['min'])} to {fmt(box['max'])}", file=out)
     if s["mapping"] is not None:
         print(f"  humanoid: mapping {s['mapping']}, up axis {s['up']} (detected: the head above the feet)", file=out)
+        scale = (f"{s['units']}, by the size of a person" if s["units"] else
+                 f"in no usual unit: 1 unit is about {1.7 / s['height'] * 100:.3g} cm if it is 1.7 m tall")
+        print(f"  height: about {s['height']:.4g} units ({scale})", file=out)
         print(f"  body parts: {', '.join(f'{role} {name}' for role, name in s['body_parts'].items())}", file=out)
     print(f"  joint names: {', '.join(s['joint_names'])}", file=out)
 

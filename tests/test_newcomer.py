@@ -5,6 +5,7 @@ import importlib.util
 import json
 import re
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -166,3 +167,18 @@ def test_installed_packages_live_under_mocap():
     from mocap import kernels, viewer
 
     assert kernels.__name__ == "mocap.kernels" and viewer.__name__ == "mocap.viewer"
+
+
+def test_info_says_the_height_and_the_units_it_suggests(capsys):
+    """``mocap info`` gives the body's height in the file's units and the unit a person's size
+    suggests (CMU's scaled units are none of the usual ones; the same walk in centimetres is)."""
+    walk = mocap.load(sample_path())
+    s = cli.summary([walk])
+    assert s["units"] is None and 20 < s["height"] < 35
+    sk = walk.skeleton  # the walk in centimetres: one CMU unit is 5.64 cm
+    moves = np.isin(np.arange(sk.n_channels), sk.pos_cols[sk.pos_cols >= 0])
+    scaled = mocap.Motion(replace(sk, offsets=sk.offsets * 5.64), np.where(moves, walk.channels * 5.64, walk.channels), walk.frame_time)
+    s = cli.summary([scaled])
+    assert s["units"] == "centimetres" and 120 < s["height"] < 220
+    assert main(["info", str(sample_path())]) == 0
+    assert re.search(r"height: about 2\d\.\d+ units \(in no usual unit: 1 unit is about [5-7]\.\d+ cm", capsys.readouterr().out)
