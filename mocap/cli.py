@@ -142,8 +142,8 @@ def summary(parts):
         "bounding_box": {"min": lo.tolist(), "max": hi.tolist()} if n else {"min": None, "max": None},
         "mapping": None if body is None else body.mapping.name,
         "body_parts": {} if body is None else {role: sk.names[body.joints[role]] for role in ROLES if role in body.joints},
-        "up": str(up_of(np.concatenate(rises))) if rises else None,
-        **(_stature(np.concatenate(rises)) if rises else {"height": None, "units": None}),
+        "up": str(up_of(np.concatenate(rises))) if n and rises else None,
+        **(_stature(np.concatenate(rises)) if n and rises else {"height": None, "units": None}),
         "joint_names": [sk.names[j] for j in np.flatnonzero(~sk.end_site)],
         "warnings": notes,
     }
@@ -182,10 +182,12 @@ def _print_summary(s, out):
         fmt = lambda v: "(" + ", ".join(f"{x:.3f}" for x in v) + ")"  # noqa: E731
         print(f"  bounding box: {fmt(box['min'])} to {fmt(box['max'])}", file=out)
     if s["mapping"] is not None:
-        print(f"  humanoid: mapping {s['mapping']}, up axis {s['up']} (detected: the head above the feet)", file=out)
-        scale = (f"{s['units']}, by the size of a person" if s["units"] else
-                 f"in no usual unit: 1 unit is about {1.7 / s['height'] * 100:.3g} cm if it is 1.7 m tall")
-        print(f"  height: about {s['height']:.4g} units ({scale})", file=out)
+        up = f"up axis {s['up']} (detected: the head above the feet)" if s["up"] else "no frames to find its up axis in"
+        print(f"  humanoid: mapping {s['mapping']}, {up}", file=out)
+        if s["height"]:
+            scale = (f"{s['units']}, by the size of a person" if s["units"] else
+                     f"in no usual unit: 1 unit is about {1.7 / s['height'] * 100:.3g} cm if it is 1.7 m tall")
+            print(f"  height: about {s['height']:.4g} units ({scale})", file=out)
         print(f"  body parts: {', '.join(f'{role} {name}' for role, name in s['body_parts'].items())}", file=out)
     print(f"  joint names: {', '.join(s['joint_names'])}", file=out)
 
