@@ -119,8 +119,7 @@ def humanoid_parts(body, positions, rotations, frame, bind):
     height H their sizes are fractions of."""
     from mocap.edit.contacts import detect_up
 
-    sk, j, P = body.skeleton, body.joints, positions[frame]
-    parents = np.asarray(sk.parents)
+    j, P = body.joints, positions[frame]
     hips, shoulders = (P[[j[f"{s}_{r}"] for s in SIDES]] for r in ("hip", "shoulder"))
     left = _unit(hips[0] - hips[1] + shoulders[0] - shoulders[1])
     rise = P[j["head"]] - P[j["pelvis"]]
@@ -136,11 +135,12 @@ def humanoid_parts(body, positions, rotations, frame, bind):
         parts.append(_hand(body, P, s, forward, H))
     world_up = detect_up(body, positions).vector
     parts += [_foot(body, positions, rotations, bind, s, world_up, H) for s in SIDES]
-    covered = set(body.path("pelvis", "head")) | set(_ancestors(parents, j["pelvis"]))
+    tree = body.skeleton.subtrees  # tree[a, k]: k is a or below it
+    covered = set(body.path("pelvis", "head")) | set(np.flatnonzero(tree[:, j["pelvis"]]).tolist())
     for s in SIDES:
         covered |= set(body.path("chest", f"{s}_wrist")) | set(body.path("pelvis", f"{s}_ankle"))
     for end in ["head"] + [f"{s}_{r}" for s in SIDES for r in ("wrist", "ankle")]:
-        covered |= set(_descendants(parents, j[end]))
+        covered |= set(np.flatnonzero(tree[j[end]]).tolist()) - {j[end]}
     return parts, covered, H
 
 
@@ -153,12 +153,11 @@ LEG = np.array([(0.047, 0.047), (0.049, 0.049), (0.035, 0.035), (0.037, 0.038), 
 def _trunk(body, P, left, up, forward, H, tiny):
     """From under the pelvis to the top of the head along the spine and neck; weighted to the
     spine's joints along it, its shoulders to the chest and collarbones rather than the neck."""
-    sk, j = body.skeleton, body.joints
-    parents = np.asarray(sk.parents)
+    j = body.joints
     points, drivers = _segments(P, body.path("pelvis", "head"), tiny)
     head = P[j["head"]]
     neck = _unit(points[-1] - points[-2]) if len(points) > 1 else up
-    tip = _farthest(parents, P, j["head"])
+    tip = _farthest(body.skeleton, P, j["head"])
     head_dir = _unit(tip - head) if np.linalg.norm(tip - head) > 0.03 * H else neck
     head_len = 0.125 * H  # chin to crown; the head joint about a third of the way up
     hips = P[[j[f"{s}_hip"] for s in SIDES]]
@@ -226,9 +225,8 @@ def _limb(body, P, top, middle, end, widths, forward, tiny):
 def _hand(body, P, side, forward, H):
     """A mitten from the wrist along the hand's bones (the forearm's direction where they have
     no length), its palm across the forward direction; the wrist's alone."""
-    parents = np.asarray(body.skeleton.parents)
     wrist = body.joint(f"{side}_wrist")
-    tip = _farthest(parents, P, wrist)
+    tip = _farthest(body.skeleton, P, wrist)
     reach = tip - P[wrist]
     d = _unit(reach) if np.linalg.norm(reach) > 0.03 * H else _unit(P[wrist] - P[body.joint(f"{side}_elbow")])
     length = 0.1 * H
@@ -243,14 +241,13 @@ def _foot(body, positions, rotations, bind, side, up, H):
     """From the heel behind the ankle to the toes' tips, flat underneath: shaped in the frame the
     foot is lowest (on the floor) along ``up`` (3,), weighted to the ankle, then the toe past
     the ball, and carried from that frame into the bind pose by them."""
-    parents = np.asarray(body.skeleton.parents)
     ankle = body.joint(f"{side}_ankle")
     toe = body.joints.get(f"{side}_toe")
     lowest = positions[:, ankle] @ up + (positions[:, toe] @ up if toe is not None else 0.0)
     f = int(np.argmin(lowest))
     Q = positions[f]
     A = Q[ankle]
-    tip = _farthest(parents, Q, ankle if toe is None else toe)
+    tip = _farthest(body.skeleton, Q, ankle if toe is None else toe)
     ball = Q[toe] if toe is not None else A + 0.7 * (tip - A)
     flat = lambda v: v - (v @ up) * up  # noqa: E731
     heading = flat(ball - A)
@@ -326,29 +323,9 @@ def _segments(P, path, tiny):
     return np.array(points), np.array(drivers, int)
 
 
-def _descendants(parents, j):
-    """Joints below ``j`` (parents listed before children, as BVH lists them)."""
-    out = {int(j)}
-    for k in range(int(j) + 1, len(parents)):
-        if parents[k] in out:
-            out.add(k)
-    out.discard(int(j))
-    return sorted(out)
-
-
-def _ancestors(parents, j):
-    out = []
-    while j >= 0:
-        out.append(int(j))
-        j = parents[j]
-    return out
-
-
-def _farthest(parents, P, j):
+def _farthest(skeleton, P, j):
     """(3,) the point of ``j`` or of a joint below it farthest from it."""
-    below = _descendants(parents, j)
-    if not below:
-        return P[j]
+    below = np.flatnonzero(skeleton.subtrees[j])  # (j itself among them)
     return P[below[int(np.argmax(np.linalg.norm(P[below] - P[j], axis=1)))]]
 
 
