@@ -50,7 +50,8 @@ def batch_table(bench):
     lines = ["| how | time | frames/s | x the loop |", "|---|---|---|---|"]
     for name, params, stats, extra in _rows(bench):
         if name == "test_batch_edit_over_a_corpus":
-            for label, key in (("one-process Python loop", "loop"), ("mocap batch edit, 2 local workers", "local"),
+            for label, key in (("one-process Python loop (mean of a run before and one after the batch)", "loop"),
+                               ("mocap batch edit, 2 local workers", "local"),
                                ("mocap batch edit, Dask LocalCluster (2 workers)", "dask")):
                 lines.append(f"| {label} | {extra[key + '_s']:.1f} s | {extra[key + '_fps']:,.0f} | "
                              f"{extra[key + '_fps'] / extra['loop_fps']:.2f} |")

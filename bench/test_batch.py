@@ -1,7 +1,8 @@
 """Batch throughput: ``mocap batch edit`` (feet planted and a reach) over 1,000 distinct real clips
 (``bench.corpus``), against the one-process Python loop over the same clips doing the same work
-(read, edit, write the BVH and the report), and through a 2-worker Dask ``LocalCluster``, in one
-run; and the in-process edit of the bundled walk with another process busy on the other core."""
+(read, edit, write the BVH and the report; run before and after the batch, its time the mean of
+the two), and through a 2-worker Dask ``LocalCluster``, in one run; and the in-process edit of
+the bundled walk with another process busy on the other core."""
 
 import json
 import subprocess
@@ -48,10 +49,13 @@ def test_batch_edit_over_a_corpus(benchmark, corpus, tmp_path):
     paths = sorted(corpus.glob("*.bvh"))
     t0 = time.perf_counter()
     frames = _loop(paths, tmp_path / "loop")
-    t_loop = time.perf_counter() - t0
+    t_before = time.perf_counter() - t0
     rows = benchmark.pedantic(lambda: batch("edit", [str(corpus)], tmp_path / "local", jobs=2, plant_feet=True, reach=[REACH]),
                               rounds=1, iterations=1)
     t_local = benchmark.stats["min"]
+    t0 = time.perf_counter()
+    _loop(paths, tmp_path / "loop again")
+    t_loop = 0.5 * (t_before + time.perf_counter() - t0)  # the loop on both sides of the batch: the machine's speed drifts
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         t0 = time.perf_counter()
@@ -67,7 +71,7 @@ def test_batch_edit_over_a_corpus(benchmark, corpus, tmp_path):
         ref = mocap.load(tmp_path / "loop" / path.name).channels
         for folder in ("local", "dask"):
             assert np.array_equal(mocap.load(tmp_path / folder / path.name).channels, ref)
-    benchmark.extra_info.update(clips=N_CLIPS, frames=frames, loop_s=t_loop, local_s=t_local, dask_s=t_dask,
+    benchmark.extra_info.update(clips=N_CLIPS, frames=frames, loop_s=t_loop, loop_before_s=t_before, local_s=t_local, dask_s=t_dask,
                                 loop_fps=frames / t_loop, local_fps=frames / t_local, dask_fps=frames / t_dask)
     assert frames / t_local >= 1.6 * frames / t_loop
 
