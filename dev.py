@@ -29,9 +29,9 @@ def ensure_env(extras):
     stamp = hashlib.sha256((ROOT / "pyproject.toml").read_bytes() + extras.encode()).hexdigest()[:16]
     marker = VENV / f".installed-{stamp}"
     if not marker.exists():
-        print(f"installing fabrik-mocap{extras} into {VENV}", flush=True)
-        subprocess.run([BIN / "python", "-m", "pip", "install", "-q", "--upgrade", "pip"], check=True)
-        subprocess.run([BIN / "python", "-m", "pip", "install", "-q", "-e", f".{extras}"], cwd=ROOT, check=True)
+        print(f"installing fabrik-mocap{extras} into {VENV} (pip says only errors)", flush=True)
+        subprocess.run([BIN / "python", "-m", "pip", "install", "-qq", "--upgrade", "pip"], check=True)
+        subprocess.run([BIN / "python", "-m", "pip", "install", "-qq", "-e", f".{extras}"], cwd=ROOT, check=True)
         marker.touch()
 
 
