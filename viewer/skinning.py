@@ -7,6 +7,8 @@ its joint's world matrix in the frame drawn, ``B_i`` the same joint's in the bin
 
 import numpy as np
 
+from mocap.rotations import quat_to_matrix
+
 INFLUENCES = 4  # joints per vertex, as glTF's JOINTS_0 / WEIGHTS_0 and the renderer's shader
 CHUNK = 65536  # vertices per pass of the distance weights: (CHUNK, bones) distances in memory
 
@@ -14,11 +16,8 @@ CHUNK = 65536  # vertices per pass of the distance weights: (CHUNK, bones) dista
 def joint_matrices(positions, rotations):
     """(..., J, 4, 4) world matrices of joints from positions (..., J, 3) and quaternions
     (..., J, 4) (w, x, y, z)."""
-    w, x, y, z = np.moveaxis(rotations, -1, 0)
     m = np.zeros(positions.shape[:-1] + (4, 4))
-    m[..., 0, 0], m[..., 0, 1], m[..., 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
-    m[..., 1, 0], m[..., 1, 1], m[..., 1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
-    m[..., 2, 0], m[..., 2, 1], m[..., 2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    m[..., :3, :3] = quat_to_matrix(rotations)
     m[..., :3, 3], m[..., 3, 3] = positions, 1.0
     return m
 
