@@ -20,6 +20,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from mocap.arrays import unit
 from mocap.humanoid import SIDES, humanoid
 from .mesh import Mesh, carried_joints, sampled_pose, vertex_normals
 from .skinning import joint_matrices, skin, strongest
@@ -121,9 +122,9 @@ def humanoid_parts(body, positions, rotations, frame, bind):
 
     j, P = body.joints, positions[frame]
     hips, shoulders = (P[[j[f"{s}_{r}"] for s in SIDES]] for r in ("hip", "shoulder"))
-    left = _unit(hips[0] - hips[1] + shoulders[0] - shoulders[1])
+    left = unit(hips[0] - hips[1] + shoulders[0] - shoulders[1])
     rise = P[j["head"]] - P[j["pelvis"]]
-    up = _unit(rise - (rise @ left) * left)
+    up = unit(rise - (rise @ left) * left)
     forward = np.cross(left, up)
     legs = np.mean([_length(P[body.path(f"{s}_hip", f"{s}_ankle")]) for s in SIDES])
     H = 1.15 * (legs + _length(P[body.path("pelvis", "head")]))
@@ -156,9 +157,9 @@ def _trunk(body, P, left, up, forward, H, tiny):
     j = body.joints
     points, drivers = _segments(P, body.path("pelvis", "head"), tiny)
     head = P[j["head"]]
-    neck = _unit(points[-1] - points[-2]) if len(points) > 1 else up
+    neck = unit(points[-1] - points[-2]) if len(points) > 1 else up
     tip = _farthest(body.skeleton, P, j["head"])
-    head_dir = _unit(tip - head) if np.linalg.norm(tip - head) > 0.03 * H else neck
+    head_dir = unit(tip - head) if np.linalg.norm(tip - head) > 0.03 * H else neck
     head_len = 0.125 * H  # chin to crown; the head joint about a third of the way up
     hips = P[[j[f"{s}_hip"] for s in SIDES]]
     shoulders = P[[j[f"{s}_shoulder"] for s in SIDES]]
@@ -228,7 +229,7 @@ def _hand(body, P, side, forward, H):
     wrist = body.joint(f"{side}_wrist")
     tip = _farthest(body.skeleton, P, wrist)
     reach = tip - P[wrist]
-    d = _unit(reach) if np.linalg.norm(reach) > 0.03 * H else _unit(P[wrist] - P[body.joint(f"{side}_elbow")])
+    d = unit(reach) if np.linalg.norm(reach) > 0.03 * H else unit(P[wrist] - P[body.joint(f"{side}_elbow")])
     length = 0.1 * H
     chain = Chain.through([P[wrist], P[wrist] + d * length], [])
     at = np.array([0.012, 0.045, 0.075, 0.08]) * H
@@ -254,7 +255,7 @@ def _foot(body, positions, rotations, bind, side, up, H):
     if np.linalg.norm(heading) < 0.02 * H:  # no toe bone to say where the foot points: the body's forward
         hips = Q[[body.joint(f"{s}_hip") for s in SIDES]]
         heading = np.cross(hips[0] - hips[1], up)
-    g = _unit(heading)
+    g = unit(heading)
     sole = min(ball @ up, tip @ up) - 0.01 * H
     ankle_h = float(np.clip(A @ up - sole, 0.03 * H, 0.07 * H))
     t_ball = max(float((ball - A) @ g), 0.04 * H)
@@ -336,7 +337,3 @@ def _length(points):
 def _smooth(lo, hi, x):
     t = np.clip((x - lo) / max(hi - lo, 1e-12), 0.0, 1.0)
     return t * t * (3 - 2 * t)
-
-
-def _unit(v):
-    return v / np.linalg.norm(v)

@@ -13,6 +13,8 @@ from typing import NamedTuple
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from mocap.arrays import unit
+
 SAMPLES = 2048  # along a tube's axis
 
 
@@ -116,9 +118,9 @@ class Chain(NamedTuple):
         k = np.clip(np.searchsorted(self.knots, s, side="right") - 1, 0, len(d) - 1)
         centre = self.points[k] + (s - self.knots[k])[:, None] * d[k]
         w = self.weights(s)
-        tangent = _unit(w @ d)
+        tangent = unit(w @ d)
         u = w @ np.array(u)
-        return centre, tangent, _unit(u - (u * tangent).sum(1, keepdims=True) * tangent)
+        return centre, tangent, unit(u - (u * tangent).sum(1, keepdims=True) * tangent)
 
     def project(self, point):
         """The arc length of the point of the chain (its segments, the first and last extended)
@@ -155,10 +157,6 @@ def along(chain, at, values, low, high, across, power=2.0, shift=None):
     if shift is not None:
         centre = centre + shape[:, 2:3] * np.asarray(shift, float)
     return Tube(s, centre, u, np.cross(t, u), shape[:, 0], shape[:, 1], power)
-
-
-def _unit(v):
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
 def _turned(u, a, b):
