@@ -144,20 +144,20 @@ class Anatomy:
         rotations (N, K, 4), joint j in column ``columns[j]`` (default j)."""
         positions, rotations = np.ascontiguousarray(positions), np.ascontiguousarray(rotations)
         out = {}
-        for role, joints, args in self._checks:
+        for role, hinge, joints, args in self._checks:
             if roles is None or role in roles:
                 a, b, c = joints if columns is None else (int(columns[j]) for j in joints)
                 out[role] = np.empty(len(positions), bool)
-                if len(args) == 2:
+                if hinge:
                     kernels.hinge_outside(out[role], positions, a, b, c, *args)
                 else:
                     kernels.cone_outside(out[role], positions, rotations, a, b, c, *args)
         return out
 
     def _limit_checks(self):
-        """``[(role, joints, arguments)]`` of every limit ``broken`` checks: a cone's (upper, lower, the
-        body frame's joint) and ``kernels.anatomy.cone_outside``'s further arguments, or a hinge's
-        (a, b, c) and ``hinge_outside``'s."""
+        """``[(role, hinge, joints, arguments)]`` of every limit ``broken`` checks: a cone's (upper,
+        lower, the body frame's joint) and ``kernels.anatomy.cone_outside``'s further arguments, or
+        a hinge's (a, b, c) and ``hinge_outside``'s."""
         body, limits = self.body, self.limits
         slack = np.radians(SLACK_DEG)
         checks = []
@@ -171,12 +171,12 @@ class Anatomy:
                 if f"{side}_{part}" in self.ends:
                     cones[f"{side}_{part}"] = (part, j[part], self.ends[f"{side}_{part}"], f"{side}_{part}")
             for role, (kind, upper, lower, frame) in cones.items():
-                checks.append((role, (int(upper), int(lower), int(self._carrier(frame))),
+                checks.append((role, False, (int(upper), int(lower), int(self._carrier(frame))),
                                (self.axes[frame], sign, int(NEUTRAL[kind]), np.radians(limits[kind]) + slack)))
             for role, (kind, a, b, c) in {f"{side}_knee": ("knee", j["hip"], j["knee"], j["ankle"]),
                                           f"{side}_elbow": ("elbow", j["shoulder"], j["elbow"], j["wrist"])}.items():
                 lo, hi = np.radians(limits[kind])
-                checks.append((role, (int(a), int(b), int(c)), (float(lo - slack), float(hi + slack))))
+                checks.append((role, True, (int(a), int(b), int(c)), (float(lo - slack), float(hi + slack))))
         return checks
 
     def chain_limits(self, joints, positions, rotations, columns):

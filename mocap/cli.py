@@ -149,7 +149,8 @@ def summary(parts):
     }
 
 
-HEAD_RISE = 0.78  # of a moving body's height: its head joint's median rise over its ankles (CMU's, Bandai's captures)
+HEAD_RISE = 0.78  # of a body's height, roughly: its head joint's median rise over its ankles while it moves (the head joint
+# sits below the crown, the ankles above the floor, knees bend); a guess at units, not a measurement of the body
 STATURES = (("metres", 1.0), ("centimetres", 100.0), ("millimetres", 1000.0), ("inches", 1.0 / 0.0254))  # units of 1 m
 
 

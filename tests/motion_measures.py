@@ -86,7 +86,8 @@ def humanoid_table(names):
     return table
 
 
-def _ancestors(parents, j):
+def ancestors(parents, j):
+    """``j`` and the joints above it, child first."""
     out = []
     while j >= 0:
         out.append(int(j))
@@ -97,7 +98,7 @@ def _ancestors(parents, j):
 def spine_joints(parents, table):
     """Joints strictly between ``table['hips']`` and the neck (or head), root-side first."""
     top = table["neck"] if table["neck"] is not None else table["head"]
-    chain = _ancestors(parents, top)[1:]  # strict ancestors of top, child-first
+    chain = ancestors(parents, top)[1:]  # strict ancestors of top, child-first
     hips = table["hips"]
     if hips not in chain:
         return []

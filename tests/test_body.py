@@ -8,6 +8,7 @@ import pytest
 
 import mocap
 from conftest import SHARED, load_quiet, needs_gl
+from motion_measures import ancestors
 from mocap.cli import sample_path
 from mocap.humanoid import humanoid
 from mocap.rotations import quat_to_matrix
@@ -50,15 +51,6 @@ def winding(points, vertices, faces):
         den = la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", a, c) * lb + np.einsum("ij,ij->i", b, c) * la
         total[k] = 2 * np.arctan2(det, den).sum() / (4 * np.pi)
     return total
-
-
-def ancestors(parents, j):
-    """``j`` and the joints above it."""
-    out = []
-    while j >= 0:
-        out.append(int(j))
-        j = parents[j]
-    return out
 
 
 def edges(faces):
