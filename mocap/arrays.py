@@ -1,8 +1,8 @@
 """Small-array statistics without numpy's fixed cost per call.
 
 An edit makes hundreds of reductions over one clip's (F,) and (F, 3) arrays, where numpy's
-general routines spend most of their time before touching the data (``np.percentile`` ~70 us on
-524 values, ``np.linalg.norm(v, axis=1)`` 2x ``einsum``). These give the same numbers.
+general routines (``np.percentile``, ``np.linalg.norm(v, axis=1)``) spend most of their time
+before touching the data (CHANGELOG, issue 16). These give the same numbers.
 """
 
 import numpy as np
