@@ -133,10 +133,10 @@ def two_bone(local, sides, positions, rotations, axis, targets, restart, poles, 
     from row to row: of the two bends that make the limb as long as the distance to the target,
     the one keeping the signed bend nearest the row before's; where neither is ``near`` radians
     nearer, and at a restart, the one on the side the joint is bent to (forwards when straighter
-    than ``near``), then the smaller. Never a bend further back than the pose solved from (nor
-    than straight, where that bends forwards) by more than ``near``: a knee or elbow does not
-    cross to the wrong side. max_step: radians a row, the most the bend changes (at a restart,
-    from the pose's own; not at all at the clip's first frame, nor at a restart with
+    than ``near``), then the smaller. Never a bend further back than the pose solved from, nor
+    than ``near`` past straight: a knee or elbow does not cross to the wrong side. max_step:
+    radians a row, the most the bend changes (at a restart, from the pose's own; not at all at
+    the clip's first frame, nor at a restart with
     ``given_sides``: a re-solve's row before is another solve's) where that forces it over to the
     other side, until it has caught up, and within ``straightish`` radians of straight, where a
     small move of the target is a large turn of the bend (a soft limit near full extension, in
@@ -176,7 +176,7 @@ def two_bone(local, sides, positions, rotations, axis, targets, restart, poles, 
         else:
             on1, on2 = given_sides[i] * b1 >= 0.0, given_sides[i] * b2 >= 0.0
             pick1 = abs(t1) <= abs(t2) if on1 == on2 else on1
-        lowest = min(flexed, 0.0) - near  # the furthest back the joint may bend
+        lowest = min(flexed, -near) - 1e-9  # the furthest back the joint may bend (rounding aside)
         forced = False
         if (b1 >= lowest) != (b2 >= lowest):
             forced = pick1 != (b1 >= lowest)

@@ -104,6 +104,21 @@ def rotate_about(v, axis, angle):
     return v * c + cross(axis, v) * s + axis * np.einsum("ni,ni->n", axis, v)[:, None] * (1.0 - c)
 
 
+def slerp(a, b, t):
+    """(..., 4) unit quaternions a fraction ``t`` (...) of the way from ``a`` to ``b`` (..., 4),
+    the short way round."""
+    d = np.einsum("...i,...i->...", a, b)
+    b = np.where((d < 0.0)[..., None], -b, b)
+    angle = np.arccos(np.minimum(np.abs(d), 1.0))
+    sin = np.sin(angle)
+    tiny = sin < 1e-9
+    safe = np.where(tiny, 1.0, sin)
+    k0 = np.where(tiny, 1.0 - t, np.sin((1.0 - t) * angle) / safe)
+    k1 = np.where(tiny, t, np.sin(t * angle) / safe)
+    q = k0[..., None] * a + k1[..., None] * b
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
 def swing_between(a, b):
     """(N, 4) shortest-arc unit quaternions turning directions ``a`` onto ``b`` (N, 3)."""
     a = a / np.linalg.norm(a, axis=1, keepdims=True)

@@ -150,7 +150,7 @@ def test_a_slightly_hyperextended_knee_bends_forwards_never_further_back(jitted)
         np.zeros(0), np.radians(2.0), 0.0, 0.5)
     bends = _bends(local)
     assert abs(bends[0] + 6.0) < 1e-6  # the capture's own place: its own bend
-    assert (bends >= -6.0 - 2.0 - 1e-9).all() and bends[-1] > 20.0  # never further back; bent forwards once pulled in
+    assert (bends >= -6.0 - 1e-6).all() and bends[-1] > 20.0  # never further back; bent forwards once pulled in
 
 
 @pytest.mark.parametrize("jitted", [True, False])

@@ -23,12 +23,12 @@ from scipy.ndimage import gaussian_filter1d, uniform_filter1d
 
 from mocap.arrays import norms, percentile, unit
 from mocap.edit.contacts import ACROSS, horizontal_speed, point_contacts, spans
+from mocap.edit.limb import soft_reach
 from mocap.edit.tasks import FEET, blend_frames, smooth_up, window_weights
 from mocap.kernels.feet import hold_offsets, pivots
 from mocap.rotations import cross, quat_rotate
 
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
-SOFT_BEND = np.radians(15.0)  # a held foot stretching its knee straighter than this rolls onto its toe, softly
 MAX_HEEL_RISE = np.radians(30.0)  # the most a held foot's heel is rolled up about its toe
 MAX_DROP = 0.15  # of the leg: the most the pelvis is lowered to keep a held foot within reach
 PIVOT_S = 0.04  # seconds over which heel and toe speeds are smoothed to choose the pivot
@@ -252,17 +252,16 @@ def pelvis_drop(targets, held, body, positions, up, frame_time, leg):
     return smooth_up(drop, frame_time, 0.1) if drop.any() else drop
 
 
-
-def heel_rise(targets, toes, hips, weights, up, thigh, shin):
+def heel_rise(targets, toes, hips, weights, up, onset, reach):
     """A held foot stretched towards a straight knee rolls onto its toe instead, softly: where the
-    ankle's target (N, 3) is farther from the hip (N, 3) than the knee bent ``SOFT_BEND`` allows,
-    the foot turns about its toe (N, 3) across its length, heel up, until the distance is the
-    soft limit's (``soft_reach``), by ``weights`` (N,) of that (how firmly each frame holds the
-    foot). thigh, shin: the bones' lengths. Returns ``(targets (N, 3), turns (N, 4))``: the
-    ankles' new targets and the world rotations turning the feet that way, so a stance leg
-    straightens smoothly at push-off and the knee does not dip and bend again."""
+    ankle's target (N, 3) is farther from the hip (N, 3) than ``onset`` (N,)
+    (``mocap.edit.limb.soft_onset``), the foot turns about its toe (N, 3) across its length, heel
+    up, until the distance is the soft limit's (``soft_reach`` towards ``reach``), by
+    ``weights`` (N,) of that (how firmly each frame holds the foot). Returns ``(targets (N, 3),
+    turns (N, 4))``: the ankles' new targets and the world rotations turning the feet that way,
+    so a stance leg straightens smoothly at push-off and the knee does not dip and bend again."""
     v, c = targets - toes, hips - toes
-    want = soft_reach(norms(targets - hips), thigh, shin)
+    want = soft_reach(norms(targets - hips), onset, reach)
     want = norms(targets - hips) - weights * (norms(targets - hips) - want)
     k = unit(cross(v, up.vector))  # across the foot: turning about it by a positive angle lifts the heel
     vk = np.einsum("ni,ni->n", v, k)[:, None] * k
@@ -276,17 +275,3 @@ def heel_rise(targets, toes, hips, weights, up, thigh, shin):
     phi = np.where(np.isfinite(phi) & (want < norms(targets - hips)), np.minimum(phi, MAX_HEEL_RISE), 0.0)
     turns = np.concatenate([np.cos(0.5 * phi)[:, None], k * np.sin(0.5 * phi)[:, None]], axis=1)
     return toes + quat_rotate(turns, v), turns
-
-
-def soft_reach(d, thigh, shin):
-    """(N,) distances ``d`` (N,) from hip to ankle eased below the leg's reach: unchanged up to where
-    the knee bends ``SOFT_BEND``, then rising ever more slowly towards ``REACH_MARGIN`` of the leg
-    (soft IK's exponential)."""
-    onset = soft_onset(thigh, shin)
-    room = REACH_MARGIN * (thigh + shin) - onset
-    return np.where(d > onset, onset + room * (1.0 - np.exp(-(d - onset) / room)), d)
-
-
-def soft_onset(thigh, shin):
-    """The hip-to-ankle distance at which ``soft_reach`` begins: the knee bent ``SOFT_BEND``."""
-    return float(np.sqrt(thigh * thigh + shin * shin + 2.0 * thigh * shin * np.cos(SOFT_BEND)))

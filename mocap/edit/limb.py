@@ -21,6 +21,7 @@ from mocap.rotations import cross, quat_rotate
 INVERSE = np.array([1.0, -1.0, -1.0, -1.0])
 NEAR = np.radians(2.0)  # bends this close to the frame before's are both continuous: the capture's side wins
 STRAIGHTISH = np.radians(30.0)  # bends this close to straight change no faster than a solve's max_step
+SOFT_BEND = np.radians(15.0)  # a limb stretched straighter than this towards a target nears straight ever more slowly
 
 
 def hinge_axis(positions, rotations, joints):
@@ -72,3 +73,18 @@ def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=
                      np.zeros(0) if sides is None else np.ascontiguousarray(sides, np.float64), NEAR, float(max_step), STRAIGHTISH)
     held = hold.any()
     return np.array([a, b, c] if held else [a, b]), local if held else local[:, :2], side
+
+
+def soft_reach(d, onset, reach):
+    """(N,) distances ``d`` (N,) from a limb's base to its end's target eased below its ``reach``:
+    unchanged up to ``onset`` (N,) (``soft_onset``), then rising ever more slowly towards
+    ``reach`` (soft IK's exponential); held at ``onset`` where that is already past ``reach``."""
+    room = np.maximum(reach - onset, 0.0)
+    safe = np.maximum(room, 1e-12 * reach)
+    return np.where(d > onset, onset + room * (1.0 - np.exp(-(d - onset) / safe)), d)
+
+
+def soft_onset(upper, lower):
+    """The base-to-end distance of a limb whose bones are ``upper`` and ``lower`` long at which
+    ``soft_reach`` begins: the middle joint bent ``SOFT_BEND``."""
+    return float(np.sqrt(upper * upper + lower * lower + 2.0 * upper * lower * np.cos(SOFT_BEND)))

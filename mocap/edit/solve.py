@@ -18,8 +18,8 @@ from mocap.anatomy import Anatomy
 from mocap.chains import TOLERANCE, check_settings, shown
 from mocap.edit import collide, feet as feet_
 from mocap.edit.contacts import Up, detect_up
-from mocap.edit.limb import hinge_axis, two_bone
-from mocap.edit.limits import within_limits
+from mocap.edit.limb import hinge_axis, soft_onset, soft_reach, two_bone
+from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at
 from mocap.edit.pose import WorkingPose, consecutive, reference_pose
 from mocap.edit.reach import arc_targets, arm_length, lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
@@ -31,7 +31,7 @@ from mocap.humanoid import humanoid
 from mocap import threads
 from mocap.ik import chain_rotations
 from mocap.arrays import norms, percentile
-from mocap.rotations import bounds, quat_mul
+from mocap.rotations import bounds, quat_mul, slerp
 
 FAR_LEGS = 1000  # leg lengths: how far outside the clip's bounding box a target or floor may lie
 CARRY_TRIES = 4  # passes that carry the pelvis less where the legs strain
@@ -273,7 +273,7 @@ def _place_feet(s):
     src = pose.source.positions
     carried = np.flatnonzero(np.abs(s.carry).max(1) > 0)
     follow = s.lift[:, None] * up.vector + s.carry
-    targets, held, weights = {}, {}, {}
+    targets, held, weights, implied = {}, {}, {}, set()
     influence, reach = np.zeros(n), np.zeros(n)  # how far the pelvis may be lowered: by the windows that hold the feet, eased
     for plan in s.reaches:
         reach[plan.frames] = np.maximum(reach[plan.frames], plan.body_w * (np.abs(s.carry[plan.frames]).max(1) > 0))
@@ -281,16 +281,17 @@ def _place_feet(s):
         j = body.effector(foot)
         target = src[:, j] + follow
         held[foot], weights[foot] = np.zeros(n, bool), np.zeros(n)
-        task, implied = s.plant_tasks.get(foot), False
+        task = s.plant_tasks.get(foot)
         if task is None and carried.size:  # held where the capture has them down, not moved
-            task, implied = PlantFeet(feet=(foot,), start=int(carried[0]), stop=int(carried[-1]) + 1), True
+            task = PlantFeet(feet=(foot,), start=int(carried[0]), stop=int(carried[-1]) + 1)
+            implied.add(foot)
         if task is not None:
             first = 1 if reference_pose(s.source) else 0  # a reference pose in frame 0 is not motion
             start, stop = window(task, n)
             start = max(start, first)
             plan = feet_.plan_foot(task, body, foot, src, up, s.leg, pose.frame_time, start, stop,
-                                   None if implied else s.grounds.get(foot), first, not implied)
-            plan = plan._replace(offset=np.zeros_like(plan.offset)) if implied else plan  # (the carry eases in itself)
+                                   None if foot in implied else s.grounds.get(foot), first, foot not in implied)
+            plan = plan._replace(offset=np.zeros_like(plan.offset)) if foot in implied else plan  # (the carry eases in itself)
             s.feet[foot] = plan
             step = plan.offset - follow
             if plan.lifted is None:
@@ -312,7 +313,8 @@ def _place_feet(s):
     _translate(s, -s.drop[:, None] * up.vector)
     for foot in FEET:
         j = body.effector(foot)
-        turns = _heel_rise(s, foot, targets[foot], weights[foot])
+        own = norms(src[:, j] - src[:, body.joint(f"{foot.split('_')[0]}_hip")]) if foot in implied else None
+        turns = _heel_rise(s, foot, targets[foot], weights[foot], own)
         frames = np.flatnonzero(np.abs(targets[foot] - pose.positions[:, j]).max(1) > 1e-9 * s.leg)
         if frames.size:
             eases = [_ease_s(p, pose.frame_time) for p in s.reaches if p.joint == j]
@@ -322,11 +324,13 @@ def _place_feet(s):
                                                                                    keep_out=keep_out))
 
 
-def _heel_rise(s, foot, targets, weights):
-    """Where a held foot's knee would stretch near straight, softly (``feet.soft_reach``): a foot
-    whose toe is down rolls onto the tip of its toes (``feet.heel_rise``), one on its heel alone
-    lands a hair higher. ``targets`` (F, 3) changed in place; returns the feet's
-    turns (F, 4), or None where none turns."""
+def _heel_rise(s, foot, targets, weights, own=None):
+    """Where a held foot's knee would stretch near straight, softly (``mocap.edit.limb.soft_reach``):
+    a foot whose toe is down rolls onto the tip of its toes (``feet.heel_rise``), one on its heel
+    alone lands a hair higher; a foot held only while a reach carries the pelvis, only beyond ``own``
+    (F,), the source's own distance from hip to ankle (what the capture does itself stays).
+    ``targets`` (F, 3) changed in place; returns the feet's turns (F, 4), or None where none
+    turns."""
     plan, pose = s.feet.get(foot), s.pose
     if plan is None:
         return None
@@ -336,21 +340,24 @@ def _heel_rise(s, foot, targets, weights):
     thigh, shin = norms(rest[knee] - rest[hip]), norms(rest[j] - rest[knee])
     below = feet_.foot_joints(s.body, foot)[1:]
     rolls = plan.toes if plan.toe >= 0 and below.size else np.zeros(pose.n_frames, bool)
+    bent = soft_onset(thigh, shin)
+    onset, reach = np.full(pose.n_frames, bent) if own is None else np.maximum(bent, own), feet_.REACH_MARGIN * (thigh + shin)
     heel = np.flatnonzero((weights > 0.0) & ~rolls)
-    heel = heel[norms(targets[heel] - pose.positions[heel, hip]) > feet_.soft_onset(thigh, shin)]
+    heel = heel[norms(targets[heel] - pose.positions[heel, hip]) > onset[heel]]
     if heel.size:  # the heel lifted straight up (not across the ground) by what brings it that near
         d = targets[heel] - pose.positions[heel, hip]
         far = norms(d)
-        near = far - weights[heel] * (far - feet_.soft_reach(far, thigh, shin))
+        near = far - weights[heel] * (far - soft_reach(far, onset[heel], reach))
         b = d @ s.up.vector
         targets[heel] += np.maximum(-b - np.sqrt(np.maximum(b * b - far * far + near * near, 0.0)), 0.0)[:, None] * s.up.vector
     rows = np.flatnonzero((weights > 0.0) & rolls)
-    rows = rows[norms(targets[rows] - pose.positions[rows, hip]) > feet_.soft_onset(thigh, shin)]  # (the others stay)
+    rows = rows[norms(targets[rows] - pose.positions[rows, hip]) > onset[rows]]  # (the others stay)
     if not rows.size:
         return None
     tip = below[np.argmax(norms(rest[below] - rest[j]))]  # the toes' tip: the foot rolls about it, nothing goes lower
     toes = targets[rows] + pose.positions[rows, tip] - pose.positions[rows, j]  # the foot as it is held
-    targets[rows], turn = feet_.heel_rise(targets[rows], toes, pose.positions[rows, hip], weights[rows], s.up, thigh, shin)
+    targets[rows], turn = feet_.heel_rise(targets[rows], toes, pose.positions[rows, hip], weights[rows], s.up, onset[rows],
+                                          reach)
     turns = np.tile([1.0, 0.0, 0.0, 0.0], (pose.n_frames, 1))
     turns[rows] = turn
     return turns
@@ -399,7 +406,7 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
         joints, local, found = solve(targets, rows)
     else:  # the timed move unbounded first: how far it turns the elbow or knee sets its bound
         joints, local, found = solve(targets, rows)
-        angle = float(turns(local[:, 1], pose.local_rot[frames, chain[1]]).max(initial=0.0))
+        angle = float(turns(local[:, 1], s.speeds.local[frames, chain[1]]).max(initial=0.0))  # (from the capture's)
         step = s.speeds.bound(chain[1], angle, ease) * pose.frame_time
         bends = local[:, 1], np.concatenate([pose.local_rot[frames[:1], chain[1]], local[:-1, 1]])  # each from the one before
         if turns(*bends).max(initial=0.0) > step:  # (rarely: solved again, bounded)
@@ -417,6 +424,46 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
     limited = within_limits(pose, lambda *a, **k: solve(*a, **k)[:2], s.anatomy, name, frames, targets, s.source_breaks, retreat,
                             s.up, swivel, PULL_SPEED * s.leg * pose.frame_time, keep_out)
     s.limited[j] = np.union1d(s.limited.get(j, np.zeros(0, np.int64)), limited)
+
+
+def _eased_limb(s, plan):
+    """A hand onto a goal it reaches while held: its limb solved onto the blended targets; where
+    that turns a joint faster than its bound for the move (``SourceSpeeds.bound``), the eases
+    instead turn from the capture's joint rotations towards the pose held next to them (the first
+    held frame's on the way in, the last's on the way out; nearer the hold, the solve itself)
+    along the reach's weights (a minimum-jerk profile), in joint space as an IK/FK blend does:
+    each joint turns at most 1.875 times its turn to the held pose over the ease faster than the
+    capture, however the body moves past a fixed goal meanwhile (a straight line to it from a far
+    hand folds the elbow and whips it open). Where the blend breaks a joint limit the capture
+    kept (a blend of two poses within the limits may leave them), the window is solved again onto
+    where the hand is, within them. The report's targets in the eases are where the blend puts
+    the hand."""
+    pose, name, j = s.pose, plan.task.effector, plan.joint
+    limb = s.body.path(s.body.limb(name)[0], j)
+    before = pose.local_rot[plan.frames][:, limb]
+    ease = _ease_s(plan, pose.frame_time)
+    _solve_limb(s, name, plan.frames, plan.targets(pose.positions[plan.frames, j]), ease=ease)
+    aimed = s.targets[j][plan.frames].copy()
+    held = np.flatnonzero(plan.w >= 1.0)
+    held = held if held.size else np.array([np.argmax(plan.w)])
+    a, b = max(int(plan.frames[0]) - 1, s.speeds.skip), min(int(plan.frames[-1]) + 2, pose.n_frames)
+    q = pose.local_rot[a:b][:, limb]
+    speed = turns(q[1:], q[:-1]).max(0, initial=0.0) / pose.frame_time
+    angle = turns(pose.local_rot[plan.frames[held]][:, limb], s.speeds.local[plan.frames[held]][:, limb]).max(0)
+    if all(v <= GOVERN_MARGIN * s.speeds.bound(k, t, ease) for v, k, t in zip(speed, limb, angle)):
+        return  # the straight blend of targets keeps every joint within its bound
+    eased = np.flatnonzero(plan.w < 1.0)
+    solved = pose.local_rot[plan.frames[held[[0, -1]]]][:, limb]  # (2, K, 4) the held poses next to the eases
+    w = plan.w[eased, None]
+    keys = slerp(solved[(eased > held[0]).astype(np.int64)], pose.local_rot[plan.frames[eased]][:, limb], w)  # (the
+    # solve itself next to the hold, so the hand leaves and meets the goal at the speed the hold gives it)
+    pose.set_rotations(plan.frames[eased], limb, slerp(before[eased], keys, w))
+    at = plan.frames[eased]
+    broken = s.anatomy.broken(pose.positions[at], pose.rotations[at], limb_roles(name))
+    if any((v & ~s.source_breaks[r][at]).any() for r, v in broken.items()):
+        _solve_limb(s, name, plan.frames, pose.positions[plan.frames, j].copy(), ease=ease)
+    s.targets[j][at] = pose.positions[at, j]
+    s.targets[j][plan.frames[held]] = aimed[held]
 
 
 def _lean_trunk(s):
@@ -452,7 +499,10 @@ def _reach(s):
         shoulder = at[:, s.body.limb(name)[0]] if name in HANDS else None
         arm = arm_length(s.body, name, at) if name in HANDS else None
         if name not in HANDS or len(plan.via) or not (norms(plan.goal - shoulder) > arm)[plan.w >= 1.0].any():
-            _solve_limb(s, name, plan.frames, plan.targets(at[:, plan.joint]), ease=_ease_s(plan, s.pose.frame_time))
+            if name in HANDS and not len(plan.via):
+                _eased_limb(s, plan)
+            else:
+                _solve_limb(s, name, plan.frames, plan.targets(at[:, plan.joint]), ease=_ease_s(plan, s.pose.frame_time))
             continue
         start, shoulder = at[:, plan.joint].copy(), shoulder.copy()  # (``at`` is a view the solve moves)
         limb = s.body.path(s.body.limb(name)[0], plan.joint)
