@@ -131,3 +131,16 @@ def test_row_products_match_scipy_and_numpy_broadcast():
         fn(jit, x, y)
         fn.py_func(plain, x, y)
         np.testing.assert_allclose(jit, plain, rtol=0, atol=1e-14)
+
+
+def test_slerp_matches_scipy_the_short_way_round():
+    from scipy.spatial.transform import Slerp
+
+    rng = np.random.default_rng(3)
+    a, b = Rotation.random(50, random_state=rng), Rotation.random(50, random_state=rng)
+    t = rng.uniform(0.0, 1.0, 50)
+    qa, qb = a.as_quat(scalar_first=True), -b.as_quat(scalar_first=True)  # (b's other sign: the same rotation)
+    got = Rotation.from_quat(r.slerp(qa, qb, t), scalar_first=True)
+    want = Rotation.concatenate([Slerp([0.0, 1.0], Rotation.concatenate([a[i], b[i]]))(t[i]) for i in range(50)])
+    assert np.degrees((got * want.inv()).magnitude()).max() < 1e-9
+    assert np.allclose(r.slerp(qa, qa, t), qa)  # no turn: itself, not 0 / 0
