@@ -446,11 +446,8 @@ def _eased_limb(s, plan):
     aimed = s.targets[j][plan.frames].copy()
     held = np.flatnonzero(plan.w >= 1.0)
     held = held if held.size else np.array([np.argmax(plan.w)])
-    a, b = max(int(plan.frames[0]) - 1, s.speeds.skip), min(int(plan.frames[-1]) + 2, pose.n_frames)
-    q = pose.local_rot[a:b][:, limb]
-    speed = turns(q[1:], q[:-1]).max(0, initial=0.0) / pose.frame_time
     angle = turns(pose.local_rot[plan.frames[held]][:, limb], s.speeds.local[plan.frames[held]][:, limb]).max(0)
-    if all(v <= GOVERN_MARGIN * s.speeds.bound(k, t, ease) for v, k, t in zip(speed, limb, angle)):
+    if overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= GOVERN_MARGIN:
         return  # the straight blend of targets keeps every joint within its bound
     eased = np.flatnonzero(plan.w < 1.0)
     solved = pose.local_rot[plan.frames[held[[0, -1]]]][:, limb]  # (2, K, 4) the held poses next to the eases

@@ -81,13 +81,15 @@ class SourceSpeeds:
         return out
 
 
-def overspeed(local, frames, joints, speeds, frame_time):
-    """The most any of ``joints`` (K,) turns, against its bound (``SourceSpeeds.bound``), over the
-    steps into, inside and out of ``frames`` (N, consecutive) of the local rotations ``local``
-    (F, J, 4): 1 at the bound."""
+def overspeed(local, frames, joints, speeds, frame_time, angles=None, seconds=np.inf):
+    """The most any of ``joints`` (K,) turns, against its bound (``SourceSpeeds.bound``, for a
+    timed move of ``angles`` (K,) radians over ``seconds`` where given), over the steps into,
+    inside and out of ``frames`` (N, consecutive) of the local rotations ``local`` (F, J, 4): 1
+    at the bound."""
     a, b = max(int(frames[0]) - 1, speeds.skip), min(int(frames[-1]) + 2, len(local))
     q = local[a:b][:, joints]
     if len(q) < 2:
         return 0.0
     speed = turns(q[1:], q[:-1]).max(0) / frame_time
-    return float(max(w / speeds.bound(j) for w, j in zip(speed, joints)))
+    angles = np.zeros(len(joints)) if angles is None else angles
+    return float(max(w / speeds.bound(j, t, seconds) for w, j, t in zip(speed, joints, angles)))
