@@ -18,7 +18,7 @@ from mocap.anatomy import Anatomy
 from mocap.chains import TOLERANCE, check_settings, shown
 from mocap.edit import collide, feet as feet_
 from mocap.edit.contacts import Up, detect_up
-from mocap.edit.limb import hinge_axis, soft_onset, soft_reach, two_bone
+from mocap.edit.limb import INVERSE, hinge_axis, soft_onset, soft_reach, two_bone
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at
 from mocap.edit.pose import WorkingPose, consecutive, reference_pose
@@ -40,6 +40,7 @@ PULL_SPEED = 1.0  # leg lengths per second: the fastest a limit pulls a target b
 GOVERN_TRIES = 3  # solves of an out-of-reach arm, each going less of the way where it turned too fast
 GOVERN_MARGIN = 0.9  # of the bound: where a governed arm aims its peak speed
 GOVERN_EASE = 0.4  # of the window: the longest a governed arm's ease in (and out) grows
+IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 LEG_RANGE = (1e-6, 1e9)  # leg lengths (the clip's units) between which the solver's tolerances and checks hold
 
 
@@ -276,7 +277,8 @@ def _place_feet(s):
     targets, held, weights, implied = {}, {}, {}, set()
     influence, reach = np.zeros(n), np.zeros(n)  # how far the pelvis may be lowered: by the windows that hold the feet, eased
     for plan in s.reaches:
-        reach[plan.frames] = np.maximum(reach[plan.frames], plan.body_w * (np.abs(s.carry[plan.frames]).max(1) > 0))
+        carried_share = norms(s.carry[plan.frames]) / max(norms(s.carry[plan.frames]).max(initial=0.0), 1e-300)
+        reach[plan.frames] = np.maximum(reach[plan.frames], plan.body_w * carried_share)  # (eased off with the carry)
     for foot in FEET:
         j = body.effector(foot)
         target = src[:, j] + follow
@@ -429,15 +431,17 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
 def _eased_limb(s, plan):
     """A hand onto a goal it reaches while held: its limb solved onto the blended targets; where
     that turns a joint faster than its bound for the move (``SourceSpeeds.bound``), the eases
-    instead turn from the capture's joint rotations towards the pose held next to them (the first
-    held frame's on the way in, the last's on the way out; nearer the hold, the solve itself)
-    along the reach's weights (a minimum-jerk profile), in joint space as an IK/FK blend does:
-    each joint turns at most 1.875 times its turn to the held pose over the ease faster than the
-    capture, however the body moves past a fixed goal meanwhile (a straight line to it from a far
-    hand folds the elbow and whips it open). Where the blend breaks a joint limit the capture
-    kept (a blend of two poses within the limits may leave them), the window is solved again onto
-    where the hand is, within them. The report's targets in the eases are where the blend puts
-    the hand."""
+    instead lay a correction over the capture's joint rotations, in joint space as an animator's
+    additive layer or IK/FK blend does: the correction that turns the capture into the held
+    pose next to the ease (the first held frame's on the way in, the last's on the way out),
+    carried on at the rate it changes there and tapered off away from the hold, grown along the
+    reach's weights (a minimum-jerk profile). Each joint then turns at most 1.875 times its turn
+    to the held pose over the ease faster than the capture does, the capture's own swing goes on
+    beneath it, and the hand leaves and meets the hold at the speed the hold gives it, however
+    the body moves past a fixed goal meanwhile (a straight line to it from a far hand folds the
+    elbow and whips it open). Where the blend breaks a joint limit the capture kept, the window
+    is solved again onto where the hand is, within them. The report's targets in the eases are
+    where the blend puts the hand."""
     pose, name, j = s.pose, plan.task.effector, plan.joint
     limb = s.body.path(s.body.limb(name)[0], j)
     before = pose.local_rot[plan.frames][:, limb]
@@ -447,14 +451,19 @@ def _eased_limb(s, plan):
     held = np.flatnonzero(plan.w >= 1.0)
     held = held if held.size else np.array([np.argmax(plan.w)])
     angle = turns(pose.local_rot[plan.frames[held]][:, limb], s.speeds.local[plan.frames[held]][:, limb]).max(0)
-    if overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= GOVERN_MARGIN:
+    if overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= 1.0:
         return  # the straight blend of targets keeps every joint within its bound
     eased = np.flatnonzero(plan.w < 1.0)
-    solved = pose.local_rot[plan.frames[held[[0, -1]]]][:, limb]  # (2, K, 4) the held poses next to the eases
+    correction = quat_mul(pose.local_rot[plan.frames][:, limb], before * INVERSE)  # (N, K, 4): solved = it x capture
+    outwards = eased > held[0]
+    edge = np.where(outwards, held[-1], held[0])  # (E,) the held row next to each eased row, and its neighbour in
+    inner = np.clip(edge + np.where(outwards, -1, 1), held[0], held[-1])
+    later, earlier = np.where(outwards, edge, inner), np.where(outwards, inner, edge)
+    step = quat_mul(correction[later], correction[earlier] * INVERSE)  # (E, K, 4) its change a frame at the hold's edge
     w = plan.w[eased, None]
-    keys = slerp(solved[(eased > held[0]).astype(np.int64)], pose.local_rot[plan.frames[eased]][:, limb], w)  # (the
-    # solve itself next to the hold, so the hand leaves and meets the goal at the speed the hold gives it)
-    pose.set_rotations(plan.frames[eased], limb, slerp(before[eased], keys, w))
+    ahead = slerp(np.broadcast_to(IDENTITY, step.shape), step, (eased - edge)[:, None] * w ** 3)  # (tapered off)
+    layer = slerp(np.broadcast_to(IDENTITY, step.shape), quat_mul(ahead, correction[edge]), w)
+    pose.set_rotations(plan.frames[eased], limb, quat_mul(layer, before[eased]))
     at = plan.frames[eased]
     broken = s.anatomy.broken(pose.positions[at], pose.rotations[at], limb_roles(name))
     if any((v & ~s.source_breaks[r][at]).any() for r, v in broken.items()):
