@@ -21,11 +21,12 @@ reach is solved (``torso_keep_out``), and wherever the trunk's lean brought the 
 arm (``clear_arms``). ``report`` measures what a viewer sees on the written motion.
 """
 
+from functools import cached_property
+
 import numpy as np
 from scipy.ndimage import binary_dilation
 
 from mocap.edit.contacts import spans
-from mocap.edit.pose import reference_pose
 from mocap.edit.tasks import FEET, HANDS, smooth_up
 from mocap.edit.limb import restarts
 from mocap.kernels import collide as kernels, limb as kernels_limb
@@ -105,13 +106,41 @@ def arm_clearance(arm, torso):
     return gaps(arm, [[1, 2, 0, 1]], torso)[:, 0]
 
 
-def _inside_torso(s, hand, frames):
+class Clearances:
+    """How near the capture (``positions`` (F, J, 3) of ``body``; ``skip`` frames of a reference
+    pose first) brings its limbs to each other and to its torso, each measured where first asked
+    (the solver's steps and the report share them): ``legs`` (F, 4) the gaps of ``leg_pairs``
+    (left against right), ``closest_legs`` (4,) their least after ``skip``, ``torso`` (F, 2, 3)
+    the ``torso_line``, ``arm(hand)`` (F,) the ``arm_clearance`` of a hand's arm from it."""
+
+    def __init__(self, body, positions, skip):
+        self.body, self.positions, self.skip = body, positions, skip
+        self._arms = {}
+
+    @cached_property
+    def legs(self):
+        return gaps(self.positions, leg_pairs(*(leg_joints(self.body, f) for f in FEET)))
+
+    @cached_property
+    def closest_legs(self):
+        return self.legs[self.skip:].min(0, initial=np.inf)
+
+    @cached_property
+    def torso(self):
+        return torso_line(self.body, self.positions)
+
+    def arm(self, hand):
+        if hand not in self._arms:
+            self._arms[hand] = arm_clearance(self.positions[:, list(arm_joints(self.body, hand))], self.torso)
+        return self._arms[hand]
+
+
+def _inside_torso(s, hand, frames, torso=None):
     """(allowed (N,), torso (N, 2, 3)) at ``frames``: the torso's radius, or the capture's clearance
-    where it is nearer, and its line now (solving an arm moves neither)."""
-    body, src = s.body, s.pose.source.positions
-    arm = list(arm_joints(body, hand))
-    captured = arm_clearance(src[:, arm][frames], torso_line(body, src)[frames])
-    return np.minimum(TORSO_RADIUS * s.leg, captured - SAME * s.leg), torso_line(body, s.pose.positions)[frames]
+    where it is nearer, and its line now (``torso`` (F, 2, 3) where given; solving an arm moves
+    neither)."""
+    torso = torso_line(s.body, s.pose.positions) if torso is None else torso
+    return np.minimum(TORSO_RADIUS * s.leg, s.clearances.arm(hand)[frames] - SAME * s.leg), torso[frames]
 
 
 def torso_keep_out(s, hand, frames):
@@ -132,8 +161,9 @@ def clear_arms(s, solve):
     their elbows swivelled out (``solve(hand, frames, targets)``; see ``torso_keep_out``)."""
     pose = s.pose
     pad = _pad(pose.frame_time)
+    line = torso_line(s.body, pose.positions)
     for hand in HANDS:
-        allowed, torso = _inside_torso(s, hand, slice(None))
+        allowed, torso = _inside_torso(s, hand, slice(None), line)
         inside = arm_clearance(pose.positions[:, list(arm_joints(s.body, hand))], torso) < allowed
         if inside.any():
             frames = np.flatnonzero(binary_dilation(inside, iterations=pad))
@@ -217,14 +247,14 @@ def clear_legs(s, solve):
 
 def _apart(s, solve):
     pose = s.pose
-    src = pose.source.positions
     legs = [leg_joints(s.body, f) for f in FEET]
-    first = 1 if reference_pose(s.source) else 0
-    allowed = np.minimum(leg_capsules(s.body, src), LEGS_KEPT * gaps(src[first:], leg_pairs(*legs)).min(0, initial=np.inf))
+    allowed = np.minimum(leg_capsules(s.body, pose.source.positions), LEGS_KEPT * s.clearances.closest_legs)
     pad = _pad(pose.frame_time)
     pairs = leg_pairs(*legs)
+    now = None  # the legs' gaps in the working pose, measured again after a leg moves
     for (foot, other), (mine, theirs) in zip((FEET, FEET[::-1]), (legs, legs[::-1])):
-        close = (gaps(pose.positions, pairs) < allowed).any(1) & (_held(s, foot) <= _held(s, other))
+        now = gaps(pose.positions, pairs) if now is None else now
+        close = (now < allowed).any(1) & (_held(s, foot) <= _held(s, other))
         if not close.any():
             continue
         frames = np.flatnonzero(binary_dilation(close, iterations=pad))
@@ -235,6 +265,7 @@ def _apart(s, solve):
             return (gaps(p, leg_pairs(columns[list(mine)], (0, 1, 2)), fixed[rows]) < allowed[order]).any(1)
 
         solve(foot, frames, pose.positions[frames, mine[2]], near)
+        now = None
 
 
 def report(s, pos):
@@ -251,18 +282,17 @@ def report(s, pos):
         if deep:
             unmet.append(f"a shin or foot goes {depth.max() / leg:.1%} of the leg into box {box.name!r} (frames {deep})")
     (_, lk, la), (_, rk, ra) = (leg_joints(body, f) for f in FEET)
-    first = 1 if reference_pose(s.source) else 0
+    first = s.clearances.skip
     shins = gaps(pos, [[lk, la, rk, ra]])[:, 0]
-    closest = float(gaps(src[first:], [[lk, la, rk, ra]]).min(initial=np.inf))
+    closest = float(s.clearances.closest_legs[3])  # (``leg_pairs``' last: shin against shin)
     crossed = spans(shins < REPORT_SHINS * closest).tolist()
     entry["shins"] = {"closest": float(shins[first:].min(initial=np.inf) / leg), "source_closest": closest / leg, "frames": crossed}
     if crossed:
         unmet.append(f"the shins come {shins.min() / leg:.3f} leg apart, the capture's closest is {closest / leg:.3f} (frames {crossed})")
-    radius, torso, captured = TORSO_RADIUS * leg, torso_line(body, pos), torso_line(body, src)
+    radius, torso = TORSO_RADIUS * leg, torso_line(body, pos)
     for hand in HANDS:
-        arm = list(arm_joints(body, hand))
-        near = arm_clearance(pos[:, arm], torso)
-        inside = spans((near < radius) & (near < arm_clearance(src[:, arm], captured) - SAME * leg)).tolist()
+        near = arm_clearance(pos[:, list(arm_joints(body, hand))], torso)
+        inside = spans((near < radius) & (near < s.clearances.arm(hand) - SAME * leg)).tolist()
         entry[f"{hand}_torso"] = {"closest": float(near.min() / leg), "radius": radius / leg, "frames": inside}
         if inside:
             unmet.append(f"the {hand.replace('_', ' ')} or its elbow goes into the torso (frames {inside})")

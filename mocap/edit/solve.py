@@ -11,6 +11,7 @@ bit-identical.
 
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -50,7 +51,8 @@ class EditState:
     what each step asked and did (per effector joint: ``targets`` (F, 3), FABRIK's
     ``iterations`` (F,), frames ``limited`` by the joint limits); FABRIK's settings
     ``(tolerance, max_iterations, min_change)``; the source's joint ``speeds``
-    (``mocap.edit.speed.SourceSpeeds``)."""
+    (``mocap.edit.speed.SourceSpeeds``) and ``clearances`` (``mocap.edit.collide.Clearances``,
+    measured where a step first asks)."""
 
     source: object
     tasks: list
@@ -82,6 +84,10 @@ class EditState:
     @property
     def tolerance(self):
         return self.settings[0]
+
+    @cached_property
+    def clearances(self):
+        return collide.Clearances(self.body, self.pose.source.positions, self.speeds.skip)
 
     def hinge(self, joints):
         """(3,) the hinge axis of a limb's middle joint (``mocap.edit.limb.hinge_axis``) over the source."""
