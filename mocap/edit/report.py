@@ -45,7 +45,7 @@ def _continuity(s, edited, joints, touched, timed):
     (``SourceSpeeds.snap``; ``timed``: the windows of reachable timed moves)."""
     local = local_rotations(edited, joints)
     w_new, a_new = rates(local, edited.frame_time)
-    w_src, a_src, skip = s.speeds.speed[:, joints], s.speeds.accel[:, joints], s.speeds.skip
+    (w_src, a_src), skip = s.speeds.rates(joints), s.speeds.skip
     steps = touched[1:] | touched[:-1]
     steps2 = steps[1:] | steps[:-1]
     steps[:skip], steps2[:skip + 1] = False, False  # nor is the jump out of a reference pose

@@ -45,24 +45,48 @@ def turns(a, b):
 
 
 class SourceSpeeds:
-    """Of ``motion``, from its local rotations ``local`` (F, J, 4) (kept, a copy): each joint's
-    angular ``speed`` (F - 1, J) and ``accel`` (F - 2, J), ``skip`` (1 after a reference pose in
-    frame 0, else 0) and its ``peak`` speed (J,) rad/s over the motion (0 for joints that cannot
-    turn)."""
+    """Of ``motion``, from its local rotations ``local`` (F, J, 4) (kept, a copy): ``skip`` (1
+    after a reference pose in frame 0, else 0) and, measured for each joint where first asked (an
+    edit turns a few of them), its angular speed and acceleration (``rates``) and its ``peak``
+    speed over the motion."""
 
     def __init__(self, motion, local):
         self.local = local.copy()
-        self.speed, self.accel = rates(self.local, motion.frame_time)
+        self.frame_time = motion.frame_time
         self.skip = 1 if reference_pose(motion) else 0
-        moving = self.speed[self.skip:]
-        self.peak = moving.max(0) if moving.size else np.zeros(local.shape[1])
+        n, k = local.shape[:2]
+        self._speed, self._accel = np.empty((max(n - 1, 0), k)), np.empty((max(n - 2, 0), k))
+        self._peak, self._known = np.zeros(k), np.zeros(k, bool)
+
+    def rates(self, joints):
+        """Angular speed (F - 1, K) rad/s and acceleration (F - 2, K) rad/s^2 of ``joints`` (K,) (``rates``)."""
+        self._measure(joints)
+        return self._speed[:, joints], self._accel[:, joints]
+
+    def peak(self, joints):
+        """rad/s: the peak speed of ``joints`` (an index, or (K,)) over the motion (0 for a joint
+        that cannot turn)."""
+        self._measure(joints)
+        return self._peak[joints]
+
+    def _measure(self, joints):
+        if self._known[joints].all():
+            return
+        new = np.unique(joints)
+        new = new[~self._known[new]]
+        speed, accel = rates(self.local[:, new], self.frame_time)
+        self._speed[:, new], self._accel[:, new] = speed, accel
+        moving = speed[self.skip:]
+        self._peak[new] = moving.max(0) if moving.size else 0.0
+        self._known[new] = True
 
     def bound(self, joint, angle=0.0, seconds=np.inf):
         """rad/s: the fastest an edit may turn ``joint``; for a timed move of it by ``angle``
         radians over ``seconds`` (an ease to a reachable pose), also its own peak and what a
         minimum-jerk move of that size and time needs."""
-        timed = self.peak[joint] + ALLOWANCE * MIN_JERK_PEAK * angle / seconds if seconds > 0 else np.inf
-        return max(GOVERNOR * float(self.peak[joint]), MIN_SPEED, float(timed))
+        peak = float(self.peak(joint))
+        timed = peak + ALLOWANCE * MIN_JERK_PEAK * angle / seconds if seconds > 0 else np.inf
+        return max(GOVERNOR * peak, MIN_SPEED, float(timed))
 
     def snap(self, joints, local, timed=()):
         """(F - 1, K) rad/s: past this the step into each frame snaps, for ``joints`` (K,) whose
@@ -70,13 +94,14 @@ class SourceSpeeds:
         ``SNAP_MIN``; inside the windows of ``timed`` moves to reachable poses ``(start, stop,
         ease seconds)``, also their peak and ``SNAP_ALLOWANCE`` times what a minimum-jerk move to the pose held
         there needs (each joint's largest turn from the source over the window)."""
-        out = np.broadcast_to(np.maximum(SNAP * self.peak[joints], SNAP_MIN), (len(local) - 1, len(joints))).copy()
+        peak = self.peak(joints)
+        out = np.broadcast_to(np.maximum(SNAP * peak, SNAP_MIN), (len(local) - 1, len(joints))).copy()
         source = self.local[:, joints]
         for start, stop, seconds in timed:
             if seconds <= 0:
                 out[max(start - 1, 0):stop] = np.inf
                 continue
-            move = self.peak[joints] + SNAP_ALLOWANCE * MIN_JERK_PEAK * turns(local[start:stop], source[start:stop]).max(0) / seconds
+            move = peak + SNAP_ALLOWANCE * MIN_JERK_PEAK * turns(local[start:stop], source[start:stop]).max(0) / seconds
             out[max(start - 1, 0):stop] = np.maximum(out[max(start - 1, 0):stop], move)
         return out
 
