@@ -96,14 +96,14 @@ def arm_joints(body, hand):
 
 def torso_line(body, positions):
     """(N, 2, 3) the torso's line in ``positions`` (N, J, 3): from the pelvis to the middle of the shoulders."""
-    p = positions[:, [body.joint("pelvis"), body.joint("left_shoulder"), body.joint("right_shoulder")]]
-    return np.stack([p[:, 0], 0.5 * (p[:, 1] + p[:, 2])], axis=1)
+    mid = 0.5 * (positions[:, body.joint("left_shoulder")] + positions[:, body.joint("right_shoulder")])
+    return np.stack([positions[:, body.joint("pelvis")], mid], axis=1)
 
 
-def arm_clearance(arm, torso):
-    """(N,) how near an arm's forearm (elbow to wrist: ``arm`` (N, 3, 3), shoulder, elbow and
-    wrist) comes to the ``torso_line`` (N, 2, 3)."""
-    return gaps(arm, [[1, 2, 0, 1]], torso)[:, 0]
+def arm_clearance(positions, arm, torso):
+    """(N,) how near an arm's forearm (elbow to wrist: columns ``arm[1:]`` of ``positions``
+    (N, J, 3); ``arm`` shoulder, elbow, wrist) comes to the ``torso_line`` (N, 2, 3)."""
+    return gaps(positions, [[arm[1], arm[2], 0, 1]], torso)[:, 0]
 
 
 class Clearances:
@@ -131,7 +131,7 @@ class Clearances:
 
     def arm(self, hand):
         if hand not in self._arms:
-            self._arms[hand] = arm_clearance(self.positions[:, list(arm_joints(self.body, hand))], self.torso)
+            self._arms[hand] = arm_clearance(self.positions, arm_joints(self.body, hand), self.torso)
         return self._arms[hand]
 
 
@@ -139,8 +139,8 @@ def _inside_torso(s, hand, frames, torso=None):
     """(allowed (N,), torso (N, 2, 3)) at ``frames``: the torso's radius, or the capture's clearance
     where it is nearer, and its line now (``torso`` (F, 2, 3) where given; solving an arm moves
     neither)."""
-    torso = torso_line(s.body, s.pose.positions) if torso is None else torso
-    return np.minimum(TORSO_RADIUS * s.leg, s.clearances.arm(hand)[frames] - SAME * s.leg), torso[frames]
+    torso = torso_line(s.body, s.pose.positions[frames]) if torso is None else torso[frames]
+    return np.minimum(TORSO_RADIUS * s.leg, s.clearances.arm(hand)[frames] - SAME * s.leg), torso
 
 
 def torso_keep_out(s, hand, frames):
@@ -151,7 +151,7 @@ def torso_keep_out(s, hand, frames):
     allowed, torso = _inside_torso(s, hand, frames)
 
     def inside(p, columns, rows=slice(None)):
-        return arm_clearance(p[:, columns[arm]], torso[rows]) < allowed[rows]
+        return arm_clearance(p, columns[arm], torso[rows]) < allowed[rows]
 
     return inside
 
@@ -164,7 +164,7 @@ def clear_arms(s, solve):
     line = torso_line(s.body, pose.positions)
     for hand in HANDS:
         allowed, torso = _inside_torso(s, hand, slice(None), line)
-        inside = arm_clearance(pose.positions[:, list(arm_joints(s.body, hand))], torso) < allowed
+        inside = arm_clearance(pose.positions, arm_joints(s.body, hand), torso) < allowed
         if inside.any():
             frames = np.flatnonzero(binary_dilation(inside, iterations=pad))
             solve(hand, frames, pose.positions[frames, arm_joints(s.body, hand)[2]])
@@ -291,7 +291,7 @@ def report(s, pos):
         unmet.append(f"the shins come {shins.min() / leg:.3f} leg apart, the capture's closest is {closest / leg:.3f} (frames {crossed})")
     radius, torso = TORSO_RADIUS * leg, torso_line(body, pos)
     for hand in HANDS:
-        near = arm_clearance(pos[:, list(arm_joints(body, hand))], torso)
+        near = arm_clearance(pos, arm_joints(body, hand), torso)
         inside = spans((near < radius) & (near < s.clearances.arm(hand) - SAME * leg)).tolist()
         entry[f"{hand}_torso"] = {"closest": float(near.min() / leg), "radius": radius / leg, "frames": inside}
         if inside:
