@@ -312,9 +312,11 @@ def _place_feet(s):
             target[plan.frames] = plan.targets(target[plan.frames])
         targets[foot] = collide.box_targets(s, foot, target)
     # the drop the held feet need anyway (the carry taken back), and more only inside the reaches' windows
-    uncarried = {f: t - (1.0 - weights[f])[:, None] * s.carry for f, t in targets.items()}
-    plain = feet_.pelvis_drop(uncarried, held, body, pose.positions - s.carry[:, None], up, pose.frame_time, s.leg)
     drop = feet_.pelvis_drop(targets, held, body, pose.positions, up, pose.frame_time, s.leg)
+    plain = drop  # (with no carry to take back, the same)
+    if s.carry.any():
+        uncarried = {f: t - (1.0 - weights[f])[:, None] * s.carry for f, t in targets.items()}
+        plain = feet_.pelvis_drop(uncarried, held, body, pose.positions - s.carry[:, None], up, pose.frame_time, s.leg)
     s.drop = np.maximum(np.minimum(plain, feet_.MAX_DROP * s.leg * influence), np.minimum(drop, feet_.MAX_DROP * s.leg * reach))
     _translate(s, -s.drop[:, None] * up.vector)
     for foot in FEET:
