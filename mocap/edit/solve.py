@@ -451,6 +451,8 @@ def _eased_limb(s, plan):
     before = pose.local_rot[plan.frames][:, limb]
     ease = _ease_s(plan, pose.frame_time)
     _solve_limb(s, name, plan.frames, plan.targets(pose.positions[plan.frames, j]), ease=ease)
+    if ease <= 0:
+        return  # a move not eased at all has no bound to keep (``SourceSpeeds.bound``)
     aimed = s.targets[j][plan.frames].copy()
     held = np.flatnonzero(plan.w >= 1.0)
     held = held if held.size else np.array([np.argmax(plan.w)])
