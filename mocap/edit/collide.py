@@ -27,6 +27,7 @@ import numpy as np
 from scipy.ndimage import binary_dilation
 
 from mocap.edit.contacts import spans
+from mocap.edit.pose import consecutive
 from mocap.edit.tasks import FEET, HANDS, smooth_up
 from mocap.edit.limb import restarts
 from mocap.kernels import collide as kernels, limb as kernels_limb
@@ -139,7 +140,7 @@ def _inside_torso(s, hand, frames, torso=None):
     """(allowed (N,), torso (N, 2, 3)) at ``frames``: the torso's radius, or the capture's clearance
     where it is nearer, and its line now (``torso`` (F, 2, 3) where given; solving an arm moves
     neither)."""
-    torso = torso_line(s.body, s.pose.positions[frames]) if torso is None else torso[frames]
+    torso = torso_line(s.body, s.pose.positions[consecutive(frames)]) if torso is None else torso[frames]
     return np.minimum(TORSO_RADIUS * s.leg, s.clearances.arm(hand)[frames] - SAME * s.leg), torso
 
 
