@@ -25,6 +25,18 @@ def tasks(motion):
     return out
 
 
+def plant_and_reach(motion):
+    """Issue 24's cost case: feet planted and the left hand reaching 0.2 of its forearm-to-shoulder
+    line beyond the captured wrist, over 0.5 s in the middle of the clip (default eases)."""
+    body = humanoid(motion.skeleton)
+    pose = motion.fk().positions
+    n = motion.n_frames
+    w = max(8, int(0.5 / motion.frame_time))
+    a, mid = n // 2 - w // 2, n // 2 - w // 2 + w // 2
+    wrist, shoulder = pose[mid, body.joint("left_wrist")], pose[mid, body.joint("left_shoulder")]
+    return [PlantFeet(), Reach("left_hand", tuple(wrist + 0.2 * (wrist - shoulder)), a, a + w)]
+
+
 def _check(report):
     assert all(t["reached"] == 1.0 for t in report["tasks"][1:])
     assert all(f["reached"] == 1.0 for f in report["tasks"][0]["feet"].values())
@@ -94,3 +106,22 @@ def test_edit_real_clip(benchmark, threads, path):
     reached = min(t["reached"] for t in report["tasks"][1:])  # a circle may pass out of a short arm's reach: recorded
     benchmark.extra_info.update(frames=motion.n_frames, threads=1, frames_per_s=motion.n_frames / benchmark.stats["min"],
                                 hands_reached=reached)
+
+
+@pytest.mark.parametrize("path", _real_clips(), ids=lambda p: p.stem.split("_")[0])
+def test_edit_plant_and_reach(benchmark, threads, path):
+    """``plant_and_reach`` on a real clip at its own length, one thread: the edit issue 24's bench
+    figure keeps (``bench/results/edit-natural-cost.md``)."""
+    import warnings
+
+    import mocap
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        motion = mocap.load(path)
+    work = plant_and_reach(motion)
+    threads(1)
+    edit(motion, work)
+    _, report = benchmark.pedantic(edit, args=(motion, work), rounds=15, iterations=1)
+    assert report["max_bone_length_change"] < 1e-9
+    benchmark.extra_info.update(frames=motion.n_frames, threads=1, frames_per_s=motion.n_frames / benchmark.stats["min"])
