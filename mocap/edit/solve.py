@@ -11,6 +11,7 @@ bit-identical.
 
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -51,7 +52,8 @@ class EditState:
     what each step asked and did (per effector joint: ``targets`` (F, 3), FABRIK's
     ``iterations`` (F,), frames ``limited`` by the joint limits); FABRIK's settings
     ``(tolerance, max_iterations, min_change)``; the source's joint ``speeds``
-    (``mocap.edit.speed.SourceSpeeds``)."""
+    (``mocap.edit.speed.SourceSpeeds``) and ``clearances`` (``mocap.edit.collide.Clearances``,
+    measured where a step first asks)."""
 
     source: object
     tasks: list
@@ -83,6 +85,10 @@ class EditState:
     @property
     def tolerance(self):
         return self.settings[0]
+
+    @cached_property
+    def clearances(self):
+        return collide.Clearances(self.body, self.pose.source.positions, self.speeds.skip)
 
     def hinge(self, joints):
         """(3,) the hinge axis of a limb's middle joint (``mocap.edit.limb.hinge_axis``) over the source."""
@@ -308,9 +314,11 @@ def _place_feet(s):
             target[plan.frames] = plan.targets(target[plan.frames])
         targets[foot] = collide.box_targets(s, foot, target)
     # the drop the held feet need anyway (the carry taken back), and more only inside the reaches' windows
-    uncarried = {f: t - (1.0 - weights[f])[:, None] * s.carry for f, t in targets.items()}
-    plain = feet_.pelvis_drop(uncarried, held, body, pose.positions - s.carry[:, None], up, pose.frame_time, s.leg)
     drop = feet_.pelvis_drop(targets, held, body, pose.positions, up, pose.frame_time, s.leg)
+    plain = drop  # (with no carry to take back, the same)
+    if s.carry.any():
+        uncarried = {f: t - (1.0 - weights[f])[:, None] * s.carry for f, t in targets.items()}
+        plain = feet_.pelvis_drop(uncarried, held, body, pose.positions - s.carry[:, None], up, pose.frame_time, s.leg)
     s.drop = np.maximum(np.minimum(plain, feet_.MAX_DROP * s.leg * influence), np.minimum(drop, feet_.MAX_DROP * s.leg * reach))
     _translate(s, -s.drop[:, None] * up.vector)
     for foot in FEET:
@@ -447,6 +455,8 @@ def _eased_limb(s, plan):
     before = pose.local_rot[plan.frames][:, limb]
     ease = _ease_s(plan, pose.frame_time)
     _solve_limb(s, name, plan.frames, plan.targets(pose.positions[plan.frames, j]), ease=ease)
+    if ease <= 0:
+        return  # a move not eased at all has no bound to keep (``SourceSpeeds.bound``)
     aimed = s.targets[j][plan.frames].copy()
     held = np.flatnonzero(plan.w >= 1.0)
     held = held if held.size else np.array([np.argmax(plan.w)])
