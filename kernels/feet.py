@@ -3,6 +3,8 @@
 import math
 
 from .jit import kernel
+from .limb import soft_reach
+from .rotations import quat_rotate
 
 
 @kernel
@@ -145,3 +147,60 @@ def hold_offsets(offset, weight, points, pivot, starts, stops, blend, speed, h0,
                 offset[f, i] = p[b - 1, i] + offset[b - 1, i] - p[f, i]
         if not last:
             _ease_onto(offset, weight, points, pivot, nxt, nxt - into, into)
+
+
+@kernel
+def heel_rise(targets, turns, ankles, tips, hips, weights, rolls, onset, reach, up, max_rise):
+    """Held feet stretched towards a straight knee, softly, frame by frame; returns how many roll.
+
+    targets: (F, 3) in and out, the ankles' targets; turns: (F, 4) out, the world turn of each
+    foot (the identity where it does not roll). ankles, tips, hips: (F, 3) the ankles, the toes'
+    tips and the hips as the legs are; weights: (F,) how firmly each frame holds its foot (0:
+    not at all); rolls: (F,) bool, the toe down; onset: (F,) the hip-to-target distance past
+    which the stretch softens; reach: its soft limit (``limb.soft_reach``); up: (3,) unit;
+    max_rise: radians. Where a held target lies farther from the hip than ``onset``, the
+    distance is brought ``weights`` of the way to the soft limit's: a foot whose toe is down
+    turns about the tip of its toes across its length (the foot as it is held: the tip at the
+    target's offset from the ankle), heel up, by the smaller such turn and at most ``max_rise``;
+    one on its heel alone is lifted straight up."""
+    rolled = 0
+    for f in range(targets.shape[0]):
+        turns[f, 0], turns[f, 1], turns[f, 2], turns[f, 3] = 1.0, 0.0, 0.0, 0.0
+        if not weights[f] > 0.0:
+            continue
+        tx, ty, tz = targets[f, 0], targets[f, 1], targets[f, 2]
+        dx, dy, dz = tx - hips[f, 0], ty - hips[f, 1], tz - hips[f, 2]
+        far = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if not far > onset[f]:
+            continue
+        near = far - weights[f] * (far - soft_reach(far, onset[f], reach))
+        if not rolls[f]:  # the heel lifted straight up (not across the ground) by what brings it that near
+            b = dx * up[0] + dy * up[1] + dz * up[2]
+            lift = max(-b - math.sqrt(max(b * b - far * far + near * near, 0.0)), 0.0)
+            targets[f, 0], targets[f, 1], targets[f, 2] = tx + lift * up[0], ty + lift * up[1], tz + lift * up[2]
+            continue
+        rolled += 1
+        ox, oy, oz = tx + tips[f, 0] - ankles[f, 0], ty + tips[f, 1] - ankles[f, 1], tz + tips[f, 2] - ankles[f, 2]  # the toes
+        vx, vy, vz = tx - ox, ty - oy, tz - oz
+        cx, cy, cz = hips[f, 0] - ox, hips[f, 1] - oy, hips[f, 2] - oz
+        kx, ky, kz = vy * up[2] - vz * up[1], vz * up[0] - vx * up[2], vx * up[1] - vy * up[0]
+        size = max(math.sqrt(kx * kx + ky * ky + kz * kz), 1e-300)
+        kx, ky, kz = kx / size, ky / size, kz / size  # across the foot: a positive turn about it lifts the heel
+        vk = vx * kx + vy * ky + vz * kz
+        wx, wy, wz = vk * kx, vk * ky, vk * kz
+        a = (vx - wx) * cx + (vy - wy) * cy + (vz - wz) * cz
+        b = (ky * vz - kz * vy) * cx + (kz * vx - kx * vz) * cy + (kx * vy - ky * vx) * cz
+        q = 0.5 * ((vx * vx + vy * vy + vz * vz) + (cx * cx + cy * cy + cz * cz) - near * near) - (wx * cx + wy * cy + wz * cz)
+        base = math.atan2(b, a)
+        spread = math.acos(min(max(q / max(math.hypot(a, b), 1e-300), -1.0), 1.0))
+        phi = math.inf
+        for root in (base - spread, base + spread):  # the turns that make it so, heel up the smaller
+            root = math.atan2(math.sin(root), math.cos(root))
+            if root >= 0.0:
+                phi = min(phi, root)
+        phi = min(phi, max_rise) if math.isfinite(phi) and near < far else 0.0
+        c, s = math.cos(0.5 * phi), math.sin(0.5 * phi)
+        turns[f, 0], turns[f, 1], turns[f, 2], turns[f, 3] = c, kx * s, ky * s, kz * s
+        rx, ry, rz = quat_rotate(c, kx * s, ky * s, kz * s, vx, vy, vz)
+        targets[f, 0], targets[f, 1], targets[f, 2] = ox + rx, oy + ry, oz + rz
+    return rolled

@@ -51,6 +51,18 @@ def _arc(ax, ay, az, bx, by, bz, vx, vy, vz):
     return vx * c + wx + tx * k, vy * c + wy + ty * k, vz * c + wz + tz * k
 
 
+@kernel
+def soft_reach(d, onset, reach):
+    """A distance ``d`` from a limb's base to its end's target eased below its ``reach``:
+    unchanged up to ``onset`` (``mocap.edit.limb.soft_onset``), then rising ever more slowly
+    towards ``reach`` (soft IK's exponential); held at ``onset`` where that is already past
+    ``reach``."""
+    if not d > onset:
+        return d
+    room = max(reach - onset, 0.0)
+    return onset + room * (1.0 - math.exp(-(d - onset) / max(room, 1e-12 * reach)))
+
+
 @kernel(parallel=True)
 def capture_poles(poles, limbs, targets, hints, use_hint, bend_sure):
     """Poles (N, 3) out that keep each limb (N, 3, 3) bending where the capture bent it: the

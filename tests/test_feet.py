@@ -1,5 +1,6 @@
 """Foot kernels, jitted and plain: contacts grown and their short gaps closed (hold_contacts), and
-the offsets that keep a held foot's pivot still and ease it on and off (hold_offsets)."""
+the offsets that keep a held foot's pivot still and ease it on and off (hold_offsets), and a held
+foot stretched towards a straight knee rolled onto its toe or lifted, softly (heel_rise)."""
 
 import numpy as np
 import pytest
@@ -66,3 +67,45 @@ def test_held_pivots_stay_still_and_the_foot_eases_on_and_off(jitted):
     assert weight[120] < 1.0 and weight[150] == 0.0 and weight[179] > 0.0  # off the hold from rest, onto the next
     assert weight[0] == 0.0 and 0.0 < weight[19] < 1.0  # eased onto the first hold
     assert np.abs(np.diff(weight)).max() <= 1.5 / 7 + 1e-9  # eased over at least blend + 1 frames (smoothstep's peak slope 1.5)
+
+
+def _soft(d, onset, reach):  # soft IK's exponential, plainly
+    return d if d <= onset else onset + (reach - onset) * (1.0 - np.exp(-(d - onset) / (reach - onset)))
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_a_stretched_held_foot_rolls_onto_its_toe_or_lifts_its_heel_to_the_soft_reach(jitted):
+    run = feet.heel_rise if jitted else feet.heel_rise.py_func
+    rng = np.random.default_rng(7)
+    n, up = 400, np.array([0.0, 1.0, 0.0])
+    hips = rng.normal(scale=0.2, size=(n, 3)) + [0.0, 1.0, 0.0]
+    ankles = hips + rng.normal(scale=0.05, size=(n, 3)) + [0.0, -0.85, 0.0]  # about the leg's length below
+    tips = ankles + np.stack([0.03 * rng.normal(size=n), -0.08 + 0.01 * rng.normal(size=n), 0.15 + 0.02 * rng.normal(size=n)], 1)
+    targets = ankles + rng.normal(scale=0.08, size=(n, 3))
+    weights = np.where(rng.random(n) < 0.2, 0.0, rng.uniform(0.2, 1.0, n))
+    rolls = rng.random(n) < 0.6
+    onset, reach = np.full(n, 0.8), 0.9
+    out, turns = targets.copy(), np.empty((n, 4))
+    rolled = run(out, turns, ankles, tips, hips, weights, rolls, onset, reach, up, np.radians(30.0))
+    far = np.linalg.norm(targets - hips, axis=1)
+    stretched = (weights > 0) & (far > onset)
+    assert rolled == (stretched & rolls).sum() > 50 and (stretched & ~rolls).sum() > 50
+    kept = ~stretched
+    np.testing.assert_array_equal(out[kept], targets[kept])  # not held, or within the onset: as it was
+    np.testing.assert_array_equal(turns[kept | ~rolls], np.tile([1.0, 0.0, 0.0, 0.0], ((kept | ~rolls).sum(), 1)))
+    want = np.array([f - w * (f - _soft(f, 0.8, reach)) for f, w in zip(far, weights)])
+    now = np.linalg.norm(out - hips, axis=1)
+    heel = stretched & ~rolls  # lifted straight up to the soft distance, or as far as lifting brings it
+    np.testing.assert_allclose(out[heel][:, [0, 2]], targets[heel][:, [0, 2]], atol=1e-12)
+    assert np.all(out[heel, 1] >= targets[heel, 1])
+    lifted = heel & (out[:, 1] > targets[:, 1])
+    np.testing.assert_allclose(now[lifted], want[lifted], atol=1e-9)
+    toe = stretched & rolls  # turned about the toes' tip (where the target puts it), heel up, at most 30 degrees
+    tip = targets + tips - ankles
+    np.testing.assert_allclose(np.linalg.norm(out - tip, axis=1)[toe], np.linalg.norm(ankles - tips, axis=1)[toe], atol=1e-9)
+    angle = 2.0 * np.arccos(np.clip(turns[:, 0], -1.0, 1.0))
+    assert np.all(angle[toe] <= np.radians(30.0) + 1e-9) and np.all(out[toe, 1] >= targets[toe, 1] - 1e-12)
+    np.testing.assert_allclose(np.linalg.norm(turns, axis=1), 1.0, atol=1e-12)
+    free = toe & (angle < np.radians(30.0) - 1e-6) & (angle > 0)  # not at the bound: brought to the soft distance
+    assert free.sum() > 20
+    np.testing.assert_allclose(now[free], want[free], atol=1e-9)

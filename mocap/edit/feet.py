@@ -21,12 +21,10 @@ from typing import NamedTuple
 import numpy as np
 from scipy.ndimage import gaussian_filter1d, uniform_filter1d
 
-from mocap.arrays import norms, percentile, unit
+from mocap.arrays import norms, percentile
 from mocap.edit.contacts import ACROSS, horizontal_speed, point_contacts, spans
-from mocap.edit.limb import soft_reach
 from mocap.edit.tasks import FEET, blend_frames, smooth_up, window_weights
 from mocap.kernels.feet import hold_offsets, pivots
-from mocap.rotations import cross, quat_rotate
 
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
 MAX_HEEL_RISE = np.radians(30.0)  # the most a held foot's heel is rolled up about its toe
@@ -251,27 +249,3 @@ def pelvis_drop(targets, held, body, positions, up, frame_time, leg):
         drop = np.maximum(drop, np.where(fixable, np.clip(need, 0.0, MAX_DROP * leg), 0.0))
     return smooth_up(drop, frame_time, 0.1) if drop.any() else drop
 
-
-def heel_rise(targets, toes, hips, weights, up, onset, reach):
-    """A held foot stretched towards a straight knee rolls onto its toe instead, softly: where the
-    ankle's target (N, 3) is farther from the hip (N, 3) than ``onset`` (N,)
-    (``mocap.edit.limb.soft_onset``), the foot turns about its toe (N, 3) across its length, heel
-    up, until the distance is the soft limit's (``soft_reach`` towards ``reach``), by
-    ``weights`` (N,) of that (how firmly each frame holds the foot). Returns ``(targets (N, 3),
-    turns (N, 4))``: the ankles' new targets and the world rotations turning the feet that way,
-    so a stance leg straightens smoothly at push-off and the knee does not dip and bend again."""
-    v, c = targets - toes, hips - toes
-    want = soft_reach(norms(targets - hips), onset, reach)
-    want = norms(targets - hips) - weights * (norms(targets - hips) - want)
-    k = unit(cross(v, up.vector))  # across the foot: turning about it by a positive angle lifts the heel
-    vk = np.einsum("ni,ni->n", v, k)[:, None] * k
-    a = np.einsum("ni,ni->n", v - vk, c)
-    b = np.einsum("ni,ni->n", cross(k, v), c)
-    q = 0.5 * (np.einsum("ni,ni->n", v, v) + np.einsum("ni,ni->n", c, c) - want * want) - np.einsum("ni,ni->n", vk, c)
-    base, spread = np.arctan2(b, a), np.arccos(np.clip(q / np.maximum(np.hypot(a, b), 1e-300), -1.0, 1.0))
-    roots = np.stack([base - spread, base + spread])
-    roots = np.arctan2(np.sin(roots), np.cos(roots))  # the turns that make it so, heel up the smaller
-    phi = np.where(roots >= 0.0, roots, np.inf).min(0)
-    phi = np.where(np.isfinite(phi) & (want < norms(targets - hips)), np.minimum(phi, MAX_HEEL_RISE), 0.0)
-    turns = np.concatenate([np.cos(0.5 * phi)[:, None], k * np.sin(0.5 * phi)[:, None]], axis=1)
-    return toes + quat_rotate(turns, v), turns

@@ -75,16 +75,7 @@ def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=
     return np.array([a, b, c] if held else [a, b]), local if held else local[:, :2], side
 
 
-def soft_reach(d, onset, reach):
-    """(N,) distances ``d`` (N,) from a limb's base to its end's target eased below its ``reach``:
-    unchanged up to ``onset`` (N,) (``soft_onset``), then rising ever more slowly towards
-    ``reach`` (soft IK's exponential); held at ``onset`` where that is already past ``reach``."""
-    room = np.maximum(reach - onset, 0.0)
-    safe = np.maximum(room, 1e-12 * reach)
-    return np.where(d > onset, onset + room * (1.0 - np.exp(-(d - onset) / safe)), d)
-
-
 def soft_onset(upper, lower):
     """The base-to-end distance of a limb whose bones are ``upper`` and ``lower`` long at which
-    ``soft_reach`` begins: the middle joint bent ``SOFT_BEND``."""
+    ``mocap.kernels.limb.soft_reach`` begins: the middle joint bent ``SOFT_BEND``."""
     return float(np.sqrt(upper * upper + lower * lower + 2.0 * upper * lower * np.cos(SOFT_BEND)))

@@ -19,7 +19,7 @@ from mocap.anatomy import Anatomy
 from mocap.chains import TOLERANCE, check_settings, shown
 from mocap.edit import collide, feet as feet_
 from mocap.edit.contacts import Up, detect_up
-from mocap.edit.limb import INVERSE, hinge_axis, soft_onset, soft_reach, two_bone
+from mocap.edit.limb import INVERSE, hinge_axis, soft_onset, two_bone
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at
 from mocap.edit.pose import WorkingPose, consecutive, reference_pose
@@ -30,6 +30,7 @@ from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frame
                               window_weights)
 from mocap.humanoid import humanoid
 from mocap import threads
+from mocap.kernels import feet as kernels_feet
 from mocap.ik import chain_rotations
 from mocap.arrays import norms, percentile
 from mocap.rotations import bounds, quat_mul, slerp
@@ -335,12 +336,12 @@ def _place_feet(s):
 
 
 def _heel_rise(s, foot, targets, weights, own=None):
-    """Where a held foot's knee would stretch near straight, softly (``mocap.edit.limb.soft_reach``):
-    a foot whose toe is down rolls onto the tip of its toes (``feet.heel_rise``), one on its heel
-    alone lands a hair higher; a foot held only while a reach carries the pelvis, only beyond ``own``
-    (F,), the source's own distance from hip to ankle (what the capture does itself stays).
-    ``targets`` (F, 3) changed in place; returns the feet's turns (F, 4), or None where none
-    turns."""
+    """Where a held foot's knee would stretch near straight, softly (``mocap.kernels.limb.soft_reach``):
+    a foot whose toe is down rolls onto the tip of its toes, one on its heel alone lands a hair
+    higher (``mocap.kernels.feet.heel_rise``); a foot held only while a reach carries the pelvis,
+    only beyond ``own`` (F,), the source's own distance from hip to ankle (what the capture does
+    itself stays). ``targets`` (F, 3) changed in place; returns the feet's turns (F, 4), or None
+    where none turns."""
     plan, pose = s.feet.get(foot), s.pose
     if plan is None:
         return None
@@ -351,26 +352,13 @@ def _heel_rise(s, foot, targets, weights, own=None):
     below = feet_.foot_joints(s.body, foot)[1:]
     rolls = plan.toes if plan.toe >= 0 and below.size else np.zeros(pose.n_frames, bool)
     bent = soft_onset(thigh, shin)
-    onset, reach = np.full(pose.n_frames, bent) if own is None else np.maximum(bent, own), feet_.REACH_MARGIN * (thigh + shin)
-    heel = np.flatnonzero((weights > 0.0) & ~rolls)
-    heel = heel[norms(targets[heel] - pose.positions[heel, hip]) > onset[heel]]
-    if heel.size:  # the heel lifted straight up (not across the ground) by what brings it that near
-        d = targets[heel] - pose.positions[heel, hip]
-        far = norms(d)
-        near = far - weights[heel] * (far - soft_reach(far, onset[heel], reach))
-        b = d @ s.up.vector
-        targets[heel] += np.maximum(-b - np.sqrt(np.maximum(b * b - far * far + near * near, 0.0)), 0.0)[:, None] * s.up.vector
-    rows = np.flatnonzero((weights > 0.0) & rolls)
-    rows = rows[norms(targets[rows] - pose.positions[rows, hip]) > onset[rows]]  # (the others stay)
-    if not rows.size:
-        return None
-    tip = below[np.argmax(norms(rest[below] - rest[j]))]  # the toes' tip: the foot rolls about it, nothing goes lower
-    toes = targets[rows] + pose.positions[rows, tip] - pose.positions[rows, j]  # the foot as it is held
-    targets[rows], turn = feet_.heel_rise(targets[rows], toes, pose.positions[rows, hip], weights[rows], s.up, onset[rows],
-                                          reach)
-    turns = np.tile([1.0, 0.0, 0.0, 0.0], (pose.n_frames, 1))
-    turns[rows] = turn
-    return turns
+    onset = np.full(pose.n_frames, bent) if own is None else np.maximum(bent, own)
+    tip = below[np.argmax(norms(rest[below] - rest[j]))] if below.size else j  # the foot rolls about it, nothing goes lower
+    turns = np.empty((pose.n_frames, 4))
+    rolled = kernels_feet.heel_rise(targets, turns, pose.positions[:, j], pose.positions[:, tip], pose.positions[:, hip],
+                                    weights, rolls, onset, feet_.REACH_MARGIN * (thigh + shin), s.up.vector,
+                                    feet_.MAX_HEEL_RISE)
+    return turns if rolled else None
 
 
 def _ease_s(plan, frame_time):
