@@ -52,6 +52,22 @@ def _arc(ax, ay, az, bx, by, bz, vx, vy, vz):
 
 
 @kernel
+def bend_normal(out, positions, rotations, a, b, c):
+    """out (3,): the sum over frames of the normal of the plane a limb bends in (the upper bone
+    cross the lower one: as long as the bend's sine times the bones' lengths), each in the upper
+    joint's frame. positions (F, J, 3), rotations (F, J, 4): world; a, b, c: the upper, middle
+    and end joints."""
+    sx, sy, sz = 0.0, 0.0, 0.0
+    for f in range(positions.shape[0]):
+        p, r = positions[f], rotations[f, a]
+        nx, ny, nz = _cross(p[b, 0] - p[a, 0], p[b, 1] - p[a, 1], p[b, 2] - p[a, 2], p[c, 0] - p[b, 0], p[c, 1] - p[b, 1],
+                            p[c, 2] - p[b, 2])
+        nx, ny, nz = quat_rotate(r[0], -r[1], -r[2], -r[3], nx, ny, nz)
+        sx, sy, sz = sx + nx, sy + ny, sz + nz
+    out[0], out[1], out[2] = sx, sy, sz
+
+
+@kernel
 def soft_reach(d, onset, reach):
     """A distance ``d`` from a limb's base to its end's target eased below its ``reach``:
     unchanged up to ``onset`` (``mocap.edit.limb.soft_onset``), then rising ever more slowly
@@ -232,6 +248,50 @@ def two_bone(local, sides, positions, rotations, axis, targets, restart, poles, 
             size = max(math.sqrt(hw * hw + hx * hx + hy * hy + hz * hz), 1e-300)
             hw, hx, hy, hz = hw / size, hx / size, hy / size, hz / size
         local[i, 2, 0], local[i, 2, 1], local[i, 2, 2], local[i, 2, 3] = hw, hx, hy, hz
+
+
+@kernel
+def _correction(solved, before, r, k):
+    """solved[r, k] x before[r, k]^-1: the turn laid over the capture's rotation."""
+    return quat_mul(solved[r, k, 0], solved[r, k, 1], solved[r, k, 2], solved[r, k, 3], before[r, k, 0], -before[r, k, 1],
+                    -before[r, k, 2], -before[r, k, 3])
+
+
+@kernel
+def _from_identity(w, x, y, z, t):
+    """The unit quaternion a fraction ``t`` of the way from the identity to unit ``(w, x, y, z)``, the short way round."""
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    angle = math.acos(min(w, 1.0))
+    sin = math.sin(angle)
+    k0, k1 = (1.0 - t, t) if sin < 1e-9 else (math.sin((1.0 - t) * angle) / sin, math.sin(t * angle) / sin)
+    w, x, y, z = k0 + k1 * w, k1 * x, k1 * y, k1 * z
+    size = math.sqrt(w * w + x * x + y * y + z * z)
+    return w / size, x / size, y / size, z / size
+
+
+@kernel
+def eased_layer(out, before, solved, weights, eased, first, last):
+    """out (E, K, 4): the local rotations of a limb's K joints at its ``eased`` (E,) rows of a
+    reach's window, a correction laid over the capture's ``before`` (N, K, 4) in joint space:
+    the one turning it into ``solved`` (N, K, 4) at the held row next to each (``first`` on the
+    way in, ``last`` on the way out), carried on at the rate it changes there (from the held row
+    inwards of it), tapered by the cube of the reach's ``weights`` (N,) and grown along them."""
+    for e in range(eased.shape[0]):
+        row = eased[e]
+        edge = last if row > first else first
+        inner = min(max(edge - 1 if row > first else edge + 1, first), last)
+        later, earlier = (edge, inner) if row > first else (inner, edge)
+        w = weights[row]
+        for k in range(out.shape[1]):
+            lw, lx, ly, lz = _correction(solved, before, later, k)
+            ew, ex, ey, ez = _correction(solved, before, earlier, k)
+            sw, sx, sy, sz = quat_mul(lw, lx, ly, lz, ew, -ex, -ey, -ez)  # its change a frame at the hold's edge
+            aw, ax, ay, az = _from_identity(sw, sx, sy, sz, (row - edge) * w ** 3)
+            cw, cx, cy, cz = _correction(solved, before, edge, k)
+            aw, ax, ay, az = _from_identity(*quat_mul(aw, ax, ay, az, cw, cx, cy, cz), w)
+            out[e, k, 0], out[e, k, 1], out[e, k, 2], out[e, k, 3] = quat_mul(aw, ax, ay, az, before[row, k, 0], before[row, k, 1],
+                                                                              before[row, k, 2], before[row, k, 3])
 
 
 @kernel

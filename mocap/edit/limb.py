@@ -16,7 +16,6 @@ import numpy as np
 
 from mocap.kernels import limb as kernels
 from mocap.arrays import unit
-from mocap.rotations import cross, quat_rotate
 
 INVERSE = np.array([1.0, -1.0, -1.0, -1.0])
 NEAR = np.radians(2.0)  # bends this close to the frame before's are both continuous: the capture's side wins
@@ -28,9 +27,9 @@ def hinge_axis(positions, rotations, joints):
     """(3,) the axis a limb's middle joint bends about, in the upper joint's frame: the mean over
     frames of the bend plane's normal (weighted by how bent), from positions (F, J, 3) and world
     rotations (F, J, 4). joints: (upper, middle, end)."""
-    a, b, c = joints
-    normal = cross(positions[:, b] - positions[:, a], positions[:, c] - positions[:, b])
-    return unit(quat_rotate(rotations[:, a] * INVERSE, normal).sum(0))
+    out = np.empty(3)
+    kernels.bend_normal(out, positions, rotations, *(int(j) for j in joints))
+    return unit(out)
 
 
 def restarts(frames):

@@ -19,7 +19,7 @@ from mocap.anatomy import Anatomy
 from mocap.chains import TOLERANCE, check_settings, shown
 from mocap.edit import collide, feet as feet_
 from mocap.edit.contacts import Up, detect_up
-from mocap.edit.limb import INVERSE, hinge_axis, soft_onset, two_bone
+from mocap.edit.limb import hinge_axis, soft_onset, two_bone
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at
 from mocap.edit.pose import WorkingPose, consecutive, reference_pose
@@ -30,10 +30,10 @@ from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frame
                               window_weights)
 from mocap.humanoid import humanoid
 from mocap import threads
-from mocap.kernels import feet as kernels_feet
+from mocap.kernels import feet as kernels_feet, limb as kernels_limb
 from mocap.ik import chain_rotations
 from mocap.arrays import norms, percentile
-from mocap.rotations import bounds, quat_mul, slerp
+from mocap.rotations import bounds, quat_mul
 
 FAR_LEGS = 1000  # leg lengths: how far outside the clip's bounding box a target or floor may lie
 CARRY_TRIES = 4  # passes that carry the pelvis less where the legs strain
@@ -42,7 +42,6 @@ PULL_SPEED = 1.0  # leg lengths per second: the fastest a limit pulls a target b
 GOVERN_TRIES = 3  # solves of an out-of-reach arm, each going less of the way where it turned too fast
 GOVERN_MARGIN = 0.9  # of the bound: where a governed arm aims its peak speed
 GOVERN_EASE = 0.4  # of the window: the longest a governed arm's ease in (and out) grows
-IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 LEG_RANGE = (1e-6, 1e9)  # leg lengths (the clip's units) between which the solver's tolerances and checks hold
 
 
@@ -398,7 +397,8 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
                                        hold if keep is None else keep, None if sides is None else sides[rows], step)
         return cols[joints], local, side
 
-    rows = np.arange(frames.size)
+    rows = slice(None)
+    s.speeds.measure(chain)  # (the limb's joints in one pass)
     if ease is None:
         step = s.speeds.bound(chain[1]) * pose.frame_time  # radians a frame
         joints, local, found = solve(targets, rows)
@@ -452,16 +452,9 @@ def _eased_limb(s, plan):
     if overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= 1.0:
         return  # the straight blend of targets keeps every joint within its bound
     eased = np.flatnonzero(plan.w < 1.0)
-    correction = quat_mul(pose.local_rot[plan.frames][:, limb], before * INVERSE)  # (N, K, 4): solved = it x capture
-    outwards = eased > held[0]
-    edge = np.where(outwards, held[-1], held[0])  # (E,) the held row next to each eased row, and its neighbour in
-    inner = np.clip(edge + np.where(outwards, -1, 1), held[0], held[-1])
-    later, earlier = np.where(outwards, edge, inner), np.where(outwards, inner, edge)
-    step = quat_mul(correction[later], correction[earlier] * INVERSE)  # (E, K, 4) its change a frame at the hold's edge
-    w = plan.w[eased, None]
-    ahead = slerp(np.broadcast_to(IDENTITY, step.shape), step, (eased - edge)[:, None] * w ** 3)  # (tapered off)
-    layer = slerp(np.broadcast_to(IDENTITY, step.shape), quat_mul(ahead, correction[edge]), w)
-    pose.set_rotations(plan.frames[eased], limb, quat_mul(layer, before[eased]))
+    layer = np.empty((eased.size, limb.size, 4))
+    kernels_limb.eased_layer(layer, before, pose.local_rot[plan.frames][:, limb], plan.w, eased, held[0], held[-1])
+    pose.set_rotations(plan.frames[eased], limb, layer)
     at = plan.frames[eased]
     broken = s.anatomy.broken(pose.positions[at], pose.rotations[at], limb_roles(name))
     if any((v & ~s.source_breaks[r][at]).any() for r, v in broken.items()):

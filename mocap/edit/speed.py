@@ -60,16 +60,17 @@ class SourceSpeeds:
 
     def rates(self, joints):
         """Angular speed (F - 1, K) rad/s and acceleration (F - 2, K) rad/s^2 of ``joints`` (K,) (``rates``)."""
-        self._measure(joints)
+        self.measure(joints)
         return self._speed[:, joints], self._accel[:, joints]
 
     def peak(self, joints):
         """rad/s: the peak speed of ``joints`` (an index, or (K,)) over the motion (0 for a joint
         that cannot turn)."""
-        self._measure(joints)
+        self.measure(joints)
         return self._peak[joints]
 
-    def _measure(self, joints):
+    def measure(self, joints):
+        """Measure ``joints`` (an index, or (K,)) now, those not yet known in one pass."""
         if self._known[joints].all():
             return
         new = np.unique(joints)
