@@ -185,3 +185,53 @@ def test_ramped_corrections_change_at_most_their_rate_and_ease_out_at_the_edges(
     out = np.empty(12)
     run(out, values, restart, 0.25)
     np.testing.assert_allclose(out, [0.75, 1.0, 0.75, 0.5, 0.25, 0.25, 0.5, 0.75, 0.5, 0.25, 0.0, 0.0])
+
+
+def _quats(rng, shape):
+    q = rng.normal(size=shape + (4,))
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_bend_normals_sum_in_the_upper_joints_frame(jitted):
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(11)
+    positions, rotations = rng.normal(size=(50, 5, 3)), _quats(rng, (50, 5))
+    out = np.empty(3)
+    (limb.bend_normal if jitted else limb.bend_normal.py_func)(out, positions, rotations, 1, 3, 4)
+    normal = Rotation.from_quat(rotations[:, 1][:, [1, 2, 3, 0]]).inv().apply(
+        np.cross(positions[:, 3] - positions[:, 1], positions[:, 4] - positions[:, 3]))
+    np.testing.assert_allclose(out, normal.sum(0), atol=1e-12)
+
+
+def _slerp_from_identity(q, t):  # scipy's, the short way round
+    from scipy.spatial.transform import Rotation
+    q = np.where(q[..., :1] < 0, -q, q)
+    angle = 2.0 * np.arccos(np.clip(q[..., 0], -1.0, 1.0))
+    axis = q[..., 1:] / np.maximum(np.linalg.norm(q[..., 1:], axis=-1, keepdims=True), 1e-300)
+    return Rotation.from_rotvec(axis * (t * angle)[..., None])
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_the_eased_layer_carries_the_held_correction_on_at_its_rate_and_grows_it_along_the_weights(jitted):
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(12)
+    n, k, first, last = 30, 3, 10, 19
+    before = _quats(rng, (n, k))
+    turn = Rotation.from_rotvec(np.cumsum(rng.normal(scale=0.05, size=(n, k, 3)), axis=0))  # the correction, changing smoothly
+    solved = (turn * Rotation.from_quat(before[..., [1, 2, 3, 0]])).as_quat()[..., [3, 0, 1, 2]]
+    weights = np.clip(np.minimum(np.arange(n) + 1.0, n - np.arange(n)) / 11.0, 0.0, 1.0)
+    eased = np.flatnonzero(weights < 1.0)
+    assert first == np.flatnonzero(weights >= 1.0)[0] and last == np.flatnonzero(weights >= 1.0)[-1]
+    out = np.empty((eased.size, k, 4))
+    (limb.eased_layer if jitted else limb.eased_layer.py_func)(out, before, solved, weights, eased, first, last)
+    for e, row in enumerate(eased):
+        edge, inner = (last, last - 1) if row > first else (first, first + 1)
+        rate = turn[edge] * turn[inner].inv() if row > first else turn[inner] * turn[edge].inv()
+        w = weights[row]
+        ahead = _slerp_from_identity(rate.as_quat()[..., [3, 0, 1, 2]], np.full(k, (row - edge) * w ** 3))
+        layer = _slerp_from_identity((ahead * turn[edge]).as_quat()[..., [3, 0, 1, 2]], np.full(k, w))
+        want = (layer * Rotation.from_quat(before[row][:, [1, 2, 3, 0]])).as_quat()[:, [3, 0, 1, 2]]
+        np.testing.assert_allclose(np.abs(np.einsum("ki,ki->k", out[e], want)), 1.0, atol=1e-12)

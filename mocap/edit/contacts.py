@@ -96,7 +96,11 @@ def horizontal_speed(point, up, frame_time):
     """(F,) speed of a point (F, 3) across the ground, length units per second."""
     if len(point) < 2:
         return np.zeros(len(point))
-    return norms(np.gradient(up.horizontal(point), axis=0)) / frame_time
+    h = up.horizontal(point)
+    step = np.empty(h.shape)  # np.gradient's central differences, one-sided at the ends (without its fixed cost)
+    step[1:-1] = (h[2:] - h[:-2]) / 2.0
+    step[0], step[-1] = h[1] - h[0], h[-1] - h[-2]
+    return norms(step) / frame_time
 
 
 def point_contacts(point, up, frame_time, leg_length, height_fraction=HEIGHT_FRACTION, speed_fraction=SPEED_FRACTION, speed=None):
