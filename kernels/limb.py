@@ -59,12 +59,33 @@ def bend_normal(out, positions, rotations, a, b, c):
     and end joints."""
     sx, sy, sz = 0.0, 0.0, 0.0
     for f in range(positions.shape[0]):
-        p, r = positions[f], rotations[f, a]
-        nx, ny, nz = _cross(p[b, 0] - p[a, 0], p[b, 1] - p[a, 1], p[b, 2] - p[a, 2], p[c, 0] - p[b, 0], p[c, 1] - p[b, 1],
-                            p[c, 2] - p[b, 2])
-        nx, ny, nz = quat_rotate(r[0], -r[1], -r[2], -r[3], nx, ny, nz)
+        r = rotations[f, a]
+        nx, ny, nz = quat_rotate(r[0], -r[1], -r[2], -r[3], *_normal(positions[f], a, b, c))
         sx, sy, sz = sx + nx, sy + ny, sz + nz
     out[0], out[1], out[2] = sx, sy, sz
+
+
+@kernel
+def _normal(p, a, b, c):
+    """The upper bone cross the lower one of the limb ``a``, ``b``, ``c`` in positions ``p`` (J, 3)."""
+    return _cross(p[b, 0] - p[a, 0], p[b, 1] - p[a, 1], p[b, 2] - p[a, 2], p[c, 0] - p[b, 0], p[c, 1] - p[b, 1],
+                  p[c, 2] - p[b, 2])
+
+
+@kernel
+def bend_sines(out, positions, rotations, frames, limbs, hinges, scales):
+    """out (N, L): how far each of L limbs (L, 3: upper, middle, end joints) bends at ``frames``
+    (N,) of positions (F, J, 3) and world rotations (F, J, 4), signed: its bend plane's normal
+    (``bend_normal``'s) along its hinge axis ``hinges`` (L, 3) in the upper joint's frame, over
+    ``scales`` (L,) (the product of its bones' lengths: then the bend's sine)."""
+    for i in range(frames.shape[0]):
+        p = positions[frames[i]]
+        for k in range(limbs.shape[0]):
+            a = limbs[k, 0]
+            r = rotations[frames[i], a]
+            nx, ny, nz = _normal(p, a, limbs[k, 1], limbs[k, 2])
+            hx, hy, hz = quat_rotate(r[0], r[1], r[2], r[3], hinges[k, 0], hinges[k, 1], hinges[k, 2])
+            out[i, k] = _dot(nx, ny, nz, hx, hy, hz) / scales[k]
 
 
 @kernel

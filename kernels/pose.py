@@ -198,3 +198,19 @@ def angular_rates(speed, accel, local_rot, frame_time):
             if n > 0:
                 accel[n - 1, k] = math.sqrt((x - px) ** 2 + (y - py) ** 2 + (z - pz) ** 2) / frame_time
             px, py, pz = x, y, z
+
+
+@kernel
+def largest_length_change(first, second, frames, bones, parents):
+    """The largest change in length of ``bones`` (K,) (each from its parent, ``parents`` (J,))
+    between the poses ``first`` and ``second`` (F, J, 3) over ``frames`` (N,)."""
+    worst = 0.0
+    for f in frames:
+        for j in bones:
+            p = parents[j]
+            d0 = math.sqrt((first[f, j, 0] - first[f, p, 0]) ** 2 + (first[f, j, 1] - first[f, p, 1]) ** 2
+                           + (first[f, j, 2] - first[f, p, 2]) ** 2)
+            d1 = math.sqrt((second[f, j, 0] - second[f, p, 0]) ** 2 + (second[f, j, 1] - second[f, p, 1]) ** 2
+                           + (second[f, j, 2] - second[f, p, 2]) ** 2)
+            worst = max(worst, abs(d0 - d1))
+    return worst

@@ -235,3 +235,20 @@ def test_the_eased_layer_carries_the_held_correction_on_at_its_rate_and_grows_it
         layer = _slerp_from_identity((ahead * turn[edge]).as_quat()[..., [3, 0, 1, 2]], np.full(k, w))
         want = (layer * Rotation.from_quat(before[row][:, [1, 2, 3, 0]])).as_quat()[:, [3, 0, 1, 2]]
         np.testing.assert_allclose(np.abs(np.einsum("ki,ki->k", out[e], want)), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_bend_sines_are_the_bends_along_the_hinge_carried_by_the_upper_bone(jitted):
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(14)
+    positions, rotations = rng.normal(size=(20, 6, 3)), _quats(rng, (20, 6))
+    limbs, hinges = np.array([[0, 1, 2], [3, 4, 5]]), _unit(rng.normal(size=(2, 3)))
+    frames, scales = np.array([2, 5, 6, 19]), np.array([1.5, 0.5])
+    out = np.empty((4, 2))
+    (limb.bend_sines if jitted else limb.bend_sines.py_func)(out, positions, rotations, frames, limbs, hinges, scales)
+    for k, (a, b, c) in enumerate(limbs):
+        p = positions[frames]
+        normal = np.cross(p[:, b] - p[:, a], p[:, c] - p[:, b])
+        axis = Rotation.from_quat(rotations[frames, a][:, [1, 2, 3, 0]]).apply(hinges[k])
+        np.testing.assert_allclose(out[:, k], np.einsum("ni,ni->n", normal, axis) / scales[k], atol=1e-12)

@@ -171,3 +171,18 @@ def test_angular_rates_match_scipy(walk):
         omega[:, i] = (r[:-1].inv() * r[1:]).as_rotvec() / clip.frame_time
     np.testing.assert_allclose(speed, np.linalg.norm(omega, axis=2).max(1), rtol=1e-9)
     np.testing.assert_allclose(accel, np.linalg.norm(np.diff(omega, axis=0), axis=2).max(1) / clip.frame_time, rtol=1e-7)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_the_largest_bone_length_change_between_two_poses(jitted):
+    rng = np.random.default_rng(13)
+    parents = np.array([-1, 0, 1, 1, 3])
+    first = rng.normal(size=(40, 5, 3))
+    second = first.copy()
+    second[7, 4] += [0.0, 0.3, 0.0]  # a bone of joint 4 stretched in frame 7 only
+    frames, bones = np.array([3, 7, 9]), np.array([2, 4])
+    lengths = [np.linalg.norm(p[frames][:, bones] - p[frames][:, parents[bones]], axis=-1) for p in (first, second)]
+    run = kpose.largest_length_change if jitted else kpose.largest_length_change.py_func
+    want = np.abs(lengths[0] - lengths[1]).max()
+    assert want > 0.01 and run(first, second, frames, bones, parents) == pytest.approx(want, abs=1e-12)
+    assert run(first, second, np.array([3, 9]), bones, parents) == 0.0

@@ -21,7 +21,7 @@ from mocap.edit.look import chest_frames, head_angles
 from mocap.edit.pose import consecutive
 from mocap.edit.speed import SNAP, SNAP_MIN, local_rotations, rates
 from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
-from mocap.rotations import cross, quat_rotate
+from mocap.kernels import limb as limb_kernels, pose as pose_kernels
 
 BENT = np.sin(np.radians(5.0))  # an elbow or knee bent less than this has no side to reverse
 SKATE_SPEED = 0.25  # leg lengths per second: a contact frame sliding faster skates (20 cm/s for an 80 cm leg)
@@ -164,18 +164,10 @@ def _reachable(s, task, entry):
     return isinstance(task, LookAt) and entry["reached"] >= 1.0
 
 
-def _bone_length_change(pos, src, frames, bones, parents, block=65536):
+def _bone_length_change(pos, src, frames, bones, parents):
     """The largest change in length of ``bones`` (K,) between poses ``src`` and ``pos`` (F, J, 3)
-    over ``frames`` (N,), ``block`` frames at a time (memory stays bounded)."""
-    worst = 0.0
-    for a in range(0, frames.size if bones.size else 0, block):
-        at = consecutive(frames[a:a + block])
-        lengths = []
-        for p in (pos, src):
-            d = np.take(p[at], bones, axis=1) - np.take(p[at], parents[bones], axis=1)
-            lengths.append(np.sqrt(np.einsum("nki,nki->nk", d, d)))
-        worst = max(worst, float(np.abs(lengths[0] - lengths[1]).max()))
-    return worst
+    over ``frames`` (N,)."""
+    return float(pose_kernels.largest_length_change(pos, src, frames, np.asarray(bones, np.int64), parents.astype(np.int64)))
 
 
 def _reach_entry(s, task, pos, start, stop):
@@ -292,13 +284,9 @@ def _reversals(s, pos, rot, frames):
     a, b, c = limbs.T
     rest = s.pose.source.positions[0]
     scale = np.maximum(norms(rest[b] - rest[a]) * norms(rest[c] - rest[b]), 1e-300)  # the bones are rigid
-    at = consecutive(frames)
-    bends = []  # the sines of the bends (N, 4), signed by the axis as the upper bone carries it in world axes
-    for p, r in ((s.pose.source.positions[at], s.pose.source.rotations[at]), (pos[at], rot[at])):
-        axis = quat_rotate(np.take(r, a, axis=1), hinges)
-        bends.append(np.einsum("nki,nki->nk", cross(np.take(p, b, axis=1) - np.take(p, a, axis=1),
-                                                     np.take(p, c, axis=1) - np.take(p, b, axis=1)), axis) / scale)
-    captured, edited = bends
+    captured, edited = np.empty((frames.size, 4)), np.empty((frames.size, 4))  # the sines of the bends, signed by the hinge axis
+    for out, p, r in ((captured, s.pose.source.positions, s.pose.source.rotations), (edited, pos, rot)):
+        limb_kernels.bend_sines(out, p, r, frames, limbs, hinges, scale)
     back = (edited < -BENT) & (edited < captured - BENT)  # (N, 4)
     names = [f"{side}_{joint}" for side in ("left", "right") for joint in ("elbow", "knee")]
     return {name: frames[back[:, k]] for k, name in enumerate(names) if back[:, k].any()}
