@@ -6,7 +6,7 @@ columns. Angles in radians.
 
 import math
 
-from .jit import kernel, prange
+from .jit import exact_kernel, kernel, prange
 from .rotations import quat_rotate
 
 DOWN, SIDEWAYS, FORWARD = 0, 1, 2  # a cone's neutral direction (``cone_outside``; mocap.anatomy.Neutral names them)
@@ -60,3 +60,19 @@ def hinge_outside(out, positions, a, b, c, lo, hi):
         cross = math.sqrt((uy * vz - uz * vy) ** 2 + (uz * vx - ux * vz) ** 2 + (ux * vy - uy * vx) ** 2)
         angle = math.atan2(cross, ux * vx + uy * vy + uz * vz)
         out[n] = angle < lo or angle > hi
+
+
+@exact_kernel
+def direction_sum(out, rotations, directions):
+    """out (3,): the sum over frames of ``directions`` (N, 3), each made unit, brought into the
+    frames of world ``rotations`` (N, 4) (turned by their inverses). IEEE-exact: summed in frame
+    order, as numpy sums them (reassociated, the sum moves at rounding level, which the neck's
+    limits in look-at magnify to 1e-5 degrees)."""
+    sx, sy, sz = 0.0, 0.0, 0.0
+    for n in range(directions.shape[0]):
+        x, y, z = directions[n, 0], directions[n, 1], directions[n, 2]
+        size = max(math.sqrt(x * x + y * y + z * z), 1e-300)
+        r = rotations[n]
+        x, y, z = quat_rotate(r[0], -r[1], -r[2], -r[3], x / size, y / size, z / size)
+        sx, sy, sz = sx + x, sy + y, sz + z
+    out[0], out[1], out[2] = sx, sy, sz

@@ -5,7 +5,7 @@ target (``two_bone``)."""
 
 import math
 
-from .jit import kernel, prange
+from .jit import exact_kernel, kernel, prange
 from .rotations import quat_mul, quat_rotate
 
 
@@ -51,12 +51,12 @@ def _arc(ax, ay, az, bx, by, bz, vx, vy, vz):
     return vx * c + wx + tx * k, vy * c + wy + ty * k, vz * c + wz + tz * k
 
 
-@kernel
+@exact_kernel
 def bend_normal(out, positions, rotations, a, b, c):
     """out (3,): the sum over frames of the normal of the plane a limb bends in (the upper bone
     cross the lower one: as long as the bend's sine times the bones' lengths), each in the upper
     joint's frame. positions (F, J, 3), rotations (F, J, 4): world; a, b, c: the upper, middle
-    and end joints."""
+    and end joints. IEEE-exact: summed in frame order, as numpy sums them."""
     sx, sy, sz = 0.0, 0.0, 0.0
     for f in range(positions.shape[0]):
         r = rotations[f, a]

@@ -33,7 +33,7 @@ import numpy as np
 from mocap.kernels import anatomy as kernels
 from mocap.arrays import unit
 from mocap.chains import Limit, neutral_frames
-from mocap.rotations import cross, quat_rotate, quat_to_matrix, swing_between
+from mocap.rotations import cross, quat_to_matrix, swing_between
 
 
 CONES = ("hip", "shoulder", "clavicle", "ankle", "wrist")
@@ -119,8 +119,11 @@ class Anatomy:
         """(3, 3) columns (lateral, up, forward) in a joint's axes: the mean over frames of world
         directions (N, 3) brought into them by its ``rotations`` (N, 4), made orthonormal
         (keeping lateral, then up; or keeping forward, the neutral direction, then lateral)."""
-        to_local = rotations * [1.0, -1.0, -1.0, -1.0]
-        mean = lambda v: unit(np.einsum("ni->i", quat_rotate(to_local, unit(v))))  # noqa: E731
+        def mean(v):
+            out = np.empty(3)
+            kernels.direction_sum(out, rotations, v)
+            return unit(out)
+
         side = mean(lateral)
         if forward is None:
             upward = mean(up)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 import mocap
 from conftest import CLIPS, load_quiet
@@ -182,3 +183,15 @@ def test_anatomical_ik_keeps_the_limits_on_every_clip(clip):
         before = anatomy.broken(fk.positions, fk.rotations, roles=roles)
         limited, _ = mocap.solve_chain(clip, names[e], targets, names[b], anatomy=True)
         assert _new_breaks(anatomy, limited, before, roles) == dict.fromkeys(roles, 0), (base, end)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_direction_sum_brings_unit_directions_into_each_frames_axes(jitted):
+    rng = np.random.default_rng(15)
+    q = rng.normal(size=(60, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    directions = rng.normal(size=(60, 3)) * rng.uniform(0.1, 10.0, (60, 1))
+    out = np.empty(3)
+    (kanatomy.direction_sum if jitted else kanatomy.direction_sum.py_func)(out, q, directions)
+    unit = directions / np.linalg.norm(directions, axis=1, keepdims=True)
+    np.testing.assert_allclose(out, Rotation.from_quat(q[:, [1, 2, 3, 0]]).inv().apply(unit).sum(0), atol=1e-12)
