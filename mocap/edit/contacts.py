@@ -82,8 +82,9 @@ def up_of(rise):
 
 def spans(mask):
     """(K, 2) ``[start, stop)`` of the runs of True in a (F,) bool array."""
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    return edges.reshape(-1, 2)
+    padded = np.zeros(len(mask) + 2, bool)
+    padded[1:-1] = mask
+    return np.flatnonzero(padded[1:] != padded[:-1]).reshape(-1, 2)
 
 
 def floor_height(point, up):

@@ -145,8 +145,8 @@ def _edit(motion, tasks, obstacles, mapping, settings, up):
         s = EditState(motion, tasks, list(obstacles), body, up, leg, settings, pose, anatomy, breaks, speeds)
         _move_pelvis(s, scale)
         _place_feet(s)
-        carried = np.abs(s.carry).max(1) > 0
-        strained = _strained_legs(s) & carried if carried.any() else carried
+        carried = np.flatnonzero(np.abs(s.carry).max(1) > 0)
+        strained = _strained_legs(s, carried) if carried.size else np.zeros(motion.n_frames, bool)
         if not strained.any():
             break
         scale *= 1.0 - 0.5 * np.minimum(smooth_up(strained.astype(np.float64), pose.frame_time, 0.15), 1.0)
@@ -234,13 +234,17 @@ def _translate(s, shift):
         s.pose.translate(_root(s), frames, shift[frames])
 
 
-def _strained_legs(s):
-    """(F,) frames where a leg breaks a joint limit the capture kept, or a held foot was pulled back to keep one."""
+def _strained_legs(s, frames):
+    """(F,) bool: which of ``frames`` (N,) a leg breaks a joint limit the capture kept in, or a
+    held foot was pulled back in to keep one."""
     roles = [f"{side}_{r}" for side in ("left", "right") for r in ("hip", "knee", "ankle")]
-    out = np.any([v & ~s.source_breaks[r] for r, v in s.anatomy.broken(s.pose.positions, s.pose.rotations, roles).items()],
-                 axis=0)
+    at = consecutive(frames)
+    broken = s.anatomy.broken(s.pose.positions[at], s.pose.rotations[at], roles)
+    out = np.zeros(s.pose.n_frames, bool)
+    out[frames] = np.any([v & ~s.source_breaks[r][frames] for r, v in broken.items()], axis=0)
     for foot in FEET:
-        out[s.limited.get(s.body.effector(foot), np.zeros(0, np.int64))] = True
+        limited = s.limited.get(s.body.effector(foot), np.zeros(0, np.int64))
+        out[limited[np.isin(limited, frames)]] = True
     return out
 
 
