@@ -240,12 +240,12 @@ def _strained_legs(s, frames):
     roles = [f"{side}_{r}" for side in ("left", "right") for r in ("hip", "knee", "ankle")]
     at = consecutive(frames)
     broken = s.anatomy.broken(s.pose.positions[at], s.pose.rotations[at], roles)
-    out = np.zeros(s.pose.n_frames, bool)
+    out, inside = np.zeros(s.pose.n_frames, bool), np.zeros(s.pose.n_frames, bool)
     out[frames] = np.any([v & ~s.source_breaks[r][frames] for r, v in broken.items()], axis=0)
     for foot in FEET:
-        limited = s.limited.get(s.body.effector(foot), np.zeros(0, np.int64))
-        out[limited[np.isin(limited, frames)]] = True
-    return out
+        out[s.limited.get(s.body.effector(foot), np.zeros(0, np.int64))] = True
+    inside[frames] = True
+    return out & inside
 
 
 def _move_pelvis(s, scale):
