@@ -36,7 +36,8 @@ def restarts(frames):
     """(N,) int8 of ascending ``frames`` (N,): 1 where a frame does not follow the one before, 2 at
     the clip's first frame (nothing before it), else 0 (as the limb kernels take them)."""
     frames = np.asarray(frames)
-    out = (np.diff(frames, prepend=frames[0] - 2) != 1).astype(np.int8) if frames.size else np.zeros(0, np.int8)
+    out = np.ones(frames.size, np.int8)
+    np.not_equal(frames[1:] - frames[:-1], 1, out=out[1:], casting="unsafe")
     out[frames == 0] = 2
     return out
 
