@@ -60,10 +60,13 @@ def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=
     """
     a, b, c = joints
     n = len(targets)
-    cols = [parents[a], a, b, c]
-    at, rot = np.take(positions, np.maximum(cols, 0), axis=1), np.take(rotations, np.maximum(cols, 0), axis=1)
-    if parents[a] < 0:
-        rot[:, 0] = (1.0, 0.0, 0.0, 0.0)
+    cols = np.maximum([parents[a], a, b, c], 0)
+    if parents[a] >= 0 and positions.shape[1] == 4 and (cols == np.arange(4)).all():  # the limb's own columns: no copies
+        at, rot = positions, rotations
+    else:
+        at, rot = np.take(positions, cols, axis=1), np.take(rotations, cols, axis=1)
+        if parents[a] < 0:
+            rot[:, 0] = (1.0, 0.0, 0.0, 0.0)
     hold = np.ascontiguousarray(np.broadcast_to(np.asarray(hold_end, np.float64), (n,)))
     local, side = np.empty((n, 3, 4)), np.empty(n)
     frames = np.asarray(frames)
