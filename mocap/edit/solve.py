@@ -351,7 +351,7 @@ def _heel_rise(s, foot, targets, weights, own=None):
     j, hip = plan.joint, s.body.joint(f"{foot.split('_')[0]}_hip")
     knee = pose.parents[j]
     rest = pose.source.positions[0]
-    thigh, shin = norms(rest[knee] - rest[hip]), norms(rest[j] - rest[knee])
+    thigh, shin = norms(rest[[knee, j]] - rest[[hip, knee]])
     below = feet_.foot_joints(s.body, foot)[1:]
     rolls = plan.toes if plan.toe >= 0 and below.size else np.zeros(pose.n_frames, bool)
     bent = soft_onset(thigh, shin)
