@@ -91,7 +91,7 @@ def warmup():
     collide.chain_box(np.empty(1), np.empty((1, 6)), chain, np.zeros(3), np.ones(3))
     pose.write_nearest_euler(np.zeros((1, 9)), quats, np.ones((1, 3), np.bool_), np.arange(9, dtype=np.int32).reshape(3, 3),
                              np.tile(axes, (3, 1)))
-    pose.angular_rates(np.empty((0, 3)), np.empty((0, 3)), quats, 0.01)
+    pose.angular_rates(np.empty((0, 3)), np.empty((0, 3)), quats, np.arange(3), 0.01)
     effector_of = np.array([-1, -1, 0], np.int32)
     fabrik_tree.solve_trees(np.empty_like(chain), its, res, chain, np.ones((1, 3)), parents, effector_of, np.ones(3),
                             np.ones((1, 1, 3)), 1e-3, 10, 0.0)

@@ -176,15 +176,16 @@ def write_nearest_euler(channels, quats, changed, rot_cols, rot_axes):
 
 
 @kernel(parallel=True)
-def angular_rates(speed, accel, local_rot, frame_time):
+def angular_rates(speed, accel, local_rot, columns, frame_time):
     """Angular speeds and accelerations of joints' local rotations between consecutive frames.
 
-    speed: (F - 1, K) out, rad/s: the angular velocity's size, the short way round. accel:
-    (F - 2, K) out, rad/s^2: the size of the change of the angular velocity (in each earlier
-    frame's axes) a frame. local_rot: (F, K, 4) unit quaternions ``(w, x, y, z)``
-    (``mocap.kernels.fk.local_rotations``).
+    speed: (F - 1, J) out, rad/s: the angular velocity's size, the short way round. accel:
+    (F - 2, J) out, rad/s^2: the size of the change of the angular velocity (in each earlier
+    frame's axes) a frame. Only ``columns`` (K,) are written, from those of ``local_rot`` (F, J,
+    4), unit quaternions ``(w, x, y, z)`` (``mocap.kernels.fk.local_rotations``).
     """
-    for k in prange(local_rot.shape[1]):
+    for i in prange(columns.shape[0]):
+        k = columns[i]
         px, py, pz = 0.0, 0.0, 0.0
         for n in range(local_rot.shape[0] - 1):
             w, x, y, z = quat_mul(local_rot[n, k, 0], -local_rot[n, k, 1], -local_rot[n, k, 2], -local_rot[n, k, 3],

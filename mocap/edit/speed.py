@@ -35,7 +35,7 @@ def rates(local, frame_time):
     (F, K, 4) between consecutive frames."""
     n, k = local.shape[:2]
     speed, accel = np.empty((max(n - 1, 0), k)), np.empty((max(n - 2, 0), k))
-    pose_kernels.angular_rates(speed, accel, np.ascontiguousarray(local), float(frame_time))
+    pose_kernels.angular_rates(speed, accel, np.ascontiguousarray(local), np.arange(k), float(frame_time))
     return speed, accel
 
 
@@ -75,9 +75,8 @@ class SourceSpeeds:
             return
         new = np.unique(joints)
         new = new[~self._known[new]]
-        speed, accel = rates(self.local[:, new], self.frame_time)
-        self._speed[:, new], self._accel[:, new] = speed, accel
-        moving = speed[self.skip:]
+        pose_kernels.angular_rates(self._speed, self._accel, self.local, new, float(self.frame_time))  # (into their columns)
+        moving = self._speed[self.skip:, new]
         self._peak[new] = moving.max(0) if moving.size else 0.0
         self._known[new] = True
 
