@@ -54,6 +54,7 @@ class WorkingPose:
         self.rot_changed = np.zeros(self.local_rot.shape[:2], bool)
         self.pos_changed = np.zeros(self.translations.shape[:2], bool)
         self.parents = sk.parents.astype(np.int32)
+        self._subtrees = {}
         n, every = motion.n_frames, np.arange(sk.n_joints)
         self.positions, self.rotations = np.empty((n, sk.n_joints, 3)), np.empty((n, sk.n_joints, 4))
         self.refresh(np.arange(n), every)
@@ -68,8 +69,11 @@ class WorkingPose:
         return self.motion.frame_time
 
     def subtree(self, joints):
-        """Ascending indices of ``joints`` and every joint under them."""
-        return np.flatnonzero(self.skeleton.subtrees[np.atleast_1d(joints)].any(0))
+        """(K,) int64: ascending indices of ``joints`` and every joint under them (kept for each set asked)."""
+        key = tuple(int(j) for j in np.atleast_1d(joints))
+        if key not in self._subtrees:
+            self._subtrees[key] = np.flatnonzero(self.skeleton.subtrees[list(key)].any(0)).astype(np.int64)
+        return self._subtrees[key]
 
     def at(self, frames):
         """The world pose at ``frames`` (N,) as a ``WorldPose`` of all joints (copies)."""
@@ -103,7 +107,7 @@ class WorkingPose:
     def refresh(self, frames, joints):
         """Recompute the world pose of ``joints`` and their subtrees at ``frames``."""
         forward_kinematics_local(self.positions, self.rotations, self.skeleton.offsets, self.translations, self.moving,
-                                 self.local_rot, np.ascontiguousarray(frames, np.int64), self.subtree(joints).astype(np.int64),
+                                 self.local_rot, np.ascontiguousarray(frames, np.int64), self.subtree(joints),
                                  self.parents)
 
     def preview(self, frames, joints, local):
@@ -116,7 +120,7 @@ class WorkingPose:
         local_rot, translations = self.local_rot[frames], self.translations[frames]
         local_rot[:, joints] = local
         forward_kinematics_local(pos, rot, self.skeleton.offsets, translations, self.moving, local_rot, rows,
-                                 self.subtree(joints).astype(np.int64), self.parents)
+                                 self.subtree(joints), self.parents)
         return pos, rot
 
     def to_motion(self):
