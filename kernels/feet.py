@@ -3,7 +3,7 @@
 import math
 
 from .jit import kernel
-from .limb import soft_reach
+from .limb import soft_reach, wrap
 from .rotations import quat_rotate
 
 
@@ -195,7 +195,7 @@ def heel_rise(targets, turns, ankles, tips, hips, weights, rolls, onset, reach, 
         spread = math.acos(min(max(q / max(math.hypot(a, b), 1e-300), -1.0), 1.0))
         phi = math.inf
         for root in (base - spread, base + spread):  # the turns that make it so, heel up the smaller
-            root = math.atan2(math.sin(root), math.cos(root))
+            root = wrap(root)
             if root >= 0.0:
                 phi = min(phi, root)
         phi = min(phi, max_rise) if math.isfinite(phi) and near < far else 0.0

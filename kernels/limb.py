@@ -148,7 +148,7 @@ def bend_twists(twists, captured, solved, bend_sure):
 
 
 @kernel
-def _wrap(x):
+def wrap(x):
     """An angle ``x`` within 2 pi of 0, wrapped to (-pi, pi]."""
     return x - 2.0 * math.pi if x > math.pi else (x + 2.0 * math.pi if x <= -math.pi else x)
 
@@ -217,7 +217,7 @@ def two_bone(local, sides, positions, rotations, axis, targets, restart, poles, 
         want = 0.5 * (_dot(tx, ty, tz, tx, ty, tz) - _dot(ux, uy, uz, ux, uy, uz) - _dot(vx, vy, vz, vx, vy, vz)) - pp
         phi = math.atan2(rr, qq)
         spread = math.acos(min(max(want / max(math.hypot(qq, rr), 1e-300), -1.0), 1.0))
-        t1, t2 = _wrap(phi + spread), _wrap(phi - spread)
+        t1, t2 = wrap(phi + spread), wrap(phi - spread)
         cx, cy, cz = _cross(ux, uy, uz, ax, ay, az)
         flexed = math.atan2(_dot(cx, cy, cz, nx, ny, nz), _dot(ux, uy, uz, ax, ay, az))
         b1, b2 = flexed + t1, flexed + t2
