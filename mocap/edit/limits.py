@@ -59,7 +59,7 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
     columns[needed] = np.arange(needed.size)  # where each joint is in the poses below
     changed = []
 
-    kept = ~np.any([source_breaks[r][frames] for r in roles], axis=0)  # the capture's own are not the edit's
+    kept = ~np.any([source_breaks[r][at_frames] for r in roles], axis=0)  # the capture's own are not the edit's
 
     def breaks(p, r, rows=slice(None)):
         out = np.any(list(anatomy.broken(p, r, roles, columns).values()), axis=0) & kept[rows]

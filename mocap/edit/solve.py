@@ -98,9 +98,10 @@ class EditState:
         return self._hinges[key]
 
     def record(self, joint, frames, targets, iterations):
-        n = self.pose.n_frames
-        self.targets.setdefault(joint, self.pose.positions[:, joint].copy())[frames] = targets
-        self.iterations.setdefault(joint, np.zeros(n, np.int64))[frames] += iterations
+        if joint not in self.targets:
+            self.targets[joint], self.iterations[joint] = self.pose.positions[:, joint].copy(), np.zeros(self.pose.n_frames, np.int64)
+        self.targets[joint][frames] = targets
+        self.iterations[joint][frames] += iterations
 
 
 def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_iterations=50, min_change=0.0, up=None):
@@ -417,7 +418,7 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
     pose.set_rotations(frames, joints, local)
     s.record(j, frames, targets, np.zeros(frames.size, np.int64))
     # a foot backs off towards the capture's place for it (on the new floor), a hand towards where it was
-    retreat = pose.source.positions[frames, j] + s.lift[frames, None] * s.up.vector if hold else positions[:, 3]
+    retreat = pose.source.positions[at, j] + s.lift[at, None] * s.up.vector if hold else positions[:, 3]
 
     def swivel(turn):  # radians a frame an elbow or knee may swivel by ``turn`` radians at most
         return SWIVEL_SHARE * s.speeds.bound(chain[0], turn, np.inf if ease is None else ease) * pose.frame_time
