@@ -169,3 +169,16 @@ def test_a_snap_is_listed_as_unmet_with_its_frames(monkeypatch):
     _, report = edit(clip, [Reach("left_hand", tuple(goal), *window, ease_in_frames=0, ease_out_frames=0)])
     assert report["snaps"] and any(a in (250, 310) for frames in report["snaps"].values() for a, _ in frames)
     assert [u for u in report["unmet"] if "turning faster" in u]
+
+
+def test_the_readme_reach_eases_in_without_folding_the_elbow(tmp_path):
+    """The README demo's reach (a fixed point the walker passes, 0.2 s eases): on the way in the elbow bends from the
+    capture's towards the first held frame's, never folding 20 degrees past both and opening again (a straight line of
+    targets from a far hand bent it from 19 to 88 degrees and back to 45 in 0.1 s)."""
+    clip = load_quiet(sample_path())
+    edited = _written(edit(clip, [Reach("left_hand", (5.5, 19.0, 13.0), 220, 300, ease_in=0.2, ease_out=0.2)])[0], tmp_path)
+    src, new = mm.Clip(clip), mm.Clip(edited, ref=mm.Clip(clip))
+    ease = int(round(0.2 / clip.frame_time))
+    bend, captured = new.flexions["left_elbow"][220:220 + ease], src.flexions["left_elbow"][220:220 + ease]
+    held = new.flexions["left_elbow"][220 + ease]
+    assert bend.max() <= max(captured.max(), held) + 20.0, (bend.round(), held)

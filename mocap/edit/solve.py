@@ -41,6 +41,7 @@ PULL_SPEED = 1.0  # leg lengths per second: the fastest a limit pulls a target b
 GOVERN_TRIES = 3  # solves of an out-of-reach arm, each going less of the way where it turned too fast
 GOVERN_MARGIN = 0.9  # of the bound: where a governed arm aims its peak speed
 GOVERN_EASE = 0.4  # of the window: the longest a governed arm's ease in (and out) grows
+FOLD = np.radians(20.0)  # an elbow turned this much further from the capture in an ease than at the hold's edge folds
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 LEG_RANGE = (1e-6, 1e9)  # leg lengths (the clip's units) between which the solver's tolerances and checks hold
 
@@ -438,7 +439,8 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
 
 def _eased_limb(s, plan):
     """A hand onto a goal it reaches while held: its limb solved onto the blended targets; where
-    that turns a joint faster than its bound for the move (``SourceSpeeds.bound``), the eases
+    that turns a joint faster than its bound for the move (``SourceSpeeds.bound``) or folds the
+    elbow in an ease (``FOLD`` further from the capture than at the hold's edge), the eases
     instead lay a correction over the capture's joint rotations, in joint space as an animator's
     additive layer or IK/FK blend does: the correction that turns the capture into the held
     pose next to the ease (the first held frame's on the way in, the last's on the way out),
@@ -461,9 +463,11 @@ def _eased_limb(s, plan):
     held = np.flatnonzero(plan.w >= 1.0)
     held = held if held.size else np.array([np.argmax(plan.w)])
     angle = turns(pose.local_rot[plan.frames[held]][:, limb], s.speeds.local[plan.frames[held]][:, limb]).max(0)
-    if overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= 1.0:
-        return  # the straight blend of targets keeps every joint within its bound
     eased = np.flatnonzero(plan.w < 1.0)
+    bend = turns(pose.local_rot[plan.frames][:, limb[1]], before[:, 1])  # (N,) the elbow's turn from the capture
+    folds = (bend[eased] > np.where(eased > held[0], bend[held[-1]], bend[held[0]]) + FOLD).any()  # (past the hold's edge)
+    if not folds and overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= 1.0:
+        return  # the straight blend of targets keeps every joint within its bound, the elbow no further than held
     correction = quat_mul(pose.local_rot[plan.frames][:, limb], before * INVERSE)  # (N, K, 4): solved = it x capture
     outwards = eased > held[0]
     edge = np.where(outwards, held[-1], held[0])  # (E,) the held row next to each eased row, and its neighbour in
