@@ -31,9 +31,8 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
     foot where it is, by the smallest angle that keeps the limits, smoothed over frames (then
     exactly, where the smoothed turn is not enough); where no turn does, pull the target back
     towards ``retreat`` (N, 3), where the effector may safely be, to the largest fraction that
-    keeps them (bisection, smoothed), the smoothed turn easing off into those frames. Turns change
-    at most ``swivel_rate(the largest)`` radians a frame, passing through none where they change
-    side, and targets are pulled back and let go at most ``pull_speed`` units a frame, easing to
+    keeps them (bisection, smoothed). Turns change at most ``swivel_rate(the largest)`` radians a
+    frame and targets are pulled back and let go at most ``pull_speed`` units a frame, easing to
     none at the edges of ``frames`` (a limit the capture's pose next to them keeps), so neither
     snaps. Before all that, a held
     foot that would break its ankle's
@@ -128,19 +127,18 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
         return np.unique(np.concatenate(changed)) if changed else np.zeros(0, np.int64)
     restart = restarts(frames)
 
-    def ramp(x, rate, edges=None):  # (N,) >= 0, changing at most ``rate`` a frame, none beyond the frames (nor
-        out = np.empty(frames.size)  # across ``edges`` (N,) bool, where a run begins anew)
-        starts = restart if edges is None else np.maximum(restart, edges.astype(np.int8))
-        kernels.ramped(out, np.ascontiguousarray(x, np.float64), starts, rate)
+    def ramp(x, rate):  # (N,) >= 0, changing at most ``rate`` a frame, none beyond the frames
+        out = np.empty(frames.size)
+        kernels.ramped(out, np.ascontiguousarray(x, np.float64), restart, rate)
         return out
 
-    def smoothed(turn):  # each frame on the side of the nearest frame that needs a turn, through none between sides
+    def smoothed(turn):  # each frame on the side of the nearest frame that needs a turn
         need = np.flatnonzero(turn)
         if not need.size:
             return turn
-        sign = np.where(np.interp(np.arange(frames.size), need, np.sign(turn[need])) >= 0.0, 1.0, -1.0)
+        sign = np.sign(np.interp(np.arange(frames.size), need, np.sign(turn[need])))
         size = smooth_up(np.abs(turn), pose.frame_time)
-        return sign * ramp(size, swivel_rate(size.max(initial=0.0)), np.r_[False, sign[1:] != sign[:-1]])
+        return sign * ramp(size, swivel_rate(size.max(initial=0.0)))
 
     turn = smoothed(np.nan_to_num(smallest_turns(full, rot, bad)))
     at = np.flatnonzero(turn != 0)
@@ -158,24 +156,11 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
     bad = breaks(*current())
     if bad.any():  # no turn keeps the limits: the target comes back towards the capture
         captured = retreat
-        # the swivel there eases off from its neighbours' at its rate (solved from the pose before any, it would snap)
-        spins = turn.copy()
-        spins[bad] = np.sign(turn[bad]) * np.minimum(np.abs(turn[bad]), ramp(np.abs(turn) * ~bad, swivel_rate(
-            np.abs(turn).max()))[bad])
-
-        def pulled(goal, rows):  # the limb onto ``goal`` (N, 3) at ``rows``, turned by ``spins`` there
-            joints, local = solve(goal, rows)
-            spin = np.flatnonzero(spins[rows] != 0)
-            if spin.size:
-                p = np.take(pose.preview(frames[rows[spin]], joints, local[spin])[0], needed, axis=1)
-                local[spin] = solve(goal[spin], rows[spin], turned(p, np.arange(spin.size), spins[rows[spin]]))[1]
-            return joints, local
-
         rows = np.flatnonzero(bad)
         lo, hi = np.zeros(rows.size), np.ones(rows.size)
         for _ in range(BACK_OFF_STEPS):
             mid = 0.5 * (lo + hi)
-            joints, local = pulled(captured[rows] + mid[:, None] * (targets[rows] - captured[rows]), rows)
+            joints, local = solve(captured[rows] + mid[:, None] * (targets[rows] - captured[rows]), rows)
             ok = ~breaks(*(np.take(a, needed, axis=1) for a in pose.preview(frames[rows], joints, local)), rows)
             lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
         share = np.ones(frames.size)
@@ -183,7 +168,5 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
         way = np.sqrt(np.einsum("ni,ni->n", targets - captured, targets - captured)).max()
         share = 1.0 - ramp(smooth_up(1.0 - share, pose.frame_time), pull_speed / max(way, 1e-300))
         at = np.flatnonzero(share < 1.0)
-        joints, local = pulled(captured[at] + share[at, None] * (targets[at] - captured[at]), at)
-        pose.set_rotations(frames[at], joints, local)
-        changed.append(frames[at])
+        redo(at, captured[at] + share[at, None] * (targets[at] - captured[at]))
     return np.unique(np.concatenate(changed))
