@@ -182,3 +182,23 @@ def test_the_readme_reach_eases_in_without_folding_the_elbow(tmp_path):
     bend, captured = new.flexions["left_elbow"][220:220 + ease], src.flexions["left_elbow"][220:220 + ease]
     held = new.flexions["left_elbow"][220 + ease]
     assert bend.max() <= max(captured.max(), held) + 20.0, (bend.round(), held)
+
+
+def test_a_foot_over_a_box_eases_longer_where_its_path_outruns_the_leg(tmp_path):
+    """The issue's foot over a box 0.25 leg high (1 s, 0.3 s eases) on the bundled walk: the path up and over the
+    box's edge is longer than the way to the held pose, so the leg would turn faster than its bound; the eases grow
+    (the report says governed, all the way), every joint of the written file keeps the issue's speed bar, and nothing
+    is unmet."""
+    import natural_scenarios as ns
+
+    clip = load_quiet(sample_path())
+    src = mm.Clip(clip)
+    sc = ns.scenarios(src)["foot_over_box"]
+    edited, report = edit(clip, list(sc.tasks), obstacles=list(sc.obstacles))
+    governed = next(t for t in report["tasks"] if t["type"] == "Reach")["governed"]
+    given = int(round(sc.tasks[-1].ease_in / clip.frame_time))
+    assert governed["share_of_the_way"] == 1.0 and min(governed["ease_frames"]) > given
+    new = mm.Clip(_written(edited, tmp_path), ref=src)
+    bars = mm.acceptance(src, new, floor=sc.floor, reach=sc.reach, boxes=sc.boxes, free=sc.free)
+    assert bars["speed"]["ok"] and bars["boxes"]["ok"], (bars["speed"]["text"], bars["boxes"]["text"])
+    assert not report["unmet"]

@@ -146,8 +146,8 @@ def quality(s, edited):
     if edited_frames.size and joints.size and n > 2:
         touched = np.zeros(n, bool)
         touched[edited_frames] = True
-        timed = [(*window(t, n), min(ease_frames(t, s.pose.frame_time)) * s.pose.frame_time)
-                 for t, e in zip(s.tasks, report["tasks"]) if _reachable(s, t, e)]
+        timed = [(*window(t, n), min(_eases(s, t)) * s.pose.frame_time) for t, e in zip(s.tasks, report["tasks"])
+                 if _reachable(s, t, e)]
         report["continuity"], snaps = _continuity(s, edited, joints, touched, timed)
         report["snaps"] = snaps
         if snaps:
@@ -158,10 +158,18 @@ def quality(s, edited):
 
 def _reachable(s, task, entry):
     """Whether ``task`` (its report ``entry``) moved to a pose it then held: a reach whose goal the
-    effector met in most held frames (``REACHABLE``), ungoverned, or a look-at met while held."""
+    effector met in most held frames (``REACHABLE``), all the way (governed, if at all, only to ease
+    longer), or a look-at met while held."""
     if isinstance(task, Reach):
-        return entry["held_at_goal"] >= REACHABLE and entry["governed"] is None
+        governed = entry["governed"]
+        return entry["held_at_goal"] >= REACHABLE and (governed is None or governed["share_of_the_way"] >= 1.0)
     return isinstance(task, LookAt) and entry["reached"] >= 1.0
+
+
+def _eases(s, task):
+    """``(ease_in, ease_out)`` frames of a reach or look-at as solved: as given (``ease_frames``), or
+    as the speed governor lengthened them."""
+    return s.governed[id(task)][1] if id(task) in s.governed else ease_frames(task, s.pose.frame_time)
 
 
 def _bone_length_change(pos, src, frames, bones, parents, block=65536):
@@ -181,7 +189,7 @@ def _bone_length_change(pos, src, frames, bones, parents, block=65536):
 def _reach_entry(s, task, pos, start, stop):
     j = s.body.effector(task.effector)
     frames = np.arange(start, stop)
-    w = window_weights(s.pose.n_frames, start, stop, *ease_frames(task, s.pose.frame_time))[frames]
+    w = window_weights(s.pose.n_frames, start, stop, *_eases(s, task))[frames]
     residual = norms(pos[frames, j] - s.targets[j][frames])
     hold = w >= 1.0
     goal = np.broadcast_to(np.asarray(task.target, np.float64), (frames.size, 3))

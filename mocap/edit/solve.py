@@ -26,8 +26,8 @@ from mocap.edit.pose import WorkingPose, consecutive, reference_pose
 from mocap.edit.reach import arc_targets, arm_length, lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
 from mocap.edit.report import quality
 from mocap.edit.speed import SourceSpeeds, overspeed, turns
-from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, smooth_up, window,
-                              window_weights)
+from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, smooth_up,
+                              smoothstep, window, window_weights)
 from mocap.humanoid import humanoid
 from mocap import threads
 from mocap.ik import chain_rotations
@@ -281,7 +281,7 @@ def _place_feet(s):
     src = pose.source.positions
     carried = np.flatnonzero(np.abs(s.carry).max(1) > 0)
     follow = s.lift[:, None] * up.vector + s.carry
-    targets, held, weights, implied = {}, {}, {}, set()
+    targets, held, weights, implied, unreached = {}, {}, {}, set(), {}
     influence, reach = np.zeros(n), np.zeros(n)  # how far the pelvis may be lowered: by the windows that hold the feet, eased
     for plan in s.reaches:
         carried_share = norms(s.carry[plan.frames]) / max(norms(s.carry[plan.frames]).max(initial=0.0), 1e-300)
@@ -311,6 +311,7 @@ def _place_feet(s):
             held[foot], weights[foot] = plan.weight > 0.0, plan.weight
             b = blend_frames(task, pose.frame_time)
             influence = np.maximum(influence, window_weights(n, start, stop, b if start > 0 else 0, b if stop < n else 0))
+        unreached[foot] = target.copy()  # (before any reach of it)
         for plan in (p for p in s.reaches if p.joint == j):
             target[plan.frames] = plan.targets(target[plan.frames])
         targets[foot] = collide.box_targets(s, foot, target)
@@ -327,12 +328,52 @@ def _place_feet(s):
         own = norms(src[:, j] - src[:, body.joint(f"{foot.split('_')[0]}_hip")]) if foot in implied else None
         turns = _heel_rise(s, foot, targets[foot], weights[foot], own)
         frames = np.flatnonzero(np.abs(targets[foot] - pose.positions[:, j]).max(1) > 1e-9 * s.leg)
-        if frames.size:
-            eases = [_ease_s(p, pose.frame_time) for p in s.reaches if p.joint == j]
-            _solve_limb(s, foot, frames, targets[foot][frames], hold=True, ease=min(eases) if eases else None,
+        if not frames.size:
+            continue
+        leg = body.path(body.limb(foot)[0], j)
+        before = pose.local_rot[frames][:, leg]
+        eases = [_ease_s(p, pose.frame_time) for p in s.reaches if p.joint == j]
+        _solve_limb(s, foot, frames, targets[foot][frames], hold=True, ease=min(eases) if eases else None,
+                    turn_end=None if turns is None else turns[frames])
+        slower = _slower_foot(s, foot, unreached[foot])
+        if slower is not None:  # solved again over the longer eases, from the legs as they were
+            targets[foot], ease = slower
+            pose.set_rotations(frames, leg, before)
+            turns = _heel_rise(s, foot, targets[foot], weights[foot], own)
+            frames = np.flatnonzero(np.abs(targets[foot] - pose.positions[:, j]).max(1) > 1e-9 * s.leg)
+            _solve_limb(s, foot, frames, targets[foot][frames], hold=True, ease=ease,
                         turn_end=None if turns is None else turns[frames])
     collide.clear_legs(s, lambda foot, frames, targets, keep_out=None: _solve_limb(s, foot, frames, targets, True,
                                                                                    keep_out=keep_out))
+
+
+def _slower_foot(s, foot, start):
+    """Where a reaching ``foot``'s solved leg turns a joint faster than its bound for the move
+    (``SourceSpeeds.bound``; a path over a box's edge is longer than the way to the held pose),
+    its reaches ease in and out over longer, up to ``GOVERN_EASE`` of the window each (recorded
+    as governed, all the way): ``(targets (F, 3), ease seconds)`` from its targets before any
+    reach ``start`` (F, 3), or None where every joint keeps its bound."""
+    pose, ft, j = s.pose, s.pose.frame_time, s.body.effector(foot)
+    leg = s.body.path(s.body.limb(foot)[0], j)
+    target, slowest, changed = start.copy(), np.inf, False
+    for i, plan in enumerate(s.reaches):
+        if plan.joint != j:
+            continue
+        held = plan.frames[plan.w >= 1.0]
+        angle = turns(pose.local_rot[held][:, leg], s.speeds.local[held][:, leg]).max(0, initial=0.0)
+        eases = ease_frames(plan.task, ft)
+        over = overspeed(pose.local_rot, plan.frames, leg, s.speeds, ft, angle, min(eases) * ft)
+        longest = int(GOVERN_EASE * plan.frames.size)
+        longer = min(over / GOVERN_MARGIN, longest / max(*eases, 1))
+        if over > 1.0 and longer > 1.0:
+            eases = tuple(max(min(int(np.ceil(max(e, 1) * longer)), longest), e) for e in eases)
+            n, (a, b) = pose.n_frames, (plan.task.start, plan.task.stop)
+            plan = plan._replace(w=window_weights(n, a, b, *eases)[plan.frames],
+                                 body_w=window_weights(n, a, b, *eases, smoothstep)[plan.frames])
+            s.reaches[i], s.governed[id(plan.task)], changed = plan, (1.0, eases), True
+        target[plan.frames] = plan.targets(target[plan.frames])
+        slowest = min(slowest, min(eases) * ft)
+    return (collide.box_targets(s, foot, target), slowest) if changed else None
 
 
 def _heel_rise(s, foot, targets, weights, own=None):
