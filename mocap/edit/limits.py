@@ -32,7 +32,7 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
     exactly, where the smoothed turn is not enough); where no turn does, pull the target back
     towards ``retreat`` (N, 3), where the effector may safely be, to the largest fraction that
     keeps them (bisection, smoothed). Turns change at most ``swivel_rate(the largest)`` radians a
-    frame and targets are pulled back and let go at most ``pull_speed`` units a frame, easing to
+    frame (through none where they change side) and targets are pulled back and let go at most ``pull_speed`` units a frame, easing to
     none at the edges of ``frames`` (a limit the capture's pose next to them keeps), so neither
     snaps. Before all that, a held
     foot that would break its ankle's
@@ -127,18 +127,19 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
         return np.unique(np.concatenate(changed)) if changed else np.zeros(0, np.int64)
     restart = restarts(frames)
 
-    def ramp(x, rate):  # (N,) >= 0, changing at most ``rate`` a frame, none beyond the frames
-        out = np.empty(frames.size)
-        kernels.ramped(out, np.ascontiguousarray(x, np.float64), restart, rate)
+    def ramp(x, rate, edges=None):  # (N,) >= 0, changing at most ``rate`` a frame, none beyond the frames (nor
+        out = np.empty(frames.size)  # across ``edges`` (N,) bool, where a run begins anew)
+        starts = restart if edges is None else np.maximum(restart, edges.astype(np.int8))
+        kernels.ramped(out, np.ascontiguousarray(x, np.float64), starts, rate)
         return out
 
-    def smoothed(turn):  # each frame on the side of the nearest frame that needs a turn
+    def smoothed(turn):  # each frame on the side of the nearest frame that needs a turn, through none between sides
         need = np.flatnonzero(turn)
         if not need.size:
             return turn
-        sign = np.sign(np.interp(np.arange(frames.size), need, np.sign(turn[need])))
+        sign = np.where(np.interp(np.arange(frames.size), need, np.sign(turn[need])) >= 0.0, 1.0, -1.0)
         size = smooth_up(np.abs(turn), pose.frame_time)
-        return sign * ramp(size, swivel_rate(size.max(initial=0.0)))
+        return sign * ramp(size, swivel_rate(size.max(initial=0.0)), np.r_[False, sign[1:] != sign[:-1]])
 
     turn = smoothed(np.nan_to_num(smallest_turns(full, rot, bad)))
     at = np.flatnonzero(turn != 0)
