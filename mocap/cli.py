@@ -247,8 +247,9 @@ def _print_edit(report, out):
         elif task["type"] == "Reach":
             print(f"  reach {task['effector']} [{start}, {stop}): {task['reached']:.0%} of frames within tolerance "
                   f"(max residual {task['max_residual']:.3g}, {task['max_goal_distance']:.3g} from the goal while held); "
-                  f"trunk lean up to {task['max_trunk_lean_deg']:.1f} degrees, pelvis carried up to {task['max_pelvis_carry']:.3g}",
-                  file=out)
+                  f"trunk lean up to {task['max_trunk_lean_deg']:.1f} degrees, pelvis carried up to {task['max_pelvis_carry']:.3g}"
+                  + ("" if not task["governed"] else "; the speed governor eased it in and out over {} and {} frames, {:.0%} of "
+                     "the way".format(*task["governed"]["ease_frames"], task["governed"]["share_of_the_way"])), file=out)
         else:
             for foot, f in task["feet"].items():
                 before, after = f["skate_before"], f["skate_after"]
