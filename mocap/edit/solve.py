@@ -363,17 +363,22 @@ def _slower_foot(s, foot, start):
         angle = turns(pose.local_rot[held][:, leg], s.speeds.local[held][:, leg]).max(0, initial=0.0)
         eases = ease_frames(plan.task, ft)
         over = overspeed(pose.local_rot, plan.frames, leg, s.speeds, ft, angle, min(eases) * ft)
-        longest = int(GOVERN_EASE * plan.frames.size)
-        longer = min(over / GOVERN_MARGIN, longest / max(*eases, 1))
+        longer_eases, longer = _longer_eases(eases, over / GOVERN_MARGIN, int(GOVERN_EASE * plan.frames.size))
         if over > 1.0 and longer > 1.0:
-            eases = tuple(max(min(int(np.ceil(max(e, 1) * longer)), longest), e) for e in eases)
-            n, (a, b) = pose.n_frames, (plan.task.start, plan.task.stop)
+            eases, n, (a, b) = longer_eases, pose.n_frames, (plan.task.start, plan.task.stop)
             plan = plan._replace(w=window_weights(n, a, b, *eases)[plan.frames],
                                  body_w=window_weights(n, a, b, *eases, smoothstep)[plan.frames])
             s.reaches[i], s.governed[id(plan.task)], changed = plan, (1.0, eases), True
         target[plan.frames] = plan.targets(target[plan.frames])
         slowest = min(slowest, min(eases) * ft)
     return (collide.box_targets(s, foot, target), slowest) if changed else None
+
+
+def _longer_eases(eases, need, longest):
+    """``(eases, factor)``: frames ``(ease_in, ease_out)`` grown by ``need`` times, at most to
+    ``longest`` frames each (and never shorter), and the factor they grew by (at least 1)."""
+    longer = max(min(need, longest / max(*eases, 1)), 1.0)
+    return tuple(max(min(int(np.ceil(max(e, 1) * longer)), longest), e) for e in eases), longer
 
 
 def _heel_rise(s, foot, targets, weights, own=None):
@@ -575,8 +580,7 @@ def _reach(s):
             if over <= 1.0 or attempt == GOVERN_TRIES - 1:
                 break
             need = over / GOVERN_MARGIN
-            longer = max(min(need, longest / max(*eases, 1)), 1.0)
-            eases = tuple(max(min(int(np.ceil(max(e, 1) * longer)), longest), e) for e in eases)
+            eases, longer = _longer_eases(eases, need, longest)
             share *= longer / need
             w = window_weights(s.pose.n_frames, plan.task.start, plan.task.stop, *eases)[plan.frames]
             s.pose.set_rotations(plan.frames, limb, before)
