@@ -176,15 +176,16 @@ def write_nearest_euler(channels, quats, changed, rot_cols, rot_axes):
 
 
 @kernel(parallel=True)
-def angular_rates(speed, accel, local_rot, frame_time):
+def angular_rates(speed, accel, local_rot, columns, frame_time):
     """Angular speeds and accelerations of joints' local rotations between consecutive frames.
 
-    speed: (F - 1, K) out, rad/s: the angular velocity's size, the short way round. accel:
-    (F - 2, K) out, rad/s^2: the size of the change of the angular velocity (in each earlier
-    frame's axes) a frame. local_rot: (F, K, 4) unit quaternions ``(w, x, y, z)``
-    (``mocap.kernels.fk.local_rotations``).
+    speed: (F - 1, J) out, rad/s: the angular velocity's size, the short way round. accel:
+    (F - 2, J) out, rad/s^2: the size of the change of the angular velocity (in each earlier
+    frame's axes) a frame. Only ``columns`` (K,) are written, from those of ``local_rot`` (F, J,
+    4), unit quaternions ``(w, x, y, z)`` (``mocap.kernels.fk.local_rotations``).
     """
-    for k in prange(local_rot.shape[1]):
+    for i in prange(columns.shape[0]):
+        k = columns[i]
         px, py, pz = 0.0, 0.0, 0.0
         for n in range(local_rot.shape[0] - 1):
             w, x, y, z = quat_mul(local_rot[n, k, 0], -local_rot[n, k, 1], -local_rot[n, k, 2], -local_rot[n, k, 3],
@@ -198,3 +199,19 @@ def angular_rates(speed, accel, local_rot, frame_time):
             if n > 0:
                 accel[n - 1, k] = math.sqrt((x - px) ** 2 + (y - py) ** 2 + (z - pz) ** 2) / frame_time
             px, py, pz = x, y, z
+
+
+@kernel
+def largest_length_change(first, second, frames, bones, parents):
+    """The largest change in length of ``bones`` (K,) (each from its parent, ``parents`` (J,))
+    between the poses ``first`` and ``second`` (F, J, 3) over ``frames`` (N,)."""
+    worst = 0.0
+    for f in frames:
+        for j in bones:
+            p = parents[j]
+            d0 = math.sqrt((first[f, j, 0] - first[f, p, 0]) ** 2 + (first[f, j, 1] - first[f, p, 1]) ** 2
+                           + (first[f, j, 2] - first[f, p, 2]) ** 2)
+            d1 = math.sqrt((second[f, j, 0] - second[f, p, 0]) ** 2 + (second[f, j, 1] - second[f, p, 1]) ** 2
+                           + (second[f, j, 2] - second[f, p, 2]) ** 2)
+            worst = max(worst, abs(d0 - d1))
+    return worst

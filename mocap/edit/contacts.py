@@ -82,8 +82,9 @@ def up_of(rise):
 
 def spans(mask):
     """(K, 2) ``[start, stop)`` of the runs of True in a (F,) bool array."""
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    return edges.reshape(-1, 2)
+    padded = np.zeros(len(mask) + 2, bool)
+    padded[1:-1] = mask
+    return np.flatnonzero(padded[1:] != padded[:-1]).reshape(-1, 2)
 
 
 def floor_height(point, up):
@@ -96,7 +97,11 @@ def horizontal_speed(point, up, frame_time):
     """(F,) speed of a point (F, 3) across the ground, length units per second."""
     if len(point) < 2:
         return np.zeros(len(point))
-    return norms(np.gradient(up.horizontal(point), axis=0)) / frame_time
+    h = up.horizontal(point)
+    step = np.empty(h.shape)  # np.gradient's central differences, one-sided at the ends (without its fixed cost)
+    step[1:-1] = (h[2:] - h[:-2]) / 2.0
+    step[0], step[-1] = h[1] - h[0], h[-1] - h[-2]
+    return norms(step) / frame_time
 
 
 def point_contacts(point, up, frame_time, leg_length, height_fraction=HEIGHT_FRACTION, speed_fraction=SPEED_FRACTION, speed=None):

@@ -16,7 +16,6 @@ import numpy as np
 
 from mocap.kernels import limb as kernels
 from mocap.arrays import unit
-from mocap.rotations import cross, quat_rotate
 
 INVERSE = np.array([1.0, -1.0, -1.0, -1.0])
 NEAR = np.radians(2.0)  # bends this close to the frame before's are both continuous: the capture's side wins
@@ -28,16 +27,17 @@ def hinge_axis(positions, rotations, joints):
     """(3,) the axis a limb's middle joint bends about, in the upper joint's frame: the mean over
     frames of the bend plane's normal (weighted by how bent), from positions (F, J, 3) and world
     rotations (F, J, 4). joints: (upper, middle, end)."""
-    a, b, c = joints
-    normal = cross(positions[:, b] - positions[:, a], positions[:, c] - positions[:, b])
-    return unit(quat_rotate(rotations[:, a] * INVERSE, normal).sum(0))
+    out = np.empty(3)
+    kernels.bend_normal(out, positions, rotations, *(int(j) for j in joints))
+    return unit(out)
 
 
 def restarts(frames):
     """(N,) int8 of ascending ``frames`` (N,): 1 where a frame does not follow the one before, 2 at
     the clip's first frame (nothing before it), else 0 (as the limb kernels take them)."""
     frames = np.asarray(frames)
-    out = (np.diff(frames, prepend=frames[0] - 2) != 1).astype(np.int8) if frames.size else np.zeros(0, np.int8)
+    out = np.ones(frames.size, np.int8)
+    np.not_equal(frames[1:] - frames[:-1], 1, out=out[1:], casting="unsafe")
     out[frames == 0] = 2
     return out
 
@@ -60,10 +60,13 @@ def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=
     """
     a, b, c = joints
     n = len(targets)
-    cols = [parents[a], a, b, c]
-    at, rot = np.take(positions, np.maximum(cols, 0), axis=1), np.take(rotations, np.maximum(cols, 0), axis=1)
-    if parents[a] < 0:
-        rot[:, 0] = (1.0, 0.0, 0.0, 0.0)
+    cols = np.maximum([parents[a], a, b, c], 0)
+    if parents[a] >= 0 and positions.shape[1] == 4 and (cols == np.arange(4)).all():  # the limb's own columns: no copies
+        at, rot = positions, rotations
+    else:
+        at, rot = np.take(positions, cols, axis=1), np.take(rotations, cols, axis=1)
+        if parents[a] < 0:
+            rot[:, 0] = (1.0, 0.0, 0.0, 0.0)
     hold = np.ascontiguousarray(np.broadcast_to(np.asarray(hold_end, np.float64), (n,)))
     local, side = np.empty((n, 3, 4)), np.empty(n)
     frames = np.asarray(frames)
@@ -75,16 +78,7 @@ def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=
     return np.array([a, b, c] if held else [a, b]), local if held else local[:, :2], side
 
 
-def soft_reach(d, onset, reach):
-    """(N,) distances ``d`` (N,) from a limb's base to its end's target eased below its ``reach``:
-    unchanged up to ``onset`` (N,) (``soft_onset``), then rising ever more slowly towards
-    ``reach`` (soft IK's exponential); held at ``onset`` where that is already past ``reach``."""
-    room = np.maximum(reach - onset, 0.0)
-    safe = np.maximum(room, 1e-12 * reach)
-    return np.where(d > onset, onset + room * (1.0 - np.exp(-(d - onset) / safe)), d)
-
-
 def soft_onset(upper, lower):
     """The base-to-end distance of a limb whose bones are ``upper`` and ``lower`` long at which
-    ``soft_reach`` begins: the middle joint bent ``SOFT_BEND``."""
+    ``mocap.kernels.limb.soft_reach`` begins: the middle joint bent ``SOFT_BEND``."""
     return float(np.sqrt(upper * upper + lower * lower + 2.0 * upper * lower * np.cos(SOFT_BEND)))

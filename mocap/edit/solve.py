@@ -19,7 +19,7 @@ from mocap.anatomy import Anatomy
 from mocap.chains import TOLERANCE, check_settings, shown
 from mocap.edit import collide, feet as feet_
 from mocap.edit.contacts import Up, detect_up
-from mocap.edit.limb import INVERSE, hinge_axis, soft_onset, soft_reach, two_bone
+from mocap.edit.limb import hinge_axis, soft_onset, two_bone
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at
 from mocap.edit.pose import WorkingPose, consecutive, reference_pose
@@ -30,9 +30,10 @@ from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frame
                               smoothstep, window, window_weights)
 from mocap.humanoid import humanoid
 from mocap import threads
+from mocap.kernels import feet as kernels_feet, limb as kernels_limb
 from mocap.ik import chain_rotations
 from mocap.arrays import norms, percentile
-from mocap.rotations import bounds, quat_mul, slerp
+from mocap.rotations import bounds, quat_mul
 
 FAR_LEGS = 1000  # leg lengths: how far outside the clip's bounding box a target or floor may lie
 CARRY_TRIES = 4  # passes that carry the pelvis less where the legs strain
@@ -42,7 +43,6 @@ GOVERN_TRIES = 3  # solves of an out-of-reach arm, each going less of the way wh
 GOVERN_MARGIN = 0.9  # of the bound: where a governed arm aims its peak speed
 GOVERN_EASE = 0.4  # of the window: the longest a governed arm's ease in (and out) grows
 FOLD = np.radians(20.0)  # an elbow turned this much further from the capture in an ease than at the hold's edge folds
-IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 LEG_RANGE = (1e-6, 1e9)  # leg lengths (the clip's units) between which the solver's tolerances and checks hold
 
 
@@ -146,8 +146,8 @@ def _edit(motion, tasks, obstacles, mapping, settings, up):
         s = EditState(motion, tasks, list(obstacles), body, up, leg, settings, pose, anatomy, breaks, speeds)
         _move_pelvis(s, scale)
         _place_feet(s)
-        carried = np.abs(s.carry).max(1) > 0
-        strained = _strained_legs(s) & carried if carried.any() else carried
+        carried = np.flatnonzero(np.abs(s.carry).max(1) > 0)
+        strained = _strained_legs(s, carried) if carried.size else np.zeros(motion.n_frames, bool)
         if not strained.any():
             break
         scale *= 1.0 - 0.5 * np.minimum(smooth_up(strained.astype(np.float64), pose.frame_time, 0.15), 1.0)
@@ -235,14 +235,18 @@ def _translate(s, shift):
         s.pose.translate(_root(s), frames, shift[frames])
 
 
-def _strained_legs(s):
-    """(F,) frames where a leg breaks a joint limit the capture kept, or a held foot was pulled back to keep one."""
+def _strained_legs(s, frames):
+    """(F,) bool: which of ``frames`` (N,) a leg breaks a joint limit the capture kept in, or a
+    held foot was pulled back in to keep one."""
     roles = [f"{side}_{r}" for side in ("left", "right") for r in ("hip", "knee", "ankle")]
-    out = np.any([v & ~s.source_breaks[r] for r, v in s.anatomy.broken(s.pose.positions, s.pose.rotations, roles).items()],
-                 axis=0)
+    at = consecutive(frames)
+    broken = s.anatomy.broken(s.pose.positions[at], s.pose.rotations[at], roles)
+    out, inside = np.zeros(s.pose.n_frames, bool), np.zeros(s.pose.n_frames, bool)
+    out[frames] = np.any([v & ~s.source_breaks[r][frames] for r, v in broken.items()], axis=0)
     for foot in FEET:
         out[s.limited.get(s.body.effector(foot), np.zeros(0, np.int64))] = True
-    return out
+    inside[frames] = True
+    return out & inside
 
 
 def _move_pelvis(s, scale):
@@ -382,42 +386,29 @@ def _longer_eases(eases, need, longest):
 
 
 def _heel_rise(s, foot, targets, weights, own=None):
-    """Where a held foot's knee would stretch near straight, softly (``mocap.edit.limb.soft_reach``):
-    a foot whose toe is down rolls onto the tip of its toes (``feet.heel_rise``), one on its heel
-    alone lands a hair higher; a foot held only while a reach carries the pelvis, only beyond ``own``
-    (F,), the source's own distance from hip to ankle (what the capture does itself stays).
-    ``targets`` (F, 3) changed in place; returns the feet's turns (F, 4), or None where none
-    turns."""
+    """Where a held foot's knee would stretch near straight, softly (``mocap.kernels.limb.soft_reach``):
+    a foot whose toe is down rolls onto the tip of its toes, one on its heel alone lands a hair
+    higher (``mocap.kernels.feet.heel_rise``); a foot held only while a reach carries the pelvis,
+    only beyond ``own`` (F,), the source's own distance from hip to ankle (what the capture does
+    itself stays). ``targets`` (F, 3) changed in place; returns the feet's turns (F, 4), or None
+    where none turns."""
     plan, pose = s.feet.get(foot), s.pose
     if plan is None:
         return None
     j, hip = plan.joint, s.body.joint(f"{foot.split('_')[0]}_hip")
     knee = pose.parents[j]
     rest = pose.source.positions[0]
-    thigh, shin = norms(rest[knee] - rest[hip]), norms(rest[j] - rest[knee])
+    thigh, shin = norms(rest[[knee, j]] - rest[[hip, knee]])
     below = feet_.foot_joints(s.body, foot)[1:]
     rolls = plan.toes if plan.toe >= 0 and below.size else np.zeros(pose.n_frames, bool)
     bent = soft_onset(thigh, shin)
-    onset, reach = np.full(pose.n_frames, bent) if own is None else np.maximum(bent, own), feet_.REACH_MARGIN * (thigh + shin)
-    heel = np.flatnonzero((weights > 0.0) & ~rolls)
-    heel = heel[norms(targets[heel] - pose.positions[heel, hip]) > onset[heel]]
-    if heel.size:  # the heel lifted straight up (not across the ground) by what brings it that near
-        d = targets[heel] - pose.positions[heel, hip]
-        far = norms(d)
-        near = far - weights[heel] * (far - soft_reach(far, onset[heel], reach))
-        b = d @ s.up.vector
-        targets[heel] += np.maximum(-b - np.sqrt(np.maximum(b * b - far * far + near * near, 0.0)), 0.0)[:, None] * s.up.vector
-    rows = np.flatnonzero((weights > 0.0) & rolls)
-    rows = rows[norms(targets[rows] - pose.positions[rows, hip]) > onset[rows]]  # (the others stay)
-    if not rows.size:
-        return None
-    tip = below[np.argmax(norms(rest[below] - rest[j]))]  # the toes' tip: the foot rolls about it, nothing goes lower
-    toes = targets[rows] + pose.positions[rows, tip] - pose.positions[rows, j]  # the foot as it is held
-    targets[rows], turn = feet_.heel_rise(targets[rows], toes, pose.positions[rows, hip], weights[rows], s.up, onset[rows],
-                                          reach)
-    turns = np.tile([1.0, 0.0, 0.0, 0.0], (pose.n_frames, 1))
-    turns[rows] = turn
-    return turns
+    onset = np.full(pose.n_frames, bent) if own is None else np.maximum(bent, own)
+    tip = below[np.argmax(norms(rest[below] - rest[j]))] if below.size else j  # the foot rolls about it, nothing goes lower
+    turns = np.empty((pose.n_frames, 4))
+    rolled = kernels_feet.heel_rise(targets, turns, pose.positions[:, j], pose.positions[:, tip], pose.positions[:, hip],
+                                    weights, rolls, onset, feet_.REACH_MARGIN * (thigh + shin), s.up.vector,
+                                    feet_.MAX_HEEL_RISE)
+    return turns if rolled else None
 
 
 def _ease_s(plan, frame_time):
@@ -457,7 +448,8 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
                                        hold if keep is None else keep, None if sides is None else sides[rows], step)
         return cols[joints], local, side
 
-    rows = np.arange(frames.size)
+    rows = slice(None)
+    s.speeds.measure(chain)  # (the limb's joints in one pass)
     if ease is None:
         step = s.speeds.bound(chain[1]) * pose.frame_time  # radians a frame
         joints, local, found = solve(targets, rows)
@@ -514,16 +506,9 @@ def _eased_limb(s, plan):
     folds = (bend[eased] > np.where(eased > held[0], bend[held[-1]], bend[held[0]]) + FOLD).any()  # (past the hold's edge)
     if not folds and overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= 1.0:
         return  # the straight blend of targets keeps every joint within its bound, the elbow no further than held
-    correction = quat_mul(pose.local_rot[plan.frames][:, limb], before * INVERSE)  # (N, K, 4): solved = it x capture
-    outwards = eased > held[0]
-    edge = np.where(outwards, held[-1], held[0])  # (E,) the held row next to each eased row, and its neighbour in
-    inner = np.clip(edge + np.where(outwards, -1, 1), held[0], held[-1])
-    later, earlier = np.where(outwards, edge, inner), np.where(outwards, inner, edge)
-    step = quat_mul(correction[later], correction[earlier] * INVERSE)  # (E, K, 4) its change a frame at the hold's edge
-    w = plan.w[eased, None]
-    ahead = slerp(np.broadcast_to(IDENTITY, step.shape), step, (eased - edge)[:, None] * w ** 3)  # (tapered off)
-    layer = slerp(np.broadcast_to(IDENTITY, step.shape), quat_mul(ahead, correction[edge]), w)
-    pose.set_rotations(plan.frames[eased], limb, quat_mul(layer, before[eased]))
+    layer = np.empty((eased.size, limb.size, 4))
+    kernels_limb.eased_layer(layer, before, pose.local_rot[plan.frames][:, limb], plan.w, eased, held[0], held[-1])
+    pose.set_rotations(plan.frames[eased], limb, layer)
     at = plan.frames[eased]
     broken = s.anatomy.broken(pose.positions[at], pose.rotations[at], limb_roles(name))
     if any((v & ~s.source_breaks[r][at]).any() for r, v in broken.items()):
