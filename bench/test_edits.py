@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from bench.conftest import CHARACTERS, tiled_walk
+from bench.edit_side_by_side import plant_and_reach
 from mocap.edit import PlantFeet, Reach, edit
 from mocap.humanoid import humanoid
 
@@ -23,18 +24,6 @@ def tasks(motion):
         out.append(Reach(f"{side}_hand", pose[:, s] + 0.8 * (pose[:, w] - pose[:, s]) + circle, 0, n, ease_in_frames=0,
                          ease_out_frames=0))
     return out
-
-
-def plant_and_reach(motion):
-    """Issue 24's cost case: feet planted and the left hand reaching 0.2 of its forearm-to-shoulder
-    line beyond the captured wrist, over 0.5 s in the middle of the clip (default eases)."""
-    body = humanoid(motion.skeleton)
-    pose = motion.fk().positions
-    n = motion.n_frames
-    w = max(8, int(0.5 / motion.frame_time))
-    a, mid = n // 2 - w // 2, n // 2 - w // 2 + w // 2
-    wrist, shoulder = pose[mid, body.joint("left_wrist")], pose[mid, body.joint("left_shoulder")]
-    return [PlantFeet(), Reach("left_hand", tuple(wrist + 0.2 * (wrist - shoulder)), a, a + w)]
 
 
 def _check(report):
