@@ -76,10 +76,9 @@ def _real_clips():
     return [sample_path()] + [p for p in (shared / f"{n}.bvh" for n in names) if p.exists()]
 
 
-@pytest.mark.parametrize("path", _real_clips(), ids=lambda p: p.stem.split("_")[0])
-def test_edit_real_clip(benchmark, threads, path):
-    """A full-body edit of a real clip at its own length (105-3,070 frames): feet planted and
-    both hands on moving targets, every frame."""
+def _timed_real_clip(benchmark, threads, path, build, rounds):
+    """The report of the edit of ``build(motion)``'s tasks on the real clip at ``path``, on one
+    thread, timed ``rounds`` times after a warm-up."""
     import warnings
 
     import mocap
@@ -87,30 +86,27 @@ def test_edit_real_clip(benchmark, threads, path):
     with warnings.catch_warnings():  # the boxing clip's header miscounts its frames
         warnings.simplefilter("ignore")
         motion = mocap.load(path)
-    work = tasks(motion)
+    work = build(motion)
     threads(1)
     edit(motion, work)
-    _, report = benchmark.pedantic(edit, args=(motion, work), rounds=3, iterations=1)
+    _, report = benchmark.pedantic(edit, args=(motion, work), rounds=rounds, iterations=1)
+    benchmark.extra_info.update(frames=motion.n_frames, threads=1, frames_per_s=motion.n_frames / benchmark.stats["min"])
+    return report
+
+
+@pytest.mark.parametrize("path", _real_clips(), ids=lambda p: p.stem.split("_")[0])
+def test_edit_real_clip(benchmark, threads, path):
+    """A full-body edit of a real clip at its own length (105-3,070 frames): feet planted and
+    both hands on moving targets, every frame."""
+    report = _timed_real_clip(benchmark, threads, path, tasks, 3)
     assert all(f["reached"] == 1.0 for f in report["tasks"][0]["feet"].values()) and report["max_bone_length_change"] < 1e-9
-    reached = min(t["reached"] for t in report["tasks"][1:])  # a circle may pass out of a short arm's reach: recorded
-    benchmark.extra_info.update(frames=motion.n_frames, threads=1, frames_per_s=motion.n_frames / benchmark.stats["min"],
-                                hands_reached=reached)
+    # a circle may pass out of a short arm's reach: recorded
+    benchmark.extra_info.update(hands_reached=min(t["reached"] for t in report["tasks"][1:]))
 
 
 @pytest.mark.parametrize("path", _real_clips(), ids=lambda p: p.stem.split("_")[0])
 def test_edit_plant_and_reach(benchmark, threads, path):
     """``plant_and_reach`` on a real clip at its own length, one thread: the edit issue 24's bench
     figure keeps (``bench/results/edit-natural-cost.md``)."""
-    import warnings
-
-    import mocap
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        motion = mocap.load(path)
-    work = plant_and_reach(motion)
-    threads(1)
-    edit(motion, work)
-    _, report = benchmark.pedantic(edit, args=(motion, work), rounds=15, iterations=1)
+    report = _timed_real_clip(benchmark, threads, path, plant_and_reach, 15)
     assert report["max_bone_length_change"] < 1e-9
-    benchmark.extra_info.update(frames=motion.n_frames, threads=1, frames_per_s=motion.n_frames / benchmark.stats["min"])
