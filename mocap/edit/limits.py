@@ -31,9 +31,8 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
     foot where it is, by the smallest angle that keeps the limits, smoothed over frames (then
     exactly, where the smoothed turn is not enough); where no turn does, pull the target back
     towards ``retreat`` (N, 3), where the effector may safely be, to the largest fraction that
-    keeps them (bisection, smoothed), the smoothed turn easing off into those frames. Turns change
-    at most ``swivel_rate(the largest)`` radians a frame, passing through none where they change
-    side, and targets are pulled back and let go at most ``pull_speed`` units a frame, easing to
+    keeps them (bisection, smoothed). Turns change at most ``swivel_rate(the largest)`` radians a
+    frame (through none where they change side) and targets are pulled back and let go at most ``pull_speed`` units a frame, easing to
     none at the edges of ``frames`` (a limit the capture's pose next to them keeps), so neither
     snaps. Before all that, a held
     foot that would break its ankle's
@@ -158,24 +157,11 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
     bad = breaks(*current())
     if bad.any():  # no turn keeps the limits: the target comes back towards the capture
         captured = retreat
-        # the swivel there eases off from its neighbours' at its rate (solved from the pose before any, it would snap)
-        spins = turn.copy()
-        spins[bad] = np.sign(turn[bad]) * np.minimum(np.abs(turn[bad]), ramp(np.abs(turn) * ~bad, swivel_rate(
-            np.abs(turn).max()))[bad])
-
-        def pulled(goal, rows):  # the limb onto ``goal`` (N, 3) at ``rows``, turned by ``spins`` there
-            joints, local = solve(goal, rows)
-            spin = np.flatnonzero(spins[rows] != 0)
-            if spin.size:
-                p = np.take(pose.preview(frames[rows[spin]], joints, local[spin])[0], needed, axis=1)
-                local[spin] = solve(goal[spin], rows[spin], turned(p, np.arange(spin.size), spins[rows[spin]]))[1]
-            return joints, local
-
         rows = np.flatnonzero(bad)
         lo, hi = np.zeros(rows.size), np.ones(rows.size)
         for _ in range(BACK_OFF_STEPS):
             mid = 0.5 * (lo + hi)
-            joints, local = pulled(captured[rows] + mid[:, None] * (targets[rows] - captured[rows]), rows)
+            joints, local = solve(captured[rows] + mid[:, None] * (targets[rows] - captured[rows]), rows)
             ok = ~breaks(*(np.take(a, needed, axis=1) for a in pose.preview(frames[rows], joints, local)), rows)
             lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
         share = np.ones(frames.size)
@@ -183,7 +169,5 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
         way = np.sqrt(np.einsum("ni,ni->n", targets - captured, targets - captured)).max()
         share = 1.0 - ramp(smooth_up(1.0 - share, pose.frame_time), pull_speed / max(way, 1e-300))
         at = np.flatnonzero(share < 1.0)
-        joints, local = pulled(captured[at] + share[at, None] * (targets[at] - captured[at]), at)
-        pose.set_rotations(frames[at], joints, local)
-        changed.append(frames[at])
+        redo(at, captured[at] + share[at, None] * (targets[at] - captured[at]))
     return np.unique(np.concatenate(changed))
