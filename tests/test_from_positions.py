@@ -136,6 +136,22 @@ def test_positions_come_back_as_they_were(clip, noise, tmp_path, capsys):
     assert mocap.load(written).frame_time == pytest.approx(clip.frame_time, rel=1e-12)
 
 
+def test_the_up_axis_is_detected_and_up_overrides(tmp_path, capsys):
+    """The bundled walk's 22 joints Y-up, and turned a quarter about X (Y onto Z) Z-up: without
+    ``--up`` the written rest pose stands along the axis the head rises along (the neck and head
+    OFFSETs), with ``--up`` along the one given; the joints come back (1e-9 of the height) either
+    way."""
+    y_up = rigid_positions(mocap.load(sample_path()))[::6]
+    z_up = y_up @ np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # (x, y, z) -> (x, -z, y)
+    for positions, axis in ((y_up, "y"), (z_up, "z")):
+        for flags, stands in (((), axis), (("--up", "yz"[axis == "y"]), "yz"[axis == "y"])):
+            written = convert(capsys, tmp_path, positions, *flags)
+            sk = mocap.load(written).skeleton
+            names = list(sk.names)
+            assert np.argmax(sk.offsets[names.index("neck")] + sk.offsets[names.index("head")]) == "xyz".index(stands)
+            assert measure(positions, written)[1] <= 1e-9
+
+
 def test_the_skeleton_is_humanml3ds():
     """22 joints named as the issue lists them, with SMPL's parents, whatever the file order."""
     from mocap.toolkit.from_positions import HUMANML3D, humanml3d

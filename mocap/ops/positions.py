@@ -16,7 +16,8 @@ def from_positions(input, output, *, skeleton="humanml3d", fps=20.0, up=None):
     skeleton: ``"humanml3d"`` (HumanML3D's 22 joints, in its order) or a template BVH's path (its
     joints, End Sites not counted, in its file order). fps: frames a second (default 20,
     HumanML3D's). up: ``"y"`` or ``"z"``, the axis the ``humanml3d`` skeleton's rest pose stands
-    along (default ``"y"``, HumanML3D's; a template's rest pose is its own). The report:
+    along (default: detected, the axis the head rises along above the ankles; a template's rest
+    pose is its own). The report:
     ``{"joints", "joint_error": {"mean", "max"}}``: how far the written clip's FK puts the joints
     from the input (the farthest joint's distance, its mean over frames and its maximum, in the
     input's units).
@@ -45,7 +46,7 @@ def from_positions(input, output, *, skeleton="humanml3d", fps=20.0, up=None):
             raise ValueError(f"{skeleton}: {e}") from None
     names = joint_names(layout)
     positions = load_positions(input, names, "humanml3d" if named else skeleton)
-    motion = solve(positions, layout, 1.0 / float(fps), up or "y")
+    motion = solve(positions, layout, 1.0 / float(fps), up)
     save(motion, output)
     sk = motion.skeleton
     joints = np.flatnonzero(~sk.end_site)

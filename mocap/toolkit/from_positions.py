@@ -100,11 +100,20 @@ def check_positions(positions, names, layout):
     return data
 
 
-def from_positions(positions, skeleton=None, frame_time=1 / HUMANML3D_FPS, up="y"):
+def detect_up(positions):
+    """``"y"`` or ``"z"``: the axis HumanML3D's joint ``positions`` (F, 22, 3) stand along, the
+    one along which the head rises most above the ankles' midpoint (the median over frames)."""
+    rise = np.median(positions[:, HUMANML3D.index("head")] - positions[:, [HUMANML3D.index("left_ankle"),
+                                                                           HUMANML3D.index("right_ankle")]].mean(1), axis=0)
+    return "y" if rise[1] >= rise[2] else "z"
+
+
+def from_positions(positions, skeleton=None, frame_time=1 / HUMANML3D_FPS, up=None):
     """A ``Motion`` whose FK puts its joints at ``positions``.
 
     positions: (F, J, 3) finite world positions, in the clip's units: of HumanML3D's joints in
-    its order (``HUMANML3D``) where ``skeleton`` is None (``humanml3d(up)`` carries them), else
+    its order (``HUMANML3D``) where ``skeleton`` is None (``humanml3d(up)`` carries them, up
+    ``"y"`` or ``"z"``, None: ``detect_up``), else
     of the template ``skeleton``'s J joints (End Sites not counted) in its file order
     (``check_layout``). frame_time: seconds. The skeleton's OFFSETs give only directions (and
     where End Sites sit, scaled as their joint's bone): lengths are the data's, each bone's
@@ -120,7 +129,7 @@ def from_positions(positions, skeleton=None, frame_time=1 / HUMANML3D_FPS, up="y
 
     positions = check_positions(positions, joint_names(skeleton), "humanml3d" if skeleton is None else "the skeleton")
     if skeleton is None:
-        skeleton = humanml3d(up)
+        skeleton = humanml3d(detect_up(positions) if up is None else up)
         positions = positions[:, [HUMANML3D.index(n) for n in joint_names(skeleton)]]
     check_layout(skeleton)
     sk = skeleton
