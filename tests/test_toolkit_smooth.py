@@ -95,8 +95,9 @@ def test_at_30_fps_a_cutoff_of_2_5_takes_the_jitter_out(name):
     assert error(back, p, first, height) <= 0.025  # measured 0.013 and 0.022: see the next test
 
 
-@pytest.mark.xfail(strict=True, reason="a 2.5 Hz low-pass of a 30 fps walk moves its feet and hands by 0.9-1.7 % of the height "
-                                       "itself, and the noise under 2.5 Hz stays: 1.3 % and 2.2 % of the height (issue 27's 1 %)")
+@pytest.mark.xfail(strict=True, reason="1.3 % of the height (issue 27's 1 %): on Bandai's skeleton every joint's error starts at "
+                                       "the hips' (0.7 %: the 2.5 Hz low-pass of their path, and the noise under 2.5 Hz of the root's "
+                                       "rotation, a metre of lever below the hips)")
 def test_at_30_fps_with_a_cutoff_of_2_5_the_noisy_clip_comes_back_within_1_percent():
     clean = corpus("bandai1_walk_normal_001.bvh")
     p, first, _, height, _ = body(clean)
@@ -156,3 +157,18 @@ def test_the_command_and_the_batch(tmp_path, capsys):
     (folder / "a.bvh").write_bytes(sample_path().read_bytes())
     assert cli(capsys, "batch", "smooth", folder, "-o", tmp_path / "b", "--jobs", "1", "--cutoff", "5")[0] == 0
     assert (tmp_path / "b" / "a.bvh").exists()
+
+
+@pytest.mark.parametrize("name", ["bandai1_walk_normal_001.bvh", "bandai2_walk_active_013.bvh", "bandai1_kick_normal_001.bvh"])
+def test_at_30_fps_with_a_cutoff_of_2_5_a_planted_clip_stays_planted(name):
+    """A 2.5 Hz low-pass smears a 30 fps foot's landing and lift-off into its contacts: each foot
+    the filter made skate is put back where the source has it over its contacts (of the source
+    and of its low-passed paths, a few frames grown), the leg turned onto it."""
+    clip = corpus(name)
+    assert round(1 / clip.frame_time) == 30
+    planted, _ = edit(clip, [PlantFeet(start=1 if mm.is_tpose_frame0(clip, mm.fk(clip)[0]) else 0)])
+    source = mm.fk(planted)[0]
+    out, report = smooth(planted, cutoff=2.5)
+    assert any(f["planted"] for f in report["feet"].values())
+    for before, after in pivot_skates(source, mm.fk(out)[0], planted):
+        assert after <= 1.5 * before, (before, after)

@@ -1,8 +1,8 @@
 """Smoothing a clip: jitter filtered out of every joint's rotation, on the quaternion sphere, and
 out of its position channels (the root's path) by a zero-phase low-pass filter (a Butterworth run
-forward and backward) or, as an option, the one-euro filter; then the feet planted again where
-the clip had them down, as they were (``mocap.edit.PlantFeet`` with the clip before the filter as
-its reference).
+forward and backward) or, as an option, the one-euro filter; then each foot the filter made skate
+put back where the clip had it down, as it was (its ankle's place and its orientation, the leg
+turned onto it in closed form).
 
 A rotation is filtered as a unit quaternion, never as Euler angles: the joint's quaternions are
 made sign-continuous (``mocap.rotations.hemisphere``), a running reference on the sphere is the
@@ -92,23 +92,25 @@ def smooth(motion, *, cutoff=None, method="butterworth", mapping=None, up=None):
     (``smooth_rotations``), the angles of a joint with fewer as they are (about their fixed
     axes), every position channel (the root's path) as it is; Euler angles written nearest the
     source's own (continuous). On a humanoid skeleton (``mapping``, ``up``: as
-    ``mocap.edit.edit`` takes them; default detected) the contacts are detected on the source's
-    own world positions low-passed alike (so that jitter does not hide them; a planted foot's
-    path stays still), and a foot whose pivot skate over them (the slower of heel and toe, across
-    the ground) the filter raised past ``REPLANT`` times the source's is planted again by the edit
-    pipeline (``mocap.edit.PlantFeet`` with those positions as its reference): a filter run
+    ``mocap.edit.edit`` takes them; default detected) the contacts are detected (as
+    ``mocap.edit.PlantFeet`` does) on the source's own world positions and on those low-passed
+    alike, a point down where either has it down (jitter hides contacts in the source; a low
+    cutoff smears a landing into the contact), and a foot whose pivot skate over them (the
+    slower of heel and toe, across the ground) the filter raised past ``REPLANT`` times the
+    source's is put back where the source has it over them (``_feet_put_back``): a filter run
     across a landing carries its speed into the contact. A capture that slides as much as before
-    is left as filtered (planting it would pin what the capture let slide).
+    is left as filtered.
 
     The report: ``cutoff_hz``, ``method``, the ``window`` ``[start, stop)`` filtered, the counts of
     ``rotations`` and ``position_channels`` filtered, and ``feet`` (None where no humanoid
     mapping fits): per foot (by its role, ``left_ankle``) its ``n_contact_frames``, its pivot
-    skate (units per second) in the source, filtered, and where it was ``planted`` again, after
-    (``pivot_skate_after``)."""
-    from mocap.edit import PlantFeet, edit
+    skate (units per second) in the source, filtered, and where it was ``planted`` (put back),
+    after (``pivot_skate_after``)."""
+    from mocap.edit import PlantFeet
     from mocap.edit.contacts import horizontal_speed
     from mocap.edit.feet import foot_contacts, leg_length, toe_joint
     from mocap.edit.pose import reference_pose
+    from mocap.edit.tasks import blend_frames
     from mocap.humanoid import EFFECTORS, humanoid
     from mocap.kernels.pose import write_nearest_euler
     from mocap.up_axis import Up, detect_up
@@ -140,30 +142,100 @@ def smooth(motion, *, cutoff=None, method="butterworth", mapping=None, up=None):
         body = humanoid(sk, mapping)
     except ValueError:
         return smoothed, report
-    source = motion.fk().positions
+    pose = motion.fk()
+    source = pose.positions
     up = detect_up(body, source) if up is None else up if isinstance(up, Up) else Up.parse(up)
     quiet = source.copy()
     quiet[first:] = lowpass(source[first:], ft, cutoff, method, size)
-    task = PlantFeet(start=first, reference=quiet)
+    task = PlantFeet(start=first)
     leg = leg_length(body, source)
     filtered = smoothed.fk().positions
-    report["feet"], planting = {}, []
+    report["feet"], planting = {}, {}
     for foot in task.feet:
-        down = foot_contacts(task, body, foot, filtered, up, leg, ft, first, n)[1]
-        contact = down[0] | down[1]
+        contact = np.zeros(n, bool)
+        for take in (source, quiet):
+            contact |= np.any(foot_contacts(replace(task, reference=take), body, foot, filtered, up, leg, ft, first, n)[1], axis=0)
         points = [body.effector(foot), toe_joint(body, foot)]
         skate = [float(np.min([horizontal_speed(p[:, k], up, ft) for k in points if k >= 0], axis=0)[contact].mean())
                  if contact.any() else 0.0 for p in (source, filtered)]
         report["feet"][EFFECTORS[foot]] = {"n_contact_frames": int(contact.sum()), "pivot_skate_source": skate[0],
                                            "pivot_skate_filtered": skate[1], "planted": skate[1] > REPLANT * skate[0]}
         if report["feet"][EFFECTORS[foot]]["planted"]:
-            planting.append(foot)
+            planting[foot] = contact
     if not planting:
         return smoothed, report
-    planted, quality = edit(smoothed, [replace(task, feet=tuple(planting))], mapping=body.mapping, up=up)
-    for foot, f in quality["tasks"][0]["feet"].items():
-        report["feet"][foot]["pivot_skate_after"] = f["skate_after"]["pivot_skate"]
+    planted = _feet_put_back(smoothed, motion, pose, body, planting, blend_frames(task, ft), first)
+    after = planted.fk().positions
+    for foot, contact in planting.items():
+        points = [body.effector(foot), toe_joint(body, foot)]
+        report["feet"][EFFECTORS[foot]]["pivot_skate_after"] = float(
+            np.min([horizontal_speed(after[:, k], up, ft) for k in points if k >= 0], axis=0)[contact].mean())
     return planted, report
+
+
+def _feet_put_back(smoothed, motion, pose, body, contacts, blend, first):
+    """``smoothed`` with each foot of ``contacts`` (``{foot: (F,) bool}``) put back where the
+    source ``motion`` (its FK ``pose``) has it, over its contacts grown by ``blend`` frames: the
+    ankle's place, the foot's world orientation and the toe's local rotation the source's, the
+    leg turned onto it in closed form (``mocap.edit.limb.two_bone``, the knee on its hinge);
+    eased in and out over ``blend`` frames more, the correction at the hold's edge carried on
+    and faded (so the foot leaves and joins the filtered path without a jump)."""
+    from scipy.ndimage import binary_dilation, distance_transform_edt, uniform_filter1d
+
+    from mocap.edit.feet import toe_joint
+    from mocap.edit.limb import hinge_axis, two_bone
+    from mocap.edit.tasks import smoothstep
+    from mocap.rotations import quat_conj, quat_mul, slerp
+
+    sk = motion.skeleton
+    local = smoothed.local_rotations
+    source_local = motion.local_rotations
+    changed = np.zeros(local.shape[:2], bool)
+    for foot, contact in contacts.items():
+        now = smoothed.fk()
+        leg = body.path(f"{foot.split('_')[0]}_hip", body.effector(foot))
+        hip, knee, ankle = leg[[0, -2, -1]]
+        toe = toe_joint(body, foot)
+        if len(leg) < 3 or not all((sk.rot_cols[j] >= 0).all() for j in (hip, knee, ankle)):
+            continue
+        place, turn = pose.positions[:, ankle], pose.rotations[:, ankle]
+        bend = source_local[:, toe] if toe >= 0 and (sk.rot_cols[toe] >= 0).all() else None
+        held = binary_dilation(contact, iterations=blend)
+        w = smoothstep(2.0 * uniform_filter1d(held.astype(np.float64), 2 * blend + 1, mode="nearest"))
+        near = distance_transform_edt(~held, return_indices=True)[1][0]  # each frame's nearest contact frame
+        w[:first] = 0.0
+        frames = np.flatnonzero(w > 0)
+        if not frames.size:
+            continue
+        at, rot = now.positions[frames], now.rotations[frames]
+        target = at[:, ankle] + w[frames, None] * (place[near] - now.positions[near, ankle])[frames]
+        fix = quat_mul(turn[near], quat_conj(now.rotations[near, ankle]))[frames]  # the world turn onto the source's
+        world_ankle = quat_mul(slerp(np.tile([1.0, 0, 0, 0], (frames.size, 1)), fix, w[frames]), rot[:, ankle])
+        axis = hinge_axis(now.positions, now.rotations, (hip, knee, ankle))
+        joints, limb, _ = two_bone(at, rot, sk.parents, (hip, knee, ankle), axis, target, frames)
+        local[frames[:, None], joints[None]] = limb
+        parent = now.rotations[frames, sk.parents[hip]] if sk.parents[hip] >= 0 else np.tile([1.0, 0, 0, 0], (frames.size, 1))
+        shin = quat_mul(quat_mul(parent, limb[:, 0]), limb[:, 1])
+        local[frames, ankle] = quat_mul(quat_conj(shin), world_ankle)
+        changed[frames[:, None], [hip, knee, ankle]] = True
+        if bend is not None:
+            step = quat_mul(bend[near], quat_conj(local[near, toe]))[frames]
+            local[frames, toe] = quat_mul(slerp(np.tile([1.0, 0, 0, 0], (frames.size, 1)), step, w[frames]),
+                                          local[frames, toe])
+            changed[frames, toe] = True
+        smoothed = _written(smoothed, local, changed)
+    return smoothed
+
+
+def _written(motion, local, changed):
+    """``motion`` with its ``changed`` (F, J) local rotations ``local`` (F, J, 4) written as the
+    Euler angles nearest its own."""
+    from mocap.kernels.pose import write_nearest_euler
+
+    sk = motion.skeleton
+    channels = motion.channels.copy()
+    write_nearest_euler(channels, local, changed, sk.rot_cols, sk.rot_axes)
+    return motion.with_channels(channels)
 
 
 def _size(motion):
