@@ -642,7 +642,7 @@ def _positions_options(s):
                    help="the joints' layout: humanml3d (HumanML3D's 22 joints in its order, SMPL's parents; the default) or a "
                         "BVH whose joints, in its file order, the positions are of (its rest pose and channels are kept)")
     s.add_argument("--fps", type=finite_number, help="frames a second (default 20, HumanML3D's)")
-    s.add_argument("--up", choices=["y", "z"], help="with humanml3d: the axis its rest pose stands along (default: detected, the head above the ankles)")
+    s.add_argument("--up", choices=["y", "z"], help="with humanml3d: the axis its rest pose stands along (default: the one the head rises along)")
 
 
 def _render_options(s):
