@@ -238,6 +238,27 @@ def test_mirror_puts_each_left_joint_where_the_right_one_was_reflected(path, tmp
 
 
 @EACH
+def test_a_mirrored_skeleton_is_its_own_where_it_is_symmetric(path, tmp_path):
+    """Each OFFSET of the mirrored file is the source's own, or as far from it as the source's
+    left and right differ: no farther than the joint's counterpart's OFFSET is, reflected along
+    whichever coordinate axis takes it nearest (or a joint on the centre line's own, along any
+    axis square to it). On Bandai's skeleton, whose frames are each bone's own, that is within
+    the 0.04 units its legs differ by; the OFFSETs were flipped there (the hips below the root)."""
+    source = load_quiet(path)
+    ops.mirror(path, tmp_path / "m.bvh")
+    out = load_quiet(tmp_path / "m.bvh").skeleton.offsets
+    sk = source.skeleton
+    pair = _counterparts(sk.names)
+    own = sk.offsets
+    theirs = own[pair]
+    nearest = np.min([np.linalg.norm(theirs * np.where(np.arange(3) == a, -1.0, 1.0) - own, axis=1) for a in range(3)], axis=0)
+    nearest[pair == np.arange(len(pair))] = 0.0  # (a centre joint: its own)
+    nearest[sk.parents < 0] = 0.0
+    assert (np.linalg.norm(out - own, axis=1) <= nearest + 1e-9 * np.abs(own).max()).all(), \
+        [(sk.names[j], own[j], out[j]) for j in np.flatnonzero(np.linalg.norm(out - own, axis=1) > nearest + 1e-9)]
+
+
+@EACH
 def test_root_bone_carries_the_path_on_the_floor_under_the_hips(path, tmp_path):
     got = measure_root_bone(path, tmp_path)
     assert got["joints_error"] <= 1e-6 and max(got["root_rise"], got["root_off_floor"], got["root_off_hips"]) <= 1e-9, got

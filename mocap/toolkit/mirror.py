@@ -3,12 +3,15 @@
 The plane of reflection is vertical, through the root's position in frame 0, its normal the
 horizontal part of the hips' left-right line in frame 0 (world ``M = I - 2 n n^T``). Each joint
 takes its counterpart's motion (``mirror_pairs``), so a left joint of the result lies where the
-source's right joint lies, reflected. In the joints' own frames the reflection is ``S``, the
-coordinate axis the hips' line lies nearest at rest: a joint's world rotation ``R`` becomes ``M
-R' S`` of its counterpart's ``R'``, which below a root is the counterpart's channels with the
-rotations about the other two axes and the position along this one negated (OFFSETs the same),
-exact to the bit, and at a root a rotation written as continuous Euler angles. On a symmetric
-skeleton the OFFSETs stay as they were; mirroring twice gives back the clip.
+source's right joint lies, reflected. In the joints' own frames the reflection is ``S``, one a
+joint (``reflection_normals``): along the coordinate axis the hips' line lies nearest at rest, or
+another where the skeleton's frames are each bone's own (Bandai's), so that the mirrored
+skeleton's OFFSETs are its own wherever it is symmetric (its counterparts' reflected by ``S``
+where it is not, so that every joint still lies where it should). A joint's world rotation ``R``
+becomes ``M R' S`` of its counterpart's ``R'``; below a root where ``S`` is a coordinate axis's
+and its parent's, that is the counterpart's channels with the rotations about the other two
+axes negated, exact to the bit, elsewhere a rotation written as continuous Euler angles; a
+translation ``t`` becomes ``S_parent t'``. Mirroring twice gives back the clip.
 """
 
 import numpy as np
@@ -76,7 +79,7 @@ def mirror(motion, mapping=None):
     of its humanoid mapping, ``mapping``: a ``Mapping``, a file or a shipped name, default
     detected), reflected across the vertical plane through the root in frame 0 whose normal is
     the hips' horizontal left-right line in frame 0. The skeleton's OFFSETs are its counterparts'
-    reflected by ``S`` (the same on a symmetric skeleton). Roots need three rotation channels
+    reflected by each joint's ``S`` (its own wherever it is symmetric). Roots need three rotation channels
     and three position channels or none; ``ValueError`` otherwise, or where no mapping fits."""
     from dataclasses import replace
 
@@ -96,15 +99,21 @@ def mirror(motion, mapping=None):
                              f"channels or none (it has {' '.join(sk.channel_names(r)) or 'none'})")
     hips = [body.joint("left_hip"), body.joint("right_hip")]
     rest = rest_pose(motion).fk().positions[0]
-    axis = int(np.argmax(np.abs(rest[hips[0]] - rest[hips[1]])))  # S: the joints' frames reflected along this axis
-    flip = np.ones(sk.n_channels)  # channel signs under S: rotations about the other axes, positions along it
-    flip[sk.rot_cols[(sk.rot_cols >= 0) & (sk.rot_axes != axis)]] = -1.0
-    flip[sk.pos_cols[:, axis][sk.pos_cols[:, axis] >= 0]] = -1.0
+    normals = reflection_normals(sk, pair, int(np.argmax(np.abs(rest[hips[0]] - rest[hips[1]]))))
+    above = normals[np.maximum(sk.parents, 0)]  # each joint's parent's S (a root's own)
+    axis = np.where(np.isin(np.abs(normals), (0.0, 1.0)).all(1), np.argmax(np.abs(normals), axis=1), -1)  # S a coordinate axis's
+    simple = (sk.parents >= 0) & (axis >= 0) & (normals == above).all(1)  # ... and the parent's: the channels' signs flip
     source = np.concatenate([np.arange(sk.channel_start[p], sk.channel_start[p] + sk.channel_count[p]) for p in pair])
-    channels = motion.channels[:, source] * flip
-    offsets = sk.offsets[pair].copy()
-    offsets[:, axis] *= -1.0
+    channels = motion.channels[:, source].copy()
+    flip = sk.rot_cols[simple][(sk.rot_cols[simple] >= 0) & (sk.rot_axes[simple] != axis[simple, None])]
+    channels[:, flip] *= -1.0  # S R' S: the rotations about the other two axes negated
+    offsets = _reflected(sk.offsets[pair], above)
     offsets[roots] = sk.offsets[roots]
+    moved = (sk.parents >= 0) & (sk.pos_cols >= 0).any(1)
+    if motion.n_frames and moved.any():
+        t = _reflected(motion.local_translations[:, pair[moved]], above[moved])
+        j, a = np.nonzero(sk.pos_cols[moved] >= 0)
+        channels[:, sk.pos_cols[moved][j, a]] = t[:, j, a]
     if not motion.n_frames:
         return replace(motion, skeleton=replace(sk, offsets=offsets), channels=channels)
     ends = [body.joint("head"), body.joint("left_ankle"), body.joint("right_ankle")]
@@ -124,7 +133,47 @@ def mirror(motion, mapping=None):
         else:
             offsets[r] = t[0]
     out = replace(motion, skeleton=replace(sk, offsets=offsets), channels=channels)
-    s_quat, n_quat = np.zeros(4), np.concatenate([[0.0], normal])  # S and M as half-turns (their rotation parts)
-    s_quat[1 + axis] = 1.0
-    turned = quat_mul(quat_mul(n_quat, motion.local_rotations[:, pair[roots]]), s_quat)
-    return write_rotations(out, np.arange(motion.n_frames), roots, turned)
+    turned = np.flatnonzero(~simple & (sk.rot_cols >= 0).all(1))  # the roots (M R' S) and the joints whose S is not their parent's (S_parent R' S)
+    half = lambda u: np.concatenate([np.zeros(u.shape[:-1] + (1,)), u], axis=-1)  # noqa: E731  (a reflection's rotation part)
+    before = np.where((sk.parents[turned] < 0)[:, None], normal, above[turned])
+    local = quat_mul(quat_mul(half(before), motion.local_rotations[:, pair[turned]]), half(normals[turned]))
+    return write_rotations(out, np.arange(motion.n_frames), turned, local)
+
+
+def reflection_normals(skeleton, pair, axis):
+    """(J, 3) the unit normal of the reflection ``S`` of each joint's frame: of a coordinate
+    axis, its parent's, and (where its counterpart is itself) its parent's made square to its
+    own children's OFFSETs, the one that takes its counterpart's children's OFFSETs (End Sites'
+    too) nearest onto its own children's, its parent's where that does as well (a root's: along
+    ``axis``, the hips' line at rest); so the mirrored skeleton's OFFSETs are its own wherever
+    it is symmetric. A joint whose children have fewer than three rotation channels, or that has
+    fewer itself, keeps its parent's, and none above one with one or two takes a normal off the
+    axes (such angles only flip sign, about their fixed axes)."""
+    sk = skeleton
+    out = np.zeros((sk.n_joints, 3))
+    some = (sk.rot_cols >= 0).any(1) & ~(sk.rot_cols >= 0).all(1)  # joints with one or two rotation channels ...
+    for j in range(sk.n_joints - 1, 0, -1):  # ... or below them (children come after their parents)
+        some[sk.parents[j]] |= some[j]
+    scale = float(np.abs(sk.offsets).max()) or 1.0
+    for j in range(sk.n_joints):  # (parents come first)
+        first = np.eye(3)[axis] if sk.parents[j] < 0 else out[sk.parents[j]]
+        out[j] = first
+        children = np.flatnonzero(sk.parents == j)
+        kids = children[~sk.end_site[children]]
+        if sk.end_site[j] or not children.size or (sk.rot_cols[j] < 0).any() or (sk.rot_cols[kids] < 0).any():
+            continue
+        mine, theirs = sk.offsets[children], sk.offsets[pair[children]]
+        candidates = [first, *np.eye(3)]
+        if pair[j] == j and not some[j]:  # any S square to the offsets it must keep
+            square = first - mine.T @ np.linalg.lstsq(mine.T, first, rcond=None)[0]
+            if np.linalg.norm(square) > 1e-6:
+                candidates.append(square / np.linalg.norm(square))
+        misses = [float(np.abs(_reflected(theirs, u) - mine).sum()) for u in candidates]
+        out[j] = candidates[0 if misses[0] <= min(misses) + 1e-12 * scale else int(np.argmin(misses))]
+    return out
+
+
+def _reflected(v, normal):
+    """(..., 3) the vectors ``v`` reflected across the planes of unit ``normal`` (..., 3),
+    broadcast: ``v - 2 n (n . v)`` (along a coordinate axis: that component negated, exactly)."""
+    return v - 2.0 * np.sum(v * normal, axis=-1, keepdims=True) * normal
