@@ -95,9 +95,9 @@ def test_at_30_fps_a_cutoff_of_2_5_takes_the_jitter_out(name):
     assert error(back, p, first, height) <= 0.025  # measured 0.013 and 0.022: see the next test
 
 
-@pytest.mark.xfail(strict=True, reason="1.3 % of the height (issue 27's 1 %): on Bandai's skeleton every joint's error starts at "
-                                       "the hips' (0.7 %: the 2.5 Hz low-pass of their path, and the noise under 2.5 Hz of the root's "
-                                       "rotation, a metre of lever below the hips)")
+@pytest.mark.xfail(strict=True, reason="1.3 % of the height (issue 27's 1 %): a 2.5 Hz low-pass takes 0.8 % out of the clean walk itself "
+                                       "(its hips' bob), and the noise under 2.5 Hz, which no 2.5 Hz low-pass takes out, moves it by 1.1 % "
+                                       "on its own (bench/results/toolkit-smooth.md)")
 def test_at_30_fps_with_a_cutoff_of_2_5_the_noisy_clip_comes_back_within_1_percent():
     clean = corpus("bandai1_walk_normal_001.bvh")
     p, first, _, height, _ = body(clean)

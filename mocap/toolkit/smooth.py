@@ -107,8 +107,7 @@ def smooth(motion, *, cutoff=None, method="butterworth", mapping=None, up=None):
     skate (units per second) in the source, filtered, and where it was ``planted`` (put back),
     after (``pivot_skate_after``)."""
     from mocap.edit import PlantFeet
-    from mocap.edit.contacts import horizontal_speed
-    from mocap.edit.feet import foot_contacts, leg_length, toe_joint
+    from mocap.edit.feet import foot_contacts, leg_length
     from mocap.edit.pose import reference_pose
     from mocap.edit.tasks import blend_frames
     from mocap.humanoid import EFFECTORS, humanoid
@@ -155,9 +154,7 @@ def smooth(motion, *, cutoff=None, method="butterworth", mapping=None, up=None):
         contact = np.zeros(n, bool)
         for take in (source, quiet):
             contact |= np.any(foot_contacts(replace(task, reference=take), body, foot, filtered, up, leg, ft, first, n)[1], axis=0)
-        points = [body.effector(foot), toe_joint(body, foot)]
-        skate = [float(np.min([horizontal_speed(p[:, k], up, ft) for k in points if k >= 0], axis=0)[contact].mean())
-                 if contact.any() else 0.0 for p in (source, filtered)]
+        skate = [_pivot_skate(p, body, foot, up, ft, contact) for p in (source, filtered)]
         report["feet"][EFFECTORS[foot]] = {"n_contact_frames": int(contact.sum()), "pivot_skate_source": skate[0],
                                            "pivot_skate_filtered": skate[1], "planted": skate[1] > REPLANT * skate[0]}
         if report["feet"][EFFECTORS[foot]]["planted"]:
@@ -167,10 +164,20 @@ def smooth(motion, *, cutoff=None, method="butterworth", mapping=None, up=None):
     planted = _feet_put_back(smoothed, motion, pose, body, planting, blend_frames(task, ft), first)
     after = planted.fk().positions
     for foot, contact in planting.items():
-        points = [body.effector(foot), toe_joint(body, foot)]
-        report["feet"][EFFECTORS[foot]]["pivot_skate_after"] = float(
-            np.min([horizontal_speed(after[:, k], up, ft) for k in points if k >= 0], axis=0)[contact].mean())
+        report["feet"][EFFECTORS[foot]]["pivot_skate_after"] = _pivot_skate(after, body, foot, up, ft, contact)
     return planted, report
+
+
+def _pivot_skate(positions, body, foot, up, frame_time, contact):
+    """Units a second: the mean over ``contact`` (F,) of the slower of ``foot``'s heel and toe
+    across the ground in ``positions`` (F, J, 3) (0 without contacts)."""
+    from mocap.edit.contacts import horizontal_speed
+    from mocap.edit.feet import toe_joint
+
+    if not contact.any():
+        return 0.0
+    points = [k for k in (body.effector(foot), toe_joint(body, foot)) if k >= 0]
+    return float(np.min([horizontal_speed(positions[:, k], up, frame_time) for k in points], axis=0)[contact].mean())
 
 
 def _feet_put_back(smoothed, motion, pose, body, contacts, blend, first):
