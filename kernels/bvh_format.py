@@ -8,13 +8,17 @@ and at most 3 zeros behind it (``0.0001``, ``-1234.5``), else ``d.ddde+XX`` (``1
 ``1.5e+16``, ``5e-324``); ``nan``, ``inf``, ``-inf``. Integral values lose ``repr``'s ``.0``
 (``1``, ``-0``, ``1e+16`` stays), the BVH writer's spelling.
 
-Most values of motion capture have a few decimals: ``few_decimals`` finds theirs with one multiply
-and one division; Ryu does the others. The 128-bit products Ryu needs are LLVM's (``mul_shift``).
+Most values of motion capture have a few decimals: those with at most six and between 1e-4 and
+1e8 are written by ``_put_micros`` (one multiply and one division to prove it, the digits eight at a
+time in a uint64, stored with one unaligned write, ``store8``); ``few_decimals`` finds the digits of
+the other short ones the same way, Ryu does the rest. The 128-bit products Ryu needs are LLVM's
+(``mul_shift``).
 """
 
 import numpy as np
 from llvmlite import ir
 from numba import types
+from numba.cpython.unsafe.numbers import leading_zeros as _ctlz
 from numba.extending import intrinsic, overload
 
 from .jit import exact_kernel, prange
@@ -49,7 +53,10 @@ _TEN = np.uint64(10)
 _HUNDRED = np.uint64(100)
 _MANTISSA = np.uint64((1 << 52) - 1)
 # Divisors as constants: a division by one compiles to a multiply (by an array's element, to a divide).
-_E4, _E8, _E9, _E16 = np.uint64(10**4), np.uint64(10**8), np.uint64(10**9), np.uint64(10**16)
+_E4, _E6, _E8, _E9, _E16 = (np.uint64(10**k) for k in (4, 6, 8, 9, 16))
+_ASCII_ZEROS = np.uint64(0x3030303030303030)  # b"00000000"
+_U8, _U10, _U16, _U20, _U32, _U103, _U10486 = (np.uint64(k) for k in (8, 10, 16, 20, 32, 103, 10486))
+_LOW7_2X32, _LOW4_4X16 = np.uint64(0x7F0000007F), np.uint64(0x000F000F000F000F)
 
 
 def mul_shift(m, lo_mul, hi_mul, j):
@@ -71,6 +78,37 @@ def _mul_shift_128(typingctx, m, lo_mul, hi_mul, j):
 @overload(mul_shift, jit_options={"cache": True, "nogil": True})
 def _mul_shift(m, lo_mul, hi_mul, j):
     return lambda m, lo_mul, hi_mul, j: _mul_shift_128(m, lo_mul, hi_mul, j)
+
+
+def store8(buf, p, word):
+    """The 8 bytes of the uint64 ``word``, least significant first, at ``buf[p:p + 8]`` (uint8).
+    Compiled, one unaligned store."""
+    buf[p:p + 8] = np.frombuffer(np.array(word, "<u8").tobytes(), np.uint8)
+
+
+@intrinsic
+def _store8_unaligned(typingctx, buf, p, word):
+    def codegen(context, builder, signature, args):
+        data = context.make_array(signature.args[0])(context, builder, args[0]).data
+        builder.store(args[2], builder.bitcast(builder.gep(data, [args[1]]), ir.IntType(64).as_pointer()), align=1)
+        return context.get_dummy_value()
+
+    return types.void(buf, types.int64, types.uint64), codegen
+
+
+@overload(store8, jit_options={"cache": True, "nogil": True})
+def _store8(buf, p, word):
+    return lambda buf, p, word: _store8_unaligned(buf, p, word)
+
+
+def leading_zeros(v):
+    """Leading zero bits of the uint64 ``v`` (64 for 0). Compiled, one ``lzcnt``."""
+    return 64 - int(v).bit_length()
+
+
+@overload(leading_zeros, jit_options={"cache": True, "nogil": True})
+def _leading_zeros(v):
+    return lambda v: np.int64(_ctlz(v))
 
 
 @exact_kernel
@@ -225,6 +263,43 @@ def _put_digits(buf, p, v, n):
 
 
 @exact_kernel(inline=True)
+def _eight_digits(n):
+    """The 8 decimal digits of ``n`` (uint64 < 10**8, leading zeros included) one a byte of a uint64,
+    the first in the lowest byte (as they go in memory), not yet ASCII: SWAR, no division."""
+    merged = n // _E4 | (n % _E4) << _U32  # two 32-bit lanes of 4 digits
+    high = ((merged * _U10486) >> _U20) & _LOW7_2X32  # each lane // 100
+    pairs = ((merged - _HUNDRED * high) << _U16) + high  # four 16-bit lanes of 2 digits
+    tens = ((pairs * _U103) >> _U10) & _LOW4_4X16  # each lane // 10
+    return tens + ((pairs - _TEN * tens) << _U8)
+
+
+@exact_kernel(inline=True)
+def _put_micros(buf, p, x):
+    """The text of ``x`` (> 0) at ``buf[p:]`` (at most 17 bytes; 18 written) when it has at most
+    six decimals and ``1e-4 <= x < 1e8``: the position after it, else -1 (then nothing that counts
+    is written). ``n = round(x * 10**6)`` is then the only multiple of ``10**-6`` that can read
+    back to ``x`` (its ulp is below 5e-7), and its text the shortest if it does (``n / 10**6 == x``,
+    one correctly rounded division of exact operands); ``repr`` writes such values positionally."""
+    y = np.rint(x * 1e6)
+    if not (100.0 <= y < 1e14) or y / 1e6 != x:
+        return -1
+    n = np.uint64(y)
+    whole = n // _E6
+    fraction = n - whole * _E6
+    k = 1
+    for t in range(1, 8):
+        k += whole >= _POW10[t]
+    store8(buf, p, (_eight_digits(whole) >> np.uint64(8 * (8 - k))) + _ASCII_ZEROS)
+    p += k
+    if fraction == _ZERO:
+        return p
+    buf[p] = 46
+    decimals = _eight_digits(fraction * _HUNDRED)
+    store8(buf, p + 1, decimals + _ASCII_ZEROS)
+    return p + 9 - leading_zeros(decimals) // 8
+
+
+@exact_kernel(inline=True)
 def put_value(buf, p, value, bits):
     """The text of ``value`` (float64; ``bits``: its IEEE bits, uint64) at ``buf[p:]`` (at most
     24 bytes); the position after it."""
@@ -244,6 +319,9 @@ def put_value(buf, p, value, bits):
     if exponent == 0 and mantissa == _ZERO:
         buf[p] = 48
         return p + 1
+    end = _put_micros(buf, p, abs(value))
+    if end >= 0:
+        return end
     digits, power = few_decimals(abs(value), exponent)
     if digits == _ZERO:
         digits, power = shortest(mantissa, exponent)
