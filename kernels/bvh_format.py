@@ -8,8 +8,8 @@ and at most 3 zeros behind it (``0.0001``, ``-1234.5``), else ``d.ddde+XX`` (``1
 ``1.5e+16``, ``5e-324``); ``nan``, ``inf``, ``-inf``. Integral values lose ``repr``'s ``.0``
 (``1``, ``-0``, ``1e+16`` stays), the BVH writer's spelling.
 
-Most values of motion capture have a few decimals: those with at most six and between 1e-4 and
-1e8 are written by ``_put_micros`` (one multiply and one division to prove it, the digits eight at a
+Most values of motion capture have a few decimals: those with at most eight and between 1e-4 and
+2**25 are written by ``_put_eight_decimals`` (one multiply and one division to prove it, the digits eight at a
 time in a uint64, stored with one unaligned write, ``store8``); ``few_decimals`` finds the digits of
 the other short ones the same way, Ryu does the rest. The 128-bit products Ryu needs are LLVM's
 (``mul_shift``).
@@ -53,7 +53,7 @@ _TEN = np.uint64(10)
 _HUNDRED = np.uint64(100)
 _MANTISSA = np.uint64((1 << 52) - 1)
 # Divisors as constants: a division by one compiles to a multiply (by an array's element, to a divide).
-_E4, _E6, _E8, _E9, _E16 = (np.uint64(10**k) for k in (4, 6, 8, 9, 16))
+_E4, _E8, _E9, _E16 = np.uint64(10**4), np.uint64(10**8), np.uint64(10**9), np.uint64(10**16)
 _ASCII_ZEROS = np.uint64(0x3030303030303030)  # b"00000000"
 _U8, _U10, _U16, _U20, _U32, _U103, _U10486 = (np.uint64(k) for k in (8, 10, 16, 20, 32, 103, 10486))
 _LOW7_2X32, _LOW4_4X16 = np.uint64(0x7F0000007F), np.uint64(0x000F000F000F000F)
@@ -274,18 +274,21 @@ def _eight_digits(n):
 
 
 @exact_kernel(inline=True)
-def _put_micros(buf, p, x):
+def _put_eight_decimals(buf, p, x):
     """The text of ``x`` (> 0) at ``buf[p:]`` (at most 17 bytes; 18 written) when it has at most
-    six decimals and ``1e-4 <= x < 1e8``: the position after it, else -1 (then nothing that counts
-    is written). ``n = round(x * 10**6)`` is then the only multiple of ``10**-6`` that can read
-    back to ``x`` (its ulp is below 5e-7), and its text the shortest if it does (``n / 10**6 == x``,
-    one correctly rounded division of exact operands); ``repr`` writes such values positionally."""
-    y = np.rint(x * 1e6)
-    if not (100.0 <= y < 1e14) or y / 1e6 != x:
+    eight decimals and ``1e-4 <= x < 2**25``: the position after it, else -1 (then nothing that
+    counts is written). ``n = round(x * 10**8)`` is then the only multiple of ``10**-8`` that can
+    read back to ``x`` (its ulp is below 4e-9), and its text the shortest if it does
+    (``n / 10**8 == x``, one correctly rounded division of exact operands); ``repr`` writes such
+    values positionally."""
+    if not (1e-4 <= x < 33554432.0):
+        return -1
+    y = np.rint(x * 1e8)
+    if y / 1e8 != x:
         return -1
     n = np.uint64(y)
-    whole = n // _E6
-    fraction = n - whole * _E6
+    whole = n // _E8
+    fraction = n - whole * _E8
     k = 1
     for t in range(1, 8):
         k += whole >= _POW10[t]
@@ -294,7 +297,7 @@ def _put_micros(buf, p, x):
     if fraction == _ZERO:
         return p
     buf[p] = 46
-    decimals = _eight_digits(fraction * _HUNDRED)
+    decimals = _eight_digits(fraction)
     store8(buf, p + 1, decimals + _ASCII_ZEROS)
     return p + 9 - leading_zeros(decimals) // 8
 
@@ -319,7 +322,7 @@ def put_value(buf, p, value, bits):
     if exponent == 0 and mantissa == _ZERO:
         buf[p] = 48
         return p + 1
-    end = _put_micros(buf, p, abs(value))
+    end = _put_eight_decimals(buf, p, abs(value))
     if end >= 0:
         return end
     digits, power = few_decimals(abs(value), exponent)
