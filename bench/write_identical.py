@@ -2,7 +2,9 @@
 
 ``mocap convert`` of every clip (bundled, ``tests/data/``, ``../shared/data/bvh`` when present), ``mocap
 edit --plant-feet`` of four, the README's example edit script and two retargets, each run with this
-checkout and with ``REV`` (default: main before the writer's kernel, issue 28); prints a line each.
+checkout and with ``REV`` (default: ``reference.WRITE_BEFORE``, main before the writer's eight-digit
+fast path; ``ba6a639``, main before the writer's kernel, no longer runs today's example edit script);
+prints a line each.
 """
 
 import filecmp
@@ -11,9 +13,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from bench.reference import ROOT, export
-
-BEFORE = "ba6a639"  # main before the writer's kernel (issue 28)
+from bench.reference import ROOT, WRITE_BEFORE, export
 RUN = ("import sys; sys.path.insert(0, sys.argv[1]); import mocap; assert mocap.__file__.startswith(sys.argv[1]); "
        "from mocap.cli import main; sys.exit(main(sys.argv[2:]))")
 SHARED = ROOT.parent / "shared" / "data" / "bvh"
@@ -34,7 +34,7 @@ def jobs(example):
     return out
 
 
-def main(rev=BEFORE):
+def main(rev=WRITE_BEFORE):
     tmp = Path(tempfile.mkdtemp())
     example = tmp / "example.toml"
     example.write_text(subprocess.run([sys.executable, "-c", RUN, str(ROOT), "edit", "--example"], capture_output=True, text=True,

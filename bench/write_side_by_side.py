@@ -1,9 +1,9 @@
 """BVH writing side by side: the frame rows' text as ``mocap.save`` makes it (``bvh_writer._row_blocks``,
 written to /dev/null) with this checkout's ``kernels.bvh_format`` and with ``reference.WRITE_BEFORE``'s,
-in turns in one process, best of ROUNDS each: wall time on 1 and 2 threads, and process CPU time on 1
-thread (a core's speed, which the other jobs of a shared machine disturb less); inputs: the bundled walk
-tiled to ~100 MB of text (``bench.conftest.tiled_walk``) and the real clips named in CLIPS that are
-present. The texts are checked byte-identical first.
+in turns in one process, best of ROUNDS each (5 x ROUNDS for the clips of under 3 MB): wall time on 1
+and 2 threads, and process CPU time on 1 thread (a core's speed, which the other jobs of a shared
+machine disturb less). Inputs: the bundled walk tiled to ~100 MB of text (``bench.conftest.tiled_walk``)
+and those of the real clips in CLIPS that are present. The texts are checked byte-identical first.
 
     .venv/bin/python -m bench.write_side_by_side [ROUNDS]
 """
@@ -57,7 +57,8 @@ def main(rounds=5):
             calls = {who: lambda k=k: write(channels, sink, k) for who, k in kernels.items()}
             for n_threads, clock in ((1, "wall"), (1, "cpu"), (2, "wall")):
                 numba.set_num_threads(n_threads)
-                best = reference.best_of(calls, rounds, time.perf_counter if clock == "wall" else time.process_time)
+                best = reference.best_of(calls, rounds if size > 10e6 else 5 * rounds,
+                                         time.perf_counter if clock == "wall" else time.process_time)
                 rate = {who: size / s / 1e6 for who, s in best.items()}
                 print(f"| {name} | {size / 1e6:.1f} | {n_threads} | {clock} | {rate['before']:.0f} | {rate['here']:.0f} "
                       f"| {rate['here'] / rate['before']:.2f} |", flush=True)
