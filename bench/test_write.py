@@ -7,7 +7,7 @@ import os
 import pytest
 
 from bench.conftest import tiled_walk, _walk
-from mocap.bvh_writer import ROWS, _row_blocks
+from mocap.bvh_writer import _row_blocks
 
 
 def python_rows(channels):
@@ -20,9 +20,9 @@ def python_rows(channels):
     return out.getvalue()
 
 
-def write_python(channels, f):
-    for a in range(0, len(channels), ROWS):
-        f.write(python_rows(channels[a:a + ROWS]).encode("ascii"))
+def write_python(channels, f, rows=4096):
+    for a in range(0, len(channels), rows):
+        f.write(python_rows(channels[a:a + rows]).encode("ascii"))
 
 
 def write_kernel(channels, f):

@@ -368,6 +368,17 @@ def put_value(buf, p, value, bits):
     return p + 4
 
 
+@exact_kernel
+def count_outside(values, limit):
+    """How many of ``values`` (R, C) float64 are NaN or beyond ``+-limit`` (the writer's refusals),
+    in one pass."""
+    count = 0
+    for r in range(values.shape[0]):
+        for c in range(values.shape[1]):
+            count += not abs(values[r, c]) <= limit
+    return count
+
+
 @exact_kernel(parallel=True)
 def format_rows(out, ends, values, rows_per_block):
     """BVH frame rows: ``values (R, C)`` float64, C-contiguous, as text, values

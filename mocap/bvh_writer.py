@@ -12,7 +12,6 @@ import numpy as np
 from mocap.bvh_reader import LIMIT
 from mocap.files import atomic_write, check_not_input
 
-ROWS = 4096  # frame rows checked at a time
 BLOCK_VALUES = 8192  # values a row block holds about (a parallel task)
 BLOCKS = 32  # row blocks formatted and written at a time
 MAX_INDENT = 32  # tabs at most: deeper levels are not indented further (the text stays linear in the depth)
@@ -86,8 +85,10 @@ def save(motion, path, overwrite_input=False, allow_nan=False):
     write values the reader would refuse (NaN, infinite, beyond ``+-LIMIT``)."""
     check_not_input(path, [motion.source], overwrite_input)
     if not allow_nan:
+        from mocap.kernels.bvh_format import count_outside
+
         for what, values in (("channel", motion.channels), ("OFFSET", motion.skeleton.offsets)):
-            bad = sum(int(np.count_nonzero(~(np.abs(values[a:a + ROWS]) <= LIMIT))) for a in range(0, len(values), ROWS))
+            bad = count_outside(values, LIMIT)
             if bad:
                 raise ValueError(f"cannot write {path}: {bad:,} {what} values are NaN, infinite or beyond "
                                  f"+-{LIMIT:g} (allow_nan=True writes them; on the command line, mocap convert --allow-nan)")
