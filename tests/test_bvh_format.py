@@ -65,3 +65,10 @@ def test_rows_are_space_separated_lines_in_blocks():
     ends = np.empty(2, np.int64)
     bvh_format.format_rows(out, ends, np.empty((2, 0)), 1)  # no channels: empty lines
     assert list(ends) == [1, 1] and out[:, 0].tolist() == [10, 10]
+
+
+def test_count_outside_counts_nan_infinite_and_beyond_the_limit():
+    values = np.array([[0.0, -1e12, 1e12, np.nextafter(1e12, np.inf)], [np.nan, -np.inf, np.inf, -2e12]])
+    assert bvh_format.count_outside(values, 1e12) == 5
+    assert bvh_format.count_outside(values[:, ::2], 1e12) == 2  # a strided view
+    assert bvh_format.count_outside(np.empty((0, 3)), 1e12) == 0
