@@ -25,13 +25,16 @@ axis is detected from the source's body). Feet are then planted with the editing
 (``mocap.edit.PlantFeet``) to remove the skate new proportions bring: each held foot goes as the
 source's does, its heel and toe paths mapped as the pelvis's (the source's own slide kept, not
 frozen, so that a round trip comes home). Where the spine or neck has two free segments between
-matched joints (``direction``), they bend as composed, so their FABRIK bend does not flip.
+matched joints (``direction``), they bend as composed, so their FABRIK bend does not flip; where
+the source's span there is one rigid bone (PyMO's chest on its hips), the free joints bend as the
+target skeleton's own capture bends them for the span's turn (``_bend_as_captured``).
 """
 
 import time
 from dataclasses import replace
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from mocap.kernels.pose import write_nearest_euler
 from mocap.kernels.retarget import compose
@@ -53,6 +56,7 @@ from mocap.rotations import cross, matrix_to_quat, quat_conj, quat_mul, quat_rot
 REST_AGREES_DEG = 1.0  # rest poses whose bone and body axes agree this well are taken to be the same pose
 ANGLE_DECIMALS = 4  # decimals of a degree a computed rotation channel is written with (CMU's captures' own)
 POSITION_SHARE = 1e-5  # of the leg: the finest step a computed position channel is written with
+BEND_FRAMES = 10  # the fewest frames (past a reference pose) of a target capture its free spine is fitted over
 SAME = 1e-12  # local rotations this close (1 - |q . q'|) to the source joint's are its own: its channels are copied
 SEGMENTS = {  # name -> (upper role, lower role) per side, or the trunk's
     "upper_arm": ("shoulder", "elbow"), "forearm": ("elbow", "wrist"), "thigh": ("hip", "knee"), "shin": ("knee", "ankle"),
@@ -270,8 +274,13 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
             np.ascontiguousarray(rest_local))
     out, copied = _write(source, target, local, source_of)
     as_copied = out.channels.copy()
+    start = 1 if reference_pose(source) else 0  # (a reference pose is not motion)
     for chain, (top, bottom) in zip(TRUNK, (("pelvis", "chest"), ("chest", "head"))):
-        if controls.chain_modes[chain] == "direction":
+        if controls.chain_modes[chain] != "direction":
+            continue
+        if _rigid(src_body, top, bottom):  # (the source's span tells nothing of a bend: the target's capture does)
+            out = _bend_as_captured(out, target, dst_body, top, bottom, world, source_of, start)
+        else:
             out = _match_span(out, src, src_body, dst_body, rest, top, bottom, world[:, dst_body.joint(bottom)], source_of)
     out, ratio, place, levels = _place_pelvis(out, target, src, src_body, dst_body, rest, src_rest, up, source.frame_time,
                                               controls.pelvis_scale)
@@ -287,7 +296,6 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
               "joint_angle_difference_deg": joint_angle_differences(source, out, same_pose, point), "at_rest": at_rest,
               "settings": {"pelvis_scale": controls.pelvis_scale, "chain_modes": controls.chain_modes,
                            "goal_blend": controls.goal_blend, "plant_feet": controls.plant_feet}}
-    start = 1 if reference_pose(source) else 0  # (a reference pose is not motion)
     slides = {f: np.stack([place(src.positions[:, j]) for j in _heel_and_toe(src_body, f)])
               for f in controls.planted()}  # planted feet keep the source's own slide, mapped as its pelvis: a round trip comes home
     tasks = [PlantFeet(feet=controls.planted(), start=start, paths=slides)] if controls.planted() else []
@@ -477,6 +485,51 @@ def _match_span(motion, src, src_body, dst_body, rest, top, bottom, turned, sour
     parent = motion.fk(joints=[int(chain[-2])])
     local = quat_mul(quat_conj(parent.rotations[:, -1]), turned)
     return write_rotations(motion, np.arange(motion.n_frames), chain[-1:], np.ascontiguousarray(local[:, None]))
+
+
+def _rigid(body, top, bottom):
+    """Whether ``bottom`` hangs from ``top`` by fixed OFFSETs only (PyMO's chest from its hips):
+    no joint between or at ``bottom`` moves it in ``top``'s frame."""
+    sk, chain = body.skeleton, body.path(top, bottom)
+    return bool((sk.rot_cols[chain[1:-1]] < 0).all() and (sk.pos_cols[chain[1:]] < 0).all())
+
+
+def _rotvec(q):
+    return Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_rotvec().reshape(q.shape[:-1] + (3,))
+
+
+def _bend_as_captured(motion, capture, dst_body, top, bottom, world, source_of, start):
+    """Where the joints between ``top`` and ``bottom`` (the spine, the neck) all lack a
+    counterpart and the source's span between them is rigid, bend them as the target skeleton's
+    own ``capture`` does for the span's turn: over its frames (past a reference pose, at least
+    ``BEND_FRAMES``) each joint's rotation vector fitted as an affine function of the span's
+    turn's (``top`` to ``bottom``, world rotations ``world`` (N, J, 4)), ``bottom`` then given back
+    its world rotation; the source's frames before ``start`` (its reference pose) take the
+    capture's first row (the target's reference pose). CMU's walk flexes its lower back 14
+    degrees and straightens above, the chest turning little: spread along the spine, that bend
+    is lost on a round trip through PyMO's skeleton (its chest fixed to its hips), fitted it
+    comes home. Returns ``motion`` as it is where the capture is too short."""
+    chain = dst_body.path(top, bottom)
+    sk = motion.skeleton
+    free = chain[1:-1][(sk.rot_cols[chain[1:-1]] >= 0).all(1)]
+    if chain.size < 3 or (source_of[chain[1:-1]] >= 0).any() or not free.size or capture.n_frames <= BEND_FRAMES:
+        return motion
+    frames = capture[1:] if reference_pose(capture) else capture
+
+    def turns(rotations):  # the span's turn (F, 3) as a rotation vector, with a column of ones
+        v = _rotvec(quat_mul(quat_conj(rotations[:, chain[0]]), rotations[:, chain[-1]]))
+        return np.c_[v, np.ones(len(v))]
+
+    local = frames.local_rotations[:, free]
+    fit = np.linalg.lstsq(turns(frames.fk().rotations), _rotvec(local).reshape(len(local), -1), rcond=None)[0]
+    bend = Rotation.from_rotvec((turns(world) @ fit).reshape(-1, 3)).as_quat(scalar_first=True).reshape(len(world), free.size, 4)
+    bend[:start] = capture.local_rotations[:1, free]
+    above = world[:, chain[0]]
+    for k in range(free.size):
+        above = quat_mul(above, bend[:, k])
+    last = quat_mul(quat_conj(above), world[:, chain[-1]])
+    local = np.ascontiguousarray(np.concatenate([bend, last[:, None]], axis=1))
+    return write_rotations(motion, np.arange(motion.n_frames), np.r_[free, chain[-1]], local)
 
 
 def _mapped_below(skeleton, mapped):

@@ -18,7 +18,9 @@ the command line's options and the keyword arguments of ``mocap.retarget.retarge
     chain's ends has a counterpart, those joints bend (FABRIK) so that the chain's end lies from
     its start in the source's direction at the target chain's own span, the end keeping its world
     orientation (Unreal's Match Chain): the chest points from the pelvis as the source's does
-    however either skeleton splits its spine.
+    however either skeleton splits its spine. Where the source's chain is one rigid bone (PyMO's
+    chest fixed to its hips: its direction tells nothing of a bend), those joints instead bend as
+    the target skeleton's own capture (``--to REF``'s frames) bends them for the chain's turn.
 
   Defaults: ``direction`` for the spine and neck, ``interpolated`` for the limbs.
 - ``goal_blend``: ``{effector: share}`` over ``GOALS``, 0 to 1 (default 0): IK goals for the

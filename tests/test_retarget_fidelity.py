@@ -6,7 +6,8 @@ shares no code with the solver), not the retarget report.
 - across conventions (CMU, Bandai, Mixamo names, PyMO/Mova, BioVision-style) every joint the two
   skeletons share turns in world space as the source's does, head, hands and toes included;
 - a round trip comes home: orientations within 2 degrees, joints within 1 % of the body's height
-  (not through a skeleton whose chest hangs rigidly from its hips: ``BOUND``).
+  without planting, through PyMO's skeleton too (its chest fixed to its hips: the walk's spine
+  comes back bent as the walk's own frames bend it); with planting within ``PLANTED``.
 """
 
 import numpy as np
@@ -106,17 +107,12 @@ def _target(name):
 
 
 TARGETS = [pytest.param("bandai", marks=needs_bandai), "mixamo", "pymo", "assimp", "cmu-max"]
-# PyMO/Mova's chest joint hangs from the hips by a fixed offset, with no joint between to bend:
-# with hips and chest both turned as the source's, the chest's place relative to the hips cannot
-# follow the walk's spine bend there and back (measured 5.8 % of the height at worst). Every
-# shared joint's orientation still comes home within 2 degrees.
-BOUND = {"pymo": 0.06}
 # With planting (issue 26) each foot is held on the source's own slide mapped as its pelvis's path,
 # and the retargeted T-pose of frame 0 is a reference pose on the way back; what planting still
-# changes (easing onto and off each hold, the legs it re-solves) leaves, through Bandai, 3.2 % of
-# the height (a knee, leaving the first contact) and 7.2 degrees (the thighs); through PyMO 5.8 %
-# and 12 degrees. Measured: bench/results/retarget-round-trips.md.
-PLANTED = {"bandai": (0.035, 7.5), "pymo": (0.06, 12.5)}
+# changes (a stance knee held straight by the source is bent by the hold and stays bent on the way
+# back) leaves, through Bandai, 2.9 % of the height (a knee) and 6.7 degrees (the thighs); through
+# PyMO 5.1 % and 11.7 degrees. Measured: bench/results/retarget-round-trips.md.
+PLANTED = {"bandai": (0.03, 7.0), "pymo": (0.055, 12.0)}
 
 
 def _shared_roles(a, b):
@@ -156,14 +152,14 @@ def test_a_round_trip_comes_home(name, plant, tmp_path):
     p0, _, w0 = mm.fk_full(walk)
     p1, _, w1 = mm.fk_full(back)
     a, _, roles = _shared_roles(walk, there)
-    far, turned = PLANTED[name] if plant else (BOUND.get(name, 0.01), 2.0)
+    far, turned = PLANTED[name] if plant else (0.01, 2.0)
     error = _angle(w0[:, a], w1[:, a]).max(0)
     assert error.max() < turned, dict(zip(roles, error.round(2)))
     up = mm.up_axis(p0[1:], walk.skeleton.names)[0]
     height = np.median(p0[1:, :, up].max(1) - p0[1:, :, up].min(1))
     moved = np.linalg.norm(p0[:, a] - p1[:, a], axis=-1) / height
     assert moved.max() < far, dict(zip(roles, moved.max(0).round(4)))
-    assert moved[0].max() < BOUND.get(name, 0.01), dict(zip(roles, moved[0].round(4)))  # the T-pose: a reference pose both ways
+    assert moved[0].max() < 0.01, dict(zip(roles, moved[0].round(4)))  # the T-pose: a reference pose both ways
 
 
 def test_a_retargeted_reference_pose_is_one_on_the_way_back():
