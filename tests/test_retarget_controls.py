@@ -94,6 +94,59 @@ def test_chain_modes_transfer_the_spine_as_documented(walk, tmp_path):
         assert np.degrees(2.0 * np.arccos(np.clip(np.abs(np.sum(turn * turn_s, -1)), 0.0, 1.0))).max() < 0.01, mode
 
 
+def _twisted(path, out):
+    """The clip at ``path`` written again (to ``out``) with a joint ``LeftForeArmTwist`` half way
+    down the left forearm (its rotations zero, the hand's OFFSET halved): a joint without a
+    counterpart inside a limb, as rigs with forearm twist joints have."""
+    lines = path.read_text().splitlines()
+    hand = next(i for i, line in enumerate(lines) if line.split() == ["JOINT", "LeftHand"])
+    depth, end = 0, hand + 1
+    while True:
+        depth += lines[end].count("{") - lines[end].count("}")
+        if depth == 0:
+            break
+        end += 1
+    offset = lines[hand + 2].split()
+    assert offset[0] == "OFFSET"
+    half = "OFFSET " + " ".join(repr(float(v) / 2) for v in offset[1:])
+    column = sum(int(line.split()[1]) for line in lines[:hand] if line.split()[:1] == ["CHANNELS"])
+    block = lines[hand:hand + 2] + [half] + lines[hand + 3:end + 1]
+    twist = ["JOINT LeftForeArmTwist", "{", half, "CHANNELS 3 Zrotation Yrotation Xrotation", *block, "}"]
+    motion = lines.index("MOTION")
+    rows = [" ".join(v[:column] + ["0", "0", "0"] + v[column:]) for v in (line.split() for line in lines[motion + 3:] if line.strip())]
+    out.write_text("\n".join(lines[:hand] + twist + lines[end + 1:motion + 3] + rows) + "\n")
+    return out
+
+
+def _turn_deg(a, b):
+    """Degrees (F,) between world rotations (F, 4) ``a`` and ``b`` (scalar-last)."""
+    return np.degrees(2.0 * np.arccos(np.clip(np.abs(np.sum(a * b, -1)), 0.0, 1.0)))
+
+
+@pytest.mark.parametrize("mode", ["one_to_one", "interpolated"])
+def test_chain_modes_transfer_a_limb_as_documented(walk, mode, tmp_path):
+    """A forearm with a twist joint half way down it (``_twisted``): one_to_one, the twist joint
+    keeps its rest pose under the elbow; interpolated (the default), it takes half the turn from
+    the elbow to the wrist (its share of the forearm's length). Elbow and wrist turn in world
+    space as the source's do in both."""
+    target = load_quiet(_twisted(sample_path(), tmp_path / "twisted.bvh"))
+    out = _written(retarget(walk, target, plant_feet=False, chain_modes={"left_arm": mode})[0], tmp_path, mode)
+    names = list(out.skeleton.names)
+    elbow, twist, wrist = (names.index(n) for n in ("LeftForeArm", "LeftForeArmTwist", "LeftHand"))
+    _, _, world = mm.fk_full(out)
+    _, _, ws = mm.fk_full(walk)
+    source = list(walk.skeleton.names)
+    for j in (elbow, wrist):
+        assert _turn_deg(world[:, j], ws[:, source.index(names[j])]).max() < 0.01, names[j]
+    whole, upper, lower = (_turn_deg(world[:, a], world[:, b]) for a, b in ((elbow, wrist), (elbow, twist), (twist, wrist)))
+    assert whole.max() > 10.0  # (the wrist turns against the elbow)
+    if mode == "one_to_one":
+        assert upper.max() < 0.01 and np.abs(lower - whole).max() < 0.01
+    else:
+        np.testing.assert_allclose(upper, whole / 2, atol=0.01)
+        np.testing.assert_allclose(lower, whole / 2, atol=0.01)
+
+
 LONGER = {"left_hand": {"upper_arm": 1.25, "forearm": 1.25}, "right_foot": {"thigh": 1.3}}  # where the source's reach lies within the target's
 
 
