@@ -21,10 +21,10 @@ them; other unmatched joints (fingers) keep their rest pose under their parent, 
 lists them. The pelvis travels the source's path scaled about the source's floor by the ratio of
 leg lengths, lifted so that the target's soles (End Sites included) rest in the source's contacts
 where the target skeleton's own capture has them in its contacts, in the target's units (the up
-axis is detected from the source's body). Feet are then planted with the editing kernels
-(``mocap.edit.PlantFeet``) to remove the skate new proportions bring: each held foot goes as the
-source's does, its heel and toe paths mapped as the pelvis's (the source's own slide kept, not
-frozen, so that a round trip comes home). Where the spine or neck has two free segments between
+axis is detected from the source's body). Feet are then planted to remove the skate new
+proportions bring (``mocap.retarget_feet``: each ankle reaches a goal that keeps the source's
+leg extension and, in the source's contacts, the source's own slide, mapped as the pelvis's
+path; a round trip gives the feet back). Where the spine or neck has two free segments between
 matched joints (``direction``), they bend as composed, so their FABRIK bend does not flip; where
 the source's span there is one rigid bone (PyMO's chest on its hips), the free joints bend as the
 target skeleton's own capture bends them for the span's turn (``_bend_as_captured``).
@@ -39,17 +39,18 @@ from scipy.spatial.transform import Rotation
 from mocap.kernels.pose import write_nearest_euler
 from mocap.kernels.retarget import compose
 from mocap.kernels.rotations import euler_to_quat
-from mocap.edit import PlantFeet, Reach, edit
+from mocap.edit import Reach, edit
 from mocap.arrays import percentile
 from mocap.edit.contacts import point_contacts
 from mocap.edit.pose import reference_pose
-from mocap.edit.feet import foot_joints, leg_length, lowest_sole, sole_rests, toe_joint
+from mocap.edit.feet import foot_joints, leg_length, lowest_sole, sole_rests
 from mocap.edit.tasks import FEET
 from mocap.up_axis import Up, detect_up
 from mocap import threads
 from mocap.humanoid import ROLES, SIDES, humanoid
 from mocap.ik import solve_chain, write_rotations
 from mocap.motion import Motion
+from mocap.retarget_feet import planted_goals
 from mocap.retarget_settings import GOALS, TRUNK, settings
 from mocap.rotations import cross, matrix_to_quat, quat_conj, quat_mul, quat_rotate
 
@@ -207,9 +208,9 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
     it has more than one, a capture of that skeleton telling where its soles rest in contact).
     Returns ``(Motion, report)``.
 
-    reference: the source's frame taken as its reference pose. plant_feet: keep the feet fixed
-    during their contacts (``mocap.edit.PlantFeet``), removing the skate new proportions bring
-    (True, False, or ``{foot: bool}``). hands_from: from this frame on, the hands' goals
+    reference: the source's frame taken as its reference pose. plant_feet: keep the feet on the
+    ground as the source's are during its contacts (``mocap.retarget_feet``), removing the skate
+    new proportions bring (True, False, or ``{foot: bool}``). hands_from: from this frame on, the hands' goals
     (``goal_blend``, default 1 there: held where the source's were, mapped as the pelvis's path
     is), as the original work's hand constraints from frame 350. up: the up axis (``Up`` or
     ``"y"``, ``"z"`` ...; default: detected from the source's body). pelvis_scale, chain_modes,
@@ -296,9 +297,9 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
               "joint_angle_difference_deg": joint_angle_differences(source, out, same_pose, point), "at_rest": at_rest,
               "settings": {"pelvis_scale": controls.pelvis_scale, "chain_modes": controls.chain_modes,
                            "goal_blend": controls.goal_blend, "plant_feet": controls.plant_feet}}
-    slides = {f: np.stack([place(src.positions[:, j]) for j in _heel_and_toe(src_body, f)])
-              for f in controls.planted()}  # planted feet keep the source's own slide, mapped as its pelvis: a round trip comes home
-    tasks = [PlantFeet(feet=controls.planted(), start=start, paths=slides)] if controls.planted() else []
+    feet = planted_goals(out.fk().positions, src.positions, src_body, dst_body, (rest.positions[0], src_rest.positions[0]), place,
+                         controls.planted(), _contacts(src_body, src.positions, up, source.frame_time), start, up, source.frame_time)
+    tasks = [Reach(f, goal[start:], start, n, ease_in_frames=0, ease_out_frames=0) for f, goal in feet.items()]
     if hands_from is not None and not 0 <= hands_from < n:
         raise ValueError(f"hands_from must be a frame in [0, {n}), found {hands_from}")
     tasks += _goals(out, src, src_body, dst_body, place, controls.goal_blend, start, hands_from)
@@ -313,12 +314,6 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     report["time_s"] = time.perf_counter() - t0
     report["frames_per_s"] = n / report["time_s"]
     return out, report
-
-
-def _heel_and_toe(body, foot):
-    """A foot's ankle and toe joints (the ankle twice where it has no toe)."""
-    ankle, toe = body.effector(foot), toe_joint(body, foot)
-    return ankle, toe if toe >= 0 else ankle
 
 
 def _literature(src, out, src_body, dst_body, source_of, up, frame_time, floors, start):

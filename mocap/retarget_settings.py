@@ -28,8 +28,8 @@ the command line's options and the keyword arguments of ``mocap.retarget.retarge
   (0) to the source's world positions mapped as the pelvis's path is (1: scaled about the
   floor by the legs' ratio, carried with the pelvis; Unreal's Blend to Source). A foot with a
   goal follows it instead of being planted.
-- ``plant_feet``: true, false, or ``{foot: bool}``: keep a foot fixed during the source's
-  contacts (``mocap.edit.PlantFeet``).
+- ``plant_feet``: true, false, or ``{foot: bool}``: keep a foot on the ground as the source's is
+  during its contacts, the slide new proportions bring taken out (``mocap.retarget_feet``).
 """
 
 from dataclasses import dataclass, field

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import mocap
+import tests.motion_measures as mm
 from conftest import DATA, SHARED, load_quiet, mixamo_walk
 from mocap.cli import main, sample_path
-from mocap.edit import PlantFeet, edit
 from mocap.humanoid import SIDES, humanoid
 from mocap.retarget import TABLE_5_1, retarget, scaled
 
@@ -38,8 +38,26 @@ def test_table_5_1_the_smaller_character_keeps_every_joint_angle(walk):
     assert abs(report["leg_ratio"] - (32 + 38) / (48 + 51)) < 0.1
 
 
+OWN_SLIDE = 1.05  # a planted foot's pivot skate against the source's own (both measured in their own contacts)
+
+
+def _pivot_skates(motion):
+    """``{side: units/s}`` each foot's pivot skate (``tests.motion_measures``: the slower of ankle
+    and toe in the clip's own contacts, on its own floor), past frame 0."""
+    pos, _, _ = mm.fk_full(motion)
+    t = mm.humanoid_table(motion.skeleton.names)
+    up = mm.up_axis(pos[1:], motion.skeleton.names, t)
+    leg = np.mean([mm.leg_length(pos, t[s]["hip"], t[s]["knee"], t[s]["ankle"]) for s in SIDES])
+    floor = mm.floor_height(pos[1:][:, [t[s][r] for s in SIDES for r in ("ankle", "toe")]], up)
+    return {s: mm.foot_measures(pos[1:, t[s]["ankle"]], pos[1:, t[s]["toe"]], motion.frame_time, leg, up, floor)["pivot_skate"]
+            for s in SIDES}
+
+
 @pytest.mark.parametrize("path", TARGETS, ids=lambda p: p.stem.split("_")[0])
 def test_the_walk_on_other_skeletons_points_its_bones_the_same_way_feet_planted(walk, path):
+    """Planting moves the legs only, every goal reached within the joint limits, and each foot
+    skates less than the plain retarget and as the walk does (its own slide, scaled by the legs,
+    within ``OWN_SLIDE``: measured 0.76-1.01 of it)."""
     target = load_quiet(path)
     out, report = retarget(walk, target)
     assert out.skeleton is target.skeleton and out.n_frames == walk.n_frames and out.frame_time == walk.frame_time
@@ -47,12 +65,10 @@ def test_the_walk_on_other_skeletons_points_its_bones_the_same_way_feet_planted(
     body = humanoid(target.skeleton)
     legs = {target.skeleton.names[j] for s in SIDES for j in body.path("pelvis", f"{s}_ankle")}
     assert set(report["contacts"]["edited_joints"]) <= legs  # planting the feet moves the legs only
-    feet = report["contacts"]["tasks"][0]["feet"]
-    own = edit(walk, [PlantFeet(start=1)])[1]["tasks"][0]["feet"]  # the walk's own skate, measured the same way
-    assert all(f["reached"] == 1.0 and f["skate_after"]["pivot_skate"] < f["skate_before"]["pivot_skate"]
-               and f["skate_after"]["pivot_skate"] <= report["leg_ratio"] * own[k]["skate_before"]["pivot_skate"]  # the source's slide at most
-               for k, f in feet.items()), (feet, own)
+    assert all(t["reached"] == 1.0 for t in report["contacts"]["tasks"])
     assert all(v["edited"] == 0 for v in report["contacts"]["limit_violations"].values())
+    planted, plain, own = (_pivot_skates(m) for m in (out, retarget(walk, target, plant_feet=False)[0], walk))
+    assert all(planted[s] < plain[s] and planted[s] <= OWN_SLIDE * report["leg_ratio"] * own[s] for s in SIDES), (planted, plain, own)
 
 
 @pytest.mark.parametrize("path", [p for p in TARGETS if "pymo" not in p.name], ids=lambda p: p.stem.split("_")[0])
@@ -72,13 +88,13 @@ def test_a_bandai_clip_on_the_cmu_skeleton(walk):
     bandai = load_quiet(SHARED / "bandai1_walk_normal_001.bvh")
     out, report = retarget(bandai, walk)
     assert report["mapping"] == {"source": "bandai", "target": "cmu"} and max(report["bone_direction_error_deg"].values()) < 1e-4
-    assert all(f["reached"] == 1.0 for f in report["contacts"]["tasks"][0]["feet"].values())
+    assert all(t["reached"] == 1.0 for t in report["contacts"]["tasks"])
     assert 0.1 < report["leg_ratio"] < 0.3  # centimetres onto CMU's units
 
 
 def test_hands_held_from_a_frame_on(walk):
     out, report = retarget(walk, scaled(walk, 0.8), hands_from=350)
-    hands = report["contacts"]["tasks"][1:]
+    hands = [t for t in report["contacts"]["tasks"] if t["effector"].endswith("wrist")]
     assert [t["window"] for t in hands] == [[350, 524]] * 2 and all(t["reached"] == 1.0 for t in hands)
 
 

@@ -7,7 +7,7 @@ shares no code with the solver), not the retarget report.
   skeletons share turns in world space as the source's does, head, hands and toes included;
 - a round trip comes home: orientations within 2 degrees, joints within 1 % of the body's height
   without planting, through PyMO's skeleton too (its chest fixed to its hips: the walk's spine
-  comes back bent as the walk's own frames bend it); with planting within ``PLANTED``.
+  comes back bent as the walk's own frames bend it), with planting and without.
 """
 
 import numpy as np
@@ -107,12 +107,6 @@ def _target(name):
 
 
 TARGETS = [pytest.param("bandai", marks=needs_bandai), "mixamo", "pymo", "assimp", "cmu-max"]
-# With planting (issue 26) each foot is held on the source's own slide mapped as its pelvis's path,
-# and the retargeted T-pose of frame 0 is a reference pose on the way back; what planting still
-# changes (a stance knee held straight by the source is bent by the hold and stays bent on the way
-# back) leaves, through Bandai, 2.9 % of the height (a knee) and 6.7 degrees (the thighs); through
-# PyMO 5.1 % and 11.7 degrees. Measured: bench/results/retarget-round-trips.md.
-PLANTED = {"bandai": (0.03, 7.0), "pymo": (0.055, 12.0)}
 
 
 def _shared_roles(a, b):
@@ -140,26 +134,27 @@ def test_every_shared_joint_turns_as_the_source_does(name, tmp_path):
             assert _angle(w_out[:, j], w_out[:1, j]).max() > 1.0, role
 
 
-ROUND_TRIPS = [pytest.param("bandai", False, marks=needs_bandai), *((name, False) for name in TARGETS[1:]),
-               pytest.param("bandai", True, marks=needs_bandai), ("pymo", True)]  # (target, planting)
+ROUND_TRIPS = [pytest.param(*(getattr(t, "values", (t,)) + (plant,)), marks=getattr(t, "marks", ()))
+               for t in TARGETS for plant in (False, True)]  # (target, planting)
 
 
 @pytest.mark.parametrize("name, plant", ROUND_TRIPS)
 def test_a_round_trip_comes_home(name, plant, tmp_path):
+    """CMU -> X -> CMU, planting or not: every shared joint within 2 degrees of its world
+    orientation and 1 % of the body's height on every frame (issue 26; planted feet through
+    Bandai had come back 2.9 %, through PyMO 5.1 %, PyMO's rigid chest 5.8 % without)."""
     walk = load_quiet(sample_path())
     there = _written(retarget(walk, _target(name), plant_feet=plant)[0], tmp_path, "there")
     back = _written(retarget(there, walk, plant_feet=plant)[0], tmp_path, "back")
     p0, _, w0 = mm.fk_full(walk)
     p1, _, w1 = mm.fk_full(back)
     a, _, roles = _shared_roles(walk, there)
-    far, turned = PLANTED[name] if plant else (0.01, 2.0)
     error = _angle(w0[:, a], w1[:, a]).max(0)
-    assert error.max() < turned, dict(zip(roles, error.round(2)))
+    assert error.max() < 2.0, dict(zip(roles, error.round(2)))
     up = mm.up_axis(p0[1:], walk.skeleton.names)[0]
     height = np.median(p0[1:, :, up].max(1) - p0[1:, :, up].min(1))
     moved = np.linalg.norm(p0[:, a] - p1[:, a], axis=-1) / height
-    assert moved.max() < far, dict(zip(roles, moved.max(0).round(4)))
-    assert moved[0].max() < 0.01, dict(zip(roles, moved[0].round(4)))  # the T-pose: a reference pose both ways
+    assert moved.max() < 0.01, dict(zip(roles, moved.max(0).round(4)))  # (frame 0 included: a reference pose both ways)
 
 
 def test_a_retargeted_reference_pose_is_one_on_the_way_back():
