@@ -27,6 +27,8 @@ from mocap.cli import sample_path  # noqa: E402
 from mocap.retarget import TABLE_5_1, retarget, scaled  # noqa: E402
 
 ELBOWS = ["{S}ForeArm", "LowerArm_{s}", "{S}Elbow"]
+CORPUS = ["cmu-max_131_01_mj-start-walk-stop.bvh", "xia-cmuskel_neutral_01_walk.bvh", "xia-cmuskel_old_13_run.bvh",
+          "deepmotionediting_cmuskel_example.bvh"]  # (../shared: CMU skeletons of other captures)
 TALLER = {"thigh": 1.25, "shin": 1.25, "foot": 1.25, "upper_arm": 1.4, "forearm": 1.4}
 
 
@@ -115,6 +117,19 @@ def main():
             moved, turned, shared, _ = round_trip(walk, onto, plant)
             f, k = np.unravel_index(np.argmax(moved), moved.shape)
             print(f"| {name} | {'on' if plant else 'off'} | {100 * moved.max():.2f} | {f} | {shared[k]} | {turned.max():.2f} |")
+    print("\n## Round trips of other CMU-skeleton clips of the corpus (worst over frames and shared joints)\n")
+    print("| clip | through | planting | position (% height) | worst frame | worst joint | orientation (deg) |")
+    print("|---|---|---|---|---|---|---|")
+    for clip in CORPUS:
+        if not (SHARED / clip).exists():
+            continue
+        source = load_quiet(SHARED / clip)
+        for name, onto in (("Bandai", bandai), ("PyMO", pymo)):
+            for plant in (True, False):
+                moved, turned, shared, _ = round_trip(source, onto, plant)
+                f, k = np.unravel_index(np.argmax(moved), moved.shape)
+                print(f"| {clip[:-4]} | {name} | {'on' if plant else 'off'} | {100 * moved.max():.2f} | {f} | {shared[k]} | "
+                      f"{turned.max():.2f} |")
     print("\n## Popping joints and knee dips (default options)\n")
     print("| retarget | joints over max(2.5x source peak, 360 deg/s): name, deg/s, source's | knee dips source | result |")
     print("|---|---|---|---|")

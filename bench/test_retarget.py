@@ -30,6 +30,6 @@ def test_retarget_feet_planted(benchmark, threads, target_name, n_frames):
     retarget(walk[:600], target)
     out, report = benchmark.pedantic(retarget, args=(walk, target), rounds=1 if n_frames >= 100_000 else 3, iterations=1)
     assert max(report["bone_direction_error_deg"].values()) < 1e-4
-    assert all(f["reached"] == 1.0 for f in report["contacts"]["tasks"][0]["feet"].values())
+    assert all(t["reached"] == 1.0 for t in report["contacts"]["tasks"])
     assert out.n_frames == n_frames and np.isfinite(out.channels).all()
     benchmark.extra_info.update(frames=n_frames, target=target_name, frames_per_s=n_frames / benchmark.stats["min"])

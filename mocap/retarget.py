@@ -27,7 +27,9 @@ leg extension and, in the source's contacts, the source's own slide, mapped as t
 path; a round trip gives the feet back). Where the spine or neck has two free segments between
 matched joints (``direction``), they bend as composed, so their FABRIK bend does not flip; where
 the source's span there is one rigid bone (PyMO's chest on its hips), the free joints bend as the
-target skeleton's own capture bends them for the span's turn (``_bend_as_captured``).
+target skeleton's own capture bends them for the span's turn (``_bend_as_captured``), and so do
+joints between the pelvis and a hip (CMU's LHipJoint) where the source's thigh hangs rigidly
+from its pelvis (``interpolated`` legs).
 """
 
 import time
@@ -57,6 +59,7 @@ from mocap.rotations import cross, matrix_to_quat, quat_conj, quat_mul, quat_rot
 REST_AGREES_DEG = 1.0  # rest poses whose bone and body axes agree this well are taken to be the same pose
 ANGLE_DECIMALS = 4  # decimals of a degree a computed rotation channel is written with (CMU's captures' own)
 POSITION_SHARE = 1e-5  # of the leg: the finest step a computed position channel is written with
+RIGID = 1e-6  # of a span's length: the most it moves in its upper joint's frame and is still rigid
 BEND_FRAMES = 10  # the fewest frames (past a reference pose) of a target capture its free spine is fitted over
 SAME = 1e-12  # local rotations this close (1 - |q . q'|) to the source joint's are its own: its channels are copied
 SEGMENTS = {  # name -> (upper role, lower role) per side, or the trunk's
@@ -279,10 +282,13 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     for chain, (top, bottom) in zip(TRUNK, (("pelvis", "chest"), ("chest", "head"))):
         if controls.chain_modes[chain] != "direction":
             continue
-        if _rigid(src_body, top, bottom):  # (the source's span tells nothing of a bend: the target's capture does)
+        if _rigid(src_body, src, top, bottom):  # (the source's span tells nothing of a bend: the target's capture does)
             out = _bend_as_captured(out, target, dst_body, top, bottom, world, source_of, start)
         else:
             out = _match_span(out, src, src_body, dst_body, rest, top, bottom, world[:, dst_body.joint(bottom)], source_of)
+    for side in SIDES:  # (CMU's hip joints turn between pelvis and thigh; Bandai's and PyMO's thighs hang from the pelvis)
+        if controls.chain_modes[f"{side}_leg"] == "interpolated" and _rigid(src_body, src, "pelvis", f"{side}_hip"):
+            out = _bend_as_captured(out, target, dst_body, "pelvis", f"{side}_hip", world, source_of, start)
     out, ratio, place, levels = _place_pelvis(out, target, src, src_body, dst_body, rest, src_rest, up, source.frame_time,
                                               controls.pelvis_scale)
     out = replace(out, frame_time=source.frame_time, frame_time_text=source.frame_time_text)
@@ -482,11 +488,13 @@ def _match_span(motion, src, src_body, dst_body, rest, top, bottom, turned, sour
     return write_rotations(motion, np.arange(motion.n_frames), chain[-1:], np.ascontiguousarray(local[:, None]))
 
 
-def _rigid(body, top, bottom):
-    """Whether ``bottom`` hangs from ``top`` by fixed OFFSETs only (PyMO's chest from its hips):
-    no joint between or at ``bottom`` moves it in ``top``'s frame."""
-    sk, chain = body.skeleton, body.path(top, bottom)
-    return bool((sk.rot_cols[chain[1:-1]] < 0).all() and (sk.pos_cols[chain[1:]] < 0).all())
+def _rigid(body, pose, top, bottom):
+    """Whether ``bottom`` keeps its place in ``top``'s frame over the clip (``pose``: its full
+    ``WorldPose``), as PyMO's chest on its hips and Bandai's thighs on theirs: no joint between
+    moves it."""
+    j, k = body.joint(top), body.joint(bottom)
+    span = quat_rotate(quat_conj(pose.rotations[:, j]), pose.positions[:, k] - pose.positions[:, j])
+    return bool(np.ptp(span, axis=0).max() <= RIGID * max(float(np.linalg.norm(span[0])), 1e-300))
 
 
 def _rotvec(q):
@@ -494,7 +502,7 @@ def _rotvec(q):
 
 
 def _bend_as_captured(motion, capture, dst_body, top, bottom, world, source_of, start):
-    """Where the joints between ``top`` and ``bottom`` (the spine, the neck) all lack a
+    """Where the joints between ``top`` and ``bottom`` (the spine, the neck, pelvis to hip) all lack a
     counterpart and the source's span between them is rigid, bend them as the target skeleton's
     own ``capture`` does for the span's turn: over its frames (past a reference pose, at least
     ``BEND_FRAMES``) each joint's rotation vector fitted as an affine function of the span's

@@ -13,7 +13,9 @@ the command line's options and the keyword arguments of ``mocap.retarget.retarge
     its parent (Unreal: extra target bones remain at their reference pose);
   - ``interpolated``: as ``one_to_one``, and a joint without a counterpart between two that have
     one takes the share of the turn between them that its distance along the chain's rest length
-    gives it (Unreal: rotations sampled at the same normalised distance along the chain);
+    gives it (Unreal: rotations sampled at the same normalised distance along the chain); in a
+    leg, a joint between the pelvis and the hip (CMU's LHipJoint) where the source's thigh hangs
+    rigidly from its pelvis turns instead as the target's own capture turns it (see ``direction``);
   - ``direction`` (spine and neck only): as ``interpolated``, then, where no joint between the
     chain's ends has a counterpart, those joints bend (FABRIK) so that the chain's end lies from
     its start in the source's direction at the target chain's own span, the end keeping its world
