@@ -157,6 +157,27 @@ def test_a_round_trip_comes_home(name, plant, tmp_path):
     assert moved.max() < 0.01, dict(zip(roles, moved.max(0).round(4)))  # (frame 0 included: a reference pose both ways)
 
 
+XIA = [SHARED / f"xia-cmuskel_{name}.bvh" for name in ("neutral_01_walk", "old_13_run")]
+
+
+@pytest.mark.skipif(not (BANDAI.exists() and all(p.exists() for p in XIA)), reason="needs the Bandai and Xia clips of ../shared")
+@pytest.mark.parametrize("clip", XIA, ids=lambda p: p.stem.split("_", 1)[1])
+@pytest.mark.parametrize("name", ["bandai", "pymo"])
+def test_a_round_trip_gives_back_turning_hip_joints(clip, name, tmp_path):
+    """Xia's captures turn CMU's LHipJoint and RHipJoint up to 13 degrees; Bandai's and PyMO's
+    thighs hang rigidly from their pelvis. Without planting, every shared joint comes home within
+    1 % of the height (the hip joints turned as the clip's own frames turn them; 1.8 % before)."""
+    source = load_quiet(clip)
+    there = _written(retarget(source, _target(name), plant_feet=False)[0], tmp_path, "there")
+    back = _written(retarget(there, source, plant_feet=False)[0], tmp_path, "back")
+    (p0, _, _), (p1, _, _) = mm.fk_full(source), mm.fk_full(back)
+    a, _, roles = _shared_roles(source, there)
+    up = mm.up_axis(p0[1:], source.skeleton.names)[0]
+    height = np.median(p0[1:, :, up].max(1) - p0[1:, :, up].min(1))
+    moved = np.linalg.norm(p0[:, a] - p1[:, a], axis=-1) / height
+    assert moved.max() < 0.01, dict(zip(roles, moved.max(0).round(4)))
+
+
 def test_a_retargeted_reference_pose_is_one_on_the_way_back():
     """The walk's T-pose of frame 0 (integer channels) retargeted is no longer integer-valued,
     but it is still left at once: planting (``reference_pose``) leaves it alone on the way back.
