@@ -21,38 +21,46 @@ them; other unmatched joints (fingers) keep their rest pose under their parent, 
 lists them. The pelvis travels the source's path scaled about the source's floor by the ratio of
 leg lengths, lifted so that the target's soles (End Sites included) rest in the source's contacts
 where the target skeleton's own capture has them in its contacts, in the target's units (the up
-axis is detected from the source's body). Feet are then planted with the editing kernels
-(``mocap.edit.PlantFeet``) to remove the skate new proportions bring: each held foot goes as the
-source's does, its heel and toe paths mapped as the pelvis's (the source's own slide kept, not
-frozen, so that a round trip comes home). Where the spine or neck has two free segments between
-matched joints (``direction``), they bend as composed, so their FABRIK bend does not flip.
+axis is detected from the source's body). Feet are then planted to remove the skate new
+proportions bring (``mocap.retarget_feet``: each ankle reaches a goal that keeps the source's
+leg extension and, in the source's contacts, the source's own slide, mapped as the pelvis's
+path; a round trip gives the feet back). Where the spine or neck has two free segments between
+matched joints (``direction``), they bend as composed, so their FABRIK bend does not flip; where
+the source's span there is one rigid bone (PyMO's chest on its hips), the free joints bend as the
+target skeleton's own capture bends them for the span's turn (``_bend_as_captured``), and so do
+joints between the pelvis and a hip (CMU's LHipJoint) where the source's thigh hangs rigidly
+from its pelvis (``interpolated`` legs).
 """
 
 import time
 from dataclasses import replace
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from mocap.kernels.pose import write_nearest_euler
 from mocap.kernels.retarget import compose
 from mocap.kernels.rotations import euler_to_quat
-from mocap.edit import PlantFeet, Reach, edit
+from mocap.edit import Reach, edit
 from mocap.arrays import percentile
 from mocap.edit.contacts import point_contacts
 from mocap.edit.pose import reference_pose
-from mocap.edit.feet import foot_joints, leg_length, lowest_sole, sole_rests, toe_joint
+from mocap.edit.feet import foot_joints, leg_length, lowest_sole, sole_rests
 from mocap.edit.tasks import FEET
 from mocap.up_axis import Up, detect_up
 from mocap import threads
 from mocap.humanoid import ROLES, SIDES, humanoid
 from mocap.ik import solve_chain, write_rotations
 from mocap.motion import Motion
+from mocap.retarget_feet import planted_goals
 from mocap.retarget_settings import GOALS, TRUNK, settings
 from mocap.rotations import cross, matrix_to_quat, quat_conj, quat_mul, quat_rotate
 
 REST_AGREES_DEG = 1.0  # rest poses whose bone and body axes agree this well are taken to be the same pose
 ANGLE_DECIMALS = 4  # decimals of a degree a computed rotation channel is written with (CMU's captures' own)
 POSITION_SHARE = 1e-5  # of the leg: the finest step a computed position channel is written with
+RIGID = 1e-6  # of a span's length: the most it moves in its upper joint's frame and is still rigid
+BEND_FRAMES = 10  # the fewest frames (past a reference pose) of a target capture its free spine is fitted over
 SAME = 1e-12  # local rotations this close (1 - |q . q'|) to the source joint's are its own: its channels are copied
 SEGMENTS = {  # name -> (upper role, lower role) per side, or the trunk's
     "upper_arm": ("shoulder", "elbow"), "forearm": ("elbow", "wrist"), "thigh": ("hip", "knee"), "shin": ("knee", "ankle"),
@@ -203,9 +211,9 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
     it has more than one, a capture of that skeleton telling where its soles rest in contact).
     Returns ``(Motion, report)``.
 
-    reference: the source's frame taken as its reference pose. plant_feet: keep the feet fixed
-    during their contacts (``mocap.edit.PlantFeet``), removing the skate new proportions bring
-    (True, False, or ``{foot: bool}``). hands_from: from this frame on, the hands' goals
+    reference: the source's frame taken as its reference pose. plant_feet: keep the feet on the
+    ground as the source's are during its contacts (``mocap.retarget_feet``), removing the skate
+    new proportions bring (True, False, or ``{foot: bool}``). hands_from: from this frame on, the hands' goals
     (``goal_blend``, default 1 there: held where the source's were, mapped as the pelvis's path
     is), as the original work's hand constraints from frame 350. up: the up axis (``Up`` or
     ``"y"``, ``"z"`` ...; default: detected from the source's body). pelvis_scale, chain_modes,
@@ -270,9 +278,17 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
             np.ascontiguousarray(rest_local))
     out, copied = _write(source, target, local, source_of)
     as_copied = out.channels.copy()
+    start = 1 if reference_pose(source) else 0  # (a reference pose is not motion)
     for chain, (top, bottom) in zip(TRUNK, (("pelvis", "chest"), ("chest", "head"))):
-        if controls.chain_modes[chain] == "direction":
+        if controls.chain_modes[chain] != "direction":
+            continue
+        if _rigid(src_body, src, top, bottom):  # (the source's span tells nothing of a bend: the target's capture does)
+            out = _bend_as_captured(out, target, dst_body, top, bottom, world, source_of, start)
+        else:
             out = _match_span(out, src, src_body, dst_body, rest, top, bottom, world[:, dst_body.joint(bottom)], source_of)
+    for side in SIDES:  # (CMU's hip joints turn between pelvis and thigh; Bandai's and PyMO's thighs hang from the pelvis)
+        if controls.chain_modes[f"{side}_leg"] == "interpolated" and _rigid(src_body, src, "pelvis", f"{side}_hip"):
+            out = _bend_as_captured(out, target, dst_body, "pelvis", f"{side}_hip", world, source_of, start)
     out, ratio, place, levels = _place_pelvis(out, target, src, src_body, dst_body, rest, src_rest, up, source.frame_time,
                                               controls.pelvis_scale)
     out = replace(out, frame_time=source.frame_time, frame_time_text=source.frame_time_text)
@@ -287,10 +303,9 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
               "joint_angle_difference_deg": joint_angle_differences(source, out, same_pose, point), "at_rest": at_rest,
               "settings": {"pelvis_scale": controls.pelvis_scale, "chain_modes": controls.chain_modes,
                            "goal_blend": controls.goal_blend, "plant_feet": controls.plant_feet}}
-    start = 1 if reference_pose(source) else 0  # (a reference pose is not motion)
-    slides = {f: np.stack([place(src.positions[:, j]) for j in _heel_and_toe(src_body, f)])
-              for f in controls.planted()}  # planted feet keep the source's own slide, mapped as its pelvis: a round trip comes home
-    tasks = [PlantFeet(feet=controls.planted(), start=start, paths=slides)] if controls.planted() else []
+    feet = planted_goals(out.fk().positions, src.positions, src_body, dst_body, (rest.positions[0], src_rest.positions[0]), place,
+                         controls.planted(), _contacts(src_body, src.positions, up, source.frame_time), start, up, source.frame_time)
+    tasks = [Reach(f, goal[start:], start, n, ease_in_frames=0, ease_out_frames=0) for f, goal in feet.items()]
     if hands_from is not None and not 0 <= hands_from < n:
         raise ValueError(f"hands_from must be a frame in [0, {n}), found {hands_from}")
     tasks += _goals(out, src, src_body, dst_body, place, controls.goal_blend, start, hands_from)
@@ -305,12 +320,6 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     report["time_s"] = time.perf_counter() - t0
     report["frames_per_s"] = n / report["time_s"]
     return out, report
-
-
-def _heel_and_toe(body, foot):
-    """A foot's ankle and toe joints (the ankle twice where it has no toe)."""
-    ankle, toe = body.effector(foot), toe_joint(body, foot)
-    return ankle, toe if toe >= 0 else ankle
 
 
 def _literature(src, out, src_body, dst_body, source_of, up, frame_time, floors, start):
@@ -477,6 +486,53 @@ def _match_span(motion, src, src_body, dst_body, rest, top, bottom, turned, sour
     parent = motion.fk(joints=[int(chain[-2])])
     local = quat_mul(quat_conj(parent.rotations[:, -1]), turned)
     return write_rotations(motion, np.arange(motion.n_frames), chain[-1:], np.ascontiguousarray(local[:, None]))
+
+
+def _rigid(body, pose, top, bottom):
+    """Whether ``bottom`` keeps its place in ``top``'s frame over the clip (``pose``: its full
+    ``WorldPose``), as PyMO's chest on its hips and Bandai's thighs on theirs: no joint between
+    moves it."""
+    j, k = body.joint(top), body.joint(bottom)
+    span = quat_rotate(quat_conj(pose.rotations[:, j]), pose.positions[:, k] - pose.positions[:, j])
+    return bool(np.ptp(span, axis=0).max() <= RIGID * max(float(np.linalg.norm(span[0])), 1e-300))
+
+
+def _rotvec(q):
+    return Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_rotvec().reshape(q.shape[:-1] + (3,))
+
+
+def _bend_as_captured(motion, capture, dst_body, top, bottom, world, source_of, start):
+    """Where the joints between ``top`` and ``bottom`` (the spine, the neck, pelvis to hip) all lack a
+    counterpart and the source's span between them is rigid, bend them as the target skeleton's
+    own ``capture`` does for the span's turn: over its frames (past a reference pose, at least
+    ``BEND_FRAMES``) each joint's rotation vector fitted as an affine function of the span's
+    turn's (``top`` to ``bottom``, world rotations ``world`` (N, J, 4)), ``bottom`` then given back
+    its world rotation; the source's frames before ``start`` (its reference pose) take the
+    capture's first row (the target's reference pose). CMU's walk flexes its lower back 14
+    degrees and straightens above, the chest turning little: spread along the spine, that bend
+    is lost on a round trip through PyMO's skeleton (its chest fixed to its hips), fitted it
+    comes home. Returns ``motion`` as it is where the capture is too short."""
+    chain = dst_body.path(top, bottom)
+    sk = motion.skeleton
+    free = chain[1:-1][(sk.rot_cols[chain[1:-1]] >= 0).all(1)]
+    if chain.size < 3 or (source_of[chain[1:-1]] >= 0).any() or not free.size or capture.n_frames <= BEND_FRAMES:
+        return motion
+    frames = capture[1:] if reference_pose(capture) else capture
+
+    def turns(rotations):  # the span's turn (F, 3) as a rotation vector, with a column of ones
+        v = _rotvec(quat_mul(quat_conj(rotations[:, chain[0]]), rotations[:, chain[-1]]))
+        return np.c_[v, np.ones(len(v))]
+
+    local = frames.local_rotations[:, free]
+    fit = np.linalg.lstsq(turns(frames.fk().rotations), _rotvec(local).reshape(len(local), -1), rcond=None)[0]
+    bend = Rotation.from_rotvec((turns(world) @ fit).reshape(-1, 3)).as_quat(scalar_first=True).reshape(len(world), free.size, 4)
+    bend[:start] = capture.local_rotations[:1, free]
+    above = world[:, chain[0]]
+    for k in range(free.size):
+        above = quat_mul(above, bend[:, k])
+    last = quat_mul(quat_conj(above), world[:, chain[-1]])
+    local = np.ascontiguousarray(np.concatenate([bend, last[:, None]], axis=1))
+    return write_rotations(motion, np.arange(motion.n_frames), np.r_[free, chain[-1]], local)
 
 
 def _mapped_below(skeleton, mapped):

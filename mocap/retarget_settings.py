@@ -13,12 +13,16 @@ the command line's options and the keyword arguments of ``mocap.retarget.retarge
     its parent (Unreal: extra target bones remain at their reference pose);
   - ``interpolated``: as ``one_to_one``, and a joint without a counterpart between two that have
     one takes the share of the turn between them that its distance along the chain's rest length
-    gives it (Unreal: rotations sampled at the same normalised distance along the chain);
+    gives it (Unreal: rotations sampled at the same normalised distance along the chain); in a
+    leg, a joint between the pelvis and the hip (CMU's LHipJoint) where the source's thigh hangs
+    rigidly from its pelvis turns instead as the target's own capture turns it (see ``direction``);
   - ``direction`` (spine and neck only): as ``interpolated``, then, where no joint between the
     chain's ends has a counterpart, those joints bend (FABRIK) so that the chain's end lies from
     its start in the source's direction at the target chain's own span, the end keeping its world
     orientation (Unreal's Match Chain): the chest points from the pelvis as the source's does
-    however either skeleton splits its spine.
+    however either skeleton splits its spine. Where the source's chain is one rigid bone (PyMO's
+    chest fixed to its hips: its direction tells nothing of a bend), those joints instead bend as
+    the target skeleton's own capture (``--to REF``'s frames) bends them for the chain's turn.
 
   Defaults: ``direction`` for the spine and neck, ``interpolated`` for the limbs.
 - ``goal_blend``: ``{effector: share}`` over ``GOALS``, 0 to 1 (default 0): IK goals for the
@@ -26,8 +30,8 @@ the command line's options and the keyword arguments of ``mocap.retarget.retarge
   (0) to the source's world positions mapped as the pelvis's path is (1: scaled about the
   floor by the legs' ratio, carried with the pelvis; Unreal's Blend to Source). A foot with a
   goal follows it instead of being planted.
-- ``plant_feet``: true, false, or ``{foot: bool}``: keep a foot fixed during the source's
-  contacts (``mocap.edit.PlantFeet``).
+- ``plant_feet``: true, false, or ``{foot: bool}``: keep a foot on the ground as the source's is
+  during its contacts, the slide new proportions bring taken out (``mocap.retarget_feet``).
 """
 
 from dataclasses import dataclass, field

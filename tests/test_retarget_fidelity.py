@@ -6,7 +6,8 @@ shares no code with the solver), not the retarget report.
 - across conventions (CMU, Bandai, Mixamo names, PyMO/Mova, BioVision-style) every joint the two
   skeletons share turns in world space as the source's does, head, hands and toes included;
 - a round trip comes home: orientations within 2 degrees, joints within 1 % of the body's height
-  (not through a skeleton whose chest hangs rigidly from its hips: ``BOUND``).
+  without planting, through PyMO's skeleton too (its chest fixed to its hips: the walk's spine
+  comes back bent as the walk's own frames bend it), with planting and without.
 """
 
 import numpy as np
@@ -106,17 +107,6 @@ def _target(name):
 
 
 TARGETS = [pytest.param("bandai", marks=needs_bandai), "mixamo", "pymo", "assimp", "cmu-max"]
-# PyMO/Mova's chest joint hangs from the hips by a fixed offset, with no joint between to bend:
-# with hips and chest both turned as the source's, the chest's place relative to the hips cannot
-# follow the walk's spine bend there and back (measured 5.8 % of the height at worst). Every
-# shared joint's orientation still comes home within 2 degrees.
-BOUND = {"pymo": 0.06}
-# With planting (issue 26) each foot is held on the source's own slide mapped as its pelvis's path,
-# and the retargeted T-pose of frame 0 is a reference pose on the way back; what planting still
-# changes (easing onto and off each hold, the legs it re-solves) leaves, through Bandai, 3.2 % of
-# the height (a knee, leaving the first contact) and 7.2 degrees (the thighs); through PyMO 5.8 %
-# and 12 degrees. Measured: bench/results/retarget-round-trips.md.
-PLANTED = {"bandai": (0.035, 7.5), "pymo": (0.06, 12.5)}
 
 
 def _shared_roles(a, b):
@@ -144,26 +134,48 @@ def test_every_shared_joint_turns_as_the_source_does(name, tmp_path):
             assert _angle(w_out[:, j], w_out[:1, j]).max() > 1.0, role
 
 
-ROUND_TRIPS = [pytest.param("bandai", False, marks=needs_bandai), *((name, False) for name in TARGETS[1:]),
-               pytest.param("bandai", True, marks=needs_bandai), ("pymo", True)]  # (target, planting)
+ROUND_TRIPS = [pytest.param(*(getattr(t, "values", (t,)) + (plant,)), marks=getattr(t, "marks", ()))
+               for t in TARGETS for plant in (False, True)]  # (target, planting)
 
 
 @pytest.mark.parametrize("name, plant", ROUND_TRIPS)
 def test_a_round_trip_comes_home(name, plant, tmp_path):
+    """CMU -> X -> CMU, planting or not: every shared joint within 2 degrees of its world
+    orientation and 1 % of the body's height on every frame (issue 26; planted feet through
+    Bandai had come back 2.9 %, through PyMO 5.1 %, PyMO's rigid chest 5.8 % without)."""
     walk = load_quiet(sample_path())
     there = _written(retarget(walk, _target(name), plant_feet=plant)[0], tmp_path, "there")
     back = _written(retarget(there, walk, plant_feet=plant)[0], tmp_path, "back")
     p0, _, w0 = mm.fk_full(walk)
     p1, _, w1 = mm.fk_full(back)
     a, _, roles = _shared_roles(walk, there)
-    far, turned = PLANTED[name] if plant else (BOUND.get(name, 0.01), 2.0)
     error = _angle(w0[:, a], w1[:, a]).max(0)
-    assert error.max() < turned, dict(zip(roles, error.round(2)))
+    assert error.max() < 2.0, dict(zip(roles, error.round(2)))
     up = mm.up_axis(p0[1:], walk.skeleton.names)[0]
     height = np.median(p0[1:, :, up].max(1) - p0[1:, :, up].min(1))
     moved = np.linalg.norm(p0[:, a] - p1[:, a], axis=-1) / height
-    assert moved.max() < far, dict(zip(roles, moved.max(0).round(4)))
-    assert moved[0].max() < BOUND.get(name, 0.01), dict(zip(roles, moved[0].round(4)))  # the T-pose: a reference pose both ways
+    assert moved.max() < 0.01, dict(zip(roles, moved.max(0).round(4)))  # (frame 0 included: a reference pose both ways)
+
+
+XIA = [SHARED / f"xia-cmuskel_{name}.bvh" for name in ("neutral_01_walk", "old_13_run")]
+
+
+@pytest.mark.skipif(not (BANDAI.exists() and all(p.exists() for p in XIA)), reason="needs the Bandai and Xia clips of ../shared")
+@pytest.mark.parametrize("clip", XIA, ids=lambda p: p.stem.split("_", 1)[1])
+@pytest.mark.parametrize("name", ["bandai", "pymo"])
+def test_a_round_trip_gives_back_turning_hip_joints(clip, name, tmp_path):
+    """Xia's captures turn CMU's LHipJoint and RHipJoint up to 13 degrees; Bandai's and PyMO's
+    thighs hang rigidly from their pelvis. Without planting, every shared joint comes home within
+    1 % of the height (the hip joints turned as the clip's own frames turn them; 1.8 % before)."""
+    source = load_quiet(clip)
+    there = _written(retarget(source, _target(name), plant_feet=False)[0], tmp_path, "there")
+    back = _written(retarget(there, source, plant_feet=False)[0], tmp_path, "back")
+    (p0, _, _), (p1, _, _) = mm.fk_full(source), mm.fk_full(back)
+    a, _, roles = _shared_roles(source, there)
+    up = mm.up_axis(p0[1:], source.skeleton.names)[0]
+    height = np.median(p0[1:, :, up].max(1) - p0[1:, :, up].min(1))
+    moved = np.linalg.norm(p0[:, a] - p1[:, a], axis=-1) / height
+    assert moved.max() < 0.01, dict(zip(roles, moved.max(0).round(4)))
 
 
 def test_a_retargeted_reference_pose_is_one_on_the_way_back():
