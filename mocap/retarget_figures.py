@@ -14,13 +14,15 @@
 - penetration share: the share of frames in which a foot's lowest point (End Sites included)
   lies more than ``PENETRATION_M`` below the floor.
 
-Lengths go to metres by the units the skeleton's height suggests (``mocap.ops.clips.STATURES``),
+Lengths go to metres by the units the skeleton's height suggests (``mocap.up_axis.STATURES``),
 else as if it were ``ASSUMED_HEIGHT_M`` tall (CMU's inches / 0.45 are no usual unit: Table 5.1's
 smaller character, in the same units, is taken as tall as its source); each clip's floor is given
 (its own units).
 """
 
 import numpy as np
+
+from mocap.up_axis import HEAD_RISE, STATURES
 
 SKATE_HEIGHT_M = 0.05  # Kimodo's toe height for a toe on the floor
 SKATE_SPEED_M_S = 0.2  # Kimodo's toe speed for a toe on the floor skating
@@ -31,9 +33,7 @@ STATURE_M = (1.2, 2.2)  # the heights in metres a person's suggests units by
 
 def height(positions, body, up):
     """A body's height (its units) from its poses (F, J, 3): the head joint's median rise over
-    the ankles along ``up`` over ``mocap.ops.clips.HEAD_RISE`` (as ``mocap info`` gives it)."""
-    from mocap.ops.clips import HEAD_RISE
-
+    the ankles along ``up`` over ``mocap.up_axis.HEAD_RISE`` (as ``mocap info`` gives it)."""
     ankles = np.mean([up.height(positions[:, body.joint(f"{s}_ankle")]) for s in ("left", "right")], axis=0)
     return float(np.median(up.height(positions[:, body.joint("head")]) - ankles)) / HEAD_RISE
 
@@ -41,8 +41,6 @@ def height(positions, body, up):
 def metres_per_unit(tall):
     """``(metres per unit, units)`` of a body ``tall`` units high: of the usual units, the one
     in which it is a person's height, else ``ASSUMED_HEIGHT_M`` over its height (units None)."""
-    from mocap.ops.clips import STATURES
-
     for name, per_metre in STATURES:
         if STATURE_M[0] * per_metre <= tall <= STATURE_M[1] * per_metre:
             return 1.0 / per_metre, name

@@ -1,5 +1,6 @@
 """A clip's up axis, detected from the body (the head above the feet), so that Y-up and Z-up
-files both work wherever heights matter: the edit, retargeting, the viewer and glTF."""
+files both work wherever heights matter: the edit, retargeting, the viewer and glTF; and the
+body's height along it (``stature``), with the units it suggests."""
 
 from typing import NamedTuple
 
@@ -7,6 +8,9 @@ import numpy as np
 
 AXES = "XYZ"
 ACROSS = ([1, 2], [0, 2], [0, 1])  # the axes across each up axis
+HEAD_RISE = 0.78  # of a body's height, roughly: its head joint's median rise over its ankles while it moves (the head joint
+# sits below the crown, the ankles above the floor, knees bend); a guess at units, not a measurement of the body
+STATURES = (("metres", 1.0), ("centimetres", 100.0), ("millimetres", 1000.0), ("inches", 1.0 / 0.0254))  # units of 1 m
 
 
 class Up(NamedTuple):
@@ -67,3 +71,13 @@ def up_of(rise):
     rise = np.median(rise, axis=0)
     axis = int(np.argmax(np.abs(rise)))
     return Up(axis, 1.0 if rise[axis] >= 0 else -1.0)
+
+
+def stature(rises):
+    """``{"height", "units"}`` of a humanoid clip from its head's rises over the ankles (F, 3,
+    ``head_rise``): the body's height in the file's units (the median rise along the up axis over
+    ``HEAD_RISE``), and the units it suggests for a body 1.2 to 2.2 m tall (None if none of
+    ``STATURES``)."""
+    height = float(np.abs(np.median(rises, axis=0)).max()) / HEAD_RISE
+    units = next((name for name, per_metre in STATURES if 1.2 * per_metre <= height <= 2.2 * per_metre), None)
+    return {"height": height, "units": units}

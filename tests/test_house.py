@@ -91,6 +91,25 @@ def test_no_import_circle():
     assert cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]  # (and finds one where there is one)
 
 
+def test_no_import_circle_counting_imports_inside_functions_nor_between_packages():
+    """Deferred imports (``import`` inside a function, for start-up) make no circle either, module
+    by module or between mocap's top-level modules and packages (``mocap.edit``, ``mocap.ops``,
+    ``mocap.toolkit``, ...: a library module reaching back into ``mocap.ops`` was one)."""
+    known = modules()
+    graph = {name: imported(path, name, known, everywhere=True) - {name} for name, path in known.items()}
+    assert cycle(graph) is None, " -> ".join(cycle(graph))
+
+    def top(name):
+        parts = name.split(".")
+        return ".".join(parts[:3] if parts[1:2] in (["kernels"], ["viewer"]) else parts[:2])
+
+    packages = {}
+    for name, imports in graph.items():
+        packages.setdefault(top(name), set()).update(top(m) for m in imports if top(m) != top(name))
+    assert len(packages) > 20 and "mocap.edit" in packages and "mocap.ops" in packages
+    assert cycle(packages) is None, " -> ".join(cycle(packages))
+
+
 def test_the_batch_never_imports_the_command_line():
     """``mocap.batch`` calls ``mocap.ops``, not ``mocap.cli`` (not even inside a function); the
     command line imports the batch only inside ``mocap batch``."""

@@ -18,7 +18,7 @@ from mocap import ops
 from mocap.cli import main, sample_path
 from mocap.edit import Reach
 from mocap.humanoid import humanoid, name_prefix
-from mocap.joint_reach import reach_joints
+from mocap.edit.joint_reach import reach_joints
 
 ROOT = Path(__file__).resolve().parent.parent
 NAN_CLIP = b"""HIERARCHY

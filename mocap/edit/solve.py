@@ -124,7 +124,7 @@ def edit(motion, tasks, *, obstacles=(), mapping=None, tolerance=None, max_itera
     report is a dict (``mocap.edit.report.to_json`` writes it; see ``mocap.edit.report.quality``).
     A clip under ``mocap.threads.SERIAL_FRAMES`` frames is edited on one thread. A skeleton no
     humanoid mapping fits, given only joints' reaches (by the skeleton's joint names), is edited
-    by ``mocap.joint_reach`` (its report's ``mapping`` is None).
+    by ``mocap.edit.joint_reach`` (its report's ``mapping`` is None).
     """
     with threads.for_frames(motion.n_frames):
         return _edit(motion, tasks, obstacles, mapping, (tolerance, max_iterations, min_change), up)
@@ -140,7 +140,7 @@ def _edit(motion, tasks, obstacles, mapping, settings, up):
     try:
         body = humanoid(motion.skeleton, mapping)
     except ValueError:
-        from mocap.joint_reach import joint_tasks, reach_joints
+        from mocap.edit.joint_reach import joint_tasks, reach_joints
 
         if mapping is not None or obstacles or not joint_tasks(motion, tasks):
             raise

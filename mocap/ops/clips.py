@@ -7,10 +7,6 @@ import warnings
 from mocap.files import atomic_write, check_outputs
 from mocap.ops.result import Result, check_suffix
 
-HEAD_RISE = 0.78  # of a body's height, roughly: its head joint's median rise over its ankles while it moves (the head joint
-# sits below the crown, the ankles above the floor, knees bend); a guess at units, not a measurement of the body
-STATURES = (("metres", 1.0), ("centimetres", 100.0), ("millimetres", 1000.0), ("inches", 1.0 / 0.0254))  # units of 1 m
-
 
 def info(file, output=None, *, allow_nan=False):
     """Describe the BVH ``file`` (``summary``, read a block at a time), and write it as JSON to
@@ -36,7 +32,7 @@ def summary(parts):
     from mocap.humanoid import ROLES
     from mocap.npz import FK_FRAMES
     from mocap.rotations import bounds
-    from mocap.up_axis import head_rise, up_of
+    from mocap.up_axis import head_rise, stature, up_of
 
     lo, hi, rises, n, first = np.full(3, np.inf), np.full(3, -np.inf), [], 0, None
     with warnings.catch_warnings(record=True) as caught:
@@ -74,21 +70,10 @@ def summary(parts):
         "mapping": None if body is None else body.mapping.name,
         "body_parts": {} if body is None else {role: sk.names[body.joints[role]] for role in ROLES if role in body.joints},
         "up": str(up_of(np.concatenate(rises))) if n and rises else None,
-        **(_stature(np.concatenate(rises)) if n and rises else {"height": None, "units": None}),
+        **(stature(np.concatenate(rises)) if n and rises else {"height": None, "units": None}),
         "joint_names": [sk.names[j] for j in np.flatnonzero(~sk.end_site)],
         "warnings": notes,
     }
-
-
-def _stature(rises):
-    """``{"height", "units"}`` of a humanoid clip from its head's rises over the ankles (F, 3):
-    the body's height in the file's units (the median rise along the up axis over ``HEAD_RISE``),
-    and the units it suggests for a body 1.2 to 2.2 m tall (None if none of ``STATURES``)."""
-    import numpy as np
-
-    height = float(np.abs(np.median(rises, axis=0)).max()) / HEAD_RISE
-    units = next((name for name, per_metre in STATURES if 1.2 * per_metre <= height <= 2.2 * per_metre), None)
-    return {"height": height, "units": units}
 
 
 def _body(skeleton):

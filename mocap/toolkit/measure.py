@@ -160,8 +160,7 @@ def kimodo_contacts(points, up, frame_time):
 
 def _against(motion, source, body, positions, scale, up, first):
     """``{"joint_position_error", "contact_error"}`` of ``motion`` (its FK ``positions``) against ``source``."""
-    from mocap.ops.clips import _stature
-    from mocap.up_axis import head_rise
+    from mocap.up_axis import head_rise, stature
 
     sk, other = motion.skeleton, source.skeleton
     if sk.names != other.names or source.n_frames != motion.n_frames or not np.isclose(source.frame_time, motion.frame_time):
@@ -169,7 +168,7 @@ def _against(motion, source, body, positions, scale, up, first):
                          f"frames at {1 / source.frame_time:g} fps against {sk.n_joints}, {motion.n_frames} at "
                          f"{1 / motion.frame_time:g}")
     theirs = source.fk().positions
-    height = _stature(head_rise(body, theirs[first:]))["height"]
+    height = stature(head_rise(body, theirs[first:]))["height"]
     error = np.linalg.norm(positions[first:] - theirs[first:], axis=-1).max(axis=1).mean() / height
     feet = [body.joint(f"{side}_ankle") for side in ("left", "right")] + [_toe(body, side) for side in ("left", "right")]
     mine, truth = (kimodo_contacts(p[first:, feet] * scale, up, motion.frame_time)[:-1] for p in (positions, theirs))
@@ -183,15 +182,14 @@ def _toe(body, side):
 
 def _metres_per_unit(body, positions, given):
     """``(metres per unit, where it came from)``: ``given``, else from the body's height as
-    ``mocap info`` detects it (``mocap.ops.clips._stature``)."""
-    from mocap.ops.clips import STATURES, _stature
-    from mocap.up_axis import head_rise
+    ``mocap info`` detects it (``mocap.up_axis.stature``)."""
+    from mocap.up_axis import STATURES, head_rise, stature
 
     if given is not None:
         if not (np.isfinite(given) and given > 0):
             raise ValueError(f"metres per unit must be a finite number above 0, found {given!r}")
         return float(given), "given"
-    stature = _stature(head_rise(body, positions))
-    if stature["units"] is not None:
-        return 1.0 / dict(STATURES)[stature["units"]], stature["units"]
-    return ASSUMED_HEIGHT / stature["height"], f"none known: the body taken as {ASSUMED_HEIGHT:g} m tall"
+    found = stature(head_rise(body, positions))
+    if found["units"] is not None:
+        return 1.0 / dict(STATURES)[found["units"]], found["units"]
+    return ASSUMED_HEIGHT / found["height"], f"none known: the body taken as {ASSUMED_HEIGHT:g} m tall"
