@@ -18,17 +18,28 @@ LIMIT = 1e9  # the largest coordinate or size a scene takes, in the clip's units
 RANGES = {"color": (0.0, 1.0), "fov_deg": (1.0, 179.0)}  # the numbers with narrower ranges than +-LIMIT
 
 
-def _check_point(kind, name, where):
-    """``ValueError`` unless ``where`` names a point of a box or sphere: ``top`` or ``center``."""
-    if where not in ("top", "center"):
-        raise ValueError(f"{kind} {name!r}: expected a point 'top' or 'center', found {where!r}")
+@dataclass(frozen=True)
+class Solid:
+    """What a box and a sphere share: a name (unique in its scene: scripts refer to it), a
+    ``center`` (3,) and a ``top`` (the height of its highest point), and the two points scripts
+    name on it."""
+
+    name: str
+
+    def point(self, where="top"):
+        """(3,) a named point: ``top`` (the middle of its top) or ``center``."""
+        if where not in ("top", "center"):
+            raise ValueError(f"{type(self).__name__.lower()} {self.name!r}: expected a point 'top' or 'center', found {where!r}")
+        middle = np.array(self.center, np.float64)
+        if where == "top":
+            middle[1] = self.top
+        return middle
 
 
 @dataclass(frozen=True)
-class Box:
-    """An axis-aligned box ``[lo, hi]`` (each (3,)), named so scripts can refer to it."""
+class Box(Solid):
+    """An axis-aligned box ``[lo, hi]`` (each (3,))."""
 
-    name: str
     lo: tuple
     hi: tuple
     color: tuple = (0.42, 0.5, 0.62)
@@ -44,14 +55,9 @@ class Box:
     def top(self):
         return float(self.hi[1])
 
-    def point(self, where="top"):
-        """(3,) a named point of the box: ``top`` (the middle of its top face) or ``center``."""
-        _check_point("box", self.name, where)
-        lo, hi = np.asarray(self.lo, np.float64), np.asarray(self.hi, np.float64)
-        middle = 0.5 * (lo + hi)
-        if where == "top":
-            middle[1] = hi[1]
-        return middle
+    @property
+    def center(self):
+        return 0.5 * (np.asarray(self.lo, np.float64) + np.asarray(self.hi, np.float64))
 
     def entry(self, a, b):
         """(...,) where along segments ``a`` to ``b`` (..., 3) they enter the box, in [0, 1]; NaN
@@ -70,19 +76,16 @@ class Box:
 
 
 @dataclass(frozen=True)
-class Sphere:
+class Sphere(Solid):
     """A ball: ``center`` (3,), ``radius`` > 0."""
 
-    name: str
     center: tuple
     radius: float
     color: tuple = (0.6, 0.6, 0.65)
 
-    def point(self, where="top"):
-        """(3,) its ``top`` or its ``center``."""
-        _check_point("sphere", self.name, where)
-        c = np.asarray(self.center, np.float64)
-        return c + [0.0, self.radius, 0.0] if where == "top" else c
+    @property
+    def top(self):
+        return float(self.center[1]) + self.radius
 
 
 @dataclass(frozen=True)
