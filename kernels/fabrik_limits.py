@@ -515,6 +515,140 @@ def _along(starts, points, lengths):
     return True
 
 
+@kernel(inline=True)
+def _prepared(points, lengths, starts, limit_frames, bone, positions, targets, in_starts, in_limit_frames, b):
+    """``(status, scale, reach)``: chain ``b`` prepared (``kernels.prepare.chain``) into ``points``
+    and ``lengths``, with its start frames (``in_starts``'s, checked along the bones, or
+    ``_neutral``) into ``starts`` and ``bone``, and its limit frames (``in_limit_frames``'s, or
+    ``_centred``) into ``limit_frames``; the frames only where READY."""
+    code, scale, reach = prepare.chain(points, lengths, positions, targets, targets[:0], b)
+    if code != prepare.READY:
+        return code, scale, reach
+    if in_starts.shape[0]:
+        _copy_frames(starts, in_starts, b)
+        if not _along(starts, points, lengths):
+            return prepare.FRAME_OFF_BONE, scale, reach
+    else:
+        _neutral(starts, points)
+    if in_limit_frames.shape[0]:
+        _copy_frames(limit_frames, in_limit_frames, b)
+    else:
+        _centred(limit_frames, starts)
+    for k in range(points.shape[0] - 1):
+        _copy_frame(bone, k, starts, k)
+    return code, scale, reach
+
+
+@kernel(inline=True)
+def _project(points, bone, twist, stops, untwisted, mats, limit_frames, lengths, kinds, bounds, inner, arcs, bx, by, bz):
+    """The limited backward pass (the projection: the pose made admissible), from the base ``b``
+    out, each bone towards its proposed end point, limited, at its length, its frame in ``bone``
+    carried and its twist in ``twist``, where a limit holds it in ``stops`` (inlined into
+    ``solve_span_limited``: a call with this many arrays costs their reference counting)."""
+    n = points.shape[0]
+    points[0, 0], points[0, 1], points[0, 2] = bx, by, bz
+    for k in range(n - 1):
+        vx, vy, vz = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1], points[k + 1, 2] - points[k, 2]
+        r = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if r < 1e-12:
+            vx, vy, vz, r = bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2], 1.0
+        vx, vy, vz = vx / r, vy / r, vz / r
+        kind = kinds[k]
+        _stop(stops, k, 0, 0.0, 0.0, 0.0)
+        _stop(stops, k, 1, 0.0, 0.0, 0.0)
+        if k == 0:
+            _copy_frame(mats, 0, limit_frames, 0)
+        else:
+            if kind == HINGE:  # turn the parent bone so that the hinge plane holds v
+                p = k - 1
+                xa, xb, xc = _turn_terms(bone, p, limit_frames, k, 0, vx, vy, vz)
+                ya, yb, yc = _turn_terms(bone, p, limit_frames, k, 1, vx, vy, vz)
+                za, zb, zc = _turn_terms(bone, p, limit_frames, k, 2, vx, vy, vz)
+                tc, ts = twist[p, 0], twist[p, 1]
+                c, sn, end = _hinge_turn(xa, xb, xc, ya, yb, yc, za, zb, zc, tc, ts, bounds[p, TWIST_MIN], bounds[p, TWIST_MAX],
+                                         arcs[p, 4], arcs[p, 5], arcs[p, 6], arcs[p, 7], bounds[k, 0], bounds[k, 1],
+                                         arcs[k, 0], arcs[k, 1], arcs[k, 2], arcs[k, 3])
+                _twisted(bone, p, bone, p, c, sn)
+                if end != 0.0:
+                    _stop(stops, p, 1, end * bone[p, 0, 2], end * bone[p, 1, 2], end * bone[p, 2, 2])
+                twist[p, 0], twist[p, 1] = tc * c - ts * sn, ts * c + tc * sn
+            _matmul(mats, 0, bone, k - 1, limit_frames, k)
+        if kind != FREE:
+            lx, ly, lz = _to_frame(mats, 0, vx, vy, vz)
+            if kind == CONE:
+                mx, my, mz = _cone_direction(lx, ly, lz, bounds[k, 0], bounds[k, 1], bounds[k, 2], bounds[k, 3], inner[k])
+                if mx != lx or my != ly or mz != lz:  # held on the cone: stop turns out through it
+                    vx, vy, vz = _from_frame(mats, 0, mx, my, mz)
+                    ux, uy, uz = _from_frame(mats, 0, lx - mx, ly - my, lz - mz)
+                    _stop(stops, k, 0, vy * uz - vz * uy, vz * ux - vx * uz, vx * uy - vy * ux)
+            else:
+                mx, my, mz, end = _hinge_direction(ly, lz, bounds[k, 0], bounds[k, 1], arcs[k, 0], arcs[k, 1], arcs[k, 2], arcs[k, 3])
+                if mx != lx or my != ly or mz != lz:
+                    vx, vy, vz = _from_frame(mats, 0, mx, my, mz)
+                if end != 0.0:  # held at an end: stop turns on past it
+                    _stop(stops, k, 0, end * mats[0, 0, 0], end * mats[0, 1, 0], end * mats[0, 2, 0])
+        points[k + 1, 0] = points[k, 0] + lengths[k] * vx
+        points[k + 1, 1] = points[k, 1] + lengths[k] * vy
+        points[k + 1, 2] = points[k, 2] + lengths[k] * vz
+        lo, hi = bounds[k, TWIST_MIN], bounds[k, TWIST_MAX]
+        if _free_twist(lo, hi):  # the frame carried
+            _swung(bone, k, bone, k, vx, vy, vz)
+            continue
+        _swung(untwisted, k, mats, 0, vx, vy, vz)  # else its twist against the limit frame, clamped
+        c, sn = arcs[k, 4], arcs[k, 5]
+        if hi > lo:
+            _swung(mats, 1, bone, k, vx, vy, vz)
+            tc, ts = _twist_between(untwisted, k, mats, 1)
+            if _in_arc(tc, ts, lo, hi, c, sn, arcs[k, 6], arcs[k, 7]):  # within the limit: the frame carried
+                r = math.sqrt(tc * tc + ts * ts)  # unit, so that frames turned by it stay orthonormal
+                twist[k, 0], twist[k, 1] = tc / r, ts / r
+                _copy_frame(bone, k, mats, 1)
+                continue
+            if tc * arcs[k, 6] + ts * arcs[k, 7] > tc * c + ts * sn:  # the nearer end
+                c, sn = arcs[k, 6], arcs[k, 7]
+        twist[k, 0], twist[k, 1] = c, sn
+        _twisted(bone, k, untwisted, k, c, sn)
+
+
+@kernel(inline=True)
+def _forward_anticipating(points, lengths, bone, limit_frames, mats, kinds, bounds, inner, tx, ty, tz):
+    """FABRIK's forward pass from the target ``t``, each cone anticipated: joint i+1's cone bounds
+    bone i+1 around bone i, so bone i is kept within the mirrored cone around bone i+1 (in bone
+    i's last frame swung onto bone i+1). Hinges are left to the projection's parent twist."""
+    n = points.shape[0]
+    points[n - 1, 0], points[n - 1, 1], points[n - 1, 2] = tx, ty, tz
+    _place(points, n - 2, n - 1, lengths[n - 2])
+    for i in range(n - 3, -1, -1):
+        _place(points, i, i + 1, lengths[i])
+        j = i + 1
+        ux, uy, uz = points[j + 1, 0] - points[j, 0], points[j + 1, 1] - points[j, 1], points[j + 1, 2] - points[j, 2]
+        r = math.sqrt(ux * ux + uy * uy + uz * uz)
+        if kinds[j] == CONE and r > 1e-12:
+            _matmul(mats, 0, bone, i, limit_frames, j)
+            _swung(mats, 1, mats, 0, ux / r, uy / r, uz / r)
+            dx, dy, dz = points[j, 0] - points[i, 0], points[j, 1] - points[i, 1], points[j, 2] - points[i, 2]
+            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            lx, ly, lz = _to_frame(mats, 1, dx / r, dy / r, dz / r)
+            lx, ly, lz = _cone_direction(lx, ly, lz, bounds[j, 2], bounds[j, 3], bounds[j, 0], bounds[j, 1], inner[j])
+            dx, dy, dz = _from_frame(mats, 1, lx, ly, lz)
+            points[i, 0] = points[j, 0] - lengths[i] * dx
+            points[i, 1] = points[j, 1] - lengths[i] * dy
+            points[i, 2] = points[j, 2] - lengths[i] * dz
+
+
+@kernel(inline=True)
+def _settled_twists(out_twists, f, b, bone, points, starts, mats):
+    """``out_twists[f, b]``: each bone's twist against the shortest swing from its start frame,
+    the bones' frames first settled exactly orthonormal (carried frames drift by rounding, most on
+    swings near half a turn, and a path carries them from step to step)."""
+    n = points.shape[0]
+    for k in range(n - 1):
+        _frame_about(bone, k, points, bone[k, 0, 0], bone[k, 1, 0], bone[k, 2, 0])
+        _swung(mats, 0, starts, k, bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2])
+        c, sn = _twist_between(mats, 0, bone, k)
+        out_twists[f, b, k] = math.atan2(sn, c)
+
+
 @kernel
 def solve_span_limited(out_points, out_twists, out_iterations, out_residuals, status, positions, targets, in_starts,
                        in_limit_frames, lim, tolerance, max_iterations, min_change, lo, hi):
@@ -540,23 +674,10 @@ def solve_span_limited(out_points, out_twists, out_iterations, out_residuals, st
         _work(n)
     kinds, bounds, inner, arcs = lim
     for b in range(lo, hi):
-        code, scale, reach = prepare.chain(points, lengths, positions, targets, targets[:0], b)
-        if code == prepare.READY:
-            if in_starts.shape[0]:
-                _copy_frames(starts, in_starts, b)
-                if not _along(starts, points, lengths):
-                    code = prepare.FRAME_OFF_BONE
-            else:
-                _neutral(starts, points)
+        code, scale, reach = _prepared(points, lengths, starts, limit_frames, bone, positions, targets, in_starts, in_limit_frames, b)
         status[b] = code
         if code != prepare.READY:
             continue
-        if in_limit_frames.shape[0]:
-            _copy_frames(limit_frames, in_limit_frames, b)
-        else:
-            _centred(limit_frames, starts)
-        for k in range(n - 1):
-            _copy_frame(bone, k, starts, k)
         ox, oy, oz = positions[b, 0, 0], positions[b, 0, 1], positions[b, 0, 2]
         bx, by, bz = points[0, 0], points[0, 1], points[0, 2]
         tol, change = tolerance / scale, min_change / scale  # in the chain's units
@@ -587,71 +708,7 @@ def solve_span_limited(out_points, out_twists, out_iterations, out_residuals, st
                 residual = np.inf
             while True:
                 if project:
-                    # Project: the limited backward pass, from the base, each bone towards its proposed end
-                    # point, limited, at its length, its frame carried (written out here, not called: a call
-                    # with this many arrays costs their reference counting).
-                    points[0, 0], points[0, 1], points[0, 2] = bx, by, bz
-                    for k in range(n - 1):
-                        vx, vy, vz = points[k + 1, 0] - points[k, 0], points[k + 1, 1] - points[k, 1], points[k + 1, 2] - points[k, 2]
-                        r = math.sqrt(vx * vx + vy * vy + vz * vz)
-                        if r < 1e-12:
-                            vx, vy, vz, r = bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2], 1.0
-                        vx, vy, vz = vx / r, vy / r, vz / r
-                        kind = kinds[k]
-                        _stop(stops, k, 0, 0.0, 0.0, 0.0)
-                        _stop(stops, k, 1, 0.0, 0.0, 0.0)
-                        if k == 0:
-                            _copy_frame(mats, 0, limit_frames, 0)
-                        else:
-                            if kind == HINGE:  # turn the parent bone so that the hinge plane holds v
-                                p = k - 1
-                                xa, xb, xc = _turn_terms(bone, p, limit_frames, k, 0, vx, vy, vz)
-                                ya, yb, yc = _turn_terms(bone, p, limit_frames, k, 1, vx, vy, vz)
-                                za, zb, zc = _turn_terms(bone, p, limit_frames, k, 2, vx, vy, vz)
-                                tc, ts = twist[p, 0], twist[p, 1]
-                                c, sn, end = _hinge_turn(xa, xb, xc, ya, yb, yc, za, zb, zc, tc, ts, bounds[p, TWIST_MIN], bounds[p, TWIST_MAX],
-                                                         arcs[p, 4], arcs[p, 5], arcs[p, 6], arcs[p, 7], bounds[k, 0], bounds[k, 1],
-                                                         arcs[k, 0], arcs[k, 1], arcs[k, 2], arcs[k, 3])
-                                _twisted(bone, p, bone, p, c, sn)
-                                if end != 0.0:
-                                    _stop(stops, p, 1, end * bone[p, 0, 2], end * bone[p, 1, 2], end * bone[p, 2, 2])
-                                twist[p, 0], twist[p, 1] = tc * c - ts * sn, ts * c + tc * sn
-                            _matmul(mats, 0, bone, k - 1, limit_frames, k)
-                        if kind != FREE:
-                            lx, ly, lz = _to_frame(mats, 0, vx, vy, vz)
-                            if kind == CONE:
-                                mx, my, mz = _cone_direction(lx, ly, lz, bounds[k, 0], bounds[k, 1], bounds[k, 2], bounds[k, 3], inner[k])
-                                if mx != lx or my != ly or mz != lz:  # held on the cone: stop turns out through it
-                                    vx, vy, vz = _from_frame(mats, 0, mx, my, mz)
-                                    ux, uy, uz = _from_frame(mats, 0, lx - mx, ly - my, lz - mz)
-                                    _stop(stops, k, 0, vy * uz - vz * uy, vz * ux - vx * uz, vx * uy - vy * ux)
-                            else:
-                                mx, my, mz, end = _hinge_direction(ly, lz, bounds[k, 0], bounds[k, 1], arcs[k, 0], arcs[k, 1], arcs[k, 2], arcs[k, 3])
-                                if mx != lx or my != ly or mz != lz:
-                                    vx, vy, vz = _from_frame(mats, 0, mx, my, mz)
-                                if end != 0.0:  # held at an end: stop turns on past it
-                                    _stop(stops, k, 0, end * mats[0, 0, 0], end * mats[0, 1, 0], end * mats[0, 2, 0])
-                        points[k + 1, 0] = points[k, 0] + lengths[k] * vx
-                        points[k + 1, 1] = points[k, 1] + lengths[k] * vy
-                        points[k + 1, 2] = points[k, 2] + lengths[k] * vz
-                        lo, hi = bounds[k, TWIST_MIN], bounds[k, TWIST_MAX]
-                        if _free_twist(lo, hi):  # the frame carried
-                            _swung(bone, k, bone, k, vx, vy, vz)
-                            continue
-                        _swung(untwisted, k, mats, 0, vx, vy, vz)  # else its twist against the limit frame, clamped
-                        c, sn = arcs[k, 4], arcs[k, 5]
-                        if hi > lo:
-                            _swung(mats, 1, bone, k, vx, vy, vz)
-                            tc, ts = _twist_between(untwisted, k, mats, 1)
-                            if _in_arc(tc, ts, lo, hi, c, sn, arcs[k, 6], arcs[k, 7]):  # within the limit: the frame carried
-                                r = math.sqrt(tc * tc + ts * ts)  # unit, so that frames turned by it stay orthonormal
-                                twist[k, 0], twist[k, 1] = tc / r, ts / r
-                                _copy_frame(bone, k, mats, 1)
-                                continue
-                            if tc * arcs[k, 6] + ts * arcs[k, 7] > tc * c + ts * sn:  # the nearer end
-                                c, sn = arcs[k, 6], arcs[k, 7]
-                        twist[k, 0], twist[k, 1] = c, sn
-                        _twisted(bone, k, untwisted, k, c, sn)
+                    _project(points, bone, twist, stops, untwisted, mats, limit_frames, lengths, kinds, bounds, inner, arcs, bx, by, bz)
                     # Judge: keep the pose if closer, else go back to the kept one.
                     new = _distance(points, n - 1, tx, ty, tz)
                     if new < residual:
@@ -683,37 +740,10 @@ def solve_span_limited(out_points, out_twists, out_iterations, out_residuals, st
                 project = True
                 _keep(saved, saved_bone, saved_twist, saved_stops, points, bone, twist, stops)
                 if iterations <= forward:
-                    # FABRIK's forward pass from the target, each cone anticipated: joint i+1's cone bounds
-                    # bone i+1 around bone i, so bone i is kept within the mirrored cone around bone i+1 (in
-                    # bone i's last frame swung onto bone i+1). Hinges are left to the projection's parent
-                    # twist. (Written out here too, for the reference counting.)
-                    points[n - 1, 0], points[n - 1, 1], points[n - 1, 2] = tx, ty, tz
-                    _place(points, n - 2, n - 1, lengths[n - 2])
-                    for i in range(n - 3, -1, -1):
-                        _place(points, i, i + 1, lengths[i])
-                        j = i + 1
-                        ux, uy, uz = points[j + 1, 0] - points[j, 0], points[j + 1, 1] - points[j, 1], points[j + 1, 2] - points[j, 2]
-                        r = math.sqrt(ux * ux + uy * uy + uz * uz)
-                        if kinds[j] == CONE and r > 1e-12:
-                            _matmul(mats, 0, bone, i, limit_frames, j)
-                            _swung(mats, 1, mats, 0, ux / r, uy / r, uz / r)
-                            dx, dy, dz = points[j, 0] - points[i, 0], points[j, 1] - points[i, 1], points[j, 2] - points[i, 2]
-                            r = math.sqrt(dx * dx + dy * dy + dz * dz)
-                            lx, ly, lz = _to_frame(mats, 1, dx / r, dy / r, dz / r)
-                            lx, ly, lz = _cone_direction(lx, ly, lz, bounds[j, 2], bounds[j, 3], bounds[j, 0], bounds[j, 1], inner[j])
-                            dx, dy, dz = _from_frame(mats, 1, lx, ly, lz)
-                            points[i, 0] = points[j, 0] - lengths[i] * dx
-                            points[i, 1] = points[j, 1] - lengths[i] * dy
-                            points[i, 2] = points[j, 2] - lengths[i] * dz
+                    _forward_anticipating(points, lengths, bone, limit_frames, mats, kinds, bounds, inner, tx, ty, tz)
                 else:
                     _damped_step(points, saved, bone, limit_frames, kinds, stops, tx, ty, tz, lam2)
-            for k in range(n - 1):  # twist against the shortest swing from the start frame
-                # settled exactly orthonormal: carried frames drift by rounding, most on swings near half
-                # a turn, and a path carries them from step to step
-                _frame_about(bone, k, points, bone[k, 0, 0], bone[k, 1, 0], bone[k, 2, 0])
-                _swung(mats, 0, starts, k, bone[k, 0, 2], bone[k, 1, 2], bone[k, 2, 2])
-                c, sn = _twist_between(mats, 0, bone, k)
-                out_twists[f, b, k] = math.atan2(sn, c)
+            _settled_twists(out_twists, f, b, bone, points, starts, mats)
             prepare.placed(out_points, f, b, points, scale, ox, oy, oz)
             out_iterations[f, b] = iterations
             if far:  # the residual to the target as given
@@ -739,7 +769,7 @@ def solve_chains_limited(points, twists, iterations, residuals, status, position
     tolerance: ``tolerance`` plus ``of_reach`` times the longest chain's length); returns the
     tolerance used."""
     n_chains = positions.shape[0]
-    n_blocks = min(n_chains, 64)
+    n_blocks = prepare.spans(n_chains)
     if of_reach > 0.0:
         most = np.zeros(n_blocks)
         for block in prange(n_blocks):
