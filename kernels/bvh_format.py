@@ -93,6 +93,13 @@ def _drop(vr, vp, vm, removed, round_up, n, scale):
 
 
 @exact_kernel(inline=True)
+def _drop_one(vr, vp, vm, last, vr_trailing_zeros, removed):
+    """Ryu's general case: one digit dropped from ``vr``, ``vp`` and ``vm``; ``last`` the digit
+    dropped from ``vr``, ``vr_trailing_zeros`` whether every digit dropped before it was 0."""
+    return vr // _TEN, vp // _TEN, vm // _TEN, vr % _TEN, vr_trailing_zeros & (last == _ZERO), removed + 1
+
+
+@exact_kernel(inline=True)
 def _strip(n, power, zeros, scale):
     """``n * 10**power`` with ``zeros`` trailing zeros (``scale = 10**zeros``) taken off ``n`` if it has them."""
     if n % scale == _ZERO:
@@ -176,20 +183,10 @@ def shortest(mantissa, exponent):
         last = _ZERO
         while vp // _TEN > vm // _TEN:
             vm_trailing_zeros &= vm % _TEN == _ZERO
-            vr_trailing_zeros &= last == _ZERO
-            last = vr % _TEN
-            vr //= _TEN
-            vp //= _TEN
-            vm //= _TEN
-            removed += 1
+            vr, vp, vm, last, vr_trailing_zeros, removed = _drop_one(vr, vp, vm, last, vr_trailing_zeros, removed)
         if vm_trailing_zeros:
             while vm % _TEN == _ZERO:
-                vr_trailing_zeros &= last == _ZERO
-                last = vr % _TEN
-                vr //= _TEN
-                vp //= _TEN
-                vm //= _TEN
-                removed += 1
+                vr, vp, vm, last, vr_trailing_zeros, removed = _drop_one(vr, vp, vm, last, vr_trailing_zeros, removed)
         if vr_trailing_zeros and last == _FIVE and vr % np.uint64(2) == _ZERO:
             last = np.uint64(4)  # exactly halfway: round to even
         if (vr == vm and (not accept_bounds or not vm_trailing_zeros)) or last >= _FIVE:
