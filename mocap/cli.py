@@ -155,7 +155,7 @@ def _print_edited(output, n_frames, report):
 
 
 def _print_edit(report, out):
-    if report["mapping"] is None:  # joints' reaches (``mocap.joint_reach``)
+    if report["mapping"] is None:  # joints' reaches (``mocap.edit.joint_reach``)
         for task in report["tasks"]:
             start, stop = task["window"]
             print(f"  reach {task['effector']} [{start}, {stop}) from {task['base']}: {task['reached']:.0%} of frames within "
@@ -519,6 +519,14 @@ def _reshape_paths(s):
     s.add_argument("--force", action="store_true", help="allow OUT to be IN")
 
 
+def _reshaping(sub, name, options, text, description):
+    """The parser of the toolkit's command ``name`` from IN.bvh to OUT.bvh, with its ``options``."""
+    s = sub.add_parser(name, help=text, description=description)
+    _reshape_paths(s)
+    options(s)
+    return s
+
+
 def cmd_smooth(args):
     done = _run(ops.smooth, args, args.input, args.output)
     r = done.report
@@ -744,19 +752,141 @@ def cmd_batch(args):
 BATCH_ARGS = {"command", "operation", "inputs", "out_dir", "jobs", "scheduler", "resume", "overwrite", "fail_fast", "run", "debug"}
 
 
-def _version():
-    from importlib.metadata import PackageNotFoundError, version
+class _Version(argparse.Action):
+    """``--version``: the installed version, looked up only when asked (``importlib.metadata``
+    costs ``mocap --help`` a tenth of a second)."""
 
-    try:
-        return version("fabrik-mocap")
-    except PackageNotFoundError:  # run from a checkout that was never installed
-        return "(not installed)"
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest, nargs=0, default=default, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            found = version("fabrik-mocap")
+        except PackageNotFoundError:  # run from a checkout that was never installed
+            found = "(not installed)"
+        print(f"mocap (fabrik-mocap) {found}")
+        parser.exit()
+
+
+def _shown_clip(s, script_help):
+    """The clip a picture or a glTF file is made of (view, export): IN.bvh or a scene, an edit
+    script, its mapping, the body's triangles or mesh."""
+    s.add_argument("input", metavar="IN.bvh|SCENE")
+    s.add_argument("--script", "--edit", help=script_help)
+    s.add_argument("--map", help="joint-name mapping for the edit")
+    s.add_argument("--triangles", type=triangle_count)
+    s.add_argument("--mesh", help=MESH_HELP)
+
+
+def _picture_parsers(sub):
+    """The commands that draw a clip or write it for other tools: render, view, export."""
+    s = sub.add_parser("render", help="pictures of a clip (headless)",
+                       description="Render frames of IN.bvh headless (EGL) with a floor, and with --script its edit, "
+                                   "obstacles and target markers: one PNG, a contact sheet of several frames, or a folder.")
+    s.add_argument("input", metavar="IN.bvh|SCENE", help="a clip, or a scene file (its clip, edits, objects, camera)")
+    s.add_argument("-o", "--output", required=True, metavar="OUT.png|OUT.mp4|DIR/")
+    _render_options(s)
+    _runs(s, cmd_render, ops.render)
+
+    s = sub.add_parser("view", help="play a clip in a window (the edited beside the original)",
+                       description="A window: the edited body (with the scene and its targets) beside the captured one, "
+                                   "labelled, the frame number and a scrub bar below. Space play/pause, arrows step, page up/down a "
+                                   "second, up/down speed, O overlay, M body, K skeleton, R reset the camera, ? the keys; drag to orbit, "
+                                   "shift-drag to pan, wheel to zoom, drag or click the bottom bar to scrub.")
+    _shown_clip(s, "an edit script: the edited clip is shown beside the original")
+    s.add_argument("--floor", type=floor_spec, metavar="HEIGHT|under", help="as render's")
+    s.add_argument("--frame", type=int, metavar="N", help="open paused on frame N")
+    _runs(s, cmd_view, ops.render)  # (its options are render's)
+
+    s = sub.add_parser("export", help="a clip (or its edit) to glTF 2.0 for Blender, three.js, Unity, Unreal",
+                       description="Write OUT.glb: the skeleton as a glTF skin, the animation sampled at every frame, the "
+                                   "generated body (or --mesh) skinned to it; with --script, the edited clip.")
+    _shown_clip(s, "an edit script to apply first")
+    s.add_argument("-o", "--output", required=True, metavar="OUT.glb")
+    _runs(s, cmd_export, ops.export)
+
+
+def _scene_parser(sub):
+    s = sub.add_parser("scene", help="create and change scene files",
+                       description="Scenes (TOML or JSON by extension): floor, boxes, spheres, markers, camera, and the clip "
+                                   "and edit script they show. Every change is validated; on error the file is unchanged.")
+    acts = s.add_subparsers(dest="action", required=True, metavar="ACTION")
+    a = acts.add_parser("new", help="a new scene file")
+    a.add_argument("scene")
+    a.add_argument("--clip", help="the BVH clip it shows (a path relative to the scene file)")
+    a.add_argument("--edits", help="an edit script played on the clip")
+    a.add_argument("--floor", type=finite_number, default=0.0, help="the floor's height")
+    a.add_argument("--force", action="store_true", help="replace an existing file")
+    a = acts.add_parser("add", help="add an object")
+    a.add_argument("scene")
+    a.add_argument("kind", choices=["box", "sphere", "marker"])
+    a.add_argument("name")
+    for flag in ("--min", "--max", "--center", "--at", "--color"):
+        a.add_argument(flag, type=point_spec, metavar="X,Y,Z")
+    a.add_argument("--radius", type=finite_number)
+    a = acts.add_parser("set", help="change an object's values: KEY=VALUE (min, max, center, radius, at, color), or the "
+                                    "floor's (height, slope=SX,SZ), the light's (direction) or the camera's (eye, target, "
+                                    "fov_deg)")
+    a.add_argument("scene")
+    a.add_argument("name")
+    a.add_argument("values", nargs="+", metavar="KEY=VALUE")
+    a = acts.add_parser("move", help="move an object")
+    a.add_argument("scene")
+    a.add_argument("name")
+    a.add_argument("--by", type=point_spec, metavar="DX,DY,DZ")
+    a.add_argument("--to", type=point_spec, metavar="X,Y,Z", help="where its centre (or point) goes")
+    a = acts.add_parser("rotate", help="turn a box about the vertical through its centre")
+    a.add_argument("scene")
+    a.add_argument("name")
+    a.add_argument("--quarter-turns", type=int, default=1, help="how many quarter turns (boxes stay axis-aligned)")
+    a = acts.add_parser("remove", help="remove an object")
+    a.add_argument("scene")
+    a.add_argument("name")
+    a = acts.add_parser("show", help="print the scene")
+    a.add_argument("scene")
+    a.add_argument("--json", action="store_true")
+    s.set_defaults(run=cmd_scene)
+
+
+def _toolkit_parsers(sub):
+    """The motion toolkit's commands: trim, resample, mirror, root-motion, from-positions."""
+    s = _reshaping(sub, "trim", _trim_options, "frames A:B of a clip, as read",
+                   "Keep the frames [A, B) (half-open), every channel value written as read.")
+    _runs(s, cmd_trim, ops.trim)
+    s = _reshaping(sub, "resample", _resample_options, "a clip at a new frame rate",
+                   "Frames at the new rate inside the source's span (floor((N-1) x frame time x F) + 1): each joint's local "
+                   "rotation slerped (continuous Euler written), positions linear; a rate that divides the source's by a "
+                   "whole number takes its frames as read.")
+    _runs(s, cmd_resample, ops.resample)
+    s = _reshaping(sub, "mirror", _map_option, "left and right swapped, the motion reflected",
+                   "Swap left and right (the humanoid mapping's roles, Left/Right, L/R, _l/_r name pairs) and reflect the "
+                   "motion across the vertical plane through the root in frame 0 whose normal is the hips' left-right line "
+                   "in frame 0. Mirroring twice gives back the clip.")
+    _runs(s, cmd_mirror, ops.mirror)
+    s = _reshaping(sub, "root-motion", _root_motion_options, "a root bone carrying the path, or the clip on the spot",
+                   "The path on the floor under the hips (the floor: the feet's low level) and the heading (the hips' and "
+                   "shoulders' left-right line across the ground, from frame 0's): carried by a new root joint "
+                   "(--root-bone), or taken away (--in-place: over the origin, the floor at 0, facing as in frame 0); "
+                   "--path writes it as .npz (positions (F, 3), headings (F, 4) w x y z, frame_time).")
+    s.add_argument("--path", metavar="PATH.npz", help="write the path")
+    _runs(s, cmd_root_motion, ops.root_motion)
+
+    s = sub.add_parser("from-positions", help="joint positions (.npy, frames x joints x 3) to a BVH clip with rotations",
+                       description="Joint positions to a BVH with rotations: bone lengths from the data (the median of each "
+                                   "bone), twist from the skeleton's own side lines (hips, collars), every other joint turned "
+                                   "the shortest way from its parent, so no bone spins about itself.")
+    s.add_argument("input", metavar="IN.npy")
+    s.add_argument("-o", "--output", required=True, metavar="OUT.bvh")
+    _positions_options(s)
+    _runs(s, cmd_from_positions, ops.from_positions)
 
 
 def parser():
     p = argparse.ArgumentParser(prog="mocap", description="Edit motion capture (BVH) with FABRIK inverse kinematics.")
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
-    p.add_argument("--version", action="version", version=f"mocap (fabrik-mocap) {_version()}")
+    p.add_argument("--version", action=_Version, help="show the version and exit")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     s = sub.add_parser("info", help="describe a BVH file", description="Joints, channels, frames, bounding box, warnings.")
@@ -832,120 +962,9 @@ def parser():
     _measure_options(s)
     _runs(s, cmd_measure, ops.measure)
 
-    s = sub.add_parser("render", help="pictures of a clip (headless)",
-                       description="Render frames of IN.bvh headless (EGL) with a floor, and with --script its edit, "
-                                   "obstacles and target markers: one PNG, a contact sheet of several frames, or a folder.")
-    s.add_argument("input", metavar="IN.bvh|SCENE", help="a clip, or a scene file (its clip, edits, objects, camera)")
-    s.add_argument("-o", "--output", required=True, metavar="OUT.png|OUT.mp4|DIR/")
-    _render_options(s)
-    _runs(s, cmd_render, ops.render)
-
-    s = sub.add_parser("scene", help="create and change scene files",
-                       description="Scenes (TOML or JSON by extension): floor, boxes, spheres, markers, camera, and the clip "
-                                   "and edit script they show. Every change is validated; on error the file is unchanged.")
-    acts = s.add_subparsers(dest="action", required=True, metavar="ACTION")
-    a = acts.add_parser("new", help="a new scene file")
-    a.add_argument("scene")
-    a.add_argument("--clip", help="the BVH clip it shows (a path relative to the scene file)")
-    a.add_argument("--edits", help="an edit script played on the clip")
-    a.add_argument("--floor", type=finite_number, default=0.0, help="the floor's height")
-    a.add_argument("--force", action="store_true", help="replace an existing file")
-    a = acts.add_parser("add", help="add an object")
-    a.add_argument("scene")
-    a.add_argument("kind", choices=["box", "sphere", "marker"])
-    a.add_argument("name")
-    for flag in ("--min", "--max", "--center", "--at", "--color"):
-        a.add_argument(flag, type=point_spec, metavar="X,Y,Z")
-    a.add_argument("--radius", type=finite_number)
-    a = acts.add_parser("set", help="change an object's values: KEY=VALUE (min, max, center, radius, at, color), or the "
-                                    "floor's (height, slope=SX,SZ), the light's (direction) or the camera's (eye, target, "
-                                    "fov_deg)")
-    a.add_argument("scene")
-    a.add_argument("name")
-    a.add_argument("values", nargs="+", metavar="KEY=VALUE")
-    a = acts.add_parser("move", help="move an object")
-    a.add_argument("scene")
-    a.add_argument("name")
-    a.add_argument("--by", type=point_spec, metavar="DX,DY,DZ")
-    a.add_argument("--to", type=point_spec, metavar="X,Y,Z", help="where its centre (or point) goes")
-    a = acts.add_parser("rotate", help="turn a box about the vertical through its centre")
-    a.add_argument("scene")
-    a.add_argument("name")
-    a.add_argument("--quarter-turns", type=int, default=1, help="how many quarter turns (boxes stay axis-aligned)")
-    a = acts.add_parser("remove", help="remove an object")
-    a.add_argument("scene")
-    a.add_argument("name")
-    a = acts.add_parser("show", help="print the scene")
-    a.add_argument("scene")
-    a.add_argument("--json", action="store_true")
-    s.set_defaults(run=cmd_scene)
-
-    s = sub.add_parser("view", help="play a clip in a window (the edited beside the original)",
-                       description="A window: the edited body (with the scene and its targets) beside the captured one, "
-                                   "labelled, the frame number and a scrub bar below. Space play/pause, arrows step, page up/down a "
-                                   "second, up/down speed, O overlay, M body, K skeleton, R reset the camera, ? the keys; drag to orbit, "
-                                   "shift-drag to pan, wheel to zoom, drag or click the bottom bar to scrub.")
-    s.add_argument("input", metavar="IN.bvh|SCENE")
-    s.add_argument("--script", "--edit", help="an edit script: the edited clip is shown beside the original")
-    s.add_argument("--map", help="joint-name mapping for the edit")
-    s.add_argument("--triangles", type=triangle_count)
-    s.add_argument("--mesh", help=MESH_HELP)
-    s.add_argument("--floor", type=floor_spec, metavar="HEIGHT|under", help="as render's")
-    s.add_argument("--frame", type=int, metavar="N", help="open paused on frame N")
-    _runs(s, cmd_view, ops.render)  # (its options are render's)
-
-    s = sub.add_parser("export", help="a clip (or its edit) to glTF 2.0 for Blender, three.js, Unity, Unreal",
-                       description="Write OUT.glb: the skeleton as a glTF skin, the animation sampled at every frame, the "
-                                   "generated body (or --mesh) skinned to it; with --script, the edited clip.")
-    s.add_argument("input", metavar="IN.bvh|SCENE")
-    s.add_argument("-o", "--output", required=True, metavar="OUT.glb")
-    s.add_argument("--script", "--edit", help="an edit script to apply first")
-    s.add_argument("--map", help="joint-name mapping for the edit")
-    s.add_argument("--triangles", type=triangle_count)
-    s.add_argument("--mesh", help=MESH_HELP)
-    _runs(s, cmd_export, ops.export)
-
-    s = sub.add_parser("trim", help="frames A:B of a clip, as read", description="Keep the frames [A, B) (half-open), every "
-                       "channel value written as read.")
-    _reshape_paths(s)
-    _trim_options(s)
-    _runs(s, cmd_trim, ops.trim)
-
-    s = sub.add_parser("resample", help="a clip at a new frame rate",
-                       description="Frames at the new rate inside the source's span (floor((N-1) x frame time x F) + 1): "
-                                   "each joint's local rotation slerped (continuous Euler written), positions linear; a rate "
-                                   "that divides the source's by a whole number takes its frames as read.")
-    _reshape_paths(s)
-    _resample_options(s)
-    _runs(s, cmd_resample, ops.resample)
-
-    s = sub.add_parser("mirror", help="left and right swapped, the motion reflected",
-                       description="Swap left and right (the humanoid mapping's roles, Left/Right, L/R, _l/_r name pairs) "
-                                   "and reflect the motion across the vertical plane through the root in frame 0 whose "
-                                   "normal is the hips' left-right line in frame 0. Mirroring twice gives back the clip.")
-    _reshape_paths(s)
-    _map_option(s)
-    _runs(s, cmd_mirror, ops.mirror)
-
-    s = sub.add_parser("root-motion", help="a root bone carrying the path, or the clip on the spot",
-                       description="The path on the floor under the hips (the floor: the feet's low level) and the heading "
-                                   "(the hips' and shoulders' left-right line across the ground, from frame 0's): carried "
-                                   "by a new root joint (--root-bone), or taken away (--in-place: over the origin, the floor "
-                                   "at 0, facing as in frame 0); --path writes it as .npz (positions (F, 3), headings (F, 4) "
-                                   "w x y z, frame_time).")
-    _reshape_paths(s)
-    _root_motion_options(s)
-    s.add_argument("--path", metavar="PATH.npz", help="write the path")
-    _runs(s, cmd_root_motion, ops.root_motion)
-
-    s = sub.add_parser("from-positions", help="joint positions (.npy, frames x joints x 3) to a BVH clip with rotations",
-                       description="Joint positions to a BVH with rotations: bone lengths from the data (the median of each "
-                                   "bone), twist from the skeleton's own side lines (hips, collars), every other joint turned "
-                                   "the shortest way from its parent, so no bone spins about itself.")
-    s.add_argument("input", metavar="IN.npy")
-    s.add_argument("-o", "--output", required=True, metavar="OUT.bvh")
-    _positions_options(s)
-    _runs(s, cmd_from_positions, ops.from_positions)
+    _picture_parsers(sub)
+    _scene_parser(sub)
+    _toolkit_parsers(sub)
 
     s = sub.add_parser("demo", help="the main job on the bundled CMU walk (or FILE)",
                        description="Load, summarise, FK, write .npz and a round-tripped .bvh into --out; on the bundled "
