@@ -1,8 +1,9 @@
-"""30,000 10-link chains on FK-reachable targets, one thread: this checkout's ``mocap.solve_chains``
-against the release before's (``bench.reference.RELEASE_BEFORE``: its Python checks and
-``bone_lengths``, then its kernel) in one process, interleaved, best CPU time of ROUNDS each (a
-shared machine's wall clock varies more than the difference). Results: this checkout's positions
-within 1e-12 of the chain's length of the release before's.
+"""10-link chains on FK-reachable targets, one thread, in batches of 30,000, 64 and 1: this
+checkout's ``mocap.solve_chains`` against the release before's (``bench.reference.RELEASE_BEFORE``:
+its Python checks and ``bone_lengths``, then its kernel) in one process, interleaved, best CPU time
+of ROUNDS each (a shared machine's wall clock varies more than the difference; the small batches
+timed over ``CALLS`` calls a round). Results: this checkout's positions within 1e-12 of the chain's
+length of the release before's.
 
     .venv/bin/python -m bench.chains_cpu_side_by_side [ROUNDS] [REV]
 
@@ -18,7 +19,8 @@ import numpy as np
 
 from bench import reference
 
-N = 30_000
+SIZES = (30_000, 64, 1)
+CALLS = {30_000: 1, 64: 200, 1: 2000}  # calls timed together a round
 
 
 def main(rounds=40, rev=None):
@@ -30,24 +32,39 @@ def main(rounds=40, rev=None):
     print(f"mocap from {Path(mocap.__file__).parent.parent}")
     numba.set_num_threads(1)
     fabrik = reference.kernels_of(reference.RELEASE_BEFORE, "fabrik")
-    targets, start = targets_fk(N, np.random.default_rng(1)), straight(N)
-    out, iterations, residual = np.empty_like(start), np.empty(N, np.int64), np.empty(N)
+    all_targets, all_start = targets_fk(SIZES[0], np.random.default_rng(1)), straight(SIZES[0])
+    per_chain = {}
+    for n in SIZES:
+        targets, start = all_targets[:n].copy(), all_start[:n].copy()
+        out, iterations, residual = np.empty_like(start), np.empty(n, np.int64), np.empty(n)
 
-    def release_before():  # its mocap.solve_chains for free chains, less the shape checks
-        lengths = np.empty((N, start.shape[1] - 1))
-        assert np.isfinite(targets).all()
-        fabrik.bone_lengths(lengths, start)
-        assert np.isfinite(lengths).all() and (lengths > 0).all()
-        fabrik.solve_chains(out, iterations, residual, start, lengths, targets, TOL, 50, 0.0)
+        def release_before():  # its mocap.solve_chains for free chains, less the shape checks
+            lengths = np.empty((n, start.shape[1] - 1))
+            assert np.isfinite(targets).all()
+            fabrik.bone_lengths(lengths, start)
+            assert np.isfinite(lengths).all() and (lengths > 0).all()
+            fabrik.solve_chains(out, iterations, residual, start, lengths, targets, TOL, 50, 0.0)
 
-    here = mocap.solve_chains(start, targets, tolerance=TOL, max_iterations=50)
-    release_before()
-    assert np.abs(here.positions - out).max() <= 1e-12 * L
-    calls = {"here": lambda: mocap.solve_chains(start, targets, tolerance=TOL, max_iterations=50), "release before": release_before}
-    best = reference.best_of(calls, rounds, time.process_time)
-    for name, s in best.items():
-        print(f"{name}: {s * 1e3:.2f} ms, {N / s / 1e6:.3f} M solves/s")
-    print(f"here / release before: {best['release before'] / best['here']:.3f} of its speed")
+        def here():
+            return mocap.solve_chains(start, targets, tolerance=TOL, max_iterations=50)
+
+        solved = here()
+        release_before()
+        assert np.abs(solved.positions - out).max() <= 1e-12 * L
+
+        def repeated(call, k=CALLS[n]):
+            return lambda: [call() for _ in range(k)]
+
+        best = reference.best_of({"here": repeated(here), "release before": repeated(release_before)}, rounds, time.process_time)
+        print(f"{n} chains a call:")
+        for name, s in best.items():
+            s /= CALLS[n]
+            per_chain[name, n] = s / n
+            print(f"  {name}: {s * 1e6:.1f} us a call, {n / s / 1e6:.3f} M solves/s")
+        print(f"  here / release before: {best['release before'] / best['here']:.3f} of its speed")
+    for name in ("here", "release before"):
+        print(f"{name}: one chain a call takes {per_chain[name, 1] / per_chain[name, SIZES[0]]:.1f}x the per-chain time in "
+              f"a batch of {SIZES[0]:,}")
 
 
 if __name__ == "__main__":

@@ -392,7 +392,7 @@ def solve_chains(points, iterations, residuals, status, positions, targets, pole
     tolerance and min_change in the positions' units.
     """
     n_chains = positions.shape[0]
-    n_blocks = min(n_chains, 64)
+    n_blocks = prepare.spans(n_chains)
     if of_reach > 0.0:
         most = np.zeros(n_blocks)
         for block in prange(n_blocks):

@@ -100,7 +100,7 @@ def solve_trees(points, iterations, residuals, status, positions, lengths, paren
     tolerance, min_change: in the positions' units.
     """
     n_trees, n = positions.shape[0], positions.shape[1]
-    n_blocks = min(n_trees, 64)
+    n_blocks = prepare.spans(n_trees)
     placed = points.reshape((1,) + points.shape)
     for block in prange(n_blocks):
         local = np.empty((n, 3))

@@ -33,6 +33,7 @@ ZERO_LENGTH = 5
 TARGET_OVERFLOW = 6
 POLE_OVERFLOW = 7
 FRAME_OFF_BONE = 8
+SPAN = 8  # chains a span at the least: each span allocates its own scratch (at 64 chains, one a span, it cost 15 %)
 
 
 @kernel(inline=True)
@@ -157,3 +158,10 @@ def placed(points, f, b, local, scale, bx, by, bz):
         points[f, b, k, 0] = local[k, 0] * scale + bx
         points[f, b, k, 1] = local[k, 1] * scale + by
         points[f, b, k, 2] = local[k, 2] * scale + bz
+
+
+@kernel(inline=True)
+def spans(n_chains):
+    """How many spans a solve of ``n_chains`` chains (or trees) is cut into over the threads: up to
+    64, of at least ``SPAN`` chains each."""
+    return min((n_chains + SPAN - 1) // SPAN, 64)
