@@ -442,12 +442,10 @@ def cmd_scene(args):
             scene = scene.with_object(make(type(scene.get(args.name)).__name__.lower(), f"{path}: {args.name}", data))
     elif args.action == "move":
         obj = scene.get(args.name)
-        anchor = np.asarray(getattr(obj, "at", None) or getattr(obj, "center", None) or
-                            (0.5 * (np.asarray(obj.lo) + np.asarray(obj.hi))), float)
         if (args.by is None) == (args.to is None) or len(args.by or args.to) != 3:
             raise UsageError("move needs either --by DX,DY,DZ or --to X,Y,Z")
-        delta = np.asarray(args.by) if args.by is not None else np.asarray(args.to) - anchor
-        fields = {k: tuple(np.asarray(getattr(obj, k)) + delta) for k in ("lo", "hi", "center", "at") if hasattr(obj, k)}
+        delta = np.asarray(args.by) if args.by is not None else np.asarray(args.to) - obj.point("center")
+        fields = {k: tuple(np.asarray(getattr(obj, k)) + delta) for k in ("lo", "hi", "center", "at") if k in obj.__dataclass_fields__}
         scene = scene.with_object(replace(obj, **fields))
     elif args.action == "rotate":
         obj = scene.get(args.name)
