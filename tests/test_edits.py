@@ -345,3 +345,13 @@ def test_live_chain_matches_the_clip_edit(walk):
     again = edited.fk(np.array([250]))
     assert np.linalg.norm(positions[wrist] - target) < 1e-3
     np.testing.assert_allclose(positions, again.positions[0], atol=1e-6)
+
+
+def test_tasks_take_a_body_point_by_its_role_or_its_other_name():
+    """``Reach("left_wrist")`` is ``Reach("left_hand")``, as the README and scripts name them."""
+    assert Reach("left_wrist", (0, 0, 0), 0, 1) == Reach("left_hand", (0, 0, 0), 0, 1)
+    assert Reach("LeftHand", (0, 0, 0), 0, 1).effector == "LeftHand"
+    assert PlantFeet(feet=("left_ankle", "right_foot")).feet == ("left_foot", "right_foot")
+    walk = mocap.load(sample_path())
+    by_role, = edit(walk, [Reach("left_wrist", (5.5, 19.0, 13.0), 220, 300)])[:1]
+    assert not np.array_equal(by_role.channels, walk.channels)

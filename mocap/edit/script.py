@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from mocap.messages import shown
-from mocap.edit.tasks import FEET, STRATEGIES, LookAt, PlantFeet, Reach, finite
+from mocap.edit.tasks import BY_ROLE, FEET, STRATEGIES, LookAt, PlantFeet, Reach, finite
 from mocap.humanoid import EFFECTORS
 from mocap.files import read_table
 from mocap.scene import Box
@@ -176,15 +176,11 @@ def _look_at(t, n_frames):
     return LookAt(_target(t, start, stop), start, stop, max_angle_deg=max_angle, **t.timing(*EASE))
 
 
-BY_ROLE = {role: name for name, role in EFFECTORS.items()}  # left_wrist -> left_hand ...: an effector by its role
-
-
 def _reach(t, n_frames):
     effector = t.data.get("effector")
     if not isinstance(effector, str) or not effector:
         t.fail("effector", "a body point (left_wrist, right_wrist, left_ankle, right_ankle, head; or left_hand, right_hand, "
                            "left_foot, right_foot) or a joint name")
-    effector = BY_ROLE.get(effector, effector)
     start, stop = t.window(n_frames, required=True)
     target = _target(t, start, stop)
     via = t.data.get("via", [])
@@ -203,7 +199,6 @@ def _plant(t, n_frames, scene):
     feet = t.data.get("feet", list(FEET))
     if not isinstance(feet, list) or not feet or not all(isinstance(f, str) and BY_ROLE.get(f, f) in FEET for f in feet):
         t.fail("feet", f"a list among {[EFFECTORS[f] for f in FEET]} (or {list(FEET)})")
-    feet = [BY_ROLE.get(f, f) for f in feet]
     start, stop = t.window(n_frames, required=False)
     floor = t.number("floor") if "floor" in t.data else None if scene is None else scene.floor
     slope = t.point(t.data["slope"], "slope", 2) if "slope" in t.data else (0.0, 0.0) if scene is None else scene.slope

@@ -13,12 +13,15 @@ from enum import StrEnum
 
 import numpy as np
 
+from mocap.humanoid import EFFECTORS
+
 FEET = ("left_foot", "right_foot")
 HANDS = ("left_hand", "right_hand")
 EASE_S = 0.3  # seconds of ease-in and of ease-out a window gets unless told (at most a third of it)
 BLEND_S = 0.1  # seconds over which a contact's hold blends in and out
 HEIGHT_FRACTION = 0.06  # of the leg: a heel or toe this close to its floor height is down ...
 SPEED_FRACTION = 0.3  # ... if it moves slower than this many leg lengths per second across the ground
+BY_ROLE = {role: name for name, role in EFFECTORS.items()}  # left_wrist -> left_hand ...: an effector by its role
 
 
 class Strategy(StrEnum):
@@ -35,7 +38,7 @@ STRATEGIES = tuple(s.value for s in Strategy)
 
 @dataclass(frozen=True)
 class Reach:
-    """Move ``effector`` (``left_hand``, ..., ``head`` or a joint name) to ``target``: a world
+    """Move ``effector`` (a role: ``left_wrist``, ..., ``head``, or ``left_hand`` ..., or a joint name) to ``target``: a world
     point (3,), or one per frame of the window (stop - start, 3), over frames ``[start, stop)``.
     ease_in, ease_out: seconds (default ``EASE_S``, at most a third of the window), or
     ease_in_frames, ease_out_frames: frames. priority: weight of this effector where the trunk is
@@ -54,6 +57,9 @@ class Reach:
     via: tuple = ()
     ease_in_frames: int | None = None
     ease_out_frames: int | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "effector", BY_ROLE.get(self.effector, self.effector))
 
 
 @dataclass(frozen=True)
@@ -83,6 +89,9 @@ class PlantFeet:
     blend_frames: int | None = None
     reference: object = field(default=None, compare=False, repr=False)
     paths: dict | None = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "feet", tuple(BY_ROLE.get(f, f) for f in self.feet))
 
 
 @dataclass(frozen=True)

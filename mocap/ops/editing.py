@@ -40,7 +40,7 @@ def edit(input, output, report=None, plot=None, *, script=None, reach=None, look
     for effector, start, stop, _ in reach + [("head", *look) for look in look_at]:
         if not 0 <= start < stop <= motion.n_frames:
             raise ValueError(f"{effector}@{start}:{stop}: frames must satisfy 0 <= START < STOP <= {motion.n_frames}")
-    tasks += [Reach(edit_script.BY_ROLE.get(effector, effector), xyz, start, stop) for effector, start, stop, xyz in reach]
+    tasks += [Reach(effector, xyz, start, stop) for effector, start, stop, xyz in reach]
     tasks += [LookAt(xyz, start, stop) for start, stop, xyz in look_at]
     if plant_feet:
         tasks.append(PlantFeet(floor=floor))
