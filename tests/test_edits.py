@@ -11,6 +11,8 @@ from conftest import CLIPS as ALL_CLIPS, DATA, SHARED, load_quiet
 from mocap.cli import main, sample_path
 from mocap.edit import LookAt, PlantFeet, Reach, edit, script as edit_script, window_weights
 from mocap.humanoid import humanoid
+from mocap.scene import Box
+from mocap.up_axis import Up
 
 CLIPS = [sample_path(), DATA / "cmu-max_131_01_mj-start-walk-stop.bvh", DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh"]
 CLIPS += [p for p in [SHARED / "bandai1_walk_normal_001.bvh"] if p.exists()]
@@ -219,6 +221,19 @@ def test_obstacles_get_waypoints_over_their_edges(walk):
     assert depth(through).max() > 0.1
     over = edit(walk, tasks, obstacles=obstacles)[0].fk().positions
     assert depth(over).max() == 0.0
+
+
+@pytest.mark.parametrize("up", [Up(2, 1.0), Up(1, -1.0)], ids=["+Z", "-Y"])
+def test_the_way_over_a_box_goes_over_its_top_along_the_clips_up_axis(up):
+    """From beside a box to the middle of its top: one waypoint, ``clearance`` over the top along
+    ``up`` (not the box's Y) and out from the face the path comes in through."""
+    from mocap.edit.reach import waypoints
+
+    box = Box("box", (-1.0, -1.0, -1.0), (1.0, 3.0, 1.0))  # its top 1 high along either axis (its Y reaches 3)
+    start, end = np.array([3.0, 0.0, 0.0]), 1.1 * up.vector  # out past its +X face, below the top; over the top
+    (lift,) = waypoints(start, np.zeros((0, 3)), end, [box], 0.25, up)
+    assert up.height(lift) == pytest.approx(1.25)
+    assert lift[0] == pytest.approx(1.25)
 
 
 def test_targets_beyond_arm_and_lean_carry_the_pelvis_feet_kept(clip):

@@ -104,10 +104,10 @@ def waypoints(start, via, end, obstacles, clearance, up):
             if np.isnan(t) or t >= 1.0 - 1e-9:
                 continue
             hit = p + t * (q - p)
-            if hit[up.axis] >= box.top - 1e-9:  # comes in from above: nothing to step over
+            top = up.height(np.array([box.lo, box.hi], np.float64)).max()  # (along the clip's up axis)
+            if up.height(hit) >= top - 1e-9:  # comes in from above: nothing to step over
                 continue
-            lift = hit.copy()
-            lift[up.axis] = box.top + clearance
+            lift = hit + (top + clearance - up.height(hit)) * up.vector
             faces = np.isclose(hit, box.lo) * -1.0 + np.isclose(hit, box.hi) * 1.0
             faces[up.axis] = 0.0
             lift += faces * clearance  # out from the face it came in through
