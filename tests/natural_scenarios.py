@@ -210,8 +210,7 @@ def _foot_over_box(clip, centre):
     target[clip.up[0]] = clip.up[1] * (floor + STEP_HEIGHT * leg + stand)
     tasks = (PlantFeet(feet=("left_foot",)), Reach("right_foot", tuple(target), *w[:2], ease_in=ease, ease_out=ease))
     note = (f"right ankle onto a box {STEP_HEIGHT:g} leg high, {out:.2f} leg to its right at frame {mid}, "
-            f"{_frames(w)}, eases {ease:.3g} s, left foot planted" + ("" if clear else "; the source's legs enter the box")
-            + ("; Z-up: mocap.scene.Box.top reads the box's Y, so the library's way over it is wrong" if clip.up[0] != 1 else ""))
+            f"{_frames(w)}, eases {ease:.3g} s, left foot planted" + ("" if clear else "; the source's legs enter the box"))
     return Scenario("foot_over_box", tasks, obstacles=(Box("box", tuple(lo), tuple(hi)),), reach=_given_reach(clip, w, ease),
                     free={"right": w[:2]}, note=note, boxes=((lo, hi),))
 

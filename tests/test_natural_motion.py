@@ -184,6 +184,27 @@ def test_the_readme_reach_eases_in_without_folding_the_elbow(tmp_path):
     assert bend.max() <= max(captured.max(), held) + 20.0, (bend.round(), held)
 
 
+@pytest.mark.parametrize("name", ["pybvh_test2_yxz", "pybvh_test3_fingers"], ids=["still", "z-up"])
+def test_a_foot_stepping_onto_a_box_turns_its_ankle_with_its_shin_and_stands_on_the_box(name, tmp_path):
+    """The issue's foot over a box 0.25 leg high on a clip that stands still (its joints turn at
+    3 deg/s) and on a Z-up clip: the foot in the air turns with its shin (held at the capture's
+    orientation, the still clip's ankle turned at 466 deg/s against the bar's 360), goes over the
+    box along the clip's own up axis (over the box's Y, the Z-up clip's foot met its targets in
+    90 % of the frames, its knee at 824 deg/s against 791) and stands on it: every bar of the
+    written file met, the goal held, nothing unmet."""
+    import natural_scenarios as ns
+
+    clip = load_quiet(DATA / f"{name}.bvh")
+    src = mm.Clip(clip)
+    sc = ns.scenarios(src)["foot_over_box"]
+    edited, report = edit(clip, list(sc.tasks), obstacles=list(sc.obstacles))
+    reach = next(t for t in report["tasks"] if t["type"] == "Reach")
+    assert reach["reached"] == 1.0 and reach["held_at_goal"] == 1.0 and not report["unmet"], report["unmet"]
+    new = mm.Clip(_written(edited, tmp_path), ref=src)
+    bars = mm.acceptance(src, new, floor=sc.floor, reach=sc.reach, boxes=sc.boxes, free=sc.free)
+    assert all(b["ok"] for b in bars.values()), {k: b["text"] for k, b in bars.items() if not b["ok"]}
+
+
 def test_a_foot_over_a_box_eases_longer_where_its_path_outruns_the_leg(tmp_path):
     """The issue's foot over a box 0.25 leg high (1 s, 0.3 s eases) on PyMO's walk: the path up and over the box's
     edge is longer than the way to the held pose, so the leg would turn faster than its bound; the eases grow (the

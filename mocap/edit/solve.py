@@ -34,7 +34,7 @@ from mocap import threads
 from mocap.kernels import feet as kernels_feet, limb as kernels_limb
 from mocap.ik import chain_rotations
 from mocap.arrays import norms, percentile
-from mocap.rotations import bounds, quat_mul
+from mocap.rotations import bounds, quat_conj, quat_mul, slerp
 
 FAR_LEGS = 1000  # leg lengths: how far outside the clip's bounding box a target or floor may lie
 CARRY_TRIES = 4  # passes that carry the pelvis less where the legs strain
@@ -363,6 +363,7 @@ def _place_feet(s):
             continue
         leg = body.path(body.limb(foot)[0], j)
         before = pose.local_rot[frames][:, leg]
+        captured = pose.local_rot[:, leg].copy()  # (the leg before the solves, for a reach's eases)
         eases = [_ease_s(p, pose.frame_time) for p in s.reaches if p.joint == j]
         _solve_limb(s, foot, frames, targets[foot][frames], hold=True, ease=min(eases) if eases else None,
                     turn_end=None if turns is None else turns[frames])
@@ -374,8 +375,73 @@ def _place_feet(s):
             frames = np.flatnonzero(np.abs(targets[foot] - pose.positions[:, j]).max(1) > 1e-9 * s.leg)
             _solve_limb(s, foot, frames, targets[foot][frames], hold=True, ease=ease,
                         turn_end=None if turns is None else turns[frames])
+        for plan in (p for p in s.reaches if p.joint == j and min(ease_frames(p.task, pose.frame_time)) > 0):
+            _eased_foot(s, plan, leg, captured, weights[foot])
     collide.clear_legs(s, lambda foot, frames, targets, keep_out=None: _solve_limb(s, foot, frames, targets, True,
                                                                                    keep_out=keep_out))
+
+
+def _eased_foot(s, plan, leg, captured, planted):
+    """A reaching foot's eases laid in joint space (``_layer``, as ``_eased_limb`` lays a hand's)
+    over its leg as the edit has it just outside the window (``_moved_capture`` of the leg's
+    ``captured`` (F, 3, 4) local rotations), except where ``planted`` (F,) holds the foot: its
+    ankle's always (a foot in the air turns with its shin as the capture's does, growing into the
+    held pose's turn, instead of holding the capture's orientation while the hip and knee swing
+    the shin about it: on a still clip that spun the ankle at 466 deg/s), the hip's and knee's too
+    where its path (over a box's edge, or from a capture that runs on past the goal) still snaps
+    them (``_snaps``); ``collide.clear_legs`` then takes a foot that the layer brings into a box
+    out of it. The report's targets in the eases are where the layer puts the ankle."""
+    pose = s.pose
+    held = _held_rows(plan)
+    whole = _snaps(s, plan, leg[:2])
+    layered = leg if whole else leg[2:]
+    eased = np.flatnonzero((plan.w < 1.0) & (planted[plan.frames] <= 0.0))
+    layer = _layer(pose, plan, leg, _moved_capture(pose, plan.frames, leg, captured), held, eased)
+    pose.set_rotations(plan.frames[eased], layered, layer[:, -layered.size:])
+    s.targets[plan.joint][plan.frames[eased]] = pose.positions[plan.frames[eased], plan.joint]
+
+
+def _snaps(s, plan, joints):
+    """Whether ``joints`` (K,) of the working pose turn faster than they snap in a step into,
+    inside or out of a reach's window (``SourceSpeeds.snap_bound`` of a timed move to the pose
+    held over the eases the task gives: the issue's bar)."""
+    pose, task = s.pose, plan.task
+    given = ease_frames(task, pose.frame_time)
+    held = np.arange(task.start + given[0], task.stop - given[1])  # (held as the task gives its eases)
+    held = held if held.size else plan.frames[_held_rows(plan)]
+    angles = turns(pose.local_rot[held][:, joints], s.speeds.local[held][:, joints]).max(0)
+    a, b = max(int(plan.frames[0]) - 1, s.speeds.skip), min(int(plan.frames[-1]) + 2, pose.n_frames)
+    q = pose.local_rot[a:b][:, joints]
+    speed = turns(q[1:], q[:-1]).max(0, initial=0.0) / pose.frame_time
+    return bool((speed > s.speeds.snap_bound(joints, angles, _ease_s(plan, pose.frame_time))).any())
+
+
+def _moved_capture(pose, frames, joints, captured):
+    """(N, K, 4) the local rotations ``captured`` (F, K, 4) of ``joints`` (K,) at a window's
+    ``frames`` (N,, consecutive) turned as the working pose turns them just outside it (a foot
+    planted, the pelvis lowered): by the correction there (``pose`` against ``captured``) on
+    either side, blended across the window."""
+    edges = [f for f in (frames[0] - 1, frames[-1] + 1) if 0 <= f < pose.n_frames]
+    if not edges:
+        return captured[frames]
+    fix = [quat_mul(pose.local_rot[f, joints], quat_conj(captured[f])) for f in edges]
+    share = (frames - frames[0] + 1) / (frames.size + 1)
+    return quat_mul(slerp(fix[0], fix[-1], share[:, None]), captured[frames])
+
+
+def _held_rows(plan):
+    """(H,) the rows of a reach's window where its weight holds (or its highest, if none does)."""
+    held = np.flatnonzero(plan.w >= 1.0)
+    return held if held.size else np.array([np.argmax(plan.w)])
+
+
+def _layer(pose, plan, limb, before, held, eased):
+    """(E, K, 4) the local rotations of a ``limb``'s K joints at the ``eased`` (E,) rows of a
+    reach's window, its correction of the capture ``before`` (N, K, 4) into the working pose at
+    the ``held`` rows' edges laid over the capture in joint space (``kernels.limb.eased_layer``)."""
+    layer = np.empty((eased.size, limb.size, 4))
+    kernels_limb.eased_layer(layer, before, pose.local_rot[plan.frames][:, limb], plan.w, eased, held[0], held[-1])
+    return layer
 
 
 def _slower_foot(s, foot, start):
@@ -553,17 +619,14 @@ def _eased_limb(s, plan):
     if ease <= 0:
         return  # a move not eased at all has no bound to keep (``SourceSpeeds.bound``)
     aimed = s.targets[j][plan.frames].copy()
-    held = np.flatnonzero(plan.w >= 1.0)
-    held = held if held.size else np.array([np.argmax(plan.w)])
+    held = _held_rows(plan)
     angle = turns(pose.local_rot[plan.frames[held]][:, limb], s.speeds.local[plan.frames[held]][:, limb]).max(0)
     eased = np.flatnonzero(plan.w < 1.0)
     bend = turns(pose.local_rot[plan.frames][:, limb[1]], before[:, 1])  # (N,) the elbow's turn from the capture
     folds = (bend[eased] > np.where(eased > held[0], bend[held[-1]], bend[held[0]]) + FOLD).any()  # (past the hold's edge)
     if not folds and overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= 1.0:
         return  # the straight blend of targets keeps every joint within its bound, the elbow no further than held
-    layer = np.empty((eased.size, limb.size, 4))
-    kernels_limb.eased_layer(layer, before, pose.local_rot[plan.frames][:, limb], plan.w, eased, held[0], held[-1])
-    pose.set_rotations(plan.frames[eased], limb, layer)
+    pose.set_rotations(plan.frames[eased], limb, _layer(pose, plan, limb, before, held, eased))
     at = plan.frames[eased]
     broken = s.anatomy.broken(pose.positions[at], pose.rotations[at], limb_roles(name))
     if any((v & ~s.source_breaks[r][at]).any() for r, v in broken.items()):

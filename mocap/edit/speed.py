@@ -87,6 +87,13 @@ class SourceSpeeds:
         timed = peak + ALLOWANCE * MIN_JERK_PEAK * angle / seconds if seconds > 0 else np.inf
         return max(GOVERNOR * peak, MIN_SPEED, float(timed))
 
+    def snap_bound(self, joints, angles, seconds):
+        """(K,) rad/s: past this a timed move of ``joints`` (K,) by ``angles`` (K,) radians over
+        ``seconds`` (to a reachable pose) snaps: ``SNAP`` times their peak, at least ``SNAP_MIN``,
+        or their peak and ``SNAP_ALLOWANCE`` times what a minimum-jerk move of that size needs."""
+        peak = self.peak(joints)
+        return np.maximum(np.maximum(SNAP * peak, SNAP_MIN), peak + SNAP_ALLOWANCE * MIN_JERK_PEAK * angles / seconds)
+
     def snap(self, joints, local, timed=()):
         """(F - 1, K) rad/s: past this the step into each frame snaps, for ``joints`` (K,) whose
         edited local rotations are ``local`` (F, K, 4): ``SNAP`` times their peak, at least
@@ -100,7 +107,7 @@ class SourceSpeeds:
             if seconds <= 0:
                 out[max(start - 1, 0):stop] = np.inf
                 continue
-            move = peak + SNAP_ALLOWANCE * MIN_JERK_PEAK * turns(local[start:stop], source[start:stop]).max(0) / seconds
+            move = self.snap_bound(joints, turns(local[start:stop], source[start:stop]).max(0), seconds)
             out[max(start - 1, 0):stop] = np.maximum(out[max(start - 1, 0):stop], move)
         return out
 
