@@ -35,7 +35,7 @@ SWITCH = 1.5  # the pivot passes to the other point when that one is this many t
 CATCH_UP = 0.5  # leg lengths per second: the fastest a released foot catches up with the capture
 ANKLE_REST = 0.08  # of the leg: the ankle's height over its sole where no joint lies below it (stature: 0.039 against 0.530 at the hip; Winter)
 FLAT = 5.0  # percent: the frames an ankle is lowest in, its heel down
-LEVEL_BAND = 0.01  # of the leg: a contact resting this little over the captured floor rests as much over the new one
+LEVEL_BAND = 0.01  # of the leg: a contact resting this little over or under the captured floor rests as much over or under the new one
 LEVEL_S = 0.05  # seconds: a contact's level passes on to the next no more abruptly than over about this
 GROUND_S = 0.1  # seconds: the pelvis follows the contacts' levels smoothed over about this
 KNEE_SLACK = 0.003  # of the leg: how far a held foot's target may sink (or, off the floor, rise) to keep the knee's shape
@@ -172,9 +172,11 @@ def foot_contacts(task, body, foot, source, up, leg, frame_time, start, stop):
 def contact_levels(sole, contact, frame_time, floor, band):
     """(F,) the heights a foot's contacts rest at in the capture, as they are set down on a floor
     asked for: over each run of ``contact`` (F,) bool the least of ``sole`` (F,) (its lowest
-    sole point's heights), less as much as ``band`` of its height over the captured ``floor`` (a
-    contact that rests a little over the floor stays that little over the new one: a standing
-    foot is not pulled down by a straight knee); from one run's to the next's linearly between
+    sole point's heights), less as much as ``band`` of its height over the captured ``floor`` or
+    more as much of its depth under it (a contact that rests a little over the floor stays that
+    little over the new one: a standing foot is not pulled down by a straight knee; one that
+    dips a little under it stays as little under: lifted by its lowest frame, a foot that sank
+    at heel-strike hovered as it rolled off); from one run's to the next's linearly between
     them (the first's before, the last's after), kept under its lower envelope over ``LEVEL_S``
     so that it never jumps, and never above ``sole`` (a foot dipping lower as it lands or lifts
     off stays on the floor); ``floor`` everywhere without contacts."""
@@ -182,7 +184,7 @@ def contact_levels(sole, contact, frame_time, floor, band):
     if not len(where):
         return np.full(len(sole), floor)
     lows = np.array([sole[a:b].min() for a, b in where])
-    lows = np.repeat(lows - np.clip(lows - floor, 0.0, band), 2)
+    lows = np.repeat(lows - np.clip(lows - floor, -band, band), 2)
     level = np.interp(np.arange(len(sole)), (where - [0, 1]).ravel(), lows)
     top = lows.max()
     return np.minimum(top - smooth_up(top - level, frame_time, LEVEL_S), sole)
