@@ -41,7 +41,7 @@ CARRY_TRIES = 4  # passes that carry the pelvis less where the legs strain
 SWIVEL_SHARE = 0.75  # of the shoulder's (hip's) speed bound: the fastest a limit's swivel of the elbow (knee) turns
 PULL_SPEED = 1.0  # leg lengths per second: the fastest a limit pulls a target back towards safety, and lets it go
 GOVERN_TRIES = 3  # solves of an out-of-reach arm, each going less of the way where it turned too fast
-GOVERN_MARGIN = 0.9  # of the bound: where a governed arm aims its peak speed, and the most a blend of targets may reach
+GOVERN_MARGIN = 0.9  # of the bound: where a governed arm aims its peak speed
 GOVERN_EASE = 0.4  # of the window: the longest a governed arm's ease in (and out) grows
 FOLD = np.radians(20.0)  # an elbow turned this much further from the capture in an ease than at the hold's edge folds
 LEG_RANGE = (1e-6, 1e9)  # leg lengths (the clip's units) between which the solver's tolerances and checks hold
@@ -562,10 +562,8 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
 
 def _eased_limb(s, plan):
     """A hand onto a goal it reaches while held: its limb solved onto the blended targets; where
-    that turns a joint faster than ``GOVERN_MARGIN`` of its bound for the move
-    (``SourceSpeeds.bound``; headroom: a bound met to the last degree a second reads as over it
-    when judged with a third of the window for the ease, or on the written file's rounding) or
-    folds the elbow in an ease (``FOLD`` further from the capture than at the hold's edge), the eases
+    that turns a joint faster than its bound for the move (``SourceSpeeds.bound``) or folds the
+    elbow in an ease (``FOLD`` further from the capture than at the hold's edge), the eases
     instead lay a correction over the capture's joint rotations, in joint space as an animator's
     additive layer or IK/FK blend does: the correction that turns the capture into the held
     pose next to the ease (the first held frame's on the way in, the last's on the way out),
@@ -591,8 +589,8 @@ def _eased_limb(s, plan):
     eased = np.flatnonzero(plan.w < 1.0)
     bend = turns(pose.local_rot[plan.frames][:, limb[1]], before[:, 1])  # (N,) the elbow's turn from the capture
     folds = (bend[eased] > np.where(eased > held[0], bend[held[-1]], bend[held[0]]) + FOLD).any()  # (past the hold's edge)
-    if not folds and overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= GOVERN_MARGIN:
-        return  # the straight blend of targets keeps every joint within its bound (less the margin), the elbow no further than held
+    if not folds and overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= 1.0:
+        return  # the straight blend of targets keeps every joint within its bound, the elbow no further than held
     layer = np.empty((eased.size, limb.size, 4))
     kernels_limb.eased_layer(layer, before, pose.local_rot[plan.frames][:, limb], plan.w, eased, held[0], held[-1])
     pose.set_rotations(plan.frames[eased], limb, layer)
