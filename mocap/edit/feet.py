@@ -38,9 +38,9 @@ FLAT = 5.0  # percent: the frames an ankle is lowest in, its heel down
 LEVEL_BAND = 0.01  # of the leg: a contact resting this little over or under the captured floor rests as much over or under the new one
 LEVEL_S = 0.05  # seconds: a contact's level passes on to the next no more abruptly than over about this
 GROUND_S = 0.1  # seconds: the pelvis follows the contacts' levels smoothed over about this
-KNEE_SLACK = 0.003  # of the leg: how far a held foot's target may sink (or, off the floor, rise) to keep the knee's shape
-KNEE_S = 0.08  # seconds: a held knee's change from the capture is smoothed over about this (a sharp dip lasts 0.1 s)
-KNEE_PASSES = 20  # smoothings, each brought back within the slack
+KNEE_SLACK = 0.003  # of the leg: how far a held foot's target may sink to keep the knee's captured shape
+KNEE_S = 0.06  # seconds: a held knee's change from the capture is smoothed over about this (a sharp dip lasts 0.1 s)
+KNEE_PASSES = 2  # smoothings, each brought back within the slack and reaching 2 KNEE_S (a change reaches 0.24 s, no further)
 
 
 class Ground(NamedTuple):
@@ -250,16 +250,17 @@ def bends(d, upper, lower):
     return np.pi - np.arccos(np.clip((upper * upper + lower * lower - d * d) / (2.0 * upper * lower), -1.0, 1.0))
 
 
-def knee_shape(targets, hips, captured, frames, upper, lower, slack, room, reach, up, frame_time):
+def knee_shape(targets, hips, captured, frames, upper, lower, slack, reach, up, frame_time):
     """A held leg's ankle ``targets`` (F, 3), changed in place at ``frames`` (F,) bool, so that
     its knee's change from the ``captured`` bend (F,) radians is smooth in time: each lowered
-    along ``up`` (3,) by at most ``slack`` (units; never further than ``reach`` from the hip
-    ``hips`` (F, 3) where it was nearer) or raised by at most ``room`` (F,), the change in the
-    bend its distance from the hip gives (``bends``: thigh ``upper``, shin ``lower`` long)
-    smoothed over about ``KNEE_S`` within that. A foot held while the capture's still slides
-    (landing, rolling off) asks the knee for a change of a degree or two over a few frames, a
-    dip or notch the capture does not have; a knee near straight turns much for a millimetre.
-    (Up and down only: across the ground it would skate.)"""
+    along ``up`` (3,) by at most ``slack`` (F,) (units; never further than ``reach`` from the hip
+    ``hips`` (F, 3) where it was nearer), the change in the bend its distance from the hip gives
+    (``bends``: thigh ``upper``, shin ``lower`` long) smoothed over about ``KNEE_S`` within that,
+    ``KNEE_PASSES`` times (frames further than that from a change stay as they were).
+    A foot held while the capture's still slides (landing, rolling off) asks the knee for a
+    change of a degree or two over a few frames, a dip or notch the capture does not have; a
+    knee near straight turns much for a millimetre. (Down only: raised, a sole that barely
+    touches the floor would hover over it; across the ground, a foot would skate.)"""
     if not frames.any():
         return
     line = targets - hips
@@ -267,17 +268,15 @@ def knee_shape(targets, hips, captured, frames, upper, lower, slack, room, reach
     rise = line @ up
     change = bends(d, upper, lower) - captured
     lowered = np.sqrt(np.maximum(d * d - 2.0 * slack * rise + slack * slack, 0.0))  # |line - slack up|
-    raised = np.sqrt(np.maximum(d * d + 2.0 * room * rise + room * room, 0.0))
     lo = np.where(frames, bends(np.minimum(lowered, np.maximum(d, reach)), upper, lower) - captured, change)
-    hi = np.where(frames, bends(raised, upper, lower) - captured, change)
     smooth = change
     for _ in range(KNEE_PASSES):
-        smooth = np.clip(gaussian_filter1d(smooth, KNEE_S / frame_time, mode="nearest"), lo, hi)
+        smooth = np.clip(gaussian_filter1d(smooth, KNEE_S / frame_time, mode="nearest", truncate=2.0), lo, change)
     moved = np.flatnonzero(smooth != change)
     want = np.sqrt(upper * upper + lower * lower + 2.0 * upper * lower * np.cos(captured[moved] + smooth[moved]))
-    b = rise[moved]  # |line + v up| = want: the root nearer 0
-    root = np.sqrt(np.maximum(b * b - d[moved] ** 2 + want * want, 0.0))
-    targets[moved] += np.clip(np.where(b < 0.0, -b - root, -b + root), -slack, room[moved])[:, None] * up
+    b = rise[moved]  # |line - v up| = want, v >= 0: the root nearer 0
+    v = b + np.sqrt(np.maximum(b * b - d[moved] ** 2 + want * want, 0.0))
+    targets[moved] -= np.clip(v, 0.0, slack[moved])[:, None] * up
 
 
 def pelvis_drop(targets, held, body, positions, up, frame_time, leg):

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from scipy.ndimage import minimum_filter1d
 
 from mocap.anatomy import Anatomy
 from mocap.chains import TOLERANCE, check_settings
@@ -25,7 +26,7 @@ from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at
 from mocap.edit.pose import WorkingPose, consecutive, reference_pose
 from mocap.edit.reach import arc_targets, arm_length, lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
-from mocap.edit.report import OFF_FLOOR, quality
+from mocap.edit.report import quality
 from mocap.edit.speed import SourceSpeeds, overspeed, turns
 from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, smooth_up,
                               smoothstep, window, window_weights)
@@ -426,32 +427,38 @@ def _held_targets(s, foot, targets, weights, own, unreached, across):
 
 
 def _knee_shape(s, foot, targets, weights):
-    """A held leg's targets (F, 3), changed in place where they hold (``weights`` (F,) > 0) and
-    move its ankle, so that its knee keeps the capture's flexion shape (``mocap.edit.feet.knee_shape``,
-    within ``KNEE_SLACK`` of the leg): the capture's bend, read no straighter than where the soft
-    limit begins (``SOFT_BEND``: a knee held near straight bends softly, not with the capture's
-    kinks); a sole within ``OFF_FLOOR`` of its floor is not raised (a contact is to come that
-    near it, and one barely does)."""
-    pose, body, j = s.pose, s.body, s.body.effector(foot)
+    """A planted leg's targets (F, 3), changed in place where they hold (``weights`` (F,) > 0) and
+    move its ankle, so that its knee keeps the capture's flexion shape (``mocap.edit.feet.knee_shape``):
+    the capture's bend, read no straighter than where the soft limit begins (``SOFT_BEND``: a knee
+    held near straight bends softly, not with the capture's kinks), each target sinking by at most
+    ``KNEE_SLACK`` of the leg, its sole never under its floor nor any of its points under the
+    lowest that point comes to within about ``KNEE_S`` (a foot on the floor stays as it is,
+    neither under it nor, raised, over it). (Not a foot held only while a reach carries the
+    pelvis: that one stays where the capture has it.)"""
+    task = s.plant_tasks.get(foot)
+    if task is None:
+        return
+    pose, body, up, j = s.pose, s.body, s.up, s.body.effector(foot)
     hip = body.joint(f"{foot.split('_')[0]}_hip")
     src = pose.source.positions
-    thigh, shin = norms(src[0, [pose.parents[j], j]] - src[0, [hip, pose.parents[j]]])
     frames = (weights > 0.0) & (np.abs(targets - pose.positions[:, j]).max(1) > 1e-9 * s.leg)
     if not frames.any():
         return
     ground = s.grounds.get(foot)
     if ground is None:
-        rests = feet_.sole_rests(body, FEET, src, s.up, s.leg)
-        joints, rest, floor = feet_.foot_joints(body, foot), rests[foot], feet_.captured_floor(body, rests, src, s.up)
+        rests = feet_.sole_rests(body, FEET, src, up, s.leg)
+        joints, rest, floor = feet_.foot_joints(body, foot), rests[foot], feet_.captured_floor(body, rests, src, up)
     else:
         joints, rest, floor = ground.joints, ground.rest, ground.height
-    task = s.plant_tasks.get(foot, PlantFeet())
-    height = feet_.clearance(task, s.up, src[:, joints] + (targets - src[:, j])[:, None], rest, floor)
-    slack, off = feet_.KNEE_SLACK * s.leg, OFF_FLOOR * s.leg
-    room = np.where(height >= off, slack, 0.0)
+    points = src[:, joints] + (targets - src[:, j])[:, None]  # (F, K, 3) the foot where its target puts it
+    heights = up.height(points)
+    near = 2 * max(1, int(round(feet_.KNEE_S / pose.frame_time))) + 1
+    above = heights - minimum_filter1d(np.where(frames[:, None], heights, np.inf), near, axis=0, mode="nearest")
+    room = np.clip(np.minimum(feet_.clearance(task, up, points, rest, floor), above.min(1)), 0.0, feet_.KNEE_SLACK * s.leg)
+    thigh, shin = norms(src[0, [pose.parents[j], j]] - src[0, [hip, pose.parents[j]]])
     captured = np.maximum(feet_.bends(norms(src[:, j] - src[:, hip]), thigh, shin), SOFT_BEND)
-    feet_.knee_shape(targets, pose.positions[:, hip], captured, frames, thigh, shin, slack, room,
-                     feet_.REACH_MARGIN * (thigh + shin), s.up.vector, pose.frame_time)
+    feet_.knee_shape(targets, pose.positions[:, hip], captured, frames, thigh, shin, room,
+                     feet_.REACH_MARGIN * (thigh + shin), up.vector, pose.frame_time)
 
 
 def _landing_knee(s, foot, targets, free, across, frames):
