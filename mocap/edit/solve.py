@@ -96,6 +96,14 @@ class EditState:
         return TOLERANCE * float(norms(np.diff(chain, axis=0)).sum())
 
     @cached_property
+    def soles(self):
+        """``(rests, floor)`` over the source: the feet's ``mocap.edit.feet.sole_rests`` and the
+        captured floor at them (``captured_floor``)."""
+        src = self.pose.source.positions
+        rests = feet_.sole_rests(self.body, FEET, src, self.up, self.leg)
+        return rests, feet_.captured_floor(self.body, rests, src, self.up)
+
+    @cached_property
     def clearances(self):
         return collide.Clearances(self.body, self.pose.source.positions, self.speeds.skip)
 
@@ -446,8 +454,8 @@ def _knee_shape(s, foot, targets, weights):
         return
     ground = s.grounds.get(foot)
     if ground is None:
-        rests = feet_.sole_rests(body, FEET, src, up, s.leg)
-        joints, rest, floor = feet_.foot_joints(body, foot), rests[foot], feet_.captured_floor(body, rests, src, up)
+        rests, floor = s.soles
+        joints, rest = feet_.foot_joints(body, foot), rests[foot]
     else:
         joints, rest, floor = ground.joints, ground.rest, ground.height
     points = src[:, joints] + (targets - src[:, j])[:, None]  # (F, K, 3) the foot where its target puts it
