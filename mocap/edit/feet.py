@@ -35,9 +35,12 @@ SWITCH = 1.5  # the pivot passes to the other point when that one is this many t
 CATCH_UP = 0.5  # leg lengths per second: the fastest a released foot catches up with the capture
 ANKLE_REST = 0.08  # of the leg: the ankle's height over its sole where no joint lies below it (stature: 0.039 against 0.530 at the hip; Winter)
 FLAT = 5.0  # percent: the frames an ankle is lowest in, its heel down
-LEVEL_BAND = 0.01  # of the leg: a contact resting this little over the captured floor rests as much over the new one
+LEVEL_BAND = 0.01  # of the leg: a contact resting this little over or under the captured floor rests as much over or under the new one
 LEVEL_S = 0.05  # seconds: a contact's level passes on to the next no more abruptly than over about this
 GROUND_S = 0.1  # seconds: the pelvis follows the contacts' levels smoothed over about this
+KNEE_SLACK = 0.003  # of the leg: how far a held foot's target may sink to keep the knee's captured shape
+KNEE_S = 0.06  # seconds: a held knee's change from the capture is smoothed over about this (a sharp dip lasts 0.1 s)
+KNEE_PASSES = 2  # smoothings, each brought back within the slack and reaching 2 KNEE_S (a change reaches 0.24 s, no further)
 
 
 class Ground(NamedTuple):
@@ -169,9 +172,11 @@ def foot_contacts(task, body, foot, source, up, leg, frame_time, start, stop):
 def contact_levels(sole, contact, frame_time, floor, band):
     """(F,) the heights a foot's contacts rest at in the capture, as they are set down on a floor
     asked for: over each run of ``contact`` (F,) bool the least of ``sole`` (F,) (its lowest
-    sole point's heights), less as much as ``band`` of its height over the captured ``floor`` (a
-    contact that rests a little over the floor stays that little over the new one: a standing
-    foot is not pulled down by a straight knee); from one run's to the next's linearly between
+    sole point's heights), less as much as ``band`` of its height over the captured ``floor`` or
+    more as much of its depth under it (a contact that rests a little over the floor stays that
+    little over the new one: a standing foot is not pulled down by a straight knee; one that
+    dips a little under it stays as little under: lifted by its lowest frame, a foot that sank
+    at heel-strike hovered as it rolled off); from one run's to the next's linearly between
     them (the first's before, the last's after), kept under its lower envelope over ``LEVEL_S``
     so that it never jumps, and never above ``sole`` (a foot dipping lower as it lands or lifts
     off stays on the floor); ``floor`` everywhere without contacts."""
@@ -179,7 +184,7 @@ def contact_levels(sole, contact, frame_time, floor, band):
     if not len(where):
         return np.full(len(sole), floor)
     lows = np.array([sole[a:b].min() for a, b in where])
-    lows = np.repeat(lows - np.clip(lows - floor, 0.0, band), 2)
+    lows = np.repeat(lows - np.clip(lows - floor, -band, band), 2)
     level = np.interp(np.arange(len(sole)), (where - [0, 1]).ravel(), lows)
     top = lows.max()
     return np.minimum(top - smooth_up(top - level, frame_time, LEVEL_S), sole)
@@ -237,6 +242,41 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, ground
     edges = window_weights(n, start, stop, blend if eased and start > first else 0, blend if eased and stop < n else 0)
     return FootPlan(j, t, contact, down[0], down[1], weight * edges, offset, np.minimum(raw[0], raw[1]), ground,
                     None if ground is None else edges, landing)
+
+
+def bends(d, upper, lower):
+    """Radians (...,) a hinge of bones ``upper`` and ``lower`` long is bent (0 straight) with its
+    ends ``d`` (...,) apart."""
+    return np.pi - np.arccos(np.clip((upper * upper + lower * lower - d * d) / (2.0 * upper * lower), -1.0, 1.0))
+
+
+def knee_shape(targets, hips, captured, frames, upper, lower, slack, reach, up, frame_time):
+    """A held leg's ankle ``targets`` (F, 3), changed in place at ``frames`` (F,) bool, so that
+    its knee's change from the ``captured`` bend (F,) radians is smooth in time: each lowered
+    along ``up`` (3,) by at most ``slack`` (F,) (units; never further than ``reach`` from the hip
+    ``hips`` (F, 3) where it was nearer), the change in the bend its distance from the hip gives
+    (``bends``: thigh ``upper``, shin ``lower`` long) smoothed over about ``KNEE_S`` within that,
+    ``KNEE_PASSES`` times (frames further than that from a change stay as they were).
+    A foot held while the capture's still slides (landing, rolling off) asks the knee for a
+    change of a degree or two over a few frames, a dip or notch the capture does not have; a
+    knee near straight turns much for a millimetre. (Down only: raised, a sole that barely
+    touches the floor would hover over it; across the ground, a foot would skate.)"""
+    if not frames.any():
+        return
+    line = targets - hips
+    d = norms(line)
+    rise = line @ up
+    change = bends(d, upper, lower) - captured
+    lowered = np.sqrt(np.maximum(d * d - 2.0 * slack * rise + slack * slack, 0.0))  # |line - slack up|
+    lo = np.where(frames, bends(np.minimum(lowered, np.maximum(d, reach)), upper, lower) - captured, change)
+    smooth = change
+    for _ in range(KNEE_PASSES):
+        smooth = np.clip(gaussian_filter1d(smooth, KNEE_S / frame_time, mode="nearest", truncate=2.0), lo, change)
+    moved = np.flatnonzero(smooth != change)
+    want = np.sqrt(upper * upper + lower * lower + 2.0 * upper * lower * np.cos(captured[moved] + smooth[moved]))
+    b = rise[moved]  # |line - v up| = want, v >= 0: the root nearer 0
+    v = b + np.sqrt(np.maximum(b * b - d[moved] ** 2 + want * want, 0.0))
+    targets[moved] -= np.clip(v, 0.0, slack[moved])[:, None] * up
 
 
 def pelvis_drop(targets, held, body, positions, up, frame_time, leg):

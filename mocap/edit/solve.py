@@ -14,13 +14,14 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from scipy.ndimage import minimum_filter1d
 
 from mocap.anatomy import Anatomy
 from mocap.chains import TOLERANCE, check_settings
 from mocap.messages import shown
 from mocap.edit import collide, feet as feet_
 from mocap.up_axis import Up, detect_up
-from mocap.edit.limb import hinge_axis, soft_onset, two_bone
+from mocap.edit.limb import SOFT_BEND, hinge_axis, soft_onset, two_bone
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at
 from mocap.edit.pose import WorkingPose, consecutive, reference_pose
@@ -93,6 +94,14 @@ class EditState:
         base, _ = self.body.limb(effector)
         chain = self.pose.source.positions[0, self.body.path(base, self.body.effector(effector))]
         return TOLERANCE * float(norms(np.diff(chain, axis=0)).sum())
+
+    @cached_property
+    def soles(self):
+        """``(rests, floor)`` over the source: the feet's ``mocap.edit.feet.sole_rests`` and the
+        captured floor at them (``captured_floor``)."""
+        src = self.pose.source.positions
+        rests = feet_.sole_rests(self.body, FEET, src, self.up, self.leg)
+        return rests, feet_.captured_floor(self.body, rests, src, self.up)
 
     @cached_property
     def clearances(self):
@@ -487,7 +496,43 @@ def _held_targets(s, foot, targets, weights, own, unreached, across):
     turns = _heel_rise(s, foot, targets, weights, own)
     if across is not None:
         _landing_knee(s, foot, targets, unreached - across, across, untouched)
+    _knee_shape(s, foot, targets, weights)
     return turns
+
+
+def _knee_shape(s, foot, targets, weights):
+    """A planted leg's targets (F, 3), changed in place where they hold (``weights`` (F,) > 0) and
+    move its ankle, so that its knee keeps the capture's flexion shape (``mocap.edit.feet.knee_shape``):
+    the capture's bend, read no straighter than where the soft limit begins (``SOFT_BEND``: a knee
+    held near straight bends softly, not with the capture's kinks), each target sinking by at most
+    ``KNEE_SLACK`` of the leg, its sole never under its floor nor any of its points under the
+    lowest that point comes to within about ``KNEE_S`` (a foot on the floor stays as it is,
+    neither under it nor, raised, over it). (Not a foot held only while a reach carries the
+    pelvis: that one stays where the capture has it.)"""
+    task = s.plant_tasks.get(foot)
+    if task is None:
+        return
+    pose, body, up, j = s.pose, s.body, s.up, s.body.effector(foot)
+    hip = body.joint(f"{foot.split('_')[0]}_hip")
+    src = pose.source.positions
+    frames = (weights > 0.0) & (np.abs(targets - pose.positions[:, j]).max(1) > 1e-9 * s.leg)
+    if not frames.any():
+        return
+    ground = s.grounds.get(foot)
+    if ground is None:
+        rests, floor = s.soles
+        joints, rest = feet_.foot_joints(body, foot), rests[foot]
+    else:
+        joints, rest, floor = ground.joints, ground.rest, ground.height
+    points = src[:, joints] + (targets - src[:, j])[:, None]  # (F, K, 3) the foot where its target puts it
+    heights = up.height(points)
+    near = 2 * max(1, int(round(feet_.KNEE_S / pose.frame_time))) + 1
+    above = heights - minimum_filter1d(np.where(frames[:, None], heights, np.inf), near, axis=0, mode="nearest")
+    room = np.clip(np.minimum(feet_.clearance(task, up, points, rest, floor), above.min(1)), 0.0, feet_.KNEE_SLACK * s.leg)
+    thigh, shin = norms(src[0, [pose.parents[j], j]] - src[0, [hip, pose.parents[j]]])
+    captured = np.maximum(feet_.bends(norms(src[:, j] - src[:, hip]), thigh, shin), SOFT_BEND)
+    feet_.knee_shape(targets, pose.positions[:, hip], captured, frames, thigh, shin, room,
+                     feet_.REACH_MARGIN * (thigh + shin), up.vector, pose.frame_time)
 
 
 def _landing_knee(s, foot, targets, free, across, frames):
