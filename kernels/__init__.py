@@ -59,7 +59,7 @@ def warmup():
     look.ease_jumps(np.empty(2), np.zeros(2), np.ones(2, np.bool_), 0.1)
     feet.pivots(np.empty(2, np.int64), np.ones((2, 2), np.bool_), np.ones((2, 2), np.bool_), np.ones((2, 2)), 1.5)
     feet.hold_contacts(np.empty(2, np.bool_), np.ones(2, np.bool_), np.ones(2, np.bool_), 1, 1)
-    feet.hold_offsets(np.empty((2, 3)), np.empty(2), np.empty(2, np.int64), np.zeros((2, 2, 3)), np.zeros((2, 2, 3)), np.zeros(2, np.int64),
+    feet.hold_offsets(np.empty((2, 3)), np.empty(2), np.empty(2, np.int64), np.zeros((2, 2, 3)), np.zeros(2, np.int64),
                       np.zeros(1, np.int64), np.ones(1, np.int64), 1, 1.0, 0, 2)
     feet.landing_bends(np.ones((2, 3)), np.ones((2, 3)), np.array([1, -1]), np.ones(2), np.zeros((2, 3)), np.ones((2, 3)), 1.0, 1.0)
     buf = np.frombuffer(b"1 2 3\n", np.uint8)

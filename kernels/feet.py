@@ -85,16 +85,15 @@ def _ease_onto(offset, weight, landing, points, pivot, a, lo, size):
 
 
 @kernel
-def hold_offsets(offset, weight, landing, points, guide, pivot, starts, stops, blend, speed, h0, h1):
+def hold_offsets(offset, weight, landing, points, pivot, starts, stops, blend, speed, h0, h1):
     """How far to move a foot, and how much, so that it stays put while it is down.
 
     offset: (F, 3) out, world units added to the captured ankle; weight: (F,) out, how much of
     it applies; landing: (F,) int out, the first frame of the hold each frame eases onto (-1
-    where none: held, carried across a lift, leaving a hold or free). points: (2, F, 3) the captured heel and toe; guide: (2, F, 3)
-    paths whose travel a held heel and toe keep (zeros: held still); pivot: (F,) 0 the heel, 1 the toe
-    holds the foot (``pivots``); holds ``[starts[k], stops[k])`` (K,). Over a hold each pivot goes
-    as its guide does: the first from its mean place over its turn, each next from where the foot
-    has put it, so the foot never jumps. The foot is eased onto the first hold and onto each next
+    where none: held, carried across a lift, leaving a hold or free). points: (2, F, 3) the captured heel and toe;
+    pivot: (F,) 0 the heel, 1 the toe holds the foot (``pivots``); holds ``[starts[k], stops[k])``
+    (K,). Over a hold each pivot stays put: the first at its mean place over its turn, each next
+    where the foot has put it, so the foot never jumps. The foot is eased onto the first hold and onto each next
     (arriving at rest), and off each hold onto its captured path, the hold's last offset fading as
     it lifts off (so it leaves as fast as the capture does: held on at rest, it lagged and
     straightened the knee), over at least ``blend`` frames and no faster than ``speed`` units a
@@ -112,17 +111,17 @@ def hold_offsets(offset, weight, landing, points, guide, pivot, starts, stops, b
             v = u + 1
             while v < b and pivot[v] == pivot[u]:
                 v += 1
-            p, g = points[pivot[u]], guide[pivot[u]]
+            p = points[pivot[u]]
             for i in range(3):
                 if u == a:
                     lock = 0.0
                     for f in range(u, v):
-                        lock += p[f, i] - g[f, i]
+                        lock += p[f, i]
                     lock /= v - u
                 else:
-                    lock = p[u, i] + offset[u - 1, i] - g[u, i]
+                    lock = p[u, i] + offset[u - 1, i]
                 for f in range(u, v):
-                    offset[f, i] = lock + g[f, i] - p[f, i]
+                    offset[f, i] = lock - p[f, i]
             weight[u:v] = 1.0
             u = v
     for k in range(holds):

@@ -50,10 +50,10 @@ def test_held_pivots_stay_still_and_the_foot_eases_on_and_off(jitted):
         pivot[a:b] = 0
         pivot[(a + b) // 2:b] = 1  # heel first, then the toe
     offset, weight, landing = np.empty((n, 3)), np.empty(n), np.empty(n, np.int64)
-    run(offset, weight, landing, points, np.zeros_like(points), pivot, holds[:, 0].copy(), holds[:, 1].copy(), 6, 0.5, 0, 2)
+    run(offset, weight, landing, points, pivot, holds[:, 0].copy(), holds[:, 1].copy(), 6, 0.5, 0, 2)
     if jitted:
         other_offset, other_weight, other_landing = np.empty((n, 3)), np.empty(n), np.empty(n, np.int64)
-        feet.hold_offsets.py_func(other_offset, other_weight, other_landing, points, np.zeros_like(points), pivot, holds[:, 0].copy(),
+        feet.hold_offsets.py_func(other_offset, other_weight, other_landing, points, pivot, holds[:, 0].copy(),
                                   holds[:, 1].copy(), 6, 0.5, 0, 2)
         np.testing.assert_allclose(offset, other_offset, atol=1e-12)
         np.testing.assert_allclose(weight, other_weight, atol=1e-12)
@@ -77,34 +77,6 @@ def test_held_pivots_stay_still_and_the_foot_eases_on_and_off(jitted):
     assert set(landing[easing]) == {20, 180} and np.all((easing < landing[easing]) & (landing[easing] - easing <= 7))
     assert np.all((weight[easing] > 0) & (weight[easing] < 1)) and np.all(weight[landing[easing] - 1] > weight[easing[0]])
     assert weight[121] < 1.0 and landing[121] == -1  # (leaving a hold is not landing)
-
-
-@pytest.mark.parametrize("jitted", [True, False])
-def test_a_held_pivot_keeps_its_guides_travel(jitted):
-    """With guides (a retarget's: the source's heel and toe mapped as its pelvis), each pivot's
-    turn goes as its guide does, from its mean place off it (the first) or from where the foot
-    was put (the next): the source's own slide is kept, not frozen, so a round trip comes home."""
-    run = feet.hold_offsets if jitted else feet.hold_offsets.py_func
-    rng = np.random.default_rng(8)
-    n = 200
-    points = np.cumsum(rng.normal(scale=0.3, size=(2, n, 3)), axis=1)
-    guide = np.cumsum(rng.normal(scale=0.05, size=(2, n, 3)), axis=1)  # a slower slide
-    holds = np.array([[30, 90], [140, 190]])
-    pivot = np.full(n, -1)
-    for a, b in holds:
-        pivot[a:b] = 0
-        pivot[(a + b) // 2:b] = 1
-    offset, weight, landing = np.empty((n, 3)), np.empty(n), np.empty(n, np.int64)
-    run(offset, weight, landing, points, guide, pivot, holds[:, 0].copy(), holds[:, 1].copy(), 6, 0.5, 0, 2)
-    f = np.arange(n)
-    placed = points[np.maximum(pivot, 0), f] + offset
-    along = guide[np.maximum(pivot, 0), f]
-    for a, b in holds.tolist():
-        for lo, hi in ((a, (a + b) // 2), ((a + b) // 2, b)):
-            assert np.ptp(placed[lo:hi] - along[lo:hi], axis=0).max() < 1e-9  # on the guide's travel
-        np.testing.assert_allclose(offset[(a + b) // 2], offset[(a + b) // 2 - 1], atol=1e-9)  # the toe takes over: no jump
-    heel = slice(30, 60)
-    np.testing.assert_allclose((placed[heel] - along[heel]).mean(0), (points[0, heel] - guide[0, heel]).mean(0), atol=1e-9)
 
 
 def _soft(d, onset, reach):  # soft IK's exponential, plainly

@@ -231,8 +231,7 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, ground
     where = spans(contact)
     offset, weight, landing = np.empty((n, 3)), np.empty(n), np.empty(n, np.int64)
     blend = blend_frames(task, frame_time)
-    guide = np.zeros((2, n, 3)) if not task.paths or foot not in task.paths else np.asarray(task.paths[foot], np.float64)
-    hold_offsets(offset, weight, landing, np.stack([points[0], points[-1]]), np.ascontiguousarray(guide), pivot, where[:, 0].copy(),
+    hold_offsets(offset, weight, landing, np.stack([points[0], points[-1]]), pivot, where[:, 0].copy(),
                  where[:, 1].copy(), blend, CATCH_UP * leg * frame_time, *ACROSS[up.axis])
     offset[:, up.axis] = 0.0  # across the ground only: the foot keeps its captured heights ...
     if ground is not None:  # ... about each contact's level, set down on the new floor (slope and all) where it is moved to

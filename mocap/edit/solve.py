@@ -290,9 +290,6 @@ def _move_pelvis(s, scale):
             if foot not in FEET:
                 raise ValueError(f"PlantFeet: feet must be among {FEET}, found {foot!r}")
             s.plant_tasks[foot] = task
-            if task.paths and foot in task.paths and np.shape(task.paths[foot]) != (2, n, 3):
-                raise ValueError(f"PlantFeet: the paths of {foot!r} must be (2, {n}, 3) (heel and toe, each frame), "
-                                 f"found {np.shape(task.paths[foot])}")
         if task.floor is not None or any(task.slope):
             shift, floor, new, grounds = feet_.floor_lift(task, body, pose.source.positions, up, s.leg, *window(task, n), ft)
             lift += shift

@@ -73,10 +73,7 @@ class PlantFeet:
     blend: seconds (default ``BLEND_S``), or blend_frames: frames, over which each hold blends in
     and out; at most the clip's length (``mocap.edit.edit`` refuses more). reference: world
     positions (F, J, 3) of another take of the same motion on the same skeleton, where the
-    contacts are detected instead (the clip before a filter; None: the clip edited). paths:
-    ``{foot: (2, F, 3)}`` heel and toe paths (world units, every frame of the clip) whose travel
-    across the ground a held foot keeps, as a retarget keeps the source's own slide (default:
-    held still)."""
+    contacts are detected instead (the clip before a filter; None: the clip edited)."""
 
     feet: tuple = FEET
     floor: float | None = None
@@ -88,7 +85,6 @@ class PlantFeet:
     speed_fraction: float = SPEED_FRACTION
     blend_frames: int | None = None
     reference: object = field(default=None, compare=False, repr=False)
-    paths: dict | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
         object.__setattr__(self, "feet", tuple(BY_ROLE.get(f, f) for f in self.feet))
