@@ -82,17 +82,22 @@ def _walk():
 
 
 def tiled_walk(n_frames):
-    """The bundled CMU walk (31 joints, 7 End Sites), its rows tiled to ``n_frames``, each copy
-    moved on by the walk's own horizontal travel so the walker goes on instead of jumping back
-    (the walk cycle still restarts at each seam)."""
-    walk = _walk()
-    reps = -(-n_frames // walk.n_frames)
-    channels = np.tile(walk.channels, (reps, 1))
-    cols = walk.skeleton.pos_cols[0]
-    travel = walk.channels[-1, cols] - walk.channels[0, cols]
+    """The bundled CMU walk (31 joints, 7 End Sites), its rows tiled to ``n_frames`` (``tiled``)."""
+    return tiled(_walk(), n_frames)
+
+
+def tiled(motion, n_frames):
+    """A Y-up clip's rows tiled to ``n_frames``, each copy moved on by the clip's own horizontal
+    travel (of the first joint whose position channels move) so the walker goes on instead of
+    jumping back (the cycle still restarts at each seam)."""
+    reps = -(-n_frames // motion.n_frames)
+    channels = np.tile(motion.channels, (reps, 1))
+    pos_cols = motion.skeleton.pos_cols
+    cols = next(c for c in pos_cols if (c >= 0).all() and np.ptp(motion.channels[:, c], axis=0).any())
+    travel = motion.channels[-1, cols] - motion.channels[0, cols]
     travel[1] = 0.0  # horizontal only (Y up)
-    channels[:, cols] += np.repeat(np.arange(reps), walk.n_frames)[:, None] * travel
-    return walk.with_channels(channels[:n_frames])
+    channels[:, cols] += np.repeat(np.arange(reps), motion.n_frames)[:, None] * travel
+    return motion.with_channels(channels[:n_frames])
 
 
 def replicated_walk(copies, n_frames):

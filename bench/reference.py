@@ -24,6 +24,7 @@ MAIN = "eecee5f"  # main before the chains' preparation moved into the kernels (
 RELEASE_BEFORE = "8ea7463"  # the last commit before chains were solved relative to their base and scaled (issue 15)
 PARSE_BEFORE = "c7d74ab"  # main before the reader's speed-ups (issue 28)
 FK_BEFORE = "93d4372"  # main before the blocked FK kernel (issue 28)
+RETARGET_BEFORE = "841faa8"  # main before the retarget speed-ups (issue 26)
 
 _RUNNER = """
 import sys, numpy as np

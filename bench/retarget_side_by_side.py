@@ -1,0 +1,131 @@
+"""Retargeting speed, this checkout against ``bench.reference.RETARGET_BEFORE``, on one thread: real
+clips tiled past 2,000 frames (``bench.conftest.tiled``) and as they are, CMU -> Bandai, Bandai ->
+CMU, CMU -> Table 5.1's smaller character, with and without planted feet. Each round times the
+revision before in a subprocess (warm: a first call compiles or loads its kernels) and this
+checkout here, in turns; the best of ROUNDS each. Checked before timing: the written files
+(``to_text``) of before and here are the same bytes, or every value within ``TOLERANCE`` and
+the FK of the files within ``TOLERANCE`` of a leg's units, on every case and on the corpus
+clips of ``PAIRS``.
+
+    .venv/bin/python -m bench.retarget_side_by_side [ROUNDS]
+"""
+
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numba
+import numpy as np
+
+import mocap
+from bench import reference
+from bench.conftest import DATA, tiled
+from mocap.bvh_reader import parse
+from mocap.bvh_writer import to_text
+from mocap.cli import sample_path
+from mocap.retarget import TABLE_5_1, retarget, scaled
+
+SHARED = reference.ROOT.parent / "shared" / "data" / "bvh"
+WALK, BANDAI = sample_path(), SHARED / "bandai1_walk_normal_001.bvh"
+CASES = {  # name -> (source file, target file or "table_5_1")
+    "CMU -> Bandai": (WALK, BANDAI), "Bandai -> CMU": (BANDAI, WALK), "CMU -> Table 5.1": (WALK, "table_5_1")}
+PAIRS = [  # more clips whose written files must agree: (source, target)
+    (SHARED / "bandai2_walk_active_013.bvh", WALK), (SHARED / "xia-cmuskel_angry_13_run.bvh", BANDAI),
+    (SHARED / "pymo_av-8walk-meredith-hvha-rep1.bvh", WALK), (SHARED / "cmu-max_131_01_mj-start-walk-stop.bvh", BANDAI),
+    (DATA / "assimp_boxing-toes.bvh", WALK)]
+LONG = 2_000  # frames: a tiled clip has at least these
+TOLERANCE = 1e-9
+
+_CODE = """
+import time, warnings
+import numpy as np
+import mocap
+from mocap.bvh_writer import to_text
+from mocap.retarget import TABLE_5_1, retarget, scaled
+import numba
+numba.set_num_threads(1)
+warnings.simplefilter("ignore")
+source = mocap.load(SOURCE).with_channels(source_channels)
+target = scaled(mocap.load(TARGET)[:1], TABLE_5_1) if TARGET_SCALED else mocap.load(TARGET)
+kw = dict(plant_feet=bool(plant))
+retarget(source[:300], target, **kw)
+best = float("inf")
+for _ in range(int(rounds)):
+    t0 = time.perf_counter()
+    out, _ = retarget(source, target, **kw)
+    best = min(best, time.perf_counter() - t0)
+result = dict(best=best, text=np.frombuffer(to_text(out).encode(), np.uint8) if text else np.zeros(0, np.uint8))
+"""
+
+
+def load(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mocap.BVHWarning)
+        return mocap.load(path)
+
+
+def target_of(name):
+    return scaled(load(WALK)[:1], TABLE_5_1) if name == "table_5_1" else load(name)
+
+
+def before(source_path, target_name, source, plant, rounds, text=False):
+    """``(best seconds, written text)`` of RETARGET_BEFORE's retarget, ``rounds`` timed calls."""
+    code = (_CODE.replace("SOURCE", repr(str(source_path))).replace("TARGET_SCALED", repr(target_name == "table_5_1"))
+            .replace("TARGET", repr(str(WALK if target_name == "table_5_1" else target_name))))
+    out = reference.run(reference.RETARGET_BEFORE, code, source_channels=source.channels, plant=np.array(plant),
+                        rounds=np.array(rounds), text=np.array(text))
+    return float(out["best"]), out["text"].tobytes().decode()
+
+
+def same_files(a, b, leg):
+    """Whether two written files are the same bytes, or their values and FK within TOLERANCE."""
+    if a == b:
+        return "same bytes"
+    ma, mb = (parse(t.encode()) for t in (a, b))
+    gap = np.abs(ma.channels - mb.channels).max()
+    fk = np.abs(ma.fk().positions - mb.fk().positions).max() / leg
+    assert gap <= TOLERANCE and fk <= TOLERANCE, (gap, fk)
+    return f"values within {gap:.1e}"
+
+
+def check(source_path, target_name, source, plant):
+    target = target_of(target_name)
+    here = to_text(retarget(source, target, plant_feet=plant)[0])
+    _, there = before(source_path, target_name, source, plant, 1, text=True)
+    return same_files(here, there, 1.0)
+
+
+def main(rounds=3):
+    numba.set_num_threads(1)
+    warnings.simplefilter("ignore")
+    print(f"RETARGET_BEFORE = {reference.RETARGET_BEFORE}; 1 thread; best of {rounds} (before and here in turns)")
+    for source_path, target_path in PAIRS:
+        if source_path.exists():
+            for plant in (True, False):
+                print(f"check {source_path.name} -> {Path(target_path).name} plant={plant}: "
+                      f"{check(source_path, str(target_path), load(source_path), plant)}", flush=True)
+    print("| case | feet | frames | before frames/s | here frames/s | here / before | here us/frame |")
+    print("|---|---|---|---|---|---|---|")
+    for name, (source_path, target_name) in CASES.items():
+        clip = load(source_path)
+        target = target_of(target_name)
+        for source in (tiled(clip, LONG), clip):
+            for plant in (True, False):
+                print(f"check {name} {source.n_frames} plant={plant}: {check(source_path, target_name, source, plant)}",
+                      flush=True)
+                retarget(source[:300], target, plant_feet=plant)
+                best = {"before": float("inf"), "here": float("inf")}
+                for _ in range(rounds):
+                    best["before"] = min(best["before"], before(source_path, target_name, source, plant, 2)[0])
+                    for _ in range(2):
+                        t0 = time.perf_counter()
+                        retarget(source, target, plant_feet=plant)
+                        best["here"] = min(best["here"], time.perf_counter() - t0)
+                rate = {k: source.n_frames / v for k, v in best.items()}
+                print(f"| {name} | {'planted' if plant else 'free'} | {source.n_frames:,} | {rate['before']:,.0f} | "
+                      f"{rate['here']:,.0f} | {rate['here'] / rate['before']:.2f} | {1e6 / rate['here']:.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main(*(int(a) for a in sys.argv[1:2]))
