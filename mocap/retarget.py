@@ -36,6 +36,7 @@ import numpy as np
 from mocap.kernels.pose import write_nearest_euler
 from mocap.kernels.retarget import compose
 from mocap.kernels.rotations import euler_to_quat
+from mocap.kernels.turns import turn_gaps
 from mocap.edit import PlantFeet, Reach, edit
 from mocap.arrays import percentile
 from mocap.edit.contacts import point_contacts
@@ -279,11 +280,12 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     roles = [r for r in ROLES if r in src_body.joints and r in dst_body.joints]
     at_rest = [tsk.names[j] for j in np.flatnonzero((source_of < 0) & (below < 0) & (tsk.rot_cols >= 0).all(1))]
     point = dst_body.point_names()
+    posed = out.fk()
     report = {"mapping": {"source": src_body.mapping.name, "target": dst_body.mapping.name},
               "roles": roles, "joints": {point[j]: name for j, name in enumerate(tsk.names) if point[j] != name},
               "leg_ratio": ratio, "n_frames": n, "up": str(up),
-              "bone_direction_error_deg": bone_direction_errors(src, out, roles, src_body, dst_body),
-              "orientation_error_deg": orientation_errors(src, out.fk(), source_of, point, reference),
+              "bone_direction_error_deg": bone_direction_errors(src, posed, roles, src_body, dst_body),
+              "orientation_error_deg": orientation_errors(src, posed, source_of, point, reference),
               "joint_angle_difference_deg": joint_angle_differences(source, out, same_pose, point), "at_rest": at_rest,
               "settings": {"pelvis_scale": controls.pelvis_scale, "chain_modes": controls.chain_modes,
                            "goal_blend": controls.goal_blend, "plant_feet": controls.plant_feet}}
@@ -604,23 +606,17 @@ def joint_angle_differences(source, result, pairs, names):
 
 def bone_direction_errors(a, b, roles, src_body, dst_body):
     """``{role: degrees}`` the largest angle over frames between each limb bone's world
-    direction in ``a`` (the source, a ``Motion`` or its full ``WorldPose``) and ``Motion`` ``b``
-    (the result); the trunk's joints have no single bone."""
+    direction in ``a`` (the source) and ``b`` (the result), full ``WorldPose``s; the trunk's
+    joints have no single bone."""
     bones = {r: (_bone_child(src_body, r), _bone_child(dst_body, r)) for r in roles if r.rpartition("_")[2] in LIMB_BONES}
     bones = {r: c for r, c in bones.items() if None not in c}
-    if not bones:
-        return {}
 
-    def directions(motion, body, children, pose=None):
-        joints = [body.joint(r) for r in bones] + children
-        pose = motion.fk(joints=joints) if pose is None else pose
-        at = lambda j: np.searchsorted(pose.joints, j)  # noqa: E731
-        return {r: _unit(pose.positions[:, at(c)] - pose.positions[:, at(body.joint(r))]) for r, c in zip(bones, children)}
+    def direction(pose, body, r, child):
+        return _unit(pose.positions[:, child] - pose.positions[:, body.joint(r)])
 
-    src = directions(None if not isinstance(a, Motion) else a, src_body, [c for c, _ in bones.values()],
-                     None if isinstance(a, Motion) else a)
-    dst = directions(b, dst_body, [c for _, c in bones.values()])
-    return {r: float(np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", src[r], dst[r]), -1, 1))).max()) for r in bones}
+    return {r: float(np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", direction(a, src_body, r, sc),
+                                                                      direction(b, dst_body, r, dc)), -1, 1))).max())
+            for r, (sc, dc) in bones.items()}
 
 
 def orientation_errors(src, result, source_of, names, reference):
@@ -631,9 +627,6 @@ def orientation_errors(src, result, source_of, names, reference):
     if not joints.size:
         return {}
 
-    def turns(rotations):
-        return quat_mul(rotations, quat_conj(rotations[reference:reference + 1]))
-
-    a, b = turns(src.rotations[:, source_of[joints]]), turns(result.rotations[:, joints])
-    angle = 2.0 * np.degrees(np.arccos(np.clip(np.abs(np.einsum("nki,nki->nk", a, b)), 0.0, 1.0)))
-    return {names[j]: float(e) for j, e in zip(joints, angle.max(0))}
+    gap = np.empty(joints.size)
+    turn_gaps(gap, src.rotations, result.rotations, source_of[joints], joints, reference)
+    return {names[j]: float(e) for j, e in zip(joints, np.degrees(gap))}

@@ -11,6 +11,7 @@ import numpy as np
 
 from mocap.kernels.fk import forward_kinematics_local
 from mocap.kernels.pose import write_nearest_euler
+from mocap.kernels.turns import largest_local_turns
 from mocap.motion import WorldPose
 from mocap.rotations import quat_conj, quat_rotate
 
@@ -30,8 +31,9 @@ def reference_pose(motion):
         return False
     if np.all(motion.channels[0, cols] == np.round(motion.channels[0, cols])):
         return True
-    q = motion.local_rotations[:, (sk.rot_cols >= 0).any(1)]
-    turn = 2.0 * np.degrees(np.arccos(np.clip(np.abs(np.einsum("fji,fji->fj", q[1:], q[:-1])), 0.0, 1.0))).max(1)
+    turn = np.empty(motion.n_frames - 1)
+    largest_local_turns(turn, np.ascontiguousarray(motion.channels), sk.layout, np.flatnonzero((sk.rot_cols >= 0).any(1)))
+    turn = np.degrees(turn)
     return bool(turn[0] > JUMP_DEG and turn[0] > JUMP_RATIO * np.median(turn[1:]))
 
 
