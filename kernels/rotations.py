@@ -129,7 +129,7 @@ def euler_to_quat_one(t0, t1, t2, a0, a1, a2):
     return w, x, y, z
 
 
-@kernel
+@kernel(inline=True)
 def quat_to_matrix_one(out, w, x, y, z):
     """Write the rotation matrix of ``q`` into ``out (3, 3)``; ``q`` need not be unit."""
     n = w * w + x * x + y * y + z * z
@@ -175,7 +175,7 @@ def matrix_to_quat_one(m):
     return w / n, x / n, y / n, z / n
 
 
-@kernel
+@kernel(inline=True)
 def matrix_to_euler_one(m, a0, a1, a2):
     """Intrinsic Euler angles about axes ``a0, a1, a2`` of matrix ``m (3, 3)``.
 
