@@ -1,10 +1,12 @@
 """Retargeting speed, this checkout against ``bench.reference.RETARGET_BEFORE``, on one thread: real
-clips tiled past 2,000 frames (``bench.conftest.tiled``) and as they are, CMU -> Bandai, Bandai ->
+clips tiled past 2,000 frames (``bench.conftest.tiled``; the first case also to 20,000, where the
+per-frame cost shows) and as they are, CMU -> Bandai, Bandai ->
 CMU, CMU -> Table 5.1's smaller character, with and without planted feet. Each round times the
 revision before in a subprocess (warm: a first call compiles or loads its kernels) and this
-checkout here, in turns; the best of ROUNDS each. Checked before timing: the written files
+checkout here, in turns, two calls a turn each; the best of the CPU times (``time.process_time``,
+the process's threads together: one here) and of the wall times. Checked before timing: the written files
 (``to_text``) of before and here are the same bytes, or every value within ``TOLERANCE`` and
-the FK of the files within ``TOLERANCE`` of a leg's units, on every case and on the corpus
+the FK of the files within ``TOLERANCE`` units, on every case and on the corpus
 clips of ``PAIRS``.
 
     .venv/bin/python -m bench.retarget_side_by_side [ROUNDS]
@@ -35,6 +37,7 @@ PAIRS = [  # more clips whose written files must agree: (source, target)
     (SHARED / "pymo_av-8walk-meredith-hvha-rep1.bvh", WALK), (SHARED / "cmu-max_131_01_mj-start-walk-stop.bvh", BANDAI),
     (DATA / "assimp_boxing-toes.bvh", WALK)]
 LONG = 2_000  # frames: a tiled clip has at least these
+STEADY = 20_000  # frames: where the cost a frame outweighs the cost a clip
 TOLERANCE = 1e-9
 
 _CODE = """
@@ -50,11 +53,11 @@ source = mocap.load(SOURCE).with_channels(source_channels)
 target = scaled(mocap.load(TARGET)[:1], TABLE_5_1) if TARGET_SCALED else mocap.load(TARGET)
 kw = dict(plant_feet=bool(plant))
 retarget(source[:300], target, **kw)
-best = float("inf")
+best = np.full(2, np.inf)
 for _ in range(int(rounds)):
-    t0 = time.perf_counter()
+    t0 = np.array([time.perf_counter(), time.process_time()])
     out, _ = retarget(source, target, **kw)
-    best = min(best, time.perf_counter() - t0)
+    best = np.minimum(best, np.array([time.perf_counter(), time.process_time()]) - t0)
 result = dict(best=best, text=np.frombuffer(to_text(out).encode(), np.uint8) if text else np.zeros(0, np.uint8))
 """
 
@@ -70,12 +73,12 @@ def target_of(name):
 
 
 def before(source_path, target_name, source, plant, rounds, text=False):
-    """``(best seconds, written text)`` of RETARGET_BEFORE's retarget, ``rounds`` timed calls."""
+    """``(best (wall, CPU) seconds, written text)`` of RETARGET_BEFORE's retarget, ``rounds`` timed calls."""
     code = (_CODE.replace("SOURCE", repr(str(source_path))).replace("TARGET_SCALED", repr(target_name == "table_5_1"))
             .replace("TARGET", repr(str(WALK if target_name == "table_5_1" else target_name))))
     out = reference.run(reference.RETARGET_BEFORE, code, source_channels=source.channels, plant=np.array(plant),
                         rounds=np.array(rounds), text=np.array(text))
-    return float(out["best"]), out["text"].tobytes().decode()
+    return out["best"], out["text"].tobytes().decode()
 
 
 def same_files(a, b, leg):
@@ -105,26 +108,28 @@ def main(rounds=3):
             for plant in (True, False):
                 print(f"check {source_path.name} -> {Path(target_path).name} plant={plant}: "
                       f"{check(source_path, str(target_path), load(source_path), plant)}", flush=True)
-    print("| case | feet | frames | before frames/s | here frames/s | here / before | here us/frame |")
-    print("|---|---|---|---|---|---|---|")
+    print("| case | feet | frames | before frames/s (CPU) | here (CPU) | here / before | before (wall) | here (wall) "
+          "| here us/frame (CPU) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for name, (source_path, target_name) in CASES.items():
         clip = load(source_path)
         target = target_of(target_name)
-        for source in (tiled(clip, LONG), clip):
+        for source in [tiled(clip, n) for n in (LONG, STEADY)[:2 if name == next(iter(CASES)) else 1]] + [clip]:
             for plant in (True, False):
                 print(f"check {name} {source.n_frames} plant={plant}: {check(source_path, target_name, source, plant)}",
                       flush=True)
                 retarget(source[:300], target, plant_feet=plant)
-                best = {"before": float("inf"), "here": float("inf")}
+                best = {"before": np.full(2, np.inf), "here": np.full(2, np.inf)}
                 for _ in range(rounds):
-                    best["before"] = min(best["before"], before(source_path, target_name, source, plant, 2)[0])
+                    best["before"] = np.minimum(best["before"], before(source_path, target_name, source, plant, 2)[0])
                     for _ in range(2):
-                        t0 = time.perf_counter()
+                        t0 = np.array([time.perf_counter(), time.process_time()])
                         retarget(source, target, plant_feet=plant)
-                        best["here"] = min(best["here"], time.perf_counter() - t0)
-                rate = {k: source.n_frames / v for k, v in best.items()}
-                print(f"| {name} | {'planted' if plant else 'free'} | {source.n_frames:,} | {rate['before']:,.0f} | "
-                      f"{rate['here']:,.0f} | {rate['here'] / rate['before']:.2f} | {1e6 / rate['here']:.1f} |", flush=True)
+                        best["here"] = np.minimum(best["here"], np.array([time.perf_counter(), time.process_time()]) - t0)
+                rate = {k: source.n_frames / v for k, v in best.items()}  # (wall, CPU) frames/s
+                print(f"| {name} | {'planted' if plant else 'free'} | {source.n_frames:,} | {rate['before'][1]:,.0f} | "
+                      f"{rate['here'][1]:,.0f} | {rate['here'][1] / rate['before'][1]:.2f} | {rate['before'][0]:,.0f} | "
+                      f"{rate['here'][0]:,.0f} | {1e6 / rate['here'][1]:.1f} |", flush=True)
 
 
 if __name__ == "__main__":
