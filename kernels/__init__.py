@@ -14,7 +14,7 @@
 - ``kernels.limb``: three-joint limbs' poles, twists and their closed-form solve;
 - ``kernels.anatomy``: joints outside their anatomical limits;
 - ``kernels.collide``: distances between limb segments, and how deep a limb goes into a box.
-- ``kernels.turns``: turns over a clip measured (the largest a frame, the largest gap per joint);
+- ``kernels.measures``: measures over a clip's frames (the largest turn a frame, gaps between two clips' joints);
 - ``kernels.look``: a head's turn followed over frames (a target passing behind, jumps eased);
 - ``kernels.filters``: low-pass filters run frame by frame (the one-euro filter);
 - ``kernels.from_positions``: joint positions to joint rotations (``mocap from-positions``).
@@ -36,7 +36,7 @@ def warmup():
     import numpy as np
 
     from . import (anatomy, bvh_format, bvh_text, collide, fabrik, fabrik_limits, fabrik_tree, feet, filters, fk, from_positions,
-                   limb, look, pose, retarget, rotations, turns)
+                   limb, look, measures, pose, retarget, rotations)
 
     q = np.zeros((1, 1, 4))
     a = np.zeros((1, 1, 3))
@@ -108,8 +108,10 @@ def warmup():
     pose.write_nearest_euler(np.zeros((1, 9)), quats, np.ones((1, 3), np.bool_), np.arange(9, dtype=np.int32).reshape(3, 3),
                              np.tile(axes, (3, 1)))
     pose.angular_rates(np.empty((0, 3)), np.empty((0, 3)), quats, np.arange(3), 0.01)
-    turns.largest_local_turns(np.empty(1), np.zeros((2, 3)), layout, np.zeros(1, np.int64))
-    turns.turn_gaps(np.empty(1), quats, quats, np.zeros(1, np.int64), np.zeros(1, np.int64), 0)
+    measures.largest_local_turns(np.empty(1), np.zeros((2, 3)), layout, np.zeros(1, np.int64))
+    measures.turn_gaps(np.empty(1), quats, quats, np.zeros(1, np.int64), np.zeros(1, np.int64), 0)
+    measures.direction_gaps(np.empty(1), chain, chain, np.array([[0, 1]]), np.array([[0, 1]]))
+    measures.position_gaps(chain, chain, np.zeros(1, np.int64), np.zeros(1, np.int64), 0, 0, 1.0, 1.0)
     joints, none = np.array([0]), np.array([1, -1, -1])
     from_positions.side_frames(np.empty((1, 1, 3, 3)), chain, joints, none, joints - 1, joints - 1)
     from_positions.solve_rotations(np.empty_like(quats), np.empty_like(quats), chain, parents.astype(np.int64), none, none, none,

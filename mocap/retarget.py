@@ -36,7 +36,7 @@ import numpy as np
 from mocap.kernels.pose import write_nearest_euler
 from mocap.kernels.retarget import compose
 from mocap.kernels.rotations import euler_to_quat
-from mocap.kernels.turns import turn_gaps
+from mocap.kernels.measures import direction_gaps, turn_gaps
 from mocap.edit import PlantFeet, Reach, edit
 from mocap.arrays import percentile
 from mocap.edit.contacts import point_contacts
@@ -610,13 +610,11 @@ def bone_direction_errors(a, b, roles, src_body, dst_body):
     joints have no single bone."""
     bones = {r: (_bone_child(src_body, r), _bone_child(dst_body, r)) for r in roles if r.rpartition("_")[2] in LIMB_BONES}
     bones = {r: c for r, c in bones.items() if None not in c}
-
-    def direction(pose, body, r, child):
-        return _unit(pose.positions[:, child] - pose.positions[:, body.joint(r)])
-
-    return {r: float(np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", direction(a, src_body, r, sc),
-                                                                      direction(b, dst_body, r, dc)), -1, 1))).max())
-            for r, (sc, dc) in bones.items()}
+    ends = [np.array([[src_body.joint(r), sc] for r, (sc, _) in bones.items()], np.int64).reshape(-1, 2),
+            np.array([[dst_body.joint(r), dc] for r, (_, dc) in bones.items()], np.int64).reshape(-1, 2)]
+    gap = np.empty(len(bones))
+    direction_gaps(gap, a.positions, b.positions, *ends)
+    return {r: float(g) for r, g in zip(bones, np.degrees(gap))}
 
 
 def orientation_errors(src, result, source_of, names, reference):

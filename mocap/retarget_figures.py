@@ -70,10 +70,11 @@ def joint_position_error(src, out, pairs, src_body, out_body, up):
     """``{mean, max}``: the matched joints ``pairs`` ((K,) source joints, (K,) result joints)
     relative to each pelvis, over each body's height, apart (a share of the height), of the
     source's and the result's positions (F, J, 3) (humanoids ``src_body``, ``out_body``)."""
-    a = (src[:, pairs[0]] - src[:, src_body.joint("pelvis"), None]) / height(src, src_body, up)
-    b = (out[:, pairs[1]] - out[:, out_body.joint("pelvis"), None]) / height(out, out_body, up)
-    d = np.linalg.norm(a - b, axis=-1)
-    return {"mean": float(d.mean()), "max": float(d.max())}
+    from mocap.kernels.measures import position_gaps
+
+    mean, largest = position_gaps(src, out, np.asarray(pairs[0], np.int64), np.asarray(pairs[1], np.int64), src_body.joint("pelvis"),
+                                  out_body.joint("pelvis"), height(src, src_body, up), height(out, out_body, up))
+    return {"mean": float(mean), "max": float(largest)}
 
 
 def contact_error(src_contacts, out_contacts):

@@ -11,7 +11,7 @@ import numpy as np
 
 from mocap.kernels.fk import forward_kinematics_local
 from mocap.kernels.pose import write_nearest_euler
-from mocap.kernels.turns import largest_local_turns
+from mocap.kernels.measures import largest_local_turns
 from mocap.motion import WorldPose
 from mocap.rotations import quat_conj, quat_rotate
 

@@ -1,4 +1,6 @@
-"""Turns over a clip, measured: the largest a frame among joints, the largest among frames per joint.
+"""Measures over a clip's frames: the largest turn a frame among joints; between two clips (a
+retarget's source and result), per pair of joints the largest gap of their turns, bone directions
+or positions.
 
 Angles in radians, the short way round; quaternions ``(w, x, y, z)``.
 """
@@ -57,3 +59,39 @@ def turn_gaps(gap, a, b, a_joints, b_joints, reference):
             w0, x0, y0, z0 = quat_mul(qa[0], -qa[1], -qa[2], -qa[3], qb[0], qb[1], qb[2], qb[3])
             largest = max(largest, _angle(w0 * w1 + x0 * x1 + y0 * y1 + z0 * z1))
         gap[k] = largest
+
+
+@kernel(parallel=True)
+def direction_gaps(gap, a, b, a_bones, b_bones):
+    """gap: (K,) out: per pair of bones the largest angle over frames between their directions,
+    bone ``k`` from joint ``a_bones[k, 0]`` to ``a_bones[k, 1]`` in ``a`` (F, Ja, 3) and likewise
+    in ``b`` (F, Jb, 3) (positions)."""
+    for k in prange(gap.shape[0]):
+        i0, i1, j0, j1 = a_bones[k, 0], a_bones[k, 1], b_bones[k, 0], b_bones[k, 1]
+        largest = 0.0
+        for n in range(a.shape[0]):
+            ux, uy, uz = a[n, i1, 0] - a[n, i0, 0], a[n, i1, 1] - a[n, i0, 1], a[n, i1, 2] - a[n, i0, 2]
+            vx, vy, vz = b[n, j1, 0] - b[n, j0, 0], b[n, j1, 1] - b[n, j0, 1], b[n, j1, 2] - b[n, j0, 2]
+            size = math.sqrt((ux * ux + uy * uy + uz * uz) * (vx * vx + vy * vy + vz * vz))
+            cos = (ux * vx + uy * vy + uz * vz) / size if size > 0.0 else 1.0
+            largest = max(largest, math.acos(max(-1.0, min(cos, 1.0))))
+        gap[k] = largest
+
+
+@kernel
+def position_gaps(a, b, a_joints, b_joints, a_origin, b_origin, a_scale, b_scale):
+    """``(mean, largest)`` over frames and pairs of the distance between joint ``a_joints[k]``
+    of ``a`` (F, Ja, 3) and ``b_joints[k]`` of ``b`` (F, Jb, 3) (positions), each taken from its
+    clip's joint ``a_origin`` (``b_origin``) and divided by ``a_scale`` (``b_scale``)."""
+    total, largest = 0.0, 0.0
+    for n in range(a.shape[0]):
+        for k in range(a_joints.shape[0]):
+            i, j = a_joints[k], b_joints[k]
+            d2 = 0.0
+            for c in range(3):
+                d = (a[n, i, c] - a[n, a_origin, c]) / a_scale - (b[n, j, c] - b[n, b_origin, c]) / b_scale
+                d2 += d * d
+            d = math.sqrt(d2)
+            total += d
+            largest = max(largest, d)
+    return total / max(a.shape[0] * a_joints.shape[0], 1), largest

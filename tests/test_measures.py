@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mocap.kernels import turns
+from mocap.kernels import measures as turns
 
 
 def _local(motion, j):
@@ -39,3 +39,21 @@ def test_turn_gaps_are_the_largest_angle_between_turns(jit):
         ta = ra[i::3] * ra[7 * 3 + i].inv()
         tb = rb[j::2] * rb[7 * 2 + j].inv()
         np.testing.assert_allclose(gap[k], (ta.inv() * tb).magnitude().max(), atol=1e-7)
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_direction_and_position_gaps_of_two_clips(walk, jit):
+    a = walk[:60].fk().positions
+    b = walk[200:260].fk().positions * 1.7
+    ix = walk.skeleton.index
+    bones = np.array([[ix("LeftUpLeg"), ix("LeftLeg")], [ix("RightUpLeg"), ix("RightLeg")], [ix("LeftArm"), ix("LeftForeArm")]])
+    other = bones[[1, 0, 2]]
+    gap = np.empty(3)
+    (turns.direction_gaps if jit else turns.direction_gaps.py_func)(gap, a, b, bones, other)
+    u, v = (p[:, e[:, 1]] - p[:, e[:, 0]] for p, e in ((a, bones), (b, other)))
+    cos = np.sum(u * v, -1) / np.linalg.norm(u, axis=-1) / np.linalg.norm(v, axis=-1)
+    np.testing.assert_allclose(gap, np.arccos(np.clip(cos, -1, 1)).max(0), atol=1e-7)
+    joints, others = np.array([3, 8, 20]), np.array([8, 3, 21])
+    mean, largest = (turns.position_gaps if jit else turns.position_gaps.py_func)(a, b, joints, others, 0, 0, 2.0, 3.4)
+    d = np.linalg.norm((a[:, joints] - a[:, :1]) / 2.0 - (b[:, others] - b[:, :1]) / 3.4, axis=-1)
+    np.testing.assert_allclose([mean, largest], [d.mean(), d.max()], rtol=1e-12)
