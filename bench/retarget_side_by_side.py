@@ -2,8 +2,8 @@
 clips tiled past 2,000 frames (``bench.conftest.tiled``; the first case also to 20,000, where the
 per-frame cost shows) and as they are, CMU -> Bandai, Bandai ->
 CMU, CMU -> Table 5.1's smaller character, with and without planted feet. Each round times the
-revision before in a subprocess (warm: a first call compiles or loads its kernels) and this
-checkout here, in turns, two calls a turn each; the best of the CPU times (``time.process_time``,
+revision before and this checkout's HEAD alike, each in a fresh subprocess (warm: a first call
+compiles or loads its kernels), in turns, two calls a turn each; the best of the CPU times (``time.process_time``,
 the process's threads together: one here) and of the wall times. Checked before timing: the written files
 (``to_text``) of before and here are the same bytes, or every value within ``TOLERANCE`` and
 the FK of the files within ``TOLERANCE`` units, on every case and on the corpus
@@ -12,8 +12,8 @@ clips of ``PAIRS``.
     .venv/bin/python -m bench.retarget_side_by_side [ROUNDS]
 """
 
+import subprocess
 import sys
-import time
 import warnings
 from pathlib import Path
 
@@ -39,6 +39,8 @@ PAIRS = [  # more clips whose written files must agree: (source, target)
 LONG = 2_000  # frames: a tiled clip has at least these
 STEADY = 20_000  # frames: where the cost a frame outweighs the cost a clip
 TOLERANCE = 1e-9
+HERE = subprocess.run(["git", "-C", str(reference.ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                      check=True).stdout.strip()  # (committed: timed as the revision before is, in a fresh process)
 
 _CODE = """
 import time, warnings
@@ -72,11 +74,11 @@ def target_of(name):
     return scaled(load(WALK)[:1], TABLE_5_1) if name == "table_5_1" else load(name)
 
 
-def before(source_path, target_name, source, plant, rounds, text=False):
-    """``(best (wall, CPU) seconds, written text)`` of RETARGET_BEFORE's retarget, ``rounds`` timed calls."""
+def timed(rev, source_path, target_name, source, plant, rounds, text=False):
+    """``(best (wall, CPU) seconds, written text)`` of revision ``rev``'s retarget, ``rounds`` timed calls."""
     code = (_CODE.replace("SOURCE", repr(str(source_path))).replace("TARGET_SCALED", repr(target_name == "table_5_1"))
             .replace("TARGET", repr(str(WALK if target_name == "table_5_1" else target_name))))
-    out = reference.run(reference.RETARGET_BEFORE, code, source_channels=source.channels, plant=np.array(plant),
+    out = reference.run(rev, code, source_channels=source.channels, plant=np.array(plant),
                         rounds=np.array(rounds), text=np.array(text))
     return out["best"], out["text"].tobytes().decode()
 
@@ -95,14 +97,14 @@ def same_files(a, b, leg):
 def check(source_path, target_name, source, plant):
     target = target_of(target_name)
     here = to_text(retarget(source, target, plant_feet=plant)[0])
-    _, there = before(source_path, target_name, source, plant, 1, text=True)
+    _, there = timed(reference.RETARGET_BEFORE, source_path, target_name, source, plant, 1, text=True)
     return same_files(here, there, 1.0)
 
 
 def main(rounds=3):
     numba.set_num_threads(1)
     warnings.simplefilter("ignore")
-    print(f"RETARGET_BEFORE = {reference.RETARGET_BEFORE}; 1 thread; best of {rounds} (before and here in turns)")
+    print(f"RETARGET_BEFORE = {reference.RETARGET_BEFORE}, here = {HERE}; 1 thread; best of {rounds} (in turns)")
     for source_path, target_path in PAIRS:
         if source_path.exists():
             for plant in (True, False):
@@ -113,19 +115,14 @@ def main(rounds=3):
     print("|---|---|---|---|---|---|---|---|---|")
     for name, (source_path, target_name) in CASES.items():
         clip = load(source_path)
-        target = target_of(target_name)
         for source in [tiled(clip, n) for n in (LONG, STEADY)[:2 if name == next(iter(CASES)) else 1]] + [clip]:
             for plant in (True, False):
                 print(f"check {name} {source.n_frames} plant={plant}: {check(source_path, target_name, source, plant)}",
                       flush=True)
-                retarget(source[:300], target, plant_feet=plant)
                 best = {"before": np.full(2, np.inf), "here": np.full(2, np.inf)}
                 for _ in range(rounds):
-                    best["before"] = np.minimum(best["before"], before(source_path, target_name, source, plant, 2)[0])
-                    for _ in range(2):
-                        t0 = np.array([time.perf_counter(), time.process_time()])
-                        retarget(source, target, plant_feet=plant)
-                        best["here"] = np.minimum(best["here"], np.array([time.perf_counter(), time.process_time()]) - t0)
+                    for name_, rev in (("before", reference.RETARGET_BEFORE), ("here", HERE)):
+                        best[name_] = np.minimum(best[name_], timed(rev, source_path, target_name, source, plant, 2)[0])
                 rate = {k: source.n_frames / v for k, v in best.items()}  # (wall, CPU) frames/s
                 print(f"| {name} | {'planted' if plant else 'free'} | {source.n_frames:,} | {rate['before'][1]:,.0f} | "
                       f"{rate['here'][1]:,.0f} | {rate['here'][1] / rate['before'][1]:.2f} | {rate['before'][0]:,.0f} | "
