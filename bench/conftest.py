@@ -57,9 +57,13 @@ def threads():
 
 @pytest.fixture(scope="session")
 def parse_inputs(tmp_path_factory):
+    """``boxing_files`` in a session folder."""
+    return boxing_files(tmp_path_factory.mktemp("parse"))
+
+
+def boxing_files(folder):
     """The boxing clip with its header fixed to its 3070 rows (pybvh refuses the original), and
-    a ~100 MB file of its motion rows repeated."""
-    folder = tmp_path_factory.mktemp("parse")
+    a ~100 MB file of its motion rows repeated, written in ``folder``: ``{"boxing": path, "100MB": path}``."""
     data = BOXING.read_bytes()
     data = re.sub(rb"Frames:\s*3069", b"Frames: 3070", data)
     boxing = folder / "boxing.bvh"

@@ -23,6 +23,7 @@ ROOT = Path(__file__).resolve().parent.parent
 MAIN = "eecee5f"  # main before the chains' preparation moved into the kernels (issue 25)
 RELEASE_BEFORE = "8ea7463"  # the last commit before chains were solved relative to their base and scaled (issue 15)
 PARSE_BEFORE = "c7d74ab"  # main before the reader's speed-ups (issue 28)
+PARSE_ROWS_BEFORE = "cdad8d4"  # main before the row loop left the parallel loop (issue 28)
 FK_BEFORE = "93d4372"  # main before the blocked FK kernel (issue 28)
 WRITE_BEFORE = "841faa8"  # main before the writer's eight-digit fast path (issue 28)
 

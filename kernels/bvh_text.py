@@ -35,6 +35,7 @@ FLAG_OUTSIDE = 2  # nan, inf or beyond +-limit
 _POW10 = np.array([10.0**e for e in range(23)])  # all exact in float64
 _MAX_EXACT = np.uint64(2**53)
 _MAX_DIGITS = 19  # a uint64 holds any 19-digit mantissa
+_SPACES = np.uint64(sum(1 << b for b in b" \t\n\v\f\r"))  # bit b set for each blank or break b
 _NAN = np.frombuffer(b"nan", np.uint8).copy()
 _INF = np.frombuffer(b"inf", np.uint8).copy()
 _INFINITY = np.frombuffer(b"infinity", np.uint8).copy()
@@ -84,7 +85,7 @@ def parse_number(buf, i, hi):
 
     Returns ``(value, end, kind)``: kind 0 = exact value, 1 = slow (valid but outside the fast
     path), 2 = nan/inf, 3 = not a number. ``end`` is the index after the token (for kind 3, the
-    next blank or break). ``parse_rows`` writes the common case out and inlines this for the rest.
+    next blank or break). ``_parse_chunk`` writes the common case out and calls this for the rest.
     """
     start = i
     negative = buf[i] == 45
@@ -180,6 +181,110 @@ def count_lines(counts, buf, bounds):
         counts[t] = n
 
 
+@exact_kernel
+def _token(buf, i, hi):
+    """``parse_number`` as a call of its own: the row loop's rare tokens, out of its way."""
+    return parse_number(buf, i, hi)
+
+
+@exact_kernel
+def _parse_chunk(values, flags, buf, i, hi, row, limit):
+    """Parse the rows of ``buf[i:hi]`` into ``values`` and ``flags`` from row ``row`` on; returns
+    ``(status, err_pos, outside_pos, slow_count, rows)`` as ``parse_rows`` stores them.
+
+    A function of its own, called once a chunk (the same loop in ``parse_rows``' parallel body
+    measured 1.05-1.25x slower). Numbers that start before the chunk's last break end at it or
+    before: they are read without bounds checks.
+    """
+    n_cols = values.shape[1]
+    status = OK
+    err_pos = -1
+    outside_pos = -1
+    slow_count = 0
+    first = row
+    col = 0
+    safe = hi  # a number that starts before the chunk's last break ends at it or before
+    while safe > i and buf[safe - 1] != 10 and buf[safe - 1] != 13:
+        safe -= 1
+    while i < hi:
+        b = buf[i]
+        if b == 32 or b == 9 or b == 11 or b == 12:
+            i += 1
+            continue
+        if b == 10 or b == 13:
+            if col > 0:
+                if col < n_cols:
+                    status = TOO_FEW
+                    err_pos = i
+                    break
+                row += 1
+                col = 0
+            i += 1
+            continue
+        if col == n_cols:
+            status = TOO_MANY
+            err_pos = i
+            break
+        if i < safe:
+            # Fast path: [-] digits [. digits] then a blank or a break, at most 19 digits and a
+            # mantissa <= 2**53: one correctly rounded division (Clinger). Anything else, and
+            # the chunk's last line after its last break, goes to ``_token``.
+            j = i + 1 if b == 45 else i
+            k = j
+            mantissa = np.uint64(0)
+            c = buf[k]
+            while 48 <= c <= 57:
+                mantissa = mantissa * np.uint64(10) + np.uint64(c - 48)
+                k += 1
+                c = buf[k]
+            n_digits = k - j
+            decimals = 0
+            if c == 46:
+                k += 1
+                f = k
+                c = buf[k]
+                while 48 <= c <= 57:
+                    mantissa = mantissa * np.uint64(10) + np.uint64(c - 48)
+                    k += 1
+                    c = buf[k]
+                decimals = k - f
+                n_digits += decimals
+            if 0 < n_digits <= _MAX_DIGITS and mantissa <= _MAX_EXACT and c <= 32 and (_SPACES >> c) & 1:
+                value = float(mantissa) / _POW10[decimals]
+                if b == 45:
+                    value = -value
+                if -limit <= value <= limit:
+                    values[row, col] = value
+                    col += 1
+                    i = k
+                    continue
+        value, end, kind = _token(buf, i, hi)
+        if kind == 3:
+            status = BAD_TOKEN
+            err_pos = i
+            break
+        if kind == 0 and not -limit <= value <= limit:
+            kind = 2
+        if kind == 1:
+            value = float(i)
+            flags[row, col] = FLAG_SLOW
+            slow_count += 1
+        elif kind == 2:
+            flags[row, col] = FLAG_OUTSIDE
+            if outside_pos < 0:
+                outside_pos = i
+        values[row, col] = value
+        col += 1
+        i = end
+    if status == OK and col > 0:  # the chunk's end ends its last row
+        if col < n_cols:
+            status = TOO_FEW
+            err_pos = hi
+        else:
+            row += 1
+    return status, err_pos, outside_pos, slow_count, row - first
+
+
 @exact_kernel(parallel=True)
 def parse_rows(values, flags, status, err_pos, outside_pos, slow_count, rows, buf, bounds, first_row, limit):
     """Parse every chunk's rows into ``values``, from row ``first_row[t]`` on.
@@ -193,81 +298,9 @@ def parse_rows(values, flags, status, err_pos, outside_pos, slow_count, rows, bu
     buf: (B,) uint8 file bytes. bounds: (T + 1,) chunk bounds. first_row: (T,) int64 first slot.
     limit: the largest magnitude read as a number (float64).
     """
-    n_cols = values.shape[1]
     for t in prange(status.shape[0]):
-        status[t] = OK
-        err_pos[t] = -1
-        outside_pos[t] = -1
-        slow_count[t] = 0
-        row = first_row[t]
-        i = bounds[t]
-        hi = bounds[t + 1]
-        col = 0
-        while i <= hi:
-            b = buf[i] if i < hi else 10
-            if b == 10 or b == 13:
-                if col > 0:
-                    if col < n_cols:
-                        status[t] = TOO_FEW
-                        err_pos[t] = i
-                        break
-                    row += 1
-                    col = 0
-                i += 1
-            elif b == 32 or b == 9 or b == 11 or b == 12:
-                i += 1
-            elif col == n_cols:
-                status[t] = TOO_MANY
-                err_pos[t] = i
-                break
-            else:
-                # Inline fast path: [-] digits [. digits] then a blank, up to 19 digits, at most
-                # 22 decimals: one exact division. Anything else goes to parse_number, inlined too
-                # (numba's inlining: no reference counting of ``buf`` around a call, which cost
-                # 10-15% on every file, used or not; a call for every number measured 3x slower).
-                j = i + 1 if b == 45 else i
-                mantissa = np.uint64(0)
-                k = j
-                while k < hi and 48 <= buf[k] <= 57:
-                    mantissa = mantissa * np.uint64(10) + np.uint64(buf[k] - 48)
-                    k += 1
-                n_int = k - j
-                decimals = 0
-                if k < hi and buf[k] == 46:
-                    k += 1
-                    f = k
-                    while k < hi and 48 <= buf[k] <= 57:
-                        mantissa = mantissa * np.uint64(10) + np.uint64(buf[k] - 48)
-                        k += 1
-                    decimals = k - f
-                n_digits = n_int + decimals
-                if (0 < n_digits <= _MAX_DIGITS and decimals <= 22 and mantissa <= _MAX_EXACT
-                        and (k == hi or _is_space(buf[k]))):
-                    value = float(mantissa) / _POW10[decimals]
-                    if b == 45:
-                        value = -value
-                    end = k
-                    kind = 0
-                else:
-                    value, end, kind = parse_number(buf, i, hi)
-                if kind == 3:
-                    status[t] = BAD_TOKEN
-                    err_pos[t] = i
-                    break
-                if kind == 0 and not -limit <= value <= limit:
-                    kind = 2
-                if kind == 1:
-                    value = float(i)
-                    flags[row, col] = FLAG_SLOW
-                    slow_count[t] += 1
-                elif kind == 2:
-                    flags[row, col] = FLAG_OUTSIDE
-                    if outside_pos[t] < 0:
-                        outside_pos[t] = i
-                values[row, col] = value
-                col += 1
-                i = end
-        rows[t] = row - first_row[t]
+        status[t], err_pos[t], outside_pos[t], slow_count[t], rows[t] = _parse_chunk(
+            values, flags, buf, bounds[t], bounds[t + 1], first_row[t], limit)
 
 
 def decimal_at(buf, i):

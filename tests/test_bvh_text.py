@@ -117,3 +117,53 @@ def test_random_decimals_parse_as_python_float():
     bvh_text.convert_slow(values, flags, np.frombuffer(text, np.uint8), np.inf)
     want = np.array([float(t) for t in tokens]).reshape(-1, 8)
     assert np.array_equal(values.view(np.uint64), want.view(np.uint64))
+
+
+def edge_decimal(rnd):
+    """A token at the rows' fast path's edges: 1-20 digits (mantissas around 2**53 and 10**19),
+    a point anywhere (a bare one too) or none, up to 20 decimals, a sign or none."""
+    m = rnd.choice([2**53 - 1, 2**53, 2**53 + 1, 10**15 - 1, 10**16 + rnd.randrange(10**16), 10**19 - 1, 10**19 + 7,
+                    rnd.randrange(10 ** rnd.randint(1, 19)), 0])
+    digits = str(m).zfill(rnd.choice([1, 1, 1, 8, 17]))
+    point = rnd.randint(0, len(digits))
+    text = digits[:point] + "." + digits[point:] if rnd.random() < 0.8 else digits
+    return rnd.choice(["", "", "-", "+"]) + text
+
+
+@pytest.mark.parametrize("n_chunks", [1, 4, 9])
+def test_fast_path_edges_parse_as_python_float(n_chunks, monkeypatch):
+    """The fast path's limits (19 digits, a mantissa of 2**53), every blank between values, and
+    a last row without a break (read with bounds checks): Python's float(), bit for bit, jitted
+    and as plain Python (which raises on a read past the end)."""
+    rnd = random.Random(n_chunks)
+    tokens = [edge_decimal(rnd) for _ in range(4_000)]
+    blanks, breaks = [" ", "\t", "\v", "\f", "   "], ["\n", "\r\n", "\r", " \n"]
+    rows = [tokens[r:r + 8] for r in range(0, len(tokens), 8)]
+    text = "".join("".join(t + rnd.choice(blanks) for t in row[:-1]) + row[-1] + rnd.choice(breaks) for row in rows)
+    text = text.rstrip().encode()
+    want = np.array([float(t) for t in tokens]).reshape(-1, 8)
+    for plain in (False, True):
+        if plain:
+            monkeypatch.setattr(bvh_text, "_parse_chunk", bvh_text._parse_chunk.py_func)
+        values, flags, status = parse_block(text, 8, n_chunks, plain)
+        assert (status == bvh_text.OK).all()
+        bvh_text.convert_slow(values, flags, np.frombuffer(text, np.uint8), np.inf)
+        assert np.array_equal(values.view(np.uint64), want.view(np.uint64))
+
+
+@pytest.mark.parametrize("text, at", [(b"1.5 2\n3 -4\x01\n", 8), (b"1 2\n3 4.5e\n", 6), (b"1 2\n3 12a", 6), (b"1 2\n3 -", 6),
+                                      (b"1 2\r\n3 .\n", 7), (b"1 2\n3 4\n5 6.5.\n", 10)])
+@pytest.mark.parametrize("plain", [False, True])
+def test_a_bad_token_is_found_at_its_start(text, at, plain, monkeypatch):
+    """A token the fast path stops in (a control byte, an exponent without digits, a letter, a
+    bare sign or point, two points), on a line with a break or the file's last: the error is at
+    the token's first byte."""
+    buf = np.frombuffer(text, np.uint8)
+    values, flags = np.empty((4, 2)), np.zeros((4, 2), np.uint8)
+    status, err, outside, slow, rows = (np.empty(1, np.int64) for _ in range(5))
+    kernel = bvh_text.parse_rows
+    if plain:
+        monkeypatch.setattr(bvh_text, "_parse_chunk", bvh_text._parse_chunk.py_func)
+        kernel = kernel.py_func
+    kernel(values, flags, status, err, outside, slow, rows, buf, np.array([0, len(text)]), np.zeros(1, np.int64), np.inf)
+    assert (status[0], err[0]) == (bvh_text.BAD_TOKEN, at)

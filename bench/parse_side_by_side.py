@@ -1,0 +1,61 @@
+"""BVH reading side by side: ``mocap.load`` with this checkout's row kernel (``kernels.bvh_text.parse_rows``)
+and with ``reference.PARSE_ROWS_BEFORE``'s, in turns in one process, best of ROUNDS each (5 x ROUNDS for
+the clips of under 3 MB): wall time on 1 and 2 threads, and process CPU time on 1 thread (a core's
+speed, which the other jobs of a shared machine disturb less). Inputs: the boxing clip's rows tiled to
+~100 MB (``bench.conftest.boxing_files``) and those of the real clips in CLIPS that are present. The
+channels are checked bit-identical first.
+
+    .venv/bin/python -m bench.parse_side_by_side [ROUNDS]
+"""
+
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+from unittest import mock
+
+import numba
+import numpy as np
+
+import mocap
+from bench import reference
+from bench.conftest import boxing_files
+from bench.write_identical import SHARED
+from mocap.kernels import bvh_text
+
+CLIPS = ("assimp_boxing-toes", "cmu_12_01_walk", "bandai1_kick_normal_001", "pymo_av-8walk-meredith-hvha-rep1",
+         "xia-cmuskel_neutral_01_walk", "pybvh_test3_fingers")
+
+
+def load(path, parse_rows):
+    with mock.patch.object(bvh_text, "parse_rows", parse_rows):
+        return mocap.load(path)
+
+
+def main(rounds=5):
+    kernels = {"before": reference.kernels_of(reference.PARSE_ROWS_BEFORE, "bvh_text").parse_rows,
+               "here": bvh_text.parse_rows}
+    with tempfile.TemporaryDirectory() as tmp:
+        inputs = {"boxing tiled (100 MB)": boxing_files(Path(tmp))["100MB"]}
+        inputs.update({name: SHARED / f"{name}.bvh" for name in CLIPS if (SHARED / f"{name}.bvh").exists()})
+        print(f"PARSE_ROWS_BEFORE = {reference.PARSE_ROWS_BEFORE}; best of {rounds}, MB/s of file")
+        print("| file | MB | threads | clock | before | here | here / before |")
+        print("|---|---|---|---|---|---|---|")
+        for name, path in inputs.items():
+            channels = {who: load(path, k).channels for who, k in kernels.items()}
+            assert np.array_equal(channels["here"].view(np.uint64), channels["before"].view(np.uint64)), name
+            del channels
+            size = os.path.getsize(path)
+            calls = {who: lambda k=k: load(path, k) for who, k in kernels.items()}
+            for n_threads, clock in ((1, "wall"), (1, "cpu"), (2, "wall")):
+                numba.set_num_threads(n_threads)
+                best = reference.best_of(calls, rounds if size > 10e6 else 5 * rounds,
+                                         time.perf_counter if clock == "wall" else time.process_time)
+                rate = {who: size / s / 1e6 for who, s in best.items()}
+                print(f"| {name} | {size / 1e6:.1f} | {n_threads} | {clock} | {rate['before']:.0f} | {rate['here']:.0f} "
+                      f"| {rate['here'] / rate['before']:.2f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main(*(int(a) for a in sys.argv[1:2]))
