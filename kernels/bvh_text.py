@@ -7,9 +7,10 @@ difference), so nothing is ever allocated from the header's frame count. The sec
 each chunk's rows into its slots of a ``(lines, n_cols)`` float64 array; ``compact_rows`` closes
 the gaps that blank lines leave.
 
-Numbers are parsed exactly: a decimal of at most 19 digits and a power of ten within 1e+-22 is
-converted by one correctly rounded IEEE multiply or divide (Clinger's fast path), which gives
-the same float64 as Python's ``float()``. Any other number is flagged *slow* in ``flags`` and
+Numbers are parsed exactly: a decimal whose digits make an integer m <= 2**53 (at most 19 of
+them) and whose power of ten 10**e has |e| <= 22 is one IEEE multiply or divide of m by 10**|e|
+(Clinger's fast path). Both operands are exact in float64, so the operation's one correct rounding
+is that of the decimal itself: the same float64 as Python's ``float()``. Any other number is flagged *slow* in ``flags`` and
 its byte offset is stored in place of its value, for ``convert_slow`` (C's ``strtod``).
 ``nan``/``inf`` spellings, and numbers beyond ``+-limit``, are flagged *outside*.
 
