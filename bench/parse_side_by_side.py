@@ -11,11 +11,9 @@ channels are checked bit-identical first.
 import os
 import sys
 import tempfile
-import time
 from pathlib import Path
 from unittest import mock
 
-import numba
 import numpy as np
 
 import mocap
@@ -48,13 +46,7 @@ def main(rounds=5):
             del channels
             size = os.path.getsize(path)
             calls = {who: lambda k=k: load(path, k) for who, k in kernels.items()}
-            for n_threads, clock in ((1, "wall"), (1, "cpu"), (2, "wall")):
-                numba.set_num_threads(n_threads)
-                best = reference.best_of(calls, rounds if size > 10e6 else 5 * rounds,
-                                         time.perf_counter if clock == "wall" else time.process_time)
-                rate = {who: size / s / 1e6 for who, s in best.items()}
-                print(f"| {name} | {size / 1e6:.1f} | {n_threads} | {clock} | {rate['before']:.0f} | {rate['here']:.0f} "
-                      f"| {rate['here'] / rate['before']:.2f} |", flush=True)
+            reference.rate_rows(name, size, calls, rounds)
 
 
 if __name__ == "__main__":

@@ -80,3 +80,17 @@ def best_of(calls, rounds, clock=time.perf_counter):
             call()
             best[name] = min(best[name], clock() - t0)
     return best
+
+
+def rate_rows(name, size, calls, rounds):
+    """Print the Markdown rows ``| name | MB | threads | clock | before | here | here / before |``
+    of ``calls`` (``{"before": f, "here": f}``, each handling ``size`` bytes) on 1 thread (wall and
+    CPU time) and 2 (wall): MB/s, best of ``rounds`` taking turns (5 x ``rounds`` under 10 MB)."""
+    import numba
+
+    for n_threads, clock in ((1, "wall"), (1, "cpu"), (2, "wall")):
+        numba.set_num_threads(n_threads)
+        best = best_of(calls, rounds if size > 10e6 else 5 * rounds, time.perf_counter if clock == "wall" else time.process_time)
+        rate = {who: size / s / 1e6 for who, s in best.items()}
+        print(f"| {name} | {size / 1e6:.1f} | {n_threads} | {clock} | {rate['before']:.0f} | {rate['here']:.0f} "
+              f"| {rate['here'] / rate['before']:.2f} |", flush=True)

@@ -11,10 +11,8 @@ and those of the real clips in CLIPS that are present. The texts are checked byt
 import io
 import os
 import sys
-import time
 from unittest import mock
 
-import numba
 import numpy as np
 
 import mocap
@@ -55,13 +53,7 @@ def main(rounds=5):
             size = len(texts["here"].getvalue())
             del texts
             calls = {who: lambda k=k: write(channels, sink, k) for who, k in kernels.items()}
-            for n_threads, clock in ((1, "wall"), (1, "cpu"), (2, "wall")):
-                numba.set_num_threads(n_threads)
-                best = reference.best_of(calls, rounds if size > 10e6 else 5 * rounds,
-                                         time.perf_counter if clock == "wall" else time.process_time)
-                rate = {who: size / s / 1e6 for who, s in best.items()}
-                print(f"| {name} | {size / 1e6:.1f} | {n_threads} | {clock} | {rate['before']:.0f} | {rate['here']:.0f} "
-                      f"| {rate['here'] / rate['before']:.2f} |", flush=True)
+            reference.rate_rows(name, size, calls, rounds)
 
 
 if __name__ == "__main__":
