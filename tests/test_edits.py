@@ -49,6 +49,72 @@ def test_easing_is_in_seconds():
         ease_frames(Reach("left_hand", (0, 0, 0), 0, 30, ease_in=0.05, ease_in_frames=4), 1 / 120)
 
 
+def _long_window(src, seconds=3.0):
+    """``[start, stop)``: up to ``seconds`` of frames in the middle of a ``motion_measures.Clip``'s motion."""
+    first, end = src.first + 1, len(src.positions) - 1
+    n = min(int(round(seconds / src.frame_time)), end - first)
+    start = (first + end - n) // 2
+    return start, start + n
+
+
+TIMED = CLIPS + [DATA / "pybvh_test3_fingers.bvh"]  # (Z-up)
+
+
+@pytest.mark.parametrize("path", TIMED, ids=lambda p: p.stem.split("_")[0])
+def test_default_eases_grow_with_the_way_to_travel(path):
+    """A reach given no ease eases as a minimum-jerk move at the hand's own peak speed about its
+    shoulder (measured here on the source): 1.875 x the way / that speed, from 0.2 s to a third
+    of the window; a farther goal eases longer; eases given stay as given. (The goal goes with
+    the captured wrist, ``share`` of the arm up, within reach, so the way is the same all along.)"""
+    clip = load_quiet(path)
+    src = mm.Clip(clip)
+    start, stop = _long_window(src)
+    third, ft = (stop - start) // 3, src.frame_time
+    wrist = src.table["left"]["wrist"]
+    elbow = src.parents[wrist]
+    shoulder = src.parents[elbow]
+    P = src.positions
+    speed = np.linalg.norm(np.diff(P[:, wrist] - P[:, shoulder], axis=0), axis=-1)[src.first:].max() / ft
+    arm = np.linalg.norm(P[0, wrist] - P[0, elbow]) + np.linalg.norm(P[0, elbow] - P[0, shoulder])
+    up = np.zeros(3)
+    up[src.up[0]] = src.up[1]
+    eases, wants = {}, {}
+    for share in (0.05, 0.7):
+        goal = P[start:stop, wrist] + share * arm * up
+        _, report = edit(clip, [Reach("left_hand", goal, start, stop)])
+        eases[share] = report["tasks"][0]["eases"]
+        assert report["tasks"][0]["governed"] is None
+        wants[share] = min(max(1.875 * share * arm / speed, 0.2), third * ft) / ft
+        assert all(abs(e - wants[share]) <= 1.5 for e in eases[share]), (share, eases[share], wants[share])
+    assert all(far > near or far == third for far, near in zip(eases[0.7], eases[0.05])), eases  # (a short clip: both a third)
+    _, report = edit(clip, [Reach("left_hand", goal, start, stop, ease_in=0.25)])
+    assert report["tasks"][0]["eases"] == [round(0.25 / ft), eases[0.7][1]]
+
+
+@pytest.mark.parametrize("path", TIMED, ids=lambda p: p.stem.split("_")[0])
+def test_a_look_further_round_eases_longer(path):
+    """A look-at given no ease eases by the head's angle to travel against its own peak turn from
+    the chest: further round, longer, never past a third of the window. (The target turns with
+    the hips, at head height.)"""
+    clip = load_quiet(path)
+    src = mm.Clip(clip)
+    start, stop = _long_window(src)
+    P, t = src.positions[start:stop], src.table
+    up = np.zeros(3)
+    up[src.up[0]] = src.up[1]
+    left = mm._unit(mm.horizontal(P[:, t["left"]["hip"]] - P[:, t["right"]["hip"]], src.up))
+    forward = np.cross(left, up)
+    eases = []
+    for deg in (10.0, 60.0):
+        a = np.radians(deg)
+        target = P[:, t["head"]] + 2.0 * src.leg * (np.cos(a) * forward + np.sin(a) * left)
+        _, report = edit(clip, [LookAt(target, start, stop)])
+        eases.append(report["tasks"][0]["eases"])
+    third = (stop - start) // 3
+    assert all(round(0.2 / src.frame_time) <= e <= third for pair in eases for e in pair), eases
+    assert all(far > near or far == third for far, near in zip(*eases[::-1])), eases
+
+
 def test_window_weights_ease_hold_and_return():
     w = window_weights(20, 5, 15, 3, 3)
     assert (w[:5] == 0).all() and (w[15:] == 0).all() and (w[8:12] == 1).all()
@@ -254,8 +320,8 @@ def test_targets_beyond_arm_and_lean_carry_the_pelvis_feet_kept(clip):
     reach = report["tasks"][1]
     # the carry moves the pelvis no faster than the capture's own and the legs allow: the hand is left a little short while
     # held (and the report says so); where the arm would turn faster than its bound, it eases longer and goes a share of the way
-    governed = reach["governed"] or {"share_of_the_way": 1.0, "ease_frames": (int(round(0.3 / clip.frame_time)),) * 2}
-    ease_in, ease_out = governed["ease_frames"]
+    governed = reach["governed"] or {"share_of_the_way": 1.0}
+    ease_in, ease_out = reach["eases"]  # (as timed by the way to travel, or as the governor lengthened them)
     held = slice(start + ease_in, stop - ease_out)
     after = edited.fk().positions
     wrist = body.joint("right_wrist")

@@ -1,12 +1,12 @@
 """``edit(motion, tasks)``: every task solved on one working pose, in one pass.
 
-The order: the ground (a raised or sloped floor lifts the body), the pelvis carried towards far
-reach goals, the feet (contacts held heel and toe, reaching feet, the legs re-solved wherever
-the pelvis moved, the pelvis lowered where a held foot is out of reach), the trunk's lean, the
-arms and other reaching chains (each limb in closed form from the pose so far, its elbow or knee
-turning about its own hinge, then brought within its joint limits; other chains by FABRIK), the
-head's look-at last, and the quality report. Frames no task touches, and joints no task moves, stay
-bit-identical.
+The order: the default eases timed by the way to travel (``mocap.edit.timing``), the ground (a
+raised or sloped floor lifts the body), the pelvis carried towards far reach goals, the feet
+(contacts held heel and toe, reaching feet, the legs re-solved wherever the pelvis moved, the pelvis
+lowered where a held foot is out of reach), the trunk's lean, the arms and other reaching chains
+(each limb in closed form from the pose so far, its elbow or knee turning about its own hinge, then
+brought within its joint limits; other chains by FABRIK), the head's look-at last, and the quality
+report. Frames no task touches, and joints no task moves, stay bit-identical.
 """
 
 import time
@@ -30,6 +30,7 @@ from mocap.edit.report import quality
 from mocap.edit.speed import SourceSpeeds, overspeed, turns
 from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, smooth_up,
                               smoothstep, window, window_weights)
+from mocap.edit.timing import timed
 from mocap.humanoid import humanoid
 from mocap import threads
 from mocap.kernels import feet as kernels_feet, limb as kernels_limb
@@ -166,6 +167,7 @@ def _edit(motion, tasks, obstacles, mapping, settings, up):
     anatomy = Anatomy(body, pose.source)
     breaks = anatomy.broken(src, pose.source.rotations)
     speeds = SourceSpeeds(motion, pose.local_rot)  # (the working pose's, still the source's)
+    tasks = timed(tasks, body, pose.source, up, pose.frame_time, speeds.skip)  # (default eases by the way to travel)
     scale = np.ones(motion.n_frames)
     for attempt in range(CARRY_TRIES):  # the pelvis carried less where the legs cannot follow within their limits
         pose = pose if attempt == 0 else WorkingPose(motion)

@@ -1,9 +1,10 @@
 """The tasks an edit is made of and their timing over frame windows.
 
 Each task works on a half-open frame window ``[start, stop)`` with ease-in, hold and ease-out.
-Easing is given in seconds (``ease_in``, ``ease_out``; default ``EASE_S``, or a third of a
-short window), or in frames (``ease_in_frames``, ``ease_out_frames``), so an edit behaves the
-same at 30 and at 120 fps. An effector's target is its captured position blended towards the
+Easing is given in seconds (``ease_in``, ``ease_out``), or in frames (``ease_in_frames``,
+``ease_out_frames``), so an edit behaves the same at 30 and at 120 fps; given neither, ``edit``
+times it by the way to travel (``mocap.edit.timing``), a joint's reach on a skeleton no humanoid
+mapping fits by ``EASE_S``. An effector's target is its captured position blended towards the
 task's target by the window's smoothstep weight, so the edit starts and ends on the capture.
 """
 
@@ -17,7 +18,7 @@ from mocap.humanoid import EFFECTORS
 
 FEET = ("left_foot", "right_foot")
 HANDS = ("left_hand", "right_hand")
-EASE_S = 0.3  # seconds of ease-in and of ease-out a window gets unless told (at most a third of it)
+EASE_S = 0.3  # seconds of ease-in and of ease-out a window gets unless told or timed (at most a third of it)
 BLEND_S = 0.1  # seconds over which a contact's hold blends in and out
 HEIGHT_FRACTION = 0.06  # of the leg: a heel or toe this close to its floor height is down ...
 SPEED_FRACTION = 0.3  # ... if it moves slower than this many leg lengths per second across the ground
@@ -40,8 +41,8 @@ STRATEGIES = tuple(s.value for s in Strategy)
 class Reach:
     """Move ``effector`` (a role: ``left_wrist``, ..., ``head``, or ``left_hand`` ..., or a joint name) to ``target``: a world
     point (3,), or one per frame of the window (stop - start, 3), over frames ``[start, stop)``.
-    ease_in, ease_out: seconds (default ``EASE_S``, at most a third of the window), or
-    ease_in_frames, ease_out_frames: frames. priority: weight of this effector where the trunk is
+    ease_in, ease_out: seconds, or ease_in_frames, ease_out_frames: frames (default: timed by the
+    way to travel, ``mocap.edit.timing``). priority: weight of this effector where the trunk is
     shared (higher gets closer). strategy: a ``Strategy`` (or its string: ``limb``, ``trunk``,
     ``auto``). via: waypoints (K, 3) the
     effector passes on its way to the target and back; obstacles in its way add their own."""
