@@ -97,7 +97,7 @@ def warmup():
     limb.capture_poles(np.empty((1, 3)), chain, np.ones((1, 3)), np.ones((1, 3)), True, 0.1)
     limb.bend_twists(np.empty(1), chain, chain, 0.1)
     limb.ramped(np.empty(2), np.ones(2), np.zeros(2, np.int8), 0.1)
-    limb.two_bone(np.empty((1, 3, 4)), np.empty(1), np.zeros((1, 4, 3)), np.ones((1, 4, 4)), np.ones(3), np.ones((1, 3)),
+    limb.two_bone(np.empty((1, 3, 4)), np.empty(1), np.zeros((1, 4, 3)), np.ones((1, 4, 4)), np.ones((1, 3)), np.ones((1, 3)),
                   np.ones(1, np.int8), np.zeros((0, 3)), np.ones(1), False, np.zeros(0), 0.03, 0.0, 0.5)
     flags = np.empty(1, np.bool_)
     anatomy.cone_outside(flags, chain, quats, 0, 1, 0, np.eye(3), 1.0, 0, np.ones(4))

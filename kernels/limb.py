@@ -167,10 +167,11 @@ def two_bone(local, sides, positions, rotations, axis, targets, restart, poles, 
 
     positions, rotations: (N, 4, 3), (N, 4, 4) world poses of the limb's parent joint, upper,
     middle and end joints (``rotations[:, 0]`` the identity for a limb without a parent).
-    axis: (3,) the middle joint's hinge axis in the upper joint's frame. targets: (N, 3).
-    restart: (N,) int, 1 for a row whose frame does not follow the row before's, 2 for one with
-    no frame before it (the clip's first), else 0. poles: (N, 3), or
-    (0, 3) for none: the middle joint turned towards them about the limb's line. hold: (N,) how
+    axis: (1, 3) the middle joint's hinge axis in the upper joint's frame, or (N, 3) one a row.
+    targets: (N, 3). restart: (N,) int, 1 for a row whose frame does not follow the row before's,
+    2 for one with no frame before it (the clip's first), else 0. poles: (N, 3), or (0, 3) for
+    none: the middle joint turned towards them about the limb's line (a row of NaN: none in that
+    row). hold: (N,) how
     much the end keeps its world rotation (1) rather than its local one (0); ``blend``: whether
     any row is below 1 (the end's rotation is then the normalised blend in every row).
     given_sides: (N,) +1 or -1, which way each row's middle joint bends, or (0,) for continuing
@@ -195,7 +196,8 @@ def two_bone(local, sides, positions, rotations, axis, targets, restart, poles, 
         ux, uy, uz = p[2, 0] - p[1, 0], p[2, 1] - p[1, 1], p[2, 2] - p[1, 2]
         vx, vy, vz = p[3, 0] - p[2, 0], p[3, 1] - p[2, 1], p[3, 2] - p[2, 2]
         tx, ty, tz = targets[i, 0] - p[1, 0], targets[i, 1] - p[1, 1], targets[i, 2] - p[1, 2]
-        nx, ny, nz = quat_rotate(r[1, 0], r[1, 1], r[1, 2], r[1, 3], axis[0], axis[1], axis[2])
+        k = i if axis.shape[0] > 1 else 0
+        nx, ny, nz = quat_rotate(r[1, 0], r[1, 1], r[1, 2], r[1, 3], axis[k, 0], axis[k, 1], axis[k, 2])
         d = _dot(vx, vy, vz, nx, ny, nz)
         ax, ay, az = vx - d * nx, vy - d * ny, vz - d * nz  # v across the hinge axis
         # |u + turn(v)|^2 = |u|^2 + |v|^2 + 2 (p + q cos t + r sin t): the bend t that makes it |target - hip|^2
@@ -238,7 +240,7 @@ def two_bone(local, sides, positions, rotations, axis, targets, restart, poles, 
         fw, fx, fy, fz = _turn(nx, ny, nz, bend)
         rx, ry, rz = quat_rotate(fw, fx, fy, fz, vx, vy, vz)
         sw, sx, sy, sz = swing(ux + rx, uy + ry, uz + rz, tx, ty, tz)
-        if poles.shape[0]:  # then about the limb's own line, the middle joint towards the pole
+        if poles.shape[0] and poles[i, 0] == poles[i, 0]:  # then about the limb's own line, the middle joint towards the pole
             lx, ly, lz = _unit(tx, ty, tz)
             ox, oy, oz = quat_rotate(sw, sx, sy, sz, ux, uy, uz)
             d = _dot(ox, oy, oz, lx, ly, lz)

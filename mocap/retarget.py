@@ -52,7 +52,7 @@ from mocap import threads
 from mocap.humanoid import ROLES, SIDES, humanoid
 from mocap.ik import solve_chain, write_rotations
 from mocap.motion import Motion
-from mocap.retarget_feet import planted_goals
+from mocap.retarget_feet import knee_poles, planted_goals
 from mocap.retarget_settings import GOALS, TRUNK, settings
 from mocap.rotations import cross, matrix_to_quat, quat_conj, quat_mul, quat_rotate
 
@@ -303,9 +303,11 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
               "joint_angle_difference_deg": joint_angle_differences(source, out, same_pose, point), "at_rest": at_rest,
               "settings": {"pelvis_scale": controls.pelvis_scale, "chain_modes": controls.chain_modes,
                            "goal_blend": controls.goal_blend, "plant_feet": controls.plant_feet}}
-    feet = planted_goals(out.fk().positions, src.positions, src_body, dst_body, (rest.positions[0], src_rest.positions[0]), place,
+    now = out.fk().positions
+    feet = planted_goals(now, src.positions, src_body, dst_body, (rest.positions[0], src_rest.positions[0]), place,
                          controls.planted(), _contacts(src_body, src.positions, up, source.frame_time), start, up, source.frame_time)
-    tasks = [Reach(f, goal[start:], start, n, ease_in_frames=0, ease_out_frames=0) for f, goal in feet.items()]
+    poles = knee_poles(now, dst_body, feet)
+    tasks = [Reach(f, goal[start:], start, n, ease_in_frames=0, ease_out_frames=0, pole=poles[f][start:]) for f, goal in feet.items()]
     if hands_from is not None and not 0 <= hands_from < n:
         raise ValueError(f"hands_from must be a frame in [0, {n}), found {hands_from}")
     tasks += _goals(out, src, src_body, dst_body, place, controls.goal_blend, start, hands_from)

@@ -18,14 +18,22 @@ about its toe.
 
 ``F`` is linear and, on the way back, ``e`` is exactly ``-e / k`` (the same hips seen from the
 other side), so a round trip brings the feet home wherever the contacts found agree.
+
+Each knee keeps the side of the hip-to-ankle line it bends to before planting (``knee_poles``):
+a capture's knee bends off the hinge axis the edit's leg solver bends it about, and a nearly
+straight one bent a few degrees more about that axis swivels by 100 degrees and more about the
+line, a turn nothing takes back on the way home.
 """
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from mocap.arrays import norms, unit
 from mocap.edit.contacts import point_contacts, spans
 from mocap.edit.feet import leg_length, toe_joint
 from mocap.edit.tasks import BLEND_S, smoothstep
+
+STRAIGHT = 1e-3  # of the leg: a knee this near the line from its hip to its ankle is straight
 
 
 def heel_and_toe(body, foot):
@@ -70,6 +78,22 @@ def _toe_share(src, joints, up, frame_time, leg, blend):
     speed = [gaussian_filter1d(np.linalg.norm(up.horizontal(np.gradient(p, axis=0)), axis=1), blend / 2) for p in (heel, toe)]
     on_toe = down[1] & (~down[0] | (speed[1] < speed[0]))
     return gaussian_filter1d(on_toe.astype(np.float64), blend / 2, mode="nearest")
+
+
+def knee_poles(positions, body, feet):
+    """``{foot: (F, 3)}`` poles keeping each foot's knee in ``positions`` (F, J, 3) on its side of
+    the hip-to-ankle line: a leg's length out from the knee, square to that line; NaN where the
+    knee lies within ``STRAIGHT`` of the leg of that line (a straight knee has no side)."""
+    out = {}
+    for foot in feet:
+        hip, knee, ankle = (positions[:, body.joint(f"{foot.split('_')[0]}_{r}")] for r in ("hip", "knee", "ankle"))
+        line = unit(ankle - hip)
+        off = knee - hip
+        off -= np.sum(off * line, axis=1)[:, None] * line
+        leg = norms(knee - hip) + norms(ankle - knee)
+        size = norms(off)
+        out[foot] = np.where((size > STRAIGHT * leg)[:, None], knee + off * (leg / np.maximum(size, 1e-300))[:, None], np.nan)
+    return out
 
 
 def planted_goals(now, src, src_body, dst_body, rests, place, feet, contacts, start, up, frame_time):

@@ -88,7 +88,7 @@ def test_two_bone_kernel_reaches_its_targets_bending_about_the_hinge(jitted):
     q = lambda a: Rotation.from_quat(a, scalar_first=True)  # noqa: E731
     for poles in (np.zeros((0, 3)), rng.normal(size=(n, 3))):
         local, sides = np.empty((n, 3, 4)), np.empty(n)
-        run(local, sides, positions, rotations, np.array([1.0, 0.0, 0.0]), targets, np.ones(n, np.int8), poles, np.ones(n), False,
+        run(local, sides, positions, rotations, np.array([[1.0, 0.0, 0.0]]), targets, np.ones(n, np.int8), poles, np.ones(n), False,
             np.zeros(0), np.radians(2.0), 0.0, 0.5)
         upper = q(rotations[:, 0]) * q(local[:, 0])
         middle = upper * q(local[:, 1])
@@ -105,7 +105,7 @@ def test_two_bone_kernel_reaches_its_targets_bending_about_the_hinge(jitted):
             knee = positions[:, 1] + upper.apply(o2)
             assert (np.einsum("ni,ni->n", off(knee), off(poles)) >= -1e-9).all()
     local, sides = np.empty((n, 3, 4)), np.empty(n)
-    run(local, sides, positions, rotations, np.array([1.0, 0.0, 0.0]), positions[:, 3].copy(), np.ones(n, np.int8), np.zeros((0, 3)),
+    run(local, sides, positions, rotations, np.array([[1.0, 0.0, 0.0]]), positions[:, 3].copy(), np.ones(n, np.int8), np.zeros((0, 3)),
         np.zeros(n), True, np.zeros(0), np.radians(2.0), 0.0, 0.5)
     own = [q(rotations[:, 0]).inv() * q(rotations[:, 1]), q(rotations[:, 1]).inv() * q(rotations[:, 2]),
            q(rotations[:, 2]).inv() * q(rotations[:, 3])]
@@ -146,11 +146,49 @@ def test_a_slightly_hyperextended_knee_bends_forwards_never_further_back(jitted)
     local, sides = np.empty((n, 3, 4)), np.empty(n)
     restart = np.zeros(n, np.int8)
     restart[0] = 1
-    run(local, sides, positions, rotations, np.array([1.0, 0.0, 0.0]), targets, restart, np.zeros((0, 3)), np.ones(n), False,
+    run(local, sides, positions, rotations, np.array([[1.0, 0.0, 0.0]]), targets, restart, np.zeros((0, 3)), np.ones(n), False,
         np.zeros(0), np.radians(2.0), 0.0, 0.5)
     bends = _bends(local)
     assert abs(bends[0] + 6.0) < 1e-6  # the capture's own place: its own bend
     assert (bends >= -6.0 - 1e-6).all() and bends[-1] > 20.0  # never further back; bent forwards once pulled in
+
+
+def test_a_pole_at_the_knee_keeps_a_knee_bent_off_its_hinge_in_its_own_plane():
+    """A knee bent 5 degrees sideways (about z, its hinge x), its ankle pulled towards the hip: about the hinge the bend
+    swivels the knee far round the hip-ankle line; with a pole at the knee itself (``pole_axes``) the leg bends in its own
+    plane, the knee's side and the thigh's twist kept. A row of NaN is a row without a pole: the hinge's solve exactly."""
+    from scipy.spatial.transform import Rotation
+
+    from mocap.edit.limb import pole_axes, two_bone
+
+    n = 30
+    bend = Rotation.from_rotvec(np.tile([0.0, 0.0, np.radians(5.0)], (n, 1)))
+    knee = np.tile([0.0, -0.45, 0.0], (n, 1))
+    positions = np.stack([np.tile([0.0, 0.1, 0.0], (n, 1)), np.zeros((n, 3)), knee, knee + bend.apply([0.0, -0.4, 0.0])], axis=1)
+    unit = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    rotations = np.stack([unit, unit, bend.as_quat(scalar_first=True), bend.as_quat(scalar_first=True)], axis=1)
+    targets = positions[:, 3] * (1.0 - np.linspace(0.0, 0.05, n))[:, None]
+    hinge, parents, frames = np.array([1.0, 0.0, 0.0]), np.array([-1, 0, 1, 2]), np.arange(1, n + 1)
+
+    def knee_sides(local):  # degrees the knee turned round the hip-target line, and the thigh's turn about its own bone
+        upper = Rotation.from_quat(local[:, 0], scalar_first=True)
+        line = _unit(targets)
+        off = lambda p: p - np.einsum("ni,ni->n", p, line)[:, None] * line  # noqa: E731
+        a, b = _unit(off(upper.apply([0.0, -0.45, 0.0]))), _unit(off(knee))
+        twist = upper.as_rotvec() @ [0.0, -1.0, 0.0]
+        return np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", a, b), -1, 1))), np.degrees(np.abs(twist))
+
+    _, plain, _ = two_bone(positions, rotations, parents, (1, 2, 3), hinge, targets, frames, hold_end=True)
+    poles = positions[:, 2] + _unit(positions[:, 2] - np.einsum("ni,ni->n", positions[:, 2], _unit(targets))[:, None] * _unit(targets))
+    axes = pole_axes(positions[:, 1], rotations[:, 1], targets, poles, hinge)
+    _, poled, _ = two_bone(positions, rotations, parents, (1, 2, 3), axes, targets, frames, poles, hold_end=True)
+    assert knee_sides(plain)[0].max() > 60.0  # (swivelled round the line)
+    swivel, twist = knee_sides(poled)
+    assert swivel.max() < 0.1 and twist.max() < 0.1
+    none = np.full((n, 3), np.nan)
+    _, same, _ = two_bone(positions, rotations, parents, (1, 2, 3), pole_axes(positions[:, 1], rotations[:, 1], targets, none, hinge),
+                          targets, frames, none, hold_end=True)
+    np.testing.assert_array_equal(same, plain)
 
 
 @pytest.mark.parametrize("jitted", [True, False])
@@ -166,7 +204,7 @@ def test_a_bend_forced_to_the_other_side_crosses_at_most_max_step_a_frame(jitted
     restart[0] = 1
     local, sides = np.empty((n, 3, 4)), np.empty(n)
     step = np.radians(5.0)
-    run(local, sides, positions, rotations, np.array([1.0, 0.0, 0.0]), targets, restart, np.zeros((0, 3)), np.ones(n), False,
+    run(local, sides, positions, rotations, np.array([[1.0, 0.0, 0.0]]), targets, restart, np.zeros((0, 3)), np.ones(n), False,
         np.zeros(0), np.radians(2.0), step, 0.0)
     bends = np.concatenate([[-6.0], _bends(local)])
     assert (np.abs(np.diff(bends)) <= 5.0 + 1e-6).all()
@@ -252,3 +290,14 @@ def test_bend_sines_are_the_bends_along_the_hinge_carried_by_the_upper_bone(jitt
         normal = np.cross(p[:, b] - p[:, a], p[:, c] - p[:, b])
         axis = Rotation.from_quat(rotations[frames, a][:, [1, 2, 3, 0]]).apply(hinges[k])
         np.testing.assert_allclose(out[:, k], np.einsum("ni,ni->n", normal, axis) / scales[k], atol=1e-12)
+
+
+def test_a_reach_pole_is_for_a_hand_or_foot_and_must_be_points(walk):
+    """``Reach(pole=...)``: a hand's or foot's only, finite points in the clip's reach (rows of NaN: none there)."""
+    from mocap.edit import Reach, edit
+
+    goal = walk.fk().positions[1:11, walk.skeleton.names.index("Head")]
+    with pytest.raises(ValueError, match="a pole is for a hand or foot"):
+        edit(walk, [Reach("head", goal, 1, 11, pole=(0.0, 0.0, 0.0))])
+    with pytest.raises(ValueError, match="pole must be finite"):
+        edit(walk, [Reach("left_foot", goal, 1, 11, pole=np.full((10, 3), np.inf))])

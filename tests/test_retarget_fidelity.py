@@ -163,15 +163,20 @@ XIA = [SHARED / f"xia-cmuskel_{name}.bvh" for name in ("neutral_01_walk", "old_1
 @pytest.mark.skipif(not (BANDAI.exists() and all(p.exists() for p in XIA)), reason="needs the Bandai and Xia clips of ../shared")
 @pytest.mark.parametrize("clip", XIA, ids=lambda p: p.stem.split("_", 1)[1])
 @pytest.mark.parametrize("name", ["bandai", "pymo"])
-def test_a_round_trip_gives_back_turning_hip_joints(clip, name, tmp_path):
+@pytest.mark.parametrize("plant", [False, True], ids=["plain", "planted"])
+def test_a_round_trip_gives_back_turning_hip_joints(clip, name, plant, tmp_path):
     """Xia's captures turn CMU's LHipJoint and RHipJoint up to 13 degrees; Bandai's and PyMO's
-    thighs hang rigidly from their pelvis. Without planting, every shared joint comes home within
-    1 % of the height (the hip joints turned as the clip's own frames turn them; 1.8 % before)."""
+    thighs hang rigidly from their pelvis. Every shared joint comes home within 2 degrees and 1 %
+    of the height (the hip joints turned as the clip's own frames turn them; 1.8 % before), with
+    planting too: the walk's nearly straight knees, bent off their hinge, keep their side of the
+    hip-ankle line (3.7 % and 7.2 degrees at the right knee before: swivelled 105-124 degrees)."""
     source = load_quiet(clip)
-    there = _written(retarget(source, _target(name), plant_feet=False)[0], tmp_path, "there")
-    back = _written(retarget(there, source, plant_feet=False)[0], tmp_path, "back")
-    (p0, _, _), (p1, _, _) = mm.fk_full(source), mm.fk_full(back)
+    there = _written(retarget(source, _target(name), plant_feet=plant)[0], tmp_path, "there")
+    back = _written(retarget(there, source, plant_feet=plant)[0], tmp_path, "back")
+    (p0, _, w0), (p1, _, w1) = mm.fk_full(source), mm.fk_full(back)
     a, _, roles = _shared_roles(source, there)
+    error = _angle(w0[:, a], w1[:, a]).max(0)
+    assert error.max() < 2.0, dict(zip(roles, error.round(2)))
     up = mm.up_axis(p0[1:], source.skeleton.names)[0]
     height = np.median(p0[1:, :, up].max(1) - p0[1:, :, up].min(1))
     moved = np.linalg.norm(p0[:, a] - p1[:, a], axis=-1) / height

@@ -16,6 +16,7 @@ import numpy as np
 
 from mocap.kernels import limb as kernels
 from mocap.arrays import unit
+from mocap.rotations import quat_conj, quat_rotate
 
 NEAR = np.radians(2.0)  # bends this close to the frame before's are both continuous: the capture's side wins
 STRAIGHTISH = np.radians(30.0)  # bends this close to straight change no faster than a solve's max_step
@@ -46,8 +47,9 @@ def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=
 
     positions, rotations: (N, J, 3), (N, J, 4) the pose solved from (world). parents: (J,).
     joints: (upper, middle, end) indices; axis: (3,) the middle joint's hinge axis in the upper
-    joint's frame (``hinge_axis``). frames: (N,) the rows' frames, ascending. pole: (N, 3)
-    points the middle joint is turned towards about the limb's line. hold_end: the end keeps its
+    joint's frame (``hinge_axis``), or (N, 3) one a row. frames: (N,) the rows' frames,
+    ascending. pole: (N, 3) points the middle joint is turned towards about the limb's line (NaN
+    rows: none). hold_end: the end keeps its
     world rotation (a planted foot), else its local one; or (N,) how much it keeps its world
     rotation (0 its local one, between: blended). sides: (N,) +1 or -1, which way each frame's
     middle joint bends (about ``axis``; default: continuing from frame to frame); never further
@@ -69,12 +71,26 @@ def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=
     hold = np.ascontiguousarray(np.broadcast_to(np.asarray(hold_end, np.float64), (n,)))
     local, side = np.empty((n, 3, 4)), np.empty(n)
     frames = np.asarray(frames)
-    kernels.two_bone(local, side, at, rot, np.asarray(axis, np.float64), np.ascontiguousarray(targets, np.float64),
-                     restarts(frames),
+    kernels.two_bone(local, side, at, rot, np.ascontiguousarray(np.reshape(axis, (-1, 3)), np.float64),
+                     np.ascontiguousarray(targets, np.float64), restarts(frames),
                      np.zeros((0, 3)) if pole is None else np.ascontiguousarray(pole, np.float64), hold, not (hold == 1.0).all(),
                      np.zeros(0) if sides is None else np.ascontiguousarray(sides, np.float64), NEAR, float(max_step), STRAIGHTISH)
     held = hold.any()
     return np.array([a, b, c] if held else [a, b]), local if held else local[:, :2], side
+
+
+def pole_axes(upper, rotation, targets, poles, axis):
+    """(N, 3) axes in the upper joint's frame (its world ``upper`` (N, 3), ``rotation`` (N, 4))
+    about which a limb's middle joint bends towards ``poles`` (N, 3): the normal of the plane
+    through the upper joint, the target ``targets`` (N, 3) and the pole, so that the limb bends in
+    that plane, as a pole vector's does; the hinge ``axis`` (3,) in rows without a pole (NaN) or
+    with one on the line to the target."""
+    normal = np.cross(poles - upper, targets - upper)
+    size = np.linalg.norm(normal, axis=1)
+    out = np.tile(np.asarray(axis, np.float64), (len(targets), 1))
+    ok = size > 1e-12 * np.linalg.norm(poles - upper, axis=1) * np.linalg.norm(targets - upper, axis=1)  # (False at NaN)
+    out[ok] = quat_rotate(quat_conj(rotation[ok]), normal[ok] / size[ok, None])
+    return out
 
 
 def soft_onset(upper, lower):

@@ -32,7 +32,8 @@ class ReachPlan(NamedTuple):
     """One reach: its ``task``, effector ``joint``, window ``frames`` (N,), the effector's
     weights ``w`` (N,) and the trunk's and pelvis's ``body_w`` (N,) (eased more gently: they
     turn and carry more mass), ``goal`` (N, 3), waypoints ``via`` (K, 3) on the way to it and
-    ``via_out`` (K', 3) on the way back (listed, as ``via``, from the capture's side)."""
+    ``via_out`` (K', 3) on the way back (listed, as ``via``, from the capture's side), and the
+    ``pole`` (N, 3) its elbow or knee turns towards (None: none)."""
 
     task: object
     joint: int
@@ -42,6 +43,7 @@ class ReachPlan(NamedTuple):
     goal: np.ndarray
     via: np.ndarray
     via_out: np.ndarray
+    pole: np.ndarray | None = None
 
     def targets(self, start):
         """(N, 3) the blended targets from the effector's positions ``start`` (N, 3): through
@@ -84,11 +86,13 @@ def arc_targets(start, center, goal, w, reach=None):
     return center + direction * (ra + w * (end - ra))[:, None]
 
 
-def window_target(task, what):
-    """The task's target, one point per frame of its window (stop - start, 3)."""
-    goal = np.asarray(task.target, np.float64)
-    if goal.shape not in ((3,), (task.stop - task.start, 3)) or not np.isfinite(goal).all():
-        raise ValueError(f"{what}: target must be finite, shaped (3,) or ({task.stop - task.start}, 3); found shape {goal.shape}")
+def window_target(task, what, key="target"):
+    """The task's target (or another of its points, ``key``; a pole may have rows of NaN), one
+    point per frame of its window (stop - start, 3)."""
+    goal = np.asarray(getattr(task, key), np.float64)
+    given = goal[~np.isnan(goal).all(-1)] if key == "pole" and goal.ndim == 2 else goal
+    if goal.shape not in ((3,), (task.stop - task.start, 3)) or not np.isfinite(given).all():
+        raise ValueError(f"{what}: {key} must be finite, shaped (3,) or ({task.stop - task.start}, 3); found shape {goal.shape}")
     return np.broadcast_to(goal, (task.stop - task.start, 3))
 
 
@@ -124,6 +128,9 @@ def plan_reach(task, body, positions, obstacles, frame_time, leg, up):
     if not task.priority > 0:
         raise ValueError(f"Reach {task.effector}: priority must be > 0")
     goal = window_target(task, f"Reach {task.effector}")
+    if task.pole is not None and task.effector not in FEET + HANDS:
+        raise ValueError(f"Reach {task.effector}: a pole is for a hand or foot (its elbow or knee)")
+    pole = None if task.pole is None else window_target(task, f"Reach {task.effector}", "pole")
     via = np.asarray(task.via, np.float64).reshape(-1, 3) if len(task.via) else np.zeros((0, 3))
     if not np.isfinite(via).all():
         raise ValueError(f"Reach {task.effector}: via must be finite points")
@@ -139,7 +146,7 @@ def plan_reach(task, body, positions, obstacles, frame_time, leg, up):
     frames = np.arange(task.start, task.stop)
     w = window_weights(len(positions), task.start, task.stop, ease_in, ease_out)[frames]
     body_w = window_weights(len(positions), task.start, task.stop, ease_in, ease_out, smoothstep)[frames]
-    return ReachPlan(task, j, frames, w, body_w, goal, via, via_out)
+    return ReachPlan(task, j, frames, w, body_w, goal, via, via_out, pole)
 
 
 def arm_length(body, hand, positions):

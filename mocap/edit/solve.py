@@ -21,7 +21,7 @@ from mocap.chains import TOLERANCE, check_settings
 from mocap.messages import shown
 from mocap.edit import collide, feet as feet_
 from mocap.up_axis import Up, detect_up
-from mocap.edit.limb import SOFT_BEND, hinge_axis, soft_onset, two_bone
+from mocap.edit.limb import SOFT_BEND, hinge_axis, pole_axes, soft_onset, two_bone
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at
 from mocap.edit.pose import WorkingPose, consecutive, reference_pose
@@ -113,6 +113,15 @@ class EditState:
         if key not in self._hinges:
             self._hinges[key] = hinge_axis(self.pose.source.positions, self.pose.source.rotations, joints)
         return self._hinges[key]
+
+    @cached_property
+    def poles(self):
+        """``{effector joint: (F, 3)}`` the points its elbow or knee turns towards (``Reach.pole``),
+        NaN in frames no reach gives one."""
+        out = {}
+        for plan in (p for p in self.reaches if p.pole is not None):
+            out.setdefault(plan.joint, np.full((self.pose.n_frames, 3), np.nan))[plan.frames] = plan.pole
+        return out
 
     def record(self, joint, frames, targets, iterations):
         if joint not in self.targets:
@@ -212,12 +221,14 @@ def check_tasks(tasks, positions, leg, up, frame_time, obstacles=()):
     for i, task in enumerate(tasks, 1):
         kind = f"reach {task.effector}" if isinstance(task, Reach) else "look_at" if isinstance(task, LookAt) else "plant_feet"
         label = f"task {i} ({kind})"
-        points = {"target": task.target, "via": getattr(task, "via", ())} if not isinstance(task, PlantFeet) else {}
+        points = {"target": task.target, "via": getattr(task, "via", ()), "pole": getattr(task, "pole", None)} \
+            if not isinstance(task, PlantFeet) else {}
         for key, value in points.items():
-            p = np.asarray(value, np.float64)
+            p = np.asarray(() if value is None else value, np.float64)
             if p.size and (p.ndim > 2 or p.shape[-1] != 3):
                 raise ValueError(f"{label}: {key} must be points (x, y, z), found shape {p.shape}")
             p = p.reshape(-1, 3)
+            p = p[~np.isnan(p).all(1)] if key == "pole" else p  # (a pole's rows of NaN: none in those frames)
             bad = np.flatnonzero(~((p >= lo) & (p <= hi)).all(1))
             if bad.size:
                 raise ValueError(f"{label}: {key} must be finite and within {FAR_LEGS} leg lengths ({room:.4g}) of the "
@@ -605,9 +616,14 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
         rotations[:, 3] = quat_mul(turn_end, rotations[:, 3])
     parents, axis = np.array([-1, 0, 1, 2]), s.hinge(chain)
     sides, step = None, 0.0
+    poles = s.poles[j][frames] if j in s.poles else None  # (the reaches', NaN where none gives one)
+    if poles is not None:  # bent in the plane of the pole
+        axis = pole_axes(positions[:, 1], rotations[:, 1], targets, poles, axis)
 
     def solve(goal, rows, pole=None, keep=None):  # later solves bend the joint the way the first did
-        joints, local, side = two_bone(positions[rows], rotations[rows], parents, (1, 2, 3), axis, goal, frames[rows], pole,
+        pole = poles[rows] if pole is None and poles is not None else pole
+        joints, local, side = two_bone(positions[rows], rotations[rows], parents, (1, 2, 3), axis if poles is None else axis[rows],
+                                       goal, frames[rows], pole,
                                        hold if keep is None else keep, None if sides is None else sides[rows], step)
         return cols[joints], local, side
 

@@ -44,7 +44,10 @@ class Reach:
     ease_in_frames, ease_out_frames: frames. priority: weight of this effector where the trunk is
     shared (higher gets closer). strategy: a ``Strategy`` (or its string: ``limb``, ``trunk``,
     ``auto``). via: waypoints (K, 3) the
-    effector passes on its way to the target and back; obstacles in its way add their own."""
+    effector passes on its way to the target and back; obstacles in its way add their own. pole:
+    for a hand or foot, a point (3,) or one per frame of the window that its elbow or knee turns
+    towards, the limb bending in the plane through its base, its target and the pole (a pole
+    vector; rows of NaN, or None: it bends about its own hinge)."""
 
     effector: str
     target: tuple
@@ -57,6 +60,7 @@ class Reach:
     via: tuple = ()
     ease_in_frames: int | None = None
     ease_out_frames: int | None = None
+    pole: tuple | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "effector", BY_ROLE.get(self.effector, self.effector))
