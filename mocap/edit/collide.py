@@ -5,9 +5,10 @@ Limb segments are capsules of the body's own proportions. A thigh's or a shin's 
 the middle of the shoulders, ``TORSO_RADIUS`` of the leg in radius (the joints' spacing across
 the shoulders or the hips differs too much between skeletons to measure it by); an arm meets it
 as its forearm's line (the elbow to the wrist). A foot meets a box as its bone lines (knee,
-ankle, toe, the toe's End Site). Nothing is kept further apart than the capture has it: the legs
-no nearer than ``LEGS_KEPT`` of the capture's closest in the clip, an arm no nearer the torso
-than the capture in the same frame, a foot no deeper in a box than the capture in the same frame.
+ankle, toe, the toe's End Site) and the sole under its ankle (``foot_lines``). Nothing is kept
+further apart than the capture has it: the legs no nearer than ``LEGS_KEPT`` of the capture's
+closest in the clip, an arm no nearer the torso than the capture in the same frame, a foot no
+deeper in a box than the capture in the same frame.
 
 In the edit (``mocap.edit.solve``): a foot's ankle target is moved so that the foot, keeping its
 orientation, stays out of the boxes (``box_targets``); once the legs are solved, a shin or foot
@@ -28,9 +29,10 @@ from scipy.ndimage import binary_dilation
 
 from mocap.edit.contacts import spans
 from mocap.edit.pose import consecutive
-from mocap.edit.tasks import FEET, HANDS, smooth_up
+from mocap.edit.tasks import FEET, HANDS, smooth_up, smootherstep
 from mocap.edit.limb import restarts
 from mocap.kernels import collide as kernels, limb as kernels_limb
+from mocap.rotations import quat_rotate
 
 LEG_RADIUS = 0.12  # of a thigh's or shin's length: its capsule's radius (a calf of 5 cm on a 42 cm shin)
 LEGS_KEPT = 0.9  # of the capture's closest: how near the legs may come where the capture brings them inside their capsules
@@ -38,6 +40,7 @@ TORSO_RADIUS = 0.12  # of the leg: the torso capsule's radius (10 cm on an 80 cm
 BOX_SLACK = 0.005  # of the leg: a foot or shin this much deeper in a box than the capture is left there
 CLEAR_S = 0.1  # seconds: a push or a turn starts and ends this far around the frames that need it
 PUSH_SPEED = 2.0  # leg lengths per second: the fastest a push out of a box grows or eases off
+EASE_SLOPE = 1.875  # ``smootherstep``'s steepest slope: a push eased in over n frames moves at most this x its peak / n a frame
 PASSES = 3  # pushes out of boxes, each from where the one before left the leg
 SAME = 1e-6  # of the leg: an arm this much nearer the torso than the capture is where the capture has it (rounding)
 REPORT_DEPTH = 0.01  # of the leg: the report's deepest allowed point of a shin or foot in a box (beyond the capture's)
@@ -74,6 +77,18 @@ def foot_chain(body, foot):
     while len(sk.children(chain[-1])):
         chain.append(int(sk.children(chain[-1])[0]))
     return np.array(chain)
+
+
+def foot_lines(s, foot, positions, rotations):
+    """(F, K + 2, 3) the polyline a foot meets boxes with in ``positions`` (F, J, 3) and
+    ``rotations`` (F, J, 4): its ``foot_chain``, then the sole under the ankle (the ankle's rest
+    height straight below it in the rest pose, fixed to the foot: the heel) and back to the ankle,
+    so the heel keeps out as the toes do."""
+    chain = foot_chain(s.body, foot)
+    ankle = int(chain[1])
+    rest = np.broadcast_to(-s.soles[0][foot][0] * s.up.vector, positions[:, ankle].shape)
+    sole = positions[:, ankle] + quat_rotate(rotations[:, ankle], rest)
+    return np.concatenate([positions[:, chain], sole[:, None], positions[:, ankle, None]], axis=1)
 
 
 def leg_pairs(mine, theirs):
@@ -191,12 +206,25 @@ def box_depth(lines, box):
     return depth, need
 
 
-def _out_of_boxes(s, lines, captured):
+def _reached(s, foot):
+    """(F,) bool: the frames of a foot's reaches' windows, or None where nothing reaches with it."""
+    j, plans = s.body.effector(foot), s.reaches
+    frames = [p.frames for p in plans if p.joint == j]
+    if not frames:
+        return None
+    out = np.zeros(s.pose.n_frames, bool)
+    out[np.concatenate(frames)] = True
+    return out
+
+
+def _out_of_boxes(s, lines, captured, within=None):
     """(F, 3) how far to move the polylines ``lines`` (F, K, 3) so that none goes more than
     ``BOX_SLACK`` deeper into a box than ``captured`` (F, K, 3) does: per run of frames, through
     the face needing the least motion over it (never down), spread over ``CLEAR_S``, inside the
-    frames the edit moves the lines from the capture, eased to none at their edges (moving at most
-    ``PUSH_SPEED``); None where nothing needs moving."""
+    frames the edit moves the lines from the capture (and ``within`` (F,) bool where given: a
+    reaching foot's windows, so that a push never lifts the foot where the capture lands it after
+    the reach), eased to none at their edges (moving at most ``PUSH_SPEED``, ``_ease_edges``);
+    None where nothing needs moving."""
     up = s.up
     down = 2 * up.axis + (0 if up.sign > 0 else 1)  # ``need``'s column for moving down: never (the floor is there)
     push = np.zeros((len(lines), 6))
@@ -209,7 +237,8 @@ def _out_of_boxes(s, lines, captured):
     if not push.any():
         return None
     push = np.stack([smooth_up(c, s.pose.frame_time, CLEAR_S) for c in push.T], axis=1)
-    moved = np.flatnonzero(np.abs(lines - captured).max((1, 2)) > 1e-9 * s.leg)  # where the capture is, it stays
+    moved = np.abs(lines - captured).max((1, 2)) > 1e-9 * s.leg  # where the capture is, it stays
+    moved = np.flatnonzero(moved if within is None else moved & within)
     kept = np.zeros_like(push)
     if moved.size:
         restart, rate = restarts(moved), PUSH_SPEED * s.leg * s.pose.frame_time
@@ -217,7 +246,26 @@ def _out_of_boxes(s, lines, captured):
         for k in range(6):  # eased off towards the edges of the moved frames, no faster than PUSH_SPEED
             kernels_limb.ramped(out, np.ascontiguousarray(push[moved, k]), restart, rate)
             kept[moved, k] = out
+        _ease_edges(kept, moved, rate)
     return kept[:, 1::2] - kept[:, 0::2]
+
+
+def _ease_edges(kept, moved, rate):
+    """Ease the pushes ``kept`` (F, 6) in place from none at the edges of the runs of ``moved``
+    frames (N,) along ``smootherstep`` (no faster than ``rate`` a frame), so a push starts without
+    a jolt (its linear ramp at full speed jerked the leg in the run's first frame)."""
+    mask = np.zeros(len(kept), bool)
+    mask[moved] = True
+    for a, b in spans(mask):
+        peak = kept[a:b].max(0)  # (6,)
+        n = np.ceil(EASE_SLOPE * peak / rate)[None]
+        i = np.arange(b - a, dtype=np.float64)[:, None]
+        env = np.broadcast_to(peak, (b - a, 6))
+        if a > 0:
+            env = np.minimum(env, peak * smootherstep((i + 1) / (n + 1)))
+        if b < len(kept):
+            env = np.minimum(env, peak * smootherstep((b - a - i) / (n + 1)))
+        kept[a:b] = np.minimum(kept[a:b], env)
 
 
 def box_targets(s, foot, targets):
@@ -225,9 +273,10 @@ def box_targets(s, foot, targets):
     there, stays out of the boxes (before its leg is solved: the shin waits for ``clear_legs``)."""
     if not s.obstacles:
         return targets
-    chain = foot_chain(s.body, foot)[1:]
-    p, src = s.pose.positions[:, chain], s.pose.source.positions[:, chain]
-    shift = _out_of_boxes(s, targets[:, None] + (p - p[:, :1]), src)
+    pose = s.pose
+    p = foot_lines(s, foot, pose.positions, pose.rotations)[:, 1:]
+    src = foot_lines(s, foot, pose.source.positions, pose.source.rotations)[:, 1:]
+    shift = _out_of_boxes(s, targets[:, None] + (p - p[:, :1]), src, _reached(s, foot))
     return targets if shift is None else targets + shift
 
 
@@ -236,13 +285,14 @@ def clear_legs(s, solve):
     once the legs are solved. ``solve(foot, frames, targets, keep_out=None)`` re-solves a leg
     onto ankle ``targets`` (N, 3) at ``frames``."""
     for foot in FEET if s.obstacles else ():
-        chain = foot_chain(s.body, foot)
+        pose, ankle = s.pose, foot_chain(s.body, foot)[1]
+        captured = foot_lines(s, foot, pose.source.positions, pose.source.rotations)
         for _ in range(PASSES):
-            shift = _out_of_boxes(s, s.pose.positions[:, chain], s.pose.source.positions[:, chain])
+            shift = _out_of_boxes(s, foot_lines(s, foot, pose.positions, pose.rotations), captured, _reached(s, foot))
             if shift is None:
                 break
             frames = np.flatnonzero(np.abs(shift).max(1) > 0)
-            solve(foot, frames, s.pose.positions[frames, chain[1]] + shift[frames])
+            solve(foot, frames, pose.positions[frames, ankle] + shift[frames])
     _apart(s, solve)
 
 
@@ -269,16 +319,17 @@ def _apart(s, solve):
         now = None
 
 
-def report(s, pos):
-    """``(entry, unmet)``: where the written motion's positions ``pos`` (F, J, 3) go into boxes,
+def report(s, pos, rot):
+    """``(entry, unmet)``: where the written motion's positions ``pos`` (F, J, 3) (``rot`` (F, J,
+    4) its world rotations) go into boxes,
     bring the shins together or an arm into the torso beyond what the capture does, each with
     its ``windows`` (``[start, stop)`` runs; keyed ``boxes``, ``shins``, ``left_arm_torso``,
     ``right_arm_torso``) and the lines ``report["unmet"]`` gets for them."""
-    body, src, leg = s.body, s.pose.source.positions, s.leg
+    body, src, leg = s.body, s.pose.source, s.leg
     entry, unmet = {"boxes": {}}, []
     for box in s.obstacles:
-        depth = np.max([box_depth(pos[:, c], box)[0] - box_depth(src[:, c], box)[0] for c in (foot_chain(body, f) for f in FEET)],
-                       axis=0)
+        depth = np.max([box_depth(foot_lines(s, f, pos, rot), box)[0] - box_depth(foot_lines(s, f, src.positions, src.rotations), box)[0]
+                        for f in FEET], axis=0)
         deep = spans(depth > REPORT_DEPTH * leg).tolist()
         entry["boxes"][box.name] = {"max_depth": float(depth.max(initial=0.0) / leg), "windows": deep}
         if deep:

@@ -10,12 +10,14 @@ capture's own pelvis moves; the trunk leans at most ``MAX_LEAN``; what is still 
 arm points at, straight, and the report calls unreached.
 """
 
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from mocap.arrays import norms, unit
+from mocap.edit.collide import foot_chain
 from mocap.edit.pose import consecutive
 from mocap.edit.feet import sole_rests
 from mocap.edit.tasks import FEET, HANDS, STRATEGIES, ease_frames, smoothstep, window_weights
@@ -25,6 +27,7 @@ ARM_REACH = 0.95  # of the arm's length: where the trunk and pelvis put a should
 MAX_LEAN = np.radians(30.0)  # the most the trunk leans about its lowest spine joint
 MAX_ROOT_SHIFT = 0.3  # of the leg's length: how far a reach may carry the pelvis (the feet stay)
 CLEARANCE = 0.05  # of the leg's length: how far over an obstacle's edge a waypoint goes
+PATH_SAMPLES = 16  # points a curve through waypoints is sampled at, per piece
 SMOOTH_S = 0.1  # seconds: how the trunk's and the pelvis's share is smoothed over frames
 
 
@@ -52,18 +55,39 @@ class ReachPlan(NamedTuple):
 
 
 def along(start, via, end, w):
-    """(N, 3) points at fraction ``w`` (N,) of the length of the polylines from ``start`` through
-    the waypoints ``via`` (K, 3) to ``end`` (N, 3)."""
+    """(N, 3) points at fraction ``w`` (N,) of the length of the paths from ``start`` through the
+    waypoints ``via`` (K, 3) to ``end`` (N, 3): straight without waypoints, else the smooth curve
+    through them (``smooth_path``), so the effector never turns a corner in one frame."""
     if not len(via):
         return start + w[:, None] * (end - start)
     points = np.concatenate([start[:, None], np.broadcast_to(via, (len(start),) + via.shape), end[:, None]], axis=1)
-    seg = norms(np.diff(points, axis=1))
+    curve = smooth_path(points)
+    seg = norms(np.diff(curve, axis=1))
     cum = np.concatenate([np.zeros((len(start), 1)), np.cumsum(seg, axis=1)], axis=1)
     s = w * cum[:, -1]
     k = np.clip((cum[:, 1:] < s[:, None]).sum(1), 0, seg.shape[1] - 1)
     rows = np.arange(len(start))
     t = np.where(seg[rows, k] > 0, (s - cum[rows, k]) / np.maximum(seg[rows, k], 1e-300), 0.0)
-    return points[rows, k] + t[:, None] * (points[rows, k + 1] - points[rows, k])
+    return curve[rows, k] + t[:, None] * (curve[rows, k + 1] - curve[rows, k])
+
+
+def smooth_path(points, samples=PATH_SAMPLES):
+    """(N, (P - 1) * samples + 1, 3) the curves through ``points`` (N, P, 3), sampled: cubic
+    Hermite pieces whose tangent at each inner point is along the chord of its neighbours, each
+    piece's scaled to its own length (a chordal Catmull-Rom spline: it turns each corner smoothly,
+    overshooting it by a fraction of the shorter piece, and starts and ends along its end pieces)."""
+    d = np.diff(points, axis=1)  # (N, P - 1, 3)
+    length = norms(d)
+    across = points[:, 2:] - points[:, :-2]  # (N, P - 2, 3): the inner points' tangents' directions
+    span = np.maximum(length[:, :-1] + length[:, 1:], 1e-300)[..., None]
+    inner = across / span  # per unit of a piece's length
+    t0 = np.concatenate([d[:, :1], inner * length[:, 1:, None]], axis=1)  # (N, P - 1, 3) each piece's start tangent
+    t1 = np.concatenate([inner * length[:, :-1, None], d[:, -1:]], axis=1)  # and end tangent
+    u = np.linspace(0.0, 1.0, samples + 1)[:-1]
+    h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
+    a, b = points[:, :-1, None], points[:, 1:, None]  # (N, P - 1, 1, 3)
+    pieces = (h00[:, None] * a + h10[:, None] * t0[:, :, None] + h01[:, None] * b + h11[:, None] * t1[:, :, None])
+    return np.concatenate([pieces.reshape(len(points), -1, 3), points[:, -1:]], axis=1)
 
 
 def arc_targets(start, center, goal, w, reach=None):
@@ -117,6 +141,14 @@ def waypoints(start, via, end, obstacles, clearance, up):
     return np.array(out, np.float64).reshape(-1, 3)
 
 
+def grown(box, by, up):
+    """``box`` grown by ``by`` across the ground on every side (a foot's toe reaches that far
+    ahead of the ankle its path is planned for)."""
+    lo, hi = np.array(box.lo, np.float64) - by, np.array(box.hi, np.float64) + by
+    lo[up.axis], hi[up.axis] = box.lo[up.axis], box.hi[up.axis]
+    return replace(box, lo=tuple(lo), hi=tuple(hi))
+
+
 def plan_reach(task, body, positions, obstacles, frame_time, leg, up):
     """The ``ReachPlan`` of a ``Reach`` over the clip's current ``positions`` (F, J, 3)."""
     if task.strategy not in STRATEGIES:
@@ -131,7 +163,12 @@ def plan_reach(task, body, positions, obstacles, frame_time, leg, up):
     ease_in, ease_out = ease_frames(task, frame_time)
     via_out = via
     if obstacles:  # over their edges both ways: a foot's sole (its ankle's rest height under the ankle)
-        below = sole_rests(body, (task.effector,), positions, up, leg)[task.effector][0] * up.vector if task.effector in FEET else 0.0
+        below, ahead = 0.0, 0.0
+        if task.effector in FEET:
+            below = sole_rests(body, (task.effector,), positions, up, leg)[task.effector][0] * up.vector
+            chain = positions[task.start, foot_chain(body, task.effector)[1:]]
+            ahead = float(norms(up.horizontal(chain - chain[0])).max())
+        obstacles = [grown(box, ahead, up) for box in obstacles]
         hold = min(task.start + ease_in, task.stop - 1) - task.start
         leave = max(task.stop - 1 - ease_out, task.start) - task.start
         via, via_out = (waypoints(a - below, v - below, b - below, obstacles, CLEARANCE * leg, up) + below for a, v, b in

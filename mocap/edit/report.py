@@ -117,7 +117,7 @@ def quality(s, edited):
         depth = lambda p: collide.box_depth(np.stack([p[at][:, sk.parents[bones]], p[at][:, bones]], axis=2).reshape(-1, 2, 3),  # noqa: E731
                                             box)[0]
         report["penetration"][box.name] = {"edited": float(depth(pos).max(initial=0.0)), "source": float(depth(src).max(initial=0.0))}
-    report["collisions"], unmet = collide.report(s, pos)
+    report["collisions"], unmet = collide.report(s, pos, rot)
     report["unmet"] += unmet
     for i, task in enumerate(s.tasks, 1):
         start, stop = window(task, n)

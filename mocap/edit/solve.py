@@ -44,6 +44,7 @@ PULL_SPEED = 1.0  # leg lengths per second: the fastest a limit pulls a target b
 GOVERN_TRIES = 3  # solves of an out-of-reach arm, each going less of the way where it turned too fast
 GOVERN_MARGIN = 0.9  # of the bound: where a governed arm aims its peak speed
 GOVERN_EASE = 0.4  # of the window: the longest a governed arm's ease in (and out) grows
+DIP_DEG, DIP_S = 5.0, 0.05  # a knee's sharp dip: this many degrees under its highest within this long on each side
 FOLD = np.radians(20.0)  # an elbow turned this much further from the capture in an ease than at the hold's edge folds
 LEG_RANGE = (1e-6, 1e9)  # leg lengths (the clip's units) between which the solver's tolerances and checks hold
 
@@ -395,14 +396,14 @@ def _eased_foot(s, plan, leg, captured, planted):
     held pose's turn, instead of holding the capture's orientation while the hip and knee swing
     the shin about it: on a still clip that spun the ankle at 466 deg/s), the hip's and knee's too
     where its path (over a box's edge, or from a capture that runs on past the goal) still snaps
-    them (``_snaps``); ``collide.clear_legs`` then takes a foot that the layer brings into a box
+    them (``_snaps``) or dips the knee (``_dips``); ``collide.clear_legs`` then takes a foot that the layer brings into a box
     out of it. The report's targets in the eases are where the layer puts the ankle."""
     pose = s.pose
     held = _held_rows(plan)
-    whole = _snaps(s, plan, leg[:2])
-    layered = leg if whole else leg[2:]
     eased = np.flatnonzero((plan.w < 1.0) & (planted[plan.frames] <= 0.0))
     layer = _layer(pose, plan, leg, _moved_capture(pose, plan.frames, leg, captured), held, eased)
+    whole = _snaps(s, plan, leg[:2]) or _dips(s, plan)
+    layered = leg if whole else leg[2:]
     pose.set_rotations(plan.frames[eased], layered, layer[:, -layered.size:])
     s.targets[plan.joint][plan.frames[eased]] = pose.positions[plan.frames[eased], plan.joint]
 
@@ -420,6 +421,37 @@ def _snaps(s, plan, joints):
     q = pose.local_rot[a:b][:, joints]
     speed = turns(q[1:], q[:-1]).max(0, initial=0.0) / pose.frame_time
     return bool((speed > s.speeds.snap_bound(joints, angles, _ease_s(plan, pose.frame_time))).any())
+
+
+def _dips(s, plan):
+    """Whether a reaching foot's knee dips sharply (``sharp_dips``) more often than the capture's
+    in and around the reach's window: its path (over a box's edge, or against a capture that
+    swings on) straightens the knee where the capture bends it."""
+    pose, side = s.pose, plan.task.effector.split("_")[0]
+    joints = [s.body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle")]
+    pad = int(round(DIP_S / pose.frame_time)) + 1
+    frames = np.arange(max(int(plan.frames[0]) - pad, 0), min(int(plan.frames[-1]) + pad + 1, pose.n_frames))
+    now, was = (sharp_dips(knee_bends(p[frames][:, joints]), pose.frame_time) for p in (pose.positions, pose.source.positions))
+    return now > was
+
+
+def knee_bends(legs):
+    """(N,) degrees a knee is bent in ``legs`` (N, 3, 3): hip, knee and ankle positions."""
+    thigh, shin = legs[:, 0] - legs[:, 1], legs[:, 2] - legs[:, 1]
+    cos = np.einsum("ni,ni->n", thigh, shin) / np.maximum(norms(thigh) * norms(shin), 1e-300)
+    return 180.0 - np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def sharp_dips(bend, frame_time):
+    """How many sharp dips the bend ``bend`` (N,) degrees makes: a frame lower than the ``DIP_S``
+    seconds before it, no higher than those after, and ``DIP_DEG`` under the highest on each side."""
+    w = max(1, int(round(DIP_S / frame_time)))
+    if bend.size < 2 * w + 1:
+        return 0
+    windows = np.lib.stride_tricks.sliding_window_view(bend, 2 * w + 1)
+    mid, before, after = windows[:, w], windows[:, :w], windows[:, w + 1:]
+    rise = np.minimum(before.max(1), after.max(1)) - mid
+    return int(((mid < before.min(1)) & (mid <= after.min(1)) & (rise >= DIP_DEG)).sum())
 
 
 def _moved_capture(pose, frames, joints, captured):
