@@ -254,3 +254,26 @@ def test_chain_box_depth_is_exact_and_its_needs_clear_the_box(jitted):
         moved = points[:, :2].copy()
         moved[:, :, k // 2] += (1.0 if k % 2 else -1.0) * (one[:, k] * (1.0 + 1e-9))[:, None]
         assert mm.box_depth_of_chain(moved, [0, 1], lo, hi).max() < 1e-9
+
+
+def test_a_push_out_of_a_box_eases_in_from_none():
+    """A push grown at full speed from the edge of the frames an edit moves starts from none and
+    its change a frame grows smoothly there (a linear ramp jumped to full speed in the run's first
+    frame); it never changes faster than the rate nor goes over the ramp, and where the run starts
+    with the clip it is left as it is."""
+    from mocap.edit.collide import _ease_edges
+
+    rate = 0.01
+    kept = np.zeros((60, 6))
+    kept[10:50, 2] = np.minimum(np.minimum(np.arange(1, 41), np.arange(40, 0, -1)) * rate, 0.12)  # the linear ramp
+    eased = kept.copy()
+    _ease_edges(eased, np.arange(10, 50), rate)
+    step = np.diff(np.concatenate([[0.0], eased[:, 2]]))
+    assert eased[10, 2] < 0.25 * rate and np.abs(step).max() <= rate + 1e-12
+    assert np.all(np.abs(np.diff(step[8:20])) < 0.5 * rate)  # the speed grows smoothly
+    assert np.all(eased[:, 2] <= kept[:, 2]) and eased[:, 2].max() > 0.9 * 0.12  # (never more than the ramp gave)
+    first = np.zeros((60, 6))
+    first[0:20, 3] = 0.05  # a run from the clip's first frame: nothing before it to ease from
+    eased = first.copy()
+    _ease_edges(eased, np.arange(0, 30), rate)
+    np.testing.assert_array_equal(eased[:20, 3], first[:20, 3])

@@ -370,3 +370,36 @@ def test_tasks_take_a_body_point_by_its_role_or_its_other_name():
     walk = mocap.load(sample_path())
     by_role, = edit(walk, [Reach("left_wrist", (5.5, 19.0, 13.0), 220, 300)])[:1]
     assert not np.array_equal(by_role.channels, walk.channels)
+
+
+def test_the_way_over_a_box_turns_its_corner_smoothly():
+    """Through a waypoint over a box's edge the path bends over many steps, never in one: the
+    polyline's 64-degree corner becomes turns of under 10 degrees a step, and it still passes the
+    waypoint and ends at the goal (measured on the points along it)."""
+    from mocap.edit.reach import along
+
+    start, lift, goal = np.array([-0.3, 0.0, 0.0]), np.array([-0.05, 0.3, 0.0]), np.array([0.15, 0.25, 0.0])
+    w = np.linspace(0.0, 1.0, 401)
+    n = len(w)
+    path = along(np.tile(start, (n, 1)), lift[None], np.tile(goal, (n, 1)), w)
+    steps = np.diff(path, axis=0)
+    unit = steps / np.linalg.norm(steps, axis=1, keepdims=True)
+    turn = np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", unit[1:], unit[:-1]), -1.0, 1.0)))
+    corner = np.degrees(np.arccos(np.dot(lift - start, goal - lift) / np.linalg.norm(lift - start) / np.linalg.norm(goal - lift)))
+    assert corner > 45.0 and turn.max() < 10.0, (corner, turn.max())
+    assert np.linalg.norm(path - lift, axis=1).min() < 1e-3
+    np.testing.assert_allclose(path[[0, -1]], [start, goal], atol=1e-12)
+
+
+def test_a_sharp_knee_dip_is_told_from_a_slow_one():
+    """``sharp_dips``: a bend falling 8 degrees and rising back within 0.05 s either side is one
+    dip; the same 8 degrees over half a second, or 3 degrees within 0.05 s, none."""
+    from mocap.edit.solve import sharp_dips
+
+    ft = 1.0 / 30.0
+    base = np.full(60, 40.0)
+    sharp, slow, small = base.copy(), base.copy(), base.copy()
+    sharp[28:33] -= [0.0, 4.0, 8.0, 4.0, 0.0]
+    slow -= 8.0 * np.exp(-0.5 * ((np.arange(60) - 30) / 6.0) ** 2)
+    small[29:32] -= [1.5, 3.0, 1.5]
+    assert [sharp_dips(b, ft) for b in (sharp, slow, small, base)] == [1, 0, 0, 0]

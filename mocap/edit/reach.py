@@ -10,14 +10,12 @@ capture's own pelvis moves; the trunk leans at most ``MAX_LEAN``; what is still 
 arm points at, straight, and the report calls unreached.
 """
 
-from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from mocap.arrays import norms, unit
-from mocap.edit.collide import foot_chain
 from mocap.edit.pose import consecutive
 from mocap.edit.feet import sole_rests
 from mocap.edit.tasks import FEET, HANDS, STRATEGIES, ease_frames, smoothstep, window_weights
@@ -27,7 +25,8 @@ ARM_REACH = 0.95  # of the arm's length: where the trunk and pelvis put a should
 MAX_LEAN = np.radians(30.0)  # the most the trunk leans about its lowest spine joint
 MAX_ROOT_SHIFT = 0.3  # of the leg's length: how far a reach may carry the pelvis (the feet stay)
 CLEARANCE = 0.05  # of the leg's length: how far over an obstacle's edge a waypoint goes
-PATH_SAMPLES = 16  # points a curve through waypoints is sampled at, per piece
+PATH_SAMPLES = 32  # points a curve through waypoints is sampled at, per piece
+PATH_TENSION = 0.5  # of a Catmull-Rom spline's tangents at the waypoints: how widely the curve rounds each corner
 SMOOTH_S = 0.1  # seconds: how the trunk's and the pelvis's share is smoothed over frames
 
 
@@ -74,13 +73,14 @@ def along(start, via, end, w):
 def smooth_path(points, samples=PATH_SAMPLES):
     """(N, (P - 1) * samples + 1, 3) the curves through ``points`` (N, P, 3), sampled: cubic
     Hermite pieces whose tangent at each inner point is along the chord of its neighbours, each
-    piece's scaled to its own length (a chordal Catmull-Rom spline: it turns each corner smoothly,
-    overshooting it by a fraction of the shorter piece, and starts and ends along its end pieces)."""
+    piece's scaled to its own length and by ``PATH_TENSION`` (a chordal cardinal spline: it turns
+    each corner smoothly, no longer than the corner's polyline by much, and starts and ends along
+    its end pieces)."""
     d = np.diff(points, axis=1)  # (N, P - 1, 3)
     length = norms(d)
     across = points[:, 2:] - points[:, :-2]  # (N, P - 2, 3): the inner points' tangents' directions
     span = np.maximum(length[:, :-1] + length[:, 1:], 1e-300)[..., None]
-    inner = across / span  # per unit of a piece's length
+    inner = PATH_TENSION * across / span  # per unit of a piece's length
     t0 = np.concatenate([d[:, :1], inner * length[:, 1:, None]], axis=1)  # (N, P - 1, 3) each piece's start tangent
     t1 = np.concatenate([inner * length[:, :-1, None], d[:, -1:]], axis=1)  # and end tangent
     u = np.linspace(0.0, 1.0, samples + 1)[:-1]
@@ -141,14 +141,6 @@ def waypoints(start, via, end, obstacles, clearance, up):
     return np.array(out, np.float64).reshape(-1, 3)
 
 
-def grown(box, by, up):
-    """``box`` grown by ``by`` across the ground on every side (a foot's toe reaches that far
-    ahead of the ankle its path is planned for)."""
-    lo, hi = np.array(box.lo, np.float64) - by, np.array(box.hi, np.float64) + by
-    lo[up.axis], hi[up.axis] = box.lo[up.axis], box.hi[up.axis]
-    return replace(box, lo=tuple(lo), hi=tuple(hi))
-
-
 def plan_reach(task, body, positions, obstacles, frame_time, leg, up):
     """The ``ReachPlan`` of a ``Reach`` over the clip's current ``positions`` (F, J, 3)."""
     if task.strategy not in STRATEGIES:
@@ -163,12 +155,7 @@ def plan_reach(task, body, positions, obstacles, frame_time, leg, up):
     ease_in, ease_out = ease_frames(task, frame_time)
     via_out = via
     if obstacles:  # over their edges both ways: a foot's sole (its ankle's rest height under the ankle)
-        below, ahead = 0.0, 0.0
-        if task.effector in FEET:
-            below = sole_rests(body, (task.effector,), positions, up, leg)[task.effector][0] * up.vector
-            chain = positions[task.start, foot_chain(body, task.effector)[1:]]
-            ahead = float(norms(up.horizontal(chain - chain[0])).max())
-        obstacles = [grown(box, ahead, up) for box in obstacles]
+        below = sole_rests(body, (task.effector,), positions, up, leg)[task.effector][0] * up.vector if task.effector in FEET else 0.0
         hold = min(task.start + ease_in, task.stop - 1) - task.start
         leave = max(task.stop - 1 - ease_out, task.start) - task.start
         via, via_out = (waypoints(a - below, v - below, b - below, obstacles, CLEARANCE * leg, up) + below for a, v, b in
