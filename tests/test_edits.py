@@ -394,7 +394,7 @@ def test_the_way_over_a_box_turns_its_corner_smoothly():
 def test_a_sharp_knee_dip_is_told_from_a_slow_one():
     """``sharp_dips``: a bend falling 8 degrees and rising back within 0.05 s either side is one
     dip; the same 8 degrees over half a second, or 3 degrees within 0.05 s, none."""
-    from mocap.edit.solve import sharp_dips
+    from mocap.edit.feet import sharp_dips
 
     ft = 1.0 / 30.0
     base = np.full(60, 40.0)

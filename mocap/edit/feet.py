@@ -39,6 +39,7 @@ LEVEL_BAND = 0.01  # of the leg: a contact resting this little over or under the
 LEVEL_S = 0.05  # seconds: a contact's level passes on to the next no more abruptly than over about this
 GROUND_S = 0.1  # seconds: the pelvis follows the contacts' levels smoothed over about this
 KNEE_SLACK = 0.003  # of the leg: how far a held foot's target may sink to keep the knee's captured shape
+DIP_DEG, DIP_S = 5.0, 0.05  # a knee's sharp dip: this many degrees under its highest within this long on each side
 KNEE_S = 0.06  # seconds: a held knee's change from the capture is smoothed over about this (a sharp dip lasts 0.1 s)
 KNEE_PASSES = 2  # smoothings, each brought back within the slack and reaching 2 KNEE_S (a change reaches 0.24 s, no further)
 
@@ -297,3 +298,21 @@ def pelvis_drop(targets, held, body, positions, up, frame_time, leg):
         drop = np.maximum(drop, np.where(fixable, np.clip(need, 0.0, MAX_DROP * leg), 0.0))
     return smooth_up(drop, frame_time, 0.1) if drop.any() else drop
 
+
+def knee_bends(legs):
+    """(N,) degrees a knee is bent in ``legs`` (N, 3, 3): hip, knee and ankle positions."""
+    thigh, shin = legs[:, 0] - legs[:, 1], legs[:, 2] - legs[:, 1]
+    cos = np.einsum("ni,ni->n", thigh, shin) / np.maximum(norms(thigh) * norms(shin), 1e-300)
+    return 180.0 - np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def sharp_dips(bend, frame_time):
+    """How many sharp dips the bend ``bend`` (N,) degrees makes: a frame lower than the ``DIP_S``
+    seconds before it, no higher than those after, and ``DIP_DEG`` under the highest on each side."""
+    w = max(1, int(round(DIP_S / frame_time)))
+    if bend.size < 2 * w + 1:
+        return 0
+    windows = np.lib.stride_tricks.sliding_window_view(bend, 2 * w + 1)
+    mid, before, after = windows[:, w], windows[:, :w], windows[:, w + 1:]
+    rise = np.minimum(before.max(1), after.max(1)) - mid
+    return int(((mid < before.min(1)) & (mid <= after.min(1)) & (rise >= DIP_DEG)).sum())

@@ -44,7 +44,6 @@ PULL_SPEED = 1.0  # leg lengths per second: the fastest a limit pulls a target b
 GOVERN_TRIES = 3  # solves of an out-of-reach arm, each going less of the way where it turned too fast
 GOVERN_MARGIN = 0.9  # of the bound: where a governed arm aims its peak speed
 GOVERN_EASE = 0.4  # of the window: the longest a governed arm's ease in (and out) grows
-DIP_DEG, DIP_S = 5.0, 0.05  # a knee's sharp dip: this many degrees under its highest within this long on each side
 FOLD = np.radians(20.0)  # an elbow turned this much further from the capture in an ease than at the hold's edge folds
 LEG_RANGE = (1e-6, 1e9)  # leg lengths (the clip's units) between which the solver's tolerances and checks hold
 
@@ -424,34 +423,15 @@ def _snaps(s, plan, joints):
 
 
 def _dips(s, plan):
-    """Whether a reaching foot's knee dips sharply (``sharp_dips``) more often than the capture's
+    """Whether a reaching foot's knee dips sharply (``feet.sharp_dips``) more often than the capture's
     in and around the reach's window: its path (over a box's edge, or against a capture that
     swings on) straightens the knee where the capture bends it."""
     pose, side = s.pose, plan.task.effector.split("_")[0]
     joints = [s.body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle")]
-    pad = int(round(DIP_S / pose.frame_time)) + 1
+    pad = int(round(feet_.DIP_S / pose.frame_time)) + 1
     frames = np.arange(max(int(plan.frames[0]) - pad, 0), min(int(plan.frames[-1]) + pad + 1, pose.n_frames))
-    now, was = (sharp_dips(knee_bends(p[frames][:, joints]), pose.frame_time) for p in (pose.positions, pose.source.positions))
+    now, was = (feet_.sharp_dips(feet_.knee_bends(p[frames][:, joints]), pose.frame_time) for p in (pose.positions, pose.source.positions))
     return now > was
-
-
-def knee_bends(legs):
-    """(N,) degrees a knee is bent in ``legs`` (N, 3, 3): hip, knee and ankle positions."""
-    thigh, shin = legs[:, 0] - legs[:, 1], legs[:, 2] - legs[:, 1]
-    cos = np.einsum("ni,ni->n", thigh, shin) / np.maximum(norms(thigh) * norms(shin), 1e-300)
-    return 180.0 - np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
-
-
-def sharp_dips(bend, frame_time):
-    """How many sharp dips the bend ``bend`` (N,) degrees makes: a frame lower than the ``DIP_S``
-    seconds before it, no higher than those after, and ``DIP_DEG`` under the highest on each side."""
-    w = max(1, int(round(DIP_S / frame_time)))
-    if bend.size < 2 * w + 1:
-        return 0
-    windows = np.lib.stride_tricks.sliding_window_view(bend, 2 * w + 1)
-    mid, before, after = windows[:, w], windows[:, :w], windows[:, w + 1:]
-    rise = np.minimum(before.max(1), after.max(1)) - mid
-    return int(((mid < before.min(1)) & (mid <= after.min(1)) & (rise >= DIP_DEG)).sum())
 
 
 def _moved_capture(pose, frames, joints, captured):
