@@ -359,6 +359,7 @@ def _place_feet(s):
         plain = feet_.pelvis_drop(uncarried, held, body, pose.positions - s.carry[:, None], up, pose.frame_time, s.leg)
     s.drop = np.maximum(np.minimum(plain, feet_.MAX_DROP * s.leg * influence), np.minimum(drop, feet_.MAX_DROP * s.leg * reach))
     _translate(s, -s.drop[:, None] * up.vector)
+    laid = []  # (effector, frames) of the eases laid over reaching feet
     for foot in FEET:
         j = body.effector(foot)
         own = norms(src[:, j] - src[:, body.joint(f"{foot.split('_')[0]}_hip")]) if foot in implied else None
@@ -382,9 +383,11 @@ def _place_feet(s):
             _solve_limb(s, foot, frames, targets[foot][frames], hold=True, ease=ease,
                         turn_end=None if turns is None else turns[frames])
         for plan in (p for p in s.reaches if p.joint == j and min(ease_frames(p.task, pose.frame_time)) > 0):
-            _eased_foot(s, plan, leg, captured, weights[foot])
+            laid.append((j, _eased_foot(s, plan, leg, captured, weights[foot])))
     collide.clear_legs(s, lambda foot, frames, targets, keep_out=None: _solve_limb(s, foot, frames, targets, True,
                                                                                    keep_out=keep_out))
+    for j, frames in laid:  # (an eased foot's targets are where the layer put it, and a push out of a box after it)
+        s.targets[j][frames] = s.pose.positions[frames, j]
 
 
 def _eased_foot(s, plan, leg, captured, planted):
@@ -395,8 +398,10 @@ def _eased_foot(s, plan, leg, captured, planted):
     held pose's turn, instead of holding the capture's orientation while the hip and knee swing
     the shin about it: on a still clip that spun the ankle at 466 deg/s), the hip's and knee's too
     where its path (over a box's edge, or from a capture that runs on past the goal) still snaps
-    them (``_snaps``) or dips the knee (``_dips``); ``collide.clear_legs`` then takes a foot that the layer brings into a box
-    out of it. The report's targets in the eases are where the layer puts the ankle."""
+    them (``_snaps``) or dips the knee (``_dips``); ``collide.clear_legs`` then takes a foot that
+    the layer brings into a box out of it. The report's targets in the eases are where the layer
+    puts the ankle (and, after ``clear_legs``, where a push out of a box leaves it): the
+    ``frames`` (E,) it laid."""
     pose = s.pose
     held = _held_rows(plan)
     eased = np.flatnonzero((plan.w < 1.0) & (planted[plan.frames] <= 0.0))
@@ -405,6 +410,7 @@ def _eased_foot(s, plan, leg, captured, planted):
     layered = leg if whole else leg[2:]
     pose.set_rotations(plan.frames[eased], layered, layer[:, -layered.size:])
     s.targets[plan.joint][plan.frames[eased]] = pose.positions[plan.frames[eased], plan.joint]
+    return plan.frames[eased]
 
 
 def _snaps(s, plan, joints):
