@@ -67,7 +67,7 @@ def write_rotations(motion, frames, joints, local):
     quats_to_euler_continuous(angles, np.ascontiguousarray(local), np.ascontiguousarray(sk.rot_axes[joints]), reference, restart)
     channels = motion.channels.copy()
     rows = slice(frames[0], frames[-1] + 1) if frames.size and frames[-1] - frames[0] == frames.size - 1 else frames[:, None]
-    channels[rows, cols.ravel()] = np.rad2deg(angles).reshape(frames.size, -1)  # (a slice of rows: no index per value)
+    channels[rows, cols.ravel()] = np.rad2deg(angles).reshape(frames.size, cols.size)  # (a slice of rows: no index per value)
     return motion.with_channels(channels)
 
 
