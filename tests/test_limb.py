@@ -251,8 +251,9 @@ def _slerp_from_identity(q, t):  # scipy's, the short way round
     return Rotation.from_rotvec(axis * (t * angle)[..., None])
 
 
+@pytest.mark.parametrize("carry", [1.0, 0.5, 0.0])
 @pytest.mark.parametrize("jitted", [True, False])
-def test_the_eased_layer_carries_the_held_correction_on_at_its_rate_and_grows_it_along_the_weights(jitted):
+def test_the_eased_layer_carries_the_held_correction_on_at_its_rate_and_grows_it_along_the_weights(jitted, carry):
     from scipy.spatial.transform import Rotation
 
     rng = np.random.default_rng(12)
@@ -264,12 +265,12 @@ def test_the_eased_layer_carries_the_held_correction_on_at_its_rate_and_grows_it
     eased = np.flatnonzero(weights < 1.0)
     assert first == np.flatnonzero(weights >= 1.0)[0] and last == np.flatnonzero(weights >= 1.0)[-1]
     out = np.empty((eased.size, k, 4))
-    (limb.eased_layer if jitted else limb.eased_layer.py_func)(out, before, solved, weights, eased, first, last)
+    (limb.eased_layer if jitted else limb.eased_layer.py_func)(out, before, solved, weights, eased, first, last, carry)
     for e, row in enumerate(eased):
         edge, inner = (last, last - 1) if row > first else (first, first + 1)
         rate = turn[edge] * turn[inner].inv() if row > first else turn[inner] * turn[edge].inv()
         w = weights[row]
-        ahead = _slerp_from_identity(rate.as_quat()[..., [3, 0, 1, 2]], np.full(k, (row - edge) * w ** 3))
+        ahead = _slerp_from_identity(rate.as_quat()[..., [3, 0, 1, 2]], np.full(k, carry * (row - edge) * w ** 3))
         layer = _slerp_from_identity((ahead * turn[edge]).as_quat()[..., [3, 0, 1, 2]], np.full(k, w))
         want = (layer * Rotation.from_quat(before[row][:, [1, 2, 3, 0]])).as_quat()[:, [3, 0, 1, 2]]
         np.testing.assert_allclose(np.abs(np.einsum("ki,ki->k", out[e], want)), 1.0, atol=1e-12)

@@ -45,6 +45,7 @@ PULL_SPEED = 1.0  # leg lengths per second: the fastest a limit pulls a target b
 GOVERN_TRIES = 3  # solves of an out-of-reach arm, each going less of the way where it turned too fast
 GOVERN_MARGIN = 0.9  # of the bound: where a governed arm aims its peak speed
 GOVERN_EASE = 0.4  # of the window: the longest a governed arm's ease in (and out) grows
+CARRIES = (1.0, 0.5, 0.0)  # shares of its rate at the hold's edge an eased hand's correction carries on, tried in turn
 FOLD = np.radians(20.0)  # an elbow turned this much further from the capture in an ease than at the hold's edge folds
 LEG_RANGE = (1e-6, 1e9)  # leg lengths (the clip's units) between which the solver's tolerances and checks hold
 
@@ -472,12 +473,13 @@ def _held_rows(plan):
     return held if held.size else np.array([np.argmax(plan.w)])
 
 
-def _layer(pose, plan, limb, before, held, eased):
+def _layer(pose, plan, limb, before, held, eased, carry=1.0):
     """(E, K, 4) the local rotations of a ``limb``'s K joints at the ``eased`` (E,) rows of a
     reach's window, its correction of the capture ``before`` (N, K, 4) into the working pose at
-    the ``held`` rows' edges laid over the capture in joint space (``kernels.limb.eased_layer``)."""
+    the ``held`` rows' edges laid over the capture in joint space, carried on at ``carry`` times
+    its rate there (``kernels.limb.eased_layer``)."""
     layer = np.empty((eased.size, limb.size, 4))
-    kernels_limb.eased_layer(layer, before, pose.local_rot[plan.frames][:, limb], plan.w, eased, held[0], held[-1])
+    kernels_limb.eased_layer(layer, before, pose.local_rot[plan.frames][:, limb], plan.w, eased, held[0], held[-1], carry)
     return layer
 
 
@@ -686,7 +688,9 @@ def _eased_limb(s, plan):
     to the held pose over the ease faster than the capture does, the capture's own swing goes on
     beneath it, and the hand leaves and meets the hold at the speed the hold gives it, however
     the body moves past a fixed goal meanwhile (a straight line to it from a far hand folds the
-    elbow and whips it open). Where the blend breaks a joint limit the capture kept, the window
+    elbow and whips it open). Where carrying that rate on grows the correction past the hold's
+    and outruns a bound (a body running past the goal turns the held correction fast), it is
+    carried on less (``CARRIES``; the least over its bound is kept). Where the blend breaks a joint limit the capture kept, the window
     is solved again onto where the hand is, within them. The report's targets in the eases are
     where the blend puts the hand."""
     pose, name, j = s.pose, plan.task.effector, plan.joint
@@ -704,8 +708,15 @@ def _eased_limb(s, plan):
     folds = (bend[eased] > np.where(eased > held[0], bend[held[-1]], bend[held[0]]) + FOLD).any()  # (past the hold's edge)
     if not folds and overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= 1.0:
         return  # the straight blend of targets keeps every joint within its bound, the elbow no further than held
-    pose.set_rotations(plan.frames[eased], limb, _layer(pose, plan, limb, before, held, eased))
-    at = plan.frames[eased]
+    at, best = plan.frames[eased], (np.inf, None)
+    for carry in CARRIES:
+        pose.set_rotations(at, limb, _layer(pose, plan, limb, before, held, eased, carry))
+        over = overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease)
+        best = min(best, (over, carry))
+        if over <= 1.0:
+            break
+    if best[1] != carry:
+        pose.set_rotations(at, limb, _layer(pose, plan, limb, before, held, eased, best[1]))
     broken = s.anatomy.broken(pose.positions[at], pose.rotations[at], limb_roles(name))
     if any((v & ~s.source_breaks[r][at]).any() for r, v in broken.items()):
         _solve_limb(s, name, plan.frames, pose.positions[plan.frames, j].copy(), ease=ease)
