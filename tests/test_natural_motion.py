@@ -223,3 +223,22 @@ def test_a_foot_over_a_box_eases_longer_where_its_path_outruns_the_leg(tmp_path)
     bars = mm.acceptance(src, new, floor=sc.floor, reach=sc.reach, boxes=sc.boxes, free=sc.free)
     assert bars["speed"]["ok"] and bars["boxes"]["ok"], (bars["speed"]["text"], bars["boxes"]["text"])
     assert not report["unmet"]
+
+
+@pytest.mark.parametrize("name", ["xia-cmuskel_angry_13_run", "xia-cmuskel_neutral_16_jump"], ids=["run", "jump"])
+def test_a_near_reach_past_a_fast_body_keeps_its_speed_bar(name, tmp_path):
+    """The issue's near reach (0.3 arm, 0.5 s, default eases) a third into a run and a jump: the body swings past the
+    goal, so the held correction turns fast at the hold's edges; carried on into the eases at that rate it grew past
+    the hold's (the shoulder 123 degrees off the capture against 101 held, the elbow 83 against 49) and turned them
+    at 2116 and 1732 deg/s against bars of 1956 and 1154. Every joint of the written file keeps the issue's bar."""
+    import natural_scenarios as ns
+
+    path = SHARED / f"{name}.bvh"
+    if not path.exists():
+        pytest.skip("the corpus (../shared/data/bvh) is absent: no run or jump to reach over")
+    clip = load_quiet(path)
+    src = mm.Clip(clip)
+    sc = ns.scenarios(src, src.first + int(round((clip.n_frames - src.first) / 3)))["near_reach"]
+    new = mm.Clip(_written(edit(clip, list(sc.tasks))[0], tmp_path), ref=src)
+    bars = mm.acceptance(src, new, reach=sc.reach)
+    assert bars["speed"]["ok"], bars["speed"]["text"]
