@@ -330,6 +330,7 @@ def _place_feet(s):
     follow = s.lift[:, None] * up.vector + s.carry
     targets, held, weights, implied, unreached, across = {}, {}, {}, set(), {}, {}
     influence, reach = np.zeros(n), np.zeros(n)  # how far the pelvis may be lowered: by the windows that hold the feet, eased
+    carried_hold = np.zeros(n)  # (the eased windows of the feet held only while a reach carries the pelvis)
     for plan in s.reaches:
         carried_share = norms(s.carry[plan.frames]) / max(norms(s.carry[plan.frames]).max(initial=0.0), 1e-300)
         reach[plan.frames] = np.maximum(reach[plan.frames], plan.body_w * carried_share)  # (eased off with the carry)
@@ -359,18 +360,25 @@ def _place_feet(s):
             if foot not in implied:  # (the hold's pull across the ground, which a landing knee may take back)
                 across[foot] = plan.weight[:, None] * (step - (step @ up.vector)[:, None] * up.vector)
             b = blend_frames(task, pose.frame_time)
-            influence = np.maximum(influence, window_weights(n, start, stop, b if start > 0 else 0, b if stop < n else 0))
+            w = window_weights(n, start, stop, b if start > 0 else 0, b if stop < n else 0)
+            if foot in implied:
+                carried_hold = np.maximum(carried_hold, w)
+            else:
+                influence = np.maximum(influence, w)
         unreached[foot] = target.copy()  # (before any reach of it)
         for plan in (p for p in s.reaches if p.joint == j):
             target[plan.frames] = plan.targets(target[plan.frames])
         targets[foot] = collide.box_targets(s, foot, target)
-    # the drop the held feet need anyway (the carry taken back), and more only inside the reaches' windows
+    # the drop the held feet need anyway (the carry taken back), and more only inside the reaches' windows;
+    # where only a carry holds the feet, what they need anyway fades in proportion to its hold's weight
+    # (a capped weight would drop a near-straight capture's pelvis out in a frame or two, and its knees with it)
     drop = feet_.pelvis_drop(targets, held, body, pose.positions, up, pose.frame_time, s.leg)
     plain = drop  # (with no carry to take back, the same)
     if s.carry.any():
         uncarried = {f: t - (1.0 - weights[f])[:, None] * s.carry for f, t in targets.items()}
         plain = feet_.pelvis_drop(uncarried, held, body, pose.positions - s.carry[:, None], up, pose.frame_time, s.leg)
-    s.drop = np.maximum(np.minimum(plain, feet_.MAX_DROP * s.leg * influence), np.minimum(drop, feet_.MAX_DROP * s.leg * reach))
+    s.drop = np.maximum.reduce([np.minimum(plain, feet_.MAX_DROP * s.leg * influence), plain * carried_hold,
+                                np.minimum(drop, feet_.MAX_DROP * s.leg * reach)])
     _translate(s, -s.drop[:, None] * up.vector)
     laid = []  # (effector, frames) of the eases laid over reaching feet
     for foot in FEET:
