@@ -83,9 +83,13 @@ class SourceSpeeds:
         """rad/s: the fastest an edit may turn ``joint``; for a timed move of it by ``angle``
         radians over ``seconds`` (an ease to a reachable pose), also its own peak and what a
         minimum-jerk move of that size and time needs."""
-        peak = float(self.peak(joint))
-        timed = peak + ALLOWANCE * MIN_JERK_PEAK * angle / seconds if seconds > 0 else np.inf
-        return max(GOVERNOR * peak, MIN_SPEED, float(timed))
+        return float(self.bounds(joint, angle, seconds))
+
+    def bounds(self, joints, angles=0.0, seconds=np.inf):
+        """(K,) rad/s: ``bound`` of each of ``joints`` (K,) for its move by ``angles`` (K,)."""
+        peak = self.peak(joints)
+        timed = peak + ALLOWANCE * MIN_JERK_PEAK * np.asarray(angles, np.float64) / seconds if seconds > 0 else np.inf
+        return np.fmax(np.maximum(GOVERNOR * peak, MIN_SPEED), timed)  # (a NaN move asks nothing)
 
     def snap_bound(self, joints, angles, seconds):
         """(K,) rad/s: past this a timed move of ``joints`` (K,) by ``angles`` (K,) radians over
@@ -122,5 +126,5 @@ def overspeed(local, frames, joints, speeds, frame_time, angles=None, seconds=np
     if len(q) < 2:
         return 0.0
     speed = turns(q[1:], q[:-1]).max(0) / frame_time
-    angles = np.zeros(len(joints)) if angles is None else angles
-    return float(max(w / speeds.bound(j, t, seconds) for w, j, t in zip(speed, joints, angles)))
+    ratios = speed / speeds.bounds(joints, 0.0 if angles is None else angles, seconds)
+    return float(max(ratios.tolist()))  # (Python's max: NaN as the per-joint loop had it)
