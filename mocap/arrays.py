@@ -22,10 +22,10 @@ def percentile(a, q):
 def norms(v):
     """(...,) lengths of vectors (..., 3) (or any last axis); finite wherever the length is,
     however large the components (those whose squares overflow are measured by scaling)."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        out = np.sqrt(np.einsum("...i,...i->...", v, v))
-    big = np.isinf(out) & np.isfinite(v).all(-1)
+    out = np.sqrt(np.einsum("...i,...i->...", v, v))  # (einsum overflows without a warning)
+    big = np.isinf(out)
     if big.any():
+        big &= np.isfinite(v).all(-1)
         w = v[big]
         top = np.abs(w).max(-1)
         with np.errstate(over="ignore", invalid="ignore"):
