@@ -92,9 +92,10 @@ class WorkingPose:
         return WorldPose(self.positions[frames], self.rotations[frames], np.arange(self.skeleton.n_joints), frames,
                          tuple(self.skeleton.names))
 
-    def set_rotations(self, frames, joints, local):
+    def set_rotations(self, frames, joints, local, refresh=True):
         """Give ``joints`` (K,) the local rotations ``local`` (N, K, 4) at ``frames`` (N,), and
-        bring the world pose of them and their subtrees up to date."""
+        bring the world pose of them and their subtrees up to date (``refresh`` False: not yet,
+        for trials read in local rotations only; ``refresh`` them before the world pose is read)."""
         frames, joints = np.asarray(frames, np.int64), np.asarray(joints, np.int64)
         if not frames.size or not joints.size:
             return
@@ -103,7 +104,8 @@ class WorkingPose:
         moved = 1.0 - np.abs(np.einsum("nki,nki->nk", self.local_rot[idx], local)) > SAME
         self.local_rot[idx] = local
         self.rot_changed[idx] |= moved
-        self.refresh(frames, joints)
+        if refresh:
+            self.refresh(frames, joints)
 
     def translate(self, joint, frames, delta):
         """Move ``joint`` (one with position channels) by ``delta`` (N, 3) world units at

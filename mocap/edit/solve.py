@@ -717,14 +717,16 @@ def _eased_limb(s, plan):
     if not folds and overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= 1.0:
         return  # the straight blend of targets keeps every joint within its bound, the elbow no further than held
     at, best = plan.frames[eased], (np.inf, None)
-    for carry in CARRIES:
-        pose.set_rotations(at, limb, _layer(pose, plan, limb, before, held, eased, carry))
+    for carry in CARRIES:  # (the layer reads the held rows only; overspeed the local rotations)
+        pose.set_rotations(at, limb, _layer(pose, plan, limb, before, held, eased, carry), refresh=False)
         over = overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease)
         best = min(best, (over, carry))
         if over <= 1.0:
             break
     if best[1] != carry:
         pose.set_rotations(at, limb, _layer(pose, plan, limb, before, held, eased, best[1]))
+    else:
+        pose.refresh(at, limb)
     broken = s.anatomy.broken(pose.positions[at], pose.rotations[at], limb_roles(name))
     if any((v & ~s.source_breaks[r][at]).any() for r, v in broken.items()):
         _solve_limb(s, name, plan.frames, pose.positions[plan.frames, j].copy(), ease=ease)
