@@ -530,7 +530,7 @@ def _held_targets(s, foot, targets, weights, own, unreached, across):
     (``_heel_rise``, its ``weights`` and ``own``; returns its turns) and, where nothing but the
     hold moved them from ``unreached`` (F, 3) (no reach, no box), landing softly
     (``_landing_knee``, the hold's pull ``across`` (F, 3); None: none to take back)."""
-    untouched = (targets == unreached).all(1)
+    untouched = None if across is None else (targets == unreached).all(1)
     turns = _heel_rise(s, foot, targets, weights, own)
     if across is not None:
         _landing_knee(s, foot, targets, unreached - across, across, untouched)
