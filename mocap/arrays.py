@@ -19,6 +19,19 @@ def percentile(a, q):
     return part[lo] + (x - lo) * (part[hi] - part[lo])
 
 
+def median(a):
+    """The median of ``a`` (F, ...) along its first axis, as ``np.median``'s (NaN where one is
+    NaN; the mean of the middle two of an even count); (...) or a float."""
+    a = np.asarray(a, np.float64)
+    n = a.shape[0]
+    if n == 0:
+        return np.median(a, axis=0)  # (NaN, with numpy's warning)
+    k = n // 2
+    part = np.partition(a, (k - 1, k, n - 1) if n % 2 == 0 else (k, n - 1), axis=0)
+    mid = (part[k - 1] + part[k]) / 2.0 if n % 2 == 0 else part[k]
+    return np.where(np.isnan(part[-1]), np.nan, mid) if np.ndim(mid) else (np.nan if np.isnan(part[-1]) else mid)
+
+
 def norms(v):
     """(...,) lengths of vectors (..., 3) (or any last axis); finite wherever the length is,
     however large the components (those whose squares overflow are measured by scaling)."""

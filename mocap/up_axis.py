@@ -6,6 +6,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mocap.arrays import median
+
 AXES = "XYZ"
 ACROSS = ([1, 2], [0, 2], [0, 1])  # the axes across each up axis
 HEAD_RISE = 0.78  # of a body's height, roughly: its head joint's median rise over its ankles while it moves (the head joint
@@ -68,7 +70,7 @@ def head_rise(body, positions):
 
 def up_of(rise):
     """The ``Up`` along which the median of ``rise`` (F, 3, from ``head_rise``) is largest."""
-    rise = np.median(rise, axis=0)
+    rise = median(rise)
     axis = int(np.argmax(np.abs(rise)))
     return Up(axis, 1.0 if rise[axis] >= 0 else -1.0)
 

@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.ndimage import gaussian_filter1d, uniform_filter1d
 
-from mocap.arrays import norms, percentile
+from mocap.arrays import median, norms, percentile
 from mocap.edit.contacts import horizontal_speed, point_contacts, spans
 from mocap.up_axis import ACROSS
 from mocap.edit.tasks import FEET, blend_frames, smooth_up, window_weights
@@ -124,7 +124,7 @@ def _ankle_rest(body, foot, positions, up):
         return np.inf
     h = up.height(positions[:, joints])
     flat = h[:, 0] <= percentile(h[:, 0], FLAT)
-    return max(float(np.median(h[flat, 0] - h[flat, 1:].min(1))), 0.0)
+    return max(float(median(h[flat, 0] - h[flat, 1:].min(1))), 0.0)
 
 
 def lowest_sole(positions, joints, rest, up):

@@ -9,6 +9,7 @@ frame: unchanged cells stay bit-identical and edited curves stay comparable with
 
 import numpy as np
 
+from mocap.arrays import median
 from mocap.kernels.fk import forward_kinematics_local
 from mocap.kernels.pose import write_nearest_euler
 from mocap.kernels.measures import largest_local_turns
@@ -34,7 +35,7 @@ def reference_pose(motion):
     turn = np.empty(motion.n_frames - 1)
     largest_local_turns(turn, np.ascontiguousarray(motion.channels), sk.layout, np.flatnonzero((sk.rot_cols >= 0).any(1)))
     turn = np.degrees(turn)
-    return bool(turn[0] > JUMP_DEG and turn[0] > JUMP_RATIO * np.median(turn[1:]))
+    return bool(turn[0] > JUMP_DEG and turn[0] > JUMP_RATIO * median(turn[1:]))
 
 
 def consecutive(frames):
