@@ -280,10 +280,12 @@ def knee_shape(targets, hips, captured, frames, upper, lower, slack, reach, up, 
     targets[moved] -= np.clip(v, 0.0, slack[moved])[:, None] * up
 
 
-def pelvis_drop(targets, held, body, positions, up, frame_time, leg):
+def pelvis_drop(targets, held, body, positions, up, frame_time, leg, hug=False):
     """(F,) how far to lower the pelvis so that every held foot (``held[foot]`` (F,) bool, its
     target ``targets[foot]`` (F, 3)) lies within ``REACH_MARGIN`` of its leg's length from the
-    hip, at most ``MAX_DROP`` of the leg, smoothed (``_hugging``) so that the pelvis does not jerk."""
+    hip, at most ``MAX_DROP`` of the leg, smoothed over about ``DROP_S`` so that the pelvis does not
+    jerk: ahead of the need (``smooth_up``), or with ``hug`` as it grows (``_hugging``: for a need
+    that a reach's carry grows over its ease)."""
     drop = np.zeros(len(positions))
     for foot in targets:
         j = body.effector(foot)
@@ -296,15 +298,17 @@ def pelvis_drop(targets, held, body, positions, up, frame_time, leg):
         need = -rise - np.sqrt(np.maximum(disc, 0.0))
         fixable = held[foot] & (far > reach * reach) & (disc >= 0)  # disc < 0: too far across
         drop = np.maximum(drop, np.where(fixable, np.clip(need, 0.0, MAX_DROP * leg), 0.0))
-    return _hugging(drop, frame_time) if drop.any() else drop
+    if not drop.any():
+        return drop
+    return _hugging(drop, frame_time) if hug else smooth_up(drop, frame_time, DROP_S)
 
 
 def _hugging(need, frame_time):
     """(N,) ``need`` >= 0 smoothed over about ``DROP_S`` without going below it: ``DROP_PASSES``
-    Gaussians, each of the last one raised to the need, so that a gradual need (a reach carrying
-    the pelvis in over its ease) is met as it grows, not ahead of it (``smooth_up``'s running
-    maximum lowered the pelvis a fifth of a second early and bent a straight held knee 21 degrees
-    before the carry straightened it again: a sharp dip)."""
+    Gaussians, each of the last one raised to the need, so that a gradual need is met as it grows,
+    not ahead of it (under a reach's carry ``smooth_up``'s running maximum lowered the pelvis a
+    fifth of a second early and bent a straight held knee 21 degrees before the carry straightened
+    it again: a sharp dip)."""
     from scipy.ndimage import gaussian_filter1d
 
     sigma, out = max(1.0, DROP_S / frame_time), need

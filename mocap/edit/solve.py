@@ -373,7 +373,7 @@ def _place_feet(s):
     # the drop the held feet need anyway (the carry taken back), and more only inside the reaches' windows;
     # where only a carry holds the feet, what they need anyway fades in proportion to its hold's weight
     # (a capped weight would drop a near-straight capture's pelvis out in a frame or two, and its knees with it)
-    drop = feet_.pelvis_drop(targets, held, body, pose.positions, up, pose.frame_time, s.leg)
+    drop = feet_.pelvis_drop(targets, held, body, pose.positions, up, pose.frame_time, s.leg, hug=s.carry.any())
     plain = drop  # (with no carry to take back, the same)
     if s.carry.any():
         uncarried = {f: t - (1.0 - weights[f])[:, None] * s.carry for f, t in targets.items()}
