@@ -38,7 +38,6 @@ FLAT = 5.0  # percent: the frames an ankle is lowest in, its heel down
 LEVEL_BAND = 0.01  # of the leg: a contact resting this little over or under the captured floor rests as much over or under the new one
 LEVEL_S = 0.05  # seconds: a contact's level passes on to the next no more abruptly than over about this
 GROUND_S = 0.1  # seconds: the pelvis follows the contacts' levels smoothed over about this
-DROP_S, DROP_PASSES = 0.1, 3  # the pelvis drop smoothed over about this, in this many passes hugging the need
 KNEE_SLACK = 0.003  # of the leg: how far a held foot's target may sink to keep the knee's captured shape
 DIP_DEG, DIP_S = 5.0, 0.05  # a knee's sharp dip: this many degrees under its highest within this long on each side
 KNEE_S = 0.06  # seconds: a held knee's change from the capture is smoothed over about this (a sharp dip lasts 0.1 s)
@@ -280,12 +279,11 @@ def knee_shape(targets, hips, captured, frames, upper, lower, slack, reach, up, 
     targets[moved] -= np.clip(v, 0.0, slack[moved])[:, None] * up
 
 
-def pelvis_drop(targets, held, body, positions, up, frame_time, leg, hug=False):
+def pelvis_drop(targets, held, body, positions, up, frame_time, leg):
     """(F,) how far to lower the pelvis so that every held foot (``held[foot]`` (F,) bool, its
     target ``targets[foot]`` (F, 3)) lies within ``REACH_MARGIN`` of its leg's length from the
-    hip, at most ``MAX_DROP`` of the leg, smoothed over about ``DROP_S`` so that the pelvis does not
-    jerk: ahead of the need (``smooth_up``), or with ``hug`` as it grows (``_hugging``: for a need
-    that a reach's carry grows over its ease)."""
+    hip, at most ``MAX_DROP`` of the leg, smoothed over about 0.1 s so that the pelvis does not
+    jerk."""
     drop = np.zeros(len(positions))
     for foot in targets:
         j = body.effector(foot)
@@ -298,23 +296,7 @@ def pelvis_drop(targets, held, body, positions, up, frame_time, leg, hug=False):
         need = -rise - np.sqrt(np.maximum(disc, 0.0))
         fixable = held[foot] & (far > reach * reach) & (disc >= 0)  # disc < 0: too far across
         drop = np.maximum(drop, np.where(fixable, np.clip(need, 0.0, MAX_DROP * leg), 0.0))
-    if not drop.any():
-        return drop
-    return _hugging(drop, frame_time) if hug else smooth_up(drop, frame_time, DROP_S)
-
-
-def _hugging(need, frame_time):
-    """(N,) ``need`` >= 0 smoothed over about ``DROP_S`` without going below it: ``DROP_PASSES``
-    Gaussians, each of the last one raised to the need, so that a gradual need is met as it grows,
-    not ahead of it (under a reach's carry ``smooth_up``'s running maximum lowered the pelvis a
-    fifth of a second early and bent a straight held knee 21 degrees before the carry straightened
-    it again: a sharp dip)."""
-    from scipy.ndimage import gaussian_filter1d
-
-    sigma, out = max(1.0, DROP_S / frame_time), need
-    for _ in range(DROP_PASSES):
-        out = gaussian_filter1d(np.maximum(out, need), sigma, truncate=2.0)
-    return np.maximum(out, need)
+    return smooth_up(drop, frame_time, 0.1) if drop.any() else drop
 
 
 def knee_bends(legs):

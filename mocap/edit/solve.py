@@ -373,13 +373,15 @@ def _place_feet(s):
     # the drop the held feet need anyway (the carry taken back), and more only inside the reaches' windows;
     # where only a carry holds the feet, what they need anyway fades in proportion to its hold's weight
     # (a capped weight would drop a near-straight capture's pelvis out in a frame or two, and its knees with it)
-    drop = feet_.pelvis_drop(targets, held, body, pose.positions, up, pose.frame_time, s.leg, hug=s.carry.any())
+    # inside a reach the drop grows no faster than the carry's share of its peak (the drop smoothed ahead of
+    # the carry lowered the pelvis early and bent a straight held knee 21 degrees, then straightened it: a dip)
+    drop = feet_.pelvis_drop(targets, held, body, pose.positions, up, pose.frame_time, s.leg)
     plain = drop  # (with no carry to take back, the same)
     if s.carry.any():
         uncarried = {f: t - (1.0 - weights[f])[:, None] * s.carry for f, t in targets.items()}
         plain = feet_.pelvis_drop(uncarried, held, body, pose.positions - s.carry[:, None], up, pose.frame_time, s.leg)
     s.drop = np.maximum.reduce([np.minimum(plain, feet_.MAX_DROP * s.leg * influence), plain * carried_hold,
-                                np.minimum(drop, feet_.MAX_DROP * s.leg * reach)])
+                                np.minimum(drop, drop.max(initial=0.0) * reach)])
     _translate(s, -s.drop[:, None] * up.vector)
     laid = []  # (effector, frames) of the eases laid over reaching feet
     for foot in FEET:
