@@ -330,11 +330,12 @@ def _place_feet(s):
     carried = np.flatnonzero(np.abs(s.carry).max(1) > 0)
     follow = s.lift[:, None] * up.vector + s.carry
     targets, held, weights, implied, unreached, across = {}, {}, {}, set(), {}, {}
-    influence, reach = np.zeros(n), np.zeros(n)  # how far the pelvis may be lowered: by the windows that hold the feet, eased
+    influence, reach, growing = np.zeros(n), np.zeros(n), np.zeros(n)  # how far the pelvis may be lowered: by the windows that hold the feet, eased
     carried_hold = np.zeros(n)  # (the eased windows of the feet held only while a reach carries the pelvis)
     for plan in s.reaches:
         carried_share = norms(s.carry[plan.frames]) / max(norms(s.carry[plan.frames]).max(initial=0.0), 1e-300)
         reach[plan.frames] = np.maximum(reach[plan.frames], plan.body_w * carried_share)  # (eased off with the carry)
+        growing[plan.frames] = np.maximum(growing[plan.frames], np.maximum.accumulate(carried_share))  # (in with it)
     for foot in FEET:
         j = body.effector(foot)
         target = src[:, j] + follow
@@ -373,15 +374,15 @@ def _place_feet(s):
     # the drop the held feet need anyway (the carry taken back), and more only inside the reaches' windows;
     # where only a carry holds the feet, what they need anyway fades in proportion to its hold's weight
     # (a capped weight would drop a near-straight capture's pelvis out in a frame or two, and its knees with it)
-    # inside a reach the drop grows no faster than the carry's share of its peak (the drop smoothed ahead of
-    # the carry lowered the pelvis early and bent a straight held knee 21 degrees, then straightened it: a dip)
+    # inside a reach the drop grows no faster than the carry's share of its peak so far (the drop smoothed ahead
+    # of the carry lowered the pelvis early and bent a straight held knee 21 degrees, then straightened it: a dip)
     drop = feet_.pelvis_drop(targets, held, body, pose.positions, up, pose.frame_time, s.leg)
     plain = drop  # (with no carry to take back, the same)
     if s.carry.any():
         uncarried = {f: t - (1.0 - weights[f])[:, None] * s.carry for f, t in targets.items()}
         plain = feet_.pelvis_drop(uncarried, held, body, pose.positions - s.carry[:, None], up, pose.frame_time, s.leg)
     s.drop = np.maximum.reduce([np.minimum(plain, feet_.MAX_DROP * s.leg * influence), plain * carried_hold,
-                                np.minimum(drop, drop.max(initial=0.0) * reach)])
+                                np.minimum(drop, np.minimum(feet_.MAX_DROP * s.leg * reach, drop.max(initial=0.0) * growing))])
     _translate(s, -s.drop[:, None] * up.vector)
     laid = []  # (effector, frames) of the eases laid over reaching feet
     for foot in FEET:
