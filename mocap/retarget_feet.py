@@ -9,15 +9,21 @@ Per foot and frame, from the target's hip and the source's hip, ankle and toe:
 
 ``H`` alone keeps the source's leg (a straight knee stays straight) but slides the foot by ``e``
 as the pelvis turns; ``g`` alone keeps the source's slide but may lie out of the leg's reach.
-The goal is ``g + F(e)``, ``F`` holding ``e`` at its mean over each of the source's contacts and
-blending it in and out over ``BLEND_S`` (the source's own slide kept, the hips' share of it
-taken out), then moved along the up axis onto the sphere about the hip of radius ``|H - hip|``
-(the source's extension). Where the source's toe holds its foot (down, and slower than the
+The goal is ``g + F(e)``, ``F`` holding ``e`` at its mean over each of the source's contacts (the
+source's own slide kept, the hips' share of it taken out) and passing linearly from one contact's
+mean to the next's between them (before the first and after the last, that one's), then moved
+along the up axis onto the sphere about the hip of radius ``|H - hip|`` (the source's extension).
+Between contacts the foot so keeps the source's path too, not ``H``'s: were ``F(e)`` eased back
+to ``e`` there, a frame one way of a round trip finds in contact and the other not would be off
+by ``e``'s change from its contact's mean (the hips' difference turning with the pelvis, 0.04 leg
+within one of CMU-max's contacts on PyMO's skeleton); held throughout, it is off only as much as
+the means over the two ways' contacts differ. Where the source's toe holds its foot (down, and slower than the
 heel), the same is done from the toe (``H`` plus the target's own foot), so that the foot rolls
 about its toe.
 
 ``F`` is linear and, on the way back, ``e`` is exactly ``-e / k`` (the same hips seen from the
-other side), so a round trip brings the feet home wherever the contacts found agree.
+other side), so a round trip brings the feet home where the contacts found agree, and near it
+where they differ by a few frames.
 
 Each knee keeps the side of the hip-to-ankle line it bends to before planting (``knee_poles``):
 a capture's knee bends off the hinge axis the edit's leg solver bends it about, and a nearly
@@ -31,7 +37,7 @@ from scipy.ndimage import gaussian_filter1d
 from mocap.arrays import norms, unit
 from mocap.edit.contacts import point_contacts, spans
 from mocap.edit.feet import leg_length, toe_joint
-from mocap.edit.tasks import BLEND_S, smoothstep
+from mocap.edit.tasks import BLEND_S
 
 STRAIGHT = 1e-3  # of the leg: a knee this near the line from its hip to its ankle is straight
 
@@ -47,28 +53,16 @@ def _leg(body, rest, side):
     return float(np.linalg.norm(np.diff(rest[body.path(f"{side}_hip", f"{side}_ankle")], axis=0), axis=1).sum())
 
 
-def _held(e, runs, weight):
+def _held(e, runs):
     """``e`` (F, 3) at its mean over each run ``runs`` (K, 2) of frames ``[a, b)``, from one
-    run's mean to the next's linearly between them, by ``weight`` (F,) (1 in the runs)."""
+    run's mean to the next's linearly between them, the first's before it and the last's after
+    it (``e`` itself where there is no run)."""
     if not len(runs):
         return e
     frames = np.arange(len(e))
     knots = (runs - [0, 1]).ravel()
     means = np.repeat([e[a:b].mean(0) for a, b in runs], 2, axis=0)
-    held = np.stack([np.interp(frames, knots, means[:, i]) for i in range(3)], axis=1)
-    return e + weight[:, None] * (held - e)
-
-
-def _weight(runs, n, blend, start):
-    """(F,) 1 in the runs ``runs`` (K, 2), easing to 0 over ``blend`` frames either side (0
-    before ``start``)."""
-    frames = np.arange(n)
-    gap = np.full(n, np.inf)
-    for a, b in runs:
-        gap = np.minimum(gap, np.maximum(np.maximum(a - frames, frames - (b - 1)), 0))
-    w = smoothstep(np.clip(1.0 - gap / (blend + 1), 0.0, 1.0))
-    w[:start] = 0.0
-    return w
+    return np.stack([np.interp(frames, knots, means[:, i]) for i in range(3)], axis=1)
 
 
 def _toe_share(src, joints, up, frame_time, leg, blend):
@@ -103,7 +97,6 @@ def planted_goals(now, src, src_body, dst_body, rests, place, feet, contacts, st
     (target, source) rest poses (J, 3); place: maps source positions (F, 3) as the pelvis's path
     was mapped; contacts: ``{foot: (F,) bool}`` the source's; start: the first frame of motion
     (frames before it, a reference pose, keep the target's own pose)."""
-    n = len(now)
     blend = max(1, round(BLEND_S / frame_time))
     src_leg = leg_length(src_body, src)
     out = {}
@@ -115,12 +108,11 @@ def planted_goals(now, src, src_body, dst_body, rests, place, feet, contacts, st
         down = contacts[foot].copy()
         down[:start] = False
         runs = spans(down)
-        weight = _weight(runs, n, blend, start)
         reach = hip + k * (src[:, ankle_s] - hip_s)  # H
-        goal = place(src[:, ankle_s]) + _held(reach - place(src[:, ankle_s]), runs, weight)
+        goal = place(src[:, ankle_s]) + _held(reach - place(src[:, ankle_s]), runs)
         if toe_s != ankle_s:
             own = now[:, toe] - now[:, ankle]  # the target's foot, ankle to toe, as the source's turns it
-            by_toe = place(src[:, toe_s]) + _held(reach + own - place(src[:, toe_s]), runs, weight) - own
+            by_toe = place(src[:, toe_s]) + _held(reach + own - place(src[:, toe_s]), runs) - own
             share = _toe_share(src, (ankle_s, toe_s), up, frame_time, src_leg, blend)[:, None]
             goal = (1.0 - share) * goal + share * by_toe
         d = goal - hip

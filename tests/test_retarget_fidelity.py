@@ -196,6 +196,28 @@ def test_a_spine_leaning_past_the_targets_reach_comes_home(plant, tmp_path):
     assert np.median(off) < 0.01 and 1.0 < off.max() < 10.0
 
 
+JUMP = SHARED / "xia-cmuskel_neutral_16_jump.bvh"
+
+
+@pytest.mark.skipif(not JUMP.exists(), reason="needs Xia's jump of ../shared")
+@pytest.mark.parametrize("name", [pytest.param("bandai", marks=needs_bandai), "pymo"])
+def test_a_planted_jump_comes_home(name, tmp_path):
+    """Xia's jump lands 3-4 frames later on PyMO's skeleton as the way back finds it (its toe
+    sits higher) than as the source's contacts have it. The hips' difference was held over the
+    contacts and eased back in between, so those frames came back 1.7 % of the height off
+    (1.5 degrees); held throughout, passing from one contact's mean to the next's, every shared
+    joint comes home within 1 % and 2 degrees."""
+    _assert_comes_home(load_quiet(JUMP), name, True, tmp_path)
+
+
+@pytest.mark.xfail(strict=True, reason="CMU-max's walking toe hovers at the contact height over the floor its kneel sets; "
+                                       "on PyMO's skeleton (its toe 0.02 leg higher) the way back finds the contact "
+                                       "(455, 503) as (487, 499): 2.9 % at the left toe (3.3 % before the hold was kept "
+                                       "between contacts)")
+def test_cmu_max_planted_comes_home_through_pymo(tmp_path):
+    _assert_comes_home(_target("cmu-max"), "pymo", True, tmp_path)
+
+
 BENT = [pytest.param(DATA / "cmu-max_131_01_mj-start-walk-stop.bvh", id="cmu-max"),
         pytest.param(SHARED / "deepmotionediting_cmuskel_example.bvh", id="deep-motion-editing",
                      marks=pytest.mark.skipif(not (SHARED / "deepmotionediting_cmuskel_example.bvh").exists(),
