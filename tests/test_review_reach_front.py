@@ -3,8 +3,10 @@
 arm does this with the elbow part-bent; the edit instead folds the elbow past its 160-degree
 limit and left the hand far off the target through the hold (the joint-limit pass did it, issue 24's
 elbow fix: an elbow folding past its limit now opens the hand out from the shoulder, and the
-swivel about the shoulder-wrist line may swing the elbow out and up). Measured on the written
-file by ``tests/motion_measures.py``'s own FK."""
+swivel about the shoulder-wrist line may swing the elbow out and up). Overhead, the walk carries
+the shoulder on under and past the goal until no swivel keeps the shoulder's cone: the trunk
+leans back to it (``mocap.edit.reach.cone_lean``). Measured on the written file by
+``tests/motion_measures.py``'s own FK."""
 
 import numpy as np
 import pytest
@@ -20,14 +22,7 @@ CASES = {"cmu-forward-30": (sample_path(), 30.0, 0.0), "cmu-overhead": (sample_p
          "pymo-out-60": (DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", 60.0, 90.0)}  # clip, elevation, azimuth from forward
 
 
-OVERHEAD_OPEN = pytest.mark.xfail(strict=True, reason="issue 24: as the walk carries the shoulder past the overhead goal no "
-                                   "swivel keeps the shoulder's cone; the pull-back misses the hold (elbow within 160 now)")
-
-
-OPEN = {"cmu-overhead": OVERHEAD_OPEN}
-
-
-@pytest.mark.parametrize("case", [pytest.param(c, marks=OPEN[c]) if c in OPEN else c for c in CASES])
+@pytest.mark.parametrize("case", CASES)
 def test_a_reachable_target_in_front_or_above_is_reached_with_the_elbow_within_its_limit(case, tmp_path):
     path, elevation, azimuth = CASES[case]
     src = mm.Clip(load_quiet(path))

@@ -19,10 +19,12 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from mocap.arrays import norms, unit
+from mocap.edit.limb import restarts
 from mocap.edit.pose import consecutive
+from mocap.kernels import limb as kernels
 from mocap.edit.feet import sole_rests
 from mocap.edit.speed import TRAVEL_S
-from mocap.edit.tasks import FEET, HANDS, STRATEGIES, ease_frames, linear, smoothstep, window_weights
+from mocap.edit.tasks import FEET, HANDS, STRATEGIES, ease_frames, linear, smooth_up, smoothstep, window_weights
 from mocap.rotations import cross, quat_conj, quat_mul, rotate_about
 
 ARM_REACH = 0.95  # of the arm's length: where the trunk and pelvis put a shoulder for a far target
@@ -35,6 +37,8 @@ CLEARANCE = 0.05  # of the leg's length: how far over an obstacle's edge a waypo
 PATH_SAMPLES = 32  # points a curve through waypoints is sampled at, per piece
 PATH_TENSION = 0.5  # of a Catmull-Rom spline's tangents at the waypoints: how widely the curve rounds each corner
 SMOOTH_S = 0.1  # seconds: how the trunk's and the pelvis's share is smoothed over frames
+CONE_LEANS = np.radians(np.arange(0.0, 30.1, 2.5))  # leans tried, smallest first, where the shoulder's cone is the limit
+CONE_SWIVELS = np.radians(np.arange(0.0, 360.0, 5.0))  # the elbow's places about the shoulder-target line tried for each
 
 
 class ReachPlan(NamedTuple):
@@ -372,16 +376,71 @@ def held_carry(ahead, reach, up):
     return x * reach if out.success and (((c - x) ** 2).sum(1) <= 1.0 + 1e-6).all() and x @ up <= 1e-6 else None
 
 
-def trunk_lean(plans, body, positions, frame_time):
+def cone_lean(plan, body, anatomy, positions, rotations, frame_time):
+    """(N, 3) the lean (as ``lean_towards``'s, towards the target) that lets a hand's upper arm
+    point within its shoulder's cone (``anatomy``: ``mocap.anatomy.Anatomy``) at the hand's
+    blended targets over the plan's window, with the elbow bent as the target's distance has it
+    and swung anywhere about the shoulder-target line: the smallest of ``CONE_LEANS`` that does
+    (the largest where none does), smoothed and ramped (``MAX_LEAN`` over the shorter ease at
+    most, none beyond the window); none where the pose now admits the targets or its own arm
+    breaks the cone, nor for a goal beyond the arm while held or one with waypoints. A body
+    walking past a goal above it leans back to it: the chest carries the cone (its back half
+    stops short of overhead) and the lean brings the shoulder under the goal. positions,
+    rotations: (F, J, 3), (F, J, 4) the clip's world pose."""
+    spine, n = spine_of(body), plan.frames.size
+    at = consecutive(plan.frames)
+    p, r = positions[at], rotations[at]
+    shoulder, elbow, wrist = body.path(*body.limb(plan.task.effector))
+    upper, lower = norms(p[0, [elbow, wrist]] - p[0, [shoulder, elbow]])
+    if not spine.size or len(plan.via) or (norms(plan.goal - p[:, shoulder]) > upper + lower)[plan.w >= 1.0].any():
+        return np.zeros((n, 3))  # (a goal out of reach is the reach lean's, and its arm goes round: ``arc_targets``)
+    pivot, target, chest = p[:, spine[0]], plan.targets(p[:, plan.joint]), r[:, body.joint("chest")]
+    axis = unit(cross(p[:, shoulder] - pivot, target - pivot))
+    role = f"{plan.task.effector.split('_')[0]}_shoulder"
+    columns = np.full(body.skeleton.n_joints, 2)
+    columns[[shoulder, elbow]] = (0, 1)  # (the chest's rotation in column 2: it carries the cone's frame)
+    own = anatomy.broken(p, r, (role,))[role]  # (where the arm as it is breaks the cone, the capture's limit is not the edit's)
+    need, rows = np.where(own, 0.0, CONE_LEANS[-1]), np.flatnonzero(~own)
+    for lean in CONE_LEANS:  # (each on the rows no smaller lean lets in)
+        moved = pivot[rows] + rotate_about(p[rows, shoulder] - pivot[rows], axis[rows], np.full(rows.size, lean))
+        turn = np.concatenate([np.full((rows.size, 1), np.cos(0.5 * lean)), axis[rows] * np.sin(0.5 * lean)], axis=1)
+        way = target[rows] - moved
+        dist = norms(way)
+        line = way / np.maximum(dist, 1e-300)[:, None]
+        cos = (upper * upper + dist * dist - lower * lower) / np.maximum(2.0 * upper * dist, 1e-300)
+        bend = np.arccos(np.clip(cos, -1.0, 1.0))[None, :, None]  # (the upper arm's angle from the line)
+        side = unit(cross(line, np.eye(3)[np.argmin(np.abs(line), axis=1)]))  # (a direction across the line)
+        around = np.cos(CONE_SWIVELS)[:, None, None] * side + np.sin(CONE_SWIVELS)[:, None, None] * cross(line, side)
+        elbows = (moved + upper * (np.cos(bend) * line + np.sin(bend) * around)).reshape(-1, 3)  # (S * rows, 3)
+        base = np.tile(moved, (CONE_SWIVELS.size, 1))
+        chest_turned = np.tile(quat_mul(turn, chest[rows]), (CONE_SWIVELS.size, 1))
+        broken = anatomy.broken(np.stack([base, elbows, base], axis=1), np.repeat(chest_turned[:, None], 3, axis=1), (role,),
+                                columns)[role].reshape(CONE_SWIVELS.size, rows.size)
+        fits = ~broken.all(0)
+        need[rows[fits]] = lean
+        rows = rows[~fits]
+        if not rows.size:
+            break
+    if not need.any():
+        return np.zeros((n, 3))
+    out = np.empty(n)  # (rising ahead of the need and back after it within the window, a whole lean over the shorter ease)
+    kernels.ramped(out, smooth_up(need, frame_time), restarts(plan.frames), MAX_LEAN / max(min(ease_frames(plan.task, frame_time)), 1))
+    return axis * out[:, None]
+
+
+def trunk_lean(plans, body, positions, frame_time, cone=None):
     """``lean(lateness)``: (L, F, 3) rotation vectors the trunk leans by (world axes, about its lowest
     spine joint) for hands whose goals lie beyond the arm from where the shoulder now is, timed by
     the arm's shortfall (``lean_share``, each of ``lateness`` (L,)): the arm leads, the trunk adds what it
     falls short by (the hand's blended target beyond its reach by ``LEAN_ONSET``) and comes back
     as the arm does. For a goal the arm still cannot reach once leaned, the body goes with the
-    arm from the start (over the whole ease, as the pelvis's carry). None where no goal needs a lean."""
+    arm from the start (over the whole ease, as the pelvis's carry). A goal within reach that the
+    shoulder's cone does not admit leans the trunk as its blended targets need (``cone_lean``;
+    ``cone``: ``(anatomy, rotations)`` (F, J, 4), None: not looked at). None where no goal needs a lean."""
     plans = _hands(plans, body, ("auto", "trunk"))
     leans = [_smooth(_hand_leans(plan, body, positions), frame_time) for plan in plans]
-    if not any(lean.any() for lean in leans):
+    cones = [cone_lean(plan, body, cone[0], positions, cone[1], frame_time) for plan in plans] if cone is not None else []
+    if not any(lean.any() for lean in leans + cones):
         return None  # (no hand's goal needs the trunk: no lean, however late)
     shares, late = [], []
     for plan, lean in zip(plans, leans):
@@ -390,9 +449,10 @@ def trunk_lean(plans, body, positions, frame_time):
         late.append((norms(plan.goal - _leaned_shoulder(plan, body, p, lean)) <= arm_length(body, plan.task.effector, p))[held].all())
         ramp = window_weights(len(positions), plan.task.start, plan.task.stop, *ease_frames(plan.task, frame_time), linear)
         shares.append(lean_share(ramp[plan.frames], norms(_hand_leans(plan, body, positions, True)) > LEAN_ONSET))
+    coned = _blend(len(positions), plans, cones, [np.ones(p.frames.size) for p in plans]) if cones else 0.0  # (timed by the targets)
 
     def lean(lateness):
-        return _blend(len(positions), plans, leans, [share(lateness if ok else 0.0 * lateness) for share, ok in zip(shares, late)])
+        return coned + _blend(len(positions), plans, leans, [share(lateness if ok else 0.0 * lateness) for share, ok in zip(shares, late)])
     return lean
 
 
