@@ -26,7 +26,8 @@ CASES = {"cmu-forward-30": (sample_path(), 30.0, 0.0), "cmu-overhead": (sample_p
 def test_a_reachable_target_in_front_or_above_is_reached_with_the_elbow_within_its_limit(case, tmp_path):
     path, elevation, azimuth = CASES[case]
     src = mm.Clip(load_quiet(path))
-    start, stop, _ = ns.window(src, 1.0)
+    w = ns.window(src, 1.0)
+    start, stop, _ = w
     mid = (start + stop) // 2
     forward, left = (v[mid] for v in ns.body_axes(src))
     wrist = src.table["left"]["wrist"]
@@ -37,7 +38,8 @@ def test_a_reachable_target_in_front_or_above_is_reached_with_the_elbow_within_i
     goal = src.positions[mid, shoulder] + 0.8 * arm * (np.cos(e) * (np.cos(a) * forward + np.sin(a) * left) + np.sin(e) * ns._up(src))
     edited, _ = edit(src.motion, [Reach("left_hand", tuple(goal), start, stop)])
     mocap.save(edited, tmp_path / "out.bvh")
-    P = mm.Clip(load_quiet(tmp_path / "out.bvh"), ref=src).positions
+    out = mm.Clip(load_quiet(tmp_path / "out.bvh"), ref=src)
+    P = out.positions
     third = (stop - start) // 3
     held = slice(start + third, stop - third)
     miss = np.linalg.norm(P[held, wrist] - goal, axis=1).max() / arm
@@ -45,6 +47,8 @@ def test_a_reachable_target_in_front_or_above_is_reached_with_the_elbow_within_i
     cos = np.einsum("fi,fi->f", upper, lower) / np.linalg.norm(upper, axis=1) / np.linalg.norm(lower, axis=1)
     bend = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max()
     assert miss <= 0.02 and bend <= 160.0, (miss, bend)
+    failed = {k: b["text"] for k, b in mm.acceptance(src, out, reach=ns._default_reach(src, w)).items() if not b["ok"]}
+    assert not failed, failed  # (and the other bars: joint speeds, hinges, knee dips, the trunk ...)
 
 
 @pytest.mark.xfail(strict=True, reason="review 14: with eases 0 the hand's eases are lengthened but the trunk lean is cut in")

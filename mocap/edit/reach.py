@@ -425,7 +425,7 @@ def cone_lean(plan, body, anatomy, positions, rotations, frame_time):
         return np.zeros((n, 3))
     out = np.empty(n)  # (rising ahead of the need and back after it within the window, a whole lean over the shorter ease)
     kernels.ramped(out, smooth_up(need, frame_time), restarts(plan.frames), MAX_LEAN / max(min(ease_frames(plan.task, frame_time)), 1))
-    return axis * out[:, None]
+    return unit(_smooth(axis * out[:, None], frame_time)) * out[:, None]  # (the axis weighted by the lean: no flip where it is slight)
 
 
 def trunk_lean(plans, body, positions, frame_time, cone=None):
