@@ -38,7 +38,7 @@ PATH_SAMPLES = 32  # points a curve through waypoints is sampled at, per piece
 PATH_TENSION = 0.5  # of a Catmull-Rom spline's tangents at the waypoints: how widely the curve rounds each corner
 SMOOTH_S = 0.1  # seconds: how the trunk's and the pelvis's share is smoothed over frames
 CONE_LEANS = np.radians(np.arange(0.0, 30.1, 2.5))  # leans tried, smallest first, where the shoulder's cone is the limit
-CONE_SWIVELS = np.radians(np.arange(0.0, 360.0, 5.0))  # the elbow's places about the shoulder-target line tried for each
+CONE_SWIVELS = np.radians(np.arange(0.0, 360.0, 10.0))  # the elbow's places about the shoulder-target line tried for each
 
 
 class ReachPlan(NamedTuple):
