@@ -382,7 +382,7 @@ def cone_lean(plan, body, anatomy, positions, rotations, frame_time):
     blended targets over the plan's window, with the elbow bent as the target's distance has it
     and swung anywhere about the shoulder-target line: the smallest of ``CONE_LEANS`` that does
     (the largest where none does), smoothed and ramped (``MAX_LEAN`` over the shorter ease at
-    most, none beyond the window); none where the pose now admits the targets or its own arm
+    most, none beyond the window), its axis smoothed as it leans; none where the pose now admits the targets or its own arm
     breaks the cone, nor for a goal beyond the arm while held or one with waypoints. A body
     walking past a goal above it leans back to it: the chest carries the cone (its back half
     stops short of overhead) and the lean brings the shoulder under the goal. positions,
@@ -428,18 +428,19 @@ def cone_lean(plan, body, anatomy, positions, rotations, frame_time):
     return unit(_smooth(axis * out[:, None], frame_time)) * out[:, None]  # (the axis weighted by the lean: no flip where it is slight)
 
 
-def trunk_lean(plans, body, positions, frame_time, cone=None):
+def trunk_lean(plans, body, anatomy, positions, rotations, frame_time):
     """``lean(lateness)``: (L, F, 3) rotation vectors the trunk leans by (world axes, about its lowest
     spine joint) for hands whose goals lie beyond the arm from where the shoulder now is, timed by
     the arm's shortfall (``lean_share``, each of ``lateness`` (L,)): the arm leads, the trunk adds what it
     falls short by (the hand's blended target beyond its reach by ``LEAN_ONSET``) and comes back
     as the arm does. For a goal the arm still cannot reach once leaned, the body goes with the
     arm from the start (over the whole ease, as the pelvis's carry). A goal within reach that the
-    shoulder's cone does not admit leans the trunk as its blended targets need (``cone_lean``;
-    ``cone``: ``(anatomy, rotations)`` (F, J, 4), None: not looked at). None where no goal needs a lean."""
+    shoulder's cone does not admit leans the trunk as its blended targets need (``cone_lean``: the
+    ``anatomy``'s cone; ``rotations`` (F, J, 4) the world rotations with ``positions`` (F, J, 3)).
+    None where no goal needs a lean."""
     plans = _hands(plans, body, ("auto", "trunk"))
     leans = [_smooth(_hand_leans(plan, body, positions), frame_time) for plan in plans]
-    cones = [cone_lean(plan, body, cone[0], positions, cone[1], frame_time) for plan in plans] if cone is not None else []
+    cones = [cone_lean(plan, body, anatomy, positions, rotations, frame_time) for plan in plans]
     if not any(lean.any() for lean in leans + cones):
         return None  # (no hand's goal needs the trunk: no lean, however late)
     shares, late = [], []
@@ -449,7 +450,7 @@ def trunk_lean(plans, body, positions, frame_time, cone=None):
         late.append((norms(plan.goal - _leaned_shoulder(plan, body, p, lean)) <= arm_length(body, plan.task.effector, p))[held].all())
         ramp = window_weights(len(positions), plan.task.start, plan.task.stop, *ease_frames(plan.task, frame_time), linear)
         shares.append(lean_share(ramp[plan.frames], norms(_hand_leans(plan, body, positions, True)) > LEAN_ONSET))
-    coned = _blend(len(positions), plans, cones, [np.ones(p.frames.size) for p in plans]) if cones else 0.0  # (timed by the targets)
+    coned = _blend(len(positions), plans, cones, [np.ones(p.frames.size) for p in plans])  # (timed by the targets already)
 
     def lean(lateness):
         return coned + _blend(len(positions), plans, leans, [share(lateness if ok else 0.0 * lateness) for share, ok in zip(shares, late)])

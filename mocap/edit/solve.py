@@ -827,7 +827,7 @@ def _lean_trunk(s, latenesses=LEAN_LATENESS):
     hands = [p for p in s.reaches if p.task.effector in HANDS]
     if not spine.size or not hands:
         return 0.0
-    lean_of = trunk_lean(hands, body, pose.positions, ft, (s.anatomy, pose.rotations))
+    lean_of = trunk_lean(hands, body, s.anatomy, pose.positions, pose.rotations, ft)
     if lean_of is None:
         s.lean = np.zeros((pose.n_frames, 3))
         return 0.0
