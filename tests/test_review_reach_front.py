@@ -3,8 +3,10 @@
 arm does this with the elbow part-bent; the edit instead folds the elbow past its 160-degree
 limit and left the hand far off the target through the hold (the joint-limit pass did it, issue 24's
 elbow fix: an elbow folding past its limit now opens the hand out from the shoulder, and the
-swivel about the shoulder-wrist line may swing the elbow out and up). Measured on the written
-file by ``tests/motion_measures.py``'s own FK."""
+swivel about the shoulder-wrist line may swing the elbow out and up). Overhead, the walk carries
+the shoulder on under and past the goal until no swivel keeps the shoulder's cone: the trunk
+leans back to it (``mocap.edit.reach.cone_lean``). Measured on the written file by
+``tests/motion_measures.py``'s own FK."""
 
 import numpy as np
 import pytest
@@ -20,18 +22,12 @@ CASES = {"cmu-forward-30": (sample_path(), 30.0, 0.0), "cmu-overhead": (sample_p
          "pymo-out-60": (DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", 60.0, 90.0)}  # clip, elevation, azimuth from forward
 
 
-OVERHEAD_OPEN = pytest.mark.xfail(strict=True, reason="issue 24: as the walk carries the shoulder past the overhead goal no "
-                                   "swivel keeps the shoulder's cone; the pull-back misses the hold (elbow within 160 now)")
-
-
-OPEN = {"cmu-overhead": OVERHEAD_OPEN}
-
-
-@pytest.mark.parametrize("case", [pytest.param(c, marks=OPEN[c]) if c in OPEN else c for c in CASES])
+@pytest.mark.parametrize("case", CASES)
 def test_a_reachable_target_in_front_or_above_is_reached_with_the_elbow_within_its_limit(case, tmp_path):
     path, elevation, azimuth = CASES[case]
     src = mm.Clip(load_quiet(path))
-    start, stop, _ = ns.window(src, 1.0)
+    w = ns.window(src, 1.0)
+    start, stop, _ = w
     mid = (start + stop) // 2
     forward, left = (v[mid] for v in ns.body_axes(src))
     wrist = src.table["left"]["wrist"]
@@ -42,7 +38,8 @@ def test_a_reachable_target_in_front_or_above_is_reached_with_the_elbow_within_i
     goal = src.positions[mid, shoulder] + 0.8 * arm * (np.cos(e) * (np.cos(a) * forward + np.sin(a) * left) + np.sin(e) * ns._up(src))
     edited, _ = edit(src.motion, [Reach("left_hand", tuple(goal), start, stop)])
     mocap.save(edited, tmp_path / "out.bvh")
-    P = mm.Clip(load_quiet(tmp_path / "out.bvh"), ref=src).positions
+    out = mm.Clip(load_quiet(tmp_path / "out.bvh"), ref=src)
+    P = out.positions
     third = (stop - start) // 3
     held = slice(start + third, stop - third)
     miss = np.linalg.norm(P[held, wrist] - goal, axis=1).max() / arm
@@ -50,6 +47,8 @@ def test_a_reachable_target_in_front_or_above_is_reached_with_the_elbow_within_i
     cos = np.einsum("fi,fi->f", upper, lower) / np.linalg.norm(upper, axis=1) / np.linalg.norm(lower, axis=1)
     bend = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max()
     assert miss <= 0.02 and bend <= 160.0, (miss, bend)
+    failed = {k: b["text"] for k, b in mm.acceptance(src, out, reach=ns._default_reach(src, w)).items() if not b["ok"]}
+    assert not failed, failed  # (and the issue's other bars: joint speeds, hinges, knee dips, the trunk ...)
 
 
 @pytest.mark.xfail(strict=True, reason="review 14: with eases 0 the hand's eases are lengthened but the trunk lean is cut in")
