@@ -30,6 +30,7 @@ MAX_LEAN = np.radians(30.0)  # the most the trunk leans about its lowest spine j
 LEAN_ONSET = np.radians(0.1)  # the least lean a hand's blended target must need for the trunk's to set in
 MAX_ROOT_SHIFT = 0.3  # of the leg's length: how far a reach may carry the pelvis (the feet stay) ...
 UNREACHED_SHIFT = 0.1  # ... and how far where even that leaves the goal out of reach
+HELD_SLACK = 1e-6  # reaches (squared, and along up): how far outside its balls and the ground's plane a held carry may end
 FIT_STEPS = 8  # halvings that find how much of a carry keeps the pelvis's travel within its bounds (to 1/256)
 CLEARANCE = 0.05  # of the leg's length: how far over an obstacle's edge a waypoint goes
 PATH_SAMPLES = 32  # points a curve through waypoints is sampled at, per piece
@@ -356,20 +357,43 @@ def _shortfall(ahead, reach, up):
 def held_carry(ahead, reach, up):
     """(3,) the shortest shift, never along ``up`` (3,), that brings every point ``ahead`` (H, 3)
     within ``reach`` of it: the farthest point's own least shift where that does, else
-    scipy's SLSQP on the intersection of those balls; None where none does."""
+    scipy's SLSQP on the intersection of those balls; None where none does (``HELD_SLACK``; at once
+    where ``_beyond`` shows it)."""
     from scipy.optimize import minimize
 
     c = ahead / reach  # (in reaches: the balls' radius is 1)
     worst = _shortfall(c[np.argmax(norms(c))][None], 1.0, up)[0]
     if (((c - worst) ** 2).sum(1) <= 1.0 + 1e-9).all():
         return worst * reach
+    if _beyond(c, up):
+        return None
     cons = [{"type": "ineq", "fun": lambda x: 1.0 - ((c - x) ** 2).sum(1), "jac": lambda x: 2.0 * (c - x)},
             {"type": "ineq", "fun": lambda x: np.array([-(x @ up)]), "jac": lambda x: -up[None]}]
     x0 = c.mean(0)
     x0 -= max(float(x0 @ up), 0.0) * up
     out = minimize(lambda x: x @ x, x0, jac=lambda x: 2.0 * x, constraints=cons, method="SLSQP")
     x = out.x
-    return x * reach if out.success and (((c - x) ** 2).sum(1) <= 1.0 + 1e-6).all() and x @ up <= 1e-6 else None
+    return x * reach if out.success and (((c - x) ** 2).sum(1) <= 1.0 + HELD_SLACK).all() and x @ up <= HELD_SLACK else None
+
+
+def _beyond(c, up):
+    """Whether no shift x with x . up <= ``HELD_SLACK`` comes within 1 + ``HELD_SLACK`` (squared)
+    of every point ``c`` (H, 3), shown by two of them (the highest, each paired with itself and
+    then along a walk to the farthest point): for any such x, the mean square distance to a pair
+    is the pair's spread plus the square distance to its midpoint m, itself at least m . up -
+    ``HELD_SLACK`` (a goal too high, or held frames too far apart, for any carry; SLSQP took up to
+    15 ms to fail on them)."""
+    i = int(np.argmax(c @ up))
+    pairs = [(i, i)]
+    for _ in range(3):
+        j = int(np.argmax(((c - c[i]) ** 2).sum(1)))
+        pairs.append((i, j))
+        i = j
+    for a, b in pairs:
+        m, spread = 0.5 * (c[a] + c[b]), 0.25 * ((c[a] - c[b]) ** 2).sum()
+        if spread + max(m @ up - HELD_SLACK, 0.0) ** 2 > 1.0 + 2.0 * HELD_SLACK:  # (past it by HELD_SLACK: rounding)
+            return True
+    return False
 
 
 def trunk_lean(plans, body, positions, frame_time):
