@@ -37,13 +37,31 @@ def bent_back(source, edited, limbs, hinges, frames):
     """(N, L) bool: where each of L limbs (L, 3: upper, middle and end joints) bends backwards at
     ``frames`` (N,) of the ``edited`` pose, against its hinge axis ``hinges`` (L, 3) in the upper
     joint's frame (``hinge_axis``), by more than ``BENT`` and further back than the ``source``
-    pose there. source, edited: ``(positions (F, J, 3), world rotations (F, J, 4))``."""
+    pose there (``backwards`` of their ``bends``). source, edited: ``(positions (F, J, 3), world
+    rotations (F, J, 4))``."""
+    scale = bone_scale(source[0][0], limbs)
+    return backwards(bends(edited, limbs, hinges, frames, scale), bends(source, limbs, hinges, frames, scale))
+
+
+def bone_scale(rest, limbs):
+    """(L,) the product of each limb's two bones' lengths in the positions ``rest`` (J, 3) (the
+    bones are rigid)."""
     a, b, c = limbs.T
-    rest = source[0][0]
-    scale = np.maximum(norms(rest[b] - rest[a]) * norms(rest[c] - rest[b]), 1e-300)  # the bones are rigid
-    captured, bent = np.empty((frames.size, len(limbs))), np.empty((frames.size, len(limbs)))  # the bends' sines, signed
-    for out, (p, r) in ((captured, source), (bent, edited)):
-        kernels.bend_sines(out, p, r, frames, limbs, hinges, scale)
+    return np.maximum(norms(rest[b] - rest[a]) * norms(rest[c] - rest[b]), 1e-300)
+
+
+def bends(pose, limbs, hinges, frames, scale):
+    """(N, L) the sines of L limbs' bends at ``frames`` (N,) of ``pose`` ``(positions (F, J, 3),
+    world rotations (F, J, 4))``, signed against their hinge axes ``hinges`` (L, 3), ``scale``
+    (L,) their ``bone_scale`` (``kernels.limb.bend_sines``)."""
+    out = np.empty((frames.size, len(limbs)))
+    kernels.bend_sines(out, pose[0], pose[1], frames, limbs, hinges, scale)
+    return out
+
+
+def backwards(bent, captured):
+    """(N, L) bool: where ``bends`` ``bent`` (N, L) bend backwards by more than ``BENT`` and
+    further back than the capture's ``captured`` (N, L)."""
     return (bent < -BENT) & (bent < captured - BENT)
 
 

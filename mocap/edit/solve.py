@@ -20,13 +20,13 @@ from mocap.chains import TOLERANCE, check_settings
 from mocap.messages import shown
 from mocap.edit import collide, feet as feet_
 from mocap.up_axis import Up, detect_up
-from mocap.edit.limb import bent_back, hinge_axis, pole_axes, soft_onset, two_bone
+from mocap.edit.limb import backwards, bends, bone_scale, hinge_axis, pole_axes, soft_onset, two_bone
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at, turn_trunk
 from mocap.edit.pose import WorkingPose, consecutive
 from mocap.edit.reach import arc_targets, arm_length, lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
 from mocap.edit.report import quality
-from mocap.edit.speed import GOVERNOR, SourceSpeeds, Travel, overspeed, turns
+from mocap.edit.speed import GOVERNOR, SourceSpeeds, Travel, over_bounds, overspeed, turns
 from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, smoothstep, window, window_weights)
 from mocap.edit.timing import timed
 from mocap.humanoid import humanoid
@@ -495,32 +495,33 @@ def _held_rows(plan):
     return held if held.size else np.array([np.argmax(plan.w)])
 
 
-def _layer(pose, plan, limb, before, held, eased, carry=1.0):
+def _layer(pose, plan, limb, before, held, eased, carried=None):
     """(E, K, 4) the local rotations of a ``limb``'s K joints at the ``eased`` (E,) rows of a
     reach's window, its correction of the capture ``before`` (N, K, 4) into the working pose at
     the ``held`` rows' edges laid over the capture in joint space, carried on at its rate there
-    (``_carried``, over ``carry`` of each ease; ``kernels.limb.eased_layer``)."""
+    for ``carried`` (N,) signed frames (one row of ``_carried``; default all of each ease;
+    ``kernels.limb.eased_layer``)."""
     layer = np.empty((eased.size, limb.size, 4))
-    kernels_limb.eased_layer(layer, before, pose.local_rot[plan.frames][:, limb], plan.w, _carried(plan.w, held, carry),
-                             eased, held[0], held[-1])
+    carried = _carried(plan.w, held)[0] if carried is None else carried
+    kernels_limb.eased_layer(layer, before, pose.local_rot[consecutive(plan.frames), limb], plan.w, carried, eased, held[0],
+                             held[-1])
     return layer
 
 
-def _carried(w, held, carry):
-    """(N,) signed frames: how far each row of a reach's window (its weights ``w`` (N,), held at
+def _carried(w, held, carries=(1.0,)):
+    """(C, N) signed frames: how far each row of a reach's window (its weights ``w`` (N,), held at
     the ``held`` rows (H,)) carries on the rate at which the correction changes at the hold's
-    nearer edge (negative before the hold). All of it next to the hold, so that the layer leaves
-    and meets the hold at the hold's own rate, whatever ``carry`` (0 to 1]: at 1 the rate run on
-    and back along the eases (with the weights, a quintic Hermite's ease into the moving hold),
-    less and less as it turns the correction further; below 1 tapered off over ``carry`` of each
-    ease (``smootherstep``'s integral), then no further."""
+    nearer edge (negative before the hold), for each of ``carries`` (C,). All of it next to the
+    hold, so that the layer leaves and meets the hold at the hold's own rate, whatever the carry
+    (0 to 1]: at 1 the rate run on and back along the eases (with the weights, a quintic
+    Hermite's ease into the moving hold), less and less as it turns the correction further; below
+    1 tapered off over that share of each ease (``smootherstep``'s integral), then no further."""
+    carries = np.asarray(carries, np.float64)[:, None]
     rows = np.arange(w.size, dtype=np.float64)
     side = np.where(rows < held[0], rows - held[0], np.maximum(rows - held[-1], 0.0))
-    if carry >= 1.0:
-        return side * (w * w * w)
-    span = carry * np.where(rows < held[0], held[0] + 1.0, w.size - held[-1])  # frames it tapers over
+    span = carries * np.where(rows < held[0], held[0] + 1.0, w.size - held[-1])  # frames it tapers over
     u = 1.0 - np.minimum(np.abs(side) / span, 1.0)
-    return np.sign(side) * span * (0.5 - u ** 4 * (u * (u - 3.0) + 2.5))
+    return np.where(carries >= 1.0, side * (w * w * w), np.sign(side) * span * (0.5 - u ** 4 * (u * (u - 3.0) + 2.5)))
 
 
 def _slower_foot(s, foot, start):
@@ -720,7 +721,7 @@ def _eased_limb(s, plan):
     and outruns a bound (a body running past the goal turns the held correction fast), it is
     carried on over less of the ease, still at the hold's rate next to it (``CARRIES``,
     ``_carried``; the least over its bound is kept); so too where it carries a straightening
-    elbow on through straight, bending it backwards (``_bent_back``: the hinge keeps its side).
+    elbow on through straight, bending it backwards (``_bends_back``: the hinge keeps its side).
     Where the blend breaks a joint limit the capture kept, the window is solved again onto where
     the hand is, within them. The report's targets in the eases are
     where the blend puts the hand."""
@@ -737,18 +738,21 @@ def _eased_limb(s, plan):
     eased = np.flatnonzero(plan.w < 1.0)
     bend = turns(pose.local_rot[plan.frames][:, limb[1]], before[:, 1])  # (N,) the elbow's turn from the capture
     folds = (bend[eased] > np.where(eased > held[0], bend[held[-1]], bend[held[0]]) + FOLD).any()  # (past the hold's edge)
-    if not folds and overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= 1.0:
+    bounds = s.speeds.bounds(limb, angle, ease)
+    if not folds and over_bounds(pose.local_rot, plan.frames, limb, bounds, s.speeds.skip, pose.frame_time) <= 1.0:
         return  # the straight blend of targets keeps every joint within its bound, the elbow no further than held
-    at, best = plan.frames[eased], (True, np.inf, None)
-    for carry in CARRIES:  # (the layer reads the held rows only; overspeed the local rotations)
-        pose.set_rotations(at, limb, _layer(pose, plan, limb, before, held, eased, carry), refresh=False)
-        over = overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease)
-        back = _bent_back(s, name, at, limb)  # (carried on through straight, the elbow bends the wrong way)
-        best = min(best, (back, over, carry))
-        if over <= 1.0 and not back:
+    at, best, layers = plan.frames[eased], (True, np.inf, None), {}
+    back, carried = _bends_back(s, name, at), _carried(plan.w, held, CARRIES)
+    for carry, rows in zip(CARRIES, carried):  # (the layer reads the held rows only; the speeds the local rotations)
+        layers[carry] = _layer(pose, plan, limb, before, held, eased, rows)
+        pose.set_rotations(at, limb, layers[carry], refresh=False)
+        over = over_bounds(pose.local_rot, plan.frames, limb, bounds, s.speeds.skip, pose.frame_time)
+        bent = back(limb)  # (carried on through straight, the elbow bends the wrong way)
+        best = min(best, (bent, over, carry))
+        if over <= 1.0 and not bent:
             break
     if best[2] != carry:
-        pose.set_rotations(at, limb, _layer(pose, plan, limb, before, held, eased, best[2]))
+        pose.set_rotations(at, limb, layers[best[2]])
     broken = s.anatomy.broken(pose.positions[at], pose.rotations[at], limb_roles(name))
     if any((v & ~s.source_breaks[r][at]).any() for r, v in broken.items()):
         _solve_limb(s, name, plan.frames, pose.positions[plan.frames, j].copy(), ease=ease)
@@ -756,15 +760,20 @@ def _eased_limb(s, plan):
     s.targets[j][plan.frames[held]] = aimed[held]
 
 
-def _bent_back(s, name, frames, joints):
-    """Whether a hand's elbow bends backwards at ``frames`` of the working pose, its ``joints``
-    refreshed there first, where the capture does not (``mocap.edit.limb.bent_back``)."""
+def _bends_back(s, name, frames):
+    """``back(joints)``: whether a hand's elbow bends backwards at ``frames`` of the working pose,
+    its ``joints`` refreshed there first, where the capture does not (``mocap.edit.limb.bent_back``;
+    the capture's bends measured once, for every try of a carry)."""
     pose, body = s.pose, s.body
     shoulder, elbow = limb_roles(name)
     hinge = np.array([[body.joint(shoulder), body.joint(elbow), body.effector(name)]])
-    pose.refresh(frames, joints)
-    return bool(bent_back((pose.source.positions, pose.source.rotations), (pose.positions, pose.rotations), hinge,
-                          s.hinge(hinge[0])[None], np.asarray(frames, np.int64)).any())
+    axis, frames, scale = s.hinge(hinge[0])[None], np.asarray(frames, np.int64), bone_scale(pose.source.positions[0], hinge)
+    captured = bends((pose.source.positions, pose.source.rotations), hinge, axis, frames, scale)
+
+    def back(joints):
+        pose.refresh(frames, joints)
+        return bool(backwards(bends((pose.positions, pose.rotations), hinge, axis, frames, scale), captured).any())
+    return back
 
 
 def _lean_and_reach(s):

@@ -172,11 +172,17 @@ def overspeed(local, frames, joints, speeds, frame_time, angles=None, seconds=np
     """The most any of ``joints`` (K,) turns, against its bound (``SourceSpeeds.bound``, for a
     timed move of ``angles`` (K,) radians over ``seconds`` where given), over the steps into,
     inside and out of ``frames`` (N, consecutive) of the local rotations ``local`` (F, J, 4): 1
-    at the bound."""
-    a, b = max(int(frames[0]) - 1, speeds.skip), min(int(frames[-1]) + 2, len(local))
+    at the bound (``over_bounds``)."""
+    return over_bounds(local, frames, joints, speeds.bounds(joints, 0.0 if angles is None else angles, seconds), speeds.skip,
+                       frame_time)
+
+
+def over_bounds(local, frames, joints, bounds, skip, frame_time):
+    """``overspeed`` against ``bounds`` (K,) rad/s given (the steps out of a reference pose,
+    ``skip`` frames, left out)."""
+    a, b = max(int(frames[0]) - 1, skip), min(int(frames[-1]) + 2, len(local))
     q = local[a:b][:, joints]
     if len(q) < 2:
         return 0.0
     speed = turns(q[1:], q[:-1]).max(0) / frame_time
-    ratios = speed / speeds.bounds(joints, 0.0 if angles is None else angles, seconds)
-    return float(max(ratios.tolist()))  # (Python's max: NaN as the per-joint loop had it)
+    return float(max((speed / bounds).tolist()))  # (Python's max: NaN as the per-joint loop had it)
