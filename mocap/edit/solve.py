@@ -48,7 +48,7 @@ ROBUST_PERCENTILE = 99.5  # of a joint's speeds in the source: its robust peak (
 CARRIES = (1.0, 0.5, 0.35, 0.25, 0.18, 0.1)  # shares of its eases over which an eased hand's correction carries its rate at the hold's
 # edge on, tapering it off, tried in turn
 HELD_MISS = 0.02  # arm lengths: a held hand this far beyond its tolerance of a goal it reaches misses it (to a viewer)
-POSE_STATE = ("positions", "rotations", "local_rot", "rot_changed", "translations", "pos_changed")  # the working pose's arrays
+POSE_STATE = ("positions", "rotations", "local_rot", "rot_changed", "translations", "pos_changed")  # the working pose's arrays (F, ...)
 REACH_STATE = ("targets", "iterations", "limited", "governed")  # what the reaches record in an ``EditState``
 FOLD = np.radians(20.0)  # an elbow turned this much further from the capture in an ease than at the hold's edge folds
 LEG_RANGE = (1e-6, 1e9)  # leg lengths (the clip's units) between which the solver's tolerances and checks hold
@@ -782,33 +782,57 @@ def _lean_and_reach(s):
     not yet come to meet the arm in an ease, leaves the shoulder's limit for the limit pass to pull
     the hand back from, on into the hold), both again with the lean over the whole ease, kept where
     that brings the hands nearer."""
-    before = _saved(s) if any(p.task.effector in HANDS for p in s.reaches) else None  # (only hands lean the trunk)
+    before = _Saved(s) if any(p.task.effector in HANDS for p in s.reaches) else None  # (only hands lean the trunk)
     late = _lean_trunk(s)
-    _reach(s)
-    short = _held_short(s)
-    if not late or short <= HELD_MISS:
+    _reach(s, before)
+    if not late:
         return
-    leaned_late = _saved(s)
-    _restore(s, before)
+    short = _held_short(s)
+    if short <= HELD_MISS:
+        return
+    leaned_late = _Saved(s, np.flatnonzero(before.kept))
+    before.restore()
+    again = _Saved(s)
     _lean_trunk(s, (0.0,))
-    _reach(s)
+    _reach(s, again)
     if _held_short(s) >= short:
-        _restore(s, leaned_late)
+        again.restore()
+        leaned_late.restore()
 
 
-def _saved(s):
-    """Copies of what the lean and the reaches change (``_restore``)."""
-    pose = {k: getattr(s.pose, k).copy() for k in POSE_STATE}
-    return pose, {k: {j: np.copy(v) if isinstance(v, np.ndarray) else v for j, v in getattr(s, k).items()} for k in REACH_STATE}, s.lean
+class _Saved:
+    """What the lean and the reaches change, as it is now (``restore``): the working pose's rows
+    at ``frames`` (default the windows of the reaches not of feet, the only frames the lean and
+    their solves change) and at those ``keep`` is given before they change (``collide.clear_arms``'
+    re-solves), and the reaches' records."""
 
+    def __init__(self, s, frames=None):
+        feet = {s.body.effector(f) for f in FEET}
+        frames = np.concatenate([p.frames for p in s.reaches if p.joint not in feet] + [[]]).astype(np.int64) \
+            if frames is None else frames
+        self.s, self.kept, self.rows = s, np.zeros(s.pose.n_frames, bool), []
+        self.keep(frames)
+        self.records = {k: {j: np.copy(v) if isinstance(v, np.ndarray) else v for j, v in getattr(s, k).items()}
+                        for k in REACH_STATE}
+        self.lean = s.lean
 
-def _restore(s, saved):
-    """``s`` as it was when ``_saved``."""
-    pose, records, s.lean = saved
-    for k, v in pose.items():
-        getattr(s.pose, k)[...] = v
-    for k, v in records.items():
-        setattr(s, k, dict(v))
+    def keep(self, frames):
+        """Keep the pose's rows at ``frames`` not yet kept, as they are now."""
+        new = np.zeros_like(self.kept)
+        new[frames] = True
+        new = np.flatnonzero(new & ~self.kept)
+        if new.size:
+            self.kept[new] = True
+            self.rows.append((new, {k: getattr(self.s.pose, k)[new] for k in POSE_STATE}))
+
+    def restore(self):
+        """The kept rows and the records back as they were."""
+        for frames, arrays in self.rows:
+            for k, v in arrays.items():
+                getattr(self.s.pose, k)[frames] = v
+        for k, v in self.records.items():
+            setattr(self.s, k, dict(v))
+        self.s.lean = self.lean
 
 
 def _held_short(s):
@@ -867,16 +891,16 @@ def _lean_trunk(s, latenesses=LEAN_LATENESS):
     return lateness
 
 
-def _reach(s):
-    """Hands, the head and raw joints onto their blended targets (feet were placed with the
-    legs). A hand whose goal stays out of reach while held (and has no waypoints) travels around
-    its shoulder (``arc_targets``): its direction from the shoulder turns towards the goal's
-    while its distance heads for the arm's length, so the arm swings up or out as an arm does,
-    instead of folding in on a straight line and then snapping straight, and straightens only as
-    the hold begins; the report measures the hand against the arc to the goal itself. Where the
-    arc would turn the arm faster than its speed bound (``mocap.edit.speed``), it eases in and
-    out over longer (up to ``GOVERN_EASE`` of the window each), then goes only a share of the way
-    (``governed``)."""
+def _reach(s, saved=None):
+    """Hands, the head and raw joints onto their blended targets (feet were placed with the legs), the
+    frames ``collide.clear_arms`` re-solves kept in ``saved`` (a ``_Saved``) first. A hand whose
+    goal stays out of reach while held (and has no waypoints) travels around its shoulder
+    (``arc_targets``): its direction from the shoulder turns towards the goal's while its distance
+    heads for the arm's length, so the arm swings up or out as an arm does, instead of folding in on
+    a straight line and then snapping straight, and straightens only as the hold begins; the report
+    measures the hand against the arc to the goal itself. Where the arc would turn the arm faster
+    than its speed bound (``mocap.edit.speed``), it eases in and out over longer (up to
+    ``GOVERN_EASE`` of the window each), then goes only a share of the way (``governed``)."""
     feet = {s.body.effector(f) for f in FEET}
     for plan in s.reaches:
         if plan.joint in feet:
@@ -913,4 +937,8 @@ def _reach(s):
         if attempt:
             s.governed[id(plan.task)] = (share, eases)
         s.targets[plan.joint][plan.frames] = arc_targets(start, shoulder, plan.goal, plan.w)
-    collide.clear_arms(s, lambda hand, frames, targets: _solve_limb(s, hand, frames, targets))
+    def clear(hand, frames, targets):
+        if saved is not None:
+            saved.keep(frames)
+        _solve_limb(s, hand, frames, targets)
+    collide.clear_arms(s, clear)
