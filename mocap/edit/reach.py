@@ -209,21 +209,24 @@ def spine_of(body):
     return spine[(body.skeleton.rot_cols[spine] >= 0).all(1)]
 
 
-def _hand_leans(plan, body, positions, blended=False):
-    """(N, 3) the lean that would bring the goal (``blended``: the hand's blended target) within
-    reach of the shoulder over the plan's window: ``ARM_REACH`` of the arm (blended: from as far
-    as the capture's arm reaches, up to that as the hand's weight grows)."""
+def _hand_leans(plan, body, positions, blended=(False,)):
+    """(B, N, 3) for each of ``blended`` (B,): the lean that would bring the goal (True: the hand's
+    blended target) within reach of the shoulder over the plan's window: ``ARM_REACH`` of the arm
+    (blended: from as far as the capture's arm reaches, up to that as the hand's weight grows);
+    in one ``lean_towards``."""
     spine = spine_of(body)
     if not spine.size:
-        return np.zeros((plan.frames.size, 3))
+        return np.zeros((len(blended), plan.frames.size, 3))
     p = positions[consecutive(plan.frames)]  # (a view: the window is consecutive)
     hand = plan.task.effector
     shoulder, reach = p[:, body.limb(hand)[0]], np.full(plan.frames.size, ARM_REACH * arm_length(body, hand, p))
-    goal = plan.goal
-    if blended:
-        goal = plan.targets(p[:, plan.joint])
-        reach += (1.0 - plan.w) * np.maximum(norms(p[:, plan.joint] - shoulder) - reach, 0.0)
-    return lean_towards(p[:, spine[0]], shoulder, goal, reach)
+    goals, reaches = [], []
+    for b in blended:
+        goals.append(plan.targets(p[:, plan.joint]) if b else plan.goal)
+        reaches.append(reach + (1.0 - plan.w) * np.maximum(norms(p[:, plan.joint] - shoulder) - reach, 0.0) if b else reach)
+    k = len(blended)
+    return lean_towards(np.tile(p[:, spine[0]], (k, 1)), np.tile(shoulder, (k, 1)), np.concatenate(goals),
+                        np.concatenate(reaches)).reshape(k, -1, 3)
 
 
 def _leaned_shoulder(plan, body, p, lean):
@@ -294,7 +297,7 @@ def pelvis_carry(plans, body, positions, up, leg, frame_time, travel, shares=Non
     for plan, share in zip(plans, shares):
         p = positions[consecutive(plan.frames)]
         hand = plan.task.effector
-        shoulder = _leaned_shoulder(plan, body, p, _hand_leans(plan, body, positions))
+        shoulder = _leaned_shoulder(plan, body, p, _hand_leans(plan, body, positions)[0])
         reach = ARM_REACH * arm_length(body, hand, p)
         k = 2 * max(1, int(round(TRAVEL_S / frame_time)))  # (the steps across the window's edges)
         a, b = max(int(plan.frames[0]) - k, 0), min(int(plan.frames[-1]) + 1 + k, len(positions))
@@ -404,16 +407,17 @@ def trunk_lean(plans, body, positions, frame_time):
     as the arm does. For a goal the arm still cannot reach once leaned, the body goes with the
     arm from the start (over the whole ease, as the pelvis's carry). None where no goal needs a lean."""
     plans = _hands(plans, body, ("auto", "trunk"))
-    leans = [_smooth(_hand_leans(plan, body, positions), frame_time) for plan in plans]
+    both = [_hand_leans(plan, body, positions, (False, True)) for plan in plans]  # (to the goal, to the blended target)
+    leans = [_smooth(lean, frame_time) for lean, _ in both]
     if not any(lean.any() for lean in leans):
         return None  # (no hand's goal needs the trunk: no lean, however late)
     shares, late = [], []
-    for plan, lean in zip(plans, leans):
+    for plan, lean, (_, towards) in zip(plans, leans, both):
         p = positions[consecutive(plan.frames)]
         held = plan.w >= plan.w.max()
         late.append((norms(plan.goal - _leaned_shoulder(plan, body, p, lean)) <= arm_length(body, plan.task.effector, p))[held].all())
         ramp = window_weights(len(positions), plan.task.start, plan.task.stop, *ease_frames(plan.task, frame_time), linear)
-        shares.append(lean_share(ramp[plan.frames], norms(_hand_leans(plan, body, positions, True)) > LEAN_ONSET))
+        shares.append(lean_share(ramp[plan.frames], norms(towards) > LEAN_ONSET))
 
     def lean(lateness):
         return _blend(len(positions), plans, leans, [share(lateness if ok else 0.0 * lateness) for share, ok in zip(shares, late)])
@@ -426,9 +430,7 @@ def lean_rotations(lean, spine, rotations, parent_rotations):
     (N, S, 4) their world rotations now; parent_rotations: (N, 4) the lowest one's parent's."""
     angle = norms(lean)
     axis = lean / np.maximum(angle, 1e-300)[:, None]
-    world = [parent_rotations]
-    for i in range(spine.size):
-        half = 0.5 * angle * (i + 1) / spine.size
-        turn = np.concatenate([np.cos(half)[:, None], axis * np.sin(half)[:, None]], axis=1)
-        world.append(quat_mul(turn, rotations[:, i]))
-    return np.stack([quat_mul(quat_conj(world[i]), world[i + 1]) for i in range(spine.size)], axis=1)
+    half = 0.5 * angle[:, None] * np.arange(1, spine.size + 1) / spine.size  # (N, S)
+    turn = np.concatenate([np.cos(half)[..., None], axis[:, None] * np.sin(half)[..., None]], axis=-1)
+    world = np.concatenate([parent_rotations[:, None], quat_mul(turn, rotations)], axis=1)  # (N, S + 1, 4)
+    return quat_mul(quat_conj(world[:, :-1]), world[:, 1:])
