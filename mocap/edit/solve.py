@@ -727,16 +727,18 @@ def _eased_limb(s, plan):
     where the blend puts the hand."""
     pose, name, j = s.pose, plan.task.effector, plan.joint
     limb = s.body.path(s.body.limb(name)[0], j)
-    before = pose.local_rot[plan.frames][:, limb]
+    window = consecutive(plan.frames)
+    before = pose.local_rot[window, limb]
     ease = _ease_s(plan, pose.frame_time)
     _solve_limb(s, name, plan.frames, plan.targets(pose.positions[plan.frames, j]), ease=ease)
     if ease <= 0:
         return  # a move not eased at all has no bound to keep (``SourceSpeeds.bound``)
     aimed = s.targets[j][plan.frames].copy()
     held = _held_rows(plan)
-    angle = turns(pose.local_rot[plan.frames[held]][:, limb], s.speeds.local[plan.frames[held]][:, limb]).max(0)
+    cells = plan.frames[held][:, None], limb
+    angle = turns(pose.local_rot[cells], s.speeds.local[cells]).max(0)
     eased = np.flatnonzero(plan.w < 1.0)
-    bend = turns(pose.local_rot[plan.frames][:, limb[1]], before[:, 1])  # (N,) the elbow's turn from the capture
+    bend = turns(pose.local_rot[window, limb[1]], before[:, 1])  # (N,) the elbow's turn from the capture
     folds = (bend[eased] > np.where(eased > held[0], bend[held[-1]], bend[held[0]]) + FOLD).any()  # (past the hold's edge)
     bounds = s.speeds.bounds(limb, angle, ease)
     if not folds and over_bounds(pose.local_rot, plan.frames, limb, bounds, s.speeds.skip, pose.frame_time) <= 1.0:
@@ -840,11 +842,10 @@ def _held_short(s):
     reach, held."""
     short = 0.0
     for plan in (p for p in s.reaches if p.task.effector in HANDS and not len(p.via)):
-        held = plan.w >= 1.0
-        at, goal = s.pose.positions[plan.frames[held]], plan.goal[held]
-        arm = arm_length(s.body, plan.task.effector, at)
-        within = norms(goal - at[:, s.body.limb(plan.task.effector)[0]]) <= arm
-        miss = (norms(at[within, plan.joint] - goal[within]) - s.tolerance(plan.task.effector)) / arm
+        at, goal = plan.frames[plan.w >= 1.0], plan.goal[plan.w >= 1.0]
+        arm = arm_length(s.body, plan.task.effector, s.pose.positions[at[:1]])
+        within = norms(goal - s.pose.positions[at, s.body.limb(plan.task.effector)[0]]) <= arm
+        miss = (norms(s.pose.positions[at[within], plan.joint] - goal[within]) - s.tolerance(plan.task.effector)) / arm
         short = max(short, miss.max(initial=0.0))
     return short
 
