@@ -295,7 +295,7 @@ def test_an_eased_correction_meets_the_hold_at_the_holds_rate_whatever_it_carrie
     solved = turn.as_quat()[:, None, [3, 0, 1, 2]]
     eased = np.flatnonzero(weights < 1.0)
     out = np.empty((eased.size, 1, 4))
-    limb.eased_layer(out, before, solved, weights, _carried(weights, held, carry), eased, held[0], held[-1])
+    limb.eased_layer(out, before, solved, weights, _carried(weights, held, (carry,))[0], eased, held[0], held[-1])
     layered = solved.copy()
     layered[eased] = out
     angle = Rotation.from_quat(layered[:, 0][:, [1, 2, 3, 0]]).as_rotvec()[:, 2]  # (about Z, signed)
