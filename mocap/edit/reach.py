@@ -185,7 +185,8 @@ def arm_length(body, hand, positions):
     """The arm's length from the shoulder to the wrist, in the first frame of ``positions``
     (N, J, 3) (the bones are rigid)."""
     shoulder, wrist = body.limb(hand)
-    return float(norms(np.diff(positions[0, body.path(shoulder, wrist)], axis=0)).sum())
+    chain = positions[0, body.path(shoulder, wrist)]
+    return float(norms(chain[1:] - chain[:-1]).sum())  # (np.diff's numbers, without its cost: called a few times a reach)
 
 
 def lean_towards(pivot, shoulder, target, reach):
