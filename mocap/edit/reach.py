@@ -32,6 +32,7 @@ MAX_LEAN = np.radians(30.0)  # the most the trunk leans about its lowest spine j
 LEAN_ONSET = np.radians(0.1)  # the least lean a hand's blended target must need for the trunk's to set in
 MAX_ROOT_SHIFT = 0.3  # of the leg's length: how far a reach may carry the pelvis (the feet stay) ...
 UNREACHED_SHIFT = 0.1  # ... and how far where even that leaves the goal out of reach
+HELD_SLACK = 1e-6  # reaches (squared, and along up): how far outside its balls and the ground's plane a held carry may end
 FIT_STEPS = 8  # halvings that find how much of a carry keeps the pelvis's travel within its bounds (to 1/256)
 CLEARANCE = 0.05  # of the leg's length: how far over an obstacle's edge a waypoint goes
 PATH_SAMPLES = 32  # points a curve through waypoints is sampled at, per piece
@@ -188,7 +189,8 @@ def arm_length(body, hand, positions):
     """The arm's length from the shoulder to the wrist, in the first frame of ``positions``
     (N, J, 3) (the bones are rigid)."""
     shoulder, wrist = body.limb(hand)
-    return float(norms(np.diff(positions[0, body.path(shoulder, wrist)], axis=0)).sum())
+    chain = positions[0, body.path(shoulder, wrist)]
+    return float(norms(chain[1:] - chain[:-1]).sum())  # (np.diff's numbers, without its cost: called a few times a reach)
 
 
 def lean_towards(pivot, shoulder, target, reach):
@@ -212,21 +214,24 @@ def spine_of(body):
     return spine[(body.skeleton.rot_cols[spine] >= 0).all(1)]
 
 
-def _hand_leans(plan, body, positions, blended=False):
-    """(N, 3) the lean that would bring the goal (``blended``: the hand's blended target) within
-    reach of the shoulder over the plan's window: ``ARM_REACH`` of the arm (blended: from as far
-    as the capture's arm reaches, up to that as the hand's weight grows)."""
+def _hand_leans(plan, body, positions, blended=(False,)):
+    """(B, N, 3) for each of ``blended`` (B,): the lean that would bring the goal (True: the hand's
+    blended target) within reach of the shoulder over the plan's window: ``ARM_REACH`` of the arm
+    (blended: from as far as the capture's arm reaches, up to that as the hand's weight grows);
+    in one ``lean_towards``."""
     spine = spine_of(body)
     if not spine.size:
-        return np.zeros((plan.frames.size, 3))
+        return np.zeros((len(blended), plan.frames.size, 3))
     p = positions[consecutive(plan.frames)]  # (a view: the window is consecutive)
     hand = plan.task.effector
     shoulder, reach = p[:, body.limb(hand)[0]], np.full(plan.frames.size, ARM_REACH * arm_length(body, hand, p))
-    goal = plan.goal
-    if blended:
-        goal = plan.targets(p[:, plan.joint])
-        reach += (1.0 - plan.w) * np.maximum(norms(p[:, plan.joint] - shoulder) - reach, 0.0)
-    return lean_towards(p[:, spine[0]], shoulder, goal, reach)
+    goals, reaches = [], []
+    for b in blended:
+        goals.append(plan.targets(p[:, plan.joint]) if b else plan.goal)
+        reaches.append(reach + (1.0 - plan.w) * np.maximum(norms(p[:, plan.joint] - shoulder) - reach, 0.0) if b else reach)
+    k = len(blended)
+    return lean_towards(np.tile(p[:, spine[0]], (k, 1)), np.tile(shoulder, (k, 1)), np.concatenate(goals),
+                        np.concatenate(reaches)).reshape(k, -1, 3)
 
 
 def _leaned_shoulder(plan, body, p, lean):
@@ -297,7 +302,7 @@ def pelvis_carry(plans, body, positions, up, leg, frame_time, travel, shares=Non
     for plan, share in zip(plans, shares):
         p = positions[consecutive(plan.frames)]
         hand = plan.task.effector
-        shoulder = _leaned_shoulder(plan, body, p, _hand_leans(plan, body, positions))
+        shoulder = _leaned_shoulder(plan, body, p, _hand_leans(plan, body, positions)[0])
         reach = ARM_REACH * arm_length(body, hand, p)
         k = 2 * max(1, int(round(TRAVEL_S / frame_time)))  # (the steps across the window's edges)
         a, b = max(int(plan.frames[0]) - k, 0), min(int(plan.frames[-1]) + 1 + k, len(positions))
@@ -360,20 +365,43 @@ def _shortfall(ahead, reach, up):
 def held_carry(ahead, reach, up):
     """(3,) the shortest shift, never along ``up`` (3,), that brings every point ``ahead`` (H, 3)
     within ``reach`` of it: the farthest point's own least shift where that does, else
-    scipy's SLSQP on the intersection of those balls; None where none does."""
+    scipy's SLSQP on the intersection of those balls; None where none does (``HELD_SLACK``; at once
+    where ``_beyond`` shows it)."""
     from scipy.optimize import minimize
 
     c = ahead / reach  # (in reaches: the balls' radius is 1)
     worst = _shortfall(c[np.argmax(norms(c))][None], 1.0, up)[0]
     if (((c - worst) ** 2).sum(1) <= 1.0 + 1e-9).all():
         return worst * reach
+    if _beyond(c, up):
+        return None
     cons = [{"type": "ineq", "fun": lambda x: 1.0 - ((c - x) ** 2).sum(1), "jac": lambda x: 2.0 * (c - x)},
             {"type": "ineq", "fun": lambda x: np.array([-(x @ up)]), "jac": lambda x: -up[None]}]
     x0 = c.mean(0)
     x0 -= max(float(x0 @ up), 0.0) * up
     out = minimize(lambda x: x @ x, x0, jac=lambda x: 2.0 * x, constraints=cons, method="SLSQP")
     x = out.x
-    return x * reach if out.success and (((c - x) ** 2).sum(1) <= 1.0 + 1e-6).all() and x @ up <= 1e-6 else None
+    return x * reach if out.success and (((c - x) ** 2).sum(1) <= 1.0 + HELD_SLACK).all() and x @ up <= HELD_SLACK else None
+
+
+def _beyond(c, up):
+    """Whether no shift x with x . up <= ``HELD_SLACK`` comes within 1 + ``HELD_SLACK`` (squared)
+    of every point ``c`` (H, 3), shown by two of them (the highest, each paired with itself and
+    then along a walk to the farthest point): for any such x, the mean square distance to a pair
+    is the pair's spread plus the square distance to its midpoint m, itself at least m . up -
+    ``HELD_SLACK`` (a goal too high, or held frames too far apart, for any carry; SLSQP took up to
+    15 ms to fail on them)."""
+    i = int(np.argmax(c @ up))
+    pairs = [(i, i)]
+    for _ in range(3):
+        j = int(np.argmax(((c - c[i]) ** 2).sum(1)))
+        pairs.append((i, j))
+        i = j
+    for a, b in pairs:
+        m, spread = 0.5 * (c[a] + c[b]), 0.25 * ((c[a] - c[b]) ** 2).sum()
+        if spread + max(m @ up - HELD_SLACK, 0.0) ** 2 > 1.0 + 2.0 * HELD_SLACK:  # (past it by HELD_SLACK: rounding)
+            return True
+    return False
 
 
 def cone_lean(plan, body, anatomy, positions, rotations, frame_time):
@@ -439,17 +467,18 @@ def trunk_lean(plans, body, anatomy, positions, rotations, frame_time):
     ``anatomy``'s cone; ``rotations`` (F, J, 4) the world rotations with ``positions`` (F, J, 3)).
     None where no goal needs a lean."""
     plans = _hands(plans, body, ("auto", "trunk"))
-    leans = [_smooth(_hand_leans(plan, body, positions), frame_time) for plan in plans]
+    both = [_hand_leans(plan, body, positions, (False, True)) for plan in plans]  # (to the goal, to the blended target)
+    leans = [_smooth(lean, frame_time) for lean, _ in both]
     cones = [cone_lean(plan, body, anatomy, positions, rotations, frame_time) for plan in plans]
     if not any(lean.any() for lean in leans + cones):
         return None  # (no hand's goal needs the trunk: no lean, however late)
     shares, late = [], []
-    for plan, lean in zip(plans, leans):
+    for plan, lean, (_, towards) in zip(plans, leans, both):
         p = positions[consecutive(plan.frames)]
         held = plan.w >= plan.w.max()
         late.append((norms(plan.goal - _leaned_shoulder(plan, body, p, lean)) <= arm_length(body, plan.task.effector, p))[held].all())
         ramp = window_weights(len(positions), plan.task.start, plan.task.stop, *ease_frames(plan.task, frame_time), linear)
-        shares.append(lean_share(ramp[plan.frames], norms(_hand_leans(plan, body, positions, True)) > LEAN_ONSET))
+        shares.append(lean_share(ramp[plan.frames], norms(towards) > LEAN_ONSET))
     coned = _blend(len(positions), plans, cones, [np.ones(p.frames.size) for p in plans])  # (timed by the targets already)
 
     def lean(lateness):
@@ -463,9 +492,7 @@ def lean_rotations(lean, spine, rotations, parent_rotations):
     (N, S, 4) their world rotations now; parent_rotations: (N, 4) the lowest one's parent's."""
     angle = norms(lean)
     axis = lean / np.maximum(angle, 1e-300)[:, None]
-    world = [parent_rotations]
-    for i in range(spine.size):
-        half = 0.5 * angle * (i + 1) / spine.size
-        turn = np.concatenate([np.cos(half)[:, None], axis * np.sin(half)[:, None]], axis=1)
-        world.append(quat_mul(turn, rotations[:, i]))
-    return np.stack([quat_mul(quat_conj(world[i]), world[i + 1]) for i in range(spine.size)], axis=1)
+    half = 0.5 * angle[:, None] * np.arange(1, spine.size + 1) / spine.size  # (N, S)
+    turn = np.concatenate([np.cos(half)[..., None], axis[:, None] * np.sin(half)[..., None]], axis=-1)
+    world = np.concatenate([parent_rotations[:, None], quat_mul(turn, rotations)], axis=1)  # (N, S + 1, 4)
+    return quat_mul(quat_conj(world[:, :-1]), world[:, 1:])

@@ -20,13 +20,13 @@ from mocap.chains import TOLERANCE, check_settings
 from mocap.messages import shown
 from mocap.edit import collide, feet as feet_
 from mocap.up_axis import Up, detect_up
-from mocap.edit.limb import bent_back, hinge_axis, pole_axes, soft_onset, two_bone
+from mocap.edit.limb import backwards, bends, bone_scale, hinge_axis, pole_axes, soft_onset, two_bone
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at, turn_trunk
 from mocap.edit.pose import WorkingPose, consecutive
 from mocap.edit.reach import arc_targets, arm_length, lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
 from mocap.edit.report import quality
-from mocap.edit.speed import GOVERNOR, SourceSpeeds, Travel, overspeed, turns
+from mocap.edit.speed import GOVERNOR, SourceSpeeds, Travel, over_bounds, overspeed, turns
 from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, smoothstep, window, window_weights)
 from mocap.edit.timing import timed
 from mocap.humanoid import humanoid
@@ -48,7 +48,7 @@ ROBUST_PERCENTILE = 99.5  # of a joint's speeds in the source: its robust peak (
 CARRIES = (1.0, 0.5, 0.35, 0.25, 0.18, 0.1)  # shares of its eases over which an eased hand's correction carries its rate at the hold's
 # edge on, tapering it off, tried in turn
 HELD_MISS = 0.02  # arm lengths: a held hand this far beyond its tolerance of a goal it reaches misses it (to a viewer)
-POSE_STATE = ("positions", "rotations", "local_rot", "rot_changed", "translations", "pos_changed")  # the working pose's arrays
+POSE_STATE = ("positions", "rotations", "local_rot", "rot_changed", "translations", "pos_changed")  # the working pose's arrays (F, ...)
 REACH_STATE = ("targets", "iterations", "limited", "governed")  # what the reaches record in an ``EditState``
 FOLD = np.radians(20.0)  # an elbow turned this much further from the capture in an ease than at the hold's edge folds
 LEG_RANGE = (1e-6, 1e9)  # leg lengths (the clip's units) between which the solver's tolerances and checks hold
@@ -495,32 +495,33 @@ def _held_rows(plan):
     return held if held.size else np.array([np.argmax(plan.w)])
 
 
-def _layer(pose, plan, limb, before, held, eased, carry=1.0):
+def _layer(pose, plan, limb, before, held, eased, carried=None):
     """(E, K, 4) the local rotations of a ``limb``'s K joints at the ``eased`` (E,) rows of a
     reach's window, its correction of the capture ``before`` (N, K, 4) into the working pose at
     the ``held`` rows' edges laid over the capture in joint space, carried on at its rate there
-    (``_carried``, over ``carry`` of each ease; ``kernels.limb.eased_layer``)."""
+    for ``carried`` (N,) signed frames (one row of ``_carried``; default all of each ease;
+    ``kernels.limb.eased_layer``)."""
     layer = np.empty((eased.size, limb.size, 4))
-    kernels_limb.eased_layer(layer, before, pose.local_rot[plan.frames][:, limb], plan.w, _carried(plan.w, held, carry),
-                             eased, held[0], held[-1])
+    carried = _carried(plan.w, held)[0] if carried is None else carried
+    kernels_limb.eased_layer(layer, before, pose.local_rot[consecutive(plan.frames), limb], plan.w, carried, eased, held[0],
+                             held[-1])
     return layer
 
 
-def _carried(w, held, carry):
-    """(N,) signed frames: how far each row of a reach's window (its weights ``w`` (N,), held at
+def _carried(w, held, carries=(1.0,)):
+    """(C, N) signed frames: how far each row of a reach's window (its weights ``w`` (N,), held at
     the ``held`` rows (H,)) carries on the rate at which the correction changes at the hold's
-    nearer edge (negative before the hold). All of it next to the hold, so that the layer leaves
-    and meets the hold at the hold's own rate, whatever ``carry`` (0 to 1]: at 1 the rate run on
-    and back along the eases (with the weights, a quintic Hermite's ease into the moving hold),
-    less and less as it turns the correction further; below 1 tapered off over ``carry`` of each
-    ease (``smootherstep``'s integral), then no further."""
+    nearer edge (negative before the hold), for each of ``carries`` (C,). All of it next to the
+    hold, so that the layer leaves and meets the hold at the hold's own rate, whatever the carry
+    (0 to 1]: at 1 the rate run on and back along the eases (with the weights, a quintic
+    Hermite's ease into the moving hold), less and less as it turns the correction further; below
+    1 tapered off over that share of each ease (``smootherstep``'s integral), then no further."""
+    carries = np.asarray(carries, np.float64)[:, None]
     rows = np.arange(w.size, dtype=np.float64)
     side = np.where(rows < held[0], rows - held[0], np.maximum(rows - held[-1], 0.0))
-    if carry >= 1.0:
-        return side * (w * w * w)
-    span = carry * np.where(rows < held[0], held[0] + 1.0, w.size - held[-1])  # frames it tapers over
+    span = carries * np.where(rows < held[0], held[0] + 1.0, w.size - held[-1])  # frames it tapers over
     u = 1.0 - np.minimum(np.abs(side) / span, 1.0)
-    return np.sign(side) * span * (0.5 - u ** 4 * (u * (u - 3.0) + 2.5))
+    return np.where(carries >= 1.0, side * (w * w * w), np.sign(side) * span * (0.5 - u ** 4 * (u * (u - 3.0) + 2.5)))
 
 
 def _slower_foot(s, foot, start):
@@ -720,35 +721,40 @@ def _eased_limb(s, plan):
     and outruns a bound (a body running past the goal turns the held correction fast), it is
     carried on over less of the ease, still at the hold's rate next to it (``CARRIES``,
     ``_carried``; the least over its bound is kept); so too where it carries a straightening
-    elbow on through straight, bending it backwards (``_bent_back``: the hinge keeps its side).
+    elbow on through straight, bending it backwards (``_bends_back``: the hinge keeps its side).
     Where the blend breaks a joint limit the capture kept, the window is solved again onto where
     the hand is, within them. The report's targets in the eases are
     where the blend puts the hand."""
     pose, name, j = s.pose, plan.task.effector, plan.joint
     limb = s.body.path(s.body.limb(name)[0], j)
-    before = pose.local_rot[plan.frames][:, limb]
+    window = consecutive(plan.frames)
+    before = pose.local_rot[window, limb]
     ease = _ease_s(plan, pose.frame_time)
     _solve_limb(s, name, plan.frames, plan.targets(pose.positions[plan.frames, j]), ease=ease)
     if ease <= 0:
         return  # a move not eased at all has no bound to keep (``SourceSpeeds.bound``)
     aimed = s.targets[j][plan.frames].copy()
     held = _held_rows(plan)
-    angle = turns(pose.local_rot[plan.frames[held]][:, limb], s.speeds.local[plan.frames[held]][:, limb]).max(0)
+    cells = plan.frames[held][:, None], limb
+    angle = turns(pose.local_rot[cells], s.speeds.local[cells]).max(0)
     eased = np.flatnonzero(plan.w < 1.0)
-    bend = turns(pose.local_rot[plan.frames][:, limb[1]], before[:, 1])  # (N,) the elbow's turn from the capture
+    bend = turns(pose.local_rot[window, limb[1]], before[:, 1])  # (N,) the elbow's turn from the capture
     folds = (bend[eased] > np.where(eased > held[0], bend[held[-1]], bend[held[0]]) + FOLD).any()  # (past the hold's edge)
-    if not folds and overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease) <= 1.0:
+    bounds = s.speeds.bounds(limb, angle, ease)
+    if not folds and over_bounds(pose.local_rot, plan.frames, limb, bounds, s.speeds.skip, pose.frame_time) <= 1.0:
         return  # the straight blend of targets keeps every joint within its bound, the elbow no further than held
-    at, best = plan.frames[eased], (True, np.inf, None)
-    for carry in CARRIES:  # (the layer reads the held rows only; overspeed the local rotations)
-        pose.set_rotations(at, limb, _layer(pose, plan, limb, before, held, eased, carry), refresh=False)
-        over = overspeed(pose.local_rot, plan.frames, limb, s.speeds, pose.frame_time, angle, ease)
-        back = _bent_back(s, name, at, limb)  # (carried on through straight, the elbow bends the wrong way)
-        best = min(best, (back, over, carry))
-        if over <= 1.0 and not back:
+    at, best, layers = plan.frames[eased], (True, np.inf, None), {}
+    back, carried = _bends_back(s, name, at), _carried(plan.w, held, CARRIES)
+    for carry, rows in zip(CARRIES, carried):  # (the layer reads the held rows only; the speeds the local rotations)
+        layers[carry] = _layer(pose, plan, limb, before, held, eased, rows)
+        pose.set_rotations(at, limb, layers[carry], refresh=False)
+        over = over_bounds(pose.local_rot, plan.frames, limb, bounds, s.speeds.skip, pose.frame_time)
+        bent = back(limb)  # (carried on through straight, the elbow bends the wrong way)
+        best = min(best, (bent, over, carry))
+        if over <= 1.0 and not bent:
             break
     if best[2] != carry:
-        pose.set_rotations(at, limb, _layer(pose, plan, limb, before, held, eased, best[2]))
+        pose.set_rotations(at, limb, layers[best[2]])
     broken = s.anatomy.broken(pose.positions[at], pose.rotations[at], limb_roles(name))
     if any((v & ~s.source_breaks[r][at]).any() for r, v in broken.items()):
         _solve_limb(s, name, plan.frames, pose.positions[plan.frames, j].copy(), ease=ease)
@@ -756,15 +762,20 @@ def _eased_limb(s, plan):
     s.targets[j][plan.frames[held]] = aimed[held]
 
 
-def _bent_back(s, name, frames, joints):
-    """Whether a hand's elbow bends backwards at ``frames`` of the working pose, its ``joints``
-    refreshed there first, where the capture does not (``mocap.edit.limb.bent_back``)."""
+def _bends_back(s, name, frames):
+    """``back(joints)``: whether a hand's elbow bends backwards at ``frames`` of the working pose,
+    its ``joints`` refreshed there first, where the capture does not (``mocap.edit.limb.bent_back``;
+    the capture's bends measured once, for every try of a carry)."""
     pose, body = s.pose, s.body
     shoulder, elbow = limb_roles(name)
     hinge = np.array([[body.joint(shoulder), body.joint(elbow), body.effector(name)]])
-    pose.refresh(frames, joints)
-    return bool(bent_back((pose.source.positions, pose.source.rotations), (pose.positions, pose.rotations), hinge,
-                          s.hinge(hinge[0])[None], np.asarray(frames, np.int64)).any())
+    axis, frames, scale = s.hinge(hinge[0])[None], np.asarray(frames, np.int64), bone_scale(pose.source.positions[0], hinge)
+    captured = bends((pose.source.positions, pose.source.rotations), hinge, axis, frames, scale)
+
+    def back(joints):
+        pose.refresh(frames, joints)
+        return bool(backwards(bends((pose.positions, pose.rotations), hinge, axis, frames, scale), captured).any())
+    return back
 
 
 def _lean_and_reach(s):
@@ -773,33 +784,57 @@ def _lean_and_reach(s):
     not yet come to meet the arm in an ease, leaves the shoulder's limit for the limit pass to pull
     the hand back from, on into the hold), both again with the lean over the whole ease, kept where
     that brings the hands nearer."""
-    before = _saved(s) if any(p.task.effector in HANDS for p in s.reaches) else None  # (only hands lean the trunk)
+    before = _Saved(s) if any(p.task.effector in HANDS for p in s.reaches) else None  # (only hands lean the trunk)
     late = _lean_trunk(s)
-    _reach(s)
-    short = _held_short(s)
-    if not late or short <= HELD_MISS:
+    _reach(s, before)
+    if not late:
         return
-    leaned_late = _saved(s)
-    _restore(s, before)
+    short = _held_short(s)
+    if short <= HELD_MISS:
+        return
+    leaned_late = _Saved(s, np.flatnonzero(before.kept))
+    before.restore()
+    again = _Saved(s)
     _lean_trunk(s, (0.0,))
-    _reach(s)
+    _reach(s, again)
     if _held_short(s) >= short:
-        _restore(s, leaned_late)
+        again.restore()
+        leaned_late.restore()
 
 
-def _saved(s):
-    """Copies of what the lean and the reaches change (``_restore``)."""
-    pose = {k: getattr(s.pose, k).copy() for k in POSE_STATE}
-    return pose, {k: {j: np.copy(v) if isinstance(v, np.ndarray) else v for j, v in getattr(s, k).items()} for k in REACH_STATE}, s.lean
+class _Saved:
+    """What the lean and the reaches change, as it is now (``restore``): the working pose's rows
+    at ``frames`` (default the windows of the reaches not of feet, the only frames the lean and
+    their solves change) and at those ``keep`` is given before they change (``collide.clear_arms``'
+    re-solves), and the reaches' records."""
 
+    def __init__(self, s, frames=None):
+        feet = {s.body.effector(f) for f in FEET}
+        frames = np.concatenate([p.frames for p in s.reaches if p.joint not in feet] + [[]]).astype(np.int64) \
+            if frames is None else frames
+        self.s, self.kept, self.rows = s, np.zeros(s.pose.n_frames, bool), []
+        self.keep(frames)
+        self.records = {k: {j: np.copy(v) if isinstance(v, np.ndarray) else v for j, v in getattr(s, k).items()}
+                        for k in REACH_STATE}
+        self.lean = s.lean
 
-def _restore(s, saved):
-    """``s`` as it was when ``_saved``."""
-    pose, records, s.lean = saved
-    for k, v in pose.items():
-        getattr(s.pose, k)[...] = v
-    for k, v in records.items():
-        setattr(s, k, dict(v))
+    def keep(self, frames):
+        """Keep the pose's rows at ``frames`` not yet kept, as they are now."""
+        new = np.zeros_like(self.kept)
+        new[frames] = True
+        new = np.flatnonzero(new & ~self.kept)
+        if new.size:
+            self.kept[new] = True
+            self.rows.append((new, {k: getattr(self.s.pose, k)[new] for k in POSE_STATE}))
+
+    def restore(self):
+        """The kept rows and the records back as they were."""
+        for frames, arrays in self.rows:
+            for k, v in arrays.items():
+                getattr(self.s.pose, k)[frames] = v
+        for k, v in self.records.items():
+            setattr(self.s, k, dict(v))
+        self.s.lean = self.lean
 
 
 def _held_short(s):
@@ -807,11 +842,10 @@ def _held_short(s):
     reach, held."""
     short = 0.0
     for plan in (p for p in s.reaches if p.task.effector in HANDS and not len(p.via)):
-        held = plan.w >= 1.0
-        at, goal = s.pose.positions[plan.frames[held]], plan.goal[held]
-        arm = arm_length(s.body, plan.task.effector, at)
-        within = norms(goal - at[:, s.body.limb(plan.task.effector)[0]]) <= arm
-        miss = (norms(at[within, plan.joint] - goal[within]) - s.tolerance(plan.task.effector)) / arm
+        at, goal = plan.frames[plan.w >= 1.0], plan.goal[plan.w >= 1.0]
+        arm = arm_length(s.body, plan.task.effector, s.pose.positions[at[:1]])
+        within = norms(goal - s.pose.positions[at, s.body.limb(plan.task.effector)[0]]) <= arm
+        miss = (norms(s.pose.positions[at[within], plan.joint] - goal[within]) - s.tolerance(plan.task.effector)) / arm
         short = max(short, miss.max(initial=0.0))
     return short
 
@@ -858,16 +892,16 @@ def _lean_trunk(s, latenesses=LEAN_LATENESS):
     return lateness
 
 
-def _reach(s):
-    """Hands, the head and raw joints onto their blended targets (feet were placed with the
-    legs). A hand whose goal stays out of reach while held (and has no waypoints) travels around
-    its shoulder (``arc_targets``): its direction from the shoulder turns towards the goal's
-    while its distance heads for the arm's length, so the arm swings up or out as an arm does,
-    instead of folding in on a straight line and then snapping straight, and straightens only as
-    the hold begins; the report measures the hand against the arc to the goal itself. Where the
-    arc would turn the arm faster than its speed bound (``mocap.edit.speed``), it eases in and
-    out over longer (up to ``GOVERN_EASE`` of the window each), then goes only a share of the way
-    (``governed``)."""
+def _reach(s, saved=None):
+    """Hands, the head and raw joints onto their blended targets (feet were placed with the legs), the
+    frames ``collide.clear_arms`` re-solves kept in ``saved`` (a ``_Saved``) first. A hand whose
+    goal stays out of reach while held (and has no waypoints) travels around its shoulder
+    (``arc_targets``): its direction from the shoulder turns towards the goal's while its distance
+    heads for the arm's length, so the arm swings up or out as an arm does, instead of folding in on
+    a straight line and then snapping straight, and straightens only as the hold begins; the report
+    measures the hand against the arc to the goal itself. Where the arc would turn the arm faster
+    than its speed bound (``mocap.edit.speed``), it eases in and out over longer (up to
+    ``GOVERN_EASE`` of the window each), then goes only a share of the way (``governed``)."""
     feet = {s.body.effector(f) for f in FEET}
     for plan in s.reaches:
         if plan.joint in feet:
@@ -904,4 +938,8 @@ def _reach(s):
         if attempt:
             s.governed[id(plan.task)] = (share, eases)
         s.targets[plan.joint][plan.frames] = arc_targets(start, shoulder, plan.goal, plan.w)
-    collide.clear_arms(s, lambda hand, frames, targets: _solve_limb(s, hand, frames, targets))
+    def clear(hand, frames, targets):
+        if saved is not None:
+            saved.keep(frames)
+        _solve_limb(s, hand, frames, targets)
+    collide.clear_arms(s, clear)
