@@ -241,27 +241,28 @@ def _parse_chunk(values, flags, buf, i, hi, row, limit):
         if i < safe:
             # Fast path: [-] digits [. digits] then a blank or a break, at most 19 digits and a
             # mantissa <= 2**53: one correctly rounded division (Clinger). Anything else, and
-            # the chunk's last line after its last break, goes to ``_token``.
+            # the chunk's last line after its last break, goes to ``_token``. One digit loop run
+            # twice (unrolled by LLVM), not a helper: numba reference-counts the buffer around an
+            # inlined helper's loop (NRT_incref/decref calls), which cost this loop 18-28%.
             j = i + 1 if b == 45 else i
             k = j
             mantissa = np.uint64(0)
+            n_digits = decimals = 0
             c = buf[k]
-            while 48 <= c <= 57:
-                mantissa = mantissa * np.uint64(10) + np.uint64(c - 48)
-                k += 1
-                c = buf[k]
-            n_digits = k - j
-            decimals = 0
-            if c == 46:
-                k += 1
-                f = k
-                c = buf[k]
+            for fraction in range(2):  # the integer's digits, then the fraction's after a point
+                run = k
                 while 48 <= c <= 57:
                     mantissa = mantissa * np.uint64(10) + np.uint64(c - 48)
                     k += 1
                     c = buf[k]
-                decimals = k - f
-                n_digits += decimals
+                n_digits += k - run
+                if fraction:
+                    decimals = k - run
+                elif c == 46:
+                    k += 1
+                    c = buf[k]
+                    continue
+                break
             if 0 < n_digits <= _MAX_DIGITS and mantissa <= _MAX_EXACT and c <= 32 and (_SPACES >> c) & 1:
                 value = float(mantissa) / _POW10[decimals]
                 if b == 45:
