@@ -403,11 +403,12 @@ def _row_notes(partial, n_rows, head, src, strict):
     return notes
 
 
-def _parse_rows(src, lo, n_cols, allow_nan, last=True, hi=None):
+def _parse_rows(src, lo, n_cols, allow_nan, last=True, hi=None, room=None):
     """Frame rows from byte ``lo`` to ``hi`` (a line start, or the end: the default). Returns
     ``(values (F, n_cols), partial, breaks)``: ``partial``, the byte offset of a cut-off last row
     (dropped; only when ``last``, the data being the file's end) or None; ``breaks``, the line
-    breaks from ``lo`` to ``hi``.
+    breaks from ``lo`` to ``hi``. ``room(R)``: an array of at least R rows to parse into (``values``
+    is its first F), for a reader that parses each block straight into its clip; default a fresh one.
     """
     data = src.data
     buf = np.frombuffer(data, np.uint8)
@@ -422,7 +423,8 @@ def _parse_rows(src, lo, n_cols, allow_nan, last=True, hi=None):
     if n_cols:  # a row takes two bytes a value (and one slot for a cut-off row): blank lines reserve nothing
         np.minimum(lines, (np.diff(bounds) + 1) // (2 * n_cols) + 1, out=lines)
     first_row = np.concatenate(([0], np.cumsum(lines)[:-1]))
-    values = np.empty((int(lines.sum()), n_cols))
+    n_slots = int(lines.sum())
+    values = np.empty((n_slots, n_cols)) if room is None else room(n_slots)[:n_slots]
     flags = np.zeros(values.shape, np.uint8)
     status, err_pos, outside_pos, slow, rows = (np.empty(n_chunks, np.int64) for _ in range(5))
     bvh_text.parse_rows(values, flags, status, err_pos, outside_pos, slow, rows, buf, bounds, first_row, LIMIT)

@@ -67,14 +67,18 @@ def load(path, strict=False, allow_nan=False):
         n_cols = head.skeleton.n_channels
         rows_bytes = os.fstat(f.fileno()).st_size - head.rows_at
         values, n = np.empty((0, n_cols)), 0
-        for part in _rows(f, str(path), head, head_src, slice(None), strict, allow_nan, BLOCK_BYTES, notes):
-            if n + len(part) > len(values):
-                estimate = int((n + len(part)) * rows_bytes / max(f.tell() - head.rows_at, 1) * 1.02) + 64
+
+        def room(slots):  # the clip's rows from n on, at least ``slots`` of them: each block is parsed straight into it
+            nonlocal values
+            if n + slots > len(values):
+                estimate = int((n + slots) * rows_bytes / max(f.tell() - head.rows_at, 1) * 1.02) + 64
                 bound = (rows_bytes + 1) // (2 * n_cols) + 1 if n_cols else estimate  # two bytes a value at least
-                grown = np.empty((max(min(estimate, bound), n + len(part)), n_cols))
+                grown = np.empty((max(min(estimate, bound), n + slots), n_cols))
                 grown[:n] = values[:n]
                 values = grown
-            values[n:n + len(part)] = part
+            return values[n:]
+
+        for part in _rows(f, str(path), head, head_src, slice(None), strict, allow_nan, BLOCK_BYTES, notes, room):
             n += len(part)
     for note in notes:
         warnings.warn(note, BVHWarning, stacklevel=2)
@@ -110,9 +114,10 @@ def header(path):
         return _head(f, str(path), allow_nan=False)[0]
 
 
-def _rows(f, path, head, head_src, frames, strict, allow_nan, block_bytes, notes):
+def _rows(f, path, head, head_src, frames, strict, allow_nan, block_bytes, notes, room=None):
     """The channel rows (n, C) of ``frames`` from the open file ``f`` whose header ``head`` is
-    parsed, a block at a time; the reader's warning texts appended to ``notes`` at the end."""
+    parsed, a block at a time; the reader's warning texts appended to ``notes`` at the end.
+    ``room``: ``_parse_rows``' (each block's rows parsed into what it gives)."""
     start, stop, step = frames.start or 0, frames.stop, frames.step or 1
     data = head_src.data
     at = max(data.rfind(b"\n", 0, head.rows_at), data.rfind(b"\r", 0, head.rows_at)) + 1
@@ -132,7 +137,7 @@ def _rows(f, path, head, head_src, frames, strict, allow_nan, block_bytes, notes
             continue
         cut = cut or n  # a line longer than any row: parsed as it is, to say what is wrong with it
         src = _Source(buffer, path, line)
-        values, partial, breaks = _parse_rows(src, lo, head.skeleton.n_channels, allow_nan, last=last, hi=cut)
+        values, partial, breaks = _parse_rows(src, lo, head.skeleton.n_channels, allow_nan, last=last, hi=cut, room=room)
         partial = None if partial is None else src.where(partial)
         first, end = max(start - row, 0), len(values) if stop is None else min(stop - row, len(values))
         first += (start - row - first) % step

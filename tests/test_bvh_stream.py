@@ -4,6 +4,7 @@ warnings, the same errors at the same ``line:col``, whatever the block size."""
 
 import json
 import random
+import re
 import warnings
 
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 
 import mocap
 from conftest import CLIPS
+from mocap import bvh_stream
 from mocap.bvh_stream import blocks
 from mocap.cli import main, sample_path
 from test_fuzz import KINDS, SEEDS, mutate
@@ -33,11 +35,29 @@ def in_blocks(path, block_bytes, frames=slice(None)):
 
 
 @pytest.mark.parametrize("path", CLIPS, ids=lambda p: p.stem)
-def test_every_clip_reads_the_same_in_blocks(path):
+def test_every_clip_reads_the_same_in_blocks(path, monkeypatch):
     whole = outcome(lambda: mocap.parse(path.read_bytes(), str(path)).channels)
     assert outcome(lambda: mocap.load(path).channels) == whole
     for block_bytes in (1 << 12, 1 << 16):
         assert outcome(lambda: in_blocks(path, block_bytes)) == whole
+        monkeypatch.setattr(bvh_stream, "BLOCK_BYTES", block_bytes)  # each block parsed into the clip's rows
+        assert outcome(lambda: mocap.load(path).channels) == whole
+
+
+def test_load_grows_the_clip_where_later_rows_are_shorter(tmp_path, monkeypatch):
+    """The clip's rows are sized from the first block's bytes a row: rows that get shorter later
+    grow them (what was parsed kept), the same values as the whole file's."""
+    data = sample_path().read_bytes()
+    head = data[:data.index(b"\n", data.index(b"Frame Time")) + 1]
+    n_cols = mocap.parse(data).skeleton.n_channels
+    rnd = np.random.default_rng(5)
+    long_rows = [" ".join(f"{v:.6f}" for v in rnd.normal(0, 50, n_cols)) for _ in range(60)]
+    rows = "\n".join(long_rows + [" ".join(["0"] * n_cols)] * 3000) + "\n"
+    path = tmp_path / "shrinking.bvh"
+    path.write_bytes(re.sub(rb"Frames:\s*\d+", b"Frames: 3060", head) + rows.encode())
+    whole = outcome(lambda: mocap.parse(path.read_bytes(), str(path)).channels)
+    monkeypatch.setattr(bvh_stream, "BLOCK_BYTES", 1 << 14)  # the first block's ~24 rows say ~700 in all, of 3060
+    assert outcome(lambda: mocap.load(path).channels) == whole
 
 
 def test_frame_ranges_in_blocks_are_the_clips_rows():
