@@ -1,8 +1,8 @@
-"""The row kernel alone side by side: this checkout's ``kernels.bvh_text.parse_rows`` and
-``reference.PARSE_ROWS_BEFORE``'s on ~20 MB of each real clip's motion rows (its rows repeated), one
+"""The row kernel alone side by side: this checkout's ``kernels.bvh_text.parse_rows`` and REV's (default
+``reference.PARSE_ROWS_BEFORE``) on ~20 MB of each real clip's motion rows (its rows repeated), one
 chunk, one thread, process CPU time, in turns, best of ROUNDS; the values checked bit-identical.
 
-    .venv/bin/python -m bench.parse_rows_side_by_side [ROUNDS]
+    .venv/bin/python -m bench.parse_rows_side_by_side [ROUNDS [REV]]
 """
 
 import sys
@@ -26,10 +26,10 @@ def rows_of(path, size=20e6):
     return np.frombuffer(rows * max(1, int(size // len(rows))), np.uint8), head.skeleton.n_channels
 
 
-def main(rounds=5):
+def main(rounds=5, rev=reference.PARSE_ROWS_BEFORE):
     numba.set_num_threads(1)
-    kernels = {"before": reference.kernels_of(reference.PARSE_ROWS_BEFORE, "bvh_text").parse_rows, "here": bvh_text.parse_rows}
-    print(f"PARSE_ROWS_BEFORE = {reference.PARSE_ROWS_BEFORE}; best of {rounds}, MB/s of rows, CPU time, 1 thread")
+    kernels = {"before": reference.kernels_of(rev, "bvh_text").parse_rows, "here": bvh_text.parse_rows}
+    print(f"before = {rev}; best of {rounds}, MB/s of rows, CPU time, 1 thread")
     print("| clip | MB | before | here | here / before |")
     print("|---|---|---|---|---|")
     for name in CLIPS:
@@ -55,4 +55,4 @@ def main(rounds=5):
 
 
 if __name__ == "__main__":
-    main(*(int(a) for a in sys.argv[1:2]))
+    main(*(int(a) if i == 0 else a for i, a in enumerate(sys.argv[1:3])))

@@ -5,11 +5,12 @@ per session) and a function of them called in a subprocess on arrays saved to a 
 ``mocap``), ``mocap`` imported from that revision (its compiled kernels are cached like this
 checkout's, by their sources' hash); ``code`` sets ``result``, a dict of arrays and numbers, which is
 returned. For speed side by side: the same inputs timed here and there, in the same run.
-``kernels_of(rev, module)`` imports one of ``rev``'s kernel modules into this process instead, and
-``best_of`` times calls taking turns.
+``kernels_of(rev, module)`` imports one of ``rev``'s kernel modules into this process instead
+(``mocap_module_of`` one of its ``mocap`` modules), and ``best_of`` times calls taking turns.
 """
 
 import importlib
+import importlib.util
 import subprocess
 import sys
 import tempfile
@@ -67,6 +68,16 @@ def kernels_of(rev, module):
     (folder / f"kernels_{rev}").symlink_to(Path(export(rev)) / "kernels")
     sys.path.insert(0, str(folder))
     return importlib.import_module(f"kernels_{rev}.{module}")
+
+
+def mocap_module_of(rev, name):
+    """``rev``'s ``mocap.NAME`` run as a module of its own (``mocap_NAME_REV``), its imports of the rest
+    of ``mocap`` this checkout's: for a module whose neighbours' interfaces are the same at ``rev``."""
+    path = Path(export(rev)) / "mocap" / f"{name.replace('.', '/')}.py"
+    spec = importlib.util.spec_from_file_location(f"mocap_{name}_{rev}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def best_of(calls, rounds, clock=time.perf_counter):
