@@ -1,6 +1,7 @@
 """The row kernel alone side by side: this checkout's ``kernels.bvh_text.parse_rows`` and REV's (default
 ``reference.PARSE_ROWS_BEFORE``) on ~20 MB of each real clip's motion rows (its rows repeated), one
-chunk, one thread, process CPU time, in turns, best of ROUNDS; the values checked bit-identical.
+chunk, one thread, process CPU time, in turns, best of ROUNDS; the values checked bit-identical. Beside it the
+careful row loop alone (``_parse_chunk``, which reads the chunks with an error or a row of another length).
 
     .venv/bin/python -m bench.parse_rows_side_by_side [ROUNDS [REV]]
 """
@@ -28,10 +29,10 @@ def rows_of(path, size=20e6):
 
 def main(rounds=5, rev=reference.PARSE_ROWS_BEFORE):
     numba.set_num_threads(1)
-    kernels = {"before": reference.kernels_of(rev, "bvh_text").parse_rows, "here": bvh_text.parse_rows}
+    modules = {"before": reference.kernels_of(rev, "bvh_text"), "here": bvh_text}
     print(f"before = {rev}; best of {rounds}, MB/s of rows, CPU time, 1 thread")
-    print("| clip | MB | before | here | here / before |")
-    print("|---|---|---|---|---|")
+    print("| clip | MB | parse_rows: before | here | here / before | _parse_chunk alone: before | here | here / before |")
+    print("|---|---|---|---|---|---|---|---|")
     for name in CLIPS:
         if not (SHARED / f"{name}.bvh").exists():
             continue
@@ -40,18 +41,28 @@ def main(rounds=5, rev=reference.PARSE_ROWS_BEFORE):
         bounds = np.array([0, len(buf)])
         values = np.empty((int(np.count_nonzero(buf == 10)) + 1, n_cols))
         outs = [np.empty(1, np.int64) for _ in range(5)]
-        best, got = {}, {}
-        for _ in range(rounds):
-            for who, kernel in kernels.items():
-                flags = np.zeros(values.shape, np.uint8)
-                t0 = time.process_time()
-                kernel(values, flags, *outs, buf, bounds, np.zeros(1, np.int64), 1e12)
-                best[who] = min(best.get(who, np.inf), time.process_time() - t0)
-                got[who] = values[:outs[4][0]].copy()
-        assert np.array_equal(got["before"].view(np.uint64), got["here"].view(np.uint64)), name
-        rate = {who: len(buf) / s / 1e6 for who, s in best.items()}
-        print(f"| {name} | {len(buf) / 1e6:.1f} | {rate['before']:.0f} | {rate['here']:.0f} | {rate['here'] / rate['before']:.2f} |",
-              flush=True)
+
+        def block_kernel(m, flags):  # the whole row kernel (``_parse_blocks``; ``_parse_chunk`` where it hands over): rows
+            m.parse_rows(values, flags, *outs, buf, bounds, np.zeros(1, np.int64), 1e12)
+            return outs[4][0]
+
+        def careful_loop(m, flags):  # the row loop that reads a chunk with an error or a row of another length: rows
+            return m._parse_chunk(values, flags, buf, 0, len(buf), 0, 1e12)[4]
+
+        cells = []
+        for kernel in (block_kernel, careful_loop):
+            best, got = {}, {}
+            for _ in range(rounds):
+                for who, m in modules.items():
+                    flags = np.zeros(values.shape, np.uint8)
+                    t0 = time.process_time()
+                    n_rows = kernel(m, flags)
+                    best[who] = min(best.get(who, np.inf), time.process_time() - t0)
+                    got[who] = values[:n_rows].copy()
+            assert np.array_equal(got["before"].view(np.uint64), got["here"].view(np.uint64)), name
+            rate = {who: len(buf) / s / 1e6 for who, s in best.items()}
+            cells += [f"{rate['before']:.0f}", f"{rate['here']:.0f}", f"{rate['here'] / rate['before']:.2f}"]
+        print(f"| {name} | {len(buf) / 1e6:.1f} | {' | '.join(cells)} |", flush=True)
 
 
 if __name__ == "__main__":
