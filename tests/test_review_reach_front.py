@@ -12,7 +12,7 @@ import pytest
 import mocap
 import motion_measures as mm
 import natural_scenarios as ns
-from conftest import DATA, load_quiet
+from conftest import DATA, SHARED, load_quiet
 from mocap.cli import sample_path
 from mocap.edit import Reach, edit
 
@@ -52,18 +52,28 @@ def test_a_reachable_target_in_front_or_above_is_reached_with_the_elbow_within_i
     assert miss <= 0.02 and bend <= 160.0, (miss, bend)
 
 
-@pytest.mark.xfail(strict=True, reason="review 14: with eases 0 the hand's eases are lengthened but the trunk lean is cut in")
-def test_a_reach_asked_without_eases_leans_the_trunk_in_no_faster_than_its_bar(tmp_path):
-    """The bundled walk, the left hand 0.3 arm up and out from its captured place (the harness's
-    near reach), 1 s, ``ease_in = ease_out = 0``: the edit lengthens the hand's eases itself (the
-    report's ``governed``), but the trunk's lean comes in whole at the window's first frame
-    (Spine1 1,121 deg/s at 202; xia's walk leans 30 degrees between frames 102 and 103 in the
-    render). No spine joint may turn faster than the larger of 2.5x its source peak and 360
-    deg/s: the user cut the hand's move, not the trunk's."""
-    src = mm.Clip(load_quiet(sample_path()))
+EASE_CLIPS = {"cmu": sample_path(), **{k: SHARED / f"{v}.bvh" for k, v in (
+    ("xia", "xia-cmuskel_neutral_01_walk"), ("bandai", "bandai1_walk_normal_001"), ("pymo", "pymo_av-8walk-meredith-hvha-rep1"),
+    ("cmu-max", "cmu-max_131_01_mj-start-walk-stop"), ("z-up-fingers", "pybvh_test3_fingers"))}}
+
+
+@pytest.mark.parametrize("ease", [0.0, 0.05])
+@pytest.mark.parametrize("name", EASE_CLIPS)
+def test_a_reach_asked_without_eases_leans_the_trunk_in_no_faster_than_its_bar(name, ease, tmp_path):
+    """The left hand 0.3 arm up and out from its captured place (the harness's near reach), 1 s,
+    ``ease_in = ease_out`` = 0 or 0.05 s: where the goal needs the trunk, the speed governor eases
+    the hand in and out over longer (the report's ``governed``) and the trunk's lean follows those
+    eases (it came in whole at the window's first frame: Spine1 1,121 deg/s on the bundled walk,
+    xia's walk leaning 30 degrees in a frame; pymo's one spine joint 829 deg/s with 0.05 s). No
+    spine joint may turn faster than the larger of 2.5x its source peak and 360 deg/s: the user
+    cut the hand's move, not the trunk's."""
+    path = EASE_CLIPS[name]
+    if not path.exists():
+        pytest.skip(f"{path} is absent (the shared corpus)")
+    src = mm.Clip(load_quiet(path))
     start, stop, _ = ns.window(src, 1.0)
     goal = ns.reach_goal(src, (start, stop), 0.3)
-    edited, _ = edit(src.motion, [Reach("left_hand", tuple(goal), start, stop, ease_in=0.0, ease_out=0.0)])
+    edited, _ = edit(src.motion, [Reach("left_hand", tuple(goal), start, stop, ease_in=ease, ease_out=ease)])
     mocap.save(edited, tmp_path / "out.bvh")
     out = mm.Clip(load_quiet(tmp_path / "out.bvh"), ref=src)
     spine = [int(np.flatnonzero(src.rotating == j)[0]) for j in mm.spine_joints(src.parents, src.table)]

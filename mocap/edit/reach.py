@@ -41,8 +41,10 @@ class ReachPlan(NamedTuple):
     """One reach: its ``task``, effector ``joint``, window ``frames`` (N,), the effector's
     weights ``w`` (N,) and the pelvis's ``body_w`` (N,) (eased more gently: it carries more
     mass), ``goal`` (N, 3), waypoints ``via`` (K, 3) on the way to it and
-    ``via_out`` (K', 3) on the way back (listed, as ``via``, from the capture's side), and the
-    ``pole`` (N, 3) its elbow or knee turns towards (None: none)."""
+    ``via_out`` (K', 3) on the way back (listed, as ``via``, from the capture's side), the
+    ``pole`` (N, 3) its elbow or knee turns towards (None: none), and its ``eases`` ``(in, out)``
+    frames: the task's, or longer where the speed governor lengthened them (``w`` and ``body_w``
+    are over them)."""
 
     task: object
     joint: int
@@ -53,6 +55,7 @@ class ReachPlan(NamedTuple):
     via: np.ndarray
     via_out: np.ndarray
     pole: np.ndarray | None = None
+    eases: tuple = (0, 0)
 
     def targets(self, start):
         """(N, 3) the blended targets from the effector's positions ``start`` (N, 3): through
@@ -177,7 +180,14 @@ def plan_reach(task, body, positions, obstacles, frame_time, leg, up):
     frames = np.arange(task.start, task.stop)
     w = window_weights(len(positions), task.start, task.stop, ease_in, ease_out)[frames]
     body_w = window_weights(len(positions), task.start, task.stop, ease_in, ease_out, smoothstep)[frames]
-    return ReachPlan(task, j, frames, w, body_w, goal, via, via_out, pole)
+    return ReachPlan(task, j, frames, w, body_w, goal, via, via_out, pole, (ease_in, ease_out))
+
+
+def retimed(plan, eases, n_frames):
+    """The ``ReachPlan`` eased in and out over ``eases`` ``(in, out)`` frames instead, in a clip of ``n_frames``."""
+    a, b = plan.task.start, plan.task.stop
+    return plan._replace(w=window_weights(n_frames, a, b, *eases)[plan.frames],
+                         body_w=window_weights(n_frames, a, b, *eases, smoothstep)[plan.frames], eases=tuple(eases))
 
 
 def arm_length(body, hand, positions):
@@ -388,7 +398,7 @@ def trunk_lean(plans, body, positions, frame_time):
         p = positions[consecutive(plan.frames)]
         held = plan.w >= plan.w.max()
         late.append((norms(plan.goal - _leaned_shoulder(plan, body, p, lean)) <= arm_length(body, plan.task.effector, p))[held].all())
-        ramp = window_weights(len(positions), plan.task.start, plan.task.stop, *ease_frames(plan.task, frame_time), linear)
+        ramp = window_weights(len(positions), plan.task.start, plan.task.stop, *plan.eases, linear)
         shares.append(lean_share(ramp[plan.frames], norms(_hand_leans(plan, body, positions, True)) > LEAN_ONSET))
 
     def lean(lateness):

@@ -24,10 +24,10 @@ from mocap.edit.limb import bent_back, hinge_axis, pole_axes, soft_onset, two_bo
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at, turn_trunk
 from mocap.edit.pose import WorkingPose, consecutive
-from mocap.edit.reach import arc_targets, arm_length, lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
+from mocap.edit.reach import arc_targets, arm_length, lean_rotations, pelvis_carry, plan_reach, retimed, spine_of, trunk_lean
 from mocap.edit.report import quality
 from mocap.edit.speed import GOVERNOR, SourceSpeeds, Travel, overspeed, turns
-from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, smoothstep, window, window_weights)
+from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, window, window_weights)
 from mocap.edit.timing import timed
 from mocap.humanoid import humanoid
 from mocap import threads
@@ -461,7 +461,7 @@ def _snaps(s, plan, joints):
     a, b = max(int(plan.frames[0]) - 1, s.speeds.skip), min(int(plan.frames[-1]) + 2, pose.n_frames)
     q = pose.local_rot[a:b][:, joints]
     speed = turns(q[1:], q[:-1]).max(0, initial=0.0) / pose.frame_time
-    return bool((speed > s.speeds.snap_bound(joints, angles, _ease_s(plan, pose.frame_time))).any())
+    return bool((speed > s.speeds.snap_bound(joints, angles, min(given) * pose.frame_time)).any())
 
 
 def _dips(s, plan):
@@ -537,13 +537,12 @@ def _slower_foot(s, foot, start):
             continue
         held = plan.frames[plan.w >= 1.0]
         angle = turns(pose.local_rot[held][:, leg], s.speeds.local[held][:, leg]).max(0, initial=0.0)
-        eases = ease_frames(plan.task, ft)
+        eases = plan.eases
         over = overspeed(pose.local_rot, plan.frames, leg, s.speeds, ft, angle, min(eases) * ft)
         longer_eases, longer = _longer_eases(eases, over / GOVERN_MARGIN, int(GOVERN_EASE * plan.frames.size))
         if over > 1.0 and longer > 1.0:
-            eases, n, (a, b) = longer_eases, pose.n_frames, (plan.task.start, plan.task.stop)
-            plan = plan._replace(w=window_weights(n, a, b, *eases)[plan.frames],
-                                 body_w=window_weights(n, a, b, *eases, smoothstep)[plan.frames])
+            eases = longer_eases
+            plan = retimed(plan, eases, pose.n_frames)
             s.reaches[i], s.governed[id(plan.task)], changed = plan, (1.0, eases), True
         target[plan.frames] = plan.targets(target[plan.frames])
         slowest = min(slowest, min(eases) * ft)
@@ -638,8 +637,8 @@ def _heel_rise(s, foot, targets, weights, own=None):
 
 
 def _ease_s(plan, frame_time):
-    """Seconds: the shorter of a reach's eases."""
-    return min(ease_frames(plan.task, frame_time)) * frame_time
+    """Seconds: the shorter of a reach's eases (as the plan has them)."""
+    return min(plan.eases) * frame_time
 
 
 def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, keep_out=None):
@@ -769,6 +768,9 @@ def _bent_back(s, name, frames, joints):
 
 def _lean_and_reach(s):
     """The trunk's lean (``_lean_trunk``), then the arms and other chains onto it (``_reach``).
+    Where the speed governor eased a hand in and out over longer than its trunk's lean was timed
+    over (a reach asked with short eases or none), both again over the hand's eases: the trunk
+    leans in as the hand reaches, not in the window's first frame.
     Where a lean timed late leaves a hand short (``HELD_MISS``) of a goal its arm reaches while held (the trunk,
     not yet come to meet the arm in an ease, leaves the shoulder's limit for the limit pass to pull
     the hand back from, on into the hold), both again with the lean over the whole ease, kept where
@@ -776,6 +778,17 @@ def _lean_and_reach(s):
     before = _saved(s) if any(p.task.effector in HANDS for p in s.reaches) else None  # (only hands lean the trunk)
     late = _lean_trunk(s)
     _reach(s)
+    slower = {i: s.governed[id(p.task)][1] for i, p in enumerate(s.reaches) if p.task.effector in HANDS
+              and id(p.task) in s.governed and np.greater(s.governed[id(p.task)][1], p.eases).any()}
+    if slower and s.lean is not None and s.lean.any():
+        _restore(s, before)
+        for i, eases in slower.items():
+            s.reaches[i] = retimed(s.reaches[i], tuple(max(a, b) for a, b in zip(eases, s.reaches[i].eases)), s.pose.n_frames)
+        late = _lean_trunk(s)
+        _reach(s)
+    for plan in (p for p in s.reaches if p.task.effector in HANDS and id(p.task) not in s.governed):
+        if plan.eases != ease_frames(plan.task, s.pose.frame_time):  # (the lean's governor eased it in longer, all the way)
+            s.governed[id(plan.task)] = (1.0, plan.eases)
     short = _held_short(s)
     if not late or short <= HELD_MISS:
         return
@@ -821,7 +834,11 @@ def _lean_trunk(s, latenesses=LEAN_LATENESS):
     late as the arm's shortfall has it (``trunk_lean``), or less late (``latenesses``) where
     that turns a spine joint faster in the windows than both leaning over the whole ease does
     and ``GOVERNOR`` times its robust peak (``ROBUST_PERCENTILE``) in the source: the trunk
-    moves like the capture. latenesses: those tried in turn (``lean_share``). Returns the lateness kept (0: over the whole ease, or no lean)."""
+    moves like the capture. Where even the lean kept turns a spine joint faster than its speed
+    bound (``SourceSpeeds.bounds``: eases asked short, or none), the leaning hands' reaches ease
+    in and out over longer (``_slower_leans``, up to ``GOVERN_EASE`` of the window each) and the
+    trunk leans again over them. latenesses: those tried in turn (``lean_share``). Returns the
+    lateness kept (0: over the whole ease, or no lean)."""
     pose, body, ft = s.pose, s.body, s.pose.frame_time
     spine = spine_of(body)
     hands = [p for p in s.reaches if p.task.effector in HANDS]
@@ -831,6 +848,36 @@ def _lean_trunk(s, latenesses=LEAN_LATENESS):
     if lean_of is None:
         s.lean = np.zeros((pose.n_frames, 3))
         return 0.0
+    limit = s.speeds.bounds(spine)
+    for attempt in range(GOVERN_TRIES):
+        tried = _timed_lean(s, lean_of, hands, spine, latenesses)
+        need = float((tried[3] / limit).max()) / GOVERN_MARGIN
+        if need * GOVERN_MARGIN <= 1.0 or attempt == GOVERN_TRIES - 1 or not _slower_leans(s, need, tried[0]):
+            break
+        hands = [p for p in s.reaches if p.task.effector in HANDS]
+        lean_of = trunk_lean(hands, body, pose.positions, ft)
+    lean, frames, local, _, lateness = tried
+    pose.set_rotations(frames, spine, local)
+    s.lean = lean
+    return lateness
+
+
+def _slower_leans(s, need, lean):
+    """Whether the hands' reaches whose windows the trunk's ``lean`` (F, 3) turns in were eased
+    in and out over longer, by ``need`` times (``_longer_eases``; their plans retimed)."""
+    changed = False
+    for i, plan in enumerate(s.reaches):
+        if plan.task.effector in HANDS and norms(lean[plan.frames]).any():
+            eases, longer = _longer_eases(plan.eases, need, int(GOVERN_EASE * plan.frames.size))
+            if longer > 1.0 and eases != plan.eases:
+                s.reaches[i], changed = retimed(plan, eases, s.pose.n_frames), True
+    return changed
+
+
+def _timed_lean(s, lean_of, hands, spine, latenesses):
+    """``(lean (F, 3), frames (M,), local rotations (M, S, 4), peaks (S,) rad/s, lateness)``: the
+    lean ``_lean_trunk`` keeps of ``lean_of`` (``trunk_lean``'s) over the ``hands``' windows."""
+    pose, body, ft = s.pose, s.body, s.pose.frame_time
     parent = body.skeleton.parents[spine[0]]
     rows = np.unique(np.concatenate([np.arange(max(p.frames[0] - 1, 0), min(p.frames[-1] + 2, pose.n_frames)) for p in hands]))
     steps = np.flatnonzero(np.diff(rows) == 1) + 1  # (the rows stepped into from the one before: in and about the windows)
@@ -852,10 +899,7 @@ def _lean_trunk(s, latenesses=LEAN_LATENESS):
         whole, *later = lean_by((0.0,) + latenesses[1:])
         bound = np.maximum(bound, whole[3])
         tried = next((t for t in [tried, *later] if (t[3] <= bound).all()), whole)
-    lean, frames, local, _, lateness = tried
-    pose.set_rotations(frames, spine, local)
-    s.lean = lean
-    return lateness
+    return tried
 
 
 def _reach(s):
@@ -884,7 +928,7 @@ def _reach(s):
         start, shoulder = at[:, plan.joint].copy(), shoulder.copy()  # (``at`` is a view the solve moves)
         limb = s.body.path(s.body.limb(name)[0], plan.joint)
         before, share, w = s.pose.local_rot[plan.frames][:, limb], 1.0, plan.w
-        eases, longest = ease_frames(plan.task, s.pose.frame_time), int(GOVERN_EASE * plan.frames.size)
+        eases, longest = plan.eases, int(GOVERN_EASE * plan.frames.size)
         best = None  # (overspeed, attempt, share, eases, the limb's rotations): the slowest solve so far
         for attempt in range(GOVERN_TRIES):  # an arm the goal would whip eases over longer, then reaches less
             _solve_limb(s, name, plan.frames, arc_targets(start, shoulder, plan.goal, share * w, arm))
