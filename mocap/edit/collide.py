@@ -27,7 +27,7 @@ arm (``clear_arms``). ``report`` measures what a viewer sees on the written moti
 from functools import cached_property
 
 import numpy as np
-from scipy.ndimage import binary_dilation, grey_dilation
+from scipy.ndimage import binary_dilation, gaussian_filter1d, grey_dilation
 
 from mocap.edit.contacts import spans
 from mocap.edit.pose import consecutive
@@ -50,6 +50,8 @@ LANDING = 0.05  # of the leg: a foot coming down onto a box's top slows over abo
 SAMPLES = 4  # points a segment of a foot's lines is sampled at for the skirt
 PASSES = 3  # pushes out of boxes, each from where the one before left the leg
 SAME = 1e-6  # of the leg: an arm this much nearer the torso than the capture is where the capture has it (rounding)
+TORSO_SOFT = 0.05  # of the leg: a hand's target this far beyond its room from the torso is not moved (``torso_targets``)
+TORSO_SMOOTH_S = 0.1  # seconds: how a push of a hand's targets out of the torso is smoothed over frames
 REPORT_DEPTH = 0.01  # of the leg: the report's deepest allowed point of a shin or foot in a box
 REPORT_SHINS = 0.5  # of the capture's closest: the report's closest allowed shins
 
@@ -179,18 +181,72 @@ def torso_keep_out(s, hand, frames):
     return inside
 
 
+def hand_room(s, hand):
+    """Units: how far from the torso's line a hand's wrist keeps, its whole hand out of the torso
+    whichever way it points: ``TORSO_RADIUS`` of the leg and the hand's length (the farthest
+    joint below the wrist, in the first frame)."""
+    wrist = arm_joints(s.body, hand)[2]
+    below = np.flatnonzero(s.body.skeleton.subtrees[wrist])
+    p = s.pose.source.positions[0]
+    return TORSO_RADIUS * s.leg + float(np.linalg.norm(p[below] - p[wrist], axis=-1).max())
+
+
+def _line_gaps(points, torso):
+    """``(gap (N,), away (N, 3))``: how far ``points`` (N, 3) are from the torso's line ``torso``
+    (N, 2, 3), and the unit direction from its nearest point to them."""
+    a, b = torso[:, 0], torso[:, 1]
+    axis = b - a
+    t = np.clip(np.einsum("ni,ni->n", points - a, axis) / np.maximum(np.einsum("ni,ni->n", axis, axis), 1e-300), 0.0, 1.0)
+    off = points - (a + t[:, None] * axis)
+    gap = np.linalg.norm(off, axis=-1)
+    return gap, off / np.maximum(gap, 1e-300)[:, None]
+
+
+def torso_targets(s, hand, frames, targets):
+    """(N, 3) a hand's wrist ``targets`` (N, 3) at ``frames`` (N,) moved straight out from the
+    torso's line of the working pose so that none comes nearer it than ``hand_room`` (or than the
+    capture's wrist there, where nearer), softly: a target that far or farther is not moved, one
+    up to ``TORSO_SOFT`` of the leg nearer is moved out by a share that grows smoothly (C1) from
+    none, and no target ends nearer than the room less half of that. A goal the body walks into,
+    or a way across the front of the chest, then goes round the torso, reaching less (the report
+    measures the hand against the goal)."""
+    at = consecutive(frames)
+    torso = torso_line(s.body, s.pose.positions[at])
+    wrist = arm_joints(s.body, hand)[2]
+    own, _ = _line_gaps(s.pose.source.positions[at, wrist], s.clearances.torso[frames])
+    soft = TORSO_SOFT * s.leg
+    room = np.minimum(hand_room(s, hand) + 0.5 * soft, own - SAME * s.leg)
+
+    def pushed(p):
+        gap, away = _line_gaps(p, torso)
+        x = np.clip((gap - room) / soft, -1.0, 0.0)
+        return p + (np.maximum(room + soft * (x + 0.5 * x * x) - gap, 0.0) * (gap < room))[:, None] * away
+
+    first = pushed(targets) - targets
+    if not first.any():
+        return targets
+    runs = np.r_[True, np.diff(frames) != 1] if not isinstance(at, slice) else np.zeros(len(targets), bool)
+    if runs[1:].any():
+        return targets + first  # (not one run of frames: left unsmoothed)
+    return pushed(targets + gaussian_filter1d(first, max(1.0, TORSO_SMOOTH_S / s.pose.frame_time), axis=0, mode="constant"))
+
+
 def clear_arms(s, solve):
-    """Arms the trunk's lean (or anything else) put into the torso, re-solved where their hands are,
-    their elbows swivelled out (``solve(hand, frames, targets)``; see ``torso_keep_out``)."""
+    """Arms the trunk's lean (or anything else) put into the torso, re-solved where their hands are
+    (``torso_targets``: out of it), their elbows swivelled out (``solve(hand, frames, targets)``;
+    see ``torso_keep_out``)."""
     pose = s.pose
     pad = _pad(pose.frame_time)
     line = torso_line(s.body, pose.positions)
     for hand in HANDS:
         allowed, torso = _inside_torso(s, hand, slice(None), line)
-        inside = arm_clearance(pose.positions, arm_joints(s.body, hand), torso) < allowed
+        wrist = arm_joints(s.body, hand)[2]
+        near = _line_gaps(pose.positions[:, wrist], torso)[0] < np.minimum(
+            hand_room(s, hand), _line_gaps(pose.source.positions[:, wrist], s.clearances.torso)[0] - SAME * s.leg)
+        inside = (arm_clearance(pose.positions, arm_joints(s.body, hand), torso) < allowed) | near
         if inside.any():
             frames = np.flatnonzero(binary_dilation(inside, iterations=pad))
-            solve(hand, frames, pose.positions[frames, arm_joints(s.body, hand)[2]])
+            solve(hand, frames, torso_targets(s, hand, frames, pose.positions[frames, wrist]))
 
 
 def _pad(frame_time):

@@ -25,7 +25,7 @@ def limb_roles(name):
 
 
 def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, retreat, up, swivel_rate, pull_speed,
-                  keep_out=None):
+                  keep_out=None, keep_turns=False):
     """Bring a solved limb of the working ``pose`` back within its anatomical limits.
 
     A hand's target so near its shoulder that the elbow folds past its limit first moves out
@@ -45,7 +45,10 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
     pole=None, hold=None)`` solves the limb from where it was before at rows ``at`` of ``frames``:
     ``(joints, local)``. ``keep_out(positions, columns, rows)``: (rows,) bool, the rows of
     ``frames`` where the limb in ``positions`` (its joints at ``columns``) is somewhere it must
-    not be (``mocap.edit.collide``), kept out of like a limit. Returns the frames changed.
+    not be (``mocap.edit.collide``), kept out of like a limit. keep_turns: an elbow turned to keep
+    them stays turned towards where the turn put it as its target is then pulled back or unfolded
+    (an arm swung round its shoulder: solved plain again, it swung back in a frame). Returns the
+    frames changed.
     """
     limb = _Limb(pose, solve, anatomy, name, frames, source_breaks, keep_out)
     if limb.toe is not None:
@@ -59,6 +62,8 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
         at = np.flatnonzero(turn != 0)
         if at.size:
             limb.redo(at, targets[at], limb.turned(full, at, turn[at]))
+            if keep_turns:
+                limb.poles = np.where((turn != 0)[:, None], limb.current()[0][:, limb.middle], np.nan)
         bad = limb.breaks(*limb.current())
     if bad.any():  # the smoothed turn falls short: the target comes back towards the capture
         targets = limb.pull_back(targets, retreat, bad, pull_speed)
@@ -93,6 +98,7 @@ class _Limb:
         self.kept = ~np.any([source_breaks[r][self.at] for r in roles], axis=0)  # the capture's own are not the edit's
         self.restart = restarts(frames)
         self.swivels = np.asarray(ARM_SWIVELS if name in HANDS else SWIVELS)
+        self.poles = None  # (N, 3) where an elbow was turned: the points it is solved towards from then on (NaN: none)
         self.changed = []
 
     def breaks(self, p, r, rows=slice(None)):
@@ -102,6 +108,7 @@ class _Limb:
         return out if self.keep_out is None else out | self.keep_out(p, self.columns, rows)
 
     def redo(self, at, targets_at, poles=None, hold=None):
+        poles = self.poles[at] if poles is None and self.poles is not None else poles
         joints, local = self.solve(targets_at, at, poles, hold)
         self.pose.set_rotations(self.frames[at], joints, local)
         self.changed.append(self.frames[at])
@@ -214,7 +221,8 @@ class _Limb:
         lo, hi = np.zeros(rows.size), np.ones(rows.size)
         for _ in range(BACK_OFF_STEPS):
             mid = 0.5 * (lo + hi)
-            joints, local = self.solve(captured[rows] + mid[:, None] * (targets[rows] - captured[rows]), rows)
+            joints, local = self.solve(captured[rows] + mid[:, None] * (targets[rows] - captured[rows]), rows,
+                                       None if self.poles is None else self.poles[rows])
             ok = ~self.breaks(*(np.take(a, self.needed, axis=1) for a in self.pose.preview(self.frames[rows], joints, local)), rows)
             lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
         share = np.ones(self.frames.size)

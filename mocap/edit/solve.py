@@ -699,7 +699,7 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
 
     keep_out = collide.torso_keep_out(s, name, frames) if name in HANDS and keep_out is None else keep_out
     limited = within_limits(pose, lambda *a, **k: solve(*a, **k)[:2], s.anatomy, name, frames, targets, s.source_breaks, retreat,
-                            s.up, swivel, PULL_SPEED * s.leg * pose.frame_time, keep_out)
+                            s.up, swivel, PULL_SPEED * s.leg * pose.frame_time, keep_out, name in HANDS and ease is None)
     s.limited[j] = np.union1d(s.limited.get(j, np.zeros(0, np.int64)), limited)
 
 
@@ -931,7 +931,8 @@ def _reach(s):
         eases, longest = plan.eases, int(GOVERN_EASE * plan.frames.size)
         best = None  # (overspeed, attempt, share, eases, the limb's rotations): the slowest solve so far
         for attempt in range(GOVERN_TRIES):  # an arm the goal would whip eases over longer, then reaches less
-            _solve_limb(s, name, plan.frames, arc_targets(start, shoulder, plan.goal, share * w, arm))
+            _solve_limb(s, name, plan.frames, collide.torso_targets(s, name, plan.frames,
+                                                                    arc_targets(start, shoulder, plan.goal, share * w, arm)))
             over = overspeed(s.pose.local_rot, plan.frames, limb, s.speeds, s.pose.frame_time)
             if best is None or over < best[0]:
                 best = (over, attempt, share, eases, s.pose.local_rot[plan.frames][:, limb])
