@@ -181,14 +181,9 @@ def torso_keep_out(s, hand, frames):
     return inside
 
 
-def hand_room(s, hand):
-    """Units: how far from the torso's line a hand's wrist keeps, its whole hand out of the torso
-    whichever way it points: ``TORSO_RADIUS`` of the leg and the hand's length (the farthest
-    joint below the wrist, in the first frame)."""
-    wrist = arm_joints(s.body, hand)[2]
-    below = np.flatnonzero(s.body.skeleton.subtrees[wrist])
-    p = s.pose.source.positions[0]
-    return TORSO_RADIUS * s.leg + float(np.linalg.norm(p[below] - p[wrist], axis=-1).max())
+def hand_points(s, hand):
+    """(P,) a hand's joints: its wrist and every joint below it (fingers, End Sites)."""
+    return np.flatnonzero(s.body.skeleton.subtrees[arm_joints(s.body, hand)[2]])
 
 
 def _line_gaps(points, torso):
@@ -202,20 +197,28 @@ def _line_gaps(points, torso):
     return gap, off / np.maximum(gap, 1e-300)[:, None]
 
 
+def _hand_gap(points, torso):
+    """(N,) how near the nearest of a hand's ``points`` (N, P, 3) comes to the torso's line (N, 2, 3)."""
+    return np.min([_line_gaps(points[:, k], torso)[0] for k in range(points.shape[1])], axis=0)
+
+
 def torso_targets(s, hand, frames, targets):
     """(N, 3) a hand's wrist ``targets`` (N, 3) at ``frames`` (N,) moved straight out from the
-    torso's line of the working pose so that none comes nearer it than ``hand_room`` (or than the
-    capture's wrist there, where nearer), softly: a target that far or farther is not moved, one
-    up to ``TORSO_SOFT`` of the leg nearer is moved out by a share that grows smoothly (C1) from
-    none, and no target ends nearer than the room less half of that. A goal the body walks into,
-    or a way across the front of the chest, then goes round the torso, reaching less (the report
-    measures the hand against the goal)."""
+    torso's line of the working pose so that none comes nearer it than the torso's radius and the
+    hand's length (``hand_points``, in the first frame: the whole hand out of the torso whichever
+    way it points), or than the capture's wrist there where nearer, softly: a target that far or
+    farther is not moved, one up to ``TORSO_SOFT`` of the leg nearer is moved out by a share that
+    grows smoothly (C1) from none, and none ends nearer than that room less half of it; the push
+    smoothed over ``TORSO_SMOOTH_S``. A goal the body walks into, or a way across the front of
+    the chest, then goes round the torso, reaching less (the report measures the hand against
+    the goal)."""
     at = consecutive(frames)
     torso = torso_line(s.body, s.pose.positions[at])
-    wrist = arm_joints(s.body, hand)[2]
-    own, _ = _line_gaps(s.pose.source.positions[at, wrist], s.clearances.torso[frames])
+    wrist, rest = arm_joints(s.body, hand)[2], s.pose.source.positions[0]
+    length = float(np.linalg.norm(rest[hand_points(s, hand)] - rest[wrist], axis=-1).max())
     soft = TORSO_SOFT * s.leg
-    room = np.minimum(hand_room(s, hand) + 0.5 * soft, own - SAME * s.leg)
+    own = _line_gaps(s.pose.source.positions[at, wrist], s.clearances.torso[frames])[0]
+    room = np.minimum(TORSO_RADIUS * s.leg + length + 0.5 * soft, own - SAME * s.leg)
 
     def pushed(p):
         gap, away = _line_gaps(p, torso)
@@ -225,8 +228,7 @@ def torso_targets(s, hand, frames, targets):
     first = pushed(targets) - targets
     if not first.any():
         return targets
-    runs = np.r_[True, np.diff(frames) != 1] if not isinstance(at, slice) else np.zeros(len(targets), bool)
-    if runs[1:].any():
+    if not isinstance(at, slice) and (np.diff(frames) != 1).any():
         return targets + first  # (not one run of frames: left unsmoothed)
     return pushed(targets + gaussian_filter1d(first, max(1.0, TORSO_SMOOTH_S / s.pose.frame_time), axis=0, mode="constant"))
 
@@ -240,9 +242,9 @@ def clear_arms(s, solve):
     line = torso_line(s.body, pose.positions)
     for hand in HANDS:
         allowed, torso = _inside_torso(s, hand, slice(None), line)
-        wrist = arm_joints(s.body, hand)[2]
-        near = _line_gaps(pose.positions[:, wrist], torso)[0] < np.minimum(
-            hand_room(s, hand), _line_gaps(pose.source.positions[:, wrist], s.clearances.torso)[0] - SAME * s.leg)
+        wrist, points = arm_joints(s.body, hand)[2], hand_points(s, hand)
+        near = _hand_gap(pose.positions[:, points], torso) < np.minimum(
+            TORSO_RADIUS * s.leg, _hand_gap(pose.source.positions[:, points], s.clearances.torso) - SAME * s.leg)
         inside = (arm_clearance(pose.positions, arm_joints(s.body, hand), torso) < allowed) | near
         if inside.any():
             frames = np.flatnonzero(binary_dilation(inside, iterations=pad))
