@@ -21,7 +21,9 @@ their capsules allow
 brought back towards the capture, by ``mocap.edit.limits.within_limits``. An arm keeps out of
 the torso by the same means, its elbow swivelled about the shoulder-wrist line: as its hand's
 reach is solved (``torso_keep_out``), and wherever the trunk's lean brought the torso onto an
-arm (``clear_arms``). ``report`` measures what a viewer sees on the written motion.
+arm (``clear_arms``); a hand's own targets keep out of it by the hand's length where its arm swings
+round the shoulder to a goal out of reach, and where ``clear_arms`` re-solves it (``torso_targets``).
+``report`` measures what a viewer sees on the written motion.
 """
 
 from functools import cached_property

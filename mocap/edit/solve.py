@@ -911,7 +911,7 @@ def _reach(s):
     the hold begins; the report measures the hand against the arc to the goal itself. Where the
     arc would turn the arm faster than its speed bound (``mocap.edit.speed``), it eases in and
     out over longer (up to ``GOVERN_EASE`` of the window each), then goes only a share of the way
-    (``governed``)."""
+    (``governed``); the arc's targets keep out of the torso (``collide.torso_targets``)."""
     feet = {s.body.effector(f) for f in FEET}
     for plan in s.reaches:
         if plan.joint in feet:
