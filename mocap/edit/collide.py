@@ -31,8 +31,7 @@ from scipy.ndimage import binary_dilation, grey_dilation
 
 from mocap.edit.contacts import spans
 from mocap.edit.pose import consecutive
-from mocap.edit import feet as feet_
-from mocap.edit.tasks import FEET, HANDS, PlantFeet, smooth_up, smootherstep
+from mocap.edit.tasks import FEET, HANDS, smooth_up, smootherstep
 from mocap.kernels import collide as kernels
 from mocap.rotations import quat_rotate
 
@@ -160,9 +159,9 @@ class Clearances:
 
 def _inside_torso(s, hand, frames, torso=None):
     """(allowed (N,), torso (N, 2, 3)) at ``frames``: the torso's radius, or the capture's clearance
-    where it is nearer, and its line now (``torso`` (F, 2, 3) where given; solving an arm moves
-    neither)."""
-    torso = torso_line(s.body, s.pose.positions[consecutive(frames)]) if torso is None else torso[frames]
+    where it is nearer, and its line now (``torso`` where given: the line at ``frames``; solving an arm
+    moves neither)."""
+    torso = torso_line(s.body, s.pose.positions[consecutive(frames)]) if torso is None else torso
     return np.minimum(TORSO_RADIUS * s.leg, s.clearances.arm(hand)[frames] - SAME * s.leg), torso
 
 
@@ -182,12 +181,18 @@ def torso_keep_out(s, hand, frames):
 def clear_arms(s, solve):
     """Arms the trunk's lean (or anything else) put into the torso, re-solved where their hands are,
     their elbows swivelled out (``solve(hand, frames, targets)``; see ``torso_keep_out``)."""
-    pose = s.pose
+    pose, body = s.pose, s.body
     pad = _pad(pose.frame_time)
-    line = torso_line(s.body, pose.positions)
+    upper = body.skeleton.with_ancestors([body.joint("pelvis"), *(arm_joints(body, hand)[2] for hand in HANDS)])
+    at = np.flatnonzero((pose.local_rot[:, upper] != s.speeds.local[:, upper]).any((1, 2)))  # (elsewhere the arms and
+    # the torso are as the capture has them, carried at most: no nearer each other than it)
+    if not at.size:
+        return
+    line = torso_line(body, pose.positions[at])
     for hand in HANDS:
-        allowed, torso = _inside_torso(s, hand, slice(None), line)
-        inside = arm_clearance(pose.positions, arm_joints(s.body, hand), torso) < allowed
+        allowed, torso = _inside_torso(s, hand, at, line)
+        inside = np.zeros(pose.n_frames, bool)
+        inside[at] = arm_clearance(pose.positions[at], arm_joints(body, hand), torso) < allowed
         if inside.any():
             frames = np.flatnonzero(binary_dilation(inside, iterations=pad))
             solve(hand, frames, pose.positions[frames, arm_joints(s.body, hand)[2]])
@@ -211,13 +216,6 @@ def box_depth(lines, box):
     depth, need = np.empty(len(lines)), np.empty((len(lines), 6))
     kernels.chain_box(depth, need, _rows(lines), np.asarray(box.lo, np.float64), np.asarray(box.hi, np.float64))
     return depth, need
-
-
-def _standing(s, foot):
-    """(F,) bool: the frames the capture has a foot down (heel or toe; ``PlantFeet``'s defaults over the clip)."""
-    _, down, _ = feet_.foot_contacts(PlantFeet(), s.body, foot, s.pose.source.positions, s.up, s.leg, s.pose.frame_time, 0,
-                                     s.pose.n_frames)
-    return down[0] | down[1]
 
 
 def _out_of_boxes(s, lines, captured, standing):
@@ -313,7 +311,7 @@ def box_targets(s, foot, targets):
     pose = s.pose
     p = foot_lines(s, foot, pose.positions, pose.rotations)[:, 1:]
     src = foot_lines(s, foot, pose.source.positions, pose.source.rotations)[:, 1:]
-    shift = _out_of_boxes(s, targets[:, None] + (p - p[:, :1]), src, _standing(s, foot))
+    shift = _out_of_boxes(s, targets[:, None] + (p - p[:, :1]), src, s.standing(foot))
     return targets if shift is None else targets + shift
 
 
@@ -322,7 +320,7 @@ def clear_legs(s, solve):
     once the legs are solved. ``solve(foot, frames, targets, keep_out=None)`` re-solves a leg
     onto ankle ``targets`` (N, 3) at ``frames``."""
     for foot in FEET if s.obstacles else ():
-        pose, ankle, standing = s.pose, foot_chain(s.body, foot)[1], _standing(s, foot)
+        pose, ankle, standing = s.pose, foot_chain(s.body, foot)[1], s.standing(foot)
         captured = foot_lines(s, foot, pose.source.positions, pose.source.rotations)
         for _ in range(PASSES):
             shift = _out_of_boxes(s, foot_lines(s, foot, pose.positions, pose.rotations), captured, standing)

@@ -226,10 +226,10 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, ground
     j, t = body.effector(foot), toe_joint(body, foot)
     points, down, raw = foot_contacts(task, body, foot, source, up, leg, frame_time, start, stop)
     contact = down[0] | down[1]
-    speed = [uniform_filter1d(v, max(1, round(PIVOT_S / frame_time)), mode="nearest") for v in raw]
+    speed = [uniform_filter1d(v, max(1, round(PIVOT_S / frame_time)), mode="nearest") for v in raw[:2]]
     firm = [m & (v <= task.speed_fraction * leg) for m, v in zip(down, raw)]
     pivot = np.empty(n, np.int64)
-    pivots(pivot, np.stack(down, axis=1), np.stack(firm, axis=1), np.stack(speed[:2], axis=1), SWITCH)
+    pivots(pivot, np.stack(down, axis=1), np.stack(firm, axis=1), np.stack(speed, axis=1), SWITCH)
     where = spans(contact)
     offset, weight, landing = np.empty((n, 3)), np.empty(n), np.empty(n, np.int64)
     blend = blend_frames(task, frame_time)

@@ -91,6 +91,7 @@ class EditState:
     drop: np.ndarray | None = None  # (F,) the pelvis lowered for held feet
     lean: np.ndarray | None = None  # (F, 3) the trunk's lean, a rotation vector in world axes
     _hinges: dict = field(default_factory=dict)
+    _standing: dict = field(default_factory=dict)
 
     def tolerance(self, effector):
         """Units: how near its target a task moves ``effector`` (a task's name for it): the
@@ -113,6 +114,15 @@ class EditState:
     @cached_property
     def clearances(self):
         return collide.Clearances(self.body, self.pose.source.positions, self.speeds.skip)
+
+    def standing(self, foot):
+        """(F,) bool: the frames the capture has ``foot`` down (heel or toe; ``PlantFeet``'s defaults
+        over the clip), measured where first asked."""
+        if foot not in self._standing:
+            _, down, _ = feet_.foot_contacts(PlantFeet(), self.body, foot, self.pose.source.positions, self.up, self.leg,
+                                             self.pose.frame_time, 0, self.pose.n_frames)
+            self._standing[foot] = down[0] | down[1]
+        return self._standing[foot]
 
     def hinge(self, joints):
         """(3,) the hinge axis of a limb's middle joint (``mocap.edit.limb.hinge_axis``) over the source."""
@@ -192,7 +202,9 @@ def _edit(motion, tasks, obstacles, mapping, settings, up):
         _move_pelvis(s, shares)
         _place_feet(s)
         carried = np.flatnonzero(np.abs(s.carry).max(1) > 0)
-        strained = _strained_legs(s, carried) if carried.size else np.zeros(motion.n_frames, bool)
+        if not carried.size:
+            break
+        strained = _strained_legs(s, carried)
         strained[np.intersect1d(carried, s.travel.over(s.pose.positions[:, body.joint("pelvis")])[2])] = True  # (with the drop)
         if not strained.any():
             break
@@ -403,7 +415,7 @@ def _place_feet(s):
             s.record(j, frames, targets[foot][frames], np.zeros(0, np.int64))
             continue
         leg = body.path(body.limb(foot)[0], j)
-        before = pose.local_rot[frames][:, leg]
+        before = pose.local_rot[frames[:, None], leg]
         captured = pose.local_rot[:, leg].copy()  # (the leg before the solves, for a reach's eases)
         eases = [_ease_s(p, pose.frame_time) for p in s.reaches if p.joint == j]
         _solve_limb(s, foot, frames, targets[foot][frames], hold=True, ease=min(eases) if eases else None,
@@ -444,7 +456,7 @@ def _eased_foot(s, plan, leg, captured, planted):
     whole = _snaps(s, plan, leg[:2]) or _dips(s, plan)
     layered = leg if whole else leg[2:]
     at = plan.frames[eased]  # (as the hold grows, the solve onto the targets takes over from the layer)
-    pose.set_rotations(at, layered, slerp(layer[:, -layered.size:], pose.local_rot[at][:, layered], planted[at, None]))
+    pose.set_rotations(at, layered, slerp(layer[:, -layered.size:], pose.local_rot[at[:, None], layered], planted[at, None]))
     s.targets[plan.joint][plan.frames[eased]] = pose.positions[plan.frames[eased], plan.joint]
     return plan.frames[eased]
 
@@ -457,7 +469,7 @@ def _snaps(s, plan, joints):
     given = ease_frames(task, pose.frame_time)
     held = np.arange(task.start + given[0], task.stop - given[1])  # (held as the task gives its eases)
     held = held if held.size else plan.frames[_held_rows(plan)]
-    angles = turns(pose.local_rot[held][:, joints], s.speeds.local[held][:, joints]).max(0)
+    angles = turns(pose.local_rot[held[:, None], joints], s.speeds.local[held[:, None], joints]).max(0)
     a, b = max(int(plan.frames[0]) - 1, s.speeds.skip), min(int(plan.frames[-1]) + 2, pose.n_frames)
     q = pose.local_rot[a:b][:, joints]
     speed = turns(q[1:], q[:-1]).max(0, initial=0.0) / pose.frame_time
@@ -472,7 +484,7 @@ def _dips(s, plan):
     joints = [s.body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle")]
     pad = int(round(feet_.DIP_S / pose.frame_time)) + 1
     frames = np.arange(max(int(plan.frames[0]) - pad, 0), min(int(plan.frames[-1]) + pad + 1, pose.n_frames))
-    now, was = (feet_.sharp_dips(feet_.knee_bends(p[frames][:, joints]), pose.frame_time) for p in (pose.positions, pose.source.positions))
+    now, was = (feet_.sharp_dips(feet_.knee_bends(p[frames[:, None], joints]), pose.frame_time) for p in (pose.positions, pose.source.positions))
     return now > was
 
 
@@ -536,7 +548,7 @@ def _slower_foot(s, foot, start):
         if plan.joint != j:
             continue
         held = plan.frames[plan.w >= 1.0]
-        angle = turns(pose.local_rot[held][:, leg], s.speeds.local[held][:, leg]).max(0, initial=0.0)
+        angle = turns(pose.local_rot[held[:, None], leg], s.speeds.local[held[:, None], leg]).max(0, initial=0.0)
         eases = ease_frames(plan.task, ft)
         over = overspeed(pose.local_rot, plan.frames, leg, s.speeds, ft, angle, min(eases) * ft)
         longer_eases, longer = _longer_eases(eases, over / GOVERN_MARGIN, int(GOVERN_EASE * plan.frames.size))
