@@ -184,8 +184,8 @@ def clear_arms(s, solve):
     pose, body = s.pose, s.body
     pad = _pad(pose.frame_time)
     upper = body.skeleton.with_ancestors([body.joint("pelvis"), *(arm_joints(body, hand)[2] for hand in HANDS)])
-    at = np.flatnonzero((pose.local_rot[:, upper] != s.speeds.local[:, upper]).any((1, 2)))  # (elsewhere the arms and
-    # the torso are as the capture has them, carried at most: no nearer each other than it)
+    at = np.flatnonzero(pose.turned[:, upper].any(1))  # (elsewhere the arms and the torso are as the capture has
+    # them, carried at most: no nearer each other than it)
     if not at.size:
         return
     line = torso_line(body, pose.positions[at])

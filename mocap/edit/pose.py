@@ -51,7 +51,9 @@ class WorkingPose:
     """The pose of ``motion`` under edit. ``positions`` (F, J, 3) and ``rotations`` (F, J, 4)
     are the world pose, ``local_rot`` (F, J, 4) each joint's rotation in its parent's frame and
     ``translations`` (F, M, 3) the translations of the M joints with position channels
-    (``movers``; the others' are their OFFSETs); ``source`` the unedited motion's FK."""
+    (``movers``; the others' are their OFFSETs); ``source`` the unedited motion's FK;
+    ``rot_changed`` (F, J) the cells whose rotation changed (those written), ``turned`` (F, J)
+    every cell given one."""
 
     def __init__(self, motion):
         sk = motion.skeleton
@@ -65,6 +67,7 @@ class WorkingPose:
         j, axis = np.nonzero(sk.pos_cols[self.movers] >= 0)
         self.translations[:, j, axis] = motion.channels[:, sk.pos_cols[self.movers][j, axis]]
         self.rot_changed = np.zeros(self.local_rot.shape[:2], bool)
+        self.turned = np.zeros(self.local_rot.shape[:2], bool)  # (every cell given a rotation, changed or not)
         self.pos_changed = np.zeros(self.translations.shape[:2], bool)
         self.parents = sk.parents.astype(np.int32)
         self._subtrees = {}
@@ -105,6 +108,7 @@ class WorkingPose:
         moved = 1.0 - np.abs(np.einsum("nki,nki->nk", self.local_rot[idx], local)) > SAME
         self.local_rot[idx] = local
         self.rot_changed[idx] |= moved
+        self.turned[idx] = True
         if refresh:
             self.refresh(frames, joints)
 

@@ -84,8 +84,9 @@ def _skate(speed, contact, leg):
 def quality(s, edited):
     """The report of the edit ``s`` (a ``mocap.edit.solve.EditState``) that wrote ``edited``."""
     body, sk, up, n = s.body, s.body.skeleton, s.up, edited.n_frames
-    fk = edited.fk()
-    pos, rot = fk.positions, fk.rotations
+    diff = edited.channels != s.source.channels
+    edited_frames = np.flatnonzero(diff.any(1))
+    pos, rot = _written_pose(s, edited, edited_frames)
     src = s.pose.source.positions
     report = {"mapping": body.mapping.name, "n_frames": n, "up": str(up), "leg_length": s.leg, "tolerance": s.settings.tolerance,
               "tasks": [], "unmet": []}
@@ -93,8 +94,6 @@ def quality(s, edited):
         report["floor"] = {k: s.floor[k] for k in ("captured", "new", "slope")}
     report["max_pelvis_drop"] = float(s.drop.max(initial=0.0))
     report["max_root_shift"] = float(norms(s.carry).max(initial=0.0))
-    diff = edited.channels != s.source.channels
-    edited_frames = np.flatnonzero(diff.any(1))
     moved = diff.any(0)[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
     joints = np.flatnonzero(moved)
     report["n_edited_frames"] = int(edited_frames.size)
@@ -162,6 +161,23 @@ def quality(s, edited):
             report["unmet"].append(f"joints turning faster than {SNAP:g}x their own peak in the source "
                                    f"(at least {np.degrees(SNAP_MIN):.0f} deg/s), frames: {snaps}")
     return report
+
+
+def _written_pose(s, edited, frames):
+    """``(positions (F, J, 3), rotations (F, J, 4))``: the written motion ``edited``'s world pose, by
+    FK of its ``frames`` (N,) that differ from the source, elsewhere the source's own (its FK, the
+    same numbers)."""
+    source = s.pose.source
+    pos, rot = np.empty_like(source.positions), np.empty_like(source.rotations)
+    mask = np.zeros(edited.n_frames, bool)
+    mask[frames] = True
+    done = 0
+    for a, b in [*spans(mask).tolist(), [edited.n_frames, edited.n_frames]]:
+        pos[done:a], rot[done:a] = source.positions[done:a], source.rotations[done:a]
+        if b > a:
+            edited.fk(slice(a, b), out=(pos[a:b], rot[a:b]))
+        done = b
+    return pos, rot
 
 
 def _travel_entry(s, pos):

@@ -415,9 +415,9 @@ def _place_feet(s):
             s.record(j, frames, targets[foot][frames], np.zeros(0, np.int64))
             continue
         leg = body.path(body.limb(foot)[0], j)
-        before = pose.local_rot[frames[:, None], leg]
-        captured = pose.local_rot[:, leg].copy()  # (the leg before the solves, for a reach's eases)
-        eases = [_ease_s(p, pose.frame_time) for p in s.reaches if p.joint == j]
+        reaching = [p for p in s.reaches if p.joint == j]  # (its leg before the solves, for a slower solve and the eases)
+        before, captured = (pose.local_rot[frames[:, None], leg], pose.local_rot[:, leg].copy()) if reaching else (None, None)
+        eases = [_ease_s(p, pose.frame_time) for p in reaching]
         _solve_limb(s, foot, frames, targets[foot][frames], hold=True, ease=min(eases) if eases else None,
                     turn_end=None if turns is None else turns[frames])
         slower = _slower_foot(s, foot, unreached[foot])
