@@ -272,17 +272,19 @@ def knee_shape(targets, positions, source, joints, leg, weights, rest, floor, sl
                       REACH_MARGIN, 1e-9 * length, smoothing / smoothing.sum(), KNEE_PASSES)
 
 
-def pelvis_drop(targets, held, body, positions, up, frame_time, leg):
+def pelvis_drop(targets, held, body, positions, up, frame_time, leg, shift=None):
     """(F,) how far to lower the pelvis so that every held foot (``held[foot]`` (F,) bool, its
     target ``targets[foot]`` (F, 3)) lies within ``REACH_MARGIN`` of its leg's length from the
     hip, at most ``MAX_DROP`` of the leg, smoothed over about 0.1 s so that the pelvis does not
-    jerk."""
+    jerk; the body posed as ``positions`` (F, J, 3) less ``shift`` (F, 3) (where given)."""
     drop = np.zeros(len(positions))
     for foot in targets:
         j = body.effector(foot)
         hip = body.joint(f"{foot.split('_')[0]}_hip")
-        reach = REACH_MARGIN * norms(np.diff(positions[0, body.path(hip, j)], axis=0)).sum()
-        d = targets[foot] - positions[:, hip]
+        rest, at = positions[0, body.path(hip, j)], positions[:, hip]
+        rest, at = (rest, at) if shift is None else (rest - shift[0], at - shift)
+        reach = REACH_MARGIN * norms(np.diff(rest, axis=0)).sum()
+        d = targets[foot] - at
         rise = up.height(d)  # lowering the hip by x: |d + x up|^2 = |d|^2 + 2 x rise + x^2 <= reach^2
         far = np.einsum("ni,ni->n", d, d)
         disc = rise * rise - far + reach * reach

@@ -401,7 +401,7 @@ def _place_feet(s):
     plain = drop  # (with no carry to take back, the same)
     if s.carry.any():
         uncarried = {f: t - (1.0 - weights[f])[:, None] * s.carry for f, t in targets.items()}
-        plain = feet_.pelvis_drop(uncarried, held, body, pose.positions - s.carry[:, None], up, pose.frame_time, s.leg)
+        plain = feet_.pelvis_drop(uncarried, held, body, pose.positions, up, pose.frame_time, s.leg, s.carry)
     s.drop = np.maximum.reduce([np.minimum(plain, feet_.MAX_DROP * s.leg * influence), plain * carried_hold,
                                 np.minimum(drop, np.minimum(feet_.MAX_DROP * s.leg * reach, drop.max(initial=0.0) * carried_by))])
     _translate(s, -s.drop[:, None] * up.vector)
