@@ -7,7 +7,7 @@ import numpy as np
 from mocap.arrays import norms, unit
 from mocap.edit.limb import restarts
 from mocap.kernels import limb as kernels
-from mocap.edit.pose import consecutive
+from mocap.edit.pose import consecutive, gather
 from mocap.edit.tasks import FEET, HANDS, smooth_up
 from mocap.rotations import quat_mul, rotate_about, swing_between
 
@@ -116,7 +116,7 @@ class _Limb:
         pose, at = self.pose, self.at
         if isinstance(at, slice):
             return pose.positions[at], pose.rotations[at]
-        return np.take(pose.positions[at], self.needed, axis=1), np.take(pose.rotations[at], self.needed, axis=1)
+        return gather(pose.positions, at, self.needed), gather(pose.rotations, at, self.needed)
 
     def hold_ankle(self, targets, up):
         """A held foot that would break its ankle's limit turns with the shin instead, where its toe stays up."""

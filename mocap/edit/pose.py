@@ -47,6 +47,13 @@ def consecutive(frames):
     return frames
 
 
+def gather(a, rows, columns):
+    """``a[rows][:, columns]`` of ``a`` (F, J, ...) (``rows`` a slice, as from ``consecutive``, or (N,)
+    indices; ``columns`` (K,)), without copying the rows' other columns (a few columns of every frame
+    copy faster than every column of the rows, or numpy's indexing of both axes at once)."""
+    return np.take(a[rows], columns, axis=1) if isinstance(rows, slice) else np.take(a, columns, axis=1)[rows]
+
+
 class WorkingPose:
     """The pose of ``motion`` under edit. ``positions`` (F, J, 3) and ``rotations`` (F, J, 4)
     are the world pose, ``local_rot`` (F, J, 4) each joint's rotation in its parent's frame and

@@ -23,7 +23,7 @@ from mocap.up_axis import Up, detect_up
 from mocap.edit.limb import bent_back, hinge_axis, pole_axes, soft_onset, two_bone
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at, turn_trunk
-from mocap.edit.pose import WorkingPose, consecutive
+from mocap.edit.pose import WorkingPose, consecutive, gather
 from mocap.edit.reach import arc_targets, arm_length, lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
 from mocap.edit.report import quality
 from mocap.edit.speed import GOVERNOR, SourceSpeeds, Travel, overspeed, turns
@@ -416,7 +416,7 @@ def _place_feet(s):
             continue
         leg = body.path(body.limb(foot)[0], j)
         reaching = [p for p in s.reaches if p.joint == j]  # (its leg before the solves, for a slower solve and the eases)
-        before, captured = (pose.local_rot[frames[:, None], leg], pose.local_rot[:, leg].copy()) if reaching else (None, None)
+        before, captured = (gather(pose.local_rot, frames, leg), pose.local_rot[:, leg].copy()) if reaching else (None, None)
         eases = [_ease_s(p, pose.frame_time) for p in reaching]
         _solve_limb(s, foot, frames, targets[foot][frames], hold=True, ease=min(eases) if eases else None,
                     turn_end=None if turns is None else turns[frames])
@@ -456,7 +456,7 @@ def _eased_foot(s, plan, leg, captured, planted):
     whole = _snaps(s, plan, leg[:2]) or _dips(s, plan)
     layered = leg if whole else leg[2:]
     at = plan.frames[eased]  # (as the hold grows, the solve onto the targets takes over from the layer)
-    pose.set_rotations(at, layered, slerp(layer[:, -layered.size:], pose.local_rot[at[:, None], layered], planted[at, None]))
+    pose.set_rotations(at, layered, slerp(layer[:, -layered.size:], gather(pose.local_rot, at, layered), planted[at, None]))
     s.targets[plan.joint][plan.frames[eased]] = pose.positions[plan.frames[eased], plan.joint]
     return plan.frames[eased]
 
@@ -469,7 +469,7 @@ def _snaps(s, plan, joints):
     given = ease_frames(task, pose.frame_time)
     held = np.arange(task.start + given[0], task.stop - given[1])  # (held as the task gives its eases)
     held = held if held.size else plan.frames[_held_rows(plan)]
-    angles = turns(pose.local_rot[held[:, None], joints], s.speeds.local[held[:, None], joints]).max(0)
+    angles = turns(gather(pose.local_rot, held, joints), gather(s.speeds.local, held, joints)).max(0)
     a, b = max(int(plan.frames[0]) - 1, s.speeds.skip), min(int(plan.frames[-1]) + 2, pose.n_frames)
     q = pose.local_rot[a:b][:, joints]
     speed = turns(q[1:], q[:-1]).max(0, initial=0.0) / pose.frame_time
@@ -484,7 +484,7 @@ def _dips(s, plan):
     joints = [s.body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle")]
     pad = int(round(feet_.DIP_S / pose.frame_time)) + 1
     frames = np.arange(max(int(plan.frames[0]) - pad, 0), min(int(plan.frames[-1]) + pad + 1, pose.n_frames))
-    now, was = (feet_.sharp_dips(feet_.knee_bends(p[frames[:, None], joints]), pose.frame_time) for p in (pose.positions, pose.source.positions))
+    now, was = (feet_.sharp_dips(feet_.knee_bends(gather(p, frames, joints)), pose.frame_time) for p in (pose.positions, pose.source.positions))
     return now > was
 
 
@@ -548,7 +548,7 @@ def _slower_foot(s, foot, start):
         if plan.joint != j:
             continue
         held = plan.frames[plan.w >= 1.0]
-        angle = turns(pose.local_rot[held[:, None], leg], s.speeds.local[held[:, None], leg]).max(0, initial=0.0)
+        angle = turns(gather(pose.local_rot, held, leg), gather(s.speeds.local, held, leg)).max(0, initial=0.0)
         eases = ease_frames(plan.task, ft)
         over = overspeed(pose.local_rot, plan.frames, leg, s.speeds, ft, angle, min(eases) * ft)
         longer_eases, longer = _longer_eases(eases, over / GOVERN_MARGIN, int(GOVERN_EASE * plan.frames.size))
@@ -673,7 +673,7 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
         return
     cols = np.concatenate([[pose.parents[chain[0]]], chain])  # the limb and the joint it hangs from, as they were
     at = consecutive(frames)
-    positions, rotations = np.take(pose.positions[at], cols, axis=1), np.take(pose.rotations[at], cols, axis=1)
+    positions, rotations = gather(pose.positions, at, cols), gather(pose.rotations, at, cols)
     if turn_end is not None:
         rotations[:, 3] = quat_mul(turn_end, rotations[:, 3])
     parents, axis = np.array([-1, 0, 1, 2]), s.hinge(chain)
