@@ -110,12 +110,12 @@ class WorkingPose:
         frames, joints = np.asarray(frames, np.int64), np.asarray(joints, np.int64)
         if not frames.size or not joints.size:
             return
-        r = consecutive(frames)
-        idx = (r, joints) if isinstance(r, slice) else (frames[:, None], joints[None])
-        moved = 1.0 - np.abs(np.einsum("nki,nki->nk", self.local_rot[idx], local)) > SAME
-        self.local_rot[idx] = local
-        self.rot_changed[idx] |= moved
-        self.turned[idx] = True
+        rows = consecutive(frames)
+        moved = 1.0 - np.abs(np.einsum("nki,nki->nk", gather(self.local_rot, rows, joints), local)) > SAME
+        for k, j in enumerate(joints.tolist()):  # (a column at a time: faster than indexing both axes at once)
+            self.local_rot[rows, j] = local[:, k]
+            self.rot_changed[rows, j] |= moved[:, k]
+            self.turned[rows, j] = True
         if refresh:
             self.refresh(frames, joints)
 
