@@ -177,3 +177,30 @@ def test_the_largest_bone_length_change_between_two_poses(jitted):
     want = np.abs(lengths[0] - lengths[1]).max()
     assert want > 0.01 and run(first, second, frames, bones, parents) == pytest.approx(want, abs=1e-12)
     assert run(first, second, np.array([3, 9]), bones, parents) == 0.0
+
+
+def test_gather_takes_the_rows_and_columns_asked():
+    from mocap.edit.pose import gather
+
+    a = np.arange(7 * 5 * 3, dtype=np.float64).reshape(7, 5, 3)
+    cols = np.array([4, 1])
+    for rows in (slice(2, 6), np.array([0, 3, 4, 6]), np.array([], np.int64)):
+        got = gather(a, rows, cols)
+        assert np.array_equal(got, a[rows][:, cols]) and got.flags.c_contiguous
+        got[...] = -1.0  # (a copy: the source keeps its values)
+    assert (a >= 0).all()
+
+
+def test_set_rotations_marks_every_cell_it_writes_and_those_it_changes(walk):
+    from mocap.edit.pose import WorkingPose
+
+    pose = WorkingPose(walk)
+    frames, joints = np.array([3, 4, 9]), np.array([2, 5])
+    local = pose.local_rot[frames][:, joints].copy()
+    local[0, 1] = Rotation.from_rotvec([0.0, 0.3, 0.0]).as_quat(scalar_first=True)  # (one cell turned, the rest as they were)
+    pose.set_rotations(frames, joints, local)
+    assert np.array_equal(pose.local_rot[frames][:, joints], local)
+    turned = np.zeros_like(pose.turned)
+    turned[frames[:, None], joints] = True
+    assert np.array_equal(pose.turned, turned)
+    assert np.flatnonzero(pose.rot_changed.ravel()).tolist() == [3 * walk.skeleton.n_joints + 5]
