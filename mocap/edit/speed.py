@@ -111,12 +111,11 @@ class SourceSpeeds:
         there needs (each joint's largest turn from the source over the window)."""
         peak = self.peak(joints)
         out = np.broadcast_to(np.maximum(SNAP * peak, SNAP_MIN), (len(local) - 1, len(joints))).copy()
-        source = self.local[:, joints]
         for start, stop, seconds in timed:
             if seconds <= 0:
                 out[max(start - 1, 0):stop] = np.inf
                 continue
-            move = self.snap_bound(joints, turns(local[start:stop], source[start:stop]).max(0), seconds)
+            move = self.snap_bound(joints, turns(local[start:stop], self.local[start:stop][:, joints]).max(0), seconds)
             out[max(start - 1, 0):stop] = np.maximum(out[max(start - 1, 0):stop], move)
         return out
 
