@@ -47,11 +47,20 @@ def consecutive(frames):
     return frames
 
 
+def gather(a, rows, columns):
+    """``a[rows][:, columns]`` of ``a`` (F, J, ...) (``rows`` a slice, as from ``consecutive``, or (N,)
+    indices; ``columns`` (K,)), without copying the rows' other columns (a few columns of every frame
+    copy faster than every column of the rows, or numpy's indexing of both axes at once)."""
+    return np.take(a[rows], columns, axis=1) if isinstance(rows, slice) else np.take(a, columns, axis=1)[rows]
+
+
 class WorkingPose:
     """The pose of ``motion`` under edit. ``positions`` (F, J, 3) and ``rotations`` (F, J, 4)
     are the world pose, ``local_rot`` (F, J, 4) each joint's rotation in its parent's frame and
     ``translations`` (F, M, 3) the translations of the M joints with position channels
-    (``movers``; the others' are their OFFSETs); ``source`` the unedited motion's FK."""
+    (``movers``; the others' are their OFFSETs); ``source`` the unedited motion's FK;
+    ``rot_changed`` (F, J) the cells whose rotation changed (those written), ``turned`` (F, J)
+    every cell given one."""
 
     def __init__(self, motion):
         sk = motion.skeleton
@@ -65,6 +74,7 @@ class WorkingPose:
         j, axis = np.nonzero(sk.pos_cols[self.movers] >= 0)
         self.translations[:, j, axis] = motion.channels[:, sk.pos_cols[self.movers][j, axis]]
         self.rot_changed = np.zeros(self.local_rot.shape[:2], bool)
+        self.turned = np.zeros(self.local_rot.shape[:2], bool)  # (every cell given a rotation, changed or not)
         self.pos_changed = np.zeros(self.translations.shape[:2], bool)
         self.parents = sk.parents.astype(np.int32)
         self._subtrees = {}
@@ -100,11 +110,12 @@ class WorkingPose:
         frames, joints = np.asarray(frames, np.int64), np.asarray(joints, np.int64)
         if not frames.size or not joints.size:
             return
-        r = consecutive(frames)
-        idx = (r, joints) if isinstance(r, slice) else (frames[:, None], joints[None])
-        moved = 1.0 - np.abs(np.einsum("nki,nki->nk", self.local_rot[idx], local)) > SAME
-        self.local_rot[idx] = local
-        self.rot_changed[idx] |= moved
+        rows = consecutive(frames)
+        moved = 1.0 - np.abs(np.einsum("nki,nki->nk", gather(self.local_rot, rows, joints), local)) > SAME
+        for k, j in enumerate(joints.tolist()):  # (a column at a time: faster than indexing both axes at once)
+            self.local_rot[rows, j] = local[:, k]
+            self.rot_changed[rows, j] |= moved[:, k]
+            self.turned[rows, j] = True
         if refresh:
             self.refresh(frames, joints)
 
