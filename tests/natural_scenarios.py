@@ -129,55 +129,70 @@ def _frames(w):
     return f"frames {w[0]}-{w[1]}" + (f" (shrunk to {w[2]:.0%} of the window: the clip is short)" if w[2] < 1 else "")
 
 
-def reach_goal(clip, window, share):
-    """(3,) ``share`` arm's lengths up and out from the captured left wrist, mid-window."""
+DIRECTIONS = ("up_out", "forward", "side", "up", "down", "behind")  # of a reach goal from the captured wrist: "out" and
+# "side" away from the body on the hand's side, horizontally
+
+
+def reach_goal(clip, window, share, side="left", direction="up_out"):
+    """(3,) ``share`` arm's lengths from the captured ``side`` wrist in ``direction`` (one of
+    ``DIRECTIONS``; "up_out": up and out from the shoulder at 45 degrees), mid-window."""
     mid = (window[0] + window[1]) // 2
     P = clip.positions[mid]
-    w = clip.table["left"]["wrist"]
+    w = clip.table[side]["wrist"]
     up = _up(clip)
     out = mm._unit(mm.horizontal(P[w] - P[clip.parents[clip.parents[w]]], clip.up))
-    return P[w] + share * arm_length(clip) * (up + out) / np.sqrt(2.0)
+    forward, left = (v[mid] for v in body_axes(clip))
+    scale = share * arm_length(clip, side)
+    if direction == "up_out":
+        return P[w] + scale * (up + out) / np.sqrt(2.0)
+    away = left if side == "left" else -left
+    return P[w] + scale * {"forward": forward, "side": away, "up": up, "down": -up, "behind": -forward}[direction]
 
 
-def _reach(clip, name, seconds, share, centre, ease_s=None):
+def _reach(clip, name, seconds, share, centre, ease_s=None, side="left", direction="up_out"):
+    """A hand's reach; ``ease_s`` 0 is judged with the default eases' allowance (the library
+    lengthens eases it cannot keep, up to a third of the window)."""
     from mocap.edit import Reach
 
     w = window(clip, seconds, centre)
-    goal = tuple(reach_goal(clip, w, share))
+    goal = tuple(reach_goal(clip, w, share, side, direction))
     ease_s = None if ease_s is None else ease_s * w[2]
     eases = {} if ease_s is None else dict(ease_in=ease_s, ease_out=ease_s)
-    reach = None if share >= 1.0 else _default_reach(clip, w) if ease_s is None else _given_reach(clip, w, ease_s)
-    return Scenario(name, (Reach("left_hand", goal, *w[:2], **eases),), reach=reach,
-                    note=f"left hand {share:g} arm up and out, {_frames(w)}, eases {'default' if ease_s is None else f'{ease_s:.3g} s'}")
+    reach = None if share >= 1.0 else _default_reach(clip, w) if not ease_s else _given_reach(clip, w, ease_s)
+    return Scenario(name, (Reach(f"{side}_hand", goal, *w[:2], **eases),), reach=reach,
+                    note=f"{side} hand {share:g} arm {direction.replace('_', ' and ')}, {_frames(w)}, eases "
+                         f"{'default' if ease_s is None else f'{ease_s:.3g} s'}")
 
 
-def _look_at(clip, centre):
+def _look_at(clip, centre, degrees=LOOK_DEG, seconds=1.0):
+    """A look ``degrees`` left of the body's forward (negative: right)."""
     from mocap.edit import LookAt
 
-    w = window(clip, 1.0, centre)
+    w = window(clip, seconds, centre)
     forward, left = (v[w[0]] for v in body_axes(clip))
-    a = np.radians(LOOK_DEG)
+    a = np.radians(degrees)
     target = clip.positions[w[0], clip.table["head"]] + LOOK_LEGS * clip.leg * (np.cos(a) * forward + np.sin(a) * left)
     return Scenario("look_at", (LookAt(tuple(target), *w[:2]),), reach=_default_reach(clip, w),
-                    note=f"{LOOK_DEG:g} deg left of the body's forward at head height as the look begins, {LOOK_LEGS:g} legs "
-                         f"away, {_frames(w)}")
+                    note=f"{abs(degrees):g} deg {'left' if degrees >= 0 else 'right'} of the body's forward at head height as "
+                         f"the look begins, {LOOK_LEGS:g} legs away, {_frames(w)}")
 
 
-def _two_hands(clip, centre):
+def _two_hands(clip, centre, seconds=1.0, rise=BOX_RISE):
+    """Both hands on a box rising ``rise`` arms over the window, feet planted."""
     from mocap.edit import PlantFeet, Reach
 
-    w = window(clip, 1.0, centre)
+    w = window(clip, seconds, centre)
     frames = np.arange(*w[:2])
     forward, left = (v[frames] for v in body_axes(clip))
     sh = _shoulders(clip)[frames]
     arm, width = arm_length(clip), float(np.median(np.linalg.norm(sh[:, 0] - sh[:, 1], axis=-1)))
-    rise = BOX_RISE * arm * np.linspace(0.0, 1.0, len(frames))[:, None]
-    middle = sh.mean(axis=1) + arm * (BOX_FORWARD * forward - BOX_DOWN * _up(clip)) + rise * _up(clip)
+    lift = rise * arm * np.linspace(0.0, 1.0, len(frames))[:, None]
+    middle = sh.mean(axis=1) + arm * (BOX_FORWARD * forward - BOX_DOWN * _up(clip)) + lift * _up(clip)
     grip = BOX_GRIP * width * left
     tasks = (PlantFeet(), Reach("left_hand", middle + grip, *w[:2]), Reach("right_hand", middle - grip, *w[:2]))
     return Scenario("two_hands_box", tasks, reach=_default_reach(clip, w),
                     note=f"hands {2 * BOX_GRIP:g} shoulder widths apart on a box {BOX_FORWARD:g} arm before the shoulders, "
-                         f"rising {BOX_RISE:g} arm, {_frames(w)}, feet planted")
+                         f"rising {rise:g} arm, {_frames(w)}, feet planted")
 
 
 def _vertical_box(clip, centre, half, bottom, top):
@@ -189,49 +204,69 @@ def _vertical_box(clip, centre, half, bottom, top):
     return lo, hi
 
 
-def _foot_over_box(clip, centre):
+def _foot_over_box(clip, centre, height=STEP_HEIGHT, side="right", seconds=1.0, ease_s=0.3):
+    """The ``side`` ankle onto a box ``height`` legs high out to its side, the other foot planted."""
     from mocap.edit import PlantFeet, Reach
     from mocap.scene import Box
 
-    w = window(clip, 1.0, centre)
-    ease = 0.3 * w[2]
+    w = window(clip, seconds, centre)
+    ease = ease_s * w[2]
     mid = (w[0] + w[1]) // 2
     forward, left = (v[mid] for v in body_axes(clip))
-    ankle = clip.table["right"]["ankle"]
+    away = left if side == "left" else -left
+    other = "left" if side == "right" else "right"
+    ankle = clip.table[side]["ankle"]
     floor, leg = clip.sole_floor, clip.leg
     stand = float(np.percentile(mm.heights(clip.positions[clip.judged, ankle], clip.up) - floor, mm.STAND_PERCENTILE))
     foot = mm.horizontal(clip.positions[mid, ankle], clip.up)
     for out in np.arange(STEP_OUT[0], STEP_OUT[1] + 1e-9, 0.1):
-        lo, hi = _vertical_box(clip, foot - out * leg * left, STEP_HALF * leg, floor - 0.05 * leg, floor + STEP_HEIGHT * leg)
+        lo, hi = _vertical_box(clip, foot + out * leg * away, STEP_HALF * leg, floor - 0.05 * leg, floor + height * leg)
         clear = all(mm.box_depth(*clip.leg_segments(s), lo, hi).max() == 0.0 for s in ("left", "right"))
         if clear:
             break
     target = 0.5 * (lo + hi)
-    target[clip.up[0]] = clip.up[1] * (floor + STEP_HEIGHT * leg + stand)
-    tasks = (PlantFeet(feet=("left_foot",)), Reach("right_foot", tuple(target), *w[:2], ease_in=ease, ease_out=ease))
-    note = (f"right ankle onto a box {STEP_HEIGHT:g} leg high, {out:.2f} leg to its right at frame {mid}, "
-            f"{_frames(w)}, eases {ease:.3g} s, left foot planted" + ("" if clear else "; the source's legs enter the box"))
+    target[clip.up[0]] = clip.up[1] * (floor + height * leg + stand)
+    tasks = (PlantFeet(feet=(f"{other}_foot",)), Reach(f"{side}_foot", tuple(target), *w[:2], ease_in=ease, ease_out=ease))
+    note = (f"{side} ankle onto a box {height:g} leg high, {out:.2f} leg to its {side} at frame {mid}, "
+            f"{_frames(w)}, eases {ease:.3g} s, {other} foot planted" + ("" if clear else "; the source's legs enter the box"))
     return Scenario("foot_over_box", tasks, obstacles=(Box("box", tuple(lo), tuple(hi)),), reach=_given_reach(clip, w, ease),
-                    free={"right": w[:2]}, note=note, boxes=((lo, hi),))
+                    free={side: w[:2]}, note=note, boxes=((lo, hi),))
+
+
+def _raised_floor(clip, legs=RAISE):
+    """Both feet planted on the sole floor raised by ``legs`` (negative: lowered)."""
+    from mocap.edit import PlantFeet
+
+    raised = clip.sole_floor + legs * clip.leg
+    return Scenario("raised_floor", (PlantFeet(floor=raised),), floor=raised,
+                    note=f"both feet on the sole floor {'+' if legs >= 0 else '-'} {abs(legs):g} leg ({raised:.4g})")
+
+
+def _plant_feet(clip):
+    from mocap.edit import PlantFeet
+
+    return Scenario("plant_feet", (PlantFeet(),), note="both feet, the capture's floor")
+
+
+def scenario(clip, name, centre=None, **options):
+    """One of the eight ``SCENARIOS`` of a source ``motion_measures.Clip``, its window about the
+    ``centre`` frame (default the middle of the motion); ``options`` vary it as a user would (the
+    keywords of its builder: ``seconds``, ``share``, ``ease_s``, ``side``, ``direction`` for the
+    reaches; ``degrees``, ``seconds`` for the look; ``seconds``, ``rise`` for the two hands;
+    ``height``, ``side``, ``seconds``, ``ease_s`` for the box; ``legs`` for the raised floor)."""
+    if name in ("plant_feet", "raised_floor"):
+        return _plant_feet(clip, **options) if name == "plant_feet" else _raised_floor(clip, **options)
+    reaches = {"near_reach": dict(seconds=0.5, share=NEAR), "far_reach_0.5s": dict(seconds=0.5, share=FAR),
+               "far_reach_1s": dict(seconds=1.0, share=FAR, ease_s=0.3)}
+    if name in reaches:
+        return _reach(clip, name, centre=centre, **{**reaches[name], **options})
+    return {"look_at": _look_at, "two_hands_box": _two_hands, "foot_over_box": _foot_over_box}[name](clip, centre, **options)
 
 
 def scenarios(clip, centre=None):
     """The eight scenarios of a source ``motion_measures.Clip``: name -> ``Scenario``, their
     windows about the ``centre`` frame (default the middle of the motion)."""
-    from mocap.edit import PlantFeet
-
-    raised = clip.sole_floor + RAISE * clip.leg
-    return {
-        "plant_feet": Scenario("plant_feet", (PlantFeet(),), note="both feet, the capture's floor"),
-        "near_reach": _reach(clip, "near_reach", 0.5, NEAR, centre),
-        "far_reach_0.5s": _reach(clip, "far_reach_0.5s", 0.5, FAR, centre),
-        "far_reach_1s": _reach(clip, "far_reach_1s", 1.0, FAR, centre, ease_s=0.3),
-        "look_at": _look_at(clip, centre),
-        "two_hands_box": _two_hands(clip, centre),
-        "foot_over_box": _foot_over_box(clip, centre),
-        "raised_floor": Scenario("raised_floor", (PlantFeet(floor=raised),), floor=raised,
-                                 note=f"both feet on the sole floor + {RAISE:g} leg ({raised:.4g})"),
-    }
+    return {name: scenario(clip, name, centre) for name in SCENARIOS}
 
 
 def judge(src, scenario, tmp):
