@@ -150,7 +150,10 @@ def run(selected, jsonl=None):
             for _, _, name, options, at in group:
                 centre = None if at is None else src.first + int(round(at * (len(src.positions) - src.first)))
                 t0 = time.perf_counter()
-                r = ns.judge(src, ns.scenario(src, name, centre, **options), tmp)
+                try:
+                    r = ns.judge(src, ns.scenario(src, name, centre, **options), tmp)
+                except Exception as e:  # a crash is a finding (the library must never raise a traceback)
+                    r = dict(error=f"crash: {type(e).__name__}: {e}")
                 r.update(clip=Path(path).stem, transform=how, variation=label(name, options, at), wall_s=time.perf_counter() - t0)
                 results.append(r)
                 bad = [b for b, v in r.get("bars", {}).items() if not v["ok"]]

@@ -66,7 +66,7 @@ def along(start, via, end, w):
     """(N, 3) points at fraction ``w`` (N,) of the length of the paths from ``start`` through the
     waypoints ``via`` (K, 3) to ``end`` (N, 3): straight without waypoints, else the smooth curve
     through them (``smooth_path``), so the effector never turns a corner in one frame."""
-    if not len(via):
+    if not len(via) or not len(start):  # (none: a hold to the window's end, with no ease out)
         return start + w[:, None] * (end - start)
     points = np.concatenate([start[:, None], np.broadcast_to(via, (len(start),) + via.shape), end[:, None]], axis=1)
     curve = smooth_path(points)

@@ -804,10 +804,12 @@ def _restore(s, saved):
 
 def _held_short(s):
     """Arm lengths: the farthest a hand ends beyond its tolerance of a goal within its arm's
-    reach, held."""
+    reach, held (none where the eases fill the window)."""
     short = 0.0
     for plan in (p for p in s.reaches if p.task.effector in HANDS and not len(p.via)):
         held = plan.w >= 1.0
+        if not held.any():
+            continue
         at, goal = s.pose.positions[plan.frames[held]], plan.goal[held]
         arm = arm_length(s.body, plan.task.effector, at)
         within = norms(goal - at[:, s.body.limb(plan.task.effector)[0]]) <= arm
