@@ -229,7 +229,8 @@ def _foot_over_box(clip, centre, height=STEP_HEIGHT, side="right", seconds=1.0, 
     tasks = (PlantFeet(feet=(f"{other}_foot",)), Reach(f"{side}_foot", tuple(target), *w[:2], ease_in=ease, ease_out=ease))
     note = (f"{side} ankle onto a box {height:g} leg high, {out:.2f} leg to its {side} at frame {mid}, "
             f"{_frames(w)}, eases {ease:.3g} s, {other} foot planted" + ("" if clear else "; the source's legs enter the box"))
-    return Scenario("foot_over_box", tasks, obstacles=(Box("box", tuple(lo), tuple(hi)),), reach=_given_reach(clip, w, ease),
+    return Scenario("foot_over_box", tasks, obstacles=(Box("box", tuple(lo), tuple(hi)),),
+                    reach=_given_reach(clip, w, ease) if ease else _default_reach(clip, w),
                     free={side: w[:2]}, note=note, boxes=((lo, hi),))
 
 

@@ -804,12 +804,10 @@ def _restore(s, saved):
 
 def _held_short(s):
     """Arm lengths: the farthest a hand ends beyond its tolerance of a goal within its arm's
-    reach, held (none where the eases fill the window)."""
+    reach, held (at the eases' peak where they fill the window)."""
     short = 0.0
     for plan in (p for p in s.reaches if p.task.effector in HANDS and not len(p.via)):
-        held = plan.w >= 1.0
-        if not held.any():
-            continue
+        held = _held_rows(plan)
         at, goal = s.pose.positions[plan.frames[held]], plan.goal[held]
         arm = arm_length(s.body, plan.task.effector, at)
         within = norms(goal - at[:, s.body.limb(plan.task.effector)[0]]) <= arm
@@ -877,7 +875,7 @@ def _reach(s):
         name, at = plan.task.effector, s.pose.positions[consecutive(plan.frames)]
         shoulder = at[:, s.body.limb(name)[0]] if name in HANDS else None
         arm = arm_length(s.body, name, at) if name in HANDS else None
-        if name not in HANDS or len(plan.via) or not (norms(plan.goal - shoulder) > arm)[plan.w >= 1.0].any():
+        if name not in HANDS or len(plan.via) or not (norms(plan.goal - shoulder) > arm)[_held_rows(plan)].any():
             if name in HANDS and not len(plan.via):
                 _eased_limb(s, plan)
             else:
