@@ -141,6 +141,17 @@ def clearance(task, up, points, rest, floor):
     return (up.height(points) - rest - floor - terrain(task, up, points)).min(1)
 
 
+def kept_over_floor(targets, source, joints, rest, floor, up):
+    """(F,) how far to raise a foot's ankle ``targets`` (F, 3) so that its sole, moved with the
+    ankle from the capture ``source`` (F, J, 3) (``joints`` (K,) its ``foot_joints``, ``rest``
+    (K,) their ``sole_rests``), goes no lower than the ``floor`` nor than the capture's own sole
+    where that is lower (as continuous as the carry: smoothing it ahead would lift a foot still
+    on the ground). A foot that goes with the body while a reach carries the pelvis down went
+    under the floor with it as it lifted off (PyMO's walk, a reach 1.5 arms down: 0.06 leg)."""
+    captured = lowest_sole(source, joints, rest, up)
+    return np.maximum(np.minimum(captured, floor) - captured - up.height(targets - source[:, joints[0]]), 0.0)
+
+
 def captured_floor(body, rests, positions, up):
     """The capture's floor height: the 2nd percentile over frames of the lowest sole point of the
     feet of ``rests`` (``sole_rests``) in ``positions`` (F, J, 3)."""
