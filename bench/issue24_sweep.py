@@ -26,8 +26,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-import numpy as np  # noqa: E402
-
 import motion_measures as mm  # noqa: E402
 import natural_scenarios as ns  # noqa: E402
 
