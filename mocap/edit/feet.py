@@ -92,7 +92,9 @@ def toe_joint(body, foot):
 
 
 def terrain(task, up, points):
-    """Ground rise (...,) under points (..., 3) from the task's slope, the capture's floor left where it is."""
+    """Ground rise (...,) under points (..., 3) from the task's slope (None: level), the capture's floor left where it is."""
+    if task is None:
+        return np.zeros(points.shape[:-1])
     xz = up.horizontal(points)
     return task.slope[0] * xz[..., 0] + task.slope[1] * xz[..., 1]
 
@@ -141,15 +143,17 @@ def clearance(task, up, points, rest, floor):
     return (up.height(points) - rest - floor - terrain(task, up, points)).min(1)
 
 
-def kept_over_floor(targets, source, joints, rest, floor, up):
+def kept_over_floor(task, targets, source, joints, rest, floor, up):
     """(F,) how far to raise a foot's ankle ``targets`` (F, 3) so that its sole, moved with the
     ankle from the capture ``source`` (F, J, 3) (``joints`` (K,) its ``foot_joints``, ``rest``
-    (K,) their ``sole_rests``), goes no lower than the ``floor`` nor than the capture's own sole
-    where that is lower (as continuous as the carry: smoothing it ahead would lift a foot still
-    on the ground). A foot that goes with the body while a reach carries the pelvis down went
-    under the floor with it as it lifted off (PyMO's walk, a reach 1.5 arms down: 0.06 leg)."""
-    captured = lowest_sole(source, joints, rest, up)
-    return np.maximum(np.minimum(captured, floor) - captured - up.height(targets - source[:, joints[0]]), 0.0)
+    (K,) their ``sole_rests``), goes no lower than the ground (``floor`` and the slope of the
+    foot's ``PlantFeet`` task; None: level) nor than the capture's own sole where that is lower
+    (as continuous as the carry: smoothing it ahead would lift a foot still on the ground). A foot
+    that goes with the body while a reach carries the pelvis down went under the floor with it as
+    it lifted off (PyMO's walk, a reach 1.5 arms down: 0.06 leg)."""
+    points = source[:, joints]
+    moved = points + (targets - points[:, 0])[:, None]
+    return np.maximum(np.minimum(clearance(task, up, points, rest, floor), 0.0) - clearance(task, up, moved, rest, floor), 0.0)
 
 
 def captured_floor(body, rests, positions, up):

@@ -378,7 +378,7 @@ def _place_feet(s):
         ground = s.grounds.get(foot)
         joints, rest, floor = (ground.joints, ground.rest, ground.height) if ground is not None else \
             (feet_.foot_joints(body, foot), s.soles[0][foot], s.soles[1])
-        target += feet_.kept_over_floor(target, src, joints, rest, floor, up)[:, None] * up.vector
+        target += feet_.kept_over_floor(task if ground is not None else None, target, src, joints, rest, floor, up)[:, None] * up.vector
         unreached[foot] = target.copy()  # (before any reach of it)
         for plan in (p for p in s.reaches if p.joint == j):
             target[plan.frames] = plan.targets(target[plan.frames])
