@@ -53,3 +53,11 @@ def test_a_reach_down_that_carries_the_pelvis_keeps_the_lifting_foot_over_the_fl
     """The left hand far down: the pelvis is carried down with it, and the left foot, lifting off
     (no longer held), went with the body 0.05 leg under the floor."""
     assert _failing(_judged(clip, "far_reach_0.5s", tmp_path, share=share, direction="down")) == {}
+
+
+@pytest.mark.parametrize("clip", ["bandai1_walk_normal_001", "bandai1_punch_normal_001"])
+def test_a_foot_coming_off_a_high_box_keeps_out_of_it(clip, tmp_path):
+    """The right foot onto a box 0.4 leg high: on its way off, its heel went 0.026 (walk) and
+    0.022 (punch) leg into the box's top corner: each re-solve of the leg fell short of the push
+    out, and three pushes were not enough."""
+    assert "boxes" not in _failing(_judged(clip, "foot_over_box", tmp_path, height=0.4))
