@@ -10,7 +10,8 @@ Windows are centred in the clip's motion (after a T-pose frame 0) unless a centr
 given; on a clip shorter than a window plus two frames the window shrinks to the motion less a
 frame at each end, and eases given in seconds shrink with it. "Default eases" are the library's
 own; for the speed allowance they count as a third of the window (the longest the library gives
-them).
+them). ``scenario(clip, name, centre, **options)`` varies one as a user would (its window, distance,
+direction, eases, side, heights: ``bench/issue24_sweep.py``).
 
 ``python -m tests.natural_scenarios [CLIP...] [--json OUT] [--markdown OUT]``: the table clip x
 scenario x bar (``pass`` or the failing number and frames), over every clip of ``tests/conftest
@@ -150,8 +151,8 @@ def reach_goal(clip, window, share, side="left", direction="up_out"):
 
 
 def _reach(clip, name, seconds, share, centre, ease_s=None, side="left", direction="up_out"):
-    """A hand's reach; ``ease_s`` 0 is judged with the default eases' allowance (the library
-    lengthens eases it cannot keep, up to a third of the window)."""
+    """A hand's reach; ``ease_s`` 0 is judged with the default eases' allowance (a third of the
+    window, the longest the library gives eases itself; none given is no time to move in)."""
     from mocap.edit import Reach
 
     w = window(clip, seconds, centre)
