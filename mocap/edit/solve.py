@@ -387,6 +387,10 @@ def _place_feet(s):
                 carried_hold = np.maximum(carried_hold, w)
             else:
                 influence = np.maximum(influence, w)
+        ground = s.grounds.get(foot)
+        joints, rest, floor = (ground.joints, ground.rest, ground.height) if ground is not None else \
+            (feet_.foot_joints(body, foot), s.soles[0][foot], s.soles[1])
+        target += feet_.kept_over_floor(task if ground is not None else None, target, src, joints, rest, floor, up)[:, None] * up.vector
         unreached[foot] = target.copy()  # (before any reach of it)
         for plan in (p for p in s.reaches if p.joint == j):
             target[plan.frames] = plan.targets(target[plan.frames])
@@ -865,10 +869,11 @@ class _Saved:
 
 def _held_short(s):
     """Arm lengths: the farthest a hand ends beyond its tolerance of a goal within its arm's
-    reach, held."""
+    reach, held (at the eases' peak where they fill the window)."""
     short = 0.0
     for plan in (p for p in s.reaches if p.task.effector in HANDS and not len(p.via)):
-        at, goal = plan.frames[plan.w >= 1.0], plan.goal[plan.w >= 1.0]
+        held = _held_rows(plan)
+        at, goal = plan.frames[held], plan.goal[held]
         arm = arm_length(s.body, plan.task.effector, s.pose.positions[at[:1]])
         within = norms(goal - s.pose.positions[at, s.body.limb(plan.task.effector)[0]]) <= arm
         miss = (norms(s.pose.positions[at[within], plan.joint] - goal[within]) - s.tolerance(plan.task.effector)) / arm
@@ -967,7 +972,7 @@ def _reach(s, saved=None):
         name, at = plan.task.effector, s.pose.positions[consecutive(plan.frames)]
         shoulder = at[:, s.body.limb(name)[0]] if name in HANDS else None
         arm = arm_length(s.body, name, at) if name in HANDS else None
-        if name not in HANDS or len(plan.via) or not (norms(plan.goal - shoulder) > arm)[plan.w >= 1.0].any():
+        if name not in HANDS or len(plan.via) or not (norms(plan.goal - shoulder) > arm)[_held_rows(plan)].any():
             if name in HANDS and not len(plan.via):
                 _eased_limb(s, plan)
             else:
