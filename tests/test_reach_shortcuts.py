@@ -1,5 +1,6 @@
 """The reach path's shortcuts give the long way's answers: the held carry ruled out without SLSQP,
-the spine's lean rotations in one pass, the lean and reaches saved at the frames they change."""
+the spine's lean rotations in one pass, the lean and reaches saved at the frames they change, the
+reaches and their carries kept across the pelvis's carry tries."""
 
 import numpy as np
 import pytest
@@ -98,3 +99,50 @@ def test_what_the_lean_and_reaches_change_is_saved_and_restored(path, monkeypatc
     monkeypatch.setattr(solve, "_lean_and_reach", check)
     edit(motion, tasks)
     assert checked
+
+
+RETRIED = (("cmu_12_01_walk", "far_reach_1s", 0.33), ("xia-cmuskel_neutral_01_walk", "far_reach_1s", 0.33),
+           ("bandai1_kick_normal_001", "far_reach_1s", None))  # (edits whose carry is taken back: the legs strain)
+
+
+@pytest.mark.parametrize("stem, scenario, at", RETRIED, ids=lambda v: str(v))
+def test_the_carry_tries_keep_the_first_tries_reaches_and_carries(stem, scenario, at, monkeypatch):
+    """An edit that carries the pelvis less in a later try (``CARRY_TRIES``) plans its reaches and
+    their whole carries once, and writes the same motion and report as one planning them afresh
+    in every try."""
+    from natural_scenarios import scenarios
+
+    path = next((p for p in CLIPS if p.stem == stem), None)
+    if path is None:
+        pytest.skip(f"{stem} is in the corpus (/work/shared), absent here")
+    motion = load_quiet(path)
+    clip = mm.Clip(motion, name=str(path))
+    centre = None if at is None else clip.first + int(round(at * (motion.n_frames - clip.first)))
+    sc = scenarios(clip, centre)[scenario]
+    calls = {"tries": 0, "carries": 0}
+    move, profiles = solve._move_pelvis, solve.carry_profiles
+
+    def counted(*a, **k):
+        calls["carries"] += 1
+        return profiles(*a, **k)
+
+    def tried(s, shares):
+        calls["tries"] += 1
+        move(s, shares)
+
+    monkeypatch.setattr(solve, "carry_profiles", counted)
+    monkeypatch.setattr(solve, "_move_pelvis", tried)
+    kept, kept_report = edit(motion, list(sc.tasks), obstacles=list(sc.obstacles))
+    assert calls == {"tries": calls["tries"], "carries": 1} and calls["tries"] > 1
+
+    def afresh(s, shares):
+        s.reaches, s.carries = [], None
+        move(s, shares)
+
+    monkeypatch.setattr(solve, "_move_pelvis", afresh)
+    fresh, fresh_report = edit(motion, list(sc.tasks), obstacles=list(sc.obstacles))
+    assert calls["carries"] == 1 + calls["tries"]
+    assert np.array_equal(kept.channels, fresh.channels)
+    for report in (kept_report, fresh_report):
+        del report["time_s"], report["frames_per_s"]
+    assert repr(kept_report) == repr(fresh_report)

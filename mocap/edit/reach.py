@@ -287,19 +287,16 @@ def _hands(plans, body, strategies):
     return [p for p in plans if p.task.effector in HANDS and p.task.strategy in strategies]
 
 
-def pelvis_carry(plans, body, positions, up, leg, frame_time, travel, shares=None):
-    """(F, 3) how far to carry the pelvis for hands whose goals lie beyond the arm and the
-    trunk's lean, across the ground or down (never up, the feet stay on it): over each window
-    one smooth move (``carry_profile``), eased in and out along the reach's weights and held
-    still in between, at most ``MAX_ROOT_SHIFT`` of the leg, less for a goal it cannot bring
-    within reach (a body does not lunge at what it cannot reach), and keeping the pelvis's
-    travel within its bounds (``travel``: ``mocap.edit.speed.Travel``). shares: (R,) of each of
-    ``plans``' carry to keep (default all)."""
-    shares = np.ones(len(plans)) if shares is None else shares
-    kept = [k for k, p in enumerate(plans) if p.task.effector in HANDS and p.task.strategy == "auto"]
-    plans, shares = [plans[k] for k in kept], [shares[k] for k in kept]
-    shifts, pelvis = [], positions[:, body.joint("pelvis")]
-    for plan, share in zip(plans, shares):
+def carry_profiles(plans, body, positions, up, leg, frame_time, travel):
+    """{k: (N_k, 3)} the whole carry of the pelvis (``carry_profile``, before any share of it is
+    taken back) for each of ``plans`` (by its index) whose hand's goal may lie beyond the arm and
+    the trunk's lean (hands with the ``auto`` strategy), over the clip's world ``positions`` (F, J, 3):
+    brought within reach of the leaned shoulder, within ``travel``'s bounds
+    (``mocap.edit.speed.Travel``)."""
+    pelvis, out = positions[:, body.joint("pelvis")], {}
+    for i, plan in enumerate(plans):
+        if plan.task.effector not in HANDS or plan.task.strategy != "auto":
+            continue
         p = positions[consecutive(plan.frames)]
         hand = plan.task.effector
         shoulder = _leaned_shoulder(plan, body, p, _hand_leans(plan, body, positions)[0])
@@ -313,8 +310,20 @@ def pelvis_carry(plans, body, positions, up, leg, frame_time, travel, shares=Non
             moved[at] += carry
             return travel.within(moved, around, a)
 
-        shifts.append(share * carry_profile(plan.goal - shoulder, reach, plan.w, up, leg, frame_time, fits))
-    return _blend(len(positions), plans, shifts, [p.w for p in plans])
+        out[i] = carry_profile(plan.goal - shoulder, reach, plan.w, up, leg, frame_time, fits)
+    return out
+
+
+def pelvis_carry(plans, n_frames, carries, shares):
+    """(F, 3) how far to carry the pelvis for hands whose goals lie beyond the arm and the
+    trunk's lean, across the ground or down (never up, the feet stay on it): over each window
+    one smooth move (``carry_profile``), eased in and out along the reach's weights and held
+    still in between, at most ``MAX_ROOT_SHIFT`` of the leg, less for a goal it cannot bring
+    within reach (a body does not lunge at what it cannot reach), and keeping the pelvis's
+    travel within its bounds. carries: ``carry_profiles(plans, ...)``; shares: (R,) of each of
+    ``plans``' carry to keep."""
+    kept = [plans[k] for k in carries]
+    return _blend(n_frames, kept, [shares[k] * c for k, c in carries.items()], [p.w for p in kept])
 
 
 def carry_profile(ahead, reach, w, up, leg, frame_time, fits):

@@ -24,7 +24,7 @@ from mocap.edit.limb import backwards, bends, bone_scale, hinge_axis, pole_axes,
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at, turn_trunk
 from mocap.edit.pose import WorkingPose, consecutive
-from mocap.edit.reach import arc_targets, arm_length, lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
+from mocap.edit.reach import arc_targets, arm_length, carry_profiles, lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
 from mocap.edit.report import quality
 from mocap.edit.speed import GOVERNOR, SourceSpeeds, Travel, over_bounds, overspeed, turns
 from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, smoothstep, window, window_weights)
@@ -88,6 +88,7 @@ class EditState:
     grounds: dict = field(default_factory=dict)  # foot name -> its ``mocap.edit.feet.Ground`` on a floor asked for
     lift: np.ndarray | None = None  # (F,) the body's rise onto a new floor
     carry: np.ndarray | None = None  # (F, 3) the pelvis carried towards far goals
+    carries: dict | None = None  # reach index -> (N, 3) its whole carry (``reach.carry_profiles``), before the shares
     drop: np.ndarray | None = None  # (F,) the pelvis lowered for held feet
     lean: np.ndarray | None = None  # (F, 3) the trunk's lean, a rotation vector in world axes
     _hinges: dict = field(default_factory=dict)
@@ -185,11 +186,13 @@ def _edit(motion, tasks, obstacles, mapping, settings, up):
     tasks = timed(tasks, body, pose.source, up, pose.frame_time, speeds.skip)  # (default eases by the way to travel)
     travel = Travel(pose.source.positions[:, body.joint("pelvis")], pose.frame_time, leg, speeds.skip)
     shares = np.ones(sum(isinstance(t, Reach) for t in tasks))
+    planned = {}  # the reaches and their whole carries, the same in every try (it starts from the same pose)
     for attempt in range(CARRY_TRIES):  # the pelvis carried less where the legs cannot follow within their limits, or
         # where lowered for the held feet too it travels past its bounds
         pose = pose if attempt == 0 else WorkingPose(motion)
-        s = EditState(motion, tasks, list(obstacles), body, up, leg, settings, pose, anatomy, breaks, speeds, travel)
+        s = EditState(motion, tasks, list(obstacles), body, up, leg, settings, pose, anatomy, breaks, speeds, travel, **planned)
         _move_pelvis(s, shares)
+        planned = {"reaches": s.reaches, "carries": s.carries}
         _place_feet(s)
         carried = np.flatnonzero(np.abs(s.carry).max(1) > 0)
         strained = _strained_legs(s, carried) if carried.size else np.zeros(motion.n_frames, bool)
@@ -321,8 +324,10 @@ def _move_pelvis(s, shares):
             s.grounds.update(grounds)
     s.lift = lift
     _translate(s, lift[:, None] * up.vector)
-    s.reaches = [plan_reach(t, body, pose.positions, s.obstacles, ft, s.leg, up) for t in s.tasks if isinstance(t, Reach)]
-    s.carry = pelvis_carry(s.reaches, body, pose.positions, up, s.leg, ft, s.travel, shares)
+    if s.carries is None:  # (the first of CARRY_TRIES)
+        s.reaches = [plan_reach(t, body, pose.positions, s.obstacles, ft, s.leg, up) for t in s.tasks if isinstance(t, Reach)]
+        s.carries = carry_profiles(s.reaches, body, pose.positions, up, s.leg, ft, s.travel)
+    s.carry = pelvis_carry(s.reaches, n, s.carries, shares)
     s.carry[norms(s.carry) < 1e-9 * s.leg] = 0.0  # (rounding is no carry)
     _translate(s, s.carry)
 
