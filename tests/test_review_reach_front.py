@@ -5,8 +5,10 @@ limit and left the hand far off the target through the hold (the joint-limit pas
 elbow fix: an elbow folding past its limit now opens the hand out from the shoulder, and the
 swivel about the shoulder-wrist line may swing the elbow out and up). Overhead, the walk carries
 the shoulder on under and past the goal until no swivel keeps the shoulder's cone: the trunk
-leans back to it (``mocap.edit.reach.cone_lean``). Measured on the written file by
-``tests/motion_measures.py``'s own FK."""
+leans back to it (``mocap.edit.reach.cone_lean``); on cmu-max and Xia the elbow's own bend
+spun about the arm's line as the goal passed overhead and the swivel keeping the limits flipped
+with it (the limit pass now smooths that spin first: ``mocap.edit.limits._Limb.despun``).
+Measured on the written file by ``tests/motion_measures.py``'s own FK."""
 
 import numpy as np
 import pytest
@@ -14,17 +16,21 @@ import pytest
 import mocap
 import motion_measures as mm
 import natural_scenarios as ns
-from conftest import DATA, load_quiet
+from conftest import DATA, SHARED, load_quiet
 from mocap.cli import sample_path
 from mocap.edit import Reach, edit
 
 CASES = {"cmu-forward-30": (sample_path(), 30.0, 0.0), "cmu-overhead": (sample_path(), 90.0, 0.0),
-         "pymo-out-60": (DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", 60.0, 90.0)}  # clip, elevation, azimuth from forward
+         "pymo-out-60": (DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", 60.0, 90.0),
+         "cmu-max-overhead": (DATA / "cmu-max_131_01_mj-start-walk-stop.bvh", 90.0, 0.0),
+         "xia-overhead-out": (SHARED / "xia-cmuskel_neutral_01_walk.bvh", 90.0, 90.0)}  # clip, elevation, azimuth from forward
 
 
 @pytest.mark.parametrize("case", CASES)
 def test_a_reachable_target_in_front_or_above_is_reached_with_the_elbow_within_its_limit(case, tmp_path):
     path, elevation, azimuth = CASES[case]
+    if not path.exists():
+        pytest.skip(f"{path.name} is in the shared corpus, absent here")
     src = mm.Clip(load_quiet(path))
     w = ns.window(src, 1.0)
     start, stop, _ = w

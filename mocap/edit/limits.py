@@ -3,18 +3,22 @@ knee turned about the limb's line where that suffices, else the target pulled ba
 capture."""
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
 from mocap.arrays import norms, unit
 from mocap.edit.limb import restarts
 from mocap.kernels import limb as kernels
 from mocap.edit.pose import consecutive
 from mocap.edit.tasks import FEET, HANDS, smooth_up
-from mocap.rotations import quat_mul, rotate_about, swing_between
+from mocap.rotations import cross, quat_mul, rotate_about, swing_between
 
 SWIVELS = sorted(np.radians(np.arange(-90.0, 91.0, 5.0)), key=abs)  # turns of a knee tried, smallest first
 ARM_SWIVELS = sorted(np.radians(np.arange(-180.0, 181.0, 5.0)), key=abs)  # an elbow's: it may swing out and up past the side
 UNFOLD_MARGIN_DEG = 2.0  # an elbow folded past its limit is opened to this far inside it
 UNFOLD_SPEED = 3.0  # of the pull-back's speed: the fastest an unfolding elbow moves the hand out
+FLIP = np.radians(90.0)  # a turn keeping the limits that changes more between frames ...
+SPIN = np.radians(20.0)  # ... has the solved elbow's or knee's spin about the limb's line, where faster a frame, ...
+SPIN_S = 0.3  # ... smoothed over this many seconds (a Gaussian's sigma) first
 BACK_OFF_STEPS = 8  # bisection steps pulling a target back within the limbs' limits (1/256 of the way)
 
 
@@ -34,7 +38,9 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
     the foot held as it was on the ground, ankle) that the capture kept: first turn the elbow or
     knee about the line from the shoulder (hip) to the wrist (ankle), which leaves the hand or
     foot where it is, by the smallest angle that keeps the limits, smoothed over frames (never
-    turned exactly at single frames, which snaps); where that falls short, pull the target back
+    turned exactly at single frames, which snaps; where that turn jumps by more than ``FLIP``
+    between frames, measured from a bend that spins about the line, from that bend's spin smoothed
+    first: ``_Limb.despun``); where that falls short, pull the target back
     towards ``retreat`` (N, 3), where the effector may safely be, to the largest fraction that
     keeps them (bisection, smoothed). Turns change at most ``swivel_rate(the largest)`` radians a
     frame (through none where they change side) and targets are pulled back and let go at most
@@ -55,7 +61,11 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
     full, rot = limb.current()
     bad = limb.breaks(full, rot)
     if bad.any():
-        turn = limb.smoothed(np.nan_to_num(limb.smallest_turns(full, rot, bad)), swivel_rate)
+        turn = limb.smallest_turns(full, rot, bad)
+        if (np.abs(np.diff(turn)) > FLIP).any():  # (NaN: no turn keeps them) it jumps or flips sides: the bend spins
+            full, rot, bad = limb.despun(full, rot, targets, swivel_rate)
+            turn = limb.smallest_turns(full, rot, bad)
+        turn = limb.smoothed(np.nan_to_num(turn), swivel_rate)
         at = np.flatnonzero(turn != 0)
         if at.size:
             limb.redo(at, targets[at], limb.turned(full, at, turn[at]))
@@ -159,6 +169,33 @@ class _Limb:
         targets[at] += push[at, None] * unit(way[at])
         self.redo(at, targets[at])
         return targets
+
+    def despun(self, full, rot, targets, swivel_rate):
+        """Where the solved elbow or knee spins about the limb's line faster than ``SPIN`` a frame (a
+        target passing near the line the solve takes its bend from: 200 degrees in 4 frames), it
+        is turned to the spin smoothed over ``SPIN_S`` (a Gaussian's sigma) within two of those
+        of it, so the turns that keep the limits are measured from a bend that moves smoothly;
+        the turn grows at most ``swivel_rate(the largest)`` a frame from the ends of ``frames``.
+        Returns ``(positions, rotations, breaks)``."""
+        b, m, e = full[:, self.upper], full[:, self.middle], full[:, self.end]
+        line = unit(e - b)
+        across = unit((m - b) - np.einsum("ni,ni->n", m - b, line)[:, None] * line)
+        step = np.arctan2(np.einsum("ni,ni->n", cross(across[:-1], across[1:]), line[1:]),
+                          np.einsum("ni,ni->n", across[:-1], across[1:]))
+        step = np.where(self.restart[1:] != 0, 0.0, step)
+        fast = np.abs(step) > SPIN
+        if not fast.any():
+            return full, rot, self.breaks(full, rot)
+        sigma = max(1.0, SPIN_S / self.pose.frame_time)
+        spin = np.r_[0.0, np.cumsum(step)]
+        near = maximum_filter1d(np.r_[fast, False].astype(np.float64), int(4 * sigma) + 1)
+        turn = (gaussian_filter1d(spin, sigma, mode="nearest") - spin) * gaussian_filter1d(near, 0.5 * sigma)
+        size = np.abs(turn)
+        turn = np.sign(turn) * np.minimum(size, self.ramp(np.full(size.size, np.pi), swivel_rate(size.max())))
+        at = np.flatnonzero(np.abs(turn) > 1e-3)
+        self.redo(at, targets[at], self.turned(full, at, turn[at]))
+        full, rot = self.current()
+        return full, rot, self.breaks(full, rot)
 
     def smallest_turns(self, full, rot, bad):
         """(N,) the smallest of ``self.swivels`` that keeps the limits at ``bad`` frames (NaN: none), 0
