@@ -1,5 +1,6 @@
 """A head's turn followed over frames: a target's yaw kept on one side as it passes behind the
-body, and the swing across when it comes back on the other side spread into a minimum-jerk blend."""
+body, the swing across when it comes back on the other side spread into a minimum-jerk blend,
+and the whole turn kept within a pace."""
 
 import math
 
@@ -44,3 +45,31 @@ def ease_jumps(out, track, jumps, step):
             t += 1.0
         else:
             out[f] = track[f]
+
+
+@kernel
+def pace(out, track, moves, steps):
+    """out: (N, K) ``track`` (N, K), a turn away from a moving base and back (0 before and after
+    its frames), kept so that base and turn together change by at most ``steps`` (N + 1,) (the
+    norm of the change into each frame, and out of the last), the base changing by ``moves``
+    (N + 1, K) there: followed forwards as fast as that lets it, then backwards so that it is
+    back at 0 by the end (twice over, each pass shortening only the steps the other left too long)."""
+    n, k = track.shape
+    for f in range(n):
+        for i in range(k):
+            out[f, i] = track[f, i]
+    for _ in range(2):
+        for backwards in (False, True):
+            for g in range(n):
+                f = n - 1 - g if backwards else g
+                near, at = (f + 1, f + 1) if backwards else (f - 1, f)  # the frame next to it, the step between them
+                sign = -1.0 if backwards else 1.0  # (the step's direction: from near to f)
+                norm = 0.0
+                for i in range(k):
+                    d = out[f, i] - (out[near, i] if 0 <= near < n else 0.0) + sign * moves[at, i]
+                    norm += d * d
+                norm = math.sqrt(norm)
+                if norm > steps[at]:
+                    for i in range(k):
+                        base = (out[near, i] if 0 <= near < n else 0.0) - sign * moves[at, i]
+                        out[f, i] = base + (out[f, i] - base) * steps[at] / norm

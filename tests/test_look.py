@@ -30,8 +30,8 @@ def _clip(name):
     return load_quiet(path), start
 
 
-def _point(clip, frame, left_deg, up_deg=0.0):
-    """A world point 5 legs from the head at ``frame``, ``left_deg`` to the left of the hips'
+def _point(clip, frame, left_deg, up_deg=0.0, legs=5.0):
+    """A world point ``legs`` legs from the head at ``frame``, ``left_deg`` to the left of the hips'
     heading and ``up_deg`` above the level."""
     pos, _ = mm.fk(clip)
     t = mm.humanoid_table(clip.skeleton.names)
@@ -43,14 +43,14 @@ def _point(clip, frame, left_deg, up_deg=0.0):
     left /= np.linalg.norm(left)
     forward = np.cross(left, up)
     a, e = np.radians(left_deg), np.radians(up_deg)
-    return pos[frame, t["head"]] + 5 * leg * (np.cos(e) * (np.cos(a) * forward + np.sin(a) * left) + np.sin(e) * up)
+    return pos[frame, t["head"]] + legs * leg * (np.cos(e) * (np.cos(a) * forward + np.sin(a) * left) + np.sin(e) * up)
 
 
-def _look(clip, target, window, tmp_path, mapping=None, chest=0.0):
+def _look(clip, target, window, tmp_path, mapping=None, chest=0.0, ease=EASE):
     """The edit, the written file read back, the report, and the head measured on both."""
     import mocap
 
-    edited, report = edit(clip, [LookAt(tuple(np.asarray(target).tolist()), *window, ease_in=EASE, ease_out=EASE, chest=chest)],
+    edited, report = edit(clip, [LookAt(tuple(np.asarray(target).tolist()), *window, ease_in=ease, ease_out=ease, chest=chest)],
                           mapping=mapping)
     outside = np.r_[0:window[0], window[1]:clip.n_frames]
     assert np.array_equal(edited.channels[outside], clip.channels[outside])
@@ -63,10 +63,11 @@ def _look(clip, target, window, tmp_path, mapping=None, chest=0.0):
     return written, report, src, new
 
 
-def _within_the_bars(clip, written, window, src, new):
+def _within_the_bars(clip, written, window, src, new, ease=EASE):
     """The issue's bars over the window: the head within 90 degrees of yaw from the chest and
     20 degrees a frame (or no further than the capture there), every joint's peak angular speed
-    within max(2.5 x its source peak, 360 deg/s, its source peak + 1.25 x 1.875 x its turn / the ease)."""
+    within max(2.5 x its source peak, 360 deg/s, its source peak + 1.25 x 1.875 x its turn / the
+    ``ease``; none where it is 0)."""
     a, b = window
     steps = slice(max(a, 1), min(b + 1, clip.n_frames))  # the speeds into, through and out of the window
     assert (np.abs(new["yaw"][a:b]) <= np.maximum(90.0, np.abs(src["yaw"][a:b]) + 1e-6)).all(), np.abs(new["yaw"][a:b]).max()
@@ -78,7 +79,7 @@ def _within_the_bars(clip, written, window, src, new):
         before, after = (mm.angular_speed(q[:, j], clip.frame_time) for q in (q_src, q_new))
         turn = np.degrees(2 * np.arccos(np.clip(np.abs(np.sum(q_src[a:b, j] * q_new[a:b, j], -1)), 0.0, 1.0))).max()
         peak = np.nanmax(before[first:])
-        bar = max(2.5 * peak, 360.0, peak + 1.25 * 1.875 * turn / EASE)
+        bar = max(2.5 * peak, 360.0, peak + 1.25 * 1.875 * turn / ease if ease else 0.0)
         assert np.nanmax(after[steps]) <= bar + 1e-6, (clip.skeleton.names[j], np.nanmax(after[steps]), bar)
 
 
@@ -351,3 +352,54 @@ def test_a_hand_reaching_while_the_trunk_turns_to_look_still_meets_its_target(tm
     leg = mm.leg_length(pos, t["left"]["hip"], t["left"]["knee"], t["left"]["ankle"])
     assert report["tasks"][0]["max_trunk_turn_deg"] > 20.0 and report["tasks"][1]["reached"] == 1.0
     assert np.linalg.norm(hand - goal, axis=1).max() < 1e-3 * leg
+
+
+@pytest.mark.parametrize("name", ["xia", "bandai", "cmu-max"])
+def test_a_look_up_at_a_point_the_walker_passes_under_neither_snaps_nor_spins(name, tmp_path):
+    """A point 60 degrees up, 2 legs away, that the walk carries the head under within the 1 s
+    window: seen from the chest it passes near straight above, where its bearing swings round
+    (on xia the head snapped at 801 deg/s as it left the neck's clamp); the head pitches up
+    and keeps the capture's heading there, within the bars, and holds up at the limit."""
+    clip, start = _clip(name)
+    window = (start, min(start + int(round(1.0 / clip.frame_time)), clip.n_frames))
+    written, report, src, new = _look(clip, _point(clip, start, 0.0, 60.0, legs=2.0), window, tmp_path)
+    _within_the_bars(clip, written, window, src, new)
+    held = _held(clip, window)
+    assert (new["pitch"][held] - src["pitch"][held] > 30.0).all()
+    assert report["tasks"][0]["n_snap_frames"] == 0
+
+
+@pytest.mark.parametrize("name", ["cmu", "bandai", "z-up"])
+def test_a_look_asked_without_eases_is_paced_within_the_bars(name, tmp_path):
+    """Eases 0 (the head asked to face a point 70 degrees left from the window's first frame):
+    it turns there as fast as a joint may, 320 deg/s (18 degrees a frame at most), and back by
+    the window's end, within the bars that give no allowance for a timed move; the report says
+    how far it held the head back."""
+    clip, start = _clip(name)
+    window = (start, min(start + int(round(1.0 / clip.frame_time)), clip.n_frames))
+    written, report, src, new = _look(clip, _point(clip, start, 70.0), window, tmp_path, ease=0.0)
+    _within_the_bars(clip, written, window, src, new, ease=0.0)
+    assert report["tasks"][0]["max_paced_deg"] > 30.0 and report["tasks"][0]["n_snap_frames"] == 0
+    held = slice(window[0] + int(round(0.4 / clip.frame_time)), window[1] - int(round(0.4 / clip.frame_time)))
+    assert (new["yaw"][held] - src["yaw"][held] > 40.0).all()  # (and it gets there)
+
+
+@pytest.mark.parametrize("jitted", [True, False], ids=["jit", "python"])
+def test_pace_keeps_a_turn_within_its_steps_and_back_by_its_end(jitted):
+    """A random turn from a base that moves: base and turn together change by at most the step
+    each frame (or the base's own change, where that is more), out from 0 and back to it."""
+    pace = kernels.pace if jitted else kernels.pace.py_func
+    rng = np.random.default_rng(7)
+    track = np.concatenate([np.full((20, 2), 1.0), np.cumsum(rng.normal(0.0, 0.2, (60, 2)), 0), np.full((5, 2), 2.0)])
+    moves = np.zeros((86, 2))
+    moves[1:-1] = rng.normal(0.0, 0.02, (84, 2))
+    moves[40:45] = 0.1  # (the base outrunning the step)
+    steps = np.maximum(0.05, np.linalg.norm(moves, axis=1))
+    out = np.empty_like(track)
+    pace(out, track, moves, steps)
+    base = np.cumsum(np.concatenate([np.zeros((1, 2)), moves]), 0)  # (87, 2): the frame before, the 85, the frame after
+    whole = base + np.concatenate([np.zeros((1, 2)), out, np.zeros((1, 2))])  # the base and the turn together
+    assert (np.linalg.norm(np.diff(whole, axis=0), axis=1) <= steps + 1e-12).all()
+    slow = np.full((50, 1), 0.3) * np.sin(np.linspace(0.0, np.pi, 50))[:, None]
+    pace(out := np.empty_like(slow), slow, np.zeros((51, 1)), np.full(51, 0.05))
+    assert np.array_equal(out, slow)  # a turn within the steps is kept as it is

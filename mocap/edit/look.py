@@ -17,14 +17,19 @@ the neck's joints. Asked to (``LookAt.chest``), the trunk takes a share of the t
 
 import numpy as np
 
-from mocap.arrays import unit
+from mocap.arrays import norms, unit
 from mocap.edit.reach import lean_rotations, spine_of, window_target
-from mocap.edit.tasks import ease_frames, window_weights
+from mocap.edit.speed import ALLOWANCE, MIN_JERK_PEAK
+from mocap.edit.tasks import ease_frames, smoothstep, window_weights
 from mocap.kernels import look as kernels
 from mocap.rotations import cross, matrix_to_quat, quat_conj, quat_mul, quat_rotate, quat_to_matrix
 
 SOFT_DEG = 10.0  # degrees short of a neck limit where the head begins to slow into it
 SWING_DEG_S = 240.0  # the peak speed of the head's swing across to a target back on the other side
+PACE_DEG_S = 320.0  # the fastest a look turns the head (and the trunk) from the capture's where its eases leave no time
+# (0.9 of the 360 deg/s past which any joint snaps, ``mocap.edit.speed.SNAP_MIN``) ...
+STEP_DEG = 18.0  # ... and the most in one frame, however fast its eases (0.9 of the report's snap, 20 degrees a frame)
+POLE_DEG = 30.0  # degrees from straight above (or below) the chest where a target's yaw begins to give way to the capture's
 TRUNK_YAW_DEG = 45.0  # the most a look-at turns the trunk from the capture, each way: the thoracic and lumbar spine's
 # rotation together, pelvis held (the American Medical Association's normal range, as E. M. Kosmahl's goniometry notes,
 # University of Scranton, give it)
@@ -108,7 +113,8 @@ def turn_trunk(pose, task, body, anatomy, axes):
     yaw0, pitch0, _, captured = head_angles(chest, pose.rotations[frames, head], axes)
     to = np.einsum("nji,nj->ni", chest, unit(goal - pose.positions[frames, head]))
     yaw, _ = _wanted(to, yaw0, pitch0, captured[:, :, 2], (right + trunk, left + trunk, up, down), None, pose.frame_time)
-    turn = w * soft_clamp(task.chest * (yaw - yaw0), trunk, trunk)
+    turn = _paced(w[:, None] * soft_clamp(task.chest * (yaw - yaw0), trunk, trunk)[:, None], np.zeros((w.size, 1)), task,
+                  pose.frame_time)[0][:, 0]
     parent = body.skeleton.parents[spine[0]]
     pose.set_rotations(frames, spine, lean_rotations(turn[:, None] * chest[:, :, 1], spine,
                                                      pose.rotations[frames[:, None], spine], pose.rotations[frames, parent]))
@@ -131,11 +137,13 @@ def look_at(pose, task, body, anatomy, axes):
     top = sk.parents[chain[0]]
     chest = chest_frames(anatomy, pose.rotations[frames, body.joint("chest")])
     yaw0, pitch0, roll0, captured = head_angles(chest, pose.rotations[frames, head], axes)
-    roll = roll0 + w * (soft_clamp(roll0, roll_limit, roll_limit) - roll0)
+    roll = soft_clamp(roll0, roll_limit, roll_limit) - roll0  # (the turn from the capture's, at full weight)
     for _ in range(3):
         to = np.einsum("nji,nj->ni", chest, unit(goal - pose.positions[frames, head]))  # in the chest's frame
         yaw, pitch = _wanted(to, yaw0, pitch0, captured[:, :, 2], limits, task.max_angle_deg, pose.frame_time)
-        turned = chest @ gimbal(yaw0 + w * (yaw - yaw0), pitch0 + w * (pitch - pitch0), roll) @ axes.T
+        turn, held_back = _paced(w[:, None] * np.stack([yaw - yaw0, pitch - pitch0, roll], axis=1),
+                                 np.stack([yaw0, pitch0, roll0], axis=1), task, pose.frame_time)
+        turned = chest @ gimbal(yaw0 + turn[:, 0], pitch0 + turn[:, 1], roll0 + turn[:, 2]) @ axes.T
         rot = pose.rotations[frames[:, None], np.concatenate([[top], chain])]
         q = quat_mul(matrix_to_quat(turned), quat_conj(rot[:, -1]))
         q *= np.where(q[:, :1] < 0, -1.0, 1.0)
@@ -150,7 +158,7 @@ def look_at(pose, task, body, anatomy, axes):
     gaze, to = quat_rotate(pose.rotations[frames, head], axes[:, 2]), unit(goal - pose.positions[frames, head])
     wanted = np.einsum("nij,nj->ni", chest, gimbal(yaw, pitch)[:, :, 2])
     return {"frames": frames, "weights": w, "angle_error_deg": _angle_deg(gaze, to), "short_deg": _angle_deg(wanted, to),
-            "axes": axes, "rest_yaw": rest}
+            "axes": axes, "rest_yaw": rest, "paced_deg": held_back}
 
 
 def _window(pose, task):
@@ -162,6 +170,24 @@ def _window(pose, task):
     w = window_weights(pose.n_frames, task.start, task.stop, *ease_frames(task, pose.frame_time))
     frames = np.flatnonzero(w > 0)
     return w[frames], frames, goal[frames - task.start]
+
+
+def _paced(turn, captured, task, frame_time):
+    """``(paced, degrees)``: the turn ``turn`` (N, K) radians from the ``captured`` angles (N, K)
+    (gimbal angles from the chest, over the look's frames) kept so that the head (the two
+    together) turns no faster than ``PACE_DEG_S``, or than 1.2 x (``mocap.edit.speed.ALLOWANCE``)
+    a minimum-jerk move of the largest turn over the shorter ease where that is faster, never
+    more than ``STEP_DEG`` a frame, and never slower than the capture (``mocap.kernels.look.pace``:
+    a target too quick for that is followed late, an ease too short eases over longer); and the
+    most it holds the turn back, degrees."""
+    ease = min(ease_frames(task, frame_time))
+    timed = ALLOWANCE * MIN_JERK_PEAK * float(norms(turn).max(initial=0.0)) / ease if ease else 0.0
+    moves = np.zeros((len(turn) + 1, turn.shape[1]))
+    moves[1:-1] = np.diff(captured, axis=0)  # (the capture's own steps into and out of the window taken as none)
+    steps = np.maximum(min(np.radians(STEP_DEG), max(np.radians(PACE_DEG_S) * frame_time, timed)), norms(moves))
+    out = np.empty_like(turn)
+    kernels.pace(out, np.ascontiguousarray(turn), moves, steps)
+    return out, float(np.degrees(norms(out - turn).max(initial=0.0)))
 
 
 def _neck_limits(anatomy, axes):
@@ -183,6 +209,7 @@ def _wanted(to, yaw0, pitch0, face0, limits, max_angle_deg, frame_time):
     kernels.follow_yaw(yaw, crossed, np.arctan2(to[:, 0], to[:, 2]), right, left)
     clamped = soft_clamp(yaw, right, left)
     kernels.ease_jumps(yaw, clamped, crossed, np.radians(SWING_DEG_S) * frame_time)
+    yaw = yaw0 + smoothstep(np.hypot(to[:, 0], to[:, 2]) / np.sin(np.radians(POLE_DEG))) * (yaw - yaw0)
     pitch = soft_clamp(np.arcsin(np.clip(to[:, 1], -1.0, 1.0)), down, up)
     if max_angle_deg is not None:
         turn = np.arccos(np.clip(np.einsum("ni,ni->n", gimbal(yaw, pitch)[:, :, 2], face0), -1.0, 1.0))

@@ -289,7 +289,7 @@ def _look_entry(s, task, look, rot):
             "max_held_angle_error_deg": float(error[held].max()) if held.any() else 0.0,
             "reached": float(np.mean(error[free] < LOOKED)) if free.any() else 1.0,
             "max_head_yaw_deg": float(yaw.max()), "max_head_step_deg": float(step.max(initial=0.0)),
-            "max_trunk_turn_deg": look["trunk_deg"],
+            "max_trunk_turn_deg": look["trunk_deg"], "max_paced_deg": look["paced_deg"],
             "n_wide_frames": int(wide.size), "n_snap_frames": int(snaps.size), "unmet": unmet}
 
 
