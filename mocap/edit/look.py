@@ -5,14 +5,17 @@ The head's orientation relative to the chest is read as yaw (about the chest's u
 (``head_axes``). The target's direction from the head, in the chest's frame, gives the yaw and
 pitch wanted: its yaw followed over frames (the shorter way; a target passing behind the body
 keeps the side it was on, and the head swings across, at ``SWING_DEG_S`` at most, only once it
-comes back within the neck's reach on the other side), each angle softly clamped to the neck's
+comes back within the neck's reach on the other side; near straight above or below the chest,
+within ``POLE_DEG``, where its bearing swings round as the body passes under it, the yaw gives
+way to the capture's), each angle softly clamped to the neck's
 limits (``mocap.anatomy.DEFAULTS["neck"]``; a mapping's ``[limits]`` may set them), the capture's
 roll kept within its limit. The yaw limit counts both from the capture's mean head and from the
 skeleton's rest pose, whichever is the nearer (on the corpus they disagree by 3 to 26 degrees:
 a rest pose's head set a little aside, a boxer's stance that keeps the head turned). The head
 turns from the capture's angles to those by the window's weight, and the turn is shared over
-the neck's joints. Asked to (``LookAt.chest``), the trunk takes a share of the turn first
-(``turn_trunk``), and the neck the rest.
+the neck's joints, paced (``_paced``: an ease too short for the turn, eases 0 included, eases
+over longer; a target too quick is followed late). Asked to (``LookAt.chest``), the trunk takes
+a share of the turn first (``turn_trunk``, paced likewise), and the neck the rest.
 """
 
 import numpy as np
@@ -113,7 +116,7 @@ def turn_trunk(pose, task, body, anatomy, axes):
     yaw0, pitch0, _, captured = head_angles(chest, pose.rotations[frames, head], axes)
     to = np.einsum("nji,nj->ni", chest, unit(goal - pose.positions[frames, head]))
     yaw, _ = _wanted(to, yaw0, pitch0, captured[:, :, 2], (right + trunk, left + trunk, up, down), None, pose.frame_time)
-    turn = _paced(w[:, None] * soft_clamp(task.chest * (yaw - yaw0), trunk, trunk)[:, None], np.zeros((w.size, 1)), task,
+    turn = _paced(w[:, None] * soft_clamp(task.chest * (yaw - yaw0), trunk, trunk)[:, None], np.zeros((w.size + 1, 1)), task,
                   pose.frame_time)[0][:, 0]
     parent = body.skeleton.parents[spine[0]]
     pose.set_rotations(frames, spine, lean_rotations(turn[:, None] * chest[:, :, 1], spine,
@@ -135,14 +138,17 @@ def look_at(pose, task, body, anatomy, axes):
     limits, roll_limit, rest = _neck_limits(anatomy, axes)
     head = body.joint("head")
     top = sk.parents[chain[0]]
-    chest = chest_frames(anatomy, pose.rotations[frames, body.joint("chest")])
-    yaw0, pitch0, roll0, captured = head_angles(chest, pose.rotations[frames, head], axes)
+    around = np.r_[max(frames[0] - 1, 0), frames, min(frames[-1] + 1, pose.n_frames - 1)]  # (and a frame each side)
+    chest = chest_frames(anatomy, pose.rotations[around, body.joint("chest")])
+    yaw0, pitch0, roll0, captured = head_angles(chest, pose.rotations[around, head], axes)
+    moves = np.diff(np.stack([yaw0, pitch0, roll0], axis=1), axis=0)
+    moves -= 2.0 * np.pi * np.round(moves / (2.0 * np.pi))  # (N + 1, 3) the capture's steps into, through and out of the window
+    chest, yaw0, pitch0, roll0, captured = (a[1:-1] for a in (chest, yaw0, pitch0, roll0, captured))
     roll = soft_clamp(roll0, roll_limit, roll_limit) - roll0  # (the turn from the capture's, at full weight)
     for _ in range(3):
         to = np.einsum("nji,nj->ni", chest, unit(goal - pose.positions[frames, head]))  # in the chest's frame
         yaw, pitch = _wanted(to, yaw0, pitch0, captured[:, :, 2], limits, task.max_angle_deg, pose.frame_time)
-        turn, held_back = _paced(w[:, None] * np.stack([yaw - yaw0, pitch - pitch0, roll], axis=1),
-                                 np.stack([yaw0, pitch0, roll0], axis=1), task, pose.frame_time)
+        turn, held_back = _paced(w[:, None] * np.stack([yaw - yaw0, pitch - pitch0, roll], axis=1), moves, task, pose.frame_time)
         turned = chest @ gimbal(yaw0 + turn[:, 0], pitch0 + turn[:, 1], roll0 + turn[:, 2]) @ axes.T
         rot = pose.rotations[frames[:, None], np.concatenate([[top], chain])]
         q = quat_mul(matrix_to_quat(turned), quat_conj(rot[:, -1]))
@@ -172,21 +178,20 @@ def _window(pose, task):
     return w[frames], frames, goal[frames - task.start]
 
 
-def _paced(turn, captured, task, frame_time):
-    """``(paced, degrees)``: the turn ``turn`` (N, K) radians from the ``captured`` angles (N, K)
-    (gimbal angles from the chest, over the look's frames) kept so that the head (the two
-    together) turns no faster than ``PACE_DEG_S``, or than 1.2 x (``mocap.edit.speed.ALLOWANCE``)
-    a minimum-jerk move of the largest turn over the shorter ease where that is faster, never
-    more than ``STEP_DEG`` a frame, and never slower than the capture (``mocap.kernels.look.pace``:
-    a target too quick for that is followed late, an ease too short eases over longer); and the
-    most it holds the turn back, degrees."""
+def _paced(turn, moves, task, frame_time):
+    """``(paced, degrees)``: the turn ``turn`` (N, K) radians from the capture's angles (gimbal
+    angles from the chest, over the look's frames), which change by ``moves`` (N + 1, K) into
+    each frame and out of the last, kept so that the head (the two together) turns no faster
+    than ``PACE_DEG_S``, or than 1.2 x (``mocap.edit.speed.ALLOWANCE``) a minimum-jerk move of
+    the largest turn over the shorter ease where that is faster, never more than ``STEP_DEG`` a
+    frame, and never held slower than the capture (``mocap.kernels.look.pace``: a target too
+    quick for that is followed late, an ease too short eases over longer); and the most it holds
+    the turn back, degrees."""
     ease = min(ease_frames(task, frame_time))
     timed = ALLOWANCE * MIN_JERK_PEAK * float(norms(turn).max(initial=0.0)) / ease if ease else 0.0
-    moves = np.zeros((len(turn) + 1, turn.shape[1]))
-    moves[1:-1] = np.diff(captured, axis=0)  # (the capture's own steps into and out of the window taken as none)
     steps = np.maximum(min(np.radians(STEP_DEG), max(np.radians(PACE_DEG_S) * frame_time, timed)), norms(moves))
     out = np.empty_like(turn)
-    kernels.pace(out, np.ascontiguousarray(turn), moves, steps)
+    kernels.pace(out, np.ascontiguousarray(turn), np.ascontiguousarray(moves), steps)
     return out, float(np.degrees(norms(out - turn).max(initial=0.0)))
 
 
@@ -203,7 +208,8 @@ def _wanted(to, yaw0, pitch0, face0, limits, max_angle_deg, frame_time):
     """The head's yaw and pitch (N,) radians from the chest at full weight, facing the target's
     directions ``to`` (N, 3) in the chest's frame as far as the neck's ``limits`` (radians:
     right, left, up, down) let it (and at most ``max_angle_deg`` from the capture's face
-    ``face0`` (N, 3), at yaw0, pitch0)."""
+    ``face0`` (N, 3), at yaw0, pitch0); the yaw eased to ``yaw0`` near straight above or below,
+    from ``POLE_DEG`` off it."""
     right, left, up, down = limits
     yaw, crossed = np.empty(len(to)), np.empty(len(to), bool)
     kernels.follow_yaw(yaw, crossed, np.arctan2(to[:, 0], to[:, 2]), right, left)
