@@ -157,10 +157,13 @@ def test_a_look_up_or_down_pitches_the_head_that_way(up_deg, tmp_path):
     assert report["tasks"][0]["reached"] == 1.0
 
 
-def test_the_report_lists_a_head_beyond_90_degrees_and_a_one_frame_snap(tmp_path):
+def test_the_report_lists_a_head_beyond_90_degrees_and_a_one_frame_snap(tmp_path, monkeypatch):
     """A neck allowed 170 degrees of yaw (a mapping's [limits]) turns past 90 to face a point
-    behind; a target path that jumps from the left to the right makes the head snap. Both are
+    behind; a target path that jumps from the left to the right makes the head snap where the
+    look's pace is lifted (it is paced to 18 degrees a frame otherwise: the next test). Both are
     listed as unmet, with their frames."""
+    import mocap.edit.look as look
+
     clip, start = _clip("cmu")
     window = (start, start + 120)
     wide = dataclasses.replace(humanoid(clip.skeleton).mapping, limits={"neck": [170, 80, 50, 45]})
@@ -168,10 +171,27 @@ def test_the_report_lists_a_head_beyond_90_degrees_and_a_one_frame_snap(tmp_path
     assert np.abs(new["yaw"][_held(clip, window)]).min() > 100.0
     assert any("head beyond 90 degrees of yaw from the chest" in m for m in report["unmet"])
     path = np.array([_point(clip, f, 60.0 if f < start + 60 else -60.0) for f in range(*window)])
+    monkeypatch.setattr(look, "STEP_DEG", 180.0)
+    monkeypatch.setattr(look, "PACE_DEG_S", 1e9)
     _, report, _, new = _look(clip, path, window, tmp_path)
     assert new["step"][start + 60] > 20.0
     assert f"task 1 (look_at): head turning more than 20 degrees in one frame at 1 frames [[{start + 60}, {start + 61}]]" \
         in report["unmet"]
+
+
+@pytest.mark.parametrize("name", ["cmu", "xia", "z-up"])
+def test_a_target_that_jumps_across_is_followed_at_the_looks_pace(name, tmp_path):
+    """A target path that jumps from 60 degrees left to 60 right mid-window: the head swings
+    across paced (320 deg/s, 18 degrees a frame at most), within the bars, no snap reported,
+    and the report says how far the pace held it back."""
+    clip, start = _clip(name)
+    window = (start, min(start + int(round(1.0 / clip.frame_time)), clip.n_frames))
+    mid = (window[0] + window[1]) // 2
+    path = np.array([_point(clip, f, 60.0 if f < mid else -60.0) for f in range(*window)])
+    written, report, src, new = _look(clip, path, window, tmp_path)
+    _within_the_bars(clip, written, window, src, new)
+    assert report["tasks"][0]["n_snap_frames"] == 0 and report["tasks"][0]["max_paced_deg"] > 60.0
+    assert (new["yaw"][mid + int(round(0.4 / clip.frame_time)):window[1] - int(round(EASE / clip.frame_time))] < 0).all()
 
 
 def test_max_angle_caps_the_turn_from_where_the_capture_looks(tmp_path):
@@ -354,18 +374,29 @@ def test_a_hand_reaching_while_the_trunk_turns_to_look_still_meets_its_target(tm
     assert np.linalg.norm(hand - goal, axis=1).max() < 1e-3 * leg
 
 
-@pytest.mark.parametrize("name", ["xia", "bandai", "cmu-max"])
-def test_a_look_up_at_a_point_the_walker_passes_under_neither_snaps_nor_spins(name, tmp_path):
-    """A point 60 degrees up, 2 legs away, that the walk carries the head under within the 1 s
-    window: seen from the chest it passes near straight above, where its bearing swings round
-    (on xia the head snapped at 801 deg/s as it left the neck's clamp); the head pitches up
-    and keeps the capture's heading there, within the bars, and holds up at the limit."""
-    clip, start = _clip(name)
+@pytest.mark.parametrize("name, start", [("xia", 103), ("bandai", 82), ("cmu-max", None)])  # (review 14's windows)
+def test_a_look_up_at_a_point_the_walker_passes_under_neither_snaps_nor_spins(name, start, tmp_path):
+    """Review 14's look up: a point 60 degrees above the body's forward, 2 legs from the head,
+    that the walk carries the head under within the 1 s window (default eases). Seen from the
+    chest it passes near straight above, where its bearing swings round (on xia the head snapped
+    at 801 deg/s as it left the neck's clamp, on bandai 33 degrees in a frame): the head pitches
+    up and keeps the capture's heading there, within the issue's bars (``acceptance``)."""
+    import mocap
+    import natural_scenarios as ns
+
+    clip, own = _clip(name)
+    src = mm.Clip(clip)
+    start = own if start is None else start
     window = (start, min(start + int(round(1.0 / clip.frame_time)), clip.n_frames))
-    written, report, src, new = _look(clip, _point(clip, start, 0.0, 60.0, legs=2.0), window, tmp_path)
-    _within_the_bars(clip, written, window, src, new)
+    forward = ns.body_axes(src)[0][start]
+    target = src.positions[start, src.table["head"]] + 2.0 * src.leg * (0.5 * forward + np.sqrt(0.75) * ns._up(src))
+    edited, report = edit(clip, [LookAt(tuple(target), *window)])
+    mocap.save(edited, tmp_path / "look.bvh")
+    bars = mm.acceptance(src, mm.Clip(load_quiet(tmp_path / "look.bvh"), ref=src), reach=ns._default_reach(src, window))
+    assert all(bars[b]["ok"] for b in ("speed", "head_yaw", "head_turn")), {b: bars[b]["text"] for b in ("speed", "head_turn")}
+    new = mm.head_yaw_from_chest(load_quiet(tmp_path / "look.bvh"), reference=clip)
     held = _held(clip, window)
-    assert (new["pitch"][held] - src["pitch"][held] > 30.0).all()
+    assert (new["pitch"][held] - mm.head_yaw_from_chest(clip)["pitch"][held] > 30.0).all()
     assert report["tasks"][0]["n_snap_frames"] == 0
 
 
