@@ -79,11 +79,21 @@ def head_pace(src, out, w, reach):
     return float(speed_e[a:b].max()), bound
 
 
+def clip_path(name):
+    """The path of the corpus clip ``name`` (``tests/conftest.CLIPS``)."""
+    from conftest import CLIPS
+
+    for p in CLIPS:
+        if p.stem == name:
+            return p
+    raise FileNotFoundError(name)
+
+
 def run(name, only=None, windows=(0.5, 1.0, 2.0), eases=("0", "default")):
     import mocap
     from mocap.edit import edit
 
-    src = mm.Clip(mm.load_quiet(ns_path(name)), name=name)
+    src = mm.Clip(mm.load_quiet(clip_path(name)), name=name)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for key, (task, reach, w) in cases(src, windows, eases).items():
@@ -102,15 +112,6 @@ def run(name, only=None, windows=(0.5, 1.0, 2.0), eases=("0", "default")):
             print(f"{name} {key} w={w[:2]} head {pace:.0f}/{bound:.0f} deg/s unmet={len(report['unmet'])}: "
                   + ("; ".join(bad) or "pass"), flush=True)
     return rows
-
-
-def ns_path(name):
-    from conftest import CLIPS
-
-    for p in CLIPS:
-        if p.stem == name:
-            return p
-    raise FileNotFoundError(name)
 
 
 def main(argv=None):
