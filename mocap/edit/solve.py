@@ -393,6 +393,7 @@ def _place_feet(s):
     s.drop = np.maximum.reduce([np.minimum(plain, feet_.MAX_DROP * s.leg * influence), plain * carried_hold,
                                 np.minimum(drop, np.minimum(feet_.MAX_DROP * s.leg * reach, drop.max(initial=0.0) * carried_by))])
     _translate(s, -s.drop[:, None] * up.vector)
+    _airborne(s, targets, unreached, weights)
     laid = []  # (effector, frames) of the eases laid over reaching feet
     for foot in FEET:
         j = body.effector(foot)
@@ -422,6 +423,28 @@ def _place_feet(s):
                                                                                    keep_out=keep_out))
     for j, frames in laid:  # (an eased foot's targets are where the layer put it, and a push out of a box after it)
         s.targets[j][frames] = s.pose.positions[frames, j]
+
+
+def _airborne(s, targets, unreached, weights):
+    """Feet in the air go down with the pelvis's drop (``s.drop`` (F,)): both feet's ``targets``
+    and ``unreached`` (F, 3), changed in place, by the drop times the share of it no foot holds
+    (1 - the most of the feet's hold ``weights`` (F,)), never below the floor under the captured
+    sole, nor where the foot itself reaches. A drop smoothed across a jump's flight from its
+    takeoff and landing (about 0.3 s) otherwise left the feet at their captured heights under a
+    lowered body: the knees bent 25 degrees in the air and came back, two sharp dips each."""
+    free = s.drop * (1.0 - np.max([weights[f] for f in FEET], axis=0))
+    if not free.any():
+        return
+    rests, floor = s.soles
+    src = s.pose.source.positions
+    for foot in FEET:
+        j = s.body.effector(foot)
+        room = feet_.lowest_sole(src, feet_.foot_joints(s.body, foot), rests[foot], s.up) + s.lift - floor
+        down = np.clip(np.minimum(free, room), 0.0, None)
+        for plan in (p for p in s.reaches if p.joint == j):
+            down[plan.frames] = 0.0
+        targets[foot] -= down[:, None] * s.up.vector
+        unreached[foot] -= down[:, None] * s.up.vector
 
 
 def _eased_foot(s, plan, leg, captured, planted):
