@@ -459,7 +459,7 @@ def test_the_way_over_a_box_turns_its_corner_smoothly():
 
 def test_a_sharp_knee_dip_is_told_from_a_slow_one():
     """``sharp_dips``: a bend falling 8 degrees and rising back within 0.05 s either side is one
-    dip; the same 8 degrees over half a second, or 3 degrees within 0.05 s, none."""
+    dip, at its lowest frame; the same 8 degrees over half a second, or 3 degrees within 0.05 s, none."""
     from mocap.edit.feet import sharp_dips
 
     ft = 1.0 / 30.0
@@ -468,4 +468,4 @@ def test_a_sharp_knee_dip_is_told_from_a_slow_one():
     sharp[28:33] -= [0.0, 4.0, 8.0, 4.0, 0.0]
     slow -= 8.0 * np.exp(-0.5 * ((np.arange(60) - 30) / 6.0) ** 2)
     small[29:32] -= [1.5, 3.0, 1.5]
-    assert [sharp_dips(b, ft) for b in (sharp, slow, small, base)] == [1, 0, 0, 0]
+    assert [sharp_dips(b, ft).tolist() for b in (sharp, slow, small, base)] == [[30], [], [], []]

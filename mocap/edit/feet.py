@@ -300,12 +300,13 @@ def knee_bends(legs):
 
 
 def sharp_dips(bend, frame_time):
-    """How many sharp dips the bend ``bend`` (N,) degrees makes: a frame lower than the ``DIP_S``
-    seconds before it, no higher than those after, and ``DIP_DEG`` under the highest on each side."""
+    """(D,) the frames (indices into ``bend`` (N,) degrees) where it dips sharply: lower than the
+    ``DIP_S`` seconds before it, no higher than those after, and ``DIP_DEG`` under the highest on
+    each side."""
     w = max(1, int(round(DIP_S / frame_time)))
     if bend.size < 2 * w + 1:
-        return 0
+        return np.zeros(0, np.int64)
     windows = np.lib.stride_tricks.sliding_window_view(bend, 2 * w + 1)
     mid, before, after = windows[:, w], windows[:, :w], windows[:, w + 1:]
     rise = np.minimum(before.max(1), after.max(1)) - mid
-    return int(((mid < before.min(1)) & (mid <= after.min(1)) & (rise >= DIP_DEG)).sum())
+    return np.flatnonzero((mid < before.min(1)) & (mid <= after.min(1)) & (rise >= DIP_DEG)) + w

@@ -17,8 +17,8 @@ from mocap.arrays import norms, percentile
 from mocap.anatomy import SLACK_DEG
 from mocap.edit import collide
 from mocap.edit.contacts import horizontal_speed, spans
-from mocap.edit.feet import clearance
-from mocap.edit.limb import bent_back
+from mocap.edit.feet import clearance, sharp_dips
+from mocap.edit.limb import bent_back, signed_bends
 from mocap.edit.look import chest_frames, head_angles
 from mocap.edit.pose import consecutive
 from mocap.edit.speed import SNAP, SNAP_MIN, TRAVEL_RATIO, local_rotations, rates
@@ -32,6 +32,7 @@ HEAD_YAW_DEG = 90.0  # the head turned further than this from the chest is beyon
 HEAD_STEP_DEG = 20.0  # ... and turning more than this in one frame (relative to the chest) snaps
 REACHABLE = 0.9  # of a reach's held frames: met at its goal in this many, it moved to a pose it could reach
 OFF_FLOOR = 0.02  # of the leg: a sole farther than this under the floor asked for, or a contact never nearer it, is off it
+EXTRA_DIPS = 1  # sharp knee dips an edit may add to a knee's own in the source
 
 
 def to_json(report):
@@ -146,6 +147,11 @@ def quality(s, edited):
     if reversed_:
         report["unmet"].append("knees or elbows bent backwards (frames): "
                                f"{ {name: _frame_ranges(f) for name, f in reversed_.items()} }")
+    report["knee_dips"] = _knee_dips(s, pos, rot)
+    dipped = {k: v for k, v in report["knee_dips"].items() if len(v["edited"]) > v["source"] + EXTRA_DIPS}
+    if dipped:
+        report["unmet"].append(f"knees dipping sharply more often than the source's (+{EXTRA_DIPS}): " + ", ".join(
+            f"{k} {len(v['edited'])} vs {v['source']} (frames {v['edited']})" for k, v in dipped.items()))
     report["travel"] = _travel_entry(s, pos)
     if report["travel"]["frames"]:
         report["unmet"].append(f"the pelvis travelling faster than its bounds (speed {report['travel']['speed_bound']:.4g}, "
@@ -162,6 +168,20 @@ def quality(s, edited):
             report["unmet"].append(f"joints turning faster than {SNAP:g}x their own peak in the source "
                                    f"(at least {np.degrees(SNAP_MIN):.0f} deg/s), frames: {snaps}")
     return report
+
+
+def _knee_dips(s, pos, rot):
+    """Per knee (``left_knee``, ``right_knee``): the ``edited`` frames where its bend about its hinge
+    (``mocap.edit.limb.signed_bends``) dips sharply (``mocap.edit.feet.sharp_dips``) in the written
+    pose ``pos``, ``rot`` (F, J, 3), (F, J, 4), and how many the ``source`` has (a reference pose
+    in frame 0 left out)."""
+    legs = np.array([[s.body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle")] for side in ("left", "right")])
+    hinges = np.array([s.hinge(leg) for leg in legs])
+    skip, ft = s.speeds.skip, s.pose.frame_time
+    frames = np.arange(skip, len(pos))
+    edited, source = (signed_bends(p, legs, hinges, frames) for p in ((pos, rot), (s.pose.source.positions, s.pose.source.rotations)))
+    return {f"{side}_knee": {"edited": (sharp_dips(edited[:, k], ft) + skip).tolist(), "source": int(sharp_dips(source[:, k], ft).size)}
+            for k, side in enumerate(("left", "right"))}
 
 
 def _travel_entry(s, pos):

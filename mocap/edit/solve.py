@@ -496,7 +496,7 @@ def _dips(s, plan):
     pad = int(round(feet_.DIP_S / pose.frame_time)) + 1
     frames = np.arange(max(int(plan.frames[0]) - pad, 0), min(int(plan.frames[-1]) + pad + 1, pose.n_frames))
     now, was = (feet_.sharp_dips(feet_.knee_bends(p[frames][:, joints]), pose.frame_time) for p in (pose.positions, pose.source.positions))
-    return now > was
+    return now.size > was.size
 
 
 def _moved_capture(pose, frames, joints, captured):
