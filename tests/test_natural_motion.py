@@ -182,6 +182,36 @@ def test_a_knee_bent_backwards_is_listed_as_unmet_with_its_frames(monkeypatch):
     assert "'left_knee': [[100, 110]]" in line
 
 
+def test_knee_dips_made_on_purpose_are_listed_as_unmet_with_their_frames(monkeypatch, tmp_path):
+    """A planted walk with the right knee straightened 15, 30, 15 degrees about its own hinge over three frames at the
+    top of two swings: ``motion_measures`` finds two sharp dips the source has not on the written file, and the report lists
+    that knee as unmet with those frames (the bar: the source's dips plus one)."""
+    from scipy.spatial.transform import Rotation
+
+    clip = load_quiet(sample_path())
+    s, report = _state_of(clip, [PlantFeet()], monkeypatch)
+    src = mm.Clip(clip)
+    bend = np.nan_to_num(src.flexions["right_knee"])
+    tops = [f for f in range(10, clip.n_frames - 10) if bend[f] == bend[f - 10:f + 11].max() and bend[f] > 45.0][:2]
+    assert len(tops) == 2 and tops[1] - tops[0] > 20
+    sk, body = clip.skeleton, s.body
+    hip, knee, ankle = body.joint("right_hip"), body.joint("right_knee"), body.joint("right_ankle")
+    axis = s.hinge(np.array([hip, knee, ankle]))
+    channels = clip.channels.copy()
+    cols, order = sk.rot_cols[knee], "".join("XYZ"[a] for a in sk.rot_axes[knee])
+    for f in tops:
+        local = Rotation.from_euler(order, channels[f - 1:f + 2, cols], degrees=True)
+        turn = Rotation.from_rotvec(-np.radians([[15.0], [30.0], [15.0]]) * axis)
+        channels[f - 1:f + 2, cols] = (turn * local).as_euler(order, degrees=True)
+    dipped = clip.with_channels(channels)
+    new = mm.Clip(_written(dipped, tmp_path), ref=src)
+    found = mm.sharp_dips(np.where(src.judged, new.flexions["right_knee"], np.nan), src.frame_time)
+    assert len(mm.sharp_dips(np.where(src.judged, bend, np.nan), src.frame_time)) == 0 and found.tolist() == tops
+    out = report(s, dipped)
+    assert out["knee_dips"]["right_knee"] == {"edited": tops, "source": 0} and not out["knee_dips"]["left_knee"]["edited"]
+    (line,) = [u for u in out["unmet"] if "knees dipping" in u]
+    assert f"right_knee 2 vs 0 (frames {tops})" in line and "left_knee" not in line
+
 def test_a_snap_is_listed_as_unmet_with_its_frames(monkeypatch):
     """An out-of-reach goal asked for at once (no eases) with the governor off turns the shoulder in a frame: the
     report lists the snap, with its frame, as unmet, and ``--strict`` would fail it."""
@@ -396,3 +426,32 @@ def test_an_unreachable_reach_on_bandai_does_not_lunge_and_stop_dead(tmp_path):
     src = mm.Clip(clip)
     bars = mm.acceptance(src, mm.Clip(_written(edited, tmp_path), ref=src))
     assert all(b["ok"] for b in bars.values()), {k: b["text"] for k, b in bars.items() if not b["ok"]}
+
+
+@pytest.mark.parametrize("seconds", [1.0, 2.0, 4.0])
+def test_an_arm_reach_on_a_jump_keeps_the_knees_in_the_air(seconds, tmp_path):
+    """The review's case: Xia's jump, the left hand 1.2 arms up and out over 1, 2 and 4 s (the whole clip), default
+    eases. The pelvis, carried towards the goal, was lowered for the feet held at takeoff and landing, and that drop,
+    smoothed over about 0.3 s, spanned the flight: the feet kept their captured heights under the lowered body, so
+    both knees bent up to 33 degrees in the air and came back, two sharp dips each (the source has none), which the
+    report did not list. Now the feet in the air go down with the body: on the written file each knee keeps within
+    the bar (at most one dip), and in mid-flight (both feet well off the ground) it keeps the capture's bend."""
+    import natural_scenarios as ns
+
+    path = SHARED / "xia-cmuskel_neutral_16_jump.bvh"
+    if not path.exists():
+        pytest.skip("the corpus (../shared/data/bvh) is absent: no jump to reach over")
+    clip = load_quiet(path)
+    src = mm.Clip(clip)
+    w = ns.window(src, seconds)
+    edited, report = edit(clip, [Reach("left_hand", tuple(ns.reach_goal(src, w, 1.2)), *w[:2])])
+    new = mm.Clip(_written(edited, tmp_path), ref=src)
+    bars = mm.acceptance(src, new)
+    assert bars["knee_dips"]["ok"], bars["knee_dips"]["text"]
+    assert not [u for u in report["unmet"] if "knees dipping" in u]
+    ax, sign = src.up
+    feet = sign * src.positions[:, [src.table[s][j] for s in ("left", "right") for j in ("ankle", "toe")], ax]
+    air = (feet - np.percentile(feet, 5, axis=0) > 0.15 * src.leg).all(1)
+    assert air.sum() > 0.1 / src.frame_time
+    for k in ("left_knee", "right_knee"):
+        assert np.abs(new.flexions[k] - src.flexions[k])[air].max() < 5.0, k

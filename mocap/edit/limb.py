@@ -52,7 +52,7 @@ def signed_bends(pose, limbs, hinges, frames):
     (N,) of ``pose`` (positions (F, J, 3), world rotations (F, J, 4)), in the plane across its
     hinge axis ``hinges`` (L, 3) in the upper joint's frame (``hinge_axis``): 0 straight, > 0 the
     way the hinge bends, < 0 backwards; a bend out of that plane counts by its part in it."""
-    p, a, b, c = pose[0], *limbs.T
+    p, (a, b, c) = pose[0], limbs.T
     rest = p[0]
     scale = np.maximum(norms(rest[b] - rest[a]) * norms(rest[c] - rest[b]), 1e-300)  # the bones are rigid
     sines = np.empty((frames.size, len(limbs)))
