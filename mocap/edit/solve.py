@@ -20,12 +20,12 @@ from mocap.chains import TOLERANCE, check_settings
 from mocap.messages import shown
 from mocap.edit import collide, feet as feet_
 from mocap.up_axis import Up, detect_up
-from mocap.edit.limb import bent_back, hinge_axis, pole_axes, soft_onset, two_bone
+from mocap.edit.limb import bent_back, hinge_axis, pole_axes, signed_bends, soft_onset, two_bone
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at, turn_trunk
 from mocap.edit.pose import WorkingPose, consecutive
 from mocap.edit.reach import arc_targets, arm_length, lean_rotations, pelvis_carry, plan_reach, spine_of, trunk_lean
-from mocap.edit.report import quality
+from mocap.edit.report import EXTRA_DIPS, quality
 from mocap.edit.speed import GOVERNOR, SourceSpeeds, Travel, overspeed, turns
 from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, smoothstep, window, window_weights)
 from mocap.edit.timing import timed
@@ -38,7 +38,6 @@ from mocap.rotations import bounds, quat_conj, quat_mul, slerp
 
 FAR_LEGS = 1000  # leg lengths: how far outside the clip's bounding box a target or floor may lie
 CARRY_TRIES = 4  # passes that carry the pelvis less where the legs strain or it travels too fast
-STRAIGHTENED = 10.0  # degrees: a held leg's knee this much straighter than the capture's strains it
 SWIVEL_SHARE = 0.75  # of the shoulder's (hip's) speed bound: the fastest a limit's swivel of the elbow (knee) turns
 PULL_SPEED = 1.0  # leg lengths per second: the fastest a limit pulls a target back towards safety, and lets it go
 GOVERN_TRIES = 3  # solves of an out-of-reach arm, each going less of the way where it turned too fast
@@ -292,9 +291,9 @@ def _translate(s, shift):
 
 def _strained_legs(s, frames):
     """(F,) bool: which of ``frames`` (N,) a leg breaks a joint limit the capture kept in, a
-    held foot was pulled back in to keep one, or a held leg's knee is ``STRAIGHTENED`` straighter
-    than the capture's (the carry stretching it: a near-straight knee turns much for little, and
-    the capture's small bends become sharp dips)."""
+    held foot was pulled back in to keep one, or a knee dips sharply (``feet.sharp_dips``) more
+    often than the capture's there plus ``EXTRA_DIPS`` (the carry stretching a held leg: a
+    near-straight knee turns much for little, and the capture's small bends become sharp dips)."""
     roles = [f"{side}_{r}" for side in ("left", "right") for r in ("hip", "knee", "ankle")]
     at = consecutive(frames)
     broken = s.anatomy.broken(s.pose.positions[at], s.pose.rotations[at], roles)
@@ -302,10 +301,13 @@ def _strained_legs(s, frames):
     out[frames] = np.any([v & ~s.source_breaks[r][frames] for r, v in broken.items()], axis=0)
     for foot in FEET:
         out[s.limited.get(s.body.effector(foot), np.zeros(0, np.int64))] = True
-        if foot in s.feet:
-            leg = [s.body.joint(f"{foot.split('_')[0]}_{r}") for r in ("hip", "knee", "ankle")]
-            now, was = (feet_.knee_bends(p[at][:, leg]) for p in (s.pose.positions, s.pose.source.positions))
-            out[frames[(s.feet[foot].weight[frames] >= 1.0) & (now < was - STRAIGHTENED)]] = True
+        leg = np.array([s.body.joint(f"{foot.split('_')[0]}_{r}") for r in ("hip", "knee", "ankle")])
+        every = np.arange(s.speeds.skip, s.pose.n_frames)
+        now, was = (np.intersect1d(feet_.sharp_dips(signed_bends(p, leg[None], s.hinge(leg)[None], every)[:, 0],
+                                                    s.pose.frame_time) + s.speeds.skip, frames)
+                    for p in ((s.pose.positions, s.pose.rotations), (s.pose.source.positions, s.pose.source.rotations)))
+        if now.size > was.size + EXTRA_DIPS:
+            out[now] = True
     inside[frames] = True
     return out & inside
 
