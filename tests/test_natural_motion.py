@@ -455,3 +455,27 @@ def test_an_arm_reach_on_a_jump_keeps_the_knees_in_the_air(seconds, tmp_path):
     assert air.sum() > 0.1 / src.frame_time
     for k in ("left_knee", "right_knee"):
         assert np.abs(new.flexions[k] - src.flexions[k])[air].max() < 5.0, k
+
+
+@pytest.mark.parametrize("direction, seconds", [("out_up", 1.0), ("up", 2.0)])
+def test_a_carry_that_stretches_a_held_leg_into_knee_dips_is_halved(direction, seconds, tmp_path):
+    """Bandai's punch, the left hand 1.2 arms up and out over 1 s, or 2.5 arms up over 2 s, default eases: the goal
+    stays out of reach and the pelvis, carried 0.1 leg towards it over the planted feet, stretched the right leg,
+    its knee straightened from 32 to 11 degrees and the capture's small bends became sharp dips (3 against the
+    source's 1). The carry is now halved where it does that: on the written file each knee keeps the dip bar."""
+    import natural_scenarios as ns
+
+    path = SHARED / "bandai1_punch_normal_001.bvh"
+    if not path.exists():
+        pytest.skip("the corpus (../shared/data/bvh) is absent: no Bandai punch")
+    clip = load_quiet(path)
+    src = mm.Clip(clip)
+    w = ns.window(src, seconds)
+    mid = (w[0] + w[1]) // 2
+    wrist = src.table["left"]["wrist"]
+    goal = ns.reach_goal(src, w, 1.2) if direction == "out_up" else \
+        src.positions[mid, src.parents[src.parents[wrist]]] + 2.5 * ns.arm_length(src) * ns._up(src)
+    edited, report = edit(clip, [Reach("left_hand", tuple(goal), *w[:2])])
+    bars = mm.acceptance(src, mm.Clip(_written(edited, tmp_path), ref=src))
+    assert bars["knee_dips"]["ok"], bars["knee_dips"]["text"]
+    assert not [u for u in report["unmet"] if "knees dipping" in u]
