@@ -20,12 +20,12 @@ from mocap.chains import TOLERANCE, check_settings
 from mocap.messages import shown
 from mocap.edit import collide, feet as feet_
 from mocap.up_axis import Up, detect_up
-from mocap.edit.limb import backwards, bends, bone_scale, hinge_axis, pole_axes, soft_onset, two_bone
+from mocap.edit.limb import backwards, bends, bone_scale, hinge_axis, pole_axes, signed_bends, soft_onset, two_bone
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at, turn_trunk
 from mocap.edit.pose import WorkingPose, consecutive, gather
 from mocap.edit.reach import arc_targets, arm_length, carry_profiles, lean_rotations, pelvis_carry, plan_reach, retimed, spine_of, trunk_lean
-from mocap.edit.report import quality
+from mocap.edit.report import EXTRA_DIPS, quality
 from mocap.edit.speed import GOVERNOR, SourceSpeeds, Travel, over_bounds, overspeed, turns
 from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, window, window_weights)
 from mocap.edit.timing import timed
@@ -305,8 +305,10 @@ def _translate(s, shift):
 
 
 def _strained_legs(s, frames):
-    """(F,) bool: which of ``frames`` (N,) a leg breaks a joint limit the capture kept in, or a
-    held foot was pulled back in to keep one."""
+    """(F,) bool: which of ``frames`` (N,) a leg breaks a joint limit the capture kept in, a
+    held foot was pulled back in to keep one, or a knee dips sharply (``feet.sharp_dips``) more
+    often than the capture's there plus ``EXTRA_DIPS`` (the carry stretching a held leg: a
+    near-straight knee turns much for little, and the capture's small bends become sharp dips)."""
     roles = [f"{side}_{r}" for side in ("left", "right") for r in ("hip", "knee", "ankle")]
     at = consecutive(frames)
     broken = s.anatomy.broken(s.pose.positions[at], s.pose.rotations[at], roles)
@@ -314,6 +316,13 @@ def _strained_legs(s, frames):
     out[frames] = np.any([v & ~s.source_breaks[r][frames] for r, v in broken.items()], axis=0)
     for foot in FEET:
         out[s.limited.get(s.body.effector(foot), np.zeros(0, np.int64))] = True
+        leg = np.array([s.body.joint(f"{foot.split('_')[0]}_{r}") for r in ("hip", "knee", "ankle")])
+        every = np.arange(s.speeds.skip, s.pose.n_frames)
+        now, was = (np.intersect1d(feet_.sharp_dips(signed_bends(p, leg[None], s.hinge(leg)[None], every)[:, 0],
+                                                    s.pose.frame_time) + s.speeds.skip, frames)
+                    for p in ((s.pose.positions, s.pose.rotations), (s.pose.source.positions, s.pose.source.rotations)))
+        if now.size > was.size + EXTRA_DIPS:
+            out[now] = True
     inside[frames] = True
     return out & inside
 
@@ -414,6 +423,7 @@ def _place_feet(s):
     s.drop = np.maximum.reduce([np.minimum(plain, feet_.MAX_DROP * s.leg * influence), plain * carried_hold,
                                 np.minimum(drop, np.minimum(feet_.MAX_DROP * s.leg * reach, drop.max(initial=0.0) * carried_by))])
     _translate(s, -s.drop[:, None] * up.vector)
+    _airborne(s, targets, unreached, weights)
     laid = []  # (effector, frames) of the eases laid over reaching feet
     for foot in FEET:
         j = body.effector(foot)
@@ -443,6 +453,28 @@ def _place_feet(s):
                                                                                    keep_out=keep_out))
     for j, frames in laid:  # (an eased foot's targets are where the layer put it, and a push out of a box after it)
         s.targets[j][frames] = s.pose.positions[frames, j]
+
+
+def _airborne(s, targets, unreached, weights):
+    """Feet in the air go down with the pelvis's drop (``s.drop`` (F,)): both feet's ``targets``
+    and ``unreached`` (F, 3), changed in place, by the drop times the share of it no foot holds
+    (1 - the most of the feet's hold ``weights`` (F,)), never below the floor under the captured
+    sole, nor where the foot itself reaches. A drop smoothed across a jump's flight from its
+    takeoff and landing (about 0.3 s) otherwise left the feet at their captured heights under a
+    lowered body: the knees bent 25 degrees in the air and came back, two sharp dips each."""
+    free = s.drop * (1.0 - np.max([weights[f] for f in FEET], axis=0))
+    if not free.any():
+        return
+    rests, floor = s.soles
+    src = s.pose.source.positions
+    for foot in FEET:
+        j = s.body.effector(foot)
+        room = feet_.lowest_sole(src, feet_.foot_joints(s.body, foot), rests[foot], s.up) + s.lift - floor
+        down = np.clip(np.minimum(free, room), 0.0, None)
+        for plan in (p for p in s.reaches if p.joint == j):
+            down[plan.frames] = 0.0
+        targets[foot] -= down[:, None] * s.up.vector
+        unreached[foot] -= down[:, None] * s.up.vector
 
 
 def _eased_foot(s, plan, leg, captured, planted):
@@ -494,7 +526,7 @@ def _dips(s, plan):
     pad = int(round(feet_.DIP_S / pose.frame_time)) + 1
     frames = np.arange(max(int(plan.frames[0]) - pad, 0), min(int(plan.frames[-1]) + pad + 1, pose.n_frames))
     now, was = (feet_.sharp_dips(feet_.knee_bends(gather(p, frames, joints)), pose.frame_time) for p in (pose.positions, pose.source.positions))
-    return now > was
+    return now.size > was.size
 
 
 def _moved_capture(pose, frames, joints, captured):
