@@ -7,6 +7,7 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -109,21 +110,69 @@ def test_resume_after_a_kill_leaves_no_partial_output(tmp_path):
 
 
 def test_local_workers_give_what_one_process_gives(clips, tmp_path):
-    """Two spawned workers (numba at one thread each, small clips grouped per task) against the
-    in-process run: the same files byte for byte, the same reports but for their timings."""
+    """Two spawned workers (this process has run kernels; numba at one thread each, small clips
+    grouped per task) against the in-process run: the same files byte for byte, the same reports
+    but for their timings."""
     one = batch("edit", [str(clips / "walks"), str(clips / "others")], tmp_path / "one", jobs=1, plant_feet=True)
     two = batch("edit", [str(clips / "walks"), str(clips / "others")], tmp_path / "two", jobs=2, plant_feet=True)
     assert [r["status"] for r in one] == [r["status"] for r in two] == ["ok"] * 5
     assert len({r["worker"] for r in two}) == 2
-    untimed = ("time_s", "frames_per_s", "files")
     for a, b in zip(one, two):
         assert {k: v for k, v in a["headline"].items() if k != "frames_per_s"} == {
             k: v for k, v in b["headline"].items() if k != "frames_per_s"}
-        bvh, report = (os.path.relpath(p, tmp_path / "one") for p in a["outputs"])
-        assert (tmp_path / "one" / bvh).read_bytes() == (tmp_path / "two" / bvh).read_bytes()
-        reports = [json.loads((tmp_path / side / report).read_text()) for side in ("one", "two")]
+    assert_same_outputs(one, tmp_path / "one", tmp_path / "two")
+
+
+def assert_same_outputs(rows, one, two):
+    """Each of ``rows``' BVH under ``one`` byte for byte the one under ``two``, its report the
+    same but for the timings and paths."""
+    untimed = ("time_s", "frames_per_s", "files")
+    for row in rows:
+        bvh, report = (os.path.relpath(p, one) for p in row["outputs"])
+        assert (one / bvh).read_bytes() == (two / bvh).read_bytes()
+        reports = [json.loads((side / report).read_text()) for side in (one, two)]
         assert [{k: v for k, v in r.items() if k not in untimed} for r in reports] == [
             {k: v for k, v in reports[0].items() if k not in untimed}] * 2
+
+
+FORKED = """
+import sys
+from mocap.batch.job import forkable
+from mocap.batch.run import batch
+assert forkable()  # (a fresh process: its workers are forked after the preload)
+rows = batch("edit", sys.argv[1:3], sys.argv[3], jobs=2, plant_feet=True)
+assert [r["status"] for r in rows] == ["ok"] * 5 and len({r["worker"] for r in rows}) == 2
+"""
+
+
+def test_forked_workers_give_what_one_process_gives(clips, tmp_path):
+    """A fresh process forks its workers (what the edit imports loaded once, before the fork):
+    the same files byte for byte as the in-process run, the same reports but for their timings."""
+    folders = [str(clips / "walks"), str(clips / "others")]
+    one = batch("edit", folders, tmp_path / "one", jobs=1, plant_feet=True)
+    subprocess.run([sys.executable, "-c", FORKED, *folders, str(tmp_path / "two")], check=True, timeout=300)
+    assert_same_outputs(one, tmp_path / "one", tmp_path / "two")
+
+
+def test_workers_are_spawned_once_threads_run(monkeypatch):
+    """No fork from a process with numba's thread pool started, or with another Python thread."""
+    import threading
+
+    from numba.np.ufunc import parallel
+
+    from mocap.batch.job import forkable
+
+    mocap.load(sample_path()).fk()  # (parallel kernels: numba's pool started)
+    assert parallel._is_initialized and not forkable()
+    monkeypatch.setattr(parallel, "_is_initialized", False)
+    stop = threading.Event()
+    thread = threading.Thread(target=stop.wait)
+    thread.start()
+    try:
+        assert not forkable()
+    finally:
+        stop.set()
+        thread.join()
 
 
 def test_small_clips_go_in_groups_that_keep_the_workers_even():

@@ -3,6 +3,7 @@
 row, never an exception."""
 
 import ctypes
+import importlib
 import os
 import signal
 import socket
@@ -18,6 +19,29 @@ from mocap.ops import OPERATIONS
 
 ERRORS = (OSError, ValueError, KeyError, RuntimeError, MemoryError)
 PR_SET_PDEATHSIG = 1  # (linux/prctl.h)
+PRELOADS = {"edit": ("mocap.edit", "scipy.optimize"), "retarget": ("mocap.retarget",)}  # what their first job imports
+
+
+def preload(operation):
+    """Import the modules ``operation``'s jobs use (``PRELOADS``) and fill numba's typing and
+    target registries: most of what a fresh worker's first job pays (about 0.75 s of CPU for an
+    edit), done once in the process the workers are forked from. Starts no thread."""
+    from numba.core.registry import cpu_target
+
+    for name in PRELOADS.get(operation, ()):
+        importlib.import_module(name)
+    cpu_target.typing_context.refresh()
+    cpu_target.target_context.refresh()
+
+
+def forkable():
+    """Whether workers may be forked from this process: Linux, no Python thread but this one and
+    numba's thread pool not started (its threads would not follow into a fork; numpy's BLAS pool
+    handles a fork itself)."""
+    from numba.np.ufunc import parallel
+
+    return (sys.platform.startswith("linux") and threading.active_count() == 1
+            and not getattr(parallel, "_is_initialized", True))
 
 
 def die_with_parent(parent):

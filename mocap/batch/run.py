@@ -11,7 +11,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from mocap.batch.inputs import INPUTS, SUFFIXES, absolute, expand, outputs
-from mocap.batch.job import die_with_parent, run_job, run_jobs
+from mocap.batch.job import die_with_parent, forkable, preload, run_job, run_jobs
 from mocap.files import output_target
 from mocap.humanoid import shipped_mappings
 from mocap.ops import OPERATIONS
@@ -47,7 +47,7 @@ def batch(operation, inputs, out_dir, *, jobs=None, scheduler=None, resume=False
     if jobs is not None and jobs < 1:
         raise ValueError(f"jobs must be 1 or more, found {jobs}")
     options = _options(operation, options)
-    with _workers(jobs if not scheduler and jobs and jobs > 1 else 0) as pool:  # (started while the inputs are listed)
+    with _workers(jobs if not scheduler and jobs and jobs > 1 else 0, operation) as pool:  # (started while the inputs are listed)
         return _batch(operation, inputs, out_dir, jobs, scheduler, resume, overwrite, fail_fast, progress, options, pool)
 
 
@@ -156,7 +156,7 @@ def _run(todo, jobs, scheduler, fail_fast, pool):
             if fail_fast and row["status"] == "failed":
                 return
         return
-    with _workers(n) if pool is None else contextlib.nullcontext(pool) as pool:
+    with _workers(n, todo[0]["operation"]) if pool is None else contextlib.nullcontext(pool) as pool:
         pending = {pool.submit(run_jobs, [{**job, "threads": 1} for job in group], fail_fast): group
                    for group in _grouped(todo, sizes, n)}
         while pending:
@@ -170,13 +170,17 @@ def _run(todo, jobs, scheduler, fail_fast, pool):
                         return
 
 
-def _workers(n):
-    """A context holding ``n`` local worker processes, started now (spawned, each ending with
-    this process), or None for 0."""
+def _workers(n, operation):
+    """A context holding ``n`` local worker processes for ``operation``'s jobs, started now (each
+    ending with this process), or None for 0: forked from this process once it has imported
+    what the jobs use (``preload``) where that is safe (``forkable``), else spawned."""
     if not n:
         return contextlib.nullcontext()
-    pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"), initializer=die_with_parent,
-                               initargs=(os.getpid(),))
+    fork = forkable()
+    if fork:
+        preload(operation)
+    pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("fork" if fork else "spawn"),
+                               initializer=die_with_parent, initargs=(os.getpid(),))
     for _ in range(n):  # (a pool starts a process a task submitted, up to n)
         pool.submit(int)
     return pool
