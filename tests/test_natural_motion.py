@@ -438,17 +438,8 @@ def test_an_arm_reach_on_a_jump_keeps_the_knees_in_the_air(seconds, tmp_path):
     the bar (at most one dip), and in mid-flight (both feet well off the ground) it keeps the capture's bend."""
     import natural_scenarios as ns
 
-    path = SHARED / "xia-cmuskel_neutral_16_jump.bvh"
-    if not path.exists():
-        pytest.skip("the corpus (../shared/data/bvh) is absent: no jump to reach over")
-    clip = load_quiet(path)
-    src = mm.Clip(clip)
-    w = ns.window(src, seconds)
-    edited, report = edit(clip, [Reach("left_hand", tuple(ns.reach_goal(src, w, 1.2)), *w[:2])])
-    new = mm.Clip(_written(edited, tmp_path), ref=src)
-    bars = mm.acceptance(src, new)
-    assert bars["knee_dips"]["ok"], bars["knee_dips"]["text"]
-    assert not [u for u in report["unmet"] if "knees dipping" in u]
+    clip, src, w = _corpus_window("xia-cmuskel_neutral_16_jump", "no jump to reach over", seconds)
+    new = _knee_dips_kept(clip, src, ns.reach_goal(src, w, 1.2), w, tmp_path)
     ax, sign = src.up
     feet = sign * src.positions[:, [src.table[s][j] for s in ("left", "right") for j in ("ankle", "toe")], ax]
     air = (feet - np.percentile(feet, 5, axis=0) > 0.15 * src.leg).all(1)
@@ -465,17 +456,33 @@ def test_a_carry_that_stretches_a_held_leg_into_knee_dips_is_halved(direction, s
     source's 1). The carry is now halved where it does that: on the written file each knee keeps the dip bar."""
     import natural_scenarios as ns
 
-    path = SHARED / "bandai1_punch_normal_001.bvh"
-    if not path.exists():
-        pytest.skip("the corpus (../shared/data/bvh) is absent: no Bandai punch")
-    clip = load_quiet(path)
-    src = mm.Clip(clip)
-    w = ns.window(src, seconds)
+    clip, src, w = _corpus_window("bandai1_punch_normal_001", "no Bandai punch", seconds)
     mid = (w[0] + w[1]) // 2
     wrist = src.table["left"]["wrist"]
     goal = ns.reach_goal(src, w, 1.2) if direction == "out_up" else \
         src.positions[mid, src.parents[src.parents[wrist]]] + 2.5 * ns.arm_length(src) * ns._up(src)
+    _knee_dips_kept(clip, src, goal, w, tmp_path)
+
+
+def _corpus_window(stem, why, seconds):
+    """(clip, its ``mm.Clip``, the harness's window of ``seconds`` in it) for a corpus clip, skipped
+    (``why``) where the corpus is absent."""
+    import natural_scenarios as ns
+
+    path = SHARED / f"{stem}.bvh"
+    if not path.exists():
+        pytest.skip(f"the corpus (../shared/data/bvh) is absent: {why}")
+    clip = load_quiet(path)
+    src = mm.Clip(clip)
+    return clip, src, ns.window(src, seconds)
+
+
+def _knee_dips_kept(clip, src, goal, w, tmp_path):
+    """The left hand's reach to ``goal`` over the window ``w`` keeps the knee-dip bar on the written
+    file, and the report says no knee dips; returns the written file's ``mm.Clip``."""
     edited, report = edit(clip, [Reach("left_hand", tuple(goal), *w[:2])])
-    bars = mm.acceptance(src, mm.Clip(_written(edited, tmp_path), ref=src))
+    new = mm.Clip(_written(edited, tmp_path), ref=src)
+    bars = mm.acceptance(src, new)
     assert bars["knee_dips"]["ok"], bars["knee_dips"]["text"]
     assert not [u for u in report["unmet"] if "knees dipping" in u]
+    return new
