@@ -316,11 +316,16 @@ def knee_bends(legs):
     return 180.0 - np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
+def dip_width(frame_time):
+    """Frames: how far either side of a frame ``sharp_dips`` looks (``DIP_S``, at least one)."""
+    return max(1, int(round(DIP_S / frame_time)))
+
+
 def sharp_dips(bend, frame_time):
     """(D,) the frames (indices into ``bend`` (N,) degrees) where it dips sharply: lower than the
     ``DIP_S`` seconds before it, no higher than those after, and ``DIP_DEG`` under the highest on
     each side."""
-    w = max(1, int(round(DIP_S / frame_time)))
+    w = dip_width(frame_time)
     if bend.size < 2 * w + 1:
         return np.zeros(0, np.int64)
     windows = np.lib.stride_tricks.sliding_window_view(bend, 2 * w + 1)

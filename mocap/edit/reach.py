@@ -315,10 +315,10 @@ def carry_profiles(plans, body, positions, up, leg, frame_time, travel):
         a, b = max(int(plan.frames[0]) - k, 0), min(int(plan.frames[-1]) + 1 + k, len(positions))
         around = pelvis[a:b].copy()
 
-        def fits(carry, a=a, around=around, at=plan.frames - a):  # the pelvis carried so travels within its bounds
-            moved = around.copy()
+        def fits(carry, a=a, around=around, at=plan.frames - a, room=travel.room(around, a)):  # the pelvis carried
+            moved = around.copy()  # (so travels within its bounds)
             moved[at] += carry
-            return travel.within(moved, around, a)
+            return travel.within(moved, room, a)
 
         out[i] = carry_profile(plan.goal - shoulder, reach, plan.w, up, leg, frame_time, fits)
     return out

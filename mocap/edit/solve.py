@@ -314,12 +314,14 @@ def _strained_legs(s, frames):
     broken = s.anatomy.broken(s.pose.positions[at], s.pose.rotations[at], roles)
     out, inside = np.zeros(s.pose.n_frames, bool), np.zeros(s.pose.n_frames, bool)
     out[frames] = np.any([v & ~s.source_breaks[r][frames] for r, v in broken.items()], axis=0)
+    w = feet_.dip_width(s.pose.frame_time)  # (a dip at a frame is judged on the frames w either side of it)
+    lo, hi = max(int(frames.min()) - w, s.speeds.skip), min(int(frames.max()) + 1 + w, s.pose.n_frames)
+    around = np.arange(lo, hi)
     for foot in FEET:
         out[s.limited.get(s.body.effector(foot), np.zeros(0, np.int64))] = True
         leg = np.array([s.body.joint(f"{foot.split('_')[0]}_{r}") for r in ("hip", "knee", "ankle")])
-        every = np.arange(s.speeds.skip, s.pose.n_frames)
-        now, was = (np.intersect1d(feet_.sharp_dips(signed_bends(p, leg[None], s.hinge(leg)[None], every)[:, 0],
-                                                    s.pose.frame_time) + s.speeds.skip, frames)
+        now, was = (np.intersect1d(feet_.sharp_dips(signed_bends(p, leg[None], s.hinge(leg)[None], around)[:, 0],
+                                                    s.pose.frame_time) + lo, frames)
                     for p in ((s.pose.positions, s.pose.rotations), (s.pose.source.positions, s.pose.source.rotations)))
         if now.size > was.size + EXTRA_DIPS:
             out[now] = True

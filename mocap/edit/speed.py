@@ -150,12 +150,21 @@ class Travel:
         self.peak = tuple(float(t.max()) if t.size else 0.0 for t in tracks)
         self.bounds = tuple(max(TRAVEL_RATIO * r, p, m * leg) for r, p, m in zip(self.robust, self.peak, TRAVEL_MIN))
 
-    def within(self, path, source, start=0):
+    def room(self, source, start=0):
+        """``(speed, acceleration)`` the pelvis may reach over frames ``start`` to ``start`` + N where
+        the source's path there is ``source`` (N, 3): ``TRAVEL_MARGIN`` of the bounds, or as fast as
+        ``source`` travels there (steps out of a reference pose left out)."""
+        return tuple(max(TRAVEL_MARGIN * b, o.max(initial=0.0)) for o, b in zip(self._tracks(source, start), self.bounds))
+
+    def within(self, path, room, start=0):
         """Whether ``path`` (N, 3), the pelvis's over frames ``start`` to ``start`` + N, travels
-        within ``TRAVEL_MARGIN`` of the bounds, or no faster than ``source`` (N, 3) does there
-        (steps out of a reference pose left out)."""
-        edited, own = ([np.nan_to_num(t[max(self.skip - start, 0):]) for t in travel(p, self.frame_time)] for p in (path, source))
-        return all(e.max(initial=0.0) <= max(TRAVEL_MARGIN * b, o.max(initial=0.0)) for e, o, b in zip(edited, own, self.bounds))
+        within ``room`` (``room`` of the source's path there)."""
+        return all(e.max(initial=0.0) <= r for e, r in zip(self._tracks(path, start), room))
+
+    def _tracks(self, path, start):
+        """(speed, acceleration) of ``path`` (N, 3) over frames ``start`` on, NaN (a step out of the
+        clip) as 0, steps out of a reference pose left out."""
+        return [np.nan_to_num(t[max(self.skip - start, 0):]) for t in travel(path, self.frame_time)]
 
     def over(self, path):
         """``(speed, acceleration, frames)`` of the edited ``path`` (F, 3): its peaks, and the frames
