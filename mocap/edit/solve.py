@@ -663,13 +663,15 @@ def _ease_s(plan, frame_time):
     return min(plan.eases) * frame_time
 
 
-def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, keep_out=None):
+def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, keep_out=None, keep_turns=False):
     """A hand's or foot's limb (``mocap.edit.limb``, in closed form) or another effector's chain
     (FABRIK) onto ``targets`` (N, 3) at ``frames``, then, for a limb, within its joint limits and,
     where ``keep_out`` says (see ``within_limits``; an arm: out of the torso), out of the body.
     ease: seconds, where the targets ease to a reachable pose in that time (the elbow or knee
     may then turn as fast as that move needs: ``SourceSpeeds.bound``). turn_end: (N, 4) world
-    turns of a held end (a foot rolled onto its toe)."""
+    turns of a held end (a foot rolled onto its toe). keep_turns: a hand's elbow turned to keep
+    the limits stays turned as its targets are then pulled back (``within_limits``), as always
+    for a hand with no ease (an arc)."""
     pose, body = s.pose, s.body
     j = body.effector(name)
     base, _ = body.limb(name)
@@ -721,7 +723,7 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
 
     keep_out = collide.torso_keep_out(s, name, frames) if name in HANDS and keep_out is None else keep_out
     limited = within_limits(pose, lambda *a, **k: solve(*a, **k)[:2], s.anatomy, name, frames, targets, s.source_breaks, retreat,
-                            s.up, swivel, PULL_SPEED * s.leg * pose.frame_time, keep_out, name in HANDS and ease is None)
+                            s.up, swivel, PULL_SPEED * s.leg * pose.frame_time, keep_out, name in HANDS and (ease is None or keep_turns))
     s.limited[j] = np.union1d(s.limited.get(j, np.zeros(0, np.int64)), limited)
 
 
@@ -743,7 +745,8 @@ def _eased_limb(s, plan):
     ``_carried``; the least over its bound is kept); so too where it carries a straightening
     elbow on through straight, bending it backwards (``_bends_back``: the hinge keeps its side).
     Where the blend breaks a joint limit the capture kept, the window is solved again onto where
-    the hand is, within them. The report's targets in the eases are
+    the hand is, within them, an elbow turned to keep them staying turned as a target is pulled
+    back (solved plain there, the shoulder turned back in a frame). The report's targets in the eases are
     where the blend puts the hand."""
     pose, name, j = s.pose, plan.task.effector, plan.joint
     limb = s.body.path(s.body.limb(name)[0], j)
@@ -777,7 +780,7 @@ def _eased_limb(s, plan):
         pose.set_rotations(at, limb, layers[best[2]])
     broken = s.anatomy.broken(pose.positions[at], pose.rotations[at], limb_roles(name))
     if any((v & ~s.source_breaks[r][at]).any() for r, v in broken.items()):
-        _solve_limb(s, name, plan.frames, pose.positions[plan.frames, j].copy(), ease=ease)
+        _solve_limb(s, name, plan.frames, pose.positions[plan.frames, j].copy(), ease=ease, keep_turns=True)
     s.targets[j][at] = pose.positions[at, j]
     s.targets[j][plan.frames[held]] = aimed[held]
 
