@@ -745,8 +745,9 @@ def _eased_limb(s, plan):
     ``_carried``; the least over its bound is kept); so too where it carries a straightening
     elbow on through straight, bending it backwards (``_bends_back``: the hinge keeps its side).
     Where the blend breaks a joint limit the capture kept, the window is solved again onto where
-    the hand is, within them, an elbow turned to keep them staying turned as a target is pulled
-    back (solved plain there, the shoulder turned back in a frame). The report's targets in the eases are
+    the hand is, within them: an elbow turned to keep them solved plain again where a target is
+    then pulled back, or kept turned there (plain, the shoulder can turn back in a frame), whichever
+    keeps the joints nearer their bounds. The report's targets in the eases are
     where the blend puts the hand."""
     pose, name, j = s.pose, plan.task.effector, plan.joint
     limb = s.body.path(s.body.limb(name)[0], j)
@@ -780,7 +781,14 @@ def _eased_limb(s, plan):
         pose.set_rotations(at, limb, layers[best[2]])
     broken = s.anatomy.broken(pose.positions[at], pose.rotations[at], limb_roles(name))
     if any((v & ~s.source_breaks[r][at]).any() for r, v in broken.items()):
-        _solve_limb(s, name, plan.frames, pose.positions[plan.frames, j].copy(), ease=ease, keep_turns=True)
+        blended, hands, solved = pose.local_rot[window, limb], pose.positions[plan.frames, j].copy(), []
+        for keep in (False, True):  # (an elbow turned to keep the limits: solved plain where pulled back, or kept turned)
+            pose.set_rotations(plan.frames, limb, blended)
+            _solve_limb(s, name, plan.frames, hands, ease=ease, keep_turns=keep)
+            solved.append((over_bounds(pose.local_rot, plan.frames, limb, bounds, s.speeds.skip, pose.frame_time), keep,
+                           pose.local_rot[window, limb]))
+        if min(solved)[1] != keep:
+            pose.set_rotations(plan.frames, limb, min(solved)[2])
     s.targets[j][at] = pose.positions[at, j]
     s.targets[j][plan.frames[held]] = aimed[held]
 
