@@ -3,13 +3,13 @@ knee turned about the limb's line where that suffices, else the target pulled ba
 capture."""
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+from scipy.ndimage import distance_transform_edt, gaussian_filter1d, maximum_filter1d
 
 from mocap.arrays import norms, unit
 from mocap.edit.limb import restarts
 from mocap.kernels import limb as kernels
 from mocap.edit.pose import consecutive, gather
-from mocap.edit.tasks import FEET, HANDS, smooth_up
+from mocap.edit.tasks import FEET, HANDS, smooth_up, smootherstep
 from mocap.rotations import cross, quat_mul, rotate_about, swing_between
 
 SWIVELS = sorted(np.radians(np.arange(-90.0, 91.0, 5.0)), key=abs)  # turns of a knee tried, smallest first
@@ -53,8 +53,9 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
     ``frames`` where the limb in ``positions`` (its joints at ``columns``) is somewhere it must
     not be (``mocap.edit.collide``), kept out of like a limit. keep_turns: an elbow turned to keep
     them stays turned towards where the turn put it as its target is then pulled back or unfolded
-    (an arm swung round its shoulder: solved plain again, it swung back in a frame). Returns the
-    frames changed.
+    (an arm swung round its shoulder: solved plain again, it swung back in a frame); without it
+    the turn is dropped there, eased out beside the frames that keep it (``_Limb._faded``).
+    Returns the frames changed.
     """
     limb = _Limb(pose, solve, anatomy, name, frames, source_breaks, keep_out)
     if limb.toe is not None:
@@ -74,6 +75,8 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
             limb.redo(at, targets[at], limb.turned(full, at, turn[at]))
             if keep_turns:
                 limb.poles = np.where((turn != 0)[:, None], limb.current()[0][:, limb.middle], np.nan)
+            else:
+                limb.fade = np.abs(turn).max(), swivel_rate
         bad = limb.breaks(*limb.current())
     if bad.any():  # the smoothed turn falls short: the target comes back towards the capture
         targets = limb.pull_back(targets, retreat, bad, pull_speed)
@@ -109,6 +112,7 @@ class _Limb:
         self.restart = restarts(frames)
         self.swivels = np.asarray(ARM_SWIVELS if name in HANDS else SWIVELS)
         self.poles = None  # (N, 3) where an elbow was turned: the points it is solved towards from then on (NaN: none)
+        self.fade = None  # (the largest turn, swivel_rate) where one was made and is dropped where pulled back
         self.changed = []
 
     def breaks(self, p, r, rows=slice(None)):
@@ -269,5 +273,25 @@ class _Limb:
         at = np.flatnonzero(share < 1.0)
         targets = targets.copy()
         targets[at] = captured[at] + share[at, None] * (targets[at] - captured[at])
+        elbows = self.current()[0][:, self.middle].copy()
         self.redo(at, targets[at])
+        if self.poles is None and self.fade is not None:
+            self._faded(at, targets[at], elbows)
         return targets
+
+    def _faded(self, at, targets_at, elbows):
+        """Rows ``at`` solved plain again (their turn dropped) next to rows not pulled back that keep
+        it: the elbow solved towards where it was (``elbows`` (N, 3)) there, easing to plain over the
+        frames the largest turn takes at its swivel rate, so that the turn is not dropped in a frame."""
+        turn, rate = self.fade
+        kept = np.ones(self.frames.size, bool)
+        kept[at] = False
+        if not kept.any():
+            return
+        steps = np.ceil(turn / max(rate(turn), 1e-12))
+        w = smootherstep(1.0 - distance_transform_edt(~kept)[at] / (steps + 1.0))
+        near = np.flatnonzero(w > 0.0)
+        if not near.size:
+            return
+        plain = self.current()[0][at[near], self.middle]
+        self.redo(at[near], targets_at[near], w[near, None] * elbows[at[near]] + (1.0 - w[near, None]) * plain)
