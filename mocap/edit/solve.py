@@ -777,7 +777,8 @@ def _eased_limb(s, plan):
     and outruns a bound (a body running past the goal turns the held correction fast), it is
     carried on over less of the ease, still at the hold's rate next to it (``CARRIES``,
     ``_carried``; the least over its bound is kept); so too where it carries a straightening
-    elbow on through straight, bending it backwards (``_bends_back``: the hinge keeps its side).
+    elbow on through straight, bending it backwards (``_bends_back``: the hinge keeps its side;
+    where every carry does, the blend itself is kept where it does not).
     Where the blend breaks a joint limit the capture kept, the window is solved again onto where
     the hand is, within them: an elbow turned to keep them solved plain again where a target is
     then pulled back, or kept turned there (plain, the shoulder can turn back in a frame), whichever
@@ -801,8 +802,10 @@ def _eased_limb(s, plan):
     bounds = s.speeds.bounds(limb, angle, ease)
     if not folds and over_bounds(pose.local_rot, plan.frames, limb, bounds, s.speeds.skip, pose.frame_time) <= 1.0:
         return  # the straight blend of targets keeps every joint within its bound, the elbow no further than held
-    at, best, layers = plan.frames[eased], (True, np.inf, None), {}
+    at = plan.frames[eased]
+    layers = {0.0: pose.local_rot[at][:, limb]}  # (carried 0: the blend of targets itself)
     back, carried = _bends_back(s, name, at), _carried(plan.w, held, CARRIES)
+    best = (back(limb), np.inf, 0.0)  # (the blend, kept where every carry bends the elbow back and it does not)
     for carry, rows in zip(CARRIES, carried):  # (the layer reads the held rows only; the speeds the local rotations)
         layers[carry] = _layer(pose, plan, limb, before, held, eased, rows)
         pose.set_rotations(at, limb, layers[carry], refresh=False)
