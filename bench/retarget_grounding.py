@@ -1,8 +1,9 @@
 """Issue 26's grounding and file-size figures for `bench/results/retarget-grounding.md`, measured with
-`tests/motion_measures` (its own FK of the written files): per pair, the worst foot's distance (of the
+`tests/motion_measures` (its own FK of the written files): per pair, each foot's distance (of the
 target's leg) between its median lowest point in the source's contacts and the target capture's own in its
-contacts (signed: + the result stands higher), each foot's pivot skate (``foot_measures``, leg lengths per second) against the
-source's (the worse foot), how many frames the target capture's own sole contacts hold, and the bytes per
+contacts, both found as a viewer sees them (``Clip.stance_contacts``: a foot point still and low for that
+foot's own stance; signed: + the result stands higher), each foot's pivot skate (``foot_measures``, leg lengths per second) against the
+source's (the worse foot), how many frames the target capture's own contacts hold, and the bytes per
 channel value against the source's own rewrite. Run from the checkout:
 `.venv/bin/python bench/retarget_grounding.py` (needs ../shared for the Bandai clips)."""
 
@@ -55,9 +56,8 @@ for s, t in PAIRS:
         per = (os.path.getsize(d + "/o.bvh") / out.channels.size) / (os.path.getsize(d + "/s.bvh") / src.channels.size)
     own, R = mm.Clip(src), mm.Clip(ref)
     W = mm.Clip(w, ref=R)
-    off = [(np.median(W.lowest(f)[own.sole_contacts(f, own.sole_floor)]) - np.median(R.lowest(f)[R.sole_contacts(f, R.sole_floor)])) / R.leg
-           for f in ("left", "right")]
+    off = [(W.contact_level(f, own.stance_contacts(f)) - R.contact_level(f)) / R.leg for f in ("left", "right")]
     before, after = pivot_skate(src), pivot_skate(w)
-    held = [int(R.sole_contacts(f, R.sole_floor).sum()) for f in ("left", "right")]
+    held = [int(R.stance_contacts(f).sum()) for f in ("left", "right")]
     print(f"| {os.path.basename(s)[:-4][:26]} -> {os.path.basename(t)[:-4][:26]} | {off[0]:+.4f} / {off[1]:+.4f} | "
           f"{max(after[f] / before[f] for f in before):.3f} | {held[0]} / {held[1]} of {R.motion.n_frames} | {per:.2f} |")

@@ -746,6 +746,25 @@ def sole_offset(ankle_heights, floor, up):
     return v
 
 
+def stance_contacts(cloud, frame_time, leg, up, frames):
+    """(F,) bool: the frames where a foot stands, as a viewer sees it, of ``cloud`` (F, K, 3) its
+    points (``Clip.foot_cloud``): one of them still (horizontal speed under ``CONTACT_SPEED`` leg
+    lengths per second) and low for that foot's own stance, at most ``CONTACT_HEIGHT`` leg lengths
+    over the level it rests at (``stance_level``). Not the clip's lowest frames: a kneel's toe
+    under every flat step sets no floor for the steps (it counts where it is as low and still).
+    frames: (F,) bool, the frames judged (the level and the contacts are of these only)."""
+    h = heights(cloud, up)  # (F, K)
+    still = np.stack([horizontal_speed(cloud[:, k], frame_time, up) for k in range(cloud.shape[1])], 1) < CONTACT_SPEED * leg
+    level = stance_level(h.min(1), still.any(1) & frames)
+    return (still & (h <= level + CONTACT_HEIGHT * leg)).any(1) & frames
+
+
+def stance_level(lowest, still):
+    """The level a foot rests at: the median of its lowest point's heights ``lowest`` (F,) over
+    the frames ``still`` (F,) bool where one of its points is still (every frame where none is)."""
+    return float(np.median(lowest[still] if still.any() else lowest))
+
+
 def contact_spans(mask):
     """``[(A, B), ...]``: the half-open runs of True in a boolean mask (F,)."""
     d = np.diff(np.concatenate([[0], np.asarray(mask, np.int8), [0]]))
@@ -950,6 +969,15 @@ class Clip:
         for k in range(cloud.shape[1]):
             mask |= contacts(cloud[:, k], self.frame_time, self.leg, self.up, floor)
         return mask & self.judged
+
+    def stance_contacts(self, side):
+        """(F,) bool: the judged frames where a foot stands on this clip's own paths (``stance_contacts``)."""
+        return stance_contacts(self.foot_cloud(side), self.frame_time, self.leg, self.up, self.judged)
+
+    def contact_level(self, side, frames=None):
+        """The height a foot's lowest point rests at over ``frames`` (F,) bool (default: its own
+        ``stance_contacts``): their median (the source's contact frames for a retarget)."""
+        return float(np.median(self.lowest(side)[self.stance_contacts(side) if frames is None else frames]))
 
     @cached_property
     def bend_axes(self):
