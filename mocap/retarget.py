@@ -47,11 +47,11 @@ from mocap.kernels.retarget import compose, local_linear
 from mocap.kernels.rotations import euler_to_quat
 from mocap.kernels.measures import direction_gaps, turn_gaps
 from mocap.edit import Reach, edit
-from mocap.arrays import percentile
-from mocap.edit.contacts import point_contacts
+from mocap.arrays import median, percentile
+from mocap.edit.contacts import horizontal_speed, point_contacts
 from mocap.edit.pose import reference_pose
 from mocap.edit.feet import foot_joints, leg_length, lowest_sole, sole_rests
-from mocap.edit.tasks import FEET
+from mocap.edit.tasks import FEET, HEIGHT_FRACTION, SPEED_FRACTION
 from mocap.up_axis import Up, detect_up
 from mocap import threads
 from mocap.humanoid import ROLES, SIDES, humanoid
@@ -710,6 +710,26 @@ def _soles(body, positions, up):
     return {f: lowest_sole(positions, foot_joints(body, f), rests[f], up) for f in FEET}
 
 
+def _stances(body, positions, up, frame_time):
+    """``{foot: (F,) bool}`` frames where a foot stands as a viewer sees it in ``positions``
+    (F, J, 3): one of its sole points (``foot_joints`` less their ``sole_rests``) still (slower
+    than ``SPEED_FRACTION`` leg lengths per second across the ground) and at most
+    ``HEIGHT_FRACTION`` of the leg over the level the foot rests at, the median of its lowest
+    sole over the frames one of its points is still. Not the clip's lowest frames: CMU-max's
+    kneeling toe, 0.08-0.1 leg under every flat step, sets no level for the steps."""
+    leg = leg_length(body, positions)
+    rests = sole_rests(body, FEET, positions, up, leg)
+    out = {}
+    for f in FEET:
+        joints = foot_joints(body, f)
+        h = up.height(positions[:, joints]) - rests[f]  # (F, K)
+        still = np.stack([horizontal_speed(positions[:, j], up, frame_time) for j in joints], 1) < SPEED_FRACTION * leg
+        low = h.min(1)
+        level = median(low[still.any(1)] if still.any() else low)
+        out[f] = (still & (h <= level + HEIGHT_FRACTION * leg)).any(1)
+    return out
+
+
 def _contacts(body, positions, up, frame_time):
     """``{foot: (F,) bool}`` frames where a foot's ankle or toe is down (``point_contacts``)."""
     leg = leg_length(body, positions)
@@ -718,7 +738,7 @@ def _contacts(body, positions, up, frame_time):
 
 
 def _contact_level(soles, contacts):
-    """The height the soles ``soles`` rest at in ``contacts`` (``_soles``, ``_contacts``): the
+    """The height the soles ``soles`` rest at in ``contacts`` (``_soles``, ``_stances``): the
     mean over the feet of each one's median in its contact frames (its 2nd percentile over all
     frames where it has none)."""
     return float(np.mean([np.median(h[c]) if c.any() else percentile(h, 2) for h, c in
@@ -745,10 +765,10 @@ def _place_pelvis(motion, target, src, src_body, dst_body, rest, src_rest, up, f
     ratio = _leg(dst_body, rest.positions) / _leg(src_body, src_rest.positions)
     floor = _floor_level(_soles(src_body, src.positions, up))
     if target.n_frames > 1:
-        down = _contacts(src_body, src.positions, up, frame_time)
+        down = _stances(src_body, src.positions, up, frame_time)
         own = target.fk().positions
         own_soles = _soles(dst_body, own, up)
-        stands, under = _contact_level(own_soles, _contacts(dst_body, own, up, target.frame_time)), _floor_level(own_soles)
+        stands, under = _contact_level(own_soles, _stances(dst_body, own, up, target.frame_time)), _floor_level(own_soles)
 
         def level(positions):
             return _contact_level(_soles(dst_body, positions, up), down)
