@@ -2,8 +2,10 @@
 `tests/motion_measures` (its own FK of the written files): per pair, each foot's distance (of the
 target's leg) between its median lowest point in the source's contacts and the target capture's own in its
 contacts, both found as a viewer sees them (``Clip.stance_contacts``: a foot point still and low for that
-foot's own stance; signed: + the result stands higher), each foot's pivot skate (``foot_measures``, leg lengths per second) against the
-source's (the worse foot), how many frames the target capture's own contacts hold, and the bytes per
+foot's own stance; signed: + the result stands higher), each foot's pivot skate against the source's (the worse foot): as before
+(``foot_measures``: ankle and toe joint, each clip's own contacts against the floor of its ankles and toes),
+and as a viewer sees the contacts (``Clip.stance_skate``: the stillest point of the foot, End Sites included),
+over each clip's own ``stance_contacts`` and over the source's, how many frames the target capture's own contacts hold, and the bytes per
 channel value against the source's own rewrite. Run from the checkout:
 `.venv/bin/python bench/retarget_grounding.py` (needs ../shared for the Bandai clips)."""
 
@@ -43,8 +45,8 @@ def pivot_skate(motion):
             for s in ("left", "right")}
 
 
-print("| source -> target (`--to`) | soles off (leg), left / right | pivot skate / source's | "
-      "target capture's contact frames, left / right | bytes per value |")
+print("| source -> target (`--to`) | soles off (leg), left / right | pivot skate / source's: old, own contacts, "
+      "source's contacts | target capture's contact frames, left / right | bytes per value |")
 print("|---|---|---|---|---|")
 for s, t in PAIRS:
     src, ref = mm.load_quiet(s), mm.load_quiet(t)
@@ -58,6 +60,8 @@ for s, t in PAIRS:
     W = mm.Clip(w, ref=R)
     off = [(W.contact_level(f, own.stance_contacts(f)) - R.contact_level(f)) / R.leg for f in ("left", "right")]
     before, after = pivot_skate(src), pivot_skate(w)
+    own_contacts = max(W.stance_skate(f) / own.stance_skate(f) for f in ("left", "right"))
+    source_contacts = max(W.stance_skate(f, own.stance_contacts(f)) / own.stance_skate(f) for f in ("left", "right"))
     held = [int(R.stance_contacts(f).sum()) for f in ("left", "right")]
     print(f"| {os.path.basename(s)[:-4][:26]} -> {os.path.basename(t)[:-4][:26]} | {off[0]:+.4f} / {off[1]:+.4f} | "
-          f"{max(after[f] / before[f] for f in before):.3f} | {held[0]} / {held[1]} of {R.motion.n_frames} | {per:.2f} |")
+          f"{max(after[f] / before[f] for f in before):.3f}, {own_contacts:.3f}, {source_contacts:.3f} | {held[0]} / {held[1]} of {R.motion.n_frames} | {per:.2f} |")

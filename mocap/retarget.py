@@ -19,9 +19,10 @@ space exactly as its source joint does, and a round trip comes home.
 Target joints between two matched ones (extra spine or neck segments) share the turn between
 them; other unmatched joints (fingers) keep their rest pose under their parent, and the report
 lists them. The pelvis travels the source's path scaled about the source's floor by the ratio of
-leg lengths, lifted so that the target's soles (End Sites included) rest in the source's contacts
-where the target skeleton's own capture has them in its contacts, in the target's units (the up
-axis is detected from the source's body). Feet are then planted to remove the skate new
+leg lengths, lifted so that the target's soles (End Sites included) rest in their contacts where
+the target skeleton's own capture has them in its contacts, both found as a viewer sees them (a
+sole point still and low for that foot's own stance, ``_stances``), in the target's units, and
+lifted again once the feet are planted (the up axis is detected from the source's body). Feet are then planted to remove the skate new
 proportions bring (``mocap.retarget_feet``: each ankle reaches a goal that keeps the source's
 leg extension and, in the source's contacts, the source's own slide, mapped as the pelvis's
 path; a round trip gives the feet back). Where the spine or neck has free segments between
@@ -324,6 +325,8 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     tasks += _goals(out, src, src_body, dst_body, place, controls.goal_blend, start, hands_from)
     if tasks:
         out, report["contacts"] = edit(out, tasks, mapping=dst_body.mapping, up=up)
+    if feet:  # planting moves the soles: the body moved along up stands where it should again (a round trip's two ways cancel)
+        out = _move(out, dst_body, np.tile((levels[1] - levels[2](out.fk().positions)) * up.vector, (n, 1)))
     kept = copied & (out.channels == as_copied)  # the values copied and not changed since keep their digits
     out = out.with_channels(np.where(kept, out.channels, tidy(out, _leg(dst_body, rest.positions))))
     final = out.fk().positions
@@ -753,10 +756,11 @@ def _floor_level(soles):
 def _place_pelvis(motion, target, src, src_body, dst_body, rest, src_rest, up, frame_time, pelvis_scale=None):
     """Move the target's pelvis along the source's path scaled about the source's floor by the
     ratio of leg lengths, then along ``up`` so that its soles rest where the target skeleton's
-    own capture ``target`` has them in contact (``_contact_level`` over the source's contact
-    frames against the capture's over its own: Bandai's toe joints, the lowest points of its
-    feet, stand about 4 cm over its floor in contact, CMU's End Sites about 2 % of the leg up)
-    or, for a target of one frame (a scaled copy), on the source's floor (``_floor_level``).
+    own capture ``target`` has them in contact (``_contact_level`` of each over its own
+    ``_stances``: Bandai's toe joints, the lowest points of its feet, stand about 4 cm over its
+    floor in contact, CMU's End Sites about 2 % of the leg up; the result's own contacts, not the
+    source's frames, so that a round trip's two lifts cancel wherever the frames differ) or, for
+    a target of one frame (a scaled copy), on the source's floor (``_floor_level``).
     pelvis_scale: ``{horizontal, vertical}`` (``mocap.retarget_settings``): the path's travel
     from its first frame and its rise and fall about its median height scaled by these first.
     Returns ``(motion, ratio, place, levels)``: ``place`` maps source positions (F, 3) as the
@@ -765,13 +769,12 @@ def _place_pelvis(motion, target, src, src_body, dst_body, rest, src_rest, up, f
     ratio = _leg(dst_body, rest.positions) / _leg(src_body, src_rest.positions)
     floor = _floor_level(_soles(src_body, src.positions, up))
     if target.n_frames > 1:
-        down = _stances(src_body, src.positions, up, frame_time)
         own = target.fk().positions
         own_soles = _soles(dst_body, own, up)
         stands, under = _contact_level(own_soles, _stances(dst_body, own, up, target.frame_time)), _floor_level(own_soles)
 
         def level(positions):
-            return _contact_level(_soles(dst_body, positions, up), down)
+            return _contact_level(_soles(dst_body, positions, up), _stances(dst_body, positions, up, frame_time))
     else:
         stands = under = floor
 

@@ -759,6 +759,14 @@ def stance_contacts(cloud, frame_time, leg, up, frames):
     return (still & (h <= level + CONTACT_HEIGHT * leg)).any(1) & frames
 
 
+def stance_skate(cloud, frame_time, up, frames):
+    """A foot's pivot skate over its contacts ``frames`` (F,) bool (``stance_contacts``): the mean
+    over them of the horizontal speed of its stillest point of ``cloud`` (F, K, 3) (u/s; 0 for a
+    foot rolling about any fixed point of it, heel, toe joint or toe tip; 0 without contacts)."""
+    speed = np.stack([horizontal_speed(cloud[:, k], frame_time, up) for k in range(cloud.shape[1])], 1).min(1)
+    return float(speed[frames].mean()) if frames.any() else 0.0
+
+
 def stance_level(lowest, still):
     """The level a foot rests at: the median of its lowest point's heights ``lowest`` (F,) over
     the frames ``still`` (F,) bool where one of its points is still (every frame where none is)."""
@@ -973,6 +981,12 @@ class Clip:
     def stance_contacts(self, side):
         """(F,) bool: the judged frames where a foot stands on this clip's own paths (``stance_contacts``)."""
         return stance_contacts(self.foot_cloud(side), self.frame_time, self.leg, self.up, self.judged)
+
+    def stance_skate(self, side, frames=None):
+        """A foot's pivot skate (``stance_skate``), leg lengths per second, over ``frames`` (F,)
+        bool (default: its own ``stance_contacts``)."""
+        frames = self.stance_contacts(side) if frames is None else frames
+        return stance_skate(self.foot_cloud(side), self.frame_time, self.up, frames) / self.leg
 
     def contact_level(self, side, frames=None):
         """The height a foot's lowest point rests at over ``frames`` (F,) bool (default: its own

@@ -246,7 +246,13 @@ GROUNDED = [pytest.param(BANDAI, sample_path(), marks=needs_bandai, id="bandai-c
             pytest.param(SHARED / "bandai2_walk_active_013.bvh", sample_path(), marks=needs_bandai, id="bandai2-cmu"),
             pytest.param(sample_path(), BANDAI, marks=needs_bandai, id="cmu-bandai"),
             pytest.param(sample_path(), DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", id="cmu-pymo"),
-            pytest.param(DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", sample_path(), id="pymo-cmu")]
+            pytest.param(DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", sample_path(), id="pymo-cmu"),
+            pytest.param(sample_path(), DATA / "cmu-max_131_01_mj-start-walk-stop.bvh", id="cmu-cmu-max"),
+            pytest.param(DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", DATA / "cmu-max_131_01_mj-start-walk-stop.bvh",
+                         id="pymo-cmu-max"),
+            pytest.param(DATA / "cmu-max_131_01_mj-start-walk-stop.bvh", DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh",
+                         id="cmu-max-pymo"),
+            pytest.param(DATA / "cmu-max_131_01_mj-start-walk-stop.bvh", BANDAI, marks=needs_bandai, id="cmu-max-bandai")]
 
 
 @pytest.mark.parametrize("source_path, target_path", GROUNDED)
@@ -254,15 +260,36 @@ def test_a_retarget_stands_where_the_target_skeletons_own_capture_stands(source_
     """Issue 26: Bandai -> CMU floated 0.29 leg (Bandai's toe height in centimetres taken as CMU
     units). In the source's contact frames each foot's lowest point (End Sites included) lies, at
     the median, within 2 % of the target's leg of where the target skeleton's own capture has
-    that foot in its contacts, whatever the two skeletons' units."""
+    that foot in its contacts, whatever the two skeletons' units. Contacts as a viewer sees them
+    (``Clip.stance_contacts``: a foot point still and low for that foot's own stance): CMU-max's
+    kneeling toe, 0.08-0.1 leg under every flat step, left only the kneel and the first stand as
+    its contacts against the clip's lowest frames (44 and 72 of 994), and the retarget onto it
+    0.045-0.082 leg over that toe's level."""
     source, ref = load_quiet(source_path), load_quiet(target_path)
     out = _written(retarget(source, ref)[0], tmp_path, "out")
     src, own = mm.Clip(source), mm.Clip(ref)
     result = mm.Clip(out, ref=own)
     for side in ("left", "right"):
-        there = np.median(result.lowest(side)[src.sole_contacts(side, src.sole_floor)])
-        stands = np.median(own.lowest(side)[own.sole_contacts(side, own.sole_floor)])
+        there, stands = result.contact_level(side, src.stance_contacts(side)), own.contact_level(side)
         assert abs(there - stands) <= 0.02 * own.leg, (side, there, stands, own.leg)
+
+
+def test_a_capture_stands_in_its_flat_steps_and_its_kneel():
+    """CMU-max's contacts as a viewer sees them: every flat step of both feet (the first stand,
+    the steps, the last stand) and the left foot's kneel on its toe (frames ~350-450) as short
+    spans of its own, its toe End Site there 0.08-0.1 leg under the level the flat feet rest at."""
+    clip = mm.Clip(load_quiet(DATA / "cmu-max_131_01_mj-start-walk-stop.bvh"))
+    flat = {"left": [(40, 85), (130, 210), (575, 630), (715, 770), (800, 990)],
+            "right": [(5, 60), (70, 125), (235, 280), (365, 435), (505, 555), (645, 695), (795, 990)]}
+    for side, steps in flat.items():
+        down = clip.stance_contacts(side)
+        for a, b in steps:
+            assert down[a:b].mean() > 0.95, (side, a, b, mm.contact_spans(down[a:b]))  # (a foot's shuffle may lift it a frame or two)
+        level = clip.contact_level(side)
+        assert 0.09 < (level - clip.sole_floor) / clip.leg < 0.11
+    kneel = clip.stance_contacts("left")[350:450]
+    low = clip.lowest("left")[350:450]
+    assert 20 < kneel.sum() < 90 and (low[kneel] < clip.contact_level("left") - 0.05 * clip.leg).mean() > 0.8
 
 
 @pytest.mark.parametrize("target_path", [pytest.param(BANDAI, marks=needs_bandai, id="bandai"),
