@@ -64,4 +64,5 @@ for s, t in PAIRS:
     source_contacts = max(W.stance_skate(f, own.stance_contacts(f)) / own.stance_skate(f) for f in ("left", "right"))
     held = [int(R.stance_contacts(f).sum()) for f in ("left", "right")]
     print(f"| {os.path.basename(s)[:-4][:26]} -> {os.path.basename(t)[:-4][:26]} | {off[0]:+.4f} / {off[1]:+.4f} | "
-          f"{max(after[f] / before[f] for f in before):.3f}, {own_contacts:.3f}, {source_contacts:.3f} | {held[0]} / {held[1]} of {R.motion.n_frames} | {per:.2f} |")
+          f"{max(after[f] / before[f] for f in before):.3f}, {own_contacts:.3f}, {source_contacts:.3f} | "
+          f"{held[0]} / {held[1]} of {R.motion.n_frames} | {per:.2f} |")

@@ -325,12 +325,17 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     tasks += _goals(out, src, src_body, dst_body, place, controls.goal_blend, start, hands_from)
     if tasks:
         out, report["contacts"] = edit(out, tasks, mapping=dst_body.mapping, up=up)
-    if feet:  # planting moves the soles: the body moved along up stands where it should again (a round trip's two ways cancel)
-        out = _move(out, dst_body, np.tile((levels[1] - levels[2](out.fk().positions)) * up.vector, (n, 1)))
     kept = copied & (out.channels == as_copied)  # the values copied and not changed since keep their digits
     out = out.with_channels(np.where(kept, out.channels, tidy(out, _leg(dst_body, rest.positions))))
     final = out.fk().positions
-    report["floor"] = {"source": levels[0], "target_capture": levels[1], "target": levels[2](final)}
+    stands = levels[2](final)
+    if feet:  # planting moves the soles: the body moved along up stands where it should again (a round trip's two ways cancel)
+        lift = levels[1] - stands
+        out = _move(out, dst_body, np.tile(lift * up.vector, (n, 1)))
+        kept = copied & (out.channels == as_copied)
+        out = out.with_channels(np.where(kept, out.channels, tidy(out, _leg(dst_body, rest.positions))))
+        final, stands = final + lift * up.vector, stands + lift  # (a level moves with the body: its contacts are the same frames)
+    report["floor"] = {"source": levels[0], "target_capture": levels[1], "target": stands}
     report["literature"] = _literature(src.positions, final, src_body, dst_body, source_of, up, source.frame_time,
                                        (levels[0], levels[3]), start)
     report["time_s"] = time.perf_counter() - t0
@@ -714,23 +719,23 @@ def _soles(body, positions, up):
 
 
 def _stances(body, positions, up, frame_time):
-    """``{foot: (F,) bool}`` frames where a foot stands as a viewer sees it in ``positions``
-    (F, J, 3): one of its sole points (``foot_joints`` less their ``sole_rests``) still (slower
-    than ``SPEED_FRACTION`` leg lengths per second across the ground) and at most
-    ``HEIGHT_FRACTION`` of the leg over the level the foot rests at, the median of its lowest
-    sole over the frames one of its points is still. Not the clip's lowest frames: CMU-max's
-    kneeling toe, 0.08-0.1 leg under every flat step, sets no level for the steps."""
+    """``(soles, stances)`` of ``positions`` (F, J, 3): ``_soles``, and ``{foot: (F,) bool}`` the
+    frames where a foot stands as a viewer sees it: one of its sole points (``foot_joints`` less
+    their ``sole_rests``) still (slower than ``SPEED_FRACTION`` leg lengths per second across the
+    ground) and at most ``HEIGHT_FRACTION`` of the leg over the level the foot rests at, the median
+    of its lowest sole over the frames one of its points is still. Not the clip's lowest frames:
+    CMU-max's kneeling toe, 0.08-0.1 leg under every flat step, sets no level for the steps."""
     leg = leg_length(body, positions)
     rests = sole_rests(body, FEET, positions, up, leg)
-    out = {}
+    soles, stances = {}, {}
     for f in FEET:
         joints = foot_joints(body, f)
         h = up.height(positions[:, joints]) - rests[f]  # (F, K)
-        still = np.stack([horizontal_speed(positions[:, j], up, frame_time) for j in joints], 1) < SPEED_FRACTION * leg
-        low = h.min(1)
-        level = median(low[still.any(1)] if still.any() else low)
-        out[f] = (still & (h <= level + HEIGHT_FRACTION * leg)).any(1)
-    return out
+        still = horizontal_speed(positions[:, joints], up, frame_time) < SPEED_FRACTION * leg
+        soles[f] = h.min(1)
+        level = median(soles[f][still.any(1)] if still.any() else soles[f])
+        stances[f] = (still & (h <= level + HEIGHT_FRACTION * leg)).any(1)
+    return soles, stances
 
 
 def _contacts(body, positions, up, frame_time):
@@ -769,12 +774,11 @@ def _place_pelvis(motion, target, src, src_body, dst_body, rest, src_rest, up, f
     ratio = _leg(dst_body, rest.positions) / _leg(src_body, src_rest.positions)
     floor = _floor_level(_soles(src_body, src.positions, up))
     if target.n_frames > 1:
-        own = target.fk().positions
-        own_soles = _soles(dst_body, own, up)
-        stands, under = _contact_level(own_soles, _stances(dst_body, own, up, target.frame_time)), _floor_level(own_soles)
+        own_soles, own_stances = _stances(dst_body, target.fk().positions, up, target.frame_time)
+        stands, under = _contact_level(own_soles, own_stances), _floor_level(own_soles)
 
         def level(positions):
-            return _contact_level(_soles(dst_body, positions, up), _stances(dst_body, positions, up, frame_time))
+            return _contact_level(*_stances(dst_body, positions, up, frame_time))
     else:
         stands = under = floor
 

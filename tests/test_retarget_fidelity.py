@@ -212,7 +212,7 @@ def test_a_planted_jump_comes_home(name, tmp_path):
 
 @pytest.mark.xfail(strict=True, reason="CMU-max's walking toe hovers at the contact height over the floor its kneel sets; "
                                        "on PyMO's skeleton (its toe 0.02 leg higher) the way back finds the contact "
-                                       "(455, 503) as (487, 499): 2.9 % at the left toe (3.3 % before the hold was kept "
+                                       "(455, 503) as (487, 499): 2.96 % at the left toe (3.3 % before the hold was kept "
                                        "between contacts)")
 def test_cmu_max_planted_comes_home_through_pymo(tmp_path):
     _assert_comes_home(_target("cmu-max"), "pymo", True, tmp_path)
