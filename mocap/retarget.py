@@ -21,9 +21,9 @@ them; other unmatched joints (fingers) keep their rest pose under their parent, 
 lists them. The pelvis travels the source's path scaled about the source's floor by the ratio of
 leg lengths, lifted so that the target's soles (End Sites included) rest in their contacts where
 the target skeleton's own capture has them in its contacts, both found as a viewer sees them (a
-sole point still and low for that foot's own stance, ``_stances``), in the target's units, and
-lifted again once the feet are planted (the up axis is detected from the source's body). Feet are then planted to remove the skate new
-proportions bring (``mocap.retarget_feet``: each ankle reaches a goal that keeps the source's
+sole point still and low for that foot's own stance, ``_stances``), in the target's units (the up
+axis is detected from the source's body), and lifted again once the feet are planted. Feet are
+planted to remove the skate new proportions bring (``mocap.retarget_feet``: each ankle reaches a goal that keeps the source's
 leg extension and, in the source's contacts, the source's own slide, mapped as the pelvis's
 path; a round trip gives the feet back). Where the spine or neck has free segments between
 matched joints (``direction``), the lower joint lies from the upper in the source's direction,
@@ -328,14 +328,14 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     kept = copied & (out.channels == as_copied)  # the values copied and not changed since keep their digits
     out = out.with_channels(np.where(kept, out.channels, tidy(out, _leg(dst_body, rest.positions))))
     final = out.fk().positions
-    stands = levels[2](final)
+    where = levels[2](final)
     if feet:  # planting moves the soles: the body moved along up stands where it should again (a round trip's two ways cancel)
-        lift = levels[1] - stands
+        lift = levels[1] - where
         out = _move(out, dst_body, np.tile(lift * up.vector, (n, 1)))
         kept = copied & (out.channels == as_copied)
         out = out.with_channels(np.where(kept, out.channels, tidy(out, _leg(dst_body, rest.positions))))
-        final, stands = final + lift * up.vector, stands + lift  # (a level moves with the body: its contacts are the same frames)
-    report["floor"] = {"source": levels[0], "target_capture": levels[1], "target": stands}
+        final, where = final + lift * up.vector, where + lift  # (a level moves with the body: its contacts are the same frames)
+    report["floor"] = {"source": levels[0], "target_capture": levels[1], "target": where}
     report["literature"] = _literature(src.positions, final, src_body, dst_body, source_of, up, source.frame_time,
                                        (levels[0], levels[3]), start)
     report["time_s"] = time.perf_counter() - t0
