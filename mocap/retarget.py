@@ -23,9 +23,9 @@ leg lengths, lifted so that the target's soles (End Sites included) rest in thei
 the target skeleton's own capture has them in its contacts, both found as a viewer sees them (a
 sole point still and low for that foot's own stance, ``_stances``), in the target's units (the up
 axis is detected from the source's body), and lifted again once the feet are planted. Feet are
-planted to remove the skate new proportions bring (``mocap.retarget_feet``: each ankle reaches a goal that keeps the source's
-leg extension and, in the source's contacts, the source's own slide, mapped as the pelvis's
-path; a round trip gives the feet back). Where the spine or neck has free segments between
+planted to remove the skate new proportions bring (``mocap.retarget_feet``: each ankle reaches
+a goal that keeps the source's leg extension and, in the source's contacts, the source's own
+slide, mapped as the pelvis's path; a round trip gives the feet back). Where the spine or neck has free segments between
 matched joints (``direction``), the lower joint lies from the upper in the source's direction,
 drawn into the cone of directions the target's segments reach and out of the source's
 (``_into_cone``), at the span the target's own capture has for the turn; two free segments bend
