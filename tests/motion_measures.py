@@ -754,7 +754,7 @@ def stance_contacts(cloud, frame_time, leg, up, frames):
     under every flat step sets no floor for the steps (it counts where it is as low and still).
     frames: (F,) bool, the frames judged (the level and the contacts are of these only)."""
     h = heights(cloud, up)  # (F, K)
-    still = np.stack([horizontal_speed(cloud[:, k], frame_time, up) for k in range(cloud.shape[1])], 1) < CONTACT_SPEED * leg
+    still = point_speeds(cloud, frame_time, up) < CONTACT_SPEED * leg
     level = stance_level(h.min(1), still.any(1) & frames)
     return (still & (h <= level + CONTACT_HEIGHT * leg)).any(1) & frames
 
@@ -763,8 +763,13 @@ def stance_skate(cloud, frame_time, up, frames):
     """A foot's pivot skate over its contacts ``frames`` (F,) bool (``stance_contacts``): the mean
     over them of the horizontal speed of its stillest point of ``cloud`` (F, K, 3) (u/s; 0 for a
     foot rolling about any fixed point of it, heel, toe joint or toe tip; 0 without contacts)."""
-    speed = np.stack([horizontal_speed(cloud[:, k], frame_time, up) for k in range(cloud.shape[1])], 1).min(1)
+    speed = point_speeds(cloud, frame_time, up).min(1)
     return float(speed[frames].mean()) if frames.any() else 0.0
+
+
+def point_speeds(cloud, frame_time, up):
+    """(F, K) the horizontal speeds (u/s, ``horizontal_speed``) of the points ``cloud`` (F, K, 3)."""
+    return np.stack([horizontal_speed(cloud[:, k], frame_time, up) for k in range(cloud.shape[1])], 1)
 
 
 def stance_level(lowest, still):
