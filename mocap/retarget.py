@@ -19,12 +19,13 @@ space exactly as its source joint does, and a round trip comes home.
 Target joints between two matched ones (extra spine or neck segments) share the turn between
 them; other unmatched joints (fingers) keep their rest pose under their parent, and the report
 lists them. The pelvis travels the source's path scaled about the source's floor by the ratio of
-leg lengths, lifted so that the target's soles (End Sites included) rest in the source's contacts
-where the target skeleton's own capture has them in its contacts, in the target's units (the up
-axis is detected from the source's body). Feet are then planted to remove the skate new
-proportions bring (``mocap.retarget_feet``: each ankle reaches a goal that keeps the source's
-leg extension and, in the source's contacts, the source's own slide, mapped as the pelvis's
-path; a round trip gives the feet back). Where the spine or neck has free segments between
+leg lengths, lifted so that the target's soles (End Sites included) rest in their contacts where
+the target skeleton's own capture has them in its contacts, both found as a viewer sees them (a
+sole point still and low for that foot's own stance, ``_stances``), in the target's units (the up
+axis is detected from the source's body), and lifted again once the feet are planted. Feet are
+planted to remove the skate new proportions bring (``mocap.retarget_feet``: each ankle reaches
+a goal that keeps the source's leg extension and, in the source's contacts, the source's own
+slide, mapped as the pelvis's path; a round trip gives the feet back). Where the spine or neck has free segments between
 matched joints (``direction``), the lower joint lies from the upper in the source's direction,
 drawn into the cone of directions the target's segments reach and out of the source's
 (``_into_cone``), at the span the target's own capture has for the turn; two free segments bend
@@ -47,11 +48,11 @@ from mocap.kernels.retarget import compose, local_linear
 from mocap.kernels.rotations import euler_to_quat
 from mocap.kernels.measures import direction_gaps, turn_gaps
 from mocap.edit import Reach, edit
-from mocap.arrays import percentile
-from mocap.edit.contacts import point_contacts
+from mocap.arrays import median, percentile
+from mocap.edit.contacts import horizontal_speed, point_contacts
 from mocap.edit.pose import reference_pose
 from mocap.edit.feet import foot_joints, leg_length, lowest_sole, sole_rests
-from mocap.edit.tasks import FEET
+from mocap.edit.tasks import FEET, HEIGHT_FRACTION, SPEED_FRACTION
 from mocap.up_axis import Up, detect_up
 from mocap import threads
 from mocap.humanoid import ROLES, SIDES, humanoid
@@ -327,7 +328,14 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     kept = copied & (out.channels == as_copied)  # the values copied and not changed since keep their digits
     out = out.with_channels(np.where(kept, out.channels, tidy(out, _leg(dst_body, rest.positions))))
     final = out.fk().positions
-    report["floor"] = {"source": levels[0], "target_capture": levels[1], "target": levels[2](final)}
+    where = levels[2](final)
+    if feet:  # planting moves the soles: the body moved along up stands where it should again (a round trip's two ways cancel)
+        lift = levels[1] - where
+        out = _move(out, dst_body, np.tile(lift * up.vector, (n, 1)))
+        kept = copied & (out.channels == as_copied)
+        out = out.with_channels(np.where(kept, out.channels, tidy(out, _leg(dst_body, rest.positions))))
+        final, where = final + lift * up.vector, where + lift  # (a level moves with the body: its contacts are the same frames)
+    report["floor"] = {"source": levels[0], "target_capture": levels[1], "target": where}
     report["literature"] = _literature(src.positions, final, src_body, dst_body, source_of, up, source.frame_time,
                                        (levels[0], levels[3]), start)
     report["time_s"] = time.perf_counter() - t0
@@ -710,6 +718,26 @@ def _soles(body, positions, up):
     return {f: lowest_sole(positions, foot_joints(body, f), rests[f], up) for f in FEET}
 
 
+def _stances(body, positions, up, frame_time):
+    """``(soles, stances)`` of ``positions`` (F, J, 3): ``_soles``, and ``{foot: (F,) bool}`` the
+    frames where a foot stands as a viewer sees it: one of its sole points (``foot_joints`` less
+    their ``sole_rests``) still (slower than ``SPEED_FRACTION`` leg lengths per second across the
+    ground) and at most ``HEIGHT_FRACTION`` of the leg over the level the foot rests at, the median
+    of its lowest sole over the frames one of its points is still. Not the clip's lowest frames:
+    CMU-max's kneeling toe, 0.08-0.1 leg under every flat step, sets no level for the steps."""
+    leg = leg_length(body, positions)
+    rests = sole_rests(body, FEET, positions, up, leg)
+    soles, stances = {}, {}
+    for f in FEET:
+        joints = foot_joints(body, f)
+        h = up.height(positions[:, joints]) - rests[f]  # (F, K)
+        still = horizontal_speed(positions[:, joints], up, frame_time) < SPEED_FRACTION * leg
+        soles[f] = h.min(1)
+        level = median(soles[f][still.any(1)] if still.any() else soles[f])
+        stances[f] = (still & (h <= level + HEIGHT_FRACTION * leg)).any(1)
+    return soles, stances
+
+
 def _contacts(body, positions, up, frame_time):
     """``{foot: (F,) bool}`` frames where a foot's ankle or toe is down (``point_contacts``)."""
     leg = leg_length(body, positions)
@@ -718,7 +746,7 @@ def _contacts(body, positions, up, frame_time):
 
 
 def _contact_level(soles, contacts):
-    """The height the soles ``soles`` rest at in ``contacts`` (``_soles``, ``_contacts``): the
+    """The height the soles ``soles`` rest at in ``contacts`` (``_soles``, ``_stances``): the
     mean over the feet of each one's median in its contact frames (its 2nd percentile over all
     frames where it has none)."""
     return float(np.mean([np.median(h[c]) if c.any() else percentile(h, 2) for h, c in
@@ -733,10 +761,11 @@ def _floor_level(soles):
 def _place_pelvis(motion, target, src, src_body, dst_body, rest, src_rest, up, frame_time, pelvis_scale=None):
     """Move the target's pelvis along the source's path scaled about the source's floor by the
     ratio of leg lengths, then along ``up`` so that its soles rest where the target skeleton's
-    own capture ``target`` has them in contact (``_contact_level`` over the source's contact
-    frames against the capture's over its own: Bandai's toe joints, the lowest points of its
-    feet, stand about 4 cm over its floor in contact, CMU's End Sites about 2 % of the leg up)
-    or, for a target of one frame (a scaled copy), on the source's floor (``_floor_level``).
+    own capture ``target`` has them in contact (``_contact_level`` of each over its own
+    ``_stances``: Bandai's toe joints, the lowest points of its feet, stand about 4 cm over its
+    floor in contact, CMU's End Sites about 2 % of the leg up; the result's own contacts, not the
+    source's frames, so that a round trip's two lifts cancel wherever the frames differ) or, for
+    a target of one frame (a scaled copy), on the source's floor (``_floor_level``).
     pelvis_scale: ``{horizontal, vertical}`` (``mocap.retarget_settings``): the path's travel
     from its first frame and its rise and fall about its median height scaled by these first.
     Returns ``(motion, ratio, place, levels)``: ``place`` maps source positions (F, 3) as the
@@ -745,13 +774,11 @@ def _place_pelvis(motion, target, src, src_body, dst_body, rest, src_rest, up, f
     ratio = _leg(dst_body, rest.positions) / _leg(src_body, src_rest.positions)
     floor = _floor_level(_soles(src_body, src.positions, up))
     if target.n_frames > 1:
-        down = _contacts(src_body, src.positions, up, frame_time)
-        own = target.fk().positions
-        own_soles = _soles(dst_body, own, up)
-        stands, under = _contact_level(own_soles, _contacts(dst_body, own, up, target.frame_time)), _floor_level(own_soles)
+        own_soles, own_stances = _stances(dst_body, target.fk().positions, up, target.frame_time)
+        stands, under = _contact_level(own_soles, own_stances), _floor_level(own_soles)
 
         def level(positions):
-            return _contact_level(_soles(dst_body, positions, up), down)
+            return _contact_level(*_stances(dst_body, positions, up, frame_time))
     else:
         stands = under = floor
 
