@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from .jit import exact_kernel, kernel
-from .limb import soft_reach, wrap
+from .limb import bend_sines, soft_reach, wrap
 from .rotations import quat_rotate
 
 
@@ -390,3 +390,120 @@ def knee_shape(targets, ankles, hips, source, joints, knee, hip, weights, rest, 
                 targets[f, i] -= v * up[i]
             moved += 1
     return moved
+
+
+@exact_kernel
+def _signed_bends(out, positions, rotations, lo, limb, hinge, scale):
+    """out (N,) degrees: a limb's bend at frames ``lo`` to ``lo + N`` of positions (F, J, 3) and world
+    rotations (F, J, 4), signed against its ``hinge`` (1, 3) (``mocap.edit.limb.signed_bends`` of
+    ``limb`` (1, 3), ``scale`` (1,) its bones' lengths multiplied); numpy's numbers."""
+    n = out.shape[0]
+    sines = np.empty((n, 1))
+    bend_sines(sines, positions, rotations, np.arange(lo, lo + n), limb, hinge, scale)
+    a, b, c = limb[0, 0], limb[0, 1], limb[0, 2]
+    for i in range(n):
+        p = positions[lo + i]
+        ux, uy, uz = p[b, 0] - p[a, 0], p[b, 1] - p[a, 1], p[b, 2] - p[a, 2]
+        vx, vy, vz = p[c, 0] - p[b, 0], p[c, 1] - p[b, 1], p[c, 2] - p[b, 2]
+        cosine = ((ux * vx + uz * vz) + uy * vy) / scale[0]  # (numpy's einsum order)
+        out[i] = math.atan2(sines[i, 0], cosine) * (180.0 / math.pi)
+
+
+@exact_kernel
+def _sharp_dips(dips, bend, w, dip_deg):
+    """``mocap.edit.feet.sharp_dips`` of ``bend`` (N,) degrees with ``w`` frames either side: the
+    count D, the indices in ``dips[:D]`` (N,) out."""
+    count = 0
+    for i in range(w, bend.shape[0] - w):
+        mid, low, top, low_after, top_after = bend[i], math.inf, -math.inf, math.inf, -math.inf
+        gap = math.isnan(mid)
+        for k in range(i - w, i):
+            gap |= math.isnan(bend[k])
+            low, top = min(low, bend[k]), max(top, bend[k])
+        for k in range(i + 1, i + w + 1):
+            gap |= math.isnan(bend[k])
+            low_after, top_after = min(low_after, bend[k]), max(top_after, bend[k])
+        if not gap and mid < low and mid <= low_after and min(top, top_after) - mid >= dip_deg:
+            dips[count] = i
+            count += 1
+    return count
+
+
+@exact_kernel
+def strained_dips(out, positions, rotations, source_positions, source_rotations, legs, hinges, scales, source_scales, lo, hi,
+                  inside, w, dip_deg, extra):
+    """out (F,) bool, set where a leg's knee dips sharply more often than the capture's by more than ``extra``.
+
+    positions, rotations: (F, J, 3), (F, J, 4) the working pose (world); source_*: the capture's;
+    legs: (L, 3) hip, knee and ankle joints; hinges: (L, 3) their hinge axes; scales,
+    source_scales: (L,) each leg's bones' lengths multiplied in either pose's frame 0
+    (``mocap.edit.limb.bone_scale``). Each knee's signed bends over frames ``[lo, hi)`` in either
+    pose, their sharp dips (``_sharp_dips``, ``w`` frames either side, ``dip_deg``) counted at the
+    ``inside`` (F,) bool frames; where the working pose's count passes the capture's plus ``extra``,
+    its dips there are set in ``out``."""
+    n = hi - lo
+    if n < 2 * w + 1:
+        return
+    bend, dips, was = np.empty(n), np.empty(n, np.int64), np.empty(n, np.int64)
+    for k in range(legs.shape[0]):
+        limb, hinge = legs[k:k + 1], hinges[k:k + 1]
+        _signed_bends(bend, source_positions, source_rotations, lo, limb, hinge, source_scales[k:k + 1])
+        kept = 0
+        for i in range(_sharp_dips(was, bend, w, dip_deg)):
+            kept += inside[was[i] + lo]
+        _signed_bends(bend, positions, rotations, lo, limb, hinge, scales[k:k + 1])
+        count = _sharp_dips(dips, bend, w, dip_deg)
+        now = 0
+        for i in range(count):
+            now += inside[dips[i] + lo]
+        if now > kept + extra:
+            for i in range(count):
+                if inside[dips[i] + lo]:
+                    out[dips[i] + lo] = True
+
+
+@exact_kernel
+def held_drop(drop, targets, hips, shift, held, reach, axis, sign, most):
+    """drop: (F,) in and out, raised to how far the pelvis must come down for a held foot's
+    ankle to lie within ``reach`` of its hip (``mocap.edit.feet.pelvis_drop``'s per foot, at most
+    ``most``). targets: (F, 3) the ankle's; hips: (F, 3) the hip's, less ``shift`` (F, 3) where
+    that has rows (else (0, 3)); held: (F,) bool; axis, sign: the up axis; numpy's numbers."""
+    shifted = shift.shape[0] > 0
+    for f in range(targets.shape[0]):
+        hx, hy, hz = hips[f, 0], hips[f, 1], hips[f, 2]
+        if shifted:
+            hx, hy, hz = hx - shift[f, 0], hy - shift[f, 1], hz - shift[f, 2]
+        dx, dy, dz = targets[f, 0] - hx, targets[f, 1] - hy, targets[f, 2] - hz
+        rise = sign * (dx if axis == 0 else dy if axis == 1 else dz)
+        far = (dx * dx + dz * dz) + dy * dy  # (numpy's einsum order)
+        disc = rise * rise - far + reach * reach
+        need = -rise - math.sqrt(_most(disc, 0.0))
+        v = _clip(need, 0.0, most) if held[f] and far > reach * reach and disc >= 0 else 0.0
+        drop[f] = _most(drop[f], v)
+
+
+@exact_kernel
+def floor_raise(out, targets, source, joints, rest, floor, slope, sloped, axis, sign, h0, h1):
+    """out (F,): how far to raise a foot's ankle ``targets`` (F, 3) for its sole to go no lower
+    than the ground nor than the capture's own sole there (``mocap.edit.feet.kept_over_floor``):
+    its ``joints`` (K,) in ``source`` (F, J, 3), moved with the ankle, each ``rest`` (K,) above
+    the sole; the ground ``floor`` plus, where ``sloped``, ``slope`` (2,) along the axes ``h0``,
+    ``h1`` across the up ``axis`` (``sign``); numpy's numbers."""
+    for f in range(targets.shape[0]):
+        a = source[f, joints[0]]
+        mx, my, mz = targets[f, 0] - a[0], targets[f, 1] - a[1], targets[f, 2] - a[2]
+        here, moved = math.inf, math.inf
+        for k in range(joints.shape[0]):
+            p = source[f, joints[k]]
+            q0, q1, q2 = p[0] + mx, p[1] + my, p[2] + mz
+            q = (q0 if axis == 0 else q1 if axis == 1 else q2)
+            c = sign * p[axis] - rest[k] - floor
+            d = sign * q - rest[k] - floor
+            if sloped:
+                c -= slope[0] * p[h0] + slope[1] * p[h1]
+                qh0 = q0 if h0 == 0 else q1 if h0 == 1 else q2
+                qh1 = q0 if h1 == 0 else q1 if h1 == 1 else q2
+                d -= slope[0] * qh0 + slope[1] * qh1
+            here = c if k == 0 else _least(here, c)
+            moved = d if k == 0 else _least(moved, d)
+        out[f] = _most(_least(here, 0.0) - moved, 0.0)

@@ -245,3 +245,112 @@ def test_a_held_knee_keeps_its_captured_shape_as_numpy_and_scipy_smooth_it(jitte
     sink = (targets - out) @ up
     assert np.all((sink >= 0.0) & (sink <= 0.003 + 1e-12)) and np.all(sink[weights == 0.0] == 0.0)  # down, by the slack at most
     np.testing.assert_array_equal(out[:, across], targets[:, across])  # (along up alone)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+@pytest.mark.parametrize("axis, sign", [(1, 1.0), (2, 1.0), (1, -1.0)])
+def test_the_held_drop_and_the_floor_raise_give_numpys_numbers(jitted, axis, sign):
+    """``held_drop`` (the pelvis lowered for a held foot out of reach) and ``floor_raise`` (an ankle
+    raised to keep its sole over the ground) as the numpy they replace computes them, bit for bit."""
+    drop_run = feet.held_drop if jitted else feet.held_drop.py_func
+    raise_run = feet.floor_raise if jitted else feet.floor_raise.py_func
+    rng = np.random.default_rng(4)
+    n, reach, most = 400, 0.9, 0.12
+    up = np.zeros(3)
+    up[axis] = sign
+    hips = rng.normal(scale=0.3, size=(n, 3)) + 0.95 * up
+    shift = rng.normal(scale=0.05, size=(n, 3))
+    targets = rng.normal(scale=0.4, size=(n, 3))
+    held = rng.random(n) < 0.7
+    for s in (None, shift):
+        at = hips if s is None else hips - s
+        d = targets - at
+        rise = sign * d[:, axis]
+        far = np.einsum("ni,ni->n", d, d)
+        disc = rise * rise - far + reach * reach
+        need = -rise - np.sqrt(np.maximum(disc, 0.0))
+        start = rng.random(n) * 0.05
+        want = np.maximum(start, np.where(held & (far > reach * reach) & (disc >= 0), np.clip(need, 0.0, most), 0.0))
+        out = start.copy()
+        drop_run(out, targets, hips[:, :], np.zeros((0, 3)) if s is None else s, held, reach, axis, sign, most)
+        np.testing.assert_array_equal(out, want)
+        assert 0.0 < (out > start).mean() < 1.0
+    across = [i for i in range(3) if i != axis]
+    source = rng.normal(scale=0.1, size=(n, 6, 3))
+    joints, rest, floor = np.array([2, 4, 5]), np.array([0.06, 0.0, 0.0]), -0.02
+    for slope in (None, np.array([0.1, -0.05])):
+        def clearance(points):
+            terrain = 0.0 if slope is None else slope[0] * points[..., across[0]] + slope[1] * points[..., across[1]]
+            return (sign * points[..., axis] - rest - floor - terrain).min(1)
+        points = source[:, joints]
+        moved = points + (targets - points[:, 0])[:, None]
+        want = np.maximum(np.minimum(clearance(points), 0.0) - clearance(moved), 0.0)
+        out = np.empty(n)
+        raise_run(out, targets, source, joints, rest, floor, np.zeros(2) if slope is None else slope, slope is not None, axis, sign,
+                  *across)
+        np.testing.assert_array_equal(out, want)
+        assert 0.0 < (out > 0).mean() < 1.0
+
+
+def _signed_bends_plainly(p, r, legs, hinges, lo, hi):
+    a, b, c = legs.T
+    scale = np.maximum(np.linalg.norm(p[0, b] - p[0, a], axis=1) * np.linalg.norm(p[0, c] - p[0, b], axis=1), 1e-300)
+    at = p[lo:hi]
+    normal = np.cross(at[:, b] - at[:, a], at[:, c] - at[:, b])
+    q = r[lo:hi][:, a]  # the hinge axis into the world: v + 2 w (u x v) + 2 u x (u x v)
+    u, w = q[..., 1:], q[..., :1]
+    t = 2.0 * np.cross(u, hinges[None])
+    axes = hinges[None] + w * t + np.cross(u, t)
+    sines = np.einsum("nli,nli->nl", normal, axes) / scale
+    cosines = np.einsum("nli,nli->nl", at[:, b] - at[:, a], at[:, c] - at[:, b]) / scale
+    return np.degrees(np.arctan2(sines, cosines))
+
+
+def _dips_plainly(bend, w, deg):
+    out = []
+    for i in range(w, bend.size - w):
+        before, after = bend[i - w:i], bend[i + 1:i + w + 1]
+        if bend[i] < before.min() and bend[i] <= after.min() and min(before.max(), after.max()) - bend[i] >= deg:
+            out.append(i)
+    return np.array(out, np.int64)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_strained_dips_marks_a_knee_dipping_more_often_than_the_captures(jitted):
+    """``strained_dips``: a knee's sharp dips over a span (signed bends, a dip ``w`` frames either
+    side ``deg`` under the highest) marked where the working pose has more than the capture's plus
+    ``extra``: the edited leg's three dips inside the frames, none on the unchanged leg."""
+    run = feet.strained_dips if jitted else feet.strained_dips.py_func
+    n, w, deg = 240, 6, 5.0
+    t = np.arange(n) / 120.0
+    legs = np.array([[0, 1, 2], [3, 4, 5]])
+    hinges = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+
+    def pose(extra_bend):
+        p = np.zeros((n, 6, 3))
+        r = np.zeros((n, 6, 4))
+        r[..., 0] = 1.0
+        for k, (hip, knee, ankle) in enumerate(legs):
+            bend = np.radians(20.0 + 8.0 * np.sin(3.0 * t)) - (extra_bend if k == 0 else 0.0)
+            p[:, hip] = (0.2 * k, 1.0, 0.0)
+            p[:, knee] = p[:, hip] + (0.0, -0.45, 0.0)
+            p[:, ankle] = p[:, knee] + 0.42 * np.stack([np.zeros(n), -np.cos(bend), -np.sin(bend)], axis=1)
+        return p, r
+
+    dips = np.zeros(n)
+    for f in (50, 110, 170, 220):
+        dips += np.radians(12.0) * np.exp(-0.5 * ((np.arange(n) - f) / 1.5) ** 2)
+    (p, r), (sp, sr) = pose(dips), pose(0.0)
+    bends = _signed_bends_plainly(p, r, legs, hinges, 10, n)
+    want = _dips_plainly(bends[:, 0], w, deg) + 10
+    assert want.tolist() == [50, 110, 170, 220] and not _dips_plainly(bends[:, 1], w, deg).size
+    inside = np.zeros(n, bool)
+    inside[30:200] = True
+    scale = np.linalg.norm(p[0, legs[:, 1]] - p[0, legs[:, 0]], axis=1) * np.linalg.norm(p[0, legs[:, 2]] - p[0, legs[:, 1]], axis=1)
+    for extra, marked in ((1, [50, 110, 170]), (3, [])):
+        out = np.zeros(n, bool)
+        run(out, p, r, sp, sr, legs, hinges, scale, scale, 10, n, inside, w, deg, extra)
+        assert np.flatnonzero(out).tolist() == marked
+    bend = np.empty(n - 10)
+    (feet._signed_bends if jitted else feet._signed_bends.py_func)(bend, p, r, 10, legs[:1], hinges[:1], scale[:1])
+    np.testing.assert_allclose(bend, bends[:, 0], rtol=0, atol=1e-9)

@@ -26,7 +26,7 @@ from mocap.edit.contacts import horizontal_speed, point_contacts, spans
 from mocap.up_axis import ACROSS
 from mocap.edit.tasks import FEET, blend_frames, smooth_up, window_weights
 from mocap.edit.limb import SOFT_BEND
-from mocap.kernels.feet import hold_offsets, knee_shape as kernel_knee_shape, pivots
+from mocap.kernels.feet import floor_raise as kernel_floor_raise, held_drop, hold_offsets, knee_shape as kernel_knee_shape, pivots
 
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
 MAX_HEEL_RISE = np.radians(30.0)  # the most a held foot's heel is rolled up about its toe
@@ -151,9 +151,11 @@ def kept_over_floor(task, targets, source, joints, rest, floor, up):
     (as continuous as the carry: smoothing it ahead would lift a foot still on the ground). A foot
     that goes with the body while a reach carries the pelvis down went under the floor with it as
     it lifted off (PyMO's walk, a reach 1.5 arms down: 0.06 leg)."""
-    points = source[:, joints]
-    moved = points + (targets - points[:, 0])[:, None]
-    return np.maximum(np.minimum(clearance(task, up, points, rest, floor), 0.0) - clearance(task, up, moved, rest, floor), 0.0)
+    out = np.empty(len(targets))
+    slope = np.zeros(2) if task is None else np.asarray(task.slope, np.float64)
+    kernel_floor_raise(out, np.ascontiguousarray(targets, np.float64), source, np.asarray(joints, np.int64),
+                       np.asarray(rest, np.float64), float(floor), slope, task is not None, up.axis, float(up.sign), *ACROSS[up.axis])
+    return out
 
 
 def captured_floor(body, rests, positions, up):
@@ -293,19 +295,14 @@ def pelvis_drop(targets, held, body, positions, up, frame_time, leg, shift=None)
     hip, at most ``MAX_DROP`` of the leg, smoothed over about 0.1 s so that the pelvis does not
     jerk; the body posed as ``positions`` (F, J, 3) less ``shift`` (F, 3) (where given)."""
     drop = np.zeros(len(positions))
-    for foot in targets:
+    for foot in targets:  # lowering the hip by x: |d + x up|^2 = |d|^2 + 2 x rise + x^2 <= reach^2 (d: hip to target)
         j = body.effector(foot)
         hip = body.joint(f"{foot.split('_')[0]}_hip")
-        rest, at = positions[0, body.path(hip, j)], positions[:, hip]
-        rest, at = (rest, at) if shift is None else (rest - shift[0], at - shift)
-        reach = REACH_MARGIN * norms(np.diff(rest, axis=0)).sum()
-        d = targets[foot] - at
-        rise = up.height(d)  # lowering the hip by x: |d + x up|^2 = |d|^2 + 2 x rise + x^2 <= reach^2
-        far = np.einsum("ni,ni->n", d, d)
-        disc = rise * rise - far + reach * reach
-        need = -rise - np.sqrt(np.maximum(disc, 0.0))
-        fixable = held[foot] & (far > reach * reach) & (disc >= 0)  # disc < 0: too far across
-        drop = np.maximum(drop, np.where(fixable, np.clip(need, 0.0, MAX_DROP * leg), 0.0))
+        rest = positions[0, body.path(hip, j)]
+        rest = rest if shift is None else rest - shift[0]
+        reach = float(REACH_MARGIN * norms(np.diff(rest, axis=0)).sum())
+        held_drop(drop, np.ascontiguousarray(targets[foot], np.float64), positions[:, hip], np.zeros((0, 3)) if shift is None else shift,
+                  held[foot], reach, up.axis, float(up.sign), float(MAX_DROP * leg))
     return smooth_up(drop, frame_time, 0.1) if drop.any() else drop
 
 

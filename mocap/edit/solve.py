@@ -20,7 +20,7 @@ from mocap.chains import TOLERANCE, check_settings
 from mocap.messages import shown
 from mocap.edit import collide, feet as feet_
 from mocap.up_axis import Up, detect_up
-from mocap.edit.limb import backwards, bends, bone_scale, hinge_axis, pole_axes, signed_bends, soft_onset, two_bone
+from mocap.edit.limb import backwards, bends, bone_scale, hinge_axis, pole_axes, soft_onset, two_bone
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at, turn_trunk
 from mocap.edit.pose import WorkingPose, consecutive, gather
@@ -308,24 +308,23 @@ def _strained_legs(s, frames):
     """(F,) bool: which of ``frames`` (N,) a leg breaks a joint limit the capture kept in, a
     held foot was pulled back in to keep one, or a knee dips sharply (``feet.sharp_dips``) more
     often than the capture's there plus ``EXTRA_DIPS`` (the carry stretching a held leg: a
-    near-straight knee turns much for little, and the capture's small bends become sharp dips)."""
+    near-straight knee turns much for little, and the capture's small bends become sharp dips;
+    ``kernels.feet.strained_dips``, both legs in one call)."""
     roles = [f"{side}_{r}" for side in ("left", "right") for r in ("hip", "knee", "ankle")]
     at = consecutive(frames)
     broken = s.anatomy.broken(s.pose.positions[at], s.pose.rotations[at], roles)
     out, inside = np.zeros(s.pose.n_frames, bool), np.zeros(s.pose.n_frames, bool)
     out[frames] = np.any([v & ~s.source_breaks[r][frames] for r, v in broken.items()], axis=0)
+    inside[frames] = True
     w = feet_.dip_width(s.pose.frame_time)  # (a dip at a frame is judged on the frames w either side of it)
     lo, hi = max(int(frames.min()) - w, s.speeds.skip), min(int(frames.max()) + 1 + w, s.pose.n_frames)
-    around = np.arange(lo, hi)
+    legs = np.array([[s.body.joint(f"{foot.split('_')[0]}_{r}") for r in ("hip", "knee", "ankle")] for foot in FEET])
     for foot in FEET:
         out[s.limited.get(s.body.effector(foot), np.zeros(0, np.int64))] = True
-        leg = np.array([s.body.joint(f"{foot.split('_')[0]}_{r}") for r in ("hip", "knee", "ankle")])
-        now, was = (np.intersect1d(feet_.sharp_dips(signed_bends(p, leg[None], s.hinge(leg)[None], around)[:, 0],
-                                                    s.pose.frame_time) + lo, frames)
-                    for p in ((s.pose.positions, s.pose.rotations), (s.pose.source.positions, s.pose.source.rotations)))
-        if now.size > was.size + EXTRA_DIPS:
-            out[now] = True
-    inside[frames] = True
+    pose, src = s.pose, s.pose.source
+    kernels_feet.strained_dips(out, pose.positions, pose.rotations, src.positions, src.rotations, legs,
+                               np.array([s.hinge(leg) for leg in legs]), bone_scale(pose.positions[0], legs),
+                               bone_scale(src.positions[0], legs), lo, hi, inside, w, feet_.DIP_DEG, EXTRA_DIPS)
     return out & inside
 
 
