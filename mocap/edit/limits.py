@@ -58,12 +58,11 @@ def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, re
     Returns the frames changed.
     """
     limb = _Limb(pose, solve, anatomy, name, frames, source_breaks, keep_out)
-    if limb.toe is not None:
-        limb.hold_ankle(targets, up)
+    ankle = limb.hold_ankle(targets, up) if limb.toe is not None else None  # (its check, where it left the limb as it was)
     if name in HANDS:
         targets = limb.unfold(targets, pull_speed)
     full, rot = limb.current()
-    bad = limb.breaks(full, rot)
+    bad = limb.breaks(full, rot, ankle=ankle)
     if bad.any():
         turn = limb.smallest_turns(full, rot, bad)
         if (np.abs(np.diff(turn)) > FLIP).any():  # (NaN: no turn keeps them) it jumps or flips sides: the bend spins
@@ -115,10 +114,13 @@ class _Limb:
         self.fade = None  # (the largest turn, swivel_rate) where one was made and is dropped where pulled back
         self.changed = []
 
-    def breaks(self, p, r, rows=slice(None)):
+    def breaks(self, p, r, rows=slice(None), ankle=None):
         """(rows,) bool: where the limb in positions ``p`` and rotations ``r`` breaks a limit the
-        capture kept (or is where ``keep_out`` says it must not be)."""
-        out = np.any(list(self.anatomy.broken(p, r, self.roles, self.columns).values()), axis=0) & self.kept[rows]
+        capture kept (or is where ``keep_out`` says it must not be); ``ankle``: the ankle's limit
+        already checked there (``anatomy.broken``'s (rows,) bool), None: checked here."""
+        roles = self.roles if ankle is None else [r for r in self.roles if r != self.ankle]
+        broken = list(self.anatomy.broken(p, r, roles, self.columns).values()) + ([] if ankle is None else [ankle])
+        out = np.any(broken, axis=0) & self.kept[rows]
         return out if self.keep_out is None else out | self.keep_out(p, self.columns, rows)
 
     def redo(self, at, targets_at, poles=None, hold=None):
@@ -140,12 +142,15 @@ class _Limb:
         return gather(pose.positions, at, self.needed), gather(pose.rotations, at, self.needed)
 
     def hold_ankle(self, targets, up):
-        """A held foot that would break its ankle's limit turns with the shin instead, where its toe stays up."""
+        """A held foot that would break its ankle's limit turns with the shin instead, where its toe
+        stays up. Returns the ankle's ``anatomy.broken`` check (N,) bool where it breaks none (the
+        limb as it was), else None."""
         pose, frames, toe = self.pose, self.frames, self.toe
         full, rot = self.current()
-        ankle_bad = self.anatomy.broken(full, rot, (self.ankle,), self.columns)[self.ankle] & ~self.source_breaks[self.ankle][frames]
+        broken = self.anatomy.broken(full, rot, (self.ankle,), self.columns)[self.ankle]
+        ankle_bad = broken & ~self.source_breaks[self.ankle][frames]
         if not ankle_bad.any():
-            return
+            return broken
         held = up.height(full[:, self.columns[toe]])
         release = np.minimum(smooth_up(ankle_bad.astype(np.float64), pose.frame_time), 1.0)
         at = np.flatnonzero(release > 0)

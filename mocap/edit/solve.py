@@ -368,7 +368,8 @@ def _place_feet(s):
     influence, reach, carried_by = np.zeros(n), np.zeros(n), np.zeros(n)
     carried_hold = np.zeros(n)  # (the eased windows of the feet held only while a reach carries the pelvis)
     for plan in s.reaches:
-        carried_share = norms(s.carry[plan.frames]) / max(norms(s.carry[plan.frames]).max(initial=0.0), 1e-300)
+        carried_share = norms(s.carry[plan.frames])
+        carried_share /= max(carried_share.max(initial=0.0), 1e-300)
         reach[plan.frames] = np.maximum(reach[plan.frames], plan.body_w * carried_share)  # (eased off with the carry)
         carried_by[plan.frames] = np.maximum(carried_by[plan.frames], carried_share)  # (in and out with it)
     for foot in FEET:
@@ -757,7 +758,8 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
     keep_out = collide.torso_keep_out(s, name, frames) if name in HANDS and keep_out is None else keep_out
     limited = within_limits(pose, lambda *a, **k: solve(*a, **k)[:2], s.anatomy, name, frames, targets, s.source_breaks, retreat,
                             s.up, swivel, PULL_SPEED * s.leg * pose.frame_time, keep_out, name in HANDS and (ease is None or keep_turns))
-    s.limited[j] = np.union1d(s.limited.get(j, np.zeros(0, np.int64)), limited)
+    if j not in s.limited or limited.size:  # (``within_limits`` gives them unique and ascending)
+        s.limited[j] = limited if j not in s.limited else np.union1d(s.limited[j], limited)
 
 
 def _eased_limb(s, plan):
