@@ -507,3 +507,39 @@ def floor_raise(out, targets, source, joints, rest, floor, slope, sloped, axis, 
             here = c if k == 0 else _least(here, c)
             moved = d if k == 0 else _least(moved, d)
         out[f] = _most(_least(here, 0.0) - moved, 0.0)
+
+
+@exact_kernel
+def points_down(down, speeds, positions, joints, axis, sign, h0, h1, frame_time, low, firm, loose, grow, gap):
+    """Where each of P points of a foot is down (``mocap.edit.contacts.point_contacts``), and its speed.
+
+    down: (P, F) bool out; speeds: (P, F) out, each point's speed across the ground (central
+    differences, one-sided at the ends), units per second. positions: (F, J, 3); joints: (P,);
+    axis, sign: the up axis, h0, h1 the axes across it; frame_time: seconds. A point is low within
+    ``low`` of the 2nd percentile of its heights; a contact starts where a low point is slower than
+    ``firm`` and grows into the low frames slower than ``loose`` (``hold_contacts``: ``grow``,
+    ``gap``). numpy's numbers."""
+    n = positions.shape[0]
+    height, starts, keeps = np.empty(n), np.empty(n, np.bool_), np.empty(n, np.bool_)
+    for p in range(joints.shape[0]):
+        j = joints[p]
+        if n < 2:
+            down[p, :] = False
+            speeds[p, :] = 0.0
+            continue
+        for f in range(n):
+            height[f] = sign * positions[f, j, axis]
+            a, b = max(f - 1, 0), min(f + 1, n - 1)
+            x, y = positions[b, j, h0] - positions[a, j, h0], positions[b, j, h1] - positions[a, j, h1]
+            if b - a == 2:
+                x, y = x / 2.0, y / 2.0
+            speeds[p, f] = math.sqrt(x * x + y * y) / frame_time
+        order = np.sort(height)
+        at = 2.0 / 100.0 * (n - 1)  # (``mocap.arrays.percentile``'s interpolation)
+        lo = int(at)
+        hi = min(lo + 1, n - 1)
+        top = (order[lo] + (at - lo) * (order[hi] - order[lo])) + low
+        for f in range(n):
+            starts[f] = height[f] <= top and speeds[p, f] <= firm
+            keeps[f] = height[f] <= top and speeds[p, f] <= loose
+        hold_contacts(down[p], starts, keeps, grow, gap)

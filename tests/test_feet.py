@@ -354,3 +354,34 @@ def test_strained_dips_marks_a_knee_dipping_more_often_than_the_captures(jitted)
     bend = np.empty(n - 10)
     (feet._signed_bends if jitted else feet._signed_bends.py_func)(bend, p, r, 10, legs[:1], hinges[:1], scale[:1])
     np.testing.assert_allclose(bend, bends[:, 0], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+@pytest.mark.parametrize("axis, sign", [(1, 1.0), (2, 1.0)])
+def test_points_down_gives_numpys_contacts_and_speeds(jitted, axis, sign):
+    """``points_down``: each foot point's speed across the ground (np.gradient's differences) and
+    its contacts (low within a band over its 2nd-percentile height and slow, grown and closed by
+    ``hold_contacts``) as numpy computes them, bit for bit."""
+    run = feet.points_down if jitted else feet.points_down.py_func
+    rng = np.random.default_rng(5)
+    n, ft = 360, 1.0 / 120.0
+    t = np.arange(n) * ft
+    across = [i for i in range(3) if i != axis]
+    positions = rng.normal(scale=0.002, size=(n, 4, 3))
+    for k, phase in ((1, 0.0), (3, 0.4)):  # a heel and a toe stepping: down (low, still) over part of each second
+        swing = np.clip(np.sin(2 * np.pi * (t + phase)), 0.0, None)
+        positions[:, k, axis] += sign * 0.1 * swing
+        positions[:, k, across[0]] += 0.5 * np.cumsum(swing) * ft
+    joints, low, firm, loose = np.array([1, 3]), 0.02, 0.1, 0.2
+    down, speeds = np.empty((2, n), bool), np.empty((2, n))
+    run(down, speeds, positions, joints, axis, sign, *across, ft, low, firm, loose, 6, 6)
+    for p, j in enumerate(joints):
+        h = positions[:, j][:, across]
+        want = np.linalg.norm(np.gradient(h, axis=0), axis=1) / ft
+        np.testing.assert_array_equal(speeds[p], want)
+        height = sign * positions[:, j, axis]
+        lowish = height <= np.percentile(height, 2) + low
+        held = np.empty(n, bool)
+        feet.hold_contacts(held, lowish & (want <= firm), lowish & (want <= loose), 6, 6)
+        np.testing.assert_array_equal(down[p], held)
+        assert 0.1 < down[p].mean() < 0.9

@@ -22,7 +22,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d, uniform_filter1d
 
 from mocap.arrays import median, norms, percentile
-from mocap.edit.contacts import horizontal_speed, point_contacts, spans
+from mocap.edit.contacts import points_down, spans
 from mocap.up_axis import ACROSS
 from mocap.edit.tasks import FEET, blend_frames, smooth_up, window_weights
 from mocap.edit.limb import SOFT_BEND
@@ -167,24 +167,20 @@ def captured_floor(body, rests, positions, up):
 def foot_contacts(task, body, foot, source, up, leg, frame_time, start, stop):
     """``(points, down, raw)`` of one foot of a ``PlantFeet`` task over ``source`` (F, J, 3): the
     captured paths (F, 3) of its heel (the ankle) and toe (where it has one), when each is down
-    (two (F,) bool, within ``[start, stop)``, on the task's ``reference`` where it has one; a
-    missing toe never) and the speeds across the
-    ground of those points and of none (inf), units per second."""
+    ((2, F) bool, within ``[start, stop)``, on the task's ``reference`` where it has one; a
+    missing toe never) and the speeds across the ground of those points ((2, F), inf for a
+    missing toe), units per second (``contacts.points_down``)."""
     n = len(source)
     j, t = body.effector(foot), toe_joint(body, foot)
-    paths = lambda p: [p[:, j]] + ([p[:, t]] if t >= 0 else [])  # noqa: E731
-    points = paths(source)
+    joints = [j] + ([t] if t >= 0 else [])
+    points = [source[:, k] for k in joints]
     detect = dict(up=up, frame_time=frame_time, leg_length=leg, height_fraction=task.height_fraction,
                   speed_fraction=task.speed_fraction)
-    raw = [horizontal_speed(p, up, frame_time) for p in points] + [np.full(n, np.inf)]
-    if task.reference is None:
-        down = [point_contacts(p, **detect, speed=v) for p, v in zip(points, raw)]
-    else:
-        down = [point_contacts(p, **detect) for p in paths(task.reference)]
-    if len(down) == 1:
-        down.append(np.zeros(n, bool))
-    for m in down:
-        m[:start] = m[stop:] = False
+    down, raw = np.zeros((2, n), bool), np.full((2, n), np.inf)
+    down[:len(joints)], raw[:len(joints)] = points_down(np.ascontiguousarray(source, np.float64), joints, **detect)
+    if task.reference is not None:
+        down[:len(joints)] = points_down(np.ascontiguousarray(task.reference, np.float64), joints, **detect)[0]
+    down[:, :start] = down[:, stop:] = False
     return points, down, raw
 
 
