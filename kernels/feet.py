@@ -410,9 +410,10 @@ def _signed_bends(out, positions, rotations, lo, limb, hinge, scale):
 
 
 @exact_kernel
-def _sharp_dips(dips, bend, w, dip_deg):
-    """``mocap.edit.feet.sharp_dips`` of ``bend`` (N,) degrees with ``w`` frames either side: the
-    count D, the indices in ``dips[:D]`` (N,) out."""
+def sharp_dips(dips, bend, w, dip_deg):
+    """The sharp dips of ``bend`` (N,) degrees (``mocap.edit.feet.sharp_dips``): lower than the ``w``
+    frames before, no higher than the ``w`` after, and ``dip_deg`` under the highest on each side
+    (none where the frames hold a NaN). Returns their count D, the indices in ``dips[:D]`` (N,) out."""
     count = 0
     for i in range(w, bend.shape[0] - w):
         mid, low, top, low_after, top_after = bend[i], math.inf, -math.inf, math.inf, -math.inf
@@ -438,7 +439,7 @@ def strained_dips(out, positions, rotations, source_positions, source_rotations,
     legs: (L, 3) hip, knee and ankle joints; hinges: (L, 3) their hinge axes; scales,
     source_scales: (L,) each leg's bones' lengths multiplied in either pose's frame 0
     (``mocap.edit.limb.bone_scale``). Each knee's signed bends over frames ``[lo, hi)`` in either
-    pose, their sharp dips (``_sharp_dips``, ``w`` frames either side, ``dip_deg``) counted at the
+    pose, their sharp dips (``sharp_dips``, ``w`` frames either side, ``dip_deg``) counted at the
     ``inside`` (F,) bool frames; where the working pose's count passes the capture's plus ``extra``,
     its dips there are set in ``out``."""
     n = hi - lo
@@ -449,10 +450,10 @@ def strained_dips(out, positions, rotations, source_positions, source_rotations,
         limb, hinge = legs[k:k + 1], hinges[k:k + 1]
         _signed_bends(bend, source_positions, source_rotations, lo, limb, hinge, source_scales[k:k + 1])
         kept = 0
-        for i in range(_sharp_dips(was, bend, w, dip_deg)):
+        for i in range(sharp_dips(was, bend, w, dip_deg)):
             kept += inside[was[i] + lo]
         _signed_bends(bend, positions, rotations, lo, limb, hinge, scales[k:k + 1])
-        count = _sharp_dips(dips, bend, w, dip_deg)
+        count = sharp_dips(dips, bend, w, dip_deg)
         now = 0
         for i in range(count):
             now += inside[dips[i] + lo]

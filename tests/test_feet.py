@@ -385,3 +385,22 @@ def test_points_down_gives_numpys_contacts_and_speeds(jitted, axis, sign):
         feet.hold_contacts(held, lowish & (want <= firm), lowish & (want <= loose), 6, 6)
         np.testing.assert_array_equal(down[p], held)
         assert 0.1 < down[p].mean() < 0.9
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_sharp_dips_are_the_sliding_windows_ones(jitted):
+    """``sharp_dips``: the frames lower than the ``w`` before, no higher than the ``w`` after and
+    ``deg`` under the highest on each side, as a plain sliding window finds them (none near a NaN)."""
+    run = feet.sharp_dips if jitted else feet.sharp_dips.py_func
+    rng = np.random.default_rng(6)
+    i = np.arange(600)
+    bend = 20.0 + 10.0 * np.sin(0.01 * i) + rng.normal(scale=0.2, size=i.size)
+    for f in (50, 150, 250, 302, 450):  # (302: beside the NaN)
+        bend -= 8.0 * np.exp(-2.0 * (i - f) ** 2)
+    bend[300] = np.nan
+    for w in (1, 3, 6):
+        dips = np.empty(bend.size, np.int64)
+        found = dips[:run(dips, bend, w, 5.0)]
+        want = [i for i in _dips_plainly(np.nan_to_num(bend, nan=np.inf), w, 5.0) if abs(i - 300) > w]
+        assert found.tolist() == want and len(want) > 3
+    assert run(np.empty(5, np.int64), bend[:5], 3, 5.0) == 0

@@ -26,7 +26,8 @@ from mocap.edit.contacts import points_down, spans
 from mocap.up_axis import ACROSS
 from mocap.edit.tasks import FEET, blend_frames, smooth_up, window_weights
 from mocap.edit.limb import SOFT_BEND
-from mocap.kernels.feet import floor_raise as kernel_floor_raise, held_drop, hold_offsets, knee_shape as kernel_knee_shape, pivots
+from mocap.kernels.feet import (floor_raise as kernel_floor_raise, held_drop, hold_offsets, knee_shape as kernel_knee_shape, pivots,
+                                sharp_dips as kernel_sharp_dips)
 
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
 MAX_HEEL_RISE = np.radians(30.0)  # the most a held foot's heel is rolled up about its toe
@@ -317,11 +318,6 @@ def dip_width(frame_time):
 def sharp_dips(bend, frame_time):
     """(D,) the frames (indices into ``bend`` (N,) degrees) where it dips sharply: lower than the
     ``DIP_S`` seconds before it, no higher than those after, and ``DIP_DEG`` under the highest on
-    each side."""
-    w = dip_width(frame_time)
-    if bend.size < 2 * w + 1:
-        return np.zeros(0, np.int64)
-    windows = np.lib.stride_tricks.sliding_window_view(bend, 2 * w + 1)
-    mid, before, after = windows[:, w], windows[:, :w], windows[:, w + 1:]
-    rise = np.minimum(before.max(1), after.max(1)) - mid
-    return np.flatnonzero((mid < before.min(1)) & (mid <= after.min(1)) & (rise >= DIP_DEG)) + w
+    each side (``mocap.kernels.feet.sharp_dips``)."""
+    dips = np.empty(len(bend), np.int64)
+    return dips[:kernel_sharp_dips(dips, np.ascontiguousarray(bend, np.float64), dip_width(frame_time), DIP_DEG)]
