@@ -106,6 +106,7 @@ def warmup():
     anatomy.hinge_outside(flags, chain, 0, 1, 2, 0.0, 1.0)
     collide.segment_gaps(np.empty((1, 1)), chain, chain, np.array([[0, 1, 1, 2]], np.int64))
     collide.chain_box(np.empty(1), np.empty((1, 6)), chain, np.zeros(3), np.ones(3))
+    collide.hand_gaps(np.empty(1), chain, np.zeros(1, np.int64), np.arange(3), 0, 1, 2)
     pose.write_nearest_euler(np.zeros((1, 9)), quats, np.ones((1, 3), np.bool_), np.arange(9, dtype=np.int32).reshape(3, 3),
                              np.tile(axes, (3, 1)))
     pose.angular_rates(np.empty((0, 3)), np.empty((0, 3)), quats, np.arange(3), 0.01)

@@ -2,7 +2,9 @@
 frame (``mocap.edit.collide`` says what they are used for). Serial: a few pairs per frame cost
 less than a parallel launch on the clips edits see most."""
 
-from .jit import kernel
+import math
+
+from .jit import exact_kernel, kernel
 
 
 @kernel
@@ -113,3 +115,25 @@ def chain_box(depth, need, points, lo, hi):
                         if t0 < t < t1:
                             best = max(best, _inside(p, d, t, lo, hi))
             depth[n] = max(depth[n], best)
+
+
+@exact_kernel
+def hand_gaps(out, positions, frames, points, pelvis, left, right):
+    """out (N,): how near the nearest of a hand's ``points`` (P,) columns of ``positions`` (F, J, 3)
+    comes to the torso's line (``pelvis`` to the middle of the ``left`` and ``right`` shoulders) at
+    ``frames`` (N,). IEEE-exact: numpy's sums (``einsum`` adds a 3-vector's first and last
+    products, then the middle one; ``norm`` in order)."""
+    for n in range(frames.shape[0]):
+        p = positions[frames[n]]
+        a0, a1, a2 = p[pelvis, 0], p[pelvis, 1], p[pelvis, 2]
+        x0 = 0.5 * (p[left, 0] + p[right, 0]) - a0
+        x1 = 0.5 * (p[left, 1] + p[right, 1]) - a1
+        x2 = 0.5 * (p[left, 2] + p[right, 2]) - a2
+        den = max((x0 * x0 + x2 * x2) + x1 * x1, 1e-300)
+        best = math.inf
+        for k in range(points.shape[0]):
+            q = p[points[k]]
+            t = min(max((((q[0] - a0) * x0 + (q[2] - a2) * x2) + (q[1] - a1) * x1) / den, 0.0), 1.0)
+            o0, o1, o2 = q[0] - (a0 + t * x0), q[1] - (a1 + t * x1), q[2] - (a2 + t * x2)
+            best = min(best, math.sqrt((o0 * o0 + o1 * o1) + o2 * o2))
+        out[n] = best

@@ -342,6 +342,23 @@ def test_segment_gaps_match_dense_sampling(jitted):
 
 
 @pytest.mark.parametrize("jitted", [True, False])
+def test_hand_gaps_are_numpys_point_line_distances_bit_for_bit(jitted):
+    run = kernels.hand_gaps if jitted else kernels.hand_gaps.py_func
+    n = 300
+    positions = RNG.normal(size=(n + 5, 7, 3)) * RNG.uniform(0.01, 100.0, size=(n + 5, 1, 1))
+    positions[:10, 2] = positions[:10, 0]  # the torso's line a point
+    frames, points = np.sort(RNG.choice(n + 5, n, replace=False)), np.array([3, 5, 6])
+    out = np.empty(n)
+    run(out, positions, frames, points, 0, 1, 2)
+    p = positions[frames]
+    a, b = p[:, 0], 0.5 * (p[:, 1] + p[:, 2])
+    t = np.clip(np.einsum("nki,ni->nk", p[:, points] - a[:, None], b - a) / np.maximum(np.einsum("ni,ni->n", b - a, b - a), 1e-300)[:, None],
+                0.0, 1.0)
+    want = np.linalg.norm(p[:, points] - (a[:, None] + t[..., None] * (b - a)[:, None]), axis=-1).min(1)
+    assert np.array_equal(out, want)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
 def test_chain_box_depth_is_exact_and_its_needs_clear_the_box(jitted):
     run = kernels.chain_box if jitted else kernels.chain_box.py_func
     n, lo, hi = 300, np.array([-1.0, 0.0, -0.5]), np.array([1.0, 0.8, 0.5])

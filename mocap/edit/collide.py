@@ -198,9 +198,12 @@ def _line_gaps(points, torso):
     return gap, off / np.maximum(gap, 1e-300)[:, None]
 
 
-def _hand_gap(points, torso):
-    """(N,) how near the nearest of a hand's ``points`` (N, P, 3) comes to the torso's line (N, 2, 3)."""
-    return np.min([_line_gaps(points[:, k], torso)[0] for k in range(points.shape[1])], axis=0)
+def _hand_gap(s, positions, frames, points):
+    """(N,) how near the nearest of a hand's ``points`` (P,) comes to the ``torso_line`` in
+    ``positions`` (F, J, 3) at ``frames`` (N,) (``kernels.collide.hand_gaps``)."""
+    out, body = np.empty(len(frames)), s.body
+    kernels.hand_gaps(out, positions, frames, points, body.joint("pelvis"), body.joint("left_shoulder"), body.joint("right_shoulder"))
+    return out
 
 
 def torso_targets(s, hand, frames, targets):
@@ -249,8 +252,8 @@ def clear_arms(s, solve):
     for hand in HANDS:
         allowed, torso = _inside_torso(s, hand, at, line)
         wrist, points = arm_joints(body, hand)[2], hand_points(s, hand)
-        near = _hand_gap(pose.positions[at][:, points], torso) < np.minimum(
-            TORSO_RADIUS * s.leg, _hand_gap(pose.source.positions[at][:, points], s.clearances.torso[at]) - SAME * s.leg)
+        near = _hand_gap(s, pose.positions, at, points) < np.minimum(
+            TORSO_RADIUS * s.leg, _hand_gap(s, pose.source.positions, at, points) - SAME * s.leg)
         inside = np.zeros(pose.n_frames, bool)
         inside[at] = (arm_clearance(pose.positions[at], arm_joints(body, hand), torso) < allowed) | near
         if inside.any():
