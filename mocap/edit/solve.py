@@ -20,10 +20,10 @@ from mocap.chains import TOLERANCE, check_settings
 from mocap.messages import shown
 from mocap.edit import collide, feet as feet_
 from mocap.up_axis import Up, detect_up
-from mocap.edit.limb import backwards, bends, bone_scale, hinge_axis, pole_axes, signed_bends, soft_onset, two_bone
+from mocap.edit.limb import BENT, bends, bone_scale, hinge_axis, pole_axes, signed_bends, soft_onset, two_bone
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at, turn_trunk
-from mocap.edit.pose import WorkingPose, consecutive, gather
+from mocap.edit.pose import SAME, WorkingPose, consecutive, gather
 from mocap.edit.reach import arc_targets, arm_length, carry_profiles, lean_rotations, pelvis_carry, plan_reach, retimed, spine_of, trunk_lean
 from mocap.edit.report import EXTRA_DIPS, quality
 from mocap.edit.speed import GOVERNOR, SourceSpeeds, Travel, over_bounds, overspeed, turns
@@ -31,7 +31,7 @@ from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frame
 from mocap.edit.timing import timed
 from mocap.humanoid import humanoid
 from mocap import threads
-from mocap.kernels import feet as kernels_feet, limb as kernels_limb
+from mocap.kernels import feet as kernels_feet, limb as kernels_limb, reach as kernels_reach
 from mocap.ik import chain_rotations
 from mocap.arrays import norms, percentile
 from mocap.rotations import bounds, quat_conj, quat_mul, slerp
@@ -777,7 +777,7 @@ def _eased_limb(s, plan):
     and outruns a bound (a body running past the goal turns the held correction fast), it is
     carried on over less of the ease, still at the hold's rate next to it (``CARRIES``,
     ``_carried``; the least over its bound is kept); so too where it carries a straightening
-    elbow on through straight, bending it backwards (``_bends_back``: the hinge keeps its side;
+    elbow on through straight, bending it backwards (``_carry``: the hinge keeps its side;
     where every carry does, the blend itself is kept where it does not).
     Where the blend breaks a joint limit the capture kept, the window is solved again onto where
     the hand is, within them: an elbow turned to keep them solved plain again where a target is
@@ -803,19 +803,7 @@ def _eased_limb(s, plan):
     if not folds and over_bounds(pose.local_rot, plan.frames, limb, bounds, s.speeds.skip, pose.frame_time) <= 1.0:
         return  # the straight blend of targets keeps every joint within its bound, the elbow no further than held
     at = plan.frames[eased]
-    layers = {0.0: pose.local_rot[at][:, limb]}  # (carried 0: the blend of targets itself)
-    back, carried = _bends_back(s, name, at), _carried(plan.w, held, CARRIES)
-    best = (back(limb), np.inf, 0.0)  # (the blend, kept where every carry bends the elbow back and it does not)
-    for carry, rows in zip(CARRIES, carried):  # (the layer reads the held rows only; the speeds the local rotations)
-        layers[carry] = _layer(pose, plan, limb, before, held, eased, rows)
-        pose.set_rotations(at, limb, layers[carry], refresh=False)
-        over = over_bounds(pose.local_rot, plan.frames, limb, bounds, s.speeds.skip, pose.frame_time)
-        bent = back(limb)  # (carried on through straight, the elbow bends the wrong way)
-        best = min(best, (bent, over, carry))
-        if over <= 1.0 and not bent:
-            break
-    if best[2] != carry:
-        pose.set_rotations(at, limb, layers[best[2]])
+    _carry(s, plan, limb, before, held, eased, bounds)
     broken = s.anatomy.broken(pose.positions[at], pose.rotations[at], limb_roles(name))
     if any((v & ~s.source_breaks[r][at]).any() for r, v in broken.items()):
         blended, hands, solved = pose.local_rot[window, limb], pose.positions[plan.frames, j].copy(), []
@@ -830,20 +818,38 @@ def _eased_limb(s, plan):
     s.targets[j][plan.frames[held]] = aimed[held]
 
 
-def _bends_back(s, name, frames):
-    """``back(joints)``: whether a hand's elbow bends backwards at ``frames`` of the working pose,
-    its ``joints`` refreshed there first, where the capture does not (``mocap.edit.limb.bent_back``;
-    the capture's bends measured once, for every try of a carry)."""
-    pose, body = s.pose, s.body
-    shoulder, elbow = limb_roles(name)
-    hinge = np.array([[body.joint(shoulder), body.joint(elbow), body.effector(name)]])
-    axis, frames, scale = s.hinge(hinge[0])[None], np.asarray(frames, np.int64), bone_scale(pose.source.positions[0], hinge)
-    captured = bends((pose.source.positions, pose.source.rotations), hinge, axis, frames, scale)
-
-    def back(joints):
-        pose.refresh(frames, joints)
-        return bool(backwards(bends((pose.positions, pose.rotations), hinge, axis, frames, scale), captured).any())
-    return back
+def _carry(s, plan, limb, before, held, eased, bounds):
+    """The eased hand's ``CARRIES`` tried in turn (``kernels.reach.carry_tries``), the one kept
+    laid on the arm's ``limb`` (K,) joints at the ``eased`` rows (E,) of its window (the blend of
+    targets, there now, where every carry bends the elbow back and it does not): each try's layer
+    (``_layer``'s: it reads the held rows only, which no try changes), the most a joint
+    turns a frame against its ``bounds`` (K,) (``over_bounds``) and whether the elbow bends
+    backwards where the capture does not (``mocap.edit.limb.bent_back``; carried on through
+    straight, it bends the wrong way). The pose's marks are those of each try set in turn."""
+    pose, body, name = s.pose, s.body, plan.task.effector
+    at = plan.frames[eased]
+    layers = np.empty((len(CARRIES), eased.size, limb.size, 4))
+    hinge = np.array([[limb[0], body.joint(limb_roles(name)[1]), limb[-1]]])
+    scale = bone_scale(pose.source.positions[0], hinge)
+    captured = bends((pose.source.positions, pose.source.rotations), hinge, s.hinge(hinge[0])[None], at, scale)[:, 0]
+    lo, hi = max(int(plan.frames[0]) - 1, s.speeds.skip), min(int(plan.frames[-1]) + 2, pose.n_frames)  # (``over_bounds``')
+    slot = np.full(max(hi - lo, 0), -1, np.int64)
+    inside = (at >= lo) & (at < hi)
+    slot[at[inside] - lo] = np.flatnonzero(inside)
+    moved = np.empty((at.size, limb.size), bool)
+    kept = kernels_reach.carry_tries(moved, layers, before, pose.local_rot[consecutive(plan.frames), limb], plan.w,
+                                     _carried(plan.w, held, CARRIES), eased, int(held[0]), int(held[-1]), pose.local_rot,
+                                     pose.positions, pose.rotations, pose.translations, pose.moving, pose.skeleton.offsets,
+                                     int(pose.parents[limb[0]]), limb, int(np.flatnonzero(limb == hinge[0, 1])[0]), at, slot, lo, hi,
+                                     np.asarray(bounds, np.float64), float(pose.frame_time), s.hinge(hinge[0]), float(scale[0]),
+                                     np.ascontiguousarray(captured), BENT, SAME)
+    if kept >= 0:
+        for k, j in enumerate(limb.tolist()):
+            pose.local_rot[at, j] = layers[kept][:, k]
+    cells = np.ix_(at, limb)
+    pose.rot_changed[cells] |= moved
+    pose.turned[cells] = True
+    pose.refresh(at, limb)
 
 
 def _lean_and_reach(s):
@@ -993,10 +999,10 @@ def _timed_lean(s, lean_of, hands, spine, latenesses):
     def lean_by(lateness):  # for each of (L,): the lean, the frames it turns, their local rotations, each spine joint's peak speed
         lean = lean_of(np.asarray(lateness, np.float64))
         tries, frames = np.nonzero(norms(lean) > 0)  # (in one pass: each frame's turn is its own lean's alone)
-        local = lean_rotations(lean[tries, frames], spine, pose.rotations[frames[:, None], spine], pose.rotations[frames, parent])
-        trial = np.repeat(before[None], len(lean), axis=0)
-        trial[tries, np.searchsorted(rows, frames)] = local
-        peaks = turns(trial[:, steps], trial[:, steps - 1]).max(1, initial=0.0) / ft
+        local = np.ascontiguousarray(lean_rotations(lean[tries, frames], spine, pose.rotations[frames[:, None], spine],
+                                                    pose.rotations[frames, parent]))
+        peaks = np.empty((len(lean), spine.size))
+        kernels_reach.lean_peaks(peaks, before, local, tries, np.searchsorted(rows, frames), steps, float(ft))
         return [(lean[i], frames[tries == i], local[tries == i], peaks[i], lateness[i]) for i in range(len(lean))]
 
     tried, = lean_by(latenesses[:1])
