@@ -109,10 +109,9 @@ def warmup():
     collide.chain_box(np.empty(1), np.empty((1, 6)), chain, np.zeros(3), np.ones(3))
     collide.hand_gaps(np.empty(1), chain, np.zeros(1, np.int64), np.arange(3), 0, 1, 2)
     one64 = np.zeros(1, np.int64)
-    reach.carry_tries(np.empty((1, 2), np.bool_), np.empty((1, 1, 2, 4)), quats[:, :2] + 1.0,
-                      quats[:, :2] + 1.0, np.ones(1), np.zeros((1, 1)), one64, 0, 0, quats + 1.0, chain, quats + 1.0,
-                      np.zeros((1, 0, 3)), np.full(3, -1, np.int64), np.ones((3, 3)), 0, np.arange(1, 3), 1, one64, one64, 0, 1,
-                      np.ones(2), 0.01, np.ones(3), 1.0, np.zeros(1), 0.1, 1e-12)
+    reach.carry_tries(np.empty((1, 2), np.bool_), np.ones((1, 1, 2, 4)), quats + 1.0, chain, quats + 1.0, np.zeros((1, 0, 3)),
+                      np.full(3, -1, np.int64), np.ones((3, 3)), 0, np.arange(1, 3), 1, one64, one64, 0, 1, np.ones(2), 0.01,
+                      np.ones(3), 1.0, np.zeros(1), 0.1, 1e-12)
     reach.lean_peaks(np.empty((1, 1)), quats[0, :, None] + 1.0, quats[0, :1, None] + 1.0, one64, one64, np.arange(1, 3), 0.01)
     pose.write_nearest_euler(np.zeros((1, 9)), quats, np.ones((1, 3), np.bool_), np.arange(9, dtype=np.int32).reshape(3, 3),
                              np.tile(axes, (3, 1)))

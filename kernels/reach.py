@@ -8,7 +8,6 @@ import math
 import numpy as np
 
 from .jit import exact_kernel
-from .limb import eased_layer
 from .rotations import quat_mul, quat_rotate
 
 
@@ -92,13 +91,10 @@ def _bent_back(local_rot, layers, c, at, positions, rotations, translations, mov
 
 
 @exact_kernel
-def carry_tries(moved, layers, before, solved, weights, carried, eased, first, last_held, local_rot, positions, rotations,
-                translations, moving, offsets, base, limb, elbow, at, slot, lo, hi, bounds, frame_time, hinge, scale, captured, bent,
-                same):
-    """The carry ``_eased_limb`` keeps: its index in ``layers`` (C, E, K, 4) out (each try's local
-    rotations of the arm's joints ``limb`` (K,) at the eased frames ``at`` (E,), written for the
-    tries run: ``kernels.limb.eased_layer`` of ``before``, ``solved``, ``weights``, row c of
-    ``carried`` (C, N), ``eased`` (E,), ``first`` and ``last_held``), or -1 for the
+def carry_tries(moved, layers, local_rot, positions, rotations, translations, moving, offsets, base, limb, elbow, at, slot, lo, hi,
+                bounds, frame_time, hinge, scale, captured, bent, same):
+    """The carry ``_eased_limb`` keeps: its index in ``layers`` (C, E, K, 4) (each try's local
+    rotations of the arm's joints ``limb`` (K,) at the eased frames ``at`` (E,)), or -1 for the
     working pose's own (the blend of targets). The tries run in turn as the pose would take
     them: each one's turn of every joint a frame over rows ``lo`` to ``hi`` (``_over``;
     ``slot`` (hi - lo,) the row of ``at`` of each, or -1) against ``bounds`` (K,) rad/s, and
@@ -116,7 +112,6 @@ def carry_tries(moved, layers, before, solved, weights, carried, eased, first, l
                            hinge, scale, captured, bent)
     best_over, best, last = math.inf, -1, -1
     for c in range(n_tries):
-        eased_layer(layers[c], before, solved, weights, carried[c], eased, first, last_held)
         _mark(moved, local_rot, layers, last, c, at, limb, same)
         over = _over(local_rot, layers, c, slot, limb, lo, hi, bounds, frame_time)
         back = _bent_back(local_rot, layers, c, at, positions, rotations, translations, moving, offsets, base, limb, elbow, hinge,

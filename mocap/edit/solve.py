@@ -822,13 +822,14 @@ def _carry(s, plan, limb, before, held, eased, bounds):
     """The eased hand's ``CARRIES`` tried in turn (``kernels.reach.carry_tries``), the one kept
     laid on the arm's ``limb`` (K,) joints at the ``eased`` rows (E,) of its window (the blend of
     targets, there now, where every carry bends the elbow back and it does not): each try's layer
-    (``_layer``'s: it reads the held rows only, which no try changes), the most a joint
+    (``_layer``: it reads the held rows only, which no try changes; each laid by the kernel called
+    from Python, whose last bits a call from another kernel does not keep), the most a joint
     turns a frame against its ``bounds`` (K,) (``over_bounds``) and whether the elbow bends
     backwards where the capture does not (``mocap.edit.limb.bent_back``; carried on through
     straight, it bends the wrong way). The pose's marks are those of each try set in turn."""
     pose, body, name = s.pose, s.body, plan.task.effector
     at = plan.frames[eased]
-    layers = np.empty((len(CARRIES), eased.size, limb.size, 4))
+    layers = np.stack([_layer(pose, plan, limb, before, held, eased, rows) for rows in _carried(plan.w, held, CARRIES)])
     hinge = np.array([[limb[0], body.joint(limb_roles(name)[1]), limb[-1]]])
     scale = bone_scale(pose.source.positions[0], hinge)
     captured = bends((pose.source.positions, pose.source.rotations), hinge, s.hinge(hinge[0])[None], at, scale)[:, 0]
@@ -837,12 +838,11 @@ def _carry(s, plan, limb, before, held, eased, bounds):
     inside = (at >= lo) & (at < hi)
     slot[at[inside] - lo] = np.flatnonzero(inside)
     moved = np.empty((at.size, limb.size), bool)
-    kept = kernels_reach.carry_tries(moved, layers, before, pose.local_rot[consecutive(plan.frames), limb], plan.w,
-                                     _carried(plan.w, held, CARRIES), eased, int(held[0]), int(held[-1]), pose.local_rot,
-                                     pose.positions, pose.rotations, pose.translations, pose.moving, pose.skeleton.offsets,
-                                     int(pose.parents[limb[0]]), limb, int(np.flatnonzero(limb == hinge[0, 1])[0]), at, slot, lo, hi,
-                                     np.asarray(bounds, np.float64), float(pose.frame_time), s.hinge(hinge[0]), float(scale[0]),
-                                     np.ascontiguousarray(captured), BENT, SAME)
+    kept = kernels_reach.carry_tries(moved, layers, pose.local_rot, pose.positions, pose.rotations, pose.translations, pose.moving,
+                                     pose.skeleton.offsets, int(pose.parents[limb[0]]), limb,
+                                     int(np.flatnonzero(limb == hinge[0, 1])[0]), at, slot, lo, hi, np.asarray(bounds, np.float64),
+                                     float(pose.frame_time), s.hinge(hinge[0]), float(scale[0]), np.ascontiguousarray(captured), BENT,
+                                     SAME)
     if kept >= 0:
         for k, j in enumerate(limb.tolist()):
             pose.local_rot[at, j] = layers[kept][:, k]
