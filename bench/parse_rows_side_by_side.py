@@ -27,6 +27,10 @@ def rows_of(path, size=20e6):
     return np.frombuffer(rows * max(1, int(size // len(rows))), np.uint8), head.skeleton.n_channels
 
 
+def _arguments(kernel):
+    return kernel.py_func.__code__.co_argcount
+
+
 def main(rounds=5, rev=reference.PARSE_ROWS_BEFORE):
     numba.set_num_threads(1)
     modules = {"before": reference.kernels_of(rev, "bvh_text"), "here": bvh_text}
@@ -40,14 +44,15 @@ def main(rounds=5, rev=reference.PARSE_ROWS_BEFORE):
         buf.flags.writeable = False
         bounds = np.array([0, len(buf)])
         values = np.empty((int(np.count_nonzero(buf == 10)) + 1, n_cols))
-        outs = [np.empty(1, np.int64) for _ in range(5)]
 
         def block_kernel(m, flags):  # the whole row kernel (``_parse_blocks``; ``_parse_chunk`` where it hands over): rows
+            outs = [np.empty(1, np.int64) for _ in range(_arguments(m.parse_rows) - 6)]  # 6 from issue 28's breaks on
             m.parse_rows(values, flags, *outs, buf, bounds, np.zeros(1, np.int64), 1e12)
             return outs[4][0]
 
         def careful_loop(m, flags):  # the row loop that reads a chunk with an error or a row of another length: rows
-            return m._parse_chunk(values, flags, buf, 0, len(buf), 0, 1e12)[4]
+            end = (len(values),) if _arguments(m._parse_chunk) == 8 else ()  # its row bound, from issue 28's breaks on
+            return m._parse_chunk(values, flags, buf, 0, len(buf), 0, *end, 1e12)[4]
 
         cells = []
         for kernel in (block_kernel, careful_loop):

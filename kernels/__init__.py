@@ -70,10 +70,10 @@ def warmup():
     lines = np.empty(1, np.int64)
     bvh_text.count_lines(lines, buf, bounds)
     values, flags = np.empty((1, 3)), np.zeros((1, 3), np.uint8)
-    status = [np.empty(1, np.int64) for _ in range(5)]
+    status = [np.empty(1, np.int64) for _ in range(6)]  # status, err_pos, outside_pos, slow_count, rows, breaks
     first = np.zeros(1, np.int64)
     bvh_text.parse_rows(values, flags, *status, buf, bounds, first, 1e12)
-    bvh_text.compact_rows(values, flags, first, status[-1])
+    bvh_text.compact_rows(values, flags, first, status[4])
     flags[0, 0], values[0, 0] = bvh_text.FLAG_SLOW, 0.0
     bvh_text.convert_slow(values, flags, buf, 1e12)
     bvh_format.format_rows(np.empty((1, 3 * bvh_format.VALUE_BYTES + 1), np.uint8), np.empty(1, np.int64), np.ones((1, 3)), 1)

@@ -31,6 +31,7 @@ OK = 0
 BAD_TOKEN = 1  # at err_pos: not a number
 TOO_MANY = 2  # at err_pos: the first value past n_cols
 TOO_FEW = 3  # at err_pos: the end of a row short of n_cols (the caller decides if it is the last)
+FULL = 4  # at err_pos: the start of a row past the chunk's slots (the rows before it parsed; the caller reads on)
 
 # Values of ``flags``.
 FLAG_SLOW = 1
@@ -201,9 +202,10 @@ def _token(buf, i, hi):
 
 
 @exact_kernel
-def _parse_chunk(values, flags, buf, i, hi, row, limit):
-    """Parse the rows of ``buf[i:hi]`` into ``values`` and ``flags`` from row ``row`` on; returns
-    ``(status, err_pos, outside_pos, slow_count, rows)`` as ``parse_rows`` stores them.
+def _parse_chunk(values, flags, buf, i, hi, row, row_end, limit):
+    """Parse the rows of ``buf[i:hi]`` (``i`` a line start, or a row's first value) into
+    ``values`` and ``flags`` from row ``row`` on, before row ``row_end``; returns ``(status,
+    err_pos, outside_pos, slow_count, rows, breaks)`` as ``parse_rows`` stores them.
 
     A function of its own, called once a chunk (the same loop in ``parse_rows``' parallel body
     measured 1.05-1.25x slower). Numbers that start before the chunk's last break end at it or
@@ -216,6 +218,7 @@ def _parse_chunk(values, flags, buf, i, hi, row, limit):
     slow_count = 0
     first = row
     col = 0
+    breaks = 0
     safe = hi  # a number that starts before the chunk's last break ends at it or before
     while safe > i and buf[safe - 1] != 10 and buf[safe - 1] != 13:
         safe -= 1
@@ -232,10 +235,16 @@ def _parse_chunk(values, flags, buf, i, hi, row, limit):
                     break
                 row += 1
                 col = 0
+            if b == 13 or i == 0 or buf[i - 1] != 13:  # not the LF of a CRLF
+                breaks += 1
             i += 1
             continue
         if col == n_cols:
             status = TOO_MANY
+            err_pos = i
+            break
+        if col == 0 and row == row_end:
+            status = FULL
             err_pos = i
             break
         if i < safe:
@@ -296,7 +305,7 @@ def _parse_chunk(values, flags, buf, i, hi, row, limit):
             err_pos = hi
         else:
             row += 1
-    return status, err_pos, outside_pos, slow_count, row - first
+    return status, err_pos, outside_pos, slow_count, row - first, breaks
 
 
 def _byte_masks(masks):
@@ -312,7 +321,7 @@ _ASCII_0 = _U64(0x3030303030303030)
 _LOW_NIBBLES = _U64(0x0F0F0F0F0F0F0F0F)
 _HIGH_NIBBLES = _U64(0xF0F0F0F0F0F0F0F0)
 _SIXES = _U64(0x0606060606060606)
-_ANOMALY = -1  # a chunk the block kernel leaves to ``_parse_chunk`` (any error, a row of other length)
+_ANOMALY = -1  # a line the block kernel leaves to ``_parse_chunk`` (any error, a row of other length, the slots full)
 
 
 @exact_kernel
@@ -352,8 +361,9 @@ def _parse_blocks(values, flags, buf, i, hi, row, cap, limit):
     each number of the fast path (``[-] digits [. digits]``, at most 15 bytes) read from the 16
     bytes that end at its end, branch-free: the point taken out by a shift, the digits converted
     eight at a time; the same value as ``_parse_chunk``'s (one division of the same mantissa).
-    Other tokens go to ``_token``. Returns ``_parse_chunk``'s tuple, or status ``_ANOMALY`` at
-    the first error or row of another length, for ``_parse_chunk`` to read the chunk again.
+    Other tokens go to ``_token``. Returns ``_parse_chunk``'s tuple, or status ``_ANOMALY`` with
+    the start of the line of the first error, row of another length or value past the slots (and
+    the outside offset, slow count, rows and breaks before it), for ``_parse_chunk`` to read on from.
     """
     n_cols = values.shape[1]
     out = values.reshape(values.size)
@@ -364,6 +374,8 @@ def _parse_blocks(values, flags, buf, i, hi, row, cap, limit):
     slow_count = 0
     at = first  # the next value's slot
     line = first  # the slot of the current line's first value
+    line_at = i  # where the current line starts, and the outside offset, slow count and breaks before it
+    line_outside, line_slow, line_breaks, n_breaks = -1, 0, 0, 0
     blanks, breaks, points = _block_masks(buf, i, hi)
     carry = _U64(1)  # a chunk starts at a line start
     base = i
@@ -372,18 +384,20 @@ def _parse_blocks(values, flags, buf, i, hi, row, cap, limit):
         starts = (blanks ^ _ALL) & ((blanks << _U64(1)) | carry)
         carry = blanks >> _U64(63)
         if at + bit_count(starts) > full:
-            return _ANOMALY, -1, -1, 0, 0
+            return _ANOMALY, line_at, line_outside, line_slow, (line - first) // n_cols, line_breaks
         events = starts | breaks
         while events:
             k = trailing_zeros(events)
             events &= events - _U64(1)
             uk = _U64(k)
+            p = base + k
             if (breaks >> uk) & _U64(1):
                 if at != line and at - line != n_cols:
-                    return _ANOMALY, -1, -1, 0, 0
-                line = at
+                    return _ANOMALY, line_at, line_outside, line_slow, (line - first) // n_cols, line_breaks
+                if buf[p] == 13 or p == 0 or buf[p - 1] != 13:  # not the LF of a CRLF
+                    n_breaks += 1
+                line, line_at, line_outside, line_slow, line_breaks = at, p + 1, outside_pos, slow_count, n_breaks
                 continue
-            p = base + k
             ahead = _U64(63) - uk  # the token's blanks and points from byte p on, over both blocks
             n = trailing_zeros((blanks >> uk) | ((next_blanks << _U64(1)) << ahead))
             if n <= 15 and p + n >= 16:
@@ -408,7 +422,7 @@ def _parse_blocks(values, flags, buf, i, hi, row, cap, limit):
                         continue
             value, _, kind = _token(buf, p, hi)
             if kind == 3:
-                return _ANOMALY, -1, -1, 0, 0
+                return _ANOMALY, line_at, line_outside, line_slow, (line - first) // n_cols, line_breaks
             if kind == 0 and not -limit <= value <= limit:
                 kind = 2
             if kind == 1:
@@ -424,20 +438,22 @@ def _parse_blocks(values, flags, buf, i, hi, row, cap, limit):
         blanks, breaks, points = next_blanks, next_breaks, next_points
         base += 64
     if at != line and at - line != n_cols:  # the chunk's end ends its last row
-        return _ANOMALY, -1, -1, 0, 0
-    return OK, -1, outside_pos, slow_count, (at - first) // n_cols
+        return _ANOMALY, line_at, line_outside, line_slow, (line - first) // n_cols, line_breaks
+    return OK, -1, outside_pos, slow_count, (at - first) // n_cols, n_breaks
 
 
 @exact_kernel(parallel=True)
-def parse_rows(values, flags, status, err_pos, outside_pos, slow_count, rows, buf, bounds, first_row, limit):
-    """Parse every chunk's rows into ``values``, from row ``first_row[t]`` on.
+def parse_rows(values, flags, status, err_pos, outside_pos, slow_count, rows, breaks, buf, bounds, first_row, limit):
+    """Parse every chunk's rows into ``values``, from row ``first_row[t]`` on, before the next
+    chunk's first row (the last chunk: before ``values``' end; ``FULL`` where they run out).
 
     values: (L, C) float64 out; flags: (L, C) uint8 out, zero-initialised (FLAG_SLOW, whose value
     slot holds the token's byte offset, or FLAG_OUTSIDE). status, err_pos: (T,) out, the first
     problem of each chunk (a status code and a byte offset, -1 if none; parsing of the chunk
     stops there). outside_pos: (T,) out, offset of the chunk's first nan, inf or number beyond
     ``+-limit`` (slow numbers are the caller's to check), or -1.
-    slow_count, rows: (T,) out, slow values and rows parsed in each chunk.
+    slow_count, rows, breaks: (T,) out, slow values, rows and line breaks (LF, CRLF, lone CR: the
+    lines ended) parsed in each chunk, up to its problem if any.
     buf: (B,) uint8 file bytes. bounds: (T + 1,) chunk bounds. first_row: (T,) int64 first slot.
     limit: the largest magnitude read as a number (float64).
     """
@@ -445,11 +461,13 @@ def parse_rows(values, flags, status, err_pos, outside_pos, slow_count, rows, bu
     for t in prange(n_chunks):
         a, b, row = bounds[t], bounds[t + 1], first_row[t]
         cap = (first_row[t + 1] if t + 1 < n_chunks else values.shape[0]) - row
-        result = _parse_blocks(values, flags, buf, a, b, row, cap, limit) if values.shape[1] else (_ANOMALY, -1, -1, 0, 0)
-        if result[0] == _ANOMALY:
-            flags[row:row + cap] = 0
-            result = _parse_chunk(values, flags, buf, a, b, row, limit)
-        status[t], err_pos[t], outside_pos[t], slow_count[t], rows[t] = result
+        result = _parse_blocks(values, flags, buf, a, b, row, cap, limit) if values.shape[1] else (_ANOMALY, a, -1, 0, 0, 0)
+        if result[0] == _ANOMALY:  # the careful loop reads on from the line the block kernel stopped in
+            _, at, outside, slow, done, lines = result
+            flags[row + done:row + cap] = 0
+            code, err, outside_rest, slow_rest, rows_rest, lines_rest = _parse_chunk(values, flags, buf, at, b, row + done, row + cap, limit)
+            result = (code, err, outside if outside >= 0 else outside_rest, slow + slow_rest, done + rows_rest, lines + lines_rest)
+        status[t], err_pos[t], outside_pos[t], slow_count[t], rows[t], breaks[t] = result
 
 
 def decimal_at(buf, i):

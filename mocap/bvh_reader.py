@@ -403,36 +403,46 @@ def _row_notes(partial, n_rows, head, src, strict):
     return notes
 
 
-def _parse_rows(src, lo, n_cols, allow_nan, last=True, hi=None, room=None):
+def _parse_rows(src, lo, n_cols, allow_nan, last=True, hi=None, room=None, rows_per_byte=None):
     """Frame rows from byte ``lo`` to ``hi`` (a line start, or the end: the default). Returns
     ``(values (F, n_cols), partial, breaks)``: ``partial``, the byte offset of a cut-off last row
     (dropped; only when ``last``, the data being the file's end) or None; ``breaks``, the line
     breaks from ``lo`` to ``hi``. ``room(R)``: an array of at least R rows to parse into (``values``
-    is its first F), for a reader that parses each block straight into its clip; default a fresh one.
+    is its first F; one asked for more keeps the rows of the one before), for a reader that parses
+    each block straight into its clip; default a fresh one. ``rows_per_byte`` (with ``room``): the
+    rows a byte of the file held so far, from which the last chunk's rows are estimated rather than
+    counted (a second pass over the bytes; where they run short the rest is counted and read on).
     """
     data = src.data
     buf = np.frombuffer(data, np.uint8)
     buf.flags.writeable = False  # bytes or a bytearray: one compiled form of the kernels
     hi = len(data) if hi is None else hi
-    n_chunks = max(1, min(8 * numba.get_num_threads(), (hi - lo) // _CHUNK_BYTES))
+    threads = numba.get_num_threads()
+    n_chunks = 1 if threads == 1 else max(1, min(8 * threads, (hi - lo) // _CHUNK_BYTES))
     bounds = np.empty(n_chunks + 1, np.int64)
     bvh_text.line_bounds(bounds, buf, lo, hi)
     lines = np.empty(n_chunks, np.int64)
-    bvh_text.count_lines(lines, buf, bounds)
-    breaks = int(lines.sum()) - (hi > lo and data[hi - 1] not in b"\r\n")  # less an unterminated last line
+    counted = n_chunks - (rows_per_byte is not None)
+    if counted:
+        bvh_text.count_lines(lines[:counted], buf, bounds[:counted + 1])
+    if counted < n_chunks:
+        lines[-1] = int((hi - bounds[-2]) * rows_per_byte * 1.02) + 64
     if n_cols:  # a row takes two bytes a value (and one slot for a cut-off row): blank lines reserve nothing
         np.minimum(lines, (np.diff(bounds) + 1) // (2 * n_cols) + 1, out=lines)
     first_row = np.concatenate(([0], np.cumsum(lines)[:-1]))
     n_slots = int(lines.sum())
     values = np.empty((n_slots, n_cols)) if room is None else room(n_slots)[:n_slots]
     flags = np.zeros(values.shape, np.uint8)
-    status, err_pos, outside_pos, slow, rows = (np.empty(n_chunks, np.int64) for _ in range(5))
-    bvh_text.parse_rows(values, flags, status, err_pos, outside_pos, slow, rows, buf, bounds, first_row, LIMIT)
+    status, err_pos, outside_pos, slow, rows, breaks = (np.empty(n_chunks, np.int64) for _ in range(6))
+    bvh_text.parse_rows(values, flags, status, err_pos, outside_pos, slow, rows, breaks, buf, bounds, first_row, LIMIT)
     partial = None
     for t in np.flatnonzero(status == bvh_text.TOO_FEW):
         if last and _TRAILING_SPACE.match(data, int(err_pos[t])):  # nothing after it: a cut-off last row
             partial = int(err_pos[t])
             status[t] = bvh_text.OK
+    full = status[-1] == bvh_text.FULL  # only the estimated last chunk runs out of rows: read on below
+    if full:
+        status[-1] = bvh_text.OK
     if n_cols == 0 and rows.any():
         raise src.error(lo, "a skeleton without channels cannot have frame rows")
     n_rows = int(rows.sum())
@@ -458,4 +468,8 @@ def _parse_rows(src, lo, n_cols, allow_nan, last=True, hi=None, room=None):
         problems.append((p, f"expected a finite number within +-{LIMIT:g}, found {_describe(_TOKEN.match(data, p).group())} {KEEP}"))
     if problems:
         raise src.error(*min(problems))
-    return values, partial, breaks
+    if full:  # the rest counted, its rows after these (whatever it holds comes after all of the above)
+        rest, partial, more = _parse_rows(src, int(err_pos[-1]), n_cols, allow_nan, last, hi, lambda r: room(n_rows + r)[n_rows:])
+        n_rows += len(rest)
+        return room(n_rows)[:n_rows], partial, int(breaks.sum()) + more
+    return values, partial, int(breaks.sum())

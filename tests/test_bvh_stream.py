@@ -44,19 +44,27 @@ def test_every_clip_reads_the_same_in_blocks(path, monkeypatch):
         assert outcome(lambda: mocap.load(path).channels) == whole
 
 
-def test_load_grows_the_clip_where_later_rows_are_shorter(tmp_path, monkeypatch):
-    """The clip's rows are sized from the first block's bytes a row: rows that get shorter later
-    grow them (what was parsed kept), the same values as the whole file's."""
+@pytest.mark.parametrize("block_bytes", [1 << 14, 1 << 16])
+@pytest.mark.parametrize("bad_row", [None, 2900])
+def test_load_grows_the_clip_where_later_rows_are_shorter(tmp_path, monkeypatch, block_bytes, bad_row):
+    """The clip's rows are sized from the first block's bytes a row, and each later block's from
+    the rows before it: rows that get shorter later grow them (what was parsed kept; a block's
+    rows past its estimate counted and read on), the same values, and an error's line:col, as
+    the whole file's (CRLF and lone CR breaks counted across the blocks)."""
     data = sample_path().read_bytes()
     head = data[:data.index(b"\n", data.index(b"Frame Time")) + 1]
     n_cols = mocap.parse(data).skeleton.n_channels
     rnd = np.random.default_rng(5)
     long_rows = [" ".join(f"{v:.6f}" for v in rnd.normal(0, 50, n_cols)) for _ in range(60)]
-    rows = "\n".join(long_rows + [" ".join(["0"] * n_cols)] * 3000) + "\n"
+    short_rows = [" ".join(["0"] * n_cols)] * 3000
+    if bad_row is not None:
+        short_rows[bad_row] = short_rows[bad_row][:-1] + "x"
+    rows = "".join(r + ("\r\n", "\n", "\r")[k % 3] for k, r in enumerate(long_rows + short_rows))
     path = tmp_path / "shrinking.bvh"
     path.write_bytes(re.sub(rb"Frames:\s*\d+", b"Frames: 3060", head) + rows.encode())
     whole = outcome(lambda: mocap.parse(path.read_bytes(), str(path)).channels)
-    monkeypatch.setattr(bvh_stream, "BLOCK_BYTES", 1 << 14)  # the first block's ~24 rows say ~700 in all, of 3060
+    assert whole[0] == ("ok" if bad_row is None else "error")
+    monkeypatch.setattr(bvh_stream, "BLOCK_BYTES", block_bytes)  # the first block's ~24 or ~65 rows say ~700 or ~1,100 of 3060
     assert outcome(lambda: mocap.load(path).channels) == whole
 
 
@@ -68,8 +76,10 @@ def test_frame_ranges_in_blocks_are_the_clips_rows():
         assert np.array_equal(got.reshape(-1, clip.skeleton.n_channels), clip.channels[frames])
 
 
-def test_mutated_files_read_the_same_in_blocks(tmp_path):
-    """Seeded hostile mutations: same values, warnings and error messages (line:col) in blocks."""
+def test_mutated_files_read_the_same_in_blocks(tmp_path, monkeypatch):
+    """Seeded hostile mutations: same values, warnings and error messages (line:col) in blocks,
+    and loaded in blocks (each block's rows estimated from those before, read on where they
+    fall short; its lines counted by the row kernels)."""
     rnd = random.Random(11)
     path = tmp_path / "m.bvh"
     for _ in range(150):
@@ -79,6 +89,9 @@ def test_mutated_files_read_the_same_in_blocks(tmp_path):
         whole = outcome(lambda: mocap.parse(data, str(path)).channels)
         assert outcome(lambda: mocap.load(path).channels) == whole, ops
         assert outcome(lambda: in_blocks(path, rnd.choice([64, 1000, 1 << 16]))) == whole, ops
+        monkeypatch.setattr(bvh_stream, "BLOCK_BYTES", rnd.choice([64, 1000, 1 << 12]))
+        assert outcome(lambda: mocap.load(path).channels) == whole, ops
+        monkeypatch.undo()
 
 
 def test_a_frame_range_reads_only_the_blocks_it_needs(tmp_path, capsys):

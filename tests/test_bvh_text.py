@@ -18,8 +18,8 @@ def parse_block(text, n_cols, n_chunks, plain=False):
     first = np.concatenate(([0], np.cumsum(lines)[:-1]))
     values = np.empty((int(lines.sum()), n_cols))
     flags = np.zeros(values.shape, np.uint8)
-    status, err, outside, slow, rows = (np.empty(n_chunks, np.int64) for _ in range(5))
-    run(bvh_text.parse_rows)(values, flags, status, err, outside, slow, rows, buf, bounds, first, np.inf)
+    status, err, outside, slow, rows, breaks = (np.empty(n_chunks, np.int64) for _ in range(6))
+    run(bvh_text.parse_rows)(values, flags, status, err, outside, slow, rows, breaks, buf, bounds, first, np.inf)
     n = run(bvh_text.compact_rows)(values, flags, first, rows)
     return values[:n], flags[:n], status
 
@@ -160,12 +160,12 @@ def test_a_bad_token_is_found_at_its_start(text, at, plain, monkeypatch):
     the token's first byte."""
     buf = np.frombuffer(text, np.uint8)
     values, flags = np.empty((4, 2)), np.zeros((4, 2), np.uint8)
-    status, err, outside, slow, rows = (np.empty(1, np.int64) for _ in range(5))
+    status, err, outside, slow, rows, breaks = (np.empty(1, np.int64) for _ in range(6))
     kernel = bvh_text.parse_rows
     if plain:
         monkeypatch.setattr(bvh_text, "_parse_chunk", bvh_text._parse_chunk.py_func)
         kernel = kernel.py_func
-    kernel(values, flags, status, err, outside, slow, rows, buf, np.array([0, len(text)]), np.zeros(1, np.int64), np.inf)
+    kernel(values, flags, status, err, outside, slow, rows, breaks, buf, np.array([0, len(text)]), np.zeros(1, np.int64), np.inf)
     assert (status[0], err[0]) == (bvh_text.BAD_TOKEN, at)
 
 
@@ -193,10 +193,14 @@ def test_lines_are_counted_across_blocks(plain):
 
 
 def chunk_alone(text, n_cols, cap):
-    """``parse_rows``' outputs as ``_parse_chunk``, the careful row loop, alone gives them (one chunk)."""
+    """``parse_rows``' outputs as ``_parse_chunk``, the careful row loop, alone gives them (one
+    chunk of ``cap`` rows), its breaks checked against Python's own line splitting."""
     buf = np.frombuffer(text, np.uint8)
     values, flags = np.full((cap, n_cols), 7.0), np.zeros((cap, n_cols), np.uint8)
-    result = bvh_text._parse_chunk(values, flags, buf, 0, len(buf), 0, np.inf)
+    result = bvh_text._parse_chunk(values, flags, buf, 0, len(buf), 0, cap, np.inf)
+    if result[0] in (bvh_text.OK, bvh_text.FULL):  # the breaks before where it stopped (all, if it did not)
+        read = text if result[0] == bvh_text.OK else text[:result[1]]
+        assert result[5] == len(read.replace(b"\r\n", b"\n").replace(b"\r", b"\n").split(b"\n")) - 1, text
     return values, flags, result
 
 
@@ -222,9 +226,10 @@ def fuzz_rows(rnd, n_cols):
 
 @pytest.mark.parametrize("plain", [False, True])
 def test_block_kernel_gives_what_the_row_loop_gives(plain, monkeypatch):
-    """``parse_rows`` (the 64-byte block kernel, the row loop where it gives up) against
-    ``_parse_chunk`` alone on fuzzed rows: the same values (bits), flags, status, error and
-    outside offsets, slow counts and rows; valid rows and broken ones alike."""
+    """``parse_rows`` (the 64-byte block kernel, the row loop from the line where it gives up)
+    against ``_parse_chunk`` alone on fuzzed rows: the same values (bits), flags, status, error
+    and outside offsets, slow counts, rows and breaks; valid rows and broken ones alike, and slots
+    that run out (``FULL`` at the first row past them)."""
     rnd = random.Random(7 + plain)
     if plain:
         monkeypatch.setattr(bvh_text, "_parse_blocks", bvh_text._parse_blocks.py_func)
@@ -233,17 +238,17 @@ def test_block_kernel_gives_what_the_row_loop_gives(plain, monkeypatch):
     for case in range(80 if plain else 600):
         n_cols = rnd.choice([1, 3, 7])
         text = fuzz_rows(rnd, n_cols)
-        cap = len(text) // 2 + 2
+        cap = len(text) // 2 + 2 if rnd.random() < 0.7 else rnd.randint(0, 6)  # ample, or rows short of the lines
         want_values, want_flags, want = chunk_alone(text, n_cols, cap)
         values, flags = np.full((cap, n_cols), 7.0), np.zeros((cap, n_cols), np.uint8)
-        out = [np.empty(1, np.int64) for _ in range(5)]
+        out = [np.empty(1, np.int64) for _ in range(6)]
         kernel(values, flags, *out, np.frombuffer(text, np.uint8), np.array([0, len(text)]), np.zeros(1, np.int64), np.inf)
         assert tuple(int(o[0]) for o in out) == want, text
         kinds.add(want[0])
         rows = want[4]
         assert np.array_equal(values[:rows].view(np.uint64), want_values[:rows].view(np.uint64)), text
         assert np.array_equal(flags[:rows], want_flags[:rows]), text
-    assert kinds >= {bvh_text.OK, bvh_text.BAD_TOKEN, bvh_text.TOO_MANY, bvh_text.TOO_FEW}
+    assert kinds >= {bvh_text.OK, bvh_text.BAD_TOKEN, bvh_text.TOO_MANY, bvh_text.TOO_FEW, bvh_text.FULL}
 
 
 def test_byte_blocks_jitted_and_plain_agree():
@@ -276,7 +281,7 @@ def test_a_row_longer_than_the_slots_writes_nothing_past_them(plain, monkeypatch
     kernel = bvh_text.parse_rows.py_func if plain else bvh_text.parse_rows
     text = b" ".join(b"%d.5" % k for k in range(200)) + b"\n"
     values, flags = np.empty((1, 2)), np.zeros((1, 2), np.uint8)
-    out = [np.empty(1, np.int64) for _ in range(5)]
+    out = [np.empty(1, np.int64) for _ in range(6)]
     kernel(values, flags, *out, np.frombuffer(text, np.uint8), np.array([0, len(text)]), np.zeros(1, np.int64), np.inf)
     assert (out[0][0], out[1][0]) == (bvh_text.TOO_MANY, text.index(b"2.5"))
     assert values.tolist() == [[0.5, 1.5]]
