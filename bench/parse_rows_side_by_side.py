@@ -2,6 +2,9 @@
 ``reference.PARSE_ROWS_BEFORE``) on ~20 MB of each real clip's motion rows (its rows repeated), one
 chunk, one thread, process CPU time, in turns, best of ROUNDS; the values checked bit-identical. Beside it the
 careful row loop alone (``_parse_chunk``, which reads the chunks with an error or a row of another length).
+Both revisions' kernels run in one process: where both come from numba's cache, the ``parse_rows`` loaded second
+runs the first's parallel loop body (their symbols are shared), so that column compares only where one of them was
+compiled in the run; the ``_parse_chunk`` column (no ``prange``) always compares.
 
     .venv/bin/python -m bench.parse_rows_side_by_side [ROUNDS [REV]]
 """

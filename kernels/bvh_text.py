@@ -416,7 +416,7 @@ def _parse_blocks(values, flags, buf, i, hi, row, cap, limit):
                     value = float(_eight_digits(lo) * _U64(100000000) + _eight_digits(hi_)) / _POW10[_U64(15) - point if dots else _U64(0)]
                     if negative:
                         value = -value
-                    if abs(value) <= limit:  # (one compare; unsigned slots: no wraparound select, 4-7% a token)
+                    if abs(value) <= limit:  # one compare; the slots unsigned: no wraparound select
                         out[_U64(at)] = value
                         at += 1
                         continue
