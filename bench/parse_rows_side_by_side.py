@@ -2,6 +2,9 @@
 ``reference.PARSE_ROWS_BEFORE``) on ~20 MB of each real clip's motion rows (its rows repeated), one
 chunk, one thread, process CPU time, in turns, best of ROUNDS; the values checked bit-identical. Beside it the
 careful row loop alone (``_parse_chunk``, which reads the chunks with an error or a row of another length).
+Both revisions' kernels run in one process: where both come from numba's cache, the ``parse_rows`` loaded second
+runs the first's parallel loop body (their symbols are shared), so that column compares only where one of them was
+compiled in the run; the ``_parse_chunk`` column (no ``prange``) always compares.
 
     .venv/bin/python -m bench.parse_rows_side_by_side [ROUNDS [REV]]
 """
@@ -27,6 +30,10 @@ def rows_of(path, size=20e6):
     return np.frombuffer(rows * max(1, int(size // len(rows))), np.uint8), head.skeleton.n_channels
 
 
+def _arguments(kernel):
+    return kernel.py_func.__code__.co_argcount
+
+
 def main(rounds=5, rev=reference.PARSE_ROWS_BEFORE):
     numba.set_num_threads(1)
     modules = {"before": reference.kernels_of(rev, "bvh_text"), "here": bvh_text}
@@ -40,14 +47,15 @@ def main(rounds=5, rev=reference.PARSE_ROWS_BEFORE):
         buf.flags.writeable = False
         bounds = np.array([0, len(buf)])
         values = np.empty((int(np.count_nonzero(buf == 10)) + 1, n_cols))
-        outs = [np.empty(1, np.int64) for _ in range(5)]
 
         def block_kernel(m, flags):  # the whole row kernel (``_parse_blocks``; ``_parse_chunk`` where it hands over): rows
+            outs = [np.empty(1, np.int64) for _ in range(_arguments(m.parse_rows) - 6)]  # 6 from issue 28's breaks on
             m.parse_rows(values, flags, *outs, buf, bounds, np.zeros(1, np.int64), 1e12)
             return outs[4][0]
 
         def careful_loop(m, flags):  # the row loop that reads a chunk with an error or a row of another length: rows
-            return m._parse_chunk(values, flags, buf, 0, len(buf), 0, 1e12)[4]
+            end = (len(values),) if _arguments(m._parse_chunk) == 8 else ()  # its row bound, from issue 28's breaks on
+            return m._parse_chunk(values, flags, buf, 0, len(buf), 0, *end, 1e12)[4]
 
         cells = []
         for kernel in (block_kernel, careful_loop):
