@@ -56,6 +56,16 @@ def warmup():
     fk.local_rotations(np.empty((1, 1, 4)), np.zeros((1, 3)), layout, np.zeros(1, np.int64))
     fk.forward_kinematics_local(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], layout, np.zeros((1, 1, 3)), np.zeros(1, np.int64),
                                 q + [1.0, 0, 0, 0], np.zeros(1, np.int64), np.zeros(1, np.int64))
+    joint, first = np.zeros(1, np.int64), np.zeros(1, np.int64)
+    fk.working_pose(np.empty((1, 1, 3)), np.empty((1, 1, 4)), np.empty((1, 1, 4)), np.empty((1, 1, 3)), np.empty((1, 1, 3)),
+                    np.empty((1, 1, 4)), np.zeros((1, 3)), layout, joint, first)
+    pose.largest_turns(np.empty(1), np.ones((2, 1, 4)), joint)
+    flag = np.zeros((1, 1), np.bool_)
+    pose.set_local(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], q + [1.0, 0, 0, 0], flag, flag.copy(), layout, np.zeros((1, 1, 3)),
+                   first, first, joint, q + [1.0, 0, 0, 0], 1e-12, joint)
+    pose.translate(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], np.zeros((1, 1, 3)), flag, layout, first, q + [1.0, 0, 0, 0], first, 0,
+                   np.zeros((1, 3)), joint)
+    pose.take(np.empty((1, 1, 4)), q, first, joint)
     filters.one_euro(np.empty((2, 1)), np.zeros((2, 1)), 0.01, 1.0, 0.0, 1.0)
     look.follow_yaw(np.empty(2), np.empty(2, np.bool_), np.zeros(2), 1.0, 1.0)
     look.ease_jumps(np.empty(2), np.zeros(2), np.ones(2, np.bool_), 0.1)
@@ -104,6 +114,8 @@ def warmup():
     flags = np.empty(1, np.bool_)
     anatomy.cone_outside(flags, chain, quats, 0, 1, 0, np.eye(3), 1.0, 0, np.ones(4))
     anatomy.hinge_outside(flags, chain, 0, 1, 2, 0.0, 1.0)
+    anatomy.limits_outside(np.empty((2, 1), np.bool_), chain, quats, np.array([False, True]), np.array([[0, 1, 0], [0, 1, 2]]),
+                           np.tile(np.eye(3), (2, 1, 1)), np.ones(2), np.zeros(2, np.int64), np.ones((2, 4)))
     collide.segment_gaps(np.empty((1, 1)), chain, chain, np.array([[0, 1, 1, 2]], np.int64))
     collide.chain_box(np.empty(1), np.empty((1, 6)), chain, np.zeros(3), np.ones(3))
     pose.write_nearest_euler(np.zeros((1, 9)), quats, np.ones((1, 3), np.bool_), np.arange(9, dtype=np.int32).reshape(3, 3),

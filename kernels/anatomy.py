@@ -12,6 +12,43 @@ from .rotations import quat_rotate
 DOWN, SIDEWAYS, FORWARD = 0, 1, 2  # a cone's neutral direction (``cone_outside``; mocap.anatomy.Neutral names them)
 
 
+@kernel(inline=True)
+def _cone_out(positions, rotations, n, upper, lower, frame_joint, axes, side, neutral, bounds):
+    """``cone_outside``'s test at frame ``n`` (its arguments; ``axes`` (3, 3), ``bounds`` (4,))."""
+    dx = positions[n, lower, 0] - positions[n, upper, 0]
+    dy = positions[n, lower, 1] - positions[n, upper, 1]
+    dz = positions[n, lower, 2] - positions[n, upper, 2]
+    q = rotations[n, frame_joint]
+    lx, ly, lz = quat_rotate(q[0], -q[1], -q[2], -q[3], dx, dy, dz)  # into the joint's axes
+    lateral = axes[0, 0] * lx + axes[1, 0] * ly + axes[2, 0] * lz
+    up = axes[0, 1] * lx + axes[1, 1] * ly + axes[2, 1] * lz
+    forward = axes[0, 2] * lx + axes[1, 2] * ly + axes[2, 2] * lz
+    if neutral == DOWN:
+        a, b, along = forward, side * lateral, -up
+    elif neutral == SIDEWAYS:
+        a, b, along = forward, up, side * lateral
+    else:
+        a, b, along = up, side * lateral, forward
+    s = math.sqrt(a * a + b * b)
+    if s < 1e-15 * math.sqrt(dx * dx + dy * dy + dz * dz):
+        return along < 0.0 and min(bounds[0], bounds[1], bounds[2], bounds[3]) < math.pi  # on the axis: 0 or pi
+    phi = math.atan2(s, along)
+    ta, tb = a / s * phi, b / s * phi
+    la = bounds[0] if ta >= 0.0 else bounds[2]
+    lb = bounds[1] if tb >= 0.0 else bounds[3]
+    return (ta / la) ** 2 + (tb / lb) ** 2 > 1.0
+
+
+@kernel(inline=True)
+def _hinge_out(positions, n, a, b, c, lo, hi):
+    """``hinge_outside``'s test at frame ``n``."""
+    ux, uy, uz = positions[n, b, 0] - positions[n, a, 0], positions[n, b, 1] - positions[n, a, 1], positions[n, b, 2] - positions[n, a, 2]
+    vx, vy, vz = positions[n, c, 0] - positions[n, b, 0], positions[n, c, 1] - positions[n, b, 1], positions[n, c, 2] - positions[n, b, 2]
+    cross = math.sqrt((uy * vz - uz * vy) ** 2 + (uz * vx - ux * vz) ** 2 + (ux * vy - uy * vx) ** 2)
+    angle = math.atan2(cross, ux * vx + uy * vy + uz * vz)
+    return angle < lo or angle > hi
+
+
 @kernel(parallel=True)
 def cone_outside(out, positions, rotations, upper, lower, frame_joint, axes, side, neutral, bounds):
     """Frames where a bone tilts outside an irregular cone about its neutral direction.
@@ -25,29 +62,7 @@ def cone_outside(out, positions, rotations, upper, lower, frame_joint, axes, sid
     exponential map: (tilt_1 / bound_1)^2 + (tilt_2 / bound_2)^2 <= 1 inside.
     """
     for n in prange(out.shape[0]):
-        dx = positions[n, lower, 0] - positions[n, upper, 0]
-        dy = positions[n, lower, 1] - positions[n, upper, 1]
-        dz = positions[n, lower, 2] - positions[n, upper, 2]
-        q = rotations[n, frame_joint]
-        lx, ly, lz = quat_rotate(q[0], -q[1], -q[2], -q[3], dx, dy, dz)  # into the joint's axes
-        lateral = axes[0, 0] * lx + axes[1, 0] * ly + axes[2, 0] * lz
-        up = axes[0, 1] * lx + axes[1, 1] * ly + axes[2, 1] * lz
-        forward = axes[0, 2] * lx + axes[1, 2] * ly + axes[2, 2] * lz
-        if neutral == DOWN:
-            a, b, along = forward, side * lateral, -up
-        elif neutral == SIDEWAYS:
-            a, b, along = forward, up, side * lateral
-        else:
-            a, b, along = up, side * lateral, forward
-        s = math.sqrt(a * a + b * b)
-        if s < 1e-15 * math.sqrt(dx * dx + dy * dy + dz * dz):
-            out[n] = along < 0.0 and min(bounds[0], bounds[1], bounds[2], bounds[3]) < math.pi  # on the axis: 0 or pi
-            continue
-        phi = math.atan2(s, along)
-        ta, tb = a / s * phi, b / s * phi
-        la = bounds[0] if ta >= 0.0 else bounds[2]
-        lb = bounds[1] if tb >= 0.0 else bounds[3]
-        out[n] = (ta / la) ** 2 + (tb / lb) ** 2 > 1.0
+        out[n] = _cone_out(positions, rotations, n, upper, lower, frame_joint, axes, side, neutral, bounds)
 
 
 @kernel(parallel=True)
@@ -55,11 +70,23 @@ def hinge_outside(out, positions, a, b, c, lo, hi):
     """out: (N,) bool, frames where the angle between bones a->b and b->c (0: straight) is
     outside [lo, hi] radians."""
     for n in prange(out.shape[0]):
-        ux, uy, uz = positions[n, b, 0] - positions[n, a, 0], positions[n, b, 1] - positions[n, a, 1], positions[n, b, 2] - positions[n, a, 2]
-        vx, vy, vz = positions[n, c, 0] - positions[n, b, 0], positions[n, c, 1] - positions[n, b, 1], positions[n, c, 2] - positions[n, b, 2]
-        cross = math.sqrt((uy * vz - uz * vy) ** 2 + (uz * vx - ux * vz) ** 2 + (ux * vy - uy * vx) ** 2)
-        angle = math.atan2(cross, ux * vx + uy * vy + uz * vz)
-        out[n] = angle < lo or angle > hi
+        out[n] = _hinge_out(positions, n, a, b, c, lo, hi)
+
+
+@kernel(parallel=True)
+def limits_outside(out, positions, rotations, hinge, joints, axes, side, neutral, bounds):
+    """Every limit at once: out (R, N) bool, frames where each of R checks fails. hinge: (R,)
+    bool, a hinge (``hinge_outside`` of ``joints[r]`` (a, b, c), ``bounds[r, :2]`` its lo and hi)
+    or a cone (``cone_outside`` of ``joints[r]`` (upper, lower, frame joint), ``axes[r]`` (3, 3),
+    ``side[r]``, ``neutral[r]``, ``bounds[r]`` (4,)). joints: (R, 3) columns of ``positions``
+    (N, K, 3) and ``rotations`` (N, K, 4)."""
+    for n in prange(out.shape[1]):
+        for r in range(out.shape[0]):
+            a, b, c = joints[r, 0], joints[r, 1], joints[r, 2]
+            if hinge[r]:
+                out[r, n] = _hinge_out(positions, n, a, b, c, bounds[r, 0], bounds[r, 1])
+            else:
+                out[r, n] = _cone_out(positions, rotations, n, a, b, c, axes[r], side[r], neutral[r], bounds[r])
 
 
 @exact_kernel

@@ -99,6 +99,20 @@ def forward_kinematics(world_pos, world_rot, channels, frames, joints, sub_paren
                 _step(world_pos, world_rot, n, k, sub_parents[k], tx, ty, tz, w, x, y, z)
 
 
+@kernel(inline=True)
+def _refresh_frame(world_pos, world_rot, layout, translations, moving, local_rot, n, joints):
+    """``forward_kinematics_local`` at frame ``n``: ``joints`` (K,) ascending, recomputed in place."""
+    for k in range(joints.shape[0]):
+        j = joints[k]
+        m = moving[j]
+        if m >= 0:
+            tx, ty, tz = translations[n, m, 0], translations[n, m, 1], translations[n, m, 2]
+        else:
+            tx, ty, tz = layout.offsets[j, 0], layout.offsets[j, 1], layout.offsets[j, 2]
+        _step(world_pos, world_rot, n, j, layout.parents[j], tx, ty, tz,
+              local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3])
+
+
 @kernel(parallel=True)
 def forward_kinematics_local(world_pos, world_rot, layout, translations, moving, local_rot, frames, joints):
     """World positions and rotations of ``joints`` at ``frames``, in place, from local ones.
@@ -111,16 +125,40 @@ def forward_kinematics_local(world_pos, world_rot, layout, translations, moving,
     local_rot: (F, J, 4) each joint's rotation in its parent's frame.
     """
     for i in prange(frames.shape[0]):
-        n = frames[i]
-        for k in range(joints.shape[0]):
-            j = joints[k]
-            m = moving[j]
-            if m >= 0:
-                tx, ty, tz = translations[n, m, 0], translations[n, m, 1], translations[n, m, 2]
-            else:
-                tx, ty, tz = layout.offsets[j, 0], layout.offsets[j, 1], layout.offsets[j, 2]
-            _step(world_pos, world_rot, n, j, layout.parents[j], tx, ty, tz,
-                  local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3])
+        _refresh_frame(world_pos, world_rot, layout, translations, moving, local_rot, frames[i], joints)
+
+
+@kernel(parallel=True)
+def working_pose(world_pos, world_rot, local_rot, translations, src_pos, src_rot, channels, layout, movers, moving):
+    """A clip's working pose from its BVH rows, in one pass: one Euler conversion, one FK.
+
+    local_rot: (F, J, 4) out, each joint's rotation in its parent's frame (``local_rotations``').
+    translations: (F, M, 3) out, the translations of ``movers`` (M,), the joints with position
+    channels (their OFFSETs, the channels in); ``moving`` (J,) each joint's column there, -1 for
+    the others. world_pos, world_rot: (F, J, 3), (F, J, 4) out, FK of them
+    (``forward_kinematics_local``'s arithmetic), and src_pos, src_rot their copies. channels: (F,
+    C) rows (degrees); layout: the skeleton's ``Layout``.
+    """
+    n_frames, n_joints = channels.shape[0], local_rot.shape[1]
+    for b in prange((n_frames + BLOCK - 1) // BLOCK):
+        cos_half, sin_half = np.empty(channels.shape[1]), np.empty(channels.shape[1])
+        every = np.arange(n_joints)
+        for n in range(b * BLOCK, min(n_frames, (b + 1) * BLOCK)):
+            row = channels[n]
+            _half_angles(cos_half, sin_half, row)
+            for m in range(movers.shape[0]):
+                j = movers[m]
+                for a in range(3):
+                    translations[n, m, a] = _channel(row, layout.pos_cols[j, a], layout.offsets[j, a])
+            for j in range(n_joints):
+                w, x, y, z = _local_rotation(layout, j, cos_half, sin_half)
+                local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3] = w, x, y, z
+            _refresh_frame(world_pos, world_rot, layout, translations, moving, local_rot, n, every)
+            for j in range(n_joints):
+                for a in range(3):
+                    src_pos[n, j, a] = world_pos[n, j, a]
+                for a in range(4):
+                    src_rot[n, j, a] = world_rot[n, j, a]
 
 
 @kernel(parallel=True)

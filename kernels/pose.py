@@ -15,7 +15,9 @@ import math
 
 import numpy as np
 
+from .fk import _refresh_frame
 from .jit import kernel, prange
+from .measures import _angle
 from .rotations import matrix_to_euler_one, quat_mul, quat_rotate, quat_to_matrix_one, swing
 
 _TINY = 1e-12
@@ -191,3 +193,66 @@ def largest_length_change(first, second, frames, bones, parents):
                            + (second[f, j, 2] - second[f, p, 2]) ** 2)
             worst = max(worst, abs(d0 - d1))
     return worst
+
+
+@kernel(parallel=True)
+def largest_turns(turn, local_rot, joints):
+    """turn: (F - 1,) out: the largest turn, among ``joints`` (K,), of a joint's rotation in its
+    parent's frame from each frame to the next, from the local rotations ``local_rot`` (F, J, 4)
+    (``measures.largest_local_turns``' measure, once the channels are converted)."""
+    for n in prange(turn.shape[0]):
+        largest = 0.0
+        for k in range(joints.shape[0]):
+            j = joints[k]
+            largest = max(largest, _angle(local_rot[n + 1, j, 0] * local_rot[n, j, 0] + local_rot[n + 1, j, 1] * local_rot[n, j, 1]
+                                          + local_rot[n + 1, j, 2] * local_rot[n, j, 2]
+                                          + local_rot[n + 1, j, 3] * local_rot[n, j, 3]))
+        turn[n] = largest
+
+
+@kernel(parallel=True)
+def set_local(world_pos, world_rot, local_rot, changed, turned, layout, translations, moving, frames, joints, local, same,
+              subtree):
+    """Give ``joints`` (K,) the local rotations ``local`` (N, K, 4) at ``frames`` (N,), then refresh.
+
+    local_rot: (F, J, 4) in and out; changed, turned: (F, J) bool, set at each cell written
+    (``changed`` where 1 - |q . q'| > ``same``, the old rotation q and the new q'). Then FK of
+    ``subtree`` (S,) (``forward_kinematics_local``'s arguments) at those frames; none if S is 0.
+    """
+    for i in prange(frames.shape[0]):
+        n = frames[i]
+        for k in range(joints.shape[0]):
+            j = joints[k]
+            dot = (local_rot[n, j, 0] * local[i, k, 0] + local_rot[n, j, 1] * local[i, k, 1] + local_rot[n, j, 2] * local[i, k, 2]
+                   + local_rot[n, j, 3] * local[i, k, 3])
+            if 1.0 - abs(dot) > same:
+                changed[n, j] = True
+            turned[n, j] = True
+            for a in range(4):
+                local_rot[n, j, a] = local[i, k, a]
+        _refresh_frame(world_pos, world_rot, layout, translations, moving, local_rot, n, subtree)
+
+
+@kernel(parallel=True)
+def translate(world_pos, world_rot, translations, changed, layout, moving, local_rot, frames, mover, delta, subtree):
+    """Add ``delta`` (N, 3) to column ``mover`` of ``translations`` (F, M, 3) at ``frames`` (N,),
+    marking ``changed`` (F, M) bool where it is not zero, then FK of ``subtree`` (S,) there
+    (``forward_kinematics_local``'s arguments)."""
+    for i in prange(frames.shape[0]):
+        n = frames[i]
+        moved = False
+        for a in range(3):
+            translations[n, mover, a] += delta[i, a]
+            moved = moved or delta[i, a] != 0.0
+        if moved:
+            changed[n, mover] = True
+        _refresh_frame(world_pos, world_rot, layout, translations, moving, local_rot, n, subtree)
+
+
+@kernel
+def take(out, a, frames, columns):
+    """out: (N, K, D) the cells of ``a`` (F, J, D) at ``frames`` (N,) and ``columns`` (K,)."""
+    for i in range(frames.shape[0]):
+        for k in range(columns.shape[0]):
+            for d in range(a.shape[2]):
+                out[i, k, d] = a[frames[i], columns[k], d]

@@ -112,7 +112,8 @@ class Anatomy:
                 lateral = hips if role.endswith("ankle") else shoulders
                 self.ends[role] = end
                 self.axes[role] = self._axes(r[:, carrier], lateral, forward=p[:, end] - p[:, body.joint(role)])
-        self._checks = self._limit_checks()
+        self._roles, self._checks = self._limit_checks()
+        self._picked = {}  # roles asked -> (roles, the checks' arrays): each set's arrays taken once
 
     @staticmethod
     def _axes(rotations, lateral, up=None, forward=None):
@@ -152,43 +153,54 @@ class Anatomy:
     def broken(self, positions, rotations, roles=None, columns=None):
         """``{joint role: (N,) bool}`` frames where a joint is outside its limits, for the hips,
         knees, ankles, shoulders, elbows, wrists and clavicles (or only ``roles``) of a pose: positions (N, K, 3),
-        rotations (N, K, 4), joint j in column ``columns[j]`` (default j)."""
-        positions, rotations = np.ascontiguousarray(positions), np.ascontiguousarray(rotations)
-        out = {}
-        for role, hinge, joints, args in self._checks:
-            if roles is None or role in roles:
-                a, b, c = joints if columns is None else (int(columns[j]) for j in joints)
-                out[role] = np.empty(len(positions), bool)
-                if hinge:
-                    kernels.hinge_outside(out[role], positions, a, b, c, *args)
-                else:
-                    kernels.cone_outside(out[role], positions, rotations, a, b, c, *args)
-        return out
+        rotations (N, K, 4), joint j in column ``columns[j]`` (default j). In one kernel call."""
+        key = None if roles is None else tuple(roles)
+        if key not in self._picked:
+            keep = [i for i, role in enumerate(self._roles) if key is None or role in key]
+            self._picked[key] = [self._roles[i] for i in keep], [np.ascontiguousarray(a[keep]) for a in self._checks]
+        picked, (hinge, joints, axes, side, neutral, bounds) = self._picked[key]
+        joints = joints if columns is None else np.asarray(columns, np.int64)[joints]
+        out = np.empty((len(picked), len(positions)), bool)
+        kernels.limits_outside(out, np.ascontiguousarray(positions), np.ascontiguousarray(rotations), hinge, joints, axes, side,
+                               neutral, bounds)
+        return dict(zip(picked, out))
 
     def _limit_checks(self):
-        """``[(role, hinge, joints, arguments)]`` of every limit ``broken`` checks: a cone's (upper,
-        lower, the body frame's joint) and ``kernels.anatomy.cone_outside``'s further arguments, or
-        a hinge's (a, b, c) and ``hinge_outside``'s."""
+        """``(roles, (hinge, joints, axes, side, neutral, bounds))`` of every limit ``broken`` checks,
+        as ``kernels.anatomy.limits_outside`` takes them: a cone's joints (upper, lower, the body
+        frame's joint) and ``cone_outside``'s further arguments, or a hinge's (a, b, c) and its
+        bounds (lo, hi)."""
         body, limits = self.body, self.limits
         slack = np.radians(SLACK_DEG)
-        checks = []
-        for side, sign in (("left", 1.0), ("right", -1.0)):
-            j = {r: body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle", "shoulder", "elbow", "wrist")}
-            cones = {f"{side}_hip": ("hip", j["hip"], j["knee"], "pelvis"),
-                     f"{side}_shoulder": ("shoulder", j["shoulder"], j["elbow"], "chest")}
-            if f"{side}_clavicle" in body.joints:
-                cones[f"{side}_clavicle"] = ("clavicle", body.joint(f"{side}_clavicle"), j["shoulder"], "chest")
+        roles, hinge, joints, axes, side, neutral, bounds = [], [], [], [], [], [], []
+
+        def check(role, is_hinge, js, frame_axes, sign, kind, bound):
+            roles.append(role)
+            hinge.append(is_hinge)
+            joints.append(js)
+            axes.append(frame_axes)
+            side.append(sign)
+            neutral.append(kind)
+            bounds.append(bound)
+
+        for side_name, sign in (("left", 1.0), ("right", -1.0)):
+            j = {r: body.joint(f"{side_name}_{r}") for r in ("hip", "knee", "ankle", "shoulder", "elbow", "wrist")}
+            cones = {f"{side_name}_hip": ("hip", j["hip"], j["knee"], "pelvis"),
+                     f"{side_name}_shoulder": ("shoulder", j["shoulder"], j["elbow"], "chest")}
+            if f"{side_name}_clavicle" in body.joints:
+                cones[f"{side_name}_clavicle"] = ("clavicle", body.joint(f"{side_name}_clavicle"), j["shoulder"], "chest")
             for part in ("ankle", "wrist"):
-                if f"{side}_{part}" in self.ends:
-                    cones[f"{side}_{part}"] = (part, j[part], self.ends[f"{side}_{part}"], f"{side}_{part}")
+                if f"{side_name}_{part}" in self.ends:
+                    cones[f"{side_name}_{part}"] = (part, j[part], self.ends[f"{side_name}_{part}"], f"{side_name}_{part}")
             for role, (kind, upper, lower, frame) in cones.items():
-                checks.append((role, False, (int(upper), int(lower), int(self._carrier(frame))),
-                               (self.axes[frame], sign, int(NEUTRAL[kind]), np.radians(limits[kind]) + slack)))
-            for role, (kind, a, b, c) in {f"{side}_knee": ("knee", j["hip"], j["knee"], j["ankle"]),
-                                          f"{side}_elbow": ("elbow", j["shoulder"], j["elbow"], j["wrist"])}.items():
+                check(role, False, (int(upper), int(lower), int(self._carrier(frame))), self.axes[frame], sign,
+                      int(NEUTRAL[kind]), np.radians(limits[kind]) + slack)
+            for role, (kind, a, b, c) in {f"{side_name}_knee": ("knee", j["hip"], j["knee"], j["ankle"]),
+                                          f"{side_name}_elbow": ("elbow", j["shoulder"], j["elbow"], j["wrist"])}.items():
                 lo, hi = np.radians(limits[kind])
-                checks.append((role, True, (int(a), int(b), int(c)), (float(lo - slack), float(hi + slack))))
-        return checks
+                check(role, True, (int(a), int(b), int(c)), np.eye(3), 0.0, 0, (float(lo - slack), float(hi + slack), 0.0, 0.0))
+        return roles, (np.array(hinge, bool), np.array(joints, np.int64), np.array(axes, np.float64), np.array(side, np.float64),
+                       np.array(neutral, np.int64), np.array(bounds, np.float64))
 
     def chain_limits(self, joints, positions, rotations, columns):
         """The anatomical limits of a chain, for ``mocap.chains.solve_chains``.

@@ -195,3 +195,38 @@ def test_direction_sum_brings_unit_directions_into_each_frames_axes(jitted):
     (kanatomy.direction_sum if jitted else kanatomy.direction_sum.py_func)(out, q, directions)
     unit = directions / np.linalg.norm(directions, axis=1, keepdims=True)
     np.testing.assert_allclose(out, Rotation.from_quat(q[:, [1, 2, 3, 0]]).inv().apply(unit).sum(0), atol=1e-12)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_every_limit_at_once_matches_each_check(jitted):
+    """``limits_outside`` gives, check by check, ``cone_outside``'s and ``hinge_outside``'s frames."""
+    rng = np.random.default_rng(9)
+    positions, q = rng.normal(size=(500, 4, 3)), _unit(rng.normal(size=(500, 4, 4)))
+    axes = np.stack([np.linalg.qr(rng.normal(size=(3, 3)))[0] for _ in range(4)])
+    hinge = np.array([False, True, False, False])
+    joints = np.array([[0, 1, 2], [1, 2, 3], [2, 3, 0], [3, 0, 1]])
+    side, neutral = np.array([1.0, 0.0, -1.0, 1.0]), np.array([0, 0, 1, 2])
+    bounds = np.radians([[120.0, 45.0, 30.0, 20.0], [10.0, 150.0, 0.0, 0.0], [60.0, 60.0, 30.0, 90.0], [40, 30, 50, 35]])
+    out = np.empty((4, 500), bool)
+    (kanatomy.limits_outside if jitted else kanatomy.limits_outside.py_func)(out, positions, q, hinge, joints, axes, side, neutral,
+                                                                              bounds)
+    for r in range(4):
+        want = np.empty(500, bool)
+        if hinge[r]:
+            kanatomy.hinge_outside(want, positions, *joints[r], *bounds[r, :2])
+        else:
+            kanatomy.cone_outside(want, positions, q, *joints[r], axes[r], side[r], neutral[r], bounds[r])
+        assert want.any() and (~want).any() and np.array_equal(out[r], want), r
+
+
+def test_broken_by_roles_and_columns_as_over_the_whole_pose(walk):
+    pose = walk.fk()
+    anatomy = Anatomy(humanoid(walk.skeleton), pose)
+    every = anatomy.broken(pose.positions, pose.rotations)
+    roles = ("left_knee", "right_hip", "left_ankle")
+    needed = np.array(sorted({int(j) for role in roles for j in anatomy._checks[1][anatomy._roles.index(role)]}))
+    columns = np.full(walk.skeleton.n_joints, -1)
+    columns[needed] = np.arange(needed.size)
+    some = anatomy.broken(pose.positions[:, needed], pose.rotations[:, needed], roles, columns)
+    assert list(some) == [r for r in every if r in roles]
+    assert all(np.array_equal(some[r], every[r]) for r in roles)

@@ -204,3 +204,62 @@ def test_set_rotations_marks_every_cell_it_writes_and_those_it_changes(walk):
     turned[frames[:, None], joints] = True
     assert np.array_equal(pose.turned, turned)
     assert np.flatnonzero(pose.rot_changed.ravel()).tolist() == [3 * walk.skeleton.n_joints + 5]
+
+
+def test_the_working_pose_is_the_clips_fk_from_one_pass(walk):
+    """One Euler conversion and one FK (``kernels.fk.working_pose``): the local rotations, the
+    translations and the world pose bit for bit as ``Motion.local_rotations`` and ``Motion.fk`` give them,
+    the source a copy of its own."""
+    from mocap.edit.pose import WorkingPose
+
+    pose, fk = WorkingPose(walk), walk.fk()
+    assert np.array_equal(pose.local_rot, walk.local_rotations)
+    assert np.array_equal(pose.positions, fk.positions) and np.array_equal(pose.rotations, fk.rotations)
+    assert np.array_equal(pose.source.positions, fk.positions) and pose.source.positions is not pose.positions
+    root = pose.movers[0]
+    assert np.array_equal(pose.translations[:, 0], walk.channels[:, walk.skeleton.pos_cols[root]])
+
+
+def test_set_rotations_and_translate_leave_the_world_pose_as_fk_gives_it(walk):
+    from mocap.edit.pose import WorkingPose
+
+    pose = WorkingPose(walk)
+    rng = np.random.default_rng(5)
+    frames, joints = np.array([10, 11, 40]), np.array([3, 7])
+    local = Rotation.random(6, random_state=6).as_quat(scalar_first=True).reshape(3, 2, 4)
+    pose.set_rotations(frames, joints, local)
+    delta = rng.normal(size=(3, 3))
+    pose.translate(pose.movers[0], frames, delta)
+    assert pose.pos_changed[frames, 0].all() and pose.pos_changed.sum() == 3
+    fresh = WorkingPose(walk)
+    fresh.local_rot[:], fresh.translations[:] = pose.local_rot, pose.translations
+    fresh.refresh(np.arange(walk.n_frames), [0])
+    assert np.array_equal(pose.positions, fresh.positions) and np.array_equal(pose.rotations, fresh.rotations)
+    moved = pose.positions[frames, 0] - pose.source.positions[frames, 0]
+    np.testing.assert_allclose(moved, delta, atol=1e-9)  # (the root's translation is in world axes)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_the_pose_kernels_match_numpy(jitted, walk):
+    from mocap.kernels.measures import largest_local_turns
+
+    pick = (lambda k: k) if jitted else (lambda k: k.py_func)
+    clip, sk = walk[:30], walk.skeleton
+    local = clip.local_rotations
+    joints = np.flatnonzero((sk.rot_cols >= 0).any(1))
+    turn, want = np.empty(29), np.empty(29)
+    pick(kpose.largest_turns)(turn, local, joints)
+    largest_local_turns(want, np.ascontiguousarray(clip.channels), sk.layout, joints)
+    np.testing.assert_allclose(turn, want, rtol=0, atol=1e-12)
+    a = np.arange(7 * 5 * 4, dtype=np.float64).reshape(7, 5, 4)
+    out = np.empty((3, 2, 4))
+    pick(kpose.take)(out, a, np.array([6, 0, 3]), np.array([4, 1]))
+    assert np.array_equal(out, a[[6, 0, 3]][:, [4, 1]])
+
+
+def test_reference_pose_from_the_converted_rotations_agrees(walk):
+    from mocap.edit.pose import reference_pose
+
+    for clip in (walk, walk[1:]):  # (a T-pose in frame 0, then none)
+        assert reference_pose(clip, clip.local_rotations) == reference_pose(clip)
+    assert reference_pose(walk) and not reference_pose(walk[1:])

@@ -10,7 +10,8 @@ frame: unchanged cells stay bit-identical and edited curves stay comparable with
 import numpy as np
 
 from mocap.arrays import median
-from mocap.kernels.fk import forward_kinematics_local
+from mocap.kernels import pose as kernels
+from mocap.kernels.fk import forward_kinematics_local, working_pose
 from mocap.kernels.pose import write_nearest_euler
 from mocap.kernels.measures import largest_local_turns
 from mocap.motion import WorldPose
@@ -21,19 +22,23 @@ JUMP_RATIO = 10.0  # ... and this many times the clip's median largest turn a fr
 SAME = 1e-12  # quaternions this close (1 - |q . q'|) are the source's rotation: the cell is not rewritten
 
 
-def reference_pose(motion):
+def reference_pose(motion, local=None):
     """Whether frame 0 is a reference pose rather than motion: integer-valued rotations (as the
     cgspeed conversions of CMU put a T-pose there), or a pose the clip leaves at once, as no
     motion does (a retargeted T-pose): some joint turns more than ``JUMP_DEG`` from frame 0 to 1,
-    ``JUMP_RATIO`` times the clip's median of the largest turn a frame."""
+    ``JUMP_RATIO`` times the clip's median of the largest turn a frame. local: the clip's local
+    rotations (F, J, 4) where already converted (``Motion.local_rotations``)."""
     sk = motion.skeleton
     cols = sk.rot_cols[sk.rot_cols >= 0]
     if motion.n_frames <= 2 or not cols.size:
         return False
     if np.all(motion.channels[0, cols] == np.round(motion.channels[0, cols])):
         return True
-    turn = np.empty(motion.n_frames - 1)
-    largest_local_turns(turn, np.ascontiguousarray(motion.channels), sk.layout, np.flatnonzero((sk.rot_cols >= 0).any(1)))
+    turn, joints = np.empty(motion.n_frames - 1), np.flatnonzero((sk.rot_cols >= 0).any(1))
+    if local is None:
+        largest_local_turns(turn, np.ascontiguousarray(motion.channels), sk.layout, joints)
+    else:
+        kernels.largest_turns(turn, local, joints)
     turn = np.degrees(turn)
     return bool(turn[0] > JUMP_DEG and turn[0] > JUMP_RATIO * median(turn[1:]))
 
@@ -48,10 +53,18 @@ def consecutive(frames):
 
 
 def gather(a, rows, columns):
-    """``a[rows][:, columns]`` of ``a`` (F, J, ...) (``rows`` a slice, as from ``consecutive``, or (N,)
-    indices; ``columns`` (K,)), without copying the rows' other columns (a few columns of every frame
-    copy faster than every column of the rows, or numpy's indexing of both axes at once)."""
-    return np.take(a[rows], columns, axis=1) if isinstance(rows, slice) else np.take(a, columns, axis=1)[rows]
+    """``a[rows][:, columns]`` of ``a`` (F, J, D) float64 (``rows`` a slice, as from ``consecutive``, or
+    (N,) indices; ``columns`` (K,)), copying only the cells wanted: consecutive rows by numpy's
+    ``take`` (a copy of a few columns of a block of rows runs at memory speed), others in one pass
+    (``kernels.pose.take``: numpy's indexing of both axes, or of one then the other, cost two
+    copies or 2-D fancy indexing)."""
+    rows = rows if isinstance(rows, slice) else consecutive(rows)
+    if isinstance(rows, slice):
+        return np.take(a[rows], columns, axis=1)
+    columns = np.asarray(columns, np.int64)
+    out = np.empty((rows.size, columns.size, a.shape[2]))
+    kernels.take(out, a, rows.astype(np.int64, copy=False), columns)
+    return out
 
 
 class WorkingPose:
@@ -64,24 +77,24 @@ class WorkingPose:
 
     def __init__(self, motion):
         sk = motion.skeleton
+        n = motion.n_frames
         self.motion = motion
         self.skeleton = sk
-        self.local_rot = motion.local_rotations
         self.movers = np.flatnonzero((sk.pos_cols >= 0).any(1))
         self.moving = np.full(sk.n_joints, -1, np.int64)
         self.moving[self.movers] = np.arange(self.movers.size)
-        self.translations = np.broadcast_to(sk.offsets[self.movers], (motion.n_frames, self.movers.size, 3)).copy()
-        j, axis = np.nonzero(sk.pos_cols[self.movers] >= 0)
-        self.translations[:, j, axis] = motion.channels[:, sk.pos_cols[self.movers][j, axis]]
+        self.local_rot, self.translations = np.empty((n, sk.n_joints, 4)), np.empty((n, self.movers.size, 3))
+        self.positions, self.rotations = np.empty((n, sk.n_joints, 3)), np.empty((n, sk.n_joints, 4))
+        source = np.empty_like(self.positions), np.empty_like(self.rotations)
+        working_pose(self.positions, self.rotations, self.local_rot, self.translations, *source,
+                     np.ascontiguousarray(motion.channels), sk.layout, self.movers, self.moving)
         self.rot_changed = np.zeros(self.local_rot.shape[:2], bool)
         self.turned = np.zeros(self.local_rot.shape[:2], bool)  # (every cell given a rotation, changed or not)
         self.pos_changed = np.zeros(self.translations.shape[:2], bool)
         self.parents = sk.parents.astype(np.int32)
         self._subtrees = {}
-        n, every = motion.n_frames, np.arange(sk.n_joints)
-        self.positions, self.rotations = np.empty((n, sk.n_joints, 3)), np.empty((n, sk.n_joints, 4))
-        self.refresh(np.arange(n), every)
-        self.source = WorldPose(self.positions.copy(), self.rotations.copy(), every, np.arange(n), tuple(sk.names))
+        self._none = np.zeros(0, np.int64)
+        self.source = WorldPose(*source, np.arange(sk.n_joints), np.arange(n), tuple(sk.names))
 
     @property
     def n_frames(self):
@@ -110,14 +123,9 @@ class WorkingPose:
         frames, joints = np.asarray(frames, np.int64), np.asarray(joints, np.int64)
         if not frames.size or not joints.size:
             return
-        rows = consecutive(frames)
-        moved = 1.0 - np.abs(np.einsum("nki,nki->nk", gather(self.local_rot, rows, joints), local)) > SAME
-        for k, j in enumerate(joints.tolist()):  # (a column at a time: faster than indexing both axes at once)
-            self.local_rot[rows, j] = local[:, k]
-            self.rot_changed[rows, j] |= moved[:, k]
-            self.turned[rows, j] = True
-        if refresh:
-            self.refresh(frames, joints)
+        kernels.set_local(self.positions, self.rotations, self.local_rot, self.rot_changed, self.turned, self.skeleton.layout,
+                          self.translations, self.moving, frames, joints, np.ascontiguousarray(local, np.float64), SAME,
+                          self.subtree(joints) if refresh else self._none)
 
     def translate(self, joint, frames, delta):
         """Move ``joint`` (one with position channels) by ``delta`` (N, 3) world units at
@@ -126,10 +134,9 @@ class WorkingPose:
         p = self.parents[joint]
         if p >= 0:
             delta = quat_rotate(quat_conj(self.rotations[frames, p]), delta)
-        m = self.moving[joint]
-        self.translations[frames, m] += delta
-        self.pos_changed[frames, m] |= np.any(delta != 0.0, axis=1)
-        self.refresh(frames, [joint])
+        kernels.translate(self.positions, self.rotations, self.translations, self.pos_changed, self.skeleton.layout, self.moving,
+                          self.local_rot, frames, int(self.moving[joint]), np.ascontiguousarray(delta, np.float64),
+                          self.subtree([joint]))
 
     def refresh(self, frames, joints):
         """Recompute the world pose of ``joints`` and their subtrees at ``frames``."""

@@ -57,7 +57,7 @@ class SourceSpeeds:
     def __init__(self, motion, local):
         self.local = local.copy()
         self.frame_time = motion.frame_time
-        self.skip = 1 if reference_pose(motion) else 0
+        self.skip = 1 if reference_pose(motion, self.local) else 0
         n, k = local.shape[:2]
         self._speed, self._accel = np.empty((max(n - 1, 0), k)), np.empty((max(n - 2, 0), k))
         self._peak, self._known = np.zeros(k), np.zeros(k, bool)
