@@ -31,7 +31,7 @@ from enum import IntEnum
 import numpy as np
 
 from mocap.kernels import anatomy as kernels
-from mocap.arrays import unit
+from mocap.arrays import unit, unit_vector
 from mocap.chains import Limit, neutral_frames
 from mocap.rotations import cross, quat_to_matrix, swing_between
 
@@ -83,6 +83,9 @@ def check_limits(table, where="limits"):
     return out
 
 
+EYE = np.eye(3)  # (a hinge's axes: unused)
+
+
 class Anatomy:
     """The limits of one skeleton's humanoid and its body frames (from ``pose``, a
     ``WorldPose`` of all joints over some captured frames)."""
@@ -123,15 +126,15 @@ class Anatomy:
         def mean(v):
             out = np.empty(3)
             kernels.direction_sum(out, rotations, v)
-            return unit(out)
+            return unit_vector(out)
 
         side = mean(lateral)
         if forward is None:
             upward = mean(up)
-            other = unit(upward - upward.dot(side) * side)
+            other = unit_vector(upward - upward.dot(side) * side)
             return np.stack([side, other, cross(side, other)], axis=-1)
         ahead = mean(forward)
-        side = unit(side - side.dot(ahead) * ahead)
+        side = unit_vector(side - side.dot(ahead) * ahead)
         return np.stack([side, cross(ahead, side), ahead], axis=-1)
 
     def _carrier(self, role):
@@ -170,8 +173,8 @@ class Anatomy:
         as ``kernels.anatomy.limits_outside`` takes them: a cone's joints (upper, lower, the body
         frame's joint) and ``cone_outside``'s further arguments, or a hinge's (a, b, c) and its
         bounds (lo, hi)."""
-        body, limits = self.body, self.limits
-        slack = np.radians(SLACK_DEG)
+        body, slack = self.body, np.radians(SLACK_DEG)
+        limits = {kind: np.radians(v) for kind, v in self.limits.items()}
         roles, hinge, joints, axes, side, neutral, bounds = [], [], [], [], [], [], []
 
         def check(role, is_hinge, js, frame_axes, sign, kind, bound):
@@ -194,11 +197,11 @@ class Anatomy:
                     cones[f"{side_name}_{part}"] = (part, j[part], self.ends[f"{side_name}_{part}"], f"{side_name}_{part}")
             for role, (kind, upper, lower, frame) in cones.items():
                 check(role, False, (int(upper), int(lower), int(self._carrier(frame))), self.axes[frame], sign,
-                      int(NEUTRAL[kind]), np.radians(limits[kind]) + slack)
+                      int(NEUTRAL[kind]), limits[kind] + slack)
             for role, (kind, a, b, c) in {f"{side_name}_knee": ("knee", j["hip"], j["knee"], j["ankle"]),
                                           f"{side_name}_elbow": ("elbow", j["shoulder"], j["elbow"], j["wrist"])}.items():
-                lo, hi = np.radians(limits[kind])
-                check(role, True, (int(a), int(b), int(c)), np.eye(3), 0.0, 0, (float(lo - slack), float(hi + slack), 0.0, 0.0))
+                lo, hi = limits[kind]
+                check(role, True, (int(a), int(b), int(c)), EYE, 0.0, 0, (float(lo - slack), float(hi + slack), 0.0, 0.0))
         return roles, (np.array(hinge, bool), np.array(joints, np.int64), np.array(axes, np.float64), np.array(side, np.float64),
                        np.array(neutral, np.int64), np.array(bounds, np.float64))
 

@@ -5,6 +5,8 @@ general routines (``np.percentile``, ``np.linalg.norm(v, axis=1)``) spend most o
 before touching the data (CHANGELOG, issue 16). These give the same numbers.
 """
 
+import math
+
 import numpy as np
 
 
@@ -49,3 +51,11 @@ def norms(v):
 def unit(v):
     """Vectors (..., 3) scaled to length 1 (zero ones stay zero)."""
     return v / np.maximum(norms(v), 1e-300)[..., None]
+
+
+def unit_vector(v):
+    """``unit`` of one vector (3,), the same numbers without numpy's cost per call (its length
+    summed as numpy's einsum sums three squares: (x^2 + z^2) + y^2)."""
+    x, y, z = v.tolist()
+    size = math.sqrt((x * x + z * z) + y * y)
+    return v / max(size, 1e-300) if math.isfinite(size) else unit(v)

@@ -23,6 +23,7 @@ SNAP_ALLOWANCE = 1.25  # times a minimum-jerk move's peak: what a timed move may
 TRAVEL_S = 1.0 / 30.0  # seconds: the steps the pelvis's travel is measured over (a viewer's frame; finer is capture noise)
 TRAVEL_RATIO = 1.5  # times the source's robust peak travel speed (acceleration), or its peak: faster is unmet ...
 TRAVEL_MIN = (0.5, 3.0)  # ... and at least this (legs/s, legs/s^2: a standing body's brisk shift of its weight)
+BIGGEST = np.finfo(np.float64).max  # what np.nan_to_num makes of an infinity
 TRAVEL_MARGIN = 0.95  # of the bounds: where a carry aims the pelvis's peak travel (the written file rounds)
 
 
@@ -124,14 +125,20 @@ def travel(path, frame_time):
     """``(speed, acceleration)`` (F,) units/s and units/s^2 of a point's ``path`` (F, 3) over steps
     of ``TRAVEL_S`` (k frames, at least 1): the step from f - k to f at f, the second difference
     over f - k, f, f + k at f; NaN where a step leaves the clip."""
+    speed, accel = np.full(len(path), np.nan), np.full(len(path), np.nan)
+    k, inside = _steps(path, frame_time)
+    speed[k:], accel[k:len(path) - k] = inside
+    return speed, accel
+
+
+def _steps(path, frame_time):
+    """``(k, (speed (F - k,), acceleration (F - 2k,)))``: ``travel``'s steps and its values where they
+    stay in the clip (from frame k on)."""
     k = max(1, int(round(TRAVEL_S / frame_time)))
     h = k * frame_time
-    speed, accel = np.full(len(path), np.nan), np.full(len(path), np.nan)
-    if len(path) > k:
-        speed[k:] = np.sqrt(((path[k:] - path[:-k]) ** 2).sum(-1)) / h
-    if len(path) > 2 * k:
-        accel[k:-k] = np.sqrt(((path[2 * k:] - 2.0 * path[k:-k] + path[:-2 * k]) ** 2).sum(-1)) / h**2
-    return speed, accel
+    speed = np.sqrt(((path[k:] - path[:-k]) ** 2).sum(-1)) / h if len(path) > k else np.zeros(0)
+    accel = np.sqrt(((path[2 * k:] - 2.0 * path[k:-k] + path[:-2 * k]) ** 2).sum(-1)) / h**2 if len(path) > 2 * k else np.zeros(0)
+    return k, (speed, accel)
 
 
 class Travel:
@@ -144,7 +151,8 @@ class Travel:
     def __init__(self, path, frame_time, leg, skip):
         self.frame_time = frame_time
         self.skip = skip + max(1, int(round(TRAVEL_S / frame_time)))
-        tracks = [t[self.skip:] for t in travel(path, frame_time)]
+        k, inside = _steps(path, frame_time)
+        tracks = [t[self.skip - k:] for t in inside]  # (the frames from skip on)
         tracks = [t[np.isfinite(t)] for t in tracks]
         self.robust = tuple(float(np.percentile(t, 99.5)) if t.size else 0.0 for t in tracks)
         self.peak = tuple(float(t.max()) if t.size else 0.0 for t in tracks)
@@ -154,17 +162,18 @@ class Travel:
         """``(speed, acceleration)`` the pelvis may reach over frames ``start`` to ``start`` + N where
         the source's path there is ``source`` (N, 3): ``TRAVEL_MARGIN`` of the bounds, or as fast as
         ``source`` travels there (steps out of a reference pose left out)."""
-        return tuple(max(TRAVEL_MARGIN * b, o.max(initial=0.0)) for o, b in zip(self._tracks(source, start), self.bounds))
+        return tuple(max(TRAVEL_MARGIN * b, o) for o, b in zip(self._peaks(source, start), self.bounds))
 
     def within(self, path, room, start=0):
         """Whether ``path`` (N, 3), the pelvis's over frames ``start`` to ``start`` + N, travels
         within ``room`` (``room`` of the source's path there)."""
-        return all(e.max(initial=0.0) <= r for e, r in zip(self._tracks(path, start), room))
+        return all(e <= r for e, r in zip(self._peaks(path, start), room))
 
-    def _tracks(self, path, start):
-        """(speed, acceleration) of ``path`` (N, 3) over frames ``start`` on, NaN (a step out of the
-        clip) as 0, steps out of a reference pose left out."""
-        return [np.nan_to_num(t[max(self.skip - start, 0):]) for t in travel(path, self.frame_time)]
+    def _peaks(self, path, start):
+        """The peak speed and acceleration of ``path`` (N, 3) over frames ``start`` on, NaN (a step
+        out of the clip) as 0, steps out of a reference pose left out."""
+        k, inside = _steps(path, self.frame_time)  # (values from frame k on)
+        return [min(np.fmax.reduce(t[max(self.skip - start - k, 0):], initial=0.0), BIGGEST) for t in inside]  # (np.nan_to_num's)
 
     def over(self, path):
         """``(speed, acceleration, frames)`` of the edited ``path`` (F, 3): its peaks, and the frames
