@@ -80,13 +80,14 @@ def limits_outside(out, positions, rotations, hinge, joints, axes, side, neutral
     or a cone (``cone_outside`` of ``joints[r]`` (upper, lower, frame joint), ``axes[r]`` (3, 3),
     ``side[r]``, ``neutral[r]``, ``bounds[r]`` (4,)). joints: (R, 3) columns of ``positions``
     (N, K, 3) and ``rotations`` (N, K, 4)."""
-    for n in prange(out.shape[1]):
-        for r in range(out.shape[0]):
-            a, b, c = joints[r, 0], joints[r, 1], joints[r, 2]
-            if hinge[r]:
-                out[r, n] = _hinge_out(positions, n, a, b, c, bounds[r, 0], bounds[r, 1])
-            else:
-                out[r, n] = _cone_out(positions, rotations, n, a, b, c, axes[r], side[r], neutral[r], bounds[r])
+    for r in range(out.shape[0]):  # (a check at a time over the frames, as the kernels of one check run)
+        a, b, c, frame_axes, bound = joints[r, 0], joints[r, 1], joints[r, 2], axes[r], bounds[r]
+        if hinge[r]:
+            for n in prange(out.shape[1]):
+                out[r, n] = _hinge_out(positions, n, a, b, c, bound[0], bound[1])
+        else:
+            for n in prange(out.shape[1]):
+                out[r, n] = _cone_out(positions, rotations, n, a, b, c, frame_axes, side[r], neutral[r], bound)
 
 
 @exact_kernel

@@ -256,6 +256,9 @@ def humanoid(skeleton, mapping=None):
     are, then (where nothing fits) with the skeleton's ``name_prefix``.
     ``ValueError`` saying what could not be mapped and how to write a mapping file.
     """
+    key = (skeleton.names, skeleton.parents.tobytes())
+    if mapping is None and key in _DETECTED:  # (detection reads only the names and the tree)
+        return _fit(skeleton, shipped_mappings()[_DETECTED[key][0]], _DETECTED[key][1])[0]
     prefixes = dict.fromkeys(["", name_prefix(skeleton)])
     if mapping is not None:
         if isinstance(mapping, (str, Path)):
@@ -266,9 +269,6 @@ def humanoid(skeleton, mapping=None):
             if body is not None:
                 return body
         raise ValueError(f"mapping {mapping.name!r} does not fit this skeleton: it {why}")
-    key = (skeleton.names, skeleton.parents.tobytes())
-    if key in _DETECTED:  # (detection reads only the names and the tree)
-        return _fit(skeleton, shipped_mappings()[_DETECTED[key][0]], _DETECTED[key][1])[0]
     reasons = {}
     for prefix in prefixes:
         fits = []

@@ -65,7 +65,7 @@ def detect_up(body, positions):
 
 def head_rise(body, positions):
     """(F, 3) the head's position from the ankles' midpoint at each frame (positions (F, J, 3))."""
-    return positions[:, body.joint("head")] - positions[:, [body.joint("left_ankle"), body.joint("right_ankle")]].mean(1)
+    return positions[:, body.joint("head")] - (positions[:, body.joint("left_ankle")] + positions[:, body.joint("right_ankle")]) / 2
 
 
 def up_of(rise):

@@ -346,7 +346,8 @@ def _move_pelvis(s, shares):
             s.floor = {"captured": floor, "new": new, "slope": list(task.slope)}
             s.grounds.update(grounds)
     s.lift = lift
-    _translate(s, lift[:, None] * up.vector)
+    if lift.any():
+        _translate(s, lift[:, None] * up.vector)
     if s.carries is None:  # (the first of CARRY_TRIES)
         s.reaches = [plan_reach(t, body, pose.positions, s.obstacles, ft, s.leg, up) for t in s.tasks if isinstance(t, Reach)]
         s.carries = carry_profiles(s.reaches, body, pose.positions, up, s.leg, ft, s.travel)

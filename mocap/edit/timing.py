@@ -74,16 +74,19 @@ def _reach_way(task, body, p, skip):
     units a frame, over the world positions ``p`` (F, J, 3)."""
     j = body.effector(task.effector)
     base, _ = body.limb(task.effector)
-    frames = np.arange(task.start, task.stop)
+    a, b = task.start, task.stop
     length = float(norms(np.diff(p[0, body.path(base, j)], axis=0)).sum())
-    goal, at = window_target(task, f"Reach {task.effector}"), p[frames, base]
+    goal, at, start = window_target(task, f"Reach {task.effector}"), p[a:b, base], p[a:b, j]
     off = goal - at
     goal = at + off * np.minimum(1.0, length / np.maximum(norms(off), 1e-300))[:, None]  # (within the limb's reach)
     via = np.asarray(task.via, np.float64).reshape(-1, 3)
-    points = np.concatenate([p[frames, j][:, None], np.broadcast_to(via, (frames.size, *via.shape)), goal[:, None]], axis=1)
-    way = norms(np.diff(points, axis=1)).sum(1)
+    if len(via):
+        points = np.concatenate([start[:, None], np.broadcast_to(via, (b - a, *via.shape)), goal[:, None]], axis=1)
+        way = norms(np.diff(points, axis=1)).sum(1)
+    else:  # (straight there: the same numbers)
+        way = norms(goal - start)
     speed = norms(np.diff(p[:, j] - p[:, base], axis=0))
-    return _thirds(way, frames.size), _peak(speed, skip)
+    return _thirds(way, b - a), _peak(speed, skip)
 
 
 def _look_way(task, body, source, up):
