@@ -260,6 +260,10 @@ def test_the_pose_kernels_match_numpy(jitted, walk):
 def test_reference_pose_from_the_converted_rotations_agrees(walk):
     from mocap.edit.pose import reference_pose
 
-    for clip in (walk, walk[1:]):  # (a T-pose in frame 0, then none)
+    channels = walk.channels[1:].copy()
+    cols = walk.skeleton.rot_cols[walk.skeleton.rot_cols >= 0]
+    channels[0, cols] = walk.channels[0, cols] + 0.5  # (a T-pose off the integers: the clip leaves it at once)
+    retargeted = walk[1:].with_channels(channels)
+    for clip in (walk, walk[1:], retargeted):  # (a T-pose in frame 0, none, one left at once)
         assert reference_pose(clip, clip.local_rotations) == reference_pose(clip)
-    assert reference_pose(walk) and not reference_pose(walk[1:])
+    assert reference_pose(walk) and not reference_pose(walk[1:]) and reference_pose(retargeted)

@@ -34,12 +34,19 @@ def reference_pose(motion, local=None):
         return False
     if np.all(motion.channels[0, cols] == np.round(motion.channels[0, cols])):
         return True
-    turn, joints = np.empty(motion.n_frames - 1), np.flatnonzero((sk.rot_cols >= 0).any(1))
-    if local is None:
-        largest_local_turns(turn, np.ascontiguousarray(motion.channels), sk.layout, joints)
-    else:
-        kernels.largest_turns(turn, local, joints)
-    turn = np.degrees(turn)
+    joints = np.flatnonzero((sk.rot_cols >= 0).any(1))
+
+    def turns(rows):  # (rows - 1,) degrees: the largest turn a frame over the first ``rows`` frames
+        turn = np.empty(rows - 1)
+        if local is None:
+            largest_local_turns(turn, np.ascontiguousarray(motion.channels[:rows]), sk.layout, joints)
+        else:
+            kernels.largest_turns(turn, local[:rows], joints)
+        return np.degrees(turn)
+
+    if not turns(2)[0] > JUMP_DEG:  # (the first step alone: the rest only where it jumps)
+        return False
+    turn = turns(motion.n_frames)
     return bool(turn[0] > JUMP_DEG and turn[0] > JUMP_RATIO * median(turn[1:]))
 
 
