@@ -1,8 +1,13 @@
 """Measures over a clip's frames: the largest turn a frame among joints; between two clips (a
 retarget's source and result), per pair of joints the largest gap of their turns, bone directions
-or positions.
+or positions; and the edit report's measures of a written motion (``mocap.edit.report``): which
+cells changed, limbs' bends and sharp dips, joints' peak and mean speeds, a foot's skate, the
+pelvis's travel.
 
-Angles in radians, the short way round; quaternions ``(w, x, y, z)``.
+Angles in radians, the short way round (the report's bends in degrees); quaternions ``(w, x, y, z)``.
+The report's kernels are IEEE-exact (``exact_kernel``) and add in numpy's order where the numbers
+were numpy's (``pairwise_sum``; einsum over three components adds x, z, then y), so the report
+reads the same numbers bit for bit.
 """
 
 import math
@@ -10,8 +15,11 @@ import math
 import numpy as np
 
 from .fk import BLOCK, _half_angles, _local_rotation
-from .jit import kernel, prange
+from .jit import exact_kernel, kernel, prange
 from .rotations import quat_mul
+
+DEGREES = 180.0 / math.pi  # np.degrees' factor
+_BIG = 1.7976931348623157e308  # what np.nan_to_num makes of an infinity
 
 
 @kernel(inline=True)
@@ -95,3 +103,235 @@ def position_gaps(a, b, a_joints, b_joints, a_origin, b_origin, a_scale, b_scale
             total += d
             largest = max(largest, d)
     return total / max(a.shape[0] * a_joints.shape[0], 1), largest
+
+
+@exact_kernel
+def pairwise_sum(a, start, n):
+    """The sum of ``a[start:start + n]`` (1-D) as ``np.sum`` adds a contiguous run: halves (at a
+    multiple of 8) above 128, the left's sum plus the right's (``_run_sum`` below); without
+    recursion (numba's cache does not keep recursive kernels' callers)."""
+    if n <= 128:
+        return _run_sum(a, start, n)
+    starts, counts, joins = np.empty(128, np.int64), np.empty(128, np.int64), np.empty(128, np.bool_)
+    sums = np.empty(64)
+    starts[0], counts[0], joins[0] = start, n, False
+    top, done = 1, 0
+    while top:
+        top -= 1
+        first, count = starts[top], counts[top]
+        if joins[top]:  # both halves summed: the left's plus the right's
+            sums[done - 2] = sums[done - 2] + sums[done - 1]
+            done -= 1
+        elif count <= 128:
+            sums[done] = _run_sum(a, first, count)
+            done += 1
+        else:  # join after the right half, which comes after the left
+            half = count // 2
+            half -= half % 8
+            starts[top], counts[top], joins[top] = first, count, True
+            starts[top + 1], counts[top + 1], joins[top + 1] = first + half, count - half, False
+            starts[top + 2], counts[top + 2], joins[top + 2] = first, half, False
+            top += 3
+    return sums[0]
+
+
+@exact_kernel
+def _run_sum(a, start, n):
+    """``np.sum``'s sum of a run of at most 128: sequential under 8, else in eight lanes."""
+    if n < 8:
+        total = 0.0
+        for i in range(start, start + n):
+            total += a[i]
+        return total
+    r0, r1, r2, r3, r4, r5, r6, r7 = a[start], a[start + 1], a[start + 2], a[start + 3], a[start + 4], a[start + 5], \
+        a[start + 6], a[start + 7]
+    i = 8
+    while i < n - n % 8:
+        j = start + i
+        r0, r1, r2, r3 = r0 + a[j], r1 + a[j + 1], r2 + a[j + 2], r3 + a[j + 3]
+        r4, r5, r6, r7 = r4 + a[j + 4], r5 + a[j + 5], r6 + a[j + 6], r7 + a[j + 7]
+        i += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for j in range(start + i, start + n):
+        total += a[j]
+    return total
+
+
+@exact_kernel(inline=True)
+def _nan_max(m, v):
+    """``max(m, v)`` as numpy's maximum: NaN once either is."""
+    return v if m == m and not v <= m else m
+
+
+@exact_kernel(inline=True)
+def _nan_min(m, v):
+    return v if m == m and not v >= m else m
+
+
+@exact_kernel
+def changed_cells(rows, columns, a, b):
+    """rows (F,), columns (C,) bool out: the frames and the columns where rows ``a`` and ``b``
+    (F, C) differ."""
+    rows[:] = False
+    columns[:] = False
+    for f in range(a.shape[0]):
+        for c in range(a.shape[1]):
+            if a[f, c] != b[f, c]:
+                rows[f] = True
+                columns[c] = True
+
+
+@exact_kernel
+def bend_angles(out, positions, frames, limbs, sines, scales):
+    """out (N, L) degrees: each of L limbs' (L, 3: upper, middle, end joints) bend at ``frames``
+    (N,) of ``positions`` (F, J, 3), from its signed ``sines`` (N, L) (``mocap.kernels.limb.bend_sines``
+    over ``scales`` (L,), the product of its bones' lengths) and the cosine (the bones' dot
+    product over the scale): 0 straight, > 0 the way its hinge bends. The numbers of
+    ``mocap.edit.limb.signed_bends`` (numpy's order: its einsum adds x, z, then y)."""
+    for i in range(frames.shape[0]):
+        p = positions[frames[i]]
+        for k in range(limbs.shape[0]):
+            a, b, c = limbs[k, 0], limbs[k, 1], limbs[k, 2]
+            dot = ((p[b, 0] - p[a, 0]) * (p[c, 0] - p[b, 0]) + (p[b, 2] - p[a, 2]) * (p[c, 2] - p[b, 2])) \
+                + (p[b, 1] - p[a, 1]) * (p[c, 1] - p[b, 1])
+            out[i, k] = math.atan2(sines[i, k], dot / scales[k]) * DEGREES
+
+
+@exact_kernel
+def sharp_dips(out, bends, width, depth):
+    """out (N, L) bool: where each column of ``bends`` (N, L) dips sharply: lower than the
+    ``width`` values before it, no higher than the ``width`` after, and ``depth`` under the
+    highest on each side (``mocap.edit.feet.sharp_dips``; none within ``width`` of either end)."""
+    out[:] = False
+    for k in range(bends.shape[1]):
+        for i in range(width, bends.shape[0] - width):
+            mid = bends[i, k]
+            low_before, high_before, low_after, high_after = np.inf, -np.inf, np.inf, -np.inf
+            for d in range(1, width + 1):
+                low_before, high_before = _nan_min(low_before, bends[i - d, k]), _nan_max(high_before, bends[i - d, k])
+                low_after, high_after = _nan_min(low_after, bends[i + d, k]), _nan_max(high_after, bends[i + d, k])
+            out[i, k] = mid < low_before and mid <= low_after and _nan_min(high_before, high_after) - mid >= depth
+
+
+@exact_kernel
+def _column_mean(a, rows, k, n, buffer):
+    """The mean of column ``k`` of ``a`` (N, K) over its ``rows`` (N,) bool (``n`` of them) as
+    ``a[rows].mean(0)`` gives it: frame by frame, or for one column pairwise (``buffer`` (N,))."""
+    if a.shape[1] == 1:
+        m = 0
+        for f in range(a.shape[0]):
+            if rows[f]:
+                buffer[m] = a[f, k]
+                m += 1
+        return pairwise_sum(buffer, 0, n) / n
+    total = 0.0
+    for f in range(a.shape[0]):
+        if rows[f]:
+            total += a[f, k]
+    return total / n
+
+
+@exact_kernel
+def continuity(out, fast, speed, accel, source_accel, snap, touched, skip):
+    """The written motion's joint speeds over the frames an edit touched: out (4, K) the peak
+    speed over the steps into or out of a ``touched`` (F,) frame, the peak acceleration and the
+    mean ``accel`` and ``source_accel`` over the pairs of steps around one (0 where none), none
+    out of the first ``skip`` frames (a reference pose); fast (F - 1, K) bool out: those steps
+    faster than ``snap`` (F - 1, K). speed (F - 1, K), accel and source_accel (F - 2, K): per joint
+    (``mocap.kernels.pose.angular_rates``). Means as numpy's ``mean(0)`` of the rows."""
+    n_steps = speed.shape[0]
+    steps, steps2 = np.zeros(n_steps, np.bool_), np.zeros(max(n_steps - 1, 0), np.bool_)
+    for f in range(n_steps):
+        steps[f] = touched[f] or touched[f + 1]
+    n2 = 0
+    for f in range(n_steps - 1):
+        steps2[f] = (steps[f] or steps[f + 1]) and f > skip
+        n2 += steps2[f]
+    for f in range(min(skip, n_steps)):
+        steps[f] = False
+    buffer = np.empty(n2)
+    for k in range(speed.shape[1]):
+        peak = 0.0
+        for f in range(n_steps):
+            fast[f, k] = steps[f] and speed[f, k] > snap[f, k]
+            if steps[f]:
+                peak = _nan_max(peak, speed[f, k])
+        out[0, k] = peak
+        peak = 0.0
+        for f in range(n_steps - 1):
+            if steps2[f]:
+                peak = _nan_max(peak, accel[f, k])
+        out[1, k] = peak
+        out[2, k] = _column_mean(accel, steps2, k, n2, buffer) if n2 else 0.0
+        out[3, k] = _column_mean(source_accel, steps2, k, n2, buffer) if n2 else 0.0
+
+
+@exact_kernel
+def ground_speed(out, positions, heel, toe, across, frame_time):
+    """out (F,): how fast a foot's pivot moves across the ground, the slower of joint ``heel``'s
+    and ``toe``'s (-1: none) in ``positions`` (F, J, 3) (units/s; ``across``: the two axes across
+    the up axis): ``mocap.edit.contacts.horizontal_speed``'s central differences, one-sided at
+    the ends."""
+    n = positions.shape[0]
+    if n < 2:
+        out[:] = 0.0
+        return
+    for f in range(n):
+        a, b = max(f - 1, 0), min(f + 1, n - 1)
+        speed = _step_speed(positions, heel, a, b, 0 < f < n - 1, across, frame_time)
+        if toe >= 0:
+            speed = _nan_min(speed, _step_speed(positions, toe, a, b, 0 < f < n - 1, across, frame_time))
+        out[f] = speed
+
+
+@exact_kernel(inline=True)
+def _step_speed(positions, j, a, b, central, across, frame_time):
+    dx = positions[b, j, across[0]] - positions[a, j, across[0]]
+    dy = positions[b, j, across[1]] - positions[a, j, across[1]]
+    if central:
+        dx, dy = dx / 2.0, dy / 2.0
+    return math.sqrt(dx * dx + dy * dy) / frame_time
+
+
+@exact_kernel
+def skate(speed, contact, threshold):
+    """``(mean, share, count)``: the mean ``speed`` (F,) over the ``contact`` (F,) frames (as
+    ``np.mean``), and the share and number of them faster than ``threshold`` (0 without contacts)."""
+    n = 0
+    for f in range(contact.shape[0]):
+        n += contact[f]
+    if n == 0:
+        return 0.0, 0.0, 0
+    buffer = np.empty(n)
+    m, fast = 0, 0
+    for f in range(contact.shape[0]):
+        if contact[f]:
+            buffer[m] = speed[f]
+            fast += speed[f] > threshold
+            m += 1
+    return pairwise_sum(buffer, 0, n) / n, fast / n, fast
+
+
+@exact_kernel
+def travel_over(fast, path, k, h, h2, skip, speed_bound, accel_bound):
+    """``(peak speed, peak acceleration)`` of a point's ``path`` (F, 3) over steps of ``k`` frames,
+    ``h`` seconds (``h2`` = h**2): the step from f - k to f at f, the second difference over f - k,
+    f, f + k at f, 0 where a step leaves the clip and in the first ``skip`` frames; fast (F,) bool
+    out: frames past ``speed_bound`` or ``accel_bound`` (``mocap.edit.speed.Travel.over``)."""
+    n = path.shape[0]
+    top_speed, top_accel = 0.0, 0.0
+    for f in range(n):
+        speed, accel = 0.0, 0.0
+        if f >= skip and f >= k:
+            d0, d1, d2 = path[f, 0] - path[f - k, 0], path[f, 1] - path[f - k, 1], path[f, 2] - path[f - k, 2]
+            speed = math.sqrt((d0 * d0 + d1 * d1) + d2 * d2) / h
+            if f + k < n:
+                e0 = (path[f + k, 0] - 2.0 * path[f, 0]) + path[f - k, 0]
+                e1 = (path[f + k, 1] - 2.0 * path[f, 1]) + path[f - k, 1]
+                e2 = (path[f + k, 2] - 2.0 * path[f, 2]) + path[f - k, 2]
+                accel = math.sqrt((e0 * e0 + e1 * e1) + e2 * e2) / h2
+        speed = 0.0 if speed != speed else min(speed, _BIG)
+        accel = 0.0 if accel != accel else min(accel, _BIG)
+        fast[f] = speed > speed_bound or accel > accel_bound
+        top_speed, top_accel = max(top_speed, speed), max(top_accel, accel)
+    return top_speed, top_accel

@@ -16,14 +16,15 @@ import numpy as np
 from mocap.arrays import norms, percentile
 from mocap.anatomy import SLACK_DEG
 from mocap.edit import collide
-from mocap.edit.contacts import horizontal_speed, spans
-from mocap.edit.feet import clearance, sharp_dips
-from mocap.edit.limb import bent_back, signed_bends
+from mocap.edit.contacts import spans
+from mocap.edit.feet import DIP_DEG, clearance, dip_width
+from mocap.edit.limb import bent_back, bone_scale
 from mocap.edit.look import chest_frames, head_angles
 from mocap.edit.pose import consecutive
 from mocap.edit.speed import SNAP, SNAP_MIN, TRAVEL_RATIO, local_rotations, rates
 from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
-from mocap.kernels import pose as pose_kernels
+from mocap.kernels import limb as limb_kernels, measures, pose as pose_kernels
+from mocap.up_axis import ACROSS
 
 SKATE_SPEED = 0.25  # leg lengths per second: a contact frame sliding faster skates (20 cm/s for an 80 cm leg)
 ROBUST = 99.5  # percentile: a source's robust peak
@@ -48,12 +49,10 @@ def _continuity(s, edited, joints, touched, timed):
     local = local_rotations(edited, joints)
     w_new, a_new = rates(local, edited.frame_time)
     (w_src, a_src), skip = s.speeds.rates(joints), s.speeds.skip
-    steps = touched[1:] | touched[:-1]
-    steps2 = steps[1:] | steps[:-1]
-    steps[:skip], steps2[:skip + 1] = False, False  # nor is the jump out of a reference pose
     robust_w, robust_a = (percentile(r[skip:], ROBUST) if r.shape[0] > skip else np.zeros(len(joints)) for r in (w_src, a_src))
-    peak_w, peak_a = (r[mask].max(0, initial=0.0) for r, mask in ((w_new, steps), (a_new, steps2)))
-    mean_new, mean_src = (a[steps2].mean(0) if steps2.any() else np.zeros(len(joints)) for a in (a_new, a_src))
+    peaks, fast = np.empty((4, len(joints))), np.empty(w_new.shape, bool)  # (the steps out of a reference pose left out)
+    measures.continuity(peaks, fast, w_new, a_new, a_src, s.speeds.snap(joints, local, timed), touched, skip)
+    peak_w, peak_a, mean_new, mean_src = peaks
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(robust_a > 0, peak_a / robust_a, np.where(peak_a == 0, 0.0, np.inf))
         jitter = np.where(mean_src > 0, mean_new / mean_src, 1.0)
@@ -62,8 +61,8 @@ def _continuity(s, edited, joints, touched, timed):
             "acceleration_ratio", "jitter_ratio")
     point, names = s.body.point_names(), s.body.skeleton.names
     out = {point[j]: {"joint": names[j], **dict(zip(keys, row))} for j, row in zip(joints, columns)}
-    fast = (w_new > s.speeds.snap(joints, local, timed)) & steps[:, None]  # (F - 1, K): into f + 1
-    return out, {point[j]: _frame_ranges(np.flatnonzero(fast[:, k]) + 1) for k, j in enumerate(joints) if fast[:, k].any()}
+    snapped = fast.any(0)  # (fast (F - 1, K): the steps into f + 1)
+    return out, {point[j]: (spans(fast[:, k]) + 1).tolist() for k, j in enumerate(joints) if snapped[k]}
 
 
 def _frame_ranges(frames):
@@ -77,16 +76,16 @@ def _skate(speed, contact, leg):
     """The pivot skate (mean ``speed`` (F,) across the ground of the slower of heel and toe over
     the ``contact`` (F,) frames, length units per second) and the contact frames sliding faster
     than ``SKATE_SPEED`` leg lengths per second."""
-    sliding = speed[contact] > SKATE_SPEED * leg
-    return {"pivot_skate": float(speed[contact].mean()) if contact.any() else 0.0,
-            "skating_ratio": float(sliding.mean()) if contact.any() else 0.0, "n_skating_frames": int(sliding.sum())}
+    mean, share, count = measures.skate(speed, contact, SKATE_SPEED * leg)
+    return {"pivot_skate": mean, "skating_ratio": share, "n_skating_frames": count}
 
 
 def quality(s, edited):
     """The report of the edit ``s`` (a ``mocap.edit.solve.EditState``) that wrote ``edited``."""
     body, sk, up, n = s.body, s.body.skeleton, s.up, edited.n_frames
-    diff = edited.channels != s.source.channels
-    edited_frames = np.flatnonzero(diff.any(1))
+    rows, columns = np.empty(n, bool), np.empty(sk.n_channels, bool)
+    measures.changed_cells(rows, columns, edited.channels, s.source.channels)
+    edited_frames = np.flatnonzero(rows)
     pos, rot = _written_pose(s, edited, edited_frames)
     src = s.pose.source.positions
     report = {"mapping": body.mapping.name, "n_frames": n, "up": str(up), "leg_length": s.leg, "tolerance": s.settings.tolerance,
@@ -95,21 +94,20 @@ def quality(s, edited):
         report["floor"] = {k: s.floor[k] for k in ("captured", "new", "slope")}
     report["max_pelvis_drop"] = float(s.drop.max(initial=0.0))
     report["max_root_shift"] = float(norms(s.carry).max(initial=0.0))
-    moved = diff.any(0)[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
+    moved = columns[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
     joints = np.flatnonzero(moved)
     report["n_edited_frames"] = int(edited_frames.size)
     report["edited_joints"] = [sk.names[j] for j in joints]
-    carried = moved.copy()  # bones below an edited joint (the pelvis's translation is moved on purpose)
-    for j in range(sk.n_joints):
-        carried[j] |= sk.parents[j] >= 0 and carried[sk.parents[j]]
+    carried = sk.subtrees[moved].any(0)  # bones below an edited joint (the pelvis's translation is moved on purpose)
     bones = np.flatnonzero(carried & (sk.parents >= 0))
     bones = bones[bones != body.translating_joint()]
     turned = bones[moved[sk.parents[bones]]]
     at = consecutive(edited_frames)
     report["max_bone_length_change"] = _bone_length_change(pos, src, edited_frames, turned, sk.parents)
-    breaks = s.anatomy.broken(pos, rot)
-    report["limit_violations"] = {role: {"joint": sk.names[body.joint(role)], "edited": int((v & ~s.source_breaks[role]).sum()),
-                                         "source": int(s.source_breaks[role].sum())} for role, v in breaks.items()}
+    breaks = s.anatomy.broken(pos[at], rot[at])  # (elsewhere the source's pose, and its breaks)
+    report["limit_violations"] = {role: {"joint": sk.names[body.joint(role)],
+                                         "edited": int(np.count_nonzero(v & ~s.source_breaks[role][at])),
+                                         "source": int(np.count_nonzero(s.source_breaks[role]))} for role, v in breaks.items()}
     broken = {r: v["edited"] for r, v in report["limit_violations"].items() if v["edited"]}
     if broken:
         report["unmet"].append(f"joint limits broken (frames): {broken}")
@@ -193,10 +191,16 @@ def _knee_dips(s, pos, rot):
     in frame 0 left out)."""
     legs = np.array([[s.body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle")] for side in ("left", "right")])
     hinges = np.array([s.hinge(leg) for leg in legs])
-    skip, ft = s.speeds.skip, s.pose.frame_time
+    skip, width = s.speeds.skip, dip_width(s.pose.frame_time)
     frames = np.arange(skip, len(pos))
-    edited, source = (signed_bends(p, legs, hinges, frames) for p in ((pos, rot), (s.pose.source.positions, s.pose.source.rotations)))
-    return {f"{side}_knee": {"edited": (sharp_dips(edited[:, k], ft) + skip).tolist(), "source": int(sharp_dips(source[:, k], ft).size)}
+    dips = np.empty((2, frames.size, 2), bool)
+    for k, (p, r) in enumerate(((pos, rot), (s.pose.source.positions, s.pose.source.rotations))):
+        scale = bone_scale(p[0], legs)  # (``signed_bends``: the bones of each pose's frame 0)
+        sines, bends = np.empty((frames.size, 2)), np.empty((frames.size, 2))
+        limb_kernels.bend_sines(sines, p, r, frames, legs, hinges, scale)
+        measures.bend_angles(bends, p, frames, legs, sines, scale)
+        measures.sharp_dips(dips[k], bends, width, DIP_DEG)
+    return {f"{side}_knee": {"edited": (np.flatnonzero(dips[0, :, k]) + skip).tolist(), "source": int(np.count_nonzero(dips[1, :, k]))}
             for k, side in enumerate(("left", "right"))}
 
 
@@ -234,19 +238,17 @@ def _bone_length_change(pos, src, frames, bones, parents):
 
 def _reach_entry(s, task, pos, start, stop):
     j = s.body.effector(task.effector)
-    frames = np.arange(start, stop)
-    w = window_weights(s.pose.n_frames, start, stop, *_eases(s, task))[frames]
+    frames = slice(start, stop)
+    hold = window_weights(s.pose.n_frames, start, stop, *_eases(s, task))[frames] >= 1.0
     residual = norms(pos[frames, j] - s.targets[j][frames])
-    hold = w >= 1.0
-    goal = np.broadcast_to(np.asarray(task.target, np.float64), (frames.size, 3))
-    off = norms(pos[frames[hold], j] - goal[hold])
+    off = norms(pos[frames, j][hold] - np.broadcast_to(np.asarray(task.target, np.float64), (stop - start, 3))[hold])
     lean = np.degrees(norms(s.lean[frames])).max(initial=0.0) if s.lean is not None else 0.0
     tol = s.tolerance(task.effector)
     return {"effector": s.body.point_names()[j], "joint": s.body.skeleton.names[j], "residual": residual, "tolerance": tol,
             "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tol)),
             "n_held_frames": int(hold.sum()),
             "max_goal_distance": float(off.max(initial=0.0)), "held_at_goal": float(np.mean(off <= tol)) if off.size else 1.0,
-            "n_limited_frames": int(np.isin(frames, s.limited.get(j, [])).sum()),
+            "n_limited_frames": int(np.isin(np.arange(start, stop), s.limited.get(j, [])).sum()),
             "mean_iterations": float(s.iterations[j][frames].mean()) if j in s.iterations else 0.0,
             "max_trunk_lean_deg": float(lean), "max_pelvis_carry": float(norms(s.carry[frames]).max()),
             "governed": dict(zip(("share_of_the_way", "ease_frames"), s.governed[id(task)])) if id(task) in s.governed else None}
@@ -257,10 +259,9 @@ def _foot_entry(s, foot, pos):
     j, t = plan.joint, plan.toe
     held = np.flatnonzero(plan.weight >= 1.0)
     residual = norms(pos[held, j] - s.targets[j][held]) if held.size else np.zeros(1)
-    ft, tol = s.pose.frame_time, s.tolerance(foot)
-    speed = horizontal_speed(pos[:, j], s.up, ft)
-    if t >= 0:
-        speed = np.minimum(speed, horizontal_speed(pos[:, t], s.up, ft))
+    speed = np.empty(len(pos))  # (the slower of heel and toe: the pivot)
+    measures.ground_speed(speed, pos, j, t, np.array(ACROSS[s.up.axis]), s.pose.frame_time)
+    tol = s.tolerance(foot)
     return {"joint": s.body.skeleton.names[j], "n_contact_frames": int(plan.contact.sum()), "n_heel_frames": int(plan.heel.sum()),
             "n_toe_frames": int(plan.toes.sum()),
             "contacts": spans(plan.contact).tolist(), "skate_before": _skate(plan.speed, plan.contact, s.leg),

@@ -11,7 +11,7 @@ carry keeps within them, and the report names the frames past them.
 import numpy as np
 
 from mocap.edit.pose import reference_pose
-from mocap.kernels import fk as fk_kernels, pose as pose_kernels
+from mocap.kernels import fk as fk_kernels, measures, pose as pose_kernels
 
 GOVERNOR = 2.0  # times a joint's own peak speed in the source: the most an edit may turn it
 MIN_SPEED = np.radians(300.0)  # rad/s: the bound of a joint the capture hardly turns
@@ -168,12 +168,12 @@ class Travel:
 
     def over(self, path):
         """``(speed, acceleration, frames)`` of the edited ``path`` (F, 3): its peaks, and the frames
-        (int array) past either bound."""
-        tracks = [np.nan_to_num(t) for t in travel(path, self.frame_time)]
-        for t in tracks:
-            t[:self.skip] = 0.0
-        fast = (tracks[0] > self.bounds[0]) | (tracks[1] > self.bounds[1])
-        return float(tracks[0].max(initial=0.0)), float(tracks[1].max(initial=0.0)), np.flatnonzero(fast)
+        (int array) past either bound (``travel``'s numbers, in one pass: ``kernels.measures.travel_over``)."""
+        k = max(1, int(round(TRAVEL_S / self.frame_time)))
+        h = k * self.frame_time
+        fast = np.empty(len(path), bool)
+        speed, accel = measures.travel_over(fast, path, k, h, h**2, self.skip, *self.bounds)
+        return speed, accel, np.flatnonzero(fast)
 
 
 def overspeed(local, frames, joints, speeds, frame_time, angles=None, seconds=np.inf):
