@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .fk import BLOCK, _half_angles, _local_rotation
+from .fk import BLOCK, _channel, _half_angles, _local_rotation, _step
 from .jit import exact_kernel, kernel, prange
 from .rotations import quat_mul
 
@@ -49,6 +49,42 @@ def largest_local_turns(turn, channels, layout, joints):
                 largest = max(largest, _angle(w * before[k, 0] + x * before[k, 1] + y * before[k, 2] + z * before[k, 3]))
                 before[k, 0], before[k, 1], before[k, 2], before[k, 3] = w, x, y, z
             turn[n] = largest
+
+
+@kernel(parallel=True)
+def written_pose(positions, rotations, local, channels, edited, source_positions, source_rotations, source_local, layout,
+                 joints):
+    """A written motion's pose in one pass over its frames. positions, rotations: (F, J, 3), (F, J,
+    4) out, the world pose: FK of the rows ``channels`` (F, C) at the ``edited`` (F,) bool frames
+    (``fk.forward_kinematics``' numbers), elsewhere the source's ``source_positions``,
+    ``source_rotations`` (the same numbers). local: (F, K, 4) out, the rotations of ``joints`` (K,)
+    in their parents' frames (``fk.local_rotations``' numbers; elsewhere ``source_local`` (F, J, 4)'s).
+    layout: the skeleton's ``Layout``."""
+    n_frames, n_joints = channels.shape[0], positions.shape[1]
+    for b in prange((n_frames + BLOCK - 1) // BLOCK):
+        cos_half, sin_half = np.empty(channels.shape[1]), np.empty(channels.shape[1])
+        for n in range(b * BLOCK, min(n_frames, (b + 1) * BLOCK)):
+            if not edited[n]:
+                for j in range(n_joints):
+                    for c in range(3):
+                        positions[n, j, c] = source_positions[n, j, c]
+                    for c in range(4):
+                        rotations[n, j, c] = source_rotations[n, j, c]
+                for k in range(joints.shape[0]):
+                    for c in range(4):
+                        local[n, k, c] = source_local[n, joints[k], c]
+                continue
+            row = channels[n]
+            _half_angles(cos_half, sin_half, row)
+            for j in range(n_joints):
+                tx = _channel(row, layout.pos_cols[j, 0], layout.offsets[j, 0])
+                ty = _channel(row, layout.pos_cols[j, 1], layout.offsets[j, 1])
+                tz = _channel(row, layout.pos_cols[j, 2], layout.offsets[j, 2])
+                w, x, y, z = _local_rotation(layout, j, cos_half, sin_half)
+                _step(positions, rotations, n, j, layout.parents[j], tx, ty, tz, w, x, y, z)
+            for k in range(joints.shape[0]):
+                w, x, y, z = _local_rotation(layout, joints[k], cos_half, sin_half)
+                local[n, k, 0], local[n, k, 1], local[n, k, 2], local[n, k, 3] = w, x, y, z
 
 
 @kernel(parallel=True)
@@ -198,6 +234,17 @@ def bend_angles(out, positions, frames, limbs, sines, scales):
 
 
 @exact_kernel
+def limb_scales(out, rest, limbs):
+    """out (L,): the product of each of L limbs' (L, 3) two bones' lengths in the pose ``rest`` (J,
+    3), at least 1e-300 (``mocap.edit.limb.bone_scale``'s numbers: numpy's einsum adds x, z, then y)."""
+    for k in range(limbs.shape[0]):
+        a, b, c = limbs[k, 0], limbs[k, 1], limbs[k, 2]
+        upper = math.sqrt(((rest[b, 0] - rest[a, 0]) ** 2 + (rest[b, 2] - rest[a, 2]) ** 2) + (rest[b, 1] - rest[a, 1]) ** 2)
+        lower = math.sqrt(((rest[c, 0] - rest[b, 0]) ** 2 + (rest[c, 2] - rest[b, 2]) ** 2) + (rest[c, 1] - rest[b, 1]) ** 2)
+        out[k] = max(upper * lower, 1e-300)
+
+
+@exact_kernel
 def sharp_dips(out, bends, width, depth):
     """out (N, L) bool: where each column of ``bends`` (N, L) dips sharply: lower than the
     ``width`` values before it, no higher than the ``width`` after, and ``depth`` under the
@@ -335,3 +382,37 @@ def travel_over(fast, path, k, h, h2, skip, speed_bound, accel_bound):
         fast[f] = speed > speed_bound or accel > accel_bound
         top_speed, top_accel = max(top_speed, speed), max(top_accel, accel)
     return top_speed, top_accel
+
+
+@exact_kernel
+def top_percentiles(out, a, start, q):
+    """out (K,): the ``q``th percentile (near 100) of each column of the finite ``a[start:]`` (N, K), N
+    > 0, interpolated between order statistics as ``np.percentile``'s default
+    (``mocap.arrays.percentile``'s numbers), from each column's few largest values (the order
+    statistics from ``q`` / 100 (N - 1) up, kept sorted as the column is read)."""
+    n = a.shape[0] - start
+    x = q / 100.0 * (n - 1)
+    lo = int(x)
+    hi = min(lo + 1, n - 1)
+    top = np.empty(n - lo)  # ascending: top[0] is order statistic lo
+    for k in range(a.shape[1]):
+        m = 0
+        for f in range(start, a.shape[0]):
+            v = a[f, k]
+            if m < top.shape[0]:
+                i = m
+                m += 1
+            elif v > top[0]:
+                i = 0
+                while i + 1 < m and top[i + 1] < v:
+                    top[i] = top[i + 1]
+                    i += 1
+                top[i] = v
+                continue
+            else:
+                continue
+            while i > 0 and top[i - 1] > v:  # (filling: insertion from the top end)
+                top[i] = top[i - 1]
+                i -= 1
+            top[i] = v
+        out[k] = top[0] + (x - lo) * (top[hi - lo] - top[0])

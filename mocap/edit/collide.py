@@ -437,9 +437,9 @@ def report(s, pos, rot):
     entry["shins"] = {"closest": float(shins[first:].min(initial=np.inf) / leg), "source_closest": closest / leg, "windows": crossed}
     if crossed:
         unmet.append(f"the shins come {shins.min() / leg:.3f} leg apart, the capture's closest is {closest / leg:.3f} (frames {crossed})")
-    radius, torso = TORSO_RADIUS * leg, torso_line(body, pos)
-    for hand in HANDS:
-        near = arm_clearance(pos, arm_joints(body, hand), torso)
+    radius = TORSO_RADIUS * leg
+    forearms = gaps(pos, [[*arm_joints(body, hand)[1:], 0, 1] for hand in HANDS], torso_line(body, pos))  # (``arm_clearance``)
+    for near, hand in zip(forearms.T, HANDS):
         inside = spans((near < radius) & (near < s.clearances.arm(hand) - SAME * leg)).tolist()
         entry[f"{hand.split('_')[0]}_arm_torso"] = {"closest": float(near.min() / leg), "radius": radius / leg, "windows": inside}
         if inside:

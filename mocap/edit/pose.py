@@ -153,15 +153,15 @@ class WorkingPose:
         """The edited ``Motion``: the source's channels with the changed cells rewritten."""
         sk, source = self.skeleton, self.motion
         channels = source.channels.copy()
-        joints = np.flatnonzero(self.rot_changed.any(0))
-        short = [sk.names[j] for j in joints if (sk.rot_cols[j] < 0).any()]
-        if short:
-            raise ValueError(f"joints {short} have fewer than three rotation channels and cannot be re-posed")
-        if joints.size:
+        changed = self.rot_changed.any(0)
+        short = changed & (sk.rot_cols < 0).any(1)
+        if short.any():
+            raise ValueError(f"joints {[sk.names[j] for j in np.flatnonzero(short)]} have fewer than three rotation channels and "
+                             "cannot be re-posed")
+        if changed.any():
             write_nearest_euler(channels, self.local_rot, self.rot_changed, sk.rot_cols, sk.rot_axes)
         f, m = np.nonzero(self.pos_changed)
-        for axis in range(3):
-            c = sk.pos_cols[self.movers[m], axis]
-            ok = c >= 0
-            channels[f[ok], c[ok]] = self.translations[f[ok], m[ok], axis]
+        cols = sk.pos_cols[self.movers[m]]  # (N, 3): each moved joint's position columns, -1 where it has none
+        has = cols >= 0
+        channels[np.broadcast_to(f[:, None], cols.shape)[has], cols[has]] = self.translations[f, m][has]
         return source.with_channels(channels)

@@ -13,15 +13,15 @@ import json
 
 import numpy as np
 
-from mocap.arrays import norms, percentile
+from mocap.arrays import norms
 from mocap.anatomy import SLACK_DEG
 from mocap.edit import collide
 from mocap.edit.contacts import spans
 from mocap.edit.feet import DIP_DEG, clearance, dip_width
-from mocap.edit.limb import bent_back, bone_scale
+from mocap.edit.limb import bent_back
 from mocap.edit.look import chest_frames, head_angles
 from mocap.edit.pose import consecutive
-from mocap.edit.speed import SNAP, SNAP_MIN, TRAVEL_RATIO, local_rotations, rates
+from mocap.edit.speed import SNAP, SNAP_MIN, TRAVEL_RATIO, rates
 from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
 from mocap.kernels import limb as limb_kernels, measures, pose as pose_kernels
 from mocap.up_axis import ACROSS
@@ -41,15 +41,18 @@ def to_json(report):
     return json.dumps(report, indent=1, default=lambda a: a.tolist())
 
 
-def _continuity(s, edited, joints, touched, timed):
-    """Per edited joint: its peak angular speed and acceleration in the frames the edit touched,
+def _continuity(s, edited, joints, local, touched, timed):
+    """Per edited joint (``joints`` (K,), their local rotations ``local`` (F, K, 4) in the written
+    motion ``edited``): its peak angular speed and acceleration in the frames the edit touched,
     against the source's robust peaks (``ROBUST``th percentile), and its jitter: the mean angular
     acceleration there against the source's in the same frames; and the frames each snaps
     (``SourceSpeeds.snap``; ``timed``: the windows of reachable timed moves)."""
-    local = local_rotations(edited, joints)
     w_new, a_new = rates(local, edited.frame_time)
     (w_src, a_src), skip = s.speeds.rates(joints), s.speeds.skip
-    robust_w, robust_a = (percentile(r[skip:], ROBUST) if r.shape[0] > skip else np.zeros(len(joints)) for r in (w_src, a_src))
+    robust_w, robust_a = np.zeros(len(joints)), np.zeros(len(joints))
+    for r, robust in ((w_src, robust_w), (a_src, robust_a)):
+        if r.shape[0] > skip:
+            measures.top_percentiles(robust, r, skip, ROBUST)
     peaks, fast = np.empty((4, len(joints))), np.empty(w_new.shape, bool)  # (the steps out of a reference pose left out)
     measures.continuity(peaks, fast, w_new, a_new, a_src, s.speeds.snap(joints, local, timed), touched, skip)
     peak_w, peak_a, mean_new, mean_src = peaks
@@ -86,7 +89,9 @@ def quality(s, edited):
     rows, columns = np.empty(n, bool), np.empty(sk.n_channels, bool)
     measures.changed_cells(rows, columns, edited.channels, s.source.channels)
     edited_frames = np.flatnonzero(rows)
-    pos, rot = _written_pose(s, edited, edited_frames)
+    moved = columns[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
+    joints = np.flatnonzero(moved)
+    pos, rot, local = _written_pose(s, edited, rows, joints)
     src = s.pose.source.positions
     report = {"mapping": body.mapping.name, "n_frames": n, "up": str(up), "leg_length": s.leg, "tolerance": s.settings.tolerance,
               "tasks": [], "unmet": []}
@@ -94,8 +99,6 @@ def quality(s, edited):
         report["floor"] = {k: s.floor[k] for k in ("captured", "new", "slope")}
     report["max_pelvis_drop"] = float(s.drop.max(initial=0.0))
     report["max_root_shift"] = float(norms(s.carry).max(initial=0.0))
-    moved = columns[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
-    joints = np.flatnonzero(moved)
     report["n_edited_frames"] = int(edited_frames.size)
     report["edited_joints"] = [sk.names[j] for j in joints]
     carried = sk.subtrees[moved].any(0)  # bones below an edited joint (the pelvis's translation is moved on purpose)
@@ -159,7 +162,7 @@ def quality(s, edited):
         touched[edited_frames] = True
         timed = [(*window(t, n), min(_eases(s, t)) * s.pose.frame_time) for t, e in zip(s.tasks, report["tasks"])
                  if _reachable(s, t, e)]
-        report["continuity"], snaps = _continuity(s, edited, joints, touched, timed)
+        report["continuity"], snaps = _continuity(s, edited, joints, local, touched, timed)
         report["snaps"] = snaps
         if snaps:
             report["unmet"].append(f"joints turning faster than {SNAP:g}x their own peak in the source "
@@ -167,21 +170,17 @@ def quality(s, edited):
     return report
 
 
-def _written_pose(s, edited, frames):
-    """``(positions (F, J, 3), rotations (F, J, 4))``: the written motion ``edited``'s world pose, by
-    FK of its ``frames`` (N,) that differ from the source, elsewhere the source's own (its FK, the
-    same numbers)."""
+def _written_pose(s, edited, rows, joints):
+    """``(positions (F, J, 3), rotations (F, J, 4), local (F, K, 4))``: the written motion
+    ``edited``'s world pose, by FK of its frames that differ from the source (``rows`` (F,) bool),
+    elsewhere the source's own (its FK, the same numbers), and the local rotations of ``joints``
+    (K,) (``kernels.measures.written_pose``)."""
     source = s.pose.source
     pos, rot = np.empty_like(source.positions), np.empty_like(source.rotations)
-    mask = np.zeros(edited.n_frames, bool)
-    mask[frames] = True
-    done = 0
-    for a, b in [*spans(mask).tolist(), [edited.n_frames, edited.n_frames]]:
-        pos[done:a], rot[done:a] = source.positions[done:a], source.rotations[done:a]
-        if b > a:
-            edited.fk(slice(a, b), out=(pos[a:b], rot[a:b]))
-        done = b
-    return pos, rot
+    local = np.empty((edited.n_frames, len(joints), 4))
+    measures.written_pose(pos, rot, local, np.ascontiguousarray(edited.channels), rows, source.positions, source.rotations,
+                          s.speeds.local, edited.skeleton.layout, joints)
+    return pos, rot, local
 
 
 def _knee_dips(s, pos, rot):
@@ -195,8 +194,8 @@ def _knee_dips(s, pos, rot):
     frames = np.arange(skip, len(pos))
     dips = np.empty((2, frames.size, 2), bool)
     for k, (p, r) in enumerate(((pos, rot), (s.pose.source.positions, s.pose.source.rotations))):
-        scale = bone_scale(p[0], legs)  # (``signed_bends``: the bones of each pose's frame 0)
-        sines, bends = np.empty((frames.size, 2)), np.empty((frames.size, 2))
+        scale, sines, bends = np.empty(2), np.empty((frames.size, 2)), np.empty((frames.size, 2))
+        measures.limb_scales(scale, p[0], legs)  # (``signed_bends``: the bones of each pose's frame 0)
         limb_kernels.bend_sines(sines, p, r, frames, legs, hinges, scale)
         measures.bend_angles(bends, p, frames, legs, sines, scale)
         measures.sharp_dips(dips[k], bends, width, DIP_DEG)
@@ -248,10 +247,15 @@ def _reach_entry(s, task, pos, start, stop):
             "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tol)),
             "n_held_frames": int(hold.sum()),
             "max_goal_distance": float(off.max(initial=0.0)), "held_at_goal": float(np.mean(off <= tol)) if off.size else 1.0,
-            "n_limited_frames": int(np.isin(np.arange(start, stop), s.limited.get(j, [])).sum()),
+            "n_limited_frames": _limited(np.arange(start, stop), s.limited.get(j)),
             "mean_iterations": float(s.iterations[j][frames].mean()) if j in s.iterations else 0.0,
             "max_trunk_lean_deg": float(lean), "max_pelvis_carry": float(norms(s.carry[frames]).max()),
             "governed": dict(zip(("share_of_the_way", "ease_frames"), s.governed[id(task)])) if id(task) in s.governed else None}
+
+
+def _limited(frames, limited):
+    """How many of ``frames`` (N,) are among the ``limited`` ones (None: none)."""
+    return int(np.isin(frames, limited).sum()) if limited is not None and len(limited) else 0
 
 
 def _foot_entry(s, foot, pos):
@@ -267,7 +271,7 @@ def _foot_entry(s, foot, pos):
             "contacts": spans(plan.contact).tolist(), "skate_before": _skate(plan.speed, plan.contact, s.leg),
             "skate_after": _skate(speed, plan.contact, s.leg),
             "tolerance": tol, "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tol)),
-            "n_limited_frames": int(np.isin(held, s.limited.get(j, [])).sum()), **_floor_entry(s, foot, plan, pos)}
+            "n_limited_frames": _limited(held, s.limited.get(j)), **_floor_entry(s, foot, plan, pos)}
 
 
 def _floor_entry(s, foot, plan, pos):
