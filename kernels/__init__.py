@@ -113,6 +113,18 @@ def warmup():
     measures.turn_gaps(np.empty(1), quats, quats, np.zeros(1, np.int64), np.zeros(1, np.int64), 0)
     measures.direction_gaps(np.empty(1), chain, chain, np.array([[0, 1]]), np.array([[0, 1]]))
     measures.position_gaps(chain, chain, np.zeros(1, np.int64), np.zeros(1, np.int64), 0, 0, 1.0, 1.0)
+    limbs, rows = np.array([[0, 1, 2]]), np.zeros((1, 1))
+    measures.written_pose(np.empty_like(chain), np.empty_like(quats), np.empty((1, 1, 4)), np.zeros((1, 3)), np.ones(1, np.bool_),
+                          chain, quats, quats, layout, np.zeros(1, np.int64))
+    measures.changed_cells(np.empty(1, np.bool_), np.empty(1, np.bool_), rows, rows)
+    measures.limb_scales(np.empty(1), chain[0], limbs)
+    measures.bend_angles(rows.copy(), chain, np.zeros(1, np.int64), limbs, rows, np.ones(1))
+    measures.sharp_dips(np.empty((1, 1), np.bool_), rows, 1, 5.0)
+    measures.continuity(np.empty((4, 1)), np.empty((1, 1), np.bool_), rows, rows[:0], rows[:0], rows, np.ones(2, np.bool_), 0)
+    measures.ground_speed(np.empty(1), chain, 0, -1, np.array([0, 2]), 0.1)
+    measures.skate(np.zeros(1), np.ones(1, np.bool_), 1.0)
+    measures.travel_over(np.empty(1, np.bool_), chain[:, 0], 1, 0.1, 0.01, 0, 1.0, 1.0)
+    measures.top_percentiles(np.empty(1), rows, 0, 99.5)
     joints, none = np.array([0]), np.array([1, -1, -1])
     from_positions.side_frames(np.empty((1, 1, 3, 3)), chain, joints, none, joints - 1, joints - 1)
     from_positions.solve_rotations(np.empty_like(quats), np.empty_like(quats), chain, parents.astype(np.int64), none, none, none,

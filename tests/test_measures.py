@@ -57,3 +57,131 @@ def test_direction_and_position_gaps_of_two_clips(walk, jit):
     mean, largest = (turns.position_gaps if jit else turns.position_gaps.py_func)(a, b, joints, others, 0, 0, 2.0, 3.4)
     d = np.linalg.norm((a[:, joints] - a[:, :1]) / 2.0 - (b[:, others] - b[:, :1]) / 3.4, axis=-1)
     np.testing.assert_allclose([mean, largest], [d.mean(), d.max()], rtol=1e-12)
+
+
+# The edit report's kernels: numpy's numbers, bit for bit where the report's were numpy's.
+
+def _both(kernel, jit):
+    return kernel if jit else kernel.py_func
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_pairwise_sum_adds_as_numpy_does(jit):
+    rng = np.random.default_rng(5)
+    for n in [0, 1, 7, 8, 9, 127, 128, 129, 300, 1000, 5000]:
+        a = rng.normal(size=n + 3) * 10.0 ** rng.uniform(-6, 6, size=n + 3)
+        assert _both(turns.pairwise_sum, jit)(a, 2, n) == a[2:2 + n].sum()
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_top_percentiles_are_the_order_statistics_interpolated(jit):
+    rng = np.random.default_rng(6)
+    for n in [1, 2, 5, 200, 523, 994]:
+        a = np.round(rng.normal(size=(n + 1, 4)) ** 2, 2)  # (ties)
+        out = np.empty(4)
+        _both(turns.top_percentiles, jit)(out, a, 1, 99.5)
+        np.testing.assert_allclose(out, np.percentile(a[1:], 99.5, axis=0), rtol=1e-15)
+        x = 0.995 * (n - 1)  # (exactly: the order statistics and mocap.arrays.percentile's interpolation)
+        ranked = np.sort(a[1:], axis=0)
+        lo, hi = ranked[int(x)], ranked[min(int(x) + 1, n - 1)]
+        np.testing.assert_array_equal(out, lo + (x - int(x)) * (hi - lo))
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_changed_cells(jit):
+    a = np.zeros((5, 4))
+    b = a.copy()
+    b[1, 2], b[3, 2], b[3, 0] = 1.0, np.nan, -0.5
+    rows, columns = np.empty(5, bool), np.empty(4, bool)
+    _both(turns.changed_cells, jit)(rows, columns, a, b)
+    np.testing.assert_array_equal(rows, [False, True, False, True, False])
+    np.testing.assert_array_equal(columns, [True, False, True, False])
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_bend_angles_and_sharp_dips_of_a_knee(walk, jit):
+    pose = walk[:120].fk()
+    p, r = pose.positions, pose.rotations
+    ix = walk.skeleton.index
+    legs = np.array([[ix("LeftUpLeg"), ix("LeftLeg"), ix("LeftFoot")], [ix("RightUpLeg"), ix("RightLeg"), ix("RightFoot")]])
+    upper, lower = (p[:, legs[:, 1]] - p[:, legs[:, 0]]), (p[:, legs[:, 2]] - p[:, legs[:, 1]])
+    scale = np.empty(2)
+    _both(turns.limb_scales, jit)(scale, p[0], legs)
+    np.testing.assert_array_equal(scale, np.linalg.norm(upper[0], axis=-1) * np.linalg.norm(lower[0], axis=-1))
+    hinge = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])  # (the sines' sign: any axis in the thigh's frame)
+    world = Rotation.from_quat(np.roll(r[:, legs[:, 0]], -1, axis=-1).reshape(-1, 4)).apply(np.tile(hinge, (120, 1))).reshape(120, 2, 3)
+    sines = np.einsum("nli,nli->nl", np.cross(upper, lower), world) / scale
+    bends = np.empty((120, 2))
+    _both(turns.bend_angles, jit)(bends, p, np.arange(120), legs, sines, scale)
+    np.testing.assert_array_equal(bends, np.degrees(np.arctan2(sines, np.einsum("nli,nli->nl", upper, lower) / scale)))
+    bends[60, 0] = bends[55:66, 0].min() - 10.0  # a sharp dip
+    dips = np.empty(bends.shape, bool)
+    _both(turns.sharp_dips, jit)(dips, bends, 4, 5.0)
+    for k in range(2):
+        expected = [i for i in range(4, 116) if bends[i, k] < bends[i - 4:i, k].min() and bends[i, k] <= bends[i + 1:i + 5, k].min()
+                    and min(bends[i - 4:i, k].max(), bends[i + 1:i + 5, k].max()) - bends[i, k] >= 5.0]
+        np.testing.assert_array_equal(np.flatnonzero(dips[:, k]), expected)
+    assert dips[60, 0]
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_continuity_peaks_means_and_snaps(jit):
+    rng = np.random.default_rng(7)
+    n, skip = 60, 1
+    speed, accel, source = rng.random((n - 1, 3)), rng.random((n - 2, 3)), rng.random((n - 2, 3))
+    snap = np.full((n - 1, 3), 0.9)
+    touched = np.zeros(n, bool)
+    touched[[0, 20, 21, 22, 40]] = True
+    out, fast = np.empty((4, 3)), np.empty((n - 1, 3), bool)
+    _both(turns.continuity, jit)(out, fast, speed, accel, source, snap, touched, skip)
+    steps = touched[1:] | touched[:-1]
+    steps2 = steps[1:] | steps[:-1]
+    steps[:skip], steps2[:skip + 1] = False, False
+    np.testing.assert_array_equal(out, [speed[steps].max(0), accel[steps2].max(0), accel[steps2].mean(0), source[steps2].mean(0)])
+    np.testing.assert_array_equal(fast, (speed > 0.9) & steps[:, None])
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_ground_speed_skate_and_travel(walk, jit):
+    p = walk[:100].fk().positions
+    heel, toe, ft = walk.skeleton.index("LeftFoot"), walk.skeleton.index("LeftToeBase"), walk.frame_time
+    speed = np.empty(100)
+    _both(turns.ground_speed, jit)(speed, p, heel, toe, np.array([0, 2]), ft)
+    expected = np.minimum(*(np.linalg.norm(np.gradient(p[:, j][:, [0, 2]], axis=0), axis=-1) / ft for j in (heel, toe)))
+    np.testing.assert_allclose(speed, expected, rtol=1e-12)
+    contact = speed < np.median(speed)
+    mean, share, count = _both(turns.skate, jit)(speed, contact, 0.5 * speed.max())
+    assert (mean, share, count) == (speed[contact].mean(), np.mean(speed[contact] > 0.5 * speed.max()),
+                                    int((speed[contact] > 0.5 * speed.max()).sum()))
+    assert _both(turns.skate, jit)(speed, np.zeros(100, bool), 1.0) == (0.0, 0.0, 0)
+    path, k, fast = p[:, 0], 4, np.empty(100, bool)
+    h = k * ft
+    top = _both(turns.travel_over, jit)(fast, path, k, h, h**2, 6, 50.0, 2000.0)
+    v = np.r_[np.zeros(k), np.linalg.norm(path[k:] - path[:-k], axis=-1) / h]
+    a = np.r_[np.zeros(k), np.linalg.norm(path[2 * k:] - 2 * path[k:-k] + path[:-2 * k], axis=-1) / h**2, np.zeros(k)]
+    v[:6], a[:6] = 0.0, 0.0
+    np.testing.assert_allclose(top, (v.max(), a.max()), rtol=1e-12)
+    np.testing.assert_array_equal(fast, (v > 50.0) | (a > 2000.0))
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_written_pose_is_fk_where_edited_else_the_source(walk, jit):
+    motion = walk[:30]
+    sk = motion.skeleton
+    source = motion.fk()
+    edited = motion.channels.copy()
+    edited[10:20, sk.rot_cols[3]] += 5.0
+    edited_motion = motion.with_channels(edited)
+    rows = np.zeros(30, bool)
+    rows[10:20] = True
+    joints = np.array([3, 5], np.int64)
+    pos, rot, local = np.empty_like(source.positions), np.empty_like(source.rotations), np.empty((30, 2, 4))
+    _both(turns.written_pose, jit)(pos, rot, local, edited, rows, source.positions, source.rotations, motion.local_rotations,
+                                   sk.layout, joints)
+    fk = edited_motion.fk()  # (the same numbers: the report reads them where it ran FK itself)
+    np.testing.assert_array_equal(pos, fk.positions)
+    np.testing.assert_array_equal(rot, fk.rotations)
+    np.testing.assert_array_equal(pos[~rows], source.positions[~rows])
+    np.testing.assert_array_equal(local, edited_motion.local_rotations[:, joints])
+    expected = Rotation.from_euler("".join("XYZ"[a] for a in sk.rot_axes[3]), edited[:, sk.rot_cols[3]], degrees=True).as_quat()
+    np.testing.assert_allclose(np.abs(np.einsum("ni,ni->n", local[:, 0], np.roll(expected, 1, axis=1))), 1.0, atol=1e-12)

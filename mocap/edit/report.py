@@ -238,7 +238,7 @@ def _bone_length_change(pos, src, frames, bones, parents):
 def _reach_entry(s, task, pos, start, stop):
     j = s.body.effector(task.effector)
     frames = slice(start, stop)
-    hold = window_weights(s.pose.n_frames, start, stop, *_eases(s, task))[frames] >= 1.0
+    hold = window_weights(stop, start, stop, *_eases(s, task))[frames] >= 1.0  # (the frames up to the window's end)
     residual = norms(pos[frames, j] - s.targets[j][frames])
     off = norms(pos[frames, j][hold] - np.broadcast_to(np.asarray(task.target, np.float64), (stop - start, 3))[hold])
     lean = np.degrees(norms(s.lean[frames])).max(initial=0.0) if s.lean is not None else 0.0
@@ -266,8 +266,8 @@ def _foot_entry(s, foot, pos):
     speed = np.empty(len(pos))  # (the slower of heel and toe: the pivot)
     measures.ground_speed(speed, pos, j, t, np.array(ACROSS[s.up.axis]), s.pose.frame_time)
     tol = s.tolerance(foot)
-    return {"joint": s.body.skeleton.names[j], "n_contact_frames": int(plan.contact.sum()), "n_heel_frames": int(plan.heel.sum()),
-            "n_toe_frames": int(plan.toes.sum()),
+    return {"joint": s.body.skeleton.names[j], "n_contact_frames": int(np.count_nonzero(plan.contact)),
+            "n_heel_frames": int(np.count_nonzero(plan.heel)), "n_toe_frames": int(np.count_nonzero(plan.toes)),
             "contacts": spans(plan.contact).tolist(), "skate_before": _skate(plan.speed, plan.contact, s.leg),
             "skate_after": _skate(speed, plan.contact, s.leg),
             "tolerance": tol, "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tol)),
