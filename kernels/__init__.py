@@ -114,8 +114,8 @@ def warmup():
     measures.direction_gaps(np.empty(1), chain, chain, np.array([[0, 1]]), np.array([[0, 1]]))
     measures.position_gaps(chain, chain, np.zeros(1, np.int64), np.zeros(1, np.int64), 0, 0, 1.0, 1.0)
     limbs, rows = np.array([[0, 1, 2]]), np.zeros((1, 1))
-    measures.written_pose(np.empty_like(chain), np.empty_like(quats), np.empty((1, 1, 4)), np.zeros((1, 3)), np.ones(1, np.bool_),
-                          chain, quats, quats, layout, np.zeros(1, np.int64))
+    measures.written_pose(np.empty((1, 1, 3)), np.empty((1, 1, 4)), np.empty((1, 1, 4)), np.zeros((1, 3)), np.ones(1, np.bool_),
+                          np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], q + [1.0, 0, 0, 0], layout, np.zeros(1, np.int64))  # (one joint)
     measures.changed_cells(np.empty(1, np.bool_), np.empty(1, np.bool_), rows, rows)
     measures.limb_scales(np.empty(1), chain[0], limbs)
     measures.bend_angles(rows.copy(), chain, np.zeros(1, np.int64), limbs, rows, np.ones(1))
