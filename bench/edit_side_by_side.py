@@ -29,14 +29,21 @@ def plant_and_reach(motion):
     return [PlantFeet(), Reach("left_hand", tuple(wrist + 0.2 * (wrist - shoulder)), a, a + w)]
 
 
+def warm_case(path):
+    """(motion, tasks): the clip at ``path`` loaded and its ``plant_and_reach``, edited once (the
+    kernels compiled, the caches warm), warnings kept quiet."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        motion = mocap.load(path)
+        tasks = plant_and_reach(motion)
+        edit(motion, tasks)
+    return motion, tasks
+
+
 def main(paths):
     out = {}
     for path in paths:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            motion = mocap.load(path)
-        tasks = plant_and_reach(motion)
-        edit(motion, tasks)
+        motion, tasks = warm_case(path)
         best = float("inf")
         for _ in range(15):
             t0 = time.perf_counter()

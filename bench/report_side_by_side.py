@@ -20,7 +20,7 @@ ROUNDS = 40
 def main(root, paths):
     sys.path[:0] = [root, str(Path(__file__).parent)]
     import mocap
-    from edit_side_by_side import plant_and_reach
+    from edit_side_by_side import warm_case
     from mocap.edit import edit, pose, solve
 
     assert mocap.__file__.startswith(str(Path(root).resolve())), mocap.__file__
@@ -36,11 +36,9 @@ def main(root, paths):
 
     out = {}
     for path in paths:
+        motion, tasks = warm_case(path)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            motion = mocap.load(path)
-            tasks = plant_and_reach(motion)
-            edit(motion, tasks)
             solve.quality = lambda s, edited: fastest("quality", quality, s, edited)
             pose.WorkingPose.to_motion = lambda self: fastest("to_motion", to_motion, self)
             best.clear()
