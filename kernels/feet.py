@@ -6,6 +6,7 @@ import numpy as np
 
 from .jit import exact_kernel, kernel
 from .limb import bend_sines, soft_reach, wrap
+from .measures import bend_angles, sharp_dips
 from .rotations import quat_rotate
 
 
@@ -393,44 +394,6 @@ def knee_shape(targets, ankles, hips, source, joints, knee, hip, weights, rest, 
 
 
 @exact_kernel
-def _signed_bends(out, positions, rotations, lo, limb, hinge, scale):
-    """out (N,) degrees: a limb's bend at frames ``lo`` to ``lo + N`` of positions (F, J, 3) and world
-    rotations (F, J, 4), signed against its ``hinge`` (1, 3) (``mocap.edit.limb.signed_bends`` of
-    ``limb`` (1, 3), ``scale`` (1,) its bones' lengths multiplied); numpy's numbers."""
-    n = out.shape[0]
-    sines = np.empty((n, 1))
-    bend_sines(sines, positions, rotations, np.arange(lo, lo + n), limb, hinge, scale)
-    a, b, c = limb[0, 0], limb[0, 1], limb[0, 2]
-    for i in range(n):
-        p = positions[lo + i]
-        ux, uy, uz = p[b, 0] - p[a, 0], p[b, 1] - p[a, 1], p[b, 2] - p[a, 2]
-        vx, vy, vz = p[c, 0] - p[b, 0], p[c, 1] - p[b, 1], p[c, 2] - p[b, 2]
-        cosine = ((ux * vx + uz * vz) + uy * vy) / scale[0]  # (numpy's einsum order)
-        out[i] = math.atan2(sines[i, 0], cosine) * (180.0 / math.pi)
-
-
-@exact_kernel
-def sharp_dips(dips, bend, w, dip_deg):
-    """The sharp dips of ``bend`` (N,) degrees (``mocap.edit.feet.sharp_dips``): lower than the ``w``
-    frames before, no higher than the ``w`` after, and ``dip_deg`` under the highest on each side
-    (none where the frames hold a NaN). Returns their count D, the indices in ``dips[:D]`` (N,) out."""
-    count = 0
-    for i in range(w, bend.shape[0] - w):
-        mid, low, top, low_after, top_after = bend[i], math.inf, -math.inf, math.inf, -math.inf
-        gap = math.isnan(mid)
-        for k in range(i - w, i):
-            gap |= math.isnan(bend[k])
-            low, top = min(low, bend[k]), max(top, bend[k])
-        for k in range(i + 1, i + w + 1):
-            gap |= math.isnan(bend[k])
-            low_after, top_after = min(low_after, bend[k]), max(top_after, bend[k])
-        if not gap and mid < low and mid <= low_after and min(top, top_after) - mid >= dip_deg:
-            dips[count] = i
-            count += 1
-    return count
-
-
-@exact_kernel
 def strained_dips(out, positions, rotations, source_positions, source_rotations, legs, hinges, scales, source_scales, lo, hi,
                   inside, w, dip_deg, extra):
     """out (F,) bool, set where a leg's knee dips sharply more often than the capture's by more than ``extra``.
@@ -439,28 +402,29 @@ def strained_dips(out, positions, rotations, source_positions, source_rotations,
     legs: (L, 3) hip, knee and ankle joints; hinges: (L, 3) their hinge axes; scales,
     source_scales: (L,) each leg's bones' lengths multiplied in either pose's frame 0
     (``mocap.edit.limb.bone_scale``). Each knee's signed bends over frames ``[lo, hi)`` in either
-    pose, their sharp dips (``sharp_dips``, ``w`` frames either side, ``dip_deg``) counted at the
-    ``inside`` (F,) bool frames; where the working pose's count passes the capture's plus ``extra``,
-    its dips there are set in ``out``."""
+    pose (``bend_sines``, ``measures.bend_angles``), their sharp dips (``measures.sharp_dips``, ``w``
+    frames either side, ``dip_deg``) counted at the ``inside`` (F,) bool frames; where the working
+    pose's count passes the capture's plus ``extra``, its dips there are set in ``out``."""
     n = hi - lo
     if n < 2 * w + 1:
         return
-    bend, dips, was = np.empty(n), np.empty(n, np.int64), np.empty(n, np.int64)
+    frames = np.arange(lo, hi)
+    sines, bend, dips = np.empty((n, 1)), np.empty((n, 1)), np.empty((n, 1), np.bool_)
     for k in range(legs.shape[0]):
         limb, hinge = legs[k:k + 1], hinges[k:k + 1]
-        _signed_bends(bend, source_positions, source_rotations, lo, limb, hinge, source_scales[k:k + 1])
-        kept = 0
-        for i in range(sharp_dips(was, bend, w, dip_deg)):
-            kept += inside[was[i] + lo]
-        _signed_bends(bend, positions, rotations, lo, limb, hinge, scales[k:k + 1])
-        count = sharp_dips(dips, bend, w, dip_deg)
-        now = 0
-        for i in range(count):
-            now += inside[dips[i] + lo]
-        if now > kept + extra:
-            for i in range(count):
-                if inside[dips[i] + lo]:
-                    out[dips[i] + lo] = True
+        counts = [0, 0]
+        for side in range(2):
+            p, r, scale = (source_positions, source_rotations, source_scales) if side == 0 else (positions, rotations, scales)
+            bend_sines(sines, p, r, frames, limb, hinge, scale[k:k + 1])
+            bend_angles(bend, p, frames, limb, sines, scale[k:k + 1])
+            sharp_dips(dips, bend, w, dip_deg)
+            for i in range(n):
+                if dips[i, 0] and inside[lo + i]:
+                    counts[side] += 1
+        if counts[1] > counts[0] + extra:
+            for i in range(n):
+                if dips[i, 0] and inside[lo + i]:
+                    out[lo + i] = True
 
 
 @exact_kernel

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.ndimage import gaussian_filter1d, minimum_filter1d
 
-from mocap.kernels import feet
+from mocap.kernels import feet, measures
 
 
 def _runs(mask):
@@ -351,9 +351,6 @@ def test_strained_dips_marks_a_knee_dipping_more_often_than_the_captures(jitted)
         out = np.zeros(n, bool)
         run(out, p, r, sp, sr, legs, hinges, scale, scale, 10, n, inside, w, deg, extra)
         assert np.flatnonzero(out).tolist() == marked
-    bend = np.empty(n - 10)
-    (feet._signed_bends if jitted else feet._signed_bends.py_func)(bend, p, r, 10, legs[:1], hinges[:1], scale[:1])
-    np.testing.assert_allclose(bend, bends[:, 0], rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("jitted", [True, False])
@@ -389,9 +386,17 @@ def test_points_down_gives_numpys_contacts_and_speeds(jitted, axis, sign):
 
 @pytest.mark.parametrize("jitted", [True, False])
 def test_sharp_dips_are_the_sliding_windows_ones(jitted):
-    """``sharp_dips``: the frames lower than the ``w`` before, no higher than the ``w`` after and
-    ``deg`` under the highest on each side, as a plain sliding window finds them (none near a NaN)."""
-    run = feet.sharp_dips if jitted else feet.sharp_dips.py_func
+    """``sharp_dips`` (the edit's, ``mocap.edit.feet.sharp_dips``, through the report's kernel): the
+    frames lower than the ``w`` before, no higher than the ``w`` after and ``deg`` under the highest
+    on each side, as a plain sliding window finds them (none near a NaN)."""
+    kernel = measures.sharp_dips if jitted else measures.sharp_dips.py_func
+
+    def run(dips, bend, w, deg):
+        mask = np.empty((bend.size, 1), bool)
+        kernel(mask, bend.reshape(-1, 1), w, deg)
+        found = np.flatnonzero(mask[:, 0])
+        dips[:found.size] = found
+        return found.size
     rng = np.random.default_rng(6)
     i = np.arange(600)
     bend = 20.0 + 10.0 * np.sin(0.01 * i) + rng.normal(scale=0.2, size=i.size)

@@ -26,8 +26,8 @@ from mocap.edit.contacts import points_down, spans
 from mocap.up_axis import ACROSS
 from mocap.edit.tasks import FEET, blend_frames, smooth_up, window_weights
 from mocap.edit.limb import SOFT_BEND
-from mocap.kernels.feet import (floor_raise as kernel_floor_raise, held_drop, hold_offsets, knee_shape as kernel_knee_shape, pivots,
-                                sharp_dips as kernel_sharp_dips)
+from mocap.kernels.feet import floor_raise as kernel_floor_raise, held_drop, hold_offsets, knee_shape as kernel_knee_shape, pivots
+from mocap.kernels.measures import sharp_dips as kernel_sharp_dips
 
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
 MAX_HEEL_RISE = np.radians(30.0)  # the most a held foot's heel is rolled up about its toe
@@ -318,6 +318,7 @@ def dip_width(frame_time):
 def sharp_dips(bend, frame_time):
     """(D,) the frames (indices into ``bend`` (N,) degrees) where it dips sharply: lower than the
     ``DIP_S`` seconds before it, no higher than those after, and ``DIP_DEG`` under the highest on
-    each side (``mocap.kernels.feet.sharp_dips``)."""
-    dips = np.empty(len(bend), np.int64)
-    return dips[:kernel_sharp_dips(dips, np.ascontiguousarray(bend, np.float64), dip_width(frame_time), DIP_DEG)]
+    each side (``mocap.kernels.measures.sharp_dips``; none where those frames hold a NaN)."""
+    dips = np.empty((len(bend), 1), bool)
+    kernel_sharp_dips(dips, np.ascontiguousarray(bend, np.float64).reshape(-1, 1), dip_width(frame_time), DIP_DEG)
+    return np.flatnonzero(dips[:, 0])
