@@ -6,7 +6,9 @@ per session) and a function of them called in a subprocess on arrays saved to a 
 checkout's, by their sources' hash); ``code`` sets ``result``, a dict of arrays and numbers, which is
 returned. For speed side by side: the same inputs timed here and there, in the same run.
 ``kernels_of(rev, module)`` imports one of ``rev``'s kernel modules into this process instead
-(``mocap_module_of`` one of its ``mocap`` modules), and ``best_of`` times calls taking turns.
+(``mocap_module_of`` one of its ``mocap`` modules): its cached objects may define symbols this
+checkout's also define, and the one loaded second then runs the first's (``bench.cached_symbols``
+checks). ``best_of`` times calls taking turns.
 """
 
 import importlib
@@ -53,11 +55,12 @@ def export(rev):
 
 
 def run(rev, code, **arrays):
-    """``result`` of ``code`` run on ``arrays`` with ``rev``'s mocap (see the module)."""
+    """``result`` of ``code`` run on ``arrays`` with ``rev``'s mocap (see the module); ``rev`` None: this checkout's."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "data.npz"
         np.savez(path, **arrays)
-        subprocess.run([sys.executable, "-c", _RUNNER, export(rev), str(path), code], check=True, cwd=tmp)
+        root = str(ROOT) if rev is None else export(rev)
+        subprocess.run([sys.executable, "-c", _RUNNER, root, str(path), code], check=True, cwd=tmp)
         with np.load(path) as out:
             return {k: out[k] for k in out.files}
 
