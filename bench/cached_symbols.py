@@ -20,14 +20,13 @@ import tempfile
 from pathlib import Path
 
 from bench import reference
-from mocap.kernels import jit
 
 
 def cache_of(rev):
     """The kernel cache folder of ``rev``'s ``kernels/`` (``kernels.jit``'s name for it), None: this checkout's."""
-    if rev is None:
-        return Path(jit.CACHE_DIR)
-    folder = Path(reference.export(rev)) / "kernels"
+    from mocap.kernels import jit  # (here: a bench may have put another revision's mocap first on the path)
+
+    folder = reference.ROOT / "kernels" if rev is None else Path(reference.export(rev)) / "kernels"
     digest = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(folder.glob("*.py")))).hexdigest()[:16]
     return Path(jit.CACHE_DIR).parent / f"kernels-{digest}"
 
@@ -53,17 +52,18 @@ def entries(cache, pattern="*"):
     return set().union(set(), *(defined(f) for f in cache.rglob(f"{pattern}-*.{tag}.*nbc")))
 
 
-def shared(rev, kernels):
-    """Sorted symbols that ``rev``'s cache entries of ``kernels`` and this checkout's cache both define."""
+def shared(rev, kernels, against=None):
+    """Sorted symbols that ``rev``'s cache entries of ``kernels`` and the whole cache of revision
+    ``against`` (None: this checkout) both define."""
     theirs = set().union(set(), *(entries(cache_of(rev), k) for k in kernels))
-    return sorted(theirs & entries(cache_of(None)))
+    return sorted(theirs & entries(cache_of(against)))
 
 
-def distinct(rev, kernels):
-    """Raise unless ``rev``'s ``kernels`` (cached: call them once first) share no symbol with this checkout's."""
-    both = shared(rev, kernels)
+def distinct(rev, kernels, against=None):
+    """Raise unless ``rev``'s ``kernels`` (cached: call them once first) share no symbol with ``against``'s (see ``shared``)."""
+    both = shared(rev, kernels, against)
     if both:
-        raise SystemExit(f"{rev}'s {', '.join(kernels)} and this checkout's cached kernels define {len(both)} symbols "
+        raise SystemExit(f"{rev}'s {', '.join(kernels)} and {against or 'this checkout'}'s cached kernels define {len(both)} symbols "
                          f"alike ({both[0][:80]}...): in one process one would run the other's; run each in its own")
 
 

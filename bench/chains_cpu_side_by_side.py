@@ -4,7 +4,8 @@ against the release before's (``bench.reference.RELEASE_BEFORE``: its Python che
 ``bone_lengths``, then its kernel) in one process, interleaved, best CPU time of ROUNDS each (a
 shared machine's wall clock varies more than the difference; the small batches timed over
 ``CALLS`` calls a round). Results: this checkout's positions within 1e-12 of the chain's length of
-the release before's.
+the release before's. The release before's kernels' cached objects are checked to define no
+symbol alike with the measured ``mocap``'s (``bench.cached_symbols``: else one would run the other's code).
 
     .venv/bin/python -m bench.chains_cpu_side_by_side [ROUNDS] [REV]
 
@@ -18,7 +19,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from bench import reference
+from bench import cached_symbols, reference
 
 SIZES = (30_000, 3_000, 64, 1)
 CALLS = {30_000: 1, 3_000: 10, 64: 200, 1: 2000}  # calls timed together a round
@@ -35,13 +36,14 @@ def main(rounds=40, rev=None):
     fabrik = reference.kernels_of(reference.RELEASE_BEFORE, "fabrik")
     for label, targets_of in (("FK-reachable targets", targets_fk), ("targets in the ball of 0.7 L", targets_ball_07)):
         print(label)
-        side_by_side(mocap.solve_chains, fabrik, targets_of(SIZES[0], np.random.default_rng(1)), straight(SIZES[0]), rounds, L, TOL)
+        side_by_side(mocap.solve_chains, fabrik, targets_of(SIZES[0], np.random.default_rng(1)), straight(SIZES[0]), rounds, L, TOL, rev)
 
 
-def side_by_side(solve_chains, fabrik, all_targets, all_start, rounds, length, tolerance):
+def side_by_side(solve_chains, fabrik, all_targets, all_start, rounds, length, tolerance, rev=None):
     """Print the rates of ``solve_chains`` (here) and of the release before's ``fabrik`` kernels at
     each of ``SIZES``, on the first n chains of ``all_start`` and ``all_targets``, best of ``rounds``,
-    and one chain's time over the batch's per chain; ``length``: the chains'."""
+    and one chain's time over the batch's per chain; ``length``: the chains'; ``rev``: the revision
+    of ``solve_chains`` (None: this checkout)."""
     per_chain = {}
     for n in SIZES:
         targets, start = all_targets[:n].copy(), all_start[:n].copy()
@@ -60,6 +62,8 @@ def side_by_side(solve_chains, fabrik, all_targets, all_start, rounds, length, t
         solved = here()
         release_before()
         assert np.abs(solved.positions - out).max() <= 1e-12 * length
+        if n == SIZES[0]:
+            cached_symbols.distinct(reference.RELEASE_BEFORE, ("fabrik.solve_chains", "fabrik.bone_lengths"), rev)
 
         def repeated(call, k=CALLS[n]):
             return lambda: [call() for _ in range(k)]

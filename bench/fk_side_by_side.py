@@ -2,7 +2,9 @@
 this checkout's ``Motion.fk`` against ``bench.reference.FK_BEFORE``'s kernel (called as its
 ``Motion.fk`` called it) in one process, interleaved, best wall time of ROUNDS each; into fresh
 arrays (``np.empty`` per call, as ``fk()``) and into arrays the caller gives (``fk(out=...)``), on
-1 and 2 threads. Results (and ``kernels.fk.local_rotations``'s): bit for bit FK_BEFORE's.
+1 and 2 threads. Results (and ``kernels.fk.local_rotations``'s): bit for bit FK_BEFORE's. Once both
+kernels are loaded, their cached objects are checked to define no symbol alike
+(``bench.cached_symbols``: else one would run the other's code).
 
     .venv/bin/python -m bench.fk_side_by_side [ROUNDS]
 """
@@ -12,7 +14,7 @@ import sys
 import numba
 import numpy as np
 
-from bench import reference
+from bench import cached_symbols, reference
 from bench.conftest import tiled_walk
 
 JOINTS = 31  # real joints of the CMU skeleton (its 7 End Sites are computed too, not counted)
@@ -54,6 +56,8 @@ def main(rounds=5):
                 for a, b in zip(results["here"], results["before"]):
                     assert np.array_equal(a.view(np.uint64), b.view(np.uint64))
                 del results
+                if (n_frames, n_threads, arrays) == (100_000, 1, "fresh"):
+                    cached_symbols.distinct(reference.FK_BEFORE, ("fk.forward_kinematics", "fk.local_rotations"))
                 best = reference.best_of(calls, rounds)
                 rate = {name: JOINTS * n_frames / s / 1e6 for name, s in best.items()}
                 print(f"| {n_frames:,} | {n_threads} | {arrays} | {rate['before']:.0f} | {rate['here']:.0f} "

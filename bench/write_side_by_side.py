@@ -3,7 +3,9 @@ written to /dev/null) with this checkout's ``kernels.bvh_format`` and with ``ref
 in turns in one process, best of ROUNDS each (5 x ROUNDS for the clips of under 3 MB): wall time on 1
 and 2 threads, and process CPU time on 1 thread (a core's speed, which the other jobs of a shared
 machine disturb less). Inputs: the bundled walk tiled to ~100 MB of text (``bench.conftest.tiled_walk``)
-and those of the real clips in CLIPS that are present. The texts are checked byte-identical first.
+and those of the real clips in CLIPS that are present. The texts are checked byte-identical first,
+and the two kernels' cached objects to define no symbol alike (``bench.cached_symbols``: else one
+would run the other's code).
 
     .venv/bin/python -m bench.write_side_by_side [ROUNDS]
 """
@@ -16,7 +18,7 @@ from unittest import mock
 import numpy as np
 
 import mocap
-from bench import reference
+from bench import cached_symbols, reference
 from bench.conftest import tiled_walk
 from bench.write_identical import SHARED
 from mocap.bvh_writer import _row_blocks
@@ -50,6 +52,8 @@ def main(rounds=5):
                 texts[who] = io.BytesIO()
                 write(channels, texts[who], kernel)
             assert texts["here"].getvalue() == texts["before"].getvalue(), name
+            if name == next(iter(inputs)):
+                cached_symbols.distinct(reference.WRITE_BEFORE, ("bvh_format.format_rows",))
             size = len(texts["here"].getvalue())
             del texts
             calls = {who: lambda k=k: write(channels, sink, k) for who, k in kernels.items()}
