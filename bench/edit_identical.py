@@ -4,7 +4,7 @@ Every humanoid clip (bundled, ``tests/data/``, ``../shared/data/bvh`` when prese
 ``edit_side_by_side.plant_and_reach`` and issue 24's eight scenarios (``tests/natural_scenarios.py``)
 with their windows centred and at 0.33 and 0.67 of the clip, each run with this checkout and with
 ``REV`` (default ``HEAD``: what the uncommitted change does), in a process each; compares the
-written channels and the report (less its timings) by SHA-256. An edit that differs is compared
+written channels and the report (less its timings; its arrays as lists, every digit) by SHA-256. An edit that differs is compared
 value by value: the largest channel difference (the channels' own units: degrees, the skeleton's
 units), and the report's leaves that changed (counts, flags and texts exactly; numbers past 1e-9
 relative). What a speed change must leave as it was (issue 28: reports and channels equal); a
@@ -54,7 +54,7 @@ for path in clips:
             digests[f"{path}/{name}"] = repr(e)
             continue
         report = json.loads(json.dumps({k: v for k, v in report.items() if k not in ("time_s", "frames_per_s")},
-                                       sort_keys=True, default=str))
+                                       sort_keys=True, default=lambda a: a.tolist() if hasattr(a, "tolist") else str(a)))
         key, stem = f"{path}/{name}", os.path.join(os.path.dirname(out), str(len(digests)))
         np.save(stem + ".npy", edited.channels)
         json.dump(report, open(stem + ".json", "w"))
