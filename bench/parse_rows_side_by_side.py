@@ -66,14 +66,7 @@ def main(rounds=5, rev=reference.PARSE_ROWS_BEFORE, turns=3):
     inputs = [rows_of(SHARED / f"{name}.bvh") for name in names]
     arrays = {f"buf{i}": buf for i, (buf, _) in enumerate(inputs)}
     arrays.update(columns=np.array([n_cols for _, n_cols in inputs]), rounds=np.array(rounds))
-    best = {}
-    for _ in range(int(turns)):
-        for who, at in (("before", rev), ("here", None)):
-            for key, value in reference.run(at, _TIMER, **arrays).items():
-                if key.endswith("values"):
-                    assert best.setdefault((who, key), value.tobytes()) == value.tobytes()
-                else:
-                    best[who, key] = min(best.get((who, key), np.inf), float(value))
+    best = reference.best_of_turns({"before": rev, "here": None}, _TIMER, turns, **arrays)
     print(f"before = {rev}; each in its own process, best of {rounds} calls x {turns} turns, MB/s of rows, CPU time, 1 thread")
     print("| clip | MB | parse_rows: before | here | here / before | _parse_chunk alone: before | here | here / before |")
     print("|---|---|---|---|---|---|---|---|")

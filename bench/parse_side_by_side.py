@@ -51,14 +51,7 @@ def main(rounds=5, rev=reference.PARSE_ROWS_BEFORE, turns=3):
         inputs = {"boxing tiled (100 MB)": boxing_files(Path(tmp))["100MB"]}
         inputs.update({name: SHARED / f"{name}.bvh" for name in CLIPS if (SHARED / f"{name}.bvh").exists()})
         paths = [str(p) for p in inputs.values()]
-        best = {}
-        for _ in range(int(turns)):
-            for who, at in revs.items():
-                for key, value in reference.run(at, _TIMER, paths=np.array(paths), rounds=np.array(rounds)).items():
-                    if value.dtype == np.uint8:  # a clip's channels' sha256
-                        assert best.setdefault((who, key), value.tobytes()) == value.tobytes()
-                    else:
-                        best[who, key] = min(best.get((who, key), np.inf), float(value))
+        best = reference.best_of_turns(revs, _TIMER, turns, paths=np.array(paths), rounds=np.array(rounds))
         print(f"before = {rev}; each in its own process, best of {rounds} loads x {turns} turns, MB/s of file")
         print("| file | MB | threads | clock | before | here | here / before |")
         print("|---|---|---|---|---|---|---|")

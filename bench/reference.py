@@ -65,6 +65,21 @@ def run(rev, code, **arrays):
             return {k: out[k] for k in out.files}
 
 
+
+def best_of_turns(revs, code, turns, **arrays):
+    """``{(who, key): value}``: ``code`` run (``run``) with each of ``revs`` (``{who: rev}``, ``None``
+    for this checkout) in turn, ``turns`` times; a number its least over the turns (a time), a uint8
+    array (a digest) its bytes, which must be the same in every turn."""
+    best = {}
+    for _ in range(int(turns)):
+        for who, rev in revs.items():
+            for key, value in run(rev, code, **arrays).items():
+                if value.dtype == np.uint8:
+                    assert best.setdefault((who, key), value.tobytes()) == value.tobytes(), f"{who}: {key} changed between turns"
+                else:
+                    best[who, key] = min(best.get((who, key), np.inf), float(value))
+    return best
+
 def kernels_of(rev, module):
     """``rev``'s ``kernels.MODULE`` imported into this process (as the package ``kernels_REV``)."""
     folder = Path(tempfile.mkdtemp(prefix=f"mocap-kernels-{rev}-"))
