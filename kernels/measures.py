@@ -222,8 +222,8 @@ def bend_angles(out, positions, frames, limbs, sines, scales):
     """out (N, L) degrees: each of L limbs' (L, 3: upper, middle, end joints) bend at ``frames``
     (N,) of ``positions`` (F, J, 3), from its signed ``sines`` (N, L) (``mocap.kernels.limb.bend_sines``
     over ``scales`` (L,), the product of its bones' lengths) and the cosine (the bones' dot
-    product over the scale): 0 straight, > 0 the way its hinge bends. The numbers of
-    ``mocap.edit.limb.signed_bends`` (numpy's order: its einsum adds x, z, then y)."""
+    product over the scale): 0 straight, > 0 the way its hinge bends, < 0 backwards; a bend
+    out of that plane counts by its part in it. Summed in numpy's einsum order (x, z, then y)."""
     for i in range(frames.shape[0]):
         p = positions[frames[i]]
         for k in range(limbs.shape[0]):

@@ -65,21 +65,6 @@ def backwards(bent, captured):
     return (bent < -BENT) & (bent < captured - BENT)
 
 
-def signed_bends(pose, limbs, hinges, frames):
-    """(N, L) deg: how far each of L limbs (L, 3: upper, middle and end joints) bends at ``frames``
-    (N,) of ``pose`` (positions (F, J, 3), world rotations (F, J, 4)), in the plane across its
-    hinge axis ``hinges`` (L, 3) in the upper joint's frame (``hinge_axis``): 0 straight, > 0 the
-    way the hinge bends, < 0 backwards; a bend out of that plane counts by its part in it."""
-    p, (a, b, c) = pose[0], limbs.T
-    rest = p[0]
-    scale = np.maximum(norms(rest[b] - rest[a]) * norms(rest[c] - rest[b]), 1e-300)  # the bones are rigid
-    sines = np.empty((frames.size, len(limbs)))
-    kernels.bend_sines(sines, p, pose[1], frames, limbs, hinges, scale)
-    at = p[frames]
-    cosines = np.einsum("nli,nli->nl", at[:, b] - at[:, a], at[:, c] - at[:, b]) / scale
-    return np.degrees(np.arctan2(sines, cosines))
-
-
 def restarts(frames):
     """(N,) int8 of ascending ``frames`` (N,): 1 where a frame does not follow the one before, 2 at
     the clip's first frame (nothing before it), else 0 (as the limb kernels take them)."""

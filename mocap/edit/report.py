@@ -185,7 +185,7 @@ def _written_pose(s, edited, rows, joints):
 
 def _knee_dips(s, pos, rot):
     """Per knee (``left_knee``, ``right_knee``): the ``edited`` frames where its bend about its hinge
-    (``mocap.edit.limb.signed_bends``) dips sharply (``mocap.edit.feet.sharp_dips``) in the written
+    (``kernels.measures.bend_angles``) dips sharply (``mocap.edit.feet.sharp_dips``) in the written
     pose ``pos``, ``rot`` (F, J, 3), (F, J, 4), and how many the ``source`` has (a reference pose
     in frame 0 left out)."""
     legs = np.array([[s.body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle")] for side in ("left", "right")])
@@ -195,7 +195,7 @@ def _knee_dips(s, pos, rot):
     dips = np.empty((2, frames.size, 2), bool)
     for k, (p, r) in enumerate(((pos, rot), (s.pose.source.positions, s.pose.source.rotations))):
         scale, sines, bends = np.empty(2), np.empty((frames.size, 2)), np.empty((frames.size, 2))
-        measures.limb_scales(scale, p[0], legs)  # (``signed_bends``: the bones of each pose's frame 0)
+        measures.limb_scales(scale, p[0], legs)  # (the bones of each pose's frame 0)
         limb_kernels.bend_sines(sines, p, r, frames, legs, hinges, scale)
         measures.bend_angles(bends, p, frames, legs, sines, scale)
         measures.sharp_dips(dips[k], bends, width, DIP_DEG)

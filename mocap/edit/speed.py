@@ -11,7 +11,7 @@ carry keeps within them, and the report names the frames past them.
 import numpy as np
 
 from mocap.edit.pose import reference_pose
-from mocap.kernels import fk as fk_kernels, measures, pose as pose_kernels
+from mocap.kernels import measures, pose as pose_kernels
 
 GOVERNOR = 2.0  # times a joint's own peak speed in the source: the most an edit may turn it
 MIN_SPEED = np.radians(300.0)  # rad/s: the bound of a joint the capture hardly turns
@@ -25,14 +25,6 @@ TRAVEL_RATIO = 1.5  # times the source's robust peak travel speed (acceleration)
 TRAVEL_MIN = (0.5, 3.0)  # ... and at least this (legs/s, legs/s^2: a standing body's brisk shift of its weight)
 BIGGEST = np.finfo(np.float64).max  # what np.nan_to_num makes of an infinity
 TRAVEL_MARGIN = 0.95  # of the bounds: where a carry aims the pelvis's peak travel (the written file rounds)
-
-
-def local_rotations(motion, joints):
-    """(F, K, 4) the local rotations of ``joints`` (K,), each with three rotation channels."""
-    sk = motion.skeleton
-    local = np.empty((motion.n_frames, len(joints), 4))
-    fk_kernels.local_rotations(local, np.ascontiguousarray(motion.channels), sk.layout, np.asarray(joints, np.int64))
-    return local
 
 
 def rates(local, frame_time):
