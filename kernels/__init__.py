@@ -14,6 +14,7 @@
 - ``kernels.feet``: which of a foot's heel and toe holds it on the ground, and when it is down;
 - ``kernels.limb``: three-joint limbs' poles, twists and their closed-form solve;
 - ``kernels.anatomy``: joints outside their anatomical limits;
+- ``kernels.leg``: a solved leg written into the working pose and checked against its limits in one pass;
 - ``kernels.collide``: distances between limb segments, and how deep a limb goes into a box.
 - ``kernels.measures``: measures over a clip's frames (the largest turn a frame, gaps between two clips' joints);
 - ``kernels.look``: a head's turn followed over frames (a target passing behind, jumps eased);
@@ -38,7 +39,7 @@ def warmup():
     import numpy as np
 
     from . import (anatomy, bvh_format, bvh_text, collide, fabrik, fabrik_limits, fabrik_tree, feet, filters, fk, from_positions,
-                   limb, look, measures, pose, reach, retarget, rotations)
+                   leg, limb, look, measures, pose, reach, retarget, rotations)
 
     q = np.zeros((1, 1, 4))
     a = np.zeros((1, 1, 3))
@@ -117,6 +118,10 @@ def warmup():
     anatomy.hinge_outside(flags, chain, 0, 1, 2, 0.0, 1.0)
     anatomy.limits_outside(np.empty((2, 1), np.bool_), chain, quats, np.array([False, True]), np.array([[0, 1, 0], [0, 1, 2]]),
                            np.tile(np.eye(3), (2, 1, 1)), np.ones(2), np.zeros(2, np.int64), np.ones((2, 4)))
+    leg.set_and_check(np.empty((2, 1), np.bool_), np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], q + [1.0, 0, 0, 0], flag, flag.copy(),
+                      layout, np.zeros((1, 1, 3)), first, first, first, q + [1.0, 0, 0, 0], 1e-12, first, np.array([False, True]),
+                      np.array([[0, 0, 0], [0, 0, 0]]), np.tile(np.eye(3), (2, 1, 1)), np.ones(2), np.zeros(2, np.int64),
+                      np.ones((2, 4)), np.zeros((2, 1), np.bool_), 0)
     collide.segment_gaps(np.empty((1, 1)), chain, chain, np.array([[0, 1, 1, 2]], np.int64))
     collide.chain_box(np.empty(1), np.empty((1, 6)), chain, np.zeros(3), np.ones(3))
     collide.hand_gaps(np.empty(1), chain, np.zeros(1, np.int64), np.arange(3), 0, 1, 2)

@@ -7,8 +7,8 @@ from scipy.ndimage import distance_transform_edt, gaussian_filter1d, maximum_fil
 
 from mocap.arrays import norms, unit
 from mocap.edit.limb import restarts
-from mocap.kernels import limb as kernels
-from mocap.edit.pose import consecutive, gather
+from mocap.kernels import leg as kernels_leg, limb as kernels
+from mocap.edit.pose import SAME, consecutive, gather
 from mocap.edit.tasks import FEET, HANDS, smooth_up, smootherstep
 from mocap.rotations import cross, quat_mul, rotate_about, swing_between
 
@@ -26,6 +26,35 @@ def limb_roles(name):
     """The limit roles of a hand's or foot's limb: (shoulder, elbow) or (hip, knee)."""
     side = name.split("_")[0]
     return (f"{side}_shoulder", f"{side}_elbow") if name in HANDS else (f"{side}_hip", f"{side}_knee")
+
+
+def limb_checks(anatomy, name, source_breaks):
+    """A foot's limb's limit checks (``limb_roles`` and, where it has a toe, the ankle) as
+    ``kernels.leg.set_and_check`` takes them: ``(hinge, joints, axes, side, neutral, bounds)``
+    (``Anatomy.broken``'s), the capture's breaks of each (R, F) bool, and the ankle's row (-1: none)."""
+    ankle = f"{name.split('_')[0]}_ankle"
+    roles = limb_roles(name) + ((ankle,) if ankle in anatomy.ends else ())
+    keep = [i for i, role in enumerate(anatomy._roles) if role in roles]
+    picked = [anatomy._roles[i] for i in keep]
+    return ([np.ascontiguousarray(a[keep]) for a in anatomy._checks], np.stack([source_breaks[r] for r in picked]),
+            picked.index(ankle) if ankle in picked else -1)
+
+
+def set_checked(pose, frames, joints, local, checks):
+    """Give a foot's leg ``joints`` (K,) the local rotations ``local`` (N, K, 4) at ``frames`` (N,)
+    (``WorkingPose.set_rotations``) and check the limits ``within_limits`` checks first there
+    (``checks``: ``limb_checks``), in one kernel call: whether any breaks that the capture keeps
+    (``within_limits`` then has something to do; else it changes nothing)."""
+    frames, joints = np.asarray(frames, np.int64), np.asarray(joints, np.int64)
+    if not frames.size:
+        return False
+    (hinge, columns, axes, side, neutral, bounds), breaks, ankle = checks
+    bad = np.empty((2, frames.size), bool)
+    kernels_leg.set_and_check(bad, pose.positions, pose.rotations, pose.local_rot, pose.rot_changed, pose.turned,
+                              pose.skeleton.layout, pose.translations, pose.moving, frames, joints,
+                              np.ascontiguousarray(local, np.float64), SAME, pose.subtree(joints), hinge, columns, axes, side,
+                              neutral, bounds, breaks, ankle)
+    return bool(bad.any())
 
 
 def within_limits(pose, solve, anatomy, name, frames, targets, source_breaks, retreat, up, swivel_rate, pull_speed,

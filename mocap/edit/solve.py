@@ -21,7 +21,7 @@ from mocap.messages import shown
 from mocap.edit import collide, feet as feet_
 from mocap.up_axis import Up, detect_up
 from mocap.edit.limb import BENT, bends, bone_scale, hinge_axis, pole_axes, soft_onset, two_bone
-from mocap.edit.limits import limb_roles, within_limits
+from mocap.edit.limits import limb_checks, limb_roles, set_checked, within_limits
 from mocap.edit.look import head_axes, look_at, turn_trunk
 from mocap.edit.pose import SAME, WorkingPose, consecutive, gather
 from mocap.edit.reach import arc_targets, arm_length, carry_profiles, lean_rotations, pelvis_carry, plan_reach, retimed, spine_of, trunk_lean
@@ -93,6 +93,7 @@ class EditState:
     lean: np.ndarray | None = None  # (F, 3) the trunk's lean, a rotation vector in world axes
     _hinges: dict = field(default_factory=dict)
     _standing: dict = field(default_factory=dict)
+    _leg_checks: dict = field(default_factory=dict)  # foot name -> its leg's ``mocap.edit.limits.limb_checks``
 
     def tolerance(self, effector):
         """Units: how near its target a task moves ``effector`` (a task's name for it): the
@@ -748,8 +749,18 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
         if turns(*bends).max(initial=0.0) > step:  # (rarely: solved again, bounded)
             joints, local, found = solve(targets, rows)
     sides = found
-    pose.set_rotations(frames, joints, local)
+    checked = name in FEET and keep_out is None  # (a foot's limits checked as it is set: most frames break none)
+    if checked:
+        if name not in s._leg_checks:
+            s._leg_checks[name] = limb_checks(s.anatomy, name, s.source_breaks)
+        checked = not set_checked(pose, frames, joints, local, s._leg_checks[name])
+    else:
+        pose.set_rotations(frames, joints, local)
     s.record(j, frames, targets, np.zeros(frames.size, np.int64))
+    if checked:  # within its limits: nothing more to do
+        if j not in s.limited:
+            s.limited[j] = np.zeros(0, np.int64)
+        return
     # a foot backs off towards the capture's place for it (on the new floor), a hand towards where it was
     retreat = pose.source.positions[at, j] + s.lift[at, None] * s.up.vector if hold else positions[:, 3]
 
