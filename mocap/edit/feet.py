@@ -126,7 +126,7 @@ def _ankle_rest(body, foot, positions, up):
     joints = foot_joints(body, foot)
     if joints.size == 1:
         return np.inf
-    h = up.height(positions[:, joints])
+    h = up.sign * positions[:, joints, up.axis]  # (F, K) (``up.height``, of the heights alone)
     flat = h[:, 0] <= percentile(h[:, 0], FLAT)
     return max(float(median(h[flat, 0] - h[flat, 1:].min(1))), 0.0)
 
@@ -134,7 +134,7 @@ def _ankle_rest(body, foot, positions, up):
 def lowest_sole(positions, joints, rest, up):
     """(F,) the height of a foot's lowest sole point: the least over its ``joints`` (K,) of
     their heights in ``positions`` (F, J, 3) less ``rest`` (K,) (``sole_rests``)."""
-    return (up.height(positions[:, joints]) - rest).min(1)
+    return (up.sign * positions[:, joints, up.axis] - rest).min(1)  # (``up.height``, of the heights alone)
 
 
 def clearance(task, up, points, rest, floor):

@@ -466,7 +466,7 @@ def _airborne(s, targets, unreached, weights):
     sole, nor where the foot itself reaches. A drop smoothed across a jump's flight from its
     takeoff and landing (about 0.3 s) otherwise left the feet at their captured heights under a
     lowered body: the knees bent 25 degrees in the air and came back, two sharp dips each."""
-    free = s.drop * (1.0 - np.max([weights[f] for f in FEET], axis=0))
+    free = s.drop * (1.0 - np.maximum(*(weights[f] for f in FEET)))
     if not free.any():
         return
     rests, floor = s.soles
