@@ -71,6 +71,8 @@ def warmup():
     filters.one_euro(np.empty((2, 1)), np.zeros((2, 1)), 0.01, 1.0, 0.0, 1.0)
     look.follow_yaw(np.empty(2), np.empty(2, np.bool_), np.zeros(2), 1.0, 1.0)
     look.ease_jumps(np.empty(2), np.zeros(2), np.ones(2, np.bool_), 0.1)
+    feet.ankle_rest(np.zeros((2, 2, 3)), np.arange(2), 1, 1.0, 5.0)
+    feet.sole_floor(np.zeros((2, 2, 3)), np.arange(2), np.zeros(2), 1, 1.0, 2.0)
     feet.pivots(np.empty(2, np.int64), np.ones((2, 2), np.bool_), np.ones((2, 2), np.bool_), np.ones((2, 2)), 1.5)
     feet.hold_contacts(np.empty(2, np.bool_), np.ones(2, np.bool_), np.ones(2, np.bool_), 1, 1)
     feet.hold_offsets(np.empty((2, 3)), np.empty(2), np.empty(2, np.int64), np.zeros((2, 2, 3)), np.zeros(2, np.int64),

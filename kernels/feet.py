@@ -508,3 +508,53 @@ def points_down(down, speeds, positions, joints, axis, sign, h0, h1, frame_time,
             starts[f] = height[f] <= top and speeds[p, f] <= firm
             keeps[f] = height[f] <= top and speeds[p, f] <= loose
         hold_contacts(down[p], starts, keeps, grow, gap)
+
+
+@exact_kernel(inline=True)
+def _percentile(order, q):
+    """The ``q``th percentile of the ascending ``order`` (N,), N > 0 (``mocap.arrays.percentile``'s numbers)."""
+    n = order.shape[0]
+    at = q / 100.0 * (n - 1)
+    lo = int(at)
+    hi = min(lo + 1, n - 1)
+    return order[lo] + (at - lo) * (order[hi] - order[lo])
+
+
+@exact_kernel
+def ankle_rest(positions, joints, axis, sign, flat):
+    """A foot's ankle's height over the lowest of the joints below it (``joints`` (K,), K > 1, the
+    ankle first, in ``positions`` (F, J, 3), F > 0; the up ``axis``, ``sign``) in the frames its
+    height is at most its ``flat``th percentile: their median, at least 0
+    (``mocap.edit.feet._ankle_rest``); numpy's numbers."""
+    n = positions.shape[0]
+    ankle, over = np.empty(n), np.empty(n)
+    for f in range(n):
+        ankle[f] = sign * positions[f, joints[0], axis]
+    top = _percentile(np.sort(ankle), flat)
+    m = 0
+    for f in range(n):
+        if ankle[f] <= top:
+            low = math.inf
+            for k in range(1, joints.shape[0]):
+                low = min(low, sign * positions[f, joints[k], axis])
+            over[m] = ankle[f] - low
+            m += 1
+    order = np.sort(over[:m])
+    k = m // 2
+    mid = (order[k - 1] + order[k]) / 2.0 if m % 2 == 0 else order[k]
+    return 0.0 if 0.0 > mid else mid  # (Python's max(mid, 0.0))
+
+
+@exact_kernel
+def sole_floor(positions, joints, rest, axis, sign, q):
+    """The ``q``th percentile over frames of the lowest sole point of the feet (``joints`` (K,)
+    their ``foot_joints``, one foot's after the other's, each ``rest`` (K,) above its sole) in
+    ``positions`` (F, J, 3), F > 0 (``mocap.edit.feet.captured_floor``); numpy's numbers."""
+    n = positions.shape[0]
+    lowest = np.empty(n)
+    for f in range(n):
+        low = math.inf
+        for k in range(joints.shape[0]):
+            low = min(low, sign * positions[f, joints[k], axis] - rest[k])
+        lowest[f] = low
+    return _percentile(np.sort(lowest), q)

@@ -21,12 +21,13 @@ from typing import NamedTuple
 import numpy as np
 from scipy.ndimage import gaussian_filter1d, uniform_filter1d
 
-from mocap.arrays import median, norms, percentile
+from mocap.arrays import norms
 from mocap.edit.contacts import points_down, spans
 from mocap.up_axis import ACROSS
 from mocap.edit.tasks import FEET, blend_frames, smooth_up, window_weights
 from mocap.edit.limb import SOFT_BEND
-from mocap.kernels.feet import floor_raise as kernel_floor_raise, held_drop, hold_offsets, knee_shape as kernel_knee_shape, pivots
+from mocap.kernels.feet import (ankle_rest as kernel_ankle_rest, floor_raise as kernel_floor_raise, held_drop, hold_offsets,
+                                knee_shape as kernel_knee_shape, pivots, sole_floor)
 from mocap.kernels.measures import sharp_dips as kernel_sharp_dips
 
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
@@ -126,9 +127,7 @@ def _ankle_rest(body, foot, positions, up):
     joints = foot_joints(body, foot)
     if joints.size == 1:
         return np.inf
-    h = up.sign * positions[:, joints, up.axis]  # (F, K) (``up.height``, of the heights alone)
-    flat = h[:, 0] <= percentile(h[:, 0], FLAT)
-    return max(float(median(h[flat, 0] - h[flat, 1:].min(1))), 0.0)
+    return kernel_ankle_rest(positions, joints, up.axis, float(up.sign), FLAT)  # (the median of those, at least 0)
 
 
 def lowest_sole(positions, joints, rest, up):
@@ -162,7 +161,8 @@ def kept_over_floor(task, targets, source, joints, rest, floor, up):
 def captured_floor(body, rests, positions, up):
     """The capture's floor height: the 2nd percentile over frames of the lowest sole point of the
     feet of ``rests`` (``sole_rests``) in ``positions`` (F, J, 3)."""
-    return float(percentile(np.min([lowest_sole(positions, foot_joints(body, f), r, up) for f, r in rests.items()], axis=0), 2))
+    joints = np.concatenate([foot_joints(body, f) for f in rests])
+    return sole_floor(positions, joints, np.concatenate(list(rests.values())), up.axis, float(up.sign), 2.0)
 
 
 def foot_contacts(task, body, foot, source, up, leg, frame_time, start, stop):
