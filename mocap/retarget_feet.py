@@ -17,9 +17,15 @@ Between contacts the foot so keeps the source's path too, not ``H``'s: were ``F(
 to ``e`` there, a frame one way of a round trip finds in contact and the other not would be off
 by ``e``'s change from its contact's mean (the hips' difference turning with the pelvis, 0.04 leg
 within one of CMU-max's contacts on PyMO's skeleton); held throughout, it is off only as much as
-the means over the two ways' contacts differ. Where the source's toe holds its foot (down, and slower than the
-heel), the same is done from the toe (``H`` plus the target's own foot), so that the foot rolls
-about its toe.
+the means over the two ways' contacts differ.
+
+In and near its contacts a foot is held by the point the source keeps still (``_pivot_weights``):
+the heel (its ankle) as it strikes, the toe joint flat, the toe's tip as it pushes off (where both
+feet have a tip of some length; Bandai's have none), each the same way from that point (``H``
+plus the target's own foot, ankle to that point, as the source's turns it) and the goals blended
+by a soft least of the source's points' speeds. Passing from one point's hold to another's would
+move the foot by the two goals' difference (the target's foot is not the source's shape): that
+move is taken out (``_rolled``), so the held point moves as the source's does.
 
 ``F`` is linear and, on the way back, ``e`` is exactly ``-e / k`` (the same hips seen from the
 other side), so a round trip brings the feet home where the contacts found agree, and near it
@@ -32,7 +38,7 @@ line, a turn nothing takes back on the way home.
 """
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
+from scipy.ndimage import binary_dilation, gaussian_filter1d
 
 from mocap.arrays import norms, unit
 from mocap.edit.contacts import point_contacts, spans
@@ -40,6 +46,7 @@ from mocap.edit.feet import leg_length, toe_joint
 from mocap.edit.tasks import BLEND_S
 
 STRAIGHT = 1e-3  # of the leg: a knee this near the line from its hip to its ankle is straight
+SOFT = 0.05  # legs per second: a foot point this much faster than the stillest holds the foot 1/e as much
 
 
 def heel_and_toe(body, foot):
@@ -65,13 +72,59 @@ def _held(e, runs):
     return np.stack([np.interp(frames, knots, means[:, i]) for i in range(3)], axis=1)
 
 
-def _toe_share(src, joints, up, frame_time, leg, blend):
-    """(F,) how much the source's toe holds its foot: down, and the heel up or slower."""
-    heel, toe = (src[:, j] for j in joints)
-    down = [point_contacts(p, up, frame_time, leg) for p in (heel, toe)]
-    speed = [gaussian_filter1d(np.linalg.norm(up.horizontal(np.gradient(p, axis=0)), axis=1), blend / 2) for p in (heel, toe)]
-    on_toe = down[1] & (~down[0] | (speed[1] < speed[0]))
-    return gaussian_filter1d(on_toe.astype(np.float64), blend / 2, mode="nearest")
+def _toe_tip(body, foot, rest, leg):
+    """The End Site at the tip of ``foot``'s toe, -1 where it has none or it lies within
+    ``STRAIGHT`` of the leg ``leg`` of its toe joint in the rest pose ``rest`` (J, 3) (Bandai's)."""
+    toe = toe_joint(body, foot)
+    sk = body.skeleton
+    tips = [int(c) for c in (sk.children(toe) if toe >= 0 else ()) if sk.end_site[c]]
+    return next((c for c in tips if np.linalg.norm(rest[c] - rest[toe]) > STRAIGHT * leg), -1)
+
+
+def _speeds(points, up, blend):
+    """(F,) the horizontal speeds (per frame) of ``points`` (F, 3), smoothed over ``blend`` frames."""
+    return gaussian_filter1d(np.linalg.norm(up.horizontal(np.gradient(points, axis=0)), axis=1), blend / 2)
+
+
+def _pivot_weights(points, down, up, blend, leg, frame_time):
+    """(P, F) how much each of a source foot's ``points`` (P, F, 3) (its ankle first, then its toe
+    joint and tip) holds the foot: a soft least of their speeds across the ground (smoothed over
+    ``blend`` frames; ``SOFT``), the toe's points alone where the toe joint is down and the ankle
+    up (a kneel on the toe, the foot still: its points' speeds tell nothing), within ``blend``
+    frames of the foot's contacts ``down`` (F,) bool and eased out over ``blend`` frames (a foot
+    pushing off about its tip is still seen standing after its ankle and toe joint are up), the
+    ankle elsewhere. ``leg``: the source's leg length; ``frame_time``: seconds."""
+    speed = np.stack([_speeds(p, up, blend) for p in points]) / (leg * frame_time)
+    w = np.exp(-(speed - speed.min(0)) / SOFT)
+    w /= w.sum(0)
+    heel, toe = (point_contacts(p, up, frame_time, leg) for p in points[:2])
+    on_toe = gaussian_filter1d((toe & ~heel).astype(np.float64), blend / 2, mode="nearest")
+    w[1:] *= (1.0 + on_toe * w[0] / np.maximum(w[1:].sum(0), 1e-300))
+    near = binary_dilation(down, np.ones(2 * blend + 1, bool))
+    w[1:] *= gaussian_filter1d(near.astype(np.float64), blend / 2, mode="nearest")
+    w[0] = 1.0 - w[1:].sum(0)
+    return w
+
+
+def _by_point(place, reach, point_s, own, runs):
+    """(F, 3) the ankle's goal that holds a point of the foot: the source's ``point_s`` (F, 3)
+    mapped by ``place`` plus the held hips' difference, less the target's foot ``own`` (F, 3),
+    ankle to that point, as the source's turns it (``reach``: ``H``)."""
+    return place(point_s) + _held(reach + own - place(point_s), runs) - own
+
+
+def _rolled(goal, holds, runs):
+    """(F, 3) the ankle's goal ``goal`` (F, 3), holding the heel, blended towards other points'
+    holds ``[(D (F, 3), w (F,))]`` (each the goal holding that point, less ``goal``, and its
+    weight): ``goal + sum(w D)``, less what the weights' changes add, ``sum of D dw`` over the
+    frames (passing from one point's hold to another's moves the foot by the two goals'
+    difference: the target's foot is not the source's shape), that sum held as ``_held`` holds
+    the hips' difference so that a round trip gives it back."""
+    out, moved = goal.copy(), np.zeros_like(goal)
+    for d, w in holds:
+        out += w[:, None] * d
+        moved[1:] += np.cumsum(np.diff(w)[:, None] * 0.5 * (d[1:] + d[:-1]), axis=0)
+    return out - moved + _held(moved, runs)
 
 
 def knee_poles(positions, body, feet):
@@ -98,7 +151,7 @@ def planted_goals(now, src, src_body, dst_body, rests, place, feet, contacts, st
     was mapped; contacts: ``{foot: (F,) bool}`` the source's; start: the first frame of motion
     (frames before it, a reference pose, keep the target's own pose)."""
     blend = max(1, round(BLEND_S / frame_time))
-    src_leg = leg_length(src_body, src)
+    src_leg, leg = leg_length(src_body, src), leg_length(dst_body, now)
     out = {}
     for foot in feet:
         side = foot.split("_")[0]
@@ -109,12 +162,13 @@ def planted_goals(now, src, src_body, dst_body, rests, place, feet, contacts, st
         down[:start] = False
         runs = spans(down)
         reach = hip + k * (src[:, ankle_s] - hip_s)  # H
-        goal = place(src[:, ankle_s]) + _held(reach - place(src[:, ankle_s]), runs)
+        goal = _by_point(place, reach, src[:, ankle_s], 0.0, runs)
         if toe_s != ankle_s:
-            own = now[:, toe] - now[:, ankle]  # the target's foot, ankle to toe, as the source's turns it
-            by_toe = place(src[:, toe_s]) + _held(reach + own - place(src[:, toe_s]), runs) - own
-            share = _toe_share(src, (ankle_s, toe_s), up, frame_time, src_leg, blend)[:, None]
-            goal = (1.0 - share) * goal + share * by_toe
+            tips = _toe_tip(src_body, foot, rests[1], src_leg), _toe_tip(dst_body, foot, rests[0], leg)
+            pairs = [(ankle_s, ankle), (toe_s, toe)] + [tips] * (min(tips) >= 0)  # (source, target) points
+            weights = _pivot_weights(src[:, [j for j, _ in pairs]].transpose(1, 0, 2), down, up, blend, src_leg, frame_time)
+            goal = _rolled(goal, [(_by_point(place, reach, src[:, j_s], now[:, j] - now[:, ankle], runs) - goal, w)
+                                  for (j_s, j), w in zip(pairs[1:], weights[1:])], runs)
         d = goal - hip
         rise = d @ up.vector
         across = d - rise[:, None] * up.vector
