@@ -90,17 +90,17 @@ def _pivot_weights(points, down, up, blend, leg, frame_time):
     """(P, F) how much each of a source foot's ``points`` (P, F, 3) (its ankle first, then its toe
     joint and tip) holds the foot: a soft least of their speeds across the ground (smoothed over
     ``blend`` frames; ``SOFT``), the toe's points alone where the toe joint is down and the ankle
-    up (a kneel on the toe, the foot still: its points' speeds tell nothing), within ``blend``
-    frames of the foot's contacts ``down`` (F,) bool and eased out over ``blend`` frames (a foot
-    pushing off about its tip is still seen standing after its ankle and toe joint are up), the
-    ankle elsewhere. ``leg``: the source's leg length; ``frame_time``: seconds."""
+    up (a kneel on the toe, the foot still: its points' speeds tell nothing), in the foot's
+    contacts ``down`` (F,) bool and, with a tip, ``blend`` frames past them (a foot pushing off
+    about its tip is still seen standing after its ankle and toe joint are up), eased out over
+    ``blend`` frames; the ankle elsewhere. ``leg``: the source's leg length; ``frame_time``: seconds."""
     speed = np.stack([_speeds(p, up, blend) for p in points]) / (leg * frame_time)
     w = np.exp(-(speed - speed.min(0)) / SOFT)
     w /= w.sum(0)
     heel, toe = (point_contacts(p, up, frame_time, leg) for p in points[:2])
     on_toe = gaussian_filter1d((toe & ~heel).astype(np.float64), blend / 2, mode="nearest")
     w[1:] *= (1.0 + on_toe * w[0] / np.maximum(w[1:].sum(0), 1e-300))
-    near = binary_dilation(down, np.ones(2 * blend + 1, bool))
+    near = down if len(points) < 3 else binary_dilation(down, np.r_[np.zeros(blend, bool), np.ones(blend + 1, bool)])
     w[1:] *= gaussian_filter1d(near.astype(np.float64), blend / 2, mode="nearest")
     w[0] = 1.0 - w[1:].sum(0)
     return w
