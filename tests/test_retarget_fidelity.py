@@ -210,10 +210,11 @@ def test_a_planted_jump_comes_home(name, tmp_path):
     _assert_comes_home(load_quiet(JUMP), name, True, tmp_path)
 
 
-@pytest.mark.xfail(strict=True, reason="CMU-max's walking toe hovers at the contact height over the floor its kneel sets; "
-                                       "on PyMO's skeleton (its toe 0.02 leg higher) the way back finds the contact "
-                                       "(455, 503) as (487, 499): 2.96 % at the left toe (3.3 % before the hold was kept "
-                                       "between contacts)")
+@pytest.mark.xfail(strict=True, reason="CMU-max's left toe joint slides at 0.059 leg over the floor its kneel sets in "
+                                       "frames 455-488, under the 0.06 leg contact bar; on PyMO's skeleton (its toe joint "
+                                       "higher on the foot, 0.07-0.08 leg) the way back finds the contact (455, 503) as "
+                                       "(455, 462) and (487, 502): 2.93 % at the left toe and ankle (3.3 % before the hold "
+                                       "was kept between contacts)")
 def test_cmu_max_planted_comes_home_through_pymo(tmp_path):
     _assert_comes_home(_target("cmu-max"), "pymo", True, tmp_path)
 
