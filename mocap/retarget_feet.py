@@ -41,7 +41,7 @@ import numpy as np
 from scipy.ndimage import binary_dilation, gaussian_filter1d
 
 from mocap.arrays import norms, unit
-from mocap.edit.contacts import point_contacts, spans
+from mocap.edit.contacts import points_down, spans
 from mocap.edit.feet import leg_length, toe_joint
 from mocap.edit.tasks import BLEND_S
 
@@ -61,15 +61,16 @@ def _leg(body, rest, side):
 
 
 def _held(e, runs):
-    """``e`` (F, 3) at its mean over each run ``runs`` (K, 2) of frames ``[a, b)``, from one
+    """``e`` (F, C) at its mean over each run ``runs`` (K, 2) of frames ``[a, b)``, from one
     run's mean to the next's linearly between them, the first's before it and the last's after
     it (``e`` itself where there is no run)."""
     if not len(runs):
         return e
     frames = np.arange(len(e))
     knots = (runs - [0, 1]).ravel()
-    means = np.repeat([e[a:b].mean(0) for a, b in runs], 2, axis=0)
-    return np.stack([np.interp(frames, knots, means[:, i]) for i in range(3)], axis=1)
+    sums = np.concatenate([np.zeros((1, e.shape[1])), np.cumsum(e, axis=0)])
+    means = np.repeat((sums[runs[:, 1]] - sums[runs[:, 0]]) / (runs[:, 1] - runs[:, 0])[:, None], 2, axis=0)
+    return np.stack([np.interp(frames, knots, means[:, i]) for i in range(e.shape[1])], axis=1)
 
 
 def _toe_tip(body, foot, rest, leg):
@@ -81,11 +82,6 @@ def _toe_tip(body, foot, rest, leg):
     return next((c for c in tips if np.linalg.norm(rest[c] - rest[toe]) > STRAIGHT * leg), -1)
 
 
-def _speeds(points, up, blend):
-    """(F,) the horizontal speeds (per frame) of ``points`` (F, 3), smoothed over ``blend`` frames."""
-    return gaussian_filter1d(np.linalg.norm(up.horizontal(np.gradient(points, axis=0)), axis=1), blend / 2)
-
-
 def _pivot_weights(points, down, up, blend, leg, frame_time):
     """(P, F) how much each of a source foot's ``points`` (P, F, 3) (its ankle first, then its toe
     joint and tip) holds the foot: a soft least of their speeds across the ground (smoothed over
@@ -94,23 +90,17 @@ def _pivot_weights(points, down, up, blend, leg, frame_time):
     contacts ``down`` (F,) bool and, with a tip, ``blend`` frames past them (a foot pushing off
     about its tip is still seen standing after its ankle and toe joint are up), eased out over
     ``blend`` frames; the ankle elsewhere. ``leg``: the source's leg length; ``frame_time``: seconds."""
-    speed = np.stack([_speeds(p, up, blend) for p in points]) / (leg * frame_time)
+    speed = gaussian_filter1d(np.linalg.norm(up.horizontal(np.gradient(points, axis=1)), axis=2), blend / 2, axis=1)
+    speed /= leg * frame_time
     w = np.exp(-(speed - speed.min(0)) / SOFT)
     w /= w.sum(0)
-    heel, toe = (point_contacts(p, up, frame_time, leg) for p in points[:2])
+    heel, toe = points_down(np.ascontiguousarray(points[:2].transpose(1, 0, 2)), [0, 1], up, frame_time, leg)[0]
     on_toe = gaussian_filter1d((toe & ~heel).astype(np.float64), blend / 2, mode="nearest")
     w[1:] *= (1.0 + on_toe * w[0] / np.maximum(w[1:].sum(0), 1e-300))
     near = down if len(points) < 3 else binary_dilation(down, np.r_[np.zeros(blend, bool), np.ones(blend + 1, bool)])
     w[1:] *= gaussian_filter1d(near.astype(np.float64), blend / 2, mode="nearest")
     w[0] = 1.0 - w[1:].sum(0)
     return w
-
-
-def _by_point(place, reach, point_s, own, runs):
-    """(F, 3) the ankle's goal that holds a point of the foot: the source's ``point_s`` (F, 3)
-    mapped by ``place`` plus the held hips' difference, less the target's foot ``own`` (F, 3),
-    ankle to that point, as the source's turns it (``reach``: ``H``)."""
-    return place(point_s) + _held(reach + own - place(point_s), runs) - own
 
 
 def _rolled(goal, holds, runs):
@@ -162,13 +152,19 @@ def planted_goals(now, src, src_body, dst_body, rests, place, feet, contacts, st
         down[:start] = False
         runs = spans(down)
         reach = hip + k * (src[:, ankle_s] - hip_s)  # H
-        goal = _by_point(place, reach, src[:, ankle_s], 0.0, runs)
-        if toe_s != ankle_s:
-            tips = _toe_tip(src_body, foot, rests[1], src_leg), _toe_tip(dst_body, foot, rests[0], leg)
-            pairs = [(ankle_s, ankle), (toe_s, toe)] + [tips] * (min(tips) >= 0)  # (source, target) points
-            weights = _pivot_weights(src[:, [j for j, _ in pairs]].transpose(1, 0, 2), down, up, blend, src_leg, frame_time)
-            goal = _rolled(goal, [(_by_point(place, reach, src[:, j_s], now[:, j] - now[:, ankle], runs) - goal, w)
-                                  for (j_s, j), w in zip(pairs[1:], weights[1:])], runs)
+        tips = _toe_tip(src_body, foot, rests[1], src_leg), _toe_tip(dst_body, foot, rests[0], leg)
+        pairs = [(toe_s, toe)] * (toe_s != ankle_s) + [tips] * (min(tips) >= 0)  # the (source, target) toe points
+        # held from a point (``own``: the target's foot from the ankle to it, as the source's turns it), the goal is
+        # place(point) + held(H + own - place(point)) - own: the heel's, plus held(d) - d, d = own + heel - place(point)
+        heel = place(src[:, ankle_s])
+        e = np.concatenate([reach - heel] + [now[:, j] - now[:, ankle] + heel - place(src[:, j_s]) for j_s, j in pairs], axis=1)
+        held = _held(e, runs)
+        goal = heel + held[:, :3]
+        if pairs:
+            weights = _pivot_weights(src[:, [ankle_s] + [j for j, _ in pairs]].transpose(1, 0, 2), down, up, blend, src_leg,
+                                     frame_time)
+            holds = held[:, 3:] - e[:, 3:]
+            goal = _rolled(goal, [(holds[:, 3 * i:3 * i + 3], w) for i, w in enumerate(weights[1:])], runs)
         d = goal - hip
         rise = d @ up.vector
         across = d - rise[:, None] * up.vector
