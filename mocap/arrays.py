@@ -12,13 +12,15 @@ import numpy as np
 
 def percentile(a, q):
     """The ``q``th percentile (0 to 100) of ``a`` (F, ...) along its first axis, interpolated
-    linearly between order statistics as ``np.percentile``'s default; (...) or a float."""
+    linearly between order statistics as ``np.percentile``'s default, to the bit (from the
+    upper one past the midpoint, as numpy's ``_lerp``); (...) or a float."""
     a = np.asarray(a, np.float64)
-    x = q / 100.0 * (a.shape[0] - 1)
+    x = (a.shape[0] - 1) * (q / 100.0)
     lo = int(x)
     hi = min(lo + 1, a.shape[0] - 1)
     part = np.partition(a, (lo, hi) if hi > lo else lo, axis=0)
-    return part[lo] + (x - lo) * (part[hi] - part[lo])
+    t, step = x - lo, part[hi] - part[lo]
+    return part[hi] - step * (1.0 - t) if t >= 0.5 else part[lo] + step * t
 
 
 def median(a):

@@ -10,6 +10,7 @@ carry keeps within them, and the report names the frames past them.
 
 import numpy as np
 
+from mocap.arrays import percentile
 from mocap.edit.pose import reference_pose
 from mocap.kernels import measures, pose as pose_kernels
 
@@ -146,7 +147,7 @@ class Travel:
         k, inside = _steps(path, frame_time)
         tracks = [t[self.skip - k:] for t in inside]  # (the frames from skip on)
         tracks = [t[np.isfinite(t)] for t in tracks]
-        self.robust = tuple(float(np.percentile(t, 99.5)) if t.size else 0.0 for t in tracks)
+        self.robust = tuple(float(percentile(t, 99.5)) if t.size else 0.0 for t in tracks)
         self.peak = tuple(float(t.max()) if t.size else 0.0 for t in tracks)
         self.bounds = tuple(max(TRAVEL_RATIO * r, p, m * leg) for r, p, m in zip(self.robust, self.peak, TRAVEL_MIN))
 
