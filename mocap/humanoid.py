@@ -25,7 +25,7 @@ with the prefix where no mapping fits its names as they are.
 """
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -114,11 +114,14 @@ def _shipped():
 
 @dataclass(frozen=True, eq=False)
 class Humanoid:
-    """A skeleton's body parts: ``joints`` maps each role found to its joint index."""
+    """A skeleton's body parts: ``joints`` maps each role found to its joint index. Its paths,
+    limbs and point names are worked out once each (an edit asks for them hundreds of times);
+    ``path``'s arrays are shared, read-only."""
 
     skeleton: object
     mapping: Mapping
     joints: dict
+    _known: dict = field(default_factory=dict, init=False, repr=False)  # (what, args) -> answer
 
     def joint(self, role):
         return self.joints[role]
@@ -132,11 +135,13 @@ class Humanoid:
     def point_names(self):
         """``{joint index: name}``, the one name of each body point (in reports): its role (the first
         of ``ROLES`` where it plays several), else its joint name in the file."""
-        names = dict(enumerate(self.skeleton.names))
-        for role in reversed(ROLES):
-            if role in self.joints:
-                names[self.joints[role]] = role
-        return names
+        if "points" not in self._known:
+            names = dict(enumerate(self.skeleton.names))
+            for role in reversed(ROLES):
+                if role in self.joints:
+                    names[self.joints[role]] = role
+            self._known["points"] = names
+        return dict(self._known["points"])
 
     def translating_joint(self):
         """The joint whose position channels carry the pelvis: the pelvis or its nearest ancestor
@@ -158,12 +163,16 @@ class Humanoid:
 
     def path(self, top, bottom):
         """Joint indices from ``top`` down to ``bottom`` (roles or indices), top first."""
-        top = self.joints[top] if isinstance(top, str) else top
-        bottom = self.joints[bottom] if isinstance(bottom, str) else bottom
-        out = [bottom]
-        while out[-1] != top:
-            out.append(int(self.skeleton.parents[out[-1]]))
-        return np.array(out[::-1])
+        top = self.joints[top] if isinstance(top, str) else int(top)
+        bottom = self.joints[bottom] if isinstance(bottom, str) else int(bottom)
+        key = ("path", top, bottom)
+        if key not in self._known:
+            out = [bottom]
+            while out[-1] != top:
+                out.append(int(self.skeleton.parents[out[-1]]))
+            self._known[key] = np.array(out[::-1])
+            self._known[key].flags.writeable = False
+        return self._known[key]
 
     def chains(self):
         """The six chains of the original work, ``{name: joint indices from their sub-base}``."""
@@ -176,13 +185,18 @@ class Humanoid:
     def limb(self, effector):
         """``(base, effector)`` joints of the limb an effector ends (the arm from the shoulder, the
         leg from the hip, the head from the chest), for a raw joint: its grandparent."""
-        if effector in ("left_hand", "right_hand"):
-            return self.joints[effector.split("_")[0] + "_shoulder"], self.effector(effector)
-        if effector in ("left_foot", "right_foot"):
-            return self.joints[effector.split("_")[0] + "_hip"], self.effector(effector)
-        if effector == "head":
-            return self.joints["chest"], self.joints["head"]
-        return joint_limb(self.skeleton, self.effector(effector)), self.effector(effector)
+        key = ("limb", effector)
+        if key not in self._known:
+            if effector in ("left_hand", "right_hand"):
+                base = self.joints[effector.split("_")[0] + "_shoulder"]
+            elif effector in ("left_foot", "right_foot"):
+                base = self.joints[effector.split("_")[0] + "_hip"]
+            elif effector == "head":
+                base = self.joints["chest"]
+            else:
+                base = joint_limb(self.skeleton, self.effector(effector))
+            self._known[key] = base, self.effector(effector)
+        return self._known[key]
 
 
 def joint_limb(skeleton, j):
@@ -244,7 +258,7 @@ def _fit(skeleton, mapping, prefix=""):
 
 
 DETECTED_KEPT = 1024  # skeletons whose detected mapping is remembered
-_DETECTED: dict[tuple, tuple[str, str]] = {}  # (names, parents bytes) -> (shipped mapping's name, prefix)
+_DETECTED: dict[tuple, tuple[str, dict]] = {}  # (names, parents bytes) -> (shipped mapping's name, its joints)
 
 
 def humanoid(skeleton, mapping=None):
@@ -257,8 +271,9 @@ def humanoid(skeleton, mapping=None):
     ``ValueError`` saying what could not be mapped and how to write a mapping file.
     """
     key = (skeleton.names, skeleton.parents.tobytes())
-    if mapping is None and key in _DETECTED:  # (detection reads only the names and the tree)
-        return _fit(skeleton, shipped_mappings()[_DETECTED[key][0]], _DETECTED[key][1])[0]
+    if mapping is None and key in _DETECTED:  # (detection and the fit read only the names and the tree)
+        name, joints = _DETECTED[key]
+        return Humanoid(skeleton, shipped_mappings()[name], dict(joints))
     prefixes = dict.fromkeys(["", name_prefix(skeleton)])
     if mapping is not None:
         if isinstance(mapping, (str, Path)):
@@ -283,7 +298,7 @@ def humanoid(skeleton, mapping=None):
             body = max(fits, key=lambda f: f[:2])[3]
             if len(_DETECTED) >= DETECTED_KEPT:
                 _DETECTED.clear()
-            _DETECTED[key] = (body.mapping.name, prefix)
+            _DETECTED[key] = (body.mapping.name, dict(body.joints))
             return body
     joints = [n for n, e in zip(skeleton.names, skeleton.end_site) if not e]
     nearest = min(reasons, key=lambda n: reasons[n].count("("))
