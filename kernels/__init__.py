@@ -13,7 +13,8 @@
 - ``kernels.pose``: solved positions back to rotations (twist kept) and continuous Euler angles;
 - ``kernels.feet``: which of a foot's heel and toe holds it on the ground, and when it is down;
 - ``kernels.limb``: three-joint limbs' poles, twists and their closed-form solve;
-- ``kernels.anatomy``: joints outside their anatomical limits;
+- ``kernels.anatomy``: joints outside their anatomical limits, the body frames' mean directions, the head's median rise;
+- ``kernels.carry``: how fast points travel and how far a shoulder falls short, for the pelvis's carry and the eases;
 - ``kernels.collide``: distances between limb segments, and how deep a limb goes into a box.
 - ``kernels.measures``: measures over a clip's frames (the largest turn a frame, gaps between two clips' joints);
 - ``kernels.look``: a head's turn followed over frames (a target passing behind, jumps eased);
@@ -37,7 +38,7 @@ def warmup():
     """Compile every kernel on tiny inputs."""
     import numpy as np
 
-    from . import (anatomy, bvh_format, bvh_text, collide, fabrik, fabrik_limits, fabrik_tree, feet, filters, fk, from_positions,
+    from . import (anatomy, bvh_format, bvh_text, carry, collide, fabrik, fabrik_limits, fabrik_tree, feet, filters, fk, from_positions,
                    limb, look, measures, pose, reach, retarget, rotations)
 
     q = np.zeros((1, 1, 4))
@@ -117,6 +118,13 @@ def warmup():
     anatomy.hinge_outside(flags, chain, 0, 1, 2, 0.0, 1.0)
     anatomy.limits_outside(np.empty((2, 1), np.bool_), chain, quats, np.array([False, True]), np.array([[0, 1, 0], [0, 1, 2]]),
                            np.tile(np.eye(3), (2, 1, 1)), np.ones(2), np.zeros(2, np.int64), np.ones((2, 4)))
+    anatomy.direction_sums(np.empty((1, 3)), chain, quats, np.array([[0, 1, 0, 1]]), 1)
+    carry.travel_steps(np.empty(2), np.empty(1), chain[0], 1, 0.1, 0.01)
+    carry.shortfall(np.empty((3, 3)), chain[0], 0.5, 1, 1.0)
+    carry.smooth_nearest(np.empty((3, 3)), chain[0], np.ones(3) / 3.0)
+    carry.peak_relative_step(chain, 1, 0, 0)
+    anatomy.median_rise(np.empty(3), chain, 2, 0, 1)
+    rotations.box(np.empty(3), np.empty(3), chain[0])
     collide.segment_gaps(np.empty((1, 1)), chain, chain, np.array([[0, 1, 1, 2]], np.int64))
     collide.chain_box(np.empty(1), np.empty((1, 6)), chain, np.zeros(3), np.ones(3))
     collide.hand_gaps(np.empty(1), chain, np.zeros(1, np.int64), np.arange(3), 0, 1, 2)

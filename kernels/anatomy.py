@@ -6,6 +6,8 @@ columns. Angles in radians.
 
 import math
 
+import numpy as np
+
 from .jit import exact_kernel, kernel, prange
 from .rotations import quat_rotate
 
@@ -91,16 +93,50 @@ def limits_outside(out, positions, rotations, hinge, joints, axes, side, neutral
 
 
 @exact_kernel
-def direction_sum(out, rotations, directions):
-    """out (3,): the sum over frames of ``directions`` (N, 3), each made unit, brought into the
-    frames of world ``rotations`` (N, 4) (turned by their inverses). IEEE-exact: summed in frame
-    order, as numpy sums them (reassociated, the sum moves at rounding level, which the neck's
-    limits in look-at magnify to 1e-5 degrees)."""
-    sx, sy, sz = 0.0, 0.0, 0.0
-    for n in range(directions.shape[0]):
-        x, y, z = directions[n, 0], directions[n, 1], directions[n, 2]
-        size = max(math.sqrt(x * x + y * y + z * z), 1e-300)
-        r = rotations[n]
-        x, y, z = quat_rotate(r[0], -r[1], -r[2], -r[3], x / size, y / size, z / size)
-        sx, sy, sz = sx + x, sy + y, sz + z
-    out[0], out[1], out[2] = sx, sy, sz
+def direction_sums(out, positions, rotations, spans, step):
+    """out (D, 3): for each of D ``spans`` (D, 4) rows (carrier, to, from, unit), the sum over
+    frames 0, step, 2 step, ... of the direction ``positions[:, to] - positions[:, from]``
+    ((N, K, 3); where ``unit`` is 1, first made unit as ``mocap.arrays.unit`` makes it: numpy's
+    einsum sums the squares as (x^2 + z^2) + y^2), then made unit and brought into the frames of
+    world ``rotations[:, carrier]`` ((N, K, 4), turned by their inverses). IEEE-exact: summed in
+    frame order, as numpy sums them (reassociated, the sum moves at rounding level, which the
+    neck's limits in look-at magnify to 1e-5 degrees)."""
+    for d in range(spans.shape[0]):
+        carrier, to, frm, made_unit = spans[d, 0], spans[d, 1], spans[d, 2], spans[d, 3]
+        sx, sy, sz = 0.0, 0.0, 0.0
+        for n in range(0, positions.shape[0], step):
+            x = positions[n, to, 0] - positions[n, frm, 0]
+            y = positions[n, to, 1] - positions[n, frm, 1]
+            z = positions[n, to, 2] - positions[n, frm, 2]
+            if made_unit:
+                length = math.sqrt((x * x + z * z) + y * y)
+                if math.isinf(length) and math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+                    top = max(abs(x), abs(y), abs(z))  # (mocap.arrays.norms: squares that overflow, scaled)
+                    a, b, c = x / top, y / top, z / top
+                    length = top * math.sqrt((a * a + c * c) + b * b)
+                length = max(length, 1e-300)
+                x, y, z = x / length, y / length, z / length
+            size = max(math.sqrt(x * x + y * y + z * z), 1e-300)
+            r = rotations[n, carrier]
+            x, y, z = quat_rotate(r[0], -r[1], -r[2], -r[3], x / size, y / size, z / size)
+            sx, sy, sz = sx + x, sy + y, sz + z
+        out[d, 0], out[d, 1], out[d, 2] = sx, sy, sz
+
+
+@exact_kernel
+def median_rise(out, positions, head, left, right):
+    """out (3,): the median over frames of the head's position from the ankles' midpoint,
+    ``positions[:, head] - (positions[:, left] + positions[:, right]) / 2`` ((F, K, 3)), as
+    ``mocap.arrays.median`` gives it (the middle order statistic, or the mean of the middle two; NaN
+    where a frame has NaN)."""
+    n = positions.shape[0]
+    rise = np.empty(n)
+    for i in range(3):
+        for f in range(n):
+            rise[f] = positions[f, head, i] - (positions[f, left, i] + positions[f, right, i]) / 2.0
+        ranked = np.sort(rise)  # (NaN last)
+        k = n // 2
+        if n == 0 or ranked[n - 1] != ranked[n - 1]:
+            out[i] = np.nan
+        else:
+            out[i] = (ranked[k - 1] + ranked[k]) / 2.0 if n % 2 == 0 else ranked[k]

@@ -306,3 +306,18 @@ def swing_rows(out, a, b):
     """Shortest-arc turns (``swing``) row by row. out: (N, 4); a, b: (N, 3) directions."""
     for n in range(out.shape[0]):
         out[n, 0], out[n, 1], out[n, 2], out[n, 3] = swing(a[n, 0], a[n, 1], a[n, 2], b[n, 0], b[n, 1], b[n, 2])
+
+
+@kernel
+def box(lo, hi, points):
+    """lo, hi (3,): the corners of the box around ``points`` (N, 3), each axis's least and
+    greatest (NaN where a point has NaN there, as numpy's ``min`` and ``max``)."""
+    for i in range(3):
+        a, b = math.inf, -math.inf
+        for n in range(points.shape[0]):
+            v = points[n, i]
+            if math.isnan(v):
+                a = b = v
+                break
+            a, b = min(a, v), max(b, v)
+        lo[i], hi[i] = a, b

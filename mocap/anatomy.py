@@ -93,49 +93,43 @@ class Anatomy:
     def __init__(self, body, pose):
         self.body = body
         self.limits = body.limits
-        every = slice(None, None, max(1, len(pose.positions) // 2000))  # means over a couple of thousand frames are plenty
-        p, r = pose.positions[every], pose.rotations[every]
+        step = max(1, len(pose.positions) // 2000)  # means over a couple of thousand frames are plenty
         neck = body.path("chest", "head")[-1]
         self.axes = {}  # joint role -> (3, 3) columns (lateral, up, forward) in that joint's axes
         self.ends = {}  # ankle or wrist role -> the joint its foot or hand points to
-        hips = unit(p[:, body.joint("left_hip")] - p[:, body.joint("right_hip")])
-        shoulders = unit(p[:, body.joint("left_shoulder")] - p[:, body.joint("right_shoulder")])
-        for role, lateral, up in (("pelvis", hips, p[:, body.joint("chest")] - p[:, body.joint("pelvis")]),
-                                  ("chest", shoulders, p[:, neck] - p[:, body.joint("chest")])):
-            self.axes[role] = self._axes(r[:, body.joint(role)], lateral, up=up)
-        sk = body.skeleton
+        j, sk = body.joints, body.skeleton
+        hips, shoulders = (j["left_hip"], j["right_hip"], 1), (j["left_shoulder"], j["right_shoulder"], 1)
+        frames = {"pelvis": (j["pelvis"], hips, (j["chest"], j["pelvis"], 0)), "chest": (j["chest"], shoulders, (neck, j["chest"], 0))}
         for side in ("left", "right"):
-            ends = {f"{side}_ankle": body.joints.get(f"{side}_toe")}
-            wrist = body.joint(f"{side}_wrist")
-            ends[f"{side}_wrist"] = next((int(c) for c in sk.children(wrist) if np.linalg.norm(sk.offsets[c]) > 0), None)
+            wrist = j[f"{side}_wrist"]
+            ends = {f"{side}_ankle": j.get(f"{side}_toe"),
+                    f"{side}_wrist": next((int(c) for c in sk.children(wrist) if np.linalg.norm(sk.offsets[c]) > 0), None)}
             for role, end in ends.items():
-                if end is None:
-                    continue
-                carrier = body.joint(f"{side}_knee" if role.endswith("ankle") else f"{side}_elbow")
-                lateral = hips if role.endswith("ankle") else shoulders
-                self.ends[role] = end
-                self.axes[role] = self._axes(r[:, carrier], lateral, forward=p[:, end] - p[:, body.joint(role)])
+                if end is not None:
+                    self.ends[role] = end
+                    frames[role] = (self._carrier(role), hips if role.endswith("ankle") else shoulders, (end, j[role], 0))
+        spans = np.array([(carrier, *d) for carrier, *directions in frames.values() for d in directions], np.int64)
+        sums = np.empty((len(spans), 3))
+        kernels.direction_sums(sums, np.ascontiguousarray(pose.positions), np.ascontiguousarray(pose.rotations), spans, step)
+        for role, lateral, other in zip(frames, sums[::2], sums[1::2]):
+            self.axes[role] = self._axes(unit_vector(lateral), unit_vector(other), up=role in ("pelvis", "chest"))
         self._roles, self._checks = self._limit_checks()
         self._picked = {}  # roles asked -> (roles, the checks' arrays): each set's arrays taken once
 
     @staticmethod
-    def _axes(rotations, lateral, up=None, forward=None):
-        """(3, 3) columns (lateral, up, forward) in a joint's axes: the mean over frames of world
-        directions (N, 3) brought into them by its ``rotations`` (N, 4), made orthonormal
-        (keeping lateral, then up; or keeping forward, the neutral direction, then lateral)."""
-        def mean(v):
-            out = np.empty(3)
-            kernels.direction_sum(out, rotations, v)
-            return unit_vector(out)
-
-        side = mean(lateral)
-        if forward is None:
-            upward = mean(up)
-            other = unit_vector(upward - upward.dot(side) * side)
-            return np.stack([side, other, cross(side, other)], axis=-1)
-        ahead = mean(forward)
-        side = unit_vector(side - side.dot(ahead) * ahead)
-        return np.stack([side, cross(ahead, side), ahead], axis=-1)
+    def _axes(side, other, up):
+        """(3, 3) columns (lateral, up, forward) in a joint's axes from the mean lateral ``side``
+        and the mean ``other`` direction (3,), unit, in them (``kernels.anatomy.direction_sums``),
+        made orthonormal: ``up`` the other is up (lateral kept, then up), else forward, the
+        neutral direction (forward kept, then lateral)."""
+        out = np.empty((3, 3))
+        if up:
+            other = unit_vector(other - other.dot(side) * side)
+            out[:, 0], out[:, 1], out[:, 2] = side, other, cross(side, other)
+            return out
+        side = unit_vector(side - side.dot(other) * other)
+        out[:, 0], out[:, 1], out[:, 2] = side, cross(other, side), other
+        return out
 
     def _carrier(self, role):
         """The joint whose rotation carries the frame of ``role``."""

@@ -80,9 +80,12 @@ def _rows(kernel, a, b, width):
 
 
 def bounds(points):
-    """``(lo (3,), hi (3,))``: the corners of the box around ``points`` (..., 3). (Each axis on
-    its own: numpy reduces (N, 3) over its first axis some 15x slower.)"""
-    return (np.array([points[..., i].min() for i in range(3)]), np.array([points[..., i].max() for i in range(3)]))
+    """``(lo (3,), hi (3,))``: the corners of the box around ``points`` (..., 3), in one pass
+    (``kernels.rotations.box``; numpy reduces (N, 3) over its first axis some 15x slower, each
+    axis on its own 6x)."""
+    lo, hi = np.empty(3), np.empty(3)
+    k.box(lo, hi, np.ascontiguousarray(points, np.float64).reshape(-1, 3))
+    return lo, hi
 
 
 def cross(a, b):

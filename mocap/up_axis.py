@@ -7,6 +7,7 @@ from typing import NamedTuple
 import numpy as np
 
 from mocap.arrays import median
+from mocap.kernels import anatomy as kernels
 
 AXES = "XYZ"
 ACROSS = ([1, 2], [0, 2], [0, 1])  # the axes across each up axis
@@ -59,8 +60,11 @@ class Up(NamedTuple):
 
 def detect_up(body, positions):
     """The ``Up`` of a humanoid clip: the axis along which its head stands highest above its
-    ankles, by the median over frames (positions (F, J, 3))."""
-    return up_of(head_rise(body, positions))
+    ankles, by the median over frames (positions (F, J, 3)); in one pass (``kernels.anatomy.median_rise``)."""
+    rise = np.empty(3)
+    kernels.median_rise(rise, np.ascontiguousarray(positions, np.float64), body.joint("head"), body.joint("left_ankle"),
+                        body.joint("right_ankle"))
+    return _highest(rise)
 
 
 def head_rise(body, positions):
@@ -70,7 +74,11 @@ def head_rise(body, positions):
 
 def up_of(rise):
     """The ``Up`` along which the median of ``rise`` (F, 3, from ``head_rise``) is largest."""
-    rise = median(rise)
+    return _highest(median(rise))
+
+
+def _highest(rise):
+    """The ``Up`` along which ``rise`` (3,) is largest."""
     axis = int(np.argmax(np.abs(rise)))
     return Up(axis, 1.0 if rise[axis] >= 0 else -1.0)
 

@@ -186,15 +186,22 @@ def test_anatomical_ik_keeps_the_limits_on_every_clip(clip):
 
 
 @pytest.mark.parametrize("jitted", [True, False])
-def test_direction_sum_brings_unit_directions_into_each_frames_axes(jitted):
+def test_direction_sums_bring_unit_directions_into_each_frames_axes(jitted):
     rng = np.random.default_rng(15)
-    q = rng.normal(size=(60, 4))
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    directions = rng.normal(size=(60, 3)) * rng.uniform(0.1, 10.0, (60, 1))
-    out = np.empty(3)
-    (kanatomy.direction_sum if jitted else kanatomy.direction_sum.py_func)(out, q, directions)
-    unit = directions / np.linalg.norm(directions, axis=1, keepdims=True)
-    np.testing.assert_allclose(out, Rotation.from_quat(q[:, [1, 2, 3, 0]]).inv().apply(unit).sum(0), atol=1e-12)
+    q = rng.normal(size=(60, 3, 4))
+    q /= np.linalg.norm(q, axis=2, keepdims=True)
+    positions = rng.normal(size=(60, 3, 3)) * rng.uniform(0.1, 10.0, (60, 3, 1))
+    positions[7, 2] = positions[7, 0]  # (a zero direction: none)
+    spans = np.array([[1, 0, 2, 0], [2, 2, 1, 1], [0, 0, 1, 0]])
+    for step in (1, 7):
+        out = np.empty((3, 3))
+        (kanatomy.direction_sums if jitted else kanatomy.direction_sums.py_func)(out, positions, q, spans, step)
+        for d, (carrier, to, frm, made_unit) in enumerate(spans):
+            v = (positions[:, to] - positions[:, frm])[::step]
+            v = v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300) if made_unit else v
+            unit = v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)
+            want = Rotation.from_quat(q[::step, carrier][:, [1, 2, 3, 0]]).inv().apply(unit).sum(0)
+            np.testing.assert_allclose(out[d], want, atol=1e-12)
 
 
 @pytest.mark.parametrize("jitted", [True, False])
@@ -230,3 +237,19 @@ def test_broken_by_roles_and_columns_as_over_the_whole_pose(walk):
     some = anatomy.broken(pose.positions[:, needed], pose.rotations[:, needed], roles, columns)
     assert list(some) == [r for r in every if r in roles]
     assert all(np.array_equal(some[r], every[r]) for r in roles)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_median_rise_is_the_median_of_the_heads_rise_over_the_ankles(jitted):
+    from mocap.arrays import median
+
+    rng = np.random.default_rng(16)
+    for n in (1, 2, 7, 300):
+        positions = rng.normal(size=(n, 4, 3))
+        positions[n // 2, 3, 0] = positions[0, 3, 0]  # (ties)
+        out = np.empty(3)
+        (kanatomy.median_rise if jitted else kanatomy.median_rise.py_func)(out, positions, 3, 0, 2)
+        np.testing.assert_array_equal(out, median(positions[:, 3] - (positions[:, 0] + positions[:, 2]) / 2))
+        positions[n - 1, 0, 2] = np.nan
+        (kanatomy.median_rise if jitted else kanatomy.median_rise.py_func)(out, positions, 3, 0, 2)
+        assert np.isnan(out[2]) and not np.isnan(out[:2]).any()

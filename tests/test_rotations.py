@@ -150,3 +150,18 @@ def test_swing_and_its_degenerate_cases():
 def test_conjugates_invert_unit_quaternions():
     q = Rotation.random(5, random_state=1).as_quat(scalar_first=True)
     np.testing.assert_allclose(r.quat_mul(q, r.quat_conj(q)), np.tile([1.0, 0, 0, 0], (5, 1)), atol=1e-15)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_box_is_numpys_least_and_greatest_per_axis(jitted):
+    rng = np.random.default_rng(21)
+    points = rng.normal(size=(40, 7, 3)) * [1.0, 1e3, 1e-3]
+    box = k.box if jitted else k.box.py_func
+    lo, hi = np.empty(3), np.empty(3)
+    box(lo, hi, points.reshape(-1, 3))
+    np.testing.assert_array_equal(lo, points.min((0, 1)))
+    np.testing.assert_array_equal(hi, points.max((0, 1)))
+    np.testing.assert_array_equal(r.bounds(points[:, 2]), (points[:, 2].min(0), points[:, 2].max(0)))  # (a strided view)
+    points[5, 3, 1] = np.nan
+    box(lo, hi, points.reshape(-1, 3))
+    np.testing.assert_array_equal(np.isnan(lo) | np.isnan(hi), [False, True, False])

@@ -13,15 +13,15 @@ with the window. The trunk leans at most ``MAX_LEAN``; what is still out of reac
 at, straight, and the report calls unreached.
 """
 
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from mocap.arrays import norms, unit
 from mocap.edit.limb import restarts
 from mocap.edit.pose import consecutive
-from mocap.kernels import limb as kernels
+from mocap.kernels import carry as carry_kernels, limb as kernels
 from mocap.edit.feet import sole_rests
 from mocap.edit.speed import TRAVEL_S
 from mocap.edit.tasks import FEET, HANDS, STRATEGIES, ease_frames, linear, smooth_up, smoothstep, window_weights
@@ -290,7 +290,23 @@ def _blend(n, plans, values, weights):
 
 
 def _smooth(v, frame_time):
-    return gaussian_filter1d(v, max(1.0, SMOOTH_S / frame_time), axis=0, mode="nearest", truncate=2.0)
+    """(N, ...) ``v`` smoothed over its frames: a Gaussian of ``SMOOTH_S`` (at least a frame),
+    ``scipy.ndimage.gaussian_filter1d``'s numbers (truncated at 2 sigma, the ends held) in one pass."""
+    flat = np.ascontiguousarray(v, np.float64).reshape(len(v), -1)
+    out = np.empty_like(flat)
+    carry_kernels.smooth_nearest(out, flat, _gaussian(max(1.0, SMOOTH_S / frame_time)))
+    return out.reshape(np.shape(v))
+
+
+@lru_cache(maxsize=16)
+def _gaussian(sigma):
+    """(2r + 1,) the normalised Gaussian weights ``gaussian_filter1d`` correlates with for ``sigma``
+    (frames; ``truncate`` 2), as it computes them (read-only)."""
+    x = np.arange(-int(2.0 * float(sigma) + 0.5), int(2.0 * float(sigma) + 0.5) + 1)
+    phi = np.exp(-0.5 / (sigma * sigma) * x ** 2)
+    out = (phi / phi.sum())[::-1].copy()
+    out.flags.writeable = False
+    return out
 
 
 def _hands(plans, body, strategies):
@@ -375,10 +391,11 @@ def carry_profile(ahead, reach, w, up, leg, frame_time, fits):
 
 def _shortfall(ahead, reach, up):
     """(N, 3) how far towards points ``ahead`` (N, 3) a shoulder must go to bring them within
-    ``reach``, never along ``up`` (3,)."""
-    dist = norms(ahead)
-    out = ahead * (np.maximum(dist - reach, 0.0) / np.maximum(dist, 1e-300))[:, None]
-    return out - np.maximum(out @ up, 0.0)[:, None] * up
+    ``reach``, never along ``up`` (3,, a unit axis: ``Up.vector``); in one pass (``kernels.carry.shortfall``)."""
+    axis = 0 if up[0] else 1 if up[1] else 2
+    out = np.empty((len(ahead), 3))
+    carry_kernels.shortfall(out, np.ascontiguousarray(ahead, np.float64), float(reach), axis, float(up[axis]))
+    return out
 
 
 def held_carry(ahead, reach, up):

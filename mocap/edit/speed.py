@@ -12,7 +12,7 @@ import numpy as np
 
 from mocap.arrays import percentile
 from mocap.edit.pose import reference_pose
-from mocap.kernels import measures, pose as pose_kernels
+from mocap.kernels import carry as carry_kernels, measures, pose as pose_kernels
 
 GOVERNOR = 2.0  # times a joint's own peak speed in the source: the most an edit may turn it
 MIN_SPEED = np.radians(300.0)  # rad/s: the bound of a joint the capture hardly turns
@@ -129,8 +129,8 @@ def _steps(path, frame_time):
     stay in the clip (from frame k on)."""
     k = max(1, int(round(TRAVEL_S / frame_time)))
     h = k * frame_time
-    speed = np.sqrt(((path[k:] - path[:-k]) ** 2).sum(-1)) / h if len(path) > k else np.zeros(0)
-    accel = np.sqrt(((path[2 * k:] - 2.0 * path[k:-k] + path[:-2 * k]) ** 2).sum(-1)) / h**2 if len(path) > 2 * k else np.zeros(0)
+    speed, accel = np.empty(max(len(path) - k, 0)), np.empty(max(len(path) - 2 * k, 0))
+    carry_kernels.travel_steps(speed, accel, np.ascontiguousarray(path, np.float64), k, h, h**2)
     return k, (speed, accel)
 
 

@@ -24,6 +24,7 @@ from mocap.edit.look import head_axes
 from mocap.edit.reach import window_target
 from mocap.edit.speed import MIN_JERK_PEAK
 from mocap.edit.tasks import LookAt, Reach
+from mocap.kernels import carry as carry_kernels
 from mocap.rotations import quat_rotate
 
 MIN_EASE_S = 0.2  # seconds: the shortest default ease
@@ -65,10 +66,6 @@ def _thirds(values, n):
     return float(values[:third].max()), float(values[-third:].max())
 
 
-def _peak(x, skip):
-    return float(x[skip:].max(initial=0.0))
-
-
 def _reach_way(task, body, p, skip):
     """A reach's way ``(in, out)`` in units and its effector's peak speed about its limb's base,
     units a frame, over the world positions ``p`` (F, J, 3)."""
@@ -85,8 +82,7 @@ def _reach_way(task, body, p, skip):
         way = norms(np.diff(points, axis=1)).sum(1)
     else:  # (straight there: the same numbers)
         way = norms(goal - start)
-    speed = norms(np.diff(p[:, j] - p[:, base], axis=0))
-    return _thirds(way, b - a), _peak(speed, skip)
+    return _thirds(way, b - a), carry_kernels.peak_relative_step(np.ascontiguousarray(p), j, base, skip)
 
 
 def _look_way(task, body, source, up):
