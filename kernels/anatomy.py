@@ -132,11 +132,44 @@ def median_rise(out, positions, head, left, right):
     n = positions.shape[0]
     rise = np.empty(n)
     for i in range(3):
+        nan = n == 0
         for f in range(n):
             rise[f] = positions[f, head, i] - (positions[f, left, i] + positions[f, right, i]) / 2.0
-        ranked = np.sort(rise)  # (NaN last)
-        k = n // 2
-        if n == 0 or ranked[n - 1] != ranked[n - 1]:
+            nan |= rise[f] != rise[f]
+        if nan:
             out[i] = np.nan
+            continue
+        k = n // 2
+        mid = _select(rise, k)
+        if n % 2 == 0:
+            below = rise[0]
+            for f in range(1, k):
+                below = max(below, rise[f])
+            mid = (below + mid) / 2.0
+        out[i] = mid
+
+
+@exact_kernel
+def _select(a, k):
+    """The ``k``th smallest of ``a`` (n,) (no NaN), which it reorders so that every one before
+    index k is at most that (Hoare's quickselect)."""
+    lo, hi = 0, a.shape[0] - 1
+    while lo < hi:
+        pivot = a[(lo + hi) // 2]
+        i, j = lo, hi
+        while i <= j:
+            while a[i] < pivot:
+                i += 1
+            while a[j] > pivot:
+                j -= 1
+            if i <= j:
+                a[i], a[j] = a[j], a[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
         else:
-            out[i] = (ranked[k - 1] + ranked[k]) / 2.0 if n % 2 == 0 else ranked[k]
+            break
+    return a[k]

@@ -312,12 +312,12 @@ def swing_rows(out, a, b):
 def box(lo, hi, points):
     """lo, hi (3,): the corners of the box around ``points`` (N, 3), each axis's least and
     greatest (NaN where a point has NaN there, as numpy's ``min`` and ``max``)."""
-    for i in range(3):
-        a, b = math.inf, -math.inf
-        for n in range(points.shape[0]):
-            v = points[n, i]
-            if math.isnan(v):
-                a = b = v
-                break
-            a, b = min(a, v), max(b, v)
-        lo[i], hi[i] = a, b
+    a0 = a1 = a2 = math.inf
+    b0 = b1 = b2 = -math.inf
+    n0 = n1 = n2 = False
+    for n in range(points.shape[0]):
+        x, y, z = points[n, 0], points[n, 1], points[n, 2]
+        a0, b0, a1, b1, a2, b2 = min(a0, x), max(b0, x), min(a1, y), max(b1, y), min(a2, z), max(b2, z)
+        n0, n1, n2 = n0 | (x != x), n1 | (y != y), n2 | (z != z)
+    lo[0], lo[1], lo[2] = math.nan if n0 else a0, math.nan if n1 else a1, math.nan if n2 else a2
+    hi[0], hi[1], hi[2] = math.nan if n0 else b0, math.nan if n1 else b1, math.nan if n2 else b2

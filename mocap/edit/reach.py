@@ -292,17 +292,18 @@ def _blend(n, plans, values, weights):
 def _smooth(v, frame_time):
     """(N, ...) ``v`` smoothed over its frames: a Gaussian of ``SMOOTH_S`` (at least a frame),
     ``scipy.ndimage.gaussian_filter1d``'s numbers (truncated at 2 sigma, the ends held) in one pass."""
-    flat = np.ascontiguousarray(v, np.float64).reshape(len(v), -1)
-    out = np.empty_like(flat)
-    carry_kernels.smooth_nearest(out, flat, _gaussian(max(1.0, SMOOTH_S / frame_time)))
-    return out.reshape(np.shape(v))
+    v = np.ascontiguousarray(v, np.float64)
+    out = np.empty_like(v)
+    carry_kernels.smooth_nearest(out.reshape(len(v), -1), v.reshape(len(v), -1), _gaussian(max(1.0, SMOOTH_S / frame_time)))
+    return out
 
 
 @lru_cache(maxsize=16)
 def _gaussian(sigma):
     """(2r + 1,) the normalised Gaussian weights ``gaussian_filter1d`` correlates with for ``sigma``
     (frames; ``truncate`` 2), as it computes them (read-only)."""
-    x = np.arange(-int(2.0 * float(sigma) + 0.5), int(2.0 * float(sigma) + 0.5) + 1)
+    radius = int(2.0 * float(sigma) + 0.5)
+    x = np.arange(-radius, radius + 1)
     phi = np.exp(-0.5 / (sigma * sigma) * x ** 2)
     out = (phi / phi.sum())[::-1].copy()
     out.flags.writeable = False
