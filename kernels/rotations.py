@@ -306,3 +306,18 @@ def swing_rows(out, a, b):
     """Shortest-arc turns (``swing``) row by row. out: (N, 4); a, b: (N, 3) directions."""
     for n in range(out.shape[0]):
         out[n, 0], out[n, 1], out[n, 2], out[n, 3] = swing(a[n, 0], a[n, 1], a[n, 2], b[n, 0], b[n, 1], b[n, 2])
+
+
+@kernel
+def box(lo, hi, points):
+    """lo, hi (3,): the corners of the box around ``points`` (N, 3), each axis's least and
+    greatest (NaN where a point has NaN there, as numpy's ``min`` and ``max``)."""
+    a0 = a1 = a2 = math.inf
+    b0 = b1 = b2 = -math.inf
+    n0 = n1 = n2 = False
+    for n in range(points.shape[0]):
+        x, y, z = points[n, 0], points[n, 1], points[n, 2]
+        a0, b0, a1, b1, a2, b2 = min(a0, x), max(b0, x), min(a1, y), max(b1, y), min(a2, z), max(b2, z)
+        n0, n1, n2 = n0 | (x != x), n1 | (y != y), n2 | (z != z)
+    lo[0], lo[1], lo[2] = math.nan if n0 else a0, math.nan if n1 else a1, math.nan if n2 else a2
+    hi[0], hi[1], hi[2] = math.nan if n0 else b0, math.nan if n1 else b1, math.nan if n2 else b2
