@@ -151,16 +151,22 @@ class Anatomy:
         """``{joint role: (N,) bool}`` frames where a joint is outside its limits, for the hips,
         knees, ankles, shoulders, elbows, wrists and clavicles (or only ``roles``) of a pose: positions (N, K, 3),
         rotations (N, K, 4), joint j in column ``columns[j]`` (default j). In one kernel call."""
-        key = None if roles is None else tuple(roles)
-        if key not in self._picked:
-            keep = [i for i, role in enumerate(self._roles) if key is None or role in key]
-            self._picked[key] = [self._roles[i] for i in keep], [np.ascontiguousarray(a[keep]) for a in self._checks]
-        picked, (hinge, joints, axes, side, neutral, bounds) = self._picked[key]
+        picked, (hinge, joints, axes, side, neutral, bounds) = self.checks(roles)
         joints = joints if columns is None else np.asarray(columns, np.int64)[joints]
         out = np.empty((len(picked), len(positions)), bool)
         kernels.limits_outside(out, np.ascontiguousarray(positions), np.ascontiguousarray(rotations), hinge, joints, axes, side,
                                neutral, bounds)
         return dict(zip(picked, out))
+
+    def checks(self, roles=None):
+        """``(roles, (hinge, joints, axes, side, neutral, bounds))``: the limit checks of ``roles``
+        (default all) in ``broken``'s order, as ``kernels.anatomy.limits_outside`` takes them
+        (worked out once per set of roles)."""
+        key = None if roles is None else tuple(roles)
+        if key not in self._picked:
+            keep = [i for i, role in enumerate(self._roles) if key is None or role in key]
+            self._picked[key] = [self._roles[i] for i in keep], [np.ascontiguousarray(a[keep]) for a in self._checks]
+        return self._picked[key]
 
     def _limit_checks(self):
         """``(roles, (hinge, joints, axes, side, neutral, bounds))`` of every limit ``broken`` checks,

@@ -34,10 +34,8 @@ def limb_checks(anatomy, name, source_breaks):
     (``Anatomy.broken``'s), the capture's breaks of each (R, F) bool, and the ankle's row (-1: none)."""
     ankle = f"{name.split('_')[0]}_ankle"
     roles = limb_roles(name) + ((ankle,) if ankle in anatomy.ends else ())
-    keep = [i for i, role in enumerate(anatomy._roles) if role in roles]
-    picked = [anatomy._roles[i] for i in keep]
-    return ([np.ascontiguousarray(a[keep]) for a in anatomy._checks], np.stack([source_breaks[r] for r in picked]),
-            picked.index(ankle) if ankle in picked else -1)
+    picked, checks = anatomy.checks(roles)
+    return checks, np.stack([source_breaks[r] for r in picked]), picked.index(ankle) if ankle in picked else -1
 
 
 def set_checked(pose, frames, joints, local, checks):
