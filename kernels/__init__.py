@@ -17,7 +17,7 @@
 - ``kernels.collide``: distances between limb segments, and how deep a limb goes into a box.
 - ``kernels.measures``: measures over a clip's frames (the largest turn a frame, gaps between two clips' joints);
 - ``kernels.look``: a head's turn followed over frames (a target passing behind, jumps eased);
-- ``kernels.reach``: the eased hand's carry tries, each measured and the one kept picked in one pass;
+- ``kernels.reach``: the eased hand's carry tries, each measured and the one kept picked in one pass; the trunk's lean timed;
 - ``kernels.filters``: low-pass filters run frame by frame (the one-euro filter);
 - ``kernels.from_positions``: joint positions to joint rotations (``mocap from-positions``).
 
@@ -120,11 +120,18 @@ def warmup():
     collide.segment_gaps(np.empty((1, 1)), chain, chain, np.array([[0, 1, 1, 2]], np.int64))
     collide.chain_box(np.empty(1), np.empty((1, 6)), chain, np.zeros(3), np.ones(3))
     collide.hand_gaps(np.empty(1), chain, np.zeros(1, np.int64), np.arange(3), 0, 1, 2)
+    collide.arms_inside(np.empty((1, 1), np.bool_), chain, chain, np.zeros(1, np.int64), np.arange(3), np.array([0, 3]),
+                        np.array([[0, 1, 2]]), np.ones((1, 1)), 0, 1, 2, 0.1, 1e-6)
     one64 = np.zeros(1, np.int64)
     reach.carry_tries(np.empty((1, 2), np.bool_), np.ones((1, 1, 2, 4)), quats + 1.0, chain, quats + 1.0, np.zeros((1, 0, 3)),
                       np.full(3, -1, np.int64), np.ones((3, 3)), 0, np.arange(1, 3), 1, one64, one64, 0, 1, np.ones(2), 0.01,
                       np.ones(3), 1.0, np.zeros(1), 0.1, 1e-12)
-    reach.lean_peaks(np.empty((1, 1)), quats[0, :, None] + 1.0, quats[0, :1, None] + 1.0, one64, one64, np.arange(1, 3), 0.01)
+    two, pair = np.arange(2), np.zeros((1, 2))
+    reach.timed_leans(np.empty((1, 3, 3)), np.empty((1, 2, 1, 4)), np.empty((1, 2), np.bool_), np.empty((1, 1)), np.empty((3, 2, 1, 4)),
+                      np.empty((3, 3)),
+                      np.empty(3), np.zeros((3, 3)), one64, two[1:] + 1, np.ones(1), np.ones(1, np.bool_), pair.astype(np.int64), pair,
+                      np.ones(2), np.ones((2, 3)), np.ones(1), two, quats[0, :2, None] + 1.0, two[1:], np.repeat(quats, 3, axis=0), two[:1],
+                      1, 0.01)
     pose.write_nearest_euler(np.zeros((1, 9)), quats, np.ones((1, 3), np.bool_), np.arange(9, dtype=np.int32).reshape(3, 3),
                              np.tile(axes, (3, 1)))
     pose.angular_rates(np.empty((0, 3)), np.empty((0, 3)), quats, np.arange(3), 0.01)

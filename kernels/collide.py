@@ -4,6 +4,8 @@ less than a parallel launch on the clips edits see most."""
 
 import math
 
+import numpy as np
+
 from .jit import exact_kernel, kernel
 
 
@@ -118,22 +120,49 @@ def chain_box(depth, need, points, lo, hi):
 
 
 @exact_kernel
+def _hand_gap(p, points, pelvis, left, right):
+    """How near the nearest of a hand's ``points`` (P,) rows of ``p`` (J, 3) comes to the torso's
+    line (``hand_gaps``)."""
+    a0, a1, a2 = p[pelvis, 0], p[pelvis, 1], p[pelvis, 2]
+    x0 = 0.5 * (p[left, 0] + p[right, 0]) - a0
+    x1 = 0.5 * (p[left, 1] + p[right, 1]) - a1
+    x2 = 0.5 * (p[left, 2] + p[right, 2]) - a2
+    den = max((x0 * x0 + x2 * x2) + x1 * x1, 1e-300)
+    best = math.inf
+    for k in range(points.shape[0]):
+        q = p[points[k]]
+        t = min(max((((q[0] - a0) * x0 + (q[2] - a2) * x2) + (q[1] - a1) * x1) / den, 0.0), 1.0)
+        o0, o1, o2 = q[0] - (a0 + t * x0), q[1] - (a1 + t * x1), q[2] - (a2 + t * x2)
+        best = min(best, math.sqrt((o0 * o0 + o1 * o1) + o2 * o2))
+    return best
+
+
+@exact_kernel
 def hand_gaps(out, positions, frames, points, pelvis, left, right):
     """out (N,): how near the nearest of a hand's ``points`` (P,) columns of ``positions`` (F, J, 3)
     comes to the torso's line (``pelvis`` to the middle of the ``left`` and ``right`` shoulders) at
     ``frames`` (N,). IEEE-exact: numpy's sums (``einsum`` adds a 3-vector's first and last
     products, then the middle one; ``norm`` in order)."""
     for n in range(frames.shape[0]):
-        p = positions[frames[n]]
-        a0, a1, a2 = p[pelvis, 0], p[pelvis, 1], p[pelvis, 2]
-        x0 = 0.5 * (p[left, 0] + p[right, 0]) - a0
-        x1 = 0.5 * (p[left, 1] + p[right, 1]) - a1
-        x2 = 0.5 * (p[left, 2] + p[right, 2]) - a2
-        den = max((x0 * x0 + x2 * x2) + x1 * x1, 1e-300)
-        best = math.inf
-        for k in range(points.shape[0]):
-            q = p[points[k]]
-            t = min(max((((q[0] - a0) * x0 + (q[2] - a2) * x2) + (q[1] - a1) * x1) / den, 0.0), 1.0)
-            o0, o1, o2 = q[0] - (a0 + t * x0), q[1] - (a1 + t * x1), q[2] - (a2 + t * x2)
-            best = min(best, math.sqrt((o0 * o0 + o1 * o1) + o2 * o2))
-        out[n] = best
+        out[n] = _hand_gap(positions[frames[n]], points, pelvis, left, right)
+
+
+@exact_kernel
+def arms_inside(inside, positions, source, frames, points, ends, arms, own, pelvis, left, right, radius, same):
+    """inside (H, N) bool out: where each of H hands' arms is inside the torso at ``frames`` (N,) of
+    ``positions`` (F, J, 3) (``mocap.edit.collide.clear_arms``): its forearm (``arms`` (H, 3):
+    shoulder, elbow, wrist) nearer the torso's line than ``radius`` or its capture's clearance
+    ``own`` (H, F) less ``same``, whichever is less (``segment_gaps``' numbers), or the nearest of
+    its hand's points (``points[ends[h]:ends[h + 1]]``) nearer than ``radius`` or than in the
+    ``source`` (F, J, 3) less ``same`` (``hand_gaps``')."""
+    mid = np.empty(3)
+    for h in range(arms.shape[0]):
+        hand = points[ends[h]:ends[h + 1]]
+        for n in range(frames.shape[0]):
+            f = frames[n]
+            p = positions[f]
+            near = _hand_gap(p, hand, pelvis, left, right) < min(radius, _hand_gap(source[f], hand, pelvis, left, right) - same)
+            for c in range(3):
+                mid[c] = 0.5 * (p[left, c] + p[right, c])
+            gap = _gap(p[arms[h, 1]], p[arms[h, 2]], p[pelvis], mid)
+            inside[h, n] = gap < min(radius, own[h, f] - same) or near

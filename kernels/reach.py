@@ -1,7 +1,7 @@
 """The hand's reach and the trunk's lean (``mocap.edit.solve``): the eased hand's carry tries
 (each try's joint-space layer over the arm at the eases, measured against the arm's speed bounds
-and its elbow's side, and the try kept, in one pass over the tries; no pose written) and the
-spine's peak speeds under each timing of the trunk's lean."""
+and its elbow's side, and the try kept, in one pass over the tries; no pose written) and each
+timing of the trunk's lean (the lean, the spine's rotations that lay it and their peak speeds)."""
 
 import math
 
@@ -138,22 +138,97 @@ def _mark(moved, local_rot, layers, was, now, at, limb, same):
 
 
 @exact_kernel
-def lean_peaks(out, before, local, tries, slots, steps, frame_time):
-    """out (L, S): rad/s, each spine joint's fastest turn a frame in each of L timings of the
-    trunk's lean (``mocap.edit.solve._timed_lean``; 0 where it turns none): over the ``steps``
-    (T,) (rows stepped into from the row before) of rows whose local rotations are ``before``
-    (R, S, 4), but ``local`` (M, S, 4) at the rows ``slots`` (M,) of the timings ``tries`` (M,)
-    (``mocap.edit.speed.turns``' numbers)."""
-    n_rows, n_joints = before.shape[0], before.shape[1]
-    row = np.full((out.shape[0], n_rows), -1, np.int64)  # (the row of ``local`` of each timing's row, or -1)
-    for m in range(tries.shape[0]):
-        row[tries[m], slots[m]] = m
-    for i in range(out.shape[0]):
-        for k in range(n_joints):
+def _smoothstep(x):
+    """``mocap.edit.tasks.smoothstep`` of one value (NaN stays NaN, as ``np.clip`` keeps it)."""
+    x = 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
+    return x * x * (3.0 - 2.0 * x)
+
+
+@exact_kernel
+def _share(ramp, n, h0, h1, edge_in, edge_out, lateness):
+    """``mocap.edit.reach.lean_share``'s share at row ``n`` of a hand's window (``ramp`` there; held
+    from row ``h0`` to ``h1``, the arm short from ``edge_in`` / ``edge_out`` of each ease)."""
+    if n < h0:
+        onset = lateness * edge_in
+    elif n > h1:
+        onset = lateness * edge_out
+    else:
+        return 1.0
+    return _smoothstep((ramp - onset) / (1.0 - onset))
+
+
+@exact_kernel
+def timed_leans(lean, local, turned, peaks, scratch, total, weight, coned, starts, sizes, priorities, late, held, edges, ramps, values,
+                latenesses, rows, before, steps, rotations, spine, parent, frame_time):
+    """Each of L timings of the trunk's lean (``mocap.edit.reach.trunk_lean``'s ``TrunkLean``; numpy's
+    numbers, in its order): lean (L, F, 3) out, its rotation vectors (``coned`` (F, 3) plus the
+    priority-weighted blend of the hands' smoothed leans ``values`` (sum N, 3), each plan's rows one
+    after another, over frames ``starts`` (P,) + 0 to ``sizes`` (P,), by ``lean_share``'s share:
+    ``held`` (P, 2) its first and last held rows, ``edges`` (P, 2) where the arm falls short in each
+    ease, ``ramps`` (sum N,), late (P,) False: over the whole ease whatever the timing); local
+    (L, R, S, 4) out, the spine's local rotations (``lean_rotations``) at the ``rows`` (R,) each
+    timing turns (turned (L, R) out: a lean not zero there); peaks (L, S) out, rad/s, each spine
+    joint's fastest turn a frame (``mocap.edit.speed.turns`` over ``steps``, the rows ``before``
+    (R, S, 4) elsewhere). scratch (3, R, S, 4), total (F, 3), weight (F,): scratch. rotations:
+    (F, J, 4) the world pose; spine (S,), its joints, lowest first; parent: the lowest one's parent.
+    The quaternion products are ``kernels.rotations.quat_mul``'s (fast-math, as numpy's
+    ``quat_mul_rows``) of values stored first (products of values just computed, inlined, fuse
+    otherwise and move the last bits)."""
+    n_frames, n_spine = lean.shape[1], spine.shape[0]
+    turn, world, conj = scratch[0], scratch[1], scratch[2]
+    for i in range(latenesses.shape[0]):
+        total[:] = 0.0
+        weight[:] = 0.0
+        row = 0
+        for k in range(starts.shape[0]):
+            x = latenesses[i] if late[k] else 0.0 * latenesses[i]
+            p = priorities[k]
+            for n in range(sizes[k]):
+                w = _share(ramps[row + n], n, held[k, 0], held[k, 1], edges[k, 0], edges[k, 1], x)
+                f = starts[k] + n
+                pw = p * w
+                for c in range(3):
+                    total[f, c] += pw * values[row + n, c]
+                weight[f] += pw
+            row += sizes[k]
+        for f in range(n_frames):
+            d = max(weight[f], 1.0)
+            for c in range(3):
+                lean[i, f, c] = coned[f, c] + total[f, c] / d
+        for r in range(rows.shape[0]):  # (each frame's turn of the spine, shared evenly: joint k by (k + 1) / S of it)
+            f = rows[r]
+            lx, ly, lz = lean[i, f, 0], lean[i, f, 1], lean[i, f, 2]
+            angle = math.sqrt((lx * lx + lz * lz) + ly * ly)  # (``norms``: einsum's order)
+            turned[i, r] = angle > 0.0
+            d = max(angle, 1e-300)
+            for k in range(n_spine):
+                half = 0.5 * angle * (k + 1) / n_spine
+                s = math.sin(half)
+                turn[r, k, 0], turn[r, k, 1], turn[r, k, 2], turn[r, k, 3] = math.cos(half), lx / d * s, ly / d * s, lz / d * s
+        for r in range(rows.shape[0]):
+            f = rows[r]
+            for k in range(n_spine):
+                j = spine[k]
+                world[r, k, 0], world[r, k, 1], world[r, k, 2], world[r, k, 3] = quat_mul(
+                    turn[r, k, 0], turn[r, k, 1], turn[r, k, 2], turn[r, k, 3], rotations[f, j, 0], rotations[f, j, 1],
+                    rotations[f, j, 2], rotations[f, j, 3])
+        for r in range(rows.shape[0]):
+            f = rows[r]
+            conj[r, 0, 0], conj[r, 0, 1] = rotations[f, parent, 0], -rotations[f, parent, 1]
+            conj[r, 0, 2], conj[r, 0, 3] = -rotations[f, parent, 2], -rotations[f, parent, 3]
+            for k in range(1, n_spine):
+                conj[r, k, 0], conj[r, k, 1], conj[r, k, 2], conj[r, k, 3] = (world[r, k - 1, 0], -world[r, k - 1, 1],
+                                                                              -world[r, k - 1, 2], -world[r, k - 1, 3])
+        for r in range(rows.shape[0]):
+            for k in range(n_spine):
+                local[i, r, k, 0], local[i, r, k, 1], local[i, r, k, 2], local[i, r, k, 3] = quat_mul(
+                    conj[r, k, 0], conj[r, k, 1], conj[r, k, 2], conj[r, k, 3], world[r, k, 0], world[r, k, 1], world[r, k, 2],
+                    world[r, k, 3])
+        for k in range(n_spine):
             peak = 0.0
             for t in range(steps.shape[0]):
-                a, b = row[i, steps[t]], row[i, steps[t] - 1]
-                qa = local[a, k] if a >= 0 else before[steps[t], k]
-                qb = local[b, k] if b >= 0 else before[steps[t] - 1, k]
+                a, b = steps[t], steps[t] - 1
+                qa = local[i, a, k] if turned[i, a] else before[a, k]
+                qb = local[i, b, k] if turned[i, b] else before[b, k]
                 peak = max(peak, _turn(qa[0], qa[1], qa[2], qa[3], qb[0], qb[1], qb[2], qb[3]))
-            out[i, k] = peak / frame_time
+            peaks[i, k] = peak / frame_time

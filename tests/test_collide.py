@@ -399,3 +399,41 @@ def test_a_push_out_of_a_box_eases_in_from_none():
     eased = first.copy()
     _ease_edges(eased, np.arange(0, 30), rate)
     np.testing.assert_array_equal(eased[:20, 3], first[:20, 3])
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_arms_inside_are_the_forearm_and_hand_gaps_against_their_rooms(jitted):
+    """Both hands in one pass: a forearm nearer the torso's line than the radius (or the capture's
+    clearance, less ``same``), or a hand's nearest point nearer than the radius (or than in the
+    capture, less ``same``), numpy's point-line and segment distances."""
+    run = kernels.arms_inside if jitted else kernels.arms_inside.py_func
+    n_frames, n = 80, 60
+    positions, source = (RNG.normal(size=(n_frames, 12, 3)) for _ in range(2))
+    frames = np.sort(RNG.choice(n_frames, n, replace=False))
+    arms, points = np.array([[3, 4, 5], [6, 7, 8]]), [np.array([5, 9, 10]), np.array([8, 11])]
+    own = RNG.uniform(0.0, 2.0, size=(2, n_frames))
+    radius, same = 0.8, 1e-3
+    inside = np.empty((2, n), bool)
+    run(inside, positions, source, frames, np.concatenate(points), np.array([0, 3, 5]), arms, own, 0, 1, 2, radius, same)
+
+    def hand_gap(p, hand):  # (N,) the nearest of the hand's points to the line
+        a, b = p[:, 0], 0.5 * (p[:, 1] + p[:, 2])
+        t = np.clip(np.einsum("nki,ni->nk", p[:, hand] - a[:, None], b - a) / np.einsum("ni,ni->n", b - a, b - a)[:, None], 0.0, 1.0)
+        return np.linalg.norm(p[:, hand] - (a[:, None] + t[..., None] * (b - a)[:, None]), axis=-1).min(1)
+
+    def segment_gap(p, q, a, b, samples=4001):  # (N,) sampled along the forearm, each sample's distance to the line
+        u = np.linspace(0.0, 1.0, samples)[:, None, None]
+        x = p + u * (q - p)
+        t = np.clip(np.einsum("snk,nk->sn", x - a, b - a) / np.einsum("nk,nk->n", b - a, b - a), 0.0, 1.0)
+        return np.linalg.norm(x - (a + t[..., None] * (b - a)), axis=-1).min(0)
+
+    p, src = positions[frames], source[frames]
+    seen = 0
+    for h in range(2):
+        near = hand_gap(p, points[h]) < np.minimum(radius, hand_gap(src, points[h]) - same)
+        gap = segment_gap(p[:, arms[h, 1]], p[:, arms[h, 2]], p[:, 0], 0.5 * (p[:, 1] + p[:, 2]))
+        room = np.minimum(radius, own[h, frames] - same)
+        sure = np.abs(gap - room) > 1e-4  # (the sampled forearm's gap is a hair over the closest)
+        assert np.array_equal(inside[h][sure], ((gap < room) | near)[sure])
+        seen += inside[h].sum()
+    assert 0 < seen < 2 * n

@@ -1,7 +1,7 @@
 """The reach path's kernels (``mocap.kernels.reach``) give the long way's answers: the eased hand's
 carry tries the one the tries in turn kept, with the pose's marks as each try set them (measured
-here with numpy and scipy's rotations), and the spine's peak speeds under each timing of the
-lean numpy's ``turns`` of each timing's rows, bit for bit."""
+here with numpy and scipy's rotations), and each timing of the trunk's lean numpy's lean, spine
+rotations and ``turns`` of each timing's rows, bit for bit."""
 
 import numpy as np
 import pytest
@@ -91,24 +91,76 @@ def test_the_carry_tries_keep_the_carry_the_tries_in_turn_keep(path, monkeypatch
     assert seen
 
 
+def _smoothstep(x):
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def _leans_long_way(coned, starts, sizes, priorities, late, held, edges, ramps, values, latenesses):
+    """(L, F, 3) each timing's lean as numpy laid it: each plan's share of its smoothed lean (the
+    arm's shortfall timing), blended by priority, on the cones' lean."""
+    total, weight = np.zeros((latenesses.size,) + coned.shape), np.zeros((latenesses.size, len(coned)))
+    ends = np.cumsum(sizes)
+    for k in range(starts.size):
+        ramp, v = ramps[ends[k] - sizes[k]:ends[k]], values[ends[k] - sizes[k]:ends[k]]
+        lateness = latenesses if late[k] else 0.0 * latenesses
+        share = np.ones((latenesses.size, sizes[k]))
+        for ease, edge in ((np.arange(held[k, 0]), edges[k, 0]), (np.arange(sizes[k] - 1, held[k, 1], -1), edges[k, 1])):
+            onset = lateness[:, None] * edge
+            share[:, ease] = _smoothstep((ramp[ease] - onset) / (1.0 - onset))
+        frames = np.arange(starts[k], starts[k] + sizes[k])
+        total[:, frames] += priorities[k] * share[..., None] * v
+        weight[:, frames] += priorities[k] * share
+    return coned + total / np.maximum(weight, 1.0)[..., None]
+
+
 @pytest.mark.parametrize("jitted", [True, False])
-def test_the_leans_peaks_are_numpys_turns_of_each_timing_bit_for_bit(jitted):
-    run = kernels.lean_peaks if jitted else kernels.lean_peaks.py_func
+def test_the_timed_leans_are_numpys_leans_spine_rotations_and_peaks_bit_for_bit(jitted):
+    """Two hands' windows (one timed over the whole ease whatever the lateness), five timings: the
+    lean, the spine's local rotations where it turns (``lean_rotations``' numpy) and their peaks
+    (numpy's ``turns``), every bit; and the rotations lay the lean (scipy: the spine's top turned
+    by it in the world)."""
+    from mocap.edit.reach import lean_rotations
+
+    run = kernels.timed_leans if jitted else kernels.timed_leans.py_func
     rng = np.random.default_rng(24)
-    rows, n_joints, timings = 120, 3, 4
+    n_frames, n_joints, spine, parent, ft = 90, 6, np.array([2, 3, 4]), 1, 1 / 120
 
     def quats(*shape):
         q = rng.normal(size=shape + (4,))
         return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
-    before = quats(rows, n_joints)
-    turned = rng.random((timings, rows)) < 0.4
-    tries, slots = np.nonzero(turned)
-    local = quats(tries.size, n_joints)
-    steps = np.flatnonzero(rng.random(rows) < 0.9)
-    steps = steps[steps > 0]
-    out = np.empty((timings, n_joints))
-    run(out, before, local, tries, slots, steps, 1 / 120)
-    trial = np.repeat(before[None], timings, axis=0)
-    trial[tries, slots] = local
-    assert np.array_equal(out, _turns(trial[:, steps], trial[:, steps - 1]).max(1, initial=0.0) / (1 / 120))
+    starts, sizes = np.array([10, 40]), np.array([36, 30])
+    priorities, late = np.array([1.0, 2.0]), np.array([True, False])
+    held, edges = np.array([[9, 25], [8, 20]]), np.array([[0.3, 0.6], [0.0, 0.25]])
+    ramps = rng.random(sizes.sum())
+    values = rng.normal(size=(sizes.sum(), 3)) * 0.2
+    values[:3] = 0.0  # (no lean in a window's first frames)
+    coned = np.zeros((n_frames, 3))
+    coned[45:50] = rng.normal(size=(5, 3)) * 0.05
+    latenesses = np.array([1.0, 0.0, 0.75, 0.5, 0.25])
+    rotations = quats(n_frames, n_joints)
+    rows = np.arange(9, 71)
+    steps = np.arange(1, rows.size)
+    before = quats(rows.size, spine.size)
+    n = latenesses.size
+    lean, local, turned, peaks = (np.empty((n, n_frames, 3)), np.empty((n, rows.size, spine.size, 4)), np.empty((n, rows.size), bool),
+                                  np.empty((n, spine.size)))
+    run(lean, local, turned, peaks, np.empty((3, rows.size, spine.size, 4)), np.empty((n_frames, 3)), np.empty(n_frames), coned, starts, sizes, priorities, late, held, edges,
+        ramps, values, latenesses, rows, before, steps, rotations, spine, parent, ft)
+    want = _leans_long_way(coned, starts, sizes, priorities, late, held, edges, ramps, values, latenesses)
+    assert np.array_equal(lean, want)
+    for i in range(n):
+        moved = np.sqrt(np.einsum("ni,ni->n", want[i, rows], want[i, rows])) > 0
+        assert np.array_equal(turned[i], moved) and not moved[:2].any() and moved[10:20].all()
+        frames = rows[moved]
+        laid = lean_rotations(want[i, frames], spine, rotations[frames[:, None], spine], rotations[frames, parent])
+        assert np.array_equal(local[i][moved], laid)
+        trial = before.copy()
+        trial[moved] = laid
+        assert np.array_equal(peaks[i], _turns(trial[steps], trial[steps - 1]).max(0) / ft)
+        top = _rot(rotations[frames, parent])  # (the world rotation the spine's top ends at: turned by the lean)
+        for k in range(spine.size):
+            top = top * _rot(laid[:, k])
+        turn = Rotation.from_rotvec(want[i, frames]) * _rot(rotations[frames, spine[-1]])
+        assert np.allclose(np.abs(np.einsum("ni,ni->n", top.as_quat(), turn.as_quat())), 1.0, atol=1e-12)

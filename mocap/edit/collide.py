@@ -161,20 +161,14 @@ class Clearances:
         return self._arms[hand]
 
 
-def _inside_torso(s, hand, frames, torso=None):
-    """(allowed (N,), torso (N, 2, 3)) at ``frames``: the torso's radius, or the capture's clearance
-    where it is nearer, and its line now (``torso`` where given: the line at ``frames``; solving an arm
-    moves neither)."""
-    torso = torso_line(s.body, s.pose.positions[consecutive(frames)]) if torso is None else torso
-    return np.minimum(TORSO_RADIUS * s.leg, s.clearances.arm(hand)[frames] - SAME * s.leg), torso
-
-
 def torso_keep_out(s, hand, frames):
     """For ``within_limits``: ``inside(p, columns, rows)``, (rows,) bool, the rows of ``frames``
     (N,) where the hand's arm in ``p`` comes nearer the torso's line than its capsule (or the
-    capture in that frame)."""
+    capture in that frame): the torso's radius, or the capture's clearance where it is nearer, from
+    its line now (solving an arm moves neither)."""
     arm = list(arm_joints(s.body, hand))
-    allowed, torso = _inside_torso(s, hand, frames)
+    torso = torso_line(s.body, s.pose.positions[consecutive(frames)])
+    allowed = np.minimum(TORSO_RADIUS * s.leg, s.clearances.arm(hand)[frames] - SAME * s.leg)
 
     def inside(p, columns, rows=slice(None)):
         return arm_clearance(p, columns[arm], torso[rows]) < allowed[rows]
@@ -196,14 +190,6 @@ def _line_gaps(points, torso):
     off = points - (a + t[:, None] * axis)
     gap = np.linalg.norm(off, axis=-1)
     return gap, off / np.maximum(gap, 1e-300)[:, None]
-
-
-def _hand_gap(s, positions, frames, points):
-    """(N,) how near the nearest of a hand's ``points`` (P,) comes to the ``torso_line`` in
-    ``positions`` (F, J, 3) at ``frames`` (N,) (``kernels.collide.hand_gaps``)."""
-    out, body = np.empty(len(frames)), s.body
-    kernels.hand_gaps(out, positions, frames, points, body.joint("pelvis"), body.joint("left_shoulder"), body.joint("right_shoulder"))
-    return out
 
 
 def torso_targets(s, hand, frames, targets):
@@ -240,25 +226,31 @@ def torso_targets(s, hand, frames, targets):
 def clear_arms(s, solve):
     """Arms the trunk's lean (or anything else) put into the torso, re-solved where their hands are
     (``torso_targets``: out of it), their elbows swivelled out (``solve(hand, frames, targets)``;
-    see ``torso_keep_out``)."""
+    see ``torso_keep_out``). Inside: the forearm nearer the torso's line than its radius or the
+    capture's clearance, or the hand's nearest point nearer than its radius or the capture's
+    (``kernels.collide.arms_inside``, both hands in one pass)."""
     pose, body = s.pose, s.body
-    pad = _pad(pose.frame_time)
     upper = body.skeleton.with_ancestors([body.joint("pelvis"), *(arm_joints(body, hand)[2] for hand in HANDS)])
     at = np.flatnonzero(pose.turned[:, upper].any(1))  # (elsewhere the arms and the torso are as the capture has
     # them, carried at most: no nearer each other than it)
     if not at.size:
         return
-    line = torso_line(body, pose.positions[at])
-    for hand in HANDS:
-        allowed, torso = _inside_torso(s, hand, at, line)
-        wrist, points = arm_joints(body, hand)[2], hand_points(s, hand)
-        near = _hand_gap(s, pose.positions, at, points) < np.minimum(
-            TORSO_RADIUS * s.leg, _hand_gap(s, pose.source.positions, at, points) - SAME * s.leg)
-        inside = np.zeros(pose.n_frames, bool)
-        inside[at] = (arm_clearance(pose.positions[at], arm_joints(body, hand), torso) < allowed) | near
-        if inside.any():
-            frames = np.flatnonzero(binary_dilation(inside, iterations=pad))
-            solve(hand, frames, torso_targets(s, hand, frames, pose.positions[frames, wrist]))
+    arms = np.array([arm_joints(body, hand) for hand in HANDS], np.int64)
+    points = [hand_points(s, hand) for hand in HANDS]
+    inside = np.empty((len(HANDS), at.size), bool)
+    kernels.arms_inside(inside, pose.positions, pose.source.positions, at, np.concatenate(points),
+                        np.cumsum([0] + [p.size for p in points]), arms, np.stack([s.clearances.arm(hand) for hand in HANDS]),
+                        body.joint("pelvis"), body.joint("left_shoulder"), body.joint("right_shoulder"), TORSO_RADIUS * s.leg,
+                        SAME * s.leg)
+    if not inside.any():
+        return
+    pad = _pad(pose.frame_time)
+    for hand, near, arm in zip(HANDS, inside, arms.tolist()):
+        if near.any():
+            frames = np.zeros(pose.n_frames, bool)
+            frames[at[near]] = True
+            frames = np.flatnonzero(binary_dilation(frames, iterations=pad))
+            solve(hand, frames, torso_targets(s, hand, frames, pose.positions[frames, arm[2]]))
 
 
 def _pad(frame_time):

@@ -256,26 +256,20 @@ def _leaned_shoulder(plan, body, p, lean):
 
 
 def lean_share(ramp, short):
-    """``share(lateness)``: (L, N) the share of its lean the trunk has over a hand's window for
-    each of ``lateness`` (L,), ``ramp`` (N,) rising from 0 to 1 over each ease (1 held): in an ease
-    it sets in where the arm falls ``short`` (N,) bool (``lateness`` 1, or that share of the way
-    there from the window's edge) and grows along the ramp, eased (smoothstep), to all of it at the
-    hold; back the same way in the ease out. ``lateness`` 0 eases it over the whole ease."""
+    """``(first held, last held, edge in, edge out)``: how the trunk's share of its lean is timed over
+    a hand's window (``kernels.reach.timed_leans``), ``ramp`` (N,) rising from 0 to 1 over each ease
+    (1 held): in an ease it sets in where the arm falls ``short`` (N,) bool (``lateness`` 1, or that
+    share of the way there from the window's edge: the ramp's value there, each ease's ``edge``) and
+    grows along the ramp, eased (smoothstep of ``(ramp - lateness * edge) / (1 - lateness * edge)``),
+    to all of it at the hold; back the same way in the ease out. ``lateness`` 0 eases it over the
+    whole ease."""
     held = np.flatnonzero(ramp >= ramp.max())
-    eases = []
-    for ease in (np.arange(held[0]), np.arange(ramp.size - 1, held[-1], -1)):  # (each from the window's edge)
-        if not ease.size:
-            continue
-        k = int(np.argmax(short[ease])) if short[ease].any() else ease.size - 1  # where the arm falls short
-        eases.append((ease, ramp[ease], ramp[ease[k - 1]] if k else 0.0))
-
-    def share(lateness):
-        out = np.ones((lateness.size, ramp.size))
-        for ease, r, edge in eases:
-            onset = lateness[:, None] * edge
-            out[:, ease] = smoothstep((r - onset) / (1.0 - onset))
-        return out
-    return share
+    edges = [0.0, 0.0]
+    for side, ease in enumerate((np.arange(held[0]), np.arange(ramp.size - 1, held[-1], -1))):  # (each from the window's edge)
+        if ease.size:
+            k = int(np.argmax(short[ease])) if short[ease].any() else ease.size - 1  # where the arm falls short
+            edges[side] = ramp[ease[k - 1]] if k else 0.0
+    return int(held[0]), int(held[-1]), *edges
 
 
 def _blend(n, plans, values, weights):
@@ -475,10 +469,29 @@ def cone_lean(plan, body, anatomy, positions, rotations, frame_time):
     return unit(_smooth(axis * out[:, None], frame_time)) * out[:, None]  # (the axis weighted by the lean: no flip where it is slight)
 
 
+class TrunkLean(NamedTuple):
+    """``trunk_lean``'s lean, each timing of it laid by ``kernels.reach.timed_leans``: ``coned`` (F, 3)
+    the cones' blended leans; for each of P hands' plans its window's first frame ``starts`` (P,),
+    ``sizes`` (P,), ``priorities`` (P,), ``late`` (P,) bool (timed by the arm's shortfall; else over
+    the whole ease whatever the lateness), ``held`` (P, 2) and ``edges`` (P, 2) (``lean_share``'s);
+    ``ramps`` (sum N,) the windows' linear ramps and ``values`` (sum N, 3) the smoothed leans, the
+    plans' rows one after another."""
+
+    coned: np.ndarray
+    starts: np.ndarray
+    sizes: np.ndarray
+    priorities: np.ndarray
+    late: np.ndarray
+    held: np.ndarray
+    edges: np.ndarray
+    ramps: np.ndarray
+    values: np.ndarray
+
+
 def trunk_lean(plans, body, anatomy, positions, rotations, frame_time):
-    """``lean(lateness)``: (L, F, 3) rotation vectors the trunk leans by (world axes, about its lowest
+    """The ``TrunkLean`` of rotation vectors the trunk leans by (world axes, about its lowest
     spine joint) for hands whose goals lie beyond the arm from where the shoulder now is, timed by
-    the arm's shortfall (``lean_share``, each of ``lateness`` (L,)): the arm leads, the trunk adds what it
+    the arm's shortfall (``lean_share``, each lateness): the arm leads, the trunk adds what it
     falls short by (the hand's blended target beyond its reach by ``LEAN_ONSET``) and comes back
     as the arm does. For a goal the arm still cannot reach once leaned, the body goes with the
     arm from the start (over the whole ease, as the pelvis's carry). A goal within reach that the
@@ -491,18 +504,18 @@ def trunk_lean(plans, body, anatomy, positions, rotations, frame_time):
     cones = [cone_lean(plan, body, anatomy, positions, rotations, frame_time) for plan in plans]
     if not any(lean.any() for lean in leans + cones):
         return None  # (no hand's goal needs the trunk: no lean, however late)
-    shares, late = [], []
+    shares, late, ramps = [], [], []
     for plan, lean, (_, towards) in zip(plans, leans, both):
         p = positions[consecutive(plan.frames)]
         held = plan.w >= plan.w.max()
         late.append((norms(plan.goal - _leaned_shoulder(plan, body, p, lean)) <= arm_length(body, plan.task.effector, p))[held].all())
-        ramp = window_weights(len(positions), plan.task.start, plan.task.stop, *plan.eases, linear)
-        shares.append(lean_share(ramp[plan.frames], norms(towards) > LEAN_ONSET))
+        ramps.append(window_weights(len(positions), plan.task.start, plan.task.stop, *plan.eases, linear)[plan.frames])
+        shares.append(lean_share(ramps[-1], norms(towards) > LEAN_ONSET))
     coned = _blend(len(positions), plans, cones, [np.ones(p.frames.size) for p in plans])  # (timed by the targets already)
-
-    def lean(lateness):
-        return coned + _blend(len(positions), plans, leans, [share(lateness if ok else 0.0 * lateness) for share, ok in zip(shares, late)])
-    return lean
+    return TrunkLean(coned, np.array([p.frames[0] for p in plans], np.int64), np.array([p.frames.size for p in plans], np.int64),
+                     np.array([p.task.priority for p in plans], np.float64), np.array(late, bool),
+                     np.array([s[:2] for s in shares], np.int64), np.array([s[2:] for s in shares], np.float64),
+                     np.concatenate(ramps), np.ascontiguousarray(np.concatenate(leans)))
 
 
 def lean_rotations(lean, spine, rotations, parent_rotations):

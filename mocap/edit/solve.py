@@ -24,7 +24,7 @@ from mocap.edit.limb import BENT, bends, bone_scale, hinge_axis, pole_axes, soft
 from mocap.edit.limits import limb_roles, within_limits
 from mocap.edit.look import head_axes, look_at, turn_trunk
 from mocap.edit.pose import SAME, WorkingPose, consecutive, gather
-from mocap.edit.reach import arc_targets, arm_length, carry_profiles, lean_rotations, pelvis_carry, plan_reach, retimed, spine_of, trunk_lean
+from mocap.edit.reach import arc_targets, arm_length, carry_profiles, pelvis_carry, plan_reach, retimed, spine_of, trunk_lean
 from mocap.edit.report import EXTRA_DIPS, quality
 from mocap.edit.speed import GOVERNOR, SourceSpeeds, Travel, over_bounds, overspeed, turns
 from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, window, window_weights)
@@ -824,14 +824,18 @@ def _carry(s, plan, limb, before, held, eased, bounds):
     """The eased hand's ``CARRIES`` tried in turn (``kernels.reach.carry_tries``), the one kept
     laid on the arm's ``limb`` (K,) joints at the ``eased`` rows (E,) of its window (the blend of
     targets, there now, where every carry bends the elbow back and it does not): each try's layer
-    (``_layer``: it reads the held rows only, which no try changes; each laid by the kernel called
-    from Python, whose last bits a call from another kernel does not keep), the most a joint
+    (``_layer``'s ``kernels.limb.eased_layer``: it reads the held rows only, which no try changes, gathered
+    once; each laid by the kernel called from Python, whose last bits a call from another kernel
+    does not keep), the most a joint
     turns a frame against its ``bounds`` (K,) (``over_bounds``) and whether the elbow bends
     backwards where the capture does not (``mocap.edit.limb.bent_back``; carried on through
     straight, it bends the wrong way). The pose's marks are those of each try set in turn."""
     pose, body, name = s.pose, s.body, plan.task.effector
     at = plan.frames[eased]
-    layers = np.stack([_layer(pose, plan, limb, before, held, eased, rows) for rows in _carried(plan.w, held, CARRIES)])
+    carried, working = _carried(plan.w, held, CARRIES), pose.local_rot[consecutive(plan.frames), limb]
+    layers = np.empty((len(CARRIES), eased.size, limb.size, 4))
+    for layer, rows in zip(layers, carried):
+        kernels_limb.eased_layer(layer, before, working, plan.w, rows, eased, held[0], held[-1])
     hinge = np.array([[limb[0], body.joint(limb_roles(name)[1]), limb[-1]]])
     scale = bone_scale(pose.source.positions[0], hinge)
     captured = bends((pose.source.positions, pose.source.rotations), hinge, s.hinge(hinge[0])[None], at, scale)[:, 0]
@@ -989,9 +993,9 @@ def _slower_leans(s, need, lean):
 
 def _timed_lean(s, lean_of, hands, spine, latenesses):
     """``(lean (F, 3), frames (M,), local rotations (M, S, 4), peaks (S,) rad/s, lateness)``: the
-    lean ``_lean_trunk`` keeps of ``lean_of`` (``trunk_lean``'s) over the ``hands``' windows."""
+    lean ``_lean_trunk`` keeps of ``lean_of`` (``trunk_lean``'s ``TrunkLean``) over the ``hands``' windows."""
     pose, body, ft = s.pose, s.body, s.pose.frame_time
-    parent = body.skeleton.parents[spine[0]]
+    parent = int(body.skeleton.parents[spine[0]])
     rows = np.unique(np.concatenate([np.arange(max(p.frames[0] - 1, 0), min(p.frames[-1] + 2, pose.n_frames)) for p in hands]))
     steps = np.flatnonzero(np.diff(rows) == 1) + 1  # (the rows stepped into from the one before: in and about the windows)
     own = s.speeds.rates(spine)[0][s.speeds.skip:]
@@ -999,13 +1003,13 @@ def _timed_lean(s, lean_of, hands, spine, latenesses):
     before = pose.local_rot[rows][:, spine]
 
     def lean_by(lateness):  # for each of (L,): the lean, the frames it turns, their local rotations, each spine joint's peak speed
-        lean = lean_of(np.asarray(lateness, np.float64))
-        tries, frames = np.nonzero(norms(lean) > 0)  # (in one pass: each frame's turn is its own lean's alone)
-        local = np.ascontiguousarray(lean_rotations(lean[tries, frames], spine, pose.rotations[frames[:, None], spine],
-                                                    pose.rotations[frames, parent]))
-        peaks = np.empty((len(lean), spine.size))
-        kernels_reach.lean_peaks(peaks, before, local, tries, np.searchsorted(rows, frames), steps, float(ft))
-        return [(lean[i], frames[tries == i], local[tries == i], peaks[i], lateness[i]) for i in range(len(lean))]
+        n = len(lateness)  # (``kernels.reach.timed_leans``: all L in one pass)
+        lean, peaks = np.empty((n, pose.n_frames, 3)), np.empty((n, spine.size))
+        local, turned = np.empty((n, rows.size, spine.size, 4)), np.empty((n, rows.size), bool)
+        kernels_reach.timed_leans(lean, local, turned, peaks, np.empty((3, rows.size, spine.size, 4)), np.empty((pose.n_frames, 3)),
+                                  np.empty(pose.n_frames), *lean_of,
+                                  np.asarray(lateness, np.float64), rows, before, steps, pose.rotations, spine, parent, float(ft))
+        return [(lean[i], rows[turned[i]], local[i][turned[i]], peaks[i], lateness[i]) for i in range(n)]
 
     tried, = lean_by(latenesses[:1])
     if not (tried[3] <= bound).all() and tried[4] > 0.0:  # the rest at once: over the whole ease (the pace to keep), later ones
