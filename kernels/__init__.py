@@ -119,7 +119,6 @@ def warmup():
                            np.tile(np.eye(3), (2, 1, 1)), np.ones(2), np.zeros(2, np.int64), np.ones((2, 4)))
     collide.segment_gaps(np.empty((1, 1)), chain, chain, np.array([[0, 1, 1, 2]], np.int64))
     collide.chain_box(np.empty(1), np.empty((1, 6)), chain, np.zeros(3), np.ones(3))
-    collide.hand_gaps(np.empty(1), chain, np.zeros(1, np.int64), np.arange(3), 0, 1, 2)
     collide.arms_inside(np.empty((1, 1), np.bool_), chain, chain, np.zeros(1, np.int64), np.arange(3), np.array([0, 3]),
                         np.array([[0, 1, 2]]), np.ones((1, 1)), 0, 1, 2, 0.1, 1e-6)
     one64 = np.zeros(1, np.int64)
@@ -128,10 +127,9 @@ def warmup():
                       np.ones(3), 1.0, np.zeros(1), 0.1, 1e-12)
     two, pair = np.arange(2), np.zeros((1, 2))
     reach.timed_leans(np.empty((1, 3, 3)), np.empty((1, 2, 1, 4)), np.empty((1, 2), np.bool_), np.empty((1, 1)), np.empty((3, 2, 1, 4)),
-                      np.empty((3, 3)),
-                      np.empty(3), np.zeros((3, 3)), one64, two[1:] + 1, np.ones(1), np.ones(1, np.bool_), pair.astype(np.int64), pair,
-                      np.ones(2), np.ones((2, 3)), np.ones(1), two, quats[0, :2, None] + 1.0, two[1:], np.repeat(quats, 3, axis=0), two[:1],
-                      1, 0.01)
+                      np.empty((3, 3)), np.empty(3), np.zeros((3, 3)), one64, two[1:] + 1, np.ones(1), np.ones(1, np.bool_),
+                      pair.astype(np.int64), pair, np.ones(2), np.ones((2, 3)), np.ones(1), two, quats[0, :2, None] + 1.0, two[1:],
+                      np.repeat(quats, 3, axis=0), two[:1], 1, 0.01)
     pose.write_nearest_euler(np.zeros((1, 9)), quats, np.ones((1, 3), np.bool_), np.arange(9, dtype=np.int32).reshape(3, 3),
                              np.tile(axes, (3, 1)))
     pose.angular_rates(np.empty((0, 3)), np.empty((0, 3)), quats, np.arange(3), 0.01)

@@ -122,7 +122,9 @@ def chain_box(depth, need, points, lo, hi):
 @exact_kernel
 def _hand_gap(p, points, pelvis, left, right):
     """How near the nearest of a hand's ``points`` (P,) rows of ``p`` (J, 3) comes to the torso's
-    line (``hand_gaps``)."""
+    line (``pelvis`` to the middle of the ``left`` and ``right`` shoulders). IEEE-exact: numpy's
+    sums (``einsum`` adds a 3-vector's first and last products, then the middle one; ``norm`` in
+    order)."""
     a0, a1, a2 = p[pelvis, 0], p[pelvis, 1], p[pelvis, 2]
     x0 = 0.5 * (p[left, 0] + p[right, 0]) - a0
     x1 = 0.5 * (p[left, 1] + p[right, 1]) - a1
@@ -138,23 +140,13 @@ def _hand_gap(p, points, pelvis, left, right):
 
 
 @exact_kernel
-def hand_gaps(out, positions, frames, points, pelvis, left, right):
-    """out (N,): how near the nearest of a hand's ``points`` (P,) columns of ``positions`` (F, J, 3)
-    comes to the torso's line (``pelvis`` to the middle of the ``left`` and ``right`` shoulders) at
-    ``frames`` (N,). IEEE-exact: numpy's sums (``einsum`` adds a 3-vector's first and last
-    products, then the middle one; ``norm`` in order)."""
-    for n in range(frames.shape[0]):
-        out[n] = _hand_gap(positions[frames[n]], points, pelvis, left, right)
-
-
-@exact_kernel
 def arms_inside(inside, positions, source, frames, points, ends, arms, own, pelvis, left, right, radius, same):
     """inside (H, N) bool out: where each of H hands' arms is inside the torso at ``frames`` (N,) of
     ``positions`` (F, J, 3) (``mocap.edit.collide.clear_arms``): its forearm (``arms`` (H, 3):
     shoulder, elbow, wrist) nearer the torso's line than ``radius`` or its capture's clearance
     ``own`` (H, F) less ``same``, whichever is less (``segment_gaps``' numbers), or the nearest of
     its hand's points (``points[ends[h]:ends[h + 1]]``) nearer than ``radius`` or than in the
-    ``source`` (F, J, 3) less ``same`` (``hand_gaps``')."""
+    ``source`` (F, J, 3) less ``same`` (``_hand_gap``)."""
     mid = np.empty(3)
     for h in range(arms.shape[0]):
         hand = points[ends[h]:ends[h + 1]]

@@ -5,8 +5,6 @@ timing of the trunk's lean (the lean, the spine's rotations that lay it and thei
 
 import math
 
-import numpy as np
-
 from .jit import exact_kernel
 from .rotations import quat_mul, quat_rotate
 

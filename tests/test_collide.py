@@ -342,14 +342,13 @@ def test_segment_gaps_match_dense_sampling(jitted):
 
 
 @pytest.mark.parametrize("jitted", [True, False])
-def test_hand_gaps_are_numpys_point_line_distances_bit_for_bit(jitted):
-    run = kernels.hand_gaps if jitted else kernels.hand_gaps.py_func
+def test_a_hands_gap_is_numpys_point_line_distance_bit_for_bit(jitted):
+    run = kernels._hand_gap if jitted else kernels._hand_gap.py_func
     n = 300
     positions = RNG.normal(size=(n + 5, 7, 3)) * RNG.uniform(0.01, 100.0, size=(n + 5, 1, 1))
     positions[:10, 2] = positions[:10, 0]  # the torso's line a point
     frames, points = np.sort(RNG.choice(n + 5, n, replace=False)), np.array([3, 5, 6])
-    out = np.empty(n)
-    run(out, positions, frames, points, 0, 1, 2)
+    out = np.array([run(positions[f], points, 0, 1, 2) for f in frames])
     p = positions[frames]
     a, b = p[:, 0], 0.5 * (p[:, 1] + p[:, 2])
     t = np.clip(np.einsum("nki,ni->nk", p[:, points] - a[:, None], b - a) / np.maximum(np.einsum("ni,ni->n", b - a, b - a), 1e-300)[:, None],

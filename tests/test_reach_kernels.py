@@ -146,8 +146,9 @@ def test_the_timed_leans_are_numpys_leans_spine_rotations_and_peaks_bit_for_bit(
     n = latenesses.size
     lean, local, turned, peaks = (np.empty((n, n_frames, 3)), np.empty((n, rows.size, spine.size, 4)), np.empty((n, rows.size), bool),
                                   np.empty((n, spine.size)))
-    run(lean, local, turned, peaks, np.empty((3, rows.size, spine.size, 4)), np.empty((n_frames, 3)), np.empty(n_frames), coned, starts, sizes, priorities, late, held, edges,
-        ramps, values, latenesses, rows, before, steps, rotations, spine, parent, ft)
+    scratch = np.empty((3, rows.size, spine.size, 4)), np.empty((n_frames, 3)), np.empty(n_frames)
+    run(lean, local, turned, peaks, *scratch, coned, starts, sizes, priorities, late, held, edges, ramps, values, latenesses, rows, before,
+        steps, rotations, spine, parent, ft)
     want = _leans_long_way(coned, starts, sizes, priorities, late, held, edges, ramps, values, latenesses)
     assert np.array_equal(lean, want)
     for i in range(n):

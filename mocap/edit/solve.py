@@ -1006,9 +1006,9 @@ def _timed_lean(s, lean_of, hands, spine, latenesses):
         n = len(lateness)  # (``kernels.reach.timed_leans``: all L in one pass)
         lean, peaks = np.empty((n, pose.n_frames, 3)), np.empty((n, spine.size))
         local, turned = np.empty((n, rows.size, spine.size, 4)), np.empty((n, rows.size), bool)
-        kernels_reach.timed_leans(lean, local, turned, peaks, np.empty((3, rows.size, spine.size, 4)), np.empty((pose.n_frames, 3)),
-                                  np.empty(pose.n_frames), *lean_of,
-                                  np.asarray(lateness, np.float64), rows, before, steps, pose.rotations, spine, parent, float(ft))
+        scratch = np.empty((3, rows.size, spine.size, 4)), np.empty((pose.n_frames, 3)), np.empty(pose.n_frames)
+        kernels_reach.timed_leans(lean, local, turned, peaks, *scratch, *lean_of, np.asarray(lateness, np.float64), rows, before, steps,
+                                  pose.rotations, spine, parent, float(ft))
         return [(lean[i], rows[turned[i]], local[i][turned[i]], peaks[i], lateness[i]) for i in range(n)]
 
     tried, = lean_by(latenesses[:1])
