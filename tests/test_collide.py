@@ -342,14 +342,13 @@ def test_segment_gaps_match_dense_sampling(jitted):
 
 
 @pytest.mark.parametrize("jitted", [True, False])
-def test_hand_gaps_are_numpys_point_line_distances_bit_for_bit(jitted):
-    run = kernels.hand_gaps if jitted else kernels.hand_gaps.py_func
+def test_a_hands_gap_is_numpys_point_line_distance_bit_for_bit(jitted):
+    run = kernels._hand_gap if jitted else kernels._hand_gap.py_func
     n = 300
     positions = RNG.normal(size=(n + 5, 7, 3)) * RNG.uniform(0.01, 100.0, size=(n + 5, 1, 1))
     positions[:10, 2] = positions[:10, 0]  # the torso's line a point
     frames, points = np.sort(RNG.choice(n + 5, n, replace=False)), np.array([3, 5, 6])
-    out = np.empty(n)
-    run(out, positions, frames, points, 0, 1, 2)
+    out = np.array([run(positions[f], points, 0, 1, 2) for f in frames])
     p = positions[frames]
     a, b = p[:, 0], 0.5 * (p[:, 1] + p[:, 2])
     t = np.clip(np.einsum("nki,ni->nk", p[:, points] - a[:, None], b - a) / np.maximum(np.einsum("ni,ni->n", b - a, b - a), 1e-300)[:, None],
@@ -399,3 +398,41 @@ def test_a_push_out_of_a_box_eases_in_from_none():
     eased = first.copy()
     _ease_edges(eased, np.arange(0, 30), rate)
     np.testing.assert_array_equal(eased[:20, 3], first[:20, 3])
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_arms_inside_are_the_forearm_and_hand_gaps_against_their_rooms(jitted):
+    """Both hands in one pass: a forearm nearer the torso's line than the radius (or the capture's
+    clearance, less ``same``), or a hand's nearest point nearer than the radius (or than in the
+    capture, less ``same``), numpy's point-line and segment distances."""
+    run = kernels.arms_inside if jitted else kernels.arms_inside.py_func
+    n_frames, n = 80, 60
+    positions, source = (RNG.normal(size=(n_frames, 12, 3)) for _ in range(2))
+    frames = np.sort(RNG.choice(n_frames, n, replace=False))
+    arms, points = np.array([[3, 4, 5], [6, 7, 8]]), [np.array([5, 9, 10]), np.array([8, 11])]
+    own = RNG.uniform(0.0, 2.0, size=(2, n_frames))
+    radius, same = 0.8, 1e-3
+    inside = np.empty((2, n), bool)
+    run(inside, positions, source, frames, np.concatenate(points), np.array([0, 3, 5]), arms, own, 0, 1, 2, radius, same)
+
+    def hand_gap(p, hand):  # (N,) the nearest of the hand's points to the line
+        a, b = p[:, 0], 0.5 * (p[:, 1] + p[:, 2])
+        t = np.clip(np.einsum("nki,ni->nk", p[:, hand] - a[:, None], b - a) / np.einsum("ni,ni->n", b - a, b - a)[:, None], 0.0, 1.0)
+        return np.linalg.norm(p[:, hand] - (a[:, None] + t[..., None] * (b - a)[:, None]), axis=-1).min(1)
+
+    def segment_gap(p, q, a, b, samples=4001):  # (N,) sampled along the forearm, each sample's distance to the line
+        u = np.linspace(0.0, 1.0, samples)[:, None, None]
+        x = p + u * (q - p)
+        t = np.clip(np.einsum("snk,nk->sn", x - a, b - a) / np.einsum("nk,nk->n", b - a, b - a), 0.0, 1.0)
+        return np.linalg.norm(x - (a + t[..., None] * (b - a)), axis=-1).min(0)
+
+    p, src = positions[frames], source[frames]
+    seen = 0
+    for h in range(2):
+        near = hand_gap(p, points[h]) < np.minimum(radius, hand_gap(src, points[h]) - same)
+        gap = segment_gap(p[:, arms[h, 1]], p[:, arms[h, 2]], p[:, 0], 0.5 * (p[:, 1] + p[:, 2]))
+        room = np.minimum(radius, own[h, frames] - same)
+        sure = np.abs(gap - room) > 1e-4  # (the sampled forearm's gap is a hair over the closest)
+        assert np.array_equal(inside[h][sure], ((gap < room) | near)[sure])
+        seen += inside[h].sum()
+    assert 0 < seen < 2 * n
