@@ -15,8 +15,9 @@ import math
 import numpy as np
 
 from .fk import BLOCK, _channel, _half_angles, _local_rotation, _step
+from .limb import _dot, _normal
 from .jit import exact_kernel, kernel, prange
-from .rotations import quat_mul
+from .rotations import quat_mul, quat_rotate, sincos_half_deg
 
 DEGREES = 180.0 / math.pi  # np.degrees' factor
 _BIG = 1.7976931348623157e308  # what np.nan_to_num makes of an infinity
@@ -52,17 +53,21 @@ def largest_local_turns(turn, channels, layout, joints):
 
 
 @kernel(parallel=True)
-def written_pose(positions, rotations, local, channels, edited, source_positions, source_rotations, source_local, layout,
-                 joints):
+def written_pose(positions, rotations, local, channels, source_channels, edited, source_positions, source_rotations, source_local,
+                 layout, joints):
     """A written motion's pose in one pass over its frames. positions, rotations: (F, J, 3), (F, J,
     4) out, the world pose: FK of the rows ``channels`` (F, C) at the ``edited`` (F,) bool frames
     (``fk.forward_kinematics``' numbers), elsewhere the source's ``source_positions``,
     ``source_rotations`` (the same numbers). local: (F, K, 4) out, the rotations of ``joints`` (K,)
-    in their parents' frames (``fk.local_rotations``' numbers; elsewhere ``source_local`` (F, J, 4)'s).
-    layout: the skeleton's ``Layout``."""
+    in their parents' frames (``fk.local_rotations``' numbers). Where a joint's rotation channels
+    are the source's (``source_channels`` (F, C)), its local rotation is the source's
+    ``source_local`` (F, J, 4) (the same numbers: only the changed ones are converted; copying
+    the unchanged joints' world pose too ran slower than their FK step). layout: the skeleton's
+    ``Layout``."""
     n_frames, n_joints = channels.shape[0], positions.shape[1]
     for b in prange((n_frames + BLOCK - 1) // BLOCK):
         cos_half, sin_half = np.empty(channels.shape[1]), np.empty(channels.shape[1])
+        turned = np.empty(n_joints, np.bool_)  # (a joint's rotation channels changed in the frame)
         for n in range(b * BLOCK, min(n_frames, (b + 1) * BLOCK)):
             if not edited[n]:
                 for j in range(n_joints):
@@ -74,17 +79,34 @@ def written_pose(positions, rotations, local, channels, edited, source_positions
                     for c in range(4):
                         local[n, k, c] = source_local[n, joints[k], c]
                 continue
-            row = channels[n]
-            _half_angles(cos_half, sin_half, row)
+            row, old = channels[n], source_channels[n]
             for j in range(n_joints):
+                turn = False
+                for r in range(3):
+                    c = layout.rot_cols[j, r]
+                    if c >= 0 and row[c] != old[c]:
+                        turn = True
+                turned[j] = turn
+                if turn:
+                    for r in range(3):
+                        c = layout.rot_cols[j, r]
+                        if c >= 0:
+                            sin_half[c], cos_half[c] = sincos_half_deg(row[c])
+                    w, x, y, z = _local_rotation(layout, j, cos_half, sin_half)
+                else:
+                    w, x, y, z = source_local[n, j, 0], source_local[n, j, 1], source_local[n, j, 2], source_local[n, j, 3]
                 tx = _channel(row, layout.pos_cols[j, 0], layout.offsets[j, 0])
                 ty = _channel(row, layout.pos_cols[j, 1], layout.offsets[j, 1])
                 tz = _channel(row, layout.pos_cols[j, 2], layout.offsets[j, 2])
-                w, x, y, z = _local_rotation(layout, j, cos_half, sin_half)
                 _step(positions, rotations, n, j, layout.parents[j], tx, ty, tz, w, x, y, z)
             for k in range(joints.shape[0]):
-                w, x, y, z = _local_rotation(layout, joints[k], cos_half, sin_half)
-                local[n, k, 0], local[n, k, 1], local[n, k, 2], local[n, k, 3] = w, x, y, z
+                j = joints[k]
+                if turned[j]:  # (its half angles are the frame's, from above)
+                    w, x, y, z = _local_rotation(layout, j, cos_half, sin_half)
+                    local[n, k, 0], local[n, k, 1], local[n, k, 2], local[n, k, 3] = w, x, y, z
+                else:
+                    for c in range(4):
+                        local[n, k, c] = source_local[n, j, c]
 
 
 @kernel(parallel=True)
@@ -416,3 +438,52 @@ def top_percentiles(out, a, start, q):
                 i -= 1
             top[i] = v
         out[k] = top[0] + (x - lo) * (top[hi - lo] - top[0])
+
+
+@kernel
+def hinge_dots(out, positions, rotations, limbs, hinges):
+    """out (F, L): each of L limbs' (L, 3: upper, middle, end joints) bend plane's normal (the
+    upper bone cross the lower one) along its hinge axis ``hinges`` (L, 3) in the upper joint's
+    frame, at every frame of positions (F, J, 3) and world rotations (F, J, 4):
+    ``mocap.kernels.limb.bend_sines``' numbers before its division by the bones' lengths."""
+    for n in range(positions.shape[0]):
+        p = positions[n]
+        for k in range(limbs.shape[0]):
+            a = limbs[k, 0]
+            r = rotations[n, a]
+            nx, ny, nz = _normal(p, a, limbs[k, 1], limbs[k, 2])
+            hx, hy, hz = quat_rotate(r[0], r[1], r[2], r[3], hinges[k, 0], hinges[k, 1], hinges[k, 2])
+            out[n, k] = _dot(nx, ny, nz, hx, hy, hz)
+
+
+@exact_kernel
+def hinge_flags(back, dips, dots, source_dots, positions, source_positions, frames, limbs, legs, skip, width, depth, bent):
+    """The report's hinge measures of a written pose against its source. back (N, L) bool out:
+    where each of L limbs (L, 3) bends backwards at ``frames`` (N,), its bend's sine (``dots``
+    (F, L), ``hinge_dots``, over the source's bones in frame 0) under -``bent`` and ``bent``
+    further back than the source's (``source_dots``; ``mocap.edit.limb.bent_back``). dips (2, F -
+    ``skip``, G) bool out: where the bend of each of the limbs ``legs`` (G,) (``bend_angles``,
+    each pose over its own bones in frame 0) dips sharply (``sharp_dips``), the written pose's
+    (positions (F, J, 3)) then the source's."""
+    scales = np.empty(limbs.shape[0])
+    limb_scales(scales, source_positions[0], limbs)
+    for i in range(frames.shape[0]):
+        f = frames[i]
+        for k in range(limbs.shape[0]):
+            sine, captured = dots[f, k] / scales[k], source_dots[f, k] / scales[k]
+            back[i, k] = sine < -bent and sine < captured - bent
+    n = positions.shape[0] - skip
+    rows = np.arange(skip, positions.shape[0])
+    chosen = np.empty((legs.shape[0], 3), np.int64)
+    for g in range(legs.shape[0]):
+        for c in range(3):
+            chosen[g, c] = limbs[legs[g], c]
+    leg_scales, sines, bends = np.empty(legs.shape[0]), np.empty((n, legs.shape[0])), np.empty((n, legs.shape[0]))
+    for pose in range(2):
+        p, d = (positions, dots) if pose == 0 else (source_positions, source_dots)
+        limb_scales(leg_scales, p[0], chosen)
+        for i in range(n):
+            for g in range(legs.shape[0]):
+                sines[i, g] = d[skip + i, legs[g]] / leg_scales[g]
+        bend_angles(bends, p, rows, chosen, sines, leg_scales)
+        sharp_dips(dips[pose], bends, width, depth)

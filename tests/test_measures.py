@@ -176,8 +176,8 @@ def test_written_pose_is_fk_where_edited_else_the_source(walk, jit):
     rows[10:20] = True
     joints = np.array([3, 5], np.int64)
     pos, rot, local = np.empty_like(source.positions), np.empty_like(source.rotations), np.empty((30, 2, 4))
-    _both(turns.written_pose, jit)(pos, rot, local, edited, rows, source.positions, source.rotations, motion.local_rotations,
-                                   sk.layout, joints)
+    _both(turns.written_pose, jit)(pos, rot, local, edited, motion.channels, rows, source.positions, source.rotations,
+                                   motion.local_rotations, sk.layout, joints)
     fk = edited_motion.fk()  # (the same numbers: the report reads them where it ran FK itself)
     np.testing.assert_array_equal(pos, fk.positions)
     np.testing.assert_array_equal(rot, fk.rotations)
@@ -185,3 +185,51 @@ def test_written_pose_is_fk_where_edited_else_the_source(walk, jit):
     np.testing.assert_array_equal(local, edited_motion.local_rotations[:, joints])
     expected = Rotation.from_euler("".join("XYZ"[a] for a in sk.rot_axes[3]), edited[:, sk.rot_cols[3]], degrees=True).as_quat()
     np.testing.assert_allclose(np.abs(np.einsum("ni,ni->n", local[:, 0], np.roll(expected, 1, axis=1))), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_hinge_dots_and_flags_are_the_bends_sines_reversals_and_dips(walk, jit):
+    from mocap.kernels.limb import bend_sines
+
+    motion = walk[:120]
+    ix = motion.skeleton.index
+    limbs = np.array([[ix(f"{side}{a}"), ix(f"{side}{b}"), ix(f"{side}{c}")] for side in ("Left", "Right")
+                      for a, b, c in (("Arm", "ForeArm", "Hand"), ("UpLeg", "Leg", "Foot"))])
+    source = motion.fk()
+    channels = motion.channels.copy()
+    channels[40:60, motion.skeleton.rot_cols[ix("LeftLeg")]] *= -1.0  # (the left knee bent the other way)
+    channels[70, motion.skeleton.rot_cols[ix("RightLeg")]] *= 0.2  # (a one-frame dip of the right knee)
+    edited = motion.with_channels(channels).fk()
+    hinges = np.tile([1.0, 0.0, 0.0], (4, 1))
+    dots = np.empty((2, 120, 4))
+    for k, pose in enumerate((edited, source)):
+        _both(turns.hinge_dots, jit)(dots[k], pose.positions, pose.rotations, limbs, hinges)
+        p, r = pose.positions, pose.rotations
+        upper, lower = p[:, limbs[:, 1]] - p[:, limbs[:, 0]], p[:, limbs[:, 2]] - p[:, limbs[:, 1]]
+        world = Rotation.from_quat(np.roll(r[:, limbs[:, 0]], -1, axis=-1).reshape(-1, 4)).apply(np.tile(hinges, (120, 1)))
+        np.testing.assert_allclose(dots[k], np.einsum("nli,nli->nl", np.cross(upper, lower), world.reshape(120, 4, 3)), atol=1e-9)
+        sines = np.empty((120, 4))
+        _both(bend_sines, jit)(sines, p, r, np.arange(120), limbs, hinges, np.ones(4))
+        np.testing.assert_array_equal(dots[k], sines)  # (the limb solver's numbers)
+    frames, legs, skip, width, bent = np.arange(10, 120), np.array([1, 3]), 1, 4, 0.05
+    back, dips = np.empty((110, 4), bool), np.empty((2, 119, 2), bool)
+    _both(turns.hinge_flags, jit)(back, dips, dots[0], dots[1], edited.positions, source.positions, frames, limbs, legs, skip, width,
+                                  5.0, bent)
+
+    def scales(p, rows):
+        return np.linalg.norm(p[0, rows[:, 1]] - p[0, rows[:, 0]], axis=-1) * np.linalg.norm(p[0, rows[:, 2]] - p[0, rows[:, 1]], axis=-1)
+
+    sine, captured = dots[0][frames] / scales(source.positions, limbs), dots[1][frames] / scales(source.positions, limbs)
+    np.testing.assert_array_equal(back, (sine < -bent) & (sine < captured - bent))
+    assert back[30:50, 1].all() and not back[:, [0, 2]].any()
+    for k, pose in enumerate((edited, source)):
+        p, rows = pose.positions, limbs[legs]
+        upper, lower = p[skip:, rows[:, 1]] - p[skip:, rows[:, 0]], p[skip:, rows[:, 2]] - p[skip:, rows[:, 1]]
+        scale = scales(p, rows)
+        bends = np.degrees(np.arctan2(dots[k][skip:, legs] / scale, np.einsum("nli,nli->nl", upper, lower) / scale))
+        for g in range(2):
+            b = bends[:, g]
+            expected = [i for i in range(width, len(b) - width) if b[i] < b[i - width:i].min() and b[i] <= b[i + 1:i + width + 1].min()
+                        and min(b[i - width:i].max(), b[i + 1:i + width + 1].max()) - b[i] >= 5.0]
+            np.testing.assert_array_equal(np.flatnonzero(dips[k, :, g]), expected)
+    assert dips[0, 69, 1] and not dips[1, :, 1].any()

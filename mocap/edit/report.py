@@ -18,12 +18,12 @@ from mocap.anatomy import SLACK_DEG
 from mocap.edit import collide
 from mocap.edit.contacts import spans
 from mocap.edit.feet import DIP_DEG, clearance, dip_width
-from mocap.edit.limb import bent_back
+from mocap.edit.limb import BENT
 from mocap.edit.look import chest_frames, head_angles
 from mocap.edit.pose import consecutive
 from mocap.edit.speed import SNAP, SNAP_MIN, TRAVEL_RATIO, rates
 from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
-from mocap.kernels import limb as limb_kernels, measures, pose as pose_kernels
+from mocap.kernels import measures, pose as pose_kernels
 from mocap.up_axis import ACROSS
 
 SKATE_SPEED = 0.25  # leg lengths per second: a contact frame sliding faster skates (20 cm/s for an 80 cm leg)
@@ -34,6 +34,7 @@ HEAD_STEP_DEG = 20.0  # ... and turning more than this in one frame (relative to
 REACHABLE = 0.9  # of a reach's held frames: met at its goal in this many, it moved to a pose it could reach
 OFF_FLOOR = 0.02  # of the leg: a sole farther than this under the floor asked for, or a contact never nearer it, is off it
 EXTRA_DIPS = 1  # sharp knee dips an edit may add to a knee's own in the source
+_KNEES = np.array([1, 3])  # the legs among ``_hinges``' limbs (left arm, left leg, right arm, right leg)
 
 
 def to_json(report):
@@ -142,12 +143,11 @@ def quality(s, edited):
             report["unmet"].append(f"task {i} ({what}) reached in {entry['reached']:.1%} of its frames")
         report["unmet"] += [f"task {i} ({what}): {m}" for m in entry.pop("unmet", ())]
         report["tasks"].append(entry)
-    reversed_ = _reversals(s, pos, rot, edited_frames)
+    reversed_, report["knee_dips"] = _hinges(s, pos, rot, edited_frames)
     report["hinge_reversals"] = int(sum(f.size for f in reversed_.values()))
     if reversed_:
         report["unmet"].append("knees or elbows bent backwards (frames): "
                                f"{ {name: _frame_ranges(f) for name, f in reversed_.items()} }")
-    report["knee_dips"] = _knee_dips(s, pos, rot)
     dipped = {k: v for k, v in report["knee_dips"].items() if len(v["edited"]) > v["source"] + EXTRA_DIPS}
     if dipped:
         report["unmet"].append(f"knees dipping sharply more often than the source's (+{EXTRA_DIPS}): " + ", ".join(
@@ -178,29 +178,9 @@ def _written_pose(s, edited, rows, joints):
     source = s.pose.source
     pos, rot = np.empty_like(source.positions), np.empty_like(source.rotations)
     local = np.empty((edited.n_frames, len(joints), 4))
-    measures.written_pose(pos, rot, local, np.ascontiguousarray(edited.channels), rows, source.positions, source.rotations,
-                          s.speeds.local, edited.skeleton.layout, joints)
+    measures.written_pose(pos, rot, local, np.ascontiguousarray(edited.channels), np.ascontiguousarray(s.source.channels), rows, source.positions,
+                          source.rotations, s.speeds.local, edited.skeleton.layout, joints)
     return pos, rot, local
-
-
-def _knee_dips(s, pos, rot):
-    """Per knee (``left_knee``, ``right_knee``): the ``edited`` frames where its bend about its hinge
-    (``kernels.measures.bend_angles``) dips sharply (``mocap.edit.feet.sharp_dips``) in the written
-    pose ``pos``, ``rot`` (F, J, 3), (F, J, 4), and how many the ``source`` has (a reference pose
-    in frame 0 left out)."""
-    legs = np.array([[s.body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle")] for side in ("left", "right")])
-    hinges = np.array([s.hinge(leg) for leg in legs])
-    skip, width = s.speeds.skip, dip_width(s.pose.frame_time)
-    frames = np.arange(skip, len(pos))
-    dips = np.empty((2, frames.size, 2), bool)
-    for k, (p, r) in enumerate(((pos, rot), (s.pose.source.positions, s.pose.source.rotations))):
-        scale, sines, bends = np.empty(2), np.empty((frames.size, 2)), np.empty((frames.size, 2))
-        measures.limb_scales(scale, p[0], legs)  # (the bones of each pose's frame 0)
-        limb_kernels.bend_sines(sines, p, r, frames, legs, hinges, scale)
-        measures.bend_angles(bends, p, frames, legs, sines, scale)
-        measures.sharp_dips(dips[k], bends, width, DIP_DEG)
-    return {f"{side}_knee": {"edited": (np.flatnonzero(dips[0, :, k]) + skip).tolist(), "source": int(np.count_nonzero(dips[1, :, k]))}
-            for k, side in enumerate(("left", "right"))}
 
 
 def _travel_entry(s, pos):
@@ -343,14 +323,27 @@ def _head_turn(s, rotations, axes):
     return np.degrees(yaw), np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
-def _reversals(s, pos, rot, frames):
-    """Per elbow or knee (``left_elbow`` ...), the ``frames`` (N,) where it bends backwards
-    (against the axis the capture bends it about over the clip, in its upper bone's frame) by
-    more than ``mocap.edit.limb.BENT``, and further back than the capture there; only those that do."""
-    body = s.body
+def _hinges(s, pos, rot, frames):
+    """``(reversals, knee_dips)`` of the written pose ``pos``, ``rot`` (F, J, 3), (F, J, 4) against
+    the source's (``kernels.measures.hinge_flags``). reversals: per elbow or knee (``left_elbow``
+    ...), the ``frames`` (N,) where it bends backwards (against the axis the capture bends it
+    about over the clip, in its upper bone's frame) by more than ``mocap.edit.limb.BENT``, and
+    further back than the capture there; only those that do. knee_dips: per knee (``left_knee``,
+    ``right_knee``), the frames where its bend about its hinge dips sharply
+    (``mocap.edit.feet.sharp_dips``) in the written pose (``edited``) and how many the
+    ``source`` has (a reference pose in frame 0 left out)."""
+    body, source, skip = s.body, s.pose.source, s.speeds.skip
     limbs = np.array([[body.joint(f"{side}_{r}") for r in roles] for side in ("left", "right")
                       for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle"))])  # (4, 3)
     hinges = np.array([s.hinge(limb) for limb in limbs])  # (4, 3)
-    back = bent_back((s.pose.source.positions, s.pose.source.rotations), (pos, rot), limbs, hinges, frames)  # (N, 4)
+    dots = np.empty((2, len(pos), 4))
+    measures.hinge_dots(dots[0], pos, rot, limbs, hinges)
+    measures.hinge_dots(dots[1], source.positions, source.rotations, limbs, hinges)
+    back, dips = np.empty((frames.size, 4), bool), np.empty((2, max(len(pos) - skip, 0), 2), bool)
+    measures.hinge_flags(back, dips, dots[0], dots[1], pos, source.positions, frames, limbs, _KNEES, skip,
+                         dip_width(s.pose.frame_time), DIP_DEG, BENT)
     names = [f"{side}_{joint}" for side in ("left", "right") for joint in ("elbow", "knee")]
-    return {name: frames[back[:, k]] for k, name in enumerate(names) if back[:, k].any()}
+    reversals = {name: frames[back[:, k]] for k, name in enumerate(names) if back[:, k].any()}
+    knee_dips = {f"{side}_knee": {"edited": (np.flatnonzero(dips[0, :, k]) + skip).tolist(), "source": int(np.count_nonzero(dips[1, :, k]))}
+                 for k, side in enumerate(("left", "right"))}
+    return reversals, knee_dips

@@ -93,6 +93,7 @@ class EditState:
     lean: np.ndarray | None = None  # (F, 3) the trunk's lean, a rotation vector in world axes
     _hinges: dict = field(default_factory=dict)
     _standing: dict = field(default_factory=dict)
+    _tolerances: dict = field(default_factory=dict)
 
     def tolerance(self, effector):
         """Units: how near its target a task moves ``effector`` (a task's name for it): the
@@ -100,9 +101,11 @@ class EditState:
         (from its limb's base, as every solve's default)."""
         if self.settings.tolerance is not None:
             return self.settings.tolerance
-        base, _ = self.body.limb(effector)
-        chain = self.pose.source.positions[0, self.body.path(base, self.body.effector(effector))]
-        return TOLERANCE * float(norms(np.diff(chain, axis=0)).sum())
+        if effector not in self._tolerances:  # (the solver's and the report's calls: one measure)
+            base, _ = self.body.limb(effector)
+            chain = self.pose.source.positions[0, self.body.path(base, self.body.effector(effector))]
+            self._tolerances[effector] = TOLERANCE * float(norms(np.diff(chain, axis=0)).sum())
+        return self._tolerances[effector]
 
     @cached_property
     def soles(self):
