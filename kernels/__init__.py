@@ -133,12 +133,16 @@ def warmup():
     measures.direction_gaps(np.empty(1), chain, chain, np.array([[0, 1]]), np.array([[0, 1]]))
     measures.position_gaps(chain, chain, np.zeros(1, np.int64), np.zeros(1, np.int64), 0, 0, 1.0, 1.0)
     limbs, rows = np.array([[0, 1, 2]]), np.zeros((1, 1))
-    measures.written_pose(np.empty((1, 1, 3)), np.empty((1, 1, 4)), np.empty((1, 1, 4)), np.zeros((1, 3)), np.ones((1, 3)), np.ones(1, np.bool_),
-                          np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], q + [1.0, 0, 0, 0], layout, np.zeros(1, np.int64))  # (one joint)
+    measures.written_pose(np.empty((1, 1, 3)), np.empty((1, 1, 4)), np.empty((1, 1, 4)), np.empty((1, 1), np.bool_), np.zeros((1, 3)),
+                          np.ones((1, 3)), np.ones(1, np.bool_), np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], q + [1.0, 0, 0, 0], layout,
+                          np.zeros(1, np.int64))  # (one joint)
     measures.changed_cells(np.empty(1, np.bool_), np.empty(1, np.bool_), rows, rows)
     measures.limb_scales(np.empty(1), chain[0], limbs)
     measures.bend_angles(rows.copy(), chain, np.zeros(1, np.int64), limbs, rows, np.ones(1))
     measures.sharp_dips(np.empty((1, 1), np.bool_), rows, 1, 5.0)
+    measures.written_rates(np.empty((1, 1)), np.empty((0, 1)), q + [1.0, 0, 0, 0], np.ones((1, 1), np.bool_), np.zeros((1, 1)),
+                           np.zeros((0, 1)), 0.01)
+    pose.write_translations(np.zeros((1, 3)), np.zeros((1, 1, 3)), np.ones((1, 1), np.bool_), np.zeros((1, 3), np.int32))
     dots, one = np.empty((1, 1)), np.zeros(1, np.int64)
     measures.hinge_dots(dots, chain, quats, limbs, np.ones((1, 3)))
     measures.hinge_flags(np.empty((1, 1), np.bool_), np.empty((2, 1, 1), np.bool_), dots, dots, chain, chain, one, limbs, one, 0, 1,

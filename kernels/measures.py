@@ -53,21 +53,22 @@ def largest_local_turns(turn, channels, layout, joints):
 
 
 @kernel(parallel=True)
-def written_pose(positions, rotations, local, channels, source_channels, edited, source_positions, source_rotations, source_local,
-                 layout, joints):
+def written_pose(positions, rotations, local, turned, channels, source_channels, edited, source_positions, source_rotations,
+                 source_local, layout, joints):
     """A written motion's pose in one pass over its frames. positions, rotations: (F, J, 3), (F, J,
     4) out, the world pose: FK of the rows ``channels`` (F, C) at the ``edited`` (F,) bool frames
     (``fk.forward_kinematics``' numbers), elsewhere the source's ``source_positions``,
     ``source_rotations`` (the same numbers). local: (F, K, 4) out, the rotations of ``joints`` (K,)
-    in their parents' frames (``fk.local_rotations``' numbers). Where a joint's rotation channels
-    are the source's (``source_channels`` (F, C)), its local rotation is the source's
+    in their parents' frames (``fk.local_rotations``' numbers); turned: (F, K) bool out, where
+    their rotation channels differ from the source's (``source_channels`` (F, C)). Where a joint's
+    rotation channels are the source's, its local rotation is the source's
     ``source_local`` (F, J, 4) (the same numbers: only the changed ones are converted; copying
     the unchanged joints' world pose too ran slower than their FK step). layout: the skeleton's
     ``Layout``."""
     n_frames, n_joints = channels.shape[0], positions.shape[1]
     for b in prange((n_frames + BLOCK - 1) // BLOCK):
         cos_half, sin_half = np.empty(channels.shape[1]), np.empty(channels.shape[1])
-        turned = np.empty(n_joints, np.bool_)  # (a joint's rotation channels changed in the frame)
+        changed = np.empty(n_joints, np.bool_)  # (a joint's rotation channels changed in the frame)
         for n in range(b * BLOCK, min(n_frames, (b + 1) * BLOCK)):
             if not edited[n]:
                 for j in range(n_joints):
@@ -76,6 +77,7 @@ def written_pose(positions, rotations, local, channels, source_channels, edited,
                     for c in range(4):
                         rotations[n, j, c] = source_rotations[n, j, c]
                 for k in range(joints.shape[0]):
+                    turned[n, k] = False
                     for c in range(4):
                         local[n, k, c] = source_local[n, joints[k], c]
                 continue
@@ -86,7 +88,7 @@ def written_pose(positions, rotations, local, channels, source_channels, edited,
                     c = layout.rot_cols[j, r]
                     if c >= 0 and row[c] != old[c]:
                         turn = True
-                turned[j] = turn
+                changed[j] = turn
                 if turn:
                     for r in range(3):
                         c = layout.rot_cols[j, r]
@@ -101,7 +103,8 @@ def written_pose(positions, rotations, local, channels, source_channels, edited,
                 _step(positions, rotations, n, j, layout.parents[j], tx, ty, tz, w, x, y, z)
             for k in range(joints.shape[0]):
                 j = joints[k]
-                if turned[j]:  # (its half angles are the frame's, from above)
+                turned[n, k] = changed[j]
+                if changed[j]:  # (its half angles are the frame's, from above)
                     w, x, y, z = _local_rotation(layout, j, cos_half, sin_half)
                     local[n, k, 0], local[n, k, 1], local[n, k, 2], local[n, k, 3] = w, x, y, z
                 else:
@@ -487,3 +490,37 @@ def hinge_flags(back, dips, dots, source_dots, positions, source_positions, fram
                 sines[i, g] = d[skip + i, legs[g]] / leg_scales[g]
         bend_angles(bends, p, rows, chosen, sines, leg_scales)
         sharp_dips(dips[pose], bends, width, depth)
+
+
+@kernel(parallel=True)
+def written_rates(speed, accel, local, turned, source_speed, source_accel, frame_time):
+    """Angular speeds (F - 1, K) and accelerations (F - 2, K) out of a written motion's local
+    rotations ``local`` (F, K, 4) (``mocap.kernels.pose.angular_rates``' numbers): measured where
+    a step or a pair of steps meets a ``turned`` (F, K) frame (its rotation rewritten), elsewhere
+    the source's ``source_speed``, ``source_accel`` (the same numbers: the same rotations)."""
+    n_frames = local.shape[0]
+    for k in prange(local.shape[1]):
+        px, py, pz = 0.0, 0.0, 0.0
+        for n in range(n_frames - 1):
+            near = False  # (a turned frame among n - 1 ... n + 2: this step's velocity is read)
+            for g in range(max(n - 1, 0), min(n + 3, n_frames)):
+                near = near or turned[g, k]
+            if not near:
+                speed[n, k] = source_speed[n, k]
+                if n > 0:
+                    accel[n - 1, k] = source_accel[n - 1, k]
+                continue
+            w, x, y, z = quat_mul(local[n, k, 0], -local[n, k, 1], -local[n, k, 2], -local[n, k, 3],
+                                  local[n + 1, k, 0], local[n + 1, k, 1], local[n + 1, k, 2], local[n + 1, k, 3])
+            if w < 0.0:
+                w, x, y, z = -w, -x, -y, -z
+            v = math.sqrt(x * x + y * y + z * z)
+            f = 2.0 * math.atan2(v, w) / v / frame_time if v >= 1e-15 else 0.0
+            x, y, z = x * f, y * f, z * f
+            speed[n, k] = math.sqrt(x * x + y * y + z * z)
+            if n > 0:
+                if turned[n - 1, k] or turned[n, k] or turned[n + 1, k]:
+                    accel[n - 1, k] = math.sqrt((x - px) ** 2 + (y - py) ** 2 + (z - pz) ** 2) / frame_time
+                else:
+                    accel[n - 1, k] = source_accel[n - 1, k]
+            px, py, pz = x, y, z

@@ -256,3 +256,16 @@ def take(out, a, frames, columns):
         for k in range(columns.shape[0]):
             for d in range(a.shape[2]):
                 out[i, k, d] = a[frames[i], columns[k], d]
+
+
+@kernel
+def write_translations(channels, translations, changed, columns):
+    """channels: (F, C) rows, in and out: at each ``changed`` (F, M) bool cell, the translation
+    ``translations`` (F, M, 3) of mover m written into its position columns ``columns`` (M, 3)
+    (-1: none)."""
+    for n in range(changed.shape[0]):
+        for m in range(changed.shape[1]):
+            if changed[n, m]:
+                for a in range(3):
+                    if columns[m, a] >= 0:
+                        channels[n, columns[m, a]] = translations[n, m, a]

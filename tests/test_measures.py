@@ -175,9 +175,10 @@ def test_written_pose_is_fk_where_edited_else_the_source(walk, jit):
     rows = np.zeros(30, bool)
     rows[10:20] = True
     joints = np.array([3, 5], np.int64)
-    pos, rot, local = np.empty_like(source.positions), np.empty_like(source.rotations), np.empty((30, 2, 4))
-    _both(turns.written_pose, jit)(pos, rot, local, edited, motion.channels, rows, source.positions, source.rotations,
+    pos, rot, local, turned = np.empty_like(source.positions), np.empty_like(source.rotations), np.empty((30, 2, 4)), np.empty((30, 2), bool)
+    _both(turns.written_pose, jit)(pos, rot, local, turned, edited, motion.channels, rows, source.positions, source.rotations,
                                    motion.local_rotations, sk.layout, joints)
+    np.testing.assert_array_equal(turned, np.c_[rows, np.zeros(30, bool)])
     fk = edited_motion.fk()  # (the same numbers: the report reads them where it ran FK itself)
     np.testing.assert_array_equal(pos, fk.positions)
     np.testing.assert_array_equal(rot, fk.rotations)
@@ -233,3 +234,40 @@ def test_hinge_dots_and_flags_are_the_bends_sines_reversals_and_dips(walk, jit):
                         and min(b[i - width:i].max(), b[i + 1:i + width + 1].max()) - b[i] >= 5.0]
             np.testing.assert_array_equal(np.flatnonzero(dips[k, :, g]), expected)
     assert dips[0, 69, 1] and not dips[1, :, 1].any()
+
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_written_rates_are_the_angular_rates_measured_where_turned(walk, jit):
+    from mocap.kernels.pose import angular_rates
+
+    motion = walk[:60]
+    source = motion.local_rotations[:, [3, 5, 8]]
+    local = source.copy()
+    local[20:25, 1] = np.roll(local[20:25, 1], 1, axis=-1)  # (another rotation there)
+    turned = np.zeros((60, 3), bool)
+    turned[20:25, 1] = True
+    rates = [(np.empty((59, 3)), np.empty((58, 3))) for _ in range(2)]
+    for (speed, accel), q in zip(rates, (source, local)):
+        _both(angular_rates, jit)(speed, accel, np.ascontiguousarray(q), np.arange(3), motion.frame_time)
+    speed, accel = np.full((59, 3), np.nan), np.full((58, 3), np.nan)
+    (src_speed, src_accel), (expected_speed, expected_accel) = rates
+    _both(turns.written_rates, jit)(speed, accel, local, turned, src_speed, src_accel, motion.frame_time)
+    np.testing.assert_array_equal(speed, expected_speed)
+    np.testing.assert_array_equal(accel, expected_accel)
+    assert not np.array_equal(expected_speed[18:26, 1], src_speed[18:26, 1])
+
+
+def test_write_translations_writes_the_changed_cells():
+    from mocap.kernels.pose import write_translations
+
+    channels, translations = np.zeros((4, 7)), np.arange(24.0).reshape(4, 2, 3)
+    changed = np.array([[True, False], [False, True], [False, False], [True, True]])
+    columns = np.array([[0, 1, 2], [4, -1, 6]], np.int32)
+    write_translations(channels, translations, changed, columns)
+    expected = np.zeros((4, 7))
+    for n, m in zip(*np.nonzero(changed)):
+        for a, c in enumerate(columns[m]):
+            if c >= 0:
+                expected[n, c] = translations[n, m, a]
+    np.testing.assert_array_equal(channels, expected)

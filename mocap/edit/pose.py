@@ -174,8 +174,5 @@ class WorkingPose:
                              "cannot be re-posed")
         if changed.any():
             write_nearest_euler(channels, self.local_rot, self.rot_changed, sk.rot_cols, sk.rot_axes)
-        f, m = np.nonzero(self.pos_changed)
-        cols = sk.pos_cols[self.movers[m]]  # (N, 3): each moved joint's position columns, -1 where it has none
-        has = cols >= 0
-        channels[np.broadcast_to(f[:, None], cols.shape)[has], cols[has]] = self.translations[f, m][has]
+        kernels.write_translations(channels, self.translations, self.pos_changed, sk.pos_cols[self.movers])
         return source.with_channels(channels)

@@ -21,7 +21,7 @@ from mocap.edit.feet import DIP_DEG, clearance, dip_width
 from mocap.edit.limb import BENT
 from mocap.edit.look import chest_frames, head_angles
 from mocap.edit.pose import consecutive
-from mocap.edit.speed import SNAP, SNAP_MIN, TRAVEL_RATIO, rates
+from mocap.edit.speed import SNAP, SNAP_MIN, TRAVEL_RATIO
 from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
 from mocap.kernels import measures, pose as pose_kernels
 from mocap.up_axis import ACROSS
@@ -42,29 +42,32 @@ def to_json(report):
     return json.dumps(report, indent=1, default=lambda a: a.tolist())
 
 
-def _continuity(s, edited, joints, local, touched, timed):
+def _continuity(s, edited, joints, local, rewritten, touched, timed):
     """Per edited joint (``joints`` (K,), their local rotations ``local`` (F, K, 4) in the written
-    motion ``edited``): its peak angular speed and acceleration in the frames the edit touched,
+    motion ``edited``, ``rewritten`` (F, K) where they differ from the source's): its peak angular
+    speed and acceleration in the frames the edit touched,
     against the source's robust peaks (``ROBUST``th percentile), and its jitter: the mean angular
     acceleration there against the source's in the same frames; and the frames each snaps
     (``SourceSpeeds.snap``; ``timed``: the windows of reachable timed moves)."""
-    w_new, a_new = rates(local, edited.frame_time)
     (w_src, a_src), skip = s.speeds.rates(joints), s.speeds.skip
+    w_new, a_new = np.empty_like(w_src), np.empty_like(a_src)
+    measures.written_rates(w_new, a_new, local, rewritten, w_src, a_src, float(edited.frame_time))
     robust_w, robust_a = np.zeros(len(joints)), np.zeros(len(joints))
     for r, robust in ((w_src, robust_w), (a_src, robust_a)):
         if r.shape[0] > skip:
             measures.top_percentiles(robust, r, skip, ROBUST)
     peaks, fast = np.empty((4, len(joints))), np.empty(w_new.shape, bool)  # (the steps out of a reference pose left out)
     measures.continuity(peaks, fast, w_new, a_new, a_src, s.speeds.snap(joints, local, timed), touched, skip)
-    peak_w, peak_a, mean_new, mean_src = peaks
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(robust_a > 0, peak_a / robust_a, np.where(peak_a == 0, 0.0, np.inf))
-        jitter = np.where(mean_src > 0, mean_new / mean_src, 1.0)
-    columns = zip(*(np.degrees(v).tolist() for v in (peak_w, robust_w, peak_a, robust_a)), ratio.tolist(), jitter.tolist())
-    keys = ("peak_speed_deg_s", "source_robust_speed_deg_s", "peak_acceleration_deg_s2", "source_robust_acceleration_deg_s2",
-            "acceleration_ratio", "jitter_ratio")
+    peak_w, peak_a, mean_new, mean_src = peaks.tolist()
+    degrees = np.degrees([peaks[0], robust_w, peaks[1], robust_a]).tolist()
     point, names = s.body.point_names(), s.body.skeleton.names
-    out = {point[j]: {"joint": names[j], **dict(zip(keys, row))} for j, row in zip(joints, columns)}
+    out = {}
+    for k, j in enumerate(joints.tolist()):
+        a, robust = peak_a[k], float(robust_a[k])
+        out[point[j]] = {"joint": names[j], "peak_speed_deg_s": degrees[0][k], "source_robust_speed_deg_s": degrees[1][k],
+                         "peak_acceleration_deg_s2": degrees[2][k], "source_robust_acceleration_deg_s2": degrees[3][k],
+                         "acceleration_ratio": a / robust if robust > 0 else 0.0 if a == 0 else np.inf,
+                         "jitter_ratio": mean_new[k] / mean_src[k] if mean_src[k] > 0 else 1.0}
     snapped = fast.any(0)  # (fast (F - 1, K): the steps into f + 1)
     return out, {point[j]: (spans(fast[:, k]) + 1).tolist() for k, j in enumerate(joints) if snapped[k]}
 
@@ -92,7 +95,7 @@ def quality(s, edited):
     edited_frames = np.flatnonzero(rows)
     moved = columns[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
     joints = np.flatnonzero(moved)
-    pos, rot, local = _written_pose(s, edited, rows, joints)
+    pos, rot, local, rewritten = _written_pose(s, edited, rows, joints)
     src = s.pose.source.positions
     report = {"mapping": body.mapping.name, "n_frames": n, "up": str(up), "leg_length": s.leg, "tolerance": s.settings.tolerance,
               "tasks": [], "unmet": []}
@@ -109,9 +112,11 @@ def quality(s, edited):
     at = consecutive(edited_frames)
     report["max_bone_length_change"] = _bone_length_change(pos, src, edited_frames, turned, sk.parents)
     breaks = s.anatomy.broken(pos[at], rot[at])  # (elsewhere the source's pose, and its breaks)
-    report["limit_violations"] = {role: {"joint": sk.names[body.joint(role)],
-                                         "edited": int(np.count_nonzero(v & ~s.source_breaks[role][at])),
-                                         "source": int(np.count_nonzero(s.source_breaks[role]))} for role, v in breaks.items()}
+    before = np.array([s.source_breaks[role] for role in breaks])  # (roles, F)
+    counts = zip(np.count_nonzero(np.array(list(breaks.values())) & ~before[:, at], axis=1).tolist(),
+                 np.count_nonzero(before, axis=1).tolist())
+    report["limit_violations"] = {role: {"joint": sk.names[body.joint(role)], "edited": e, "source": c}
+                                  for role, (e, c) in zip(breaks, counts)}
     broken = {r: v["edited"] for r, v in report["limit_violations"].items() if v["edited"]}
     if broken:
         report["unmet"].append(f"joint limits broken (frames): {broken}")
@@ -162,7 +167,7 @@ def quality(s, edited):
         touched[edited_frames] = True
         timed = [(*window(t, n), min(_eases(s, t)) * s.pose.frame_time) for t, e in zip(s.tasks, report["tasks"])
                  if _reachable(s, t, e)]
-        report["continuity"], snaps = _continuity(s, edited, joints, local, touched, timed)
+        report["continuity"], snaps = _continuity(s, edited, joints, local, rewritten, touched, timed)
         report["snaps"] = snaps
         if snaps:
             report["unmet"].append(f"joints turning faster than {SNAP:g}x their own peak in the source "
@@ -171,16 +176,16 @@ def quality(s, edited):
 
 
 def _written_pose(s, edited, rows, joints):
-    """``(positions (F, J, 3), rotations (F, J, 4), local (F, K, 4))``: the written motion
-    ``edited``'s world pose, by FK of its frames that differ from the source (``rows`` (F,) bool),
+    """``(positions (F, J, 3), rotations (F, J, 4), local (F, K, 4), rewritten (F, K))``: the written
+    motion ``edited``'s world pose, by FK of its frames that differ from the source (``rows`` (F,) bool),
     elsewhere the source's own (its FK, the same numbers), and the local rotations of ``joints``
-    (K,) (``kernels.measures.written_pose``)."""
+    (K,) and where those differ from the source's (``kernels.measures.written_pose``)."""
     source = s.pose.source
     pos, rot = np.empty_like(source.positions), np.empty_like(source.rotations)
-    local = np.empty((edited.n_frames, len(joints), 4))
-    measures.written_pose(pos, rot, local, np.ascontiguousarray(edited.channels), np.ascontiguousarray(s.source.channels), rows, source.positions,
-                          source.rotations, s.speeds.local, edited.skeleton.layout, joints)
-    return pos, rot, local
+    local, rewritten = np.empty((edited.n_frames, len(joints), 4)), np.empty((edited.n_frames, len(joints)), bool)
+    measures.written_pose(pos, rot, local, rewritten, np.ascontiguousarray(edited.channels), np.ascontiguousarray(s.source.channels),
+                          rows, source.positions, source.rotations, s.speeds.local, edited.skeleton.layout, joints)
+    return pos, rot, local, rewritten
 
 
 def _travel_entry(s, pos):
