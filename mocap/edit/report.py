@@ -34,7 +34,7 @@ HEAD_STEP_DEG = 20.0  # ... and turning more than this in one frame (relative to
 REACHABLE = 0.9  # of a reach's held frames: met at its goal in this many, it moved to a pose it could reach
 OFF_FLOOR = 0.02  # of the leg: a sole farther than this under the floor asked for, or a contact never nearer it, is off it
 EXTRA_DIPS = 1  # sharp knee dips an edit may add to a knee's own in the source
-_KNEES = np.array([1, 3])  # the legs among ``_hinges``' limbs (left arm, left leg, right arm, right leg)
+_KNEES = np.array([1, 3])  # the legs among ``EditState.limbs`` (left arm, left leg, right arm, right leg)
 
 
 def to_json(report):
@@ -60,7 +60,7 @@ def _continuity(s, edited, joints, local, rewritten, touched, timed):
     measures.continuity(peaks, fast, w_new, a_new, a_src, s.speeds.snap(joints, local, timed), touched, skip)
     peak_w, peak_a, mean_new, mean_src = peaks.tolist()
     degrees = np.degrees([peaks[0], robust_w, peaks[1], robust_a]).tolist()
-    point, names = s.body.point_names(), s.body.skeleton.names
+    point, names = s.points, s.body.skeleton.names
     out = {}
     for k, j in enumerate(joints.tolist()):
         a, robust = peak_a[k], float(robust_a[k])
@@ -139,7 +139,7 @@ def quality(s, edited):
             entry.update(_reach_entry(s, task, pos, start, stop))
             what = f"reach {entry['effector']}"
         else:
-            entry["feet"] = {body.point_names()[s.feet[foot].joint]: _foot_entry(s, foot, pos) for foot in task.feet}
+            entry["feet"] = {s.points[s.feet[foot].joint]: _foot_entry(s, foot, pos) for foot in task.feet}
             entry["reached"] = min((f["reached"] for f in entry["feet"].values()), default=1.0)
             what = "plant_feet"
             report["unmet"] += [f"task {i} (plant_feet) {foot}: {f['floor']['unmet']}" for foot, f in entry["feet"].items()
@@ -228,7 +228,7 @@ def _reach_entry(s, task, pos, start, stop):
     off = norms(pos[frames, j][hold] - np.broadcast_to(np.asarray(task.target, np.float64), (stop - start, 3))[hold])
     lean = np.degrees(norms(s.lean[frames])).max(initial=0.0) if s.lean is not None else 0.0
     tol = s.tolerance(task.effector)
-    return {"effector": s.body.point_names()[j], "joint": s.body.skeleton.names[j], "residual": residual, "tolerance": tol,
+    return {"effector": s.points[j], "joint": s.body.skeleton.names[j], "residual": residual, "tolerance": tol,
             "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tol)),
             "n_held_frames": int(hold.sum()),
             "max_goal_distance": float(off.max(initial=0.0)), "held_at_goal": float(np.mean(off <= tol)) if off.size else 1.0,
@@ -337,10 +337,7 @@ def _hinges(s, pos, rot, frames):
     ``right_knee``), the frames where its bend about its hinge dips sharply
     (``mocap.edit.feet.sharp_dips``) in the written pose (``edited``) and how many the
     ``source`` has (a reference pose in frame 0 left out)."""
-    body, source, skip = s.body, s.pose.source, s.speeds.skip
-    limbs = np.array([[body.joint(f"{side}_{r}") for r in roles] for side in ("left", "right")
-                      for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle"))])  # (4, 3)
-    hinges = np.array([s.hinge(limb) for limb in limbs])  # (4, 3)
+    (limbs, hinges), source, skip = s.limbs, s.pose.source, s.speeds.skip
     dots = np.empty((2, len(pos), 4))
     measures.hinge_dots(dots[0], pos, rot, limbs, hinges)
     measures.hinge_dots(dots[1], source.positions, source.rotations, limbs, hinges)

@@ -136,6 +136,19 @@ class EditState:
         return self._hinges[key]
 
     @cached_property
+    def points(self):
+        """``{joint index: name}``: the body's ``point_names`` (the report names joints by them)."""
+        return self.body.point_names()
+
+    @cached_property
+    def limbs(self):
+        """``(limbs (4, 3), hinges (4, 3))``: the left arm, left leg, right arm and right leg
+        (upper, middle and end joints) and their ``hinge`` axes (the report's hinge measures)."""
+        limbs = np.array([[self.body.joint(f"{side}_{r}") for r in roles] for side in ("left", "right")
+                          for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle"))])
+        return limbs, np.array([self.hinge(limb) for limb in limbs])
+
+    @cached_property
     def poles(self):
         """``{effector joint: (F, 3)}`` the points its elbow or knee turns towards (``Reach.pole``),
         NaN in frames no reach gives one."""
