@@ -18,12 +18,12 @@ from mocap.anatomy import SLACK_DEG
 from mocap.edit import collide
 from mocap.edit.contacts import spans
 from mocap.edit.feet import DIP_DEG, clearance, dip_width
-from mocap.edit.limb import bent_back
+from mocap.edit.limb import BENT
 from mocap.edit.look import chest_frames, head_angles
 from mocap.edit.pose import consecutive
-from mocap.edit.speed import SNAP, SNAP_MIN, TRAVEL_RATIO, rates
+from mocap.edit.speed import SNAP, SNAP_MIN, TRAVEL_RATIO
 from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
-from mocap.kernels import limb as limb_kernels, measures, pose as pose_kernels
+from mocap.kernels import measures, pose as pose_kernels
 from mocap.up_axis import ACROSS
 
 SKATE_SPEED = 0.25  # leg lengths per second: a contact frame sliding faster skates (20 cm/s for an 80 cm leg)
@@ -34,6 +34,7 @@ HEAD_STEP_DEG = 20.0  # ... and turning more than this in one frame (relative to
 REACHABLE = 0.9  # of a reach's held frames: met at its goal in this many, it moved to a pose it could reach
 OFF_FLOOR = 0.02  # of the leg: a sole farther than this under the floor asked for, or a contact never nearer it, is off it
 EXTRA_DIPS = 1  # sharp knee dips an edit may add to a knee's own in the source
+_KNEES = np.array([1, 3])  # the legs among ``EditState.limbs`` (left arm, left leg, right arm, right leg)
 
 
 def to_json(report):
@@ -41,29 +42,32 @@ def to_json(report):
     return json.dumps(report, indent=1, default=lambda a: a.tolist())
 
 
-def _continuity(s, edited, joints, local, touched, timed):
+def _continuity(s, edited, joints, local, rewritten, touched, timed):
     """Per edited joint (``joints`` (K,), their local rotations ``local`` (F, K, 4) in the written
-    motion ``edited``): its peak angular speed and acceleration in the frames the edit touched,
+    motion ``edited``, ``rewritten`` (F, K) where they differ from the source's): its peak angular
+    speed and acceleration in the frames the edit touched,
     against the source's robust peaks (``ROBUST``th percentile), and its jitter: the mean angular
     acceleration there against the source's in the same frames; and the frames each snaps
     (``SourceSpeeds.snap``; ``timed``: the windows of reachable timed moves)."""
-    w_new, a_new = rates(local, edited.frame_time)
     (w_src, a_src), skip = s.speeds.rates(joints), s.speeds.skip
+    w_new, a_new = np.empty_like(w_src), np.empty_like(a_src)
+    measures.written_rates(w_new, a_new, local, rewritten, w_src, a_src, float(edited.frame_time))
     robust_w, robust_a = np.zeros(len(joints)), np.zeros(len(joints))
     for r, robust in ((w_src, robust_w), (a_src, robust_a)):
         if r.shape[0] > skip:
             measures.top_percentiles(robust, r, skip, ROBUST)
     peaks, fast = np.empty((4, len(joints))), np.empty(w_new.shape, bool)  # (the steps out of a reference pose left out)
     measures.continuity(peaks, fast, w_new, a_new, a_src, s.speeds.snap(joints, local, timed), touched, skip)
-    peak_w, peak_a, mean_new, mean_src = peaks
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(robust_a > 0, peak_a / robust_a, np.where(peak_a == 0, 0.0, np.inf))
-        jitter = np.where(mean_src > 0, mean_new / mean_src, 1.0)
-    columns = zip(*(np.degrees(v).tolist() for v in (peak_w, robust_w, peak_a, robust_a)), ratio.tolist(), jitter.tolist())
-    keys = ("peak_speed_deg_s", "source_robust_speed_deg_s", "peak_acceleration_deg_s2", "source_robust_acceleration_deg_s2",
-            "acceleration_ratio", "jitter_ratio")
-    point, names = s.body.point_names(), s.body.skeleton.names
-    out = {point[j]: {"joint": names[j], **dict(zip(keys, row))} for j, row in zip(joints, columns)}
+    peak_w, peak_a, mean_new, mean_src = peaks.tolist()
+    degrees = np.degrees([peaks[0], robust_w, peaks[1], robust_a]).tolist()
+    point, names = s.points, s.body.skeleton.names
+    out = {}
+    for k, j in enumerate(joints.tolist()):
+        a, robust = peak_a[k], float(robust_a[k])
+        out[point[j]] = {"joint": names[j], "peak_speed_deg_s": degrees[0][k], "source_robust_speed_deg_s": degrees[1][k],
+                         "peak_acceleration_deg_s2": degrees[2][k], "source_robust_acceleration_deg_s2": degrees[3][k],
+                         "acceleration_ratio": a / robust if robust > 0 else 0.0 if a == 0 else np.inf,
+                         "jitter_ratio": mean_new[k] / mean_src[k] if mean_src[k] > 0 else 1.0}
     snapped = fast.any(0)  # (fast (F - 1, K): the steps into f + 1)
     return out, {point[j]: (spans(fast[:, k]) + 1).tolist() for k, j in enumerate(joints) if snapped[k]}
 
@@ -91,7 +95,7 @@ def quality(s, edited):
     edited_frames = np.flatnonzero(rows)
     moved = columns[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
     joints = np.flatnonzero(moved)
-    pos, rot, local = _written_pose(s, edited, rows, joints)
+    pos, rot, local, rewritten = _written_pose(s, edited, rows, joints)
     src = s.pose.source.positions
     report = {"mapping": body.mapping.name, "n_frames": n, "up": str(up), "leg_length": s.leg, "tolerance": s.settings.tolerance,
               "tasks": [], "unmet": []}
@@ -108,9 +112,11 @@ def quality(s, edited):
     at = consecutive(edited_frames)
     report["max_bone_length_change"] = _bone_length_change(pos, src, edited_frames, turned, sk.parents)
     breaks = s.anatomy.broken(pos[at], rot[at])  # (elsewhere the source's pose, and its breaks)
-    report["limit_violations"] = {role: {"joint": sk.names[body.joint(role)],
-                                         "edited": int(np.count_nonzero(v & ~s.source_breaks[role][at])),
-                                         "source": int(np.count_nonzero(s.source_breaks[role]))} for role, v in breaks.items()}
+    before = np.array([s.source_breaks[role] for role in breaks])  # (roles, F)
+    counts = zip(np.count_nonzero(np.array(list(breaks.values())) & ~before[:, at], axis=1).tolist(),
+                 np.count_nonzero(before, axis=1).tolist())
+    report["limit_violations"] = {role: {"joint": sk.names[body.joint(role)], "edited": e, "source": c}
+                                  for role, (e, c) in zip(breaks, counts)}
     broken = {r: v["edited"] for r, v in report["limit_violations"].items() if v["edited"]}
     if broken:
         report["unmet"].append(f"joint limits broken (frames): {broken}")
@@ -133,7 +139,7 @@ def quality(s, edited):
             entry.update(_reach_entry(s, task, pos, start, stop))
             what = f"reach {entry['effector']}"
         else:
-            entry["feet"] = {body.point_names()[s.feet[foot].joint]: _foot_entry(s, foot, pos) for foot in task.feet}
+            entry["feet"] = {s.points[s.feet[foot].joint]: _foot_entry(s, foot, pos) for foot in task.feet}
             entry["reached"] = min((f["reached"] for f in entry["feet"].values()), default=1.0)
             what = "plant_feet"
             report["unmet"] += [f"task {i} (plant_feet) {foot}: {f['floor']['unmet']}" for foot, f in entry["feet"].items()
@@ -142,12 +148,11 @@ def quality(s, edited):
             report["unmet"].append(f"task {i} ({what}) reached in {entry['reached']:.1%} of its frames")
         report["unmet"] += [f"task {i} ({what}): {m}" for m in entry.pop("unmet", ())]
         report["tasks"].append(entry)
-    reversed_ = _reversals(s, pos, rot, edited_frames)
+    reversed_, report["knee_dips"] = _hinges(s, pos, rot, edited_frames)
     report["hinge_reversals"] = int(sum(f.size for f in reversed_.values()))
     if reversed_:
         report["unmet"].append("knees or elbows bent backwards (frames): "
                                f"{ {name: _frame_ranges(f) for name, f in reversed_.items()} }")
-    report["knee_dips"] = _knee_dips(s, pos, rot)
     dipped = {k: v for k, v in report["knee_dips"].items() if len(v["edited"]) > v["source"] + EXTRA_DIPS}
     if dipped:
         report["unmet"].append(f"knees dipping sharply more often than the source's (+{EXTRA_DIPS}): " + ", ".join(
@@ -162,7 +167,7 @@ def quality(s, edited):
         touched[edited_frames] = True
         timed = [(*window(t, n), min(_eases(s, t)) * s.pose.frame_time) for t, e in zip(s.tasks, report["tasks"])
                  if _reachable(s, t, e)]
-        report["continuity"], snaps = _continuity(s, edited, joints, local, touched, timed)
+        report["continuity"], snaps = _continuity(s, edited, joints, local, rewritten, touched, timed)
         report["snaps"] = snaps
         if snaps:
             report["unmet"].append(f"joints turning faster than {SNAP:g}x their own peak in the source "
@@ -171,36 +176,16 @@ def quality(s, edited):
 
 
 def _written_pose(s, edited, rows, joints):
-    """``(positions (F, J, 3), rotations (F, J, 4), local (F, K, 4))``: the written motion
-    ``edited``'s world pose, by FK of its frames that differ from the source (``rows`` (F,) bool),
+    """``(positions (F, J, 3), rotations (F, J, 4), local (F, K, 4), rewritten (F, K))``: the written
+    motion ``edited``'s world pose, by FK of its frames that differ from the source (``rows`` (F,) bool),
     elsewhere the source's own (its FK, the same numbers), and the local rotations of ``joints``
-    (K,) (``kernels.measures.written_pose``)."""
+    (K,) and where those differ from the source's (``kernels.measures.written_pose``)."""
     source = s.pose.source
     pos, rot = np.empty_like(source.positions), np.empty_like(source.rotations)
-    local = np.empty((edited.n_frames, len(joints), 4))
-    measures.written_pose(pos, rot, local, np.ascontiguousarray(edited.channels), rows, source.positions, source.rotations,
-                          s.speeds.local, edited.skeleton.layout, joints)
-    return pos, rot, local
-
-
-def _knee_dips(s, pos, rot):
-    """Per knee (``left_knee``, ``right_knee``): the ``edited`` frames where its bend about its hinge
-    (``kernels.measures.bend_angles``) dips sharply (``mocap.edit.feet.sharp_dips``) in the written
-    pose ``pos``, ``rot`` (F, J, 3), (F, J, 4), and how many the ``source`` has (a reference pose
-    in frame 0 left out)."""
-    legs = np.array([[s.body.joint(f"{side}_{r}") for r in ("hip", "knee", "ankle")] for side in ("left", "right")])
-    hinges = np.array([s.hinge(leg) for leg in legs])
-    skip, width = s.speeds.skip, dip_width(s.pose.frame_time)
-    frames = np.arange(skip, len(pos))
-    dips = np.empty((2, frames.size, 2), bool)
-    for k, (p, r) in enumerate(((pos, rot), (s.pose.source.positions, s.pose.source.rotations))):
-        scale, sines, bends = np.empty(2), np.empty((frames.size, 2)), np.empty((frames.size, 2))
-        measures.limb_scales(scale, p[0], legs)  # (the bones of each pose's frame 0)
-        limb_kernels.bend_sines(sines, p, r, frames, legs, hinges, scale)
-        measures.bend_angles(bends, p, frames, legs, sines, scale)
-        measures.sharp_dips(dips[k], bends, width, DIP_DEG)
-    return {f"{side}_knee": {"edited": (np.flatnonzero(dips[0, :, k]) + skip).tolist(), "source": int(np.count_nonzero(dips[1, :, k]))}
-            for k, side in enumerate(("left", "right"))}
+    local, rewritten = np.empty((edited.n_frames, len(joints), 4)), np.empty((edited.n_frames, len(joints)), bool)
+    measures.written_pose(pos, rot, local, rewritten, np.ascontiguousarray(edited.channels), np.ascontiguousarray(s.source.channels),
+                          rows, source.positions, source.rotations, s.speeds.local, edited.skeleton.layout, joints)
+    return pos, rot, local, rewritten
 
 
 def _travel_entry(s, pos):
@@ -243,7 +228,7 @@ def _reach_entry(s, task, pos, start, stop):
     off = norms(pos[frames, j][hold] - np.broadcast_to(np.asarray(task.target, np.float64), (stop - start, 3))[hold])
     lean = np.degrees(norms(s.lean[frames])).max(initial=0.0) if s.lean is not None else 0.0
     tol = s.tolerance(task.effector)
-    return {"effector": s.body.point_names()[j], "joint": s.body.skeleton.names[j], "residual": residual, "tolerance": tol,
+    return {"effector": s.points[j], "joint": s.body.skeleton.names[j], "residual": residual, "tolerance": tol,
             "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tol)),
             "n_held_frames": int(hold.sum()),
             "max_goal_distance": float(off.max(initial=0.0)), "held_at_goal": float(np.mean(off <= tol)) if off.size else 1.0,
@@ -343,14 +328,24 @@ def _head_turn(s, rotations, axes):
     return np.degrees(yaw), np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
-def _reversals(s, pos, rot, frames):
-    """Per elbow or knee (``left_elbow`` ...), the ``frames`` (N,) where it bends backwards
-    (against the axis the capture bends it about over the clip, in its upper bone's frame) by
-    more than ``mocap.edit.limb.BENT``, and further back than the capture there; only those that do."""
-    body = s.body
-    limbs = np.array([[body.joint(f"{side}_{r}") for r in roles] for side in ("left", "right")
-                      for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle"))])  # (4, 3)
-    hinges = np.array([s.hinge(limb) for limb in limbs])  # (4, 3)
-    back = bent_back((s.pose.source.positions, s.pose.source.rotations), (pos, rot), limbs, hinges, frames)  # (N, 4)
+def _hinges(s, pos, rot, frames):
+    """``(reversals, knee_dips)`` of the written pose ``pos``, ``rot`` (F, J, 3), (F, J, 4) against
+    the source's (``kernels.measures.hinge_flags``). reversals: per elbow or knee (``left_elbow``
+    ...), the ``frames`` (N,) where it bends backwards (against the axis the capture bends it
+    about over the clip, in its upper bone's frame) by more than ``mocap.edit.limb.BENT``, and
+    further back than the capture there; only those that do. knee_dips: per knee (``left_knee``,
+    ``right_knee``), the frames where its bend about its hinge dips sharply
+    (``mocap.edit.feet.sharp_dips``) in the written pose (``edited``) and how many the
+    ``source`` has (a reference pose in frame 0 left out)."""
+    (limbs, hinges), source, skip = s.limbs, s.pose.source, s.speeds.skip
+    dots = np.empty((2, len(pos), 4))
+    measures.hinge_dots(dots[0], pos, rot, limbs, hinges)
+    measures.hinge_dots(dots[1], source.positions, source.rotations, limbs, hinges)
+    back, dips = np.empty((frames.size, 4), bool), np.empty((2, max(len(pos) - skip, 0), 2), bool)
+    measures.hinge_flags(back, dips, dots[0], dots[1], pos, source.positions, frames, limbs, _KNEES, skip,
+                         dip_width(s.pose.frame_time), DIP_DEG, BENT)
     names = [f"{side}_{joint}" for side in ("left", "right") for joint in ("elbow", "knee")]
-    return {name: frames[back[:, k]] for k, name in enumerate(names) if back[:, k].any()}
+    reversals = {name: frames[back[:, k]] for k, name in enumerate(names) if back[:, k].any()}
+    knee_dips = {f"{side}_knee": {"edited": (np.flatnonzero(dips[0, :, k]) + skip).tolist(), "source": int(np.count_nonzero(dips[1, :, k]))}
+                 for k, side in enumerate(("left", "right"))}
+    return reversals, knee_dips

@@ -94,6 +94,7 @@ class EditState:
     _hinges: dict = field(default_factory=dict)
     _standing: dict = field(default_factory=dict)
     _leg_checks: dict = field(default_factory=dict)  # foot name -> its leg's ``mocap.edit.limits.limb_checks``
+    _tolerances: dict = field(default_factory=dict)
 
     def tolerance(self, effector):
         """Units: how near its target a task moves ``effector`` (a task's name for it): the
@@ -101,9 +102,11 @@ class EditState:
         (from its limb's base, as every solve's default)."""
         if self.settings.tolerance is not None:
             return self.settings.tolerance
-        base, _ = self.body.limb(effector)
-        chain = self.pose.source.positions[0, self.body.path(base, self.body.effector(effector))]
-        return TOLERANCE * float(norms(np.diff(chain, axis=0)).sum())
+        if effector not in self._tolerances:  # (the solver's and the report's calls: one measure)
+            base, _ = self.body.limb(effector)
+            chain = self.pose.source.positions[0, self.body.path(base, self.body.effector(effector))]
+            self._tolerances[effector] = TOLERANCE * float(norms(np.diff(chain, axis=0)).sum())
+        return self._tolerances[effector]
 
     @cached_property
     def soles(self):
@@ -132,6 +135,19 @@ class EditState:
         if key not in self._hinges:
             self._hinges[key] = hinge_axis(self.pose.source.positions, self.pose.source.rotations, joints)
         return self._hinges[key]
+
+    @cached_property
+    def points(self):
+        """``{joint index: name}``: the body's ``point_names`` (the report names joints by them)."""
+        return self.body.point_names()
+
+    @cached_property
+    def limbs(self):
+        """``(limbs (4, 3), hinges (4, 3))``: the left arm, left leg, right arm and right leg
+        (upper, middle and end joints) and their ``hinge`` axes (the report's hinge measures)."""
+        limbs = np.array([[self.body.joint(f"{side}_{r}") for r in roles] for side in ("left", "right")
+                          for roles in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle"))])
+        return limbs, np.array([self.hinge(limb) for limb in limbs])
 
     @cached_property
     def poles(self):
