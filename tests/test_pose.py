@@ -150,12 +150,14 @@ def test_limits_on_a_clip_bound_the_change_from_the_capture(walk):
 
 def test_angular_rates_match_scipy(walk):
     """Largest local angular speed and acceleration over joints, kernel against scipy."""
-    from mocap.edit.speed import rates
+    from mocap.kernels.pose import angular_rates
 
     clip = walk[:60]
     sk = clip.skeleton
     joints = np.flatnonzero((sk.rot_cols >= 0).all(1))
-    speed, accel = (a.max(1) for a in rates(clip.local_rotations[:, joints], clip.frame_time))
+    speed, accel = np.empty((59, joints.size)), np.empty((58, joints.size))
+    angular_rates(speed, accel, np.ascontiguousarray(clip.local_rotations[:, joints]), np.arange(joints.size), clip.frame_time)
+    speed, accel = speed.max(1), accel.max(1)
     omega = np.empty((59, joints.size, 3))
     for i, j in enumerate(joints):
         r = Rotation.from_euler(sk.rotation_order(j), clip.channels[:, sk.rot_cols[j]], degrees=True)

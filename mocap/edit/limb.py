@@ -33,16 +33,6 @@ def hinge_axis(positions, rotations, joints):
     return unit(out)
 
 
-def bent_back(source, edited, limbs, hinges, frames):
-    """(N, L) bool: where each of L limbs (L, 3: upper, middle and end joints) bends backwards at
-    ``frames`` (N,) of the ``edited`` pose, against its hinge axis ``hinges`` (L, 3) in the upper
-    joint's frame (``hinge_axis``), by more than ``BENT`` and further back than the ``source``
-    pose there (``backwards`` of their ``bends``). source, edited: ``(positions (F, J, 3), world
-    rotations (F, J, 4))``."""
-    scale = bone_scale(source[0][0], limbs)
-    return backwards(bends(edited, limbs, hinges, frames, scale), bends(source, limbs, hinges, frames, scale))
-
-
 def bone_scale(rest, limbs):
     """(L,) the product of each limb's two bones' lengths in the positions ``rest`` (J, 3) (the
     bones are rigid)."""
@@ -57,12 +47,6 @@ def bends(pose, limbs, hinges, frames, scale):
     out = np.empty((frames.size, len(limbs)))
     kernels.bend_sines(out, pose[0], pose[1], frames, limbs, hinges, scale)
     return out
-
-
-def backwards(bent, captured):
-    """(N, L) bool: where ``bends`` ``bent`` (N, L) bend backwards by more than ``BENT`` and
-    further back than the capture's ``captured`` (N, L)."""
-    return (bent < -BENT) & (bent < captured - BENT)
 
 
 def restarts(frames):

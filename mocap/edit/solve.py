@@ -855,8 +855,8 @@ def _carry(s, plan, limb, before, held, eased, bounds):
     once; each laid by the kernel called from Python, whose last bits a call from another kernel
     does not keep), the most a joint
     turns a frame against its ``bounds`` (K,) (``over_bounds``) and whether the elbow bends
-    backwards where the capture does not (``mocap.edit.limb.bent_back``; carried on through
-    straight, it bends the wrong way). The pose's marks are those of each try set in turn."""
+    backwards where the capture does not (by more than ``mocap.edit.limb.BENT``, as the report's hinge
+    reversals; carried on through straight, it bends the wrong way). The pose's marks are those of each try set in turn."""
     pose, body, name = s.pose, s.body, plan.task.effector
     at = plan.frames[eased]
     carried, working = _carried(plan.w, held, CARRIES), pose.local_rot[consecutive(plan.frames), limb]

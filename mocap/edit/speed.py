@@ -28,15 +28,6 @@ BIGGEST = np.finfo(np.float64).max  # what np.nan_to_num makes of an infinity
 TRAVEL_MARGIN = 0.95  # of the bounds: where a carry aims the pelvis's peak travel (the written file rounds)
 
 
-def rates(local, frame_time):
-    """Angular speed (F - 1, K) rad/s and acceleration (F - 2, K) rad/s^2 of local rotations
-    (F, K, 4) between consecutive frames."""
-    n, k = local.shape[:2]
-    speed, accel = np.empty((max(n - 1, 0), k)), np.empty((max(n - 2, 0), k))
-    pose_kernels.angular_rates(speed, accel, np.ascontiguousarray(local), np.arange(k), float(frame_time))
-    return speed, accel
-
-
 def turns(a, b):
     """(...) radians between unit quaternions ``a`` and ``b`` (..., 4), the short way round."""
     return 2.0 * np.arccos(np.minimum(np.abs(np.einsum("...i,...i->...", a, b)), 1.0))
