@@ -148,6 +148,8 @@ def warmup():
     pose.write_nearest_euler(np.zeros((1, 9)), quats, np.ones((1, 3), np.bool_), np.arange(9, dtype=np.int32).reshape(3, 3),
                              np.tile(axes, (3, 1)))
     pose.angular_rates(np.empty((0, 3)), np.empty((0, 3)), quats, np.arange(3), 0.01)
+    measures.lengths(np.empty(3), chain[0])
+    measures.lengths(np.empty(2), chain[0, ::2])
     measures.largest_local_turns(np.empty(1), np.zeros((2, 3)), layout, np.zeros(1, np.int64))
     measures.turn_gaps(np.empty(1), quats, quats, np.zeros(1, np.int64), np.zeros(1, np.int64), 0)
     measures.direction_gaps(np.empty(1), chain, chain, np.array([[0, 1]]), np.array([[0, 1]]))

@@ -524,3 +524,15 @@ def written_rates(speed, accel, local, turned, source_speed, source_accel, frame
                 else:
                     accel[n - 1, k] = source_accel[n - 1, k]
             px, py, pz = x, y, z
+
+
+@exact_kernel
+def lengths(out, v):
+    """out (N,): the lengths of the vectors ``v`` (N, 3), summed in the order numpy's einsum sums
+    three adjacent squares, ``sqrt((x x + z z) + y y)``; returns whether any is infinite."""
+    big = False
+    for n in range(v.shape[0]):
+        x, y, z = v[n, 0], v[n, 1], v[n, 2]
+        out[n] = math.sqrt((x * x + z * z) + y * y)
+        big |= out[n] == math.inf
+    return big

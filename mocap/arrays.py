@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 
+from mocap.kernels.measures import lengths
+
 
 def percentile(a, q):
     """The ``q``th percentile (0 to 100) of ``a`` (F, ...) along its first axis, interpolated
@@ -39,7 +41,13 @@ def median(a):
 def norms(v):
     """(...,) lengths of vectors (..., 3) (or any last axis); finite wherever the length is,
     however large the components (those whose squares overflow are measured by scaling)."""
-    out = np.sqrt(np.einsum("...i,...i->...", v, v))  # (einsum overflows without a warning)
+    if isinstance(v, np.ndarray) and v.ndim == 2 and v.shape[1] == 3 and v.dtype == np.float64 and v.strides[1] == 8:
+        # (N, 3), each vector's components adjacent (einsum's order then): one kernel call
+        out = np.empty(len(v))
+        if not lengths(out, v):
+            return out
+    else:
+        out = np.sqrt(np.einsum("...i,...i->...", v, v))  # (einsum overflows without a warning)
     big = np.isinf(out)
     if big.any():
         big &= np.isfinite(v).all(-1)
