@@ -3,6 +3,7 @@
 from .anatomy import _cone_out, _hinge_out
 from .fk import _refresh_frame
 from .jit import kernel, prange
+from .pose import _set_frame
 
 
 @kernel(parallel=True)
@@ -18,15 +19,7 @@ def set_and_check(bad, world_pos, world_rot, local_rot, changed, turned, layout,
     none)."""
     for i in prange(frames.shape[0]):
         n = frames[i]
-        for k in range(joints.shape[0]):
-            j = joints[k]
-            dot = (local_rot[n, j, 0] * local[i, k, 0] + local_rot[n, j, 1] * local[i, k, 1] + local_rot[n, j, 2] * local[i, k, 2]
-                   + local_rot[n, j, 3] * local[i, k, 3])
-            if 1.0 - abs(dot) > same:
-                changed[n, j] = True
-            turned[n, j] = True
-            for a in range(4):
-                local_rot[n, j, a] = local[i, k, a]
+        _set_frame(local_rot, changed, turned, n, joints, local[i], same)
         _refresh_frame(world_pos, world_rot, layout, translations, moving, local_rot, n, subtree)
         broken, kept, ankle_bad = False, True, False
         for r in range(hinge.shape[0]):

@@ -510,6 +510,7 @@ def written_rates(speed, accel, local, turned, source_speed, source_accel, frame
                 if n > 0:
                     accel[n - 1, k] = source_accel[n - 1, k]
                 continue
+            # (``angular_rates``' step written out again: shared as one helper, it moved the report's last bits in 320 of 475 edits)
             w, x, y, z = quat_mul(local[n, k, 0], -local[n, k, 1], -local[n, k, 2], -local[n, k, 3],
                                   local[n + 1, k, 0], local[n + 1, k, 1], local[n + 1, k, 2], local[n + 1, k, 3])
             if w < 0.0:

@@ -210,6 +210,21 @@ def largest_turns(turn, local_rot, joints):
         turn[n] = largest
 
 
+@kernel
+def _set_frame(local_rot, changed, turned, n, joints, local, same):
+    """``set_local``'s writes at one frame ``n``: ``joints`` (K,) given the local rotations ``local``
+    (K, 4), ``changed`` and ``turned`` marked there."""
+    for k in range(joints.shape[0]):
+        j = joints[k]
+        dot = (local_rot[n, j, 0] * local[k, 0] + local_rot[n, j, 1] * local[k, 1] + local_rot[n, j, 2] * local[k, 2]
+               + local_rot[n, j, 3] * local[k, 3])
+        if 1.0 - abs(dot) > same:
+            changed[n, j] = True
+        turned[n, j] = True
+        for a in range(4):
+            local_rot[n, j, a] = local[k, a]
+
+
 @kernel(parallel=True)
 def set_local(world_pos, world_rot, local_rot, changed, turned, layout, translations, moving, frames, joints, local, same,
               subtree):
@@ -220,17 +235,8 @@ def set_local(world_pos, world_rot, local_rot, changed, turned, layout, translat
     ``subtree`` (S,) (``forward_kinematics_local``'s arguments) at those frames; none if S is 0.
     """
     for i in prange(frames.shape[0]):
-        n = frames[i]
-        for k in range(joints.shape[0]):
-            j = joints[k]
-            dot = (local_rot[n, j, 0] * local[i, k, 0] + local_rot[n, j, 1] * local[i, k, 1] + local_rot[n, j, 2] * local[i, k, 2]
-                   + local_rot[n, j, 3] * local[i, k, 3])
-            if 1.0 - abs(dot) > same:
-                changed[n, j] = True
-            turned[n, j] = True
-            for a in range(4):
-                local_rot[n, j, a] = local[i, k, a]
-        _refresh_frame(world_pos, world_rot, layout, translations, moving, local_rot, n, subtree)
+        _set_frame(local_rot, changed, turned, frames[i], joints, local[i], same)
+        _refresh_frame(world_pos, world_rot, layout, translations, moving, local_rot, frames[i], subtree)
 
 
 @kernel(parallel=True)
