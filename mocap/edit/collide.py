@@ -178,7 +178,7 @@ def torso_keep_out(s, hand, frames):
 
 def hand_points(s, hand):
     """(P,) a hand's joints: its wrist and every joint below it (fingers, End Sites)."""
-    return np.flatnonzero(s.body.skeleton.subtrees[arm_joints(s.body, hand)[2]])
+    return s.body.skeleton.subtrees[arm_joints(s.body, hand)[2]].nonzero()[0]
 
 
 def _line_gaps(points, torso):

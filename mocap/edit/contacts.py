@@ -18,7 +18,7 @@ def spans(mask):
     """(K, 2) ``[start, stop)`` of the runs of True in a (F,) bool array."""
     padded = np.zeros(len(mask) + 2, bool)
     padded[1:-1] = mask
-    return np.flatnonzero(padded[1:] != padded[:-1]).reshape(-1, 2)
+    return (padded[1:] != padded[:-1]).nonzero()[0].reshape(-1, 2)
 
 
 def horizontal_speed(point, up, frame_time):

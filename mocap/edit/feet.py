@@ -103,7 +103,7 @@ def terrain(task, up, points):
 
 def foot_joints(body, foot):
     """(K,) the ankle of ``foot`` and every joint below it (toes, End Sites), the ankle first."""
-    return np.flatnonzero(body.skeleton.subtrees[body.effector(foot)])
+    return body.skeleton.subtrees[body.effector(foot)].nonzero()[0]
 
 
 def sole_rests(body, feet, positions, up, leg):

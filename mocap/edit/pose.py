@@ -113,9 +113,10 @@ class WorkingPose:
 
     def subtree(self, joints):
         """(K,) int64: ascending indices of ``joints`` and every joint under them (kept for each set asked)."""
-        key = tuple(int(j) for j in np.atleast_1d(joints))
+        joints = np.atleast_1d(np.asarray(joints, np.int64))
+        key = joints.tobytes()
         if key not in self._subtrees:
-            self._subtrees[key] = np.flatnonzero(self.skeleton.subtrees[list(key)].any(0)).astype(np.int64)
+            self._subtrees[key] = self.skeleton.subtrees[joints].any(0).nonzero()[0].astype(np.int64)
         return self._subtrees[key]
 
     def at(self, frames):

@@ -65,7 +65,7 @@ class ReachPlan(NamedTuple):
     def targets(self, start):
         """(N, 3) the blended targets from the effector's positions ``start`` (N, 3): through
         ``via`` until the hold ends, then back through ``via_out``."""
-        out = np.flatnonzero(self.w >= self.w.max(initial=0.0))[-1] + 1 if len(self.w) else 0  # the first frame leaving the hold
+        out = (self.w >= self.w.max(initial=0.0)).nonzero()[0][-1] + 1 if len(self.w) else 0  # the first frame leaving the hold
         return np.concatenate([along(start[:out], self.via, self.goal[:out], self.w[:out]),
                                along(start[out:], self.via_out, self.goal[out:], self.w[out:])])
 

@@ -92,9 +92,9 @@ def quality(s, edited):
     body, sk, up, n = s.body, s.body.skeleton, s.up, edited.n_frames
     rows, columns = np.empty(n, bool), np.empty(sk.n_channels, bool)
     measures.changed_cells(rows, columns, edited.channels, s.source.channels)
-    edited_frames = np.flatnonzero(rows)
+    edited_frames = rows.nonzero()[0]
     moved = columns[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
-    joints = np.flatnonzero(moved)
+    joints = moved.nonzero()[0]
     pos, rot, local, rewritten = _written_pose(s, edited, rows, joints)
     src = s.pose.source.positions
     report = {"mapping": body.mapping.name, "n_frames": n, "up": str(up), "leg_length": s.leg, "tolerance": s.settings.tolerance,
@@ -246,7 +246,7 @@ def _limited(frames, limited):
 def _foot_entry(s, foot, pos):
     plan = s.feet[foot]
     j, t = plan.joint, plan.toe
-    held = np.flatnonzero(plan.weight >= 1.0)
+    held = (plan.weight >= 1.0).nonzero()[0]
     residual = norms(pos[held, j] - s.targets[j][held]) if held.size else np.zeros(1)
     speed = np.empty(len(pos))  # (the slower of heel and toe: the pivot)
     measures.ground_speed(speed, pos, j, t, np.array(ACROSS[s.up.axis]), s.pose.frame_time)

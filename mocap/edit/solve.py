@@ -131,7 +131,7 @@ class EditState:
 
     def hinge(self, joints):
         """(3,) the hinge axis of a limb's middle joint (``mocap.edit.limb.hinge_axis``) over the source."""
-        key = tuple(int(j) for j in joints)
+        key = np.asarray(joints, np.int64).tobytes()
         if key not in self._hinges:
             self._hinges[key] = hinge_axis(self.pose.source.positions, self.pose.source.rotations, joints)
         return self._hinges[key]
@@ -316,7 +316,7 @@ def _root(s):
 
 def _translate(s, shift):
     """Move the pelvis by ``shift`` (F, 3) world units where it is not zero."""
-    frames = np.flatnonzero(np.abs(shift).max(1) > 0)
+    frames = (np.abs(shift).max(1) > 0).nonzero()[0]
     if frames.size:
         s.pose.translate(_root(s), frames, shift[frames])
 
@@ -379,7 +379,7 @@ def _place_feet(s):
     or not a ``PlantFeet`` task asks it."""
     pose, body, up, n = s.pose, s.body, s.up, s.pose.n_frames
     src = pose.source.positions
-    carried = np.flatnonzero(np.abs(s.carry).max(1) > 0)
+    carried = (np.abs(s.carry).max(1) > 0).nonzero()[0]
     follow = s.lift[:, None] * up.vector + s.carry
     targets, held, weights, implied, unreached, across = {}, {}, {}, set(), {}, {}
     # how far the pelvis may be lowered: by the windows that hold the feet, eased
@@ -449,7 +449,7 @@ def _place_feet(s):
         j = body.effector(foot)
         own = norms(src[:, j] - src[:, body.joint(f"{foot.split('_')[0]}_hip")]) if foot in implied else None
         turns = _held_targets(s, foot, targets[foot], weights[foot], own, unreached[foot], across.get(foot))
-        frames = np.flatnonzero(np.abs(targets[foot] - pose.positions[:, j]).max(1) > 1e-9 * s.leg)
+        frames = (np.abs(targets[foot] - pose.positions[:, j]).max(1) > 1e-9 * s.leg).nonzero()[0]
         if not frames.size:  # held where it is (the report still measures it against its targets)
             s.record(j, frames, targets[foot][frames], np.zeros(0, np.int64))
             continue
@@ -464,7 +464,7 @@ def _place_feet(s):
             targets[foot], ease = slower
             pose.set_rotations(frames, leg, before)
             turns = _held_targets(s, foot, targets[foot], weights[foot], own, unreached[foot], across.get(foot))
-            frames = np.flatnonzero(np.abs(targets[foot] - pose.positions[:, j]).max(1) > 1e-9 * s.leg)
+            frames = (np.abs(targets[foot] - pose.positions[:, j]).max(1) > 1e-9 * s.leg).nonzero()[0]
             _solve_limb(s, foot, frames, targets[foot][frames], hold=True, ease=ease,
                         turn_end=None if turns is None else turns[frames])
         for plan in (p for p in s.reaches if p.joint == j and min(ease_frames(p.task, pose.frame_time)) > 0):
@@ -564,7 +564,7 @@ def _moved_capture(pose, frames, joints, captured):
 
 def _held_rows(plan):
     """(H,) the rows of a reach's window where its weight holds (or its highest, if none does)."""
-    held = np.flatnonzero(plan.w >= 1.0)
+    held = (plan.w >= 1.0).nonzero()[0]
     return held if held.size else np.array([np.argmax(plan.w)])
 
 
