@@ -315,7 +315,7 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
               "joint_angle_difference_deg": joint_angle_differences(source, out, same_pose, point), "at_rest": at_rest,
               "settings": {"pelvis_scale": controls.pelvis_scale, "chain_modes": controls.chain_modes,
                            "goal_blend": controls.goal_blend, "plant_feet": controls.plant_feet}}
-    now = out.fk().positions
+    now = posed.positions
     feet = planted_goals(now, src.positions, src_body, dst_body, (rest.positions[0], src_rest.positions[0]), place,
                          controls.planted(), _contacts(src_body, src.positions, up, source.frame_time), start, up, source.frame_time)
     poles = knee_poles(now, dst_body, feet)
@@ -326,14 +326,15 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     if tasks:
         out, report["contacts"] = edit(out, tasks, mapping=dst_body.mapping, up=up)
     kept = copied & (out.channels == as_copied)  # the values copied and not changed since keep their digits
-    out = out.with_channels(np.where(kept, out.channels, tidy(out, _leg(dst_body, rest.positions))))
+    leg = _leg(dst_body, rest.positions)
+    out = out.with_channels(np.where(kept, out.channels, tidy(out, leg)))
     final = out.fk().positions
     where = levels[2](final)
     if feet:  # planting moves the soles: the body moved along up stands where it should again (a round trip's two ways cancel)
         lift = levels[1] - where
         out = _move(out, dst_body, np.tile(lift * up.vector, (n, 1)))
-        kept = copied & (out.channels == as_copied)
-        out = out.with_channels(np.where(kept, out.channels, tidy(out, _leg(dst_body, rest.positions))))
+        moved = tsk.pos_cols[dst_body.translating_joint()]  # (the only channels moved: no copied value, the rest tidy already)
+        out.channels[:, moved] = tidy(out, leg, moved)
         final, where = final + lift * up.vector, where + lift  # (a level moves with the body: its contacts are the same frames)
     report["floor"] = {"source": levels[0], "target_capture": levels[1], "target": where}
     report["literature"] = _literature(src.positions, final, src_body, dst_body, source_of, up, source.frame_time,
@@ -471,16 +472,16 @@ def _write(source, target, local, source_of):
     return out, copied
 
 
-def tidy(motion, leg):
-    """``motion``'s channels as a capture writes them: rotations to ``ANGLE_DECIMALS`` decimals of
-    a degree, positions to the power of ten under ``POSITION_SHARE`` of the leg ``leg`` (its
-    units), so their shortest text is short (a computed angle carries 16 digits of rounding
-    noise: ``0.02650000000000002``, ``-8.18e-68``); (F, C)."""
+def tidy(motion, leg, columns=slice(None)):
+    """``motion``'s channels ``columns`` as a capture writes them: rotations to ``ANGLE_DECIMALS``
+    decimals of a degree, positions to the power of ten under ``POSITION_SHARE`` of the leg ``leg``
+    (its units), so their shortest text is short (a computed angle carries 16 digits of rounding
+    noise: ``0.02650000000000002``, ``-8.18e-68``); (F, C) or (F, K)."""
     sk = motion.skeleton
     decimals = np.full(motion.channels.shape[1], int(np.ceil(-np.log10(POSITION_SHARE * leg))))
     decimals[sk.rot_cols[sk.rot_cols >= 0]] = ANGLE_DECIMALS
-    scale = 10.0 ** decimals
-    return np.round(motion.channels * scale) / scale + 0.0  # (+ 0.0: no negative zero)
+    scale = 10.0 ** decimals[columns]
+    return np.round(motion.channels[:, columns] * scale) / scale + 0.0  # (+ 0.0: no negative zero)
 
 
 def _cone(body, rest, top, bottom):
