@@ -57,7 +57,7 @@ from mocap.up_axis import Up, detect_up
 from mocap import threads
 from mocap.humanoid import ROLES, SIDES, humanoid
 from mocap.ik import solve_chain, write_rotations
-from mocap.motion import Motion
+from mocap.motion import Motion, WorldPose
 from mocap.retarget_feet import knee_poles, planted_goals
 from mocap.retarget_settings import GOALS, TRUNK, settings
 from mocap.rotations import cross, matrix_to_quat, quat_conj, quat_mul, quat_rotate
@@ -135,7 +135,7 @@ def scaled(motion, factors, mapping=None, up=None):
         return out
     src, small = motion.fk(), humanoid(skeleton, body.mapping)
     up = detect_up(body, src.positions) if up is None else up if isinstance(up, Up) else Up.parse(up)
-    return _place_pelvis(out, out[:1], src, body, small, _rest(out), _rest(motion), up, motion.frame_time)[0]
+    return _place_pelvis(out, _Capture(out[:1]), src, body, small, _rest(out), _rest(motion), up, motion.frame_time)[0]
 
 
 LIMB_BONES = {"clavicle": "shoulder", "shoulder": "elbow", "elbow": "wrist", "hip": "knee", "knee": "ankle", "ankle": "toe"}
@@ -260,7 +260,8 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     tsk = target.skeleton
     src = source.fk()
     up = detect_up(src_body, src.positions) if up is None else up if isinstance(up, Up) else Up.parse(up)
-    dst_ref, rest, src_rest = target[:1].fk(), _rest(target), _rest(source)
+    capture = _Capture(target)
+    dst_ref, rest, src_rest = capture.first, _rest(target), _rest(source)
     rests_agree = (np.sum(_frame(src_rest.positions, src_body)[0] * _frame(rest.positions, dst_body)[0], axis=0)
                    > np.cos(np.radians(REST_AGREES_DEG))).all()
     if _proper(src_rest, src_body) and _proper(rest, dst_body):  # compared in their rest poses (T-poses, mostly) ...
@@ -289,7 +290,6 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     out, copied = _write(source, target, local, source_of)
     as_copied = out.channels.copy()
     start = 1 if reference_pose(source) else 0  # (a reference pose is not motion)
-    capture = _Capture(target)
     for chain, (top, bottom) in zip(TRUNK, (("pelvis", "chest"), ("chest", "head"))):
         if controls.chain_modes[chain] != "direction":
             continue
@@ -300,7 +300,7 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     for side in SIDES:  # (CMU's hip joints turn between pelvis and thigh; Bandai's and PyMO's thighs hang from the pelvis)
         if controls.chain_modes[f"{side}_leg"] == "interpolated" and _rigid(src_body, src, "pelvis", f"{side}_hip"):
             out = _bend_as_captured(out, capture, dst_body, "pelvis", f"{side}_hip", world, source_of, start, up)
-    out, ratio, place, levels = _place_pelvis(out, target, src, src_body, dst_body, rest, src_rest, up, source.frame_time,
+    out, ratio, place, levels = _place_pelvis(out, capture, src, src_body, dst_body, rest, src_rest, up, source.frame_time,
                                               controls.pelvis_scale)
     out = replace(out, frame_time=source.frame_time, frame_time_text=source.frame_time_text)
     roles = [r for r in ROLES if r in src_body.joints and r in dst_body.joints]
@@ -566,29 +566,37 @@ def _span_turns(rotations, chain):
 
 class _Capture:
     """The target skeleton's own capture (a ``Motion``, its first row the target's reference pose)
-    as the free spans' fits read it, each measure taken once: ``usable`` (more than
-    ``BEND_FRAMES`` frames), and of its frames past a reference pose ``pose`` (``WorldPose``)
-    and ``local`` rotations (F, J, 4); ``first``: its first row's ``WorldPose``."""
+    as the retarget reads it, each measure taken once: ``usable`` (more than ``BEND_FRAMES``
+    frames), ``whole`` its FK (``WorldPose``), of its frames past a reference pose ``pose`` (the
+    same rows) and ``local`` rotations (F, J, 4); ``first``: its first row's ``WorldPose``."""
 
     def __init__(self, motion):
         self.motion = motion
         self.usable = motion.n_frames > BEND_FRAMES
 
     @cached_property
-    def _frames(self):
-        return self.motion[1:] if reference_pose(self.motion) else self.motion
+    def _start(self):
+        return 1 if reference_pose(self.motion) else 0
+
+    @cached_property
+    def whole(self):
+        return self.motion.fk()
+
+    def _rows(self, rows):
+        w = self.whole
+        return WorldPose(w.positions[rows], w.rotations[rows], w.joints, w.frames[rows] - w.frames[rows][:1], w.names)
 
     @cached_property
     def pose(self):
-        return self._frames.fk()
+        return self._rows(slice(self._start, None))
 
     @cached_property
     def local(self):
-        return self._frames.local_rotations
+        return self.motion[self._start:].local_rotations
 
     @cached_property
     def first(self):
-        return self.motion[:1].fk()
+        return self._rows(slice(0, 1))
 
 
 def _captured_reach(capture, chain, world, span, start):
@@ -759,10 +767,10 @@ def _floor_level(soles):
     return float(percentile(np.minimum(*soles.values()), 2))
 
 
-def _place_pelvis(motion, target, src, src_body, dst_body, rest, src_rest, up, frame_time, pelvis_scale=None):
+def _place_pelvis(motion, capture, src, src_body, dst_body, rest, src_rest, up, frame_time, pelvis_scale=None):
     """Move the target's pelvis along the source's path scaled about the source's floor by the
     ratio of leg lengths, then along ``up`` so that its soles rest where the target skeleton's
-    own capture ``target`` has them in contact (``_contact_level`` of each over its own
+    own capture ``capture`` (``_Capture``) has them in contact (``_contact_level`` of each over its own
     ``_stances``: Bandai's toe joints, the lowest points of its feet, stand about 4 cm over its
     floor in contact, CMU's End Sites about 2 % of the leg up; the result's own contacts, not the
     source's frames, so that a round trip's two lifts cancel wherever the frames differ) or, for
@@ -774,8 +782,8 @@ def _place_pelvis(motion, target, src, src_body, dst_body, rest, src_rest, up, f
     a function measuring where a pose (F, J, 3) of it stands, the target's floor)``."""
     ratio = _leg(dst_body, rest.positions) / _leg(src_body, src_rest.positions)
     floor = _floor_level(_soles(src_body, src.positions, up))
-    if target.n_frames > 1:
-        own_soles, own_stances = _stances(dst_body, target.fk().positions, up, target.frame_time)
+    if capture.motion.n_frames > 1:
+        own_soles, own_stances = _stances(dst_body, capture.whole.positions, up, capture.motion.frame_time)
         stands, under = _contact_level(own_soles, own_stances), _floor_level(own_soles)
 
         def level(positions):
