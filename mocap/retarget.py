@@ -79,7 +79,8 @@ SEGMENTS = {  # name -> (upper role, lower role) per side, or the trunk's
 
 
 def _unit(v):
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
+    """Vectors (..., 3) over their lengths (``np.linalg.norm``'s sums, to the bit, without its checks)."""
+    return v / np.maximum(np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True)), 1e-300)
 
 
 def _segment_joints(body, segment):
