@@ -1,11 +1,16 @@
-"""The hand's reach and the trunk's lean (``mocap.edit.solve``): the eased hand's carry tries
-(each try's joint-space layer over the arm at the eases, measured against the arm's speed bounds
-and its elbow's side, and the try kept, in one pass over the tries; no pose written) and each
-timing of the trunk's lean (the lean, the spine's rotations that lay it and their peak speeds)."""
+"""The hand's reach and the trunk's lean (``mocap.edit.solve``): the eased hand's checks (its
+joints' turns from the capture, the elbow's fold, the blend's speed against the bounds), its carry
+tries (each try's carried frames and joint-space layer over the arm at the eases, measured against
+the arm's speed bounds and its elbow's side, and the try kept written with its marks, in one pass
+over the tries) and each timing of the trunk's lean (the lean, the spine's rotations that lay it
+and their peak speeds)."""
 
 import math
 
-from .jit import exact_kernel
+import numpy as np
+
+from .jit import exact_kernel, kernel
+from .limb import eased_layer
 from .rotations import quat_mul, quat_rotate
 
 
@@ -89,23 +94,86 @@ def _bent_back(local_rot, layers, c, at, positions, rotations, translations, mov
 
 
 @exact_kernel
-def carry_tries(moved, layers, local_rot, positions, rotations, translations, moving, offsets, base, limb, elbow, at, slot, lo, hi,
-                bounds, frame_time, hinge, scale, captured, bent, same):
-    """The carry ``_eased_limb`` keeps: its index in ``layers`` (C, E, K, 4) (each try's local
-    rotations of the arm's joints ``limb`` (K,) at the eased frames ``at`` (E,)), or -1 for the
-    working pose's own (the blend of targets). The tries run in turn as the pose would take
-    them: each one's turn of every joint a frame over rows ``lo`` to ``hi`` (``_over``;
-    ``slot`` (hi - lo,) the row of ``at`` of each, or -1) against ``bounds`` (K,) rad/s, and
-    whether it bends the elbow (``limb[elbow]``) backwards (``_bent_back``), stopping at the
-    first within its bounds that does not; kept: the least of (bent back, over its bounds,
-    carry) as Python orders them (the blend's: (its own bent back, inf, 0)), the carries falling
-    from try to try.
-    moved: (E, K) bool out, the cells any try (and the one kept, last) turns by more than
-    ``same`` (1 - |q . q'|) from the one before (``WorkingPose.set_rotations``' marks)."""
+def carried_rows(out, weights, first, last, carries):
+    """out (C, N): ``mocap.edit.solve._carried``'s signed frames for each of ``carries`` (C,), of a
+    window of weights ``weights`` (N,) held from row ``first`` to ``last`` (numpy's numbers:
+    ``u ** 4`` is libm's ``pow``, as numpy's)."""
+    n = weights.shape[0]
+    for c in range(carries.shape[0]):
+        carry = carries[c]
+        for r in range(n):
+            row = float(r)
+            side = row - first if row < first else max(row - last, 0.0)
+            if carry >= 1.0:
+                w = weights[r]
+                out[c, r] = side * (w * w * w)
+            else:
+                span = carry * (first + 1.0 if row < first else float(n - last))
+                u = 1.0 - min(abs(side) / span, 1.0)
+                sign = 1.0 if side > 0.0 else (-1.0 if side < 0.0 else 0.0)
+                out[c, r] = sign * span * (0.5 - u ** 4.0 * (u * (u - 3.0) + 2.5))
+
+
+@kernel
+def carry_layers(layers, before, solved, weights, carried, eased, first, last):
+    """layers (C, E, K, 4) out: ``kernels.limb.eased_layer`` for each of C rows of ``carried``
+    (C, N) in one call (its other arguments as it takes them)."""
+    for c in range(layers.shape[0]):
+        eased_layer(layers[c], before, solved, weights, carried[c], eased, first, last)
+
+
+@exact_kernel
+def eased_turns(angles, local_rot, source_local, before, limb, start, held, eased, fold):
+    """Whether the elbow (``limb[1]``) of a hand's arm folds in its eases: turns (``_turn``) from
+    the capture's ``before`` (N, K, 4) at the ``eased`` rows (E,) of the window from frame
+    ``start`` more than ``fold`` radians further than at the hold's nearer edge (``held`` (H,)
+    its held rows). angles (K,) out: each of ``limb``'s (K,) joints' largest turn at the held rows
+    from its rotation in ``source_local`` (F, J, 4). local_rot: (F, J, 4) the working pose's."""
+    for k in range(limb.shape[0]):
+        j, peak = limb[k], -math.inf
+        for h in range(held.shape[0]):
+            f = start + held[h]
+            a, b = local_rot[f, j], source_local[f, j]
+            peak = max(peak, _turn(a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]))
+        angles[k] = peak
+    j, h0, h1 = limb[1], held[0], held[-1]
+    for e in range(eased.shape[0]):
+        r = eased[e]
+        edge = h1 if r > h0 else h0
+        a, b = local_rot[start + r, j], before[r, 1]
+        c, d = local_rot[start + edge, j], before[edge, 1]
+        if _turn(a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]) > _turn(c[0], c[1], c[2], c[3], d[0], d[1], d[2], d[3]) + fold:
+            return True
+    return False
+
+
+@exact_kernel
+def blend_over(local_rot, limb, lo, hi, bounds, frame_time):
+    """``_over`` of the working pose's own rotations ``local_rot`` (F, J, 4) (no try's layer):
+    ``mocap.edit.speed.over_bounds``' number."""
+    return _over(local_rot, np.empty((1, 1, 1, 4)), -1, np.full(max(hi - lo, 1), -1, np.int64), limb, lo, hi, bounds, frame_time)
+
+
+@exact_kernel
+def carry_tries(layers, local_rot, rot_changed, turned, positions, rotations, translations, moving, offsets, base, limb, elbow, at, lo,
+                hi, bounds, frame_time, hinge, scale, captured, bent, same):
+    """The carry ``_eased_limb`` keeps, written into the working pose's ``local_rot`` (F, J, 4) at
+    the eased frames ``at`` (E,) of the arm's joints ``limb`` (K,): its index in ``layers``
+    (C, E, K, 4) (each try's local rotations there), or -1 for the working pose's own (the blend
+    of targets, left as it is). The tries run in turn as the pose would take them: each one's turn
+    of every joint a frame over rows ``lo`` to ``hi`` (``_over``) against ``bounds`` (K,) rad/s,
+    and whether it bends the elbow (``limb[elbow]``) backwards (``_bent_back``), stopping at the
+    first within its bounds that does not; kept: the least of (bent back, over its bounds, carry)
+    as Python orders them (the blend's: (its own bent back, inf, 0)), the carries falling from try
+    to try. rot_changed (F, J) |= the cells any try (and the one kept, last) turns by more than
+    ``same`` (1 - |q . q'|) from the one before (``WorkingPose.set_rotations``' marks); turned
+    (F, J): those cells set True. The world pose is not refreshed."""
     n_tries = layers.shape[0]
+    slot = np.full(max(hi - lo, 0), -1, np.int64)  # (the row of ``at`` of each of rows lo to hi, or -1)
     for e in range(at.shape[0]):
-        for k in range(limb.shape[0]):
-            moved[e, k] = False
+        if lo <= at[e] < hi:
+            slot[at[e] - lo] = e
+    moved = np.zeros((at.shape[0], limb.shape[0]), np.bool_)
     best_bent = _bent_back(local_rot, layers, -1, at, positions, rotations, translations, moving, offsets, base, limb, elbow,
                            hinge, scale, captured, bent)
     best_over, best, last = math.inf, -1, -1
@@ -121,6 +189,15 @@ def carry_tries(moved, layers, local_rot, positions, rotations, translations, mo
             break
     if best != last:
         _mark(moved, local_rot, layers, last, best, at, limb, same)
+    for e in range(at.shape[0]):
+        f = at[e]
+        for k in range(limb.shape[0]):
+            j = limb[k]
+            if best >= 0:
+                for i in range(4):
+                    local_rot[f, j, i] = layers[best, e, k, i]
+            rot_changed[f, j] = rot_changed[f, j] or moved[e, k]
+            turned[f, j] = True
     return best
 
 

@@ -24,8 +24,9 @@ def _rot(q):
 
 
 def _long_way(args):
-    """``(kept, marks)``: the carries tried in turn on a copy of the pose's local rotations."""
-    (_, layers, local_rot, positions, rotations, translations, moving, offsets, base, limb, elbow, at, _, lo, hi, bounds, ft, hinge,
+    """``(kept, local rotations, marks)``: the carries tried in turn on a copy of the pose's local
+    rotations, the one kept laid last."""
+    (layers, local_rot, _, _, positions, rotations, translations, moving, offsets, base, limb, elbow, at, lo, hi, bounds, ft, hinge,
      scale, captured, bent, same) = args
     local, marks = local_rot.copy(), np.zeros((at.size, limb.size), bool)
 
@@ -59,12 +60,13 @@ def _long_way(args):
             break
     if best[2] != tried:
         lay(layers[best[2]] if best[2] >= 0 else blend)
-    return best[2], marks
+    return best[2], local, marks
 
 
 @pytest.mark.parametrize("path", [p for p in CLIPS if p.stem in SKELETONS], ids=lambda p: p.stem)
 def test_the_carry_tries_keep_the_carry_the_tries_in_turn_keep(path, monkeypatch):
-    """The near reach of ``bench/edit_side_by_side.py`` (the walks try all six carries or one)."""
+    """The near reach of ``bench/edit_side_by_side.py`` (the walks try all six carries or one):
+    the carry kept, written into the pose with the marks each try set."""
     from mocap.edit import PlantFeet, Reach
     from mocap.edit.pose import WorkingPose
     from mocap.humanoid import humanoid
@@ -79,10 +81,15 @@ def test_the_carry_tries_keep_the_carry_the_tries_in_turn_keep(path, monkeypatch
     carry_tries = kernels.carry_tries
 
     def check(*args):
+        before = [a.copy() for a in args[1:4]]
         kept = carry_tries(*args)
-        want, marks = _long_way(args)
+        want, local, marks = _long_way((args[0], *before, *args[4:]))
+        at, limb = args[12], args[10]
+        changed, turned = before[1].copy(), before[2].copy()
+        changed[np.ix_(at, limb)] |= marks
+        turned[np.ix_(at, limb)] = True
         assert kept == want
-        assert np.array_equal(args[0], marks)
+        assert np.array_equal(args[1], local) and np.array_equal(args[2], changed) and np.array_equal(args[3], turned)
         seen.append(kept)
         return kept
 
@@ -165,3 +172,72 @@ def test_the_timed_leans_are_numpys_leans_spine_rotations_and_peaks_bit_for_bit(
             top = top * _rot(laid[:, k])
         turn = Rotation.from_rotvec(want[i, frames]) * _rot(rotations[frames, spine[-1]])
         assert np.allclose(np.abs(np.einsum("ni,ni->n", top.as_quat(), turn.as_quat())), 1.0, atol=1e-12)
+
+
+def _carried_long_way(w, held, carries):
+    """``mocap.edit.solve._carried`` as numpy laid it."""
+    carries = np.asarray(carries, np.float64)[:, None]
+    rows = np.arange(w.size, dtype=np.float64)
+    side = np.where(rows < held[0], rows - held[0], np.maximum(rows - held[-1], 0.0))
+    span = carries * np.where(rows < held[0], held[0] + 1.0, w.size - held[-1])
+    u = 1.0 - np.minimum(np.abs(side) / span, 1.0)
+    return np.where(carries >= 1.0, side * (w * w * w), np.sign(side) * span * (0.5 - u ** 4 * (u * (u - 3.0) + 2.5)))
+
+
+def _unit_quats(rng, *shape):
+    q = rng.normal(size=shape + (4,))
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_the_carried_frames_and_layers_are_numpys_and_eased_layers_bit_for_bit(jitted):
+    """``carried_rows`` gives numpy's carried frames, ``carry_layers`` each try's
+    ``kernels.limb.eased_layer``, for windows held over one row, a few, and none eased on one side."""
+    from mocap.edit.solve import CARRIES
+    from mocap.edit.tasks import window_weights
+    from mocap.kernels import limb
+
+    rng = np.random.default_rng(7)
+    carries = np.asarray(CARRIES, np.float64)
+    for n, start, stop, ease_in, ease_out in ((60, 0, 60, 20, 20), (31, 0, 31, 15, 15), (40, 0, 40, 0, 12), (200, 5, 180, 40, 60)):
+        w = window_weights(n, start, stop, ease_in, ease_out)
+        held = (w >= 1.0).nonzero()[0]
+        held = held if held.size else np.array([np.argmax(w)])
+        eased = (w < 1.0).nonzero()[0]
+        out = np.empty((carries.size, n))
+        (kernels.carried_rows if jitted else kernels.carried_rows.py_func)(out, w, int(held[0]), int(held[-1]), carries)
+        assert np.array_equal(out, _carried_long_way(w, held, carries))
+        before, solved = _unit_quats(rng, n, 3), _unit_quats(rng, n, 3)
+        layers = np.empty((carries.size, eased.size, 3, 4))
+        (kernels.carry_layers if jitted else kernels.carry_layers.py_func)(layers, before, solved, w, out, eased, held[0], held[-1])
+        for c in range(carries.size):
+            one = np.empty((eased.size, 3, 4))
+            limb.eased_layer(one, before, solved, w, out[c], eased, held[0], held[-1])
+            assert np.array_equal(layers[c], one)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_the_eased_checks_are_numpys_turns_fold_and_over_bounds(jitted):
+    """``eased_turns``: each joint's largest turn from the capture at the held rows and the elbow's
+    fold test, ``blend_over``: ``mocap.edit.speed.over_bounds``, as numpy's ``turns`` give them."""
+    from mocap.edit.solve import FOLD
+    from mocap.edit.speed import over_bounds
+
+    rng = np.random.default_rng(3)
+    n_frames, n_joints, limb = 90, 6, np.array([2, 3, 4])
+    turns_of = kernels.eased_turns if jitted else kernels.eased_turns.py_func
+    over_of = kernels.blend_over if jitted else kernels.blend_over.py_func
+    for start, n, fold in ((10, 40, FOLD), (0, 30, FOLD), (50, 40, 10.0), (20, 30, -10.0)):
+        local, source = _unit_quats(rng, n_frames, n_joints), _unit_quats(rng, n_frames, n_joints)
+        before = source[start:start + n][:, limb].copy()
+        held, eased = np.arange(12, 18), np.concatenate([np.arange(12), np.arange(18, n)])
+        angles = np.empty(limb.size)
+        folds = turns_of(angles, local, source, before, limb, start, held, eased, fold)
+        cells = start + held[:, None], limb
+        assert np.array_equal(angles, _turns(local[cells], source[cells]).max(0))
+        bend = _turns(local[start:start + n, limb[1]], before[:, 1])
+        assert folds == (bend[eased] > np.where(eased > held[0], bend[held[-1]], bend[held[0]]) + fold).any()
+        frames, bounds = np.arange(start, start + n), rng.uniform(1.0, 50.0, limb.size)
+        for skip in (0, 1):
+            lo, hi = max(start - 1, skip), min(start + n + 1, n_frames)
+            assert over_of(local, limb, lo, hi, bounds, 1 / 30) == over_bounds(local, frames, limb, bounds, skip, 1 / 30)

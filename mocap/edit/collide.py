@@ -26,7 +26,7 @@ round the shoulder to a goal out of reach, and where ``clear_arms`` re-solves it
 ``report`` measures what a viewer sees on the written motion.
 """
 
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from scipy.ndimage import binary_dilation, gaussian_filter1d, grey_dilation
@@ -114,8 +114,9 @@ def leg_capsules(body, positions):
     return (radii[0][:, None] + radii[1][None, :]).ravel()
 
 
+@lru_cache(maxsize=32)
 def arm_joints(body, hand):
-    """(shoulder, elbow, wrist) joints of a hand's arm."""
+    """(shoulder, elbow, wrist) joints of a hand's arm (worked out once a body)."""
     side = hand.split("_")[0]
     return tuple(body.joint(f"{side}_{r}") for r in ("shoulder", "elbow", "wrist"))
 
@@ -137,11 +138,11 @@ class Clearances:
     pose first) brings its limbs to each other and to its torso, each measured where first asked
     (the solver's steps and the report share them): ``legs`` (F, 4) the gaps of ``leg_pairs``
     (left against right), ``closest_legs`` (4,) their least after ``skip``, ``torso`` (F, 2, 3)
-    the ``torso_line``, ``arm(hand)`` (F,) the ``arm_clearance`` of a hand's arm from it."""
+    the ``torso_line``, ``arm(hand)`` (F,) the ``arm_clearance`` of a hand's arm from it (``arms``:
+    both)."""
 
     def __init__(self, body, positions, skip):
         self.body, self.positions, self.skip = body, positions, skip
-        self._arms = {}
 
     @cached_property
     def legs(self):
@@ -155,10 +156,13 @@ class Clearances:
     def torso(self):
         return torso_line(self.body, self.positions)
 
+    @cached_property
+    def arms(self):
+        """(2, F) the ``arm_clearance`` of each of ``HANDS``' arms, both in one pass."""
+        return np.ascontiguousarray(gaps(self.positions, [[*arm_joints(self.body, hand)[1:], 0, 1] for hand in HANDS], self.torso).T)
+
     def arm(self, hand):
-        if hand not in self._arms:
-            self._arms[hand] = arm_clearance(self.positions, arm_joints(self.body, hand), self.torso)
-        return self._arms[hand]
+        return self.arms[HANDS.index(hand)]
 
 
 def torso_keep_out(s, hand, frames):
@@ -179,6 +183,18 @@ def torso_keep_out(s, hand, frames):
 def hand_points(s, hand):
     """(P,) a hand's joints: its wrist and every joint below it (fingers, End Sites)."""
     return s.body.skeleton.subtrees[arm_joints(s.body, hand)[2]].nonzero()[0]
+
+
+@lru_cache(maxsize=16)
+def _arms(body):
+    """``(upper, arms, points, ends)`` of ``body`` for ``clear_arms`` (worked out once a body): the
+    joints above the pelvis and the wrists (``Skeleton.with_ancestors``), ``HANDS``' (shoulder,
+    elbow, wrist) (2, 3), their hands' joints (``hand_points``) one after the other and where
+    each hand's end (3,) (0 first)."""
+    points = [body.skeleton.subtrees[arm_joints(body, hand)[2]].nonzero()[0] for hand in HANDS]
+    return (body.skeleton.with_ancestors([body.joint("pelvis"), *(arm_joints(body, hand)[2] for hand in HANDS)]),
+            np.array([arm_joints(body, hand) for hand in HANDS], np.int64), np.concatenate(points),
+            np.cumsum([0] + [p.size for p in points]))
 
 
 def _line_gaps(points, torso):
@@ -230,16 +246,13 @@ def clear_arms(s, solve):
     capture's clearance, or the hand's nearest point nearer than its radius or the capture's
     (``kernels.collide.arms_inside``, both hands in one pass)."""
     pose, body = s.pose, s.body
-    upper = body.skeleton.with_ancestors([body.joint("pelvis"), *(arm_joints(body, hand)[2] for hand in HANDS)])
-    at = np.flatnonzero(pose.turned[:, upper].any(1))  # (elsewhere the arms and the torso are as the capture has
+    upper, arms, points, ends = _arms(body)
+    at = pose.turned[:, upper].any(1).nonzero()[0]  # (elsewhere the arms and the torso are as the capture has
     # them, carried at most: no nearer each other than it)
     if not at.size:
         return
-    arms = np.array([arm_joints(body, hand) for hand in HANDS], np.int64)
-    points = [hand_points(s, hand) for hand in HANDS]
     inside = np.empty((len(HANDS), at.size), bool)
-    kernels.arms_inside(inside, pose.positions, pose.source.positions, at, np.concatenate(points),
-                        np.cumsum([0] + [p.size for p in points]), arms, np.stack([s.clearances.arm(hand) for hand in HANDS]),
+    kernels.arms_inside(inside, pose.positions, pose.source.positions, at, points, ends, arms, s.clearances.arms,
                         body.joint("pelvis"), body.joint("left_shoulder"), body.joint("right_shoulder"), TORSO_RADIUS * s.leg,
                         SAME * s.leg)
     if not inside.any():

@@ -217,9 +217,10 @@ def lean_towards(pivot, shoulder, target, reach):
     return unit(axis) * theta[:, None]
 
 
+@lru_cache(maxsize=16)
 def spine_of(body):
     """The spine joints that lean, lowest first (above the pelvis, up to the chest, each with
-    three rotation channels); empty where the skeleton has none."""
+    three rotation channels); empty where the skeleton has none (worked out once a body: shared)."""
     spine = body.path("pelvis", "chest")[1:]
     return spine[(body.skeleton.rot_cols[spine] >= 0).all(1)]
 
@@ -263,12 +264,13 @@ def lean_share(ramp, short):
     grows along the ramp, eased (smoothstep of ``(ramp - lateness * edge) / (1 - lateness * edge)``),
     to all of it at the hold; back the same way in the ease out. ``lateness`` 0 eases it over the
     whole ease."""
-    held = np.flatnonzero(ramp >= ramp.max())
+    held = (ramp >= ramp.max()).nonzero()[0]
     edges = [0.0, 0.0]
-    for side, ease in enumerate((np.arange(held[0]), np.arange(ramp.size - 1, held[-1], -1))):  # (each from the window's edge)
+    ins, outs = slice(None, held[0]), slice(ramp.size - 1, held[-1], -1)  # (each ease from the window's edge)
+    for side, (falls, ease) in enumerate(((short[ins], ramp[ins]), (short[outs], ramp[outs]))):
         if ease.size:
-            k = int(np.argmax(short[ease])) if short[ease].any() else ease.size - 1  # where the arm falls short
-            edges[side] = ramp[ease[k - 1]] if k else 0.0
+            k = int(np.argmax(falls)) if falls.any() else ease.size - 1  # where the arm falls short
+            edges[side] = ease[k - 1] if k else 0.0
     return int(held[0]), int(held[-1]), *edges
 
 
@@ -529,7 +531,8 @@ def trunk_lean(plans, body, anatomy, positions, rotations, frame_time):
         late.append((norms(plan.goal - _leaned_shoulder(plan, body, p, lean)) <= arm_length(body, plan.task.effector, p))[held].all())
         ramps.append(window_weights(len(positions), plan.task.start, plan.task.stop, *plan.eases, linear)[plan.frames])
         shares.append(lean_share(ramps[-1], norms(towards) > LEAN_ONSET))
-    coned = _blend(len(positions), plans, cones, [np.ones(p.frames.size) for p in plans])  # (timed by the targets already)
+    coned = _blend(len(positions), plans, cones, [np.ones(p.frames.size) for p in plans]) if any(c.any() for c in cones) \
+        else np.zeros((len(positions), 3))  # (timed by the targets already; none: the blend's zeros)
     return TrunkLean(coned, np.array([p.frames[0] for p in plans], np.int64), np.array([p.frames.size for p in plans], np.int64),
                      np.array([p.task.priority for p in plans], np.float64), np.array(late, bool),
                      np.array([s[:2] for s in shares], np.int64), np.array([s[2:] for s in shares], np.float64),

@@ -589,12 +589,9 @@ def _carried(w, held, carries=(1.0,)):
     (0 to 1]: at 1 the rate run on and back along the eases (with the weights, a quintic
     Hermite's ease into the moving hold), less and less as it turns the correction further; below
     1 tapered off over that share of each ease (``smootherstep``'s integral), then no further."""
-    carries = np.asarray(carries, np.float64)[:, None]
-    rows = np.arange(w.size, dtype=np.float64)
-    side = np.where(rows < held[0], rows - held[0], np.maximum(rows - held[-1], 0.0))
-    span = carries * np.where(rows < held[0], held[0] + 1.0, w.size - held[-1])  # frames it tapers over
-    u = 1.0 - np.minimum(np.abs(side) / span, 1.0)
-    return np.where(carries >= 1.0, side * (w * w * w), np.sign(side) * span * (0.5 - u ** 4 * (u * (u - 3.0) + 2.5)))
+    out = np.empty((len(carries), w.size))
+    kernels_reach.carried_rows(out, w, int(held[0]), int(held[-1]), np.asarray(carries, np.float64))
+    return out
 
 
 def _slower_foot(s, foot, start):
@@ -822,14 +819,12 @@ def _eased_limb(s, plan):
     if ease <= 0:
         return  # a move not eased at all has no bound to keep (``SourceSpeeds.bound``)
     aimed = s.targets[j][plan.frames].copy()
-    held = _held_rows(plan)
-    cells = plan.frames[held][:, None], limb
-    angle = turns(pose.local_rot[cells], s.speeds.local[cells]).max(0)
-    eased = np.flatnonzero(plan.w < 1.0)
-    bend = turns(pose.local_rot[window, limb[1]], before[:, 1])  # (N,) the elbow's turn from the capture
-    folds = (bend[eased] > np.where(eased > held[0], bend[held[-1]], bend[held[0]]) + FOLD).any()  # (past the hold's edge)
+    held, eased, angle = _held_rows(plan), (plan.w < 1.0).nonzero()[0], np.empty(limb.size)
+    start = int(plan.frames[0])
+    folds = kernels_reach.eased_turns(angle, pose.local_rot, s.speeds.local, before, limb, start, held, eased, FOLD)  # (past the hold's edge)
     bounds = s.speeds.bounds(limb, angle, ease)
-    if not folds and over_bounds(pose.local_rot, plan.frames, limb, bounds, s.speeds.skip, pose.frame_time) <= 1.0:
+    if not folds and kernels_reach.blend_over(pose.local_rot, limb, max(start - 1, s.speeds.skip), min(int(plan.frames[-1]) + 2, pose.n_frames),
+                                              bounds, float(pose.frame_time)) <= 1.0:
         return  # the straight blend of targets keeps every joint within its bound, the elbow no further than held
     at = plan.frames[eased]
     _carry(s, plan, limb, before, held, eased, bounds)
@@ -851,12 +846,13 @@ def _carry(s, plan, limb, before, held, eased, bounds):
     """The eased hand's ``CARRIES`` tried in turn (``kernels.reach.carry_tries``), the one kept
     laid on the arm's ``limb`` (K,) joints at the ``eased`` rows (E,) of its window (the blend of
     targets, there now, where every carry bends the elbow back and it does not): each try's layer
-    (``_layer``'s ``kernels.limb.eased_layer``: it reads the held rows only, which no try changes, gathered
-    once; each laid by the kernel called from Python, whose last bits a call from another kernel
-    does not keep), the most a joint
-    turns a frame against its ``bounds`` (K,) (``over_bounds``) and whether the elbow bends
-    backwards where the capture does not (by more than ``mocap.edit.limb.BENT``, as the report's hinge
-    reversals; carried on through straight, it bends the wrong way). The pose's marks are those of each try set in turn."""
+    (``_layer``'s ``kernels.limb.eased_layer``: it reads the held rows only, which no try changes,
+    gathered once; each laid by the kernel called from Python, whose last bits a call from another
+    kernel does not keep), the most a joint turns a frame against its ``bounds`` (K,)
+    (``over_bounds``) and whether the elbow bends backwards where the capture does not (by more
+    than ``mocap.edit.limb.BENT``, as the report's hinge reversals; carried on through straight, it
+    bends the wrong way). The kept carry is written into the pose with the marks of each try set in
+    turn (``kernels.reach.carry_tries``), then the arm's world pose refreshed."""
     pose, body, name = s.pose, s.body, plan.task.effector
     at = plan.frames[eased]
     carried, working = _carried(plan.w, held, CARRIES), pose.local_rot[consecutive(plan.frames), limb]
@@ -867,21 +863,10 @@ def _carry(s, plan, limb, before, held, eased, bounds):
     scale = bone_scale(pose.source.positions[0], hinge)
     captured = bends((pose.source.positions, pose.source.rotations), hinge, s.hinge(hinge[0])[None], at, scale)[:, 0]
     lo, hi = max(int(plan.frames[0]) - 1, s.speeds.skip), min(int(plan.frames[-1]) + 2, pose.n_frames)  # (``over_bounds``')
-    slot = np.full(max(hi - lo, 0), -1, np.int64)
-    inside = (at >= lo) & (at < hi)
-    slot[at[inside] - lo] = np.flatnonzero(inside)
-    moved = np.empty((at.size, limb.size), bool)
-    kept = kernels_reach.carry_tries(moved, layers, pose.local_rot, pose.positions, pose.rotations, pose.translations, pose.moving,
-                                     pose.skeleton.offsets, int(pose.parents[limb[0]]), limb,
-                                     int(np.flatnonzero(limb == hinge[0, 1])[0]), at, slot, lo, hi, np.asarray(bounds, np.float64),
-                                     float(pose.frame_time), s.hinge(hinge[0]), float(scale[0]), np.ascontiguousarray(captured), BENT,
-                                     SAME)
-    if kept >= 0:
-        for k, j in enumerate(limb.tolist()):
-            pose.local_rot[at, j] = layers[kept][:, k]
-    cells = np.ix_(at, limb)
-    pose.rot_changed[cells] |= moved
-    pose.turned[cells] = True
+    kernels_reach.carry_tries(layers, pose.local_rot, pose.rot_changed, pose.turned, pose.positions, pose.rotations, pose.translations,
+                              pose.moving, pose.skeleton.offsets, int(pose.parents[limb[0]]), limb,
+                              int((limb == hinge[0, 1]).nonzero()[0][0]), at, lo, hi, np.asarray(bounds, np.float64),
+                              float(pose.frame_time), s.hinge(hinge[0]), float(scale[0]), np.ascontiguousarray(captured), BENT, SAME)
     pose.refresh(at, limb)
 
 
@@ -914,7 +899,7 @@ def _lean_and_reach(s):
     short = _held_short(s)
     if short <= HELD_MISS:
         return
-    leaned_late = _Saved(s, np.flatnonzero(before.kept))
+    leaned_late = _Saved(s, before.kept.nonzero()[0])
     before.restore()
     again = _Saved(s)
     _lean_trunk(s, (0.0,))
@@ -944,10 +929,11 @@ class _Saved:
         """Keep the pose's rows at ``frames`` not yet kept, as they are now."""
         new = np.zeros_like(self.kept)
         new[frames] = True
-        new = np.flatnonzero(new & ~self.kept)
-        if new.size:
-            self.kept[new] = True
-            self.rows.append((new, {k: getattr(self.s.pose, k)[new] for k in POSE_STATE}))
+        new = consecutive((new & ~self.kept).nonzero()[0])  # (a slice where consecutive: copied at memory speed)
+        if not isinstance(new, slice) and not new.size:
+            return
+        self.kept[new] = True
+        self.rows.append((new, {k: getattr(self.s.pose, k)[new].copy() for k in POSE_STATE}))
 
     def restore(self):
         """The kept rows and the records back as they were."""
@@ -1023,11 +1009,12 @@ def _timed_lean(s, lean_of, hands, spine, latenesses):
     lean ``_lean_trunk`` keeps of ``lean_of`` (``trunk_lean``'s ``TrunkLean``) over the ``hands``' windows."""
     pose, body, ft = s.pose, s.body, s.pose.frame_time
     parent = int(body.skeleton.parents[spine[0]])
-    rows = np.unique(np.concatenate([np.arange(max(p.frames[0] - 1, 0), min(p.frames[-1] + 2, pose.n_frames)) for p in hands]))
-    steps = np.flatnonzero(np.diff(rows) == 1) + 1  # (the rows stepped into from the one before: in and about the windows)
+    spans = [np.arange(max(p.frames[0] - 1, 0), min(p.frames[-1] + 2, pose.n_frames)) for p in hands]
+    rows = spans[0] if len(spans) == 1 else np.unique(np.concatenate(spans))
+    steps = (rows[1:] - rows[:-1] == 1).nonzero()[0] + 1  # (the rows stepped into from the one before: in and about the windows)
     own = s.speeds.rates(spine)[0][s.speeds.skip:]
     bound = GOVERNOR * percentile(own, ROBUST_PERCENTILE) if len(own) else np.zeros(spine.size)
-    before = pose.local_rot[rows][:, spine]
+    before = gather(pose.local_rot, rows, spine)
 
     def lean_by(lateness):  # for each of (L,): the lean, the frames it turns, their local rotations, each spine joint's peak speed
         n = len(lateness)  # (``kernels.reach.timed_leans``: all L in one pass)
