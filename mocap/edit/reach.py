@@ -529,7 +529,7 @@ def trunk_lean(plans, body, anatomy, positions, rotations, frame_time):
         p = positions[consecutive(plan.frames)]
         held = plan.w >= plan.w.max()
         late.append((norms(plan.goal - _leaned_shoulder(plan, body, p, lean)) <= arm_length(body, plan.task.effector, p))[held].all())
-        ramps.append(window_weights(len(positions), plan.task.start, plan.task.stop, *plan.eases, linear)[plan.frames])
+        ramps.append(window_weights(plan.task.stop, plan.task.start, plan.task.stop, *plan.eases, linear)[plan.frames])  # (to its end)
         shares.append(lean_share(ramps[-1], norms(towards) > LEAN_ONSET))
     coned = _blend(len(positions), plans, cones, [np.ones(p.frames.size) for p in plans]) if any(c.any() for c in cones) \
         else np.zeros((len(positions), 3))  # (timed by the targets already; none: the blend's zeros)

@@ -818,7 +818,7 @@ def _eased_limb(s, plan):
     _solve_limb(s, name, plan.frames, plan.targets(pose.positions[plan.frames, j]), ease=ease)
     if ease <= 0:
         return  # a move not eased at all has no bound to keep (``SourceSpeeds.bound``)
-    aimed = s.targets[j][plan.frames].copy()
+    aimed = s.targets[j][plan.frames]  # (a copy)
     held, eased, angle = _held_rows(plan), (plan.w < 1.0).nonzero()[0], np.empty(limb.size)
     start = int(plan.frames[0])
     folds = kernels_reach.eased_turns(angle, pose.local_rot, s.speeds.local, before, limb, start, held, eased, FOLD)  # (past the hold's edge)
@@ -916,9 +916,10 @@ class _Saved:
     re-solves), and the reaches' records."""
 
     def __init__(self, s, frames=None):
-        feet = {s.body.effector(f) for f in FEET}
-        frames = np.concatenate([p.frames for p in s.reaches if p.joint not in feet] + [[]]).astype(np.int64) \
-            if frames is None else frames
+        if frames is None:
+            feet = {s.body.effector(f) for f in FEET}
+            frames = [p.frames for p in s.reaches if p.joint not in feet]
+            frames = frames[0] if len(frames) == 1 else np.concatenate(frames + [[]]).astype(np.int64)
         self.s, self.kept, self.rows = s, np.zeros(s.pose.n_frames, bool), []
         self.keep(frames)
         self.records = {k: {j: np.copy(v) if isinstance(v, np.ndarray) else v for j, v in getattr(s, k).items()}
