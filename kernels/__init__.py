@@ -137,16 +137,16 @@ def warmup():
     collide.arms_inside(np.empty((1, 1), np.bool_), chain, chain, np.zeros(1, np.int64), np.arange(3), np.array([0, 3]),
                         np.array([[0, 1, 2]]), np.ones((1, 1)), 0, 1, 2, 0.1, 1e-6)
     one64 = np.zeros(1, np.int64)
-    flags = np.zeros((1, 3), np.bool_)
+    flags, limb = np.zeros((1, 3), np.bool_), np.arange(1, 3)
+    limb.flags.writeable = False  # (as ``Humanoid.path`` gives them)
     reach.carry_tries(np.ones((1, 1, 2, 4)), quats + 1.0, flags, flags.copy(), chain, quats + 1.0, np.zeros((1, 0, 3)),
-                      np.full(3, -1, np.int64), np.ones((3, 3)), 0, np.arange(1, 3), 1, one64, 0, 1, np.ones(2), 0.01,
-                      np.ones(3), 1.0, np.zeros(1), 0.1, 1e-12)
-    weights, carried = np.ones(2), np.zeros((1, 2))
-    reach.carried_rows(carried, weights, 0, 1, np.ones(1))
-    reach.carry_layers(np.empty((1, 1, 2, 4)), quats[0, :2, None] + 1.0, quats[0, :2, None] + 1.0, weights, carried, one64, 0, 1)
-    reach.eased_turns(np.empty(2), quats + 1.0, quats + 1.0, quats[0, :2, None].repeat(2, 1) + 1.0, np.arange(1, 3), 0, one64,
-                      one64, 0.1)
-    reach.blend_over(quats + 1.0, np.arange(1, 3), 0, 1, np.ones(2), 0.01)
+                      np.full(3, -1, np.int64), np.ones((3, 3)), 0, limb, 1, one64, 0, 1, np.ones(2), 0.01, np.ones(3), 1.0,
+                      np.zeros(1), 0.1, 1e-12)
+    reach.carried_rows(np.empty((1, 2)), np.ones(2), 0, 1, np.ones(1))
+    reach.eased_turns(np.empty(2), quats + 1.0, quats + 1.0, quats[0, :2, None].repeat(2, 1) + 1.0, limb, 0, one64, one64, 0.1)
+    reach.held_miss(chain, one64, np.zeros((1, 3)), limb, 0.1)
+    reach.lean_timing(np.empty(2), 0, 2, 0, 0, np.zeros((2, 3)), 0.1)
+    reach.blend_over(quats + 1.0, limb, 0, 1, np.ones(2), 0.01)
     two, pair = np.arange(2), np.zeros((1, 2))
     reach.timed_leans(np.empty((1, 3, 3)), np.empty((1, 2, 1, 4)), np.empty((1, 2), np.bool_), np.empty((1, 1)), np.empty((3, 2, 1, 4)),
                       np.empty((3, 3)), np.empty(3), np.zeros((3, 3)), one64, two[1:] + 1, np.ones(1), np.ones(1, np.bool_),

@@ -9,8 +9,7 @@ import math
 
 import numpy as np
 
-from .jit import exact_kernel, kernel
-from .limb import eased_layer
+from .jit import exact_kernel
 from .rotations import quat_mul, quat_rotate
 
 
@@ -114,14 +113,6 @@ def carried_rows(out, weights, first, last, carries):
                 out[c, r] = sign * span * (0.5 - u ** 4.0 * (u * (u - 3.0) + 2.5))
 
 
-@kernel
-def carry_layers(layers, before, solved, weights, carried, eased, first, last):
-    """layers (C, E, K, 4) out: ``kernels.limb.eased_layer`` for each of C rows of ``carried``
-    (C, N) in one call (its other arguments as it takes them)."""
-    for c in range(layers.shape[0]):
-        eased_layer(layers[c], before, solved, weights, carried[c], eased, first, last)
-
-
 @exact_kernel
 def eased_turns(angles, local_rot, source_local, before, limb, start, held, eased, fold):
     """Whether the elbow (``limb[1]``) of a hand's arm folds in its eases: turns (``_turn``) from
@@ -213,6 +204,69 @@ def _mark(moved, local_rot, layers, was, now, at, limb, same):
 
 
 @exact_kernel
+def held_miss(positions, at, goals, chain, tolerance):
+    """Arm lengths: the farthest the hand (``chain[-1]``) ends beyond ``tolerance`` of its
+    ``goals`` (H, 3) at the frames ``at`` (H,) where they lie within its arm's reach (the bones of
+    ``chain`` (K,), shoulder to wrist, summed in frame ``at[0]``: ``mocap.edit.reach.arm_length``),
+    0 where none does (``mocap.edit.solve._held_short``; lengths in ``norms``' order)."""
+    f, arm = at[0], 0.0
+    for i in range(1, chain.shape[0]):
+        a, b = positions[f, chain[i - 1]], positions[f, chain[i]]
+        x, y, z = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+        arm += math.sqrt((x * x + z * z) + y * y)
+    worst, shoulder, hand = 0.0, chain[0], chain[-1]
+    for h in range(at.shape[0]):
+        p, q = positions[at[h], shoulder], positions[at[h], hand]
+        x, y, z = goals[h, 0] - p[0], goals[h, 1] - p[1], goals[h, 2] - p[2]
+        if math.sqrt((x * x + z * z) + y * y) <= arm:
+            x, y, z = q[0] - goals[h, 0], q[1] - goals[h, 1], q[2] - goals[h, 2]
+            worst = max(worst, (math.sqrt((x * x + z * z) + y * y) - tolerance) / arm)
+    return worst
+
+
+@exact_kernel
+def lean_timing(ramp, start, stop, ease_in, ease_out, towards, onset):
+    """``(first held, last held, edge in, edge out)``: how the trunk's share of its lean is timed
+    over a hand's window of frames ``start`` to ``stop`` (``timed_leans``), ramp (N,) out rising
+    from 0 to 1 over each ease of ``ease_in`` / ``ease_out`` frames (1 held;
+    ``mocap.edit.tasks.window_weights``' numbers with its ``linear`` curve): in an ease it sets in
+    where the arm falls short (the lean ``towards`` (N, 3) the blended target longer than
+    ``onset`` radians; ``lateness`` 1, or that share of the way there from the window's edge: the
+    ramp's value there, each ease's ``edge``) and grows along the ramp, eased (smoothstep of
+    ``(ramp - lateness * edge) / (1 - lateness * edge)``), to all of it at the hold; back the same
+    way in the ease out. ``lateness`` 0 eases it over the whole ease."""
+    n = ramp.shape[0]
+    top = -math.inf
+    for r in range(n):
+        t = float(start + r)
+        x = min((t - start + 1) / (ease_in + 1), (stop - t) / (ease_out + 1))
+        ramp[r] = min(max(x, 0.0), 1.0)
+        top = max(top, ramp[r])
+    h0, h1 = n, -1
+    for r in range(n):
+        if ramp[r] >= top:
+            h0, h1 = min(h0, r), r
+    edge_in, edge_out = 0.0, 0.0
+    if h0 > 0:  # (each ease from the window's edge: where the arm falls short first, else its last row)
+        k = h0 - 1
+        for r in range(h0):
+            x, y, z = towards[r, 0], towards[r, 1], towards[r, 2]
+            if math.sqrt((x * x + z * z) + y * y) > onset:
+                k = r
+                break
+        edge_in = ramp[k - 1] if k else 0.0
+    if h1 < n - 1:
+        k = n - 2 - h1
+        for i in range(n - 1 - h1):
+            x, y, z = towards[n - 1 - i, 0], towards[n - 1 - i, 1], towards[n - 1 - i, 2]
+            if math.sqrt((x * x + z * z) + y * y) > onset:
+                k = i
+                break
+        edge_out = ramp[n - k] if k else 0.0
+    return h0, h1, edge_in, edge_out
+
+
+@exact_kernel
 def _smoothstep(x):
     """``mocap.edit.tasks.smoothstep`` of one value (NaN stays NaN, as ``np.clip`` keeps it)."""
     x = 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
@@ -221,7 +275,7 @@ def _smoothstep(x):
 
 @exact_kernel
 def _share(ramp, n, h0, h1, edge_in, edge_out, lateness):
-    """``mocap.edit.reach.lean_share``'s share at row ``n`` of a hand's window (``ramp`` there; held
+    """``lean_timing``'s share at row ``n`` of a hand's window (``ramp`` there; held
     from row ``h0`` to ``h1``, the arm short from ``edge_in`` / ``edge_out`` of each ease)."""
     if n < h0:
         onset = lateness * edge_in
@@ -238,7 +292,7 @@ def timed_leans(lean, local, turned, peaks, scratch, total, weight, coned, start
     """Each of L timings of the trunk's lean (``mocap.edit.reach.trunk_lean``'s ``TrunkLean``; numpy's
     numbers, in its order): lean (L, F, 3) out, its rotation vectors (``coned`` (F, 3) plus the
     priority-weighted blend of the hands' smoothed leans ``values`` (sum N, 3), each plan's rows one
-    after another, over frames ``starts`` (P,) + 0 to ``sizes`` (P,), by ``lean_share``'s share:
+    after another, over frames ``starts`` (P,) + 0 to ``sizes`` (P,), by ``lean_timing``'s share:
     ``held`` (P, 2) its first and last held rows, ``edges`` (P, 2) where the arm falls short in each
     ease, ``ramps`` (sum N,), late (P,) False: over the whole ease whatever the timing); local
     (L, R, S, 4) out, the spine's local rotations (``lean_rotations``) at the ``rows`` (R,) each

@@ -1,7 +1,8 @@
 """The reach path's kernels (``mocap.kernels.reach``) give the long way's answers: the eased hand's
-carry tries the one the tries in turn kept, with the pose's marks as each try set them (measured
-here with numpy and scipy's rotations), and each timing of the trunk's lean numpy's lean, spine
-rotations and ``turns`` of each timing's rows, bit for bit."""
+carry tries the one the tries in turn kept, written with the pose's marks as each try set them
+(measured here with numpy and scipy's rotations), each timing of the trunk's lean numpy's lean,
+spine rotations and ``turns`` of each timing's rows, and the carried frames, the eased checks,
+the lean's timing and the held hand's miss numpy's numbers, bit for bit."""
 
 import numpy as np
 import pytest
@@ -190,30 +191,72 @@ def _unit_quats(rng, *shape):
 
 
 @pytest.mark.parametrize("jitted", [True, False])
-def test_the_carried_frames_and_layers_are_numpys_and_eased_layers_bit_for_bit(jitted):
-    """``carried_rows`` gives numpy's carried frames, ``carry_layers`` each try's
-    ``kernels.limb.eased_layer``, for windows held over one row, a few, and none eased on one side."""
+def test_the_carried_frames_are_numpys(jitted):
+    """``carried_rows`` gives numpy's carried frames for windows held over one row, a few, and
+    none eased on one side."""
     from mocap.edit.solve import CARRIES
     from mocap.edit.tasks import window_weights
-    from mocap.kernels import limb
 
-    rng = np.random.default_rng(7)
     carries = np.asarray(CARRIES, np.float64)
     for n, start, stop, ease_in, ease_out in ((60, 0, 60, 20, 20), (31, 0, 31, 15, 15), (40, 0, 40, 0, 12), (200, 5, 180, 40, 60)):
         w = window_weights(n, start, stop, ease_in, ease_out)
         held = (w >= 1.0).nonzero()[0]
         held = held if held.size else np.array([np.argmax(w)])
-        eased = (w < 1.0).nonzero()[0]
         out = np.empty((carries.size, n))
         (kernels.carried_rows if jitted else kernels.carried_rows.py_func)(out, w, int(held[0]), int(held[-1]), carries)
         assert np.array_equal(out, _carried_long_way(w, held, carries))
-        before, solved = _unit_quats(rng, n, 3), _unit_quats(rng, n, 3)
-        layers = np.empty((carries.size, eased.size, 3, 4))
-        (kernels.carry_layers if jitted else kernels.carry_layers.py_func)(layers, before, solved, w, out, eased, held[0], held[-1])
-        for c in range(carries.size):
-            one = np.empty((eased.size, 3, 4))
-            limb.eased_layer(one, before, solved, w, out[c], eased, held[0], held[-1])
-            assert np.array_equal(layers[c], one)
+
+
+def _share_long_way(ramp, short):
+    """(first held, last held, edge in, edge out) as numpy found them: where the arm first falls
+    ``short`` (N,) in each ease from the window's edge."""
+    held = np.flatnonzero(ramp >= ramp.max())
+    edges = [0.0, 0.0]
+    for side, ease in enumerate((np.arange(held[0]), np.arange(ramp.size - 1, held[-1], -1))):
+        if ease.size:
+            k = int(np.argmax(short[ease])) if short[ease].any() else ease.size - 1
+            edges[side] = ramp[ease[k - 1]] if k else 0.0
+    return int(held[0]), int(held[-1]), *edges
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_the_lean_timing_is_numpys_ramp_hold_and_edges(jitted):
+    """``lean_timing``: ``window_weights``' linear ramp over the window, its held rows and where the
+    arm first falls short in each ease, as numpy found them, whatever falls short where."""
+    from mocap.arrays import norms
+    from mocap.edit.reach import LEAN_ONSET
+    from mocap.edit.tasks import linear, window_weights
+
+    rng = np.random.default_rng(5)
+    timing = kernels.lean_timing if jitted else kernels.lean_timing.py_func
+    for start, stop, ease_in, ease_out in ((10, 70, 20, 20), (0, 31, 15, 15), (5, 45, 0, 12), (3, 9, 6, 6), (50, 250, 40, 70)):
+        n = stop - start
+        want = window_weights(stop + 5, start, stop, ease_in, ease_out, linear)[start:stop]
+        for p in (0.0, 0.1, 0.5, 1.0):
+            towards = rng.normal(size=(n, 3)) * np.where(rng.random(n) < p, 1.0, 1e-5)[:, None]
+            ramp = np.empty(n)
+            got = timing(ramp, start, stop, ease_in, ease_out, towards, LEAN_ONSET)
+            assert np.array_equal(ramp, want)
+            assert tuple(got) == _share_long_way(want, norms(towards) > LEAN_ONSET)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_the_held_miss_is_numpys(jitted):
+    """``held_miss``: the farthest a hand ends beyond its tolerance of goals within its arm's reach,
+    as numpy measured it (``arm_length``'s bones in the first frame), 0 where none is within it."""
+    from mocap.arrays import norms
+
+    rng = np.random.default_rng(11)
+    miss = kernels.held_miss if jitted else kernels.held_miss.py_func
+    positions = rng.normal(size=(40, 6, 3))
+    for chain in (np.array([1, 2, 3]), np.array([0, 2, 4, 5])):
+        at = np.arange(10, 30)
+        for spread in (0.5, 2.0, 50.0):
+            goals = positions[at, chain[-1]] + rng.normal(size=(at.size, 3)) * spread
+            arm = float(norms(positions[at[0], chain][1:] - positions[at[0], chain][:-1]).sum())
+            within = norms(goals - positions[at, chain[0]]) <= arm
+            want = ((norms(positions[at[within], chain[-1]] - goals[within]) - 0.01) / arm).max(initial=0.0)
+            assert miss(positions, at, goals, chain, 0.01) == want
 
 
 @pytest.mark.parametrize("jitted", [True, False])

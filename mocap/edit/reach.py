@@ -21,10 +21,10 @@ import numpy as np
 from mocap.arrays import norms, unit
 from mocap.edit.limb import restarts
 from mocap.edit.pose import consecutive
-from mocap.kernels import carry as carry_kernels, limb as kernels
+from mocap.kernels import carry as carry_kernels, limb as kernels, reach as kernels_reach
 from mocap.edit.feet import sole_rests
 from mocap.edit.speed import TRAVEL_S
-from mocap.edit.tasks import FEET, HANDS, STRATEGIES, ease_frames, linear, smooth_up, smoothstep, window_weights
+from mocap.edit.tasks import FEET, HANDS, STRATEGIES, ease_frames, smooth_up, smoothstep, window_weights
 from mocap.rotations import cross, quat_conj, quat_mul, rotate_about
 
 ARM_REACH = 0.95  # of the arm's length: where the trunk and pelvis put a shoulder for a far target
@@ -256,24 +256,6 @@ def _leaned_shoulder(plan, body, p, lean):
     return pivot + rotate_about(shoulder - pivot, lean / np.maximum(angle, 1e-300)[:, None], angle)
 
 
-def lean_share(ramp, short):
-    """``(first held, last held, edge in, edge out)``: how the trunk's share of its lean is timed over
-    a hand's window (``kernels.reach.timed_leans``), ``ramp`` (N,) rising from 0 to 1 over each ease
-    (1 held): in an ease it sets in where the arm falls ``short`` (N,) bool (``lateness`` 1, or that
-    share of the way there from the window's edge: the ramp's value there, each ease's ``edge``) and
-    grows along the ramp, eased (smoothstep of ``(ramp - lateness * edge) / (1 - lateness * edge)``),
-    to all of it at the hold; back the same way in the ease out. ``lateness`` 0 eases it over the
-    whole ease."""
-    held = (ramp >= ramp.max()).nonzero()[0]
-    edges = [0.0, 0.0]
-    ins, outs = slice(None, held[0]), slice(ramp.size - 1, held[-1], -1)  # (each ease from the window's edge)
-    for side, (falls, ease) in enumerate(((short[ins], ramp[ins]), (short[outs], ramp[outs]))):
-        if ease.size:
-            k = int(np.argmax(falls)) if falls.any() else ease.size - 1  # where the arm falls short
-            edges[side] = ease[k - 1] if k else 0.0
-    return int(held[0]), int(held[-1]), *edges
-
-
 def _blend(n, plans, values, weights):
     """(..., F, 3) the priority-weighted blend of per-plan values (N_k, 3), each scaled by its
     ``weights`` (..., N_k), never more than the strongest."""
@@ -493,7 +475,7 @@ class TrunkLean(NamedTuple):
     """``trunk_lean``'s lean, each timing of it laid by ``kernels.reach.timed_leans``: ``coned`` (F, 3)
     the cones' blended leans; for each of P hands' plans its window's first frame ``starts`` (P,),
     ``sizes`` (P,), ``priorities`` (P,), ``late`` (P,) bool (timed by the arm's shortfall; else over
-    the whole ease whatever the lateness), ``held`` (P, 2) and ``edges`` (P, 2) (``lean_share``'s);
+    the whole ease whatever the lateness), ``held`` (P, 2) and ``edges`` (P, 2) (``kernels.reach.lean_timing``'s);
     ``ramps`` (sum N,) the windows' linear ramps and ``values`` (sum N, 3) the smoothed leans, the
     plans' rows one after another."""
 
@@ -511,7 +493,7 @@ class TrunkLean(NamedTuple):
 def trunk_lean(plans, body, anatomy, positions, rotations, frame_time):
     """The ``TrunkLean`` of rotation vectors the trunk leans by (world axes, about its lowest
     spine joint) for hands whose goals lie beyond the arm from where the shoulder now is, timed by
-    the arm's shortfall (``lean_share``, each lateness): the arm leads, the trunk adds what it
+    the arm's shortfall (``kernels.reach.lean_timing``, each lateness): the arm leads, the trunk adds what it
     falls short by (the hand's blended target beyond its reach by ``LEAN_ONSET``) and comes back
     as the arm does. For a goal the arm still cannot reach once leaned, the body goes with the
     arm from the start (over the whole ease, as the pelvis's carry). A goal within reach that the
@@ -529,8 +511,9 @@ def trunk_lean(plans, body, anatomy, positions, rotations, frame_time):
         p = positions[consecutive(plan.frames)]
         held = plan.w >= plan.w.max()
         late.append((norms(plan.goal - _leaned_shoulder(plan, body, p, lean)) <= arm_length(body, plan.task.effector, p))[held].all())
-        ramps.append(window_weights(plan.task.stop, plan.task.start, plan.task.stop, *plan.eases, linear)[plan.frames])  # (to its end)
-        shares.append(lean_share(ramps[-1], norms(towards) > LEAN_ONSET))
+        ramps.append(np.empty(plan.frames.size))
+        shares.append(kernels_reach.lean_timing(ramps[-1], plan.task.start, plan.task.stop, *plan.eases, np.ascontiguousarray(towards),
+                                                LEAN_ONSET))
     coned = _blend(len(positions), plans, cones, [np.ones(p.frames.size) for p in plans]) if any(c.any() for c in cones) \
         else np.zeros((len(positions), 3))  # (timed by the targets already; none: the blend's zeros)
     return TrunkLean(coned, np.array([p.frames[0] for p in plans], np.int64), np.array([p.frames.size for p in plans], np.int64),

@@ -952,11 +952,8 @@ def _held_short(s):
     short = 0.0
     for plan in (p for p in s.reaches if p.task.effector in HANDS and not len(p.via)):
         held = _held_rows(plan)
-        at, goal = plan.frames[held], plan.goal[held]
-        arm = arm_length(s.body, plan.task.effector, s.pose.positions[at[:1]])
-        within = norms(goal - s.pose.positions[at, s.body.limb(plan.task.effector)[0]]) <= arm
-        miss = (norms(s.pose.positions[at[within], plan.joint] - goal[within]) - s.tolerance(plan.task.effector)) / arm
-        short = max(short, miss.max(initial=0.0))
+        short = max(short, kernels_reach.held_miss(s.pose.positions, plan.frames[held], np.ascontiguousarray(plan.goal[held]),
+                                                   s.body.path(*s.body.limb(plan.task.effector)), s.tolerance(plan.task.effector)))
     return short
 
 
@@ -968,7 +965,7 @@ def _lean_trunk(s, latenesses=LEAN_LATENESS):
     moves like the capture. Where even the lean kept turns a spine joint faster than its speed
     bound (``SourceSpeeds.bounds``: eases asked short, or none), the leaning hands' reaches ease
     in and out over longer (``_slower_leans``, up to ``GOVERN_EASE`` of the window each) and the
-    trunk leans again over them. latenesses: those tried in turn (``lean_share``). Returns the
+    trunk leans again over them. latenesses: those tried in turn (``kernels.reach.lean_timing``). Returns the
     lateness kept (0: over the whole ease, or no lean)."""
     pose, body, ft = s.pose, s.body, s.pose.frame_time
     spine = spine_of(body)
