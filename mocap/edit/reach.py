@@ -65,6 +65,8 @@ class ReachPlan(NamedTuple):
     def targets(self, start):
         """(N, 3) the blended targets from the effector's positions ``start`` (N, 3): through
         ``via`` until the hold ends, then back through ``via_out``."""
+        if not len(self.via) and not len(self.via_out):  # (straight both ways: ``along``'s, in one)
+            return start + self.w[:, None] * (self.goal - start)
         out = (self.w >= self.w.max(initial=0.0)).nonzero()[0][-1] + 1 if len(self.w) else 0  # the first frame leaving the hold
         return np.concatenate([along(start[:out], self.via, self.goal[:out], self.w[:out]),
                                along(start[out:], self.via_out, self.goal[out:], self.w[out:])])
