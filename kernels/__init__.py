@@ -21,6 +21,7 @@
 - ``kernels.look``: a head's turn followed over frames (a target passing behind, jumps eased);
 - ``kernels.reach``: the eased hand's carry tries, each measured and the one kept picked in one pass; the trunk's lean timed;
 - ``kernels.filters``: low-pass filters run frame by frame (the one-euro filter);
+- ``kernels.smoothing``: the edit's 1-D smoothing filters, ``scipy.ndimage``'s numbers to the bit;
 - ``kernels.from_positions``: joint positions to joint rotations (``mocap from-positions``).
 
 Kernels trust their inputs; ``mocap`` validates. ``warmup()`` compiles everything (the compiled
@@ -40,7 +41,7 @@ def warmup():
     import numpy as np
 
     from . import (anatomy, bvh_format, bvh_text, carry, collide, fabrik, fabrik_limits, fabrik_tree, feet, filters, fk,
-                   from_positions, leg, limb, look, measures, pose, reach, retarget, rotations)
+                   from_positions, leg, limb, look, measures, pose, reach, retarget, rotations, smoothing)
 
     q = np.zeros((1, 1, 4))
     a = np.zeros((1, 1, 3))
@@ -66,10 +67,11 @@ def warmup():
     flag = np.zeros((1, 1), np.bool_)
     pose.set_local(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], q + [1.0, 0, 0, 0], flag, flag.copy(), layout, np.zeros((1, 1, 3)),
                    first, first, joint, q + [1.0, 0, 0, 0], 1e-12, joint)
-    pose.translate(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], np.zeros((1, 1, 3)), flag, layout, first, q + [1.0, 0, 0, 0], first, 0,
-                   np.zeros((1, 3)), joint)
+    pose.translate(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], np.zeros((1, 1, 3)), flag, layout, first, first, 0, np.zeros((1, 3)), joint)
     pose.take(np.empty((1, 1, 4)), q, first, joint)
     filters.one_euro(np.empty((2, 1)), np.zeros((2, 1)), 0.01, 1.0, 0.0, 1.0)
+    smoothing.uniform_nearest(np.empty((2, 1)), np.zeros((1, 2)), 3)
+    smoothing.smooth_up(np.empty(2), np.zeros(2), 3, np.ones(3) / 3.0)
     look.follow_yaw(np.empty(2), np.empty(2, np.bool_), np.zeros(2), 1.0, 1.0)
     look.ease_jumps(np.empty(2), np.zeros(2), np.ones(2, np.bool_), 0.1)
     feet.ankle_rest(np.zeros((2, 2, 3)), np.arange(2), 1, 1.0, 5.0)

@@ -240,10 +240,12 @@ def set_local(world_pos, world_rot, local_rot, changed, turned, layout, translat
 
 
 @kernel(parallel=True)
-def translate(world_pos, world_rot, translations, changed, layout, moving, local_rot, frames, mover, delta, subtree):
+def translate(world_pos, world_rot, translations, changed, layout, moving, frames, mover, delta, subtree):
     """Add ``delta`` (N, 3) to column ``mover`` of ``translations`` (F, M, 3) at ``frames`` (N,),
-    marking ``changed`` (F, M) bool where it is not zero, then FK of ``subtree`` (S,) there
-    (``forward_kinematics_local``'s arguments)."""
+    marking ``changed`` (F, M) bool where it is not zero, then the world positions of ``subtree``
+    (S,) (ascending) there, as ``forward_kinematics_local`` gives them: a translation turns
+    nothing, so the world rotations ``world_rot`` (F, J, 4) (up to date with the local ones) stay
+    and only the positions are recomputed (``fk._step``'s arithmetic)."""
     for i in prange(frames.shape[0]):
         n = frames[i]
         moved = False
@@ -252,7 +254,18 @@ def translate(world_pos, world_rot, translations, changed, layout, moving, local
             moved = moved or delta[i, a] != 0.0
         if moved:
             changed[n, mover] = True
-        _refresh_frame(world_pos, world_rot, layout, translations, moving, local_rot, n, subtree)
+        for k in range(subtree.shape[0]):
+            j = subtree[k]
+            m = moving[j]
+            if m >= 0:
+                tx, ty, tz = translations[n, m, 0], translations[n, m, 1], translations[n, m, 2]
+            else:
+                tx, ty, tz = layout.offsets[j, 0], layout.offsets[j, 1], layout.offsets[j, 2]
+            p = layout.parents[j]
+            if p >= 0:
+                rx, ry, rz = quat_rotate(world_rot[n, p, 0], world_rot[n, p, 1], world_rot[n, p, 2], world_rot[n, p, 3], tx, ty, tz)
+                tx, ty, tz = world_pos[n, p, 0] + rx, world_pos[n, p, 1] + ry, world_pos[n, p, 2] + rz
+            world_pos[n, j, 0], world_pos[n, j, 1], world_pos[n, j, 2] = tx, ty, tz
 
 
 @kernel

@@ -19,7 +19,7 @@ foot keeps the captured rise and fall about it, held or not.
 from typing import NamedTuple
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d, uniform_filter1d
+from scipy.ndimage import gaussian_filter1d
 
 from mocap.arrays import norms
 from mocap.edit.contacts import points_down, spans
@@ -29,6 +29,7 @@ from mocap.edit.limb import SOFT_BEND
 from mocap.kernels.feet import (ankle_rest as kernel_ankle_rest, floor_raise as kernel_floor_raise, held_drop, hold_offsets,
                                 knee_shape as kernel_knee_shape, pivots, sole_floor)
 from mocap.kernels.measures import sharp_dips as kernel_sharp_dips
+from mocap.kernels.smoothing import uniform_nearest
 
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
 MAX_HEEL_RISE = np.radians(30.0)  # the most a held foot's heel is rolled up about its toe
@@ -240,10 +241,10 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, ground
     j, t = body.effector(foot), toe_joint(body, foot)
     points, down, raw = foot_contacts(task, body, foot, source, up, leg, frame_time, start, stop)
     contact = down[0] | down[1]
-    speed = [uniform_filter1d(v, max(1, round(PIVOT_S / frame_time)), mode="nearest") for v in raw[:2]]
-    firm = [m & (v <= task.speed_fraction * leg) for m, v in zip(down, raw)]
+    speed = np.empty((n, 2))  # (heel and toe speeds smoothed: ``uniform_filter1d``'s, mode "nearest")
+    uniform_nearest(speed, raw, max(1, round(PIVOT_S / frame_time)))
     pivot = np.empty(n, np.int64)
-    pivots(pivot, np.stack(down, axis=1), np.stack(firm, axis=1), np.stack(speed, axis=1), SWITCH)
+    pivots(pivot, np.ascontiguousarray(down.T), np.ascontiguousarray((down & (raw <= task.speed_fraction * leg)).T), speed, SWITCH)
     where = spans(contact)
     offset, weight, landing = np.empty((n, 3)), np.empty(n), np.empty(n, np.int64)
     blend = blend_frames(task, frame_time)

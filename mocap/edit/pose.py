@@ -143,7 +143,7 @@ class WorkingPose:
         if p >= 0:
             delta = quat_rotate(quat_conj(self.rotations[frames, p]), delta)
         kernels.translate(self.positions, self.rotations, self.translations, self.pos_changed, self.skeleton.layout, self.moving,
-                          self.local_rot, frames, int(self.moving[joint]), np.ascontiguousarray(delta, np.float64),
+                          frames, int(self.moving[joint]), np.ascontiguousarray(delta, np.float64),
                           self.subtree([joint]))
 
     def refresh(self, frames, joints):

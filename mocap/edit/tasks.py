@@ -11,6 +11,7 @@ task's target by the window's smoothstep weight, so the edit starts and ends on 
 import sys
 from dataclasses import dataclass, field
 from enum import StrEnum
+from functools import lru_cache
 
 import numpy as np
 
@@ -188,8 +189,26 @@ def window_weights(n_frames, start, stop, ease_in, ease_out, curve=smootherstep)
 
 def smooth_up(x, frame_time, seconds=0.05):
     """(N,) ``x`` >= 0 smoothed over about ``seconds`` without going below it anywhere (a running
-    maximum, then a Gaussian)."""
-    from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+    maximum, then a Gaussian truncated at 2 sigma: scipy's ``maximum_filter1d`` and
+    ``gaussian_filter1d``, ``mode="reflect"``, to the bit, in one kernel call,
+    ``mocap.kernels.smoothing.smooth_up``)."""
+    from mocap.kernels.smoothing import smooth_up as smoothed
 
-    sigma = max(1.0, seconds / frame_time)
-    return np.maximum(gaussian_filter1d(maximum_filter1d(x, int(4 * sigma) + 1), sigma, truncate=2.0), x)
+    x = np.ascontiguousarray(x, np.float64)
+    out = np.empty_like(x)
+    if x.size:
+        sigma = max(1.0, seconds / frame_time)
+        smoothed(out, x, int(4 * sigma) + 1, gaussian_weights(sigma))
+    return out
+
+
+@lru_cache(maxsize=16)
+def gaussian_weights(sigma):
+    """(2r + 1,) the normalised Gaussian weights ``scipy.ndimage.gaussian_filter1d`` correlates
+    with for ``sigma`` (frames; ``truncate`` 2), as it computes them (read-only)."""
+    radius = int(2.0 * float(sigma) + 0.5)
+    x = np.arange(-radius, radius + 1)
+    phi = np.exp(-0.5 / (sigma * sigma) * x ** 2)
+    out = (phi / phi.sum())[::-1].copy()
+    out.flags.writeable = False
+    return out
