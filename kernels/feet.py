@@ -558,3 +558,15 @@ def sole_floor(positions, joints, rest, axis, sign, q):
             low = min(low, sign * positions[f, joints[k], axis] - rest[k])
         lowest[f] = low
     return _percentile(np.sort(lowest), q)
+
+
+@exact_kernel
+def lowest_sole(out, positions, joints, rest, axis, sign):
+    """out (F,): the height of a foot's lowest sole point, the least over its ``joints`` (K,) of
+    their heights (``sign`` times coordinate ``axis``) in ``positions`` (F, J, 3) less ``rest``
+    (K,) (``mocap.edit.feet.lowest_sole``; numpy's numbers, a NaN kept)."""
+    for f in range(positions.shape[0]):
+        low = sign * positions[f, joints[0], axis] - rest[0]
+        for k in range(1, joints.shape[0]):
+            low = _least(low, sign * positions[f, joints[k], axis] - rest[k])
+        out[f] = low

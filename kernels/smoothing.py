@@ -1,5 +1,6 @@
-"""The 1-D filters the edit smooths its curves with, ``scipy.ndimage``'s numbers to the bit, in one
-pass each (exact kernels: scipy's own order of operations, no fast-math)."""
+"""The 1-D filters the edit smooths its curves with, ``scipy.ndimage``'s numbers to the bit, and its
+windows' blend weights, numpy's, in one pass each (exact kernels: the same order of operations, no
+fast-math)."""
 
 import numpy as np
 
@@ -69,3 +70,25 @@ def smooth_up(out, x, size, weights):
         for j in range(-r, 0):
             acc += (smooth[i + r + j] + smooth[i + r - j]) * weights[r + j]
         out[i] = acc if acc >= x[i] else x[i]
+
+
+@exact_kernel
+def window_weights(out, start, stop, ease_in, ease_out, curve):
+    """out (F,): ``mocap.edit.tasks.window_weights``' blend weights, numpy's numbers: 0 outside
+    ``[start, stop)``, inside the least of ``(f - start + 1) / ease_in`` and ``(stop - f) /
+    ease_out`` (``ease_in``, ``ease_out`` the ease frames plus one) clipped to [0, 1] along
+    ``curve``: 0 ``linear``, 1 ``smoothstep``, 2 ``smootherstep``."""
+    for f in range(out.shape[0]):
+        t = float(f)
+        if t < start or t >= stop:
+            out[f] = 0.0
+            continue
+        a, b = (t - start + 1.0) / ease_in, (stop - t) / ease_out
+        x = a if a <= b else b
+        x = x if x > 0.0 else 0.0
+        x = x if x < 1.0 else 1.0
+        if curve == 1:
+            x = x * x * (3.0 - 2.0 * x)
+        elif curve == 2:
+            x = x * x * x * (x * (6.0 * x - 15.0) + 10.0)
+        out[f] = x

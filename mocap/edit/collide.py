@@ -110,8 +110,8 @@ def leg_pairs(mine, theirs):
 def leg_capsules(body, positions):
     """(4,) the sums of the two capsules' radii for ``leg_pairs`` (left against right), from the
     bones in frame 0 of ``positions`` (F, J, 3)."""
-    radii = [LEG_RADIUS * np.linalg.norm(np.diff(positions[0, list(leg_joints(body, f))], axis=0), axis=1) for f in FEET]
-    return (radii[0][:, None] + radii[1][None, :]).ravel()
+    left, right = LEG_RADIUS * np.linalg.norm(np.diff(positions[0, [leg_joints(body, f) for f in FEET]], axis=1), axis=2)
+    return (left[:, None] + right[None, :]).ravel()
 
 
 def arm_joints(body, hand):

@@ -24,10 +24,10 @@ from scipy.ndimage import gaussian_filter1d
 from mocap.arrays import norms
 from mocap.edit.contacts import points_down, spans
 from mocap.up_axis import ACROSS
-from mocap.edit.tasks import FEET, blend_frames, smooth_up, window_weights
+from mocap.edit.tasks import FEET, blend_frames, gaussian_weights, smooth_up, window_weights
 from mocap.edit.limb import SOFT_BEND
 from mocap.kernels.feet import (ankle_rest as kernel_ankle_rest, floor_raise as kernel_floor_raise, held_drop, hold_offsets,
-                                knee_shape as kernel_knee_shape, pivots, sole_floor)
+                                knee_shape as kernel_knee_shape, lowest_sole as kernel_lowest_sole, pivots, sole_floor)
 from mocap.kernels.measures import sharp_dips as kernel_sharp_dips
 from mocap.kernels.smoothing import uniform_nearest
 
@@ -134,7 +134,9 @@ def _ankle_rest(body, foot, positions, up):
 def lowest_sole(positions, joints, rest, up):
     """(F,) the height of a foot's lowest sole point: the least over its ``joints`` (K,) of
     their heights in ``positions`` (F, J, 3) less ``rest`` (K,) (``sole_rests``)."""
-    return (up.sign * positions[:, joints, up.axis] - rest).min(1)  # (``up.height``, of the heights alone)
+    out = np.empty(len(positions))
+    kernel_lowest_sole(out, positions, np.asarray(joints, np.int64), np.asarray(rest, np.float64), up.axis, float(up.sign))
+    return out
 
 
 def clearance(task, up, points, rest, floor):
@@ -278,13 +280,10 @@ def knee_shape(targets, positions, source, joints, leg, weights, rest, floor, sl
     only: raised, a sole that barely touches the floor would hover over it; across the ground,
     a foot would skate.)"""
     hip, knee = (int(j) for j in leg)
-    sigma = KNEE_S / frame_time  # (scipy's gaussian_filter1d weights, truncated at 2 sigma)
-    x = np.arange(-int(2.0 * sigma + 0.5), int(2.0 * sigma + 0.5) + 1)
-    smoothing = np.exp(-0.5 / (sigma * sigma) * x ** 2)
     near = 2 * max(1, int(round(KNEE_S / frame_time))) + 1
     kernel_knee_shape(targets, positions[:, joints[0]], positions[:, hip], source, joints, knee, hip, weights, rest, float(floor),
                       np.asarray(slope, np.float64), up.vector, np.array(ACROSS[up.axis]), near, KNEE_SLACK * length, SOFT_BEND,
-                      REACH_MARGIN, 1e-9 * length, smoothing / smoothing.sum(), KNEE_PASSES)
+                      REACH_MARGIN, 1e-9 * length, gaussian_weights(KNEE_S / frame_time), KNEE_PASSES)
 
 
 def pelvis_drop(targets, held, body, positions, up, frame_time, leg, shift=None):

@@ -459,7 +459,7 @@ def _place_feet(s):
         eases = [_ease_s(p, pose.frame_time) for p in reaching]
         _solve_limb(s, foot, frames, targets[foot][frames], hold=True, ease=min(eases) if eases else None,
                     turn_end=None if turns is None else turns[frames])
-        slower = _slower_foot(s, foot, unreached[foot])
+        slower = _slower_foot(s, foot, unreached[foot]) if reaching else None
         if slower is not None:  # solved again over the longer eases, from the legs as they were
             targets[foot], ease = slower
             pose.set_rotations(frames, leg, before)

@@ -176,15 +176,20 @@ def smootherstep(x):
     return x * x * x * (x * (6.0 * x - 15.0) + 10.0)
 
 
+CURVES = {linear: 0, smoothstep: 1, smootherstep: 2}  # the curves ``window_weights`` eases along, by their kernel codes
+
+
 def window_weights(n_frames, start, stop, ease_in, ease_out, curve=smootherstep):
     """(F,) blend weights: 0 outside ``[start, stop)``, rising over the first ``ease_in`` frames
     of the window, 1 while held, falling over its last ``ease_out`` frames along ``curve``
     (``smootherstep``: what a weight moves starts and stops without a jolt; ``smoothstep``: its
-    steepest slope is lower, 1.5 against 1.875 per ease)."""
-    t = np.arange(n_frames, dtype=np.float64)
-    w = curve(np.minimum((t - start + 1) / (ease_in + 1), (stop - t) / (ease_out + 1)))
-    w[(t < start) | (t >= stop)] = 0.0
-    return w
+    steepest slope is lower, 1.5 against 1.875 per ease; ``linear``), in one kernel call
+    (``mocap.kernels.smoothing.window_weights``: numpy's numbers)."""
+    from mocap.kernels.smoothing import window_weights as weights
+
+    out = np.empty(n_frames)
+    weights(out, float(start), float(stop), float(ease_in + 1), float(ease_out + 1), CURVES[curve])
+    return out
 
 
 def smooth_up(x, frame_time, seconds=0.05):
