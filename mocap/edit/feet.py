@@ -19,16 +19,17 @@ foot keeps the captured rise and fall about it, held or not.
 from typing import NamedTuple
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d, uniform_filter1d
+from scipy.ndimage import gaussian_filter1d
 
 from mocap.arrays import norms
 from mocap.edit.contacts import points_down, spans
 from mocap.up_axis import ACROSS
-from mocap.edit.tasks import FEET, blend_frames, smooth_up, window_weights
+from mocap.edit.tasks import FEET, blend_frames, gaussian_weights, smooth_up, window_weights
 from mocap.edit.limb import SOFT_BEND
 from mocap.kernels.feet import (ankle_rest as kernel_ankle_rest, floor_raise as kernel_floor_raise, held_drop, hold_offsets,
-                                knee_shape as kernel_knee_shape, pivots, sole_floor)
+                                knee_shape as kernel_knee_shape, lowest_sole as kernel_lowest_sole, pivots, sole_floor)
 from mocap.kernels.measures import sharp_dips as kernel_sharp_dips
+from mocap.kernels.smoothing import uniform_nearest
 
 REACH_MARGIN = 0.999  # planted feet keep the knee this much short of straight (a straight knee has no bend to keep)
 MAX_HEEL_RISE = np.radians(30.0)  # the most a held foot's heel is rolled up about its toe
@@ -133,7 +134,9 @@ def _ankle_rest(body, foot, positions, up):
 def lowest_sole(positions, joints, rest, up):
     """(F,) the height of a foot's lowest sole point: the least over its ``joints`` (K,) of
     their heights in ``positions`` (F, J, 3) less ``rest`` (K,) (``sole_rests``)."""
-    return (up.sign * positions[:, joints, up.axis] - rest).min(1)  # (``up.height``, of the heights alone)
+    out = np.empty(len(positions))
+    kernel_lowest_sole(out, positions, np.asarray(joints, np.int64), np.asarray(rest, np.float64), up.axis, float(up.sign))
+    return out
 
 
 def clearance(task, up, points, rest, floor):
@@ -240,10 +243,10 @@ def plan_foot(task, body, foot, source, up, leg, frame_time, start, stop, ground
     j, t = body.effector(foot), toe_joint(body, foot)
     points, down, raw = foot_contacts(task, body, foot, source, up, leg, frame_time, start, stop)
     contact = down[0] | down[1]
-    speed = [uniform_filter1d(v, max(1, round(PIVOT_S / frame_time)), mode="nearest") for v in raw[:2]]
-    firm = [m & (v <= task.speed_fraction * leg) for m, v in zip(down, raw)]
+    speed = np.empty((n, 2))  # (heel and toe speeds smoothed: ``uniform_filter1d``'s, mode "nearest")
+    uniform_nearest(speed, raw, max(1, round(PIVOT_S / frame_time)))
     pivot = np.empty(n, np.int64)
-    pivots(pivot, np.stack(down, axis=1), np.stack(firm, axis=1), np.stack(speed, axis=1), SWITCH)
+    pivots(pivot, np.ascontiguousarray(down.T), np.ascontiguousarray((down & (raw <= task.speed_fraction * leg)).T), speed, SWITCH)
     where = spans(contact)
     offset, weight, landing = np.empty((n, 3)), np.empty(n), np.empty(n, np.int64)
     blend = blend_frames(task, frame_time)
@@ -277,13 +280,10 @@ def knee_shape(targets, positions, source, joints, leg, weights, rest, floor, sl
     only: raised, a sole that barely touches the floor would hover over it; across the ground,
     a foot would skate.)"""
     hip, knee = (int(j) for j in leg)
-    sigma = KNEE_S / frame_time  # (scipy's gaussian_filter1d weights, truncated at 2 sigma)
-    x = np.arange(-int(2.0 * sigma + 0.5), int(2.0 * sigma + 0.5) + 1)
-    smoothing = np.exp(-0.5 / (sigma * sigma) * x ** 2)
     near = 2 * max(1, int(round(KNEE_S / frame_time))) + 1
     kernel_knee_shape(targets, positions[:, joints[0]], positions[:, hip], source, joints, knee, hip, weights, rest, float(floor),
                       np.asarray(slope, np.float64), up.vector, np.array(ACROSS[up.axis]), near, KNEE_SLACK * length, SOFT_BEND,
-                      REACH_MARGIN, 1e-9 * length, smoothing / smoothing.sum(), KNEE_PASSES)
+                      REACH_MARGIN, 1e-9 * length, gaussian_weights(KNEE_S / frame_time), KNEE_PASSES)
 
 
 def pelvis_drop(targets, held, body, positions, up, frame_time, leg, shift=None):
