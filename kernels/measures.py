@@ -69,6 +69,7 @@ def written_pose(positions, rotations, local, turned, channels, source_channels,
     for b in prange((n_frames + BLOCK - 1) // BLOCK):
         cos_half, sin_half = np.empty(channels.shape[1]), np.empty(channels.shape[1])
         changed = np.empty(n_joints, np.bool_)  # (a joint's rotation channels changed in the frame)
+        turns = np.empty((n_joints, 4))  # (the changed joints' local rotations in the frame)
         for n in range(b * BLOCK, min(n_frames, (b + 1) * BLOCK)):
             if not edited[n]:
                 for j in range(n_joints):
@@ -95,6 +96,7 @@ def written_pose(positions, rotations, local, turned, channels, source_channels,
                         if c >= 0:
                             sin_half[c], cos_half[c] = sincos_half_deg(row[c])
                     w, x, y, z = _local_rotation(layout, j, cos_half, sin_half)
+                    turns[j, 0], turns[j, 1], turns[j, 2], turns[j, 3] = w, x, y, z
                 else:
                     w, x, y, z = source_local[n, j, 0], source_local[n, j, 1], source_local[n, j, 2], source_local[n, j, 3]
                 tx = _channel(row, layout.pos_cols[j, 0], layout.offsets[j, 0])
@@ -104,12 +106,8 @@ def written_pose(positions, rotations, local, turned, channels, source_channels,
             for k in range(joints.shape[0]):
                 j = joints[k]
                 turned[n, k] = changed[j]
-                if changed[j]:  # (its half angles are the frame's, from above)
-                    w, x, y, z = _local_rotation(layout, j, cos_half, sin_half)
-                    local[n, k, 0], local[n, k, 1], local[n, k, 2], local[n, k, 3] = w, x, y, z
-                else:
-                    for c in range(4):
-                        local[n, k, c] = source_local[n, j, c]
+                for c in range(4):
+                    local[n, k, c] = turns[j, c] if changed[j] else source_local[n, j, c]
 
 
 @kernel(parallel=True)
@@ -537,3 +535,102 @@ def lengths(out, v):
         out[n] = math.sqrt((x * x + z * z) + y * y)
         big |= out[n] == math.inf
     return big
+
+
+@exact_kernel(inline=True)
+def _gap3(a, f, j, b, g):
+    """The length of ``a[f, j] - b[g]`` (``lengths``' order: ``sqrt((x x + z z) + y y)``)."""
+    x, y, z = a[f, j, 0] - b[g, 0], a[f, j, 1] - b[g, 1], a[f, j, 2] - b[g, 2]
+    return math.sqrt((x * x + z * z) + y * y)
+
+
+@exact_kernel
+def foot_measures(out, counts, positions, targets, weight, contact, heel_down, toe_down, captured_speed, limited, heel, toe,
+                  across, frame_time, threshold, tol):
+    """A planted foot's report numbers in one pass (``mocap.edit.report``'s foot entry). out (6,):
+    the largest residual of joint ``heel`` in ``positions`` (F, J, 3) to its ``targets`` (F, 3)
+    over the held frames (``weight`` (F,) >= 1; 0 where none), the share of them within ``tol``
+    (1 where none), then the skate before (``captured_speed`` (F,)) and after (``ground_speed``
+    of ``heel`` and ``toe``) over the ``contact`` (F,) frames: mean and share faster than
+    ``threshold`` each (``skate``). counts (6,) out: contact, heel-down (``heel_down``) and
+    toe-down frames, the skating frames before and after, and the held frames among
+    ``limited`` (M,) (frame indices)."""
+    n = positions.shape[0]
+    held, within, largest = 0, 0, 0.0
+    for f in range(n):
+        if weight[f] >= 1.0:
+            r = _gap3(positions, f, heel, targets, f)
+            largest = r if held == 0 else _nan_max(largest, r)
+            within += r <= tol
+            held += 1
+    out[0] = largest
+    out[1] = within / held if held else (1.0 if 0.0 <= tol else 0.0)
+    counts[0], counts[1], counts[2] = 0, 0, 0
+    for f in range(n):
+        counts[0] += contact[f]
+        counts[1] += heel_down[f]
+        counts[2] += toe_down[f]
+    speed = np.empty(n)
+    ground_speed(speed, positions, heel, toe, across, frame_time)
+    out[2], out[3], counts[3] = skate(captured_speed, contact, threshold)
+    out[4], out[5], counts[4] = skate(speed, contact, threshold)
+    counts[5] = 0
+    for i in range(limited.shape[0]):  # (ascending, unique)
+        counts[5] += weight[limited[i]] >= 1.0
+
+
+@exact_kernel
+def reach_measures(residual, out, counts, positions, targets, goal, carry, lean, iterations, limited, joint, start, stop,
+                   ease_in, ease_out, tol):
+    """A reach's report numbers over its window ``[start, stop)`` in one pass (``mocap.edit.report``'s
+    reach entry). residual (N,) out: the effector ``joint``'s distance in ``positions`` (F, J, 3)
+    to its ``targets`` (F, 3) there. out (7,): the largest residual, the share within ``tol``, the
+    largest distance to ``goal`` (1 or N, 3) over the held frames (``window_weights``' smootherstep at 1
+    with ``ease_in``, ``ease_out``; 0 where none) and the share within ``tol`` (1 where none), the
+    mean ``iterations`` (F,) (empty: 0), the largest ``lean`` (F, 3; empty: 0, radians) and
+    ``carry`` (F, 3) vector lengths. counts (2,) out: the held frames, and the window's frames among
+    ``limited`` (M,) (ascending, unique frame indices)."""
+    m = stop - start
+    within, largest = 0, 0.0
+    for i in range(m):
+        r = _gap3(positions, start + i, joint, targets, start + i)
+        residual[i] = r
+        largest = r if i == 0 else _nan_max(largest, r)
+        within += r <= tol
+    out[0], out[1] = largest, within / m
+    held, at_goal, off = 0, 0, 0.0
+    for i in range(m):
+        t = float(start + i)
+        x = min((t - start + 1.0) / (ease_in + 1), (stop - t) / (ease_out + 1))
+        x = min(max(x, 0.0), 1.0)
+        if x * x * x * (x * (6.0 * x - 15.0) + 10.0) >= 1.0:
+            d = _gap3(positions, start + i, joint, goal, i if goal.shape[0] > 1 else 0)
+            off = _nan_max(off, d)
+            at_goal += d <= tol
+            held += 1
+    out[2], out[3] = off, at_goal / held if held else 1.0
+    out[4] = 0.0
+    if iterations.shape[0]:  # (whole numbers: their float sum is exact in any order, as numpy's mean has it)
+        total = 0
+        for f in range(start, stop):
+            total += iterations[f]
+        out[4] = total / m
+    out[5], out[6] = 0.0, 0.0
+    for f in range(start, stop):
+        if lean.shape[0]:
+            out[5] = _nan_max(out[5], math.sqrt((lean[f, 0] * lean[f, 0] + lean[f, 2] * lean[f, 2]) + lean[f, 1] * lean[f, 1]))
+        c = math.sqrt((carry[f, 0] * carry[f, 0] + carry[f, 2] * carry[f, 2]) + carry[f, 1] * carry[f, 1])
+        out[6] = c if f == start else _nan_max(out[6], c)
+    counts[0], counts[1] = held, 0
+    for i in range(limited.shape[0]):
+        counts[1] += start <= limited[i] < stop
+
+
+@exact_kernel
+def torso_line(out, positions, pelvis, left, right):
+    """out (F, 2, 3): the torso's line in ``positions`` (F, J, 3), from joint ``pelvis`` to the
+    middle of the ``left`` and ``right`` shoulders (``mocap.edit.collide.torso_line``'s numbers)."""
+    for f in range(positions.shape[0]):
+        for c in range(3):
+            out[f, 0, c] = positions[f, pelvis, c]
+            out[f, 1, c] = 0.5 * (positions[f, left, c] + positions[f, right, c])

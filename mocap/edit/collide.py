@@ -34,7 +34,7 @@ from scipy.ndimage import binary_dilation, gaussian_filter1d, grey_dilation
 from mocap.edit.contacts import spans
 from mocap.edit.pose import consecutive
 from mocap.edit.tasks import FEET, HANDS, smooth_up, smootherstep
-from mocap.kernels import collide as kernels
+from mocap.kernels import collide as kernels, measures
 from mocap.rotations import quat_rotate
 
 LEG_RADIUS = 0.12  # of a thigh's or shin's length: its capsule's radius (a calf of 5 cm on a 42 cm shin)
@@ -433,7 +433,9 @@ def report(s, pos, rot):
     if crossed:
         unmet.append(f"the shins come {shins.min() / leg:.3f} leg apart, the capture's closest is {closest / leg:.3f} (frames {crossed})")
     radius = TORSO_RADIUS * leg
-    forearms = gaps(pos, [[*arm_joints(body, hand)[1:], 0, 1] for hand in HANDS], torso_line(body, pos))  # (``arm_clearance``)
+    torso = np.empty((len(pos), 2, 3))  # (``torso_line``'s numbers)
+    measures.torso_line(torso, pos, body.joint("pelvis"), body.joint("left_shoulder"), body.joint("right_shoulder"))
+    forearms = gaps(pos, [[*arm_joints(body, hand)[1:], 0, 1] for hand in HANDS], torso)  # (``arm_clearance``)
     for near, hand in zip(forearms.T, HANDS):
         inside = spans((near < radius) & (near < s.clearances.arm(hand) - SAME * leg)).tolist()
         entry[f"{hand.split('_')[0]}_arm_torso"] = {"closest": float(near.min() / leg), "radius": radius / leg, "windows": inside}

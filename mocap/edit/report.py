@@ -22,7 +22,7 @@ from mocap.edit.limb import BENT
 from mocap.edit.look import chest_frames, head_angles
 from mocap.edit.pose import consecutive
 from mocap.edit.speed import SNAP, SNAP_MIN, TRAVEL_RATIO
-from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
+from mocap.edit.tasks import LookAt, Reach, ease_frames, window
 from mocap.kernels import measures, pose as pose_kernels
 from mocap.up_axis import ACROSS
 
@@ -35,6 +35,8 @@ REACHABLE = 0.9  # of a reach's held frames: met at its goal in this many, it mo
 OFF_FLOOR = 0.02  # of the leg: a sole farther than this under the floor asked for, or a contact never nearer it, is off it
 EXTRA_DIPS = 1  # sharp knee dips an edit may add to a knee's own in the source
 _KNEES = np.array([1, 3])  # the legs among ``EditState.limbs`` (left arm, left leg, right arm, right leg)
+_ACROSS = [np.array(a, np.int64) for a in ACROSS]
+_NO_FRAMES, _NO_VECTORS = np.zeros(0, np.int64), np.zeros((0, 3))
 
 
 def to_json(report):
@@ -77,14 +79,6 @@ def _frame_ranges(frames):
     mask = np.zeros(int(frames[-1]) + 1 if frames.size else 0, bool)
     mask[frames] = True
     return spans(mask).tolist()
-
-
-def _skate(speed, contact, leg):
-    """The pivot skate (mean ``speed`` (F,) across the ground of the slower of heel and toe over
-    the ``contact`` (F,) frames, length units per second) and the contact frames sliding faster
-    than ``SKATE_SPEED`` leg lengths per second."""
-    mean, share, count = measures.skate(speed, contact, SKATE_SPEED * leg)
-    return {"pivot_skate": mean, "skating_ratio": share, "n_skating_frames": count}
 
 
 def quality(s, edited):
@@ -221,42 +215,36 @@ def _bone_length_change(pos, src, frames, bones, parents):
 
 
 def _reach_entry(s, task, pos, start, stop):
+    """A reach's entry over its window ``[start, stop)`` of the written positions ``pos`` (F, J, 3)
+    (``kernels.measures.reach_measures``)."""
     j = s.body.effector(task.effector)
-    frames = slice(start, stop)
-    hold = window_weights(stop, start, stop, *_eases(s, task))[frames] >= 1.0  # (the frames up to the window's end)
-    residual = norms(pos[frames, j] - s.targets[j][frames])
-    off = norms(pos[frames, j][hold] - np.broadcast_to(np.asarray(task.target, np.float64), (stop - start, 3))[hold])
-    lean = np.degrees(norms(s.lean[frames])).max(initial=0.0) if s.lean is not None else 0.0
     tol = s.tolerance(task.effector)
+    residual, out, counts = np.empty(stop - start), np.empty(7), np.empty(2, np.int64)
+    goal = np.ascontiguousarray(np.reshape(task.target, (-1, 3)), np.float64)  # (a point, or one a frame of the window)
+    measures.reach_measures(residual, out, counts, pos, s.targets[j], goal, s.carry, _NO_VECTORS if s.lean is None else s.lean,
+                            s.iterations.get(j, _NO_FRAMES), s.limited.get(j, _NO_FRAMES), j, start, stop, *_eases(s, task), tol)
+    (largest, reached, off, at_goal, iterations, lean, carry), (held, limited) = out.tolist(), counts.tolist()
     return {"effector": s.points[j], "joint": s.body.skeleton.names[j], "residual": residual, "tolerance": tol,
-            "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tol)),
-            "n_held_frames": int(hold.sum()),
-            "max_goal_distance": float(off.max(initial=0.0)), "held_at_goal": float(np.mean(off <= tol)) if off.size else 1.0,
-            "n_limited_frames": _limited(np.arange(start, stop), s.limited.get(j)),
-            "mean_iterations": float(s.iterations[j][frames].mean()) if j in s.iterations else 0.0,
-            "max_trunk_lean_deg": float(lean), "max_pelvis_carry": float(norms(s.carry[frames]).max()),
+            "max_residual": largest, "reached": reached, "n_held_frames": held, "max_goal_distance": off, "held_at_goal": at_goal,
+            "n_limited_frames": limited, "mean_iterations": iterations, "max_trunk_lean_deg": float(np.degrees(lean)),
+            "max_pelvis_carry": carry,
             "governed": dict(zip(("share_of_the_way", "ease_frames"), s.governed[id(task)])) if id(task) in s.governed else None}
 
 
-def _limited(frames, limited):
-    """How many of ``frames`` (N,) are among the ``limited`` ones (None: none)."""
-    return int(np.isin(frames, limited).sum()) if limited is not None and len(limited) else 0
-
-
 def _foot_entry(s, foot, pos):
+    """A planted foot's entry on the written positions ``pos`` (F, J, 3) (``kernels.measures.foot_measures``)."""
     plan = s.feet[foot]
-    j, t = plan.joint, plan.toe
-    held = (plan.weight >= 1.0).nonzero()[0]
-    residual = norms(pos[held, j] - s.targets[j][held]) if held.size else np.zeros(1)
-    speed = np.empty(len(pos))  # (the slower of heel and toe: the pivot)
-    measures.ground_speed(speed, pos, j, t, np.array(ACROSS[s.up.axis]), s.pose.frame_time)
-    tol = s.tolerance(foot)
-    return {"joint": s.body.skeleton.names[j], "n_contact_frames": int(np.count_nonzero(plan.contact)),
-            "n_heel_frames": int(np.count_nonzero(plan.heel)), "n_toe_frames": int(np.count_nonzero(plan.toes)),
-            "contacts": spans(plan.contact).tolist(), "skate_before": _skate(plan.speed, plan.contact, s.leg),
-            "skate_after": _skate(speed, plan.contact, s.leg),
-            "tolerance": tol, "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tol)),
-            "n_limited_frames": _limited(held, s.limited.get(j)), **_floor_entry(s, foot, plan, pos)}
+    j, tol = plan.joint, s.tolerance(foot)
+    out, counts = np.empty(6), np.empty(6, np.int64)
+    measures.foot_measures(out, counts, pos, s.targets[j], plan.weight, plan.contact, plan.heel, plan.toes, plan.speed,
+                           s.limited.get(j, _NO_FRAMES), j, plan.toe, _ACROSS[s.up.axis], s.pose.frame_time, SKATE_SPEED * s.leg, tol)
+    (largest, reached, *skates), (contact, heel, toe, *skating, limited) = out.tolist(), counts.tolist()
+    return {"joint": s.body.skeleton.names[j], "n_contact_frames": contact, "n_heel_frames": heel, "n_toe_frames": toe,
+            "contacts": spans(plan.contact).tolist(),
+            **{when: {"pivot_skate": skates[2 * k], "skating_ratio": skates[2 * k + 1], "n_skating_frames": skating[k]}
+               for k, when in enumerate(("skate_before", "skate_after"))},
+            "tolerance": tol, "max_residual": largest, "reached": reached, "n_limited_frames": limited,
+            **_floor_entry(s, foot, plan, pos)}
 
 
 def _floor_entry(s, foot, plan, pos):
