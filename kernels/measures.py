@@ -634,3 +634,37 @@ def torso_line(out, positions, pelvis, left, right):
         for c in range(3):
             out[f, 0, c] = positions[f, pelvis, c]
             out[f, 1, c] = 0.5 * (positions[f, left, c] + positions[f, right, c])
+
+
+@exact_kernel
+def edited_bones(moved, bones, turned, columns, rot_cols, parents, translating):
+    """The joints and bones an edit turned. moved (J,) bool out: the joints with rotation columns
+    (``rot_cols`` (J, 3), -1: none, read as column 0 as the report always read it) among the
+    changed ``columns`` (C,) bool; bones (J,) bool out: the joints at or below a moved one with a
+    parent (the bone to it), but the ``translating`` joint (-1: none); turned (J,) bool out: those
+    bones whose parent moved. ``parents`` (J,) come first."""
+    carried = np.empty(parents.shape[0], np.bool_)
+    for j in range(parents.shape[0]):
+        has, changed = False, False
+        for r in range(3):
+            c = rot_cols[j, r]
+            has = has or c >= 0
+            changed = changed or columns[max(c, 0)]
+        moved[j] = has and changed
+        p = parents[j]
+        carried[j] = moved[j] or (p >= 0 and carried[p])
+        bones[j] = carried[j] and p >= 0 and j != translating
+        turned[j] = bones[j] and moved[p]
+
+
+@exact_kernel
+def new_breaks(counts, breaks, source, frames):
+    """counts (R, 2) out: per limit check, the ``frames`` (N,) where ``breaks`` (R, N) has it broken
+    and the ``source`` (R, F) there does not, and the source's frames broken."""
+    for r in range(breaks.shape[0]):
+        new, old = 0, 0
+        for i in range(frames.shape[0]):
+            new += breaks[r, i] and not source[r, frames[i]]
+        for f in range(source.shape[1]):
+            old += source[r, f]
+        counts[r, 0], counts[r, 1] = new, old

@@ -35,6 +35,7 @@ REACHABLE = 0.9  # of a reach's held frames: met at its goal in this many, it mo
 OFF_FLOOR = 0.02  # of the leg: a sole farther than this under the floor asked for, or a contact never nearer it, is off it
 EXTRA_DIPS = 1  # sharp knee dips an edit may add to a knee's own in the source
 _KNEES = np.array([1, 3])  # the legs among ``EditState.limbs`` (left arm, left leg, right arm, right leg)
+_HINGES = [f"{side}_{joint}" for side in ("left", "right") for joint in ("elbow", "knee")]  # (``EditState.limbs``' middle joints)
 _ACROSS = [np.array(a, np.int64) for a in ACROSS]
 _NO_FRAMES, _NO_VECTORS = np.zeros(0, np.int64), np.zeros((0, 3))
 
@@ -87,8 +88,9 @@ def quality(s, edited):
     rows, columns = np.empty(n, bool), np.empty(sk.n_channels, bool)
     measures.changed_cells(rows, columns, edited.channels, s.source.channels)
     edited_frames = rows.nonzero()[0]
-    moved = columns[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
-    joints = moved.nonzero()[0]
+    moved, bones, turned = (np.empty(sk.n_joints, bool) for _ in range(3))
+    measures.edited_bones(moved, bones, turned, columns, sk.layout.rot_cols, sk.layout.parents, body.translating_joint())
+    joints, bones, turned = moved.nonzero()[0], bones.nonzero()[0], turned.nonzero()[0]  # (the pelvis's translation moves on purpose)
     pos, rot, local, rewritten = _written_pose(s, edited, rows, joints)
     src = s.pose.source.positions
     report = {"mapping": body.mapping.name, "n_frames": n, "up": str(up), "leg_length": s.leg, "tolerance": s.settings.tolerance,
@@ -99,18 +101,13 @@ def quality(s, edited):
     report["max_root_shift"] = float(norms(s.carry).max(initial=0.0))
     report["n_edited_frames"] = int(edited_frames.size)
     report["edited_joints"] = [sk.names[j] for j in joints]
-    carried = sk.subtrees[moved].any(0)  # bones below an edited joint (the pelvis's translation is moved on purpose)
-    bones = np.flatnonzero(carried & (sk.parents >= 0))
-    bones = bones[bones != body.translating_joint()]
-    turned = bones[moved[sk.parents[bones]]]
     at = consecutive(edited_frames)
     report["max_bone_length_change"] = _bone_length_change(pos, src, edited_frames, turned, sk.parents)
     breaks = s.anatomy.broken(pos[at], rot[at])  # (elsewhere the source's pose, and its breaks)
-    before = np.array([s.source_breaks[role] for role in breaks])  # (roles, F)
-    counts = zip(np.count_nonzero(np.array(list(breaks.values())) & ~before[:, at], axis=1).tolist(),
-                 np.count_nonzero(before, axis=1).tolist())
+    counts = np.empty((len(breaks), 2), np.int64)
+    measures.new_breaks(counts, np.array(list(breaks.values())), np.array([s.source_breaks[role] for role in breaks]), edited_frames)
     report["limit_violations"] = {role: {"joint": sk.names[body.joint(role)], "edited": e, "source": c}
-                                  for role, (e, c) in zip(breaks, counts)}
+                                  for role, (e, c) in zip(breaks, counts.tolist())}
     broken = {r: v["edited"] for r, v in report["limit_violations"].items() if v["edited"]}
     if broken:
         report["unmet"].append(f"joint limits broken (frames): {broken}")
@@ -332,8 +329,7 @@ def _hinges(s, pos, rot, frames):
     back, dips = np.empty((frames.size, 4), bool), np.empty((2, max(len(pos) - skip, 0), 2), bool)
     measures.hinge_flags(back, dips, dots[0], dots[1], pos, source.positions, frames, limbs, _KNEES, skip,
                          dip_width(s.pose.frame_time), DIP_DEG, BENT)
-    names = [f"{side}_{joint}" for side in ("left", "right") for joint in ("elbow", "knee")]
-    reversals = {name: frames[back[:, k]] for k, name in enumerate(names) if back[:, k].any()}
-    knee_dips = {f"{side}_knee": {"edited": (np.flatnonzero(dips[0, :, k]) + skip).tolist(), "source": int(np.count_nonzero(dips[1, :, k]))}
-                 for k, side in enumerate(("left", "right"))}
+    reversals = {name: frames[back[:, k]] for k, (name, any_) in enumerate(zip(_HINGES, back.any(0).tolist())) if any_}
+    knee_dips = {f"{side}_knee": {"edited": (dips[0, :, k].nonzero()[0] + skip).tolist(), "source": source}
+                 for k, (side, source) in enumerate(zip(("left", "right"), np.count_nonzero(dips[1], axis=0).tolist()))}
     return reversals, knee_dips
