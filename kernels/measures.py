@@ -231,13 +231,14 @@ def _nan_min(m, v):
 def changed_cells(rows, columns, a, b):
     """rows (F,), columns (C,) bool out: the frames and the columns where rows ``a`` and ``b``
     (F, C) differ."""
-    rows[:] = False
     columns[:] = False
     for f in range(a.shape[0]):
-        for c in range(a.shape[1]):
-            if a[f, c] != b[f, c]:
-                rows[f] = True
-                columns[c] = True
+        changed = False
+        for c in range(a.shape[1]):  # (branch-free: the loop vectorizes)
+            d = a[f, c] != b[f, c]
+            changed |= d
+            columns[c] |= d
+        rows[f] = changed
 
 
 @exact_kernel
@@ -275,12 +276,20 @@ def sharp_dips(out, bends, width, depth):
     out[:] = False
     for k in range(bends.shape[1]):
         for i in range(width, bends.shape[0] - width):
-            mid = bends[i, k]
-            low_before, high_before, low_after, high_after = np.inf, -np.inf, np.inf, -np.inf
+            mid, low = bends[i, k], np.inf
+            for d in range(1, width + 1):  # (each test only where the ones before it hold: most frames fail the first)
+                low = _nan_min(low, bends[i - d, k])
+            if not mid < low:
+                continue
+            low = np.inf
             for d in range(1, width + 1):
-                low_before, high_before = _nan_min(low_before, bends[i - d, k]), _nan_max(high_before, bends[i - d, k])
-                low_after, high_after = _nan_min(low_after, bends[i + d, k]), _nan_max(high_after, bends[i + d, k])
-            out[i, k] = mid < low_before and mid <= low_after and _nan_min(high_before, high_after) - mid >= depth
+                low = _nan_min(low, bends[i + d, k])
+            if not mid <= low:
+                continue
+            high_before, high_after = -np.inf, -np.inf
+            for d in range(1, width + 1):
+                high_before, high_after = _nan_max(high_before, bends[i - d, k]), _nan_max(high_after, bends[i + d, k])
+            out[i, k] = _nan_min(high_before, high_after) - mid >= depth
 
 
 @exact_kernel
