@@ -425,20 +425,22 @@ def report(s, pos, rot):
         if deep:
             unmet.append(f"a shin or foot goes {depth.max() / leg:.1%} of the leg into box {box.name!r} (frames {deep})")
     (_, lk, la), (_, rk, ra) = (leg_joints(body, f) for f in FEET)
-    first = s.clearances.skip
-    shins = gaps(pos, [[lk, la, rk, ra]])[:, 0]
+    arms = [arm_joints(body, hand) for hand in HANDS]
+    first, n = s.clearances.skip, len(pos)
+    shins, forearms, torso = np.empty((n, 1)), np.empty((n, len(HANDS))), np.empty((n, 2, 3))
+    kernels.segment_gaps(shins, pos, pos, np.array([[lk, la, rk, ra]], np.int64))
+    shins = shins[:, 0]
     closest = float(s.clearances.closest_legs[3])  # (``leg_pairs``' last: shin against shin)
     crossed = spans(shins < REPORT_SHINS * closest).tolist()
     entry["shins"] = {"closest": float(shins[first:].min(initial=np.inf) / leg), "source_closest": closest / leg, "windows": crossed}
     if crossed:
         unmet.append(f"the shins come {shins.min() / leg:.3f} leg apart, the capture's closest is {closest / leg:.3f} (frames {crossed})")
     radius = TORSO_RADIUS * leg
-    torso = np.empty((len(pos), 2, 3))  # (``torso_line``'s numbers)
-    measures.torso_line(torso, pos, body.joint("pelvis"), body.joint("left_shoulder"), body.joint("right_shoulder"))
-    forearms = gaps(pos, [[*arm_joints(body, hand)[1:], 0, 1] for hand in HANDS], torso)  # (``arm_clearance``)
-    for near, hand in zip(forearms.T, HANDS):
+    measures.torso_line(torso, pos, body.joint("pelvis"), body.joint("left_shoulder"), body.joint("right_shoulder"))  # (``torso_line``'s)
+    kernels.segment_gaps(forearms, pos, torso, np.array([[*arm[1:], 0, 1] for arm in arms], np.int64))  # (``arm_clearance``)
+    for near, hand, least in zip(forearms.T, HANDS, (forearms.min(0) / leg).tolist()):
         inside = spans((near < radius) & (near < s.clearances.arm(hand) - SAME * leg)).tolist()
-        entry[f"{hand.split('_')[0]}_arm_torso"] = {"closest": float(near.min() / leg), "radius": radius / leg, "windows": inside}
+        entry[f"{hand.split('_')[0]}_arm_torso"] = {"closest": least, "radius": radius / leg, "windows": inside}
         if inside:
             unmet.append(f"the {hand.replace('_', ' ')} or its elbow goes into the torso (frames {inside})")
     return entry, unmet

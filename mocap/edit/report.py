@@ -64,14 +64,15 @@ def _continuity(s, edited, joints, local, rewritten, touched, timed):
     peak_w, peak_a, mean_new, mean_src = peaks.tolist()
     degrees = np.degrees([peaks[0], robust_w, peaks[1], robust_a]).tolist()
     point, names = s.points, s.body.skeleton.names
+    joints = joints.tolist()
     out = {}
-    for k, j in enumerate(joints.tolist()):
+    for k, j in enumerate(joints):
         a, robust = peak_a[k], float(robust_a[k])
         out[point[j]] = {"joint": names[j], "peak_speed_deg_s": degrees[0][k], "source_robust_speed_deg_s": degrees[1][k],
                          "peak_acceleration_deg_s2": degrees[2][k], "source_robust_acceleration_deg_s2": degrees[3][k],
                          "acceleration_ratio": a / robust if robust > 0 else 0.0 if a == 0 else np.inf,
                          "jitter_ratio": mean_new[k] / mean_src[k] if mean_src[k] > 0 else 1.0}
-    snapped = fast.any(0)  # (fast (F - 1, K): the steps into f + 1)
+    snapped = fast.any(0).tolist()  # (fast (F - 1, K): the steps into f + 1)
     return out, {point[j]: (spans(fast[:, k]) + 1).tolist() for k, j in enumerate(joints) if snapped[k]}
 
 
@@ -127,7 +128,7 @@ def quality(s, edited):
             entry.update(_look_entry(s, task, s.looks[id(task)], rot))
             what = "look_at"
         elif isinstance(task, Reach):
-            entry.update(_reach_entry(s, task, pos, start, stop))
+            entry.update(_reach_entry(s, task, pos, start, stop, entry["eases"]))
             what = f"reach {entry['effector']}"
         else:
             entry["feet"] = {s.points[s.feet[foot].joint]: _foot_entry(s, foot, pos) for foot in task.feet}
@@ -156,7 +157,7 @@ def quality(s, edited):
     if edited_frames.size and joints.size and n > 2:
         touched = np.zeros(n, bool)
         touched[edited_frames] = True
-        timed = [(*window(t, n), min(_eases(s, t)) * s.pose.frame_time) for t, e in zip(s.tasks, report["tasks"])
+        timed = [(*window(t, n), min(e["eases"]) * s.pose.frame_time) for t, e in zip(s.tasks, report["tasks"])
                  if _reachable(s, t, e)]
         report["continuity"], snaps = _continuity(s, edited, joints, local, rewritten, touched, timed)
         report["snaps"] = snaps
@@ -211,15 +212,15 @@ def _bone_length_change(pos, src, frames, bones, parents):
     return float(pose_kernels.largest_length_change(pos, src, frames, np.asarray(bones, np.int64), parents.astype(np.int64)))
 
 
-def _reach_entry(s, task, pos, start, stop):
-    """A reach's entry over its window ``[start, stop)`` of the written positions ``pos`` (F, J, 3)
-    (``kernels.measures.reach_measures``)."""
+def _reach_entry(s, task, pos, start, stop, eases):
+    """A reach's entry over its window ``[start, stop)`` of the written positions ``pos`` (F, J, 3),
+    eased in and out over ``eases`` frames (``_eases``; ``kernels.measures.reach_measures``)."""
     j = s.body.effector(task.effector)
     tol = s.tolerance(task.effector)
     residual, out, counts = np.empty(stop - start), np.empty(7), np.empty(2, np.int64)
     goal = np.ascontiguousarray(np.reshape(task.target, (-1, 3)), np.float64)  # (a point, or one a frame of the window)
     measures.reach_measures(residual, out, counts, pos, s.targets[j], goal, s.carry, _NO_VECTORS if s.lean is None else s.lean,
-                            s.iterations.get(j, _NO_FRAMES), s.limited.get(j, _NO_FRAMES), j, start, stop, *_eases(s, task), tol)
+                            s.iterations.get(j, _NO_FRAMES), s.limited.get(j, _NO_FRAMES), j, start, stop, *eases, tol)
     (largest, reached, off, at_goal, iterations, lean, carry), (held, limited) = out.tolist(), counts.tolist()
     return {"effector": s.points[j], "joint": s.body.skeleton.names[j], "residual": residual, "tolerance": tol,
             "max_residual": largest, "reached": reached, "n_held_frames": held, "max_goal_distance": off, "held_at_goal": at_goal,
