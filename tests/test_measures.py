@@ -271,3 +271,68 @@ def test_write_translations_writes_the_changed_cells():
             if c >= 0:
                 expected[n, c] = translations[n, m, a]
     np.testing.assert_array_equal(channels, expected)
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_foot_and_reach_measures_are_the_entries_numpy_numbers(walk, jit):
+    from mocap.arrays import norms
+    from mocap.edit.tasks import window_weights
+
+    p = walk[:120].fk().positions
+    rng = np.random.default_rng(8)
+    heel, toe, ft, n = walk.skeleton.index("LeftFoot"), walk.skeleton.index("LeftToeBase"), walk.frame_time, 120
+    targets = p[:, heel] + rng.normal(0.0, 0.3, (n, 3))
+    weight = np.clip(rng.normal(0.9, 0.3, n), 0.0, 1.0)
+    contact, heel_down, toe_down = (rng.random(n) < 0.6 for _ in range(3))
+    captured, limited, tol = rng.random(n) * 20.0, np.array([3, 10, 50, 51, 90]), 0.4
+    out, counts = np.empty(6), np.empty(6, np.int64)
+    _both(turns.foot_measures, jit)(out, counts, p, targets, weight, contact, heel_down, toe_down, captured, limited, heel, toe,
+                                    np.array([0, 2]), ft, 5.0, tol)
+    held = (weight >= 1.0).nonzero()[0]
+    residual = norms(p[held, heel] - targets[held])
+    speed = np.empty(n)
+    turns.ground_speed(speed, p, heel, toe, np.array([0, 2]), ft)
+    before, after = (turns.skate(v, contact, 5.0) for v in (captured, speed))
+    assert out.tolist() == [residual.max(), np.mean(residual <= tol), *before[:2], *after[:2]]
+    assert counts.tolist() == [contact.sum(), heel_down.sum(), toe_down.sum(), before[2], after[2], np.isin(held, limited).sum()]
+    start, stop, ease_in, ease_out, j = 20, 100, 15, 10, heel
+    goal, carry, lean, iterations = rng.normal(0.0, 5.0, (1, 3)), rng.normal(0.0, 2.0, (n, 3)), rng.normal(0.0, 0.2, (n, 3)), \
+        rng.integers(0, 50, n)
+    residual, out, counts = np.empty(stop - start), np.empty(7), np.empty(2, np.int64)
+    _both(turns.reach_measures, jit)(residual, out, counts, p, targets, goal, carry, lean, iterations, limited, j, start, stop,
+                                     ease_in, ease_out, 10.0)
+    frames = slice(start, stop)
+    expected = norms(p[frames, j] - targets[frames])
+    hold = window_weights(stop, start, stop, ease_in, ease_out)[frames] >= 1.0
+    off = norms(p[frames, j][hold] - goal)
+    np.testing.assert_array_equal(residual, expected)
+    assert out.tolist() == [expected.max(), np.mean(expected <= 10.0), off.max(initial=0.0), np.mean(off <= 10.0),
+                            iterations[frames].mean(), norms(lean[frames]).max(), norms(carry[frames]).max()]
+    assert counts.tolist() == [hold.sum(), np.isin(np.arange(start, stop), limited).sum()]
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_torso_line_edited_bones_and_new_breaks(walk, jit):
+    from mocap.edit.collide import torso_line
+    from mocap.humanoid import humanoid
+
+    p = walk[:30].fk().positions
+    body, sk = humanoid(walk.skeleton), walk.skeleton
+    out = np.empty((30, 2, 3))
+    _both(turns.torso_line, jit)(out, p, body.joint("pelvis"), body.joint("left_shoulder"), body.joint("right_shoulder"))
+    np.testing.assert_array_equal(out, torso_line(body, p))
+    columns = np.zeros(sk.n_channels, bool)
+    columns[sk.rot_cols[[sk.index("LeftLeg"), sk.index("RightArm")]].ravel()] = True
+    moved, bones, turned = (np.empty(sk.n_joints, bool) for _ in range(3))
+    _both(turns.edited_bones, jit)(moved, bones, turned, columns, sk.layout.rot_cols, sk.layout.parents, body.translating_joint())
+    expected = columns[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
+    np.testing.assert_array_equal(moved, expected)
+    below = sk.subtrees[expected].any(0) & (sk.parents >= 0)
+    below[body.translating_joint()] = False
+    np.testing.assert_array_equal(bones, below)
+    np.testing.assert_array_equal(turned, below & expected[np.maximum(sk.parents, 0)])
+    rng = np.random.default_rng(2)
+    breaks, source, frames = rng.random((5, 8)) < 0.5, rng.random((5, 20)) < 0.3, np.arange(4, 12)
+    counts = np.empty((5, 2), np.int64)
+    _both(turns.new_breaks, jit)(counts, breaks, source, frames)
+    np.testing.assert_array_equal(counts, np.c_[(breaks & ~source[:, frames]).sum(1), source.sum(1)])
