@@ -174,6 +174,14 @@ def warmup():
     measures.skate(np.zeros(1), np.ones(1, np.bool_), 1.0)
     measures.travel_over(np.empty(1, np.bool_), chain[:, 0], 1, 0.1, 0.01, 0, 1.0, 1.0)
     measures.top_percentiles(np.empty(1), rows, 0, 99.5)
+    flags = np.ones(1, np.bool_)
+    measures.foot_measures(np.empty(6), np.empty(6, np.int64), chain, chain[0, :1], np.ones(1), flags, flags, flags, np.zeros(1), one, 0, -1,
+                           np.array([0, 2]), 0.1, 1.0, 0.1)
+    measures.reach_measures(np.empty(1), np.empty(7), np.empty(2, np.int64), chain, chain[0, :1], chain[0, :1], chain[0, :1],
+                            chain[0, :1], one, one, 0, 0, 1, 0, 0, 0.1)
+    measures.torso_line(np.empty((1, 2, 3)), chain, 0, 1, 2)
+    measures.edited_bones(flags.repeat(3), flags.repeat(3), flags.repeat(3), np.ones(9, np.bool_), axes.repeat(3, 0), parents, 0)
+    measures.new_breaks(np.empty((1, 2), np.int64), flags[None], flags[None], one)
     joints, none = np.array([0]), np.array([1, -1, -1])
     from_positions.side_frames(np.empty((1, 1, 3, 3)), chain, joints, none, joints - 1, joints - 1)
     from_positions.solve_rotations(np.empty_like(quats), np.empty_like(quats), chain, parents.astype(np.int64), none, none, none,
