@@ -26,6 +26,7 @@ A mapping file may override any of them in a ``[limits]`` table, e.g. ``knee = [
 ``shoulder = [170, 170, 60, 40]``.
 """
 
+import math
 from enum import IntEnum
 
 import numpy as np
@@ -94,48 +95,18 @@ class Anatomy:
         self.body = body
         self.limits = body.limits
         step = max(1, len(pose.positions) // 2000)  # means over a couple of thousand frames are plenty
-        neck = body.path("chest", "head")[-1]
-        self.axes = {}  # joint role -> (3, 3) columns (lateral, up, forward) in that joint's axes
-        self.ends = {}  # ankle or wrist role -> the joint its foot or hand points to
-        j, sk = body.joints, body.skeleton
-        hips, shoulders = (j["left_hip"], j["right_hip"], 1), (j["left_shoulder"], j["right_shoulder"], 1)
-        frames = {"pelvis": (j["pelvis"], hips, (j["chest"], j["pelvis"], 0)), "chest": (j["chest"], shoulders, (neck, j["chest"], 0))}
-        for side in ("left", "right"):
-            wrist = j[f"{side}_wrist"]
-            ends = {f"{side}_ankle": j.get(f"{side}_toe"),
-                    f"{side}_wrist": next((int(c) for c in sk.children(wrist) if np.linalg.norm(sk.offsets[c]) > 0), None)}
-            for role, end in ends.items():
-                if end is not None:
-                    self.ends[role] = end
-                    frames[role] = (self._carrier(role), hips if role.endswith("ankle") else shoulders, (end, j[role], 0))
-        spans = np.array([(carrier, *d) for carrier, *directions in frames.values() for d in directions], np.int64)
+        ends, roles, spans, (self._roles, frame_of, *checks) = body.memo("anatomy", lambda: _layout(body))
+        self.ends = dict(ends)  # ankle or wrist role -> the joint its foot or hand points to
         sums = np.empty((len(spans), 3))
         kernels.direction_sums(sums, np.ascontiguousarray(pose.positions), np.ascontiguousarray(pose.rotations), spans, step)
-        for role, lateral, other in zip(frames, sums[::2], sums[1::2]):
-            self.axes[role] = self._axes(unit_vector(lateral), unit_vector(other), up=role in ("pelvis", "chest"))
-        self._roles, self._checks = self._limit_checks()
+        self.axes = _axes(sums.tolist(), roles)  # joint role -> (3, 3) columns (lateral, up, forward) in that joint's axes
+        frame_axes = np.array([self.axes[role] for role in roles] + [EYE])[frame_of]  # (each check's; a hinge's unused)
+        self._checks = (checks[0], checks[1], frame_axes, *checks[2:])
         self._picked = {}  # roles asked -> (roles, the checks' arrays): each set's arrays taken once
-
-    @staticmethod
-    def _axes(side, other, up):
-        """(3, 3) columns (lateral, up, forward) in a joint's axes from the mean lateral ``side``
-        and the mean ``other`` direction (3,), unit, in them (``kernels.anatomy.direction_sums``),
-        made orthonormal: ``up`` the other is up (lateral kept, then up), else forward, the
-        neutral direction (forward kept, then lateral)."""
-        out = np.empty((3, 3))
-        if up:
-            other = unit_vector(other - other.dot(side) * side)
-            out[:, 0], out[:, 1], out[:, 2] = side, other, cross(side, other)
-            return out
-        side = unit_vector(side - side.dot(other) * other)
-        out[:, 0], out[:, 1], out[:, 2] = side, cross(other, side), other
-        return out
 
     def _carrier(self, role):
         """The joint whose rotation carries the frame of ``role``."""
-        if role.endswith(("ankle", "wrist")):
-            return self.body.joint(role.replace("ankle", "knee").replace("wrist", "elbow"))
-        return self.body.joint(role)
+        return _carrier(self.body, role)
 
     def frames(self, rotations, columns=None):
         """``{"pelvis", "chest": (N, 3, 3)}`` world body frames (columns lateral, up, forward)
@@ -167,43 +138,6 @@ class Anatomy:
             keep = [i for i, role in enumerate(self._roles) if key is None or role in key]
             self._picked[key] = [self._roles[i] for i in keep], [np.ascontiguousarray(a[keep]) for a in self._checks]
         return self._picked[key]
-
-    def _limit_checks(self):
-        """``(roles, (hinge, joints, axes, side, neutral, bounds))`` of every limit ``broken`` checks,
-        as ``kernels.anatomy.limits_outside`` takes them: a cone's joints (upper, lower, the body
-        frame's joint) and ``cone_outside``'s further arguments, or a hinge's (a, b, c) and its
-        bounds (lo, hi)."""
-        body, slack = self.body, np.radians(SLACK_DEG)
-        limits = {kind: np.radians(v) for kind, v in self.limits.items()}
-        roles, hinge, joints, axes, side, neutral, bounds = [], [], [], [], [], [], []
-
-        def check(role, is_hinge, js, frame_axes, sign, kind, bound):
-            roles.append(role)
-            hinge.append(is_hinge)
-            joints.append(js)
-            axes.append(frame_axes)
-            side.append(sign)
-            neutral.append(kind)
-            bounds.append(bound)
-
-        for side_name, sign in (("left", 1.0), ("right", -1.0)):
-            j = {r: body.joint(f"{side_name}_{r}") for r in ("hip", "knee", "ankle", "shoulder", "elbow", "wrist")}
-            cones = {f"{side_name}_hip": ("hip", j["hip"], j["knee"], "pelvis"),
-                     f"{side_name}_shoulder": ("shoulder", j["shoulder"], j["elbow"], "chest")}
-            if f"{side_name}_clavicle" in body.joints:
-                cones[f"{side_name}_clavicle"] = ("clavicle", body.joint(f"{side_name}_clavicle"), j["shoulder"], "chest")
-            for part in ("ankle", "wrist"):
-                if f"{side_name}_{part}" in self.ends:
-                    cones[f"{side_name}_{part}"] = (part, j[part], self.ends[f"{side_name}_{part}"], f"{side_name}_{part}")
-            for role, (kind, upper, lower, frame) in cones.items():
-                check(role, False, (int(upper), int(lower), int(self._carrier(frame))), self.axes[frame], sign,
-                      int(NEUTRAL[kind]), limits[kind] + slack)
-            for role, (kind, a, b, c) in {f"{side_name}_knee": ("knee", j["hip"], j["knee"], j["ankle"]),
-                                          f"{side_name}_elbow": ("elbow", j["shoulder"], j["elbow"], j["wrist"])}.items():
-                lo, hi = limits[kind]
-                check(role, True, (int(a), int(b), int(c)), EYE, 0.0, 0, (float(lo - slack), float(hi + slack), 0.0, 0.0))
-        return roles, (np.array(hinge, bool), np.array(joints, np.int64), np.array(axes, np.float64), np.array(side, np.float64),
-                       np.array(neutral, np.int64), np.array(bounds, np.float64))
 
     def chain_limits(self, joints, positions, rotations, columns):
         """The anatomical limits of a chain, for ``mocap.chains.solve_chains``.
@@ -259,6 +193,103 @@ class Anatomy:
             if i > 0:
                 limit_frames[:, i] = np.swapaxes(starts[:, i - 1], -1, -2) @ frame
         return limits, starts, limit_frames
+
+
+def _carrier(body, role):
+    """The joint whose rotation carries the frame of ``role``."""
+    if role.endswith(("ankle", "wrist")):
+        return body.joint(role.replace("ankle", "knee").replace("wrist", "elbow"))
+    return body.joint(role)
+
+
+def _layout(body):
+    """What ``Anatomy`` takes from the skeleton alone (worked out once per body): ``(ends, roles,
+    spans, checks)``: the ankles' and wrists' end joints; the body frames' roles and their
+    ``kernels.anatomy.direction_sums`` rows (two a role: its lateral, then its other direction);
+    and every limit ``broken`` checks, ``(roles, frame_of, hinge, joints, side, neutral, bounds)``
+    as ``kernels.anatomy.limits_outside`` takes them with ``frame_of`` (R,), each check's body
+    frame (its index in ``roles``; -1, a hinge: none), in place of its axes: a cone's joints
+    (upper, lower, the body frame's joint) and ``cone_outside``'s further arguments, or a hinge's
+    (a, b, c) and its bounds (lo, hi)."""
+    j, sk = body.joints, body.skeleton
+    neck = body.path("chest", "head")[-1]
+    hips, shoulders = (j["left_hip"], j["right_hip"], 1), (j["left_shoulder"], j["right_shoulder"], 1)
+    frames = {"pelvis": (j["pelvis"], hips, (j["chest"], j["pelvis"], 0)), "chest": (j["chest"], shoulders, (neck, j["chest"], 0))}
+    ends = {}
+    for side in ("left", "right"):
+        wrist = j[f"{side}_wrist"]
+        for role, end in {f"{side}_ankle": j.get(f"{side}_toe"),
+                          f"{side}_wrist": next((int(c) for c in sk.children(wrist) if np.linalg.norm(sk.offsets[c]) > 0), None)}.items():
+            if end is not None:
+                ends[role] = end
+                frames[role] = (_carrier(body, role), hips if role.endswith("ankle") else shoulders, (end, j[role], 0))
+    spans = np.array([(carrier, *d) for carrier, *directions in frames.values() for d in directions], np.int64)
+    roles = list(frames)
+    slack = np.radians(SLACK_DEG)
+    limits = {kind: np.radians(v) for kind, v in body.limits.items()}
+    checks = [], [], [], [], [], [], []  # roles, frame_of, hinge, joints, side, neutral, bounds
+
+    def check(*values):
+        for column, value in zip(checks, values):
+            column.append(value)
+
+    for side_name, sign in (("left", 1.0), ("right", -1.0)):
+        s = {r: body.joint(f"{side_name}_{r}") for r in ("hip", "knee", "ankle", "shoulder", "elbow", "wrist")}
+        cones = {f"{side_name}_hip": ("hip", s["hip"], s["knee"], "pelvis"),
+                 f"{side_name}_shoulder": ("shoulder", s["shoulder"], s["elbow"], "chest")}
+        if f"{side_name}_clavicle" in body.joints:
+            cones[f"{side_name}_clavicle"] = ("clavicle", body.joint(f"{side_name}_clavicle"), s["shoulder"], "chest")
+        for part in ("ankle", "wrist"):
+            if f"{side_name}_{part}" in ends:
+                cones[f"{side_name}_{part}"] = (part, s[part], ends[f"{side_name}_{part}"], f"{side_name}_{part}")
+        for role, (kind, upper, lower, frame) in cones.items():
+            check(role, roles.index(frame), False, (int(upper), int(lower), int(_carrier(body, frame))), sign, int(NEUTRAL[kind]),
+                  limits[kind] + slack)
+        for role, (kind, a, b, c) in {f"{side_name}_knee": ("knee", s["hip"], s["knee"], s["ankle"]),
+                                      f"{side_name}_elbow": ("elbow", s["shoulder"], s["elbow"], s["wrist"])}.items():
+            lo, hi = limits[kind]
+            check(role, -1, True, (int(a), int(b), int(c)), 0.0, 0, (float(lo - slack), float(hi + slack), 0.0, 0.0))
+    names, frame_of, hinge, joints, side, neutral, bounds = checks
+    return ends, roles, spans, (names, np.array(frame_of, np.int64), np.array(hinge, bool), np.array(joints, np.int64),
+                                np.array(side, np.float64), np.array(neutral, np.int64), np.array(bounds, np.float64))
+
+
+def _axes(sums, roles):
+    """``{role: (3, 3)}`` columns (lateral, up, forward) in each joint's axes from its summed
+    lateral and other direction (``sums``: 2 lists of 3 floats a role,
+    ``kernels.anatomy.direction_sums``), made unit and orthonormal: for the pelvis and chest the
+    other is up (lateral kept, then up), else forward, the neutral direction (forward kept, then
+    lateral). numpy's numbers: ``unit_vector``'s and ``ndarray.dot``'s (summed in order) in
+    Python floats, the crosses in one ``mocap.rotations.cross``."""
+    kept, pairs = [], []
+    for i, role in enumerate(roles):
+        side, other = _unit(sums[2 * i]), _unit(sums[2 * i + 1])
+        if role in ("pelvis", "chest"):
+            d = other[0] * side[0] + other[1] * side[1] + other[2] * side[2]
+            other = _unit([o - d * v for o, v in zip(other, side)])
+            kept.append((side, other))
+            pairs.append((side, other))
+        else:
+            d = side[0] * other[0] + side[1] * other[1] + side[2] * other[2]
+            side = _unit([v - d * o for v, o in zip(side, other)])
+            kept.append((side, other))
+            pairs.append((other, side))
+    crossed = cross(np.array([a for a, _ in pairs]), np.array([b for _, b in pairs])).tolist()
+    out = {}
+    for role, (side, other), third in zip(roles, kept, crossed):
+        columns = (side, other, third) if role in ("pelvis", "chest") else (side, third, other)
+        out[role] = np.array(columns).T.copy()
+    return out
+
+
+def _unit(v):
+    """``unit_vector`` of 3 floats, as 3 floats."""
+    x, y, z = v
+    size = math.sqrt((x * x + z * z) + y * y)
+    if not math.isfinite(size):
+        return unit_vector(np.array(v)).tolist()
+    size = max(size, 1e-300)
+    return [x / size, y / size, z / size]
 
 
 def pointing(frames):

@@ -115,8 +115,9 @@ def _shipped():
 @dataclass(frozen=True, eq=False)
 class Humanoid:
     """A skeleton's body parts: ``joints`` maps each role found to its joint index. Its paths,
-    limbs and point names are worked out once each (an edit asks for them hundreds of times);
-    ``path``'s arrays are shared, read-only."""
+    limbs, point names and limits are worked out once each (an edit asks for them hundreds of
+    times; a detected body is kept with its skeleton, so once per skeleton): ``path``'s arrays are
+    shared, read-only, and so is what ``memo`` keeps."""
 
     skeleton: object
     mapping: Mapping
@@ -129,8 +130,14 @@ class Humanoid:
     @property
     def limits(self):
         """``{joint type: degrees}``: the anatomical limits (``mocap.anatomy``), the mapping's
-        ``[limits]`` over the defaults."""
-        return check_limits(self.mapping.limits or {})
+        ``[limits]`` over the defaults (a new dict each call)."""
+        return dict(self.memo("limits", lambda: check_limits(self.mapping.limits or {})))
+
+    def memo(self, key, make):
+        """``make()``, worked out once per body under ``key`` (callers must not change what it returns)."""
+        if key not in self._known:
+            self._known[key] = make()
+        return self._known[key]
 
     def point_names(self):
         """``{joint index: name}``, the one name of each body point (in reports): its role (the first
@@ -270,10 +277,12 @@ def humanoid(skeleton, mapping=None):
     are, then (where nothing fits) with the skeleton's ``name_prefix``.
     ``ValueError`` saying what could not be mapped and how to write a mapping file.
     """
+    if mapping is None and "_humanoid" in skeleton.__dict__:  # (a skeleton is read-only: its body is kept with it)
+        return skeleton.__dict__["_humanoid"]
     key = (skeleton.names, skeleton.parents.tobytes())
     if mapping is None and key in _DETECTED:  # (detection and the fit read only the names and the tree)
         name, joints = _DETECTED[key]
-        return Humanoid(skeleton, shipped_mappings()[name], dict(joints))
+        return _kept(skeleton, Humanoid(skeleton, shipped_mappings()[name], dict(joints)))
     prefixes = dict.fromkeys(["", name_prefix(skeleton)])
     if mapping is not None:
         if isinstance(mapping, (str, Path)):
@@ -299,9 +308,15 @@ def humanoid(skeleton, mapping=None):
             if len(_DETECTED) >= DETECTED_KEPT:
                 _DETECTED.clear()
             _DETECTED[key] = (body.mapping.name, dict(body.joints))
-            return body
+            return _kept(skeleton, body)
     joints = [n for n, e in zip(skeleton.names, skeleton.end_site) if not e]
     nearest = min(reasons, key=lambda n: reasons[n].count("("))
     listed = ", ".join(joints[:100]) + (f", ... ({len(joints)} in all)" if len(joints) > 100 else "")
     raise ValueError(f"no shipped joint-name mapping fits this skeleton (joints: {listed}); "
                      f"the nearest, {nearest!r}, {reasons[nearest]}; {MAPPING_HELP}")
+
+
+def _kept(skeleton, body):
+    """``body``, the detected ``Humanoid`` of ``skeleton``, kept with it (its lookups then worked out once)."""
+    object.__setattr__(skeleton, "_humanoid", body)
+    return body
