@@ -87,7 +87,7 @@ class WorkingPose:
         n = motion.n_frames
         self.motion = motion
         self.skeleton = sk
-        self.movers = np.flatnonzero((sk.pos_cols >= 0).any(1))
+        self.movers = (sk.pos_cols >= 0).any(1).nonzero()[0]
         self.moving = np.full(sk.n_joints, -1, np.int64)
         self.moving[self.movers] = np.arange(self.movers.size)
         self.local_rot, self.translations = np.empty((n, sk.n_joints, 4)), np.empty((n, self.movers.size, 3))

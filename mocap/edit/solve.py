@@ -221,11 +221,13 @@ def _edit(motion, tasks, obstacles, mapping, settings, up):
         _move_pelvis(s, shares)
         planned = {"reaches": s.reaches, "carries": s.carries}
         _place_feet(s)
-        carried = np.flatnonzero(np.abs(s.carry).max(1) > 0)
+        is_carried = np.abs(s.carry).max(1) > 0
+        carried = is_carried.nonzero()[0]
         if not carried.size:
             break
         strained = _strained_legs(s, carried)
-        strained[np.intersect1d(carried, s.travel.over(s.pose.positions[:, body.joint("pelvis")])[2])] = True  # (with the drop)
+        fast = s.travel.over(s.pose.positions[:, body.joint("pelvis")])[2]
+        strained[fast[is_carried[fast]]] = True  # (with the drop)
         if not strained.any():
             break
         shares *= [0.5 if strained[plan.frames].any() else 1.0 for plan in s.reaches]  # (each carry as a whole: one move)
@@ -255,7 +257,7 @@ def check_tasks(tasks, positions, leg, up, frame_time, obstacles=()):
     lo, hi = bounds(positions)
     lo, hi = lo - room, hi + room
     heights = up.height(np.stack([lo, hi]))
-    span = np.abs(up.horizontal(np.stack([lo, hi]))).max(0)  # (2,) the farthest the box reaches across the ground
+    span = up.horizontal(np.maximum(np.abs(lo), np.abs(hi)))  # (2,) the farthest the box reaches across the ground
     for box in obstacles:
         corners = np.array([box.lo, box.hi], np.float64)
         if not ((corners >= lo) & (corners <= hi)).all():
@@ -272,8 +274,9 @@ def check_tasks(tasks, positions, leg, up, frame_time, obstacles=()):
                 raise ValueError(f"{label}: {key} must be points (x, y, z), found shape {p.shape}")
             p = p.reshape(-1, 3)
             p = p[~np.isnan(p).all(1)] if key == "pole" else p  # (a pole's rows of NaN: none in those frames)
-            bad = np.flatnonzero(~((p >= lo) & (p <= hi)).all(1))
-            if bad.size:
+            inside = (p >= lo) & (p <= hi)
+            if not inside.all():
+                bad = (~inside.all(1)).nonzero()[0]
                 raise ValueError(f"{label}: {key} must be finite and within {FAR_LEGS} leg lengths ({room:.4g}) of the "
                                  f"clip's bounding box, found {shown(p[bad[0]].tolist())}")
         numbers = {"priority": task.priority} if isinstance(task, Reach) else {}

@@ -62,8 +62,9 @@ class SourceSpeeds:
         """Measure ``joints`` (an index, or (K,)) now, those not yet known in one pass."""
         if self._known[joints].all():
             return
-        new = np.unique(joints)
-        new = new[~self._known[new]]
+        asked = np.zeros_like(self._known)
+        asked[joints] = True
+        new = (asked & ~self._known).nonzero()[0]  # (ascending, each once)
         pose_kernels.angular_rates(self._speed, self._accel, self.local, new, float(self.frame_time))  # (into their columns)
         moving = self._speed[self.skip:, new]
         self._peak[new] = moving.max(0) if moving.size else 0.0

@@ -72,7 +72,8 @@ def _reach_way(task, body, p, skip):
     j = body.effector(task.effector)
     base, _ = body.limb(task.effector)
     a, b = task.start, task.stop
-    length = float(norms(np.diff(p[0, body.path(base, j)], axis=0)).sum())
+    chain = p[0, body.path(base, j)]
+    length = float(norms(chain[1:] - chain[:-1]).sum())  # (np.diff's numbers, without its cost)
     goal, at, start = window_target(task, f"Reach {task.effector}"), p[a:b, base], p[a:b, j]
     off = goal - at
     goal = at + off * np.minimum(1.0, length / np.maximum(norms(off), 1e-300))[:, None]  # (within the limb's reach)
