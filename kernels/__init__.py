@@ -130,6 +130,7 @@ def warmup():
     carry.shortfall(np.empty((3, 3)), chain[0], 0.5, 1, 1.0)
     carry.smooth_nearest(np.empty((3, 3)), chain[0], np.ones(3) / 3.0)
     carry.peak_relative_step(chain, 1, 0, 0)
+    carry.leaned_shoulder(np.empty((3, 3)), chain, 0, 1, chain[0], 0.5, 0.5)
     anatomy.median_rise(np.empty(3), chain, 2, 0, 1)
     rotations.box(np.empty(3), np.empty(3), chain[0])
     collide.segment_gaps(np.empty((1, 1)), chain, chain, np.array([[0, 1, 1, 2]], np.int64))

@@ -1,9 +1,10 @@
 """The pelvis's carry and the edit's timing: how fast points travel, how far a shoulder falls short of a goal,
-the carry smoothed over frames; each numpy's or scipy's numbers to the bit, in one pass."""
+where the trunk's lean takes it, the carry smoothed over frames; each numpy's or scipy's numbers to the bit,
+in one pass."""
 
 import math
 
-from .jit import exact_kernel
+from .jit import exact_kernel, kernel
 
 
 @exact_kernel
@@ -78,3 +79,66 @@ def peak_relative_step(positions, joint, base, first):
             return step
         peak = max(peak, step)
     return peak
+
+
+@kernel
+def _cross(ax, ay, az, bx, by, bz):
+    """``a x b`` as ``kernels.rotations.cross_rows`` rounds it (fast-math: its products may fuse), called
+    from the exact kernels (not inlined: nothing around it fuses with it)."""
+    return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+
+
+@exact_kernel(inline=True)
+def _length(x, y, z):
+    """``mocap.arrays.norms`` of one vector: ``sqrt((x x + z z) + y y)``, scaled where the squares overflow."""
+    size = math.sqrt((x * x + z * z) + y * y)
+    if math.isinf(size) and math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+        top = max(abs(x), abs(y), abs(z))
+        a, b, c = x / top, y / top, z / top
+        size = top * math.sqrt((a * a + c * c) + b * b)
+    return size
+
+
+@exact_kernel(inline=True)
+def _at_least(x, low):
+    """``np.maximum(x, low)`` (NaN stays NaN)."""
+    return x if x > low or x != x else low
+
+
+@exact_kernel
+def leaned_shoulder(out, positions, pivot, shoulder, goal, reach, max_lean):
+    """out (N, 3): joint ``shoulder``'s position once the trunk leans about joint ``pivot`` (columns
+    of ``positions`` (N, K, 3)) just enough to bring it within ``reach`` of ``goal`` (N, 3), at most
+    ``max_lean`` radians: ``mocap.edit.reach.lean_towards``, then ``_leaned_shoulder``'s
+    ``rotate_about``, numpy's numbers to the bit (lengths as ``norms``, einsum's dot products
+    summed (x + z) + y, the crosses as ``mocap.rotations.cross``, libm's transcendentals)."""
+    for n in range(out.shape[0]):
+        px, py, pz = positions[n, pivot, 0], positions[n, pivot, 1], positions[n, pivot, 2]
+        ax, ay, az = positions[n, shoulder, 0] - px, positions[n, shoulder, 1] - py, positions[n, shoulder, 2] - pz
+        dx, dy, dz = goal[n, 0] - px, goal[n, 1] - py, goal[n, 2] - pz
+        r, dist = _length(ax, ay, az), _length(dx, dy, dz)
+        cx, cy, cz = _cross(ax, ay, az, dx, dy, dz)
+        size = _length(cx, cy, cz)
+        phi = math.atan2(size, (ax * dx + az * dz) + ay * dy)
+        kappa = ((r * r + dist * dist) - reach * reach) / _at_least(2.0 * r * dist, 1e-300)
+        if kappa != kappa:
+            theta = kappa
+        elif kappa <= math.cos(phi):
+            theta = 0.0
+        elif kappa >= 1.0:
+            theta = phi
+        else:
+            theta = phi - math.acos(min(max(kappa, -1.0), 1.0))
+        theta = theta if theta < max_lean or theta != theta else max_lean
+        s = _at_least(size, 1e-300)
+        lx, ly, lz = cx / s * theta, cy / s * theta, cz / s * theta  # the lean, a rotation vector
+        angle = _length(lx, ly, lz)
+        g = _at_least(angle, 1e-300)
+        ux, uy, uz = lx / g, ly / g, lz / g
+        c, sine = math.cos(angle), math.sin(angle)
+        kx, ky, kz = _cross(ux, uy, uz, ax, ay, az)
+        dot = (ux * ax + uz * az) + uy * ay
+        w = 1.0 - c
+        out[n, 0] = px + ((ax * c + kx * sine) + (ux * dot) * w)
+        out[n, 1] = py + ((ay * c + ky * sine) + (uy * dot) * w)
+        out[n, 2] = pz + ((az * c + kz * sine) + (uz * dot) * w)

@@ -72,3 +72,34 @@ def test_peak_relative_step_is_the_largest_step_of_the_joint_about_its_base(jitt
         assert peak(p, 2, 0, first) == steps[first:].max(initial=0.0)
     p[40, 2, 1] = np.nan
     assert np.isnan(peak(p, 2, 0, 0)) and peak(p, 2, 0, 41) == steps[41:].max()
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_leaned_shoulder_is_numpys_lean_and_turn(jitted):
+    from mocap.rotations import cross
+
+    rng = np.random.default_rng(12)
+    n, max_lean = 500, np.radians(30.0)
+    positions = rng.normal(size=(n, 4, 3))
+    goal = positions[:, 2] + rng.normal(size=(n, 3)) * 3.0
+    goal[::9] = positions[::9, 1]  # (at the shoulder: no lean)
+    for reach in (0.0, 0.5, 2.0, 1e9):
+        pivot, shoulder = positions[:, 0], positions[:, 2]
+        a, d = shoulder - pivot, goal - pivot  # (numpy's: reach.lean_towards, then rotate_about)
+        r, dist = (np.sqrt(np.einsum("ni,ni->n", v, v)) for v in (a, d))
+        axis = cross(a, d)
+        size = np.sqrt(np.einsum("ni,ni->n", axis, axis))
+        phi = np.arctan2(size, np.einsum("ni,ni->n", a, d))
+        kappa = (r * r + dist * dist - reach * reach) / np.maximum(2.0 * r * dist, 1e-300)
+        theta = np.where(kappa <= np.cos(phi), 0.0, np.where(kappa >= 1.0, phi, phi - np.arccos(np.clip(kappa, -1.0, 1.0))))
+        lean = axis / np.maximum(size, 1e-300)[:, None] * np.minimum(theta, max_lean)[:, None]
+        angle = np.sqrt(np.einsum("ni,ni->n", lean, lean))
+        u, c = lean / np.maximum(angle, 1e-300)[:, None], np.cos(angle)[:, None]
+        want = pivot + (a * c + cross(u, a) * np.sin(angle)[:, None] + u * np.einsum("ni,ni->n", u, a)[:, None] * (1.0 - c))
+        got = np.empty((n, 3))
+        (carry.leaned_shoulder if jitted else carry.leaned_shoulder.py_func)(got, positions, 0, 2, goal, reach, max_lean)
+        if jitted:
+            assert got.tobytes() == want.tobytes()
+        else:  # (plain Python's crosses are not fused as the compiled ones are)
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert np.linalg.norm(got - positions[:, 2], axis=1).max() < 1e-12  # (in reach: no lean)

@@ -257,6 +257,19 @@ def _leaned_shoulder(plan, body, p, lean):
     return pivot + rotate_about(shoulder - pivot, lean / np.maximum(angle, 1e-300)[:, None], angle)
 
 
+def _leaned(plan, body, p, reach):
+    """(N, 3) a hand's shoulder over the plan's window once the trunk leans to bring the goal within
+    ``reach`` of it, from the window's positions ``p`` (N, J, 3): ``_leaned_shoulder`` of
+    ``_hand_leans``' lean, in one pass (``kernels.carry.leaned_shoulder``)."""
+    spine, shoulder = body.memo("spine", lambda: spine_of(body)), body.limb(plan.task.effector)[0]
+    if not spine.size:
+        return p[:, shoulder]
+    out = np.empty((len(p), 3))
+    carry_kernels.leaned_shoulder(out, np.ascontiguousarray(p, np.float64), int(spine[0]), int(shoulder),
+                                  np.ascontiguousarray(plan.goal, np.float64), float(reach), MAX_LEAN)
+    return out
+
+
 def lean_share(ramp, short):
     """``(first held, last held, edge in, edge out)``: how the trunk's share of its lean is timed over
     a hand's window (``kernels.reach.timed_leans``), ``ramp`` (N,) rising from 0 to 1 over each ease
@@ -321,9 +334,8 @@ def carry_profiles(plans, body, positions, up, leg, frame_time, travel):
         if plan.task.effector not in HANDS or plan.task.strategy != "auto":
             continue
         p = positions[consecutive(plan.frames)]
-        hand = plan.task.effector
-        shoulder = _leaned_shoulder(plan, body, p, _hand_leans(plan, body, positions)[0])
-        reach = ARM_REACH * arm_length(body, hand, p)
+        reach = ARM_REACH * arm_length(body, plan.task.effector, p)
+        shoulder = _leaned(plan, body, p, reach)
         k = 2 * max(1, int(round(TRAVEL_S / frame_time)))  # (the steps across the window's edges)
         a, b = max(int(plan.frames[0]) - k, 0), min(int(plan.frames[-1]) + 1 + k, len(positions))
         around = pelvis[a:b].copy()
