@@ -229,7 +229,7 @@ def _hand_leans(plan, body, positions, blended=(False,)):
     blended target) within reach of the shoulder over the plan's window: ``ARM_REACH`` of the arm
     (blended: from as far as the capture's arm reaches, up to that as the hand's weight grows);
     in one ``lean_towards``."""
-    spine = body.memo("spine", lambda: spine_of(body))
+    spine = spine_of(body)
     if not spine.size:
         return np.zeros((len(blended), plan.frames.size, 3))
     p = positions[consecutive(plan.frames)]  # (a view: the window is consecutive)
@@ -240,8 +240,6 @@ def _hand_leans(plan, body, positions, blended=(False,)):
         goals.append(plan.targets(p[:, plan.joint]) if b else plan.goal)
         reaches.append(reach + (1.0 - plan.w) * np.maximum(norms(p[:, plan.joint] - shoulder) - reach, 0.0) if b else reach)
     k = len(blended)
-    if k == 1:  # (the same numbers without the copies)
-        return lean_towards(p[:, spine[0]], shoulder, goals[0], reaches[0])[None]
     return lean_towards(np.tile(p[:, spine[0]], (k, 1)), np.tile(shoulder, (k, 1)), np.concatenate(goals),
                         np.concatenate(reaches)).reshape(k, -1, 3)
 
@@ -249,7 +247,7 @@ def _hand_leans(plan, body, positions, blended=(False,)):
 def _leaned_shoulder(plan, body, p, lean):
     """(N, 3) a hand's shoulder over the plan's window once the trunk leans by ``lean`` (N, 3)
     about its lowest spine joint, from the window's positions ``p`` (N, J, 3)."""
-    shoulder, spine = p[:, body.limb(plan.task.effector)[0]], body.memo("spine", lambda: spine_of(body))
+    shoulder, spine = p[:, body.limb(plan.task.effector)[0]], spine_of(body)
     if not spine.size:
         return shoulder
     angle = norms(lean)
