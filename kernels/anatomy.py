@@ -12,6 +12,7 @@ from .jit import exact_kernel, kernel, prange
 from .rotations import quat_rotate
 
 DOWN, SIDEWAYS, FORWARD = 0, 1, 2  # a cone's neutral direction (``cone_outside``; mocap.anatomy.Neutral names them)
+INSIDE = 1.0 - 1e-6  # a cone's test below this by a bound on the tilt is inside whatever the rounding (the test is 1)
 
 
 @kernel(inline=True)
@@ -34,6 +35,11 @@ def _cone_out(positions, rotations, n, upper, lower, frame_joint, axes, side, ne
     s = math.sqrt(a * a + b * b)
     if s < 1e-15 * math.sqrt(dx * dx + dy * dy + dz * dz):
         return along < 0.0 and min(bounds[0], bounds[1], bounds[2], bounds[3]) < math.pi  # on the axis: 0 or pi
+    if along > 0.0:  # the tilt is at most s / along (atan x <= x): well inside the cone by that, no atan2 needed
+        ra = a / (s * (bounds[0] if a >= 0.0 else bounds[2]))
+        rb = b / (s * (bounds[1] if b >= 0.0 else bounds[3]))
+        if (s / along) ** 2 * (ra * ra + rb * rb) <= INSIDE:
+            return False
     phi = math.atan2(s, along)
     ta, tb = a / s * phi, b / s * phi
     la = bounds[0] if ta >= 0.0 else bounds[2]
@@ -46,8 +52,11 @@ def _hinge_out(positions, n, a, b, c, lo, hi):
     """``hinge_outside``'s test at frame ``n``."""
     ux, uy, uz = positions[n, b, 0] - positions[n, a, 0], positions[n, b, 1] - positions[n, a, 1], positions[n, b, 2] - positions[n, a, 2]
     vx, vy, vz = positions[n, c, 0] - positions[n, b, 0], positions[n, c, 1] - positions[n, b, 1], positions[n, c, 2] - positions[n, b, 2]
+    dot = ux * vx + uy * vy + uz * vz
+    if dot > 0.0 and lo <= 0.0 and hi >= 0.5 * math.pi:  # bent under a right angle: inside, no atan2 needed
+        return False
     cross = math.sqrt((uy * vz - uz * vy) ** 2 + (uz * vx - ux * vz) ** 2 + (ux * vy - uy * vx) ** 2)
-    angle = math.atan2(cross, ux * vx + uy * vy + uz * vz)
+    angle = math.atan2(cross, dot)
     return angle < lo or angle > hi
 
 

@@ -253,3 +253,36 @@ def test_median_rise_is_the_median_of_the_heads_rise_over_the_ankles(jitted):
         positions[n - 1, 0, 2] = np.nan
         (kanatomy.median_rise if jitted else kanatomy.median_rise.py_func)(out, positions, 3, 0, 2)
         assert np.isnan(out[2]) and not np.isnan(out[:2]).any()
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_checks_well_inside_skip_no_flag_near_the_edge(jitted):
+    """The cone's and hinge's shortcuts for frames well inside (no atan2) keep every flag: bones
+    just inside and just outside a default hip cone and knee range."""
+    rng = np.random.default_rng(11)
+    n = 6000
+    bounds = np.radians([130.0, 60.0, 40.0, 35.0])
+    tilt = rng.uniform(0.0, 2.0 * np.pi, n)
+    edge = np.where(np.cos(tilt) >= 0, bounds[0], bounds[2]) * np.where(np.sin(tilt) >= 0, bounds[1], bounds[3]) / np.hypot(
+        np.where(np.sin(tilt) >= 0, bounds[1], bounds[3]) * np.cos(tilt), np.where(np.cos(tilt) >= 0, bounds[0], bounds[2]) * np.sin(tilt))
+    phi = edge * rng.choice([0.2, 0.9, 0.999, 1.001, 1.1], n)  # (the swing's angle: inside, near, outside)
+    forward, out = np.sin(phi) * np.cos(tilt), np.sin(phi) * np.sin(tilt)
+    positions = np.zeros((n, 2, 3))
+    positions[:, 1] = np.stack([out, -np.cos(phi), forward], axis=1)  # (lateral x, up y, forward z; left side)
+    got = np.empty(n, bool)
+    (kanatomy.cone_outside if jitted else kanatomy.cone_outside.py_func)(got, positions, np.tile([[[1.0, 0, 0, 0]]], (n, 1, 1)), 0, 1,
+                                                                          0, np.eye(3), 1.0, 0, bounds)
+    expected = reference_outside(reference_tilt(positions[:, 1], np.tile(np.eye(3), (n, 1, 1)), 1.0, 0), bounds)
+    keep = np.abs(phi / edge - 1.0) > 1e-6
+    assert expected[keep].any() and (~expected[keep]).any()
+    np.testing.assert_array_equal(got[keep], expected[keep])
+    bend = rng.choice([0.1, 1.0, 1.5, np.radians(159.9), np.radians(160.1), 3.0], n) * rng.uniform(0.999, 1.001, n)
+    legs = np.zeros((n, 3, 3))
+    legs[:, 1] = [0.0, -1.0, 0.0]
+    legs[:, 2] = legs[:, 1] + np.stack([np.zeros(n), -np.cos(bend), np.sin(bend)], axis=1)
+    lo, hi = -1e-8, np.radians(160.0)
+    got = np.empty(n, bool)
+    (kanatomy.hinge_outside if jitted else kanatomy.hinge_outside.py_func)(got, legs, 0, 1, 2, lo, hi)
+    keep = np.abs(bend - hi) > 1e-9
+    np.testing.assert_array_equal(got[keep], (bend > hi)[keep])
+    assert got[keep].any() and (~got[keep]).any()
