@@ -21,6 +21,7 @@
 - ``kernels.look``: a head's turn followed over frames (a target passing behind, jumps eased);
 - ``kernels.reach``: the eased hand's carry tries, each measured and the one kept picked in one pass; the trunk's lean timed;
 - ``kernels.filters``: low-pass filters run frame by frame (the one-euro filter);
+- ``kernels.smoothing``: the edit's 1-D smoothing filters, ``scipy.ndimage``'s numbers to the bit;
 - ``kernels.from_positions``: joint positions to joint rotations (``mocap from-positions``).
 
 Kernels trust their inputs; ``mocap`` validates. ``warmup()`` compiles everything (the compiled
@@ -40,7 +41,7 @@ def warmup():
     import numpy as np
 
     from . import (anatomy, bvh_format, bvh_text, carry, collide, fabrik, fabrik_limits, fabrik_tree, feet, filters, fk,
-                   from_positions, leg, limb, look, measures, pose, reach, retarget, rotations)
+                   from_positions, leg, limb, look, measures, pose, reach, retarget, rotations, smoothing)
 
     q = np.zeros((1, 1, 4))
     a = np.zeros((1, 1, 3))
@@ -66,10 +67,11 @@ def warmup():
     flag = np.zeros((1, 1), np.bool_)
     pose.set_local(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], q + [1.0, 0, 0, 0], flag, flag.copy(), layout, np.zeros((1, 1, 3)),
                    first, first, joint, q + [1.0, 0, 0, 0], 1e-12, joint)
-    pose.translate(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], np.zeros((1, 1, 3)), flag, layout, first, q + [1.0, 0, 0, 0], first, 0,
-                   np.zeros((1, 3)), joint)
+    pose.translate(np.zeros((1, 1, 3)), q + [1.0, 0, 0, 0], np.zeros((1, 1, 3)), flag, layout, first, first, 0, np.zeros((1, 3)), joint)
     pose.take(np.empty((1, 1, 4)), q, first, joint)
     filters.one_euro(np.empty((2, 1)), np.zeros((2, 1)), 0.01, 1.0, 0.0, 1.0)
+    smoothing.uniform_nearest(np.empty((2, 1)), np.zeros((1, 2)), 3)
+    smoothing.smooth_up(np.empty(2), np.zeros(2), 3, np.ones(3) / 3.0)
     look.follow_yaw(np.empty(2), np.empty(2, np.bool_), np.zeros(2), 1.0, 1.0)
     look.ease_jumps(np.empty(2), np.zeros(2), np.ones(2, np.bool_), 0.1)
     feet.ankle_rest(np.zeros((2, 2, 3)), np.arange(2), 1, 1.0, 5.0)
@@ -138,9 +140,16 @@ def warmup():
     collide.arms_inside(np.empty((1, 1), np.bool_), chain, chain, np.zeros(1, np.int64), np.arange(3), np.array([0, 3]),
                         np.array([[0, 1, 2]]), np.ones((1, 1)), 0, 1, 2, 0.1, 1e-6)
     one64 = np.zeros(1, np.int64)
-    reach.carry_tries(np.empty((1, 2), np.bool_), np.ones((1, 1, 2, 4)), quats + 1.0, chain, quats + 1.0, np.zeros((1, 0, 3)),
-                      np.full(3, -1, np.int64), np.ones((3, 3)), 0, np.arange(1, 3), 1, one64, one64, 0, 1, np.ones(2), 0.01,
-                      np.ones(3), 1.0, np.zeros(1), 0.1, 1e-12)
+    flags, limb = np.zeros((1, 3), np.bool_), np.arange(1, 3)
+    limb.flags.writeable = False  # (as ``Humanoid.path`` gives them)
+    reach.carry_tries(np.ones((1, 1, 2, 4)), quats + 1.0, flags, flags.copy(), chain, quats + 1.0, np.zeros((1, 0, 3)),
+                      np.full(3, -1, np.int64), np.ones((3, 3)), 0, limb, 1, one64, 0, 1, np.ones(2), 0.01, np.ones(3), 1.0,
+                      np.zeros(1), 0.1, 1e-12)
+    reach.carried_rows(np.empty((1, 2)), np.ones(2), 0, 1, np.ones(1))
+    reach.eased_turns(np.empty(2), quats + 1.0, quats + 1.0, quats[0, :2, None].repeat(2, 1) + 1.0, limb, 0, one64, one64, 0.1)
+    reach.held_miss(chain, one64, np.zeros((1, 3)), limb, 0.1)
+    reach.lean_timing(np.empty(2), 0, 2, 0, 0, np.zeros((2, 3)), 0.1)
+    reach.blend_over(quats + 1.0, limb, 0, 1, np.ones(2), 0.01)
     two, pair = np.arange(2), np.zeros((1, 2))
     reach.timed_leans(np.empty((1, 3, 3)), np.empty((1, 2, 1, 4)), np.empty((1, 2), np.bool_), np.empty((1, 1)), np.empty((3, 2, 1, 4)),
                       np.empty((3, 3)), np.empty(3), np.zeros((3, 3)), one64, two[1:] + 1, np.ones(1), np.ones(1, np.bool_),
@@ -175,6 +184,14 @@ def warmup():
     measures.skate(np.zeros(1), np.ones(1, np.bool_), 1.0)
     measures.travel_over(np.empty(1, np.bool_), chain[:, 0], 1, 0.1, 0.01, 0, 1.0, 1.0)
     measures.top_percentiles(np.empty(1), rows, 0, 99.5)
+    flags = np.ones(1, np.bool_)
+    measures.foot_measures(np.empty(6), np.empty(6, np.int64), chain, chain[0, :1], np.ones(1), flags, flags, flags, np.zeros(1), one, 0, -1,
+                           np.array([0, 2]), 0.1, 1.0, 0.1)
+    measures.reach_measures(np.empty(1), np.empty(7), np.empty(2, np.int64), chain, chain[0, :1], chain[0, :1], chain[0, :1],
+                            chain[0, :1], one, one, 0, 0, 1, 0, 0, 0.1)
+    measures.torso_line(np.empty((1, 2, 3)), chain, 0, 1, 2)
+    measures.edited_bones(flags.repeat(3), flags.repeat(3), flags.repeat(3), np.ones(9, np.bool_), axes.repeat(3, 0), parents, 0)
+    measures.new_breaks(np.empty((1, 2), np.int64), flags[None], flags[None], one)
     joints, none = np.array([0]), np.array([1, -1, -1])
     from_positions.side_frames(np.empty((1, 1, 3, 3)), chain, joints, none, joints - 1, joints - 1)
     from_positions.solve_rotations(np.empty_like(quats), np.empty_like(quats), chain, parents.astype(np.int64), none, none, none,

@@ -57,7 +57,7 @@ from mocap.up_axis import Up, detect_up
 from mocap import threads
 from mocap.humanoid import ROLES, SIDES, humanoid
 from mocap.ik import solve_chain, write_rotations
-from mocap.motion import Motion
+from mocap.motion import Motion, WorldPose
 from mocap.retarget_feet import knee_poles, planted_goals
 from mocap.retarget_settings import GOALS, TRUNK, settings
 from mocap.rotations import cross, matrix_to_quat, quat_conj, quat_mul, quat_rotate
@@ -79,7 +79,8 @@ SEGMENTS = {  # name -> (upper role, lower role) per side, or the trunk's
 
 
 def _unit(v):
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
+    """Vectors (..., 3) over their lengths (``np.linalg.norm``'s sums, to the bit, without its checks)."""
+    return v / np.maximum(np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True)), 1e-300)
 
 
 def _segment_joints(body, segment):
@@ -135,7 +136,7 @@ def scaled(motion, factors, mapping=None, up=None):
         return out
     src, small = motion.fk(), humanoid(skeleton, body.mapping)
     up = detect_up(body, src.positions) if up is None else up if isinstance(up, Up) else Up.parse(up)
-    return _place_pelvis(out, out[:1], src, body, small, _rest(out), _rest(motion), up, motion.frame_time)[0]
+    return _place_pelvis(out, _Capture(out[:1]), src, body, small, _rest(out), _rest(motion), up, motion.frame_time)[0]
 
 
 LIMB_BONES = {"clavicle": "shoulder", "shoulder": "elbow", "elbow": "wrist", "hip": "knee", "knee": "ankle", "ankle": "toe"}
@@ -260,7 +261,8 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     tsk = target.skeleton
     src = source.fk()
     up = detect_up(src_body, src.positions) if up is None else up if isinstance(up, Up) else Up.parse(up)
-    dst_ref, rest, src_rest = target[:1].fk(), _rest(target), _rest(source)
+    capture = _Capture(target)
+    dst_ref, rest, src_rest = capture.first, _rest(target), _rest(source)
     rests_agree = (np.sum(_frame(src_rest.positions, src_body)[0] * _frame(rest.positions, dst_body)[0], axis=0)
                    > np.cos(np.radians(REST_AGREES_DEG))).all()
     if _proper(src_rest, src_body) and _proper(rest, dst_body):  # compared in their rest poses (T-poses, mostly) ...
@@ -289,7 +291,6 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     out, copied = _write(source, target, local, source_of)
     as_copied = out.channels.copy()
     start = 1 if reference_pose(source) else 0  # (a reference pose is not motion)
-    capture = _Capture(target)
     for chain, (top, bottom) in zip(TRUNK, (("pelvis", "chest"), ("chest", "head"))):
         if controls.chain_modes[chain] != "direction":
             continue
@@ -300,7 +301,7 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     for side in SIDES:  # (CMU's hip joints turn between pelvis and thigh; Bandai's and PyMO's thighs hang from the pelvis)
         if controls.chain_modes[f"{side}_leg"] == "interpolated" and _rigid(src_body, src, "pelvis", f"{side}_hip"):
             out = _bend_as_captured(out, capture, dst_body, "pelvis", f"{side}_hip", world, source_of, start, up)
-    out, ratio, place, levels = _place_pelvis(out, target, src, src_body, dst_body, rest, src_rest, up, source.frame_time,
+    out, ratio, place, levels = _place_pelvis(out, capture, src, src_body, dst_body, rest, src_rest, up, source.frame_time,
                                               controls.pelvis_scale)
     out = replace(out, frame_time=source.frame_time, frame_time_text=source.frame_time_text)
     roles = [r for r in ROLES if r in src_body.joints and r in dst_body.joints]
@@ -315,7 +316,7 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
               "joint_angle_difference_deg": joint_angle_differences(source, out, same_pose, point), "at_rest": at_rest,
               "settings": {"pelvis_scale": controls.pelvis_scale, "chain_modes": controls.chain_modes,
                            "goal_blend": controls.goal_blend, "plant_feet": controls.plant_feet}}
-    now = out.fk().positions
+    now = posed.positions
     feet = planted_goals(now, src.positions, src_body, dst_body, (rest.positions[0], src_rest.positions[0]), place,
                          controls.planted(), _contacts(src_body, src.positions, up, source.frame_time), start, up, source.frame_time)
     poles = knee_poles(now, dst_body, feet)
@@ -326,14 +327,15 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     if tasks:
         out, report["contacts"] = edit(out, tasks, mapping=dst_body.mapping, up=up)
     kept = copied & (out.channels == as_copied)  # the values copied and not changed since keep their digits
-    out = out.with_channels(np.where(kept, out.channels, tidy(out, _leg(dst_body, rest.positions))))
+    leg = _leg(dst_body, rest.positions)
+    out = out.with_channels(np.where(kept, out.channels, tidy(out, leg)))
     final = out.fk().positions
     where = levels[2](final)
     if feet:  # planting moves the soles: the body moved along up stands where it should again (a round trip's two ways cancel)
         lift = levels[1] - where
         out = _move(out, dst_body, np.tile(lift * up.vector, (n, 1)))
-        kept = copied & (out.channels == as_copied)
-        out = out.with_channels(np.where(kept, out.channels, tidy(out, _leg(dst_body, rest.positions))))
+        moved = tsk.pos_cols[dst_body.translating_joint()]  # (the only channels moved: no copied value, the rest tidy already)
+        out.channels[:, moved] = tidy(out, leg, moved)
         final, where = final + lift * up.vector, where + lift  # (a level moves with the body: its contacts are the same frames)
     report["floor"] = {"source": levels[0], "target_capture": levels[1], "target": where}
     report["literature"] = _literature(src.positions, final, src_body, dst_body, source_of, up, source.frame_time,
@@ -471,16 +473,16 @@ def _write(source, target, local, source_of):
     return out, copied
 
 
-def tidy(motion, leg):
-    """``motion``'s channels as a capture writes them: rotations to ``ANGLE_DECIMALS`` decimals of
-    a degree, positions to the power of ten under ``POSITION_SHARE`` of the leg ``leg`` (its
-    units), so their shortest text is short (a computed angle carries 16 digits of rounding
-    noise: ``0.02650000000000002``, ``-8.18e-68``); (F, C)."""
+def tidy(motion, leg, columns=slice(None)):
+    """``motion``'s channels ``columns`` as a capture writes them: rotations to ``ANGLE_DECIMALS``
+    decimals of a degree, positions to the power of ten under ``POSITION_SHARE`` of the leg ``leg``
+    (its units), so their shortest text is short (a computed angle carries 16 digits of rounding
+    noise: ``0.02650000000000002``, ``-8.18e-68``); (F, C) or (F, K)."""
     sk = motion.skeleton
     decimals = np.full(motion.channels.shape[1], int(np.ceil(-np.log10(POSITION_SHARE * leg))))
     decimals[sk.rot_cols[sk.rot_cols >= 0]] = ANGLE_DECIMALS
-    scale = 10.0 ** decimals
-    return np.round(motion.channels * scale) / scale + 0.0  # (+ 0.0: no negative zero)
+    scale = 10.0 ** decimals[columns]
+    return np.round(motion.channels[:, columns] * scale) / scale + 0.0  # (+ 0.0: no negative zero)
 
 
 def _cone(body, rest, top, bottom):
@@ -565,29 +567,37 @@ def _span_turns(rotations, chain):
 
 class _Capture:
     """The target skeleton's own capture (a ``Motion``, its first row the target's reference pose)
-    as the free spans' fits read it, each measure taken once: ``usable`` (more than
-    ``BEND_FRAMES`` frames), and of its frames past a reference pose ``pose`` (``WorldPose``)
-    and ``local`` rotations (F, J, 4); ``first``: its first row's ``WorldPose``."""
+    as the retarget reads it, each measure taken once: ``usable`` (more than ``BEND_FRAMES``
+    frames), ``whole`` its FK (``WorldPose``), of its frames past a reference pose ``pose`` (the
+    same rows) and ``local`` rotations (F, J, 4); ``first``: its first row's ``WorldPose``."""
 
     def __init__(self, motion):
         self.motion = motion
         self.usable = motion.n_frames > BEND_FRAMES
 
     @cached_property
-    def _frames(self):
-        return self.motion[1:] if reference_pose(self.motion) else self.motion
+    def _start(self):
+        return 1 if reference_pose(self.motion) else 0
+
+    @cached_property
+    def whole(self):
+        return self.motion.fk()
+
+    def _rows(self, rows):
+        w = self.whole
+        return WorldPose(w.positions[rows], w.rotations[rows], w.joints, w.frames[rows] - w.frames[rows][:1], w.names)
 
     @cached_property
     def pose(self):
-        return self._frames.fk()
+        return self._rows(slice(self._start, None))
 
     @cached_property
     def local(self):
-        return self._frames.local_rotations
+        return self.motion[self._start:].local_rotations
 
     @cached_property
     def first(self):
-        return self.motion[:1].fk()
+        return self._rows(slice(0, 1))
 
 
 def _captured_reach(capture, chain, world, span, start):
@@ -758,10 +768,10 @@ def _floor_level(soles):
     return float(percentile(np.minimum(*soles.values()), 2))
 
 
-def _place_pelvis(motion, target, src, src_body, dst_body, rest, src_rest, up, frame_time, pelvis_scale=None):
+def _place_pelvis(motion, capture, src, src_body, dst_body, rest, src_rest, up, frame_time, pelvis_scale=None):
     """Move the target's pelvis along the source's path scaled about the source's floor by the
     ratio of leg lengths, then along ``up`` so that its soles rest where the target skeleton's
-    own capture ``target`` has them in contact (``_contact_level`` of each over its own
+    own capture ``capture`` (``_Capture``) has them in contact (``_contact_level`` of each over its own
     ``_stances``: Bandai's toe joints, the lowest points of its feet, stand about 4 cm over its
     floor in contact, CMU's End Sites about 2 % of the leg up; the result's own contacts, not the
     source's frames, so that a round trip's two lifts cancel wherever the frames differ) or, for
@@ -773,8 +783,8 @@ def _place_pelvis(motion, target, src, src_body, dst_body, rest, src_rest, up, f
     a function measuring where a pose (F, J, 3) of it stands, the target's floor)``."""
     ratio = _leg(dst_body, rest.positions) / _leg(src_body, src_rest.positions)
     floor = _floor_level(_soles(src_body, src.positions, up))
-    if target.n_frames > 1:
-        own_soles, own_stances = _stances(dst_body, target.fk().positions, up, target.frame_time)
+    if capture.motion.n_frames > 1:
+        own_soles, own_stances = _stances(dst_body, capture.whole.positions, up, capture.motion.frame_time)
         stands, under = _contact_level(own_soles, own_stances), _floor_level(own_soles)
 
         def level(positions):

@@ -1,7 +1,8 @@
 """The reach path's kernels (``mocap.kernels.reach``) give the long way's answers: the eased hand's
-carry tries the one the tries in turn kept, with the pose's marks as each try set them (measured
-here with numpy and scipy's rotations), and each timing of the trunk's lean numpy's lean, spine
-rotations and ``turns`` of each timing's rows, bit for bit."""
+carry tries the one the tries in turn kept, written with the pose's marks as each try set them
+(measured here with numpy and scipy's rotations), each timing of the trunk's lean numpy's lean,
+spine rotations and ``turns`` of each timing's rows, and the carried frames, the eased checks,
+the lean's timing and the held hand's miss numpy's numbers, bit for bit."""
 
 import numpy as np
 import pytest
@@ -24,8 +25,9 @@ def _rot(q):
 
 
 def _long_way(args):
-    """``(kept, marks)``: the carries tried in turn on a copy of the pose's local rotations."""
-    (_, layers, local_rot, positions, rotations, translations, moving, offsets, base, limb, elbow, at, _, lo, hi, bounds, ft, hinge,
+    """``(kept, local rotations, marks)``: the carries tried in turn on a copy of the pose's local
+    rotations, the one kept laid last."""
+    (layers, local_rot, _, _, positions, rotations, translations, moving, offsets, base, limb, elbow, at, lo, hi, bounds, ft, hinge,
      scale, captured, bent, same) = args
     local, marks = local_rot.copy(), np.zeros((at.size, limb.size), bool)
 
@@ -59,12 +61,13 @@ def _long_way(args):
             break
     if best[2] != tried:
         lay(layers[best[2]] if best[2] >= 0 else blend)
-    return best[2], marks
+    return best[2], local, marks
 
 
 @pytest.mark.parametrize("path", [p for p in CLIPS if p.stem in SKELETONS], ids=lambda p: p.stem)
 def test_the_carry_tries_keep_the_carry_the_tries_in_turn_keep(path, monkeypatch):
-    """The near reach of ``bench/edit_side_by_side.py`` (the walks try all six carries or one)."""
+    """The near reach of ``bench/edit_side_by_side.py`` (the walks try all six carries or one):
+    the carry kept, written into the pose with the marks each try set."""
     from mocap.edit import PlantFeet, Reach
     from mocap.edit.pose import WorkingPose
     from mocap.humanoid import humanoid
@@ -79,10 +82,15 @@ def test_the_carry_tries_keep_the_carry_the_tries_in_turn_keep(path, monkeypatch
     carry_tries = kernels.carry_tries
 
     def check(*args):
+        before = [a.copy() for a in args[1:4]]
         kept = carry_tries(*args)
-        want, marks = _long_way(args)
+        want, local, marks = _long_way((args[0], *before, *args[4:]))
+        at, limb = args[12], args[10]
+        changed, turned = before[1].copy(), before[2].copy()
+        changed[np.ix_(at, limb)] |= marks
+        turned[np.ix_(at, limb)] = True
         assert kept == want
-        assert np.array_equal(args[0], marks)
+        assert np.array_equal(args[1], local) and np.array_equal(args[2], changed) and np.array_equal(args[3], turned)
         seen.append(kept)
         return kept
 
@@ -165,3 +173,114 @@ def test_the_timed_leans_are_numpys_leans_spine_rotations_and_peaks_bit_for_bit(
             top = top * _rot(laid[:, k])
         turn = Rotation.from_rotvec(want[i, frames]) * _rot(rotations[frames, spine[-1]])
         assert np.allclose(np.abs(np.einsum("ni,ni->n", top.as_quat(), turn.as_quat())), 1.0, atol=1e-12)
+
+
+def _carried_long_way(w, held, carries):
+    """``mocap.edit.solve._carried`` as numpy laid it."""
+    carries = np.asarray(carries, np.float64)[:, None]
+    rows = np.arange(w.size, dtype=np.float64)
+    side = np.where(rows < held[0], rows - held[0], np.maximum(rows - held[-1], 0.0))
+    span = carries * np.where(rows < held[0], held[0] + 1.0, w.size - held[-1])
+    u = 1.0 - np.minimum(np.abs(side) / span, 1.0)
+    return np.where(carries >= 1.0, side * (w * w * w), np.sign(side) * span * (0.5 - u ** 4 * (u * (u - 3.0) + 2.5)))
+
+
+def _unit_quats(rng, *shape):
+    q = rng.normal(size=shape + (4,))
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_the_carried_frames_are_numpys(jitted):
+    """``carried_rows`` gives numpy's carried frames for windows held over one row, a few, and
+    none eased on one side."""
+    from mocap.edit.solve import CARRIES
+    from mocap.edit.tasks import window_weights
+
+    carries = np.asarray(CARRIES, np.float64)
+    for n, start, stop, ease_in, ease_out in ((60, 0, 60, 20, 20), (31, 0, 31, 15, 15), (40, 0, 40, 0, 12), (200, 5, 180, 40, 60)):
+        w = window_weights(n, start, stop, ease_in, ease_out)
+        held = (w >= 1.0).nonzero()[0]
+        held = held if held.size else np.array([np.argmax(w)])
+        out = np.empty((carries.size, n))
+        (kernels.carried_rows if jitted else kernels.carried_rows.py_func)(out, w, int(held[0]), int(held[-1]), carries)
+        assert np.array_equal(out, _carried_long_way(w, held, carries))
+
+
+def _share_long_way(ramp, short):
+    """(first held, last held, edge in, edge out) as numpy found them: where the arm first falls
+    ``short`` (N,) in each ease from the window's edge."""
+    held = np.flatnonzero(ramp >= ramp.max())
+    edges = [0.0, 0.0]
+    for side, ease in enumerate((np.arange(held[0]), np.arange(ramp.size - 1, held[-1], -1))):
+        if ease.size:
+            k = int(np.argmax(short[ease])) if short[ease].any() else ease.size - 1
+            edges[side] = ramp[ease[k - 1]] if k else 0.0
+    return int(held[0]), int(held[-1]), *edges
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_the_lean_timing_is_numpys_ramp_hold_and_edges(jitted):
+    """``lean_timing``: ``window_weights``' linear ramp over the window, its held rows and where the
+    arm first falls short in each ease, as numpy found them, whatever falls short where."""
+    from mocap.arrays import norms
+    from mocap.edit.reach import LEAN_ONSET
+    from mocap.edit.tasks import linear, window_weights
+
+    rng = np.random.default_rng(5)
+    timing = kernels.lean_timing if jitted else kernels.lean_timing.py_func
+    for start, stop, ease_in, ease_out in ((10, 70, 20, 20), (0, 31, 15, 15), (5, 45, 0, 12), (3, 9, 6, 6), (50, 250, 40, 70)):
+        n = stop - start
+        want = window_weights(stop + 5, start, stop, ease_in, ease_out, linear)[start:stop]
+        for p in (0.0, 0.1, 0.5, 1.0):
+            towards = rng.normal(size=(n, 3)) * np.where(rng.random(n) < p, 1.0, 1e-5)[:, None]
+            ramp = np.empty(n)
+            got = timing(ramp, start, stop, ease_in, ease_out, towards, LEAN_ONSET)
+            assert np.array_equal(ramp, want)
+            assert tuple(got) == _share_long_way(want, norms(towards) > LEAN_ONSET)
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_the_held_miss_is_numpys(jitted):
+    """``held_miss``: the farthest a hand ends beyond its tolerance of goals within its arm's reach,
+    as numpy measured it (``arm_length``'s bones in the first frame), 0 where none is within it."""
+    from mocap.arrays import norms
+
+    rng = np.random.default_rng(11)
+    miss = kernels.held_miss if jitted else kernels.held_miss.py_func
+    positions = rng.normal(size=(40, 6, 3))
+    for chain in (np.array([1, 2, 3]), np.array([0, 2, 4, 5])):
+        at = np.arange(10, 30)
+        for spread in (0.5, 2.0, 50.0):
+            goals = positions[at, chain[-1]] + rng.normal(size=(at.size, 3)) * spread
+            arm = float(norms(positions[at[0], chain][1:] - positions[at[0], chain][:-1]).sum())
+            within = norms(goals - positions[at, chain[0]]) <= arm
+            want = ((norms(positions[at[within], chain[-1]] - goals[within]) - 0.01) / arm).max(initial=0.0)
+            assert miss(positions, at, goals, chain, 0.01) == want
+
+
+@pytest.mark.parametrize("jitted", [True, False])
+def test_the_eased_checks_are_numpys_turns_fold_and_over_bounds(jitted):
+    """``eased_turns``: each joint's largest turn from the capture at the held rows and the elbow's
+    fold test, ``blend_over``: ``mocap.edit.speed.over_bounds``, as numpy's ``turns`` give them."""
+    from mocap.edit.solve import FOLD
+    from mocap.edit.speed import over_bounds
+
+    rng = np.random.default_rng(3)
+    n_frames, n_joints, limb = 90, 6, np.array([2, 3, 4])
+    turns_of = kernels.eased_turns if jitted else kernels.eased_turns.py_func
+    over_of = kernels.blend_over if jitted else kernels.blend_over.py_func
+    for start, n, fold in ((10, 40, FOLD), (0, 30, FOLD), (50, 40, 10.0), (20, 30, -10.0)):
+        local, source = _unit_quats(rng, n_frames, n_joints), _unit_quats(rng, n_frames, n_joints)
+        before = source[start:start + n][:, limb].copy()
+        held, eased = np.arange(12, 18), np.concatenate([np.arange(12), np.arange(18, n)])
+        angles = np.empty(limb.size)
+        folds = turns_of(angles, local, source, before, limb, start, held, eased, fold)
+        cells = start + held[:, None], limb
+        assert np.array_equal(angles, _turns(local[cells], source[cells]).max(0))
+        bend = _turns(local[start:start + n, limb[1]], before[:, 1])
+        assert folds == (bend[eased] > np.where(eased > held[0], bend[held[-1]], bend[held[0]]) + fold).any()
+        frames, bounds = np.arange(start, start + n), rng.uniform(1.0, 50.0, limb.size)
+        for skip in (0, 1):
+            lo, hi = max(start - 1, skip), min(start + n + 1, n_frames)
+            assert over_of(local, limb, lo, hi, bounds, 1 / 30) == over_bounds(local, frames, limb, bounds, skip, 1 / 30)

@@ -21,10 +21,10 @@ import numpy as np
 from mocap.arrays import norms, unit
 from mocap.edit.limb import restarts
 from mocap.edit.pose import consecutive
-from mocap.kernels import carry as carry_kernels, limb as kernels
+from mocap.kernels import carry as carry_kernels, limb as kernels, reach as kernels_reach
 from mocap.edit.feet import sole_rests
 from mocap.edit.speed import TRAVEL_S
-from mocap.edit.tasks import FEET, HANDS, STRATEGIES, ease_frames, linear, smooth_up, smoothstep, window_weights
+from mocap.edit.tasks import FEET, HANDS, STRATEGIES, ease_frames, smooth_up, smoothstep, window_weights
 from mocap.rotations import cross, quat_conj, quat_mul, rotate_about
 
 ARM_REACH = 0.95  # of the arm's length: where the trunk and pelvis put a shoulder for a far target
@@ -65,6 +65,8 @@ class ReachPlan(NamedTuple):
     def targets(self, start):
         """(N, 3) the blended targets from the effector's positions ``start`` (N, 3): through
         ``via`` until the hold ends, then back through ``via_out``."""
+        if not len(self.via) and not len(self.via_out):  # (straight both ways: ``along``'s, in one)
+            return start + self.w[:, None] * (self.goal - start)
         out = (self.w >= self.w.max(initial=0.0)).nonzero()[0][-1] + 1 if len(self.w) else 0  # the first frame leaving the hold
         return np.concatenate([along(start[:out], self.via, self.goal[:out], self.w[:out]),
                                along(start[out:], self.via_out, self.goal[out:], self.w[out:])])
@@ -217,9 +219,10 @@ def lean_towards(pivot, shoulder, target, reach):
     return unit(axis) * theta[:, None]
 
 
+@lru_cache(maxsize=16)
 def spine_of(body):
     """The spine joints that lean, lowest first (above the pelvis, up to the chest, each with
-    three rotation channels); empty where the skeleton has none."""
+    three rotation channels); empty where the skeleton has none (worked out once a body: shared)."""
     spine = body.path("pelvis", "chest")[1:]
     return spine[(body.skeleton.rot_cols[spine] >= 0).all(1)]
 
@@ -259,30 +262,13 @@ def _leaned(plan, body, p, reach):
     """(N, 3) a hand's shoulder over the plan's window once the trunk leans to bring the goal within
     ``reach`` of it, from the window's positions ``p`` (N, J, 3): ``_leaned_shoulder`` of
     ``_hand_leans``' lean, in one pass (``kernels.carry.leaned_shoulder``)."""
-    spine, shoulder = body.memo("spine", lambda: spine_of(body)), body.limb(plan.task.effector)[0]
+    spine, shoulder = spine_of(body), body.limb(plan.task.effector)[0]
     if not spine.size:
         return p[:, shoulder]
     out = np.empty((len(p), 3))
     carry_kernels.leaned_shoulder(out, np.ascontiguousarray(p, np.float64), int(spine[0]), int(shoulder),
                                   np.ascontiguousarray(plan.goal, np.float64), float(reach), MAX_LEAN)
     return out
-
-
-def lean_share(ramp, short):
-    """``(first held, last held, edge in, edge out)``: how the trunk's share of its lean is timed over
-    a hand's window (``kernels.reach.timed_leans``), ``ramp`` (N,) rising from 0 to 1 over each ease
-    (1 held): in an ease it sets in where the arm falls ``short`` (N,) bool (``lateness`` 1, or that
-    share of the way there from the window's edge: the ramp's value there, each ease's ``edge``) and
-    grows along the ramp, eased (smoothstep of ``(ramp - lateness * edge) / (1 - lateness * edge)``),
-    to all of it at the hold; back the same way in the ease out. ``lateness`` 0 eases it over the
-    whole ease."""
-    held = np.flatnonzero(ramp >= ramp.max())
-    edges = [0.0, 0.0]
-    for side, ease in enumerate((np.arange(held[0]), np.arange(ramp.size - 1, held[-1], -1))):  # (each from the window's edge)
-        if ease.size:
-            k = int(np.argmax(short[ease])) if short[ease].any() else ease.size - 1  # where the arm falls short
-            edges[side] = ramp[ease[k - 1]] if k else 0.0
-    return int(held[0]), int(held[-1]), *edges
 
 
 def _blend(n, plans, values, weights):
@@ -503,7 +489,7 @@ class TrunkLean(NamedTuple):
     """``trunk_lean``'s lean, each timing of it laid by ``kernels.reach.timed_leans``: ``coned`` (F, 3)
     the cones' blended leans; for each of P hands' plans its window's first frame ``starts`` (P,),
     ``sizes`` (P,), ``priorities`` (P,), ``late`` (P,) bool (timed by the arm's shortfall; else over
-    the whole ease whatever the lateness), ``held`` (P, 2) and ``edges`` (P, 2) (``lean_share``'s);
+    the whole ease whatever the lateness), ``held`` (P, 2) and ``edges`` (P, 2) (``kernels.reach.lean_timing``'s);
     ``ramps`` (sum N,) the windows' linear ramps and ``values`` (sum N, 3) the smoothed leans, the
     plans' rows one after another."""
 
@@ -521,7 +507,7 @@ class TrunkLean(NamedTuple):
 def trunk_lean(plans, body, anatomy, positions, rotations, frame_time):
     """The ``TrunkLean`` of rotation vectors the trunk leans by (world axes, about its lowest
     spine joint) for hands whose goals lie beyond the arm from where the shoulder now is, timed by
-    the arm's shortfall (``lean_share``, each lateness): the arm leads, the trunk adds what it
+    the arm's shortfall (``kernels.reach.lean_timing``, each lateness): the arm leads, the trunk adds what it
     falls short by (the hand's blended target beyond its reach by ``LEAN_ONSET``) and comes back
     as the arm does. For a goal the arm still cannot reach once leaned, the body goes with the
     arm from the start (over the whole ease, as the pelvis's carry). A goal within reach that the
@@ -539,9 +525,11 @@ def trunk_lean(plans, body, anatomy, positions, rotations, frame_time):
         p = positions[consecutive(plan.frames)]
         held = plan.w >= plan.w.max()
         late.append((norms(plan.goal - _leaned_shoulder(plan, body, p, lean)) <= arm_length(body, plan.task.effector, p))[held].all())
-        ramps.append(window_weights(len(positions), plan.task.start, plan.task.stop, *plan.eases, linear)[plan.frames])
-        shares.append(lean_share(ramps[-1], norms(towards) > LEAN_ONSET))
-    coned = _blend(len(positions), plans, cones, [np.ones(p.frames.size) for p in plans])  # (timed by the targets already)
+        ramps.append(np.empty(plan.frames.size))
+        shares.append(kernels_reach.lean_timing(ramps[-1], plan.task.start, plan.task.stop, *plan.eases, np.ascontiguousarray(towards),
+                                                LEAN_ONSET))
+    coned = _blend(len(positions), plans, cones, [np.ones(p.frames.size) for p in plans]) if any(c.any() for c in cones) \
+        else np.zeros((len(positions), 3))  # (timed by the targets already; none: the blend's zeros)
     return TrunkLean(coned, np.array([p.frames[0] for p in plans], np.int64), np.array([p.frames.size for p in plans], np.int64),
                      np.array([p.task.priority for p in plans], np.float64), np.array(late, bool),
                      np.array([s[:2] for s in shares], np.int64), np.array([s[2:] for s in shares], np.float64),

@@ -22,7 +22,7 @@ from mocap.edit.limb import BENT
 from mocap.edit.look import chest_frames, head_angles
 from mocap.edit.pose import consecutive
 from mocap.edit.speed import SNAP, SNAP_MIN, TRAVEL_RATIO
-from mocap.edit.tasks import LookAt, Reach, ease_frames, window, window_weights
+from mocap.edit.tasks import LookAt, Reach, ease_frames, window
 from mocap.kernels import measures, pose as pose_kernels
 from mocap.up_axis import ACROSS
 
@@ -35,6 +35,9 @@ REACHABLE = 0.9  # of a reach's held frames: met at its goal in this many, it mo
 OFF_FLOOR = 0.02  # of the leg: a sole farther than this under the floor asked for, or a contact never nearer it, is off it
 EXTRA_DIPS = 1  # sharp knee dips an edit may add to a knee's own in the source
 _KNEES = np.array([1, 3])  # the legs among ``EditState.limbs`` (left arm, left leg, right arm, right leg)
+_HINGES = [f"{side}_{joint}" for side in ("left", "right") for joint in ("elbow", "knee")]  # (``EditState.limbs``' middle joints)
+_ACROSS = [np.array(a, np.int64) for a in ACROSS]
+_NO_FRAMES, _NO_VECTORS = np.zeros(0, np.int64), np.zeros((0, 3))
 
 
 def to_json(report):
@@ -61,14 +64,15 @@ def _continuity(s, edited, joints, local, rewritten, touched, timed):
     peak_w, peak_a, mean_new, mean_src = peaks.tolist()
     degrees = np.degrees([peaks[0], robust_w, peaks[1], robust_a]).tolist()
     point, names = s.points, s.body.skeleton.names
+    joints = joints.tolist()
     out = {}
-    for k, j in enumerate(joints.tolist()):
+    for k, j in enumerate(joints):
         a, robust = peak_a[k], float(robust_a[k])
         out[point[j]] = {"joint": names[j], "peak_speed_deg_s": degrees[0][k], "source_robust_speed_deg_s": degrees[1][k],
                          "peak_acceleration_deg_s2": degrees[2][k], "source_robust_acceleration_deg_s2": degrees[3][k],
                          "acceleration_ratio": a / robust if robust > 0 else 0.0 if a == 0 else np.inf,
                          "jitter_ratio": mean_new[k] / mean_src[k] if mean_src[k] > 0 else 1.0}
-    snapped = fast.any(0)  # (fast (F - 1, K): the steps into f + 1)
+    snapped = fast.any(0).tolist()  # (fast (F - 1, K): the steps into f + 1)
     return out, {point[j]: (spans(fast[:, k]) + 1).tolist() for k, j in enumerate(joints) if snapped[k]}
 
 
@@ -79,22 +83,15 @@ def _frame_ranges(frames):
     return spans(mask).tolist()
 
 
-def _skate(speed, contact, leg):
-    """The pivot skate (mean ``speed`` (F,) across the ground of the slower of heel and toe over
-    the ``contact`` (F,) frames, length units per second) and the contact frames sliding faster
-    than ``SKATE_SPEED`` leg lengths per second."""
-    mean, share, count = measures.skate(speed, contact, SKATE_SPEED * leg)
-    return {"pivot_skate": mean, "skating_ratio": share, "n_skating_frames": count}
-
-
 def quality(s, edited):
     """The report of the edit ``s`` (a ``mocap.edit.solve.EditState``) that wrote ``edited``."""
     body, sk, up, n = s.body, s.body.skeleton, s.up, edited.n_frames
     rows, columns = np.empty(n, bool), np.empty(sk.n_channels, bool)
     measures.changed_cells(rows, columns, edited.channels, s.source.channels)
     edited_frames = rows.nonzero()[0]
-    moved = columns[np.maximum(sk.rot_cols, 0)].any(1) & (sk.rot_cols >= 0).any(1)
-    joints = moved.nonzero()[0]
+    moved, bones, turned = (np.empty(sk.n_joints, bool) for _ in range(3))
+    measures.edited_bones(moved, bones, turned, columns, sk.layout.rot_cols, sk.layout.parents, body.translating_joint())
+    joints, bones, turned = moved.nonzero()[0], bones.nonzero()[0], turned.nonzero()[0]  # (the pelvis's translation moves on purpose)
     pos, rot, local, rewritten = _written_pose(s, edited, rows, joints)
     src = s.pose.source.positions
     report = {"mapping": body.mapping.name, "n_frames": n, "up": str(up), "leg_length": s.leg, "tolerance": s.settings.tolerance,
@@ -105,18 +102,13 @@ def quality(s, edited):
     report["max_root_shift"] = float(norms(s.carry).max(initial=0.0))
     report["n_edited_frames"] = int(edited_frames.size)
     report["edited_joints"] = [sk.names[j] for j in joints]
-    carried = sk.subtrees[moved].any(0)  # bones below an edited joint (the pelvis's translation is moved on purpose)
-    bones = np.flatnonzero(carried & (sk.parents >= 0))
-    bones = bones[bones != body.translating_joint()]
-    turned = bones[moved[sk.parents[bones]]]
     at = consecutive(edited_frames)
     report["max_bone_length_change"] = _bone_length_change(pos, src, edited_frames, turned, sk.parents)
     breaks = s.anatomy.broken(pos[at], rot[at])  # (elsewhere the source's pose, and its breaks)
-    before = np.array([s.source_breaks[role] for role in breaks])  # (roles, F)
-    counts = zip(np.count_nonzero(np.array(list(breaks.values())) & ~before[:, at], axis=1).tolist(),
-                 np.count_nonzero(before, axis=1).tolist())
+    counts = np.empty((len(breaks), 2), np.int64)
+    measures.new_breaks(counts, np.array(list(breaks.values())), np.array([s.source_breaks[role] for role in breaks]), edited_frames)
     report["limit_violations"] = {role: {"joint": sk.names[body.joint(role)], "edited": e, "source": c}
-                                  for role, (e, c) in zip(breaks, counts)}
+                                  for role, (e, c) in zip(breaks, counts.tolist())}
     broken = {r: v["edited"] for r, v in report["limit_violations"].items() if v["edited"]}
     if broken:
         report["unmet"].append(f"joint limits broken (frames): {broken}")
@@ -136,7 +128,7 @@ def quality(s, edited):
             entry.update(_look_entry(s, task, s.looks[id(task)], rot))
             what = "look_at"
         elif isinstance(task, Reach):
-            entry.update(_reach_entry(s, task, pos, start, stop))
+            entry.update(_reach_entry(s, task, pos, start, stop, entry["eases"]))
             what = f"reach {entry['effector']}"
         else:
             entry["feet"] = {s.points[s.feet[foot].joint]: _foot_entry(s, foot, pos) for foot in task.feet}
@@ -165,7 +157,7 @@ def quality(s, edited):
     if edited_frames.size and joints.size and n > 2:
         touched = np.zeros(n, bool)
         touched[edited_frames] = True
-        timed = [(*window(t, n), min(_eases(s, t)) * s.pose.frame_time) for t, e in zip(s.tasks, report["tasks"])
+        timed = [(*window(t, n), min(e["eases"]) * s.pose.frame_time) for t, e in zip(s.tasks, report["tasks"])
                  if _reachable(s, t, e)]
         report["continuity"], snaps = _continuity(s, edited, joints, local, rewritten, touched, timed)
         report["snaps"] = snaps
@@ -220,43 +212,37 @@ def _bone_length_change(pos, src, frames, bones, parents):
     return float(pose_kernels.largest_length_change(pos, src, frames, np.asarray(bones, np.int64), parents.astype(np.int64)))
 
 
-def _reach_entry(s, task, pos, start, stop):
+def _reach_entry(s, task, pos, start, stop, eases):
+    """A reach's entry over its window ``[start, stop)`` of the written positions ``pos`` (F, J, 3),
+    eased in and out over ``eases`` frames (``_eases``; ``kernels.measures.reach_measures``)."""
     j = s.body.effector(task.effector)
-    frames = slice(start, stop)
-    hold = window_weights(stop, start, stop, *_eases(s, task))[frames] >= 1.0  # (the frames up to the window's end)
-    residual = norms(pos[frames, j] - s.targets[j][frames])
-    off = norms(pos[frames, j][hold] - np.broadcast_to(np.asarray(task.target, np.float64), (stop - start, 3))[hold])
-    lean = np.degrees(norms(s.lean[frames])).max(initial=0.0) if s.lean is not None else 0.0
     tol = s.tolerance(task.effector)
+    residual, out, counts = np.empty(stop - start), np.empty(7), np.empty(2, np.int64)
+    goal = np.ascontiguousarray(np.reshape(task.target, (-1, 3)), np.float64)  # (a point, or one a frame of the window)
+    measures.reach_measures(residual, out, counts, pos, s.targets[j], goal, s.carry, _NO_VECTORS if s.lean is None else s.lean,
+                            s.iterations.get(j, _NO_FRAMES), s.limited.get(j, _NO_FRAMES), j, start, stop, *eases, tol)
+    (largest, reached, off, at_goal, iterations, lean, carry), (held, limited) = out.tolist(), counts.tolist()
     return {"effector": s.points[j], "joint": s.body.skeleton.names[j], "residual": residual, "tolerance": tol,
-            "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tol)),
-            "n_held_frames": int(hold.sum()),
-            "max_goal_distance": float(off.max(initial=0.0)), "held_at_goal": float(np.mean(off <= tol)) if off.size else 1.0,
-            "n_limited_frames": _limited(np.arange(start, stop), s.limited.get(j)),
-            "mean_iterations": float(s.iterations[j][frames].mean()) if j in s.iterations else 0.0,
-            "max_trunk_lean_deg": float(lean), "max_pelvis_carry": float(norms(s.carry[frames]).max()),
+            "max_residual": largest, "reached": reached, "n_held_frames": held, "max_goal_distance": off, "held_at_goal": at_goal,
+            "n_limited_frames": limited, "mean_iterations": iterations, "max_trunk_lean_deg": float(np.degrees(lean)),
+            "max_pelvis_carry": carry,
             "governed": dict(zip(("share_of_the_way", "ease_frames"), s.governed[id(task)])) if id(task) in s.governed else None}
 
 
-def _limited(frames, limited):
-    """How many of ``frames`` (N,) are among the ``limited`` ones (None: none)."""
-    return int(np.isin(frames, limited).sum()) if limited is not None and len(limited) else 0
-
-
 def _foot_entry(s, foot, pos):
+    """A planted foot's entry on the written positions ``pos`` (F, J, 3) (``kernels.measures.foot_measures``)."""
     plan = s.feet[foot]
-    j, t = plan.joint, plan.toe
-    held = (plan.weight >= 1.0).nonzero()[0]
-    residual = norms(pos[held, j] - s.targets[j][held]) if held.size else np.zeros(1)
-    speed = np.empty(len(pos))  # (the slower of heel and toe: the pivot)
-    measures.ground_speed(speed, pos, j, t, np.array(ACROSS[s.up.axis]), s.pose.frame_time)
-    tol = s.tolerance(foot)
-    return {"joint": s.body.skeleton.names[j], "n_contact_frames": int(np.count_nonzero(plan.contact)),
-            "n_heel_frames": int(np.count_nonzero(plan.heel)), "n_toe_frames": int(np.count_nonzero(plan.toes)),
-            "contacts": spans(plan.contact).tolist(), "skate_before": _skate(plan.speed, plan.contact, s.leg),
-            "skate_after": _skate(speed, plan.contact, s.leg),
-            "tolerance": tol, "max_residual": float(residual.max()), "reached": float(np.mean(residual <= tol)),
-            "n_limited_frames": _limited(held, s.limited.get(j)), **_floor_entry(s, foot, plan, pos)}
+    j, tol = plan.joint, s.tolerance(foot)
+    out, counts = np.empty(6), np.empty(6, np.int64)
+    measures.foot_measures(out, counts, pos, s.targets[j], plan.weight, plan.contact, plan.heel, plan.toes, plan.speed,
+                           s.limited.get(j, _NO_FRAMES), j, plan.toe, _ACROSS[s.up.axis], s.pose.frame_time, SKATE_SPEED * s.leg, tol)
+    (largest, reached, *skates), (contact, heel, toe, *skating, limited) = out.tolist(), counts.tolist()
+    return {"joint": s.body.skeleton.names[j], "n_contact_frames": contact, "n_heel_frames": heel, "n_toe_frames": toe,
+            "contacts": spans(plan.contact).tolist(),
+            **{when: {"pivot_skate": skates[2 * k], "skating_ratio": skates[2 * k + 1], "n_skating_frames": skating[k]}
+               for k, when in enumerate(("skate_before", "skate_after"))},
+            "tolerance": tol, "max_residual": largest, "reached": reached, "n_limited_frames": limited,
+            **_floor_entry(s, foot, plan, pos)}
 
 
 def _floor_entry(s, foot, plan, pos):
@@ -344,8 +330,7 @@ def _hinges(s, pos, rot, frames):
     back, dips = np.empty((frames.size, 4), bool), np.empty((2, max(len(pos) - skip, 0), 2), bool)
     measures.hinge_flags(back, dips, dots[0], dots[1], pos, source.positions, frames, limbs, _KNEES, skip,
                          dip_width(s.pose.frame_time), DIP_DEG, BENT)
-    names = [f"{side}_{joint}" for side in ("left", "right") for joint in ("elbow", "knee")]
-    reversals = {name: frames[back[:, k]] for k, name in enumerate(names) if back[:, k].any()}
-    knee_dips = {f"{side}_knee": {"edited": (np.flatnonzero(dips[0, :, k]) + skip).tolist(), "source": int(np.count_nonzero(dips[1, :, k]))}
-                 for k, side in enumerate(("left", "right"))}
+    reversals = {name: frames[back[:, k]] for k, (name, any_) in enumerate(zip(_HINGES, back.any(0).tolist())) if any_}
+    knee_dips = {f"{side}_knee": {"edited": (dips[0, :, k].nonzero()[0] + skip).tolist(), "source": source}
+                 for k, (side, source) in enumerate(zip(("left", "right"), np.count_nonzero(dips[1], axis=0).tolist()))}
     return reversals, knee_dips
