@@ -24,7 +24,7 @@ from mocap.edit.pose import consecutive
 from mocap.kernels import carry as carry_kernels, limb as kernels, reach as kernels_reach
 from mocap.edit.feet import sole_rests
 from mocap.edit.speed import TRAVEL_S
-from mocap.edit.tasks import FEET, HANDS, STRATEGIES, ease_frames, smooth_up, smoothstep, window_weights
+from mocap.edit.tasks import FEET, HANDS, STRATEGIES, ease_frames, gaussian_weights, smooth_up, smoothstep, window_weights
 from mocap.rotations import cross, quat_conj, quat_mul, rotate_about
 
 ARM_REACH = 0.95  # of the arm's length: where the trunk and pelvis put a shoulder for a far target
@@ -287,19 +287,7 @@ def _smooth(v, frame_time):
     ``scipy.ndimage.gaussian_filter1d``'s numbers (truncated at 2 sigma, the ends held) in one pass."""
     v = np.ascontiguousarray(v, np.float64)
     out = np.empty_like(v)
-    carry_kernels.smooth_nearest(out.reshape(len(v), -1), v.reshape(len(v), -1), _gaussian(max(1.0, SMOOTH_S / frame_time)))
-    return out
-
-
-@lru_cache(maxsize=16)
-def _gaussian(sigma):
-    """(2r + 1,) the normalised Gaussian weights ``gaussian_filter1d`` correlates with for ``sigma``
-    (frames; ``truncate`` 2), as it computes them (read-only)."""
-    radius = int(2.0 * float(sigma) + 0.5)
-    x = np.arange(-radius, radius + 1)
-    phi = np.exp(-0.5 / (sigma * sigma) * x ** 2)
-    out = (phi / phi.sum())[::-1].copy()
-    out.flags.writeable = False
+    carry_kernels.smooth_nearest(out.reshape(len(v), -1), v.reshape(len(v), -1), gaussian_weights(max(1.0, SMOOTH_S / frame_time)))
     return out
 
 
@@ -396,14 +384,14 @@ def held_carry(ahead, reach, up):
     within ``reach`` of it: the farthest point's own least shift where that does, else
     scipy's SLSQP on the intersection of those balls; None where none does (``HELD_SLACK``; at once
     where ``_beyond`` shows it)."""
-    from scipy.optimize import minimize
-
     c = ahead / reach  # (in reaches: the balls' radius is 1)
     worst = _shortfall(c[np.argmax(norms(c))][None], 1.0, up)[0]
     if (((c - worst) ** 2).sum(1) <= 1.0 + 1e-9).all():
         return worst * reach
     if _beyond(c, up):
         return None
+    from scipy.optimize import minimize  # (only here: its import is 0.2-0.35 s)
+
     cons = [{"type": "ineq", "fun": lambda x: 1.0 - ((c - x) ** 2).sum(1), "jac": lambda x: 2.0 * (c - x)},
             {"type": "ineq", "fun": lambda x: np.array([-(x @ up)]), "jac": lambda x: -up[None]}]
     x0 = c.mean(0)
