@@ -35,6 +35,11 @@ class Skeleton:
     rot_cols: np.ndarray
     rot_axes: np.ndarray
 
+    def __getstate__(self):
+        """What a pickle holds: the fields, not the humanoid body ``mocap.humanoid`` keeps with them
+        (worked out again where it is asked for)."""
+        return {k: v for k, v in self.__dict__.items() if k != "_humanoid"}
+
     def __post_init__(self):
         parents = self.parents
         if parents.ndim != 1 or len(parents) != len(self.names) or len(parents) == 0:

@@ -83,3 +83,14 @@ def test_bad_mapping_files_are_named(tmp_path, text, match):
     path.write_text(text)
     with pytest.raises(ValueError, match=match):
         load_mapping(path)
+
+
+def test_a_skeletons_body_is_kept_with_it_but_not_pickled():
+    import pickle
+
+    skeleton = load_quiet(sample_path()).skeleton
+    body = humanoid(skeleton)
+    assert humanoid(skeleton) is body  # (kept: its lookups worked out once per skeleton)
+    copy = pickle.loads(pickle.dumps(skeleton))
+    assert "_humanoid" not in copy.__dict__ and "_humanoid" not in pickle.dumps(skeleton).decode("latin-1")
+    assert humanoid(copy).joints == body.joints and humanoid(copy).mapping.name == body.mapping.name

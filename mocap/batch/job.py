@@ -19,7 +19,7 @@ from mocap.ops import OPERATIONS
 
 ERRORS = (OSError, ValueError, KeyError, RuntimeError, MemoryError)
 PR_SET_PDEATHSIG = 1  # (linux/prctl.h)
-PRELOADS = {"edit": ("mocap.edit", "scipy.optimize"), "retarget": ("mocap.retarget",)}  # what their first job imports
+PRELOADS = {"edit": ("mocap.edit",), "retarget": ("mocap.retarget",)}  # what their first job imports (scipy.optimize: the rare held carry only)
 
 
 def preload(operation):
