@@ -100,15 +100,21 @@ def forward_kinematics(world_pos, world_rot, channels, frames, joints, sub_paren
 
 
 @kernel(inline=True)
+def translation(layout, translations, moving, n, j):
+    """Joint ``j``'s translation at frame ``n``: its column ``moving[j]`` of ``translations`` (F, M, 3)
+    where it has one (>= 0), else its OFFSET."""
+    m = moving[j]
+    if m >= 0:
+        return translations[n, m, 0], translations[n, m, 1], translations[n, m, 2]
+    return layout.offsets[j, 0], layout.offsets[j, 1], layout.offsets[j, 2]
+
+
+@kernel(inline=True)
 def _refresh_frame(world_pos, world_rot, layout, translations, moving, local_rot, n, joints):
     """``forward_kinematics_local`` at frame ``n``: ``joints`` (K,) ascending, recomputed in place."""
     for k in range(joints.shape[0]):
         j = joints[k]
-        m = moving[j]
-        if m >= 0:
-            tx, ty, tz = translations[n, m, 0], translations[n, m, 1], translations[n, m, 2]
-        else:
-            tx, ty, tz = layout.offsets[j, 0], layout.offsets[j, 1], layout.offsets[j, 2]
+        tx, ty, tz = translation(layout, translations, moving, n, j)
         _step(world_pos, world_rot, n, j, layout.parents[j], tx, ty, tz,
               local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3])
 

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from .fk import _refresh_frame
+from .fk import _refresh_frame, translation
 from .jit import kernel, prange
 from .measures import _angle
 from .rotations import matrix_to_euler_one, quat_mul, quat_rotate, quat_to_matrix_one, swing
@@ -256,11 +256,7 @@ def translate(world_pos, world_rot, translations, changed, layout, moving, frame
             changed[n, mover] = True
         for k in range(subtree.shape[0]):
             j = subtree[k]
-            m = moving[j]
-            if m >= 0:
-                tx, ty, tz = translations[n, m, 0], translations[n, m, 1], translations[n, m, 2]
-            else:
-                tx, ty, tz = layout.offsets[j, 0], layout.offsets[j, 1], layout.offsets[j, 2]
+            tx, ty, tz = translation(layout, translations, moving, n, j)
             p = layout.parents[j]
             if p >= 0:
                 rx, ry, rz = quat_rotate(world_rot[n, p, 0], world_rot[n, p, 1], world_rot[n, p, 2], world_rot[n, p, 3], tx, ty, tz)

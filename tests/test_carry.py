@@ -50,14 +50,14 @@ def test_shortfall_is_numpys_numbers_to_the_bit(jitted):
 def test_smooth_nearest_is_scipys_gaussian_filter_to_the_bit(jitted):
     from scipy.ndimage import gaussian_filter1d
 
-    from mocap.edit.reach import _gaussian
+    from mocap.edit.tasks import gaussian_weights
 
     rng = np.random.default_rng(9)
     for n in (1, 3, 40, 523):
         v = np.cumsum(rng.normal(size=(n, 3)), axis=0)
         for sigma in (1.0, 3.0, 12.5):
             got = np.empty_like(v)
-            (carry.smooth_nearest if jitted else carry.smooth_nearest.py_func)(got, v, np.asarray(_gaussian(sigma)))
+            (carry.smooth_nearest if jitted else carry.smooth_nearest.py_func)(got, v, np.asarray(gaussian_weights(sigma)))
             want = gaussian_filter1d(v, sigma, axis=0, mode="nearest", truncate=2.0)
             assert got.tobytes() == want.tobytes(), (n, sigma)
 
