@@ -43,6 +43,7 @@ PULL_SPEED = 1.0  # leg lengths per second: the fastest a limit pulls a target b
 GOVERN_TRIES = 3  # solves of an out-of-reach arm, each going less of the way where it turned too fast
 GOVERN_MARGIN = 0.9  # of the bound: where a governed arm aims its peak speed
 GOVERN_EASE = 0.4  # of the window: the longest a governed arm's ease in (and out) grows
+GOVERN_ROUNDING = 1e-6  # of the bound: an arm whose elbow the solve's step clamp holds at it measures up to this over it
 LEAN_LATENESS = (1.0, 0.75, 0.5, 0.25)  # shares of the way to the arm's shortfall the trunk's lean waits, tried in turn
 ROBUST_PERCENTILE = 99.5  # of a joint's speeds in the source: its robust peak (a capture's rare spikes left out)
 CARRIES = (1.0, 0.5, 0.35, 0.25, 0.18, 0.1)  # shares of its eases over which an eased hand's correction carries its rate at the hold's
@@ -1069,7 +1070,7 @@ def _reach(s, saved=None):
             over = overspeed(s.pose.local_rot, plan.frames, limb, s.speeds, s.pose.frame_time)
             if best is None or over < best[0]:
                 best = (over, attempt, share, eases, s.pose.local_rot[plan.frames][:, limb])
-            if over <= 1.0 or attempt == GOVERN_TRIES - 1:
+            if over <= 1.0 + GOVERN_ROUNDING or attempt == GOVERN_TRIES - 1:
                 break
             need = over / GOVERN_MARGIN
             eases, longer = _longer_eases(eases, need, longest)
