@@ -885,7 +885,7 @@ def _lean_and_reach(s):
     that brings the hands nearer."""
     before = _Saved(s) if any(p.task.effector in HANDS for p in s.reaches) else None  # (only hands lean the trunk)
     late = _lean_trunk(s)
-    _reach(s, before)
+    _reach(s, before, redone=s.lean is not None and bool(s.lean.any()))
     slower = {i: s.governed[id(p.task)][1] for i, p in enumerate(s.reaches) if p.task.effector in HANDS
               and id(p.task) in s.governed and np.greater(s.governed[id(p.task)][1], p.eases).any()}
     if slower and s.lean is not None and s.lean.any():
@@ -1035,9 +1035,12 @@ def _timed_lean(s, lean_of, hands, spine, latenesses):
     return tried
 
 
-def _reach(s, saved=None):
+def _reach(s, saved=None, redone=False):
     """Hands, the head and raw joints onto their blended targets (feet were placed with the legs), the
-    frames ``collide.clear_arms`` re-solves kept in ``saved`` (a ``_Saved``) first. A hand whose
+    frames ``collide.clear_arms`` re-solves kept in ``saved`` (a ``_Saved``) first. redone: a hand the
+    governor eases in longer is reached again over its longer eases (``_lean_and_reach``: the trunk leans):
+    its first try that turns too fast says how much longer, and the governor's further tries are left to
+    that pass, which measures them with the trunk leaning as it will. A hand whose
     goal stays out of reach while held (and has no waypoints) travels around its shoulder
     (``arc_targets``): its direction from the shoulder turns towards the goal's while its distance
     heads for the arm's length, so the arm swings up or out as an arm does, instead of folding in on
@@ -1075,6 +1078,9 @@ def _reach(s, saved=None):
             need = over / GOVERN_MARGIN
             eases, longer = _longer_eases(eases, need, longest)
             share *= longer / need
+            if redone and eases != plan.eases:  # (the tries are the redo's, over these eases with the trunk leaning over them)
+                s.governed[id(plan.task)] = (share, eases)
+                break
             w = window_weights(s.pose.n_frames, plan.task.start, plan.task.stop, *eases)[plan.frames]
             s.pose.set_rotations(plan.frames, limb, before)
         if best[1] != attempt:  # (the limits can make going less of the way turn faster)
