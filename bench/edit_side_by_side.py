@@ -2,9 +2,10 @@
 ``bench/test_edits.py``'s), the fastest of 15 edits after one warm-up, per clip, with whichever
 ``mocap`` the Python running it imports (nothing else of this checkout).
 
-``NUMBA_NUM_THREADS=1 OTHER/.venv/bin/python bench/edit_side_by_side.py CLIP.bvh ...`` prints
-``{clip: [frames, seconds]}`` as JSON; run it with each checkout's venv in turn, several rounds,
-on a quiet machine (the figures in ``bench/results/edit-natural-cost.md``)."""
+``NUMBA_NUM_THREADS=1 OTHER/.venv/bin/python bench/edit_side_by_side.py [--cpu] CLIP.bvh ...`` prints
+``{clip: [frames, seconds]}`` as JSON (``--cpu``: the process's CPU time, not wall time); run it with each
+checkout's venv in turn, several rounds, on a quiet machine (the figures in
+``bench/results/edit-natural-cost.md``)."""
 
 import json
 import sys
@@ -40,15 +41,16 @@ def warm_case(path):
     return motion, tasks
 
 
-def main(paths):
+def main(args):
+    clock = time.process_time if "--cpu" in args else time.perf_counter
     out = {}
-    for path in paths:
+    for path in (a for a in args if a != "--cpu"):
         motion, tasks = warm_case(path)
         best = float("inf")
         for _ in range(15):
-            t0 = time.perf_counter()
+            t0 = clock()
             edit(motion, tasks)
-            best = min(best, time.perf_counter() - t0)
+            best = min(best, clock() - t0)
         out[Path(path).name] = [motion.n_frames, best]
     print(json.dumps(out))
 
