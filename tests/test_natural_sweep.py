@@ -42,10 +42,10 @@ def test_a_reach_whose_eases_fill_its_window_meets_every_bar(clip, name, options
 @pytest.mark.parametrize("clip", ["xia-cmuskel_depressed_18_in-place", WALK])
 def test_a_foot_held_over_a_box_to_the_window_end_meets_every_bar(clip, tmp_path):
     """Eases 0: the foot's hold runs to the window's last frame, so its way back past the box has
-    no frame (``reach.along`` of none raised a ValueError). (A move asked with no ease has no
-    speed bound to keep, ``SourceSpeeds.bounds``: the foot jumps onto the box as asked.)"""
-    failing = _failing(_judged(clip, "foot_over_box", tmp_path, ease_s=0.0))
-    assert set(failing) <= {"speed"}, failing
+    no frame (``reach.along`` of none raised a ValueError); and the foot jumped onto the box in a
+    frame (12,290 deg/s at the hip on the angry run, 7,241 at the knee here), where the governor
+    now eases it in and out over as long as its speed bound needs (``_slower_foot``)."""
+    assert _failing(_judged(clip, "foot_over_box", tmp_path, ease_s=0.0)) == {}
 
 
 @pytest.mark.parametrize("clip, share", [("pymo_av-8walk-meredith-hvha-rep1", 1.5), ("pymo_av-8walk-meredith-hvha-rep1", 4.0)])

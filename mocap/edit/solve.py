@@ -26,7 +26,7 @@ from mocap.edit.look import head_axes, look_at, turn_trunk
 from mocap.edit.pose import SAME, WorkingPose, consecutive, gather
 from mocap.edit.reach import arc_targets, arm_length, carry_profiles, pelvis_carry, plan_reach, retimed, spine_of, trunk_lean
 from mocap.edit.report import EXTRA_DIPS, quality
-from mocap.edit.speed import GOVERNOR, SourceSpeeds, Travel, over_bounds, overspeed, turns
+from mocap.edit.speed import GOVERNOR, MIN_JERK_PEAK, SourceSpeeds, Travel, over_bounds, overspeed, turns
 from mocap.edit.tasks import (FEET, HANDS, LookAt, PlantFeet, Reach, blend_frames, ease_frames, finite, window, window_weights)
 from mocap.edit.timing import timed
 from mocap.humanoid import humanoid
@@ -602,8 +602,9 @@ def _slower_foot(s, foot, start):
     """Where a reaching ``foot``'s solved leg turns a joint faster than its bound for the move
     (``SourceSpeeds.bound``; a path over a box's edge is longer than the way to the held pose),
     its reaches ease in and out over longer, up to ``GOVERN_EASE`` of the window each (recorded
-    as governed, all the way): ``(targets (F, 3), ease seconds)`` from its targets before any
-    reach ``start`` (F, 3), or None where every joint keeps its bound."""
+    as governed, all the way); a reach asked with no ease is no timed move (its joints keep the
+    plain bound) and eases in from the step it would be: ``(targets (F, 3), ease seconds)`` from
+    its targets before any reach ``start`` (F, 3), or None where every joint keeps its bound."""
     pose, ft, j = s.pose, s.pose.frame_time, s.body.effector(foot)
     leg = s.body.path(s.body.limb(foot)[0], j)
     target, slowest, changed = start.copy(), np.inf, False
@@ -613,8 +614,9 @@ def _slower_foot(s, foot, start):
         held = plan.frames[plan.w >= 1.0]
         angle = turns(gather(pose.local_rot, held, leg), gather(s.speeds.local, held, leg)).max(0, initial=0.0)
         eases = plan.eases
-        over = overspeed(pose.local_rot, plan.frames, leg, s.speeds, ft, angle, min(eases) * ft)
-        longer_eases, longer = _longer_eases(eases, over / GOVERN_MARGIN, int(GOVERN_EASE * plan.frames.size))
+        over = overspeed(pose.local_rot, plan.frames, leg, s.speeds, ft, angle, min(eases) * ft or np.inf)  # (no ease: no timed move)
+        need = over / GOVERN_MARGIN * (1.0 if min(eases) else MIN_JERK_PEAK)  # (from a step, an ease of n frames peaks at 1.875 / n of it)
+        longer_eases, longer = _longer_eases(eases, need, int(GOVERN_EASE * plan.frames.size))
         if over > 1.0 and longer > 1.0:
             eases = longer_eases
             plan = retimed(plan, eases, pose.n_frames)
