@@ -159,10 +159,21 @@ def _reach(clip, name, seconds, share, centre, ease_s=None, side="left", directi
     goal = tuple(reach_goal(clip, w, share, side, direction))
     ease_s = None if ease_s is None else ease_s * w[2]
     eases = {} if ease_s is None else dict(ease_in=ease_s, ease_out=ease_s)
-    reach = None if share >= 1.0 else _default_reach(clip, w) if not ease_s else _given_reach(clip, w, ease_s)
+    reach = _default_reach(clip, w) if not ease_s else _given_reach(clip, w, ease_s)
+    reach = reach if share < 1.0 or _within_arm(clip, goal, reach["hold"], side) else None
     return Scenario(name, (Reach(f"{side}_hand", goal, *w[:2], **eases),), reach=reach,
                     note=f"{side} hand {share:g} arm {direction.replace('_', ' and ')}, {_frames(w)}, eases "
                          f"{'default' if ease_s is None else f'{ease_s:.3g} s'}")
+
+
+def _within_arm(clip, goal, hold, side):
+    """Whether ``goal`` (3,) lies within the arm's length of the captured ``side`` shoulder in every
+    frame of ``hold`` (start, stop): a goal a hand can reach (a target 1.5 arms straight up from a
+    hanging wrist is half an arm over the shoulder), judged with a reachable target's allowance."""
+    shoulder = clip.parents[clip.parents[clip.table[side]["wrist"]]]
+    a, b = hold
+    far = np.linalg.norm(clip.positions[a:max(b, a + 1), shoulder] - np.asarray(goal), axis=-1)
+    return bool(far.max() <= arm_length(clip, side))
 
 
 def _look_at(clip, centre, degrees=LOOK_DEG, seconds=1.0):
