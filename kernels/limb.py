@@ -179,7 +179,9 @@ def two_bone(local, sides, positions, rotations, axis, targets, restart, poles, 
     the one keeping the signed bend nearest the row before's; where neither is ``near`` radians
     nearer, and at a restart, the one on the side the joint is bent to (forwards when straighter
     than ``near``), then the smaller. Never a bend further back than the pose solved from, nor
-    than ``near`` past straight: a knee or elbow does not cross to the wrong side. max_step:
+    than ``near`` past straight: a knee or elbow does not cross to the wrong side (a row given the
+    backward side whose bend there lies further back bends as far back as allowed, its end short of
+    the target). max_step:
     radians a row, the most the bend changes (at a restart, from the pose's own; not at all at
     the clip's first frame, nor at a restart with
     ``given_sides``: a re-solve's row before is another solve's) where that forces it over to the
@@ -223,10 +225,13 @@ def two_bone(local, sides, positions, rotations, axis, targets, restart, poles, 
             pick1 = abs(t1) <= abs(t2) if on1 == on2 else on1
         lowest = min(flexed, -near) - 1e-9  # the furthest back the joint may bend (rounding aside)
         forced = False
-        if (b1 >= lowest) != (b2 >= lowest):
-            forced = pick1 != (b1 >= lowest)
-            pick1 = b1 >= lowest
-        bend = t1 if pick1 else t2
+        if given_sides.shape[0] and given_sides[i] < 0.0 and (b1 if pick1 else b2) < lowest:
+            bend = min(flexed, -near) - flexed  # (asked to bend back, but further than allowed: as far back as allowed)
+        else:
+            if (b1 >= lowest) != (b2 >= lowest):
+                forced = pick1 != (b1 >= lowest)
+                pick1 = b1 >= lowest
+            bend = t1 if pick1 else t2
         last = flexed if restart[i] else prev  # the bend it comes from (at a restart, the pose's own)
         # (nothing came before the clip's first frame; a re-solve's restart came from another solve)
         bounded = max_step > 0.0 and (restart[i] == 0 or (restart[i] == 1 and given_sides.shape[0] == 0))

@@ -61,3 +61,18 @@ def test_a_foot_coming_off_a_high_box_keeps_out_of_it(clip, tmp_path):
     0.022 (punch) leg into the box's top corner: each re-solve of the leg fell short of the push
     out, and three pushes were not enough."""
     assert "boxes" not in _failing(_judged(clip, "foot_over_box", tmp_path, height=0.4))
+
+
+def test_a_knee_the_capture_straightens_past_straight_at_the_window_end_does_not_snap_back(tmp_path):
+    """The left hand far out over 1 s at a quarter of the Xia walk (frames 22-142): the right knee
+    straightens through straight to 6.5 degrees past it (about its hinge axis) over the window's
+    last five frames, the solve kept it bent forwards (the bend nearest the frame before's), and at
+    frame 142, the capture's own, it crossed back in one frame (RightLeg 1,582 deg/s against its
+    bar of 994). The window's last frames now bend back as the capture does
+    (``mocap.edit.limb.homed_sides``)."""
+    path = SHARED / "xia-cmuskel_neutral_01_walk.bvh"
+    if not path.exists():
+        pytest.skip("the corpus (../shared/data/bvh) is absent: no xia-cmuskel_neutral_01_walk")
+    src = source(path)
+    centre = src.first + int(round(0.25 * (src.motion.n_frames - src.first)))
+    assert _failing(ns.judge(src, ns.scenario(src, "far_reach_1s", centre), tmp_path)) == {}

@@ -96,6 +96,30 @@ def two_bone(positions, rotations, parents, joints, axis, targets, frames, pole=
     return np.array([a, b, c] if held else [a, b]), local if held else local[:, :2], side
 
 
+def homed_sides(sides, positions, rotations, axis, frames, n_frames):
+    """(N,) ``sides`` (a ``two_bone`` solve's at ``frames`` (N,), ascending) with the last frames of
+    each run of consecutive frames that the unedited capture follows (it ends before the clip does)
+    bent to the capture's side where the capture bends past straight and the solve did not follow
+    it (``positions``, ``rotations``: (N, 4, 3), (N, 4, 4), the limb's pose solved from, as
+    ``two_bone`` takes it; ``axis``: its hinge axis (3,)): a knee kept forwards while the
+    capture's straightens on past straight would cross back in the one frame after the run, a snap.
+    None where every run ends on the capture's side."""
+    ends = np.flatnonzero(np.append(frames[1:] != frames[:-1] + 1, True) & (frames + 1 < n_frames))
+    if not ends.size:
+        return None
+    limb, hinge = np.array([[1, 2, 3]]), np.reshape(np.asarray(axis, np.float64), (1, 3))
+    at = np.arange(len(frames))
+    captured = np.where(bends((positions, rotations), limb, hinge, at, np.ones(1))[:, 0] > -np.sin(NEAR), 1.0, -1.0)
+    out = None
+    for e in ends[sides[ends] != captured[ends]]:
+        k = e
+        while k > 0 and frames[k - 1] + 1 == frames[k] and sides[k - 1] != captured[k - 1]:
+            k -= 1
+        out = sides.copy() if out is None else out
+        out[k:e + 1] = captured[k:e + 1]
+    return out
+
+
 def pole_axes(upper, rotation, targets, poles, axis):
     """(N, 3) axes in the upper joint's frame (its world ``upper`` (N, 3), ``rotation`` (N, 4))
     about which a limb's middle joint bends towards ``poles`` (N, 3): the normal of the plane

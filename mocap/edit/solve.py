@@ -20,7 +20,7 @@ from mocap.chains import TOLERANCE, check_settings
 from mocap.messages import shown
 from mocap.edit import collide, feet as feet_
 from mocap.up_axis import Up, detect_up
-from mocap.edit.limb import BENT, bends, bone_scale, hinge_axis, pole_axes, soft_onset, two_bone
+from mocap.edit.limb import BENT, bends, bone_scale, hinge_axis, homed_sides, pole_axes, soft_onset, two_bone
 from mocap.edit.limits import limb_checks, limb_roles, set_checked, within_limits
 from mocap.edit.look import head_axes, look_at, turn_trunk
 from mocap.edit.pose import SAME, WorkingPose, consecutive, gather
@@ -768,6 +768,11 @@ def _solve_limb(s, name, frames, targets, hold=False, ease=None, turn_end=None, 
         if turns(*bends).max(initial=0.0) > step:  # (rarely: solved again, bounded)
             joints, local, found = solve(targets, rows)
     sides = found
+    homed = homed_sides(found, positions, rotations, axis, frames, pose.n_frames) if poles is None else None
+    if homed is not None:  # (bent back as the capture does by the frame after the run, the capture's own)
+        sides = homed
+        joints, local, found = solve(targets, rows)
+        sides = found
     checked = name in FEET and keep_out is None  # (a foot's limits checked as it is set: most frames break none)
     if checked:
         if name not in s._leg_checks:
