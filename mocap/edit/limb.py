@@ -22,6 +22,7 @@ NEAR = np.radians(2.0)  # bends this close to the frame before's are both contin
 STRAIGHTISH = np.radians(30.0)  # bends this close to straight change no faster than a solve's max_step
 SOFT_BEND = np.radians(15.0)  # a limb stretched straighter than this towards a target nears straight ever more slowly
 BENT = np.sin(np.radians(5.0))  # an elbow or knee bent less than this has no side to reverse
+_LIMB, _ONE, _BACK = np.array([[1, 2, 3]]), np.ones(1), -np.sin(NEAR)  # (``homed_sides``: a limb's rows, its bend's sine past which it is bent back)
 
 
 def hinge_axis(positions, rotations, joints):
@@ -104,18 +105,28 @@ def homed_sides(sides, positions, rotations, axis, frames, n_frames):
     ``two_bone`` takes it; ``axis``: its hinge axis (3,)): a knee kept forwards while the
     capture's straightens on past straight would cross back in the one frame after the run, a snap.
     None where every run ends on the capture's side."""
-    ends = np.flatnonzero(np.append(frames[1:] != frames[:-1] + 1, True) & (frames + 1 < n_frames))
+    n = len(frames)
+    if frames[-1] - frames[0] == n - 1:  # (one run: most solves)
+        if frames[-1] + 1 >= n_frames:
+            return None
+        ends = np.arange(n - 1, n)
+    else:
+        ends = np.flatnonzero(np.append(frames[1:] != frames[:-1] + 1, True) & (frames + 1 < n_frames))
+    hinge = np.reshape(np.asarray(axis, np.float64), (1, 3))
+
+    def captured_at(rows):  # (the capture's sides at those rows)
+        out = np.empty((rows.size, 1))
+        kernels.bend_sines(out, positions, rotations, rows, _LIMB, hinge, _ONE)
+        return np.where(out[:, 0] > _BACK, 1.0, -1.0)
+
+    ends = ends[sides[ends] != captured_at(ends)]
     if not ends.size:
         return None
-    limb, hinge = np.array([[1, 2, 3]]), np.reshape(np.asarray(axis, np.float64), (1, 3))
-    at = np.arange(len(frames))
-    captured = np.where(bends((positions, rotations), limb, hinge, at, np.ones(1))[:, 0] > -np.sin(NEAR), 1.0, -1.0)
-    out = None
-    for e in ends[sides[ends] != captured[ends]]:
+    captured, out = captured_at(np.arange(len(frames))), sides.copy()
+    for e in ends:
         k = e
         while k > 0 and frames[k - 1] + 1 == frames[k] and sides[k - 1] != captured[k - 1]:
             k -= 1
-        out = sides.copy() if out is None else out
         out[k:e + 1] = captured[k:e + 1]
     return out
 
