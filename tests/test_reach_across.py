@@ -21,7 +21,6 @@ CLIPS = {"cmu": sample_path(), **{k: SHARED / f"{v}.bvh" for k, v in (
     ("cmu-max", "cmu-max_131_01_mj-start-walk-stop"), ("z-up-fingers", "pybvh_test3_fingers"))}}
 OPEN = {  # still failing: strict, so that a fix shows
     ("cmu", 0.8): "issue 24: the reachable across reach's ease in turns the left forearm at 2,985 deg/s (frame 222; bar 984)",
-    ("xia", 0.8): "issue 24: the right knee snaps at frame 149 (RightLeg 1,497 deg/s, bar 994) during the arm's reach, as on main",
     ("bandai", 0.8): "issue 24: the hand ends 0.058 leg inside the torso at frames 100-103 (a 30 fps clip: the 1 s window is 30 frames)",
 }
 
