@@ -106,6 +106,8 @@ def homed_sides(sides, positions, rotations, axis, frames, n_frames):
     capture's straightens on past straight would cross back in the one frame after the run, a snap.
     None where every run ends on the capture's side."""
     n = len(frames)
+    if not n:
+        return None
     if frames[-1] - frames[0] == n - 1:  # (one run: most solves)
         if frames[-1] + 1 >= n_frames:
             return None
