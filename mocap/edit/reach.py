@@ -198,8 +198,9 @@ def retimed(plan, eases, n_frames):
 
 
 def arm_length(body, hand, positions):
-    """The arm's length from the shoulder to the wrist, in the first frame of ``positions``
-    (N, J, 3) (the bones are rigid)."""
+    """The length of the limb ``hand`` ends (an arm's from the shoulder to the wrist; a foot's leg,
+    the head's neck: ``Humanoid.limb``), in the first frame of ``positions`` (N, J, 3) (the bones
+    are rigid)."""
     shoulder, wrist = body.limb(hand)
     chain = positions[0, body.path(shoulder, wrist)]
     return float(norms(chain[1:] - chain[:-1]).sum())  # (np.diff's numbers, without its cost: called a few times a reach)

@@ -21,7 +21,7 @@ import numpy as np
 
 from mocap.arrays import norms, unit
 from mocap.edit.look import head_axes
-from mocap.edit.reach import window_target
+from mocap.edit.reach import arm_length, window_target
 from mocap.edit.speed import MIN_JERK_PEAK
 from mocap.edit.tasks import LookAt, Reach
 from mocap.kernels import carry as carry_kernels
@@ -72,8 +72,7 @@ def _reach_way(task, body, p, skip):
     j = body.effector(task.effector)
     base, _ = body.limb(task.effector)
     a, b = task.start, task.stop
-    chain = p[0, body.path(base, j)]
-    length = float(norms(chain[1:] - chain[:-1]).sum())  # (np.diff's numbers, without its cost)
+    length = arm_length(body, task.effector, p)
     goal, at, start = window_target(task, f"Reach {task.effector}"), p[a:b, base], p[a:b, j]
     off = goal - at
     goal = at + off * np.minimum(1.0, length / np.maximum(norms(off), 1e-300))[:, None]  # (within the limb's reach)
