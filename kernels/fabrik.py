@@ -21,9 +21,12 @@ Beyond the paper:
   solution, so the restart is sound; FABRIK then polishes it (lengths and base stay exact).
 
 Speed: a pass is a chain of dependent square roots and divisions (each point waits on the last),
-so a batch's chains are solved two at a time (``solve_pair``), their passes interleaved point by
-point while both iterate: the same arithmetic as one by one, about a tenth faster on 10-link
-chains (``bench/results/chain-preparation.md``).
+so a span of a batch's chains is dealt into ``LANES`` lanes (``_span_in_lanes``): each pass
+places point ``i`` of every lane before point ``i + 1`` of any, the lanes' square roots and
+divisions overlapping in the core; each lane is judged on its own after every iteration and, once
+its chain is done, takes the chain's next path step or the span's next chain. Spans too short to
+keep the lanes busy are solved two at a time (``solve_pair``). Both give each chain the
+arithmetic ``solve_chain`` gives it alone, bit for bit (``bench/results/chain-preparation.md``).
 """
 
 import math
@@ -34,6 +37,8 @@ from . import prepare
 from .jit import kernel, prange
 
 _TINY = 1e-12
+LANES = 8  # chains ``_span_in_lanes`` advances together
+LANE_SPAN = 4 * LANES  # chains a span has at the least to be solved in lanes: fewer, and lanes left idle cost more than they save
 
 
 @kernel
@@ -252,7 +257,7 @@ def _unbend_singular(points, lengths, tx, ty, tz, d):
         points[i, 2] += sz
 
 
-@kernel
+@kernel(inline=True)
 def _start(points, best, lengths, tx, ty, tz, tolerance):
     """The start of ``solve_chain``: ``(going, d, residual)``, ``d`` the base-target distance. Not
     going: solved already (out of reach: straight towards the target; or within ``tolerance``),
@@ -280,7 +285,7 @@ def _start(points, best, lengths, tx, ty, tz, tolerance):
     return True, d, residual
 
 
-@kernel
+@kernel(inline=True)
 def _judge(points, best, lengths, tx, ty, tz, d, tolerance, max_iterations, min_change, iterations, residual, best_residual,
            restarted):
     """``solve_chain`` after iteration ``iterations``' passes: ``(going, residual, best_residual,
@@ -440,12 +445,130 @@ def _settle(points, iterations, residuals, positions, poles, f, b, local, turned
     residuals[f, b] = res
 
 
+@kernel(inline=True)
+def _pass(points, lengths, first, step):
+    """``_reach_through`` on every lane of ``points`` (LANES, n, 3), with its ``lengths``
+    (LANES, n - 1), point ``first`` already placed: each next point (``step`` +1 or -1) onto the
+    line to the one just placed, at bone length, point by point over all the lanes (the lanes'
+    square roots and divisions are independent: they overlap in the core)."""
+    n = points.shape[1]
+    i = first + step
+    while 0 <= i < n:
+        j, k = i - step, i - 1 if step > 0 else i  # the point just placed, the bone between it and i
+        for lane in range(LANES):
+            x, y, z = points[lane, j, 0], points[lane, j, 1], points[lane, j, 2]
+            dx, dy, dz = points[lane, i, 0] - x, points[lane, i, 1] - y, points[lane, i, 2] - z
+            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            tiny = r < _TINY
+            dx = 1.0 if tiny else dx
+            dy = 0.0 if tiny else dy
+            dz = 0.0 if tiny else dz
+            r = 1.0 if tiny else r
+            s = lengths[lane, k] / r
+            points[lane, i, 0], points[lane, i, 1], points[lane, i, 2] = x + dx * s, y + dy * s, z + dz * s
+        i += step
+
+
+# rows of ``_span_in_lanes``' state, (rows, LANES) each: ``real``, the goal in the chain's units, the target as given,
+# the base-target distance, the residuals (last, best), the chain's scale, reach, tolerance and min_change in its units;
+GX, GY, GZ, TX, TY, TZ, D, RESIDUAL, BEST, SCALE, REACH, TOL, CHANGE = range(13)
+# ``count``: the chain, its path step, the iterations done and (0 / 1) far, restarted, going
+CHAIN, STEP, DONE, FAR, RESTARTED, GOING = range(6)
+
+
+@kernel
+def _span_in_lanes(points, iterations, residuals, status, positions, targets, poles, tolerance, max_iterations, min_change,
+                   lo, hi):
+    """``solve_span`` with the chains dealt into ``LANES`` lanes (``_deal``)."""
+    n = positions.shape[1]
+    lanes = np.empty((2, LANES, n, 3))
+    local, best = lanes[0], lanes[1]
+    lengths = np.empty((LANES, n - 1))
+    turned = np.empty((n, 3))
+    real, count = np.empty((13, LANES)), np.zeros((6, LANES), np.int64)
+    b = lo  # the next chain to deal
+    for lane in range(LANES):
+        b = _deal(points, iterations, residuals, status, positions, targets, poles, tolerance, min_change, hi, b, lane, local,
+                  best, lengths, turned, real, count, True)
+    while count[GOING].any():
+        for lane in range(LANES):
+            local[lane, n - 1, 0], local[lane, n - 1, 1], local[lane, n - 1, 2] = real[GX, lane], real[GY, lane], real[GZ, lane]
+        _pass(local, lengths, n - 1, -1)  # forward: from the targets inwards
+        local[:, 0] = 0.0
+        _pass(local, lengths, 0, 1)  # backward: from the bases (0 in a chain's own units) outwards
+        for lane in range(LANES):
+            if not count[GOING, lane]:
+                continue
+            count[DONE, lane] += 1
+            going, real[RESIDUAL, lane], real[BEST, lane], restarted = _judge(
+                local[lane], best[lane], lengths[lane], real[GX, lane], real[GY, lane], real[GZ, lane],
+                real[D, lane], real[TOL, lane], max_iterations, real[CHANGE, lane], count[DONE, lane], real[RESIDUAL, lane],
+                real[BEST, lane], count[RESTARTED, lane] != 0)
+            count[GOING, lane], count[RESTARTED, lane] = going, restarted
+            if not going:
+                _settle(points, iterations, residuals, positions, poles, count[STEP, lane], count[CHAIN, lane], local[lane],
+                        turned, real[SCALE, lane], real[REACH, lane], real[TX, lane], real[TY, lane], real[TZ, lane],
+                        count[FAR, lane] != 0, count[DONE, lane], real[BEST, lane])
+                b = _deal(points, iterations, residuals, status, positions, targets, poles, tolerance, min_change, hi, b, lane,
+                          local, best, lengths, turned, real, count, False)
+
+
+@kernel(inline=True)
+def _deal(points, iterations, residuals, status, positions, targets, poles, tolerance, min_change, hi, b, lane, local, best,
+          lengths, turned, real, count, first):
+    """Give lane ``lane`` its next solve that needs iterating: the next step of its chain's path
+    (unless ``first``), else the first of chain ``b``'s, else of the chains after it; the solves
+    found done at their start (``_start``) are settled on the way. Returns the next chain
+    to deal; ``count[GOING, lane]`` 0 where none is left."""
+    going = False
+    while not going:
+        if not first and count[STEP, lane] + 1 < targets.shape[0]:
+            count[STEP, lane] += 1
+        else:
+            first = False
+            code, scale, reach = prepare.SPAN_OVERFLOW, 1.0, 0.0  # (any code but READY)
+            while b < hi and code != prepare.READY:  # the next chain that is ready
+                code, scale, reach = prepare.chain(local[lane], lengths[lane], positions, targets, poles, b)
+                status[b] = code
+                b += 1
+            if code != prepare.READY:
+                count[GOING, lane] = 0
+                return b
+            count[CHAIN, lane], count[STEP, lane], real[SCALE, lane], real[REACH, lane] = b - 1, 0, scale, reach
+            real[TOL, lane], real[CHANGE, lane] = tolerance / scale, min_change / scale
+        c, f, scale, reach = count[CHAIN, lane], count[STEP, lane], real[SCALE, lane], real[REACH, lane]
+        tx, ty, tz = targets[f, c, 0], targets[f, c, 1], targets[f, c, 2]
+        gx, gy, gz, far, _ = prepare.goal(tx, ty, tz, positions[c, 0, 0], positions[c, 0, 1], positions[c, 0, 2], scale, reach)
+        going, d, residual = _start(local[lane], best[lane], lengths[lane], gx, gy, gz, real[TOL, lane])
+        if not going:
+            _settle(points, iterations, residuals, positions, poles, f, c, local[lane], turned, scale, reach, tx, ty, tz,
+                    far, 0, residual)
+        real[GX, lane], real[GY, lane], real[GZ, lane], real[TX, lane], real[TY, lane], real[TZ, lane] = gx, gy, gz, tx, ty, tz
+        real[D, lane], real[RESIDUAL, lane], real[BEST, lane] = d, residual, residual
+        count[DONE, lane], count[FAR, lane], count[RESTARTED, lane], count[GOING, lane] = 0, far, 0, 1
+    return b
+
+
 @kernel
 def solve_span(points, iterations, residuals, status, positions, targets, poles, tolerance, max_iterations, min_change, lo,
                hi):
     """Chains lo..hi - 1 of ``solve_chains`` (one thread's share; the arguments are its, with
-    ``tolerance`` the final one), each prepared in the thread's scratch and solved two at a time
-    (``solve_pair``: along a path, each pair step by step); an odd one out alone."""
+    ``tolerance`` the final one), each prepared in the thread's scratch: in ``LANES`` lanes where
+    there are at least ``LANE_SPAN`` of them, else two at a time (``_span_in_pairs``). Either
+    way each chain's solve is ``solve_chain``'s, bit for bit."""
+    if hi - lo >= LANE_SPAN:
+        _span_in_lanes(points, iterations, residuals, status, positions, targets, poles, tolerance, max_iterations, min_change,
+                       lo, hi)
+    else:
+        _span_in_pairs(points, iterations, residuals, status, positions, targets, poles, tolerance, max_iterations, min_change,
+                       lo, hi)
+
+
+@kernel
+def _span_in_pairs(points, iterations, residuals, status, positions, targets, poles, tolerance, max_iterations, min_change,
+                   lo, hi):
+    """``solve_span``, two chains at a time (``solve_pair``: along a path, each pair step by step);
+    an odd one out alone."""
     n = positions.shape[1]
     scratch = np.empty((5, n, 3))
     local, best, other, other_best, turned = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]

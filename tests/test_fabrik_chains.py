@@ -148,28 +148,47 @@ def test_a_chain_solves_alike_alone_on_the_calling_thread_and_in_a_batch():
             assert one.iterations[0] == batch.iterations[b] and one.residual[0] == batch.residual[b]
 
 
-def test_chains_solved_two_at_a_time_give_each_one_alone():
-    """A batch's chains are solved in pairs (``kernels.fabrik.solve_pair``), a pair iterating
-    together until one is done: partners of every kind (out of reach, reached at the start, near
-    full extension and restarted, at the end of a long solve; along paths, with poles) give
-    what each gives alone, bit for bit."""
-    chains = random_chains(24, 7)
+@pytest.mark.parametrize("n_chains", [24, 64 * kernel.LANE_SPAN], ids=["in pairs", "in lanes"])
+def test_chains_solved_together_give_each_one_alone(n_chains):
+    """A batch's chains are solved in pairs (``kernels.fabrik.solve_pair``: spans of fewer than
+    ``LANE_SPAN`` chains) or in lanes (``_span_in_lanes``: 64 spans of ``LANE_SPAN``), iterating
+    together while their partners iterate: partners of every kind (out of reach, reached at the
+    start, near full extension and restarted, at the end of a long solve; along paths, with poles)
+    give what each gives alone, bit for bit."""
+    chains = random_chains(n_chains, 7)
     length = reach(chains)[:, None]
-    targets = in_ball(24, 1.0) * length
+    targets = in_ball(n_chains, 1.0) * length
     targets[1::4] = chains[1::4, 0] + (chains[1::4, -1] - chains[1::4, 0]) * 3.0  # out of reach
     targets[2::8] = chains[2::8, -1]  # reached at the start
-    ends = rng.normal(size=(24, 3))
+    ends = rng.normal(size=(n_chains, 3))
     targets[3::4] = ends[3::4] / np.linalg.norm(ends[3::4], axis=1, keepdims=True) * 0.999 * length[3::4]  # near full extension
-    path = targets + np.linspace(0, 0.3, 5)[:, None, None] * rng.normal(size=(5, 24, 3))
+    path = targets + np.linspace(0, 0.3, 5)[:, None, None] * rng.normal(size=(5, n_chains, 3))
     for kwargs in (dict(targets=targets, tolerance=1e-9, max_iterations=300), dict(targets=path, tolerance=1e-6),
                    dict(targets=path, tolerance=1e-6, poles=path[::-1] + 2.0)):
         batch = mocap.solve_chains(chains, **kwargs)
         assert len(set(batch.iterations.ravel())) > 4
-        for b in range(24):
+        for b in range(n_chains):
             one = mocap.solve_chains(chains[b:b + 1], **{k: v[..., b:b + 1, :] if k in ("targets", "poles") else v for k, v in kwargs.items()})
             np.testing.assert_array_equal(one.positions[..., 0, :, :], batch.positions[..., b, :, :])
             np.testing.assert_array_equal(one.iterations[..., 0], batch.iterations[..., b])
             np.testing.assert_array_equal(one.residual[..., 0], batch.residual[..., b])
+
+
+def test_lanes_plain_python_body_gives_the_kernel():
+    """``_span_in_lanes``' plain Python body (its helpers jitted) deals, judges and settles as the
+    kernel does: the same solutions, iterations and statuses, a chain not ready among them."""
+    chains = random_chains(2 * kernel.LANE_SPAN, 6)
+    targets = (in_ball(len(chains), 1.0) * reach(chains)[:, None])[None]
+    chains[5, 2] = np.nan
+    got = []
+    for solve in (kernel._span_in_lanes, kernel._span_in_lanes.py_func):
+        out, iterations, residuals = np.zeros((1,) + chains.shape), np.zeros((1, len(chains)), np.int64), np.zeros((1, len(chains)))
+        status = np.zeros(len(chains), np.int64)
+        solve(out, iterations, residuals, status, chains, targets, np.empty((0, len(chains), 3)), 1e-6, 50, 0.0, 0, len(chains))
+        got.append((out, iterations, residuals, status))
+    for a, b in zip(*got):
+        np.testing.assert_array_equal(a, b)
+    assert got[0][3][5] != 0 and (got[0][1] > 0).sum() > len(chains) // 2
 
 
 def test_the_first_chain_failing_a_check_is_named():
