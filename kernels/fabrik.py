@@ -33,11 +33,11 @@ import math
 
 import numpy as np
 
-from . import prepare
+from . import prepare, simd
 from .jit import kernel, prange
 
 _TINY = 1e-12
-LANES = 8  # chains ``_span_in_lanes`` advances together
+LANES = 8  # chains ``_span_in_lanes`` advances together (a multiple of ``simd.place_four``'s four)
 LANE_SPAN = 4 * LANES  # chains a span has at the least to be solved in lanes: fewer, and lanes left idle cost more than they save
 
 
@@ -291,17 +291,34 @@ def _judge(points, best, lengths, tx, ty, tz, d, tolerance, max_iterations, min_
     """``solve_chain`` after iteration ``iterations``' passes: ``(going, residual, best_residual,
     restarted)`` updated. Not going: solved, ``points`` the pose returned and ``best_residual`` its
     residual."""
-    n = points.shape[0]
-    new = _distance(points, n - 1, tx, ty, tz)
+    new = _distance(points, points.shape[0] - 1, tx, ty, tz)
     if new <= tolerance:
         return False, new, new, restarted
     if new < best_residual:
         _copy(best, points)
         best_residual = new
+    return _verdict(points, best, lengths, tx, ty, tz, d, tolerance, max_iterations, min_change, iterations, new, residual,
+                    best_residual, restarted)
+
+
+@kernel(inline=True)
+def _too_slow(new, residual, tolerance, min_change, iterations, max_iterations):
+    """Whether iteration ``iterations``, from ``residual`` to ``new``, shows the chain too slow to
+    reach ``tolerance`` in the iterations left (``_verdict``)."""
     rate = new / residual
     # Predicted iterations to the tolerance at this rate (only worth computing when slow).
-    slow = residual - new < min_change or rate >= 1.0 or (
+    return residual - new < min_change or rate >= 1.0 or (
         iterations >= 2 and rate > 0.7 and math.log(tolerance / new) / math.log(rate) > max_iterations - iterations)
+
+
+@kernel(inline=True)
+def _verdict(points, best, lengths, tx, ty, tz, d, tolerance, max_iterations, min_change, iterations, new, residual,
+             best_residual, restarted):
+    """``_judge`` once the end effector's distance ``new`` is measured (over ``tolerance``) and
+    ``best`` holds the best pose so far (``best_residual``, ``new`` counted): whether the chain
+    is too slow to arrive (then restarted, or ended on ``best``) or done."""
+    n = points.shape[0]
+    slow = _too_slow(new, residual, tolerance, min_change, iterations, max_iterations)
     residual = new
     if slow:
         if restarted or d <= _TINY:
@@ -447,33 +464,24 @@ def _settle(points, iterations, residuals, positions, poles, f, b, local, turned
 
 @kernel(inline=True)
 def _pass(points, lengths, first, step):
-    """``_reach_through`` on every lane of ``points`` (LANES, n, 3), with its ``lengths``
-    (LANES, n - 1), point ``first`` already placed: each next point (``step`` +1 or -1) onto the
-    line to the one just placed, at bone length, point by point over all the lanes (the lanes'
-    square roots and divisions are independent: they overlap in the core)."""
-    n = points.shape[1]
+    """``_reach_through`` on every lane of ``points`` (n, 3, LANES), with its ``lengths``
+    (n - 1, LANES), point ``first`` already placed: each next point (``step`` +1 or -1) onto the
+    line to the one just placed, at bone length, point by point over all the lanes, four at a
+    time (``simd.place_four``: the lanes' square roots and divisions in vector instructions)."""
+    n = points.shape[0]
     i = first + step
     while 0 <= i < n:
         j, k = i - step, i - 1 if step > 0 else i  # the point just placed, the bone between it and i
-        for lane in range(LANES):
-            x, y, z = points[lane, j, 0], points[lane, j, 1], points[lane, j, 2]
-            dx, dy, dz = points[lane, i, 0] - x, points[lane, i, 1] - y, points[lane, i, 2] - z
-            r = math.sqrt(dx * dx + dy * dy + dz * dz)
-            tiny = r < _TINY
-            dx = 1.0 if tiny else dx
-            dy = 0.0 if tiny else dy
-            dz = 0.0 if tiny else dz
-            r = 1.0 if tiny else r
-            s = lengths[lane, k] / r
-            points[lane, i, 0], points[lane, i, 1], points[lane, i, 2] = x + dx * s, y + dy * s, z + dz * s
+        for lane in range(0, LANES, 4):
+            simd.place_four(points, lengths, i, j, k, lane)
         i += step
 
 
 # rows of ``_span_in_lanes``' state, (rows, LANES) each: ``real``, the goal in the chain's units, the target as given,
 # the base-target distance, the residuals (last, best), the chain's scale, reach, tolerance and min_change in its units;
-GX, GY, GZ, TX, TY, TZ, D, RESIDUAL, BEST, SCALE, REACH, TOL, CHANGE = range(13)
+GX, GY, GZ, TX, TY, TZ, D, RESIDUAL, BEST, SCALE, REACH, TOL, CHANGE, NEW = range(14)
 # ``count``: the chain, its path step, the iterations done and (0 / 1) far, restarted, going
-CHAIN, STEP, DONE, FAR, RESTARTED, GOING = range(6)
+CHAIN, STEP, DONE, FAR, RESTARTED, GOING, BETTER = range(7)
 
 
 @kernel
@@ -481,54 +489,90 @@ def _span_in_lanes(points, iterations, residuals, status, positions, targets, po
                    lo, hi):
     """``solve_span`` with the chains dealt into ``LANES`` lanes (``_deal``)."""
     n = positions.shape[1]
-    lanes = np.empty((2, LANES, n, 3))
+    lanes = np.empty((2, n, 3, LANES))
     local, best = lanes[0], lanes[1]
-    lengths = np.empty((LANES, n - 1))
+    lengths = np.empty((n - 1, LANES))
     turned = np.empty((n, 3))
-    real, count = np.empty((13, LANES)), np.zeros((6, LANES), np.int64)
+    dealt = np.empty((2, n, 3))  # the chain being dealt (``_deal``), contiguous, and its best
+    one, one_best, one_lengths = dealt[0], dealt[1], np.empty(n - 1)
+    real, count = np.empty((14, LANES)), np.zeros((7, LANES), np.int64)
     b = lo  # the next chain to deal
     for lane in range(LANES):
         b = _deal(points, iterations, residuals, status, positions, targets, poles, tolerance, min_change, hi, b, lane, local,
-                  best, lengths, turned, real, count, True)
+                  best, lengths, turned, one, one_best, one_lengths, real, count, True)
     while count[GOING].any():
         for lane in range(LANES):
-            local[lane, n - 1, 0], local[lane, n - 1, 1], local[lane, n - 1, 2] = real[GX, lane], real[GY, lane], real[GZ, lane]
+            local[n - 1, 0, lane], local[n - 1, 1, lane], local[n - 1, 2, lane] = real[GX, lane], real[GY, lane], real[GZ, lane]
         _pass(local, lengths, n - 1, -1)  # forward: from the targets inwards
-        local[:, 0] = 0.0
+        local[0] = 0.0
         _pass(local, lengths, 0, 1)  # backward: from the bases (0 in a chain's own units) outwards
+        for lane in range(LANES):  # the ends' distances to the goals, and the best poses kept (``_judge``, lane by lane)
+            dx, dy, dz = (local[n - 1, 0, lane] - real[GX, lane], local[n - 1, 1, lane] - real[GY, lane],
+                          local[n - 1, 2, lane] - real[GZ, lane])
+            real[NEW, lane] = math.sqrt(dx * dx + dy * dy + dz * dz)
+            count[BETTER, lane] = real[NEW, lane] < real[BEST, lane]
+        for i in range(n):
+            for a in range(3):
+                for lane in range(LANES):
+                    best[i, a, lane] = local[i, a, lane] if count[BETTER, lane] else best[i, a, lane]
         for lane in range(LANES):
             if not count[GOING, lane]:
                 continue
             count[DONE, lane] += 1
-            going, real[RESIDUAL, lane], real[BEST, lane], restarted = _judge(
-                local[lane], best[lane], lengths[lane], real[GX, lane], real[GY, lane], real[GZ, lane],
-                real[D, lane], real[TOL, lane], max_iterations, real[CHANGE, lane], count[DONE, lane], real[RESIDUAL, lane],
-                real[BEST, lane], count[RESTARTED, lane] != 0)
-            count[GOING, lane], count[RESTARTED, lane] = going, restarted
+            new, residual, best_residual = real[NEW, lane], real[RESIDUAL, lane], real[BEST, lane]
+            if count[BETTER, lane]:
+                best_residual = new
+            going = new > real[TOL, lane]
             if not going:
-                _settle(points, iterations, residuals, positions, poles, count[STEP, lane], count[CHAIN, lane], local[lane],
-                        turned, real[SCALE, lane], real[REACH, lane], real[TX, lane], real[TY, lane], real[TZ, lane],
-                        count[FAR, lane] != 0, count[DONE, lane], real[BEST, lane])
+                real[RESIDUAL, lane], real[BEST, lane] = new, new
+            elif not _too_slow(new, residual, real[TOL, lane], real[CHANGE, lane], count[DONE, lane], max_iterations) and (
+                    count[DONE, lane] < max_iterations and best_residual > real[TOL, lane]):  # (``_verdict``'s going on)
+                real[RESIDUAL, lane], real[BEST, lane] = new, best_residual
+            else:  # a restart or the end: ``_verdict`` on the lane's chain made contiguous (the arithmetic of one alone)
+                for i in range(n):
+                    for a in range(3):
+                        one[i, a], one_best[i, a] = local[i, a, lane], best[i, a, lane]
+                for k in range(n - 1):
+                    one_lengths[k] = lengths[k, lane]
+                going, real[RESIDUAL, lane], real[BEST, lane], restarted = _verdict(
+                    one, one_best, one_lengths, real[GX, lane], real[GY, lane], real[GZ, lane], real[D, lane], real[TOL, lane],
+                    max_iterations, real[CHANGE, lane], count[DONE, lane], new, residual, best_residual,
+                    count[RESTARTED, lane] != 0)
+                for i in range(n):
+                    for a in range(3):
+                        local[i, a, lane], best[i, a, lane] = one[i, a], one_best[i, a]
+                count[RESTARTED, lane] = restarted
+            count[GOING, lane] = going
+            if not going:  # (settled from the chain made contiguous, as one alone)
+                for i in range(n):
+                    one[i, 0], one[i, 1], one[i, 2] = local[i, 0, lane], local[i, 1, lane], local[i, 2, lane]
+                _settle(points, iterations, residuals, positions, poles, count[STEP, lane], count[CHAIN, lane], one, turned,
+                        real[SCALE, lane], real[REACH, lane], real[TX, lane], real[TY, lane], real[TZ, lane], count[FAR, lane] != 0,
+                        count[DONE, lane], real[BEST, lane])
                 b = _deal(points, iterations, residuals, status, positions, targets, poles, tolerance, min_change, hi, b, lane,
-                          local, best, lengths, turned, real, count, False)
+                          local, best, lengths, turned, one, one_best, one_lengths, real, count, False)
 
 
 @kernel(inline=True)
 def _deal(points, iterations, residuals, status, positions, targets, poles, tolerance, min_change, hi, b, lane, local, best,
-          lengths, turned, real, count, first):
+          lengths, turned, one, one_best, one_lengths, real, count, first):
     """Give lane ``lane`` its next solve that needs iterating: the next step of its chain's path
     (unless ``first``), else the first of chain ``b``'s, else of the chains after it; the solves
-    found done at their start (``_start``) are settled on the way. Returns the next chain
-    to deal; ``count[GOING, lane]`` 0 where none is left."""
+    found done at their start (``_start``) are settled on the way. ``one``, ``one_best`` (n, 3)
+    and ``one_lengths`` (n - 1,) are the chain being dealt, contiguous (unless ``first``, ``one``
+    comes in as the lane's last solution); what is dealt is copied into the lane. Returns the
+    next chain to deal; ``count[GOING, lane]`` 0 where none is left."""
     going = False
     while not going:
         if not first and count[STEP, lane] + 1 < targets.shape[0]:
-            count[STEP, lane] += 1
+            count[STEP, lane] += 1  # (from the last step's solution, in ``one``)
+            for k in range(one_lengths.shape[0]):
+                one_lengths[k] = lengths[k, lane]
         else:
             first = False
             code, scale, reach = prepare.SPAN_OVERFLOW, 1.0, 0.0  # (any code but READY)
             while b < hi and code != prepare.READY:  # the next chain that is ready
-                code, scale, reach = prepare.chain(local[lane], lengths[lane], positions, targets, poles, b)
+                code, scale, reach = prepare.chain(one, one_lengths, positions, targets, poles, b)
                 status[b] = code
                 b += 1
             if code != prepare.READY:
@@ -536,16 +580,20 @@ def _deal(points, iterations, residuals, status, positions, targets, poles, tole
                 return b
             count[CHAIN, lane], count[STEP, lane], real[SCALE, lane], real[REACH, lane] = b - 1, 0, scale, reach
             real[TOL, lane], real[CHANGE, lane] = tolerance / scale, min_change / scale
+            for k in range(one_lengths.shape[0]):
+                lengths[k, lane] = one_lengths[k]
         c, f, scale, reach = count[CHAIN, lane], count[STEP, lane], real[SCALE, lane], real[REACH, lane]
         tx, ty, tz = targets[f, c, 0], targets[f, c, 1], targets[f, c, 2]
         gx, gy, gz, far, _ = prepare.goal(tx, ty, tz, positions[c, 0, 0], positions[c, 0, 1], positions[c, 0, 2], scale, reach)
-        going, d, residual = _start(local[lane], best[lane], lengths[lane], gx, gy, gz, real[TOL, lane])
+        going, d, residual = _start(one, one_best, one_lengths, gx, gy, gz, real[TOL, lane])
         if not going:
-            _settle(points, iterations, residuals, positions, poles, f, c, local[lane], turned, scale, reach, tx, ty, tz,
-                    far, 0, residual)
+            _settle(points, iterations, residuals, positions, poles, f, c, one, turned, scale, reach, tx, ty, tz, far, 0, residual)
         real[GX, lane], real[GY, lane], real[GZ, lane], real[TX, lane], real[TY, lane], real[TZ, lane] = gx, gy, gz, tx, ty, tz
         real[D, lane], real[RESIDUAL, lane], real[BEST, lane] = d, residual, residual
         count[DONE, lane], count[FAR, lane], count[RESTARTED, lane], count[GOING, lane] = 0, far, 0, 1
+    for i in range(one.shape[0]):
+        for a in range(3):
+            local[i, a, lane], best[i, a, lane] = one[i, a], one_best[i, a]
     return b
 
 

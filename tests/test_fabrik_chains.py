@@ -176,7 +176,8 @@ def test_chains_solved_together_give_each_one_alone(n_chains):
 
 def test_lanes_plain_python_body_gives_the_kernel():
     """``_span_in_lanes``' plain Python body (its helpers jitted) deals, judges and settles as the
-    kernel does: the same solutions, iterations and statuses, a chain not ready among them."""
+    kernel does: the same iterations and statuses, a chain not ready among them, and the same
+    solutions to rounding (the kernel contracts products into fused multiply-adds)."""
     chains = random_chains(2 * kernel.LANE_SPAN, 6)
     targets = (in_ball(len(chains), 1.0) * reach(chains)[:, None])[None]
     chains[5, 2] = np.nan
@@ -187,7 +188,8 @@ def test_lanes_plain_python_body_gives_the_kernel():
         solve(out, iterations, residuals, status, chains, targets, np.empty((0, len(chains), 3)), 1e-6, 50, 0.0, 0, len(chains))
         got.append((out, iterations, residuals, status))
     for a, b in zip(*got):
-        np.testing.assert_array_equal(a, b)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(got[0][1], got[1][1])
     assert got[0][3][5] != 0 and (got[0][1] > 0).sum() > len(chains) // 2
 
 
