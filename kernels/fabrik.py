@@ -478,9 +478,11 @@ def _pass(points, lengths, first, step):
 
 
 # rows of ``_span_in_lanes``' state, (rows, LANES) each: ``real``, the goal in the chain's units, the target as given,
-# the base-target distance, the residuals (last, best), the chain's scale, reach, tolerance and min_change in its units;
+# the base-target distance, the residuals (last, best), the chain's scale, reach, tolerance and min_change in its units,
+# and the end's distance after this iteration;
 GX, GY, GZ, TX, TY, TZ, D, RESIDUAL, BEST, SCALE, REACH, TOL, CHANGE, NEW = range(14)
-# ``count``: the chain, its path step, the iterations done and (0 / 1) far, restarted, going
+# ``count``: the chain, its path step, the iterations done and (0 / 1) far, restarted, going, and whether this
+# iteration's pose is the best so far
 CHAIN, STEP, DONE, FAR, RESTARTED, GOING, BETTER = range(7)
 
 
