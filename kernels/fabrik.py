@@ -36,7 +36,7 @@ import numpy as np
 from . import prepare, simd
 from .jit import kernel, prange
 
-_TINY = 1e-12
+_TINY = simd.TINY  # a distance below this has no direction
 LANES = 8  # chains ``_span_in_lanes`` advances together (a multiple of ``simd.place_four``'s four)
 LANE_SPAN = 4 * LANES  # chains a span has at the least to be solved in lanes: fewer, and lanes left idle cost more than they save
 

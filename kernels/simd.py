@@ -16,7 +16,7 @@ from numba.core import cgutils, types
 from numba.core.errors import TypingError
 from numba.extending import intrinsic, overload
 
-TINY = 1e-12  # (``fabrik._TINY``) a distance below this has no direction: +x is taken
+TINY = 1e-12  # a distance below this has no direction: +x is taken (FABRIK's, ``fabrik._TINY``)
 _VEC = ir.VectorType(ir.DoubleType(), 4)
 
 
