@@ -27,7 +27,7 @@ MAIN = "eecee5f"  # main before the chains' preparation moved into the kernels (
 RELEASE_BEFORE = "8ea7463"  # the last commit before chains were solved relative to their base and scaled (issue 15)
 PARSE_BEFORE = "c7d74ab"  # main before the reader's speed-ups (issue 28)
 PARSE_ROWS_BEFORE = "25523ec"  # main before the 64-byte block kernel and mask line count (issue 28; cdad8d4 before that)
-FK_BEFORE = "93d4372"  # main before the blocked FK kernel (issue 28)
+FK_BEFORE = "24e7e97"  # main before FK ran four frames in simd lanes (issue 28; 93d4372 before the blocked kernel)
 WRITE_BEFORE = "841faa8"  # main before the writer's eight-digit fast path (issue 28)
 RETARGET_BEFORE = "841faa8"  # main before the retarget speed-ups (issue 26)
 

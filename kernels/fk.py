@@ -1,18 +1,24 @@
 """Batch forward kinematics straight from BVH channel rows.
 
-One loop over a parents array per frame, ``prange`` over frames. The skeleton is given as one
-``Layout``, the structure-of-arrays that ``mocap.Skeleton`` holds (``Skeleton.layout``, built once).
-Rotation channels are in degrees (as BVH stores them); everything returned is in the file's units.
+One loop over a parents array per frame, ``prange`` over blocks of frames. ``forward_kinematics``
+runs four frames at once in ``simd`` lanes (the channels of four rows transposed into a (C, 4)
+block, each joint's pose four frames wide, the lanes written back as rows): the helpers here take
+a (C,) row or a (C, 4) block alike (``simd.row``), the same arithmetic and the same bits either way.
+The skeleton is given as one ``Layout``, the structure-of-arrays that ``mocap.Skeleton`` holds
+(``Skeleton.layout``, built once). Rotation channels are in degrees (as BVH stores them);
+everything returned is in the file's units.
 """
 
 from typing import NamedTuple
 
 import numpy as np
 
+from . import simd
 from .jit import kernel, prange
 from .rotations import quat_mul, quat_mul_axis, quat_rotate, sincos_half_deg
 
-BLOCK = 64  # frames a thread takes at a time, its half-angle rows allocated once for them
+BLOCK = 64  # frames a thread takes at a time, its scratch rows allocated once for them
+POSE = 7  # a joint's world pose: position x, y, z, then rotation w, x, y, z
 
 
 class Layout(NamedTuple):
@@ -34,28 +40,31 @@ class Layout(NamedTuple):
 
 @kernel
 def _channel(row, col, default):
-    return row[col] if col >= 0 else default
+    """Channel ``col`` of ``row`` (C,) or of a (C, 4) block, ``default`` where ``col`` is -1."""
+    return simd.row(row, col) if col >= 0 else simd.fill(row, default)
 
 
 @kernel(inline=True)
 def _local_rotation(layout, j, cos_half, sin_half):
     """``(w, x, y, z)``: joint ``j``'s rotation channels composed in their order, from the half-angle
-    cosines and sines of its frame row (C,)."""
-    w, x, y, z = 1.0, 0.0, 0.0, 0.0
+    cosines and sines of its frame row (C,), or of four frames' (C, 4)."""
+    w, x, y, z = simd.fill(cos_half, 1.0), simd.fill(cos_half, 0.0), simd.fill(cos_half, 0.0), simd.fill(cos_half, 0.0)
     for r in range(3):
         c = layout.rot_cols[j, r]
         if c < 0:
             break
-        w, x, y, z = quat_mul_axis(w, x, y, z, layout.rot_axes[j, r], cos_half[c], sin_half[c])
+        w, x, y, z = quat_mul_axis(w, x, y, z, layout.rot_axes[j, r], simd.row(cos_half, c), simd.row(sin_half, c))
     return w, x, y, z
 
 
 @kernel(inline=True)
 def _half_angles(cos_half, sin_half, row):
     """``cos_half, sin_half`` (C,) out: the half-angle cosines and sines of the channel values ``row``
-    (C,) in degrees, the whole row at once: this loop vectorizes."""
+    (C,) in degrees, the whole row at once (this loop vectorizes); or (C, 4) of a (C, 4) block."""
     for c in range(row.shape[0]):
-        sin_half[c], cos_half[c] = sincos_half_deg(row[c])
+        s, co = sincos_half_deg(simd.row(row, c))
+        simd.set_row(sin_half, c, s)
+        simd.set_row(cos_half, c, co)
 
 
 @kernel(inline=True)
@@ -64,7 +73,9 @@ def _step(world_pos, world_rot, n, k, p, tx, ty, tz, w, x, y, z):
     ``world_pos`` (N, K, 3) and ``world_rot`` (N, K, 4); -1: a root, in the world) moved by its
     local translation ``t`` and turned by its local rotation ``(w, x, y, z)``, written to row ``k``.
     Inlined (``jit.kernel``): called, it ran FK at half to two thirds of its speed, counting the
-    references to the arrays it takes."""
+    references to the arrays it takes. Its statements' order (the parent's rotation read, then its
+    position) is part of its arithmetic: fast-math reassociates the sums by where their terms come
+    from, so ``_step_lanes`` keeps it to give the same bits."""
     if p >= 0:
         pw, px, py, pz = world_rot[n, p, 0], world_rot[n, p, 1], world_rot[n, p, 2], world_rot[n, p, 3]
         rx, ry, rz = quat_rotate(pw, px, py, pz, tx, ty, tz)
@@ -84,19 +95,58 @@ def forward_kinematics(world_pos, world_rot, channels, frames, joints, sub_paren
     sub_parents: (K,) int position of each joint's parent *within ``joints``*, -1 for roots.
     layout: the skeleton's ``Layout``.
     """
-    n_frames = frames.shape[0]
+    n_frames, n_channels, n_joints, lanes = frames.shape[0], channels.shape[1], joints.shape[0], simd.WIDTH
     for b in prange((n_frames + BLOCK - 1) // BLOCK):
-        cos_half, sin_half = np.empty(channels.shape[1]), np.empty(channels.shape[1])
-        for n in range(b * BLOCK, min(n_frames, (b + 1) * BLOCK)):
-            row = channels[frames[n]]
-            _half_angles(cos_half, sin_half, row)
-            for k in range(joints.shape[0]):
+        angles, cos_half, sin_half = np.empty((n_channels, lanes)), np.empty((n_channels, lanes)), np.empty((n_channels, lanes))
+        pose = np.empty((n_joints * POSE, lanes))  # row POSE * k + a: component a of joint k
+        for n in range(b * BLOCK, min(n_frames, (b + 1) * BLOCK), lanes):
+            m = min(lanes, n_frames - n)  # frames in these lanes; the others repeat the last one
+            _gather(angles, channels, (frames[n], frames[n + min(1, m - 1)], frames[n + min(2, m - 1)], frames[n + m - 1]))
+            _half_angles(cos_half, sin_half, angles)
+            for k in range(n_joints):
                 j = joints[k]
-                tx = _channel(row, layout.pos_cols[j, 0], layout.offsets[j, 0])
-                ty = _channel(row, layout.pos_cols[j, 1], layout.offsets[j, 1])
-                tz = _channel(row, layout.pos_cols[j, 2], layout.offsets[j, 2])
+                tx, ty, tz = _channel(angles, layout.pos_cols[j, 0], layout.offsets[j, 0]), _channel(
+                    angles, layout.pos_cols[j, 1], layout.offsets[j, 1]), _channel(angles, layout.pos_cols[j, 2], layout.offsets[j, 2])
                 w, x, y, z = _local_rotation(layout, j, cos_half, sin_half)
-                _step(world_pos, world_rot, n, k, sub_parents[k], tx, ty, tz, w, x, y, z)
+                _step_lanes(world_pos, world_rot, pose, n, m, k, sub_parents[k], tx, ty, tz, w, x, y, z)
+
+
+@kernel(inline=True)
+def _step_lanes(world_pos, world_rot, pose, n, m, k, p, tx, ty, tz, w, x, y, z):
+    """``_step`` on four frames: joint ``k``'s world pose from its parent ``p``'s, rows ``POSE * p ..``
+    of ``pose`` (K * POSE, 4), into rows ``POSE * k ..`` and into frames ``n .. n + m - 1`` of
+    ``world_pos`` (N, K, 3) and ``world_rot`` (N, K, 4). Its statements in ``_step``'s order."""
+    if p >= 0:
+        q = POSE * p
+        pw, px, py, pz = simd.row(pose, q + 3), simd.row(pose, q + 4), simd.row(pose, q + 5), simd.row(pose, q + 6)
+        rx, ry, rz = quat_rotate(pw, px, py, pz, tx, ty, tz)
+        tx, ty, tz = simd.row(pose, q) + rx, simd.row(pose, q + 1) + ry, simd.row(pose, q + 2) + rz
+        w, x, y, z = quat_mul(pw, px, py, pz, w, x, y, z)
+    q = POSE * k
+    simd.set_row(pose, q, tx)
+    simd.set_row(pose, q + 1, ty)
+    simd.set_row(pose, q + 2, tz)
+    simd.set_row(pose, q + 3, w)
+    simd.set_row(pose, q + 4, x)
+    simd.set_row(pose, q + 5, y)
+    simd.set_row(pose, q + 6, z)
+    simd.store_rows(world_pos, n, m, k, (tx, ty, tz))
+    simd.store_rows(world_rot, n, m, k, (w, x, y, z))
+
+
+@kernel(inline=True)
+def _gather(angles, channels, rows):
+    """``angles`` (C, 4) out: row ``rows[l]`` of ``channels`` (F, C) as lane ``l``, four columns at a time."""
+    n_channels = channels.shape[1]
+    for c in range(0, n_channels - simd.WIDTH + 1, simd.WIDTH):
+        a0, a1, a2, a3 = simd.columns(channels, rows, c)
+        simd.set_row(angles, c, a0)
+        simd.set_row(angles, c + 1, a1)
+        simd.set_row(angles, c + 2, a2)
+        simd.set_row(angles, c + 3, a3)
+    for c in range(n_channels - n_channels % simd.WIDTH, n_channels):
+        for lane in range(simd.WIDTH):
+            angles[c, lane] = channels[rows[lane], c]
 
 
 @kernel(inline=True)
@@ -172,13 +222,15 @@ def local_rotations(local_rot, channels, layout, joints):
     """Rotations of ``joints`` (K,) in their parents' frames, straight from BVH channel rows.
 
     local_rot: (F, K, 4) out, quaternions ``(w, x, y, z)``; the identity for joints without
-    rotation channels. channels: (F, C) rows (degrees). layout: the skeleton's ``Layout``.
+    rotation channels. channels: (F, C) rows (degrees). layout: the skeleton's ``Layout``. Four
+    frames at a time in ``simd`` lanes.
     """
-    n_frames = channels.shape[0]
+    n_frames, n_channels, lanes = channels.shape[0], channels.shape[1], simd.WIDTH
     for b in prange((n_frames + BLOCK - 1) // BLOCK):
-        cos_half, sin_half = np.empty(channels.shape[1]), np.empty(channels.shape[1])
-        for n in range(b * BLOCK, min(n_frames, (b + 1) * BLOCK)):
-            _half_angles(cos_half, sin_half, channels[n])
+        angles, cos_half, sin_half = np.empty((n_channels, lanes)), np.empty((n_channels, lanes)), np.empty((n_channels, lanes))
+        for n in range(b * BLOCK, min(n_frames, (b + 1) * BLOCK), lanes):
+            m = min(lanes, n_frames - n)  # frames in these lanes; the others repeat the last one
+            _gather(angles, channels, (n, n + min(1, m - 1), n + min(2, m - 1), n + m - 1))
+            _half_angles(cos_half, sin_half, angles)
             for k in range(joints.shape[0]):
-                w, x, y, z = _local_rotation(layout, joints[k], cos_half, sin_half)
-                local_rot[n, k, 0], local_rot[n, k, 1], local_rot[n, k, 2], local_rot[n, k, 3] = w, x, y, z
+                simd.store_rows(local_rot, n, m, k, _local_rotation(layout, joints[k], cos_half, sin_half))

@@ -12,15 +12,16 @@
   limited FABRIK's projection ran about a third faster without them).
 - ``parallel=True`` is given only to kernels whose outer batch loop is a ``prange``.
 
-Compiled code is cached in a folder named after a hash of this package's sources
-(``$NUMBA_CACHE_DIR`` or ``~/.cache``, then ``fabrik-mocap/kernels-<hash>``, ``CACHE_DIR``; numba's
-own setting, and so every other library's cache, is left alone): numba
-keys its cache on each function's own file only, so a kernel that inlines a helper from another
-file would otherwise keep stale code after that file changes. The kernels' files go straight into
-that folder, stamped with their contents (``_SharedLocator``; numba's own locator files them under
-a hash of the source's folder and stamps them with its modification time), so every checkout of
-the same sources on a machine, and every worker of a cluster sharing the folder, loads what one
-compiled.
+Compiled code is cached in a folder named after a hash of this package's sources and of the name
+it is imported under (``$NUMBA_CACHE_DIR`` or ``~/.cache``, then ``fabrik-mocap/kernels-<hash>``,
+``CACHE_DIR``; numba's own setting, and so every other library's cache, is left alone): numba keys
+its cache on each function's own file only, so a kernel that inlines a helper from another file
+would otherwise keep stale code after that file changes; and a cached kernel names the classes of
+its types (``simd.Lanes``, ``fk.Layout``) by their module, which another import of the same sources
+(``bench.reference.kernels_of``) could not load. The kernels' files go straight into that folder,
+stamped with their contents (``_SharedLocator``; numba's own locator files them under a hash of the
+source's folder and stamps them with its modification time), so every checkout of the same sources
+on a machine, and every worker of a cluster sharing the folder, loads what one compiled.
 
 Every jitted function keeps its plain Python body as ``.py_func``; the tests run both and compare.
 Set ``NUMBA_DISABLE_JIT=1`` to run the whole package un-jitted.
@@ -41,7 +42,7 @@ HERE = Path(__file__).resolve().parent
 
 def _cache_dir():
     sources = sorted(HERE.glob("*.py"))
-    digest = hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()[:16]
+    digest = hashlib.sha256(__package__.encode() + b"".join(p.read_bytes() for p in sources)).hexdigest()[:16]
     root = os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
     return str(Path(root) / "fabrik-mocap" / f"kernels-{digest}")
 

@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from . import simd
 from .jit import kernel, prange
 
 
@@ -26,14 +27,16 @@ _ZERO = 1e-12  # a vector shorter than this has no direction
 
 @kernel
 def sincos_half_deg(angle_deg):
-    """``(sin(a / 2), cos(a / 2))`` of an angle ``a`` in degrees, to an ulp or two.
+    """``(sin(a / 2), cos(a / 2))`` of an angle ``a`` in degrees, to an ulp or two: of a float, or
+    of ``simd`` lanes (four angles, the same bits as one at a time).
 
     The reduction is by whole half-turns *in degrees* (``a - 360 k`` is exact for any
     ``|a| < 2**52``, so fast-math cannot spoil it), then a Taylor series to degree 19/18 on
-    ``|r| <= pi/4`` (truncation below 1e-19). Branch-free, so a loop over it vectorizes, which
-    a loop over libm's sin and cos does not (the FK kernel's throughput rests on it).
+    ``|r| <= pi/4`` (truncation below 1e-19), the quadrant ``k mod 4`` chosen in floats too.
+    Branch-free, so a loop over it vectorizes, which a loop over libm's sin and cos does not (the
+    FK kernel's throughput rests on it).
     """
-    k = np.floor(angle_deg * (1.0 / 180.0) + 0.5)  # quarter turns of the half angle
+    k = simd.floor(angle_deg * (1.0 / 180.0) + 0.5)  # quarter turns of the half angle
     r = (angle_deg - k * 180.0) * _HALF_DEG
     # Horner in z = r^2: sin r / r = sum (-z)^n / (2n+1)!, cos r = sum (-z)^n / (2n)!, n <= 9
     z = r * r
@@ -57,16 +60,11 @@ def sincos_half_deg(angle_deg):
     c = c * z + -0.5
     s = s * z + 1.0
     c = c * z + 1.0
-    s *= r
-    q = np.int64(k) & 3
-    swap = (q & 1) == 1
-    sq = c if swap else s
-    cq = s if swap else c
-    if q >= 2:
-        sq = -sq
-    if q == 1 or q == 2:
-        cq = -cq
-    return sq, cq
+    s = s * r
+    q = k - 4.0 * simd.floor(k * 0.25)  # 0, 1, 2 or 3
+    swap = (q == 1.0) | (q == 3.0)
+    sq, cq = simd.where(swap, c, s), simd.where(swap, s, c)
+    return simd.where(q >= 2.0, -sq, sq), simd.where((q == 1.0) | (q == 2.0), -cq, cq)
 
 
 @kernel

@@ -6,7 +6,7 @@ from scipy.spatial.transform import Rotation
 
 import mocap
 from bvh_samples import BASE, BASE_ROWS, with_rows
-from mocap.kernels.fk import forward_kinematics
+from mocap.kernels import fk, rotations
 
 
 def reference_fk(motion):
@@ -88,16 +88,47 @@ def test_motion_slicing_shares_the_skeleton_and_the_buffer(walk):
         walk[3]
 
 
-def test_kernel_jitted_and_plain_python_agree(walk):
+def test_kernel_jitted_and_plain_python_agree(walk, monkeypatch):
+    """The kernels' plain Python bodies, their helpers un-jitted too (``simd`` lanes as numpy (4,)
+    arrays), over 7 frames: a block of four lanes and one of three."""
     sk = walk.skeleton
-    frames = np.arange(3, dtype=np.int64)
+    frames = np.arange(7, dtype=np.int64)
     joints = np.arange(sk.n_joints, dtype=np.int32)
-    out = [(np.empty((3, sk.n_joints, 3)), np.empty((3, sk.n_joints, 4))) for _ in range(2)]
+    out = [(np.empty((7, sk.n_joints, 3)), np.empty((7, sk.n_joints, 4)), np.empty((7, sk.n_joints, 4))) for _ in range(2)]
     args = (walk.channels, frames, joints, sk.parents, sk.layout)
-    forward_kinematics(*out[0], *args)
-    forward_kinematics.py_func(*out[1], *args)
+    for plain in (False, True):
+        if plain:
+            for module in (fk, rotations):
+                for name, f in list(vars(module).items()):
+                    if hasattr(f, "py_func"):
+                        monkeypatch.setattr(module, name, f.py_func)
+        pos, rot, local = out[plain]
+        fk.forward_kinematics(pos, rot, *args)
+        fk.local_rotations(local, walk.channels[:7], sk.layout, joints)
     np.testing.assert_allclose(out[0][0], out[1][0], rtol=0, atol=1e-12)
     np.testing.assert_allclose(out[0][1], out[1][1], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(out[0][2], out[1][2], rtol=0, atol=1e-15)
+
+
+def test_four_frames_at_a_time_give_the_bits_of_one_at_a_time(clip):
+    """``forward_kinematics`` and ``local_rotations`` run four frames in ``simd`` lanes; the edit's
+    ``working_pose`` runs the same arithmetic a frame at a time: the same bits, on every clip (and
+    frame counts that leave 1 to 3 frames in the last lanes)."""
+    sk = clip.skeleton
+    n = clip.n_frames - clip.n_frames % 4 - 1 - clip.n_frames % 3  # 3, 2 or 1 frames in the last lanes
+    channels = np.ascontiguousarray(clip.channels[:n])
+    n_joints = sk.n_joints
+    movers = np.flatnonzero((sk.pos_cols >= 0).any(1))
+    moving = np.full(n_joints, -1)
+    moving[movers] = np.arange(movers.size)
+    one = [np.empty((n, n_joints, 3)), np.empty((n, n_joints, 4)), np.empty((n, n_joints, 4)), np.empty((n, movers.size, 3)),
+           np.empty((n, n_joints, 3)), np.empty((n, n_joints, 4))]
+    fk.working_pose(*one, channels, sk.layout, movers, moving)
+    four = np.empty((n, n_joints, 3)), np.empty((n, n_joints, 4)), np.empty((n, n_joints, 4))
+    fk.forward_kinematics(four[0], four[1], channels, np.arange(n), np.arange(n_joints, dtype=np.int32), sk.parents, sk.layout)
+    fk.local_rotations(four[2], channels, sk.layout, np.arange(n_joints))
+    for a, b in zip(one[:3], four):
+        assert np.array_equal(a.view(np.uint64), b.view(np.uint64))
 
 
 def test_known_pose_by_hand():
