@@ -89,7 +89,8 @@ def _step(world_pos, world_rot, n, k, p, tx, ty, tz, w, x, y, z):
 def forward_kinematics(world_pos, world_rot, channels, frames, joints, sub_parents, layout):
     """World positions and rotations of a subset of joints over a subset of frames.
 
-    world_pos: (N, K, 3) out. world_rot: (N, K, 4) out, quaternions ``(w, x, y, z)``.
+    world_pos: (N, K, 3) out. world_rot: (N, K, 4) out, quaternions ``(w, x, y, z)``; either may
+    have no rows (0, K, .): not wanted, not written (the rotations are computed all the same).
     channels: (F, C) frame rows in file order. frames: (N,) int rows of ``channels`` to evaluate.
     joints: (K,) int joint indices, ascending and closed under parents.
     sub_parents: (K,) int position of each joint's parent *within ``joints``*, -1 for roots.
@@ -115,7 +116,8 @@ def forward_kinematics(world_pos, world_rot, channels, frames, joints, sub_paren
 def _step_lanes(world_pos, world_rot, pose, n, m, k, p, tx, ty, tz, w, x, y, z):
     """``_step`` on four frames: joint ``k``'s world pose from its parent ``p``'s, rows ``POSE * p ..``
     of ``pose`` (K * POSE, 4), into rows ``POSE * k ..`` and into frames ``n .. n + m - 1`` of
-    ``world_pos`` (N, K, 3) and ``world_rot`` (N, K, 4). Its statements in ``_step``'s order."""
+    ``world_pos`` (N, K, 3) and ``world_rot`` (N, K, 4) where they have rows. Its statements in
+    ``_step``'s order."""
     if p >= 0:
         q = POSE * p
         pw, px, py, pz = simd.row(pose, q + 3), simd.row(pose, q + 4), simd.row(pose, q + 5), simd.row(pose, q + 6)
@@ -130,8 +132,10 @@ def _step_lanes(world_pos, world_rot, pose, n, m, k, p, tx, ty, tz, w, x, y, z):
     simd.set_row(pose, q + 4, x)
     simd.set_row(pose, q + 5, y)
     simd.set_row(pose, q + 6, z)
-    simd.store_rows(world_pos, n, m, k, (tx, ty, tz))
-    simd.store_rows(world_rot, n, m, k, (w, x, y, z))
+    if world_pos.shape[0]:
+        simd.store_rows(world_pos, n, m, k, (tx, ty, tz))
+    if world_rot.shape[0]:
+        simd.store_rows(world_rot, n, m, k, (w, x, y, z))
 
 
 @kernel(inline=True)

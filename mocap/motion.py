@@ -10,7 +10,8 @@ from mocap.skeleton import Skeleton
 
 
 class WorldPose(NamedTuple):
-    """FK result. positions: (N, K, 3). rotations: (N, K, 4) ``(w, x, y, z)``, joint to world.
+    """FK result. positions: (N, K, 3). rotations: (N, K, 4) ``(w, x, y, z)``, joint to world
+    (either ``None`` where ``Motion.fk(only=...)`` asked for the other alone).
     joints: (K,) skeleton indices of the K joints. frames: (N,) frame indices. names: the K
     joints' names (End Sites ``<parent>{end}``), so ``pose.positions[:, pose.names.index("LeftHand")]``."""
 
@@ -93,7 +94,7 @@ class Motion:
         local_rotations(out, np.ascontiguousarray(self.channels), self.skeleton.layout, np.arange(self.skeleton.n_joints))
         return out
 
-    def fk(self, frames=None, joints=None, out=None):
+    def fk(self, frames=None, joints=None, out=None, only=None):
         """World positions and rotations (batch forward kinematics).
 
         frames: a slice or an int array of frame indices (default: all). joints: indices or names
@@ -101,7 +102,11 @@ class Motion:
         is all partial FK needs to compute, listed in ``WorldPose.joints``.
         out: ``(positions (N, K, 3), rotations (N, K, 4))`` C-contiguous float64 buffers to fill
         instead of allocating (for repeated calls: fresh memory costs the OS zeroing it).
+        only: ``"positions"`` or ``"rotations"``: that one written (into ``out`` if given: the one
+        array), the other left ``None`` in the result: less memory written, none allocated for it.
         """
+        if only not in (None, "positions", "rotations"):
+            raise ValueError(f'only must be "positions", "rotations" or None, not {only!r}')
         sk = self.skeleton
         if frames is None:
             frames = np.arange(self.n_frames)
@@ -122,16 +127,19 @@ class Motion:
             where = np.full(sk.n_joints, -1, np.int32)
             where[subset] = np.arange(len(subset))
             sub_parents = np.where(sk.parents[subset] >= 0, where[sk.parents[subset]], -1)
-        shapes = ((len(frames), len(subset), 3), (len(frames), len(subset), 4))
+        shapes = {"positions": (len(frames), len(subset), 3), "rotations": (len(frames), len(subset), 4)}
+        wanted = list(shapes) if only is None else [only]
         if out is None:
-            positions, rotations = (np.empty(shape) for shape in shapes)
+            arrays = {name: np.empty(shapes[name]) for name in wanted}
         else:
-            positions, rotations = out
-            for a, shape in zip(out, shapes):
-                if a.shape != shape or a.dtype != np.float64 or not a.flags.c_contiguous or not a.flags.writeable:
-                    raise ValueError(f"out arrays must be writeable C-contiguous float64 of shapes {shapes}")
+            arrays = dict(zip(wanted, out if only is None else (out,)))
+            for name, a in arrays.items():
+                if a.shape != shapes[name] or a.dtype != np.float64 or not a.flags.c_contiguous or not a.flags.writeable:
+                    raise ValueError(f"out arrays must be writeable C-contiguous float64 of shapes {[shapes[w] for w in wanted]}")
+        unwanted = {name: np.empty((0,) + shape[1:]) for name, shape in shapes.items() if name not in arrays}
         forward_kinematics(
-            positions, rotations, np.ascontiguousarray(self.channels), frames.astype(np.int64, copy=False),
-            subset.astype(np.int32, copy=False), sub_parents.astype(np.int32, copy=False), sk.layout,
+            *({**arrays, **unwanted}[name] for name in shapes), np.ascontiguousarray(self.channels),
+            frames.astype(np.int64, copy=False), subset.astype(np.int32, copy=False), sub_parents.astype(np.int32, copy=False),
+            sk.layout,
         )
-        return WorldPose(positions, rotations, subset, frames, tuple(sk.names[j] for j in subset))
+        return WorldPose(arrays.get("positions"), arrays.get("rotations"), subset, frames, tuple(sk.names[j] for j in subset))

@@ -35,7 +35,7 @@ def write_poses(path, parts, frames):
                     written = 0
                     for part in parts():
                         for a in range(0, part.n_frames, FK_FRAMES):
-                            f.write(getattr(part.fk(slice(a, a + FK_FRAMES)), which).tobytes())
+                            f.write(getattr(part.fk(slice(a, a + FK_FRAMES), only=which), which).tobytes())
                         written += part.n_frames
                     if written != n:
                         raise ValueError(f"{first.source}: {written} frames on this reading, {n} on the first: the file "

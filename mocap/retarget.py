@@ -329,7 +329,7 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     kept = copied & (out.channels == as_copied)  # the values copied and not changed since keep their digits
     leg = _leg(dst_body, rest.positions)
     out = out.with_channels(np.where(kept, out.channels, tidy(out, leg)))
-    final = out.fk().positions
+    final = out.fk(only="positions").positions
     where = levels[2](final)
     if feet:  # planting moves the soles: the body moved along up stands where it should again (a round trip's two ways cancel)
         lift = levels[1] - where
@@ -794,7 +794,7 @@ def _place_pelvis(motion, capture, src, src_body, dst_body, rest, src_rest, up, 
 
         def level(positions):
             return _floor_level(_soles(dst_body, positions, up))
-    now = motion.fk().positions
+    now = motion.fk(only="positions").positions
     base = floor * up.vector
     path = src.positions[:, src_body.joint("pelvis")]
     shift = 0.0 if pelvis_scale in (None, {"horizontal": 1.0, "vertical": 1.0}) else ratio * (_scaled_path(path, up, pelvis_scale) - path)

@@ -79,6 +79,25 @@ def test_fk_into_given_buffers(walk):
         walk.fk(joints=[999])
 
 
+def test_positions_or_rotations_alone(walk):
+    """``fk(only=...)``: the one asked for, the same bits as both together, the other ``None``; into a
+    given array too."""
+    full = walk.fk(frames=slice(3, 210), joints=["LeftHand"])
+    positions = walk.fk(frames=slice(3, 210), joints=["LeftHand"], only="positions")
+    rotations = walk.fk(frames=slice(3, 210), joints=["LeftHand"], only="rotations")
+    assert positions.rotations is None and rotations.positions is None
+    assert np.array_equal(positions.positions.view(np.uint64), full.positions.view(np.uint64))
+    assert np.array_equal(rotations.rotations.view(np.uint64), full.rotations.view(np.uint64))
+    assert list(positions.joints) == list(full.joints)
+    out = np.empty((5, walk.skeleton.n_joints, 4))
+    assert walk.fk(slice(0, 5), out=out, only="rotations").rotations is out
+    np.testing.assert_array_equal(out, walk.fk().rotations[:5])
+    with pytest.raises(ValueError, match="out arrays"):
+        walk.fk(slice(0, 5), out=out, only="positions")
+    with pytest.raises(ValueError, match="only must be"):
+        walk.fk(only="position")
+
+
 def test_motion_slicing_shares_the_skeleton_and_the_buffer(walk):
     part = walk[10:20]
     assert part.skeleton is walk.skeleton and part.n_frames == 10

@@ -64,7 +64,7 @@ def series(report, source, edited):
     out = {"time": np.arange(n) * source.frame_time, "windows": [], "reaches": [], "looks": [], "feet": {}, "speeds": []}
     up = Up.parse(report["up"])
     sk = source.skeleton
-    heights = [up.height(m.fk().positions) for m in (source, edited)] if any("feet" in t for t in report["tasks"]) else None
+    heights = [up.height(m.fk(only="positions").positions) for m in (source, edited)] if any("feet" in t for t in report["tasks"]) else None
     for task in report["tasks"]:
         start, stop = task["window"]
         frames = np.arange(start, stop)

@@ -51,7 +51,7 @@ def from_positions(input, output, *, skeleton="humanml3d", fps=20.0, up=None):
     sk = motion.skeleton
     joints = np.flatnonzero(~sk.end_site)
     positions = positions[:, [names.index(sk.names[j]) for j in joints]]  # in the skeleton's order
-    errors = np.linalg.norm(motion.fk().positions[:, joints] - positions, axis=-1).max(axis=1)
+    errors = np.linalg.norm(motion.fk(only="positions").positions[:, joints] - positions, axis=-1).max(axis=1)
     report = {"joints": len(names), "joint_error": {"mean": float(errors.mean()), "max": float(errors.max())}}
     return Result((str(output),), motion.n_frames, report, {"joint_error_max": report["joint_error"]["max"]})
 

@@ -67,7 +67,7 @@ def measure(motion, *, against=None, metres_per_unit=None, mapping=None, up=None
     first = 1 if reference_pose(motion) else 0
     if n - first < 4:
         raise ValueError(f"measure needs at least 4 frames of motion, found {n - first}")
-    every = motion.fk().positions
+    every = motion.fk(only="positions").positions
     up = detect_up(body, every) if up is None else up if isinstance(up, Up) else Up.parse(up)
     scale, units = _metres_per_unit(body, every[first:], metres_per_unit)
     sk = motion.skeleton
@@ -167,7 +167,7 @@ def _against(motion, source, body, positions, scale, up, first):
         raise ValueError(f"the source must have the clip's joints, frames and rate: {other.n_joints} joints, {source.n_frames} "
                          f"frames at {1 / source.frame_time:g} fps against {sk.n_joints}, {motion.n_frames} at "
                          f"{1 / motion.frame_time:g}")
-    theirs = source.fk().positions
+    theirs = source.fk(only="positions").positions
     height = stature(head_rise(body, theirs[first:]))["height"]
     error = np.linalg.norm(positions[first:] - theirs[first:], axis=-1).max(axis=1).mean() / height
     feet = [body.joint(f"{side}_ankle") for side in ("left", "right")] + [_toe(body, side) for side in ("left", "right")]

@@ -98,7 +98,7 @@ def mirror(motion, mapping=None):
             raise ValueError(f"cannot mirror: the root {sk.names[r]!r} needs three rotation channels, and three position "
                              f"channels or none (it has {' '.join(sk.channel_names(r)) or 'none'})")
     hips = [body.joint("left_hip"), body.joint("right_hip")]
-    rest = rest_pose(motion).fk().positions[0]
+    rest = rest_pose(motion).fk(only="positions").positions[0]
     normals = reflection_normals(sk, pair, int(np.argmax(np.abs(rest[hips[0]] - rest[hips[1]]))))
     above = normals[np.maximum(sk.parents, 0)]  # each joint's parent's S (a root's own)
     axis = np.where(np.isin(np.abs(normals), (0.0, 1.0)).all(1), np.argmax(np.abs(normals), axis=1), -1)  # S a coordinate axis's

@@ -33,7 +33,7 @@ def root_path(motion, mapping=None, up=None):
     from mocap.up_axis import detect_up
 
     body = humanoid(motion.skeleton, mapping)
-    pose = motion.fk().positions
+    pose = motion.fk(only="positions").positions
     up = detect_up(body, pose) if up is None else up
     u = up.vector
     feet = np.flatnonzero(body.skeleton.subtrees[[body.joint("left_ankle"), body.joint("right_ankle")]].any(0))

@@ -148,7 +148,7 @@ def smooth(motion, *, cutoff=None, method="butterworth", mapping=None, up=None):
     quiet[first:] = lowpass(source[first:], ft, cutoff, method, size)
     task = PlantFeet(start=first)
     leg = leg_length(body, source)
-    filtered = smoothed.fk().positions
+    filtered = smoothed.fk(only="positions").positions
     report["feet"], planting = {}, {}
     for foot in task.feet:
         contact = np.zeros(n, bool)
@@ -162,7 +162,7 @@ def smooth(motion, *, cutoff=None, method="butterworth", mapping=None, up=None):
     if not planting:
         return smoothed, report
     planted = _feet_put_back(smoothed, motion, pose, body, planting, blend_frames(task, ft), first)
-    after = planted.fk().positions
+    after = planted.fk(only="positions").positions
     for foot, contact in planting.items():
         report["feet"][EFFECTORS[foot]]["pivot_skate_after"] = _pivot_skate(after, body, foot, up, ft, contact)
     return planted, report
@@ -248,5 +248,5 @@ def _written(motion, local, changed):
 def _size(motion):
     """The skeleton's size: the largest extent of its rest pose (all channels 0; about the body's
     height or arm span), in its units (1 where it has none)."""
-    rest = motion[:1].with_channels(np.zeros((1, motion.skeleton.n_channels))).fk().positions[0]
+    rest = motion[:1].with_channels(np.zeros((1, motion.skeleton.n_channels))).fk(only="positions").positions[0]
     return float(np.ptp(rest, axis=0).max()) or 1.0
