@@ -258,15 +258,13 @@ def _unbend_singular(points, lengths, tx, ty, tz, d):
 
 
 @kernel(inline=True)
-def _start(points, best, lengths, tx, ty, tz, tolerance):
-    """The start of ``solve_chain``: ``(going, d, residual)``, ``d`` the base-target distance. Not
-    going: solved already (out of reach: straight towards the target; or within ``tolerance``),
-    ``residual`` its. Going: the iterations are to come, ``best`` holds the start pose."""
+def _start(points, lengths, reach, tx, ty, tz, tolerance):
+    """The start of ``solve_chain``: ``(going, d, residual)``, ``d`` the base-target distance,
+    ``reach`` the bones' lengths summed (``prepare.bones``). Not going: solved already (out of
+    reach: straight towards the target; or within ``tolerance``), ``residual`` its. Going: the
+    iterations are to come from ``points`` (the caller keeps it as the best pose so far)."""
     n = points.shape[0]
     bx, by, bz = points[0, 0], points[0, 1], points[0, 2]
-    reach = 0.0
-    for k in range(n - 1):
-        reach += lengths[k]
     d = math.sqrt((tx - bx) ** 2 + (ty - by) ** 2 + (tz - bz) ** 2)
     if d >= reach:  # unreachable: straight toward the target
         if d > _TINY:
@@ -281,7 +279,6 @@ def _start(points, best, lengths, tx, ty, tz, tolerance):
         return False, d, residual
     if d > _TINY and _on_line(points, n - 1, tx, ty, tz, d):
         _unbend_singular(points, lengths, tx, ty, tz, d)
-    _copy(best, points)
     return True, d, residual
 
 
@@ -354,24 +351,26 @@ def _iterate(points, best, lengths, tx, ty, tz, bx, by, bz, d, tolerance, max_it
 
 
 @kernel
-def solve_chain(points, best, lengths, tx, ty, tz, tolerance, max_iterations, min_change):
+def solve_chain(points, best, lengths, reach, tx, ty, tz, tolerance, max_iterations, min_change):
     """Solve one chain in place.
 
     points: (n, 3) start pose in, solution out. best: (n, 3) scratch. lengths: (n - 1,) bone
-    lengths. ``(tx, ty, tz)``: target. Returns ``(iterations, residual)``, the residual being the
-    end effector's distance to the target (for an unreachable target: distance minus reach).
+    lengths, ``reach`` their sum (``prepare.bones``). ``(tx, ty, tz)``: target. Returns
+    ``(iterations, residual)``, the residual being the end effector's distance to the target (for
+    an unreachable target: distance minus reach).
     """
     bx, by, bz = points[0, 0], points[0, 1], points[0, 2]
-    going, d, residual = _start(points, best, lengths, tx, ty, tz, tolerance)
+    going, d, residual = _start(points, lengths, reach, tx, ty, tz, tolerance)
     if not going:
         return 0, residual
+    _copy(best, points)
     return _iterate(points, best, lengths, tx, ty, tz, bx, by, bz, d, tolerance, max_iterations, min_change, 0, residual,
                     residual, False)
 
 
 @kernel
-def solve_pair(points, best, lengths, tx, ty, tz, tolerance, min_change, other, other_best, other_lengths, ox, oy, oz,
-               other_tolerance, other_min_change, max_iterations):
+def solve_pair(points, best, lengths, reach, tx, ty, tz, tolerance, min_change, other, other_best, other_lengths, other_reach,
+               ox, oy, oz, other_tolerance, other_min_change, max_iterations):
     """``solve_chain`` on two chains of the same length at once, ``points`` towards ``t`` and
     ``other`` towards ``o`` (each with its scratch, lengths, tolerance and min_change), with the
     same results: their passes interleaved point by point while both iterate, so that one's square
@@ -380,8 +379,12 @@ def solve_pair(points, best, lengths, tx, ty, tz, tolerance, min_change, other, 
     n = points.shape[0]
     bx, by, bz = points[0, 0], points[0, 1], points[0, 2]
     ux, uy, uz = other[0, 0], other[0, 1], other[0, 2]
-    going, d, residual = _start(points, best, lengths, tx, ty, tz, tolerance)
-    other_going, other_d, other_residual = _start(other, other_best, other_lengths, ox, oy, oz, other_tolerance)
+    going, d, residual = _start(points, lengths, reach, tx, ty, tz, tolerance)
+    other_going, other_d, other_residual = _start(other, other_lengths, other_reach, ox, oy, oz, other_tolerance)
+    if going:
+        _copy(best, points)
+    if other_going:
+        _copy(other_best, other)
     iterations, best_residual, restarted = 0, residual, False
     other_iterations, other_best_residual, other_restarted = 0, other_residual, False
     while going and other_going:
@@ -501,7 +504,7 @@ def _span_in_lanes(points, iterations, residuals, status, positions, targets, po
     b = lo  # the next chain to deal
     for lane in range(LANES):
         b = _deal(points, iterations, residuals, status, positions, targets, poles, tolerance, min_change, hi, b, lane, local,
-                  best, lengths, turned, one, one_best, one_lengths, real, count, True)
+                  best, lengths, turned, one, one_lengths, real, count, True)
     while count[GOING].any():
         for lane in range(LANES):
             local[n - 1, 0, lane], local[n - 1, 1, lane], local[n - 1, 2, lane] = real[GX, lane], real[GY, lane], real[GZ, lane]
@@ -552,18 +555,18 @@ def _span_in_lanes(points, iterations, residuals, status, positions, targets, po
                         real[SCALE, lane], real[REACH, lane], real[TX, lane], real[TY, lane], real[TZ, lane], count[FAR, lane] != 0,
                         count[DONE, lane], real[BEST, lane])
                 b = _deal(points, iterations, residuals, status, positions, targets, poles, tolerance, min_change, hi, b, lane,
-                          local, best, lengths, turned, one, one_best, one_lengths, real, count, False)
+                          local, best, lengths, turned, one, one_lengths, real, count, False)
 
 
 @kernel(inline=True)
 def _deal(points, iterations, residuals, status, positions, targets, poles, tolerance, min_change, hi, b, lane, local, best,
-          lengths, turned, one, one_best, one_lengths, real, count, first):
+          lengths, turned, one, one_lengths, real, count, first):
     """Give lane ``lane`` its next solve that needs iterating: the next step of its chain's path
     (unless ``first``), else the first of chain ``b``'s, else of the chains after it; the solves
-    found done at their start (``_start``) are settled on the way. ``one``, ``one_best`` (n, 3)
-    and ``one_lengths`` (n - 1,) are the chain being dealt, contiguous (unless ``first``, ``one``
-    comes in as the lane's last solution); what is dealt is copied into the lane. Returns the
-    next chain to deal; ``count[GOING, lane]`` 0 where none is left."""
+    found done at their start (``_start``) are settled on the way. ``one`` (n, 3) and
+    ``one_lengths`` (n - 1,) are the chain being dealt, contiguous (unless ``first``, ``one`` comes
+    in as the lane's last solution); what is dealt is copied into the lane, as its pose and its
+    best. Returns the next chain to deal; ``count[GOING, lane]`` 0 where none is left."""
     going = False
     while not going:
         if not first and count[STEP, lane] + 1 < targets.shape[0]:
@@ -587,15 +590,15 @@ def _deal(points, iterations, residuals, status, positions, targets, poles, tole
         c, f, scale, reach = count[CHAIN, lane], count[STEP, lane], real[SCALE, lane], real[REACH, lane]
         tx, ty, tz = targets[f, c, 0], targets[f, c, 1], targets[f, c, 2]
         gx, gy, gz, far, _ = prepare.goal(tx, ty, tz, positions[c, 0, 0], positions[c, 0, 1], positions[c, 0, 2], scale, reach)
-        going, d, residual = _start(one, one_best, one_lengths, gx, gy, gz, real[TOL, lane])
+        going, d, residual = _start(one, one_lengths, reach, gx, gy, gz, real[TOL, lane])
         if not going:
             _settle(points, iterations, residuals, positions, poles, f, c, one, turned, scale, reach, tx, ty, tz, far, 0, residual)
         real[GX, lane], real[GY, lane], real[GZ, lane], real[TX, lane], real[TY, lane], real[TZ, lane] = gx, gy, gz, tx, ty, tz
         real[D, lane], real[RESIDUAL, lane], real[BEST, lane] = d, residual, residual
         count[DONE, lane], count[FAR, lane], count[RESTARTED, lane], count[GOING, lane] = 0, far, 0, 1
-    for i in range(one.shape[0]):
+    for i in range(one.shape[0]):  # (the start pose is the best so far)
         for a in range(3):
-            local[i, a, lane], best[i, a, lane] = one[i, a], one_best[i, a]
+            local[i, a, lane] = best[i, a, lane] = one[i, a]
     return b
 
 
@@ -648,13 +651,13 @@ def _span_in_pairs(points, iterations, residuals, status, positions, targets, po
                 ux, uy, uz = positions[c, 0, 0], positions[c, 0, 1], positions[c, 0, 2]
                 ox, oy, oz = targets[f, c, 0], targets[f, c, 1], targets[f, c, 2]
                 hx, hy, hz, other_far, _ = prepare.goal(ox, oy, oz, ux, uy, uz, other_scale, other_reach)
-                it, res, other_it, other_res = solve_pair(local, best, lengths, gx, gy, gz, tol, change, other, other_best,
-                                                          other_lengths, hx, hy, hz, tolerance / other_scale,
-                                                          min_change / other_scale, max_iterations)
+                it, res, other_it, other_res = solve_pair(local, best, lengths, reach, gx, gy, gz, tol, change, other,
+                                                          other_best, other_lengths, other_reach, hx, hy, hz,
+                                                          tolerance / other_scale, min_change / other_scale, max_iterations)
                 _settle(points, iterations, residuals, positions, poles, f, c, other, turned, other_scale, other_reach, ox, oy,
                         oz, other_far, other_it, other_res)
             else:
-                it, res = solve_chain(local, best, lengths, gx, gy, gz, tol, max_iterations, change)
+                it, res = solve_chain(local, best, lengths, reach, gx, gy, gz, tol, max_iterations, change)
             _settle(points, iterations, residuals, positions, poles, f, b, local, turned, scale, reach, tx, ty, tz, far, it, res)
         b = c + 1
 
