@@ -17,7 +17,7 @@ from . import simd
 from .jit import kernel, prange
 from .rotations import quat_mul, quat_mul_axis, quat_rotate, sincos_half_deg
 
-BLOCK = 64  # frames a thread takes at a time, its scratch rows allocated once for them
+BLOCK = 64  # frames a thread takes at a time, its scratch rows allocated once for them (a multiple of simd.WIDTH)
 POSE = 7  # a joint's world pose: position x, y, z, then rotation w, x, y, z
 
 
