@@ -204,9 +204,15 @@ def _splat_ir(typingctx, value):
 
 @intrinsic
 def _where_ir(typingctx, mask, a, b):
+    lanes = isinstance(mask, Mask)
+
     def codegen(context, builder, sig, args):
-        return builder.select(args[0], *(_splat(context, builder, t, v) for t, v in zip(sig.args[1:], args[1:])))
-    return lanes_t(mask, a, b), codegen
+        if lanes:
+            a, b = (_splat(context, builder, t, v) for t, v in zip(sig.args[1:], args[1:]))
+        else:
+            a, b = (context.cast(builder, v, t, types.float64) for t, v in zip(sig.args[1:], args[1:]))
+        return builder.select(args[0], a, b)
+    return (lanes_t if lanes else types.float64)(mask, a, b), codegen
 
 
 @intrinsic
@@ -290,10 +296,8 @@ def _fill_jit(like, value):
 
 
 @overload(where, inline="always")
-def _where_jit(mask, a, b):
-    if isinstance(mask, Mask):
-        return lambda mask, a, b: _where_ir(mask, a, b)
-    return lambda mask, a, b: a if mask else b
+def _where_jit(mask, a, b):  # (a select either way: inlined, ``a if mask else b`` set off numba's scope check)
+    return lambda mask, a, b: _where_ir(mask, a, b)
 
 
 @overload(floor, inline="always")
