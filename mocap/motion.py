@@ -132,7 +132,10 @@ class Motion:
         if out is None:
             arrays = {name: np.empty(shapes[name]) for name in wanted}
         else:
-            arrays = dict(zip(wanted, out if only is None else (out,)))
+            given = tuple(out) if only is None else (out,)
+            if len(given) != len(wanted):
+                raise ValueError(f"out must be {' and '.join(wanted)} arrays, {len(wanted)} of them")
+            arrays = dict(zip(wanted, given))
             for name, a in arrays.items():
                 if a.shape != shapes[name] or a.dtype != np.float64 or not a.flags.c_contiguous or not a.flags.writeable:
                     raise ValueError(f"out arrays must be writeable C-contiguous float64 of shapes {[shapes[w] for w in wanted]}")

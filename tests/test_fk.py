@@ -96,6 +96,8 @@ def test_positions_or_rotations_alone(walk):
         walk.fk(slice(0, 5), out=out, only="positions")
     with pytest.raises(ValueError, match="only must be"):
         walk.fk(only="position")
+    with pytest.raises(ValueError, match="out must be positions and rotations arrays, 2 of them"):
+        walk.fk(slice(0, 5), out=(np.empty((5, walk.skeleton.n_joints, 3)),))
 
 
 def test_motion_slicing_shares_the_skeleton_and_the_buffer(walk):
