@@ -43,7 +43,7 @@ from scipy.ndimage import binary_dilation, gaussian_filter1d
 from mocap.arrays import norms, unit
 from mocap.edit.contacts import points_down, spans
 from mocap.edit.feet import leg_length, toe_joint
-from mocap.edit.tasks import BLEND_S
+from mocap.edit.tasks import BLEND_S, smootherstep
 
 STRAIGHT = 1e-3  # of the leg: a knee this near the line from its hip to its ankle is straight
 SOFT = 0.05  # legs per second: a foot point this much faster than the stillest holds the foot 1/e as much
@@ -66,11 +66,12 @@ def _held(e, runs):
     it (``e`` itself where there is no run)."""
     if not len(runs):
         return e
-    frames = np.arange(len(e))
     knots = (runs - [0, 1]).ravel()
     sums = np.concatenate([np.zeros((1, e.shape[1])), np.cumsum(e, axis=0)])
     means = np.repeat((sums[runs[:, 1]] - sums[runs[:, 0]]) / (runs[:, 1] - runs[:, 0])[:, None], 2, axis=0)
-    return np.stack([np.interp(frames, knots, means[:, i]) for i in range(e.shape[1])], axis=1)
+    at = np.interp(np.arange(len(e)), knots, np.arange(knots.size))  # (F,) where each frame lies among the knots
+    k = np.minimum(at.astype(np.int64), knots.size - 1)
+    return means[k] + smootherstep(at - k)[:, None] * (means[np.minimum(k + 1, knots.size - 1)] - means[k])
 
 
 def _toe_tip(body, foot, rest, leg):
