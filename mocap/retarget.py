@@ -8,9 +8,12 @@ target joint follows its source joint's whole orientation, twist included:
 where ``A`` is the joint's anatomical frame in each skeleton's reference pose (the rest poses
 where both stand as a body does, else the source's frame ``reference`` and the target's first
 row): its bone (to the next joint down the limb or towards the head) and, square to it, the
-body's forward axis (limbs) or lateral axis (trunk, head) from the hips' line and the pelvis's
-bone, or whichever body axis the bones run furthest from. A joint without a bone of its own on either side (Bandai's hands,
-toes and head end in zero-length End Sites) takes its nearest matched ancestor's frame. Where
+forward axis (limbs) or lateral axis (trunk, head) of its part of the body (the pelvis's, from
+the hips' line and the pelvis's bone, for the pelvis and the legs; the chest's, from the
+shoulders' line and the chest's bone, for the chest, head and arms: Bandai's rest pose turns its
+chest a quarter turn against its pelvis), or whichever of those axes the bones run furthest
+from. A joint without a bone of its own on either side (Bandai's hands, toes and head end in
+zero-length End Sites) takes its nearest matched ancestor's frame. Where
 the two rest poses agree (bones parallel, body axes aligned), ``O`` is the rest poses' own
 relation instead, so a target that differs only in proportions (``scaled``) gets the source's
 joint angles, written as the source's very channel values. Either way a joint turns in world
@@ -21,8 +24,10 @@ them; other unmatched joints (fingers) keep their rest pose under their parent, 
 lists them. The pelvis travels the source's path scaled about the source's floor by the ratio of
 leg lengths, lifted so that the target's soles (End Sites included) rest in their contacts where
 the target skeleton's own capture has them in its contacts, both found as a viewer sees them (a
-sole point still and low for that foot's own stance, ``_stances``), in the target's units (the up
-axis is detected from the source's body), and lifted again once the feet are planted. Feet are
+sole point still and low for that foot's own stance, ``_stances``), in the target's units, and
+lifted again once the feet are planted. The clip plays in the target's world: where the target's
+captures stand along another axis than the source (the pybvh rig's +Z against CMU's +Y, each
+detected from its body), the source's world is first turned onto the target's. Feet are
 planted to remove the skate new proportions bring (``mocap.retarget_feet``: each ankle reaches
 a goal that keeps the source's leg extension and, in the source's contacts, the source's own
 slide, mapped as the pelvis's path; a round trip gives the feet back). Where the spine or neck has free segments between
@@ -168,11 +173,14 @@ def _descendant(skeleton, j):
     return None
 
 
-def _frame(positions, body):
-    """(N, 3, 3) per frame: (lateral, up, forward) body axes from the hips' line and the
-    pelvis's bone (both carried by the pelvis's own rotation where its hips and bone hang from it)."""
-    lateral = _unit(positions[:, body.joint("left_hip")] - positions[:, body.joint("right_hip")])
-    up = positions[:, _bone_child(body, "pelvis")] - positions[:, body.joint("pelvis")]
+def _frame(positions, body, segment="pelvis"):
+    """(N, 3, 3) per frame: (lateral, up, forward) axes of the body's ``segment`` (``"pelvis"``:
+    from the hips' line and the pelvis's bone, ``"chest"``: from the shoulders' line and the
+    chest's bone; each carried by its joint's rotation where they hang from it). The two differ
+    where a skeleton's rest pose turns the chest against the pelvis (Bandai's, a quarter turn)."""
+    side = {"pelvis": "hip", "chest": "shoulder"}[segment]
+    lateral = _unit(positions[:, body.joint(f"left_{side}")] - positions[:, body.joint(f"right_{side}")])
+    up = positions[:, _bone_child(body, segment)] - positions[:, body.joint(segment)]
     up = _unit(up - np.einsum("ni,ni->n", up, lateral)[:, None] * lateral)
     return np.stack([lateral, up, cross(lateral, up)], axis=-1)
 
@@ -226,8 +234,9 @@ def retarget(source, target, *, mapping=None, target_mapping=None, reference=0, 
     ground as the source's are during its contacts (``mocap.retarget_feet``), removing the skate
     new proportions bring (True, False, or ``{foot: bool}``). hands_from: from this frame on, the hands' goals
     (``goal_blend``, default 1 there: held where the source's were, mapped as the pelvis's path
-    is), as the original work's hand constraints from frame 350. up: the up axis (``Up`` or
-    ``"y"``, ``"z"`` ...; default: detected from the source's body). pelvis_scale, chain_modes,
+    is), as the original work's hand constraints from frame 350. up: the source's up axis (``Up``
+    or ``"y"``, ``"z"`` ...; default: detected from its body; the target's is detected from its
+    captures, and the result stands along it, ``report["up"]``). pelvis_scale, chain_modes,
     goal_blend: the retargeter's controls (``mocap.retarget_settings``).
 
     The report names body points as every report does (their roles, else their joint names;
@@ -262,6 +271,10 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     src = source.fk()
     up = detect_up(src_body, src.positions) if up is None else up if isinstance(up, Up) else Up.parse(up)
     capture = _Capture(target)
+    own_up = detect_up(dst_body, capture.whole.positions)
+    if own_up != up:  # played in the target's world: its captures stand along another axis
+        source = _turned(source, up.turn_to(own_up))
+        src, up = source.fk(), own_up
     dst_ref, rest, src_rest = capture.first, _rest(target), _rest(source)
     rests_agree = (np.sum(_frame(src_rest.positions, src_body)[0] * _frame(rest.positions, dst_body)[0], axis=0)
                    > np.cos(np.radians(REST_AGREES_DEG))).all()
@@ -318,7 +331,8 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
                            "goal_blend": controls.goal_blend, "plant_feet": controls.plant_feet}}
     now = posed.positions
     feet = planted_goals(now, src.positions, src_body, dst_body, (rest.positions[0], src_rest.positions[0]), place,
-                         controls.planted(), _contacts(src_body, src.positions, up, source.frame_time), start, up, source.frame_time)
+                         controls.planted() if n > 1 else (),  # (one frame: no motion, no skate)
+                         _contacts(src_body, src.positions, up, source.frame_time), start, up, source.frame_time)
     poles = knee_poles(now, dst_body, feet)
     tasks = [Reach(f, goal[start:], start, n, ease_in_frames=0, ease_out_frames=0, pole=poles[f][start:]) for f, goal in feet.items()]
     if hands_from is not None and not 0 <= hands_from < n:
@@ -419,7 +433,10 @@ def _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, dst_rest
     reference poses ``ref_s``, ``ref_d`` (one-frame ``WorldPose``; see the module docstring), and
     the (source, target) pairs whose rest poses agree (``rests_agree``: the body axes do)."""
     ssk, tsk = src_body.skeleton, dst_body.skeleton
-    body = (_frame(ref_s.positions, src_body)[0], _frame(ref_d.positions, dst_body)[0])
+    segments = {k: (_frame(ref_s.positions, src_body, k)[0], _frame(ref_d.positions, dst_body, k)[0]) for k in ("pelvis", "chest")}
+    upper = np.zeros(tsk.n_joints, bool)  # the chest and what hangs from it (the head, the arms) turn with the chest's axes
+    for j, p in enumerate(tsk.parents):
+        upper[j] = j == dst_body.joint("chest") or (p >= 0 and upper[p])
     source_of = np.full(tsk.n_joints, -1, np.int64)
     offsets = np.tile([1.0, 0.0, 0.0, 0.0], (tsk.n_joints, 1))
     frames, same_pose = {}, []  # target joint -> the (source, target) anatomical frames (3, 3) in the reference poses
@@ -429,6 +446,7 @@ def _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, dst_rest
         if sc is not None and dc is not None:
             rest_bones = [_unit(p.positions[0, c] - p.positions[0, j]) for p, j, c in ((src_rest, s, sc), (dst_rest, d, dc))]
             bones = [p.positions[0, c] - p.positions[0, j] for p, j, c in ((ref_s, s, sc), (ref_d, d, dc))]
+            body = segments["chest" if upper[d] else "pelvis"]
             k = _secondary(bones, body, preferred)
             frames[d] = tuple(_basis(b, axes[:, k]) for b, axes in zip(bones, body))  # (for boneless joints below)
             if rests_agree and rest_bones[0].dot(rest_bones[1]) > np.cos(np.radians(REST_AGREES_DEG)):  # the rest poses' relation
@@ -439,7 +457,7 @@ def _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, dst_rest
             a = int(tsk.parents[d])
             while a >= 0 and a not in frames:
                 a = int(tsk.parents[a])
-            frames[d] = frames[a] if a >= 0 else body
+            frames[d] = frames[a] if a >= 0 else segments["pelvis"]
         a_s, a_d = frames[d]
         offsets[d] = quat_mul(quat_mul(quat_conj(ref_s.rotations[0, s]), matrix_to_quat(a_s @ a_d.T)), ref_d.rotations[0, d])
     return source_of, offsets, same_pose
@@ -604,23 +622,25 @@ def _captured_reach(capture, chain, world, span, start):
     """(N,) the distance from ``chain[1]`` to ``chain[-1]`` (a free chain of two or more joints,
     the spine or neck) that the target skeleton's own ``capture`` has for the span's turn of each
     frame (``world``: (N, J, 4) world rotations): a quadratic fit of the turn's rotation vector
-    over its frames (past a reference pose), within the chain's length; frames before ``start``
+    over its frames (past a reference pose), read within the range of their turns and the chain's
+    length (a still capture, the pybvh rig's, gives its own span); frames before ``start``
     (the source's reference pose) the capture's first row's. CMU-max's neck shortens up to 2.2 %
     of its rest span as it bends, its spine 0.8 %. ``span`` (the rest span) where the chain has
     one free joint (its span is its bone) or the capture fewer than ``BEND_FRAMES`` frames."""
     if chain.size < 4 or not capture.usable:
         return span
 
-    def features(rotations):
-        v = _span_turns(rotations, chain)
+    def features(v):
         i, j = np.triu_indices(3)
         return np.c_[v, v[:, i] * v[:, j]]
 
     p = capture.pose.positions
     length = np.linalg.norm(p[:, chain[-1]] - p[:, chain[1]], axis=1)
-    fit = np.linalg.lstsq(features(capture.pose.rotations), length, rcond=None)[0]
+    turns = _span_turns(capture.pose.rotations, chain)
+    fit = np.linalg.lstsq(features(turns), length, rcond=None)[0]
     bones = np.linalg.norm(capture.motion.skeleton.offsets[chain[2:]], axis=1).sum()
-    reach = np.clip(features(world) @ fit, 0.0, bones)
+    within = np.clip(_span_turns(world, chain), turns.min(0), turns.max(0))  # (a fit read past its frames' turns is a guess)
+    reach = np.clip(features(within) @ fit, 0.0, bones)
     first = capture.first.positions[0]
     reach[:start] = np.linalg.norm(first[chain[-1]] - first[chain[1]])
     return reach
@@ -811,6 +831,20 @@ def _scaled_path(path, up, scale):
     flat = path - height[:, None] * up.vector
     mid = np.median(height)
     return (flat[:1] + (flat - flat[:1]) * scale["horizontal"]) + (mid + (height - mid) * scale["vertical"])[:, None] * up.vector
+
+
+def _turned(motion, turn):
+    """The clip with its world turned by ``turn`` (4,) about the origin: each ROOT's rotation and
+    position channels (three of each, else ``ValueError``)."""
+    sk = motion.skeleton
+    roots = np.flatnonzero(sk.parents < 0)
+    if (sk.rot_cols[roots] < 0).any() or (sk.pos_cols[roots] < 0).any():
+        raise ValueError("the source stands along another axis than the target's captures, and its root has not the three "
+                         "position and three rotation channels that would turn it")
+    out = write_rotations(motion, np.arange(motion.n_frames), roots, quat_mul(turn, motion.local_rotations[:, roots]))
+    cols = sk.pos_cols[roots]
+    out.channels[:, cols] = quat_rotate(turn, motion.channels[:, cols])
+    return out
 
 
 def _move(motion, body, delta):

@@ -36,13 +36,22 @@ class Up(NamedTuple):
         """(..., 2) the components of (..., 3) vectors across the up axis."""
         return np.asarray(v)[..., ACROSS[self.axis]]
 
+    def turn_to(self, other):
+        """(4,) the shortest turn ``(w, x, y, z)`` that points this axis along the ``Up``
+        ``other``: none, a quarter turn about the third axis, or (opposite) a half turn about the
+        last axis across both."""
+        a, b = self.vector, other.vector
+        if a @ b < 0.0:
+            half = np.zeros(4)
+            half[1 + ACROSS[self.axis][-1]] = 1.0
+            return half
+        q = np.concatenate([[1.0 + a @ b], np.cross(a, b)])
+        return q / np.linalg.norm(q)
+
     def turn_to_y(self):
         """(4,) the quarter (or half) turn ``(w, x, y, z)`` that points this axis along +Y, as a
         viewer draws every clip upright."""
-        if self.axis == 1:
-            return np.array([1.0, 0.0, 0.0, 0.0]) if self.sign > 0 else np.array([0.0, 0.0, 0.0, 1.0])
-        axis = np.cross(self.vector, [0.0, 1.0, 0.0])  # the shortest arc: a quarter turn about the third axis
-        return np.concatenate([[np.sqrt(0.5)], np.sqrt(0.5) * axis])
+        return self.turn_to(Up(1, 1.0))
 
     def __str__(self):
         return ("+" if self.sign > 0 else "-") + AXES[self.axis]

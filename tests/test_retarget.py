@@ -92,6 +92,14 @@ def test_a_bandai_clip_on_the_cmu_skeleton(walk):
     assert 0.1 < report["leg_ratio"] < 0.3  # centimetres onto CMU's units
 
 
+@pytest.mark.parametrize("plant", [True, False])
+def test_a_pose_of_one_frame_retargets(walk, plant):
+    """One frame (a pose) has no motion, no contacts, no skate: it is retargeted (it stopped on
+    "axis 1 is out of bounds" finding its stances, then on a gradient of one frame)."""
+    out, report = retarget(walk[100:101], load_quiet(DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh"), plant_feet=plant)
+    assert out.n_frames == 1 and np.isfinite(out.channels).all() and report["n_frames"] == 1
+
+
 def test_hands_held_from_a_frame_on(walk):
     out, report = retarget(walk, scaled(walk, 0.8), hands_from=350)
     hands = [t for t in report["contacts"]["tasks"] if t["effector"].endswith("wrist")]

@@ -333,14 +333,19 @@ def _peak_turn(motion, world, joint, ancestor):
 
 POPS = [pytest.param(BANDAI, sample_path(), False, marks=needs_bandai, id="bandai-cmu"),
         pytest.param(sample_path(), None, False, id="cmu-mixamo"),
-        pytest.param(sample_path(), BANDAI, True, marks=needs_bandai, id="cmu-bandai-cmu")]
+        pytest.param(sample_path(), BANDAI, True, marks=needs_bandai, id="cmu-bandai-cmu"),
+        pytest.param(BANDAI, DATA / "pybvh_test3_fingers.bvh", False, marks=needs_bandai, id="bandai-pybvh3"),
+        pytest.param(BANDAI, DATA / "pybvh_test2_yxz.bvh", False, marks=needs_bandai, id="bandai-pybvh2"),
+        pytest.param(sample_path(), DATA / "pybvh_test2_yxz.bvh", False, id="cmu-pybvh2")]
 
 
 @pytest.mark.parametrize("source_path, target_path, back", POPS)
 def test_no_joint_pops(source_path, target_path, back, tmp_path):
     """Issue 26: Bandai -> CMU turned CMU's LowerBack and Spine at 400 deg/s (the free spine
     segments' FABRIK bend flipping between its solutions), the walk on Mixamo names and the round
-    trip through Bandai its Neck and Neck1 at 1,750 deg/s in one frame (510 -> 511). Every shared,
+    trip through Bandai its Neck and Neck1 at 1,750 deg/s in one frame (510 -> 511); onto the
+    pybvh rigs' spines of four and five joints, their still capture's span fitted and read far
+    past its turns folded them (Spine2 122 degrees from Spine1, 5,400 deg/s). Every shared,
     spine and neck joint of the result turns, against its nearest shared ancestor, at most
     2.5x the source's same pair (a spine or neck joint: the source's head) or 360 deg/s."""
     source = load_quiet(source_path)
@@ -358,3 +363,50 @@ def test_no_joint_pops(source_path, target_path, back, tmp_path):
             a = int(parents[a])
         peak, theirs = _peak_turn(out, wo, j, a), _peak_turn(source, ws, rs[role_of.get(j, "head")], rs[role_of[a]])
         assert peak <= max(2.5 * theirs, 360.0), (out.skeleton.names[j], peak, theirs)
+
+
+TRUNKS = [pytest.param(BANDAI, sample_path(), marks=needs_bandai, id="bandai-cmu"),
+          pytest.param(sample_path(), BANDAI, marks=needs_bandai, id="cmu-bandai"),
+          pytest.param(DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", BANDAI, marks=needs_bandai, id="pymo-bandai"),
+          pytest.param(DATA / "cmu-max_131_01_mj-start-walk-stop.bvh", BANDAI, marks=needs_bandai, id="cmu-max-bandai"),
+          pytest.param(sample_path(), DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", id="cmu-pymo")]
+
+
+@pytest.mark.parametrize("source_path, target_path", TRUNKS)
+def test_the_chest_turns_from_the_pelvis_as_the_target_skeletons_own_captures_do(source_path, target_path, tmp_path):
+    """Bandai's rest pose turns its chest a quarter turn against its pelvis (its hips' line along
+    one axis, its shoulders' along another): squared against the hips' line, the chest's frame
+    was a quarter turn off, and the walk onto CMU's skeleton turned CMU's chest 93 degrees from
+    its pelvis (CMU's own walk: 6), onto Bandai's 10 (Bandai's own: 92), a twist a skinned
+    mesh shows. Squared against its own shoulders' line, the result's chest turns from its
+    pelvis, at the median over the clip, within 15 degrees of the target's own capture."""
+    source, ref = load_quiet(source_path), load_quiet(target_path)
+    out = _written(retarget(source, ref)[0], tmp_path, "out")
+
+    def chest_turn(motion):
+        t, parents = mm.humanoid_table(motion.skeleton.names), motion.skeleton.parents
+        w = mm.fk_full(motion)[2]
+        return np.median(_angle(w[:, t["hips"]], w[:, mm.chest_joint(parents, t)]))
+
+    assert abs(chest_turn(out) - chest_turn(ref)) < 15.0, (chest_turn(out), chest_turn(ref))
+
+
+@pytest.mark.parametrize("source_path, target_path", [
+    pytest.param(DATA / "pybvh_test3_fingers.bvh", sample_path(), id="z-up-onto-y-up"),
+    pytest.param(sample_path(), DATA / "pybvh_test3_fingers.bvh", id="y-up-onto-z-up"),
+    pytest.param(DATA / "pybvh_test3_fingers.bvh", BANDAI, marks=needs_bandai, id="z-up-onto-bandai")])
+def test_a_retarget_plays_in_the_target_skeletons_world(source_path, target_path, tmp_path):
+    """The pybvh rig stands along +Z. Measured along the source's up axis, the target's capture
+    stood "at -11.8" (CMU's depth), and the rig's clip onto CMU's skeleton sank 0.9 leg under
+    CMU's floor (2.3 legs onto Bandai's); the walk onto the rig 13 % of the leg. The result now
+    stands along the target's own up axis, and in the source's contacts its soles rest, both
+    feet's mean, within 2 % of the target's leg of where the target's capture rests them."""
+    source, ref = load_quiet(source_path), load_quiet(target_path)
+    out = _written(retarget(source, ref)[0], tmp_path, "out")
+    (p_out, _, _), (p_ref, _, _) = mm.fk_full(out), mm.fk_full(ref)
+    assert mm.up_axis(p_out, out.skeleton.names) == mm.up_axis(p_ref, ref.skeleton.names)
+    src, own = mm.Clip(source), mm.Clip(ref)
+    result = mm.Clip(out, ref=own)
+    there = np.mean([result.contact_level(s, src.stance_contacts(s)) for s in ("left", "right")])
+    stands = np.mean([own.contact_level(s) for s in ("left", "right")])
+    assert abs(there - stands) <= 0.02 * own.leg, (there, stands, own.leg)

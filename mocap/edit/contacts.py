@@ -22,9 +22,9 @@ def spans(mask):
 
 
 def horizontal_speed(point, up, frame_time):
-    """(F,) speed of a point (F, 3) across the ground, length units per second."""
+    """(F, ...) speeds of points (F, ..., 3) across the ground, length units per second."""
     if len(point) < 2:
-        return np.zeros(len(point))
+        return np.zeros(np.shape(point)[:-1])
     h = up.horizontal(point)
     step = np.empty(h.shape)  # np.gradient's central differences, one-sided at the ends (without its fixed cost)
     step[1:-1] = (h[2:] - h[:-2]) / 2.0
