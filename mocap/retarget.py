@@ -141,7 +141,7 @@ def scaled(motion, factors, mapping=None, up=None):
         return out
     src, small = motion.fk(), humanoid(skeleton, body.mapping)
     up = detect_up(body, src.positions) if up is None else up if isinstance(up, Up) else Up.parse(up)
-    return _place_pelvis(out, _Capture(out[:1]), src, body, small, _rest(out), _rest(motion), up, motion.frame_time)[0]
+    return _place_pelvis(out, None, src, body, small, _rest(out), _rest(motion), up, motion.frame_time)[0]
 
 
 LIMB_BONES = {"clavicle": "shoulder", "shoulder": "elbow", "elbow": "wrist", "hip": "knee", "knee": "ankle", "ankle": "toe"}
@@ -282,7 +282,9 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
         ref_s, ref_d = src_rest, rest
     else:  # ... or in the source's reference frame and the target's first row
         ref_s, ref_d = source[reference:reference + 1].fk(), dst_ref
-    source_of, offsets, same_pose = _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, rest)
+    start = 1 if reference_pose(source) else 0  # (a reference pose is not motion)
+    twists = _twist_axes(src_body, src, start, src_rest), _twist_axes(dst_body, capture.whole, capture.start, rest)
+    source_of, offsets, same_pose = _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, rest, twists)
     n, nj = source.n_frames, tsk.n_joints
     parents = tsk.parents.astype(np.int64)
     rest_local = quat_mul(quat_conj(np.where(parents[:, None] >= 0, rest.rotations[0, np.maximum(parents, 0)], [1.0, 0, 0, 0])),
@@ -303,7 +305,6 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
             np.ascontiguousarray(rest_local))
     out, copied = _write(source, target, local, source_of)
     as_copied = out.channels.copy()
-    start = 1 if reference_pose(source) else 0  # (a reference pose is not motion)
     for chain, (top, bottom) in zip(TRUNK, (("pelvis", "chest"), ("chest", "head"))):
         if controls.chain_modes[chain] != "direction":
             continue
@@ -427,12 +428,79 @@ def _secondary(bones, axes, preferred):
     return preferred if near[preferred] < 0.5 else int(np.argmin(near))
 
 
-def _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, dst_rest):
+HINGES = {f"{s}_{limb}": (f"{s}_{upper}", f"{s}_{middle}") for s in SIDES
+          for limb, upper, middle in (("leg", "hip", "knee"), ("arm", "shoulder", "elbow"))}  # limb -> its hinge's joints
+LIMB_JOINTS = {"leg": ("hip", "knee", "ankle", "toe"), "arm": ("shoulder", "elbow", "wrist")}
+HINGE_RANGE_DEG = 10.0  # a hinge whose bends span less than this tells no axis
+HINGE_SHARE = 0.7  # ... nor one whose bends lie less than this share along one axis
+
+
+def _twist_axes(body, pose, start, rest):
+    """``{part: (role, (3,))}``: per leg and arm, the axis its knee or elbow bends about
+    (``HINGES``), in its upper joint's own frame, signed as the upper bone crossed with the lower
+    one: the main axis of the turns between the two joints over ``pose``'s frames from ``start``
+    (a ``WorldPose`` of every joint), each against their median turn (none where the bends span
+    less than ``HINGE_RANGE_DEG`` or lie off one axis); per clavicle (``"left_clavicle"``...),
+    the chest's forward axis (``_frame`` in the ``rest`` pose, carried by the chest's rotation) in
+    the clavicle's own frame, averaged over the frames (a clavicle barely moves). Each is a
+    direction the clip's own rotations carry: the same limbs retargeted keep it, so a round trip
+    finds the same axes both ways."""
+    out = {}
+    p, w = pose.positions[start:], pose.rotations[start:]
+    if len(p) < 3:
+        return out
+    for limb, (upper, middle) in HINGES.items():
+        if upper not in body.joints or middle not in body.joints:
+            continue
+        a, m = body.joint(upper), body.joint(middle)
+        turn = quat_mul(quat_conj(w[:, a]), w[:, m])  # the middle joint in the upper one's frame
+        ref = turn[np.argsort(np.abs(turn[:, 0]))[len(turn) // 2]]  # (a frame of median bend)
+        v = Rotation.from_quat(quat_mul(turn, quat_conj(ref))[:, [1, 2, 3, 0]]).as_rotvec()
+        _, sv, vt = np.linalg.svd(v, full_matrices=False)
+        if np.degrees(np.ptp(v @ vt[0])) < HINGE_RANGE_DEG or sv[0] ** 2 < HINGE_SHARE * (sv**2).sum():
+            continue
+        below = _bone_child(body, middle)
+        bend = cross(p[:, m] - p[:, a], p[:, below] - p[:, m])  # (F, 3) world: the bend's axis, by its size
+        out[limb] = upper, vt[0] * np.sign(np.sum(quat_rotate(quat_conj(w[:, a]), bend) @ vt[0]) or 1.0)
+    chest = body.joint("chest")
+    ahead = quat_rotate(quat_conj(rest.rotations[0, chest]), _frame(rest.positions, body, "chest")[0][:, 2])
+    forward = quat_rotate(w[:, chest], ahead)
+    for side in SIDES:
+        if f"{side}_clavicle" in body.joints:
+            c = body.joint(f"{side}_clavicle")
+            out[f"{side}_clavicle"] = f"{side}_clavicle", _unit(quat_rotate(quat_conj(w[:, c]), forward).mean(0))
+    return out
+
+
+def _folded(rest, body, limb):
+    """Whether a rest pose (``WorldPose`` of one frame) folds ``limb`` off the ways a model
+    stands (a T-pose, arms down): a thigh not hanging from the pelvis (Bandai's left one runs up
+    along the spine), an upper arm raised along the chest's bone (Bandai's left one)."""
+    side, part = limb.split("_")
+    p = rest.positions[0]
+    upper, lower, segment, most = ("hip", "knee", "pelvis", -0.5) if part == "leg" else ("shoulder", "elbow", "chest", 0.5)
+    bone = _unit(p[body.joint(f"{side}_{lower}")] - p[body.joint(f"{side}_{upper}")])
+    return bool(bone @ _unit(p[_bone_child(body, segment)] - p[body.joint(segment)]) > most)
+
+
+def _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, dst_rest, twists):
     """``(source_of (J,), offsets (J, 4), same_pose)``: per target joint the source joint it
     follows (-1: none) and the constant turn ``O`` with ``W_target = W_source O`` between the
     reference poses ``ref_s``, ``ref_d`` (one-frame ``WorldPose``; see the module docstring), and
-    the (source, target) pairs whose rest poses agree (``rests_agree``: the body axes do)."""
+    the (source, target) pairs whose rest poses agree (``rests_agree``: the body axes do).
+    twists: the (source, target) ``_twist_axes``: where either rest pose folds a limb
+    (``_folded``: its joints' frames then say nothing of their twist), the limbs' joints are
+    squared against their knee's or elbow's axis, the clavicles against the chest's forward axis
+    as their clips carry it, wherever both clips give one."""
     ssk, tsk = src_body.skeleton, dst_body.skeleton
+    folded = any(_folded(r, b, limb) for r, b in ((src_rest, src_body), (dst_rest, dst_body)) for limb in HINGES)
+    by_twist = {}  # role -> the (source, target) axes in the reference poses, world
+    for part in set(twists[0]) & set(twists[1]) if folded else ():
+        (role, a), (_, b) = twists[0][part], twists[1][part]
+        axes = [quat_rotate(ref.rotations[0, body.joint(role)], v) for ref, body, v in ((ref_s, src_body, a), (ref_d, dst_body, b))]
+        side, limb = part.split("_")
+        for r in LIMB_JOINTS.get(limb, (limb,)):
+            by_twist[f"{side}_{r}"] = axes
     segments = {k: (_frame(ref_s.positions, src_body, k)[0], _frame(ref_d.positions, dst_body, k)[0]) for k in ("pelvis", "chest")}
     upper = np.zeros(tsk.n_joints, bool)  # the chest and what hangs from it (the head, the arms) turn with the chest's axes
     for j, p in enumerate(tsk.parents):
@@ -446,9 +514,13 @@ def _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, dst_rest
         if sc is not None and dc is not None:
             rest_bones = [_unit(p.positions[0, c] - p.positions[0, j]) for p, j, c in ((src_rest, s, sc), (dst_rest, d, dc))]
             bones = [p.positions[0, c] - p.positions[0, j] for p, j, c in ((ref_s, s, sc), (ref_d, d, dc))]
-            body = segments["chest" if upper[d] else "pelvis"]
-            k = _secondary(bones, body, preferred)
-            frames[d] = tuple(_basis(b, axes[:, k]) for b, axes in zip(bones, body))  # (for boneless joints below)
+            role = next((r for r, k in dst_body.joints.items() if k == d), None)
+            if role in by_twist:
+                frames[d] = tuple(_basis(b, h) for b, h in zip(bones, by_twist[role]))
+            else:
+                body = segments["chest" if upper[d] else "pelvis"]
+                k = _secondary(bones, body, preferred)
+                frames[d] = tuple(_basis(b, axes[:, k]) for b, axes in zip(bones, body))  # (for boneless joints below)
             if rests_agree and rest_bones[0].dot(rest_bones[1]) > np.cos(np.radians(REST_AGREES_DEG)):  # the rest poses' relation
                 offsets[d] = quat_mul(quat_conj(src_rest.rotations[0, s]), dst_rest.rotations[0, d])
                 same_pose.append((s, d))
@@ -594,7 +666,7 @@ class _Capture:
         self.usable = motion.n_frames > BEND_FRAMES
 
     @cached_property
-    def _start(self):
+    def start(self):
         return 1 if reference_pose(self.motion) else 0
 
     @cached_property
@@ -607,11 +679,11 @@ class _Capture:
 
     @cached_property
     def pose(self):
-        return self._rows(slice(self._start, None))
+        return self._rows(slice(self.start, None))
 
     @cached_property
     def local(self):
-        return self.motion[self._start:].local_rotations
+        return self.motion[self.start:].local_rotations
 
     @cached_property
     def first(self):
@@ -794,8 +866,9 @@ def _place_pelvis(motion, capture, src, src_body, dst_body, rest, src_rest, up, 
     own capture ``capture`` (``_Capture``) has them in contact (``_contact_level`` of each over its own
     ``_stances``: Bandai's toe joints, the lowest points of its feet, stand about 4 cm over its
     floor in contact, CMU's End Sites about 2 % of the leg up; the result's own contacts, not the
-    source's frames, so that a round trip's two lifts cancel wherever the frames differ) or, for
-    a target of one frame (a scaled copy), on the source's floor (``_floor_level``).
+    source's frames, so that a round trip's two lifts cancel wherever the frames differ), or for
+    a target of one frame (a pose, a T-pose) where that pose has its lower foot's lowest sole; with
+    no ``capture`` (a scaled copy), its floor on the source's (``_floor_level``).
     pelvis_scale: ``{horizontal, vertical}`` (``mocap.retarget_settings``): the path's travel
     from its first frame and its rise and fall about its median height scaled by these first.
     Returns ``(motion, ratio, place, levels)``: ``place`` maps source positions (F, 3) as the
@@ -803,17 +876,20 @@ def _place_pelvis(motion, capture, src, src_body, dst_body, rest, src_rest, up, 
     a function measuring where a pose (F, J, 3) of it stands, the target's floor)``."""
     ratio = _leg(dst_body, rest.positions) / _leg(src_body, src_rest.positions)
     floor = _floor_level(_soles(src_body, src.positions, up))
-    if capture.motion.n_frames > 1:
-        own_soles, own_stances = _stances(dst_body, capture.whole.positions, up, capture.motion.frame_time)
-        stands, under = _contact_level(own_soles, own_stances), _floor_level(own_soles)
-
-        def level(positions):
-            return _contact_level(*_stances(dst_body, positions, up, frame_time))
-    else:
+    if capture is None:
         stands = under = floor
 
         def level(positions):
             return _floor_level(_soles(dst_body, positions, up))
+    else:
+        if capture.motion.n_frames > 1:
+            own_soles, own_stances = _stances(dst_body, capture.whole.positions, up, capture.motion.frame_time)
+            stands, under = _contact_level(own_soles, own_stances), _floor_level(own_soles)
+        else:  # (a pose stands on its lower foot)
+            stands = under = _floor_level(_soles(dst_body, capture.whole.positions, up))
+
+        def level(positions):
+            return _contact_level(*_stances(dst_body, positions, up, frame_time))
     now = motion.fk(only="positions").positions
     base = floor * up.vector
     path = src.positions[:, src_body.joint("pelvis")]

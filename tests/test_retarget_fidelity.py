@@ -365,30 +365,36 @@ def test_no_joint_pops(source_path, target_path, back, tmp_path):
         assert peak <= max(2.5 * theirs, 360.0), (out.skeleton.names[j], peak, theirs)
 
 
-TRUNKS = [pytest.param(BANDAI, sample_path(), marks=needs_bandai, id="bandai-cmu"),
+TWISTS = [pytest.param(BANDAI, sample_path(), marks=needs_bandai, id="bandai-cmu"),
           pytest.param(sample_path(), BANDAI, marks=needs_bandai, id="cmu-bandai"),
           pytest.param(DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", BANDAI, marks=needs_bandai, id="pymo-bandai"),
-          pytest.param(DATA / "cmu-max_131_01_mj-start-walk-stop.bvh", BANDAI, marks=needs_bandai, id="cmu-max-bandai"),
+          pytest.param(SHARED / "xia-cmuskel_neutral_01_walk.bvh", BANDAI, marks=needs_bandai, id="xia-bandai"),
           pytest.param(sample_path(), DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", id="cmu-pymo")]
 
 
-@pytest.mark.parametrize("source_path, target_path", TRUNKS)
-def test_the_chest_turns_from_the_pelvis_as_the_target_skeletons_own_captures_do(source_path, target_path, tmp_path):
-    """Bandai's rest pose turns its chest a quarter turn against its pelvis (its hips' line along
-    one axis, its shoulders' along another): squared against the hips' line, the chest's frame
-    was a quarter turn off, and the walk onto CMU's skeleton turned CMU's chest 93 degrees from
-    its pelvis (CMU's own walk: 6), onto Bandai's 10 (Bandai's own: 92), a twist a skinned
-    mesh shows. Squared against its own shoulders' line, the result's chest turns from its
-    pelvis, at the median over the clip, within 15 degrees of the target's own capture."""
+@pytest.mark.parametrize("source_path, target_path", TWISTS)
+def test_each_joint_turns_from_the_one_above_as_the_target_skeletons_own_captures_do(source_path, target_path, tmp_path):
+    """Bandai's rest pose is no pose a body takes: its left leg and arm run up along the spine,
+    its chest a quarter turn against its pelvis, its right leg's frames mirrored. Squared against
+    axes read from that pose, the walk onto CMU's skeleton turned CMU's chest 93 degrees from its
+    pelvis (CMU's own walk: 6), its right thigh 176 from the pelvis (36), its shins 134-158 from
+    their ankles (13-15): twists about the bones that no skeleton drawing shows and a skinned
+    mesh does. Squared against the chest's own shoulders' line, each knee's and elbow's bend axis
+    and the chest's forward axis as the clips carry them, each matched joint turns from its
+    nearest matched ancestor, at the median over the clip, within 40 degrees of the target's own
+    walk (the rest: the two walkers' styles), the chest within 15."""
     source, ref = load_quiet(source_path), load_quiet(target_path)
     out = _written(retarget(source, ref)[0], tmp_path, "out")
-
-    def chest_turn(motion):
-        t, parents = mm.humanoid_table(motion.skeleton.names), motion.skeleton.parents
-        w = mm.fk_full(motion)[2]
-        return np.median(_angle(w[:, t["hips"]], w[:, mm.chest_joint(parents, t)]))
-
-    assert abs(chest_turn(out) - chest_turn(ref)) < 15.0, (chest_turn(out), chest_turn(ref))
+    names, parents = [n.split(":")[-1] for n in ref.skeleton.names], ref.skeleton.parents
+    chest = mm.chest_joint(parents, mm.humanoid_table(names))
+    joints = set(_shared(ref).values()) | {chest}
+    (_, _, w_out), (_, _, w_ref) = mm.fk_full(out), mm.fk_full(ref)
+    for j in sorted(joints - {_shared(ref)["hips"]}):
+        a = int(parents[j])
+        while a not in joints:
+            a = int(parents[a])
+        theirs, ours = (float(np.median(_angle(w[:, a], w[:, j]))) for w in (w_ref, w_out))
+        assert abs(ours - theirs) < (15.0 if j == chest else 40.0), (names[a], names[j], ours, theirs)
 
 
 @pytest.mark.parametrize("source_path, target_path", [
@@ -410,3 +416,25 @@ def test_a_retarget_plays_in_the_target_skeletons_world(source_path, target_path
     there = np.mean([result.contact_level(s, src.stance_contacts(s)) for s in ("left", "right")])
     stands = np.mean([own.contact_level(s) for s in ("left", "right")])
     assert abs(there - stands) <= 0.02 * own.leg, (there, stands, own.leg)
+
+
+@pytest.mark.parametrize("source_path, target_path", [
+    pytest.param(BANDAI, sample_path(), marks=needs_bandai, id="bandai-onto-cmu-t-pose"),
+    pytest.param(DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", sample_path(), id="pymo-onto-cmu-t-pose"),
+    pytest.param(sample_path(), BANDAI, marks=needs_bandai, id="cmu-onto-a-bandai-frame")])
+def test_onto_a_pose_of_one_frame_the_result_stands_where_the_pose_stands(source_path, target_path, tmp_path):
+    """A target given as one frame (CMU's T-pose, a frame of the Bandai walk) was stood on the
+    source's floor taken in the source's units: the Bandai walk floated 0.29 leg over the T-pose's
+    floor, the CMU walk sank 0.02 leg under the Bandai frame's. Now, in the source's contacts, the
+    result's lowest foot points rest (both feet's mean) within 2 % of the target's leg of the
+    pose's lower foot's lowest point."""
+    source, pose = load_quiet(source_path), load_quiet(target_path)[:1]
+    out = _written(retarget(source, pose)[0], tmp_path, "out")
+    (p_out, _, _), (p_pose, _, _) = mm.fk_full(out), mm.fk_full(pose)
+    t, parents, up = mm.humanoid_table(pose.skeleton.names), pose.skeleton.parents, mm.up_axis(p_pose, pose.skeleton.names)
+    stands = min(mm.lowest_foot_points(p_pose, parents, t[s]["ankle"], up)[0] for s in ("left", "right"))
+    src = mm.Clip(source)
+    there = np.mean([np.median(mm.lowest_foot_points(p_out, parents, t[s]["ankle"], up)[src.stance_contacts(s)])
+                     for s in ("left", "right")])
+    leg = mm.leg_length(p_pose, t["left"]["hip"], t["left"]["knee"], t["left"]["ankle"])
+    assert abs(there - stands) <= 0.02 * leg, (there, stands, leg)
