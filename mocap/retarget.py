@@ -74,6 +74,7 @@ RIGID = 1e-6  # of a span's length: the most it moves in its upper joint's frame
 NEAR_WIDTH = np.radians(3.0)  # of turn and tilt: the width of a target capture's frames' say in a free span's bend (``_nearby``)
 NEAR_FRAMES = 32  # the most capture frames each frame's bend is fitted over
 NEAR_RIDGE = 1e-3  # against the weights (1 on a frame): what draws a bend with no capture frame near to the affine fit's
+NEAR_MET = np.radians(0.05)  # of turn and tilt: a capture frame this near takes (1 - 1/e of) its own bend, not the fit's
 BEND_FRAMES = 10  # the fewest frames (past a reference pose) of a target capture its free spine is fitted over
 CONE_KNEE = 0.75  # of a span's reachable half-angle: source directions further off its axis are drawn in (``_into_cone``)
 SAME = 1e-12  # local rotations this close (1 - |q . q'|) to the source joint's are its own: its channels are copied
@@ -308,9 +309,10 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     for chain, (top, bottom) in zip(TRUNK, (("pelvis", "chest"), ("chest", "head"))):
         if controls.chain_modes[chain] != "direction":
             continue
-        if _rigid(src_body, src, top, bottom):  # (the source's span tells nothing of a bend: the target's capture does)
+        rigid = _rigid(src_body, src, top, bottom)  # (the source's span tells nothing of a bend: the target's capture does)
+        if rigid or dst_body.path(top, bottom).size > 3:  # (two free joints or more: split as the capture splits the turn)
             out = _bend_as_captured(out, capture, dst_body, top, bottom, world, source_of, start, up)
-        else:
+        if not rigid:
             out = _match_span(out, src, src_body, dst_body, (rest, src_rest), top, bottom, world, source_of, capture, start)
     for side in SIDES:  # (CMU's hip joints turn between pelvis and thigh; Bandai's and PyMO's thighs hang from the pelvis)
         if controls.chain_modes[f"{side}_leg"] == "interpolated" and _rigid(src_body, src, "pelvis", f"{side}_hip"):
@@ -777,8 +779,9 @@ def _nearby(query, data, values):
     features ``query`` (N, D): at each query a local linear fit over the ``NEAR_FRAMES`` nearest
     frames within four ``NEAR_WIDTH`` of it, weighted by a Gaussian of that width and ridged
     towards 0, read within the range of those frames' values (a fit over frames strung along one
-    path through the features is free across it): a query on a capture frame gets about its
-    value, one near none 0, and the result changes continuously in between."""
+    path through the features is free across it), a query within about ``NEAR_MET`` of a capture
+    frame that frame's very value: a query on a capture frame gets its value, one near none 0,
+    and the result changes continuously in between."""
     from scipy.spatial import cKDTree
 
     near, at = cKDTree(data).query(query, k=min(NEAR_FRAMES, len(data)), distance_upper_bound=4.0 * NEAR_WIDTH)
@@ -790,7 +793,9 @@ def _nearby(query, data, values):
     near_values = values[np.minimum(at.reshape(len(query), -1), len(data) - 1)]
     low, high = (np.where(found, near_values, fill).min(1) if fill > 0 else np.where(found, near_values, fill).max(1)
                  for fill in (np.inf, -np.inf))
-    return np.where(found[:, 0], np.clip(out, low, high), 0.0)
+    out = np.where(found[:, 0], np.clip(out, low, high), 0.0)
+    met = np.exp(-(np.where(found[:, 0, 0], near.reshape(len(query), -1)[:, 0], np.inf) / NEAR_MET) ** 2)[:, None]
+    return out + met * (near_values[:, 0] - out)  # (a capture frame met again, as on a round trip, gets its own value)
 
 
 def _mapped_below(skeleton, mapped):

@@ -139,12 +139,17 @@ ROUND_TRIPS = [pytest.param(*(getattr(t, "values", (t,)) + (plant,)), marks=geta
 
 
 def _assert_comes_home(source, name, plant, tmp_path):
-    """``source`` -> ``name``'s skeleton -> ``source``'s: every shared joint within 2 degrees of its
-    world orientation and 1 % of the body's height on every frame. Returns the file on the way."""
+    """``source`` -> ``name``'s skeleton -> ``source``'s: every shared joint, and every joint of the
+    source's spine and neck (the turn spread over another count of joints on the way), within 2
+    degrees of its world orientation and 1 % of the body's height on every frame. Returns the
+    file on the way."""
     there = _written(retarget(source, _target(name), plant_feet=plant)[0], tmp_path, "there")
     back = _written(retarget(there, source, plant_feet=plant)[0], tmp_path, "back")
     (p0, _, w0), (p1, _, w1) = mm.fk_full(source), mm.fk_full(back)
     a, _, roles = _shared_roles(source, there)
+    names, parents = source.skeleton.names, source.skeleton.parents
+    trunk = [int(j) for j in mm.ancestors(parents, _shared(source)["head"])[1:] if j not in a and parents[j] >= 0]
+    a, roles = a + trunk, roles + [names[j] for j in trunk]
     error = _angle(w0[:, a], w1[:, a]).max(0)
     assert error.max() < 2.0, dict(zip(roles, error.round(2)))
     up = mm.up_axis(p0[1:], source.skeleton.names)[0]
