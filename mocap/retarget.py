@@ -284,7 +284,8 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     else:  # ... or in the source's reference frame and the target's first row
         ref_s, ref_d = source[reference:reference + 1].fk(), dst_ref
     start = 1 if reference_pose(source) else 0  # (a reference pose is not motion)
-    twists = _twist_axes(src_body, src, start, src_rest), _twist_axes(dst_body, capture.whole, capture.start, rest)
+    folded = any(_folded(r, b, limb) for r, b in ((src_rest, src_body), (rest, dst_body)) for limb in HINGES)
+    twists = (_twist_axes(src_body, src, start, src_rest), _twist_axes(dst_body, capture.whole, capture.start, rest)) if folded else None
     source_of, offsets, same_pose = _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, rest, twists)
     n, nj = source.n_frames, tsk.n_joints
     parents = tsk.parents.astype(np.int64)
@@ -457,7 +458,7 @@ def _twist_axes(body, pose, start, rest):
         a, m = body.joint(upper), body.joint(middle)
         turn = quat_mul(quat_conj(w[:, a]), w[:, m])  # the middle joint in the upper one's frame
         ref = turn[np.argsort(np.abs(turn[:, 0]))[len(turn) // 2]]  # (a frame of median bend)
-        v = Rotation.from_quat(quat_mul(turn, quat_conj(ref))[:, [1, 2, 3, 0]]).as_rotvec()
+        v = _rotvec(quat_mul(turn, quat_conj(ref)))
         _, sv, vt = np.linalg.svd(v, full_matrices=False)
         if np.degrees(np.ptp(v @ vt[0])) < HINGE_RANGE_DEG or sv[0] ** 2 < HINGE_SHARE * (sv**2).sum():
             continue
@@ -490,14 +491,13 @@ def _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, dst_rest
     follows (-1: none) and the constant turn ``O`` with ``W_target = W_source O`` between the
     reference poses ``ref_s``, ``ref_d`` (one-frame ``WorldPose``; see the module docstring), and
     the (source, target) pairs whose rest poses agree (``rests_agree``: the body axes do).
-    twists: the (source, target) ``_twist_axes``: where either rest pose folds a limb
-    (``_folded``: its joints' frames then say nothing of their twist), the limbs' joints are
+    twists: the (source, target) ``_twist_axes``, given where either rest pose folds a limb
+    (``_folded``: its joints' frames then say nothing of their twist): the limbs' joints are
     squared against their knee's or elbow's axis, the clavicles against the chest's forward axis
     as their clips carry it, wherever both clips give one."""
     ssk, tsk = src_body.skeleton, dst_body.skeleton
-    folded = any(_folded(r, b, limb) for r, b in ((src_rest, src_body), (dst_rest, dst_body)) for limb in HINGES)
     by_twist = {}  # role -> the (source, target) axes in the reference poses, world
-    for part in set(twists[0]) & set(twists[1]) if folded else ():
+    for part in set(twists[0]) & set(twists[1]) if twists else ():
         (role, a), (_, b) = twists[0][part], twists[1][part]
         axes = [quat_rotate(ref.rotations[0, body.joint(role)], v) for ref, body, v in ((ref_s, src_body, a), (ref_d, dst_body, b))]
         side, limb = part.split("_")
@@ -791,8 +791,7 @@ def _nearby(query, data, values):
                  NEAR_WIDTH, NEAR_RIDGE)
     found = np.isfinite(near.reshape(len(query), -1))[:, :, None]  # (a fit read off its frames' range: no extrapolating)
     near_values = values[np.minimum(at.reshape(len(query), -1), len(data) - 1)]
-    low, high = (np.where(found, near_values, fill).min(1) if fill > 0 else np.where(found, near_values, fill).max(1)
-                 for fill in (np.inf, -np.inf))
+    low, high = near_values.min(1, initial=np.inf, where=found), near_values.max(1, initial=-np.inf, where=found)
     out = np.where(found[:, 0], np.clip(out, low, high), 0.0)
     met = np.exp(-(np.where(found[:, 0, 0], near.reshape(len(query), -1)[:, 0], np.inf) / NEAR_MET) ** 2)[:, None]
     return out + met * (near_values[:, 0] - out)  # (a capture frame met again, as on a round trip, gets its own value)
