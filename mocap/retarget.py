@@ -442,36 +442,40 @@ def _twist_axes(body, pose, start, rest):
     """``{part: (role, (3,))}``: per leg and arm, the axis its knee or elbow bends about
     (``HINGES``), in its upper joint's own frame, signed as the upper bone crossed with the lower
     one: the main axis of the turns between the two joints over ``pose``'s frames from ``start``
-    (a ``WorldPose`` of every joint), each against their median turn (none where the bends span
-    less than ``HINGE_RANGE_DEG`` or lie off one axis); per clavicle (``"left_clavicle"``...),
-    the chest's forward axis (``_frame`` in the ``rest`` pose, carried by the chest's rotation) in
-    the clavicle's own frame, averaged over the frames (a clavicle barely moves). Each is a
-    direction the clip's own rotations carry: the same limbs retargeted keep it, so a round trip
-    finds the same axes both ways."""
+    (a ``WorldPose`` of every joint), each against their median turn; where the bends span less
+    than ``HINGE_RANGE_DEG`` or lie off one axis (a still capture, a pose) and ``rest`` does not
+    fold the limb, the upper bone crossed with the way it bends in ``rest`` (an arm forward, a
+    leg back); per clavicle (``"left_clavicle"``...), the chest's forward axis (``_frame`` in
+    ``rest``, carried by the chest's rotation) in the clavicle's own frame, averaged over the
+    frames. Each is a direction the clip's own rotations carry: the same limbs retargeted keep
+    it, so a round trip finds the same axes both ways."""
     out = {}
     p, w = pose.positions[start:], pose.rotations[start:]
-    if len(p) < 3:
-        return out
+    ahead = {k: _frame(rest.positions, body, k)[0][:, 2] for k in ("pelvis", "chest")}  # (the rest pose's forward axes)
     for limb, (upper, middle) in HINGES.items():
         if upper not in body.joints or middle not in body.joints:
             continue
         a, m = body.joint(upper), body.joint(middle)
-        turn = quat_mul(quat_conj(w[:, a]), w[:, m])  # the middle joint in the upper one's frame
-        ref = turn[np.argsort(np.abs(turn[:, 0]))[len(turn) // 2]]  # (a frame of median bend)
-        v = _rotvec(quat_mul(turn, quat_conj(ref)))
-        _, sv, vt = np.linalg.svd(v, full_matrices=False)
-        if np.degrees(np.ptp(v @ vt[0])) < HINGE_RANGE_DEG or sv[0] ** 2 < HINGE_SHARE * (sv**2).sum():
-            continue
         below = _bone_child(body, middle)
-        bend = cross(p[:, m] - p[:, a], p[:, below] - p[:, m])  # (F, 3) world: the bend's axis, by its size
-        out[limb] = upper, vt[0] * np.sign(np.sum(quat_rotate(quat_conj(w[:, a]), bend) @ vt[0]) or 1.0)
-    chest = body.joint("chest")
-    ahead = quat_rotate(quat_conj(rest.rotations[0, chest]), _frame(rest.positions, body, "chest")[0][:, 2])
-    forward = quat_rotate(w[:, chest], ahead)
+        if len(p) >= 3:
+            turn = quat_mul(quat_conj(w[:, a]), w[:, m])  # the middle joint in the upper one's frame
+            ref = turn[np.argsort(np.abs(turn[:, 0]))[len(turn) // 2]]  # (a frame of median bend)
+            v = _rotvec(quat_mul(turn, quat_conj(ref)))
+            _, sv, vt = np.linalg.svd(v, full_matrices=False)
+            if np.degrees(np.ptp(v @ vt[0])) >= HINGE_RANGE_DEG and sv[0] ** 2 >= HINGE_SHARE * (sv**2).sum():
+                bend = cross(p[:, m] - p[:, a], p[:, below] - p[:, m])  # (F, 3) world: the bend's axis, by its size
+                out[limb] = upper, vt[0] * np.sign(np.sum(quat_rotate(quat_conj(w[:, a]), bend) @ vt[0]) or 1.0)
+                continue
+        if not _folded(rest, body, limb):
+            bone = rest.positions[0, m] - rest.positions[0, a]
+            flexed = ahead["chest"] if limb.endswith("arm") else -ahead["pelvis"]
+            out[limb] = upper, quat_rotate(quat_conj(rest.rotations[0, a]), _unit(cross(bone, flexed)))
+    rotations, chest = w if len(p) else rest.rotations, body.joint("chest")  # (a reference pose alone: the rest pose)
+    forward = quat_rotate(rotations[:, chest], quat_rotate(quat_conj(rest.rotations[0, chest]), ahead["chest"]))
     for side in SIDES:
         if f"{side}_clavicle" in body.joints:
             c = body.joint(f"{side}_clavicle")
-            out[f"{side}_clavicle"] = f"{side}_clavicle", _unit(quat_rotate(quat_conj(w[:, c]), forward).mean(0))
+            out[f"{side}_clavicle"] = f"{side}_clavicle", _unit(quat_rotate(quat_conj(rotations[:, c]), forward).mean(0))
     return out
 
 
