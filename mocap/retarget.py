@@ -466,10 +466,10 @@ def _twist_axes(body, pose, start, rest):
                 bend = cross(p[:, m] - p[:, a], p[:, below] - p[:, m])  # (F, 3) world: the bend's axis, by its size
                 out[limb] = upper, vt[0] * np.sign(np.sum(quat_rotate(quat_conj(w[:, a]), bend) @ vt[0]) or 1.0)
                 continue
-        if not _folded(rest, body, limb):
-            bone = rest.positions[0, m] - rest.positions[0, a]
-            flexed = ahead["chest"] if limb.endswith("arm") else -ahead["pelvis"]
-            out[limb] = upper, quat_rotate(quat_conj(rest.rotations[0, a]), _unit(cross(bone, flexed)))
+        bone = _unit(rest.positions[0, m] - rest.positions[0, a])
+        axis = cross(bone, ahead["chest"] if limb.endswith("arm") else -ahead["pelvis"])
+        if not _folded(rest, body, limb) and np.linalg.norm(axis) > 0.5:  # (not a bone along the way it bends)
+            out[limb] = upper, quat_rotate(quat_conj(rest.rotations[0, a]), _unit(axis))
     rotations, chest = w if len(p) else rest.rotations, body.joint("chest")  # (a reference pose alone: the rest pose)
     forward = quat_rotate(rotations[:, chest], quat_rotate(quat_conj(rest.rotations[0, chest]), ahead["chest"]))
     for side in SIDES:
