@@ -10,8 +10,9 @@ Per foot and frame, from the target's hip and the source's hip, ankle and toe:
 ``H`` alone keeps the source's leg (a straight knee stays straight) but slides the foot by ``e``
 as the pelvis turns; ``g`` alone keeps the source's slide but may lie out of the leg's reach.
 The goal is ``g + F(e)``, ``F`` holding ``e`` at its mean over each of the source's contacts (the
-source's own slide kept, the hips' share of it taken out) and passing linearly from one contact's
-mean to the next's between them (before the first and after the last, that one's), then moved
+source's own slide kept, the hips' share of it taken out) and passing from one contact's mean to
+the next's between them along smootherstep, still as the foot pushes off past its contact
+(before the first and after the last, that one's), then moved
 along the up axis onto the sphere about the hip of radius ``|H - hip|`` (the source's extension).
 Between contacts the foot so keeps the source's path too, not ``H``'s: were ``F(e)`` eased back
 to ``e`` there, a frame one way of a round trip finds in contact and the other not would be off
@@ -62,8 +63,8 @@ def _leg(body, rest, side):
 
 def _held(e, runs):
     """``e`` (F, C) at its mean over each run ``runs`` (K, 2) of frames ``[a, b)``, from one
-    run's mean to the next's linearly between them, the first's before it and the last's after
-    it (``e`` itself where there is no run)."""
+    run's mean to the next's along smootherstep between them, the first's before it and the
+    last's after it (``e`` itself where there is no run)."""
     if not len(runs):
         return e
     knots = (runs - [0, 1]).ravel()
