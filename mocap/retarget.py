@@ -33,8 +33,9 @@ a goal that keeps the source's leg extension and, in the source's contacts, the 
 slide, mapped as the pelvis's path; a round trip gives the feet back). Where the spine or neck has free segments between
 matched joints (``direction``), the lower joint lies from the upper in the source's direction,
 drawn into the cone of directions the target's segments reach and out of the source's
-(``_into_cone``), at the span the target's own capture has for the turn; two free segments bend
-as composed, so their FABRIK bend does not flip. Where the source's span there is one rigid bone
+(``_into_cone``), at the span the target's own capture has for the turn; two free segments or
+more start from the bend that capture has for the span's turn (``_bend_as_captured``), so their
+FABRIK bend does not flip and a round trip gets its own split of the turn back. Where the source's span there is one rigid bone
 (PyMO's chest on its hips), the free joints bend as the target skeleton's own capture bends them
 for the span's turn and the upper joint's tilt (``_bend_as_captured``), and so do joints between
 the pelvis and a hip (CMU's LHipJoint) where the source's thigh hangs rigidly from its pelvis
@@ -503,11 +504,12 @@ def _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, dst_rest
     by_twist = {}  # role -> the (source, target) axes in the reference poses, world
     for part in set(twists[0]) & set(twists[1]) if twists else ():
         (role, a), (_, b) = twists[0][part], twists[1][part]
-        axes = [quat_rotate(ref.rotations[0, body.joint(role)], v) for ref, body, v in ((ref_s, src_body, a), (ref_d, dst_body, b))]
+        axes = [quat_rotate(ref.rotations[0, who.joint(role)], v) for ref, who, v in ((ref_s, src_body, a), (ref_d, dst_body, b))]
         side, limb = part.split("_")
         for r in LIMB_JOINTS.get(limb, (limb,)):
             by_twist[f"{side}_{r}"] = axes
     segments = {k: (_frame(ref_s.positions, src_body, k)[0], _frame(ref_d.positions, dst_body, k)[0]) for k in ("pelvis", "chest")}
+    role_of = {k: r for r, k in dst_body.joints.items()}
     upper = np.zeros(tsk.n_joints, bool)  # the chest and what hangs from it (the head, the arms) turn with the chest's axes
     for j, p in enumerate(tsk.parents):
         upper[j] = j == dst_body.joint("chest") or (p >= 0 and upper[p])
@@ -520,9 +522,8 @@ def _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, dst_rest
         if sc is not None and dc is not None:
             rest_bones = [_unit(p.positions[0, c] - p.positions[0, j]) for p, j, c in ((src_rest, s, sc), (dst_rest, d, dc))]
             bones = [p.positions[0, c] - p.positions[0, j] for p, j, c in ((ref_s, s, sc), (ref_d, d, dc))]
-            role = next((r for r, k in dst_body.joints.items() if k == d), None)
-            if role in by_twist:
-                frames[d] = tuple(_basis(b, h) for b, h in zip(bones, by_twist[role]))
+            if role_of.get(d) in by_twist:
+                frames[d] = tuple(_basis(b, h) for b, h in zip(bones, by_twist[role_of[d]]))
             else:
                 body = segments["chest" if upper[d] else "pelvis"]
                 k = _secondary(bones, body, preferred)
