@@ -42,11 +42,14 @@ the pelvis and a hip (CMU's LHipJoint) where the source's thigh hangs rigidly fr
 (``interpolated`` legs).
 """
 
+import hashlib
 import time
+from collections import OrderedDict
 from dataclasses import replace
 from functools import cached_property
 
 import numpy as np
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from mocap.kernels.pose import write_nearest_euler
@@ -76,6 +79,7 @@ NEAR_WIDTH = np.radians(3.0)  # of turn and tilt: the width of a target capture'
 NEAR_FRAMES = 32  # the most capture frames each frame's bend is fitted over
 NEAR_RIDGE = 1e-3  # against the weights (1 on a frame): what draws a bend with no capture frame near to the affine fit's
 NEAR_MET = np.radians(0.05)  # of turn and tilt: a capture frame this near takes (1 - 1/e of) its own bend, not the fit's
+CAPTURES_KEPT = 2  # target captures a process keeps measured (``_capture``: a folder retargeted onto one reads it once)
 BEND_FRAMES = 10  # the fewest frames (past a reference pose) of a target capture its free spine is fitted over
 CONE_KNEE = 0.75  # of a span's reachable half-angle: source directions further off its axis are drawn in (``_into_cone``)
 SAME = 1e-12  # local rotations this close (1 - |q . q'|) to the source joint's are its own: its channels are copied
@@ -272,12 +276,11 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
     tsk = target.skeleton
     src = source.fk()
     up = detect_up(src_body, src.positions) if up is None else up if isinstance(up, Up) else Up.parse(up)
-    capture = _Capture(target)
-    own_up = detect_up(dst_body, capture.whole.positions)
-    if own_up != up:  # played in the target's world: its captures stand along another axis
-        source = _turned(source, up.turn_to(own_up))
-        src, up = source.fk(), own_up
-    dst_ref, rest, src_rest = capture.first, _rest(target), _rest(source)
+    capture = _capture(target, dst_body)
+    if capture.up != up:  # played in the target's world: its captures stand along another axis
+        source = _turned(source, up.turn_to(capture.up))
+        src, up = source.fk(), capture.up
+    dst_ref, rest, src_rest = capture.first, capture.rest, _rest(source)
     rests_agree = (np.sum(_frame(src_rest.positions, src_body)[0] * _frame(rest.positions, dst_body)[0], axis=0)
                    > np.cos(np.radians(REST_AGREES_DEG))).all()
     if _proper(src_rest, src_body) and _proper(rest, dst_body):  # compared in their rest poses (T-poses, mostly) ...
@@ -286,7 +289,7 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
         ref_s, ref_d = source[reference:reference + 1].fk(), dst_ref
     start = 1 if reference_pose(source) else 0  # (a reference pose is not motion)
     folded = any(_folded(r, b, limb) for r, b in ((src_rest, src_body), (rest, dst_body)) for limb in HINGES)
-    twists = (_twist_axes(src_body, src, start, src_rest), _twist_axes(dst_body, capture.whole, capture.start, rest)) if folded else None
+    twists = (_twist_axes(src_body, src, start, src_rest), capture.twist_axes) if folded else None
     source_of, offsets, same_pose = _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, rest, twists)
     n, nj = source.n_frames, tsk.n_joints
     parents = tsk.parents.astype(np.int64)
@@ -662,15 +665,40 @@ def _span_turns(rotations, chain):
     return np.c_[v, np.ones(len(v))]
 
 
+def _capture(motion, body):
+    """The ``_Capture`` of the target clip ``motion`` read as the ``Humanoid`` ``body``: the one
+    made for a clip of the same skeleton, channels, frame time and mapping where this process
+    keeps it (the last ``CAPTURES_KEPT``), so retargeting a folder onto one target measures it once."""
+    sk, digest = motion.skeleton, hashlib.blake2b(digest_size=16)
+    for a in (sk.parents, sk.offsets, sk.end_site, sk.channel_start, sk.channel_count, sk.pos_cols, sk.rot_cols,
+              sk.rot_axes, np.ascontiguousarray(motion.channels)):
+        digest.update(a.tobytes())
+    digest.update(repr((sk.names, motion.frame_time, sorted(body.joints.items()))).encode())
+    key = digest.digest()
+    if key in _CAPTURES:
+        _CAPTURES.move_to_end(key)
+    else:
+        _CAPTURES[key] = _Capture(motion, body)
+        while len(_CAPTURES) > CAPTURES_KEPT:
+            _CAPTURES.popitem(last=False)
+    return _CAPTURES[key]
+
+
+_CAPTURES = OrderedDict()
+
+
 class _Capture:
     """The target skeleton's own capture (a ``Motion``, its first row the target's reference pose)
-    as the retarget reads it, each measure taken once: ``usable`` (more than ``BEND_FRAMES``
-    frames), ``whole`` its FK (``WorldPose``), of its frames past a reference pose ``pose`` (the
-    same rows) and ``local`` rotations (F, J, 4); ``first``: its first row's ``WorldPose``."""
+    as the retarget reads it through ``body`` (its ``Humanoid``), each measure taken once:
+    ``usable`` (more than ``BEND_FRAMES`` frames), ``whole`` its FK (``WorldPose``), of its frames
+    past a reference pose ``pose`` (the same rows) and ``local`` rotations (F, J, 4); ``first``:
+    its first row's ``WorldPose``; ``rest``: the skeleton's rest pose; ``up``: the axis it stands
+    along; ``twist_axes``, ``levels``, and the fits of its free spans (``bend_fit``, ``reach_fit``)."""
 
-    def __init__(self, motion):
-        self.motion = motion
+    def __init__(self, motion, body):
+        self.motion, self.body = motion, body
         self.usable = motion.n_frames > BEND_FRAMES
+        self._fits = {}
 
     @cached_property
     def start(self):
@@ -696,6 +724,62 @@ class _Capture:
     def first(self):
         return self._rows(slice(0, 1))
 
+    @cached_property
+    def rest(self):
+        return _rest(self.motion)
+
+    @cached_property
+    def up(self):
+        return detect_up(self.body, self.whole.positions)
+
+    @cached_property
+    def twist_axes(self):
+        return _twist_axes(self.body, self.whole, self.start, self.rest)
+
+    @cached_property
+    def levels(self):
+        """``(where its soles rest in its contacts, its floor)`` (``_contact_level``, ``_floor_level``)
+        along ``up``; one frame: both where that pose has its lower foot's lowest sole."""
+        if self.motion.n_frames > 1:
+            soles, stances = _stances(self.body, self.whole.positions, self.up, self.motion.frame_time)
+            return _contact_level(soles, stances), _floor_level(soles)
+        return (_floor_level(_soles(self.body, self.whole.positions, self.up)),) * 2
+
+    def bend_fit(self, chain, free):
+        """``(fit (4, 3K), tree, residuals (M, 3K))`` of the free joints ``free`` (K,) of ``chain``
+        over the frames past a reference pose (``_bend_as_captured``): the affine fit of their
+        rotation vectors to the span's turn (``_span_turns``), a ``cKDTree`` of the frames' turns
+        and tilts (``_tilts``), and what the fit leaves of each frame's rotation vectors."""
+        key = ("bend", chain.tobytes(), free.tobytes())
+        if key not in self._fits:
+            own = self.pose.rotations
+            turns = _span_turns(own, chain)
+            bends = _rotvec(self.local[:, free]).reshape(len(own), -1)
+            fit = np.linalg.lstsq(turns, bends, rcond=None)[0]
+            self._fits[key] = fit, cKDTree(_tilts(own, turns, chain, self.up)), bends - turns @ fit
+        return self._fits[key]
+
+    def reach_fit(self, chain):
+        """``(fit (10,), turns' least (4,), most (4,), bones, first)`` of the free ``chain``'s span
+        from ``chain[1]`` to ``chain[-1]`` over the frames past a reference pose (``_captured_reach``):
+        the quadratic fit of its length to the span's turn, the range of those turns, the length
+        of the chain's bones below ``chain[1]``, and the span in the first row."""
+        key = ("reach", chain.tobytes())
+        if key not in self._fits:
+            p = self.pose.positions
+            turns = _span_turns(self.pose.rotations, chain)
+            fit = np.linalg.lstsq(_quadratic(turns), np.linalg.norm(p[:, chain[-1]] - p[:, chain[1]], axis=1), rcond=None)[0]
+            first = self.first.positions[0]
+            self._fits[key] = (fit, turns.min(0), turns.max(0), np.linalg.norm(self.motion.skeleton.offsets[chain[2:]], axis=1).sum(),
+                               np.linalg.norm(first[chain[-1]] - first[chain[1]]))
+        return self._fits[key]
+
+
+def _quadratic(v):
+    """(N, 10) the features of a quadratic fit over ``v`` (N, 4) (a rotation vector and a column of ones)."""
+    i, j = np.triu_indices(3)
+    return np.c_[v, v[:, i] * v[:, j]]
+
 
 def _captured_reach(capture, chain, world, span, start):
     """(N,) the distance from ``chain[1]`` to ``chain[-1]`` (a free chain of two or more joints,
@@ -708,20 +792,10 @@ def _captured_reach(capture, chain, world, span, start):
     one free joint (its span is its bone) or the capture fewer than ``BEND_FRAMES`` frames."""
     if chain.size < 4 or not capture.usable:
         return span
-
-    def features(v):
-        i, j = np.triu_indices(3)
-        return np.c_[v, v[:, i] * v[:, j]]
-
-    p = capture.pose.positions
-    length = np.linalg.norm(p[:, chain[-1]] - p[:, chain[1]], axis=1)
-    turns = _span_turns(capture.pose.rotations, chain)
-    fit = np.linalg.lstsq(features(turns), length, rcond=None)[0]
-    bones = np.linalg.norm(capture.motion.skeleton.offsets[chain[2:]], axis=1).sum()
-    within = np.clip(_span_turns(world, chain), turns.min(0), turns.max(0))  # (a fit read past its frames' turns is a guess)
-    reach = np.clip(features(within) @ fit, 0.0, bones)
-    first = capture.first.positions[0]
-    reach[:start] = np.linalg.norm(first[chain[-1]] - first[chain[1]])
+    fit, least, most, bones, first = capture.reach_fit(chain)
+    within = np.clip(_span_turns(world, chain), least, most)  # (a fit read past its frames' turns is a guess)
+    reach = np.clip(_quadratic(within) @ fit, 0.0, bones)
+    reach[:start] = first
     return reach
 
 
@@ -760,15 +834,9 @@ def _bend_as_captured(motion, capture, dst_body, top, bottom, world, source_of, 
     free = chain[1:-1][(sk.rot_cols[chain[1:-1]] >= 0).all(1)]
     if chain.size < 3 or (source_of[chain[1:-1]] >= 0).any() or not free.size or not capture.usable:
         return motion
-    own = capture.pose.rotations
-    turns, own_turns = _span_turns(world, chain), _span_turns(own, chain)
-
-    def tilts(rotations, turns):  # the span's turn and the top's tilt: the up axis in its frame
-        return np.c_[turns[:, :3], quat_rotate(quat_conj(rotations[:, chain[0]]), up.vector[None])]
-
-    bends = _rotvec(capture.local[:, free]).reshape(len(own), -1)
-    fit = np.linalg.lstsq(own_turns, bends, rcond=None)[0]
-    vectors = turns @ fit + _nearby(tilts(world, turns), tilts(own, own_turns), bends - own_turns @ fit)
+    turns = _span_turns(world, chain)
+    fit, tree, residuals = capture.bend_fit(chain, free)
+    vectors = turns @ fit + _nearby(_tilts(world, turns, chain, up), tree, residuals)
     bend = Rotation.from_rotvec(vectors.reshape(-1, 3)).as_quat(scalar_first=True).reshape(len(world), free.size, 4)
     bend[:start] = capture.motion[:1].local_rotations[:, free]
     above = world[:, chain[0]]
@@ -779,17 +847,22 @@ def _bend_as_captured(motion, capture, dst_body, top, bottom, world, source_of, 
     return write_rotations(motion, np.arange(motion.n_frames), np.r_[free, chain[-1]], local)
 
 
-def _nearby(query, data, values):
-    """(N, K) ``values`` (M, K) of a capture's frames at features ``data`` (M, D) carried to the
-    features ``query`` (N, D): at each query a local linear fit over the ``NEAR_FRAMES`` nearest
+def _tilts(rotations, turns, chain, up):
+    """(F, 6) the span's turn ``turns`` (``_span_turns``) and the tilt of its top joint
+    ``chain[0]`` (world rotations ``rotations`` (F, J, 4)): the up axis in its frame."""
+    return np.c_[turns[:, :3], quat_rotate(quat_conj(rotations[:, chain[0]]), up.vector[None])]
+
+
+def _nearby(query, tree, values):
+    """(N, K) ``values`` (M, K) of a capture's frames at the features of ``tree`` (a ``cKDTree`` of
+    M points in D) carried to the features ``query`` (N, D): at each query a local linear fit over the ``NEAR_FRAMES`` nearest
     frames within four ``NEAR_WIDTH`` of it, weighted by a Gaussian of that width and ridged
     towards 0, read within the range of those frames' values (a fit over frames strung along one
     path through the features is free across it), a query within about ``NEAR_MET`` of a capture
     frame that frame's very value: a query on a capture frame gets its value, one near none 0,
     and the result changes continuously in between."""
-    from scipy.spatial import cKDTree
-
-    near, at = cKDTree(data).query(query, k=min(NEAR_FRAMES, len(data)), distance_upper_bound=4.0 * NEAR_WIDTH)
+    data = tree.data
+    near, at = tree.query(query, k=min(NEAR_FRAMES, len(data)), distance_upper_bound=4.0 * NEAR_WIDTH)
     out = np.empty((len(query), values.shape[1]))
     local_linear(out, np.ascontiguousarray(query), np.ascontiguousarray(data), np.ascontiguousarray(values),
                  np.ascontiguousarray(near.reshape(len(query), -1)), np.ascontiguousarray(at.reshape(len(query), -1)),
@@ -891,11 +964,7 @@ def _place_pelvis(motion, capture, src, src_body, dst_body, rest, src_rest, up, 
         def level(positions):
             return _floor_level(_soles(dst_body, positions, up))
     else:
-        if capture.motion.n_frames > 1:
-            own_soles, own_stances = _stances(dst_body, capture.whole.positions, up, capture.motion.frame_time)
-            stands, under = _contact_level(own_soles, own_stances), _floor_level(own_soles)
-        else:  # (a pose stands on its lower foot)
-            stands = under = _floor_level(_soles(dst_body, capture.whole.positions, up))
+        stands, under = capture.levels
 
         def level(positions):
             return _contact_level(*_stances(dst_body, positions, up, frame_time))

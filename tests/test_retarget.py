@@ -100,6 +100,27 @@ def test_a_pose_of_one_frame_retargets(walk, plant):
     assert out.n_frames == 1 and np.isfinite(out.channels).all() and report["n_frames"] == 1
 
 
+def test_a_target_measured_once_gives_what_a_fresh_one_does(walk):
+    """The target's capture is measured once a process (``_capture``, by content): a second clip
+    onto a target loaded again is written as onto a target measured afresh, and a target whose
+    channels changed is measured again."""
+    from mocap import retarget as module
+    from mocap.bvh_writer import to_text
+
+    path = DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh"
+    module._CAPTURES.clear()
+    fresh = to_text(retarget(walk, load_quiet(path))[0])
+    kept = to_text(retarget(walk, load_quiet(path))[0])
+    assert kept == fresh and len(module._CAPTURES) == 1
+    moved = load_quiet(path)
+    moved.channels[1:] = moved.channels[::-1][:-1]  # (the capture played backwards: other fits, the same skeleton)
+    module._CAPTURES.clear()
+    backwards = to_text(retarget(walk, moved)[0])
+    module._CAPTURES.clear()
+    retarget(walk, load_quiet(path))
+    assert to_text(retarget(walk, moved)[0]) == backwards != fresh and len(module._CAPTURES) == 2
+
+
 def test_hands_held_from_a_frame_on(walk):
     out, report = retarget(walk, scaled(walk, 0.8), hands_from=350)
     hands = [t for t in report["contacts"]["tasks"] if t["effector"].endswith("wrist")]
