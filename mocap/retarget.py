@@ -192,9 +192,9 @@ def _frame(positions, body, segment="pelvis"):
 
 
 def _basis(primary, secondary):
-    """(3, 3) columns: ``primary`` made unit, ``secondary`` square to it, and their cross product."""
+    """(..., 3, 3) columns: ``primary`` (..., 3) made unit, ``secondary`` square to it, and their cross product."""
     a = _unit(primary)
-    b = _unit(secondary - secondary.dot(a) * a)
+    b = _unit(secondary - np.sum(secondary * a, axis=-1, keepdims=True) * a)
     return np.stack([a, b, cross(a, b)], axis=-1)
 
 
@@ -427,14 +427,6 @@ def _proper(rest, body):
     return np.linalg.norm(cross(_unit(hips), _unit(bone))) > 0.5
 
 
-def _secondary(bones, axes, preferred):
-    """The body axis (0 lateral, 1 up, 2 forward) to square a pair's bones (2, 3) against:
-    ``preferred`` unless a bone runs within 60 degrees of it, else the one furthest from both
-    (``axes``: the two poses' (3, 3) body axes)."""
-    near = np.max([np.abs(a.T @ _unit(b)) for a, b in zip(axes, bones)], axis=0)
-    return preferred if near[preferred] < 0.5 else int(np.argmin(near))
-
-
 HINGES = {f"{s}_{limb}": (f"{s}_{upper}", f"{s}_{middle}") for s in SIDES
           for limb, upper, middle in (("leg", "hip", "knee"), ("arm", "shoulder", "elbow"))}  # limb -> its hinge's joints
 LIMB_JOINTS = {"leg": ("hip", "knee", "ankle", "toe"), "arm": ("shoulder", "elbow", "wrist")}
@@ -518,30 +510,39 @@ def _relations(src_body, dst_body, ref_s, ref_d, rests_agree, src_rest, dst_rest
         upper[j] = j == dst_body.joint("chest") or (p >= 0 and upper[p])
     source_of = np.full(tsk.n_joints, -1, np.int64)
     offsets = np.tile([1.0, 0.0, 0.0, 0.0], (tsk.n_joints, 1))
-    frames, same_pose = {}, []  # target joint -> the (source, target) anatomical frames (3, 3) in the reference poses
-    for s, d, preferred in sorted(_pairs(src_body, dst_body), key=lambda pair: pair[1]):  # ancestors first
-        sc, dc = _child(ssk, s, src_body), _child(tsk, d, dst_body)
-        source_of[d] = s
-        if sc is not None and dc is not None:
-            rest_bones = [_unit(p.positions[0, c] - p.positions[0, j]) for p, j, c in ((src_rest, s, sc), (dst_rest, d, dc))]
-            bones = [p.positions[0, c] - p.positions[0, j] for p, j, c in ((ref_s, s, sc), (ref_d, d, dc))]
-            if role_of.get(d) in by_twist:
-                frames[d] = tuple(_basis(b, h) for b, h in zip(bones, by_twist[role_of[d]]))
-            else:
-                body = segments["chest" if upper[d] else "pelvis"]
-                k = _secondary(bones, body, preferred)
-                frames[d] = tuple(_basis(b, axes[:, k]) for b, axes in zip(bones, body))  # (for boneless joints below)
-            if rests_agree and rest_bones[0].dot(rest_bones[1]) > np.cos(np.radians(REST_AGREES_DEG)):  # the rest poses' relation
-                offsets[d] = quat_mul(quat_conj(src_rest.rotations[0, s]), dst_rest.rotations[0, d])
-                same_pose.append((s, d))
-                continue
-        else:  # no bone of its own on one side: its nearest matched ancestor's frame
-            a = int(tsk.parents[d])
-            while a >= 0 and a not in frames:
-                a = int(tsk.parents[a])
-            frames[d] = frames[a] if a >= 0 else segments["pelvis"]
-        a_s, a_d = frames[d]
-        offsets[d] = quat_mul(quat_mul(quat_conj(ref_s.rotations[0, s]), matrix_to_quat(a_s @ a_d.T)), ref_d.rotations[0, d])
+    pairs = sorted(_pairs(src_body, dst_body), key=lambda pair: pair[1])  # ancestors first
+    ends = [(_child(ssk, s, src_body), _child(tsk, d, dst_body)) for s, d, _ in pairs]
+    s_all, d_all = (np.array([p[i] for p in pairs], np.int64).reshape(-1) for i in (0, 1))
+    source_of[d_all] = s_all
+    boned = np.array([None not in e for e in ends], bool).reshape(-1)
+    s, d = s_all[boned], d_all[boned]  # the pairs with a bone each side: their anatomical frames (B, 2, 3, 3) ...
+    sc, dc = (np.array([e[i] for e, b in zip(ends, boned) if b], np.int64).reshape(-1) for i in (0, 1))
+    bones = np.stack([ref_s.positions[0, sc] - ref_s.positions[0, s], ref_d.positions[0, dc] - ref_d.positions[0, d]], axis=1)
+    body = np.array([segments["chest" if upper[j] else "pelvis"] for j in d]).reshape(-1, 2, 3, 3)
+    near = np.abs(np.einsum("bpij,bpi->bpj", body, _unit(bones))).max(axis=1)  # (B, 3): each body axis against the bones
+    preferred = np.array([p[2] for p, b in zip(pairs, boned) if b], np.int64)
+    k = np.where(near[np.arange(len(d)), preferred] < 0.5, preferred, np.argmin(near, axis=1))  # (the axis to square against)
+    square = body[np.arange(len(d)), :, :, k]  # (B, 2, 3)
+    for i, j in enumerate(d.tolist()):
+        if role_of.get(j) in by_twist:
+            square[i] = by_twist[role_of[j]]
+    basis = _basis(bones, square)
+    frames = dict(zip(d.tolist(), basis))
+    for j in d_all[~boned].tolist():  # ... the others their nearest matched ancestor's
+        a = int(tsk.parents[j])
+        while a >= 0 and a not in frames:
+            a = int(tsk.parents[a])
+        frames[j] = frames[a] if a >= 0 else np.stack(segments["pelvis"])
+    rest_bones = _unit(np.stack([src_rest.positions[0, sc] - src_rest.positions[0, s], dst_rest.positions[0, dc] - dst_rest.positions[0, d]], 1))
+    agree = np.zeros(len(pairs), bool)
+    agree[boned] = rests_agree & (np.sum(rest_bones[:, 0] * rest_bones[:, 1], axis=1) > np.cos(np.radians(REST_AGREES_DEG)))
+    same = s_all[agree], d_all[agree]  # (the rest poses' relation)
+    offsets[same[1]] = quat_mul(quat_conj(src_rest.rotations[0, same[0]]), dst_rest.rotations[0, same[1]])
+    s, d = s_all[~agree], d_all[~agree]
+    f = np.array([frames[j] for j in d.tolist()]).reshape(-1, 2, 3, 3)
+    offsets[d] = quat_mul(quat_mul(quat_conj(ref_s.rotations[0, s]), matrix_to_quat(f[:, 0] @ np.swapaxes(f[:, 1], -1, -2))),
+                          ref_d.rotations[0, d])
+    same_pose = list(zip(*(x.tolist() for x in same)))
     return source_of, offsets, same_pose
 
 
@@ -1024,11 +1025,14 @@ def joint_angle_differences(source, result, pairs, names):
     s, d = (np.array(c) for c in zip(*pairs))
     keep = (source.skeleton.rot_cols[s] >= 0).all(1) & (result.skeleton.rot_cols[d] >= 0).all(1)
     s, d = s[keep], d[keep]
-    qs, qd = np.empty((source.n_frames, s.size, 4)), np.empty((result.n_frames, d.size, 4))
-    euler_to_quat(qs, np.deg2rad(source.channels[:, source.skeleton.rot_cols[s]]), source.skeleton.rot_axes[s])
-    euler_to_quat(qd, np.deg2rad(result.channels[:, result.skeleton.rot_cols[d]]), result.skeleton.rot_axes[d])
-    turn = 2.0 * np.degrees(np.arccos(np.clip(np.abs((qs * qd).sum(-1)), 0.0, 1.0)))
-    return {names[j]: float(t) for j, t in zip(d, turn.max(0))}
+    cs, cd = source.channels[:, source.skeleton.rot_cols[s]], result.channels[:, result.skeleton.rot_cols[d]]
+    turned = ~((source.skeleton.rot_axes[s] == result.skeleton.rot_axes[d]).all(1) & (cs == cd).all((0, 2)))
+    qs, qd = np.empty((source.n_frames, turned.sum(), 4)), np.empty((result.n_frames, turned.sum(), 4))
+    euler_to_quat(qs, np.deg2rad(cs[:, turned]), source.skeleton.rot_axes[s[turned]])
+    euler_to_quat(qd, np.deg2rad(cd[:, turned]), result.skeleton.rot_axes[d[turned]])
+    turn = np.zeros(d.size)  # (the same channels: no turn)
+    turn[turned] = 2.0 * np.degrees(np.arccos(np.clip(np.abs((qs * qd).sum(-1)), 0.0, 1.0))).max(0, initial=0.0)
+    return {names[j]: float(t) for j, t in zip(d, turn)}
 
 
 def bone_direction_errors(a, b, roles, src_body, dst_body):
