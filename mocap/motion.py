@@ -140,9 +140,31 @@ class Motion:
                 if a.shape != shapes[name] or a.dtype != np.float64 or not a.flags.c_contiguous or not a.flags.writeable:
                     raise ValueError(f"out arrays must be writeable C-contiguous float64 of shapes {[shapes[w] for w in wanted]}")
         unwanted = {name: np.empty((0,) + shape[1:]) for name, shape in shapes.items() if name not in arrays}
+        channels, rows, layout = _read_by(sk, subset, self.channels, frames)
         forward_kinematics(
-            *({**arrays, **unwanted}[name] for name in shapes), np.ascontiguousarray(self.channels),
-            frames.astype(np.int64, copy=False), subset.astype(np.int32, copy=False), sub_parents.astype(np.int32, copy=False),
-            sk.layout,
+            *({**arrays, **unwanted}[name] for name in shapes), channels, rows, subset.astype(np.int32, copy=False),
+            sub_parents.astype(np.int32, copy=False), layout,
         )
         return WorldPose(arrays.get("positions"), arrays.get("rotations"), subset, frames, tuple(sk.names[j] for j in subset))
+
+
+def _read_by(skeleton, joints, channels, frames):
+    """``(channels, frames, layout)`` as ``forward_kinematics`` takes them for the joints ``joints``
+    (K,) at ``frames`` (N,) of ``channels`` (F, C): where those joints read under half the columns
+    (a partial FK), only their columns (of those frames where they are few) and a ``Layout``
+    pointing the joints into them, so the kernel turns only their angles into half-angle sines (the same bits), not
+    every channel of the row; else the clip's own."""
+    cols = np.concatenate([skeleton.pos_cols[joints].ravel(), skeleton.rot_cols[joints].ravel()])
+    cols = np.unique(cols[cols >= 0])
+    if 2 * cols.size >= channels.shape[1]:
+        return np.ascontiguousarray(channels), frames.astype(np.int64, copy=False), skeleton.layout
+    where = np.full(channels.shape[1] + 1, -1, np.int32)  # (the last: where a -1 column goes)
+    where[cols] = np.arange(cols.size)
+    kept = np.zeros(skeleton.n_joints, bool)
+    kept[joints] = True
+    layout = skeleton.layout
+    pos, rot = (np.where(kept[:, None], where[c], -1).astype(np.int32) for c in (layout.pos_cols, layout.rot_cols))
+    layout = layout._replace(pos_cols=pos, rot_cols=rot)
+    if 4 * frames.size < len(channels):  # (a few frames: those rows first; ``take``: 10x an index's speed on columns)
+        return np.take(channels[frames], cols, axis=1), np.arange(frames.size, dtype=np.int64), layout
+    return np.take(channels, cols, axis=1), frames.astype(np.int64, copy=False), layout

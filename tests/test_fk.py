@@ -62,6 +62,11 @@ def test_partial_fk_equals_the_matching_part_of_full_fk(walk):
     assert sk.index("Hips") in part.joints and sk.index("Head") not in part.joints
     np.testing.assert_array_equal(part.positions, full.positions[frames][:, part.joints])
     np.testing.assert_array_equal(part.rotations, full.rotations[frames][:, part.joints])
+    for frames in (None, np.arange(walk.n_frames)[::-3], np.array([523, 2, 2, 400])):  # (all rows, many, few; columns read: under half)
+        part = walk.fk(frames=frames, joints=["LeftUpLeg"])
+        rows = np.arange(walk.n_frames) if frames is None else frames
+        np.testing.assert_array_equal(part.positions, full.positions[rows][:, part.joints])
+        np.testing.assert_array_equal(part.rotations, full.rotations[rows][:, part.joints])
     sliced = walk.fk(frames=slice(100, 110))
     np.testing.assert_array_equal(sliced.positions, full.positions[100:110])
     np.testing.assert_array_equal(walk[100:110].fk().positions, full.positions[100:110])
