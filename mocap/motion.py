@@ -152,19 +152,33 @@ def _read_by(skeleton, joints, channels, frames):
     """``(channels, frames, layout)`` as ``forward_kinematics`` takes them for the joints ``joints``
     (K,) at ``frames`` (N,) of ``channels`` (F, C): where those joints read under half the columns
     (a partial FK), only their columns (of those frames where they are few) and a ``Layout``
-    pointing the joints into them, so the kernel turns only their angles into half-angle sines (the same bits), not
-    every channel of the row; else the clip's own."""
-    cols = np.concatenate([skeleton.pos_cols[joints].ravel(), skeleton.rot_cols[joints].ravel()])
-    cols = np.unique(cols[cols >= 0])
-    if 2 * cols.size >= channels.shape[1]:
-        return np.ascontiguousarray(channels), frames.astype(np.int64, copy=False), skeleton.layout
-    where = np.full(channels.shape[1] + 1, -1, np.int32)  # (the last: where a -1 column goes)
-    where[cols] = np.arange(cols.size)
-    kept = np.zeros(skeleton.n_joints, bool)
-    kept[joints] = True
-    layout = skeleton.layout
-    pos, rot = (np.where(kept[:, None], where[c], -1).astype(np.int32) for c in (layout.pos_cols, layout.rot_cols))
-    layout = layout._replace(pos_cols=pos, rot_cols=rot)
+    pointing the joints into them, so the kernel turns only their angles into half-angle sines
+    (the same bits), not every channel of the row; else the clip's own."""
+    cols, layout = _columns_of(skeleton, joints)
+    if cols is None:
+        return np.ascontiguousarray(channels), frames.astype(np.int64, copy=False), layout
     if 4 * frames.size < len(channels):  # (a few frames: those rows first; ``take``: 10x an index's speed on columns)
         return np.take(channels[frames], cols, axis=1), np.arange(frames.size, dtype=np.int64), layout
     return np.take(channels, cols, axis=1), frames.astype(np.int64, copy=False), layout
+
+
+def _columns_of(skeleton, joints):
+    """``(columns (M,), layout)`` the channel columns the joints ``joints`` (K,) read and a
+    ``Layout`` pointing them into those columns, or ``(None, skeleton.layout)`` where they read half
+    the columns or more; kept with the skeleton (read-only) per set of joints."""
+    kept = skeleton.__dict__.setdefault("_columns_of", {})
+    key = joints.tobytes()
+    if key not in kept:
+        cols = np.concatenate([skeleton.pos_cols[joints].ravel(), skeleton.rot_cols[joints].ravel()])
+        cols = np.unique(cols[cols >= 0])
+        layout = skeleton.layout
+        if 2 * cols.size >= skeleton.n_channels:
+            kept[key] = None, layout
+        else:
+            where = np.full(skeleton.n_channels + 1, -1, np.int32)  # (the last: where a -1 column goes)
+            where[cols] = np.arange(cols.size)
+            reads = np.zeros(skeleton.n_joints, bool)
+            reads[joints] = True
+            pos, rot = (np.where(reads[:, None], where[c], -1).astype(np.int32) for c in (layout.pos_cols, layout.rot_cols))
+            kept[key] = cols, layout._replace(pos_cols=pos, rot_cols=rot)
+    return kept[key]

@@ -37,8 +37,8 @@ class Skeleton:
 
     def __getstate__(self):
         """What a pickle holds: the fields, not the humanoid body ``mocap.humanoid`` keeps with them
-        (worked out again where it is asked for)."""
-        return {k: v for k, v in self.__dict__.items() if k != "_humanoid"}
+        nor partial FK's columns (``mocap.motion``; worked out again where they are asked for)."""
+        return {k: v for k, v in self.__dict__.items() if k not in ("_humanoid", "_columns_of")}
 
     def __post_init__(self):
         parents = self.parents
