@@ -76,17 +76,20 @@ def local_linear(out, query, data, values, near, at, width, ridge):
     (N, k) each query's nearest data rows (``at``) and their distances (``near``, ascending,
     ``inf`` past the last one found). The fit: over those rows, weights ``exp(-(near / width)^2
     / 2)``, the basis ``1, (data - query) / width``, a ``ridge`` added to the normal equations'
-    diagonal (towards 0); a query with no row found gets 0.
+    diagonal (towards 0), read within the range of those rows' values (a fit is free across the
+    rows' spread); a query with no row found gets 0.
     """
     p = query.shape[1] + 1
     for n in prange(query.shape[0]):
         gram = np.zeros((p, p))
         rhs = np.zeros((p, values.shape[1]))
         basis = np.empty(p)
+        found = 0
         for i in range(near.shape[1]):
             d = near[n, i]
             if not math.isfinite(d):
                 break
+            found += 1
             w = math.exp(-0.5 * (d / width) ** 2)
             m = at[n, i]
             basis[0] = 1.0
@@ -119,4 +122,7 @@ def local_linear(out, query, data, values, near, at, width, ridge):
                 for b in range(a + 1, p):
                     s -= gram[b, a] * rhs[b, c]
                 rhs[a, c] = s / gram[a, a]
-            out[n, c] = rhs[0, c]
+            low, high = math.inf, -math.inf
+            for i in range(found):
+                low, high = min(low, values[at[n, i], c]), max(high, values[at[n, i], c])
+            out[n, c] = min(max(rhs[0, c], low), high) if found else 0.0

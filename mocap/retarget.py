@@ -868,12 +868,9 @@ def _nearby(query, tree, values):
     local_linear(out, np.ascontiguousarray(query), np.ascontiguousarray(data), np.ascontiguousarray(values),
                  np.ascontiguousarray(near.reshape(len(query), -1)), np.ascontiguousarray(at.reshape(len(query), -1)),
                  NEAR_WIDTH, NEAR_RIDGE)
-    found = np.isfinite(near.reshape(len(query), -1))[:, :, None]  # (a fit read off its frames' range: no extrapolating)
-    near_values = values[np.minimum(at.reshape(len(query), -1), len(data) - 1)]
-    low, high = near_values.min(1, initial=np.inf, where=found), near_values.max(1, initial=-np.inf, where=found)
-    out = np.where(found[:, 0], np.clip(out, low, high), 0.0)
-    met = np.exp(-(np.where(found[:, 0, 0], near.reshape(len(query), -1)[:, 0], np.inf) / NEAR_MET) ** 2)[:, None]
-    return out + met * (near_values[:, 0] - out)  # (a capture frame met again, as on a round trip, gets its own value)
+    met = np.exp(-(near.reshape(len(query), -1)[:, 0] / NEAR_MET) ** 2)[:, None]  # (none found: inf, 0)
+    nearest = values[np.minimum(at.reshape(len(query), -1)[:, 0], len(data) - 1)]
+    return out + met * (nearest - out)  # (a capture frame met again, as on a round trip, gets its own value)
 
 
 def _mapped_below(skeleton, mapped):

@@ -167,7 +167,7 @@ def test_onto_a_mixamo_rig_and_back(walk):
 @pytest.mark.parametrize("jit", [True, False], ids=["jit", "py_func"])
 def test_local_linear_fits_are_weighted_ridge_least_squares(jit):
     """``kernels.retarget.local_linear`` against the normal equations solved by numpy: each query's
-    fit over its rows found, Gaussian weights, ridged; a query with none found gets 0; a query on
+    fit over its rows found, Gaussian weights, ridged, within their values' range; a query with none found gets 0; a query on
     a data point of a linear field gets its value."""
     from mocap.kernels.retarget import local_linear
 
@@ -185,6 +185,8 @@ def test_local_linear_fits_are_weighted_ridge_least_squares(jit):
         basis = np.c_[np.ones(rows.sum()), (data[at[n, rows]] - query[n]) / width]
         w = np.exp(-0.5 * (near[n, rows] / width) ** 2)
         expected = np.linalg.solve(basis.T @ (w[:, None] * basis) + ridge * np.eye(4), basis.T @ (w[:, None] * values[at[n, rows]]))[0]
+        if rows.any():  # (read within the range of the rows' values)
+            expected = np.clip(expected, values[at[n, rows]].min(0), values[at[n, rows]].max(0))
         assert np.allclose(out[n], expected, rtol=1e-9, atol=1e-12)
     assert (out[4] == 0.0).all()
     on = np.empty((1, 2))
