@@ -43,6 +43,7 @@ the pelvis and a hip (CMU's LHipJoint) where the source's thigh hangs rigidly fr
 """
 
 import hashlib
+import threading
 import time
 from collections import OrderedDict
 from dataclasses import replace
@@ -676,16 +677,15 @@ def _capture(motion, body):
         digest.update(np.ascontiguousarray(a))
     digest.update(repr((sk.names, motion.frame_time, sorted(body.joints.items()))).encode())
     key = digest.digest()
-    if key in _CAPTURES:
-        _CAPTURES.move_to_end(key)
-    else:
-        _CAPTURES[key] = _Capture(motion, body)
+    with _CAPTURES_LOCK:  # (a threaded Dask worker retargets in threads of one process)
+        capture = _CAPTURES.pop(key, None) or _Capture(motion, body)
+        _CAPTURES[key] = capture
         while len(_CAPTURES) > CAPTURES_KEPT:
             _CAPTURES.popitem(last=False)
-    return _CAPTURES[key]
+    return capture
 
 
-_CAPTURES = OrderedDict()
+_CAPTURES, _CAPTURES_LOCK = OrderedDict(), threading.Lock()
 
 
 class _Capture:

@@ -119,6 +119,12 @@ def test_a_target_measured_once_gives_what_a_fresh_one_does(walk):
     module._CAPTURES.clear()
     retarget(walk, load_quiet(path))
     assert to_text(retarget(walk, moved)[0]) == backwards != fresh and len(module._CAPTURES) == 2
+    from concurrent.futures import ThreadPoolExecutor
+
+    module._CAPTURES.clear()
+    with ThreadPoolExecutor(4) as pool:  # (threads of one process, as a threaded Dask worker runs them, share it)
+        texts = list(pool.map(lambda motion: to_text(retarget(walk, motion)[0]), [load_quiet(path), moved] * 4))
+    assert texts == [fresh, backwards] * 4
 
 
 def test_hands_held_from_a_frame_on(walk):
