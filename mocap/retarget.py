@@ -317,12 +317,12 @@ def _retarget(source, target, mapping, target_mapping, reference, controls, hand
             continue
         rigid = _rigid(src_body, src, top, bottom)  # (the source's span tells nothing of a bend: the target's capture does)
         if rigid or dst_body.path(top, bottom).size > 3:  # (two free joints or more: split as the capture splits the turn)
-            out = _bend_as_captured(out, capture, dst_body, top, bottom, world, source_of, start, up)
+            out = _bend_as_captured(out, capture, dst_body, top, bottom, world, source_of, start)
         if not rigid:
             out = _match_span(out, src, src_body, dst_body, (rest, src_rest), top, bottom, world, source_of, capture, start)
     for side in SIDES:  # (CMU's hip joints turn between pelvis and thigh; Bandai's and PyMO's thighs hang from the pelvis)
         if controls.chain_modes[f"{side}_leg"] == "interpolated" and _rigid(src_body, src, "pelvis", f"{side}_hip"):
-            out = _bend_as_captured(out, capture, dst_body, "pelvis", f"{side}_hip", world, source_of, start, up)
+            out = _bend_as_captured(out, capture, dst_body, "pelvis", f"{side}_hip", world, source_of, start)
     out, ratio, place, levels = _place_pelvis(out, capture, src, src_body, dst_body, rest, src_rest, up, source.frame_time,
                                               controls.pelvis_scale)
     out = replace(out, frame_time=source.frame_time, frame_time_text=source.frame_time_text)
@@ -816,13 +816,13 @@ def _rotvec(q):
     return q[..., 1:] * np.where(sin > 1e-12, 2.0 * np.arctan2(sin, q[..., :1]) / np.maximum(sin, 1e-300), 2.0)
 
 
-def _bend_as_captured(motion, capture, dst_body, top, bottom, world, source_of, start, up):
+def _bend_as_captured(motion, capture, dst_body, top, bottom, world, source_of, start):
     """Where the joints between ``top`` and ``bottom`` (the spine, the neck, pelvis to hip) all lack a
     counterpart and the source's span between them is rigid, bend them as the target skeleton's
     own ``capture`` does for the span's turn: over its frames (past a reference pose, at least
     ``BEND_FRAMES``) each joint's rotation vector fitted as an affine function of the span's
     turn's (``top`` to ``bottom``, world rotations ``world`` (N, J, 4)), and what that leaves
-    carried from the capture's frames nearest in the span's turn and ``top``'s tilt from ``up``
+    carried from the capture's frames nearest in the span's turn and ``top``'s tilt from its up axis
     (``_nearby``), ``bottom`` then given back its world rotation; the source's frames before
     ``start`` (its reference pose) take the capture's first row (the target's reference pose).
     CMU's walk flexes its lower back 14 degrees and straightens above, the chest turning little:
@@ -837,7 +837,7 @@ def _bend_as_captured(motion, capture, dst_body, top, bottom, world, source_of, 
         return motion
     turns = _span_turns(world, chain)
     fit, tree, residuals = capture.bend_fit(chain, free)
-    vectors = turns @ fit + _nearby(_tilts(world, turns, chain, up), tree, residuals)
+    vectors = turns @ fit + _nearby(_tilts(world, turns, chain, capture.up), tree, residuals)
     bend = Rotation.from_rotvec(vectors.reshape(-1, 3)).as_quat(scalar_first=True).reshape(len(world), free.size, 4)
     bend[:start] = capture.motion[:1].local_rotations[:, free]
     above = world[:, chain[0]]
