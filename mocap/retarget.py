@@ -685,7 +685,8 @@ def _capture(motion, body):
     return capture
 
 
-_CAPTURES, _CAPTURES_LOCK = OrderedDict(), threading.Lock()
+_CAPTURES: OrderedDict[bytes, "_Capture"] = OrderedDict()
+_CAPTURES_LOCK = threading.Lock()
 
 
 class _Capture:
