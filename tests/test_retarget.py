@@ -113,7 +113,7 @@ def test_a_target_measured_once_gives_what_a_fresh_one_does(walk):
     kept = to_text(retarget(walk, load_quiet(path))[0])
     assert kept == fresh and len(module._CAPTURES) == 1
     moved = load_quiet(path)
-    moved.channels[1:] = moved.channels[::-1][:-1]  # (the capture played backwards: other fits, the same skeleton)
+    moved.channels[1:] = moved.channels[:0:-1].copy()  # (the capture played backwards: other fits, the same skeleton)
     module._CAPTURES.clear()
     backwards = to_text(retarget(walk, moved)[0])
     module._CAPTURES.clear()
