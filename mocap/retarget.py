@@ -948,8 +948,9 @@ def _place_pelvis(motion, capture, src, src_body, dst_body, rest, src_rest, up, 
     ``_stances``: Bandai's toe joints, the lowest points of its feet, stand about 4 cm over its
     floor in contact, CMU's End Sites about 2 % of the leg up; the result's own contacts, not the
     source's frames, so that a round trip's two lifts cancel wherever the frames differ), or for
-    a target of one frame (a pose, a T-pose) where that pose has its lower foot's lowest sole; with
-    no ``capture`` (a scaled copy), its floor on the source's (``_floor_level``).
+    a target of one frame (a pose, a T-pose) where that pose has its lower foot's lowest sole (and
+    a result of one frame is measured so: a pose's other foot may be in the air); with no
+    ``capture`` (a scaled copy), its floor on the source's (``_floor_level``).
     pelvis_scale: ``{horizontal, vertical}`` (``mocap.retarget_settings``): the path's travel
     from its first frame and its rise and fall about its median height scaled by these first.
     Returns ``(motion, ratio, place, levels)``: ``place`` maps source positions (F, 3) as the
@@ -965,7 +966,9 @@ def _place_pelvis(motion, capture, src, src_body, dst_body, rest, src_rest, up, 
     else:
         stands, under = capture.levels
 
-        def level(positions):
+        def level(positions):  # (a pose of one frame stands on its lower foot, as a target of one frame does)
+            if len(positions) == 1:
+                return _floor_level(_soles(dst_body, positions, up))
             return _contact_level(*_stances(dst_body, positions, up, frame_time))
     now = motion.fk(only="positions").positions
     base = floor * up.vector

@@ -280,6 +280,23 @@ def test_a_retarget_stands_where_the_target_skeletons_own_capture_stands(source_
         assert abs(there - stands) <= 0.02 * own.leg, (side, there, stands, own.leg)
 
 
+@pytest.mark.parametrize("target_path", [pytest.param(BANDAI, marks=needs_bandai, id="bandai"),
+                                         pytest.param(DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh", id="pymo")])
+def test_a_pose_of_one_frame_stands_on_its_lower_foot_where_the_target_stands(target_path, tmp_path):
+    """A pose (frame 100 of the walk, its left foot in the air) has no contacts: the result's
+    feet were lifted until their mean lowest point stood where the target's captures stand in
+    contact, the standing foot 0.026 leg under it onto Bandai (its toe joint 2.2 cm up, where
+    Bandai's own never go under 4.1), 0.034 onto PyMO. It stands on its lower foot there, as a
+    target of one frame does."""
+    pose, ref = load_quiet(sample_path())[100:101], load_quiet(target_path)
+    out = _written(retarget(pose, ref)[0], tmp_path, "out")
+    own, positions = mm.Clip(ref), mm.fk_full(out)[0]
+    table = mm.humanoid_table(out.skeleton.names)
+    lowest = {s: mm.lowest_foot_points(positions, out.skeleton.parents, table[s]["ankle"], own.up)[0] for s in ("left", "right")}
+    side = min(lowest, key=lowest.get)
+    assert abs(lowest[side] - own.contact_level(side)) <= 0.02 * own.leg, (side, lowest, own.contact_level(side), own.leg)
+
+
 def test_a_planted_foot_rolls_about_the_point_the_source_keeps_still(tmp_path):
     """PyMO's walk pushes off about its toe tips (115 and 214 of its contact frames the tip is its
     foot's stillest point). Onto CMU's skeleton, over the source's contacts as a viewer sees them,
