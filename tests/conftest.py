@@ -1,8 +1,10 @@
 """Shared fixtures: the real clips every corpus-wide test runs over."""
 
+import math
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import mocap
@@ -36,6 +38,30 @@ def _gl_missing():
 
 
 GL_MISSING = _gl_missing()
+
+
+def _numpy_is_libm():
+    """Whether numpy's transcendental functions give libm's bits here (the kernels' ``math``
+    calls): numpy built with AVX-512 paths (a Zen 4 or 5, a recent Xeon) takes its own SIMD
+    ``sin``, ``arctan2``... there, 1 ulp off on a share of inputs."""
+    x = np.linspace(-3.0, 3.0, 2001)
+    return all(np.array_equal(f(*args), [g(*v) for v in zip(*args)]) for f, g, args in (
+        (np.sin, math.sin, (x,)), (np.cos, math.cos, (x,)), (np.arccos, math.acos, (x / 3.0,)),
+        (np.arctan2, math.atan2, (x, x[::-1] + 0.1)), (np.exp, math.exp, (x,))))
+
+
+NUMPY_IS_LIBM = _numpy_is_libm()
+
+
+def assert_numpys(got, want):
+    """``got`` (a kernel's) is numpy's ``want`` bit for bit where numpy's transcendental functions
+    are libm's (``NUMPY_IS_LIBM``), else within what their last bits carry through (1e-12)."""
+    got, want = np.asarray(got), np.asarray(want)
+    if NUMPY_IS_LIBM:
+        np.testing.assert_array_equal(got, want)
+        assert got.astype(np.float64).tobytes() == want.astype(np.float64).tobytes()  # (signed zeros too)
+    else:
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * max(float(np.abs(want).max(initial=0.0)), 1.0))
 needs_gl = pytest.mark.skipif(GL_MISSING is not None, reason=str(GL_MISSING))
 
 

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from conftest import assert_numpys
 from mocap.edit.speed import travel
 from mocap.kernels import carry
 
@@ -99,7 +100,7 @@ def test_leaned_shoulder_is_numpys_lean_and_turn(jitted):
         got = np.empty((n, 3))
         (carry.leaned_shoulder if jitted else carry.leaned_shoulder.py_func)(got, positions, 0, 2, goal, reach, max_lean)
         if jitted:
-            assert got.tobytes() == want.tobytes()
+            assert_numpys(got, want)
         else:  # (plain Python's crosses are not fused as the compiled ones are)
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
     assert np.linalg.norm(got - positions[:, 2], axis=1).max() < 1e-12  # (in reach: no lean)

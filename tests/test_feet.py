@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy.ndimage import gaussian_filter1d, minimum_filter1d
 
+from conftest import assert_numpys
 from mocap.kernels import feet, measures
 
 
@@ -241,7 +242,7 @@ def test_a_held_knee_keeps_its_captured_shape_as_numpy_and_scipy_smooth_it(jitte
     want, moved = _knee_shape_plainly(targets, *args, sigma, 2)
     out = targets.copy()
     assert run(out, *args, smoothing / smoothing.sum(), 2) == moved > 20
-    np.testing.assert_array_equal(out, want)
+    assert_numpys(out, want)
     sink = (targets - out) @ up
     assert np.all((sink >= 0.0) & (sink <= 0.003 + 1e-12)) and np.all(sink[weights == 0.0] == 0.0)  # down, by the slack at most
     np.testing.assert_array_equal(out[:, across], targets[:, across])  # (along up alone)

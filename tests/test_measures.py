@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from conftest import assert_numpys
 from mocap.kernels import measures as turns
 
 
@@ -113,7 +114,7 @@ def test_bend_angles_and_sharp_dips_of_a_knee(walk, jit):
     sines = np.einsum("nli,nli->nl", np.cross(upper, lower), world) / scale
     bends = np.empty((120, 2))
     _both(turns.bend_angles, jit)(bends, p, np.arange(120), legs, sines, scale)
-    np.testing.assert_array_equal(bends, np.degrees(np.arctan2(sines, np.einsum("nli,nli->nl", upper, lower) / scale)))
+    assert_numpys(bends, np.degrees(np.arctan2(sines, np.einsum("nli,nli->nl", upper, lower) / scale)))
     bends[60, 0] = bends[55:66, 0].min() - 10.0  # a sharp dip
     dips = np.empty(bends.shape, bool)
     _both(turns.sharp_dips, jit)(dips, bends, 4, 5.0)

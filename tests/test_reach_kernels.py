@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from conftest import CLIPS, load_quiet
+from conftest import CLIPS, assert_numpys, load_quiet
 from mocap.edit import edit, solve
 from mocap.kernels import reach as kernels
 
@@ -204,7 +204,7 @@ def test_the_carried_frames_are_numpys(jitted):
         held = held if held.size else np.array([np.argmax(w)])
         out = np.empty((carries.size, n))
         (kernels.carried_rows if jitted else kernels.carried_rows.py_func)(out, w, int(held[0]), int(held[-1]), carries)
-        assert np.array_equal(out, _carried_long_way(w, held, carries))
+        assert_numpys(out, _carried_long_way(w, held, carries))
 
 
 def _share_long_way(ramp, short):
