@@ -38,6 +38,7 @@ def _gl_missing():
 
 
 GL_MISSING = _gl_missing()
+needs_gl = pytest.mark.skipif(GL_MISSING is not None, reason=str(GL_MISSING))
 
 
 def _numpy_is_libm():
@@ -62,8 +63,6 @@ def assert_numpys(got, want):
         assert got.astype(np.float64).tobytes() == want.astype(np.float64).tobytes()  # (signed zeros too)
     else:
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * max(float(np.abs(want).max(initial=0.0)), 1.0))
-needs_gl = pytest.mark.skipif(GL_MISSING is not None, reason=str(GL_MISSING))
-
 
 
 def cli(capsys, *argv):
