@@ -146,6 +146,25 @@ def test_one_euro_is_an_option_and_its_kernel_runs_as_its_python(walk):
     assert jitter(q, first, walk.frame_time) < 0.5 * jitter(mm.fk(noisy(walk))[0], first, walk.frame_time)  # (first order: a 4x cut)
 
 
+@pytest.mark.parametrize("cutoff", [0.01, 0.001])
+def test_a_cutoff_slower_than_the_clip_keeps_the_body_where_it_went(walk, cutoff):
+    """A cutoff whose period outlasts the clip (100 s and more on the 4.4 s walk): the filter
+    started from the clip's first frame at rest and the walk's travel became its lag, the hips
+    68 units (4 m) off the way the walk went. Filtered about the line through its ends, the
+    path keeps to where the walk went (its pose, all motion filtered out, glides along it)."""
+    p, first, _, height, t = body(walk)
+    q = mm.fk(smooth(walk, cutoff=cutoff)[0])[0]
+    hips = t["left"]["hip"]
+    lo, hi = p[first:, hips].min(0), p[first:, hips].max(0)
+    assert (q[first:, hips] >= lo - 0.01 * height).all() and (q[first:, hips] <= hi + 0.01 * height).all()
+
+
+def test_a_cutoff_below_what_the_filter_can_be_designed_for_is_refused(tmp_path, capsys):
+    status, err = cli(capsys, "smooth", sample_path(), "-o", tmp_path / "t.bvh", "--cutoff", "1e-9")
+    assert status == 2 and "the cutoff must lie from" in err and "Singular" not in err
+    assert not (tmp_path / "t.bvh").exists()
+
+
 def test_the_command_and_the_batch(tmp_path, capsys):
     out = tmp_path / "s.bvh"
     assert cli(capsys, "smooth", sample_path(), "-o", out)[0] == 0 and out.exists()

@@ -21,6 +21,7 @@ CYCLE_FRAMES = 5.0  # ... at most a fifth of the frame rate, so that a low rate 
 ORDER = 4  # of the Butterworth; run forward and backward, its gain squared with no lag (a 2nd order let 0.5 deg noise through
 # at 120 fps: the jitter of smooth captures (Xia's) came back 2.3x theirs)
 PAD_CYCLES = 2.0  # periods of the cutoff the ends are padded by (odd reflection: a straight line passes unchanged)
+LOWEST = 1e-5  # of the Nyquist frequency: the lowest cutoff (scipy's Butterworth design is singular by 1e-9 of it)
 METHODS = ("butterworth", "one-euro")
 ONE_EURO_BETA = 1.0  # Hz of cutoff the one-euro filter adds per radian a second, or per body size a second (positions)
 ONE_EURO_D_CUTOFF = 1.0  # Hz: the cutoff of its speed estimate (Casiez, Roussel and Vogel's default)
@@ -47,10 +48,11 @@ def lowpass(x, frame_time, cutoff, method="butterworth", scale=1.0):
     if n < 2:
         return x.copy()
     flat = x.reshape(n, -1)
-    if method == "butterworth":
-        sos = signal.butter(ORDER, cutoff, fs=1.0 / frame_time, output="sos")
+    if method == "butterworth":  # (on what the line through the ends leaves: a cutoff whose period outlasts the
+        sos = signal.butter(ORDER, cutoff, fs=1.0 / frame_time, output="sos")  # padding keeps the line, not the start)
         pad = min(n - 1, int(round(PAD_CYCLES / (cutoff * frame_time))))
-        out = signal.sosfiltfilt(sos, flat, axis=0, padlen=pad)
+        line = flat[:1] + (flat[-1:] - flat[:1]) * np.linspace(0.0, 1.0, n)[:, None]
+        out = signal.sosfiltfilt(sos, flat - line, axis=0, padlen=pad) + line
     else:
         out = np.empty_like(flat)
         one_euro(out, np.ascontiguousarray(flat / scale), frame_time, cutoff, ONE_EURO_BETA, ONE_EURO_D_CUTOFF)
@@ -77,12 +79,12 @@ def smooth_rotations(quats, frame_time, cutoff, method="butterworth"):
 
 def check_options(cutoff, method, frame_time):
     """``ValueError`` unless ``method`` is one of ``METHODS`` and ``cutoff`` (Hz; None: the
-    default) lies above 0 and below the Nyquist frequency, half the frame rate."""
+    default) lies from ``LOWEST`` of the Nyquist frequency (half the frame rate) up to below it."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, found {method!r}")
     nyquist = 0.5 / frame_time
-    if cutoff is not None and not 0 < cutoff < nyquist:
-        raise ValueError(f"the cutoff must lie above 0 and below {nyquist:g} Hz (half the frame rate, "
+    if cutoff is not None and not LOWEST * nyquist <= cutoff < nyquist:
+        raise ValueError(f"the cutoff must lie from {LOWEST * nyquist:.3g} Hz up to below {nyquist:g} Hz (half the frame rate, "
                          f"{1 / frame_time:g} fps), found {cutoff!r}")
 
 
