@@ -102,7 +102,7 @@ def test_a_foot_goes_onto_a_box_and_off_it_without_going_into_it(name, side, sta
     depth = _depth(_written(edited, tmp_path), box, body.leg)
     assert depth.max() <= 0.01, (np.flatnonzero(depth > 0.01), depth.max())
     assert report["collisions"]["boxes"]["box"]["windows"] == []
-    assert not [u for u in report["unmet"] if "box" in u]
+    assert not [u for u in report["unmet"] if "into box" in u]  # (a hold short of its goal is reported too, apart)
 
 
 # A box where the capture walks through it: solid for the whole clip all the same.
@@ -153,7 +153,7 @@ def _judge_box_in_the_path(clip, box, reach, contact, src, side, tmp_path):
     written = mm.Clip(_written(edited, tmp_path), ref=src)
     depth, over, slide = _on_the_box(src, written, box, reach, contact, side)
     assert depth.max() <= 0.01, (np.flatnonzero(depth > 0.01), depth.max())
-    assert not [u for u in report["unmet"] if "box" in u]
+    assert not [u for u in report["unmet"] if "into box" in u]  # (a hold short of its goal is reported too, apart)
     assert np.all(np.abs(over) <= 0.02), over  # stands on the top, not on the floor inside it
     src_across = np.delete(src.positions[reach.stop:contact[1], src.table[side]["ankle"]], src.up[0], axis=1)
     assert slide <= np.linalg.norm(src_across - src_across[0], axis=1).max() / src.leg + 0.01  # held where it lands
@@ -436,3 +436,28 @@ def test_arms_inside_are_the_forearm_and_hand_gaps_against_their_rooms(jitted):
         assert np.array_equal(inside[h][sure], ((gap < room) | near)[sure])
         seen += inside[h].sum()
     assert 0 < seen < 2 * n
+
+
+def test_an_arm_reaching_through_a_box_is_reported():
+    """A crate between the walk's left hand and a point it reaches over frames [232, 292): the
+    edit keeps feet and shins out of boxes but not arms, and its report said nothing of the arm
+    (``collisions.boxes`` looked at the legs only; 0.44 units of forearm in the crate). Where
+    the written arm (shoulder, elbow, wrist, by the tests' own FK) goes more than 1 % of the leg
+    into the box, the report's arm windows and ``unmet`` say so."""
+    walk = load_quiet(sample_path())
+    box = Box("crate", (2.6795, 15.9798, 8.8878), (4.3055, 17.6058, 10.5139))
+    edited, report = edit(walk, [Reach("left_hand", (4.2282, 20.4055, 14.8912), 232, 292)], obstacles=[box])
+    pos, _ = mm.fk(edited)
+    table = mm.humanoid_table(walk.skeleton.names)
+    leg = mm.leg_length(pos, table["left"]["hip"], table["left"]["knee"], table["left"]["ankle"], skip_first=True)
+    parents = walk.skeleton.parents
+    wrist = table["left"]["wrist"]
+    arm = [int(parents[parents[wrist]]), int(parents[wrist]), wrist]  # (shoulder, elbow, wrist)
+    deep = np.flatnonzero(mm.box_depth_of_chain(pos, arm, box.lo, box.hi) > 0.01 * leg)
+    assert deep.size  # (the edit still takes the forearm through it: 0.03 leg)
+    entry = report["collisions"]["boxes"]["crate"]
+    windows = np.zeros(len(pos), bool)
+    for a, b in entry["arm_windows"]:
+        windows[a:b] = True
+    assert windows[deep].all() and entry["arm_max_depth"] > 0.01
+    assert any(u.startswith("an upper arm or forearm goes") and "'crate'" in u for u in report["unmet"]), report["unmet"]

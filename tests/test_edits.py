@@ -1,6 +1,7 @@
 """Edits on real clips of several skeleton conventions: what the report promises, checked."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -272,21 +273,30 @@ def test_the_original_scenarios_on_the_bundled_walk(walk, name):
             assert all(f["reached"] == 1.0 for f in task["feet"].values())
         else:
             assert task["reached"] == 1.0, task["type"]
+        if task["type"] == "Reach":  # (at the target asked, not only at the goal the edit moved it to)
+            assert task["held_at_goal"] >= 0.9, task
     assert report["hinge_reversals"] == 0 and report["max_bone_length_change"] < 1e-9
     assert all(p["edited"] == 0.0 for p in report["penetration"].values())
     assert all(v["edited"] == 0 for v in report["limit_violations"].values())
 
 
 def test_obstacles_get_waypoints_over_their_edges(walk):
+    """The example's table and a goal 2.2 inside its near edge, as the original work had it: the
+    reach straight through the table without it, kept out of it with it, and held short of its
+    goal, unmet (the shin would cut the edge on the way in and out)."""
     tasks, obstacles = edit_script.load(edit_script.examples()["foot_on_table"], walk.n_frames)
+    tasks = [tasks[0], replace(tasks[1], target=(-7.0, 6.7, 25.0))]
     (table,) = obstacles
     sk = walk.skeleton
     bones = np.flatnonzero(sk.parents >= 0)
     depth = lambda p: mm.box_depth(p[:, sk.parents[bones]], p[:, bones], table.lo, table.hi)  # noqa: E731
     through = edit(walk, tasks)[0].fk().positions  # the same reach without knowing the table
     assert depth(through).max() > 0.1
-    over = edit(walk, tasks, obstacles=obstacles)[0].fk().positions
-    assert depth(over).max() == 0.0
+    over, report = edit(walk, tasks, obstacles=obstacles)
+    assert depth(over.fk().positions).max() == 0.0
+    reach = report["tasks"][1]
+    assert reach["reached"] == 1.0 and reach["held_at_goal"] < 0.9 and reach["max_goal_distance"] > 1.0
+    assert any(line.startswith("task 2 (reach right_ankle) held at its target in 0%") for line in report["unmet"]), report["unmet"]
 
 
 @pytest.mark.parametrize("up", [Up(2, 1.0), Up(1, -1.0)], ids=["+Z", "-Y"])

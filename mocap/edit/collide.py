@@ -427,7 +427,8 @@ def report(s, pos, rot):
     4) its world rotations) go into boxes (wherever they do: the capture walking through a box
     excuses nothing, the box is there), bring the shins together or an arm into the torso beyond
     what the capture does, each with
-    its ``windows`` (``[start, stop)`` runs; keyed ``boxes``, ``shins``, ``left_arm_torso``,
+    its ``windows`` (``[start, stop)`` runs; keyed ``boxes`` (a box's shins and feet, and its
+    ``arm_max_depth`` and ``arm_windows``: the arms, shoulder to wrist), ``shins``, ``left_arm_torso``,
     ``right_arm_torso``) and the lines ``report["unmet"]`` gets for them."""
     body, leg = s.body, s.leg
     entry, unmet = {"boxes": {}}, []
@@ -437,6 +438,11 @@ def report(s, pos, rot):
         entry["boxes"][box.name] = {"max_depth": float(depth.max(initial=0.0) / leg), "windows": deep}
         if deep:
             unmet.append(f"a shin or foot goes {depth.max() / leg:.1%} of the leg into box {box.name!r} (frames {deep})")
+        arm = np.max([box_depth(pos[:, list(arm_joints(body, hand))], box)[0] for hand in HANDS], axis=0)
+        deep = spans(arm > REPORT_DEPTH * leg).tolist()
+        entry["boxes"][box.name].update(arm_max_depth=float(arm.max(initial=0.0) / leg), arm_windows=deep)
+        if deep:
+            unmet.append(f"an upper arm or forearm goes {arm.max() / leg:.1%} of the leg into box {box.name!r} (frames {deep})")
     (_, lk, la), (_, rk, ra) = (leg_joints(body, f) for f in FEET)
     arms = [arm_joints(body, hand) for hand in HANDS]
     first, n = s.clearances.skip, len(pos)

@@ -32,6 +32,7 @@ LOOKED = 0.5  # degrees: a look-at this close to its target reached it
 HEAD_YAW_DEG = 90.0  # the head turned further than this from the chest is beyond a neck ...
 HEAD_STEP_DEG = 20.0  # ... and turning more than this in one frame (relative to the chest) snaps
 REACHABLE = 0.9  # of a reach's held frames: met at its goal in this many, it moved to a pose it could reach
+HELD_OFF = 0.01  # of the leg: a reach met where its goal was moved, held farther than this from its target, is unmet
 OFF_FLOOR = 0.02  # of the leg: a sole farther than this under the floor asked for, or a contact never nearer it, is off it
 EXTRA_DIPS = 1  # sharp knee dips an edit may add to a knee's own in the source
 _KNEES = np.array([1, 3])  # the legs among ``EditState.limbs`` (left arm, left leg, right arm, right leg)
@@ -138,6 +139,10 @@ def quality(s, edited):
                                 if f.get("floor", {}).get("unmet")]
         if entry["reached"] < 1.0:
             report["unmet"].append(f"task {i} ({what}) reached in {entry['reached']:.1%} of its frames")
+        elif isinstance(task, Reach) and entry["held_at_goal"] < REACHABLE and entry["max_goal_distance"] > HELD_OFF * s.leg:
+            report["unmet"].append(f"task {i} ({what}) held at its target in {entry['held_at_goal']:.0%} of its held frames, up to "
+                                   f"{entry['max_goal_distance'] / s.leg:.1%} of the leg from it (its goal moved off it: a box, the "
+                                   "other leg, a limit)")
         report["unmet"] += [f"task {i} ({what}): {m}" for m in entry.pop("unmet", ())]
         report["tasks"].append(entry)
     reversed_, report["knee_dips"] = _hinges(s, pos, rot, edited_frames)
