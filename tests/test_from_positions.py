@@ -15,7 +15,7 @@ import mocap
 from mocap.cli import sample_path
 from mocap.humanoid import humanoid
 from motion_measures import fk_full, leg_length, up_axis
-from conftest import DATA, cli
+from conftest import DATA, SHARED, cli
 
 NAMES = ("pelvis", "left_hip", "right_hip", "spine1", "left_knee", "right_knee", "spine2", "left_ankle", "right_ankle",
          "spine3", "left_foot", "right_foot", "neck", "left_collar", "right_collar", "head", "left_shoulder", "right_shoulder",
@@ -181,6 +181,28 @@ def test_a_template_gives_any_layout(walk, tmp_path, capsys):
     h = 2.1 * leg_length(positions, *(walk.skeleton.names.index(n) for n in ("LeftUpLeg", "LeftLeg", "LeftFoot")))
     assert np.abs(fk_pos[:, joints] - positions[:, joints]).max() <= 1e-9 * h  # (End Sites are not given: they follow)
 
+
+
+@pytest.mark.parametrize("name", ["bandai1_walk_normal_001.bvh", "bandai2_walk_active_013.bvh", "bandai1_kick_normal_001.bvh"])
+def test_a_template_whose_joints_all_have_position_channels(name, tmp_path, capsys):
+    """Bandai's skeleton: every joint has six channels, and its ``joint_Root`` stays at the origin
+    while its Hips travel (their position channels). The Hips got their OFFSET in every frame
+    and ``joint_Root`` turned to aim at them: 189 cm off on the walk (260 on the other, 21 on the
+    kick) while the command said nothing. Each joint's place in its parent's frame now goes in
+    its position channels: the positions come back (1e-9 of the height), ``joint_Root`` still."""
+    path = SHARED / name
+    if not path.exists():
+        pytest.skip(f"{path} is absent (the shared corpus)")
+    clip = mocap.load(path)
+    positions, _, _ = fk_full(clip)
+    joints = ~clip.skeleton.end_site
+    written = convert(capsys, tmp_path, positions[:, joints], "--skeleton", path, "--fps", 30)
+    out = mocap.load(written)
+    fk_pos, _, _ = fk_full(out)
+    h = 2.1 * leg_length(positions, *(clip.skeleton.names.index(n) for n in ("UpperLeg_L", "LowerLeg_L", "Foot_L")))
+    assert np.abs(fk_pos[:, joints] - positions[:, joints]).max() <= 1e-9 * h
+    root = out.skeleton.rot_cols[0]
+    assert np.abs(out.channels[:, root]).max() < 1e-9  # (as the capture has it)
 
 def test_the_shipped_walk_is_the_bundled_walk():
     """``tests/data/walk_humanml3d.npy`` (the README's) is the bundled walk's 22 joints made here,

@@ -6,7 +6,11 @@ has two children on either side (the hips at the pelvis, the collars at the ches
 gives its twist, and every other joint turns its bone the shortest way from its parent's frame,
 so no bone spins about itself (``mocap.kernels.from_positions``). The children of such a joint
 are placed as the data has them about it (the median over frames), so a rigid skeleton's
-positions come back as they were.
+positions come back as they were. A joint other than the root with position channels (Bandai's
+all have them) takes its place in its parent's frame in them, every frame, so its positions come
+back exactly; one whose distance from its parent varies (``FREE``: Bandai's Hips, travelling
+under a ``joint_Root`` that stays at the origin) is not aimed at: its parent does not turn to
+follow it.
 """
 
 import warnings
@@ -27,6 +31,7 @@ ORDER = "ZXY"  # every joint's rotation channels: the middle turn about the body
 UPRIGHT = {"y": np.eye(3), "z": np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])}  # the rest pose's axes onto the world's
 HUMANML3D_FPS = 20.0
 TINY = 1e-9  # of the longest bone: a bone this short has no direction
+FREE = 0.1  # of its median: a joint with position channels whose distance from its parent varies this much travels
 
 
 def humanml3d(up="y"):
@@ -126,6 +131,7 @@ def from_positions(positions, skeleton=None, frame_time=1 / HUMANML3D_FPS, up=No
     from mocap.kernels import from_positions as k
     from mocap.kernels.pose import quats_to_euler_continuous
     from mocap.motion import Motion
+    from mocap.rotations import quat_conj, quat_rotate
 
     positions = check_positions(positions, joint_names(skeleton), "humanml3d" if skeleton is None else "the skeleton")
     if skeleton is None:
@@ -139,14 +145,19 @@ def from_positions(positions, skeleton=None, frame_time=1 / HUMANML3D_FPS, up=No
     parents = np.where(sk.parents[joints] >= 0, where[sk.parents[joints]], -1).astype(np.int64)
     rest = sk.offsets[joints]
     lengths = np.zeros(len(joints))
-    lengths[1:] = np.median(np.linalg.norm(positions[:, 1:] - positions[:, parents[1:]], axis=-1), axis=0)
-    aim, side_a, side_b = _aims(parents, positions, lengths)
+    apart = np.linalg.norm(positions[:, 1:] - positions[:, parents[1:]], axis=-1)  # (F, J - 1)
+    lengths[1:] = np.median(apart, axis=0)
+    placed = (sk.pos_cols[joints] >= 0).all(1)  # (J,) joints whose position channels place them
+    placed[0] = False  # (the root's are its world position)
+    free = placed & np.concatenate([[False], np.ptp(apart, axis=0) > FREE * lengths[1:]])
+    aim, side_a, side_b = _aims(np.where(free, -2, parents), positions, lengths)
     framed = np.flatnonzero(side_a >= 0)
     norms = np.linalg.norm(rest, axis=1)
     offsets = rest * np.divide(lengths, norms, out=np.zeros_like(norms), where=norms > 0)[:, None]
     offsets[0] = rest[0]
+    offsets[free] = rest[free]
     lost = [sk.names[joints[c]] for c in range(1, len(joints))
-            if norms[c] == 0 and lengths[c] > TINY * lengths.max() and parents[c] not in framed]
+            if norms[c] == 0 and lengths[c] > TINY * lengths.max() and parents[c] not in framed and not placed[c]]
     if lost:
         raise ValueError(f"the skeleton has {', '.join(lost[:5])} at its parent's place (a zero OFFSET), so no direction "
                          "to place it by, but the positions have it apart")
@@ -154,7 +165,7 @@ def from_positions(positions, skeleton=None, frame_time=1 / HUMANML3D_FPS, up=No
     frames = np.empty((len(positions), len(framed), 3, 3))
     k.side_frames(frames, positions, framed, aim, side_a, side_b)
     for i, j in enumerate(framed):  # its children as the data has them about it, turned as the rest pose has them
-        children = np.flatnonzero(parents == j)
+        children = np.flatnonzero((parents == j) & ~free)
         local = np.median(np.einsum("fab,fca->fcb", frames[:, i], positions[:, children] - positions[:, j, None]), axis=0)
         used = (norms[children] > 0) & (np.linalg.norm(local, axis=1) > TINY * lengths.max())
         if used.any():
@@ -175,7 +186,11 @@ def from_positions(positions, skeleton=None, frame_time=1 / HUMANML3D_FPS, up=No
         cols = sk.rot_cols[j]
         channels[:, cols[cols >= 0]] = np.rad2deg(angles[:, i, :int((cols >= 0).sum())])
         moved = sk.pos_cols[j] >= 0
-        channels[:, sk.pos_cols[j, moved]] = positions[:, i, moved] if i == 0 else offsets[i, moved]
+        if placed[i]:  # (its place in its parent's frame, every frame)
+            p = world_rot[:, parents[i]]
+            channels[:, sk.pos_cols[j]] = quat_rotate(quat_conj(p), positions[:, i] - positions[:, parents[i]])
+        else:
+            channels[:, sk.pos_cols[j, moved]] = positions[:, i, moved] if i == 0 else offsets[i, moved]
     out = sk.offsets.copy()
     out[joints] = offsets
     for e in np.flatnonzero(sk.end_site):  # scaled as its joint's bone
@@ -189,8 +204,8 @@ def _aims(parents, positions, lengths):
     children or more apart from it, its side line's ends: the two children pointing most apart
     (at the pelvis its hips), or where its children lie along one line (collars starting where
     the neck does), the two of their children pointing most apart (the shoulders); it aims at the
-    child most across that line, or at one end; -1 where none. From the joints' ``parents`` (J,),
-    ``positions`` (F, J, 3) and the bones' median ``lengths`` (J,)."""
+    child most across that line, or at one end; -1 where none. From the joints' ``parents`` (J,;
+    -2 for one no parent aims at), ``positions`` (F, J, 3) and the bones' median ``lengths`` (J,)."""
     n = len(parents)
     aim, side_a, side_b = (np.full(n, -1, np.int64) for _ in range(3))
     apart = lengths > TINY * lengths.max()
