@@ -237,6 +237,21 @@ def test_mirror_puts_each_left_joint_where_the_right_one_was_reflected(path, tmp
     assert got["pairs"] >= 4 and got["reflected_error"] <= 1e-6 and got["twice_error"] <= 1e-9, got
 
 
+
+@EACH
+def test_mirroring_twice_gives_back_the_skeleton_and_every_turn(path, tmp_path):
+    """The mirror's mirror: the same OFFSETs and every joint's world rotation (not only where the
+    joints are). CMU's shoulders, whose arms' OFFSETs differ left from right by 0.1 units, came
+    back with their arms' OFFSETs turned 2 degrees and the shoulders 2.1 degrees turned (the way
+    back chose another reflection for them than the way there)."""
+    ops.mirror(path, tmp_path / "m.bvh")
+    ops.mirror(tmp_path / "m.bvh", tmp_path / "mm.bvh")
+    source, twice = load_quiet(path), load_quiet(tmp_path / "mm.bvh")
+    scale = np.abs(source.skeleton.offsets).max()
+    assert np.abs(twice.skeleton.offsets - source.skeleton.offsets).max() <= 1e-9 * scale
+    (_, _, a), (_, _, b) = mm.fk_full(source), mm.fk_full(twice)
+    assert np.abs(np.abs(np.sum(a * b, axis=-1)) - 1.0).max() <= 1e-12  # (the same turn, either sign)
+
 @EACH
 def test_a_mirrored_skeleton_is_its_own_where_it_is_symmetric(path, tmp_path):
     """Each OFFSET of the mirrored file is the source's own, or as far from it as the source's

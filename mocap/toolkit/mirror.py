@@ -19,6 +19,7 @@ import numpy as np
 SWAPS = (("Left", "Right"), ("left", "right"), ("LEFT", "RIGHT"))  # name parts that say a side
 SIDE_LETTERS = {"L": "R", "R": "L", "l": "r", "r": "l"}  # a leading side letter (LThumb, lhand), a trailing one (Foot_L)
 SUFFIX_SEPARATORS = "_.-"
+SYMMETRIC = 1e-6  # of the largest OFFSET: children this near their counterparts' reflection are symmetric
 
 
 def side_names(name):
@@ -144,11 +145,15 @@ def reflection_normals(skeleton, pair, axis):
     """(J, 3) the unit normal of the reflection ``S`` of each joint's frame: of a coordinate
     axis, its parent's, and (where its counterpart is itself) its parent's made square to its
     own children's OFFSETs, the one that takes its counterpart's children's OFFSETs (End Sites'
-    too) nearest onto its own children's, its parent's where that does as well (a root's: along
-    ``axis``, the hips' line at rest); so the mirrored skeleton's OFFSETs are its own wherever
-    it is symmetric. A joint whose children have fewer than three rotation channels, or that has
-    fewer itself, keeps its parent's, and none above one with one or two takes a normal off the
-    axes (such angles only flip sign, about their fixed axes)."""
+    too) onto its own children's (within ``SYMMETRIC``), its parent's where that does as well (a
+    root's: along ``axis``, the hips' line at rest); where none does, the coordinate axis's that
+    takes them nearest where the parent's is an axis's, else the reflection taking them nearest
+    of all (``_nearest_reflection``). So the mirrored skeleton's OFFSETs are its own wherever it
+    is symmetric, and the mirror's mirror chooses the same (CMU's shoulders, whose arms' OFFSETs
+    differ by 0.1, came back 2 degrees turned when the nearest of a few was taken). A joint whose
+    children have fewer than three rotation channels, or that has fewer itself, keeps its
+    parent's, and none above one with one or two takes a normal off the axes (such angles only
+    flip sign, about their fixed axes)."""
     sk = skeleton
     out = np.zeros((sk.n_joints, 3))
     some = (sk.rot_cols >= 0).any(1) & ~(sk.rot_cols >= 0).all(1)  # joints with one or two rotation channels ...
@@ -169,8 +174,33 @@ def reflection_normals(skeleton, pair, axis):
             if np.linalg.norm(square) > 1e-6:
                 candidates.append(square / np.linalg.norm(square))
         misses = [float(np.abs(_reflected(theirs, u) - mine).sum()) for u in candidates]
-        out[j] = candidates[0 if misses[0] <= min(misses) + 1e-12 * scale else int(np.argmin(misses))]
+        if min(misses) <= SYMMETRIC * scale:
+            out[j] = candidates[0 if misses[0] <= min(misses) + 1e-12 * scale else int(np.argmin(misses))]
+        elif np.isin(np.abs(first), (0.0, 1.0)).all():  # no S keeps them, and the parent's is an axis's: the nearest
+            out[j] = candidates[1 + int(np.argmin(misses[1:4]))] if min(misses[1:4]) < misses[0] else first  # axis (the
+            # axes' reflections take axes to axes: the mirror's mirror chooses the same)
+        else:  # ... the parent's is not: the nearest of all (least squares), the same for the mirror's mirror
+            out[j] = _nearest_reflection(mine, theirs, first)
     return out
+
+
+def _nearest_reflection(mine, theirs, first):
+    """(3,) the unit normal ``n`` whose reflection takes the vectors ``theirs`` (K, 3) nearest onto
+    ``mine`` (K, 3) in least squares: ``|R b - a|^2 = |b - a|^2 + 4 (n . a)(n . b)``, so ``n`` is
+    the eigenvector of the least eigenvalue of ``sum (a b^T + b a^T)``. Unlike a choice among a
+    few, it is the mirror's own (mirrored, ``a`` and ``b`` become ``R b`` and ``R a``, whose
+    product's least is ``R n``, the same reflection). A coordinate axis, or ``first``, within
+    1e-9 of it is taken as that (exact channels); among equal least eigenvalues ``first`` is kept."""
+    m = mine.T @ theirs
+    values, vectors = np.linalg.eigh(m + m.T)
+    least = vectors[:, values <= values[0] + 1e-12 * max(abs(values).max(), 1e-300)]
+    if np.linalg.norm(least.T @ first) >= 1.0 - 1e-9:  # (``first`` lies in the least eigenspace)
+        return first
+    n = least[:, 0]
+    for u in (first, *np.eye(3)):
+        if abs(float(n @ u)) >= 1.0 - 1e-9:
+            return u
+    return n
 
 
 def _reflected(v, normal):
