@@ -479,3 +479,27 @@ def test_a_sharp_knee_dip_is_told_from_a_slow_one():
     slow -= 8.0 * np.exp(-0.5 * ((np.arange(60) - 30) / 6.0) ** 2)
     small[29:32] -= [1.5, 3.0, 1.5]
     assert [sharp_dips(b, ft).tolist() for b in (sharp, slow, small, base)] == [[30], [], [], []]
+
+
+@pytest.mark.parametrize("name, frames", [("cmu_12_01_walk.bvh", (257, 267)), ("pybvh_test3_fingers.bvh", (45, 55))])
+def test_a_reach_in_a_window_too_short_to_move_in_is_reported(name, frames):
+    """A hand sent 9 units (about 55 cm) in a 10-frame window: its default eases, a third of the
+    window, were 3 frames at 120 fps, and the report excused what a minimum-jerk move over 3
+    frames needs (the elbow 6,300 deg/s against the walk's 175 at its peak, the shoulder 4,400):
+    no snaps, nothing unmet. A timed move over less than 0.1 s is excused no faster than one over
+    0.1 s: where the written file (the tests' own FK) turns the arm past that, the report says so."""
+    clip = load_quiet(sample_path() if name.startswith("cmu") else DATA / name)
+    body = humanoid(clip.skeleton)
+    start, stop = frames
+    wrist, shoulder = body.joint("left_wrist"), body.joint("left_shoulder")
+    p = mm.fk(clip)[0]
+    arm = np.linalg.norm(np.diff(p[start, body.path("left_shoulder", "left_wrist")], axis=0), axis=1).sum()
+    goal = p[start, shoulder] + 0.9 * arm * np.array([0.0, 0.0, 1.0]) if name.startswith("cmu") else p[start, wrist] + [0.0, 0.0, 0.6 * arm]
+    edited, report = edit(clip, [Reach("left_hand", tuple(goal), start, stop)])
+    assert report["tasks"][0]["reached"] == 1.0
+    speeds = mm.joint_speeds(mm.fk_full(edited)[1], clip.frame_time)
+    source = mm.joint_speeds(mm.fk_full(clip)[1], clip.frame_time)
+    elbow = body.joint("left_elbow")
+    assert np.nanmax(speeds[:, elbow]) > 5.0 * np.nanmax(source[2:, elbow])  # (the move the window leaves: fast; the
+    # step out of a reference pose in frame 0 left out)
+    assert report["snaps"] and any(u.startswith("joints turning faster than") for u in report["unmet"]), report["unmet"]

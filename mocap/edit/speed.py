@@ -21,6 +21,8 @@ ALLOWANCE = 1.2  # times a minimum-jerk move's peak: what a timed move to a reac
 SNAP = 2.5  # times a joint's peak in the source (and at least SNAP_MIN): faster is a snap, unmet
 SNAP_MIN = np.radians(360.0)  # rad/s
 SNAP_ALLOWANCE = 1.25  # times a minimum-jerk move's peak: what a timed move may add before it snaps
+SNAP_SHORTEST_S = 0.1  # seconds: a timed move eased over less is excused no faster than one over this (a 10-frame
+# window's default eases, 3 frames at 120 fps, turned a walk's elbow at 6,300 deg/s unreported)
 TRAVEL_S = 1.0 / 30.0  # seconds: the steps the pelvis's travel is measured over (a viewer's frame; finer is capture noise)
 TRAVEL_RATIO = 1.5  # times the source's robust peak travel speed (acceleration), or its peak: faster is unmet ...
 TRAVEL_MIN = (0.5, 3.0)  # ... and at least this (legs/s, legs/s^2: a standing body's brisk shift of its weight)
@@ -94,14 +96,16 @@ class SourceSpeeds:
         edited local rotations are ``local`` (F, K, 4): ``SNAP`` times their peak, at least
         ``SNAP_MIN``; inside the windows of ``timed`` moves to reachable poses ``(start, stop,
         ease seconds)``, also their peak and ``SNAP_ALLOWANCE`` times what a minimum-jerk move to the pose held
-        there needs (each joint's largest turn from the source over the window)."""
+        there needs (each joint's largest turn from the source over the window) over the ease, or
+        over ``SNAP_SHORTEST_S`` where the ease is shorter (an ease of 0: a cut asked for, excused)."""
         peak = self.peak(joints)
         out = np.broadcast_to(np.maximum(SNAP * peak, SNAP_MIN), (len(local) - 1, len(joints))).copy()
         for start, stop, seconds in timed:
             if seconds <= 0:
                 out[max(start - 1, 0):stop] = np.inf
                 continue
-            move = self.snap_bound(joints, turns(local[start:stop], self.local[start:stop][:, joints]).max(0), seconds)
+            move = self.snap_bound(joints, turns(local[start:stop], self.local[start:stop][:, joints]).max(0),
+                                   max(seconds, SNAP_SHORTEST_S))
             out[max(start - 1, 0):stop] = np.maximum(out[max(start - 1, 0):stop], move)
         return out
 
