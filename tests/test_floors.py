@@ -157,3 +157,20 @@ def test_a_floor_in_a_window_leaves_the_frames_outside_it_alone(walk):
     _, plain = edit(walk, [PlantFeet(start=150, stop=400)])
     for foot, f in report["tasks"][0]["feet"].items():
         assert f["skate_after"]["pivot_skate"] <= 1.1 * plain["tasks"][0]["feet"][foot]["skate_after"]["pivot_skate"] + 1e-3 * src.leg
+
+
+@pytest.mark.parametrize("legs", [-0.03, 0.1])
+def test_a_reference_pose_sets_no_floor_level_and_is_not_moved(walk, legs):
+    """The bundled walk starts on a T-pose, its feet low: a floor asked for moved the T-pose
+    too and set the next frames' levels by its feet, so the right foot, swinging down to land,
+    dropped 1.9 units in frame 1 and came 0.65 back up in frame 2 (the hip at 2,100 deg/s,
+    unmet). The reference pose is left as it is, and the feet's heights from frame 1 on change
+    from frame to frame as the capture's do (within 1 % of the leg), measured by this file's FK."""
+    src = _Source(walk)
+    edited, report = edit(walk, [PlantFeet(floor=src.floor + legs * src.leg)])
+    assert np.array_equal(edited.channels[0], walk.channels[0])
+    p, q = mm.fk(walk)[0], mm.fk(edited)[0]
+    for a in src.ankles.values():
+        steps = np.diff(mm.heights(q[1:40, a], src.up)) - np.diff(mm.heights(p[1:40, a], src.up))
+        assert np.abs(steps).max() <= 0.01 * src.leg, np.abs(steps).max() / src.leg
+    assert not report["unmet"], report["unmet"]

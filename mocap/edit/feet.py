@@ -209,12 +209,14 @@ def contact_levels(sole, contact, frame_time, floor, band):
     return np.minimum(top - smooth_up(top - level, frame_time, LEVEL_S), sole)
 
 
-def floor_lift(task, body, positions, up, leg, start, stop, frame_time):
+def floor_lift(task, body, positions, up, leg, start, stop, frame_time, first=0):
     """``(shift, floor, new, grounds)`` for a task's ``floor`` and ``slope``: how far the body
     rises (F,) (onto the new floor, with its slope under the pelvis, and with the contacts'
     levels flattened onto it, smoothed), eased in and out at the edges of its window; the
     captured floor's height and the new one's; per foot of the task its ``Ground``, from
-    ``positions`` (F, J, 3), the captured ones."""
+    ``positions`` (F, J, 3), the captured ones. ``first``: the clip's first frame of motion (1
+    after a reference pose, which is not moved and whose feet set no level: the walk's T-pose,
+    its feet low, dropped the next frame's swinging foot 1.9 units, 0.65 under the frame after)."""
     rests = sole_rests(body, task.feet, positions, up, leg)
     floor = captured_floor(body, rests, positions, up)
     new = floor if task.floor is None else float(task.floor)
@@ -223,13 +225,16 @@ def floor_lift(task, body, positions, up, leg, start, stop, frame_time):
         _, down, _ = foot_contacts(task, body, foot, positions, up, leg, frame_time, start, stop)
         joints = foot_joints(body, foot)
         level = contact_levels(lowest_sole(positions, joints, rest, up), down[0] | down[1], frame_time, floor, LEVEL_BAND * leg)
+        if 0 < first < len(level):
+            level[:first] = level[first]
         grounds[foot] = Ground(new, level, joints, rest)
     ground = floor - np.mean([g.level for g in grounds.values()], axis=0)
     ground = gaussian_filter1d(ground, max(1.0, GROUND_S / frame_time), mode="nearest")
     shift = new - floor + ground + terrain(task, up, positions[:, body.joint("pelvis")])
     b = blend_frames(task, frame_time)
     n = len(positions)
-    edges = window_weights(n, start, stop, b if start > 0 else 0, b if stop < n else 0)
+    start = max(start, first)
+    edges = window_weights(n, start, stop, b if start > first else 0, b if stop < n else 0)
     return shift * edges, floor, new, grounds
 
 

@@ -361,7 +361,8 @@ def _move_pelvis(s, shares):
                 raise ValueError(f"PlantFeet: feet must be among {FEET}, found {foot!r}")
             s.plant_tasks[foot] = task
         if task.floor is not None or any(task.slope):
-            shift, floor, new, grounds = feet_.floor_lift(task, body, pose.source.positions, up, s.leg, *window(task, n), ft)
+            shift, floor, new, grounds = feet_.floor_lift(task, body, pose.source.positions, up, s.leg, *window(task, n), ft,
+                                                          s.speeds.skip)
             lift += shift
             s.floor = {"captured": floor, "new": new, "slope": list(task.slope)}
             s.grounds.update(grounds)
