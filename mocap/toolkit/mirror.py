@@ -176,10 +176,10 @@ def reflection_normals(skeleton, pair, axis):
         misses = [float(np.abs(_reflected(theirs, u) - mine).sum()) for u in candidates]
         if min(misses) <= SYMMETRIC * scale:
             out[j] = candidates[0 if misses[0] <= min(misses) + 1e-12 * scale else int(np.argmin(misses))]
-        elif np.isin(np.abs(first), (0.0, 1.0)).all():  # no S keeps them, and the parent's is an axis's: the nearest
-            out[j] = candidates[1 + int(np.argmin(misses[1:4]))] if min(misses[1:4]) < misses[0] else first  # axis (the
-            # axes' reflections take axes to axes: the mirror's mirror chooses the same)
-        else:  # ... the parent's is not: the nearest of all (least squares), the same for the mirror's mirror
+        elif np.isin(np.abs(first), (0.0, 1.0)).all():  # no S keeps them, the parent's an axis's: the nearest axis's (an
+            # axis's reflection takes axes to axes, so the mirror's mirror chooses the same)
+            out[j] = candidates[1 + int(np.argmin(misses[1:4]))] if min(misses[1:4]) < misses[0] else first
+        else:  # ... the parent's not an axis's: the nearest of all (least squares), the same for the mirror's mirror
             out[j] = _nearest_reflection(mine, theirs, first)
     return out
 

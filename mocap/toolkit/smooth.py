@@ -48,9 +48,10 @@ def lowpass(x, frame_time, cutoff, method="butterworth", scale=1.0):
     if n < 2:
         return x.copy()
     flat = x.reshape(n, -1)
-    if method == "butterworth":  # (on what the line through the ends leaves: a cutoff whose period outlasts the
-        sos = signal.butter(ORDER, cutoff, fs=1.0 / frame_time, output="sos")  # padding keeps the line, not the start)
+    if method == "butterworth":
+        sos = signal.butter(ORDER, cutoff, fs=1.0 / frame_time, output="sos")
         pad = min(n - 1, int(round(PAD_CYCLES / (cutoff * frame_time))))
+        # filtered about the line through the ends: a cutoff whose period outlasts the padding keeps the line, not the start
         line = flat[:1] + (flat[-1:] - flat[:1]) * np.linspace(0.0, 1.0, n)[:, None]
         out = signal.sosfiltfilt(sos, flat - line, axis=0, padlen=pad) + line
     else:
@@ -97,12 +98,12 @@ def smooth(motion, *, cutoff=None, method="butterworth", mapping=None, up=None):
     ``mocap.edit.edit`` takes them; default detected) the contacts are detected (as
     ``mocap.edit.PlantFeet`` does) on the source's own world positions and on those low-passed
     alike, a point down where either has it down (jitter hides contacts in the source; a low
-    cutoff smears a landing into the contact; and where the toe's tip is down, a push-off about
-    it), and a foot whose pivot skate over them (the slowest of heel, toe and tip, across the
-    ground) the filter raised past ``REPLANT`` times the
-    source's is put back where the source has it over them (``_feet_put_back``): a filter run
-    across a landing carries its speed into the contact. A capture that slides as much as before
-    is left as filtered.
+    cutoff smears a landing into the contact), and apart from them the frames where only the
+    toe's tip is down (a push-off about it). Where the filter raised a foot's pivot skate over
+    either (the slowest of heel, toe and tip, across the ground) past ``REPLANT`` times the
+    source's, the foot is put back where the source has it over those (``_feet_put_back``): a
+    filter run across a landing carries its speed into the contact, one of the toe's turn slides
+    its tip. A capture that slides as much as before is left as filtered.
 
     The report: ``cutoff_hz``, ``method``, the ``window`` ``[start, stop)`` filtered, the counts of
     ``rotations`` and ``position_channels`` filtered, and ``feet`` (None where no humanoid
