@@ -182,7 +182,6 @@ def test_a_template_gives_any_layout(walk, tmp_path, capsys):
     assert np.abs(fk_pos[:, joints] - positions[:, joints]).max() <= 1e-9 * h  # (End Sites are not given: they follow)
 
 
-
 @pytest.mark.parametrize("name", ["bandai1_walk_normal_001.bvh", "bandai2_walk_active_013.bvh", "bandai1_kick_normal_001.bvh"])
 def test_a_template_whose_joints_all_have_position_channels(name, tmp_path, capsys):
     """Bandai's skeleton: every joint has six channels, and its ``joint_Root`` stays at the origin
@@ -203,6 +202,7 @@ def test_a_template_whose_joints_all_have_position_channels(name, tmp_path, caps
     assert np.abs(fk_pos[:, joints] - positions[:, joints]).max() <= 1e-9 * h
     root = out.skeleton.rot_cols[0]
     assert np.abs(out.channels[:, root]).max() < 1e-9  # (as the capture has it)
+
 
 def test_the_shipped_walk_is_the_bundled_walk():
     """``tests/data/walk_humanml3d.npy`` (the README's) is the bundled walk's 22 joints made here,

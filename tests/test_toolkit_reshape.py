@@ -237,7 +237,6 @@ def test_mirror_puts_each_left_joint_where_the_right_one_was_reflected(path, tmp
     assert got["pairs"] >= 4 and got["reflected_error"] <= 1e-6 and got["twice_error"] <= 1e-9, got
 
 
-
 @EACH
 def test_mirroring_twice_gives_back_the_skeleton_and_every_turn(path, tmp_path):
     """The mirror's mirror: the same OFFSETs and every joint's world rotation (not only where the
@@ -251,6 +250,7 @@ def test_mirroring_twice_gives_back_the_skeleton_and_every_turn(path, tmp_path):
     assert np.abs(twice.skeleton.offsets - source.skeleton.offsets).max() <= 1e-9 * scale
     (_, _, a), (_, _, b) = mm.fk_full(source), mm.fk_full(twice)
     assert np.abs(np.abs(np.sum(a * b, axis=-1)) - 1.0).max() <= 1e-12  # (the same turn, either sign)
+
 
 @EACH
 def test_a_mirrored_skeleton_is_its_own_where_it_is_symmetric(path, tmp_path):
