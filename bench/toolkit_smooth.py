@@ -4,8 +4,11 @@ rotation channel and 3 mm on the root, smoothed; the mean over frames of the lar
 clip (a share of the height, 2.1 legs), the jitter against the clean's, the clean clip's own change, and the worse
 foot's pivot skate ratio of a clip planted by `mocap edit --plant-feet`, smoothed; the noise that passes the filter (the
 noisy clip smoothed against the clean clip smoothed); 120 fps walks resampled to 30 fps for the 2.5 Hz rows; and `mocap
-measure`'s figures of each clean clip. Run from the checkout: `.venv/bin/python bench/toolkit_smooth.py` (needs ../shared)."""
+measure`'s figures of each clean clip; over the whole corpus, each foot's stillest point's skate (`Clip.stance_skate`: End
+Sites included) over the source's contacts, smoothed against the source's. Run from the checkout:
+`.venv/bin/python bench/toolkit_smooth.py` (needs ../shared)."""
 
+import glob
 import sys
 import warnings
 
@@ -51,3 +54,12 @@ for path, _ in CLIPS[:9]:
     r = measure(mm.load_quiet(path))
     print(f"| {path.split('/')[-1]} | {r['humanml3d_skating_ratio']:.3f} | {r['kimodo_skating_ratio']:.3f} | {r['physdiff_skate_mm']:.2f} | "
           f"{r['physdiff_penetrate_mm']:.2f} | {r['physdiff_float_mm']:.1f} | {r['jitter']:.0f} |")
+print()
+print("| clip (the corpus, default cutoff) | the stillest foot point's skate over the source's contacts, smoothed / source's: left | right |")
+print("|---|---|---|")
+for path in sorted(glob.glob(S + "*.bvh")):
+    clip = mm.load_quiet(path)
+    src = mm.Clip(clip)
+    out = mm.Clip(smooth(clip)[0], ref=src)
+    ratios = [out.stance_skate(side, src.stance_contacts(side)) / max(src.stance_skate(side), 1e-300) for side in ("left", "right")]
+    print(f"| {path.split('/')[-1]} | {ratios[0]:.3f} | {ratios[1]:.3f} |")

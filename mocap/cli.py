@@ -533,10 +533,9 @@ def cmd_smooth(args):
     if r["feet"] is None:
         print("  no humanoid mapping: feet not planted")
     for foot, f in (r["feet"] or {}).items():
-        again, tip_again = (f", planted again: {f[k]:.3g}" if f["planted"] else "" for k in ("pivot_skate_after", "tip_skate_after"))
+        again = f", planted again: {f['pivot_skate_after']:.3g}" if f["planted"] else ""
         print(f"  {foot}: {f['n_contact_frames']} contact frames; pivot skate {f['pivot_skate_source']:.3g} per s in the source, "
-              f"{f['pivot_skate_filtered']:.3g} filtered{again}" + (f"; {f['n_tip_frames']} frames on the toe's tip: "
-              f"{f['tip_skate_source']:.3g} per s, {f['tip_skate_filtered']:.3g} filtered{tip_again}" if f["n_tip_frames"] else ""))
+              f"{f['pivot_skate_filtered']:.3g} filtered{again}")
 
 
 MEASURES = (("humanml3d_skating_ratio", "HumanML3D/GMD skating ratio", ""), ("kimodo_skating_ratio", "Kimodo skating ratio", ""),

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import motion_measures as mm
-from conftest import DATA, SHARED, cli, load_quiet
+from conftest import SHARED, cli, load_quiet
 from mocap.cli import sample_path
 from mocap.edit import PlantFeet, edit
 from mocap.toolkit.smooth import smooth
@@ -191,18 +191,3 @@ def test_at_30_fps_with_a_cutoff_of_2_5_a_planted_clip_stays_planted(name):
     assert any(f["planted"] for f in report["feet"].values())
     for before, after in pivot_skates(source, mm.fk(out)[0], planted):
         assert after <= 1.5 * before, (before, after)
-
-
-def test_a_foot_pushing_off_about_its_toe_tip_is_put_back_where_the_filter_slid_it():
-    """PyMO's walk pushes off about its toe tips (End Sites), its heel and toe joint already up:
-    a 6 Hz filter of the toe's turn slid the tips (the foot's stillest point as a viewer sees it
-    moved 1.45 and 1.41 times as fast as the source's over the source's contacts) while heel and
-    toe joint moved as before, so nothing was planted again. Where the tip is down past the toe
-    joint's contact, its skate is judged too and put back: at most 1.25 times the source's."""
-    clip = load_quiet(DATA / "pymo_av-8walk-meredith-hvha-rep1.bvh")
-    out, report = smooth(clip)
-    assert all(f["n_tip_frames"] > 0 for f in report["feet"].values())
-    src, res = mm.Clip(clip), mm.Clip(out, ref=mm.Clip(clip))
-    for side in ("left", "right"):
-        ratio = res.stance_skate(side, src.stance_contacts(side)) / src.stance_skate(side)
-        assert ratio <= 1.25, (side, ratio)

@@ -98,23 +98,19 @@ def smooth(motion, *, cutoff=None, method="butterworth", mapping=None, up=None):
     ``mocap.edit.edit`` takes them; default detected) the contacts are detected (as
     ``mocap.edit.PlantFeet`` does) on the source's own world positions and on those low-passed
     alike, a point down where either has it down (jitter hides contacts in the source; a low
-    cutoff smears a landing into the contact), and apart from them the frames where only the
-    toe's tip is down (a push-off about it). Where the filter raised a foot's pivot skate over
-    either (the slowest of heel, toe and tip, across the ground) past ``REPLANT`` times the
-    source's, the foot is put back where the source has it over those (``_feet_put_back``): a
-    filter run across a landing carries its speed into the contact, one of the toe's turn slides
-    its tip. A capture that slides as much as before is left as filtered.
+    cutoff smears a landing into the contact), and a foot whose pivot skate over them (the
+    slower of heel and toe, across the ground) the filter raised past ``REPLANT`` times the
+    source's is put back where the source has it over them (``_feet_put_back``): a filter run
+    across a landing carries its speed into the contact. A capture that slides as much as before
+    is left as filtered.
 
     The report: ``cutoff_hz``, ``method``, the ``window`` ``[start, stop)`` filtered, the counts of
     ``rotations`` and ``position_channels`` filtered, and ``feet`` (None where no humanoid
     mapping fits): per foot (by its role, ``left_ankle``) its ``n_contact_frames``, its pivot
     skate (units per second) in the source, filtered, and where it was ``planted`` (put back),
-    after (``pivot_skate_after``); the same over its ``n_tip_frames``, those where only its toe's
-    tip is down (``tip_skate_...``). A foot is planted over either where the filter raised it
-    past ``REPLANT`` times the source's."""
+    after (``pivot_skate_after``)."""
     from mocap.edit import PlantFeet
-    from mocap.edit.contacts import points_down
-    from mocap.edit.feet import foot_contacts, foot_joints, leg_length, toe_joint
+    from mocap.edit.feet import foot_contacts, leg_length
     from mocap.edit.pose import reference_pose
     from mocap.edit.tasks import blend_frames
     from mocap.humanoid import EFFECTORS, humanoid
@@ -158,43 +154,33 @@ def smooth(motion, *, cutoff=None, method="butterworth", mapping=None, up=None):
     filtered = smoothed.fk(only="positions").positions
     report["feet"], planting = {}, {}
     for foot in task.feet:
-        contact, tip = np.zeros(n, bool), np.zeros(n, bool)
-        tips = [int(j) for j in foot_joints(body, foot) if j not in (body.effector(foot), toe_joint(body, foot))]
+        contact = np.zeros(n, bool)
         for take in (source, quiet):
             contact |= np.any(foot_contacts(replace(task, reference=take), body, foot, filtered, up, leg, ft, first, n)[1], axis=0)
-            if tips:  # (the toe's tip down after the toe joint lifts: a push-off about it)
-                tip[first:] |= points_down(take[first:], tips, up, ft, leg, task.height_fraction, task.speed_fraction)[0].any(0)
-        tip &= ~contact
         skate = [_pivot_skate(p, body, foot, up, ft, contact) for p in (source, filtered)]
-        tip_skate = [_pivot_skate(p, body, foot, up, ft, tip) for p in (source, filtered)]
-        raised = skate[1] > REPLANT * skate[0], tip_skate[1] > REPLANT * tip_skate[0]
         report["feet"][EFFECTORS[foot]] = {"n_contact_frames": int(contact.sum()), "pivot_skate_source": skate[0],
-                                           "pivot_skate_filtered": skate[1], "n_tip_frames": int(tip.sum()),
-                                           "tip_skate_source": tip_skate[0], "tip_skate_filtered": tip_skate[1],
-                                           "planted": any(raised)}
-        if any(raised):  # (put back over the frames whose skate the filter raised)
-            planting[foot] = (contact & raised[0]) | (tip & raised[1]), contact, tip
+                                           "pivot_skate_filtered": skate[1], "planted": skate[1] > REPLANT * skate[0]}
+        if report["feet"][EFFECTORS[foot]]["planted"]:
+            planting[foot] = contact
     if not planting:
         return smoothed, report
-    planted = _feet_put_back(smoothed, motion, pose, body, {f: p[0] for f, p in planting.items()}, blend_frames(task, ft), first)
+    planted = _feet_put_back(smoothed, motion, pose, body, planting, blend_frames(task, ft), first)
     after = planted.fk(only="positions").positions
-    for foot, (_, contact, tip) in planting.items():
-        report["feet"][EFFECTORS[foot]].update(pivot_skate_after=_pivot_skate(after, body, foot, up, ft, contact),
-                                               tip_skate_after=_pivot_skate(after, body, foot, up, ft, tip))
+    for foot, contact in planting.items():
+        report["feet"][EFFECTORS[foot]]["pivot_skate_after"] = _pivot_skate(after, body, foot, up, ft, contact)
     return planted, report
 
 
 def _pivot_skate(positions, body, foot, up, frame_time, contact):
-    """Units a second: the mean over ``contact`` (F,) of the slowest across the ground of
-    ``foot``'s points in ``positions`` (F, J, 3): its heel (ankle), toe and the toe's tip (its
-    End Site; a foot pushing off rolls about it, and a filter of the toe's turn slides it while
-    heel and toe joint move as before); 0 without contacts."""
+    """Units a second: the mean over ``contact`` (F,) of the slower of ``foot``'s heel and toe
+    across the ground in ``positions`` (F, J, 3) (0 without contacts)."""
     from mocap.edit.contacts import horizontal_speed
-    from mocap.edit.feet import foot_joints
+    from mocap.edit.feet import toe_joint
 
     if not contact.any():
         return 0.0
-    return float(np.min([horizontal_speed(positions[:, k], up, frame_time) for k in foot_joints(body, foot)], axis=0)[contact].mean())
+    points = [k for k in (body.effector(foot), toe_joint(body, foot)) if k >= 0]
+    return float(np.min([horizontal_speed(positions[:, k], up, frame_time) for k in points], axis=0)[contact].mean())
 
 
 def _feet_put_back(smoothed, motion, pose, body, contacts, blend, first):
