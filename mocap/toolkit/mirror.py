@@ -176,9 +176,9 @@ def reflection_normals(skeleton, pair, axis):
         misses = [float(np.abs(_reflected(theirs, u) - mine).sum()) for u in candidates]
         if min(misses) <= SYMMETRIC * scale:
             out[j] = candidates[0 if misses[0] <= min(misses) + 1e-12 * scale else int(np.argmin(misses))]
-        elif np.isin(np.abs(first), (0.0, 1.0)).all():  # no S keeps them, the parent's an axis's: the nearest axis's (an
-            # axis's reflection takes axes to axes, so the mirror's mirror chooses the same)
-            out[j] = candidates[1 + int(np.argmin(misses[1:4]))] if min(misses[1:4]) < misses[0] else first
+        elif np.isin(np.abs(first), (0.0, 1.0)).all():  # no S keeps them, the parent's an axis's: the nearest axis's,
+            # the parent's among equals (an axis's reflection takes axes to axes: the mirror's mirror chooses the same)
+            out[j] = candidates[int(np.argmin(misses[:4]))]
         else:  # ... the parent's not an axis's: the nearest of all (least squares), the same for the mirror's mirror
             out[j] = _nearest_reflection(mine, theirs, first)
     return out
